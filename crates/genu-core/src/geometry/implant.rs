@@ -1,0 +1,356 @@
+//! Parametric medium-size TKA implant and simple bone shapes (a LEFT knee).
+//!
+//! Frames (ISB-like, millimetres in the documentation, metres in the meshes):
+//! * **femur frame**: origin on the flexion axis at the centre of the posterior condylar arcs,
+//!   midway between the condyles; x anterior, y proximal, z to the right, which for a left
+//!   knee is **medial**.
+//! * **tibia frame**: origin at the centre of the tray's top surface; x anterior, y proximal
+//!   (the tibial long axis), z to the right (medial).
+//!
+//! Femoral component (each condyle): sagittal profile of two tangent arcs — distal radius
+//! `distal_radius` from `anterior_angle` (before 0°, the distal point) to `transition_angle`,
+//! then posterior radius `posterior_radius` up to `posterior_angle` — swept by a coronal arc of
+//! radius `coronal_radius` of width `condyle_width`, condyle centres `condyle_spacing` apart; a
+//! closed shell `thickness` thick. The angle φ along the profile is also the flexion angle at
+//! which that point touches a flat tibia.
+//!
+//! Insert (each half, split at the sagittal midplane): a height field over the tray of
+//! minimum thickness `insert_thickness` at the dwell point (x = 0, z = ± spacing/2); the
+//! articular dish has sagittal radius `insert_sagittal_radius` and coronal radius
+//! `insert_coronal_radius` within `dish_half_width` of the condyle centre, continued by tangent
+//! lines (C¹) out to the midline and the rim. Conformity: coronal R_f/R_i, sagittal R_f/R_i,
+//! reported by [`ImplantParams::conformity`].
+
+use crate::geometry::mesh::TriMesh;
+use crate::geometry::primitives::{box_mesh, cylinder_mesh, ellipsoid_mesh};
+use crate::math::{Mat3, Vec3};
+
+/// Dimensions of the generated implant (mm and degrees).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImplantParams {
+    /// Distal sagittal radius of the femoral condyles (mm).
+    pub distal_radius: f64,
+    /// Posterior sagittal radius (mm).
+    pub posterior_radius: f64,
+    /// Profile angle where the distal arc hands over to the posterior arc (deg).
+    pub transition_angle: f64,
+    /// Profile angle where the condyle starts anteriorly (negative, deg).
+    pub anterior_angle: f64,
+    /// Profile angle where the posterior condyle ends (deg).
+    pub posterior_angle: f64,
+    /// Coronal radius of the condyles (mm).
+    pub coronal_radius: f64,
+    /// Width of each condyle's articular surface (mm).
+    pub condyle_width: f64,
+    /// Distance between the condyle centres (mm).
+    pub condyle_spacing: f64,
+    /// Shell thickness of the femoral component (mm).
+    pub thickness: f64,
+    /// Insert thickness at the dwell point (mm).
+    pub insert_thickness: f64,
+    /// Insert sagittal dish radius (mm).
+    pub insert_sagittal_radius: f64,
+    /// Insert coronal dish radius (mm).
+    pub insert_coronal_radius: f64,
+    /// Half-width of the circular part of the coronal dish (mm).
+    pub dish_half_width: f64,
+    /// Insert AP depth (mm).
+    pub insert_ap: f64,
+    /// Insert (and tray) ML width (mm).
+    pub insert_ml: f64,
+    /// Tray plate thickness (mm).
+    pub tray_thickness: f64,
+    /// Mesh spacing of the insert's articular grid (mm).
+    pub insert_grid: f64,
+    /// Angular step along the condyle profile (deg).
+    pub profile_step_deg: f64,
+    /// Number of segments across each condyle's coronal arc.
+    pub coronal_segments: usize,
+}
+
+impl Default for ImplantParams {
+    fn default() -> Self {
+        ImplantParams {
+            distal_radius: 42.0,
+            posterior_radius: 22.0,
+            transition_angle: 15.0,
+            anterior_angle: -40.0,
+            posterior_angle: 150.0,
+            coronal_radius: 20.0,
+            condyle_width: 24.0,
+            condyle_spacing: 44.0,
+            thickness: 8.0,
+            insert_thickness: 10.0,
+            insert_sagittal_radius: 60.0,
+            insert_coronal_radius: 24.0,
+            dish_half_width: 12.0,
+            insert_ap: 46.0,
+            insert_ml: 70.0,
+            tray_thickness: 4.0,
+            insert_grid: 0.5,
+            profile_step_deg: 0.75,
+            coronal_segments: 48,
+        }
+    }
+}
+
+/// Which insert half.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Medial (+z for the left knee).
+    Medial,
+    /// Lateral (−z).
+    Lateral,
+}
+
+impl Side {
+    /// +1 for medial, −1 for lateral (the z sign of a left knee).
+    pub fn sign(self) -> f64 {
+        match self {
+            Side::Medial => 1.0,
+            Side::Lateral => -1.0,
+        }
+    }
+}
+
+impl ImplantParams {
+    /// Centre of the distal arc in the femur frame (mm).
+    pub fn distal_centre(&self) -> (f64, f64) {
+        let t = self.transition_angle.to_radians();
+        let d = self.distal_radius - self.posterior_radius;
+        (d * t.sin(), d * t.cos())
+    }
+
+    /// Sagittal profile point (x, y) and outward normal at profile angle φ (deg), in the
+    /// femur frame (mm).
+    pub fn profile(&self, phi_deg: f64) -> ((f64, f64), (f64, f64)) {
+        let p = phi_deg.to_radians();
+        let n = (-p.sin(), -p.cos());
+        let (c, r) = if phi_deg <= self.transition_angle {
+            (self.distal_centre(), self.distal_radius)
+        } else {
+            ((0.0, 0.0), self.posterior_radius)
+        };
+        ((c.0 + r * n.0, c.1 + r * n.1), n)
+    }
+
+    /// Coronal and sagittal (distal) conformity ratios R_femur / R_insert.
+    pub fn conformity(&self) -> (f64, f64) {
+        (self.coronal_radius / self.insert_coronal_radius, self.distal_radius / self.insert_sagittal_radius)
+    }
+
+    /// Height of the insert's articular surface above the tray (mm) at tibia (x, z).
+    pub fn insert_height(&self, x: f64, z: f64) -> f64 {
+        let zc = self.condyle_spacing / 2.0 * z.signum();
+        arc_line(x, self.insert_sagittal_radius, self.insert_ap)
+            + arc_line(z - zc, self.insert_coronal_radius, self.dish_half_width)
+            + self.insert_thickness
+    }
+
+    /// Closed femoral component: both condyles (femur frame, metres).
+    pub fn femoral_component(&self) -> TriMesh {
+        let mut m = self.condyle(Side::Medial);
+        m.append(&self.condyle(Side::Lateral));
+        m
+    }
+
+    /// One closed condyle shell.
+    pub fn condyle(&self, side: Side) -> TriMesh {
+        let n_phi = ((self.posterior_angle - self.anterior_angle) / self.profile_step_deg).round() as usize;
+        let nc = self.coronal_segments;
+        let psi_max = (self.condyle_width / 2.0 / self.coronal_radius).asin();
+        let zc = side.sign() * self.condyle_spacing / 2.0;
+        let rc = self.coronal_radius;
+        // cross-section loop: outer arc (nc+1 points), then inner arc reversed (nc+1)
+        let ring = 2 * (nc + 1);
+        let mut vertices = Vec::with_capacity((n_phi + 1) * ring);
+        for i in 0..=n_phi {
+            let phi = self.anterior_angle + (self.posterior_angle - self.anterior_angle) * i as f64 / n_phi as f64;
+            let ((cx, cy), (nx, ny)) = self.profile(phi);
+            let c = Vec3::new(cx, cy, zc);
+            let n = Vec3::new(nx, ny, 0.0);
+            let centre = c - rc * n;
+            let mut outer = Vec::with_capacity(nc + 1);
+            for j in 0..=nc {
+                let psi = -psi_max + 2.0 * psi_max * j as f64 / nc as f64;
+                outer.push(centre + rc * (psi.cos() * n + psi.sin() * Vec3::z()));
+            }
+            let inner: Vec<Vec3> = outer.iter().map(|p| p - self.thickness * n).collect();
+            vertices.extend(outer.iter().map(|p| p * 1e-3));
+            vertices.extend(inner.iter().rev().map(|p| p * 1e-3));
+        }
+        let idx = |i: usize, j: usize| (i * ring + j % ring) as u32;
+        let mut faces = Vec::new();
+        for i in 0..n_phi {
+            for j in 0..ring {
+                let (a, b, c, d) = (idx(i, j), idx(i, j + 1), idx(i + 1, j + 1), idx(i + 1, j));
+                faces.push([a, c, b]);
+                faces.push([a, d, c]);
+            }
+        }
+        // end caps: quads between outer[j] and inner[j] (loop positions j and ring-1-j)
+        for (i, flip) in [(0usize, false), (n_phi, true)] {
+            for j in 0..nc {
+                let (a, b) = (idx(i, j), idx(i, j + 1));
+                let (c, d) = (idx(i, ring - 2 - j), idx(i, ring - 1 - j));
+                if flip {
+                    faces.push([a, c, b]);
+                    faces.push([a, d, c]);
+                } else {
+                    faces.push([a, b, c]);
+                    faces.push([a, c, d]);
+                }
+            }
+        }
+        let mut m = TriMesh { vertices, faces };
+        if m.signed_volume() < 0.0 {
+            for f in &mut m.faces {
+                f.swap(1, 2);
+            }
+        }
+        m
+    }
+
+    /// Closed insert half (tibia frame, metres), from the midline to the rim.
+    pub fn insert_half(&self, side: Side) -> TriMesh {
+        let s = side.sign();
+        let h = self.insert_grid;
+        let nx = (self.insert_ap / h).round() as usize;
+        let nz = (self.insert_ml / 2.0 / h).round() as usize;
+        let x_of = |i: usize| -self.insert_ap / 2.0 + self.insert_ap * i as f64 / nx as f64;
+        let z_of = |k: usize| s * self.insert_ml / 2.0 * k as f64 / nz as f64;
+        let mut vertices = Vec::new();
+        for i in 0..=nx {
+            for k in 0..=nz {
+                let (x, z) = (x_of(i), z_of(k));
+                vertices.push(Vec3::new(x, self.insert_height(x, z), z) * 1e-3);
+            }
+        }
+        let top = |i: usize, k: usize| (i * (nz + 1) + k) as u32;
+        let mut faces = Vec::new();
+        for i in 0..nx {
+            for k in 0..nz {
+                let (a, b, c, d) = (top(i, k), top(i + 1, k), top(i + 1, k + 1), top(i, k + 1));
+                faces.push([a, c, b]);
+                faces.push([a, d, c]);
+            }
+        }
+        // boundary loop of the top grid, and its copy on the tray (y = 0)
+        let mut boundary = Vec::new();
+        for i in 0..nx {
+            boundary.push((i, 0));
+        }
+        for k in 0..nz {
+            boundary.push((nx, k));
+        }
+        for i in (1..=nx).rev() {
+            boundary.push((i, nz));
+        }
+        for k in (1..=nz).rev() {
+            boundary.push((0, k));
+        }
+        let base = vertices.len() as u32;
+        for &(i, k) in &boundary {
+            vertices.push(Vec3::new(x_of(i), 0.0, z_of(k)) * 1e-3);
+        }
+        let centre = vertices.len() as u32;
+        vertices.push(Vec3::new(0.0, 0.0, s * self.insert_ml / 4.0) * 1e-3);
+        let nb = boundary.len();
+        let n_top = faces.len();
+        for b in 0..nb {
+            let (t0, t1) = (top(boundary[b].0, boundary[b].1), top(boundary[(b + 1) % nb].0, boundary[(b + 1) % nb].1));
+            let (b0, b1) = (base + b as u32, base + ((b + 1) % nb) as u32);
+            faces.push([t0, b0, b1]);
+            faces.push([t0, b1, t1]);
+            faces.push([centre, b1, b0]);
+        }
+        let mut m = TriMesh { vertices, faces };
+        if m.check_closed(std::path::Path::new("insert")).is_err() {
+            for f in &mut m.faces[n_top..] {
+                f.swap(1, 2);
+            }
+        }
+        if m.signed_volume() < 0.0 {
+            for f in &mut m.faces {
+                f.swap(1, 2);
+            }
+        }
+        m
+    }
+
+    /// Tibial tray: plate under the insert plus a keel (tibia frame, metres).
+    pub fn tray(&self) -> TriMesh {
+        let t = self.tray_thickness;
+        let mut m = box_mesh(Vec3::new(self.insert_ap, t, self.insert_ml) * 1e-3)
+            .transformed(&Mat3::identity(), &(Vec3::new(0.0, -t / 2.0, 0.0) * 1e-3));
+        let keel = cylinder_mesh(7e-3, -40e-3, -t * 1e-3, 24);
+        let to_y = Mat3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0); // z → y
+        m.append(&keel.transformed(&to_y, &Vec3::zeros()));
+        m
+    }
+}
+
+/// Circular arc of radius r within |u| ≤ w, continued by its tangent lines beyond: the
+/// sagitta of a dish, C¹.
+fn arc_line(u: f64, r: f64, w: f64) -> f64 {
+    let a = u.abs();
+    if a <= w {
+        r - (r * r - a * a).sqrt()
+    } else {
+        let h = r - (r * r - w * w).sqrt();
+        h + (a - w) * w / (r * r - w * w).sqrt()
+    }
+}
+
+/// Simple bone shapes for context (metres): a distal femur (shaft and condylar block, femur
+/// frame) and a proximal tibia with fibula (tibia frame).
+pub fn femur_bone(p: &ImplantParams) -> TriMesh {
+    let to_y = Mat3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
+    let mut m = cylinder_mesh(14e-3, 20e-3, 220e-3, 32).transformed(&to_y, &Vec3::zeros());
+    let (dx, dy) = p.distal_centre();
+    m.append(&ellipsoid_mesh(Vec3::new(30e-3, 26e-3, 38e-3), 16, 32).transformed(&Mat3::identity(), &Vec3::new(dx * 0.3e-3, (dy + 6.0) * 1e-3, 0.0)));
+    m
+}
+
+/// Proximal tibia and fibula (tibia frame, metres).
+pub fn tibia_bone(p: &ImplantParams) -> TriMesh {
+    let to_y = Mat3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
+    let mut m = cylinder_mesh(13e-3, -300e-3, -40e-3, 32).transformed(&to_y, &Vec3::zeros());
+    m.append(&ellipsoid_mesh(Vec3::new(p.insert_ap * 0.5e-3, 22e-3, p.insert_ml * 0.5e-3), 16, 32).transformed(&Mat3::identity(), &Vec3::new(0.0, -26e-3, 0.0)));
+    let fib = cylinder_mesh(6e-3, -280e-3, -25e-3, 16).transformed(&to_y, &Vec3::new(-15e-3, 0.0, -36e-3));
+    m.append(&fib);
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn implant_parts_are_closed_and_sized() {
+        let p = ImplantParams::default();
+        for (name, m) in [
+            ("medial condyle", p.condyle(Side::Medial)),
+            ("lateral condyle", p.condyle(Side::Lateral)),
+            ("medial insert", p.insert_half(Side::Medial)),
+            ("lateral insert", p.insert_half(Side::Lateral)),
+        ] {
+            m.check_closed(Path::new(name)).unwrap();
+        }
+        let f = p.femoral_component();
+        let (lo, hi) = f.bounding_box().unwrap();
+        let ml_mm = (hi.z - lo.z) * 1e3;
+        assert!((ml_mm - 68.0).abs() < 0.5, "ML width {ml_mm} mm");
+        // profile is tangent-continuous at the transition
+        let (a, na) = p.profile(p.transition_angle - 1e-9);
+        let (b, nb) = p.profile(p.transition_angle + 1e-9);
+        assert!((a.0 - b.0).abs() < 1e-6 && (a.1 - b.1).abs() < 1e-6);
+        assert!((na.0 - nb.0).abs() < 1e-9);
+        // insert dwell point thickness
+        assert!((p.insert_height(0.0, 22.0) - 10.0).abs() < 1e-12);
+        let ins = p.insert_half(Side::Medial);
+        let (lo, hi) = ins.bounding_box().unwrap();
+        assert!(lo.z.abs() < 1e-12 && (hi.z - 0.035).abs() < 1e-12);
+    }
+}

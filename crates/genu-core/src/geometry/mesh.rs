@@ -1,0 +1,353 @@
+//! Triangle meshes: reading OBJ (tobj) and binary/ASCII STL (stl_io), unit scaling,
+//! validation (finite, non-degenerate, closed, outward), writing reproducible OBJ, and mass
+//! properties from a closed mesh and a density.
+
+use crate::error::{Error, Result};
+use crate::math::{Mat3, Vec3};
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A triangle mesh in metres, counter-clockwise (outward) winding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TriMesh {
+    /// Vertex positions (m).
+    pub vertices: Vec<Vec3>,
+    /// Triangles as vertex indices, counter-clockwise seen from outside.
+    pub faces: Vec<[u32; 3]>,
+}
+
+/// Length unit of a mesh file's coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MeshUnit {
+    /// Millimetres (the default for implant CAD).
+    Mm,
+    /// Metres.
+    M,
+}
+
+impl MeshUnit {
+    /// Metres per file unit.
+    pub fn to_m(self) -> f64 {
+        match self {
+            MeshUnit::Mm => 1e-3,
+            MeshUnit::M => 1.0,
+        }
+    }
+}
+
+/// Mass properties of a homogeneous solid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MassProperties {
+    /// Mass (kg).
+    pub mass_kg: f64,
+    /// Centre of mass in the mesh frame (m).
+    pub com_m: Vec3,
+    /// Inertia tensor about the centre of mass, mesh axes (kg·m²).
+    pub inertia_kg_m2: Mat3,
+}
+
+fn mesh_err(file: &Path, message: impl Into<String>) -> Error {
+    Error::Mesh { file: file.to_path_buf(), message: message.into() }
+}
+
+impl TriMesh {
+    /// Reads an OBJ or STL file (by extension), scaling coordinates to metres.
+    pub fn load(path: &Path, unit: MeshUnit) -> Result<TriMesh> {
+        let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        Self::from_bytes(&bytes, &ext, unit, path)
+    }
+
+    /// Parses mesh bytes of the given format (`obj` or `stl`); `name` is used in errors.
+    pub fn from_bytes(bytes: &[u8], ext: &str, unit: MeshUnit, name: &Path) -> Result<TriMesh> {
+        let mesh = match ext {
+            "obj" => Self::parse_obj(bytes, name)?,
+            "stl" => Self::parse_stl(bytes, name)?,
+            other => {
+                return Err(mesh_err(name, format!("unknown mesh format '.{other}': expected .obj or .stl")))
+            }
+        };
+        let s = unit.to_m();
+        let mesh = TriMesh { vertices: mesh.vertices.iter().map(|v| v * s).collect(), faces: mesh.faces };
+        mesh.check_basic(name)?;
+        Ok(mesh)
+    }
+
+    fn parse_obj(bytes: &[u8], name: &Path) -> Result<TriMesh> {
+        let mut reader = std::io::BufReader::new(bytes);
+        let opts = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
+        let (models, _) = tobj::load_obj_buf(&mut reader, &opts, |_| Ok(Default::default()))
+            .map_err(|e| mesh_err(name, format!("not a readable OBJ file: {e}")))?;
+        let mut vertices = Vec::new();
+        let mut faces = Vec::new();
+        for m in &models {
+            let base = vertices.len() as u32;
+            for p in m.mesh.positions.chunks_exact(3) {
+                vertices.push(Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+            }
+            for f in m.mesh.indices.chunks_exact(3) {
+                faces.push([base + f[0], base + f[1], base + f[2]]);
+            }
+        }
+        if faces.is_empty() {
+            return Err(mesh_err(name, "OBJ file has no triangles"));
+        }
+        Ok(TriMesh { vertices, faces })
+    }
+
+    fn parse_stl(bytes: &[u8], name: &Path) -> Result<TriMesh> {
+        let mut cursor = std::io::Cursor::new(bytes);
+        let stl = stl_io::read_stl(&mut cursor).map_err(|e| mesh_err(name, format!("not a readable STL file: {e}")))?;
+        let vertices = stl.vertices.iter().map(|v| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
+        let faces: Vec<[u32; 3]> =
+            stl.faces.iter().map(|f| [f.vertices[0] as u32, f.vertices[1] as u32, f.vertices[2] as u32]).collect();
+        if faces.is_empty() {
+            return Err(mesh_err(name, "STL file has no triangles"));
+        }
+        Ok(TriMesh { vertices, faces }.welded(0.0))
+    }
+
+    /// Merges vertices closer than `tol_m` (exact duplicates for 0) and drops unused ones.
+    pub fn welded(&self, tol_m: f64) -> TriMesh {
+        let q = if tol_m > 0.0 { 1.0 / tol_m } else { 1e12 };
+        let mut map: HashMap<[i64; 3], u32> = HashMap::new();
+        let mut remap = Vec::with_capacity(self.vertices.len());
+        let mut vertices = Vec::new();
+        for v in &self.vertices {
+            let key = [(v.x * q).round() as i64, (v.y * q).round() as i64, (v.z * q).round() as i64];
+            let id = *map.entry(key).or_insert_with(|| {
+                vertices.push(*v);
+                (vertices.len() - 1) as u32
+            });
+            remap.push(id);
+        }
+        let faces = self
+            .faces
+            .iter()
+            .map(|f| [remap[f[0] as usize], remap[f[1] as usize], remap[f[2] as usize]])
+            .filter(|f| f[0] != f[1] && f[1] != f[2] && f[0] != f[2])
+            .collect();
+        TriMesh { vertices, faces }
+    }
+
+    /// Finite coordinates, valid indices, no degenerate (zero-area) triangle.
+    fn check_basic(&self, name: &Path) -> Result<()> {
+        for (i, v) in self.vertices.iter().enumerate() {
+            if !v.iter().all(|c| c.is_finite()) {
+                return Err(mesh_err(name, format!("vertex {} has a non-finite coordinate", i + 1)));
+            }
+        }
+        let n = self.vertices.len() as u32;
+        let scale = self.bounding_box().map(|(lo, hi)| (hi - lo).norm()).unwrap_or(1.0).max(1e-12);
+        for (i, f) in self.faces.iter().enumerate() {
+            if f.iter().any(|&k| k >= n) {
+                return Err(mesh_err(name, format!("triangle {} refers to a vertex that does not exist", i + 1)));
+            }
+            let a = self.tri(i);
+            let area2 = (a[1] - a[0]).cross(&(a[2] - a[0])).norm();
+            if area2 <= 1e-14 * scale * scale {
+                return Err(mesh_err(
+                    name,
+                    format!("triangle {} is degenerate (zero area, vertices {} {} {})", i + 1, f[0] + 1, f[1] + 1, f[2] + 1),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that the mesh is closed and consistently, outwardly oriented — required where
+    /// inside/outside or a volume is needed (contact targets, mass from density).
+    pub fn check_closed(&self, name: &Path) -> Result<()> {
+        let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
+        for f in &self.faces {
+            for k in 0..3 {
+                let (a, b) = (f[k], f[(k + 1) % 3]);
+                *edges.entry((a, b)).or_insert(0) += 1;
+            }
+        }
+        let mut boundary = 0usize;
+        let mut first = None;
+        for (&(a, b), &count) in &edges {
+            if count > 1 {
+                return Err(mesh_err(
+                    name,
+                    format!("edge between vertices {} and {} is used twice in the same direction: triangles are inconsistently oriented or the mesh is non-manifold", a + 1, b + 1),
+                ));
+            }
+            if !edges.contains_key(&(b, a)) {
+                boundary += 1;
+                first.get_or_insert((a, b));
+            }
+        }
+        if let Some((a, b)) = first {
+            let mut ab = [a, b];
+            ab.sort();
+            return Err(mesh_err(
+                name,
+                format!("mesh is open: {boundary} boundary edges (e.g. between vertices {} and {}); a closed surface is required", ab[0] + 1, ab[1] + 1),
+            ));
+        }
+        if self.signed_volume() <= 0.0 {
+            return Err(mesh_err(name, "mesh encloses a non-positive volume: its triangles face inwards (clockwise winding)"));
+        }
+        Ok(())
+    }
+
+    /// The three corners of triangle `i`.
+    #[inline]
+    pub fn tri(&self, i: usize) -> [Vec3; 3] {
+        let f = self.faces[i];
+        [self.vertices[f[0] as usize], self.vertices[f[1] as usize], self.vertices[f[2] as usize]]
+    }
+
+    /// Axis-aligned bounding box (min, max), `None` for an empty mesh.
+    pub fn bounding_box(&self) -> Option<(Vec3, Vec3)> {
+        let first = *self.vertices.first()?;
+        Some(self.vertices.iter().fold((first, first), |(lo, hi), v| (lo.inf(v), hi.sup(v))))
+    }
+
+    /// Volume enclosed (m³), positive for outward winding.
+    pub fn signed_volume(&self) -> f64 {
+        (0..self.faces.len()).map(|i| {
+            let [a, b, c] = self.tri(i);
+            a.dot(&b.cross(&c)) / 6.0
+        }).sum()
+    }
+
+    /// Mass properties of the solid bounded by this closed mesh at `density_kg_m3`
+    /// (divergence theorem over the tetrahedra from the origin to each face).
+    pub fn mass_properties(&self, density_kg_m3: f64) -> MassProperties {
+        let mut vol = 0.0;
+        let mut first = Vec3::zeros();
+        let mut second = Mat3::zeros();
+        for i in 0..self.faces.len() {
+            let [a, b, c] = self.tri(i);
+            let v = a.dot(&b.cross(&c)) / 6.0;
+            vol += v;
+            let s = a + b + c;
+            first += v * s / 4.0;
+            // ∫ x xᵀ dV over the tetrahedron (0, a, b, c)
+            second += v / 20.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
+        }
+        let com = first / vol;
+        let c_com = second - vol * com * com.transpose();
+        let inertia = (Mat3::identity() * c_com.trace() - c_com) * density_kg_m3;
+        MassProperties { mass_kg: vol * density_kg_m3, com_m: com, inertia_kg_m2: inertia }
+    }
+
+    /// Applies `x ↦ r x + t` to every vertex.
+    pub fn transformed(&self, r: &Mat3, t: &Vec3) -> TriMesh {
+        TriMesh { vertices: self.vertices.iter().map(|v| r * v + t).collect(), faces: self.faces.clone() }
+    }
+
+    /// Appends another mesh.
+    pub fn append(&mut self, other: &TriMesh) {
+        let base = self.vertices.len() as u32;
+        self.vertices.extend_from_slice(&other.vertices);
+        self.faces.extend(other.faces.iter().map(|f| [f[0] + base, f[1] + base, f[2] + base]));
+    }
+
+    /// Writes the mesh as OBJ text in millimetres with 6 decimals (1 nm): byte-for-byte
+    /// reproducible for the same mesh.
+    pub fn to_obj_mm(&self, header: &str) -> String {
+        let mut s = String::with_capacity(self.vertices.len() * 40 + self.faces.len() * 24);
+        for line in header.lines() {
+            let _ = writeln!(s, "# {line}");
+        }
+        for v in &self.vertices {
+            let p = v * 1000.0;
+            let _ = writeln!(s, "v {:.6} {:.6} {:.6}", clean(p.x), clean(p.y), clean(p.z));
+        }
+        for f in &self.faces {
+            let _ = writeln!(s, "f {} {} {}", f[0] + 1, f[1] + 1, f[2] + 1);
+        }
+        s
+    }
+}
+
+/// Avoids "-0.000000" in output.
+fn clean(x: f64) -> f64 {
+    if x.abs() < 5e-7 {
+        0.0
+    } else {
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::primitives::box_mesh;
+
+    #[test]
+    fn box_mass_properties_are_exact_and_move_with_the_mesh() {
+        let (a, b, c) = (0.2, 0.1, 0.05);
+        let m = box_mesh(Vec3::new(a, b, c));
+        let p = m.mass_properties(1000.0);
+        let mass = 1000.0 * a * b * c;
+        assert!((p.mass_kg - mass).abs() < 1e-12);
+        assert!(p.com_m.norm() < 1e-15);
+        let ixx = mass * (b * b + c * c) / 12.0;
+        assert!((p.inertia_kg_m2[(0, 0)] - ixx).abs() < 1e-12 * ixx.max(1.0));
+        assert!(p.inertia_kg_m2[(0, 1)].abs() < 1e-15);
+        let moved = m.transformed(&crate::math::exp_so3(&Vec3::new(0.0, 0.0, 0.3)), &Vec3::new(1.0, 2.0, 3.0));
+        let q = moved.mass_properties(1000.0);
+        assert!((q.mass_kg - mass).abs() < 1e-12);
+        assert!((q.com_m - Vec3::new(1.0, 2.0, 3.0)).norm() < 1e-12);
+        assert!((q.inertia_kg_m2[(2, 2)] - mass * (a * a + b * b) / 12.0).abs() < 1e-12);
+        m.check_closed(Path::new("box")).unwrap();
+    }
+
+    #[test]
+    fn open_and_inverted_meshes_are_refused() {
+        let mut m = box_mesh(Vec3::new(1.0, 1.0, 1.0));
+        m.faces.pop();
+        let e = m.check_closed(Path::new("open.obj")).unwrap_err().to_string();
+        assert!(e.starts_with("open.obj: mesh is open: 3 boundary edges"), "{e}");
+        let mut inv = box_mesh(Vec3::new(1.0, 1.0, 1.0));
+        for f in &mut inv.faces {
+            f.swap(1, 2);
+        }
+        let e = inv.check_closed(Path::new("inv.obj")).unwrap_err().to_string();
+        assert!(e.contains("face inwards"), "{e}");
+    }
+
+    #[test]
+    fn obj_round_trip_in_mm() {
+        let m = box_mesh(Vec3::new(0.01, 0.02, 0.03));
+        let text = m.to_obj_mm("test box");
+        let back = TriMesh::from_bytes(text.as_bytes(), "obj", MeshUnit::Mm, Path::new("x.obj")).unwrap();
+        assert_eq!(back.faces.len(), m.faces.len());
+        let key = |mesh: &TriMesh| {
+            let mut t: Vec<[i64; 9]> = (0..mesh.faces.len())
+                .map(|i| {
+                    let v = mesh.tri(i);
+                    let mut k = [0i64; 9];
+                    for c in 0..3 {
+                        for d in 0..3 {
+                            k[c * 3 + d] = (v[c][d] * 1e9).round() as i64;
+                        }
+                    }
+                    k
+                })
+                .collect();
+            t.sort();
+            t
+        };
+        assert_eq!(key(&back), key(&m));
+        assert!((back.signed_volume() - m.signed_volume()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn degenerate_and_unknown_format_errors() {
+        let text = "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n";
+        let e = TriMesh::from_bytes(text.as_bytes(), "obj", MeshUnit::Mm, Path::new("d.obj")).unwrap_err().to_string();
+        assert_eq!(e, "d.obj: triangle 1 is degenerate (zero area, vertices 1 2 3)");
+        let e = TriMesh::from_bytes(b"", "ply", MeshUnit::Mm, Path::new("a.ply")).unwrap_err().to_string();
+        assert_eq!(e, "a.ply: unknown mesh format '.ply': expected .obj or .stl");
+        let e = TriMesh::from_bytes(b"garbage", "stl", MeshUnit::Mm, Path::new("g.stl")).unwrap_err().to_string();
+        assert!(e.starts_with("g.stl: "), "{e}");
+    }
+}

@@ -1,0 +1,439 @@
+//! Spatial queries on a closed triangle mesh: a bounding-volume hierarchy over the triangles,
+//! exact closest point (face, edge or vertex), the sign from angle-weighted pseudo-normals
+//! (Bærentzen & Aanæs 2005), and a second-order *smooth* signed distance.
+//!
+//! **Smooth signed distance.** A faceted mesh of a curved surface lies inside it by up to the
+//! facet sagitta s²/(8R) (≈ 1.4 µm for 0.5 mm facets on a 22 mm radius) — comparable with the
+//! 16–50 µm contact penetrations of a knee. For a point whose closest feature is a face
+//! interior, [`MeshSdf::query`] with `smooth = true` returns
+//!
+//! ```text
+//!     d = ½ (d_flat + d_tan),   d_flat = n_f·(p − v₀),   d_tan = Σ_k b_k (p − v_k)·n_k
+//! ```
+//!
+//! with b_k the barycentric coordinates of p's projection and n_k the crease-aware vertex
+//! normals. For a quadratic surface through the vertices the flat interpolant errs by
+//! +Σ b_k|x − v_k|²/(2R) and the tangent-plane average by exactly the opposite amount, so d
+//! is exact to second order. Its gradient and (constant per face) Hessian
+//! `½ Σ_k (n_k ∇b_kᵀ + ∇b_k n_kᵀ)` are returned for the contact Jacobians. Edge and vertex
+//! features use the exact distance to the feature, whose Hessian is `(I − nnᵀ − eeᵀ)/d`
+//! (edge) or `(I − nnᵀ)/d` (vertex) times the sign.
+
+use crate::geometry::mesh::TriMesh;
+use crate::math::{Mat3, Vec3};
+use std::collections::HashMap;
+
+/// Which feature of a triangle is closest to a query point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feature {
+    /// The interior of the triangle.
+    Face,
+    /// Edge k, from corner k to corner (k+1)%3.
+    Edge(u8),
+    /// Corner k.
+    Vertex(u8),
+}
+
+/// Result of a signed-distance query.
+#[derive(Debug, Clone, Copy)]
+pub struct SdQuery {
+    /// Signed distance (m), negative inside.
+    pub sd: f64,
+    /// Gradient of the signed distance (unit outward normal at the closest point).
+    pub normal: Vec3,
+    /// Hessian of the signed distance (1/m), symmetric.
+    pub hessian: Mat3,
+    /// Closest point on the mesh (m).
+    pub closest: Vec3,
+    /// Triangle holding the closest point.
+    pub face: u32,
+    /// Feature of that triangle.
+    pub feature: Feature,
+}
+
+#[derive(Debug, Clone)]
+struct Node {
+    lo: Vec3,
+    hi: Vec3,
+    /// For leaves: first triangle index into `order`; for inner nodes: the right child.
+    start: u32,
+    /// Leaf: triangle count; inner: 0.
+    count: u32,
+}
+
+/// A closed mesh prepared for closest-point and signed-distance queries.
+#[derive(Debug, Clone)]
+pub struct MeshSdf {
+    mesh: TriMesh,
+    face_normals: Vec<Vec3>,
+    /// Per face and corner: vertex normal averaged over the faces within the crease angle.
+    corner_normals: Vec<[Vec3; 3]>,
+    /// Per face and edge k: pseudo-normal (sum of the two adjacent face normals).
+    edge_normals: Vec<[Vec3; 3]>,
+    vertex_normals: Vec<Vec3>,
+    /// Per face: gradients of the barycentric coordinates (in-plane, 1/m).
+    bary_grads: Vec<[Vec3; 3]>,
+    nodes: Vec<Node>,
+    order: Vec<u32>,
+}
+
+const LEAF: usize = 4;
+
+fn closest_on_triangle(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> (Vec3, Feature) {
+    // Ericson, Real-Time Collision Detection §5.1.5
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(&ap);
+    let d2 = ac.dot(&ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (*a, Feature::Vertex(0));
+    }
+    let bp = p - b;
+    let d3 = ab.dot(&bp);
+    let d4 = ac.dot(&bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return (*b, Feature::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (a + v * ab, Feature::Edge(0));
+    }
+    let cp = p - c;
+    let d5 = ab.dot(&cp);
+    let d6 = ac.dot(&cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return (*c, Feature::Vertex(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (a + w * ac, Feature::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + w * (c - b), Feature::Edge(1));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let v = vb * denom;
+    let w = vc * denom;
+    (a + ab * v + ac * w, Feature::Face)
+}
+
+#[inline]
+fn box_dist2(p: &Vec3, lo: &Vec3, hi: &Vec3) -> f64 {
+    let mut d = 0.0;
+    for k in 0..3 {
+        let e = (lo[k] - p[k]).max(0.0).max(p[k] - hi[k]);
+        d += e * e;
+    }
+    d
+}
+
+impl MeshSdf {
+    /// Prepares a closed mesh (check it with [`TriMesh::check_closed`] first).
+    /// `crease_deg`: adjacent faces meeting at more than this angle do not share vertex normals.
+    pub fn new(mesh: TriMesh, crease_deg: f64) -> MeshSdf {
+        let nf = mesh.faces.len();
+        let mut face_normals = Vec::with_capacity(nf);
+        let mut bary_grads = Vec::with_capacity(nf);
+        for i in 0..nf {
+            let [a, b, c] = mesh.tri(i);
+            let cr = (b - a).cross(&(c - a));
+            let area2 = cr.norm();
+            let n = cr / area2;
+            face_normals.push(n);
+            let v = [a, b, c];
+            bary_grads.push([0, 1, 2].map(|k| n.cross(&(v[(k + 2) % 3] - v[(k + 1) % 3])) / area2));
+        }
+        // angle-weighted vertex pseudo-normals and per-vertex face lists
+        let mut vertex_normals = vec![Vec3::zeros(); mesh.vertices.len()];
+        let mut vfaces: Vec<Vec<(u32, f64)>> = vec![Vec::new(); mesh.vertices.len()];
+        for (i, f) in mesh.faces.iter().enumerate() {
+            let v = mesh.tri(i);
+            for k in 0..3 {
+                let e1 = (v[(k + 1) % 3] - v[k]).normalize();
+                let e2 = (v[(k + 2) % 3] - v[k]).normalize();
+                let angle = e1.dot(&e2).clamp(-1.0, 1.0).acos();
+                vertex_normals[f[k] as usize] += angle * face_normals[i];
+                vfaces[f[k] as usize].push((i as u32, angle));
+            }
+        }
+        for n in &mut vertex_normals {
+            *n = n.normalize();
+        }
+        let cos_crease = crease_deg.to_radians().cos();
+        let corner_normals = (0..nf)
+            .map(|i| {
+                let f = mesh.faces[i];
+                [0, 1, 2].map(|k| {
+                    let mut n = Vec3::zeros();
+                    for &(j, angle) in &vfaces[f[k] as usize] {
+                        if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease {
+                            n += angle * face_normals[j as usize];
+                        }
+                    }
+                    n.normalize()
+                })
+            })
+            .collect();
+        let mut edge_map: HashMap<(u32, u32), u32> = HashMap::new();
+        for (i, f) in mesh.faces.iter().enumerate() {
+            for k in 0..3 {
+                edge_map.insert((f[k], f[(k + 1) % 3]), i as u32);
+            }
+        }
+        let edge_normals = (0..nf)
+            .map(|i| {
+                let f = mesh.faces[i];
+                [0, 1, 2].map(|k| {
+                    let other = edge_map.get(&(f[(k + 1) % 3], f[k])).map(|&j| face_normals[j as usize]);
+                    (face_normals[i] + other.unwrap_or(face_normals[i])).normalize()
+                })
+            })
+            .collect();
+        let mut sdf = MeshSdf {
+            mesh,
+            face_normals,
+            corner_normals,
+            edge_normals,
+            vertex_normals,
+            bary_grads,
+            nodes: Vec::new(),
+            order: (0..nf as u32).collect(),
+        };
+        sdf.build_bvh();
+        sdf
+    }
+
+    /// The mesh.
+    pub fn mesh(&self) -> &TriMesh {
+        &self.mesh
+    }
+
+    fn tri_box(&self, i: u32) -> (Vec3, Vec3) {
+        let [a, b, c] = self.mesh.tri(i as usize);
+        (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
+    }
+
+    fn build_bvh(&mut self) {
+        let centroids: Vec<Vec3> = (0..self.mesh.faces.len())
+            .map(|i| {
+                let [a, b, c] = self.mesh.tri(i);
+                (a + b + c) / 3.0
+            })
+            .collect();
+        let mut order = std::mem::take(&mut self.order);
+        let mut nodes = Vec::new();
+        self.build_node(&mut nodes, &mut order, &centroids, 0, self.mesh.faces.len());
+        self.nodes = nodes;
+        self.order = order;
+    }
+
+    fn build_node(&self, nodes: &mut Vec<Node>, order: &mut [u32], cent: &[Vec3], start: usize, end: usize) -> usize {
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        for &t in &order[start..end] {
+            let (a, b) = self.tri_box(t);
+            lo = lo.inf(&a);
+            hi = hi.sup(&b);
+        }
+        let id = nodes.len();
+        nodes.push(Node { lo, hi, start: start as u32, count: (end - start) as u32 });
+        if end - start <= LEAF {
+            return id;
+        }
+        let ext = hi - lo;
+        let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+        let mid = (start + end) / 2;
+        order[start..end].select_nth_unstable_by(mid - start, |&a, &b| {
+            cent[a as usize][axis].total_cmp(&cent[b as usize][axis])
+        });
+        self.build_node(nodes, order, cent, start, mid);
+        let right = self.build_node(nodes, order, cent, mid, end);
+        nodes[id].start = right as u32;
+        nodes[id].count = 0;
+        id
+    }
+
+    /// Closest triangle to `p` within `max_dist` (m), or `None` if no triangle is that close.
+    /// `hint` (a triangle index, e.g. the previous answer) only speeds the search up.
+    pub fn closest(&self, p: &Vec3, max_dist: f64, hint: Option<u32>) -> Option<(u32, Vec3, Feature)> {
+        let mut best_d2 = max_dist * max_dist;
+        let mut best: Option<(u32, Vec3, Feature)> = None;
+        if let Some(h) = hint.filter(|&h| (h as usize) < self.mesh.faces.len()) {
+            let [a, b, c] = self.mesh.tri(h as usize);
+            let (q, f) = closest_on_triangle(p, &a, &b, &c);
+            let d2 = (p - q).norm_squared();
+            if d2 <= best_d2 {
+                best_d2 = d2;
+                best = Some((h, q, f));
+            }
+        }
+        let mut stack = [0usize; 64];
+        let mut top = 1;
+        stack[0] = 0;
+        while top > 0 {
+            top -= 1;
+            let id = stack[top];
+            let node = &self.nodes[id];
+            if box_dist2(p, &node.lo, &node.hi) > best_d2 {
+                continue;
+            }
+            if node.count > 0 {
+                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
+                    let [a, b, c] = self.mesh.tri(t as usize);
+                    let (q, f) = closest_on_triangle(p, &a, &b, &c);
+                    let d2 = (p - q).norm_squared();
+                    if d2 < best_d2 || (d2 == best_d2 && best.is_none()) {
+                        best_d2 = d2;
+                        best = Some((t, q, f));
+                    }
+                }
+            } else {
+                let (l, r) = (id + 1, node.start as usize);
+                let dl = box_dist2(p, &self.nodes[l].lo, &self.nodes[l].hi);
+                let dr = box_dist2(p, &self.nodes[r].lo, &self.nodes[r].hi);
+                let (near, far, dfar) = if dl <= dr { (l, r, dr) } else { (r, l, dl) };
+                if dfar <= best_d2 {
+                    stack[top] = far;
+                    top += 1;
+                }
+                stack[top] = near;
+                top += 1;
+            }
+        }
+        best
+    }
+
+    /// Unsigned distance from `p` to the mesh's bounding box (m): a cheap lower bound of the
+    /// distance to the mesh.
+    pub fn box_distance(&self, p: &Vec3) -> f64 {
+        box_dist2(p, &self.nodes[0].lo, &self.nodes[0].hi).sqrt()
+    }
+
+    /// Signed distance of `p` if it is within `max_dist` of the surface (see the module doc for
+    /// `smooth`). `hint`: a triangle near the expected answer.
+    pub fn query(&self, p: &Vec3, max_dist: f64, hint: Option<u32>, smooth: bool) -> Option<SdQuery> {
+        let (face, closest, feature) = self.closest(p, max_dist, hint)?;
+        Some(self.evaluate(p, face, closest, feature, smooth))
+    }
+
+    fn evaluate(&self, p: &Vec3, face: u32, closest: Vec3, feature: Feature, smooth: bool) -> SdQuery {
+        let fi = face as usize;
+        let diff = p - closest;
+        let dist = diff.norm();
+        let pseudo = match feature {
+            Feature::Face => self.face_normals[fi],
+            Feature::Edge(k) => self.edge_normals[fi][k as usize],
+            Feature::Vertex(k) => self.vertex_normals[self.mesh.faces[fi][k as usize] as usize],
+        };
+        let sign = if diff.dot(&pseudo) >= 0.0 { 1.0 } else { -1.0 };
+        if let Feature::Face = feature {
+            let n = self.face_normals[fi];
+            let d_flat = n.dot(&diff);
+            if !smooth {
+                return SdQuery { sd: d_flat, normal: n, hessian: Mat3::zeros(), closest, face, feature };
+            }
+            let v = self.mesh.tri(fi);
+            let g = &self.bary_grads[fi];
+            let cn = &self.corner_normals[fi];
+            let mut d_tan = 0.0;
+            let mut grad = n;
+            let mut hess = Mat3::zeros();
+            for k in 0..3 {
+                let bk = g[k].dot(&(closest - v[(k + 1) % 3])); // barycentric of the projection
+                let hk = (p - v[k]).dot(&cn[k]);
+                d_tan += bk * hk;
+                grad += bk * cn[k] + hk * g[k];
+                hess += cn[k] * g[k].transpose() + g[k] * cn[k].transpose();
+            }
+            let grad = 0.5 * grad;
+            let gn = grad.norm();
+            return SdQuery {
+                sd: 0.5 * (d_flat + d_tan),
+                normal: grad / gn,
+                hessian: 0.5 * hess,
+                closest,
+                face,
+                feature,
+            };
+        }
+        if dist < 1e-15 {
+            return SdQuery { sd: 0.0, normal: pseudo, hessian: Mat3::zeros(), closest, face, feature };
+        }
+        let u = diff / dist;
+        let proj = Mat3::identity() - u * u.transpose();
+        let hess = match feature {
+            Feature::Edge(k) => {
+                let f = self.mesh.faces[fi];
+                let e = (self.mesh.vertices[f[(k as usize + 1) % 3] as usize] - self.mesh.vertices[f[k as usize] as usize])
+                    .normalize();
+                (proj - e * e.transpose()) / dist
+            }
+            _ => proj / dist,
+        };
+        SdQuery { sd: sign * dist, normal: sign * u, hessian: sign * hess, closest, face, feature }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::primitives::{box_mesh, ellipsoid_mesh};
+
+    #[test]
+    fn box_signed_distance_faces_edges_vertices() {
+        let sdf = MeshSdf::new(box_mesh(Vec3::new(2.0, 2.0, 2.0)), 30.0);
+        let q = sdf.query(&Vec3::new(0.2, 0.1, 0.5), 10.0, None, false).unwrap();
+        assert!((q.sd + 0.5).abs() < 1e-14);
+        assert!((q.normal - Vec3::z()).norm() < 1e-14);
+        let q = sdf.query(&Vec3::new(2.0, 0.0, 2.0), 10.0, None, false).unwrap();
+        assert!((q.sd - 2f64.sqrt()).abs() < 1e-14);
+        assert!(matches!(q.feature, Feature::Edge(_)));
+        let q = sdf.query(&Vec3::new(2.0, 2.0, 2.0), 10.0, None, false).unwrap();
+        assert!((q.sd - 3f64.sqrt()).abs() < 1e-14);
+        assert!(matches!(q.feature, Feature::Vertex(_)));
+        assert!(sdf.query(&Vec3::new(5.0, 0.0, 0.0), 1.0, None, false).is_none());
+    }
+
+    #[test]
+    fn smooth_distance_is_second_order_accurate_on_a_sphere() {
+        let r = 0.022;
+        let coarse = MeshSdf::new(ellipsoid_mesh(Vec3::repeat(r), 90, 180), 60.0);
+        let mut worst_flat = 0.0f64;
+        let mut worst_smooth = 0.0f64;
+        for i in 0..200 {
+            let t = 0.3 + 0.011 * i as f64;
+            let dir = Vec3::new(t.cos() * (0.7 * t).sin(), t.sin() * (0.7 * t).sin(), (0.7 * t).cos());
+            let p = dir * (r - 50e-6);
+            let flat = coarse.query(&p, 1e-3, None, false).unwrap();
+            let smooth = coarse.query(&p, 1e-3, None, true).unwrap();
+            worst_flat = worst_flat.max((flat.sd + 50e-6).abs());
+            worst_smooth = worst_smooth.max((smooth.sd + 50e-6).abs());
+            assert!((smooth.normal - dir).norm() < 2e-3);
+        }
+        // facets of ≈ 0.77 mm: sagitta ≈ 3.4 µm; the smooth distance must be 10× better
+        assert!(worst_flat > 1e-6, "{worst_flat}");
+        assert!(worst_smooth < worst_flat / 10.0, "{worst_smooth} vs {worst_flat}");
+    }
+
+    #[test]
+    fn bvh_matches_brute_force() {
+        let m = ellipsoid_mesh(Vec3::new(0.03, 0.02, 0.01), 20, 40);
+        let sdf = MeshSdf::new(m.clone(), 30.0);
+        for i in 0..100 {
+            let p = Vec3::new((i as f64 * 0.37).sin() * 0.05, (i as f64 * 0.91).cos() * 0.04, (i as f64 * 0.13).sin() * 0.02);
+            let (_, q, _) = sdf.closest(&p, f64::INFINITY, None).unwrap();
+            let brute = (0..m.faces.len())
+                .map(|t| {
+                    let [a, b, c] = m.tri(t);
+                    (p - closest_on_triangle(&p, &a, &b, &c).0).norm()
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(((p - q).norm() - brute).abs() < 1e-14);
+        }
+    }
+}

@@ -1,0 +1,12 @@
+//! genu-core: the simulation engine behind genu — model files, geometry, force elements,
+//! rigid-body mechanics and the quasi-static and dynamic solvers. It never depends on a GUI.
+//!
+//! Internally everything is SI (m, rad, N, s, kg); model files are converted once at load
+//! time by [`units`].
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod geometry;
+pub mod math;
+
+pub use error::{Error, Result};
