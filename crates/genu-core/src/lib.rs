@@ -10,3 +10,5 @@ pub mod geometry;
 pub mod math;
 
 pub use error::{Error, Result};
+pub mod force;
+pub mod mech;

@@ -5,3 +5,4 @@ pub mod implant;
 pub mod mesh;
 pub mod primitives;
 pub mod query;
+pub mod target;

@@ -39,7 +39,8 @@ pub enum Feature {
 pub struct SdQuery {
     /// Signed distance (m), negative inside.
     pub sd: f64,
-    /// Gradient of the signed distance (unit outward normal at the closest point).
+    /// Gradient of the signed distance: the outward normal at the closest point (unit for the
+    /// exact distance; for the smooth distance within O(s²/R²) of unit).
     pub normal: Vec3,
     /// Hessian of the signed distance (1/m), symmetric.
     pub hessian: Mat3,
@@ -325,6 +326,14 @@ impl MeshSdf {
         let fi = face as usize;
         let diff = p - closest;
         let dist = diff.norm();
+        // A point whose projection onto the face's plane falls exactly on the face's boundary
+        // is on the face's normal line: treat it as the face (the edge or vertex region
+        // proper has a direction off the normal).
+        let feature = if feature != Feature::Face && diff.cross(&self.face_normals[fi]).norm() <= 1e-12 * dist.max(1e-300) {
+            Feature::Face
+        } else {
+            feature
+        };
         let pseudo = match feature {
             Feature::Face => self.face_normals[fi],
             Feature::Edge(k) => self.edge_normals[fi][k as usize],
@@ -350,11 +359,11 @@ impl MeshSdf {
                 grad += bk * cn[k] + hk * g[k];
                 hess += cn[k] * g[k].transpose() + g[k] * cn[k].transpose();
             }
-            let grad = 0.5 * grad;
-            let gn = grad.norm();
+            // the gradient itself (unit to within the mesh's discretisation), so that forces
+            // along it derive exactly from the distance
             return SdQuery {
                 sd: 0.5 * (d_flat + d_tan),
-                normal: grad / gn,
+                normal: 0.5 * grad,
                 hessian: 0.5 * hess,
                 closest,
                 face,

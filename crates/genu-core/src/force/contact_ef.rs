@@ -1,0 +1,195 @@
+//! Elastic-foundation contact (thesis §2.3.2): the sampled surface of body A (an insert) is
+//! divided into elements (columns) of area A_i; each is a linear spring layer of thickness h:
+//!
+//! ```text
+//!     p = (1 − ν) E δ / ((1 + ν)(1 − 2ν) h)                      (thesis eq. 6)
+//!     K_el = A_i (1 − ν) E / ((1 + ν)(1 − 2ν) h),   e = 1
+//!     F_i  = max(0, K_el δ_i + STEP(δ_i, 0, 0, δ_max, C_max) δ̇_i),   p_i = F_i / A_i
+//! ```
+//!
+//! δ_i is the distance from the element's centre to the **nearest point** of the target (on
+//! a face, an edge or a vertex), positive inside; the force acts along that direction (as
+//! Simbody's elastic foundation does). Jacobian per element: `−K_el n nᵀ + K_el δ H`, with
+//! H = 0 on a face, `(I − nnᵀ − eeᵀ)/d` on an edge and `(I − nnᵀ)/d` at a vertex (signed).
+//! Friction, if given, acts on each element against its own slip. The contact centre is the
+//! force-weighted element centroid.
+
+use super::friction::Friction;
+use super::search::SampleSearch;
+use super::{Category, EvalContext, ForceElement};
+use crate::geometry::target::Target;
+use crate::math::{step, Mat3, Vec3};
+use crate::mech::Loads;
+
+/// Foundation stiffness per unit area `(1 − ν) E / ((1 + ν)(1 − 2ν) h)` (Pa/m) from the
+/// modulus E (Pa), Poisson's ratio ν and layer thickness h (m).
+pub fn foundation_modulus(e_pa: f64, nu: f64, h_m: f64) -> f64 {
+    (1.0 - nu) * e_pa / ((1.0 + nu) * (1.0 - 2.0 * nu) * h_m)
+}
+
+/// An elastic-foundation contact.
+#[derive(Debug)]
+pub struct FoundationContact {
+    /// Name.
+    pub name: String,
+    /// Body carrying the elements (A).
+    pub body_a: usize,
+    /// Element centres, COM-relative coordinates of A (m).
+    pub centres: Vec<Vec3>,
+    /// Element areas (m²).
+    pub areas: Vec<f64>,
+    /// Foundation modulus (Pa/m): element stiffness = modulus × area.
+    pub modulus: f64,
+    /// Maximum damping per element C_max (N·s/m).
+    pub c_max: f64,
+    /// Damping ramp δ_max (m).
+    pub d_max: f64,
+    /// Target body (B).
+    pub body_b: usize,
+    /// Target geometry.
+    pub target: Target,
+    /// B's COM in its geometry frame (m).
+    pub target_com: Vec3,
+    /// Friction per element.
+    pub friction: Option<Friction>,
+    /// Candidate search.
+    pub search: SampleSearch,
+}
+
+/// Output columns of an elastic-foundation contact.
+pub const EF_OUTPUTS: [&str; 7] =
+    ["force_N", "peak_pressure_MPa", "point_x_mm", "point_y_mm", "point_z_mm", "area_mm2", "elements"];
+
+impl FoundationContact {
+    /// Creates the contact (nearest-point distance, 1 mm skin).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: String,
+        body_a: usize,
+        centres: Vec<Vec3>,
+        areas: Vec<f64>,
+        modulus: f64,
+        body_b: usize,
+        target: Target,
+        target_com: Vec3,
+    ) -> FoundationContact {
+        let search = SampleSearch::new(&centres, 1e-3, false);
+        FoundationContact {
+            name,
+            body_a,
+            centres,
+            areas,
+            modulus,
+            c_max: 0.0,
+            d_max: 1e-4,
+            body_b,
+            target,
+            target_com,
+            friction: None,
+            search,
+        }
+    }
+
+    /// Element pressures (Pa) at the given state, one per element (0 where not in contact):
+    /// the pressure map.
+    pub fn pressures(&self, ctx: &EvalContext) -> Vec<f64> {
+        let mut p = vec![0.0; self.centres.len()];
+        let sa = &ctx.states[self.body_a];
+        let sb = &ctx.states[self.body_b];
+        let rel = sb.pose.inverse().compose(&sa.pose);
+        for h in self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r) {
+            p[h.idx as usize] = self.modulus * h.depth;
+        }
+        p
+    }
+}
+
+impl ForceElement for FoundationContact {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn category(&self) -> Category {
+        Category::Contact
+    }
+    fn outputs(&self) -> Vec<&'static str> {
+        EF_OUTPUTS.to_vec()
+    }
+    fn reset(&self) {
+        self.search.reset();
+    }
+    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
+        out.fill(0.0);
+        let sa = &ctx.states[self.body_a];
+        let sb = &ctx.states[self.body_b];
+        let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
+        let rel = sb.pose.inverse().compose(&sa.pose);
+        let hits = self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r);
+        let mut total = 0.0;
+        let mut moment = Vec3::zeros();
+        let mut peak: f64 = 0.0;
+        let mut area = 0.0;
+        let mut count = 0.0;
+        for h in &hits {
+            let i = h.idx as usize;
+            let kel = self.modulus * self.areas[i];
+            let ra = sa.pose.r * self.centres[i];
+            let x = sa.pose.p + ra;
+            let rb = x - sb.pose.p;
+            let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
+            let ddot = -h.n.dot(&vrel);
+            let (c, _) = step(h.depth, 0.0, 0.0, self.d_max, self.c_max);
+            let fmag = (kel * h.depth + c * ddot).max(0.0);
+            loads.energy += 0.5 * kel * h.depth * h.depth;
+            if fmag <= 0.0 {
+                continue;
+            }
+            let f = fmag * h.n;
+            // ∂f/∂u = −K n nᵀ + F H  (u = the element centre relative to B)
+            let kx = -kel * h.n * h.n.transpose() + fmag * h.h;
+            loads.contact_pair(da, &ra, db, &rb, &f, &kx);
+            total += fmag;
+            moment += fmag * x;
+            peak = peak.max(fmag / self.areas[i]);
+            area += self.areas[i];
+            count += 1.0;
+            let mut fric_jac = Mat3::zeros();
+            if let Some(fr) = &self.friction {
+                let pt = Mat3::identity() - h.n * h.n.transpose();
+                let (ft, jac) = fr.force(fmag, &(pt * vrel));
+                // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ
+                fric_jac = jac * pt - (c / fmag) * ft * h.n.transpose();
+                loads.force_q(da, &ra, &ft);
+                loads.force_q(db, &rb, &(-ft));
+            }
+            if loads.want_jacobian {
+                let cx = -c * h.n * h.n.transpose() + fric_jac;
+                loads.damping_pp(da, &ra, da, &ra, &cx);
+                loads.damping_pp(da, &ra, db, &rb, &(-cx));
+                loads.damping_pp(db, &rb, da, &ra, &(-cx));
+                loads.damping_pp(db, &rb, db, &rb, &cx);
+            }
+        }
+        if total > 0.0 {
+            let cop = sa.pose.inverse_apply(&(moment / total));
+            out[0] = total;
+            out[1] = peak * 1e-6;
+            out[2] = cop.x * 1e3;
+            out[3] = cop.y * 1e3;
+            out[4] = cop.z * 1e3;
+            out[5] = area * 1e6;
+            out[6] = count;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn element_stiffness_matches_the_thesis_table_9() {
+        // E 648 MPa, ν 0.46, h 10 mm, 4 mm² → 1198 N/mm
+        let k = foundation_modulus(648e6, 0.46, 0.010) * 4e-6;
+        assert!((k / 1e3 - 1198.0).abs() < 0.5, "{} N/mm", k / 1e3);
+    }
+}

@@ -1,0 +1,176 @@
+//! Ligament bundle (Blankevoort et al. 1991; damping after Guess et al. 2010).
+//!
+//! A tension-only nonlinear spring along a path origin → via points → insertion of length
+//! `l = Σ |x_{k+1} − x_k|`, strain `ε = (l − l0)/l0`:
+//!
+//! ```text
+//!     f(ε) = 0                       ε < 0
+//!          = k ε² / (4 ε_L)          0 ≤ ε ≤ 2 ε_L      (toe region)
+//!          = k (ε − ε_L)             ε > 2 ε_L          (linear region)
+//!     F    = max(0, f(ε) + c · dl/dt · STEP(ε, 0, 0, ε_d, 1))
+//! ```
+//!
+//! `k` in N per unit strain, `ε_L = 0.03`, `c` in N·s/m (0.5 N·s/mm = 500 N·s/m), `ε_d = 0.01`.
+//! f is C¹ at 2ε_L (both sides k ε_L, slope k). Potential `U = l0 ∫₀^ε f`, i.e.
+//! `l0 k ε³/(12 ε_L)` in the toe and `l0 k [(2/3) ε_L² + ((ε − ε_L)² − ε_L²)/2]` beyond.
+//! The tension acts on each path point along the adjacent segments: force on point k is
+//! `−F ∂l/∂x_k`. Zero-load length from a reference strain: `l0 = l_R / (ε_R + 1)`.
+
+use super::{Attachment, Category, EvalContext, ForceElement};
+use crate::math::{step, Mat3, Vec3};
+use crate::mech::Loads;
+
+/// Blankevoort tension `f(ε)` (N) and its slope `df/dε` (N).
+pub fn tension(k: f64, eps_l: f64, eps: f64) -> (f64, f64) {
+    if eps < 0.0 {
+        (0.0, 0.0)
+    } else if eps <= 2.0 * eps_l {
+        // toe region: f = k ε² / (4 ε_L)
+        (k * eps * eps / (4.0 * eps_l), k * eps / (2.0 * eps_l))
+    } else {
+        // linear region: f = k (ε − ε_L)
+        (k * (eps - eps_l), k)
+    }
+}
+
+/// `∫₀^ε f(e) de` (N, per unit strain): the potential divided by `l0`.
+pub fn tension_integral(k: f64, eps_l: f64, eps: f64) -> f64 {
+    if eps < 0.0 {
+        0.0
+    } else if eps <= 2.0 * eps_l {
+        k * eps.powi(3) / (12.0 * eps_l)
+    } else {
+        k * (2.0 / 3.0 * eps_l * eps_l + 0.5 * ((eps - eps_l).powi(2) - eps_l * eps_l))
+    }
+}
+
+/// Zero-load length from a reference length and strain (thesis eq. 3).
+pub fn zero_load_length(l_ref: f64, eps_ref: f64) -> f64 {
+    l_ref / (eps_ref + 1.0)
+}
+
+/// A ligament bundle.
+#[derive(Debug, Clone)]
+pub struct Ligament {
+    /// Name (e.g. `aMCL`).
+    pub name: String,
+    /// Stiffness k (N per unit strain).
+    pub k: f64,
+    /// Zero-load length (m).
+    pub l0: f64,
+    /// Toe-region strain limit ε_L (0.03).
+    pub eps_l: f64,
+    /// Damping c (N·s/m).
+    pub damping: f64,
+    /// Strain over which damping fades in (0.01).
+    pub eps_damp: f64,
+    /// Origin, via points, insertion.
+    pub path: Vec<Attachment>,
+}
+
+impl Ligament {
+    /// Path length (m) for the given states.
+    pub fn length(&self, ctx: &EvalContext) -> f64 {
+        let pts: Vec<Vec3> = self.path.iter().map(|a| ctx.point(a).0).collect();
+        pts.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+    }
+}
+
+impl ForceElement for Ligament {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn category(&self) -> Category {
+        Category::Ligament
+    }
+    fn outputs(&self) -> Vec<&'static str> {
+        vec!["force_N", "strain", "length_mm"]
+    }
+    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
+        let n = self.path.len();
+        let pts: Vec<_> = self.path.iter().map(|a| ctx.point(a)).collect();
+        let mut units = Vec::with_capacity(n - 1);
+        let mut lens = Vec::with_capacity(n - 1);
+        let mut l = 0.0;
+        for w in pts.windows(2) {
+            let d = w[1].0 - w[0].0;
+            let len = d.norm();
+            l += len;
+            lens.push(len);
+            units.push(d / len);
+        }
+        // ∂l/∂x_k = u_{k−1} − u_k
+        let grad = |k: usize| -> Vec3 {
+            let prev = if k > 0 { units[k - 1] } else { Vec3::zeros() };
+            let next = if k < n - 1 { units[k] } else { Vec3::zeros() };
+            prev - next
+        };
+        let eps = (l - self.l0) / self.l0;
+        let (f_el, df_el) = tension(self.k, self.eps_l, eps);
+        let ldot: f64 = (0..n).map(|k| grad(k).dot(&pts[k].3)).sum();
+        let (fade, dfade) = step(eps, 0.0, 0.0, self.eps_damp, 1.0);
+        let total = f_el + self.damping * ldot * fade;
+        loads.energy += self.l0 * tension_integral(self.k, self.eps_l, eps);
+        out[0] = total.max(0.0);
+        out[1] = eps;
+        out[2] = l * 1e3;
+        if total <= 0.0 {
+            return;
+        }
+        for (k, p) in pts.iter().enumerate() {
+            loads.force_at(p.2, &p.1, &(-total * grad(k)));
+        }
+        if !loads.want_jacobian {
+            return;
+        }
+        // dF/dl (elastic + damping's strain fade); F' ∂l/∂x_j, and F ∂²l/∂x∂x
+        let dtdl = (df_el + self.damping * ldot * dfade) / self.l0;
+        for k in 0..n {
+            for j in 0..n {
+                let gk = grad(k);
+                let gj = grad(j);
+                let mut kx = -dtdl * gk * gj.transpose();
+                for s in 0..n - 1 {
+                    let p = (Mat3::identity() - units[s] * units[s].transpose()) / lens[s];
+                    let on_k = k == s || k == s + 1;
+                    let on_j = j == s || j == s + 1;
+                    if on_k && on_j {
+                        kx -= if k == j { total * p } else { -total * p };
+                    }
+                }
+                loads.stiffness_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &kx);
+                let cx = -(self.damping * fade) * gk * gj.transpose();
+                loads.damping_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &cx);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blankevoort_curve_is_c1_and_matches_its_regions() {
+        let (k, el) = (2750.0, 0.03);
+        assert_eq!(tension(k, el, -0.01), (0.0, 0.0));
+        // toe: k ε²/(4ε_L)
+        let (f, _) = tension(k, el, 0.03);
+        assert!((f - 2750.0 * 0.0009 / 0.12).abs() < 1e-12);
+        // linear: k(ε − ε_L)
+        let (f, s) = tension(k, el, 0.1);
+        assert!((f - 2750.0 * 0.07).abs() < 1e-9 && s == k);
+        // C¹ at 2ε_L: value k ε_L and slope k from both sides
+        let (a, sa) = tension(k, el, 0.06 - 1e-12);
+        let (b, sb) = tension(k, el, 0.06 + 1e-12);
+        assert!((a - k * el).abs() < 1e-6 && (b - k * el).abs() < 1e-6);
+        assert!((sa - k).abs() < 1e-6 && (sb - k).abs() < 1e-9);
+        // the integral is the antiderivative
+        for eps in [0.01, 0.05, 0.06, 0.09] {
+            let h = 1e-7;
+            let d = (tension_integral(k, el, eps + h) - tension_integral(k, el, eps - h)) / (2.0 * h);
+            assert!((d - tension(k, el, eps).0).abs() < 1e-5, "{eps}");
+        }
+        assert!((zero_load_length(103.0, 0.03) - 100.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,77 @@
+//! Force elements, one per file, each with its law in its doc comment. Every element adds its
+//! generalised forces, their Jacobians and (where it has one) its potential energy to a
+//! [`Loads`], and writes its reportable outputs (forces, strains, contact points) to a slice
+//! named by [`ForceElement::outputs`].
+//!
+//! Jacobians: position derivatives are exact for all conservative parts. For the
+//! velocity-dependent parts (damping, friction) the velocity Jacobian is exact and their
+//! position Jacobian is neglected; it vanishes at rest, where the quasi-static solver and the
+//! tests of `K` work.
+
+pub mod bushing;
+pub mod contact_ef;
+pub mod contact_hertz;
+pub mod friction;
+pub mod gravity;
+pub mod ligament;
+pub mod search;
+
+use crate::math::Vec3;
+use crate::mech::{Body, BodyState, Loads};
+
+/// A point fixed in a body: body index and COM-relative body coordinates (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Attachment {
+    /// Body index in the system.
+    pub body: usize,
+    /// Position relative to the body's centre of mass, body axes (m).
+    pub local: Vec3,
+}
+
+/// What an element sees: the bodies and their current states.
+pub struct EvalContext<'a> {
+    /// Bodies (mass, motion, dof offsets).
+    pub bodies: &'a [Body],
+    /// Their states.
+    pub states: &'a [BodyState],
+}
+
+impl EvalContext<'_> {
+    /// World position, world lever from the COM, dof offset and velocity of an attachment.
+    #[inline]
+    pub fn point(&self, a: &Attachment) -> (Vec3, Vec3, Option<usize>, Vec3) {
+        let s = &self.states[a.body];
+        let r = s.pose.r * a.local;
+        (s.pose.p + r, r, self.bodies[a.body].dof, s.point_velocity(&r))
+    }
+}
+
+/// Category of a force element (separate buffers in the record).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Category {
+    /// Ligament bundles.
+    Ligament,
+    /// Contacts.
+    Contact,
+    /// Bushings and springs.
+    Bushing,
+    /// Gravity.
+    Gravity,
+    /// Muscles.
+    Muscle,
+}
+
+/// A force element.
+pub trait ForceElement: Send + Sync {
+    /// Unique name.
+    fn name(&self) -> &str;
+    /// Category.
+    fn category(&self) -> Category;
+    /// Names of the outputs, with units (e.g. `force_N`).
+    fn outputs(&self) -> Vec<&'static str>;
+    /// `(states) => (loads += this element's Q, K, D, U; out = its outputs)`.
+    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]);
+    /// Forgets any cached search state (called at the start of every run, so results never
+    /// depend on what ran before).
+    fn reset(&self) {}
+}

@@ -1,0 +1,69 @@
+//! Contact targets: anything that answers a signed-distance query in its own frame — a closed
+//! mesh ([`MeshSdf`]), or an analytic sphere or half-space for tests and simple models.
+
+use crate::geometry::query::{Feature, MeshSdf, SdQuery};
+use crate::math::{Mat3, Vec3};
+use std::sync::Arc;
+
+/// A body's contact geometry, in that body's frame (m).
+#[derive(Debug, Clone)]
+pub enum Target {
+    /// Closed triangle mesh.
+    Mesh(Arc<MeshSdf>),
+    /// Sphere of radius (m) at `centre`.
+    Sphere {
+        /// Centre (m).
+        centre: Vec3,
+        /// Radius (m).
+        radius: f64,
+    },
+    /// Half-space `n·(x − point) ≤ 0` (inside below the plane).
+    HalfSpace {
+        /// A point of the plane (m).
+        point: Vec3,
+        /// Outward unit normal.
+        normal: Vec3,
+    },
+}
+
+impl Target {
+    /// Signed distance of `p` within `max_dist` (see [`MeshSdf::query`]).
+    pub fn query(&self, p: &Vec3, max_dist: f64, hint: Option<u32>, smooth: bool) -> Option<SdQuery> {
+        match self {
+            Target::Mesh(m) => m.query(p, max_dist, hint, smooth),
+            Target::Sphere { centre, radius } => {
+                let d = p - centre;
+                let r = d.norm();
+                let sd = r - radius;
+                if sd > max_dist || r < 1e-12 {
+                    return None;
+                }
+                let n = d / r;
+                Some(SdQuery {
+                    sd,
+                    normal: n,
+                    hessian: (Mat3::identity() - n * n.transpose()) / r,
+                    closest: centre + n * *radius,
+                    face: 0,
+                    feature: Feature::Face,
+                })
+            }
+            Target::HalfSpace { point, normal } => {
+                let sd = normal.dot(&(p - point));
+                if sd > max_dist {
+                    return None;
+                }
+                Some(SdQuery { sd, normal: *normal, hessian: Mat3::zeros(), closest: p - sd * normal, face: 0, feature: Feature::Face })
+            }
+        }
+    }
+
+    /// Lower bound of the distance from `p` to the surface (cheap culling).
+    pub fn distance_lower_bound(&self, p: &Vec3) -> f64 {
+        match self {
+            Target::Mesh(m) => m.box_distance(p),
+            Target::Sphere { centre, radius } => ((p - centre).norm() - radius).max(0.0),
+            Target::HalfSpace { point, normal } => normal.dot(&(p - point)).max(0.0),
+        }
+    }
+}

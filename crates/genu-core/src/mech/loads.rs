@@ -1,0 +1,212 @@
+//! The load accumulator: generalised forces `Q`, their position Jacobian `K = ∂Q/∂Δ`, their
+//! velocity Jacobian `D = ∂Q/∂(v, ω)` and the potential energy, gathered from every force
+//! element in one place.
+//!
+//! A point force `f` at world lever `r` on a body maps to `Q = Jᵀ f` with the point Jacobian
+//! `J = [I, −[r]×]` (`δx = δp + δθ × r`). Moving the lever adds the geometric stiffness
+//! `∂τ/∂δθ = [f]× [r]×` (because `(δθ × r) × f = [f]×[r]× δθ`).
+
+use crate::math::{skew, Mat3, Vec3};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+
+/// 12-vector over two bodies' degrees of freedom.
+pub type Vec12 = SVector<f64, 12>;
+/// 12×12 block over two bodies.
+pub type Mat12 = SMatrix<f64, 12, 12>;
+/// 12×3 map of a point force at a contact between two bodies.
+pub type Mat12x3 = SMatrix<f64, 12, 3>;
+
+/// Accumulated generalised loads of a system evaluation.
+#[derive(Debug, Clone)]
+pub struct Loads {
+    /// Generalised forces (N, N·m), 6 per free body.
+    pub q: DVector<f64>,
+    /// `∂Q/∂Δ` (N/m, N, N·m/rad …).
+    pub k: DMatrix<f64>,
+    /// `∂Q/∂(v, ω)` (N·s/m …).
+    pub d: DMatrix<f64>,
+    /// Potential energy of the conservative elements (J).
+    pub energy: f64,
+    /// Whether Jacobians are wanted (skipped otherwise).
+    pub want_jacobian: bool,
+}
+
+/// The point-Jacobian transpose `Jᵀ = [I; [r]×]` (6×3) for lever `r`.
+#[inline]
+pub fn point_jt(r: &Vec3) -> SMatrix<f64, 6, 3> {
+    let mut m = SMatrix::<f64, 6, 3>::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(&Mat3::identity());
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&skew(r));
+    m
+}
+
+impl Loads {
+    /// Zeroed loads for `n` degrees of freedom.
+    pub fn new(n: usize, want_jacobian: bool) -> Loads {
+        Loads {
+            q: DVector::zeros(n),
+            k: if want_jacobian { DMatrix::zeros(n, n) } else { DMatrix::zeros(0, 0) },
+            d: if want_jacobian { DMatrix::zeros(n, n) } else { DMatrix::zeros(0, 0) },
+            energy: 0.0,
+            want_jacobian,
+        }
+    }
+
+    /// Resets to zero, keeping the allocation.
+    pub fn clear(&mut self) {
+        self.q.fill(0.0);
+        self.k.fill(0.0);
+        self.d.fill(0.0);
+        self.energy = 0.0;
+    }
+
+    /// Adds a force `f` at world lever `r` on the body with dof offset `dof` (nothing for a
+    /// fixed or prescribed body), including the lever's geometric stiffness.
+    #[inline]
+    pub fn force_at(&mut self, dof: Option<usize>, r: &Vec3, f: &Vec3) {
+        let Some(o) = dof else { return };
+        let t = r.cross(f);
+        for i in 0..3 {
+            self.q[o + i] += f[i];
+            self.q[o + 3 + i] += t[i];
+        }
+        if self.want_jacobian {
+            let g = skew(f) * skew(r);
+            add3(&mut self.k, o + 3, o + 3, &g);
+        }
+    }
+
+    /// Adds a net force and torque (about the centre of mass) with no Jacobian terms.
+    #[inline]
+    pub fn wrench(&mut self, dof: Option<usize>, f: &Vec3, t: &Vec3) {
+        let Some(o) = dof else { return };
+        for i in 0..3 {
+            self.q[o + i] += f[i];
+            self.q[o + 3 + i] += t[i];
+        }
+    }
+
+    /// Adds a force without any Jacobian term (for forces whose position derivative is
+    /// neglected, such as friction): `f` at lever `r`.
+    #[inline]
+    pub fn force_q(&mut self, dof: Option<usize>, r: &Vec3, f: &Vec3) {
+        self.wrench(dof, f, &r.cross(f));
+    }
+
+    /// A contact force `f` at a material point x of body A (lever `ra`) and `−f` on body B at
+    /// the same place (lever `rb = x − p_B`), where `f` depends on x's position relative to
+    /// B, `u`, with `kx = ∂f/∂u`, and turns with B (a field attached to B). Adds Q and
+    ///
+    /// ```text
+    ///   ∂f = kx (J_a Δ_A − J_b Δ_B) − [f]× δθ_B
+    ///   ∂τ_B (lever) = [f]× (J_a Δ_A − δp_B)        (x moves with A, not with B)
+    /// ```
+    #[inline]
+    pub fn contact_pair(&mut self, da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, f: &Vec3, kx: &Mat3) {
+        self.force_at(da, ra, f);
+        self.force_q(db, rb, &(-f));
+        if !self.want_jacobian {
+            return;
+        }
+        let fx = skew(f);
+        self.stiffness_pp(da, ra, da, ra, kx);
+        self.stiffness_pp(da, ra, db, rb, &(-kx));
+        self.stiffness_pp(db, rb, da, ra, &(-kx));
+        self.stiffness_pp(db, rb, db, rb, kx);
+        self.stiffness_prot(da, ra, db, &(-fx));
+        self.stiffness_prot(db, rb, db, &fx);
+        self.lever_on_b(da, ra, db, &fx);
+    }
+
+    /// B's torque lever for a reaction applied at a material point of A (lever `ra`):
+    /// `∂τ_B = [f]× (J_a Δ_A − δp_B)`, with `fx = [f]×` of the force on A.
+    #[inline]
+    pub fn lever_on_b(&mut self, da: Option<usize>, ra: &Vec3, db: Option<usize>, fx: &Mat3) {
+        if let Some(b) = db {
+            if let Some(a) = da {
+                add3(&mut self.k, b + 3, a, fx);
+                add3(&mut self.k, b + 3, a + 3, &(-(fx * skew(ra))));
+            }
+            add3(&mut self.k, b + 3, b, &(-fx));
+        }
+    }
+
+    /// Adds a torque (about the centre of mass) to a body.
+    #[inline]
+    pub fn torque(&mut self, dof: Option<usize>, t: &Vec3) {
+        let Some(o) = dof else { return };
+        for i in 0..3 {
+            self.q[o + 3 + i] += t[i];
+        }
+    }
+
+    /// `K[i, j] += J_iᵀ kx J_j` where `kx = ∂f_i/∂x_j` relates the force at point `i`
+    /// (lever `ri`) to the displacement of point `j` (lever `rj`).
+    #[inline]
+    pub fn stiffness_pp(&mut self, di: Option<usize>, ri: &Vec3, dj: Option<usize>, rj: &Vec3, kx: &Mat3) {
+        if let (Some(i), Some(j)) = (di, dj) {
+            pp_block(&mut self.k, i, ri, j, rj, kx);
+        }
+    }
+
+    /// `D[i, j] += J_iᵀ cx J_j` with `cx = ∂f_i/∂v_j` (point velocities).
+    #[inline]
+    pub fn damping_pp(&mut self, di: Option<usize>, ri: &Vec3, dj: Option<usize>, rj: &Vec3, cx: &Mat3) {
+        if let (Some(i), Some(j)) = (di, dj) {
+            pp_block(&mut self.d, i, ri, j, rj, cx);
+        }
+    }
+
+    /// `K[i, rot j] += J_iᵀ m` where `m = ∂f_i/∂θ_j` (a force that turns with body j).
+    #[inline]
+    pub fn stiffness_prot(&mut self, di: Option<usize>, ri: &Vec3, dj: Option<usize>, m: &Mat3) {
+        if let (Some(i), Some(j)) = (di, dj) {
+            add3(&mut self.k, i, j + 3, m);
+            add3(&mut self.k, i + 3, j + 3, &(skew(ri) * m));
+        }
+    }
+
+    /// `K[rot i, rot j] += m` (torque–rotation coupling).
+    #[inline]
+    pub fn stiffness_rotrot(&mut self, di: Option<usize>, dj: Option<usize>, m: &Mat3) {
+        if let (Some(i), Some(j)) = (di, dj) {
+            add3(&mut self.k, i + 3, j + 3, m);
+        }
+    }
+
+    /// Adds a 12×12 block over two bodies (`K` or `D`).
+    pub fn add_pair(target: &mut DMatrix<f64>, dofs: [Option<usize>; 2], m: &Mat12) {
+        for (bi, di) in dofs.iter().enumerate() {
+            let Some(i) = di else { continue };
+            for (bj, dj) in dofs.iter().enumerate() {
+                let Some(j) = dj else { continue };
+                for r in 0..6 {
+                    for c in 0..6 {
+                        target[(i + r, j + c)] += m[(bi * 6 + r, bj * 6 + c)];
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+fn add3(m: &mut DMatrix<f64>, r: usize, c: usize, b: &Mat3) {
+    for i in 0..3 {
+        for j in 0..3 {
+            m[(r + i, c + j)] += b[(i, j)];
+        }
+    }
+}
+
+#[inline]
+fn pp_block(m: &mut DMatrix<f64>, i: usize, ri: &Vec3, j: usize, rj: &Vec3, kx: &Mat3) {
+    let si = skew(ri);
+    let sj = skew(rj);
+    let a = kx;
+    let b = -(kx * sj);
+    add3(m, i, j, a);
+    add3(m, i, j + 3, &b);
+    add3(m, i + 3, j, &(si * a));
+    add3(m, i + 3, j + 3, &(si * b));
+}

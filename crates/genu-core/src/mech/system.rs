@@ -1,0 +1,182 @@
+//! The system: bodies, force elements and constraints, and the one place where the loads of a
+//! state are evaluated — used by every solver.
+
+use super::body::{Body, BodyState, Motion};
+use super::joint::Constraint;
+use super::loads::Loads;
+use crate::error::{Error, Result};
+use crate::force::{EvalContext, ForceElement};
+use crate::math::{log_so3, Vec3};
+use nalgebra::{DMatrix, DVector};
+
+/// A multibody system.
+pub struct System {
+    /// Bodies (welded composites).
+    pub bodies: Vec<Body>,
+    /// Force elements.
+    pub forces: Vec<Box<dyn ForceElement>>,
+    /// Constraints.
+    pub constraints: Vec<Box<dyn Constraint>>,
+    /// Offsets of each element's outputs in the output vector.
+    pub output_offsets: Vec<usize>,
+    /// Number of degrees of freedom (6 per free body).
+    pub ndof: usize,
+}
+
+impl System {
+    /// Builds the system and numbers the free bodies' degrees of freedom.
+    pub fn new(mut bodies: Vec<Body>, forces: Vec<Box<dyn ForceElement>>, constraints: Vec<Box<dyn Constraint>>) -> System {
+        let mut ndof = 0;
+        for b in &mut bodies {
+            b.dof = match b.motion {
+                Motion::Free => {
+                    ndof += 6;
+                    Some(ndof - 6)
+                }
+                _ => None,
+            };
+        }
+        let mut output_offsets = Vec::with_capacity(forces.len() + 1);
+        let mut o = 0;
+        for f in &forces {
+            output_offsets.push(o);
+            o += f.outputs().len();
+        }
+        output_offsets.push(o);
+        System { bodies, forces, constraints, output_offsets, ndof }
+    }
+
+    /// Index of a body by name.
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+
+    /// Index of a force element by name.
+    pub fn force_index(&self, name: &str) -> Option<usize> {
+        self.forces.iter().position(|f| f.name() == name)
+    }
+
+    /// Number of constraint equations.
+    pub fn constraint_count(&self) -> usize {
+        self.constraints.iter().map(|c| c.count()).sum()
+    }
+
+    /// Column names of all element outputs: `<element>_<output>`.
+    pub fn output_names(&self) -> Vec<String> {
+        self.forces.iter().flat_map(|f| f.outputs().into_iter().map(move |o| format!("{}_{}", f.name(), o))).collect()
+    }
+
+    /// Forgets every element's cached search state.
+    pub fn reset(&self) {
+        for f in &self.forces {
+            f.reset();
+        }
+    }
+
+    /// Sets the prescribed bodies' states for time `t`.
+    pub fn prescribe(&self, states: &mut [BodyState], t: f64) {
+        for (b, s) in self.bodies.iter().zip(states.iter_mut()) {
+            if let Motion::Prescribed(f) = &b.motion {
+                *s = f(t);
+            }
+        }
+    }
+
+    /// `(states) => (loads: Q, K, D, U; outputs: every element's outputs)`.
+    pub fn evaluate(&self, states: &[BodyState], loads: &mut Loads, outputs: &mut [f64]) {
+        loads.clear();
+        let ctx = EvalContext { bodies: &self.bodies, states };
+        for (i, f) in self.forces.iter().enumerate() {
+            let out = &mut outputs[self.output_offsets[i]..self.output_offsets[i + 1]];
+            f.eval(&ctx, loads, out);
+        }
+    }
+
+    /// `(states) => (g, G)`: constraint residuals and Jacobian (rows × ndof).
+    pub fn constraints_eval(&self, states: &[BodyState], g: &mut DVector<f64>, jac: &mut DMatrix<f64>) {
+        let ctx = EvalContext { bodies: &self.bodies, states };
+        g.fill(0.0);
+        jac.fill(0.0);
+        let mut row = 0;
+        for c in &self.constraints {
+            let n = c.count();
+            c.eval(&ctx, &mut g.as_mut_slice()[row..row + n], jac, row);
+            row += n;
+        }
+    }
+
+    /// Applies the increment `dx` (6 per free body) to the free bodies' poses.
+    pub fn moved(&self, states: &[BodyState], dx: &DVector<f64>) -> Vec<BodyState> {
+        let mut out = states.to_vec();
+        for (b, s) in self.bodies.iter().zip(out.iter_mut()) {
+            if let Some(o) = b.dof {
+                let dp = Vec3::new(dx[o], dx[o + 1], dx[o + 2]);
+                let dt = Vec3::new(dx[o + 3], dx[o + 4], dx[o + 5]);
+                s.pose = s.pose.moved(&dp, &dt);
+            }
+        }
+        out
+    }
+
+    /// Increment from `from` to `to` (per free body: translation and rotation vector).
+    pub fn difference(&self, to: &[BodyState], from: &[BodyState]) -> DVector<f64> {
+        let mut d = DVector::zeros(self.ndof);
+        for (i, b) in self.bodies.iter().enumerate() {
+            if let Some(o) = b.dof {
+                let dp = to[i].pose.p - from[i].pose.p;
+                let dt = log_so3(&(to[i].pose.r * from[i].pose.r.transpose()));
+                for k in 0..3 {
+                    d[o + k] = dp[k];
+                    d[o + 3 + k] = dt[k];
+                }
+            }
+        }
+        d
+    }
+
+    /// Velocities of the free bodies as one vector.
+    pub fn velocities(&self, states: &[BodyState]) -> DVector<f64> {
+        let mut v = DVector::zeros(self.ndof);
+        for (i, b) in self.bodies.iter().enumerate() {
+            if let Some(o) = b.dof {
+                for k in 0..3 {
+                    v[o + k] = states[i].v[k];
+                    v[o + 3 + k] = states[i].w[k];
+                }
+            }
+        }
+        v
+    }
+
+    /// Sets the free bodies' velocities from one vector.
+    pub fn set_velocities(&self, states: &mut [BodyState], v: &DVector<f64>) {
+        for (i, b) in self.bodies.iter().enumerate() {
+            if let Some(o) = b.dof {
+                states[i].v = Vec3::new(v[o], v[o + 1], v[o + 2]);
+                states[i].w = Vec3::new(v[o + 3], v[o + 4], v[o + 5]);
+            }
+        }
+    }
+
+    /// Checks every free body's state and every output for non-finite values.
+    pub fn check_finite(&self, scenario: &str, at: &str, states: &[BodyState], outputs: &[f64]) -> Result<()> {
+        for (b, s) in self.bodies.iter().zip(states) {
+            let ok = s.pose.p.iter().chain(s.pose.r.iter()).chain(s.v.iter()).chain(s.w.iter()).all(|x| x.is_finite());
+            if !ok {
+                return Err(Error::NonFinite { scenario: scenario.into(), at: at.into(), body: b.name.clone(), what: "pose or velocity".into() });
+            }
+        }
+        for (i, f) in self.forces.iter().enumerate() {
+            let out = &outputs[self.output_offsets[i]..self.output_offsets[i + 1]];
+            if let Some(k) = out.iter().position(|x| !x.is_finite()) {
+                return Err(Error::NonFinite {
+                    scenario: scenario.into(),
+                    at: at.into(),
+                    body: f.name().into(),
+                    what: format!("output {}", f.outputs()[k]),
+                });
+            }
+        }
+        Ok(())
+    }
+}
