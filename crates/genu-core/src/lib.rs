@@ -12,3 +12,4 @@ pub mod math;
 pub use error::{Error, Result};
 pub mod force;
 pub mod mech;
+pub mod solve;

@@ -20,10 +20,27 @@ pub fn exp_so3(phi: &Vec3) -> Mat3 {
     Rotation3::from_scaled_axis(*phi).into_inner()
 }
 
-/// Rotation vector (axis × angle, rad, angle in [0, π]) of a rotation matrix.
-#[inline]
+/// Rotation vector (axis × angle, rad, angle in [0, π]) of a rotation matrix; robust to
+/// round-off near 0 and π.
 pub fn log_so3(r: &Mat3) -> Vec3 {
-    Rotation3::from_matrix_unchecked(*r).scaled_axis()
+    let v = 0.5 * Vec3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]);
+    let s = v.norm();
+    let c = 0.5 * (r.trace() - 1.0);
+    let theta = s.atan2(c);
+    if theta < 1e-6 {
+        return v * (1.0 + theta * theta / 6.0);
+    }
+    if theta < std::f64::consts::PI - 1e-4 {
+        return v * (theta / s);
+    }
+    // near π: axis from the symmetric part, sign from v
+    let b = 0.5 * (r + r.transpose()) - c * Mat3::identity();
+    let k = (0..3).max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)])).unwrap_or(0);
+    let mut axis = b.column(k).into_owned();
+    if axis.dot(&v) < 0.0 {
+        axis = -axis;
+    }
+    axis.normalize() * theta
 }
 
 /// Inverse of the left Jacobian of SO(3): `δφ = J_l⁻¹(φ) ψ` when `exp(φ)` is perturbed on the
@@ -78,6 +95,9 @@ mod tests {
 
     #[test]
     fn exp_log_round_trip_and_jacobian() {
+        for phi in [Vec3::new(1e-9, 0.0, 0.0), Vec3::new(0.0, 3.14159, 0.0), Vec3::new(1.0, 2.0, -0.5).normalize() * 3.1] {
+            assert!((log_so3(&exp_so3(&phi)) - phi).norm() < 1e-9, "{phi}");
+        }
         let phi = Vec3::new(0.3, -0.7, 1.1);
         let r = exp_so3(&phi);
         assert!((log_so3(&r) - phi).norm() < 1e-12);

@@ -1,0 +1,304 @@
+//! Implicit forward dynamics: variable-step BDF2 (BDF1 for the first step) on the free
+//! bodies' increments, with the constraints enforced at position level (index 3) by Lagrange
+//! multipliers, and Newton with the analytic Jacobians.
+//!
+//! In the chart at q_n (increments Δ from q_n, ξ = q_{n−1} ⊖ q_n), with ω = h/h_{n−1}:
+//!
+//! ```text
+//!     v_{n+1} = a₀ Δ + a₂ ξ,     a_{n+1} = a₀ v_{n+1} + a₁ v_n + a₂ v_{n−1}
+//!     a₀ = (1 + 2ω)/((1 + ω) h),  a₁ = −(1 + ω)/h,  a₂ = ω²/((1 + ω) h)
+//!     M a_{n+1} + ω × (I ω) − Q(q_{n+1}, v_{n+1}) − Gᵀλ = 0,    g(q_{n+1}) = 0
+//! ```
+//!
+//! Newton matrix `[a₀² M − K − a₀ D, −Gᵀ; G, 0]`. BDF2 is A-stable and L-stable, so the
+//! thesis's stiff, heavily damped contact runs at millisecond steps. The local error is
+//! estimated from the difference between the corrector and a quadratic predictor, weighted by
+//! `atol_m` / `atol_rad`; a step is accepted when that estimate is ≤ 1 and the next step is
+//! scaled by `0.9 err^(−1/3)` within [0.2, 2]. Steps land exactly on the requested output
+//! times.
+
+use crate::error::{Error, Result};
+use crate::math::{log_so3, Vec3};
+use crate::mech::{BodyState, Loads, System};
+use nalgebra::{DMatrix, DVector};
+
+/// Integrator settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DynamicOptions {
+    /// Absolute position tolerance per step (m).
+    pub atol_m: f64,
+    /// Absolute rotation tolerance per step (rad).
+    pub atol_rad: f64,
+    /// First step (s).
+    pub h_initial: f64,
+    /// Largest step (s).
+    pub h_max: f64,
+    /// Smallest step before giving up (s).
+    pub h_min: f64,
+    /// Newton iterations per step.
+    pub max_newton: usize,
+}
+
+impl Default for DynamicOptions {
+    fn default() -> Self {
+        DynamicOptions { atol_m: 1e-7, atol_rad: 1e-6, h_initial: 1e-6, h_max: 5e-3, h_min: 1e-9, max_newton: 30 }
+    }
+}
+
+/// Statistics of an integration.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DynamicReport {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps (error or Newton failure).
+    pub rejected: usize,
+    /// Newton iterations in all.
+    pub newton_iterations: usize,
+    /// Smallest accepted step (s).
+    pub h_min_used: f64,
+}
+
+/// BDF2 integrator state.
+pub struct Integrator {
+    /// Current time (s).
+    pub t: f64,
+    /// Current states.
+    pub states: Vec<BodyState>,
+    prev: Option<(Vec<BodyState>, f64)>,
+    h: f64,
+    /// Settings.
+    pub options: DynamicOptions,
+    loads: Loads,
+    /// Element outputs at the current state.
+    pub outputs: Vec<f64>,
+    lambda: DVector<f64>,
+    /// Statistics.
+    pub report: DynamicReport,
+}
+
+impl Integrator {
+    /// Starts at time `t0` from `states` (velocities included).
+    pub fn new(sys: &System, t0: f64, mut states: Vec<BodyState>, options: DynamicOptions) -> Integrator {
+        sys.prescribe(&mut states, t0);
+        let mut it = Integrator {
+            t: t0,
+            states,
+            prev: None,
+            h: options.h_initial,
+            options,
+            loads: Loads::new(sys.ndof, true),
+            outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
+            lambda: DVector::zeros(sys.constraint_count()),
+            report: DynamicReport { h_min_used: f64::INFINITY, ..Default::default() },
+        };
+        let s = it.states.clone();
+        sys.evaluate(&s, &mut it.loads, &mut it.outputs);
+        it
+    }
+
+    /// Integrates up to `t_end` exactly; `scenario` names errors.
+    pub fn advance_to(&mut self, sys: &System, t_end: f64, scenario: &str) -> Result<()> {
+        while self.t < t_end - 1e-12 {
+            let h = self.h.min(t_end - self.t).min(self.options.h_max);
+            match self.try_step(sys, h) {
+                Ok(Some(err)) => {
+                    self.report.steps += 1;
+                    self.report.h_min_used = self.report.h_min_used.min(h);
+                    let f = (0.9 * err.max(1e-10).powf(-1.0 / 3.0)).clamp(0.2, 2.0);
+                    // a step clipped to land on t_end does not shrink the next one
+                    self.h = self.h.max(h) * f;
+                    sys.check_finite(scenario, &format!("t = {:.6} s", self.t), &self.states, &self.outputs)?;
+                }
+                Ok(None) | Err(_) => {
+                    self.report.rejected += 1;
+                    self.h = h * 0.25;
+                    if self.h < self.options.h_min {
+                        return Err(Error::Convergence {
+                            scenario: scenario.into(),
+                            at: format!("t = {:.6} s", self.t),
+                            residual: f64::NAN,
+                            iterations: self.report.newton_iterations,
+                            detail: format!("step size fell below {:.1e} s", self.options.h_min),
+                        });
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn mass_times(sys: &System, states: &[BodyState], acc: &DVector<f64>) -> DVector<f64> {
+        let mut out = DVector::zeros(sys.ndof);
+        for (b, s) in sys.bodies.iter().zip(states) {
+            if let Some(o) = b.dof {
+                let iw = s.pose.r * b.inertia_kg_m2 * s.pose.r.transpose();
+                let alpha = Vec3::new(acc[o + 3], acc[o + 4], acc[o + 5]);
+                let tq = iw * alpha + s.w.cross(&(iw * s.w));
+                for k in 0..3 {
+                    out[o + k] = b.mass_kg * acc[o + k];
+                    out[o + 3 + k] = tq[k];
+                }
+            }
+        }
+        out
+    }
+
+    /// One step of size h: `Ok(Some(err))` accepted, `Ok(None)` rejected by the error test.
+    fn try_step(&mut self, sys: &System, h: f64) -> Result<Option<f64>> {
+        let n = sys.ndof;
+        let m = sys.constraint_count();
+        let v_n = sys.velocities(&self.states);
+        let (a0, a1, a2, xi, v_prev, h_prev) = match &self.prev {
+            Some((ps, hp)) => {
+                let w = h / hp;
+                let xi = sys.difference(ps, &self.states);
+                (
+                    (1.0 + 2.0 * w) / ((1.0 + w) * h),
+                    -(1.0 + w) / h,
+                    w * w / ((1.0 + w) * h),
+                    xi,
+                    sys.velocities(ps),
+                    *hp,
+                )
+            }
+            None => (1.0 / h, -1.0 / h, 0.0, DVector::zeros(n), DVector::zeros(n), h),
+        };
+        // predictor: quadratic through q_{n−1}, q_n with slope v_n (linear on the first step)
+        let pred = if self.prev.is_some() {
+            let c = (&xi + &v_n * h_prev) / (h_prev * h_prev);
+            &v_n * h + c * (h * h)
+        } else {
+            &v_n * h
+        };
+        let t1 = self.t + h;
+        let mut base = self.states.clone();
+        sys.prescribe(&mut base, t1);
+        let mut delta = pred.clone();
+        let mut lambda = self.lambda.clone();
+        let mut g = DVector::zeros(m);
+        let mut gj = DMatrix::zeros(m, n);
+        let mut converged = false;
+        let mut trial = base.clone();
+        let mass_scale = sys.bodies.iter().filter(|b| b.dof.is_some()).map(|b| b.mass_kg).fold(1e-6, f64::max);
+        for _ in 0..self.options.max_newton {
+            self.report.newton_iterations += 1;
+            trial = sys.moved(&base, &delta);
+            let v1 = &delta * a0 + &xi * a2;
+            sys.set_velocities(&mut trial, &v1);
+            sys.evaluate(&trial, &mut self.loads, &mut self.outputs);
+            let acc = &v1 * a0 + &v_n * a1 + &v_prev * a2;
+            let mut r = Self::mass_times(sys, &trial, &acc) - &self.loads.q;
+            if m > 0 {
+                sys.constraints_eval(&trial, &mut g, &mut gj);
+                r -= gj.transpose() * &lambda;
+            }
+            if !r.iter().all(|x| x.is_finite()) {
+                if std::env::var("GENU_DEBUG").is_ok() { eprintln!("t {} h {h} non-finite", self.t); }
+                return Ok(None);
+            }
+            let mut a = DMatrix::zeros(n + m, n + m);
+            for (b, s) in sys.bodies.iter().zip(&trial) {
+                if let Some(o) = b.dof {
+                    let iw = s.pose.r * b.inertia_kg_m2 * s.pose.r.transpose();
+                    for k in 0..3 {
+                        a[(o + k, o + k)] += a0 * a0 * b.mass_kg;
+                        for l in 0..3 {
+                            a[(o + 3 + k, o + 3 + l)] += a0 * a0 * iw[(k, l)];
+                        }
+                    }
+                }
+            }
+            {
+                let mut top = a.view_mut((0, 0), (n, n));
+                top -= &self.loads.k;
+                top -= &self.loads.d * a0;
+            }
+            // constraint rows scaled by s (λ = s λ') to balance the a₀² M block
+            let s = a0 * a0 * mass_scale;
+            if m > 0 {
+                a.view_mut((0, n), (n, m)).copy_from(&(-gj.transpose() * s));
+                a.view_mut((n, 0), (m, n)).copy_from(&(&gj * s));
+            }
+            let mut rhs = DVector::zeros(n + m);
+            rhs.rows_mut(0, n).copy_from(&(-&r));
+            if m > 0 {
+                rhs.rows_mut(n, m).copy_from(&(-&g * s));
+            }
+            let Some(sol) = a.lu().solve(&rhs) else {
+                if std::env::var("GENU_DEBUG").is_ok() { eprintln!("t {} h {h} singular", self.t); }
+                return Ok(None)
+            };
+            let dd = sol.rows(0, n).into_owned();
+            delta += &dd;
+            if m > 0 {
+                lambda += sol.rows(n, m) * s;
+            }
+            let small = sys.bodies.iter().filter_map(|b| b.dof).all(|o| {
+                (0..3).all(|k| dd[o + k].abs() < 1e-4 * self.options.atol_m)
+                    && (0..3).all(|k| dd[o + 3 + k].abs() < 1e-4 * self.options.atol_rad)
+            });
+            if small {
+                converged = true;
+                trial = sys.moved(&base, &delta);
+                let v1 = &delta * a0 + &xi * a2;
+                sys.set_velocities(&mut trial, &v1);
+                break;
+            }
+        }
+        if !converged {
+            if std::env::var("GENU_DEBUG").is_ok() { eprintln!("t {} h {h} newton failed", self.t); }
+            return Ok(None);
+        }
+        // local error estimate
+        let mut err: f64 = 0.0;
+        for b in &sys.bodies {
+            if let Some(o) = b.dof {
+                for k in 0..3 {
+                    err = err.max((delta[o + k] - pred[o + k]).abs() / 3.0 / self.options.atol_m);
+                    err = err.max((delta[o + 3 + k] - pred[o + 3 + k]).abs() / 3.0 / self.options.atol_rad);
+                }
+            }
+        }
+        if std::env::var("GENU_DEBUG").is_ok() { eprintln!("t {} h {h} err {err}", self.t); }
+        if err > 1.0 {
+            return Ok(None);
+        }
+        sys.evaluate(&trial, &mut self.loads, &mut self.outputs);
+        self.prev = Some((std::mem::replace(&mut self.states, trial), h));
+        self.lambda = lambda;
+        self.t = t1;
+        Ok(Some(err))
+    }
+
+    /// Kinetic energy of the free bodies (J).
+    pub fn kinetic_energy(&self, sys: &System) -> f64 {
+        sys.bodies
+            .iter()
+            .zip(&self.states)
+            .filter(|(b, _)| b.dof.is_some())
+            .map(|(b, s)| {
+                let iw = s.pose.r * b.inertia_kg_m2 * s.pose.r.transpose();
+                0.5 * b.mass_kg * s.v.norm_squared() + 0.5 * s.w.dot(&(iw * s.w))
+            })
+            .sum()
+    }
+
+    /// Potential energy of the conservative elements at the current state (J).
+    pub fn potential_energy(&self) -> f64 {
+        self.loads.energy
+    }
+
+    /// Constraint residual norm at the current state.
+    pub fn constraint_violation(&self, sys: &System) -> f64 {
+        let m = sys.constraint_count();
+        let mut g = DVector::zeros(m);
+        let mut gj = DMatrix::zeros(m, sys.ndof);
+        sys.constraints_eval(&self.states, &mut g, &mut gj);
+        g.amax()
+    }
+}
+
+/// Rotation angle between two rotation matrices (rad), for reporting.
+pub fn rotation_between(a: &crate::math::Mat3, b: &crate::math::Mat3) -> f64 {
+    log_so3(&(a * b.transpose())).norm()
+}

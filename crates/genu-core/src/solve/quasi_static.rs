@@ -1,0 +1,227 @@
+//! Quasi-static equilibrium: find the free bodies' poses where the generalised forces vanish,
+//! `Q(q, v) = 0`, for the prescribed bodies at time t.
+//!
+//! Velocity-dependent forces (ligament and contact damping, friction) see the velocity the
+//! dynamic scenario would have, `v = (q − q_prev)/Δt` from the previous step of the path
+//! ([`Previous`]), so both solvers contain the same friction — the quasi-static problem is the
+//! dynamic one without inertia. The Jacobian is then `K + D/Δt`.
+//!
+//! Damped Newton: solve `(−J + μ S) δ = Q` by LU (μ = 0 first, a Levenberg shift when the
+//! step fails), cap the step at `max_step_m` / `max_step_rad`, and backtrack on the merit
+//! `½ (|f|² + |τ/L|²)`. Converged when every force component is below `tol_force_n` and every
+//! torque below `tol_torque_nm`, or when the pose has settled (1 nm, 1e-8 rad) with a residual
+//! under 100× those tolerances (facet edges make the force direction jump). Otherwise it fails
+//! with an error naming the scenario, the step and the residual.
+
+use super::residual_norms;
+use crate::error::{Error, Result};
+use crate::mech::{BodyState, Loads, System};
+use nalgebra::{DMatrix, DVector};
+
+/// Newton settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticOptions {
+    /// Force tolerance (N).
+    pub tol_force_n: f64,
+    /// Torque tolerance (N·m).
+    pub tol_torque_nm: f64,
+    /// Maximum Newton iterations per step.
+    pub max_iterations: usize,
+    /// Step cap, translation (m).
+    pub max_step_m: f64,
+    /// Step cap, rotation (rad).
+    pub max_step_rad: f64,
+    /// Length scale turning torques into forces in the merit (m).
+    pub length_scale_m: f64,
+}
+
+impl Default for StaticOptions {
+    fn default() -> Self {
+        StaticOptions {
+            tol_force_n: 1e-3,
+            tol_torque_nm: 1e-4,
+            max_iterations: 60,
+            max_step_m: 5e-4,
+            max_step_rad: 0.02,
+            length_scale_m: 0.05,
+        }
+    }
+}
+
+/// The previous converged state of a path and the time step to it, for velocity-dependent
+/// forces.
+pub struct Previous<'a> {
+    /// Previous states.
+    pub states: &'a [BodyState],
+    /// Time between it and this step (s).
+    pub dt: f64,
+}
+
+/// How a step converged.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StaticReport {
+    /// Newton iterations.
+    pub iterations: usize,
+    /// System evaluations (with line-search trials).
+    pub evaluations: usize,
+    /// Largest residual force component (N).
+    pub residual_force_n: f64,
+    /// Largest residual torque component (N·m).
+    pub residual_torque_nm: f64,
+}
+
+/// Workspace reused across steps.
+pub struct StaticSolver {
+    loads: Loads,
+    plain: Loads,
+    /// Element outputs at the solution.
+    pub outputs: Vec<f64>,
+    /// Settings.
+    pub options: StaticOptions,
+}
+
+impl StaticSolver {
+    /// A solver for `sys`.
+    pub fn new(sys: &System, options: StaticOptions) -> StaticSolver {
+        StaticSolver {
+            loads: Loads::new(sys.ndof, true),
+            plain: Loads::new(sys.ndof, false),
+            outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
+            options,
+        }
+    }
+
+    fn with_velocity(sys: &System, states: &mut [BodyState], prev: &Option<Previous>) {
+        if let Some(p) = prev {
+            let v = sys.difference(states, p.states) / p.dt;
+            sys.set_velocities(states, &v);
+        }
+    }
+
+    fn merit(&self, sys: &System, q: &DVector<f64>) -> f64 {
+        let l = self.options.length_scale_m;
+        let mut m = 0.0;
+        for b in &sys.bodies {
+            if let Some(o) = b.dof {
+                for k in 0..3 {
+                    m += q[o + k].powi(2) + (q[o + 3 + k] / l).powi(2);
+                }
+            }
+        }
+        0.5 * m
+    }
+
+    /// Solves for equilibrium in place; `scenario` and `at` name the step in errors.
+    pub fn solve(
+        &mut self,
+        sys: &System,
+        states: &mut Vec<BodyState>,
+        prev: Option<Previous>,
+        scenario: &str,
+        at: &str,
+    ) -> Result<StaticReport> {
+        if !sys.constraints.is_empty() {
+            return Err(Error::InvalidParameter {
+                name: "constraints".into(),
+                message: "the quasi-static solver handles free and prescribed bodies; use the dynamic solver for constrained systems".into(),
+            });
+        }
+        let o = self.options;
+        let n = sys.ndof;
+        let mut report = StaticReport::default();
+        let inv_dt = prev.as_ref().map(|p| 1.0 / p.dt).unwrap_or(0.0);
+        let mut mu = 0.0;
+        Self::with_velocity(sys, states, &prev);
+        sys.evaluate(states, &mut self.loads, &mut self.outputs);
+        report.evaluations += 1;
+        sys.check_finite(scenario, at, states, &self.outputs)?;
+        let mut phi = self.merit(sys, &self.loads.q);
+        for it in 0..o.max_iterations {
+            let (rf, rt) = residual_norms(sys, &self.loads.q);
+            report.residual_force_n = rf;
+            report.residual_torque_nm = rt;
+            report.iterations = it;
+            if rf < o.tol_force_n && rt < o.tol_torque_nm {
+                return Ok(report);
+            }
+            // A = −(K + D/Δt) + μ S
+            let mut a: DMatrix<f64> = -(&self.loads.k + &self.loads.d * inv_dt);
+            let diag_scale = (0..n).map(|i| a[(i, i)].abs()).fold(0.0, f64::max).max(1.0);
+            if mu > 0.0 {
+                for i in 0..n {
+                    a[(i, i)] += mu * diag_scale;
+                }
+            }
+            let step = a.lu().solve(&self.loads.q);
+            let Some(mut delta) = step.filter(|d| d.iter().all(|x| x.is_finite())) else {
+                mu = if mu == 0.0 { 1e-8 } else { mu * 10.0 };
+                continue;
+            };
+            // cap the step
+            let mut scale: f64 = 1.0;
+            for b in &sys.bodies {
+                if let Some(off) = b.dof {
+                    let t = (0..3).map(|k| delta[off + k].powi(2)).sum::<f64>().sqrt();
+                    let r = (0..3).map(|k| delta[off + 3 + k].powi(2)).sum::<f64>().sqrt();
+                    scale = scale.min(o.max_step_m / t.max(1e-300)).min(o.max_step_rad / r.max(1e-300));
+                }
+            }
+            delta *= scale.min(1.0);
+            // backtracking line search on the merit
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            for _ in 0..12 {
+                let mut trial = sys.moved(states, &(alpha * &delta));
+                Self::with_velocity(sys, &mut trial, &prev);
+                sys.evaluate(&trial, &mut self.plain, &mut self.outputs);
+                report.evaluations += 1;
+                let phi_t = self.merit(sys, &self.plain.q);
+                if phi_t.is_finite() && phi_t <= phi * (1.0 - 1e-4 * alpha) {
+                    *states = trial;
+                    accepted = true;
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            let settled = {
+                let d = &delta * alpha;
+                sys.bodies.iter().filter_map(|b| b.dof).all(|off| {
+                    (0..3).all(|k| d[off + k].abs() < 1e-9) && (0..3).all(|k| d[off + 3 + k].abs() < 1e-8)
+                })
+            };
+            if !accepted {
+                if settled && rf < 100.0 * o.tol_force_n && rt < 100.0 * o.tol_torque_nm {
+                    report.iterations = it + 1;
+                    sys.evaluate(states, &mut self.loads, &mut self.outputs);
+                    return Ok(report);
+                }
+                mu = if mu == 0.0 { 1e-6 } else { mu * 10.0 };
+                if mu > 1e6 {
+                    break;
+                }
+                continue;
+            }
+            mu = (mu * 0.1).max(0.0);
+            if mu < 1e-9 {
+                mu = 0.0;
+            }
+            sys.evaluate(states, &mut self.loads, &mut self.outputs);
+            report.evaluations += 1;
+            sys.check_finite(scenario, at, states, &self.outputs)?;
+            phi = self.merit(sys, &self.loads.q);
+        }
+        let (rf, rt) = residual_norms(sys, &self.loads.q);
+        Err(Error::Convergence {
+            scenario: scenario.into(),
+            at: at.into(),
+            residual: rf.max(rt / o.length_scale_m),
+            iterations: report.iterations,
+            detail: format!("largest force {rf:.3e} N, largest torque {rt:.3e} N·m"),
+        })
+    }
+
+    /// Generalised forces at the last solution.
+    pub fn residual(&self) -> &DVector<f64> {
+        &self.loads.q
+    }
+}

@@ -1,0 +1,67 @@
+//! A compound pendulum on an undriven revolute joint, integrated by the implicit BDF2
+//! integrator: the period must match the analytic one, the energy must be conserved (no force
+//! does work but gravity; BDF2's numerical dissipation at the chosen tolerance is small), and
+//! the joint must not drift apart (index-3 enforcement at every step).
+
+mod common;
+use common::{free, ground};
+use genu_core::force::gravity::Gravity;
+use genu_core::force::Attachment;
+use genu_core::math::{exp_so3, Vec3};
+use genu_core::mech::joint::Revolute;
+use genu_core::mech::{BodyState, Pose, System};
+use genu_core::solve::dynamic::{DynamicOptions, Integrator};
+
+#[test]
+fn pendulum_period_energy_and_joint_drift() {
+    let (m, l, ic, g) = (1.0, 0.5, 2e-3, 9.81);
+    let theta0: f64 = 0.1;
+    let joint = Revolute {
+        name: "hinge".into(),
+        on_parent: Attachment { body: 0, local: Vec3::zeros() },
+        on_child: Attachment { body: 1, local: Vec3::new(0.0, l, 0.0) },
+        axis_parent: Vec3::z(),
+        perp_child: [Vec3::x(), Vec3::y()],
+    };
+    let sys = System::new(
+        vec![ground(), free("bob", m, ic)],
+        vec![Box::new(Gravity { g: Vec3::new(0.0, -g, 0.0) })],
+        vec![Box::new(joint)],
+    );
+    let r = exp_so3(&Vec3::new(0.0, 0.0, theta0));
+    let com = -(r * Vec3::new(0.0, l, 0.0));
+    let states = vec![BodyState::at_rest(Pose::identity()), BodyState::at_rest(Pose { r, p: com })];
+    let opts = DynamicOptions { atol_m: 1e-8, atol_rad: 1e-8, h_max: 2e-3, ..Default::default() };
+    let mut it = Integrator::new(&sys, 0.0, states, opts);
+    let e0 = it.kinetic_energy(&sys) + it.potential_energy();
+    let mut crossings = Vec::new();
+    let mut last_x = it.states[1].pose.p.x;
+    let mut last_t = 0.0;
+    let mut worst_energy: f64 = 0.0;
+    let mut worst_drift: f64 = 0.0;
+    let dt = 1e-3;
+    for k in 1..=10_000 {
+        let t = k as f64 * dt;
+        it.advance_to(&sys, t, "pendulum").unwrap();
+        let x = it.states[1].pose.p.x;
+        if last_x > 0.0 && x <= 0.0 {
+            crossings.push(last_t + dt * last_x / (last_x - x));
+        }
+        last_x = x;
+        last_t = t;
+        let e = it.kinetic_energy(&sys) + it.potential_energy();
+        worst_energy = worst_energy.max((e - e0).abs() / (m * g * l * (1.0 - theta0.cos())));
+        worst_drift = worst_drift.max(it.constraint_violation(&sys));
+    }
+    let ip = ic + m * l * l;
+    let t0 = 2.0 * std::f64::consts::PI * (ip / (m * g * l)).sqrt();
+    let exact = t0 * (1.0 + theta0 * theta0 / 16.0 + 11.0 * theta0.powi(4) / 3072.0);
+    let periods: Vec<f64> = crossings.windows(2).map(|w| w[1] - w[0]).collect();
+    let mean = periods.iter().sum::<f64>() / periods.len() as f64;
+    assert!(periods.len() >= 6, "{} periods", periods.len());
+    assert!((mean - exact).abs() / exact < 1e-4, "period {mean} s vs {exact} s");
+    // energy relative to the swing energy m g l (1 − cos θ0)
+    assert!(worst_energy < 1e-4, "energy error {worst_energy}");
+    assert!(worst_drift < 1e-12, "joint drift {worst_drift} m");
+    eprintln!("period {mean:.6} s (exact {exact:.6}), energy error {worst_energy:.2e}, drift {worst_drift:.2e} m, {:?}", it.report);
+}
