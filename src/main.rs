@@ -1,1 +1,14 @@
-fn main() {}
+//! genu: multibody simulator of prosthetic and anatomical knees.
+#![warn(missing_docs)]
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    match cli::run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("genu: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -87,7 +87,7 @@ impl Default for ImplantParams {
             insert_ap: 46.0,
             insert_ml: 70.0,
             tray_thickness: 4.0,
-            insert_grid: 0.5,
+            insert_grid: 0.25,
             profile_step_deg: 0.75,
             coronal_segments: 48,
         }
