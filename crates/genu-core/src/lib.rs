@@ -13,3 +13,8 @@ pub use error::{Error, Result};
 pub mod force;
 pub mod mech;
 pub mod solve;
+pub mod model;
+pub mod units;
+pub mod record;
+pub mod analysis;
+pub mod scenario;

@@ -62,8 +62,9 @@ impl ForceElement for Bushing {
         let phi = log_so3(&(rot1.transpose() * rot2));
         let dv_t = rot1.transpose() * (v2 - v1);
         let dw = rot1.transpose() * (sb.w - sa.w);
-        let f_local = -self.k_t.component_mul(&dx_t) - self.c_t.component_mul(&dv_t);
-        let m_local = -self.k_r.component_mul(&phi) - self.c_r.component_mul(&dw);
+        let (c_t, c_r) = if ctx.damping { (self.c_t, self.c_r) } else { (Vec3::zeros(), Vec3::zeros()) };
+        let f_local = -self.k_t.component_mul(&dx_t) - c_t.component_mul(&dv_t);
+        let m_local = -self.k_r.component_mul(&phi) - c_r.component_mul(&dw);
         let f = rot1 * f_local;
         let m = rot1 * m_local;
         loads.energy += 0.5 * (dx_t.dot(&self.k_t.component_mul(&dx_t)) + phi.dot(&self.k_r.component_mul(&phi)));
@@ -80,7 +81,7 @@ impl ForceElement for Bushing {
             return;
         }
         let kw = rot1 * Mat3::from_diagonal(&self.k_t) * rot1.transpose();
-        let cw = rot1 * Mat3::from_diagonal(&self.c_t) * rot1.transpose();
+        let cw = rot1 * Mat3::from_diagonal(&c_t) * rot1.transpose();
         // ∂f: wrt o2 (material point of B) −K_w, wrt o1 (material point of A) +K_w,
         // plus frame-1 rotation: ∂f/∂θ_A = −[f]× − K_w [d]×
         loads.stiffness_pp(db, &r2, db, &r2, &(-kw));
@@ -115,7 +116,7 @@ impl ForceElement for Bushing {
             pp_into(&mut loads.d, a, &s, db, &r2, &cw);
             pp_into(&mut loads.d, a, &s, Some(a), &r1, &(-cw));
         }
-        let crw = rot1 * Mat3::from_diagonal(&self.c_r) * rot1.transpose();
+        let crw = rot1 * Mat3::from_diagonal(&c_r) * rot1.transpose();
         for (i, si) in [(db, 1.0), (da, -1.0)] {
             for (j, sj) in [(db, 1.0), (da, -1.0)] {
                 if let (Some(i), Some(j)) = (i, j) {

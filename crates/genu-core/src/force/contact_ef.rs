@@ -137,7 +137,7 @@ impl ForceElement for FoundationContact {
             let rb = x - sb.pose.p;
             let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
             let ddot = -h.n.dot(&vrel);
-            let (c, _) = step(h.depth, 0.0, 0.0, self.d_max, self.c_max);
+            let (c, _) = if ctx.damping { step(h.depth, 0.0, 0.0, self.d_max, self.c_max) } else { (0.0, 0.0) };
             let fmag = (kel * h.depth + c * ddot).max(0.0);
             loads.energy += 0.5 * kel * h.depth * h.depth;
             if fmag <= 0.0 {
@@ -153,15 +153,25 @@ impl ForceElement for FoundationContact {
             area += self.areas[i];
             count += 1.0;
             let mut fric_jac = Mat3::zeros();
+            let mut f_t = Vec3::zeros();
             if let Some(fr) = &self.friction {
                 let pt = Mat3::identity() - h.n * h.n.transpose();
                 let (ft, jac) = fr.force(fmag, &(pt * vrel));
                 // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ
                 fric_jac = jac * pt - (c / fmag) * ft * h.n.transpose();
+                f_t = ft;
                 loads.force_q(da, &ra, &ft);
                 loads.force_q(db, &rb, &(-ft));
             }
             if loads.want_jacobian {
+                if self.friction.is_some() {
+                    // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K nᵀ)
+                    let kf = -(kel / fmag) * f_t * h.n.transpose();
+                    loads.stiffness_pp(da, &ra, da, &ra, &kf);
+                    loads.stiffness_pp(da, &ra, db, &rb, &(-kf));
+                    loads.stiffness_pp(db, &rb, da, &ra, &(-kf));
+                    loads.stiffness_pp(db, &rb, db, &rb, &kf);
+                }
                 let cx = -c * h.n * h.n.transpose() + fric_jac;
                 loads.damping_pp(da, &ra, da, &ra, &cx);
                 loads.damping_pp(da, &ra, db, &rb, &(-cx));

@@ -154,7 +154,7 @@ impl ForceElement for HertzContact {
         }
         xc /= wsum;
         let kde = k * delta.powf(e);
-        let (cstep, _) = step(delta, 0.0, 0.0, d_max, c_max);
+        let (cstep, _) = if ctx.damping { step(delta, 0.0, 0.0, d_max, c_max) } else { (0.0, 0.0) };
         let fn_total = (kde + cstep * ddot).max(0.0);
         loads.energy += k * delta.powf(e + 1.0) / (e + 1.0);
         let mut nsum = Vec3::zeros();
@@ -221,6 +221,9 @@ impl ForceElement for HertzContact {
             gc.fixed_rows_mut::<6>(6).copy_from(&(-(point_jt(&rcb) * f_fric)));
             let df: Mat12 = -(cstep / fn_total) * gc * abar.transpose();
             Loads::add_pair(&mut loads.d, [da, db], &df);
+            // and its position derivative through F_n: ∂F_n/∂Δ = −K e δ^(e−1) ā
+            let dk: Mat12 = -(k * e * delta.powf(e - 1.0) / fn_total) * gc * abar.transpose();
+            Loads::add_pair(&mut loads.k, [da, db], &dk);
             loads.damping_pp(da, &rca, da, &rca, &fric_jac);
             loads.damping_pp(da, &rca, db, &rcb, &(-fric_jac));
             loads.damping_pp(db, &rcb, da, &rca, &(-fric_jac));

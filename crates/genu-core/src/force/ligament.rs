@@ -109,7 +109,8 @@ impl ForceElement for Ligament {
         let (f_el, df_el) = tension(self.k, self.eps_l, eps);
         let ldot: f64 = (0..n).map(|k| grad(k).dot(&pts[k].3)).sum();
         let (fade, dfade) = step(eps, 0.0, 0.0, self.eps_damp, 1.0);
-        let total = f_el + self.damping * ldot * fade;
+        let c = if ctx.damping { self.damping } else { 0.0 };
+        let total = f_el + c * ldot * fade;
         loads.energy += self.l0 * tension_integral(self.k, self.eps_l, eps);
         out[0] = total.max(0.0);
         out[1] = eps;
@@ -124,7 +125,7 @@ impl ForceElement for Ligament {
             return;
         }
         // dF/dl (elastic + damping's strain fade); F' ∂l/∂x_j, and F ∂²l/∂x∂x
-        let dtdl = (df_el + self.damping * ldot * dfade) / self.l0;
+        let dtdl = (df_el + c * ldot * dfade) / self.l0;
         for k in 0..n {
             for j in 0..n {
                 let gk = grad(k);
@@ -139,7 +140,7 @@ impl ForceElement for Ligament {
                     }
                 }
                 loads.stiffness_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &kx);
-                let cx = -(self.damping * fade) * gk * gj.transpose();
+                let cx = -(c * fade) * gk * gj.transpose();
                 loads.damping_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &cx);
             }
         }

@@ -34,6 +34,9 @@ pub struct EvalContext<'a> {
     pub bodies: &'a [Body],
     /// Their states.
     pub states: &'a [BodyState],
+    /// Whether viscous damping (ligament, contact, bushing) acts. The quasi-static solver
+    /// turns it off: it vanishes in the quasi-static limit. Friction always acts.
+    pub damping: bool,
 }
 
 impl EvalContext<'_> {

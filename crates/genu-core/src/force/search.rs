@@ -14,7 +14,10 @@ use std::sync::Mutex;
 #[derive(Debug, Default, Clone)]
 struct Cache {
     reference: Option<Pose>,
-    candidates: Vec<(u32, u32)>,
+    /// (sample, hint triangle, signed distance at the reference pose)
+    candidates: Vec<(u32, u32, f64)>,
+    /// Scratch: sample visited in the current flood fill.
+    seen: Vec<bool>,
 }
 
 /// A penetrating sample.
@@ -38,7 +41,9 @@ pub struct SampleSearch {
     /// Use the target's smooth signed distance.
     pub smooth: bool,
     clusters: Vec<(Vec3, f64, Vec<u32>)>,
+    centroid: Vec3,
     r_max: f64,
+    neighbours: Option<Vec<Vec<u32>>>,
     cache: Mutex<Cache>,
 }
 
@@ -48,7 +53,9 @@ impl Clone for SampleSearch {
             skin: self.skin,
             smooth: self.smooth,
             clusters: self.clusters.clone(),
+            centroid: self.centroid,
             r_max: self.r_max,
+            neighbours: self.neighbours.clone(),
             cache: Mutex::new(Cache::default()),
         }
     }
@@ -57,13 +64,26 @@ impl Clone for SampleSearch {
 impl SampleSearch {
     /// Prepares the search for the given samples (COM-relative coordinates of A).
     pub fn new(samples: &[Vec3], skin: f64, smooth: bool) -> SampleSearch {
+        let centroid = samples.iter().sum::<Vec3>() / samples.len().max(1) as f64;
         SampleSearch {
             skin,
             smooth,
             clusters: cluster(samples, 3e-3),
-            r_max: samples.iter().map(|s| s.norm()).fold(0.0, f64::max),
+            centroid,
+            r_max: samples.iter().map(|s| (s - centroid).norm()).fold(0.0, f64::max),
+            neighbours: None,
             cache: Mutex::new(Cache::default()),
         }
+    }
+
+    /// Gives the samples' adjacency (e.g. the sampled mesh's edges): candidate lists are then
+    /// rebuilt by flood fill from the previous list, which costs in proportion to the list,
+    /// not to all samples. This assumes the samples within the skin of the target form
+    /// connected regions that move continuously (a condyle on a dish); when the previous list
+    /// is empty the full search runs.
+    pub fn with_neighbours(mut self, neighbours: Vec<Vec<u32>>) -> SampleSearch {
+        self.neighbours = Some(neighbours);
+        self
     }
 
     /// Forgets the candidate list.
@@ -72,23 +92,49 @@ impl SampleSearch {
     }
 
     fn refresh(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) {
-        cache.candidates.clear();
-        for (centre, radius, members) in &self.clusters {
-            let c = rel.apply(centre) + com;
-            if target.distance_lower_bound(&c) > radius + self.skin {
-                continue;
+        let eval = |i: u32, hint: Option<u32>| {
+            let y = rel.apply(&samples[i as usize]) + com;
+            target.query(&y, self.skin, hint, false).map(|q| (q.face, q.sd))
+        };
+        let mut next: Vec<(u32, u32, f64)> = Vec::new();
+        if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
+            // flood fill from the previous candidates
+            cache.seen.clear();
+            cache.seen.resize(samples.len(), false);
+            let mut queue: Vec<(u32, Option<u32>)> = cache.candidates.iter().map(|&(i, h, _)| (i, Some(h))).collect();
+            for &(i, _) in &queue {
+                cache.seen[i as usize] = true;
             }
-            if target.query(&c, radius + self.skin, None, false).is_none() {
-                continue;
-            }
-            for &i in members {
-                let y = rel.apply(&samples[i as usize]) + com;
-                if let Some(q) = target.query(&y, self.skin, None, false) {
-                    cache.candidates.push((i, q.face));
+            while let Some((i, hint)) = queue.pop() {
+                if let Some((face, sd)) = eval(i, hint) {
+                    next.push((i, face, sd));
+                    for &j in &nb[i as usize] {
+                        if !cache.seen[j as usize] {
+                            cache.seen[j as usize] = true;
+                            queue.push((j, Some(face)));
+                        }
+                    }
                 }
             }
         }
-        cache.candidates.sort_unstable();
+        if next.is_empty() {
+            for (centre, radius, members) in &self.clusters {
+                let c = rel.apply(centre) + com;
+                if target.distance_lower_bound(&c) > radius + self.skin {
+                    continue;
+                }
+                if target.query(&c, radius + self.skin, None, false).is_none() {
+                    continue;
+                }
+                for &i in members {
+                    if let Some((face, sd)) = eval(i, None) {
+                        next.push((i, face, sd));
+                    }
+                }
+            }
+        }
+        next.sort_unstable_by_key(|c| c.0);
+        cache.candidates = next;
         cache.reference = Some(*rel);
     }
 
@@ -97,17 +143,25 @@ impl SampleSearch {
     /// mass in its geometry frame.
     pub fn hits(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3) -> Vec<Hit> {
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
+        let bound = |r0: &Pose| (rel.r - r0.r).norm() * self.r_max + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm();
         let stale = match &cache.reference {
             None => true,
-            Some(r0) => (rel.r - r0.r).norm() * self.r_max + (rel.p - r0.p).norm() > 0.5 * self.skin,
+            Some(r0) => bound(r0) > 0.5 * self.skin,
         };
         if stale {
             self.refresh(samples, target, com, rel, &mut cache);
         }
+        // a sample moved at most `b` since the reference; the distance is 1-Lipschitz, so only
+        // candidates with sd_ref ≤ b can penetrate, and their depth is at most b − sd_ref
+        let b = cache.reference.as_ref().map(bound).unwrap_or(0.0) + 1e-12;
         let mut hits = Vec::new();
-        for (i, hint) in cache.candidates.iter_mut() {
+        for (i, hint, sd_ref) in cache.candidates.iter_mut() {
+            if *sd_ref > b {
+                continue;
+            }
             let y = rel.apply(&samples[*i as usize]) + com;
-            if let Some(q) = target.query(&y, self.skin, Some(*hint), self.smooth) {
+            // the smooth distance differs from the exact one by far less than 1 µm
+            if let Some(q) = target.query(&y, b - *sd_ref + 1e-6, Some(*hint), self.smooth) {
                 *hint = q.face;
                 if q.sd < 0.0 {
                     hits.push(Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() });

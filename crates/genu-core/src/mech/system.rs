@@ -84,8 +84,13 @@ impl System {
 
     /// `(states) => (loads: Q, K, D, U; outputs: every element's outputs)`.
     pub fn evaluate(&self, states: &[BodyState], loads: &mut Loads, outputs: &mut [f64]) {
+        self.evaluate_mode(states, loads, outputs, true);
+    }
+
+    /// As [`System::evaluate`], with viscous damping on or off (friction always acts).
+    pub fn evaluate_mode(&self, states: &[BodyState], loads: &mut Loads, outputs: &mut [f64], damping: bool) {
         loads.clear();
-        let ctx = EvalContext { bodies: &self.bodies, states };
+        let ctx = EvalContext { bodies: &self.bodies, states, damping };
         for (i, f) in self.forces.iter().enumerate() {
             let out = &mut outputs[self.output_offsets[i]..self.output_offsets[i + 1]];
             f.eval(&ctx, loads, out);
@@ -94,7 +99,7 @@ impl System {
 
     /// `(states) => (g, G)`: constraint residuals and Jacobian (rows × ndof).
     pub fn constraints_eval(&self, states: &[BodyState], g: &mut DVector<f64>, jac: &mut DMatrix<f64>) {
-        let ctx = EvalContext { bodies: &self.bodies, states };
+        let ctx = EvalContext { bodies: &self.bodies, states, damping: true };
         g.fill(0.0);
         jac.fill(0.0);
         let mut row = 0;

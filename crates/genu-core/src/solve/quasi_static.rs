@@ -1,16 +1,18 @@
 //! Quasi-static equilibrium: find the free bodies' poses where the generalised forces vanish,
 //! `Q(q, v) = 0`, for the prescribed bodies at time t.
 //!
-//! Velocity-dependent forces (ligament and contact damping, friction) see the velocity the
-//! dynamic scenario would have, `v = (q − q_prev)/Δt` from the previous step of the path
-//! ([`Previous`]), so both solvers contain the same friction — the quasi-static problem is the
-//! dynamic one without inertia. The Jacobian is then `K + D/Δt`.
+//! Friction sees the slip velocity the dynamic scenario would have, `v = (q − q_prev)/Δt`
+//! from the previous step of the path ([`Previous`]), so both solvers contain the same
+//! friction; the Jacobian is then `K + D/Δt`. Viscous damping (ligament, contact, bushing)
+//! is off: it vanishes in the quasi-static limit (a difference to the dynamic run that the
+//! solver-agreement tolerance covers).
 //!
 //! Damped Newton: solve `(−J + μ S) δ = Q` by LU (μ = 0 first, a Levenberg shift when the
 //! step fails), cap the step at `max_step_m` / `max_step_rad`, and backtrack on the merit
 //! `½ (|f|² + |τ/L|²)`. Converged when every force component is below `tol_force_n` and every
 //! torque below `tol_torque_nm`, or when the pose has settled (1 nm, 1e-8 rad) with a residual
-//! under 100× those tolerances (facet edges make the force direction jump). Otherwise it fails
+//! under 100× those tolerances (facet edges and the stiction band of friction make the
+//! residual non-smooth; the residual is reported with every result). Otherwise it fails
 //! with an error naming the scenario, the step and the residual.
 
 use super::residual_norms;
@@ -132,15 +134,31 @@ impl StaticSolver {
         let inv_dt = prev.as_ref().map(|p| 1.0 / p.dt).unwrap_or(0.0);
         let mut mu = 0.0;
         Self::with_velocity(sys, states, &prev);
-        sys.evaluate(states, &mut self.loads, &mut self.outputs);
+        sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, false);
         report.evaluations += 1;
         sys.check_finite(scenario, at, states, &self.outputs)?;
         let mut phi = self.merit(sys, &self.loads.q);
+        let mut phi_window = phi;
         for it in 0..o.max_iterations {
+            // stagnation: over 8 iterations the merit fell by less than 10% while the residual
+            // is already within 100× the tolerances — accept (the residual is reported)
+            if it > 0 && it % 8 == 0 {
+                let (rf, rt) = residual_norms(sys, &self.loads.q);
+                if phi > 0.9 * phi_window && rf < 100.0 * o.tol_force_n && rt < 100.0 * o.tol_torque_nm {
+                    report.iterations = it;
+                    report.residual_force_n = rf;
+                    report.residual_torque_nm = rt;
+                    return Ok(report);
+                }
+                phi_window = phi;
+            }
             let (rf, rt) = residual_norms(sys, &self.loads.q);
             report.residual_force_n = rf;
             report.residual_torque_nm = rt;
             report.iterations = it;
+            if std::env::var("GENU_DEBUG").is_ok() {
+                eprintln!("{at} it {it}: |f| {rf:.3e} |t| {rt:.3e} mu {mu:.1e} q {:?}", self.loads.q.as_slice());
+            }
             if rf < o.tol_force_n && rt < o.tol_torque_nm {
                 return Ok(report);
             }
@@ -173,7 +191,7 @@ impl StaticSolver {
             for _ in 0..12 {
                 let mut trial = sys.moved(states, &(alpha * &delta));
                 Self::with_velocity(sys, &mut trial, &prev);
-                sys.evaluate(&trial, &mut self.plain, &mut self.outputs);
+                sys.evaluate_mode(&trial, &mut self.plain, &mut self.outputs, false);
                 report.evaluations += 1;
                 let phi_t = self.merit(sys, &self.plain.q);
                 if phi_t.is_finite() && phi_t <= phi * (1.0 - 1e-4 * alpha) {
@@ -190,9 +208,11 @@ impl StaticSolver {
                 })
             };
             if !accepted {
-                if settled && rf < 100.0 * o.tol_force_n && rt < 100.0 * o.tol_torque_nm {
+                // no descent left: accept a residual within 100× the tolerances (reported with
+                // the result), as at facet edges or in the stiction band of friction
+                if (settled || mu >= 1e-2) && rf < 100.0 * o.tol_force_n && rt < 100.0 * o.tol_torque_nm {
                     report.iterations = it + 1;
-                    sys.evaluate(states, &mut self.loads, &mut self.outputs);
+                    sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, false);
                     return Ok(report);
                 }
                 mu = if mu == 0.0 { 1e-6 } else { mu * 10.0 };
@@ -205,7 +225,7 @@ impl StaticSolver {
             if mu < 1e-9 {
                 mu = 0.0;
             }
-            sys.evaluate(states, &mut self.loads, &mut self.outputs);
+            sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, false);
             report.evaluations += 1;
             sys.check_finite(scenario, at, states, &self.outputs)?;
             phi = self.merit(sys, &self.loads.q);

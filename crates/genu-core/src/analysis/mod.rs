@@ -1,0 +1,3 @@
+//! Measures computed from states: joint kinematics.
+
+pub mod jcs;

@@ -1,0 +1,755 @@
+//! Model files: [`spec`] (serde types) → validation (errors with `file:line:col: field:`) →
+//! a built [`Model`]: the [`System`], its initial state, and the map from the file's bodies
+//! (parts) to the welded rigid bodies.
+//!
+//! Units are the file's (mm, deg, N, s, kg, MPa) and become SI here, once (see [`crate::units`]).
+
+pub mod spec;
+
+use crate::error::{Error, Result};
+use crate::force::bushing::Bushing;
+use crate::force::contact_ef::{foundation_modulus, FoundationContact};
+use crate::force::contact_hertz::{HertzContact, HertzParams};
+use crate::force::friction::Friction;
+use crate::force::gravity::Gravity;
+use crate::force::ligament::{zero_load_length, Ligament};
+use crate::force::{Attachment, EvalContext, ForceElement};
+use crate::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
+use crate::geometry::mesh::{MeshUnit, TriMesh};
+use crate::geometry::primitives::ellipsoid_mesh;
+use crate::geometry::query::MeshSdf;
+use crate::geometry::target::Target;
+use crate::math::{exp_so3, Mat3, Vec3};
+use crate::mech::body::PrescribedFn;
+use crate::mech::joint::{Constraint, Revolute};
+use crate::mech::{Body, BodyState, Motion, Pose, System};
+use crate::units;
+use spec::*;
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use toml::Spanned;
+
+/// A body of the file after welding: which rigid body it is part of, and where.
+#[derive(Debug, Clone)]
+pub struct Part {
+    /// Name in the file.
+    pub name: String,
+    /// Index of the rigid body in the system.
+    pub body: usize,
+    /// Part frame → rigid body's COM frame.
+    pub in_body: Pose,
+    /// Geometry in the part's frame (m), if any.
+    pub mesh: Option<Arc<TriMesh>>,
+}
+
+/// A prescribed joint angle as a function of time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drive {
+    /// Angle at the start (rad) — the assembly pose.
+    pub from: f64,
+    /// Angle at the end (rad).
+    pub to: f64,
+    /// Start time (s).
+    pub t0: f64,
+    /// End time (s).
+    pub t1: f64,
+}
+
+impl Drive {
+    /// Quintic 10s³ − 15s⁴ + 6s⁵ from `from` to `to` over [t0, t1]: (angle, rate).
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        let s = ((t - self.t0) / (self.t1 - self.t0)).clamp(0.0, 1.0);
+        let shape = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+        let rate = if t > self.t0 && t < self.t1 { 30.0 * s * s * (1.0 - s) * (1.0 - s) / (self.t1 - self.t0) } else { 0.0 };
+        (self.from + (self.to - self.from) * shape, (self.to - self.from) * rate)
+    }
+
+    /// The time at which the drive reaches `angle` (rad), by bisection on the monotone
+    /// profile.
+    pub fn time_of(&self, angle: f64) -> f64 {
+        let (mut lo, mut hi) = (self.t0, self.t1);
+        let up = self.to >= self.from;
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if (self.at(mid).0 < angle) == up {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+}
+
+/// A driven revolute joint to the ground.
+#[derive(Debug, Clone)]
+pub struct DrivenJoint {
+    /// Joint name.
+    pub name: String,
+    /// Driven rigid body.
+    pub body: usize,
+    /// Joint centre (m, world).
+    pub origin: Vec3,
+    /// Axis (unit, world).
+    pub axis: Vec3,
+    /// Its drive.
+    pub drive: Drive,
+    /// The body's pose at assembly.
+    pub assembly: Pose,
+}
+
+impl DrivenJoint {
+    /// The driven body's state when the joint angle is `angle` (rad) turning at `rate` (rad/s).
+    pub fn state_at_angle(&self, angle: f64, rate: f64) -> BodyState {
+        let rot = exp_so3(&(self.axis * (angle - self.drive.from)));
+        let p = self.origin + rot * (self.assembly.p - self.origin);
+        let w = self.axis * rate;
+        BodyState { pose: Pose { r: rot * self.assembly.r, p }, v: w.cross(&(p - self.origin)), w }
+    }
+}
+
+/// A loaded, validated, built model.
+pub struct Model {
+    /// Name.
+    pub name: String,
+    /// Where it came from (file path or `<built-in …>`).
+    pub source: String,
+    /// FNV-1a hash of the file's text.
+    pub source_hash: u64,
+    /// `left` or `right`.
+    pub side: String,
+    /// The system.
+    pub system: System,
+    /// Rigid-body states at assembly.
+    pub assembly: Vec<BodyState>,
+    /// The file's bodies.
+    pub parts: Vec<Part>,
+    /// Driven joints.
+    pub drives: Vec<DrivenJoint>,
+    /// Rigid body with the femoral frame, and that frame in its COM frame.
+    pub femur_frame: (usize, Pose),
+    /// Rigid body with the tibial frame, and that frame in its COM frame.
+    pub tibia_frame: (usize, Pose),
+    /// The scenario settings.
+    pub scenario: Option<ScenarioSpec>,
+}
+
+impl Model {
+    /// Loads a model file.
+    pub fn load(path: &Path) -> Result<Model> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_str(&text, &path.display().to_string(), &base)
+    }
+
+    /// Loads a model from text; `name` is used in errors, `base` resolves mesh paths.
+    pub fn from_str(text: &str, name: &str, base: &Path) -> Result<Model> {
+        let ctx = Ctx { file: name, text, base };
+        let de = toml::Deserializer::parse(text).map_err(|e| ctx.toml_error(&e, ""))?;
+        let spec: ModelSpec = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            ctx.toml_error(e.inner(), &path)
+        })?;
+        build(&ctx, spec)
+    }
+
+    /// Index of the part named `name`.
+    pub fn part(&self, name: &str) -> Option<&Part> {
+        self.parts.iter().find(|p| p.name == name)
+    }
+
+    /// Evaluation context for states.
+    pub fn context<'a>(&'a self, states: &'a [BodyState]) -> EvalContext<'a> {
+        EvalContext { bodies: &self.system.bodies, states, damping: true }
+    }
+}
+
+struct Ctx<'a> {
+    file: &'a str,
+    text: &'a str,
+    base: &'a Path,
+}
+
+impl Ctx<'_> {
+    fn line_col(&self, offset: usize) -> (usize, usize) {
+        let before = &self.text[..offset.min(self.text.len())];
+        let line = before.matches('\n').count() + 1;
+        let col = before.rfind('\n').map(|i| offset - i).unwrap_or(offset + 1);
+        (line, col)
+    }
+
+    fn err(&self, span: Range<usize>, field: &str, message: impl Into<String>) -> Error {
+        let (line, col) = self.line_col(span.start);
+        Error::Model { file: self.file.into(), line, col, field: field.into(), message: message.into() }
+    }
+
+    fn toml_error(&self, e: &toml::de::Error, path: &str) -> Error {
+        let span = e.span().unwrap_or(0..0);
+        let field = if path.is_empty() || path == "." { "(file)".to_string() } else { path.to_string() };
+        self.err(span, &field, e.message().trim().to_string())
+    }
+
+    fn finite(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
+        let x = *v.get_ref();
+        if !x.is_finite() {
+            return Err(self.err(v.span(), field, format!("expected a finite number, found {x}")));
+        }
+        Ok(x)
+    }
+
+    fn positive(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
+        let x = self.finite(v, field)?;
+        if x <= 0.0 {
+            return Err(self.err(v.span(), field, format!("expected a positive number, found {x}")));
+        }
+        Ok(x)
+    }
+
+    fn non_negative(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
+        let x = self.finite(v, field)?;
+        if x < 0.0 {
+            return Err(self.err(v.span(), field, format!("expected zero or a positive number, found {x}")));
+        }
+        Ok(x)
+    }
+
+    fn v3(&self, v: &V3, field: &str) -> Result<[f64; 3]> {
+        let a = *v.get_ref();
+        if let Some(x) = a.iter().find(|x| !x.is_finite()) {
+            return Err(self.err(v.span(), field, format!("expected finite numbers, found {x}")));
+        }
+        Ok(a)
+    }
+
+    fn v3_non_negative(&self, v: &Option<V3>, field: &str) -> Result<[f64; 3]> {
+        let Some(v) = v else { return Ok([0.0; 3]) };
+        let a = self.v3(v, field)?;
+        if let Some(x) = a.iter().find(|x| **x < 0.0) {
+            return Err(self.err(v.span(), field, format!("expected values ≥ 0, found {x}")));
+        }
+        Ok(a)
+    }
+}
+
+/// Meshes genu generates itself: `builtin:<name>` (the same meshes `genu mesh` writes).
+pub fn builtin_mesh(name: &str) -> Option<TriMesh> {
+    let p = ImplantParams::default();
+    Some(match name {
+        "femoral_component" => p.femoral_component(),
+        "insert_medial" => p.insert_half(Side::Medial),
+        "insert_lateral" => p.insert_half(Side::Lateral),
+        "tibial_tray" => p.tray(),
+        "femur" => femur_bone(&p),
+        "tibia" => tibia_bone(&p),
+        _ => return None,
+    })
+}
+
+fn fnv1a(text: &str) -> u64 {
+    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+}
+
+struct RawBody {
+    name: String,
+    motion: Motion,
+    fixed: bool,
+    pose: Pose, // body frame in the world at assembly
+    mesh: Option<Arc<TriMesh>>,
+    mass: f64,
+    com: Vec3,       // in body frame
+    inertia: Mat3,   // about COM, body axes
+}
+
+fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
+    // ---- bodies
+    let mut raws: Vec<RawBody> = Vec::new();
+    let mut index: HashMap<String, usize> = HashMap::new();
+    let mut mesh_cache: HashMap<String, Arc<TriMesh>> = HashMap::new();
+    for (i, b) in spec.body.iter().enumerate() {
+        let f = |k: &str| format!("body[{i}].{k}");
+        let name = b.name.get_ref().clone();
+        if name == "ground" || name.is_empty() {
+            return Err(ctx.err(b.name.span(), &f("name"), "the name 'ground' (or an empty name) is reserved"));
+        }
+        if index.contains_key(&name) {
+            return Err(ctx.err(b.name.span(), &f("name"), format!("duplicate body name '{name}'")));
+        }
+        let fixed = match b.motion.as_ref().map(|m| m.get_ref().as_str()) {
+            None | Some("free") => false,
+            Some("fixed") => true,
+            Some(other) => {
+                return Err(ctx.err(b.motion.as_ref().map(|m| m.span()).unwrap_or(0..0), &f("motion"), format!("expected 'free' or 'fixed', found '{other}'")))
+            }
+        };
+        let unit = match b.mesh_unit.as_ref().map(|m| m.get_ref().as_str()) {
+            None | Some("mm") => MeshUnit::Mm,
+            Some("m") => MeshUnit::M,
+            Some(other) => {
+                return Err(ctx.err(b.mesh_unit.as_ref().map(|m| m.span()).unwrap_or(0..0), &f("mesh_unit"), format!("expected 'mm' or 'm', found '{other}'")))
+            }
+        };
+        let mesh: Option<Arc<TriMesh>> = match (&b.mesh, &b.ellipsoid_mm) {
+            (Some(_), Some(e)) => return Err(ctx.err(e.span(), &f("ellipsoid_mm"), "give either mesh or ellipsoid_mm, not both")),
+            (Some(m), None) => {
+                let s = m.get_ref();
+                let key = format!("{s}|{unit:?}");
+                if let Some(c) = mesh_cache.get(&key) {
+                    Some(c.clone())
+                } else {
+                    let mesh = if let Some(bname) = s.strip_prefix("builtin:") {
+                        builtin_mesh(bname).ok_or_else(|| {
+                            ctx.err(m.span(), &f("mesh"), format!("unknown built-in mesh '{bname}': expected one of femoral_component, insert_medial, insert_lateral, tibial_tray, femur, tibia"))
+                        })?
+                    } else {
+                        let path: PathBuf = ctx.base.join(s);
+                        TriMesh::load(&path, unit).map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?
+                    };
+                    let a = Arc::new(mesh);
+                    mesh_cache.insert(key, a.clone());
+                    Some(a)
+                }
+            }
+            (None, Some(e)) => {
+                let r = ctx.v3(e, &f("ellipsoid_mm"))?;
+                if r.iter().any(|x| *x <= 0.0) {
+                    return Err(ctx.err(e.span(), &f("ellipsoid_mm"), "expected three positive semi-axes"));
+                }
+                Some(Arc::new(ellipsoid_mesh(units::mm(r), 24, 48)))
+            }
+            (None, None) => None,
+        };
+        let (mass, com, inertia) = if b.visual {
+            (0.0, Vec3::zeros(), Mat3::zeros())
+        } else {
+            let need_closed = |m: &TriMesh| {
+                m.check_closed(Path::new(b.mesh.as_ref().map(|s| s.get_ref().as_str()).unwrap_or("ellipsoid")))
+                    .map_err(|e| ctx.err(b.mesh.as_ref().map(|s| s.span()).unwrap_or(b.name.span()), &f("mesh"), format!("{e} (needed for mass properties)")))
+            };
+            match (&b.density_kg_m3, &b.mass_kg, &mesh) {
+                (_, Some(m), Some(mesh)) => {
+                    let mass = ctx.positive(m, &f("mass_kg"))?;
+                    need_closed(mesh)?;
+                    let p = mesh.mass_properties(1.0);
+                    (mass, p.com_m, p.inertia_kg_m2 * (mass / p.mass_kg))
+                }
+                (Some(d), None, Some(mesh)) => {
+                    let rho = ctx.positive(d, &f("density_kg_m3"))?;
+                    need_closed(mesh)?;
+                    let p = mesh.mass_properties(rho);
+                    (p.mass_kg, p.com_m, p.inertia_kg_m2)
+                }
+                (_, Some(m), None) => return Err(ctx.err(m.span(), &f("mass_kg"), "a mass needs geometry (mesh or ellipsoid_mm) for its inertia")),
+                (Some(d), None, None) => return Err(ctx.err(d.span(), &f("density_kg_m3"), "a density needs geometry (mesh or ellipsoid_mm)")),
+                (None, None, _) => return Err(ctx.err(b.name.span(), &f("density_kg_m3"), "expected density_kg_m3 or mass_kg (or visual = true)")),
+            }
+        };
+        let position = b.position_mm.as_ref().map(|p| ctx.v3(p, &f("position_mm"))).transpose()?.unwrap_or([0.0; 3]);
+        let rotation = b.rotation_deg.as_ref().map(|p| ctx.v3(p, &f("rotation_deg"))).transpose()?.unwrap_or([0.0; 3]);
+        let pose = Pose { r: units::rotation_xyz_deg(rotation), p: units::mm(position) };
+        index.insert(name.clone(), i);
+        raws.push(RawBody { name, motion: if fixed { Motion::Fixed } else { Motion::Free }, fixed, pose, mesh, mass, com, inertia });
+    }
+    let lookup = |s: &Spanned<String>, field: &str| -> Result<usize> {
+        index.get(s.get_ref()).copied().ok_or_else(|| {
+            let mut known: Vec<&str> = index.keys().map(|k| k.as_str()).collect();
+            known.sort();
+            ctx.err(s.span(), field, format!("unknown body '{}': the file defines {}", s.get_ref(), known.join(", ")))
+        })
+    };
+    // ---- joints: weld fixed ones, collect revolutes
+    let mut parent_of: Vec<Option<usize>> = vec![None; raws.len()];
+    let mut joint_names: HashMap<String, ()> = HashMap::new();
+    for (i, j) in spec.joint.iter().enumerate() {
+        let f = |k: &str| format!("joint[{i}].{k}");
+        if joint_names.insert(j.name.get_ref().clone(), ()).is_some() {
+            return Err(ctx.err(j.name.span(), &f("name"), format!("duplicate joint name '{}'", j.name.get_ref())));
+        }
+        match j.kind.get_ref().as_str() {
+            "fixed" => {
+                let p = lookup(&j.parent, &f("parent"))?;
+                let c = lookup(&j.child, &f("child"))?;
+                if parent_of[c].is_some() || p == c {
+                    return Err(ctx.err(j.child.span(), &f("child"), format!("body '{}' is already welded to another body", j.child.get_ref())));
+                }
+                parent_of[c] = Some(p);
+            }
+            "revolute" => {}
+            other => return Err(ctx.err(j.kind.span(), &f("type"), format!("expected 'fixed' or 'revolute', found '{other}'"))),
+        }
+    }
+    let root_of = |mut b: usize| {
+        let mut guard = 0;
+        while let Some(p) = parent_of[b] {
+            b = p;
+            guard += 1;
+            if guard > raws.len() {
+                break;
+            }
+        }
+        b
+    };
+    // composites: root → list of members
+    let mut roots: Vec<usize> = Vec::new();
+    let mut body_of_raw = vec![0usize; raws.len()];
+    for i in 0..raws.len() {
+        let r = root_of(i);
+        if parent_of[r].is_some() {
+            return Err(ctx.err(spec.body[i].name.span(), &format!("body[{i}].name"), "fixed joints form a loop"));
+        }
+        let k = roots.iter().position(|&x| x == r).unwrap_or_else(|| {
+            roots.push(r);
+            roots.len() - 1
+        });
+        body_of_raw[i] = k;
+    }
+    let mut bodies = Vec::new();
+    let mut assembly = Vec::new();
+    let mut parts = vec![None; raws.len()];
+    for (k, &r) in roots.iter().enumerate() {
+        let members: Vec<usize> = (0..raws.len()).filter(|&i| body_of_raw[i] == k).collect();
+        let mass: f64 = members.iter().map(|&i| raws[i].mass).sum();
+        let com_w: Vec3 = if mass > 0.0 {
+            members.iter().map(|&i| raws[i].mass * raws[i].pose.apply(&raws[i].com)).sum::<Vec3>() / mass
+        } else {
+            raws[r].pose.p
+        };
+        let rot = raws[r].pose.r;
+        let mut inertia_w = Mat3::zeros();
+        for &i in &members {
+            let b = &raws[i];
+            let iw = b.pose.r * b.inertia * b.pose.r.transpose();
+            let d = b.pose.apply(&b.com) - com_w;
+            inertia_w += iw + b.mass * (d.norm_squared() * Mat3::identity() - d * d.transpose());
+            if b.fixed && !raws[r].fixed {
+                return Err(ctx.err(spec.body[i].name.span(), &format!("body[{i}].motion"), format!("'{}' is fixed but welded to the free body '{}'", b.name, raws[r].name)));
+            }
+        }
+        let pose = Pose { r: rot, p: com_w };
+        for &i in &members {
+            let in_body = pose.inverse().compose(&raws[i].pose);
+            parts[i] = Some(Part { name: raws[i].name.clone(), body: k, in_body, mesh: raws[i].mesh.clone() });
+        }
+        bodies.push(Body {
+            name: raws[r].name.clone(),
+            mass_kg: mass,
+            inertia_kg_m2: rot.transpose() * inertia_w * rot,
+            motion: raws[r].motion.clone(),
+            dof: None,
+        });
+        assembly.push(BodyState::at_rest(pose));
+    }
+    let parts: Vec<Part> = parts.into_iter().map(|p| p.expect("every body is in a composite")).collect();
+    // ground
+    let ground = bodies.len();
+    bodies.push(Body { name: "ground".into(), mass_kg: 0.0, inertia_kg_m2: Mat3::zeros(), motion: Motion::Fixed, dof: None });
+    assembly.push(BodyState::at_rest(Pose::identity()));
+    let body_of = |s: &Spanned<String>, field: &str| -> Result<usize> {
+        if s.get_ref() == "ground" {
+            return Ok(ground);
+        }
+        Ok(parts[lookup(s, field)?].body)
+    };
+    let attach = |p: &PointSpec, field: &str| -> Result<Attachment> {
+        let i = lookup(&p.body, &format!("{field}.body"))?;
+        let y = ctx.v3(&p.point_mm, &format!("{field}.point_mm"))?;
+        Ok(Attachment { body: parts[i].body, local: parts[i].in_body.apply(&units::mm(y)) })
+    };
+    // revolutes
+    let mut constraints: Vec<Box<dyn Constraint>> = Vec::new();
+    let mut drives = Vec::new();
+    for (i, j) in spec.joint.iter().enumerate() {
+        if j.kind.get_ref() != "revolute" {
+            continue;
+        }
+        let f = |k: &str| format!("joint[{i}].{k}");
+        let p = body_of(&j.parent, &f("parent"))?;
+        let c = body_of(&j.child, &f("child"))?;
+        let origin = units::mm(ctx.v3(j.origin_mm.as_ref().ok_or_else(|| ctx.err(j.name.span(), &f("origin_mm"), "a revolute joint needs origin_mm"))?, &f("origin_mm"))?);
+        let axis_v = j.axis.as_ref().ok_or_else(|| ctx.err(j.name.span(), &f("axis"), "a revolute joint needs an axis"))?;
+        let a = ctx.v3(axis_v, &f("axis"))?;
+        let axis = Vec3::new(a[0], a[1], a[2]);
+        if axis.norm() < 1e-12 {
+            return Err(ctx.err(axis_v.span(), &f("axis"), "expected a non-zero axis"));
+        }
+        let axis = axis.normalize();
+        if let Some(d) = &j.drive {
+            if d.profile.get_ref() != "quintic" {
+                return Err(ctx.err(d.profile.span(), &format!("joint[{i}].drive.profile"), format!("expected 'quintic', found '{}'", d.profile.get_ref())));
+            }
+            if !matches!(bodies[p].motion, Motion::Fixed) {
+                return Err(ctx.err(j.parent.span(), &f("parent"), "a driven revolute needs a fixed parent (ground or a fixed body)"));
+            }
+            let t0 = ctx.non_negative(&d.start_s, &format!("joint[{i}].drive.start_s"))?;
+            let t1 = ctx.finite(&d.end_s, &format!("joint[{i}].drive.end_s"))?;
+            if t1 <= t0 {
+                return Err(ctx.err(d.end_s.span(), &format!("joint[{i}].drive.end_s"), format!("expected a time after start_s ({t0} s), found {t1} s")));
+            }
+            let drive = Drive {
+                from: units::deg(ctx.finite(&d.from_deg, &format!("joint[{i}].drive.from_deg"))?),
+                to: units::deg(ctx.finite(&d.to_deg, &format!("joint[{i}].drive.to_deg"))?),
+                t0,
+                t1,
+            };
+            let dj = DrivenJoint { name: j.name.get_ref().clone(), body: c, origin, axis, drive, assembly: assembly[c].pose };
+            let djc = dj.clone();
+            let f: PrescribedFn = Arc::new(move |t| {
+                let (a, r) = djc.drive.at(t);
+                djc.state_at_angle(a, r)
+            });
+            bodies[c].motion = Motion::Prescribed(f);
+            drives.push(dj);
+        } else {
+            let perp = if axis.x.abs() < 0.9 { axis.cross(&Vec3::x()).normalize() } else { axis.cross(&Vec3::y()).normalize() };
+            let perp2 = axis.cross(&perp);
+            let rc = assembly[c].pose.r.transpose();
+            constraints.push(Box::new(Revolute {
+                name: j.name.get_ref().clone(),
+                on_parent: Attachment { body: p, local: assembly[p].pose.inverse_apply(&origin) },
+                on_child: Attachment { body: c, local: assembly[c].pose.inverse_apply(&origin) },
+                axis_parent: assembly[p].pose.r.transpose() * axis,
+                perp_child: [rc * perp, rc * perp2],
+            }));
+        }
+    }
+    for (k, b) in bodies.iter().enumerate() {
+        if matches!(b.motion, Motion::Free) && b.mass_kg <= 0.0 {
+            let i = roots[k];
+            return Err(ctx.err(spec.body[i].name.span(), &format!("body[{i}].mass_kg"), format!("free body '{}' has no mass: give it density_kg_m3 or mass_kg, or weld it to a body that has", b.name)));
+        }
+    }
+    // ---- force elements
+    let mut forces: Vec<Box<dyn ForceElement>> = Vec::new();
+    let mut names: HashMap<String, ()> = HashMap::new();
+    let mut unique = |s: &Spanned<String>, field: &str| -> Result<()> {
+        if names.insert(s.get_ref().clone(), ()).is_some() {
+            return Err(ctx.err(s.span(), field, format!("duplicate force element name '{}'", s.get_ref())));
+        }
+        Ok(())
+    };
+    if let Some(g) = &spec.world.gravity_m_s2 {
+        let g = ctx.v3(g, "world.gravity_m_s2")?;
+        forces.push(Box::new(Gravity { g: Vec3::new(g[0], g[1], g[2]) }));
+    }
+    let ctx_states = assembly.clone();
+    for (i, l) in spec.ligament.iter().enumerate() {
+        let f = |k: &str| format!("ligament[{i}].{k}");
+        unique(&l.name, &f("name"))?;
+        let k = ctx.positive(&l.stiffness_n_per_strain, &f("stiffness_n_per_strain"))?;
+        let mut path = vec![attach(&l.origin, &f("origin"))?];
+        for (v, p) in l.via.iter().enumerate() {
+            path.push(attach(p, &f(&format!("via[{v}]")))?);
+        }
+        path.push(attach(&l.insertion, &f("insertion"))?);
+        let mut lig = Ligament {
+            name: l.name.get_ref().clone(),
+            k,
+            l0: 1.0,
+            eps_l: l.toe_strain.as_ref().map(|s| ctx.positive(s, &f("toe_strain"))).transpose()?.unwrap_or(0.03),
+            damping: units::ns_per_mm(l.damping_ns_per_mm.as_ref().map(|s| ctx.non_negative(s, &f("damping_ns_per_mm"))).transpose()?.unwrap_or(0.5)),
+            eps_damp: 0.01,
+            path,
+        };
+        let ectx = EvalContext { bodies: &bodies, states: &ctx_states, damping: true };
+        let length = lig.length(&ectx);
+        if length < 1e-6 {
+            return Err(ctx.err(l.name.span(), &f("insertion"), "origin and insertion coincide at assembly"));
+        }
+        lig.l0 = match (&l.zero_load_length_mm, &l.reference_strain) {
+            (Some(z), None) => ctx.positive(z, &f("zero_load_length_mm"))? * units::MM,
+            (None, Some(e)) => {
+                let e = ctx.finite(e, &f("reference_strain"))?;
+                if e <= -1.0 {
+                    return Err(ctx.err(l.reference_strain.as_ref().map(|s| s.span()).unwrap_or(0..0), &f("reference_strain"), "expected a strain above −1"));
+                }
+                zero_load_length(length, e)
+            }
+            _ => return Err(ctx.err(l.name.span(), &f("zero_load_length_mm"), "expected exactly one of zero_load_length_mm or reference_strain")),
+        };
+        forces.push(Box::new(lig));
+    }
+    for (i, b) in spec.bushing.iter().enumerate() {
+        let f = |k: &str| format!("bushing[{i}].{k}");
+        unique(&b.name, &f("name"))?;
+        let b1 = body_of(&b.body1, &f("body1"))?;
+        let b2 = body_of(&b.body2, &f("body2"))?;
+        let o = units::mm(ctx.v3(&b.origin_mm, &f("origin_mm"))?);
+        let rot = units::rotation_xyz_deg(b.rotation_deg.as_ref().map(|r| ctx.v3(r, &f("rotation_deg"))).transpose()?.unwrap_or([0.0; 3]));
+        let kt = ctx.v3_non_negative(&b.stiffness_n_per_mm, &f("stiffness_n_per_mm"))?;
+        let ct = ctx.v3_non_negative(&b.damping_ns_per_mm, &f("damping_ns_per_mm"))?;
+        let kr = ctx.v3_non_negative(&b.rot_stiffness_nmm_per_deg, &f("rot_stiffness_nmm_per_deg"))?;
+        let cr = ctx.v3_non_negative(&b.rot_damping_nmms_per_deg, &f("rot_damping_nmms_per_deg"))?;
+        let per_rad = 1e-3 * 180.0 / std::f64::consts::PI; // N·mm/deg → N·m/rad
+        let (p1, p2) = (&assembly[b1].pose, &assembly[b2].pose);
+        forces.push(Box::new(Bushing {
+            name: b.name.get_ref().clone(),
+            frame1: Attachment { body: b1, local: p1.inverse_apply(&o) },
+            axes1: p1.r.transpose() * rot,
+            frame2: Attachment { body: b2, local: p2.inverse_apply(&o) },
+            axes2: p2.r.transpose() * rot,
+            k_t: Vec3::from(kt) * 1e3,
+            k_r: Vec3::from(kr) * per_rad,
+            c_t: Vec3::from(ct) * 1e3,
+            c_r: Vec3::from(cr) * per_rad,
+        }));
+    }
+    let mut sdf_cache: HashMap<(usize, usize), Arc<MeshSdf>> = HashMap::new();
+    for (i, c) in spec.contact.iter().enumerate() {
+        let f = |k: &str| format!("contact[{i}].{k}");
+        unique(&c.name, &f("name"))?;
+        let si = lookup(&c.sampled, &f("sampled"))?;
+        let ti = lookup(&c.target, &f("target"))?;
+        if parts[si].body == parts[ti].body {
+            return Err(ctx.err(c.target.span(), &f("target"), "sampled and target bodies are welded together: they cannot touch"));
+        }
+        let smesh = parts[si].mesh.clone().ok_or_else(|| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}' has no mesh to sample", c.sampled.get_ref())))?;
+        let tmesh = parts[ti].mesh.clone().ok_or_else(|| ctx.err(c.target.span(), &f("target"), format!("body '{}' has no mesh", c.target.get_ref())))?;
+        let target_path = spec.body[ti].mesh.as_ref().map(|m| m.get_ref().clone()).unwrap_or_default();
+        tmesh.check_closed(Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed)")))?;
+        let key = (ti, parts[ti].body);
+        let sdf = match sdf_cache.get(&key) {
+            Some(s) => s.clone(),
+            None => {
+                let m = tmesh.transformed(&parts[ti].in_body.r, &parts[ti].in_body.p);
+                let s = Arc::new(MeshSdf::new(m, 30.0));
+                sdf_cache.insert(key, s.clone());
+                s
+            }
+        };
+        let dir = ctx.v3(&c.sample_direction, &f("sample_direction"))?;
+        let dir = Vec3::from(dir);
+        if dir.norm() < 1e-12 {
+            return Err(ctx.err(c.sample_direction.span(), &f("sample_direction"), "expected a non-zero direction"));
+        }
+        let dir = dir.normalize();
+        let friction = c.friction.as_ref().map(|fr| -> Result<Friction> {
+            Ok(Friction {
+                mu_static: ctx.non_negative(&fr.mu_static, &f("friction.static"))?,
+                mu_dynamic: ctx.non_negative(&fr.mu_dynamic, &f("friction.dynamic"))?,
+                v_static: fr.stiction_mm_s.as_ref().map(|v| ctx.positive(v, &f("friction.stiction_mm_s"))).transpose()?.unwrap_or(1.0) * 1e-3,
+                v_dynamic: fr.transition_mm_s.as_ref().map(|v| ctx.positive(v, &f("friction.transition_mm_s"))).transpose()?.unwrap_or(10.0) * 1e-3,
+            })
+        }).transpose()?;
+        let c_max = units::ns_per_mm(c.max_damping_ns_per_mm.as_ref().map(|v| ctx.non_negative(v, &f("max_damping_ns_per_mm"))).transpose()?.unwrap_or(0.0));
+        let d_max = c.damping_ramp_mm.as_ref().map(|v| ctx.positive(v, &f("damping_ramp_mm"))).transpose()?.unwrap_or(0.01) * units::MM;
+        let in_body = parts[si].in_body;
+        let sb = parts[si].body;
+        let tb = parts[ti].body;
+        let required = |v: &Option<Spanned<f64>>, name: &str| -> Result<Spanned<f64>> {
+            v.clone().ok_or_else(|| ctx.err(c.law.span(), &f(name), format!("the {} law needs {name}", c.law.get_ref())))
+        };
+        match c.law.get_ref().as_str() {
+            "hertz" => {
+                let k = ctx.positive(&required(&c.stiffness_n_per_mm_e, "stiffness_n_per_mm_e")?, &f("stiffness_n_per_mm_e"))?;
+                let e = ctx.positive(&required(&c.exponent, "exponent")?, &f("exponent"))?;
+                let tau = c.smooth_max_um.as_ref().map(|v| ctx.positive(v, &f("smooth_max_um"))).transpose()?.unwrap_or(0.25) * 1e-6;
+                let normals = vertex_normals(&smesh);
+                let keep: Vec<usize> = (0..smesh.vertices.len()).filter(|&v| normals[v].dot(&dir) > 0.5).collect();
+                if keep.is_empty() {
+                    return Err(ctx.err(c.sample_direction.span(), &f("sample_direction"), "no vertex of the sampled mesh faces this direction"));
+                }
+                let mut new_index = vec![u32::MAX; smesh.vertices.len()];
+                for (k, &v) in keep.iter().enumerate() {
+                    new_index[v] = k as u32;
+                }
+                let samples: Vec<Vec3> = keep.iter().map(|&v| in_body.apply(&smesh.vertices[v])).collect();
+                let mut nb: Vec<Vec<u32>> = vec![Vec::new(); keep.len()];
+                for fce in &smesh.faces {
+                    for a in 0..3 {
+                        let (u, v) = (new_index[fce[a] as usize], new_index[fce[(a + 1) % 3] as usize]);
+                        if u != u32::MAX && v != u32::MAX {
+                            nb[u as usize].push(v);
+                            nb[v as usize].push(u);
+                        }
+                    }
+                }
+                for l in &mut nb {
+                    l.sort_unstable();
+                    l.dedup();
+                }
+                let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max, tau };
+                let mut hc = HertzContact::new(c.name.get_ref().clone(), sb, samples, tb, Target::Mesh(sdf), Vec3::zeros(), params, friction);
+                hc.search = hc.search.clone().with_neighbours(nb);
+                hc.search.skin = 0.2e-3;
+                forces.push(Box::new(hc));
+            }
+            "foundation" => {
+                let e_mod = ctx.positive(&required(&c.modulus_mpa, "modulus_mpa")?, &f("modulus_mpa"))?;
+                let nu_s = required(&c.poisson, "poisson")?;
+                let nu = ctx.finite(&nu_s, &f("poisson"))?;
+                if !(0.0..0.5).contains(&nu) {
+                    return Err(ctx.err(nu_s.span(), &f("poisson"), format!("expected 0 ≤ ν < 0.5, found {nu}")));
+                }
+                let h = ctx.positive(&required(&c.layer_thickness_mm, "layer_thickness_mm")?, &f("layer_thickness_mm"))?;
+                let mut centres = Vec::new();
+                let mut areas = Vec::new();
+                for t in 0..smesh.faces.len() {
+                    let [a, b, cc] = smesh.tri(t);
+                    let cr = (b - a).cross(&(cc - a));
+                    if cr.normalize().dot(&dir) > 0.5 {
+                        centres.push(in_body.apply(&((a + b + cc) / 3.0)));
+                        areas.push(0.5 * cr.norm());
+                    }
+                }
+                let mut fc = FoundationContact::new(c.name.get_ref().clone(), sb, centres, areas, foundation_modulus(units::mpa(e_mod), nu, h * units::MM), tb, Target::Mesh(sdf), Vec3::zeros());
+                fc.c_max = c_max;
+                fc.d_max = d_max;
+                fc.friction = friction;
+                forces.push(Box::new(fc));
+            }
+            other => return Err(ctx.err(c.law.span(), &f("law"), format!("expected 'hertz' or 'foundation', found '{other}'"))),
+        }
+    }
+    // ---- frames and scenario
+    let frame = |s: &Spanned<String>, field: &str| -> Result<(usize, Pose)> {
+        let i = lookup(s, field)?;
+        Ok((parts[i].body, parts[i].in_body))
+    };
+    let femur_frame = frame(&spec.model.femur_frame, "model.femur_frame")?;
+    let tibia_frame = frame(&spec.model.tibia_frame, "model.tibia_frame")?;
+    let side = spec.model.side.get_ref().clone();
+    if side != "left" && side != "right" {
+        return Err(ctx.err(spec.model.side.span(), "model.side", format!("expected 'left' or 'right', found '{side}'")));
+    }
+    if let Some(s) = &spec.scenario {
+        if s.kind.get_ref() != "passive_flexion" {
+            return Err(ctx.err(s.kind.span(), "scenario.kind", format!("expected 'passive_flexion', found '{}'", s.kind.get_ref())));
+        }
+        if !drives.iter().any(|d| &d.name == s.drive_joint.get_ref()) {
+            return Err(ctx.err(s.drive_joint.span(), "scenario.drive_joint", format!("no driven revolute joint named '{}'", s.drive_joint.get_ref())));
+        }
+        ctx.positive(&s.step_deg, "scenario.step_deg")?;
+        ctx.finite(&s.start_deg, "scenario.start_deg")?;
+        ctx.finite(&s.end_deg, "scenario.end_deg")?;
+    }
+    let system = System::new(bodies, forces, constraints);
+    let mut assembly = assembly;
+    system.prescribe(&mut assembly, 0.0);
+    Ok(Model {
+        name: spec.model.name.clone(),
+        source: ctx.file.to_string(),
+        source_hash: fnv1a(ctx.text),
+        side,
+        system,
+        assembly,
+        parts,
+        drives,
+        femur_frame,
+        tibia_frame,
+        scenario: spec.scenario.clone(),
+    })
+}
+
+/// Area-weighted vertex normals.
+fn vertex_normals(m: &TriMesh) -> Vec<Vec3> {
+    let mut n = vec![Vec3::zeros(); m.vertices.len()];
+    for (t, f) in m.faces.iter().enumerate() {
+        let [a, b, c] = m.tri(t);
+        let cr = (b - a).cross(&(c - a));
+        for &k in f {
+            n[k as usize] += cr;
+        }
+    }
+    n.iter().map(|v| v.try_normalize(1e-300).unwrap_or_else(Vec3::zeros)).collect()
+}

@@ -1,0 +1,257 @@
+//! The model file's serde types (TOML). Field names carry their units; see
+//! docs/model-format.md for every field. Spans are kept where validation needs to point at a
+//! value.
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A 3-vector with its position in the file.
+pub type V3 = Spanned<[f64; 3]>;
+
+/// The whole file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    /// `[model]`: name and conventions.
+    pub model: ModelInfo,
+    /// `[world]`: gravity.
+    #[serde(default)]
+    pub world: World,
+    /// `[[body]]` entries.
+    #[serde(default)]
+    pub body: Vec<BodySpec>,
+    /// `[[joint]]` entries.
+    #[serde(default)]
+    pub joint: Vec<JointSpec>,
+    /// `[[ligament]]` entries.
+    #[serde(default)]
+    pub ligament: Vec<LigamentSpec>,
+    /// `[[bushing]]` entries.
+    #[serde(default)]
+    pub bushing: Vec<BushingSpec>,
+    /// `[[contact]]` entries.
+    #[serde(default)]
+    pub contact: Vec<ContactSpec>,
+    /// `[scenario]`: what to run.
+    pub scenario: Option<ScenarioSpec>,
+}
+
+/// `[model]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelInfo {
+    /// Model name.
+    pub name: String,
+    /// `left` or `right` (decides which side is medial).
+    pub side: Spanned<String>,
+    /// Body carrying the femoral reference frame (Grood–Suntay).
+    pub femur_frame: Spanned<String>,
+    /// Body carrying the tibial reference frame.
+    pub tibia_frame: Spanned<String>,
+    /// Free text: sources of the coordinates and parameters.
+    #[serde(default)]
+    pub notes: String,
+}
+
+/// `[world]`.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct World {
+    /// Gravity (m/s²), world axes.
+    pub gravity_m_s2: Option<V3>,
+}
+
+/// A body (before welding).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// Unique name.
+    pub name: Spanned<String>,
+    /// `free` (default) or `fixed`.
+    #[serde(default)]
+    pub motion: Option<Spanned<String>>,
+    /// Mesh file relative to the model file, or `builtin:<name>`.
+    pub mesh: Option<Spanned<String>>,
+    /// Unit of the mesh file's coordinates: `mm` (default) or `m`.
+    pub mesh_unit: Option<Spanned<String>>,
+    /// Ellipsoid semi-axes (mm), instead of a mesh.
+    pub ellipsoid_mm: Option<V3>,
+    /// Density (kg/m³): mass from the closed geometry.
+    pub density_kg_m3: Option<Spanned<f64>>,
+    /// Mass (kg): overrides the density; inertia from the geometry scaled to it.
+    pub mass_kg: Option<Spanned<f64>>,
+    /// Visual only: no mass, no contact (bone shapes whose mass another body carries).
+    #[serde(default)]
+    pub visual: bool,
+    /// Position of the body frame at assembly (mm, world).
+    pub position_mm: Option<V3>,
+    /// Orientation of the body frame at assembly (deg, rotations about x, y, z).
+    pub rotation_deg: Option<V3>,
+}
+
+/// A joint.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    /// Unique name.
+    pub name: Spanned<String>,
+    /// `fixed` or `revolute`.
+    #[serde(rename = "type")]
+    pub kind: Spanned<String>,
+    /// Parent body or `ground`.
+    pub parent: Spanned<String>,
+    /// Child body.
+    pub child: Spanned<String>,
+    /// Revolute: joint centre (mm, world, at assembly).
+    pub origin_mm: Option<V3>,
+    /// Revolute: axis (world, at assembly; normalised).
+    pub axis: Option<V3>,
+    /// Revolute: prescribed angle (makes the child move as a function of time).
+    pub drive: Option<DriveSpec>,
+}
+
+/// A prescribed joint angle.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct DriveSpec {
+    /// `quintic`: zero velocity and acceleration at both ends.
+    pub profile: Spanned<String>,
+    /// Angle at and before `start_s` (deg, relative to assembly).
+    pub from_deg: Spanned<f64>,
+    /// Angle at and after `end_s` (deg).
+    pub to_deg: Spanned<f64>,
+    /// Start time (s).
+    pub start_s: Spanned<f64>,
+    /// End time (s).
+    pub end_s: Spanned<f64>,
+}
+
+/// A point on a body.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct PointSpec {
+    /// Body name.
+    pub body: Spanned<String>,
+    /// Point (mm) in the body's own frame.
+    pub point_mm: V3,
+}
+
+/// A ligament bundle.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LigamentSpec {
+    /// Unique name.
+    pub name: Spanned<String>,
+    /// k (N per unit strain).
+    pub stiffness_n_per_strain: Spanned<f64>,
+    /// Origin.
+    pub origin: PointSpec,
+    /// Insertion.
+    pub insertion: PointSpec,
+    /// Via points in path order.
+    #[serde(default)]
+    pub via: Vec<PointSpec>,
+    /// Zero-load length (mm); or give `reference_strain`.
+    pub zero_load_length_mm: Option<Spanned<f64>>,
+    /// Strain at the assembly pose (l0 = l_assembly/(ε_R + 1)).
+    pub reference_strain: Option<Spanned<f64>>,
+    /// Damping (N·s/mm), default 0.5.
+    pub damping_ns_per_mm: Option<Spanned<f64>>,
+    /// Toe-region strain ε_L, default 0.03.
+    pub toe_strain: Option<Spanned<f64>>,
+}
+
+/// A bushing.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BushingSpec {
+    /// Unique name.
+    pub name: Spanned<String>,
+    /// Frame 1 body.
+    pub body1: Spanned<String>,
+    /// Frame 2 body.
+    pub body2: Spanned<String>,
+    /// Common origin of both frames at assembly (mm, world).
+    pub origin_mm: V3,
+    /// Frame axes at assembly (deg, rotations about x, y, z of the world axes).
+    pub rotation_deg: Option<V3>,
+    /// Translational stiffness (N/mm) along the frame axes.
+    #[serde(default)]
+    pub stiffness_n_per_mm: Option<V3>,
+    /// Translational damping (N·s/mm).
+    #[serde(default)]
+    pub damping_ns_per_mm: Option<V3>,
+    /// Rotational stiffness (N·mm/deg).
+    #[serde(default)]
+    pub rot_stiffness_nmm_per_deg: Option<V3>,
+    /// Rotational damping (N·mm·s/deg).
+    #[serde(default)]
+    pub rot_damping_nmms_per_deg: Option<V3>,
+}
+
+/// Friction of a contact.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionSpec {
+    /// μ_s.
+    #[serde(rename = "static")]
+    pub mu_static: Spanned<f64>,
+    /// μ_d.
+    #[serde(rename = "dynamic")]
+    pub mu_dynamic: Spanned<f64>,
+    /// v_s (mm/s), default 1.
+    pub stiction_mm_s: Option<Spanned<f64>>,
+    /// v_d (mm/s), default 10.
+    pub transition_mm_s: Option<Spanned<f64>>,
+}
+
+/// A contact.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    /// Unique name.
+    pub name: Spanned<String>,
+    /// `hertz` or `foundation`.
+    pub law: Spanned<String>,
+    /// Body whose mesh is sampled (the softer one).
+    pub sampled: Spanned<String>,
+    /// Body whose closed mesh is the target.
+    pub target: Spanned<String>,
+    /// Samples: mesh vertices (hertz) or triangles (foundation) whose normal, in the sampled
+    /// body's frame at assembly, is within 60° of this direction.
+    pub sample_direction: V3,
+    /// Hertz: K (N/mm^e).
+    pub stiffness_n_per_mm_e: Option<Spanned<f64>>,
+    /// Hertz: e.
+    pub exponent: Option<Spanned<f64>>,
+    /// C_max (N·s/mm); per element for a foundation.
+    pub max_damping_ns_per_mm: Option<Spanned<f64>>,
+    /// δ_max (mm).
+    pub damping_ramp_mm: Option<Spanned<f64>>,
+    /// Hertz: smooth-maximum temperature τ (µm), default 0.05.
+    pub smooth_max_um: Option<Spanned<f64>>,
+    /// Foundation: E (MPa).
+    pub modulus_mpa: Option<Spanned<f64>>,
+    /// Foundation: ν.
+    pub poisson: Option<Spanned<f64>>,
+    /// Foundation: layer thickness h (mm).
+    pub layer_thickness_mm: Option<Spanned<f64>>,
+    /// Friction.
+    pub friction: Option<FrictionSpec>,
+}
+
+/// `[scenario]`.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// `passive_flexion`.
+    pub kind: Spanned<String>,
+    /// The driven revolute joint.
+    pub drive_joint: Spanned<String>,
+    /// First reported driver angle (deg).
+    pub start_deg: Spanned<f64>,
+    /// Last reported driver angle (deg).
+    pub end_deg: Spanned<f64>,
+    /// Report step (deg).
+    pub step_deg: Spanned<f64>,
+}

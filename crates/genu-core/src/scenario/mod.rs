@@ -1,0 +1,3 @@
+//! Scenarios: what a model is made to do, producing a [`crate::record::Record`].
+
+pub mod passive_flexion;

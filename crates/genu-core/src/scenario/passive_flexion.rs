@@ -1,0 +1,238 @@
+//! Passive flexion (thesis §3.2.2.1): the dummy part turns on its driven revolute joint and
+//! the motion-agent bushing pulls the tibia after it; the tibia is otherwise held only by
+//! the contacts and ligaments. One row per `step_deg` of the driven angle.
+//!
+//! Quasi-static: equilibrium at each driver angle θ_k, at the time t_k the dynamic drive
+//! reaches it, with velocities `(q_k − q_{k−1})/(t_k − t_{k−1})` for the damping and friction
+//! (so the two solvers contain the same forces). Warm start by secant extrapolation of the two
+//! previous solutions; every run starts from the assembled pose. Dynamic: BDF2 from the
+//! assembly, settling until the drive starts, rows at the times t_k.
+
+use crate::analysis::jcs::grood_suntay;
+use crate::error::{Error, Result};
+use crate::force::Category;
+use crate::mech::{BodyState, Pose};
+use crate::model::Model;
+use crate::record::Record;
+use crate::solve::dynamic::{DynamicOptions, Integrator};
+use crate::solve::quasi_static::{Previous, StaticOptions, StaticSolver};
+
+/// Which solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Solver {
+    /// Newton equilibrium at each angle.
+    QuasiStatic,
+    /// Implicit dynamics through the whole drive.
+    Dynamic,
+}
+
+/// Settings of a passive flexion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlexionOptions {
+    /// First driver angle (deg).
+    pub start_deg: f64,
+    /// Last driver angle (deg).
+    pub end_deg: f64,
+    /// Row step (deg).
+    pub step_deg: f64,
+    /// Solver.
+    pub solver: Solver,
+    /// Quasi-static settings.
+    pub static_options: StaticOptions,
+    /// Dynamic settings.
+    pub dynamic_options: DynamicOptions,
+    /// Compartment force below which its contact point is left empty (N).
+    pub liftoff_n: f64,
+}
+
+impl FlexionOptions {
+    /// The model's scenario settings, or 5° → 110° by 1°.
+    pub fn from_model(model: &Model, solver: Solver) -> FlexionOptions {
+        let (a, b, s) = model
+            .scenario
+            .as_ref()
+            .map(|s| (*s.start_deg.get_ref(), *s.end_deg.get_ref(), *s.step_deg.get_ref()))
+            .unwrap_or((5.0, 110.0, 1.0));
+        FlexionOptions {
+            start_deg: a,
+            end_deg: b,
+            step_deg: s,
+            solver,
+            static_options: StaticOptions::default(),
+            dynamic_options: DynamicOptions::default(),
+            liftoff_n: 1.0,
+        }
+    }
+}
+
+/// Per-angle solver statistics.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepStats {
+    /// Newton iterations (quasi-static) or steps since the previous row (dynamic).
+    pub iterations: usize,
+    /// System evaluations.
+    pub evaluations: usize,
+}
+
+/// Runs the passive flexion and returns its table.
+pub fn run(model: &Model, opts: &FlexionOptions) -> Result<Record> {
+    run_with_stats(model, opts).map(|(r, _)| r)
+}
+
+/// Runs the passive flexion; also returns per-row solver statistics.
+pub fn run_with_stats(model: &Model, opts: &FlexionOptions) -> Result<(Record, Vec<StepStats>)> {
+    let sys = &model.system;
+    let scenario = format!("passive flexion ({})", model.name);
+    let drive_name = model.scenario.as_ref().map(|s| s.drive_joint.get_ref().clone());
+    let dj = model
+        .drives
+        .iter()
+        .find(|d| drive_name.as_ref().is_none_or(|n| &d.name == n))
+        .ok_or_else(|| Error::InvalidParameter { name: "model".into(), message: "the model has no driven joint for a passive flexion".into() })?;
+    if !(opts.step_deg > 0.0) || !(opts.end_deg >= opts.start_deg) {
+        return Err(Error::InvalidParameter { name: "step_deg".into(), message: format!("expected a positive step and end ≥ start, found {}:{}:{}", opts.start_deg, opts.end_deg, opts.step_deg) });
+    }
+    let n = ((opts.end_deg - opts.start_deg) / opts.step_deg + 1e-9).floor() as usize + 1;
+    let angles: Vec<f64> = (0..n).map(|k| opts.start_deg + k as f64 * opts.step_deg).collect();
+    let times: Vec<f64> = angles.iter().map(|a| dj.drive.time_of(a.to_radians())).collect();
+    let layout = Layout::new(model);
+    let mut record = Record::new(layout.columns.clone());
+    let mut stats = Vec::with_capacity(n);
+    sys.reset();
+    match opts.solver {
+        Solver::QuasiStatic => {
+            let mut solver = StaticSolver::new(sys, opts.static_options);
+            let mut history: Vec<Vec<BodyState>> = Vec::new();
+            for (k, (&a, &t)) in angles.iter().zip(&times).enumerate() {
+                let mut states = match history.len() {
+                    0 => model.assembly.clone(),
+                    // carry the free bodies along with the driver's rotation
+                    1 => {
+                        let rot = crate::math::exp_so3(&(dj.axis * (a - angles[k - 1]).to_radians()));
+                        let mut s = history[0].clone();
+                        for (b, st) in sys.bodies.iter().zip(s.iter_mut()) {
+                            if b.dof.is_some() {
+                                st.pose = Pose { r: rot * st.pose.r, p: dj.origin + rot * (st.pose.p - dj.origin) };
+                            }
+                        }
+                        s
+                    }
+                    _ => {
+                        let (p1, p2) = (&history[history.len() - 1], &history[history.len() - 2]);
+                        let d = sys.difference(p1, p2);
+                        sys.moved(p1, &d)
+                    }
+                };
+                let (angle, rate) = dj.drive.at(t);
+                states[dj.body] = dj.state_at_angle(angle, rate);
+                let prev = (k > 0).then(|| Previous { states: history.last().map(|v| v.as_slice()).unwrap_or(&[]), dt: t - times[k - 1] });
+                let prev = prev.filter(|p| p.dt > 0.0);
+                let at = format!("driver {a:.1}°");
+                let report = solver.solve(sys, &mut states, prev, &scenario, &at)?;
+                let resid = crate::solve::residual_norms(sys, solver.residual());
+                record.rows.push(layout.row(model, &states, &solver.outputs, a, resid, opts.liftoff_n));
+                stats.push(StepStats { iterations: report.iterations, evaluations: report.evaluations });
+                history.push(states);
+                if history.len() > 2 {
+                    history.remove(0);
+                }
+            }
+        }
+        Solver::Dynamic => {
+            let mut it = Integrator::new(sys, 0.0, model.assembly.clone(), opts.dynamic_options);
+            let mut last = it.report;
+            for (&a, &t) in angles.iter().zip(&times) {
+                it.advance_to(sys, t, &scenario)?;
+                let mut loads = crate::mech::Loads::new(sys.ndof, false);
+                let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
+                sys.evaluate(&it.states, &mut loads, &mut out);
+                let resid = (0.0, 0.0);
+                record.rows.push(layout.row(model, &it.states, &out, a, resid, opts.liftoff_n));
+                stats.push(StepStats { iterations: it.report.steps - last.steps, evaluations: it.report.newton_iterations - last.newton_iterations });
+                last = it.report;
+            }
+        }
+    }
+    Ok((record, stats))
+}
+
+/// Where the columns come from.
+struct Layout {
+    columns: Vec<String>,
+    ligaments: Vec<(usize, String)>,
+    contacts: Vec<(usize, String)>,
+}
+
+impl Layout {
+    fn new(model: &Model) -> Layout {
+        let sys = &model.system;
+        let ligaments: Vec<(usize, String)> = sys
+            .forces
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.category() == Category::Ligament)
+            .map(|(i, f)| (sys.output_offsets[i], f.name().to_string()))
+            .collect();
+        let contacts: Vec<(usize, String)> = sys
+            .forces
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.category() == Category::Contact)
+            .map(|(i, f)| (sys.output_offsets[i], f.name().to_string()))
+            .collect();
+        let mut columns = vec!["driver_deg".to_string(), "flexion_deg".to_string()];
+        for (_, n) in &ligaments {
+            columns.push(format!("{n}_force_N"));
+            columns.push(format!("{n}_strain"));
+        }
+        for (_, n) in &contacts {
+            columns.push(format!("{n}_contact_N"));
+        }
+        columns.push("total_contact_N".into());
+        for (_, n) in &contacts {
+            columns.push(format!("{n}_ap_mm"));
+            columns.push(format!("{n}_ml_mm"));
+        }
+        for c in ["tibia_varus_deg", "internal_rotation_deg", "anterior_mm", "medial_mm", "proximal_mm", "residual_force_N", "residual_torque_Nm"] {
+            columns.push(c.into());
+        }
+        Layout { columns, ligaments, contacts }
+    }
+
+    fn row(&self, model: &Model, states: &[BodyState], out: &[f64], driver: f64, resid: (f64, f64), liftoff: f64) -> Vec<Option<f64>> {
+        let frame = |(b, p): (usize, Pose)| states[b].pose.compose(&p);
+        let femur = frame(model.femur_frame);
+        let tibia = frame(model.tibia_frame);
+        let j = grood_suntay(&femur, &tibia, model.side == "left");
+        let mut row = vec![Some(driver), Some(j.flexion_deg)];
+        for (o, _) in &self.ligaments {
+            row.push(Some(out[*o]));
+            row.push(Some(out[o + 1]));
+        }
+        let mut total = 0.0;
+        for (o, _) in &self.contacts {
+            row.push(Some(out[*o]));
+            total += out[*o];
+        }
+        row.push(Some(total));
+        let (tb, tp) = model.tibia_frame;
+        let side = if model.side == "left" { 1.0 } else { -1.0 };
+        for (o, _) in &self.contacts {
+            if out[*o] >= liftoff {
+                // contact point: sampled body's COM frame → tibia frame (assumes the insert is
+                // welded to the tibia, as in the TKA model)
+                let _ = tb;
+                let p = tp.inverse().apply(&(crate::math::Vec3::new(out[o + 2], out[o + 3], out[o + 4]) * 1e-3));
+                row.push(Some(p.x * 1e3));
+                row.push(Some(side * p.z * 1e3));
+            } else {
+                row.push(None);
+                row.push(None);
+            }
+        }
+        for v in [j.varus_deg, j.internal_rotation_deg, j.anterior_mm, j.medial_mm, j.proximal_mm, resid.0, resid.1] {
+            row.push(Some(v));
+        }
+        row
+    }
+}
