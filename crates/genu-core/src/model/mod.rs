@@ -149,7 +149,7 @@ impl Model {
         let ctx = Ctx { file: name, text, base };
         let de = toml::Deserializer::parse(text).map_err(|e| ctx.toml_error(&e, ""))?;
         let spec: ModelSpec = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
+            let path = e.path().to_string().replace(".$__serde_spanned_private_value", "");
             ctx.toml_error(e.inner(), &path)
         })?;
         build(&ctx, spec)

@@ -1,0 +1,152 @@
+//! Model-file validation: every kind of mistake is reported as `file:line:col: field: what
+//! was expected`, one test per kind, asserting the message.
+
+use genu_core::model::Model;
+use std::path::Path;
+
+const BASE: &str = r#"[model]
+name = "small"
+side = "left"
+femur_frame = "femur"
+tibia_frame = "tibia"
+
+[world]
+gravity_m_s2 = [0.0, -9.81, 0.0]
+
+[[body]]
+name = "femur"
+motion = "fixed"
+ellipsoid_mm = [20.0, 20.0, 20.0]
+density_kg_m3 = 1000
+
+[[body]]
+name = "tibia"
+ellipsoid_mm = [30.0, 5.0, 30.0]
+mass_kg = 1.0
+position_mm = [0.0, -25.0, 0.0]
+
+[[ligament]]
+name = "lig"
+stiffness_n_per_strain = 2000.0
+origin = { body = "femur", point_mm = [0.0, 0.0, 20.0] }
+insertion = { body = "tibia", point_mm = [0.0, -20.0, 20.0] }
+reference_strain = 0.03
+
+[[contact]]
+name = "c"
+law = "hertz"
+sampled = "tibia"
+target = "femur"
+sample_direction = [0.0, 1.0, 0.0]
+stiffness_n_per_mm_e = 1000.0
+exponent = 1.5
+"#;
+
+fn load(text: &str) -> Result<Model, String> {
+    Model::from_str(text, "small.toml", Path::new(".")).map_err(|e| e.to_string())
+}
+
+fn err(from: &str, to: &str) -> String {
+    assert!(BASE.contains(from), "test setup: {from}");
+    load(&BASE.replacen(from, to, 1)).err().expect("expected an error")
+}
+
+#[test]
+fn the_base_model_loads() {
+    let m = load(BASE).unwrap();
+    assert_eq!(m.system.ndof, 6);
+    assert_eq!(m.system.forces.len(), 3);
+}
+
+#[test]
+fn unknown_body_name() {
+    let e = err(r#"insertion = { body = "tibia""#, r#"insertion = { body = "tibai""#);
+    assert_eq!(e, "small.toml:26:22: ligament[0].insertion.body: unknown body 'tibai': the file defines femur, tibia");
+}
+
+#[test]
+fn duplicate_names() {
+    let e = err(r#"name = "tibia""#, r#"name = "femur""#);
+    assert_eq!(e, "small.toml:17:8: body[1].name: duplicate body name 'femur'");
+    let e = err(r#"name = "c""#, r#"name = "lig""#);
+    assert_eq!(e, "small.toml:30:8: contact[0].name: duplicate force element name 'lig'");
+}
+
+#[test]
+fn missing_mesh_file() {
+    let e = err(r#"ellipsoid_mm = [20.0, 20.0, 20.0]"#, r#"mesh = "no/such.obj""#);
+    assert!(e.starts_with("small.toml:13:8: body[0].mesh: ") && e.contains("no/such.obj: No such file"), "{e}");
+    assert!(e.contains("No such file"), "{e}");
+}
+
+#[test]
+fn unknown_builtin_mesh() {
+    let e = err(r#"ellipsoid_mm = [20.0, 20.0, 20.0]"#, r#"mesh = "builtin:patella""#);
+    assert!(e.starts_with("small.toml:13:8: body[0].mesh: unknown built-in mesh 'patella': expected one of"), "{e}");
+}
+
+#[test]
+fn unreadable_and_open_meshes() {
+    let dir = std::env::temp_dir().join(format!("genu-model-errors-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("bad.stl"), b"not an stl at all").unwrap();
+    // a single triangle: readable but open
+    std::fs::write(dir.join("open.obj"), "v 0 0 0\nv 10 0 0\nv 0 10 0\nf 1 2 3\n").unwrap();
+    std::fs::write(dir.join("flat.obj"), "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n").unwrap();
+    let with = |mesh: &str| {
+        let text = BASE.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]", &format!("mesh = \"{mesh}\""), 1);
+        Model::from_str(&text, "small.toml", &dir).err().unwrap().to_string()
+    };
+    let e = with("bad.stl");
+    assert!(e.starts_with("small.toml:13:8: body[0].mesh: ") && e.contains("bad.stl: not a readable STL file"), "{e}");
+    let e = with("open.obj");
+    assert!(e.starts_with("small.toml:13:8: body[0].mesh: open.obj: mesh is open: 3 boundary edges"), "{e}");
+    assert!(e.ends_with("(needed for mass properties)"), "{e}");
+    let e = with("flat.obj");
+    assert!(e.contains("triangle 1 is degenerate (zero area, vertices 1 2 3)"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn non_finite_numbers() {
+    let e = err("stiffness_n_per_strain = 2000.0", "stiffness_n_per_strain = nan");
+    assert_eq!(e, "small.toml:24:26: ligament[0].stiffness_n_per_strain: expected a finite number, found NaN");
+    let e = err("position_mm = [0.0, -25.0, 0.0]", "position_mm = [0.0, inf, 0.0]");
+    assert_eq!(e, "small.toml:20:15: body[1].position_mm: expected finite numbers, found inf");
+}
+
+#[test]
+fn non_positive_stiffness_mass_density() {
+    let e = err("stiffness_n_per_strain = 2000.0", "stiffness_n_per_strain = -5.0");
+    assert_eq!(e, "small.toml:24:26: ligament[0].stiffness_n_per_strain: expected a positive number, found -5");
+    let e = err("mass_kg = 1.0", "mass_kg = 0.0");
+    assert_eq!(e, "small.toml:19:11: body[1].mass_kg: expected a positive number, found 0");
+    let e = err("density_kg_m3 = 1000", "density_kg_m3 = -1000.0");
+    assert_eq!(e, "small.toml:14:17: body[0].density_kg_m3: expected a positive number, found -1000");
+    let e = err("stiffness_n_per_mm_e = 1000.0", "stiffness_n_per_mm_e = 0.0");
+    assert_eq!(e, "small.toml:35:24: contact[0].stiffness_n_per_mm_e: expected a positive number, found 0");
+}
+
+#[test]
+fn wrong_types_unknown_and_missing_fields() {
+    let e = err("mass_kg = 1.0", "mass_kg = \"heavy\"");
+    assert!(e.starts_with("small.toml:19:11: body[1].mass_kg: invalid type: string \"heavy\", expected f64"), "{e}");
+    let e = err("mass_kg = 1.0", "mass_g = 1.0");
+    assert!(e.starts_with("small.toml:19:1: body[1].mass_g: unknown field `mass_g`, expected one of `name`"), "{e}");
+    let e = err("law = \"hertz\"\n", "");
+    assert!(e.starts_with("small.toml:29:1: contact[0]: missing field `law`"), "{e}");
+    let e = err("[[body]]\nname = \"tibia\"", "[[body]\nname = \"tibia\"");
+    assert!(e.starts_with("small.toml:16:"), "{e}");
+}
+
+#[test]
+fn semantic_mistakes() {
+    let e = err("motion = \"fixed\"", "motion = \"glued\"");
+    assert_eq!(e, "small.toml:12:10: body[0].motion: expected 'free' or 'fixed', found 'glued'");
+    let e = err("reference_strain = 0.03", "zero_load_length_mm = 20.0\nreference_strain = 0.03");
+    assert_eq!(e, "small.toml:23:8: ligament[0].zero_load_length_mm: expected exactly one of zero_load_length_mm or reference_strain");
+    let e = err("law = \"hertz\"", "law = \"glue\"");
+    assert_eq!(e, "small.toml:31:7: contact[0].law: expected 'hertz' or 'foundation', found 'glue'");
+    let e = err("ellipsoid_mm = [30.0, 5.0, 30.0]\nmass_kg = 1.0", "visual = true");
+    assert_eq!(e, "small.toml:17:8: body[1].mass_kg: free body 'tibia' has no mass: give it density_kg_m3 or mass_kg, or weld it to a body that has");
+}
