@@ -18,6 +18,8 @@ struct Cache {
     candidates: Vec<(u32, u32, f64)>,
     /// Scratch: sample visited in the current flood fill.
     seen: Vec<bool>,
+    /// Lower bound of every non-candidate's signed distance at the reference pose (m).
+    margin: f64,
 }
 
 /// A penetrating sample.
@@ -94,7 +96,7 @@ impl SampleSearch {
     fn refresh(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) {
         let eval = |i: u32, hint: Option<u32>| {
             let y = rel.apply(&samples[i as usize]) + com;
-            target.query(&y, self.skin, hint, false).map(|q| (q.face, q.sd))
+            target.query_near(&y, self.skin, hint, false).map(|q| (q.face, q.sd))
         };
         let mut next: Vec<(u32, u32, f64)> = Vec::new();
         if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
@@ -117,25 +119,45 @@ impl SampleSearch {
                 }
             }
         }
+        let mut margin = self.skin;
         if next.is_empty() {
+            // full search, measuring how far the non-candidates are (up to `FAR`), so that a
+            // lifted-off contact is searched again only when it may have closed that gap
+            const FAR: f64 = 2e-3;
+            let mut clear = f64::INFINITY;
             for (centre, radius, members) in &self.clusters {
                 let c = rel.apply(centre) + com;
-                if target.distance_lower_bound(&c) > radius + self.skin {
+                let lb = target.distance_lower_bound(&c);
+                if lb > radius + FAR {
+                    clear = clear.min(lb - radius);
                     continue;
                 }
-                if target.query(&c, radius + self.skin, None, false).is_none() {
+                let Some(qc) = target.query(&c, radius + FAR, None, false) else {
+                    clear = clear.min(FAR);
+                    continue;
+                };
+                if qc.sd > radius + self.skin {
+                    clear = clear.min(qc.sd - radius);
                     continue;
                 }
                 for &i in members {
-                    if let Some((face, sd)) = eval(i, None) {
-                        next.push((i, face, sd));
+                    let y = rel.apply(&samples[i as usize]) + com;
+                    match target.query_near(&y, FAR, Some(qc.face), false) {
+                        Some(q) if q.sd < self.skin => next.push((i, q.face, q.sd)),
+                        Some(q) => clear = clear.min(q.sd),
+                        None => clear = clear.min(FAR),
                     }
                 }
+            }
+            margin = clear.max(0.0).min(FAR);
+            if !next.is_empty() {
+                margin = margin.min(self.skin);
             }
         }
         next.sort_unstable_by_key(|c| c.0);
         cache.candidates = next;
         cache.reference = Some(*rel);
+        cache.margin = margin;
     }
 
     /// Penetrating samples at relative pose `rel` (B-from-A, COM frames); `rb` is B's world
@@ -143,25 +165,31 @@ impl SampleSearch {
     /// mass in its geometry frame.
     pub fn hits(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3) -> Vec<Hit> {
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-        let bound = |r0: &Pose| (rel.r - r0.r).norm() * self.r_max + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm();
+        // |ΔR x| ≤ θ |x| with θ the angle of ΔR = R R₀ᵀ, from ‖R − R₀‖_F = 2√2 sin(θ/2)
+        let bound = |r0: &Pose| {
+            let theta = 2.0 * ((rel.r - r0.r).norm() / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin();
+            theta * self.r_max + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm()
+        };
         let stale = match &cache.reference {
             None => true,
-            Some(r0) => bound(r0) > 0.5 * self.skin,
+            Some(r0) => bound(r0) > 0.5 * cache.margin,
         };
         if stale {
             self.refresh(samples, target, com, rel, &mut cache);
         }
         // a sample moved at most `b` since the reference; the distance is 1-Lipschitz, so only
         // candidates with sd_ref ≤ b can penetrate, and their depth is at most b − sd_ref
-        let b = cache.reference.as_ref().map(bound).unwrap_or(0.0) + 1e-12;
+        // the smooth distance differs from the flat one (used for sd_ref) by at most the facet
+        // sagitta: `SLACK` covers facets up to ≈ 0.9 mm on radii down to 20 mm
+        const SLACK: f64 = 5e-6;
+        let b = cache.reference.as_ref().map(bound).unwrap_or(0.0) + if self.smooth { SLACK } else { 1e-12 };
         let mut hits = Vec::new();
         for (i, hint, sd_ref) in cache.candidates.iter_mut() {
             if *sd_ref > b {
                 continue;
             }
             let y = rel.apply(&samples[*i as usize]) + com;
-            // the smooth distance differs from the exact one by far less than 1 µm
-            if let Some(q) = target.query(&y, b - *sd_ref + 1e-6, Some(*hint), self.smooth) {
+            if let Some(q) = target.query_near(&y, b - *sd_ref, Some(*hint), self.smooth) {
                 *hint = q.face;
                 if q.sd < 0.0 {
                     hits.push(Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() });

@@ -74,6 +74,9 @@ pub struct MeshSdf {
     vertex_normals: Vec<Vec3>,
     /// Per face: gradients of the barycentric coordinates (in-plane, 1/m).
     bary_grads: Vec<[Vec3; 3]>,
+    /// Per face and edge k: the face across it, if the two meet at less than the crease angle
+    /// (walks stop at creases and fall back to the hierarchy).
+    smooth_neighbour: Vec<[u32; 3]>,
     nodes: Vec<Node>,
     order: Vec<u32>,
 }
@@ -195,7 +198,17 @@ impl MeshSdf {
                 })
             })
             .collect();
+        let smooth_neighbour = (0..nf)
+            .map(|i| {
+                let f = mesh.faces[i];
+                [0, 1, 2].map(|k| match edge_map.get(&(f[(k + 1) % 3], f[k])) {
+                    Some(&j) if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease => j,
+                    _ => u32::MAX,
+                })
+            })
+            .collect();
         let mut sdf = MeshSdf {
+            smooth_neighbour,
             mesh,
             face_normals,
             corner_normals,
@@ -320,6 +333,53 @@ impl MeshSdf {
     pub fn query(&self, p: &Vec3, max_dist: f64, hint: Option<u32>, smooth: bool) -> Option<SdQuery> {
         let (face, closest, feature) = self.closest(p, max_dist, hint)?;
         Some(self.evaluate(p, face, closest, feature, smooth))
+    }
+
+    /// As [`MeshSdf::query`], but first walks across faces from `hint`: while the point's
+    /// projection leaves the current face, step to the face across the edge it leaves by,
+    /// never across a crease. A walk that ends inside a face (or on a convex edge between
+    /// smooth faces) gives that feature; one that meets a crease, loops or runs long falls back
+    /// to the hierarchy. On a locally convex smooth surface — a condyle, the contact's target —
+    /// the walk finds the closest feature; it is for points near the surface (contact search).
+    pub fn query_walk(&self, p: &Vec3, max_dist: f64, hint: u32, smooth: bool) -> Option<SdQuery> {
+        let mut f = hint as usize;
+        if f >= self.mesh.faces.len() {
+            return self.query(p, max_dist, None, smooth);
+        }
+        let mut prev = usize::MAX;
+        for _ in 0..24 {
+            let v = self.mesh.tri(f);
+            let g = &self.bary_grads[f];
+            let b = [0, 1, 2].map(|k| g[k].dot(&(p - v[(k + 1) % 3])));
+            let (kmin, bmin) = (0..3).map(|k| (k, b[k])).fold((0, f64::INFINITY), |a, x| if x.1 < a.1 { x } else { a });
+            if bmin >= 0.0 {
+                let closest = b[0] * v[0] + b[1] * v[1] + b[2] * v[2];
+                if (p - closest).norm() > max_dist {
+                    return None;
+                }
+                return Some(self.evaluate(p, f as u32, closest, Feature::Face, smooth));
+            }
+            // leave across the edge opposite the most negative coordinate: edge (k+1 → k+2)
+            let edge = (kmin + 1) % 3;
+            let next = self.smooth_neighbour[f][edge];
+            if next == u32::MAX {
+                break;
+            }
+            if next as usize == prev {
+                // between two faces whose projections both exclude the point: a convex edge
+                let (closest, feature) = closest_on_triangle(p, &v[0], &v[1], &v[2]);
+                if (p - closest).norm() > max_dist {
+                    return None;
+                }
+                if feature != Feature::Face {
+                    return Some(self.evaluate(p, f as u32, closest, feature, smooth));
+                }
+                break;
+            }
+            prev = f;
+            f = next as usize;
+        }
+        self.query(p, max_dist, Some(f as u32), smooth)
     }
 
     fn evaluate(&self, p: &Vec3, face: u32, closest: Vec3, feature: Feature, smooth: bool) -> SdQuery {

@@ -58,6 +58,14 @@ impl Target {
         }
     }
 
+    /// As [`Target::query`], walking from the hint on meshes (see [`MeshSdf::query_walk`]).
+    pub fn query_near(&self, p: &Vec3, max_dist: f64, hint: Option<u32>, smooth: bool) -> Option<SdQuery> {
+        match (self, hint) {
+            (Target::Mesh(m), Some(h)) => m.query_walk(p, max_dist, h, smooth),
+            _ => self.query(p, max_dist, hint, smooth),
+        }
+    }
+
     /// Lower bound of the distance from `p` to the surface (cheap culling).
     pub fn distance_lower_bound(&self, p: &Vec3) -> f64 {
         match self {

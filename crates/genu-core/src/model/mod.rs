@@ -671,7 +671,7 @@ fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
                 let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max, tau };
                 let mut hc = HertzContact::new(c.name.get_ref().clone(), sb, samples, tb, Target::Mesh(sdf), Vec3::zeros(), params, friction);
                 hc.search = hc.search.clone().with_neighbours(nb);
-                hc.search.skin = 0.2e-3;
+                hc.search.skin = 0.3e-3;
                 forces.push(Box::new(hc));
             }
             "foundation" => {
