@@ -1,15 +1,27 @@
-//! Command line: `genu mesh` (the app and the simulation commands come with the next
-//! issues).
+//! Command line: `simulate`, `sweep`, `calibrate`, `mesh`; without a subcommand, the
+//! built-in balanced TKA model's passive flexion with a summary.
 
-use anyhow::{bail, Context, Result};
-use clap::{Parser, Subcommand};
+use crate::output::{check_writable, sidecar, write_atomic};
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use genu_core::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
 use genu_core::geometry::mesh::TriMesh;
+use genu_core::model::{Model, Variation};
+use genu_core::record::Record;
+use genu_core::scenario::calibration;
+use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
 
-/// genu — multibody simulation of prosthetic and anatomical knees.
+/// The built-in, balanced TKA model.
+pub const BUILTIN_MODEL: &str = include_str!("../assets/models/tka_balancing.toml");
+/// Its name in messages.
+pub const BUILTIN_NAME: &str = "<built-in tka_balancing.toml>";
+
+/// genu — multibody simulation of prosthetic knees: TKA ligament balancing.
 #[derive(Parser, Debug)]
-#[command(version, about)]
+#[command(version, about, long_about = None)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -17,8 +29,13 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Write the generated TKA implant and bone meshes (OBJ, millimetres) to a folder.
-    /// The output is byte-for-byte reproducible.
+    /// Passive flexion of one configuration; one CSV row per degree of the driven angle.
+    Simulate(SimulateArgs),
+    /// Many configurations (one at a time or full factorial), in parallel, into one CSV.
+    Sweep(SweepArgs),
+    /// Tune the bundles' zero-load lengths (Guess & Razu) and write the tuned model.
+    Calibrate(CalibrateArgs),
+    /// Write the generated implant and bone meshes (OBJ, mm), byte-for-byte reproducible.
     Mesh {
         /// Output folder.
         #[arg(long, default_value = "assets/meshes")]
@@ -26,13 +43,345 @@ enum Command {
     },
 }
 
+#[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
+enum SolverArg {
+    /// Newton equilibrium at each angle (fast; the default).
+    QuasiStatic,
+    /// Implicit dynamics: 0.5 s settling, then the 10 s quintic drive.
+    Dynamic,
+}
+
+#[derive(Args, Debug)]
+struct ModelArg {
+    /// Model file (TOML, docs/model-format.md). Default: the built-in balanced TKA model.
+    #[arg(long)]
+    model: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+struct SimulateArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    /// Varus/valgus tilt of the tibial component (deg, −6…6): positive = varus (medial side
+    /// lower), negative = valgus.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    varus: f64,
+    /// Tibial slope change (deg, −6…6): positive = more posterior slope, negative = anterior.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    slope: f64,
+    /// Insert thickness change (mm, −3…3): positive = thicker.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    thickness: f64,
+    /// Solver.
+    #[arg(long, value_enum, default_value = "quasi-static")]
+    solver: SolverArg,
+    /// Output CSV (a `<out>.json` sidecar records version, model hash and settings).
+    #[arg(long)]
+    out: PathBuf,
+    /// Replace existing output files.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args, Debug)]
+struct SweepArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    /// Varus values (deg): `start:stop:step` or a comma list, e.g. `-4:4:2` or `-2,0,2`.
+    #[arg(long, allow_hyphen_values = true)]
+    varus: Option<String>,
+    /// Slope values (deg), as --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    slope: Option<String>,
+    /// Thickness values (mm), as --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    thickness: Option<String>,
+    /// Vary one parameter at a time from the baseline (the default).
+    #[arg(long, conflicts_with = "full_factorial")]
+    one_at_a_time: bool,
+    /// Every combination of the given values.
+    #[arg(long)]
+    full_factorial: bool,
+    /// Solver.
+    #[arg(long, value_enum, default_value = "quasi-static")]
+    solver: SolverArg,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Output CSV (long format; configuration and status columns first).
+    #[arg(long)]
+    out: PathBuf,
+    /// Replace existing output files.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args, Debug)]
+struct CalibrateArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    /// Where to write the tuned model file.
+    #[arg(long)]
+    out: PathBuf,
+    /// Largest number of flexion runs.
+    #[arg(long, default_value_t = 80)]
+    max_iterations: usize,
+    /// Replace an existing output file.
+    #[arg(long)]
+    force: bool,
+}
+
 /// Parses the command line and runs it.
 pub fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Some(Command::Simulate(a)) => simulate(a),
+        Some(Command::Sweep(a)) => sweep(a),
+        Some(Command::Calibrate(a)) => calibrate_cmd(a),
         Some(Command::Mesh { out }) => write_meshes(&out),
-        None => bail!("the planning app is not built yet; run `genu mesh` or `genu --help`"),
+        None => default_run(),
     }
+}
+
+/// The model's text, name and base folder.
+fn model_source(arg: &ModelArg) -> Result<(String, String, PathBuf)> {
+    match &arg.model {
+        None => Ok((BUILTIN_MODEL.to_string(), BUILTIN_NAME.to_string(), PathBuf::from("."))),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read the model file {}", p.display()))?;
+            Ok((text, p.display().to_string(), p.parent().map(Path::to_path_buf).unwrap_or_default()))
+        }
+    }
+}
+
+fn solver_of(s: SolverArg) -> Solver {
+    match s {
+        SolverArg::QuasiStatic => Solver::QuasiStatic,
+        SolverArg::Dynamic => Solver::Dynamic,
+    }
+}
+
+fn solver_name(s: Solver) -> &'static str {
+    match s {
+        Solver::QuasiStatic => "quasi-static",
+        Solver::Dynamic => "dynamic",
+    }
+}
+
+/// Metadata written beside every CSV.
+fn metadata(model: &Model, opts: &FlexionOptions, extra: serde_json::Value) -> serde_json::Value {
+    serde_json::json!({
+        "genu_version": env!("CARGO_PKG_VERSION"),
+        "model": { "name": model.name, "source": model.source, "fnv1a64": format!("{:016x}", model.source_hash) },
+        "scenario": { "kind": "passive_flexion", "start_deg": opts.start_deg, "end_deg": opts.end_deg, "step_deg": opts.step_deg },
+        "solver": {
+            "kind": solver_name(opts.solver),
+            "quasi_static": { "tol_force_N": opts.static_options.tol_force_n, "tol_torque_Nm": opts.static_options.tol_torque_nm,
+                "max_iterations": opts.static_options.max_iterations, "max_step_mm": opts.static_options.max_step_m * 1e3,
+                "max_step_deg": opts.static_options.max_step_rad.to_degrees(), "viscous_damping": false },
+            "dynamic": { "atol_mm": opts.dynamic_options.atol_m * 1e3, "atol_deg": opts.dynamic_options.atol_rad.to_degrees(),
+                "h_max_s": opts.dynamic_options.h_max, "scheme": "BDF2, variable step" },
+        },
+        "liftoff_N": opts.liftoff_n,
+        "run": extra,
+    })
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    let meta_path = sidecar(&a.out);
+    check_writable(&meta_path, a.force)?;
+    let (text, name, base) = model_source(&a.model)?;
+    let variation = Variation { varus_deg: a.varus, slope_deg: a.slope, thickness_mm: a.thickness };
+    let model = Model::from_str_with(&text, &name, &base, &variation)?;
+    let opts = FlexionOptions::from_model(&model, solver_of(a.solver));
+    let t = Instant::now();
+    let record = passive_flexion::run(&model, &opts)?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    write_atomic(&a.out, record.to_csv().as_bytes())?;
+    let meta = metadata(&model, &opts, serde_json::json!({ "variation": variation }));
+    write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
+    eprintln!("wrote {} ({} rows; {} solver, {ms:.0} ms) and {}", a.out.display(), record.rows.len(), solver_name(opts.solver), meta_path.display());
+    Ok(())
+}
+
+/// Parses `start:stop:step` or a comma list.
+fn parse_values(s: &str, what: &str) -> Result<Vec<f64>> {
+    let bad = || anyhow!("--{what} '{s}': expected start:stop:step (e.g. -4:4:2) or a comma list (e.g. -2,0,2)");
+    if s.contains(':') {
+        let p: Vec<f64> = s.split(':').map(|x| x.trim().parse::<f64>()).collect::<std::result::Result<_, _>>().map_err(|_| bad())?;
+        if p.len() != 3 || !(p[2] > 0.0) || p[1] < p[0] || p.iter().any(|x| !x.is_finite()) {
+            return Err(bad());
+        }
+        let n = ((p[1] - p[0]) / p[2] + 1e-9).floor() as usize;
+        if n > 10_000 {
+            bail!("--{what} '{s}' gives {n} values; at most 10000");
+        }
+        Ok((0..=n).map(|k| p[0] + k as f64 * p[2]).collect())
+    } else {
+        s.split(',').map(|x| x.trim().parse::<f64>().map_err(|_| bad())).collect()
+    }
+}
+
+fn sweep(a: SweepArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    let meta_path = sidecar(&a.out);
+    check_writable(&meta_path, a.force)?;
+    let vals = |o: &Option<String>, w: &str| o.as_deref().map(|s| parse_values(s, w)).transpose();
+    let (vv, vs, vt) = (vals(&a.varus, "varus")?, vals(&a.slope, "slope")?, vals(&a.thickness, "thickness")?);
+    if vv.is_none() && vs.is_none() && vt.is_none() {
+        bail!("give at least one of --varus, --slope, --thickness");
+    }
+    let mut configs: Vec<Variation> = Vec::new();
+    if a.full_factorial {
+        for &v in vv.as_deref().unwrap_or(&[0.0]) {
+            for &s in vs.as_deref().unwrap_or(&[0.0]) {
+                for &t in vt.as_deref().unwrap_or(&[0.0]) {
+                    configs.push(Variation { varus_deg: v, slope_deg: s, thickness_mm: t });
+                }
+            }
+        }
+    } else {
+        configs.push(Variation::default());
+        for &v in vv.as_deref().unwrap_or(&[]) {
+            configs.push(Variation { varus_deg: v, ..Default::default() });
+        }
+        for &s in vs.as_deref().unwrap_or(&[]) {
+            configs.push(Variation { slope_deg: s, ..Default::default() });
+        }
+        for &t in vt.as_deref().unwrap_or(&[]) {
+            configs.push(Variation { thickness_mm: t, ..Default::default() });
+        }
+        let mut seen = Vec::new();
+        configs.retain(|c| {
+            let key = (c.varus_deg.to_bits(), c.slope_deg.to_bits(), c.thickness_mm.to_bits());
+            if seen.contains(&key) { false } else { seen.push(key); true }
+        });
+    }
+    for c in &configs {
+        c.validate()?;
+    }
+    let (text, name, base) = model_source(&a.model)?;
+    // validate the model once, up front
+    let probe = Model::from_str(&text, &name, &base)?;
+    let opts = FlexionOptions::from_model(&probe, solver_of(a.solver));
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results: Vec<std::sync::Mutex<Option<std::result::Result<Record, String>>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    let t = Instant::now();
+    let total = configs.len();
+    std::thread::scope(|s| {
+        for _ in 0..threads.min(total) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= total {
+                    break;
+                }
+                let r = Model::from_str_with(&text, &name, &base, &configs[i])
+                    .and_then(|m| passive_flexion::run(&m, &opts))
+                    .map_err(|e| e.to_string());
+                if let Ok(mut slot) = results[i].lock() {
+                    *slot = Some(r);
+                }
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                progress_bar(d, total, t.elapsed().as_secs_f64());
+            });
+        }
+    });
+    eprintln!();
+    // one long CSV: configuration and status first
+    let mut csv = String::new();
+    let mut header_done = false;
+    let mut failures = 0;
+    let mut columns: Vec<String> = Vec::new();
+    for r in results.iter().filter_map(|m| m.lock().ok().and_then(|g| g.clone())) {
+        if let Ok(rec) = r {
+            columns = rec.columns.clone();
+            break;
+        }
+    }
+    for (c, slot) in configs.iter().zip(&results) {
+        let r = slot.lock().ok().and_then(|g| g.clone()).unwrap_or_else(|| Err("not run".into()));
+        if !header_done {
+            csv.push_str("varus_deg,slope_deg,thickness_mm,status,");
+            csv.push_str(&columns.join(","));
+            csv.push('\n');
+            header_done = true;
+        }
+        match r {
+            Ok(rec) => {
+                let body = rec.to_csv();
+                for line in body.lines().skip(1) {
+                    csv.push_str(&format!("{},{},{},ok,{line}\n", c.varus_deg, c.slope_deg, c.thickness_mm));
+                }
+            }
+            Err(e) => {
+                failures += 1;
+                let msg = e.replace([',', '\n', '"'], ";");
+                csv.push_str(&format!("{},{},{},failed: {msg}{}\n", c.varus_deg, c.slope_deg, c.thickness_mm, ",".repeat(columns.len())));
+                eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm);
+            }
+        }
+    }
+    write_atomic(&a.out, csv.as_bytes())?;
+    let meta = metadata(&probe, &opts, serde_json::json!({
+        "design": if a.full_factorial { "full-factorial" } else { "one-at-a-time" },
+        "configurations": configs, "threads": threads, "failed": failures,
+    }));
+    write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
+    eprintln!("wrote {} ({} configurations, {failures} failed, {:.1} s) and {}", a.out.display(), total, t.elapsed().as_secs_f64(), meta_path.display());
+    if failures > 0 {
+        bail!("{failures} of {total} configurations failed (marked in the status column)");
+    }
+    Ok(())
+}
+
+fn progress_bar(done: usize, total: usize, secs: f64) {
+    let width = 30;
+    let filled = done * width / total.max(1);
+    eprint!("\r[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
+}
+
+fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    let (text, name, base) = model_source(&a.model)?;
+    let mut model = Model::from_str(&text, &name, &base)?;
+    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
+    let t = Instant::now();
+    let cal = calibration::calibrate(&mut model, &opts, a.max_iterations, |it, forces| {
+        let s: Vec<String> = forces.iter().map(|(n, f)| format!("{n} {f:.1}")).collect();
+        eprintln!("iteration {it}: largest forces (N): {}", s.join(", "));
+    })?;
+    let tuned = model.text_with_zero_load_lengths(&format!("tuned by genu calibrate ({} iterations)", cal.iterations));
+    // the tuned file must load as it is
+    Model::from_str(&tuned, &a.out.display().to_string(), &base).context("the tuned model does not load")?;
+    write_atomic(&a.out, tuned.as_bytes())?;
+    println!("bundle   l0_initial_mm   l0_final_mm   change_%   max_force_N");
+    for b in &cal.bundles {
+        println!("{:<8} {:>13.3} {:>13.3} {:>10.1} {:>13.1}", b.name, b.initial_mm, b.final_mm, b.change_pct, b.max_force_n);
+    }
+    println!("{} iterations, {:.1} s; wrote {}", cal.iterations, t.elapsed().as_secs_f64(), a.out.display());
+    Ok(())
+}
+
+fn default_run() -> Result<()> {
+    eprintln!("genu {}: passive flexion of the built-in balanced TKA model (the planning app is not built yet; see `genu --help`).", env!("CARGO_PKG_VERSION"));
+    let model = Model::from_str(BUILTIN_MODEL, BUILTIN_NAME, Path::new("."))?;
+    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
+    let t = Instant::now();
+    let rec = passive_flexion::run(&model, &opts)?;
+    let cols = ["flexion_deg", "aMCL_force_N", "iMCL_force_N", "pMCL_force_N", "aLCL_force_N", "sLCL_force_N", "pLCL_force_N", "medial_contact_N", "lateral_contact_N", "total_contact_N"];
+    println!("{}", ["driver_deg"].iter().chain(cols.iter()).copied().collect::<Vec<_>>().join("  "));
+    for r in rec.rows.iter().step_by(15) {
+        let mut line = format!("{:>10.0}", r[0].unwrap_or(f64::NAN));
+        for c in cols {
+            line.push_str(&format!("  {:>w$.1}", r[rec.index(c).unwrap_or(0)].unwrap_or(0.0), w = c.len()));
+        }
+        println!("{line}");
+    }
+    println!("{} angles in {:.0} ms", rec.rows.len(), t.elapsed().as_secs_f64() * 1e3);
+    Ok(())
 }
 
 /// Every generated mesh with its file name.
@@ -49,17 +398,10 @@ pub fn generated_meshes() -> Vec<(&'static str, TriMesh)> {
 }
 
 fn write_meshes(out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     for (name, mesh) in generated_meshes() {
         let path = out.join(name);
-        let header = format!(
-            "genu {} generated mesh: {name}\nunits: mm; frames: see genu_core::geometry::implant",
-            env!("CARGO_PKG_VERSION")
-        );
-        let text = mesh.to_obj_mm(&header);
-        let tmp = path.with_extension("obj.tmp");
-        std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
+        let header = format!("genu {} generated mesh: {name}\nunits: mm; frames: see genu_core::geometry::implant", env!("CARGO_PKG_VERSION"));
+        write_atomic(&path, mesh.to_obj_mm(&header).as_bytes())?;
         eprintln!("wrote {} ({} vertices, {} triangles)", path.display(), mesh.vertices.len(), mesh.faces.len());
     }
     Ok(())

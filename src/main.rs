@@ -2,6 +2,7 @@
 #![warn(missing_docs)]
 
 mod cli;
+mod output;
 
 fn main() -> std::process::ExitCode {
     match cli::run() {

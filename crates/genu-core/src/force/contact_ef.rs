@@ -117,6 +117,23 @@ impl ForceElement for FoundationContact {
     fn reset(&self) {
         self.search.reset();
     }
+    fn clearance(&self, ctx: &EvalContext) -> Option<f64> {
+        let sa = &ctx.states[self.body_a];
+        let sb = &ctx.states[self.body_b];
+        let rel = sb.pose.inverse().compose(&sa.pose);
+        let mut hint = None;
+        let mut best = f64::INFINITY;
+        for s in &self.centres {
+            let y = rel.apply(s) + self.target_com;
+            // 5 mm covers the deepest interference an implant variation can create (±3 mm)
+            if let Some(q) = self.target.query(&y, 5e-3, hint, false) {
+                hint = Some(q.face);
+                best = best.min(q.sd);
+            }
+        }
+        Some(best)
+    }
+
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
         out.fill(0.0);
         let sa = &ctx.states[self.body_a];
@@ -154,7 +171,7 @@ impl ForceElement for FoundationContact {
             count += 1.0;
             let mut fric_jac = Mat3::zeros();
             let mut f_t = Vec3::zeros();
-            if let Some(fr) = &self.friction {
+            if let Some(fr) = &self.friction.map(|f| if ctx.stiction { f } else { f.without_stiction() }) {
                 let pt = Mat3::identity() - h.n * h.n.transpose();
                 let (ft, jac) = fr.force(fmag, &(pt * vrel));
                 // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ

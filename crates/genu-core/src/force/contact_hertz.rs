@@ -113,6 +113,23 @@ impl ForceElement for HertzContact {
     fn reset(&self) {
         self.search.reset();
     }
+    fn clearance(&self, ctx: &EvalContext) -> Option<f64> {
+        let sa = &ctx.states[self.body_a];
+        let sb = &ctx.states[self.body_b];
+        let rel = sb.pose.inverse().compose(&sa.pose);
+        let mut hint = None;
+        let mut best = f64::INFINITY;
+        for s in &self.samples {
+            let y = rel.apply(s) + self.target_com;
+            // 5 mm covers the deepest interference an implant variation can create (±3 mm)
+            if let Some(q) = self.target.query(&y, 5e-3, hint, false) {
+                hint = Some(q.face);
+                best = best.min(q.sd);
+            }
+        }
+        Some(best)
+    }
+
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
         out.fill(0.0);
         let sa = &ctx.states[self.body_a];
@@ -169,7 +186,7 @@ impl ForceElement for HertzContact {
         let mut f_fric = Vec3::zeros();
         let mut fric_jac = Mat3::zeros();
         let (rca, rcb) = (xc - sa.pose.p, xc - sb.pose.p);
-        if let Some(fr) = &self.friction {
+        if let Some(fr) = &self.friction.map(|f| if ctx.stiction { f } else { f.without_stiction() }) {
             let vrel = sa.point_velocity(&rca) - sb.point_velocity(&rcb);
             let pt = Mat3::identity() - nbar * nbar.transpose();
             let vt = pt * vrel;

@@ -35,6 +35,11 @@ impl Friction {
         }
     }
 
+    /// The same friction without its stiction peak (μ_s = μ_d): monotone in the slip speed.
+    pub fn without_stiction(&self) -> Friction {
+        Friction { mu_static: self.mu_dynamic, ..*self }
+    }
+
     /// Friction force for normal force `f_n` (N ≥ 0) and tangential slip `v_t` (m/s), and
     /// `∂F_t/∂v_t` (N·s/m).
     pub fn force(&self, f_n: f64, v_t: &Vec3) -> (Vec3, Mat3) {

@@ -86,6 +86,12 @@ impl ForceElement for Ligament {
     fn outputs(&self) -> Vec<&'static str> {
         vec!["force_N", "strain", "length_mm"]
     }
+    fn zero_load_length(&self) -> Option<f64> {
+        Some(self.l0)
+    }
+    fn set_zero_load_length(&mut self, l0: f64) {
+        self.l0 = l0;
+    }
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
         let n = self.path.len();
         let pts: Vec<_> = self.path.iter().map(|a| ctx.point(a)).collect();

@@ -37,6 +37,8 @@ pub struct EvalContext<'a> {
     /// Whether viscous damping (ligament, contact, bushing) acts. The quasi-static solver
     /// turns it off: it vanishes in the quasi-static limit. Friction always acts.
     pub damping: bool,
+    /// Whether friction has its stiction peak (μ_s); off, μ rises to μ_d and stays there.
+    pub stiction: bool,
 }
 
 impl EvalContext<'_> {
@@ -74,6 +76,17 @@ pub trait ForceElement: Send + Sync {
     fn outputs(&self) -> Vec<&'static str>;
     /// `(states) => (loads += this element's Q, K, D, U; out = its outputs)`.
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]);
+    /// For contacts: the smallest signed distance (m) between the sampled surface and the
+    /// target at these states (negative when penetrating); `None` for other elements.
+    fn clearance(&self, _ctx: &EvalContext) -> Option<f64> {
+        None
+    }
+    /// For ligaments: the zero-load length (m).
+    fn zero_load_length(&self) -> Option<f64> {
+        None
+    }
+    /// For ligaments: sets the zero-load length (m); ignored by other elements.
+    fn set_zero_load_length(&mut self, _l0: f64) {}
     /// Forgets any cached search state (called at the start of every run, so results never
     /// depend on what ran before).
     fn reset(&self) {}

@@ -87,10 +87,11 @@ impl System {
         self.evaluate_mode(states, loads, outputs, true);
     }
 
-    /// As [`System::evaluate`], with viscous damping on or off (friction always acts).
+    /// As [`System::evaluate`], with the dynamic effects on or off: viscous damping and the
+    /// stiction peak of friction (friction itself always acts, with μ_d when off).
     pub fn evaluate_mode(&self, states: &[BodyState], loads: &mut Loads, outputs: &mut [f64], damping: bool) {
         loads.clear();
-        let ctx = EvalContext { bodies: &self.bodies, states, damping };
+        let ctx = EvalContext { bodies: &self.bodies, states, damping, stiction: damping };
         for (i, f) in self.forces.iter().enumerate() {
             let out = &mut outputs[self.output_offsets[i]..self.output_offsets[i + 1]];
             f.eval(&ctx, loads, out);
@@ -99,7 +100,7 @@ impl System {
 
     /// `(states) => (g, G)`: constraint residuals and Jacobian (rows × ndof).
     pub fn constraints_eval(&self, states: &[BodyState], g: &mut DVector<f64>, jac: &mut DMatrix<f64>) {
-        let ctx = EvalContext { bodies: &self.bodies, states, damping: true };
+        let ctx = EvalContext { bodies: &self.bodies, states, damping: true, stiction: true };
         g.fill(0.0);
         jac.fill(0.0);
         let mut row = 0;

@@ -110,6 +110,48 @@ impl DrivenJoint {
     }
 }
 
+/// An implant variation from the model's baseline, in the clinical convention: positive
+/// `varus_deg` = varus tray (its medial side lower), positive `slope_deg` = more posterior
+/// slope, positive `thickness_mm` = thicker insert.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Variation {
+    /// Varus (+) / valgus (−) tilt of the tibial component (deg).
+    pub varus_deg: f64,
+    /// Posterior (+) / anterior (−) slope (deg).
+    pub slope_deg: f64,
+    /// Insert thickness change (mm).
+    pub thickness_mm: f64,
+}
+
+impl Variation {
+    /// Largest tilt accepted (deg).
+    pub const MAX_TILT_DEG: f64 = 6.0;
+    /// Largest thickness change accepted (mm).
+    pub const MAX_THICKNESS_MM: f64 = 3.0;
+
+    /// Refuses values outside ±6° / ±3 mm (and non-finite ones).
+    pub fn validate(&self) -> Result<()> {
+        for (name, v, max, unit) in [
+            ("varus_deg", self.varus_deg, Self::MAX_TILT_DEG, "°"),
+            ("slope_deg", self.slope_deg, Self::MAX_TILT_DEG, "°"),
+            ("thickness_mm", self.thickness_mm, Self::MAX_THICKNESS_MM, " mm"),
+        ] {
+            if !v.is_finite() || v.abs() > max {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    message: format!("{v}{unit} is outside the supported range −{max}{unit} … +{max}{unit}"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether this is the baseline.
+    pub fn is_neutral(&self) -> bool {
+        self.varus_deg == 0.0 && self.slope_deg == 0.0 && self.thickness_mm == 0.0
+    }
+}
+
 /// A loaded, validated, built model.
 pub struct Model {
     /// Name.
@@ -134,6 +176,35 @@ pub struct Model {
     pub tibia_frame: (usize, Pose),
     /// The scenario settings.
     pub scenario: Option<ScenarioSpec>,
+    /// The implant variation applied.
+    pub variation: Variation,
+    /// Tray normal (world, at assembly) if the file has an `[implant]` section.
+    pub tray_normal: Option<Vec3>,
+    /// The file's text (for writing a tuned copy).
+    pub text: String,
+    /// Name of the tray body (for the touch-down assembly).
+    pub implant_tray: String,
+    /// Per ligament: its name and the byte range of the file line that sets its zero-load
+    /// length (`zero_load_length_mm` or `reference_strain`), for writing a tuned copy.
+    pub l0_lines: Vec<(String, Range<usize>)>,
+}
+
+impl Model {
+    /// The model file's text with every ligament's zero-load length set explicitly
+    /// (`zero_load_length_mm = …`, 6 decimals) from this model's current values.
+    pub fn text_with_zero_load_lengths(&self, comment: &str) -> String {
+        let mut out = String::new();
+        let mut last = 0;
+        for (name, range) in &self.l0_lines {
+            let Some(i) = self.system.force_index(name) else { continue };
+            let Some(l0) = self.system.forces[i].zero_load_length() else { continue };
+            out.push_str(&self.text[last..range.start]);
+            out.push_str(&format!("zero_load_length_mm = {:.6}   # {comment}", l0 * 1e3));
+            last = range.end;
+        }
+        out.push_str(&self.text[last..]);
+        out
+    }
 }
 
 impl Model {
@@ -146,13 +217,40 @@ impl Model {
 
     /// Loads a model from text; `name` is used in errors, `base` resolves mesh paths.
     pub fn from_str(text: &str, name: &str, base: &Path) -> Result<Model> {
+        Self::from_str_with(text, name, base, &Variation::default())
+    }
+
+    /// Loads a model with an implant variation applied (needs the file's `[implant]` section
+    /// unless the variation is neutral).
+    pub fn from_str_with(text: &str, name: &str, base: &Path, variation: &Variation) -> Result<Model> {
+        variation.validate()?;
         let ctx = Ctx { file: name, text, base };
         let de = toml::Deserializer::parse(text).map_err(|e| ctx.toml_error(&e, ""))?;
         let spec: ModelSpec = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string().replace(".$__serde_spanned_private_value", "");
             ctx.toml_error(e.inner(), &path)
         })?;
-        build(&ctx, spec)
+        let mut model = build(&ctx, spec, variation)?;
+        model.touch_down();
+        Ok(model)
+    }
+
+    /// Moves the body carrying the sampled contact surfaces along the tray normal until the
+    /// closest sample just touches (zero penetration, zero gap): the assembly for any implant
+    /// variation. A no-op without an `[implant]` section.
+    pub fn touch_down(&mut self) {
+        let Some(n) = self.tray_normal else { return };
+        let Some(body) = self.parts.iter().find(|p| p.name == self.implant_tray).map(|p| p.body) else { return };
+        for _ in 0..6 {
+            let ctx = EvalContext { bodies: &self.system.bodies, states: &self.assembly, damping: true, stiction: true };
+            let clear = self.system.forces.iter().filter_map(|f| f.clearance(&ctx)).fold(f64::INFINITY, f64::min);
+            if !clear.is_finite() || clear.abs() < 1e-10 {
+                break;
+            }
+            // moving the tibia proximally by s closes the clearance by ≈ s (normals ≈ tray normal)
+            self.assembly[body].pose.p += n * clear;
+        }
+        self.system.reset();
     }
 
     /// Index of the part named `name`.
@@ -162,7 +260,7 @@ impl Model {
 
     /// Evaluation context for states.
     pub fn context<'a>(&'a self, states: &'a [BodyState]) -> EvalContext<'a> {
-        EvalContext { bodies: &self.system.bodies, states, damping: true }
+        EvalContext { bodies: &self.system.bodies, states, damping: true, stiction: true }
     }
 }
 
@@ -247,6 +345,76 @@ pub fn builtin_mesh(name: &str) -> Option<TriMesh> {
     })
 }
 
+/// Process-wide caches of immutable geometry, so that the many configurations of a sweep
+/// share meshes, their closedness checks and their distance structures instead of rebuilding
+/// them (results are unaffected: the cached values are pure functions of their keys).
+mod cache {
+    use super::*;
+    use std::sync::{Mutex, OnceLock};
+
+    type Key = (usize, [u64; 12]);
+
+    fn meshes() -> &'static Mutex<HashMap<String, Arc<TriMesh>>> {
+        static M: OnceLock<Mutex<HashMap<String, Arc<TriMesh>>>> = OnceLock::new();
+        M.get_or_init(Default::default)
+    }
+    fn closed() -> &'static Mutex<HashMap<usize, std::result::Result<(), String>>> {
+        static M: OnceLock<Mutex<HashMap<usize, std::result::Result<(), String>>>> = OnceLock::new();
+        M.get_or_init(Default::default)
+    }
+    fn sdfs() -> &'static Mutex<HashMap<Key, Arc<MeshSdf>>> {
+        static M: OnceLock<Mutex<HashMap<Key, Arc<MeshSdf>>>> = OnceLock::new();
+        M.get_or_init(Default::default)
+    }
+
+    /// A built-in mesh, generated once per process.
+    pub fn builtin(name: &str) -> Option<Arc<TriMesh>> {
+        if let Some(m) = meshes().lock().ok()?.get(name) {
+            return Some(m.clone());
+        }
+        let m = Arc::new(builtin_mesh(name)?);
+        meshes().lock().ok()?.insert(name.to_string(), m.clone());
+        Some(m)
+    }
+
+    /// The closedness check of a mesh, done once per mesh.
+    pub fn check_closed(mesh: &Arc<TriMesh>, name: &Path) -> Result<()> {
+        let key = Arc::as_ptr(mesh) as usize;
+        let cached = closed().lock().ok().and_then(|m| m.get(&key).cloned());
+        let r = match cached {
+            Some(r) => r,
+            None => {
+                let r = mesh.check_closed(Path::new("")).map_err(|e| match e {
+                    Error::Mesh { message, .. } => message,
+                    other => other.to_string(),
+                });
+                if let Ok(mut m) = closed().lock() {
+                    m.insert(key, r.clone());
+                }
+                r
+            }
+        };
+        r.map_err(|message| Error::Mesh { file: name.to_path_buf(), message })
+    }
+
+    /// The distance structure of a mesh placed by `pose`, built once per (mesh, pose).
+    pub fn sdf(mesh: &Arc<TriMesh>, pose: &Pose) -> Arc<MeshSdf> {
+        let mut bits = [0u64; 12];
+        for (k, v) in pose.r.iter().chain(pose.p.iter()).enumerate() {
+            bits[k] = v.to_bits();
+        }
+        let key = (Arc::as_ptr(mesh) as usize, bits);
+        if let Some(s) = sdfs().lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return s;
+        }
+        let s = Arc::new(MeshSdf::new(mesh.transformed(&pose.r, &pose.p), 30.0));
+        if let Ok(mut m) = sdfs().lock() {
+            m.insert(key, s.clone());
+        }
+        s
+    }
+}
+
 fn fnv1a(text: &str) -> u64 {
     text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
 }
@@ -262,7 +430,7 @@ struct RawBody {
     inertia: Mat3,   // about COM, body axes
 }
 
-fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
+fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
     // ---- bodies
     let mut raws: Vec<RawBody> = Vec::new();
     let mut index: HashMap<String, usize> = HashMap::new();
@@ -298,15 +466,14 @@ fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
                 if let Some(c) = mesh_cache.get(&key) {
                     Some(c.clone())
                 } else {
-                    let mesh = if let Some(bname) = s.strip_prefix("builtin:") {
-                        builtin_mesh(bname).ok_or_else(|| {
+                    let a = if let Some(bname) = s.strip_prefix("builtin:") {
+                        cache::builtin(bname).ok_or_else(|| {
                             ctx.err(m.span(), &f("mesh"), format!("unknown built-in mesh '{bname}': expected one of femoral_component, insert_medial, insert_lateral, tibial_tray, femur, tibia"))
                         })?
                     } else {
                         let path: PathBuf = ctx.base.join(s);
-                        TriMesh::load(&path, unit).map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?
+                        Arc::new(TriMesh::load(&path, unit).map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?)
                     };
-                    let a = Arc::new(mesh);
                     mesh_cache.insert(key, a.clone());
                     Some(a)
                 }
@@ -323,8 +490,8 @@ fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
         let (mass, com, inertia) = if b.visual {
             (0.0, Vec3::zeros(), Mat3::zeros())
         } else {
-            let need_closed = |m: &TriMesh| {
-                m.check_closed(Path::new(b.mesh.as_ref().map(|s| s.get_ref().as_str()).unwrap_or("ellipsoid")))
+            let need_closed = |m: &Arc<TriMesh>| {
+                cache::check_closed(m, Path::new(b.mesh.as_ref().map(|s| s.get_ref().as_str()).unwrap_or("ellipsoid")))
                     .map_err(|e| ctx.err(b.mesh.as_ref().map(|s| s.span()).unwrap_or(b.name.span()), &f("mesh"), format!("{e} (needed for mass properties)")))
             };
             match (&b.density_kg_m3, &b.mass_kg, &mesh) {
@@ -358,6 +525,43 @@ fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
             ctx.err(s.span(), field, format!("unknown body '{}': the file defines {}", s.get_ref(), known.join(", ")))
         })
     };
+    // ---- implant variation: insert along the normal, then slope about the ML axis, then
+    // varus about the AP axis, both about the tray centre
+    let mut tray_normal = None;
+    let mut implant_tray = String::new();
+    if let Some(im) = &spec.implant {
+        let tray = lookup(&im.tray, "implant.tray")?;
+        let inserts = im.inserts.iter().enumerate().map(|(k, s)| lookup(s, &format!("implant.inserts[{k}]"))).collect::<Result<Vec<_>>>()?;
+        let c = units::mm(ctx.v3(&im.tray_centre_mm, "implant.tray_centre_mm")?);
+        let unit = |v: &V3, field: &str| -> Result<Vec3> {
+            let a = Vec3::from(ctx.v3(v, field)?);
+            a.try_normalize(1e-12).ok_or_else(|| ctx.err(v.span(), field, "expected a non-zero direction"))
+        };
+        let n = unit(&im.tray_normal, "implant.tray_normal")?;
+        let a = unit(&im.anterior, "implant.anterior")?;
+        let side = if spec.model.side.get_ref() == "right" { -1.0 } else { 1.0 };
+        // medial = +z for a left knee in the model's convention: m = side · (a × n)ᵀ… computed
+        // from the frame: z = x × y
+        let m = side * a.cross(&n);
+        // varus lowers the medial side: rotation about u = n × m; slope lowers the posterior
+        // side: rotation about a × n
+        let r_slope = exp_so3(&(a.cross(&n).normalize() * units::deg(variation.slope_deg)));
+        let r_varus = exp_so3(&(n.cross(&m).normalize() * units::deg(variation.varus_deg)));
+        let r = r_varus * r_slope;
+        let mut move_part = |i: usize, lift: f64| {
+            let p = &mut raws[i].pose;
+            let shifted = p.p + n * lift;
+            *p = Pose { r: r * p.r, p: c + r * (shifted - c) };
+        };
+        move_part(tray, 0.0);
+        for &i in &inserts {
+            move_part(i, variation.thickness_mm * units::MM);
+        }
+        tray_normal = Some(n);
+        implant_tray = raws[tray].name.clone();
+    } else if !variation.is_neutral() {
+        return Err(ctx.err(0..0, "implant", "implant variations need an [implant] section naming the tray and inserts"));
+    }
     // ---- joints: weld fixed ones, collect revolutes
     let mut parent_of: Vec<Option<usize>> = vec![None; raws.len()];
     let mut joint_names: HashMap<String, ()> = HashMap::new();
@@ -533,7 +737,16 @@ fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
         forces.push(Box::new(Gravity { g: Vec3::new(g[0], g[1], g[2]) }));
     }
     let ctx_states = assembly.clone();
+    let mut l0_lines = Vec::new();
+    let line_of = |span: Range<usize>| {
+        let start = ctx.text[..span.start].rfind('\n').map(|i| i + 1).unwrap_or(0);
+        let end = ctx.text[span.end..].find('\n').map(|i| span.end + i).unwrap_or(ctx.text.len());
+        start..end
+    };
     for (i, l) in spec.ligament.iter().enumerate() {
+        if let Some(sp) = l.zero_load_length_mm.as_ref().map(|z| z.span()).or(l.reference_strain.as_ref().map(|r| r.span())) {
+            l0_lines.push((l.name.get_ref().clone(), line_of(sp)));
+        }
         let f = |k: &str| format!("ligament[{i}].{k}");
         unique(&l.name, &f("name"))?;
         let k = ctx.positive(&l.stiffness_n_per_strain, &f("stiffness_n_per_strain"))?;
@@ -551,7 +764,7 @@ fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
             eps_damp: 0.01,
             path,
         };
-        let ectx = EvalContext { bodies: &bodies, states: &ctx_states, damping: true };
+        let ectx = EvalContext { bodies: &bodies, states: &ctx_states, damping: true, stiction: true };
         let length = lig.length(&ectx);
         if length < 1e-6 {
             return Err(ctx.err(l.name.span(), &f("insertion"), "origin and insertion coincide at assembly"));
@@ -594,7 +807,6 @@ fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
             c_r: Vec3::from(cr) * per_rad,
         }));
     }
-    let mut sdf_cache: HashMap<(usize, usize), Arc<MeshSdf>> = HashMap::new();
     for (i, c) in spec.contact.iter().enumerate() {
         let f = |k: &str| format!("contact[{i}].{k}");
         unique(&c.name, &f("name"))?;
@@ -606,17 +818,8 @@ fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
         let smesh = parts[si].mesh.clone().ok_or_else(|| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}' has no mesh to sample", c.sampled.get_ref())))?;
         let tmesh = parts[ti].mesh.clone().ok_or_else(|| ctx.err(c.target.span(), &f("target"), format!("body '{}' has no mesh", c.target.get_ref())))?;
         let target_path = spec.body[ti].mesh.as_ref().map(|m| m.get_ref().clone()).unwrap_or_default();
-        tmesh.check_closed(Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed)")))?;
-        let key = (ti, parts[ti].body);
-        let sdf = match sdf_cache.get(&key) {
-            Some(s) => s.clone(),
-            None => {
-                let m = tmesh.transformed(&parts[ti].in_body.r, &parts[ti].in_body.p);
-                let s = Arc::new(MeshSdf::new(m, 30.0));
-                sdf_cache.insert(key, s.clone());
-                s
-            }
-        };
+        cache::check_closed(&tmesh, Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed)")))?;
+        let sdf = cache::sdf(&tmesh, &parts[ti].in_body);
         let dir = ctx.v3(&c.sample_direction, &f("sample_direction"))?;
         let dir = Vec3::from(dir);
         if dir.norm() < 1e-12 {
@@ -727,6 +930,11 @@ fn build(ctx: &Ctx, spec: ModelSpec) -> Result<Model> {
     let mut assembly = assembly;
     system.prescribe(&mut assembly, 0.0);
     Ok(Model {
+        l0_lines,
+        variation: *variation,
+        tray_normal,
+        implant_tray,
+        text: ctx.text.to_string(),
         name: spec.model.name.clone(),
         source: ctx.file.to_string(),
         source_hash: fnv1a(ctx.text),

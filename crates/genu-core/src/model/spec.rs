@@ -34,6 +34,24 @@ pub struct ModelSpec {
     pub contact: Vec<ContactSpec>,
     /// `[scenario]`: what to run.
     pub scenario: Option<ScenarioSpec>,
+    /// `[implant]`: which bodies implant variations move.
+    pub implant: Option<ImplantSpec>,
+}
+
+/// `[implant]`: the tibial component's parts and axes, for implant variations.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ImplantSpec {
+    /// The tray body.
+    pub tray: Spanned<String>,
+    /// The insert bodies.
+    pub inserts: Vec<Spanned<String>>,
+    /// Centre of the tray's top surface (mm, world at assembly).
+    pub tray_centre_mm: V3,
+    /// Tray normal (world at assembly), pointing proximally.
+    pub tray_normal: V3,
+    /// Anterior direction (world at assembly).
+    pub anterior: V3,
 }
 
 /// `[model]`.

@@ -1,3 +1,4 @@
 //! Scenarios: what a model is made to do, producing a [`crate::record::Record`].
 
+pub mod calibration;
 pub mod passive_flexion;

@@ -102,40 +102,14 @@ pub fn run_with_stats(model: &Model, opts: &FlexionOptions) -> Result<(Record, V
     match opts.solver {
         Solver::QuasiStatic => {
             let mut solver = StaticSolver::new(sys, opts.static_options);
-            let mut history: Vec<Vec<BodyState>> = Vec::new();
-            for (k, (&a, &t)) in angles.iter().zip(&times).enumerate() {
-                let mut states = match history.len() {
-                    0 => model.assembly.clone(),
-                    // carry the free bodies along with the driver's rotation
-                    1 => {
-                        let rot = crate::math::exp_so3(&(dj.axis * (a - angles[k - 1]).to_radians()));
-                        let mut s = history[0].clone();
-                        for (b, st) in sys.bodies.iter().zip(s.iter_mut()) {
-                            if b.dof.is_some() {
-                                st.pose = Pose { r: rot * st.pose.r, p: dj.origin + rot * (st.pose.p - dj.origin) };
-                            }
-                        }
-                        s
-                    }
-                    _ => {
-                        let (p1, p2) = (&history[history.len() - 1], &history[history.len() - 2]);
-                        let d = sys.difference(p1, p2);
-                        sys.moved(p1, &d)
-                    }
-                };
-                let (angle, rate) = dj.drive.at(t);
-                states[dj.body] = dj.state_at_angle(angle, rate);
-                let prev = (k > 0).then(|| Previous { states: history.last().map(|v| v.as_slice()).unwrap_or(&[]), dt: t - times[k - 1] });
-                let prev = prev.filter(|p| p.dt > 0.0);
+            // (angle, time, states) of the last two converged steps, requested or intermediate
+            let mut history: Vec<(f64, f64, Vec<BodyState>)> = Vec::new();
+            for (&a, &t) in angles.iter().zip(&times) {
                 let at = format!("driver {a:.1}°");
-                let report = solver.solve(sys, &mut states, prev, &scenario, &at)?;
+                let (states, report) = solve_angle(model, dj, &mut solver, &mut history, a, t, &scenario, &at, 0)?;
                 let resid = crate::solve::residual_norms(sys, solver.residual());
                 record.rows.push(layout.row(model, &states, &solver.outputs, a, resid, opts.liftoff_n));
                 stats.push(StepStats { iterations: report.iterations, evaluations: report.evaluations });
-                history.push(states);
-                if history.len() > 2 {
-                    history.remove(0);
-                }
             }
         }
         Solver::Dynamic => {
@@ -154,6 +128,69 @@ pub fn run_with_stats(model: &Model, opts: &FlexionOptions) -> Result<(Record, V
         }
     }
     Ok((record, stats))
+}
+
+/// Solves the equilibrium at driver angle `a` (deg, time `t`), warm-started from `history`;
+/// when Newton fails, the step from the last converged angle is halved (up to 5 times), the
+/// intermediate solutions serving only as warm starts. Appends the solution to `history`.
+#[allow(clippy::too_many_arguments)]
+fn solve_angle(
+    model: &Model,
+    dj: &crate::model::DrivenJoint,
+    solver: &mut StaticSolver,
+    history: &mut Vec<(f64, f64, Vec<BodyState>)>,
+    a: f64,
+    t: f64,
+    scenario: &str,
+    at: &str,
+    depth: usize,
+) -> Result<(Vec<BodyState>, crate::solve::quasi_static::StaticReport)> {
+    let sys = &model.system;
+    let mut states = match history.len() {
+        0 => model.assembly.clone(),
+        // carry the free bodies along with the driver's rotation
+        1 => {
+            let rot = crate::math::exp_so3(&(dj.axis * (a - history[0].0).to_radians()));
+            let mut s = history[0].2.clone();
+            for (b, st) in sys.bodies.iter().zip(s.iter_mut()) {
+                if b.dof.is_some() {
+                    st.pose = Pose { r: rot * st.pose.r, p: dj.origin + rot * (st.pose.p - dj.origin) };
+                }
+            }
+            s
+        }
+        // secant extrapolation of the last two solutions
+        _ => {
+            let (a1, _, p1) = &history[history.len() - 1];
+            let (a2, _, p2) = &history[history.len() - 2];
+            let ratio = if (a1 - a2).abs() > 1e-12 { (a - a1) / (a1 - a2) } else { 0.0 };
+            let d = sys.difference(p1, p2) * ratio;
+            sys.moved(p1, &d)
+        }
+    };
+    let (angle, rate) = dj.drive.at(t);
+    states[dj.body] = dj.state_at_angle(angle, rate);
+    let result = {
+        let prev = history.last().filter(|h| t > h.1).map(|h| Previous { states: &h.2, dt: t - h.1 });
+        solver.solve(sys, &mut states, prev, scenario, at)
+    };
+    match result {
+        Ok(report) => {
+            history.push((a, t, states.clone()));
+            if history.len() > 2 {
+                history.remove(0);
+            }
+            Ok((states, report))
+        }
+        Err(e) if depth < 5 && !history.is_empty() => {
+            let (a0, _, _) = history[history.len() - 1];
+            let mid = 0.5 * (a0 + a);
+            let tm = dj.drive.time_of(mid.to_radians());
+            solve_angle(model, dj, solver, history, mid, tm, scenario, at, depth + 1).map_err(|_| e)?;
+            solve_angle(model, dj, solver, history, a, t, scenario, at, depth + 1)
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// Where the columns come from.

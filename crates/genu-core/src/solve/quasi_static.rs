@@ -2,17 +2,22 @@
 //! `Q(q, v) = 0`, for the prescribed bodies at time t.
 //!
 //! Friction sees the slip velocity the dynamic scenario would have, `v = (q − q_prev)/Δt`
-//! from the previous step of the path ([`Previous`]), so both solvers contain the same
-//! friction; the Jacobian is then `K + D/Δt`. Viscous damping (ligament, contact, bushing)
-//! is off: it vanishes in the quasi-static limit (a difference to the dynamic run that the
-//! solver-agreement tolerance covers).
+//! from the previous step of the path ([`Previous`]); the Jacobian is then `K + D/Δt`.
+//! Decisions (the differences to the dynamic run that the solver-agreement tolerance covers):
+//! viscous damping (ligament, contact, bushing) is off — it vanishes in the quasi-static
+//! limit — and friction has no stiction peak: μ rises to μ_d over v_s and stays there. The
+//! falling branch of the stiction law (μ_s → μ_d between v_s and v_d) makes the equilibrium
+//! non-unique under a prescribed path; with it Newton stalled at 0.3–0.8 N in 4 of the 12
+//! thesis variations. The force difference is at most (μ_s − μ_d) F_n.
 //!
 //! Damped Newton: solve `(−J + μ S) δ = Q` by LU (μ = 0 first, a Levenberg shift when the
 //! step fails), cap the step at `max_step_m` / `max_step_rad`, and backtrack on the merit
 //! `½ (|f|² + |τ/L|²)`. Converged when every force component is below `tol_force_n` and every
-//! torque below `tol_torque_nm`, or when the pose has settled (1 nm, 1e-8 rad) with a residual
-//! under 100× those tolerances (facet edges and the stiction band of friction make the
-//! residual non-smooth; the residual is reported with every result). Otherwise it fails
+//! torque below `tol_torque_nm`; or, when no descent is left or the merit stagnates (the
+//! stiction band of friction, whose coefficient falls with slip speed, and the switching of
+//! the deepest contact sample make the residual non-smooth), with a residual within
+//! `accept_force_n` / `accept_torque_nm` (0.1 N, 0.02 N·m, i.e. within the friction force's
+//! own size). The residual is reported with every result. Otherwise it fails
 //! with an error naming the scenario, the step and the residual.
 
 use super::residual_norms;
@@ -35,6 +40,12 @@ pub struct StaticOptions {
     pub max_step_rad: f64,
     /// Length scale turning torques into forces in the merit (m).
     pub length_scale_m: f64,
+    /// Largest residual force accepted when Newton stagnates (N).
+    pub accept_force_n: f64,
+    /// Largest residual torque accepted when Newton stagnates (N·m).
+    pub accept_torque_nm: f64,
+    /// Whether viscous damping acts (with the path's velocities).
+    pub viscous_damping: bool,
 }
 
 impl Default for StaticOptions {
@@ -46,6 +57,9 @@ impl Default for StaticOptions {
             max_step_m: 5e-4,
             max_step_rad: 0.02,
             length_scale_m: 0.05,
+            accept_force_n: 0.1,
+            accept_torque_nm: 0.02,
+            viscous_damping: false,
         }
     }
 }
@@ -134,17 +148,17 @@ impl StaticSolver {
         let inv_dt = prev.as_ref().map(|p| 1.0 / p.dt).unwrap_or(0.0);
         let mut mu = 0.0;
         Self::with_velocity(sys, states, &prev);
-        sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, false);
+        sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
         report.evaluations += 1;
         sys.check_finite(scenario, at, states, &self.outputs)?;
         let mut phi = self.merit(sys, &self.loads.q);
         let mut phi_window = phi;
         for it in 0..o.max_iterations {
             // stagnation: over 8 iterations the merit fell by less than 10% while the residual
-            // is already within 100× the tolerances — accept (the residual is reported)
+            // is already within the acceptance bounds — accept (the residual is reported)
             if it > 0 && it % 8 == 0 {
                 let (rf, rt) = residual_norms(sys, &self.loads.q);
-                if phi > 0.9 * phi_window && rf < 100.0 * o.tol_force_n && rt < 100.0 * o.tol_torque_nm {
+                if phi > 0.9 * phi_window && rf < o.accept_force_n && rt < o.accept_torque_nm {
                     report.iterations = it;
                     report.residual_force_n = rf;
                     report.residual_torque_nm = rt;
@@ -191,7 +205,7 @@ impl StaticSolver {
             for _ in 0..12 {
                 let mut trial = sys.moved(states, &(alpha * &delta));
                 Self::with_velocity(sys, &mut trial, &prev);
-                sys.evaluate_mode(&trial, &mut self.plain, &mut self.outputs, false);
+                sys.evaluate_mode(&trial, &mut self.plain, &mut self.outputs, o.viscous_damping);
                 report.evaluations += 1;
                 let phi_t = self.merit(sys, &self.plain.q);
                 if phi_t.is_finite() && phi_t <= phi * (1.0 - 1e-4 * alpha) {
@@ -210,9 +224,9 @@ impl StaticSolver {
             if !accepted {
                 // no descent left: accept a residual within 100× the tolerances (reported with
                 // the result), as at facet edges or in the stiction band of friction
-                if (settled || mu >= 1e-2) && rf < 100.0 * o.tol_force_n && rt < 100.0 * o.tol_torque_nm {
+                if (settled || mu >= 1e-2) && rf < o.accept_force_n && rt < o.accept_torque_nm {
                     report.iterations = it + 1;
-                    sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, false);
+                    sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
                     return Ok(report);
                 }
                 mu = if mu == 0.0 { 1e-6 } else { mu * 10.0 };
@@ -225,12 +239,17 @@ impl StaticSolver {
             if mu < 1e-9 {
                 mu = 0.0;
             }
-            sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, false);
+            sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
             report.evaluations += 1;
             sys.check_finite(scenario, at, states, &self.outputs)?;
             phi = self.merit(sys, &self.loads.q);
         }
         let (rf, rt) = residual_norms(sys, &self.loads.q);
+        if rf < o.accept_force_n && rt < o.accept_torque_nm {
+            report.residual_force_n = rf;
+            report.residual_torque_nm = rt;
+            return Ok(report);
+        }
         Err(Error::Convergence {
             scenario: scenario.into(),
             at: at.into(),
