@@ -1,0 +1,116 @@
+//! The shipped TKA model (thesis case study 2) against the thesis's trends, in genu's
+//! clinical convention (docs/validation.md maps the thesis's coronal labels):
+//!
+//! * the balanced model meets the calibration criterion (every bundle ≥ 1 N somewhere over
+//!   5–110°, none above 50 N) and the largest medial–lateral difference is below 67 N;
+//! * a varus tray tightens the lateral side (LCL bundle forces and lateral contact up), a
+//!   valgus tray the medial side (MCL forces and medial contact up);
+//! * a thicker insert raises every bundle and contact force, and by more than a thinner one
+//!   lowers them; more anterior slope raises the total contact force;
+//! * results are deterministic and independent of what ran before.
+
+use genu_core::model::{Model, Variation};
+use genu_core::record::Record;
+use genu_core::scenario::calibration::{max_forces, MAX_N, TAUT_N};
+use genu_core::scenario::passive_flexion::{run, FlexionOptions, Solver};
+use std::path::{Path, PathBuf};
+
+fn model_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml")
+}
+
+fn flex(v: Variation) -> (Model, Record) {
+    let path = model_path();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let model = Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap();
+    let rec = run(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic)).unwrap();
+    (model, rec)
+}
+
+fn peak(r: &Record, col: &str) -> f64 {
+    r.values(col).unwrap().into_iter().fold(0.0, f64::max)
+}
+
+const MCL: [&str; 3] = ["aMCL", "iMCL", "pMCL"];
+const LCL: [&str; 3] = ["aLCL", "sLCL", "pLCL"];
+
+#[test]
+fn balanced_model_meets_the_calibration_criterion() {
+    let (model, rec) = flex(Variation::default());
+    assert_eq!(rec.rows.len(), 106);
+    for (name, f) in max_forces(&model, &rec) {
+        assert!(f >= TAUT_N && f <= MAX_N, "{name}: largest force {f:.1} N");
+    }
+    let m = rec.values("medial_contact_N").unwrap();
+    let l = rec.values("lateral_contact_N").unwrap();
+    let diff = m.iter().zip(&l).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(diff < 67.0, "largest medial–lateral difference {diff:.1} N");
+    // every angle converged within the acceptance bounds, and nothing is non-finite
+    for col in ["residual_force_N", "residual_torque_Nm"] {
+        let worst = peak(&rec, col);
+        assert!(worst < if col.ends_with("Nm") { 0.02 } else { 0.1 }, "{col} {worst}");
+    }
+    assert!(rec.rows.iter().flatten().flatten().all(|x| x.is_finite()));
+    // the posterior bundles slacken with flexion, the anterior ones take over (Blankevoort)
+    let at = |c: &str, deg: usize| rec.values(c).unwrap()[deg - 5];
+    for b in ["pMCL", "pLCL"] {
+        assert!(at(&format!("{b}_force_N"), 5) > 2.0 * at(&format!("{b}_force_N"), 60), "{b}");
+    }
+    for b in ["aMCL", "aLCL"] {
+        assert!(at(&format!("{b}_force_N"), 75) > at(&format!("{b}_force_N"), 5), "{b}");
+    }
+}
+
+#[test]
+fn varus_tightens_the_lateral_side_and_valgus_the_medial() {
+    let (_, base) = flex(Variation::default());
+    let (_, varus) = flex(Variation { varus_deg: 4.0, ..Default::default() });
+    let (_, valgus) = flex(Variation { varus_deg: -4.0, ..Default::default() });
+    for b in LCL {
+        let c = format!("{b}_force_N");
+        assert!(peak(&varus, &c) > peak(&base, &c), "varus: {b} {} vs {}", peak(&varus, &c), peak(&base, &c));
+    }
+    assert!(peak(&varus, "lateral_contact_N") > peak(&base, "lateral_contact_N"));
+    for b in MCL {
+        let c = format!("{b}_force_N");
+        assert!(peak(&valgus, &c) > peak(&base, &c), "valgus: {b} {} vs {}", peak(&valgus, &c), peak(&base, &c));
+    }
+    assert!(peak(&valgus, "medial_contact_N") > peak(&base, "medial_contact_N"));
+}
+
+#[test]
+fn thickening_raises_everything_more_than_thinning_lowers_it() {
+    let (_, base) = flex(Variation::default());
+    let (_, thick) = flex(Variation { thickness_mm: 2.0, ..Default::default() });
+    let (_, thin) = flex(Variation { thickness_mm: -2.0, ..Default::default() });
+    let cols: Vec<String> = MCL.iter().chain(&LCL).map(|b| format!("{b}_force_N")).chain(["medial_contact_N".into(), "lateral_contact_N".into(), "total_contact_N".into()]).collect();
+    for c in &cols {
+        let (b, up, down) = (peak(&base, c), peak(&thick, c), peak(&thin, c));
+        assert!(up > b, "{c}: +2 mm {up:.1} vs {b:.1}");
+        assert!(down < b, "{c}: −2 mm {down:.1} vs {b:.1}");
+    }
+    let (b, up, down) = (peak(&base, "total_contact_N"), peak(&thick, "total_contact_N"), peak(&thin, "total_contact_N"));
+    assert!(up - b > b - down, "total: +2 mm adds {:.1} N, −2 mm removes {:.1} N", up - b, b - down);
+}
+
+#[test]
+fn more_anterior_slope_raises_the_total_contact_force() {
+    let (_, base) = flex(Variation::default());
+    let (_, anterior) = flex(Variation { slope_deg: -4.0, ..Default::default() });
+    assert!(peak(&anterior, "total_contact_N") > peak(&base, "total_contact_N"));
+}
+
+#[test]
+fn results_do_not_depend_on_what_ran_before() {
+    let path = model_path();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let model = Model::from_str(&text, "tka", path.parent().unwrap()).unwrap();
+    let opts = FlexionOptions { end_deg: 30.0, ..FlexionOptions::from_model(&model, Solver::QuasiStatic) };
+    let first = run(&model, &opts).unwrap();
+    // another configuration in between, with the same model object
+    let _ = run(&model, &FlexionOptions { end_deg: 60.0, step_deg: 2.0, ..opts }).unwrap();
+    let again = run(&model, &opts).unwrap();
+    assert_eq!(first.to_csv(), again.to_csv());
+    let other = Model::from_str(&text, "tka", path.parent().unwrap()).unwrap();
+    assert_eq!(first.to_csv(), run(&other, &opts).unwrap().to_csv());
+}
