@@ -1,0 +1,91 @@
+//! The command line as a user meets it: outputs, metadata, refusals and their messages,
+//! and bit-identical sweeps whatever the thread count.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn genu(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_genu")).args(args).output().unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("genu-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn simulate_writes_csv_and_metadata_and_refuses_to_overwrite() {
+    let d = tmp("simulate");
+    let out = d.join("run.csv");
+    let o = genu(&["simulate", "--varus", "2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let header = csv.lines().next().unwrap();
+    for col in ["driver_deg", "flexion_deg", "aMCL_force_N", "aMCL_strain", "pLCL_force_N", "medial_contact_N", "lateral_contact_N",
+        "total_contact_N", "medial_ap_mm", "medial_ml_mm", "lateral_ap_mm", "lateral_ml_mm", "tibia_varus_deg",
+        "internal_rotation_deg", "anterior_mm", "medial_mm", "proximal_mm", "residual_force_N"] {
+        assert!(header.split(',').any(|c| c == col), "missing column {col} in {header}");
+    }
+    assert_eq!(csv.lines().count(), 1 + 106);
+    assert!(!csv.contains("NaN") && !csv.contains("inf"));
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("run.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["genu_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(meta["run"]["variation"]["varus_deg"], 2.0);
+    assert_eq!(meta["solver"]["kind"], "quasi-static");
+    assert_eq!(meta["model"]["fnv1a64"].as_str().unwrap().len(), 16);
+    // no silent overwrite
+    let o = genu(&["simulate", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("exists; pass --force to replace it"), "{}", stderr(&o));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn out_of_range_and_bad_inputs_are_refused_clearly() {
+    let d = tmp("refuse");
+    let out = d.join("x.csv");
+    let o = genu(&["simulate", "--varus", "7", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("invalid parameter varus_deg: 7° is outside the supported range −6° … +6°"), "{}", stderr(&o));
+    let o = genu(&["simulate", "--thickness=-3.5", "--out", out.to_str().unwrap()]);
+    assert!(stderr(&o).contains("thickness_mm: -3.5 mm is outside the supported range −3 mm … +3 mm"), "{}", stderr(&o));
+    let o = genu(&["simulate", "--model", "/no/such/model.toml", "--out", out.to_str().unwrap()]);
+    assert!(stderr(&o).contains("cannot read the model file /no/such/model.toml"), "{}", stderr(&o));
+    let o = genu(&["sweep", "--varus", "1:-1:1", "--out", out.to_str().unwrap()]);
+    assert!(stderr(&o).contains("--varus '1:-1:1': expected start:stop:step"), "{}", stderr(&o));
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, "[model]\nname = 3\n").unwrap();
+    let o = genu(&["simulate", "--model", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(stderr(&o).contains("bad.toml:2:8: model.name: invalid type: integer `3`, expected a string"), "{}", stderr(&o));
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn sweeps_are_bit_identical_whatever_the_thread_count() {
+    let d = tmp("sweep");
+    let (a, b) = (d.join("one.csv"), d.join("two.csv"));
+    for (out, threads) in [(&a, "1"), (&b, "2")] {
+        let o = genu(&["sweep", "--full-factorial", "--varus=-2,2", "--thickness=0,1", "--threads", threads, "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains("4/4 configurations"), "{}", stderr(&o));
+    }
+    let (x, y) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert!(x == y, "sweeps differ between 1 and 2 threads");
+    let text = String::from_utf8(x).unwrap();
+    assert!(text.starts_with("varus_deg,slope_deg,thickness_mm,status,driver_deg,"));
+    assert_eq!(text.lines().count(), 1 + 4 * 106);
+    assert!(text.lines().skip(1).all(|l| l.split(',').nth(3) == Some("ok")));
+    // and each configuration equals its own `genu simulate`
+    let single = d.join("single.csv");
+    assert!(genu(&["simulate", "--varus=-2", "--thickness", "1", "--out", single.to_str().unwrap()]).status.success());
+    let single = std::fs::read_to_string(&single).unwrap();
+    let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("-2,0,1,ok,")).map(|l| &l["-2,0,1,ok,".len()..]).collect();
+    assert_eq!(rows, single.lines().skip(1).collect::<Vec<_>>());
+    std::fs::remove_dir_all(Path::new(&d)).unwrap();
+}
