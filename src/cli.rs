@@ -35,6 +35,14 @@ enum Command {
     Sweep(SweepArgs),
     /// Tune the bundles' zero-load lengths (Guess & Razu) and write the tuned model.
     Calibrate(CalibrateArgs),
+    /// Draw the validation figures (thesis Figs. 29–34) as PNG, and their key numbers as CSV.
+    Plot {
+        #[command(flatten)]
+        model: ModelArg,
+        /// Output folder.
+        #[arg(long, default_value = "docs/figures")]
+        out: PathBuf,
+    },
     /// Write the generated implant and bone meshes (OBJ, mm), byte-for-byte reproducible.
     Mesh {
         /// Output folder.
@@ -139,6 +147,10 @@ pub fn run() -> Result<()> {
         Some(Command::Sweep(a)) => sweep(a),
         Some(Command::Calibrate(a)) => calibrate_cmd(a),
         Some(Command::Mesh { out }) => write_meshes(&out),
+        Some(Command::Plot { model, out }) => {
+            let (text, name, base) = model_source(&model)?;
+            crate::plot::validation_figures(&text, &name, &base, &out)
+        }
         None => default_run(),
     }
 }

@@ -3,6 +3,7 @@
 
 mod cli;
 mod output;
+mod plot;
 
 fn main() -> std::process::ExitCode {
     match cli::run() {
