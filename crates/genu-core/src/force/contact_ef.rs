@@ -121,17 +121,7 @@ impl ForceElement for FoundationContact {
         let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
         let rel = sb.pose.inverse().compose(&sa.pose);
-        let mut hint = None;
-        let mut best = f64::INFINITY;
-        for s in &self.centres {
-            let y = rel.apply(s) + self.target_com;
-            // 5 mm covers the deepest interference an implant variation can create (±3 mm)
-            if let Some(q) = self.target.query(&y, 5e-3, hint, false) {
-                hint = Some(q.face);
-                best = best.min(q.sd);
-            }
-        }
-        Some(best)
+        Some(self.search.clearance(&self.centres, &self.target, &self.target_com, &rel))
     }
 
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {

@@ -160,6 +160,42 @@ impl SampleSearch {
         cache.margin = margin;
     }
 
+    /// The smallest signed distance of any sample to the target at relative pose `rel`
+    /// (negative when penetrating; interferences deeper than 5 mm are not seen). Clusters that
+    /// cannot beat the best distance found so far are skipped.
+    pub fn clearance(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose) -> f64 {
+        const FAR: f64 = 5e-3;
+        let mut best = f64::INFINITY;
+        // nearest clusters first, so that the bound prunes the rest
+        let mut order: Vec<(f64, usize)> = self
+            .clusters
+            .iter()
+            .enumerate()
+            .map(|(k, (c, r, _))| (target.distance_lower_bound(&(rel.apply(c) + com)) - r, k))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (lb, k) in order {
+            if lb > best {
+                break;
+            }
+            let (centre, radius, members) = &self.clusters[k];
+            let c = rel.apply(centre) + com;
+            let Some(qc) = target.query(&c, radius + FAR, None, false) else { continue };
+            if qc.sd - radius > best {
+                continue;
+            }
+            let mut hint = qc.face;
+            for &i in members {
+                let y = rel.apply(&samples[i as usize]) + com;
+                if let Some(q) = target.query_near(&y, FAR, Some(hint), false) {
+                    hint = q.face;
+                    best = best.min(q.sd);
+                }
+            }
+        }
+        best
+    }
+
     /// Penetrating samples at relative pose `rel` (B-from-A, COM frames); `rb` is B's world
     /// rotation, used to express normals and Hessians in world axes. `com` is B's centre of
     /// mass in its geometry frame.

@@ -1,0 +1,12 @@
+//! Development aid: model load times, first and later (shared geometry caches).
+use genu_core::model::{Model, Variation};
+use std::path::Path;
+fn main() {
+    let p = Path::new("assets/models/tka_balancing.toml");
+    let text = std::fs::read_to_string(p).unwrap();
+    for v in [0.0, 2.0, 4.0] {
+        let t = std::time::Instant::now();
+        let _m = Model::from_str_with(&text, "m", Path::new("assets/models"), &Variation { varus_deg: v, ..Default::default() }).unwrap();
+        eprintln!("load varus {v}: {:?}", t.elapsed());
+    }
+}
