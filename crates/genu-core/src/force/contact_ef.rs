@@ -97,7 +97,7 @@ impl FoundationContact {
         let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
         let rel = sb.pose.inverse().compose(&sa.pose);
-        for h in self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r) {
+        for h in self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None) {
             p[h.idx as usize] = self.modulus * h.depth;
         }
         p
@@ -130,7 +130,7 @@ impl ForceElement for FoundationContact {
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = sb.pose.inverse().compose(&sa.pose);
-        let hits = self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r);
+        let hits = self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None);
         let mut total = 0.0;
         let mut moment = Vec3::zeros();
         let mut peak: f64 = 0.0;

@@ -126,7 +126,7 @@ impl ForceElement for HertzContact {
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = sb.pose.inverse().compose(&sa.pose);
-        let hits = self.search.hits(&self.samples, &self.target, &self.target_com, &rel, &sb.pose.r);
+        let hits = self.search.hits(&self.samples, &self.target, &self.target_com, &rel, &sb.pose.r, Some(40.0 * self.params.tau));
         if hits.is_empty() {
             return;
         }

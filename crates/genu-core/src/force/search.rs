@@ -11,6 +11,10 @@ use crate::math::{Mat3, Vec3};
 use crate::mech::Pose;
 use std::sync::Mutex;
 
+/// The smooth distance differs from the flat one (used for the candidate lists) by at most the
+/// facet sagitta: `SLACK` covers facets up to ≈ 0.9 mm on radii down to 20 mm.
+const SLACK: f64 = 5e-6;
+
 #[derive(Debug, Default, Clone)]
 struct Cache {
     reference: Option<Pose>,
@@ -20,6 +24,12 @@ struct Cache {
     seen: Vec<bool>,
     /// Lower bound of every non-candidate's signed distance at the reference pose (m).
     margin: f64,
+    /// Per candidate: an upper bound of its penetration depth at `last_eval` (m).
+    ub: Vec<f64>,
+    /// The relative pose of the last evaluation.
+    last_eval: Option<Pose>,
+    /// A lower bound of the deepest penetration at `last_eval` (m).
+    lb_max: f64,
 }
 
 /// A penetrating sample.
@@ -155,8 +165,12 @@ impl SampleSearch {
             }
         }
         next.sort_unstable_by_key(|c| c.0);
+        let slack = if self.smooth { SLACK } else { 0.0 };
+        cache.ub = next.iter().map(|c| -c.2 + slack).collect();
+        cache.lb_max = next.iter().map(|c| -c.2 - slack).fold(f64::NEG_INFINITY, f64::max);
         cache.candidates = next;
         cache.reference = Some(*rel);
+        cache.last_eval = Some(*rel);
         cache.margin = margin;
     }
 
@@ -199,7 +213,13 @@ impl SampleSearch {
     /// Penetrating samples at relative pose `rel` (B-from-A, COM frames); `rb` is B's world
     /// rotation, used to express normals and Hessians in world axes. `com` is B's centre of
     /// mass in its geometry frame.
-    pub fn hits(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3) -> Vec<Hit> {
+    ///
+    /// `window`: if given, samples that are provably shallower than the deepest one by more
+    /// than `window` are not evaluated (for a smooth maximum with temperature τ and a window of
+    /// 40τ their weight is below e⁻⁴⁰ ≈ 4e-18 of the deepest sample's: below rounding). Each
+    /// candidate keeps an upper bound of its depth, valid at the last evaluation and inflated
+    /// by the motion bound since; the deepest exact depth gives the lower bound of the maximum.
+    pub fn hits(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3, window: Option<f64>) -> Vec<Hit> {
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
         // |ΔR x| ≤ θ |x| with θ the angle of ΔR = R R₀ᵀ, from ‖R − R₀‖_F = 2√2 sin(θ/2)
         let bound = |r0: &Pose| {
@@ -213,25 +233,37 @@ impl SampleSearch {
         if stale {
             self.refresh(samples, target, com, rel, &mut cache);
         }
-        // a sample moved at most `b` since the reference; the distance is 1-Lipschitz, so only
-        // candidates with sd_ref ≤ b can penetrate, and their depth is at most b − sd_ref
-        // the smooth distance differs from the flat one (used for sd_ref) by at most the facet
-        // sagitta: `SLACK` covers facets up to ≈ 0.9 mm on radii down to 20 mm
-        const SLACK: f64 = 5e-6;
-        let b = cache.reference.as_ref().map(bound).unwrap_or(0.0) + if self.smooth { SLACK } else { 1e-12 };
+        // since the last evaluation every sample moved at most `e`; the distance is 1-Lipschitz,
+        // so each depth bound grows by `e` and the deepest exact depth shrinks by at most `e`
+        let e = cache.last_eval.as_ref().map(bound).unwrap_or(0.0);
+        cache.lb_max -= e;
+        let Cache { candidates, ub, lb_max, .. } = &mut *cache;
+        let floor = window.map(|w| *lb_max - w).unwrap_or(f64::NEG_INFINITY);
         let mut hits = Vec::new();
-        for (i, hint, sd_ref) in cache.candidates.iter_mut() {
-            if *sd_ref > b {
+        let mut deepest = f64::NEG_INFINITY;
+        let slack = if self.smooth { SLACK } else { 0.0 };
+        for ((i, hint, _), u) in candidates.iter_mut().zip(ub.iter_mut()) {
+            *u += e;
+            if *u <= 0.0 || *u < floor {
                 continue;
             }
             let y = rel.apply(&samples[*i as usize]) + com;
-            if let Some(q) = target.query_near(&y, b - *sd_ref, Some(*hint), self.smooth) {
-                *hint = q.face;
-                if q.sd < 0.0 {
-                    hits.push(Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() });
+            let radius = *u + slack;
+            match target.query_near(&y, radius, Some(*hint), self.smooth) {
+                Some(q) => {
+                    *hint = q.face;
+                    *u = -q.sd;
+                    deepest = deepest.max(-q.sd);
+                    if q.sd < 0.0 {
+                        hits.push(Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() });
+                    }
                 }
+                // farther than `radius` from the surface, outside: depth below −radius + slack
+                None => *u = -radius + 2.0 * slack,
             }
         }
+        *lb_max = lb_max.max(deepest);
+        cache.last_eval = Some(*rel);
         hits
     }
 }
