@@ -60,6 +60,31 @@ fn benches(c: &mut Criterion) {
         })
     });
 
+    // closest point on the femoral component: genu's BVH, its walk from a hint, and parry
+    {
+        use parry3d_f64::query::PointQuery;
+        let m = genu_core::geometry::implant::ImplantParams::default().femoral_component();
+        let sdf = genu_core::geometry::query::MeshSdf::new(m.clone(), 30.0);
+        let verts: Vec<parry3d_f64::math::Vector> = m.vertices.iter().map(|v| parry3d_f64::math::Vector::new(v.x, v.y, v.z)).collect();
+        let pm = parry3d_f64::shape::TriMesh::new(verts, m.faces.clone()).unwrap();
+        // points 50 µm inside the medial condyle's distal surface, 0.25 mm apart
+        let pts: Vec<Vec3> = (0..400)
+            .map(|i| {
+                let (x, z) = ((i % 20) as f64 * 2.5e-4 - 2.5e-3, 0.022 + (i / 20) as f64 * 2.5e-4 - 2.5e-3);
+                let (_, q, _) = sdf.closest(&Vec3::new(x, -0.03, z), 1.0, None).unwrap();
+                q + Vec3::new(0.0, 5e-5, 0.0)
+            })
+            .collect();
+        let hints: Vec<u32> = pts.iter().map(|p| sdf.closest(p, 1.0, None).unwrap().0).collect();
+        c.bench_function("closest_point_400_genu_bvh", |b| b.iter(|| pts.iter().map(|p| sdf.closest(p, 1e-3, None).map(|r| r.1.x).unwrap_or(0.0)).sum::<f64>()));
+        c.bench_function("closest_point_400_genu_walk", |b| {
+            b.iter(|| pts.iter().zip(&hints).map(|(p, &h)| sdf.query_walk(p, 1e-3, h, true).map(|r| r.sd).unwrap_or(0.0)).sum::<f64>())
+        });
+        c.bench_function("closest_point_400_parry", |b| {
+            b.iter(|| pts.iter().map(|p| pm.project_local_point(parry3d_f64::math::Vector::new(p.x, p.y, p.z), false).point.x).sum::<f64>())
+        });
+    }
+
     let mut group = c.benchmark_group("slow");
     group.sample_size(10);
     let start = Integrator::new(sys, 0.0, states.clone(), DynamicOptions { h_initial: 1e-3, ..Default::default() });

@@ -51,13 +51,13 @@ pub enum Error {
         detail: String,
     },
     /// A state became non-finite (NaN or infinite).
-    #[error("{scenario}: non-finite state at {at}: body '{body}' ({what})")]
+    #[error("{scenario}: non-finite state at {at}: {body} ({what})")]
     NonFinite {
         /// Scenario name.
         scenario: String,
         /// Where: time or angle.
         at: String,
-        /// The body whose state or force is not finite.
+        /// What is not finite: `body 'tibia'` or `element 'aMCL'`.
         body: String,
         /// Which quantity.
         what: String,

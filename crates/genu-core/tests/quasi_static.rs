@@ -55,3 +55,17 @@ fn impossible_equilibrium_fails_with_a_clear_error() {
     assert!(err.starts_with("hanging: did not converge at driver 42.0°: residual"), "{err}");
     assert!(err.contains("largest force"), "{err}");
 }
+
+#[test]
+fn non_finite_forces_are_caught_and_named() {
+    // a bundle of zero zero-load length has infinite strain: its force is not finite
+    let (mut sys, mut states) = hanging(1.0, 2000.0);
+    sys.forces[0].set_zero_load_length(0.0);
+    let mut solver = StaticSolver::new(&sys, StaticOptions::default());
+    let err = solver.solve(&sys, &mut states, None, "hanging", "driver 5.0°").unwrap_err().to_string();
+    assert_eq!(err, "hanging: non-finite state at driver 5.0°: element 'left' (output force_N)");
+    // and the dynamic solver names the body whose forces are not finite
+    let mut it = genu_core::solve::dynamic::Integrator::new(&sys, 0.0, states, Default::default());
+    let err = it.advance_to(&sys, 0.01, "hanging").unwrap_err().to_string();
+    assert!(err.starts_with("hanging: non-finite state at t = 0.000000 s: body 'block'"), "{err}");
+}

@@ -490,6 +490,23 @@ mod tests {
     }
 
     #[test]
+    fn closest_points_match_parry() {
+        use parry3d_f64::query::PointQuery;
+        let m = crate::geometry::implant::ImplantParams::default().condyle(crate::geometry::implant::Side::Medial);
+        let sdf = MeshSdf::new(m.clone(), 30.0);
+        let verts: Vec<parry3d_f64::math::Vector> = m.vertices.iter().map(|v| parry3d_f64::math::Vector::new(v.x, v.y, v.z)).collect();
+        let pm = parry3d_f64::shape::TriMesh::new(verts, m.faces.clone()).unwrap();
+        for i in 0..300 {
+            let t = i as f64 * 0.37;
+            let p = Vec3::new(0.02 * t.sin(), -0.025 + 0.01 * (0.7 * t).cos(), 0.022 + 0.012 * (1.3 * t).sin());
+            let (_, q, _) = sdf.closest(&p, f64::INFINITY, None).unwrap();
+            let proj = pm.project_local_point(parry3d_f64::math::Vector::new(p.x, p.y, p.z), false);
+            let dp = ((proj.point.x - p.x).powi(2) + (proj.point.y - p.y).powi(2) + (proj.point.z - p.z).powi(2)).sqrt();
+            assert!(((p - q).norm() - dp).abs() < 1e-12, "{} vs {dp}", (p - q).norm());
+        }
+    }
+
+    #[test]
     fn bvh_matches_brute_force() {
         let m = ellipsoid_mesh(Vec3::new(0.03, 0.02, 0.01), 20, 40);
         let sdf = MeshSdf::new(m.clone(), 30.0);

@@ -169,7 +169,7 @@ impl System {
         for (b, s) in self.bodies.iter().zip(states) {
             let ok = s.pose.p.iter().chain(s.pose.r.iter()).chain(s.v.iter()).chain(s.w.iter()).all(|x| x.is_finite());
             if !ok {
-                return Err(Error::NonFinite { scenario: scenario.into(), at: at.into(), body: b.name.clone(), what: "pose or velocity".into() });
+                return Err(Error::NonFinite { scenario: scenario.into(), at: at.into(), body: format!("body '{}'", b.name), what: "pose or velocity".into() });
             }
         }
         for (i, f) in self.forces.iter().enumerate() {
@@ -178,7 +178,7 @@ impl System {
                 return Err(Error::NonFinite {
                     scenario: scenario.into(),
                     at: at.into(),
-                    body: f.name().into(),
+                    body: format!("element '{}'", f.name()),
                     what: format!("output {}", f.outputs()[k]),
                 });
             }

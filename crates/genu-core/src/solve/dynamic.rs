@@ -74,6 +74,8 @@ pub struct Integrator {
     lambda: DVector<f64>,
     /// Statistics.
     pub report: DynamicReport,
+    /// The body whose generalised force was last found non-finite, if any.
+    nonfinite: Option<String>,
 }
 
 impl Integrator {
@@ -90,6 +92,7 @@ impl Integrator {
             outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
             lambda: DVector::zeros(sys.constraint_count()),
             report: DynamicReport { h_min_used: f64::INFINITY, ..Default::default() },
+            nonfinite: None,
         };
         let s = it.states.clone();
         sys.evaluate(&s, &mut it.loads, &mut it.outputs);
@@ -113,6 +116,14 @@ impl Integrator {
                     self.report.rejected += 1;
                     self.h = h * 0.25;
                     if self.h < self.options.h_min {
+                        if let Some(body) = self.nonfinite.take() {
+                            return Err(Error::NonFinite {
+                                scenario: scenario.into(),
+                                at: format!("t = {:.6} s", self.t),
+                                body,
+                                what: "generalised force (at every step size tried)".into(),
+                            });
+                        }
                         return Err(Error::Convergence {
                             scenario: scenario.into(),
                             at: format!("t = {:.6} s", self.t),
@@ -193,7 +204,11 @@ impl Integrator {
                 r -= gj.transpose() * &lambda;
             }
             if !r.iter().all(|x| x.is_finite()) {
-                if std::env::var("GENU_DEBUG").is_ok() { eprintln!("t {} h {h} non-finite", self.t); }
+                self.nonfinite = sys
+                    .bodies
+                    .iter()
+                    .find(|b| b.dof.is_some_and(|o| (0..6).any(|k| !r[o + k].is_finite())))
+                    .map(|b| format!("body '{}'", b.name));
                 return Ok(None);
             }
             let mut a = DMatrix::zeros(n + m, n + m);
@@ -225,7 +240,6 @@ impl Integrator {
                 rhs.rows_mut(n, m).copy_from(&(-&g * s));
             }
             let Some(sol) = a.lu().solve(&rhs) else {
-                if std::env::var("GENU_DEBUG").is_ok() { eprintln!("t {} h {h} singular", self.t); }
                 return Ok(None)
             };
             let dd = sol.rows(0, n).into_owned();
@@ -246,7 +260,6 @@ impl Integrator {
             }
         }
         if !converged {
-            if std::env::var("GENU_DEBUG").is_ok() { eprintln!("t {} h {h} newton failed", self.t); }
             return Ok(None);
         }
         // local error estimate
@@ -259,7 +272,6 @@ impl Integrator {
                 }
             }
         }
-        if std::env::var("GENU_DEBUG").is_ok() { eprintln!("t {} h {h} err {err}", self.t); }
         if err > 1.0 {
             return Ok(None);
         }

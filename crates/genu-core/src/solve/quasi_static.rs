@@ -170,9 +170,6 @@ impl StaticSolver {
             report.residual_force_n = rf;
             report.residual_torque_nm = rt;
             report.iterations = it;
-            if std::env::var("GENU_DEBUG").is_ok() {
-                eprintln!("{at} it {it}: |f| {rf:.3e} |t| {rt:.3e} mu {mu:.1e} q {:?}", self.loads.q.as_slice());
-            }
             if rf < o.tol_force_n && rt < o.tol_torque_nm {
                 return Ok(report);
             }
