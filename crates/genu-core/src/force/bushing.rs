@@ -152,3 +152,52 @@ fn mixed_block(loads: &mut Loads, di: Option<usize>, ri: &Vec3, dj: Option<usize
         pp_into(&mut loads.k, i, ri, dj, rj, x);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::exp_so3;
+    use crate::mech::{Body, BodyState, Motion, Pose};
+
+    fn bodies() -> Vec<Body> {
+        let b = |name: &str, dof| Body { name: name.into(), mass_kg: 1.0, inertia_kg_m2: Mat3::identity(), motion: Motion::Free, dof };
+        vec![b("a", Some(0)), b("b", Some(6))]
+    }
+
+    #[test]
+    fn force_and_moment_follow_minus_k_dx_in_frame_one() {
+        // frame 1 turned 90° about z: its x axis is the world y axis
+        let rot = exp_so3(&Vec3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2));
+        let b = Bushing {
+            name: "b".into(),
+            frame1: Attachment { body: 0, local: Vec3::zeros() },
+            axes1: rot,
+            frame2: Attachment { body: 1, local: Vec3::zeros() },
+            axes2: rot,
+            k_t: Vec3::new(5000.0, 0.0, 0.0),
+            k_r: Vec3::new(0.0, 0.0, 2.0),
+            c_t: Vec3::zeros(),
+            c_r: Vec3::zeros(),
+        };
+        // body b displaced 3 mm along world y (= frame-1 x) and 4 mm along world x (no stiffness
+        // there), and turned 0.1 rad about z
+        let states = vec![
+            BodyState::at_rest(Pose::identity()),
+            BodyState::at_rest(Pose { r: exp_so3(&Vec3::new(0.0, 0.0, 0.1)), p: Vec3::new(0.004, 0.003, 0.0) }),
+        ];
+        let bodies = bodies();
+        let ctx = EvalContext { bodies: &bodies, states: &states, damping: true, stiction: true };
+        let mut loads = Loads::new(12, false);
+        let mut out = [0.0; 4];
+        b.eval(&ctx, &mut loads, &mut out);
+        // on B: F = −K_x dx along frame-1 x = world y: −5000 × 0.003 = −15 N; M_z = −2 × 0.1
+        assert!((loads.q[6] - 0.0).abs() < 1e-12 && (loads.q[7] + 15.0).abs() < 1e-9, "{}", loads.q);
+        assert!((loads.q[11] + 0.2).abs() < 1e-12);
+        // on A the reaction, with the moment of the force acting at B's origin
+        assert!((loads.q[1] - 15.0).abs() < 1e-9);
+        let moment_a = Vec3::new(0.004, 0.003, 0.0).cross(&Vec3::new(0.0, 15.0, 0.0)).z + 0.2;
+        assert!((loads.q[5] - moment_a).abs() < 1e-12);
+        assert!((out[0] + 15.0).abs() < 1e-9 && (out[3] - 3.0).abs() < 1e-9);
+        assert!((loads.energy - (0.5 * 5000.0 * 0.003f64.powi(2) + 0.5 * 2.0 * 0.01)).abs() < 1e-12);
+    }
+}
