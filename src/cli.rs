@@ -35,6 +35,8 @@ enum Command {
     Sweep(SweepArgs),
     /// Tune the bundles' zero-load lengths (Guess & Razu) and write the tuned model.
     Calibrate(CalibrateArgs),
+    /// Render the whole app headless to PNG (no window, no display, no GPU needed).
+    Render(RenderArgs),
     /// Draw the validation figures (thesis Figs. 29–34) as PNG, and their key numbers as CSV.
     Plot {
         #[command(flatten)]
@@ -125,6 +127,28 @@ struct SweepArgs {
 }
 
 #[derive(Args, Debug)]
+struct RenderArgs {
+    /// Output PNG.
+    #[arg(long)]
+    out: PathBuf,
+    /// Varus/valgus tilt (deg, −6…6), as `genu simulate`.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    varus: f64,
+    /// Slope change (deg, −6…6), as `genu simulate`.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    slope: f64,
+    /// Insert thickness change (mm, −3…3), as `genu simulate`.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    thickness: f64,
+    /// Image size in pixels, WxH.
+    #[arg(long, default_value = "1280x800")]
+    size: String,
+    /// Replace an existing file.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args, Debug)]
 struct CalibrateArgs {
     #[command(flatten)]
     model: ModelArg,
@@ -147,6 +171,7 @@ pub fn run() -> Result<()> {
         Some(Command::Sweep(a)) => sweep(a),
         Some(Command::Calibrate(a)) => calibrate_cmd(a),
         Some(Command::Mesh { out }) => write_meshes(&out),
+        Some(Command::Render(a)) => render(a),
         Some(Command::Plot { model, out }) => {
             let (text, name, base) = model_source(&model)?;
             crate::plot::validation_figures(&text, &name, &base, &out)
@@ -378,6 +403,11 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
 }
 
 fn default_run() -> Result<()> {
+    let has_display = std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
+    if has_display {
+        return run_app();
+    }
+    eprintln!("genu: no display (DISPLAY is not set): printing the built-in model's passive flexion instead of opening the app.");
     eprintln!("genu {}: passive flexion of the built-in balanced TKA model (the planning app is not built yet; see `genu --help`).", env!("CARGO_PKG_VERSION"));
     let model = Model::from_str(BUILTIN_MODEL, BUILTIN_NAME, Path::new("."))?;
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
@@ -394,6 +424,53 @@ fn default_run() -> Result<()> {
     }
     println!("{} angles in {:.0} ms", rec.rows.len(), t.elapsed().as_secs_f64() * 1e3);
     Ok(())
+}
+
+/// Renders the app offscreen (egui_kittest on wgpu; Mesa's software renderer will do).
+fn render(a: RenderArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    let variation = Variation { varus_deg: a.varus, slope_deg: a.slope, thickness_mm: a.thickness };
+    variation.validate()?;
+    let (w, h) = a
+        .size
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+        .filter(|&(w, h)| (200..=8192).contains(&w) && (200..=8192).contains(&h))
+        .ok_or_else(|| anyhow!("--size '{}': expected WxH in pixels, each 200…8192, e.g. 1280x800", a.size))?;
+    let text = std::sync::Arc::new(BUILTIN_MODEL.to_string());
+    let mut harness = egui_kittest::Harness::builder()
+        .with_size(egui::vec2(w as f32, h as f32))
+        .with_theme(egui::Theme::Light)
+        .wgpu()
+        .build_eframe(|cc| crate::app::GenuApp::new(text, BUILTIN_NAME.to_string(), &cc.egui_ctx, true));
+    harness.run();
+    if !variation.is_neutral() {
+        harness.state_mut().set_variation(variation);
+        harness.run();
+    }
+    let image = harness.render().map_err(|e| anyhow!("offscreen rendering failed: {e}"))?;
+    let mut png = Vec::new();
+    image::DynamicImage::ImageRgba8(image)
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .context("cannot encode the PNG")?;
+    write_atomic(&a.out, &png)?;
+    eprintln!("wrote {} ({w}×{h})", a.out.display());
+    Ok(())
+}
+
+/// Opens the planning app on the built-in model.
+fn run_app() -> Result<()> {
+    let text = std::sync::Arc::new(BUILTIN_MODEL.to_string());
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title("genu — TKA ligament balancing"),
+        ..Default::default()
+    };
+    eframe::run_native(
+        "genu",
+        options,
+        Box::new(move |cc| Ok(Box::new(crate::app::GenuApp::new(text, BUILTIN_NAME.to_string(), &cc.egui_ctx, false)))),
+    )
+    .map_err(|e| anyhow!("the app could not start: {e}"))
 }
 
 /// Every generated mesh with its file name.

@@ -4,9 +4,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# System packages: none are needed by the simulation core's tests. (The offscreen GUI
-# snapshot tests, when they land, add Mesa's software renderer here.)
-PACKAGES=()
+# System packages: Mesa's software renderers (GL: llvmpipe, Vulkan: lavapipe) for the
+# offscreen GUI snapshot tests, which run without a GPU or a display.
+PACKAGES=(libegl1 libgl1-mesa-dri mesa-vulkan-drivers)
 if [ ${#PACKAGES[@]} -gt 0 ]; then
   missing=()
   for p in "${PACKAGES[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
@@ -15,6 +15,12 @@ if [ ${#PACKAGES[@]} -gt 0 ]; then
     $SUDO apt-get update -q
     $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
   fi
+fi
+
+# a private runtime dir silences Vulkan's XDG_RUNTIME_DIR warning
+if [ -z "${XDG_RUNTIME_DIR:-}" ] || [ ! -d "${XDG_RUNTIME_DIR}" ]; then
+  export XDG_RUNTIME_DIR="$(mktemp -d)"
+  chmod 700 "$XDG_RUNTIME_DIR"
 fi
 
 cargo test --workspace --locked "$@"

@@ -62,6 +62,14 @@ pub enum Error {
         /// Which quantity.
         what: String,
     },
+    /// A run was cancelled by its caller (a newer request replaced it).
+    #[error("{scenario}: cancelled at {at}")]
+    Cancelled {
+        /// Scenario name.
+        scenario: String,
+        /// Where it stopped.
+        at: String,
+    },
     /// A parameter given through the API is out of its valid range.
     #[error("invalid parameter {name}: {message}")]
     InvalidParameter {

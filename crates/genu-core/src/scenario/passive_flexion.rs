@@ -81,6 +81,12 @@ pub fn run(model: &Model, opts: &FlexionOptions) -> Result<Record> {
 
 /// Runs the passive flexion; also returns per-row solver statistics.
 pub fn run_with_stats(model: &Model, opts: &FlexionOptions) -> Result<(Record, Vec<StepStats>)> {
+    run_cancellable(model, opts, &|| false)
+}
+
+/// As [`run_with_stats`]; `cancelled` is asked before each angle, and a `true` ends the run
+/// with [`Error::Cancelled`].
+pub fn run_cancellable(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool) -> Result<(Record, Vec<StepStats>)> {
     let sys = &model.system;
     let scenario = format!("passive flexion ({})", model.name);
     let drive_name = model.scenario.as_ref().map(|s| s.drive_joint.get_ref().clone());
@@ -106,6 +112,9 @@ pub fn run_with_stats(model: &Model, opts: &FlexionOptions) -> Result<(Record, V
             let mut history: Vec<(f64, f64, Vec<BodyState>)> = Vec::new();
             for (&a, &t) in angles.iter().zip(&times) {
                 let at = format!("driver {a:.1}°");
+                if cancelled() {
+                    return Err(Error::Cancelled { scenario: scenario.clone(), at });
+                }
                 let (states, report) = solve_angle(model, dj, &mut solver, &mut history, a, t, &scenario, &at, 0)?;
                 let resid = crate::solve::residual_norms(sys, solver.residual());
                 record.rows.push(layout.row(model, &states, &solver.outputs, a, resid, opts.liftoff_n));
@@ -116,6 +125,9 @@ pub fn run_with_stats(model: &Model, opts: &FlexionOptions) -> Result<(Record, V
             let mut it = Integrator::new(sys, 0.0, model.assembly.clone(), opts.dynamic_options);
             let mut last = it.report;
             for (&a, &t) in angles.iter().zip(&times) {
+                if cancelled() {
+                    return Err(Error::Cancelled { scenario: scenario.clone(), at: format!("driver {a:.1}°") });
+                }
                 it.advance_to(sys, t, &scenario)?;
                 let mut loads = crate::mech::Loads::new(sys.ndof, false);
                 let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];

@@ -1,0 +1,177 @@
+//! The planning app: live ligament balancing. Controls on the left (implant position,
+//! soft-tissue release, units), plots in the middle (bundle and compartment forces over the
+//! flexion, the balanced baseline faint behind), the summary on the right. Moving a control
+//! re-simulates off the UI thread; the newest request wins; a failed run shows its error and
+//! keeps the last good result.
+
+mod controls;
+mod plots;
+mod summary;
+
+use crate::runner::{simulate, Outcome, Request, Runner};
+use controls::{Command, Controls};
+use genu_core::record::Record;
+use std::sync::Arc;
+
+/// Force unit shown to the user.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ForceUnit {
+    /// Newtons.
+    Newton,
+    /// Pound-force (load-sensor users think in lbf).
+    PoundForce,
+}
+
+impl ForceUnit {
+    /// Factor from N.
+    pub fn per_newton(self) -> f64 {
+        match self {
+            ForceUnit::Newton => 1.0,
+            ForceUnit::PoundForce => 1.0 / 4.448_221_615_260_5,
+        }
+    }
+    /// Symbol.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            ForceUnit::Newton => "N",
+            ForceUnit::PoundForce => "lbf",
+        }
+    }
+}
+
+/// A shown result.
+#[derive(Clone)]
+pub struct Shown {
+    /// The request it answers.
+    pub request: Request,
+    /// Its table.
+    pub record: Arc<Record>,
+    /// Simulation time (ms).
+    pub ms: f64,
+}
+
+/// How results are computed.
+pub enum Backend {
+    /// A worker thread (the app).
+    Thread(Runner),
+    /// On the UI thread, at once (deterministic tests and offscreen renders).
+    Inline,
+}
+
+/// The application state.
+pub struct GenuApp {
+    model_text: Arc<String>,
+    model_name: String,
+    controls: Controls,
+    backend: Backend,
+    current: Option<Shown>,
+    baseline: Option<Shown>,
+    error: Option<String>,
+    waiting: bool,
+    /// Hide wall-clock figures (deterministic snapshots).
+    pub hide_timing: bool,
+}
+
+impl GenuApp {
+    /// The app on a model; `inline` computes on the UI thread.
+    pub fn new(model_text: Arc<String>, model_name: String, ctx: &egui::Context, inline: bool) -> GenuApp {
+        ctx.set_theme(egui::Theme::Light);
+        let controls = Controls::new(bundle_names(&model_text, &model_name));
+        let backend = if inline {
+            Backend::Inline
+        } else {
+            let c = ctx.clone();
+            Backend::Thread(Runner::spawn(model_text.clone(), model_name.clone(), move || c.request_repaint()))
+        };
+        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline };
+        // the balanced baseline, always computed first
+        let base = app.controls.balanced_request();
+        match simulate(&app.model_text, &app.model_name, &base, &|| false) {
+            Ok(r) => {
+                let shown = Shown { request: base, record: Arc::new(r), ms: 0.0 };
+                app.baseline = Some(shown.clone());
+                app.current = Some(shown);
+            }
+            Err(e) => app.error = Some(e),
+        }
+        app
+    }
+
+    /// Applies a control change: ask for a new run.
+    fn submit(&mut self, req: Request) {
+        match &self.backend {
+            Backend::Thread(r) => {
+                r.request(req);
+                self.waiting = true;
+            }
+            Backend::Inline => {
+                let t = std::time::Instant::now();
+                let result = simulate(&self.model_text, &self.model_name, &req, &|| false).map(Arc::new);
+                self.accept(Outcome { request: req, result, ms: t.elapsed().as_secs_f64() * 1e3, generation: 0 });
+            }
+        }
+    }
+
+    fn accept(&mut self, o: Outcome) {
+        match o.result {
+            Ok(record) => {
+                self.current = Some(Shown { request: o.request, record, ms: o.ms });
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    /// Sets the implant variation as the controls would and re-simulates.
+    pub fn set_variation(&mut self, v: genu_core::model::Variation) {
+        self.controls.varus_deg = v.varus_deg;
+        self.controls.slope_deg = v.slope_deg;
+        self.controls.thickness_mm = v.thickness_mm;
+        let req = self.controls.current_request();
+        self.submit(req);
+    }
+
+    /// The result on screen.
+    pub fn current(&self) -> Option<&Shown> {
+        self.current.as_ref()
+    }
+}
+
+fn bundle_names(text: &str, name: &str) -> Vec<String> {
+    genu_core::model::Model::from_str(text, name, std::path::Path::new("."))
+        .map(|m| {
+            m.system
+                .forces
+                .iter()
+                .filter(|f| f.category() == genu_core::force::Category::Ligament)
+                .map(|f| f.name().to_string())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+impl eframe::App for GenuApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        if let Backend::Thread(r) = &self.backend {
+            if let Some(o) = r.poll() {
+                let newest = o.generation == r.generation();
+                self.accept(o);
+                self.waiting = !newest;
+            }
+        }
+        let status = if self.waiting { "simulating…".to_string() } else { String::new() };
+        let mut command = None;
+        egui::Panel::left("controls").resizable(false).exact_size(330.0).show(ui, |ui| {
+            command = self.controls.ui(ui, &status);
+        });
+        egui::Panel::right("summary").resizable(false).exact_size(330.0).show(ui, |ui| {
+            summary::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.error.as_deref(), self.controls.unit, self.hide_timing);
+        });
+        egui::CentralPanel::default().show(ui, |ui| {
+            plots::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.controls.unit, self.controls.cursor_deg);
+        });
+        if let Some(Command::Simulate(req)) = command {
+            self.submit(req);
+        }
+    }
+}

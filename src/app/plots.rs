@@ -1,0 +1,105 @@
+//! Plots: bundle forces and compartment forces over the flexion, the balanced baseline faint
+//! behind, the 50 N calibration limit, lift-off ranges and the flexion cursor.
+
+use super::{ForceUnit, Shown};
+use egui::Color32;
+use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, Span, VLine};
+
+const BUNDLE_COLOURS: [Color32; 6] = [
+    Color32::from_rgb(31, 119, 180),
+    Color32::from_rgb(255, 127, 14),
+    Color32::from_rgb(44, 160, 44),
+    Color32::from_rgb(214, 39, 40),
+    Color32::from_rgb(148, 103, 189),
+    Color32::from_rgb(140, 86, 75),
+];
+
+fn points(s: &Shown, col: &str, k: f64) -> Vec<[f64; 2]> {
+    let x = s.record.values("flexion_deg").unwrap_or_default();
+    let y = s.record.values(col).unwrap_or_default();
+    x.into_iter().zip(y).map(|(a, b)| [a, b * k]).collect()
+}
+
+/// The bundles of a result: its `<name>_force_N` columns (not the residual).
+pub fn bundle_names(r: &genu_core::record::Record) -> Vec<String> {
+    r.columns.iter().filter(|c| c.ends_with("_force_N") && !c.starts_with("residual")).map(|c| c.trim_end_matches("_force_N").to_string()).collect()
+}
+
+/// Flexion ranges (deg) where a compartment carries less than 1 N.
+pub fn liftoff_ranges(s: &Shown, col: &str) -> Vec<(f64, f64)> {
+    let x = s.record.values("flexion_deg").unwrap_or_default();
+    let y = s.record.values(col).unwrap_or_default();
+    let mut out = Vec::new();
+    let mut start = None;
+    for (i, (&a, &f)) in x.iter().zip(&y).enumerate() {
+        match (f < 1.0, start) {
+            (true, None) => start = Some(a),
+            (false, Some(s0)) => {
+                out.push((s0, x[i - 1]));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s0) = start {
+        out.push((s0, *x.last().unwrap_or(&s0)));
+    }
+    out
+}
+
+/// Draws both plots.
+pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, unit: ForceUnit, cursor_deg: f64) {
+    let Some(cur) = current else {
+        ui.label("No result yet.");
+        return;
+    };
+    let k = unit.per_newton();
+    let u = unit.symbol();
+    let h = (ui.available_height() - 40.0) / 2.0;
+    let bundles = bundle_names(&cur.record);
+    ui.label(format!("Bundle forces ({u}) over flexion (deg)"));
+    Plot::new("bundle_forces")
+        .height(h)
+        .legend(Legend::default())
+        .x_axis_label("flexion (deg)")
+        .y_axis_label(format!("force ({u})"))
+        .include_y(0.0)
+        .include_y(55.0 * k)
+        .show(ui, |p| {
+            if let Some(b) = baseline {
+                for (i, name) in bundles.iter().enumerate() {
+                    let c = BUNDLE_COLOURS[i % 6].gamma_multiply(0.25);
+                    p.line(Line::new(format!("{name} (balanced)"), PlotPoints::from(points(b, &format!("{name}_force_N"), k))).color(c).width(1.0));
+                }
+            }
+            for (i, name) in bundles.iter().enumerate() {
+                p.line(Line::new(name.clone(), PlotPoints::from(points(cur, &format!("{name}_force_N"), k))).color(BUNDLE_COLOURS[i % 6]).width(2.0));
+            }
+            p.hline(HLine::new(format!("calibration limit 50 N"), 50.0 * k).color(Color32::GRAY));
+            p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
+        });
+    ui.label(format!("Compartment contact forces ({u}) over flexion (deg)"));
+    Plot::new("contact_forces")
+        .height(h)
+        .legend(Legend::default())
+        .x_axis_label("flexion (deg)")
+        .y_axis_label(format!("force ({u})"))
+        .include_y(0.0)
+        .show(ui, |p| {
+            let series = [("medial", "medial_contact_N", Color32::from_rgb(31, 119, 180)), ("lateral", "lateral_contact_N", Color32::from_rgb(214, 39, 40)), ("total", "total_contact_N", Color32::from_rgb(40, 40, 40))];
+            if let Some(b) = baseline {
+                for (name, col, c) in series {
+                    p.line(Line::new(format!("{name} (balanced)"), PlotPoints::from(points(b, col, k))).color(c.gamma_multiply(0.25)).width(1.0));
+                }
+            }
+            for (name, col, c) in series {
+                p.line(Line::new(name, PlotPoints::from(points(cur, col, k))).color(c).width(2.0));
+            }
+            for (side, col) in [("medial", "medial_contact_N"), ("lateral", "lateral_contact_N")] {
+                for (a, b) in liftoff_ranges(cur, col) {
+                    p.span(Span::new(format!("{side} lift-off"), a..=b).fill(Color32::from_rgba_unmultiplied(200, 200, 200, 40)));
+                }
+            }
+            p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
+        });
+}

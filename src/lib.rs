@@ -1,0 +1,8 @@
+//! genu: the app, the command line and the offscreen renderer, on top of genu-core.
+#![warn(missing_docs)]
+
+pub mod app;
+pub mod cli;
+pub mod output;
+pub mod plot;
+pub mod runner;

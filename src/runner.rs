@@ -1,0 +1,117 @@
+//! The simulation worker: requests go in, results come out, off the UI thread. The newest
+//! request wins: a new request cancels the one running (checked between angles) and
+//! replaces any waiting one. Every run starts from the model's assembled pose, so results
+//! never depend on the order of requests.
+
+use genu_core::model::{Model, Variation};
+use genu_core::record::Record;
+use genu_core::scenario::passive_flexion::{run_cancellable, FlexionOptions, Solver};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::Instant;
+
+/// What to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Request {
+    /// Implant variation.
+    pub variation: Variation,
+    /// Per-bundle zero-load length change (% of the balanced length), in model order.
+    pub release_pct: Vec<(String, f64)>,
+}
+
+/// A finished run (or its error).
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// The request it answers.
+    pub request: Request,
+    /// The result table, or the error message.
+    pub result: Result<Arc<Record>, String>,
+    /// Simulation time (ms).
+    pub ms: f64,
+    /// Request number.
+    pub generation: u64,
+}
+
+/// Runs one request synchronously.
+pub fn simulate(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
+    let mut model = Model::from_str_with(model_text, name, std::path::Path::new("."), &req.variation).map_err(|e| e.to_string())?;
+    for (bundle, pct) in &req.release_pct {
+        if let Some(i) = model.system.force_index(bundle) {
+            if let Some(l0) = model.system.forces[i].zero_load_length() {
+                model.system.forces[i].set_zero_load_length(l0 * (1.0 + pct / 100.0));
+            }
+        }
+    }
+    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
+    run_cancellable(&model, &opts, cancelled).map(|(r, _)| r).map_err(|e| e.to_string())
+}
+
+struct Shared {
+    pending: Mutex<Option<(u64, Request)>>,
+    wake: Condvar,
+    generation: AtomicU64,
+}
+
+/// The worker thread and its channels.
+pub struct Runner {
+    shared: Arc<Shared>,
+    results: Receiver<Outcome>,
+}
+
+impl Runner {
+    /// Starts the worker; `repaint` is called when a result is ready.
+    pub fn spawn(model_text: Arc<String>, name: String, repaint: impl Fn() + Send + 'static) -> Runner {
+        let shared = Arc::new(Shared { pending: Mutex::new(None), wake: Condvar::new(), generation: AtomicU64::new(0) });
+        let (tx, rx): (Sender<Outcome>, Receiver<Outcome>) = channel();
+        let s = shared.clone();
+        std::thread::Builder::new()
+            .name("genu-simulation".into())
+            .spawn(move || loop {
+                let (generation, req) = {
+                    let mut p = s.pending.lock().unwrap_or_else(|e| e.into_inner());
+                    loop {
+                        if let Some(x) = p.take() {
+                            break x;
+                        }
+                        p = s.wake.wait(p).unwrap_or_else(|e| e.into_inner());
+                    }
+                };
+                let t = Instant::now();
+                let cancelled = || s.generation.load(Ordering::Relaxed) != generation;
+                let result = simulate(&model_text, &name, &req, &cancelled);
+                if cancelled() {
+                    continue;
+                }
+                let outcome = Outcome { request: req, result: result.map(Arc::new), ms: t.elapsed().as_secs_f64() * 1e3, generation };
+                if tx.send(outcome).is_err() {
+                    break;
+                }
+                repaint();
+            })
+            .expect("cannot start the simulation thread");
+        Runner { shared, results: rx }
+    }
+
+    /// Asks for a run; cancels the one running and replaces any waiting one.
+    pub fn request(&self, req: Request) -> u64 {
+        let generation = self.shared.generation.fetch_add(1, Ordering::Relaxed) + 1;
+        *self.shared.pending.lock().unwrap_or_else(|e| e.into_inner()) = Some((generation, req));
+        self.shared.wake.notify_one();
+        generation
+    }
+
+    /// The newest finished result, if any arrived.
+    pub fn poll(&self) -> Option<Outcome> {
+        let mut last = None;
+        while let Ok(o) = self.results.try_recv() {
+            last = Some(o);
+        }
+        last
+    }
+
+    /// The number of the newest request.
+    pub fn generation(&self) -> u64 {
+        self.shared.generation.load(Ordering::Relaxed)
+    }
+}
