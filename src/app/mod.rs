@@ -86,9 +86,10 @@ impl GenuApp {
         let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
+        let t = std::time::Instant::now();
         match simulate(&app.model_text, &app.model_name, &base, &|| false) {
             Ok(r) => {
-                let shown = Shown { request: base, record: Arc::new(r), ms: 0.0 };
+                let shown = Shown { request: base, record: Arc::new(r), ms: t.elapsed().as_secs_f64() * 1e3 };
                 app.baseline = Some(shown.clone());
                 app.current = Some(shown);
             }
