@@ -206,7 +206,7 @@ fn solver_name(s: Solver) -> &'static str {
 }
 
 /// Metadata written beside every CSV.
-fn metadata(model: &Model, opts: &FlexionOptions, extra: serde_json::Value) -> serde_json::Value {
+pub fn metadata(model: &Model, opts: &FlexionOptions, extra: serde_json::Value) -> serde_json::Value {
     serde_json::json!({
         "genu_version": env!("CARGO_PKG_VERSION"),
         "model": { "name": model.name, "source": model.source, "fnv1a64": format!("{:016x}", model.source_hash) },

@@ -77,3 +77,26 @@ fn genu_render_writes_the_app_headless() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--size '10x10': expected WxH in pixels"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn export_writes_the_current_run_like_genu_simulate() {
+    let dir = std::env::temp_dir().join(format!("genu-app-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("run.csv");
+    let mut h = harness();
+    h.run();
+    h.get_by_role(Role::TextInput).set_text_value_accesskit(out.to_str().unwrap());
+    h.run();
+    h.get_by_label("Current run (CSV)").click();
+    h.run();
+    let csv = std::fs::read_to_string(&out).unwrap();
+    assert!(csv.starts_with("driver_deg,flexion_deg,aMCL_force_N,"));
+    assert_eq!(csv.lines().count(), 107);
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["run"]["exported_from"], "app");
+    // a second export refuses to overwrite
+    h.get_by_label("Current run (CSV)").click();
+    h.run();
+    assert!(h.query_by_label_contains("exists; pass --force").is_some());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -5,6 +5,7 @@
 //! keeps the last good result.
 
 mod controls;
+mod export;
 mod plots;
 mod summary;
 
@@ -70,6 +71,7 @@ pub struct GenuApp {
     waiting: bool,
     /// Hide wall-clock figures (deterministic snapshots).
     pub hide_timing: bool,
+    export: export::Export,
 }
 
 impl GenuApp {
@@ -83,7 +85,7 @@ impl GenuApp {
             let c = ctx.clone();
             Backend::Thread(Runner::spawn(model_text.clone(), model_name.clone(), move || c.request_repaint()))
         };
-        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline };
+        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default() };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
@@ -167,6 +169,10 @@ impl eframe::App for GenuApp {
         });
         egui::Panel::right("summary").resizable(false).exact_size(330.0).show(ui, |ui| {
             summary::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.error.as_deref(), self.controls.unit, self.hide_timing);
+            ui.separator();
+            self.export.ui(ui, self.current.as_ref(), &self.model_text, &self.model_name);
+            ui.separator();
+            plots::top_view_ui(ui, self.current.as_ref(), self.controls.cursor_deg);
         });
         egui::CentralPanel::default().show(ui, |ui| {
             plots::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.controls.unit, self.controls.cursor_deg);

@@ -55,7 +55,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     };
     let k = unit.per_newton();
     let u = unit.symbol();
-    let h = (ui.available_height() - 40.0) / 2.0;
+    let h = (ui.available_height() - 60.0) / 2.0;
     let bundles = bundle_names(&cur.record);
     ui.label(format!("Bundle forces ({u}) over flexion (deg)"));
     Plot::new("bundle_forces")
@@ -101,5 +101,39 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
                 }
             }
             p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
+        });
+}
+
+/// Top view of the insert: the medial and lateral contact points over the flexion (AP vs
+/// ML, mm, in the tibia frame; ML positive medially), the point at the cursor marked.
+pub fn top_view_ui(ui: &mut egui::Ui, current: Option<&Shown>, cursor_deg: f64) {
+    let Some(cur) = current else { return };
+    let r = &cur.record;
+    let flex = r.values("flexion_deg").unwrap_or_default();
+    let k = flex.iter().enumerate().min_by(|a, b| (a.1 - cursor_deg).abs().total_cmp(&(b.1 - cursor_deg).abs())).map(|(k, _)| k).unwrap_or(0);
+    ui.label("Insert top view: contact-point tracks (ML mm, AP mm)");
+    Plot::new("insert_top_view")
+        .height(ui.available_height().max(120.0))
+        .data_aspect(1.0)
+        .legend(Legend::default())
+        .x_axis_label("ML (mm, + medial)")
+        .y_axis_label("AP (mm, + anterior)")
+        .include_x(-36.0)
+        .include_x(36.0)
+        .include_y(-24.0)
+        .include_y(24.0)
+        .show(ui, |p| {
+            for (side, c) in [("medial", Color32::from_rgb(31, 119, 180)), ("lateral", Color32::from_rgb(214, 39, 40))] {
+                let ap = r.column(&format!("{side}_ap_mm")).unwrap_or_default();
+                let ml = r.column(&format!("{side}_ml_mm")).unwrap_or_default();
+                let pts: Vec<[f64; 2]> = ap.iter().zip(&ml).filter_map(|(a, m)| Some([(*m)?, (*a)?])).collect();
+                p.line(Line::new(format!("{side} track"), PlotPoints::from(pts)).color(c).width(2.0));
+                if let (Some(Some(a)), Some(Some(m))) = (ap.get(k), ml.get(k)) {
+                    p.points(egui_plot::Points::new(format!("{side} at cursor"), PlotPoints::from(vec![[*m, *a]])).radius(5.0).color(c));
+                }
+            }
+            // the insert's outline (genu's built-in insert: 46 × 70 mm)
+            let outline = vec![[-35.0, -23.0], [35.0, -23.0], [35.0, 23.0], [-35.0, 23.0], [-35.0, -23.0]];
+            p.line(Line::new("insert outline", PlotPoints::from(outline)).color(Color32::GRAY).width(1.0));
         });
 }
