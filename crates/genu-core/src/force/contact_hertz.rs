@@ -9,8 +9,11 @@
 //!     δ = τ ln(1 + Σ_{δ_i>0} (exp(δ_i/τ) − 1)),      w_i = ∂δ/∂δ_i = exp(δ_i/τ) / (1 + Σ …)
 //! ```
 //!
-//! (τ = 1 µm by default), continuous as samples enter or leave contact, equal to δ_i for a
-//! single sample. The elastic force derives from the potential `U = K δ^(e+1)/(e+1)`: forces
+//! continuous as samples enter or leave contact, equal to δ_i for a single sample. τ must be
+//! small against the depth difference between neighbouring samples, or the maximum
+//! overshoots by up to τ ln N: physics.md suggests ≈ 1 µm, but with the TKA insert's 0.25 mm
+//! sampling on its ≈ 120 mm effective radius neighbours differ by ≈ 0.26 µm, so model files
+//! default to τ = 0.25 µm (tests/hertz_contact.rs measures the overshoot). The elastic force derives from the potential `U = K δ^(e+1)/(e+1)`: forces
 //! `K δ^e w_i n_i` at the samples, n_i the target's outward normal (conservative, symmetric
 //! Jacobian). Damping and the normal force (thesis eq. 5):
 //!

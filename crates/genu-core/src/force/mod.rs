@@ -3,10 +3,11 @@
 //! [`Loads`], and writes its reportable outputs (forces, strains, contact points) to a slice
 //! named by [`ForceElement::outputs`].
 //!
-//! Jacobians: position derivatives are exact for all conservative parts. For the
-//! velocity-dependent parts (damping, friction) the velocity Jacobian is exact and their
-//! position Jacobian is neglected; it vanishes at rest, where the quasi-static solver and the
-//! tests of `K` work.
+//! Jacobians: position derivatives are exact for all conservative parts, and friction's
+//! dependence on the normal force is included. For the velocity-dependent parts (damping,
+//! friction) the velocity Jacobian is exact; the rest of their position Jacobian (the change
+//! of lever arms, normals and weights with position) is neglected — it vanishes at rest, where
+//! the tests of `K` work.
 
 pub mod bushing;
 pub mod contact_ef;
