@@ -3,7 +3,7 @@
 
 use super::{ForceUnit, Shown};
 use egui::Color32;
-use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, Span, VLine};
+use egui_plot::{HLine, HoverPosition, Legend, Line, Plot, PlotPoints, Span, VLine};
 
 const BUNDLE_COLOURS: [Color32; 6] = [
     Color32::from_rgb(31, 119, 180),
@@ -18,6 +18,16 @@ fn points(s: &Shown, col: &str, k: f64) -> Vec<[f64; 2]> {
     let x = s.record.values("flexion_deg").unwrap_or_default();
     let y = s.record.values(col).unwrap_or_default();
     x.into_iter().zip(y).map(|(a, b)| [a, b * k]).collect()
+}
+
+/// Hover read-out with units: `name: 12.3 N at 45.0°`.
+fn readout(unit: &'static str) -> impl Fn(&HoverPosition<'_>) -> Option<String> {
+    move |pos| match pos {
+        HoverPosition::NearDataPoint { plot_name, position, .. } if !plot_name.is_empty() => {
+            Some(format!("{plot_name}: {:.1} {unit} at {:.1}°", position.y, position.x))
+        }
+        _ => None,
+    }
 }
 
 /// The bundles of a result: its `<name>_force_N` columns (not the residual).
@@ -60,6 +70,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     ui.label(format!("Bundle forces ({u}) over flexion (deg)"));
     Plot::new("bundle_forces")
         .height(h)
+        .label_formatter(readout(u))
         .legend(Legend::default())
         .x_axis_label("flexion (deg)")
         .y_axis_label(format!("force ({u})"))
@@ -81,6 +92,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     ui.label(format!("Compartment contact forces ({u}) over flexion (deg)"));
     Plot::new("contact_forces")
         .height(h)
+        .label_formatter(readout(u))
         .legend(Legend::default())
         .x_axis_label("flexion (deg)")
         .y_axis_label(format!("force ({u})"))
