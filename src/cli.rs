@@ -68,10 +68,9 @@ struct ModelArg {
     model: Option<PathBuf>,
 }
 
+/// One implant variation, in the clinical convention.
 #[derive(Args, Debug)]
-struct SimulateArgs {
-    #[command(flatten)]
-    model: ModelArg,
+struct VariationArgs {
     /// Varus/valgus tilt of the tibial component (deg, −6…6): positive = varus (medial side
     /// lower), negative = valgus.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
@@ -82,6 +81,20 @@ struct SimulateArgs {
     /// Insert thickness change (mm, −3…3): positive = thicker.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     thickness: f64,
+}
+
+impl VariationArgs {
+    fn variation(&self) -> Variation {
+        Variation { varus_deg: self.varus, slope_deg: self.slope, thickness_mm: self.thickness }
+    }
+}
+
+#[derive(Args, Debug)]
+struct SimulateArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    #[command(flatten)]
+    variation: VariationArgs,
     /// Solver.
     #[arg(long, value_enum, default_value = "quasi-static")]
     solver: SolverArg,
@@ -131,15 +144,8 @@ struct RenderArgs {
     /// Output PNG.
     #[arg(long)]
     out: PathBuf,
-    /// Varus/valgus tilt (deg, −6…6), as `genu simulate`.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    varus: f64,
-    /// Slope change (deg, −6…6), as `genu simulate`.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    slope: f64,
-    /// Insert thickness change (mm, −3…3), as `genu simulate`.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    thickness: f64,
+    #[command(flatten)]
+    variation: VariationArgs,
     /// Image size in pixels, WxH.
     #[arg(long, default_value = "1280x800")]
     size: String,
@@ -229,7 +235,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let meta_path = sidecar(&a.out);
     check_writable(&meta_path, a.force)?;
     let (text, name, base) = model_source(&a.model)?;
-    let variation = Variation { varus_deg: a.varus, slope_deg: a.slope, thickness_mm: a.thickness };
+    let variation = a.variation.variation();
     let model = Model::from_str_with(&text, &name, &base, &variation)?;
     let opts = FlexionOptions::from_model(&model, solver_of(a.solver));
     let t = Instant::now();
@@ -429,7 +435,7 @@ fn default_run() -> Result<()> {
 /// Renders the app offscreen (egui_kittest on wgpu; Mesa's software renderer will do).
 fn render(a: RenderArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
-    let variation = Variation { varus_deg: a.varus, slope_deg: a.slope, thickness_mm: a.thickness };
+    let variation = a.variation.variation();
     variation.validate()?;
     let (w, h) = a
         .size

@@ -30,6 +30,17 @@ fn readout(unit: &'static str) -> impl Fn(&HoverPosition<'_>) -> Option<String> 
     }
 }
 
+/// A force-over-flexion plot with legend, axis labels, units and hover read-outs.
+fn force_plot(id: &str, height: f32, unit: &'static str) -> Plot<'static> {
+    Plot::new(id)
+        .height(height)
+        .label_formatter(readout(unit))
+        .legend(Legend::default())
+        .x_axis_label("flexion (deg)")
+        .y_axis_label(format!("force ({unit})"))
+        .include_y(0.0)
+}
+
 /// The bundles of a result: its `<name>_force_N` columns (not the residual).
 pub fn bundle_names(r: &genu_core::record::Record) -> Vec<String> {
     r.columns.iter().filter(|c| c.ends_with("_force_N") && !c.starts_with("residual")).map(|c| c.trim_end_matches("_force_N").to_string()).collect()
@@ -68,13 +79,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     let h = (ui.available_height() - 60.0) / 2.0;
     let bundles = bundle_names(&cur.record);
     ui.label(format!("Bundle forces ({u}) over flexion (deg)"));
-    Plot::new("bundle_forces")
-        .height(h)
-        .label_formatter(readout(u))
-        .legend(Legend::default())
-        .x_axis_label("flexion (deg)")
-        .y_axis_label(format!("force ({u})"))
-        .include_y(0.0)
+    force_plot("bundle_forces", h, u)
         .include_y(55.0 * k)
         .show(ui, |p| {
             if let Some(b) = baseline {
@@ -90,13 +95,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
             p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
         });
     ui.label(format!("Compartment contact forces ({u}) over flexion (deg)"));
-    Plot::new("contact_forces")
-        .height(h)
-        .label_formatter(readout(u))
-        .legend(Legend::default())
-        .x_axis_label("flexion (deg)")
-        .y_axis_label(format!("force ({u})"))
-        .include_y(0.0)
+    force_plot("contact_forces", h, u)
         .show(ui, |p| {
             let series = [("medial", "medial_contact_N", Color32::from_rgb(31, 119, 180)), ("lateral", "lateral_contact_N", Color32::from_rgb(214, 39, 40)), ("total", "total_contact_N", Color32::from_rgb(40, 40, 40))];
             if let Some(b) = baseline {

@@ -94,9 +94,8 @@ impl FoundationContact {
     /// the pressure map.
     pub fn pressures(&self, ctx: &EvalContext) -> Vec<f64> {
         let mut p = vec![0.0; self.centres.len()];
-        let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
-        let rel = sb.pose.inverse().compose(&sa.pose);
+        let rel = ctx.relative_pose(self.body_b, self.body_a);
         for h in self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None) {
             p[h.idx as usize] = self.modulus * h.depth;
         }
@@ -118,9 +117,7 @@ impl ForceElement for FoundationContact {
         self.search.reset();
     }
     fn clearance(&self, ctx: &EvalContext) -> Option<f64> {
-        let sa = &ctx.states[self.body_a];
-        let sb = &ctx.states[self.body_b];
-        let rel = sb.pose.inverse().compose(&sa.pose);
+        let rel = ctx.relative_pose(self.body_b, self.body_a);
         Some(self.search.clearance(&self.centres, &self.target, &self.target_com, &rel))
     }
 
@@ -129,7 +126,7 @@ impl ForceElement for FoundationContact {
         let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
-        let rel = sb.pose.inverse().compose(&sa.pose);
+        let rel = ctx.relative_pose(self.body_b, self.body_a);
         let hits = self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None);
         let mut total = 0.0;
         let mut moment = Vec3::zeros();

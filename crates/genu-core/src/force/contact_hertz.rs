@@ -117,9 +117,7 @@ impl ForceElement for HertzContact {
         self.search.reset();
     }
     fn clearance(&self, ctx: &EvalContext) -> Option<f64> {
-        let sa = &ctx.states[self.body_a];
-        let sb = &ctx.states[self.body_b];
-        let rel = sb.pose.inverse().compose(&sa.pose);
+        let rel = ctx.relative_pose(self.body_b, self.body_a);
         Some(self.search.clearance(&self.samples, &self.target, &self.target_com, &rel))
     }
 
@@ -128,7 +126,7 @@ impl ForceElement for HertzContact {
         let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
-        let rel = sb.pose.inverse().compose(&sa.pose);
+        let rel = ctx.relative_pose(self.body_b, self.body_a);
         let hits = self.search.hits(&self.samples, &self.target, &self.target_com, &rel, &sb.pose.r, Some(40.0 * self.params.tau));
         if hits.is_empty() {
             return;

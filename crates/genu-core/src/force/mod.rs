@@ -50,6 +50,12 @@ impl EvalContext<'_> {
         let r = s.pose.r * a.local;
         (s.pose.p + r, r, self.bodies[a.body].dof, s.point_velocity(&r))
     }
+
+    /// Pose of body `a`'s COM frame in body `b`'s COM frame (`b`-from-`a`).
+    #[inline]
+    pub fn relative_pose(&self, b: usize, a: usize) -> crate::mech::Pose {
+        self.states[b].pose.inverse().compose(&self.states[a].pose)
+    }
 }
 
 /// Category of a force element (separate buffers in the record).
