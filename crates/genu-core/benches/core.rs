@@ -1,6 +1,6 @@
 //! Criterion benchmarks of the simulation core: one full force + Jacobian evaluation of the
-//! TKA implant contact, one ligament bundle, one dynamic step, and the whole quasi-static
-//! passive flexion. Medians and the machine go to docs/performance.md.
+//! TKA implant contact, one ligament bundle, one dynamic step, and the whole quasi-static and
+//! dynamic passive flexions. Medians and the machine go to docs/performance.md.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use genu_core::force::ligament::Ligament;
@@ -100,6 +100,8 @@ fn benches(c: &mut Criterion) {
     });
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     group.bench_function("tka_passive_flexion_quasi_static_5_110", |b| b.iter(|| passive_flexion::run(&model, &opts).unwrap()));
+    let dyn_opts = FlexionOptions::from_model(&model, Solver::Dynamic);
+    group.bench_function("tka_passive_flexion_dynamic_10_5_s", |b| b.iter(|| passive_flexion::run(&model, &dyn_opts).unwrap()));
     group.finish();
 }
 

@@ -4,19 +4,40 @@ use genu_core::scenario::passive_flexion::{run_with_stats, FlexionOptions, Solve
 use std::path::Path;
 
 fn main() {
-    let path = std::env::args().nth(1).unwrap_or("assets/models/tka_balancing.toml".into());
+    let path = std::env::args().nth(1).filter(|a| a.ends_with(".toml")).unwrap_or("assets/models/tka_balancing.toml".into());
     let solver = if std::env::args().any(|a| a == "dynamic") { Solver::Dynamic } else { Solver::QuasiStatic };
     let t = std::time::Instant::now();
-    let model = Model::load(Path::new(&path)).unwrap();
+    // `varus D`, `slope D`, `thickness MM`: an implant variation
+    let arg = |k: &str| {
+        let a: Vec<String> = std::env::args().collect();
+        a.iter().position(|x| x == k).and_then(|i| a.get(i + 1)).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0)
+    };
+    let v = genu_core::model::Variation { varus_deg: arg("varus"), slope_deg: arg("slope"), thickness_mm: arg("thickness") };
+    let text = std::fs::read_to_string(&path).unwrap();
+    let p = Path::new(&path);
+    let model = Model::from_str_with(&text, &path, p.parent().unwrap(), &v).unwrap();
     eprintln!("load {:?}", t.elapsed());
-    let t = std::time::Instant::now();
     let opts = FlexionOptions::from_model(&model, solver);
+    // `repeat N`: run N more times first (for profiling the solve without the load)
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "repeat") {
+        let n: usize = args.get(i + 1).and_then(|v| v.parse().ok()).unwrap_or(20);
+        let t = std::time::Instant::now();
+        for _ in 0..n {
+            run_with_stats(&model, &opts).unwrap();
+        }
+        eprintln!("{n} runs: {:?} each", t.elapsed() / n as u32);
+    }
+    let t = std::time::Instant::now();
     match run_with_stats(&model, &opts) {
         Ok((rec, stats)) => {
-            eprintln!("run {:?}; iterations {}", t.elapsed(), stats.iter().map(|s| s.iterations).sum::<usize>());
+            eprintln!("run {:?}; iterations {}, evaluations {}", t.elapsed(), stats.iter().map(|s| s.iterations).sum::<usize>(), stats.iter().map(|s| s.evaluations).sum::<usize>());
+            if std::env::var_os("GENU_STATS").is_some() {
+                eprintln!("iterations per angle: {:?}", stats.iter().map(|s| s.iterations).collect::<Vec<_>>());
+            }
             let cols = ["driver_deg", "flexion_deg", "aMCL_force_N", "iMCL_force_N", "pMCL_force_N", "aLCL_force_N", "sLCL_force_N", "pLCL_force_N", "medial_contact_N", "lateral_contact_N", "tibia_varus_deg", "internal_rotation_deg", "anterior_mm"];
             println!("{}", cols.join("\t"));
-            for r in rec.rows.iter().step_by(5) {
+            for r in rec.rows.iter().step_by(if std::env::var_os("GENU_ALL").is_some() { 1 } else { 5 }) {
                 let v: Vec<String> = cols.iter().map(|c| format!("{:.2}", r[rec.index(c).unwrap()].unwrap_or(f64::NAN))).collect();
                 println!("{}", v.join("\t"));
             }

@@ -6,6 +6,7 @@
 use genu_core::force::bushing::Bushing;
 use genu_core::force::contact_ef::FoundationContact;
 use genu_core::force::contact_hertz::{HertzContact, HertzParams};
+use genu_core::geometry::height_grid::HeightGrid;
 use genu_core::force::friction::Friction;
 use genu_core::force::ligament::Ligament;
 use genu_core::force::{Attachment, ForceElement};
@@ -129,9 +130,12 @@ proptest! {
 
     #[test]
     fn hertz_contact_on_sphere_and_mesh(dx in -2e-3..2e-3f64, dz in -2e-3..2e-3f64, depth in 2e-5..2e-4f64, ra in v3(0.03), vel in prop::array::uniform4(v3(0.01)), mesh in any::<bool>()) {
-        // samples on a 0.5 mm grid (plane y = 0 of body A), sphere of radius 20 mm on body B
-        let mut samples = Vec::new();
-        for i in -20..=20 { for k in -20..=20 { samples.push(Vec3::new(i as f64 * 5e-4, 0.0, k as f64 * 5e-4)); } }
+        // a 1 mm height grid on body A (a shallow dish y = ρ²/2R_i, R_i = 60 mm, so that the
+        // interpolated depth is not quadratic), sphere of radius 20 mm on body B
+        let samples = HeightGrid::from_fn(Vec3::new(-10e-3, 0.0, 10e-3), Vec3::x(), -Vec3::z(), Vec3::y(), 21, 21, 1e-3, |a, b| {
+            let (x, z) = (a - 10e-3, b - 10e-3);
+            (x * x + z * z) / (2.0 * 0.06)
+        });
         let r = 0.02;
         let target = if mesh {
             // poles on the x axis, so the contact sits on the regular band of the tessellation
@@ -140,7 +144,7 @@ proptest! {
         } else {
             Target::Sphere { centre: Vec3::zeros(), radius: r }
         };
-        let params = HertzParams { k: 72800.0 * 1000f64.powf(2.5), e: 2.5, c_max: 966e3, d_max: 1e-5, tau: 1e-6 };
+        let params = HertzParams { k: 72800.0 * 1000f64.powf(2.5), e: 2.5, c_max: 966e3, d_max: 1e-5 };
         let fr = Friction { mu_static: 0.03, mu_dynamic: 0.01, v_static: 1e-3, v_dynamic: 1e-2 };
         let c = HertzContact::new("c".into(), 0, samples, 1, target, Vec3::zeros(), params, Some(fr));
         let sys = System::new(vec![body("insert"), body("condyle")], vec![Box::new(c)], vec![]);

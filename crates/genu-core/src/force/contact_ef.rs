@@ -96,7 +96,7 @@ impl FoundationContact {
         let mut p = vec![0.0; self.centres.len()];
         let sb = &ctx.states[self.body_b];
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        for h in self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None) {
+        for h in self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None, 0.0) {
             p[h.idx as usize] = self.modulus * h.depth;
         }
         p
@@ -127,7 +127,7 @@ impl ForceElement for FoundationContact {
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        let hits = self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None);
+        let hits = self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None, 0.0);
         let mut total = 0.0;
         let mut moment = Vec3::zeros();
         let mut peak: f64 = 0.0;

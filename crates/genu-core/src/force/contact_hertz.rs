@@ -1,38 +1,75 @@
-//! Hertz-type compliant contact (ADAMS IMPACT; Hunt & Crossley 1975) between a sampled
-//! surface on body A (the softer part: an insert half) and a target body B (a closed mesh or
-//! an analytic shape).
+//! Hertz-type compliant contact (ADAMS IMPACT; Hunt & Crossley 1975) between a surface on
+//! body A (the softer part: an insert half), sampled as a [`HeightGrid`], and a target body B
+//! (a closed mesh or an analytic shape).
 //!
-//! Each sample point p_i of A penetrates B by δ_i = −sd_B(p_i). The patch's penetration is a
-//! smooth maximum over the penetrating samples,
-//!
-//! ```text
-//!     δ = τ ln(1 + Σ_{δ_i>0} (exp(δ_i/τ) − 1)),      w_i = ∂δ/∂δ_i = exp(δ_i/τ) / (1 + Σ …)
-//! ```
-//!
-//! continuous as samples enter or leave contact, equal to δ_i for a single sample. τ must be
-//! small against the depth difference between neighbouring samples, or the maximum
-//! overshoots by up to τ ln N: physics.md suggests ≈ 1 µm, but with the TKA insert's 0.25 mm
-//! sampling on its ≈ 120 mm effective radius neighbours differ by ≈ 0.26 µm, so model files
-//! default to τ = 0.25 µm (tests/hertz_contact.rs measures the overshoot). The elastic force derives from the potential `U = K δ^(e+1)/(e+1)`: forces
-//! `K δ^e w_i n_i` at the samples, n_i the target's outward normal (conservative, symmetric
-//! Jacobian). Damping and the normal force (thesis eq. 5):
+//! **Penetration.** Each grid node p_i of A penetrates B by g_i = −sd_B(p_i). Between the
+//! nodes the depth is the C² cubic-spline approximation ĝ(s) = Σ B_i(s) g_i over the grid
+//! position s ([`HeightGrid`]: exact for cubic depth fields), and a local maximum of it is a
+//! penetration peak,
 //!
 //! ```text
-//!     F_n = max(0, K δ^e + STEP(δ, 0, 0, δ_max, C_max) · δ̇),     δ̇ = Σ w_i δ̇_i
+//!     δ_k = ĝ(s_k),  ∇_s ĝ(s_k) = 0,     contact point x_k = Σ B_i(s_k) p_i
 //! ```
 //!
-//! distributed with the same weights. Friction ([`super::friction`]) acts at the contact
-//! point (weighted centroid of the samples) against the tangential slip there.
+//! — the thesis's "largest penetration, at the centroid of the interpenetration" (§2.3.1),
+//! without sampling finely: on a 1 mm grid the force stays within 1 % of K δ^e even for the
+//! TKA pair's sharpest radius at a 10 µm penetration (tests/hertz_contact.rs). Peaks are found by a projected Newton ascent on ĝ, seeded
+//! at the discrete maxima of the nodes deeper than −20 µm and within 40τ of the deepest
+//! (exact candidate lists, [`SampleSearch`]), warm-started from the last evaluation's peaks.
+//! A tilted insert can hold two peaks (a condyle on its dish and on its rim); the contact's
+//! penetration is their smooth maximum (physics.md), τ = 0.5 µm,
 //!
-//! Samples are searched through [`SampleSearch`] (exact candidate lists with a skin).
+//! ```text
+//!     δ = τ ln(1 + Σ_k (exp(δ_k/τ) − 1)),      w_k = ∂δ/∂δ_k
+//! ```
+//!
+//! equal to δ_1 for one peak. δ is C¹ in the poses (the envelope theorem:
+//! ∂δ_k/∂q = Σ B_i(s_k) ∂g_i/∂q).
+//!
+//! **Forces.** The elastic force derives from the potential `U = K δ^(e+1)/(e+1)` (conservative,
+//! symmetric Jacobian): forces `F w_k B_i(s_k) n_i` at the nodes, n_i the target's outward
+//! normal.
+//! Damping and the normal force (thesis eq. 5):
+//!
+//! ```text
+//!     F = max(0, K δ^e + STEP(δ, 0, 0, δ_max, C_max) · δ̇),     δ̇ = Σ_k w_k Σ_i B_i δ̇_i
+//! ```
+//!
+//! Its stiffness: `−K e δ^(e−1) ā āᵀ − F ∇²δ` with a_k = Σ_i B_i(s_k) a_i (a_i = ∂g_i/∂q),
+//! ā = Σ w_k a_k and
+//!
+//! ```text
+//!     ∇²δ = Σ_k w_k (Σ_i B_i ∇²g_i − C_kᵀ G_k⁻¹ C_k) + (Σ_k w_k a_k a_kᵀ − ā āᵀ)/τ,
+//! ```
+//!
+//! where `C_k = Σ_i ∇_s B_i a_iᵀ` and `G_k = Σ_i ∇²_s B_i g_i` (the motion of s_k with the pose,
+//! over the axes not held at the grid's border). Friction ([`super::friction`]) acts at
+//! x = Σ w_k x_k against the tangential slip there.
 
 use super::friction::Friction;
 use super::{Category, EvalContext, ForceElement};
+use crate::geometry::height_grid::{HeightGrid, WIDTH};
 use crate::geometry::target::Target;
-use crate::math::{skew, step, Mat3, Vec3};
+use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{point_jt, Mat12, Vec12};
+use crate::mech::{Loads, Pose};
 use super::search::SampleSearch;
-use crate::mech::Loads;
+use std::sync::Mutex;
+
+/// Depths beyond this (m) are not resolved: a node farther than `FAR` outside the target
+/// counts as `−FAR`.
+const FAR: f64 = 10e-3;
+
+/// Smooth-maximum temperature over the local maxima (m): δ = τ ln(1 + Σ_k (exp(δ_k/τ) − 1)).
+const TAU: f64 = 0.5e-6;
+
+/// Peaks shallower than the deepest by more than this carry a weight below e⁻⁴⁰: ignored.
+const WINDOW: f64 = 40.0 * TAU;
+
+/// Nodes this far outside the target still seed the search (m): between nodes the surface can
+/// dip below the nodes by up to h²/8R (6 µm for a 1 mm grid on a 20 mm radius), so a contact
+/// can penetrate while no node does.
+const MARGIN: f64 = 20e-6;
 
 /// Contact parameters (SI).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,8 +82,40 @@ pub struct HertzParams {
     pub c_max: f64,
     /// Penetration at which damping is full, δ_max (m).
     pub d_max: f64,
-    /// Smooth-maximum temperature τ (m).
-    pub tau: f64,
+}
+
+/// A node's depth: g = −sd, the target's outward normal and the signed distance's Hessian
+/// (target geometry frame).
+#[derive(Debug, Clone, Copy)]
+struct NodeDepth {
+    g: f64,
+    n: Vec3,
+    h: Mat3,
+}
+
+#[derive(Debug, Default)]
+struct PeakState {
+    /// The maximisers of the last evaluation (node units).
+    peaks: Vec<[f64; 2]>,
+    /// Per node: the target triangle that answered last (walk hint), u32::MAX if none.
+    hints: Vec<u32>,
+    /// Per node: the evaluation (`stamp`) whose depth `memo` holds.
+    seen: Vec<u32>,
+    memo: Vec<Option<NodeDepth>>,
+    stamp: u32,
+}
+
+/// The deepest point of the interpolated depth field.
+struct Peak {
+    /// The maximiser (node units).
+    s: [f64; 2],
+    /// δ (m; negative: the clearance).
+    delta: f64,
+    /// Window nodes (index, depth), 6 × 6, row-major over the stencil.
+    nodes: [(usize, Option<NodeDepth>); WIDTH * WIDTH],
+    stencil: crate::geometry::height_grid::Stencil,
+    /// Axes free to move (not held at the grid's border by an outward gradient).
+    free: [bool; 2],
 }
 
 /// A sampled-surface ↔ target contact.
@@ -54,10 +123,10 @@ pub struct HertzParams {
 pub struct HertzContact {
     /// Name (e.g. `medial_contact`).
     pub name: String,
-    /// Body carrying the samples (A).
+    /// Body carrying the sampled surface (A).
     pub body_a: usize,
-    /// Samples, COM-relative coordinates of A (m).
-    pub samples: Vec<Vec3>,
+    /// The sampled surface, COM-relative coordinates of A (m).
+    pub grid: HeightGrid,
     /// Target body (B).
     pub body_b: usize,
     /// Target geometry in B's geometry frame.
@@ -68,25 +137,213 @@ pub struct HertzContact {
     pub params: HertzParams,
     /// Friction, if any.
     pub friction: Option<Friction>,
-    /// Candidate search over the samples.
-    pub search: SampleSearch,
+    /// Candidate search over the grid's nodes.
+    search: SampleSearch,
+    state: Mutex<PeakState>,
 }
 
 impl HertzContact {
-    /// Creates the contact (smooth target distance, 1 mm candidate skin).
+    /// Creates the contact.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         name: String,
         body_a: usize,
-        samples: Vec<Vec3>,
+        grid: HeightGrid,
         body_b: usize,
         target: Target,
         target_com: Vec3,
         params: HertzParams,
         friction: Option<Friction>,
     ) -> HertzContact {
-        let search = SampleSearch::new(&samples, 1e-3, true);
-        HertzContact { name, body_a, samples, body_b, target, target_com, params, friction, search }
+        // candidate lists over the nodes, refreshed by flood fill across the grid
+        let nb: Vec<Vec<u32>> = (0..grid.points.len())
+            .map(|k| {
+                let (i, j) = ((k / grid.nv) as i64, (k % grid.nv) as i64);
+                [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)]
+                    .iter()
+                    .map(|(di, dj)| (i + di, j + dj))
+                    .filter(|&(a, b)| a >= 0 && b >= 0 && a < grid.nu as i64 && b < grid.nv as i64)
+                    .map(|(a, b)| (a as usize * grid.nv + b as usize) as u32)
+                    .collect()
+            })
+            .collect();
+        let mut search = SampleSearch::new(&grid.points, 1e-3, true).with_neighbours(nb);
+        search.skin = 0.3e-3;
+        HertzContact { name, body_a, grid, body_b, target, target_com, params, friction, search, state: Mutex::new(PeakState::default()) }
+    }
+
+    /// Depth of node `k` at relative pose `rel` (B-from-A), walking from its hint.
+    fn depth(&self, k: usize, rel: &Pose, hints: &mut [u32]) -> Option<NodeDepth> {
+        let y = rel.apply(&self.grid.points[k]) + self.target_com;
+        let hint = (hints[k] != u32::MAX).then_some(hints[k]);
+        let q = self.target.query_near(&y, FAR, hint, true)?;
+        hints[k] = q.face;
+        Some(NodeDepth { g: -q.sd, n: q.normal, h: q.hessian })
+    }
+
+    /// The local maxima of the interpolated depth that matter: every node deeper than −`MARGIN`
+    /// and within `WINDOW` of the deepest one is known exactly (the candidate search), the discrete maxima
+    /// among them seed a projected Newton ascent on ĝ (from the previous evaluation's maximiser
+    /// where one lies within 1.5 nodes), and coinciding results are merged.
+    fn peaks(&self, rel: &Pose, rb: &Mat3) -> Vec<Peak> {
+        let hits = self.search.hits(&self.grid.points, &self.target, &self.target_com, rel, rb, Some(WINDOW), -MARGIN);
+        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let PeakState { peaks: last, hints, seen, memo, stamp } = &mut *st;
+        if hits.is_empty() {
+            last.clear();
+            return Vec::new();
+        }
+        let nn = self.grid.points.len();
+        if hints.len() != nn {
+            *hints = vec![u32::MAX; nn];
+            *seen = vec![0; nn];
+            *memo = vec![None; nn];
+        }
+        *stamp = stamp.wrapping_add(1);
+        if *stamp == 0 {
+            seen.fill(0);
+            *stamp = 1;
+        }
+        let stamp = *stamp;
+        for h in &hits {
+            let k = h.idx as usize;
+            seen[k] = stamp;
+            memo[k] = Some(NodeDepth { g: h.depth, n: rb.transpose() * h.n, h: rb.transpose() * h.h * rb });
+        }
+        // discrete maxima among the hits (ties broken by index); hits are sorted by index
+        let nv = self.grid.nv;
+        let find = |k: usize| hits.binary_search_by_key(&(k as u32), |h| h.idx).ok().map(|i| hits[i].depth);
+        let mut seeds: Vec<[f64; 2]> = Vec::new();
+        for h in &hits {
+            let k = h.idx as usize;
+            let (i, j) = ((k / nv) as i64, (k % nv) as i64);
+            let mut is_max = true;
+            'nb: for di in -1..=1i64 {
+                for dj in -1..=1i64 {
+                    let (a, b) = (i + di, j + dj);
+                    if (di, dj) == (0, 0) || a < 0 || b < 0 || a >= self.grid.nu as i64 || b >= nv as i64 {
+                        continue;
+                    }
+                    let kn = a as usize * nv + b as usize;
+                    if let Some(d) = find(kn) {
+                        if d > h.depth || (d == h.depth && kn > k) {
+                            is_max = false;
+                            break 'nb;
+                        }
+                    }
+                }
+            }
+            if is_max {
+                let node = [i as f64, j as f64];
+                let warm = last.iter().find(|p| (p[0] - node[0]).abs() <= 1.5 && (p[1] - node[1]).abs() <= 1.5);
+                seeds.push(*warm.unwrap_or(&node));
+            }
+        }
+        let mut depth = |k: usize| -> Option<NodeDepth> {
+            if seen[k] != stamp {
+                seen[k] = stamp;
+                memo[k] = self.depth(k, rel, hints);
+            }
+            memo[k]
+        };
+        let mut found: Vec<Peak> = Vec::new();
+        for s0 in seeds {
+            let p = self.ascend(s0, &mut depth);
+            match found.iter_mut().find(|q| (q.s[0] - p.s[0]).abs() < 0.25 && (q.s[1] - p.s[1]).abs() < 0.25) {
+                Some(q) if q.delta >= p.delta => {}
+                Some(q) => *q = p,
+                None => found.push(p),
+            }
+        }
+        found.sort_by(|a, b| a.s[0].total_cmp(&b.s[0]).then(a.s[1].total_cmp(&b.s[1])));
+        *last = found.iter().map(|p| p.s).collect();
+        found
+    }
+
+    /// Projected Newton ascent of ĝ from `s` (node units) to a local maximum.
+    fn ascend(&self, mut s: [f64; 2], depth: &mut dyn FnMut(usize) -> Option<NodeDepth>) -> Peak {
+        let hi = [(self.grid.nu - 1) as f64, (self.grid.nv - 1) as f64];
+        // value, gradient and Hessian (node units) of ĝ at s
+        let eval = |s: [f64; 2], depth: &mut dyn FnMut(usize) -> Option<NodeDepth>| {
+            let stn = self.grid.stencil(s);
+            let (mut v, mut g, mut h) = (0.0, [0.0; 2], [0.0; 3]);
+            for a in 0..WIDTH {
+                for b in 0..WIDTH {
+                    let gi = depth(self.grid.index(stn.first[0] + a, stn.first[1] + b)).map_or(-FAR, |d| d.g);
+                    let (w, dw, hw) = stn.weight(a, b);
+                    v += w * gi;
+                    g = [g[0] + dw[0] * gi, g[1] + dw[1] * gi];
+                    h = [h[0] + hw[0] * gi, h[1] + hw[1] * gi, h[2] + hw[2] * gi];
+                }
+            }
+            (v, g, h)
+        };
+        let mut cur = eval(s, depth);
+        let mut free = [true; 2];
+        for _ in 0..60 {
+            let (v, g, h) = cur;
+            // active set: an axis at the border whose gradient points outwards stays there
+            for a in 0..2 {
+                free[a] = !((s[a] <= 0.0 && g[a] < 0.0) || (s[a] >= hi[a] && g[a] > 0.0));
+            }
+            let mut ds = [0.0; 2];
+            let (huu, huv, hvv) = (h[0], h[1], h[2]);
+            match free {
+                [true, true] if huu < 0.0 && huu * hvv - huv * huv > 0.0 => {
+                    let det = huu * hvv - huv * huv;
+                    ds = [-(hvv * g[0] - huv * g[1]) / det, -(-huv * g[0] + huu * g[1]) / det];
+                }
+                _ => {
+                    for a in 0..2 {
+                        if free[a] {
+                            let haa = if a == 0 { huu } else { hvv };
+                            ds[a] = if haa < 0.0 { -g[a] / haa } else { g[a].signum() * 0.5 };
+                        }
+                    }
+                }
+            }
+            let len = ds[0].abs().max(ds[1].abs());
+            if len < 1e-9 {
+                // converged (ĝ changes by ≈ G len², far below rounding): take the last step
+                s = [(s[0] + ds[0]).clamp(0.0, hi[0]), (s[1] + ds[1]).clamp(0.0, hi[1])];
+                break;
+            }
+            // at most one cell per step, halved until ĝ does not fall
+            if len > 1.0 {
+                ds = [ds[0] / len, ds[1] / len];
+            }
+            let mut t = 1.0;
+            let mut accepted = false;
+            for _ in 0..30 {
+                let trial = [(s[0] + t * ds[0]).clamp(0.0, hi[0]), (s[1] + t * ds[1]).clamp(0.0, hi[1])];
+                if trial == s {
+                    break;
+                }
+                let next = eval(trial, depth);
+                if next.0 >= v {
+                    s = trial;
+                    cur = next;
+                    accepted = true;
+                    break;
+                }
+                t *= 0.5;
+            }
+            if !accepted {
+                break;
+            }
+        }
+        let stencil = self.grid.stencil(s);
+        let mut nodes = [(0usize, None); WIDTH * WIDTH];
+        let mut delta = 0.0;
+        for a in 0..WIDTH {
+            for b in 0..WIDTH {
+                let k = self.grid.index(stencil.first[0] + a, stencil.first[1] + b);
+                let d = depth(k);
+                delta += stencil.weight(a, b).0 * d.map_or(-FAR, |d| d.g);
+                nodes[a * WIDTH + b] = (k, d);
+            }
+        }
+        Peak { s, delta, nodes, stencil, free }
     }
 }
 
@@ -114,11 +371,16 @@ impl ForceElement for HertzContact {
         HERTZ_OUTPUTS.to_vec()
     }
     fn reset(&self) {
-        self.search.reset();
+        *self.state.lock().unwrap_or_else(|e| e.into_inner()) = PeakState::default();
     }
     fn clearance(&self, ctx: &EvalContext) -> Option<f64> {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        Some(self.search.clearance(&self.samples, &self.target, &self.target_com, &rel))
+        let peaks = self.peaks(&rel, &ctx.states[self.body_b].pose.r);
+        Some(match peaks.iter().map(|p| p.delta).fold(f64::NEG_INFINITY, f64::max) {
+            d if d.is_finite() => -d,
+            // no node within MARGIN: the nodes' nearest approach
+            _ => self.search.clearance(&self.grid.points, &self.target, &self.target_com, &rel),
+        })
     }
 
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
@@ -127,50 +389,81 @@ impl ForceElement for HertzContact {
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        let hits = self.search.hits(&self.samples, &self.target, &self.target_com, &rel, &sb.pose.r, Some(40.0 * self.params.tau));
-        if hits.is_empty() {
+        let rbm = sb.pose.r;
+        let mut peaks = self.peaks(&rel, &rbm);
+        peaks.retain(|p| p.delta > 0.0);
+        if peaks.is_empty() {
             return;
         }
-        let HertzParams { k, e, c_max, d_max, tau } = self.params;
-        // smooth maximum, shifted for range: δ = m + τ ln(exp(−m/τ) + Σ (exp((δ_i−m)/τ) − exp(−m/τ)))
-        let m = hits.iter().map(|h| h.depth).fold(0.0, f64::max);
-        let base = (-m / tau).exp();
-        let ex: Vec<f64> = hits.iter().map(|h| ((h.depth - m) / tau).exp()).collect();
+        // smooth maximum over the peaks, shifted for range
+        let m = peaks.iter().map(|p| p.delta).fold(0.0, f64::max);
+        let base = (-m / TAU).exp();
+        let ex: Vec<f64> = peaks.iter().map(|p| ((p.delta - m) / TAU).exp()).collect();
         let denom = base + ex.iter().map(|x| x - base).sum::<f64>();
-        let delta = m + tau * denom.ln();
-        let w: Vec<f64> = ex.iter().map(|x| x / denom).collect();
-        // per-sample geometry
+        let delta = m + TAU * denom.ln();
+        let wk: Vec<f64> = ex.iter().map(|x| x / denom).collect();
+        let HertzParams { k, e, c_max, d_max } = self.params;
+        // per window node of each peak: weight (peak weight × interpolation weight), the
+        // interpolation weight's gradient, lever arms, a_i = Ĵ_i n_i
+        struct N {
+            w: f64,
+            ra: Vec3,
+            rb: Vec3,
+            n: Vec3,
+            h: Mat3,
+        }
+        struct P {
+            w: f64,
+            a: Vec12,
+            c: [Vec12; 2],
+            gss: [f64; 3],
+            free: [bool; 2],
+        }
+        let mut nodes: Vec<N> = Vec::with_capacity(WIDTH * WIDTH * peaks.len());
+        let mut per_peak: Vec<P> = Vec::with_capacity(peaks.len());
         let mut abar = Vec12::zeros();
         let mut xc = Vec3::zeros();
-        let mut wsum = 0.0;
         let mut ddot = 0.0;
-        let mut js = Vec::with_capacity(hits.len());
-        for (h, &wi) in hits.iter().zip(&w) {
-            let ra = sa.pose.r * self.samples[h.idx as usize];
-            let x = sa.pose.p + ra;
-            let rb = x - sb.pose.p;
-            let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
-            ddot += wi * (-h.n.dot(&vrel));
-            let mut jh = nalgebra::SMatrix::<f64, 12, 3>::zeros();
-            jh.fixed_view_mut::<6, 3>(0, 0).copy_from(&point_jt(&ra));
-            jh.fixed_view_mut::<6, 3>(6, 0).copy_from(&(-point_jt(&rb)));
-            let a = jh * h.n;
-            abar += wi * a;
-            xc += wi * x;
-            wsum += wi;
-            js.push((ra, rb, jh, a));
+        let mut nsum = Vec3::zeros();
+        for (peak, &w_k) in peaks.iter().zip(&wk) {
+            let mut pp = P { w: w_k, a: Vec12::zeros(), c: [Vec12::zeros(); 2], gss: [0.0; 3], free: peak.free };
+            for a in 0..WIDTH {
+                for b in 0..WIDTH {
+                    let (idx, depth) = peak.nodes[a * WIDTH + b];
+                    let (w, dw, hw) = peak.stencil.weight(a, b);
+                    let ra = sa.pose.r * self.grid.points[idx];
+                    let x = sa.pose.p + ra;
+                    xc += w_k * w * x;
+                    let Some(d) = depth else { continue };
+                    pp.gss = [pp.gss[0] + hw[0] * d.g, pp.gss[1] + hw[1] * d.g, pp.gss[2] + hw[2] * d.g];
+                    let rb = x - sb.pose.p;
+                    let n = rbm * d.n;
+                    let (ta, tb) = (ra.cross(&n), rb.cross(&n));
+                    let av = Vec12::from_column_slice(&[n.x, n.y, n.z, ta.x, ta.y, ta.z, -n.x, -n.y, -n.z, -tb.x, -tb.y, -tb.z]);
+                    pp.a += w * av;
+                    pp.c[0] += dw[0] * av;
+                    pp.c[1] += dw[1] * av;
+                    nsum += w_k * w * n;
+                    let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
+                    ddot += w_k * w * (-n.dot(&vrel));
+                    nodes.push(N { w: w_k * w, ra, rb, n, h: rbm * d.h * rbm.transpose() });
+                }
+            }
+            abar += w_k * pp.a;
+            per_peak.push(pp);
         }
-        xc /= wsum;
         let kde = k * delta.powf(e);
         let (cstep, _) = if ctx.damping { step(delta, 0.0, 0.0, d_max, c_max) } else { (0.0, 0.0) };
         let fn_total = (kde + cstep * ddot).max(0.0);
         loads.energy += k * delta.powf(e + 1.0) / (e + 1.0);
-        let mut nsum = Vec3::zeros();
-        for ((h, &wi), (ra, rb, _, _)) in hits.iter().zip(&w).zip(&js) {
-            let f = fn_total * wi * h.n;
-            nsum += wi * h.n;
-            loads.force_at(da, ra, &f);
-            loads.force_q(db, rb, &(-f));
+        // node forces F w_k B_i n_i, with the nodes' curvature stiffness F w_k B_i H_i (H_i the
+        // signed distance's Hessian), the field's rotation with B and B's lever (see
+        // `Loads::contact_pair`)
+        for nd in &nodes {
+            if nd.w != 0.0 {
+                let f = fn_total * nd.w * nd.n;
+                loads.contact_pair(da, &nd.ra, db, &nd.rb, &f, &((fn_total * nd.w) * nd.h));
+            }
         }
         let nbar = nsum.normalize();
         // friction at the contact point
@@ -201,24 +494,38 @@ impl ForceElement for HertzContact {
         if !loads.want_jacobian || fn_total <= 0.0 {
             return;
         }
-        // stiffness: −K e δ^(e−1) ā āᵀ − (F/τ)(Σ w a aᵀ − ā āᵀ) + F Σ w Ĵ H Ĵᵀ (F = F_n; the
-        // damping term's position derivative is neglected, see the module doc of `force`)
+        // stiffness beyond the nodes' own: −K e δ^(e−1) ā āᵀ, each peak's maximiser moving
+        // with the pose, F w_k C_kᵀ G_k⁻¹ C_k, and the smooth maximum's spread,
+        // −(F/τ)(Σ w_k a_k a_kᵀ − ā āᵀ) (F = F_n; the damping term's position derivative is
+        // neglected, see `force`)
         let mut kk: Mat12 = -(k * e * delta.powf(e - 1.0)) * abar * abar.transpose();
-        let mut spread = Mat12::zeros();
-        for ((h, &wi), (_, _, jh, a)) in hits.iter().zip(&w).zip(&js) {
-            spread += wi * (a * a.transpose());
-            kk += (fn_total * wi) * (jh * h.h * jh.transpose());
+        let mut spread = -abar * abar.transpose();
+        for pp in &per_peak {
+            let (c, gss, f) = (&pp.c, pp.gss, fn_total * pp.w);
+            spread += pp.w * pp.a * pp.a.transpose();
+            match pp.free {
+                [true, true] => {
+                    let det = gss[0] * gss[2] - gss[1] * gss[1];
+                    if gss[0] < 0.0 && det > 0.0 {
+                        // G⁻¹ = [g22 −g12; −g12 g11] / det
+                        let (i00, i01, i11) = (gss[2] / det, -gss[1] / det, gss[0] / det);
+                        kk += f * (i00 * c[0] * c[0].transpose() + i01 * (c[0] * c[1].transpose() + c[1] * c[0].transpose()) + i11 * c[1] * c[1].transpose());
+                    }
+                }
+                [f0, f1] => {
+                    for (ax, free) in [(0, f0), (1, f1)] {
+                        let gaa = gss[2 * ax];
+                        if free && gaa < 0.0 {
+                            kk += (f / gaa) * c[ax] * c[ax].transpose();
+                        }
+                    }
+                }
+            }
         }
-        kk -= (fn_total / tau) * (spread - abar * abar.transpose());
+        if per_peak.len() > 1 {
+            kk -= (fn_total / TAU) * spread;
+        }
         Loads::add_pair(&mut loads.k, [da, db], &kk);
-        // field rotation (forces turn with B: ∂f_i/∂θ_B = −[f_i]×) and B's lever, which
-        // moves with the sample on A: ∂τ_B = [f]× (J_a Δ_A − δp_B)
-        for ((h, &wi), (ra, rb, _, _)) in hits.iter().zip(&w).zip(&js) {
-            let fx = skew(&(fn_total * wi * h.n));
-            loads.stiffness_prot(da, ra, db, &(-fx));
-            loads.stiffness_prot(db, rb, db, &fx);
-            loads.lever_on_b(da, ra, db, &fx);
-        }
         // damping: D = −S ā āᵀ
         let dd: Mat12 = -cstep * abar * abar.transpose();
         Loads::add_pair(&mut loads.d, [da, db], &dd);

@@ -37,7 +37,7 @@ struct Cache {
 pub struct Hit {
     /// Sample index.
     pub idx: u32,
-    /// Penetration depth (m, > 0).
+    /// Penetration depth (m; negative outside).
     pub depth: f64,
     /// Target's outward normal (world).
     pub n: Vec3,
@@ -210,7 +210,8 @@ impl SampleSearch {
         best
     }
 
-    /// Penetrating samples at relative pose `rel` (B-from-A, COM frames); `rb` is B's world
+    /// Samples deeper than `min_depth` (0: penetrating; negative: also those within
+    /// −`min_depth` outside) at relative pose `rel` (B-from-A, COM frames); `rb` is B's world
     /// rotation, used to express normals and Hessians in world axes. `com` is B's centre of
     /// mass in its geometry frame.
     ///
@@ -219,7 +220,8 @@ impl SampleSearch {
     /// 40τ their weight is below e⁻⁴⁰ ≈ 4e-18 of the deepest sample's: below rounding). Each
     /// candidate keeps an upper bound of its depth, valid at the last evaluation and inflated
     /// by the motion bound since; the deepest exact depth gives the lower bound of the maximum.
-    pub fn hits(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3, window: Option<f64>) -> Vec<Hit> {
+    #[allow(clippy::too_many_arguments)]
+    pub fn hits(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3, window: Option<f64>, min_depth: f64) -> Vec<Hit> {
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
         // |ΔR x| ≤ θ |x| with θ the angle of ΔR = R R₀ᵀ, from ‖R − R₀‖_F = 2√2 sin(θ/2)
         let bound = |r0: &Pose| {
@@ -244,17 +246,17 @@ impl SampleSearch {
         let slack = if self.smooth { SLACK } else { 0.0 };
         for ((i, hint, _), u) in candidates.iter_mut().zip(ub.iter_mut()) {
             *u += e;
-            if *u <= 0.0 || *u < floor {
+            if *u <= min_depth || *u < floor {
                 continue;
             }
             let y = rel.apply(&samples[*i as usize]) + com;
-            let radius = *u + slack;
+            let radius = u.max(-min_depth) + slack;
             match target.query_near(&y, radius, Some(*hint), self.smooth) {
                 Some(q) => {
                     *hint = q.face;
                     *u = -q.sd;
                     deepest = deepest.max(-q.sd);
-                    if q.sd < 0.0 {
+                    if -q.sd > min_depth {
                         hits.push(Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() });
                     }
                 }

@@ -87,9 +87,9 @@ impl Default for ImplantParams {
             insert_ap: 46.0,
             insert_ml: 70.0,
             tray_thickness: 4.0,
-            insert_grid: 0.25,
-            profile_step_deg: 0.75,
-            coronal_segments: 48,
+            insert_grid: 1.0,
+            profile_step_deg: 1.5,
+            coronal_segments: 24,
         }
     }
 }

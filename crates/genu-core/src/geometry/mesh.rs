@@ -160,23 +160,18 @@ impl TriMesh {
     /// Checks that the mesh is closed and consistently, outwardly oriented — required where
     /// inside/outside or a volume is needed (contact targets, mass from density).
     pub fn check_closed(&self, name: &Path) -> Result<()> {
-        let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
-        for f in &self.faces {
-            for k in 0..3 {
-                let (a, b) = (f[k], f[(k + 1) % 3]);
-                *edges.entry((a, b)).or_insert(0) += 1;
-            }
-        }
+        let edges = EdgeTable::new(&self.faces);
         let mut boundary = 0usize;
         let mut first = None;
-        for (&(a, b), &count) in &edges {
-            if count > 1 {
+        for (k, &(key, _)) in edges.keys.iter().enumerate() {
+            let (a, b) = ((key >> 32) as u32, key as u32);
+            if k > 0 && edges.keys[k - 1].0 == key {
                 return Err(mesh_err(
                     name,
                     format!("edge between vertices {} and {} is used twice in the same direction: triangles are inconsistently oriented or the mesh is non-manifold", a + 1, b + 1),
                 ));
             }
-            if !edges.contains_key(&(b, a)) {
+            if edges.face(b, a).is_none() {
                 boundary += 1;
                 first.get_or_insert((a, b));
             }
@@ -349,5 +344,34 @@ mod tests {
         assert_eq!(e, "a.ply: unknown mesh format '.ply': expected .obj or .stl");
         let e = TriMesh::from_bytes(b"garbage", "stl", MeshUnit::Mm, Path::new("g.stl")).unwrap_err().to_string();
         assert!(e.starts_with("g.stl: "), "{e}");
+    }
+}
+
+/// The directed edges of a triangle list, sorted for lookup (faster than hashing for the
+/// hundred-thousand-triangle meshes genu loads).
+#[derive(Debug, Clone)]
+pub struct EdgeTable {
+    /// (a << 32 | b, face) for every directed edge a → b, sorted.
+    keys: Vec<(u64, u32)>,
+}
+
+impl EdgeTable {
+    /// Builds the table.
+    pub fn new(faces: &[[u32; 3]]) -> EdgeTable {
+        let mut keys = Vec::with_capacity(faces.len() * 3);
+        for (i, f) in faces.iter().enumerate() {
+            for k in 0..3 {
+                keys.push(((f[k] as u64) << 32 | f[(k + 1) % 3] as u64, i as u32));
+            }
+        }
+        keys.sort_unstable();
+        EdgeTable { keys }
+    }
+
+    /// The (first) face holding the directed edge a → b.
+    pub fn face(&self, a: u32, b: u32) -> Option<u32> {
+        let key = (a as u64) << 32 | b as u64;
+        let i = self.keys.partition_point(|e| e.0 < key);
+        self.keys.get(i).filter(|e| e.0 == key).map(|e| e.1)
     }
 }

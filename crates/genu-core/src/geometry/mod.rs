@@ -1,6 +1,7 @@
 //! Geometry: meshes and their I/O, primitive shapes, the parametric TKA implant and bones,
 //! and spatial queries.
 
+pub mod height_grid;
 pub mod implant;
 pub mod mesh;
 pub mod primitives;

@@ -21,7 +21,6 @@
 
 use crate::geometry::mesh::TriMesh;
 use crate::math::{Mat3, Vec3};
-use std::collections::HashMap;
 
 /// Which feature of a triangle is closest to a query point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -183,17 +182,12 @@ impl MeshSdf {
                 })
             })
             .collect();
-        let mut edge_map: HashMap<(u32, u32), u32> = HashMap::new();
-        for (i, f) in mesh.faces.iter().enumerate() {
-            for k in 0..3 {
-                edge_map.insert((f[k], f[(k + 1) % 3]), i as u32);
-            }
-        }
+        let edges = crate::geometry::mesh::EdgeTable::new(&mesh.faces);
         let edge_normals = (0..nf)
             .map(|i| {
                 let f = mesh.faces[i];
                 [0, 1, 2].map(|k| {
-                    let other = edge_map.get(&(f[(k + 1) % 3], f[k])).map(|&j| face_normals[j as usize]);
+                    let other = edges.face(f[(k + 1) % 3], f[k]).map(|j| face_normals[j as usize]);
                     (face_normals[i] + other.unwrap_or(face_normals[i])).normalize()
                 })
             })
@@ -201,8 +195,8 @@ impl MeshSdf {
         let smooth_neighbour = (0..nf)
             .map(|i| {
                 let f = mesh.faces[i];
-                [0, 1, 2].map(|k| match edge_map.get(&(f[(k + 1) % 3], f[k])) {
-                    Some(&j) if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease => j,
+                [0, 1, 2].map(|k| match edges.face(f[(k + 1) % 3], f[k]) {
+                    Some(j) if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease => j,
                     _ => u32::MAX,
                 })
             })

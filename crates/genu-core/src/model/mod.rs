@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::force::bushing::Bushing;
 use crate::force::contact_ef::{foundation_modulus, FoundationContact};
 use crate::force::contact_hertz::{HertzContact, HertzParams};
+use crate::geometry::height_grid::HeightGrid;
 use crate::force::friction::Friction;
 use crate::force::gravity::Gravity;
 use crate::force::ligament::{zero_load_length, Ligament};
@@ -846,35 +847,12 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             "hertz" => {
                 let k = ctx.positive(&required(&c.stiffness_n_per_mm_e, "stiffness_n_per_mm_e")?, &f("stiffness_n_per_mm_e"))?;
                 let e = ctx.positive(&required(&c.exponent, "exponent")?, &f("exponent"))?;
-                let tau = c.smooth_max_um.as_ref().map(|v| ctx.positive(v, &f("smooth_max_um"))).transpose()?.unwrap_or(0.25) * 1e-6;
-                let normals = vertex_normals(&smesh);
-                let keep: Vec<usize> = (0..smesh.vertices.len()).filter(|&v| normals[v].dot(&dir) > 0.5).collect();
-                if keep.is_empty() {
-                    return Err(ctx.err(c.sample_direction.span(), &f("sample_direction"), "no vertex of the sampled mesh faces this direction"));
-                }
-                let mut new_index = vec![u32::MAX; smesh.vertices.len()];
-                for (k, &v) in keep.iter().enumerate() {
-                    new_index[v] = k as u32;
-                }
-                let samples: Vec<Vec3> = keep.iter().map(|&v| in_body.apply(&smesh.vertices[v])).collect();
-                let mut nb: Vec<Vec<u32>> = vec![Vec::new(); keep.len()];
-                for fce in &smesh.faces {
-                    for a in 0..3 {
-                        let (u, v) = (new_index[fce[a] as usize], new_index[fce[(a + 1) % 3] as usize]);
-                        if u != u32::MAX && v != u32::MAX {
-                            nb[u as usize].push(v);
-                            nb[v as usize].push(u);
-                        }
-                    }
-                }
-                for l in &mut nb {
-                    l.sort_unstable();
-                    l.dedup();
-                }
-                let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max, tau };
-                let mut hc = HertzContact::new(c.name.get_ref().clone(), sb, samples, tb, Target::Mesh(sdf), Vec3::zeros(), params, friction);
-                hc.search = hc.search.clone().with_neighbours(nb);
-                hc.search.skin = 0.3e-3;
+                let grid_mm = c.grid_mm.as_ref().map(|v| ctx.positive(v, &f("grid_mm"))).transpose()?.unwrap_or(1.0);
+                let grid = HeightGrid::from_mesh(&smesh, &dir, grid_mm * units::MM)
+                    .map_err(|m| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}': {m}", c.sampled.get_ref())))?
+                    .mapped(|p| in_body.apply(p));
+                let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max };
+                let hc = HertzContact::new(c.name.get_ref().clone(), sb, grid, tb, Target::Mesh(sdf), Vec3::zeros(), params, friction);
                 forces.push(Box::new(hc));
             }
             "foundation" => {
@@ -947,17 +925,4 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         tibia_frame,
         scenario: spec.scenario.clone(),
     })
-}
-
-/// Area-weighted vertex normals.
-fn vertex_normals(m: &TriMesh) -> Vec<Vec3> {
-    let mut n = vec![Vec3::zeros(); m.vertices.len()];
-    for (t, f) in m.faces.iter().enumerate() {
-        let [a, b, c] = m.tri(t);
-        let cr = (b - a).cross(&(c - a));
-        for &k in f {
-            n[k as usize] += cr;
-        }
-    }
-    n.iter().map(|v| v.try_normalize(1e-300).unwrap_or_else(Vec3::zeros)).collect()
 }

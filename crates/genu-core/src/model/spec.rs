@@ -246,8 +246,8 @@ pub struct ContactSpec {
     pub max_damping_ns_per_mm: Option<Spanned<f64>>,
     /// δ_max (mm).
     pub damping_ramp_mm: Option<Spanned<f64>>,
-    /// Hertz: smooth-maximum temperature τ (µm), default 0.05.
-    pub smooth_max_um: Option<Spanned<f64>>,
+    /// Hertz: node spacing of the sampled surface's height grid (mm), default 1.
+    pub grid_mm: Option<Spanned<f64>>,
     /// Foundation: E (MPa).
     pub modulus_mpa: Option<Spanned<f64>>,
     /// Foundation: ν.

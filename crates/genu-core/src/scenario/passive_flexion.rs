@@ -171,13 +171,26 @@ fn solve_angle(
             }
             s
         }
-        // secant extrapolation of the last two solutions
+        // secant extrapolation of the last two solutions, in the driver's rotating frame
+        // (the tibia mostly turns with the driver: extrapolating world poses linearly would
+        // miss the arc by ≈ r θ², tens of µm — tens of newtons in the stiff contacts)
         _ => {
             let (a1, _, p1) = &history[history.len() - 1];
             let (a2, _, p2) = &history[history.len() - 2];
             let ratio = if (a1 - a2).abs() > 1e-12 { (a - a1) / (a1 - a2) } else { 0.0 };
-            let d = sys.difference(p1, p2) * ratio;
-            sys.moved(p1, &d)
+            let frame = |deg: f64| crate::math::exp_so3(&(dj.axis * deg.to_radians()));
+            let (f1, f2, f) = (frame(*a1), frame(*a2), frame(a));
+            let local = |fr: &crate::math::Mat3, st: &BodyState| Pose { r: fr.transpose() * st.pose.r, p: fr.transpose() * (st.pose.p - dj.origin) };
+            let mut s = p1.clone();
+            for (i, b) in sys.bodies.iter().enumerate() {
+                if b.dof.is_some() {
+                    let (q1, q2) = (local(&f1, &p1[i]), local(&f2, &p2[i]));
+                    let dr = crate::math::exp_so3(&(crate::math::log_so3(&(q1.r * q2.r.transpose())) * ratio));
+                    let q = Pose { r: dr * q1.r, p: q1.p + (q1.p - q2.p) * ratio };
+                    s[i].pose = Pose { r: f * q.r, p: dj.origin + f * q.p };
+                }
+            }
+            s
         }
     };
     let (angle, rate) = dj.drive.at(t);

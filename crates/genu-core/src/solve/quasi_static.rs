@@ -89,7 +89,9 @@ pub struct StaticReport {
 /// Workspace reused across steps.
 pub struct StaticSolver {
     loads: Loads,
-    plain: Loads,
+    /// The line search's trial loads, Jacobians included: an accepted trial becomes the next
+    /// iterate without another evaluation.
+    trial: Loads,
     /// Element outputs at the solution.
     pub outputs: Vec<f64>,
     /// Settings.
@@ -101,7 +103,7 @@ impl StaticSolver {
     pub fn new(sys: &System, options: StaticOptions) -> StaticSolver {
         StaticSolver {
             loads: Loads::new(sys.ndof, true),
-            plain: Loads::new(sys.ndof, false),
+            trial: Loads::new(sys.ndof, true),
             outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
             options,
         }
@@ -151,6 +153,8 @@ impl StaticSolver {
         sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
         report.evaluations += 1;
         sys.check_finite(scenario, at, states, &self.outputs)?;
+        // whether `outputs` belong to `states` (a rejected trial overwrites them)
+        let mut fresh = true;
         let mut phi = self.merit(sys, &self.loads.q);
         let mut phi_window = phi;
         for it in 0..o.max_iterations {
@@ -162,6 +166,9 @@ impl StaticSolver {
                     report.iterations = it;
                     report.residual_force_n = rf;
                     report.residual_torque_nm = rt;
+                    if !fresh {
+                        sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
+                    }
                     return Ok(report);
                 }
                 phi_window = phi;
@@ -171,6 +178,9 @@ impl StaticSolver {
             report.residual_torque_nm = rt;
             report.iterations = it;
             if rf < o.tol_force_n && rt < o.tol_torque_nm {
+                if !fresh {
+                    sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
+                }
                 return Ok(report);
             }
             // A = −(K + D/Δt) + μ S
@@ -202,11 +212,14 @@ impl StaticSolver {
             for _ in 0..12 {
                 let mut trial = sys.moved(states, &(alpha * &delta));
                 Self::with_velocity(sys, &mut trial, &prev);
-                sys.evaluate_mode(&trial, &mut self.plain, &mut self.outputs, o.viscous_damping);
+                sys.evaluate_mode(&trial, &mut self.trial, &mut self.outputs, o.viscous_damping);
                 report.evaluations += 1;
-                let phi_t = self.merit(sys, &self.plain.q);
+                fresh = false;
+                let phi_t = self.merit(sys, &self.trial.q);
                 if phi_t.is_finite() && phi_t <= phi * (1.0 - 1e-4 * alpha) {
                     *states = trial;
+                    std::mem::swap(&mut self.loads, &mut self.trial);
+                    fresh = true;
                     accepted = true;
                     break;
                 }
@@ -236,8 +249,6 @@ impl StaticSolver {
             if mu < 1e-9 {
                 mu = 0.0;
             }
-            sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
-            report.evaluations += 1;
             sys.check_finite(scenario, at, states, &self.outputs)?;
             phi = self.merit(sys, &self.loads.q);
         }
@@ -245,6 +256,9 @@ impl StaticSolver {
         if rf < o.accept_force_n && rt < o.accept_torque_nm {
             report.residual_force_n = rf;
             report.residual_torque_nm = rt;
+            if !fresh {
+                sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
+            }
             return Ok(report);
         }
         Err(Error::Convergence {
