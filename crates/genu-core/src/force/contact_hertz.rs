@@ -168,7 +168,7 @@ impl HertzContact {
             })
             .collect();
         let mut search = SampleSearch::new(&grid.points, 1e-3, true).with_neighbours(nb);
-        search.skin = 0.3e-3;
+        search.skin = 0.1e-3;
         HertzContact { name, body_a, grid, body_b, target, target_com, params, friction, search, state: Mutex::new(PeakState::default()) }
     }
 
