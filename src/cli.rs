@@ -149,6 +149,13 @@ struct RenderArgs {
     /// Image size in pixels, WxH.
     #[arg(long, default_value = "1280x800")]
     size: String,
+    /// 3D view: `sagittal` (from the lateral side) or `coronal` (from the front).
+    #[arg(long, default_value = "sagittal", value_parser = ["sagittal", "coronal"])]
+    view: String,
+    /// Driver angle (deg, 5…110) at which the 3D view poses the knee and the plots' cursor
+    /// stands.
+    #[arg(long, default_value_t = 45.0)]
+    at: f64,
     /// Replace an existing file.
     #[arg(long)]
     force: bool,
@@ -449,16 +456,21 @@ fn render(a: RenderArgs) -> Result<()> {
         .with_theme(egui::Theme::Light)
         .wgpu()
         .build_eframe(|cc| crate::app::GenuApp::new(text, BUILTIN_NAME.to_string(), &cc.egui_ctx, true));
+    if !(5.0..=110.0).contains(&a.at) {
+        return Err(anyhow!("--at {}: expected a driver angle within 5…110°", a.at));
+    }
+    let view = crate::view3d::ViewPreset::parse(&a.view).ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
+    harness.state_mut().set_view(view);
+    harness.state_mut().set_cursor(a.at);
     harness.run();
     if !variation.is_neutral() {
         harness.state_mut().set_variation(variation);
         harness.run();
     }
     let image = harness.render().map_err(|e| anyhow!("offscreen rendering failed: {e}"))?;
-    let mut png = Vec::new();
-    image::DynamicImage::ImageRgba8(image)
-        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .context("cannot encode the PNG")?;
+    let configuration = harness.state().current().map(|s| crate::app::configuration(&s.request)).unwrap_or_default();
+    let text = crate::output::png_text(&format!("{configuration} · {} view at {:.0}°", a.view, a.at));
+    let png = crate::output::png_with_text(image.as_raw(), image.width(), image.height(), &text)?;
     write_atomic(&a.out, &png)?;
     eprintln!("wrote {} ({w}×{h})", a.out.display());
     Ok(())

@@ -29,3 +29,25 @@ pub fn sidecar(path: &Path) -> PathBuf {
     s.push(".json");
     PathBuf::from(s)
 }
+
+/// Encodes RGBA pixels (`width × height`, row-major) as a PNG carrying `text` as tEXt chunks
+/// (e.g. `Software` = genu's version, `Description` = the configuration).
+pub fn png_with_text(rgba: &[u8], width: u32, height: u32, text: &[(&str, String)]) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, width, height);
+        enc.set_color(png::ColorType::Rgba);
+        enc.set_depth(png::BitDepth::Eight);
+        for (k, v) in text {
+            enc.add_text_chunk(k.to_string(), v.clone()).context("cannot add the PNG text")?;
+        }
+        let mut w = enc.write_header().context("cannot write the PNG header")?;
+        w.write_image_data(rgba).context("cannot encode the PNG")?;
+    }
+    Ok(out)
+}
+
+/// The PNG text every image genu writes carries: its version and the configuration shown.
+pub fn png_text(configuration: &str) -> Vec<(&'static str, String)> {
+    vec![("Software", format!("genu {}", env!("CARGO_PKG_VERSION"))), ("Description", configuration.to_string())]
+}

@@ -73,8 +73,27 @@ fn genu_render_writes_the_app_headless() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let img = image::open(&out).unwrap();
     assert_eq!((img.width(), img.height()), (1000, 700));
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu")).args(["render", "--size", "10x10", "--out"]).arg(dir.join("x.png")).output().unwrap();
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--size '10x10': expected WxH in pixels"));
+    let (text, _) = png_text(&out);
+    assert!(text.iter().any(|t| t.0 == "Description" && t.1.contains("insert +2.0 mm") && t.1.contains("sagittal view")), "{text:?}");
+    // the coronal view differs from the sagittal one only in the 3D view's corner
+    let coronal = dir.join("coronal.png");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args(["render", "--thickness", "2", "--size", "1000x700", "--view", "coronal", "--out"])
+        .arg(&coronal)
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (a, b) = (img.to_rgba8(), image::open(&coronal).unwrap().to_rgba8());
+    let differ = |x0: u32, y0: u32, x1: u32, y1: u32| (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y))).filter(|&(x, y)| a.get_pixel(x, y) != b.get_pixel(x, y)).count();
+    assert!(differ(0, 450, 330, 690) > 2000, "the 3D view did not change");
+    assert_eq!(differ(340, 0, 1000, 700), 0, "plots and summary must not change with the view");
+    for bad in [["--size", "10x10"], ["--view", "top"], ["--at", "130"]] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu")).arg("render").args(bad).arg("--out").arg(dir.join("x.png")).output().unwrap();
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(bad[0]) || err.contains(bad[1]), "{bad:?}: {err}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -96,6 +115,78 @@ fn export_writes_the_current_run_like_genu_simulate() {
     assert_eq!(meta["run"]["exported_from"], "app");
     // a second export refuses to overwrite
     h.get_by_label("Current run (CSV)").click();
+    h.run();
+    assert!(h.query_by_label_contains("exists; pass --force").is_some());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_3d_view_scrubs_turns_and_plays() {
+    use genu::view3d::{Camera, ViewPreset};
+    let mut h = harness();
+    h.run();
+    assert_eq!(h.state().view.camera, Camera::preset(ViewPreset::Sagittal, true));
+    // scrub to 90°: the knee in the view is posed there (snapshot), from the side
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor").set_value_accesskit(90.0);
+    h.run();
+    assert_eq!(h.state().cursor(), 90.0);
+    h.snapshot("app_sagittal_90");
+    // the coronal preset, from the front
+    h.get_by_label("Coronal").click();
+    h.run();
+    assert_eq!(h.state().view.camera, Camera::preset(ViewPreset::Coronal, true));
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor").set_value_accesskit(10.0);
+    h.run();
+    h.snapshot("app_coronal_10");
+    // play animates the cursor until paused
+    h.get_by_label("Play").click();
+    for _ in 0..10 {
+        h.step();
+    }
+    let moved = h.state().cursor();
+    assert!(moved > 10.0, "the cursor did not advance: {moved}");
+    h.get_by_label("Pause").click();
+    h.step();
+    let stopped = h.state().cursor();
+    for _ in 0..5 {
+        h.step();
+    }
+    assert_eq!(h.state().cursor(), stopped);
+}
+
+/// The tEXt chunks of a PNG file, and its size.
+fn png_text(path: &std::path::Path) -> (Vec<(String, String)>, (u32, u32)) {
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let reader = dec.read_info().unwrap();
+    let info = reader.info();
+    (info.uncompressed_latin1_text.iter().map(|t| (t.keyword.clone(), t.text.clone())).collect(), (info.width, info.height))
+}
+
+#[test]
+fn window_and_plot_pngs_carry_the_version_and_configuration() {
+    let dir = std::env::temp_dir().join(format!("genu-app-png-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut h = harness();
+    h.run();
+    h.get_by_role(Role::TextInput).set_text_value_accesskit(dir.join("run.csv").to_str().unwrap());
+    h.get_by_role_and_label(Role::Slider, "Varus + / valgus −").set_value_accesskit(2.0);
+    h.run();
+    h.get_by_label("Window (PNG)").click();
+    h.run();
+    let (text, size) = png_text(&dir.join("run_window.png"));
+    assert_eq!(size, (1280, 800));
+    let get = |k: &str| text.iter().find(|t| t.0 == k).map(|t| t.1.clone()).unwrap_or_default();
+    assert_eq!(get("Software"), format!("genu {}", env!("CARGO_PKG_VERSION")));
+    assert!(get("Description").contains("varus +2.0°"), "{text:?}");
+    h.get_by_label("Plots (PNG)").click();
+    h.run();
+    for name in ["bundles", "compartments", "insert_top", "3d_view"] {
+        let (text, (w, hgt)) = png_text(&dir.join(format!("run_{name}.png")));
+        assert!(w > 200 && w < 1280 && hgt > 100 && hgt < 800, "{name}: {w}×{hgt}");
+        assert!(text.iter().any(|t| t.0 == "Description" && t.1.contains("varus +2.0°")), "{name}: {text:?}");
+    }
+    // never replaced unless asked
+    h.get_by_label("Window (PNG)").click();
     h.run();
     assert!(h.query_by_label_contains("exists; pass --force").is_some());
     std::fs::remove_dir_all(&dir).unwrap();

@@ -10,6 +10,18 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
+/// A screenshot asked of the window, to be written as PNGs when it arrives.
+struct PendingPng {
+    /// Whole window, or each plot cropped out of it.
+    window: bool,
+    image: Arc<Mutex<Option<Arc<egui::ColorImage>>>>,
+    stem: PathBuf,
+    regions: Vec<(&'static str, egui::Rect)>,
+    pixels_per_point: f32,
+    configuration: String,
+    overwrite: bool,
+}
+
 /// The export panel's state.
 pub struct Export {
     path: String,
@@ -17,6 +29,7 @@ pub struct Export {
     message: Arc<Mutex<String>>,
     progress: Arc<AtomicUsize>,
     busy: Arc<AtomicUsize>,
+    png: Option<PendingPng>,
 }
 
 impl Default for Export {
@@ -27,6 +40,7 @@ impl Default for Export {
             message: Default::default(),
             progress: Default::default(),
             busy: Default::default(),
+            png: None,
         }
     }
 }
@@ -47,9 +61,11 @@ pub fn thesis_variations() -> Vec<Variation> {
 }
 
 impl Export {
-    /// Draws the panel.
-    pub fn ui(&mut self, ui: &mut egui::Ui, current: Option<&Shown>, model_text: &Arc<String>, model_name: &str) {
-        let Export { path, overwrite, message, progress, busy } = self;
+    /// Draws the panel. `regions` are the plots' and the 3D view's screen rectangles (for
+    /// the per-plot PNGs), `configuration` the text every PNG carries.
+    pub fn ui(&mut self, ui: &mut egui::Ui, current: Option<&Shown>, model_text: &Arc<String>, model_name: &str, regions: &[(&'static str, egui::Rect)], configuration: &str) {
+        self.finish_png(ui.ctx());
+        let Export { path, overwrite, message, progress, busy, png } = self;
         ui.heading("Export");
         ui.horizontal(|ui| {
             let label = ui.label("File");
@@ -79,6 +95,31 @@ impl Export {
                 });
             }
         });
+        ui.horizontal(|ui| {
+            for (label, window) in [("Window (PNG)", true), ("Plots (PNG)", false)] {
+                if ui.add_enabled(png.is_none(), egui::Button::new(label)).clicked() {
+                    let slot: Arc<Mutex<Option<Arc<egui::ColorImage>>>> = Default::default();
+                    let s2 = slot.clone();
+                    let ctx = ui.ctx().clone();
+                    ui.ctx().send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::ScreenshotCallback::new(move |img| {
+                        *s2.lock().unwrap_or_else(|e| e.into_inner()) = Some(img);
+                        ctx.request_repaint();
+                    })));
+                    *png = Some(PendingPng {
+                        window,
+                        image: slot,
+                        stem: PathBuf::from(path.as_str()).with_extension(""),
+                        regions: regions.to_vec(),
+                        pixels_per_point: ui.ctx().pixels_per_point(),
+                        configuration: configuration.to_string(),
+                        overwrite: *overwrite,
+                    });
+                }
+            }
+        });
+        if png.is_some() {
+            ui.ctx().request_repaint();
+        }
         if busy.load(Ordering::Relaxed) > 0 {
             let n = thesis_variations().len();
             let done = progress.load(Ordering::Relaxed);
@@ -89,6 +130,66 @@ impl Export {
             ui.label(m);
         }
     }
+}
+
+impl Export {
+    /// Writes the PNGs of a screenshot that has arrived.
+    fn finish_png(&mut self, _ctx: &egui::Context) {
+        let Some(p) = &self.png else { return };
+        let Some(img) = p.image.lock().unwrap_or_else(|e| e.into_inner()).take() else { return };
+        let msg = match write_pngs(p, &img) {
+            Ok(files) => format!("wrote {}", files.join(", ")),
+            Err(e) => format!("export failed: {e:#}"),
+        };
+        *self.message.lock().unwrap_or_else(|e| e.into_inner()) = msg;
+        self.png = None;
+    }
+}
+
+/// `<stem>_window.png`, or one `<stem>_<plot>.png` per region, each with genu's version and
+/// the configuration as PNG text; nothing is written if any file exists (unless replacing).
+fn write_pngs(p: &PendingPng, img: &egui::ColorImage) -> anyhow::Result<Vec<String>> {
+    let [w, h] = img.size;
+    let name = |suffix: &str| {
+        let mut s = p.stem.as_os_str().to_owned();
+        s.push(format!("_{suffix}.png"));
+        PathBuf::from(s)
+    };
+    let text = crate::output::png_text(&p.configuration);
+    let mut jobs: Vec<(PathBuf, [usize; 4])> = Vec::new();
+    if p.window {
+        jobs.push((name("window"), [0, 0, w, h]));
+    } else {
+        for (label, r) in &p.regions {
+            let k = p.pixels_per_point;
+            let x0 = ((r.min.x * k).floor().max(0.0) as usize).min(w);
+            let y0 = ((r.min.y * k).floor().max(0.0) as usize).min(h);
+            let x1 = ((r.max.x * k).ceil().max(0.0) as usize).min(w);
+            let y1 = ((r.max.y * k).ceil().max(0.0) as usize).min(h);
+            if x1 > x0 && y1 > y0 {
+                jobs.push((name(label), [x0, y0, x1, y1]));
+            }
+        }
+        if jobs.is_empty() {
+            anyhow::bail!("no plot on screen to export");
+        }
+    }
+    for (path, _) in &jobs {
+        check_writable(path, p.overwrite)?;
+    }
+    let mut written = Vec::new();
+    for (path, [x0, y0, x1, y1]) in jobs {
+        let mut rgba = Vec::with_capacity((x1 - x0) * (y1 - y0) * 4);
+        for y in y0..y1 {
+            for px in &img.pixels[y * w + x0..y * w + x1] {
+                rgba.extend_from_slice(&px.to_array());
+            }
+        }
+        let bytes = crate::output::png_with_text(&rgba, (x1 - x0) as u32, (y1 - y0) as u32, &text)?;
+        write_atomic(&path, &bytes)?;
+        written.push(path.display().to_string());
+    }
+    Ok(written)
 }
 
 fn write_run(out: &PathBuf, force: bool, s: &Shown, model_text: &str, model_name: &str) -> String {

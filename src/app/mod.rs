@@ -9,6 +9,8 @@ mod export;
 mod plots;
 mod summary;
 
+pub use summary::configuration;
+
 use crate::runner::{simulate, Outcome, Request, Runner};
 use controls::{Command, Controls};
 use genu_core::record::Record;
@@ -72,6 +74,11 @@ pub struct GenuApp {
     /// Hide wall-clock figures (deterministic snapshots).
     pub hide_timing: bool,
     export: export::Export,
+    /// The 3D viewport.
+    pub view: crate::view3d::Viewport3d,
+    view_rect: Option<egui::Rect>,
+    /// Last frame's plot and view rectangles (for the per-plot PNGs).
+    regions: Vec<(&'static str, egui::Rect)>,
 }
 
 impl GenuApp {
@@ -85,7 +92,7 @@ impl GenuApp {
             let c = ctx.clone();
             Backend::Thread(Runner::spawn(model_text.clone(), model_name.clone(), move || c.request_repaint()))
         };
-        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default() };
+        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: Default::default(), view_rect: None, regions: Vec::new() };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
@@ -138,6 +145,52 @@ impl GenuApp {
     pub fn current(&self) -> Option<&Shown> {
         self.current.as_ref()
     }
+
+    /// Sets the 3D view to a preset (sagittal from lateral, coronal from anterior).
+    pub fn set_view(&mut self, v: crate::view3d::ViewPreset) {
+        self.view.camera = crate::view3d::Camera::preset(v, true);
+    }
+
+    /// The flexion cursor (driver angle, deg).
+    pub fn cursor(&self) -> f64 {
+        self.controls.cursor_deg
+    }
+
+    /// Moves the flexion cursor (driver angle, deg) that poses the 3D view and marks the plots.
+    pub fn set_cursor(&mut self, deg: f64) {
+        self.controls.cursor_deg = deg.clamp(5.0, 110.0);
+    }
+}
+
+impl GenuApp {
+    /// The 3D view with its presets and the flexion player.
+    fn view_ui(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame) {
+        use crate::view3d::{Camera, ViewPreset};
+        ui.horizontal(|ui| {
+            ui.strong("3D view");
+            if ui.button("Sagittal").on_hover_text("View from the lateral side").clicked() {
+                self.view.camera = Camera::preset(ViewPreset::Sagittal, true);
+            }
+            if ui.button("Coronal").on_hover_text("View from the front").clicked() {
+                self.view.camera = Camera::preset(ViewPreset::Coronal, true);
+            }
+            let label = if self.view.playing { "Pause" } else { "Play" };
+            if ui.button(label).on_hover_text("Animate the flexion cursor over 5–110°").clicked() {
+                self.view.playing = !self.view.playing;
+            }
+        });
+        if self.view.playing {
+            let dt = ui.input(|i| i.stable_dt).min(0.1) as f64;
+            let next = self.controls.cursor_deg + 30.0 * dt;
+            self.controls.cursor_deg = if next > 110.0 { 5.0 } else { next };
+            ui.ctx().request_repaint();
+        }
+        let variation = self.current.as_ref().map(|s| s.request.variation).unwrap_or_default();
+        let rec = self.current.as_ref().map(|s| s.record.clone());
+        let height = (ui.available_height() - 24.0).max(120.0);
+        self.view_rect = self.view.ui(ui, frame.wgpu_render_state(), &self.model_text, &self.model_name, variation, rec.as_deref(), self.controls.cursor_deg, height);
+        ui.small("drag: orbit · right-drag: pan · scroll: zoom; bundles grey (slack) to red (≥ 50 N); arrows: contact force, 0.6 mm/N");
+    }
 }
 
 fn bundle_names(text: &str, name: &str) -> Vec<String> {
@@ -154,7 +207,7 @@ fn bundle_names(text: &str, name: &str) -> Vec<String> {
 }
 
 impl eframe::App for GenuApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         if let Backend::Thread(r) = &self.backend {
             if let Some(o) = r.poll() {
                 let newest = o.generation == r.generation();
@@ -166,17 +219,28 @@ impl eframe::App for GenuApp {
         let mut command = None;
         egui::Panel::left("controls").resizable(false).exact_size(330.0).show(ui, |ui| {
             command = self.controls.ui(ui, &status);
+            ui.separator();
+            self.view_ui(ui, frame);
         });
+        let configuration = self.current.as_ref().map(|s| summary::configuration(&s.request)).unwrap_or_default();
+        let regions = std::mem::take(&mut self.regions);
+        let mut next_regions = Vec::new();
         egui::Panel::right("summary").resizable(false).exact_size(330.0).show(ui, |ui| {
             summary::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.error.as_deref(), self.controls.unit, self.hide_timing);
             ui.separator();
-            self.export.ui(ui, self.current.as_ref(), &self.model_text, &self.model_name);
+            self.export.ui(ui, self.current.as_ref(), &self.model_text, &self.model_name, &regions, &configuration);
             ui.separator();
-            plots::top_view_ui(ui, self.current.as_ref(), self.controls.cursor_deg);
+            if let Some(r) = plots::top_view_ui(ui, self.current.as_ref(), self.controls.cursor_deg) {
+                next_regions.push(("insert_top", r));
+            }
         });
         egui::CentralPanel::default().show(ui, |ui| {
-            plots::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.controls.unit, self.controls.cursor_deg);
+            next_regions.extend(plots::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.controls.unit, self.controls.cursor_deg));
         });
+        if let Some(r) = self.view_rect {
+            next_regions.push(("3d_view", r));
+        }
+        self.regions = next_regions;
         if let Some(Command::Simulate(req)) = command {
             self.submit(req);
         }

@@ -68,18 +68,18 @@ pub fn liftoff_ranges(s: &Shown, col: &str) -> Vec<(f64, f64)> {
     out
 }
 
-/// Draws both plots.
-pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, unit: ForceUnit, cursor_deg: f64) {
+/// Draws both plots; returns their screen rectangles (for PNG exports).
+pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, unit: ForceUnit, cursor_deg: f64) -> Vec<(&'static str, egui::Rect)> {
     let Some(cur) = current else {
         ui.label("No result yet.");
-        return;
+        return Vec::new();
     };
     let k = unit.per_newton();
     let u = unit.symbol();
     let h = (ui.available_height() - 60.0) / 2.0;
     let bundles = bundle_names(&cur.record);
-    ui.label(format!("Bundle forces ({u}) over flexion (deg)"));
-    force_plot("bundle_forces", h, u)
+    let title = ui.label(format!("Bundle forces ({u}) over flexion (deg)"));
+    let r1 = force_plot("bundle_forces", h, u)
         .include_y(55.0 * k)
         .show(ui, |p| {
             if let Some(b) = baseline {
@@ -93,9 +93,12 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
             }
             p.hline(HLine::new(format!("calibration limit 50 N"), 50.0 * k).color(Color32::GRAY));
             p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
-        });
-    ui.label(format!("Compartment contact forces ({u}) over flexion (deg)"));
-    force_plot("contact_forces", h, u)
+        })
+        .response
+        .rect
+        .union(title.rect);
+    let title = ui.label(format!("Compartment contact forces ({u}) over flexion (deg)"));
+    let r2 = force_plot("contact_forces", h, u)
         .show(ui, |p| {
             let series = [("medial", "medial_contact_N", Color32::from_rgb(31, 119, 180)), ("lateral", "lateral_contact_N", Color32::from_rgb(214, 39, 40)), ("total", "total_contact_N", Color32::from_rgb(40, 40, 40))];
             if let Some(b) = baseline {
@@ -112,18 +115,22 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
                 }
             }
             p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
-        });
+        })
+        .response
+        .rect
+        .union(title.rect);
+    vec![("bundles", r1), ("compartments", r2)]
 }
 
 /// Top view of the insert: the medial and lateral contact points over the flexion (AP vs
 /// ML, mm, in the tibia frame; ML positive medially), the point at the cursor marked.
-pub fn top_view_ui(ui: &mut egui::Ui, current: Option<&Shown>, cursor_deg: f64) {
-    let Some(cur) = current else { return };
+pub fn top_view_ui(ui: &mut egui::Ui, current: Option<&Shown>, cursor_deg: f64) -> Option<egui::Rect> {
+    let cur = current?;
     let r = &cur.record;
     let flex = r.values("flexion_deg").unwrap_or_default();
     let k = flex.iter().enumerate().min_by(|a, b| (a.1 - cursor_deg).abs().total_cmp(&(b.1 - cursor_deg).abs())).map(|(k, _)| k).unwrap_or(0);
-    ui.label("Insert top view: contact-point tracks (ML mm, AP mm)");
-    Plot::new("insert_top_view")
+    let title = ui.label("Insert top view: contact-point tracks (ML mm, AP mm)");
+    let resp = Plot::new("insert_top_view")
         .height(ui.available_height().max(120.0))
         .data_aspect(1.0)
         .legend(Legend::default())
@@ -147,4 +154,5 @@ pub fn top_view_ui(ui: &mut egui::Ui, current: Option<&Shown>, cursor_deg: f64) 
             let outline = vec![[-35.0, -23.0], [35.0, -23.0], [35.0, 23.0], [-35.0, 23.0], [-35.0, -23.0]];
             p.line(Line::new("insert outline", PlotPoints::from(outline)).color(Color32::GRAY).width(1.0));
         });
+    Some(resp.response.rect.union(title.rect))
 }

@@ -95,5 +95,15 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, _baseline: Option<&Shown>,
         ui.label(format!("Simulation time: {:.0} ms", s.ms));
     }
     ui.separator();
-    ui.small(format!("genu {} · {} · varus {:+.1}° · slope {:+.1}° · insert {:+.1} mm", env!("CARGO_PKG_VERSION"), "TKA balancing", v.varus_deg, v.slope_deg, v.thickness_mm));
+    ui.small(format!("genu {} · {}", env!("CARGO_PKG_VERSION"), configuration(&s.request)));
+}
+
+/// The configuration in words: implant position and any soft-tissue release.
+pub fn configuration(req: &crate::runner::Request) -> String {
+    let v = req.variation;
+    let mut text = format!("TKA balancing · varus {:+.1}° · slope {:+.1}° · insert {:+.1} mm", v.varus_deg, v.slope_deg, v.thickness_mm);
+    for (b, pct) in req.release_pct.iter().filter(|(_, p)| *p != 0.0) {
+        text.push_str(&format!(" · {b} l0 {pct:+.1} %"));
+    }
+    text
 }

@@ -56,6 +56,27 @@ pub fn grood_suntay(femur: &Pose, tibia: &Pose, left: bool) -> Jcs {
     }
 }
 
+/// The inverse of [`grood_suntay`]: the tibia frame's world pose from the joint coordinates
+/// and the femur frame (e.g. to pose the tibia for display from a result table's row).
+pub fn tibia_from_grood_suntay(femur: &Pose, j: &Jcs, left: bool) -> Pose {
+    let (xf, yf, zf) = (femur.r.column(0).into_owned(), femur.r.column(1).into_owned(), femur.r.column(2).into_owned());
+    let side = if left { 1.0 } else { -1.0 };
+    let (a, b) = (j.flexion_deg.to_radians(), j.varus_deg.to_radians());
+    let psi = -side * j.internal_rotation_deg.to_radians();
+    let e1: Vec3 = zf;
+    let e2: Vec3 = a.cos() * xf - a.sin() * yf;
+    let e3: Vec3 = b.cos() * e1.cross(&e2) - side * b.sin() * e1;
+    let xt: Vec3 = psi.cos() * e2 + psi.sin() * e3.cross(&e2);
+    let zt = xt.cross(&e3);
+    let r = crate::math::Mat3::from_columns(&[xt, e3, zt]);
+    // d·e2 = anterior, d·m = medial, d·e3 = proximal
+    let m = side * zf;
+    let basis = crate::math::Mat3::from_rows(&[e2.transpose(), m.transpose(), e3.transpose()]);
+    let rhs = Vec3::new(j.anterior_mm, j.medial_mm, j.proximal_mm) * 1e-3;
+    let d = basis.lu().solve(&rhs).unwrap_or_else(Vec3::zeros);
+    Pose { r, p: femur.p + d }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -75,5 +96,16 @@ mod tests {
         // left knee varus: the tibial axis tilts so the distal end moves medially (+z)
         let t = Pose { r: exp_so3(&Vec3::new(-0.05, 0.0, 0.0)), p: Vec3::zeros() };
         assert!((grood_suntay(&f, &t, true).varus_deg - 0.05f64.to_degrees()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_inverse_reads_back_any_pose() {
+        let f = Pose { r: exp_so3(&Vec3::new(0.1, -0.2, 0.05)), p: Vec3::new(0.01, 0.02, -0.03) };
+        for (k, left) in [(0, true), (1, false), (2, true)] {
+            let t = Pose { r: exp_so3(&Vec3::new(0.07 * k as f64 - 0.05, 0.1, -0.9 - 0.3 * k as f64)), p: Vec3::new(0.002, -0.031, 0.004 * k as f64) };
+            let t = Pose { r: f.r * t.r, p: f.p + f.r * t.p };
+            let back = tibia_from_grood_suntay(&f, &grood_suntay(&f, &t, left), left);
+            assert!((back.r - t.r).norm() < 1e-12 && (back.p - t.p).norm() < 1e-15, "{k}: {back:?} vs {t:?}");
+        }
     }
 }

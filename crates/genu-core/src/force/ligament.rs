@@ -89,6 +89,9 @@ impl ForceElement for Ligament {
     fn zero_load_length(&self) -> Option<f64> {
         Some(self.l0)
     }
+    fn path(&self) -> &[Attachment] {
+        &self.path
+    }
     fn set_zero_load_length(&mut self, l0: f64) {
         self.l0 = l0;
     }

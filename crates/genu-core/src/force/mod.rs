@@ -94,6 +94,10 @@ pub trait ForceElement: Send + Sync {
     }
     /// For ligaments: sets the zero-load length (m); ignored by other elements.
     fn set_zero_load_length(&mut self, _l0: f64) {}
+    /// For ligaments: the path's points, origin to insertion (for display).
+    fn path(&self) -> &[Attachment] {
+        &[]
+    }
     /// Forgets any cached search state (called at the start of every run, so results never
     /// depend on what ran before).
     fn reset(&self) {}

@@ -43,6 +43,9 @@ pub struct Part {
     pub in_body: Pose,
     /// Geometry in the part's frame (m), if any.
     pub mesh: Option<Arc<TriMesh>>,
+    /// Whether the geometry is a real shape to show (a `mesh`), not an `ellipsoid_mm` stand-in
+    /// for mass.
+    pub shown: bool,
 }
 
 /// A prescribed joint angle as a function of time.
@@ -429,6 +432,7 @@ struct RawBody {
     mass: f64,
     com: Vec3,       // in body frame
     inertia: Mat3,   // about COM, body axes
+    shown: bool,
 }
 
 fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
@@ -517,7 +521,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let rotation = b.rotation_deg.as_ref().map(|p| ctx.v3(p, &f("rotation_deg"))).transpose()?.unwrap_or([0.0; 3]);
         let pose = Pose { r: units::rotation_xyz_deg(rotation), p: units::mm(position) };
         index.insert(name.clone(), i);
-        raws.push(RawBody { name, motion: if fixed { Motion::Fixed } else { Motion::Free }, fixed, pose, mesh, mass, com, inertia });
+        raws.push(RawBody { name, motion: if fixed { Motion::Fixed } else { Motion::Free }, fixed, pose, shown: b.mesh.is_some(), mesh, mass, com, inertia });
     }
     let lookup = |s: &Spanned<String>, field: &str| -> Result<usize> {
         index.get(s.get_ref()).copied().ok_or_else(|| {
@@ -634,7 +638,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let pose = Pose { r: rot, p: com_w };
         for &i in &members {
             let in_body = pose.inverse().compose(&raws[i].pose);
-            parts[i] = Some(Part { name: raws[i].name.clone(), body: k, in_body, mesh: raws[i].mesh.clone() });
+            parts[i] = Some(Part { name: raws[i].name.clone(), body: k, in_body, mesh: raws[i].mesh.clone(), shown: raws[i].shown });
         }
         bodies.push(Body {
             name: raws[r].name.clone(),

@@ -1,0 +1,557 @@
+//! The 3D viewport: bones, femoral component, tray and insert halves posed at the flexion
+//! cursor's angle, the ligament bundles as ribbons coloured by tension (slack grey → taut red
+//! at 50 N and above), and a contact-force arrow per compartment (0.6 mm per N, along the
+//! tibial axis). Drawn with wgpu into the viewport's own colour + depth texture (shaders in
+//! `shaders/`), which egui shows as an image — so it renders the same in a window, in
+//! `genu render` and in the offscreen tests (whose targets have no depth buffer).
+//!
+//! The scene is in the femur frame in millimetres (x anterior, y proximal, z medial for the
+//! left knee). The tibial group is posed from the result row's Grood–Suntay coordinates.
+
+use eframe::egui_wgpu::{self, wgpu};
+use genu_core::analysis::jcs::{tibia_from_grood_suntay, Jcs};
+use genu_core::force::{Attachment, Category};
+use genu_core::math::Vec3;
+use genu_core::mech::Pose;
+use genu_core::model::{Model, Variation};
+use genu_core::record::Record;
+use nalgebra::{Matrix4, Point3, Vector3};
+
+/// Camera presets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ViewPreset {
+    /// From the lateral side (the sagittal plane).
+    Sagittal,
+    /// From the front (the coronal plane).
+    Coronal,
+}
+
+impl ViewPreset {
+    /// Parses `sagittal` / `coronal`.
+    pub fn parse(s: &str) -> Option<ViewPreset> {
+        match s {
+            "sagittal" => Some(ViewPreset::Sagittal),
+            "coronal" => Some(ViewPreset::Coronal),
+            _ => None,
+        }
+    }
+}
+
+/// An orbit camera about a target point (mm, femur frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Azimuth about the femoral long axis (rad); 0 looks from medial (+z).
+    pub yaw: f32,
+    /// Elevation (rad).
+    pub pitch: f32,
+    /// Distance from the target (mm).
+    pub distance: f32,
+    /// The point looked at (mm).
+    pub target: [f32; 3],
+}
+
+impl Camera {
+    /// A preset view of the left knee: sagittal from lateral (−z), coronal from anterior (+x).
+    pub fn preset(v: ViewPreset, left: bool) -> Camera {
+        let lateral = if left { std::f32::consts::PI } else { 0.0 };
+        let yaw = match v {
+            ViewPreset::Sagittal => lateral,
+            ViewPreset::Coronal => std::f32::consts::FRAC_PI_2,
+        };
+        Camera { yaw, pitch: 0.12, distance: 640.0, target: [0.0, -70.0, 0.0] }
+    }
+
+    fn eye_dir(&self) -> Vector3<f32> {
+        Vector3::new(self.pitch.cos() * self.yaw.sin(), self.pitch.sin(), self.pitch.cos() * self.yaw.cos())
+    }
+
+    /// Orbits by a drag of (dx, dy) points.
+    pub fn orbit(&mut self, dx: f32, dy: f32) {
+        self.yaw -= dx * 0.01;
+        self.pitch = (self.pitch + dy * 0.01).clamp(-1.5, 1.5);
+    }
+
+    /// Pans by a drag of (dx, dy) points.
+    pub fn pan(&mut self, dx: f32, dy: f32) {
+        let e = self.eye_dir();
+        let right = Vector3::y().cross(&e).normalize();
+        let up = e.cross(&right);
+        let k = self.distance * 0.0015;
+        let t = Vector3::from(self.target) - right * dx * k + up * dy * k;
+        self.target = [t.x, t.y, t.z];
+    }
+
+    /// Zooms by a scroll of `dy` points (positive: closer).
+    pub fn zoom(&mut self, dy: f32) {
+        self.distance = (self.distance * (-dy * 0.002).exp()).clamp(60.0, 2000.0);
+    }
+
+    /// The view-projection matrix (wgpu clip space, depth 0…1) and the view direction.
+    pub fn view_proj(&self, aspect: f32) -> (Matrix4<f32>, Vector3<f32>) {
+        let target = Point3::from(self.target);
+        let e = self.eye_dir();
+        let eye = target + e * self.distance;
+        let view = Matrix4::look_at_rh(&eye, &target, &Vector3::y());
+        let proj = Matrix4::new_perspective(aspect, 30f32.to_radians(), 10.0, 5000.0);
+        // OpenGL depth −1…1 → wgpu 0…1
+        let gl_to_wgpu = Matrix4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 0.0, 1.0);
+        (gl_to_wgpu * proj * view, e)
+    }
+}
+
+/// One ligament bundle for display: its name and path (body, COM-relative point).
+struct Bundle {
+    name: String,
+    path: Vec<Attachment>,
+}
+
+/// Everything drawn, built from a model configuration.
+pub struct Scene {
+    /// The variation it was built for.
+    pub variation: Variation,
+    /// Fixed (femoral) triangles: position, normal, colour (mm), 9 floats per vertex.
+    femur_tris: Vec<f32>,
+    /// Tibial triangles at the assembly pose.
+    tibia_tris: Vec<f32>,
+    tibia_body: usize,
+    states: Vec<Pose>,
+    femur_frame: Pose,
+    tibia_offset: Pose,
+    left: bool,
+    bundles: Vec<Bundle>,
+    /// Per contact: name and its insert's vertices in the tibia frame (for the arrow's base).
+    inserts: Vec<(String, Vec<Vec3>)>,
+}
+
+fn colour_of(name: &str) -> [f32; 3] {
+    if name.contains("insert") {
+        [0.80, 0.84, 0.92]
+    } else if name.contains("component") || name.contains("tray") {
+        [0.62, 0.64, 0.68]
+    } else {
+        [0.86, 0.80, 0.66]
+    }
+}
+
+impl Scene {
+    /// Builds the scene of a model configuration.
+    pub fn new(model: &Model) -> Scene {
+        let tibia_body = model.tibia_frame.0;
+        let states: Vec<Pose> = model.assembly.iter().map(|s| s.pose).collect();
+        let (mut femur_tris, mut tibia_tris) = (Vec::new(), Vec::new());
+        let mut inserts = Vec::new();
+        for part in model.parts.iter().filter(|p| p.shown) {
+            let Some(mesh) = &part.mesh else { continue };
+            let world = states[part.body].compose(&part.in_body);
+            let out = if part.body == tibia_body { &mut tibia_tris } else { &mut femur_tris };
+            let c = colour_of(&part.name);
+            for t in 0..mesh.faces.len() {
+                let [a, b, d] = mesh.tri(t).map(|v| world.apply(&v) * 1e3);
+                let n = (b - a).cross(&(d - a)).try_normalize(1e-12).unwrap_or_else(Vec3::y);
+                for v in [a, b, d] {
+                    out.extend_from_slice(&[v.x as f32, v.y as f32, v.z as f32, n.x as f32, n.y as f32, n.z as f32, c[0], c[1], c[2]]);
+                }
+            }
+            if part.name.contains("insert") {
+                let side = if part.name.contains("medial") { "medial" } else { "lateral" };
+                let to_tibia = model.tibia_frame.1.inverse().compose(&part.in_body);
+                inserts.push((side.to_string(), mesh.vertices.iter().map(|v| to_tibia.apply(v)).collect()));
+            }
+        }
+        let bundles = model
+            .system
+            .forces
+            .iter()
+            .filter(|f| f.category() == Category::Ligament)
+            .map(|f| Bundle { name: f.name().to_string(), path: f.path().to_vec() })
+            .collect();
+        let femur_frame = states[model.femur_frame.0].compose(&model.femur_frame.1);
+        Scene {
+            variation: model.variation,
+            femur_tris,
+            tibia_tris,
+            tibia_body,
+            states,
+            femur_frame,
+            tibia_offset: model.tibia_frame.1,
+            left: model.side == "left",
+            bundles,
+            inserts,
+        }
+    }
+
+    /// Whether the knee is a left one.
+    pub fn left(&self) -> bool {
+        self.left
+    }
+
+    /// The tibial body's pose at a result row (or the assembly without one).
+    fn tibia_pose(&self, rec: Option<&Record>, row: usize) -> Pose {
+        let Some(rec) = rec else { return self.states[self.tibia_body] };
+        let get = |c: &str| rec.index(c).and_then(|i| rec.rows.get(row).and_then(|r| r[i]));
+        let (Some(fl), Some(va), Some(ir), Some(an), Some(me), Some(pr)) =
+            (get("flexion_deg"), get("tibia_varus_deg"), get("internal_rotation_deg"), get("anterior_mm"), get("medial_mm"), get("proximal_mm"))
+        else {
+            return self.states[self.tibia_body];
+        };
+        let j = Jcs { flexion_deg: fl, varus_deg: va, internal_rotation_deg: ir, anterior_mm: an, medial_mm: me, proximal_mm: pr };
+        tibia_from_grood_suntay(&self.femur_frame, &j, self.left).compose(&self.tibia_offset.inverse())
+    }
+
+    /// The tibial group's motion from the assembly (mm units) and the coloured ribbons of the
+    /// bundles and contact arrows at a row, as flat-shaded triangles (position, colour).
+    pub fn frame(&self, rec: Option<&Record>, row: usize, view_dir: &Vector3<f32>) -> (Matrix4<f32>, Vec<f32>) {
+        let now = self.tibia_pose(rec, row);
+        let moved = now.compose(&self.states[self.tibia_body].inverse());
+        let m = moved.r;
+        let t = moved.p * 1e3;
+        let model = Matrix4::new(
+            m[(0, 0)] as f32, m[(0, 1)] as f32, m[(0, 2)] as f32, t.x as f32,
+            m[(1, 0)] as f32, m[(1, 1)] as f32, m[(1, 2)] as f32, t.y as f32,
+            m[(2, 0)] as f32, m[(2, 1)] as f32, m[(2, 2)] as f32, t.z as f32,
+            0.0, 0.0, 0.0, 1.0,
+        );
+        let value = |c: &str| rec.and_then(|r| r.index(c).and_then(|i| r.rows.get(row).and_then(|x| x[i])));
+        let mut tris = Vec::new();
+        let vd = Vec3::new(view_dir.x as f64, view_dir.y as f64, view_dir.z as f64);
+        for b in &self.bundles {
+            let force = value(&format!("{}_force_N", b.name)).unwrap_or(0.0);
+            let pts: Vec<Vec3> = b
+                .path
+                .iter()
+                .map(|a| if a.body == self.tibia_body { now.apply(&a.local) } else { self.states[a.body].apply(&a.local) } * 1e3)
+                .collect();
+            let colour = tension_colour(force);
+            for w in pts.windows(2) {
+                ribbon(&mut tris, &w[0], &w[1], &vd, 1.6, colour);
+            }
+        }
+        let frame_now = now.compose(&self.tibia_offset);
+        let side = if self.left { 1.0 } else { -1.0 };
+        for (name, verts) in &self.inserts {
+            let (Some(f), Some(ap), Some(ml)) = (value(&format!("{name}_contact_N")), value(&format!("{name}_ap_mm")), value(&format!("{name}_ml_mm"))) else { continue };
+            let (x, z) = (ap * 1e-3, side * ml * 1e-3);
+            let y = verts.iter().filter(|v| (v.x - x).powi(2) + (v.z - z).powi(2) < 1.5e-3f64.powi(2)).map(|v| v.y).fold(f64::NEG_INFINITY, f64::max);
+            if !y.is_finite() {
+                continue;
+            }
+            let base = frame_now.apply(&Vec3::new(x, y, z)) * 1e3;
+            let up = frame_now.r * Vec3::y();
+            let len = 0.6 * f;
+            let tip = base + up * len;
+            let colour = if name == "medial" { [0.12, 0.47, 0.71] } else { [0.84, 0.15, 0.16] };
+            ribbon(&mut tris, &base, &tip, &vd, 2.0, colour);
+            // the head: two short strokes back from the tip
+            let across = up.cross(&vd).try_normalize(1e-9).unwrap_or_else(Vec3::x);
+            let head = (len * 0.25).clamp(3.0, 10.0);
+            for s in [-1.0, 1.0] {
+                ribbon(&mut tris, &tip, &(tip - up * head + across * s * head * 0.6), &vd, 2.0, colour);
+            }
+        }
+        (model, tris)
+    }
+}
+
+/// Slack grey → taut red, saturating at the calibration limit of 50 N.
+pub fn tension_colour(force_n: f64) -> [f32; 3] {
+    let t = (force_n / 50.0).clamp(0.0, 1.0) as f32;
+    let (g, r) = ([0.62f32, 0.62, 0.62], [0.85f32, 0.05, 0.05]);
+    [g[0] + (r[0] - g[0]) * t, g[1] + (r[1] - g[1]) * t, g[2] + (r[2] - g[2]) * t]
+}
+
+/// A flat ribbon of `width` (mm) from `a` to `b`, facing the viewer.
+fn ribbon(out: &mut Vec<f32>, a: &Vec3, b: &Vec3, view: &Vec3, width: f64, c: [f32; 3]) {
+    let d = b - a;
+    let Some(side) = d.cross(view).try_normalize(1e-12) else { return };
+    let o = side * (width / 2.0);
+    let q = [a - o, a + o, b + o, b - o];
+    for k in [0, 1, 2, 0, 2, 3] {
+        let p = q[k];
+        out.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32, c[0], c[1], c[2]]);
+    }
+}
+
+/// The shaders, as compiled into the binary (tests validate them with naga).
+pub const MESH_WGSL: &str = include_str!("../shaders/mesh.wgsl");
+/// See [`MESH_WGSL`].
+pub const LINES_WGSL: &str = include_str!("../shaders/lines.wgsl");
+
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+fn bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_ne_bytes()).collect()
+}
+
+fn mat_bytes(m: &Matrix4<f32>) -> Vec<f32> {
+    m.as_slice().to_vec() // column-major, as WGSL expects
+}
+
+/// The GPU side: pipelines, buffers and the target textures.
+struct Gpu {
+    mesh_pipeline: wgpu::RenderPipeline,
+    flat_pipeline: wgpu::RenderPipeline,
+    femur_uniform: wgpu::Buffer,
+    tibia_uniform: wgpu::Buffer,
+    flat_uniform: wgpu::Buffer,
+    femur_group: wgpu::BindGroup,
+    tibia_group: wgpu::BindGroup,
+    flat_group: wgpu::BindGroup,
+    femur_vb: wgpu::Buffer,
+    tibia_vb: wgpu::Buffer,
+    counts: [u32; 2],
+    flat_vb: Option<(wgpu::Buffer, u64)>,
+    target: Option<Target>,
+    variation: Variation,
+}
+
+struct Target {
+    size: [u32; 2],
+    color: wgpu::Texture,
+    depth: wgpu::Texture,
+    id: egui::TextureId,
+}
+
+fn uniform_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("genu view uniforms"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+            count: None,
+        }],
+    })
+}
+
+/// A triangle pipeline; `overlay` draws over everything (no depth test, no depth write).
+fn pipeline(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, source: &str, attributes: &[wgpu::VertexAttribute], stride: u64, label: &str, overlay: bool) -> wgpu::RenderPipeline {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(source.into()) });
+    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(label), bind_group_layouts: &[Some(layout)], immediate_size: 0 });
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(label),
+        layout: Some(&pl),
+        vertex: wgpu::VertexState {
+            module: &module,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[Some(wgpu::VertexBufferLayout { array_stride: stride, step_mode: wgpu::VertexStepMode::Vertex, attributes })],
+        },
+        primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::TriangleList, cull_mode: None, ..Default::default() },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(!overlay),
+            depth_compare: Some(if overlay { wgpu::CompareFunction::Always } else { wgpu::CompareFunction::LessEqual }),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some("fs_main"),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState { format: COLOR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// A buffer sized for `data` (written separately), at least 16 bytes.
+fn buffer(device: &wgpu::Device, data: &[u8], usage: wgpu::BufferUsages, label: &str) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: (data.len() as u64).max(16), usage: usage | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false })
+}
+
+impl Gpu {
+    fn new(rs: &egui_wgpu::RenderState, scene: &Scene) -> Gpu {
+        let device = &rs.device;
+        let layout = uniform_layout(device);
+        let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
+        let flat_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
+        let mesh_pipeline = pipeline(device, &layout, MESH_WGSL, &mesh_attrs, 36, "genu mesh", false);
+        // bundles and arrows stay visible through the implant and bones
+        let flat_pipeline = pipeline(device, &layout, LINES_WGSL, &flat_attrs, 24, "genu lines", true);
+        let uni = |label| buffer(device, &[0u8; 144], wgpu::BufferUsages::UNIFORM, label);
+        let (femur_uniform, tibia_uniform, flat_uniform) = (uni("femur uniforms"), uni("tibia uniforms"), uni("line uniforms"));
+        let group = |b: &wgpu::Buffer| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &layout, entries: &[wgpu::BindGroupEntry { binding: 0, resource: b.as_entire_binding() }] })
+        };
+        let (femur_group, tibia_group, flat_group) = (group(&femur_uniform), group(&tibia_uniform), group(&flat_uniform));
+        let (fb, tb) = (bytes(&scene.femur_tris), bytes(&scene.tibia_tris));
+        let femur_vb = buffer(device, &fb, wgpu::BufferUsages::VERTEX, "femur vertices");
+        let tibia_vb = buffer(device, &tb, wgpu::BufferUsages::VERTEX, "tibia vertices");
+        rs.queue.write_buffer(&femur_vb, 0, &fb);
+        rs.queue.write_buffer(&tibia_vb, 0, &tb);
+        Gpu {
+            mesh_pipeline,
+            flat_pipeline,
+            femur_uniform,
+            tibia_uniform,
+            flat_uniform,
+            femur_group,
+            tibia_group,
+            flat_group,
+            femur_vb,
+            tibia_vb,
+            counts: [(scene.femur_tris.len() / 9) as u32, (scene.tibia_tris.len() / 9) as u32],
+            flat_vb: None,
+            target: None,
+            variation: scene.variation,
+        }
+    }
+
+    fn target(&mut self, rs: &egui_wgpu::RenderState, size: [u32; 2]) -> &Target {
+        if self.target.as_ref().is_none_or(|t| t.size != size) {
+            if let Some(old) = self.target.take() {
+                rs.renderer.write().free_texture(&old.id);
+            }
+            let tex = |format, usage, label| {
+                rs.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+            };
+            let color = tex(COLOR_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING, "genu view colour");
+            let depth = tex(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, "genu view depth");
+            let id = rs.renderer.write().register_native_texture(&rs.device, &color.create_view(&Default::default()), wgpu::FilterMode::Linear);
+            self.target = Some(Target { size, color, depth, id });
+        }
+        self.target.as_ref().expect("target just made")
+    }
+
+    fn render(&mut self, rs: &egui_wgpu::RenderState, size: [u32; 2], view_proj: &Matrix4<f32>, view_dir: &Vector3<f32>, tibia_model: &Matrix4<f32>, flat: &[f32]) -> egui::TextureId {
+        let light = [view_dir.x + 0.3, view_dir.y + 0.6, view_dir.z, 0.35];
+        let write = |b: &wgpu::Buffer, model: &Matrix4<f32>| {
+            let mut u = mat_bytes(view_proj);
+            u.extend(mat_bytes(model));
+            u.extend_from_slice(&light);
+            rs.queue.write_buffer(b, 0, &bytes(&u));
+        };
+        write(&self.femur_uniform, &Matrix4::identity());
+        write(&self.tibia_uniform, tibia_model);
+        write(&self.flat_uniform, &Matrix4::identity());
+        let fb = bytes(flat);
+        if self.flat_vb.as_ref().is_none_or(|(_, cap)| *cap < fb.len() as u64) {
+            let cap = (fb.len() as u64).next_power_of_two().max(4096);
+            self.flat_vb = Some((rs.device.create_buffer(&wgpu::BufferDescriptor { label: Some("genu ribbons"), size: cap, usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false }), cap));
+        }
+        rs.queue.write_buffer(&self.flat_vb.as_ref().expect("just made").0, 0, &fb);
+        let flat_count = (flat.len() / 6) as u32;
+        let target = self.target(rs, size);
+        let (cv, dv) = (target.color.create_view(&Default::default()), target.depth.create_view(&Default::default()));
+        let id = target.id;
+        let flat_vb = &self.flat_vb.as_ref().expect("just made").0;
+        let mut enc = rs.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("genu view") });
+        {
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("genu view"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &cv,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color { r: 0.97, g: 0.97, b: 0.97, a: 1.0 }), store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &dv,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.mesh_pipeline);
+            pass.set_bind_group(0, &self.femur_group, &[]);
+            pass.set_vertex_buffer(0, self.femur_vb.slice(..));
+            pass.draw(0..self.counts[0], 0..1);
+            pass.set_bind_group(0, &self.tibia_group, &[]);
+            pass.set_vertex_buffer(0, self.tibia_vb.slice(..));
+            pass.draw(0..self.counts[1], 0..1);
+            if flat_count > 0 {
+                pass.set_pipeline(&self.flat_pipeline);
+                pass.set_bind_group(0, &self.flat_group, &[]);
+                pass.set_vertex_buffer(0, flat_vb.slice(..));
+                pass.draw(0..flat_count, 0..1);
+            }
+        }
+        rs.queue.submit([enc.finish()]);
+        id
+    }
+}
+
+/// The viewport's state in the app.
+pub struct Viewport3d {
+    /// Camera.
+    pub camera: Camera,
+    /// Whether the flexion animates.
+    pub playing: bool,
+    scene: Option<Scene>,
+    gpu: Option<Gpu>,
+}
+
+impl Default for Viewport3d {
+    fn default() -> Self {
+        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, scene: None, gpu: None }
+    }
+}
+
+impl Viewport3d {
+    /// Shows the view of `model_text` at `variation`, posed at the result row whose flexion
+    /// is nearest to `cursor_deg` (the plots' cursor); handles orbit (drag), pan (right or
+    /// middle drag) and zoom (scroll). Returns the view's screen rectangle.
+    #[allow(clippy::too_many_arguments)]
+    pub fn ui(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>, model_text: &str, model_name: &str, variation: Variation, rec: Option<&Record>, cursor_deg: f64, height: f32) -> Option<egui::Rect> {
+        let Some(rs) = rs else {
+            ui.label("The 3D view needs the wgpu renderer.");
+            return None;
+        };
+        if self.scene.as_ref().is_none_or(|s| s.variation != variation) {
+            match Model::from_str_with(model_text, model_name, std::path::Path::new("."), &variation) {
+                Ok(m) => self.scene = Some(Scene::new(&m)),
+                Err(e) => {
+                    ui.label(format!("3D view: {e}"));
+                    return None;
+                }
+            }
+        }
+        let scene = self.scene.as_ref().expect("scene just built");
+        if self.gpu.as_ref().is_none_or(|g| g.variation != variation) {
+            self.gpu = Some(Gpu::new(rs, scene));
+        }
+        let row = rec
+            .and_then(|r| {
+                let i = r.index("flexion_deg")?;
+                r.rows.iter().enumerate().filter_map(|(k, x)| x[i].map(|v| (k, (v - cursor_deg).abs()))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(k, _)| k)
+            })
+            .unwrap_or(0);
+        let size_pt = egui::vec2(ui.available_width(), height);
+        let ppp = ui.ctx().pixels_per_point();
+        let size_px = [(size_pt.x * ppp).round().max(16.0) as u32, (size_pt.y * ppp).round().max(16.0) as u32];
+        let (view_proj, view_dir) = self.camera.view_proj(size_px[0] as f32 / size_px[1] as f32);
+        let (tibia_model, flat) = scene.frame(rec, row, &view_dir);
+        let gpu = self.gpu.as_mut().expect("gpu just built");
+        let id = gpu.render(rs, size_px, &view_proj, &view_dir, &tibia_model, &flat);
+        let image = egui::Image::new(egui::load::SizedTexture::new(id, size_pt)).sense(egui::Sense::click_and_drag()).alt_text("3D view of the knee");
+        let resp = ui.add(image);
+        if resp.dragged_by(egui::PointerButton::Primary) {
+            let d = resp.drag_delta();
+            self.camera.orbit(d.x, d.y);
+        } else if resp.dragged_by(egui::PointerButton::Secondary) || resp.dragged_by(egui::PointerButton::Middle) {
+            let d = resp.drag_delta();
+            self.camera.pan(d.x, d.y);
+        }
+        if resp.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.camera.zoom(scroll);
+            }
+        }
+        Some(resp.rect)
+    }
+}

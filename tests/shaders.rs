@@ -1,0 +1,48 @@
+//! Every WGSL shader in `shaders/` parses and validates with naga (CPU only: no GPU, no
+//! display), with the entry points the viewport's pipelines name, and the binary embeds the
+//! same text.
+
+use naga::valid::{Capabilities, ValidationFlags, Validator};
+use std::path::Path;
+
+fn validate(name: &str, text: &str) -> naga::Module {
+    let module = naga::front::wgsl::parse_str(text).unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(text)));
+    Validator::new(ValidationFlags::all(), Capabilities::empty())
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(text)));
+    module
+}
+
+#[test]
+fn every_shader_validates_with_its_entry_points() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "wgsl") {
+            let name = path.file_name().unwrap().to_string_lossy().to_string();
+            let text = std::fs::read_to_string(&path).unwrap();
+            let module = validate(&name, &text);
+            let stages: Vec<(String, naga::ShaderStage)> = module.entry_points.iter().map(|e| (e.name.clone(), e.stage)).collect();
+            assert!(stages.contains(&("vs_main".into(), naga::ShaderStage::Vertex)), "{name}: {stages:?}");
+            assert!(stages.contains(&("fs_main".into(), naga::ShaderStage::Fragment)), "{name}: {stages:?}");
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, 2, "expected mesh.wgsl and lines.wgsl");
+    // what the binary compiles is what is on disk
+    assert_eq!(genu::view3d::MESH_WGSL, std::fs::read_to_string(dir.join("mesh.wgsl")).unwrap());
+    assert_eq!(genu::view3d::LINES_WGSL, std::fs::read_to_string(dir.join("lines.wgsl")).unwrap());
+}
+
+#[test]
+fn a_broken_shader_is_caught() {
+    // the check is real: a type error fails validation
+    let bad = genu::view3d::LINES_WGSL.replace("return vec4<f32>(v.color, 1.0);", "return v.color;");
+    let module = naga::front::wgsl::parse_str(&bad);
+    let failed = match module {
+        Err(_) => true,
+        Ok(m) => Validator::new(ValidationFlags::all(), Capabilities::empty()).validate(&m).is_err(),
+    };
+    assert!(failed);
+}
