@@ -493,11 +493,14 @@ pub struct Viewport3d {
     pub playing: bool,
     scene: Option<Scene>,
     gpu: Option<Gpu>,
+    /// What the texture shows (camera, row, result, size): an unchanged view is not drawn
+    /// again (a software rasterizer pays for every frame).
+    drawn: Option<(Camera, usize, usize, [u32; 2])>,
 }
 
 impl Default for Viewport3d {
     fn default() -> Self {
-        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, scene: None, gpu: None }
+        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, scene: None, gpu: None, drawn: None }
     }
 }
 
@@ -523,6 +526,7 @@ impl Viewport3d {
         let scene = self.scene.as_ref().expect("scene just built");
         if self.gpu.as_ref().is_none_or(|g| g.variation != variation) {
             self.gpu = Some(Gpu::new(rs, scene));
+            self.drawn = None;
         }
         let row = rec
             .and_then(|r| {
@@ -533,10 +537,17 @@ impl Viewport3d {
         let size_pt = egui::vec2(ui.available_width(), height);
         let ppp = ui.ctx().pixels_per_point();
         let size_px = [(size_pt.x * ppp).round().max(16.0) as u32, (size_pt.y * ppp).round().max(16.0) as u32];
-        let (view_proj, view_dir) = self.camera.view_proj(size_px[0] as f32 / size_px[1] as f32);
-        let (tibia_model, flat) = scene.frame(rec, row, &view_dir);
+        let key = (self.camera, row, rec.map_or(0, |r| r as *const Record as usize), size_px);
         let gpu = self.gpu.as_mut().expect("gpu just built");
-        let id = gpu.render(rs, size_px, &view_proj, &view_dir, &tibia_model, &flat);
+        let id = match (&gpu.target, self.drawn == Some(key)) {
+            (Some(t), true) => t.id,
+            _ => {
+                let (view_proj, view_dir) = self.camera.view_proj(size_px[0] as f32 / size_px[1] as f32);
+                let (tibia_model, flat) = scene.frame(rec, row, &view_dir);
+                self.drawn = Some(key);
+                gpu.render(rs, size_px, &view_proj, &view_dir, &tibia_model, &flat)
+            }
+        };
         let image = egui::Image::new(egui::load::SizedTexture::new(id, size_pt)).sense(egui::Sense::click_and_drag()).alt_text("3D view of the knee");
         let resp = ui.add(image);
         if resp.dragged_by(egui::PointerButton::Primary) {

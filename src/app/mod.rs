@@ -4,6 +4,7 @@
 //! re-simulates off the UI thread; the newest request wins; a failed run shows its error and
 //! keeps the last good result.
 
+mod bench;
 mod controls;
 mod export;
 mod plots;
@@ -79,6 +80,10 @@ pub struct GenuApp {
     view_rect: Option<egui::Rect>,
     /// Last frame's plot and view rectangles (for the per-plot PNGs).
     regions: Vec<(&'static str, egui::Rect)>,
+    /// The self-driving measurement of the real window (`GENU_UI_BENCH`).
+    bench: Option<bench::UiBench>,
+    last_request: Option<Request>,
+    feathering_checked: bool,
 }
 
 impl GenuApp {
@@ -92,7 +97,7 @@ impl GenuApp {
             let c = ctx.clone();
             Backend::Thread(Runner::spawn(model_text.clone(), model_name.clone(), move || c.request_repaint()))
         };
-        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: Default::default(), view_rect: None, regions: Vec::new() };
+        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: Default::default(), view_rect: None, regions: Vec::new(), bench: if inline { None } else { bench::UiBench::from_env() }, last_request: None, feathering_checked: false };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
@@ -109,6 +114,7 @@ impl GenuApp {
 
     /// Applies a control change: ask for a new run.
     fn submit(&mut self, req: Request) {
+        self.last_request = Some(req.clone());
         match &self.backend {
             Backend::Thread(r) => {
                 r.request(req);
@@ -207,7 +213,20 @@ fn bundle_names(text: &str, name: &str) -> Vec<String> {
 }
 
 impl eframe::App for GenuApp {
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        if !self.feathering_checked {
+            // a software rasterizer pays per triangle: without the anti-aliasing feather
+            // strips a frame costs ≈ 25 % less (docs/performance.md)
+            self.feathering_checked = true;
+            if frame.wgpu_render_state().is_some_and(|rs| rs.adapter.get_info().device_type == eframe::wgpu::DeviceType::Cpu) && !self.hide_timing {
+                ui.ctx().tessellation_options_mut(|o| o.feathering = false);
+            }
+        }
         if let Backend::Thread(r) = &self.backend {
             if let Some(o) = r.poll() {
                 let newest = o.generation == r.generation();
@@ -217,7 +236,16 @@ impl eframe::App for GenuApp {
         }
         let status = if self.waiting { "simulating…".to_string() } else { String::new() };
         let mut command = None;
-        egui::Panel::left("controls").resizable(false).exact_size(330.0).show(ui, |ui| {
+        // In a window the clear colour is the panels' background, so they draw no fill of
+        // their own (a full-window layer less for a software rasterizer: ≈ 40 % of a frame on
+        // llvmpipe); offscreen (inline) the target is cleared transparent, so they do.
+        let style = ui.style().clone();
+        let (side, central) = if matches!(self.backend, Backend::Inline) {
+            (egui::Frame::side_top_panel(&style), egui::Frame::central_panel(&style))
+        } else {
+            (egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT), egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT))
+        };
+        egui::Panel::left("controls").resizable(false).exact_size(330.0).frame(side).show(ui, |ui| {
             command = self.controls.ui(ui, &status);
             ui.separator();
             self.view_ui(ui, frame);
@@ -225,7 +253,7 @@ impl eframe::App for GenuApp {
         let configuration = self.current.as_ref().map(|s| summary::configuration(&s.request)).unwrap_or_default();
         let regions = std::mem::take(&mut self.regions);
         let mut next_regions = Vec::new();
-        egui::Panel::right("summary").resizable(false).exact_size(330.0).show(ui, |ui| {
+        egui::Panel::right("summary").resizable(false).exact_size(330.0).frame(side).show(ui, |ui| {
             summary::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.error.as_deref(), self.controls.unit, self.hide_timing);
             ui.separator();
             self.export.ui(ui, self.current.as_ref(), &self.model_text, &self.model_name, &regions, &configuration);
@@ -234,7 +262,7 @@ impl eframe::App for GenuApp {
                 next_regions.push(("insert_top", r));
             }
         });
-        egui::CentralPanel::default().show(ui, |ui| {
+        egui::CentralPanel::default().frame(central).show(ui, |ui| {
             next_regions.extend(plots::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.controls.unit, self.controls.cursor_deg));
         });
         if let Some(r) = self.view_rect {
@@ -243,6 +271,14 @@ impl eframe::App for GenuApp {
         self.regions = next_regions;
         if let Some(Command::Simulate(req)) = command {
             self.submit(req);
+        }
+        let shown = !self.waiting && self.last_request.as_ref().is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r));
+        if let Some(v) = self.bench.as_mut().and_then(|b| b.frame(ui.ctx(), shown)) {
+            if v != self.controls.varus_deg {
+                self.controls.varus_deg = v;
+                let req = self.controls.current_request();
+                self.submit(req);
+            }
         }
     }
 }

@@ -33,6 +33,7 @@ fn readout(unit: &'static str) -> impl Fn(&HoverPosition<'_>) -> Option<String> 
 /// A force-over-flexion plot with legend, axis labels, units and hover read-outs.
 fn force_plot(id: &str, height: f32, unit: &'static str) -> Plot<'static> {
     Plot::new(id)
+        .show_background(false)
         .height(height)
         .label_formatter(readout(unit))
         .legend(Legend::default())

@@ -1,0 +1,80 @@
+//! A measurement aid for the real window: with `GENU_UI_BENCH=<cycles>` in the environment,
+//! the app drags the varus/valgus control itself, as a user's hand would (a new value each
+//! frame for 1.5 s, sweeping ±4°), then lets go and waits for the result of the last value;
+//! after the given number of such cycles it prints the frame intervals while dragging and the
+//! latency from letting go to the plots showing the final result, and closes the window.
+
+use std::time::Instant;
+
+/// The benchmark's state.
+pub struct UiBench {
+    cycles: usize,
+    started: Instant,
+    last_frame: Option<Instant>,
+    drag_started: Instant,
+    released: Option<Instant>,
+    frame_ms: Vec<f64>,
+    latency_ms: Vec<f64>,
+}
+
+impl UiBench {
+    /// From `GENU_UI_BENCH`, if set to a number of cycles.
+    pub fn from_env() -> Option<UiBench> {
+        let cycles: usize = std::env::var("GENU_UI_BENCH").ok()?.parse().ok()?;
+        let now = Instant::now();
+        Some(UiBench { cycles: cycles.max(1), started: now, last_frame: None, drag_started: now, released: None, frame_ms: Vec::new(), latency_ms: Vec::new() })
+    }
+
+    /// One frame: returns the varus value to set while dragging, `None` otherwise. `shown` is
+    /// whether the result on screen answers the last request.
+    pub fn frame(&mut self, ctx: &egui::Context, shown: bool) -> Option<f64> {
+        let now = Instant::now();
+        ctx.request_repaint();
+        match self.released {
+            None => {
+                if let Some(l) = self.last_frame {
+                    self.frame_ms.push((now - l).as_secs_f64() * 1e3);
+                }
+                self.last_frame = Some(now);
+                let t = (now - self.drag_started).as_secs_f64();
+                if t > 1.5 {
+                    self.released = Some(now);
+                    return None;
+                }
+                Some(((4.0 * (t * 2.0).sin()) * 10.0).round() / 10.0)
+            }
+            Some(r) => {
+                if shown {
+                    self.latency_ms.push((now - r).as_secs_f64() * 1e3);
+                    if self.latency_ms.len() >= self.cycles {
+                        self.report();
+                        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                    }
+                    self.released = None;
+                    self.last_frame = None;
+                    self.drag_started = now;
+                }
+                None
+            }
+        }
+    }
+
+    fn report(&self) {
+        let q = |v: &[f64], p: f64| {
+            let mut s = v.to_vec();
+            s.sort_by(f64::total_cmp);
+            s.get(((s.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(f64::NAN)
+        };
+        let (m, p95) = (q(&self.frame_ms, 0.5), q(&self.frame_ms, 0.95));
+        eprintln!(
+            "genu UI bench: {} frames while dragging, frame interval median {m:.1} ms ({:.0} fps), 95th percentile {p95:.1} ms; \
+             result after letting go: median {:.0} ms, max {:.0} ms over {} drags ({:.1} s)",
+            self.frame_ms.len(),
+            1e3 / m,
+            q(&self.latency_ms, 0.5),
+            q(&self.latency_ms, 1.0),
+            self.latency_ms.len(),
+            self.started.elapsed().as_secs_f64()
+        );
+    }
+}
