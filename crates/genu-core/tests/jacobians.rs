@@ -129,7 +129,7 @@ proptest! {
     }
 
     #[test]
-    fn hertz_contact_on_sphere_and_mesh(dx in -2e-3..2e-3f64, dz in -2e-3..2e-3f64, depth in 2e-5..2e-4f64, ra in v3(0.03), vel in prop::array::uniform4(v3(0.01)), mesh in any::<bool>()) {
+    fn hertz_contact_on_sphere_and_mesh(dx in -2e-3..2e-3f64, dz in -2e-3..2e-3f64, depth in 2e-5..2e-4f64, ra in v3(0.03), vel in prop::array::uniform4(v3(0.01)), mesh in any::<bool>(), fixed_target in any::<bool>()) {
         // a 1 mm height grid on body A (a shallow dish y = ρ²/2R_i, R_i = 60 mm, so that the
         // interpolated depth is not quadratic), sphere of radius 20 mm on body B
         let samples = HeightGrid::from_fn(Vec3::new(-10e-3, 0.0, 10e-3), Vec3::x(), -Vec3::z(), Vec3::y(), 21, 21, 1e-3, |a, b| {
@@ -147,7 +147,9 @@ proptest! {
         let params = HertzParams { k: 72800.0 * 1000f64.powf(2.5), e: 2.5, c_max: 966e3, d_max: 1e-5 };
         let fr = Friction { mu_static: 0.03, mu_dynamic: 0.01, v_static: 1e-3, v_dynamic: 1e-2 };
         let c = HertzContact::new("c".into(), 0, samples, 1, target, Vec3::zeros(), params, Some(fr));
-        let sys = System::new(vec![body("insert"), body("condyle")], vec![Box::new(c)], vec![]);
+        // the target free, or fixed (the TKA's femur: the nodes' loads are summed first)
+        let condyle = if fixed_target { Body { motion: Motion::Fixed, ..body("condyle") } } else { body("condyle") };
+        let sys = System::new(vec![body("insert"), condyle], vec![Box::new(c)], vec![]);
         // generic offsets keep the deepest samples off the tessellation's vertices and edges
         let mut s = states(Vec3::zeros(), ra, Vec3::new(dx + 1.234e-4, r - depth, dz + 0.717e-4), Vec3::zeros());
         check(&sys, &s, false)?;

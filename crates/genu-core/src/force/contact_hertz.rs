@@ -51,7 +51,7 @@ use super::{Category, EvalContext, ForceElement};
 use crate::geometry::height_grid::{HeightGrid, WIDTH};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
-use crate::mech::loads::{point_jt, Mat12, Vec12};
+use crate::mech::loads::{point_jt, Mat12, PointSum, Vec12};
 use crate::mech::{Loads, Pose};
 use super::search::SampleSearch;
 use std::sync::Mutex;
@@ -459,8 +459,15 @@ impl ForceElement for HertzContact {
         // node forces F w_k B_i n_i, with the nodes' curvature stiffness F w_k B_i H_i (H_i the
         // signed distance's Hessian), the field's rotation with B and B's lever (see
         // `Loads::contact_pair`)
-        for nd in &nodes {
-            if nd.w != 0.0 {
+        if db.is_none() {
+            // against a fixed target: sum the nodes first
+            let mut sum = PointSum::default();
+            for nd in nodes.iter().filter(|nd| nd.w != 0.0) {
+                sum.add(&nd.ra, &(fn_total * nd.w * nd.n), &((fn_total * nd.w) * nd.h));
+            }
+            sum.apply(loads, da);
+        } else {
+            for nd in nodes.iter().filter(|nd| nd.w != 0.0) {
                 let f = fn_total * nd.w * nd.n;
                 loads.contact_pair(da, &nd.ra, db, &nd.rb, &f, &((fn_total * nd.w) * nd.h));
             }

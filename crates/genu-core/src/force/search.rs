@@ -30,6 +30,9 @@ struct Cache {
     last_eval: Option<Pose>,
     /// A lower bound of the deepest penetration at `last_eval` (m).
     lb_max: f64,
+    /// Per cluster: the target triangle nearest its centre at the last full search (walk
+    /// hint), u32::MAX if none.
+    cluster_hints: Vec<u32>,
 }
 
 /// A penetrating sample.
@@ -135,17 +138,23 @@ impl SampleSearch {
             // lifted-off contact is searched again only when it may have closed that gap
             const FAR: f64 = 2e-3;
             let mut clear = f64::INFINITY;
-            for (centre, radius, members) in &self.clusters {
+            if cache.cluster_hints.len() != self.clusters.len() {
+                cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
+            }
+            for (k, (centre, radius, members)) in self.clusters.iter().enumerate() {
                 let c = rel.apply(centre) + com;
                 let lb = target.distance_lower_bound(&c);
                 if lb > radius + FAR {
                     clear = clear.min(lb - radius);
                     continue;
                 }
-                let Some(qc) = target.query(&c, radius + FAR, None, false) else {
+                // walk from where this cluster's centre was nearest last time
+                let hint = cache.cluster_hints[k];
+                let Some(qc) = target.query_near(&c, radius + FAR, (hint != u32::MAX).then_some(hint), false) else {
                     clear = clear.min(FAR);
                     continue;
                 };
+                cache.cluster_hints[k] = qc.face;
                 if qc.sd > radius + self.skin {
                     clear = clear.min(qc.sd - radius);
                     continue;

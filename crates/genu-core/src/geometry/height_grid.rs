@@ -78,6 +78,20 @@ fn axis(s: f64, n: usize) -> (usize, [f64; WIDTH], [f64; WIDTH], [f64; WIDTH]) {
     let t = s - i as f64;
     let (b, db, ddb) = bspline(t);
     let first = (i as isize - 2).clamp(0, (n - WIDTH) as isize) as usize;
+    if i >= 2 && i + 3 < n {
+        // interior: the prefilter convolved with the B-spline weights, nodes i−2 … i+3
+        let conv = |b: [f64; 4]| {
+            [
+                -b[0] / 6.0,
+                (8.0 * b[0] - b[1]) / 6.0,
+                (-b[0] + 8.0 * b[1] - b[2]) / 6.0,
+                (-b[1] + 8.0 * b[2] - b[3]) / 6.0,
+                (-b[2] + 8.0 * b[3]) / 6.0,
+                -b[3] / 6.0,
+            ]
+        };
+        return (first, conv(b), conv(db), conv(ddb));
+    }
     let (mut ow, mut odw, mut oddw) = ([0.0; WIDTH], [0.0; WIDTH], [0.0; WIDTH]);
     let ni = n as isize;
     for k in 0..4 {

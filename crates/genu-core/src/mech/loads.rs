@@ -210,3 +210,49 @@ fn pp_block(m: &mut DMatrix<f64>, i: usize, ri: &Vec3, j: usize, rj: &Vec3, kx: 
     add3(m, i + 3, j, &(si * a));
     add3(m, i + 3, j + 3, &(si * b));
 }
+
+/// Sums many point forces on one body against a fixed (or prescribed) one — the contact
+/// nodes of an insert on a fixed femur — so that their loads and stiffness are added once:
+/// the same as [`Loads::contact_pair`] per point with no second body, at the cost of a few
+/// 3 × 3 sums per point.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PointSum {
+    f: Vec3,
+    t: Vec3,
+    /// Σ [f]×[r]× (the levers' geometric stiffness).
+    g: Mat3,
+    /// Σ kx, Σ kx [r]×, Σ [r]× kx, Σ [r]× kx [r]×.
+    k: Mat3,
+    kr: Mat3,
+    rk: Mat3,
+    rkr: Mat3,
+}
+
+impl PointSum {
+    /// Adds a force `f` at lever `r` whose derivative with the point's position is `kx`.
+    #[inline]
+    pub fn add(&mut self, r: &Vec3, f: &Vec3, kx: &Mat3) {
+        let sr = skew(r);
+        self.f += f;
+        self.t += r.cross(f);
+        self.g += skew(f) * sr;
+        let ksr = kx * sr;
+        self.k += kx;
+        self.kr += ksr;
+        self.rk += sr * kx;
+        self.rkr += sr * ksr;
+    }
+
+    /// Adds the sum to the body with dof offset `dof`.
+    pub fn apply(&self, loads: &mut Loads, dof: Option<usize>) {
+        let Some(o) = dof else { return };
+        loads.wrench(dof, &self.f, &self.t);
+        if loads.want_jacobian {
+            // pp_block with kx and levers summed: [kx, −kx[r]×; [r]×kx, −[r]×kx[r]×] + lever
+            add3(&mut loads.k, o, o, &self.k);
+            add3(&mut loads.k, o, o + 3, &(-self.kr));
+            add3(&mut loads.k, o + 3, o, &self.rk);
+            add3(&mut loads.k, o + 3, o + 3, &(self.g - self.rkr));
+        }
+    }
+}
