@@ -197,13 +197,19 @@ impl SampleSearch {
             .map(|(k, (c, r, _))| (target.distance_lower_bound(&(rel.apply(c) + com)) - r, k))
             .collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
+        if cache.cluster_hints.len() != self.clusters.len() {
+            cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
+        }
         for (lb, k) in order {
             if lb > best {
                 break;
             }
             let (centre, radius, members) = &self.clusters[k];
             let c = rel.apply(centre) + com;
-            let Some(qc) = target.query(&c, radius + FAR, None, false) else { continue };
+            let hint = cache.cluster_hints[k];
+            let Some(qc) = target.query_near(&c, radius + FAR, (hint != u32::MAX).then_some(hint), false) else { continue };
+            cache.cluster_hints[k] = qc.face;
             if qc.sd - radius > best {
                 continue;
             }

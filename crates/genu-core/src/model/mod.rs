@@ -354,20 +354,38 @@ pub fn builtin_mesh(name: &str) -> Option<TriMesh> {
 /// them (results are unaffected: the cached values are pure functions of their keys).
 mod cache {
     use super::*;
-    use std::sync::{Mutex, OnceLock};
+    use std::hash::Hash;
+    use std::sync::{Mutex, OnceLock, Weak};
 
-    type Key = (usize, [u64; 12]);
+    /// A process-wide memo keyed by a mesh's allocation (and more). Each entry keeps a weak
+    /// reference to its mesh: while the entry exists the allocation cannot be reused by
+    /// another mesh, and an entry whose mesh has been dropped is recomputed.
+    struct Memo<K, V>(OnceLock<Mutex<HashMap<K, (Weak<TriMesh>, V)>>>);
+
+    impl<K: Hash + Eq, V: Clone> Memo<K, V> {
+        const fn new() -> Self {
+            Memo(OnceLock::new())
+        }
+        fn get(&self, mesh: &Arc<TriMesh>, key: K, make: impl FnOnce() -> V) -> V {
+            let map = self.0.get_or_init(Default::default);
+            if let Some(v) = map.lock().ok().and_then(|m| m.get(&key).filter(|(w, _)| w.strong_count() > 0).map(|(_, v)| v.clone())) {
+                return v;
+            }
+            let v = make();
+            if let Ok(mut m) = map.lock() {
+                m.retain(|_, (w, _)| w.strong_count() > 0);
+                m.insert(key, (Arc::downgrade(mesh), v.clone()));
+            }
+            v
+        }
+    }
+
+    fn ptr(mesh: &Arc<TriMesh>) -> usize {
+        Arc::as_ptr(mesh) as usize
+    }
 
     fn meshes() -> &'static Mutex<HashMap<String, Arc<TriMesh>>> {
         static M: OnceLock<Mutex<HashMap<String, Arc<TriMesh>>>> = OnceLock::new();
-        M.get_or_init(Default::default)
-    }
-    fn closed() -> &'static Mutex<HashMap<usize, std::result::Result<(), String>>> {
-        static M: OnceLock<Mutex<HashMap<usize, std::result::Result<(), String>>>> = OnceLock::new();
-        M.get_or_init(Default::default)
-    }
-    fn sdfs() -> &'static Mutex<HashMap<Key, Arc<MeshSdf>>> {
-        static M: OnceLock<Mutex<HashMap<Key, Arc<MeshSdf>>>> = OnceLock::new();
         M.get_or_init(Default::default)
     }
 
@@ -383,39 +401,37 @@ mod cache {
 
     /// The closedness check of a mesh, done once per mesh.
     pub fn check_closed(mesh: &Arc<TriMesh>, name: &Path) -> Result<()> {
-        let key = Arc::as_ptr(mesh) as usize;
-        let cached = closed().lock().ok().and_then(|m| m.get(&key).cloned());
-        let r = match cached {
-            Some(r) => r,
-            None => {
-                let r = mesh.check_closed(Path::new("")).map_err(|e| match e {
-                    Error::Mesh { message, .. } => message,
-                    other => other.to_string(),
-                });
-                if let Ok(mut m) = closed().lock() {
-                    m.insert(key, r.clone());
-                }
-                r
-            }
-        };
+        static M: Memo<usize, std::result::Result<(), String>> = Memo::new();
+        let r = M.get(mesh, ptr(mesh), || {
+            mesh.check_closed(Path::new("")).map_err(|e| match e {
+                Error::Mesh { message, .. } => message,
+                other => other.to_string(),
+            })
+        });
         r.map_err(|message| Error::Mesh { file: name.to_path_buf(), message })
+    }
+
+    /// A mesh's mass properties at unit density, computed once per mesh.
+    pub fn unit_mass(mesh: &Arc<TriMesh>) -> crate::geometry::mesh::MassProperties {
+        static M: Memo<usize, crate::geometry::mesh::MassProperties> = Memo::new();
+        M.get(mesh, ptr(mesh), || mesh.mass_properties(1.0))
+    }
+
+    /// A mesh's height grid along `dir` at `spacing` (mesh frame), sampled once per key.
+    pub fn height_grid(mesh: &Arc<TriMesh>, dir: &Vec3, spacing: f64) -> std::result::Result<HeightGrid, String> {
+        static M: Memo<(usize, [u64; 4]), std::result::Result<HeightGrid, String>> = Memo::new();
+        let key = (ptr(mesh), [dir.x.to_bits(), dir.y.to_bits(), dir.z.to_bits(), spacing.to_bits()]);
+        M.get(mesh, key, || HeightGrid::from_mesh(mesh, dir, spacing))
     }
 
     /// The distance structure of a mesh placed by `pose`, built once per (mesh, pose).
     pub fn sdf(mesh: &Arc<TriMesh>, pose: &Pose) -> Arc<MeshSdf> {
+        static M: Memo<(usize, [u64; 12]), Arc<MeshSdf>> = Memo::new();
         let mut bits = [0u64; 12];
         for (k, v) in pose.r.iter().chain(pose.p.iter()).enumerate() {
             bits[k] = v.to_bits();
         }
-        let key = (Arc::as_ptr(mesh) as usize, bits);
-        if let Some(s) = sdfs().lock().ok().and_then(|m| m.get(&key).cloned()) {
-            return s;
-        }
-        let s = Arc::new(MeshSdf::new(mesh.transformed(&pose.r, &pose.p), 30.0));
-        if let Ok(mut m) = sdfs().lock() {
-            m.insert(key, s.clone());
-        }
-        s
+        M.get(mesh, (ptr(mesh), bits), || Arc::new(MeshSdf::new(mesh.transformed(&pose.r, &pose.p), 30.0)))
     }
 }
 
@@ -503,14 +519,14 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 (_, Some(m), Some(mesh)) => {
                     let mass = ctx.positive(m, &f("mass_kg"))?;
                     need_closed(mesh)?;
-                    let p = mesh.mass_properties(1.0);
+                    let p = cache::unit_mass(mesh);
                     (mass, p.com_m, p.inertia_kg_m2 * (mass / p.mass_kg))
                 }
                 (Some(d), None, Some(mesh)) => {
                     let rho = ctx.positive(d, &f("density_kg_m3"))?;
                     need_closed(mesh)?;
-                    let p = mesh.mass_properties(rho);
-                    (p.mass_kg, p.com_m, p.inertia_kg_m2)
+                    let p = cache::unit_mass(mesh);
+                    (p.mass_kg * rho, p.com_m, p.inertia_kg_m2 * rho)
                 }
                 (_, Some(m), None) => return Err(ctx.err(m.span(), &f("mass_kg"), "a mass needs geometry (mesh or ellipsoid_mm) for its inertia")),
                 (Some(d), None, None) => return Err(ctx.err(d.span(), &f("density_kg_m3"), "a density needs geometry (mesh or ellipsoid_mm)")),
@@ -852,7 +868,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 let k = ctx.positive(&required(&c.stiffness_n_per_mm_e, "stiffness_n_per_mm_e")?, &f("stiffness_n_per_mm_e"))?;
                 let e = ctx.positive(&required(&c.exponent, "exponent")?, &f("exponent"))?;
                 let grid_mm = c.grid_mm.as_ref().map(|v| ctx.positive(v, &f("grid_mm"))).transpose()?.unwrap_or(1.0);
-                let grid = HeightGrid::from_mesh(&smesh, &dir, grid_mm * units::MM)
+                let grid = cache::height_grid(&smesh, &dir, grid_mm * units::MM)
                     .map_err(|m| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}': {m}", c.sampled.get_ref())))?
                     .mapped(|p| in_body.apply(p));
                 let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max };
@@ -929,4 +945,27 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         tibia_frame,
         scenario: spec.scenario.clone(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn geometry_caches_never_answer_for_a_dropped_mesh() {
+        // many meshes created and dropped in turn: allocations get reused, the caches must not
+        // hand one mesh's answers to another
+        for k in 0..50 {
+            let closed = Arc::new(crate::geometry::primitives::box_mesh(Vec3::repeat(0.01 + k as f64 * 1e-4)));
+            assert!(cache::check_closed(&closed, Path::new("box")).is_ok());
+            let m = cache::unit_mass(&closed);
+            let side = 0.01 + k as f64 * 1e-4;
+            assert!((m.mass_kg - side.powi(3)).abs() < 1e-15, "{k}: {} vs {}", m.mass_kg, side.powi(3));
+            drop(closed);
+            let mut open = crate::geometry::primitives::box_mesh(Vec3::repeat(0.01));
+            open.faces.pop();
+            let open = Arc::new(open);
+            assert!(cache::check_closed(&open, Path::new("open")).is_err(), "{k}: an open mesh passed as closed");
+        }
+    }
 }
