@@ -114,3 +114,19 @@ fn results_do_not_depend_on_what_ran_before() {
     let other = Model::from_str(&text, "tka", path.parent().unwrap()).unwrap();
     assert_eq!(first.to_csv(), run(&other, &opts).unwrap().to_csv());
 }
+
+#[test]
+fn every_corner_of_the_allowed_range_converges() {
+    // ±6° tilts and ±3 mm thickness, the CLI's and the sliders' limits: from the assembly the
+    // thicker or tilted insert must be placed without a millimetre-deep interference
+    for varus in [-6.0, 6.0] {
+        for slope in [-6.0, 6.0] {
+            for thickness in [-3.0, 3.0] {
+                let (_, rec) = flex(Variation { varus_deg: varus, slope_deg: slope, thickness_mm: thickness });
+                assert_eq!(rec.rows.len(), 106, "{varus} {slope} {thickness}");
+                let worst = rec.values("residual_force_N").unwrap().into_iter().fold(0.0, f64::max);
+                assert!(worst < 0.1, "{varus} {slope} {thickness}: residual {worst} N");
+            }
+        }
+    }
+}

@@ -245,7 +245,11 @@ impl Model {
     pub fn touch_down(&mut self) {
         let Some(n) = self.tray_normal else { return };
         let Some(body) = self.parts.iter().find(|p| p.name == self.implant_tray).map(|p| p.body) else { return };
-        for _ in 0..6 {
+        // start clear of the target: an insert made thicker (or tilted) may begin millimetres
+        // deep, where a thin femoral shell's inner surface would answer the distance query
+        self.assembly[body].pose.p -= n * 5e-3;
+        self.system.reset();
+        for _ in 0..12 {
             let ctx = EvalContext { bodies: &self.system.bodies, states: &self.assembly, damping: true, stiction: true };
             let clear = self.system.forces.iter().filter_map(|f| f.clearance(&ctx)).fold(f64::INFINITY, f64::min);
             if !clear.is_finite() || clear.abs() < 1e-10 {
