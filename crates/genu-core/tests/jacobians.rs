@@ -58,16 +58,23 @@ fn check_tol(sys: &System, states: &[BodyState], with_velocity: bool, tol: f64) 
         }
         if with_velocity {
             let v0 = sys.velocities(states);
-            let mut sp = states.to_vec();
-            let mut sm = states.to_vec();
-            let mut dv = DVector::zeros(n);
-            dv[j] = 1e-7;
-            sys.set_velocities(&mut sp, &(&v0 + &dv));
-            sys.set_velocities(&mut sm, &(&v0 - &dv));
-            sys.evaluate(&sp, &mut plain, &mut out);
-            let qp = plain.q.clone();
-            sys.evaluate(&sm, &mut plain, &mut out);
-            let numd = (qp - &plain.q) / 2e-7;
+            let mut central_v = |h: f64| {
+                let mut sp = states.to_vec();
+                let mut sm = states.to_vec();
+                let mut dv = DVector::zeros(n);
+                dv[j] = h;
+                sys.set_velocities(&mut sp, &(&v0 + &dv));
+                sys.set_velocities(&mut sm, &(&v0 - &dv));
+                sys.evaluate(&sp, &mut plain, &mut out);
+                let qp = plain.q.clone();
+                sys.evaluate(&sm, &mut plain, &mut out);
+                (qp - &plain.q) / (2.0 * h)
+            };
+            let numd = central_v(1e-7);
+            // an element whose damped normal force is clamped at zero (separating) within the
+            // step has no velocity derivative there either
+            let kink_v = (&numd - central_v(1e-7 / 3.0)).abs().max() > 1e-6 * scale;
+            prop_assume!(!kink_v, "kink within the finite-difference step");
             let err = (&numd - d.column(j)).abs().max();
             prop_assert!(err < 1e-5 * scale, "D column {j}: error {err:e}\nnum {numd}\nana {}", d.column(j));
         }
