@@ -150,3 +150,66 @@ fn semantic_mistakes() {
     let e = err("ellipsoid_mm = [30.0, 5.0, 30.0]\nmass_kg = 1.0", "visual = true");
     assert_eq!(e, "small.toml:17:8: body[1].mass_kg: free body 'tibia' has no mass: give it density_kg_m3 or mass_kg, or weld it to a body that has");
 }
+
+/// A UV sphere of radius `r` mm as OBJ text (one vertex per pole); `lower_only` keeps only
+/// the triangles below the equator (an open cap); `flip` gives outward normals.
+fn sphere_obj(r: f64, lower_only: bool, flip: bool) -> String {
+    let (nt, np) = (24usize, 48usize);
+    let mut s = format!("v 0 {r} 0\n");
+    for i in 1..nt {
+        let th = std::f64::consts::PI * i as f64 / nt as f64;
+        for j in 0..np {
+            let ph = 2.0 * std::f64::consts::PI * j as f64 / np as f64;
+            s.push_str(&format!("v {} {} {}\n", r * th.sin() * ph.cos(), r * th.cos(), r * th.sin() * ph.sin()));
+        }
+    }
+    s.push_str(&format!("v 0 {} 0\n", -r));
+    let (top, bottom) = (1, 2 + (nt - 1) * np);
+    let ring = |i: usize, j: usize| 2 + (i - 1) * np + (j % np);
+    let mut tris = Vec::new();
+    for j in 0..np {
+        if !lower_only {
+            tris.push([top, ring(1, j), ring(1, j + 1)]);
+        }
+        tris.push([bottom, ring(nt - 1, j + 1), ring(nt - 1, j)]);
+    }
+    for i in 1..nt - 1 {
+        if lower_only && i < nt / 2 {
+            continue;
+        }
+        for j in 0..np {
+            let (a, b, c, d) = (ring(i, j), ring(i + 1, j), ring(i + 1, j + 1), ring(i, j + 1));
+            tris.push([a, b, c]);
+            tris.push([a, c, d]);
+        }
+    }
+    for t in tris {
+        let t = if flip { [t[0], t[2], t[1]] } else { t };
+        s.push_str(&format!("f {} {} {}\n", t[0], t[1], t[2]));
+    }
+    s
+}
+
+#[test]
+fn an_open_target_surface_works_like_the_closed_one_and_must_face_the_sampled_body() {
+    let dir = std::env::temp_dir().join(format!("genu-open-target-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("ball.obj"), sphere_obj(20.0, false, true)).unwrap();
+    std::fs::write(dir.join("cap.obj"), sphere_obj(20.0, true, true)).unwrap();
+    std::fs::write(dir.join("cap_inward.obj"), sphere_obj(20.0, true, false)).unwrap();
+    let with = |mesh: &str| {
+        let text = BASE.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]\ndensity_kg_m3 = 1000", &format!("mesh = \"{mesh}\"\nvisual = true"), 1);
+        Model::from_str(&text, "small.toml", &dir)
+    };
+    let clearance = |m: &Model| {
+        let ctx = m.context(&m.assembly);
+        m.system.forces.iter().filter_map(|f| f.clearance(&ctx)).fold(f64::INFINITY, f64::min)
+    };
+    let (closed, open) = (with("ball.obj").unwrap(), with("cap.obj").unwrap());
+    let (c0, c1) = (clearance(&closed), clearance(&open));
+    // the tibia's top sits 20 mm below the centre: 0 gap at the pole less the facet sagitta
+    assert!(c0.abs() < 1e-3 && (c0 - c1).abs() < 1e-12, "closed {c0} vs open {c1}");
+    let e = with("cap_inward.obj").err().unwrap().to_string();
+    assert!(e.contains("faces away from 'tibia'") && e.contains("reverse the triangles' winding"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -843,8 +843,24 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let smesh = parts[si].mesh.clone().ok_or_else(|| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}' has no mesh to sample", c.sampled.get_ref())))?;
         let tmesh = parts[ti].mesh.clone().ok_or_else(|| ctx.err(c.target.span(), &f("target"), format!("body '{}' has no mesh", c.target.get_ref())))?;
         let target_path = spec.body[ti].mesh.as_ref().map(|m| m.get_ref().clone()).unwrap_or_default();
-        cache::check_closed(&tmesh, Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed)")))?;
+        // a closed mesh, or an open surface (real implant CAD often ships only the articular
+        // surface) consistently oriented and facing the sampled body
         let sdf = cache::sdf(&tmesh, &parts[ti].in_body);
+        if cache::check_closed(&tmesh, Path::new(&target_path)).is_err() {
+            tmesh.check_oriented(Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
+            // the sampled body's centre must lie on the surface's outward side
+            let smesh_c = smesh.vertices.iter().sum::<Vec3>() / smesh.vertices.len().max(1) as f64;
+            let world = assembly[parts[si].body].pose.apply(&parts[si].in_body.apply(&smesh_c));
+            let local = assembly[parts[ti].body].pose.inverse_apply(&world);
+            let facing = sdf.query(&local, f64::INFINITY, None, false).is_some_and(|q| q.sd > 0.0);
+            if !facing {
+                return Err(ctx.err(
+                    c.target.span(),
+                    &f("target"),
+                    format!("the open surface of '{}' faces away from '{}' (its triangles' normals point away from it): reverse the triangles' winding", c.target.get_ref(), c.sampled.get_ref()),
+                ));
+            }
+        }
         let dir = ctx.v3(&c.sample_direction, &f("sample_direction"))?;
         let dir = Vec3::from(dir);
         if dir.norm() < 1e-12 {
