@@ -68,6 +68,8 @@ pub struct MeshSdf {
     face_normals: Vec<Vec3>,
     /// Per face and corner: vertex normal averaged over the faces within the crease angle.
     corner_normals: Vec<[Vec3; 3]>,
+    /// Per face: the smooth distance's (constant) Hessian, ½ Σ_k (n_k ∇b_kᵀ + ∇b_k n_kᵀ).
+    face_hessians: Vec<Mat3>,
     /// Per face and edge k: pseudo-normal (sum of the two adjacent face normals).
     edge_normals: Vec<[Vec3; 3]>,
     vertex_normals: Vec<Vec3>,
@@ -168,7 +170,7 @@ impl MeshSdf {
             *n = n.normalize();
         }
         let cos_crease = crease_deg.to_radians().cos();
-        let corner_normals = (0..nf)
+        let corner_normals: Vec<[Vec3; 3]> = (0..nf)
             .map(|i| {
                 let f = mesh.faces[i];
                 [0, 1, 2].map(|k| {
@@ -201,10 +203,21 @@ impl MeshSdf {
                 })
             })
             .collect();
+        let face_hessians = (0..nf)
+            .map(|i| {
+                let (g, cn) = (&bary_grads[i], &corner_normals[i]);
+                let mut hess = Mat3::zeros();
+                for k in 0..3 {
+                    hess += cn[k] * g[k].transpose() + g[k] * cn[k].transpose();
+                }
+                0.5 * hess
+            })
+            .collect();
         let mut sdf = MeshSdf {
             smooth_neighbour,
             mesh,
             face_normals,
+            face_hessians,
             corner_normals,
             edge_normals,
             vertex_normals,
@@ -405,20 +418,18 @@ impl MeshSdf {
             let cn = &self.corner_normals[fi];
             let mut d_tan = 0.0;
             let mut grad = n;
-            let mut hess = Mat3::zeros();
             for k in 0..3 {
                 let bk = g[k].dot(&(closest - v[(k + 1) % 3])); // barycentric of the projection
                 let hk = (p - v[k]).dot(&cn[k]);
                 d_tan += bk * hk;
                 grad += bk * cn[k] + hk * g[k];
-                hess += cn[k] * g[k].transpose() + g[k] * cn[k].transpose();
             }
             // the gradient itself (unit to within the mesh's discretisation), so that forces
             // along it derive exactly from the distance
             return SdQuery {
                 sd: 0.5 * (d_flat + d_tan),
                 normal: 0.5 * grad,
-                hessian: 0.5 * hess,
+                hessian: self.face_hessians[fi],
                 closest,
                 face,
                 feature,
