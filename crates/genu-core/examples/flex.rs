@@ -1,4 +1,7 @@
 //! Runs the shipped TKA model's passive flexion and prints a summary (development aid).
+//! Arguments: a model file (`*.toml`), `dynamic`, `varus D`, `slope D`, `thickness MM`,
+//! `repeat N` (time N runs after loading, for profiling); environment: `GENU_ALL` prints every
+//! row, `GENU_STATS` the Newton iterations per angle.
 use genu_core::model::Model;
 use genu_core::scenario::passive_flexion::{run_with_stats, FlexionOptions, Solver};
 use std::path::Path;
