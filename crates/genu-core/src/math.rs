@@ -95,6 +95,7 @@ mod tests {
 
     #[test]
     fn exp_log_round_trip_and_jacobian() {
+        #[allow(clippy::approx_constant)] // just short of π on purpose
         for phi in [Vec3::new(1e-9, 0.0, 0.0), Vec3::new(0.0, 3.14159, 0.0), Vec3::new(1.0, 2.0, -0.5).normalize() * 3.1] {
             assert!((log_so3(&exp_so3(&phi)) - phi).norm() < 1e-9, "{phi}");
         }
