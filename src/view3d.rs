@@ -496,15 +496,24 @@ pub struct Viewport3d {
     /// What the texture shows (camera, row, result, size): an unchanged view is not drawn
     /// again (a software rasterizer pays for every frame).
     drawn: Option<(Camera, usize, usize, [u32; 2])>,
+    /// When the texture was last drawn.
+    drawn_at: Option<std::time::Instant>,
+    /// Draw a new result at most every 100 ms (in a window; offscreen renders draw each).
+    pub throttle_results: bool,
 }
 
 impl Default for Viewport3d {
     fn default() -> Self {
-        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, scene: None, gpu: None, drawn: None }
+        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, scene: None, gpu: None, drawn: None, drawn_at: None, throttle_results: false }
     }
 }
 
 impl Viewport3d {
+    /// A viewport; `throttle` draws a new result at most every 100 ms (for a window).
+    pub fn throttled(throttle: bool) -> Viewport3d {
+        Viewport3d { throttle_results: throttle, ..Default::default() }
+    }
+
     /// Shows the view of `model_text` at `variation`, posed at the result row whose flexion
     /// is nearest to `cursor_deg` (the plots' cursor); handles orbit (drag), pan (right or
     /// middle drag) and zoom (scroll). Returns the view's screen rectangle.
@@ -539,9 +548,22 @@ impl Viewport3d {
         let size_px = [(size_pt.x * ppp).round().max(16.0) as u32, (size_pt.y * ppp).round().max(16.0) as u32];
         let key = (self.camera, row, rec.map_or(0, |r| r as *const Record as usize), size_px);
         let gpu = self.gpu.as_mut().expect("gpu just built");
-        let id = match (&gpu.target, self.drawn == Some(key)) {
+        // A new result alone (same camera, row and size) is drawn at most every 100 ms: while a
+        // slider is dragged results arrive every few tens of ms, and on a software rasterizer
+        // each redraw costs a frame's worth of time. The last one is always drawn.
+        let only_result = self.throttle_results && self.drawn.is_some_and(|d| (d.0, d.1, d.3) == (key.0, key.1, key.3) && d.2 != key.2);
+        let wait = self.drawn_at.map(|t| std::time::Duration::from_millis(100).saturating_sub(t.elapsed())).filter(|w| !w.is_zero());
+        let throttled = match (only_result, wait) {
+            (true, Some(w)) => {
+                ui.ctx().request_repaint_after(w);
+                true
+            }
+            _ => false,
+        };
+        let id = match (&gpu.target, self.drawn == Some(key) || throttled) {
             (Some(t), true) => t.id,
             _ => {
+                self.drawn_at = Some(std::time::Instant::now());
                 let (view_proj, view_dir) = self.camera.view_proj(size_px[0] as f32 / size_px[1] as f32);
                 let (tibia_model, flat) = scene.frame(rec, row, &view_dir);
                 self.drawn = Some(key);

@@ -97,7 +97,7 @@ impl GenuApp {
             let c = ctx.clone();
             Backend::Thread(Runner::spawn(model_text.clone(), model_name.clone(), move || c.request_repaint()))
         };
-        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: Default::default(), view_rect: None, regions: Vec::new(), bench: if inline { None } else { bench::UiBench::from_env() }, last_request: None, feathering_checked: false };
+        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: crate::view3d::Viewport3d::throttled(!inline), view_rect: None, regions: Vec::new(), bench: if inline { None } else { bench::UiBench::from_env() }, last_request: None, feathering_checked: false };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
