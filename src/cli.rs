@@ -341,39 +341,13 @@ fn sweep(a: SweepArgs) -> Result<()> {
     });
     eprintln!();
     // one long CSV: configuration and status first
-    let mut csv = String::new();
-    let mut header_done = false;
-    let mut failures = 0;
-    let mut columns: Vec<String> = Vec::new();
-    for r in results.iter().filter_map(|m| m.lock().ok().and_then(|g| g.clone())) {
-        if let Ok(rec) = r {
-            columns = rec.columns.clone();
-            break;
+    let runs: Vec<_> = configs.iter().zip(&results).map(|(c, slot)| (*c, slot.lock().ok().and_then(|g| g.clone()).unwrap_or_else(|| Err("not run".into())))).collect();
+    for (c, r) in &runs {
+        if let Err(e) = r {
+            eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm);
         }
     }
-    for (c, slot) in configs.iter().zip(&results) {
-        let r = slot.lock().ok().and_then(|g| g.clone()).unwrap_or_else(|| Err("not run".into()));
-        if !header_done {
-            csv.push_str("varus_deg,slope_deg,thickness_mm,status,");
-            csv.push_str(&columns.join(","));
-            csv.push('\n');
-            header_done = true;
-        }
-        match r {
-            Ok(rec) => {
-                let body = rec.to_csv();
-                for line in body.lines().skip(1) {
-                    csv.push_str(&format!("{},{},{},ok,{line}\n", c.varus_deg, c.slope_deg, c.thickness_mm));
-                }
-            }
-            Err(e) => {
-                failures += 1;
-                let msg = e.replace([',', '\n', '"'], ";");
-                csv.push_str(&format!("{},{},{},failed: {msg}{}\n", c.varus_deg, c.slope_deg, c.thickness_mm, ",".repeat(columns.len())));
-                eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm);
-            }
-        }
-    }
+    let (csv, failures) = crate::output::long_csv(&runs);
     write_atomic(&a.out, csv.as_bytes())?;
     let meta = metadata(&probe, &opts, serde_json::json!({
         "design": if a.full_factorial { "full-factorial" } else { "one-at-a-time" },

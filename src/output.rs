@@ -51,3 +51,27 @@ pub fn png_with_text(rgba: &[u8], width: u32, height: u32, text: &[(&str, String
 pub fn png_text(configuration: &str) -> Vec<(&'static str, String)> {
     vec![("Software", format!("genu {}", env!("CARGO_PKG_VERSION"))), ("Description", configuration.to_string())]
 }
+
+/// One long-format CSV of several configurations: `varus_deg,slope_deg,thickness_mm,status`
+/// in front of the runs' own columns; a failed configuration is one row whose `status` is
+/// `failed: <reason>` with empty cells. Returns the text and the number of failures.
+pub fn long_csv<R: std::borrow::Borrow<genu_core::record::Record>>(runs: &[(genu_core::model::Variation, std::result::Result<R, String>)]) -> (String, usize) {
+    let columns: Vec<String> = runs.iter().find_map(|(_, r)| r.as_ref().ok().map(|rec| rec.borrow().columns.clone())).unwrap_or_default();
+    let mut csv = format!("varus_deg,slope_deg,thickness_mm,status,{}\n", columns.join(","));
+    let mut failures = 0;
+    for (c, r) in runs {
+        match r {
+            Ok(rec) => {
+                for line in rec.borrow().to_csv().lines().skip(1) {
+                    csv.push_str(&format!("{},{},{},ok,{line}\n", c.varus_deg, c.slope_deg, c.thickness_mm));
+                }
+            }
+            Err(e) => {
+                failures += 1;
+                let msg = e.replace([',', '\n', '"'], ";");
+                csv.push_str(&format!("{},{},{},failed: {msg}{}\n", c.varus_deg, c.slope_deg, c.thickness_mm, ",".repeat(columns.len())));
+            }
+        }
+    }
+    (csv, failures)
+}

@@ -191,3 +191,34 @@ fn window_and_plot_pngs_carry_the_version_and_configuration() {
     assert!(h.query_by_label_contains("exists; pass --force").is_some());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn all_thesis_variations_export_as_one_long_csv() {
+    let dir = std::env::temp_dir().join(format!("genu-app-all-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("all.csv");
+    let mut h = harness();
+    h.run();
+    h.get_by_role(Role::TextInput).set_text_value_accesskit(out.to_str().unwrap());
+    h.run();
+    h.get_by_label("All thesis variations (CSV)").click();
+    h.run();
+    // the export runs on a thread; wait for its message (at most a minute)
+    for _ in 0..1200 {
+        h.run();
+        if h.query_by_label_contains("wrote ").is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(h.query_by_label_contains("(13 variations)").is_some(), "no completion message");
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines.next().unwrap().starts_with("varus_deg,slope_deg,thickness_mm,status,driver_deg,flexion_deg,"));
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 13 * 106);
+    assert!(rows.iter().all(|r| r.split(',').nth(3) == Some("ok")));
+    // the thesis's steps, in genu's convention: ±2/±4° varus and slope, ±1/±2 mm thickness
+    assert!(rows.iter().any(|r| r.starts_with("-4,0,0,ok,")) && rows.iter().any(|r| r.starts_with("0,0,2,ok,")));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -210,29 +210,26 @@ fn write_run(out: &PathBuf, force: bool, s: &Shown, model_text: &str, model_name
 }
 
 fn write_variations(out: &PathBuf, force: bool, text: &str, name: &str, progress: &AtomicUsize, ctx: &egui::Context) -> String {
-    let r = (|| -> anyhow::Result<usize> {
+    let r = (|| -> anyhow::Result<(usize, usize)> {
         check_writable(out, force)?;
         let configs = thesis_variations();
-        let mut csv = String::new();
+        let mut runs = Vec::with_capacity(configs.len());
         for (k, v) in configs.iter().enumerate() {
             let req = crate::runner::Request { variation: *v, release_pct: Vec::new() };
-            let rec = crate::runner::simulate(text, name, &req, &|| false).map_err(anyhow::Error::msg)?;
-            if k == 0 {
-                csv.push_str("varus_deg,slope_deg,thickness_mm,status,");
-                csv.push_str(&rec.columns.join(","));
-                csv.push('\n');
-            }
-            for line in rec.to_csv().lines().skip(1) {
-                csv.push_str(&format!("{},{},{},ok,{line}\n", v.varus_deg, v.slope_deg, v.thickness_mm));
-            }
+            runs.push((*v, crate::runner::simulate(text, name, &req, &|| false)));
             progress.store(k + 1, Ordering::Relaxed);
             ctx.request_repaint();
         }
+        let (csv, failures) = crate::output::long_csv(&runs);
+        if failures == configs.len() {
+            anyhow::bail!("every variation failed; nothing written");
+        }
         write_atomic(out, csv.as_bytes())?;
-        Ok(configs.len())
+        Ok((configs.len(), failures))
     })();
     match r {
-        Ok(n) => format!("wrote {} ({n} variations)", out.display()),
+        Ok((n, 0)) => format!("wrote {} ({n} variations)", out.display()),
+        Ok((n, f)) => format!("wrote {} ({n} variations, {f} failed: see their status column)", out.display()),
         Err(e) => format!("export failed: {e:#}"),
     }
 }
