@@ -113,6 +113,9 @@ impl ForceElement for FoundationContact {
     fn outputs(&self) -> Vec<&'static str> {
         EF_OUTPUTS.to_vec()
     }
+    fn sampled_body(&self) -> Option<usize> {
+        Some(self.body_a)
+    }
     fn reset(&self) {
         self.search.reset();
     }

@@ -370,6 +370,9 @@ impl ForceElement for HertzContact {
     fn outputs(&self) -> Vec<&'static str> {
         HERTZ_OUTPUTS.to_vec()
     }
+    fn sampled_body(&self) -> Option<usize> {
+        Some(self.body_a)
+    }
     fn reset(&self) {
         *self.state.lock().unwrap_or_else(|e| e.into_inner()) = PeakState::default();
     }

@@ -94,6 +94,11 @@ pub trait ForceElement: Send + Sync {
     }
     /// For ligaments: sets the zero-load length (m); ignored by other elements.
     fn set_zero_load_length(&mut self, _l0: f64) {}
+    /// For contacts: the body carrying the sampled surface (whose COM frame the contact point
+    /// outputs use).
+    fn sampled_body(&self) -> Option<usize> {
+        None
+    }
     /// For ligaments: the path's points, origin to insertion (for display).
     fn path(&self) -> &[Attachment] {
         &[]

@@ -222,7 +222,8 @@ fn solve_angle(
 struct Layout {
     columns: Vec<String>,
     ligaments: Vec<(usize, String)>,
-    contacts: Vec<(usize, String)>,
+    /// (output offset, name, sampled body)
+    contacts: Vec<(usize, String, usize)>,
 }
 
 impl Layout {
@@ -235,23 +236,23 @@ impl Layout {
             .filter(|(_, f)| f.category() == Category::Ligament)
             .map(|(i, f)| (sys.output_offsets[i], f.name().to_string()))
             .collect();
-        let contacts: Vec<(usize, String)> = sys
+        let contacts: Vec<(usize, String, usize)> = sys
             .forces
             .iter()
             .enumerate()
             .filter(|(_, f)| f.category() == Category::Contact)
-            .map(|(i, f)| (sys.output_offsets[i], f.name().to_string()))
+            .map(|(i, f)| (sys.output_offsets[i], f.name().to_string(), f.sampled_body().unwrap_or(model.tibia_frame.0)))
             .collect();
         let mut columns = vec!["driver_deg".to_string(), "flexion_deg".to_string()];
         for (_, n) in &ligaments {
             columns.push(format!("{n}_force_N"));
             columns.push(format!("{n}_strain"));
         }
-        for (_, n) in &contacts {
+        for (_, n, _) in &contacts {
             columns.push(format!("{n}_contact_N"));
         }
         columns.push("total_contact_N".into());
-        for (_, n) in &contacts {
+        for (_, n, _) in &contacts {
             columns.push(format!("{n}_ap_mm"));
             columns.push(format!("{n}_ml_mm"));
         }
@@ -272,19 +273,17 @@ impl Layout {
             row.push(Some(out[o + 1]));
         }
         let mut total = 0.0;
-        for (o, _) in &self.contacts {
+        for (o, _, _) in &self.contacts {
             row.push(Some(out[*o]));
             total += out[*o];
         }
         row.push(Some(total));
-        let (tb, tp) = model.tibia_frame;
         let side = if model.side == "left" { 1.0 } else { -1.0 };
-        for (o, _) in &self.contacts {
+        for (o, _, body) in &self.contacts {
             if out[*o] >= liftoff {
-                // contact point: sampled body's COM frame → tibia frame (assumes the insert is
-                // welded to the tibia, as in the TKA model)
-                let _ = tb;
-                let p = tp.inverse().apply(&(crate::math::Vec3::new(out[o + 2], out[o + 3], out[o + 4]) * 1e-3));
+                // contact point: sampled body's COM frame → world → tibia frame
+                let world = states[*body].pose.apply(&(crate::math::Vec3::new(out[o + 2], out[o + 3], out[o + 4]) * 1e-3));
+                let p = tibia.inverse_apply(&world);
                 row.push(Some(p.x * 1e3));
                 row.push(Some(side * p.z * 1e3));
             } else {
