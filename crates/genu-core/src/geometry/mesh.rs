@@ -157,31 +157,9 @@ impl TriMesh {
         Ok(())
     }
 
-    /// Checks that the triangles are consistently oriented (no edge used twice in the same
-    /// direction) and returns how many boundary edges the surface has (0: closed). An open,
-    /// consistently oriented surface can be a contact target: its outward side is where its
-    /// triangles' normals point.
-    pub fn check_oriented(&self, name: &Path) -> Result<usize> {
-        let edges = EdgeTable::new(&self.faces);
-        let mut boundary = 0usize;
-        for (k, &(key, _)) in edges.keys.iter().enumerate() {
-            let (a, b) = ((key >> 32) as u32, key as u32);
-            if k > 0 && edges.keys[k - 1].0 == key {
-                return Err(mesh_err(
-                    name,
-                    format!("edge between vertices {} and {} is used twice in the same direction: triangles are inconsistently oriented or the mesh is non-manifold", a + 1, b + 1),
-                ));
-            }
-            if edges.face(b, a).is_none() {
-                boundary += 1;
-            }
-        }
-        Ok(boundary)
-    }
-
-    /// Checks that the mesh is closed and consistently, outwardly oriented — required where
-    /// inside/outside or a volume is needed (mass from density).
-    pub fn check_closed(&self, name: &Path) -> Result<()> {
+    /// Scans the directed edges: an edge used twice in the same direction is an error; returns
+    /// the number of boundary edges (without a reverse twin) and the first one.
+    fn edge_scan(&self, name: &Path) -> Result<(usize, Option<(u32, u32)>)> {
         let edges = EdgeTable::new(&self.faces);
         let mut boundary = 0usize;
         let mut first = None;
@@ -198,6 +176,21 @@ impl TriMesh {
                 first.get_or_insert((a, b));
             }
         }
+        Ok((boundary, first))
+    }
+
+    /// Checks that the triangles are consistently oriented (no edge used twice in the same
+    /// direction) and returns how many boundary edges the surface has (0: closed). An open,
+    /// consistently oriented surface can be a contact target: its outward side is where its
+    /// triangles' normals point.
+    pub fn check_oriented(&self, name: &Path) -> Result<usize> {
+        self.edge_scan(name).map(|(b, _)| b)
+    }
+
+    /// Checks that the mesh is closed and consistently, outwardly oriented — required where
+    /// inside/outside or a volume is needed (mass from density).
+    pub fn check_closed(&self, name: &Path) -> Result<()> {
+        let (boundary, first) = self.edge_scan(name)?;
         if let Some((a, b)) = first {
             let mut ab = [a, b];
             ab.sort();
