@@ -19,6 +19,17 @@ fn harness() -> Harness<'static, GenuApp> {
         .build_eframe(|cc| GenuApp::new(Arc::new(BUILTIN_MODEL.to_string()), BUILTIN_NAME.to_string(), &cc.egui_ctx, true))
 }
 
+/// A fresh temporary folder `genu-<tag>-<pid>` and the app with its export file set to
+/// `<folder>/<file>`.
+fn exporting(tag: &str, file: &str) -> (std::path::PathBuf, Harness<'static, GenuApp>) {
+    let dir = std::env::temp_dir().join(format!("genu-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut h = harness();
+    h.run();
+    h.get_by_role(Role::TextInput).set_text_value_accesskit(dir.join(file).to_str().unwrap());
+    (dir, h)
+}
+
 fn peak(h: &Harness<'static, GenuApp>, col: &str) -> f64 {
     h.state().current().unwrap().record.values(col).unwrap().into_iter().fold(0.0, f64::max)
 }
@@ -99,12 +110,8 @@ fn genu_render_writes_the_app_headless() {
 
 #[test]
 fn export_writes_the_current_run_like_genu_simulate() {
-    let dir = std::env::temp_dir().join(format!("genu-app-export-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let (dir, mut h) = exporting("app-export", "run.csv");
     let out = dir.join("run.csv");
-    let mut h = harness();
-    h.run();
-    h.get_by_role(Role::TextInput).set_text_value_accesskit(out.to_str().unwrap());
     h.run();
     h.get_by_label("Current run (CSV)").click();
     h.run();
@@ -164,11 +171,7 @@ fn png_text(path: &std::path::Path) -> (Vec<(String, String)>, (u32, u32)) {
 
 #[test]
 fn window_and_plot_pngs_carry_the_version_and_configuration() {
-    let dir = std::env::temp_dir().join(format!("genu-app-png-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mut h = harness();
-    h.run();
-    h.get_by_role(Role::TextInput).set_text_value_accesskit(dir.join("run.csv").to_str().unwrap());
+    let (dir, mut h) = exporting("app-png", "run.csv");
     h.get_by_role_and_label(Role::Slider, "Varus + / valgus −").set_value_accesskit(2.0);
     h.run();
     h.get_by_label("Window (PNG)").click();
@@ -194,12 +197,8 @@ fn window_and_plot_pngs_carry_the_version_and_configuration() {
 
 #[test]
 fn all_thesis_variations_export_as_one_long_csv() {
-    let dir = std::env::temp_dir().join(format!("genu-app-all-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let (dir, mut h) = exporting("app-all", "all.csv");
     let out = dir.join("all.csv");
-    let mut h = harness();
-    h.run();
-    h.get_by_role(Role::TextInput).set_text_value_accesskit(out.to_str().unwrap());
     h.run();
     h.get_by_label("All thesis variations (CSV)").click();
     h.run();

@@ -167,8 +167,7 @@ impl HertzContact {
                     .collect()
             })
             .collect();
-        let mut search = SampleSearch::new(&grid.points, 1e-3, true).with_neighbours(nb);
-        search.skin = 0.1e-3;
+        let search = SampleSearch::new(&grid.points, 0.1e-3, true).with_neighbours(nb);
         HertzContact { name, body_a, grid, body_b, target, target_com, params, friction, search, state: Mutex::new(PeakState::default()) }
     }
 

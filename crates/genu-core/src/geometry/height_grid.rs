@@ -277,24 +277,6 @@ impl HeightGrid {
         let (fv, wv, dv, ddv) = axis(s[1].clamp(0.0, (self.nv - 1) as f64), self.nv);
         Stencil { first: [fu, fv], w: [wu, wv], dw: [du, dv], ddw: [ddu, ddv] }
     }
-
-    /// Interpolated surface point at `s` (node units).
-    pub fn point_at(&self, s: [f64; 2]) -> Vec3 {
-        let st = self.stencil(s);
-        let mut p = Vec3::zeros();
-        for a in 0..WIDTH {
-            for b in 0..WIDTH {
-                p += st.weight(a, b).0 * self.points[self.index(st.first[0] + a, st.first[1] + b)];
-            }
-        }
-        p
-    }
-
-    /// Upper bound of the grid's extent from its centroid (m).
-    pub fn radius(&self) -> f64 {
-        let c = self.points.iter().sum::<Vec3>() / self.points.len() as f64;
-        self.points.iter().map(|p| (p - c).norm()).fold(0.0, f64::max)
-    }
 }
 
 #[cfg(test)]
