@@ -53,7 +53,7 @@ use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{point_jt, Mat12, PointSum, Vec12};
 use crate::mech::{Loads, Pose};
-use super::search::SampleSearch;
+use super::search::{Hit, SampleSearch};
 use std::sync::Mutex;
 
 /// Depths beyond this (m) are not resolved: a node farther than `FAR` outside the target
@@ -99,10 +99,15 @@ struct PeakState {
     peaks: Vec<[f64; 2]>,
     /// Per node: the target triangle that answered last (walk hint), u32::MAX if none.
     hints: Vec<u32>,
-    /// Per node: the evaluation (`stamp`) whose depth `memo` holds.
+    /// Per node: the evaluation (`stamp`) whose depth `memo` and `g` hold.
     seen: Vec<u32>,
     memo: Vec<Option<NodeDepth>>,
+    /// Per node: the depth g (−`FAR` for none), as `memo`.
+    g: Vec<f64>,
     stamp: u32,
+    /// Scratch, kept to avoid allocating per evaluation.
+    hits: Vec<Hit>,
+    seeds: Vec<[f64; 2]>,
 }
 
 /// The deepest point of the interpolated depth field.
@@ -111,8 +116,6 @@ struct Peak {
     s: [f64; 2],
     /// δ (m; negative: the clearance).
     delta: f64,
-    /// Window nodes (index, depth), 6 × 6, row-major over the stencil.
-    nodes: [(usize, Option<NodeDepth>); WIDTH * WIDTH],
     stencil: crate::geometry::height_grid::Stencil,
     /// Axes free to move (not held at the grid's border by an outward gradient).
     free: [bool; 2],
@@ -167,7 +170,10 @@ impl HertzContact {
                     .collect()
             })
             .collect();
-        let search = SampleSearch::new(&grid.points, 0.1e-3, true).with_neighbours(nb);
+        // skin 50 µm: the insert slides ≈ 0.4 mm per degree under the condyle, so the list is
+        // rebuilt about once per angle whatever the skin, and a thin one lists fewer nodes
+        // (a TKA flexion: 4 % fewer instructions than 0.1 mm; 30 µm rebuilds within an angle)
+        let search = SampleSearch::new(&grid.points, 0.05e-3, true).with_neighbours(nb);
         HertzContact { name, body_a, grid, body_b, target, target_com, params, friction, search, state: Mutex::new(PeakState::default()) }
     }
 
@@ -183,11 +189,11 @@ impl HertzContact {
     /// The local maxima of the interpolated depth that matter: every node deeper than −`MARGIN`
     /// and within `WINDOW` of the deepest one is known exactly (the candidate search), the discrete maxima
     /// among them seed a projected Newton ascent on ĝ (from the previous evaluation's maximiser
-    /// where one lies within 1.5 nodes), and coinciding results are merged.
-    fn peaks(&self, rel: &Pose, rb: &Mat3) -> Vec<Peak> {
-        let hits = self.search.hits(&self.grid.points, &self.target, &self.target_com, rel, rb, Some(WINDOW), -MARGIN);
-        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        let PeakState { peaks: last, hints, seen, memo, stamp } = &mut *st;
+    /// where one lies within 1.5 nodes), and coinciding results are merged. The peaks' window
+    /// nodes' depths are left in `st.memo`.
+    fn peaks(&self, rel: &Pose, rb: &Mat3, st: &mut PeakState) -> Vec<Peak> {
+        let PeakState { peaks: last, hints, seen, memo, g, stamp, hits, seeds } = st;
+        self.search.hits_into(&self.grid.points, &self.target, &self.target_com, rel, rb, Some(WINDOW), -MARGIN, hits);
         if hits.is_empty() {
             last.clear();
             return Vec::new();
@@ -197,6 +203,7 @@ impl HertzContact {
             *hints = vec![u32::MAX; nn];
             *seen = vec![0; nn];
             *memo = vec![None; nn];
+            *g = vec![-FAR; nn];
         }
         *stamp = stamp.wrapping_add(1);
         if *stamp == 0 {
@@ -204,16 +211,18 @@ impl HertzContact {
             *stamp = 1;
         }
         let stamp = *stamp;
-        for h in &hits {
+        let turned = *rb != Mat3::identity();
+        for h in hits.iter() {
             let k = h.idx as usize;
             seen[k] = stamp;
-            memo[k] = Some(NodeDepth { g: h.depth, n: rb.transpose() * h.n, h: rb.transpose() * h.h * rb });
+            memo[k] = Some(if turned { NodeDepth { g: h.depth, n: rb.transpose() * h.n, h: rb.transpose() * h.h * rb } } else { NodeDepth { g: h.depth, n: h.n, h: h.h } });
+            g[k] = h.depth;
         }
         // discrete maxima among the hits (ties broken by index); hits are sorted by index
         let nv = self.grid.nv;
         let find = |k: usize| hits.binary_search_by_key(&(k as u32), |h| h.idx).ok().map(|i| hits[i].depth);
-        let mut seeds: Vec<[f64; 2]> = Vec::new();
-        for h in &hits {
+        seeds.clear();
+        for h in hits.iter() {
             let k = h.idx as usize;
             let (i, j) = ((k / nv) as i64, (k % nv) as i64);
             let mut is_max = true;
@@ -238,15 +247,16 @@ impl HertzContact {
                 seeds.push(*warm.unwrap_or(&node));
             }
         }
-        let mut depth = |k: usize| -> Option<NodeDepth> {
+        let mut depth = |k: usize| -> f64 {
             if seen[k] != stamp {
                 seen[k] = stamp;
                 memo[k] = self.depth(k, rel, hints);
+                g[k] = memo[k].map_or(-FAR, |d| d.g);
             }
-            memo[k]
+            g[k]
         };
         let mut found: Vec<Peak> = Vec::new();
-        for s0 in seeds {
+        for &s0 in seeds.iter() {
             let p = self.ascend(s0, &mut depth);
             match found.iter_mut().find(|q| (q.s[0] - p.s[0]).abs() < 0.25 && (q.s[1] - p.s[1]).abs() < 0.25) {
                 Some(q) if q.delta >= p.delta => {}
@@ -255,30 +265,37 @@ impl HertzContact {
             }
         }
         found.sort_by(|a, b| a.s[0].total_cmp(&b.s[0]).then(a.s[1].total_cmp(&b.s[1])));
-        *last = found.iter().map(|p| p.s).collect();
+        last.clear();
+        last.extend(found.iter().map(|p| p.s));
         found
     }
 
-    /// Projected Newton ascent of ĝ from `s` (node units) to a local maximum.
-    fn ascend(&self, mut s: [f64; 2], depth: &mut dyn FnMut(usize) -> Option<NodeDepth>) -> Peak {
-        let hi = [(self.grid.nu - 1) as f64, (self.grid.nv - 1) as f64];
-        // value, gradient and Hessian (node units) of ĝ at s
-        let eval = |s: [f64; 2], depth: &mut dyn FnMut(usize) -> Option<NodeDepth>| {
-            let stn = self.grid.stencil(s);
-            let (mut v, mut g, mut h) = (0.0, [0.0; 2], [0.0; 3]);
-            for a in 0..WIDTH {
-                for b in 0..WIDTH {
-                    let gi = depth(self.grid.index(stn.first[0] + a, stn.first[1] + b)).map_or(-FAR, |d| d.g);
-                    let (w, dw, hw) = stn.weight(a, b);
-                    v += w * gi;
-                    g = [g[0] + dw[0] * gi, g[1] + dw[1] * gi];
-                    h = [h[0] + hw[0] * gi, h[1] + hw[1] * gi, h[2] + hw[2] * gi];
-                }
+    /// Value, gradient and Hessian (node units) of ĝ at `s`, and its stencil (separably: first
+    /// along v for each row of the window, then along u).
+    #[inline]
+    fn interpolate(&self, s: [f64; 2], depth: &mut dyn FnMut(usize) -> f64) -> ((f64, [f64; 2], [f64; 3]), crate::geometry::height_grid::Stencil) {
+        let stn = self.grid.stencil(s);
+        let (mut r0, mut r1, mut r2) = ([0.0; WIDTH], [0.0; WIDTH], [0.0; WIDTH]);
+        for a in 0..WIDTH {
+            let row = self.grid.index(stn.first[0] + a, stn.first[1]);
+            for b in 0..WIDTH {
+                let gi = depth(row + b);
+                r0[a] += stn.w[1][b] * gi;
+                r1[a] += stn.dw[1][b] * gi;
+                r2[a] += stn.ddw[1][b] * gi;
             }
-            (v, g, h)
-        };
-        let mut cur = eval(s, depth);
+        }
+        let dot = |x: &[f64; WIDTH], y: &[f64; WIDTH]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+        let (w, dw, ddw) = (&stn.w[0], &stn.dw[0], &stn.ddw[0]);
+        ((dot(w, &r0), [dot(dw, &r0), dot(w, &r1)], [dot(ddw, &r0), dot(dw, &r1), dot(w, &r2)]), stn)
+    }
+
+    /// Projected Newton ascent of ĝ from `s` (node units) to a local maximum.
+    fn ascend(&self, mut s: [f64; 2], depth: &mut dyn FnMut(usize) -> f64) -> Peak {
+        let hi = [(self.grid.nu - 1) as f64, (self.grid.nv - 1) as f64];
+        let mut cur = self.interpolate(s, depth).0;
         let mut free = [true; 2];
+        let mut moved = false;
         for _ in 0..60 {
             let (v, g, h) = cur;
             // active set: an axis at the border whose gradient points outwards stays there
@@ -302,9 +319,13 @@ impl HertzContact {
                 }
             }
             let len = ds[0].abs().max(ds[1].abs());
-            if len < 1e-9 {
-                // converged (ĝ changes by ≈ G len², far below rounding): take the last step
-                s = [(s[0] + ds[0]).clamp(0.0, hi[0]), (s[1] + ds[1]).clamp(0.0, hi[1])];
+            if len < 1e-6 {
+                // converged: ĝ would change by ≈ |G| len² < 1e-17 m (G ≈ h²/R ≈ 1e-5 m per
+                // node² for conforming surfaces), below the rounding of ĝ itself, where a trial
+                // could no longer be told from the current point; take the last step
+                let last = [(s[0] + ds[0]).clamp(0.0, hi[0]), (s[1] + ds[1]).clamp(0.0, hi[1])];
+                moved |= last != s;
+                s = last;
                 break;
             }
             // at most one cell per step, halved until ĝ does not fall
@@ -318,10 +339,11 @@ impl HertzContact {
                 if trial == s {
                     break;
                 }
-                let next = eval(trial, depth);
+                let next = self.interpolate(trial, depth).0;
                 if next.0 >= v {
                     s = trial;
                     cur = next;
+                    moved = false;
                     accepted = true;
                     break;
                 }
@@ -331,18 +353,19 @@ impl HertzContact {
                 break;
             }
         }
-        let stencil = self.grid.stencil(s);
-        let mut nodes = [(0usize, None); WIDTH * WIDTH];
-        let mut delta = 0.0;
-        for a in 0..WIDTH {
-            for b in 0..WIDTH {
-                let k = self.grid.index(stencil.first[0] + a, stencil.first[1] + b);
-                let d = depth(k);
-                delta += stencil.weight(a, b).0 * d.map_or(-FAR, |d| d.g);
-                nodes[a * WIDTH + b] = (k, d);
-            }
+        let ((delta, _, _), stencil) = if moved { self.interpolate(s, depth) } else { (cur, self.grid.stencil(s)) };
+        Peak { s, delta, stencil, free }
+    }
+}
+
+/// m += s x yᵀ on the leading `n` × `n` block.
+#[inline]
+fn outer(m: &mut Mat12, s: f64, x: &Vec12, y: &Vec12, n: usize) {
+    for j in 0..n {
+        let sy = s * y[j];
+        for i in 0..n {
+            m[(i, j)] += sy * x[i];
         }
-        Peak { s, delta, nodes, stencil, free }
     }
 }
 
@@ -377,7 +400,9 @@ impl ForceElement for HertzContact {
     }
     fn clearance(&self, ctx: &EvalContext) -> Option<f64> {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        let peaks = self.peaks(&rel, &ctx.states[self.body_b].pose.r);
+        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let peaks = self.peaks(&rel, &ctx.states[self.body_b].pose.r, &mut st);
+        drop(st);
         Some(match peaks.iter().map(|p| p.delta).fold(f64::NEG_INFINITY, f64::max) {
             d if d.is_finite() => -d,
             // no node within MARGIN: the nodes' nearest approach
@@ -392,7 +417,9 @@ impl ForceElement for HertzContact {
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = ctx.relative_pose(self.body_b, self.body_a);
         let rbm = sb.pose.r;
-        let mut peaks = self.peaks(&rel, &rbm);
+        let mut guard = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let st = &mut *guard;
+        let mut peaks = self.peaks(&rel, &rbm, st);
         peaks.retain(|p| p.delta > 0.0);
         if peaks.is_empty() {
             return;
@@ -421,7 +448,10 @@ impl ForceElement for HertzContact {
             gss: [f64; 3],
             free: [bool; 2],
         }
-        let mut nodes: Vec<N> = Vec::with_capacity(WIDTH * WIDTH * peaks.len());
+        // B's frame is often the world's (a fixed femur): then nothing needs turning
+        let turned = rbm != Mat3::identity();
+        let mut nodes: Vec<N> = Vec::new();
+        let mut unit_sum = PointSum::default();
         let mut per_peak: Vec<P> = Vec::with_capacity(peaks.len());
         let mut abar = Vec12::zeros();
         let mut xc = Vec3::zeros();
@@ -429,9 +459,13 @@ impl ForceElement for HertzContact {
         let mut nsum = Vec3::zeros();
         for (peak, &w_k) in peaks.iter().zip(&wk) {
             let mut pp = P { w: w_k, a: Vec12::zeros(), c: [Vec12::zeros(); 2], gss: [0.0; 3], free: peak.free };
+            // Σ c_i n_i, Σ c_i r_ai × n_i, Σ c_i r_bi × n_i for c = B_i, ∂_u B_i, ∂_v B_i: the
+            // rows of a_k and C_k (B's lever only when B moves)
+            let (mut sn, mut sta, mut stb) = ([Vec3::zeros(); 3], [Vec3::zeros(); 3], [Vec3::zeros(); 3]);
             for a in 0..WIDTH {
                 for b in 0..WIDTH {
-                    let (idx, depth) = peak.nodes[a * WIDTH + b];
+                    let idx = self.grid.index(peak.stencil.first[0] + a, peak.stencil.first[1] + b);
+                    let depth = st.memo[idx];
                     let (w, dw, hw) = peak.stencil.weight(a, b);
                     let ra = sa.pose.r * self.grid.points[idx];
                     let x = sa.pose.p + ra;
@@ -439,18 +473,33 @@ impl ForceElement for HertzContact {
                     let Some(d) = depth else { continue };
                     pp.gss = [pp.gss[0] + hw[0] * d.g, pp.gss[1] + hw[1] * d.g, pp.gss[2] + hw[2] * d.g];
                     let rb = x - sb.pose.p;
-                    let n = rbm * d.n;
-                    let (ta, tb) = (ra.cross(&n), rb.cross(&n));
-                    let av = Vec12::from_column_slice(&[n.x, n.y, n.z, ta.x, ta.y, ta.z, -n.x, -n.y, -n.z, -tb.x, -tb.y, -tb.z]);
-                    pp.a += w * av;
-                    pp.c[0] += dw[0] * av;
-                    pp.c[1] += dw[1] * av;
+                    let n = if turned { rbm * d.n } else { d.n };
+                    let ta = ra.cross(&n);
+                    let tb = if db.is_some() { rb.cross(&n) } else { Vec3::zeros() };
+                    for (m, c) in [w, dw[0], dw[1]].into_iter().enumerate() {
+                        sn[m] += c * n;
+                        sta[m] += c * ta;
+                        stb[m] += c * tb;
+                    }
                     nsum += w_k * w * n;
-                    let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
-                    ddot += w_k * w * (-n.dot(&vrel));
-                    nodes.push(N { w: w_k * w, ra, rb, n, h: rbm * d.h * rbm.transpose() });
+                    if ctx.damping {
+                        let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
+                        ddot += w_k * w * (-n.dot(&vrel));
+                    }
+                    let h = if turned { rbm * d.h * rbm.transpose() } else { d.h };
+                    if db.is_none() {
+                        // against a fixed target: sum the nodes at once, per unit F_n
+                        if w != 0.0 {
+                            unit_sum.add(&ra, &(w_k * w * n), &((w_k * w) * h));
+                        }
+                    } else {
+                        nodes.push(N { w: w_k * w, ra, rb, n, h });
+                    }
                 }
             }
+            let row = |m: usize| Vec12::from_column_slice(&[sn[m].x, sn[m].y, sn[m].z, sta[m].x, sta[m].y, sta[m].z, -sn[m].x, -sn[m].y, -sn[m].z, -stb[m].x, -stb[m].y, -stb[m].z]);
+            pp.a = row(0);
+            pp.c = [row(1), row(2)];
             abar += w_k * pp.a;
             per_peak.push(pp);
         }
@@ -462,12 +511,7 @@ impl ForceElement for HertzContact {
         // signed distance's Hessian), the field's rotation with B and B's lever (see
         // `Loads::contact_pair`)
         if db.is_none() {
-            // against a fixed target: sum the nodes first
-            let mut sum = PointSum::default();
-            for nd in nodes.iter().filter(|nd| nd.w != 0.0) {
-                sum.add(&nd.ra, &(fn_total * nd.w * nd.n), &((fn_total * nd.w) * nd.h));
-            }
-            sum.apply(loads, da);
+            unit_sum.scaled(fn_total).apply(loads, da);
         } else {
             for nd in nodes.iter().filter(|nd| nd.w != 0.0) {
                 let f = fn_total * nd.w * nd.n;
@@ -507,25 +551,37 @@ impl ForceElement for HertzContact {
         // with the pose, F w_k C_kᵀ G_k⁻¹ C_k, and the smooth maximum's spread,
         // −(F/τ)(Σ w_k a_k a_kᵀ − ā āᵀ) (F = F_n; the damping term's position derivative is
         // neglected, see `force`)
-        let mut kk: Mat12 = -(k * e * delta.powf(e - 1.0)) * abar * abar.transpose();
-        let mut spread = -abar * abar.transpose();
+        // against a fixed target only B's half of the 12 rows is used: outer products on the
+        // first 6 (`n`)
+        let n = if db.is_some() { 12 } else { 6 };
+        let mut kk = Mat12::zeros();
+        outer(&mut kk, -(k * e * delta.powf(e - 1.0)), &abar, &abar, n);
+        let mut spread = Mat12::zeros();
+        if per_peak.len() > 1 {
+            outer(&mut spread, -1.0, &abar, &abar, n);
+        }
         for pp in &per_peak {
             let (c, gss, f) = (&pp.c, pp.gss, fn_total * pp.w);
-            spread += pp.w * pp.a * pp.a.transpose();
+            if per_peak.len() > 1 {
+                outer(&mut spread, pp.w, &pp.a, &pp.a, n);
+            }
             match pp.free {
                 [true, true] => {
                     let det = gss[0] * gss[2] - gss[1] * gss[1];
                     if gss[0] < 0.0 && det > 0.0 {
                         // G⁻¹ = [g22 −g12; −g12 g11] / det
                         let (i00, i01, i11) = (gss[2] / det, -gss[1] / det, gss[0] / det);
-                        kk += f * (i00 * c[0] * c[0].transpose() + i01 * (c[0] * c[1].transpose() + c[1] * c[0].transpose()) + i11 * c[1] * c[1].transpose());
+                        outer(&mut kk, f * i00, &c[0], &c[0], n);
+                        outer(&mut kk, f * i01, &c[0], &c[1], n);
+                        outer(&mut kk, f * i01, &c[1], &c[0], n);
+                        outer(&mut kk, f * i11, &c[1], &c[1], n);
                     }
                 }
                 [f0, f1] => {
                     for (ax, free) in [(0, f0), (1, f1)] {
                         let gaa = gss[2 * ax];
                         if free && gaa < 0.0 {
-                            kk += (f / gaa) * c[ax] * c[ax].transpose();
+                            outer(&mut kk, f / gaa, &c[ax], &c[ax], n);
                         }
                     }
                 }
@@ -536,18 +592,27 @@ impl ForceElement for HertzContact {
         }
         Loads::add_pair(&mut loads.k, [da, db], &kk);
         // damping: D = −S ā āᵀ
-        let dd: Mat12 = -cstep * abar * abar.transpose();
-        Loads::add_pair(&mut loads.d, [da, db], &dd);
+        if cstep != 0.0 {
+            let mut dd = Mat12::zeros();
+            outer(&mut dd, -cstep, &abar, &abar, n);
+            Loads::add_pair(&mut loads.d, [da, db], &dd);
+        }
         if self.friction.is_some() {
             // the friction force scales with F_n, whose velocity derivative is −S āᵀ
             let mut gc = Vec12::zeros();
             gc.fixed_rows_mut::<6>(0).copy_from(&(point_jt(&rca) * f_fric));
             gc.fixed_rows_mut::<6>(6).copy_from(&(-(point_jt(&rcb) * f_fric)));
-            let df: Mat12 = -(cstep / fn_total) * gc * abar.transpose();
-            Loads::add_pair(&mut loads.d, [da, db], &df);
-            // and its position derivative through F_n: ∂F_n/∂Δ = −K e δ^(e−1) ā
-            let dk: Mat12 = -(k * e * delta.powf(e - 1.0) / fn_total) * gc * abar.transpose();
-            Loads::add_pair(&mut loads.k, [da, db], &dk);
+            if f_fric != Vec3::zeros() {
+                if cstep != 0.0 {
+                    let mut df = Mat12::zeros();
+                    outer(&mut df, -(cstep / fn_total), &gc, &abar, n);
+                    Loads::add_pair(&mut loads.d, [da, db], &df);
+                }
+                // and its position derivative through F_n: ∂F_n/∂Δ = −K e δ^(e−1) ā
+                let mut dk = Mat12::zeros();
+                outer(&mut dk, -(k * e * delta.powf(e - 1.0) / fn_total), &gc, &abar, n);
+                Loads::add_pair(&mut loads.k, [da, db], &dk);
+            }
             loads.damping_pp(da, &rca, da, &rca, &fric_jac);
             loads.damping_pp(da, &rca, db, &rcb, &(-fric_jac));
             loads.damping_pp(db, &rcb, da, &rca, &(-fric_jac));

@@ -237,6 +237,15 @@ impl SampleSearch {
     /// by the motion bound since; the deepest exact depth gives the lower bound of the maximum.
     #[allow(clippy::too_many_arguments)]
     pub fn hits(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3, window: Option<f64>, min_depth: f64) -> Vec<Hit> {
+        let mut hits = Vec::new();
+        self.hits_into(samples, target, com, rel, rb, window, min_depth, &mut hits);
+        hits
+    }
+
+    /// As [`SampleSearch::hits`], into `hits` (cleared first; no allocation once it has grown).
+    #[allow(clippy::too_many_arguments)]
+    pub fn hits_into(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3, window: Option<f64>, min_depth: f64, hits: &mut Vec<Hit>) {
+        hits.clear();
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
         // |ΔR x| ≤ θ |x| with θ the angle of ΔR = R R₀ᵀ, from ‖R − R₀‖_F = 2√2 sin(θ/2)
         let bound = |r0: &Pose| {
@@ -256,9 +265,9 @@ impl SampleSearch {
         cache.lb_max -= e;
         let Cache { candidates, ub, lb_max, .. } = &mut *cache;
         let floor = window.map(|w| *lb_max - w).unwrap_or(f64::NEG_INFINITY);
-        let mut hits = Vec::new();
         let mut deepest = f64::NEG_INFINITY;
         let slack = if self.smooth { SLACK } else { 0.0 };
+        let turned = *rb != Mat3::identity();
         for ((i, hint, _), u) in candidates.iter_mut().zip(ub.iter_mut()) {
             *u += e;
             if *u <= min_depth || *u < floor {
@@ -272,7 +281,11 @@ impl SampleSearch {
                     *u = -q.sd;
                     deepest = deepest.max(-q.sd);
                     if -q.sd > min_depth {
-                        hits.push(Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() });
+                        hits.push(if turned {
+                            Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() }
+                        } else {
+                            Hit { idx: *i, depth: -q.sd, n: q.normal, h: q.hessian }
+                        });
                     }
                 }
                 // farther than `radius` from the surface, outside: depth below −radius + slack
@@ -281,7 +294,6 @@ impl SampleSearch {
         }
         *lb_max = lb_max.max(deepest);
         cache.last_eval = Some(*rel);
-        hits
     }
 }
 

@@ -78,11 +78,33 @@ pub struct MeshSdf {
     /// Per face and edge k: the face across it, if the two meet at less than the crease angle
     /// (walks stop at creases and fall back to the hierarchy).
     smooth_neighbour: Vec<[u32; 3]>,
+    /// Per face, in one record for the walk: the barycentric coordinates as affine functions
+    /// of the point and the planes of the flat and tangent-plane distances.
+    walk: Vec<FaceWalk>,
     nodes: Vec<Node>,
     order: Vec<u32>,
 }
 
 const LEAF: usize = 4;
+
+/// One face's data for walking and for the smooth distance, packed together (a walk step
+/// reads one record): b_k(p) = g_k·p + o_k, d_flat = n·p − d_n, (p − v_k)·n_k = n_k·p − d_k.
+#[derive(Debug, Clone, Copy)]
+struct FaceWalk {
+    g: [Vec3; 3],
+    o: [f64; 3],
+    n: Vec3,
+    dn: f64,
+    cn: [Vec3; 3],
+    dc: [f64; 3],
+}
+
+impl FaceWalk {
+    #[inline]
+    fn bary(&self, p: &Vec3) -> [f64; 3] {
+        [self.g[0].dot(p) + self.o[0], self.g[1].dot(p) + self.o[1], self.g[2].dot(p) + self.o[2]]
+    }
+}
 
 fn closest_on_triangle(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> (Vec3, Feature) {
     // Ericson, Real-Time Collision Detection §5.1.5
@@ -213,7 +235,21 @@ impl MeshSdf {
                 0.5 * hess
             })
             .collect();
+        let walk = (0..nf)
+            .map(|i| {
+                let (v, g, n, cn) = (mesh.tri(i), bary_grads[i], face_normals[i], corner_normals[i]);
+                FaceWalk {
+                    g,
+                    o: [0, 1, 2].map(|k| -g[k].dot(&v[(k + 1) % 3])),
+                    n,
+                    dn: n.dot(&v[0]),
+                    cn,
+                    dc: [0, 1, 2].map(|k| cn[k].dot(&v[k])),
+                }
+            })
+            .collect();
         let mut sdf = MeshSdf {
+            walk,
             smooth_neighbour,
             mesh,
             face_normals,
@@ -355,16 +391,21 @@ impl MeshSdf {
         }
         let mut prev = usize::MAX;
         for _ in 0..24 {
-            let v = self.mesh.tri(f);
-            let g = &self.bary_grads[f];
-            let b = [0, 1, 2].map(|k| g[k].dot(&(p - v[(k + 1) % 3])));
-            let (kmin, bmin) = (0..3).map(|k| (k, b[k])).fold((0, f64::INFINITY), |a, x| if x.1 < a.1 { x } else { a });
+            let fw = &self.walk[f];
+            let b = fw.bary(p);
+            let (kmin, bmin) = if b[0] <= b[1] && b[0] <= b[2] {
+                (0, b[0])
+            } else if b[1] <= b[2] {
+                (1, b[1])
+            } else {
+                (2, b[2])
+            };
             if bmin >= 0.0 {
-                let closest = b[0] * v[0] + b[1] * v[1] + b[2] * v[2];
-                if (p - closest).norm() > max_dist {
+                let d_flat = fw.n.dot(p) - fw.dn;
+                if d_flat.abs() > max_dist {
                     return None;
                 }
-                return Some(self.evaluate(p, f as u32, closest, Feature::Face, smooth));
+                return Some(self.face_interior(p, f as u32, &b, d_flat, smooth));
             }
             // leave across the edge opposite the most negative coordinate: edge (k+1 → k+2)
             let edge = (kmin + 1) % 3;
@@ -374,6 +415,7 @@ impl MeshSdf {
             }
             if next as usize == prev {
                 // between two faces whose projections both exclude the point: a convex edge
+                let v = self.mesh.tri(f);
                 let (closest, feature) = closest_on_triangle(p, &v[0], &v[1], &v[2]);
                 if (p - closest).norm() > max_dist {
                     return None;
@@ -387,6 +429,25 @@ impl MeshSdf {
             f = next as usize;
         }
         self.query(p, max_dist, Some(f as u32), smooth)
+    }
+
+    /// The (smooth) signed distance of a point whose projection falls inside face `f`, with
+    /// its barycentric coordinates `b` and flat distance `d_flat` (see the module doc).
+    #[inline]
+    fn face_interior(&self, p: &Vec3, face: u32, b: &[f64; 3], d_flat: f64, smooth: bool) -> SdQuery {
+        let fw = &self.walk[face as usize];
+        let closest = p - d_flat * fw.n;
+        if !smooth {
+            return SdQuery { sd: d_flat, normal: fw.n, hessian: Mat3::zeros(), closest, face, feature: Feature::Face };
+        }
+        let mut d_tan = 0.0;
+        let mut grad = fw.n;
+        for k in 0..3 {
+            let hk = fw.cn[k].dot(p) - fw.dc[k];
+            d_tan += b[k] * hk;
+            grad += b[k] * fw.cn[k] + hk * fw.g[k];
+        }
+        SdQuery { sd: 0.5 * (d_flat + d_tan), normal: 0.5 * grad, hessian: self.face_hessians[face as usize], closest, face, feature: Feature::Face }
     }
 
     fn evaluate(&self, p: &Vec3, face: u32, closest: Vec3, feature: Feature, smooth: bool) -> SdQuery {

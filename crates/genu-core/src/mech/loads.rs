@@ -229,18 +229,28 @@ pub struct PointSum {
 }
 
 impl PointSum {
-    /// Adds a force `f` at lever `r` whose derivative with the point's position is `kx`.
+    /// Adds a force `f` at lever `r` whose derivative with the point's position is `kx`
+    /// (symmetric, as the Hessian of a distance is). The products with [r]× are written out:
+    /// [f]×[r]× = r fᵀ − (f·r) I, and [r]× kx = −(kx [r]×)ᵀ for a symmetric kx.
     #[inline]
     pub fn add(&mut self, r: &Vec3, f: &Vec3, kx: &Mat3) {
-        let sr = skew(r);
+        debug_assert!((kx - kx.transpose()).norm() <= 1e-9 * kx.norm().max(1e-300), "PointSum needs a symmetric kx");
         self.f += f;
         self.t += r.cross(f);
-        self.g += skew(f) * sr;
-        let ksr = kx * sr;
+        self.g += r * f.transpose() - Mat3::from_diagonal_element(f.dot(r));
+        // kx [r]×, column by column: (kx [r]×) e_j = kx (r × e_j)... = kx col combinations
+        let (k0, k1, k2) = (kx.column(0).into_owned(), kx.column(1).into_owned(), kx.column(2).into_owned());
+        let ksr = Mat3::from_columns(&[r.z * k1 - r.y * k2, r.x * k2 - r.z * k0, r.y * k0 - r.x * k1]);
         self.k += kx;
         self.kr += ksr;
-        self.rk += sr * kx;
-        self.rkr += sr * ksr;
+        self.rk -= ksr.transpose();
+        // [r]× ksr, column by column: r × (column)
+        self.rkr += Mat3::from_columns(&[r.cross(&ksr.column(0).into_owned()), r.cross(&ksr.column(1).into_owned()), r.cross(&ksr.column(2).into_owned())]);
+    }
+
+    /// The sum of the same points with every force and stiffness times `c`.
+    pub fn scaled(&self, c: f64) -> PointSum {
+        PointSum { f: c * self.f, t: c * self.t, g: c * self.g, k: c * self.k, kr: c * self.kr, rk: c * self.rk, rkr: c * self.rkr }
     }
 
     /// Adds the sum to the body with dof offset `dof`.
