@@ -180,7 +180,13 @@ impl HertzContact {
     /// Depth of node `k` at relative pose `rel` (B-from-A), walking from its hint.
     fn depth(&self, k: usize, rel: &Pose, hints: &mut [u32]) -> Option<NodeDepth> {
         let y = rel.apply(&self.grid.points[k]) + self.target_com;
-        let hint = (hints[k] != u32::MAX).then_some(hints[k]);
+        // a node not queried before walks from a grid neighbour's triangle (its answer is
+        // within a node spacing) rather than searching the hierarchy out to `FAR`
+        let nv = self.grid.nv;
+        let hint = [k, k.wrapping_sub(1), k + 1, k.wrapping_sub(nv), k + nv]
+            .into_iter()
+            .filter_map(|j| hints.get(j).copied())
+            .find(|&h| h != u32::MAX);
         let q = self.target.query_near(&y, FAR, hint, true)?;
         hints[k] = q.face;
         Some(NodeDepth { g: -q.sd, n: q.normal, h: q.hessian })
@@ -255,7 +261,7 @@ impl HertzContact {
             }
             g[k]
         };
-        let mut found: Vec<Peak> = Vec::new();
+        let mut found: Vec<Peak> = Vec::with_capacity(seeds.len());
         for &s0 in seeds.iter() {
             let p = self.ascend(s0, &mut depth);
             match found.iter_mut().find(|q| (q.s[0] - p.s[0]).abs() < 0.25 && (q.s[1] - p.s[1]).abs() < 0.25) {
@@ -271,15 +277,31 @@ impl HertzContact {
     }
 
     /// Value, gradient and Hessian (node units) of ĝ at `s`, and its stencil (separably: first
-    /// along v for each row of the window, then along u).
+    /// along v for each row of the window, then along u). `window` caches the window's node
+    /// depths: successive points of an ascent mostly share one.
     #[inline]
-    fn interpolate(&self, s: [f64; 2], depth: &mut dyn FnMut(usize) -> f64) -> ((f64, [f64; 2], [f64; 3]), crate::geometry::height_grid::Stencil) {
+    fn interpolate(
+        &self,
+        s: [f64; 2],
+        window: &mut Option<([usize; 2], [f64; WIDTH * WIDTH])>,
+        depth: &mut impl FnMut(usize) -> f64,
+    ) -> ((f64, [f64; 2], [f64; 3]), crate::geometry::height_grid::Stencil) {
         let stn = self.grid.stencil(s);
+        if window.as_ref().is_none_or(|w| w.0 != stn.first) {
+            let mut vals = [0.0; WIDTH * WIDTH];
+            for a in 0..WIDTH {
+                let row = self.grid.index(stn.first[0] + a, stn.first[1]);
+                for b in 0..WIDTH {
+                    vals[a * WIDTH + b] = depth(row + b);
+                }
+            }
+            *window = Some((stn.first, vals));
+        }
+        let vals = &window.as_ref().expect("window filled above").1;
         let (mut r0, mut r1, mut r2) = ([0.0; WIDTH], [0.0; WIDTH], [0.0; WIDTH]);
         for a in 0..WIDTH {
-            let row = self.grid.index(stn.first[0] + a, stn.first[1]);
             for b in 0..WIDTH {
-                let gi = depth(row + b);
+                let gi = vals[a * WIDTH + b];
                 r0[a] += stn.w[1][b] * gi;
                 r1[a] += stn.dw[1][b] * gi;
                 r2[a] += stn.ddw[1][b] * gi;
@@ -291,9 +313,10 @@ impl HertzContact {
     }
 
     /// Projected Newton ascent of ĝ from `s` (node units) to a local maximum.
-    fn ascend(&self, mut s: [f64; 2], depth: &mut dyn FnMut(usize) -> f64) -> Peak {
+    fn ascend(&self, mut s: [f64; 2], depth: &mut impl FnMut(usize) -> f64) -> Peak {
         let hi = [(self.grid.nu - 1) as f64, (self.grid.nv - 1) as f64];
-        let mut cur = self.interpolate(s, depth).0;
+        let mut window = None;
+        let mut cur = self.interpolate(s, &mut window, depth).0;
         let mut free = [true; 2];
         let mut moved = false;
         for _ in 0..60 {
@@ -339,7 +362,7 @@ impl HertzContact {
                 if trial == s {
                     break;
                 }
-                let next = self.interpolate(trial, depth).0;
+                let next = self.interpolate(trial, &mut window, depth).0;
                 if next.0 >= v {
                     s = trial;
                     cur = next;
@@ -353,7 +376,7 @@ impl HertzContact {
                 break;
             }
         }
-        let ((delta, _, _), stencil) = if moved { self.interpolate(s, depth) } else { (cur, self.grid.stencil(s)) };
+        let ((delta, _, _), stencil) = if moved { self.interpolate(s, &mut window, depth) } else { (cur, self.grid.stencil(s)) };
         Peak { s, delta, stencil, free }
     }
 }

@@ -149,8 +149,10 @@ impl ForceElement for Ligament {
                     }
                 }
                 loads.stiffness_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &kx);
-                let cx = -(c * fade) * gk * gj.transpose();
-                loads.damping_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &cx);
+                if c * fade != 0.0 {
+                    let cx = -(c * fade) * gk * gj.transpose();
+                    loads.damping_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &cx);
+                }
             }
         }
     }

@@ -111,12 +111,13 @@ impl SampleSearch {
             let y = rel.apply(&samples[i as usize]) + com;
             target.query_near(&y, self.skin, hint, false).map(|q| (q.face, q.sd))
         };
-        let mut next: Vec<(u32, u32, f64)> = Vec::new();
+        let mut next: Vec<(u32, u32, f64)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
         if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
             // flood fill from the previous candidates
             cache.seen.clear();
             cache.seen.resize(samples.len(), false);
-            let mut queue: Vec<(u32, Option<u32>)> = cache.candidates.iter().map(|&(i, h, _)| (i, Some(h))).collect();
+            let mut queue: Vec<(u32, Option<u32>)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
+            queue.extend(cache.candidates.iter().map(|&(i, h, _)| (i, Some(h))));
             for &(i, _) in &queue {
                 cache.seen[i as usize] = true;
             }
