@@ -97,21 +97,38 @@ impl ForceElement for Ligament {
     }
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
         let n = self.path.len();
-        let pts: Vec<_> = self.path.iter().map(|a| ctx.point(a)).collect();
-        let mut units = Vec::with_capacity(n - 1);
-        let mut lens = Vec::with_capacity(n - 1);
+        // paths are short (origin, a few via points, insertion): on the stack up to 8 points
+        const STACK: usize = 8;
+        let zero = (Vec3::zeros(), Vec3::zeros(), None, Vec3::zeros());
+        let (mut pts_stack, mut pts_heap) = ([zero; STACK], Vec::new());
+        let pts: &mut [(Vec3, Vec3, Option<usize>, Vec3)] = if n <= STACK {
+            &mut pts_stack[..n]
+        } else {
+            pts_heap.resize(n, zero);
+            &mut pts_heap
+        };
+        for (p, a) in pts.iter_mut().zip(&self.path) {
+            *p = ctx.point(a);
+        }
+        let (mut seg_stack, mut seg_heap) = ([(Vec3::zeros(), 0.0); STACK], Vec::new());
+        let segs: &mut [(Vec3, f64)] = if n <= STACK {
+            &mut seg_stack[..n - 1]
+        } else {
+            seg_heap.resize(n - 1, (Vec3::zeros(), 0.0));
+            &mut seg_heap
+        };
         let mut l = 0.0;
-        for w in pts.windows(2) {
-            let d = w[1].0 - w[0].0;
+        for (k, seg) in segs.iter_mut().enumerate() {
+            let d = pts[k + 1].0 - pts[k].0;
             let len = d.norm();
             l += len;
-            lens.push(len);
-            units.push(d / len);
+            *seg = (d / len, len);
         }
+        let (pts, segs) = (&*pts, &*segs);
         // ∂l/∂x_k = u_{k−1} − u_k
         let grad = |k: usize| -> Vec3 {
-            let prev = if k > 0 { units[k - 1] } else { Vec3::zeros() };
-            let next = if k < n - 1 { units[k] } else { Vec3::zeros() };
+            let prev = if k > 0 { segs[k - 1].0 } else { Vec3::zeros() };
+            let next = if k < n - 1 { segs[k].0 } else { Vec3::zeros() };
             prev - next
         };
         let eps = (l - self.l0) / self.l0;
@@ -141,7 +158,7 @@ impl ForceElement for Ligament {
                 let gj = grad(j);
                 let mut kx = -dtdl * gk * gj.transpose();
                 for s in 0..n - 1 {
-                    let p = (Mat3::identity() - units[s] * units[s].transpose()) / lens[s];
+                    let p = (Mat3::identity() - segs[s].0 * segs[s].0.transpose()) / segs[s].1;
                     let on_k = k == s || k == s + 1;
                     let on_j = j == s || j == s + 1;
                     if on_k && on_j {
