@@ -142,6 +142,7 @@ impl SampleSearch {
             if cache.cluster_hints.len() != self.clusters.len() {
                 cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
             }
+            let mut recent = u32::MAX;
             for (k, (centre, radius, members)) in self.clusters.iter().enumerate() {
                 let c = rel.apply(centre) + com;
                 let lb = target.distance_lower_bound(&c);
@@ -149,13 +150,16 @@ impl SampleSearch {
                     clear = clear.min(lb - radius);
                     continue;
                 }
-                // walk from where this cluster's centre was nearest last time
-                let hint = cache.cluster_hints[k];
+                // walk from where this cluster's centre was nearest last time, or else from
+                // the last cluster's answer (a hierarchy search out to radius + FAR costs
+                // tens of walks)
+                let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
                 let Some(qc) = target.query_near(&c, radius + FAR, (hint != u32::MAX).then_some(hint), false) else {
                     clear = clear.min(FAR);
                     continue;
                 };
                 cache.cluster_hints[k] = qc.face;
+                recent = qc.face;
                 if qc.sd > radius + self.skin {
                     clear = clear.min(qc.sd - radius);
                     continue;
@@ -202,22 +206,31 @@ impl SampleSearch {
         if cache.cluster_hints.len() != self.clusters.len() {
             cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
         }
+        let mut recent = u32::MAX;
         for (lb, k) in order {
             if lb > best {
                 break;
             }
             let (centre, radius, members) = &self.clusters[k];
             let c = rel.apply(centre) + com;
-            let hint = cache.cluster_hints[k];
-            let Some(qc) = target.query_near(&c, radius + FAR, (hint != u32::MAX).then_some(hint), false) else { continue };
+            // only answers that can beat `best` matter: searching no farther than it (while it
+            // is a clearance) keeps a failed walk's hierarchy fallback small
+            let reach = |best: f64| if best > 0.0 { best.min(FAR) } else { FAR };
+            let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
+            let Some(qc) = target.query_near(&c, radius + reach(best), (hint != u32::MAX).then_some(hint), false) else { continue };
             cache.cluster_hints[k] = qc.face;
+            recent = qc.face;
             if qc.sd - radius > best {
                 continue;
             }
             let mut hint = qc.face;
             for &i in members {
+                // the distance is 1-Lipschitz: a member this far from the centre cannot beat `best`
+                if qc.sd - (samples[i as usize] - centre).norm() > best {
+                    continue;
+                }
                 let y = rel.apply(&samples[i as usize]) + com;
-                if let Some(q) = target.query_near(&y, FAR, Some(hint), false) {
+                if let Some(q) = target.query_near(&y, reach(best), Some(hint), false) {
                     hint = q.face;
                     best = best.min(q.sd);
                 }

@@ -87,6 +87,11 @@ pub struct MeshSdf {
 
 const LEAF: usize = 4;
 
+/// Longest walk before falling back to the hierarchy: a step costs about 1/50 of a hierarchy
+/// search, and after a millimetre jump (an assembly's touch-down) walks of 30–100 faces are
+/// common (24 sent ≈ 1000 queries per model build to the hierarchy).
+const WALK_STEPS: usize = 128;
+
 /// One face's data for walking and for the smooth distance, packed together (a walk step
 /// reads one record): b_k(p) = g_k·p + o_k, d_flat = n·p − d_n, (p − v_k)·n_k = n_k·p − d_k.
 #[derive(Debug, Clone, Copy)]
@@ -390,7 +395,7 @@ impl MeshSdf {
             return self.query(p, max_dist, None, smooth);
         }
         let mut prev = usize::MAX;
-        for _ in 0..24 {
+        for _ in 0..WALK_STEPS {
             let fw = &self.walk[f];
             let b = fw.bary(p);
             let (kmin, bmin) = if b[0] <= b[1] && b[0] <= b[2] {

@@ -249,14 +249,26 @@ impl Model {
         // deep, where a thin femoral shell's inner surface would answer the distance query
         self.assembly[body].pose.p -= n * 5e-3;
         self.system.reset();
+        // the clearance c(s) as the tibia moves proximally by s: c' ≈ −1 (normals ≈ the tray
+        // normal); steps of −c/c', with c' from the last two iterates once there are two (a
+        // secant: superlinear, where the plain step closed only a few % of the remainder per
+        // iteration for surfaces meeting the tray normal at an angle)
+        let mut last: Option<(f64, f64)> = None;
+        let mut s = 0.0;
         for _ in 0..12 {
             let ctx = EvalContext { bodies: &self.system.bodies, states: &self.assembly, damping: true, stiction: true };
             let clear = self.system.forces.iter().filter_map(|f| f.clearance(&ctx)).fold(f64::INFINITY, f64::min);
             if !clear.is_finite() || clear.abs() < 1e-10 {
                 break;
             }
-            // moving the tibia proximally by s closes the clearance by ≈ s (normals ≈ tray normal)
-            self.assembly[body].pose.p += n * clear;
+            let slope = match last {
+                Some((s0, c0)) if s != s0 => ((clear - c0) / (s - s0)).clamp(-1.5, -0.5),
+                _ => -1.0,
+            };
+            last = Some((s, clear));
+            let step = -clear / slope;
+            s += step;
+            self.assembly[body].pose.p += n * step;
         }
         self.system.reset();
     }
@@ -403,6 +415,22 @@ mod cache {
         Some(m)
     }
 
+    /// An ellipsoid's mesh (semi-axes in m), generated once per process and size, so that its
+    /// closedness and mass properties are computed once too.
+    pub fn ellipsoid(r: &Vec3) -> Arc<TriMesh> {
+        static M: OnceLock<Mutex<HashMap<[u64; 3], Arc<TriMesh>>>> = OnceLock::new();
+        let key = [r.x.to_bits(), r.y.to_bits(), r.z.to_bits()];
+        let map = M.get_or_init(Default::default);
+        if let Some(m) = map.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return m;
+        }
+        let m = Arc::new(ellipsoid_mesh(*r, 24, 48));
+        if let Ok(mut g) = map.lock() {
+            g.insert(key, m.clone());
+        }
+        m
+    }
+
     /// The closedness check of a mesh, done once per mesh.
     pub fn check_closed(mesh: &Arc<TriMesh>, name: &Path) -> Result<()> {
         static M: Memo<usize, std::result::Result<(), String>> = Memo::new();
@@ -508,7 +536,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 if r.iter().any(|x| *x <= 0.0) {
                     return Err(ctx.err(e.span(), &f("ellipsoid_mm"), "expected three positive semi-axes"));
                 }
-                Some(Arc::new(ellipsoid_mesh(units::mm(r), 24, 48)))
+                Some(cache::ellipsoid(&units::mm(r)))
             }
             (None, None) => None,
         };
