@@ -197,9 +197,10 @@ impl HertzContact {
     /// among them seed a projected Newton ascent on ĝ (from the previous evaluation's maximiser
     /// where one lies within 1.5 nodes), and coinciding results are merged. The peaks' window
     /// nodes' depths are left in `st.memo`.
-    fn peaks(&self, rel: &Pose, rb: &Mat3, st: &mut PeakState) -> Vec<Peak> {
+    fn peaks(&self, rel: &Pose, st: &mut PeakState) -> Vec<Peak> {
         let PeakState { peaks: last, hints, seen, memo, g, stamp, hits, seeds } = st;
-        self.search.hits_into(&self.grid.points, &self.target, &self.target_com, rel, rb, Some(WINDOW), -MARGIN, hits);
+        // normals and Hessians in B's frame (the memo's), not turned to the world and back
+        self.search.hits_into(&self.grid.points, &self.target, &self.target_com, rel, &Mat3::identity(), Some(WINDOW), -MARGIN, hits);
         if hits.is_empty() {
             last.clear();
             return Vec::new();
@@ -217,11 +218,10 @@ impl HertzContact {
             *stamp = 1;
         }
         let stamp = *stamp;
-        let turned = *rb != Mat3::identity();
         for h in hits.iter() {
             let k = h.idx as usize;
             seen[k] = stamp;
-            memo[k] = Some(if turned { NodeDepth { g: h.depth, n: rb.transpose() * h.n, h: rb.transpose() * h.h * rb } } else { NodeDepth { g: h.depth, n: h.n, h: h.h } });
+            memo[k] = Some(NodeDepth { g: h.depth, n: h.n, h: h.h });
             g[k] = h.depth;
         }
         // discrete maxima among the hits (ties broken by index); hits are sorted by index
@@ -424,7 +424,7 @@ impl ForceElement for HertzContact {
     fn clearance(&self, ctx: &EvalContext) -> Option<f64> {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
         let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        let peaks = self.peaks(&rel, &ctx.states[self.body_b].pose.r, &mut st);
+        let peaks = self.peaks(&rel, &mut st);
         drop(st);
         Some(match peaks.iter().map(|p| p.delta).fold(f64::NEG_INFINITY, f64::max) {
             d if d.is_finite() => -d,
@@ -442,7 +442,7 @@ impl ForceElement for HertzContact {
         let rbm = sb.pose.r;
         let mut guard = self.state.lock().unwrap_or_else(|e| e.into_inner());
         let st = &mut *guard;
-        let mut peaks = self.peaks(&rel, &rbm, st);
+        let mut peaks = self.peaks(&rel, st);
         peaks.retain(|p| p.delta > 0.0);
         if peaks.is_empty() {
             return;
