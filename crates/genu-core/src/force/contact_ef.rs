@@ -174,16 +174,10 @@ impl ForceElement for FoundationContact {
                 if self.friction.is_some() {
                     // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K nᵀ)
                     let kf = -(kel / fmag) * f_t * h.n.transpose();
-                    loads.stiffness_pp(da, &ra, da, &ra, &kf);
-                    loads.stiffness_pp(da, &ra, db, &rb, &(-kf));
-                    loads.stiffness_pp(db, &rb, da, &ra, &(-kf));
-                    loads.stiffness_pp(db, &rb, db, &rb, &kf);
+                    loads.stiffness_pair(da, &ra, db, &rb, &kf);
                 }
                 let cx = -c * h.n * h.n.transpose() + fric_jac;
-                loads.damping_pp(da, &ra, da, &ra, &cx);
-                loads.damping_pp(da, &ra, db, &rb, &(-cx));
-                loads.damping_pp(db, &rb, da, &ra, &(-cx));
-                loads.damping_pp(db, &rb, db, &rb, &cx);
+                loads.damping_pair(da, &ra, db, &rb, &cx);
             }
         }
         if total > 0.0 {

@@ -636,10 +636,7 @@ impl ForceElement for HertzContact {
                 outer(&mut dk, -(k * e * delta.powf(e - 1.0) / fn_total), &gc, &abar, n);
                 Loads::add_pair(&mut loads.k, [da, db], &dk);
             }
-            loads.damping_pp(da, &rca, da, &rca, &fric_jac);
-            loads.damping_pp(da, &rca, db, &rcb, &(-fric_jac));
-            loads.damping_pp(db, &rcb, da, &rca, &(-fric_jac));
-            loads.damping_pp(db, &rcb, db, &rcb, &fric_jac);
+            loads.damping_pair(da, &rca, db, &rcb, &fric_jac);
         }
     }
 }

@@ -109,10 +109,7 @@ impl Loads {
             return;
         }
         let fx = skew(f);
-        self.stiffness_pp(da, ra, da, ra, kx);
-        self.stiffness_pp(da, ra, db, rb, &(-kx));
-        self.stiffness_pp(db, rb, da, ra, &(-kx));
-        self.stiffness_pp(db, rb, db, rb, kx);
+        self.stiffness_pair(da, ra, db, rb, kx);
         self.stiffness_prot(da, ra, db, &(-fx));
         self.stiffness_prot(db, rb, db, &fx);
         self.lever_on_b(da, ra, db, &fx);
@@ -147,6 +144,26 @@ impl Loads {
         if let (Some(i), Some(j)) = (di, dj) {
             pp_block(&mut self.k, i, ri, j, rj, kx);
         }
+    }
+
+    /// The stiffness of an action–reaction pair: a force f on A at lever `ra` and −f on B at
+    /// `rb`, with `kx = ∂f/∂(x_a − x_b)` — `stiffness_pp` with `kx` on the diagonal blocks and
+    /// `−kx` off them.
+    #[inline]
+    pub fn stiffness_pair(&mut self, da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, kx: &Mat3) {
+        self.stiffness_pp(da, ra, da, ra, kx);
+        self.stiffness_pp(da, ra, db, rb, &(-kx));
+        self.stiffness_pp(db, rb, da, ra, &(-kx));
+        self.stiffness_pp(db, rb, db, rb, kx);
+    }
+
+    /// As [`Loads::stiffness_pair`] for the damping, `cx = ∂f/∂(v_a − v_b)`.
+    #[inline]
+    pub fn damping_pair(&mut self, da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, cx: &Mat3) {
+        self.damping_pp(da, ra, da, ra, cx);
+        self.damping_pp(da, ra, db, rb, &(-cx));
+        self.damping_pp(db, rb, da, ra, &(-cx));
+        self.damping_pp(db, rb, db, rb, cx);
     }
 
     /// `D[i, j] += J_iᵀ cx J_j` with `cx = ∂f_i/∂v_j` (point velocities).
