@@ -3,6 +3,7 @@
 //! replaces any waiting one. Every run starts from the model's assembled pose, so results
 //! never depend on the order of requests.
 
+use crate::view3d::Scene;
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
 use genu_core::scenario::passive_flexion::{run_cancellable, FlexionOptions, Solver};
@@ -20,13 +21,23 @@ pub struct Request {
     pub release_pct: Vec<(String, f64)>,
 }
 
+/// A run's result: its table and the 3D scene of its configuration, both made off the UI
+/// thread (the scene's meshes are posed from the model the run built).
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The result table.
+    pub record: Arc<Record>,
+    /// The configuration's 3D scene.
+    pub scene: Arc<Scene>,
+}
+
 /// A finished run (or its error).
 #[derive(Debug, Clone)]
 pub struct Outcome {
     /// The request it answers.
     pub request: Request,
-    /// The result table, or the error message.
-    pub result: Result<Arc<Record>, String>,
+    /// The result, or the error message.
+    pub result: Result<Run, String>,
     /// Simulation time (ms).
     pub ms: f64,
     /// Request number.
@@ -35,6 +46,21 @@ pub struct Outcome {
 
 /// Runs one request synchronously.
 pub fn simulate(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
+    let model = configured(model_text, name, req)?;
+    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
+    run_cancellable(&model, &opts, cancelled).map(|(r, _)| r).map_err(|e| e.to_string())
+}
+
+/// Runs one request synchronously and builds its 3D scene.
+pub fn simulate_with_scene(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Run, String> {
+    let model = configured(model_text, name, req)?;
+    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
+    let record = run_cancellable(&model, &opts, cancelled).map(|(r, _)| r).map_err(|e| e.to_string())?;
+    Ok(Run { record: Arc::new(record), scene: Arc::new(Scene::new(&model)) })
+}
+
+/// The model of a request: its implant variation and soft-tissue releases applied.
+fn configured(model_text: &str, name: &str, req: &Request) -> Result<Model, String> {
     let mut model = Model::from_str_with(model_text, name, std::path::Path::new("."), &req.variation).map_err(|e| e.to_string())?;
     for (bundle, pct) in &req.release_pct {
         if let Some(i) = model.system.force_index(bundle) {
@@ -43,8 +69,7 @@ pub fn simulate(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn(
             }
         }
     }
-    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
-    run_cancellable(&model, &opts, cancelled).map(|(r, _)| r).map_err(|e| e.to_string())
+    Ok(model)
 }
 
 struct Shared {
@@ -79,11 +104,11 @@ impl Runner {
                 };
                 let t = Instant::now();
                 let cancelled = || s.generation.load(Ordering::Relaxed) != generation;
-                let result = simulate(&model_text, &name, &req, &cancelled);
+                let result = simulate_with_scene(&model_text, &name, &req, &cancelled);
                 if cancelled() {
                     continue;
                 }
-                let outcome = Outcome { request: req, result: result.map(Arc::new), ms: t.elapsed().as_secs_f64() * 1e3, generation };
+                let outcome = Outcome { request: req, result, ms: t.elapsed().as_secs_f64() * 1e3, generation };
                 if tx.send(outcome).is_err() {
                     break;
                 }

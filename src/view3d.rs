@@ -133,6 +133,17 @@ fn colour_of(name: &str) -> [f32; 3] {
     }
 }
 
+impl std::fmt::Debug for Scene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scene")
+            .field("variation", &self.variation)
+            .field("femur_triangles", &(self.femur_tris.len() / 27))
+            .field("tibia_triangles", &(self.tibia_tris.len() / 27))
+            .field("bundles", &self.bundles.len())
+            .finish_non_exhaustive()
+    }
+}
+
 impl Scene {
     /// Builds the scene of a model configuration.
     pub fn new(model: &Model) -> Scene {
@@ -297,12 +308,18 @@ struct Gpu {
     femur_group: wgpu::BindGroup,
     tibia_group: wgpu::BindGroup,
     flat_group: wgpu::BindGroup,
+    /// The meshes of the scene drawn last (uploaded again only for another scene).
+    meshes: Option<Meshes>,
+    flat_vb: Option<(wgpu::Buffer, u64)>,
+    target: Option<Target>,
+}
+
+/// A scene's vertex buffers.
+struct Meshes {
+    scene: std::sync::Arc<Scene>,
     femur_vb: wgpu::Buffer,
     tibia_vb: wgpu::Buffer,
     counts: [u32; 2],
-    flat_vb: Option<(wgpu::Buffer, u64)>,
-    target: Option<Target>,
-    variation: Variation,
 }
 
 struct Target {
@@ -363,7 +380,7 @@ fn buffer(device: &wgpu::Device, data: &[u8], usage: wgpu::BufferUsages, label: 
 }
 
 impl Gpu {
-    fn new(rs: &egui_wgpu::RenderState, scene: &Scene) -> Gpu {
+    fn new(rs: &egui_wgpu::RenderState) -> Gpu {
         let device = &rs.device;
         let layout = uniform_layout(device);
         let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
@@ -377,11 +394,6 @@ impl Gpu {
             device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &layout, entries: &[wgpu::BindGroupEntry { binding: 0, resource: b.as_entire_binding() }] })
         };
         let (femur_group, tibia_group, flat_group) = (group(&femur_uniform), group(&tibia_uniform), group(&flat_uniform));
-        let (fb, tb) = (bytes(&scene.femur_tris), bytes(&scene.tibia_tris));
-        let femur_vb = buffer(device, &fb, wgpu::BufferUsages::VERTEX, "femur vertices");
-        let tibia_vb = buffer(device, &tb, wgpu::BufferUsages::VERTEX, "tibia vertices");
-        rs.queue.write_buffer(&femur_vb, 0, &fb);
-        rs.queue.write_buffer(&tibia_vb, 0, &tb);
         Gpu {
             mesh_pipeline,
             flat_pipeline,
@@ -391,13 +403,24 @@ impl Gpu {
             femur_group,
             tibia_group,
             flat_group,
-            femur_vb,
-            tibia_vb,
-            counts: [(scene.femur_tris.len() / 9) as u32, (scene.tibia_tris.len() / 9) as u32],
+            meshes: None,
             flat_vb: None,
             target: None,
-            variation: scene.variation,
         }
+    }
+
+    /// Uploads a scene's meshes unless they are the ones drawn last.
+    fn meshes(&mut self, rs: &egui_wgpu::RenderState, scene: &std::sync::Arc<Scene>) -> &Meshes {
+        if self.meshes.as_ref().is_none_or(|m| !std::sync::Arc::ptr_eq(&m.scene, scene)) {
+            let (fb, tb) = (bytes(&scene.femur_tris), bytes(&scene.tibia_tris));
+            let femur_vb = buffer(&rs.device, &fb, wgpu::BufferUsages::VERTEX, "femur vertices");
+            let tibia_vb = buffer(&rs.device, &tb, wgpu::BufferUsages::VERTEX, "tibia vertices");
+            rs.queue.write_buffer(&femur_vb, 0, &fb);
+            rs.queue.write_buffer(&tibia_vb, 0, &tb);
+            let counts = [(scene.femur_tris.len() / 9) as u32, (scene.tibia_tris.len() / 9) as u32];
+            self.meshes = Some(Meshes { scene: scene.clone(), femur_vb, tibia_vb, counts });
+        }
+        self.meshes.as_ref().expect("meshes just uploaded")
     }
 
     fn target(&mut self, rs: &egui_wgpu::RenderState, size: [u32; 2]) -> &Target {
@@ -425,7 +448,8 @@ impl Gpu {
         self.target.as_ref().expect("target just made")
     }
 
-    fn render(&mut self, rs: &egui_wgpu::RenderState, size: [u32; 2], view_proj: &Matrix4<f32>, view_dir: &Vector3<f32>, tibia_model: &Matrix4<f32>, flat: &[f32]) -> egui::TextureId {
+    #[allow(clippy::too_many_arguments)]
+    fn render(&mut self, rs: &egui_wgpu::RenderState, scene: &std::sync::Arc<Scene>, size: [u32; 2], view_proj: &Matrix4<f32>, view_dir: &Vector3<f32>, tibia_model: &Matrix4<f32>, flat: &[f32]) -> egui::TextureId {
         let light = [view_dir.x + 0.3, view_dir.y + 0.6, view_dir.z, 0.35];
         let write = |b: &wgpu::Buffer, model: &Matrix4<f32>| {
             let mut u = mat_bytes(view_proj);
@@ -443,10 +467,12 @@ impl Gpu {
         }
         rs.queue.write_buffer(&self.flat_vb.as_ref().expect("just made").0, 0, &fb);
         let flat_count = (flat.len() / 6) as u32;
+        self.meshes(rs, scene);
         let target = self.target(rs, size);
         let (cv, dv) = (target.color.create_view(&Default::default()), target.depth.create_view(&Default::default()));
         let id = target.id;
         let flat_vb = &self.flat_vb.as_ref().expect("just made").0;
+        let meshes = self.meshes.as_ref().expect("meshes just uploaded");
         let mut enc = rs.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("genu view") });
         {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -468,11 +494,11 @@ impl Gpu {
             });
             pass.set_pipeline(&self.mesh_pipeline);
             pass.set_bind_group(0, &self.femur_group, &[]);
-            pass.set_vertex_buffer(0, self.femur_vb.slice(..));
-            pass.draw(0..self.counts[0], 0..1);
+            pass.set_vertex_buffer(0, meshes.femur_vb.slice(..));
+            pass.draw(0..meshes.counts[0], 0..1);
             pass.set_bind_group(0, &self.tibia_group, &[]);
-            pass.set_vertex_buffer(0, self.tibia_vb.slice(..));
-            pass.draw(0..self.counts[1], 0..1);
+            pass.set_vertex_buffer(0, meshes.tibia_vb.slice(..));
+            pass.draw(0..meshes.counts[1], 0..1);
             if flat_count > 0 {
                 pass.set_pipeline(&self.flat_pipeline);
                 pass.set_bind_group(0, &self.flat_group, &[]);
@@ -491,20 +517,20 @@ pub struct Viewport3d {
     pub camera: Camera,
     /// Whether the flexion animates.
     pub playing: bool,
-    scene: Option<Scene>,
     gpu: Option<Gpu>,
     /// What the texture shows (camera, row, result, size): an unchanged view is not drawn
     /// again (a software rasterizer pays for every frame).
     drawn: Option<(Camera, usize, usize, [u32; 2])>,
     /// When the texture was last drawn.
     drawn_at: Option<std::time::Instant>,
-    /// Draw a new result at most every 100 ms (in a window; offscreen renders draw each).
+    /// Draw a new result (and its configuration's scene) at most every 100 ms (in a window;
+    /// offscreen renders draw each).
     pub throttle_results: bool,
 }
 
 impl Default for Viewport3d {
     fn default() -> Self {
-        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, scene: None, gpu: None, drawn: None, drawn_at: None, throttle_results: false }
+        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, gpu: None, drawn: None, drawn_at: None, throttle_results: false }
     }
 }
 
@@ -514,43 +540,27 @@ impl Viewport3d {
         Viewport3d { throttle_results: throttle, ..Default::default() }
     }
 
-    /// Shows the view of `model_text` at `variation`, posed at the result row whose flexion
-    /// is nearest to `cursor_deg` (the plots' cursor); handles orbit (drag), pan (right or
-    /// middle drag) and zoom (scroll). Returns the view's screen rectangle.
-    #[allow(clippy::too_many_arguments)]
-    pub fn ui(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>, model_text: &str, model_name: &str, variation: Variation, rec: Option<&Record>, cursor_deg: f64, height: f32) -> Option<egui::Rect> {
+    /// Shows a configuration's scene posed at the result row whose flexion is nearest to
+    /// `cursor_deg` (the plots' cursor); handles orbit (drag), pan (right or middle drag) and
+    /// zoom (scroll). Returns the view's screen rectangle.
+    pub fn ui(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>, scene: &std::sync::Arc<Scene>, rec: &Record, cursor_deg: f64, height: f32) -> Option<egui::Rect> {
         let Some(rs) = rs else {
             ui.label("The 3D view needs the wgpu renderer.");
             return None;
         };
-        if self.scene.as_ref().is_none_or(|s| s.variation != variation) {
-            match Model::from_str_with(model_text, model_name, std::path::Path::new("."), &variation) {
-                Ok(m) => self.scene = Some(Scene::new(&m)),
-                Err(e) => {
-                    ui.label(format!("3D view: {e}"));
-                    return None;
-                }
-            }
-        }
-        let scene = self.scene.as_ref().expect("scene just built");
-        if self.gpu.as_ref().is_none_or(|g| g.variation != variation) {
-            self.gpu = Some(Gpu::new(rs, scene));
-            self.drawn = None;
-        }
+        let gpu = self.gpu.get_or_insert_with(|| Gpu::new(rs));
         let row = rec
-            .and_then(|r| {
-                let i = r.index("flexion_deg")?;
-                r.rows.iter().enumerate().filter_map(|(k, x)| x[i].map(|v| (k, (v - cursor_deg).abs()))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(k, _)| k)
-            })
+            .index("flexion_deg")
+            .and_then(|i| rec.rows.iter().enumerate().filter_map(|(k, x)| x[i].map(|v| (k, (v - cursor_deg).abs()))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(k, _)| k))
             .unwrap_or(0);
         let size_pt = egui::vec2(ui.available_width(), height);
         let ppp = ui.ctx().pixels_per_point();
         let size_px = [(size_pt.x * ppp).round().max(16.0) as u32, (size_pt.y * ppp).round().max(16.0) as u32];
-        let key = (self.camera, row, rec.map_or(0, |r| r as *const Record as usize), size_px);
-        let gpu = self.gpu.as_mut().expect("gpu just built");
-        // A new result alone (same camera, row and size) is drawn at most every 100 ms: while a
-        // slider is dragged results arrive every few tens of ms, and on a software rasterizer
-        // each redraw costs a frame's worth of time. The last one is always drawn.
+        let key = (self.camera, row, rec as *const Record as usize, size_px);
+        // A new result alone (same camera, row and size; its scene may be another
+        // configuration's) is drawn at most every 100 ms: while a slider is dragged results
+        // arrive every few tens of ms, and on a software rasterizer each redraw costs a frame's
+        // worth of time. The last one is always drawn.
         let only_result = self.throttle_results && self.drawn.is_some_and(|d| (d.0, d.1, d.3) == (key.0, key.1, key.3) && d.2 != key.2);
         let wait = self.drawn_at.map(|t| std::time::Duration::from_millis(100).saturating_sub(t.elapsed())).filter(|w| !w.is_zero());
         let throttled = match (only_result, wait) {
@@ -565,9 +575,9 @@ impl Viewport3d {
             _ => {
                 self.drawn_at = Some(std::time::Instant::now());
                 let (view_proj, view_dir) = self.camera.view_proj(size_px[0] as f32 / size_px[1] as f32);
-                let (tibia_model, flat) = scene.frame(rec, row, &view_dir);
+                let (tibia_model, flat) = scene.frame(Some(rec), row, &view_dir);
                 self.drawn = Some(key);
-                gpu.render(rs, size_px, &view_proj, &view_dir, &tibia_model, &flat)
+                gpu.render(rs, scene, size_px, &view_proj, &view_dir, &tibia_model, &flat)
             }
         };
         let image = egui::Image::new(egui::load::SizedTexture::new(id, size_pt)).sense(egui::Sense::click_and_drag()).alt_text("3D view of the knee");

@@ -12,7 +12,8 @@ mod summary;
 
 pub use summary::configuration;
 
-use crate::runner::{simulate, Outcome, Request, Runner};
+use crate::runner::{simulate_with_scene, Outcome, Request, Runner};
+use crate::view3d::Scene;
 use controls::{Command, Controls};
 use genu_core::record::Record;
 use std::sync::Arc;
@@ -50,6 +51,8 @@ pub struct Shown {
     pub request: Request,
     /// Its table.
     pub record: Arc<Record>,
+    /// Its configuration's 3D scene.
+    pub scene: Arc<Scene>,
     /// Simulation time (ms).
     pub ms: f64,
 }
@@ -101,9 +104,9 @@ impl GenuApp {
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
-        match simulate(&app.model_text, &app.model_name, &base, &|| false) {
+        match simulate_with_scene(&app.model_text, &app.model_name, &base, &|| false) {
             Ok(r) => {
-                let shown = Shown { request: base, record: Arc::new(r), ms: t.elapsed().as_secs_f64() * 1e3 };
+                let shown = Shown { request: base, record: r.record, scene: r.scene, ms: t.elapsed().as_secs_f64() * 1e3 };
                 app.baseline = Some(shown.clone());
                 app.current = Some(shown);
             }
@@ -122,7 +125,7 @@ impl GenuApp {
             }
             Backend::Inline => {
                 let t = std::time::Instant::now();
-                let result = simulate(&self.model_text, &self.model_name, &req, &|| false).map(Arc::new);
+                let result = simulate_with_scene(&self.model_text, &self.model_name, &req, &|| false);
                 self.accept(Outcome { request: req, result, ms: t.elapsed().as_secs_f64() * 1e3, generation: 0 });
             }
         }
@@ -130,8 +133,8 @@ impl GenuApp {
 
     fn accept(&mut self, o: Outcome) {
         match o.result {
-            Ok(record) => {
-                self.current = Some(Shown { request: o.request, record, ms: o.ms });
+            Ok(run) => {
+                self.current = Some(Shown { request: o.request, record: run.record, scene: run.scene, ms: o.ms });
                 self.error = None;
             }
             Err(e) => self.error = Some(e),
@@ -191,10 +194,15 @@ impl GenuApp {
             self.controls.cursor_deg = if next > 110.0 { 5.0 } else { next };
             ui.ctx().request_repaint();
         }
-        let variation = self.current.as_ref().map(|s| s.request.variation).unwrap_or_default();
-        let rec = self.current.as_ref().map(|s| s.record.clone());
+        let shown = self.current.as_ref().map(|s| (s.scene.clone(), s.record.clone()));
         let height = (ui.available_height() - 24.0).max(120.0);
-        self.view_rect = self.view.ui(ui, frame.wgpu_render_state(), &self.model_text, &self.model_name, variation, rec.as_deref(), self.controls.cursor_deg, height);
+        self.view_rect = match &shown {
+            Some((scene, rec)) => self.view.ui(ui, frame.wgpu_render_state(), scene, rec, self.controls.cursor_deg, height),
+            None => {
+                ui.label("The 3D view shows a simulated configuration: none yet.");
+                None
+            }
+        };
         ui.small("drag: orbit · right-drag: pan · scroll: zoom; bundles grey (slack) to red (≥ 50 N); arrows: contact force, 0.6 mm/N");
     }
 }
