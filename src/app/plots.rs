@@ -30,10 +30,17 @@ fn readout(unit: &'static str) -> impl Fn(&HoverPosition<'_>) -> Option<String> 
     }
 }
 
+/// Grid lines closer than this (points) are not drawn (egui_plot's default, 8, draws three
+/// levels of faint lines; a software rasterizer pays for every one of them).
+const GRID_MIN_SPACING: f32 = 24.0;
+
 /// A force-over-flexion plot with legend, axis labels, units and hover read-outs.
 fn force_plot(id: &str, height: f32, unit: &'static str) -> Plot<'static> {
     Plot::new(id)
         .show_background(false)
+        .grid_spacing(GRID_MIN_SPACING..=300.0)
+        // flexion marks every 10°, labelled every 20° (the default powers of ten label only 100°)
+        .x_grid_spacer(egui_plot::uniform_grid_spacer(|_| [10.0, 20.0, 100.0]))
         .height(height)
         .label_formatter(readout(unit))
         .legend(Legend::default())
@@ -79,14 +86,16 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     let u = unit.symbol();
     let h = (ui.available_height() - 60.0) / 2.0;
     let bundles = bundle_names(&cur.record);
-    let title = ui.label(format!("Bundle forces ({u}) over flexion (deg)"));
+    // the balanced baseline's lines carry no name: no legend entries (the caption says what
+    // the faint lines are) and no hover read-out of their own
+    let title = ui.label(format!("Bundle forces ({u}) over flexion (deg); faint: the balanced baseline"));
     let r1 = force_plot("bundle_forces", h, u)
         .include_y(55.0 * k)
         .show(ui, |p| {
             if let Some(b) = baseline {
                 for (i, name) in bundles.iter().enumerate() {
                     let c = BUNDLE_COLOURS[i % 6].gamma_multiply(0.25);
-                    p.line(Line::new(format!("{name} (balanced)"), PlotPoints::from(points(b, &format!("{name}_force_N"), k))).color(c).width(1.0));
+                    p.line(Line::new("", PlotPoints::from(points(b, &format!("{name}_force_N"), k))).color(c).width(1.0));
                 }
             }
             for (i, name) in bundles.iter().enumerate() {
@@ -98,13 +107,13 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
         .response
         .rect
         .union(title.rect);
-    let title = ui.label(format!("Compartment contact forces ({u}) over flexion (deg)"));
+    let title = ui.label(format!("Compartment contact forces ({u}) over flexion (deg); faint: balanced"));
     let r2 = force_plot("contact_forces", h, u)
         .show(ui, |p| {
             let series = [("medial", "medial_contact_N", Color32::from_rgb(31, 119, 180)), ("lateral", "lateral_contact_N", Color32::from_rgb(214, 39, 40)), ("total", "total_contact_N", Color32::from_rgb(40, 40, 40))];
             if let Some(b) = baseline {
-                for (name, col, c) in series {
-                    p.line(Line::new(format!("{name} (balanced)"), PlotPoints::from(points(b, col, k))).color(c.gamma_multiply(0.25)).width(1.0));
+                for (_, col, c) in series {
+                    p.line(Line::new("", PlotPoints::from(points(b, col, k))).color(c.gamma_multiply(0.25)).width(1.0));
                 }
             }
             for (name, col, c) in series {
@@ -132,6 +141,8 @@ pub fn top_view_ui(ui: &mut egui::Ui, current: Option<&Shown>, cursor_deg: f64) 
     let k = flex.iter().enumerate().min_by(|a, b| (a.1 - cursor_deg).abs().total_cmp(&(b.1 - cursor_deg).abs())).map(|(k, _)| k).unwrap_or(0);
     let title = ui.label("Insert top view: contact-point tracks (ML mm, AP mm)");
     let resp = Plot::new("insert_top_view")
+        .show_background(false)
+        .grid_spacing(GRID_MIN_SPACING..=300.0)
         .height(ui.available_height().max(120.0))
         .data_aspect(1.0)
         .legend(Legend::default())
