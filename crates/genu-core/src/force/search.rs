@@ -2,9 +2,11 @@
 //!
 //! A candidate list (samples within `skin` of B at a reference relative pose) stays exact
 //! until some sample may have moved `skin/2` relative to B, bounded by `‖ΔR‖_F r_max + |Δt|`;
-//! it is then rebuilt, culling whole clusters of samples first. Results never depend on when
-//! the list was built: every candidate is evaluated exactly, and a non-candidate is provably
-//! outside B.
+//! it is then rebuilt, culling whole clusters of samples first. While the list is empty (a
+//! lifted-off contact) each cluster keeps its own lower bound of its samples' distance and its
+//! own reference pose, and only the clusters that may have come near are searched again.
+//! Results never depend on when the list was built: every candidate is evaluated exactly, and
+//! a non-candidate is provably outside B.
 
 use crate::geometry::target::Target;
 use crate::math::{Mat3, Vec3};
@@ -14,6 +16,13 @@ use std::sync::Mutex;
 /// The smooth distance differs from the flat one (used for the candidate lists) by at most the
 /// facet sagitta: `SLACK` covers facets up to ≈ 0.9 mm on radii down to 20 mm.
 const SLACK: f64 = 5e-6;
+
+/// How far (m) the full search of an empty list measures the samples' clearance.
+const FULL_FAR: f64 = 2e-3;
+
+/// An empty list's clusters are checked against at most this many reference poses before the
+/// full search runs again.
+const MAX_CLUSTER_REFS: usize = 16;
 
 #[derive(Debug, Default, Clone)]
 struct Cache {
@@ -33,6 +42,11 @@ struct Cache {
     /// Per cluster: the target triangle nearest its centre at the last full search (walk
     /// hint), u32::MAX if none.
     cluster_hints: Vec<u32>,
+    /// While `candidates` is empty, per cluster: a lower bound of its samples' signed distance
+    /// (m) at the pose `cluster_poses[cluster_ref[k]]` (empty otherwise).
+    cluster_lb: Vec<f64>,
+    cluster_ref: Vec<u8>,
+    cluster_poses: Vec<Pose>,
 }
 
 /// A penetrating sample.
@@ -134,47 +148,28 @@ impl SampleSearch {
             }
         }
         let mut margin = self.skin;
+        cache.cluster_lb.clear();
+        cache.cluster_ref.clear();
+        cache.cluster_poses.clear();
         if next.is_empty() {
-            // full search, measuring how far the non-candidates are (up to `FAR`), so that a
-            // lifted-off contact is searched again only when it may have closed that gap
-            const FAR: f64 = 2e-3;
-            let mut clear = f64::INFINITY;
+            // full search, measuring how far each cluster's samples are (up to `FULL_FAR`), so
+            // that a lifted-off contact searches a cluster again only when it may have closed
+            // that gap
             if cache.cluster_hints.len() != self.clusters.len() {
                 cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
             }
             let mut recent = u32::MAX;
-            for (k, (centre, radius, members)) in self.clusters.iter().enumerate() {
-                let c = rel.apply(centre) + com;
-                let lb = target.distance_lower_bound(&c);
-                if lb > radius + FAR {
-                    clear = clear.min(lb - radius);
-                    continue;
-                }
-                // walk from where this cluster's centre was nearest last time, or else from
-                // the last cluster's answer (a hierarchy search out to radius + FAR costs
-                // tens of walks)
-                let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
-                let Some(qc) = target.query_near(&c, radius + FAR, (hint != u32::MAX).then_some(hint), false) else {
-                    clear = clear.min(FAR);
-                    continue;
-                };
-                cache.cluster_hints[k] = qc.face;
-                recent = qc.face;
-                if qc.sd > radius + self.skin {
-                    clear = clear.min(qc.sd - radius);
-                    continue;
-                }
-                for &i in members {
-                    let y = rel.apply(&samples[i as usize]) + com;
-                    match target.query_near(&y, FAR, Some(qc.face), false) {
-                        Some(q) if q.sd < self.skin => next.push((i, q.face, q.sd)),
-                        Some(q) => clear = clear.min(q.sd),
-                        None => clear = clear.min(FAR),
-                    }
-                }
+            let mut lbs = Vec::with_capacity(self.clusters.len());
+            for k in 0..self.clusters.len() {
+                lbs.push(self.scan_cluster(k, samples, target, com, rel, &mut cache.cluster_hints, &mut recent, &mut next));
             }
-            margin = clear.max(0.0).min(FAR);
-            if !next.is_empty() {
+            let clear = lbs.iter().copied().fold(f64::INFINITY, f64::min);
+            margin = clear.max(0.0).min(FULL_FAR);
+            if next.is_empty() {
+                cache.cluster_ref = vec![0; lbs.len()];
+                cache.cluster_lb = lbs;
+                cache.cluster_poses.push(*rel);
+            } else {
                 margin = margin.min(self.skin);
             }
         }
@@ -186,6 +181,77 @@ impl SampleSearch {
         cache.reference = Some(*rel);
         cache.last_eval = Some(*rel);
         cache.margin = margin;
+    }
+
+    /// Searches cluster `k` at `rel`: pushes its samples within the skin to `next` and returns
+    /// a lower bound of the signed distance of the others (the members' own distances are
+    /// measured out to `FULL_FAR`; a cluster farther away gives its bound from the centre). Walks start
+    /// where the cluster's centre was nearest last time, or else from the last cluster's
+    /// answer (`recent`; a hierarchy search out to radius + `FULL_FAR` costs tens of walks).
+    #[allow(clippy::too_many_arguments)]
+    fn scan_cluster(&self, k: usize, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, hints: &mut [u32], recent: &mut u32, next: &mut Vec<(u32, u32, f64)>) -> f64 {
+        let (centre, radius, members) = &self.clusters[k];
+        let c = rel.apply(centre) + com;
+        let lb = target.distance_lower_bound(&c);
+        if lb > radius + FULL_FAR {
+            return lb - radius;
+        }
+        let hint = if hints[k] != u32::MAX { hints[k] } else { *recent };
+        let Some(qc) = target.query_near(&c, radius + FULL_FAR, (hint != u32::MAX).then_some(hint), false) else {
+            return FULL_FAR;
+        };
+        hints[k] = qc.face;
+        *recent = qc.face;
+        if qc.sd > radius + self.skin {
+            return qc.sd - radius;
+        }
+        let mut clear = FULL_FAR;
+        for &i in members {
+            let y = rel.apply(&samples[i as usize]) + com;
+            match target.query_near(&y, FULL_FAR, Some(qc.face), false) {
+                Some(q) if q.sd < self.skin => next.push((i, q.face, q.sd)),
+                Some(q) => clear = clear.min(q.sd),
+                None => {}
+            }
+        }
+        clear
+    }
+
+    /// For an empty list: searches again the clusters that may have come within half the
+    /// skin since their reference pose (the distance is 1-Lipschitz and a sample moved at most
+    /// `bound`), at `rel`. Returns false when the list must be rebuilt: a sample came within
+    /// the skin, or the clusters hold too many reference poses.
+    #[allow(clippy::too_many_arguments)]
+    fn recheck_clusters(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache, bound: &dyn Fn(&Pose) -> f64) -> bool {
+        let mut moved = [0.0; MAX_CLUSTER_REFS];
+        for (m, p) in moved.iter_mut().zip(&cache.cluster_poses) {
+            *m = bound(p);
+        }
+        let mut here: Option<u8> = None;
+        let mut recent = u32::MAX;
+        let mut found = Vec::new();
+        for k in 0..self.clusters.len() {
+            if cache.cluster_lb[k] - moved[cache.cluster_ref[k] as usize] >= 0.5 * self.skin {
+                continue;
+            }
+            let r = match here {
+                Some(r) => r,
+                None if cache.cluster_poses.len() < MAX_CLUSTER_REFS => {
+                    cache.cluster_poses.push(*rel);
+                    let r = (cache.cluster_poses.len() - 1) as u8;
+                    here = Some(r);
+                    r
+                }
+                None => return false,
+            };
+            let lb = self.scan_cluster(k, samples, target, com, rel, &mut cache.cluster_hints, &mut recent, &mut found);
+            if !found.is_empty() {
+                return false;
+            }
+            cache.cluster_lb[k] = lb;
+            cache.cluster_ref[k] = r;
+        }
+        true
     }
 
     /// The smallest signed distance of any sample to the target at relative pose `rel`
@@ -268,6 +334,7 @@ impl SampleSearch {
         };
         let stale = match &cache.reference {
             None => true,
+            Some(_) if cache.candidates.is_empty() && !cache.cluster_lb.is_empty() => !self.recheck_clusters(samples, target, com, rel, &mut cache, &bound),
             Some(r0) => bound(r0) > 0.5 * cache.margin,
         };
         if stale {
