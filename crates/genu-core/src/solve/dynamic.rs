@@ -99,8 +99,10 @@ impl Integrator {
         it
     }
 
-    /// Integrates up to `t_end` exactly; `scenario` names errors.
+    /// Integrates up to `t_end` exactly; `scenario` names errors. The loads and outputs are
+    /// then those of the state at `t_end` (between steps they are the last Newton iterate's).
     pub fn advance_to(&mut self, sys: &System, t_end: f64, scenario: &str) -> Result<()> {
+        let stepped = self.t < t_end - 1e-12;
         while self.t < t_end - 1e-12 {
             let h = self.h.min(t_end - self.t).min(self.options.h_max);
             match self.try_step(sys, h) {
@@ -134,6 +136,10 @@ impl Integrator {
                     }
                 }
             }
+        }
+        if stepped {
+            let s = self.states.clone();
+            sys.evaluate(&s, &mut self.loads, &mut self.outputs);
         }
         Ok(())
     }
@@ -275,7 +281,8 @@ impl Integrator {
         if err > 1.0 {
             return Ok(None);
         }
-        sys.evaluate(&trial, &mut self.loads, &mut self.outputs);
+        // the loads stay the last iterate's (the update after it is < 1e-4 of the tolerance):
+        // `advance_to` evaluates the state it stops at
         self.prev = Some((std::mem::replace(&mut self.states, trial), h));
         self.lambda = lambda;
         self.t = t1;
