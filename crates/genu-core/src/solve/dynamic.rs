@@ -22,6 +22,10 @@ use crate::math::{log_so3, Vec3};
 use crate::mech::{BodyState, Loads, System};
 use nalgebra::{DMatrix, DVector};
 
+/// Newton stops when its remaining error is estimated below this fraction of the step's
+/// position and rotation tolerances.
+const NEWTON_TOL: f64 = 1e-4;
+
 /// Integrator settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DynamicOptions {
@@ -195,6 +199,7 @@ impl Integrator {
         let mut g = DVector::zeros(m);
         let mut gj = DMatrix::zeros(m, n);
         let mut converged = false;
+        let mut last_size: Option<f64> = None;
         let mut trial = base.clone();
         let mass_scale = sys.bodies.iter().filter(|b| b.dof.is_some()).map(|b| b.mass_kg).fold(1e-6, f64::max);
         for _ in 0..self.options.max_newton {
@@ -253,11 +258,19 @@ impl Integrator {
             if m > 0 {
                 lambda += sol.rows(n, m) * s;
             }
-            let small = sys.bodies.iter().filter_map(|b| b.dof).all(|o| {
-                (0..3).all(|k| dd[o + k].abs() < 1e-4 * self.options.atol_m)
-                    && (0..3).all(|k| dd[o + 3 + k].abs() < 1e-4 * self.options.atol_rad)
+            // the correction in units of the step tolerance; Newton has converged when the
+            // error left after it, estimated from the contraction rate θ = ‖dd_k‖/‖dd_{k−1}‖
+            // as θ/(1 − θ)·‖dd_k‖ (Hairer & Wanner, IV.8), or the correction itself is below
+            // 1e-4 of the tolerance
+            let size = sys.bodies.iter().filter_map(|b| b.dof).fold(0.0f64, |acc, o| {
+                (0..3).fold(acc, |a, k| a.max(dd[o + k].abs() / self.options.atol_m).max(dd[o + 3 + k].abs() / self.options.atol_rad))
             });
-            if small {
+            let left = match last_size {
+                Some(prev) if size < prev => size * size / (prev - size),
+                _ => size,
+            };
+            last_size = Some(size);
+            if left < NEWTON_TOL {
                 converged = true;
                 trial = sys.moved(&base, &delta);
                 let v1 = &delta * a0 + &xi * a2;
