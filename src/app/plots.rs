@@ -34,6 +34,22 @@ fn readout(unit: &'static str) -> impl Fn(&HoverPosition<'_>) -> Option<String> 
 /// levels of faint lines; a software rasterizer pays for every one of them).
 const GRID_MIN_SPACING: f32 = 24.0;
 
+/// Grid steps from the 1–2–5 series: the smallest at least `base` (egui_plot's smallest step
+/// that keeps lines `GRID_MIN_SPACING` apart), then two coarser ones that it divides (1, 5,
+/// 10; 2, 10, 20; 5, 10, 50 — times a power of ten). Forces are labelled at every such step,
+/// where powers of ten alone would label only 0, 100 and 200 N on a plot that reaches 220 N.
+pub fn nice_steps(base: f64) -> [f64; 3] {
+    let base = if base.is_finite() && base > 0.0 { base } else { 1.0 };
+    let decade = 10f64.powf(base.log10().floor());
+    let m = [1.0, 2.0, 5.0, 10.0].into_iter().find(|m| m * decade >= base * (1.0 - 1e-12)).unwrap_or(10.0);
+    let s0 = m * decade;
+    match m as u32 {
+        2 => [s0, 5.0 * s0, 10.0 * s0],
+        5 => [s0, 2.0 * s0, 10.0 * s0],
+        _ => [s0, 5.0 * s0, 10.0 * s0],
+    }
+}
+
 /// A force-over-flexion plot with legend, axis labels, units and hover read-outs.
 fn force_plot(id: &str, height: f32, unit: &'static str) -> Plot<'static> {
     Plot::new(id)
@@ -41,6 +57,7 @@ fn force_plot(id: &str, height: f32, unit: &'static str) -> Plot<'static> {
         .grid_spacing(GRID_MIN_SPACING..=300.0)
         // flexion marks every 10°, labelled every 20° (the default powers of ten label only 100°)
         .x_grid_spacer(egui_plot::uniform_grid_spacer(|_| [10.0, 20.0, 100.0]))
+        .y_grid_spacer(egui_plot::uniform_grid_spacer(|g| nice_steps(g.base_step_size)))
         .height(height)
         .label_formatter(readout(unit))
         .legend(Legend::default())
@@ -167,4 +184,33 @@ pub fn top_view_ui(ui: &mut egui::Ui, current: Option<&Shown>, cursor_deg: f64) 
             p.line(Line::new("insert outline", PlotPoints::from(outline)).color(Color32::GRAY).width(1.0));
         });
     Some(resp.response.rect.union(title.rect))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::nice_steps;
+
+    #[test]
+    fn grid_steps_are_the_next_1_2_5_value_and_nest() {
+        let close = |a: [f64; 3], b: [f64; 3]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() <= 1e-9 * y);
+        assert!(close(nice_steps(4.0), [5.0, 10.0, 50.0]));
+        assert!(close(nice_steps(16.0), [20.0, 100.0, 200.0]));
+        assert!(close(nice_steps(1.0), [1.0, 5.0, 10.0]));
+        assert!(close(nice_steps(0.3), [0.5, 1.0, 5.0]));
+        assert!(close(nice_steps(7.0), [10.0, 50.0, 100.0]));
+        for k in 0..400 {
+            let base = 10f64.powf(-3.0 + k as f64 * 0.0173);
+            let s = nice_steps(base);
+            // the smallest step is at least the base and less than 2.5 times it
+            assert!(s[0] >= base * (1.0 - 1e-12) && s[0] < 2.5 * base, "{base}: {s:?}");
+            // each step divides the next
+            for w in s.windows(2) {
+                let r = w[1] / w[0];
+                assert!((r - r.round()).abs() < 1e-9 && r >= 2.0 - 1e-9, "{base}: {s:?}");
+            }
+        }
+        // degenerate input falls back to unit steps
+        assert!(close(nice_steps(0.0), [1.0, 5.0, 10.0]));
+        assert!(close(nice_steps(f64::NAN), [1.0, 5.0, 10.0]));
+    }
 }
