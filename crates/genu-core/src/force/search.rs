@@ -393,3 +393,63 @@ fn cluster(points: &[Vec3], size: f64) -> Vec<(Vec3, f64, Vec<u32>)> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::exp_so3;
+
+    /// A 41 × 41 grid of samples at 1 mm in the plane y = 0, with its grid adjacency.
+    fn plate() -> (Vec<Vec3>, Vec<Vec<u32>>) {
+        let n = 41usize;
+        let mut pts = Vec::new();
+        let mut nb = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                pts.push(Vec3::new((i as f64 - 20.0) * 1e-3, 0.0, (j as f64 - 20.0) * 1e-3));
+                let mut v = Vec::new();
+                for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                    let (a, b) = (i as i64 + di, j as i64 + dj);
+                    if a >= 0 && b >= 0 && a < n as i64 && b < n as i64 {
+                        v.push((a as usize * n + b as usize) as u32);
+                    }
+                }
+                nb.push(v);
+            }
+        }
+        (pts, nb)
+    }
+
+    /// Along a path that slides and tilts a plate under a sphere while the gap closes to a
+    /// penetration and opens again (a compartment touching down and lifting off), a search
+    /// that keeps its candidate list and cluster bounds finds exactly the hits of a fresh
+    /// search at every pose.
+    #[test]
+    fn kept_lists_and_cluster_bounds_find_what_a_fresh_search_finds() {
+        let (pts, nb) = plate();
+        let radius = 20e-3;
+        let target = Target::Sphere { centre: Vec3::zeros(), radius };
+        for smooth in [true, false] {
+            let kept = SampleSearch::new(&pts, 50e-6, smooth).with_neighbours(nb.clone());
+            let mut seen_hits = 0;
+            for k in 0..400 {
+                let t = k as f64 / 399.0;
+                // gap from +1.5 mm down to −40 µm at t = 0.5 and back; sliding ±6 mm; tilting
+                let gap = -40e-6 + 1.54e-3 * (2.0 * t - 1.0).powi(2);
+                let r = exp_so3(&Vec3::new(0.02 * (6.0 * t).sin(), 0.3 * t, 0.015 * (4.0 * t).cos()));
+                let slide = Vec3::new(6e-3 * (3.0 * t).sin(), 0.0, 2e-3 * t);
+                // the plate's centre sits `gap` below the sphere's bottom, shifted by `slide`
+                let rel = Pose { r, p: Vec3::new(0.0, -radius - gap, 0.0) + slide };
+                let fresh = SampleSearch::new(&pts, 50e-6, smooth).with_neighbours(nb.clone());
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                kept.hits_into(&pts, &target, &Vec3::zeros(), &rel, &Mat3::identity(), None, -20e-6, &mut a);
+                fresh.hits_into(&pts, &target, &Vec3::zeros(), &rel, &Mat3::identity(), None, -20e-6, &mut b);
+                let key = |h: &Vec<Hit>| h.iter().map(|x| (x.idx, x.depth.to_bits())).collect::<Vec<_>>();
+                assert_eq!(key(&a), key(&b), "smooth {smooth}, pose {k} (gap {gap:.2e} m)");
+                seen_hits += a.len();
+            }
+            // the path does touch down
+            assert!(seen_hits > 100, "{seen_hits}");
+        }
+    }
+}
