@@ -46,17 +46,20 @@ pub struct Outcome {
 
 /// Runs one request synchronously.
 pub fn simulate(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
-    let model = configured(model_text, name, req)?;
-    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
-    run_cancellable(&model, &opts, cancelled).map(|(r, _)| r).map_err(|e| e.to_string())
+    flexion(&configured(model_text, name, req)?, cancelled)
 }
 
 /// Runs one request synchronously and builds its 3D scene.
 pub fn simulate_with_scene(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Run, String> {
     let model = configured(model_text, name, req)?;
-    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
-    let record = run_cancellable(&model, &opts, cancelled).map(|(r, _)| r).map_err(|e| e.to_string())?;
+    let record = flexion(&model, cancelled)?;
     Ok(Run { record: Arc::new(record), scene: Arc::new(Scene::new(&model)) })
+}
+
+/// The quasi-static passive flexion of a configured model.
+fn flexion(model: &Model, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
+    let opts = FlexionOptions::from_model(model, Solver::QuasiStatic);
+    run_cancellable(model, &opts, cancelled).map(|(r, _)| r).map_err(|e| e.to_string())
 }
 
 /// The model of a request: its implant variation and soft-tissue releases applied.

@@ -410,7 +410,7 @@ impl Gpu {
     }
 
     /// Uploads a scene's meshes unless they are the ones drawn last.
-    fn meshes(&mut self, rs: &egui_wgpu::RenderState, scene: &std::sync::Arc<Scene>) -> &Meshes {
+    fn upload_meshes(&mut self, rs: &egui_wgpu::RenderState, scene: &std::sync::Arc<Scene>) {
         if self.meshes.as_ref().is_none_or(|m| !std::sync::Arc::ptr_eq(&m.scene, scene)) {
             let (fb, tb) = (bytes(&scene.femur_tris), bytes(&scene.tibia_tris));
             let femur_vb = buffer(&rs.device, &fb, wgpu::BufferUsages::VERTEX, "femur vertices");
@@ -420,7 +420,6 @@ impl Gpu {
             let counts = [(scene.femur_tris.len() / 9) as u32, (scene.tibia_tris.len() / 9) as u32];
             self.meshes = Some(Meshes { scene: scene.clone(), femur_vb, tibia_vb, counts });
         }
-        self.meshes.as_ref().expect("meshes just uploaded")
     }
 
     fn target(&mut self, rs: &egui_wgpu::RenderState, size: [u32; 2]) -> &Target {
@@ -467,7 +466,7 @@ impl Gpu {
         }
         rs.queue.write_buffer(&self.flat_vb.as_ref().expect("just made").0, 0, &fb);
         let flat_count = (flat.len() / 6) as u32;
-        self.meshes(rs, scene);
+        self.upload_meshes(rs, scene);
         let target = self.target(rs, size);
         let (cv, dv) = (target.color.create_view(&Default::default()), target.depth.create_view(&Default::default()));
         let id = target.id;

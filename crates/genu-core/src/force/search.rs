@@ -164,7 +164,7 @@ impl SampleSearch {
                 lbs.push(self.scan_cluster(k, samples, target, com, rel, &mut cache.cluster_hints, &mut recent, &mut next));
             }
             let clear = lbs.iter().copied().fold(f64::INFINITY, f64::min);
-            margin = clear.max(0.0).min(FULL_FAR);
+            margin = clear.clamp(0.0, FULL_FAR);
             if next.is_empty() {
                 cache.cluster_ref = vec![0; lbs.len()];
                 cache.cluster_lb = lbs;
@@ -185,9 +185,10 @@ impl SampleSearch {
 
     /// Searches cluster `k` at `rel`: pushes its samples within the skin to `next` and returns
     /// a lower bound of the signed distance of the others (the members' own distances are
-    /// measured out to `FULL_FAR`; a cluster farther away gives its bound from the centre). Walks start
-    /// where the cluster's centre was nearest last time, or else from the last cluster's
-    /// answer (`recent`; a hierarchy search out to radius + `FULL_FAR` costs tens of walks).
+    /// measured out to `FULL_FAR`; a cluster farther away gives its bound from the centre).
+    /// Walks start where the cluster's centre was nearest last time, or else from the last
+    /// cluster's answer (`recent`; a hierarchy search out to radius + `FULL_FAR` costs tens of
+    /// walks).
     #[allow(clippy::too_many_arguments)]
     fn scan_cluster(&self, k: usize, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, hints: &mut [u32], recent: &mut u32, next: &mut Vec<(u32, u32, f64)>) -> f64 {
         let (centre, radius, members) = &self.clusters[k];
@@ -221,7 +222,6 @@ impl SampleSearch {
     /// skin since their reference pose (the distance is 1-Lipschitz and a sample moved at most
     /// `bound`), at `rel`. Returns false when the list must be rebuilt: a sample came within
     /// the skin, or the clusters hold too many reference poses.
-    #[allow(clippy::too_many_arguments)]
     fn recheck_clusters(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache, bound: &dyn Fn(&Pose) -> f64) -> bool {
         let mut moved = [0.0; MAX_CLUSTER_REFS];
         for (m, p) in moved.iter_mut().zip(&cache.cluster_poses) {

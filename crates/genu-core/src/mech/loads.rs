@@ -151,19 +151,24 @@ impl Loads {
     /// `−kx` off them.
     #[inline]
     pub fn stiffness_pair(&mut self, da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, kx: &Mat3) {
-        self.stiffness_pp(da, ra, da, ra, kx);
-        self.stiffness_pp(da, ra, db, rb, &(-kx));
-        self.stiffness_pp(db, rb, da, ra, &(-kx));
-        self.stiffness_pp(db, rb, db, rb, kx);
+        self.pair(Loads::stiffness_pp, da, ra, db, rb, kx);
     }
 
     /// As [`Loads::stiffness_pair`] for the damping, `cx = ∂f/∂(v_a − v_b)`.
     #[inline]
     pub fn damping_pair(&mut self, da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, cx: &Mat3) {
-        self.damping_pp(da, ra, da, ra, cx);
-        self.damping_pp(da, ra, db, rb, &(-cx));
-        self.damping_pp(db, rb, da, ra, &(-cx));
-        self.damping_pp(db, rb, db, rb, cx);
+        self.pair(Loads::damping_pp, da, ra, db, rb, cx);
+    }
+
+    /// The four blocks of an action–reaction pair through a point-point block writer: `x` on
+    /// the diagonal, `−x` off it.
+    #[inline]
+    fn pair(&mut self, block: fn(&mut Loads, Option<usize>, &Vec3, Option<usize>, &Vec3, &Mat3), da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, x: &Mat3) {
+        let minus = -x;
+        block(self, da, ra, da, ra, x);
+        block(self, da, ra, db, rb, &minus);
+        block(self, db, rb, da, ra, &minus);
+        block(self, db, rb, db, rb, x);
     }
 
     /// `D[i, j] += J_iᵀ cx J_j` with `cx = ∂f_i/∂v_j` (point velocities).

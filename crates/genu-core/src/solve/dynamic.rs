@@ -106,7 +106,7 @@ impl Integrator {
     /// Integrates up to `t_end` exactly; `scenario` names errors. The loads and outputs are
     /// then those of the state at `t_end` (between steps they are the last Newton iterate's).
     pub fn advance_to(&mut self, sys: &System, t_end: f64, scenario: &str) -> Result<()> {
-        let stepped = self.t < t_end - 1e-12;
+        let before = self.t;
         while self.t < t_end - 1e-12 {
             let h = self.h.min(t_end - self.t).min(self.options.h_max);
             match self.try_step(sys, h) {
@@ -141,7 +141,7 @@ impl Integrator {
                 }
             }
         }
-        if stepped {
+        if self.t != before {
             let s = self.states.clone();
             sys.evaluate(&s, &mut self.loads, &mut self.outputs);
         }
@@ -294,8 +294,8 @@ impl Integrator {
         if err > 1.0 {
             return Ok(None);
         }
-        // the loads stay the last iterate's (the update after it is < 1e-4 of the tolerance):
-        // `advance_to` evaluates the state it stops at
+        // the loads stay the last iterate's (the update after it is within the Newton
+        // tolerance): `advance_to` evaluates the state it stops at
         self.prev = Some((std::mem::replace(&mut self.states, trial), h));
         self.lambda = lambda;
         self.t = t1;
