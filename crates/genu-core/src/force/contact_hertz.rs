@@ -250,7 +250,11 @@ impl HertzContact {
             if is_max {
                 let node = [i as f64, j as f64];
                 let warm = last.iter().find(|p| (p[0] - node[0]).abs() <= 1.5 && (p[1] - node[1]).abs() <= 1.5);
-                seeds.push(*warm.unwrap_or(&node));
+                let seed = *warm.unwrap_or(&node);
+                // maxima warm-started from the same previous peak ascend alike: once
+                if !seeds.contains(&seed) {
+                    seeds.push(seed);
+                }
             }
         }
         let mut depth = |k: usize| -> f64 {

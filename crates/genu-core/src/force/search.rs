@@ -4,7 +4,9 @@
 //! until some sample may have moved `skin/2` relative to B, bounded by `‖ΔR‖_F r_max + |Δt|`;
 //! it is then rebuilt, culling whole clusters of samples first. While the list is empty (a
 //! lifted-off contact) each cluster keeps its own lower bound of its samples' distance and its
-//! own reference pose, and only the clusters that may have come near are searched again.
+//! own reference pose, and so does each sample: a cluster whose centre may have come near is
+//! opened, and only its samples that may have come near (by their own exact displacement since
+//! the reference pose) are measured again.
 //! Results never depend on when the list was built: every candidate is evaluated exactly, and
 //! a non-candidate is provably outside B.
 
@@ -47,6 +49,9 @@ struct Cache {
     cluster_lb: Vec<f64>,
     cluster_ref: Vec<u8>,
     cluster_poses: Vec<Pose>,
+    /// While `candidates` is empty, per sample: a lower bound of its signed distance (m) at its
+    /// cluster's reference pose.
+    sample_lb: Vec<f64>,
 }
 
 /// A penetrating sample.
@@ -70,6 +75,8 @@ pub struct SampleSearch {
     /// Use the target's smooth signed distance.
     pub smooth: bool,
     clusters: Vec<(Vec3, f64, Vec<u32>)>,
+    /// Per sample: its distance from its cluster's centre (m).
+    offsets: Vec<f64>,
     centroid: Vec3,
     r_max: f64,
     neighbours: Option<Vec<Vec<u32>>>,
@@ -82,6 +89,7 @@ impl Clone for SampleSearch {
             skin: self.skin,
             smooth: self.smooth,
             clusters: self.clusters.clone(),
+            offsets: self.offsets.clone(),
             centroid: self.centroid,
             r_max: self.r_max,
             neighbours: self.neighbours.clone(),
@@ -94,10 +102,18 @@ impl SampleSearch {
     /// Prepares the search for the given samples (COM-relative coordinates of A).
     pub fn new(samples: &[Vec3], skin: f64, smooth: bool) -> SampleSearch {
         let centroid = samples.iter().sum::<Vec3>() / samples.len().max(1) as f64;
+        let clusters = cluster(samples, 3e-3);
+        let mut offsets = vec![0.0; samples.len()];
+        for (c, _, members) in &clusters {
+            for &i in members {
+                offsets[i as usize] = (samples[i as usize] - c).norm();
+            }
+        }
         SampleSearch {
             skin,
             smooth,
-            clusters: cluster(samples, 3e-3),
+            clusters,
+            offsets,
             centroid,
             r_max: samples.iter().map(|s| (s - centroid).norm()).fold(0.0, f64::max),
             neighbours: None,
@@ -160,8 +176,9 @@ impl SampleSearch {
             }
             let mut recent = u32::MAX;
             let mut lbs = Vec::with_capacity(self.clusters.len());
+            cache.sample_lb.resize(samples.len(), 0.0);
             for k in 0..self.clusters.len() {
-                lbs.push(self.scan_cluster(k, samples, target, com, rel, &mut cache.cluster_hints, &mut recent, &mut next));
+                lbs.push(self.scan_cluster(k, samples, target, com, rel, &mut cache.cluster_hints, &mut cache.sample_lb, &mut recent, &mut next));
             }
             let clear = lbs.iter().copied().fold(f64::INFINITY, f64::min);
             margin = clear.clamp(0.0, FULL_FAR);
@@ -183,73 +200,128 @@ impl SampleSearch {
         cache.margin = margin;
     }
 
-    /// Searches cluster `k` at `rel`: pushes its samples within the skin to `next` and returns
-    /// a lower bound of the signed distance of the others (the members' own distances are
-    /// measured out to `FULL_FAR`; a cluster farther away gives its bound from the centre).
+    /// Searches cluster `k` at `rel`: pushes its samples within the skin to `next`, leaves a
+    /// lower bound of each other sample's signed distance in `sample_lb` and returns their
+    /// smallest (the members' own distances are measured out to `FULL_FAR`; a cluster farther
+    /// away gives its members' bounds from the centre's distance and their offsets from it).
     /// Walks start where the cluster's centre was nearest last time, or else from the last
     /// cluster's answer (`recent`; a hierarchy search out to radius + `FULL_FAR` costs tens of
     /// walks).
     #[allow(clippy::too_many_arguments)]
-    fn scan_cluster(&self, k: usize, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, hints: &mut [u32], recent: &mut u32, next: &mut Vec<(u32, u32, f64)>) -> f64 {
+    fn scan_cluster(&self, k: usize, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, hints: &mut [u32], sample_lb: &mut [f64], recent: &mut u32, next: &mut Vec<(u32, u32, f64)>) -> f64 {
         let (centre, radius, members) = &self.clusters[k];
         let c = rel.apply(centre) + com;
+        // every member is within its offset of the centre, and the distance is 1-Lipschitz
+        let from_centre = |sd_c: f64, sample_lb: &mut [f64]| {
+            let mut clear = f64::INFINITY;
+            for &i in members {
+                let b = sd_c - self.offsets[i as usize];
+                sample_lb[i as usize] = b;
+                clear = clear.min(b);
+            }
+            clear
+        };
         let lb = target.distance_lower_bound(&c);
         if lb > radius + FULL_FAR {
-            return lb - radius;
+            return from_centre(lb, sample_lb);
         }
         let hint = if hints[k] != u32::MAX { hints[k] } else { *recent };
         let Some(qc) = target.query_near(&c, radius + FULL_FAR, (hint != u32::MAX).then_some(hint), false) else {
-            return FULL_FAR;
+            return from_centre(radius + FULL_FAR, sample_lb);
         };
         hints[k] = qc.face;
         *recent = qc.face;
         if qc.sd > radius + self.skin {
-            return qc.sd - radius;
+            return from_centre(qc.sd, sample_lb);
         }
         let mut clear = FULL_FAR;
         for &i in members {
             let y = rel.apply(&samples[i as usize]) + com;
-            match target.query_near(&y, FULL_FAR, Some(qc.face), false) {
-                Some(q) if q.sd < self.skin => next.push((i, q.face, q.sd)),
-                Some(q) => clear = clear.min(q.sd),
-                None => {}
+            let d = match target.query_near(&y, FULL_FAR, Some(qc.face), false) {
+                Some(q) if q.sd < self.skin => {
+                    next.push((i, q.face, q.sd));
+                    q.sd
+                }
+                Some(q) => q.sd,
+                None => FULL_FAR,
+            };
+            sample_lb[i as usize] = d;
+            if d >= self.skin {
+                clear = clear.min(d);
             }
         }
         clear
     }
 
     /// For an empty list: searches again the clusters that may have come within half the
-    /// skin since their reference pose (the distance is 1-Lipschitz and a sample moved at most
-    /// `bound`), at `rel`. Returns false when the list must be rebuilt: a sample came within
+    /// skin since their reference pose, at `rel` — the distance is 1-Lipschitz, and a cluster's
+    /// samples moved at most its centre's displacement plus the rotation angle times its radius.
+    /// In such a cluster each sample is measured again only if its own displacement may have
+    /// brought it within half the skin; the others carry their bounds, lowered by that
+    /// displacement, to `rel`. Returns false when the list must be rebuilt: a sample came within
     /// the skin, or the clusters hold too many reference poses.
-    fn recheck_clusters(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache, bound: &dyn Fn(&Pose) -> f64) -> bool {
-        let mut moved = [0.0; MAX_CLUSTER_REFS];
-        for (m, p) in moved.iter_mut().zip(&cache.cluster_poses) {
-            *m = bound(p);
+    fn recheck_clusters(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) -> bool {
+        // rotation angle from each reference pose: |ΔR x| ≤ θ |x|, ‖R − R₀‖_F = 2√2 sin(θ/2)
+        let mut theta = [0.0; MAX_CLUSTER_REFS];
+        for (t, p) in theta.iter_mut().zip(&cache.cluster_poses) {
+            *t = 2.0 * ((rel.r - p.r).norm() / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin();
         }
+        let half = 0.5 * self.skin;
         let mut here: Option<u8> = None;
-        let mut recent = u32::MAX;
-        let mut found = Vec::new();
-        for k in 0..self.clusters.len() {
-            if cache.cluster_lb[k] - moved[cache.cluster_ref[k] as usize] >= 0.5 * self.skin {
+        let Cache { cluster_lb, cluster_ref, cluster_poses, cluster_hints, sample_lb, .. } = cache;
+        for (k, (centre, radius, members)) in self.clusters.iter().enumerate() {
+            let r0 = cluster_ref[k] as usize;
+            let p0 = cluster_poses[r0];
+            if cluster_lb[k] - ((rel.apply(centre) - p0.apply(centre)).norm() + theta[r0] * radius) >= half {
                 continue;
             }
             let r = match here {
                 Some(r) => r,
-                None if cache.cluster_poses.len() < MAX_CLUSTER_REFS => {
-                    cache.cluster_poses.push(*rel);
-                    let r = (cache.cluster_poses.len() - 1) as u8;
+                None if cluster_poses.len() < MAX_CLUSTER_REFS => {
+                    cluster_poses.push(*rel);
+                    let r = (cluster_poses.len() - 1) as u8;
                     here = Some(r);
                     r
                 }
                 None => return false,
             };
-            let lb = self.scan_cluster(k, samples, target, com, rel, &mut cache.cluster_hints, &mut recent, &mut found);
-            if !found.is_empty() {
-                return false;
+            // first the members' own bounds, carried to `rel`; then, if some member may have come
+            // near, the centre's distance (one walk) bounds them all; the rest are measured
+            let mut near = false;
+            for &i in members {
+                let x = &samples[i as usize];
+                let b = sample_lb[i as usize] - (rel.apply(x) - p0.apply(x)).norm();
+                sample_lb[i as usize] = b;
+                near |= b < half;
             }
-            cache.cluster_lb[k] = lb;
-            cache.cluster_ref[k] = r;
+            let mut hint = cluster_hints[k];
+            if near {
+                let c = rel.apply(centre) + com;
+                let sd_c = match target.query_near(&c, radius + FULL_FAR, (hint != u32::MAX).then_some(hint), false) {
+                    Some(q) => {
+                        hint = q.face;
+                        q.sd
+                    }
+                    None => radius + FULL_FAR,
+                };
+                for &i in members {
+                    let b = &mut sample_lb[i as usize];
+                    *b = b.max(sd_c - self.offsets[i as usize]);
+                    if *b >= half {
+                        continue;
+                    }
+                    let y = rel.apply(&samples[i as usize]) + com;
+                    *b = match target.query_near(&y, FULL_FAR, (hint != u32::MAX).then_some(hint), false) {
+                        Some(q) if q.sd < self.skin => return false,
+                        Some(q) => q.sd,
+                        None => FULL_FAR,
+                    };
+                }
+            }
+            let clear = members.iter().map(|&i| sample_lb[i as usize]).fold(f64::INFINITY, f64::min);
+            cluster_hints[k] = hint;
+            cluster_lb[k] = clear;
+            cluster_ref[k] = r;
         }
         true
     }
@@ -334,7 +406,7 @@ impl SampleSearch {
         };
         let stale = match &cache.reference {
             None => true,
-            Some(_) if cache.candidates.is_empty() && !cache.cluster_lb.is_empty() => !self.recheck_clusters(samples, target, com, rel, &mut cache, &bound),
+            Some(_) if cache.candidates.is_empty() && !cache.cluster_lb.is_empty() => !self.recheck_clusters(samples, target, com, rel, &mut cache),
             Some(r0) => bound(r0) > 0.5 * cache.margin,
         };
         if stale {
