@@ -37,6 +37,7 @@ fn main() {
             eprintln!("run {:?}; iterations {}, evaluations {}", t.elapsed(), stats.iter().map(|s| s.iterations).sum::<usize>(), stats.iter().map(|s| s.evaluations).sum::<usize>());
             if std::env::var_os("GENU_STATS").is_some() {
                 eprintln!("iterations per angle: {:?}", stats.iter().map(|s| s.iterations).collect::<Vec<_>>());
+                eprintln!("evaluations per angle: {:?}", stats.iter().map(|s| s.evaluations).collect::<Vec<_>>());
             }
             let cols = ["driver_deg", "flexion_deg", "aMCL_force_N", "iMCL_force_N", "pMCL_force_N", "aLCL_force_N", "sLCL_force_N", "pLCL_force_N", "medial_contact_N", "lateral_contact_N", "tibia_varus_deg", "internal_rotation_deg", "anterior_mm"];
             println!("{}", cols.join("\t"));

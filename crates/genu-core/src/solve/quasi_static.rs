@@ -25,6 +25,10 @@ use crate::error::{Error, Result};
 use crate::mech::{BodyState, Loads, System};
 use nalgebra::{DMatrix, DVector};
 
+/// The step caps grow to at most this multiple of `max_step_m` / `max_step_rad` while full
+/// capped steps are accepted (the first angle's pose moves millimetres from the assembly).
+const MAX_REACH: f64 = 8.0;
+
 /// Newton settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StaticOptions {
@@ -157,6 +161,8 @@ impl StaticSolver {
         let mut fresh = true;
         let mut phi = self.merit(sys, &self.loads.q);
         let mut phi_window = phi;
+        // the step caps' multiple: doubled after each full capped step, back to 1 on a cut
+        let mut reach = 1.0;
         for it in 0..o.max_iterations {
             // stagnation: over 8 iterations the merit fell by less than 10% while the residual
             // is already within the acceptance bounds — accept (the residual is reported)
@@ -202,9 +208,10 @@ impl StaticSolver {
                 if let Some(off) = b.dof {
                     let t = (0..3).map(|k| delta[off + k].powi(2)).sum::<f64>().sqrt();
                     let r = (0..3).map(|k| delta[off + 3 + k].powi(2)).sum::<f64>().sqrt();
-                    scale = scale.min(o.max_step_m / t.max(1e-300)).min(o.max_step_rad / r.max(1e-300));
+                    scale = scale.min(reach * o.max_step_m / t.max(1e-300)).min(reach * o.max_step_rad / r.max(1e-300));
                 }
             }
+            let capped = scale < 1.0;
             delta *= scale.min(1.0);
             // backtracking line search on the merit
             let mut alpha = 1.0;
@@ -249,8 +256,23 @@ impl StaticSolver {
             if mu < 1e-9 {
                 mu = 0.0;
             }
+            reach = if alpha < 1.0 { 1.0 } else if capped { (2.0 * reach).min(MAX_REACH) } else { reach };
             sys.check_finite(scenario, at, states, &self.outputs)?;
-            phi = self.merit(sys, &self.loads.q);
+            let phi_new = self.merit(sys, &self.loads.q);
+            // stalled: a step cut 16-fold or more that removed less than a quarter of the merit,
+            // with the residual within the acceptance bounds — a kink of the contact forces
+            // (the facets' edges) where Newton would crawl on; accept (the residual is reported)
+            let stalled = alpha <= 1.0 / 16.0 && phi_new > 0.75 * phi;
+            phi = phi_new;
+            if stalled {
+                let (rf, rt) = residual_norms(sys, &self.loads.q);
+                if rf < o.accept_force_n && rt < o.accept_torque_nm {
+                    report.iterations = it + 1;
+                    report.residual_force_n = rf;
+                    report.residual_torque_nm = rt;
+                    return Ok(report);
+                }
+            }
         }
         let (rf, rt) = residual_norms(sys, &self.loads.q);
         if rf < o.accept_force_n && rt < o.accept_torque_nm {
