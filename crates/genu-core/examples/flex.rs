@@ -20,7 +20,12 @@ fn main() {
     let p = Path::new(&path);
     let model = Model::from_str_with(&text, &path, p.parent().unwrap(), &v).unwrap();
     eprintln!("load {:?}", t.elapsed());
-    let opts = FlexionOptions::from_model(&model, solver);
+    let mut opts = FlexionOptions::from_model(&model, solver);
+    // `atol M`: the dynamic solver's position tolerance (m; rotation 10× in rad)
+    if let Some(a) = Some(arg("atol")).filter(|a| *a > 0.0) {
+        opts.dynamic_options.atol_m = a;
+        opts.dynamic_options.atol_rad = 10.0 * a;
+    }
     // `repeat N`: run N more times first (for profiling the solve without the load)
     let args: Vec<String> = std::env::args().collect();
     if let Some(i) = args.iter().position(|a| a == "repeat") {

@@ -226,7 +226,8 @@ impl HertzContact {
         }
         // discrete maxima among the hits (ties broken by index); hits are sorted by index
         let nv = self.grid.nv;
-        let find = |k: usize| hits.binary_search_by_key(&(k as u32), |h| h.idx).ok().map(|i| hits[i].depth);
+        // only the hits are stamped yet
+        let find = |k: usize| (seen[k] == stamp).then(|| g[k]);
         seeds.clear();
         for h in hits.iter() {
             let k = h.idx as usize;
@@ -477,12 +478,13 @@ impl ForceElement for HertzContact {
         }
         // B's frame is often the world's (a fixed femur): then nothing needs turning
         let turned = rbm != Mat3::identity();
+        // B's levers matter when B has degrees of freedom or turns (the damping's velocity)
+        let b_levers = db.is_some() || sb.w != Vec3::zeros();
         let mut nodes: Vec<N> = Vec::new();
         let mut unit_sum = PointSum::default();
         let mut per_peak: Vec<P> = Vec::with_capacity(peaks.len());
         let mut abar = Vec12::zeros();
         let mut xc = Vec3::zeros();
-        let mut ddot = 0.0;
         let mut nsum = Vec3::zeros();
         for (peak, &w_k) in peaks.iter().zip(&wk) {
             let mut pp = P { w: w_k, a: Vec12::zeros(), c: [Vec12::zeros(); 2], gss: [0.0; 3], free: peak.free };
@@ -492,7 +494,7 @@ impl ForceElement for HertzContact {
             for a in 0..WIDTH {
                 for b in 0..WIDTH {
                     let idx = self.grid.index(peak.stencil.first[0] + a, peak.stencil.first[1] + b);
-                    let depth = st.memo[idx];
+                    let depth = &st.memo[idx];
                     let (w, dw, hw) = peak.stencil.weight(a, b);
                     let ra = sa.pose.r * self.grid.points[idx];
                     let x = sa.pose.p + ra;
@@ -502,17 +504,17 @@ impl ForceElement for HertzContact {
                     let rb = x - sb.pose.p;
                     let n = if turned { rbm * d.n } else { d.n };
                     let ta = ra.cross(&n);
-                    let tb = if db.is_some() { rb.cross(&n) } else { Vec3::zeros() };
                     for (m, c) in [w, dw[0], dw[1]].into_iter().enumerate() {
                         sn[m] += c * n;
                         sta[m] += c * ta;
-                        stb[m] += c * tb;
+                    }
+                    if b_levers {
+                        let tb = rb.cross(&n);
+                        for (m, c) in [w, dw[0], dw[1]].into_iter().enumerate() {
+                            stb[m] += c * tb;
+                        }
                     }
                     nsum += w_k * w * n;
-                    if ctx.damping {
-                        let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
-                        ddot += w_k * w * (-n.dot(&vrel));
-                    }
                     let h = if turned { rbm * d.h * rbm.transpose() } else { d.h };
                     if db.is_none() {
                         // against a fixed target: sum the nodes at once, per unit F_n
@@ -530,6 +532,14 @@ impl ForceElement for HertzContact {
             abar += w_k * pp.a;
             per_peak.push(pp);
         }
+        // δ̇ = Σ_k w_k Σ_i B_i (−n_i · (v_A(x_i) − v_B(x_i))) = −ā · (v_A, ω_A, v_B, ω_B), as
+        // n · (ω × r) = ω · (r × n)
+        let ddot = if ctx.damping {
+            let vel = Vec12::from_column_slice(&[sa.v.x, sa.v.y, sa.v.z, sa.w.x, sa.w.y, sa.w.z, sb.v.x, sb.v.y, sb.v.z, sb.w.x, sb.w.y, sb.w.z]);
+            -abar.dot(&vel)
+        } else {
+            0.0
+        };
         let kde = k * delta.powf(e);
         let (cstep, _) = if ctx.damping { step(delta, 0.0, 0.0, d_max, c_max) } else { (0.0, 0.0) };
         let fn_total = (kde + cstep * ddot).max(0.0);

@@ -45,7 +45,7 @@ pub struct DynamicOptions {
 
 impl Default for DynamicOptions {
     fn default() -> Self {
-        DynamicOptions { atol_m: 1e-7, atol_rad: 1e-6, h_initial: 1e-6, h_max: 5e-3, h_min: 1e-9, max_newton: 30 }
+        DynamicOptions { atol_m: 3e-7, atol_rad: 3e-6, h_initial: 1e-6, h_max: 5e-3, h_min: 1e-9, max_newton: 30 }
     }
 }
 
