@@ -4,8 +4,8 @@
 //!
 //! Quasi-static: equilibrium at each driver angle θ_k, at the time t_k the dynamic drive
 //! reaches it, with velocities `(q_k − q_{k−1})/(t_k − t_{k−1})` for the damping and friction
-//! (so the two solvers contain the same forces). Warm start by secant extrapolation of the two
-//! previous solutions; every run starts from the assembled pose. Dynamic: BDF2 from the
+//! (so the two solvers contain the same forces). Warm start by quadratic extrapolation of the
+//! last three solutions (linear from two); every run starts from the assembled pose. Dynamic: BDF2 from the
 //! assembly, settling until the drive starts, rows at the times t_k.
 
 use crate::analysis::jcs::grood_suntay;
@@ -174,20 +174,37 @@ fn solve_angle(
         // secant extrapolation of the last two solutions, in the driver's rotating frame
         // (the tibia mostly turns with the driver: extrapolating world poses linearly would
         // miss the arc by ≈ r θ², tens of µm — tens of newtons in the stiff contacts)
-        _ => {
-            let (a1, _, p1) = &history[history.len() - 1];
-            let (a2, _, p2) = &history[history.len() - 2];
-            let ratio = if (a1 - a2).abs() > 1e-12 { (a - a1) / (a1 - a2) } else { 0.0 };
+        // (with three, the quadratic through them: Lagrange weights on the angles, rotations
+        // as rotation vectors relative to the last solution)
+        n => {
+            let k = n.min(3);
+            let pts: Vec<&(f64, f64, Vec<BodyState>)> = history[n - k..].iter().rev().collect();
+            let angles: Vec<f64> = pts.iter().map(|h| h.0).collect();
+            let weight = |j: usize| -> f64 {
+                (0..k).filter(|&m| m != j).map(|m| {
+                    let d = angles[j] - angles[m];
+                    if d.abs() > 1e-12 { (a - angles[m]) / d } else { 0.0 }
+                }).product()
+            };
+            let w: Vec<f64> = (0..k).map(weight).collect();
             let frame = |deg: f64| crate::math::exp_so3(&(dj.axis * deg.to_radians()));
-            let (f1, f2, f) = (frame(*a1), frame(*a2), frame(a));
+            let frames: Vec<crate::math::Mat3> = angles.iter().map(|&d| frame(d)).collect();
+            let f = frame(a);
             let local = |fr: &crate::math::Mat3, st: &BodyState| Pose { r: fr.transpose() * st.pose.r, p: fr.transpose() * (st.pose.p - dj.origin) };
-            let mut s = p1.clone();
+            let mut s = pts[0].2.clone();
             for (i, b) in sys.bodies.iter().enumerate() {
                 if b.dof.is_some() {
-                    let (q1, q2) = (local(&f1, &p1[i]), local(&f2, &p2[i]));
-                    let dr = crate::math::exp_so3(&(crate::math::log_so3(&(q1.r * q2.r.transpose())) * ratio));
-                    let q = Pose { r: dr * q1.r, p: q1.p + (q1.p - q2.p) * ratio };
-                    s[i].pose = Pose { r: f * q.r, p: dj.origin + f * q.p };
+                    let q: Vec<Pose> = (0..k).map(|j| local(&frames[j], &pts[j].2[i])).collect();
+                    let mut xi = crate::math::Vec3::zeros();
+                    let mut p = crate::math::Vec3::zeros();
+                    for j in 0..k {
+                        p += w[j] * q[j].p;
+                        if j > 0 {
+                            xi += w[j] * crate::math::log_so3(&(q[j].r * q[0].r.transpose()));
+                        }
+                    }
+                    let qp = Pose { r: crate::math::exp_so3(&xi) * q[0].r, p };
+                    s[i].pose = Pose { r: f * qp.r, p: dj.origin + f * qp.p };
                 }
             }
             s
@@ -202,7 +219,7 @@ fn solve_angle(
     match result {
         Ok(report) => {
             history.push((a, t, states.clone()));
-            if history.len() > 2 {
+            if history.len() > 3 {
                 history.remove(0);
             }
             Ok((states, report))
