@@ -262,17 +262,20 @@ impl SampleSearch {
     /// the skin, or the clusters hold too many reference poses.
     fn recheck_clusters(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) -> bool {
         // rotation angle from each reference pose: |ΔR x| ≤ θ |x|, ‖R − R₀‖_F = 2√2 sin(θ/2)
+        // and a sample x moved by (R − R₀) x + (t − t₀)
         let mut theta = [0.0; MAX_CLUSTER_REFS];
-        for (t, p) in theta.iter_mut().zip(&cache.cluster_poses) {
-            *t = 2.0 * ((rel.r - p.r).norm() / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin();
+        let mut moves = [(Mat3::zeros(), Vec3::zeros()); MAX_CLUSTER_REFS];
+        for ((t, m), p) in theta.iter_mut().zip(moves.iter_mut()).zip(&cache.cluster_poses) {
+            *m = (rel.r - p.r, rel.p - p.p);
+            *t = 2.0 * (m.0.norm() / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin();
         }
         let half = 0.5 * self.skin;
         let mut here: Option<u8> = None;
         let Cache { cluster_lb, cluster_ref, cluster_poses, cluster_hints, sample_lb, .. } = cache;
         for (k, (centre, radius, members)) in self.clusters.iter().enumerate() {
             let r0 = cluster_ref[k] as usize;
-            let p0 = cluster_poses[r0];
-            if cluster_lb[k] - ((rel.apply(centre) - p0.apply(centre)).norm() + theta[r0] * radius) >= half {
+            let (dr, dt) = &moves[r0];
+            if cluster_lb[k] - ((dr * centre + dt).norm() + theta[r0] * radius) >= half {
                 continue;
             }
             let r = match here {
@@ -289,8 +292,7 @@ impl SampleSearch {
             // near, the centre's distance (one walk) bounds them all; the rest are measured
             let mut near = false;
             for &i in members {
-                let x = &samples[i as usize];
-                let b = sample_lb[i as usize] - (rel.apply(x) - p0.apply(x)).norm();
+                let b = sample_lb[i as usize] - (dr * samples[i as usize] + dt).norm();
                 sample_lb[i as usize] = b;
                 near |= b < half;
             }
