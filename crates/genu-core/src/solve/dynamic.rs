@@ -45,6 +45,9 @@ pub struct DynamicOptions {
 
 impl Default for DynamicOptions {
     fn default() -> Self {
+        // 3e-7 m: against a 1e-8 m run of the TKA flexion as close as 1e-7 m (0.02 N without
+        // stiction; with the thesis's stiction the stick–slip path, not the step error, sets
+        // the difference; docs/validation.md), in 20 % fewer steps
         DynamicOptions { atol_m: 3e-7, atol_rad: 3e-6, h_initial: 1e-6, h_max: 5e-3, h_min: 1e-9, max_newton: 30 }
     }
 }

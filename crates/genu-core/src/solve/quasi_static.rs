@@ -11,9 +11,11 @@
 //! thesis variations. The force difference is at most (μ_s − μ_d) F_n.
 //!
 //! Damped Newton: solve `(−J + μ S) δ = Q` by LU (μ = 0 first, a Levenberg shift when the
-//! step fails), cap the step at `max_step_m` / `max_step_rad`, and backtrack on the merit
+//! step fails), cap the step at `max_step_m` / `max_step_rad` (caps that double after each
+//! full capped step, up to 8×, and fall back after a cut one), and backtrack on the merit
 //! `½ (|f|² + |τ/L|²)`. Converged when every force component is below `tol_force_n` and every
-//! torque below `tol_torque_nm`; or, when no descent is left or the merit stagnates (the
+//! torque below `tol_torque_nm`; or, when no descent is left, a step had to be cut 16-fold
+//! and removed less than a quarter of the merit, or the merit stagnates (the
 //! stiction band of friction, whose coefficient falls with slip speed, and the switching of
 //! the deepest contact sample make the residual non-smooth), with a residual within
 //! `accept_force_n` / `accept_torque_nm` (0.1 N, 0.02 N·m, i.e. within the friction force's
