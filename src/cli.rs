@@ -7,7 +7,6 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use genu_core::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
 use genu_core::geometry::mesh::TriMesh;
 use genu_core::model::{Model, Variation};
-use genu_core::record::Record;
 use genu_core::scenario::calibration;
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
 use std::path::{Path, PathBuf};
@@ -318,7 +317,10 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<std::result::Result<Record, String>>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    // per configuration: its columns and lines of the long CSV (written in the workers), or
+    // its failure
+    type Block = std::result::Result<(Vec<String>, String), String>;
+    let results: Vec<std::sync::Mutex<Option<Block>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let t = Instant::now();
     let total = configs.len();
     std::thread::scope(|s| {
@@ -330,6 +332,7 @@ fn sweep(a: SweepArgs) -> Result<()> {
                 }
                 let r = Model::from_str_with(&text, &name, &base, &configs[i])
                     .and_then(|m| passive_flexion::run(&m, &opts))
+                    .map(|rec| (rec.columns.clone(), crate::output::long_csv_block(&configs[i], &rec)))
                     .map_err(|e| e.to_string());
                 if let Ok(mut slot) = results[i].lock() {
                     *slot = Some(r);
@@ -341,13 +344,22 @@ fn sweep(a: SweepArgs) -> Result<()> {
     });
     eprintln!();
     // one long CSV: configuration and status first
-    let runs: Vec<_> = configs.iter().zip(&results).map(|(c, slot)| (*c, slot.lock().ok().and_then(|g| g.clone()).unwrap_or_else(|| Err("not run".into())))).collect();
-    for (c, r) in &runs {
-        if let Err(e) = r {
-            eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm);
+    let mut columns: Option<Vec<String>> = None;
+    let mut blocks = Vec::with_capacity(total);
+    for (c, slot) in configs.iter().zip(&results) {
+        let r = slot.lock().ok().and_then(|mut g| g.take()).unwrap_or_else(|| Err("not run".into()));
+        match r {
+            Ok((cols, lines)) => {
+                columns.get_or_insert(cols);
+                blocks.push((*c, Ok(lines)));
+            }
+            Err(e) => {
+                eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm);
+                blocks.push((*c, Err(e)));
+            }
         }
     }
-    let (csv, failures) = crate::output::long_csv(&runs);
+    let (csv, failures) = crate::output::long_csv_of_blocks(columns.as_deref().unwrap_or(&[]), &blocks);
     write_atomic(&a.out, csv.as_bytes())?;
     let meta = metadata(&probe, &opts, serde_json::json!({
         "design": if a.full_factorial { "full-factorial" } else { "one-at-a-time" },

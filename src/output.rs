@@ -57,15 +57,27 @@ pub fn png_text(configuration: &str) -> Vec<(&'static str, String)> {
 /// `failed: <reason>` with empty cells. Returns the text and the number of failures.
 pub fn long_csv<R: std::borrow::Borrow<genu_core::record::Record>>(runs: &[(genu_core::model::Variation, std::result::Result<R, String>)]) -> (String, usize) {
     let columns: Vec<String> = runs.iter().find_map(|(_, r)| r.as_ref().ok().map(|rec| rec.borrow().columns.clone())).unwrap_or_default();
+    let blocks: Vec<_> = runs.iter().map(|(c, r)| (*c, r.as_ref().map(|rec| long_csv_block(c, rec.borrow())).map_err(|e| e.clone()))).collect();
+    long_csv_of_blocks(&columns, &blocks)
+}
+
+/// One successful configuration's lines of the long CSV (see [`long_csv`]); a sweep writes
+/// them in its workers, beside the runs.
+pub fn long_csv_block(c: &genu_core::model::Variation, rec: &genu_core::record::Record) -> String {
+    let mut s = String::with_capacity(rec.rows.len() * (rec.columns.len() + 4) * 12);
+    rec.write_rows(&mut s, &format!("{},{},{},ok,", c.varus_deg, c.slope_deg, c.thickness_mm));
+    s
+}
+
+/// The long CSV from each configuration's lines ([`long_csv_block`]) or failure, under the
+/// runs' `columns`. Returns the text and the number of failures.
+pub fn long_csv_of_blocks(columns: &[String], blocks: &[(genu_core::model::Variation, std::result::Result<String, String>)]) -> (String, usize) {
     let mut csv = format!("varus_deg,slope_deg,thickness_mm,status,{}\n", columns.join(","));
+    csv.reserve(blocks.iter().map(|(_, b)| b.as_ref().map_or(0, |b| b.len())).sum());
     let mut failures = 0;
-    for (c, r) in runs {
-        match r {
-            Ok(rec) => {
-                for line in rec.borrow().to_csv().lines().skip(1) {
-                    csv.push_str(&format!("{},{},{},ok,{line}\n", c.varus_deg, c.slope_deg, c.thickness_mm));
-                }
-            }
+    for (c, b) in blocks {
+        match b {
+            Ok(lines) => csv.push_str(lines),
             Err(e) => {
                 failures += 1;
                 let msg = e.replace([',', '\n', '"'], ";");

@@ -40,7 +40,14 @@ impl Record {
     pub fn to_csv(&self) -> String {
         let mut s = self.columns.join(",");
         s.push('\n');
+        self.write_rows(&mut s, "");
+        s
+    }
+
+    /// Appends the rows as CSV lines (as [`Record::to_csv`] writes them), each after `prefix`.
+    pub fn write_rows(&self, s: &mut String, prefix: &str) {
         for r in &self.rows {
+            s.push_str(prefix);
             for (i, c) in r.iter().enumerate() {
                 if i > 0 {
                     s.push(',');
@@ -51,6 +58,5 @@ impl Record {
             }
             s.push('\n');
         }
-        s
     }
 }
