@@ -87,3 +87,37 @@ pub fn long_csv_of_blocks(columns: &[String], blocks: &[(genu_core::model::Varia
     }
     (csv, failures)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use genu_core::model::Variation;
+    use genu_core::record::Record;
+
+    /// A sweep's long CSV: each configuration's rows behind its configuration and `ok`; a
+    /// failed one as a single row naming the reason (its commas, quotes and line breaks made
+    /// harmless) with every result cell empty, counted as a failure.
+    #[test]
+    fn long_csv_marks_a_failed_configuration_in_its_row() {
+        let mut rec = Record::new(vec!["driver_deg".into(), "aMCL_force_N".into()]);
+        rec.rows.push(vec![Some(5.0), Some(12.5)]);
+        rec.rows.push(vec![Some(6.0), None]);
+        let ok = Variation { varus_deg: 2.0, ..Default::default() };
+        let bad = Variation { thickness_mm: -1.5, ..Default::default() };
+        let runs = vec![(ok, Ok(rec.clone())), (bad, Err("no convergence at driver 37.0°, residual 2.1 N\n\"x\"".to_string()))];
+        let (csv, failures) = long_csv(&runs);
+        assert_eq!(failures, 1);
+        assert_eq!(
+            csv,
+            "varus_deg,slope_deg,thickness_mm,status,driver_deg,aMCL_force_N\n\
+             2,0,0,ok,5,12.5\n\
+             2,0,0,ok,6,\n\
+             0,0,-1.5,failed: no convergence at driver 37.0°; residual 2.1 N;;x;,,\n"
+        );
+        // every line has the header's number of cells
+        assert!(csv.lines().all(|l| l.split(',').count() == 6), "{csv}");
+        // the blocks a sweep's workers write give the same text
+        let blocks = vec![(ok, Ok(long_csv_block(&ok, &rec))), (bad, Err(runs[1].1.clone().unwrap_err()))];
+        assert_eq!(long_csv_of_blocks(&rec.columns, &blocks), (csv, 1));
+    }
+}
