@@ -130,3 +130,21 @@ fn every_corner_of_the_allowed_range_converges() {
         }
     }
 }
+
+#[test]
+fn every_row_carries_the_residual_of_its_own_loads() {
+    // a 3° varus tray with 6° anterior slope and a 3 mm thinner insert: at 102° the lateral
+    // contact's interpolated depth holds two nearby maxima, and the search's warm start after
+    // the line search's trials found the other one when the converged pose was evaluated again
+    // for its outputs — a row of 46.8 N lateral contact (7.7 N either side) carrying a
+    // 31 N residual. The solver now goes on from such a re-evaluation.
+    let (_, rec) = flex(Variation { varus_deg: 3.0, slope_deg: -6.0, thickness_mm: -3.0 });
+    let residual = rec.values("residual_force_N").unwrap();
+    let lateral = rec.values("lateral_contact_N").unwrap();
+    let worst = residual.iter().copied().fold(0.0, f64::max);
+    assert!(worst < 0.1, "largest residual {worst} N");
+    // and the lateral contact changes smoothly from angle to angle there (≈ 0.1 N per degree)
+    for k in 95..rec.rows.len() - 1 {
+        assert!((lateral[k + 1] - lateral[k]).abs() < 2.0, "row {k}: {} N then {} N", lateral[k], lateral[k + 1]);
+    }
+}

@@ -19,8 +19,10 @@
 //! stiction band of friction, whose coefficient falls with slip speed, and the switching of
 //! the deepest contact sample make the residual non-smooth), with a residual within
 //! `accept_force_n` / `accept_torque_nm` (0.1 N, 0.02 N·m, i.e. within the friction force's
-//! own size). The residual is reported with every result. Otherwise it fails
-//! with an error naming the scenario, the step and the residual.
+//! own size). The residual is reported with every result, and it is that of the loads the
+//! result carries: when the solution is evaluated again for its outputs and answers otherwise
+//! (the contacts' search state), Newton goes on from there. Otherwise it fails with an error
+//! naming the scenario, the step and the residual.
 
 use super::residual_norms;
 use crate::error::{Error, Result};
@@ -172,12 +174,13 @@ impl StaticSolver {
                 let (rf, rt) = residual_norms(sys, &self.loads.q);
                 if phi > 0.9 * phi_window && rf < o.accept_force_n && rt < o.accept_torque_nm {
                     report.iterations = it;
-                    report.residual_force_n = rf;
-                    report.residual_torque_nm = rt;
-                    if !fresh {
-                        sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
+                    match self.settle(sys, states, fresh, &mut report, (o.accept_force_n, o.accept_torque_nm)) {
+                        true => return Ok(report),
+                        false => {
+                            fresh = true;
+                            phi = self.merit(sys, &self.loads.q);
+                        }
                     }
-                    return Ok(report);
                 }
                 phi_window = phi;
             }
@@ -186,10 +189,12 @@ impl StaticSolver {
             report.residual_torque_nm = rt;
             report.iterations = it;
             if rf < o.tol_force_n && rt < o.tol_torque_nm {
-                if !fresh {
-                    sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
+                if self.settle(sys, states, fresh, &mut report, (o.tol_force_n, o.tol_torque_nm)) {
+                    return Ok(report);
                 }
-                return Ok(report);
+                fresh = true;
+                phi = self.merit(sys, &self.loads.q);
+                continue;
             }
             // A = −(K + D/Δt) + μ S
             let mut a: DMatrix<f64> = -(&self.loads.k + &self.loads.d * inv_dt);
@@ -245,8 +250,12 @@ impl StaticSolver {
                 // the result), as at facet edges or in the stiction band of friction
                 if (settled || mu >= 1e-2) && rf < o.accept_force_n && rt < o.accept_torque_nm {
                     report.iterations = it + 1;
-                    sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
-                    return Ok(report);
+                    if self.settle(sys, states, false, &mut report, (o.accept_force_n, o.accept_torque_nm)) {
+                        return Ok(report);
+                    }
+                    fresh = true;
+                    phi = self.merit(sys, &self.loads.q);
+                    continue;
                 }
                 mu = if mu == 0.0 { 1e-6 } else { mu * 10.0 };
                 if mu > 1e6 {
@@ -277,14 +286,10 @@ impl StaticSolver {
             }
         }
         let (rf, rt) = residual_norms(sys, &self.loads.q);
-        if rf < o.accept_force_n && rt < o.accept_torque_nm {
-            report.residual_force_n = rf;
-            report.residual_torque_nm = rt;
-            if !fresh {
-                sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
-            }
+        if rf < o.accept_force_n && rt < o.accept_torque_nm && self.settle(sys, states, fresh, &mut report, (o.accept_force_n, o.accept_torque_nm)) {
             return Ok(report);
         }
+        let (rf, rt) = residual_norms(sys, &self.loads.q);
         Err(Error::Convergence {
             scenario: scenario.into(),
             at: at.into(),
@@ -292,6 +297,23 @@ impl StaticSolver {
             iterations: report.iterations,
             detail: format!("largest force {rf:.3e} N, largest torque {rt:.3e} N·m"),
         })
+    }
+
+    /// Ends a solve at `states`: re-evaluates there unless `fresh` (a rejected trial left its
+    /// outputs), and reports the residual of the loads the result carries. The contacts keep
+    /// search state between evaluations (warm starts), so the same pose can evaluate to other
+    /// forces after trials elsewhere (an interpolated depth with two nearby maxima: one angle
+    /// answered 31 N where it had converged to 9e-3 N). Returns false, and leaves the fresh loads
+    /// for Newton to go on from, when that residual is not within `bounds` (N, N·m).
+    fn settle(&mut self, sys: &System, states: &[BodyState], fresh: bool, report: &mut StaticReport, bounds: (f64, f64)) -> bool {
+        if !fresh {
+            sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, self.options.viscous_damping);
+            report.evaluations += 1;
+        }
+        let (rf, rt) = residual_norms(sys, &self.loads.q);
+        report.residual_force_n = rf;
+        report.residual_torque_nm = rt;
+        rf < bounds.0 && rt < bounds.1
     }
 
     /// Generalised forces at the last solution.
