@@ -224,9 +224,9 @@ impl HertzContact {
             memo[k] = Some(NodeDepth { g: h.depth, n: h.n, h: h.h });
             g[k] = h.depth;
         }
-        // discrete maxima among the hits (ties broken by index); hits are sorted by index
-        let nv = self.grid.nv;
+        // discrete maxima among the hits (ties broken by index), looked up by their stamps:
         // only the hits are stamped yet
+        let nv = self.grid.nv;
         let find = |k: usize| (seen[k] == stamp).then(|| g[k]);
         seeds.clear();
         for h in hits.iter() {

@@ -26,6 +26,11 @@ const FULL_FAR: f64 = 2e-3;
 /// full search runs again.
 const MAX_CLUSTER_REFS: usize = 16;
 
+/// The angle θ of R R₀ᵀ, from ‖R − R₀‖_F = 2√2 sin(θ/2): |(R − R₀) x| ≤ θ |x|.
+fn rotation_angle(r: &Mat3, r0: &Mat3) -> f64 {
+    2.0 * ((r - r0).norm() / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin()
+}
+
 #[derive(Debug, Default, Clone)]
 struct Cache {
     reference: Option<Pose>,
@@ -261,13 +266,12 @@ impl SampleSearch {
     /// displacement, to `rel`. Returns false when the list must be rebuilt: a sample came within
     /// the skin, or the clusters hold too many reference poses.
     fn recheck_clusters(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) -> bool {
-        // rotation angle from each reference pose: |ΔR x| ≤ θ |x|, ‖R − R₀‖_F = 2√2 sin(θ/2)
-        // and a sample x moved by (R − R₀) x + (t − t₀)
+        // rotation angle from each reference pose, and a sample x moved by (R − R₀) x + (t − t₀)
         let mut theta = [0.0; MAX_CLUSTER_REFS];
         let mut moves = [(Mat3::zeros(), Vec3::zeros()); MAX_CLUSTER_REFS];
         for ((t, m), p) in theta.iter_mut().zip(moves.iter_mut()).zip(&cache.cluster_poses) {
             *m = (rel.r - p.r, rel.p - p.p);
-            *t = 2.0 * (m.0.norm() / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin();
+            *t = rotation_angle(&rel.r, &p.r);
         }
         let half = 0.5 * self.skin;
         let mut here: Option<u8> = None;
@@ -401,11 +405,8 @@ impl SampleSearch {
     pub fn hits_into(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3, window: Option<f64>, min_depth: f64, hits: &mut Vec<Hit>) {
         hits.clear();
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-        // |ΔR x| ≤ θ |x| with θ the angle of ΔR = R R₀ᵀ, from ‖R − R₀‖_F = 2√2 sin(θ/2)
-        let bound = |r0: &Pose| {
-            let theta = 2.0 * ((rel.r - r0.r).norm() / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin();
-            theta * self.r_max + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm()
-        };
+        // every sample moved at most θ r_max + |Δ centroid|
+        let bound = |r0: &Pose| rotation_angle(&rel.r, &r0.r) * self.r_max + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm();
         let stale = match &cache.reference {
             None => true,
             Some(_) if cache.candidates.is_empty() && !cache.cluster_lb.is_empty() => !self.recheck_clusters(samples, target, com, rel, &mut cache),

@@ -171,20 +171,22 @@ fn solve_angle(
             }
             s
         }
-        // secant extrapolation of the last two solutions, in the driver's rotating frame
-        // (the tibia mostly turns with the driver: extrapolating world poses linearly would
-        // miss the arc by ≈ r θ², tens of µm — tens of newtons in the stiff contacts)
-        // (with three, the quadratic through them: Lagrange weights on the angles, rotations
-        // as rotation vectors relative to the last solution)
+        // extrapolation through the last two or three solutions (the line or the quadratic:
+        // Lagrange weights on the angles, rotations as rotation vectors relative to the last
+        // solution), in the driver's rotating frame (the tibia mostly turns with the driver:
+        // extrapolating world poses linearly would miss the arc by ≈ r θ², tens of µm — tens
+        // of newtons in the stiff contacts)
         n => {
             let k = n.min(3);
             let pts: Vec<&(f64, f64, Vec<BodyState>)> = history[n - k..].iter().rev().collect();
             let angles: Vec<f64> = pts.iter().map(|h| h.0).collect();
+            let distinct = (0..k).all(|j| (0..j).all(|m| (angles[j] - angles[m]).abs() > 1e-12));
+            // (coinciding angles give no slope: the last solution as it is)
             let weight = |j: usize| -> f64 {
-                (0..k).filter(|&m| m != j).map(|m| {
-                    let d = angles[j] - angles[m];
-                    if d.abs() > 1e-12 { (a - angles[m]) / d } else { 0.0 }
-                }).product()
+                match distinct {
+                    true => (0..k).filter(|&m| m != j).map(|m| (a - angles[m]) / (angles[j] - angles[m])).product(),
+                    false => f64::from(u8::from(j == 0)),
+                }
             };
             let w: Vec<f64> = (0..k).map(weight).collect();
             let frame = |deg: f64| crate::math::exp_so3(&(dj.axis * deg.to_radians()));
