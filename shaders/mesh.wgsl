@@ -19,8 +19,10 @@ struct VertexIn {
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
-    @location(0) normal: vec3<f32>,
-    @location(1) color: vec3<f32>,
+    // the face's lit colour: every vertex of a face carries the face's normal and colour, so
+    // lighting it once per vertex instead of per fragment gives the same colour (a software
+    // rasterizer pays the normalize and pow per pixel)
+    @location(0) @interpolate(flat) color: vec4<f32>,
 };
 
 @vertex
@@ -28,16 +30,15 @@ fn vs_main(v: VertexIn) -> VertexOut {
     var out: VertexOut;
     let world = u.model * vec4<f32>(v.position, 1.0);
     out.clip = u.view_proj * world;
-    out.normal = (u.model * vec4<f32>(v.normal, 0.0)).xyz;
-    out.color = v.color;
+    let n = normalize((u.model * vec4<f32>(v.normal, 0.0)).xyz);
+    // two-sided Lambert with an ambient floor
+    let diffuse = abs(dot(n, normalize(u.light.xyz)));
+    let linear = v.color * (u.light.w + (1.0 - u.light.w) * diffuse);
+    out.color = vec4<f32>(pow(linear, vec3<f32>(1.0 / 2.2)), 1.0);
     return out;
 }
 
 @fragment
 fn fs_main(v: VertexOut) -> @location(0) vec4<f32> {
-    let n = normalize(v.normal);
-    // two-sided Lambert with an ambient floor
-    let diffuse = abs(dot(n, normalize(u.light.xyz)));
-    let linear = v.color * (u.light.w + (1.0 - u.light.w) * diffuse);
-    return vec4<f32>(pow(linear, vec3<f32>(1.0 / 2.2)), 1.0);
+    return v.color;
 }

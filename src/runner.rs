@@ -2,12 +2,18 @@
 //! request wins: a new request cancels the one running (checked between angles) and
 //! replaces any waiting one. Every run starts from the model's assembled pose, so results
 //! never depend on the order of requests.
+//!
+//! While a control is being dragged the worker yields half its time ([`LIVE_DUTY`]): on a
+//! software renderer a run took the rasterizer's second core and the frame rate fell from
+//! ≈ 38 to ≈ 30 fps (docs/performance.md). Once the control is let go ([`Runner::settle`])
+//! the run in progress goes on at full speed — the same run, so the result is the same bit
+//! for bit whatever the pace.
 
 use crate::view3d::Scene;
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
 use genu_core::scenario::passive_flexion::{run_cancellable, FlexionOptions, Solver};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
@@ -38,7 +44,7 @@ pub struct Outcome {
     pub request: Request,
     /// The result, or the error message.
     pub result: Result<Run, String>,
-    /// Simulation time (ms).
+    /// Simulation time (ms; wall clock, without the time a live run yielded to the UI).
     pub ms: f64,
     /// Request number.
     pub generation: u64,
@@ -79,7 +85,13 @@ struct Shared {
     pending: Mutex<Option<(u64, Request)>>,
     wake: Condvar,
     generation: AtomicU64,
+    /// The newest request's control has been let go: run at full speed.
+    settled: AtomicBool,
 }
+
+/// While a control is dragged, the worker computes this share of the time (between angles it
+/// sleeps as long as it computed).
+pub const LIVE_DUTY: f64 = 1.0 / 3.0;
 
 /// The worker thread and its channels.
 pub struct Runner {
@@ -90,7 +102,7 @@ pub struct Runner {
 impl Runner {
     /// Starts the worker; `repaint` is called when a result is ready.
     pub fn spawn(model_text: Arc<String>, name: String, repaint: impl Fn() + Send + 'static) -> Runner {
-        let shared = Arc::new(Shared { pending: Mutex::new(None), wake: Condvar::new(), generation: AtomicU64::new(0) });
+        let shared = Arc::new(Shared { pending: Mutex::new(None), wake: Condvar::new(), generation: AtomicU64::new(0), settled: AtomicBool::new(true) });
         let (tx, rx): (Sender<Outcome>, Receiver<Outcome>) = channel();
         let s = shared.clone();
         std::thread::Builder::new()
@@ -106,12 +118,25 @@ impl Runner {
                     }
                 };
                 let t = Instant::now();
-                let cancelled = || s.generation.load(Ordering::Relaxed) != generation;
+                // asked between angles: a stale run stops; a live one yields its share
+                let since = std::cell::Cell::new(Instant::now());
+                let yielded = std::cell::Cell::new(std::time::Duration::ZERO);
+                let cancelled = || {
+                    if !s.settled.load(Ordering::Relaxed) {
+                        let busy = since.get().elapsed();
+                        let pause = Instant::now();
+                        std::thread::sleep(busy.mul_f64((1.0 - LIVE_DUTY) / LIVE_DUTY));
+                        yielded.set(yielded.get() + pause.elapsed());
+                        since.set(Instant::now());
+                    }
+                    s.generation.load(Ordering::Relaxed) != generation
+                };
                 let result = simulate_with_scene(&model_text, &name, &req, &cancelled);
                 if cancelled() {
                     continue;
                 }
-                let outcome = Outcome { request: req, result, ms: t.elapsed().as_secs_f64() * 1e3, generation };
+                // the run's own time, without the time it yielded
+                let outcome = Outcome { request: req, result, ms: t.elapsed().saturating_sub(yielded.get()).as_secs_f64() * 1e3, generation };
                 if tx.send(outcome).is_err() {
                     break;
                 }
@@ -121,12 +146,19 @@ impl Runner {
         Runner { shared, results: rx }
     }
 
-    /// Asks for a run; cancels the one running and replaces any waiting one.
-    pub fn request(&self, req: Request) -> u64 {
+    /// Asks for a run; cancels the one running and replaces any waiting one. `settled`: its
+    /// control is no longer moving (else the run yields time to the UI until [`Runner::settle`]).
+    pub fn request(&self, req: Request, settled: bool) -> u64 {
+        self.shared.settled.store(settled, Ordering::Relaxed);
         let generation = self.shared.generation.fetch_add(1, Ordering::Relaxed) + 1;
         *self.shared.pending.lock().unwrap_or_else(|e| e.into_inner()) = Some((generation, req));
         self.shared.wake.notify_one();
         generation
+    }
+
+    /// The newest request's control has been let go: its run goes on at full speed.
+    pub fn settle(&self) {
+        self.shared.settled.store(true, Ordering::Relaxed);
     }
 
     /// The newest finished result, if any arrived.

@@ -86,6 +86,11 @@ impl Camera {
         self.distance = (self.distance * (-dy * 0.002).exp()).clamp(60.0, 2000.0);
     }
 
+    /// Pixels per millimetre at the target for a view `height_px` tall (the 30° field of view).
+    pub fn pixels_per_mm(&self, height_px: u32) -> f64 {
+        height_px as f64 / (2.0 * self.distance as f64 * 15f64.to_radians().tan())
+    }
+
     /// The view-projection matrix (wgpu clip space, depth 0…1) and the view direction.
     pub fn view_proj(&self, aspect: f32) -> (Matrix4<f32>, Vector3<f32>) {
         let target = Point3::from(self.target);
@@ -109,10 +114,10 @@ struct Bundle {
 pub struct Scene {
     /// The variation it was built for.
     pub variation: Variation,
-    /// Fixed (femoral) triangles: position, normal, colour (mm), 9 floats per vertex.
-    femur_tris: Vec<f32>,
-    /// Tibial triangles at the assembly pose.
-    tibia_tris: Vec<f32>,
+    /// Fixed (femoral) parts' triangles (see [`PartTris`]).
+    femur_parts: Vec<std::sync::Arc<PartTris>>,
+    /// Tibial parts' triangles at the assembly pose.
+    tibia_parts: Vec<std::sync::Arc<PartTris>>,
     tibia_body: usize,
     states: Vec<Pose>,
     femur_frame: Pose,
@@ -137,8 +142,8 @@ impl std::fmt::Debug for Scene {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Scene")
             .field("variation", &self.variation)
-            .field("femur_triangles", &(self.femur_tris.len() / 27))
-            .field("tibia_triangles", &(self.tibia_tris.len() / 27))
+            .field("femur_triangles", &self.femur_parts.iter().map(|p| p[0].len() / 27).sum::<usize>())
+            .field("tibia_triangles", &self.tibia_parts.iter().map(|p| p[0].len() / 27).sum::<usize>())
             .field("bundles", &self.bundles.len())
             .finish_non_exhaustive()
     }
@@ -149,20 +154,13 @@ impl Scene {
     pub fn new(model: &Model) -> Scene {
         let tibia_body = model.tibia_frame.0;
         let states: Vec<Pose> = model.assembly.iter().map(|s| s.pose).collect();
-        let (mut femur_tris, mut tibia_tris) = (Vec::new(), Vec::new());
+        let (mut femur_parts, mut tibia_parts) = (Vec::new(), Vec::new());
         let mut inserts = Vec::new();
         for part in model.parts.iter().filter(|p| p.shown) {
             let Some(mesh) = &part.mesh else { continue };
             let world = states[part.body].compose(&part.in_body);
-            let out = if part.body == tibia_body { &mut tibia_tris } else { &mut femur_tris };
-            let c = colour_of(&part.name);
-            for t in 0..mesh.faces.len() {
-                let [a, b, d] = mesh.tri(t).map(|v| world.apply(&v) * 1e3);
-                let n = (b - a).cross(&(d - a)).try_normalize(1e-12).unwrap_or_else(Vec3::y);
-                for v in [a, b, d] {
-                    out.extend_from_slice(&[v.x as f32, v.y as f32, v.z as f32, n.x as f32, n.y as f32, n.z as f32, c[0], c[1], c[2]]);
-                }
-            }
+            let out = if part.body == tibia_body { &mut tibia_parts } else { &mut femur_parts };
+            out.push(part_tris(mesh, &world, colour_of(&part.name)));
             if part.name.contains("insert") {
                 let side = if part.name.contains("medial") { "medial" } else { "lateral" };
                 let to_tibia = model.tibia_frame.1.inverse().compose(&part.in_body);
@@ -179,8 +177,8 @@ impl Scene {
         let femur_frame = states[model.femur_frame.0].compose(&model.femur_frame.1);
         Scene {
             variation: model.variation,
-            femur_tris,
-            tibia_tris,
+            femur_parts,
+            tibia_parts,
             tibia_body,
             states,
             femur_frame,
@@ -270,6 +268,110 @@ pub fn tension_colour(force_n: f64) -> [f32; 3] {
     [g[0] + (r[0] - g[0]) * t, g[1] + (r[1] - g[1]) * t, g[2] + (r[2] - g[2]) * t]
 }
 
+/// Vertex clustering cell of the coarse level of detail (mm): drawn while a millimetre is
+/// at most [`COARSE_MAX_PX_PER_MM`] pixels, where its facets are a pixel or two.
+pub const COARSE_CELL_MM: f64 = 2.0;
+/// The coarse level is drawn up to this many pixels per millimetre (the default views show
+/// ≈ 1; zoomed in, the full meshes are drawn).
+pub const COARSE_MAX_PX_PER_MM: f64 = 1.25;
+
+/// A display simplification by vertex clustering: vertices in one `cell`-sized cube
+/// merge at their mean, triangles whose corners fell together are dropped, as are repeats.
+/// For drawing only (a software rasterizer pays per triangle: the femoral component's 25 600
+/// triangles cover a few thousand pixels in the default view); the physics uses the meshes
+/// as they are. Deterministic: clusters are numbered in vertex order.
+pub fn cluster(verts: &[Vec3], faces: &[[u32; 3]], cell: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    use std::collections::{HashMap, HashSet};
+    let mut index: HashMap<[i64; 3], u32> = HashMap::new();
+    let mut sums: Vec<(Vec3, f64)> = Vec::new();
+    let of: Vec<u32> = verts
+        .iter()
+        .map(|v| {
+            let key = [(v.x / cell).floor() as i64, (v.y / cell).floor() as i64, (v.z / cell).floor() as i64];
+            let k = *index.entry(key).or_insert_with(|| {
+                sums.push((Vec3::zeros(), 0.0));
+                (sums.len() - 1) as u32
+            });
+            sums[k as usize].0 += v;
+            sums[k as usize].1 += 1.0;
+            k
+        })
+        .collect();
+    let merged: Vec<Vec3> = sums.iter().map(|(s, n)| s / *n).collect();
+    let mut seen = HashSet::new();
+    let mut out = Vec::new();
+    for f in faces {
+        let g = f.map(|i| of[i as usize]);
+        if g[0] == g[1] || g[1] == g[2] || g[0] == g[2] {
+            continue;
+        }
+        let mut key = g;
+        key.sort_unstable();
+        if seen.insert(key) {
+            out.push(g);
+        }
+    }
+    (merged, out)
+}
+
+/// A part's triangles for drawing: position, normal, colour (mm), 9 floats per vertex, per
+/// level of detail (the mesh, then its [`COARSE_CELL_MM`] clustering).
+pub type PartTris = [Vec<f32>; 2];
+
+/// A part's triangles placed at `world`, made once per mesh, pose and colour: every
+/// re-simulation builds a scene, and its femoral side is the same for every variation (the
+/// femoral component alone is 25 600 triangles).
+fn part_tris(mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>, world: &Pose, c: [f32; 3]) -> std::sync::Arc<PartTris> {
+    use std::sync::{Arc, Mutex, Weak};
+    type Key = ([u64; 12], [u32; 3]);
+    type Entry = (Weak<genu_core::geometry::mesh::TriMesh>, Key, Arc<PartTris>);
+    static CACHE: Mutex<Vec<Entry>> = Mutex::new(Vec::new());
+    let mut key: Key = ([0; 12], c.map(f32::to_bits));
+    for (k, v) in world.r.iter().chain(world.p.iter()).enumerate() {
+        key.0[k] = v.to_bits();
+    }
+    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, _, t)) = cache.iter().find(|(w, k, _)| *k == key && w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, mesh))) {
+        return t.clone();
+    }
+    let coarse = coarse_mesh(mesh);
+    let mut tris: PartTris = [Vec::new(), Vec::new()];
+    for (lod, (verts, faces)) in [(&mesh.vertices, &mesh.faces), (&coarse.0, &coarse.1)].into_iter().enumerate() {
+        tris[lod].reserve(faces.len() * 27);
+        for f in faces {
+            let [a, b, d] = f.map(|i| world.apply(&verts[i as usize]) * 1e3);
+            let n = (b - a).cross(&(d - a)).try_normalize(1e-12).unwrap_or_else(Vec3::y);
+            for v in [a, b, d] {
+                tris[lod].extend_from_slice(&[v.x as f32, v.y as f32, v.z as f32, n.x as f32, n.y as f32, n.z as f32, c[0], c[1], c[2]]);
+            }
+        }
+    }
+    let t = Arc::new(tris);
+    // the newest few: the fixed parts stay, the tibial ones change with each variation
+    cache.retain(|(w, _, _)| w.strong_count() > 0);
+    if cache.len() >= 16 {
+        cache.remove(0);
+    }
+    cache.push((Arc::downgrade(mesh), key, t.clone()));
+    t
+}
+
+/// A mesh's coarse level of detail (its own frame, m), clustered once per mesh: every
+/// re-simulation builds a scene, and the built-in meshes are shared between them.
+fn coarse_mesh(mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>) -> std::sync::Arc<(Vec<Vec3>, Vec<[u32; 3]>)> {
+    use std::sync::{Arc, Mutex, Weak};
+    type Entry = (Weak<genu_core::geometry::mesh::TriMesh>, Arc<(Vec<Vec3>, Vec<[u32; 3]>)>);
+    static CACHE: Mutex<Vec<Entry>> = Mutex::new(Vec::new());
+    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    cache.retain(|(w, _)| w.strong_count() > 0);
+    if let Some((_, c)) = cache.iter().find(|(w, _)| w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, mesh))) {
+        return c.clone();
+    }
+    let c = Arc::new(cluster(&mesh.vertices, &mesh.faces, COARSE_CELL_MM * 1e-3));
+    cache.push((Arc::downgrade(mesh), c.clone()));
+    c
+}
+
 /// A flat ribbon of `width` (mm) from `a` to `b`, facing the viewer.
 fn ribbon(out: &mut Vec<f32>, a: &Vec3, b: &Vec3, view: &Vec3, width: f64, c: [f32; 3]) {
     let d = b - a;
@@ -314,12 +416,13 @@ struct Gpu {
     target: Option<Target>,
 }
 
-/// A scene's vertex buffers.
+/// A scene's vertex buffers, per level of detail.
 struct Meshes {
     scene: std::sync::Arc<Scene>,
-    femur_vb: wgpu::Buffer,
-    tibia_vb: wgpu::Buffer,
-    counts: [u32; 2],
+    femur_vb: [wgpu::Buffer; 2],
+    tibia_vb: [wgpu::Buffer; 2],
+    femur_counts: [u32; 2],
+    tibia_counts: [u32; 2],
 }
 
 struct Target {
@@ -409,17 +512,30 @@ impl Gpu {
         }
     }
 
-    /// Uploads a scene's meshes unless they are the ones drawn last.
+    /// Uploads a scene's meshes unless they are the ones drawn last; the femoral side, the
+    /// same for every implant variation, is kept when its triangles are unchanged.
     fn upload_meshes(&mut self, rs: &egui_wgpu::RenderState, scene: &std::sync::Arc<Scene>) {
-        if self.meshes.as_ref().is_none_or(|m| !std::sync::Arc::ptr_eq(&m.scene, scene)) {
-            let (fb, tb) = (bytes(&scene.femur_tris), bytes(&scene.tibia_tris));
-            let femur_vb = buffer(&rs.device, &fb, wgpu::BufferUsages::VERTEX, "femur vertices");
-            let tibia_vb = buffer(&rs.device, &tb, wgpu::BufferUsages::VERTEX, "tibia vertices");
-            rs.queue.write_buffer(&femur_vb, 0, &fb);
-            rs.queue.write_buffer(&tibia_vb, 0, &tb);
-            let counts = [(scene.femur_tris.len() / 9) as u32, (scene.tibia_tris.len() / 9) as u32];
-            self.meshes = Some(Meshes { scene: scene.clone(), femur_vb, tibia_vb, counts });
+        if self.meshes.as_ref().is_some_and(|m| std::sync::Arc::ptr_eq(&m.scene, scene)) {
+            return;
         }
+        let upload = |parts: &[std::sync::Arc<PartTris>], label: &str| {
+            let up = |lod: usize| {
+                let b: Vec<u8> = parts.iter().flat_map(|p| bytes(&p[lod])).collect();
+                let vb = buffer(&rs.device, &b, wgpu::BufferUsages::VERTEX, label);
+                rs.queue.write_buffer(&vb, 0, &b);
+                (vb, (b.len() / 36) as u32)
+            };
+            let ((v0, n0), (v1, n1)) = (up(0), up(1));
+            ([v0, v1], [n0, n1])
+        };
+        let same = |a: &[std::sync::Arc<PartTris>], b: &[std::sync::Arc<PartTris>]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| std::sync::Arc::ptr_eq(x, y));
+        let old = self.meshes.take();
+        let (femur_vb, femur_counts) = match old {
+            Some(m) if same(&m.scene.femur_parts, &scene.femur_parts) => (m.femur_vb, m.femur_counts),
+            _ => upload(&scene.femur_parts, "femur vertices"),
+        };
+        let (tibia_vb, tibia_counts) = upload(&scene.tibia_parts, "tibia vertices");
+        self.meshes = Some(Meshes { scene: scene.clone(), femur_vb, tibia_vb, femur_counts, tibia_counts });
     }
 
     fn target(&mut self, rs: &egui_wgpu::RenderState, size: [u32; 2]) -> &Target {
@@ -448,7 +564,7 @@ impl Gpu {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn render(&mut self, rs: &egui_wgpu::RenderState, scene: &std::sync::Arc<Scene>, size: [u32; 2], view_proj: &Matrix4<f32>, view_dir: &Vector3<f32>, tibia_model: &Matrix4<f32>, flat: &[f32]) -> egui::TextureId {
+    fn render(&mut self, rs: &egui_wgpu::RenderState, scene: &std::sync::Arc<Scene>, size: [u32; 2], view_proj: &Matrix4<f32>, view_dir: &Vector3<f32>, tibia_model: &Matrix4<f32>, flat: &[f32], lod: usize) -> egui::TextureId {
         let light = [view_dir.x + 0.3, view_dir.y + 0.6, view_dir.z, 0.35];
         let write = |b: &wgpu::Buffer, model: &Matrix4<f32>| {
             let mut u = mat_bytes(view_proj);
@@ -493,11 +609,11 @@ impl Gpu {
             });
             pass.set_pipeline(&self.mesh_pipeline);
             pass.set_bind_group(0, &self.femur_group, &[]);
-            pass.set_vertex_buffer(0, meshes.femur_vb.slice(..));
-            pass.draw(0..meshes.counts[0], 0..1);
+            pass.set_vertex_buffer(0, meshes.femur_vb[lod].slice(..));
+            pass.draw(0..meshes.femur_counts[lod], 0..1);
             pass.set_bind_group(0, &self.tibia_group, &[]);
-            pass.set_vertex_buffer(0, meshes.tibia_vb.slice(..));
-            pass.draw(0..meshes.counts[1], 0..1);
+            pass.set_vertex_buffer(0, meshes.tibia_vb[lod].slice(..));
+            pass.draw(0..meshes.tibia_counts[lod], 0..1);
             if flat_count > 0 {
                 pass.set_pipeline(&self.flat_pipeline);
                 pass.set_bind_group(0, &self.flat_group, &[]);
@@ -517,7 +633,7 @@ pub struct Viewport3d {
     /// Whether the flexion animates.
     pub playing: bool,
     gpu: Option<Gpu>,
-    /// What the texture shows (camera, row, result, size): an unchanged view is not drawn
+    /// What the texture shows (camera, cursor, result, size): an unchanged view is not drawn
     /// again (a software rasterizer pays for every frame).
     drawn: Option<(Camera, usize, usize, [u32; 2])>,
     /// When the texture was last drawn.
@@ -555,7 +671,8 @@ impl Viewport3d {
         let size_pt = egui::vec2(ui.available_width(), height);
         let ppp = ui.ctx().pixels_per_point();
         let size_px = [(size_pt.x * ppp).round().max(16.0) as u32, (size_pt.y * ppp).round().max(16.0) as u32];
-        let key = (self.camera, row, rec as *const Record as usize, size_px);
+        // keyed by the cursor, not the row: a new result can put another row nearest to it
+        let key = (self.camera, cursor_deg.to_bits() as usize, rec as *const Record as usize, size_px);
         // A new result alone (same camera, row and size; its scene may be another
         // configuration's) is drawn at most every 100 ms: while a slider is dragged results
         // arrive every few tens of ms, and on a software rasterizer each redraw costs a frame's
@@ -576,7 +693,9 @@ impl Viewport3d {
                 let (view_proj, view_dir) = self.camera.view_proj(size_px[0] as f32 / size_px[1] as f32);
                 let (tibia_model, flat) = scene.frame(Some(rec), row, &view_dir);
                 self.drawn = Some(key);
-                gpu.render(rs, scene, size_px, &view_proj, &view_dir, &tibia_model, &flat)
+                // the coarse meshes while a millimetre is a pixel or so (the default views)
+                let lod = usize::from(self.camera.pixels_per_mm(size_px[1]) <= COARSE_MAX_PX_PER_MM);
+                gpu.render(rs, scene, size_px, &view_proj, &view_dir, &tibia_model, &flat, lod)
             }
         };
         let image = egui::Image::new(egui::load::SizedTexture::new(id, size_pt)).sense(egui::Sense::click_and_drag()).alt_text("3D view of the knee");

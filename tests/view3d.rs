@@ -54,3 +54,36 @@ fn bundles_go_from_grey_when_slack_to_red_at_the_calibration_limit() {
     let half = tension_colour(25.0);
     assert!(half[0] > slack[0] && half[0] < taut[0] && half[1] < slack[1]);
 }
+
+/// Volume enclosed by a closed, outward-wound triangle mesh (divergence theorem).
+fn volume(v: &[Vec3], f: &[[u32; 3]]) -> f64 {
+    f.iter().map(|t| v[t[0] as usize].dot(&v[t[1] as usize].cross(&v[t[2] as usize])) / 6.0).sum()
+}
+
+fn area(v: &[Vec3], f: &[[u32; 3]]) -> f64 {
+    f.iter().map(|t| (v[t[1] as usize] - v[t[0] as usize]).cross(&(v[t[2] as usize] - v[t[0] as usize])).norm() / 2.0).sum()
+}
+
+#[test]
+fn the_coarse_level_of_detail_keeps_the_shape_with_a_fraction_of_the_triangles() {
+    use genu::view3d::{cluster, COARSE_CELL_MM};
+    let mesh = genu_core::geometry::implant::ImplantParams::default().femoral_component();
+    let cell = COARSE_CELL_MM * 1e-3;
+    let (v, f) = cluster(&mesh.vertices, &mesh.faces, cell);
+    // the femoral component: 25 592 triangles; drawn coarse with under a quarter of them
+    assert!(f.len() * 4 < mesh.faces.len(), "{} of {} triangles", f.len(), mesh.faces.len());
+    assert!(f.len() > 500, "{} triangles left", f.len());
+    // every merged vertex is the mean of original vertices in one cell: within a cell
+    // diagonal of one of them
+    for p in &v {
+        let near = mesh.vertices.iter().map(|q| (p - q).norm()).fold(f64::INFINITY, f64::min);
+        assert!(near <= cell * 3f64.sqrt(), "a merged vertex {near:e} m from the mesh");
+    }
+    // the same enclosed volume (the winding is kept: outward) and area within a few percent
+    let (v0, a0) = (volume(&mesh.vertices, &mesh.faces), area(&mesh.vertices, &mesh.faces));
+    let (v1, a1) = (volume(&v, &f), area(&v, &f));
+    assert!(v0 > 0.0 && ((v1 - v0) / v0).abs() < 0.05, "volume {v1:e} vs {v0:e} m³");
+    assert!(((a1 - a0) / a0).abs() < 0.05, "area {a1:e} vs {a0:e} m²");
+    // deterministic
+    assert_eq!(cluster(&mesh.vertices, &mesh.faces, cell), (v, f));
+}

@@ -2,7 +2,10 @@
 //! the app drags the varus/valgus control itself, as a user's hand would (a new value each
 //! frame for 1.5 s, sweeping ±4°), then lets go and waits for the result of the last value;
 //! after the given number of such cycles it prints the frame intervals while dragging and the
-//! latency from letting go to the plots showing the final result, and closes the window.
+//! latency to the start of the frame that draws the last value's result — from the frame that
+//! set the value, and (as measured before 2026-12-16's fourth session) from the next frame, the
+//! one letting go — and closes the window. After letting go it asks for no frames of its own:
+//! as with a real hand off the mouse, the next frame is the one the finished run asks for.
 
 use std::time::Instant;
 
@@ -12,9 +15,15 @@ pub struct UiBench {
     started: Instant,
     last_frame: Option<Instant>,
     drag_started: Instant,
+    /// The frame letting go.
     released: Option<Instant>,
+    /// The frame that set the last value.
+    last_set: Option<Instant>,
     frame_ms: Vec<f64>,
+    /// From the frame setting the last value to the frame drawing its result.
     latency_ms: Vec<f64>,
+    /// From the frame letting go to the frame drawing the result.
+    after_release_ms: Vec<f64>,
 }
 
 impl UiBench {
@@ -22,37 +31,42 @@ impl UiBench {
     pub fn from_env() -> Option<UiBench> {
         let cycles: usize = std::env::var("GENU_UI_BENCH").ok()?.parse().ok()?;
         let now = Instant::now();
-        Some(UiBench { cycles: cycles.max(1), started: now, last_frame: None, drag_started: now, released: None, frame_ms: Vec::new(), latency_ms: Vec::new() })
+        Some(UiBench { cycles: cycles.max(1), started: now, last_frame: None, drag_started: now, released: None, last_set: None, frame_ms: Vec::new(), latency_ms: Vec::new(), after_release_ms: Vec::new() })
     }
 
     /// One frame: returns the varus value to set while dragging, `None` otherwise. `shown` is
     /// whether the result on screen answers the last request.
     pub fn frame(&mut self, ctx: &egui::Context, shown: bool) -> Option<f64> {
         let now = Instant::now();
-        ctx.request_repaint();
         match self.released {
             None => {
+                ctx.request_repaint();
                 if let Some(l) = self.last_frame {
                     self.frame_ms.push((now - l).as_secs_f64() * 1e3);
                 }
                 self.last_frame = Some(now);
                 let t = (now - self.drag_started).as_secs_f64();
                 if t > 1.5 {
+                    // the last value was set in the previous frame
                     self.released = Some(now);
                     return None;
                 }
+                self.last_set = Some(now);
                 Some(((4.0 * (t * 2.0).sin()) * 10.0).round() / 10.0)
             }
             Some(r) => {
                 if shown {
-                    self.latency_ms.push((now - r).as_secs_f64() * 1e3);
+                    self.latency_ms.push((now - self.last_set.unwrap_or(r)).as_secs_f64() * 1e3);
+                    self.after_release_ms.push((now - r).as_secs_f64() * 1e3);
                     if self.latency_ms.len() >= self.cycles {
                         self.report();
                         ctx.send_viewport_cmd(egui::ViewportCommand::Close);
                     }
                     self.released = None;
                     self.last_frame = None;
+                    self.last_set = None;
                     self.drag_started = now;
+                    ctx.request_repaint();
                 }
                 None
             }
@@ -68,11 +82,13 @@ impl UiBench {
         let (m, p95) = (q(&self.frame_ms, 0.5), q(&self.frame_ms, 0.95));
         eprintln!(
             "genu UI bench: {} frames while dragging, frame interval median {m:.1} ms ({:.0} fps), 95th percentile {p95:.1} ms; \
-             result after letting go: median {:.0} ms, max {:.0} ms over {} drags ({:.1} s)",
+             result from the last change: median {:.0} ms, max {:.0} ms (from letting go: median {:.0} ms, max {:.0} ms) over {} drags ({:.1} s)",
             self.frame_ms.len(),
             1e3 / m,
             q(&self.latency_ms, 0.5),
             q(&self.latency_ms, 1.0),
+            q(&self.after_release_ms, 0.5),
+            q(&self.after_release_ms, 1.0),
             self.latency_ms.len(),
             self.started.elapsed().as_secs_f64()
         );

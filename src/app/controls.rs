@@ -115,9 +115,9 @@ impl Controls {
             ui.radio_value(unit, ForceUnit::PoundForce, "lbf");
         });
         ui.add(egui::Slider::new(cursor_deg, 5.0..=110.0).step_by(1.0).suffix("°").text("Flexion cursor"));
-        if !status.is_empty() {
-            ui.label(status);
-        }
+        // the status row keeps its height when empty: the 3D view below would otherwise change
+        // size (a new texture and a redraw) each time a run starts or ends while dragging
+        ui.label(if status.is_empty() { " " } else { status });
         changed.then(|| Command::Simulate(self.current_request()))
     }
 }

@@ -86,6 +86,8 @@ pub struct GenuApp {
     /// The self-driving measurement of the real window (`GENU_UI_BENCH`).
     bench: Option<bench::UiBench>,
     last_request: Option<Request>,
+    /// Whether the last request's run has been told to go at full speed.
+    settled_sent: bool,
     feathering_checked: bool,
 }
 
@@ -100,7 +102,7 @@ impl GenuApp {
             let c = ctx.clone();
             Backend::Thread(Runner::spawn(model_text.clone(), model_name.clone(), move || c.request_repaint()))
         };
-        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: crate::view3d::Viewport3d::throttled(!inline), view_rect: None, regions: Vec::new(), bench: if inline { None } else { bench::UiBench::from_env() }, last_request: None, feathering_checked: false };
+        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: crate::view3d::Viewport3d::throttled(!inline), view_rect: None, regions: Vec::new(), bench: if inline { None } else { bench::UiBench::from_env() }, last_request: None, settled_sent: false, feathering_checked: false };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
@@ -116,11 +118,12 @@ impl GenuApp {
     }
 
     /// Applies a control change: ask for a new run.
-    fn submit(&mut self, req: Request) {
+    fn submit(&mut self, req: Request, settled: bool) {
         self.last_request = Some(req.clone());
+        self.settled_sent = settled;
         match &self.backend {
             Backend::Thread(r) => {
-                r.request(req);
+                r.request(req, settled);
                 self.waiting = true;
             }
             Backend::Inline => {
@@ -147,7 +150,7 @@ impl GenuApp {
         self.controls.slope_deg = v.slope_deg;
         self.controls.thickness_mm = v.thickness_mm;
         let req = self.controls.current_request();
-        self.submit(req);
+        self.submit(req, true);
     }
 
     /// The result on screen.
@@ -277,15 +280,26 @@ impl eframe::App for GenuApp {
             next_regions.push(("3d_view", r));
         }
         self.regions = next_regions;
+        // a control is still moving while a pointer button is held (a slider dragged)
+        let held = ui.input(|i| i.pointer.any_down());
         if let Some(Command::Simulate(req)) = command {
-            self.submit(req);
+            self.submit(req, !held);
         }
         let shown = !self.waiting && self.last_request.as_ref().is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r));
+        let mut bench_dragging = false;
         if let Some(v) = self.bench.as_mut().and_then(|b| b.frame(ui.ctx(), shown)) {
+            bench_dragging = true;
             if v != self.controls.varus_deg {
                 self.controls.varus_deg = v;
                 let req = self.controls.current_request();
-                self.submit(req);
+                self.submit(req, false);
+            }
+        }
+        // let go with its result still to come: its run goes on at full speed
+        if self.waiting && !self.settled_sent && !held && !bench_dragging {
+            if let Backend::Thread(r) = &self.backend {
+                r.settle();
+                self.settled_sent = true;
             }
         }
     }

@@ -3,7 +3,7 @@
 
 use super::{ForceUnit, Shown};
 use egui::Color32;
-use egui_plot::{HLine, HoverPosition, Legend, Line, Plot, PlotPoints, Span, VLine};
+use egui_plot::{HLine, HoverPosition, Line, Plot, PlotPoints, VLine};
 
 const BUNDLE_COLOURS: [Color32; 6] = [
     Color32::from_rgb(31, 119, 180),
@@ -50,7 +50,8 @@ pub fn nice_steps(base: f64) -> [f64; 3] {
     }
 }
 
-/// A force-over-flexion plot with legend, axis labels, units and hover read-outs.
+/// A force-over-flexion plot with axis labels, units and hover read-outs (its legend is a
+/// row above it: [`legend_row`]).
 fn force_plot(id: &str, height: f32, unit: &'static str) -> Plot<'static> {
     Plot::new(id)
         .show_background(false)
@@ -60,7 +61,6 @@ fn force_plot(id: &str, height: f32, unit: &'static str) -> Plot<'static> {
         .y_grid_spacer(egui_plot::uniform_grid_spacer(|g| nice_steps(g.base_step_size)))
         .height(height)
         .label_formatter(readout(unit))
-        .legend(Legend::default())
         .x_axis_label("flexion (deg)")
         .y_axis_label(format!("force ({unit})"))
         .include_y(0.0)
@@ -93,6 +93,59 @@ pub fn liftoff_ranges(s: &Shown, col: &str) -> Vec<(f64, f64)> {
     out
 }
 
+/// How a legend entry is drawn: a line, a vertical line (the cursor), a band (lift-off).
+#[derive(Clone, Copy)]
+enum Mark {
+    Line,
+    Vertical,
+    Band,
+}
+
+/// A legend row above a plot: coloured names, each clickable to hide or show its series
+/// (hidden ones struck through). Returns the hidden names. A row of text, not egui_plot's
+/// legend box over the data: it never covers a curve, and a software rasterizer shades far
+/// fewer pixels for it (docs/performance.md).
+fn legend_row(ui: &mut egui::Ui, id: &str, entries: &[(String, Color32, Mark)]) -> std::collections::BTreeSet<String> {
+    let key = egui::Id::unique(("genu_legend", id));
+    let mut hidden: std::collections::BTreeSet<String> = ui.data(|d| d.get_temp(key)).unwrap_or_default();
+    ui.horizontal_wrapped(|ui| {
+        for (name, colour, mark) in entries {
+            let off = hidden.contains(name);
+            ui.spacing_mut().item_spacing.x = 3.0;
+            // the swatch: a short stroke as the series is drawn (painted, not a font glyph)
+            let (rect, sw) = ui.allocate_exact_size(egui::vec2(16.0, 12.0), egui::Sense::click());
+            let c = if off { colour.gamma_multiply(0.3) } else { *colour };
+            let painter = ui.painter();
+            match mark {
+                Mark::Line => painter.line_segment([rect.left_center(), rect.right_center()], egui::Stroke::new(2.0, c)),
+                Mark::Vertical => painter.line_segment([rect.center_top(), rect.center_bottom()], egui::Stroke::new(1.5, c)),
+                Mark::Band => painter.line_segment([rect.left_center(), rect.right_center()], egui::Stroke::new(7.0, c)),
+            };
+            let mut text = egui::RichText::new(name.as_str()).color(*colour);
+            if off {
+                text = text.weak().strikethrough();
+            }
+            let lb = ui.add(egui::Label::new(text).sense(egui::Sense::click()));
+            let tip = if off { "click to show" } else { "click to hide" };
+            let (sw, lb) = (sw.on_hover_text(tip), lb.on_hover_text(tip));
+            if sw.clicked() || lb.clicked() {
+                if off {
+                    hidden.remove(name);
+                } else {
+                    hidden.insert(name.clone());
+                }
+            }
+            ui.add_space(8.0);
+        }
+    });
+    ui.data_mut(|d| d.insert_temp(key, hidden.clone()));
+    hidden
+}
+
+const MEDIAL: Color32 = Color32::from_rgb(31, 119, 180);
+const LATERAL: Color32 = Color32::from_rgb(214, 39, 40);
+const TOTAL: Color32 = Color32::from_rgb(40, 40, 40);
+
 /// Draws both plots; returns their screen rectangles (for PNG exports).
 pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, unit: ForceUnit, cursor_deg: f64) -> Vec<(&'static str, egui::Rect)> {
     let Some(cur) = current else {
@@ -101,47 +154,77 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     };
     let k = unit.per_newton();
     let u = unit.symbol();
-    let h = (ui.available_height() - 60.0) / 2.0;
+    // two titles and two legend rows above the plots
+    let h = (ui.available_height() - 100.0) / 2.0;
     let bundles = bundle_names(&cur.record);
-    // the balanced baseline's lines carry no name: no legend entries (the caption says what
-    // the faint lines are) and no hover read-out of their own
+    // the balanced baseline's lines carry no name: no hover read-out of their own (the caption
+    // says what the faint lines are)
     let title = ui.label(format!("Bundle forces ({u}) over flexion (deg); faint: the balanced baseline"));
+    let limit = "calibration limit 50 N".to_string();
+    let mut entries: Vec<(String, Color32, Mark)> = bundles.iter().enumerate().map(|(i, n)| (n.clone(), BUNDLE_COLOURS[i % 6], Mark::Line)).collect();
+    entries.push((limit.clone(), Color32::GRAY, Mark::Line));
+    entries.push(("flexion cursor".into(), Color32::DARK_GRAY, Mark::Vertical));
+    let hidden = legend_row(ui, "bundle_forces", &entries);
+    let shown = |n: &str| !hidden.contains(n);
     let r1 = force_plot("bundle_forces", h, u)
         .include_y(55.0 * k)
         .show(ui, |p| {
             if let Some(b) = baseline {
-                for (i, name) in bundles.iter().enumerate() {
+                for (i, name) in bundles.iter().enumerate().filter(|(_, n)| shown(n)) {
                     let c = BUNDLE_COLOURS[i % 6].gamma_multiply(0.25);
                     p.line(Line::new("", PlotPoints::from(points(b, &format!("{name}_force_N"), k))).color(c).width(1.0));
                 }
             }
-            for (i, name) in bundles.iter().enumerate() {
+            for (i, name) in bundles.iter().enumerate().filter(|(_, n)| shown(n)) {
                 p.line(Line::new(name.clone(), PlotPoints::from(points(cur, &format!("{name}_force_N"), k))).color(BUNDLE_COLOURS[i % 6]).width(2.0));
             }
-            p.hline(HLine::new(format!("calibration limit 50 N"), 50.0 * k).color(Color32::GRAY));
-            p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
+            if shown(&limit) {
+                p.hline(HLine::new(limit.clone(), 50.0 * k).color(Color32::GRAY));
+            }
+            if shown("flexion cursor") {
+                p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
+            }
         })
         .response
         .rect
         .union(title.rect);
     let title = ui.label(format!("Compartment contact forces ({u}) over flexion (deg); faint: balanced"));
+    let series = [("medial", "medial_contact_N", MEDIAL), ("lateral", "lateral_contact_N", LATERAL), ("total", "total_contact_N", TOTAL)];
+    let mut entries: Vec<(String, Color32, Mark)> = series.iter().map(|(n, _, c)| (n.to_string(), *c, Mark::Line)).collect();
+    // lift-off ranges: a band along the zero line under the compartment's curve (a band, not a
+    // shaded span over the plot's height: a software rasterizer pays for every pixel of it)
+    let mut bands = Vec::new();
+    for (side, col, c) in [("medial", "medial_contact_N", MEDIAL), ("lateral", "lateral_contact_N", LATERAL)] {
+        let ranges = liftoff_ranges(cur, col);
+        if ranges.is_empty() {
+            continue;
+        }
+        let list: Vec<String> = ranges.iter().map(|(a, b)| format!("{a:.0}–{b:.0}°")).collect();
+        let name = format!("{side} lift-off {}", list.join(", "));
+        entries.push((name.clone(), c.gamma_multiply(0.4), Mark::Band));
+        bands.push((name, c.gamma_multiply(0.4), ranges));
+    }
+    entries.push(("flexion cursor".into(), Color32::DARK_GRAY, Mark::Vertical));
+    let hidden = legend_row(ui, "contact_forces", &entries);
+    let shown = |n: &str| !hidden.contains(n);
     let r2 = force_plot("contact_forces", h, u)
         .show(ui, |p| {
-            let series = [("medial", "medial_contact_N", Color32::from_rgb(31, 119, 180)), ("lateral", "lateral_contact_N", Color32::from_rgb(214, 39, 40)), ("total", "total_contact_N", Color32::from_rgb(40, 40, 40))];
+            for (name, c, ranges) in bands.iter().filter(|b| shown(&b.0)) {
+                for (a, b) in ranges {
+                    p.line(Line::new(name.clone(), PlotPoints::from(vec![[*a, 0.0], [*b, 0.0]])).color(*c).width(7.0));
+                }
+            }
             if let Some(b) = baseline {
-                for (_, col, c) in series {
+                for (_, col, c) in series.iter().filter(|s| shown(s.0)) {
                     p.line(Line::new("", PlotPoints::from(points(b, col, k))).color(c.gamma_multiply(0.25)).width(1.0));
                 }
             }
-            for (name, col, c) in series {
-                p.line(Line::new(name, PlotPoints::from(points(cur, col, k))).color(c).width(2.0));
+            for (name, col, c) in series.iter().filter(|s| shown(s.0)) {
+                p.line(Line::new(*name, PlotPoints::from(points(cur, col, k))).color(*c).width(2.0));
             }
-            for (side, col) in [("medial", "medial_contact_N"), ("lateral", "lateral_contact_N")] {
-                for (a, b) in liftoff_ranges(cur, col) {
-                    p.span(Span::new(format!("{side} lift-off"), a..=b).fill(Color32::from_rgba_unmultiplied(200, 200, 200, 40)));
-                }
+            if shown("flexion cursor") {
+                p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
             }
-            p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
         })
         .response
         .rect
@@ -157,12 +240,15 @@ pub fn top_view_ui(ui: &mut egui::Ui, current: Option<&Shown>, cursor_deg: f64) 
     let flex = r.values("flexion_deg").unwrap_or_default();
     let k = flex.iter().enumerate().min_by(|a, b| (a.1 - cursor_deg).abs().total_cmp(&(b.1 - cursor_deg).abs())).map(|(k, _)| k).unwrap_or(0);
     let title = ui.label("Insert top view: contact-point tracks (ML mm, AP mm)");
+    let sides = [("medial", MEDIAL), ("lateral", LATERAL)];
+    let mut entries: Vec<(String, Color32, Mark)> = sides.iter().map(|(side, c)| (format!("{side} track"), *c, Mark::Line)).collect();
+    entries.push(("insert outline".into(), Color32::GRAY, Mark::Line));
+    let hidden = legend_row(ui, "insert_top_view", &entries);
     let resp = Plot::new("insert_top_view")
         .show_background(false)
         .grid_spacing(GRID_MIN_SPACING..=300.0)
         .height(ui.available_height().max(120.0))
         .data_aspect(1.0)
-        .legend(Legend::default())
         .x_axis_label("ML (mm, + medial)")
         .y_axis_label("AP (mm, + anterior)")
         .include_x(-36.0)
@@ -170,18 +256,24 @@ pub fn top_view_ui(ui: &mut egui::Ui, current: Option<&Shown>, cursor_deg: f64) 
         .include_y(-24.0)
         .include_y(24.0)
         .show(ui, |p| {
-            for (side, c) in [("medial", Color32::from_rgb(31, 119, 180)), ("lateral", Color32::from_rgb(214, 39, 40))] {
+            for (side, c) in sides {
+                let track = format!("{side} track");
+                if hidden.contains(&track) {
+                    continue;
+                }
                 let ap = r.column(&format!("{side}_ap_mm")).unwrap_or_default();
                 let ml = r.column(&format!("{side}_ml_mm")).unwrap_or_default();
                 let pts: Vec<[f64; 2]> = ap.iter().zip(&ml).filter_map(|(a, m)| Some([(*m)?, (*a)?])).collect();
-                p.line(Line::new(format!("{side} track"), PlotPoints::from(pts)).color(c).width(2.0));
+                p.line(Line::new(track, PlotPoints::from(pts)).color(c).width(2.0));
                 if let (Some(Some(a)), Some(Some(m))) = (ap.get(k), ml.get(k)) {
                     p.points(egui_plot::Points::new(format!("{side} at cursor"), PlotPoints::from(vec![[*m, *a]])).radius(5.0).color(c));
                 }
             }
             // the insert's outline (genu's built-in insert: 46 × 70 mm)
-            let outline = vec![[-35.0, -23.0], [35.0, -23.0], [35.0, 23.0], [-35.0, 23.0], [-35.0, -23.0]];
-            p.line(Line::new("insert outline", PlotPoints::from(outline)).color(Color32::GRAY).width(1.0));
+            if !hidden.contains("insert outline") {
+                let outline = vec![[-35.0, -23.0], [35.0, -23.0], [35.0, 23.0], [-35.0, 23.0], [-35.0, -23.0]];
+                p.line(Line::new("insert outline", PlotPoints::from(outline)).color(Color32::GRAY).width(1.0));
+            }
         });
     Some(resp.response.rect.union(title.rect))
 }
