@@ -87,6 +87,8 @@ struct Shared {
     generation: AtomicU64,
     /// The newest request's control has been let go: run at full speed.
     settled: AtomicBool,
+    /// Wakes a live run's pause when its request settles or a newer one comes.
+    pause: (Mutex<()>, Condvar),
 }
 
 /// While a control is dragged, the worker computes this share of the time (between angles it
@@ -102,7 +104,7 @@ pub struct Runner {
 impl Runner {
     /// Starts the worker; `repaint` is called when a result is ready.
     pub fn spawn(model_text: Arc<String>, name: String, repaint: impl Fn() + Send + 'static) -> Runner {
-        let shared = Arc::new(Shared { pending: Mutex::new(None), wake: Condvar::new(), generation: AtomicU64::new(0), settled: AtomicBool::new(true) });
+        let shared = Arc::new(Shared { pending: Mutex::new(None), wake: Condvar::new(), generation: AtomicU64::new(0), settled: AtomicBool::new(true), pause: (Mutex::new(()), Condvar::new()) });
         let (tx, rx): (Sender<Outcome>, Receiver<Outcome>) = channel();
         let s = shared.clone();
         std::thread::Builder::new()
@@ -125,7 +127,12 @@ impl Runner {
                     if !s.settled.load(Ordering::Relaxed) {
                         let busy = since.get().elapsed();
                         let pause = Instant::now();
-                        std::thread::sleep(busy.mul_f64((1.0 - LIVE_DUTY) / LIVE_DUTY));
+                        let (lock, cv) = &s.pause;
+                        let guard = lock.lock().unwrap_or_else(|e| e.into_inner());
+                        // ends early when the control is let go or a newer request comes
+                        let _ = cv.wait_timeout_while(guard, busy.mul_f64((1.0 - LIVE_DUTY) / LIVE_DUTY), |_| {
+                            !s.settled.load(Ordering::Relaxed) && s.generation.load(Ordering::Relaxed) == generation
+                        });
                         yielded.set(yielded.get() + pause.elapsed());
                         since.set(Instant::now());
                     }
@@ -151,6 +158,8 @@ impl Runner {
     pub fn request(&self, req: Request, settled: bool) -> u64 {
         self.shared.settled.store(settled, Ordering::Relaxed);
         let generation = self.shared.generation.fetch_add(1, Ordering::Relaxed) + 1;
+        // a paused stale run ends now
+        self.wake_pause();
         *self.shared.pending.lock().unwrap_or_else(|e| e.into_inner()) = Some((generation, req));
         self.shared.wake.notify_one();
         generation
@@ -159,6 +168,13 @@ impl Runner {
     /// The newest request's control has been let go: its run goes on at full speed.
     pub fn settle(&self) {
         self.shared.settled.store(true, Ordering::Relaxed);
+        self.wake_pause();
+    }
+
+    fn wake_pause(&self) {
+        // under the pause's lock: a run about to wait sees the flag or gets the notification
+        let _guard = self.shared.pause.0.lock().unwrap_or_else(|e| e.into_inner());
+        self.shared.pause.1.notify_all();
     }
 
     /// The newest finished result, if any arrived.
@@ -173,5 +189,43 @@ impl Runner {
     /// The number of the newest request.
     pub fn generation(&self) -> u64 {
         self.shared.generation.load(Ordering::Relaxed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::{BUILTIN_MODEL, BUILTIN_NAME};
+
+    /// A live request overtaken by a newer one, which is then let go: the answer is the newest
+    /// request's, bit for bit the result of running it at once, whatever the pauses.
+    #[test]
+    fn a_live_run_let_go_answers_as_a_run_at_full_speed() {
+        let text = Arc::new(BUILTIN_MODEL.to_string());
+        let (tx, rx) = channel();
+        let tx = Mutex::new(tx);
+        let runner = Runner::spawn(text.clone(), BUILTIN_NAME.into(), move || {
+            let _ = tx.lock().unwrap().send(());
+        });
+        let req = |varus_deg: f64| Request { variation: Variation { varus_deg, ..Default::default() }, release_pct: Vec::new() };
+        runner.request(req(1.0), false);
+        let newest = runner.request(req(2.0), false);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        runner.settle();
+        let outcome = loop {
+            rx.recv_timeout(std::time::Duration::from_secs(120)).expect("no result within 2 min");
+            if let Some(o) = runner.poll().filter(|o| o.generation == newest) {
+                break o;
+            }
+        };
+        assert_eq!(outcome.request, req(2.0));
+        assert!(outcome.ms.is_finite() && outcome.ms > 0.0, "{} ms", outcome.ms);
+        let live = outcome.result.expect("the run failed").record;
+        let direct = simulate(&text, BUILTIN_NAME, &req(2.0), &|| false).unwrap();
+        assert_eq!(live.columns, direct.columns);
+        for (a, b) in live.rows.iter().zip(&direct.rows) {
+            assert_eq!(a.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>(), b.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>());
+        }
+        assert_eq!(live.rows.len(), direct.rows.len());
     }
 }
