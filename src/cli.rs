@@ -245,7 +245,12 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let model = Model::from_str_with(&text, &name, &base, &variation)?;
     let opts = FlexionOptions::from_model(&model, solver_of(a.solver));
     let t = Instant::now();
-    let record = passive_flexion::run(&model, &opts)?;
+    let record = passive_flexion::run(&model, &opts).map_err(|e| match (opts.solver, &e) {
+        // a stalled quasi-static solve: the dynamic solver converges where it does not
+        // (a thin insert far in varus, the tibia on one contact at the insert's edge)
+        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => anyhow!("{e}\n  (the dynamic solver may get through this configuration: --solver dynamic)"),
+        _ => anyhow::Error::from(e),
+    })?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
     write_atomic(&a.out, record.to_csv().as_bytes())?;
     let meta = metadata(&model, &opts, serde_json::json!({ "variation": variation }));

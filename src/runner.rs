@@ -35,6 +35,10 @@ pub struct Run {
     pub record: Arc<Record>,
     /// The configuration's 3D scene.
     pub scene: Arc<Scene>,
+    /// The solver that produced the table.
+    pub solver: Solver,
+    /// Why the quasi-static solver did not: its error, when the dynamic one stood in.
+    pub fallback: Option<String>,
 }
 
 /// A finished run (or its error).
@@ -50,16 +54,32 @@ pub struct Outcome {
     pub generation: u64,
 }
 
-/// Runs one request synchronously.
+/// Runs one request synchronously with the quasi-static solver (as `genu simulate`).
 pub fn simulate(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
     flexion(&configured(model_text, name, req)?, cancelled)
 }
 
 /// Runs one request synchronously and builds its 3D scene.
+///
+/// When the quasi-static solver does not converge (a thin insert with the tray tilted far into
+/// varus can leave the tibia on one contact at the insert's edge, where Newton stalls:
+/// docs/validation.md), the dynamic solver runs the same flexion instead — it converges there —
+/// and the run says so ([`Run::fallback`]); only if both fail is it an error.
 pub fn simulate_with_scene(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Run, String> {
     let model = configured(model_text, name, req)?;
-    let record = flexion(&model, cancelled)?;
-    Ok(Run { record: Arc::new(record), scene: Arc::new(Scene::new(&model)) })
+    let (record, solver, fallback) = match run_cancellable(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic), cancelled) {
+        Ok((r, _)) => (r, Solver::QuasiStatic, None),
+        Err(e @ genu_core::error::Error::Cancelled { .. }) => return Err(e.to_string()),
+        Err(e) => {
+            let why = e.to_string();
+            match run_cancellable(&model, &FlexionOptions::from_model(&model, Solver::Dynamic), cancelled) {
+                Ok((r, _)) => (r, Solver::Dynamic, Some(why)),
+                Err(d @ genu_core::error::Error::Cancelled { .. }) => return Err(d.to_string()),
+                Err(d) => return Err(format!("{why}; the dynamic solver, tried instead, failed too: {d}")),
+            }
+        }
+    };
+    Ok(Run { record: Arc::new(record), scene: Arc::new(Scene::new(&model)), solver, fallback })
 }
 
 /// The quasi-static passive flexion of a configured model.

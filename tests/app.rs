@@ -221,3 +221,29 @@ fn all_thesis_variations_export_as_one_long_csv() {
     assert!(rows.iter().any(|r| r.starts_with("-4,0,0,ok,")) && rows.iter().any(|r| r.starts_with("0,0,2,ok,")));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() {
+    // a 3 mm thinner insert under a 5° varus tray with 6° more posterior slope: the tibia
+    // rests on one contact at the lateral insert's edge and Newton stalls at the first angle
+    // (docs/validation.md); the app shows the dynamic solver's flexion instead of an error
+    let mut h = harness();
+    h.run();
+    h.state_mut().set_variation(genu_core::model::Variation { varus_deg: 5.0, slope_deg: 6.0, thickness_mm: -3.0 });
+    h.run();
+    let s = h.state().current().unwrap();
+    assert_eq!(s.request.variation.thickness_mm, -3.0, "the result shown is not the new configuration's");
+    assert_eq!(s.solver, genu_core::scenario::passive_flexion::Solver::Dynamic);
+    let why = s.fallback.as_deref().unwrap();
+    assert!(why.contains("did not converge at driver"), "{why}");
+    assert_eq!(s.record.rows.len(), 106);
+    for col in ["total_contact_N", "aLCL_force_N", "aMCL_force_N"] {
+        assert!(s.record.values(col).unwrap().iter().all(|v| v.is_finite() && *v >= 0.0), "{col}");
+    }
+    assert!(h.query_by_label_contains("Solver: dynamic").is_some());
+    // back to a configuration the quasi-static solver handles: the note goes
+    h.state_mut().set_variation(genu_core::model::Variation::default());
+    h.run();
+    assert_eq!(h.state().current().unwrap().solver, genu_core::scenario::passive_flexion::Solver::QuasiStatic);
+    assert!(h.query_by_label_contains("Solver: dynamic").is_none());
+}

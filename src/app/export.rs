@@ -197,9 +197,9 @@ fn write_run(out: &PathBuf, force: bool, s: &Shown, model_text: &str, model_name
         check_writable(out, force)?;
         check_writable(&sidecar(out), force)?;
         let model = genu_core::model::Model::from_str_with(model_text, model_name, std::path::Path::new("."), &s.request.variation)?;
-        let opts = genu_core::scenario::passive_flexion::FlexionOptions::from_model(&model, genu_core::scenario::passive_flexion::Solver::QuasiStatic);
+        let opts = genu_core::scenario::passive_flexion::FlexionOptions::from_model(&model, s.solver);
         write_atomic(out, s.record.to_csv().as_bytes())?;
-        let meta = crate::cli::metadata(&model, &opts, serde_json::json!({ "variation": s.request.variation, "release_pct": s.request.release_pct, "exported_from": "app" }));
+        let meta = crate::cli::metadata(&model, &opts, serde_json::json!({ "variation": s.request.variation, "release_pct": s.request.release_pct, "exported_from": "app", "quasi_static_error": s.fallback }));
         write_atomic(&sidecar(out), serde_json::to_string_pretty(&meta)?.as_bytes())?;
         Ok(())
     })();

@@ -55,6 +55,10 @@ pub struct Shown {
     pub scene: Arc<Scene>,
     /// Simulation time (ms).
     pub ms: f64,
+    /// The solver that produced it.
+    pub solver: genu_core::scenario::passive_flexion::Solver,
+    /// The quasi-static solver's error, when the dynamic one stood in for it.
+    pub fallback: Option<String>,
 }
 
 /// How results are computed.
@@ -108,7 +112,7 @@ impl GenuApp {
         let t = std::time::Instant::now();
         match simulate_with_scene(&app.model_text, &app.model_name, &base, &|| false) {
             Ok(r) => {
-                let shown = Shown { request: base, record: r.record, scene: r.scene, ms: t.elapsed().as_secs_f64() * 1e3 };
+                let shown = Shown { request: base, record: r.record, scene: r.scene, ms: t.elapsed().as_secs_f64() * 1e3, solver: r.solver, fallback: r.fallback };
                 app.baseline = Some(shown.clone());
                 app.current = Some(shown);
             }
@@ -137,7 +141,7 @@ impl GenuApp {
     fn accept(&mut self, o: Outcome) {
         match o.result {
             Ok(run) => {
-                self.current = Some(Shown { request: o.request, record: run.record, scene: run.scene, ms: o.ms });
+                self.current = Some(Shown { request: o.request, record: run.record, scene: run.scene, ms: o.ms, solver: run.solver, fallback: run.fallback });
                 self.error = None;
             }
             Err(e) => self.error = Some(e),

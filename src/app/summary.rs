@@ -89,6 +89,10 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, _baseline: Option<&Shown>,
     ui.label(format!("Calibration criterion (every bundle ≥ 1 N somewhere, none above 50 N): {}", verdict(sum.calibration_ok)));
     ui.label(format!("Clinical balance (medial–lateral difference < 67 N ≈ 15 lbf at 10°, 45°, 90°): {}", verdict(sum.balance_ok)));
     ui.separator();
+    if let Some(why) = &s.fallback {
+        ui.colored_label(egui::Color32::from_rgb(170, 100, 0), "Solver: dynamic — the quasi-static solver did not converge here")
+            .on_hover_text(format!("{why}\nThe dynamic solver (10 s drive after 0.5 s settling) ran the same flexion; the two agree within 5 % or 3 N on the bundle and total forces (docs/validation.md)."));
+    }
     if hide_timing {
         ui.label("Simulation time: (hidden)");
     } else {
