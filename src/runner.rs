@@ -3,9 +3,9 @@
 //! replaces any waiting one. Every run starts from the model's assembled pose, so results
 //! never depend on the order of requests.
 //!
-//! While a control is being dragged the worker yields half its time ([`LIVE_DUTY`]): on a
-//! software renderer a run took the rasterizer's second core and the frame rate fell from
-//! ≈ 38 to ≈ 30 fps (docs/performance.md). Once the control is let go ([`Runner::settle`])
+//! While a control is being dragged the worker yields two thirds of its time ([`LIVE_DUTY`]):
+//! on a software renderer a run took the rasterizer's second core and the frame rate fell
+//! from ≈ 38 to ≈ 30 fps (docs/performance.md). Once the control is let go ([`Runner::settle`])
 //! the run in progress goes on at full speed — the same run, so the result is the same bit
 //! for bit whatever the pace.
 
@@ -112,7 +112,7 @@ struct Shared {
 }
 
 /// While a control is dragged, the worker computes this share of the time (between angles it
-/// sleeps as long as it computed).
+/// pauses twice as long as it computed).
 pub const LIVE_DUTY: f64 = 1.0 / 3.0;
 
 /// The worker thread and its channels.
