@@ -276,8 +276,8 @@ pub const COARSE_CELL_MM: f64 = 2.0;
 pub const COARSE_MAX_PX_PER_MM: f64 = 1.25;
 
 /// A display simplification by vertex clustering: vertices in one `cell`-sized cube (in the
-/// vertices' units)
-/// merge at their mean, triangles whose corners fell together are dropped, as are repeats.
+/// vertices' units) merge at their mean, triangles whose corners fell together are dropped, as
+/// are repeats.
 /// For drawing only (a software rasterizer pays per triangle: the femoral component's 25 600
 /// triangles cover a few thousand pixels in the default view); the physics uses the meshes
 /// as they are. Deterministic: clusters are numbered in vertex order.
