@@ -69,18 +69,21 @@ impl Controls {
         ui.heading("Implant position");
         ui.label("Clinical convention, as `genu simulate`.");
         ui.add_space(4.0);
-        changed |= ui
+        let r = ui
             .add(egui::Slider::new(varus_deg, -6.0..=6.0).step_by(0.1).fixed_decimals(1).suffix("°").text("Varus + / valgus −"))
-            .on_hover_text("Tibial component tilt in the coronal plane. Varus: its medial side lower. Thesis steps: ±2°, ±4°.")
-            .changed();
-        changed |= ui
+            .on_hover_text("Tibial component tilt in the coronal plane. Varus: its medial side lower. Thesis steps (marked): ±2°, ±4°.");
+        thesis_marks(ui, &r, -6.0..=6.0, &[-4.0, -2.0, 0.0, 2.0, 4.0]);
+        changed |= r.changed();
+        let r = ui
             .add(egui::Slider::new(slope_deg, -6.0..=6.0).step_by(0.1).fixed_decimals(1).suffix("°").text("Slope: posterior + / anterior −"))
-            .on_hover_text("Tibial slope change in the sagittal plane. Thesis steps: ±2°, ±4°.")
-            .changed();
-        changed |= ui
+            .on_hover_text("Tibial slope change in the sagittal plane. Thesis steps (marked): ±2°, ±4°.");
+        thesis_marks(ui, &r, -6.0..=6.0, &[-4.0, -2.0, 0.0, 2.0, 4.0]);
+        changed |= r.changed();
+        let r = ui
             .add(egui::Slider::new(thickness_mm, -3.0..=3.0).step_by(0.1).fixed_decimals(1).suffix(" mm").text("Insert thickness"))
-            .on_hover_text("Thicker (+) or thinner (−) insert. Thesis steps: ±1, ±2 mm.")
-            .changed();
+            .on_hover_text("Thicker (+) or thinner (−) insert. Thesis steps (marked): ±1, ±2 mm.");
+        thesis_marks(ui, &r, -3.0..=3.0, &[-2.0, -1.0, 0.0, 1.0, 2.0]);
+        changed |= r.changed();
         ui.horizontal(|ui| {
             if ui.button("Reset to balanced").clicked() {
                 *varus_deg = 0.0;
@@ -119,5 +122,20 @@ impl Controls {
         // size (a new texture and a redraw) each time a run starts or ends while dragging
         ui.label(if status.is_empty() { " " } else { status });
         changed.then(|| Command::Simulate(self.current_request()))
+    }
+}
+
+/// Tick marks under a slider's rail at the thesis's steps. The rail is the first
+/// `slider_width` points of the slider's response, its handle's centre inset by the handle's
+/// radius (a fifth less than half the rail's height, as egui draws it).
+fn thesis_marks(ui: &egui::Ui, r: &egui::Response, range: std::ops::RangeInclusive<f64>, at: &[f64]) {
+    let h = ui.spacing().interact_size.y;
+    let rail = egui::Rect::from_min_size(r.rect.left_top(), egui::vec2(ui.spacing().slider_width, h));
+    let inset = h / 2.5;
+    let (x0, x1) = (rail.left() + inset, rail.right() - inset);
+    let stroke = egui::Stroke::new(1.0, ui.visuals().weak_text_color());
+    for &v in at {
+        let x = x0 + ((v - range.start()) / (range.end() - range.start())) as f32 * (x1 - x0);
+        ui.painter().line_segment([egui::pos2(x, rail.bottom() - 2.0), egui::pos2(x, rail.bottom() + 1.0)], stroke);
     }
 }

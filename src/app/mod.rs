@@ -260,7 +260,7 @@ impl eframe::App for GenuApp {
         } else {
             (egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT), egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT))
         };
-        egui::Panel::left("controls").resizable(false).exact_size(330.0).frame(side).show(ui, |ui| {
+        egui::Panel::left("controls").resizable(false).exact_size(340.0).frame(side).show(ui, |ui| {
             command = self.controls.ui(ui, &status);
             ui.separator();
             self.view_ui(ui, frame);

@@ -125,7 +125,8 @@ fn legend_row(ui: &mut egui::Ui, id: &str, entries: &[(String, Color32, Mark)]) 
             if off {
                 text = text.weak().strikethrough();
             }
-            let lb = ui.add(egui::Label::new(text).sense(egui::Sense::click()));
+            // an entry moves to the next row whole, never split inside its name
+            let lb = ui.add(egui::Label::new(text).sense(egui::Sense::click()).extend());
             let tip = if off { "click to show" } else { "click to hide" };
             let (sw, lb) = (sw.on_hover_text(tip), lb.on_hover_text(tip));
             if sw.clicked() || lb.clicked() {
@@ -135,7 +136,7 @@ fn legend_row(ui: &mut egui::Ui, id: &str, entries: &[(String, Color32, Mark)]) 
                     hidden.insert(name.clone());
                 }
             }
-            ui.add_space(8.0);
+            ui.add_space(6.0);
         }
     });
     ui.data_mut(|d| d.insert_temp(key, hidden.clone()));
