@@ -101,17 +101,33 @@ enum Mark {
     Band,
 }
 
+/// A legend entry: the series' `name` (what hiding it is remembered by), the text shown,
+/// its colour and mark.
+struct Entry {
+    name: String,
+    label: String,
+    colour: Color32,
+    mark: Mark,
+}
+
+impl Entry {
+    fn new(name: impl Into<String>, colour: Color32, mark: Mark) -> Entry {
+        let name = name.into();
+        Entry { label: name.clone(), name, colour, mark }
+    }
+}
+
 /// A legend row above a plot: coloured names, each clickable to hide or show its series
 /// (hidden ones struck through). Returns the hidden names. A row of text, not egui_plot's
 /// legend box over the data: it never covers a curve, and a software rasterizer shades far
 /// fewer pixels for it (docs/performance.md).
-fn legend_row(ui: &mut egui::Ui, id: &str, entries: &[(String, Color32, Mark)]) -> std::collections::BTreeSet<String> {
+fn legend_row(ui: &mut egui::Ui, id: &str, entries: &[Entry]) -> std::collections::BTreeSet<String> {
     let key = egui::Id::unique(("genu_legend", id));
     let mut hidden: std::collections::BTreeSet<String> = ui.data(|d| d.get_temp(key)).unwrap_or_default();
     ui.horizontal_wrapped(|ui| {
-        for (name, colour, mark) in entries {
+        ui.spacing_mut().item_spacing.x = 3.0;
+        for Entry { name, label, colour, mark } in entries {
             let off = hidden.contains(name);
-            ui.spacing_mut().item_spacing.x = 3.0;
             // the swatch: a short stroke as the series is drawn (painted, not a font glyph)
             let (rect, sw) = ui.allocate_exact_size(egui::vec2(16.0, 12.0), egui::Sense::click());
             let c = if off { colour.gamma_multiply(0.3) } else { *colour };
@@ -121,11 +137,11 @@ fn legend_row(ui: &mut egui::Ui, id: &str, entries: &[(String, Color32, Mark)]) 
                 Mark::Vertical => painter.line_segment([rect.center_top(), rect.center_bottom()], egui::Stroke::new(1.5, c)),
                 Mark::Band => painter.line_segment([rect.left_center(), rect.right_center()], egui::Stroke::new(7.0, c)),
             };
-            let mut text = egui::RichText::new(name.as_str()).color(*colour);
+            let mut text = egui::RichText::new(label.as_str()).color(*colour);
             if off {
                 text = text.weak().strikethrough();
             }
-            // an entry moves to the next row whole, never split inside its name
+            // an entry moves to the next row whole, never split inside its label
             let lb = ui.add(egui::Label::new(text).sense(egui::Sense::click()).extend());
             let tip = if off { "click to show" } else { "click to hide" };
             let (sw, lb) = (sw.on_hover_text(tip), lb.on_hover_text(tip));
@@ -141,6 +157,11 @@ fn legend_row(ui: &mut egui::Ui, id: &str, entries: &[(String, Color32, Mark)]) 
     });
     ui.data_mut(|d| d.insert_temp(key, hidden.clone()));
     hidden
+}
+
+/// Flexion ranges as text: `6–27°, 93–109°`.
+pub fn ranges_text(ranges: &[(f64, f64)]) -> String {
+    ranges.iter().map(|(a, b)| format!("{a:.0}–{b:.0}°")).collect::<Vec<_>>().join(", ")
 }
 
 const MEDIAL: Color32 = Color32::from_rgb(31, 119, 180);
@@ -162,9 +183,9 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     // says what the faint lines are)
     let title = ui.label(format!("Bundle forces ({u}) over flexion (deg); faint: the balanced baseline"));
     let limit = "calibration limit 50 N".to_string();
-    let mut entries: Vec<(String, Color32, Mark)> = bundles.iter().enumerate().map(|(i, n)| (n.clone(), BUNDLE_COLOURS[i % 6], Mark::Line)).collect();
-    entries.push((limit.clone(), Color32::GRAY, Mark::Line));
-    entries.push(("flexion cursor".into(), Color32::DARK_GRAY, Mark::Vertical));
+    let mut entries: Vec<Entry> = bundles.iter().enumerate().map(|(i, n)| Entry::new(n.clone(), BUNDLE_COLOURS[i % 6], Mark::Line)).collect();
+    entries.push(Entry::new(limit.clone(), Color32::GRAY, Mark::Line));
+    entries.push(Entry::new("flexion cursor", Color32::DARK_GRAY, Mark::Vertical));
     let hidden = legend_row(ui, "bundle_forces", &entries);
     let shown = |n: &str| !hidden.contains(n);
     let r1 = force_plot("bundle_forces", h, u)
@@ -191,21 +212,22 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
         .union(title.rect);
     let title = ui.label(format!("Compartment contact forces ({u}) over flexion (deg); faint: balanced"));
     let series = [("medial", "medial_contact_N", MEDIAL), ("lateral", "lateral_contact_N", LATERAL), ("total", "total_contact_N", TOTAL)];
-    let mut entries: Vec<(String, Color32, Mark)> = series.iter().map(|(n, _, c)| (n.to_string(), *c, Mark::Line)).collect();
+    let mut entries: Vec<Entry> = series.iter().map(|(n, _, c)| Entry::new(*n, *c, Mark::Line)).collect();
     // lift-off ranges: a band along the zero line under the compartment's curve (a band, not a
-    // shaded span over the plot's height: a software rasterizer pays for every pixel of it)
+    // shaded span over the plot's height: a software rasterizer pays for every pixel of it),
+    // remembered as hidden by its side whatever its ranges
     let mut bands = Vec::new();
-    for (side, col, c) in [("medial", "medial_contact_N", MEDIAL), ("lateral", "lateral_contact_N", LATERAL)] {
+    for (side, col, c) in &series[..2] {
         let ranges = liftoff_ranges(cur, col);
         if ranges.is_empty() {
             continue;
         }
-        let list: Vec<String> = ranges.iter().map(|(a, b)| format!("{a:.0}–{b:.0}°")).collect();
-        let name = format!("{side} lift-off {}", list.join(", "));
-        entries.push((name.clone(), c.gamma_multiply(0.4), Mark::Band));
-        bands.push((name, c.gamma_multiply(0.4), ranges));
+        let name = format!("{side} lift-off");
+        let colour = c.gamma_multiply(0.4);
+        entries.push(Entry { label: format!("{name} {}", ranges_text(&ranges)), ..Entry::new(name.clone(), colour, Mark::Band) });
+        bands.push((name, colour, ranges));
     }
-    entries.push(("flexion cursor".into(), Color32::DARK_GRAY, Mark::Vertical));
+    entries.push(Entry::new("flexion cursor", Color32::DARK_GRAY, Mark::Vertical));
     let hidden = legend_row(ui, "contact_forces", &entries);
     let shown = |n: &str| !hidden.contains(n);
     let r2 = force_plot("contact_forces", h, u)
@@ -242,8 +264,8 @@ pub fn top_view_ui(ui: &mut egui::Ui, current: Option<&Shown>, cursor_deg: f64) 
     let k = flex.iter().enumerate().min_by(|a, b| (a.1 - cursor_deg).abs().total_cmp(&(b.1 - cursor_deg).abs())).map(|(k, _)| k).unwrap_or(0);
     let title = ui.label("Insert top view: contact-point tracks (ML mm, AP mm)");
     let sides = [("medial", MEDIAL), ("lateral", LATERAL)];
-    let mut entries: Vec<(String, Color32, Mark)> = sides.iter().map(|(side, c)| (format!("{side} track"), *c, Mark::Line)).collect();
-    entries.push(("insert outline".into(), Color32::GRAY, Mark::Line));
+    let mut entries: Vec<Entry> = sides.iter().map(|(side, c)| Entry::new(format!("{side} track"), *c, Mark::Line)).collect();
+    entries.push(Entry::new("insert outline", Color32::GRAY, Mark::Line));
     let hidden = legend_row(ui, "insert_top_view", &entries);
     let resp = Plot::new("insert_top_view")
         .show_background(false)

@@ -2,7 +2,7 @@
 //! loads at 10°, 45° and 90°, lift-off ranges, the calibration criterion and the clinical
 //! balance criterion with their verdicts, and the simulation time.
 
-use super::plots::liftoff_ranges;
+use super::plots::{liftoff_ranges, ranges_text};
 use super::{ForceUnit, Shown};
 
 /// The numbers the summary shows, in N and degrees.
@@ -81,7 +81,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, _baseline: Option<&Shown>,
     ui.separator();
     for (side, col) in [("Medial", "medial_contact_N"), ("Lateral", "lateral_contact_N")] {
         let r = liftoff_ranges(s, col);
-        let text = if r.is_empty() { "none".to_string() } else { r.iter().map(|(a, b)| format!("{a:.0}–{b:.0}°")).collect::<Vec<_>>().join(", ") };
+        let text = if r.is_empty() { "none".to_string() } else { ranges_text(&r) };
         ui.label(format!("{side} lift-off (< 1 N): {text}"));
     }
     ui.separator();

@@ -185,7 +185,7 @@ fn solve_angle(
             let weight = |j: usize| -> f64 {
                 match distinct {
                     true => (0..k).filter(|&m| m != j).map(|m| (a - angles[m]) / (angles[j] - angles[m])).product(),
-                    false => f64::from(u8::from(j == 0)),
+                    false => f64::from(j == 0),
                 }
             };
             let w: Vec<f64> = (0..k).map(weight).collect();

@@ -275,14 +275,9 @@ impl StaticSolver {
             // (the facets' edges) where Newton would crawl on; accept (the residual is reported)
             let stalled = alpha <= 1.0 / 16.0 && phi_new > 0.75 * phi;
             phi = phi_new;
-            if stalled {
-                let (rf, rt) = residual_norms(sys, &self.loads.q);
-                if rf < o.accept_force_n && rt < o.accept_torque_nm {
-                    report.iterations = it + 1;
-                    report.residual_force_n = rf;
-                    report.residual_torque_nm = rt;
-                    return Ok(report);
-                }
+            if stalled && self.settle(sys, states, true, &mut report, (o.accept_force_n, o.accept_torque_nm)) {
+                report.iterations = it + 1;
+                return Ok(report);
             }
         }
         let (rf, rt) = residual_norms(sys, &self.loads.q);
