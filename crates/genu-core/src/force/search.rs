@@ -1,6 +1,7 @@
 //! Candidate search for sampled contacts: which samples of body A can touch target B.
 //!
-//! A candidate list (samples within `skin` of B at a reference relative pose) stays exact
+//! A candidate list (samples inside B, to `FULL_FAR` deep, or less than `skin` outside it, at a
+//! reference relative pose) stays exact
 //! until some sample may have moved `skin/2` relative to B, bounded by `‖ΔR‖_F r_max + |Δt|`;
 //! it is then rebuilt, culling whole clusters of samples first. While the list is empty (a
 //! lifted-off contact) each cluster keeps its own lower bound of its samples' distance and its
@@ -142,9 +143,11 @@ impl SampleSearch {
     }
 
     fn refresh(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) {
+        // a candidate is inside B (at any depth: a mesh query is bounded on both sides of the
+        // surface, so the bound is `FULL_FAR`) or less than the skin outside it
         let eval = |i: u32, hint: Option<u32>| {
             let y = rel.apply(&samples[i as usize]) + com;
-            target.query_near(&y, self.skin, hint, false).map(|q| (q.face, q.sd))
+            target.query_near(&y, FULL_FAR, hint, false).filter(|q| q.sd < self.skin).map(|q| (q.face, q.sd))
         };
         let mut next: Vec<(u32, u32, f64)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
         if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
@@ -526,5 +529,52 @@ mod tests {
             // the path does touch down
             assert!(seen_hits > 100, "{seen_hits}");
         }
+    }
+
+    /// Against a mesh (whose queries are bounded on both sides of the surface) a kept list
+    /// holds the samples deeper than the skin too: a plate pressed 0.3 mm into a faceted
+    /// sphere (six times the skin; facets ≈ 0.5 mm, within `SLACK`) and slid under it finds
+    /// every sample a brute-force scan of all samples finds, with the same depths, at every
+    /// pose.
+    #[test]
+    fn kept_lists_hold_samples_deeper_than_the_skin() {
+        use crate::geometry::primitives::ellipsoid_mesh;
+        use crate::geometry::query::MeshSdf;
+        use std::sync::Arc;
+        let (pts, nb) = plate();
+        let radius = 20e-3;
+        let sdf = Arc::new(MeshSdf::new(ellipsoid_mesh(Vec3::repeat(radius), 120, 240), 60.0));
+        let target = Target::Mesh(sdf.clone());
+        let skin = 50e-6;
+        let kept = SampleSearch::new(&pts, skin, true).with_neighbours(nb);
+        let mut deepest = 0.0f64;
+        for k in 0..120 {
+            let t = k as f64 / 119.0;
+            // pressing in to 0.3 mm at t = 0.5 while sliding 4 mm and tilting
+            let gap = -0.3e-3 + 0.5e-3 * (2.0 * t - 1.0).powi(2);
+            let r = exp_so3(&Vec3::new(0.01 * (5.0 * t).sin(), 0.2 * t, 0.01));
+            let rel = Pose { r, p: Vec3::new(4e-3 * t - 2e-3, -radius - gap, 1e-3 * t) };
+            let mut hits = Vec::new();
+            kept.hits_into(&pts, &target, &Vec3::zeros(), &rel, &Mat3::identity(), None, -20e-6, &mut hits);
+            let got: Vec<(u32, u64)> = hits.iter().map(|h| (h.idx, h.depth.to_bits())).collect();
+            // brute force: every sample, queried from scratch
+            let want: Vec<(u32, u64)> = pts
+                .iter()
+                .enumerate()
+                .filter_map(|(i, x)| {
+                    let q = sdf.query(&rel.apply(x), 1e-3, None, true)?;
+                    (-q.sd > -20e-6).then_some((i as u32, (-q.sd).to_bits()))
+                })
+                .collect();
+            let idx = |v: &[(u32, u64)]| v.iter().map(|h| h.0).collect::<Vec<_>>();
+            assert_eq!(idx(&got), idx(&want), "pose {k} (gap {gap:.2e} m)");
+            for (a, b) in got.iter().zip(&want) {
+                let (da, db) = (f64::from_bits(a.1), f64::from_bits(b.1));
+                // the walk and the hierarchy may settle on neighbouring faces of one edge
+                assert!((da - db).abs() < 1e-9, "pose {k}, sample {}: {da} vs {db}", a.0);
+                deepest = deepest.max(da);
+            }
+        }
+        assert!(deepest > 0.25e-3, "{deepest}");
     }
 }
