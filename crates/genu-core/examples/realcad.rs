@@ -66,7 +66,7 @@ fn main() {
         let c = HertzContact::new(label.into(), 1, grid, 0, Target::Mesh(sdf.clone()), Vec3::zeros(), params, None);
         let sys = System::new(vec![fixed.clone(), free.clone()], vec![Box::new(c)], vec![]);
         let mut states = vec![BodyState::at_rest(Pose::identity()), BodyState::at_rest(Pose::identity())];
-        let ctx = |s: &[BodyState]| sys.forces[0].clearance(&EvalContext { bodies: &sys.bodies, states: s, damping: false, stiction: false }).unwrap();
+        let ctx = |s: &[BodyState]| sys.forces[0].clearance(&EvalContext { bodies: &sys.bodies, states: s, damping: false, stiction: false }, f64::INFINITY).unwrap();
         // touch down along +y, then 50 µm in
         for _ in 0..12 {
             let g = ctx(&states);

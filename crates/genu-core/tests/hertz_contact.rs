@@ -115,7 +115,7 @@ fn clearance_above_the_plane_is_the_gap() {
     for gap in [1e-6, 1e-4, 2e-3] {
         let s = states(-gap, r);
         let ctx = EvalContext { bodies: &sys.bodies, states: &s, damping: false, stiction: false };
-        let c = sys.forces[0].clearance(&ctx).unwrap();
+        let c = sys.forces[0].clearance(&ctx, f64::INFINITY).unwrap();
         // close (nodes within 20 µm): the interpolated gap, within its error (≈ h⁴/R³, tens of
         // nm here); farther: the nearest node's, above the gap by at most h²/4R (12.5 µm)
         let tol = if gap < 2e-5 { 1e-7 } else { 1.25e-5 };

@@ -203,7 +203,7 @@ fn an_open_target_surface_works_like_the_closed_one_and_must_face_the_sampled_bo
     };
     let clearance = |m: &Model| {
         let ctx = m.context(&m.assembly);
-        m.system.forces.iter().filter_map(|f| f.clearance(&ctx)).fold(f64::INFINITY, f64::min)
+        m.system.forces.iter().filter_map(|f| f.clearance(&ctx, f64::INFINITY)).fold(f64::INFINITY, f64::min)
     };
     let (closed, open) = (with("ball.obj").unwrap(), with("cap.obj").unwrap());
     let (c0, c1) = (clearance(&closed), clearance(&open));

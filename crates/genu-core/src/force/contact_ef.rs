@@ -119,9 +119,9 @@ impl ForceElement for FoundationContact {
     fn reset(&self) {
         self.search.reset();
     }
-    fn clearance(&self, ctx: &EvalContext) -> Option<f64> {
+    fn clearance(&self, ctx: &EvalContext, below: f64) -> Option<f64> {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        Some(self.search.clearance(&self.centres, &self.target, &self.target_com, &rel))
+        Some(self.search.clearance(&self.centres, &self.target, &self.target_com, &rel, below))
     }
 
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {

@@ -426,7 +426,7 @@ impl ForceElement for HertzContact {
     fn reset(&self) {
         *self.state.lock().unwrap_or_else(|e| e.into_inner()) = PeakState::default();
     }
-    fn clearance(&self, ctx: &EvalContext) -> Option<f64> {
+    fn clearance(&self, ctx: &EvalContext, below: f64) -> Option<f64> {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
         let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
         let peaks = self.peaks(&rel, &mut st);
@@ -434,7 +434,7 @@ impl ForceElement for HertzContact {
         Some(match peaks.iter().map(|p| p.delta).fold(f64::NEG_INFINITY, f64::max) {
             d if d.is_finite() => -d,
             // no node within MARGIN: the nodes' nearest approach
-            _ => self.search.clearance(&self.grid.points, &self.target, &self.target_com, &rel),
+            _ => self.search.clearance(&self.grid.points, &self.target, &self.target_com, &rel, below),
         })
     }
 

@@ -84,8 +84,11 @@ pub trait ForceElement: Send + Sync {
     /// `(states) => (loads += this element's Q, K, D, U; out = its outputs)`.
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]);
     /// For contacts: the smallest signed distance (m) between the sampled surface and the
-    /// target at these states (negative when penetrating); `None` for other elements.
-    fn clearance(&self, _ctx: &EvalContext) -> Option<f64> {
+    /// target at these states (negative when penetrating) if it is below `below` (m), else
+    /// some value ≥ `below` (the caller wants the least over several contacts: a contact
+    /// farther than one already measured need not be measured exactly; `f64::INFINITY` asks
+    /// for the exact value); `None` for other elements.
+    fn clearance(&self, _ctx: &EvalContext, _below: f64) -> Option<f64> {
         None
     }
     /// For ligaments: the zero-load length (m).

@@ -336,44 +336,48 @@ impl SampleSearch {
     }
 
     /// The smallest signed distance of any sample to the target at relative pose `rel`
-    /// (negative when penetrating; interferences deeper than 5 mm are not seen). Clusters that
-    /// cannot beat the best distance found so far are skipped.
-    pub fn clearance(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose) -> f64 {
+    /// (negative when penetrating; interferences deeper than 5 mm are not seen) if it is below
+    /// `below`, else `below` (or more). First every cluster's centre is measured (a lower
+    /// bound of its members' distances, the distance being 1-Lipschitz); then the clusters are
+    /// opened nearest first, skipping the members that cannot beat the best distance found so
+    /// far, until no cluster can.
+    pub fn clearance(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, below: f64) -> f64 {
         const FAR: f64 = 5e-3;
-        let mut best = f64::INFINITY;
-        // nearest clusters first, so that the bound prunes the rest
-        let mut order: Vec<(f64, usize)> = self
-            .clusters
-            .iter()
-            .enumerate()
-            .map(|(k, (c, r, _))| (target.distance_lower_bound(&(rel.apply(c) + com)) - r, k))
-            .collect();
-        order.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
         if cache.cluster_hints.len() != self.clusters.len() {
             cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
         }
+        // only distances below `reach` matter
+        let reach = if below > 0.0 { below.min(FAR) } else { FAR };
+        // (lower bound of the members' distances, the centre's distance, k)
+        let mut order: Vec<(f64, f64, usize)> = Vec::with_capacity(self.clusters.len());
         let mut recent = u32::MAX;
-        for (lb, k) in order {
+        for (k, (centre, radius, _)) in self.clusters.iter().enumerate() {
+            let c = rel.apply(centre) + com;
+            if target.distance_lower_bound(&c) > radius + reach {
+                continue;
+            }
+            let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
+            // no answer: every member is farther than `reach`
+            let Some(qc) = target.query_near(&c, radius + reach, (hint != u32::MAX).then_some(hint), false) else { continue };
+            cache.cluster_hints[k] = qc.face;
+            recent = qc.face;
+            order.push((qc.sd - radius, qc.sd, k));
+        }
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
+        let mut best = below;
+        for (lb, sd_c, k) in order {
             if lb > best {
                 break;
             }
-            let (centre, radius, members) = &self.clusters[k];
-            let c = rel.apply(centre) + com;
+            let (centre, _, members) = &self.clusters[k];
             // only answers that can beat `best` matter: searching no farther than it (while it
             // is a clearance) keeps a failed walk's hierarchy fallback small
             let reach = |best: f64| if best > 0.0 { best.min(FAR) } else { FAR };
-            let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
-            let Some(qc) = target.query_near(&c, radius + reach(best), (hint != u32::MAX).then_some(hint), false) else { continue };
-            cache.cluster_hints[k] = qc.face;
-            recent = qc.face;
-            if qc.sd - radius > best {
-                continue;
-            }
-            let mut hint = qc.face;
+            let mut hint = cache.cluster_hints[k];
             for &i in members {
-                // the distance is 1-Lipschitz: a member this far from the centre cannot beat `best`
-                if qc.sd - (samples[i as usize] - centre).norm() > best {
+                // a member this far from the centre cannot beat `best`
+                if sd_c - (samples[i as usize] - centre).norm() > best {
                     continue;
                 }
                 let y = rel.apply(&samples[i as usize]) + com;
@@ -576,5 +580,31 @@ mod tests {
             }
         }
         assert!(deepest > 0.25e-3, "{deepest}");
+    }
+
+    /// The clearance is exact when asked for anything above it and answers at least the bound
+    /// when asked for less: a plate 1.5 mm under a faceted sphere, tilted, against a
+    /// brute-force minimum over all samples.
+    #[test]
+    fn clearance_is_exact_below_the_bound_and_bounded_above_it() {
+        use crate::geometry::primitives::ellipsoid_mesh;
+        use crate::geometry::query::MeshSdf;
+        use std::sync::Arc;
+        let (pts, _) = plate();
+        let radius = 20e-3;
+        let sdf = Arc::new(MeshSdf::new(ellipsoid_mesh(Vec3::repeat(radius), 60, 120), 60.0));
+        let target = Target::Mesh(sdf.clone());
+        let search = SampleSearch::new(&pts, 50e-6, true);
+        let rel = Pose { r: exp_so3(&Vec3::new(0.05, 0.1, -0.08)), p: Vec3::new(1e-3, -radius - 1.5e-3, -2e-3) };
+        let exact = pts.iter().filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false)).map(|q| q.sd).fold(f64::INFINITY, f64::min);
+        assert!(exact > 1.0e-3 && exact < 1.6e-3, "{exact}");
+        for below in [f64::INFINITY, 10e-3, exact + 1e-4] {
+            let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
+            assert!((got - exact).abs() < 1e-12, "below {below}: {got} vs {exact}");
+        }
+        for below in [exact - 1e-6, 0.5e-3, 0.0, -1e-3] {
+            let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
+            assert!(got >= below, "below {below}: {got}");
+        }
     }
 }

@@ -255,9 +255,19 @@ impl Model {
         // iteration for surfaces meeting the tray normal at an angle)
         let mut last: Option<(f64, f64)> = None;
         let mut s = 0.0;
+        // the contacts, nearest (at the last iterate) first: each one after it is measured only
+        // as far as it could be nearer
+        let mut order: Vec<(f64, usize)> = (0..self.system.forces.len()).map(|i| (0.0, i)).collect();
         for _ in 0..12 {
             let ctx = EvalContext { bodies: &self.system.bodies, states: &self.assembly, damping: true, stiction: true };
-            let clear = self.system.forces.iter().filter_map(|f| f.clearance(&ctx)).fold(f64::INFINITY, f64::min);
+            let mut clear = f64::INFINITY;
+            for (c, i) in order.iter_mut() {
+                if let Some(d) = self.system.forces[*i].clearance(&ctx, clear) {
+                    *c = d;
+                    clear = clear.min(d);
+                }
+            }
+            order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             if !clear.is_finite() || clear.abs() < 1e-10 {
                 break;
             }
