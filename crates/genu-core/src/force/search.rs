@@ -278,6 +278,9 @@ impl SampleSearch {
         }
         let half = 0.5 * self.skin;
         let mut here: Option<u8> = None;
+        // walks start where the cluster's centre was nearest last time, or else from the last
+        // answer (a hierarchy search out to radius + `FULL_FAR` costs tens of walks)
+        let mut recent = u32::MAX;
         let Cache { cluster_lb, cluster_ref, cluster_poses, cluster_hints, sample_lb, .. } = cache;
         for (k, (centre, radius, members)) in self.clusters.iter().enumerate() {
             let r0 = cluster_ref[k] as usize;
@@ -306,13 +309,16 @@ impl SampleSearch {
             let mut hint = cluster_hints[k];
             if near {
                 let c = rel.apply(centre) + com;
-                let sd_c = match target.query_near(&c, radius + FULL_FAR, (hint != u32::MAX).then_some(hint), false) {
+                let start = if hint != u32::MAX { hint } else { recent };
+                let sd_c = match target.query_near(&c, radius + FULL_FAR, (start != u32::MAX).then_some(start), false) {
                     Some(q) => {
                         hint = q.face;
+                        recent = q.face;
                         q.sd
                     }
                     None => radius + FULL_FAR,
                 };
+                let mut member_hint = if hint != u32::MAX { hint } else { recent };
                 for &i in members {
                     let b = &mut sample_lb[i as usize];
                     *b = b.max(sd_c - self.offsets[i as usize]);
@@ -320,9 +326,13 @@ impl SampleSearch {
                         continue;
                     }
                     let y = rel.apply(&samples[i as usize]) + com;
-                    *b = match target.query_near(&y, FULL_FAR, (hint != u32::MAX).then_some(hint), false) {
+                    *b = match target.query_near(&y, FULL_FAR, (member_hint != u32::MAX).then_some(member_hint), false) {
                         Some(q) if q.sd < self.skin => return false,
-                        Some(q) => q.sd,
+                        Some(q) => {
+                            member_hint = q.face;
+                            recent = q.face;
+                            q.sd
+                        }
                         None => FULL_FAR,
                     };
                 }
