@@ -1,13 +1,15 @@
 //! Criterion benchmarks of the simulation core: one full force + Jacobian evaluation of the
-//! TKA implant contact, one ligament bundle, one dynamic step, and the whole quasi-static and
-//! dynamic passive flexions. Medians and the machine go to docs/performance.md.
+//! TKA implant contact, one ligament bundle, one dynamic step, a model build with an implant
+//! variation (geometry cached, as in a sweep or the app), and the whole quasi-static (balanced
+//! and 4° varus with a 2 mm thicker insert) and dynamic passive flexions. Medians and the
+//! machine go to docs/performance.md.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use genu_core::force::ligament::Ligament;
 use genu_core::force::{Attachment, EvalContext, ForceElement};
 use genu_core::math::{Mat3, Vec3};
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose};
-use genu_core::model::Model;
+use genu_core::model::{Model, Variation};
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
 use nalgebra::DVector;
@@ -100,6 +102,14 @@ fn benches(c: &mut Criterion) {
     });
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     group.bench_function("tka_passive_flexion_quasi_static_5_110", |b| b.iter(|| passive_flexion::run(&model, &opts).unwrap()));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let base = path.parent().unwrap().to_path_buf();
+    let varied = Variation { varus_deg: 4.0, slope_deg: 0.0, thickness_mm: 2.0 };
+    group.bench_function("tka_model_build_varus4_plus2mm", |b| b.iter(|| Model::from_str_with(&text, "tka_balancing.toml", &base, &varied).unwrap()));
+    let off = Model::from_str_with(&text, "tka_balancing.toml", &base, &varied).unwrap();
+    let off_opts = FlexionOptions::from_model(&off, Solver::QuasiStatic);
+    group.bench_function("tka_passive_flexion_quasi_static_varus4_plus2mm", |b| b.iter(|| passive_flexion::run(&off, &off_opts).unwrap()));
     let dyn_opts = FlexionOptions::from_model(&model, Solver::Dynamic);
     group.bench_function("tka_passive_flexion_dynamic_10_5_s", |b| b.iter(|| passive_flexion::run(&model, &dyn_opts).unwrap()));
     group.finish();
