@@ -234,9 +234,16 @@ impl SampleSearch {
             return from_centre(lb, sample_lb);
         }
         let hint = if hints[k] != u32::MAX { hints[k] } else { *recent };
-        let Some(qc) = target.query_near(&c, radius + FULL_FAR, (hint != u32::MAX).then_some(hint), false) else {
+        // a centre with no surface near still leaves the face its walk ended on: the next
+        // search of this cluster walks from there, not from another cluster's answer
+        let (qc, end) = target.query_near_ending(&c, radius + FULL_FAR, (hint != u32::MAX).then_some(hint), false);
+        if let Some(f) = end {
+            hints[k] = f;
+        }
+        let Some(qc) = qc else {
             return from_centre(radius + FULL_FAR, sample_lb);
         };
+        *recent = qc.face;
         hints[k] = qc.face;
         *recent = qc.face;
         if qc.sd > radius + self.skin {
@@ -310,14 +317,14 @@ impl SampleSearch {
             if near {
                 let c = rel.apply(centre) + com;
                 let start = if hint != u32::MAX { hint } else { recent };
-                let sd_c = match target.query_near(&c, radius + FULL_FAR, (start != u32::MAX).then_some(start), false) {
-                    Some(q) => {
-                        hint = q.face;
-                        recent = q.face;
-                        q.sd
-                    }
-                    None => radius + FULL_FAR,
-                };
+                let (qc, end) = target.query_near_ending(&c, radius + FULL_FAR, (start != u32::MAX).then_some(start), false);
+                if let Some(f) = end {
+                    hint = f;
+                }
+                if let Some(q) = &qc {
+                    recent = q.face;
+                }
+                let sd_c = qc.map_or(radius + FULL_FAR, |q| q.sd);
                 let mut member_hint = if hint != u32::MAX { hint } else { recent };
                 for &i in members {
                     let b = &mut sample_lb[i as usize];
@@ -368,9 +375,12 @@ impl SampleSearch {
                 continue;
             }
             let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
+            let (qc, end) = target.query_near_ending(&c, radius + reach, (hint != u32::MAX).then_some(hint), false);
+            if let Some(f) = end {
+                cache.cluster_hints[k] = f;
+            }
             // no answer: every member is farther than `reach`
-            let Some(qc) = target.query_near(&c, radius + reach, (hint != u32::MAX).then_some(hint), false) else { continue };
-            cache.cluster_hints[k] = qc.face;
+            let Some(qc) = qc else { continue };
             recent = qc.face;
             order.push((qc.sd - radius, qc.sd, k));
         }

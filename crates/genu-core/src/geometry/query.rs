@@ -390,9 +390,30 @@ impl MeshSdf {
     /// to the hierarchy. On a locally convex smooth surface — a condyle, the contact's target —
     /// the walk finds the closest feature; it is for points near the surface (contact search).
     pub fn query_walk(&self, p: &Vec3, max_dist: f64, hint: u32, smooth: bool) -> Option<SdQuery> {
+        let mut end = hint;
+        self.walk(p, max_dist, hint, smooth, &mut end)
+    }
+
+    /// As [`MeshSdf::query_walk`], also giving the face the walk ended on (the answer's, or
+    /// where it found the point too far or met a crease): a hint for the next query of a
+    /// point that has no answer (a cluster of samples far from the surface, which otherwise
+    /// walks from somewhere else each time).
+    pub fn query_walk_ending(&self, p: &Vec3, max_dist: f64, hint: u32, smooth: bool) -> (Option<SdQuery>, u32) {
+        let mut end = hint;
+        let q = self.walk(p, max_dist, hint, smooth, &mut end);
+        (q, end)
+    }
+
+    /// The walk of [`MeshSdf::query_walk`], leaving the face it ended on in `end`.
+    #[inline(always)]
+    fn walk(&self, p: &Vec3, max_dist: f64, hint: u32, smooth: bool, end: &mut u32) -> Option<SdQuery> {
         let mut f = hint as usize;
         if f >= self.mesh.faces.len() {
-            return self.query(p, max_dist, None, smooth);
+            let q = self.query(p, max_dist, None, smooth);
+            if let Some(q) = &q {
+                *end = q.face;
+            }
+            return q;
         }
         let mut prev = usize::MAX;
         for _ in 0..WALK_STEPS {
@@ -407,6 +428,7 @@ impl MeshSdf {
             };
             if bmin >= 0.0 {
                 let d_flat = fw.n.dot(p) - fw.dn;
+                *end = f as u32;
                 if d_flat.abs() > max_dist {
                     return None;
                 }
@@ -422,6 +444,7 @@ impl MeshSdf {
                 // between two faces whose projections both exclude the point: a convex edge
                 let v = self.mesh.tri(f);
                 let (closest, feature) = closest_on_triangle(p, &v[0], &v[1], &v[2]);
+                *end = f as u32;
                 if (p - closest).norm() > max_dist {
                     return None;
                 }
@@ -433,7 +456,12 @@ impl MeshSdf {
             prev = f;
             f = next as usize;
         }
-        self.query(p, max_dist, Some(f as u32), smooth)
+        *end = f as u32;
+        let q = self.query(p, max_dist, Some(f as u32), smooth);
+        if let Some(q) = &q {
+            *end = q.face;
+        }
+        q
     }
 
     /// The (smooth) signed distance of a point whose projection falls inside face `f`, with

@@ -66,6 +66,21 @@ impl Target {
         }
     }
 
+    /// As [`Target::query_near`], also giving a face near `p` to start the next walk from (see
+    /// [`MeshSdf::query_walk_ending`]) even when there is no answer.
+    pub fn query_near_ending(&self, p: &Vec3, max_dist: f64, hint: Option<u32>, smooth: bool) -> (Option<SdQuery>, Option<u32>) {
+        match (self, hint) {
+            (Target::Mesh(m), Some(h)) => {
+                let (q, f) = m.query_walk_ending(p, max_dist, h, smooth);
+                (q, Some(f))
+            }
+            _ => {
+                let q = self.query(p, max_dist, hint, smooth);
+                (q, q.map(|q| q.face))
+            }
+        }
+    }
+
     /// Lower bound of the distance from `p` to the surface (cheap culling).
     pub fn distance_lower_bound(&self, p: &Vec3) -> f64 {
         match self {
