@@ -92,16 +92,17 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
 
 #[test]
 fn a_stalled_quasi_static_run_names_the_angle_writes_nothing_and_points_to_the_dynamic_solver() {
-    // 5° varus, 6° more posterior slope, a 3 mm thinner insert: Newton stalls at the first
-    // angle (docs/validation.md); the dynamic solver gets through
+    // 5° varus, 4° more anterior slope, a 3 mm thinner insert: Newton stalls at 64°, the
+    // lateral condyle alone at the lateral insert's edge (docs/validation.md); the dynamic
+    // solver gets through
     let d = tmp("stall");
     let out = d.join("run.csv");
-    let o = genu(&["simulate", "--varus", "5", "--slope", "6", "--thickness=-3", "--out", out.to_str().unwrap()]);
+    let o = genu(&["simulate", "--varus", "5", "--slope=-4", "--thickness=-3", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(e.contains("did not converge at driver 5.0°") && e.contains("--solver dynamic"), "{e}");
+    assert!(e.contains("did not converge at driver 64.0°") && e.contains("--solver dynamic"), "{e}");
     assert!(!out.exists() && !d.join("run.csv.json").exists(), "a failed run left files");
-    let o = genu(&["simulate", "--varus", "5", "--slope", "6", "--thickness=-3", "--solver", "dynamic", "--out", out.to_str().unwrap()]);
+    let o = genu(&["simulate", "--varus", "5", "--slope=-4", "--thickness=-3", "--solver", "dynamic", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 1 + 106);
     let _ = std::fs::remove_dir_all(&d);
