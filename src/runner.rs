@@ -7,7 +7,8 @@
 //! on a software renderer a run took the rasterizer's second core and the frame rate fell
 //! from ≈ 38 to ≈ 30 fps (docs/performance.md). Once the control is let go ([`Runner::settle`])
 //! the run in progress goes on at full speed — the same run, so the result is the same bit
-//! for bit whatever the pace.
+//! for bit whatever the pace — and the frame that lets go may wait a little for it
+//! ([`Runner::settle_and_wait`]) rather than leave it to the frame after.
 
 use crate::view3d::Scene;
 use genu_core::model::{Model, Variation};
@@ -16,7 +17,7 @@ use genu_core::scenario::passive_flexion::{run_cancellable, FlexionOptions, Solv
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::{Arc, Condvar, Mutex};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// What to simulate.
 #[derive(Debug, Clone, PartialEq)]
@@ -109,6 +110,11 @@ struct Shared {
     settled: AtomicBool,
     /// Wakes a live run's pause when its request settles or a newer one comes.
     pause: (Mutex<()>, Condvar),
+    /// The running request's progress: (generation, steps done — one per angle —, compute
+    /// time so far in µs).
+    progress: Mutex<(u64, u32, u64)>,
+    /// The last finished run's steps and compute time (µs).
+    last_run: Mutex<(u32, u64)>,
 }
 
 /// While a control is dragged, the worker computes this share of the time (between angles it
@@ -124,7 +130,15 @@ pub struct Runner {
 impl Runner {
     /// Starts the worker; `repaint` is called when a result is ready.
     pub fn spawn(model_text: Arc<String>, name: String, repaint: impl Fn() + Send + 'static) -> Runner {
-        let shared = Arc::new(Shared { pending: Mutex::new(None), wake: Condvar::new(), generation: AtomicU64::new(0), settled: AtomicBool::new(true), pause: (Mutex::new(()), Condvar::new()) });
+        let shared = Arc::new(Shared {
+            pending: Mutex::new(None),
+            wake: Condvar::new(),
+            generation: AtomicU64::new(0),
+            settled: AtomicBool::new(true),
+            pause: (Mutex::new(()), Condvar::new()),
+            progress: Mutex::new((0, 0, 0)),
+            last_run: Mutex::new((0, 0)),
+        });
         let (tx, rx): (Sender<Outcome>, Receiver<Outcome>) = channel();
         let s = shared.clone();
         std::thread::Builder::new()
@@ -143,7 +157,12 @@ impl Runner {
                 // asked between angles: a stale run stops; a live one yields its share
                 let since = std::cell::Cell::new(Instant::now());
                 let yielded = std::cell::Cell::new(std::time::Duration::ZERO);
+                let steps = std::cell::Cell::new(0u32);
+                *s.progress.lock().unwrap_or_else(|e| e.into_inner()) = (generation, 0, 0);
                 let cancelled = || {
+                    steps.set(steps.get() + 1);
+                    let busy_us = t.elapsed().saturating_sub(yielded.get()).as_micros() as u64;
+                    *s.progress.lock().unwrap_or_else(|e| e.into_inner()) = (generation, steps.get(), busy_us);
                     if !s.settled.load(Ordering::Relaxed) {
                         let busy = since.get().elapsed();
                         let pause = Instant::now();
@@ -163,7 +182,9 @@ impl Runner {
                     continue;
                 }
                 // the run's own time, without the time it yielded
-                let outcome = Outcome { request: req, result, ms: t.elapsed().saturating_sub(yielded.get()).as_secs_f64() * 1e3, generation };
+                let busy = t.elapsed().saturating_sub(yielded.get());
+                *s.last_run.lock().unwrap_or_else(|e| e.into_inner()) = (steps.get(), busy.as_micros() as u64);
+                let outcome = Outcome { request: req, result, ms: busy.as_secs_f64() * 1e3, generation };
                 if tx.send(outcome).is_err() {
                     break;
                 }
@@ -189,6 +210,49 @@ impl Runner {
     pub fn settle(&self) {
         self.shared.settled.store(true, Ordering::Relaxed);
         self.wake_pause();
+    }
+
+    /// As [`Runner::settle`], then waits for the newest request's result if the run, now at full
+    /// speed, is expected to finish within `budget` (from its progress and the last run's pace);
+    /// gives up at the budget. For the frame that lets a control go: its result can be drawn at
+    /// once instead of a frame later.
+    pub fn settle_and_wait(&self, budget: Duration) -> Option<Outcome> {
+        self.settle();
+        let generation = self.generation();
+        let (g, _, busy_us) = *self.shared.progress.lock().unwrap_or_else(|e| e.into_inner());
+        let (steps, total_us) = *self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner());
+        if steps == 0 {
+            return self.poll();
+        }
+        // the compute still to do if this run takes as long as the last one (by time, not by
+        // angles: the model build before the first angle is a good part); waited for with a
+        // margin (runs differ, and the worker shares the cores with the rasterizer)
+        let busy_us = if g == generation { busy_us } else { 0 };
+        let left = Duration::from_micros(total_us.saturating_sub(busy_us));
+        if left > budget {
+            return self.poll();
+        }
+        let deadline = Instant::now() + (left.mul_f64(1.5) + Duration::from_millis(2)).min(budget);
+        let mut last = None;
+        loop {
+            let now = Instant::now();
+            let Some(wait) = deadline.checked_duration_since(now).filter(|d| !d.is_zero()) else { break };
+            match self.results.recv_timeout(wait) {
+                Ok(o) => {
+                    let newest = o.generation == generation;
+                    last = Some(o);
+                    if newest {
+                        break;
+                    }
+                }
+                Err(_) => break,
+            }
+        }
+        // and whatever else arrived
+        while let Ok(o) = self.results.try_recv() {
+            last = Some(o);
+        }
+        last
     }
 
     fn wake_pause(&self) {
@@ -247,5 +311,43 @@ mod tests {
             assert_eq!(a.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>(), b.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>());
         }
         assert_eq!(live.rows.len(), direct.rows.len());
+    }
+
+    /// Letting go of a live run and waiting for it: what the wait returns (if the run was done
+    /// in time) or what comes after answers the newest request, the same as a direct run, bit
+    /// for bit; an earlier request's answer is never taken for it.
+    #[test]
+    fn letting_go_waits_for_the_newest_run() {
+        let text = Arc::new(BUILTIN_MODEL.to_string());
+        let runner = Runner::spawn(text.clone(), BUILTIN_NAME.into(), || {});
+        let req = |varus_deg: f64| Request { variation: Variation { varus_deg, ..Default::default() }, release_pct: Vec::new() };
+        let newest_of = |runner: &Runner, first: Option<Outcome>, newest: u64| {
+            let deadline = Instant::now() + Duration::from_secs(120);
+            let mut got = first;
+            loop {
+                if let Some(o) = got.take() {
+                    if o.generation == newest {
+                        return o;
+                    }
+                    assert!(o.generation < newest, "an answer from the future: {} > {newest}", o.generation);
+                }
+                assert!(Instant::now() < deadline, "no result within 2 min");
+                std::thread::sleep(Duration::from_millis(2));
+                got = runner.poll();
+            }
+        };
+        // the first run sets the pace the wait estimates from
+        let g0 = runner.request(req(0.0), false);
+        let first = runner.settle_and_wait(Duration::from_millis(50));
+        newest_of(&runner, first, g0);
+        runner.request(req(1.0), false);
+        let newest = runner.request(req(3.0), false);
+        let waited = runner.settle_and_wait(Duration::from_secs(5));
+        let outcome = newest_of(&runner, waited, newest);
+        assert_eq!(outcome.request, req(3.0));
+        let live = outcome.result.expect("the run failed").record;
+        let direct = simulate(&text, BUILTIN_NAME, &req(3.0), &|| false).unwrap();
+        let bits = |r: &Record| r.rows.iter().map(|row| row.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>()).collect::<Vec<_>>();
+        assert_eq!(bits(&live), bits(&direct));
     }
 }

@@ -2,12 +2,16 @@
 //! the app drags the varus/valgus control itself, as a user's hand would (a new value each
 //! frame for 1.5 s, sweeping ±4°), then lets go and waits for the result of the last value;
 //! after the given number of such cycles it prints the frame intervals while dragging and the
-//! latency to the start of the frame that draws the last value's result — from the frame that
-//! set the value, and (as measured before 2026-12-16's fourth session) from the next frame, the
-//! one letting go — and closes the window. After letting go it asks for no frames of its own:
-//! as with a real hand off the mouse, the next frame is the one the finished run asks for.
+//! latency to the frame that draws the last value's result (taken when that frame has built
+//! its contents, after any wait for the result) — from the frame that set the value (when it
+//! sent the request), and from the start of the next frame, the one letting go — and closes
+//! the window. After letting go it asks for no frames of its own: as with a real hand off the
+//! mouse, the next frame is the one the finished run asks for.
 
 use std::time::Instant;
+
+/// How long each drag lasts (s).
+const DRAG_S: f64 = 1.5;
 
 /// The benchmark's state.
 pub struct UiBench {
@@ -15,8 +19,10 @@ pub struct UiBench {
     started: Instant,
     last_frame: Option<Instant>,
     drag_started: Instant,
-    /// The frame letting go.
+    /// The frame letting go (its start).
     released: Option<Instant>,
+    /// The current frame's start.
+    frame_start: Instant,
     /// The frame that set the last value.
     last_set: Option<Instant>,
     frame_ms: Vec<f64>,
@@ -31,29 +37,41 @@ impl UiBench {
     pub fn from_env() -> Option<UiBench> {
         let cycles: usize = std::env::var("GENU_UI_BENCH").ok()?.parse().ok()?;
         let now = Instant::now();
-        Some(UiBench { cycles: cycles.max(1), started: now, last_frame: None, drag_started: now, released: None, last_set: None, frame_ms: Vec::new(), latency_ms: Vec::new(), after_release_ms: Vec::new() })
+        Some(UiBench { cycles: cycles.max(1), started: now, last_frame: None, drag_started: now, released: None, frame_start: now, last_set: None, frame_ms: Vec::new(), latency_ms: Vec::new(), after_release_ms: Vec::new() })
+    }
+
+    /// Marks the start of a frame (before anything in it may wait).
+    pub fn begin_frame(&mut self) {
+        self.frame_start = Instant::now();
+    }
+
+    /// Whether this frame still drags (as [`UiBench::frame`] will decide, give or take the
+    /// time between the two calls).
+    pub fn drags(&self) -> bool {
+        self.released.is_none() && self.drag_started.elapsed().as_secs_f64() <= DRAG_S
     }
 
     /// One frame: returns the varus value to set while dragging, `None` otherwise. `shown` is
     /// whether the result on screen answers the last request.
     pub fn frame(&mut self, ctx: &egui::Context, shown: bool) -> Option<f64> {
         let now = Instant::now();
-        match self.released {
-            None => {
-                ctx.request_repaint();
-                if let Some(l) = self.last_frame {
-                    self.frame_ms.push((now - l).as_secs_f64() * 1e3);
-                }
-                self.last_frame = Some(now);
-                let t = (now - self.drag_started).as_secs_f64();
-                if t > 1.5 {
-                    // the last value was set in the previous frame
-                    self.released = Some(now);
-                    return None;
-                }
-                self.last_set = Some(now);
-                Some(((4.0 * (t * 2.0).sin()) * 10.0).round() / 10.0)
+        if self.released.is_none() {
+            ctx.request_repaint();
+            if let Some(l) = self.last_frame {
+                self.frame_ms.push((now - l).as_secs_f64() * 1e3);
             }
+            self.last_frame = Some(now);
+            let t = (now - self.drag_started).as_secs_f64();
+            if t <= DRAG_S {
+                self.last_set = Some(now);
+                return Some(((4.0 * (t * 2.0).sin()) * 10.0).round() / 10.0);
+            }
+            // the last value was set in the previous frame; this one lets go (from its start,
+            // before it may have waited for the result)
+            self.released = Some(self.frame_start.min(now));
+        }
+        match self.released {
+            None => None,
             Some(r) => {
                 if shown {
                     self.latency_ms.push((now - self.last_set.unwrap_or(r)).as_secs_f64() * 1e3);

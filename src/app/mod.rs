@@ -18,6 +18,11 @@ use controls::{Command, Controls};
 use genu_core::record::Record;
 use std::sync::Arc;
 
+/// The frame that lets a control go waits at most this long for its run to finish (a frame
+/// on the software renderer takes ≈ 25–30 ms: a result drawn in this frame instead of the
+/// next comes that much sooner).
+const RELEASE_WAIT: std::time::Duration = std::time::Duration::from_millis(16);
+
 /// Force unit shown to the user.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ForceUnit {
@@ -242,8 +247,20 @@ impl eframe::App for GenuApp {
                 ui.ctx().tessellation_options_mut(|o| o.feathering = false);
             }
         }
+        if let Some(b) = self.bench.as_mut() {
+            b.begin_frame();
+        }
         if let Backend::Thread(r) = &self.backend {
-            if let Some(o) = r.poll() {
+            // a control let go with its result still to come: its run goes on at full speed,
+            // and this frame waits for it if it is nearly done (else it comes a frame later)
+            let let_go = self.waiting && !self.settled_sent && !ui.input(|i| i.pointer.any_down()) && !self.bench.as_ref().is_some_and(|b| b.drags());
+            let outcome = if let_go {
+                self.settled_sent = true;
+                r.settle_and_wait(RELEASE_WAIT)
+            } else {
+                r.poll()
+            };
+            if let Some(o) = outcome {
                 let newest = o.generation == r.generation();
                 self.accept(o);
                 self.waiting = !newest;
