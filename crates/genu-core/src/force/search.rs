@@ -364,22 +364,23 @@ impl SampleSearch {
         if cache.cluster_hints.len() != self.clusters.len() {
             cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
         }
-        // only distances below `reach` matter
-        let reach = if below > 0.0 { below.min(FAR) } else { FAR };
+        // only distances below the best one so far matter: searching no farther than it (while
+        // it is a clearance) keeps a failed walk's hierarchy fallback small
+        let reach = |best: f64| if best > 0.0 { best.min(FAR) } else { FAR };
         // (lower bound of the members' distances, the centre's distance, k)
         let mut order: Vec<(f64, f64, usize)> = Vec::with_capacity(self.clusters.len());
         let mut recent = u32::MAX;
         for (k, (centre, radius, _)) in self.clusters.iter().enumerate() {
             let c = rel.apply(centre) + com;
-            if target.distance_lower_bound(&c) > radius + reach {
+            if target.distance_lower_bound(&c) > radius + reach(below) {
                 continue;
             }
             let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
-            let (qc, end) = target.query_near_ending(&c, radius + reach, (hint != u32::MAX).then_some(hint), false);
+            let (qc, end) = target.query_near_ending(&c, radius + reach(below), (hint != u32::MAX).then_some(hint), false);
             if let Some(f) = end {
                 cache.cluster_hints[k] = f;
             }
-            // no answer: every member is farther than `reach`
+            // no answer: every member is farther than the reach
             let Some(qc) = qc else { continue };
             recent = qc.face;
             order.push((qc.sd - radius, qc.sd, k));
@@ -391,9 +392,6 @@ impl SampleSearch {
                 break;
             }
             let (centre, _, members) = &self.clusters[k];
-            // only answers that can beat `best` matter: searching no farther than it (while it
-            // is a clearance) keeps a failed walk's hierarchy fallback small
-            let reach = |best: f64| if best > 0.0 { best.min(FAR) } else { FAR };
             let mut hint = cache.cluster_hints[k];
             for &i in members {
                 // a member this far from the centre cannot beat `best`
@@ -555,6 +553,14 @@ mod tests {
         }
     }
 
+    /// A sphere of `radius` (m) faceted by `n_lat` latitude and 2 `n_lat` longitude steps, as a
+    /// mesh target (and its distance structure, for brute-force checks).
+    fn faceted_sphere(radius: f64, n_lat: usize) -> (std::sync::Arc<crate::geometry::query::MeshSdf>, Target) {
+        let mesh = crate::geometry::primitives::ellipsoid_mesh(Vec3::repeat(radius), n_lat, 2 * n_lat);
+        let sdf = std::sync::Arc::new(crate::geometry::query::MeshSdf::new(mesh, 60.0));
+        (sdf.clone(), Target::Mesh(sdf))
+    }
+
     /// Against a mesh (whose queries are bounded on both sides of the surface) a kept list
     /// holds the samples deeper than the skin too: a plate pressed 0.3 mm into a faceted
     /// sphere (six times the skin; facets ≈ 0.5 mm, within `SLACK`) and slid under it finds
@@ -562,13 +568,9 @@ mod tests {
     /// pose.
     #[test]
     fn kept_lists_hold_samples_deeper_than_the_skin() {
-        use crate::geometry::primitives::ellipsoid_mesh;
-        use crate::geometry::query::MeshSdf;
-        use std::sync::Arc;
         let (pts, nb) = plate();
         let radius = 20e-3;
-        let sdf = Arc::new(MeshSdf::new(ellipsoid_mesh(Vec3::repeat(radius), 120, 240), 60.0));
-        let target = Target::Mesh(sdf.clone());
+        let (sdf, target) = faceted_sphere(radius, 120);
         let skin = 50e-6;
         let kept = SampleSearch::new(&pts, skin, true).with_neighbours(nb);
         let mut deepest = 0.0f64;
@@ -607,13 +609,9 @@ mod tests {
     /// brute-force minimum over all samples.
     #[test]
     fn clearance_is_exact_below_the_bound_and_bounded_above_it() {
-        use crate::geometry::primitives::ellipsoid_mesh;
-        use crate::geometry::query::MeshSdf;
-        use std::sync::Arc;
         let (pts, _) = plate();
         let radius = 20e-3;
-        let sdf = Arc::new(MeshSdf::new(ellipsoid_mesh(Vec3::repeat(radius), 60, 120), 60.0));
-        let target = Target::Mesh(sdf.clone());
+        let (sdf, target) = faceted_sphere(radius, 60);
         let search = SampleSearch::new(&pts, 50e-6, true);
         let rel = Pose { r: exp_so3(&Vec3::new(0.05, 0.1, -0.08)), p: Vec3::new(1e-3, -radius - 1.5e-3, -2e-3) };
         let exact = pts.iter().filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false)).map(|q| q.sd).fold(f64::INFINITY, f64::min);
