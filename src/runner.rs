@@ -42,6 +42,29 @@ pub struct Run {
     pub fallback: Option<String>,
 }
 
+/// Which solver a run is in and the angles it steps through (its progress is the count of
+/// angles begun since).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phase {
+    /// The solver.
+    pub solver: Solver,
+    /// First driver angle (deg).
+    pub start_deg: f64,
+    /// Driver angle step (deg).
+    pub step_deg: f64,
+}
+
+/// How far the newest request's run has come.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Its phase (`None` before the model is built).
+    pub phase: Option<Phase>,
+    /// The driver angle being solved (deg), once there is one.
+    pub driver_deg: Option<f64>,
+    /// Wall-clock time since it started.
+    pub elapsed: Duration,
+}
+
 /// A finished run (or its error).
 #[derive(Debug, Clone)]
 pub struct Outcome {
@@ -66,14 +89,20 @@ pub fn simulate(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn(
 /// varus can leave the tibia on one contact at the insert's edge, where Newton stalls:
 /// docs/validation.md), the dynamic solver runs the same flexion instead — it converges there —
 /// and the run says so ([`Run::fallback`]); only if both fail is it an error.
-pub fn simulate_with_scene(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Run, String> {
+/// `phase` is told when each solver starts; `cancelled` is asked before each angle.
+pub fn simulate_with_scene(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool, phase: &dyn Fn(Phase)) -> Result<Run, String> {
     let model = configured(model_text, name, req)?;
-    let (record, solver, fallback) = match run_cancellable(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic), cancelled) {
+    let begin = |solver| {
+        let opts = FlexionOptions::from_model(&model, solver);
+        phase(Phase { solver, start_deg: opts.start_deg, step_deg: opts.step_deg });
+        opts
+    };
+    let (record, solver, fallback) = match run_cancellable(&model, &begin(Solver::QuasiStatic), cancelled) {
         Ok((r, _)) => (r, Solver::QuasiStatic, None),
         Err(e @ genu_core::error::Error::Cancelled { .. }) => return Err(e.to_string()),
         Err(e) => {
             let why = e.to_string();
-            match run_cancellable(&model, &FlexionOptions::from_model(&model, Solver::Dynamic), cancelled) {
+            match run_cancellable(&model, &begin(Solver::Dynamic), cancelled) {
                 Ok((r, _)) => (r, Solver::Dynamic, Some(why)),
                 Err(d @ genu_core::error::Error::Cancelled { .. }) => return Err(d.to_string()),
                 Err(d) => return Err(format!("{why}; the dynamic solver, tried instead, failed too: {d}")),
@@ -102,6 +131,24 @@ fn configured(model_text: &str, name: &str, req: &Request) -> Result<Model, Stri
     Ok(model)
 }
 
+/// A run's progress as the worker keeps it.
+#[derive(Debug, Clone, Copy)]
+struct Running {
+    generation: u64,
+    /// Compute time so far (µs; without the pauses).
+    busy_us: u64,
+    phase: Option<Phase>,
+    /// Angles begun in this phase.
+    begun: u32,
+    started: Instant,
+}
+
+impl Running {
+    fn new(generation: u64, started: Instant) -> Running {
+        Running { generation, busy_us: 0, phase: None, begun: 0, started }
+    }
+}
+
 struct Shared {
     pending: Mutex<Option<(u64, Request)>>,
     wake: Condvar,
@@ -110,9 +157,8 @@ struct Shared {
     settled: AtomicBool,
     /// Wakes a live run's pause when its request settles or a newer one comes.
     pause: (Mutex<()>, Condvar),
-    /// The running request's progress: (generation, steps done — one per angle —, compute
-    /// time so far in µs).
-    progress: Mutex<(u64, u32, u64)>,
+    /// The running (or last finished) request's progress.
+    progress: Mutex<Running>,
     /// The last finished run's steps and compute time (µs).
     last_run: Mutex<(u32, u64)>,
 }
@@ -136,7 +182,7 @@ impl Runner {
             generation: AtomicU64::new(0),
             settled: AtomicBool::new(true),
             pause: (Mutex::new(()), Condvar::new()),
-            progress: Mutex::new((0, 0, 0)),
+            progress: Mutex::new(Running::new(0, Instant::now())),
             last_run: Mutex::new((0, 0)),
         });
         let (tx, rx): (Sender<Outcome>, Receiver<Outcome>) = channel();
@@ -158,11 +204,20 @@ impl Runner {
                 let since = std::cell::Cell::new(Instant::now());
                 let yielded = std::cell::Cell::new(std::time::Duration::ZERO);
                 let steps = std::cell::Cell::new(0u32);
-                *s.progress.lock().unwrap_or_else(|e| e.into_inner()) = (generation, 0, 0);
+                *s.progress.lock().unwrap_or_else(|e| e.into_inner()) = Running::new(generation, t);
+                let phase = |p: Phase| {
+                    let mut g = s.progress.lock().unwrap_or_else(|e| e.into_inner());
+                    g.phase = Some(p);
+                    g.begun = 0;
+                };
                 let cancelled = || {
                     steps.set(steps.get() + 1);
                     let busy_us = t.elapsed().saturating_sub(yielded.get()).as_micros() as u64;
-                    *s.progress.lock().unwrap_or_else(|e| e.into_inner()) = (generation, steps.get(), busy_us);
+                    {
+                        let mut g = s.progress.lock().unwrap_or_else(|e| e.into_inner());
+                        g.busy_us = busy_us;
+                        g.begun += 1;
+                    }
                     if !s.settled.load(Ordering::Relaxed) {
                         let busy = since.get().elapsed();
                         let pause = Instant::now();
@@ -177,8 +232,9 @@ impl Runner {
                     }
                     s.generation.load(Ordering::Relaxed) != generation
                 };
-                let result = simulate_with_scene(&model_text, &name, &req, &cancelled);
-                if cancelled() {
+                let result = simulate_with_scene(&model_text, &name, &req, &cancelled, &phase);
+                // stale by now: dropped (no pause: the run is over)
+                if s.generation.load(Ordering::Relaxed) != generation {
                     continue;
                 }
                 // the run's own time, without the time it yielded
@@ -219,7 +275,7 @@ impl Runner {
     pub fn settle_and_wait(&self, budget: Duration) -> Option<Outcome> {
         self.settle();
         let generation = self.generation();
-        let (g, _, busy_us) = *self.shared.progress.lock().unwrap_or_else(|e| e.into_inner());
+        let Running { generation: g, busy_us, .. } = *self.shared.progress.lock().unwrap_or_else(|e| e.into_inner());
         let (steps, total_us) = *self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner());
         if steps == 0 {
             return self.poll();
@@ -268,6 +324,16 @@ impl Runner {
             last = Some(o);
         }
         last
+    }
+
+    /// How far the newest request's run has come, if it is running.
+    pub fn progress(&self) -> Option<Progress> {
+        let Running { generation: g, phase, begun, started, .. } = *self.shared.progress.lock().unwrap_or_else(|e| e.into_inner());
+        (g == self.generation()).then(|| Progress {
+            phase,
+            driver_deg: phase.filter(|_| begun > 0).map(|p| p.start_deg + f64::from(begun - 1) * p.step_deg),
+            elapsed: started.elapsed(),
+        })
     }
 
     /// The number of the newest request.
@@ -349,5 +415,35 @@ mod tests {
         let direct = simulate(&text, BUILTIN_NAME, &req(3.0), &|| false).unwrap();
         let bits = |r: &Record| r.rows.iter().map(|row| row.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>()).collect::<Vec<_>>();
         assert_eq!(bits(&live), bits(&direct));
+    }
+
+    /// A finished run's progress is its last angle in the solver that produced it: the
+    /// quasi-static one for the balanced knee; the dynamic one where the quasi-static solver
+    /// stalls (5° varus, 4° anterior slope, −3 mm: at 64°) and it stood in.
+    #[test]
+    fn progress_names_the_solver_and_the_angle() {
+        let text = Arc::new(BUILTIN_MODEL.to_string());
+        let runner = Runner::spawn(text, BUILTIN_NAME.into(), || {});
+        let wait = |g: u64| {
+            let deadline = Instant::now() + Duration::from_secs(120);
+            loop {
+                if runner.poll().is_some_and(|o| o.generation == g) {
+                    return;
+                }
+                assert!(Instant::now() < deadline, "no result within 2 min");
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        };
+        let g = runner.request(Request { variation: Variation::default(), release_pct: Vec::new() }, true);
+        wait(g);
+        let p = runner.progress().expect("the newest run's progress");
+        assert_eq!(p.phase.map(|ph| (ph.solver, ph.start_deg, ph.step_deg)), Some((Solver::QuasiStatic, 5.0, 1.0)));
+        assert_eq!(p.driver_deg, Some(110.0));
+        let stall = Variation { varus_deg: 5.0, slope_deg: -4.0, thickness_mm: -3.0 };
+        let g = runner.request(Request { variation: stall, release_pct: Vec::new() }, true);
+        wait(g);
+        let p = runner.progress().unwrap();
+        assert_eq!(p.phase.map(|ph| ph.solver), Some(Solver::Dynamic));
+        assert_eq!(p.driver_deg, Some(110.0));
     }
 }

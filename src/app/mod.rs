@@ -18,6 +18,19 @@ use controls::{Command, Controls};
 use genu_core::record::Record;
 use std::sync::Arc;
 
+/// A run going on for longer than this shows its progress in the status row.
+const LONG_RUN: std::time::Duration = std::time::Duration::from_millis(300);
+
+/// The status row while a run is going on: which solver, at which angle, when known.
+fn status_text(p: Option<crate::runner::Progress>) -> String {
+    use genu_core::scenario::passive_flexion::Solver;
+    match p.and_then(|p| Some((p.phase?, p.driver_deg?))) {
+        Some((ph, deg)) if ph.solver == Solver::Dynamic => format!("quasi-static solver stalled; dynamic solver at {deg:.0}°…"),
+        Some((_, deg)) => format!("simulating… {deg:.0}°"),
+        None => "simulating…".to_string(),
+    }
+}
+
 /// The frame that lets a control go waits at most this long for its run to finish (a frame
 /// on the software renderer takes ≈ 25–30 ms: a result drawn in this frame instead of the
 /// next comes that much sooner).
@@ -115,7 +128,7 @@ impl GenuApp {
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
-        match simulate_with_scene(&app.model_text, &app.model_name, &base, &|| false) {
+        match simulate_with_scene(&app.model_text, &app.model_name, &base, &|| false, &|_| {}) {
             Ok(r) => {
                 let shown = Shown { request: base, record: r.record, scene: r.scene, ms: t.elapsed().as_secs_f64() * 1e3, solver: r.solver, fallback: r.fallback };
                 app.baseline = Some(shown.clone());
@@ -137,7 +150,7 @@ impl GenuApp {
             }
             Backend::Inline => {
                 let t = std::time::Instant::now();
-                let result = simulate_with_scene(&self.model_text, &self.model_name, &req, &|| false);
+                let result = simulate_with_scene(&self.model_text, &self.model_name, &req, &|| false, &|_| {});
                 self.accept(Outcome { request: req, result, ms: t.elapsed().as_secs_f64() * 1e3, generation: 0 });
             }
         }
@@ -266,7 +279,19 @@ impl eframe::App for GenuApp {
                 self.waiting = !newest;
             }
         }
-        let status = if self.waiting { "simulating…".to_string() } else { String::new() };
+        let status = match (&self.backend, self.waiting) {
+            (_, false) => String::new(),
+            (Backend::Thread(r), true) => {
+                let p = r.progress();
+                // a long run (the dynamic solver standing in takes up to seconds) says how far
+                // it has come, and the status is redrawn as it goes
+                if p.is_some_and(|p| p.elapsed > LONG_RUN) {
+                    ui.ctx().request_repaint_after(std::time::Duration::from_millis(100));
+                }
+                status_text(p.filter(|p| p.elapsed > LONG_RUN))
+            }
+            (Backend::Inline, true) => status_text(None),
+        };
         let mut command = None;
         // In a window the clear colour is the panels' background, so they draw no fill of
         // their own (a full-window layer less for a software rasterizer: ≈ 40 % of a frame on
@@ -323,5 +348,23 @@ impl eframe::App for GenuApp {
                 self.settled_sent = true;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runner::{Phase, Progress};
+    use genu_core::scenario::passive_flexion::Solver;
+
+    /// The status row names the solver and the angle of a long run, and says only
+    /// "simulating…" while neither is known.
+    #[test]
+    fn the_status_row_says_which_solver_is_at_which_angle() {
+        let at = |solver, deg| Some(Progress { phase: Some(Phase { solver, start_deg: 5.0, step_deg: 1.0 }), driver_deg: deg, elapsed: std::time::Duration::from_secs(1) });
+        assert_eq!(status_text(at(Solver::QuasiStatic, Some(45.0))), "simulating… 45°");
+        assert_eq!(status_text(at(Solver::Dynamic, Some(64.4))), "quasi-static solver stalled; dynamic solver at 64°…");
+        assert_eq!(status_text(at(Solver::Dynamic, None)), "simulating…");
+        assert_eq!(status_text(None), "simulating…");
     }
 }
