@@ -100,11 +100,12 @@ impl UiBench {
         let (m, p95) = (q(&self.frame_ms, 0.5), q(&self.frame_ms, 0.95));
         eprintln!(
             "genu UI bench: {} frames while dragging, frame interval median {m:.1} ms ({:.0} fps), 95th percentile {p95:.1} ms; \
-             result from the last change: median {:.0} ms, max {:.0} ms (from letting go: median {:.0} ms, max {:.0} ms) over {} drags ({:.1} s)",
+             result from the last change: median {:.0} ms, max {:.0} ms, {} over 50 ms (from letting go: median {:.0} ms, max {:.0} ms) over {} drags ({:.1} s)",
             self.frame_ms.len(),
             1e3 / m,
             q(&self.latency_ms, 0.5),
             q(&self.latency_ms, 1.0),
+            self.latency_ms.iter().filter(|&&l| l > 50.0).count(),
             q(&self.after_release_ms, 0.5),
             q(&self.after_release_ms, 1.0),
             self.latency_ms.len(),
