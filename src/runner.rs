@@ -159,8 +159,8 @@ struct Shared {
     pause: (Mutex<()>, Condvar),
     /// The running (or last finished) request's progress.
     progress: Mutex<Running>,
-    /// The last finished run's steps and compute time (µs).
-    last_run: Mutex<(u32, u64)>,
+    /// The last finished run's compute time (µs), once there is one.
+    last_run: Mutex<Option<u64>>,
 }
 
 /// While a control is dragged, the worker computes this share of the time (between angles it
@@ -183,7 +183,7 @@ impl Runner {
             settled: AtomicBool::new(true),
             pause: (Mutex::new(()), Condvar::new()),
             progress: Mutex::new(Running::new(0, Instant::now())),
-            last_run: Mutex::new((0, 0)),
+            last_run: Mutex::new(None),
         });
         let (tx, rx): (Sender<Outcome>, Receiver<Outcome>) = channel();
         let s = shared.clone();
@@ -203,7 +203,6 @@ impl Runner {
                 // asked between angles: a stale run stops; a live one yields its share
                 let since = std::cell::Cell::new(Instant::now());
                 let yielded = std::cell::Cell::new(std::time::Duration::ZERO);
-                let steps = std::cell::Cell::new(0u32);
                 *s.progress.lock().unwrap_or_else(|e| e.into_inner()) = Running::new(generation, t);
                 let phase = |p: Phase| {
                     let mut g = s.progress.lock().unwrap_or_else(|e| e.into_inner());
@@ -211,7 +210,6 @@ impl Runner {
                     g.begun = 0;
                 };
                 let cancelled = || {
-                    steps.set(steps.get() + 1);
                     let busy_us = t.elapsed().saturating_sub(yielded.get()).as_micros() as u64;
                     {
                         let mut g = s.progress.lock().unwrap_or_else(|e| e.into_inner());
@@ -239,7 +237,7 @@ impl Runner {
                 }
                 // the run's own time, without the time it yielded
                 let busy = t.elapsed().saturating_sub(yielded.get());
-                *s.last_run.lock().unwrap_or_else(|e| e.into_inner()) = (steps.get(), busy.as_micros() as u64);
+                *s.last_run.lock().unwrap_or_else(|e| e.into_inner()) = Some(busy.as_micros() as u64);
                 let outcome = Outcome { request: req, result, ms: busy.as_secs_f64() * 1e3, generation };
                 if tx.send(outcome).is_err() {
                     break;
@@ -276,10 +274,10 @@ impl Runner {
         self.settle();
         let generation = self.generation();
         let Running { generation: g, busy_us, .. } = *self.shared.progress.lock().unwrap_or_else(|e| e.into_inner());
-        let (steps, total_us) = *self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner());
-        if steps == 0 {
+        // no run finished yet: no pace to go by
+        let Some(total_us) = *self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner()) else {
             return self.poll();
-        }
+        };
         // the compute still to do if this run takes as long as the last one (by time, not by
         // angles: the model build before the first angle is a good part); waited for with a
         // margin (runs differ, and the worker shares the cores with the rasterizer)
@@ -373,10 +371,12 @@ mod tests {
         let live = outcome.result.expect("the run failed").record;
         let direct = simulate(&text, BUILTIN_NAME, &req(2.0), &|| false).unwrap();
         assert_eq!(live.columns, direct.columns);
-        for (a, b) in live.rows.iter().zip(&direct.rows) {
-            assert_eq!(a.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>(), b.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>());
-        }
-        assert_eq!(live.rows.len(), direct.rows.len());
+        assert_eq!(bits(&live), bits(&direct));
+    }
+
+    /// A table's values, bit for bit.
+    fn bits(r: &Record) -> Vec<Vec<Option<u64>>> {
+        r.rows.iter().map(|row| row.iter().map(|x| x.map(f64::to_bits)).collect()).collect()
     }
 
     /// Letting go of a live run and waiting for it: what the wait returns (if the run was done
@@ -413,7 +413,6 @@ mod tests {
         assert_eq!(outcome.request, req(3.0));
         let live = outcome.result.expect("the run failed").record;
         let direct = simulate(&text, BUILTIN_NAME, &req(3.0), &|| false).unwrap();
-        let bits = |r: &Record| r.rows.iter().map(|row| row.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>()).collect::<Vec<_>>();
         assert_eq!(bits(&live), bits(&direct));
     }
 

@@ -79,6 +79,13 @@ pub struct Shown {
     pub fallback: Option<String>,
 }
 
+impl Shown {
+    /// A finished run of `request`, computed in `ms`.
+    fn of(request: Request, run: crate::runner::Run, ms: f64) -> Shown {
+        Shown { request, record: run.record, scene: run.scene, ms, solver: run.solver, fallback: run.fallback }
+    }
+}
+
 /// How results are computed.
 pub enum Backend {
     /// A worker thread (the app).
@@ -130,13 +137,19 @@ impl GenuApp {
         let t = std::time::Instant::now();
         match simulate_with_scene(&app.model_text, &app.model_name, &base, &|| false, &|_| {}) {
             Ok(r) => {
-                let shown = Shown { request: base, record: r.record, scene: r.scene, ms: t.elapsed().as_secs_f64() * 1e3, solver: r.solver, fallback: r.fallback };
+                let shown = Shown::of(base, r, t.elapsed().as_secs_f64() * 1e3);
                 app.baseline = Some(shown.clone());
                 app.current = Some(shown);
             }
             Err(e) => app.error = Some(e),
         }
         app
+    }
+
+    /// Whether the last request's control has been let go (no pointer `held`, the bench not
+    /// dragging) with its run still going and not yet told to go at full speed.
+    fn let_go(&self, held: bool, bench_dragging: bool) -> bool {
+        self.waiting && !self.settled_sent && !held && !bench_dragging
     }
 
     /// Applies a control change: ask for a new run.
@@ -159,7 +172,7 @@ impl GenuApp {
     fn accept(&mut self, o: Outcome) {
         match o.result {
             Ok(run) => {
-                self.current = Some(Shown { request: o.request, record: run.record, scene: run.scene, ms: o.ms, solver: run.solver, fallback: run.fallback });
+                self.current = Some(Shown::of(o.request, run, o.ms));
                 self.error = None;
             }
             Err(e) => self.error = Some(e),
@@ -266,8 +279,7 @@ impl eframe::App for GenuApp {
         if let Backend::Thread(r) = &self.backend {
             // a control let go with its result still to come: its run goes on at full speed,
             // and this frame waits for it if it is nearly done (else it comes a frame later)
-            let let_go = self.waiting && !self.settled_sent && !ui.input(|i| i.pointer.any_down()) && !self.bench.as_ref().is_some_and(|b| b.drags());
-            let outcome = if let_go {
+            let outcome = if self.let_go(ui.input(|i| i.pointer.any_down()), self.bench.as_ref().is_some_and(|b| b.drags())) {
                 self.settled_sent = true;
                 r.settle_and_wait(RELEASE_WAIT)
             } else {
@@ -282,13 +294,13 @@ impl eframe::App for GenuApp {
         let status = match (&self.backend, self.waiting) {
             (_, false) => String::new(),
             (Backend::Thread(r), true) => {
-                let p = r.progress();
                 // a long run (the dynamic solver standing in takes up to seconds) says how far
                 // it has come, and the status is redrawn as it goes
-                if p.is_some_and(|p| p.elapsed > LONG_RUN) {
+                let p = r.progress().filter(|p| p.elapsed > LONG_RUN);
+                if p.is_some() {
                     ui.ctx().request_repaint_after(std::time::Duration::from_millis(100));
                 }
-                status_text(p.filter(|p| p.elapsed > LONG_RUN))
+                status_text(p)
             }
             (Backend::Inline, true) => status_text(None),
         };
@@ -341,8 +353,9 @@ impl eframe::App for GenuApp {
                 self.submit(req, false);
             }
         }
-        // let go with its result still to come: its run goes on at full speed
-        if self.waiting && !self.settled_sent && !held && !bench_dragging {
+        // let go in this frame (the bench's drag can end between the frame's start and here):
+        // the run goes on at full speed
+        if self.let_go(held, bench_dragging) {
             if let Backend::Thread(r) = &self.backend {
                 r.settle();
                 self.settled_sent = true;
