@@ -167,6 +167,11 @@ struct CalibrateArgs {
     /// Where to write the tuned model file.
     #[arg(long)]
     out: PathBuf,
+    /// Start every bundle at this strain (1; e.g. 0.03 = 3 %) in the knee's settled pose at
+    /// the first angle (5°), Guess & Razu's start, instead of at the file's zero-load lengths.
+    /// The shipped model is `genu calibrate --reference-strain 0.03` of itself.
+    #[arg(long, value_name = "STRAIN")]
+    reference_strain: Option<f64>,
     /// Largest number of flexion runs.
     #[arg(long, default_value_t = 80)]
     max_iterations: usize,
@@ -390,11 +395,22 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     let mut model = Model::from_str(&text, &name, &base)?;
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let t = Instant::now();
+    if let Some(eps) = a.reference_strain {
+        let n = calibration::reference_strain_at_start(&mut model, &opts, eps, |step, worst| {
+            eprintln!("start, step {step}: largest strain error at {}° {worst:.1e}", opts.start_deg);
+        })?;
+        eprintln!("start: every bundle at strain {eps} in the settled pose at {}° ({n} solves)", opts.start_deg);
+    }
     let cal = calibration::calibrate(&mut model, &opts, a.max_iterations, |it, forces| {
         let s: Vec<String> = forces.iter().map(|(n, f)| format!("{n} {f:.1}")).collect();
         eprintln!("iteration {it}: largest forces (N): {}", s.join(", "));
     })?;
-    let tuned = model.text_with_zero_load_lengths(&format!("tuned by genu calibrate ({} iterations)", cal.iterations));
+    let runs = if cal.iterations == 1 { "1 flexion run".to_string() } else { format!("{} flexion runs", cal.iterations) };
+    let how = match a.reference_strain {
+        Some(eps) => format!("genu calibrate --reference-strain {eps}"),
+        None => "genu calibrate".to_string(),
+    };
+    let tuned = model.text_with_zero_load_lengths(&format!("tuned by {how} ({runs})"));
     // the tuned file must load as it is
     Model::from_str(&tuned, &a.out.display().to_string(), &base).context("the tuned model does not load")?;
     write_atomic(&a.out, tuned.as_bytes())?;
@@ -402,7 +418,7 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     for b in &cal.bundles {
         println!("{:<8} {:>13.3} {:>13.3} {:>10.1} {:>13.1}", b.name, b.initial_mm, b.final_mm, b.change_pct, b.max_force_n);
     }
-    println!("{} iterations, {:.1} s; wrote {}", cal.iterations, t.elapsed().as_secs_f64(), a.out.display());
+    println!("{runs}, {:.2} s; wrote {}", t.elapsed().as_secs_f64(), a.out.display());
     Ok(())
 }
 

@@ -418,7 +418,7 @@ mod tests {
 
     /// A finished run's progress is its last angle in the solver that produced it: the
     /// quasi-static one for the balanced knee; the dynamic one where the quasi-static solver
-    /// stalls (5° varus, 4° anterior slope, −3 mm: at 64°) and it stood in.
+    /// stalls (4° varus, 6° anterior slope, −3 mm: at 78°) and it stood in.
     #[test]
     fn progress_names_the_solver_and_the_angle() {
         let text = Arc::new(BUILTIN_MODEL.to_string());
@@ -438,7 +438,7 @@ mod tests {
         let p = runner.progress().expect("the newest run's progress");
         assert_eq!(p.phase.map(|ph| (ph.solver, ph.start_deg, ph.step_deg)), Some((Solver::QuasiStatic, 5.0, 1.0)));
         assert_eq!(p.driver_deg, Some(110.0));
-        let stall = Variation { varus_deg: 5.0, slope_deg: -4.0, thickness_mm: -3.0 };
+        let stall = Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 };
         let g = runner.request(Request { variation: stall, release_pct: Vec::new() }, true);
         wait(g);
         let p = runner.progress().unwrap();

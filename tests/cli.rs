@@ -92,18 +92,44 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
 
 #[test]
 fn a_stalled_quasi_static_run_names_the_angle_writes_nothing_and_points_to_the_dynamic_solver() {
-    // 5° varus, 4° more anterior slope, a 3 mm thinner insert: Newton stalls at 64°, the
+    // 4° varus, 6° more anterior slope, a 3 mm thinner insert: Newton stalls at 78°, the
     // lateral condyle alone at the lateral insert's edge (docs/validation.md); the dynamic
     // solver gets through
     let d = tmp("stall");
     let out = d.join("run.csv");
-    let o = genu(&["simulate", "--varus", "5", "--slope=-4", "--thickness=-3", "--out", out.to_str().unwrap()]);
+    let o = genu(&["simulate", "--varus", "4", "--slope=-6", "--thickness=-3", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(e.contains("did not converge at driver 64.0°") && e.contains("--solver dynamic"), "{e}");
+    assert!(e.contains("did not converge at driver 78.0°") && e.contains("--solver dynamic"), "{e}");
     assert!(!out.exists() && !d.join("run.csv.json").exists(), "a failed run left files");
-    let o = genu(&["simulate", "--varus", "5", "--slope=-4", "--thickness=-3", "--solver", "dynamic", "--out", out.to_str().unwrap()]);
+    let o = genu(&["simulate", "--varus", "4", "--slope=-6", "--thickness=-3", "--solver", "dynamic", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 1 + 106);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn calibrate_reports_each_bundle_and_reproduces_the_shipped_model() {
+    // the shipped model is `genu calibrate --reference-strain 0.03` of itself: every bundle at
+    // 3 % strain in the settled pose at 5°, then no bundle above 50 N or never taut
+    let d = tmp("calibrate");
+    let out = d.join("tuned.toml");
+    let o = genu(&["calibrate", "--reference-strain", "0.03", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(report.contains("l0_initial_mm") && report.contains("change_%") && report.contains("1 flexion run"), "{report}");
+    for b in ["aMCL", "iMCL", "pMCL", "aLCL", "sLCL", "pLCL"] {
+        let row = report.lines().find(|l| l.starts_with(b)).unwrap_or_else(|| panic!("no row for {b}: {report}"));
+        assert_eq!(row.split_whitespace().nth(3), Some("0.0"), "{row}");
+    }
+    assert!(stderr(&o).contains("every bundle at strain 0.03 in the settled pose at 5°"), "{}", stderr(&o));
+    let shipped = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml")).unwrap();
+    assert!(std::fs::read_to_string(&out).unwrap() == shipped, "the tuned file differs from the shipped model");
+    // an existing file is kept without --force; a strain out of range is refused
+    let o = genu(&["calibrate", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("--force"), "{}", stderr(&o));
+    let o = genu(&["calibrate", "--reference-strain", "3", "--out", d.join("x.toml").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("expected a value above 0 and below 0.5"), "{}", stderr(&o));
+    assert!(!d.join("x.toml").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
