@@ -428,7 +428,7 @@ fn default_run() -> Result<()> {
         return run_app();
     }
     eprintln!("genu: no display (DISPLAY is not set): printing the built-in model's passive flexion instead of opening the app.");
-    eprintln!("genu {}: passive flexion of the built-in balanced TKA model (the planning app is not built yet; see `genu --help`).", env!("CARGO_PKG_VERSION"));
+    eprintln!("genu {}: passive flexion of the built-in balanced TKA model (`genu render --out app.png` draws the app without a display; see `genu --help`).", env!("CARGO_PKG_VERSION"));
     let model = Model::from_str(BUILTIN_MODEL, BUILTIN_NAME, Path::new("."))?;
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let t = Instant::now();

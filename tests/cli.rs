@@ -133,3 +133,62 @@ fn calibrate_reports_each_bundle_and_reproduces_the_shipped_model() {
     assert!(!d.join("x.toml").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero() {
+    // 4° varus, 6° anterior slope, −3 mm stalls at 78° (quasi-static); the same slope and
+    // insert without the varus tray converge
+    let d = tmp("sweep-fail");
+    let out = d.join("s.csv");
+    let o = genu(&["sweep", "--full-factorial", "--varus=0,4", "--slope=-6", "--thickness=-3", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("1 of 2 configurations failed (marked in the status column)"), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let ok = text.lines().filter(|l| l.starts_with("0,-6,-3,ok,")).count();
+    assert_eq!(ok, 106, "the converging configuration is complete");
+    let failed: Vec<&str> = text.lines().filter(|l| l.starts_with("4,-6,-3,")).collect();
+    assert!(!failed.is_empty());
+    for l in &failed {
+        let status = l.split(',').nth(3).unwrap();
+        assert!(status.starts_with("failed: ") && status.contains("did not converge at driver 78.0°"), "{status}");
+    }
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("s.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["run"]["failed"], 1);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn one_at_a_time_varies_each_factor_alone_from_the_balanced_knee() {
+    let d = tmp("one-at-a-time");
+    let out = d.join("o.csv");
+    let o = genu(&["sweep", "--one-at-a-time", "--varus=-4,4", "--thickness=2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut configs: Vec<String> = text.lines().skip(1).map(|l| l.split(',').take(3).collect::<Vec<_>>().join(",")).collect();
+    configs.dedup();
+    configs.sort();
+    // the balanced knee once, then each value with the other factors balanced
+    assert_eq!(configs, ["-4,0,0", "0,0,0", "0,0,2", "4,0,0"], "{configs:?}");
+    assert_eq!(text.lines().count(), 1 + 4 * 106);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn plot_draws_the_validation_figures_and_their_numbers() {
+    let d = tmp("plot");
+    let o = genu(&["plot", "--out", d.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["fig29_balanced_bundles", "fig30_balanced_contacts", "fig31_varus_ligaments", "fig32_slope_ligaments", "fig33_thickness_ligaments", "fig34_contacts"] {
+        let png = std::fs::read(d.join(format!("{f}.png"))).unwrap();
+        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "{f}: {} bytes", png.len());
+    }
+    let csv = std::fs::read_to_string(d.join("validation_numbers.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let balanced: Vec<&str> = csv.lines().find(|l| l.starts_with("balanced,")).unwrap().split(',').collect();
+    let total5: f64 = balanced[col("total_at_5deg_N")].parse().unwrap();
+    assert!((90.0..=250.0).contains(&total5), "{total5}");
+    // the thesis's 16 curves: balanced in each family, ±2/±4° varus and slope, ±1/±2 mm
+    assert_eq!(csv.lines().count(), 1 + 16);
+    let _ = std::fs::remove_dir_all(&d);
+}
