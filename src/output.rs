@@ -65,8 +65,13 @@ pub fn long_csv<R: std::borrow::Borrow<genu_core::record::Record>>(runs: &[(genu
 /// them in its workers, beside the runs.
 pub fn long_csv_block(c: &genu_core::model::Variation, rec: &genu_core::record::Record) -> String {
     let mut s = String::with_capacity(rec.rows.len() * (rec.columns.len() + 4) * 12);
-    rec.write_rows(&mut s, &format!("{},{},{},ok,", c.varus_deg, c.slope_deg, c.thickness_mm));
+    rec.write_rows(&mut s, &format!("{},ok,", config_cells(c)));
     s
+}
+
+/// A configuration's cells in front of its rows: `varus_deg,slope_deg,thickness_mm`.
+fn config_cells(c: &genu_core::model::Variation) -> String {
+    format!("{},{},{}", c.varus_deg, c.slope_deg, c.thickness_mm)
 }
 
 /// The long CSV from each configuration's lines ([`long_csv_block`]) or failure, under the
@@ -81,7 +86,7 @@ pub fn long_csv_of_blocks(columns: &[String], blocks: &[(genu_core::model::Varia
             Err(e) => {
                 failures += 1;
                 let msg = e.replace([',', '\n', '"'], ";");
-                csv.push_str(&format!("{},{},{},failed: {msg}{}\n", c.varus_deg, c.slope_deg, c.thickness_mm, ",".repeat(columns.len())));
+                csv.push_str(&format!("{},failed: {msg}{}\n", config_cells(c), ",".repeat(columns.len())));
             }
         }
     }

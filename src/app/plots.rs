@@ -50,6 +50,16 @@ pub fn nice_steps(base: f64) -> [f64; 3] {
     }
 }
 
+/// The legend name of the vertical line at the flexion angle the 3D view shows.
+const CURSOR: &str = "flexion cursor";
+
+/// The flexion cursor: a vertical line at `deg`, unless its legend entry is hidden.
+fn cursor(p: &mut egui_plot::PlotUi, shown: bool, deg: f64) {
+    if shown {
+        p.vline(VLine::new(CURSOR, deg).color(Color32::DARK_GRAY));
+    }
+}
+
 /// A force-over-flexion plot with axis labels, units and hover read-outs (its legend is a
 /// row above it: [`legend_row`]).
 fn force_plot(id: &str, height: f32, unit: &'static str) -> Plot<'static> {
@@ -185,7 +195,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     let limit = "calibration limit 50 N".to_string();
     let mut entries: Vec<Entry> = bundles.iter().enumerate().map(|(i, n)| Entry::new(n.clone(), BUNDLE_COLOURS[i % 6], Mark::Line)).collect();
     entries.push(Entry::new(limit.clone(), Color32::GRAY, Mark::Line));
-    entries.push(Entry::new("flexion cursor", Color32::DARK_GRAY, Mark::Vertical));
+    entries.push(Entry::new(CURSOR, Color32::DARK_GRAY, Mark::Vertical));
     let hidden = legend_row(ui, "bundle_forces", &entries);
     let shown = |n: &str| !hidden.contains(n);
     let r1 = force_plot("bundle_forces", h, u)
@@ -203,9 +213,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
             if shown(&limit) {
                 p.hline(HLine::new(limit.clone(), 50.0 * k).color(Color32::GRAY));
             }
-            if shown("flexion cursor") {
-                p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
-            }
+            cursor(p, shown(CURSOR), cursor_deg);
         })
         .response
         .rect
@@ -227,7 +235,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
         entries.push(Entry { label: format!("{name} {}", ranges_text(&ranges)), ..Entry::new(name.clone(), colour, Mark::Band) });
         bands.push((name, colour, ranges));
     }
-    entries.push(Entry::new("flexion cursor", Color32::DARK_GRAY, Mark::Vertical));
+    entries.push(Entry::new(CURSOR, Color32::DARK_GRAY, Mark::Vertical));
     let hidden = legend_row(ui, "contact_forces", &entries);
     let shown = |n: &str| !hidden.contains(n);
     let r2 = force_plot("contact_forces", h, u)
@@ -245,9 +253,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
             for (name, col, c) in series.iter().filter(|s| shown(s.0)) {
                 p.line(Line::new(*name, PlotPoints::from(points(cur, col, k))).color(*c).width(2.0));
             }
-            if shown("flexion cursor") {
-                p.vline(VLine::new("flexion cursor", cursor_deg).color(Color32::DARK_GRAY));
-            }
+            cursor(p, shown(CURSOR), cursor_deg);
         })
         .response
         .rect
