@@ -23,8 +23,13 @@ use crate::mech::{BodyState, Loads, System};
 use nalgebra::{DMatrix, DVector};
 
 /// Newton stops when its remaining error is estimated below this fraction of the step's
-/// position and rotation tolerances.
-const NEWTON_TOL: f64 = 1e-4;
+/// position and rotation tolerances (Hairer & Wanner take 0.01–0.1; their RADAU5 0.03). In the
+/// TKA flexion 1e-2 instead of 1e-4 saves the third iteration of most steps (7 181 → 5 888
+/// evaluations) and leaves every force within 0.01 N of a run at a 30 times tighter step
+/// tolerance, without stiction; with the thesis's stiction the forces move by up to 0.11 N
+/// from the former setting's (a stick–slip path defined only to several newtons:
+/// docs/validation.md).
+const NEWTON_TOL: f64 = 1e-2;
 
 /// Integrator settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -264,7 +269,7 @@ impl Integrator {
             // the correction in units of the step tolerance; Newton has converged when the
             // error left after it, estimated from the contraction rate θ = ‖dd_k‖/‖dd_{k−1}‖
             // as θ/(1 − θ)·‖dd_k‖ (Hairer & Wanner, IV.8), or the correction itself is below
-            // 1e-4 of the tolerance
+            // `NEWTON_TOL` of the tolerance
             let size = sys.bodies.iter().filter_map(|b| b.dof).fold(0.0f64, |acc, o| {
                 (0..3).fold(acc, |a, k| a.max(dd[o + k].abs() / self.options.atol_m).max(dd[o + 3 + k].abs() / self.options.atol_rad))
             });
