@@ -328,8 +328,8 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     // per configuration: its columns and lines of the long CSV (written in the workers), or
-    // its failure
-    type Block = std::result::Result<(Vec<String>, String), String>;
+    // its failure: the lines of the angles solved before it, and the reason
+    type Block = std::result::Result<String, (String, String)>;
     let results: Vec<std::sync::Mutex<Option<Block>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let t = Instant::now();
     let total = configs.len();
@@ -340,10 +340,17 @@ fn sweep(a: SweepArgs) -> Result<()> {
                 if i >= total {
                     break;
                 }
-                let r = Model::from_str_with(&text, &name, &base, &configs[i])
-                    .and_then(|m| passive_flexion::run(&m, &opts))
-                    .map(|rec| (rec.columns.clone(), crate::output::long_csv_block(&configs[i], &rec)))
-                    .map_err(|e| e.to_string());
+                let c = &configs[i];
+                let r = match Model::from_str_with(&text, &name, &base, c) {
+                    Err(e) => Err((String::new(), e.to_string())),
+                    Ok(m) => {
+                        let p = passive_flexion::run_keeping(&m, &opts, &|| false);
+                        match p.error {
+                            None => Ok(crate::output::long_csv_block(c, &p.record)),
+                            Some(e) => Err((crate::output::long_csv_failed_block(c, &p.record, p.failed_at_deg, &e.to_string()), e.to_string())),
+                        }
+                    }
+                };
                 if let Ok(mut slot) = results[i].lock() {
                     *slot = Some(r);
                 }
@@ -354,22 +361,19 @@ fn sweep(a: SweepArgs) -> Result<()> {
     });
     eprintln!();
     // one long CSV: configuration and status first
-    let mut columns: Option<Vec<String>> = None;
+    let columns = passive_flexion::columns(&probe);
     let mut blocks = Vec::with_capacity(total);
     for (c, slot) in configs.iter().zip(&results) {
-        let r = slot.lock().ok().and_then(|mut g| g.take()).unwrap_or_else(|| Err("not run".into()));
+        let r = slot.lock().ok().and_then(|mut g| g.take()).unwrap_or_else(|| Err((String::new(), "not run".into())));
         match r {
-            Ok((cols, lines)) => {
-                columns.get_or_insert(cols);
-                blocks.push((*c, Ok(lines)));
-            }
-            Err(e) => {
+            Ok(lines) => blocks.push((*c, Ok(lines))),
+            Err((lines, e)) => {
                 eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm);
-                blocks.push((*c, Err(e)));
+                blocks.push((*c, Err((lines, e))));
             }
         }
     }
-    let (csv, failures) = crate::output::long_csv_of_blocks(columns.as_deref().unwrap_or(&[]), &blocks);
+    let (csv, failures) = crate::output::long_csv_of_blocks(&columns, &blocks);
     write_atomic(&a.out, csv.as_bytes())?;
     let meta = metadata(&probe, &opts, serde_json::json!({
         "design": if a.full_factorial { "full-factorial" } else { "one-at-a-time" },

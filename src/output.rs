@@ -53,11 +53,12 @@ pub fn png_text(configuration: &str) -> Vec<(&'static str, String)> {
 }
 
 /// One long-format CSV of several configurations: `varus_deg,slope_deg,thickness_mm,status`
-/// in front of the runs' own columns; a failed configuration is one row whose `status` is
-/// `failed: <reason>` with empty cells. Returns the text and the number of failures.
+/// in front of the runs' own columns; a failed configuration without rows is one row whose
+/// `status` is `failed: <reason>` with empty cells. Returns the text and the number of
+/// failures.
 pub fn long_csv<R: std::borrow::Borrow<genu_core::record::Record>>(runs: &[(genu_core::model::Variation, std::result::Result<R, String>)]) -> (String, usize) {
     let columns: Vec<String> = runs.iter().find_map(|(_, r)| r.as_ref().ok().map(|rec| rec.borrow().columns.clone())).unwrap_or_default();
-    let blocks: Vec<_> = runs.iter().map(|(c, r)| (*c, r.as_ref().map(|rec| long_csv_block(c, rec.borrow())).map_err(|e| e.clone()))).collect();
+    let blocks: Vec<_> = runs.iter().map(|(c, r)| (*c, r.as_ref().map(|rec| long_csv_block(c, rec.borrow())).map_err(|e| (String::new(), e.clone())))).collect();
     long_csv_of_blocks(&columns, &blocks)
 }
 
@@ -69,24 +70,47 @@ pub fn long_csv_block(c: &genu_core::model::Variation, rec: &genu_core::record::
     s
 }
 
+/// A failed configuration's lines of the long CSV: the rows of the angles solved before the
+/// failure, then a row at the failing angle with only `driver_deg` (none if the run failed
+/// before its first angle), all with the `status` `failed: <reason>`.
+pub fn long_csv_failed_block(c: &genu_core::model::Variation, partial: &genu_core::record::Record, failed_at_deg: Option<f64>, reason: &str) -> String {
+    let front = format!("{},{},", config_cells(c), failed_status(reason));
+    let mut s = String::new();
+    partial.write_rows(&mut s, &front);
+    if let Some(a) = failed_at_deg {
+        s.push_str(&format!("{front}{a}{}\n", ",".repeat(partial.columns.len().saturating_sub(1))));
+    }
+    s
+}
+
+/// The `status` cell of a failure: `failed: <reason>`, its commas, quotes and line breaks
+/// made harmless.
+fn failed_status(reason: &str) -> String {
+    format!("failed: {}", reason.replace([',', '\n', '"'], ";"))
+}
+
 /// A configuration's cells in front of its rows: `varus_deg,slope_deg,thickness_mm`.
 fn config_cells(c: &genu_core::model::Variation) -> String {
     format!("{},{},{}", c.varus_deg, c.slope_deg, c.thickness_mm)
 }
 
-/// The long CSV from each configuration's lines ([`long_csv_block`]) or failure, under the
-/// runs' `columns`. Returns the text and the number of failures.
-pub fn long_csv_of_blocks(columns: &[String], blocks: &[(genu_core::model::Variation, std::result::Result<String, String>)]) -> (String, usize) {
+/// The long CSV from each configuration's lines ([`long_csv_block`]) or failure (its lines,
+/// [`long_csv_failed_block`], and reason), under the runs' `columns`. Returns the text and the
+/// number of failures.
+pub fn long_csv_of_blocks(columns: &[String], blocks: &[(genu_core::model::Variation, std::result::Result<String, (String, String)>)]) -> (String, usize) {
     let mut csv = format!("varus_deg,slope_deg,thickness_mm,status,{}\n", columns.join(","));
-    csv.reserve(blocks.iter().map(|(_, b)| b.as_ref().map_or(0, |b| b.len())).sum());
+    csv.reserve(blocks.iter().map(|(_, b)| b.as_ref().map_or_else(|(l, _)| l.len(), |b| b.len())).sum());
     let mut failures = 0;
     for (c, b) in blocks {
         match b {
             Ok(lines) => csv.push_str(lines),
-            Err(e) => {
+            Err((lines, e)) => {
                 failures += 1;
-                let msg = e.replace([',', '\n', '"'], ";");
-                csv.push_str(&format!("{},failed: {msg}{}\n", config_cells(c), ",".repeat(columns.len())));
+                if lines.is_empty() {
+                    csv.push_str(&format!("{},{}{}\n", config_cells(c), failed_status(e), ",".repeat(columns.len())));
+                } else {
+                    csv.push_str(lines);
+                }
             }
         }
     }
@@ -122,7 +146,34 @@ mod tests {
         // every line has the header's number of cells
         assert!(csv.lines().all(|l| l.split(',').count() == 6), "{csv}");
         // the blocks a sweep's workers write give the same text
-        let blocks = vec![(ok, Ok(long_csv_block(&ok, &rec))), (bad, Err(runs[1].1.clone().unwrap_err()))];
+        let blocks = vec![(ok, Ok(long_csv_block(&ok, &rec))), (bad, Err((String::new(), runs[1].1.clone().unwrap_err())))];
         assert_eq!(long_csv_of_blocks(&rec.columns, &blocks), (csv, 1));
+    }
+
+    /// A configuration that failed at some angle keeps the rows solved before it, and a row at
+    /// the failing angle, all marked with the failure.
+    #[test]
+    fn a_failed_configuration_keeps_its_rows_before_the_failure() {
+        let mut partial = Record::new(vec!["driver_deg".into(), "aMCL_force_N".into(), "total_contact_N".into()]);
+        partial.rows.push(vec![Some(5.0), Some(12.5), Some(80.0)]);
+        partial.rows.push(vec![Some(6.0), Some(12.0), Some(79.5)]);
+        let bad = Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 };
+        let lines = long_csv_failed_block(&bad, &partial, Some(7.0), "did not converge at driver 7.0°, residual 20 N");
+        let blocks = vec![(bad, Err((lines, "did not converge".to_string())))];
+        let (csv, failures) = long_csv_of_blocks(&partial.columns, &blocks);
+        assert_eq!(failures, 1);
+        let status = "failed: did not converge at driver 7.0°; residual 20 N";
+        assert_eq!(
+            csv,
+            format!(
+                "varus_deg,slope_deg,thickness_mm,status,driver_deg,aMCL_force_N,total_contact_N\n\
+                 4,-6,-3,{status},5,12.5,80\n\
+                 4,-6,-3,{status},6,12,79.5\n\
+                 4,-6,-3,{status},7,,\n"
+            )
+        );
+        // a run that failed before its first angle: one row, no angle
+        let lines = long_csv_failed_block(&bad, &Record::new(partial.columns.clone()), None, "x");
+        assert_eq!(lines, "");
     }
 }

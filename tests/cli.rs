@@ -137,7 +137,8 @@ fn calibrate_reports_each_bundle_and_reproduces_the_shipped_model() {
 #[test]
 fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero() {
     // 4° varus, 6° anterior slope, −3 mm stalls at 78° (quasi-static); the same slope and
-    // insert without the varus tray converge
+    // insert without the varus tray converge. The issue: a failed configuration is marked in
+    // its rows while the others complete, and the exit code is non-zero
     let d = tmp("sweep-fail");
     let out = d.join("s.csv");
     let o = genu(&["sweep", "--full-factorial", "--varus=0,4", "--slope=-6", "--thickness=-3", "--out", out.to_str().unwrap()]);
@@ -146,11 +147,22 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
     let text = std::fs::read_to_string(&out).unwrap();
     let ok = text.lines().filter(|l| l.starts_with("0,-6,-3,ok,")).count();
     assert_eq!(ok, 106, "the converging configuration is complete");
-    let failed: Vec<&str> = text.lines().filter(|l| l.starts_with("4,-6,-3,")).collect();
-    assert!(!failed.is_empty());
-    for l in &failed {
-        let status = l.split(',').nth(3).unwrap();
-        assert!(status.starts_with("failed: ") && status.contains("did not converge at driver 78.0°"), "{status}");
+    // the failed one keeps the angles solved before the failure (5–77°) and a row at 78° with
+    // nothing but the angle, every one marked with the failure
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert!(text.lines().all(|l| l.split(',').count() == header.len()), "a line with the wrong number of cells");
+    let total = header.iter().position(|c| *c == "total_contact_N").unwrap();
+    let failed: Vec<Vec<&str>> = text.lines().filter(|l| l.starts_with("4,-6,-3,")).map(|l| l.split(',').collect()).collect();
+    assert_eq!(failed.len(), 73 + 1);
+    for (k, cells) in failed.iter().enumerate() {
+        assert!(cells[3].starts_with("failed: ") && cells[3].contains("did not converge at driver 78.0°"), "{}", cells[3]);
+        assert_eq!(cells[4], format!("{}", 5 + k), "driver_deg");
+        if k < 73 {
+            let f: f64 = cells[total].parse().unwrap();
+            assert!(f.is_finite() && f >= 0.0, "{f}");
+        } else {
+            assert!(cells[5..].iter().all(|c| c.is_empty()), "the failing angle's row carries results");
+        }
     }
     let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("s.csv.json")).unwrap()).unwrap();
     assert_eq!(meta["run"]["failed"], 1);

@@ -156,3 +156,22 @@ fn every_row_carries_the_residual_of_its_own_loads() {
         assert!((lateral[k + 1] - lateral[k]).abs() < 2.0, "row {k}: {} N then {} N", lateral[k], lateral[k + 1]);
     }
 }
+
+#[test]
+fn a_stalled_run_keeps_the_angles_solved_before_the_stall() {
+    // 4° varus, 6° anterior slope, −3 mm: Newton stalls at 78° (docs/validation.md)
+    let path = model_path();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let v = Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 };
+    let model = Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap();
+    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
+    let p = genu_core::scenario::passive_flexion::run_keeping(&model, &opts, &|| false);
+    assert_eq!(p.failed_at_deg, Some(78.0));
+    assert!(matches!(p.error, Some(genu_core::error::Error::Convergence { .. })), "{:?}", p.error);
+    assert_eq!(p.record.rows.len(), 73);
+    assert_eq!(p.stats.len(), 73);
+    // the same rows, bit for bit, as a flexion that ends before the stall
+    let before = run(&model, &FlexionOptions { end_deg: 77.0, ..opts }).unwrap();
+    let bits = |r: &Record| r.rows.iter().flatten().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>();
+    assert_eq!(bits(&p.record), bits(&before));
+}

@@ -87,6 +87,46 @@ pub fn run_with_stats(model: &Model, opts: &FlexionOptions) -> Result<(Record, V
 /// As [`run_with_stats`]; `cancelled` is asked before each angle, and a `true` ends the run
 /// with [`Error::Cancelled`].
 pub fn run_cancellable(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool) -> Result<(Record, Vec<StepStats>)> {
+    let partial = run_keeping(model, opts, cancelled);
+    match partial.error {
+        None => Ok((partial.record, partial.stats)),
+        Some(e) => Err(e),
+    }
+}
+
+/// The columns of a flexion record of `model` (the same for every implant variation of it).
+pub fn columns(model: &Model) -> Vec<String> {
+    Layout::new(model).columns
+}
+
+/// A flexion as far as it got: the rows of the angles that converged, in order, and the error
+/// that ended it, if any (then `record` holds the rows before the failing angle).
+#[derive(Debug)]
+pub struct Partial {
+    /// The converged rows.
+    pub record: Record,
+    /// Per row: solver statistics.
+    pub stats: Vec<StepStats>,
+    /// The driver angle that failed (deg), if a solve failed (not for a refused input).
+    pub failed_at_deg: Option<f64>,
+    /// What ended the run early.
+    pub error: Option<Error>,
+}
+
+/// As [`run_cancellable`], but a failure keeps the rows of the angles solved before it (for a
+/// sweep's long CSV, which marks them with the failure).
+pub fn run_keeping(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool) -> Partial {
+    let layout = Layout::new(model);
+    let mut partial = Partial { record: Record::new(layout.columns.clone()), stats: Vec::new(), failed_at_deg: None, error: None };
+    if let Err(e) = flex_into(model, opts, cancelled, &layout, &mut partial) {
+        partial.error = Some(e);
+    }
+    partial
+}
+
+/// The flexion's loop: appends each converged angle's row to `out`; on a failed solve, sets
+/// `out.failed_at_deg` and returns the error.
+fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool, layout: &Layout, out: &mut Partial) -> Result<()> {
     let sys = &model.system;
     let scenario = format!("passive flexion ({})", model.name);
     let drive_name = model.scenario.as_ref().map(|s| s.drive_joint.get_ref().clone());
@@ -101,9 +141,8 @@ pub fn run_cancellable(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn(
     let n = ((opts.end_deg - opts.start_deg) / opts.step_deg + 1e-9).floor() as usize + 1;
     let angles: Vec<f64> = (0..n).map(|k| opts.start_deg + k as f64 * opts.step_deg).collect();
     let times: Vec<f64> = angles.iter().map(|a| dj.drive.time_of(a.to_radians())).collect();
-    let layout = Layout::new(model);
-    let mut record = Record::new(layout.columns.clone());
-    let mut stats = Vec::with_capacity(n);
+    let Partial { record, stats, failed_at_deg, .. } = out;
+    stats.reserve(n);
     sys.reset();
     match opts.solver {
         Solver::QuasiStatic => {
@@ -115,7 +154,7 @@ pub fn run_cancellable(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn(
                 if cancelled() {
                     return Err(Error::Cancelled { scenario: scenario.clone(), at });
                 }
-                let (states, report) = solve_angle(model, dj, &mut solver, &mut history, a, t, &scenario, &at, 0)?;
+                let (states, report) = solve_angle(model, dj, &mut solver, &mut history, a, t, &scenario, &at, 0).inspect_err(|_| *failed_at_deg = Some(a))?;
                 let resid = crate::solve::residual_norms(sys, solver.residual());
                 record.rows.push(layout.row(model, &states, &solver.outputs, a, resid, opts.liftoff_n));
                 stats.push(StepStats { iterations: report.iterations, evaluations: report.evaluations });
@@ -128,7 +167,7 @@ pub fn run_cancellable(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn(
                 if cancelled() {
                     return Err(Error::Cancelled { scenario: scenario.clone(), at: format!("driver {a:.1}°") });
                 }
-                it.advance_to(sys, t, &scenario)?;
+                it.advance_to(sys, t, &scenario).inspect_err(|_| *failed_at_deg = Some(a))?;
                 let mut loads = crate::mech::Loads::new(sys.ndof, false);
                 let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
                 sys.evaluate(&it.states, &mut loads, &mut out);
@@ -139,7 +178,7 @@ pub fn run_cancellable(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn(
             }
         }
     }
-    Ok((record, stats))
+    Ok(())
 }
 
 /// Solves the equilibrium at driver angle `a` (deg, time `t`), warm-started from `history`;
