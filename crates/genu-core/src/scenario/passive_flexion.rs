@@ -124,9 +124,9 @@ pub fn run_keeping(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() ->
     partial
 }
 
-/// The flexion's loop: appends each converged angle's row to `out`; on a failed solve, sets
-/// `out.failed_at_deg` and returns the error.
-fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool, layout: &Layout, out: &mut Partial) -> Result<()> {
+/// The flexion's loop: appends each converged angle's row to `partial`; on a failed solve,
+/// sets `partial.failed_at_deg` and returns the error.
+fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool, layout: &Layout, partial: &mut Partial) -> Result<()> {
     let sys = &model.system;
     let scenario = format!("passive flexion ({})", model.name);
     let drive_name = model.scenario.as_ref().map(|s| s.drive_joint.get_ref().clone());
@@ -141,7 +141,7 @@ fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool,
     let n = ((opts.end_deg - opts.start_deg) / opts.step_deg + 1e-9).floor() as usize + 1;
     let angles: Vec<f64> = (0..n).map(|k| opts.start_deg + k as f64 * opts.step_deg).collect();
     let times: Vec<f64> = angles.iter().map(|a| dj.drive.time_of(a.to_radians())).collect();
-    let Partial { record, stats, failed_at_deg, .. } = out;
+    let Partial { record, stats, failed_at_deg, .. } = partial;
     stats.reserve(n);
     sys.reset();
     match opts.solver {
