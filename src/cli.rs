@@ -109,13 +109,15 @@ struct SimulateArgs {
 struct SweepArgs {
     #[command(flatten)]
     model: ModelArg,
-    /// Varus values (deg): `start:stop:step` or a comma list, e.g. `-4:4:2` or `-2,0,2`.
+    /// Varus/valgus tilts (deg, −6…6; positive = varus, medial side lower; negative = valgus):
+    /// `start:stop:step` or a comma list, e.g. `-4:4:2` or `-2,0,2`.
     #[arg(long, allow_hyphen_values = true)]
     varus: Option<String>,
-    /// Slope values (deg), as --varus.
+    /// Tibial slope changes (deg, −6…6; positive = more posterior, negative = anterior), as
+    /// --varus.
     #[arg(long, allow_hyphen_values = true)]
     slope: Option<String>,
-    /// Thickness values (mm), as --varus.
+    /// Insert thickness changes (mm, −3…3; positive = thicker), as --varus.
     #[arg(long, allow_hyphen_values = true)]
     thickness: Option<String>,
     /// Vary one parameter at a time from the baseline (the default).

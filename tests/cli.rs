@@ -204,3 +204,26 @@ fn plot_draws_the_validation_figures_and_their_numbers() {
     assert_eq!(csv.lines().count(), 1 + 16);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn help_gives_every_implant_flag_its_unit_range_and_sign() {
+    for cmd in ["simulate", "sweep"] {
+        let o = genu(&[cmd, "--help"]);
+        assert!(o.status.success());
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        for needle in ["--varus", "deg, −6…6", "positive = varus", "valgus", "--slope", "positive = more posterior", "anterior", "--thickness", "mm, −3…3", "positive = thicker", "--out", "--force"] {
+            assert!(text.contains(needle), "`genu {cmd} --help` lacks {needle:?}:\n{text}");
+        }
+    }
+}
+
+#[test]
+fn the_built_in_model_works_from_any_folder() {
+    // the model and its meshes are embedded: run from a folder with no assets in it
+    let d = tmp("elsewhere");
+    let o = Command::new(env!("CARGO_BIN_EXE_genu")).args(["simulate", "--varus", "1", "--out", "run.csv"]).current_dir(&d).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(d.join("run.csv")).unwrap().lines().count(), 1 + 106);
+    assert!(!d.join("assets").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
