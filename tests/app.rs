@@ -247,3 +247,42 @@ fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() 
     assert_eq!(h.state().current().unwrap().solver, genu_core::scenario::passive_flexion::Solver::QuasiStatic);
     assert!(h.query_by_label_contains("Solver: dynamic").is_none());
 }
+
+#[test]
+fn release_units_presets_and_reset_work_like_a_surgeon_expects() {
+    let mut h = harness();
+    h.run();
+    let balanced = h.state().current().unwrap().record.clone();
+    // a soft-tissue release of the aMCL (its zero-load length 5 % longer) slackens it
+    let amcl0 = peak(&h, "aMCL_force_N");
+    h.get_by_role_and_label(Role::Slider, "aMCL").set_value_accesskit(5.0);
+    h.run();
+    let s = h.state().current().unwrap();
+    assert!(s.request.release_pct.iter().any(|(b, p)| b == "aMCL" && *p == 5.0), "{:?}", s.request.release_pct);
+    assert!(peak(&h, "aMCL_force_N") < 0.5 * amcl0, "aMCL {} N after the release, {amcl0} N before", peak(&h, "aMCL_force_N"));
+    // forces in lbf: the summary's largest bundle force is the same force divided by 4.448
+    let largest_n = ["aMCL", "iMCL", "pMCL", "aLCL", "sLCL", "pLCL"].iter().map(|b| peak(&h, &format!("{b}_force_N"))).fold(0.0, f64::max);
+    h.get_by_label("lbf").click();
+    h.run();
+    let lbf = format!("{:.1} lbf", largest_n / 4.448_221_615_260_5);
+    assert!(h.query_by_label_contains(&lbf).is_some(), "no summary line with {lbf}");
+    h.get_by_label("N").click();
+    h.run();
+    // a preset of the thesis: the 4° valgus tray loads the medial side
+    let medial0 = peak(&h, "medial_contact_N");
+    h.get_by_label("Thesis variation").click();
+    h.run();
+    h.get_by_label("valgus 4°").click();
+    h.run();
+    let v = h.state().current().unwrap().request.variation;
+    assert_eq!((v.varus_deg, v.slope_deg, v.thickness_mm), (-4.0, 0.0, 0.0));
+    assert!(peak(&h, "medial_contact_N") > medial0 + 50.0, "medial {} vs {medial0}", peak(&h, "medial_contact_N"));
+    // reset: the implant and the releases back to balanced, and the balanced result, bit for bit
+    h.get_by_label("Reset to balanced").click();
+    h.run();
+    let s = h.state().current().unwrap();
+    assert_eq!(s.request.variation, genu_core::model::Variation::default());
+    assert!(s.request.release_pct.iter().all(|(_, p)| *p == 0.0));
+    let bits = |r: &genu_core::record::Record| r.rows.iter().flatten().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>();
+    assert_eq!(bits(&s.record), bits(&balanced));
+}
