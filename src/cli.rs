@@ -361,7 +361,9 @@ fn sweep(a: SweepArgs) -> Result<()> {
             });
         }
     });
-    eprintln!();
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        eprintln!();
+    }
     // one long CSV: configuration and status first
     let columns = passive_flexion::columns(&probe);
     let mut blocks = Vec::with_capacity(total);
@@ -389,10 +391,18 @@ fn sweep(a: SweepArgs) -> Result<()> {
     Ok(())
 }
 
+/// A sweep's progress on stderr: a bar redrawn in place on a terminal; into a file or a pipe
+/// (a log) a line at every tenth of the configurations instead of one redraw per
+/// configuration.
 fn progress_bar(done: usize, total: usize, secs: f64) {
+    use std::io::IsTerminal;
     let width = 30;
     let filled = done * width / total.max(1);
-    eprint!("\r[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
+    if std::io::stderr().is_terminal() {
+        eprint!("\r[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
+    } else if done * 10 / total.max(1) != (done - 1) * 10 / total.max(1) || done == total {
+        eprintln!("[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
+    }
 }
 
 fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
