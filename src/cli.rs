@@ -329,8 +329,8 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    // per configuration: its columns and lines of the long CSV (written in the workers), or
-    // its failure: the lines of the angles solved before it, and the reason
+    // per configuration: its lines of the long CSV (written in the workers), or its failure:
+    // the lines of the angles solved before it, and the reason
     type Block = std::result::Result<String, (String, String)>;
     let results: Vec<std::sync::Mutex<Option<Block>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let t = Instant::now();
@@ -349,7 +349,10 @@ fn sweep(a: SweepArgs) -> Result<()> {
                         let p = passive_flexion::run_keeping(&m, &opts, &|| false);
                         match p.error {
                             None => Ok(crate::output::long_csv_block(c, &p.record)),
-                            Some(e) => Err((crate::output::long_csv_failed_block(c, &p.record, p.failed_at_deg, &e.to_string()), e.to_string())),
+                            Some(e) => {
+                                let reason = e.to_string();
+                                Err((crate::output::long_csv_failed_block(c, &p.record, p.failed_at_deg, &reason), reason))
+                            }
                         }
                     }
                 };
