@@ -286,3 +286,25 @@ fn release_units_presets_and_reset_work_like_a_surgeon_expects() {
     let bits = |r: &genu_core::record::Record| r.rows.iter().flatten().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>();
     assert_eq!(bits(&s.record), bits(&balanced));
 }
+
+#[test]
+fn a_failed_run_shows_its_error_and_keeps_the_last_good_result() {
+    // the sliders cannot leave the allowed range; a request from elsewhere can (a 7° tray)
+    let mut h = harness();
+    h.run();
+    h.state_mut().set_variation(genu_core::model::Variation { thickness_mm: 1.0, ..Default::default() });
+    h.run();
+    let good = h.state().current().unwrap().record.clone();
+    h.state_mut().set_variation(genu_core::model::Variation { varus_deg: 7.0, ..Default::default() });
+    h.run();
+    assert!(h.query_by_label_contains("The last run failed").is_some(), "no error shown");
+    assert!(h.query_by_label_contains("outside the supported range").is_some());
+    assert!(h.query_by_label_contains("Showing the last good result.").is_some());
+    let s = h.state().current().unwrap();
+    assert_eq!(s.request.variation.thickness_mm, 1.0, "the result shown is not the last good one");
+    assert_eq!(s.record.rows, good.rows);
+    // a good run afterwards clears the error
+    h.state_mut().set_variation(genu_core::model::Variation::default());
+    h.run();
+    assert!(h.query_by_label_contains("The last run failed").is_none());
+}
