@@ -335,6 +335,8 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let results: Vec<std::sync::Mutex<Option<Block>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let t = Instant::now();
     let total = configs.len();
+    // the progress bar redraws in place only on a terminal
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     std::thread::scope(|s| {
         for _ in 0..threads.min(total) {
             s.spawn(|| loop {
@@ -360,11 +362,11 @@ fn sweep(a: SweepArgs) -> Result<()> {
                     *slot = Some(r);
                 }
                 let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                progress_bar(d, total, t.elapsed().as_secs_f64());
+                progress_bar(d, total, t.elapsed().as_secs_f64(), tty);
             });
         }
     });
-    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+    if tty {
         eprintln!();
     }
     // one long CSV: configuration and status first
@@ -394,14 +396,13 @@ fn sweep(a: SweepArgs) -> Result<()> {
     Ok(())
 }
 
-/// A sweep's progress on stderr: a bar redrawn in place on a terminal; into a file or a pipe
-/// (a log) a line at every tenth of the configurations instead of one redraw per
+/// A sweep's progress on stderr: a bar redrawn in place on a terminal (`tty`); into a file
+/// or a pipe (a log) a line at every tenth of the configurations instead of one redraw per
 /// configuration.
-fn progress_bar(done: usize, total: usize, secs: f64) {
-    use std::io::IsTerminal;
+fn progress_bar(done: usize, total: usize, secs: f64, tty: bool) {
     let width = 30;
     let filled = done * width / total.max(1);
-    if std::io::stderr().is_terminal() {
+    if tty {
         eprint!("\r[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
     } else if done * 10 / total.max(1) != (done - 1) * 10 / total.max(1) || done == total {
         eprintln!("[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));

@@ -374,6 +374,25 @@ mod tests {
         assert_eq!(bits(&live), bits(&direct));
     }
 
+    /// The answer to request `newest`, from `first` (what a wait returned, if anything) or
+    /// else polled for (two minutes at most); an earlier request's answer is skipped, never
+    /// taken for it.
+    fn answer_to(runner: &Runner, first: Option<Outcome>, newest: u64) -> Outcome {
+        let deadline = Instant::now() + Duration::from_secs(120);
+        let mut got = first;
+        loop {
+            if let Some(o) = got.take() {
+                if o.generation == newest {
+                    return o;
+                }
+                assert!(o.generation < newest, "an answer from the future: {} > {newest}", o.generation);
+            }
+            assert!(Instant::now() < deadline, "no result within 2 min");
+            std::thread::sleep(Duration::from_millis(2));
+            got = runner.poll();
+        }
+    }
+
     /// A table's values, bit for bit.
     fn bits(r: &Record) -> Vec<Vec<Option<u64>>> {
         r.rows.iter().map(|row| row.iter().map(|x| x.map(f64::to_bits)).collect()).collect()
@@ -387,29 +406,14 @@ mod tests {
         let text = Arc::new(BUILTIN_MODEL.to_string());
         let runner = Runner::spawn(text.clone(), BUILTIN_NAME.into(), || {});
         let req = |varus_deg: f64| Request { variation: Variation { varus_deg, ..Default::default() }, release_pct: Vec::new() };
-        let newest_of = |runner: &Runner, first: Option<Outcome>, newest: u64| {
-            let deadline = Instant::now() + Duration::from_secs(120);
-            let mut got = first;
-            loop {
-                if let Some(o) = got.take() {
-                    if o.generation == newest {
-                        return o;
-                    }
-                    assert!(o.generation < newest, "an answer from the future: {} > {newest}", o.generation);
-                }
-                assert!(Instant::now() < deadline, "no result within 2 min");
-                std::thread::sleep(Duration::from_millis(2));
-                got = runner.poll();
-            }
-        };
         // the first run sets the pace the wait estimates from
         let g0 = runner.request(req(0.0), false);
         let first = runner.settle_and_wait(Duration::from_millis(50));
-        newest_of(&runner, first, g0);
+        answer_to(&runner, first, g0);
         runner.request(req(1.0), false);
         let newest = runner.request(req(3.0), false);
         let waited = runner.settle_and_wait(Duration::from_secs(5));
-        let outcome = newest_of(&runner, waited, newest);
+        let outcome = answer_to(&runner, waited, newest);
         assert_eq!(outcome.request, req(3.0));
         let live = outcome.result.expect("the run failed").record;
         let direct = simulate(&text, BUILTIN_NAME, &req(3.0), &|| false).unwrap();
@@ -423,16 +427,7 @@ mod tests {
     fn progress_names_the_solver_and_the_angle() {
         let text = Arc::new(BUILTIN_MODEL.to_string());
         let runner = Runner::spawn(text, BUILTIN_NAME.into(), || {});
-        let wait = |g: u64| {
-            let deadline = Instant::now() + Duration::from_secs(120);
-            loop {
-                if runner.poll().is_some_and(|o| o.generation == g) {
-                    return;
-                }
-                assert!(Instant::now() < deadline, "no result within 2 min");
-                std::thread::sleep(Duration::from_millis(2));
-            }
-        };
+        let wait = |g: u64| answer_to(&runner, None, g);
         let g = runner.request(Request { variation: Variation::default(), release_pct: Vec::new() }, true);
         wait(g);
         let p = runner.progress().expect("the newest run's progress");

@@ -20,10 +20,15 @@ fn model_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml")
 }
 
-fn flex(v: Variation) -> (Model, Record) {
+/// The shipped model with an implant variation.
+fn model(v: Variation) -> Model {
     let path = model_path();
     let text = std::fs::read_to_string(&path).unwrap();
-    let model = Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap();
+    Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap()
+}
+
+fn flex(v: Variation) -> (Model, Record) {
+    let model = model(v);
     let rec = run(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic)).unwrap();
     (model, rec)
 }
@@ -160,10 +165,7 @@ fn every_row_carries_the_residual_of_its_own_loads() {
 #[test]
 fn a_stalled_run_keeps_the_angles_solved_before_the_stall() {
     // 4° varus, 6° anterior slope, −3 mm: Newton stalls at 78° (docs/validation.md)
-    let path = model_path();
-    let text = std::fs::read_to_string(&path).unwrap();
-    let v = Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 };
-    let model = Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap();
+    let model = model(Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 });
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let p = genu_core::scenario::passive_flexion::run_keeping(&model, &opts, &|| false);
     assert_eq!(p.failed_at_deg, Some(78.0));

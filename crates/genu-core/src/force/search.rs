@@ -243,7 +243,6 @@ impl SampleSearch {
         let Some(qc) = qc else {
             return from_centre(radius + FULL_FAR, sample_lb);
         };
-        *recent = qc.face;
         hints[k] = qc.face;
         *recent = qc.face;
         if qc.sd > radius + self.skin {

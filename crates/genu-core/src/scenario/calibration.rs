@@ -61,7 +61,7 @@ pub fn reference_strain_at_start(model: &mut Model, opts: &FlexionOptions, strai
         return Err(Error::InvalidParameter { name: "reference strain (1)".into(), message: format!("{strain}: expected a value above 0 and below 0.5 (e.g. 0.03 for 3 %)") });
     }
     let first = FlexionOptions { end_deg: opts.start_deg, ..*opts };
-    let idx: Vec<usize> = (0..model.system.forces.len()).filter(|&i| model.system.forces[i].category() == Category::Ligament).collect();
+    let idx = ligaments(model);
     const MAX_STEPS: usize = 50;
     let mut worst = f64::NAN;
     for step in 1..=MAX_STEPS {
@@ -98,13 +98,16 @@ pub fn reference_strain_at_start(model: &mut Model, opts: &FlexionOptions, strai
     })
 }
 
+/// The indices of the model's ligaments among its force elements, in order.
+fn ligaments(model: &Model) -> Vec<usize> {
+    (0..model.system.forces.len()).filter(|&i| model.system.forces[i].category() == Category::Ligament).collect()
+}
+
 /// Largest force of each ligament over a flexion record (N), in the model's ligament order.
 pub fn max_forces(model: &Model, record: &crate::record::Record) -> Vec<(String, f64)> {
-    model
-        .system
-        .forces
-        .iter()
-        .filter(|f| f.category() == Category::Ligament)
+    ligaments(model)
+        .into_iter()
+        .map(|i| &model.system.forces[i])
         .map(|f| {
             let col = record.values(&format!("{}_force_N", f.name())).unwrap_or_default();
             (f.name().to_string(), col.into_iter().fold(0.0, f64::max))
@@ -114,7 +117,7 @@ pub fn max_forces(model: &Model, record: &crate::record::Record) -> Vec<(String,
 
 /// Tunes the model's zero-load lengths in place; `progress` is called after each run.
 pub fn calibrate(model: &mut Model, opts: &FlexionOptions, max_iterations: usize, mut progress: impl FnMut(usize, &[(String, f64)])) -> Result<Calibration> {
-    let idx: Vec<usize> = (0..model.system.forces.len()).filter(|&i| model.system.forces[i].category() == Category::Ligament).collect();
+    let idx = ligaments(model);
     let initial: Vec<f64> = idx.iter().map(|&i| model.system.forces[i].zero_load_length().unwrap_or(0.0)).collect();
     for it in 1..=max_iterations {
         let record = passive_flexion::run(model, opts)?;
