@@ -9,16 +9,17 @@
 //! opened, and only its samples that may have come near (by their own exact displacement since
 //! the reference pose) are measured again.
 //! Results never depend on when the list was built: every candidate is evaluated exactly, and
-//! a non-candidate is provably outside B.
+//! a non-candidate is provably outside B. The lists hold the target's flat (faceted) distance;
+//! the smooth distance the hits report differs from it by at most the target's
+//! [`Target::smooth_slack`], and the depth bounds carried from pose to pose are the flat
+//! distance's (1-Lipschitz; the smooth one can step by up to the slack where the closest face
+//! changes).
 
 use crate::geometry::target::Target;
 use crate::math::{Mat3, Vec3};
 use crate::mech::Pose;
 use std::sync::Mutex;
 
-/// The smooth distance differs from the flat one (used for the candidate lists) by at most the
-/// facet sagitta: `SLACK` covers facets up to ≈ 0.9 mm on radii down to 20 mm.
-const SLACK: f64 = 5e-6;
 
 /// How far (m) the full search of an empty list measures the samples' clearance.
 const FULL_FAR: f64 = 2e-3;
@@ -199,7 +200,9 @@ impl SampleSearch {
             }
         }
         next.sort_unstable_by_key(|c| c.0);
-        let slack = if self.smooth { SLACK } else { 0.0 };
+        // the smooth distance differs from the flat one (which the lists hold) by at most the
+        // target's slack (about the facets' sagitta)
+        let slack = if self.smooth { target.smooth_slack() } else { 0.0 };
         cache.ub = next.iter().map(|c| -c.2 + slack).collect();
         cache.lb_max = next.iter().map(|c| -c.2 - slack).fold(f64::NEG_INFINITY, f64::max);
         cache.candidates = next;
@@ -446,7 +449,7 @@ impl SampleSearch {
         let Cache { candidates, ub, lb_max, .. } = &mut *cache;
         let floor = window.map(|w| *lb_max - w).unwrap_or(f64::NEG_INFINITY);
         let mut deepest = f64::NEG_INFINITY;
-        let slack = if self.smooth { SLACK } else { 0.0 };
+        let slack = if self.smooth { target.smooth_slack() } else { 0.0 };
         let turned = *rb != Mat3::identity();
         for ((i, hint, _), u) in candidates.iter_mut().zip(ub.iter_mut()) {
             *u += e;
@@ -458,8 +461,10 @@ impl SampleSearch {
             match target.query_near(&y, radius, Some(*hint), self.smooth) {
                 Some(q) => {
                     *hint = q.face;
-                    *u = -q.sd;
-                    deepest = deepest.max(-q.sd);
+                    // carried to later poses by the flat distance, which is 1-Lipschitz (the
+                    // smooth one may step by up to the slack where the closest face changes)
+                    *u = -q.flat + slack;
+                    deepest = deepest.max(-q.flat - slack);
                     if -q.sd > min_depth {
                         hits.push(if turned {
                             Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() }
@@ -562,7 +567,7 @@ mod tests {
 
     /// Against a mesh (whose queries are bounded on both sides of the surface) a kept list
     /// holds the samples deeper than the skin too: a plate pressed 0.3 mm into a faceted
-    /// sphere (six times the skin; facets ≈ 0.5 mm, within `SLACK`) and slid under it finds
+    /// sphere (six times the skin; facets ≈ 0.5 mm) and slid under it finds
     /// every sample a brute-force scan of all samples finds, with the same depths, at every
     /// pose.
     #[test]

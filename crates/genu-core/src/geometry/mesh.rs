@@ -161,22 +161,13 @@ impl TriMesh {
     /// the number of boundary edges (without a reverse twin) and the first one.
     fn edge_scan(&self, name: &Path) -> Result<(usize, Option<(u32, u32)>)> {
         let edges = EdgeTable::new(&self.faces);
-        let mut boundary = 0usize;
-        let mut first = None;
-        for (k, &(key, _)) in edges.keys.iter().enumerate() {
-            let (a, b) = ((key >> 32) as u32, key as u32);
-            if k > 0 && edges.keys[k - 1].0 == key {
-                return Err(mesh_err(
-                    name,
-                    format!("edge between vertices {} and {} is used twice in the same direction: triangles are inconsistently oriented or the mesh is non-manifold", a + 1, b + 1),
-                ));
-            }
-            if edges.face(b, a).is_none() {
-                boundary += 1;
-                first.get_or_insert((a, b));
-            }
+        if let Some((a, b)) = edges.duplicate {
+            return Err(mesh_err(
+                name,
+                format!("edge between vertices {} and {} is used twice in the same direction: triangles are inconsistently oriented or the mesh is non-manifold", a + 1, b + 1),
+            ));
         }
-        Ok((boundary, first))
+        Ok(edges.boundary)
     }
 
     /// Checks that the triangles are consistently oriented (no edge used twice in the same
@@ -291,6 +282,28 @@ mod tests {
     use super::*;
     use crate::geometry::primitives::box_mesh;
 
+    /// The edge table pairs every edge with the face across it exactly as a search of all
+    /// faces does, on a closed mesh and on one with a hole, and counts the boundary edges.
+    #[test]
+    fn edge_table_finds_the_face_across_each_edge() {
+        let closed = crate::geometry::primitives::ellipsoid_mesh(Vec3::new(1.0, 2.0, 3.0), 8, 16);
+        let mut open = closed.clone();
+        open.faces.remove(5);
+        for (m, holes) in [(&closed, 0), (&open, 3)] {
+            let table = EdgeTable::new(&m.faces);
+            let mut boundary = 0;
+            for (i, f) in m.faces.iter().enumerate() {
+                for k in 0..3 {
+                    let (a, b) = (f[k], f[(k + 1) % 3]);
+                    let want = m.faces.iter().position(|g| (0..3).any(|j| g[j] == b && g[(j + 1) % 3] == a)).map(|j| j as u32);
+                    assert_eq!(table.across(i, k), want, "face {i}, edge {k}");
+                    boundary += usize::from(want.is_none());
+                }
+            }
+            assert_eq!((boundary, table.boundary.0), (holes, holes));
+        }
+    }
+
     #[test]
     fn box_mass_properties_are_exact_and_move_with_the_mesh() {
         let (a, b, c) = (0.2, 0.1, 0.05);
@@ -362,31 +375,87 @@ mod tests {
     }
 }
 
-/// The directed edges of a triangle list, sorted for lookup (faster than hashing for the
-/// hundred-thousand-triangle meshes genu loads).
+/// Which face lies across each edge of a triangle list, from one sort of the undirected
+/// edges (faster than hashing, and than looking each edge up, for the hundred-thousand-
+/// triangle meshes genu loads).
 #[derive(Debug, Clone)]
 pub struct EdgeTable {
-    /// (a << 32 | b, face) for every directed edge a → b, sorted.
-    keys: Vec<(u64, u32)>,
+    /// Per face and edge k (corner k → corner k+1): the face holding the reverse edge, or
+    /// `u32::MAX` (a boundary edge).
+    across: Vec<[u32; 3]>,
+    /// The smallest directed edge (a, b) that two faces share in the same direction, if any.
+    duplicate: Option<(u32, u32)>,
+    /// The number of edges without a reverse, and the smallest of them.
+    boundary: (usize, Option<(u32, u32)>),
 }
 
 impl EdgeTable {
     /// Builds the table.
     pub fn new(faces: &[[u32; 3]]) -> EdgeTable {
-        let mut keys = Vec::with_capacity(faces.len() * 3);
+        // (undirected edge, face << 2 | k)
+        let mut keys: Vec<(u64, u32)> = Vec::with_capacity(faces.len() * 3);
         for (i, f) in faces.iter().enumerate() {
             for k in 0..3 {
-                keys.push(((f[k] as u64) << 32 | f[(k + 1) % 3] as u64, i as u32));
+                let (a, b) = (f[k], f[(k + 1) % 3]);
+                keys.push(((a.min(b) as u64) << 32 | a.max(b) as u64, (i as u32) << 2 | k as u32));
             }
         }
         keys.sort_unstable();
-        EdgeTable { keys }
+        let directed = |e: u32| {
+            let f = faces[(e >> 2) as usize];
+            let k = (e & 3) as usize;
+            (f[k], f[(k + 1) % 3])
+        };
+        let key = |(a, b): (u32, u32)| (a as u64) << 32 | b as u64;
+        let mut across = vec![[u32::MAX; 3]; faces.len()];
+        let mut duplicate: Option<(u32, u32)> = None;
+        let mut boundary: (usize, Option<(u32, u32)>) = (0, None);
+        let lowest = |slot: &mut Option<(u32, u32)>, e: (u32, u32)| {
+            if slot.is_none_or(|s| key(e) < key(s)) {
+                *slot = Some(e);
+            }
+        };
+        let mut s = 0;
+        while s < keys.len() {
+            let mut e = s + 1;
+            while e < keys.len() && keys[e].0 == keys[s].0 {
+                e += 1;
+            }
+            // the group's entries by direction (a → b with a < b, or the reverse): counts and
+            // the first of each
+            let group = &keys[s..e];
+            let (mut n, mut first) = ([0usize; 2], [u32::MAX; 2]);
+            for &(_, x) in group {
+                let (p, q) = directed(x);
+                let d = usize::from(p > q);
+                n[d] += 1;
+                if first[d] == u32::MAX {
+                    first[d] = x;
+                }
+            }
+            for d in 0..2 {
+                if n[d] > 1 {
+                    lowest(&mut duplicate, directed(first[d]));
+                }
+            }
+            if n[0] > 0 && n[1] > 0 {
+                let (x, y) = (first[0], first[1]);
+                across[(x >> 2) as usize][(x & 3) as usize] = y >> 2;
+                across[(y >> 2) as usize][(y & 3) as usize] = x >> 2;
+            } else {
+                for &(_, x) in group {
+                    boundary.0 += 1;
+                    lowest(&mut boundary.1, directed(x));
+                }
+            }
+            s = e;
+        }
+        EdgeTable { across, duplicate, boundary }
     }
 
-    /// The (first) face holding the directed edge a → b.
-    pub fn face(&self, a: u32, b: u32) -> Option<u32> {
-        let key = (a as u64) << 32 | b as u64;
-        let i = self.keys.partition_point(|e| e.0 < key);
-        self.keys.get(i).filter(|e| e.0 == key).map(|e| e.1)
+    /// The face across edge k (corner k → corner k+1) of face `face`.
+    #[inline]
+    pub fn across(&self, face: usize, k: usize) -> Option<u32> {
+        Some(self.across[face][k]).filter(|&j| j != u32::MAX)
     }
 }

@@ -45,6 +45,8 @@ pub struct SdQuery {
     pub hessian: Mat3,
     /// Closest point on the mesh (m).
     pub closest: Vec3,
+    /// The flat signed distance (to the faceted mesh), which `sd` equals unless smooth.
+    pub flat: f64,
     /// Triangle holding the closest point.
     pub face: u32,
     /// Feature of that triangle.
@@ -83,7 +85,14 @@ pub struct MeshSdf {
     walk: Vec<FaceWalk>,
     nodes: Vec<Node>,
     order: Vec<u32>,
+    /// A bound of |smooth − flat distance| over every face's region within `SLACK_DEPTH` of
+    /// its plane (m), see [`MeshSdf::smooth_slack`].
+    slack: f64,
 }
+
+/// How far from the surface (m) [`MeshSdf::smooth_slack`] bounds the smooth distance's
+/// difference from the flat one: the contact search's deepest query.
+pub const SLACK_DEPTH: f64 = 2e-3;
 
 const LEAF: usize = 4;
 
@@ -154,6 +163,52 @@ fn closest_on_triangle(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> (Vec3, Feature
     (a + ab * v + ac * w, Feature::Face)
 }
 
+/// The bounding-volume hierarchy over a mesh's triangles: median splits along the longest
+/// axis of each node's box, leaves of at most `LEAF` triangles; (nodes, triangle order).
+fn build_bvh(mesh: &TriMesh) -> (Vec<Node>, Vec<u32>) {
+    let nf = mesh.faces.len();
+    let boxes: Vec<(Vec3, Vec3)> = (0..nf)
+        .map(|i| {
+            let [a, b, c] = mesh.tri(i);
+            (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
+        })
+        .collect();
+    let centroids: Vec<Vec3> = (0..nf)
+        .map(|i| {
+            let [a, b, c] = mesh.tri(i);
+            (a + b + c) / 3.0
+        })
+        .collect();
+    let mut order: Vec<u32> = (0..nf as u32).collect();
+    let mut nodes = Vec::new();
+    build_node(&boxes, &mut nodes, &mut order, &centroids, 0, nf);
+    (nodes, order)
+}
+
+fn build_node(boxes: &[(Vec3, Vec3)], nodes: &mut Vec<Node>, order: &mut [u32], cent: &[Vec3], start: usize, end: usize) -> usize {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for &t in &order[start..end] {
+        let (a, b) = &boxes[t as usize];
+        lo = lo.inf(a);
+        hi = hi.sup(b);
+    }
+    let id = nodes.len();
+    nodes.push(Node { lo, hi, start: start as u32, count: (end - start) as u32 });
+    if end - start <= LEAF {
+        return id;
+    }
+    let ext = hi - lo;
+    let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+    let mid = (start + end) / 2;
+    order[start..end].select_nth_unstable_by(mid - start, |&a, &b| cent[a as usize][axis].total_cmp(&cent[b as usize][axis]));
+    build_node(boxes, nodes, order, cent, start, mid);
+    let right = build_node(boxes, nodes, order, cent, mid, end);
+    nodes[id].start = right as u32;
+    nodes[id].count = 0;
+    id
+}
+
 #[inline]
 fn box_dist2(p: &Vec3, lo: &Vec3, hi: &Vec3) -> f64 {
     let mut d = 0.0;
@@ -168,63 +223,32 @@ impl MeshSdf {
     /// Prepares a closed mesh (check it with [`TriMesh::check_closed`] first).
     /// `crease_deg`: adjacent faces meeting at more than this angle do not share vertex normals.
     pub fn new(mesh: TriMesh, crease_deg: f64) -> MeshSdf {
-        let nf = mesh.faces.len();
-        let mut face_normals = Vec::with_capacity(nf);
-        let mut bary_grads = Vec::with_capacity(nf);
-        for i in 0..nf {
-            let [a, b, c] = mesh.tri(i);
-            let cr = (b - a).cross(&(c - a));
-            let area2 = cr.norm();
-            let n = cr / area2;
-            face_normals.push(n);
-            let v = [a, b, c];
-            bary_grads.push([0, 1, 2].map(|k| n.cross(&(v[(k + 2) % 3] - v[(k + 1) % 3])) / area2));
-        }
-        // angle-weighted vertex pseudo-normals and per-vertex face lists
-        let mut vertex_normals = vec![Vec3::zeros(); mesh.vertices.len()];
-        let mut vfaces: Vec<Vec<(u32, f64)>> = vec![Vec::new(); mesh.vertices.len()];
-        for (i, f) in mesh.faces.iter().enumerate() {
-            let v = mesh.tri(i);
-            for k in 0..3 {
-                let e1 = (v[(k + 1) % 3] - v[k]).normalize();
-                let e2 = (v[(k + 2) % 3] - v[k]).normalize();
-                let angle = e1.dot(&e2).clamp(-1.0, 1.0).acos();
-                vertex_normals[f[k] as usize] += angle * face_normals[i];
-                vfaces[f[k] as usize].push((i as u32, angle));
-            }
-        }
-        for n in &mut vertex_normals {
-            *n = n.normalize();
-        }
-        let cos_crease = crease_deg.to_radians().cos();
-        let corner_normals: Vec<[Vec3; 3]> = (0..nf)
-            .map(|i| {
-                let f = mesh.faces[i];
-                [0, 1, 2].map(|k| {
-                    let mut n = Vec3::zeros();
-                    for &(j, angle) in &vfaces[f[k] as usize] {
-                        if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease {
-                            n += angle * face_normals[j as usize];
-                        }
-                    }
-                    n.normalize()
-                })
+        // the edge table and the hierarchy need only the mesh: for a large mesh they are built
+        // on a second thread meanwhile (the results do not depend on it)
+        let side = |m: &TriMesh| (crate::geometry::mesh::EdgeTable::new(&m.faces), build_bvh(m));
+        let (normals, (edges, (nodes, order))) = if mesh.faces.len() >= 8192 {
+            std::thread::scope(|s| {
+                let h = s.spawn(|| side(&mesh));
+                let n = Self::normals(&mesh, crease_deg);
+                (n, h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
             })
-            .collect();
-        let edges = crate::geometry::mesh::EdgeTable::new(&mesh.faces);
+        } else {
+            (Self::normals(&mesh, crease_deg), side(&mesh))
+        };
+        let (face_normals, bary_grads, vertex_normals, corner_normals) = normals;
+        let nf = mesh.faces.len();
+        let cos_crease = crease_deg.to_radians().cos();
         let edge_normals = (0..nf)
             .map(|i| {
-                let f = mesh.faces[i];
                 [0, 1, 2].map(|k| {
-                    let other = edges.face(f[(k + 1) % 3], f[k]).map(|j| face_normals[j as usize]);
+                    let other = edges.across(i, k).map(|j| face_normals[j as usize]);
                     (face_normals[i] + other.unwrap_or(face_normals[i])).normalize()
                 })
             })
             .collect();
         let smooth_neighbour = (0..nf)
             .map(|i| {
-                let f = mesh.faces[i];
-                [0, 1, 2].map(|k| match edges.face(f[(k + 1) % 3], f[k]) {
+                [0, 1, 2].map(|k| match edges.across(i, k) {
                     Some(j) if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease => j,
                     _ => u32::MAX,
                 })
@@ -253,7 +277,19 @@ impl MeshSdf {
                 }
             })
             .collect();
-        let mut sdf = MeshSdf {
+        // |smooth − flat| at p = x + h n_f over face f (x in its plane, barycentric b):
+        // ½ |Σ_{j<k} b_j b_k (v_j − v_k)·(n_k − n_j) + h (Σ_k b_k n_f·n_k − 1)|, and
+        // Σ_{j<k} b_j b_k ≤ 1/3 on the triangle
+        let slack = (0..nf)
+            .map(|i| {
+                let (v, n, cn) = (mesh.tri(i), face_normals[i], &corner_normals[i]);
+                let e = [(0, 1), (1, 2), (2, 0)].map(|(j, k)| ((v[j] - v[k]).dot(&(cn[k] - cn[j]))).abs()).into_iter().fold(0.0, f64::max);
+                let tilt = cn.iter().map(|c| 1.0 - n.dot(c)).fold(0.0, f64::max);
+                0.5 * (e / 3.0 + SLACK_DEPTH * tilt)
+            })
+            .fold(0.0, f64::max);
+        MeshSdf {
+            slack,
             walk,
             smooth_neighbour,
             mesh,
@@ -263,61 +299,95 @@ impl MeshSdf {
             edge_normals,
             vertex_normals,
             bary_grads,
-            nodes: Vec::new(),
-            order: (0..nf as u32).collect(),
-        };
-        sdf.build_bvh();
-        sdf
+            nodes,
+            order,
+        }
+    }
+
+    /// Face normals, barycentric gradients, angle-weighted vertex normals and crease-aware
+    /// corner normals.
+    #[allow(clippy::type_complexity)]
+    fn normals(mesh: &TriMesh, crease_deg: f64) -> (Vec<Vec3>, Vec<[Vec3; 3]>, Vec<Vec3>, Vec<[Vec3; 3]>) {
+        let nf = mesh.faces.len();
+        let mut face_normals = Vec::with_capacity(nf);
+        let mut bary_grads = Vec::with_capacity(nf);
+        for i in 0..nf {
+            let [a, b, c] = mesh.tri(i);
+            let cr = (b - a).cross(&(c - a));
+            let area2 = cr.norm();
+            let n = cr / area2;
+            face_normals.push(n);
+            let v = [a, b, c];
+            bary_grads.push([0, 1, 2].map(|k| n.cross(&(v[(k + 2) % 3] - v[(k + 1) % 3])) / area2));
+        }
+        // angle-weighted vertex pseudo-normals, and each face corner's angle
+        let nv = mesh.vertices.len();
+        let mut vertex_normals = vec![Vec3::zeros(); nv];
+        let mut angles = Vec::with_capacity(nf);
+        for (i, f) in mesh.faces.iter().enumerate() {
+            let v = mesh.tri(i);
+            let a = [0, 1, 2].map(|k| {
+                let e1 = (v[(k + 1) % 3] - v[k]).normalize();
+                let e2 = (v[(k + 2) % 3] - v[k]).normalize();
+                e1.dot(&e2).clamp(-1.0, 1.0).acos()
+            });
+            for k in 0..3 {
+                vertex_normals[f[k] as usize] += a[k] * face_normals[i];
+            }
+            angles.push(a);
+        }
+        for n in &mut vertex_normals {
+            *n = n.normalize();
+        }
+        // per vertex its (face, corner) list, compressed: the corners of vertex v are
+        // `corners[start[v]..start[v + 1]]`, in face order
+        let mut start = vec![0u32; nv + 1];
+        for f in &mesh.faces {
+            for &v in f {
+                start[v as usize + 1] += 1;
+            }
+        }
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut corners = vec![(0u32, 0u8); 3 * nf];
+        for (i, f) in mesh.faces.iter().enumerate() {
+            for (k, &v) in f.iter().enumerate() {
+                corners[fill[v as usize] as usize] = (i as u32, k as u8);
+                fill[v as usize] += 1;
+            }
+        }
+        let cos_crease = crease_deg.to_radians().cos();
+        let corner_normals: Vec<[Vec3; 3]> = (0..nf)
+            .map(|i| {
+                let f = mesh.faces[i];
+                [0, 1, 2].map(|k| {
+                    let v = f[k] as usize;
+                    let mut n = Vec3::zeros();
+                    for &(j, c) in &corners[start[v] as usize..start[v + 1] as usize] {
+                        if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease {
+                            n += angles[j as usize][c as usize] * face_normals[j as usize];
+                        }
+                    }
+                    n.normalize()
+                })
+            })
+            .collect();
+        (face_normals, bary_grads, vertex_normals, corner_normals)
+    }
+
+    /// A bound (m) of how far the smooth signed distance (`smooth = true`) can differ from the
+    /// flat one for points within [`SLACK_DEPTH`] of the surface — about the facets' sagitta
+    /// (s²/8R for facets of size s on a radius R). Edge and vertex features have no
+    /// difference.
+    pub fn smooth_slack(&self) -> f64 {
+        self.slack
     }
 
     /// The mesh.
     pub fn mesh(&self) -> &TriMesh {
         &self.mesh
-    }
-
-    fn tri_box(&self, i: u32) -> (Vec3, Vec3) {
-        let [a, b, c] = self.mesh.tri(i as usize);
-        (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
-    }
-
-    fn build_bvh(&mut self) {
-        let centroids: Vec<Vec3> = (0..self.mesh.faces.len())
-            .map(|i| {
-                let [a, b, c] = self.mesh.tri(i);
-                (a + b + c) / 3.0
-            })
-            .collect();
-        let mut order = std::mem::take(&mut self.order);
-        let mut nodes = Vec::new();
-        self.build_node(&mut nodes, &mut order, &centroids, 0, self.mesh.faces.len());
-        self.nodes = nodes;
-        self.order = order;
-    }
-
-    fn build_node(&self, nodes: &mut Vec<Node>, order: &mut [u32], cent: &[Vec3], start: usize, end: usize) -> usize {
-        let mut lo = Vec3::repeat(f64::INFINITY);
-        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-        for &t in &order[start..end] {
-            let (a, b) = self.tri_box(t);
-            lo = lo.inf(&a);
-            hi = hi.sup(&b);
-        }
-        let id = nodes.len();
-        nodes.push(Node { lo, hi, start: start as u32, count: (end - start) as u32 });
-        if end - start <= LEAF {
-            return id;
-        }
-        let ext = hi - lo;
-        let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
-        let mid = (start + end) / 2;
-        order[start..end].select_nth_unstable_by(mid - start, |&a, &b| {
-            cent[a as usize][axis].total_cmp(&cent[b as usize][axis])
-        });
-        self.build_node(nodes, order, cent, start, mid);
-        let right = self.build_node(nodes, order, cent, mid, end);
-        nodes[id].start = right as u32;
-        nodes[id].count = 0;
-        id
     }
 
     /// Closest triangle to `p` within `max_dist` (m), or `None` if no triangle is that close.
@@ -471,7 +541,7 @@ impl MeshSdf {
         let fw = &self.walk[face as usize];
         let closest = p - d_flat * fw.n;
         if !smooth {
-            return SdQuery { sd: d_flat, normal: fw.n, hessian: Mat3::zeros(), closest, face, feature: Feature::Face };
+            return SdQuery { sd: d_flat, normal: fw.n, hessian: Mat3::zeros(), closest, flat: d_flat, face, feature: Feature::Face };
         }
         let mut d_tan = 0.0;
         let mut grad = fw.n;
@@ -480,7 +550,7 @@ impl MeshSdf {
             d_tan += b[k] * hk;
             grad += b[k] * fw.cn[k] + hk * fw.g[k];
         }
-        SdQuery { sd: 0.5 * (d_flat + d_tan), normal: 0.5 * grad, hessian: self.face_hessians[face as usize], closest, face, feature: Feature::Face }
+        SdQuery { sd: 0.5 * (d_flat + d_tan), normal: 0.5 * grad, hessian: self.face_hessians[face as usize], closest, flat: d_flat, face, feature: Feature::Face }
     }
 
     fn evaluate(&self, p: &Vec3, face: u32, closest: Vec3, feature: Feature, smooth: bool) -> SdQuery {
@@ -505,7 +575,7 @@ impl MeshSdf {
             let n = self.face_normals[fi];
             let d_flat = n.dot(&diff);
             if !smooth {
-                return SdQuery { sd: d_flat, normal: n, hessian: Mat3::zeros(), closest, face, feature };
+                return SdQuery { sd: d_flat, normal: n, hessian: Mat3::zeros(), closest, flat: d_flat, face, feature };
             }
             let v = self.mesh.tri(fi);
             let g = &self.bary_grads[fi];
@@ -525,12 +595,13 @@ impl MeshSdf {
                 normal: 0.5 * grad,
                 hessian: self.face_hessians[fi],
                 closest,
+                flat: d_flat,
                 face,
                 feature,
             };
         }
         if dist < 1e-15 {
-            return SdQuery { sd: 0.0, normal: pseudo, hessian: Mat3::zeros(), closest, face, feature };
+            return SdQuery { sd: 0.0, normal: pseudo, hessian: Mat3::zeros(), closest, flat: 0.0, face, feature };
         }
         let u = diff / dist;
         let proj = Mat3::identity() - u * u.transpose();
@@ -543,7 +614,7 @@ impl MeshSdf {
             }
             _ => proj / dist,
         };
-        SdQuery { sd: sign * dist, normal: sign * u, hessian: sign * hess, closest, face, feature }
+        SdQuery { sd: sign * dist, normal: sign * u, hessian: sign * hess, closest, flat: sign * dist, face, feature }
     }
 }
 
@@ -586,6 +657,38 @@ mod tests {
         // facets of ≈ 0.77 mm: sagitta ≈ 3.4 µm; the smooth distance must be 10× better
         assert!(worst_flat > 1e-6, "{worst_flat}");
         assert!(worst_smooth < worst_flat / 10.0, "{worst_smooth} vs {worst_flat}");
+    }
+
+    /// The smooth distance stays within [`MeshSdf::smooth_slack`] of the flat one at points
+    /// over every face (its centroid, edge midpoints and corners' neighbourhoods) from 2 mm
+    /// inside to 2 mm outside — on a faceted sphere and on the TKA femoral component — and the
+    /// bound is of the facets' sagitta, not far above the largest difference found.
+    #[test]
+    fn smooth_distance_stays_within_its_slack() {
+        let femoral = crate::geometry::implant::ImplantParams::default().femoral_component();
+        for (name, mesh) in [("sphere", ellipsoid_mesh(Vec3::repeat(0.022), 90, 180)), ("femoral component", femoral)] {
+            let sdf = MeshSdf::new(mesh.clone(), 30.0);
+            let slack = sdf.smooth_slack();
+            let mut worst: f64 = 0.0;
+            for i in 0..mesh.faces.len() {
+                let [a, b, c] = mesh.tri(i);
+                let n = (b - a).cross(&(c - a)).normalize();
+                for w in [[1.0, 1.0, 1.0], [1.0, 1.0, 0.0], [0.0, 1.0, 1.0], [1.0, 0.0, 1.0], [4.0, 1.0, 1.0], [1.0, 4.0, 1.0], [1.0, 1.0, 4.0]] {
+                    let x = (w[0] * a + w[1] * b + w[2] * c) / (w[0] + w[1] + w[2]);
+                    for h in [-SLACK_DEPTH, -50e-6, 0.0, 50e-6, SLACK_DEPTH] {
+                        let p = x + h * n;
+                        if let Some(q) = sdf.query_walk(&p, 2.0 * SLACK_DEPTH, i as u32, true) {
+                            if q.feature != Feature::Face {
+                                assert_eq!(q.sd, q.flat, "{name}, face {i}: an edge or vertex has no smooth distance");
+                            }
+                            worst = worst.max((q.sd - q.flat).abs());
+                            assert!((q.sd - q.flat).abs() <= slack, "{name}, face {i}, h {h}: {:.3e} > slack {slack:.3e}", (q.sd - q.flat).abs());
+                        }
+                    }
+                }
+            }
+            assert!(worst > 0.3 * slack, "{name}: slack {slack:.3e} far above the largest difference {worst:.3e}");
+        }
     }
 
     #[test]

@@ -44,6 +44,7 @@ impl Target {
                     normal: n,
                     hessian: (Mat3::identity() - n * n.transpose()) / r,
                     closest: centre + n * *radius,
+                    flat: sd,
                     face: 0,
                     feature: Feature::Face,
                 })
@@ -53,7 +54,7 @@ impl Target {
                 if sd > max_dist {
                     return None;
                 }
-                Some(SdQuery { sd, normal: *normal, hessian: Mat3::zeros(), closest: p - sd * normal, face: 0, feature: Feature::Face })
+                Some(SdQuery { sd, normal: *normal, hessian: Mat3::zeros(), closest: p - sd * normal, flat: sd, face: 0, feature: Feature::Face })
             }
         }
     }
@@ -78,6 +79,15 @@ impl Target {
                 let q = self.query(p, max_dist, hint, smooth);
                 (q, q.map(|q| q.face))
             }
+        }
+    }
+
+    /// How far the smooth distance can differ from the flat one near the surface (m; see
+    /// [`MeshSdf::smooth_slack`]); the analytic shapes' distances are exact.
+    pub fn smooth_slack(&self) -> f64 {
+        match self {
+            Target::Mesh(m) => m.smooth_slack(),
+            Target::Sphere { .. } | Target::HalfSpace { .. } => 0.0,
         }
     }
 
