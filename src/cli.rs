@@ -254,7 +254,8 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let t = Instant::now();
     let record = passive_flexion::run(&model, &opts).map_err(|e| match (opts.solver, &e) {
         // a stalled quasi-static solve: the dynamic solver converges where it does not
-        // (a thin insert far in varus, the tibia on one contact at the insert's edge)
+        // (rare corners of the range: a thick insert under a tilted tray, the tibia on one
+        // contact at several hundred newtons; docs/validation.md)
         (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => anyhow!("{e}\n  (the dynamic solver may get through this configuration: --solver dynamic)"),
         _ => anyhow::Error::from(e),
     })?;

@@ -85,8 +85,9 @@ pub fn simulate(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn(
 
 /// Runs one request synchronously and builds its 3D scene.
 ///
-/// When the quasi-static solver does not converge (a thin insert with the tray tilted far into
-/// varus can leave the tibia on one contact at the insert's edge, where Newton stalls:
+/// When the quasi-static solver does not converge (rare corners of the range, such as a 4°
+/// valgus tray with 3° more posterior slope and a 1.5 mm thicker insert, where the tibia rests
+/// on one contact at 360 N and Newton stagnates just above its acceptance bounds:
 /// docs/validation.md), the dynamic solver runs the same flexion instead — it converges there —
 /// and the run says so ([`Run::fallback`]); only if both fail is it an error.
 /// `phase` is told when each solver starts; `cancelled` is asked before each angle.
@@ -422,7 +423,7 @@ mod tests {
 
     /// A finished run's progress is its last angle in the solver that produced it: the
     /// quasi-static one for the balanced knee; the dynamic one where the quasi-static solver
-    /// stalls (4° varus, 6° anterior slope, −3 mm: at 78°) and it stood in.
+    /// stalls (4° valgus, 3° posterior slope, +1.5 mm: at 13°) and it stood in.
     #[test]
     fn progress_names_the_solver_and_the_angle() {
         let text = Arc::new(BUILTIN_MODEL.to_string());
@@ -433,7 +434,7 @@ mod tests {
         let p = runner.progress().expect("the newest run's progress");
         assert_eq!(p.phase.map(|ph| (ph.solver, ph.start_deg, ph.step_deg)), Some((Solver::QuasiStatic, 5.0, 1.0)));
         assert_eq!(p.driver_deg, Some(110.0));
-        let stall = Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 };
+        let stall = Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 };
         let g = runner.request(Request { variation: stall, release_pct: Vec::new() }, true);
         wait(g);
         let p = runner.progress().unwrap();

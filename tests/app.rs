@@ -224,15 +224,15 @@ fn all_thesis_variations_export_as_one_long_csv() {
 
 #[test]
 fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() {
-    // a 3 mm thinner insert under a 4° varus tray with 6° more anterior slope: the tibia
-    // rests on one contact at the lateral insert's edge and Newton stalls at 78°
+    // a 1.5 mm thicker insert under a 4° valgus tray with 3° more posterior slope: the tibia
+    // rests on the medial contact alone (360 N) and Newton stagnates at 13°
     // (docs/validation.md); the app shows the dynamic solver's flexion instead of an error
     let mut h = harness();
     h.run();
-    h.state_mut().set_variation(genu_core::model::Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 });
+    h.state_mut().set_variation(genu_core::model::Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 });
     h.run();
     let s = h.state().current().unwrap();
-    assert_eq!(s.request.variation.thickness_mm, -3.0, "the result shown is not the new configuration's");
+    assert_eq!(s.request.variation.thickness_mm, 1.5, "the result shown is not the new configuration's");
     assert_eq!(s.solver, genu_core::scenario::passive_flexion::Solver::Dynamic);
     let why = s.fallback.as_deref().unwrap();
     assert!(why.contains("did not converge at driver"), "{why}");

@@ -92,17 +92,16 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
 
 #[test]
 fn a_stalled_quasi_static_run_names_the_angle_writes_nothing_and_points_to_the_dynamic_solver() {
-    // 4° varus, 6° more anterior slope, a 3 mm thinner insert: Newton stalls at 78°, the
-    // lateral condyle alone at the lateral insert's edge (docs/validation.md); the dynamic
-    // solver gets through
+    // 4° valgus, 3° more posterior slope, a 1.5 mm thicker insert: Newton stagnates at 13°,
+    // the medial condyle alone at 360 N (docs/validation.md); the dynamic solver gets through
     let d = tmp("stall");
     let out = d.join("run.csv");
-    let o = genu(&["simulate", "--varus", "4", "--slope=-6", "--thickness=-3", "--out", out.to_str().unwrap()]);
+    let o = genu(&["simulate", "--varus=-4", "--slope", "3", "--thickness", "1.5", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(e.contains("did not converge at driver 78.0°") && e.contains("--solver dynamic"), "{e}");
+    assert!(e.contains("did not converge at driver 13.0°") && e.contains("--solver dynamic"), "{e}");
     assert!(!out.exists() && !d.join("run.csv.json").exists(), "a failed run left files");
-    let o = genu(&["simulate", "--varus", "4", "--slope=-6", "--thickness=-3", "--solver", "dynamic", "--out", out.to_str().unwrap()]);
+    let o = genu(&["simulate", "--varus=-4", "--slope", "3", "--thickness", "1.5", "--solver", "dynamic", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 1 + 106);
     let _ = std::fs::remove_dir_all(&d);
@@ -136,28 +135,28 @@ fn calibrate_reports_each_bundle_and_reproduces_the_shipped_model() {
 
 #[test]
 fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero() {
-    // 4° varus, 6° anterior slope, −3 mm stalls at 78° (quasi-static); the same slope and
-    // insert without the varus tray converge. The issue: a failed configuration is marked in
+    // 4° valgus, 3° posterior slope, +1.5 mm stalls at 13° (quasi-static); the same slope and
+    // insert without the valgus tray converge. The issue: a failed configuration is marked in
     // its rows while the others complete, and the exit code is non-zero
     let d = tmp("sweep-fail");
     let out = d.join("s.csv");
-    let o = genu(&["sweep", "--full-factorial", "--varus=0,4", "--slope=-6", "--thickness=-3", "--out", out.to_str().unwrap()]);
+    let o = genu(&["sweep", "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("1 of 2 configurations failed (marked in the status column)"), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
-    let ok = text.lines().filter(|l| l.starts_with("0,-6,-3,ok,")).count();
+    let ok = text.lines().filter(|l| l.starts_with("0,3,1.5,ok,")).count();
     assert_eq!(ok, 106, "the converging configuration is complete");
-    // the failed one keeps the angles solved before the failure (5–77°) and a row at 78° with
+    // the failed one keeps the angles solved before the failure (5–12°) and a row at 13° with
     // nothing but the angle, every one marked with the failure
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     assert!(text.lines().all(|l| l.split(',').count() == header.len()), "a line with the wrong number of cells");
     let total = header.iter().position(|c| *c == "total_contact_N").unwrap();
-    let failed: Vec<Vec<&str>> = text.lines().filter(|l| l.starts_with("4,-6,-3,")).map(|l| l.split(',').collect()).collect();
-    assert_eq!(failed.len(), 73 + 1);
+    let failed: Vec<Vec<&str>> = text.lines().filter(|l| l.starts_with("-4,3,1.5,")).map(|l| l.split(',').collect()).collect();
+    assert_eq!(failed.len(), 8 + 1);
     for (k, cells) in failed.iter().enumerate() {
-        assert!(cells[3].starts_with("failed: ") && cells[3].contains("did not converge at driver 78.0°"), "{}", cells[3]);
+        assert!(cells[3].starts_with("failed: ") && cells[3].contains("did not converge at driver 13.0°"), "{}", cells[3]);
         assert_eq!(cells[4], format!("{}", 5 + k), "driver_deg");
-        if k < 73 {
+        if k < 8 {
             let f: f64 = cells[total].parse().unwrap();
             assert!(f.is_finite() && f >= 0.0, "{f}");
         } else {

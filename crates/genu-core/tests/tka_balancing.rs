@@ -164,16 +164,40 @@ fn every_row_carries_the_residual_of_its_own_loads() {
 
 #[test]
 fn a_stalled_run_keeps_the_angles_solved_before_the_stall() {
-    // 4° varus, 6° anterior slope, −3 mm: Newton stalls at 78° (docs/validation.md)
-    let model = model(Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 });
+    // 4° valgus, 3° posterior slope, +1.5 mm: Newton stagnates at 13° (docs/validation.md)
+    let model = model(Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 });
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let p = genu_core::scenario::passive_flexion::run_keeping(&model, &opts, &|| false);
-    assert_eq!(p.failed_at_deg, Some(78.0));
+    assert_eq!(p.failed_at_deg, Some(13.0));
     assert!(matches!(p.error, Some(genu_core::error::Error::Convergence { .. })), "{:?}", p.error);
-    assert_eq!(p.record.rows.len(), 73);
-    assert_eq!(p.stats.len(), 73);
+    assert_eq!(p.record.rows.len(), 8);
+    assert_eq!(p.stats.len(), 8);
     // the same rows, bit for bit, as a flexion that ends before the stall
-    let before = run(&model, &FlexionOptions { end_deg: 77.0, ..opts }).unwrap();
+    let before = run(&model, &FlexionOptions { end_deg: 12.0, ..opts }).unwrap();
     let bits = |r: &Record| r.rows.iter().flatten().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>();
     assert_eq!(bits(&p.record), bits(&before));
+}
+
+#[test]
+fn a_condyle_on_the_insert_flank_rides_its_rounded_edge_without_a_stall() {
+    // 4° varus, 6° anterior slope, a 3 mm thinner insert: the medial compartment lifts off
+    // and the lateral condyle alone rides up the lateral insert's flank to its articular
+    // arc's edge (contact point beyond 31.5 mm from the midline). With the former sharp
+    // edge (53° to the side wall) the contact force jumped there and Newton stalled at 78°;
+    // over the rounded edge both solvers go through and agree (from 15° on, within 5 % or
+    // 3 N on the lateral contact and the LCL bundles, the solver-agreement bound)
+    let v = Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 };
+    let (model, qs) = flex(v);
+    assert_eq!(qs.rows.len(), 106);
+    let ml = qs.values("lateral_ml_mm").unwrap();
+    assert!(ml.iter().any(|z| *z < -31.5), "{ml:?}");
+    assert!(qs.values("medial_contact_N").unwrap().iter().all(|f| *f < 1.0));
+    let dy = run(&model, &FlexionOptions::from_model(&model, Solver::Dynamic)).unwrap();
+    for col in ["lateral_contact_N", "aLCL_force_N", "sLCL_force_N", "pLCL_force_N"] {
+        let (a, b) = (qs.values(col).unwrap(), dy.values(col).unwrap());
+        for k in 10..a.len() {
+            let d = (a[k] - b[k]).abs();
+            assert!(d <= 3.0f64.max(0.05 * b[k].abs()), "{col} at {}°: {} N (quasi-static) vs {} N (dynamic)", 5 + k, a[k], b[k]);
+        }
+    }
 }

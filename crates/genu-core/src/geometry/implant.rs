@@ -11,8 +11,11 @@
 //! `distal_radius` from `anterior_angle` (before 0°, the distal point) to `transition_angle`,
 //! then posterior radius `posterior_radius` up to `posterior_angle` — swept by a coronal arc of
 //! radius `coronal_radius` of width `condyle_width`, condyle centres `condyle_spacing` apart; a
-//! closed shell `thickness` thick. The angle φ along the profile is also the flexion angle at
-//! which that point touches a flat tibia.
+//! closed shell `thickness` thick. Beside the arc each condyle's edges are rounded (radius
+//! `edge_radius`, tangent to the arc, out to where the surface normal is `edge_end_angle` from
+//! the profile's), as real components are: a sharp edge (53° between the arc and the side
+//! wall) loaded by the insert's flank made the contact force jump there. The angle φ along the
+//! profile is also the flexion angle at which that point touches a flat tibia.
 //!
 //! Insert (each half, split at the sagittal midplane): a height field over the tray of
 //! minimum thickness `insert_thickness` at the dwell point (x = 0, z = ± spacing/2); the
@@ -66,6 +69,13 @@ pub struct ImplantParams {
     pub profile_step_deg: f64,
     /// Number of segments across each condyle's coronal arc.
     pub coronal_segments: usize,
+    /// Radius of the rounded edges beside each condyle's articular arc (mm; 0: sharp).
+    pub edge_radius: f64,
+    /// Where the rounded edge ends: its normal's angle from the profile normal (deg); the
+    /// side wall meets it there at a crease of 90° minus this.
+    pub edge_end_angle: f64,
+    /// Segments of each rounded edge.
+    pub edge_segments: usize,
 }
 
 impl Default for ImplantParams {
@@ -90,6 +100,9 @@ impl Default for ImplantParams {
             insert_grid: 1.0,
             profile_step_deg: 1.5,
             coronal_segments: 24,
+            edge_radius: 5.0,
+            edge_end_angle: 58.0,
+            edge_segments: 5,
         }
     }
 }
@@ -161,8 +174,12 @@ impl ImplantParams {
         let psi_max = (self.condyle_width / 2.0 / self.coronal_radius).asin();
         let zc = side.sign() * self.condyle_spacing / 2.0;
         let rc = self.coronal_radius;
-        // cross-section loop: outer arc (nc+1 points), then inner arc reversed (nc+1)
-        let ring = 2 * (nc + 1);
+        // cross-section loop: the outer surface — a rounded edge (turning from the side to the
+        // arc), the articular arc, the other rounded edge — then the same points a shell
+        // thickness inwards, reversed; the sides run straight inwards from the edges' ends
+        let (re, ke) = (self.edge_radius.max(0.0), if self.edge_radius > 0.0 { self.edge_segments } else { 0 });
+        let n_outer = nc + 1 + 2 * ke;
+        let ring = 2 * n_outer;
         let mut vertices = Vec::with_capacity((n_phi + 1) * ring);
         for i in 0..=n_phi {
             let phi = self.anterior_angle + (self.posterior_angle - self.anterior_angle) * i as f64 / n_phi as f64;
@@ -170,11 +187,21 @@ impl ImplantParams {
             let c = Vec3::new(cx, cy, zc);
             let n = Vec3::new(nx, ny, 0.0);
             let centre = c - rc * n;
-            let mut outer = Vec::with_capacity(nc + 1);
+            let dir = |a: f64| a.cos() * n + a.sin() * Vec3::z();
+            let mut outer = Vec::with_capacity(n_outer);
+            // an edge: normal angle from ±β_end (where the side wall starts) to ±ψ_max (the
+            // arc's end), radius re, tangent to the arc there
+            let beta_end = self.edge_end_angle.to_radians().max(psi_max);
+            let edge = |sign: f64, k: usize| {
+                let beta = sign * (beta_end + (psi_max - beta_end) * k as f64 / ke as f64);
+                centre + (rc - re) * dir(sign * psi_max) + re * dir(beta)
+            };
+            outer.extend((0..ke).map(|k| edge(-1.0, k)));
             for j in 0..=nc {
                 let psi = -psi_max + 2.0 * psi_max * j as f64 / nc as f64;
-                outer.push(centre + rc * (psi.cos() * n + psi.sin() * Vec3::z()));
+                outer.push(centre + rc * dir(psi));
             }
+            outer.extend((0..ke).rev().map(|k| edge(1.0, k)));
             let inner: Vec<Vec3> = outer.iter().map(|p| p - self.thickness * n).collect();
             vertices.extend(outer.iter().map(|p| p * 1e-3));
             vertices.extend(inner.iter().rev().map(|p| p * 1e-3));
@@ -190,7 +217,7 @@ impl ImplantParams {
         }
         // end caps: quads between outer[j] and inner[j] (loop positions j and ring-1-j)
         for (i, flip) in [(0usize, false), (n_phi, true)] {
-            for j in 0..nc {
+            for j in 0..n_outer - 1 {
                 let (a, b) = (idx(i, j), idx(i, j + 1));
                 let (c, d) = (idx(i, ring - 2 - j), idx(i, ring - 1 - j));
                 if flip {
@@ -338,10 +365,16 @@ mod tests {
         ] {
             m.check_closed(Path::new(name)).unwrap();
         }
-        let f = p.femoral_component();
-        let (lo, hi) = f.bounding_box().unwrap();
-        let ml_mm = (hi.z - lo.z) * 1e3;
-        assert!((ml_mm - 68.0).abs() < 0.5, "ML width {ml_mm} mm");
+        // the rounded edges widen each condyle beyond its 24 mm articular arc: (R_c − r_e)
+        // sin ψ_max + r_e sin β_end = 15 · 0.6 + 5 sin 58° = 13.24 mm each side of its centre;
+        // sharp, 12 mm
+        for (edge, ml) in [(5.0, 44.0 + 2.0 * (9.0 + 5.0 * 58f64.to_radians().sin())), (0.0, 44.0 + 24.0)] {
+            let f = ImplantParams { edge_radius: edge, ..p.clone() }.femoral_component();
+            f.check_closed(Path::new("femoral component")).unwrap();
+            let (lo, hi) = f.bounding_box().unwrap();
+            let ml_mm = (hi.z - lo.z) * 1e3;
+            assert!((ml_mm - ml).abs() < 0.01, "edge radius {edge} mm: ML width {ml_mm} mm");
+        }
         // profile is tangent-continuous at the transition
         let (a, na) = p.profile(p.transition_angle - 1e-9);
         let (b, nb) = p.profile(p.transition_angle + 1e-9);
@@ -352,5 +385,37 @@ mod tests {
         let ins = p.insert_half(Side::Medial);
         let (lo, hi) = ins.bounding_box().unwrap();
         assert!(lo.z.abs() < 1e-12 && (hi.z - 0.035).abs() < 1e-12);
+    }
+
+    /// The condyle's outer section turns smoothly from the articular arc over its rounded
+    /// edges (every segment by little more than the arc's own step, far below the distance
+    /// structure's 30° crease angle, so normals and walks pass), by 2 β_end = 116° in all,
+    /// and meets the side walls at a crease (their faces keep their own normals) of
+    /// 90° − β_end plus half an edge segment: 34°, where the sharp edge had 53°.
+    #[test]
+    fn rounded_condyle_edges_are_smooth_and_fine() {
+        let p = ImplantParams::default();
+        let m = p.condyle(Side::Lateral);
+        let n_outer = p.coronal_segments + 1 + 2 * p.edge_segments;
+        let ring = 2 * n_outer;
+        let outer = &m.vertices[ring * 40..ring * 40 + n_outer];
+        let turns: Vec<f64> = outer
+            .windows(3)
+            .map(|w| ((w[1] - w[0]).normalize().dot(&(w[2] - w[1]).normalize())).clamp(-1.0, 1.0).acos().to_degrees())
+            .collect();
+        let psi_max = (p.condyle_width / 2.0 / p.coronal_radius).asin().to_degrees();
+        let (arc_step, edge_step) = (2.0 * psi_max / p.coronal_segments as f64, (p.edge_end_angle - psi_max) / p.edge_segments as f64);
+        assert!(turns.iter().all(|&t| t < 1.5 * arc_step.max(edge_step)), "{turns:?} (arc {arc_step}°, edge {edge_step}°)");
+        let total: f64 = turns.iter().sum::<f64>() + edge_step;
+        assert!((total - 2.0 * p.edge_end_angle).abs() < 1e-6, "{total}°");
+        // the face normals of the first edge segment and of the side wall beside it
+        let normal = |f: usize| {
+            let [a, b, c] = m.tri(f);
+            (b - a).cross(&(c - a)).normalize()
+        };
+        let (edge, wall) = (normal(2 * (40 * ring)), normal(2 * (40 * ring + ring - 1)));
+        let crease = edge.dot(&wall).clamp(-1.0, 1.0).acos().to_degrees();
+        let want = 90.0 - p.edge_end_angle + edge_step / 2.0;
+        assert!((crease - want).abs() < 0.1 && crease > 30.0, "wall to edge {crease}° (expected {want}°)");
     }
 }
