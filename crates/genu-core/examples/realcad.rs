@@ -37,7 +37,7 @@ fn main() {
     }
     let t = std::time::Instant::now();
     let sdf = Arc::new(MeshSdf::new(fem.clone(), 30.0));
-    println!("femoral distance structure: {:?}; smooth-distance slack {:.1} µm", t.elapsed(), sdf.smooth_slack() * 1e6);
+    println!("femoral distance structure: {:?}; smooth-distance slack {:.1} µm", t.elapsed(), sdf.smooth_slack(0.0) * 1e6);
     // the insert's two halves, split at the midline of its ML extent
     let (lo, hi) = ins.bounding_box().unwrap();
     let mid = if ml_x { (lo.x + hi.x) / 2.0 } else { (lo.z + hi.z) / 2.0 };

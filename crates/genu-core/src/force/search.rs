@@ -202,9 +202,9 @@ impl SampleSearch {
         next.sort_unstable_by_key(|c| c.0);
         // the smooth distance differs from the flat one (which the lists hold) by at most the
         // target's slack (about the facets' sagitta)
-        let slack = if self.smooth { target.smooth_slack() } else { 0.0 };
-        cache.ub = next.iter().map(|c| -c.2 + slack).collect();
-        cache.lb_max = next.iter().map(|c| -c.2 - slack).fold(f64::NEG_INFINITY, f64::max);
+        let slack = |flat: f64| if self.smooth { target.smooth_slack(flat) } else { 0.0 };
+        cache.ub = next.iter().map(|c| -c.2 + slack(c.2)).collect();
+        cache.lb_max = next.iter().map(|c| -c.2 - slack(c.2)).fold(f64::NEG_INFINITY, f64::max);
         cache.candidates = next;
         cache.reference = Some(*rel);
         cache.last_eval = Some(*rel);
@@ -442,14 +442,15 @@ impl SampleSearch {
         if stale {
             self.refresh(samples, target, com, rel, &mut cache);
         }
-        // since the last evaluation every sample moved at most `e`; the distance is 1-Lipschitz,
-        // so each depth bound grows by `e` and the deepest exact depth shrinks by at most `e`
+        // since the last evaluation every sample moved at most `e`; the flat distance is
+        // 1-Lipschitz, so each depth bound (the flat depth plus the slack) grows by `e` and the
+        // deepest lower bound (the flat depth less the slack) shrinks by at most `e`
         let e = cache.last_eval.as_ref().map(bound).unwrap_or(0.0);
         cache.lb_max -= e;
         let Cache { candidates, ub, lb_max, .. } = &mut *cache;
         let floor = window.map(|w| *lb_max - w).unwrap_or(f64::NEG_INFINITY);
         let mut deepest = f64::NEG_INFINITY;
-        let slack = if self.smooth { target.smooth_slack() } else { 0.0 };
+        let slack = |flat: f64| if self.smooth { target.smooth_slack(flat) } else { 0.0 };
         let turned = *rb != Mat3::identity();
         for ((i, hint, _), u) in candidates.iter_mut().zip(ub.iter_mut()) {
             *u += e;
@@ -457,14 +458,15 @@ impl SampleSearch {
                 continue;
             }
             let y = rel.apply(&samples[*i as usize]) + com;
-            let radius = u.max(-min_depth) + slack;
+            let reach = u.max(-min_depth);
+            let radius = reach + slack(reach);
             match target.query_near(&y, radius, Some(*hint), self.smooth) {
                 Some(q) => {
                     *hint = q.face;
                     // carried to later poses by the flat distance, which is 1-Lipschitz (the
                     // smooth one may step by up to the slack where the closest face changes)
-                    *u = -q.flat + slack;
-                    deepest = deepest.max(-q.flat - slack);
+                    *u = -q.flat + slack(q.flat);
+                    deepest = deepest.max(-q.flat - slack(q.flat));
                     if -q.sd > min_depth {
                         hits.push(if turned {
                             Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() }
@@ -474,7 +476,7 @@ impl SampleSearch {
                     }
                 }
                 // farther than `radius` from the surface, outside: depth below −radius + slack
-                None => *u = -radius + 2.0 * slack,
+                None => *u = -radius + 2.0 * slack(radius),
             }
         }
         *lb_max = lb_max.max(deepest);

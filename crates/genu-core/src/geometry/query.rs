@@ -85,14 +85,27 @@ pub struct MeshSdf {
     walk: Vec<FaceWalk>,
     nodes: Vec<Node>,
     order: Vec<u32>,
-    /// A bound of |smooth − flat distance| over every face's region within `SLACK_DEPTH` of
-    /// its plane (m), see [`MeshSdf::smooth_slack`].
-    slack: f64,
+    /// |smooth − flat distance| ≤ slack.0 + slack.1 |flat| over every face's region (m, 1), see
+    /// [`MeshSdf::smooth_slack`].
+    slack: (f64, f64),
 }
 
-/// How far from the surface (m) [`MeshSdf::smooth_slack`] bounds the smooth distance's
-/// difference from the flat one: the contact search's deepest query.
-pub const SLACK_DEPTH: f64 = 2e-3;
+/// The largest |Σ_{j<k} b_j b_k e_jk| over a triangle (barycentric b ≥ 0, Σ b = 1; e = [e01,
+/// e12, e20]): at an edge's midpoint (|e_jk|/4) or at the stationary point inside, where
+/// ∂q/∂b_k is the same for all k.
+fn quadratic_max(e: [f64; 3]) -> f64 {
+    let [e01, e12, e20] = e;
+    let mut best = e.iter().map(|x| x.abs() / 4.0).fold(0.0, f64::max);
+    // e01 b1 + e20 b2 = e01 b0 + e12 b2 = e12 b1 + e20 b0 (= μ), b0 + b1 + b2 = 1
+    let m = nalgebra::Matrix4::new(0.0, e01, e20, -1.0, e01, 0.0, e12, -1.0, e20, e12, 0.0, -1.0, 1.0, 1.0, 1.0, 0.0);
+    if let Some(x) = m.lu().solve(&nalgebra::Vector4::new(0.0, 0.0, 0.0, 1.0)) {
+        let b = [x[0], x[1], x[2]];
+        if b.iter().all(|v| v.is_finite() && *v >= 0.0) {
+            best = best.max((e01 * b[0] * b[1] + e12 * b[1] * b[2] + e20 * b[2] * b[0]).abs());
+        }
+    }
+    best
+}
 
 const LEAF: usize = 4;
 
@@ -277,17 +290,17 @@ impl MeshSdf {
                 }
             })
             .collect();
-        // |smooth − flat| at p = x + h n_f over face f (x in its plane, barycentric b):
-        // ½ |Σ_{j<k} b_j b_k (v_j − v_k)·(n_k − n_j) + h (Σ_k b_k n_f·n_k − 1)|, and
-        // Σ_{j<k} b_j b_k ≤ 1/3 on the triangle
+        // |smooth − flat| at p = x + h n_f over face f (x in its plane, barycentric b, the
+        // corner normals c_k): ½ |Σ_{j<k} b_j b_k (v_j − v_k)·(c_k − c_j) + h (Σ_k b_k n_f·c_k
+        // − 1)| ≤ ½ max_b |…| + ½ |h| max_k (1 − n_f·c_k), and h is the flat distance
         let slack = (0..nf)
             .map(|i| {
                 let (v, n, cn) = (mesh.tri(i), face_normals[i], &corner_normals[i]);
-                let e = [(0, 1), (1, 2), (2, 0)].map(|(j, k)| ((v[j] - v[k]).dot(&(cn[k] - cn[j]))).abs()).into_iter().fold(0.0, f64::max);
+                let e = [(0, 1), (1, 2), (2, 0)].map(|(j, k)| (v[j] - v[k]).dot(&(cn[k] - cn[j])));
                 let tilt = cn.iter().map(|c| 1.0 - n.dot(c)).fold(0.0, f64::max);
-                0.5 * (e / 3.0 + SLACK_DEPTH * tilt)
+                (0.5 * quadratic_max(e), 0.5 * tilt)
             })
-            .fold(0.0, f64::max);
+            .fold((0.0, 0.0), |a: (f64, f64), b| (a.0.max(b.0), a.1.max(b.1)));
         MeshSdf {
             slack,
             walk,
@@ -378,11 +391,12 @@ impl MeshSdf {
     }
 
     /// A bound (m) of how far the smooth signed distance (`smooth = true`) can differ from the
-    /// flat one for points within [`SLACK_DEPTH`] of the surface — about the facets' sagitta
-    /// (s²/8R for facets of size s on a radius R). Edge and vertex features have no
+    /// flat one at a point whose flat distance is `flat` — about the facets' sagitta (s²/8R for
+    /// facets of size s on a radius R), growing slowly with the distance (by half the largest
+    /// 1 − cos of a corner normal's tilt from its face's). Edge and vertex features have no
     /// difference.
-    pub fn smooth_slack(&self) -> f64 {
-        self.slack
+    pub fn smooth_slack(&self, flat: f64) -> f64 {
+        self.slack.0 + self.slack.1 * flat.abs()
     }
 
     /// The mesh.
@@ -662,32 +676,32 @@ mod tests {
     /// The smooth distance stays within [`MeshSdf::smooth_slack`] of the flat one at points
     /// over every face (its centroid, edge midpoints and corners' neighbourhoods) from 2 mm
     /// inside to 2 mm outside — on a faceted sphere and on the TKA femoral component — and the
-    /// bound is of the facets' sagitta, not far above the largest difference found.
+    /// bound is tight: some point comes within 70 % of it.
     #[test]
     fn smooth_distance_stays_within_its_slack() {
         let femoral = crate::geometry::implant::ImplantParams::default().femoral_component();
         for (name, mesh) in [("sphere", ellipsoid_mesh(Vec3::repeat(0.022), 90, 180)), ("femoral component", femoral)] {
             let sdf = MeshSdf::new(mesh.clone(), 30.0);
-            let slack = sdf.smooth_slack();
             let mut worst: f64 = 0.0;
             for i in 0..mesh.faces.len() {
                 let [a, b, c] = mesh.tri(i);
                 let n = (b - a).cross(&(c - a)).normalize();
                 for w in [[1.0, 1.0, 1.0], [1.0, 1.0, 0.0], [0.0, 1.0, 1.0], [1.0, 0.0, 1.0], [4.0, 1.0, 1.0], [1.0, 4.0, 1.0], [1.0, 1.0, 4.0]] {
                     let x = (w[0] * a + w[1] * b + w[2] * c) / (w[0] + w[1] + w[2]);
-                    for h in [-SLACK_DEPTH, -50e-6, 0.0, 50e-6, SLACK_DEPTH] {
+                    for h in [-2e-3, -50e-6, 0.0, 50e-6, 2e-3] {
                         let p = x + h * n;
-                        if let Some(q) = sdf.query_walk(&p, 2.0 * SLACK_DEPTH, i as u32, true) {
+                        if let Some(q) = sdf.query_walk(&p, 4e-3, i as u32, true) {
                             if q.feature != Feature::Face {
                                 assert_eq!(q.sd, q.flat, "{name}, face {i}: an edge or vertex has no smooth distance");
                             }
-                            worst = worst.max((q.sd - q.flat).abs());
+                            let slack = sdf.smooth_slack(q.flat);
+                            worst = worst.max((q.sd - q.flat).abs() / slack);
                             assert!((q.sd - q.flat).abs() <= slack, "{name}, face {i}, h {h}: {:.3e} > slack {slack:.3e}", (q.sd - q.flat).abs());
                         }
                     }
                 }
             }
-            assert!(worst > 0.3 * slack, "{name}: slack {slack:.3e} far above the largest difference {worst:.3e}");
+            assert!(worst > 0.7, "{name}: the slack is far above the largest difference ({worst:.2} of it)");
         }
     }
 

@@ -82,11 +82,11 @@ impl Target {
         }
     }
 
-    /// How far the smooth distance can differ from the flat one near the surface (m; see
-    /// [`MeshSdf::smooth_slack`]); the analytic shapes' distances are exact.
-    pub fn smooth_slack(&self) -> f64 {
+    /// How far the smooth distance can differ from the flat one at a point of flat distance
+    /// `flat` (m; see [`MeshSdf::smooth_slack`]); the analytic shapes' distances are exact.
+    pub fn smooth_slack(&self, flat: f64) -> f64 {
         match self {
-            Target::Mesh(m) => m.smooth_slack(),
+            Target::Mesh(m) => m.smooth_slack(flat),
             Target::Sphere { .. } | Target::HalfSpace { .. } => 0.0,
         }
     }
