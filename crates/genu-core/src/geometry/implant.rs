@@ -177,7 +177,10 @@ impl ImplantParams {
         // cross-section loop: the outer surface — a rounded edge (turning from the side to the
         // arc), the articular arc, the other rounded edge — then the same points a shell
         // thickness inwards, reversed; the sides run straight inwards from the edges' ends
-        let (re, ke) = (self.edge_radius.max(0.0), if self.edge_radius > 0.0 { self.edge_segments } else { 0 });
+        // (no rounding for a radius outside (0, R_c) or an end angle not beyond the arc's)
+        let beta_end = self.edge_end_angle.to_radians();
+        let rounded = self.edge_radius > 0.0 && self.edge_radius < rc && beta_end > psi_max + 1e-9 && self.edge_segments > 0;
+        let (re, ke) = if rounded { (self.edge_radius, self.edge_segments) } else { (0.0, 0) };
         let n_outer = nc + 1 + 2 * ke;
         let ring = 2 * n_outer;
         let mut vertices = Vec::with_capacity((n_phi + 1) * ring);
@@ -191,7 +194,6 @@ impl ImplantParams {
             let mut outer = Vec::with_capacity(n_outer);
             // an edge: normal angle from ±β_end (where the side wall starts) to ±ψ_max (the
             // arc's end), radius re, tangent to the arc there
-            let beta_end = self.edge_end_angle.to_radians().max(psi_max);
             let edge = |sign: f64, k: usize| {
                 let beta = sign * (beta_end + (psi_max - beta_end) * k as f64 / ke as f64);
                 centre + (rc - re) * dir(sign * psi_max) + re * dir(beta)
