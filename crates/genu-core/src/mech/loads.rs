@@ -243,10 +243,9 @@ pub struct PointSum {
     t: Vec3,
     /// Σ [f]×[r]× (the levers' geometric stiffness).
     g: Mat3,
-    /// Σ kx, Σ kx [r]×, Σ [r]× kx, Σ [r]× kx [r]×.
+    /// Σ kx, Σ kx [r]×, Σ [r]× kx [r]× (Σ [r]× kx is −(Σ kx [r]×)ᵀ).
     k: Mat3,
     kr: Mat3,
-    rk: Mat3,
     rkr: Mat3,
 }
 
@@ -265,14 +264,13 @@ impl PointSum {
         let ksr = Mat3::from_columns(&[r.z * k1 - r.y * k2, r.x * k2 - r.z * k0, r.y * k0 - r.x * k1]);
         self.k += kx;
         self.kr += ksr;
-        self.rk -= ksr.transpose();
         // [r]× ksr, column by column: r × (column)
         self.rkr += Mat3::from_columns(&[r.cross(&ksr.column(0).into_owned()), r.cross(&ksr.column(1).into_owned()), r.cross(&ksr.column(2).into_owned())]);
     }
 
     /// The sum of the same points with every force and stiffness times `c`.
     pub fn scaled(&self, c: f64) -> PointSum {
-        PointSum { f: c * self.f, t: c * self.t, g: c * self.g, k: c * self.k, kr: c * self.kr, rk: c * self.rk, rkr: c * self.rkr }
+        PointSum { f: c * self.f, t: c * self.t, g: c * self.g, k: c * self.k, kr: c * self.kr, rkr: c * self.rkr }
     }
 
     /// Adds the sum to the body with dof offset `dof`.
@@ -283,7 +281,8 @@ impl PointSum {
             // pp_block with kx and levers summed: [kx, −kx[r]×; [r]×kx, −[r]×kx[r]×] + lever
             add3(&mut loads.k, o, o, &self.k);
             add3(&mut loads.k, o, o + 3, &(-self.kr));
-            add3(&mut loads.k, o + 3, o, &self.rk);
+            // [r]× kx = −(kx [r]×)ᵀ for a symmetric kx: the sum's own transpose, negated
+            add3(&mut loads.k, o + 3, o, &(-self.kr.transpose()));
             add3(&mut loads.k, o + 3, o + 3, &(self.g - self.rkr));
         }
     }
