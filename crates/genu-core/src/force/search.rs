@@ -138,6 +138,17 @@ impl SampleSearch {
         self
     }
 
+    /// How far the depths this search reports (smooth or flat, as `smooth` says) can differ
+    /// from the flat distance its lists hold, at flat distance `flat` (m): the target's slack
+    /// (about the facets' sagitta), or nothing for flat queries.
+    fn slack(&self, target: &Target, flat: f64) -> f64 {
+        if self.smooth {
+            target.smooth_slack(flat)
+        } else {
+            0.0
+        }
+    }
+
     /// Forgets the candidate list.
     pub fn reset(&self) {
         *self.cache.lock().unwrap_or_else(|e| e.into_inner()) = Cache::default();
@@ -200,9 +211,7 @@ impl SampleSearch {
             }
         }
         next.sort_unstable_by_key(|c| c.0);
-        // the smooth distance differs from the flat one (which the lists hold) by at most the
-        // target's slack (about the facets' sagitta)
-        let slack = |flat: f64| if self.smooth { target.smooth_slack(flat) } else { 0.0 };
+        let slack = |flat: f64| self.slack(target, flat);
         cache.ub = next.iter().map(|c| -c.2 + slack(c.2)).collect();
         cache.lb_max = next.iter().map(|c| -c.2 - slack(c.2)).fold(f64::NEG_INFINITY, f64::max);
         cache.candidates = next;
@@ -450,7 +459,7 @@ impl SampleSearch {
         let Cache { candidates, ub, lb_max, .. } = &mut *cache;
         let floor = window.map(|w| *lb_max - w).unwrap_or(f64::NEG_INFINITY);
         let mut deepest = f64::NEG_INFINITY;
-        let slack = |flat: f64| if self.smooth { target.smooth_slack(flat) } else { 0.0 };
+        let slack = |flat: f64| self.slack(target, flat);
         let turned = *rb != Mat3::identity();
         for ((i, hint, _), u) in candidates.iter_mut().zip(ub.iter_mut()) {
             *u += e;
@@ -476,6 +485,7 @@ impl SampleSearch {
                     }
                 }
                 // farther than `radius` from the surface, outside: depth below −radius + slack
+                // (twice the slack, to spare)
                 None => *u = -radius + 2.0 * slack(radius),
             }
         }

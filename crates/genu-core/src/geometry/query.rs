@@ -17,7 +17,9 @@
 //! is exact to second order. Its gradient and (constant per face) Hessian
 //! `½ Σ_k (n_k ∇b_kᵀ + ∇b_k n_kᵀ)` are returned for the contact Jacobians. Edge and vertex
 //! features use the exact distance to the feature, whose Hessian is `(I − nnᵀ − eeᵀ)/d`
-//! (edge) or `(I − nnᵀ)/d` (vertex) times the sign.
+//! (edge) or `(I − nnᵀ)/d` (vertex) times the sign. Each query also reports the flat distance,
+//! and [`MeshSdf::smooth_slack`] bounds how far the two differ (the smooth one is not
+//! continuous where the closest face changes, by up to that much).
 
 use crate::geometry::mesh::TriMesh;
 use crate::math::{Mat3, Vec3};
@@ -236,21 +238,21 @@ impl MeshSdf {
     /// Prepares a closed mesh (check it with [`TriMesh::check_closed`] first).
     /// `crease_deg`: adjacent faces meeting at more than this angle do not share vertex normals.
     pub fn new(mesh: TriMesh, crease_deg: f64) -> MeshSdf {
+        let cos_crease = crease_deg.to_radians().cos();
         // the edge table and the hierarchy need only the mesh: for a large mesh they are built
         // on a second thread meanwhile (the results do not depend on it)
         let side = |m: &TriMesh| (crate::geometry::mesh::EdgeTable::new(&m.faces), build_bvh(m));
         let (normals, (edges, (nodes, order))) = if mesh.faces.len() >= 8192 {
             std::thread::scope(|s| {
                 let h = s.spawn(|| side(&mesh));
-                let n = Self::normals(&mesh, crease_deg);
+                let n = Self::normals(&mesh, cos_crease);
                 (n, h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
             })
         } else {
-            (Self::normals(&mesh, crease_deg), side(&mesh))
+            (Self::normals(&mesh, cos_crease), side(&mesh))
         };
         let (face_normals, bary_grads, vertex_normals, corner_normals) = normals;
         let nf = mesh.faces.len();
-        let cos_crease = crease_deg.to_radians().cos();
         let edge_normals = (0..nf)
             .map(|i| {
                 [0, 1, 2].map(|k| {
@@ -318,9 +320,9 @@ impl MeshSdf {
     }
 
     /// Face normals, barycentric gradients, angle-weighted vertex normals and crease-aware
-    /// corner normals.
+    /// corner normals (faces meeting at a cosine below `cos_crease` do not share them).
     #[allow(clippy::type_complexity)]
-    fn normals(mesh: &TriMesh, crease_deg: f64) -> (Vec<Vec3>, Vec<[Vec3; 3]>, Vec<Vec3>, Vec<[Vec3; 3]>) {
+    fn normals(mesh: &TriMesh, cos_crease: f64) -> (Vec<Vec3>, Vec<[Vec3; 3]>, Vec<Vec3>, Vec<[Vec3; 3]>) {
         let nf = mesh.faces.len();
         let mut face_normals = Vec::with_capacity(nf);
         let mut bary_grads = Vec::with_capacity(nf);
@@ -371,7 +373,6 @@ impl MeshSdf {
                 fill[v as usize] += 1;
             }
         }
-        let cos_crease = crease_deg.to_radians().cos();
         let corner_normals: Vec<[Vec3; 3]> = (0..nf)
             .map(|i| {
                 let f = mesh.faces[i];
