@@ -1,13 +1,15 @@
 //! Candidate search for sampled contacts: which samples of body A can touch target B.
 //!
-//! A candidate list (samples inside B, to `FULL_FAR` deep, or less than `skin` outside it, at a
-//! reference relative pose) stays exact
-//! until some sample may have moved `skin/2` relative to B, bounded by `‖ΔR‖_F r_max + |Δt|`;
-//! it is then rebuilt, culling whole clusters of samples first. While the list is empty (a
-//! lifted-off contact) each cluster keeps its own lower bound of its samples' distance and its
-//! own reference pose, and so does each sample: a cluster whose centre may have come near is
-//! opened, and only its samples that may have come near (by their own exact displacement since
-//! the reference pose) are measured again.
+//! A candidate list (samples inside B, to `FULL_FAR` deep, or less than its reach outside it,
+//! at a reference relative pose) stays exact until some sample may have moved half the reach
+//! relative to B, bounded by `‖ΔR‖_F r_max + |Δt|`; it is then rebuilt, by flood fill from the
+//! previous list or, if that finds nothing, by a full search culling whole clusters of samples
+//! first. The reach is the skin beyond the nearest sample: the skin while the contact is
+//! closed, and while it hovers open (up to `HOVER` away) the list holds the samples that may
+//! touch soonest. Only farther off is the list empty: each cluster then keeps its own lower
+//! bound of its samples' distance and its own reference pose, and so does each sample: a
+//! cluster whose centre may have come near is opened, and only its samples that may have come
+//! near (by their own exact displacement since the reference pose) are measured again.
 //! Results never depend on when the list was built: every candidate is evaluated exactly, and
 //! a non-candidate is provably outside B. The lists hold the target's flat (faceted) distance;
 //! the smooth distance the hits report differs from it by at most the target's
@@ -22,7 +24,15 @@ use std::sync::Mutex;
 
 
 /// How far (m) the full search of an empty list measures the samples' clearance.
-const FULL_FAR: f64 = 2e-3;
+const FULL_FAR: f64 = 5e-3;
+
+/// A lifted-off contact whose nearest sample is within this clearance (m) of the target keeps
+/// a candidate list of the samples within the skin beyond the nearest one, rather than
+/// per-cluster bounds: with the insert sliding ≈ 0.4 mm per degree under a condyle hovering
+/// above it, the bounds would have most clusters measured again at every angle (a lifted-off
+/// compartment cost more than one in contact). The list's reach stays within `FULL_FAR`, the
+/// radius of its queries.
+const HOVER: f64 = FULL_FAR - 0.1e-3;
 
 /// An empty list's clusters are checked against at most this many reference poses before the
 /// full search runs again.
@@ -42,6 +52,10 @@ struct Cache {
     seen: Vec<bool>,
     /// Lower bound of every non-candidate's signed distance at the reference pose (m).
     margin: f64,
+    /// The distance (m) below which the next flood fill lists a sample: the skin beyond the
+    /// list's nearest sample while that hovers outside the target (at most `HOVER` away),
+    /// else the skin; 0 before the first list.
+    reach: f64,
     /// Per candidate: an upper bound of its penetration depth at `last_eval` (m).
     ub: Vec<f64>,
     /// The relative pose of the last evaluation.
@@ -149,41 +163,78 @@ impl SampleSearch {
         }
     }
 
+    /// The distance a list reaches whose nearest sample is `nearest` away (m).
+    fn reach_beyond(&self, nearest: f64) -> f64 {
+        self.skin + nearest.max(0.0)
+    }
+
     /// Forgets the candidate list.
     pub fn reset(&self) {
         *self.cache.lock().unwrap_or_else(|e| e.into_inner()) = Cache::default();
     }
 
-    fn refresh(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) {
-        // a candidate is inside B (at any depth: a mesh query is bounded on both sides of the
-        // surface, so the bound is `FULL_FAR`) or less than the skin outside it
-        let eval = |i: u32, hint: Option<u32>| {
+    /// Flood fill from the previous candidates over the samples' adjacency: pushes to `next`
+    /// every sample reached whose distance is below `reach` (inside B at any depth: a mesh
+    /// query is bounded on both sides of the surface, so the bound is `FULL_FAR`), expanding
+    /// from each; returns the smallest distance of the samples reached but not pushed.
+    #[allow(clippy::too_many_arguments)]
+    fn fill(&self, nb: &[Vec<u32>], samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache, reach: f64, next: &mut Vec<(u32, u32, f64)>) -> f64 {
+        cache.seen.clear();
+        cache.seen.resize(samples.len(), false);
+        let mut queue: Vec<(u32, Option<u32>)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
+        queue.extend(cache.candidates.iter().map(|&(i, h, _)| (i, Some(h))));
+        for &(i, _) in &queue {
+            cache.seen[i as usize] = true;
+        }
+        let mut beyond = f64::INFINITY;
+        while let Some((i, hint)) = queue.pop() {
             let y = rel.apply(&samples[i as usize]) + com;
-            target.query_near(&y, FULL_FAR, hint, false).filter(|q| q.sd < self.skin).map(|q| (q.face, q.sd))
-        };
-        let mut next: Vec<(u32, u32, f64)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
-        if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
-            // flood fill from the previous candidates
-            cache.seen.clear();
-            cache.seen.resize(samples.len(), false);
-            let mut queue: Vec<(u32, Option<u32>)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
-            queue.extend(cache.candidates.iter().map(|&(i, h, _)| (i, Some(h))));
-            for &(i, _) in &queue {
-                cache.seen[i as usize] = true;
-            }
-            while let Some((i, hint)) = queue.pop() {
-                if let Some((face, sd)) = eval(i, hint) {
-                    next.push((i, face, sd));
+            match target.query_near(&y, FULL_FAR, hint, false) {
+                Some(q) if q.sd < reach => {
+                    next.push((i, q.face, q.sd));
                     for &j in &nb[i as usize] {
                         if !cache.seen[j as usize] {
                             cache.seen[j as usize] = true;
-                            queue.push((j, Some(face)));
+                            queue.push((j, Some(q.face)));
                         }
                     }
                 }
+                Some(q) => beyond = beyond.min(q.sd),
+                None => {}
             }
         }
-        let mut margin = self.skin;
+        beyond
+    }
+
+    fn refresh(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) {
+        let mut reach = if cache.reach > 0.0 { cache.reach } else { self.skin };
+        let mut next: Vec<(u32, u32, f64)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
+        if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
+            let beyond = self.fill(nb, samples, target, com, rel, cache, reach, &mut next);
+            if next.is_empty() && beyond <= HOVER {
+                // every listed sample moved beyond the reach (a contact lifting off faster
+                // than the list follows): fill again to the skin beyond the nearest of them
+                reach = self.reach_beyond(beyond);
+                self.fill(nb, samples, target, com, rel, cache, reach, &mut next);
+            }
+        }
+        let mut margin = reach;
+        if !next.is_empty() {
+            // the list reaches the skin beyond its nearest sample: while that hovers outside
+            // the target the list holds the samples that may touch soonest
+            let nearest = next.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
+            if nearest > HOVER {
+                next.clear();
+            } else {
+                let want = self.reach_beyond(nearest);
+                if want < reach {
+                    next.retain(|c| c.2 < want);
+                    margin = want;
+                }
+                // a wider reach takes effect at the next fill (this one stopped at `reach`)
+                cache.reach = want;
+            }
+        }
         cache.cluster_lb.clear();
         cache.cluster_ref.clear();
         cache.cluster_poses.clear();
@@ -202,12 +253,47 @@ impl SampleSearch {
             }
             let clear = lbs.iter().copied().fold(f64::INFINITY, f64::min);
             margin = clear.clamp(0.0, FULL_FAR);
+            cache.reach = self.skin;
+            if next.is_empty() && clear <= HOVER {
+                // hovering: measure every sample whose bound is below the reach of a list
+                // `HOVER` away; if the nearest is within `HOVER`, list those within the skin
+                // beyond it (every other sample is at least that far), else keep the
+                // measurements as the samples' bounds
+                let mut near: Vec<(u32, u32, f64)> = Vec::new();
+                for (k, (_, _, members)) in self.clusters.iter().enumerate() {
+                    let mut hint = cache.cluster_hints[k];
+                    for &i in members {
+                        if cache.sample_lb[i as usize] >= self.reach_beyond(HOVER) {
+                            continue;
+                        }
+                        let y = rel.apply(&samples[i as usize]) + com;
+                        if let Some(q) = target.query_near(&y, FULL_FAR, (hint != u32::MAX).then_some(hint), false) {
+                            hint = q.face;
+                            near.push((i, q.face, q.sd));
+                        }
+                    }
+                }
+                let nearest = near.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
+                if nearest <= HOVER {
+                    let want = self.reach_beyond(nearest);
+                    next.extend(near.into_iter().filter(|c| c.2 < want));
+                    margin = want;
+                    cache.reach = want;
+                } else {
+                    for &(i, _, sd) in &near {
+                        cache.sample_lb[i as usize] = cache.sample_lb[i as usize].max(sd);
+                    }
+                    for (lb, (_, _, members)) in lbs.iter_mut().zip(&self.clusters) {
+                        *lb = members.iter().map(|&i| cache.sample_lb[i as usize]).fold(f64::INFINITY, f64::min);
+                    }
+                }
+            } else if !next.is_empty() {
+                margin = margin.min(self.skin);
+            }
             if next.is_empty() {
                 cache.cluster_ref = vec![0; lbs.len()];
                 cache.cluster_lb = lbs;
                 cache.cluster_poses.push(*rel);
-            } else {
-                margin = margin.min(self.skin);
             }
         }
         next.sort_unstable_by_key(|c| c.0);
@@ -539,7 +625,8 @@ mod tests {
     /// Along a path that slides and tilts a plate under a sphere while the gap closes to a
     /// penetration and opens again (a compartment touching down and lifting off), a search
     /// that keeps its candidate list and cluster bounds finds exactly the hits of a fresh
-    /// search at every pose.
+    /// search at every pose. The path passes through all three states of the list: empty
+    /// with cluster bounds (gap > `HOVER`), hovering and touching.
     #[test]
     fn kept_lists_and_cluster_bounds_find_what_a_fresh_search_finds() {
         let (pts, nb) = plate();
@@ -548,10 +635,11 @@ mod tests {
         for smooth in [true, false] {
             let kept = SampleSearch::new(&pts, 50e-6, smooth).with_neighbours(nb.clone());
             let mut seen_hits = 0;
+            let (mut far, mut hovering) = (0, 0);
             for k in 0..400 {
                 let t = k as f64 / 399.0;
-                // gap from +1.5 mm down to −40 µm at t = 0.5 and back; sliding ±6 mm; tilting
-                let gap = -40e-6 + 1.54e-3 * (2.0 * t - 1.0).powi(2);
+                // gap from +7 mm down to −40 µm at t = 0.5 and back; sliding ±6 mm; tilting
+                let gap = -40e-6 + 7.04e-3 * (2.0 * t - 1.0).powi(2);
                 let r = exp_so3(&Vec3::new(0.02 * (6.0 * t).sin(), 0.3 * t, 0.015 * (4.0 * t).cos()));
                 let slide = Vec3::new(6e-3 * (3.0 * t).sin(), 0.0, 2e-3 * t);
                 // the plate's centre sits `gap` below the sphere's bottom, shifted by `slide`
@@ -563,9 +651,13 @@ mod tests {
                 let key = |h: &Vec<Hit>| h.iter().map(|x| (x.idx, x.depth.to_bits())).collect::<Vec<_>>();
                 assert_eq!(key(&a), key(&b), "smooth {smooth}, pose {k} (gap {gap:.2e} m)");
                 seen_hits += a.len();
+                let cache = kept.cache.lock().unwrap();
+                far += (!cache.cluster_lb.is_empty()) as usize;
+                hovering += (a.is_empty() && !cache.candidates.is_empty()) as usize;
             }
-            // the path does touch down
+            // the path does touch down, hover and lift off beyond `HOVER`
             assert!(seen_hits > 100, "{seen_hits}");
+            assert!(far > 20 && hovering > 100, "far {far}, hovering {hovering}");
         }
     }
 
