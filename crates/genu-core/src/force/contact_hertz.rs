@@ -158,7 +158,31 @@ impl HertzContact {
         params: HertzParams,
         friction: Option<Friction>,
     ) -> HertzContact {
-        // candidate lists over the nodes, refreshed by flood fill across the grid
+        let search = Self::search_for(&grid);
+        Self::with_search(name, body_a, grid, search, body_b, target, target_com, params, friction)
+    }
+
+    /// Creates the contact with a prepared candidate search over the grid's nodes: one
+    /// [`HertzContact::search_for`] built for the same grid, moved rigidly with it
+    /// ([`SampleSearch::moved`]) if the grid was (the model caches one per insert surface).
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_search(
+        name: String,
+        body_a: usize,
+        grid: HeightGrid,
+        search: SampleSearch,
+        body_b: usize,
+        target: Target,
+        target_com: Vec3,
+        params: HertzParams,
+        friction: Option<Friction>,
+    ) -> HertzContact {
+        HertzContact { name, body_a, grid, body_b, target, target_com, params, friction, search, state: Mutex::new(PeakState::default()) }
+    }
+
+    /// The candidate search over a grid's nodes: lists refreshed by flood fill across the
+    /// grid.
+    pub fn search_for(grid: &HeightGrid) -> SampleSearch {
         let nb: Vec<Vec<u32>> = (0..grid.points.len())
             .map(|k| {
                 let (i, j) = ((k / grid.nv) as i64, (k % grid.nv) as i64);
@@ -173,8 +197,7 @@ impl HertzContact {
         // skin 50 µm: the insert slides ≈ 0.4 mm per degree under the condyle, so the list is
         // rebuilt about once per angle whatever the skin, and a thin one lists fewer nodes
         // (a TKA flexion: 4 % fewer instructions than 0.1 mm; 30 µm rebuilds within an angle)
-        let search = SampleSearch::new(&grid.points, 0.05e-3, true).with_neighbours(nb);
-        HertzContact { name, body_a, grid, body_b, target, target_com, params, friction, search, state: Mutex::new(PeakState::default()) }
+        SampleSearch::new(&grid.points, 0.05e-3, true).with_neighbours(nb)
     }
 
     /// Depth of node `k` at relative pose `rel` (B-from-A), walking from its hint.

@@ -20,7 +20,7 @@
 use crate::geometry::target::Target;
 use crate::math::{Mat3, Vec3};
 use crate::mech::Pose;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 
 /// How far (m) the full search of an empty list measures the samples' clearance.
@@ -95,12 +95,15 @@ pub struct SampleSearch {
     pub skin: f64,
     /// Use the target's smooth signed distance.
     pub smooth: bool,
-    clusters: Vec<(Vec3, f64, Vec<u32>)>,
+    /// Per cluster: its centre (m).
+    centres: Vec<Vec3>,
+    /// Per cluster: its radius about the centre (m) and its members (shared by moved copies).
+    clusters: Arc<[(f64, Vec<u32>)]>,
     /// Per sample: its distance from its cluster's centre (m).
-    offsets: Vec<f64>,
+    offsets: Arc<[f64]>,
     centroid: Vec3,
     r_max: f64,
-    neighbours: Option<Vec<Vec<u32>>>,
+    neighbours: Option<Arc<[Vec<u32>]>>,
     cache: Mutex<Cache>,
 }
 
@@ -109,6 +112,7 @@ impl Clone for SampleSearch {
         SampleSearch {
             skin: self.skin,
             smooth: self.smooth,
+            centres: self.centres.clone(),
             clusters: self.clusters.clone(),
             offsets: self.offsets.clone(),
             centroid: self.centroid,
@@ -133,8 +137,9 @@ impl SampleSearch {
         SampleSearch {
             skin,
             smooth,
-            clusters,
-            offsets,
+            centres: clusters.iter().map(|c| c.0).collect(),
+            clusters: clusters.into_iter().map(|(_, r, m)| (r, m)).collect(),
+            offsets: offsets.into(),
             centroid,
             r_max: samples.iter().map(|s| (s - centroid).norm()).fold(0.0, f64::max),
             neighbours: None,
@@ -148,8 +153,20 @@ impl SampleSearch {
     /// connected regions that move continuously (a condyle on a dish); when the previous list
     /// is empty the full search runs.
     pub fn with_neighbours(mut self, neighbours: Vec<Vec<u32>>) -> SampleSearch {
-        self.neighbours = Some(neighbours);
+        self.neighbours = Some(neighbours.into());
         self
+    }
+
+    /// The same search for its samples moved rigidly by `pose` (x ↦ R x + p): the clusters'
+    /// centres and the samples' centroid move with them, the clusters' members, radii and
+    /// offsets and the adjacency are unchanged (an empty candidate list).
+    pub fn moved(&self, pose: &Pose) -> SampleSearch {
+        let mut s = self.clone();
+        for c in &mut s.centres {
+            *c = pose.apply(c);
+        }
+        s.centroid = pose.apply(&s.centroid);
+        s
     }
 
     /// How far the depths this search reports (smooth or flat, as `smooth` says) can differ
@@ -260,7 +277,7 @@ impl SampleSearch {
                 // beyond it (every other sample is at least that far), else keep the
                 // measurements as the samples' bounds
                 let mut near: Vec<(u32, u32, f64)> = Vec::new();
-                for (k, (_, _, members)) in self.clusters.iter().enumerate() {
+                for (k, (_, members)) in self.clusters.iter().enumerate() {
                     let mut hint = cache.cluster_hints[k];
                     for &i in members {
                         if cache.sample_lb[i as usize] >= self.reach_beyond(HOVER) {
@@ -283,7 +300,7 @@ impl SampleSearch {
                     for &(i, _, sd) in &near {
                         cache.sample_lb[i as usize] = cache.sample_lb[i as usize].max(sd);
                     }
-                    for (lb, (_, _, members)) in lbs.iter_mut().zip(&self.clusters) {
+                    for (lb, (_, members)) in lbs.iter_mut().zip(self.clusters.iter()) {
                         *lb = members.iter().map(|&i| cache.sample_lb[i as usize]).fold(f64::INFINITY, f64::min);
                     }
                 }
@@ -315,7 +332,7 @@ impl SampleSearch {
     /// walks).
     #[allow(clippy::too_many_arguments)]
     fn scan_cluster(&self, k: usize, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, hints: &mut [u32], sample_lb: &mut [f64], recent: &mut u32, next: &mut Vec<(u32, u32, f64)>) -> f64 {
-        let (centre, radius, members) = &self.clusters[k];
+        let ((radius, members), centre) = (&self.clusters[k], &self.centres[k]);
         let c = rel.apply(centre) + com;
         // every member is within its offset of the centre, and the distance is 1-Lipschitz
         let from_centre = |sd_c: f64, sample_lb: &mut [f64]| {
@@ -386,7 +403,7 @@ impl SampleSearch {
         // answer (a hierarchy search out to radius + `FULL_FAR` costs tens of walks)
         let mut recent = u32::MAX;
         let Cache { cluster_lb, cluster_ref, cluster_poses, cluster_hints, sample_lb, .. } = cache;
-        for (k, (centre, radius, members)) in self.clusters.iter().enumerate() {
+        for (k, ((radius, members), centre)) in self.clusters.iter().zip(&self.centres).enumerate() {
             let r0 = cluster_ref[k] as usize;
             let (dr, dt) = &moves[r0];
             if cluster_lb[k] - ((dr * centre + dt).norm() + theta[r0] * radius) >= half {
@@ -467,7 +484,7 @@ impl SampleSearch {
         // (lower bound of the members' distances, the centre's distance, k)
         let mut order: Vec<(f64, f64, usize)> = Vec::with_capacity(self.clusters.len());
         let mut recent = u32::MAX;
-        for (k, (centre, radius, _)) in self.clusters.iter().enumerate() {
+        for (k, ((radius, _), centre)) in self.clusters.iter().zip(&self.centres).enumerate() {
             let c = rel.apply(centre) + com;
             if target.distance_lower_bound(&c) > radius + reach(below) {
                 continue;
@@ -488,7 +505,7 @@ impl SampleSearch {
             if lb > best {
                 break;
             }
-            let (centre, _, members) = &self.clusters[k];
+            let (centre, members) = (&self.centres[k], &self.clusters[k].1);
             let mut hint = cache.cluster_hints[k];
             for &i in members {
                 // a member this far from the centre cannot beat `best`

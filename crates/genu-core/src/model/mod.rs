@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::force::bushing::Bushing;
 use crate::force::contact_ef::{foundation_modulus, FoundationContact};
 use crate::force::contact_hertz::{HertzContact, HertzParams};
+use crate::force::search::SampleSearch;
 use crate::geometry::height_grid::HeightGrid;
 use crate::force::friction::Friction;
 use crate::force::gravity::Gravity;
@@ -459,11 +460,21 @@ mod cache {
         M.get(mesh, ptr(mesh), || mesh.mass_properties(1.0))
     }
 
-    /// A mesh's height grid along `dir` at `spacing` (mesh frame), sampled once per key.
-    pub fn height_grid(mesh: &Arc<TriMesh>, dir: &Vec3, spacing: f64) -> std::result::Result<HeightGrid, String> {
-        static M: Memo<(usize, [u64; 4]), std::result::Result<HeightGrid, String>> = Memo::new();
+    /// A sampled surface's height grid and the candidate search over its nodes, in its mesh's
+    /// frame, or why the mesh cannot be sampled.
+    pub type Surface = std::result::Result<Arc<(HeightGrid, SampleSearch)>, String>;
+
+    /// A mesh's height grid along `dir` at `spacing` and its nodes' candidate search (mesh frame),
+    /// built once per key.
+    pub fn height_grid(mesh: &Arc<TriMesh>, dir: &Vec3, spacing: f64) -> Surface {
+        static M: Memo<(usize, [u64; 4]), Surface> = Memo::new();
         let key = (ptr(mesh), [dir.x.to_bits(), dir.y.to_bits(), dir.z.to_bits(), spacing.to_bits()]);
-        M.get(mesh, key, || HeightGrid::from_mesh(mesh, dir, spacing))
+        M.get(mesh, key, || {
+            HeightGrid::from_mesh(mesh, dir, spacing).map(|g| {
+                let search = HertzContact::search_for(&g);
+                Arc::new((g, search))
+            })
+        })
     }
 
     /// The distance structure of a mesh placed by `pose`, built once per (mesh, pose).
@@ -926,11 +937,14 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 let k = ctx.positive(&required(&c.stiffness_n_per_mm_e, "stiffness_n_per_mm_e")?, &f("stiffness_n_per_mm_e"))?;
                 let e = ctx.positive(&required(&c.exponent, "exponent")?, &f("exponent"))?;
                 let grid_mm = c.grid_mm.as_ref().map(|v| ctx.positive(v, &f("grid_mm"))).transpose()?.unwrap_or(1.0);
-                let grid = cache::height_grid(&smesh, &dir, grid_mm * units::MM)
-                    .map_err(|m| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}': {m}", c.sampled.get_ref())))?
-                    .mapped(|p| in_body.apply(p));
+                // the grid and its candidate search are built once per insert surface, in its
+                // mesh's frame, and moved rigidly to the part's place in its body
+                let surface = cache::height_grid(&smesh, &dir, grid_mm * units::MM)
+                    .map_err(|m| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}': {m}", c.sampled.get_ref())))?;
+                let grid = surface.0.clone().mapped(|p| in_body.apply(p));
+                let search = surface.1.moved(&in_body);
                 let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max };
-                let hc = HertzContact::new(c.name.get_ref().clone(), sb, grid, tb, Target::Mesh(sdf), Vec3::zeros(), params, friction);
+                let hc = HertzContact::with_search(c.name.get_ref().clone(), sb, grid, search, tb, Target::Mesh(sdf), Vec3::zeros(), params, friction);
                 forces.push(Box::new(hc));
             }
             "foundation" => {
