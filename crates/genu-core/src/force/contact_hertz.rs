@@ -456,8 +456,9 @@ impl ForceElement for HertzContact {
         drop(st);
         Some(match peaks.iter().map(|p| p.delta).fold(f64::NEG_INFINITY, f64::max) {
             d if d.is_finite() => -d,
-            // no node within MARGIN: the nodes' nearest approach
-            _ => self.search.clearance(&self.grid.points, &self.target, &self.target_com, &rel, below),
+            // no node within MARGIN: the nodes' nearest approach (known if the search has just
+            // rebuilt its list here)
+            _ => self.search.nearest_at(&rel).unwrap_or_else(|| self.search.clearance(&self.grid.points, &self.target, &self.target_com, &rel, below)),
         })
     }
 

@@ -56,6 +56,9 @@ struct Cache {
     /// list's nearest sample while that hovers outside the target (at most `HOVER` away),
     /// else the skin; 0 before the first list.
     reach: f64,
+    /// The smallest flat distance of any sample at `reference` (m), NaN if the list does not
+    /// prove it.
+    nearest: f64,
     /// Per candidate: an upper bound of its penetration depth at `last_eval` (m).
     ub: Vec<f64>,
     /// The relative pose of the last evaluation.
@@ -272,25 +275,32 @@ impl SampleSearch {
             margin = clear.clamp(0.0, FULL_FAR);
             cache.reach = self.skin;
             if next.is_empty() && clear <= HOVER {
-                // hovering: measure every sample whose bound is below the reach of a list
-                // `HOVER` away; if the nearest is within `HOVER`, list those within the skin
-                // beyond it (every other sample is at least that far), else keep the
-                // measurements as the samples' bounds
+                // hovering: measure the samples nearest first (by their clusters' bounds) until
+                // no other can be within the skin of the nearest measured (nor of `HOVER`); if
+                // the nearest is within `HOVER`, list those within the skin beyond it (every
+                // other sample is at least that far), else keep the measurements as the
+                // samples' bounds
+                let mut order: Vec<usize> = (0..lbs.len()).filter(|&k| lbs[k] < self.reach_beyond(HOVER)).collect();
+                order.sort_by(|&a, &b| lbs[a].total_cmp(&lbs[b]).then(a.cmp(&b)));
                 let mut near: Vec<(u32, u32, f64)> = Vec::new();
-                for (k, (_, members)) in self.clusters.iter().enumerate() {
+                let mut nearest = f64::INFINITY;
+                for k in order {
+                    if lbs[k] >= self.reach_beyond(nearest.min(HOVER)) {
+                        break;
+                    }
                     let mut hint = cache.cluster_hints[k];
-                    for &i in members {
-                        if cache.sample_lb[i as usize] >= self.reach_beyond(HOVER) {
+                    for &i in &self.clusters[k].1 {
+                        if cache.sample_lb[i as usize] >= self.reach_beyond(nearest.min(HOVER)) {
                             continue;
                         }
                         let y = rel.apply(&samples[i as usize]) + com;
                         if let Some(q) = target.query_near(&y, FULL_FAR, (hint != u32::MAX).then_some(hint), false) {
                             hint = q.face;
+                            nearest = nearest.min(q.sd);
                             near.push((i, q.face, q.sd));
                         }
                     }
                 }
-                let nearest = near.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
                 if nearest <= HOVER {
                     let want = self.reach_beyond(nearest);
                     next.extend(near.into_iter().filter(|c| c.2 < want));
@@ -314,6 +324,9 @@ impl SampleSearch {
             }
         }
         next.sort_unstable_by_key(|c| c.0);
+        // the list's nearest sample is the nearest of all when no other can be nearer
+        let nearest = next.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
+        cache.nearest = if nearest <= margin { nearest } else { f64::NAN };
         let slack = |flat: f64| self.slack(target, flat);
         cache.ub = next.iter().map(|c| -c.2 + slack(c.2)).collect();
         cache.lb_max = next.iter().map(|c| -c.2 - slack(c.2)).fold(f64::NEG_INFINITY, f64::max);
@@ -464,6 +477,14 @@ impl SampleSearch {
             cluster_ref[k] = r;
         }
         true
+    }
+
+    /// The smallest flat signed distance of any sample to the target at relative pose `rel`,
+    /// if the candidate list was last rebuilt at exactly this pose and proves it (every other
+    /// sample is farther): what [`SampleSearch::clearance`] would measure, for free.
+    pub fn nearest_at(&self, rel: &Pose) -> Option<f64> {
+        let cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
+        (cache.reference.as_ref() == Some(rel) && cache.nearest.is_finite()).then_some(cache.nearest)
     }
 
     /// The smallest signed distance of any sample to the target at relative pose `rel`
