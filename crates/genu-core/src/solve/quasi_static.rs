@@ -13,7 +13,9 @@
 //! Damped Newton: solve `(−J + μ S) δ = Q` by LU (μ = 0 first, a Levenberg shift when the
 //! step fails), cap the step at `max_step_m` / `max_step_rad` (caps that double after each
 //! full capped step, up to 8×, and fall back after a cut one), and backtrack on the merit
-//! `½ (|f|² + |τ/L|²)`. Converged when every force component is below `tol_force_n` and every
+//! `½ (|f|² + |τ/L|²)`; near the solution (residual below 0.03 N, 3e-3 N·m) a full step's
+//! trial is evaluated without its Jacobian, evaluated again with it only if it does not
+//! converge. Converged when every force component is below `tol_force_n` and every
 //! torque below `tol_torque_nm`; or, when no descent is left, a step had to be cut 16-fold
 //! and removed less than a quarter of the merit, or the merit stagnates (the
 //! stiction band of friction, whose coefficient falls with slip speed, and the switching of
@@ -32,6 +34,11 @@ use nalgebra::{DMatrix, DVector};
 /// The step caps grow to at most this multiple of `max_step_m` / `max_step_rad` while full
 /// capped steps are accepted (the first angle's pose moves millimetres from the assembly).
 const MAX_REACH: f64 = 8.0;
+
+/// A Newton step from a residual below these (N, N·m) is expected to converge: its trial is
+/// evaluated without the Jacobian first.
+const LAZY_FORCE_N: f64 = 0.03;
+const LAZY_TORQUE_NM: f64 = 0.003;
 
 /// Newton settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -158,6 +165,7 @@ impl StaticSolver {
         let inv_dt = prev.as_ref().map(|p| 1.0 / p.dt).unwrap_or(0.0);
         let mut mu = 0.0;
         Self::with_velocity(sys, states, &prev);
+        self.loads.want_jacobian = true;
         sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
         report.evaluations += 1;
         sys.check_finite(scenario, at, states, &self.outputs)?;
@@ -196,6 +204,15 @@ impl StaticSolver {
                 phi = self.merit(sys, &self.loads.q);
                 continue;
             }
+            if !self.loads.want_jacobian {
+                // the accepted trial was evaluated without its Jacobian, expected to converge:
+                // evaluate it again, with it
+                self.loads.want_jacobian = true;
+                sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
+                report.evaluations += 1;
+                fresh = true;
+                phi = self.merit(sys, &self.loads.q);
+            }
             // A = −(K + D/Δt) + μ S
             let mut a: DMatrix<f64> = -(&self.loads.k + &self.loads.d * inv_dt);
             let diag_scale = (0..n).map(|i| a[(i, i)].abs()).fold(0.0, f64::max).max(1.0);
@@ -226,6 +243,10 @@ impl StaticSolver {
             for _ in 0..12 {
                 let mut trial = sys.moved(states, &(alpha * &delta));
                 Self::with_velocity(sys, &mut trial, &prev);
+                // near the solution a full Newton step converges (quadratically): its trial
+                // is evaluated without the Jacobian (≈ 16 % of an evaluation), which is only
+                // wanted if it does not
+                self.trial.want_jacobian = capped || rf > LAZY_FORCE_N || rt > LAZY_TORQUE_NM;
                 sys.evaluate_mode(&trial, &mut self.trial, &mut self.outputs, o.viscous_damping);
                 report.evaluations += 1;
                 fresh = false;
