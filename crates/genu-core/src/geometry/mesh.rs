@@ -160,7 +160,10 @@ impl TriMesh {
     /// Scans the directed edges: an edge used twice in the same direction is an error; returns
     /// the number of boundary edges (without a reverse twin) and the first one.
     fn edge_scan(&self, name: &Path) -> Result<(usize, Option<(u32, u32)>)> {
-        let edges = EdgeTable::new(&self.faces);
+        Self::edge_scan_of(&EdgeTable::new(&self.faces), name)
+    }
+
+    fn edge_scan_of(edges: &EdgeTable, name: &Path) -> Result<(usize, Option<(u32, u32)>)> {
         if let Some((a, b)) = edges.duplicate {
             return Err(mesh_err(
                 name,
@@ -181,7 +184,13 @@ impl TriMesh {
     /// Checks that the mesh is closed and consistently, outwardly oriented — required where
     /// inside/outside or a volume is needed (mass from density).
     pub fn check_closed(&self, name: &Path) -> Result<()> {
-        let (boundary, first) = self.edge_scan(name)?;
+        self.check_closed_with(&EdgeTable::new(&self.faces), name)
+    }
+
+    /// As [`TriMesh::check_closed`], with the mesh's edge table built already (it depends on the
+    /// faces only: a transformed copy's table is the same).
+    pub fn check_closed_with(&self, edges: &EdgeTable, name: &Path) -> Result<()> {
+        let (boundary, first) = Self::edge_scan_of(edges, name)?;
         if let Some((a, b)) = first {
             let mut ab = [a, b];
             ab.sort();

@@ -21,7 +21,7 @@
 //! and [`MeshSdf::smooth_slack`] bounds how far the two differ (the smooth one is not
 //! continuous where the closest face changes, by up to that much).
 
-use crate::geometry::mesh::TriMesh;
+use crate::geometry::mesh::{EdgeTable, TriMesh};
 use crate::math::{Mat3, Vec3};
 
 /// Which feature of a triangle is closest to a query point.
@@ -238,10 +238,16 @@ impl MeshSdf {
     /// Prepares a closed mesh (check it with [`TriMesh::check_closed`] first).
     /// `crease_deg`: adjacent faces meeting at more than this angle do not share vertex normals.
     pub fn new(mesh: TriMesh, crease_deg: f64) -> MeshSdf {
+        Self::with_edges(mesh, crease_deg, None)
+    }
+
+    /// As [`MeshSdf::new`], with the mesh's edge table if it is built already (it depends on
+    /// the faces only).
+    pub fn with_edges(mesh: TriMesh, crease_deg: f64, edges: Option<&EdgeTable>) -> MeshSdf {
         let cos_crease = crease_deg.to_radians().cos();
         // the edge table and the hierarchy need only the mesh: for a large mesh they are built
         // on a second thread meanwhile (the results do not depend on it)
-        let side = |m: &TriMesh| (crate::geometry::mesh::EdgeTable::new(&m.faces), build_bvh(m));
+        let side = |m: &TriMesh| (edges.map_or_else(|| std::borrow::Cow::Owned(EdgeTable::new(&m.faces)), std::borrow::Cow::Borrowed), build_bvh(m));
         let (normals, (edges, (nodes, order))) = if mesh.faces.len() >= 8192 {
             std::thread::scope(|s| {
                 let h = s.spawn(|| side(&mesh));

@@ -17,7 +17,7 @@ use crate::force::gravity::Gravity;
 use crate::force::ligament::{zero_load_length, Ligament};
 use crate::force::{Attachment, EvalContext, ForceElement};
 use crate::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
-use crate::geometry::mesh::{MeshUnit, TriMesh};
+use crate::geometry::mesh::{EdgeTable, MeshUnit, TriMesh};
 use crate::geometry::primitives::ellipsoid_mesh;
 use crate::geometry::query::MeshSdf;
 use crate::geometry::target::Target;
@@ -442,11 +442,18 @@ mod cache {
         m
     }
 
+    /// A mesh's edge table, built once per mesh: the closedness check and the distance
+    /// structures of the mesh placed anywhere share it (it depends on the faces only).
+    fn edges(mesh: &Arc<TriMesh>) -> Arc<EdgeTable> {
+        static M: Memo<usize, Arc<EdgeTable>> = Memo::new();
+        M.get(mesh, ptr(mesh), || Arc::new(EdgeTable::new(&mesh.faces)))
+    }
+
     /// The closedness check of a mesh, done once per mesh.
     pub fn check_closed(mesh: &Arc<TriMesh>, name: &Path) -> Result<()> {
         static M: Memo<usize, std::result::Result<(), String>> = Memo::new();
         let r = M.get(mesh, ptr(mesh), || {
-            mesh.check_closed(Path::new("")).map_err(|e| match e {
+            mesh.check_closed_with(&edges(mesh), Path::new("")).map_err(|e| match e {
                 Error::Mesh { message, .. } => message,
                 other => other.to_string(),
             })
@@ -484,7 +491,7 @@ mod cache {
         for (k, v) in pose.r.iter().chain(pose.p.iter()).enumerate() {
             bits[k] = v.to_bits();
         }
-        M.get(mesh, (ptr(mesh), bits), || Arc::new(MeshSdf::new(mesh.transformed(&pose.r, &pose.p), 30.0)))
+        M.get(mesh, (ptr(mesh), bits), || Arc::new(MeshSdf::with_edges(mesh.transformed(&pose.r, &pose.p), 30.0, Some(&edges(mesh)))))
     }
 }
 
