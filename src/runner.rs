@@ -3,9 +3,10 @@
 //! replaces any waiting one. Every run starts from the model's assembled pose, so results
 //! never depend on the order of requests.
 //!
-//! While a control is being dragged the worker yields two thirds of its time ([`LIVE_DUTY`]):
-//! on a software renderer a run took the rasterizer's second core and the frame rate fell
-//! from ≈ 38 to ≈ 30 fps (docs/performance.md). Once the control is let go ([`Runner::settle`])
+//! While a control is being dragged the worker yields three quarters of its time
+//! ([`LIVE_DUTY`]): on a software renderer a run took the rasterizer's second core and the
+//! frame rate fell from ≈ 38 to ≈ 30 fps, and every finished run's result costs the drawing
+//! (docs/performance.md). Once the control is let go ([`Runner::settle`])
 //! the run in progress goes on at full speed — the same run, so the result is the same bit
 //! for bit whatever the pace — and the frame that lets go may wait a little for it
 //! ([`Runner::settle_and_wait`]) rather than leave it to the frame after.
@@ -165,8 +166,10 @@ struct Shared {
 }
 
 /// While a control is dragged, the worker computes this share of the time (between angles it
-/// pauses twice as long as it computed).
-pub const LIVE_DUTY: f64 = 1.0 / 3.0;
+/// pauses three times as long as it computed). A third suited runs of ≈ 15 ms; since they take
+/// ≈ 10 ms, a third finished twice as many runs during a drag, and drawing their results
+/// slowed the frames (the latency's median ≈ 47 → 63 ms); a quarter brings it back.
+pub const LIVE_DUTY: f64 = 0.25;
 
 /// The worker thread and its channels.
 pub struct Runner {
