@@ -166,9 +166,10 @@ struct Shared {
 }
 
 /// While a control is dragged, the worker computes this share of the time (between angles it
-/// pauses three times as long as it computed). A third suited runs of ≈ 15 ms; since they take
-/// ≈ 10 ms, a third finished twice as many runs during a drag, and drawing their results
-/// slowed the frames (the latency's median ≈ 47 → 63 ms); a quarter brings it back.
+/// pauses three times as long as it computed). A third suited runs of ≈ 15 ms; with runs of
+/// ≈ 10 ms it finished twice as many during a drag, and drawing their results slowed the
+/// frames (docs/performance.md: a quarter keeps the frame interval's 95th percentile at
+/// 41–45 ms where a third gave 51–64 ms).
 pub const LIVE_DUTY: f64 = 0.25;
 
 /// The worker thread and its channels.
