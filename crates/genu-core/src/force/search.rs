@@ -284,19 +284,22 @@ impl SampleSearch {
                 order.sort_by(|&a, &b| lbs[a].total_cmp(&lbs[b]).then(a.cmp(&b)));
                 let mut near: Vec<(u32, u32, f64)> = Vec::new();
                 let mut nearest = f64::INFINITY;
+                // no sample whose bound is at least this can be listed
+                let mut bound = self.reach_beyond(HOVER);
                 for k in order {
-                    if lbs[k] >= self.reach_beyond(nearest.min(HOVER)) {
+                    if lbs[k] >= bound {
                         break;
                     }
                     let mut hint = cache.cluster_hints[k];
                     for &i in &self.clusters[k].1 {
-                        if cache.sample_lb[i as usize] >= self.reach_beyond(nearest.min(HOVER)) {
+                        if cache.sample_lb[i as usize] >= bound {
                             continue;
                         }
                         let y = rel.apply(&samples[i as usize]) + com;
                         if let Some(q) = target.query_near(&y, FULL_FAR, (hint != u32::MAX).then_some(hint), false) {
                             hint = q.face;
                             nearest = nearest.min(q.sd);
+                            bound = self.reach_beyond(nearest.min(HOVER));
                             near.push((i, q.face, q.sd));
                         }
                     }

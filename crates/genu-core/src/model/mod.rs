@@ -473,7 +473,7 @@ mod cache {
 
     /// A mesh's height grid along `dir` at `spacing` and its nodes' candidate search (mesh frame),
     /// built once per key.
-    pub fn height_grid(mesh: &Arc<TriMesh>, dir: &Vec3, spacing: f64) -> Surface {
+    pub fn hertz_surface(mesh: &Arc<TriMesh>, dir: &Vec3, spacing: f64) -> Surface {
         static M: Memo<(usize, [u64; 4]), Surface> = Memo::new();
         let key = (ptr(mesh), [dir.x.to_bits(), dir.y.to_bits(), dir.z.to_bits(), spacing.to_bits()]);
         M.get(mesh, key, || {
@@ -946,7 +946,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 let grid_mm = c.grid_mm.as_ref().map(|v| ctx.positive(v, &f("grid_mm"))).transpose()?.unwrap_or(1.0);
                 // the grid and its candidate search are built once per insert surface, in its
                 // mesh's frame, and moved rigidly to the part's place in its body
-                let surface = cache::height_grid(&smesh, &dir, grid_mm * units::MM)
+                let surface = cache::hertz_surface(&smesh, &dir, grid_mm * units::MM)
                     .map_err(|m| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}': {m}", c.sampled.get_ref())))?;
                 let grid = surface.0.clone().mapped(|p| in_body.apply(p));
                 let search = surface.1.moved(&in_body);
