@@ -230,10 +230,13 @@ impl Model {
     pub fn from_str_with(text: &str, name: &str, base: &Path, variation: &Variation) -> Result<Model> {
         variation.validate()?;
         let ctx = Ctx { file: name, text, base };
-        let de = toml::Deserializer::parse(text).map_err(|e| ctx.toml_error(&e, ""))?;
-        let spec: ModelSpec = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string().replace(".$__serde_spanned_private_value", "");
-            ctx.toml_error(e.inner(), &path)
+        // parsed once per text (a sweep builds every configuration from the same one)
+        let spec = cache::spec(text, || {
+            let de = toml::Deserializer::parse(text).map_err(|e| ctx.toml_error(&e, ""))?;
+            serde_path_to_error::deserialize(de).map_err(|e| {
+                let path = e.path().to_string().replace(".$__serde_spanned_private_value", "");
+                ctx.toml_error(e.inner(), &path)
+            })
         })?;
         let mut model = build(&ctx, spec, variation)?;
         model.touch_down();
@@ -405,6 +408,25 @@ mod cache {
             }
             v
         }
+    }
+
+    /// A model text's parsed form, memoised for the last few texts (a parse failure is not
+    /// kept: it is reported again). The spans in it point into the same text, so its errors
+    /// name the same lines.
+    pub fn spec(text: &str, parse: impl FnOnce() -> Result<ModelSpec>) -> Result<ModelSpec> {
+        const KEEP: usize = 4;
+        static M: Mutex<Vec<(Arc<str>, Arc<ModelSpec>)>> = Mutex::new(Vec::new());
+        if let Some(s) = M.lock().ok().and_then(|m| m.iter().find(|(t, _)| **t == *text).map(|(_, s)| s.clone())) {
+            return Ok((*s).clone());
+        }
+        let spec = parse()?;
+        if let Ok(mut m) = M.lock() {
+            if m.len() >= KEEP {
+                m.remove(0);
+            }
+            m.push((Arc::from(text), Arc::new(spec.clone())));
+        }
+        Ok(spec)
     }
 
     fn ptr(mesh: &Arc<TriMesh>) -> usize {

@@ -9,7 +9,7 @@ use toml::Spanned;
 pub type V3 = Spanned<[f64; 3]>;
 
 /// The whole file.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ModelSpec {
     /// `[model]`: name and conventions.
@@ -55,7 +55,7 @@ pub struct ImplantSpec {
 }
 
 /// `[model]`.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ModelInfo {
     /// Model name.
@@ -72,7 +72,7 @@ pub struct ModelInfo {
 }
 
 /// `[world]`.
-#[derive(Debug, Deserialize, Default)]
+#[derive(Debug, Deserialize, Default, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct World {
     /// Gravity (m/s²), world axes.
@@ -80,7 +80,7 @@ pub struct World {
 }
 
 /// A body (before welding).
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct BodySpec {
     /// Unique name.
@@ -108,7 +108,7 @@ pub struct BodySpec {
 }
 
 /// A joint.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct JointSpec {
     /// Unique name.
@@ -155,7 +155,7 @@ pub struct PointSpec {
 }
 
 /// A ligament bundle.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct LigamentSpec {
     /// Unique name.
@@ -180,7 +180,7 @@ pub struct LigamentSpec {
 }
 
 /// A bushing.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct BushingSpec {
     /// Unique name.
@@ -224,7 +224,7 @@ pub struct FrictionSpec {
 }
 
 /// A contact.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSpec {
     /// Unique name.
