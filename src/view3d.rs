@@ -627,6 +627,23 @@ impl Gpu {
     }
 }
 
+/// At most this often a new result alone is drawn in a window's 3D view.
+const RESULT_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// Whether a window's 3D view keeps its texture for a new result (`only_result`: nothing else
+/// changed), and how long until it draws it: not in the frame that brings the result
+/// (`fresh`; the next frame, [`Duration::ZERO`](std::time::Duration::ZERO)), nor sooner
+/// than [`RESULT_INTERVAL`] after the last redraw (`since_drawn`). `None`: draw now.
+fn hold_result(only_result: bool, fresh: bool, since_drawn: Option<std::time::Duration>) -> Option<std::time::Duration> {
+    if !only_result {
+        return None;
+    }
+    if fresh {
+        return Some(std::time::Duration::ZERO);
+    }
+    since_drawn.map(|s| RESULT_INTERVAL.saturating_sub(s)).filter(|w| !w.is_zero())
+}
+
 /// The viewport's state in the app.
 pub struct Viewport3d {
     /// Camera.
@@ -642,16 +659,20 @@ pub struct Viewport3d {
     /// Draw a new result (and its configuration's scene) at most every 100 ms (in a window;
     /// offscreen renders draw each).
     pub throttle_results: bool,
+    /// The last new result seen while throttled (its table's address): drawn from the frame
+    /// after.
+    seen_result: Option<usize>,
 }
 
 impl Default for Viewport3d {
     fn default() -> Self {
-        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, gpu: None, drawn: None, drawn_at: None, throttle_results: false }
+        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, gpu: None, drawn: None, drawn_at: None, throttle_results: false, seen_result: None }
     }
 }
 
 impl Viewport3d {
-    /// A viewport; `throttle` draws a new result at most every 100 ms (for a window).
+    /// A viewport; `throttle` draws a new result at most every 100 ms, and not in the frame
+    /// that brings it (for a window).
     pub fn throttled(throttle: bool) -> Viewport3d {
         Viewport3d { throttle_results: throttle, ..Default::default() }
     }
@@ -677,16 +698,19 @@ impl Viewport3d {
         // A new result alone (same camera, row and size; its scene may be another
         // configuration's) is drawn at most every 100 ms: while a slider is dragged results
         // arrive every few tens of ms, and on a software rasterizer each redraw costs a frame's
-        // worth of time. The last one is always drawn.
+        // worth of time. The last one is always drawn. And never in the frame that brings it:
+        // that frame shows it in the plots, sooner by the redraw (8–30 ms on llvmpipe); the
+        // view follows a frame later.
         let only_result = self.throttle_results && self.drawn.is_some_and(|d| (d.0, d.1, d.3) == (key.0, key.1, key.3) && d.2 != key.2);
-        let wait = self.drawn_at.map(|t| std::time::Duration::from_millis(100).saturating_sub(t.elapsed())).filter(|w| !w.is_zero());
-        let throttled = match (only_result, wait) {
-            (true, Some(w)) => {
-                ui.ctx().request_repaint_after(w);
-                true
-            }
-            _ => false,
-        };
+        let fresh = only_result && self.seen_result != Some(key.2);
+        if only_result {
+            self.seen_result = Some(key.2);
+        }
+        let held = hold_result(only_result, fresh, self.drawn_at.map(|t| t.elapsed()));
+        if let Some(w) = held {
+            ui.ctx().request_repaint_after(w);
+        }
+        let throttled = held.is_some();
         let id = match (&gpu.target, self.drawn == Some(key) || throttled) {
             (Some(t), true) => t.id,
             _ => {
@@ -715,5 +739,29 @@ impl Viewport3d {
             }
         }
         Some(resp.rect)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    /// In a window a new result is never drawn in the frame that brings it (the plots show it
+    /// there first), then at most every 100 ms; anything else that changed the view (camera,
+    /// cursor, size: `only_result` false) draws at once.
+    #[test]
+    fn a_new_result_waits_a_frame_then_the_interval() {
+        let ms = Duration::from_millis;
+        // the frame bringing it: the next frame, even long after the last redraw
+        assert_eq!(hold_result(true, true, Some(ms(500))), Some(Duration::ZERO));
+        assert_eq!(hold_result(true, true, None), Some(Duration::ZERO));
+        // the frames after: the rest of the interval, then drawn
+        assert_eq!(hold_result(true, false, Some(ms(30))), Some(ms(70)));
+        assert_eq!(hold_result(true, false, Some(ms(100))), None);
+        assert_eq!(hold_result(true, false, None), None);
+        // the camera moved (or nothing is throttled): drawn now
+        assert_eq!(hold_result(false, true, Some(ms(5))), None);
+        assert_eq!(hold_result(false, false, Some(ms(5))), None);
     }
 }
