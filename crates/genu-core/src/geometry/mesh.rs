@@ -293,6 +293,31 @@ mod tests {
 
     /// The edge table pairs every edge with the face across it exactly as a search of all
     /// faces does, on a closed mesh and on one with a hole, and counts the boundary edges.
+    /// The bucketed order of the half-edges is that of one sort of them all, on a closed mesh,
+    /// one with a hole, one with a face twice (non-manifold) and one with a face flipped.
+    #[test]
+    fn half_edges_come_in_the_order_of_one_sort() {
+        let closed = crate::geometry::primitives::ellipsoid_mesh(Vec3::new(1.0, 2.0, 3.0), 8, 16);
+        let mut open = closed.clone();
+        open.faces.remove(5);
+        let mut twice = closed.clone();
+        twice.faces.push(closed.faces[7]);
+        let mut flipped = closed.clone();
+        flipped.faces[3].swap(0, 1);
+        for m in [&closed, &open, &twice, &flipped] {
+            let mut want: Vec<(u64, u32)> = Vec::new();
+            for (i, f) in m.faces.iter().enumerate() {
+                for k in 0..3 {
+                    let (a, b) = (f[k], f[(k + 1) % 3]);
+                    want.push(((a.min(b) as u64) << 32 | a.max(b) as u64, (i as u32) << 2 | k as u32));
+                }
+            }
+            want.sort_unstable();
+            assert_eq!(half_edges_sorted(&m.faces), want);
+        }
+        assert!(half_edges_sorted(&[]).is_empty());
+    }
+
     #[test]
     fn edge_table_finds_the_face_across_each_edge() {
         let closed = crate::geometry::primitives::ellipsoid_mesh(Vec3::new(1.0, 2.0, 3.0), 8, 16);
@@ -384,8 +409,39 @@ mod tests {
     }
 }
 
-/// Which face lies across each edge of a triangle list, from one sort of the undirected
-/// edges (faster than hashing, and than looking each edge up, for the hundred-thousand-
+/// Every half-edge as (undirected edge `a.min(b) << 32 | a.max(b)`, `face << 2 | k`), in
+/// ascending order: bucketed by the smaller vertex (a counting sort), then each bucket (a
+/// vertex's few edges) sorted — the order one sort of them all gives, at a fraction of its
+/// cost (the femoral component's 77 000 half-edges: ≈ 46 → 8 M instructions).
+fn half_edges_sorted(faces: &[[u32; 3]]) -> Vec<(u64, u32)> {
+    let nv = faces.iter().flatten().copied().max().map_or(0, |m| m as usize + 1);
+    let mut start = vec![0usize; nv + 1];
+    for f in faces {
+        for k in 0..3 {
+            start[f[k].min(f[(k + 1) % 3]) as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut keys = vec![(0u64, 0u32); faces.len() * 3];
+    for (i, f) in faces.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            let slot = &mut fill[a.min(b) as usize];
+            keys[*slot] = ((a.min(b) as u64) << 32 | a.max(b) as u64, (i as u32) << 2 | k as u32);
+            *slot += 1;
+        }
+    }
+    for v in 0..nv {
+        keys[start[v]..start[v + 1]].sort_unstable();
+    }
+    keys
+}
+
+/// Which face lies across each edge of a triangle list, from the undirected edges in sorted
+/// order (faster than hashing, and than looking each edge up, for the hundred-thousand-
 /// triangle meshes genu loads).
 #[derive(Debug, Clone)]
 pub struct EdgeTable {
@@ -401,15 +457,7 @@ pub struct EdgeTable {
 impl EdgeTable {
     /// Builds the table.
     pub fn new(faces: &[[u32; 3]]) -> EdgeTable {
-        // (undirected edge, face << 2 | k)
-        let mut keys: Vec<(u64, u32)> = Vec::with_capacity(faces.len() * 3);
-        for (i, f) in faces.iter().enumerate() {
-            for k in 0..3 {
-                let (a, b) = (f[k], f[(k + 1) % 3]);
-                keys.push(((a.min(b) as u64) << 32 | a.max(b) as u64, (i as u32) << 2 | k as u32));
-            }
-        }
-        keys.sort_unstable();
+        let keys = half_edges_sorted(faces);
         let directed = |e: u32| {
             let f = faces[(e >> 2) as usize];
             let k = (e & 3) as usize;

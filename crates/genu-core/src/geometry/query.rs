@@ -200,6 +200,22 @@ fn build_bvh(mesh: &TriMesh) -> (Vec<Node>, Vec<u32>) {
     (nodes, order)
 }
 
+/// `(0..n).map(f).collect()`, by two threads (half the indices each) when `n` is large; the
+/// same values in the same order either way.
+fn per_face<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    if n < 8192 {
+        return (0..n).map(f).collect();
+    }
+    let mid = n / 2;
+    let (mut a, b) = std::thread::scope(|s| {
+        let h = s.spawn(|| (mid..n).map(&f).collect::<Vec<T>>());
+        let a: Vec<T> = (0..mid).map(&f).collect();
+        (a, h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+    });
+    a.extend(b);
+    a
+}
+
 fn build_node(boxes: &[(Vec3, Vec3)], nodes: &mut Vec<Node>, order: &mut [u32], cent: &[Vec3], start: usize, end: usize) -> usize {
     let mut lo = Vec3::repeat(f64::INFINITY);
     let mut hi = Vec3::repeat(f64::NEG_INFINITY);
@@ -259,56 +275,49 @@ impl MeshSdf {
         };
         let (face_normals, bary_grads, vertex_normals, corner_normals) = normals;
         let nf = mesh.faces.len();
-        let edge_normals = (0..nf)
-            .map(|i| {
-                [0, 1, 2].map(|k| {
-                    let other = edges.across(i, k).map(|j| face_normals[j as usize]);
-                    (face_normals[i] + other.unwrap_or(face_normals[i])).normalize()
-                })
+        // the per-face tables: on a large mesh each is made by two threads, half the faces each
+        let edge_normals = per_face(nf, |i| {
+            [0, 1, 2].map(|k| {
+                let other = edges.across(i, k).map(|j| face_normals[j as usize]);
+                (face_normals[i] + other.unwrap_or(face_normals[i])).normalize()
             })
-            .collect();
-        let smooth_neighbour = (0..nf)
-            .map(|i| {
-                [0, 1, 2].map(|k| match edges.across(i, k) {
-                    Some(j) if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease => j,
-                    _ => u32::MAX,
-                })
+        });
+        let smooth_neighbour = per_face(nf, |i| {
+            [0, 1, 2].map(|k| match edges.across(i, k) {
+                Some(j) if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease => j,
+                _ => u32::MAX,
             })
-            .collect();
-        let face_hessians = (0..nf)
-            .map(|i| {
-                let (g, cn) = (&bary_grads[i], &corner_normals[i]);
-                let mut hess = Mat3::zeros();
-                for k in 0..3 {
-                    hess += cn[k] * g[k].transpose() + g[k] * cn[k].transpose();
-                }
-                0.5 * hess
-            })
-            .collect();
-        let walk = (0..nf)
-            .map(|i| {
-                let (v, g, n, cn) = (mesh.tri(i), bary_grads[i], face_normals[i], corner_normals[i]);
-                FaceWalk {
-                    g,
-                    o: [0, 1, 2].map(|k| -g[k].dot(&v[(k + 1) % 3])),
-                    n,
-                    dn: n.dot(&v[0]),
-                    cn,
-                    dc: [0, 1, 2].map(|k| cn[k].dot(&v[k])),
-                }
-            })
-            .collect();
+        });
+        let face_hessians = per_face(nf, |i| {
+            let (g, cn) = (&bary_grads[i], &corner_normals[i]);
+            let mut hess = Mat3::zeros();
+            for k in 0..3 {
+                hess += cn[k] * g[k].transpose() + g[k] * cn[k].transpose();
+            }
+            0.5 * hess
+        });
+        let walk = per_face(nf, |i| {
+            let (v, g, n, cn) = (mesh.tri(i), bary_grads[i], face_normals[i], corner_normals[i]);
+            FaceWalk {
+                g,
+                o: [0, 1, 2].map(|k| -g[k].dot(&v[(k + 1) % 3])),
+                n,
+                dn: n.dot(&v[0]),
+                cn,
+                dc: [0, 1, 2].map(|k| cn[k].dot(&v[k])),
+            }
+        });
         // |smooth − flat| at p = x + h n_f over face f (x in its plane, barycentric b, the
         // corner normals c_k): ½ |Σ_{j<k} b_j b_k (v_j − v_k)·(c_k − c_j) + h (Σ_k b_k n_f·c_k
         // − 1)| ≤ ½ max_b |…| + ½ |h| max_k (1 − n_f·c_k), and h is the flat distance
-        let slack = (0..nf)
-            .map(|i| {
-                let (v, n, cn) = (mesh.tri(i), face_normals[i], &corner_normals[i]);
-                let e = [(0, 1), (1, 2), (2, 0)].map(|(j, k)| (v[j] - v[k]).dot(&(cn[k] - cn[j])));
-                let tilt = cn.iter().map(|c| 1.0 - n.dot(c)).fold(0.0, f64::max);
-                (0.5 * quadratic_max(e), 0.5 * tilt)
-            })
-            .fold((0.0, 0.0), |a: (f64, f64), b| (a.0.max(b.0), a.1.max(b.1)));
+        let slack = per_face(nf, |i| {
+            let (v, n, cn) = (mesh.tri(i), face_normals[i], &corner_normals[i]);
+            let e = [(0, 1), (1, 2), (2, 0)].map(|(j, k)| (v[j] - v[k]).dot(&(cn[k] - cn[j])));
+            let tilt = cn.iter().map(|c| 1.0 - n.dot(c)).fold(0.0, f64::max);
+            (0.5 * quadratic_max(e), 0.5 * tilt)
+        })
+        .into_iter()
+        .fold((0.0, 0.0), |a: (f64, f64), b| (a.0.max(b.0), a.1.max(b.1)));
         MeshSdf {
             slack,
             walk,
