@@ -271,10 +271,10 @@ impl Runner {
         self.wake_pause();
     }
 
-    /// As [`Runner::settle`], then waits for the newest request's result if the run, now at full
-    /// speed, is expected to finish within `budget` (from its progress and the last run's pace);
-    /// gives up at the budget. For the frame that lets a control go: its result can be drawn at
-    /// once instead of a frame later.
+    /// As [`Runner::settle`], then, if the run, now at full speed, is expected to finish within
+    /// `budget` (from its progress and the last run's pace), waits for the newest request's
+    /// result until it comes or the budget is spent. For the frame that lets a control go: its
+    /// result can be drawn at once instead of a frame later.
     pub fn settle_and_wait(&self, budget: Duration) -> Option<Outcome> {
         self.settle();
         let generation = self.generation();
@@ -284,14 +284,16 @@ impl Runner {
             return self.poll();
         };
         // the compute still to do if this run takes as long as the last one (by time, not by
-        // angles: the model build before the first angle is a good part); waited for with a
-        // margin (runs differ, and the worker shares the cores with the rasterizer)
+        // angles: the model build before the first angle is a good part) decides whether to wait
+        // at all; then the whole budget: neighbouring values' runs differ by milliseconds, and
+        // the worker shares the cores with the rasterizer finishing the last frame (a deadline
+        // of 1.5 × that estimate + 2 ms missed 8–12 of 24 releases, docs/performance.md)
         let busy_us = if g == generation { busy_us } else { 0 };
         let left = Duration::from_micros(total_us.saturating_sub(busy_us));
         if left > budget {
             return self.poll();
         }
-        let deadline = Instant::now() + (left.mul_f64(1.5) + Duration::from_millis(2)).min(budget);
+        let deadline = Instant::now() + budget;
         let mut last = None;
         loop {
             let now = Instant::now();

@@ -210,7 +210,7 @@ fn all_thesis_variations_export_as_one_long_csv() {
         }
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
-    assert!(h.query_by_label_contains("(13 variations)").is_some(), "no completion message");
+    assert!(h.query_by_label_contains("(13 variations)").is_some(), "no completion message: {:?}", h.query_by_label_contains("wrote ").map(|n| format!("{n:?}")));
     let csv = std::fs::read_to_string(&out).unwrap();
     let mut lines = csv.lines();
     assert!(lines.next().unwrap().starts_with("varus_deg,slope_deg,thickness_mm,status,driver_deg,flexion_deg,"));
