@@ -653,6 +653,18 @@ mod tests {
     use super::*;
     use crate::geometry::primitives::{box_mesh, ellipsoid_mesh};
 
+    /// The two-thread per-face map gives the serial map's values in its order, below and above
+    /// the size where it splits (and for an odd count).
+    #[test]
+    fn per_face_tables_match_the_serial_map() {
+        for n in [0, 1, 8191, 8192, 20_001] {
+            let f = |i: usize| (i as f64).sqrt().sin();
+            let serial: Vec<u64> = (0..n).map(|i| f(i).to_bits()).collect();
+            let split: Vec<u64> = per_face(n, f).into_iter().map(f64::to_bits).collect();
+            assert_eq!(split, serial, "n = {n}");
+        }
+    }
+
     #[test]
     fn box_signed_distance_faces_edges_vertices() {
         let sdf = MeshSdf::new(box_mesh(Vec3::new(2.0, 2.0, 2.0)), 30.0);
