@@ -63,7 +63,7 @@ fn main() {
         };
         let outside = grid.outside.iter().filter(|o| **o).count();
         println!("{label}: height grid {} × {} nodes at 1 mm ({outside} beyond the outline), {:?}", grid.nu, grid.nv, t.elapsed());
-        let c = HertzContact::new(label.into(), 1, grid, 0, Target::Mesh(sdf.clone()), Vec3::zeros(), params, None);
+        let c = HertzContact::new(label.into(), 1, grid, None, 0, Target::Mesh(sdf.clone()), Vec3::zeros(), params, None);
         let sys = System::new(vec![fixed.clone(), free.clone()], vec![Box::new(c)], vec![]);
         let mut states = vec![BodyState::at_rest(Pose::identity()), BodyState::at_rest(Pose::identity())];
         let ctx = |s: &[BodyState]| sys.forces[0].clearance(&EvalContext { bodies: &sys.bodies, states: s, damping: false, stiction: false }, f64::INFINITY).unwrap();

@@ -98,24 +98,27 @@ pub fn push_f64(s: &mut String, v: f64) {
     if negative {
         s.push('-');
     }
-    // d[.ddd]e±x: the digits, and how many of them stand before the decimal point
-    let digits = mantissa.bytes().filter(|b| b.is_ascii_digit());
-    let count = mantissa.bytes().filter(|b| b.is_ascii_digit()).count() as i64;
+    // d[.ddd]e±x: one digit before the point, the rest after it; the layout puts the point
+    // after `point` digits
+    let (first, rest) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    let count = (first.len() + rest.len()) as i64;
     let point = 1 + exponent;
     if point <= 0 {
         s.push_str("0.");
         s.extend(std::iter::repeat_n('0', (-point) as usize));
-        s.extend(digits.map(char::from));
+        s.push_str(first);
+        s.push_str(rest);
     } else if point >= count {
-        s.extend(digits.map(char::from));
+        s.push_str(first);
+        s.push_str(rest);
         s.extend(std::iter::repeat_n('0', (point - count) as usize));
     } else {
-        for (i, d) in digits.enumerate() {
-            if i as i64 == point {
-                s.push('.');
-            }
-            s.push(char::from(d));
-        }
+        // 1 ≤ point < count: the point falls inside `rest`
+        let (a, b) = rest.split_at(point as usize - first.len());
+        s.push_str(first);
+        s.push_str(a);
+        s.push('.');
+        s.push_str(b);
     }
 }
 

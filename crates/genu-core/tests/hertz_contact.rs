@@ -32,7 +32,7 @@ fn plane_sphere(spacing: f64, offset: Vec3, radius: f64) -> System {
     let n = (12e-3 / spacing).round() as usize + 1;
     let ground = Body { name: "plane".into(), mass_kg: 0.0, inertia_kg_m2: Mat3::zeros(), motion: Motion::Fixed, dof: None };
     let grid = HeightGrid::from_fn(Vec3::new(-6e-3, 0.0, 6e-3) + offset, Vec3::x(), -Vec3::z(), Vec3::y(), n, n, spacing, |_, _| 0.0);
-    let c = HertzContact::new("c".into(), 0, grid, 1, Target::Sphere { centre: Vec3::zeros(), radius }, Vec3::zeros(), thesis_params(), None);
+    let c = HertzContact::new("c".into(), 0, grid, None, 1, Target::Sphere { centre: Vec3::zeros(), radius }, Vec3::zeros(), thesis_params(), None);
     System::new(vec![ground, free("ball", 4.0, 1e-3)], vec![Box::new(c)], vec![])
 }
 

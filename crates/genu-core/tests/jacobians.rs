@@ -161,7 +161,7 @@ proptest! {
         };
         let params = HertzParams { k: 72800.0 * 1000f64.powf(2.5), e: 2.5, c_max: 966e3, d_max: 1e-5 };
         let fr = Friction { mu_static: 0.03, mu_dynamic: 0.01, v_static: 1e-3, v_dynamic: 1e-2 };
-        let c = HertzContact::new("c".into(), 0, samples, 1, target, Vec3::zeros(), params, Some(fr));
+        let c = HertzContact::new("c".into(), 0, samples, None, 1, target, Vec3::zeros(), params, Some(fr));
         // the target free, or fixed (the TKA's femur: the nodes' loads are summed first)
         let condyle = if fixed_target { Body { motion: Motion::Fixed, ..body("condyle") } } else { body("condyle") };
         let sys = System::new(vec![body("insert"), condyle], vec![Box::new(c)], vec![]);

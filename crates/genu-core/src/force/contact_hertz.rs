@@ -146,37 +146,23 @@ pub struct HertzContact {
 }
 
 impl HertzContact {
-    /// Creates the contact.
+    /// Creates the contact. `search`: a prepared candidate search over the grid's nodes — one
+    /// [`HertzContact::search_for`] built for the same grid, moved rigidly with it
+    /// ([`SampleSearch::moved`]) if the grid was (the model caches one per insert surface);
+    /// `None` builds it from the grid.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         name: String,
         body_a: usize,
         grid: HeightGrid,
+        search: Option<SampleSearch>,
         body_b: usize,
         target: Target,
         target_com: Vec3,
         params: HertzParams,
         friction: Option<Friction>,
     ) -> HertzContact {
-        let search = Self::search_for(&grid);
-        Self::with_search(name, body_a, grid, search, body_b, target, target_com, params, friction)
-    }
-
-    /// Creates the contact with a prepared candidate search over the grid's nodes: one
-    /// [`HertzContact::search_for`] built for the same grid, moved rigidly with it
-    /// ([`SampleSearch::moved`]) if the grid was (the model caches one per insert surface).
-    #[allow(clippy::too_many_arguments)]
-    pub fn with_search(
-        name: String,
-        body_a: usize,
-        grid: HeightGrid,
-        search: SampleSearch,
-        body_b: usize,
-        target: Target,
-        target_com: Vec3,
-        params: HertzParams,
-        friction: Option<Friction>,
-    ) -> HertzContact {
+        let search = search.unwrap_or_else(|| Self::search_for(&grid));
         HertzContact { name, body_a, grid, body_b, target, target_com, params, friction, search, state: Mutex::new(PeakState::default()) }
     }
 

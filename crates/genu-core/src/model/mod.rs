@@ -973,7 +973,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 let grid = surface.0.clone().mapped(|p| in_body.apply(p));
                 let search = surface.1.moved(&in_body);
                 let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max };
-                let hc = HertzContact::with_search(c.name.get_ref().clone(), sb, grid, search, tb, Target::Mesh(sdf), Vec3::zeros(), params, friction);
+                let hc = HertzContact::new(c.name.get_ref().clone(), sb, grid, Some(search), tb, Target::Mesh(sdf), Vec3::zeros(), params, friction);
                 forces.push(Box::new(hc));
             }
             "foundation" => {
