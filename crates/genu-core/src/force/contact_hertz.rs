@@ -54,7 +54,12 @@ use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{point_jt, Mat12, PointSum, Vec12};
 use crate::mech::{Loads, Pose};
 use super::search::{Hit, SampleSearch};
+use smallvec::SmallVec;
 use std::sync::Mutex;
+
+/// The peaks of one evaluation: one or two almost always (a condyle on its dish, and on its
+/// rim under a tilted insert), kept off the heap.
+type Peaks = SmallVec<[Peak; 2]>;
 
 /// Depths beyond this (m) are not resolved: a node farther than `FAR` outside the target
 /// counts as `−FAR`.
@@ -206,13 +211,13 @@ impl HertzContact {
     /// among them seed a projected Newton ascent on ĝ (from the previous evaluation's maximiser
     /// where one lies within 1.5 nodes), and coinciding results are merged. The peaks' window
     /// nodes' depths are left in `st.memo`.
-    fn peaks(&self, rel: &Pose, st: &mut PeakState) -> Vec<Peak> {
+    fn peaks(&self, rel: &Pose, st: &mut PeakState) -> Peaks {
         let PeakState { peaks: last, hints, seen, memo, g, stamp, hits, seeds } = st;
         // normals and Hessians in B's frame (the memo's), not turned to the world and back
         self.search.hits_into(&self.grid.points, &self.target, &self.target_com, rel, &Mat3::identity(), Some(WINDOW), -MARGIN, hits);
         if hits.is_empty() {
             last.clear();
-            return Vec::new();
+            return Peaks::new();
         }
         let nn = self.grid.points.len();
         if hints.len() != nn {
@@ -275,7 +280,7 @@ impl HertzContact {
             }
             g[k]
         };
-        let mut found: Vec<Peak> = Vec::with_capacity(seeds.len());
+        let mut found = Peaks::new();
         for &s0 in seeds.iter() {
             let p = self.ascend(s0, &mut depth);
             match found.iter_mut().find(|q| (q.s[0] - p.s[0]).abs() < 0.25 && (q.s[1] - p.s[1]).abs() < 0.25) {
@@ -465,10 +470,10 @@ impl ForceElement for HertzContact {
         // smooth maximum over the peaks, shifted for range
         let m = peaks.iter().map(|p| p.delta).fold(0.0, f64::max);
         let base = (-m / TAU).exp();
-        let ex: Vec<f64> = peaks.iter().map(|p| ((p.delta - m) / TAU).exp()).collect();
+        let ex: SmallVec<[f64; 2]> = peaks.iter().map(|p| ((p.delta - m) / TAU).exp()).collect();
         let denom = base + ex.iter().map(|x| x - base).sum::<f64>();
         let delta = m + TAU * denom.ln();
-        let wk: Vec<f64> = ex.iter().map(|x| x / denom).collect();
+        let wk: SmallVec<[f64; 2]> = ex.iter().map(|x| x / denom).collect();
         let HertzParams { k, e, c_max, d_max } = self.params;
         // per window node of each peak: weight (peak weight × interpolation weight), the
         // interpolation weight's gradient, lever arms, a_i = Ĵ_i n_i
@@ -490,9 +495,10 @@ impl ForceElement for HertzContact {
         let turned = rbm != Mat3::identity();
         // B's levers matter when B has degrees of freedom or turns (the damping's velocity)
         let b_levers = db.is_some() || sb.w != Vec3::zeros();
+        let jac = loads.want_jacobian;
         let mut nodes: Vec<N> = Vec::new();
         let mut unit_sum = PointSum::default();
-        let mut per_peak: Vec<P> = Vec::with_capacity(peaks.len());
+        let mut per_peak: SmallVec<[P; 2]> = SmallVec::new();
         let mut abar = Vec12::zeros();
         let mut xc = Vec3::zeros();
         let mut nsum = Vec3::zeros();
@@ -514,24 +520,32 @@ impl ForceElement for HertzContact {
                     let rb = x - sb.pose.p;
                     let n = if turned { rbm * d.n } else { d.n };
                     let ta = ra.cross(&n);
-                    for (m, c) in [w, dw[0], dw[1]].into_iter().enumerate() {
+                    // the rows of C_k (∂_u B_i, ∂_v B_i) serve the Jacobian only
+                    let rows = if jac { 3 } else { 1 };
+                    for (m, c) in [w, dw[0], dw[1]].into_iter().enumerate().take(rows) {
                         sn[m] += c * n;
                         sta[m] += c * ta;
                     }
                     if b_levers {
                         let tb = rb.cross(&n);
-                        for (m, c) in [w, dw[0], dw[1]].into_iter().enumerate() {
+                        for (m, c) in [w, dw[0], dw[1]].into_iter().enumerate().take(rows) {
                             stb[m] += c * tb;
                         }
                     }
                     nsum += w_k * w * n;
-                    let h = if turned { rbm * d.h * rbm.transpose() } else { d.h };
                     if db.is_none() {
-                        // against a fixed target: sum the nodes at once, per unit F_n
+                        // against a fixed target: sum the nodes at once, per unit F_n (their
+                        // curvature stiffness only when the Jacobian is wanted)
                         if w != 0.0 {
-                            unit_sum.add(&ra, &(w_k * w * n), &((w_k * w) * h));
+                            if jac {
+                                let h = if turned { rbm * d.h * rbm.transpose() } else { d.h };
+                                unit_sum.add(&ra, &(w_k * w * n), &((w_k * w) * h));
+                            } else {
+                                unit_sum.add_force(&ra, &(w_k * w * n));
+                            }
                         }
                     } else {
+                        let h = if turned { rbm * d.h * rbm.transpose() } else { d.h };
                         nodes.push(N { w: w_k * w, ra, rb, n, h });
                     }
                 }

@@ -268,6 +268,14 @@ impl PointSum {
         self.rkr += Mat3::from_columns(&[r.cross(&ksr.column(0).into_owned()), r.cross(&ksr.column(1).into_owned()), r.cross(&ksr.column(2).into_owned())]);
     }
 
+    /// Adds a force `f` at lever `r` to the force and torque only (the same sums as
+    /// [`PointSum::add`]'s), for an evaluation that wants no Jacobian.
+    #[inline]
+    pub fn add_force(&mut self, r: &Vec3, f: &Vec3) {
+        self.f += f;
+        self.t += r.cross(f);
+    }
+
     /// The sum of the same points with every force and stiffness times `c`.
     pub fn scaled(&self, c: f64) -> PointSum {
         PointSum { f: c * self.f, t: c * self.t, g: c * self.g, k: c * self.k, kr: c * self.kr, rkr: c * self.rkr }

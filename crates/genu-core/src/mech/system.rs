@@ -166,6 +166,15 @@ impl System {
 
     /// Checks every free body's state and every output for non-finite values.
     pub fn check_finite(&self, scenario: &str, at: &str, states: &[BodyState], outputs: &[f64]) -> Result<()> {
+        // the common case at once: x · 0 is 0 for every finite x and NaN otherwise, so the sum
+        // is 0 exactly when all are finite (a loop without branches); the places only on failure
+        let zeros = |xs: &[f64]| xs.iter().fold(0.0, |a, x| a + x * 0.0);
+        let states_zero = states.iter().fold(0.0, |a, s| {
+            a + zeros(s.pose.p.as_slice()) + zeros(s.pose.r.as_slice()) + zeros(s.v.as_slice()) + zeros(s.w.as_slice())
+        });
+        if states_zero == 0.0 && zeros(outputs) == 0.0 {
+            return Ok(());
+        }
         for (b, s) in self.bodies.iter().zip(states) {
             let ok = s.pose.p.iter().chain(s.pose.r.iter()).chain(s.v.iter()).chain(s.w.iter()).all(|x| x.is_finite());
             if !ok {
@@ -184,5 +193,55 @@ impl System {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::force::gravity::Gravity;
+    use crate::force::Category;
+    use crate::math::Mat3;
+    use crate::mech::Pose;
+
+    /// An element with two outputs and no load.
+    struct Probe;
+    impl ForceElement for Probe {
+        fn name(&self) -> &str {
+            "probe"
+        }
+        fn category(&self) -> Category {
+            Category::Gravity
+        }
+        fn outputs(&self) -> Vec<&'static str> {
+            vec!["first", "second"]
+        }
+        fn eval(&self, _ctx: &EvalContext, _loads: &mut Loads, _out: &mut [f64]) {}
+    }
+
+    /// The finite check passes finite values (huge ones and −0 too) and names the body or the
+    /// element output holding a NaN or an infinity.
+    #[test]
+    fn check_finite_names_what_is_not_finite() {
+        let body = |name: &str| Body { name: name.into(), mass_kg: 1.0, inertia_kg_m2: Mat3::identity(), motion: Motion::Free, dof: None };
+        let forces: Vec<Box<dyn ForceElement>> = vec![Box::new(Gravity { g: Vec3::zeros() }), Box::new(Probe)];
+        let sys = System::new(vec![body("femur"), body("tibia")], forces, vec![]);
+        let states = vec![BodyState::at_rest(Pose::identity()); 2];
+        let outputs = [1e300, -0.0];
+        assert!(sys.check_finite("s", "a", &states, &outputs).is_ok());
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut o = outputs;
+            o[1] = bad;
+            let e = sys.check_finite("s", "a", &states, &o).unwrap_err().to_string();
+            assert!(e.contains("element 'probe'") && e.contains("output second"), "{e}");
+            let mut st = states.clone();
+            st[1].w.y = bad;
+            let e = sys.check_finite("s", "a", &st, &outputs).unwrap_err().to_string();
+            assert!(e.contains("body 'tibia'"), "{e}");
+            let mut st = states.clone();
+            st[0].pose.r[(2, 1)] = bad;
+            let e = sys.check_finite("s", "a", &st, &outputs).unwrap_err().to_string();
+            assert!(e.contains("body 'femur'"), "{e}");
+        }
     }
 }
