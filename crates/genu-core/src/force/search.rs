@@ -194,9 +194,11 @@ impl SampleSearch {
     }
 
     /// Flood fill from the previous candidates over the samples' adjacency: pushes to `next`
-    /// every sample reached whose distance is below `reach` (inside B at any depth: a mesh
+    /// every sample reached whose distance is below the reach (inside B at any depth: a mesh
     /// query is bounded on both sides of the surface, so the bound is `FULL_FAR`), expanding
-    /// from each; returns the smallest distance of the samples reached but not pushed.
+    /// from each. The reach starts at `reach` and is lowered to the skin beyond each sample
+    /// pushed (the list's own criterion; samples pushed before it fell are left for the caller
+    /// to drop). Returns the smallest distance of the samples reached but not pushed.
     #[allow(clippy::too_many_arguments)]
     fn fill(&self, nb: &[Vec<u32>], samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache, reach: f64, next: &mut Vec<(u32, u32, f64)>) -> f64 {
         cache.seen.clear();
@@ -207,10 +209,16 @@ impl SampleSearch {
             cache.seen[i as usize] = true;
         }
         let mut beyond = f64::INFINITY;
+        // the list holds the samples within the skin beyond the nearest one, so once a sample
+        // is listed the reach need not exceed the skin beyond it: after a long move (the
+        // touch-down's first step, a hovering contact closing in) the fill does not measure
+        // every sample within the old, far reach
+        let mut reach = reach;
         while let Some((i, hint)) = queue.pop() {
             let y = rel.apply(&samples[i as usize]) + com;
             match target.query_near(&y, FULL_FAR, hint, false) {
                 Some(q) if q.sd < reach => {
+                    reach = reach.min(self.reach_beyond(q.sd));
                     next.push((i, q.face, q.sd));
                     for &j in &nb[i as usize] {
                         if !cache.seen[j as usize] {
