@@ -500,19 +500,41 @@ impl SampleSearch {
 
     /// The smallest signed distance of any sample to the target at relative pose `rel`
     /// (negative when penetrating; interferences deeper than 5 mm are not seen) if it is below
-    /// `below`, else `below` (or more). First every cluster's centre is measured (a lower
-    /// bound of its members' distances, the distance being 1-Lipschitz); then the clusters are
-    /// opened nearest first, skipping the members that cannot beat the best distance found so
-    /// far, until no cluster can.
+    /// `below`, else `below` (or more). A hovering candidate list answers alone when the
+    /// samples off it cannot be below the answer (their margin at the list's pose less the
+    /// motion since). Else every cluster's centre is measured (a lower bound of its members'
+    /// distances, the distance being 1-Lipschitz); then the clusters are opened nearest first,
+    /// skipping the members that cannot beat the best distance found so far, until no cluster
+    /// can.
     pub fn clearance(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, below: f64) -> f64 {
         const FAR: f64 = 5e-3;
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-        if cache.cluster_hints.len() != self.clusters.len() {
-            cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
-        }
         // only distances below the best one so far matter: searching no farther than it (while
         // it is a clearance) keeps a failed walk's hierarchy fallback small
         let reach = |best: f64| if best > 0.0 { best.min(FAR) } else { FAR };
+        // a hovering list: every other sample was at least `margin` away at the list's pose and
+        // has moved at most the bound since, so when that leaves them no chance the listed
+        // samples alone give the answer
+        if let (Some(r0), false) = (&cache.reference, cache.candidates.is_empty()) {
+            let moved = rotation_angle(&rel.r, &r0.r) * self.r_max + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm();
+            let others = cache.margin - moved;
+            if others >= below {
+                let mut best = below;
+                for (i, hint, _) in cache.candidates.iter_mut() {
+                    let y = rel.apply(&samples[*i as usize]) + com;
+                    if let Some(q) = target.query_near(&y, reach(best), Some(*hint), false) {
+                        *hint = q.face;
+                        best = best.min(q.sd);
+                    }
+                }
+                if others >= best {
+                    return best;
+                }
+            }
+        }
+        if cache.cluster_hints.len() != self.clusters.len() {
+            cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
+        }
         // (lower bound of the members' distances, the centre's distance, k)
         let mut order: Vec<(f64, f64, usize)> = Vec::with_capacity(self.clusters.len());
         let mut recent = u32::MAX;
