@@ -152,16 +152,17 @@ impl ForceElement for Ligament {
         }
         // dF/dl (elastic + damping's strain fade); F' ∂l/∂x_j, and F ∂²l/∂x∂x
         let dtdl = (df_el + c * ldot * dfade) / self.l0;
-        for k in 0..n {
-            for j in 0..n {
+        // only pairs of points on bodies with degrees of freedom have a block
+        for k in (0..n).filter(|&k| pts[k].2.is_some()) {
+            for j in (0..n).filter(|&j| pts[j].2.is_some()) {
                 let gk = grad(k);
                 let gj = grad(j);
                 let mut kx = -dtdl * gk * gj.transpose();
                 for s in 0..n - 1 {
-                    let p = (Mat3::identity() - segs[s].0 * segs[s].0.transpose()) / segs[s].1;
                     let on_k = k == s || k == s + 1;
                     let on_j = j == s || j == s + 1;
                     if on_k && on_j {
+                        let p = (Mat3::identity() - segs[s].0 * segs[s].0.transpose()) / segs[s].1;
                         kx -= if k == j { total * p } else { -total * p };
                     }
                 }

@@ -54,9 +54,10 @@ impl Loads {
 
     /// Resets to zero, keeping the allocation.
     pub fn clear(&mut self) {
-        self.q.fill(0.0);
-        self.k.fill(0.0);
-        self.d.fill(0.0);
+        // as slices: a memset, where nalgebra's element iterator is not vectorised
+        self.q.as_mut_slice().fill(0.0);
+        self.k.as_mut_slice().fill(0.0);
+        self.d.as_mut_slice().fill(0.0);
         self.energy = 0.0;
     }
 
