@@ -6,7 +6,7 @@
 //! (μ_s = μ_d). To test the solvers rather than those decisions, the friction here is the
 //! shipped model's with μ_s set to μ_d in both runs. With the thesis's stiction peak in the
 //! dynamic run only, the bundle forces and the total contact still agree within the
-//! tolerance; the medial/lateral split differs by up to ≈ 9 N, mostly between 8° and 34° (docs/validation.md).
+//! tolerance; the medial/lateral split differs by up to ≈ 8 N, mostly between 8° and 34° (docs/validation.md).
 
 use genu_core::model::Model;
 use genu_core::record::Record;

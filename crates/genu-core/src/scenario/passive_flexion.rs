@@ -5,8 +5,9 @@
 //! Quasi-static: equilibrium at each driver angle θ_k, at the time t_k the dynamic drive
 //! reaches it, with velocities `(q_k − q_{k−1})/(t_k − t_{k−1})` for the damping and friction
 //! (so the two solvers contain the same forces). Warm start by quadratic extrapolation of the
-//! last three solutions (linear from two); every run starts from the assembled pose. Dynamic: BDF2 from the
-//! assembly, settling until the drive starts, rows at the times t_k.
+//! last three solutions (linear from two); every run starts from the assembled pose. Dynamic: BDF2,
+//! settling until the drive starts from the static equilibrium at the first angle (from the
+//! assembly where Newton finds none there), rows at the times t_k.
 
 use crate::analysis::jcs::grood_suntay;
 use crate::error::{Error, Result};
@@ -161,7 +162,29 @@ fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool,
             }
         }
         Solver::Dynamic => {
-            let mut it = Integrator::new(sys, 0.0, model.assembly.clone(), opts.dynamic_options);
+            // the settling starts from the static equilibrium at the first angle, which the
+            // drive holds until it starts (from the assembly, the tibia's fall onto the inserts
+            // took a tenth of the run's steps); from the assembly where Newton finds none
+            let start = {
+                let mut solver = StaticSolver::new(sys, opts.static_options);
+                let mut history = Vec::new();
+                match solve_angle(model, dj, &mut solver, &mut history, angles[0], times[0], &scenario, &format!("driver {:.1}° (settling start)", angles[0]), 0) {
+                    Ok((mut states, _)) => {
+                        for (b, st) in sys.bodies.iter().zip(states.iter_mut()) {
+                            if b.dof.is_some() {
+                                st.v = crate::math::Vec3::zeros();
+                                st.w = crate::math::Vec3::zeros();
+                            }
+                        }
+                        states
+                    }
+                    Err(_) => {
+                        sys.reset();
+                        model.assembly.clone()
+                    }
+                }
+            };
+            let mut it = Integrator::new(sys, 0.0, start, opts.dynamic_options);
             let mut last = it.report;
             for (&a, &t) in angles.iter().zip(&times) {
                 if cancelled() {
