@@ -503,15 +503,20 @@ impl SampleSearch {
     /// `below`, else `below` (or more). A hovering candidate list answers alone when the
     /// samples off it cannot be below the answer (their margin at the list's pose less the
     /// motion since). Else every cluster's centre is measured (a lower bound of its members'
-    /// distances, the distance being 1-Lipschitz); then the clusters are opened nearest first,
-    /// skipping the members that cannot beat the best distance found so far, until no cluster
-    /// can.
+    /// distances, the distance being 1-Lipschitz) but for those a far contact's cluster bounds
+    /// (carried from their reference poses by the members' motion since) keep at or above
+    /// `below`; then the clusters are opened nearest first, skipping the members that cannot
+    /// beat the best distance found so far, until no cluster can. Queries reach only as far as
+    /// the best distance so far, on both sides of the surface: a point that may lie deeper
+    /// inside than that is measured to the full 5 mm.
     pub fn clearance(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, below: f64) -> f64 {
         const FAR: f64 = 5e-3;
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
         // only distances below the best one so far matter: searching no farther than it (while
-        // it is a clearance) keeps a failed walk's hierarchy fallback small
-        let reach = |best: f64| if best > 0.0 { best.min(FAR) } else { FAR };
+        // it is a clearance) keeps a failed walk's hierarchy fallback small; but a query's
+        // reach bounds the distance on both sides of the surface, so a point whose lower bound
+        // `lb` leaves it possibly deeper inside than `best` is searched to the full reach
+        let reach = |best: f64, lb: f64| if best > 0.0 && lb >= -best { best.min(FAR) } else { FAR };
         // a hovering list: every other sample was at least `margin` away at the list's pose and
         // has moved at most the bound since, so when that leaves them no chance the listed
         // samples alone give the answer
@@ -520,9 +525,9 @@ impl SampleSearch {
             let others = cache.margin - moved;
             if others >= below {
                 let mut best = below;
-                for (i, hint, _) in cache.candidates.iter_mut() {
+                for (i, hint, sd0) in cache.candidates.iter_mut() {
                     let y = rel.apply(&samples[*i as usize]) + com;
-                    if let Some(q) = target.query_near(&y, reach(best), Some(*hint), false) {
+                    if let Some(q) = target.query_near(&y, reach(best, *sd0 - moved), Some(*hint), false) {
                         *hint = q.face;
                         best = best.min(q.sd);
                     }
@@ -535,21 +540,41 @@ impl SampleSearch {
         if cache.cluster_hints.len() != self.clusters.len() {
             cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
         }
+        // a far contact's cluster bounds (each a lower bound of its members' distances at its
+        // reference pose, carried to `rel` by the members' motion since) skip the clusters
+        // that cannot be below `below`
+        let far = cache.candidates.is_empty() && cache.cluster_lb.len() == self.clusters.len();
+        let moves: Vec<(Mat3, Vec3, f64)> = if far { cache.cluster_poses.iter().map(|p| (rel.r - p.r, rel.p - p.p, rotation_angle(&rel.r, &p.r))).collect() } else { Vec::new() };
         // (lower bound of the members' distances, the centre's distance, k)
         let mut order: Vec<(f64, f64, usize)> = Vec::with_capacity(self.clusters.len());
         let mut recent = u32::MAX;
         for (k, ((radius, _), centre)) in self.clusters.iter().zip(&self.centres).enumerate() {
+            if let Some((dr, dt, theta)) = moves.get(cache.cluster_ref.get(k).map_or(usize::MAX, |&r| r as usize)) {
+                if cache.cluster_lb[k] - ((dr * centre + dt).norm() + theta * radius) >= below {
+                    continue;
+                }
+            }
             let c = rel.apply(centre) + com;
-            if target.distance_lower_bound(&c) > radius + reach(below) {
+            let outside = target.distance_lower_bound(&c);
+            if outside > radius + reach(below, 0.0) {
                 continue;
             }
             let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
-            let (qc, end) = target.query_near_ending(&c, radius + reach(below), (hint != u32::MAX).then_some(hint), false);
+            let (qc, end) = target.query_near_ending(&c, radius + reach(below, 0.0), (hint != u32::MAX).then_some(hint), false);
             if let Some(f) = end {
                 cache.cluster_hints[k] = f;
             }
-            // no answer: every member is farther than the reach
-            let Some(qc) = qc else { continue };
+            // no answer: the centre is farther than the reach from the surface, outside (every
+            // member is farther than the reach) or, where the bounding box cannot rule it out,
+            // perhaps inside, deeper than the members' radius: measured to the full reach
+            let qc = match qc {
+                Some(qc) => qc,
+                None if outside > 0.0 || reach(below, 0.0) >= FAR => continue,
+                None => match target.query(&c, radius + FAR, None, false) {
+                    Some(qc) => qc,
+                    None => continue,
+                },
+            };
             recent = qc.face;
             order.push((qc.sd - radius, qc.sd, k));
         }
@@ -563,11 +588,12 @@ impl SampleSearch {
             let mut hint = cache.cluster_hints[k];
             for &i in members {
                 // a member this far from the centre cannot beat `best`
-                if sd_c - (samples[i as usize] - centre).norm() > best {
+                let lb = sd_c - (samples[i as usize] - centre).norm();
+                if lb > best {
                     continue;
                 }
                 let y = rel.apply(&samples[i as usize]) + com;
-                if let Some(q) = target.query_near(&y, reach(best), Some(hint), false) {
+                if let Some(q) = target.query_near(&y, reach(best, lb), Some(hint), false) {
                     hint = q.face;
                     best = best.min(q.sd);
                 }
@@ -783,6 +809,60 @@ mod tests {
         assert!(deepest > 0.25e-3, "{deepest}");
     }
 
+    /// The clearance stays exact (to the walk's settling on one of an edge's faces) when the
+    /// search keeps state: a hovering list or a far contact's cluster bounds, from a search
+    /// at a nearby pose. A plate approaches a faceted sphere from 7 mm clear to 0.3 mm deep,
+    /// sliding and tilting; at each pose the hits are searched, then the clearance is asked a
+    /// little and well further along the path, against a brute-force minimum over all samples,
+    /// for bounds above and below the answer. Fails if either shortcut trusts a bound it should
+    /// not (checked by inflating the list's margin by 3 mm or halving the cluster bounds'
+    /// motion allowance) or if a query's reach, which
+    /// bounds the distance on both sides of the surface, hides a sample deeper than the best
+    /// clearance found so far.
+    #[test]
+    fn clearance_with_a_kept_list_or_cluster_bounds_is_exact() {
+        let (pts, nb) = plate();
+        let radius = 20e-3;
+        let (sdf, target) = faceted_sphere(radius, 60);
+        let kept = SampleSearch::new(&pts, 50e-6, true).with_neighbours(nb);
+        let pose = |t: f64| {
+            // (deeper, the walk's face is not always the nearest: its answer can be deeper by
+            // a fraction of a micrometre at 1 mm in)
+            let gap = 7e-3 - 7.3e-3 * t.min(1.0);
+            let r = exp_so3(&Vec3::new(0.03 * (5.0 * t).sin(), 0.2 * t, 0.02 * (3.0 * t).cos()));
+            Pose { r, p: Vec3::new(4e-3 * (2.0 * t).sin(), -radius - gap, 1e-3 * t) }
+        };
+        let (mut far, mut hovering) = (0, 0);
+        for k in 0..120 {
+            let t = k as f64 / 119.0;
+            let mut hits = Vec::new();
+            kept.hits_into(&pts, &target, &Vec3::zeros(), &pose(t), &Mat3::identity(), None, -20e-6, &mut hits);
+            // a little and well beyond the list's or the bounds' reach
+            for dt in [0.002, 0.03, 0.1, 0.3] {
+                let rel = pose(t + dt);
+                let exact = pts.iter().filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false)).map(|q| q.sd).fold(f64::INFINITY, f64::min);
+                // (distances beyond 5 mm are not resolved)
+                if exact > 4.95e-3 {
+                    continue;
+                }
+                {
+                    let c = kept.cache.lock().unwrap();
+                    far += (c.candidates.is_empty() && !c.cluster_lb.is_empty()) as usize;
+                    hovering += (!c.candidates.is_empty()) as usize;
+                }
+                for below in [f64::INFINITY, exact + 1e-4, exact + 1e-6, exact - 1e-6, 1e-4, -1e-3] {
+                    let got = kept.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
+                    if exact < below {
+                        assert!((got - exact).abs() < 1e-9, "pose {k} + {dt}, below {below}: {got} vs {exact}");
+                    } else {
+                        assert!(got >= below - 1e-9, "pose {k} + {dt}, below {below}: {got} (exact {exact})");
+                    }
+                }
+            }
+        }
+        assert!(far > 10 && hovering > 10, "far {far}, hovering {hovering}");
+    }
+
     /// The clearance is exact when asked for anything above it and answers at least the bound
     /// when asked for less: a plate 1.5 mm under a faceted sphere, tilted, against a
     /// brute-force minimum over all samples.
@@ -802,6 +882,27 @@ mod tests {
         for below in [exact - 1e-6, 0.5e-3, 0.0, -1e-3] {
             let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
             assert!(got >= below, "below {below}: {got}");
+        }
+    }
+
+    /// A penetration deeper than the clusters' radius is found when only a small clearance is
+    /// asked for: a query's reach bounds the distance on both sides of the surface, so a
+    /// cluster centre 2 mm inside answers nothing to a query reaching its radius (1.4 mm) plus
+    /// the bound, and must be measured again to the full reach. A plate 2 mm into a faceted
+    /// sphere, against a brute-force minimum (to 2 µm: this deep, the walk's face is not
+    /// always the nearest).
+    #[test]
+    fn clearance_sees_a_penetration_deeper_than_a_cluster() {
+        let (pts, _) = plate();
+        let radius = 20e-3;
+        let (sdf, target) = faceted_sphere(radius, 60);
+        let search = SampleSearch::new(&pts, 50e-6, true);
+        let rel = Pose { r: exp_so3(&Vec3::new(0.02, 0.1, -0.03)), p: Vec3::new(0.5e-3, -radius + 2.0e-3, 1e-3) };
+        let exact = pts.iter().filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false)).map(|q| q.sd).fold(f64::INFINITY, f64::min);
+        assert!(exact < -1.9e-3 && exact > -2.1e-3, "{exact}");
+        for below in [1e-4, 1e-6, 0.0, -1e-3] {
+            let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
+            assert!((got - exact).abs() < 2e-6, "below {below}: {got} vs {exact}");
         }
     }
 }
