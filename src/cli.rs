@@ -478,16 +478,17 @@ fn render(a: RenderArgs) -> Result<()> {
         .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
         .filter(|&(w, h)| (200..=8192).contains(&w) && (200..=8192).contains(&h))
         .ok_or_else(|| anyhow!("--size '{}': expected WxH in pixels, each 200…8192, e.g. 1280x800", a.size))?;
+    if !(5.0..=110.0).contains(&a.at) {
+        return Err(anyhow!("--at {}: expected a driver angle within 5…110°", a.at));
+    }
+    let view = crate::view3d::ViewPreset::parse(&a.view).ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
+    let _runtime = RuntimeDir::ensure();
     let text = std::sync::Arc::new(BUILTIN_MODEL.to_string());
     let mut harness = egui_kittest::Harness::builder()
         .with_size(egui::vec2(w as f32, h as f32))
         .with_theme(egui::Theme::Light)
         .wgpu()
         .build_eframe(|cc| crate::app::GenuApp::new(text, BUILTIN_NAME.to_string(), &cc.egui_ctx, true));
-    if !(5.0..=110.0).contains(&a.at) {
-        return Err(anyhow!("--at {}: expected a driver angle within 5…110°", a.at));
-    }
-    let view = crate::view3d::ViewPreset::parse(&a.view).ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
     harness.state_mut().set_view(view);
     harness.state_mut().set_cursor(a.at);
     harness.run();
@@ -502,6 +503,40 @@ fn render(a: RenderArgs) -> Result<()> {
     write_atomic(&a.out, &png)?;
     eprintln!("wrote {} ({w}×{h})", a.out.display());
     Ok(())
+}
+
+/// A private runtime directory for an offscreen render where the environment names none.
+/// Vulkan's device-selection layer asks for a Wayland display, and without `XDG_RUNTIME_DIR`
+/// the Wayland client prints "error: XDG_RUNTIME_DIR is invalid or not set in the
+/// environment." on a render that is fine (a CI machine, a shell without a login session).
+/// The directory (0700, under the temporary directory) is removed when this is dropped.
+struct RuntimeDir(Option<PathBuf>);
+
+impl RuntimeDir {
+    fn ensure() -> RuntimeDir {
+        let given = std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from);
+        if given.is_some_and(|d| d.is_absolute() && d.is_dir()) {
+            return RuntimeDir(None);
+        }
+        let dir = std::env::temp_dir().join(format!("genu-runtime-{}", std::process::id()));
+        let mut builder = std::fs::DirBuilder::new();
+        #[cfg(unix)]
+        std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
+        if builder.create(&dir).is_err() {
+            return RuntimeDir(None);
+        }
+        // before the renderer starts: no other thread reads the environment yet
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        RuntimeDir(Some(dir))
+    }
+}
+
+impl Drop for RuntimeDir {
+    fn drop(&mut self) {
+        if let Some(dir) = &self.0 {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+    }
 }
 
 /// Opens the planning app on the built-in model.

@@ -75,13 +75,25 @@ fn genu_render_writes_the_app_headless() {
     let dir = std::env::temp_dir().join(format!("genu-render-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("app.png");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
+    // without a display or a runtime directory (a CI machine, a shell without a login
+    // session) it renders and says nothing but what it wrote: Vulkan's device-selection
+    // layer asks for a Wayland display, whose client would print an error about the missing
+    // runtime directory, so genu gives the render a private one and removes it afterwards
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
         .args(["render", "--thickness", "2", "--size", "1000x700", "--out"])
         .arg(&out)
         .env_remove("DISPLAY")
-        .output()
+        .env_remove("XDG_RUNTIME_DIR")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let pid = child.id();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.to_lowercase().contains("error"), "{err}");
+    assert!(!std::env::temp_dir().join(format!("genu-runtime-{pid}")).exists());
     let img = image::open(&out).unwrap();
     assert_eq!((img.width(), img.height()), (1000, 700));
     let (text, _) = png_text(&out);
