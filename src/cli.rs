@@ -270,10 +270,17 @@ fn simulate(a: SimulateArgs) -> Result<()> {
 /// Parses `start:stop:step` or a comma list.
 fn parse_values(s: &str, what: &str) -> Result<Vec<f64>> {
     let bad = || anyhow!("--{what} '{s}': expected start:stop:step (e.g. -4:4:2) or a comma list (e.g. -2,0,2)");
+    let number = |x: &str| x.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(bad);
     if s.contains(':') {
-        let p: Vec<f64> = s.split(':').map(|x| x.trim().parse::<f64>()).collect::<std::result::Result<_, _>>().map_err(|_| bad())?;
-        if p.len() != 3 || !(p[2] > 0.0) || p[1] < p[0] || p.iter().any(|x| !x.is_finite()) {
+        let p: Vec<f64> = s.split(':').map(number).collect::<Result<_>>()?;
+        if p.len() != 3 {
             return Err(bad());
+        }
+        if !(p[2] > 0.0) {
+            bail!("--{what} '{s}': expected start:stop:step with a positive step (e.g. -4:4:2), got a step of {}", p[2]);
+        }
+        if p[1] < p[0] {
+            bail!("--{what} '{s}': expected start:stop:step with the stop at or above the start (e.g. -4:4:2), got {} below {}", p[1], p[0]);
         }
         let n = ((p[1] - p[0]) / p[2] + 1e-9).floor() as usize;
         if n > 10_000 {
@@ -281,7 +288,7 @@ fn parse_values(s: &str, what: &str) -> Result<Vec<f64>> {
         }
         Ok((0..=n).map(|k| p[0] + k as f64 * p[2]).collect())
     } else {
-        s.split(',').map(|x| x.trim().parse::<f64>().map_err(|_| bad())).collect()
+        s.split(',').map(number).collect()
     }
 }
 

@@ -56,8 +56,17 @@ fn out_of_range_and_bad_inputs_are_refused_clearly() {
     assert!(stderr(&o).contains("thickness_mm: -3.5 mm is outside the supported range −3 mm … +3 mm"), "{}", stderr(&o));
     let o = genu(&["simulate", "--model", "/no/such/model.toml", "--out", out.to_str().unwrap()]);
     assert!(stderr(&o).contains("cannot read the model file /no/such/model.toml"), "{}", stderr(&o));
-    let o = genu(&["sweep", "--varus", "1:-1:1", "--out", out.to_str().unwrap()]);
-    assert!(stderr(&o).contains("--varus '1:-1:1': expected start:stop:step"), "{}", stderr(&o));
+    for (range, says) in [
+        ("1:-1:1", "--varus '1:-1:1': expected start:stop:step with the stop at or above the start (e.g. -4:4:2), got -1 below 1"),
+        ("-4:4:0", "--varus '-4:4:0': expected start:stop:step with a positive step (e.g. -4:4:2), got a step of 0"),
+        ("-4:4:-2", "got a step of -2"),
+        ("-4:4", "--varus '-4:4': expected start:stop:step (e.g. -4:4:2) or a comma list (e.g. -2,0,2)"),
+        ("1,nan", "--varus '1,nan': expected start:stop:step"),
+        ("-4:inf:1", "--varus '-4:inf:1': expected start:stop:step"),
+    ] {
+        let o = genu(&["sweep", &format!("--varus={range}"), "--out", out.to_str().unwrap()]);
+        assert!(!o.status.success() && stderr(&o).contains(says), "{range}: {}", stderr(&o));
+    }
     let bad = d.join("bad.toml");
     std::fs::write(&bad, "[model]\nname = 3\n").unwrap();
     let o = genu(&["simulate", "--model", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
