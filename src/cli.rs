@@ -276,7 +276,7 @@ fn parse_values(s: &str, what: &str) -> Result<Vec<f64>> {
         if p.len() != 3 {
             return Err(bad());
         }
-        if !(p[2] > 0.0) {
+        if p[2] <= 0.0 {
             bail!("--{what} '{s}': expected start:stop:step with a positive step (e.g. -4:4:2), got a step of {}", p[2]);
         }
         if p[1] < p[0] {
