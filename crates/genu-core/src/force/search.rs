@@ -43,6 +43,27 @@ fn rotation_angle(r: &Mat3, r0: &Mat3) -> f64 {
     2.0 * ((r - r0).norm() / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin()
 }
 
+/// The motion from a reference pose to the current one: a sample x moved by
+/// (R − R₀) x + (t − t₀), and the rotation angle θ between them.
+type Move = (Mat3, Vec3, f64);
+
+/// The motion from each of the clusters' reference poses to `rel` (the first `poses.len()`
+/// entries).
+fn moves_since(rel: &Pose, poses: &[Pose]) -> [Move; MAX_CLUSTER_REFS] {
+    let mut moves = [(Mat3::zeros(), Vec3::zeros(), 0.0); MAX_CLUSTER_REFS];
+    for (m, p) in moves.iter_mut().zip(poses) {
+        *m = (rel.r - p.r, rel.p - p.p, rotation_angle(&rel.r, &p.r));
+    }
+    moves
+}
+
+/// A cluster's lower bound `lb` of its members' distances at its reference pose, carried by
+/// the motion since: each member moved at most the centre's displacement plus θ times the
+/// cluster's radius, and the distance is 1-Lipschitz.
+fn carried(lb: f64, (dr, dt, theta): &Move, centre: &Vec3, radius: f64) -> f64 {
+    lb - ((dr * centre + dt).norm() + theta * radius)
+}
+
 #[derive(Debug, Default, Clone)]
 struct Cache {
     reference: Option<Pose>,
@@ -414,13 +435,7 @@ impl SampleSearch {
     /// displacement, to `rel`. Returns false when the list must be rebuilt: a sample came within
     /// the skin, or the clusters hold too many reference poses.
     fn recheck_clusters(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) -> bool {
-        // rotation angle from each reference pose, and a sample x moved by (R − R₀) x + (t − t₀)
-        let mut theta = [0.0; MAX_CLUSTER_REFS];
-        let mut moves = [(Mat3::zeros(), Vec3::zeros()); MAX_CLUSTER_REFS];
-        for ((t, m), p) in theta.iter_mut().zip(moves.iter_mut()).zip(&cache.cluster_poses) {
-            *m = (rel.r - p.r, rel.p - p.p);
-            *t = rotation_angle(&rel.r, &p.r);
-        }
+        let moves = moves_since(rel, &cache.cluster_poses);
         let half = 0.5 * self.skin;
         let mut here: Option<u8> = None;
         // walks start where the cluster's centre was nearest last time, or else from the last
@@ -428,11 +443,11 @@ impl SampleSearch {
         let mut recent = u32::MAX;
         let Cache { cluster_lb, cluster_ref, cluster_poses, cluster_hints, sample_lb, .. } = cache;
         for (k, ((radius, members), centre)) in self.clusters.iter().zip(&self.centres).enumerate() {
-            let r0 = cluster_ref[k] as usize;
-            let (dr, dt) = &moves[r0];
-            if cluster_lb[k] - ((dr * centre + dt).norm() + theta[r0] * radius) >= half {
+            let m = &moves[cluster_ref[k] as usize];
+            if carried(cluster_lb[k], m, centre, *radius) >= half {
                 continue;
             }
+            let (dr, dt, _) = m;
             let r = match here {
                 Some(r) => r,
                 None if cluster_poses.len() < MAX_CLUSTER_REFS => {
@@ -544,23 +559,27 @@ impl SampleSearch {
         // reference pose, carried to `rel` by the members' motion since) skip the clusters
         // that cannot be below `below`
         let far = cache.candidates.is_empty() && cache.cluster_lb.len() == self.clusters.len();
-        let moves: Vec<(Mat3, Vec3, f64)> = if far { cache.cluster_poses.iter().map(|p| (rel.r - p.r, rel.p - p.p, rotation_angle(&rel.r, &p.r))).collect() } else { Vec::new() };
+        let all_moves = moves_since(rel, &cache.cluster_poses);
+        let moves = if far { &all_moves[..cache.cluster_poses.len()] } else { &[] };
+        // the centres' reach beyond their radius (a centre that may lie deeper inside than
+        // that is measured again below)
+        let centre_reach = reach(below, 0.0);
         // (lower bound of the members' distances, the centre's distance, k)
         let mut order: Vec<(f64, f64, usize)> = Vec::with_capacity(self.clusters.len());
         let mut recent = u32::MAX;
         for (k, ((radius, _), centre)) in self.clusters.iter().zip(&self.centres).enumerate() {
-            if let Some((dr, dt, theta)) = moves.get(cache.cluster_ref.get(k).map_or(usize::MAX, |&r| r as usize)) {
-                if cache.cluster_lb[k] - ((dr * centre + dt).norm() + theta * radius) >= below {
+            if let Some(m) = moves.get(cache.cluster_ref.get(k).map_or(usize::MAX, |&r| r as usize)) {
+                if carried(cache.cluster_lb[k], m, centre, *radius) >= below {
                     continue;
                 }
             }
             let c = rel.apply(centre) + com;
             let outside = target.distance_lower_bound(&c);
-            if outside > radius + reach(below, 0.0) {
+            if outside > radius + centre_reach {
                 continue;
             }
             let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
-            let (qc, end) = target.query_near_ending(&c, radius + reach(below, 0.0), (hint != u32::MAX).then_some(hint), false);
+            let (qc, end) = target.query_near_ending(&c, radius + centre_reach, (hint != u32::MAX).then_some(hint), false);
             if let Some(f) = end {
                 cache.cluster_hints[k] = f;
             }
@@ -569,7 +588,7 @@ impl SampleSearch {
             // perhaps inside, deeper than the members' radius: measured to the full reach
             let qc = match qc {
                 Some(qc) => qc,
-                None if outside > 0.0 || reach(below, 0.0) >= FAR => continue,
+                None if outside > 0.0 || centre_reach >= FAR => continue,
                 None => match target.query(&c, radius + FAR, None, false) {
                     Some(qc) => qc,
                     None => continue,
@@ -758,6 +777,12 @@ mod tests {
         }
     }
 
+    /// The smallest flat signed distance of the samples at `rel`, by the hierarchy from every
+    /// sample (distances beyond 5 mm unresolved).
+    fn brute_clearance(pts: &[Vec3], sdf: &crate::geometry::query::MeshSdf, rel: &Pose) -> f64 {
+        pts.iter().filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false)).map(|q| q.sd).fold(f64::INFINITY, f64::min)
+    }
+
     /// A sphere of `radius` (m) faceted by `n_lat` latitude and 2 `n_lat` longitude steps, as a
     /// mesh target (and its distance structure, for brute-force checks).
     fn faceted_sphere(radius: f64, n_lat: usize) -> (std::sync::Arc<crate::geometry::query::MeshSdf>, Target) {
@@ -840,7 +865,7 @@ mod tests {
             // a little and well beyond the list's or the bounds' reach
             for dt in [0.002, 0.03, 0.1, 0.3] {
                 let rel = pose(t + dt);
-                let exact = pts.iter().filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false)).map(|q| q.sd).fold(f64::INFINITY, f64::min);
+                let exact = brute_clearance(&pts, &sdf, &rel);
                 // (distances beyond 5 mm are not resolved)
                 if exact > 4.95e-3 {
                     continue;
@@ -873,7 +898,7 @@ mod tests {
         let (sdf, target) = faceted_sphere(radius, 60);
         let search = SampleSearch::new(&pts, 50e-6, true);
         let rel = Pose { r: exp_so3(&Vec3::new(0.05, 0.1, -0.08)), p: Vec3::new(1e-3, -radius - 1.5e-3, -2e-3) };
-        let exact = pts.iter().filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false)).map(|q| q.sd).fold(f64::INFINITY, f64::min);
+        let exact = brute_clearance(&pts, &sdf, &rel);
         assert!(exact > 1.0e-3 && exact < 1.6e-3, "{exact}");
         for below in [f64::INFINITY, 10e-3, exact + 1e-4] {
             let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
@@ -898,7 +923,7 @@ mod tests {
         let (sdf, target) = faceted_sphere(radius, 60);
         let search = SampleSearch::new(&pts, 50e-6, true);
         let rel = Pose { r: exp_so3(&Vec3::new(0.02, 0.1, -0.03)), p: Vec3::new(0.5e-3, -radius + 2.0e-3, 1e-3) };
-        let exact = pts.iter().filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false)).map(|q| q.sd).fold(f64::INFINITY, f64::min);
+        let exact = brute_clearance(&pts, &sdf, &rel);
         assert!(exact < -1.9e-3 && exact > -2.1e-3, "{exact}");
         for below in [1e-4, 1e-6, 0.0, -1e-3] {
             let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
