@@ -213,3 +213,16 @@ fn an_open_target_surface_works_like_the_closed_one_and_must_face_the_sampled_bo
     assert!(e.contains("faces away from 'tibia'") && e.contains("reverse the triangles' winding"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_sampled_side_that_keeps_nothing_or_has_no_normal() {
+    let at = "sample_direction = [0.0, 1.0, 0.0]\nstiffness";
+    // the tibia's ellipsoid spans ±30 mm along x: nothing lies beyond x = 40 mm
+    let e = err(at, "sample_direction = [0.0, 1.0, 0.0]\nsampled_side = { point_mm = [40.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] }\nstiffness");
+    assert_eq!(e, "small.toml:35:29: contact[0].sampled_side: no triangle of body 'tibia' lies on the normal's side of this plane (its own frame, mm)");
+    let e = err(at, "sample_direction = [0.0, 1.0, 0.0]\nsampled_side = { point_mm = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 0.0] }\nstiffness");
+    assert_eq!(e, "small.toml:35:55: contact[0].sampled_side.normal: expected a non-zero direction");
+    // half of the ellipsoid samples (the contact loads)
+    let text = BASE.replacen(at, "sample_direction = [0.0, 1.0, 0.0]\nsampled_side = { point_mm = [0.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] }\nstiffness", 1);
+    assert!(load(&text).is_ok());
+}

@@ -201,3 +201,47 @@ fn a_condyle_on_the_insert_flank_rides_its_rounded_edge_without_a_stall() {
         }
     }
 }
+
+/// A one-piece insert (implant CAD ships the insert whole) sampled as two compartments with
+/// `sampled_side` gives the shipped model's results, where each half is its own mesh: the same
+/// triangles sampled, the same mass on the tibia (to rounding, summed in another order).
+#[test]
+fn a_one_piece_insert_split_by_plane_matches_the_two_halves() {
+    use genu_core::model::builtin_mesh;
+    let dir = std::env::temp_dir().join(format!("genu-one-piece-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut whole = builtin_mesh("insert_medial").unwrap();
+    whole.append(&builtin_mesh("insert_lateral").unwrap());
+    std::fs::write(dir.join("insert.obj"), whole.to_obj_mm("both insert halves")).unwrap();
+    let shipped = std::fs::read_to_string(model_path()).unwrap();
+    // the two insert bodies become one, welded to the tray once; each contact samples its side
+    // of the sagittal plane z = 0 (z is medial in this left knee's tibia frame)
+    let (start, end) = (shipped.find("[[body]]\nname = \"insert_medial\"").unwrap(), shipped.find("[[body]]\nname = \"shank\"").unwrap());
+    let block = &shipped[start..end];
+    let one = block.replacen("name = \"insert_medial\"", "name = \"insert\"", 1).replacen("mesh = \"builtin:insert_medial\"", "mesh = \"insert.obj\"", 1);
+    let one = &one[..one.find("[[body]]\nname = \"insert_lateral\"").unwrap()];
+    let mut text = format!("{}{}{}", &shipped[..start], one, &shipped[end..]);
+    let lateral_joint = text.find("[[joint]]\nname = \"lateral_insert_on_tray\"").unwrap();
+    let next = lateral_joint + text[lateral_joint + 1..].find("[[joint]]").unwrap() + 1;
+    text.replace_range(lateral_joint..next, "");
+    let text = text
+        .replace("child = \"insert_medial\"", "child = \"insert\"")
+        .replace("sampled = \"insert_medial\"", "sampled = \"insert\"\nsampled_side = { point_mm = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0] }")
+        .replace("sampled = \"insert_lateral\"", "sampled = \"insert\"\nsampled_side = { point_mm = [0.0, 0.0, 0.0], normal = [0.0, 0.0, -1.0] }")
+        .replace("inserts = [\"insert_medial\", \"insert_lateral\"]", "inserts = [\"insert\"]");
+    assert!(!text.contains("insert_lateral") && !text.contains("insert_medial\""), "every reference to the halves replaced");
+    let split = Model::from_str(&text, "one_piece.toml", &dir).unwrap_or_else(|e| panic!("{e}"));
+    let b = run(&split, &FlexionOptions::from_model(&split, Solver::QuasiStatic)).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let (_, a) = flex(Variation::default());
+    assert_eq!(a.rows.len(), b.rows.len());
+    let mut cols: Vec<String> = MCL.iter().chain(&LCL).map(|n| format!("{n}_force_N")).collect();
+    cols.extend(["medial_contact_N", "lateral_contact_N"].map(String::from));
+    for col in &cols {
+        for (k, (x, y)) in a.values(col).unwrap().iter().zip(b.values(col).unwrap()).enumerate() {
+            // Newton stops at |Q| < 1e-3 N: the two runs agree far closer than their stopping
+            // tolerance unless a compartment sampled other triangles (newtons)
+            assert!((x - y).abs() <= 1e-3, "{col} at row {k}: halves {x:.6} N, one piece {y:.6} N");
+        }
+    }
+}

@@ -489,6 +489,32 @@ mod cache {
         M.get(mesh, ptr(mesh), || mesh.mass_properties(1.0))
     }
 
+    /// The triangles of a mesh whose centroid c lies on the positive side of a plane,
+    /// (c − point)·normal > 0, with only the vertices they use (in their first use's order):
+    /// one compartment of a one-piece insert. Built once per (mesh, plane), so that what is
+    /// built on it (a height grid) is built once too.
+    pub fn side_of(mesh: &Arc<TriMesh>, point: &Vec3, normal: &Vec3) -> Arc<TriMesh> {
+        static M: Memo<(usize, [u64; 6]), Arc<TriMesh>> = Memo::new();
+        let key = (ptr(mesh), [point.x, point.y, point.z, normal.x, normal.y, normal.z].map(f64::to_bits));
+        M.get(mesh, key, || {
+            let mut map = vec![u32::MAX; mesh.vertices.len()];
+            let mut part = TriMesh { vertices: Vec::new(), faces: Vec::new() };
+            for (t, f) in mesh.faces.iter().enumerate() {
+                let c = mesh.tri(t).iter().sum::<Vec3>() / 3.0;
+                if (c - point).dot(normal) > 0.0 {
+                    part.faces.push(f.map(|v| {
+                        if map[v as usize] == u32::MAX {
+                            map[v as usize] = part.vertices.len() as u32;
+                            part.vertices.push(mesh.vertices[v as usize]);
+                        }
+                        map[v as usize]
+                    }));
+                }
+            }
+            Arc::new(part)
+        })
+    }
+
     /// A sampled surface's height grid and the candidate search over its nodes, in its mesh's
     /// frame, or why the mesh cannot be sampled.
     pub type Surface = std::result::Result<Arc<(HeightGrid, SampleSearch)>, String>;
@@ -919,6 +945,22 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             return Err(ctx.err(c.target.span(), &f("target"), "sampled and target bodies are welded together: they cannot touch"));
         }
         let smesh = parts[si].mesh.clone().ok_or_else(|| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}' has no mesh to sample", c.sampled.get_ref())))?;
+        // one compartment of a one-piece insert: the triangles on one side of a plane
+        let smesh = match &c.sampled_side {
+            None => smesh,
+            Some(side) => {
+                let point = units::mm(ctx.v3(&side.point_mm, &f("sampled_side.point_mm"))?);
+                let normal = Vec3::from(ctx.v3(&side.normal, &f("sampled_side.normal"))?);
+                if normal.norm() < 1e-12 {
+                    return Err(ctx.err(side.normal.span(), &f("sampled_side.normal"), "expected a non-zero direction"));
+                }
+                let part = cache::side_of(&smesh, &point, &normal.normalize());
+                if part.faces.is_empty() {
+                    return Err(ctx.err(side.point_mm.span(), &f("sampled_side"), format!("no triangle of body '{}' lies on the normal's side of this plane (its own frame, mm)", c.sampled.get_ref())));
+                }
+                part
+            }
+        };
         let tmesh = parts[ti].mesh.clone().ok_or_else(|| ctx.err(c.target.span(), &f("target"), format!("body '{}' has no mesh", c.target.get_ref())))?;
         let target_path = spec.body[ti].mesh.as_ref().map(|m| m.get_ref().clone()).unwrap_or_default();
         // a closed mesh, or an open surface (real implant CAD often ships only the articular

@@ -238,6 +238,9 @@ pub struct ContactSpec {
     /// Samples: mesh vertices (hertz) or triangles (foundation) whose normal, in the sampled
     /// body's frame at assembly, is within 60° of this direction.
     pub sample_direction: V3,
+    /// Only the part of the sampled mesh on one side of a plane (a one-piece insert whose two
+    /// compartments are two contacts).
+    pub sampled_side: Option<SideSpec>,
     /// Hertz: K (N/mm^e).
     pub stiffness_n_per_mm_e: Option<Spanned<f64>>,
     /// Hertz: e.
@@ -256,6 +259,17 @@ pub struct ContactSpec {
     pub layer_thickness_mm: Option<Spanned<f64>>,
     /// Friction.
     pub friction: Option<FrictionSpec>,
+}
+
+/// A plane's positive side, in a body's own frame: the triangles whose centroid c has
+/// (c − point)·normal > 0.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SideSpec {
+    /// A point of the plane (mm).
+    pub point_mm: V3,
+    /// The normal, towards the side kept.
+    pub normal: V3,
 }
 
 /// `[scenario]`.
