@@ -226,3 +226,31 @@ fn a_sampled_side_that_keeps_nothing_or_has_no_normal() {
     let text = BASE.replacen(at, "sample_direction = [0.0, 1.0, 0.0]\nsampled_side = { point_mm = [0.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] }\nstiffness", 1);
     assert!(load(&text).is_ok());
 }
+
+/// An open target's orientation is judged by the sampled surface's points, not by their
+/// mean: a dish conforming to a ball (an insert under a condyle) has its mean point inside
+/// the ball, 1 mm under its surface all over.
+#[test]
+fn an_open_target_is_checked_against_the_sampled_surface_not_its_centre() {
+    let dir = std::env::temp_dir().join(format!("genu-open-dish-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("cap.obj"), sphere_obj(20.0, true, true)).unwrap();
+    std::fs::write(dir.join("cap_inward.obj"), sphere_obj(20.0, true, false)).unwrap();
+    // the dish: the lower half of a 21 mm sphere, its normals towards the centre (up)
+    std::fs::write(dir.join("dish.obj"), sphere_obj(21.0, true, false)).unwrap();
+    let with = |cap: &str| {
+        let text = BASE
+            .replacen("ellipsoid_mm = [20.0, 20.0, 20.0]\ndensity_kg_m3 = 1000", &format!("mesh = \"{cap}\"\nvisual = true"), 1)
+            .replacen("[[ligament]]", "[[body]]\nname = \"dish\"\nmesh = \"dish.obj\"\nvisual = true\n\n[[joint]]\nname = \"dish_on_tibia\"\ntype = \"fixed\"\nparent = \"tibia\"\nchild = \"dish\"\n\n[[ligament]]", 1)
+            .replacen("sampled = \"tibia\"", "sampled = \"dish\"", 1);
+        Model::from_str(&text, "small.toml", &dir)
+    };
+    let m = with("cap.obj").unwrap_or_else(|e| panic!("{e}"));
+    // 1 mm clear at the bottom, less the facets' sagitta
+    let ctx = m.context(&m.assembly);
+    let clear = m.system.forces.iter().filter_map(|f| f.clearance(&ctx, f64::INFINITY)).fold(f64::INFINITY, f64::min);
+    assert!((clear - 1e-3).abs() < 0.1e-3, "clearance {clear} m");
+    let e = with("cap_inward.obj").err().unwrap().to_string();
+    assert!(e.contains("faces away from 'dish'"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -968,12 +968,21 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let sdf = cache::sdf(&tmesh, &parts[ti].in_body);
         if cache::check_closed(&tmesh, Path::new(&target_path)).is_err() {
             tmesh.check_oriented(Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
-            // the sampled body's centre must lie on the surface's outward side
-            let smesh_c = smesh.vertices.iter().sum::<Vec3>() / smesh.vertices.len().max(1) as f64;
-            let world = assembly[parts[si].body].pose.apply(&parts[si].in_body.apply(&smesh_c));
-            let local = assembly[parts[ti].body].pose.inverse_apply(&world);
-            let facing = sdf.query(&local, f64::INFINITY, None, false).is_some_and(|q| q.sd > 0.0);
-            if !facing {
+            // the sampled surface must lie on the surface's outward side: most of its vertices
+            // (up to 256 of them, evenly spread) are outside. Not its centre: a conforming
+            // insert's dish wraps the condyle, so the mean of its points can lie inside it.
+            let step = (smesh.vertices.len() / 256).max(1);
+            let (mut outside, mut inside) = (0usize, 0usize);
+            for v in smesh.vertices.iter().step_by(step) {
+                let world = assembly[parts[si].body].pose.apply(&parts[si].in_body.apply(v));
+                let local = assembly[parts[ti].body].pose.inverse_apply(&world);
+                match sdf.query(&local, f64::INFINITY, None, false) {
+                    Some(q) if q.sd > 0.0 => outside += 1,
+                    Some(_) => inside += 1,
+                    None => {}
+                }
+            }
+            if outside <= inside {
                 return Err(ctx.err(
                     c.target.span(),
                     &f("target"),
