@@ -177,6 +177,10 @@ struct CalibrateArgs {
     /// Largest number of flexion runs.
     #[arg(long, default_value_t = 80)]
     max_iterations: usize,
+    /// Solver of each flexion run (the dynamic one for a model whose quasi-static solve
+    /// stalls; each run then takes seconds).
+    #[arg(long, value_enum, default_value = "quasi-static")]
+    solver: SolverArg,
     /// Replace an existing output file.
     #[arg(long)]
     force: bool,
@@ -421,23 +425,32 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
     let (text, name, base) = model_source(&a.model)?;
     let mut model = Model::from_str(&text, &name, &base)?;
-    let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
+    let opts = FlexionOptions::from_model(&model, solver_of(a.solver));
     let t = Instant::now();
+    let stalled = |e: genu_core::Error| match (opts.solver, &e) {
+        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => anyhow!("{e}\n  (the dynamic solver may get through this model: --solver dynamic)"),
+        _ => anyhow::Error::from(e),
+    };
     if let Some(eps) = a.reference_strain {
         let n = calibration::reference_strain_at_start(&mut model, &opts, eps, |step, worst| {
             eprintln!("start, step {step}: largest strain error at {}° {worst:.1e}", opts.start_deg);
-        })?;
+        })
+        .map_err(stalled)?;
         eprintln!("start: every bundle at strain {eps} in the settled pose at {}° ({n} solves)", opts.start_deg);
     }
     let cal = calibration::calibrate(&mut model, &opts, a.max_iterations, |it, forces| {
         let s: Vec<String> = forces.iter().map(|(n, f)| format!("{n} {f:.1}")).collect();
         eprintln!("iteration {it}: largest forces (N): {}", s.join(", "));
-    })?;
+    })
+    .map_err(stalled)?;
     let runs = if cal.iterations == 1 { "1 flexion run".to_string() } else { format!("{} flexion runs", cal.iterations) };
-    let how = match a.reference_strain {
+    let mut how = match a.reference_strain {
         Some(eps) => format!("genu calibrate --reference-strain {eps}"),
         None => "genu calibrate".to_string(),
     };
+    if opts.solver == Solver::Dynamic {
+        how.push_str(" --solver dynamic");
+    }
     let tuned = model.text_with_zero_load_lengths(&format!("tuned by {how} ({runs})"));
     // the tuned file must load as it is
     Model::from_str(&tuned, &a.out.display().to_string(), &base).context("the tuned model does not load")?;

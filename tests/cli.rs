@@ -139,6 +139,13 @@ fn calibrate_reports_each_bundle_and_reproduces_the_shipped_model() {
     let o = genu(&["calibrate", "--reference-strain", "3", "--out", d.join("x.toml").to_str().unwrap()]);
     assert!(!o.status.success() && stderr(&o).contains("expected a value above 0 and below 0.5"), "{}", stderr(&o));
     assert!(!d.join("x.toml").exists());
+    // the dynamic solver calibrates too (for a model whose quasi-static solve stalls): the
+    // shipped model meets the criterion under it as it stands, and the file says how it was made
+    let dynamic = d.join("dynamic.toml");
+    let o = genu(&["calibrate", "--solver", "dynamic", "--out", dynamic.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("1 flexion run"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(std::fs::read_to_string(&dynamic).unwrap().contains("tuned by genu calibrate --solver dynamic (1 flexion run)"));
     let _ = std::fs::remove_dir_all(&d);
 }
 

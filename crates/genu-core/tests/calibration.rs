@@ -96,3 +96,21 @@ fn a_too_tight_bundle_lengthens_and_a_slack_one_shortens_in_one_percent_steps() 
         assert_eq!(by(b).change_pct, 0.0, "{b}");
     }
 }
+
+/// A calibration that runs out of runs says which bundles still miss the criterion, with their
+/// largest forces, and how far the worst one is outside it.
+#[test]
+fn a_calibration_out_of_runs_names_the_bundles_outside_the_criterion() {
+    let (mut model, opts) = shipped();
+    let tight = l0(&model, "aMCL") * 0.92;
+    set_l0(&mut model, "aMCL", tight);
+    // the run the one calibration step starts from is the run it reports
+    let before = max_forces(&model, &run(&model, &opts).unwrap());
+    let e = calibrate(&mut model, &opts, 1, |_, _| {}).err().expect("one run cannot fix an 8 % too short bundle").to_string();
+    let outside: Vec<&(String, f64)> = before.iter().filter(|(_, f)| *f > MAX_N || *f < TAUT_N).collect();
+    assert!(outside.len() >= 2 && outside[0].0 == "aMCL", "{before:?}");
+    let worst = outside.iter().map(|(_, f)| (f - MAX_N).max(TAUT_N - f)).fold(0.0, f64::max);
+    assert!(e.starts_with(&format!("calibration (tka_balancing): did not converge at iteration 1: residual {worst:.3e} after 1 iterations")), "{e}");
+    let listed: Vec<String> = outside.iter().map(|(n, f)| format!("{n} {f:.1} N")).collect();
+    assert!(e.ends_with(&format!("(after the last run {} of 6 bundles are outside 1–50 N at their largest force over the flexion: {})", outside.len(), listed.join(", "))), "{e}");
+}

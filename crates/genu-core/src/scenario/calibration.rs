@@ -119,6 +119,7 @@ pub fn max_forces(model: &Model, record: &crate::record::Record) -> Vec<(String,
 pub fn calibrate(model: &mut Model, opts: &FlexionOptions, max_iterations: usize, mut progress: impl FnMut(usize, &[(String, f64)])) -> Result<Calibration> {
     let idx = ligaments(model);
     let initial: Vec<f64> = idx.iter().map(|&i| model.system.forces[i].zero_load_length().unwrap_or(0.0)).collect();
+    let mut last: Vec<(String, f64)> = Vec::new();
     for it in 1..=max_iterations {
         let record = passive_flexion::run(model, opts)?;
         let forces = max_forces(model, &record);
@@ -153,12 +154,18 @@ pub fn calibrate(model: &mut Model, opts: &FlexionOptions, max_iterations: usize
                 .collect();
             return Ok(Calibration { iterations: it, bundles });
         }
+        last = forces;
     }
+    // the residual: how far the worst bundle is outside [TAUT_N, MAX_N] (N)
+    let outside = |f: f64| (f - MAX_N).max(TAUT_N - f).max(0.0);
+    let failing: Vec<String> = last.iter().filter(|(_, f)| outside(*f) > 0.0).map(|(n, f)| format!("{n} {f:.1} N")).collect();
+    let shown = failing.iter().take(6).cloned().collect::<Vec<_>>().join(", ");
+    let more = if failing.len() > 6 { format!(" and {} more", failing.len() - 6) } else { String::new() };
     Err(Error::Convergence {
         scenario: format!("calibration ({})", model.name),
         at: format!("iteration {max_iterations}"),
-        residual: f64::NAN,
+        residual: last.iter().map(|(_, f)| outside(*f)).fold(0.0, f64::max),
         iterations: max_iterations,
-        detail: "some bundle still exceeds 50 N or never becomes taut".into(),
+        detail: format!("after the last run {} of {} bundles are outside {TAUT_N}–{MAX_N} N at their largest force over the flexion: {shown}{more}", failing.len(), last.len()),
     })
 }
