@@ -106,7 +106,7 @@ fn a_calibration_out_of_runs_names_the_bundles_outside_the_criterion() {
     set_l0(&mut model, "aMCL", tight);
     // the run the one calibration step starts from is the run it reports
     let before = max_forces(&model, &run(&model, &opts).unwrap());
-    let e = calibrate(&mut model, &opts, 1, |_, _| {}).err().expect("one run cannot fix an 8 % too short bundle").to_string();
+    let e = calibrate(&mut model, &opts, 1, |_, _| {}).expect_err("one run cannot fix an 8 % too short bundle").to_string();
     let outside: Vec<&(String, f64)> = before.iter().filter(|(_, f)| *f > MAX_N || *f < TAUT_N).collect();
     assert!(outside.len() >= 2 && outside[0].0 == "aMCL", "{before:?}");
     let worst = outside.iter().map(|(_, f)| (f - MAX_N).max(TAUT_N - f)).fold(0.0, f64::max);
