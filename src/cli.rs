@@ -1,5 +1,6 @@
-//! Command line: `simulate`, `sweep`, `calibrate`, `mesh`; without a subcommand, the
-//! built-in balanced TKA model's passive flexion with a summary.
+//! Command line: `simulate`, `sweep`, `calibrate`, `app`, `render`, `plot`, `mesh`; without a
+//! subcommand, the app on the built-in balanced TKA model (or, without a display, its passive
+//! flexion with a summary).
 
 use crate::output::{check_writable, sidecar, write_atomic};
 use anyhow::{anyhow, bail, Context, Result};
@@ -34,6 +35,12 @@ enum Command {
     Sweep(SweepArgs),
     /// Tune the bundles' zero-load lengths (Guess & Razu) and write the tuned model.
     Calibrate(CalibrateArgs),
+    /// Open the planning app on a model (what `genu` without a subcommand does with the
+    /// built-in model).
+    App {
+        #[command(flatten)]
+        model: ModelArg,
+    },
     /// Render the whole app headless to PNG (no window, no display, no GPU needed).
     Render(RenderArgs),
     /// Draw the validation figures (thesis Figs. 29–34) as PNG, and their key numbers as CSV.
@@ -142,6 +149,8 @@ struct SweepArgs {
 
 #[derive(Args, Debug)]
 struct RenderArgs {
+    #[command(flatten)]
+    model: ModelArg,
     /// Output PNG.
     #[arg(long)]
     out: PathBuf,
@@ -195,6 +204,7 @@ pub fn run() -> Result<()> {
         Some(Command::Calibrate(a)) => calibrate_cmd(a),
         Some(Command::Mesh { out }) => write_meshes(&out),
         Some(Command::Render(a)) => render(a),
+        Some(Command::App { model }) => run_app(app_source(&model)?),
         Some(Command::Plot { model, out }) => {
             let (text, name, base) = model_source(&model)?;
             crate::plot::validation_figures(&text, &name, &base, &out)
@@ -466,7 +476,7 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
 fn default_run() -> Result<()> {
     let has_display = std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
     if has_display {
-        return run_app();
+        return run_app(crate::runner::Source::builtin());
     }
     eprintln!("genu: no display (DISPLAY is not set): printing the built-in model's passive flexion instead of opening the app.");
     eprintln!("genu {}: passive flexion of the built-in balanced TKA model (`genu render --out app.png` draws the app without a display; see `genu --help`).", env!("CARGO_PKG_VERSION"));
@@ -502,13 +512,13 @@ fn render(a: RenderArgs) -> Result<()> {
         return Err(anyhow!("--at {}: expected a driver angle within 5…110°", a.at));
     }
     let view = crate::view3d::ViewPreset::parse(&a.view).ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
+    let source = std::sync::Arc::new(app_source(&a.model)?);
     let _runtime = RuntimeDir::ensure();
-    let text = std::sync::Arc::new(BUILTIN_MODEL.to_string());
     let mut harness = egui_kittest::Harness::builder()
         .with_size(egui::vec2(w as f32, h as f32))
         .with_theme(egui::Theme::Light)
         .wgpu()
-        .build_eframe(|cc| crate::app::GenuApp::new(text, BUILTIN_NAME.to_string(), &cc.egui_ctx, true));
+        .build_eframe(|cc| crate::app::GenuApp::new(source, &cc.egui_ctx, true));
     harness.state_mut().set_view(view);
     harness.state_mut().set_cursor(a.at);
     harness.run();
@@ -560,16 +570,26 @@ impl Drop for RuntimeDir {
 }
 
 /// Opens the planning app on the built-in model.
-fn run_app() -> Result<()> {
-    let text = std::sync::Arc::new(BUILTIN_MODEL.to_string());
+/// The app's model from `--model`: read, and checked to load (its errors said here, with
+/// file, line and field, before any window opens).
+fn app_source(arg: &ModelArg) -> Result<crate::runner::Source> {
+    let (text, name, base) = model_source(arg)?;
+    let source = crate::runner::Source { text, name, base };
+    source.model(&Variation::default())?;
+    Ok(source)
+}
+
+fn run_app(source: crate::runner::Source) -> Result<()> {
+    let title = if source.name == BUILTIN_NAME { "genu — TKA ligament balancing".to_string() } else { format!("genu — {}", source.name) };
+    let source = std::sync::Arc::new(source);
     let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title("genu — TKA ligament balancing"),
+        viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title(title),
         ..Default::default()
     };
     eframe::run_native(
         "genu",
         options,
-        Box::new(move |cc| Ok(Box::new(crate::app::GenuApp::new(text, BUILTIN_NAME.to_string(), &cc.egui_ctx, false)))),
+        Box::new(move |cc| Ok(Box::new(crate::app::GenuApp::new(source, &cc.egui_ctx, false)))),
     )
     .map_err(|e| anyhow!("the app could not start: {e}"))
 }

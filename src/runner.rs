@@ -79,9 +79,33 @@ pub struct Outcome {
     pub generation: u64,
 }
 
+/// A model as the app runs it: its text, the name its messages give it (the file's path) and
+/// the folder its mesh paths are relative to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Source {
+    /// The model file's text.
+    pub text: String,
+    /// Its name in messages (the file's path, or the built-in model's name).
+    pub name: String,
+    /// The folder its mesh paths are relative to.
+    pub base: std::path::PathBuf,
+}
+
+impl Source {
+    /// The built-in balanced TKA model.
+    pub fn builtin() -> Source {
+        Source { text: crate::cli::BUILTIN_MODEL.to_string(), name: crate::cli::BUILTIN_NAME.to_string(), base: ".".into() }
+    }
+
+    /// The model with an implant variation.
+    pub fn model(&self, variation: &genu_core::model::Variation) -> genu_core::Result<Model> {
+        Model::from_str_with(&self.text, &self.name, &self.base, variation)
+    }
+}
+
 /// Runs one request synchronously with the quasi-static solver (as `genu simulate`).
-pub fn simulate(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
-    flexion(&configured(model_text, name, req)?, cancelled)
+pub fn simulate(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
+    flexion(&configured(source, req)?, cancelled)
 }
 
 /// Runs one request synchronously and builds its 3D scene.
@@ -92,8 +116,8 @@ pub fn simulate(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn(
 /// docs/validation.md), the dynamic solver runs the same flexion instead — it converges there —
 /// and the run says so ([`Run::fallback`]); only if both fail is it an error.
 /// `phase` is told when each solver starts; `cancelled` is asked before each angle.
-pub fn simulate_with_scene(model_text: &str, name: &str, req: &Request, cancelled: &dyn Fn() -> bool, phase: &dyn Fn(Phase)) -> Result<Run, String> {
-    let model = configured(model_text, name, req)?;
+pub fn simulate_with_scene(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool, phase: &dyn Fn(Phase)) -> Result<Run, String> {
+    let model = configured(source, req)?;
     let begin = |solver| {
         let opts = FlexionOptions::from_model(&model, solver);
         phase(Phase { solver, start_deg: opts.start_deg, step_deg: opts.step_deg });
@@ -121,8 +145,8 @@ fn flexion(model: &Model, cancelled: &dyn Fn() -> bool) -> Result<Record, String
 }
 
 /// The model of a request: its implant variation and soft-tissue releases applied.
-fn configured(model_text: &str, name: &str, req: &Request) -> Result<Model, String> {
-    let mut model = Model::from_str_with(model_text, name, std::path::Path::new("."), &req.variation).map_err(|e| e.to_string())?;
+fn configured(source: &Source, req: &Request) -> Result<Model, String> {
+    let mut model = source.model(&req.variation).map_err(|e| e.to_string())?;
     for (bundle, pct) in &req.release_pct {
         if let Some(i) = model.system.force_index(bundle) {
             if let Some(l0) = model.system.forces[i].zero_load_length() {
@@ -180,7 +204,7 @@ pub struct Runner {
 
 impl Runner {
     /// Starts the worker; `repaint` is called when a result is ready.
-    pub fn spawn(model_text: Arc<String>, name: String, repaint: impl Fn() + Send + 'static) -> Runner {
+    pub fn spawn(source: Arc<Source>, repaint: impl Fn() + Send + 'static) -> Runner {
         let shared = Arc::new(Shared {
             pending: Mutex::new(None),
             wake: Condvar::new(),
@@ -235,7 +259,7 @@ impl Runner {
                     }
                     s.generation.load(Ordering::Relaxed) != generation
                 };
-                let result = simulate_with_scene(&model_text, &name, &req, &cancelled, &phase);
+                let result = simulate_with_scene(&source, &req, &cancelled, &phase);
                 // stale by now: dropped (no pause: the run is over)
                 if s.generation.load(Ordering::Relaxed) != generation {
                     continue;
@@ -350,16 +374,15 @@ impl Runner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cli::{BUILTIN_MODEL, BUILTIN_NAME};
-
+    
     /// A live request overtaken by a newer one, which is then let go: the answer is the newest
     /// request's, bit for bit the result of running it at once, whatever the pauses.
     #[test]
     fn a_live_run_let_go_answers_as_a_run_at_full_speed() {
-        let text = Arc::new(BUILTIN_MODEL.to_string());
+        let text = Arc::new(Source::builtin());
         let (tx, rx) = channel();
         let tx = Mutex::new(tx);
-        let runner = Runner::spawn(text.clone(), BUILTIN_NAME.into(), move || {
+        let runner = Runner::spawn(text.clone(), move || {
             let _ = tx.lock().unwrap().send(());
         });
         let req = |varus_deg: f64| Request { variation: Variation { varus_deg, ..Default::default() }, release_pct: Vec::new() };
@@ -376,7 +399,7 @@ mod tests {
         assert_eq!(outcome.request, req(2.0));
         assert!(outcome.ms.is_finite() && outcome.ms > 0.0, "{} ms", outcome.ms);
         let live = outcome.result.expect("the run failed").record;
-        let direct = simulate(&text, BUILTIN_NAME, &req(2.0), &|| false).unwrap();
+        let direct = simulate(&text, &req(2.0), &|| false).unwrap();
         assert_eq!(live.columns, direct.columns);
         assert_eq!(bits(&live), bits(&direct));
     }
@@ -410,8 +433,8 @@ mod tests {
     /// for bit; an earlier request's answer is never taken for it.
     #[test]
     fn letting_go_waits_for_the_newest_run() {
-        let text = Arc::new(BUILTIN_MODEL.to_string());
-        let runner = Runner::spawn(text.clone(), BUILTIN_NAME.into(), || {});
+        let text = Arc::new(Source::builtin());
+        let runner = Runner::spawn(text.clone(), || {});
         let req = |varus_deg: f64| Request { variation: Variation { varus_deg, ..Default::default() }, release_pct: Vec::new() };
         // the first run sets the pace the wait estimates from
         let g0 = runner.request(req(0.0), false);
@@ -423,7 +446,7 @@ mod tests {
         let outcome = answer_to(&runner, waited, newest);
         assert_eq!(outcome.request, req(3.0));
         let live = outcome.result.expect("the run failed").record;
-        let direct = simulate(&text, BUILTIN_NAME, &req(3.0), &|| false).unwrap();
+        let direct = simulate(&text, &req(3.0), &|| false).unwrap();
         assert_eq!(bits(&live), bits(&direct));
     }
 
@@ -432,8 +455,8 @@ mod tests {
     /// stalls (4° valgus, 3° posterior slope, +1.5 mm: at 13°) and it stood in.
     #[test]
     fn progress_names_the_solver_and_the_angle() {
-        let text = Arc::new(BUILTIN_MODEL.to_string());
-        let runner = Runner::spawn(text, BUILTIN_NAME.into(), || {});
+        let text = Arc::new(Source::builtin());
+        let runner = Runner::spawn(text, || {});
         let wait = |g: u64| answer_to(&runner, None, g);
         let g = runner.request(Request { variation: Variation::default(), release_pct: Vec::new() }, true);
         wait(g);

@@ -91,12 +91,17 @@ impl Camera {
         height_px as f64 / (2.0 * self.distance as f64 * 15f64.to_radians().tan())
     }
 
-    /// The view-projection matrix (wgpu clip space, depth 0…1) and the view direction.
-    pub fn view_proj(&self, aspect: f32) -> (Matrix4<f32>, Vector3<f32>) {
-        let target = Point3::from(self.target);
-        let e = self.eye_dir();
+    /// The view-projection matrix (wgpu clip space, depth 0…1) and the view direction, both in
+    /// the world, for a camera whose target and axes are in the femur frame `femur` (a model's
+    /// world need not be its femur frame: one built from an OpenSim model has its origin at the
+    /// hip).
+    pub fn view_proj(&self, femur: &Pose, aspect: f32) -> (Matrix4<f32>, Vector3<f32>) {
+        let r = femur.r.cast::<f32>();
+        let o = (femur.p * 1e3).cast::<f32>();
+        let target = Point3::from(r * Vector3::from(self.target) + o);
+        let e = r * self.eye_dir();
         let eye = target + e * self.distance;
-        let view = Matrix4::look_at_rh(&eye, &target, &Vector3::y());
+        let view = Matrix4::look_at_rh(&eye, &target, &(r * Vector3::y()));
         let proj = Matrix4::new_perspective(aspect, 30f32.to_radians(), 10.0, 5000.0);
         // OpenGL depth −1…1 → wgpu 0…1
         let gl_to_wgpu = Matrix4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 0.0, 1.0);
@@ -715,7 +720,7 @@ impl Viewport3d {
             (Some(t), true) => t.id,
             _ => {
                 self.drawn_at = Some(std::time::Instant::now());
-                let (view_proj, view_dir) = self.camera.view_proj(size_px[0] as f32 / size_px[1] as f32);
+                let (view_proj, view_dir) = self.camera.view_proj(&scene.femur_frame, size_px[0] as f32 / size_px[1] as f32);
                 let (tibia_model, flat) = scene.frame(Some(rec), row, &view_dir);
                 self.drawn = Some(key);
                 // the coarse meshes while a millimetre is a pixel or so (the default views)
@@ -744,6 +749,26 @@ impl Viewport3d {
 
 #[cfg(test)]
 mod tests {
+
+    /// The camera's target and view presets are in the femur frame: a model whose world has
+    /// the femur frame elsewhere (an OpenSim model's origin is at the hip) and turned shows its
+    /// knee the same, and the ribbons face the same eye.
+    #[test]
+    fn the_camera_frames_the_femur_frame_wherever_the_world_puts_it() {
+        let cam = Camera::preset(ViewPreset::Coronal, false);
+        let (a, da) = cam.view_proj(&Pose::identity(), 1.5);
+        let femur = Pose { r: genu_core::math::exp_so3(&Vec3::new(0.1, 0.3, -0.2)), p: Vec3::new(-0.006, -0.427, -0.001) };
+        let (b, db) = cam.view_proj(&femur, 1.5);
+        for q in [[0.0, 0.0, 0.0], [10.0, -70.0, 5.0], [-20.0, -200.0, 30.0]] {
+            let local = Vec3::new(q[0], q[1], q[2]);
+            let world = femur.apply(&(local * 1e-3)) * 1e3;
+            let (pa, pb) = (a * nalgebra::Vector4::new(q[0] as f32, q[1] as f32, q[2] as f32, 1.0), b * nalgebra::Vector4::new(world.x as f32, world.y as f32, world.z as f32, 1.0));
+            let (sa, sb) = (pa.xyz() / pa.w, pb.xyz() / pb.w);
+            assert!((sa - sb).norm() < 1e-4, "{q:?}: {sa:?} against {sb:?}");
+        }
+        let turned = femur.r.cast::<f32>() * da;
+        assert!((turned - db).norm() < 1e-6);
+    }
     use super::*;
     use std::time::Duration;
 

@@ -8,15 +8,19 @@ use egui::accesskit::Role;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use genu::app::GenuApp;
-use genu::cli::{BUILTIN_MODEL, BUILTIN_NAME};
+use genu::runner::Source;
 use std::sync::Arc;
 
 fn harness() -> Harness<'static, GenuApp> {
+    harness_on(Source::builtin())
+}
+
+fn harness_on(source: Source) -> Harness<'static, GenuApp> {
     Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))
         .with_theme(egui::Theme::Light)
         .wgpu()
-        .build_eframe(|cc| GenuApp::new(Arc::new(BUILTIN_MODEL.to_string()), BUILTIN_NAME.to_string(), &cc.egui_ctx, true))
+        .build_eframe(|cc| GenuApp::new(Arc::new(source), &cc.egui_ctx, true))
 }
 
 /// A fresh temporary folder `genu-<tag>-<pid>` and the app with its export file set to
@@ -319,4 +323,31 @@ fn a_failed_run_shows_its_error_and_keeps_the_last_good_result() {
     h.state_mut().set_variation(genu_core::model::Variation::default());
     h.run();
     assert!(h.query_by_label_contains("The last run failed").is_none());
+}
+
+/// The app on a model file of the user's: its meshes are found next to it, not in the
+/// working folder. Here the shipped knee with its medial insert half read from an OBJ file
+/// beside the model (the mesh genu generates): the app shows the built-in model's results.
+#[test]
+fn the_app_runs_a_model_file_with_its_meshes_beside_it() {
+    let dir = std::env::temp_dir().join(format!("genu-app-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let half = genu_core::model::builtin_mesh("insert_medial").unwrap();
+    std::fs::write(dir.join("medial.obj"), half.to_obj_mm("medial insert half")).unwrap();
+    let text = Source::builtin().text.replacen("mesh = \"builtin:insert_medial\"", "mesh = \"medial.obj\"", 1);
+    assert!(text.contains("medial.obj"));
+    let file = dir.join("own.toml");
+    let mut own = harness_on(Source { text, name: file.display().to_string(), base: dir.clone() });
+    own.run();
+    let mut builtin = harness();
+    builtin.run();
+    let a = builtin.state().current().expect("a result").record.clone();
+    let b = own.state().current().expect("the file's result, not an error").record.clone();
+    for col in ["medial_contact_N", "lateral_contact_N", "aMCL_force_N", "pLCL_force_N"] {
+        for (x, y) in a.values(col).unwrap().iter().zip(b.values(col).unwrap()) {
+            // the OBJ's 6 decimals of a millimetre against the generated mesh's exact vertices
+            assert!((x - y).abs() <= 1e-3, "{col}: built-in {x} N, from the file {y} N");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

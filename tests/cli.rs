@@ -242,3 +242,21 @@ fn the_built_in_model_works_from_any_folder() {
     assert!(!d.join("assets").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_app_and_the_render_say_what_is_wrong_with_a_model_file_before_anything_opens() {
+    let d = tmp("app-model");
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, "[model]\nname = \"x\"\nsided = \"left\"\n").unwrap();
+    let png = d.join("app.png");
+    for args in [vec!["app", "--model", bad.to_str().unwrap()], vec!["render", "--model", bad.to_str().unwrap(), "--out", png.to_str().unwrap()]] {
+        let o = genu(&args);
+        assert!(!o.status.success(), "{args:?}");
+        let e = stderr(&o);
+        assert!(e.contains(&format!("{}:3:1: model.sided: unknown field `sided`", bad.display())), "{args:?}: {e}");
+    }
+    assert!(!png.exists());
+    let o = genu(&["app", "--model", d.join("none.toml").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("cannot read the model file"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -108,8 +108,19 @@ impl Controls {
         ui.separator();
         ui.heading("Soft-tissue release");
         ui.label("Zero-load length change of each bundle (% of balanced).");
-        for (name, pct) in release.iter_mut() {
-            changed |= ui.add(egui::Slider::new(pct, -10.0..=10.0).step_by(0.5).fixed_decimals(1).suffix(" %").text(name.as_str())).changed();
+        let many = release.len() > RELEASE_ROWS;
+        let mut sliders = |ui: &mut egui::Ui| {
+            for (name, pct) in release.iter_mut() {
+                changed |= ui.add(egui::Slider::new(pct, -10.0..=10.0).step_by(0.5).fixed_decimals(1).suffix(" %").text(name.as_str())).changed();
+            }
+        };
+        if !many {
+            sliders(ui);
+        } else {
+            // a model of many strands (a ligament as ten parallel fibres): the list scrolls, so
+            // the 3D view below stays in the window
+            let row = ui.spacing().interact_size.y + ui.spacing().item_spacing.y;
+            egui::ScrollArea::vertical().id_salt("release").max_height(RELEASE_ROWS as f32 * row).show(ui, sliders);
         }
         ui.separator();
         ui.horizontal(|ui| {
@@ -124,6 +135,9 @@ impl Controls {
         changed.then(|| Command::Simulate(self.current_request()))
     }
 }
+
+/// Release sliders shown without scrolling (the thesis's six bundles and a few more).
+const RELEASE_ROWS: usize = 8;
 
 /// Tick marks under a slider's rail at the thesis's steps. The rail is the first
 /// `slider_width` points of the slider's response, its handle's centre inset by the handle's

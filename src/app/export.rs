@@ -3,6 +3,7 @@
 //! computed on a thread with its progress shown. Files are written whole or not at all and
 //! never replace an existing file unless asked.
 
+use crate::runner::Source;
 use super::Shown;
 use crate::output::{check_writable, sidecar, write_atomic};
 use genu_core::model::Variation;
@@ -63,7 +64,7 @@ pub fn thesis_variations() -> Vec<Variation> {
 impl Export {
     /// Draws the panel. `regions` are the plots' and the 3D view's screen rectangles (for
     /// the per-plot PNGs), `configuration` the text every PNG carries.
-    pub fn ui(&mut self, ui: &mut egui::Ui, current: Option<&Shown>, model_text: &Arc<String>, model_name: &str, regions: &[(&'static str, egui::Rect)], configuration: &str) {
+    pub fn ui(&mut self, ui: &mut egui::Ui, current: Option<&Shown>, source: &Arc<Source>, regions: &[(&'static str, egui::Rect)], configuration: &str) {
         self.finish_png(ui.ctx());
         let Export { path, overwrite, message, progress, busy, png } = self;
         ui.heading("Export");
@@ -75,20 +76,19 @@ impl Export {
         ui.horizontal(|ui| {
             if ui.button("Current run (CSV)").clicked() {
                 let msg = match current {
-                    Some(s) => write_run(&PathBuf::from(path.as_str()), *overwrite, s, model_text, model_name),
+                    Some(s) => write_run(&PathBuf::from(path.as_str()), *overwrite, s, source),
                     None => "no result to export".into(),
                 };
                 *message.lock().unwrap_or_else(|e| e.into_inner()) = msg;
             }
             let running = busy.load(Ordering::Relaxed) > 0;
             if ui.add_enabled(!running, egui::Button::new("All thesis variations (CSV)")).clicked() {
-                let (out, text, name, msg, prog, flag, force) =
-                    (PathBuf::from(path.as_str()), model_text.clone(), model_name.to_string(), message.clone(), progress.clone(), busy.clone(), *overwrite);
+                let (out, src, msg, prog, flag, force) = (PathBuf::from(path.as_str()), source.clone(), message.clone(), progress.clone(), busy.clone(), *overwrite);
                 flag.store(1, Ordering::Relaxed);
                 prog.store(0, Ordering::Relaxed);
                 let ctx = ui.ctx().clone();
                 std::thread::spawn(move || {
-                    let m = write_variations(&out, force, &text, &name, &prog, &ctx);
+                    let m = write_variations(&out, force, &src, &prog, &ctx);
                     *msg.lock().unwrap_or_else(|e| e.into_inner()) = m;
                     flag.store(0, Ordering::Relaxed);
                     ctx.request_repaint();
@@ -192,11 +192,11 @@ fn write_pngs(p: &PendingPng, img: &egui::ColorImage) -> anyhow::Result<Vec<Stri
     Ok(written)
 }
 
-fn write_run(out: &PathBuf, force: bool, s: &Shown, model_text: &str, model_name: &str) -> String {
+fn write_run(out: &PathBuf, force: bool, s: &Shown, source: &Source) -> String {
     let r = (|| -> anyhow::Result<()> {
         check_writable(out, force)?;
         check_writable(&sidecar(out), force)?;
-        let model = genu_core::model::Model::from_str_with(model_text, model_name, std::path::Path::new("."), &s.request.variation)?;
+        let model = source.model(&s.request.variation)?;
         let opts = genu_core::scenario::passive_flexion::FlexionOptions::from_model(&model, s.solver);
         write_atomic(out, s.record.to_csv().as_bytes())?;
         let meta = crate::cli::metadata(&model, &opts, serde_json::json!({ "variation": s.request.variation, "release_pct": s.request.release_pct, "exported_from": "app", "quasi_static_error": s.fallback }));
@@ -209,14 +209,14 @@ fn write_run(out: &PathBuf, force: bool, s: &Shown, model_text: &str, model_name
     }
 }
 
-fn write_variations(out: &PathBuf, force: bool, text: &str, name: &str, progress: &AtomicUsize, ctx: &egui::Context) -> String {
+fn write_variations(out: &PathBuf, force: bool, source: &Source, progress: &AtomicUsize, ctx: &egui::Context) -> String {
     let r = (|| -> anyhow::Result<(usize, usize)> {
         check_writable(out, force)?;
         let configs = thesis_variations();
         let mut runs = Vec::with_capacity(configs.len());
         for (k, v) in configs.iter().enumerate() {
             let req = crate::runner::Request { variation: *v, release_pct: Vec::new() };
-            runs.push((*v, crate::runner::simulate(text, name, &req, &|| false)));
+            runs.push((*v, crate::runner::simulate(source, &req, &|| false)));
             progress.store(k + 1, Ordering::Relaxed);
             ctx.request_repaint();
         }

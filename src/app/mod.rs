@@ -12,7 +12,7 @@ mod summary;
 
 pub use summary::configuration;
 
-use crate::runner::{simulate_with_scene, Outcome, Request, Runner};
+use crate::runner::{simulate_with_scene, Outcome, Request, Runner, Source};
 use crate::view3d::Scene;
 use controls::{Command, Controls};
 use genu_core::record::Record;
@@ -96,8 +96,7 @@ pub enum Backend {
 
 /// The application state.
 pub struct GenuApp {
-    model_text: Arc<String>,
-    model_name: String,
+    source: Arc<Source>,
     controls: Controls,
     backend: Backend,
     current: Option<Shown>,
@@ -122,20 +121,20 @@ pub struct GenuApp {
 
 impl GenuApp {
     /// The app on a model; `inline` computes on the UI thread.
-    pub fn new(model_text: Arc<String>, model_name: String, ctx: &egui::Context, inline: bool) -> GenuApp {
+    pub fn new(source: Arc<Source>, ctx: &egui::Context, inline: bool) -> GenuApp {
         ctx.set_theme(egui::Theme::Light);
-        let controls = Controls::new(bundle_names(&model_text, &model_name));
+        let controls = Controls::new(bundle_names(&source));
         let backend = if inline {
             Backend::Inline
         } else {
             let c = ctx.clone();
-            Backend::Thread(Runner::spawn(model_text.clone(), model_name.clone(), move || c.request_repaint()))
+            Backend::Thread(Runner::spawn(source.clone(), move || c.request_repaint()))
         };
-        let mut app = GenuApp { model_text, model_name, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: crate::view3d::Viewport3d::throttled(!inline), view_rect: None, regions: Vec::new(), bench: if inline { None } else { bench::UiBench::from_env() }, last_request: None, settled_sent: false, feathering_checked: false };
+        let mut app = GenuApp { source, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: crate::view3d::Viewport3d::throttled(!inline), view_rect: None, regions: Vec::new(), bench: if inline { None } else { bench::UiBench::from_env() }, last_request: None, settled_sent: false, feathering_checked: false };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
-        match simulate_with_scene(&app.model_text, &app.model_name, &base, &|| false, &|_| {}) {
+        match simulate_with_scene(&app.source, &base, &|| false, &|_| {}) {
             Ok(r) => {
                 let shown = Shown::of(base, r, t.elapsed().as_secs_f64() * 1e3);
                 app.baseline = Some(shown.clone());
@@ -163,7 +162,7 @@ impl GenuApp {
             }
             Backend::Inline => {
                 let t = std::time::Instant::now();
-                let result = simulate_with_scene(&self.model_text, &self.model_name, &req, &|| false, &|_| {});
+                let result = simulate_with_scene(&self.source, &req, &|| false, &|_| {});
                 self.accept(Outcome { request: req, result, ms: t.elapsed().as_secs_f64() * 1e3, generation: 0 });
             }
         }
@@ -245,8 +244,9 @@ impl GenuApp {
     }
 }
 
-fn bundle_names(text: &str, name: &str) -> Vec<String> {
-    genu_core::model::Model::from_str(text, name, std::path::Path::new("."))
+fn bundle_names(source: &Source) -> Vec<String> {
+    source
+        .model(&genu_core::model::Variation::default())
         .map(|m| {
             m.system
                 .forces
@@ -325,7 +325,7 @@ impl eframe::App for GenuApp {
         egui::Panel::right("summary").resizable(false).exact_size(330.0).frame(side).show(ui, |ui| {
             summary::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.error.as_deref(), self.controls.unit, self.hide_timing);
             ui.separator();
-            self.export.ui(ui, self.current.as_ref(), &self.model_text, &self.model_name, &regions, &configuration);
+            self.export.ui(ui, self.current.as_ref(), &self.source, &regions, &configuration);
             ui.separator();
             if let Some(r) = plots::top_view_ui(ui, self.current.as_ref(), self.controls.cursor_deg) {
                 next_regions.push(("insert_top", r));
