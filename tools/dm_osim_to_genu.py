@@ -123,6 +123,13 @@ position_mm = {P(t_ins)}
 rotation_deg = {P(genu_rot(R_ins))}
 
 [[body]]
+name = "tray"             # the tray/insert interface (the insert frame's origin), for implant variations
+ellipsoid_mm = [1.0, 1.0, 1.0]
+visual = true
+position_mm = {P(t_ins)}
+rotation_deg = {P(genu_rot(R_ins))}
+
+[[body]]
 name = "shank"
 ellipsoid_mm = [45.0, 200.0, 45.0]
 mass_kg = 4.07
@@ -147,6 +154,12 @@ name = "insert_on_tibia"
 type = "fixed"
 parent = "tibia"
 child = "insert"
+
+[[joint]]
+name = "tray_on_tibia"
+type = "fixed"
+parent = "tibia"
+child = "tray"
 
 [[joint]]
 name = "shank_on_tibia"
@@ -200,6 +213,13 @@ stiffness_n_per_strain = {float(l.findtext('linear_stiffness'))}
 origin = {{ body = "femur", point_mm = {P([1e3*x for x in a])} }}
 insertion = {{ body = "tibia", point_mm = {P([1e3*x for x in b])} }}
 zero_load_length_mm = {1e3*float(l.findtext('slack_length')):.6f}
+''')
+out.append(f'''[implant]
+tray = "tray"
+inserts = ["insert"]
+tray_centre_mm = {P(t_ins)}
+tray_normal = {P(mv(R_t,[0,1,0]))}
+anterior = {P(mv(R_t,[1,0,0]))}
 ''')
 out.append(f'''[scenario]
 kind = "passive_flexion"
