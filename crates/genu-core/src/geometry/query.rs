@@ -16,10 +16,23 @@
 //! +Σ b_k|x − v_k|²/(2R) and the tangent-plane average by exactly the opposite amount, so d
 //! is exact to second order. Its gradient and (constant per face) Hessian
 //! `½ Σ_k (n_k ∇b_kᵀ + ∇b_k n_kᵀ)` are returned for the contact Jacobians. Edge and vertex
-//! features use the exact distance to the feature, whose Hessian is `(I − nnᵀ − eeᵀ)/d`
-//! (edge) or `(I − nnᵀ)/d` (vertex) times the sign. Each query also reports the flat distance,
-//! and [`MeshSdf::smooth_slack`] bounds how far the two differ (the smooth one is not
-//! continuous where the closest face changes, by up to that much).
+//! features where no crease meets continue the same formula with the exact distance to the
+//! feature as d_flat and the closest point's weights, (1 − s, s) along an edge of parameter s
+//! and 1 at a vertex:
+//!
+//! ```text
+//!     edge:    d = ½ (±|p − x| + (1 − s) h_a + s h_b),   s = (p − v_a)·e/|e|²
+//!     vertex:  d = ½ (±|p − v| + h_v),                    h_k = (p − v_k)·n_k
+//! ```
+//!
+//! so the smooth distance is continuous where the closest feature passes from a face to an
+//! edge or a vertex — it stepped there by the smooth correction (up to micrometres, a force
+//! jump Newton cannot cross) while these features used the exact distance, as they still do at
+//! creases. The edge's Hessian adds `½ (∇s Δnᵀ + Δn ∇sᵀ)` (Δn = n_b − n_a) to half the exact
+//! one, `(I − uuᵀ − êêᵀ)/d` times the sign; the vertex's is half of `(I − uuᵀ)/d` times the sign.
+//! Each query also reports the flat distance, and [`MeshSdf::smooth_slack`] bounds how far the
+//! two differ (the smooth one can still step where the closest face changes to another face or
+//! at a crease, by up to that much).
 
 use crate::geometry::mesh::{EdgeTable, TriMesh};
 use crate::math::{Mat3, Vec3};
@@ -79,6 +92,9 @@ pub struct MeshSdf {
     vertex_normals: Vec<Vec3>,
     /// Per face: gradients of the barycentric coordinates (in-plane, 1/m).
     bary_grads: Vec<[Vec3; 3]>,
+    /// Per vertex: whether every face around it has the same corner normal there (no crease
+    /// meets it): its vertex and edge features then take the smooth distance.
+    smooth_vertex: Vec<bool>,
     /// Per face and edge k: the face across it, if the two meet at less than the crease angle
     /// (walks stop at creases and fall back to the hierarchy).
     smooth_neighbour: Vec<[u32; 3]>,
@@ -275,6 +291,17 @@ impl MeshSdf {
         };
         let (face_normals, bary_grads, vertex_normals, corner_normals) = normals;
         let nf = mesh.faces.len();
+        let mut first: Vec<Option<Vec3>> = vec![None; mesh.vertices.len()];
+        let mut smooth_vertex = vec![true; mesh.vertices.len()];
+        for (f, cn) in mesh.faces.iter().zip(&corner_normals) {
+            for (&v, c) in f.iter().zip(cn) {
+                match first[v as usize] {
+                    None => first[v as usize] = Some(*c),
+                    Some(c0) if c0 != *c => smooth_vertex[v as usize] = false,
+                    Some(_) => {}
+                }
+            }
+        }
         // the per-face tables: on a large mesh each is made by two threads, half the faces each
         let edge_normals = per_face(nf, |i| {
             [0, 1, 2].map(|k| {
@@ -320,6 +347,7 @@ impl MeshSdf {
         .fold((0.0, 0.0), |a: (f64, f64), b| (a.0.max(b.0), a.1.max(b.1)));
         MeshSdf {
             slack,
+            smooth_vertex,
             walk,
             smooth_neighbour,
             mesh,
@@ -409,8 +437,9 @@ impl MeshSdf {
     /// A bound (m) of how far the smooth signed distance (`smooth = true`) can differ from the
     /// flat one at a point whose flat distance is `flat` — about the facets' sagitta (s²/8R for
     /// facets of size s on a radius R), growing slowly with the distance (by half the largest
-    /// 1 − cos of a corner normal's tilt from its face's). Edge and vertex features have no
-    /// difference.
+    /// 1 − cos of a corner normal's tilt from its face's). It holds for edge and vertex features
+    /// too: there the direction from the closest point lies within the normals of the faces
+    /// around it, which share the feature's corner normals (at creases the distance is exact).
     pub fn smooth_slack(&self, flat: f64) -> f64 {
         self.slack.0 + self.slack.1 * flat.abs()
     }
@@ -644,7 +673,38 @@ impl MeshSdf {
             }
             _ => proj / dist,
         };
-        SdQuery { sd: sign * dist, normal: sign * u, hessian: sign * hess, closest, flat: sign * dist, face, feature }
+        let f = self.mesh.faces[fi];
+        let corner = |k: u8| (k as usize, f[k as usize] as usize);
+        let smooth_feature = smooth
+            && match feature {
+                Feature::Edge(k) => self.smooth_vertex[corner(k).1] && self.smooth_vertex[f[(k as usize + 1) % 3] as usize],
+                Feature::Vertex(k) => self.smooth_vertex[corner(k).1],
+                Feature::Face => false,
+            };
+        if !smooth_feature {
+            return SdQuery { sd: sign * dist, normal: sign * u, hessian: sign * hess, closest, flat: sign * dist, face, feature };
+        }
+        // the faces' formula continued (module doc): h_k = (p − v_k)·n_k at the feature's
+        // corners, weighted as the closest point lies
+        let cn = &self.corner_normals[fi];
+        let (d_tan, g_tan, h_tan) = match feature {
+            Feature::Edge(k) => {
+                let (a, b) = (k as usize, (k as usize + 1) % 3);
+                let (va, vb) = (self.mesh.vertices[f[a] as usize], self.mesh.vertices[f[b] as usize]);
+                let e = vb - va;
+                let gs = e / e.norm_squared();
+                let s = (closest - va).dot(&gs);
+                let (ha, hb) = ((p - va).dot(&cn[a]), (p - vb).dot(&cn[b]));
+                let dn = cn[b] - cn[a];
+                ((1.0 - s) * ha + s * hb, (1.0 - s) * cn[a] + s * cn[b] + (hb - ha) * gs, gs * dn.transpose() + dn * gs.transpose())
+            }
+            Feature::Vertex(k) => {
+                let (k, v) = corner(k);
+                ((p - self.mesh.vertices[v]).dot(&cn[k]), cn[k], Mat3::zeros())
+            }
+            Feature::Face => unreachable!("faces return above"),
+        };
+        SdQuery { sd: 0.5 * (sign * dist + d_tan), normal: 0.5 * (sign * u + g_tan), hessian: 0.5 * (sign * hess + h_tan), closest, flat: sign * dist, face, feature }
     }
 }
 
@@ -705,6 +765,57 @@ mod tests {
     /// over every face (its centroid, edge midpoints and corners' neighbourhoods) from 2 mm
     /// inside to 2 mm outside — on a faceted sphere and on the TKA femoral component — and the
     /// bound is tight: some point comes within 70 % of it.
+    /// Outside a faceted sphere the closest feature passes from faces to edges and vertices
+    /// all the time; the smooth distance goes on continuously there (it stepped by the smooth
+    /// correction, ≈ 1 µm here, while those features took the exact distance), and its
+    /// gradient and Hessian are those of its values there too.
+    #[test]
+    fn smooth_distance_is_continuous_across_edges_and_vertices_with_its_derivatives() {
+        let r = 0.022;
+        let sdf = MeshSdf::new(ellipsoid_mesh(Vec3::repeat(r), 30, 60), 60.0);
+        let mut seen = [0usize; 3];
+        let mut worst_step: f64 = 0.0;
+        for (k, h) in [50e-6, 0.3e-3].into_iter().enumerate() {
+            // a line over the sphere, 1 µm steps
+            let (a, b) = (Vec3::new(0.3, 0.9, 0.2 + 0.1 * k as f64).normalize(), Vec3::new(-0.2, 0.8, 0.5).normalize());
+            let mut prev: Option<f64> = None;
+            for i in 0..=20_000 {
+                let t = i as f64 / 20_000.0;
+                let p = (a * (1.0 - t) + b * t).normalize() * (r + h);
+                let q = sdf.query(&p, 2e-3, None, true).unwrap();
+                seen[match q.feature {
+                    Feature::Face => 0,
+                    Feature::Edge(_) => 1,
+                    Feature::Vertex(_) => 2,
+                }] += 1;
+                if let Some(s0) = prev {
+                    worst_step = worst_step.max((q.sd - s0).abs());
+                }
+                prev = Some(q.sd);
+                // derivatives at edge and vertex points: central differences of the value and
+                // of the gradient
+                if q.feature != Feature::Face && i % 97 == 0 {
+                    let e = 1e-8;
+                    for d in 0..3 {
+                        let mut dp = Vec3::zeros();
+                        dp[d] = e;
+                        let (qp, qm) = (sdf.query(&(p + dp), 2e-3, None, true).unwrap(), sdf.query(&(p - dp), 2e-3, None, true).unwrap());
+                        if qp.feature != q.feature || qm.feature != q.feature || qp.face != q.face || qm.face != q.face {
+                            continue;
+                        }
+                        assert!(((qp.sd - qm.sd) / (2.0 * e) - q.normal[d]).abs() < 1e-6, "gradient {d} at {:?}", q.feature);
+                        let col = (qp.normal - qm.normal) / (2.0 * e);
+                        assert!((col - q.hessian.column(d)).norm() < 1e-3 * (1.0 + q.hessian.norm()), "Hessian column {d} at {:?}: {col:?} against {:?}", q.feature, q.hessian.column(d));
+                    }
+                }
+            }
+        }
+        assert!(seen.iter().all(|&n| n > 20), "faces, edges, vertices crossed: {seen:?}");
+        // the sphere's distance changes by at most 1 µm per 1 µm step; a step of the smooth
+        // correction would be ≈ 1 µm on top (0.9 mm facets on a 22 mm radius)
+        assert!(worst_step < 1.1e-6, "largest step {:.3} µm", worst_step * 1e6);
+    }
+
     #[test]
     fn smooth_distance_stays_within_its_slack() {
         let femoral = crate::geometry::implant::ImplantParams::default().femoral_component();
@@ -719,9 +830,6 @@ mod tests {
                     for h in [-2e-3, -50e-6, 0.0, 50e-6, 2e-3] {
                         let p = x + h * n;
                         if let Some(q) = sdf.query_walk(&p, 4e-3, i as u32, true) {
-                            if q.feature != Feature::Face {
-                                assert_eq!(q.sd, q.flat, "{name}, face {i}: an edge or vertex has no smooth distance");
-                            }
                             let slack = sdf.smooth_slack(q.flat);
                             worst = worst.max((q.sd - q.flat).abs() / slack);
                             assert!((q.sd - q.flat).abs() <= slack, "{name}, face {i}, h {h}: {:.3e} > slack {slack:.3e}", (q.sd - q.flat).abs());
