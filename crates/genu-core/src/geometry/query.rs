@@ -774,7 +774,7 @@ mod tests {
         let r = 0.022;
         let sdf = MeshSdf::new(ellipsoid_mesh(Vec3::repeat(r), 30, 60), 60.0);
         let mut seen = [0usize; 3];
-        let mut worst_step: f64 = 0.0;
+        let (mut worst_step, mut checked): (f64, usize) = (0.0, 0);
         for (k, h) in [50e-6, 0.3e-3].into_iter().enumerate() {
             // a line over the sphere, 1 µm steps
             let (a, b) = (Vec3::new(0.3, 0.9, 0.2 + 0.1 * k as f64).normalize(), Vec3::new(-0.2, 0.8, 0.5).normalize());
@@ -794,7 +794,7 @@ mod tests {
                 prev = Some(q.sd);
                 // derivatives at edge and vertex points: central differences of the value and
                 // of the gradient
-                if q.feature != Feature::Face && i % 97 == 0 {
+                if q.feature != Feature::Face && i % 23 == 0 {
                     let e = 1e-8;
                     for d in 0..3 {
                         let mut dp = Vec3::zeros();
@@ -806,14 +806,18 @@ mod tests {
                         assert!(((qp.sd - qm.sd) / (2.0 * e) - q.normal[d]).abs() < 1e-6, "gradient {d} at {:?}", q.feature);
                         let col = (qp.normal - qm.normal) / (2.0 * e);
                         assert!((col - q.hessian.column(d)).norm() < 1e-3 * (1.0 + q.hessian.norm()), "Hessian column {d} at {:?}: {col:?} against {:?}", q.feature, q.hessian.column(d));
+                        checked += 1;
                     }
                 }
             }
         }
         assert!(seen.iter().all(|&n| n > 20), "faces, edges, vertices crossed: {seen:?}");
-        // the sphere's distance changes by at most 1 µm per 1 µm step; a step of the smooth
-        // correction would be ≈ 1 µm on top (0.9 mm facets on a 22 mm radius)
-        assert!(worst_step < 1.1e-6, "largest step {:.3} µm", worst_step * 1e6);
+        assert!(checked > 30, "{checked} derivative checks");
+        // the points keep their distance from the sphere; between points 1 µm apart the smooth
+        // distance changes by its faceting error's slope (0.02 µm here), where a step of the
+        // smooth correction would be tens of micrometres at 0.3 mm out (0.9 mm facets on a
+        // 22 mm radius)
+        assert!(worst_step < 0.1e-6, "largest step {:.3} µm", worst_step * 1e6);
     }
 
     #[test]
