@@ -28,7 +28,7 @@
 //! so the smooth distance is continuous where the closest feature passes from a face to an
 //! edge or a vertex — it stepped there by the smooth correction (up to micrometres, a force
 //! jump Newton cannot cross) while these features used the exact distance, as they still do at
-//! creases. The edge's Hessian adds `½ (∇s Δnᵀ + Δn ∇sᵀ)` (Δn = n_b − n_a) to half the exact
+//! creases and on an open surface's rim. The edge's Hessian adds `½ (∇s Δnᵀ + Δn ∇sᵀ)` (Δn = n_b − n_a) to half the exact
 //! one, `(I − uuᵀ − êêᵀ)/d` times the sign; the vertex's is half of `(I − uuᵀ)/d` times the sign.
 //! Each query also reports the flat distance, and [`MeshSdf::smooth_slack`] bounds how far the
 //! two differ (the smooth one can still step where the closest face changes to another face or
@@ -93,7 +93,8 @@ pub struct MeshSdf {
     /// Per face: gradients of the barycentric coordinates (in-plane, 1/m).
     bary_grads: Vec<[Vec3; 3]>,
     /// Per vertex: whether every face around it has the same corner normal there (no crease
-    /// meets it): its vertex and edge features then take the smooth distance.
+    /// meets it) and it is not on an open boundary: its vertex and edge features then take the
+    /// smooth distance.
     smooth_vertex: Vec<bool>,
     /// Per face and edge k: the face across it, if the two meet at less than the crease angle
     /// (walks stop at creases and fall back to the hierarchy).
@@ -291,14 +292,21 @@ impl MeshSdf {
         };
         let (face_normals, bary_grads, vertex_normals, corner_normals) = normals;
         let nf = mesh.faces.len();
+        // a vertex is smooth where every face around it has the same corner normal there, and
+        // not on an open surface's boundary (beyond it the direction to the closest point is not
+        // bounded by the faces' normals, nor the smooth distance by the slack)
         let mut first: Vec<Option<Vec3>> = vec![None; mesh.vertices.len()];
         let mut smooth_vertex = vec![true; mesh.vertices.len()];
-        for (f, cn) in mesh.faces.iter().zip(&corner_normals) {
-            for (&v, c) in f.iter().zip(cn) {
+        for (i, (f, cn)) in mesh.faces.iter().zip(&corner_normals).enumerate() {
+            for (k, (&v, c)) in f.iter().zip(cn).enumerate() {
                 match first[v as usize] {
                     None => first[v as usize] = Some(*c),
                     Some(c0) if c0 != *c => smooth_vertex[v as usize] = false,
                     Some(_) => {}
+                }
+                if edges.across(i, k).is_none() {
+                    smooth_vertex[v as usize] = false;
+                    smooth_vertex[f[(k + 1) % 3] as usize] = false;
                 }
             }
         }
@@ -818,6 +826,24 @@ mod tests {
         // smooth correction would be tens of micrometres at 0.3 mm out (0.9 mm facets on a
         // 22 mm radius)
         assert!(worst_step < 0.1e-6, "largest step {:.3} µm", worst_step * 1e6);
+    }
+
+    /// Beyond an open surface's rim the distance is the exact one (the smooth formula's
+    /// tangent planes would say nothing there, and its slack would not bound it).
+    #[test]
+    fn beyond_an_open_rim_the_distance_is_exact() {
+        let r = 0.022;
+        let ball = ellipsoid_mesh(Vec3::repeat(r), 30, 60);
+        let mut cap = TriMesh { vertices: ball.vertices.clone(), faces: Vec::new() };
+        cap.faces = (0..ball.faces.len()).filter(|&i| ball.tri(i).iter().map(|v| v.y).sum::<f64>() < 0.0).map(|i| ball.faces[i]).collect();
+        let sdf = MeshSdf::new(cap, 60.0);
+        for k in 0..40 {
+            let a = 0.157 * k as f64;
+            let p = Vec3::new((r + 1e-3) * a.cos(), 2e-3, (r + 1e-3) * a.sin());
+            let q = sdf.query(&p, 0.1, None, true).unwrap();
+            assert_ne!(q.feature, Feature::Face);
+            assert_eq!(q.sd, q.flat, "at {a} rad");
+        }
     }
 
     #[test]
