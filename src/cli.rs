@@ -575,7 +575,9 @@ impl Drop for RuntimeDir {
 fn app_source(arg: &ModelArg) -> Result<crate::runner::Source> {
     let (text, name, base) = model_source(arg)?;
     let source = crate::runner::Source { text, name, base };
-    source.model(&Variation::default())?;
+    let model = source.model(&Variation::default())?;
+    // the app shows a passive flexion: a model that cannot run one is refused here
+    passive_flexion::check(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic))?;
     Ok(source)
 }
 

@@ -126,6 +126,8 @@ pub fn simulate_with_scene(source: &Source, req: &Request, cancelled: &dyn Fn() 
     let (record, solver, fallback) = match run_cancellable(&model, &begin(Solver::QuasiStatic), cancelled) {
         Ok((r, _)) => (r, Solver::QuasiStatic, None),
         Err(e @ genu_core::error::Error::Cancelled { .. }) => return Err(e.to_string()),
+        // what no solver can get through (a model without a driven joint): said once
+        Err(e @ (genu_core::error::Error::InvalidParameter { .. } | genu_core::error::Error::Model { .. })) => return Err(e.to_string()),
         Err(e) => {
             let why = e.to_string();
             match run_cancellable(&model, &begin(Solver::Dynamic), cancelled) {

@@ -351,3 +351,19 @@ fn the_app_runs_a_model_file_with_its_meshes_beside_it() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A model whose runs can only fail (no driven joint: the CLI refuses to open it, the app's
+/// API does not): the summary says so once, without a dynamic retry's repetition, and that no
+/// run has succeeded yet rather than that the last good one is shown.
+#[test]
+fn a_model_that_cannot_flex_says_so_once_and_shows_no_result() {
+    let shipped = Source::builtin().text;
+    let text: String = shipped.lines().filter(|l| !l.starts_with("drive = ")).take_while(|l| *l != "[scenario]").map(|l| format!("{l}\n")).collect();
+    let mut h = harness_on(Source { text, name: "undriven.toml".into(), base: ".".into() });
+    h.run();
+    assert!(h.state().current().is_none());
+    assert!(h.query_by_label_contains("The last run failed: invalid parameter model: the model has no driven joint for a passive flexion").is_some());
+    assert!(h.query_by_label_contains("tried instead").is_none(), "the dynamic solver was tried on a model error");
+    assert!(h.query_by_label_contains("No run has succeeded yet.").is_some());
+    assert!(h.query_by_label_contains("Showing the last good result.").is_none());
+}

@@ -256,6 +256,18 @@ fn the_app_and_the_render_say_what_is_wrong_with_a_model_file_before_anything_op
         assert!(e.contains(&format!("{}:3:1: model.sided: unknown field `sided`", bad.display())), "{args:?}: {e}");
     }
     assert!(!png.exists());
+    // a model that loads but has nothing to flex: refused before the app opens, said once
+    let shipped = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml")).unwrap();
+    let undriven: String = shipped.lines().filter(|l| !l.starts_with("drive = ")).take_while(|l| *l != "[scenario]").map(|l| format!("{l}\n")).collect();
+    assert!(undriven.len() < shipped.len() && !undriven.contains("[scenario]"));
+    let file = d.join("undriven.toml");
+    std::fs::write(&file, undriven).unwrap();
+    for args in [vec!["app", "--model", file.to_str().unwrap()], vec!["render", "--model", file.to_str().unwrap(), "--out", png.to_str().unwrap()]] {
+        let o = genu(&args);
+        assert!(!o.status.success(), "{args:?}");
+        assert_eq!(stderr(&o).trim_end(), "genu: error: invalid parameter model: the model has no driven joint for a passive flexion", "{args:?}");
+    }
+    assert!(!png.exists());
     let o = genu(&["app", "--model", d.join("none.toml").to_str().unwrap()]);
     assert!(!o.status.success() && stderr(&o).contains("cannot read the model file"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&d);

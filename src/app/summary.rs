@@ -51,7 +51,7 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, _baseline: Option<&Shown>,
     ui.heading("Summary");
     if let Some(e) = error {
         ui.colored_label(egui::Color32::from_rgb(190, 30, 30), format!("The last run failed: {e}"));
-        ui.label("Showing the last good result.");
+        ui.label(if current.is_some() { "Showing the last good result." } else { "No run has succeeded yet." });
     }
     let Some(s) = current else { return };
     let k = unit.per_newton();

@@ -127,9 +127,9 @@ pub fn run_keeping(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() ->
 
 /// The flexion's loop: appends each converged angle's row to `partial`; on a failed solve,
 /// sets `partial.failed_at_deg` and returns the error.
-fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool, layout: &Layout, partial: &mut Partial) -> Result<()> {
-    let sys = &model.system;
-    let scenario = format!("passive flexion ({})", model.name);
+/// What a passive flexion of `model` with `opts` needs before its first angle: the driven joint
+/// it turns (returned) and a range of angles (errors say which is missing).
+pub fn check<'a>(model: &'a Model, opts: &FlexionOptions) -> Result<&'a crate::model::DrivenJoint> {
     let drive_name = model.scenario.as_ref().map(|s| s.drive_joint.get_ref().clone());
     let dj = model
         .drives
@@ -139,6 +139,13 @@ fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool,
     if !(opts.step_deg > 0.0) || !(opts.end_deg >= opts.start_deg) {
         return Err(Error::InvalidParameter { name: "step_deg".into(), message: format!("expected a positive step and end ≥ start, found {}:{}:{}", opts.start_deg, opts.end_deg, opts.step_deg) });
     }
+    Ok(dj)
+}
+
+fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool, layout: &Layout, partial: &mut Partial) -> Result<()> {
+    let sys = &model.system;
+    let scenario = format!("passive flexion ({})", model.name);
+    let dj = check(model, opts)?;
     let n = ((opts.end_deg - opts.start_deg) / opts.step_deg + 1e-9).floor() as usize + 1;
     let angles: Vec<f64> = (0..n).map(|k| opts.start_deg + k as f64 * opts.step_deg).collect();
     let times: Vec<f64> = angles.iter().map(|a| dj.drive.time_of(a.to_radians())).collect();
