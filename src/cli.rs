@@ -231,6 +231,16 @@ fn solver_of(s: SolverArg) -> Solver {
     }
 }
 
+/// A run's error; a stalled quasi-static solve points to the dynamic solver, which converges
+/// where it does not (rare corners of the range: a thick insert under a tilted tray, the tibia
+/// on one contact at several hundred newtons; docs/validation.md). `what` the run was of.
+fn to_dynamic(solver: Solver, e: genu_core::Error, what: &str) -> anyhow::Error {
+    match (solver, &e) {
+        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => anyhow!("{e}\n  (the dynamic solver may get through this {what}: --solver dynamic)"),
+        _ => anyhow::Error::from(e),
+    }
+}
+
 fn solver_name(s: Solver) -> &'static str {
     match s {
         Solver::QuasiStatic => "quasi-static",
@@ -266,13 +276,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let model = Model::from_str_with(&text, &name, &base, &variation)?;
     let opts = FlexionOptions::from_model(&model, solver_of(a.solver));
     let t = Instant::now();
-    let record = passive_flexion::run(&model, &opts).map_err(|e| match (opts.solver, &e) {
-        // a stalled quasi-static solve: the dynamic solver converges where it does not
-        // (rare corners of the range: a thick insert under a tilted tray, the tibia on one
-        // contact at several hundred newtons; docs/validation.md)
-        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => anyhow!("{e}\n  (the dynamic solver may get through this configuration: --solver dynamic)"),
-        _ => anyhow::Error::from(e),
-    })?;
+    let record = passive_flexion::run(&model, &opts).map_err(|e| to_dynamic(opts.solver, e, "configuration"))?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
     write_atomic(&a.out, record.to_csv().as_bytes())?;
     let meta = metadata(&model, &opts, serde_json::json!({ "variation": variation }));
@@ -437,10 +441,7 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     let mut model = Model::from_str(&text, &name, &base)?;
     let opts = FlexionOptions::from_model(&model, solver_of(a.solver));
     let t = Instant::now();
-    let stalled = |e: genu_core::Error| match (opts.solver, &e) {
-        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => anyhow!("{e}\n  (the dynamic solver may get through this model: --solver dynamic)"),
-        _ => anyhow::Error::from(e),
-    };
+    let stalled = |e| to_dynamic(opts.solver, e, "model");
     if let Some(eps) = a.reference_strain {
         let n = calibration::reference_strain_at_start(&mut model, &opts, eps, |step, worst| {
             eprintln!("start, step {step}: largest strain error at {}° {worst:.1e}", opts.start_deg);
@@ -569,7 +570,6 @@ impl Drop for RuntimeDir {
     }
 }
 
-/// Opens the planning app on the built-in model.
 /// The app's model from `--model`: read, and checked to load (its errors said here, with
 /// file, line and field, before any window opens).
 fn app_source(arg: &ModelArg) -> Result<crate::runner::Source> {
@@ -581,6 +581,7 @@ fn app_source(arg: &ModelArg) -> Result<crate::runner::Source> {
     Ok(source)
 }
 
+/// Opens the planning app on a model.
 fn run_app(source: crate::runner::Source) -> Result<()> {
     let title = if source.name == BUILTIN_NAME { "genu — TKA ligament balancing".to_string() } else { format!("genu — {}", source.name) };
     let source = std::sync::Arc::new(source);

@@ -376,7 +376,7 @@ impl Runner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    
+
     /// A live request overtaken by a newer one, which is then let go: the answer is the newest
     /// request's, bit for bit the result of running it at once, whatever the pauses.
     #[test]

@@ -15,7 +15,6 @@ import xml.etree.ElementTree as ET, math, struct, sys
 import os
 EXT=os.path.abspath(sys.argv[1]) if len(sys.argv)>1 else sys.exit(__doc__)
 r=ET.parse(EXT+'/DM.osim').getroot()
-def mat(a): return [list(x) for x in a]
 def mm(A,B): return [[sum(A[i][k]*B[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
 def mv(A,v): return [sum(A[i][k]*v[k] for k in range(3)) for i in range(3)]
 def tr(A): return [[A[j][i] for j in range(3)] for i in range(3)]
@@ -72,8 +71,8 @@ out=[]
 out.append(f'''# Grand Challenge DM TKA (right knee), built from DM.osim (opensim-jam-org/jam-resources) for a
 # hand check of genu on real implant CAD. World = the femur_r frame (mm): x anterior, y
 # proximal, z lateral. Tibia placed by the knee_r joint at {flex0}° flexion with the model's
-# default add/rot/translations; collateral strands (MCLs, MCLd, LCL) with the model's
-# stiffness and slack lengths, straight (the MCLs' wrap cylinder left out).
+# default add/rot/translations; the strands {', '.join(LIGS)}* with the model's stiffness
+# and slack lengths, straight (the MCLs' wrap cylinder left out).
 [model]
 name = "dm_tka"
 side = "right"
@@ -82,92 +81,31 @@ tibia_frame = "tibia"
 
 [world]
 gravity_m_s2 = [-9.81, 0.0, 0.0]
-
-[[body]]
-name = "femur"
-motion = "fixed"
-mesh = "{EXT}/femur.stl"
-mesh_unit = "m"
-visual = true
-
-[[body]]
-name = "femur_knee"       # the femoral reference frame: femur_r's axes at the knee joint centre
-motion = "fixed"
-ellipsoid_mm = [2.0, 2.0, 2.0]
-visual = true
-position_mm = {P(t_fo)}
-
-[[body]]
-name = "femoral_component"
-motion = "fixed"
-mesh = "{EXT}/femoral-component-contact.stl"
-mesh_unit = "m"
-visual = true
-position_mm = {P(t_fi)}
-rotation_deg = {P(genu_rot(R_fi))}
-
-[[body]]
-name = "tibia"
-mesh = "{EXT}/tibia.stl"
-mesh_unit = "m"
-visual = true
-position_mm = {P(t_t)}
-rotation_deg = {P(genu_rot(R_t))}
-
-[[body]]
-name = "insert"
-mesh = "{EXT}/tibial-insert-contact.stl"
-mesh_unit = "m"
-visual = true
-position_mm = {P(t_ins)}
-rotation_deg = {P(genu_rot(R_ins))}
-
-[[body]]
-name = "tray"             # the tray/insert interface (the insert frame's origin), for implant variations
-ellipsoid_mm = [1.0, 1.0, 1.0]
-visual = true
-position_mm = {P(t_ins)}
-rotation_deg = {P(genu_rot(R_ins))}
-
-[[body]]
-name = "shank"
-ellipsoid_mm = [45.0, 200.0, 45.0]
-mass_kg = 4.07
-position_mm = {P(shank)}
-rotation_deg = {P(genu_rot(R_t))}
-
-[[body]]
-name = "dummy"
-ellipsoid_mm = [5.0, 5.0, 5.0]
-density_kg_m3 = 1000
-position_mm = {P(dummy)}
-rotation_deg = {P(genu_rot(R_t))}
-
-[[joint]]
-name = "component_on_femur"
-type = "fixed"
-parent = "femur"
-child = "femoral_component"
-
-[[joint]]
-name = "insert_on_tibia"
-type = "fixed"
-parent = "tibia"
-child = "insert"
-
-[[joint]]
-name = "tray_on_tibia"
-type = "fixed"
-parent = "tibia"
-child = "tray"
-
-[[joint]]
-name = "shank_on_tibia"
-type = "fixed"
-parent = "tibia"
-child = "shank"
-
-[[joint]]
+''')
+def body(name, fields, pose=None, note=''):
+    """A [[body]] block: its fields (TOML lines) and, if given, its pose (t, R) at assembly."""
+    lines = ['[[body]]', f'name = "{name}"' + (f'  # {note}' if note else '')] + fields
+    if pose is not None:
+        lines.append(f'position_mm = {P(pose[0])}')
+        if pose[1] is not None:
+            lines.append(f'rotation_deg = {P(genu_rot(pose[1]))}')
+    return '\n'.join(lines) + '\n'
+def stl_body(name, file, pose=None, fixed=False):
+    """A body drawn (no mass of its own) from one of the folder's STL meshes (metres)."""
+    return body(name, (['motion = "fixed"'] if fixed else []) + [f'mesh = "{EXT}/{file}"', 'mesh_unit = "m"', 'visual = true'], pose)
+def weld(name, parent, child):
+    return f'[[joint]]\nname = "{name}"\ntype = "fixed"\nparent = "{parent}"\nchild = "{child}"\n'
+out.append(stl_body('femur', 'femur.stl', fixed=True))
+out.append(body('femur_knee', ['motion = "fixed"', 'ellipsoid_mm = [2.0, 2.0, 2.0]', 'visual = true'], (t_fo, None), "the femoral reference frame: femur_r's axes at the knee joint centre"))
+out.append(stl_body('femoral_component', 'femoral-component-contact.stl', (t_fi, R_fi), fixed=True))
+out.append(stl_body('tibia', 'tibia.stl', (t_t, R_t)))
+out.append(stl_body('insert', 'tibial-insert-contact.stl', (t_ins, R_ins)))
+out.append(body('tray', ['ellipsoid_mm = [1.0, 1.0, 1.0]', 'visual = true'], (t_ins, R_ins), "the tray/insert interface (the insert frame's origin), for implant variations"))
+out.append(body('shank', ['ellipsoid_mm = [45.0, 200.0, 45.0]', 'mass_kg = 4.07'], (shank, R_t)))
+out.append(body('dummy', ['ellipsoid_mm = [5.0, 5.0, 5.0]', 'density_kg_m3 = 1000'], (dummy, R_t)))
+for name, parent, child in [('component_on_femur', 'femur', 'femoral_component'), ('insert_on_tibia', 'tibia', 'insert'), ('tray_on_tibia', 'tibia', 'tray'), ('shank_on_tibia', 'tibia', 'shank')]:
+    out.append(weld(name, parent, child))
+out.append(f'''[[joint]]
 name = "flexion_drive"
 type = "revolute"
 parent = "ground"

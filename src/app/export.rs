@@ -3,9 +3,9 @@
 //! computed on a thread with its progress shown. Files are written whole or not at all and
 //! never replace an existing file unless asked.
 
-use crate::runner::Source;
 use super::Shown;
 use crate::output::{check_writable, sidecar, write_atomic};
+use crate::runner::Source;
 use genu_core::model::Variation;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -192,7 +192,7 @@ fn write_pngs(p: &PendingPng, img: &egui::ColorImage) -> anyhow::Result<Vec<Stri
     Ok(written)
 }
 
-fn write_run(out: &PathBuf, force: bool, s: &Shown, source: &Source) -> String {
+fn write_run(out: &std::path::Path, force: bool, s: &Shown, source: &Source) -> String {
     let r = (|| -> anyhow::Result<()> {
         check_writable(out, force)?;
         check_writable(&sidecar(out), force)?;
@@ -209,7 +209,7 @@ fn write_run(out: &PathBuf, force: bool, s: &Shown, source: &Source) -> String {
     }
 }
 
-fn write_variations(out: &PathBuf, force: bool, source: &Source, progress: &AtomicUsize, ctx: &egui::Context) -> String {
+fn write_variations(out: &std::path::Path, force: bool, source: &Source, progress: &AtomicUsize, ctx: &egui::Context) -> String {
     let r = (|| -> anyhow::Result<(usize, usize)> {
         check_writable(out, force)?;
         let configs = thesis_variations();

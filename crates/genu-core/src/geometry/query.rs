@@ -28,8 +28,9 @@
 //! so the smooth distance is continuous where the closest feature passes from a face to an
 //! edge or a vertex — it stepped there by the smooth correction (up to micrometres, a force
 //! jump Newton cannot cross) while these features used the exact distance, as they still do at
-//! creases and on an open surface's rim. The edge's Hessian adds `½ (∇s Δnᵀ + Δn ∇sᵀ)` (Δn = n_b − n_a) to half the exact
-//! one, `(I − uuᵀ − êêᵀ)/d` times the sign; the vertex's is half of `(I − uuᵀ)/d` times the sign.
+//! creases and on an open surface's rim. The edge's Hessian adds `½ (∇s Δnᵀ + Δn ∇sᵀ)`
+//! (Δn = n_b − n_a) to half the exact one, `(I − uuᵀ − êêᵀ)/d` times the sign; the vertex's is
+//! half of `(I − uuᵀ)/d` times the sign.
 //! Each query also reports the flat distance, and [`MeshSdf::smooth_slack`] bounds how far the
 //! two differ (the smooth one can still step where the closest face changes to another face or
 //! at a crease, by up to that much).
@@ -447,7 +448,8 @@ impl MeshSdf {
     /// facets of size s on a radius R), growing slowly with the distance (by half the largest
     /// 1 − cos of a corner normal's tilt from its face's). It holds for edge and vertex features
     /// too: there the direction from the closest point lies within the normals of the faces
-    /// around it, which share the feature's corner normals (at creases the distance is exact).
+    /// around it, which share the feature's corner normals (at creases and on an open rim the
+    /// distance is exact).
     pub fn smooth_slack(&self, flat: f64) -> f64 {
         self.slack.0 + self.slack.1 * flat.abs()
     }
@@ -682,11 +684,12 @@ impl MeshSdf {
             _ => proj / dist,
         };
         let f = self.mesh.faces[fi];
-        let corner = |k: u8| (k as usize, f[k as usize] as usize);
+        // the mesh vertex at corner k of the face
+        let vertex = |k: usize| f[k] as usize;
         let smooth_feature = smooth
             && match feature {
-                Feature::Edge(k) => self.smooth_vertex[corner(k).1] && self.smooth_vertex[f[(k as usize + 1) % 3] as usize],
-                Feature::Vertex(k) => self.smooth_vertex[corner(k).1],
+                Feature::Edge(k) => self.smooth_vertex[vertex(k as usize)] && self.smooth_vertex[vertex((k as usize + 1) % 3)],
+                Feature::Vertex(k) => self.smooth_vertex[vertex(k as usize)],
                 Feature::Face => false,
             };
         if !smooth_feature {
@@ -698,7 +701,7 @@ impl MeshSdf {
         let (d_tan, g_tan, h_tan) = match feature {
             Feature::Edge(k) => {
                 let (a, b) = (k as usize, (k as usize + 1) % 3);
-                let (va, vb) = (self.mesh.vertices[f[a] as usize], self.mesh.vertices[f[b] as usize]);
+                let (va, vb) = (self.mesh.vertices[vertex(a)], self.mesh.vertices[vertex(b)]);
                 let e = vb - va;
                 let gs = e / e.norm_squared();
                 let s = (closest - va).dot(&gs);
@@ -707,8 +710,8 @@ impl MeshSdf {
                 ((1.0 - s) * ha + s * hb, (1.0 - s) * cn[a] + s * cn[b] + (hb - ha) * gs, gs * dn.transpose() + dn * gs.transpose())
             }
             Feature::Vertex(k) => {
-                let (k, v) = corner(k);
-                ((p - self.mesh.vertices[v]).dot(&cn[k]), cn[k], Mat3::zeros())
+                let k = k as usize;
+                ((p - self.mesh.vertices[vertex(k)]).dot(&cn[k]), cn[k], Mat3::zeros())
             }
             Feature::Face => unreachable!("faces return above"),
         };
@@ -769,10 +772,6 @@ mod tests {
         assert!(worst_smooth < worst_flat / 10.0, "{worst_smooth} vs {worst_flat}");
     }
 
-    /// The smooth distance stays within [`MeshSdf::smooth_slack`] of the flat one at points
-    /// over every face (its centroid, edge midpoints and corners' neighbourhoods) from 2 mm
-    /// inside to 2 mm outside — on a faceted sphere and on the TKA femoral component — and the
-    /// bound is tight: some point comes within 70 % of it.
     /// Outside a faceted sphere the closest feature passes from faces to edges and vertices
     /// all the time; the smooth distance goes on continuously there (it stepped by the smooth
     /// correction, ≈ 1 µm here, while those features took the exact distance), and its
@@ -846,6 +845,10 @@ mod tests {
         }
     }
 
+    /// The smooth distance stays within [`MeshSdf::smooth_slack`] of the flat one at points
+    /// over every face (its centroid, edge midpoints and corners' neighbourhoods) from 2 mm
+    /// inside to 2 mm outside — on a faceted sphere and on the TKA femoral component — and the
+    /// bound is tight: some point comes within 70 % of it.
     #[test]
     fn smooth_distance_stays_within_its_slack() {
         let femoral = crate::geometry::implant::ImplantParams::default().femoral_component();
