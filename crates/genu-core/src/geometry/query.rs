@@ -27,10 +27,17 @@
 //!
 //! so the smooth distance is continuous where the closest feature passes from a face to an
 //! edge or a vertex — it stepped there by the smooth correction (up to micrometres, a force
-//! jump Newton cannot cross) while these features used the exact distance, as they still do at
-//! creases and on an open surface's rim. The edge's Hessian adds `½ (∇s Δnᵀ + Δn ∇sᵀ)`
-//! (Δn = n_b − n_a) to half the exact one, `(I − uuᵀ − êêᵀ)/d` times the sign; the vertex's is
-//! half of `(I − uuᵀ)/d` times the sign.
+//! jump Newton cannot cross) while these features used the exact distance. The edge's Hessian
+//! adds `½ (∇s Δnᵀ + Δn ∇sᵀ)` (Δn = n_b − n_a) to half the exact one, `(I − uuᵀ − êêᵀ)/d`
+//! times the sign; the vertex's is half of `(I − uuᵀ)/d` times the sign.
+//!
+//! A vertex where a crease meets, or on an open surface's rim, is not smooth: there the
+//! distance is the exact one, and the correction fades out towards it. Its corners take their
+//! face's own normal as n_k (so h_k = d_flat over the face), and on an edge with one such end
+//! h at that end is the exact distance ±|p − x| itself; an edge with two, and such a vertex,
+//! take the exact distance. The smooth distance is then continuous there too (on a faceted
+//! cap's rim it stepped by the correction, ≈ 20 µm on 2.3 mm facets, and on a CAD femoral
+//! component's coarse facets by up to 17 µm).
 //! Each query also reports the flat distance, and [`MeshSdf::smooth_slack`] bounds how far the
 //! two differ (the smooth one can still step where the closest face changes to another face or
 //! at a crease, by up to that much).
@@ -291,7 +298,7 @@ impl MeshSdf {
         } else {
             (Self::normals(&mesh, cos_crease), side(&mesh))
         };
-        let (face_normals, bary_grads, vertex_normals, corner_normals) = normals;
+        let (face_normals, bary_grads, vertex_normals, mut corner_normals) = normals;
         let nf = mesh.faces.len();
         // a vertex is smooth where every face around it has the same corner normal there, and
         // not on an open surface's boundary (beyond it the direction to the closest point is not
@@ -308,6 +315,16 @@ impl MeshSdf {
                 if edges.across(i, k).is_none() {
                     smooth_vertex[v as usize] = false;
                     smooth_vertex[f[(k + 1) % 3] as usize] = false;
+                }
+            }
+        }
+        // a corner at a vertex that is not smooth takes its face's own normal: the faces' smooth
+        // correction then fades to nothing towards that vertex and along the edges that meet
+        // it, where the distance is (nearly) the exact one, so it does not step there
+        for (i, (f, cn)) in mesh.faces.iter().zip(corner_normals.iter_mut()).enumerate() {
+            for (k, c) in cn.iter_mut().enumerate() {
+                if !smooth_vertex[f[k] as usize] {
+                    *c = face_normals[i];
                 }
             }
         }
@@ -448,8 +465,8 @@ impl MeshSdf {
     /// facets of size s on a radius R), growing slowly with the distance (by half the largest
     /// 1 − cos of a corner normal's tilt from its face's). It holds for edge and vertex features
     /// too: there the direction from the closest point lies within the normals of the faces
-    /// around it, which share the feature's corner normals (at creases and on an open rim the
-    /// distance is exact).
+    /// around it, which share the feature's corner normals (at a vertex that is not smooth —
+    /// a crease's, an open rim's — the correction fades to the exact distance).
     pub fn smooth_slack(&self, flat: f64) -> f64 {
         self.slack.0 + self.slack.1 * flat.abs()
     }
@@ -688,7 +705,7 @@ impl MeshSdf {
         let vertex = |k: usize| f[k] as usize;
         let smooth_feature = smooth
             && match feature {
-                Feature::Edge(k) => self.smooth_vertex[vertex(k as usize)] && self.smooth_vertex[vertex((k as usize + 1) % 3)],
+                Feature::Edge(k) => self.smooth_vertex[vertex(k as usize)] || self.smooth_vertex[vertex((k as usize + 1) % 3)],
                 Feature::Vertex(k) => self.smooth_vertex[vertex(k as usize)],
                 Feature::Face => false,
             };
@@ -705,9 +722,24 @@ impl MeshSdf {
                 let e = vb - va;
                 let gs = e / e.norm_squared();
                 let s = (closest - va).dot(&gs);
-                let (ha, hb) = ((p - va).dot(&cn[a]), (p - vb).dot(&cn[b]));
-                let dn = cn[b] - cn[a];
-                ((1.0 - s) * ha + s * hb, (1.0 - s) * cn[a] + s * cn[b] + (hb - ha) * gs, gs * dn.transpose() + dn * gs.transpose())
+                if self.smooth_vertex[vertex(a)] && self.smooth_vertex[vertex(b)] {
+                    let (ha, hb) = ((p - va).dot(&cn[a]), (p - vb).dot(&cn[b]));
+                    let dn = cn[b] - cn[a];
+                    ((1.0 - s) * ha + s * hb, (1.0 - s) * cn[a] + s * cn[b] + (hb - ha) * gs, gs * dn.transpose() + dn * gs.transpose())
+                } else {
+                    // one corner is not smooth: there h is the exact distance itself (the
+                    // correction fades along the edge towards it, as over the faces)
+                    let end = |c: usize, v: &Vec3| -> (f64, Vec3, Mat3) {
+                        if self.smooth_vertex[vertex(c)] {
+                            ((p - v).dot(&cn[c]), cn[c], Mat3::zeros())
+                        } else {
+                            (sign * dist, sign * u, sign * hess)
+                        }
+                    };
+                    let ((ha, ga, hha), (hb, gb, hhb)) = (end(a, &va), end(b, &vb));
+                    let dg = gb - ga;
+                    ((1.0 - s) * ha + s * hb, (1.0 - s) * ga + s * gb + (hb - ha) * gs, (1.0 - s) * hha + s * hhb + gs * dg.transpose() + dg * gs.transpose())
+                }
             }
             Feature::Vertex(k) => {
                 let k = k as usize;
@@ -843,6 +875,60 @@ mod tests {
             assert_ne!(q.feature, Feature::Face);
             assert_eq!(q.sd, q.flat, "at {a} rad");
         }
+    }
+
+    /// Over an open cap, across its rim: the faces at the rim fade their smooth correction out
+    /// towards it (its vertices are not smooth), so the distance does not step where the
+    /// closest feature passes to the rim, where it is exact — on these 2.3 mm facets it
+    /// stepped by up to the correction (≈ 20 µm). Its gradient and Hessian are those of its
+    /// values there too.
+    #[test]
+    fn smooth_distance_is_continuous_onto_an_open_rim_with_its_derivatives() {
+        let r = 0.022;
+        let ball = ellipsoid_mesh(Vec3::repeat(r), 30, 60);
+        let mut cap = TriMesh { vertices: ball.vertices.clone(), faces: Vec::new() };
+        cap.faces = (0..ball.faces.len()).filter(|&i| ball.tri(i).iter().map(|v| v.y).sum::<f64>() < 0.0).map(|i| ball.faces[i]).collect();
+        let sdf = MeshSdf::new(cap, 60.0);
+        let (mut worst_step, mut checked, mut beyond): (f64, usize, usize) = (0.0, 0, 0);
+        for (k, h) in [50e-6, 0.3e-3].into_iter().enumerate() {
+            // from over the cap's faces to beyond its rim, 1 µm steps
+            let a = 0.4 + 0.7 * k as f64;
+            let (from, to) = (Vec3::new(a.cos(), -0.25, a.sin()).normalize(), Vec3::new((a + 0.05).cos(), 0.02, (a + 0.05).sin()).normalize());
+            let n = ((from - to).norm() * r / 1e-6) as usize;
+            let mut prev: [Option<f64>; 2] = [None; 2];
+            for i in 0..=n {
+                let t = i as f64 / n as f64;
+                let p = (from * (1.0 - t) + to * t).normalize() * (r + h);
+                let q = sdf.query(&p, 5e-3, None, true).unwrap();
+                beyond += (q.sd == q.flat && q.feature != Feature::Face) as usize;
+                // beyond the rim the distance rises steeply (the closest point stays on the
+                // rim): a step shows in the second difference, the slope does not
+                if let [Some(s0), Some(s1)] = prev {
+                    worst_step = worst_step.max((q.sd - 2.0 * s1 + s0).abs());
+                }
+                prev = [prev[1], Some(q.sd)];
+                if i % 97 == 0 {
+                    let e = 1e-8;
+                    for d in 0..3 {
+                        let mut dp = Vec3::zeros();
+                        dp[d] = e;
+                        let (qp, qm) = (sdf.query(&(p + dp), 5e-3, None, true).unwrap(), sdf.query(&(p - dp), 5e-3, None, true).unwrap());
+                        if qp.feature != q.feature || qm.feature != q.feature || qp.face != q.face || qm.face != q.face {
+                            continue;
+                        }
+                        assert!(((qp.sd - qm.sd) / (2.0 * e) - q.normal[d]).abs() < 1e-6, "gradient {d} at {:?}", q.feature);
+                        let col = (qp.normal - qm.normal) / (2.0 * e);
+                        assert!((col - q.hessian.column(d)).norm() < 1e-3 * (1.0 + q.hessian.norm()), "Hessian column {d} at {:?}: {col:?} against {:?}", q.feature, q.hessian.column(d));
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(beyond > 500, "{beyond} points beyond the rim");
+        assert!(checked > 100, "{checked} derivative checks");
+        // the line's own curvature gives second differences of 0.04 µm here (23 µm without
+        // the fading)
+        assert!(worst_step < 0.1e-6, "largest second difference {:.3} µm", worst_step * 1e6);
     }
 
     /// The smooth distance stays within [`MeshSdf::smooth_slack`] of the flat one at points
