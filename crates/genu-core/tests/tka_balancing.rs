@@ -245,3 +245,56 @@ fn a_one_piece_insert_split_by_plane_matches_the_two_halves() {
         }
     }
 }
+
+/// At rest (no friction, no damping) every force of the shipped knee derives from its
+/// potential energy: along lines through poses with both compartments in contact, 0.1 µm
+/// (1e-8 rad) apart over ±1 µm (±1e-7 rad) in each of the tibia's six coordinates, the
+/// energy's central differences are the generalised forces. A step of the energy — a contact
+/// penetration jumping where a node's closest feature changes, as the smooth distance did at
+/// creases and rims — fails this (it breaks the quasi-static solver's Newton steps), and so
+/// does a force that is not the energy's gradient.
+#[test]
+fn forces_are_the_energys_gradient_along_lines_through_the_contact() {
+    use genu_core::mech::Loads;
+    use nalgebra::DVector;
+    for v in [Variation::default(), Variation { varus_deg: 4.0, slope_deg: 0.0, thickness_mm: 2.0 }] {
+        let model = model(v);
+        let sys = &model.system;
+        let n = sys.ndof;
+        let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
+        let mut loads = Loads::new(n, false);
+        let (medial, lateral) = (sys.output_offsets[sys.force_index("medial").unwrap()], sys.output_offsets[sys.force_index("lateral").unwrap()]);
+        let mut checked = 0;
+        for trial in 0..3 {
+            // the assembled pose, moved by tens of micrometres (and into the insert)
+            let mut dx = DVector::zeros(n);
+            for i in 0..n {
+                dx[i] = ((trial * 7 + i * 13) as f64).sin() * if i < 3 { 2e-5 } else { 2e-4 };
+            }
+            dx[1] += 2e-5;
+            let base = sys.moved(&model.assembly, &dx);
+            sys.evaluate_mode(&base, &mut loads, &mut out, false);
+            let (fm, fl) = (out[medial], out[lateral]);
+            for j in 0..n {
+                let h = if j < 3 { 1e-7 } else { 1e-8 };
+                let line: Vec<(f64, f64)> = (-10..=10)
+                    .map(|k| {
+                        let mut e = DVector::zeros(n);
+                        e[j] = k as f64 * h;
+                        sys.evaluate_mode(&sys.moved(&base, &e), &mut loads, &mut out, false);
+                        (loads.energy, loads.q[j])
+                    })
+                    .collect();
+                for k in 1..line.len() - 1 {
+                    let slope = -(line[k + 1].0 - line[k - 1].0) / (2.0 * h);
+                    let q = line[k].1;
+                    // truncation ≈ h² F''/6 < 1e-4 N at these penetrations; rounding < 1e-7
+                    assert!((slope - q).abs() < 1e-3 * (1.0 + q.abs()), "{v:?}, trial {trial} (medial {fm:.1} N, lateral {fl:.1} N), coordinate {j}, point {k}: −ΔE/Δx {slope:.6e} against Q {q:.6e}");
+                    checked += 1;
+                }
+            }
+            assert!(fm > 1.0 && fl > 1.0 || v != Variation::default(), "trial {trial}: medial {fm} N, lateral {fl} N");
+        }
+        assert_eq!(checked, 3 * n * 19);
+    }
+}
