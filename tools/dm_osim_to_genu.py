@@ -2,14 +2,16 @@
 """Writes a genu model (TOML, to stdout) of the Knee Grand Challenge DM TKA from its OpenSim
 model, for checking genu on real implant CAD by hand (docs/validation.md, "Real implant CAD").
 
-    python3 tools/dm_osim_to_genu.py FOLDER [START_DEG] [LIGAMENT_PREFIXES] > dm_tka.toml
+    python3 tools/dm_osim_to_genu.py FOLDER [START_DEG] [LIGAMENT_PREFIXES] [LAW] > dm_tka.toml
 
 FOLDER holds DM.osim and the binary STL meshes (femoral-component-contact.stl,
 tibial-insert-contact.stl, femur.stl, tibia.stl; metres), e.g. the opensim-jam-org
 jam-resources model knee_tka/grand_challenge/DM with its meshes renamed. The model refers
 to the meshes where they are; nothing is copied. START_DEG: the first flexion angle
-(default 5); LIGAMENT_PREFIXES: which Blankevoort strands to take (default MCL,LCL,PCL).
-Standard library only.
+(default 5); LIGAMENT_PREFIXES: which Blankevoort strands to take (default MCL,LCL,PCL);
+LAW: the compartments' contact law, hertz (default: the thesis's §3.2 parameters) or
+foundation (elastic foundation on the insert's triangles, the thesis's §3.3 parameters:
+E 648 MPa, nu 0.46, h 10 mm). Standard library only.
 """
 import xml.etree.ElementTree as ET, math, struct, sys
 import os
@@ -40,6 +42,8 @@ t_fo=[1e3*x for x in vec(fo.findtext('translation'))]; R_fo=xyz_body(vec(fo.find
 q={c.get('name'):float(c.findtext('default_value')) for c in knee.iter('Coordinate')}
 flex0=float(sys.argv[2]) if len(sys.argv)>2 else 5.0
 LIGS=(sys.argv[3] if len(sys.argv)>3 else 'MCL,LCL,PCL').split(',')
+LAW=sys.argv[4] if len(sys.argv)>4 else 'hertz'
+if LAW not in ('hertz','foundation'): sys.exit(f'LAW must be hertz or foundation, not {LAW!r}')
 q['knee_flex_r']=math.radians(flex0)
 # rotation1 z (coef -1) flex, rotation2 x add, rotation3 y rot (body-fixed); translations in the parent
 Rj=mm(mm(Rz(-q['knee_flex_r']),Rx(q['knee_add_r'])),Ry(q['knee_rot_r']))
@@ -127,16 +131,19 @@ for name,sign in [('medial',1),('lateral',-1)]:
     n=[sign*x for x in medial_normal]
     out.append(f'''[[contact]]
 name = "{name}"
-law = "hertz"
+law = "{LAW}"
 sampled = "insert"
 sampled_side = {{ point_mm = [0.0, 0.0, {zmid:.4f}], normal = {P(n)} }}
 target = "femoral_component"
 sample_direction = {P(up)}
-stiffness_n_per_mm_e = 72800.0
+''' + ('''stiffness_n_per_mm_e = 72800.0
 exponent = 2.5
 max_damping_ns_per_mm = 966.0
 damping_ramp_mm = 0.01
-friction = {{ static = 0.03, dynamic = 0.01 }}
+''' if LAW == 'hertz' else '''modulus_mpa = 648.0
+poisson = 0.46
+layer_thickness_mm = 10.0
+''') + '''friction = { static = 0.03, dynamic = 0.01 }
 ''')
 for l in r.iter('Blankevoort1991Ligament'):
     nm=l.get('name')
