@@ -367,3 +367,38 @@ fn a_model_that_cannot_flex_says_so_once_and_shows_no_result() {
     assert!(h.query_by_label_contains("No run has succeeded yet.").is_some());
     assert!(h.query_by_label_contains("Showing the last good result.").is_none());
 }
+
+/// A model of many strands (each of the six bundles as five parallel fibres, 30 in all, as the
+/// Knee Grand Challenge CAD's 60): the bundle legend scrolls within three rows, so both plots
+/// stay whole in the 1280 × 800 window, and the release list scrolls too.
+#[test]
+fn a_model_of_many_strands_keeps_its_plots_in_the_window() {
+    let shipped = Source::builtin().text;
+    let mut text = String::new();
+    let mut blocks = shipped.split("\n[[ligament]]\n");
+    text.push_str(blocks.next().unwrap());
+    let mut strands = 0;
+    for block in blocks {
+        // a block runs to the next section: the last one holds what follows the ligaments
+        let (lig, rest) = match block.find("\n[") {
+            Some(i) => block.split_at(i),
+            None => (block, ""),
+        };
+        for k in 1..=5 {
+            let b = lig.replacen("name = \"", "name = \"s", 1).replacen("\"\n", &format!("_{k}\"\n"), 1);
+            text.push_str(&format!("\n[[ligament]]\n{b}\n"));
+            strands += 1;
+        }
+        text.push_str(rest);
+    }
+    assert_eq!(strands, 30);
+    let mut h = harness_on(Source { text, name: "strands.toml".into(), base: ".".into() });
+    h.run();
+    let rec = &h.state().current().expect("a result").record;
+    let names: Vec<&String> = rec.columns.iter().filter(|c| c.ends_with("_strain")).collect();
+    assert_eq!(names.len(), 30, "{names:?}");
+    for (name, r) in h.state().regions() {
+        assert!(r.bottom() <= 800.0 + 0.5 && r.height() > 100.0, "{name}: {r:?}");
+    }
+    assert!(h.state().regions().iter().any(|(n, _)| *n == "compartments"));
+}

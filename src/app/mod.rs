@@ -192,6 +192,12 @@ impl GenuApp {
         self.current.as_ref()
     }
 
+    /// The screen rectangles of the plots, the insert's top view and the 3D view, as the last
+    /// frame laid them out (named as their PNG exports are).
+    pub fn regions(&self) -> &[(&'static str, egui::Rect)] {
+        &self.regions
+    }
+
     /// Sets the 3D view to a preset (sagittal from lateral, coronal from anterior).
     pub fn set_view(&mut self, v: crate::view3d::ViewPreset) {
         self.view.camera = crate::view3d::Camera::preset(v, true);

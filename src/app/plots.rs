@@ -132,6 +132,26 @@ impl Entry {
 /// legend box over the data: it never covers a curve, and a software rasterizer shades far
 /// fewer pixels for it (docs/performance.md).
 fn legend_row(ui: &mut egui::Ui, id: &str, entries: &[Entry]) -> std::collections::BTreeSet<String> {
+    if entries.len() <= LEGEND_ENTRIES {
+        return legend_rows(ui, id, entries);
+    }
+    // a model of many strands (sixty fibres): the legend scrolls within `LEGEND_ROWS` rows,
+    // so the plots below keep their room in the window
+    egui::ScrollArea::vertical().id_salt(("legend_scroll", id)).max_height(LEGEND_ROWS as f32 * legend_row_height(ui)).show(ui, |ui| legend_rows(ui, id, entries)).inner
+}
+
+/// Legend entries shown without scrolling (the thesis's six bundles and a dozen more).
+const LEGEND_ENTRIES: usize = 20;
+
+/// Rows a scrolling legend shows.
+const LEGEND_ROWS: usize = 3;
+
+/// The height of one legend row (its labels and their spacing).
+fn legend_row_height(ui: &egui::Ui) -> f32 {
+    ui.text_style_height(&egui::TextStyle::Body) + ui.spacing().item_spacing.y
+}
+
+fn legend_rows(ui: &mut egui::Ui, id: &str, entries: &[Entry]) -> std::collections::BTreeSet<String> {
     let key = egui::Id::unique(("genu_legend", id));
     let mut hidden: std::collections::BTreeSet<String> = ui.data(|d| d.get_temp(key)).unwrap_or_default();
     ui.horizontal_wrapped(|ui| {
@@ -186,9 +206,10 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     };
     let k = unit.per_newton();
     let u = unit.symbol();
-    // two titles and two legend rows above the plots
-    let h = (ui.available_height() - 100.0) / 2.0;
     let bundles = bundle_names(&cur.record);
+    // two titles and two legend rows above the plots (a scrolling legend takes more rows)
+    let extra = if bundles.len() + 2 > LEGEND_ENTRIES { (LEGEND_ROWS - 1) as f32 * legend_row_height(ui) } else { 0.0 };
+    let h = (ui.available_height() - 100.0 - extra) / 2.0;
     // the balanced baseline's lines carry no name: no hover read-out of their own (the caption
     // says what the faint lines are)
     let title = ui.label(format!("Bundle forces ({u}) over flexion (deg); faint: the balanced baseline"));
