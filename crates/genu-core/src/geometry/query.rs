@@ -933,12 +933,16 @@ mod tests {
 
     /// The smooth distance stays within [`MeshSdf::smooth_slack`] of the flat one at points
     /// over every face (its centroid, edge midpoints and corners' neighbourhoods) from 2 mm
-    /// inside to 2 mm outside — on a faceted sphere and on the TKA femoral component — and the
-    /// bound is tight: some point comes within 70 % of it.
+    /// inside to 2 mm outside — on a faceted sphere, on the TKA femoral component and on an
+    /// open cap — and the bound is tight: some point comes within 70 % of it.
     #[test]
     fn smooth_distance_stays_within_its_slack() {
         let femoral = crate::geometry::implant::ImplantParams::default().femoral_component();
-        for (name, mesh) in [("sphere", ellipsoid_mesh(Vec3::repeat(0.022), 90, 180)), ("femoral component", femoral)] {
+        // and an open cap, whose rim's faces fade their correction out
+        let ball = ellipsoid_mesh(Vec3::repeat(0.022), 30, 60);
+        let mut cap = TriMesh { vertices: ball.vertices.clone(), faces: Vec::new() };
+        cap.faces = (0..ball.faces.len()).filter(|&i| ball.tri(i).iter().map(|v| v.y).sum::<f64>() < 0.0).map(|i| ball.faces[i]).collect();
+        for (name, mesh) in [("sphere", ellipsoid_mesh(Vec3::repeat(0.022), 90, 180)), ("femoral component", femoral), ("open cap", cap)] {
             let sdf = MeshSdf::new(mesh.clone(), 30.0);
             let mut worst: f64 = 0.0;
             for i in 0..mesh.faces.len() {
