@@ -804,6 +804,34 @@ mod tests {
         assert!(worst_smooth < worst_flat / 10.0, "{worst_smooth} vs {worst_flat}");
     }
 
+    /// Checks the smooth distance's gradient and Hessian at `p` (answer `q`) against central
+    /// differences of its value and gradient, 10 nm each way along each axis where both
+    /// neighbours have the same closest feature; returns how many axes were checked.
+    fn derivatives_match(sdf: &MeshSdf, p: &Vec3, q: &SdQuery, max_dist: f64) -> usize {
+        let e = 1e-8;
+        let mut checked = 0;
+        for d in 0..3 {
+            let mut dp = Vec3::zeros();
+            dp[d] = e;
+            let (qp, qm) = (sdf.query(&(p + dp), max_dist, None, true).unwrap(), sdf.query(&(p - dp), max_dist, None, true).unwrap());
+            if qp.feature != q.feature || qm.feature != q.feature || qp.face != q.face || qm.face != q.face {
+                continue;
+            }
+            assert!(((qp.sd - qm.sd) / (2.0 * e) - q.normal[d]).abs() < 1e-6, "gradient {d} at {:?}", q.feature);
+            let col = (qp.normal - qm.normal) / (2.0 * e);
+            assert!((col - q.hessian.column(d)).norm() < 1e-3 * (1.0 + q.hessian.norm()), "Hessian column {d} at {:?}: {col:?} against {:?}", q.feature, q.hessian.column(d));
+            checked += 1;
+        }
+        checked
+    }
+
+    /// The half (y < 0) of a faceted sphere of radius `r`: an open cap.
+    fn open_cap(r: f64) -> TriMesh {
+        let ball = ellipsoid_mesh(Vec3::repeat(r), 30, 60);
+        let faces = (0..ball.faces.len()).filter(|&i| ball.tri(i).iter().map(|v| v.y).sum::<f64>() < 0.0).map(|i| ball.faces[i]).collect();
+        TriMesh { vertices: ball.vertices, faces }
+    }
+
     /// Outside a faceted sphere the closest feature passes from faces to edges and vertices
     /// all the time; the smooth distance goes on continuously there (it stepped by the smooth
     /// correction, ≈ 1 µm here, while those features took the exact distance), and its
@@ -834,19 +862,7 @@ mod tests {
                 // derivatives at edge and vertex points: central differences of the value and
                 // of the gradient
                 if q.feature != Feature::Face && i % 23 == 0 {
-                    let e = 1e-8;
-                    for d in 0..3 {
-                        let mut dp = Vec3::zeros();
-                        dp[d] = e;
-                        let (qp, qm) = (sdf.query(&(p + dp), 2e-3, None, true).unwrap(), sdf.query(&(p - dp), 2e-3, None, true).unwrap());
-                        if qp.feature != q.feature || qm.feature != q.feature || qp.face != q.face || qm.face != q.face {
-                            continue;
-                        }
-                        assert!(((qp.sd - qm.sd) / (2.0 * e) - q.normal[d]).abs() < 1e-6, "gradient {d} at {:?}", q.feature);
-                        let col = (qp.normal - qm.normal) / (2.0 * e);
-                        assert!((col - q.hessian.column(d)).norm() < 1e-3 * (1.0 + q.hessian.norm()), "Hessian column {d} at {:?}: {col:?} against {:?}", q.feature, q.hessian.column(d));
-                        checked += 1;
-                    }
+                    checked += derivatives_match(&sdf, &p, &q, 2e-3);
                 }
             }
         }
@@ -864,10 +880,7 @@ mod tests {
     #[test]
     fn beyond_an_open_rim_the_distance_is_exact() {
         let r = 0.022;
-        let ball = ellipsoid_mesh(Vec3::repeat(r), 30, 60);
-        let mut cap = TriMesh { vertices: ball.vertices.clone(), faces: Vec::new() };
-        cap.faces = (0..ball.faces.len()).filter(|&i| ball.tri(i).iter().map(|v| v.y).sum::<f64>() < 0.0).map(|i| ball.faces[i]).collect();
-        let sdf = MeshSdf::new(cap, 60.0);
+        let sdf = MeshSdf::new(open_cap(r), 60.0);
         for k in 0..40 {
             let a = 0.157 * k as f64;
             let p = Vec3::new((r + 1e-3) * a.cos(), 2e-3, (r + 1e-3) * a.sin());
@@ -885,10 +898,7 @@ mod tests {
     #[test]
     fn smooth_distance_is_continuous_onto_an_open_rim_with_its_derivatives() {
         let r = 0.022;
-        let ball = ellipsoid_mesh(Vec3::repeat(r), 30, 60);
-        let mut cap = TriMesh { vertices: ball.vertices.clone(), faces: Vec::new() };
-        cap.faces = (0..ball.faces.len()).filter(|&i| ball.tri(i).iter().map(|v| v.y).sum::<f64>() < 0.0).map(|i| ball.faces[i]).collect();
-        let sdf = MeshSdf::new(cap, 60.0);
+        let sdf = MeshSdf::new(open_cap(r), 60.0);
         let (mut worst_step, mut checked, mut beyond): (f64, usize, usize) = (0.0, 0, 0);
         for (k, h) in [50e-6, 0.3e-3].into_iter().enumerate() {
             // from over the cap's faces to beyond its rim, 1 µm steps
@@ -908,19 +918,7 @@ mod tests {
                 }
                 prev = [prev[1], Some(q.sd)];
                 if i % 97 == 0 {
-                    let e = 1e-8;
-                    for d in 0..3 {
-                        let mut dp = Vec3::zeros();
-                        dp[d] = e;
-                        let (qp, qm) = (sdf.query(&(p + dp), 5e-3, None, true).unwrap(), sdf.query(&(p - dp), 5e-3, None, true).unwrap());
-                        if qp.feature != q.feature || qm.feature != q.feature || qp.face != q.face || qm.face != q.face {
-                            continue;
-                        }
-                        assert!(((qp.sd - qm.sd) / (2.0 * e) - q.normal[d]).abs() < 1e-6, "gradient {d} at {:?}", q.feature);
-                        let col = (qp.normal - qm.normal) / (2.0 * e);
-                        assert!((col - q.hessian.column(d)).norm() < 1e-3 * (1.0 + q.hessian.norm()), "Hessian column {d} at {:?}: {col:?} against {:?}", q.feature, q.hessian.column(d));
-                        checked += 1;
-                    }
+                    checked += derivatives_match(&sdf, &p, &q, 5e-3);
                 }
             }
         }
@@ -939,10 +937,7 @@ mod tests {
     fn smooth_distance_stays_within_its_slack() {
         let femoral = crate::geometry::implant::ImplantParams::default().femoral_component();
         // and an open cap, whose rim's faces fade their correction out
-        let ball = ellipsoid_mesh(Vec3::repeat(0.022), 30, 60);
-        let mut cap = TriMesh { vertices: ball.vertices.clone(), faces: Vec::new() };
-        cap.faces = (0..ball.faces.len()).filter(|&i| ball.tri(i).iter().map(|v| v.y).sum::<f64>() < 0.0).map(|i| ball.faces[i]).collect();
-        for (name, mesh) in [("sphere", ellipsoid_mesh(Vec3::repeat(0.022), 90, 180)), ("femoral component", femoral), ("open cap", cap)] {
+        for (name, mesh) in [("sphere", ellipsoid_mesh(Vec3::repeat(0.022), 90, 180)), ("femoral component", femoral), ("open cap", open_cap(0.022))] {
             let sdf = MeshSdf::new(mesh.clone(), 30.0);
             let mut worst: f64 = 0.0;
             for i in 0..mesh.faces.len() {
