@@ -44,7 +44,11 @@ fn main() {
                 eprintln!("iterations per angle: {:?}", stats.iter().map(|s| s.iterations).collect::<Vec<_>>());
                 eprintln!("evaluations per angle: {:?}", stats.iter().map(|s| s.evaluations).collect::<Vec<_>>());
             }
-            let cols = ["driver_deg", "flexion_deg", "aMCL_force_N", "iMCL_force_N", "pMCL_force_N", "aLCL_force_N", "sLCL_force_N", "pLCL_force_N", "medial_contact_N", "lateral_contact_N", "tibia_varus_deg", "internal_rotation_deg", "anterior_mm"];
+            // the thesis's bundles where the model has them (a CAD model names its strands otherwise)
+            let cols: Vec<&str> = ["driver_deg", "flexion_deg", "aMCL_force_N", "iMCL_force_N", "pMCL_force_N", "aLCL_force_N", "sLCL_force_N", "pLCL_force_N", "medial_contact_N", "lateral_contact_N", "tibia_varus_deg", "internal_rotation_deg", "anterior_mm"]
+                .into_iter()
+                .filter(|c| rec.index(c).is_some())
+                .collect();
             println!("{}", cols.join("\t"));
             for r in rec.rows.iter().step_by(if std::env::var_os("GENU_ALL").is_some() { 1 } else { 5 }) {
                 let v: Vec<String> = cols.iter().map(|c| format!("{:.2}", r[rec.index(c).unwrap()].unwrap_or(f64::NAN))).collect();
