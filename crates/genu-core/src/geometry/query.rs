@@ -221,8 +221,66 @@ fn build_bvh(mesh: &TriMesh) -> (Vec<Node>, Vec<u32>) {
         .collect();
     let mut order: Vec<u32> = (0..nf as u32).collect();
     let mut nodes = Vec::new();
-    build_node(&boxes, &mut nodes, &mut order, &centroids, 0, nf);
+    if nf < 8192 {
+        build_node(&boxes, &mut nodes, &mut order, &centroids, 0);
+        return (nodes, order);
+    }
+    // a large mesh: the root's two subtrees on two threads, the right one's nodes appended
+    // after the left one's — the same array, in the same depth-first order, as one thread
+    // makes
+    let Some(mid) = split(&boxes, &mut nodes, &mut order, &centroids, 0) else { return (nodes, order) };
+    let (left, right) = order.split_at_mut(mid);
+    let mut right_nodes = Vec::new();
+    std::thread::scope(|s| {
+        let h = s.spawn(|| build_node(&boxes, &mut right_nodes, right, &centroids, mid));
+        build_node(&boxes, &mut nodes, left, &centroids, 0);
+        h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+    });
+    let offset = nodes.len() as u32;
+    nodes[0].start = offset;
+    nodes[0].count = 0;
+    nodes.extend(right_nodes.into_iter().map(|mut n| {
+        if n.count == 0 {
+            n.start += offset;
+        }
+        n
+    }));
     (nodes, order)
+}
+
+/// Pushes the node over `order` (the faces from `base` on) and, unless it is a leaf, orders
+/// them about the median of their centroids along the node's longest axis; returns the split
+/// (within `order`), or `None` for a leaf.
+fn split(boxes: &[(Vec3, Vec3)], nodes: &mut Vec<Node>, order: &mut [u32], cent: &[Vec3], base: usize) -> Option<usize> {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for &t in order.iter() {
+        let (a, b) = &boxes[t as usize];
+        lo = lo.inf(a);
+        hi = hi.sup(b);
+    }
+    nodes.push(Node { lo, hi, start: base as u32, count: order.len() as u32 });
+    if order.len() <= LEAF {
+        return None;
+    }
+    let ext = hi - lo;
+    let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| cent[a as usize][axis].total_cmp(&cent[b as usize][axis]));
+    Some(mid)
+}
+
+/// Builds the subtree over `order` (the faces from `base` on) into `nodes`; returns its root's
+/// index. An inner node's `start` is its right child's index, its `count` 0.
+fn build_node(boxes: &[(Vec3, Vec3)], nodes: &mut Vec<Node>, order: &mut [u32], cent: &[Vec3], base: usize) -> usize {
+    let id = nodes.len();
+    let Some(mid) = split(boxes, nodes, order, cent, base) else { return id };
+    let (left, right) = order.split_at_mut(mid);
+    build_node(boxes, nodes, left, cent, base);
+    let r = build_node(boxes, nodes, right, cent, base + mid);
+    nodes[id].start = r as u32;
+    nodes[id].count = 0;
+    id
 }
 
 /// `(0..n).map(f).collect()`, by two threads (half the indices each) when `n` is large; the
@@ -239,30 +297,6 @@ fn per_face<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
     });
     a.extend(b);
     a
-}
-
-fn build_node(boxes: &[(Vec3, Vec3)], nodes: &mut Vec<Node>, order: &mut [u32], cent: &[Vec3], start: usize, end: usize) -> usize {
-    let mut lo = Vec3::repeat(f64::INFINITY);
-    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-    for &t in &order[start..end] {
-        let (a, b) = &boxes[t as usize];
-        lo = lo.inf(a);
-        hi = hi.sup(b);
-    }
-    let id = nodes.len();
-    nodes.push(Node { lo, hi, start: start as u32, count: (end - start) as u32 });
-    if end - start <= LEAF {
-        return id;
-    }
-    let ext = hi - lo;
-    let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
-    let mid = (start + end) / 2;
-    order[start..end].select_nth_unstable_by(mid - start, |&a, &b| cent[a as usize][axis].total_cmp(&cent[b as usize][axis]));
-    build_node(boxes, nodes, order, cent, start, mid);
-    let right = build_node(boxes, nodes, order, cent, mid, end);
-    nodes[id].start = right as u32;
-    nodes[id].count = 0;
-    id
 }
 
 #[inline]
@@ -286,17 +320,19 @@ impl MeshSdf {
     /// the faces only).
     pub fn with_edges(mesh: TriMesh, crease_deg: f64, edges: Option<&EdgeTable>) -> MeshSdf {
         let cos_crease = crease_deg.to_radians().cos();
-        // the edge table and the hierarchy need only the mesh: for a large mesh they are built
-        // on a second thread meanwhile (the results do not depend on it)
-        let side = |m: &TriMesh| (edges.map_or_else(|| std::borrow::Cow::Owned(EdgeTable::new(&m.faces)), std::borrow::Cow::Borrowed), build_bvh(m));
+        // the hierarchy needs only the mesh: for a large mesh it is built on a second thread
+        // while this one makes the normals and, unless given, the edge table (about even; the
+        // results do not depend on it)
+        let table = |m: &TriMesh| edges.map_or_else(|| std::borrow::Cow::Owned(EdgeTable::new(&m.faces)), std::borrow::Cow::Borrowed);
         let (normals, (edges, (nodes, order))) = if mesh.faces.len() >= 8192 {
             std::thread::scope(|s| {
-                let h = s.spawn(|| side(&mesh));
+                let h = s.spawn(|| build_bvh(&mesh));
                 let n = Self::normals(&mesh, cos_crease);
-                (n, h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                let e = table(&mesh);
+                (n, (e, h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))))
             })
         } else {
-            (Self::normals(&mesh, cos_crease), side(&mesh))
+            (Self::normals(&mesh, cos_crease), (table(&mesh), build_bvh(&mesh)))
         };
         let (face_normals, bary_grads, vertex_normals, mut corner_normals) = normals;
         let nf = mesh.faces.len();
@@ -442,11 +478,21 @@ impl MeshSdf {
                 fill[v as usize] += 1;
             }
         }
+        // a vertex whose faces' normals all lie within half the crease angle of its own normal
+        // has every pair of them within the crease angle: each of its corners sums all its
+        // faces, in the same order as `vertex_normals` did — the same bits, without the loop
+        let half = (0.5 * cos_crease.clamp(-1.0, 1.0).acos() - 1e-6).max(0.0).cos();
+        let uncreased: Vec<bool> = (0..nv)
+            .map(|v| corners[start[v] as usize..start[v + 1] as usize].iter().all(|&(j, _)| face_normals[j as usize].dot(&vertex_normals[v]) >= half))
+            .collect();
         let corner_normals: Vec<[Vec3; 3]> = (0..nf)
             .map(|i| {
                 let f = mesh.faces[i];
                 [0, 1, 2].map(|k| {
                     let v = f[k] as usize;
+                    if uncreased[v] {
+                        return vertex_normals[v];
+                    }
                     let mut n = Vec3::zeros();
                     for &(j, c) in &corners[start[v] as usize..start[v + 1] as usize] {
                         if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease {
@@ -766,6 +812,25 @@ mod tests {
             let split: Vec<u64> = per_face(n, f).into_iter().map(f64::to_bits).collect();
             assert_eq!(split, serial, "n = {n}");
         }
+    }
+
+    /// A large mesh's hierarchy, its root's subtrees built on two threads, is the one a single
+    /// thread builds: the same nodes in the same order, the same triangle order.
+    #[test]
+    fn the_two_thread_hierarchy_is_the_one_thread_one() {
+        let m = ellipsoid_mesh(Vec3::new(0.03, 0.02, 0.025), 70, 140);
+        assert!(m.faces.len() >= 8192);
+        let (nodes, order) = build_bvh(&m);
+        let boxes: Vec<(Vec3, Vec3)> = (0..m.faces.len()).map(|i| {
+            let [a, b, c] = m.tri(i);
+            (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
+        }).collect();
+        let cent: Vec<Vec3> = (0..m.faces.len()).map(|i| m.tri(i).iter().sum::<Vec3>() / 3.0).collect();
+        let (mut one, mut one_order) = (Vec::new(), (0..m.faces.len() as u32).collect::<Vec<u32>>());
+        build_node(&boxes, &mut one, &mut one_order, &cent, 0);
+        assert_eq!(order, one_order);
+        let key = |n: &Node| (n.lo.map(f64::to_bits), n.hi.map(f64::to_bits), n.start, n.count);
+        assert_eq!(nodes.iter().map(key).collect::<Vec<_>>(), one.iter().map(key).collect::<Vec<_>>());
     }
 
     #[test]
