@@ -67,6 +67,29 @@ enum SolverArg {
     Dynamic,
 }
 
+/// The solver of a simulation or a sweep: either one, or the quasi-static one with the dynamic
+/// one standing in where it does not converge.
+#[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
+enum RunSolverArg {
+    /// Newton equilibrium at each angle (fast; the default).
+    QuasiStatic,
+    /// Implicit dynamics: 0.5 s settling, then the 10 s quintic drive.
+    Dynamic,
+    /// Quasi-static, and the dynamic solver for a configuration where it does not converge (as
+    /// the app does); stderr and the sidecar name each such configuration and why.
+    Auto,
+}
+
+impl RunSolverArg {
+    /// The solver that runs first.
+    fn first(self) -> Solver {
+        match self {
+            RunSolverArg::Dynamic => Solver::Dynamic,
+            RunSolverArg::QuasiStatic | RunSolverArg::Auto => Solver::QuasiStatic,
+        }
+    }
+}
+
 #[derive(Args, Debug)]
 struct ModelArg {
     /// Model file (TOML, docs/model-format.md). Default: the built-in balanced TKA model.
@@ -103,7 +126,7 @@ struct SimulateArgs {
     variation: VariationArgs,
     /// Solver.
     #[arg(long, value_enum, default_value = "quasi-static")]
-    solver: SolverArg,
+    solver: RunSolverArg,
     /// Output CSV (a `<out>.json` sidecar records version, model hash and settings).
     #[arg(long)]
     out: PathBuf,
@@ -135,7 +158,7 @@ struct SweepArgs {
     full_factorial: bool,
     /// Solver.
     #[arg(long, value_enum, default_value = "quasi-static")]
-    solver: SolverArg,
+    solver: RunSolverArg,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -236,6 +259,9 @@ fn solver_of(s: SolverArg) -> Solver {
 /// on one contact at several hundred newtons; docs/validation.md). `what` the run was of.
 fn to_dynamic(solver: Solver, e: genu_core::Error, what: &str) -> anyhow::Error {
     match (solver, &e) {
+        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) if what == "configuration" => {
+            anyhow!("{e}\n  (the dynamic solver may get through this {what}: --solver dynamic, or --solver auto to run it only where the quasi-static one stalls)")
+        }
         (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => anyhow!("{e}\n  (the dynamic solver may get through this {what}: --solver dynamic)"),
         _ => anyhow::Error::from(e),
     }
@@ -274,12 +300,28 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let (text, name, base) = model_source(&a.model)?;
     let variation = a.variation.variation();
     let model = Model::from_str_with(&text, &name, &base, &variation)?;
-    let opts = FlexionOptions::from_model(&model, solver_of(a.solver));
+    let mut opts = FlexionOptions::from_model(&model, a.solver.first());
     let t = Instant::now();
-    let record = passive_flexion::run(&model, &opts).map_err(|e| to_dynamic(opts.solver, e, "configuration"))?;
+    let mut fallback = None;
+    let record = match passive_flexion::run(&model, &opts) {
+        Ok(r) => r,
+        Err(e @ genu_core::Error::Convergence { .. }) if a.solver == RunSolverArg::Auto => {
+            eprintln!("genu: {e}
+  the dynamic solver stands in (--solver auto)");
+            opts = FlexionOptions::from_model(&model, Solver::Dynamic);
+            fallback = Some(e.to_string());
+            passive_flexion::run(&model, &opts)?
+        }
+        Err(e) => return Err(to_dynamic(opts.solver, e, "configuration")),
+    };
     let ms = t.elapsed().as_secs_f64() * 1e3;
     write_atomic(&a.out, record.to_csv().as_bytes())?;
-    let meta = metadata(&model, &opts, serde_json::json!({ "variation": variation }));
+    let mut run = serde_json::json!({ "variation": variation });
+    if a.solver == RunSolverArg::Auto {
+        run["solver_requested"] = "auto".into();
+        run["quasi_static_failure"] = fallback.into();
+    }
+    let meta = metadata(&model, &opts, run);
     write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
     eprintln!("wrote {} ({} rows; {} solver, {ms:.0} ms) and {}", a.out.display(), record.rows.len(), solver_name(opts.solver), meta_path.display());
     Ok(())
@@ -351,7 +393,9 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let (text, name, base) = model_source(&a.model)?;
     // validate the model once, up front
     let probe = Model::from_str(&text, &name, &base)?;
-    let opts = FlexionOptions::from_model(&probe, solver_of(a.solver));
+    let opts = FlexionOptions::from_model(&probe, a.solver.first());
+    // where the quasi-static solver stalls (`--solver auto`), the dynamic one stands in
+    let standin = (a.solver == RunSolverArg::Auto).then(|| FlexionOptions::from_model(&probe, Solver::Dynamic));
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
@@ -359,6 +403,8 @@ fn sweep(a: SweepArgs) -> Result<()> {
     // the lines of the angles solved before it, and the reason
     type Block = std::result::Result<String, (String, String)>;
     let results: Vec<std::sync::Mutex<Option<Block>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    // per configuration: why the quasi-static solver did not do, where the dynamic one stood in
+    let stood_in: Vec<std::sync::Mutex<Option<String>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let t = Instant::now();
     let total = configs.len();
     // the progress bar redraws in place only on a terminal
@@ -374,7 +420,16 @@ fn sweep(a: SweepArgs) -> Result<()> {
                 let r = match Model::from_str_with(&text, &name, &base, c) {
                     Err(e) => Err((String::new(), e.to_string())),
                     Ok(m) => {
-                        let p = passive_flexion::run_keeping(&m, &opts, &|| false);
+                        let mut p = passive_flexion::run_keeping(&m, &opts, &|| false);
+                        if let (Some(d), Some(e @ genu_core::Error::Convergence { .. })) = (&standin, &p.error) {
+                            let why = e.to_string();
+                            p = passive_flexion::run_keeping(&m, d, &|| false);
+                            if p.error.is_none() {
+                                if let Ok(mut slot) = stood_in[i].lock() {
+                                    *slot = Some(why);
+                                }
+                            }
+                        }
                         match p.error {
                             None => Ok(crate::output::long_csv_block(c, &p.record)),
                             Some(e) => {
@@ -410,14 +465,27 @@ fn sweep(a: SweepArgs) -> Result<()> {
     }
     let (csv, failures) = crate::output::long_csv_of_blocks(&columns, &blocks);
     write_atomic(&a.out, csv.as_bytes())?;
-    let meta = metadata(&probe, &opts, serde_json::json!({
+    let mut run = serde_json::json!({
         "design": if a.full_factorial { "full-factorial" } else { "one-at-a-time" },
         "configurations": configs, "threads": threads, "failed": failures,
-    }));
+    });
+    if a.solver == RunSolverArg::Auto {
+        let mut dynamic = Vec::new();
+        for (c, slot) in configs.iter().zip(&stood_in) {
+            if let Some(why) = slot.lock().ok().and_then(|mut g| g.take()) {
+                eprintln!("genu: configuration varus {} slope {} thickness {}: the dynamic solver stood in ({why})", c.varus_deg, c.slope_deg, c.thickness_mm);
+                dynamic.push(serde_json::json!({ "variation": c, "quasi_static_failure": why }));
+            }
+        }
+        run["solver_requested"] = "auto".into();
+        run["dynamic_for"] = dynamic.into();
+    }
+    let meta = metadata(&probe, &opts, run);
     write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
     eprintln!("wrote {} ({} configurations, {failures} failed, {:.1} s) and {}", a.out.display(), total, t.elapsed().as_secs_f64(), meta_path.display());
     if failures > 0 {
-        bail!("{failures} of {total} configurations failed (marked in the status column)");
+        let hint = if a.solver == RunSolverArg::QuasiStatic { "; --solver auto lets the dynamic solver stand in where the quasi-static one does not converge" } else { "" };
+        bail!("{failures} of {total} configurations failed (marked in the status column){hint}");
     }
     Ok(())
 }

@@ -272,3 +272,52 @@ fn the_app_and_the_render_say_what_is_wrong_with_a_model_file_before_anything_op
     assert!(!o.status.success() && stderr(&o).contains("cannot read the model file"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `--solver auto`: the quasi-static solver, and the dynamic one where it stalls (4° valgus,
+/// 3° posterior slope, +1.5 mm: at 13°) — a complete run, the same rows as `--solver dynamic`,
+/// and the sidecar says which solver ran and why; a sweep completes every configuration, exits
+/// 0 and names the one the dynamic solver stood in for.
+#[test]
+fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stalls() {
+    let d = tmp("auto");
+    let stall = ["--varus=-4", "--slope", "3", "--thickness", "1.5"];
+    let (auto, dynamic) = (d.join("auto.csv"), d.join("dynamic.csv"));
+    let o = genu(&[&["simulate"][..], &stall, &["--solver", "auto", "--out", auto.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("did not converge at driver 13.0°") && stderr(&o).contains("the dynamic solver stands in (--solver auto)"), "{}", stderr(&o));
+    let o = genu(&[&["simulate"][..], &stall, &["--solver", "dynamic", "--out", dynamic.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&auto).unwrap();
+    assert_eq!(text.lines().count(), 1 + 106);
+    assert_eq!(text, std::fs::read_to_string(&dynamic).unwrap(), "auto's rows are not the dynamic solver's");
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("auto.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["solver"]["kind"], "dynamic");
+    assert_eq!(meta["run"]["solver_requested"], "auto");
+    assert!(meta["run"]["quasi_static_failure"].as_str().unwrap().contains("did not converge at driver 13.0°"));
+    // where the quasi-static solver converges, auto is the quasi-static run
+    let (plain, qs) = (d.join("plain.csv"), d.join("qs.csv"));
+    assert!(genu(&["simulate", "--solver", "auto", "--out", plain.to_str().unwrap()]).status.success());
+    assert!(genu(&["simulate", "--out", qs.to_str().unwrap()]).status.success());
+    assert_eq!(std::fs::read_to_string(&plain).unwrap(), std::fs::read_to_string(&qs).unwrap());
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("plain.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["solver"]["kind"], "quasi-static");
+    assert!(meta["run"]["quasi_static_failure"].is_null());
+    // a sweep: both configurations complete, the stalled one by the dynamic solver
+    let sweep = d.join("s.csv");
+    let o = genu(&["sweep", "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--solver", "auto", "--out", sweep.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("configuration varus -4 slope 3 thickness 1.5: the dynamic solver stood in"), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&sweep).unwrap();
+    let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("-4,3,1.5,ok,")).map(|l| &l["-4,3,1.5,ok,".len()..]).collect();
+    assert_eq!(rows, std::fs::read_to_string(&dynamic).unwrap().lines().skip(1).collect::<Vec<_>>());
+    assert_eq!(text.lines().filter(|l| l.starts_with("0,3,1.5,ok,")).count(), 106);
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("s.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["run"]["failed"], 0);
+    let standin = meta["run"]["dynamic_for"].as_array().unwrap();
+    assert_eq!(standin.len(), 1);
+    assert_eq!(standin[0]["variation"]["varus_deg"], -4.0);
+    // and without auto, the failure's message says what auto would do
+    let o = genu(&["sweep", "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--out", d.join("q.csv").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("--solver auto lets the dynamic solver stand in"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&d);
+}
