@@ -256,13 +256,14 @@ fn solver_of(s: SolverArg) -> Solver {
 
 /// A run's error; a stalled quasi-static solve points to the dynamic solver, which converges
 /// where it does not (rare corners of the range: a thick insert under a tilted tray, the tibia
-/// on one contact at several hundred newtons; docs/validation.md). `what` the run was of.
-fn to_dynamic(solver: Solver, e: genu_core::Error, what: &str) -> anyhow::Error {
+/// on one contact at several hundred newtons; docs/validation.md). `what` the run was of;
+/// `auto`: whether the command offers `--solver auto`.
+fn to_dynamic(solver: Solver, e: genu_core::Error, what: &str, auto: bool) -> anyhow::Error {
     match (solver, &e) {
-        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) if what == "configuration" => {
-            anyhow!("{e}\n  (the dynamic solver may get through this {what}: --solver dynamic, or --solver auto to run it only where the quasi-static one stalls)")
+        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => {
+            let or_auto = if auto { ", or --solver auto to run it only where the quasi-static one stalls" } else { "" };
+            anyhow!("{e}\n  (the dynamic solver may get through this {what}: --solver dynamic{or_auto})")
         }
-        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => anyhow!("{e}\n  (the dynamic solver may get through this {what}: --solver dynamic)"),
         _ => anyhow::Error::from(e),
     }
 }
@@ -306,13 +307,12 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let record = match passive_flexion::run(&model, &opts) {
         Ok(r) => r,
         Err(e @ genu_core::Error::Convergence { .. }) if a.solver == RunSolverArg::Auto => {
-            eprintln!("genu: {e}
-  the dynamic solver stands in (--solver auto)");
+            eprintln!("genu: {e}\n  the dynamic solver stands in (--solver auto)");
             opts = FlexionOptions::from_model(&model, Solver::Dynamic);
             fallback = Some(e.to_string());
             passive_flexion::run(&model, &opts)?
         }
-        Err(e) => return Err(to_dynamic(opts.solver, e, "configuration")),
+        Err(e) => return Err(to_dynamic(opts.solver, e, "configuration", true)),
     };
     let ms = t.elapsed().as_secs_f64() * 1e3;
     write_atomic(&a.out, record.to_csv().as_bytes())?;
@@ -399,12 +399,11 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    // per configuration: its lines of the long CSV (written in the workers), or its failure:
-    // the lines of the angles solved before it, and the reason
-    type Block = std::result::Result<String, (String, String)>;
+    // per configuration: its lines of the long CSV (written in the workers) and, where the
+    // dynamic solver stood in, why the quasi-static one did not do; or its failure: the lines
+    // of the angles solved before it, and the reason
+    type Block = std::result::Result<(String, Option<String>), (String, String)>;
     let results: Vec<std::sync::Mutex<Option<Block>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    // per configuration: why the quasi-static solver did not do, where the dynamic one stood in
-    let stood_in: Vec<std::sync::Mutex<Option<String>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let t = Instant::now();
     let total = configs.len();
     // the progress bar redraws in place only on a terminal
@@ -421,17 +420,13 @@ fn sweep(a: SweepArgs) -> Result<()> {
                     Err(e) => Err((String::new(), e.to_string())),
                     Ok(m) => {
                         let mut p = passive_flexion::run_keeping(&m, &opts, &|| false);
+                        let mut why = None;
                         if let (Some(d), Some(e @ genu_core::Error::Convergence { .. })) = (&standin, &p.error) {
-                            let why = e.to_string();
+                            why = Some(e.to_string());
                             p = passive_flexion::run_keeping(&m, d, &|| false);
-                            if p.error.is_none() {
-                                if let Ok(mut slot) = stood_in[i].lock() {
-                                    *slot = Some(why);
-                                }
-                            }
                         }
                         match p.error {
-                            None => Ok(crate::output::long_csv_block(c, &p.record)),
+                            None => Ok((crate::output::long_csv_block(c, &p.record), why)),
                             Some(e) => {
                                 let reason = e.to_string();
                                 Err((crate::output::long_csv_failed_block(c, &p.record, p.failed_at_deg, &reason), reason))
@@ -453,10 +448,18 @@ fn sweep(a: SweepArgs) -> Result<()> {
     // one long CSV: configuration and status first
     let columns = passive_flexion::columns(&probe);
     let mut blocks = Vec::with_capacity(total);
+    // the configurations the dynamic solver stood in for (`--solver auto`), and why
+    let mut dynamic = Vec::new();
     for (c, slot) in configs.iter().zip(&results) {
         let r = slot.lock().ok().and_then(|mut g| g.take()).unwrap_or_else(|| Err((String::new(), "not run".into())));
         match r {
-            Ok(lines) => blocks.push((*c, Ok(lines))),
+            Ok((lines, why)) => {
+                if let Some(why) = why {
+                    eprintln!("genu: configuration varus {} slope {} thickness {}: the dynamic solver stood in ({why})", c.varus_deg, c.slope_deg, c.thickness_mm);
+                    dynamic.push(serde_json::json!({ "variation": c, "quasi_static_failure": why }));
+                }
+                blocks.push((*c, Ok(lines)));
+            }
             Err((lines, e)) => {
                 eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm);
                 blocks.push((*c, Err((lines, e))));
@@ -470,13 +473,6 @@ fn sweep(a: SweepArgs) -> Result<()> {
         "configurations": configs, "threads": threads, "failed": failures,
     });
     if a.solver == RunSolverArg::Auto {
-        let mut dynamic = Vec::new();
-        for (c, slot) in configs.iter().zip(&stood_in) {
-            if let Some(why) = slot.lock().ok().and_then(|mut g| g.take()) {
-                eprintln!("genu: configuration varus {} slope {} thickness {}: the dynamic solver stood in ({why})", c.varus_deg, c.slope_deg, c.thickness_mm);
-                dynamic.push(serde_json::json!({ "variation": c, "quasi_static_failure": why }));
-            }
-        }
         run["solver_requested"] = "auto".into();
         run["dynamic_for"] = dynamic.into();
     }
@@ -509,7 +505,7 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     let mut model = Model::from_str(&text, &name, &base)?;
     let opts = FlexionOptions::from_model(&model, solver_of(a.solver));
     let t = Instant::now();
-    let stalled = |e| to_dynamic(opts.solver, e, "model");
+    let stalled = |e| to_dynamic(opts.solver, e, "model", false);
     if let Some(eps) = a.reference_strain {
         let n = calibration::reference_strain_at_start(&mut model, &opts, eps, |step, worst| {
             eprintln!("start, step {step}: largest strain error at {}° {worst:.1e}", opts.start_deg);

@@ -132,7 +132,7 @@ impl Entry {
 /// legend box over the data: it never covers a curve, and a software rasterizer shades far
 /// fewer pixels for it (docs/performance.md).
 fn legend_row(ui: &mut egui::Ui, id: &str, entries: &[Entry]) -> std::collections::BTreeSet<String> {
-    if entries.len() <= LEGEND_ENTRIES {
+    if !legend_scrolls(entries.len()) {
         return legend_rows(ui, id, entries);
     }
     // a model of many strands (sixty fibres): the legend scrolls within `LEGEND_ROWS` rows,
@@ -145,6 +145,11 @@ const LEGEND_ENTRIES: usize = 20;
 
 /// Rows a scrolling legend shows.
 const LEGEND_ROWS: usize = 3;
+
+/// Whether a legend of `entries` scrolls.
+fn legend_scrolls(entries: usize) -> bool {
+    entries > LEGEND_ENTRIES
+}
 
 /// The height of one legend row (its labels and their spacing).
 fn legend_row_height(ui: &egui::Ui) -> f32 {
@@ -208,7 +213,8 @@ pub fn ui(ui: &mut egui::Ui, current: Option<&Shown>, baseline: Option<&Shown>, 
     let u = unit.symbol();
     let bundles = bundle_names(&cur.record);
     // two titles and two legend rows above the plots (a scrolling legend takes more rows)
-    let extra = if bundles.len() + 2 > LEGEND_ENTRIES { (LEGEND_ROWS - 1) as f32 * legend_row_height(ui) } else { 0.0 };
+    // (the bundle legend's entries: the bundles, the calibration limit and the cursor)
+    let extra = if legend_scrolls(bundles.len() + 2) { (LEGEND_ROWS - 1) as f32 * legend_row_height(ui) } else { 0.0 };
     let h = (ui.available_height() - 100.0 - extra) / 2.0;
     // the balanced baseline's lines carry no name: no hover read-out of their own (the caption
     // says what the faint lines are)

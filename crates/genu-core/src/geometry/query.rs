@@ -39,8 +39,8 @@
 //! cap's rim it stepped by the correction, ≈ 20 µm on 2.3 mm facets, and on a CAD femoral
 //! component's coarse facets by up to 17 µm).
 //! Each query also reports the flat distance, and [`MeshSdf::smooth_slack`] bounds how far the
-//! two differ (the smooth one can still step where the closest face changes to another face or
-//! at a crease, by up to that much).
+//! two differ (the smooth one can still step where the closest face changes to another face
+//! not beside it, by up to that much).
 
 use crate::geometry::mesh::{EdgeTable, TriMesh};
 use crate::math::{Mat3, Vec3};
@@ -205,7 +205,17 @@ fn closest_on_triangle(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> (Vec3, Feature
 
 /// The bounding-volume hierarchy over a mesh's triangles: median splits along the longest
 /// axis of each node's box, leaves of at most `LEAF` triangles; (nodes, triangle order).
+/// Meshes of at least this many faces build their per-face tables and their hierarchy on two
+/// threads.
+const TWO_THREADS: usize = 8192;
+
 fn build_bvh(mesh: &TriMesh) -> (Vec<Node>, Vec<u32>) {
+    hierarchy(mesh, mesh.faces.len() >= TWO_THREADS)
+}
+
+/// The hierarchy, its root's two subtrees built on two threads if `two_threads` (the same
+/// result either way).
+fn hierarchy(mesh: &TriMesh, two_threads: bool) -> (Vec<Node>, Vec<u32>) {
     let nf = mesh.faces.len();
     let boxes: Vec<(Vec3, Vec3)> = (0..nf)
         .map(|i| {
@@ -221,11 +231,11 @@ fn build_bvh(mesh: &TriMesh) -> (Vec<Node>, Vec<u32>) {
         .collect();
     let mut order: Vec<u32> = (0..nf as u32).collect();
     let mut nodes = Vec::new();
-    if nf < 8192 {
+    if !two_threads {
         build_node(&boxes, &mut nodes, &mut order, &centroids, 0);
         return (nodes, order);
     }
-    // a large mesh: the root's two subtrees on two threads, the right one's nodes appended
+    // the root's two subtrees on two threads, the right one's nodes appended
     // after the left one's — the same array, in the same depth-first order, as one thread
     // makes
     let Some(mid) = split(&boxes, &mut nodes, &mut order, &centroids, 0) else { return (nodes, order) };
@@ -286,7 +296,7 @@ fn build_node(boxes: &[(Vec3, Vec3)], nodes: &mut Vec<Node>, order: &mut [u32], 
 /// `(0..n).map(f).collect()`, by two threads (half the indices each) when `n` is large; the
 /// same values in the same order either way.
 fn per_face<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    if n < 8192 {
+    if n < TWO_THREADS {
         return (0..n).map(f).collect();
     }
     let mid = n / 2;
@@ -324,7 +334,7 @@ impl MeshSdf {
         // while this one makes the normals and, unless given, the edge table (about even; the
         // results do not depend on it)
         let table = |m: &TriMesh| edges.map_or_else(|| std::borrow::Cow::Owned(EdgeTable::new(&m.faces)), std::borrow::Cow::Borrowed);
-        let (normals, (edges, (nodes, order))) = if mesh.faces.len() >= 8192 {
+        let (normals, (edges, (nodes, order))) = if mesh.faces.len() >= TWO_THREADS {
             std::thread::scope(|s| {
                 let h = s.spawn(|| build_bvh(&mesh));
                 let n = Self::normals(&mesh, cos_crease);
@@ -819,15 +829,9 @@ mod tests {
     #[test]
     fn the_two_thread_hierarchy_is_the_one_thread_one() {
         let m = ellipsoid_mesh(Vec3::new(0.03, 0.02, 0.025), 70, 140);
-        assert!(m.faces.len() >= 8192);
+        assert!(m.faces.len() >= TWO_THREADS);
         let (nodes, order) = build_bvh(&m);
-        let boxes: Vec<(Vec3, Vec3)> = (0..m.faces.len()).map(|i| {
-            let [a, b, c] = m.tri(i);
-            (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
-        }).collect();
-        let cent: Vec<Vec3> = (0..m.faces.len()).map(|i| m.tri(i).iter().sum::<Vec3>() / 3.0).collect();
-        let (mut one, mut one_order) = (Vec::new(), (0..m.faces.len() as u32).collect::<Vec<u32>>());
-        build_node(&boxes, &mut one, &mut one_order, &cent, 0);
+        let (one, one_order) = hierarchy(&m, false);
         assert_eq!(order, one_order);
         let key = |n: &Node| (n.lo.map(f64::to_bits), n.hi.map(f64::to_bits), n.start, n.count);
         assert_eq!(nodes.iter().map(key).collect::<Vec<_>>(), one.iter().map(key).collect::<Vec<_>>());
