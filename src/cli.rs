@@ -75,8 +75,9 @@ enum RunSolverArg {
     QuasiStatic,
     /// Implicit dynamics: 0.5 s settling, then the 10 s quintic drive.
     Dynamic,
-    /// Quasi-static, and the dynamic solver for a configuration where it does not converge (as
-    /// the app does); stderr and the sidecar name each such configuration and why.
+    /// Quasi-static, and the dynamic solver for a configuration where it fails (does not
+    /// converge, or its state becomes non-finite), as the app does; stderr and the sidecar name
+    /// each such configuration and why.
     Auto,
 }
 
@@ -259,8 +260,8 @@ fn solver_of(s: SolverArg) -> Solver {
 /// on one contact at several hundred newtons; docs/validation.md). `what` the run was of;
 /// `auto`: whether the command offers `--solver auto`.
 fn to_dynamic(solver: Solver, e: genu_core::Error, what: &str, auto: bool) -> anyhow::Error {
-    match (solver, &e) {
-        (Solver::QuasiStatic, genu_core::Error::Convergence { .. }) => {
+    match solver {
+        Solver::QuasiStatic if e.is_solver_failure() => {
             let or_auto = if auto { ", or --solver auto to run it only where the quasi-static one stalls" } else { "" };
             anyhow!("{e}\n  (the dynamic solver may get through this {what}: --solver dynamic{or_auto})")
         }
@@ -306,7 +307,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let mut fallback = None;
     let record = match passive_flexion::run(&model, &opts) {
         Ok(r) => r,
-        Err(e @ genu_core::Error::Convergence { .. }) if a.solver == RunSolverArg::Auto => {
+        Err(e) if a.solver == RunSolverArg::Auto && e.is_solver_failure() => {
             eprintln!("genu: {e}\n  the dynamic solver stands in (--solver auto)");
             opts = FlexionOptions::from_model(&model, Solver::Dynamic);
             fallback = Some(e.to_string());
@@ -421,7 +422,7 @@ fn sweep(a: SweepArgs) -> Result<()> {
                     Ok(m) => {
                         let mut p = passive_flexion::run_keeping(&m, &opts, &|| false);
                         let mut why = None;
-                        if let (Some(d), Some(e @ genu_core::Error::Convergence { .. })) = (&standin, &p.error) {
+                        if let (Some(d), Some(e)) = (&standin, p.error.as_ref().filter(|e| e.is_solver_failure())) {
                             why = Some(e.to_string());
                             p = passive_flexion::run_keeping(&m, d, &|| false);
                         }

@@ -113,8 +113,9 @@ pub fn simulate(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool) ->
 /// When the quasi-static solver does not converge (rare corners of the range, such as a 4°
 /// valgus tray with 3° more posterior slope and a 1.5 mm thicker insert, where the tibia rests
 /// on one contact at 360 N and Newton stagnates just above its acceptance bounds:
-/// docs/validation.md), the dynamic solver runs the same flexion instead — it converges there —
-/// and the run says so ([`Run::fallback`]); only if both fail is it an error.
+/// docs/validation.md), or its state becomes non-finite ([`genu_core::Error::is_solver_failure`],
+/// the rule `--solver auto` follows too), the dynamic solver runs the same flexion instead — it
+/// converges there — and the run says so ([`Run::fallback`]); only if both fail is it an error.
 /// `phase` is told when each solver starts; `cancelled` is asked before each angle.
 pub fn simulate_with_scene(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool, phase: &dyn Fn(Phase)) -> Result<Run, String> {
     let model = configured(source, req)?;
@@ -125,9 +126,9 @@ pub fn simulate_with_scene(source: &Source, req: &Request, cancelled: &dyn Fn() 
     };
     let (record, solver, fallback) = match run_cancellable(&model, &begin(Solver::QuasiStatic), cancelled) {
         Ok((r, _)) => (r, Solver::QuasiStatic, None),
-        Err(e @ genu_core::error::Error::Cancelled { .. }) => return Err(e.to_string()),
-        // what no solver can get through (a model without a driven joint): said once
-        Err(e @ (genu_core::error::Error::InvalidParameter { .. } | genu_core::error::Error::Model { .. })) => return Err(e.to_string()),
+        // cancelled, or what no solver can get through (a model without a driven joint): said
+        // once
+        Err(e) if !e.is_solver_failure() => return Err(e.to_string()),
         Err(e) => {
             let why = e.to_string();
             match run_cancellable(&model, &begin(Solver::Dynamic), cancelled) {

@@ -80,5 +80,37 @@ pub enum Error {
     },
 }
 
+impl Error {
+    /// Whether the error is a solver's failure on a valid model — it did not converge, or its
+    /// state became non-finite — where the other solver may get through (the app, `--solver
+    /// auto` and the command line's hint all decide by this). Not for an invalid model, file
+    /// or parameter, which no solver can run, nor for a cancelled run.
+    pub fn is_solver_failure(&self) -> bool {
+        matches!(self, Error::Convergence { .. } | Error::NonFinite { .. })
+    }
+}
+
 /// Result with genu-core's [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Only a failed solve calls for the other solver; a bad model, file or parameter, or a
+    /// cancelled run, does not.
+    #[test]
+    fn only_failed_solves_are_solver_failures() {
+        let at = || ("passive_flexion".to_string(), "driver 37.0°".to_string());
+        let (scenario, a) = at();
+        assert!(Error::Convergence { scenario, at: a, residual: 0.2, iterations: 40, detail: String::new() }.is_solver_failure());
+        let (scenario, a) = at();
+        assert!(Error::NonFinite { scenario, at: a, body: "body 'tibia'".into(), what: "pose".into() }.is_solver_failure());
+        let (scenario, a) = at();
+        assert!(!Error::Cancelled { scenario, at: a }.is_solver_failure());
+        assert!(!Error::InvalidParameter { name: "varus_deg".into(), message: "within ±6°".into() }.is_solver_failure());
+        assert!(!Error::Model { file: "m.toml".into(), line: 3, col: 1, field: "bodies".into(), message: "missing".into() }.is_solver_failure());
+        assert!(!Error::Mesh { file: "a.obj".into(), message: "open".into() }.is_solver_failure());
+        assert!(!Error::Io { path: "a.obj".into(), source: std::io::Error::other("gone") }.is_solver_failure());
+    }
+}
