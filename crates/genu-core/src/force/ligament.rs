@@ -158,11 +158,11 @@ impl ForceElement for Ligament {
                 let gk = grad(k);
                 let gj = grad(j);
                 let mut kx = -dtdl * gk * gj.transpose();
-                for s in 0..n - 1 {
+                for (s, seg) in segs.iter().enumerate().take(n - 1) {
                     let on_k = k == s || k == s + 1;
                     let on_j = j == s || j == s + 1;
                     if on_k && on_j {
-                        let p = (Mat3::identity() - segs[s].0 * segs[s].0.transpose()) / segs[s].1;
+                        let p = (Mat3::identity() - seg.0 * seg.0.transpose()) / seg.1;
                         kx -= if k == j { total * p } else { -total * p };
                     }
                 }

@@ -687,10 +687,10 @@ impl MeshSdf {
         }
         let mut d_tan = 0.0;
         let mut grad = fw.n;
-        for k in 0..3 {
+        for (k, bk) in b.iter().enumerate() {
             let hk = fw.cn[k].dot(p) - fw.dc[k];
-            d_tan += b[k] * hk;
-            grad += b[k] * fw.cn[k] + hk * fw.g[k];
+            d_tan += bk * hk;
+            grad += *bk * fw.cn[k] + hk * fw.g[k];
         }
         SdQuery { sd: 0.5 * (d_flat + d_tan), normal: 0.5 * grad, hessian: self.face_hessians[face as usize], closest, flat: d_flat, face, feature: Feature::Face }
     }

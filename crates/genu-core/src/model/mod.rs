@@ -390,7 +390,10 @@ mod cache {
     /// A process-wide memo keyed by a mesh's allocation (and more). Each entry keeps a weak
     /// reference to its mesh: while the entry exists the allocation cannot be reused by
     /// another mesh, and an entry whose mesh has been dropped is recomputed.
-    struct Memo<K, V>(OnceLock<Mutex<HashMap<K, (Weak<TriMesh>, V)>>>);
+    struct Memo<K, V>(OnceLock<Entries<K, V>>);
+
+    /// A memo's entries: per key, the mesh (weakly) and the value.
+    type Entries<K, V> = Mutex<HashMap<K, (Weak<TriMesh>, V)>>;
 
     impl<K: Hash + Eq, V: Clone> Memo<K, V> {
         const fn new() -> Self {
@@ -726,7 +729,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
     // composites: root → list of members
     let mut roots: Vec<usize> = Vec::new();
     let mut body_of_raw = vec![0usize; raws.len()];
-    for i in 0..raws.len() {
+    for (i, slot) in body_of_raw.iter_mut().enumerate() {
         let r = root_of(i);
         if parent_of[r].is_some() {
             return Err(ctx.err(spec.body[i].name.span(), &format!("body[{i}].name"), "fixed joints form a loop"));
@@ -735,7 +738,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             roots.push(r);
             roots.len() - 1
         });
-        body_of_raw[i] = k;
+        *slot = k;
     }
     let mut bodies = Vec::new();
     let mut assembly = Vec::new();
@@ -1077,7 +1080,6 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         ctx.finite(&s.end_deg, "scenario.end_deg")?;
     }
     let system = System::new(bodies, forces, constraints);
-    let mut assembly = assembly;
     system.prescribe(&mut assembly, 0.0);
     Ok(Model {
         l0_lines,

@@ -136,7 +136,9 @@ pub fn check<'a>(model: &'a Model, opts: &FlexionOptions) -> Result<&'a crate::m
         .iter()
         .find(|d| drive_name.as_ref().is_none_or(|n| &d.name == n))
         .ok_or_else(|| Error::InvalidParameter { name: "model".into(), message: "the model has no driven joint for a passive flexion".into() })?;
-    if !(opts.step_deg > 0.0) || !(opts.end_deg >= opts.start_deg) {
+    // false for a NaN too
+    let ordered = opts.step_deg > 0.0 && opts.end_deg >= opts.start_deg;
+    if !ordered {
         return Err(Error::InvalidParameter { name: "step_deg".into(), message: format!("expected a positive step and end ≥ start, found {}:{}:{}", opts.start_deg, opts.end_deg, opts.step_deg) });
     }
     Ok(dj)
