@@ -403,8 +403,8 @@ fn sweep(a: SweepArgs) -> Result<()> {
     // per configuration: its lines of the long CSV (written in the workers) and, where the
     // dynamic solver stood in, why the quasi-static one did not do; or its failure: the lines
     // of the angles solved before it, and the reason
-    type Block = std::result::Result<(String, Option<String>), (String, String)>;
-    let results: Vec<std::sync::Mutex<Option<Block>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    type Outcome = std::result::Result<(String, Option<String>), (String, String)>;
+    let results: Vec<std::sync::Mutex<Option<Outcome>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let t = Instant::now();
     let total = configs.len();
     // the progress bar redraws in place only on a terminal

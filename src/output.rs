@@ -94,10 +94,14 @@ fn config_cells(c: &genu_core::model::Variation) -> String {
     format!("{},{},{}", c.varus_deg, c.slope_deg, c.thickness_mm)
 }
 
-/// The long CSV from each configuration's lines ([`long_csv_block`]) or failure (its lines,
-/// [`long_csv_failed_block`], and reason), under the runs' `columns`. Returns the text and the
-/// number of failures.
-pub fn long_csv_of_blocks(columns: &[String], blocks: &[(genu_core::model::Variation, std::result::Result<String, (String, String)>)]) -> (String, usize) {
+/// One configuration's part of a long CSV: its lines ([`long_csv_block`]), or, for a failed
+/// run, its lines ([`long_csv_failed_block`]; empty if it failed before its first row) and the
+/// reason.
+pub type Block = (genu_core::model::Variation, std::result::Result<String, (String, String)>);
+
+/// The long CSV from each configuration's [`Block`], under the runs' `columns`. Returns the
+/// text and the number of failures.
+pub fn long_csv_of_blocks(columns: &[String], blocks: &[Block]) -> (String, usize) {
     let mut csv = format!("varus_deg,slope_deg,thickness_mm,status,{}\n", columns.join(","));
     csv.reserve(blocks.iter().map(|(_, b)| b.as_ref().map_or_else(|(l, _)| l.len(), |b| b.len())).sum());
     let mut failures = 0;
