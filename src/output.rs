@@ -4,23 +4,31 @@
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 
-/// Refuses to overwrite `path` unless `force`.
+/// Refuses to overwrite `path` unless `force`, and a folder always.
 pub fn check_writable(path: &Path, force: bool) -> Result<()> {
+    if path.is_dir() {
+        bail!("{} is a folder, not a file: name the file to write in it (e.g. {}/…)", path.display(), path.display());
+    }
     if path.exists() && !force {
         bail!("{} exists; pass --force to replace it", path.display());
     }
     Ok(())
 }
 
-/// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename).
+/// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename). On
+/// failure neither `path` nor the temporary file is left changed or behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     let tmp: PathBuf = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+    let written = std::fs::write(&tmp, bytes)
+        .with_context(|| format!("cannot write {}", tmp.display()))
+        .and_then(|()| std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} to {}", tmp.display(), path.display())));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// The sidecar path: `<out>.json`.
@@ -126,6 +134,26 @@ mod tests {
     use super::*;
     use genu_core::model::Variation;
     use genu_core::record::Record;
+
+    /// A folder given as the output is refused before any work, with or without `--force`,
+    /// saying so; a write that fails at its rename (onto a folder) leaves the
+    /// folder as it was and no temporary file beside it.
+    #[test]
+    fn a_folder_is_not_an_output_file_and_a_failed_write_leaves_nothing() {
+        let root = std::env::temp_dir().join(format!("genu-output-{}", std::process::id()));
+        let folder = root.join("runs");
+        std::fs::create_dir_all(&folder).unwrap();
+        for force in [false, true] {
+            let e = check_writable(&folder, force).unwrap_err().to_string();
+            assert!(e.contains("is a folder, not a file"), "{e}");
+        }
+        assert!(write_atomic(&folder, b"x").is_err());
+        assert!(folder.is_dir());
+        let left: Vec<_> = std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(left, vec![std::ffi::OsString::from("runs")]);
+        assert_eq!(std::fs::read_dir(&folder).unwrap().count(), 0);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 
     /// A sweep's long CSV: each configuration's rows behind its configuration and `ok`; a
     /// failed one as a single row naming the reason (its commas, quotes and line breaks made
