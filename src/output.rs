@@ -15,11 +15,19 @@ pub fn check_writable(path: &Path, force: bool) -> Result<()> {
     Ok(())
 }
 
+/// Creates the folder `dir` (and its parents) unless it exists; refuses a file in its place.
+pub fn ensure_folder(dir: &Path) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        bail!("{} is a file, not a folder: name the folder to write into", dir.display());
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
+}
+
 /// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename). On
 /// failure neither `path` nor the temporary file is left changed or behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    ensure_folder(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     let tmp: PathBuf = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let written = std::fs::write(&tmp, bytes)
@@ -148,6 +156,12 @@ mod tests {
             assert!(e.contains("is a folder, not a file"), "{e}");
         }
         assert!(write_atomic(&folder, b"x").is_err());
+        // and a file where a folder is wanted
+        let file = root.join("runs.txt");
+        std::fs::write(&file, b"").unwrap();
+        let e = write_atomic(&file.join("run.csv"), b"x").unwrap_err().to_string();
+        assert!(e.contains("is a file, not a folder"), "{e}");
+        std::fs::remove_file(&file).unwrap();
         assert!(folder.is_dir());
         let left: Vec<_> = std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(left, vec![std::ffi::OsString::from("runs")]);

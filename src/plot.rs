@@ -1,7 +1,7 @@
 //! `genu plot`: the validation figures (the thesis's Figs. 29–34) drawn by genu itself, as
 //! PNG, from passive flexions it runs, plus a CSV of the figures' key numbers.
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, Result};
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
@@ -101,7 +101,7 @@ fn run_all(model_text: &str, name: &str, base: &Path, configs: &[Variation]) -> 
 /// Draws every validation figure into `out`.
 pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path) -> Result<()> {
     register_font();
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    crate::output::ensure_folder(out)?;
     let steps = [-4.0, -2.0, 0.0, 2.0, 4.0];
     let steps_t = [-2.0, -1.0, 0.0, 1.0, 2.0];
     let mut configs = vec![Variation::default()];
