@@ -491,13 +491,29 @@ fn sweep(a: SweepArgs) -> Result<()> {
 /// or a pipe (a log) a line at every tenth of the configurations instead of one redraw per
 /// configuration.
 fn progress_bar(done: usize, total: usize, secs: f64, tty: bool) {
-    let width = 30;
-    let filled = done * width / total.max(1);
     if tty {
-        eprint!("\r[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
+        // padded: a shorter line overwrites the end of a longer one
+        eprint!("\r{:<72}", progress_line(done, total, secs));
     } else if done * 10 / total.max(1) != (done - 1) * 10 / total.max(1) || done == total {
-        eprintln!("[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
+        eprintln!("{}", progress_line(done, total, secs));
     }
+}
+
+/// A sweep's progress after `done` of `total` configurations in `secs` seconds: the bar, the
+/// count, the time so far and, until the last, the time left at the pace so far.
+fn progress_line(done: usize, total: usize, secs: f64) -> String {
+    let width = 30;
+    let filled = (done * width / total.max(1)).min(width);
+    let mut line = format!("[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
+    if done > 0 && done < total {
+        let left = secs / done as f64 * (total - done) as f64;
+        if left < 10.0 {
+            line.push_str(&format!(", about {left:.1} s left"));
+        } else {
+            line.push_str(&format!(", about {left:.0} s left"));
+        }
+    }
+    line
 }
 
 fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
@@ -683,4 +699,19 @@ fn write_meshes(out: &Path) -> Result<()> {
         eprintln!("wrote {} ({} vertices, {} triangles)", path.display(), mesh.vertices.len(), mesh.faces.len());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::progress_line;
+
+    /// The time left is the time so far per configuration times those still to run; the bar
+    /// fills in proportion; no estimate before the first or after the last.
+    #[test]
+    fn progress_estimates_the_time_left_at_the_pace_so_far() {
+        assert_eq!(progress_line(5, 20, 2.0), format!("[{}{}] 5/20 configurations, 2.0 s, about 6.0 s left", "#".repeat(7), " ".repeat(23)));
+        assert!(progress_line(10, 20, 42.0).ends_with(", about 42 s left"));
+        assert!(!progress_line(0, 20, 0.0).contains("left"));
+        assert_eq!(progress_line(20, 20, 8.04), format!("[{}] 20/20 configurations, 8.0 s", "#".repeat(30)));
+    }
 }
