@@ -68,7 +68,7 @@ enum SolverArg {
 }
 
 /// The solver of a simulation or a sweep: either one, or the quasi-static one with the dynamic
-/// one standing in where it does not converge.
+/// one standing in where it fails.
 #[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
 enum RunSolverArg {
     /// Newton equilibrium at each angle (fast; the default).
@@ -262,7 +262,7 @@ fn solver_of(s: SolverArg) -> Solver {
 fn to_dynamic(solver: Solver, e: genu_core::Error, what: &str, auto: bool) -> anyhow::Error {
     match solver {
         Solver::QuasiStatic if e.is_solver_failure() => {
-            let or_auto = if auto { ", or --solver auto to run it only where the quasi-static one stalls" } else { "" };
+            let or_auto = if auto { ", or --solver auto to run it only where the quasi-static one fails" } else { "" };
             anyhow!("{e}\n  (the dynamic solver may get through this {what}: --solver dynamic{or_auto})")
         }
         _ => anyhow::Error::from(e),
@@ -481,7 +481,7 @@ fn sweep(a: SweepArgs) -> Result<()> {
     write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
     eprintln!("wrote {} ({} configurations, {failures} failed, {:.1} s) and {}", a.out.display(), total, t.elapsed().as_secs_f64(), meta_path.display());
     if failures > 0 {
-        let hint = if a.solver == RunSolverArg::QuasiStatic { "; --solver auto lets the dynamic solver stand in where the quasi-static one does not converge" } else { "" };
+        let hint = if a.solver == RunSolverArg::QuasiStatic { "; --solver auto lets the dynamic solver stand in where the quasi-static one fails" } else { "" };
         bail!("{failures} of {total} configurations failed (marked in the status column){hint}");
     }
     Ok(())
@@ -507,11 +507,9 @@ fn progress_line(done: usize, total: usize, secs: f64) -> String {
     let mut line = format!("[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
     if done > 0 && done < total {
         let left = secs / done as f64 * (total - done) as f64;
-        if left < 10.0 {
-            line.push_str(&format!(", about {left:.1} s left"));
-        } else {
-            line.push_str(&format!(", about {left:.0} s left"));
-        }
+        // tenths only while they matter
+        let digits = if left < 10.0 { 1 } else { 0 };
+        line.push_str(&format!(", about {left:.digits$} s left"));
     }
     line
 }

@@ -203,12 +203,12 @@ fn closest_on_triangle(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> (Vec3, Feature
     (a + ab * v + ac * w, Feature::Face)
 }
 
-/// The bounding-volume hierarchy over a mesh's triangles: median splits along the longest
-/// axis of each node's box, leaves of at most `LEAF` triangles; (nodes, triangle order).
 /// Meshes of at least this many faces build their per-face tables and their hierarchy on two
 /// threads.
 const TWO_THREADS: usize = 8192;
 
+/// The bounding-volume hierarchy over a mesh's triangles: median splits along the longest
+/// axis of each node's box, leaves of at most `LEAF` triangles; (nodes, triangle order).
 fn build_bvh(mesh: &TriMesh) -> (Vec<Node>, Vec<u32>) {
     hierarchy(mesh, mesh.faces.len() >= TWO_THREADS)
 }
