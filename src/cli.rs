@@ -302,19 +302,22 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let (text, name, base) = model_source(&a.model)?;
     let variation = a.variation.variation();
     let model = Model::from_str_with(&text, &name, &base, &variation)?;
-    let mut opts = FlexionOptions::from_model(&model, a.solver.first());
+    let first = FlexionOptions::from_model(&model, a.solver.first());
+    // where the quasi-static solver fails (`--solver auto`), the dynamic one stands in
+    let standin = (a.solver == RunSolverArg::Auto).then(|| FlexionOptions::from_model(&model, Solver::Dynamic));
     let t = Instant::now();
-    let mut fallback = None;
-    let record = match passive_flexion::run(&model, &opts) {
-        Ok(r) => r,
-        Err(e) if a.solver == RunSolverArg::Auto && e.is_solver_failure() => {
+    let say = |_: &FlexionOptions, failure: Option<&genu_core::Error>| {
+        if let Some(e) = failure {
             eprintln!("genu: {e}\n  the dynamic solver stands in (--solver auto)");
-            opts = FlexionOptions::from_model(&model, Solver::Dynamic);
-            fallback = Some(e.to_string());
-            passive_flexion::run(&model, &opts)?
         }
-        Err(e) => return Err(to_dynamic(opts.solver, e, "configuration", true)),
     };
+    let attempt = passive_flexion::run_with_standin(&model, &first, standin.as_ref(), &|| false, &say);
+    let opts = attempt.opts;
+    let fallback = attempt.first_failure.map(|e| e.to_string());
+    if let Some(e) = attempt.partial.error {
+        return Err(to_dynamic(opts.solver, e, "configuration", true));
+    }
+    let record = attempt.partial.record;
     let ms = t.elapsed().as_secs_f64() * 1e3;
     write_atomic(&a.out, record.to_csv().as_bytes())?;
     let mut run = serde_json::json!({ "variation": variation });
@@ -395,7 +398,7 @@ fn sweep(a: SweepArgs) -> Result<()> {
     // validate the model once, up front
     let probe = Model::from_str(&text, &name, &base)?;
     let opts = FlexionOptions::from_model(&probe, a.solver.first());
-    // where the quasi-static solver stalls (`--solver auto`), the dynamic one stands in
+    // where the quasi-static solver fails (`--solver auto`), the dynamic one stands in
     let standin = (a.solver == RunSolverArg::Auto).then(|| FlexionOptions::from_model(&probe, Solver::Dynamic));
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let next = AtomicUsize::new(0);
@@ -420,12 +423,8 @@ fn sweep(a: SweepArgs) -> Result<()> {
                 let r = match Model::from_str_with(&text, &name, &base, c) {
                     Err(e) => Err((String::new(), e.to_string())),
                     Ok(m) => {
-                        let mut p = passive_flexion::run_keeping(&m, &opts, &|| false);
-                        let mut why = None;
-                        if let (Some(d), Some(e)) = (&standin, p.error.as_ref().filter(|e| e.is_solver_failure())) {
-                            why = Some(e.to_string());
-                            p = passive_flexion::run_keeping(&m, d, &|| false);
-                        }
+                        let attempt = passive_flexion::run_with_standin(&m, &opts, standin.as_ref(), &|| false, &|_, _| {});
+                        let (p, why) = (attempt.partial, attempt.first_failure.map(|e| e.to_string()));
                         match p.error {
                             None => Ok((crate::output::long_csv_block(c, &p.record), why)),
                             Some(e) => {

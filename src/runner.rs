@@ -14,7 +14,7 @@
 use crate::view3d::Scene;
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
-use genu_core::scenario::passive_flexion::{run_cancellable, FlexionOptions, Solver};
+use genu_core::scenario::passive_flexion::{run_cancellable, run_with_standin, FlexionOptions, Solver};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::{Arc, Condvar, Mutex};
@@ -119,25 +119,19 @@ pub fn simulate(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool) ->
 /// `phase` is told when each solver starts; `cancelled` is asked before each angle.
 pub fn simulate_with_scene(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool, phase: &dyn Fn(Phase)) -> Result<Run, String> {
     let model = configured(source, req)?;
-    let begin = |solver| {
-        let opts = FlexionOptions::from_model(&model, solver);
-        phase(Phase { solver, start_deg: opts.start_deg, step_deg: opts.step_deg });
-        opts
-    };
-    let (record, solver, fallback) = match run_cancellable(&model, &begin(Solver::QuasiStatic), cancelled) {
-        Ok((r, _)) => (r, Solver::QuasiStatic, None),
+    let quasi_static = FlexionOptions::from_model(&model, Solver::QuasiStatic);
+    let dynamic = FlexionOptions::from_model(&model, Solver::Dynamic);
+    let begin = |opts: &FlexionOptions, _: Option<&genu_core::Error>| phase(Phase { solver: opts.solver, start_deg: opts.start_deg, step_deg: opts.step_deg });
+    let attempt = run_with_standin(&model, &quasi_static, Some(&dynamic), cancelled, &begin);
+    let fallback = attempt.first_failure.map(|e| e.to_string());
+    let record = match (attempt.partial.error, &fallback) {
+        (None, _) => attempt.partial.record,
         // cancelled, or what no solver can get through (a model without a driven joint): said
         // once
-        Err(e) if !e.is_solver_failure() => return Err(e.to_string()),
-        Err(e) => {
-            let why = e.to_string();
-            match run_cancellable(&model, &begin(Solver::Dynamic), cancelled) {
-                Ok((r, _)) => (r, Solver::Dynamic, Some(why)),
-                Err(d @ genu_core::error::Error::Cancelled { .. }) => return Err(d.to_string()),
-                Err(d) => return Err(format!("{why}; the dynamic solver, tried instead, failed too: {d}")),
-            }
-        }
+        (Some(e), None) | (Some(e @ genu_core::Error::Cancelled { .. }), Some(_)) => return Err(e.to_string()),
+        (Some(d), Some(why)) => return Err(format!("{why}; the dynamic solver, tried instead, failed too: {d}")),
     };
+    let solver = attempt.opts.solver;
     Ok(Run { record: Arc::new(record), scene: Arc::new(Scene::new(&model)), solver, fallback })
 }
 

@@ -125,8 +125,42 @@ pub fn run_keeping(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() ->
     partial
 }
 
-/// The flexion's loop: appends each converged angle's row to `partial`; on a failed solve,
-/// sets `partial.failed_at_deg` and returns the error.
+/// A flexion run with a stand-in solver: see [`run_with_standin`].
+#[derive(Debug)]
+pub struct Attempt {
+    /// The run that counts: the first solver's, or where it failed and the stand-in ran, the
+    /// stand-in's.
+    pub partial: Partial,
+    /// The settings of that run.
+    pub opts: FlexionOptions,
+    /// Why the first solver did not do, where the stand-in ran.
+    pub first_failure: Option<Error>,
+}
+
+/// Runs the flexion with `first` and, where that fails as a solver
+/// ([`Error::is_solver_failure`]: it did not converge or its state became non-finite; not a
+/// cancelled run or a refused model) and a `standin` is given, again with the stand-in's
+/// settings — the one rule the app, `genu simulate --solver auto` and `genu sweep --solver
+/// auto` follow. `begin` is told when each run starts, for the stand-in with the first
+/// solver's failure; `cancelled` is asked before each angle of either run.
+pub fn run_with_standin(
+    model: &Model,
+    first: &FlexionOptions,
+    standin: Option<&FlexionOptions>,
+    cancelled: &dyn Fn() -> bool,
+    begin: &dyn Fn(&FlexionOptions, Option<&Error>),
+) -> Attempt {
+    begin(first, None);
+    let partial = run_keeping(model, first, cancelled);
+    match (standin, partial.error) {
+        (Some(d), Some(e)) if e.is_solver_failure() => {
+            begin(d, Some(&e));
+            Attempt { partial: run_keeping(model, d, cancelled), opts: *d, first_failure: Some(e) }
+        }
+        (_, error) => Attempt { partial: Partial { error, ..partial }, opts: *first, first_failure: None },
+    }
+}
+
 /// What a passive flexion of `model` with `opts` needs before its first angle: the driven joint
 /// it turns (returned) and a range of angles (errors say which is missing).
 pub fn check<'a>(model: &'a Model, opts: &FlexionOptions) -> Result<&'a crate::model::DrivenJoint> {
@@ -144,6 +178,8 @@ pub fn check<'a>(model: &'a Model, opts: &FlexionOptions) -> Result<&'a crate::m
     Ok(dj)
 }
 
+/// The flexion's loop: appends each converged angle's row to `partial`; on a failed solve,
+/// sets `partial.failed_at_deg` and returns the error.
 fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool, layout: &Layout, partial: &mut Partial) -> Result<()> {
     let sys = &model.system;
     let scenario = format!("passive flexion ({})", model.name);
