@@ -441,6 +441,56 @@ mod cache {
         M.get_or_init(Default::default)
     }
 
+    /// A mesh file's mesh, read and parsed once per process while the file stays the same, so
+    /// that a sweep's configurations and the app's runs (a model is built again for each) share
+    /// it and everything memoised for it here. The file is read again when its length or
+    /// modification time has changed, or when it was modified less than `RACY` before it was
+    /// last read (an edit in the same tick of the file system's clock keeps the time stamp),
+    /// and parsed again only if its bytes differ from those parsed.
+    pub fn file_mesh(path: &Path, unit: MeshUnit) -> Result<Arc<TriMesh>> {
+        /// Per file: what it was, and its mesh.
+        struct Entry {
+            path: PathBuf,
+            unit: MeshUnit,
+            len: u64,
+            modified: Option<std::time::SystemTime>,
+            /// Whether the time stamp alone can tell a change (not modified within `RACY` of
+            /// the read).
+            settled: bool,
+            bytes: Arc<[u8]>,
+            mesh: Arc<TriMesh>,
+        }
+        const RACY: std::time::Duration = std::time::Duration::from_secs(2);
+        const KEEP: usize = 32;
+        static M: Mutex<Vec<Entry>> = Mutex::new(Vec::new());
+        let io = |source| Error::Io { path: path.to_path_buf(), source };
+        let meta = std::fs::metadata(path).map_err(io)?;
+        let (len, modified) = (meta.len(), meta.modified().ok());
+        let same = |e: &Entry| e.path == path && e.unit == unit;
+        if let Some(m) = M.lock().ok().and_then(|m| m.iter().find(|e| same(e) && e.settled && e.len == len && e.modified == modified).map(|e| e.mesh.clone())) {
+            return Ok(m);
+        }
+        let read_at = std::time::SystemTime::now();
+        let bytes: Arc<[u8]> = std::fs::read(path).map_err(io)?.into();
+        let settled = modified.is_some_and(|t| read_at.duration_since(t).is_ok_and(|d| d >= RACY));
+        let known = M.lock().ok().and_then(|m| m.iter().find(|e| same(e) && e.bytes == bytes).map(|e| e.mesh.clone()));
+        let mesh = match known {
+            Some(m) => m,
+            None => {
+                let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+                Arc::new(TriMesh::from_bytes(&bytes, &ext, unit, path)?)
+            }
+        };
+        if let Ok(mut m) = M.lock() {
+            m.retain(|e| !same(e));
+            if m.len() >= KEEP {
+                m.remove(0);
+            }
+            m.push(Entry { path: path.to_path_buf(), unit, len, modified, settled, bytes, mesh: mesh.clone() });
+        }
+        Ok(mesh)
+    }
+
     /// A built-in mesh, generated once per process.
     pub fn builtin(name: &str) -> Option<Arc<TriMesh>> {
         if let Some(m) = meshes().lock().ok()?.get(name) {
@@ -604,7 +654,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                         })?
                     } else {
                         let path: PathBuf = ctx.base.join(s);
-                        Arc::new(TriMesh::load(&path, unit).map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?)
+                        cache::file_mesh(&path, unit).map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?
                     };
                     mesh_cache.insert(key, a.clone());
                     Some(a)
@@ -1121,5 +1171,36 @@ mod tests {
             let open = Arc::new(open);
             assert!(cache::check_closed(&open, Path::new("open")).is_err(), "{k}: an open mesh passed as closed");
         }
+    }
+
+    #[test]
+    fn a_mesh_file_is_parsed_once_while_it_stays_the_same() {
+        let dir = std::env::temp_dir().join(format!("genu-mesh-cache-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("box.obj");
+        let obj = |side_mm: u32| crate::geometry::primitives::box_mesh(Vec3::repeat(side_mm as f64 * 1e-3)).to_obj_mm("box");
+        let side = |m: &TriMesh| m.vertices.iter().map(|v| v.x).fold(f64::NEG_INFINITY, f64::max) * 2.0;
+        std::fs::write(&path, obj(10)).unwrap();
+        let a = cache::file_mesh(&path, MeshUnit::Mm).unwrap();
+        let b = cache::file_mesh(&path, MeshUnit::Mm).unwrap();
+        assert!(Arc::ptr_eq(&a, &b), "the same file was parsed twice");
+        assert!((side(&a) - 0.010).abs() < 1e-9, "{}", side(&a));
+        // rewritten at once (the same clock tick: the time stamp cannot tell) with other bytes
+        // of the same length: read and parsed again
+        let other = obj(12);
+        assert_eq!(other.len(), obj(10).len(), "test setup: the two files should have one length");
+        std::fs::write(&path, &other).unwrap();
+        let c = cache::file_mesh(&path, MeshUnit::Mm).unwrap();
+        assert!((side(&c) - 0.012).abs() < 1e-9, "a changed file gave the old mesh: side {} m", side(&c));
+        // the same bytes written again: the mesh parsed before
+        std::fs::write(&path, &other).unwrap();
+        assert!(Arc::ptr_eq(&c, &cache::file_mesh(&path, MeshUnit::Mm).unwrap()));
+        // another unit is another mesh
+        let m = cache::file_mesh(&path, MeshUnit::M).unwrap();
+        assert!((side(&m) - 12.0).abs() < 1e-6, "{}", side(&m));
+        // a file gone is an error, not the mesh it held
+        std::fs::remove_file(&path).unwrap();
+        assert!(cache::file_mesh(&path, MeshUnit::Mm).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
