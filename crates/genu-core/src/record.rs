@@ -71,7 +71,7 @@ impl Record {
 ///
 /// The two differ only where `v` lies exactly halfway between the two closest candidates of
 /// the shortest length (zmij rounds such a tie to even, the standard library up). That needs
-/// `v`'s exact decimal expansion to be at most 18 digits long, which [`short_expansion`]
+/// `v`'s exact decimal expansion to be at most 18 digits long, which `short_expansion`
 /// tells from its bits; such numbers (and not-finite ones) go through `write!`. They are
 /// rare in a table: integers and halves, not computed forces.
 pub fn push_f64(s: &mut String, v: f64) {

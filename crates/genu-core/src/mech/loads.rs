@@ -252,8 +252,8 @@ pub struct PointSum {
 
 impl PointSum {
     /// Adds a force `f` at lever `r` whose derivative with the point's position is `kx`
-    /// (symmetric, as the Hessian of a distance is). The products with [r]× are written out:
-    /// [f]×[r]× = r fᵀ − (f·r) I, and [r]× kx = −(kx [r]×)ᵀ for a symmetric kx.
+    /// (symmetric, as the Hessian of a distance is). The products with \[r\]× are written out:
+    /// \[f\]×\[r\]× = r fᵀ − (f·r) I, and \[r\]× kx = −(kx \[r\]×)ᵀ for a symmetric kx.
     #[inline]
     pub fn add(&mut self, r: &Vec3, f: &Vec3, kx: &Mat3) {
         debug_assert!((kx - kx.transpose()).norm() <= 1e-9 * kx.norm().max(1e-300), "PointSum needs a symmetric kx");
