@@ -113,9 +113,10 @@ pub fn simulate(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool) ->
 /// When the quasi-static solver does not converge (rare corners of the range, such as a 4°
 /// valgus tray with 3° more posterior slope and a 1.5 mm thicker insert, where the tibia rests
 /// on one contact at 360 N and Newton stagnates just above its acceptance bounds:
-/// docs/validation.md), or its state becomes non-finite ([`genu_core::Error::is_solver_failure`],
-/// the rule `--solver auto` follows too), the dynamic solver runs the same flexion instead — it
-/// converges there — and the run says so ([`Run::fallback`]); only if both fail is it an error.
+/// docs/validation.md), or its state becomes non-finite ([`genu_core::Error::is_solver_failure`]),
+/// the dynamic solver runs the same flexion instead — it converges there — and the run says so
+/// ([`Run::fallback`]); only if both fail is it an error. [`run_with_standin`] does this, for
+/// `--solver auto` too.
 /// `phase` is told when each solver starts; `cancelled` is asked before each angle.
 pub fn simulate_with_scene(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool, phase: &dyn Fn(Phase)) -> Result<Run, String> {
     let model = configured(source, req)?;
