@@ -51,6 +51,45 @@ fn err(from: &str, to: &str) -> String {
     load(&BASE.replacen(from, to, 1)).err().expect("expected an error")
 }
 
+/// A temporary folder of mesh files for a test, removed when dropped (also when an assertion
+/// fails).
+struct MeshFolder(std::path::PathBuf);
+
+impl MeshFolder {
+    /// A folder named after the test holding `files` (name, contents).
+    fn new(test: &str, files: &[(&str, &[u8])]) -> MeshFolder {
+        let dir = std::env::temp_dir().join(format!("genu-{test}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, bytes) in files {
+            std::fs::write(dir.join(name), bytes).unwrap();
+        }
+        MeshFolder(dir)
+    }
+
+    /// `text` loaded with its mesh paths relative to the folder.
+    fn load(&self, text: &str) -> Result<Model, String> {
+        Model::from_str(text, "small.toml", &self.0).map_err(|e| e.to_string())
+    }
+}
+
+impl Drop for MeshFolder {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// BASE with the femur's ellipsoid replaced by `mesh`, shown only (no mass properties, so it
+/// may be open).
+fn femur_surface(text: &str, mesh: &str) -> String {
+    text.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]\ndensity_kg_m3 = 1000", &format!("mesh = \"{mesh}\"\nvisual = true"), 1)
+}
+
+/// The smallest clearance of the model's contacts at its assembly (m).
+fn clearance(m: &Model) -> f64 {
+    let ctx = m.context(&m.assembly);
+    m.system.forces.iter().filter_map(|f| f.clearance(&ctx, f64::INFINITY)).fold(f64::INFINITY, f64::min)
+}
+
 #[test]
 fn the_base_model_loads() {
     let m = load(BASE).unwrap();
@@ -87,16 +126,16 @@ fn unknown_builtin_mesh() {
 
 #[test]
 fn unreadable_and_open_meshes() {
-    let dir = std::env::temp_dir().join(format!("genu-model-errors-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("bad.stl"), b"not an stl at all").unwrap();
-    // a single triangle: readable but open
-    std::fs::write(dir.join("open.obj"), "v 0 0 0\nv 10 0 0\nv 0 10 0\nf 1 2 3\n").unwrap();
-    std::fs::write(dir.join("flat.obj"), "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n").unwrap();
-    let with = |mesh: &str| {
-        let text = BASE.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]", &format!("mesh = \"{mesh}\""), 1);
-        Model::from_str(&text, "small.toml", &dir).err().unwrap().to_string()
-    };
+    let folder = MeshFolder::new(
+        "model-errors",
+        &[
+            ("bad.stl", b"not an stl at all"),
+            // a single triangle: readable but open
+            ("open.obj", b"v 0 0 0\nv 10 0 0\nv 0 10 0\nf 1 2 3\n"),
+            ("flat.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"),
+        ],
+    );
+    let with = |mesh: &str| folder.load(&BASE.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]", &format!("mesh = \"{mesh}\""), 1)).err().unwrap();
     let e = with("bad.stl");
     assert!(e.starts_with("small.toml:13:8: body[0].mesh: ") && e.contains("bad.stl: not a readable STL file"), "{e}");
     let e = with("open.obj");
@@ -104,7 +143,6 @@ fn unreadable_and_open_meshes() {
     assert!(e.ends_with("(needed for mass properties)"), "{e}");
     let e = with("flat.obj");
     assert!(e.contains("triangle 1 is degenerate (zero area, vertices 1 2 3)"), "{e}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -192,26 +230,15 @@ fn sphere_obj(r: f64, lower_only: bool, flip: bool) -> String {
 
 #[test]
 fn an_open_target_surface_works_like_the_closed_one_and_must_face_the_sampled_body() {
-    let dir = std::env::temp_dir().join(format!("genu-open-target-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("ball.obj"), sphere_obj(20.0, false, true)).unwrap();
-    std::fs::write(dir.join("cap.obj"), sphere_obj(20.0, true, true)).unwrap();
-    std::fs::write(dir.join("cap_inward.obj"), sphere_obj(20.0, true, false)).unwrap();
-    let with = |mesh: &str| {
-        let text = BASE.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]\ndensity_kg_m3 = 1000", &format!("mesh = \"{mesh}\"\nvisual = true"), 1);
-        Model::from_str(&text, "small.toml", &dir)
-    };
-    let clearance = |m: &Model| {
-        let ctx = m.context(&m.assembly);
-        m.system.forces.iter().filter_map(|f| f.clearance(&ctx, f64::INFINITY)).fold(f64::INFINITY, f64::min)
-    };
+    let (ball, cap, inward) = (sphere_obj(20.0, false, true), sphere_obj(20.0, true, true), sphere_obj(20.0, true, false));
+    let folder = MeshFolder::new("open-target", &[("ball.obj", ball.as_bytes()), ("cap.obj", cap.as_bytes()), ("cap_inward.obj", inward.as_bytes())]);
+    let with = |mesh: &str| folder.load(&femur_surface(BASE, mesh));
     let (closed, open) = (with("ball.obj").unwrap(), with("cap.obj").unwrap());
     let (c0, c1) = (clearance(&closed), clearance(&open));
     // the tibia's top sits 20 mm below the centre: 0 gap at the pole less the facet sagitta
     assert!(c0.abs() < 1e-3 && (c0 - c1).abs() < 1e-12, "closed {c0} vs open {c1}");
-    let e = with("cap_inward.obj").err().unwrap().to_string();
+    let e = with("cap_inward.obj").err().unwrap();
     assert!(e.contains("faces away from 'tibia'") && e.contains("reverse the triangles' winding"), "{e}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -232,25 +259,19 @@ fn a_sampled_side_that_keeps_nothing_or_has_no_normal() {
 /// the ball, 1 mm under its surface all over.
 #[test]
 fn an_open_target_is_checked_against_the_sampled_surface_not_its_centre() {
-    let dir = std::env::temp_dir().join(format!("genu-open-dish-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("cap.obj"), sphere_obj(20.0, true, true)).unwrap();
-    std::fs::write(dir.join("cap_inward.obj"), sphere_obj(20.0, true, false)).unwrap();
     // the dish: the lower half of a 21 mm sphere, its normals towards the centre (up)
-    std::fs::write(dir.join("dish.obj"), sphere_obj(21.0, true, false)).unwrap();
+    let (cap, inward, dish) = (sphere_obj(20.0, true, true), sphere_obj(20.0, true, false), sphere_obj(21.0, true, false));
+    let folder = MeshFolder::new("open-dish", &[("cap.obj", cap.as_bytes()), ("cap_inward.obj", inward.as_bytes()), ("dish.obj", dish.as_bytes())]);
     let with = |cap: &str| {
-        let text = BASE
-            .replacen("ellipsoid_mm = [20.0, 20.0, 20.0]\ndensity_kg_m3 = 1000", &format!("mesh = \"{cap}\"\nvisual = true"), 1)
+        let text = femur_surface(BASE, cap)
             .replacen("[[ligament]]", "[[body]]\nname = \"dish\"\nmesh = \"dish.obj\"\nvisual = true\n\n[[joint]]\nname = \"dish_on_tibia\"\ntype = \"fixed\"\nparent = \"tibia\"\nchild = \"dish\"\n\n[[ligament]]", 1)
             .replacen("sampled = \"tibia\"", "sampled = \"dish\"", 1);
-        Model::from_str(&text, "small.toml", &dir)
+        folder.load(&text)
     };
     let m = with("cap.obj").unwrap_or_else(|e| panic!("{e}"));
     // 1 mm clear at the bottom, less the facets' sagitta
-    let ctx = m.context(&m.assembly);
-    let clear = m.system.forces.iter().filter_map(|f| f.clearance(&ctx, f64::INFINITY)).fold(f64::INFINITY, f64::min);
+    let clear = clearance(&m);
     assert!((clear - 1e-3).abs() < 0.1e-3, "clearance {clear} m");
-    let e = with("cap_inward.obj").err().unwrap().to_string();
+    let e = with("cap_inward.obj").err().unwrap();
     assert!(e.contains("faces away from 'dish'"), "{e}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
