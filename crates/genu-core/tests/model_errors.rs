@@ -80,8 +80,8 @@ impl Drop for MeshFolder {
 
 /// BASE with the femur's ellipsoid replaced by `mesh`, shown only (no mass properties, so it
 /// may be open).
-fn femur_surface(text: &str, mesh: &str) -> String {
-    text.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]\ndensity_kg_m3 = 1000", &format!("mesh = \"{mesh}\"\nvisual = true"), 1)
+fn femur_surface(mesh: &str) -> String {
+    BASE.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]\ndensity_kg_m3 = 1000", &format!("mesh = \"{mesh}\"\nvisual = true"), 1)
 }
 
 /// The smallest clearance of the model's contacts at its assembly (m).
@@ -232,7 +232,7 @@ fn sphere_obj(r: f64, lower_only: bool, flip: bool) -> String {
 fn an_open_target_surface_works_like_the_closed_one_and_must_face_the_sampled_body() {
     let (ball, cap, inward) = (sphere_obj(20.0, false, true), sphere_obj(20.0, true, true), sphere_obj(20.0, true, false));
     let folder = MeshFolder::new("open-target", &[("ball.obj", ball.as_bytes()), ("cap.obj", cap.as_bytes()), ("cap_inward.obj", inward.as_bytes())]);
-    let with = |mesh: &str| folder.load(&femur_surface(BASE, mesh));
+    let with = |mesh: &str| folder.load(&femur_surface(mesh));
     let (closed, open) = (with("ball.obj").unwrap(), with("cap.obj").unwrap());
     let (c0, c1) = (clearance(&closed), clearance(&open));
     // the tibia's top sits 20 mm below the centre: 0 gap at the pole less the facet sagitta
@@ -263,7 +263,7 @@ fn an_open_target_is_checked_against_the_sampled_surface_not_its_centre() {
     let (cap, inward, dish) = (sphere_obj(20.0, true, true), sphere_obj(20.0, true, false), sphere_obj(21.0, true, false));
     let folder = MeshFolder::new("open-dish", &[("cap.obj", cap.as_bytes()), ("cap_inward.obj", inward.as_bytes()), ("dish.obj", dish.as_bytes())]);
     let with = |cap: &str| {
-        let text = femur_surface(BASE, cap)
+        let text = femur_surface(cap)
             .replacen("[[ligament]]", "[[body]]\nname = \"dish\"\nmesh = \"dish.obj\"\nvisual = true\n\n[[joint]]\nname = \"dish_on_tibia\"\ntype = \"fixed\"\nparent = \"tibia\"\nchild = \"dish\"\n\n[[ligament]]", 1)
             .replacen("sampled = \"tibia\"", "sampled = \"dish\"", 1);
         folder.load(&text)

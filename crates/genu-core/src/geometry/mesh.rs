@@ -56,8 +56,13 @@ impl TriMesh {
     /// Reads an OBJ or STL file (by extension), scaling coordinates to metres.
     pub fn load(path: &Path, unit: MeshUnit) -> Result<TriMesh> {
         let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        Self::from_file_bytes(&bytes, path, unit)
+    }
+
+    /// Parses the bytes read from the file `path`, in its format by extension.
+    pub fn from_file_bytes(bytes: &[u8], path: &Path, unit: MeshUnit) -> Result<TriMesh> {
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-        Self::from_bytes(&bytes, &ext, unit, path)
+        Self::from_bytes(bytes, &ext, unit, path)
     }
 
     /// Parses mesh bytes of the given format (`obj` or `stl`); `name` is used in errors.

@@ -476,10 +476,7 @@ mod cache {
         let known = M.lock().ok().and_then(|m| m.iter().find(|e| same(e) && e.bytes == bytes).map(|e| e.mesh.clone()));
         let mesh = match known {
             Some(m) => m,
-            None => {
-                let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-                Arc::new(TriMesh::from_bytes(&bytes, &ext, unit, path)?)
-            }
+            None => Arc::new(TriMesh::from_file_bytes(&bytes, path, unit)?),
         };
         if let Ok(mut m) = M.lock() {
             m.retain(|e| !same(e));
@@ -616,7 +613,6 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
     // ---- bodies
     let mut raws: Vec<RawBody> = Vec::new();
     let mut index: HashMap<String, usize> = HashMap::new();
-    let mut mesh_cache: HashMap<String, Arc<TriMesh>> = HashMap::new();
     for (i, b) in spec.body.iter().enumerate() {
         let f = |k: &str| format!("body[{i}].{k}");
         let name = b.name.get_ref().clone();
@@ -643,22 +639,15 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let mesh: Option<Arc<TriMesh>> = match (&b.mesh, &b.ellipsoid_mm) {
             (Some(_), Some(e)) => return Err(ctx.err(e.span(), &f("ellipsoid_mm"), "give either mesh or ellipsoid_mm, not both")),
             (Some(m), None) => {
+                // both kinds are shared process-wide (`cache`), so a mesh named twice is one
                 let s = m.get_ref();
-                let key = format!("{s}|{unit:?}");
-                if let Some(c) = mesh_cache.get(&key) {
-                    Some(c.clone())
+                Some(if let Some(bname) = s.strip_prefix("builtin:") {
+                    cache::builtin(bname).ok_or_else(|| {
+                        ctx.err(m.span(), &f("mesh"), format!("unknown built-in mesh '{bname}': expected one of femoral_component, insert_medial, insert_lateral, tibial_tray, femur, tibia"))
+                    })?
                 } else {
-                    let a = if let Some(bname) = s.strip_prefix("builtin:") {
-                        cache::builtin(bname).ok_or_else(|| {
-                            ctx.err(m.span(), &f("mesh"), format!("unknown built-in mesh '{bname}': expected one of femoral_component, insert_medial, insert_lateral, tibial_tray, femur, tibia"))
-                        })?
-                    } else {
-                        let path: PathBuf = ctx.base.join(s);
-                        cache::file_mesh(&path, unit).map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?
-                    };
-                    mesh_cache.insert(key, a.clone());
-                    Some(a)
-                }
+                    cache::file_mesh(&ctx.base.join(s), unit).map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?
+                })
             }
             (None, Some(e)) => {
                 let r = ctx.v3(e, &f("ellipsoid_mm"))?;
