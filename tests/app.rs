@@ -217,10 +217,11 @@ fn all_thesis_variations_export_as_one_long_csv() {
     let out = dir.join("all.csv");
     h.run();
     h.get_by_label("All thesis variations (CSV)").click();
-    h.run();
-    // the export runs on a thread; wait for its message (at most a minute)
+    h.step();
+    // the export runs on a thread and asks for a frame after each variation, so the UI need
+    // not settle while it runs: step frame by frame until its message (at most a minute)
     for _ in 0..1200 {
-        h.run();
+        h.step();
         if h.query_by_label_contains("wrote ").is_some() {
             break;
         }
