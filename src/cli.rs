@@ -403,11 +403,9 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    // per configuration: its lines of the long CSV (written in the workers) and, where the
-    // dynamic solver stood in, why the quasi-static one did not do; or its failure: the lines
-    // of the angles solved before it, and the reason
-    type Outcome = std::result::Result<(String, Option<String>), (String, String)>;
-    let results: Vec<std::sync::Mutex<Option<Outcome>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    // per configuration: its block of the long CSV (written in the workers) and, where the
+    // dynamic solver stood in, why the quasi-static one did not do
+    let results: Vec<std::sync::Mutex<Option<(crate::output::Block, Option<String>)>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let t = Instant::now();
     let total = configs.len();
     // the progress bar redraws in place only on a terminal
@@ -421,17 +419,18 @@ fn sweep(a: SweepArgs) -> Result<()> {
                 }
                 let c = &configs[i];
                 let r = match Model::from_str_with(&text, &name, &base, c) {
-                    Err(e) => Err((String::new(), e.to_string())),
+                    Err(e) => ((*c, Err((String::new(), e.to_string()))), None),
                     Ok(m) => {
                         let attempt = passive_flexion::run_with_standin(&m, &opts, standin.as_ref(), &|| false, &|_, _| {});
                         let (p, why) = (attempt.partial, attempt.first_failure.map(|e| e.to_string()));
-                        match p.error {
-                            None => Ok((crate::output::long_csv_block(c, &p.record), why)),
+                        let lines = match p.error {
+                            None => Ok(crate::output::long_csv_block(c, &p.record)),
                             Some(e) => {
                                 let reason = e.to_string();
                                 Err((crate::output::long_csv_failed_block(c, &p.record, p.failed_at_deg, &reason), reason))
                             }
-                        }
+                        };
+                        ((*c, lines), why)
                     }
                 };
                 if let Ok(mut slot) = results[i].lock() {
@@ -451,20 +450,16 @@ fn sweep(a: SweepArgs) -> Result<()> {
     // the configurations the dynamic solver stood in for (`--solver auto`), and why
     let mut dynamic = Vec::new();
     for (c, slot) in configs.iter().zip(&results) {
-        let r = slot.lock().ok().and_then(|mut g| g.take()).unwrap_or_else(|| Err((String::new(), "not run".into())));
-        match r {
-            Ok((lines, why)) => {
-                if let Some(why) = why {
-                    eprintln!("genu: configuration varus {} slope {} thickness {}: the dynamic solver stood in ({why})", c.varus_deg, c.slope_deg, c.thickness_mm);
-                    dynamic.push(serde_json::json!({ "variation": c, "quasi_static_failure": why }));
-                }
-                blocks.push((*c, Ok(lines)));
+        let (block, why) = slot.lock().ok().and_then(|mut g| g.take()).unwrap_or_else(|| ((*c, Err((String::new(), "not run".into()))), None));
+        match (&block.1, why) {
+            (Ok(_), Some(why)) => {
+                eprintln!("genu: configuration varus {} slope {} thickness {}: the dynamic solver stood in ({why})", c.varus_deg, c.slope_deg, c.thickness_mm);
+                dynamic.push(serde_json::json!({ "variation": c, "quasi_static_failure": why }));
             }
-            Err((lines, e)) => {
-                eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm);
-                blocks.push((*c, Err((lines, e))));
-            }
+            (Err((_, e)), _) => eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm),
+            (Ok(_), None) => {}
         }
+        blocks.push(block);
     }
     let (csv, failures) = crate::output::long_csv_of_blocks(&columns, &blocks);
     write_atomic(&a.out, csv.as_bytes())?;
