@@ -19,7 +19,7 @@
 //! signal is extended by its point reflection over 3 × 3 = 9 samples (`2 x₀ − x_k`, which
 //! continues a linear trend; SciPy's `filtfilt` does the same), and each pass starts from the
 //! filter's steady state for the straight line fitted (least squares) to the pass's first 10
-//! samples — a straight line x̂[n] = c + s n leaves the filter as ŷ[n] = c + s (n − τ), τ its
+//! samples — a straight line `x̂[n] = c + s n` leaves the filter as `ŷ[n] = c + s (n − τ)`, τ its
 //! group delay at DC, `τ = (b₁ + 2 b₂)/Σb − (a₁ + 2 a₂)/(1 + a₁ + a₂)` samples. So a constant
 //! and a straight line pass unchanged, ends included, with no start-up transient (SciPy starts
 //! from the steady state of a constant, which leaves a transient of a ramp's slope times τ at
