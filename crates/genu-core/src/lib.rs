@@ -17,4 +17,5 @@ pub mod model;
 pub mod units;
 pub mod record;
 pub mod analysis;
+pub mod control;
 pub mod scenario;

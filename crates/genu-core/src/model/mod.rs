@@ -63,12 +63,11 @@ pub struct Drive {
 }
 
 impl Drive {
-    /// Quintic 10s³ − 15s⁴ + 6s⁵ from `from` to `to` over [t0, t1]: (angle, rate).
+    /// Quintic 10s³ − 15s⁴ + 6s⁵ from `from` to `to` over [t0, t1] ([`crate::control::trajectory::Quintic`]):
+    /// (angle, rate).
     pub fn at(&self, t: f64) -> (f64, f64) {
-        let s = ((t - self.t0) / (self.t1 - self.t0)).clamp(0.0, 1.0);
-        let shape = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
-        let rate = if t > self.t0 && t < self.t1 { 30.0 * s * s * (1.0 - s) * (1.0 - s) / (self.t1 - self.t0) } else { 0.0 };
-        (self.from + (self.to - self.from) * shape, (self.to - self.from) * rate)
+        let (angle, rate, _) = crate::control::trajectory::Quintic { from: self.from, to: self.to, t0: self.t0, t1: self.t1 }.at(t);
+        (angle, rate)
     }
 
     /// The time at which the drive reaches `angle` (rad), by bisection on the monotone
