@@ -1,0 +1,290 @@
+//! Feasibility study (development aid, docs/performance.md "sixteenth session"): the built-in
+//! implant's deepest penetration computed analytically — each femoral condyle as a surface of
+//! revolution about its sagittal arc's centre (articular arc, rounded edges), the insert half
+//! as its height field, the deepest point by a damped Newton ascent on the insert's surface
+//! coordinates — against the Hertz contact's sampled-and-interpolated penetration at the same
+//! poses, and what the analytic solve costs.
+//!
+//! Arguments: `varus D`, `slope D`, `thickness MM` (an implant variation), `depth UM` (the
+//! deeper compartment's penetration to set, default 50 µm). Poses: the assembled knee turned
+//! about the flexion axis to θ, then moved along the tibial axis until the deeper
+//! compartment's contact penetrates by that depth. Columns: the contact's penetration (µm), the
+//! analytic one (negative: the clearance of a lifted-off side), their difference, the distance
+//! between the two contact points (mm; meaningless for a lifted-off side), the analytic solve's
+//! field evaluations and its point's ML distance from the dish centre (mm: the dish is circular
+//! to 12 mm, the insert's rim at 13 mm).
+use genu_core::geometry::implant::ImplantParams;
+use genu_core::math::{Mat3, Vec3};
+use genu_core::mech::{Loads, Pose};
+use genu_core::model::Model;
+use std::path::Path;
+use std::time::Instant;
+
+/// Signed distance (mm), outward normal and Hessian (1/mm) of one condyle's outer surface at
+/// `p` (femur frame, mm).
+struct Condyle {
+    zc: f64,
+    /// (sagittal centre, radius): distal, posterior
+    arcs: [((f64, f64), f64); 2],
+    transition: f64,
+    rc: f64,
+    re: f64,
+    psi_max: f64,
+    beta_end: f64,
+}
+
+impl Condyle {
+    fn new(p: &ImplantParams, sign: f64) -> Condyle {
+        Condyle {
+            zc: sign * p.condyle_spacing / 2.0,
+            arcs: [(p.distal_centre(), p.distal_radius), ((0.0, 0.0), p.posterior_radius)],
+            transition: p.transition_angle.to_radians(),
+            rc: p.coronal_radius,
+            re: p.edge_radius,
+            psi_max: (p.condyle_width / 2.0 / p.coronal_radius).asin(),
+            beta_end: p.edge_end_angle.to_radians(),
+        }
+    }
+
+    #[inline]
+    fn sdf(&self, p: &Vec3) -> (f64, Vec3, Mat3) {
+        // the sector: the profile angle φ = atan2(−dx, −dy) from the distal centre; both
+        // centres lie on the transition's normal line, so one test decides
+        let (cd, _) = self.arcs[0];
+        let (dx, dy) = (p.x - cd.0, p.y - cd.1);
+        let phi = (-dx).atan2(-dy);
+        let ((cx, cy), r) = if phi <= self.transition { self.arcs[0] } else { self.arcs[1] };
+        let (dx, dy) = (p.x - cx, p.y - cy);
+        let rho = (dx * dx + dy * dy).sqrt();
+        let e_rho = Vec3::new(dx / rho, dy / rho, 0.0);
+        let e_z = Vec3::z();
+        let e_t = e_z.cross(&e_rho);
+        let w = p.z - self.zc;
+        let aw = w.abs();
+        let sw = if w >= 0.0 { 1.0 } else { -1.0 };
+        // meridian-plane pieces: the articular arc, the rounded edge, the side wall's corner
+        let rho0 = r - self.rc;
+        let psi = aw.atan2(rho - rho0);
+        let (centre, radius) = if psi <= self.psi_max {
+            ((rho0, 0.0), self.rc)
+        } else {
+            let f = (rho0 + (self.rc - self.re) * self.psi_max.cos(), (self.rc - self.re) * self.psi_max.sin());
+            let beta = (aw - f.1).atan2(rho - f.0);
+            if beta <= self.beta_end {
+                (f, self.re)
+            } else {
+                // beyond the edge: the corner where the wall starts (the wall itself is not
+                // reached by the insert)
+                ((f.0 + self.re * self.beta_end.cos(), f.1 + self.re * self.beta_end.sin()), 0.0)
+            }
+        };
+        let (qr, qw) = (rho - centre.0, aw - centre.1);
+        let l = (qr * qr + qw * qw).sqrt();
+        let (ur, uw) = (qr / l, qw / l);
+        let d = l - radius;
+        let n = ur * e_rho + sw * uw * e_z;
+        let t = -sw * uw * e_rho + ur * e_z; // in-plane tangent
+        let h = t * t.transpose() / l + e_t * e_t.transpose() * (ur / rho);
+        (d, n, h)
+    }
+}
+
+/// arc_line (implant.rs) and its first two derivatives.
+fn arc_line(u: f64, r: f64, w: f64) -> (f64, f64, f64) {
+    let a = u.abs();
+    let s = if u >= 0.0 { 1.0 } else { -1.0 };
+    if a <= w {
+        let q = (r * r - a * a).sqrt();
+        (r - q, u / q, r * r / (q * q * q))
+    } else {
+        let q = (r * r - w * w).sqrt();
+        (r - q + (a - w) * w / q, s * w / q, 0.0)
+    }
+}
+
+struct Insert {
+    zc: f64,
+    rs: f64,
+    ap: f64,
+    rcor: f64,
+    half: f64,
+    thickness: f64,
+}
+
+impl Insert {
+    /// Height and its derivatives: (h, h_u, h_v, h_uu, h_vv) at (u, v) = (x, z), mm.
+    fn height(&self, u: f64, v: f64) -> (f64, f64, f64, f64, f64) {
+        let (a, a1, a2) = arc_line(u, self.rs, self.ap);
+        let (b, b1, b2) = arc_line(v - self.zc, self.rcor, self.half);
+        (a + b + self.thickness, a1, b1, a2, b2)
+    }
+}
+
+/// Deepest penetration of the insert surface into the condyle: max over (u, v) of −sd(T X(u, v)),
+/// by a damped Newton ascent from `s` (steps capped at 2 mm, halved until the depth rises,
+/// kept within the insert's half `lo..hi`); `t` maps the insert part's frame (mm) to the
+/// femur's (mm).
+fn deepest(c: &Condyle, ins: &Insert, t: &Pose, s: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> (f64, [f64; 2], usize) {
+    let eval = |s: [f64; 2]| {
+        let (h, hu, hv, huu, hvv) = ins.height(s[0], s[1]);
+        let x = t.apply(&Vec3::new(s[0], h, s[1]));
+        let (d, n, hs) = c.sdf(&x);
+        let xu = t.r * Vec3::new(1.0, hu, 0.0);
+        let xv = t.r * Vec3::new(0.0, hv, 1.0);
+        let g = [-n.dot(&xu), -n.dot(&xv)];
+        let guu = -(xu.dot(&(hs * xu)) + n.dot(&(t.r * Vec3::new(0.0, huu, 0.0))));
+        let gvv = -(xv.dot(&(hs * xv)) + n.dot(&(t.r * Vec3::new(0.0, hvv, 0.0))));
+        let guv = -(xu.dot(&(hs * xv)));
+        (-d, g, [guu, guv, gvv])
+    };
+    let clamp = |s: [f64; 2]| [s[0].clamp(lo[0], hi[0]), s[1].clamp(lo[1], hi[1])];
+    let mut s = clamp(s);
+    let (mut depth, mut g, mut hm) = eval(s);
+    let mut iters = 1;
+    for _ in 0..40 {
+        let [guu, guv, gvv] = hm;
+        let det = guu * gvv - guv * guv;
+        let mut step = if guu < 0.0 && det > 0.0 {
+            [-(gvv * g[0] - guv * g[1]) / det, -(-guv * g[0] + guu * g[1]) / det]
+        } else {
+            // not concave here: up the gradient (1/mm curvature scale of the condyle)
+            [20.0 * g[0], 20.0 * g[1]]
+        };
+        let len = (step[0] * step[0] + step[1] * step[1]).sqrt();
+        if len > 2.0 {
+            step = [step[0] * 2.0 / len, step[1] * 2.0 / len];
+        }
+        let mut alpha = 1.0;
+        let mut moved = false;
+        for _ in 0..20 {
+            let trial = clamp([s[0] + alpha * step[0], s[1] + alpha * step[1]]);
+            let (dt, gt, ht) = eval(trial);
+            iters += 1;
+            if dt >= depth - 1e-12 {
+                let small = (trial[0] - s[0]).abs() < 1e-9 && (trial[1] - s[1]).abs() < 1e-9;
+                s = trial;
+                depth = dt;
+                g = gt;
+                hm = ht;
+                moved = !small;
+                break;
+            }
+            alpha *= 0.5;
+        }
+        if !moved {
+            break;
+        }
+    }
+    (depth, s, iters)
+}
+
+fn main() {
+    let path = "assets/models/tka_balancing.toml";
+    let text = std::fs::read_to_string(path).unwrap();
+    let arg = |k: &str| {
+        let a: Vec<String> = std::env::args().collect();
+        a.iter().position(|x| x == k).and_then(|i| a.get(i + 1)).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0)
+    };
+    let v = genu_core::model::Variation { varus_deg: arg("varus"), slope_deg: arg("slope"), thickness_mm: arg("thickness") };
+    let model = Model::from_str_with(&text, path, Path::new("assets/models"), &v).unwrap();
+    let p = ImplantParams::default();
+    let sys = &model.system;
+    let part = |n: &str| model.part(n).unwrap_or_else(|| panic!("no part {n}"));
+    let tibia = model.tibia_frame.0;
+    let contacts: Vec<(usize, &str, f64)> = sys
+        .forces
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| f.name() == "medial" || f.name() == "lateral")
+        .map(|(i, f)| (sys.output_offsets[i], if f.name() == "medial" { "insert_medial" } else { "insert_lateral" }, if f.name() == "medial" { 1.0 } else { -1.0 }))
+        .collect();
+    let target_depth_um: f64 = Some(arg("depth")).filter(|d| *d > 0.0).unwrap_or(50.0);
+    println!("theta_deg  side  mesh_um  analytic_um  diff_um  point_diff_mm  evaluations  from_dish_centre_ml_mm");
+    let mut worst: f64 = 0.0;
+    for theta in [5.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0, 110.0f64] {
+        // turn about the flexion axis (femur z, foot posterior: −z), then lift along the
+        // tibial axis until the deeper compartment penetrates by the target depth
+        let rot = genu_core::math::exp_so3(&(Vec3::new(0.0, 0.0, -1.0) * (theta - 5.0).to_radians()));
+        let turned = |lift: f64| -> Vec<genu_core::mech::BodyState> {
+            let mut st = model.assembly.clone();
+            let axis = rot * model.assembly[tibia].pose.r * Vec3::y();
+            for (b, s) in st.iter_mut().enumerate() {
+                if sys.bodies[b].dof.is_some() || b == tibia {
+                    s.pose = Pose { r: rot * s.pose.r, p: rot * s.pose.p + axis * lift };
+                }
+            }
+            st
+        };
+        let mesh_depths = |st: &[genu_core::mech::BodyState]| -> Vec<(f64, Vec3)> {
+            let mut loads = Loads::new(sys.ndof, false);
+            let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
+            for f in &sys.forces {
+                f.reset();
+            }
+            sys.evaluate(st, &mut loads, &mut out);
+            contacts.iter().map(|(o, _, _)| (out[o + 1], Vec3::new(out[o + 2], out[o + 3], out[o + 4]))).collect()
+        };
+        // lift by secant on the deeper mesh penetration (mm)
+        let (mut a, mut b) = (0.0, 0.2e-3);
+        let f = |l: f64| mesh_depths(&turned(l)).iter().map(|d| d.0).fold(f64::NEG_INFINITY, f64::max) * 1e3 - target_depth_um;
+        let (mut fa, mut fb) = (f(a), f(b));
+        for _ in 0..30 {
+            if (fb - fa).abs() < 1e-12 {
+                break;
+            }
+            let c = b - fb * (b - a) / (fb - fa);
+            a = b;
+            fa = fb;
+            b = c;
+            fb = f(b);
+            if fb.abs() < 1e-3 {
+                break;
+            }
+        }
+        let st = turned(b);
+        let mesh = mesh_depths(&st);
+        for ((_, name, sign), (dm, pm)) in contacts.iter().zip(&mesh) {
+            let pt = part(name);
+            // insert part frame (m) → world (m); the femur frame is the world
+            let tp = st[pt.body].pose.compose(&pt.in_body);
+            let t_mm = Pose { r: tp.r, p: tp.p * 1e3 };
+            let c = Condyle::new(&p, *sign);
+            let ins = Insert { zc: sign * p.condyle_spacing / 2.0, rs: p.insert_sagittal_radius, ap: p.insert_ap, rcor: p.insert_coronal_radius, half: p.dish_half_width, thickness: p.insert_thickness };
+            let (lo, hi) = if *sign > 0.0 { ([-p.insert_ap / 2.0, 0.0], [p.insert_ap / 2.0, p.insert_ml / 2.0]) } else { ([-p.insert_ap / 2.0, -p.insert_ml / 2.0], [p.insert_ap / 2.0, 0.0]) };
+            let (da, s, it) = deepest(&c, &ins, &t_mm, [0.0, sign * p.condyle_spacing / 2.0], lo, hi);
+            // contact points in the sampled body's COM frame (mm): the analytic point
+            let (h, ..) = ins.height(s[0], s[1]);
+            let x_world_mm = t_mm.apply(&Vec3::new(s[0], h, s[1]));
+            let body = &st[pt.body].pose;
+            let x_com_mm = body.inverse_apply(&(x_world_mm * 1e-3)) * 1e3;
+            let diff = (x_com_mm - pm).norm();
+            if *dm > 0.0 {
+                worst = worst.max((da * 1e3 - dm * 1e3).abs());
+            }
+            println!("{theta:9.1}  {:>4}  {:7.3}  {:11.3}  {:7.3}  {:13.3}  {it:11}  {:8.2}", if *sign > 0.0 { "med" } else { "lat" }, dm * 1e3, da * 1e3, da * 1e3 - dm * 1e3, diff, sign * (s[1] - ins.zc));
+        }
+    }
+    println!("largest |analytic − mesh| where the mesh contact penetrates: {worst:.3} µm");
+    // cost: the deepest point from a warm start at a nearby pose, per compartment
+    let st = model.assembly.clone();
+    let pt = part("insert_medial");
+    let tp = st[pt.body].pose.compose(&pt.in_body);
+    let c = Condyle::new(&p, 1.0);
+    let ins = Insert { zc: 22.0, rs: p.insert_sagittal_radius, ap: p.insert_ap, rcor: p.insert_coronal_radius, half: p.dish_half_width, thickness: p.insert_thickness };
+    let mut s = [0.0, 22.0];
+    let n = 200_000;
+    let t0 = Instant::now();
+    let mut acc = 0.0;
+    let mut iters = 0;
+    for k in 0..n {
+        // a pose moving by ≈ 1 µm per call, as between Newton iterates
+        let dp = Vec3::new(1e-3 * ((k % 7) as f64 - 3.0), 1e-3 * ((k % 5) as f64 - 2.0), 0.0);
+        let t_mm = Pose { r: tp.r, p: tp.p * 1e3 + dp };
+        let (d, s2, it) = deepest(&c, &ins, &t_mm, s, [-23.0, 0.0], [23.0, 35.0]);
+        s = s2;
+        acc += d;
+        iters += it;
+    }
+    let el = t0.elapsed();
+    println!("deepest point, warm: {:.0} ns per solve, {:.2} evaluations each (checksum {acc:.3e})", el.as_nanos() as f64 / n as f64, iters as f64 / n as f64);
+}
