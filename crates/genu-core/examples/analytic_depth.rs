@@ -13,122 +13,24 @@
 //! between the two contact points (mm; meaningless for a lifted-off side), the analytic solve's
 //! field evaluations and its point's ML distance from the dish centre (mm: the dish is circular
 //! to 12 mm, the insert's rim at 13 mm).
-use genu_core::geometry::implant::ImplantParams;
-use genu_core::math::{Mat3, Vec3};
+use genu_core::geometry::implant::{ImplantParams, Side};
+use genu_core::geometry::implant_surface::{CondyleSurface, InsertSurface};
+use genu_core::math::Vec3;
 use genu_core::mech::{Loads, Pose};
 use genu_core::model::Model;
 use std::path::Path;
 use std::time::Instant;
 
-/// Signed distance (mm), outward normal and Hessian (1/mm) of one condyle's outer surface at
-/// `p` (femur frame, mm).
-struct Condyle {
-    zc: f64,
-    /// (sagittal centre, radius): distal, posterior
-    arcs: [((f64, f64), f64); 2],
-    transition: f64,
-    rc: f64,
-    re: f64,
-    psi_max: f64,
-    beta_end: f64,
-}
-
-impl Condyle {
-    fn new(p: &ImplantParams, sign: f64) -> Condyle {
-        Condyle {
-            zc: sign * p.condyle_spacing / 2.0,
-            arcs: [(p.distal_centre(), p.distal_radius), ((0.0, 0.0), p.posterior_radius)],
-            transition: p.transition_angle.to_radians(),
-            rc: p.coronal_radius,
-            re: p.edge_radius,
-            psi_max: (p.condyle_width / 2.0 / p.coronal_radius).asin(),
-            beta_end: p.edge_end_angle.to_radians(),
-        }
-    }
-
-    #[inline]
-    fn sdf(&self, p: &Vec3) -> (f64, Vec3, Mat3) {
-        // the sector: the profile angle φ = atan2(−dx, −dy) from the distal centre; both
-        // centres lie on the transition's normal line, so one test decides
-        let (cd, _) = self.arcs[0];
-        let (dx, dy) = (p.x - cd.0, p.y - cd.1);
-        let phi = (-dx).atan2(-dy);
-        let ((cx, cy), r) = if phi <= self.transition { self.arcs[0] } else { self.arcs[1] };
-        let (dx, dy) = (p.x - cx, p.y - cy);
-        let rho = (dx * dx + dy * dy).sqrt();
-        let e_rho = Vec3::new(dx / rho, dy / rho, 0.0);
-        let e_z = Vec3::z();
-        let e_t = e_z.cross(&e_rho);
-        let w = p.z - self.zc;
-        let aw = w.abs();
-        let sw = if w >= 0.0 { 1.0 } else { -1.0 };
-        // meridian-plane pieces: the articular arc, the rounded edge, the side wall's corner
-        let rho0 = r - self.rc;
-        let psi = aw.atan2(rho - rho0);
-        let (centre, radius) = if psi <= self.psi_max {
-            ((rho0, 0.0), self.rc)
-        } else {
-            let f = (rho0 + (self.rc - self.re) * self.psi_max.cos(), (self.rc - self.re) * self.psi_max.sin());
-            let beta = (aw - f.1).atan2(rho - f.0);
-            if beta <= self.beta_end {
-                (f, self.re)
-            } else {
-                // beyond the edge: the corner where the wall starts (the wall itself is not
-                // reached by the insert)
-                ((f.0 + self.re * self.beta_end.cos(), f.1 + self.re * self.beta_end.sin()), 0.0)
-            }
-        };
-        let (qr, qw) = (rho - centre.0, aw - centre.1);
-        let l = (qr * qr + qw * qw).sqrt();
-        let (ur, uw) = (qr / l, qw / l);
-        let d = l - radius;
-        let n = ur * e_rho + sw * uw * e_z;
-        let t = -sw * uw * e_rho + ur * e_z; // in-plane tangent
-        let h = t * t.transpose() / l + e_t * e_t.transpose() * (ur / rho);
-        (d, n, h)
-    }
-}
-
-/// arc_line (implant.rs) and its first two derivatives.
-fn arc_line(u: f64, r: f64, w: f64) -> (f64, f64, f64) {
-    let a = u.abs();
-    let s = if u >= 0.0 { 1.0 } else { -1.0 };
-    if a <= w {
-        let q = (r * r - a * a).sqrt();
-        (r - q, u / q, r * r / (q * q * q))
-    } else {
-        let q = (r * r - w * w).sqrt();
-        (r - q + (a - w) * w / q, s * w / q, 0.0)
-    }
-}
-
-struct Insert {
-    zc: f64,
-    rs: f64,
-    ap: f64,
-    rcor: f64,
-    half: f64,
-    thickness: f64,
-}
-
-impl Insert {
-    /// Height and its derivatives: (h, h_u, h_v, h_uu, h_vv) at (u, v) = (x, z), mm.
-    fn height(&self, u: f64, v: f64) -> (f64, f64, f64, f64, f64) {
-        let (a, a1, a2) = arc_line(u, self.rs, self.ap);
-        let (b, b1, b2) = arc_line(v - self.zc, self.rcor, self.half);
-        (a + b + self.thickness, a1, b1, a2, b2)
-    }
-}
-
 /// Deepest penetration of the insert surface into the condyle: max over (u, v) of −sd(T X(u, v)),
 /// by a damped Newton ascent from `s` (steps capped at 2 mm, halved until the depth rises,
-/// kept within the insert's half `lo..hi`); `t` maps the insert part's frame (mm) to the
-/// femur's (mm).
-fn deepest(c: &Condyle, ins: &Insert, t: &Pose, s: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> (f64, [f64; 2], usize) {
+/// kept within the insert's half `lo..hi`); `t` maps the insert part's frame to the femur's
+/// (m).
+fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &Pose, s: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> (f64, [f64; 2], usize) {
     let eval = |s: [f64; 2]| {
         let (h, hu, hv, huu, hvv) = ins.height(s[0], s[1]);
         let x = t.apply(&Vec3::new(s[0], h, s[1]));
-        let (d, n, hs) = c.sdf(&x);
+        let q = c.distance(&x);
+        let (d, n, hs) = (q.sd, q.normal, q.hessian);
         let xu = t.r * Vec3::new(1.0, hu, 0.0);
         let xv = t.r * Vec3::new(0.0, hv, 1.0);
         let g = [-n.dot(&xu), -n.dot(&xv)];
@@ -147,12 +49,12 @@ fn deepest(c: &Condyle, ins: &Insert, t: &Pose, s: [f64; 2], lo: [f64; 2], hi: [
         let mut step = if guu < 0.0 && det > 0.0 {
             [-(gvv * g[0] - guv * g[1]) / det, -(-guv * g[0] + guu * g[1]) / det]
         } else {
-            // not concave here: up the gradient (1/mm curvature scale of the condyle)
-            [20.0 * g[0], 20.0 * g[1]]
+            // not concave here: up the gradient (over the condyle's curvature radius)
+            [0.02 * g[0], 0.02 * g[1]]
         };
         let len = (step[0] * step[0] + step[1] * step[1]).sqrt();
-        if len > 2.0 {
-            step = [step[0] * 2.0 / len, step[1] * 2.0 / len];
+        if len > 2e-3 {
+            step = [step[0] * 2e-3 / len, step[1] * 2e-3 / len];
         }
         let mut alpha = 1.0;
         let mut moved = false;
@@ -160,8 +62,8 @@ fn deepest(c: &Condyle, ins: &Insert, t: &Pose, s: [f64; 2], lo: [f64; 2], hi: [
             let trial = clamp([s[0] + alpha * step[0], s[1] + alpha * step[1]]);
             let (dt, gt, ht) = eval(trial);
             iters += 1;
-            if dt >= depth - 1e-12 {
-                let small = (trial[0] - s[0]).abs() < 1e-9 && (trial[1] - s[1]).abs() < 1e-9;
+            if dt >= depth - 1e-15 {
+                let small = (trial[0] - s[0]).abs() < 1e-12 && (trial[1] - s[1]).abs() < 1e-12;
                 s = trial;
                 depth = dt;
                 g = gt;
@@ -247,21 +149,21 @@ fn main() {
             let pt = part(name);
             // insert part frame (m) → world (m); the femur frame is the world
             let tp = st[pt.body].pose.compose(&pt.in_body);
-            let t_mm = Pose { r: tp.r, p: tp.p * 1e3 };
-            let c = Condyle::new(&p, *sign);
-            let ins = Insert { zc: sign * p.condyle_spacing / 2.0, rs: p.insert_sagittal_radius, ap: p.insert_ap, rcor: p.insert_coronal_radius, half: p.dish_half_width, thickness: p.insert_thickness };
-            let (lo, hi) = if *sign > 0.0 { ([-p.insert_ap / 2.0, 0.0], [p.insert_ap / 2.0, p.insert_ml / 2.0]) } else { ([-p.insert_ap / 2.0, -p.insert_ml / 2.0], [p.insert_ap / 2.0, 0.0]) };
-            let (da, s, it) = deepest(&c, &ins, &t_mm, [0.0, sign * p.condyle_spacing / 2.0], lo, hi);
+            let side = if *sign > 0.0 { Side::Medial } else { Side::Lateral };
+            let (c, ins) = (CondyleSurface::new(&p, side), InsertSurface::new(&p, side));
+            let (ap, ml) = (p.insert_ap * 1e-3, p.insert_ml * 1e-3);
+            let (lo, hi) = if *sign > 0.0 { ([-ap / 2.0, 0.0], [ap / 2.0, ml / 2.0]) } else { ([-ap / 2.0, -ml / 2.0], [ap / 2.0, 0.0]) };
+            let (da, s, it) = deepest(&c, &ins, &tp, [0.0, ins.zc], lo, hi);
             // contact points in the sampled body's COM frame (mm): the analytic point
             let (h, ..) = ins.height(s[0], s[1]);
-            let x_world_mm = t_mm.apply(&Vec3::new(s[0], h, s[1]));
-            let body = &st[pt.body].pose;
-            let x_com_mm = body.inverse_apply(&(x_world_mm * 1e-3)) * 1e3;
+            let x_world = tp.apply(&Vec3::new(s[0], h, s[1]));
+            let x_com_mm = st[pt.body].pose.inverse_apply(&x_world) * 1e3;
             let diff = (x_com_mm - pm).norm();
+            let (mesh_um, analytic_um) = (dm * 1e3, da * 1e6);
             if *dm > 0.0 {
-                worst = worst.max((da * 1e3 - dm * 1e3).abs());
+                worst = worst.max((analytic_um - mesh_um).abs());
             }
-            println!("{theta:9.1}  {:>4}  {:7.3}  {:11.3}  {:7.3}  {:13.3}  {it:11}  {:8.2}", if *sign > 0.0 { "med" } else { "lat" }, dm * 1e3, da * 1e3, da * 1e3 - dm * 1e3, diff, sign * (s[1] - ins.zc));
+            println!("{theta:9.1}  {:>4}  {mesh_um:7.3}  {analytic_um:11.3}  {:7.3}  {diff:13.3}  {it:11}  {:8.2}", if *sign > 0.0 { "med" } else { "lat" }, analytic_um - mesh_um, sign * (s[1] - ins.zc) * 1e3);
         }
     }
     println!("largest |analytic − mesh| where the mesh contact penetrates: {worst:.3} µm");
@@ -269,18 +171,17 @@ fn main() {
     let st = model.assembly.clone();
     let pt = part("insert_medial");
     let tp = st[pt.body].pose.compose(&pt.in_body);
-    let c = Condyle::new(&p, 1.0);
-    let ins = Insert { zc: 22.0, rs: p.insert_sagittal_radius, ap: p.insert_ap, rcor: p.insert_coronal_radius, half: p.dish_half_width, thickness: p.insert_thickness };
-    let mut s = [0.0, 22.0];
+    let (c, ins) = (CondyleSurface::new(&p, Side::Medial), InsertSurface::new(&p, Side::Medial));
+    let mut s = [0.0, ins.zc];
     let n = 200_000;
     let t0 = Instant::now();
     let mut acc = 0.0;
     let mut iters = 0;
     for k in 0..n {
         // a pose moving by ≈ 1 µm per call, as between Newton iterates
-        let dp = Vec3::new(1e-3 * ((k % 7) as f64 - 3.0), 1e-3 * ((k % 5) as f64 - 2.0), 0.0);
-        let t_mm = Pose { r: tp.r, p: tp.p * 1e3 + dp };
-        let (d, s2, it) = deepest(&c, &ins, &t_mm, s, [-23.0, 0.0], [23.0, 35.0]);
+        let dp = Vec3::new(1e-6 * ((k % 7) as f64 - 3.0), 1e-6 * ((k % 5) as f64 - 2.0), 0.0);
+        let t = Pose { r: tp.r, p: tp.p + dp };
+        let (d, s2, it) = deepest(&c, &ins, &t, s, [-23e-3, 0.0], [23e-3, 35e-3]);
         s = s2;
         acc += d;
         iters += it;

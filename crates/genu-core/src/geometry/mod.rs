@@ -3,6 +3,7 @@
 
 pub mod height_grid;
 pub mod implant;
+pub mod implant_surface;
 pub mod mesh;
 pub mod primitives;
 pub mod query;

@@ -1,0 +1,289 @@
+//! The parametric implant's articular surfaces in closed form (SI, metres): the exact surfaces
+//! that [`ImplantParams::femoral_component`] and [`ImplantParams::insert_half`] tessellate.
+//!
+//! **Condyle** ([`CondyleSurface`]). Over each sagittal arc (distal: radius R_d about the
+//! distal centre, profile angles up to the transition; posterior: R_p about the femur frame's
+//! origin) the outer surface is a surface of revolution about that arc's centre axis (along
+//! z). In the meridian half-plane through the axis and a point p — radial coordinate
+//! ρ = |(p − C)ₓᵧ|, axial w = p_z − z_c — its section is convex: the articular arc (radius R_c
+//! about (R − R_c, 0), out to ψ_max = asin(width / 2R_c)), the rounded edges (radius r_e,
+//! tangent to it, out to the normal angle β_end) and the side walls (the planes
+//! z = z_c ± w_E from the edges' ends inwards). The signed distance (outside positive) is the
+//! distance to the piece whose normal cone holds the point, with its gradient (the outward
+//! normal) and Hessian
+//!
+//! ```text
+//!     arc or edge of radius r about (ρ_c, w_c):  d = |q| − r,  q = (ρ − ρ_c, |w| − w_c)
+//!     ∇d = u_ρ e_ρ + u_w sign(w) e_z,   ∇²d = t tᵀ / |q| + (u_ρ / ρ) e_θ e_θᵀ
+//! ```
+//!
+//! (u = q/|q|, t the section's tangent, e_θ the azimuthal direction: the second term is the
+//! curvature of the revolution); the wall: d = |w| − w_E, ∇d = sign(w) e_z, ∇²d = 0; the
+//! edge's end itself is a piece of radius 0. Which arc a point belongs to follows from its
+//! profile angle about the distal centre: both centres lie on the transition's normal line.
+//! The distance is exact near the articular surface (where an insert can reach); the shell's
+//! inner surface and the profile's anterior and posterior ends are not modelled.
+//!
+//! **Insert** ([`InsertSurface`]): the height field of `ImplantParams::insert_height`, a
+//! sagittal and a coronal dish (circular arcs continued by their tangents, C¹), with its first
+//! and second derivatives.
+
+use crate::geometry::implant::{ImplantParams, Side};
+use crate::math::{Mat3, Vec3};
+
+/// The signed distance to a surface at a point, with its gradient and Hessian.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Distance {
+    /// Signed distance (m; positive outside).
+    pub sd: f64,
+    /// Outward unit normal (the gradient).
+    pub normal: Vec3,
+    /// Hessian of the signed distance (1/m).
+    pub hessian: Mat3,
+}
+
+/// One condyle's outer surface (femur frame, metres; see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CondyleSurface {
+    /// The condyle centre's z (m).
+    pub zc: f64,
+    /// Distal arc: centre (x, y) and radius (m).
+    pub distal: ((f64, f64), f64),
+    /// Posterior arc: centre (x, y) and radius (m).
+    pub posterior: ((f64, f64), f64),
+    /// Profile angle of the transition (rad).
+    pub transition: f64,
+    /// Coronal radius R_c (m).
+    pub coronal_radius: f64,
+    /// Edge radius r_e (m; 0: a sharp edge).
+    pub edge_radius: f64,
+    /// The articular arc's half angle ψ_max (rad).
+    pub psi_max: f64,
+    /// The edges' end angle β_end (rad; ψ_max for a sharp edge).
+    pub beta_end: f64,
+}
+
+impl CondyleSurface {
+    /// The surface of one condyle of the implant `p`.
+    pub fn new(p: &ImplantParams, side: Side) -> CondyleSurface {
+        let mm = 1e-3;
+        let (dx, dy) = p.distal_centre();
+        let psi_max = (p.condyle_width / 2.0 / p.coronal_radius).asin();
+        let beta_end = p.edge_end_angle.to_radians();
+        // as the mesh: no rounding for a radius outside (0, R_c) or an end not beyond the arc
+        let rounded = p.edge_radius > 0.0 && p.edge_radius < p.coronal_radius && beta_end > psi_max + 1e-9 && p.edge_segments > 0;
+        CondyleSurface {
+            zc: side.sign() * p.condyle_spacing / 2.0 * mm,
+            distal: ((dx * mm, dy * mm), p.distal_radius * mm),
+            posterior: ((0.0, 0.0), p.posterior_radius * mm),
+            transition: p.transition_angle.to_radians(),
+            coronal_radius: p.coronal_radius * mm,
+            edge_radius: if rounded { p.edge_radius * mm } else { 0.0 },
+            psi_max,
+            beta_end: if rounded { beta_end } else { psi_max },
+        }
+    }
+
+    /// The signed distance, normal and Hessian at `p` (femur frame, m).
+    pub fn distance(&self, p: &Vec3) -> Distance {
+        // the arc: by the profile angle φ = atan2(−dx, −dy) about the distal centre
+        let ((cx, cy), _) = self.distal;
+        let phi = (-(p.x - cx)).atan2(-(p.y - cy));
+        let ((cx, cy), r) = if phi <= self.transition { self.distal } else { self.posterior };
+        let (dx, dy) = (p.x - cx, p.y - cy);
+        let rho = (dx * dx + dy * dy).sqrt();
+        let e_rho = Vec3::new(dx / rho, dy / rho, 0.0);
+        let e_z = Vec3::z();
+        let e_t = e_z.cross(&e_rho);
+        let w = p.z - self.zc;
+        let aw = w.abs();
+        let sw = if w >= 0.0 { 1.0 } else { -1.0 };
+        let (rc, re) = (self.coronal_radius, self.edge_radius);
+        let rho0 = r - rc;
+        // the section's pieces: (centre, radius) of the arc, the edge or the edge's end; or
+        // the wall
+        let piece = if aw.atan2(rho - rho0) <= self.psi_max {
+            Some(((rho0, 0.0), rc))
+        } else {
+            let f = (rho0 + (rc - re) * self.psi_max.cos(), (rc - re) * self.psi_max.sin());
+            if (aw - f.1).atan2(rho - f.0) <= self.beta_end {
+                Some((f, re))
+            } else {
+                let end = (f.0 + re * self.beta_end.cos(), f.1 + re * self.beta_end.sin());
+                // beside the wall (the plane |w| = w_E inwards of the end), or at the end
+                if rho <= end.0 { None } else { Some((end, 0.0)) }
+            }
+        };
+        match piece {
+            Some((c, radius)) => {
+                let (qr, qw) = (rho - c.0, aw - c.1);
+                let l = (qr * qr + qw * qw).sqrt();
+                let (ur, uw) = (qr / l, qw / l);
+                let normal = ur * e_rho + sw * uw * e_z;
+                let t = -uw * e_rho + sw * ur * e_z;
+                let hessian = t * t.transpose() / l + e_t * e_t.transpose() * (ur / rho);
+                Distance { sd: l - radius, normal, hessian }
+            }
+            None => {
+                let end_w = (rc - re) * self.psi_max.sin() + re * self.beta_end.sin();
+                Distance { sd: aw - end_w, normal: sw * e_z, hessian: Mat3::zeros() }
+            }
+        }
+    }
+}
+
+/// One insert half's articular surface as a height field (tibia frame, metres).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InsertSurface {
+    /// The dish centre's z (m).
+    pub zc: f64,
+    /// Sagittal dish radius and the half-width of its circular part (m).
+    pub sagittal: (f64, f64),
+    /// Coronal dish radius and the half-width of its circular part (m).
+    pub coronal: (f64, f64),
+    /// Thickness at the dwell point (m).
+    pub thickness: f64,
+}
+
+/// A height and its derivatives: (h, h_x, h_z, h_xx, h_zz) (m, 1, 1, 1/m, 1/m); h_xz = 0.
+pub type Height = (f64, f64, f64, f64, f64);
+
+impl InsertSurface {
+    /// The surface of one insert half of the implant `p`.
+    pub fn new(p: &ImplantParams, side: Side) -> InsertSurface {
+        let mm = 1e-3;
+        InsertSurface {
+            zc: side.sign() * p.condyle_spacing / 2.0 * mm,
+            sagittal: (p.insert_sagittal_radius * mm, p.insert_ap * mm),
+            coronal: (p.insert_coronal_radius * mm, p.dish_half_width * mm),
+            thickness: p.insert_thickness * mm,
+        }
+    }
+
+    /// The height above the tray and its derivatives at (x, z) (m).
+    pub fn height(&self, x: f64, z: f64) -> Height {
+        let (a, a1, a2) = arc_line(x, self.sagittal.0, self.sagittal.1);
+        let (b, b1, b2) = arc_line(z - self.zc, self.coronal.0, self.coronal.1);
+        (a + b + self.thickness, a1, b1, a2, b2)
+    }
+}
+
+/// A circular arc of radius r within |u| ≤ w continued by its tangents (implant.rs), with its
+/// first and second derivatives.
+fn arc_line(u: f64, r: f64, w: f64) -> (f64, f64, f64) {
+    let a = u.abs();
+    if a <= w {
+        let q = (r * r - a * a).sqrt();
+        (r - q, u / q, r * r / (q * q * q))
+    } else {
+        let q = (r * r - w * w).sqrt();
+        (r - q + (a - w) * w / q, u.signum() * w / q, 0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::query::MeshSdf;
+
+    /// Points near the condyle's articular surface and edges, on both arcs: (profile angle,
+    /// section angle, offset along the normal) → a point.
+    fn near_points(s: &CondyleSurface, p: &ImplantParams) -> Vec<Vec3> {
+        let mut pts = Vec::new();
+        for i in 0..23 {
+            let phi = (-30.0 + 7.0 * i as f64).to_radians();
+            let ((cx, cy), r) = if phi <= s.transition { s.distal } else { s.posterior };
+            let n = Vec3::new(-phi.sin(), -phi.cos(), 0.0);
+            for k in 0..9 {
+                // across the arc and out onto the edges
+                let psi = (-50.0 + 12.5 * k as f64).to_radians();
+                for off in [-0.4e-3, -0.05e-3, 0.0, 0.03e-3, 0.5e-3, 2.0e-3] {
+                    let centre = Vec3::new(cx, cy, s.zc) + (r - s.coronal_radius) * n;
+                    let dir = psi.cos() * n + psi.sin() * Vec3::z();
+                    pts.push(centre + (s.coronal_radius + off) * dir);
+                }
+            }
+        }
+        let _ = p;
+        pts
+    }
+
+    /// The closed form against the built-in component's mesh, whose vertices lie on it: the
+    /// mesh's flat distance lies within the facets' sagitta (sagittally R_d (1 − cos(Δφ/2)),
+    /// coronally R_c (1 − cos(Δψ/2)): 3.6 + 7.2 µm) of it; its smooth distance, which
+    /// corrects for the facets, within 0.5 µm.
+    #[test]
+    fn the_closed_form_is_the_component_the_mesh_tessellates() {
+        let p = ImplantParams::default();
+        for side in [Side::Medial, Side::Lateral] {
+            let s = CondyleSurface::new(&p, side);
+            let mesh = MeshSdf::new(p.condyle(side), 30.0);
+            let sagitta = p.distal_radius * (1.0 - (p.profile_step_deg.to_radians() / 2.0).cos())
+                + p.coronal_radius * (1.0 - (2.0 * s.psi_max / p.coronal_segments as f64 / 2.0).cos());
+            let (mut worst_flat, mut worst_smooth): (f64, f64) = (0.0, 0.0);
+            for x in near_points(&s, &p) {
+                let d = s.distance(&x);
+                let q = mesh.query(&x, 5e-3, None, true).expect("near the mesh");
+                worst_flat = worst_flat.max((d.sd - q.flat).abs());
+                worst_smooth = worst_smooth.max((d.sd - q.sd).abs());
+                assert!(d.normal.dot(&q.normal) > 0.999, "{x:?}: normals {:?} vs {:?}", d.normal, q.normal);
+            }
+            assert!(worst_flat <= sagitta * 1e-3 * 1.01, "{side:?}: flat distance off by {} µm (sagitta {} µm)", worst_flat * 1e6, sagitta * 1e3);
+            // measured: 6.4 µm flat, 0.40 µm smooth
+            assert!(worst_smooth < 0.5e-6, "{side:?}: smooth distance off by {} µm", worst_smooth * 1e6);
+        }
+    }
+
+    /// The normal is the distance's gradient and the Hessian the normal's (central
+    /// differences), on the arc, the edges, the wall and across the arcs' transition.
+    #[test]
+    fn normal_and_hessian_are_the_derivatives_of_the_distance() {
+        let p = ImplantParams::default();
+        let s = CondyleSurface::new(&p, Side::Medial);
+        let h = 1e-7;
+        let mut pts = near_points(&s, &p);
+        // beside the wall
+        pts.push(Vec3::new(0.0, -0.015, s.zc + 0.0142));
+        for x in pts {
+            let d = s.distance(&x);
+            for k in 0..3 {
+                let mut e = Vec3::zeros();
+                e[k] = h;
+                let (a, b) = (s.distance(&(x + e)), s.distance(&(x - e)));
+                let g = (a.sd - b.sd) / (2.0 * h);
+                assert!((g - d.normal[k]).abs() < 1e-6, "{x:?} axis {k}: gradient {g} vs normal {}", d.normal[k]);
+                let hk = (a.normal - b.normal) / (2.0 * h);
+                for j in 0..3 {
+                    assert!((hk[j] - d.hessian[(j, k)]).abs() < 1e-3 * (1.0 + d.hessian.norm()), "{x:?}: Hessian ({j},{k}) {} vs {}", hk[j], d.hessian[(j, k)]);
+                }
+            }
+            assert!((d.normal.norm() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    /// The height field is `insert_height`, its derivatives its differences.
+    #[test]
+    fn the_insert_height_field_and_its_derivatives() {
+        let p = ImplantParams::default();
+        for side in [Side::Medial, Side::Lateral] {
+            let s = InsertSurface::new(&p, side);
+            for i in 0..9 {
+                for k in 0..15 {
+                    let (x, z) = ((-20.0 + 5.0 * i as f64) * 1e-3, side.sign() * (1.0 + 2.3 * k as f64) * 1e-3);
+                    let (hh, hx, hz, hxx, hzz) = s.height(x, z);
+                    assert!((hh - p.insert_height(x * 1e3, z * 1e3) * 1e-3).abs() < 1e-15, "({x}, {z})");
+                    let d = 1e-7;
+                    let fx = (s.height(x + d, z).0 - s.height(x - d, z).0) / (2.0 * d);
+                    let fz = (s.height(x, z + d).0 - s.height(x, z - d).0) / (2.0 * d);
+                    assert!((fx - hx).abs() < 1e-7 && (fz - hz).abs() < 1e-7, "({x}, {z}): slopes");
+                    let fxx = (s.height(x + d, z).1 - s.height(x - d, z).1) / (2.0 * d);
+                    let fzz = (s.height(x, z + d).2 - s.height(x, z - d).2) / (2.0 * d);
+                    // away from the dish's edge, where the curvature jumps
+                    if ((z - s.zc).abs() - s.coronal.1).abs() > 2.0 * d {
+                        assert!((fxx - hxx).abs() < 1e-3 * hxx.abs().max(1.0) && (fzz - hzz).abs() < 1e-3 * hzz.abs().max(1.0), "({x}, {z}): curvatures");
+                    }
+                }
+            }
+        }
+    }
+}
