@@ -1,7 +1,7 @@
 //! Feasibility study (development aid, docs/performance.md "sixteenth session"): the built-in
 //! implant's deepest penetration computed analytically — each femoral condyle as a surface of
 //! revolution about its sagittal arc's centre (articular arc, rounded edges), the insert half
-//! as its height field, the deepest point by a damped Newton ascent on the insert's surface
+//! as its height field, the deepest point by a projected Newton ascent on the insert's surface
 //! coordinates — against the Hertz contact's sampled-and-interpolated penetration at the same
 //! poses, and what the analytic solve costs.
 //!
@@ -21,63 +21,10 @@ use genu_core::model::Model;
 use std::path::Path;
 use std::time::Instant;
 
-/// Deepest penetration of the insert surface into the condyle: max over (u, v) of −sd(T X(u, v)),
-/// by a damped Newton ascent from `s` (steps capped at 2 mm, halved until the depth rises,
-/// kept within the insert's half `lo..hi`); `t` maps the insert part's frame to the femur's
-/// (m).
+/// The deepest point by `implant_surface::deepest`: (depth, maximiser, field evaluations).
 fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &Pose, s: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> (f64, [f64; 2], usize) {
-    let eval = |s: [f64; 2]| {
-        let (h, hu, hv, huu, hvv) = ins.height(s[0], s[1]);
-        let x = t.apply(&Vec3::new(s[0], h, s[1]));
-        let q = c.distance(&x);
-        let (d, n, hs) = (q.sd, q.normal, q.hessian);
-        let xu = t.r * Vec3::new(1.0, hu, 0.0);
-        let xv = t.r * Vec3::new(0.0, hv, 1.0);
-        let g = [-n.dot(&xu), -n.dot(&xv)];
-        let guu = -(xu.dot(&(hs * xu)) + n.dot(&(t.r * Vec3::new(0.0, huu, 0.0))));
-        let gvv = -(xv.dot(&(hs * xv)) + n.dot(&(t.r * Vec3::new(0.0, hvv, 0.0))));
-        let guv = -(xu.dot(&(hs * xv)));
-        (-d, g, [guu, guv, gvv])
-    };
-    let clamp = |s: [f64; 2]| [s[0].clamp(lo[0], hi[0]), s[1].clamp(lo[1], hi[1])];
-    let mut s = clamp(s);
-    let (mut depth, mut g, mut hm) = eval(s);
-    let mut iters = 1;
-    for _ in 0..40 {
-        let [guu, guv, gvv] = hm;
-        let det = guu * gvv - guv * guv;
-        let mut step = if guu < 0.0 && det > 0.0 {
-            [-(gvv * g[0] - guv * g[1]) / det, -(-guv * g[0] + guu * g[1]) / det]
-        } else {
-            // not concave here: up the gradient (over the condyle's curvature radius)
-            [0.02 * g[0], 0.02 * g[1]]
-        };
-        let len = (step[0] * step[0] + step[1] * step[1]).sqrt();
-        if len > 2e-3 {
-            step = [step[0] * 2e-3 / len, step[1] * 2e-3 / len];
-        }
-        let mut alpha = 1.0;
-        let mut moved = false;
-        for _ in 0..20 {
-            let trial = clamp([s[0] + alpha * step[0], s[1] + alpha * step[1]]);
-            let (dt, gt, ht) = eval(trial);
-            iters += 1;
-            if dt >= depth - 1e-15 {
-                let small = (trial[0] - s[0]).abs() < 1e-12 && (trial[1] - s[1]).abs() < 1e-12;
-                s = trial;
-                depth = dt;
-                g = gt;
-                hm = ht;
-                moved = !small;
-                break;
-            }
-            alpha *= 0.5;
-        }
-        if !moved {
-            break;
-        }
-    }
-    (depth, s, iters)
+    let d = genu_core::geometry::implant_surface::deepest(c, ins, t, s, lo, hi);
+    (d.depth, d.s, d.evaluations)
 }
 
 fn main() {

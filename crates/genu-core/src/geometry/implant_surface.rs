@@ -168,6 +168,104 @@ impl InsertSurface {
     }
 }
 
+/// The deepest penetration of an insert half's surface into a condyle: the maximum over the
+/// insert's surface coordinates s = (x, z) within the half's box of
+///
+/// ```text
+///     g(s) = −sd(T X(s)),   X(s) = (x, h(x, z), z),
+///     ∇g = −(n·T X_x, n·T X_z),   ∇²g_ab = −((T X_a)ᵀ H (T X_b) + n·T X_ab)
+/// ```
+///
+/// (T the insert's frame in the femur's, n and H the condyle distance's normal and Hessian; a
+/// negative maximum is the clearance of a lifted-off compartment).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Deepest {
+    /// The penetration g at the maximiser (m).
+    pub depth: f64,
+    /// The maximiser (x, z) in the insert's frame (m).
+    pub s: [f64; 2],
+    /// Axes held at the box's border by an outward gradient (the rim).
+    pub held: [bool; 2],
+    /// Field evaluations used.
+    pub evaluations: usize,
+}
+
+/// One evaluation of g, its gradient and Hessian ([uu, uv, vv]) at s.
+fn depth_field(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, s: [f64; 2]) -> (f64, [f64; 2], [f64; 3]) {
+    let (h, hx, hz, hxx, hzz) = ins.height(s[0], s[1]);
+    let q = c.distance(&t.apply(&Vec3::new(s[0], h, s[1])));
+    let (n, hs) = (q.normal, q.hessian);
+    let xu = t.r * Vec3::new(1.0, hx, 0.0);
+    let xv = t.r * Vec3::new(0.0, hz, 1.0);
+    let ty = t.r * Vec3::y();
+    let g = [-n.dot(&xu), -n.dot(&xv)];
+    let guu = -(xu.dot(&(hs * xu)) + hxx * n.dot(&ty));
+    let gvv = -(xv.dot(&(hs * xv)) + hzz * n.dot(&ty));
+    let guv = -xu.dot(&(hs * xv));
+    (-q.sd, g, [guu, guv, gvv])
+}
+
+/// The deepest penetration from the start `seed` (m, the insert's frame) within the box
+/// `lo ≤ s ≤ hi`: a projected Newton ascent — an axis at the border whose gradient points
+/// out is held, the others take the Newton step of their sub-system where it is concave (else
+/// the gradient over the condyle's coronal radius), capped at 2 mm and halved until g rises —
+/// until the step is below 1 nm or g no longer rises. `t` maps the insert's frame to the
+/// femur's (m).
+pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, seed: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> Deepest {
+    let clamp = |s: [f64; 2]| [s[0].clamp(lo[0], hi[0]), s[1].clamp(lo[1], hi[1])];
+    let mut s = clamp(seed);
+    let (mut depth, mut g, mut hm) = depth_field(c, ins, t, s);
+    let mut evaluations = 1;
+    let held_at = |s: [f64; 2], g: [f64; 2]| [0, 1].map(|i| (s[i] <= lo[i] && g[i] < 0.0) || (s[i] >= hi[i] && g[i] > 0.0));
+    for _ in 0..50 {
+        let held = held_at(s, g);
+        let [guu, guv, gvv] = hm;
+        let mut step = match held {
+            [false, false] => {
+                let det = guu * gvv - guv * guv;
+                if guu < 0.0 && det > 0.0 {
+                    [-(gvv * g[0] - guv * g[1]) / det, -(guu * g[1] - guv * g[0]) / det]
+                } else {
+                    [c.coronal_radius * g[0], c.coronal_radius * g[1]]
+                }
+            }
+            [true, false] => [0.0, if gvv < 0.0 { -g[1] / gvv } else { c.coronal_radius * g[1] }],
+            [false, true] => [if guu < 0.0 { -g[0] / guu } else { c.coronal_radius * g[0] }, 0.0],
+            [true, true] => break,
+        };
+        let len = (step[0] * step[0] + step[1] * step[1]).sqrt();
+        // a step below 1 nm would change g by about |∇g| |step| ≈ |step|² / R: nothing
+        if len < 1e-9 {
+            break;
+        }
+        if len > 2e-3 {
+            step = [step[0] * 2e-3 / len, step[1] * 2e-3 / len];
+        }
+        let mut alpha = 1.0;
+        let mut moved = false;
+        for _ in 0..30 {
+            let trial = clamp([s[0] + alpha * step[0], s[1] + alpha * step[1]]);
+            let (dt, gt, ht) = depth_field(c, ins, t, trial);
+            evaluations += 1;
+            if dt >= depth {
+                moved = (trial[0] - s[0]).abs() > 1e-12 || (trial[1] - s[1]).abs() > 1e-12;
+                let rose = dt > depth;
+                s = trial;
+                depth = dt;
+                g = gt;
+                hm = ht;
+                moved &= rose || alpha == 1.0;
+                break;
+            }
+            alpha *= 0.5;
+        }
+        if !moved {
+            break;
+        }
+    }
+    Deepest { depth, s, held: held_at(s, g), evaluations }
+}
+
 /// A circular arc of radius r within |u| ≤ w continued by its tangents (implant.rs), with its
 /// first and second derivatives.
 fn arc_line(u: f64, r: f64, w: f64) -> (f64, f64, f64) {
@@ -285,5 +383,75 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The ascent's maximum against a brute-force search (a 0.5 mm scan of the whole half, then
+    /// 0.05 mm around its best sample): never below any sample (it is the maximum, up to
+    /// rounding), and, where it penetrates, within the fine scan's own error above the best: a
+    /// sample lies within h/2 = 0.025 mm of the maximiser along each axis, where g falls by at
+    /// most (h/2)² / 2R_rel per axis, R_rel ≥ 20 mm (the condyle's coronal radius on the
+    /// insert's flat flank): 2 × 16 nm. At trays tilted up to 6° and shifted up to 13 mm
+    /// medially or laterally, from 5° to 110° of flexion: the deeper compartment in the dish,
+    /// and held at the half's borders (its rim, the midline).
+    #[test]
+    fn the_ascent_finds_the_deepest_point_a_brute_force_scan_finds() {
+        use crate::math::exp_so3;
+        use crate::mech::Pose;
+        let p = ImplantParams::default();
+        let (ap, ml) = (p.insert_ap * 1e-3, p.insert_ml * 1e-3);
+        let mut rim = 0;
+        for theta in [5.0, 40.0, 75.0, 110.0f64] {
+            // (tilt about the AP axis (deg), medial shift of the tibia (m)): the condyles in the
+            // dishes, then pushed towards the dish's edge (12 mm), onto the flank and the rim
+            for (tilt, shift) in [(0.0, 0.0), (-6.0, 0.0), (4.0, 0.0), (0.0, 11e-3), (4.0, 12.2e-3), (6.0, 13e-3), (-6.0, -13e-3), (-6.0, 11e-3), (-4.0, 12.2e-3), (6.0, -11e-3), (-3.0, 9e-3)] {
+                // the tibia frame turned −θ about the flexion axis, tilted about its AP axis,
+                // its origin 32.5 mm below the femur's: then lifted until the deeper side
+                // penetrates ≈ 60 µm (by the coarse scan)
+                let r = exp_so3(&(Vec3::z() * -theta.to_radians())) * exp_so3(&(Vec3::x() * f64::to_radians(tilt)));
+                let pose = |lift: f64| Pose { r, p: r * Vec3::new(0.6e-3, -32.5e-3 + lift, -shift) };
+                let scan = |t: &Pose, side: Side, step: f64, around: Option<([f64; 2], f64)>| -> ([f64; 2], f64) {
+                    let (c, ins) = (CondyleSurface::new(&p, side), InsertSurface::new(&p, side));
+                    let (z0, z1) = if side == Side::Medial { (0.0, ml / 2.0) } else { (-ml / 2.0, 0.0) };
+                    let ((x0, x1), (z0, z1)) = match around {
+                        Some((s, w)) => (((s[0] - w).max(-ap / 2.0), (s[0] + w).min(ap / 2.0)), ((s[1] - w).max(z0), (s[1] + w).min(z1))),
+                        None => ((-ap / 2.0, ap / 2.0), (z0, z1)),
+                    };
+                    let (nx, nz) = (((x1 - x0) / step).round() as usize, ((z1 - z0) / step).round() as usize);
+                    let mut best = ([0.0; 2], f64::NEG_INFINITY);
+                    for i in 0..=nx {
+                        for k in 0..=nz {
+                            let s = [x0 + (x1 - x0) * i as f64 / nx as f64, z0 + (z1 - z0) * k as f64 / nz as f64];
+                            let d = depth_field(&c, &ins, t, s).0;
+                            if d > best.1 {
+                                best = (s, d);
+                            }
+                        }
+                    }
+                    best
+                };
+                let deeper = |lift: f64| [Side::Medial, Side::Lateral].map(|sd| scan(&pose(lift), sd, 0.5e-3, None).1).into_iter().fold(f64::NEG_INFINITY, f64::max);
+                let mut lift = 0.0;
+                for _ in 0..4 {
+                    lift += 60e-6 - deeper(lift);
+                }
+                let t = pose(lift);
+                for side in [Side::Medial, Side::Lateral] {
+                    let (c, ins) = (CondyleSurface::new(&p, side), InsertSurface::new(&p, side));
+                    let (coarse, _) = scan(&t, side, 0.5e-3, None);
+                    let (fine, best) = scan(&t, side, 0.05e-3, Some((coarse, 1.0e-3)));
+                    let (lo, hi) = if side == Side::Medial { ([-ap / 2.0, 0.0], [ap / 2.0, ml / 2.0]) } else { ([-ap / 2.0, -ml / 2.0], [ap / 2.0, 0.0]) };
+                    let d = deepest(&c, &ins, &t, coarse, lo, hi);
+                    let at = format!("θ {theta}°, tilt {tilt}°, shift {shift} m, {side:?}: ascent {} µm at {:?} mm ({} evaluations), scan {} µm at {:?} mm", d.depth * 1e6, d.s.map(|v| v * 1e3), d.evaluations, best * 1e6, fine.map(|v| v * 1e3));
+                    assert!(d.depth >= best - 1e-12, "{at}");
+                    if best > 0.0 {
+                        assert!(d.depth - best < 32e-9, "{at}");
+                    }
+                    assert!(d.evaluations <= 40, "{at}");
+                    rim += d.held.iter().filter(|h| **h).count();
+                }
+            }
+        }
+        // some of the tilted cases end on the insert's rim
+        assert!(rim > 0);
     }
 }
