@@ -24,7 +24,7 @@ use std::time::Instant;
 /// The deepest point by `implant_surface::deepest`: (depth, maximiser, field evaluations).
 fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &Pose, s: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> (f64, [f64; 2], usize) {
     let d = genu_core::geometry::implant_surface::deepest(c, ins, t, s, lo, hi);
-    (d.depth, d.s, d.evaluations)
+    (d.field.depth, d.s, d.evaluations)
 }
 
 fn main() {

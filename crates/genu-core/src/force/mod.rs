@@ -10,6 +10,7 @@
 //! the tests of `K` work.
 
 pub mod bushing;
+pub mod contact_analytic;
 pub mod contact_ef;
 pub mod contact_hertz;
 pub mod friction;

@@ -168,20 +168,39 @@ impl InsertSurface {
     }
 }
 
-/// The deepest penetration of an insert half's surface into a condyle: the maximum over the
-/// insert's surface coordinates s = (x, z) within the half's box of
+/// The depth field g(s) = −sd(T X(s)) of an insert half in a condyle at one point s = (x, z)
+/// of the insert's surface:
 ///
 /// ```text
-///     g(s) = −sd(T X(s)),   X(s) = (x, h(x, z), z),
-///     ∇g = −(n·T X_x, n·T X_z),   ∇²g_ab = −((T X_a)ᵀ H (T X_b) + n·T X_ab)
+///     X(s) = (x, h(x, z), z),   ∇g = −(n·T X_x, n·T X_z),
+///     ∇²g_ab = −((T X_a)ᵀ H (T X_b) + n·T X_ab)
 /// ```
 ///
 /// (T the insert's frame in the femur's, n and H the condyle distance's normal and Hessian; a
-/// negative maximum is the clearance of a lifted-off compartment).
+/// negative g is the clearance).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Field {
+    /// g (m).
+    pub depth: f64,
+    /// ∇g (1).
+    pub grad: [f64; 2],
+    /// ∇²g: [xx, xz, zz] (1/m).
+    pub hess: [f64; 3],
+    /// The surface point X(s) in the insert's frame (m).
+    pub point: Vec3,
+    /// The condyle's outward normal there (femur frame).
+    pub normal: Vec3,
+    /// The condyle distance's Hessian there (femur frame, 1/m).
+    pub curvature: Mat3,
+    /// The surface's tangents T X_x, T X_z (femur frame).
+    pub tangents: [Vec3; 2],
+}
+
+/// The deepest penetration of an insert half into a condyle (see [`deepest`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Deepest {
-    /// The penetration g at the maximiser (m).
-    pub depth: f64,
+    /// The field at the maximiser (`field.depth` is the penetration; negative: the clearance).
+    pub field: Field,
     /// The maximiser (x, z) in the insert's frame (m).
     pub s: [f64; 2],
     /// Axes held at the box's border by an outward gradient (the rim).
@@ -190,37 +209,37 @@ pub struct Deepest {
     pub evaluations: usize,
 }
 
-/// One evaluation of g, its gradient and Hessian ([uu, uv, vv]) at s.
-fn depth_field(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, s: [f64; 2]) -> (f64, [f64; 2], [f64; 3]) {
+/// The depth field at `s` (see [`Field`]); `t` maps the insert's frame to the femur's (m).
+pub fn depth_field(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, s: [f64; 2]) -> Field {
     let (h, hx, hz, hxx, hzz) = ins.height(s[0], s[1]);
-    let q = c.distance(&t.apply(&Vec3::new(s[0], h, s[1])));
+    let point = Vec3::new(s[0], h, s[1]);
+    let q = c.distance(&t.apply(&point));
     let (n, hs) = (q.normal, q.hessian);
     let xu = t.r * Vec3::new(1.0, hx, 0.0);
     let xv = t.r * Vec3::new(0.0, hz, 1.0);
     let ty = t.r * Vec3::y();
-    let g = [-n.dot(&xu), -n.dot(&xv)];
-    let guu = -(xu.dot(&(hs * xu)) + hxx * n.dot(&ty));
-    let gvv = -(xv.dot(&(hs * xv)) + hzz * n.dot(&ty));
-    let guv = -xu.dot(&(hs * xv));
-    (-q.sd, g, [guu, guv, gvv])
+    let (hu, hv) = (hs * xu, hs * xv);
+    let grad = [-n.dot(&xu), -n.dot(&xv)];
+    let hess = [-(xu.dot(&hu) + hxx * n.dot(&ty)), -xu.dot(&hv), -(xv.dot(&hv) + hzz * n.dot(&ty))];
+    Field { depth: -q.sd, grad, hess, point, normal: n, curvature: hs, tangents: [xu, xv] }
 }
 
 /// The deepest penetration from the start `seed` (m, the insert's frame) within the box
 /// `lo ≤ s ≤ hi`: a projected Newton ascent — an axis at the border whose gradient points
 /// out is held, the others take the Newton step of their sub-system where it is concave (else
 /// the gradient over the condyle's coronal radius), capped at 2 mm and halved until g rises —
-/// until the step is below 1 nm or g no longer rises. `t` maps the insert's frame to the
-/// femur's (m).
+/// until g no longer rises or the step falls below 1 nm; that last step is taken (Newton's
+/// quadratic convergence leaves the maximiser within about 1e-18 m of it) and the field
+/// evaluated there. `t` maps the insert's frame to the femur's (m).
 pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, seed: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> Deepest {
     let clamp = |s: [f64; 2]| [s[0].clamp(lo[0], hi[0]), s[1].clamp(lo[1], hi[1])];
     let mut s = clamp(seed);
-    let (mut depth, mut g, mut hm) = depth_field(c, ins, t, s);
+    let mut f = depth_field(c, ins, t, s);
     let mut evaluations = 1;
     let held_at = |s: [f64; 2], g: [f64; 2]| [0, 1].map(|i| (s[i] <= lo[i] && g[i] < 0.0) || (s[i] >= hi[i] && g[i] > 0.0));
     for _ in 0..50 {
-        let held = held_at(s, g);
-        let [guu, guv, gvv] = hm;
-        let mut step = match held {
+        let (g, [guu, guv, gvv]) = (f.grad, f.hess);
+        let mut step = match held_at(s, g) {
             [false, false] => {
                 let det = guu * gvv - guv * guv;
                 if guu < 0.0 && det > 0.0 {
@@ -234,8 +253,17 @@ pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, s
             [true, true] => break,
         };
         let len = (step[0] * step[0] + step[1] * step[1]).sqrt();
-        // a step below 1 nm would change g by about |∇g| |step| ≈ |step|² / R: nothing
         if len < 1e-9 {
+            // converged: the last, tiny step, and the field there
+            let last = clamp([s[0] + step[0], s[1] + step[1]]);
+            if last != s {
+                let fl = depth_field(c, ins, t, last);
+                evaluations += 1;
+                if fl.depth >= f.depth {
+                    s = last;
+                    f = fl;
+                }
+            }
             break;
         }
         if len > 2e-3 {
@@ -245,16 +273,13 @@ pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, s
         let mut moved = false;
         for _ in 0..30 {
             let trial = clamp([s[0] + alpha * step[0], s[1] + alpha * step[1]]);
-            let (dt, gt, ht) = depth_field(c, ins, t, trial);
+            let ft = depth_field(c, ins, t, trial);
             evaluations += 1;
-            if dt >= depth {
+            if ft.depth >= f.depth {
                 moved = (trial[0] - s[0]).abs() > 1e-12 || (trial[1] - s[1]).abs() > 1e-12;
-                let rose = dt > depth;
+                moved &= ft.depth > f.depth || alpha == 1.0;
                 s = trial;
-                depth = dt;
-                g = gt;
-                hm = ht;
-                moved &= rose || alpha == 1.0;
+                f = ft;
                 break;
             }
             alpha *= 0.5;
@@ -263,7 +288,7 @@ pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, s
             break;
         }
     }
-    Deepest { depth, s, held: held_at(s, g), evaluations }
+    Deepest { field: f, s, held: held_at(s, f.grad), evaluations }
 }
 
 /// A circular arc of radius r within |u| ≤ w continued by its tangents (implant.rs), with its
@@ -421,7 +446,7 @@ mod tests {
                     for i in 0..=nx {
                         for k in 0..=nz {
                             let s = [x0 + (x1 - x0) * i as f64 / nx as f64, z0 + (z1 - z0) * k as f64 / nz as f64];
-                            let d = depth_field(&c, &ins, t, s).0;
+                            let d = depth_field(&c, &ins, t, s).depth;
                             if d > best.1 {
                                 best = (s, d);
                             }
@@ -441,10 +466,10 @@ mod tests {
                     let (fine, best) = scan(&t, side, 0.05e-3, Some((coarse, 1.0e-3)));
                     let (lo, hi) = if side == Side::Medial { ([-ap / 2.0, 0.0], [ap / 2.0, ml / 2.0]) } else { ([-ap / 2.0, -ml / 2.0], [ap / 2.0, 0.0]) };
                     let d = deepest(&c, &ins, &t, coarse, lo, hi);
-                    let at = format!("θ {theta}°, tilt {tilt}°, shift {shift} m, {side:?}: ascent {} µm at {:?} mm ({} evaluations), scan {} µm at {:?} mm", d.depth * 1e6, d.s.map(|v| v * 1e3), d.evaluations, best * 1e6, fine.map(|v| v * 1e3));
-                    assert!(d.depth >= best - 1e-12, "{at}");
+                    let at = format!("θ {theta}°, tilt {tilt}°, shift {shift} m, {side:?}: ascent {} µm at {:?} mm ({} evaluations), scan {} µm at {:?} mm", d.field.depth * 1e6, d.s.map(|v| v * 1e3), d.evaluations, best * 1e6, fine.map(|v| v * 1e3));
+                    assert!(d.field.depth >= best - 1e-12, "{at}");
                     if best > 0.0 {
-                        assert!(d.depth - best < 32e-9, "{at}");
+                        assert!(d.field.depth - best < 32e-9, "{at}");
                     }
                     assert!(d.evaluations <= 40, "{at}");
                     rim += d.held.iter().filter(|h| **h).count();

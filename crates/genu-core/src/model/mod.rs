@@ -9,9 +9,11 @@ pub mod spec;
 use crate::error::{Error, Result};
 use crate::force::bushing::Bushing;
 use crate::force::contact_ef::{foundation_modulus, FoundationContact};
+use crate::force::contact_analytic::AnalyticHertz;
 use crate::force::contact_hertz::{HertzContact, HertzParams};
 use crate::force::search::SampleSearch;
 use crate::geometry::height_grid::HeightGrid;
+use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
 use crate::force::friction::Friction;
 use crate::force::gravity::Gravity;
 use crate::force::ligament::{zero_load_length, Ligament};
@@ -1057,6 +1059,47 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             "hertz" => {
                 let k = ctx.positive(&required(&c.stiffness_n_per_mm_e, "stiffness_n_per_mm_e")?, &f("stiffness_n_per_mm_e"))?;
                 let e = ctx.positive(&required(&c.exponent, "exponent")?, &f("exponent"))?;
+                let analytic = match &c.geometry {
+                    None => false,
+                    Some(g) if g.get_ref() == "sampled" => false,
+                    Some(g) if g.get_ref() == "analytic" => true,
+                    Some(g) => return Err(ctx.err(g.span(), &f("geometry"), format!("expected 'sampled' or 'analytic', found '{}'", g.get_ref()))),
+                };
+                if analytic {
+                    let geometry = c.geometry.as_ref().expect("analytic is set by the key");
+                    let mesh_of = |i: usize| spec.body[i].mesh.as_ref().map(|m| m.get_ref().as_str()).unwrap_or("");
+                    let side = match mesh_of(si) {
+                        "builtin:insert_medial" => Side::Medial,
+                        "builtin:insert_lateral" => Side::Lateral,
+                        other => return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs a built-in insert half (builtin:insert_medial or builtin:insert_lateral) as the sampled body; '{}' has '{other}'", c.sampled.get_ref()))),
+                    };
+                    if mesh_of(ti) != "builtin:femoral_component" {
+                        return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the built-in femoral component (builtin:femoral_component) as the target; '{}' has '{}'", c.target.get_ref(), mesh_of(ti))));
+                    }
+                    if !matches!(bodies[tb].motion, Motion::Fixed) {
+                        return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs a fixed target body ('{}' moves)", c.target.get_ref())));
+                    }
+                    if c.sampled_side.is_some() || c.grid_mm.is_some() {
+                        return Err(ctx.err(geometry.span(), &f("geometry"), "'analytic' takes the insert half whole: sampled_side and grid_mm are for the sampled geometry"));
+                    }
+                    let ip = ImplantParams::default();
+                    let (ap, ml) = (ip.insert_ap * units::MM, ip.insert_ml * units::MM);
+                    let bounds = if side == Side::Medial { ([-ap / 2.0, 0.0], [ap / 2.0, ml / 2.0]) } else { ([-ap / 2.0, -ml / 2.0], [ap / 2.0, 0.0]) };
+                    let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max };
+                    forces.push(Box::new(AnalyticHertz::new(
+                        c.name.get_ref().clone(),
+                        sb,
+                        in_body,
+                        tb,
+                        parts[ti].in_body,
+                        CondyleSurface::new(&ip, side),
+                        InsertSurface::new(&ip, side),
+                        bounds,
+                        params,
+                        friction,
+                    )));
+                    continue;
+                }
                 let grid_mm = c.grid_mm.as_ref().map(|v| ctx.positive(v, &f("grid_mm"))).transpose()?.unwrap_or(1.0);
                 // the grid and its candidate search are built once per insert surface, in its
                 // mesh's frame, and moved rigidly to the part's place in its body

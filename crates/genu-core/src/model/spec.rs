@@ -251,6 +251,9 @@ pub struct ContactSpec {
     pub damping_ramp_mm: Option<Spanned<f64>>,
     /// Hertz: node spacing of the sampled surface's height grid (mm), default 1.
     pub grid_mm: Option<Spanned<f64>>,
+    /// Hertz: `sampled` (default: the sampled surface's interpolated depth against the target
+    /// mesh) or `analytic` (the built-in implant's surfaces in closed form).
+    pub geometry: Option<Spanned<String>>,
     /// Foundation: E (MPa).
     pub modulus_mpa: Option<Spanned<f64>>,
     /// Foundation: ν.

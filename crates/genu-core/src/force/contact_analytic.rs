@@ -1,0 +1,238 @@
+//! Hertz-type contact (thesis eq. 5, the law of [`super::contact_hertz`]) between the
+//! parametric implant's insert half (body A) and its condyle (body B, fixed), at the deepest
+//! point of the analytic surfaces ([`crate::geometry::implant_surface`]) instead of a sampled
+//! and interpolated one.
+//!
+//! **Penetration.** δ = max_s g(s), g(s) = −sd_B(X(s)) over the insert half's surface
+//! coordinates s = (x, z) ([`deepest`]), warm-started from the last evaluation's maximiser
+//! (from the dish centre after [`ForceElement::reset`]). One peak: the one the ascent follows.
+//!
+//! **Forces** (as the sampled contact's, for one point): F = max(0, K δ^e + STEP(δ, 0, 0,
+//! δ_max, C_max) δ̇) along the condyle's outward normal n at the point x = X(s*) fixed in A,
+//! from the potential U = K δ^(e+1)/(e+1). With a = ∂δ/∂q (the envelope theorem: the point
+//! fixed in A, a = (−n, −r × n) up to the sign convention of the loads) the stiffness is
+//!
+//! ```text
+//!     −K e δ^(e−1) a aᵀ − F (g_qq − g_qs G⁻¹ g_sq),    G = ∇²_s g,
+//!     ∂(∇_s g)_k/∂q = −(H X_k, r × (H X_k) + X_k × n)
+//! ```
+//!
+//! (g_qq the point's own: the condyle's curvature H and the lever's turning; g_qs the
+//! maximiser's motion with the pose, X_k the surface tangents turning with A; over the axes
+//! not held at the half's border). Friction ([`super::friction`]) acts at x.
+
+use super::friction::Friction;
+use super::contact_hertz::{HertzParams, HERTZ_OUTPUTS};
+use super::{Category, EvalContext, ForceElement};
+use crate::geometry::implant_surface::{deepest, CondyleSurface, InsertSurface};
+use crate::math::{step, Mat3, Vec3};
+use crate::mech::loads::{point_jt, Mat12, PointSum, Vec12};
+use crate::mech::{Loads, Pose};
+use std::sync::Mutex;
+
+/// An insert half ↔ condyle contact of the parametric implant, in closed form.
+#[derive(Debug)]
+pub struct AnalyticHertz {
+    /// Name (e.g. `medial`).
+    pub name: String,
+    /// The insert's body (A).
+    pub body_a: usize,
+    /// The insert part's frame in A's centre-of-mass frame.
+    pub insert_in_a: Pose,
+    /// The condyle's body (B; fixed).
+    pub body_b: usize,
+    /// The femoral component part's frame in B's centre-of-mass frame.
+    pub condyle_in_b: Pose,
+    /// The condyle's surface (femoral component frame).
+    pub condyle: CondyleSurface,
+    /// The insert half's surface (insert frame).
+    pub insert: InsertSurface,
+    /// The insert half's extent in (x, z) (m).
+    pub bounds: ([f64; 2], [f64; 2]),
+    /// Contact law.
+    pub params: HertzParams,
+    /// Friction, if any.
+    pub friction: Option<Friction>,
+    /// The last maximiser (warm start).
+    seed: Mutex<Option<[f64; 2]>>,
+}
+
+impl AnalyticHertz {
+    /// Creates the contact.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: String,
+        body_a: usize,
+        insert_in_a: Pose,
+        body_b: usize,
+        condyle_in_b: Pose,
+        condyle: CondyleSurface,
+        insert: InsertSurface,
+        bounds: ([f64; 2], [f64; 2]),
+        params: HertzParams,
+        friction: Option<Friction>,
+    ) -> AnalyticHertz {
+        AnalyticHertz { name, body_a, insert_in_a, body_b, condyle_in_b, condyle, insert, bounds, params, friction, seed: Mutex::new(None) }
+    }
+
+    /// The insert's frame in the condyle's, and each in the world, at these states.
+    fn frames(&self, ctx: &EvalContext) -> (Pose, Pose, Pose) {
+        let ta = ctx.states[self.body_a].pose.compose(&self.insert_in_a);
+        let tb = ctx.states[self.body_b].pose.compose(&self.condyle_in_b);
+        (tb.inverse().compose(&ta), ta, tb)
+    }
+}
+
+fn outer(m: &mut Mat12, s: f64, x: &Vec12, y: &Vec12, n: usize) {
+    for j in 0..n {
+        let sy = s * y[j];
+        for i in 0..n {
+            m[(i, j)] += x[i] * sy;
+        }
+    }
+}
+
+impl ForceElement for AnalyticHertz {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn category(&self) -> Category {
+        Category::Contact
+    }
+    fn outputs(&self) -> Vec<&'static str> {
+        HERTZ_OUTPUTS.to_vec()
+    }
+    fn sampled_body(&self) -> Option<usize> {
+        Some(self.body_a)
+    }
+    fn reset(&self) {
+        *self.seed.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+
+    fn clearance(&self, ctx: &EvalContext, _below: f64) -> Option<f64> {
+        let (t, _, _) = self.frames(ctx);
+        let d = deepest(&self.condyle, &self.insert, &t, [0.0, self.insert.zc], self.bounds.0, self.bounds.1);
+        Some(-d.field.depth)
+    }
+
+    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
+        out.fill(0.0);
+        let (t, ta, tb) = self.frames(ctx);
+        let seed = {
+            let mut s = self.seed.lock().unwrap_or_else(|e| e.into_inner());
+            let d = deepest(&self.condyle, &self.insert, &t, s.unwrap_or([0.0, self.insert.zc]), self.bounds.0, self.bounds.1);
+            *s = Some(d.s);
+            d
+        };
+        let f = seed.field;
+        let delta = f.depth;
+        if delta <= 0.0 {
+            return;
+        }
+        let (sa, sb) = (&ctx.states[self.body_a], &ctx.states[self.body_b]);
+        let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
+        // world: the point (fixed in A), the normal, the curvature and the tangents
+        let x = ta.apply(&f.point);
+        let n = tb.r * f.normal;
+        let h = tb.r * f.curvature * tb.r.transpose();
+        let tangents = [tb.r * f.tangents[0], tb.r * f.tangents[1]];
+        let (ra, rb) = (x - sa.pose.p, x - sb.pose.p);
+        // a = −∂δ/∂q: the generalised force's direction per unit F_n (B's half for a moving B)
+        let ta_n = ra.cross(&n);
+        let tb_n = rb.cross(&n);
+        let a = Vec12::from_column_slice(&[n.x, n.y, n.z, ta_n.x, ta_n.y, ta_n.z, -n.x, -n.y, -n.z, -tb_n.x, -tb_n.y, -tb_n.z]);
+        let HertzParams { k, e, c_max, d_max } = self.params;
+        let ddot = if ctx.damping {
+            let vel = Vec12::from_column_slice(&[sa.v.x, sa.v.y, sa.v.z, sa.w.x, sa.w.y, sa.w.z, sb.v.x, sb.v.y, sb.v.z, sb.w.x, sb.w.y, sb.w.z]);
+            -a.dot(&vel)
+        } else {
+            0.0
+        };
+        let kde = k * delta.powf(e);
+        let (cstep, _) = if ctx.damping { step(delta, 0.0, 0.0, d_max, c_max) } else { (0.0, 0.0) };
+        let fn_total = (kde + cstep * ddot).max(0.0);
+        loads.energy += k * delta.powf(e + 1.0) / (e + 1.0);
+        let jac = loads.want_jacobian;
+        // the point force F n at x, with its curvature stiffness F H (B fixed)
+        let mut unit = PointSum::default();
+        if jac {
+            unit.add(&ra, &n, &h);
+        } else {
+            unit.add_force(&ra, &n);
+        }
+        // (B is fixed: the model refuses a moving condyle, so B takes no loads)
+        unit.scaled(fn_total).apply(loads, da);
+        // friction at the point
+        let mut f_fric = Vec3::zeros();
+        let mut fric_jac = Mat3::zeros();
+        if let Some(fr) = &self.friction.map(|f| if ctx.stiction { f } else { f.without_stiction() }) {
+            let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
+            let pt = Mat3::identity() - n * n.transpose();
+            let (ft, j) = fr.force(fn_total, &(pt * vrel));
+            f_fric = ft;
+            fric_jac = j * pt;
+            loads.force_q(da, &ra, &ft);
+            loads.force_q(db, &rb, &(-ft));
+        }
+        let xa = sa.pose.inverse_apply(&x);
+        let na = sa.pose.r.transpose() * n;
+        out.copy_from_slice(&[fn_total, delta * 1e3, xa.x * 1e3, xa.y * 1e3, xa.z * 1e3, f_fric.norm(), na.x, na.y, na.z]);
+        if !jac || fn_total <= 0.0 {
+            return;
+        }
+        // −K e δ^(e−1) a aᵀ, and the maximiser's motion F C G⁻¹ Cᵀ over the free axes, with
+        // C_k = (H X_k, r × (H X_k) + X_k × n) (A's half; B is fixed)
+        let nn = 6;
+        let mut kk = Mat12::zeros();
+        outer(&mut kk, -(k * e * delta.powf(e - 1.0)), &a, &a, nn);
+        let c: [Vec12; 2] = tangents.map(|xk| {
+            let hx = h * xk;
+            let rot = ra.cross(&hx) + xk.cross(&n);
+            let mut v = Vec12::zeros();
+            v.fixed_rows_mut::<3>(0).copy_from(&hx);
+            v.fixed_rows_mut::<3>(3).copy_from(&rot);
+            v
+        });
+        let [g00, g01, g11] = f.hess;
+        match seed.held {
+            [false, false] => {
+                let det = g00 * g11 - g01 * g01;
+                if g00 < 0.0 && det > 0.0 {
+                    let (i00, i01, i11) = (g11 / det, -g01 / det, g00 / det);
+                    outer(&mut kk, fn_total * i00, &c[0], &c[0], nn);
+                    outer(&mut kk, fn_total * i01, &c[0], &c[1], nn);
+                    outer(&mut kk, fn_total * i01, &c[1], &c[0], nn);
+                    outer(&mut kk, fn_total * i11, &c[1], &c[1], nn);
+                }
+            }
+            [h0, h1] => {
+                for (ax, held, gaa) in [(0, h0, g00), (1, h1, g11)] {
+                    if !held && gaa < 0.0 {
+                        outer(&mut kk, fn_total / gaa, &c[ax], &c[ax], nn);
+                    }
+                }
+            }
+        }
+        Loads::add_pair(&mut loads.k, [da, None], &kk);
+        if cstep != 0.0 {
+            let mut dd = Mat12::zeros();
+            outer(&mut dd, -cstep, &a, &a, nn);
+            Loads::add_pair(&mut loads.d, [da, None], &dd);
+        }
+        if self.friction.is_some() {
+            let mut gc = Vec12::zeros();
+            gc.fixed_rows_mut::<6>(0).copy_from(&(point_jt(&ra) * f_fric));
+            if f_fric != Vec3::zeros() {
+                if cstep != 0.0 {
+                    let mut df = Mat12::zeros();
+                    outer(&mut df, -(cstep / fn_total), &gc, &a, nn);
+                    Loads::add_pair(&mut loads.d, [da, None], &df);
+                }
+                let mut dk = Mat12::zeros();
+                outer(&mut dk, -(k * e * delta.powf(e - 1.0) / fn_total), &gc, &a, nn);
+                Loads::add_pair(&mut loads.k, [da, None], &dk);
+            }
+            loads.damping_pair(da, &ra, db, &rb, &fric_jac);
+        }
+    }
+}
