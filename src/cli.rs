@@ -405,7 +405,8 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let done = AtomicUsize::new(0);
     // per configuration: its block of the long CSV (written in the workers) and, where the
     // dynamic solver stood in, why the quasi-static one did not do
-    let results: Vec<std::sync::Mutex<Option<(crate::output::Block, Option<String>)>>> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    type Slot = std::sync::Mutex<Option<(crate::output::Block, Option<String>)>>;
+    let results: Vec<Slot> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let t = Instant::now();
     let total = configs.len();
     // the progress bar redraws in place only on a terminal

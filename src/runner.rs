@@ -450,7 +450,8 @@ mod tests {
 
     /// A finished run's progress is its last angle in the solver that produced it: the
     /// quasi-static one for the balanced knee; the dynamic one where the quasi-static solver
-    /// stalls (4° valgus, 3° posterior slope, +1.5 mm: at 13°) and it stood in.
+    /// stalls (the sampled geometry at 4° valgus, 3° posterior slope, +1.5 mm: at 13°) and it
+    /// stood in.
     #[test]
     fn progress_names_the_solver_and_the_angle() {
         let text = Arc::new(Source::builtin());
@@ -461,6 +462,10 @@ mod tests {
         let p = runner.progress().expect("the newest run's progress");
         assert_eq!(p.phase.map(|ph| (ph.solver, ph.start_deg, ph.step_deg)), Some((Solver::QuasiStatic, 5.0, 1.0)));
         assert_eq!(p.driver_deg, Some(110.0));
+        // the stall is on the sampled geometry (the shipped analytic contact converges there)
+        let sampled = Source { text: Source::builtin().text.replace("geometry = \"analytic\"", "geometry = \"sampled\""), ..Source::builtin() };
+        let runner = Runner::spawn(Arc::new(sampled), || {});
+        let wait = |g: u64| answer_to(&runner, None, g);
         let stall = Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 };
         let g = runner.request(Request { variation: stall, release_pct: Vec::new() }, true);
         wait(g);

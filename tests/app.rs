@@ -244,7 +244,9 @@ fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() 
     // a 1.5 mm thicker insert under a 4° valgus tray with 3° more posterior slope: the tibia
     // rests on the medial contact alone (360 N) and Newton stagnates at 13°
     // (docs/validation.md); the app shows the dynamic solver's flexion instead of an error
-    let mut h = harness();
+    // (on the sampled geometry: the shipped analytic contact converges there)
+    let sampled = Source { text: Source::builtin().text.replace("geometry = \"analytic\"", "geometry = \"sampled\""), ..Source::builtin() };
+    let mut h = harness_on(sampled);
     h.run();
     h.state_mut().set_variation(genu_core::model::Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 });
     h.run();
@@ -328,19 +330,21 @@ fn a_failed_run_shows_its_error_and_keeps_the_last_good_result() {
 
 /// The app on a model file of the user's: its meshes are found next to it, not in the
 /// working folder. Here the shipped knee with its medial insert half read from an OBJ file
-/// beside the model (the mesh genu generates): the app shows the built-in model's results.
+/// beside the model (the mesh genu generates): the app shows the built-in model's results on
+/// the same, sampled, geometry.
 #[test]
 fn the_app_runs_a_model_file_with_its_meshes_beside_it() {
     let dir = std::env::temp_dir().join(format!("genu-app-model-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let half = genu_core::model::builtin_mesh("insert_medial").unwrap();
     std::fs::write(dir.join("medial.obj"), half.to_obj_mm("medial insert half")).unwrap();
-    let text = Source::builtin().text.replacen("mesh = \"builtin:insert_medial\"", "mesh = \"medial.obj\"", 1);
+    // a mesh from a file is sampled (the closed form is the built-in implant's only)
+    let text = Source::builtin().text.replacen("mesh = \"builtin:insert_medial\"", "mesh = \"medial.obj\"", 1).replace("geometry = \"analytic\"", "geometry = \"sampled\"");
     assert!(text.contains("medial.obj"));
     let file = dir.join("own.toml");
     let mut own = harness_on(Source { text, name: file.display().to_string(), base: dir.clone() });
     own.run();
-    let mut builtin = harness();
+    let mut builtin = harness_on(Source { text: Source::builtin().text.replace("geometry = \"analytic\"", "geometry = \"sampled\""), ..Source::builtin() });
     builtin.run();
     let a = builtin.state().current().expect("a result").record.clone();
     let b = own.state().current().expect("the file's result, not an error").record.clone();

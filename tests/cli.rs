@@ -14,6 +14,16 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
+/// The shipped model on the sampled geometry (the insert's 1 mm grid against the component's
+/// mesh), written into `dir`: where its quasi-static solver stalls (4° valgus, 3° posterior
+/// slope, +1.5 mm at 13°) the shipped analytic contact converges.
+fn sampled_model(dir: &Path) -> PathBuf {
+    let shipped = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml")).unwrap();
+    let path = dir.join("sampled.toml");
+    std::fs::write(&path, shipped.replace("geometry = \"analytic\"", "geometry = \"sampled\"")).unwrap();
+    path
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -101,16 +111,19 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
 
 #[test]
 fn a_stalled_quasi_static_run_names_the_angle_writes_nothing_and_points_to_the_dynamic_solver() {
-    // 4° valgus, 3° more posterior slope, a 1.5 mm thicker insert: Newton stagnates at 13°,
-    // the medial condyle alone at 360 N (docs/validation.md); the dynamic solver gets through
+    // 4° valgus, 3° more posterior slope, a 1.5 mm thicker insert on the sampled geometry:
+    // Newton stagnates at 13°, the medial condyle alone at 360 N (docs/validation.md); the
+    // dynamic solver gets through
     let d = tmp("stall");
     let out = d.join("run.csv");
-    let o = genu(&["simulate", "--varus=-4", "--slope", "3", "--thickness", "1.5", "--out", out.to_str().unwrap()]);
+    let model = sampled_model(&d);
+    let model = model.to_str().unwrap();
+    let o = genu(&["simulate", "--model", model, "--varus=-4", "--slope", "3", "--thickness", "1.5", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(e.contains("did not converge at driver 13.0°") && e.contains("--solver dynamic"), "{e}");
     assert!(!out.exists() && !d.join("run.csv.json").exists(), "a failed run left files");
-    let o = genu(&["simulate", "--varus=-4", "--slope", "3", "--thickness", "1.5", "--solver", "dynamic", "--out", out.to_str().unwrap()]);
+    let o = genu(&["simulate", "--model", model, "--varus=-4", "--slope", "3", "--thickness", "1.5", "--solver", "dynamic", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 1 + 106);
     let _ = std::fs::remove_dir_all(&d);
@@ -151,12 +164,14 @@ fn calibrate_reports_each_bundle_and_reproduces_the_shipped_model() {
 
 #[test]
 fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero() {
-    // 4° valgus, 3° posterior slope, +1.5 mm stalls at 13° (quasi-static); the same slope and
-    // insert without the valgus tray converge. The issue: a failed configuration is marked in
-    // its rows while the others complete, and the exit code is non-zero
+    // on the sampled geometry 4° valgus, 3° posterior slope, +1.5 mm stalls at 13°
+    // (quasi-static); the same slope and insert without the valgus tray converge. The issue: a
+    // failed configuration is marked in its rows while the others complete, and the exit code
+    // is non-zero
     let d = tmp("sweep-fail");
     let out = d.join("s.csv");
-    let o = genu(&["sweep", "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--out", out.to_str().unwrap()]);
+    let model = sampled_model(&d);
+    let o = genu(&["sweep", "--model", model.to_str().unwrap(), "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("1 of 2 configurations failed (marked in the status column)"), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
@@ -273,14 +288,16 @@ fn the_app_and_the_render_say_what_is_wrong_with_a_model_file_before_anything_op
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// `--solver auto`: the quasi-static solver, and the dynamic one where it stalls (4° valgus,
-/// 3° posterior slope, +1.5 mm: at 13°) — a complete run, the same rows as `--solver dynamic`,
+/// `--solver auto`: the quasi-static solver, and the dynamic one where it stalls (on the
+/// sampled geometry, 4° valgus, 3° posterior slope, +1.5 mm: at 13°) — a complete run, the same rows as `--solver dynamic`,
 /// and the sidecar says which solver ran and why; a sweep completes every configuration, exits
 /// 0 and names the one the dynamic solver stood in for.
 #[test]
 fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stalls() {
     let d = tmp("auto");
-    let stall = ["--varus=-4", "--slope", "3", "--thickness", "1.5"];
+    let model = sampled_model(&d);
+    let model = model.to_str().unwrap();
+    let stall = ["--model", model, "--varus=-4", "--slope", "3", "--thickness", "1.5"];
     let (auto, dynamic) = (d.join("auto.csv"), d.join("dynamic.csv"));
     let o = genu(&[&["simulate"][..], &stall, &["--solver", "auto", "--out", auto.to_str().unwrap()]].concat());
     assert!(o.status.success(), "{}", stderr(&o));
@@ -296,15 +313,15 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     assert!(meta["run"]["quasi_static_failure"].as_str().unwrap().contains("did not converge at driver 13.0°"));
     // where the quasi-static solver converges, auto is the quasi-static run
     let (plain, qs) = (d.join("plain.csv"), d.join("qs.csv"));
-    assert!(genu(&["simulate", "--solver", "auto", "--out", plain.to_str().unwrap()]).status.success());
-    assert!(genu(&["simulate", "--out", qs.to_str().unwrap()]).status.success());
+    assert!(genu(&["simulate", "--model", model, "--solver", "auto", "--out", plain.to_str().unwrap()]).status.success());
+    assert!(genu(&["simulate", "--model", model, "--out", qs.to_str().unwrap()]).status.success());
     assert_eq!(std::fs::read_to_string(&plain).unwrap(), std::fs::read_to_string(&qs).unwrap());
     let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("plain.csv.json")).unwrap()).unwrap();
     assert_eq!(meta["solver"]["kind"], "quasi-static");
     assert!(meta["run"]["quasi_static_failure"].is_null());
     // a sweep: both configurations complete, the stalled one by the dynamic solver
     let sweep = d.join("s.csv");
-    let o = genu(&["sweep", "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--solver", "auto", "--out", sweep.to_str().unwrap()]);
+    let o = genu(&["sweep", "--model", model, "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--solver", "auto", "--out", sweep.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("configuration varus -4 slope 3 thickness 1.5: the dynamic solver stood in"), "{}", stderr(&o));
     let text = std::fs::read_to_string(&sweep).unwrap();
@@ -317,7 +334,7 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     assert_eq!(standin.len(), 1);
     assert_eq!(standin[0]["variation"]["varus_deg"], -4.0);
     // and without auto, the failure's message says what auto would do
-    let o = genu(&["sweep", "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--out", d.join("q.csv").to_str().unwrap()]);
+    let o = genu(&["sweep", "--model", model, "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--out", d.join("q.csv").to_str().unwrap()]);
     assert!(!o.status.success() && stderr(&o).contains("--solver auto lets the dynamic solver stand in"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&d);
 }

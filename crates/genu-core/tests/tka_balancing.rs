@@ -27,6 +27,20 @@ fn model(v: Variation) -> Model {
     Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap()
 }
 
+/// A model's text with its contacts on the sampled geometry (the insert's 1 mm grid against
+/// the component's mesh) instead of the built-in implant's closed form.
+fn sampled(text: &str) -> String {
+    assert!(text.contains("geometry = \"analytic\""));
+    text.replace("geometry = \"analytic\"", "geometry = \"sampled\"")
+}
+
+/// The shipped model on the sampled geometry, with an implant variation.
+fn sampled_model(v: Variation) -> Model {
+    let path = model_path();
+    let text = sampled(&std::fs::read_to_string(&path).unwrap());
+    Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap()
+}
+
 fn flex(v: Variation) -> (Model, Record) {
     let model = model(v);
     let rec = run(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic)).unwrap();
@@ -164,8 +178,9 @@ fn every_row_carries_the_residual_of_its_own_loads() {
 
 #[test]
 fn a_stalled_run_keeps_the_angles_solved_before_the_stall() {
-    // 4° valgus, 3° posterior slope, +1.5 mm: Newton stagnates at 13° (docs/validation.md)
-    let model = model(Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 });
+    // 4° valgus, 3° posterior slope, +1.5 mm on the sampled geometry: Newton stagnates at 13°
+    // (docs/validation.md; the shipped analytic contact converges there)
+    let model = sampled_model(Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 });
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let p = genu_core::scenario::passive_flexion::run_keeping(&model, &opts, &|| false);
     assert_eq!(p.failed_at_deg, Some(13.0));
@@ -213,7 +228,8 @@ fn a_one_piece_insert_split_by_plane_matches_the_two_halves() {
     let mut whole = builtin_mesh("insert_medial").unwrap();
     whole.append(&builtin_mesh("insert_lateral").unwrap());
     std::fs::write(dir.join("insert.obj"), whole.to_obj_mm("both insert halves")).unwrap();
-    let shipped = std::fs::read_to_string(model_path()).unwrap();
+    // an insert from a file is sampled, as are the halves it is compared with
+    let shipped = sampled(&std::fs::read_to_string(model_path()).unwrap());
     // the two insert bodies become one, welded to the tray once; each contact samples its side
     // of the sagittal plane z = 0 (z is medial in this left knee's tibia frame)
     let (start, end) = (shipped.find("[[body]]\nname = \"insert_medial\"").unwrap(), shipped.find("[[body]]\nname = \"shank\"").unwrap());
@@ -233,15 +249,17 @@ fn a_one_piece_insert_split_by_plane_matches_the_two_halves() {
     let split = Model::from_str(&text, "one_piece.toml", &dir).unwrap_or_else(|e| panic!("{e}"));
     let b = run(&split, &FlexionOptions::from_model(&split, Solver::QuasiStatic)).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
-    let (_, a) = flex(Variation::default());
+    let halves = sampled_model(Variation::default());
+    let a = run(&halves, &FlexionOptions::from_model(&halves, Solver::QuasiStatic)).unwrap();
     assert_eq!(a.rows.len(), b.rows.len());
     let mut cols: Vec<String> = MCL.iter().chain(&LCL).map(|n| format!("{n}_force_N")).collect();
     cols.extend(["medial_contact_N", "lateral_contact_N"].map(String::from));
     for col in &cols {
         for (k, (x, y)) in a.values(col).unwrap().iter().zip(b.values(col).unwrap()).enumerate() {
-            // Newton stops at |Q| < 1e-3 N: the two runs agree far closer than their stopping
-            // tolerance unless a compartment sampled other triangles (newtons)
-            assert!((x - y).abs() <= 1e-3, "{col} at row {k}: halves {x:.6} N, one piece {y:.6} N");
+            // Newton stops each run within |Q| < 1e-3 N of its equilibrium, so the two agree
+            // to about twice that (measured: 1.1e-3 N at most) unless a compartment sampled
+            // other triangles (newtons)
+            assert!((x - y).abs() <= 2e-3, "{col} at row {k}: halves {x:.6} N, one piece {y:.6} N");
         }
     }
 }

@@ -176,7 +176,7 @@ impl ForceElement for AnalyticHertz {
         }
         let xa = sa.pose.inverse_apply(&x);
         let na = sa.pose.r.transpose() * n;
-        out.copy_from_slice(&[fn_total, delta * 1e3, xa.x * 1e3, xa.y * 1e3, xa.z * 1e3, f_fric.norm(), na.x, na.y, na.z]);
+        out[..HERTZ_OUTPUTS.len()].copy_from_slice(&[fn_total, delta * 1e3, xa.x * 1e3, xa.y * 1e3, xa.z * 1e3, f_fric.norm(), na.x, na.y, na.z]);
         if !jac || fn_total <= 0.0 {
             return;
         }

@@ -1071,10 +1071,10 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                     let side = match mesh_of(si) {
                         "builtin:insert_medial" => Side::Medial,
                         "builtin:insert_lateral" => Side::Lateral,
-                        other => return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs a built-in insert half (builtin:insert_medial or builtin:insert_lateral) as the sampled body; '{}' has '{other}'", c.sampled.get_ref()))),
+                        other => return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs a built-in insert half (builtin:insert_medial or builtin:insert_lateral) as the sampled body; '{}' has '{other}' (geometry = \"sampled\" samples any mesh)", c.sampled.get_ref()))),
                     };
                     if mesh_of(ti) != "builtin:femoral_component" {
-                        return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the built-in femoral component (builtin:femoral_component) as the target; '{}' has '{}'", c.target.get_ref(), mesh_of(ti))));
+                        return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the built-in femoral component (builtin:femoral_component) as the target; '{}' has '{}' (geometry = \"sampled\" samples any mesh)", c.target.get_ref(), mesh_of(ti))));
                     }
                     if !matches!(bodies[tb].motion, Motion::Fixed) {
                         return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs a fixed target body ('{}' moves)", c.target.get_ref())));
