@@ -9,7 +9,10 @@
 //! (docs/performance.md). Once the control is let go ([`Runner::settle`])
 //! the run in progress goes on at full speed — the same run, so the result is the same bit
 //! for bit whatever the pace — and the frame that lets go may wait a little for it
-//! ([`Runner::settle_and_wait`]) rather than leave it to the frame after.
+//! ([`Runner::settle_and_wait`]) rather than leave it to the frame after. A run expected to
+//! be quick (the last one's compute time within a frame's small budget: ≈ 2 ms for the
+//! built-in knee) is let go at once by the frame that asked for it, which waits for it
+//! ([`Runner::wait_if_quick`]) and draws its result itself.
 
 use crate::view3d::Scene;
 use genu_core::model::{Model, Variation};
@@ -336,6 +339,18 @@ impl Runner {
             last = Some(o);
         }
         last
+    }
+
+    /// For the frame that changes a control: if the newest request's run is expected to take
+    /// no longer than `budget` (the last run's compute time), lets it go at full speed and
+    /// waits for it ([`Runner::settle_and_wait`]), so that this frame draws its result; a
+    /// longer run (the dynamic solver standing in) keeps the live pace, and this only polls.
+    pub fn wait_if_quick(&self, budget: Duration) -> Option<Outcome> {
+        let last = *self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner());
+        match last {
+            Some(total_us) if Duration::from_micros(total_us) <= budget => self.settle_and_wait(budget),
+            _ => self.poll(),
+        }
     }
 
     fn wake_pause(&self) {

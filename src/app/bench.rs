@@ -2,10 +2,10 @@
 //! the app drags the varus/valgus control itself, as a user's hand would (a new value each
 //! frame for 1.5 s, sweeping ±4°), then lets go and waits for the result of the last value;
 //! after the given number of such cycles it prints the frame intervals while dragging and the
-//! latency to the frame that draws the last value's result (taken when that frame has built
-//! its contents, after any wait for the result) — from the frame that set the value (when it
-//! sent the request), and from the start of the next frame, the one letting go — and closes
-//! the window. After letting go it asks for no frames of its own: as with a real hand off the
+//! latency to the frame that draws the last value's result (taken when that frame has its
+//! result, after any wait for it, before the plots are built) — from the frame that set the
+//! value (when it sent the request; 0 … the wait if that frame draws the result itself), and
+//! from the start of the next frame, the one letting go — and closes the window. After letting go it asks for no frames of its own: as with a real hand off the
 //! mouse, the next frame is the one the finished run asks for.
 
 use std::time::Instant;
@@ -30,6 +30,9 @@ pub struct UiBench {
     latency_ms: Vec<f64>,
     /// From the frame letting go to the frame drawing the result.
     after_release_ms: Vec<f64>,
+    /// When the frame that set the last value had its result itself: the time from setting
+    /// it to having it (ms).
+    own_frame_ms: Option<f64>,
 }
 
 impl UiBench {
@@ -37,7 +40,7 @@ impl UiBench {
     pub fn from_env() -> Option<UiBench> {
         let cycles: usize = std::env::var("GENU_UI_BENCH").ok()?.parse().ok()?;
         let now = Instant::now();
-        Some(UiBench { cycles: cycles.max(1), started: now, last_frame: None, drag_started: now, released: None, frame_start: now, last_set: None, frame_ms: Vec::new(), latency_ms: Vec::new(), after_release_ms: Vec::new() })
+        Some(UiBench { cycles: cycles.max(1), started: now, last_frame: None, drag_started: now, released: None, frame_start: now, last_set: None, frame_ms: Vec::new(), latency_ms: Vec::new(), after_release_ms: Vec::new(), own_frame_ms: None })
     }
 
     /// Marks the start of a frame (before anything in it may wait).
@@ -49,6 +52,15 @@ impl UiBench {
     /// time between the two calls).
     pub fn drags(&self) -> bool {
         self.released.is_none() && self.drag_started.elapsed().as_secs_f64() <= DRAG_S
+    }
+
+    /// In a frame that set a value ([`UiBench::frame`] returned it), after it asked for the
+    /// value's run and waited for it: whether it has the result to draw.
+    pub fn set_value_shown(&mut self, shown: bool) {
+        self.own_frame_ms = match (shown, self.last_set) {
+            (true, Some(t)) => Some(t.elapsed().as_secs_f64() * 1e3),
+            _ => None,
+        };
     }
 
     /// One frame: returns the varus value to set while dragging, `None` otherwise. `shown` is
@@ -74,8 +86,17 @@ impl UiBench {
             None => None,
             Some(r) => {
                 if shown {
-                    self.latency_ms.push((now - self.last_set.unwrap_or(r)).as_secs_f64() * 1e3);
-                    self.after_release_ms.push((now - r).as_secs_f64() * 1e3);
+                    // the frame that set the last value drew its result itself, or this one does
+                    match self.own_frame_ms.take() {
+                        Some(own) => {
+                            self.latency_ms.push(own);
+                            self.after_release_ms.push(0.0);
+                        }
+                        None => {
+                            self.latency_ms.push((now - self.last_set.unwrap_or(r)).as_secs_f64() * 1e3);
+                            self.after_release_ms.push((now - r).as_secs_f64() * 1e3);
+                        }
+                    }
                     if self.latency_ms.len() >= self.cycles {
                         self.report();
                         ctx.send_viewport_cmd(egui::ViewportCommand::Close);

@@ -36,6 +36,11 @@ fn status_text(p: Option<crate::runner::Progress>) -> String {
 /// next comes that much sooner).
 const RELEASE_WAIT: std::time::Duration = std::time::Duration::from_millis(16);
 
+/// The frame that changes a control waits at most this long for its run, if the last run
+/// took no longer (a quasi-static flexion of the built-in knee: ≈ 2 ms), so that it draws the
+/// result itself instead of leaving it to the next frame.
+const LIVE_WAIT: std::time::Duration = std::time::Duration::from_millis(8);
+
 /// Force unit shown to the user.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ForceUnit {
@@ -325,6 +330,43 @@ impl eframe::App for GenuApp {
             ui.separator();
             self.view_ui(ui, frame);
         });
+        // a control changed in this frame (by the user, or by the bench's hand): its run is
+        // asked for now, before the plots are built, and a quick one waited for, so that this
+        // frame draws its result
+        let held = ui.input(|i| i.pointer.any_down());
+        let mut asked = false;
+        if let Some(Command::Simulate(req)) = command.take() {
+            self.submit(req, !held);
+            asked = true;
+        }
+        let mut bench_dragging = false;
+        let shown = !self.waiting && self.last_request.as_ref().is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r));
+        if let Some(v) = self.bench.as_mut().and_then(|b| b.frame(ui.ctx(), shown)) {
+            bench_dragging = true;
+            if v != self.controls.varus_deg {
+                self.controls.varus_deg = v;
+                let req = self.controls.current_request();
+                self.submit(req, false);
+                asked = true;
+            }
+        }
+        if asked && self.waiting {
+            if let Backend::Thread(r) = &self.backend {
+                if let Some(o) = r.wait_if_quick(LIVE_WAIT) {
+                    let newest = o.generation == r.generation();
+                    self.accept(o);
+                    self.waiting = !newest;
+                    // a run let go at full speed counts as settled
+                    self.settled_sent |= newest;
+                }
+            }
+        }
+        if bench_dragging {
+            let shown = !self.waiting && self.last_request.as_ref().is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r));
+            if let Some(b) = self.bench.as_mut() {
+                b.set_value_shown(shown);
+            }
+        }
         let configuration = self.current.as_ref().map(|s| summary::configuration(&s.request)).unwrap_or_default();
         let regions = std::mem::take(&mut self.regions);
         let mut next_regions = Vec::new();
@@ -344,21 +386,6 @@ impl eframe::App for GenuApp {
             next_regions.push(("3d_view", r));
         }
         self.regions = next_regions;
-        // a control is still moving while a pointer button is held (a slider dragged)
-        let held = ui.input(|i| i.pointer.any_down());
-        if let Some(Command::Simulate(req)) = command {
-            self.submit(req, !held);
-        }
-        let shown = !self.waiting && self.last_request.as_ref().is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r));
-        let mut bench_dragging = false;
-        if let Some(v) = self.bench.as_mut().and_then(|b| b.frame(ui.ctx(), shown)) {
-            bench_dragging = true;
-            if v != self.controls.varus_deg {
-                self.controls.varus_deg = v;
-                let req = self.controls.current_request();
-                self.submit(req, false);
-            }
-        }
         // let go in this frame (the bench's drag can end between the frame's start and here):
         // the run goes on at full speed
         if self.let_go(held, bench_dragging) {
