@@ -15,6 +15,13 @@ fn harness() -> Harness<'static, GenuApp> {
     harness_on(Source::builtin())
 }
 
+/// The built-in model on the sampled geometry (the insert's grid against the component's mesh)
+/// instead of the implant's closed form: as a model file with its own meshes is computed.
+fn sampled_builtin() -> Source {
+    let b = Source::builtin();
+    Source { text: b.text.replace("geometry = \"analytic\"", "geometry = \"sampled\""), ..b }
+}
+
 fn harness_on(source: Source) -> Harness<'static, GenuApp> {
     Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))
@@ -245,8 +252,7 @@ fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() 
     // rests on the medial contact alone (360 N) and Newton stagnates at 13°
     // (docs/validation.md); the app shows the dynamic solver's flexion instead of an error
     // (on the sampled geometry: the shipped analytic contact converges there)
-    let sampled = Source { text: Source::builtin().text.replace("geometry = \"analytic\"", "geometry = \"sampled\""), ..Source::builtin() };
-    let mut h = harness_on(sampled);
+    let mut h = harness_on(sampled_builtin());
     h.run();
     h.state_mut().set_variation(genu_core::model::Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 });
     h.run();
@@ -339,12 +345,12 @@ fn the_app_runs_a_model_file_with_its_meshes_beside_it() {
     let half = genu_core::model::builtin_mesh("insert_medial").unwrap();
     std::fs::write(dir.join("medial.obj"), half.to_obj_mm("medial insert half")).unwrap();
     // a mesh from a file is sampled (the closed form is the built-in implant's only)
-    let text = Source::builtin().text.replacen("mesh = \"builtin:insert_medial\"", "mesh = \"medial.obj\"", 1).replace("geometry = \"analytic\"", "geometry = \"sampled\"");
+    let text = sampled_builtin().text.replacen("mesh = \"builtin:insert_medial\"", "mesh = \"medial.obj\"", 1);
     assert!(text.contains("medial.obj"));
     let file = dir.join("own.toml");
     let mut own = harness_on(Source { text, name: file.display().to_string(), base: dir.clone() });
     own.run();
-    let mut builtin = harness_on(Source { text: Source::builtin().text.replace("geometry = \"analytic\"", "geometry = \"sampled\""), ..Source::builtin() });
+    let mut builtin = harness_on(sampled_builtin());
     builtin.run();
     let a = builtin.state().current().expect("a result").record.clone();
     let b = own.state().current().expect("the file's result, not an error").record.clone();

@@ -173,6 +173,20 @@ impl GenuApp {
         }
     }
 
+    /// Takes a finished run's outcome from the worker, whose newest request is `newest`:
+    /// shows it, and waits no longer if it answers that request. Returns whether it does.
+    fn receive(&mut self, o: Outcome, newest: u64) -> bool {
+        let answers = o.generation == newest;
+        self.accept(o);
+        self.waiting = !answers;
+        answers
+    }
+
+    /// Whether the result on screen answers the last request.
+    fn shown(&self) -> bool {
+        !self.waiting && self.last_request.as_ref().is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r))
+    }
+
     fn accept(&mut self, o: Outcome) {
         match o.result {
             Ok(run) => {
@@ -297,9 +311,8 @@ impl eframe::App for GenuApp {
                 r.poll()
             };
             if let Some(o) = outcome {
-                let newest = o.generation == r.generation();
-                self.accept(o);
-                self.waiting = !newest;
+                let newest = r.generation();
+                self.receive(o, newest);
             }
         }
         let status = match (&self.backend, self.waiting) {
@@ -340,7 +353,7 @@ impl eframe::App for GenuApp {
             asked = true;
         }
         let mut bench_dragging = false;
-        let shown = !self.waiting && self.last_request.as_ref().is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r));
+        let shown = self.shown();
         if let Some(v) = self.bench.as_mut().and_then(|b| b.frame(ui.ctx(), shown)) {
             bench_dragging = true;
             if v != self.controls.varus_deg {
@@ -353,16 +366,14 @@ impl eframe::App for GenuApp {
         if asked && self.waiting {
             if let Backend::Thread(r) = &self.backend {
                 if let Some(o) = r.wait_if_quick(LIVE_WAIT) {
-                    let newest = o.generation == r.generation();
-                    self.accept(o);
-                    self.waiting = !newest;
+                    let newest = r.generation();
                     // a run let go at full speed counts as settled
-                    self.settled_sent |= newest;
+                    self.settled_sent |= self.receive(o, newest);
                 }
             }
         }
         if bench_dragging {
-            let shown = !self.waiting && self.last_request.as_ref().is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r));
+            let shown = self.shown();
             if let Some(b) = self.bench.as_mut() {
                 b.set_value_shown(shown);
             }

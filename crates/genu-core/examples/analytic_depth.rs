@@ -22,8 +22,8 @@ use std::path::Path;
 use std::time::Instant;
 
 /// The deepest point by `implant_surface::deepest`: (depth, maximiser, field evaluations).
-fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &Pose, s: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> (f64, [f64; 2], usize) {
-    let d = genu_core::geometry::implant_surface::deepest(c, ins, t, s, lo, hi);
+fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &Pose, s: [f64; 2]) -> (f64, [f64; 2], usize) {
+    let d = genu_core::geometry::implant_surface::deepest(c, ins, t, s);
     (d.field.depth, d.s, d.evaluations)
 }
 
@@ -98,9 +98,7 @@ fn main() {
             let tp = st[pt.body].pose.compose(&pt.in_body);
             let side = if *sign > 0.0 { Side::Medial } else { Side::Lateral };
             let (c, ins) = (CondyleSurface::new(&p, side), InsertSurface::new(&p, side));
-            let (ap, ml) = (p.insert_ap * 1e-3, p.insert_ml * 1e-3);
-            let (lo, hi) = if *sign > 0.0 { ([-ap / 2.0, 0.0], [ap / 2.0, ml / 2.0]) } else { ([-ap / 2.0, -ml / 2.0], [ap / 2.0, 0.0]) };
-            let (da, s, it) = deepest(&c, &ins, &tp, [0.0, ins.zc], lo, hi);
+            let (da, s, it) = deepest(&c, &ins, &tp, [0.0, ins.zc]);
             // contact points in the sampled body's COM frame (mm): the analytic point
             let (h, ..) = ins.height(s[0], s[1]);
             let x_world = tp.apply(&Vec3::new(s[0], h, s[1]));
@@ -128,7 +126,7 @@ fn main() {
         // a pose moving by ≈ 1 µm per call, as between Newton iterates
         let dp = Vec3::new(1e-6 * ((k % 7) as f64 - 3.0), 1e-6 * ((k % 5) as f64 - 2.0), 0.0);
         let t = Pose { r: tp.r, p: tp.p + dp };
-        let (d, s2, it) = deepest(&c, &ins, &t, s, [-23e-3, 0.0], [23e-3, 35e-3]);
+        let (d, s2, it) = deepest(&c, &ins, &t, s);
         s = s2;
         acc += d;
         iters += it;

@@ -3,6 +3,7 @@
 //! forces, its agreement with the sampled contact over the passive flexion, and the errors of
 //! a model that asks for it without the built-in implant.
 
+mod common;
 use genu_core::mech::Loads;
 use genu_core::model::{Model, Variation};
 use genu_core::scenario::passive_flexion::{run, FlexionOptions, Solver};
@@ -13,18 +14,7 @@ const MODEL: &str = include_str!("../../../assets/models/tka_balancing.toml");
 
 /// The shipped model with each contact's geometry set to `geometry`.
 fn with_geometry(geometry: &str) -> String {
-    let mut out = String::new();
-    for line in MODEL.lines() {
-        if line.trim_start().starts_with("geometry = ") {
-            continue;
-        }
-        out.push_str(line);
-        out.push('\n');
-        if line.trim() == "law = \"hertz\"" {
-            out.push_str(&format!("geometry = \"{geometry}\"\n"));
-        }
-    }
-    out
+    common::with_geometry(MODEL, geometry)
 }
 
 fn model(geometry: &str, v: &Variation) -> Model {

@@ -10,6 +10,7 @@
 //!   lowers them; more anterior slope raises the total contact force;
 //! * results are deterministic and independent of what ran before.
 
+mod common;
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
 use genu_core::scenario::calibration::{max_forces, MAX_N, TAUT_N};
@@ -30,8 +31,7 @@ fn model(v: Variation) -> Model {
 /// A model's text with its contacts on the sampled geometry (the insert's 1 mm grid against
 /// the component's mesh) instead of the built-in implant's closed form.
 fn sampled(text: &str) -> String {
-    assert!(text.contains("geometry = \"analytic\""));
-    text.replace("geometry = \"analytic\"", "geometry = \"sampled\"")
+    common::with_geometry(text, "sampled")
 }
 
 /// The shipped model on the sampled geometry, with an implant variation.

@@ -9,8 +9,8 @@
 //!
 //! **Forces** (as the sampled contact's, for one point): F = max(0, K δ^e + STEP(δ, 0, 0,
 //! δ_max, C_max) δ̇) along the condyle's outward normal n at the point x = X(s*) fixed in A,
-//! from the potential U = K δ^(e+1)/(e+1). With a = ∂δ/∂q (the envelope theorem: the point
-//! fixed in A, a = (−n, −r × n) up to the sign convention of the loads) the stiffness is
+//! from the potential U = K δ^(e+1)/(e+1). With a = −∂δ/∂q = (n, r × n) (the envelope
+//! theorem: the point fixed in A; the generalised force's direction) the stiffness is
 //!
 //! ```text
 //!     −K e δ^(e−1) a aᵀ − F (g_qq − g_qs G⁻¹ g_sq),    G = ∇²_s g,
@@ -22,11 +22,11 @@
 //! not held at the half's border). Friction ([`super::friction`]) acts at x.
 
 use super::friction::Friction;
-use super::contact_hertz::{HertzParams, HERTZ_OUTPUTS};
+use super::contact_hertz::{add_friction_jacobians, add_maximiser_motion, outer, HertzParams, HERTZ_OUTPUTS};
 use super::{Category, EvalContext, ForceElement};
 use crate::geometry::implant_surface::{deepest, CondyleSurface, InsertSurface};
 use crate::math::{step, Mat3, Vec3};
-use crate::mech::loads::{point_jt, Mat12, PointSum, Vec12};
+use crate::mech::loads::{Mat12, PointSum, Vec12};
 use crate::mech::{Loads, Pose};
 use std::sync::Mutex;
 
@@ -47,8 +47,6 @@ pub struct AnalyticHertz {
     pub condyle: CondyleSurface,
     /// The insert half's surface (insert frame).
     pub insert: InsertSurface,
-    /// The insert half's extent in (x, z) (m).
-    pub bounds: ([f64; 2], [f64; 2]),
     /// Contact law.
     pub params: HertzParams,
     /// Friction, if any.
@@ -68,11 +66,10 @@ impl AnalyticHertz {
         condyle_in_b: Pose,
         condyle: CondyleSurface,
         insert: InsertSurface,
-        bounds: ([f64; 2], [f64; 2]),
         params: HertzParams,
         friction: Option<Friction>,
     ) -> AnalyticHertz {
-        AnalyticHertz { name, body_a, insert_in_a, body_b, condyle_in_b, condyle, insert, bounds, params, friction, seed: Mutex::new(None) }
+        AnalyticHertz { name, body_a, insert_in_a, body_b, condyle_in_b, condyle, insert, params, friction, seed: Mutex::new(None) }
     }
 
     /// The insert's frame in the condyle's, and each in the world, at these states.
@@ -80,15 +77,6 @@ impl AnalyticHertz {
         let ta = ctx.states[self.body_a].pose.compose(&self.insert_in_a);
         let tb = ctx.states[self.body_b].pose.compose(&self.condyle_in_b);
         (tb.inverse().compose(&ta), ta, tb)
-    }
-}
-
-fn outer(m: &mut Mat12, s: f64, x: &Vec12, y: &Vec12, n: usize) {
-    for j in 0..n {
-        let sy = s * y[j];
-        for i in 0..n {
-            m[(i, j)] += x[i] * sy;
-        }
     }
 }
 
@@ -111,7 +99,7 @@ impl ForceElement for AnalyticHertz {
 
     fn clearance(&self, ctx: &EvalContext, _below: f64) -> Option<f64> {
         let (t, _, _) = self.frames(ctx);
-        let d = deepest(&self.condyle, &self.insert, &t, [0.0, self.insert.zc], self.bounds.0, self.bounds.1);
+        let d = deepest(&self.condyle, &self.insert, &t, [0.0, self.insert.zc]);
         Some(-d.field.depth)
     }
 
@@ -120,7 +108,7 @@ impl ForceElement for AnalyticHertz {
         let (t, ta, tb) = self.frames(ctx);
         let seed = {
             let mut s = self.seed.lock().unwrap_or_else(|e| e.into_inner());
-            let d = deepest(&self.condyle, &self.insert, &t, s.unwrap_or([0.0, self.insert.zc]), self.bounds.0, self.bounds.1);
+            let d = deepest(&self.condyle, &self.insert, &t, s.unwrap_or([0.0, self.insert.zc]));
             *s = Some(d.s);
             d
         };
@@ -137,7 +125,8 @@ impl ForceElement for AnalyticHertz {
         let h = tb.r * f.curvature * tb.r.transpose();
         let tangents = [tb.r * f.tangents[0], tb.r * f.tangents[1]];
         let (ra, rb) = (x - sa.pose.p, x - sb.pose.p);
-        // a = −∂δ/∂q: the generalised force's direction per unit F_n (B's half for a moving B)
+        // a = −∂δ/∂q: the generalised force's direction per unit F_n (B's half, for the
+        // relative velocity, is the fixed condyle's)
         let ta_n = ra.cross(&n);
         let tb_n = rb.cross(&n);
         let a = Vec12::from_column_slice(&[n.x, n.y, n.z, ta_n.x, ta_n.y, ta_n.z, -n.x, -n.y, -n.z, -tb_n.x, -tb_n.y, -tb_n.z]);
@@ -193,26 +182,7 @@ impl ForceElement for AnalyticHertz {
             v.fixed_rows_mut::<3>(3).copy_from(&rot);
             v
         });
-        let [g00, g01, g11] = f.hess;
-        match seed.held {
-            [false, false] => {
-                let det = g00 * g11 - g01 * g01;
-                if g00 < 0.0 && det > 0.0 {
-                    let (i00, i01, i11) = (g11 / det, -g01 / det, g00 / det);
-                    outer(&mut kk, fn_total * i00, &c[0], &c[0], nn);
-                    outer(&mut kk, fn_total * i01, &c[0], &c[1], nn);
-                    outer(&mut kk, fn_total * i01, &c[1], &c[0], nn);
-                    outer(&mut kk, fn_total * i11, &c[1], &c[1], nn);
-                }
-            }
-            [h0, h1] => {
-                for (ax, held, gaa) in [(0, h0, g00), (1, h1, g11)] {
-                    if !held && gaa < 0.0 {
-                        outer(&mut kk, fn_total / gaa, &c[ax], &c[ax], nn);
-                    }
-                }
-            }
-        }
+        add_maximiser_motion(&mut kk, fn_total, &c, f.hess, seed.held.map(|h| !h), nn);
         Loads::add_pair(&mut loads.k, [da, None], &kk);
         if cstep != 0.0 {
             let mut dd = Mat12::zeros();
@@ -220,19 +190,7 @@ impl ForceElement for AnalyticHertz {
             Loads::add_pair(&mut loads.d, [da, None], &dd);
         }
         if self.friction.is_some() {
-            let mut gc = Vec12::zeros();
-            gc.fixed_rows_mut::<6>(0).copy_from(&(point_jt(&ra) * f_fric));
-            if f_fric != Vec3::zeros() {
-                if cstep != 0.0 {
-                    let mut df = Mat12::zeros();
-                    outer(&mut df, -(cstep / fn_total), &gc, &a, nn);
-                    Loads::add_pair(&mut loads.d, [da, None], &df);
-                }
-                let mut dk = Mat12::zeros();
-                outer(&mut dk, -(k * e * delta.powf(e - 1.0) / fn_total), &gc, &a, nn);
-                Loads::add_pair(&mut loads.k, [da, None], &dk);
-            }
-            loads.damping_pair(da, &ra, db, &rb, &fric_jac);
+            add_friction_jacobians(loads, [da, db], [&ra, &rb], &f_fric, &fric_jac, &a, cstep, fn_total, k * e * delta.powf(e - 1.0), nn);
         }
     }
 }

@@ -155,8 +155,8 @@ impl ImplantParams {
     /// Height of the insert's articular surface above the tray (mm) at tibia (x, z).
     pub fn insert_height(&self, x: f64, z: f64) -> f64 {
         let zc = self.condyle_spacing / 2.0 * z.signum();
-        arc_line(x, self.insert_sagittal_radius, self.insert_ap)
-            + arc_line(z - zc, self.insert_coronal_radius, self.dish_half_width)
+        arc_line(x, self.insert_sagittal_radius, self.insert_ap).0
+            + arc_line(z - zc, self.insert_coronal_radius, self.dish_half_width).0
             + self.insert_thickness
     }
 
@@ -320,14 +320,15 @@ impl ImplantParams {
 }
 
 /// Circular arc of radius r within |u| ≤ w, continued by its tangent lines beyond: the
-/// sagitta of a dish, C¹.
-fn arc_line(u: f64, r: f64, w: f64) -> f64 {
+/// sagitta of a dish, C¹ (any length unit), with its first and second derivatives.
+pub(crate) fn arc_line(u: f64, r: f64, w: f64) -> (f64, f64, f64) {
     let a = u.abs();
     if a <= w {
-        r - (r * r - a * a).sqrt()
+        let q = (r * r - a * a).sqrt();
+        (r - q, u / q, r * r / (q * q * q))
     } else {
-        let h = r - (r * r - w * w).sqrt();
-        h + (a - w) * w / (r * r - w * w).sqrt()
+        let q = (r * r - w * w).sqrt();
+        (r - q + (a - w) * w / q, u.signum() * w / q, 0.0)
     }
 }
 

@@ -28,7 +28,7 @@
 //! sagittal and a coronal dish (circular arcs continued by their tangents, C¹), with its first
 //! and second derivatives.
 
-use crate::geometry::implant::{ImplantParams, Side};
+use crate::geometry::implant::{arc_line, ImplantParams, Side};
 use crate::math::{Mat3, Vec3};
 
 /// The signed distance to a surface at a point, with its gradient and Hessian.
@@ -143,6 +143,10 @@ pub struct InsertSurface {
     pub coronal: (f64, f64),
     /// Thickness at the dwell point (m).
     pub thickness: f64,
+    /// The half's extent in (x, z): from the midline to the rim, over the insert's depth (m).
+    pub lo: [f64; 2],
+    /// See `lo`.
+    pub hi: [f64; 2],
 }
 
 /// A height and its derivatives: (h, h_x, h_z, h_xx, h_zz) (m, 1, 1, 1/m, 1/m); h_xz = 0.
@@ -152,11 +156,18 @@ impl InsertSurface {
     /// The surface of one insert half of the implant `p`.
     pub fn new(p: &ImplantParams, side: Side) -> InsertSurface {
         let mm = 1e-3;
+        let (ap, ml) = (p.insert_ap * mm, p.insert_ml * mm);
+        let (lo, hi) = match side {
+            Side::Medial => ([-ap / 2.0, 0.0], [ap / 2.0, ml / 2.0]),
+            Side::Lateral => ([-ap / 2.0, -ml / 2.0], [ap / 2.0, 0.0]),
+        };
         InsertSurface {
             zc: side.sign() * p.condyle_spacing / 2.0 * mm,
             sagittal: (p.insert_sagittal_radius * mm, p.insert_ap * mm),
             coronal: (p.insert_coronal_radius * mm, p.dish_half_width * mm),
             thickness: p.insert_thickness * mm,
+            lo,
+            hi,
         }
     }
 
@@ -224,14 +235,15 @@ pub fn depth_field(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pos
     Field { depth: -q.sd, grad, hess, point, normal: n, curvature: hs, tangents: [xu, xv] }
 }
 
-/// The deepest penetration from the start `seed` (m, the insert's frame) within the box
-/// `lo ≤ s ≤ hi`: a projected Newton ascent — an axis at the border whose gradient points
+/// The deepest penetration from the start `seed` (m, the insert's frame) within the half's
+/// box `ins.lo ≤ s ≤ ins.hi`: a projected Newton ascent — an axis at the border whose gradient points
 /// out is held, the others take the Newton step of their sub-system where it is concave (else
 /// the gradient over the condyle's coronal radius), capped at 2 mm and halved until g rises —
 /// until g no longer rises or the step falls below 1 nm; that last step is taken (Newton's
 /// quadratic convergence leaves the maximiser within about 1e-18 m of it) and the field
 /// evaluated there. `t` maps the insert's frame to the femur's (m).
-pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, seed: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> Deepest {
+pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, seed: [f64; 2]) -> Deepest {
+    let (lo, hi) = (ins.lo, ins.hi);
     let clamp = |s: [f64; 2]| [s[0].clamp(lo[0], hi[0]), s[1].clamp(lo[1], hi[1])];
     let mut s = clamp(seed);
     let mut f = depth_field(c, ins, t, s);
@@ -289,19 +301,6 @@ pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, s
         }
     }
     Deepest { field: f, s, held: held_at(s, f.grad), evaluations }
-}
-
-/// A circular arc of radius r within |u| ≤ w continued by its tangents (implant.rs), with its
-/// first and second derivatives.
-fn arc_line(u: f64, r: f64, w: f64) -> (f64, f64, f64) {
-    let a = u.abs();
-    if a <= w {
-        let q = (r * r - a * a).sqrt();
-        (r - q, u / q, r * r / (q * q * q))
-    } else {
-        let q = (r * r - w * w).sqrt();
-        (r - q + (a - w) * w / q, u.signum() * w / q, 0.0)
-    }
 }
 
 #[cfg(test)]
@@ -423,7 +422,6 @@ mod tests {
         use crate::math::exp_so3;
         use crate::mech::Pose;
         let p = ImplantParams::default();
-        let (ap, ml) = (p.insert_ap * 1e-3, p.insert_ml * 1e-3);
         let mut rim = 0;
         for theta in [5.0, 40.0, 75.0, 110.0f64] {
             // (tilt about the AP axis (deg), medial shift of the tibia (m)): the condyles in the
@@ -436,10 +434,9 @@ mod tests {
                 let pose = |lift: f64| Pose { r, p: r * Vec3::new(0.6e-3, -32.5e-3 + lift, -shift) };
                 let scan = |t: &Pose, side: Side, step: f64, around: Option<([f64; 2], f64)>| -> ([f64; 2], f64) {
                     let (c, ins) = (CondyleSurface::new(&p, side), InsertSurface::new(&p, side));
-                    let (z0, z1) = if side == Side::Medial { (0.0, ml / 2.0) } else { (-ml / 2.0, 0.0) };
                     let ((x0, x1), (z0, z1)) = match around {
-                        Some((s, w)) => (((s[0] - w).max(-ap / 2.0), (s[0] + w).min(ap / 2.0)), ((s[1] - w).max(z0), (s[1] + w).min(z1))),
-                        None => ((-ap / 2.0, ap / 2.0), (z0, z1)),
+                        Some((s, w)) => (((s[0] - w).max(ins.lo[0]), (s[0] + w).min(ins.hi[0])), ((s[1] - w).max(ins.lo[1]), (s[1] + w).min(ins.hi[1]))),
+                        None => ((ins.lo[0], ins.hi[0]), (ins.lo[1], ins.hi[1])),
                     };
                     let (nx, nz) = (((x1 - x0) / step).round() as usize, ((z1 - z0) / step).round() as usize);
                     let mut best = ([0.0; 2], f64::NEG_INFINITY);
@@ -464,8 +461,7 @@ mod tests {
                     let (c, ins) = (CondyleSurface::new(&p, side), InsertSurface::new(&p, side));
                     let (coarse, _) = scan(&t, side, 0.5e-3, None);
                     let (fine, best) = scan(&t, side, 0.05e-3, Some((coarse, 1.0e-3)));
-                    let (lo, hi) = if side == Side::Medial { ([-ap / 2.0, 0.0], [ap / 2.0, ml / 2.0]) } else { ([-ap / 2.0, -ml / 2.0], [ap / 2.0, 0.0]) };
-                    let d = deepest(&c, &ins, &t, coarse, lo, hi);
+                    let d = deepest(&c, &ins, &t, coarse);
                     let at = format!("θ {theta}°, tilt {tilt}°, shift {shift} m, {side:?}: ascent {} µm at {:?} mm ({} evaluations), scan {} µm at {:?} mm", d.field.depth * 1e6, d.s.map(|v| v * 1e3), d.evaluations, best * 1e6, fine.map(|v| v * 1e3));
                     assert!(d.field.depth >= best - 1e-12, "{at}");
                     if best > 0.0 {

@@ -1006,33 +1006,37 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         };
         let tmesh = parts[ti].mesh.clone().ok_or_else(|| ctx.err(c.target.span(), &f("target"), format!("body '{}' has no mesh", c.target.get_ref())))?;
         let target_path = spec.body[ti].mesh.as_ref().map(|m| m.get_ref().clone()).unwrap_or_default();
-        // a closed mesh, or an open surface (real implant CAD often ships only the articular
-        // surface) consistently oriented and facing the sampled body
-        let sdf = cache::sdf(&tmesh, &parts[ti].in_body);
-        if cache::check_closed(&tmesh, Path::new(&target_path)).is_err() {
-            tmesh.check_oriented(Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
-            // the sampled surface must lie on the surface's outward side: most of its vertices
-            // (up to 256 of them, evenly spread) are outside. Not its centre: a conforming
-            // insert's dish wraps the condyle, so the mean of its points can lie inside it.
-            let step = (smesh.vertices.len() / 256).max(1);
-            let (mut outside, mut inside) = (0usize, 0usize);
-            for v in smesh.vertices.iter().step_by(step) {
-                let world = assembly[parts[si].body].pose.apply(&parts[si].in_body.apply(v));
-                let local = assembly[parts[ti].body].pose.inverse_apply(&world);
-                match sdf.query(&local, f64::INFINITY, None, false) {
-                    Some(q) if q.sd > 0.0 => outside += 1,
-                    Some(_) => inside += 1,
-                    None => {}
+        // the target's distance structure, for the sampled contacts (the analytic one needs
+        // none): a closed mesh, or an open surface (real implant CAD often ships only the
+        // articular surface) consistently oriented and facing the sampled body
+        let target_sdf = || -> Result<Arc<MeshSdf>> {
+            let sdf = cache::sdf(&tmesh, &parts[ti].in_body);
+            if cache::check_closed(&tmesh, Path::new(&target_path)).is_err() {
+                tmesh.check_oriented(Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
+                // the sampled surface must lie on the surface's outward side: most of its vertices
+                // (up to 256 of them, evenly spread) are outside. Not its centre: a conforming
+                // insert's dish wraps the condyle, so the mean of its points can lie inside it.
+                let step = (smesh.vertices.len() / 256).max(1);
+                let (mut outside, mut inside) = (0usize, 0usize);
+                for v in smesh.vertices.iter().step_by(step) {
+                    let world = assembly[parts[si].body].pose.apply(&parts[si].in_body.apply(v));
+                    let local = assembly[parts[ti].body].pose.inverse_apply(&world);
+                    match sdf.query(&local, f64::INFINITY, None, false) {
+                        Some(q) if q.sd > 0.0 => outside += 1,
+                        Some(_) => inside += 1,
+                        None => {}
+                    }
+                }
+                if outside <= inside {
+                    return Err(ctx.err(
+                        c.target.span(),
+                        &f("target"),
+                        format!("the open surface of '{}' faces away from '{}' (its triangles' normals point away from it): reverse the triangles' winding", c.target.get_ref(), c.sampled.get_ref()),
+                    ));
                 }
             }
-            if outside <= inside {
-                return Err(ctx.err(
-                    c.target.span(),
-                    &f("target"),
-                    format!("the open surface of '{}' faces away from '{}' (its triangles' normals point away from it): reverse the triangles' winding", c.target.get_ref(), c.sampled.get_ref()),
-                ));
-            }
-        }
+            Ok(sdf)
+        };
         let dir = ctx.v3(&c.sample_direction, &f("sample_direction"))?;
         let dir = Vec3::from(dir);
         if dir.norm() < 1e-12 {
@@ -1059,6 +1063,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             "hertz" => {
                 let k = ctx.positive(&required(&c.stiffness_n_per_mm_e, "stiffness_n_per_mm_e")?, &f("stiffness_n_per_mm_e"))?;
                 let e = ctx.positive(&required(&c.exponent, "exponent")?, &f("exponent"))?;
+                let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max };
                 let analytic = match &c.geometry {
                     None => false,
                     Some(g) if g.get_ref() == "sampled" => false,
@@ -1083,9 +1088,6 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                         return Err(ctx.err(geometry.span(), &f("geometry"), "'analytic' takes the insert half whole: sampled_side and grid_mm are for the sampled geometry"));
                     }
                     let ip = ImplantParams::default();
-                    let (ap, ml) = (ip.insert_ap * units::MM, ip.insert_ml * units::MM);
-                    let bounds = if side == Side::Medial { ([-ap / 2.0, 0.0], [ap / 2.0, ml / 2.0]) } else { ([-ap / 2.0, -ml / 2.0], [ap / 2.0, 0.0]) };
-                    let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max };
                     forces.push(Box::new(AnalyticHertz::new(
                         c.name.get_ref().clone(),
                         sb,
@@ -1094,7 +1096,6 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                         parts[ti].in_body,
                         CondyleSurface::new(&ip, side),
                         InsertSurface::new(&ip, side),
-                        bounds,
                         params,
                         friction,
                     )));
@@ -1107,8 +1108,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                     .map_err(|m| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}': {m}", c.sampled.get_ref())))?;
                 let grid = surface.0.clone().mapped(|p| in_body.apply(p));
                 let search = surface.1.moved(&in_body);
-                let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max };
-                let hc = HertzContact::new(c.name.get_ref().clone(), sb, grid, Some(search), tb, Target::Mesh(sdf), Vec3::zeros(), params, friction);
+                let hc = HertzContact::new(c.name.get_ref().clone(), sb, grid, Some(search), tb, Target::Mesh(target_sdf()?), Vec3::zeros(), params, friction);
                 forces.push(Box::new(hc));
             }
             "foundation" => {
@@ -1129,7 +1129,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                         areas.push(0.5 * cr.norm());
                     }
                 }
-                let mut fc = FoundationContact::new(c.name.get_ref().clone(), sb, centres, areas, foundation_modulus(units::mpa(e_mod), nu, h * units::MM), tb, Target::Mesh(sdf), Vec3::zeros());
+                let mut fc = FoundationContact::new(c.name.get_ref().clone(), sb, centres, areas, foundation_modulus(units::mpa(e_mod), nu, h * units::MM), tb, Target::Mesh(target_sdf()?), Vec3::zeros());
                 fc.c_max = c_max;
                 fc.d_max = d_max;
                 fc.friction = friction;

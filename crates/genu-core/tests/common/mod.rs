@@ -24,3 +24,11 @@ pub fn grid(n: i32, s: f64, offset: Vec3) -> Vec<Vec3> {
     }
     v
 }
+
+/// A model's text with its contacts' `geometry = "analytic"` (the shipped model's: the
+/// built-in implant in closed form) set to `geometry` — `"sampled"` for the insert's grid
+/// against the component's mesh.
+pub fn with_geometry(text: &str, geometry: &str) -> String {
+    assert!(text.contains("geometry = \"analytic\""), "a model with analytic contacts");
+    text.replace("geometry = \"analytic\"", &format!("geometry = \"{geometry}\""))
+}
