@@ -413,3 +413,30 @@ fn a_model_of_many_strands_keeps_its_plots_in_the_window() {
     }
     assert!(h.state().regions().iter().any(|(n, _)| *n == "compartments"));
 }
+
+/// The window's renderer takes the hardware-filtering path of egui's shader (the snapshots take
+/// the manual one): it must draw the same app. The vendored egui-wgpu fixes that choice when
+/// the pipeline is made (vendor/egui-wgpu/PATCH.md); a constant it did not know would fail
+/// the pipeline here.
+#[test]
+fn the_windows_texture_filtering_draws_the_snapshot() {
+    let options = eframe::egui_wgpu::RendererOptions { msaa_samples: 1, depth_stencil_format: None, dithering: false, predictable_texture_filtering: false };
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .with_theme(egui::Theme::Light)
+        .with_render_options(options)
+        .wgpu()
+        .build_eframe(|cc| GenuApp::new(Arc::new(Source::builtin()), &cc.egui_ctx, true));
+    h.run();
+    let drawn = h.render().expect("the app renders");
+    let reference = image::open(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/snapshots/app_balanced.png")).unwrap().to_rgba8();
+    assert_eq!(drawn.dimensions(), reference.dimensions());
+    // the two filterings differ by rounding only: measured 39 of 1 024 000 pixels, by one level
+    let mut differing = 0;
+    for (a, b) in drawn.pixels().zip(reference.pixels()) {
+        let d = a.0.iter().zip(b.0.iter()).map(|(x, y)| x.abs_diff(*y)).max().unwrap();
+        assert!(d <= 2, "a pixel differs by {d} levels");
+        differing += usize::from(d > 0);
+    }
+    assert!(differing <= 1000, "{differing} pixels differ");
+}

@@ -46,3 +46,19 @@ fn a_broken_shader_is_caught() {
     };
     assert!(failed);
 }
+
+/// The vendored egui-wgpu (vendor/egui-wgpu/PATCH.md) chooses its texture filtering by a
+/// pipeline-overridable constant, which the renderer sets, instead of by a uniform: a software
+/// rasterizer runs both sides of a branch on a uniform.
+#[test]
+fn the_vendored_egui_shader_chooses_its_filtering_per_pipeline() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("vendor/egui-wgpu/src");
+    let text = std::fs::read_to_string(dir.join("egui.wgsl")).unwrap();
+    let module = validate("egui.wgsl", &text);
+    let filtering: Vec<_> = module.overrides.iter().filter(|(_, o)| o.name.as_deref() == Some("PREDICTABLE_TEXTURE_FILTERING")).collect();
+    assert_eq!(filtering.len(), 1, "egui.wgsl declares the constant once");
+    assert_eq!(module.types[filtering[0].1.ty].inner, naga::TypeInner::Scalar(naga::Scalar::BOOL));
+    assert!(!text.contains("r_locals.predictable_texture_filtering"), "no branch on the uniform is left");
+    let renderer = std::fs::read_to_string(dir.join("renderer.rs")).unwrap();
+    assert!(renderer.contains("\"PREDICTABLE_TEXTURE_FILTERING\""), "the renderer sets the constant");
+}
