@@ -10,7 +10,7 @@
 //! the run in progress goes on at full speed — the same run, so the result is the same bit
 //! for bit whatever the pace — and the frame that lets go may wait a little for it
 //! ([`Runner::settle_and_wait`]) rather than leave it to the frame after. A run expected to
-//! be quick (the last one's compute time within a frame's small budget: ≈ 2 ms for the
+//! be quick (the recent runs' median compute time within a frame's small budget: ≈ 2 ms for the
 //! built-in knee) is let go at once by the frame that asked for it, which waits for it
 //! ([`Runner::wait_if_quick`]) and draws its result itself.
 
@@ -176,6 +176,34 @@ impl Running {
     }
 }
 
+/// The compute times (µs) of the last few finished runs. A run's time is judged by their
+/// median, not by the last one alone: beside a software rasterizer one run in ten of the
+/// built-in knee took over 8 ms where the others took 3–6 ms, and judged alone it sent the
+/// next run to the live pace (docs/performance.md).
+#[derive(Debug, Default)]
+struct RunTimes {
+    recent: std::collections::VecDeque<u64>,
+}
+
+impl RunTimes {
+    /// How many runs the median is over.
+    const KEPT: usize = 5;
+
+    fn push(&mut self, busy_us: u64) {
+        if self.recent.len() == Self::KEPT {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(busy_us);
+    }
+
+    /// The median of the kept runs (the lower middle of an even count), once there is one.
+    fn typical(&self) -> Option<u64> {
+        let mut v: Vec<u64> = self.recent.iter().copied().collect();
+        v.sort_unstable();
+        v.get(v.len().saturating_sub(1) / 2).copied()
+    }
+}
+
 struct Shared {
     pending: Mutex<Option<(u64, Request)>>,
     wake: Condvar,
@@ -186,8 +214,8 @@ struct Shared {
     pause: (Mutex<()>, Condvar),
     /// The running (or last finished) request's progress.
     progress: Mutex<Running>,
-    /// The last finished run's compute time (µs), once there is one.
-    last_run: Mutex<Option<u64>>,
+    /// The last finished runs' compute times.
+    last_run: Mutex<RunTimes>,
 }
 
 /// While a control is dragged, the worker computes this share of the time (between angles it
@@ -213,7 +241,7 @@ impl Runner {
             settled: AtomicBool::new(true),
             pause: (Mutex::new(()), Condvar::new()),
             progress: Mutex::new(Running::new(0, Instant::now())),
-            last_run: Mutex::new(None),
+            last_run: Mutex::new(RunTimes::default()),
         });
         let (tx, rx): (Sender<Outcome>, Receiver<Outcome>) = channel();
         let s = shared.clone();
@@ -267,7 +295,7 @@ impl Runner {
                 }
                 // the run's own time, without the time it yielded
                 let busy = t.elapsed().saturating_sub(yielded.get());
-                *s.last_run.lock().unwrap_or_else(|e| e.into_inner()) = Some(busy.as_micros() as u64);
+                s.last_run.lock().unwrap_or_else(|e| e.into_inner()).push(busy.as_micros() as u64);
                 let outcome = Outcome { request: req, result, ms: busy.as_secs_f64() * 1e3, generation };
                 if tx.send(outcome).is_err() {
                     break;
@@ -297,7 +325,7 @@ impl Runner {
     }
 
     /// As [`Runner::settle`], then, if the run, now at full speed, is expected to finish within
-    /// `budget` (from its progress and the last run's pace), waits for the newest request's
+    /// `budget` (from its progress and the recent runs' median pace), waits for the newest request's
     /// result until it comes or the budget is spent. For the frame that lets a control go: its
     /// result can be drawn at once instead of a frame later.
     pub fn settle_and_wait(&self, budget: Duration) -> Option<Outcome> {
@@ -305,10 +333,10 @@ impl Runner {
         let generation = self.generation();
         let Running { generation: g, busy_us, .. } = *self.shared.progress.lock().unwrap_or_else(|e| e.into_inner());
         // no run finished yet: no pace to go by
-        let Some(total_us) = *self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner()) else {
+        let Some(total_us) = self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner()).typical() else {
             return self.poll();
         };
-        // the compute still to do if this run takes as long as the last one (by time, not by
+        // the compute still to do if this run takes as long as the recent ones (by time, not by
         // angles: the model build before the first angle is a good part) decides whether to wait
         // at all; then the whole budget: neighbouring values' runs differ by milliseconds, and
         // the worker shares the cores with the rasterizer finishing the last frame (a deadline
@@ -342,11 +370,11 @@ impl Runner {
     }
 
     /// For the frame that changes a control: if the newest request's run is expected to take
-    /// no longer than `budget` (the last run's compute time), lets it go at full speed and
+    /// no longer than `budget` (the recent runs' median compute time), lets it go at full speed and
     /// waits for it ([`Runner::settle_and_wait`]), so that this frame draws its result; a
     /// longer run (the dynamic solver standing in) keeps the live pace, and this only polls.
     pub fn wait_if_quick(&self, budget: Duration) -> Option<Outcome> {
-        let last = *self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner());
+        let last = self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner()).typical();
         match last {
             Some(total_us) if Duration::from_micros(total_us) <= budget => self.settle_and_wait(budget),
             _ => self.poll(),
@@ -387,6 +415,30 @@ impl Runner {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One slow run among quick ones does not make the next look slow; a slow stretch does.
+    #[test]
+    fn a_run_is_judged_by_the_recent_runs_median() {
+        let mut t = RunTimes::default();
+        assert_eq!(t.typical(), None);
+        t.push(3000);
+        assert_eq!(t.typical(), Some(3000));
+        for us in [2800, 9500, 3100, 2900] {
+            t.push(us);
+        }
+        assert_eq!(t.typical(), Some(3000));
+        // only the last five count: three slow runs in a row are the median
+        for us in [9000, 9200, 9100] {
+            t.push(us);
+        }
+        assert_eq!(t.typical(), Some(9000));
+        // an even count takes the lower middle
+        let mut e = RunTimes::default();
+        for us in [4000, 1000, 3000, 2000] {
+            e.push(us);
+        }
+        assert_eq!(e.typical(), Some(2000));
+    }
 
     /// A live request overtaken by a newer one, which is then let go: the answer is the newest
     /// request's, bit for bit the result of running it at once, whatever the pauses.
