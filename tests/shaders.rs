@@ -62,3 +62,17 @@ fn the_vendored_egui_shader_chooses_its_filtering_per_pipeline() {
     let renderer = std::fs::read_to_string(dir.join("renderer.rs")).unwrap();
     assert!(renderer.contains("\"PREDICTABLE_TEXTURE_FILTERING\""), "the renderer sets the constant");
 }
+
+/// The vendored copy is the one built: Cargo.lock's egui-wgpu comes from the path, not from
+/// crates.io (a `[patch.crates-io]` whose version no longer matches is dropped with only a
+/// warning, e.g. after eframe moves to a newer egui-wgpu).
+#[test]
+fn the_build_uses_the_vendored_egui_wgpu() {
+    let lock = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.lock")).unwrap();
+    let entries: Vec<&str> = lock.split("[[package]]").filter(|p| p.contains("\nname = \"egui-wgpu\"\n")).collect();
+    assert_eq!(entries.len(), 1, "one egui-wgpu in the build: {entries:?}");
+    assert!(!entries[0].contains("source = "), "egui-wgpu is taken from its registry, not from vendor/egui-wgpu: {}", entries[0]);
+    let manifest = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("vendor/egui-wgpu/Cargo.toml")).unwrap();
+    let version = entries[0].lines().find_map(|l| l.strip_prefix("version = ")).unwrap();
+    assert!(manifest.contains(&format!("\nversion = {version}\n")), "the vendored manifest is egui-wgpu {version}");
+}
