@@ -275,3 +275,38 @@ fn an_open_target_is_checked_against_the_sampled_surface_not_its_centre() {
     let e = with("cap_inward.obj").err().unwrap();
     assert!(e.contains("faces away from 'dish'"), "{e}");
 }
+
+/// `[[joint]]` between the femur and the tibia of the base model, before its ligament.
+fn with_joint(joint: &str) -> String {
+    BASE.replacen("[[ligament]]", &format!("[[joint]]\nname = \"j\"\nparent = \"femur\"\nchild = \"tibia\"\n{joint}\n\n[[ligament]]"), 1)
+}
+
+#[test]
+fn each_joint_type_builds_its_equations() {
+    for (kind, extra, equations) in [("spherical", "", 3), ("revolute", "axis = [0.0, 0.0, 1.0]\n", 5), ("prismatic", "axis = [0.0, 1.0, 0.0]\n", 5), ("planar", "axis = [0.0, 0.0, 1.0]\n", 3)] {
+        let text = with_joint(&format!("type = \"{kind}\"\norigin_mm = [0.0, -10.0, 0.0]\n{extra}"));
+        let model = load(&text).unwrap_or_else(|e| panic!("{kind}: {e}"));
+        assert_eq!(model.system.constraint_count(), equations, "{kind}");
+    }
+}
+
+fn err_of(text: &str) -> String {
+    load(text).err().expect("expected an error")
+}
+
+#[test]
+fn joint_mistakes_are_reported_with_line_and_field() {
+    let e = err_of(&with_joint("type = \"hinge\"\norigin_mm = [0.0, -10.0, 0.0]"));
+    assert!(e.contains("joint[0].type") && e.contains("expected 'fixed', 'revolute', 'spherical', 'prismatic' or 'planar', found 'hinge'"), "{e}");
+    assert!(e.starts_with("small.toml:"), "{e}");
+    let e = err_of(&with_joint("type = \"planar\"\norigin_mm = [0.0, -10.0, 0.0]"));
+    assert!(e.contains("joint[0].axis") && e.contains("a planar joint needs the plane's normal (axis)"), "{e}");
+    let e = err_of(&with_joint("type = \"prismatic\""));
+    assert!(e.contains("joint[0].origin_mm") && e.contains("a prismatic joint needs origin_mm"), "{e}");
+    let e = err_of(&with_joint("type = \"spherical\"\norigin_mm = [0.0, -10.0, 0.0]\naxis = [0.0, 0.0, 1.0]"));
+    assert!(e.contains("joint[0].axis") && e.contains("a spherical joint has no axis"), "{e}");
+    let e = err_of(&with_joint("type = \"prismatic\"\norigin_mm = [0.0, -10.0, 0.0]\naxis = [0.0, 1.0, 0.0]\ndrive = { profile = \"quintic\", from_deg = 0.0, to_deg = 10.0, start_s = 0.0, end_s = 1.0 }"));
+    assert!(e.contains("joint[0].drive") && e.contains("only a revolute joint can be driven, this one is prismatic"), "{e}");
+    let e = err_of(&with_joint("type = \"planar\"\norigin_mm = [0.0, -10.0, 0.0]\naxis = [0.0, 0.0, 0.0]"));
+    assert!(e.contains("joint[0].axis") && e.contains("expected a non-zero axis"), "{e}");
+}

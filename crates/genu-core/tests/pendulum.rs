@@ -4,7 +4,7 @@
 //! the joint must not drift apart (index-3 enforcement at every step).
 
 mod common;
-use common::{free, ground};
+use common::{compound_pendulum_period, free, ground, Crossings};
 use genu_core::force::gravity::Gravity;
 use genu_core::force::Attachment;
 use genu_core::math::{exp_so3, Vec3};
@@ -34,31 +34,23 @@ fn pendulum_period_energy_and_joint_drift() {
     let opts = DynamicOptions { atol_m: 1e-8, atol_rad: 1e-8, h_max: 2e-3, ..Default::default() };
     let mut it = Integrator::new(&sys, 0.0, states, opts);
     let e0 = it.kinetic_energy(&sys) + it.potential_energy();
-    let mut crossings = Vec::new();
-    let mut last_x = it.states[1].pose.p.x;
-    let mut last_t = 0.0;
+    let mut crossings = Crossings::default();
+    crossings.push(0.0, it.states[1].pose.p.x);
     let mut worst_energy: f64 = 0.0;
     let mut worst_drift: f64 = 0.0;
     let dt = 1e-3;
     for k in 1..=10_000 {
         let t = k as f64 * dt;
         it.advance_to(&sys, t, "pendulum").unwrap();
-        let x = it.states[1].pose.p.x;
-        if last_x > 0.0 && x <= 0.0 {
-            crossings.push(last_t + dt * last_x / (last_x - x));
-        }
-        last_x = x;
-        last_t = t;
+        crossings.push(t, it.states[1].pose.p.x);
         let e = it.kinetic_energy(&sys) + it.potential_energy();
         worst_energy = worst_energy.max((e - e0).abs() / (m * g * l * (1.0 - theta0.cos())));
         worst_drift = worst_drift.max(it.constraint_violation(&sys));
     }
     let ip = ic + m * l * l;
-    let t0 = 2.0 * std::f64::consts::PI * (ip / (m * g * l)).sqrt();
-    let exact = t0 * (1.0 + theta0 * theta0 / 16.0 + 11.0 * theta0.powi(4) / 3072.0);
-    let periods: Vec<f64> = crossings.windows(2).map(|w| w[1] - w[0]).collect();
-    let mean = periods.iter().sum::<f64>() / periods.len() as f64;
-    assert!(periods.len() >= 6, "{} periods", periods.len());
+    let exact = compound_pendulum_period(ip, m, g, l, theta0);
+    let (mean, periods) = crossings.mean_period();
+    assert!(periods >= 6, "{periods} periods");
     assert!((mean - exact).abs() / exact < 1e-4, "period {mean} s vs {exact} s");
     // energy relative to the swing energy m g l (1 − cos θ0)
     assert!(worst_energy < 1e-4, "energy error {worst_energy}");

@@ -25,7 +25,7 @@ use crate::geometry::query::MeshSdf;
 use crate::geometry::target::Target;
 use crate::math::{exp_so3, Mat3, Vec3};
 use crate::mech::body::PrescribedFn;
-use crate::mech::joint::{Constraint, Revolute};
+use crate::mech::joint::{perpendiculars, Constraint, Planar, Prismatic, Revolute, Spherical};
 use crate::mech::{Body, BodyState, Motion, Pose, System};
 use crate::units;
 use spec::*;
@@ -751,8 +751,8 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 }
                 parent_of[c] = Some(p);
             }
-            "revolute" => {}
-            other => return Err(ctx.err(j.kind.span(), &f("type"), format!("expected 'fixed' or 'revolute', found '{other}'"))),
+            "revolute" | "spherical" | "prismatic" | "planar" => {}
+            other => return Err(ctx.err(j.kind.span(), &f("type"), format!("expected 'fixed', 'revolute', 'spherical', 'prismatic' or 'planar', found '{other}'"))),
         }
     }
     let root_of = |mut b: usize| {
@@ -832,18 +832,37 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let y = ctx.v3(&p.point_mm, &format!("{field}.point_mm"))?;
         Ok(Attachment { body: parts[i].body, local: parts[i].in_body.apply(&units::mm(y)) })
     };
-    // revolutes
+    // joints that are not welds: drives and constraints
     let mut constraints: Vec<Box<dyn Constraint>> = Vec::new();
     let mut drives = Vec::new();
     for (i, j) in spec.joint.iter().enumerate() {
-        if j.kind.get_ref() != "revolute" {
+        let kind = j.kind.get_ref().as_str();
+        if kind == "fixed" {
             continue;
         }
         let f = |k: &str| format!("joint[{i}].{k}");
         let p = body_of(&j.parent, &f("parent"))?;
         let c = body_of(&j.child, &f("child"))?;
-        let origin = units::mm(ctx.v3(j.origin_mm.as_ref().ok_or_else(|| ctx.err(j.name.span(), &f("origin_mm"), "a revolute joint needs origin_mm"))?, &f("origin_mm"))?);
-        let axis_v = j.axis.as_ref().ok_or_else(|| ctx.err(j.name.span(), &f("axis"), "a revolute joint needs an axis"))?;
+        if p == c {
+            return Err(ctx.err(j.child.span(), &f("child"), format!("parent '{}' and child '{}' are one rigid body (the same body, or welded by fixed joints): a {kind} joint needs two", j.parent.get_ref(), j.child.get_ref())));
+        }
+        let origin = units::mm(ctx.v3(j.origin_mm.as_ref().ok_or_else(|| ctx.err(j.name.span(), &f("origin_mm"), format!("a {kind} joint needs origin_mm")))?, &f("origin_mm"))?);
+        let on_parent = Attachment { body: p, local: assembly[p].pose.inverse_apply(&origin) };
+        let on_child = Attachment { body: c, local: assembly[c].pose.inverse_apply(&origin) };
+        if kind != "revolute" {
+            if let Some(d) = &j.drive {
+                return Err(ctx.err(d.profile.span(), &format!("joint[{i}].drive"), format!("only a revolute joint can be driven, this one is {kind}")));
+            }
+        }
+        if kind == "spherical" {
+            if let Some(a) = &j.axis {
+                return Err(ctx.err(a.span(), &f("axis"), "a spherical joint has no axis"));
+            }
+            constraints.push(Box::new(Spherical { name: j.name.get_ref().clone(), on_parent, on_child }));
+            continue;
+        }
+        let what = if kind == "planar" { "the plane's normal" } else { "an axis" };
+        let axis_v = j.axis.as_ref().ok_or_else(|| ctx.err(j.name.span(), &f("axis"), format!("a {kind} joint needs {what} (axis)")))?;
         let a = ctx.v3(axis_v, &f("axis"))?;
         let axis = Vec3::new(a[0], a[1], a[2]);
         if axis.norm() < 1e-12 {
@@ -877,16 +896,21 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             bodies[c].motion = Motion::Prescribed(f);
             drives.push(dj);
         } else {
-            let perp = if axis.x.abs() < 0.9 { axis.cross(&Vec3::x()).normalize() } else { axis.cross(&Vec3::y()).normalize() };
-            let perp2 = axis.cross(&perp);
-            let rc = assembly[c].pose.r.transpose();
-            constraints.push(Box::new(Revolute {
-                name: j.name.get_ref().clone(),
-                on_parent: Attachment { body: p, local: assembly[p].pose.inverse_apply(&origin) },
-                on_child: Attachment { body: c, local: assembly[c].pose.inverse_apply(&origin) },
-                axis_parent: assembly[p].pose.r.transpose() * axis,
-                perp_child: [rc * perp, rc * perp2],
-            }));
+            let [perp, perp2] = perpendiculars(&axis);
+            let (rp, rc) = (assembly[p].pose.r.transpose(), assembly[c].pose.r.transpose());
+            let name = j.name.get_ref().clone();
+            constraints.push(match kind {
+                "revolute" => Box::new(Revolute { name, on_parent, on_child, axis_parent: rp * axis, perp_child: [rc * perp, rc * perp2] }),
+                "planar" => Box::new(Planar { name, on_parent, on_child, normal_parent: rp * axis, perp_child: [rc * perp, rc * perp2] }),
+                _ => Box::new(Prismatic {
+                    name,
+                    on_parent,
+                    on_child,
+                    triad_parent: [rp * axis, rp * perp, rp * perp2],
+                    triad_child: [rc * axis, rc * perp, rc * perp2],
+                    perp_parent: [rp * perp, rp * perp2],
+                }),
+            });
         }
     }
     for (k, b) in bodies.iter().enumerate() {

@@ -32,3 +32,36 @@ pub fn with_geometry(text: &str, geometry: &str) -> String {
     assert!(text.contains("geometry = \"analytic\""), "a model with analytic contacts");
     text.replace("geometry = \"analytic\"", &format!("geometry = \"{geometry}\""))
 }
+
+/// The downward zero crossings of a swinging coordinate, sampled at times `t` (linearly
+/// interpolated between samples), and the mean period between them.
+#[derive(Debug, Default)]
+pub struct Crossings {
+    last: Option<(f64, f64)>,
+    /// The crossing times (s).
+    pub times: Vec<f64>,
+}
+
+impl Crossings {
+    /// Adds the sample `x` at time `t`.
+    pub fn push(&mut self, t: f64, x: f64) {
+        if let Some((t0, x0)) = self.last {
+            if x0 > 0.0 && x <= 0.0 {
+                self.times.push(t0 + (t - t0) * x0 / (x0 - x));
+            }
+        }
+        self.last = Some((t, x));
+    }
+
+    /// The mean period and how many periods it is over.
+    pub fn mean_period(&self) -> (f64, usize) {
+        let periods: Vec<f64> = self.times.windows(2).map(|w| w[1] - w[0]).collect();
+        (periods.iter().sum::<f64>() / periods.len() as f64, periods.len())
+    }
+}
+
+/// The period of a compound pendulum (moment of inertia `ip` about the pivot, mass `m`, centre
+/// of mass at `l` from the pivot) swinging with amplitude `theta0`, to fourth order in it.
+pub fn compound_pendulum_period(ip: f64, m: f64, g: f64, l: f64, theta0: f64) -> f64 {
+    2.0 * std::f64::consts::PI * (ip / (m * g * l)).sqrt() * (1.0 + theta0 * theta0 / 16.0 + 11.0 * theta0.powi(4) / 3072.0)
+}

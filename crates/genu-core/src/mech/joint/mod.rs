@@ -1,0 +1,119 @@
+//! Joints. Fixed joints are welded at build time (one rigid body); a revolute joint driven to
+//! the ground makes its child a prescribed body; every other joint is a holonomic constraint
+//! ([`Constraint`]) solved with Lagrange multipliers by the dynamic solver. One file per
+//! primitive, each with its equations in its doc comment:
+//!
+//! | joint | equations | the child may |
+//! |---|---|---|
+//! | [`Spherical`] | 3 | rotate about the centre |
+//! | [`Revolute`] | 5 | rotate about the axis |
+//! | [`Prismatic`] | 5 | slide along the axis |
+//! | [`Planar`] | 3 | move in the plane and rotate about its normal |
+//!
+//! The equations are built from three kinds of row, shared here: a point of the child on a
+//! point of the parent ([`add_point_rows`]), a child-fixed direction perpendicular to a
+//! parent-fixed one ([`add_perpendicular_row`]), and the offset between the two points along a
+//! parent-fixed direction ([`add_offset_row`]).
+//!
+//! Jacobians are with respect to each body's increments `(δp, δθ)` (world axes, rotation
+//! applied on the left: see [`crate::mech`]).
+
+mod planar;
+mod prismatic;
+mod revolute;
+mod spherical;
+
+pub use planar::Planar;
+pub use prismatic::Prismatic;
+pub use revolute::Revolute;
+pub use spherical::Spherical;
+
+use crate::force::{Attachment, EvalContext};
+use crate::math::{skew, Mat3, Vec3};
+use nalgebra::DMatrix;
+
+/// A holonomic constraint g(q) = 0 between bodies.
+pub trait Constraint: Send + Sync {
+    /// Name.
+    fn name(&self) -> &str;
+    /// Number of scalar equations.
+    fn count(&self) -> usize;
+    /// Residuals into `g` and their Jacobian rows (w.r.t. the system dofs) into `rows`
+    /// starting at row `row`.
+    fn eval(&self, ctx: &EvalContext, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize);
+}
+
+/// Adds the 3×3 block `m` into `jac` at row `r`, column `c`.
+fn add_block(jac: &mut DMatrix<f64>, r: usize, c: usize, m: &Mat3) {
+    for i in 0..3 {
+        for j in 0..3 {
+            jac[(r + i, c + j)] += m[(i, j)];
+        }
+    }
+}
+
+/// Adds the 1×3 row `v` into `jac` at row `r`, columns `c..c + 3`.
+fn add_row(jac: &mut DMatrix<f64>, r: usize, c: usize, v: &Vec3) {
+    for j in 0..3 {
+        jac[(r, c + j)] += v[j];
+    }
+}
+
+/// `g[0..3] = x_c − x_p`: the child's point on the parent's (3 rows from `row`).
+/// `δ(x_c − x_p) = δp_c − [r_c]× δθ_c − δp_p + [r_p]× δθ_p`, with `r` the world lever of
+/// each point from its body's centre of mass. Returns `x_c − x_p` (world).
+fn add_point_rows(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachment, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) -> Vec3 {
+    let (xp, rp, dp, _) = ctx.point(on_parent);
+    let (xc, rc, dc, _) = ctx.point(on_child);
+    let d = xc - xp;
+    g[0] = d.x;
+    g[1] = d.y;
+    g[2] = d.z;
+    if let Some(o) = dc {
+        add_block(jac, row, o, &Mat3::identity());
+        add_block(jac, row, o + 3, &(-skew(&rc)));
+    }
+    if let Some(o) = dp {
+        add_block(jac, row, o, &(-Mat3::identity()));
+        add_block(jac, row, o + 3, &skew(&rp));
+    }
+    d
+}
+
+/// `g = a · b` for `a` fixed in the parent and `b` fixed in the child (world vectors given):
+/// zero keeps them perpendicular. `δ(a·b) = (δθ_p × a)·b + a·(δθ_c × b) = δθ_p·(a × b) −
+/// δθ_c·(a × b)`.
+fn add_perpendicular_row(parent: Option<usize>, child: Option<usize>, a: &Vec3, b: &Vec3, jac: &mut DMatrix<f64>, row: usize) -> f64 {
+    let axb = a.cross(b);
+    if let Some(o) = parent {
+        add_row(jac, row, o + 3, &axb);
+    }
+    if let Some(o) = child {
+        add_row(jac, row, o + 3, &(-axb));
+    }
+    a.dot(b)
+}
+
+/// `g = n · (x_c − x_p)` for `n` fixed in the parent (world vector given): the offset of the
+/// child's point from the parent's along `n`. With `d = x_c − x_p`:
+/// `δg = n·δd + (δθ_p × n)·d = n·δp_c + (r_c × n)·δθ_c − n·δp_p + (n × d − r_p × n)·δθ_p`.
+fn add_offset_row(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachment, n: &Vec3, jac: &mut DMatrix<f64>, row: usize) -> f64 {
+    let (xp, rp, dp, _) = ctx.point(on_parent);
+    let (xc, rc, dc, _) = ctx.point(on_child);
+    let d = xc - xp;
+    if let Some(o) = dc {
+        add_row(jac, row, o, n);
+        add_row(jac, row, o + 3, &rc.cross(n));
+    }
+    if let Some(o) = dp {
+        add_row(jac, row, o, &(-n));
+        add_row(jac, row, o + 3, &(n.cross(&d) - rp.cross(n)));
+    }
+    n.dot(&d)
+}
+
+/// Two unit vectors perpendicular to the unit vector `a` and to each other (`a × p1 = p2`).
+pub fn perpendiculars(a: &Vec3) -> [Vec3; 2] {
+    let p1 = if a.x.abs() < 0.9 { a.cross(&Vec3::x()).normalize() } else { a.cross(&Vec3::y()).normalize() };
+    [p1, a.cross(&p1)]
+}
