@@ -215,7 +215,7 @@ struct Shared {
     /// The running (or last finished) request's progress.
     progress: Mutex<Running>,
     /// The last finished runs' compute times.
-    last_run: Mutex<RunTimes>,
+    run_times: Mutex<RunTimes>,
 }
 
 /// While a control is dragged, the worker computes this share of the time (between angles it
@@ -241,7 +241,7 @@ impl Runner {
             settled: AtomicBool::new(true),
             pause: (Mutex::new(()), Condvar::new()),
             progress: Mutex::new(Running::new(0, Instant::now())),
-            last_run: Mutex::new(RunTimes::default()),
+            run_times: Mutex::new(RunTimes::default()),
         });
         let (tx, rx): (Sender<Outcome>, Receiver<Outcome>) = channel();
         let s = shared.clone();
@@ -295,7 +295,7 @@ impl Runner {
                 }
                 // the run's own time, without the time it yielded
                 let busy = t.elapsed().saturating_sub(yielded.get());
-                s.last_run.lock().unwrap_or_else(|e| e.into_inner()).push(busy.as_micros() as u64);
+                s.run_times.lock().unwrap_or_else(|e| e.into_inner()).push(busy.as_micros() as u64);
                 let outcome = Outcome { request: req, result, ms: busy.as_secs_f64() * 1e3, generation };
                 if tx.send(outcome).is_err() {
                     break;
@@ -333,7 +333,7 @@ impl Runner {
         let generation = self.generation();
         let Running { generation: g, busy_us, .. } = *self.shared.progress.lock().unwrap_or_else(|e| e.into_inner());
         // no run finished yet: no pace to go by
-        let Some(total_us) = self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner()).typical() else {
+        let Some(total_us) = self.shared.run_times.lock().unwrap_or_else(|e| e.into_inner()).typical() else {
             return self.poll();
         };
         // the compute still to do if this run takes as long as the recent ones (by time, not by
@@ -374,8 +374,8 @@ impl Runner {
     /// waits for it ([`Runner::settle_and_wait`]), so that this frame draws its result; a
     /// longer run (the dynamic solver standing in) keeps the live pace, and this only polls.
     pub fn wait_if_quick(&self, budget: Duration) -> Option<Outcome> {
-        let last = self.shared.last_run.lock().unwrap_or_else(|e| e.into_inner()).typical();
-        match last {
+        let typical = self.shared.run_times.lock().unwrap_or_else(|e| e.into_inner()).typical();
+        match typical {
             Some(total_us) if Duration::from_micros(total_us) <= budget => self.settle_and_wait(budget),
             _ => self.poll(),
         }

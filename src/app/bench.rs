@@ -5,8 +5,9 @@
 //! latency to the frame that draws the last value's result (taken when that frame has its
 //! result, after any wait for it, before the plots are built) — from the frame that set the
 //! value (when it sent the request; 0 … the wait if that frame draws the result itself), and
-//! from the start of the next frame, the one letting go — and closes the window. After letting go it asks for no frames of its own: as with a real hand off the
-//! mouse, the next frame is the one the finished run asks for.
+//! from the start of the next frame, the one letting go — and closes the window. After
+//! letting go it asks for no frames of its own: as with a real hand off the mouse, the next
+//! frame is the one the finished run asks for.
 
 use std::time::Instant;
 

@@ -36,9 +36,10 @@ fn status_text(p: Option<crate::runner::Progress>) -> String {
 /// next comes that much sooner).
 const RELEASE_WAIT: std::time::Duration = std::time::Duration::from_millis(16);
 
-/// The frame that changes a control waits at most this long for its run, if the last run
-/// took no longer (a quasi-static flexion of the built-in knee: ≈ 2 ms), so that it draws the
-/// result itself instead of leaving it to the next frame.
+/// The frame that changes a control waits at most this long for its run, if the recent runs
+/// took no longer (their median, [`Runner::wait_if_quick`](crate::runner::Runner::wait_if_quick);
+/// a quasi-static flexion of the built-in knee: ≈ 2 ms), so that it draws the result itself
+/// instead of leaving it to the next frame.
 const LIVE_WAIT: std::time::Duration = std::time::Duration::from_millis(8);
 
 /// Force unit shown to the user.

@@ -25,7 +25,7 @@ fn joints(parent: usize, child: usize, origin: Vec3, axis: Vec3) -> Vec<Box<dyn 
     vec![
         Box::new(Spherical { name: "ball".into(), on_parent: on_parent.clone(), on_child: on_child.clone() }),
         Box::new(Revolute { name: "hinge".into(), on_parent: on_parent.clone(), on_child: on_child.clone(), axis_parent: axis, perp_child: [p1, p2] }),
-        Box::new(Prismatic { name: "slider".into(), on_parent: on_parent.clone(), on_child: on_child.clone(), triad_parent: [axis, p1, p2], triad_child: [axis, p1, p2], perp_parent: [p1, p2] }),
+        Box::new(Prismatic { name: "slider".into(), on_parent: on_parent.clone(), on_child: on_child.clone(), triad_parent: [axis, p1, p2], triad_child: [axis, p1, p2] }),
         Box::new(Planar { name: "plane".into(), on_parent, on_child, normal_parent: axis, perp_child: [p1, p2] }),
     ]
 }

@@ -908,7 +908,6 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                     on_child,
                     triad_parent: [rp * axis, rp * perp, rp * perp2],
                     triad_child: [rc * axis, rc * perp, rc * perp2],
-                    perp_parent: [rp * perp, rp * perp2],
                 }),
             });
         }

@@ -11,9 +11,9 @@
 //! | [`Planar`] | 3 | move in the plane and rotate about its normal |
 //!
 //! The equations are built from three kinds of row, shared here: a point of the child on a
-//! point of the parent ([`add_point_rows`]), a child-fixed direction perpendicular to a
-//! parent-fixed one ([`add_perpendicular_row`]), and the offset between the two points along a
-//! parent-fixed direction ([`add_offset_row`]).
+//! point of the parent ([`add_point_rows`]), child-fixed directions perpendicular to a
+//! parent-fixed one ([`add_perpendicular_rows`]), and the offset between the two points along
+//! parent-fixed directions ([`add_offset_rows`]).
 //!
 //! Jacobians are with respect to each body's increments `(δp, δθ)` (world axes, rotation
 //! applied on the left: see [`crate::mech`]).
@@ -61,8 +61,8 @@ fn add_row(jac: &mut DMatrix<f64>, r: usize, c: usize, v: &Vec3) {
 
 /// `g[0..3] = x_c − x_p`: the child's point on the parent's (3 rows from `row`).
 /// `δ(x_c − x_p) = δp_c − [r_c]× δθ_c − δp_p + [r_p]× δθ_p`, with `r` the world lever of
-/// each point from its body's centre of mass. Returns `x_c − x_p` (world).
-fn add_point_rows(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachment, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) -> Vec3 {
+/// each point from its body's centre of mass.
+fn add_point_rows(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachment, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
     let (xp, rp, dp, _) = ctx.point(on_parent);
     let (xc, rc, dc, _) = ctx.point(on_child);
     let d = xc - xp;
@@ -77,39 +77,43 @@ fn add_point_rows(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachme
         add_block(jac, row, o, &(-Mat3::identity()));
         add_block(jac, row, o + 3, &skew(&rp));
     }
-    d
 }
 
-/// `g = a · b` for `a` fixed in the parent and `b` fixed in the child (world vectors given):
-/// zero keeps them perpendicular. `δ(a·b) = (δθ_p × a)·b + a·(δθ_c × b) = δθ_p·(a × b) −
-/// δθ_c·(a × b)`.
-fn add_perpendicular_row(parent: Option<usize>, child: Option<usize>, a: &Vec3, b: &Vec3, jac: &mut DMatrix<f64>, row: usize) -> f64 {
-    let axb = a.cross(b);
-    if let Some(o) = parent {
-        add_row(jac, row, o + 3, &axb);
+/// `g[k] = a · b_k` for `a` fixed in the parent and each `b_k` fixed in the child (world
+/// vectors given; one row each from `row`): zero keeps them perpendicular.
+/// `δ(a·b) = (δθ_p × a)·b + a·(δθ_c × b) = δθ_p·(a × b) − δθ_c·(a × b)`.
+fn add_perpendicular_rows(parent: Option<usize>, child: Option<usize>, a: &Vec3, b: &[Vec3], g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
+    for (k, bk) in b.iter().enumerate() {
+        let axb = a.cross(bk);
+        if let Some(o) = parent {
+            add_row(jac, row + k, o + 3, &axb);
+        }
+        if let Some(o) = child {
+            add_row(jac, row + k, o + 3, &(-axb));
+        }
+        g[k] = a.dot(bk);
     }
-    if let Some(o) = child {
-        add_row(jac, row, o + 3, &(-axb));
-    }
-    a.dot(b)
 }
 
-/// `g = n · (x_c − x_p)` for `n` fixed in the parent (world vector given): the offset of the
-/// child's point from the parent's along `n`. With `d = x_c − x_p`:
+/// `g[k] = n_k · (x_c − x_p)` for each `n_k` fixed in the parent (world vectors given; one row
+/// each from `row`): the offset of the child's point from the parent's along `n_k`. With
+/// `d = x_c − x_p`:
 /// `δg = n·δd + (δθ_p × n)·d = n·δp_c + (r_c × n)·δθ_c − n·δp_p + (n × d − r_p × n)·δθ_p`.
-fn add_offset_row(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachment, n: &Vec3, jac: &mut DMatrix<f64>, row: usize) -> f64 {
+fn add_offset_rows(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachment, n: &[Vec3], g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
     let (xp, rp, dp, _) = ctx.point(on_parent);
     let (xc, rc, dc, _) = ctx.point(on_child);
     let d = xc - xp;
-    if let Some(o) = dc {
-        add_row(jac, row, o, n);
-        add_row(jac, row, o + 3, &rc.cross(n));
+    for (k, nk) in n.iter().enumerate() {
+        if let Some(o) = dc {
+            add_row(jac, row + k, o, nk);
+            add_row(jac, row + k, o + 3, &rc.cross(nk));
+        }
+        if let Some(o) = dp {
+            add_row(jac, row + k, o, &(-nk));
+            add_row(jac, row + k, o + 3, &(nk.cross(&d) - rp.cross(nk)));
+        }
+        g[k] = nk.dot(&d);
     }
-    if let Some(o) = dp {
-        add_row(jac, row, o, &(-n));
-        add_row(jac, row, o + 3, &(n.cross(&d) - rp.cross(n)));
-    }
-    n.dot(&d)
 }
 
 /// Two unit vectors perpendicular to the unit vector `a` and to each other (`a × p1 = p2`).

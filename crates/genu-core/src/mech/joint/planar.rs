@@ -8,7 +8,7 @@
 //!
 //! For example a tibia held in the sagittal plane (a drawer test).
 
-use super::{add_offset_row, add_perpendicular_row, Constraint};
+use super::{add_offset_rows, add_perpendicular_rows, Constraint};
 use crate::force::{Attachment, EvalContext};
 use crate::math::Vec3;
 use nalgebra::DMatrix;
@@ -38,10 +38,8 @@ impl Constraint for Planar {
     fn eval(&self, ctx: &EvalContext, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
         let (p, c) = (self.on_parent.body, self.on_child.body);
         let n = ctx.states[p].pose.r * self.normal_parent;
-        g[0] = add_offset_row(ctx, &self.on_parent, &self.on_child, &n, jac, row);
-        for (k, bk) in self.perp_child.iter().enumerate() {
-            let b = ctx.states[c].pose.r * bk;
-            g[1 + k] = add_perpendicular_row(ctx.bodies[p].dof, ctx.bodies[c].dof, &n, &b, jac, row + 1 + k);
-        }
+        add_offset_rows(ctx, &self.on_parent, &self.on_child, &[n], g, jac, row);
+        let b = self.perp_child.map(|bk| ctx.states[c].pose.r * bk);
+        add_perpendicular_rows(ctx.bodies[p].dof, ctx.bodies[c].dof, &n, &b, &mut g[1..], jac, row + 1);
     }
 }

@@ -6,12 +6,12 @@
 //!                                          at assembly, fixed in the child (orientation lock;
 //!                                          u_i × w_{i+1} = u_{i+2} there, so the rows span
 //!                                          every rotation)
-//!     g[3..5] = n_k · (x_c − x_p)          n₁, n₂ ⟂ the axis, fixed in the parent
+//!     g[3..5] = u_k · (x_c − x_p), k = 1, 2   u₀ is the axis, so u₁, u₂ ⟂ it
 //! ```
 //!
 //! with x_p, x_c the joint origin on each body (coincident at assembly).
 
-use super::{add_offset_row, add_perpendicular_row, Constraint};
+use super::{add_offset_rows, add_perpendicular_rows, Constraint};
 use crate::force::{Attachment, EvalContext};
 use crate::math::Vec3;
 use nalgebra::DMatrix;
@@ -25,12 +25,10 @@ pub struct Prismatic {
     pub on_parent: Attachment,
     /// Joint origin on the child.
     pub on_child: Attachment,
-    /// An orthonormal triad in the parent (body axes).
+    /// An orthonormal triad in the parent (body axes), the sliding axis first.
     pub triad_parent: [Vec3; 3],
     /// The same world triad at assembly, in the child (body axes).
     pub triad_child: [Vec3; 3],
-    /// Two unit vectors ⟂ the sliding axis in the parent (body axes).
-    pub perp_parent: [Vec3; 2],
 }
 
 impl Constraint for Prismatic {
@@ -43,13 +41,11 @@ impl Constraint for Prismatic {
     fn eval(&self, ctx: &EvalContext, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
         let (p, c) = (self.on_parent.body, self.on_child.body);
         let (rp, rc) = (ctx.states[p].pose.r, ctx.states[c].pose.r);
+        let u = self.triad_parent.map(|uk| rp * uk);
+        let w = self.triad_child.map(|wk| rc * wk);
         for i in 0..3 {
-            let u = rp * self.triad_parent[i];
-            let w = rc * self.triad_child[(i + 1) % 3];
-            g[i] = add_perpendicular_row(ctx.bodies[p].dof, ctx.bodies[c].dof, &u, &w, jac, row + i);
+            add_perpendicular_rows(ctx.bodies[p].dof, ctx.bodies[c].dof, &u[i], &[w[(i + 1) % 3]], &mut g[i..], jac, row + i);
         }
-        for (k, nk) in self.perp_parent.iter().enumerate() {
-            g[3 + k] = add_offset_row(ctx, &self.on_parent, &self.on_child, &(rp * nk), jac, row + 3 + k);
-        }
+        add_offset_rows(ctx, &self.on_parent, &self.on_child, &u[1..], &mut g[3..], jac, row + 3);
     }
 }

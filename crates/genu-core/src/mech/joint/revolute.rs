@@ -6,7 +6,7 @@
 //!                                          b₁, b₂ ⟂ the axis at assembly, fixed in the child
 //! ```
 
-use super::{add_perpendicular_row, add_point_rows, Constraint};
+use super::{add_perpendicular_rows, add_point_rows, Constraint};
 use crate::force::{Attachment, EvalContext};
 use crate::math::Vec3;
 use nalgebra::DMatrix;
@@ -37,9 +37,7 @@ impl Constraint for Revolute {
         add_point_rows(ctx, &self.on_parent, &self.on_child, g, jac, row);
         let (p, c) = (self.on_parent.body, self.on_child.body);
         let a = ctx.states[p].pose.r * self.axis_parent;
-        for (k, bk) in self.perp_child.iter().enumerate() {
-            let b = ctx.states[c].pose.r * bk;
-            g[3 + k] = add_perpendicular_row(ctx.bodies[p].dof, ctx.bodies[c].dof, &a, &b, jac, row + 3 + k);
-        }
+        let b = self.perp_child.map(|bk| ctx.states[c].pose.r * bk);
+        add_perpendicular_rows(ctx.bodies[p].dof, ctx.bodies[c].dof, &a, &b, &mut g[3..], jac, row + 3);
     }
 }
