@@ -115,7 +115,11 @@ struct VariationArgs {
 
 impl VariationArgs {
     fn variation(&self) -> Variation {
-        Variation { varus_deg: self.varus, slope_deg: self.slope, thickness_mm: self.thickness }
+        Variation {
+            varus_deg: self.varus,
+            slope_deg: self.slope,
+            thickness_mm: self.thickness,
+        }
     }
 }
 
@@ -240,10 +244,19 @@ pub fn run() -> Result<()> {
 /// The model's text, name and base folder.
 fn model_source(arg: &ModelArg) -> Result<(String, String, PathBuf)> {
     match &arg.model {
-        None => Ok((BUILTIN_MODEL.to_string(), BUILTIN_NAME.to_string(), PathBuf::from("."))),
+        None => Ok((
+            BUILTIN_MODEL.to_string(),
+            BUILTIN_NAME.to_string(),
+            PathBuf::from("."),
+        )),
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read the model file {}", p.display()))?;
-            Ok((text, p.display().to_string(), p.parent().map(Path::to_path_buf).unwrap_or_default()))
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read the model file {}", p.display()))?;
+            Ok((
+                text,
+                p.display().to_string(),
+                p.parent().map(Path::to_path_buf).unwrap_or_default(),
+            ))
         }
     }
 }
@@ -262,7 +275,11 @@ fn solver_of(s: SolverArg) -> Solver {
 fn to_dynamic(solver: Solver, e: genu_core::Error, what: &str, auto: bool) -> anyhow::Error {
     match solver {
         Solver::QuasiStatic if e.is_solver_failure() => {
-            let or_auto = if auto { ", or --solver auto to run it only where the quasi-static one fails" } else { "" };
+            let or_auto = if auto {
+                ", or --solver auto to run it only where the quasi-static one fails"
+            } else {
+                ""
+            };
             anyhow!("{e}\n  (the dynamic solver may get through this {what}: --solver dynamic{or_auto})")
         }
         _ => anyhow::Error::from(e),
@@ -277,7 +294,11 @@ fn solver_name(s: Solver) -> &'static str {
 }
 
 /// Metadata written beside every CSV.
-pub fn metadata(model: &Model, opts: &FlexionOptions, extra: serde_json::Value) -> serde_json::Value {
+pub fn metadata(
+    model: &Model,
+    opts: &FlexionOptions,
+    extra: serde_json::Value,
+) -> serde_json::Value {
     serde_json::json!({
         "genu_version": env!("CARGO_PKG_VERSION"),
         "model": { "name": model.name, "source": model.source, "fnv1a64": format!("{:016x}", model.source_hash) },
@@ -304,14 +325,16 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let model = Model::from_str_with(&text, &name, &base, &variation)?;
     let first = FlexionOptions::from_model(&model, a.solver.first());
     // where the quasi-static solver fails (`--solver auto`), the dynamic one stands in
-    let standin = (a.solver == RunSolverArg::Auto).then(|| FlexionOptions::from_model(&model, Solver::Dynamic));
+    let standin = (a.solver == RunSolverArg::Auto)
+        .then(|| FlexionOptions::from_model(&model, Solver::Dynamic));
     let t = Instant::now();
     let say = |_: &FlexionOptions, failure: Option<&genu_core::Error>| {
         if let Some(e) = failure {
             eprintln!("genu: {e}\n  the dynamic solver stands in (--solver auto)");
         }
     };
-    let attempt = passive_flexion::run_with_standin(&model, &first, standin.as_ref(), &|| false, &say);
+    let attempt =
+        passive_flexion::run_with_standin(&model, &first, standin.as_ref(), &|| false, &say);
     let opts = attempt.opts;
     let fallback = attempt.first_failure.map(|e| e.to_string());
     if let Some(e) = attempt.partial.error {
@@ -327,14 +350,30 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     }
     let meta = metadata(&model, &opts, run);
     write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
-    eprintln!("wrote {} ({} rows; {} solver, {ms:.0} ms) and {}", a.out.display(), record.rows.len(), solver_name(opts.solver), meta_path.display());
+    eprintln!(
+        "wrote {} ({} rows; {} solver, {ms:.0} ms) and {}",
+        a.out.display(),
+        record.rows.len(),
+        solver_name(opts.solver),
+        meta_path.display()
+    );
     Ok(())
 }
 
 /// Parses `start:stop:step` or a comma list.
 fn parse_values(s: &str, what: &str) -> Result<Vec<f64>> {
-    let bad = || anyhow!("--{what} '{s}': expected start:stop:step (e.g. -4:4:2) or a comma list (e.g. -2,0,2)");
-    let number = |x: &str| x.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(bad);
+    let bad = || {
+        anyhow!(
+            "--{what} '{s}': expected start:stop:step (e.g. -4:4:2) or a comma list (e.g. -2,0,2)"
+        )
+    };
+    let number = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(bad)
+    };
     if s.contains(':') {
         let p: Vec<f64> = s.split(':').map(number).collect::<Result<_>>()?;
         if p.len() != 3 {
@@ -361,7 +400,11 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let meta_path = sidecar(&a.out);
     check_writable(&meta_path, a.force)?;
     let vals = |o: &Option<String>, w: &str| o.as_deref().map(|s| parse_values(s, w)).transpose();
-    let (vv, vs, vt) = (vals(&a.varus, "varus")?, vals(&a.slope, "slope")?, vals(&a.thickness, "thickness")?);
+    let (vv, vs, vt) = (
+        vals(&a.varus, "varus")?,
+        vals(&a.slope, "slope")?,
+        vals(&a.thickness, "thickness")?,
+    );
     if vv.is_none() && vs.is_none() && vt.is_none() {
         bail!("give at least one of --varus, --slope, --thickness");
     }
@@ -370,25 +413,47 @@ fn sweep(a: SweepArgs) -> Result<()> {
         for &v in vv.as_deref().unwrap_or(&[0.0]) {
             for &s in vs.as_deref().unwrap_or(&[0.0]) {
                 for &t in vt.as_deref().unwrap_or(&[0.0]) {
-                    configs.push(Variation { varus_deg: v, slope_deg: s, thickness_mm: t });
+                    configs.push(Variation {
+                        varus_deg: v,
+                        slope_deg: s,
+                        thickness_mm: t,
+                    });
                 }
             }
         }
     } else {
         configs.push(Variation::default());
         for &v in vv.as_deref().unwrap_or(&[]) {
-            configs.push(Variation { varus_deg: v, ..Default::default() });
+            configs.push(Variation {
+                varus_deg: v,
+                ..Default::default()
+            });
         }
         for &s in vs.as_deref().unwrap_or(&[]) {
-            configs.push(Variation { slope_deg: s, ..Default::default() });
+            configs.push(Variation {
+                slope_deg: s,
+                ..Default::default()
+            });
         }
         for &t in vt.as_deref().unwrap_or(&[]) {
-            configs.push(Variation { thickness_mm: t, ..Default::default() });
+            configs.push(Variation {
+                thickness_mm: t,
+                ..Default::default()
+            });
         }
         let mut seen = Vec::new();
         configs.retain(|c| {
-            let key = (c.varus_deg.to_bits(), c.slope_deg.to_bits(), c.thickness_mm.to_bits());
-            if seen.contains(&key) { false } else { seen.push(key); true }
+            let key = (
+                c.varus_deg.to_bits(),
+                c.slope_deg.to_bits(),
+                c.thickness_mm.to_bits(),
+            );
+            if seen.contains(&key) {
+                false
+            } else {
+                seen.push(key);
+                true
+            }
         });
     }
     for c in &configs {
@@ -399,14 +464,25 @@ fn sweep(a: SweepArgs) -> Result<()> {
     let probe = Model::from_str(&text, &name, &base)?;
     let opts = FlexionOptions::from_model(&probe, a.solver.first());
     // where the quasi-static solver fails (`--solver auto`), the dynamic one stands in
-    let standin = (a.solver == RunSolverArg::Auto).then(|| FlexionOptions::from_model(&probe, Solver::Dynamic));
-    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
+    let standin = (a.solver == RunSolverArg::Auto)
+        .then(|| FlexionOptions::from_model(&probe, Solver::Dynamic));
+    let threads = a
+        .threads
+        .unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        })
+        .max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     // per configuration: its block of the long CSV (written in the workers) and, where the
     // dynamic solver stood in, why the quasi-static one did not do
     type Slot = std::sync::Mutex<Option<(crate::output::Block, Option<String>)>>;
-    let results: Vec<Slot> = configs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    let results: Vec<Slot> = configs
+        .iter()
+        .map(|_| std::sync::Mutex::new(None))
+        .collect();
     let t = Instant::now();
     let total = configs.len();
     // the progress bar redraws in place only on a terminal
@@ -422,13 +498,30 @@ fn sweep(a: SweepArgs) -> Result<()> {
                 let r = match Model::from_str_with(&text, &name, &base, c) {
                     Err(e) => ((*c, Err((String::new(), e.to_string()))), None),
                     Ok(m) => {
-                        let attempt = passive_flexion::run_with_standin(&m, &opts, standin.as_ref(), &|| false, &|_, _| {});
-                        let (p, why) = (attempt.partial, attempt.first_failure.map(|e| e.to_string()));
+                        let attempt = passive_flexion::run_with_standin(
+                            &m,
+                            &opts,
+                            standin.as_ref(),
+                            &|| false,
+                            &|_, _| {},
+                        );
+                        let (p, why) = (
+                            attempt.partial,
+                            attempt.first_failure.map(|e| e.to_string()),
+                        );
                         let lines = match p.error {
                             None => Ok(crate::output::long_csv_block(c, &p.record)),
                             Some(e) => {
                                 let reason = e.to_string();
-                                Err((crate::output::long_csv_failed_block(c, &p.record, p.failed_at_deg, &reason), reason))
+                                Err((
+                                    crate::output::long_csv_failed_block(
+                                        c,
+                                        &p.record,
+                                        p.failed_at_deg,
+                                        &reason,
+                                    ),
+                                    reason,
+                                ))
                             }
                         };
                         ((*c, lines), why)
@@ -451,13 +544,20 @@ fn sweep(a: SweepArgs) -> Result<()> {
     // the configurations the dynamic solver stood in for (`--solver auto`), and why
     let mut dynamic = Vec::new();
     for (c, slot) in configs.iter().zip(&results) {
-        let (block, why) = slot.lock().ok().and_then(|mut g| g.take()).unwrap_or_else(|| ((*c, Err((String::new(), "not run".into()))), None));
+        let (block, why) = slot
+            .lock()
+            .ok()
+            .and_then(|mut g| g.take())
+            .unwrap_or_else(|| ((*c, Err((String::new(), "not run".into()))), None));
         match (&block.1, why) {
             (Ok(_), Some(why)) => {
                 eprintln!("genu: configuration varus {} slope {} thickness {}: the dynamic solver stood in ({why})", c.varus_deg, c.slope_deg, c.thickness_mm);
                 dynamic.push(serde_json::json!({ "variation": c, "quasi_static_failure": why }));
             }
-            (Err((_, e)), _) => eprintln!("genu: configuration varus {} slope {} thickness {} failed: {e}", c.varus_deg, c.slope_deg, c.thickness_mm),
+            (Err((_, e)), _) => eprintln!(
+                "genu: configuration varus {} slope {} thickness {} failed: {e}",
+                c.varus_deg, c.slope_deg, c.thickness_mm
+            ),
             (Ok(_), None) => {}
         }
         blocks.push(block);
@@ -474,9 +574,19 @@ fn sweep(a: SweepArgs) -> Result<()> {
     }
     let meta = metadata(&probe, &opts, run);
     write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
-    eprintln!("wrote {} ({} configurations, {failures} failed, {:.1} s) and {}", a.out.display(), total, t.elapsed().as_secs_f64(), meta_path.display());
+    eprintln!(
+        "wrote {} ({} configurations, {failures} failed, {:.1} s) and {}",
+        a.out.display(),
+        total,
+        t.elapsed().as_secs_f64(),
+        meta_path.display()
+    );
     if failures > 0 {
-        let hint = if a.solver == RunSolverArg::QuasiStatic { "; --solver auto lets the dynamic solver stand in where the quasi-static one fails" } else { "" };
+        let hint = if a.solver == RunSolverArg::QuasiStatic {
+            "; --solver auto lets the dynamic solver stand in where the quasi-static one fails"
+        } else {
+            ""
+        };
         bail!("{failures} of {total} configurations failed (marked in the status column){hint}");
     }
     Ok(())
@@ -499,7 +609,11 @@ fn progress_bar(done: usize, total: usize, secs: f64, tty: bool) {
 fn progress_line(done: usize, total: usize, secs: f64) -> String {
     let width = 30;
     let filled = (done * width / total.max(1)).min(width);
-    let mut line = format!("[{}{}] {done}/{total} configurations, {secs:.1} s", "#".repeat(filled), " ".repeat(width - filled));
+    let mut line = format!(
+        "[{}{}] {done}/{total} configurations, {secs:.1} s",
+        "#".repeat(filled),
+        " ".repeat(width - filled)
+    );
     if done > 0 && done < total {
         let left = secs / done as f64 * (total - done) as f64;
         // tenths only while they matter
@@ -518,17 +632,27 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     let stalled = |e| to_dynamic(opts.solver, e, "model", false);
     if let Some(eps) = a.reference_strain {
         let n = calibration::reference_strain_at_start(&mut model, &opts, eps, |step, worst| {
-            eprintln!("start, step {step}: largest strain error at {}° {worst:.1e}", opts.start_deg);
+            eprintln!(
+                "start, step {step}: largest strain error at {}° {worst:.1e}",
+                opts.start_deg
+            );
         })
         .map_err(stalled)?;
-        eprintln!("start: every bundle at strain {eps} in the settled pose at {}° ({n} solves)", opts.start_deg);
+        eprintln!(
+            "start: every bundle at strain {eps} in the settled pose at {}° ({n} solves)",
+            opts.start_deg
+        );
     }
     let cal = calibration::calibrate(&mut model, &opts, a.max_iterations, |it, forces| {
         let s: Vec<String> = forces.iter().map(|(n, f)| format!("{n} {f:.1}")).collect();
         eprintln!("iteration {it}: largest forces (N): {}", s.join(", "));
     })
     .map_err(stalled)?;
-    let runs = if cal.iterations == 1 { "1 flexion run".to_string() } else { format!("{} flexion runs", cal.iterations) };
+    let runs = if cal.iterations == 1 {
+        "1 flexion run".to_string()
+    } else {
+        format!("{} flexion runs", cal.iterations)
+    };
     let mut how = match a.reference_strain {
         Some(eps) => format!("genu calibrate --reference-strain {eps}"),
         None => "genu calibrate".to_string(),
@@ -538,18 +662,27 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     }
     let tuned = model.text_with_zero_load_lengths(&format!("tuned by {how} ({runs})"));
     // the tuned file must load as it is
-    Model::from_str(&tuned, &a.out.display().to_string(), &base).context("the tuned model does not load")?;
+    Model::from_str(&tuned, &a.out.display().to_string(), &base)
+        .context("the tuned model does not load")?;
     write_atomic(&a.out, tuned.as_bytes())?;
     println!("bundle   l0_initial_mm   l0_final_mm   change_%   max_force_N");
     for b in &cal.bundles {
-        println!("{:<8} {:>13.3} {:>13.3} {:>10.1} {:>13.1}", b.name, b.initial_mm, b.final_mm, b.change_pct, b.max_force_n);
+        println!(
+            "{:<8} {:>13.3} {:>13.3} {:>10.1} {:>13.1}",
+            b.name, b.initial_mm, b.final_mm, b.change_pct, b.max_force_n
+        );
     }
-    println!("{runs}, {:.2} s; wrote {}", t.elapsed().as_secs_f64(), a.out.display());
+    println!(
+        "{runs}, {:.2} s; wrote {}",
+        t.elapsed().as_secs_f64(),
+        a.out.display()
+    );
     Ok(())
 }
 
 fn default_run() -> Result<()> {
-    let has_display = std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
+    let has_display =
+        std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
     if has_display {
         return run_app(crate::runner::Source::builtin());
     }
@@ -559,16 +692,43 @@ fn default_run() -> Result<()> {
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let t = Instant::now();
     let rec = passive_flexion::run(&model, &opts)?;
-    let cols = ["flexion_deg", "aMCL_force_N", "iMCL_force_N", "pMCL_force_N", "aLCL_force_N", "sLCL_force_N", "pLCL_force_N", "medial_contact_N", "lateral_contact_N", "total_contact_N"];
-    println!("{}", ["driver_deg"].iter().chain(cols.iter()).copied().collect::<Vec<_>>().join("  "));
+    let cols = [
+        "flexion_deg",
+        "aMCL_force_N",
+        "iMCL_force_N",
+        "pMCL_force_N",
+        "aLCL_force_N",
+        "sLCL_force_N",
+        "pLCL_force_N",
+        "medial_contact_N",
+        "lateral_contact_N",
+        "total_contact_N",
+    ];
+    println!(
+        "{}",
+        ["driver_deg"]
+            .iter()
+            .chain(cols.iter())
+            .copied()
+            .collect::<Vec<_>>()
+            .join("  ")
+    );
     for r in rec.rows.iter().step_by(15) {
         let mut line = format!("{:>10.0}", r[0].unwrap_or(f64::NAN));
         for c in cols {
-            line.push_str(&format!("  {:>w$.1}", r[rec.index(c).unwrap_or(0)].unwrap_or(0.0), w = c.len()));
+            line.push_str(&format!(
+                "  {:>w$.1}",
+                r[rec.index(c).unwrap_or(0)].unwrap_or(0.0),
+                w = c.len()
+            ));
         }
         println!("{line}");
     }
-    println!("{} angles in {:.0} ms", rec.rows.len(), t.elapsed().as_secs_f64() * 1e3);
+    println!(
+        "{} angles in {:.0} ms",
+        rec.rows.len(),
+        t.elapsed().as_secs_f64() * 1e3
+    );
     Ok(())
 }
 
@@ -582,11 +742,20 @@ fn render(a: RenderArgs) -> Result<()> {
         .split_once('x')
         .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
         .filter(|&(w, h)| (200..=8192).contains(&w) && (200..=8192).contains(&h))
-        .ok_or_else(|| anyhow!("--size '{}': expected WxH in pixels, each 200…8192, e.g. 1280x800", a.size))?;
+        .ok_or_else(|| {
+            anyhow!(
+                "--size '{}': expected WxH in pixels, each 200…8192, e.g. 1280x800",
+                a.size
+            )
+        })?;
     if !(5.0..=110.0).contains(&a.at) {
-        return Err(anyhow!("--at {}: expected a driver angle within 5…110°", a.at));
+        return Err(anyhow!(
+            "--at {}: expected a driver angle within 5…110°",
+            a.at
+        ));
     }
-    let view = crate::view3d::ViewPreset::parse(&a.view).ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
+    let view = crate::view3d::ViewPreset::parse(&a.view)
+        .ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
     let source = std::sync::Arc::new(app_source(&a.model)?);
     let _runtime = RuntimeDir::ensure();
     let mut harness = egui_kittest::Harness::builder()
@@ -601,9 +770,18 @@ fn render(a: RenderArgs) -> Result<()> {
         harness.state_mut().set_variation(variation);
         harness.run();
     }
-    let image = harness.render().map_err(|e| anyhow!("offscreen rendering failed: {e}"))?;
-    let configuration = harness.state().current().map(|s| crate::app::configuration(&s.request)).unwrap_or_default();
-    let text = crate::output::png_text(&format!("{configuration} · {} view at {:.0}°", a.view, a.at));
+    let image = harness
+        .render()
+        .map_err(|e| anyhow!("offscreen rendering failed: {e}"))?;
+    let configuration = harness
+        .state()
+        .current()
+        .map(|s| crate::app::configuration(&s.request))
+        .unwrap_or_default();
+    let text = crate::output::png_text(&format!(
+        "{configuration} · {} view at {:.0}°",
+        a.view, a.at
+    ));
     let png = crate::output::png_with_text(image.as_raw(), image.width(), image.height(), &text)?;
     write_atomic(&a.out, &png)?;
     eprintln!("wrote {} ({w}×{h})", a.out.display());
@@ -651,22 +829,37 @@ fn app_source(arg: &ModelArg) -> Result<crate::runner::Source> {
     let source = crate::runner::Source { text, name, base };
     let model = source.model(&Variation::default())?;
     // the app shows a passive flexion: a model that cannot run one is refused here
-    passive_flexion::check(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic))?;
+    passive_flexion::check(
+        &model,
+        &FlexionOptions::from_model(&model, Solver::QuasiStatic),
+    )?;
     Ok(source)
 }
 
 /// Opens the planning app on a model.
 fn run_app(source: crate::runner::Source) -> Result<()> {
-    let title = if source.name == BUILTIN_NAME { "genu — TKA ligament balancing".to_string() } else { format!("genu — {}", source.name) };
+    let title = if source.name == BUILTIN_NAME {
+        "genu — TKA ligament balancing".to_string()
+    } else {
+        format!("genu — {}", source.name)
+    };
     let source = std::sync::Arc::new(source);
     let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title(title),
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([1280.0, 800.0])
+            .with_title(title),
         ..Default::default()
     };
     eframe::run_native(
         "genu",
         options,
-        Box::new(move |cc| Ok(Box::new(crate::app::GenuApp::new(source, &cc.egui_ctx, false)))),
+        Box::new(move |cc| {
+            Ok(Box::new(crate::app::GenuApp::new(
+                source,
+                &cc.egui_ctx,
+                false,
+            )))
+        }),
     )
     .map_err(|e| anyhow!("the app could not start: {e}"))
 }
@@ -687,9 +880,17 @@ pub fn generated_meshes() -> Vec<(&'static str, TriMesh)> {
 fn write_meshes(out: &Path) -> Result<()> {
     for (name, mesh) in generated_meshes() {
         let path = out.join(name);
-        let header = format!("genu {} generated mesh: {name}\nunits: mm; frames: see genu_core::geometry::implant", env!("CARGO_PKG_VERSION"));
+        let header = format!(
+            "genu {} generated mesh: {name}\nunits: mm; frames: see genu_core::geometry::implant",
+            env!("CARGO_PKG_VERSION")
+        );
         write_atomic(&path, mesh.to_obj_mm(&header).as_bytes())?;
-        eprintln!("wrote {} ({} vertices, {} triangles)", path.display(), mesh.vertices.len(), mesh.faces.len());
+        eprintln!(
+            "wrote {} ({} vertices, {} triangles)",
+            path.display(),
+            mesh.vertices.len(),
+            mesh.faces.len()
+        );
     }
     Ok(())
 }
@@ -702,9 +903,19 @@ mod tests {
     /// fills in proportion; no estimate before the first or after the last.
     #[test]
     fn progress_estimates_the_time_left_at_the_pace_so_far() {
-        assert_eq!(progress_line(5, 20, 2.0), format!("[{}{}] 5/20 configurations, 2.0 s, about 6.0 s left", "#".repeat(7), " ".repeat(23)));
+        assert_eq!(
+            progress_line(5, 20, 2.0),
+            format!(
+                "[{}{}] 5/20 configurations, 2.0 s, about 6.0 s left",
+                "#".repeat(7),
+                " ".repeat(23)
+            )
+        );
         assert!(progress_line(10, 20, 42.0).ends_with(", about 42 s left"));
         assert!(!progress_line(0, 20, 0.0).contains("left"));
-        assert_eq!(progress_line(20, 20, 8.04), format!("[{}] 20/20 configurations, 8.0 s", "#".repeat(30)));
+        assert_eq!(
+            progress_line(20, 20, 8.04),
+            format!("[{}] 20/20 configurations, 8.0 s", "#".repeat(30))
+        );
     }
 }

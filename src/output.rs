@@ -7,7 +7,11 @@ use std::path::{Path, PathBuf};
 /// Refuses to overwrite `path` unless `force`, and a folder always.
 pub fn check_writable(path: &Path, force: bool) -> Result<()> {
     if path.is_dir() {
-        bail!("{} is a folder, not a file: name the file to write in it (e.g. {}/…)", path.display(), path.display());
+        bail!(
+            "{} is a folder, not a file: name the file to write in it (e.g. {}/…)",
+            path.display(),
+            path.display()
+        );
     }
     if path.exists() && !force {
         bail!("{} exists; pass --force to replace it", path.display());
@@ -18,7 +22,10 @@ pub fn check_writable(path: &Path, force: bool) -> Result<()> {
 /// Creates the folder `dir` (and its parents) unless it exists; refuses a file in its place.
 pub fn ensure_folder(dir: &Path) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
-        bail!("{} is a file, not a folder: name the folder to write into", dir.display());
+        bail!(
+            "{} is a file, not a folder: name the folder to write into",
+            dir.display()
+        );
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
 }
@@ -26,13 +33,22 @@ pub fn ensure_folder(dir: &Path) -> Result<()> {
 /// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename). On
 /// failure neither `path` nor the temporary file is left changed or behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     ensure_folder(dir)?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
     let tmp: PathBuf = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let written = std::fs::write(&tmp, bytes)
         .with_context(|| format!("cannot write {}", tmp.display()))
-        .and_then(|()| std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} to {}", tmp.display(), path.display())));
+        .and_then(|()| {
+            std::fs::rename(&tmp, path)
+                .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+        });
     if written.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
@@ -48,14 +64,20 @@ pub fn sidecar(path: &Path) -> PathBuf {
 
 /// Encodes RGBA pixels (`width × height`, row-major) as a PNG carrying `text` as tEXt chunks
 /// (e.g. `Software` = genu's version, `Description` = the configuration).
-pub fn png_with_text(rgba: &[u8], width: u32, height: u32, text: &[(&str, String)]) -> Result<Vec<u8>> {
+pub fn png_with_text(
+    rgba: &[u8],
+    width: u32,
+    height: u32,
+    text: &[(&str, String)],
+) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, width, height);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
         for (k, v) in text {
-            enc.add_text_chunk(k.to_string(), v.clone()).context("cannot add the PNG text")?;
+            enc.add_text_chunk(k.to_string(), v.clone())
+                .context("cannot add the PNG text")?;
         }
         let mut w = enc.write_header().context("cannot write the PNG header")?;
         w.write_image_data(rgba).context("cannot encode the PNG")?;
@@ -65,16 +87,34 @@ pub fn png_with_text(rgba: &[u8], width: u32, height: u32, text: &[(&str, String
 
 /// The PNG text every image genu writes carries: its version and the configuration shown.
 pub fn png_text(configuration: &str) -> Vec<(&'static str, String)> {
-    vec![("Software", format!("genu {}", env!("CARGO_PKG_VERSION"))), ("Description", configuration.to_string())]
+    vec![
+        ("Software", format!("genu {}", env!("CARGO_PKG_VERSION"))),
+        ("Description", configuration.to_string()),
+    ]
 }
 
 /// One long-format CSV of several configurations: `varus_deg,slope_deg,thickness_mm,status`
 /// in front of the runs' own columns; a failed configuration without rows is one row whose
 /// `status` is `failed: <reason>` with empty cells. Returns the text and the number of
 /// failures.
-pub fn long_csv<R: std::borrow::Borrow<genu_core::record::Record>>(runs: &[(genu_core::model::Variation, std::result::Result<R, String>)]) -> (String, usize) {
-    let columns: Vec<String> = runs.iter().find_map(|(_, r)| r.as_ref().ok().map(|rec| rec.borrow().columns.clone())).unwrap_or_default();
-    let blocks: Vec<_> = runs.iter().map(|(c, r)| (*c, r.as_ref().map(|rec| long_csv_block(c, rec.borrow())).map_err(|e| (String::new(), e.clone())))).collect();
+pub fn long_csv<R: std::borrow::Borrow<genu_core::record::Record>>(
+    runs: &[(genu_core::model::Variation, std::result::Result<R, String>)],
+) -> (String, usize) {
+    let columns: Vec<String> = runs
+        .iter()
+        .find_map(|(_, r)| r.as_ref().ok().map(|rec| rec.borrow().columns.clone()))
+        .unwrap_or_default();
+    let blocks: Vec<_> = runs
+        .iter()
+        .map(|(c, r)| {
+            (
+                *c,
+                r.as_ref()
+                    .map(|rec| long_csv_block(c, rec.borrow()))
+                    .map_err(|e| (String::new(), e.clone())),
+            )
+        })
+        .collect();
     long_csv_of_blocks(&columns, &blocks)
 }
 
@@ -89,12 +129,20 @@ pub fn long_csv_block(c: &genu_core::model::Variation, rec: &genu_core::record::
 /// A failed configuration's lines of the long CSV: the rows of the angles solved before the
 /// failure, then a row at the failing angle with only `driver_deg` (none if the run failed
 /// before its first angle), all with the `status` `failed: <reason>`.
-pub fn long_csv_failed_block(c: &genu_core::model::Variation, partial: &genu_core::record::Record, failed_at_deg: Option<f64>, reason: &str) -> String {
+pub fn long_csv_failed_block(
+    c: &genu_core::model::Variation,
+    partial: &genu_core::record::Record,
+    failed_at_deg: Option<f64>,
+    reason: &str,
+) -> String {
     let front = format!("{},{},", config_cells(c), failed_status(reason));
     let mut s = String::new();
     partial.write_rows(&mut s, &front);
     if let Some(a) = failed_at_deg {
-        s.push_str(&format!("{front}{a}{}\n", ",".repeat(partial.columns.len().saturating_sub(1))));
+        s.push_str(&format!(
+            "{front}{a}{}\n",
+            ",".repeat(partial.columns.len().saturating_sub(1))
+        ));
     }
     s
 }
@@ -113,13 +161,24 @@ fn config_cells(c: &genu_core::model::Variation) -> String {
 /// One configuration's part of a long CSV: its lines ([`long_csv_block`]), or, for a failed
 /// run, its lines ([`long_csv_failed_block`]; empty if it failed before its first row) and the
 /// reason.
-pub type Block = (genu_core::model::Variation, std::result::Result<String, (String, String)>);
+pub type Block = (
+    genu_core::model::Variation,
+    std::result::Result<String, (String, String)>,
+);
 
 /// The long CSV from each configuration's [`Block`], under the runs' `columns`. Returns the
 /// text and the number of failures.
 pub fn long_csv_of_blocks(columns: &[String], blocks: &[Block]) -> (String, usize) {
-    let mut csv = format!("varus_deg,slope_deg,thickness_mm,status,{}\n", columns.join(","));
-    csv.reserve(blocks.iter().map(|(_, b)| b.as_ref().map_or_else(|(l, _)| l.len(), |b| b.len())).sum());
+    let mut csv = format!(
+        "varus_deg,slope_deg,thickness_mm,status,{}\n",
+        columns.join(",")
+    );
+    csv.reserve(
+        blocks
+            .iter()
+            .map(|(_, b)| b.as_ref().map_or_else(|(l, _)| l.len(), |b| b.len()))
+            .sum(),
+    );
     let mut failures = 0;
     for (c, b) in blocks {
         match b {
@@ -127,7 +186,12 @@ pub fn long_csv_of_blocks(columns: &[String], blocks: &[Block]) -> (String, usiz
             Err((lines, e)) => {
                 failures += 1;
                 if lines.is_empty() {
-                    csv.push_str(&format!("{},{}{}\n", config_cells(c), failed_status(e), ",".repeat(columns.len())));
+                    csv.push_str(&format!(
+                        "{},{}{}\n",
+                        config_cells(c),
+                        failed_status(e),
+                        ",".repeat(columns.len())
+                    ));
                 } else {
                     csv.push_str(lines);
                 }
@@ -159,11 +223,16 @@ mod tests {
         // and a file where a folder is wanted
         let file = root.join("runs.txt");
         std::fs::write(&file, b"").unwrap();
-        let e = write_atomic(&file.join("run.csv"), b"x").unwrap_err().to_string();
+        let e = write_atomic(&file.join("run.csv"), b"x")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("is a file, not a folder"), "{e}");
         std::fs::remove_file(&file).unwrap();
         assert!(folder.is_dir());
-        let left: Vec<_> = std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let left: Vec<_> = std::fs::read_dir(&root)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(left, vec![std::ffi::OsString::from("runs")]);
         assert_eq!(std::fs::read_dir(&folder).unwrap().count(), 0);
         std::fs::remove_dir_all(&root).unwrap();
@@ -177,9 +246,21 @@ mod tests {
         let mut rec = Record::new(vec!["driver_deg".into(), "aMCL_force_N".into()]);
         rec.rows.push(vec![Some(5.0), Some(12.5)]);
         rec.rows.push(vec![Some(6.0), None]);
-        let ok = Variation { varus_deg: 2.0, ..Default::default() };
-        let bad = Variation { thickness_mm: -1.5, ..Default::default() };
-        let runs = vec![(ok, Ok(rec.clone())), (bad, Err("no convergence at driver 37.0°, residual 2.1 N\n\"x\"".to_string()))];
+        let ok = Variation {
+            varus_deg: 2.0,
+            ..Default::default()
+        };
+        let bad = Variation {
+            thickness_mm: -1.5,
+            ..Default::default()
+        };
+        let runs = vec![
+            (ok, Ok(rec.clone())),
+            (
+                bad,
+                Err("no convergence at driver 37.0°, residual 2.1 N\n\"x\"".to_string()),
+            ),
+        ];
         let (csv, failures) = long_csv(&runs);
         assert_eq!(failures, 1);
         assert_eq!(
@@ -192,7 +273,10 @@ mod tests {
         // every line has the header's number of cells
         assert!(csv.lines().all(|l| l.split(',').count() == 6), "{csv}");
         // the blocks a sweep's workers write give the same text
-        let blocks = vec![(ok, Ok(long_csv_block(&ok, &rec))), (bad, Err((String::new(), runs[1].1.clone().unwrap_err())))];
+        let blocks = vec![
+            (ok, Ok(long_csv_block(&ok, &rec))),
+            (bad, Err((String::new(), runs[1].1.clone().unwrap_err()))),
+        ];
         assert_eq!(long_csv_of_blocks(&rec.columns, &blocks), (csv, 1));
     }
 
@@ -200,11 +284,24 @@ mod tests {
     /// the failing angle, all marked with the failure.
     #[test]
     fn a_failed_configuration_keeps_its_rows_before_the_failure() {
-        let mut partial = Record::new(vec!["driver_deg".into(), "aMCL_force_N".into(), "total_contact_N".into()]);
+        let mut partial = Record::new(vec![
+            "driver_deg".into(),
+            "aMCL_force_N".into(),
+            "total_contact_N".into(),
+        ]);
         partial.rows.push(vec![Some(5.0), Some(12.5), Some(80.0)]);
         partial.rows.push(vec![Some(6.0), Some(12.0), Some(79.5)]);
-        let bad = Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 };
-        let lines = long_csv_failed_block(&bad, &partial, Some(7.0), "did not converge at driver 7.0°, residual 20 N");
+        let bad = Variation {
+            varus_deg: 4.0,
+            slope_deg: -6.0,
+            thickness_mm: -3.0,
+        };
+        let lines = long_csv_failed_block(
+            &bad,
+            &partial,
+            Some(7.0),
+            "did not converge at driver 7.0°, residual 20 N",
+        );
         let blocks = vec![(bad, Err((lines, "did not converge".to_string())))];
         let (csv, failures) = long_csv_of_blocks(&partial.columns, &blocks);
         assert_eq!(failures, 1);

@@ -17,21 +17,39 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
 ];
-const FAMILY: [RGBColor; 5] = [RGBColor(5, 48, 97), RGBColor(67, 147, 195), RGBColor(0, 0, 0), RGBColor(214, 96, 77), RGBColor(103, 0, 31)];
+const FAMILY: [RGBColor; 5] = [
+    RGBColor(5, 48, 97),
+    RGBColor(67, 147, 195),
+    RGBColor(0, 0, 0),
+    RGBColor(214, 96, 77),
+    RGBColor(103, 0, 31),
+];
 
 fn register_font() {
-    let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT);
+    let _ = plotters::style::register_font(
+        "sans-serif",
+        FontStyle::Normal,
+        epaint_default_fonts::UBUNTU_LIGHT,
+    );
 }
 
 type Curve = (String, RGBColor, Vec<(f64, f64)>);
 
 fn series(r: &Record, col: &str) -> Result<Vec<(f64, f64)>> {
-    let x = r.values("flexion_deg").ok_or_else(|| anyhow!("no flexion_deg column"))?;
+    let x = r
+        .values("flexion_deg")
+        .ok_or_else(|| anyhow!("no flexion_deg column"))?;
     let y = r.values(col).ok_or_else(|| anyhow!("no column {col}"))?;
     Ok(x.into_iter().zip(y).collect())
 }
 
-fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, title: &str, ylabel: &str, curves: &[Curve], ymax: f64) -> Result<()>
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    ylabel: &str,
+    curves: &[Curve],
+    ymax: f64,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -42,7 +60,13 @@ where
         .y_label_area_size(48)
         .build_cartesian_2d(0f64..112f64, 0f64..ymax)
         .map_err(|e| anyhow!("{e}"))?;
-    chart.configure_mesh().x_desc("flexion (deg)").y_desc(ylabel).label_style(("sans-serif", 13)).draw().map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("flexion (deg)")
+        .y_desc(ylabel)
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
     for (name, color, pts) in curves {
         let c = *color;
         chart
@@ -63,14 +87,25 @@ where
 }
 
 fn ymax(curves: &[Curve]) -> f64 {
-    let m = curves.iter().flat_map(|c| c.2.iter().map(|p| p.1)).fold(0.0, f64::max);
+    let m = curves
+        .iter()
+        .flat_map(|c| c.2.iter().map(|p| p.1))
+        .fold(0.0, f64::max);
     (m * 1.15 / 10.0).ceil().max(1.0) * 10.0
 }
 
-fn run_all(model_text: &str, name: &str, base: &Path, configs: &[Variation]) -> Result<Vec<Record>> {
-    let results: Vec<std::sync::Mutex<Option<std::result::Result<Record, String>>>> = configs.iter().map(|_| Default::default()).collect();
+fn run_all(
+    model_text: &str,
+    name: &str,
+    base: &Path,
+    configs: &[Variation],
+) -> Result<Vec<Record>> {
+    let results: Vec<std::sync::Mutex<Option<std::result::Result<Record, String>>>> =
+        configs.iter().map(|_| Default::default()).collect();
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
     std::thread::scope(|s| {
         for _ in 0..threads {
             s.spawn(|| loop {
@@ -79,7 +114,12 @@ fn run_all(model_text: &str, name: &str, base: &Path, configs: &[Variation]) -> 
                     break;
                 }
                 let r = Model::from_str_with(model_text, name, base, &configs[i])
-                    .and_then(|m| passive_flexion::run(&m, &FlexionOptions::from_model(&m, Solver::QuasiStatic)))
+                    .and_then(|m| {
+                        passive_flexion::run(
+                            &m,
+                            &FlexionOptions::from_model(&m, Solver::QuasiStatic),
+                        )
+                    })
                     .map_err(|e| e.to_string());
                 if let Ok(mut g) = results[i].lock() {
                     *g = Some(r);
@@ -93,7 +133,11 @@ fn run_all(model_text: &str, name: &str, base: &Path, configs: &[Variation]) -> 
         .into_iter()
         .zip(configs)
         .map(|(m, c)| {
-            m.into_inner().ok().flatten().unwrap_or_else(|| Err("not run".into())).map_err(|e| anyhow!("variation {c:?}: {e}"))
+            m.into_inner()
+                .ok()
+                .flatten()
+                .unwrap_or_else(|| Err("not run".into()))
+                .map_err(|e| anyhow!("variation {c:?}: {e}"))
         })
         .collect()
 }
@@ -106,13 +150,22 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
     let steps_t = [-2.0, -1.0, 0.0, 1.0, 2.0];
     let mut configs = vec![Variation::default()];
     for &v in &steps {
-        configs.push(Variation { varus_deg: v, ..Default::default() });
+        configs.push(Variation {
+            varus_deg: v,
+            ..Default::default()
+        });
     }
     for &s in &steps {
-        configs.push(Variation { slope_deg: s, ..Default::default() });
+        configs.push(Variation {
+            slope_deg: s,
+            ..Default::default()
+        });
     }
     for &t in &steps_t {
-        configs.push(Variation { thickness_mm: t, ..Default::default() });
+        configs.push(Variation {
+            thickness_mm: t,
+            ..Default::default()
+        });
     }
     eprintln!("running {} passive flexions", configs.len());
     let recs = run_all(model_text, name, base, &configs)?;
@@ -120,44 +173,105 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
     let caption = format!("genu {} · {}", env!("CARGO_PKG_VERSION"), name);
 
     // Fig. 29: balanced bundle forces
-    let curves: Vec<Curve> = BUNDLES.iter().zip(PALETTE).map(|(b, c)| Ok((b.to_string(), c, series(base_rec, &format!("{b}_force_N"))?))).collect::<Result<_>>()?;
+    let curves: Vec<Curve> = BUNDLES
+        .iter()
+        .zip(PALETTE)
+        .map(|(b, c)| Ok((b.to_string(), c, series(base_rec, &format!("{b}_force_N"))?)))
+        .collect::<Result<_>>()?;
     let path = out.join("fig29_balanced_bundles.png");
     {
         let root = BitMapBackend::new(&path, (900, 560)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-        panel(&root, &format!("Balanced bundle forces — {caption}"), "force (N)", &curves, ymax(&curves).max(60.0))?;
+        panel(
+            &root,
+            &format!("Balanced bundle forces — {caption}"),
+            "force (N)",
+            &curves,
+            ymax(&curves).max(60.0),
+        )?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     // Fig. 30: balanced compartment forces
     let curves: Vec<Curve> = vec![
-        ("medial".into(), PALETTE[0], series(base_rec, "medial_contact_N")?),
-        ("lateral".into(), PALETTE[3], series(base_rec, "lateral_contact_N")?),
-        ("total".into(), RGBColor(0, 0, 0), series(base_rec, "total_contact_N")?),
+        (
+            "medial".into(),
+            PALETTE[0],
+            series(base_rec, "medial_contact_N")?,
+        ),
+        (
+            "lateral".into(),
+            PALETTE[3],
+            series(base_rec, "lateral_contact_N")?,
+        ),
+        (
+            "total".into(),
+            RGBColor(0, 0, 0),
+            series(base_rec, "total_contact_N")?,
+        ),
     ];
     let path = out.join("fig30_balanced_contacts.png");
     {
         let root = BitMapBackend::new(&path, (900, 560)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-        panel(&root, &format!("Balanced contact forces — {caption}"), "force (N)", &curves, ymax(&curves))?;
+        panel(
+            &root,
+            &format!("Balanced contact forces — {caption}"),
+            "force (N)",
+            &curves,
+            ymax(&curves),
+        )?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     // Figs. 31–33: each family's bundle forces
     let families: [(&str, &str, &[f64], usize, &str); 3] = [
-        ("fig31_varus_ligaments.png", "varus (+) / valgus (−) tilt", &steps, 1, "°"),
-        ("fig32_slope_ligaments.png", "posterior (+) / anterior (−) slope", &steps, 6, "°"),
-        ("fig33_thickness_ligaments.png", "insert thickness change", &steps_t, 11, " mm"),
+        (
+            "fig31_varus_ligaments.png",
+            "varus (+) / valgus (−) tilt",
+            &steps,
+            1,
+            "°",
+        ),
+        (
+            "fig32_slope_ligaments.png",
+            "posterior (+) / anterior (−) slope",
+            &steps,
+            6,
+            "°",
+        ),
+        (
+            "fig33_thickness_ligaments.png",
+            "insert thickness change",
+            &steps_t,
+            11,
+            " mm",
+        ),
     ];
     for (file, what, values, first, unit) in families {
         let path = out.join(file);
         let root = BitMapBackend::new(&path, (1350, 760)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
         let (top, body) = root.split_vertically(30);
-        top.draw_text(&format!("Bundle forces vs {what} — {caption}"), &("sans-serif", 20).into_text_style(&top), (10, 6)).map_err(|e| anyhow!("{e}"))?;
+        top.draw_text(
+            &format!("Bundle forces vs {what} — {caption}"),
+            &("sans-serif", 20).into_text_style(&top),
+            (10, 6),
+        )
+        .map_err(|e| anyhow!("{e}"))?;
         let cells = body.split_evenly((2, 3));
         let all: Vec<Vec<Curve>> = BUNDLES
             .iter()
             .map(|b| {
-                values.iter().enumerate().map(|(k, v)| Ok((format!("{v:+}{unit}"), FAMILY[k], series(&recs[first + k], &format!("{b}_force_N"))?))).collect::<Result<Vec<_>>>()
+                values
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| {
+                        Ok((
+                            format!("{v:+}{unit}"),
+                            FAMILY[k],
+                            series(&recs[first + k], &format!("{b}_force_N"))?,
+                        ))
+                    })
+                    .collect::<Result<Vec<_>>>()
             })
             .collect::<Result<_>>()?;
         let y = all.iter().map(|c| ymax(c)).fold(0.0, f64::max);
@@ -172,18 +286,39 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
         let root = BitMapBackend::new(&path, (1100, 1150)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
         let (top, body) = root.split_vertically(30);
-        top.draw_text(&format!("Lateral and medial contact forces — {caption}"), &("sans-serif", 20).into_text_style(&top), (10, 6)).map_err(|e| anyhow!("{e}"))?;
+        top.draw_text(
+            &format!("Lateral and medial contact forces — {caption}"),
+            &("sans-serif", 20).into_text_style(&top),
+            (10, 6),
+        )
+        .map_err(|e| anyhow!("{e}"))?;
         let cells = body.split_evenly((3, 2));
-        let rows: [(&str, &[f64], usize, &str); 3] = [("tilt", &steps, 1, "°"), ("slope", &steps, 6, "°"), ("thickness", &steps_t, 11, " mm")];
+        let rows: [(&str, &[f64], usize, &str); 3] = [
+            ("tilt", &steps, 1, "°"),
+            ("slope", &steps, 6, "°"),
+            ("thickness", &steps_t, 11, " mm"),
+        ];
         let mut k = 0;
         for (what, values, first, unit) in rows {
             for side in ["lateral", "medial"] {
                 let curves: Vec<Curve> = values
                     .iter()
                     .enumerate()
-                    .map(|(i, v)| Ok((format!("{v:+}{unit}"), FAMILY[i], series(&recs[first + i], &format!("{side}_contact_N"))?)))
+                    .map(|(i, v)| {
+                        Ok((
+                            format!("{v:+}{unit}"),
+                            FAMILY[i],
+                            series(&recs[first + i], &format!("{side}_contact_N"))?,
+                        ))
+                    })
                     .collect::<Result<_>>()?;
-                panel(&cells[k], &format!("{side}, {what}"), "force (N)", &curves, ymax(&curves))?;
+                panel(
+                    &cells[k],
+                    &format!("{side}, {what}"),
+                    "force (N)",
+                    &curves,
+                    ymax(&curves),
+                )?;
                 k += 1;
             }
         }
@@ -201,17 +336,49 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
         let m = r.values("medial_contact_N").unwrap_or_default();
         let l = r.values("lateral_contact_N").unwrap_or_default();
         let t = r.values("total_contact_N").unwrap_or_default();
-        let (dk, dmax) = m.iter().zip(&l).map(|(a, b)| (a - b).abs()).enumerate().fold((0, 0.0), |acc, (k, d)| if d > acc.1 { (k, d) } else { acc });
-        let label = if c.is_neutral() { "balanced".to_string() } else { format!("varus {:+} slope {:+} thickness {:+}", c.varus_deg, c.slope_deg, c.thickness_mm) };
-        csv.push_str(&format!("{label},{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1},{:.0}", c.varus_deg, c.slope_deg, c.thickness_mm, t[0], m[0], l[0], t.iter().copied().fold(0.0, f64::max), dmax, flex.get(dk).copied().unwrap_or(0.0)));
+        let (dk, dmax) = m
+            .iter()
+            .zip(&l)
+            .map(|(a, b)| (a - b).abs())
+            .enumerate()
+            .fold((0, 0.0), |acc, (k, d)| if d > acc.1 { (k, d) } else { acc });
+        let label = if c.is_neutral() {
+            "balanced".to_string()
+        } else {
+            format!(
+                "varus {:+} slope {:+} thickness {:+}",
+                c.varus_deg, c.slope_deg, c.thickness_mm
+            )
+        };
+        csv.push_str(&format!(
+            "{label},{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1},{:.0}",
+            c.varus_deg,
+            c.slope_deg,
+            c.thickness_mm,
+            t[0],
+            m[0],
+            l[0],
+            t.iter().copied().fold(0.0, f64::max),
+            dmax,
+            flex.get(dk).copied().unwrap_or(0.0)
+        ));
         for b in BUNDLES {
             let f = r.values(&format!("{b}_force_N")).unwrap_or_default();
-            let (k, v) = f.iter().enumerate().fold((0, 0.0), |acc, (k, &x)| if x > acc.1 { (k, x) } else { acc });
-            csv.push_str(&format!(",{v:.1},{:.0}", drv.get(k).copied().unwrap_or(0.0)));
+            let (k, v) = f.iter().enumerate().fold(
+                (0, 0.0),
+                |acc, (k, &x)| if x > acc.1 { (k, x) } else { acc },
+            );
+            csv.push_str(&format!(
+                ",{v:.1},{:.0}",
+                drv.get(k).copied().unwrap_or(0.0)
+            ));
         }
         csv.push('\n');
     }
     crate::output::write_atomic(&out.join("validation_numbers.csv"), csv.as_bytes())?;
-    eprintln!("wrote the figures and validation_numbers.csv to {}", out.display());
+    eprintln!(
+        "wrote the figures and validation_numbers.csv to {}",
+        out.display()
+    );
     Ok(())
 }

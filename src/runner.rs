@@ -17,7 +17,9 @@
 use crate::view3d::Scene;
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
-use genu_core::scenario::passive_flexion::{run_cancellable, run_with_standin, FlexionOptions, Solver};
+use genu_core::scenario::passive_flexion::{
+    run_cancellable, run_with_standin, FlexionOptions, Solver,
+};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::{Arc, Condvar, Mutex};
@@ -97,7 +99,11 @@ pub struct Source {
 impl Source {
     /// The built-in balanced TKA model.
     pub fn builtin() -> Source {
-        Source { text: crate::cli::BUILTIN_MODEL.to_string(), name: crate::cli::BUILTIN_NAME.to_string(), base: ".".into() }
+        Source {
+            text: crate::cli::BUILTIN_MODEL.to_string(),
+            name: crate::cli::BUILTIN_NAME.to_string(),
+            base: ".".into(),
+        }
     }
 
     /// The model with an implant variation.
@@ -107,7 +113,11 @@ impl Source {
 }
 
 /// Runs one request synchronously with the quasi-static solver (as `genu simulate`).
-pub fn simulate(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
+pub fn simulate(
+    source: &Source,
+    req: &Request,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Record, String> {
     flexion(&configured(source, req)?, cancelled)
 }
 
@@ -121,28 +131,52 @@ pub fn simulate(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool) ->
 /// ([`Run::fallback`]); only if both fail is it an error. [`run_with_standin`] does this, for
 /// `--solver auto` too.
 /// `phase` is told when each solver starts; `cancelled` is asked before each angle.
-pub fn simulate_with_scene(source: &Source, req: &Request, cancelled: &dyn Fn() -> bool, phase: &dyn Fn(Phase)) -> Result<Run, String> {
+pub fn simulate_with_scene(
+    source: &Source,
+    req: &Request,
+    cancelled: &dyn Fn() -> bool,
+    phase: &dyn Fn(Phase),
+) -> Result<Run, String> {
     let model = configured(source, req)?;
     let quasi_static = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let dynamic = FlexionOptions::from_model(&model, Solver::Dynamic);
-    let begin = |opts: &FlexionOptions, _: Option<&genu_core::Error>| phase(Phase { solver: opts.solver, start_deg: opts.start_deg, step_deg: opts.step_deg });
+    let begin = |opts: &FlexionOptions, _: Option<&genu_core::Error>| {
+        phase(Phase {
+            solver: opts.solver,
+            start_deg: opts.start_deg,
+            step_deg: opts.step_deg,
+        })
+    };
     let attempt = run_with_standin(&model, &quasi_static, Some(&dynamic), cancelled, &begin);
     let fallback = attempt.first_failure.map(|e| e.to_string());
     let record = match (attempt.partial.error, &fallback) {
         (None, _) => attempt.partial.record,
         // cancelled, or what no solver can get through (a model without a driven joint): said
         // once
-        (Some(e), None) | (Some(e @ genu_core::Error::Cancelled { .. }), Some(_)) => return Err(e.to_string()),
-        (Some(d), Some(why)) => return Err(format!("{why}; the dynamic solver, tried instead, failed too: {d}")),
+        (Some(e), None) | (Some(e @ genu_core::Error::Cancelled { .. }), Some(_)) => {
+            return Err(e.to_string())
+        }
+        (Some(d), Some(why)) => {
+            return Err(format!(
+                "{why}; the dynamic solver, tried instead, failed too: {d}"
+            ))
+        }
     };
     let solver = attempt.opts.solver;
-    Ok(Run { record: Arc::new(record), scene: Arc::new(Scene::new(&model)), solver, fallback })
+    Ok(Run {
+        record: Arc::new(record),
+        scene: Arc::new(Scene::new(&model)),
+        solver,
+        fallback,
+    })
 }
 
 /// The quasi-static passive flexion of a configured model.
 fn flexion(model: &Model, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
     let opts = FlexionOptions::from_model(model, Solver::QuasiStatic);
-    run_cancellable(model, &opts, cancelled).map(|(r, _)| r).map_err(|e| e.to_string())
+    run_cancellable(model, &opts, cancelled)
+        .map(|(r, _)| r)
+        .map_err(|e| e.to_string())
 }
 
 /// The model of a request: its implant variation and soft-tissue releases applied.
@@ -172,7 +206,13 @@ struct Running {
 
 impl Running {
     fn new(generation: u64, started: Instant) -> Running {
-        Running { generation, busy_us: 0, phase: None, begun: 0, started }
+        Running {
+            generation,
+            busy_us: 0,
+            phase: None,
+            begun: 0,
+            started,
+        }
     }
 }
 
@@ -280,9 +320,14 @@ impl Runner {
                         let (lock, cv) = &s.pause;
                         let guard = lock.lock().unwrap_or_else(|e| e.into_inner());
                         // ends early when the control is let go or a newer request comes
-                        let _ = cv.wait_timeout_while(guard, busy.mul_f64((1.0 - LIVE_DUTY) / LIVE_DUTY), |_| {
-                            !s.settled.load(Ordering::Relaxed) && s.generation.load(Ordering::Relaxed) == generation
-                        });
+                        let _ = cv.wait_timeout_while(
+                            guard,
+                            busy.mul_f64((1.0 - LIVE_DUTY) / LIVE_DUTY),
+                            |_| {
+                                !s.settled.load(Ordering::Relaxed)
+                                    && s.generation.load(Ordering::Relaxed) == generation
+                            },
+                        );
                         yielded.set(yielded.get() + pause.elapsed());
                         since.set(Instant::now());
                     }
@@ -295,15 +340,26 @@ impl Runner {
                 }
                 // the run's own time, without the time it yielded
                 let busy = t.elapsed().saturating_sub(yielded.get());
-                s.run_times.lock().unwrap_or_else(|e| e.into_inner()).push(busy.as_micros() as u64);
-                let outcome = Outcome { request: req, result, ms: busy.as_secs_f64() * 1e3, generation };
+                s.run_times
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push(busy.as_micros() as u64);
+                let outcome = Outcome {
+                    request: req,
+                    result,
+                    ms: busy.as_secs_f64() * 1e3,
+                    generation,
+                };
                 if tx.send(outcome).is_err() {
                     break;
                 }
                 repaint();
             })
             .expect("cannot start the simulation thread");
-        Runner { shared, results: rx }
+        Runner {
+            shared,
+            results: rx,
+        }
     }
 
     /// Asks for a run; cancels the one running and replaces any waiting one. `settled`: its
@@ -313,7 +369,11 @@ impl Runner {
         let generation = self.shared.generation.fetch_add(1, Ordering::Relaxed) + 1;
         // a paused stale run ends now
         self.wake_pause();
-        *self.shared.pending.lock().unwrap_or_else(|e| e.into_inner()) = Some((generation, req));
+        *self
+            .shared
+            .pending
+            .lock()
+            .unwrap_or_else(|e| e.into_inner()) = Some((generation, req));
         self.shared.wake.notify_one();
         generation
     }
@@ -331,9 +391,23 @@ impl Runner {
     pub fn settle_and_wait(&self, budget: Duration) -> Option<Outcome> {
         self.settle();
         let generation = self.generation();
-        let Running { generation: g, busy_us, .. } = *self.shared.progress.lock().unwrap_or_else(|e| e.into_inner());
+        let Running {
+            generation: g,
+            busy_us,
+            ..
+        } = *self
+            .shared
+            .progress
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
         // no run finished yet: no pace to go by
-        let Some(total_us) = self.shared.run_times.lock().unwrap_or_else(|e| e.into_inner()).typical() else {
+        let Some(total_us) = self
+            .shared
+            .run_times
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .typical()
+        else {
             return self.poll();
         };
         // the compute still to do if this run takes as long as the recent ones (by time, not by
@@ -350,7 +424,12 @@ impl Runner {
         let mut last = None;
         loop {
             let now = Instant::now();
-            let Some(wait) = deadline.checked_duration_since(now).filter(|d| !d.is_zero()) else { break };
+            let Some(wait) = deadline
+                .checked_duration_since(now)
+                .filter(|d| !d.is_zero())
+            else {
+                break;
+            };
             match self.results.recv_timeout(wait) {
                 Ok(o) => {
                     let newest = o.generation == generation;
@@ -374,16 +453,28 @@ impl Runner {
     /// waits for it ([`Runner::settle_and_wait`]), so that this frame draws its result; a
     /// longer run (the dynamic solver standing in) keeps the live pace, and this only polls.
     pub fn wait_if_quick(&self, budget: Duration) -> Option<Outcome> {
-        let typical = self.shared.run_times.lock().unwrap_or_else(|e| e.into_inner()).typical();
+        let typical = self
+            .shared
+            .run_times
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .typical();
         match typical {
-            Some(total_us) if Duration::from_micros(total_us) <= budget => self.settle_and_wait(budget),
+            Some(total_us) if Duration::from_micros(total_us) <= budget => {
+                self.settle_and_wait(budget)
+            }
             _ => self.poll(),
         }
     }
 
     fn wake_pause(&self) {
         // under the pause's lock: a run about to wait sees the flag or gets the notification
-        let _guard = self.shared.pause.0.lock().unwrap_or_else(|e| e.into_inner());
+        let _guard = self
+            .shared
+            .pause
+            .0
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
         self.shared.pause.1.notify_all();
     }
 
@@ -398,10 +489,22 @@ impl Runner {
 
     /// How far the newest request's run has come, if it is running.
     pub fn progress(&self) -> Option<Progress> {
-        let Running { generation: g, phase, begun, started, .. } = *self.shared.progress.lock().unwrap_or_else(|e| e.into_inner());
+        let Running {
+            generation: g,
+            phase,
+            begun,
+            started,
+            ..
+        } = *self
+            .shared
+            .progress
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
         (g == self.generation()).then(|| Progress {
             phase,
-            driver_deg: phase.filter(|_| begun > 0).map(|p| p.start_deg + f64::from(begun - 1) * p.step_deg),
+            driver_deg: phase
+                .filter(|_| begun > 0)
+                .map(|p| p.start_deg + f64::from(begun - 1) * p.step_deg),
             elapsed: started.elapsed(),
         })
     }
@@ -450,19 +553,30 @@ mod tests {
         let runner = Runner::spawn(text.clone(), move || {
             let _ = tx.lock().unwrap().send(());
         });
-        let req = |varus_deg: f64| Request { variation: Variation { varus_deg, ..Default::default() }, release_pct: Vec::new() };
+        let req = |varus_deg: f64| Request {
+            variation: Variation {
+                varus_deg,
+                ..Default::default()
+            },
+            release_pct: Vec::new(),
+        };
         runner.request(req(1.0), false);
         let newest = runner.request(req(2.0), false);
         std::thread::sleep(std::time::Duration::from_millis(5));
         runner.settle();
         let outcome = loop {
-            rx.recv_timeout(std::time::Duration::from_secs(120)).expect("no result within 2 min");
+            rx.recv_timeout(std::time::Duration::from_secs(120))
+                .expect("no result within 2 min");
             if let Some(o) = runner.poll().filter(|o| o.generation == newest) {
                 break o;
             }
         };
         assert_eq!(outcome.request, req(2.0));
-        assert!(outcome.ms.is_finite() && outcome.ms > 0.0, "{} ms", outcome.ms);
+        assert!(
+            outcome.ms.is_finite() && outcome.ms > 0.0,
+            "{} ms",
+            outcome.ms
+        );
         let live = outcome.result.expect("the run failed").record;
         let direct = simulate(&text, &req(2.0), &|| false).unwrap();
         assert_eq!(live.columns, direct.columns);
@@ -480,7 +594,11 @@ mod tests {
                 if o.generation == newest {
                     return o;
                 }
-                assert!(o.generation < newest, "an answer from the future: {} > {newest}", o.generation);
+                assert!(
+                    o.generation < newest,
+                    "an answer from the future: {} > {newest}",
+                    o.generation
+                );
             }
             assert!(Instant::now() < deadline, "no result within 2 min");
             std::thread::sleep(Duration::from_millis(2));
@@ -490,7 +608,10 @@ mod tests {
 
     /// A table's values, bit for bit.
     fn bits(r: &Record) -> Vec<Vec<Option<u64>>> {
-        r.rows.iter().map(|row| row.iter().map(|x| x.map(f64::to_bits)).collect()).collect()
+        r.rows
+            .iter()
+            .map(|row| row.iter().map(|x| x.map(f64::to_bits)).collect())
+            .collect()
     }
 
     /// Letting go of a live run and waiting for it: what the wait returns (if the run was done
@@ -500,7 +621,13 @@ mod tests {
     fn letting_go_waits_for_the_newest_run() {
         let text = Arc::new(Source::builtin());
         let runner = Runner::spawn(text.clone(), || {});
-        let req = |varus_deg: f64| Request { variation: Variation { varus_deg, ..Default::default() }, release_pct: Vec::new() };
+        let req = |varus_deg: f64| Request {
+            variation: Variation {
+                varus_deg,
+                ..Default::default()
+            },
+            release_pct: Vec::new(),
+        };
         // the first run sets the pace the wait estimates from
         let g0 = runner.request(req(0.0), false);
         let first = runner.settle_and_wait(Duration::from_millis(50));
@@ -524,17 +651,41 @@ mod tests {
         let text = Arc::new(Source::builtin());
         let runner = Runner::spawn(text, || {});
         let wait = |g: u64| answer_to(&runner, None, g);
-        let g = runner.request(Request { variation: Variation::default(), release_pct: Vec::new() }, true);
+        let g = runner.request(
+            Request {
+                variation: Variation::default(),
+                release_pct: Vec::new(),
+            },
+            true,
+        );
         wait(g);
         let p = runner.progress().expect("the newest run's progress");
-        assert_eq!(p.phase.map(|ph| (ph.solver, ph.start_deg, ph.step_deg)), Some((Solver::QuasiStatic, 5.0, 1.0)));
+        assert_eq!(
+            p.phase.map(|ph| (ph.solver, ph.start_deg, ph.step_deg)),
+            Some((Solver::QuasiStatic, 5.0, 1.0))
+        );
         assert_eq!(p.driver_deg, Some(110.0));
         // the stall is on the sampled geometry (the shipped analytic contact converges there)
-        let sampled = Source { text: Source::builtin().text.replace("geometry = \"analytic\"", "geometry = \"sampled\""), ..Source::builtin() };
+        let sampled = Source {
+            text: Source::builtin()
+                .text
+                .replace("geometry = \"analytic\"", "geometry = \"sampled\""),
+            ..Source::builtin()
+        };
         let runner = Runner::spawn(Arc::new(sampled), || {});
         let wait = |g: u64| answer_to(&runner, None, g);
-        let stall = Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 };
-        let g = runner.request(Request { variation: stall, release_pct: Vec::new() }, true);
+        let stall = Variation {
+            varus_deg: -4.0,
+            slope_deg: 3.0,
+            thickness_mm: 1.5,
+        };
+        let g = runner.request(
+            Request {
+                variation: stall,
+                release_pct: Vec::new(),
+            },
+            true,
+        );
         wait(g);
         let p = runner.progress().unwrap();
         assert_eq!(p.phase.map(|ph| ph.solver), Some(Solver::Dynamic));

@@ -58,11 +58,20 @@ impl Camera {
             ViewPreset::Sagittal => lateral,
             ViewPreset::Coronal => std::f32::consts::FRAC_PI_2,
         };
-        Camera { yaw, pitch: 0.12, distance: 640.0, target: [0.0, -70.0, 0.0] }
+        Camera {
+            yaw,
+            pitch: 0.12,
+            distance: 640.0,
+            target: [0.0, -70.0, 0.0],
+        }
     }
 
     fn eye_dir(&self) -> Vector3<f32> {
-        Vector3::new(self.pitch.cos() * self.yaw.sin(), self.pitch.sin(), self.pitch.cos() * self.yaw.cos())
+        Vector3::new(
+            self.pitch.cos() * self.yaw.sin(),
+            self.pitch.sin(),
+            self.pitch.cos() * self.yaw.cos(),
+        )
     }
 
     /// Orbits by a drag of (dx, dy) points.
@@ -104,7 +113,9 @@ impl Camera {
         let view = Matrix4::look_at_rh(&eye, &target, &(r * Vector3::y()));
         let proj = Matrix4::new_perspective(aspect, 30f32.to_radians(), 10.0, 5000.0);
         // OpenGL depth −1…1 → wgpu 0…1
-        let gl_to_wgpu = Matrix4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 0.0, 1.0);
+        let gl_to_wgpu = Matrix4::new(
+            1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 0.0, 1.0,
+        );
         (gl_to_wgpu * proj * view, e)
     }
 }
@@ -147,8 +158,22 @@ impl std::fmt::Debug for Scene {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Scene")
             .field("variation", &self.variation)
-            .field("femur_triangles", &self.femur_parts.iter().map(|p| p[0].len() / 27).sum::<usize>())
-            .field("tibia_triangles", &self.tibia_parts.iter().map(|p| p[0].len() / 27).sum::<usize>())
+            .field(
+                "femur_triangles",
+                &self
+                    .femur_parts
+                    .iter()
+                    .map(|p| p[0].len() / 27)
+                    .sum::<usize>(),
+            )
+            .field(
+                "tibia_triangles",
+                &self
+                    .tibia_parts
+                    .iter()
+                    .map(|p| p[0].len() / 27)
+                    .sum::<usize>(),
+            )
             .field("bundles", &self.bundles.len())
             .finish_non_exhaustive()
     }
@@ -164,12 +189,23 @@ impl Scene {
         for part in model.parts.iter().filter(|p| p.shown) {
             let Some(mesh) = &part.mesh else { continue };
             let world = states[part.body].compose(&part.in_body);
-            let out = if part.body == tibia_body { &mut tibia_parts } else { &mut femur_parts };
+            let out = if part.body == tibia_body {
+                &mut tibia_parts
+            } else {
+                &mut femur_parts
+            };
             out.push(part_tris(mesh, &world, colour_of(&part.name)));
             if part.name.contains("insert") {
-                let side = if part.name.contains("medial") { "medial" } else { "lateral" };
+                let side = if part.name.contains("medial") {
+                    "medial"
+                } else {
+                    "lateral"
+                };
                 let to_tibia = model.tibia_frame.1.inverse().compose(&part.in_body);
-                inserts.push((side.to_string(), mesh.vertices.iter().map(|v| to_tibia.apply(v)).collect()));
+                inserts.push((
+                    side.to_string(),
+                    mesh.vertices.iter().map(|v| to_tibia.apply(v)).collect(),
+                ));
             }
         }
         let bundles = model
@@ -177,7 +213,10 @@ impl Scene {
             .forces
             .iter()
             .filter(|f| f.category() == Category::Ligament)
-            .map(|f| Bundle { name: f.name().to_string(), path: f.path().to_vec() })
+            .map(|f| Bundle {
+                name: f.name().to_string(),
+                path: f.path().to_vec(),
+            })
             .collect();
         let femur_frame = states[model.femur_frame.0].compose(&model.femur_frame.1);
         Scene {
@@ -201,31 +240,67 @@ impl Scene {
 
     /// The tibial body's pose at a result row (or the assembly without one).
     fn tibia_pose(&self, rec: Option<&Record>, row: usize) -> Pose {
-        let Some(rec) = rec else { return self.states[self.tibia_body] };
-        let get = |c: &str| rec.index(c).and_then(|i| rec.rows.get(row).and_then(|r| r[i]));
-        let (Some(fl), Some(va), Some(ir), Some(an), Some(me), Some(pr)) =
-            (get("flexion_deg"), get("tibia_varus_deg"), get("internal_rotation_deg"), get("anterior_mm"), get("medial_mm"), get("proximal_mm"))
-        else {
+        let Some(rec) = rec else {
             return self.states[self.tibia_body];
         };
-        let j = Jcs { flexion_deg: fl, varus_deg: va, internal_rotation_deg: ir, anterior_mm: an, medial_mm: me, proximal_mm: pr };
-        tibia_from_grood_suntay(&self.femur_frame, &j, self.left).compose(&self.tibia_offset.inverse())
+        let get = |c: &str| {
+            rec.index(c)
+                .and_then(|i| rec.rows.get(row).and_then(|r| r[i]))
+        };
+        let (Some(fl), Some(va), Some(ir), Some(an), Some(me), Some(pr)) = (
+            get("flexion_deg"),
+            get("tibia_varus_deg"),
+            get("internal_rotation_deg"),
+            get("anterior_mm"),
+            get("medial_mm"),
+            get("proximal_mm"),
+        ) else {
+            return self.states[self.tibia_body];
+        };
+        let j = Jcs {
+            flexion_deg: fl,
+            varus_deg: va,
+            internal_rotation_deg: ir,
+            anterior_mm: an,
+            medial_mm: me,
+            proximal_mm: pr,
+        };
+        tibia_from_grood_suntay(&self.femur_frame, &j, self.left)
+            .compose(&self.tibia_offset.inverse())
     }
 
     /// The tibial group's motion from the assembly (mm units) and the coloured ribbons of the
     /// bundles and contact arrows at a row, as flat-shaded triangles (position, colour).
-    pub fn frame(&self, rec: Option<&Record>, row: usize, view_dir: &Vector3<f32>) -> (Matrix4<f32>, Vec<f32>) {
+    pub fn frame(
+        &self,
+        rec: Option<&Record>,
+        row: usize,
+        view_dir: &Vector3<f32>,
+    ) -> (Matrix4<f32>, Vec<f32>) {
         let now = self.tibia_pose(rec, row);
         let moved = now.compose(&self.states[self.tibia_body].inverse());
         let m = moved.r;
         let t = moved.p * 1e3;
         let model = Matrix4::new(
-            m[(0, 0)] as f32, m[(0, 1)] as f32, m[(0, 2)] as f32, t.x as f32,
-            m[(1, 0)] as f32, m[(1, 1)] as f32, m[(1, 2)] as f32, t.y as f32,
-            m[(2, 0)] as f32, m[(2, 1)] as f32, m[(2, 2)] as f32, t.z as f32,
-            0.0, 0.0, 0.0, 1.0,
+            m[(0, 0)] as f32,
+            m[(0, 1)] as f32,
+            m[(0, 2)] as f32,
+            t.x as f32,
+            m[(1, 0)] as f32,
+            m[(1, 1)] as f32,
+            m[(1, 2)] as f32,
+            t.y as f32,
+            m[(2, 0)] as f32,
+            m[(2, 1)] as f32,
+            m[(2, 2)] as f32,
+            t.z as f32,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
         );
-        let value = |c: &str| rec.and_then(|r| r.index(c).and_then(|i| r.rows.get(row).and_then(|x| x[i])));
+        let value =
+            |c: &str| rec.and_then(|r| r.index(c).and_then(|i| r.rows.get(row).and_then(|x| x[i])));
         let mut tris = Vec::new();
         let vd = Vec3::new(view_dir.x as f64, view_dir.y as f64, view_dir.z as f64);
         for b in &self.bundles {
@@ -243,9 +318,19 @@ impl Scene {
         let frame_now = now.compose(&self.tibia_offset);
         let side = if self.left { 1.0 } else { -1.0 };
         for (name, verts) in &self.inserts {
-            let (Some(f), Some(ap), Some(ml)) = (value(&format!("{name}_contact_N")), value(&format!("{name}_ap_mm")), value(&format!("{name}_ml_mm"))) else { continue };
+            let (Some(f), Some(ap), Some(ml)) = (
+                value(&format!("{name}_contact_N")),
+                value(&format!("{name}_ap_mm")),
+                value(&format!("{name}_ml_mm")),
+            ) else {
+                continue;
+            };
             let (x, z) = (ap * 1e-3, side * ml * 1e-3);
-            let y = verts.iter().filter(|v| (v.x - x).powi(2) + (v.z - z).powi(2) < 1.5e-3f64.powi(2)).map(|v| v.y).fold(f64::NEG_INFINITY, f64::max);
+            let y = verts
+                .iter()
+                .filter(|v| (v.x - x).powi(2) + (v.z - z).powi(2) < 1.5e-3f64.powi(2))
+                .map(|v| v.y)
+                .fold(f64::NEG_INFINITY, f64::max);
             if !y.is_finite() {
                 continue;
             }
@@ -253,13 +338,24 @@ impl Scene {
             let up = frame_now.r * Vec3::y();
             let len = 0.6 * f;
             let tip = base + up * len;
-            let colour = if name == "medial" { [0.12, 0.47, 0.71] } else { [0.84, 0.15, 0.16] };
+            let colour = if name == "medial" {
+                [0.12, 0.47, 0.71]
+            } else {
+                [0.84, 0.15, 0.16]
+            };
             ribbon(&mut tris, &base, &tip, &vd, 2.0, colour);
             // the head: two short strokes back from the tip
             let across = up.cross(&vd).try_normalize(1e-9).unwrap_or_else(Vec3::x);
             let head = (len * 0.25).clamp(3.0, 10.0);
             for s in [-1.0, 1.0] {
-                ribbon(&mut tris, &tip, &(tip - up * head + across * s * head * 0.6), &vd, 2.0, colour);
+                ribbon(
+                    &mut tris,
+                    &tip,
+                    &(tip - up * head + across * s * head * 0.6),
+                    &vd,
+                    2.0,
+                    colour,
+                );
             }
         }
         (model, tris)
@@ -270,7 +366,11 @@ impl Scene {
 pub fn tension_colour(force_n: f64) -> [f32; 3] {
     let t = (force_n / 50.0).clamp(0.0, 1.0) as f32;
     let (g, r) = ([0.62f32, 0.62, 0.62], [0.85f32, 0.05, 0.05]);
-    [g[0] + (r[0] - g[0]) * t, g[1] + (r[1] - g[1]) * t, g[2] + (r[2] - g[2]) * t]
+    [
+        g[0] + (r[0] - g[0]) * t,
+        g[1] + (r[1] - g[1]) * t,
+        g[2] + (r[2] - g[2]) * t,
+    ]
 }
 
 /// Vertex clustering cell of the coarse level of detail (mm): drawn while a millimetre is
@@ -293,7 +393,11 @@ pub fn cluster(verts: &[Vec3], faces: &[[u32; 3]], cell: f64) -> (Vec<Vec3>, Vec
     let of: Vec<u32> = verts
         .iter()
         .map(|v| {
-            let key = [(v.x / cell).floor() as i64, (v.y / cell).floor() as i64, (v.z / cell).floor() as i64];
+            let key = [
+                (v.x / cell).floor() as i64,
+                (v.y / cell).floor() as i64,
+                (v.z / cell).floor() as i64,
+            ];
             let k = *index.entry(key).or_insert_with(|| {
                 sums.push((Vec3::zeros(), 0.0));
                 (sums.len() - 1) as u32
@@ -327,7 +431,11 @@ pub type PartTris = [Vec<f32>; 2];
 /// A part's triangles placed at `world`, made once per mesh, pose and colour: every
 /// re-simulation builds a scene, and its femoral side is the same for every variation (the
 /// femoral component alone is 25 600 triangles).
-fn part_tris(mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>, world: &Pose, c: [f32; 3]) -> std::sync::Arc<PartTris> {
+fn part_tris(
+    mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>,
+    world: &Pose,
+    c: [f32; 3],
+) -> std::sync::Arc<PartTris> {
     use std::sync::{Arc, Mutex, Weak};
     type Key = ([u64; 12], [u32; 3]);
     type Entry = (Weak<genu_core::geometry::mesh::TriMesh>, Key, Arc<PartTris>);
@@ -337,18 +445,30 @@ fn part_tris(mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>, world: &
         key.0[k] = v.to_bits();
     }
     let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some((_, _, t)) = cache.iter().find(|(w, k, _)| *k == key && w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, mesh))) {
+    if let Some((_, _, t)) = cache
+        .iter()
+        .find(|(w, k, _)| *k == key && w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, mesh)))
+    {
         return t.clone();
     }
     let coarse = coarse_mesh(mesh);
     let mut tris: PartTris = [Vec::new(), Vec::new()];
-    for (lod, (verts, faces)) in [(&mesh.vertices, &mesh.faces), (&coarse.0, &coarse.1)].into_iter().enumerate() {
+    for (lod, (verts, faces)) in [(&mesh.vertices, &mesh.faces), (&coarse.0, &coarse.1)]
+        .into_iter()
+        .enumerate()
+    {
         tris[lod].reserve(faces.len() * 27);
         for f in faces {
             let [a, b, d] = f.map(|i| world.apply(&verts[i as usize]) * 1e3);
-            let n = (b - a).cross(&(d - a)).try_normalize(1e-12).unwrap_or_else(Vec3::y);
+            let n = (b - a)
+                .cross(&(d - a))
+                .try_normalize(1e-12)
+                .unwrap_or_else(Vec3::y);
             for v in [a, b, d] {
-                tris[lod].extend_from_slice(&[v.x as f32, v.y as f32, v.z as f32, n.x as f32, n.y as f32, n.z as f32, c[0], c[1], c[2]]);
+                tris[lod].extend_from_slice(&[
+                    v.x as f32, v.y as f32, v.z as f32, n.x as f32, n.y as f32, n.z as f32, c[0],
+                    c[1], c[2],
+                ]);
             }
         }
     }
@@ -364,13 +484,21 @@ fn part_tris(mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>, world: &
 
 /// A mesh's coarse level of detail (its own frame, m), clustered once per mesh: every
 /// re-simulation builds a scene, and the built-in meshes are shared between them.
-fn coarse_mesh(mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>) -> std::sync::Arc<(Vec<Vec3>, Vec<[u32; 3]>)> {
+fn coarse_mesh(
+    mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>,
+) -> std::sync::Arc<(Vec<Vec3>, Vec<[u32; 3]>)> {
     use std::sync::{Arc, Mutex, Weak};
-    type Entry = (Weak<genu_core::geometry::mesh::TriMesh>, Arc<(Vec<Vec3>, Vec<[u32; 3]>)>);
+    type Entry = (
+        Weak<genu_core::geometry::mesh::TriMesh>,
+        Arc<(Vec<Vec3>, Vec<[u32; 3]>)>,
+    );
     static CACHE: Mutex<Vec<Entry>> = Mutex::new(Vec::new());
     let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
     cache.retain(|(w, _)| w.strong_count() > 0);
-    if let Some((_, c)) = cache.iter().find(|(w, _)| w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, mesh))) {
+    if let Some((_, c)) = cache
+        .iter()
+        .find(|(w, _)| w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, mesh)))
+    {
         return c.clone();
     }
     let c = Arc::new(cluster(&mesh.vertices, &mesh.faces, COARSE_CELL_MM * 1e-3));
@@ -381,7 +509,9 @@ fn coarse_mesh(mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>) -> std
 /// A flat ribbon of `width` (mm) from `a` to `b`, facing the viewer.
 fn ribbon(out: &mut Vec<f32>, a: &Vec3, b: &Vec3, view: &Vec3, width: f64, c: [f32; 3]) {
     let d = b - a;
-    let Some(side) = d.cross(view).try_normalize(1e-12) else { return };
+    let Some(side) = d.cross(view).try_normalize(1e-12) else {
+        return;
+    };
     let o = side * (width / 2.0);
     let q = [a - o, a + o, b + o, b - o];
     for k in [0, 1, 2, 0, 2, 3] {
@@ -444,16 +574,35 @@ fn uniform_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
         entries: &[wgpu::BindGroupLayoutEntry {
             binding: 0,
             visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
             count: None,
         }],
     })
 }
 
 /// A triangle pipeline; `overlay` draws over everything (no depth test, no depth write).
-fn pipeline(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, source: &str, attributes: &[wgpu::VertexAttribute], stride: u64, label: &str, overlay: bool) -> wgpu::RenderPipeline {
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(source.into()) });
-    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(label), bind_group_layouts: &[Some(layout)], immediate_size: 0 });
+fn pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    source: &str,
+    attributes: &[wgpu::VertexAttribute],
+    stride: u64,
+    label: &str,
+    overlay: bool,
+) -> wgpu::RenderPipeline {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(label),
+        bind_group_layouts: &[Some(layout)],
+        immediate_size: 0,
+    });
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(label),
         layout: Some(&pl),
@@ -461,13 +610,25 @@ fn pipeline(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, source: &str,
             module: &module,
             entry_point: Some("vs_main"),
             compilation_options: Default::default(),
-            buffers: &[Some(wgpu::VertexBufferLayout { array_stride: stride, step_mode: wgpu::VertexStepMode::Vertex, attributes })],
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: stride,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes,
+            })],
         },
-        primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::TriangleList, cull_mode: None, ..Default::default() },
+        primitive: wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            cull_mode: None,
+            ..Default::default()
+        },
         depth_stencil: Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
             depth_write_enabled: Some(!overlay),
-            depth_compare: Some(if overlay { wgpu::CompareFunction::Always } else { wgpu::CompareFunction::LessEqual }),
+            depth_compare: Some(if overlay {
+                wgpu::CompareFunction::Always
+            } else {
+                wgpu::CompareFunction::LessEqual
+            }),
             stencil: Default::default(),
             bias: Default::default(),
         }),
@@ -476,7 +637,11 @@ fn pipeline(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, source: &str,
             module: &module,
             entry_point: Some("fs_main"),
             compilation_options: Default::default(),
-            targets: &[Some(wgpu::ColorTargetState { format: COLOR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })],
+            targets: &[Some(wgpu::ColorTargetState {
+                format: COLOR_FORMAT,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
         }),
         multiview_mask: None,
         cache: None,
@@ -484,8 +649,18 @@ fn pipeline(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, source: &str,
 }
 
 /// A buffer sized for `data` (written separately), at least 16 bytes.
-fn buffer(device: &wgpu::Device, data: &[u8], usage: wgpu::BufferUsages, label: &str) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: (data.len() as u64).max(16), usage: usage | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false })
+fn buffer(
+    device: &wgpu::Device,
+    data: &[u8],
+    usage: wgpu::BufferUsages,
+    label: &str,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: (data.len() as u64).max(16),
+        usage: usage | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
 }
 
 impl Gpu {
@@ -494,15 +669,46 @@ impl Gpu {
         let layout = uniform_layout(device);
         let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
         let flat_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let mesh_pipeline = pipeline(device, &layout, MESH_WGSL, &mesh_attrs, 36, "genu mesh", false);
+        let mesh_pipeline = pipeline(
+            device,
+            &layout,
+            MESH_WGSL,
+            &mesh_attrs,
+            36,
+            "genu mesh",
+            false,
+        );
         // bundles and arrows stay visible through the implant and bones
-        let flat_pipeline = pipeline(device, &layout, LINES_WGSL, &flat_attrs, 24, "genu lines", true);
+        let flat_pipeline = pipeline(
+            device,
+            &layout,
+            LINES_WGSL,
+            &flat_attrs,
+            24,
+            "genu lines",
+            true,
+        );
         let uni = |label| buffer(device, &[0u8; 144], wgpu::BufferUsages::UNIFORM, label);
-        let (femur_uniform, tibia_uniform, flat_uniform) = (uni("femur uniforms"), uni("tibia uniforms"), uni("line uniforms"));
+        let (femur_uniform, tibia_uniform, flat_uniform) = (
+            uni("femur uniforms"),
+            uni("tibia uniforms"),
+            uni("line uniforms"),
+        );
         let group = |b: &wgpu::Buffer| {
-            device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &layout, entries: &[wgpu::BindGroupEntry { binding: 0, resource: b.as_entire_binding() }] })
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: None,
+                layout: &layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: b.as_entire_binding(),
+                }],
+            })
         };
-        let (femur_group, tibia_group, flat_group) = (group(&femur_uniform), group(&tibia_uniform), group(&flat_uniform));
+        let (femur_group, tibia_group, flat_group) = (
+            group(&femur_uniform),
+            group(&tibia_uniform),
+            group(&flat_uniform),
+        );
         Gpu {
             mesh_pipeline,
             flat_pipeline,
@@ -521,7 +727,11 @@ impl Gpu {
     /// Uploads a scene's meshes unless they are the ones drawn last; the femoral side, the
     /// same for every implant variation, is kept when its triangles are unchanged.
     fn upload_meshes(&mut self, rs: &egui_wgpu::RenderState, scene: &std::sync::Arc<Scene>) {
-        if self.meshes.as_ref().is_some_and(|m| std::sync::Arc::ptr_eq(&m.scene, scene)) {
+        if self
+            .meshes
+            .as_ref()
+            .is_some_and(|m| std::sync::Arc::ptr_eq(&m.scene, scene))
+        {
             return;
         }
         let upload = |parts: &[std::sync::Arc<PartTris>], label: &str| {
@@ -534,14 +744,24 @@ impl Gpu {
             let ((v0, n0), (v1, n1)) = (up(0), up(1));
             ([v0, v1], [n0, n1])
         };
-        let same = |a: &[std::sync::Arc<PartTris>], b: &[std::sync::Arc<PartTris>]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| std::sync::Arc::ptr_eq(x, y));
+        let same = |a: &[std::sync::Arc<PartTris>], b: &[std::sync::Arc<PartTris>]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| std::sync::Arc::ptr_eq(x, y))
+        };
         let old = self.meshes.take();
         let (femur_vb, femur_counts) = match old {
-            Some(m) if same(&m.scene.femur_parts, &scene.femur_parts) => (m.femur_vb, m.femur_counts),
+            Some(m) if same(&m.scene.femur_parts, &scene.femur_parts) => {
+                (m.femur_vb, m.femur_counts)
+            }
             _ => upload(&scene.femur_parts, "femur vertices"),
         };
         let (tibia_vb, tibia_counts) = upload(&scene.tibia_parts, "tibia vertices");
-        self.meshes = Some(Meshes { scene: scene.clone(), femur_vb, tibia_vb, femur_counts, tibia_counts });
+        self.meshes = Some(Meshes {
+            scene: scene.clone(),
+            femur_vb,
+            tibia_vb,
+            femur_counts,
+            tibia_counts,
+        });
     }
 
     fn target(&mut self, rs: &egui_wgpu::RenderState, size: [u32; 2]) -> &Target {
@@ -552,7 +772,11 @@ impl Gpu {
             let tex = |format, usage, label| {
                 rs.device.create_texture(&wgpu::TextureDescriptor {
                     label: Some(label),
-                    size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
+                    size: wgpu::Extent3d {
+                        width: size[0],
+                        height: size[1],
+                        depth_or_array_layers: 1,
+                    },
                     mip_level_count: 1,
                     sample_count: 1,
                     dimension: wgpu::TextureDimension::D2,
@@ -561,16 +785,43 @@ impl Gpu {
                     view_formats: &[],
                 })
             };
-            let color = tex(COLOR_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING, "genu view colour");
-            let depth = tex(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, "genu view depth");
-            let id = rs.renderer.write().register_native_texture(&rs.device, &color.create_view(&Default::default()), wgpu::FilterMode::Linear);
-            self.target = Some(Target { size, color, depth, id });
+            let color = tex(
+                COLOR_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                "genu view colour",
+            );
+            let depth = tex(
+                DEPTH_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+                "genu view depth",
+            );
+            let id = rs.renderer.write().register_native_texture(
+                &rs.device,
+                &color.create_view(&Default::default()),
+                wgpu::FilterMode::Linear,
+            );
+            self.target = Some(Target {
+                size,
+                color,
+                depth,
+                id,
+            });
         }
         self.target.as_ref().expect("target just made")
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn render(&mut self, rs: &egui_wgpu::RenderState, scene: &std::sync::Arc<Scene>, size: [u32; 2], view_proj: &Matrix4<f32>, view_dir: &Vector3<f32>, tibia_model: &Matrix4<f32>, flat: &[f32], lod: usize) -> egui::TextureId {
+    fn render(
+        &mut self,
+        rs: &egui_wgpu::RenderState,
+        scene: &std::sync::Arc<Scene>,
+        size: [u32; 2],
+        view_proj: &Matrix4<f32>,
+        view_dir: &Vector3<f32>,
+        tibia_model: &Matrix4<f32>,
+        flat: &[f32],
+        lod: usize,
+    ) -> egui::TextureId {
         let light = [view_dir.x + 0.3, view_dir.y + 0.6, view_dir.z, 0.35];
         let write = |b: &wgpu::Buffer, model: &Matrix4<f32>| {
             let mut u = mat_bytes(view_proj);
@@ -582,19 +833,39 @@ impl Gpu {
         write(&self.tibia_uniform, tibia_model);
         write(&self.flat_uniform, &Matrix4::identity());
         let fb = bytes(flat);
-        if self.flat_vb.as_ref().is_none_or(|(_, cap)| *cap < fb.len() as u64) {
+        if self
+            .flat_vb
+            .as_ref()
+            .is_none_or(|(_, cap)| *cap < fb.len() as u64)
+        {
             let cap = (fb.len() as u64).next_power_of_two().max(4096);
-            self.flat_vb = Some((rs.device.create_buffer(&wgpu::BufferDescriptor { label: Some("genu ribbons"), size: cap, usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false }), cap));
+            self.flat_vb = Some((
+                rs.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("genu ribbons"),
+                    size: cap,
+                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                }),
+                cap,
+            ));
         }
-        rs.queue.write_buffer(&self.flat_vb.as_ref().expect("just made").0, 0, &fb);
+        rs.queue
+            .write_buffer(&self.flat_vb.as_ref().expect("just made").0, 0, &fb);
         let flat_count = (flat.len() / 6) as u32;
         self.upload_meshes(rs, scene);
         let target = self.target(rs, size);
-        let (cv, dv) = (target.color.create_view(&Default::default()), target.depth.create_view(&Default::default()));
+        let (cv, dv) = (
+            target.color.create_view(&Default::default()),
+            target.depth.create_view(&Default::default()),
+        );
         let id = target.id;
         let flat_vb = &self.flat_vb.as_ref().expect("just made").0;
         let meshes = self.meshes.as_ref().expect("meshes just uploaded");
-        let mut enc = rs.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("genu view") });
+        let mut enc = rs
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("genu view"),
+            });
         {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("genu view"),
@@ -602,11 +873,22 @@ impl Gpu {
                     view: &cv,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color { r: 0.97, g: 0.97, b: 0.97, a: 1.0 }), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: 0.97,
+                            g: 0.97,
+                            b: 0.97,
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &dv,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
                     stencil_ops: None,
                 }),
                 timestamp_writes: None,
@@ -639,14 +921,20 @@ const RESULT_INTERVAL: std::time::Duration = std::time::Duration::from_millis(10
 /// changed), and how long until it draws it: not in the frame that brings the result
 /// (`fresh`; the next frame, [`Duration::ZERO`](std::time::Duration::ZERO)), nor sooner
 /// than [`RESULT_INTERVAL`] after the last redraw (`since_drawn`). `None`: draw now.
-fn hold_result(only_result: bool, fresh: bool, since_drawn: Option<std::time::Duration>) -> Option<std::time::Duration> {
+fn hold_result(
+    only_result: bool,
+    fresh: bool,
+    since_drawn: Option<std::time::Duration>,
+) -> Option<std::time::Duration> {
     if !only_result {
         return None;
     }
     if fresh {
         return Some(std::time::Duration::ZERO);
     }
-    since_drawn.map(|s| RESULT_INTERVAL.saturating_sub(s)).filter(|w| !w.is_zero())
+    since_drawn
+        .map(|s| RESULT_INTERVAL.saturating_sub(s))
+        .filter(|w| !w.is_zero())
 }
 
 /// The viewport's state in the app.
@@ -671,7 +959,15 @@ pub struct Viewport3d {
 
 impl Default for Viewport3d {
     fn default() -> Self {
-        Viewport3d { camera: Camera::preset(ViewPreset::Sagittal, true), playing: false, gpu: None, drawn: None, drawn_at: None, throttle_results: false, seen_result: None }
+        Viewport3d {
+            camera: Camera::preset(ViewPreset::Sagittal, true),
+            playing: false,
+            gpu: None,
+            drawn: None,
+            drawn_at: None,
+            throttle_results: false,
+            seen_result: None,
+        }
     }
 }
 
@@ -679,13 +975,24 @@ impl Viewport3d {
     /// A viewport; `throttle` draws a new result at most every 100 ms, and not in the frame
     /// that brings it (for a window).
     pub fn throttled(throttle: bool) -> Viewport3d {
-        Viewport3d { throttle_results: throttle, ..Default::default() }
+        Viewport3d {
+            throttle_results: throttle,
+            ..Default::default()
+        }
     }
 
     /// Shows a configuration's scene posed at the result row whose flexion is nearest to
     /// `cursor_deg` (the plots' cursor); handles orbit (drag), pan (right or middle drag) and
     /// zoom (scroll). Returns the view's screen rectangle.
-    pub fn ui(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>, scene: &std::sync::Arc<Scene>, rec: &Record, cursor_deg: f64, height: f32) -> Option<egui::Rect> {
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        rs: Option<&egui_wgpu::RenderState>,
+        scene: &std::sync::Arc<Scene>,
+        rec: &Record,
+        cursor_deg: f64,
+        height: f32,
+    ) -> Option<egui::Rect> {
         let Some(rs) = rs else {
             ui.label("The 3D view needs the wgpu renderer.");
             return None;
@@ -693,20 +1000,38 @@ impl Viewport3d {
         let gpu = self.gpu.get_or_insert_with(|| Gpu::new(rs));
         let row = rec
             .index("flexion_deg")
-            .and_then(|i| rec.rows.iter().enumerate().filter_map(|(k, x)| x[i].map(|v| (k, (v - cursor_deg).abs()))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(k, _)| k))
+            .and_then(|i| {
+                rec.rows
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(k, x)| x[i].map(|v| (k, (v - cursor_deg).abs())))
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|(k, _)| k)
+            })
             .unwrap_or(0);
         let size_pt = egui::vec2(ui.available_width(), height);
         let ppp = ui.ctx().pixels_per_point();
-        let size_px = [(size_pt.x * ppp).round().max(16.0) as u32, (size_pt.y * ppp).round().max(16.0) as u32];
+        let size_px = [
+            (size_pt.x * ppp).round().max(16.0) as u32,
+            (size_pt.y * ppp).round().max(16.0) as u32,
+        ];
         // keyed by the cursor, not the row: a new result can put another row nearest to it
-        let key = (self.camera, cursor_deg.to_bits() as usize, rec as *const Record as usize, size_px);
+        let key = (
+            self.camera,
+            cursor_deg.to_bits() as usize,
+            rec as *const Record as usize,
+            size_px,
+        );
         // A new result alone (same camera, row and size; its scene may be another
         // configuration's) is drawn at most every 100 ms: while a slider is dragged results
         // arrive every few tens of ms, and on a software rasterizer each redraw costs a frame's
         // worth of time. The last one is always drawn. And never in the frame that brings it:
         // that frame shows it in the plots, sooner by the redraw (8–30 ms on llvmpipe); the
         // view follows a frame later.
-        let only_result = self.throttle_results && self.drawn.is_some_and(|d| (d.0, d.1, d.3) == (key.0, key.1, key.3) && d.2 != key.2);
+        let only_result = self.throttle_results
+            && self
+                .drawn
+                .is_some_and(|d| (d.0, d.1, d.3) == (key.0, key.1, key.3) && d.2 != key.2);
         let fresh = only_result && self.seen_result != Some(key.2);
         if only_result {
             self.seen_result = Some(key.2);
@@ -720,20 +1045,36 @@ impl Viewport3d {
             (Some(t), true) => t.id,
             _ => {
                 self.drawn_at = Some(std::time::Instant::now());
-                let (view_proj, view_dir) = self.camera.view_proj(&scene.femur_frame, size_px[0] as f32 / size_px[1] as f32);
+                let (view_proj, view_dir) = self
+                    .camera
+                    .view_proj(&scene.femur_frame, size_px[0] as f32 / size_px[1] as f32);
                 let (tibia_model, flat) = scene.frame(Some(rec), row, &view_dir);
                 self.drawn = Some(key);
                 // the coarse meshes while a millimetre is a pixel or so (the default views)
-                let lod = usize::from(self.camera.pixels_per_mm(size_px[1]) <= COARSE_MAX_PX_PER_MM);
-                gpu.render(rs, scene, size_px, &view_proj, &view_dir, &tibia_model, &flat, lod)
+                let lod =
+                    usize::from(self.camera.pixels_per_mm(size_px[1]) <= COARSE_MAX_PX_PER_MM);
+                gpu.render(
+                    rs,
+                    scene,
+                    size_px,
+                    &view_proj,
+                    &view_dir,
+                    &tibia_model,
+                    &flat,
+                    lod,
+                )
             }
         };
-        let image = egui::Image::new(egui::load::SizedTexture::new(id, size_pt)).sense(egui::Sense::click_and_drag()).alt_text("3D view of the knee");
+        let image = egui::Image::new(egui::load::SizedTexture::new(id, size_pt))
+            .sense(egui::Sense::click_and_drag())
+            .alt_text("3D view of the knee");
         let resp = ui.add(image);
         if resp.dragged_by(egui::PointerButton::Primary) {
             let d = resp.drag_delta();
             self.camera.orbit(d.x, d.y);
-        } else if resp.dragged_by(egui::PointerButton::Secondary) || resp.dragged_by(egui::PointerButton::Middle) {
+        } else if resp.dragged_by(egui::PointerButton::Secondary)
+            || resp.dragged_by(egui::PointerButton::Middle)
+        {
             let d = resp.drag_delta();
             self.camera.pan(d.x, d.y);
         }
@@ -757,12 +1098,18 @@ mod tests {
     fn the_camera_frames_the_femur_frame_wherever_the_world_puts_it() {
         let cam = Camera::preset(ViewPreset::Coronal, false);
         let (a, da) = cam.view_proj(&Pose::identity(), 1.5);
-        let femur = Pose { r: genu_core::math::exp_so3(&Vec3::new(0.1, 0.3, -0.2)), p: Vec3::new(-0.006, -0.427, -0.001) };
+        let femur = Pose {
+            r: genu_core::math::exp_so3(&Vec3::new(0.1, 0.3, -0.2)),
+            p: Vec3::new(-0.006, -0.427, -0.001),
+        };
         let (b, db) = cam.view_proj(&femur, 1.5);
         for q in [[0.0, 0.0, 0.0], [10.0, -70.0, 5.0], [-20.0, -200.0, 30.0]] {
             let local = Vec3::new(q[0], q[1], q[2]);
             let world = femur.apply(&(local * 1e-3)) * 1e3;
-            let (pa, pb) = (a * nalgebra::Vector4::new(q[0] as f32, q[1] as f32, q[2] as f32, 1.0), b * nalgebra::Vector4::new(world.x as f32, world.y as f32, world.z as f32, 1.0));
+            let (pa, pb) = (
+                a * nalgebra::Vector4::new(q[0] as f32, q[1] as f32, q[2] as f32, 1.0),
+                b * nalgebra::Vector4::new(world.x as f32, world.y as f32, world.z as f32, 1.0),
+            );
             let (sa, sb) = (pa.xyz() / pa.w, pb.xyz() / pb.w);
             assert!((sa - sb).norm() < 1e-4, "{q:?}: {sa:?} against {sb:?}");
         }

@@ -19,7 +19,12 @@ fn harness() -> Harness<'static, GenuApp> {
 /// instead of the implant's closed form: as a model file with its own meshes is computed.
 fn sampled_builtin() -> Source {
     let b = Source::builtin();
-    Source { text: b.text.replace("geometry = \"analytic\"", "geometry = \"sampled\""), ..b }
+    Source {
+        text: b
+            .text
+            .replace("geometry = \"analytic\"", "geometry = \"sampled\""),
+        ..b
+    }
 }
 
 fn harness_on(source: Source) -> Harness<'static, GenuApp> {
@@ -37,12 +42,20 @@ fn exporting(tag: &str, file: &str) -> (std::path::PathBuf, Harness<'static, Gen
     std::fs::create_dir_all(&dir).unwrap();
     let mut h = harness();
     h.run();
-    h.get_by_role(Role::TextInput).set_text_value_accesskit(dir.join(file).to_str().unwrap());
+    h.get_by_role(Role::TextInput)
+        .set_text_value_accesskit(dir.join(file).to_str().unwrap());
     (dir, h)
 }
 
 fn peak(h: &Harness<'static, GenuApp>, col: &str) -> f64 {
-    h.state().current().unwrap().record.values(col).unwrap().into_iter().fold(0.0, f64::max)
+    h.state()
+        .current()
+        .unwrap()
+        .record
+        .values(col)
+        .unwrap()
+        .into_iter()
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -58,15 +71,22 @@ fn varus_slider_tightens_the_lateral_side() {
     h.run();
     let lateral0 = peak(&h, "lateral_contact_N");
     let lcl0 = peak(&h, "pLCL_force_N");
-    h.get_by_role_and_label(Role::Slider, "Varus + / valgus −").set_value_accesskit(4.0);
+    h.get_by_role_and_label(Role::Slider, "Varus + / valgus −")
+        .set_value_accesskit(4.0);
     h.run();
     let v = h.state().current().unwrap().request.variation;
     assert_eq!(v.varus_deg, 4.0);
-    assert!(peak(&h, "lateral_contact_N") > lateral0 + 50.0, "lateral {} vs {lateral0}", peak(&h, "lateral_contact_N"));
+    assert!(
+        peak(&h, "lateral_contact_N") > lateral0 + 50.0,
+        "lateral {} vs {lateral0}",
+        peak(&h, "lateral_contact_N")
+    );
     assert!(peak(&h, "pLCL_force_N") > lcl0);
     // the summary follows: the varus tray unloads the medial side and fails the balance check
     h.get_by_label_contains("Clinical balance");
-    assert!(h.query_by_label_contains("at 10°, 45°, 90°): not met").is_some());
+    assert!(h
+        .query_by_label_contains("at 10°, 45°, 90°): not met")
+        .is_some());
     h.snapshot("app_varus_4");
 }
 
@@ -75,9 +95,14 @@ fn thicker_insert_raises_the_total_contact() {
     let mut h = harness();
     h.run();
     let total0 = peak(&h, "total_contact_N");
-    h.get_by_role_and_label(Role::Slider, "Insert thickness").set_value_accesskit(2.0);
+    h.get_by_role_and_label(Role::Slider, "Insert thickness")
+        .set_value_accesskit(2.0);
     h.run();
-    assert!(peak(&h, "total_contact_N") > 2.0 * total0, "{} vs {total0}", peak(&h, "total_contact_N"));
+    assert!(
+        peak(&h, "total_contact_N") > 2.0 * total0,
+        "{} vs {total0}",
+        peak(&h, "total_contact_N")
+    );
     h.snapshot("app_insert_plus_2mm");
 }
 
@@ -104,29 +129,66 @@ fn genu_render_writes_the_app_headless() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(!err.to_lowercase().contains("error"), "{err}");
-    assert!(!std::env::temp_dir().join(format!("genu-runtime-{pid}")).exists());
+    assert!(!std::env::temp_dir()
+        .join(format!("genu-runtime-{pid}"))
+        .exists());
     let img = image::open(&out).unwrap();
     assert_eq!((img.width(), img.height()), (1000, 700));
     let (text, _) = png_text(&out);
-    assert!(text.iter().any(|t| t.0 == "Description" && t.1.contains("insert +2.0 mm") && t.1.contains("sagittal view")), "{text:?}");
+    assert!(
+        text.iter().any(|t| t.0 == "Description"
+            && t.1.contains("insert +2.0 mm")
+            && t.1.contains("sagittal view")),
+        "{text:?}"
+    );
     // the coronal view differs from the sagittal one only in the 3D view's corner
     let coronal = dir.join("coronal.png");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
-        .args(["render", "--thickness", "2", "--size", "1000x700", "--view", "coronal", "--out"])
+        .args([
+            "render",
+            "--thickness",
+            "2",
+            "--size",
+            "1000x700",
+            "--view",
+            "coronal",
+            "--out",
+        ])
         .arg(&coronal)
         .env_remove("DISPLAY")
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (a, b) = (img.to_rgba8(), image::open(&coronal).unwrap().to_rgba8());
-    let differ = |x0: u32, y0: u32, x1: u32, y1: u32| (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y))).filter(|&(x, y)| a.get_pixel(x, y) != b.get_pixel(x, y)).count();
-    assert!(differ(0, 450, 330, 690) > 2000, "the 3D view did not change");
-    assert_eq!(differ(340, 0, 1000, 700), 0, "plots and summary must not change with the view");
+    let differ = |x0: u32, y0: u32, x1: u32, y1: u32| {
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| a.get_pixel(x, y) != b.get_pixel(x, y))
+            .count()
+    };
+    assert!(
+        differ(0, 450, 330, 690) > 2000,
+        "the 3D view did not change"
+    );
+    assert_eq!(
+        differ(340, 0, 1000, 700),
+        0,
+        "plots and summary must not change with the view"
+    );
     for bad in [["--size", "10x10"], ["--view", "top"], ["--at", "130"]] {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu")).arg("render").args(bad).arg("--out").arg(dir.join("x.png")).output().unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
+            .arg("render")
+            .args(bad)
+            .arg("--out")
+            .arg(dir.join("x.png"))
+            .output()
+            .unwrap();
         assert!(!o.status.success());
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains(bad[0]) || err.contains(bad[1]), "{bad:?}: {err}");
+        assert!(
+            err.contains(bad[0]) || err.contains(bad[1]),
+            "{bad:?}: {err}"
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -141,7 +203,8 @@ fn export_writes_the_current_run_like_genu_simulate() {
     let csv = std::fs::read_to_string(&out).unwrap();
     assert!(csv.starts_with("driver_deg,flexion_deg,aMCL_force_N,"));
     assert_eq!(csv.lines().count(), 107);
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run.csv.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.csv.json")).unwrap()).unwrap();
     assert_eq!(meta["run"]["exported_from"], "app");
     // a second export refuses to overwrite
     h.get_by_label("Current run (CSV)").click();
@@ -155,17 +218,25 @@ fn the_3d_view_scrubs_turns_and_plays() {
     use genu::view3d::{Camera, ViewPreset};
     let mut h = harness();
     h.run();
-    assert_eq!(h.state().view.camera, Camera::preset(ViewPreset::Sagittal, true));
+    assert_eq!(
+        h.state().view.camera,
+        Camera::preset(ViewPreset::Sagittal, true)
+    );
     // scrub to 90°: the knee in the view is posed there (snapshot), from the side
-    h.get_by_role_and_label(Role::Slider, "Flexion cursor").set_value_accesskit(90.0);
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor")
+        .set_value_accesskit(90.0);
     h.run();
     assert_eq!(h.state().cursor(), 90.0);
     h.snapshot("app_sagittal_90");
     // the coronal preset, from the front
     h.get_by_label("Coronal").click();
     h.run();
-    assert_eq!(h.state().view.camera, Camera::preset(ViewPreset::Coronal, true));
-    h.get_by_role_and_label(Role::Slider, "Flexion cursor").set_value_accesskit(10.0);
+    assert_eq!(
+        h.state().view.camera,
+        Camera::preset(ViewPreset::Coronal, true)
+    );
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor")
+        .set_value_accesskit(10.0);
     h.run();
     h.snapshot("app_coronal_10");
     // play animates the cursor until paused
@@ -189,27 +260,49 @@ fn png_text(path: &std::path::Path) -> (Vec<(String, String)>, (u32, u32)) {
     let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
     let reader = dec.read_info().unwrap();
     let info = reader.info();
-    (info.uncompressed_latin1_text.iter().map(|t| (t.keyword.clone(), t.text.clone())).collect(), (info.width, info.height))
+    (
+        info.uncompressed_latin1_text
+            .iter()
+            .map(|t| (t.keyword.clone(), t.text.clone()))
+            .collect(),
+        (info.width, info.height),
+    )
 }
 
 #[test]
 fn window_and_plot_pngs_carry_the_version_and_configuration() {
     let (dir, mut h) = exporting("app-png", "run.csv");
-    h.get_by_role_and_label(Role::Slider, "Varus + / valgus −").set_value_accesskit(2.0);
+    h.get_by_role_and_label(Role::Slider, "Varus + / valgus −")
+        .set_value_accesskit(2.0);
     h.run();
     h.get_by_label("Window (PNG)").click();
     h.run();
     let (text, size) = png_text(&dir.join("run_window.png"));
     assert_eq!(size, (1280, 800));
-    let get = |k: &str| text.iter().find(|t| t.0 == k).map(|t| t.1.clone()).unwrap_or_default();
-    assert_eq!(get("Software"), format!("genu {}", env!("CARGO_PKG_VERSION")));
+    let get = |k: &str| {
+        text.iter()
+            .find(|t| t.0 == k)
+            .map(|t| t.1.clone())
+            .unwrap_or_default()
+    };
+    assert_eq!(
+        get("Software"),
+        format!("genu {}", env!("CARGO_PKG_VERSION"))
+    );
     assert!(get("Description").contains("varus +2.0°"), "{text:?}");
     h.get_by_label("Plots (PNG)").click();
     h.run();
     for name in ["bundles", "compartments", "insert_top", "3d_view"] {
         let (text, (w, hgt)) = png_text(&dir.join(format!("run_{name}.png")));
-        assert!(w > 200 && w < 1280 && hgt > 100 && hgt < 800, "{name}: {w}×{hgt}");
-        assert!(text.iter().any(|t| t.0 == "Description" && t.1.contains("varus +2.0°")), "{name}: {text:?}");
+        assert!(
+            w > 200 && w < 1280 && hgt > 100 && hgt < 800,
+            "{name}: {w}×{hgt}"
+        );
+        assert!(
+            text.iter()
+                .any(|t| t.0 == "Description" && t.1.contains("varus +2.0°")),
+            "{name}: {text:?}"
+        );
     }
     // never replaced unless asked
     h.get_by_label("Window (PNG)").click();
@@ -234,15 +327,26 @@ fn all_thesis_variations_export_as_one_long_csv() {
         }
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
-    assert!(h.query_by_label_contains("(13 variations)").is_some(), "no completion message: {:?}", h.query_by_label_contains("wrote ").map(|n| format!("{n:?}")));
+    assert!(
+        h.query_by_label_contains("(13 variations)").is_some(),
+        "no completion message: {:?}",
+        h.query_by_label_contains("wrote ")
+            .map(|n| format!("{n:?}"))
+    );
     let csv = std::fs::read_to_string(&out).unwrap();
     let mut lines = csv.lines();
-    assert!(lines.next().unwrap().starts_with("varus_deg,slope_deg,thickness_mm,status,driver_deg,flexion_deg,"));
+    assert!(lines
+        .next()
+        .unwrap()
+        .starts_with("varus_deg,slope_deg,thickness_mm,status,driver_deg,flexion_deg,"));
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 13 * 106);
     assert!(rows.iter().all(|r| r.split(',').nth(3) == Some("ok")));
     // the thesis's steps, in genu's convention: ±2/±4° varus and slope, ±1/±2 mm thickness
-    assert!(rows.iter().any(|r| r.starts_with("-4,0,0,ok,")) && rows.iter().any(|r| r.starts_with("0,0,2,ok,")));
+    assert!(
+        rows.iter().any(|r| r.starts_with("-4,0,0,ok,"))
+            && rows.iter().any(|r| r.starts_with("0,0,2,ok,"))
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -254,22 +358,43 @@ fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() 
     // (on the sampled geometry: the shipped analytic contact converges there)
     let mut h = harness_on(sampled_builtin());
     h.run();
-    h.state_mut().set_variation(genu_core::model::Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 });
+    h.state_mut().set_variation(genu_core::model::Variation {
+        varus_deg: -4.0,
+        slope_deg: 3.0,
+        thickness_mm: 1.5,
+    });
     h.run();
     let s = h.state().current().unwrap();
-    assert_eq!(s.request.variation.thickness_mm, 1.5, "the result shown is not the new configuration's");
-    assert_eq!(s.solver, genu_core::scenario::passive_flexion::Solver::Dynamic);
+    assert_eq!(
+        s.request.variation.thickness_mm, 1.5,
+        "the result shown is not the new configuration's"
+    );
+    assert_eq!(
+        s.solver,
+        genu_core::scenario::passive_flexion::Solver::Dynamic
+    );
     let why = s.fallback.as_deref().unwrap();
     assert!(why.contains("did not converge at driver"), "{why}");
     assert_eq!(s.record.rows.len(), 106);
     for col in ["total_contact_N", "aLCL_force_N", "aMCL_force_N"] {
-        assert!(s.record.values(col).unwrap().iter().all(|v| v.is_finite() && *v >= 0.0), "{col}");
+        assert!(
+            s.record
+                .values(col)
+                .unwrap()
+                .iter()
+                .all(|v| v.is_finite() && *v >= 0.0),
+            "{col}"
+        );
     }
     assert!(h.query_by_label_contains("Solver: dynamic").is_some());
     // back to a configuration the quasi-static solver handles: the note goes
-    h.state_mut().set_variation(genu_core::model::Variation::default());
+    h.state_mut()
+        .set_variation(genu_core::model::Variation::default());
     h.run();
-    assert_eq!(h.state().current().unwrap().solver, genu_core::scenario::passive_flexion::Solver::QuasiStatic);
+    assert_eq!(
+        h.state().current().unwrap().solver,
+        genu_core::scenario::passive_flexion::Solver::QuasiStatic
+    );
     assert!(h.query_by_label_contains("Solver: dynamic").is_none());
 }
 
@@ -280,17 +405,35 @@ fn release_units_presets_and_reset_work_like_a_surgeon_expects() {
     let balanced = h.state().current().unwrap().record.clone();
     // a soft-tissue release of the aMCL (its zero-load length 5 % longer) slackens it
     let amcl0 = peak(&h, "aMCL_force_N");
-    h.get_by_role_and_label(Role::Slider, "aMCL").set_value_accesskit(5.0);
+    h.get_by_role_and_label(Role::Slider, "aMCL")
+        .set_value_accesskit(5.0);
     h.run();
     let s = h.state().current().unwrap();
-    assert!(s.request.release_pct.iter().any(|(b, p)| b == "aMCL" && *p == 5.0), "{:?}", s.request.release_pct);
-    assert!(peak(&h, "aMCL_force_N") < 0.5 * amcl0, "aMCL {} N after the release, {amcl0} N before", peak(&h, "aMCL_force_N"));
+    assert!(
+        s.request
+            .release_pct
+            .iter()
+            .any(|(b, p)| b == "aMCL" && *p == 5.0),
+        "{:?}",
+        s.request.release_pct
+    );
+    assert!(
+        peak(&h, "aMCL_force_N") < 0.5 * amcl0,
+        "aMCL {} N after the release, {amcl0} N before",
+        peak(&h, "aMCL_force_N")
+    );
     // forces in lbf: the summary's largest bundle force is the same force divided by 4.448
-    let largest_n = ["aMCL", "iMCL", "pMCL", "aLCL", "sLCL", "pLCL"].iter().map(|b| peak(&h, &format!("{b}_force_N"))).fold(0.0, f64::max);
+    let largest_n = ["aMCL", "iMCL", "pMCL", "aLCL", "sLCL", "pLCL"]
+        .iter()
+        .map(|b| peak(&h, &format!("{b}_force_N")))
+        .fold(0.0, f64::max);
     h.get_by_label("lbf").click();
     h.run();
     let lbf = format!("{:.1} lbf", largest_n / 4.448_221_615_260_5);
-    assert!(h.query_by_label_contains(&lbf).is_some(), "no summary line with {lbf}");
+    assert!(
+        h.query_by_label_contains(&lbf).is_some(),
+        "no summary line with {lbf}"
+    );
     h.get_by_label("N").click();
     h.run();
     // a preset of the thesis: the 4° valgus tray loads the medial side
@@ -301,14 +444,24 @@ fn release_units_presets_and_reset_work_like_a_surgeon_expects() {
     h.run();
     let v = h.state().current().unwrap().request.variation;
     assert_eq!((v.varus_deg, v.slope_deg, v.thickness_mm), (-4.0, 0.0, 0.0));
-    assert!(peak(&h, "medial_contact_N") > medial0 + 50.0, "medial {} vs {medial0}", peak(&h, "medial_contact_N"));
+    assert!(
+        peak(&h, "medial_contact_N") > medial0 + 50.0,
+        "medial {} vs {medial0}",
+        peak(&h, "medial_contact_N")
+    );
     // reset: the implant and the releases back to balanced, and the balanced result, bit for bit
     h.get_by_label("Reset to balanced").click();
     h.run();
     let s = h.state().current().unwrap();
     assert_eq!(s.request.variation, genu_core::model::Variation::default());
     assert!(s.request.release_pct.iter().all(|(_, p)| *p == 0.0));
-    let bits = |r: &genu_core::record::Record| r.rows.iter().flatten().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>();
+    let bits = |r: &genu_core::record::Record| {
+        r.rows
+            .iter()
+            .flatten()
+            .map(|x| x.map(f64::to_bits))
+            .collect::<Vec<_>>()
+    };
     assert_eq!(bits(&s.record), bits(&balanced));
 }
 
@@ -317,19 +470,36 @@ fn a_failed_run_shows_its_error_and_keeps_the_last_good_result() {
     // the sliders cannot leave the allowed range; a request from elsewhere can (a 7° tray)
     let mut h = harness();
     h.run();
-    h.state_mut().set_variation(genu_core::model::Variation { thickness_mm: 1.0, ..Default::default() });
+    h.state_mut().set_variation(genu_core::model::Variation {
+        thickness_mm: 1.0,
+        ..Default::default()
+    });
     h.run();
     let good = h.state().current().unwrap().record.clone();
-    h.state_mut().set_variation(genu_core::model::Variation { varus_deg: 7.0, ..Default::default() });
+    h.state_mut().set_variation(genu_core::model::Variation {
+        varus_deg: 7.0,
+        ..Default::default()
+    });
     h.run();
-    assert!(h.query_by_label_contains("The last run failed").is_some(), "no error shown");
-    assert!(h.query_by_label_contains("outside the supported range").is_some());
-    assert!(h.query_by_label_contains("Showing the last good result.").is_some());
+    assert!(
+        h.query_by_label_contains("The last run failed").is_some(),
+        "no error shown"
+    );
+    assert!(h
+        .query_by_label_contains("outside the supported range")
+        .is_some());
+    assert!(h
+        .query_by_label_contains("Showing the last good result.")
+        .is_some());
     let s = h.state().current().unwrap();
-    assert_eq!(s.request.variation.thickness_mm, 1.0, "the result shown is not the last good one");
+    assert_eq!(
+        s.request.variation.thickness_mm, 1.0,
+        "the result shown is not the last good one"
+    );
     assert_eq!(s.record.rows, good.rows);
     // a good run afterwards clears the error
-    h.state_mut().set_variation(genu_core::model::Variation::default());
+    h.state_mut()
+        .set_variation(genu_core::model::Variation::default());
     h.run();
     assert!(h.query_by_label_contains("The last run failed").is_none());
 }
@@ -345,19 +515,40 @@ fn the_app_runs_a_model_file_with_its_meshes_beside_it() {
     let half = genu_core::model::builtin_mesh("insert_medial").unwrap();
     std::fs::write(dir.join("medial.obj"), half.to_obj_mm("medial insert half")).unwrap();
     // a mesh from a file is sampled (the closed form is the built-in implant's only)
-    let text = sampled_builtin().text.replacen("mesh = \"builtin:insert_medial\"", "mesh = \"medial.obj\"", 1);
+    let text = sampled_builtin().text.replacen(
+        "mesh = \"builtin:insert_medial\"",
+        "mesh = \"medial.obj\"",
+        1,
+    );
     assert!(text.contains("medial.obj"));
     let file = dir.join("own.toml");
-    let mut own = harness_on(Source { text, name: file.display().to_string(), base: dir.clone() });
+    let mut own = harness_on(Source {
+        text,
+        name: file.display().to_string(),
+        base: dir.clone(),
+    });
     own.run();
     let mut builtin = harness_on(sampled_builtin());
     builtin.run();
     let a = builtin.state().current().expect("a result").record.clone();
-    let b = own.state().current().expect("the file's result, not an error").record.clone();
-    for col in ["medial_contact_N", "lateral_contact_N", "aMCL_force_N", "pLCL_force_N"] {
+    let b = own
+        .state()
+        .current()
+        .expect("the file's result, not an error")
+        .record
+        .clone();
+    for col in [
+        "medial_contact_N",
+        "lateral_contact_N",
+        "aMCL_force_N",
+        "pLCL_force_N",
+    ] {
         for (x, y) in a.values(col).unwrap().iter().zip(b.values(col).unwrap()) {
             // the OBJ's 6 decimals of a millimetre against the generated mesh's exact vertices
-            assert!((x - y).abs() <= 1e-3, "{col}: built-in {x} N, from the file {y} N");
+            assert!(
+                (x - y).abs() <= 1e-3,
+                "{col}: built-in {x} N, from the file {y} N"
+            );
         }
     }
     std::fs::remove_dir_all(&dir).unwrap();
@@ -369,14 +560,30 @@ fn the_app_runs_a_model_file_with_its_meshes_beside_it() {
 #[test]
 fn a_model_that_cannot_flex_says_so_once_and_shows_no_result() {
     let shipped = Source::builtin().text;
-    let text: String = shipped.lines().filter(|l| !l.starts_with("drive = ")).take_while(|l| *l != "[scenario]").map(|l| format!("{l}\n")).collect();
-    let mut h = harness_on(Source { text, name: "undriven.toml".into(), base: ".".into() });
+    let text: String = shipped
+        .lines()
+        .filter(|l| !l.starts_with("drive = "))
+        .take_while(|l| *l != "[scenario]")
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let mut h = harness_on(Source {
+        text,
+        name: "undriven.toml".into(),
+        base: ".".into(),
+    });
     h.run();
     assert!(h.state().current().is_none());
     assert!(h.query_by_label_contains("The last run failed: invalid parameter model: the model has no driven joint for a passive flexion").is_some());
-    assert!(h.query_by_label_contains("tried instead").is_none(), "the dynamic solver was tried on a model error");
-    assert!(h.query_by_label_contains("No run has succeeded yet.").is_some());
-    assert!(h.query_by_label_contains("Showing the last good result.").is_none());
+    assert!(
+        h.query_by_label_contains("tried instead").is_none(),
+        "the dynamic solver was tried on a model error"
+    );
+    assert!(h
+        .query_by_label_contains("No run has succeeded yet.")
+        .is_some());
+    assert!(h
+        .query_by_label_contains("Showing the last good result.")
+        .is_none());
 }
 
 /// A model of many strands (each of the six bundles as five parallel fibres, 30 in all, as the
@@ -396,22 +603,41 @@ fn a_model_of_many_strands_keeps_its_plots_in_the_window() {
             None => (block, ""),
         };
         for k in 1..=5 {
-            let b = lig.replacen("name = \"", "name = \"s", 1).replacen("\"\n", &format!("_{k}\"\n"), 1);
+            let b = lig.replacen("name = \"", "name = \"s", 1).replacen(
+                "\"\n",
+                &format!("_{k}\"\n"),
+                1,
+            );
             text.push_str(&format!("\n[[ligament]]\n{b}\n"));
             strands += 1;
         }
         text.push_str(rest);
     }
     assert_eq!(strands, 30);
-    let mut h = harness_on(Source { text, name: "strands.toml".into(), base: ".".into() });
+    let mut h = harness_on(Source {
+        text,
+        name: "strands.toml".into(),
+        base: ".".into(),
+    });
     h.run();
     let rec = &h.state().current().expect("a result").record;
-    let names: Vec<&String> = rec.columns.iter().filter(|c| c.ends_with("_strain")).collect();
+    let names: Vec<&String> = rec
+        .columns
+        .iter()
+        .filter(|c| c.ends_with("_strain"))
+        .collect();
     assert_eq!(names.len(), 30, "{names:?}");
     for (name, r) in h.state().regions() {
-        assert!(r.bottom() <= 800.0 + 0.5 && r.height() > 100.0, "{name}: {r:?}");
+        assert!(
+            r.bottom() <= 800.0 + 0.5 && r.height() > 100.0,
+            "{name}: {r:?}"
+        );
     }
-    assert!(h.state().regions().iter().any(|(n, _)| *n == "compartments"));
+    assert!(h
+        .state()
+        .regions()
+        .iter()
+        .any(|(n, _)| *n == "compartments"));
 }
 
 /// The window's renderer takes the hardware-filtering path of egui's shader (the snapshots take
@@ -420,7 +646,12 @@ fn a_model_of_many_strands_keeps_its_plots_in_the_window() {
 /// the pipeline here.
 #[test]
 fn the_windows_texture_filtering_draws_the_snapshot() {
-    let options = eframe::egui_wgpu::RendererOptions { msaa_samples: 1, depth_stencil_format: None, dithering: false, predictable_texture_filtering: false };
+    let options = eframe::egui_wgpu::RendererOptions {
+        msaa_samples: 1,
+        depth_stencil_format: None,
+        dithering: false,
+        predictable_texture_filtering: false,
+    };
     let mut h = Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))
         .with_theme(egui::Theme::Light)
@@ -429,12 +660,22 @@ fn the_windows_texture_filtering_draws_the_snapshot() {
         .build_eframe(|cc| GenuApp::new(Arc::new(Source::builtin()), &cc.egui_ctx, true));
     h.run();
     let drawn = h.render().expect("the app renders");
-    let reference = image::open(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/snapshots/app_balanced.png")).unwrap().to_rgba8();
+    let reference = image::open(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/snapshots/app_balanced.png"
+    ))
+    .unwrap()
+    .to_rgba8();
     assert_eq!(drawn.dimensions(), reference.dimensions());
     // the two filterings differ by rounding only: measured 39 of 1 024 000 pixels, by one level
     let mut differing = 0;
     for (a, b) in drawn.pixels().zip(reference.pixels()) {
-        let d = a.0.iter().zip(b.0.iter()).map(|(x, y)| x.abs_diff(*y)).max().unwrap();
+        let d =
+            a.0.iter()
+                .zip(b.0.iter())
+                .map(|(x, y)| x.abs_diff(*y))
+                .max()
+                .unwrap();
         assert!(d <= 2, "a pixel differs by {d} levels");
         differing += usize::from(d > 0);
     }

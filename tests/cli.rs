@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn genu(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_genu")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -18,9 +21,16 @@ fn tmp(name: &str) -> PathBuf {
 /// mesh), written into `dir`: where its quasi-static solver stalls (4° valgus, 3° posterior
 /// slope, +1.5 mm at 13°) the shipped analytic contact converges.
 fn sampled_model(dir: &Path) -> PathBuf {
-    let shipped = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml")).unwrap();
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
     let path = dir.join("sampled.toml");
-    std::fs::write(&path, shipped.replace("geometry = \"analytic\"", "geometry = \"sampled\"")).unwrap();
+    std::fs::write(
+        &path,
+        shipped.replace("geometry = \"analytic\"", "geometry = \"sampled\""),
+    )
+    .unwrap();
     path
 }
 
@@ -36,14 +46,35 @@ fn simulate_writes_csv_and_metadata_and_refuses_to_overwrite() {
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(&out).unwrap();
     let header = csv.lines().next().unwrap();
-    for col in ["driver_deg", "flexion_deg", "aMCL_force_N", "aMCL_strain", "pLCL_force_N", "medial_contact_N", "lateral_contact_N",
-        "total_contact_N", "medial_ap_mm", "medial_ml_mm", "lateral_ap_mm", "lateral_ml_mm", "tibia_varus_deg",
-        "internal_rotation_deg", "anterior_mm", "medial_mm", "proximal_mm", "residual_force_N"] {
-        assert!(header.split(',').any(|c| c == col), "missing column {col} in {header}");
+    for col in [
+        "driver_deg",
+        "flexion_deg",
+        "aMCL_force_N",
+        "aMCL_strain",
+        "pLCL_force_N",
+        "medial_contact_N",
+        "lateral_contact_N",
+        "total_contact_N",
+        "medial_ap_mm",
+        "medial_ml_mm",
+        "lateral_ap_mm",
+        "lateral_ml_mm",
+        "tibia_varus_deg",
+        "internal_rotation_deg",
+        "anterior_mm",
+        "medial_mm",
+        "proximal_mm",
+        "residual_force_N",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == col),
+            "missing column {col} in {header}"
+        );
     }
     assert_eq!(csv.lines().count(), 1 + 106);
     assert!(!csv.contains("NaN") && !csv.contains("inf"));
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("run.csv.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("run.csv.json")).unwrap()).unwrap();
     assert_eq!(meta["genu_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(meta["run"]["variation"]["varus_deg"], 2.0);
     assert_eq!(meta["solver"]["kind"], "quasi-static");
@@ -51,7 +82,11 @@ fn simulate_writes_csv_and_metadata_and_refuses_to_overwrite() {
     // no silent overwrite
     let o = genu(&["simulate", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("exists; pass --force to replace it"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("exists; pass --force to replace it"),
+        "{}",
+        stderr(&o)
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }
 
@@ -61,11 +96,35 @@ fn out_of_range_and_bad_inputs_are_refused_clearly() {
     let out = d.join("x.csv");
     let o = genu(&["simulate", "--varus", "7", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("invalid parameter varus_deg: 7° is outside the supported range −6° … +6°"), "{}", stderr(&o));
-    let o = genu(&["simulate", "--thickness=-3.5", "--out", out.to_str().unwrap()]);
-    assert!(stderr(&o).contains("thickness_mm: -3.5 mm is outside the supported range −3 mm … +3 mm"), "{}", stderr(&o));
-    let o = genu(&["simulate", "--model", "/no/such/model.toml", "--out", out.to_str().unwrap()]);
-    assert!(stderr(&o).contains("cannot read the model file /no/such/model.toml"), "{}", stderr(&o));
+    assert!(
+        stderr(&o)
+            .contains("invalid parameter varus_deg: 7° is outside the supported range −6° … +6°"),
+        "{}",
+        stderr(&o)
+    );
+    let o = genu(&[
+        "simulate",
+        "--thickness=-3.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        stderr(&o).contains("thickness_mm: -3.5 mm is outside the supported range −3 mm … +3 mm"),
+        "{}",
+        stderr(&o)
+    );
+    let o = genu(&[
+        "simulate",
+        "--model",
+        "/no/such/model.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        stderr(&o).contains("cannot read the model file /no/such/model.toml"),
+        "{}",
+        stderr(&o)
+    );
     for (range, says) in [
         ("1:-1:1", "--varus '1:-1:1': expected start:stop:step with the stop at or above the start (e.g. -4:4:2), got -1 below 1"),
         ("-4:4:0", "--varus '-4:4:0': expected start:stop:step with a positive step (e.g. -4:4:2), got a step of 0"),
@@ -79,8 +138,19 @@ fn out_of_range_and_bad_inputs_are_refused_clearly() {
     }
     let bad = d.join("bad.toml");
     std::fs::write(&bad, "[model]\nname = 3\n").unwrap();
-    let o = genu(&["simulate", "--model", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    assert!(stderr(&o).contains("bad.toml:2:8: model.name: invalid type: integer `3`, expected a string"), "{}", stderr(&o));
+    let o = genu(&[
+        "simulate",
+        "--model",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        stderr(&o)
+            .contains("bad.toml:2:8: model.name: invalid type: integer `3`, expected a string"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!out.exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -90,7 +160,16 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
     let d = tmp("sweep");
     let (a, b) = (d.join("one.csv"), d.join("two.csv"));
     for (out, threads) in [(&a, "1"), (&b, "2")] {
-        let o = genu(&["sweep", "--full-factorial", "--varus=-2,2", "--thickness=0,1", "--threads", threads, "--out", out.to_str().unwrap()]);
+        let o = genu(&[
+            "sweep",
+            "--full-factorial",
+            "--varus=-2,2",
+            "--thickness=0,1",
+            "--threads",
+            threads,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         assert!(stderr(&o).contains("4/4 configurations"), "{}", stderr(&o));
     }
@@ -99,12 +178,28 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
     let text = String::from_utf8(x).unwrap();
     assert!(text.starts_with("varus_deg,slope_deg,thickness_mm,status,driver_deg,"));
     assert_eq!(text.lines().count(), 1 + 4 * 106);
-    assert!(text.lines().skip(1).all(|l| l.split(',').nth(3) == Some("ok")));
+    assert!(text
+        .lines()
+        .skip(1)
+        .all(|l| l.split(',').nth(3) == Some("ok")));
     // and each configuration equals its own `genu simulate`
     let single = d.join("single.csv");
-    assert!(genu(&["simulate", "--varus=-2", "--thickness", "1", "--out", single.to_str().unwrap()]).status.success());
+    assert!(genu(&[
+        "simulate",
+        "--varus=-2",
+        "--thickness",
+        "1",
+        "--out",
+        single.to_str().unwrap()
+    ])
+    .status
+    .success());
     let single = std::fs::read_to_string(&single).unwrap();
-    let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("-2,0,1,ok,")).map(|l| &l["-2,0,1,ok,".len()..]).collect();
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("-2,0,1,ok,"))
+        .map(|l| &l["-2,0,1,ok,".len()..])
+        .collect();
     assert_eq!(rows, single.lines().skip(1).collect::<Vec<_>>());
     std::fs::remove_dir_all(Path::new(&d)).unwrap();
 }
@@ -118,14 +213,47 @@ fn a_stalled_quasi_static_run_names_the_angle_writes_nothing_and_points_to_the_d
     let out = d.join("run.csv");
     let model = sampled_model(&d);
     let model = model.to_str().unwrap();
-    let o = genu(&["simulate", "--model", model, "--varus=-4", "--slope", "3", "--thickness", "1.5", "--out", out.to_str().unwrap()]);
+    let o = genu(&[
+        "simulate",
+        "--model",
+        model,
+        "--varus=-4",
+        "--slope",
+        "3",
+        "--thickness",
+        "1.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(e.contains("did not converge at driver 13.0°") && e.contains("--solver dynamic"), "{e}");
-    assert!(!out.exists() && !d.join("run.csv.json").exists(), "a failed run left files");
-    let o = genu(&["simulate", "--model", model, "--varus=-4", "--slope", "3", "--thickness", "1.5", "--solver", "dynamic", "--out", out.to_str().unwrap()]);
+    assert!(
+        e.contains("did not converge at driver 13.0°") && e.contains("--solver dynamic"),
+        "{e}"
+    );
+    assert!(
+        !out.exists() && !d.join("run.csv.json").exists(),
+        "a failed run left files"
+    );
+    let o = genu(&[
+        "simulate",
+        "--model",
+        model,
+        "--varus=-4",
+        "--slope",
+        "3",
+        "--thickness",
+        "1.5",
+        "--solver",
+        "dynamic",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 1 + 106);
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap().lines().count(),
+        1 + 106
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -135,30 +263,80 @@ fn calibrate_reports_each_bundle_and_reproduces_the_shipped_model() {
     // 3 % strain in the settled pose at 5°, then no bundle above 50 N or never taut
     let d = tmp("calibrate");
     let out = d.join("tuned.toml");
-    let o = genu(&["calibrate", "--reference-strain", "0.03", "--out", out.to_str().unwrap()]);
+    let o = genu(&[
+        "calibrate",
+        "--reference-strain",
+        "0.03",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let report = String::from_utf8_lossy(&o.stdout);
-    assert!(report.contains("l0_initial_mm") && report.contains("change_%") && report.contains("1 flexion run"), "{report}");
+    assert!(
+        report.contains("l0_initial_mm")
+            && report.contains("change_%")
+            && report.contains("1 flexion run"),
+        "{report}"
+    );
     for b in ["aMCL", "iMCL", "pMCL", "aLCL", "sLCL", "pLCL"] {
-        let row = report.lines().find(|l| l.starts_with(b)).unwrap_or_else(|| panic!("no row for {b}: {report}"));
+        let row = report
+            .lines()
+            .find(|l| l.starts_with(b))
+            .unwrap_or_else(|| panic!("no row for {b}: {report}"));
         assert_eq!(row.split_whitespace().nth(3), Some("0.0"), "{row}");
     }
-    assert!(stderr(&o).contains("every bundle at strain 0.03 in the settled pose at 5°"), "{}", stderr(&o));
-    let shipped = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml")).unwrap();
-    assert!(std::fs::read_to_string(&out).unwrap() == shipped, "the tuned file differs from the shipped model");
+    assert!(
+        stderr(&o).contains("every bundle at strain 0.03 in the settled pose at 5°"),
+        "{}",
+        stderr(&o)
+    );
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
+    assert!(
+        std::fs::read_to_string(&out).unwrap() == shipped,
+        "the tuned file differs from the shipped model"
+    );
     // an existing file is kept without --force; a strain out of range is refused
     let o = genu(&["calibrate", "--out", out.to_str().unwrap()]);
-    assert!(!o.status.success() && stderr(&o).contains("--force"), "{}", stderr(&o));
-    let o = genu(&["calibrate", "--reference-strain", "3", "--out", d.join("x.toml").to_str().unwrap()]);
-    assert!(!o.status.success() && stderr(&o).contains("expected a value above 0 and below 0.5"), "{}", stderr(&o));
+    assert!(
+        !o.status.success() && stderr(&o).contains("--force"),
+        "{}",
+        stderr(&o)
+    );
+    let o = genu(&[
+        "calibrate",
+        "--reference-strain",
+        "3",
+        "--out",
+        d.join("x.toml").to_str().unwrap(),
+    ]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("expected a value above 0 and below 0.5"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!d.join("x.toml").exists());
     // the dynamic solver calibrates too (for a model whose quasi-static solve stalls): the
     // shipped model meets the criterion under it as it stands, and the file says how it was made
     let dynamic = d.join("dynamic.toml");
-    let o = genu(&["calibrate", "--solver", "dynamic", "--out", dynamic.to_str().unwrap()]);
+    let o = genu(&[
+        "calibrate",
+        "--solver",
+        "dynamic",
+        "--out",
+        dynamic.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("1 flexion run"), "{}", String::from_utf8_lossy(&o.stdout));
-    assert!(std::fs::read_to_string(&dynamic).unwrap().contains("tuned by genu calibrate --solver dynamic (1 flexion run)"));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("1 flexion run"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(std::fs::read_to_string(&dynamic)
+        .unwrap()
+        .contains("tuned by genu calibrate --solver dynamic (1 flexion run)"));
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -171,30 +349,63 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
     let d = tmp("sweep-fail");
     let out = d.join("s.csv");
     let model = sampled_model(&d);
-    let o = genu(&["sweep", "--model", model.to_str().unwrap(), "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--out", out.to_str().unwrap()]);
+    let o = genu(&[
+        "sweep",
+        "--model",
+        model.to_str().unwrap(),
+        "--full-factorial",
+        "--varus=0,-4",
+        "--slope=3",
+        "--thickness=1.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("1 of 2 configurations failed (marked in the status column)"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("1 of 2 configurations failed (marked in the status column)"),
+        "{}",
+        stderr(&o)
+    );
     let text = std::fs::read_to_string(&out).unwrap();
-    let ok = text.lines().filter(|l| l.starts_with("0,3,1.5,ok,")).count();
+    let ok = text
+        .lines()
+        .filter(|l| l.starts_with("0,3,1.5,ok,"))
+        .count();
     assert_eq!(ok, 106, "the converging configuration is complete");
     // the failed one keeps the angles solved before the failure (5–12°) and a row at 13° with
     // nothing but the angle, every one marked with the failure
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    assert!(text.lines().all(|l| l.split(',').count() == header.len()), "a line with the wrong number of cells");
+    assert!(
+        text.lines().all(|l| l.split(',').count() == header.len()),
+        "a line with the wrong number of cells"
+    );
     let total = header.iter().position(|c| *c == "total_contact_N").unwrap();
-    let failed: Vec<Vec<&str>> = text.lines().filter(|l| l.starts_with("-4,3,1.5,")).map(|l| l.split(',').collect()).collect();
+    let failed: Vec<Vec<&str>> = text
+        .lines()
+        .filter(|l| l.starts_with("-4,3,1.5,"))
+        .map(|l| l.split(',').collect())
+        .collect();
     assert_eq!(failed.len(), 8 + 1);
     for (k, cells) in failed.iter().enumerate() {
-        assert!(cells[3].starts_with("failed: ") && cells[3].contains("did not converge at driver 13.0°"), "{}", cells[3]);
+        assert!(
+            cells[3].starts_with("failed: ")
+                && cells[3].contains("did not converge at driver 13.0°"),
+            "{}",
+            cells[3]
+        );
         assert_eq!(cells[4], format!("{}", 5 + k), "driver_deg");
         if k < 8 {
             let f: f64 = cells[total].parse().unwrap();
             assert!(f.is_finite() && f >= 0.0, "{f}");
         } else {
-            assert!(cells[5..].iter().all(|c| c.is_empty()), "the failing angle's row carries results");
+            assert!(
+                cells[5..].iter().all(|c| c.is_empty()),
+                "the failing angle's row carries results"
+            );
         }
     }
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("s.csv.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("s.csv.json")).unwrap()).unwrap();
     assert_eq!(meta["run"]["failed"], 1);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -203,14 +414,29 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
 fn one_at_a_time_varies_each_factor_alone_from_the_balanced_knee() {
     let d = tmp("one-at-a-time");
     let out = d.join("o.csv");
-    let o = genu(&["sweep", "--one-at-a-time", "--varus=-4,4", "--thickness=2", "--out", out.to_str().unwrap()]);
+    let o = genu(&[
+        "sweep",
+        "--one-at-a-time",
+        "--varus=-4,4",
+        "--thickness=2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
-    let mut configs: Vec<String> = text.lines().skip(1).map(|l| l.split(',').take(3).collect::<Vec<_>>().join(",")).collect();
+    let mut configs: Vec<String> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').take(3).collect::<Vec<_>>().join(","))
+        .collect();
     configs.dedup();
     configs.sort();
     // the balanced knee once, then each value with the other factors balanced
-    assert_eq!(configs, ["-4,0,0", "0,0,0", "0,0,2", "4,0,0"], "{configs:?}");
+    assert_eq!(
+        configs,
+        ["-4,0,0", "0,0,0", "0,0,2", "4,0,0"],
+        "{configs:?}"
+    );
     assert_eq!(text.lines().count(), 1 + 4 * 106);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -220,14 +446,30 @@ fn plot_draws_the_validation_figures_and_their_numbers() {
     let d = tmp("plot");
     let o = genu(&["plot", "--out", d.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for f in ["fig29_balanced_bundles", "fig30_balanced_contacts", "fig31_varus_ligaments", "fig32_slope_ligaments", "fig33_thickness_ligaments", "fig34_contacts"] {
+    for f in [
+        "fig29_balanced_bundles",
+        "fig30_balanced_contacts",
+        "fig31_varus_ligaments",
+        "fig32_slope_ligaments",
+        "fig33_thickness_ligaments",
+        "fig34_contacts",
+    ] {
         let png = std::fs::read(d.join(format!("{f}.png"))).unwrap();
-        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "{f}: {} bytes", png.len());
+        assert!(
+            png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000,
+            "{f}: {} bytes",
+            png.len()
+        );
     }
     let csv = std::fs::read_to_string(d.join("validation_numbers.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
-    let balanced: Vec<&str> = csv.lines().find(|l| l.starts_with("balanced,")).unwrap().split(',').collect();
+    let balanced: Vec<&str> = csv
+        .lines()
+        .find(|l| l.starts_with("balanced,"))
+        .unwrap()
+        .split(',')
+        .collect();
     let total5: f64 = balanced[col("total_at_5deg_N")].parse().unwrap();
     assert!((90.0..=250.0).contains(&total5), "{total5}");
     // the thesis's 16 curves: balanced in each family, ±2/±4° varus and slope, ±1/±2 mm
@@ -241,8 +483,24 @@ fn help_gives_every_implant_flag_its_unit_range_and_sign() {
         let o = genu(&[cmd, "--help"]);
         assert!(o.status.success());
         let text = String::from_utf8_lossy(&o.stdout).into_owned();
-        for needle in ["--varus", "deg, −6…6", "positive = varus", "valgus", "--slope", "positive = more posterior", "anterior", "--thickness", "mm, −3…3", "positive = thicker", "--out", "--force"] {
-            assert!(text.contains(needle), "`genu {cmd} --help` lacks {needle:?}:\n{text}");
+        for needle in [
+            "--varus",
+            "deg, −6…6",
+            "positive = varus",
+            "valgus",
+            "--slope",
+            "positive = more posterior",
+            "anterior",
+            "--thickness",
+            "mm, −3…3",
+            "positive = thicker",
+            "--out",
+            "--force",
+        ] {
+            assert!(
+                text.contains(needle),
+                "`genu {cmd} --help` lacks {needle:?}:\n{text}"
+            );
         }
     }
 }
@@ -251,9 +509,19 @@ fn help_gives_every_implant_flag_its_unit_range_and_sign() {
 fn the_built_in_model_works_from_any_folder() {
     // the model and its meshes are embedded: run from a folder with no assets in it
     let d = tmp("elsewhere");
-    let o = Command::new(env!("CARGO_BIN_EXE_genu")).args(["simulate", "--varus", "1", "--out", "run.csv"]).current_dir(&d).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args(["simulate", "--varus", "1", "--out", "run.csv"])
+        .current_dir(&d)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(std::fs::read_to_string(d.join("run.csv")).unwrap().lines().count(), 1 + 106);
+    assert_eq!(
+        std::fs::read_to_string(d.join("run.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        1 + 106
+    );
     assert!(!d.join("assets").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -264,27 +532,63 @@ fn the_app_and_the_render_say_what_is_wrong_with_a_model_file_before_anything_op
     let bad = d.join("bad.toml");
     std::fs::write(&bad, "[model]\nname = \"x\"\nsided = \"left\"\n").unwrap();
     let png = d.join("app.png");
-    for args in [vec!["app", "--model", bad.to_str().unwrap()], vec!["render", "--model", bad.to_str().unwrap(), "--out", png.to_str().unwrap()]] {
+    for args in [
+        vec!["app", "--model", bad.to_str().unwrap()],
+        vec![
+            "render",
+            "--model",
+            bad.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+        ],
+    ] {
         let o = genu(&args);
         assert!(!o.status.success(), "{args:?}");
         let e = stderr(&o);
-        assert!(e.contains(&format!("{}:3:1: model.sided: unknown field `sided`", bad.display())), "{args:?}: {e}");
+        assert!(
+            e.contains(&format!(
+                "{}:3:1: model.sided: unknown field `sided`",
+                bad.display()
+            )),
+            "{args:?}: {e}"
+        );
     }
     assert!(!png.exists());
     // a model that loads but has nothing to flex: refused before the app opens, said once
-    let shipped = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml")).unwrap();
-    let undriven: String = shipped.lines().filter(|l| !l.starts_with("drive = ")).take_while(|l| *l != "[scenario]").map(|l| format!("{l}\n")).collect();
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
+    let undriven: String = shipped
+        .lines()
+        .filter(|l| !l.starts_with("drive = "))
+        .take_while(|l| *l != "[scenario]")
+        .map(|l| format!("{l}\n"))
+        .collect();
     assert!(undriven.len() < shipped.len() && !undriven.contains("[scenario]"));
     let file = d.join("undriven.toml");
     std::fs::write(&file, undriven).unwrap();
-    for args in [vec!["app", "--model", file.to_str().unwrap()], vec!["render", "--model", file.to_str().unwrap(), "--out", png.to_str().unwrap()]] {
+    for args in [
+        vec!["app", "--model", file.to_str().unwrap()],
+        vec![
+            "render",
+            "--model",
+            file.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+        ],
+    ] {
         let o = genu(&args);
         assert!(!o.status.success(), "{args:?}");
         assert_eq!(stderr(&o).trim_end(), "genu: error: invalid parameter model: the model has no driven joint for a passive flexion", "{args:?}");
     }
     assert!(!png.exists());
     let o = genu(&["app", "--model", d.join("none.toml").to_str().unwrap()]);
-    assert!(!o.status.success() && stderr(&o).contains("cannot read the model file"), "{}", stderr(&o));
+    assert!(
+        !o.status.success() && stderr(&o).contains("cannot read the model file"),
+        "{}",
+        stderr(&o)
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -297,44 +601,146 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     let d = tmp("auto");
     let model = sampled_model(&d);
     let model = model.to_str().unwrap();
-    let stall = ["--model", model, "--varus=-4", "--slope", "3", "--thickness", "1.5"];
+    let stall = [
+        "--model",
+        model,
+        "--varus=-4",
+        "--slope",
+        "3",
+        "--thickness",
+        "1.5",
+    ];
     let (auto, dynamic) = (d.join("auto.csv"), d.join("dynamic.csv"));
-    let o = genu(&[&["simulate"][..], &stall, &["--solver", "auto", "--out", auto.to_str().unwrap()]].concat());
+    let o = genu(
+        &[
+            &["simulate"][..],
+            &stall,
+            &["--solver", "auto", "--out", auto.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("did not converge at driver 13.0°") && stderr(&o).contains("the dynamic solver stands in (--solver auto)"), "{}", stderr(&o));
-    let o = genu(&[&["simulate"][..], &stall, &["--solver", "dynamic", "--out", dynamic.to_str().unwrap()]].concat());
+    assert!(
+        stderr(&o).contains("did not converge at driver 13.0°")
+            && stderr(&o).contains("the dynamic solver stands in (--solver auto)"),
+        "{}",
+        stderr(&o)
+    );
+    let o = genu(
+        &[
+            &["simulate"][..],
+            &stall,
+            &["--solver", "dynamic", "--out", dynamic.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&auto).unwrap();
     assert_eq!(text.lines().count(), 1 + 106);
-    assert_eq!(text, std::fs::read_to_string(&dynamic).unwrap(), "auto's rows are not the dynamic solver's");
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("auto.csv.json")).unwrap()).unwrap();
+    assert_eq!(
+        text,
+        std::fs::read_to_string(&dynamic).unwrap(),
+        "auto's rows are not the dynamic solver's"
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("auto.csv.json")).unwrap()).unwrap();
     assert_eq!(meta["solver"]["kind"], "dynamic");
     assert_eq!(meta["run"]["solver_requested"], "auto");
-    assert!(meta["run"]["quasi_static_failure"].as_str().unwrap().contains("did not converge at driver 13.0°"));
+    assert!(meta["run"]["quasi_static_failure"]
+        .as_str()
+        .unwrap()
+        .contains("did not converge at driver 13.0°"));
     // where the quasi-static solver converges, auto is the quasi-static run
     let (plain, qs) = (d.join("plain.csv"), d.join("qs.csv"));
-    assert!(genu(&["simulate", "--model", model, "--solver", "auto", "--out", plain.to_str().unwrap()]).status.success());
-    assert!(genu(&["simulate", "--model", model, "--out", qs.to_str().unwrap()]).status.success());
-    assert_eq!(std::fs::read_to_string(&plain).unwrap(), std::fs::read_to_string(&qs).unwrap());
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("plain.csv.json")).unwrap()).unwrap();
+    assert!(genu(&[
+        "simulate",
+        "--model",
+        model,
+        "--solver",
+        "auto",
+        "--out",
+        plain.to_str().unwrap()
+    ])
+    .status
+    .success());
+    assert!(
+        genu(&["simulate", "--model", model, "--out", qs.to_str().unwrap()])
+            .status
+            .success()
+    );
+    assert_eq!(
+        std::fs::read_to_string(&plain).unwrap(),
+        std::fs::read_to_string(&qs).unwrap()
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("plain.csv.json")).unwrap()).unwrap();
     assert_eq!(meta["solver"]["kind"], "quasi-static");
     assert!(meta["run"]["quasi_static_failure"].is_null());
     // a sweep: both configurations complete, the stalled one by the dynamic solver
     let sweep = d.join("s.csv");
-    let o = genu(&["sweep", "--model", model, "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--solver", "auto", "--out", sweep.to_str().unwrap()]);
+    let o = genu(&[
+        "sweep",
+        "--model",
+        model,
+        "--full-factorial",
+        "--varus=0,-4",
+        "--slope=3",
+        "--thickness=1.5",
+        "--solver",
+        "auto",
+        "--out",
+        sweep.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("configuration varus -4 slope 3 thickness 1.5: the dynamic solver stood in"), "{}", stderr(&o));
+    assert!(
+        stderr(&o)
+            .contains("configuration varus -4 slope 3 thickness 1.5: the dynamic solver stood in"),
+        "{}",
+        stderr(&o)
+    );
     let text = std::fs::read_to_string(&sweep).unwrap();
-    let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("-4,3,1.5,ok,")).map(|l| &l["-4,3,1.5,ok,".len()..]).collect();
-    assert_eq!(rows, std::fs::read_to_string(&dynamic).unwrap().lines().skip(1).collect::<Vec<_>>());
-    assert_eq!(text.lines().filter(|l| l.starts_with("0,3,1.5,ok,")).count(), 106);
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("s.csv.json")).unwrap()).unwrap();
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("-4,3,1.5,ok,"))
+        .map(|l| &l["-4,3,1.5,ok,".len()..])
+        .collect();
+    assert_eq!(
+        rows,
+        std::fs::read_to_string(&dynamic)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(
+        text.lines()
+            .filter(|l| l.starts_with("0,3,1.5,ok,"))
+            .count(),
+        106
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("s.csv.json")).unwrap()).unwrap();
     assert_eq!(meta["run"]["failed"], 0);
     let standin = meta["run"]["dynamic_for"].as_array().unwrap();
     assert_eq!(standin.len(), 1);
     assert_eq!(standin[0]["variation"]["varus_deg"], -4.0);
     // and without auto, the failure's message says what auto would do
-    let o = genu(&["sweep", "--model", model, "--full-factorial", "--varus=0,-4", "--slope=3", "--thickness=1.5", "--out", d.join("q.csv").to_str().unwrap()]);
-    assert!(!o.status.success() && stderr(&o).contains("--solver auto lets the dynamic solver stand in"), "{}", stderr(&o));
+    let o = genu(&[
+        "sweep",
+        "--model",
+        model,
+        "--full-factorial",
+        "--varus=0,-4",
+        "--slope=3",
+        "--thickness=1.5",
+        "--out",
+        d.join("q.csv").to_str().unwrap(),
+    ]);
+    assert!(
+        !o.status.success()
+            && stderr(&o).contains("--solver auto lets the dynamic solver stand in"),
+        "{}",
+        stderr(&o)
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

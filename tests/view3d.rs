@@ -14,28 +14,56 @@ use std::path::Path;
 
 #[test]
 fn the_drawn_tibia_follows_the_rows_kinematics() {
-    for v in [Variation::default(), Variation { varus_deg: 4.0, ..Default::default() }] {
+    for v in [
+        Variation::default(),
+        Variation {
+            varus_deg: 4.0,
+            ..Default::default()
+        },
+    ] {
         let model = Model::from_str_with(BUILTIN_MODEL, BUILTIN_NAME, Path::new("."), &v).unwrap();
-        let rec = run(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic)).unwrap();
+        let rec = run(
+            &model,
+            &FlexionOptions::from_model(&model, Solver::QuasiStatic),
+        )
+        .unwrap();
         let scene = Scene::new(&model);
         let (tb, tp) = model.tibia_frame;
         let frame0 = model.assembly[tb].pose.compose(&tp);
-        let femur = model.assembly[model.femur_frame.0].pose.compose(&model.femur_frame.1);
+        let femur = model.assembly[model.femur_frame.0]
+            .pose
+            .compose(&model.femur_frame.1);
         let col = |c: &str| rec.index(c).unwrap();
         for row in [0, 40, 85, 105] {
             let (m, ribbons) = scene.frame(Some(&rec), row, &Vector3::z());
             assert!(!ribbons.is_empty());
             let r = Mat3::from_fn(|i, j| m[(i, j)] as f64);
             let t = Vec3::new(m[(0, 3)] as f64, m[(1, 3)] as f64, m[(2, 3)] as f64) * 1e-3;
-            let drawn = Pose { r: r * frame0.r, p: r * frame0.p + t };
+            let drawn = Pose {
+                r: r * frame0.r,
+                p: r * frame0.p + t,
+            };
             let j = grood_suntay(&femur, &drawn, true);
             let want = |c: &str| rec.rows[row][col(c)].unwrap();
             // f32 matrices: 1e-4° and 1e-3 mm
-            assert!((j.flexion_deg - want("flexion_deg")).abs() < 1e-3, "{v:?} row {row}: flexion {} vs {}", j.flexion_deg, want("flexion_deg"));
+            assert!(
+                (j.flexion_deg - want("flexion_deg")).abs() < 1e-3,
+                "{v:?} row {row}: flexion {} vs {}",
+                j.flexion_deg,
+                want("flexion_deg")
+            );
             assert!((j.varus_deg - want("tibia_varus_deg")).abs() < 1e-3);
             assert!((j.internal_rotation_deg - want("internal_rotation_deg")).abs() < 1e-3);
-            for (a, b) in [(j.anterior_mm, "anterior_mm"), (j.medial_mm, "medial_mm"), (j.proximal_mm, "proximal_mm")] {
-                assert!((a - want(b)).abs() < 5e-3, "{v:?} row {row}: {b} {a} vs {}", want(b));
+            for (a, b) in [
+                (j.anterior_mm, "anterior_mm"),
+                (j.medial_mm, "medial_mm"),
+                (j.proximal_mm, "proximal_mm"),
+            ] {
+                assert!(
+                    (a - want(b)).abs() < 5e-3,
+                    "{v:?} row {row}: {b} {a} vs {}",
+                    want(b)
+                );
             }
         }
         // without a result the tibia stays at its assembly
@@ -57,11 +85,20 @@ fn bundles_go_from_grey_when_slack_to_red_at_the_calibration_limit() {
 
 /// Volume enclosed by a closed, outward-wound triangle mesh (divergence theorem).
 fn volume(v: &[Vec3], f: &[[u32; 3]]) -> f64 {
-    f.iter().map(|t| v[t[0] as usize].dot(&v[t[1] as usize].cross(&v[t[2] as usize])) / 6.0).sum()
+    f.iter()
+        .map(|t| v[t[0] as usize].dot(&v[t[1] as usize].cross(&v[t[2] as usize])) / 6.0)
+        .sum()
 }
 
 fn area(v: &[Vec3], f: &[[u32; 3]]) -> f64 {
-    f.iter().map(|t| (v[t[1] as usize] - v[t[0] as usize]).cross(&(v[t[2] as usize] - v[t[0] as usize])).norm() / 2.0).sum()
+    f.iter()
+        .map(|t| {
+            (v[t[1] as usize] - v[t[0] as usize])
+                .cross(&(v[t[2] as usize] - v[t[0] as usize]))
+                .norm()
+                / 2.0
+        })
+        .sum()
 }
 
 #[test]
@@ -71,18 +108,36 @@ fn the_coarse_level_of_detail_keeps_the_shape_with_a_fraction_of_the_triangles()
     let cell = COARSE_CELL_MM * 1e-3;
     let (v, f) = cluster(&mesh.vertices, &mesh.faces, cell);
     // the femoral component: 25 592 triangles; drawn coarse with under a quarter of them
-    assert!(f.len() * 4 < mesh.faces.len(), "{} of {} triangles", f.len(), mesh.faces.len());
+    assert!(
+        f.len() * 4 < mesh.faces.len(),
+        "{} of {} triangles",
+        f.len(),
+        mesh.faces.len()
+    );
     assert!(f.len() > 500, "{} triangles left", f.len());
     // every merged vertex is the mean of original vertices in one cell: within a cell
     // diagonal of one of them
     for p in &v {
-        let near = mesh.vertices.iter().map(|q| (p - q).norm()).fold(f64::INFINITY, f64::min);
-        assert!(near <= cell * 3f64.sqrt(), "a merged vertex {near:e} m from the mesh");
+        let near = mesh
+            .vertices
+            .iter()
+            .map(|q| (p - q).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            near <= cell * 3f64.sqrt(),
+            "a merged vertex {near:e} m from the mesh"
+        );
     }
     // the same enclosed volume (the winding is kept: outward) and area within a few percent
-    let (v0, a0) = (volume(&mesh.vertices, &mesh.faces), area(&mesh.vertices, &mesh.faces));
+    let (v0, a0) = (
+        volume(&mesh.vertices, &mesh.faces),
+        area(&mesh.vertices, &mesh.faces),
+    );
     let (v1, a1) = (volume(&v, &f), area(&v, &f));
-    assert!(v0 > 0.0 && ((v1 - v0) / v0).abs() < 0.05, "volume {v1:e} vs {v0:e} m³");
+    assert!(
+        v0 > 0.0 && ((v1 - v0) / v0).abs() < 0.05,
+        "volume {v1:e} vs {v0:e} m³"
+    );
     assert!(((a1 - a0) / a0).abs() < 0.05, "area {a1:e} vs {a0:e} m²");
     // deterministic
     assert_eq!(cluster(&mesh.vertices, &mesh.faces, cell), (v, f));

@@ -41,7 +41,19 @@ impl UiBench {
     pub fn from_env() -> Option<UiBench> {
         let cycles: usize = std::env::var("GENU_UI_BENCH").ok()?.parse().ok()?;
         let now = Instant::now();
-        Some(UiBench { cycles: cycles.max(1), started: now, last_frame: None, drag_started: now, released: None, frame_start: now, last_set: None, frame_ms: Vec::new(), latency_ms: Vec::new(), after_release_ms: Vec::new(), own_frame_ms: None })
+        Some(UiBench {
+            cycles: cycles.max(1),
+            started: now,
+            last_frame: None,
+            drag_started: now,
+            released: None,
+            frame_start: now,
+            last_set: None,
+            frame_ms: Vec::new(),
+            latency_ms: Vec::new(),
+            after_release_ms: Vec::new(),
+            own_frame_ms: None,
+        })
     }
 
     /// Marks the start of a frame (before anything in it may wait).
@@ -94,7 +106,8 @@ impl UiBench {
                             self.after_release_ms.push(0.0);
                         }
                         None => {
-                            self.latency_ms.push((now - self.last_set.unwrap_or(r)).as_secs_f64() * 1e3);
+                            self.latency_ms
+                                .push((now - self.last_set.unwrap_or(r)).as_secs_f64() * 1e3);
                             self.after_release_ms.push((now - r).as_secs_f64() * 1e3);
                         }
                     }
@@ -117,7 +130,9 @@ impl UiBench {
         let q = |v: &[f64], p: f64| {
             let mut s = v.to_vec();
             s.sort_by(f64::total_cmp);
-            s.get(((s.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(f64::NAN)
+            s.get(((s.len() as f64 - 1.0) * p).round() as usize)
+                .copied()
+                .unwrap_or(f64::NAN)
         };
         let (m, p95) = (q(&self.frame_ms, 0.5), q(&self.frame_ms, 0.95));
         eprintln!(

@@ -46,25 +46,46 @@ const PRESETS: [(&str, f64, f64, f64); 13] = [
 impl Controls {
     /// Controls at the balanced state.
     pub fn new(bundles: Vec<String>) -> Controls {
-        Controls { varus_deg: 0.0, slope_deg: 0.0, thickness_mm: 0.0, release: bundles.into_iter().map(|b| (b, 0.0)).collect(), unit: ForceUnit::Newton, cursor_deg: 45.0 }
+        Controls {
+            varus_deg: 0.0,
+            slope_deg: 0.0,
+            thickness_mm: 0.0,
+            release: bundles.into_iter().map(|b| (b, 0.0)).collect(),
+            unit: ForceUnit::Newton,
+            cursor_deg: 45.0,
+        }
     }
 
     /// The balanced request.
     pub fn balanced_request(&self) -> Request {
-        Request { variation: Variation::default(), release_pct: self.release.iter().map(|(b, _)| (b.clone(), 0.0)).collect() }
+        Request {
+            variation: Variation::default(),
+            release_pct: self.release.iter().map(|(b, _)| (b.clone(), 0.0)).collect(),
+        }
     }
 
     /// The request for the controls' current state.
     pub fn current_request(&self) -> Request {
         Request {
-            variation: Variation { varus_deg: self.varus_deg, slope_deg: self.slope_deg, thickness_mm: self.thickness_mm },
+            variation: Variation {
+                varus_deg: self.varus_deg,
+                slope_deg: self.slope_deg,
+                thickness_mm: self.thickness_mm,
+            },
             release_pct: self.release.clone(),
         }
     }
 
     /// Draws the panel; returns a command when the user changed the configuration.
     pub fn ui(&mut self, ui: &mut egui::Ui, status: &str) -> Option<Command> {
-        let Controls { varus_deg, slope_deg, thickness_mm, release, unit, cursor_deg } = self;
+        let Controls {
+            varus_deg,
+            slope_deg,
+            thickness_mm,
+            release,
+            unit,
+            cursor_deg,
+        } = self;
         let mut changed = false;
         ui.heading("Implant position");
         ui.label("Clinical convention, as `genu simulate`.");
@@ -75,12 +96,26 @@ impl Controls {
         thesis_marks(ui, &r, -6.0..=6.0, &[-4.0, -2.0, 0.0, 2.0, 4.0]);
         changed |= r.changed();
         let r = ui
-            .add(egui::Slider::new(slope_deg, -6.0..=6.0).step_by(0.1).fixed_decimals(1).suffix("°").text("Slope: posterior + / anterior −"))
-            .on_hover_text("Tibial slope change in the sagittal plane. Thesis steps (marked): ±2°, ±4°.");
+            .add(
+                egui::Slider::new(slope_deg, -6.0..=6.0)
+                    .step_by(0.1)
+                    .fixed_decimals(1)
+                    .suffix("°")
+                    .text("Slope: posterior + / anterior −"),
+            )
+            .on_hover_text(
+                "Tibial slope change in the sagittal plane. Thesis steps (marked): ±2°, ±4°.",
+            );
         thesis_marks(ui, &r, -6.0..=6.0, &[-4.0, -2.0, 0.0, 2.0, 4.0]);
         changed |= r.changed();
         let r = ui
-            .add(egui::Slider::new(thickness_mm, -3.0..=3.0).step_by(0.1).fixed_decimals(1).suffix(" mm").text("Insert thickness"))
+            .add(
+                egui::Slider::new(thickness_mm, -3.0..=3.0)
+                    .step_by(0.1)
+                    .fixed_decimals(1)
+                    .suffix(" mm")
+                    .text("Insert thickness"),
+            )
             .on_hover_text("Thicker (+) or thinner (−) insert. Thesis steps (marked): ±1, ±2 mm.");
         thesis_marks(ui, &r, -3.0..=3.0, &[-2.0, -1.0, 0.0, 1.0, 2.0]);
         changed |= r.changed();
@@ -111,7 +146,15 @@ impl Controls {
         let many = release.len() > RELEASE_ROWS;
         let mut sliders = |ui: &mut egui::Ui| {
             for (name, pct) in release.iter_mut() {
-                changed |= ui.add(egui::Slider::new(pct, -10.0..=10.0).step_by(0.5).fixed_decimals(1).suffix(" %").text(name.as_str())).changed();
+                changed |= ui
+                    .add(
+                        egui::Slider::new(pct, -10.0..=10.0)
+                            .step_by(0.5)
+                            .fixed_decimals(1)
+                            .suffix(" %")
+                            .text(name.as_str()),
+                    )
+                    .changed();
             }
         };
         if !many {
@@ -120,7 +163,10 @@ impl Controls {
             // a model of many strands (a ligament as ten parallel fibres): the list scrolls, so
             // the 3D view below stays in the window
             let row = ui.spacing().interact_size.y + ui.spacing().item_spacing.y;
-            egui::ScrollArea::vertical().id_salt("release").max_height(RELEASE_ROWS as f32 * row).show(ui, sliders);
+            egui::ScrollArea::vertical()
+                .id_salt("release")
+                .max_height(RELEASE_ROWS as f32 * row)
+                .show(ui, sliders);
         }
         ui.separator();
         ui.horizontal(|ui| {
@@ -128,7 +174,12 @@ impl Controls {
             ui.radio_value(unit, ForceUnit::Newton, "N");
             ui.radio_value(unit, ForceUnit::PoundForce, "lbf");
         });
-        ui.add(egui::Slider::new(cursor_deg, 5.0..=110.0).step_by(1.0).suffix("°").text("Flexion cursor"));
+        ui.add(
+            egui::Slider::new(cursor_deg, 5.0..=110.0)
+                .step_by(1.0)
+                .suffix("°")
+                .text("Flexion cursor"),
+        );
         // the status row keeps its height when empty: the 3D view below would otherwise change
         // size (a new texture and a redraw) each time a run starts or ends while dragging
         ui.label(if status.is_empty() { " " } else { status });
@@ -142,14 +193,26 @@ const RELEASE_ROWS: usize = 8;
 /// Tick marks under a slider's rail at the thesis's steps. The rail is the first
 /// `slider_width` points of the slider's response, its handle's centre inset by the handle's
 /// radius (a fifth less than half the rail's height, as egui draws it).
-fn thesis_marks(ui: &egui::Ui, r: &egui::Response, range: std::ops::RangeInclusive<f64>, at: &[f64]) {
+fn thesis_marks(
+    ui: &egui::Ui,
+    r: &egui::Response,
+    range: std::ops::RangeInclusive<f64>,
+    at: &[f64],
+) {
     let h = ui.spacing().interact_size.y;
-    let rail = egui::Rect::from_min_size(r.rect.left_top(), egui::vec2(ui.spacing().slider_width, h));
+    let rail =
+        egui::Rect::from_min_size(r.rect.left_top(), egui::vec2(ui.spacing().slider_width, h));
     let inset = h / 2.5;
     let (x0, x1) = (rail.left() + inset, rail.right() - inset);
     let stroke = egui::Stroke::new(1.0, ui.visuals().weak_text_color());
     for &v in at {
         let x = x0 + ((v - range.start()) / (range.end() - range.start())) as f32 * (x1 - x0);
-        ui.painter().line_segment([egui::pos2(x, rail.bottom() - 2.0), egui::pos2(x, rail.bottom() + 1.0)], stroke);
+        ui.painter().line_segment(
+            [
+                egui::pos2(x, rail.bottom() - 2.0),
+                egui::pos2(x, rail.bottom() + 1.0),
+            ],
+            stroke,
+        );
     }
 }

@@ -50,13 +50,22 @@ impl Default for Export {
 pub fn thesis_variations() -> Vec<Variation> {
     let mut v = vec![Variation::default()];
     for x in [-4.0, -2.0, 2.0, 4.0] {
-        v.push(Variation { varus_deg: x, ..Default::default() });
+        v.push(Variation {
+            varus_deg: x,
+            ..Default::default()
+        });
     }
     for x in [-4.0, -2.0, 2.0, 4.0] {
-        v.push(Variation { slope_deg: x, ..Default::default() });
+        v.push(Variation {
+            slope_deg: x,
+            ..Default::default()
+        });
     }
     for x in [-2.0, -1.0, 1.0, 2.0] {
-        v.push(Variation { thickness_mm: x, ..Default::default() });
+        v.push(Variation {
+            thickness_mm: x,
+            ..Default::default()
+        });
     }
     v
 }
@@ -64,13 +73,28 @@ pub fn thesis_variations() -> Vec<Variation> {
 impl Export {
     /// Draws the panel. `regions` are the plots' and the 3D view's screen rectangles (for
     /// the per-plot PNGs), `configuration` the text every PNG carries.
-    pub fn ui(&mut self, ui: &mut egui::Ui, current: Option<&Shown>, source: &Arc<Source>, regions: &[(&'static str, egui::Rect)], configuration: &str) {
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        current: Option<&Shown>,
+        source: &Arc<Source>,
+        regions: &[(&'static str, egui::Rect)],
+        configuration: &str,
+    ) {
         self.finish_png(ui.ctx());
-        let Export { path, overwrite, message, progress, busy, png } = self;
+        let Export {
+            path,
+            overwrite,
+            message,
+            progress,
+            busy,
+            png,
+        } = self;
         ui.heading("Export");
         ui.horizontal(|ui| {
             let label = ui.label("File");
-            ui.add(egui::TextEdit::singleline(path).desired_width(200.0)).labelled_by(label.id);
+            ui.add(egui::TextEdit::singleline(path).desired_width(200.0))
+                .labelled_by(label.id);
         });
         ui.checkbox(overwrite, "Replace existing files");
         ui.horizontal(|ui| {
@@ -82,8 +106,18 @@ impl Export {
                 *message.lock().unwrap_or_else(|e| e.into_inner()) = msg;
             }
             let running = busy.load(Ordering::Relaxed) > 0;
-            if ui.add_enabled(!running, egui::Button::new("All thesis variations (CSV)")).clicked() {
-                let (out, src, msg, prog, flag, force) = (PathBuf::from(path.as_str()), source.clone(), message.clone(), progress.clone(), busy.clone(), *overwrite);
+            if ui
+                .add_enabled(!running, egui::Button::new("All thesis variations (CSV)"))
+                .clicked()
+            {
+                let (out, src, msg, prog, flag, force) = (
+                    PathBuf::from(path.as_str()),
+                    source.clone(),
+                    message.clone(),
+                    progress.clone(),
+                    busy.clone(),
+                    *overwrite,
+                );
                 flag.store(1, Ordering::Relaxed);
                 prog.store(0, Ordering::Relaxed);
                 let ctx = ui.ctx().clone();
@@ -97,14 +131,20 @@ impl Export {
         });
         ui.horizontal(|ui| {
             for (label, window) in [("Window (PNG)", true), ("Plots (PNG)", false)] {
-                if ui.add_enabled(png.is_none(), egui::Button::new(label)).clicked() {
+                if ui
+                    .add_enabled(png.is_none(), egui::Button::new(label))
+                    .clicked()
+                {
                     let slot: Arc<Mutex<Option<Arc<egui::ColorImage>>>> = Default::default();
                     let s2 = slot.clone();
                     let ctx = ui.ctx().clone();
-                    ui.ctx().send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::ScreenshotCallback::new(move |img| {
-                        *s2.lock().unwrap_or_else(|e| e.into_inner()) = Some(img);
-                        ctx.request_repaint();
-                    })));
+                    ui.ctx()
+                        .send_viewport_cmd(egui::ViewportCommand::Screenshot(
+                            egui::ScreenshotCallback::new(move |img| {
+                                *s2.lock().unwrap_or_else(|e| e.into_inner()) = Some(img);
+                                ctx.request_repaint();
+                            }),
+                        ));
                     *png = Some(PendingPng {
                         window,
                         image: slot,
@@ -123,7 +163,10 @@ impl Export {
         if busy.load(Ordering::Relaxed) > 0 {
             let n = thesis_variations().len();
             let done = progress.load(Ordering::Relaxed);
-            ui.add(egui::ProgressBar::new(done as f32 / n as f32).text(format!("{done}/{n} variations")));
+            ui.add(
+                egui::ProgressBar::new(done as f32 / n as f32)
+                    .text(format!("{done}/{n} variations")),
+            );
         }
         let m = message.lock().unwrap_or_else(|e| e.into_inner()).clone();
         if !m.is_empty() {
@@ -136,7 +179,9 @@ impl Export {
     /// Writes the PNGs of a screenshot that has arrived.
     fn finish_png(&mut self, _ctx: &egui::Context) {
         let Some(p) = &self.png else { return };
-        let Some(img) = p.image.lock().unwrap_or_else(|e| e.into_inner()).take() else { return };
+        let Some(img) = p.image.lock().unwrap_or_else(|e| e.into_inner()).take() else {
+            return;
+        };
         let msg = match write_pngs(p, &img) {
             Ok(files) => format!("wrote {}", files.join(", ")),
             Err(e) => format!("export failed: {e:#}"),
@@ -197,10 +242,18 @@ fn write_run(out: &std::path::Path, force: bool, s: &Shown, source: &Source) -> 
         check_writable(out, force)?;
         check_writable(&sidecar(out), force)?;
         let model = source.model(&s.request.variation)?;
-        let opts = genu_core::scenario::passive_flexion::FlexionOptions::from_model(&model, s.solver);
+        let opts =
+            genu_core::scenario::passive_flexion::FlexionOptions::from_model(&model, s.solver);
         write_atomic(out, s.record.to_csv().as_bytes())?;
-        let meta = crate::cli::metadata(&model, &opts, serde_json::json!({ "variation": s.request.variation, "release_pct": s.request.release_pct, "exported_from": "app", "quasi_static_error": s.fallback }));
-        write_atomic(&sidecar(out), serde_json::to_string_pretty(&meta)?.as_bytes())?;
+        let meta = crate::cli::metadata(
+            &model,
+            &opts,
+            serde_json::json!({ "variation": s.request.variation, "release_pct": s.request.release_pct, "exported_from": "app", "quasi_static_error": s.fallback }),
+        );
+        write_atomic(
+            &sidecar(out),
+            serde_json::to_string_pretty(&meta)?.as_bytes(),
+        )?;
         Ok(())
     })();
     match r {
@@ -209,13 +262,22 @@ fn write_run(out: &std::path::Path, force: bool, s: &Shown, source: &Source) -> 
     }
 }
 
-fn write_variations(out: &std::path::Path, force: bool, source: &Source, progress: &AtomicUsize, ctx: &egui::Context) -> String {
+fn write_variations(
+    out: &std::path::Path,
+    force: bool,
+    source: &Source,
+    progress: &AtomicUsize,
+    ctx: &egui::Context,
+) -> String {
     let r = (|| -> anyhow::Result<(usize, usize)> {
         check_writable(out, force)?;
         let configs = thesis_variations();
         let mut runs = Vec::with_capacity(configs.len());
         for (k, v) in configs.iter().enumerate() {
-            let req = crate::runner::Request { variation: *v, release_pct: Vec::new() };
+            let req = crate::runner::Request {
+                variation: *v,
+                release_pct: Vec::new(),
+            };
             runs.push((*v, crate::runner::simulate(source, &req, &|| false)));
             progress.store(k + 1, Ordering::Relaxed);
             ctx.request_repaint();
@@ -229,7 +291,10 @@ fn write_variations(out: &std::path::Path, force: bool, source: &Source, progres
     })();
     match r {
         Ok((n, 0)) => format!("wrote {} ({n} variations)", out.display()),
-        Ok((n, f)) => format!("wrote {} ({n} variations, {f} failed: see their status column)", out.display()),
+        Ok((n, f)) => format!(
+            "wrote {} ({n} variations, {f} failed: see their status column)",
+            out.display()
+        ),
         Err(e) => format!("export failed: {e:#}"),
     }
 }

@@ -25,7 +25,9 @@ const LONG_RUN: std::time::Duration = std::time::Duration::from_millis(300);
 fn status_text(p: Option<crate::runner::Progress>) -> String {
     use genu_core::scenario::passive_flexion::Solver;
     match p.and_then(|p| Some((p.phase?, p.driver_deg?))) {
-        Some((ph, deg)) if ph.solver == Solver::Dynamic => format!("quasi-static solver stalled; dynamic solver at {deg:.0}°…"),
+        Some((ph, deg)) if ph.solver == Solver::Dynamic => {
+            format!("quasi-static solver stalled; dynamic solver at {deg:.0}°…")
+        }
         Some((_, deg)) => format!("simulating… {deg:.0}°"),
         None => "simulating…".to_string(),
     }
@@ -88,7 +90,14 @@ pub struct Shown {
 impl Shown {
     /// A finished run of `request`, computed in `ms`.
     fn of(request: Request, run: crate::runner::Run, ms: f64) -> Shown {
-        Shown { request, record: run.record, scene: run.scene, ms, solver: run.solver, fallback: run.fallback }
+        Shown {
+            request,
+            record: run.record,
+            scene: run.scene,
+            ms,
+            solver: run.solver,
+            fallback: run.fallback,
+        }
     }
 }
 
@@ -136,7 +145,28 @@ impl GenuApp {
             let c = ctx.clone();
             Backend::Thread(Runner::spawn(source.clone(), move || c.request_repaint()))
         };
-        let mut app = GenuApp { source, controls, backend, current: None, baseline: None, error: None, waiting: false, hide_timing: inline, export: export::Export::default(), view: crate::view3d::Viewport3d::throttled(!inline), view_rect: None, regions: Vec::new(), bench: if inline { None } else { bench::UiBench::from_env() }, last_request: None, settled_sent: false, feathering_checked: false };
+        let mut app = GenuApp {
+            source,
+            controls,
+            backend,
+            current: None,
+            baseline: None,
+            error: None,
+            waiting: false,
+            hide_timing: inline,
+            export: export::Export::default(),
+            view: crate::view3d::Viewport3d::throttled(!inline),
+            view_rect: None,
+            regions: Vec::new(),
+            bench: if inline {
+                None
+            } else {
+                bench::UiBench::from_env()
+            },
+            last_request: None,
+            settled_sent: false,
+            feathering_checked: false,
+        };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
@@ -169,7 +199,12 @@ impl GenuApp {
             Backend::Inline => {
                 let t = std::time::Instant::now();
                 let result = simulate_with_scene(&self.source, &req, &|| false, &|_| {});
-                self.accept(Outcome { request: req, result, ms: t.elapsed().as_secs_f64() * 1e3, generation: 0 });
+                self.accept(Outcome {
+                    request: req,
+                    result,
+                    ms: t.elapsed().as_secs_f64() * 1e3,
+                    generation: 0,
+                });
             }
         }
     }
@@ -185,7 +220,11 @@ impl GenuApp {
 
     /// Whether the result on screen answers the last request.
     fn shown(&self) -> bool {
-        !self.waiting && self.last_request.as_ref().is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r))
+        !self.waiting
+            && self
+                .last_request
+                .as_ref()
+                .is_none_or(|r| self.current.as_ref().is_some_and(|c| &c.request == r))
     }
 
     fn accept(&mut self, o: Outcome) {
@@ -240,14 +279,26 @@ impl GenuApp {
         use crate::view3d::{Camera, ViewPreset};
         ui.horizontal(|ui| {
             ui.strong("3D view");
-            if ui.button("Sagittal").on_hover_text("View from the lateral side").clicked() {
+            if ui
+                .button("Sagittal")
+                .on_hover_text("View from the lateral side")
+                .clicked()
+            {
                 self.view.camera = Camera::preset(ViewPreset::Sagittal, true);
             }
-            if ui.button("Coronal").on_hover_text("View from the front").clicked() {
+            if ui
+                .button("Coronal")
+                .on_hover_text("View from the front")
+                .clicked()
+            {
                 self.view.camera = Camera::preset(ViewPreset::Coronal, true);
             }
             let label = if self.view.playing { "Pause" } else { "Play" };
-            if ui.button(label).on_hover_text("Animate the flexion cursor over 5–110°").clicked() {
+            if ui
+                .button(label)
+                .on_hover_text("Animate the flexion cursor over 5–110°")
+                .clicked()
+            {
                 self.view.playing = !self.view.playing;
             }
         });
@@ -257,10 +308,20 @@ impl GenuApp {
             self.controls.cursor_deg = if next > 110.0 { 5.0 } else { next };
             ui.ctx().request_repaint();
         }
-        let shown = self.current.as_ref().map(|s| (s.scene.clone(), s.record.clone()));
+        let shown = self
+            .current
+            .as_ref()
+            .map(|s| (s.scene.clone(), s.record.clone()));
         let height = (ui.available_height() - 24.0).max(120.0);
         self.view_rect = match &shown {
-            Some((scene, rec)) => self.view.ui(ui, frame.wgpu_render_state(), scene, rec, self.controls.cursor_deg, height),
+            Some((scene, rec)) => self.view.ui(
+                ui,
+                frame.wgpu_render_state(),
+                scene,
+                rec,
+                self.controls.cursor_deg,
+                height,
+            ),
             None => {
                 ui.label("The 3D view shows a simulated configuration: none yet.");
                 None
@@ -289,13 +350,15 @@ impl eframe::App for GenuApp {
         visuals.panel_fill.to_normalized_gamma_f32()
     }
 
-
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         if !self.feathering_checked {
             // a software rasterizer pays per triangle: without the anti-aliasing feather
             // strips a frame costs ≈ 25 % less (docs/performance.md)
             self.feathering_checked = true;
-            if frame.wgpu_render_state().is_some_and(|rs| rs.adapter.get_info().device_type == eframe::wgpu::DeviceType::Cpu) && !self.hide_timing {
+            if frame.wgpu_render_state().is_some_and(|rs| {
+                rs.adapter.get_info().device_type == eframe::wgpu::DeviceType::Cpu
+            }) && !self.hide_timing
+            {
                 ui.ctx().tessellation_options_mut(|o| o.feathering = false);
             }
         }
@@ -305,7 +368,10 @@ impl eframe::App for GenuApp {
         if let Backend::Thread(r) = &self.backend {
             // a control let go with its result still to come: its run goes on at full speed,
             // and this frame waits for it if it is nearly done (else it comes a frame later)
-            let outcome = if self.let_go(ui.input(|i| i.pointer.any_down()), self.bench.as_ref().is_some_and(|b| b.drags())) {
+            let outcome = if self.let_go(
+                ui.input(|i| i.pointer.any_down()),
+                self.bench.as_ref().is_some_and(|b| b.drags()),
+            ) {
                 self.settled_sent = true;
                 r.settle_and_wait(RELEASE_WAIT)
             } else {
@@ -323,7 +389,8 @@ impl eframe::App for GenuApp {
                 // it has come, and the status is redrawn as it goes
                 let p = r.progress().filter(|p| p.elapsed > LONG_RUN);
                 if p.is_some() {
-                    ui.ctx().request_repaint_after(std::time::Duration::from_millis(100));
+                    ui.ctx()
+                        .request_repaint_after(std::time::Duration::from_millis(100));
                 }
                 status_text(p)
             }
@@ -335,15 +402,25 @@ impl eframe::App for GenuApp {
         // llvmpipe); offscreen (inline) the target is cleared transparent, so they do.
         let style = ui.style().clone();
         let (side, central) = if matches!(self.backend, Backend::Inline) {
-            (egui::Frame::side_top_panel(&style), egui::Frame::central_panel(&style))
+            (
+                egui::Frame::side_top_panel(&style),
+                egui::Frame::central_panel(&style),
+            )
         } else {
-            (egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT), egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT))
+            (
+                egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT),
+                egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT),
+            )
         };
-        egui::Panel::left("controls").resizable(false).exact_size(340.0).frame(side).show(ui, |ui| {
-            command = self.controls.ui(ui, &status);
-            ui.separator();
-            self.view_ui(ui, frame);
-        });
+        egui::Panel::left("controls")
+            .resizable(false)
+            .exact_size(340.0)
+            .frame(side)
+            .show(ui, |ui| {
+                command = self.controls.ui(ui, &status);
+                ui.separator();
+                self.view_ui(ui, frame);
+            });
         // a control changed in this frame (by the user, or by the bench's hand): its run is
         // asked for now, before the plots are built, and a quick one waited for, so that this
         // frame draws its result
@@ -379,20 +456,49 @@ impl eframe::App for GenuApp {
                 b.set_value_shown(shown);
             }
         }
-        let configuration = self.current.as_ref().map(|s| summary::configuration(&s.request)).unwrap_or_default();
+        let configuration = self
+            .current
+            .as_ref()
+            .map(|s| summary::configuration(&s.request))
+            .unwrap_or_default();
         let regions = std::mem::take(&mut self.regions);
         let mut next_regions = Vec::new();
-        egui::Panel::right("summary").resizable(false).exact_size(330.0).frame(side).show(ui, |ui| {
-            summary::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.error.as_deref(), self.controls.unit, self.hide_timing);
-            ui.separator();
-            self.export.ui(ui, self.current.as_ref(), &self.source, &regions, &configuration);
-            ui.separator();
-            if let Some(r) = plots::top_view_ui(ui, self.current.as_ref(), self.controls.cursor_deg) {
-                next_regions.push(("insert_top", r));
-            }
-        });
+        egui::Panel::right("summary")
+            .resizable(false)
+            .exact_size(330.0)
+            .frame(side)
+            .show(ui, |ui| {
+                summary::ui(
+                    ui,
+                    self.current.as_ref(),
+                    self.baseline.as_ref(),
+                    self.error.as_deref(),
+                    self.controls.unit,
+                    self.hide_timing,
+                );
+                ui.separator();
+                self.export.ui(
+                    ui,
+                    self.current.as_ref(),
+                    &self.source,
+                    &regions,
+                    &configuration,
+                );
+                ui.separator();
+                if let Some(r) =
+                    plots::top_view_ui(ui, self.current.as_ref(), self.controls.cursor_deg)
+                {
+                    next_regions.push(("insert_top", r));
+                }
+            });
         egui::CentralPanel::default().frame(central).show(ui, |ui| {
-            next_regions.extend(plots::ui(ui, self.current.as_ref(), self.baseline.as_ref(), self.controls.unit, self.controls.cursor_deg));
+            next_regions.extend(plots::ui(
+                ui,
+                self.current.as_ref(),
+                self.baseline.as_ref(),
+                self.controls.unit,
+                self.controls.cursor_deg,
+            ));
         });
         if let Some(r) = self.view_rect {
             next_regions.push(("3d_view", r));
@@ -419,9 +525,25 @@ mod tests {
     /// "simulating…" while neither is known.
     #[test]
     fn the_status_row_says_which_solver_is_at_which_angle() {
-        let at = |solver, deg| Some(Progress { phase: Some(Phase { solver, start_deg: 5.0, step_deg: 1.0 }), driver_deg: deg, elapsed: std::time::Duration::from_secs(1) });
-        assert_eq!(status_text(at(Solver::QuasiStatic, Some(45.0))), "simulating… 45°");
-        assert_eq!(status_text(at(Solver::Dynamic, Some(64.4))), "quasi-static solver stalled; dynamic solver at 64°…");
+        let at = |solver, deg| {
+            Some(Progress {
+                phase: Some(Phase {
+                    solver,
+                    start_deg: 5.0,
+                    step_deg: 1.0,
+                }),
+                driver_deg: deg,
+                elapsed: std::time::Duration::from_secs(1),
+            })
+        };
+        assert_eq!(
+            status_text(at(Solver::QuasiStatic, Some(45.0))),
+            "simulating… 45°"
+        );
+        assert_eq!(
+            status_text(at(Solver::Dynamic, Some(64.4))),
+            "quasi-static solver stalled; dynamic solver at 64°…"
+        );
         assert_eq!(status_text(at(Solver::Dynamic, None)), "simulating…");
         assert_eq!(status_text(None), "simulating…");
     }

@@ -16,7 +16,10 @@ use nalgebra::DVector;
 use std::path::Path;
 
 fn model() -> Model {
-    Model::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml")).unwrap()
+    Model::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
+    )
+    .unwrap()
 }
 
 fn benches(c: &mut Criterion) {
@@ -26,10 +29,18 @@ fn benches(c: &mut Criterion) {
     let mut dx = DVector::zeros(sys.ndof);
     dx[1] = 60e-6;
     let states = sys.moved(&model.assembly, &dx);
-    let contacts: Vec<usize> = ["medial", "lateral"].iter().map(|n| sys.force_index(n).unwrap()).collect();
+    let contacts: Vec<usize> = ["medial", "lateral"]
+        .iter()
+        .map(|n| sys.force_index(n).unwrap())
+        .collect();
     let mut loads = Loads::new(sys.ndof, true);
     let mut out = vec![0.0; 16];
-    let ctx = EvalContext { bodies: &sys.bodies, states: &states, damping: true, stiction: true };
+    let ctx = EvalContext {
+        bodies: &sys.bodies,
+        states: &states,
+        damping: true,
+        stiction: true,
+    };
     c.bench_function("tka_contact_force_and_jacobian", |b| {
         b.iter(|| {
             loads.clear();
@@ -41,18 +52,56 @@ fn benches(c: &mut Criterion) {
     });
 
     let bodies = vec![
-        Body { name: "a".into(), mass_kg: 1.0, inertia_kg_m2: Mat3::identity(), motion: Motion::Free, dof: Some(0) },
-        Body { name: "b".into(), mass_kg: 1.0, inertia_kg_m2: Mat3::identity(), motion: Motion::Free, dof: Some(6) },
+        Body {
+            name: "a".into(),
+            mass_kg: 1.0,
+            inertia_kg_m2: Mat3::identity(),
+            motion: Motion::Free,
+            dof: Some(0),
+        },
+        Body {
+            name: "b".into(),
+            mass_kg: 1.0,
+            inertia_kg_m2: Mat3::identity(),
+            motion: Motion::Free,
+            dof: Some(6),
+        },
     ];
     let lstates = vec![
         BodyState::at_rest(Pose::identity()),
-        BodyState { pose: Pose { r: Mat3::identity(), p: Vec3::new(0.0, -0.1, 0.0) }, v: Vec3::new(0.0, -0.01, 0.0), w: Vec3::zeros() },
+        BodyState {
+            pose: Pose {
+                r: Mat3::identity(),
+                p: Vec3::new(0.0, -0.1, 0.0),
+            },
+            v: Vec3::new(0.0, -0.01, 0.0),
+            w: Vec3::zeros(),
+        },
     ];
     let lig = Ligament {
-        name: "aMCL".into(), k: 2750.0, l0: 0.09, eps_l: 0.03, damping: 500.0, eps_damp: 0.01,
-        path: vec![Attachment { body: 0, local: Vec3::new(0.0, 0.0, 0.04) }, Attachment { body: 1, local: Vec3::new(0.0, 0.0, 0.03) }],
+        name: "aMCL".into(),
+        k: 2750.0,
+        l0: 0.09,
+        eps_l: 0.03,
+        damping: 500.0,
+        eps_damp: 0.01,
+        path: vec![
+            Attachment {
+                body: 0,
+                local: Vec3::new(0.0, 0.0, 0.04),
+            },
+            Attachment {
+                body: 1,
+                local: Vec3::new(0.0, 0.0, 0.03),
+            },
+        ],
     };
-    let lctx = EvalContext { bodies: &bodies, states: &lstates, damping: true, stiction: true };
+    let lctx = EvalContext {
+        bodies: &bodies,
+        states: &lstates,
+        damping: true,
+        stiction: true,
+    };
     let mut lloads = Loads::new(12, true);
     c.bench_function("ligament_force_and_jacobian", |b| {
         b.iter(|| {
@@ -67,32 +116,84 @@ fn benches(c: &mut Criterion) {
         use parry3d_f64::query::PointQuery;
         let m = genu_core::geometry::implant::ImplantParams::default().femoral_component();
         let sdf = genu_core::geometry::query::MeshSdf::new(m.clone(), 30.0);
-        let verts: Vec<parry3d_f64::math::Vector> = m.vertices.iter().map(|v| parry3d_f64::math::Vector::new(v.x, v.y, v.z)).collect();
+        let verts: Vec<parry3d_f64::math::Vector> = m
+            .vertices
+            .iter()
+            .map(|v| parry3d_f64::math::Vector::new(v.x, v.y, v.z))
+            .collect();
         let pm = parry3d_f64::shape::TriMesh::new(verts, m.faces.clone()).unwrap();
         // points 50 µm inside the medial condyle's distal surface, 0.25 mm apart
         let pts: Vec<Vec3> = (0..400)
             .map(|i| {
-                let (x, z) = ((i % 20) as f64 * 2.5e-4 - 2.5e-3, 0.022 + (i / 20) as f64 * 2.5e-4 - 2.5e-3);
+                let (x, z) = (
+                    (i % 20) as f64 * 2.5e-4 - 2.5e-3,
+                    0.022 + (i / 20) as f64 * 2.5e-4 - 2.5e-3,
+                );
                 let (_, q, _) = sdf.closest(&Vec3::new(x, -0.03, z), 1.0, None).unwrap();
                 q + Vec3::new(0.0, 5e-5, 0.0)
             })
             .collect();
-        let hints: Vec<u32> = pts.iter().map(|p| sdf.closest(p, 1.0, None).unwrap().0).collect();
-        c.bench_function("closest_point_400_genu_bvh", |b| b.iter(|| pts.iter().map(|p| sdf.closest(p, 1e-3, None).map(|r| r.1.x).unwrap_or(0.0)).sum::<f64>()));
+        let hints: Vec<u32> = pts
+            .iter()
+            .map(|p| sdf.closest(p, 1.0, None).unwrap().0)
+            .collect();
+        c.bench_function("closest_point_400_genu_bvh", |b| {
+            b.iter(|| {
+                pts.iter()
+                    .map(|p| sdf.closest(p, 1e-3, None).map(|r| r.1.x).unwrap_or(0.0))
+                    .sum::<f64>()
+            })
+        });
         c.bench_function("closest_point_400_genu_walk", |b| {
-            b.iter(|| pts.iter().zip(&hints).map(|(p, &h)| sdf.query_walk(p, 1e-3, h, true).map(|r| r.sd).unwrap_or(0.0)).sum::<f64>())
+            b.iter(|| {
+                pts.iter()
+                    .zip(&hints)
+                    .map(|(p, &h)| {
+                        sdf.query_walk(p, 1e-3, h, true)
+                            .map(|r| r.sd)
+                            .unwrap_or(0.0)
+                    })
+                    .sum::<f64>()
+            })
         });
         c.bench_function("closest_point_400_parry", |b| {
-            b.iter(|| pts.iter().map(|p| pm.project_local_point(parry3d_f64::math::Vector::new(p.x, p.y, p.z), false).point.x).sum::<f64>())
+            b.iter(|| {
+                pts.iter()
+                    .map(|p| {
+                        pm.project_local_point(parry3d_f64::math::Vector::new(p.x, p.y, p.z), false)
+                            .point
+                            .x
+                    })
+                    .sum::<f64>()
+            })
         });
     }
 
     let mut group = c.benchmark_group("slow");
     group.sample_size(10);
-    let start = Integrator::new(sys, 0.0, states.clone(), DynamicOptions { h_initial: 1e-3, ..Default::default() });
+    let start = Integrator::new(
+        sys,
+        0.0,
+        states.clone(),
+        DynamicOptions {
+            h_initial: 1e-3,
+            ..Default::default()
+        },
+    );
     group.bench_function("tka_dynamic_step_1ms", |b| {
         b.iter_batched(
-            || Integrator::new(sys, 0.0, start.states.clone(), DynamicOptions { h_initial: 1e-3, h_max: 1e-3, ..Default::default() }),
+            || {
+                Integrator::new(
+                    sys,
+                    0.0,
+                    start.states.clone(),
+                    DynamicOptions {
+                        h_initial: 1e-3,
+                        h_max: 1e-3,
+                        ..Default::default()
+                    },
+                )
+            },
             |mut it| {
                 let _ = it.advance_to(sys, 1e-3, "bench");
                 it
@@ -101,17 +202,29 @@ fn benches(c: &mut Criterion) {
         )
     });
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
-    group.bench_function("tka_passive_flexion_quasi_static_5_110", |b| b.iter(|| passive_flexion::run(&model, &opts).unwrap()));
+    group.bench_function("tka_passive_flexion_quasi_static_5_110", |b| {
+        b.iter(|| passive_flexion::run(&model, &opts).unwrap())
+    });
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml");
     let text = std::fs::read_to_string(&path).unwrap();
     let base = path.parent().unwrap().to_path_buf();
-    let varied = Variation { varus_deg: 4.0, slope_deg: 0.0, thickness_mm: 2.0 };
-    group.bench_function("tka_model_build_varus4_plus2mm", |b| b.iter(|| Model::from_str_with(&text, "tka_balancing.toml", &base, &varied).unwrap()));
+    let varied = Variation {
+        varus_deg: 4.0,
+        slope_deg: 0.0,
+        thickness_mm: 2.0,
+    };
+    group.bench_function("tka_model_build_varus4_plus2mm", |b| {
+        b.iter(|| Model::from_str_with(&text, "tka_balancing.toml", &base, &varied).unwrap())
+    });
     let off = Model::from_str_with(&text, "tka_balancing.toml", &base, &varied).unwrap();
     let off_opts = FlexionOptions::from_model(&off, Solver::QuasiStatic);
-    group.bench_function("tka_passive_flexion_quasi_static_varus4_plus2mm", |b| b.iter(|| passive_flexion::run(&off, &off_opts).unwrap()));
+    group.bench_function("tka_passive_flexion_quasi_static_varus4_plus2mm", |b| {
+        b.iter(|| passive_flexion::run(&off, &off_opts).unwrap())
+    });
     let dyn_opts = FlexionOptions::from_model(&model, Solver::Dynamic);
-    group.bench_function("tka_passive_flexion_dynamic_10_5_s", |b| b.iter(|| passive_flexion::run(&model, &dyn_opts).unwrap()));
+    group.bench_function("tka_passive_flexion_dynamic_10_5_s", |b| {
+        b.iter(|| passive_flexion::run(&model, &dyn_opts).unwrap())
+    });
     group.finish();
 }
 

@@ -22,7 +22,12 @@ use std::path::Path;
 use std::time::Instant;
 
 /// The deepest point by `implant_surface::deepest`: (depth, maximiser, field evaluations).
-fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &Pose, s: [f64; 2]) -> (f64, [f64; 2], usize) {
+fn deepest(
+    c: &CondyleSurface,
+    ins: &InsertSurface,
+    t: &Pose,
+    s: [f64; 2],
+) -> (f64, [f64; 2], usize) {
     let d = genu_core::geometry::implant_surface::deepest(c, ins, t, s);
     (d.field.depth, d.s, d.evaluations)
 }
@@ -32,9 +37,17 @@ fn main() {
     let text = std::fs::read_to_string(path).unwrap();
     let arg = |k: &str| {
         let a: Vec<String> = std::env::args().collect();
-        a.iter().position(|x| x == k).and_then(|i| a.get(i + 1)).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0)
+        a.iter()
+            .position(|x| x == k)
+            .and_then(|i| a.get(i + 1))
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
     };
-    let v = genu_core::model::Variation { varus_deg: arg("varus"), slope_deg: arg("slope"), thickness_mm: arg("thickness") };
+    let v = genu_core::model::Variation {
+        varus_deg: arg("varus"),
+        slope_deg: arg("slope"),
+        thickness_mm: arg("thickness"),
+    };
     let model = Model::from_str_with(&text, path, Path::new("assets/models"), &v).unwrap();
     let p = ImplantParams::default();
     let sys = &model.system;
@@ -45,7 +58,17 @@ fn main() {
         .iter()
         .enumerate()
         .filter(|(_, f)| f.name() == "medial" || f.name() == "lateral")
-        .map(|(i, f)| (sys.output_offsets[i], if f.name() == "medial" { "insert_medial" } else { "insert_lateral" }, if f.name() == "medial" { 1.0 } else { -1.0 }))
+        .map(|(i, f)| {
+            (
+                sys.output_offsets[i],
+                if f.name() == "medial" {
+                    "insert_medial"
+                } else {
+                    "insert_lateral"
+                },
+                if f.name() == "medial" { 1.0 } else { -1.0 },
+            )
+        })
         .collect();
     let target_depth_um: f64 = Some(arg("depth")).filter(|d| *d > 0.0).unwrap_or(50.0);
     println!("theta_deg  side  mesh_um  analytic_um  diff_um  point_diff_mm  evaluations  from_dish_centre_ml_mm");
@@ -53,13 +76,17 @@ fn main() {
     for theta in [5.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0, 110.0f64] {
         // turn about the flexion axis (femur z, foot posterior: −z), then lift along the
         // tibial axis until the deeper compartment penetrates by the target depth
-        let rot = genu_core::math::exp_so3(&(Vec3::new(0.0, 0.0, -1.0) * (theta - 5.0).to_radians()));
+        let rot =
+            genu_core::math::exp_so3(&(Vec3::new(0.0, 0.0, -1.0) * (theta - 5.0).to_radians()));
         let turned = |lift: f64| -> Vec<genu_core::mech::BodyState> {
             let mut st = model.assembly.clone();
             let axis = rot * model.assembly[tibia].pose.r * Vec3::y();
             for (b, s) in st.iter_mut().enumerate() {
                 if sys.bodies[b].dof.is_some() || b == tibia {
-                    s.pose = Pose { r: rot * s.pose.r, p: rot * s.pose.p + axis * lift };
+                    s.pose = Pose {
+                        r: rot * s.pose.r,
+                        p: rot * s.pose.p + axis * lift,
+                    };
                 }
             }
             st
@@ -71,11 +98,21 @@ fn main() {
                 f.reset();
             }
             sys.evaluate(st, &mut loads, &mut out);
-            contacts.iter().map(|(o, _, _)| (out[o + 1], Vec3::new(out[o + 2], out[o + 3], out[o + 4]))).collect()
+            contacts
+                .iter()
+                .map(|(o, _, _)| (out[o + 1], Vec3::new(out[o + 2], out[o + 3], out[o + 4])))
+                .collect()
         };
         // lift by secant on the deeper mesh penetration (mm)
         let (mut a, mut b) = (0.0, 0.2e-3);
-        let f = |l: f64| mesh_depths(&turned(l)).iter().map(|d| d.0).fold(f64::NEG_INFINITY, f64::max) * 1e3 - target_depth_um;
+        let f = |l: f64| {
+            mesh_depths(&turned(l))
+                .iter()
+                .map(|d| d.0)
+                .fold(f64::NEG_INFINITY, f64::max)
+                * 1e3
+                - target_depth_um
+        };
         let (mut fa, mut fb) = (f(a), f(b));
         for _ in 0..30 {
             if (fb - fa).abs() < 1e-12 {
@@ -96,7 +133,11 @@ fn main() {
             let pt = part(name);
             // insert part frame (m) → world (m); the femur frame is the world
             let tp = st[pt.body].pose.compose(&pt.in_body);
-            let side = if *sign > 0.0 { Side::Medial } else { Side::Lateral };
+            let side = if *sign > 0.0 {
+                Side::Medial
+            } else {
+                Side::Lateral
+            };
             let (c, ins) = (CondyleSurface::new(&p, side), InsertSurface::new(&p, side));
             let (da, s, it) = deepest(&c, &ins, &tp, [0.0, ins.zc]);
             // contact points in the sampled body's COM frame (mm): the analytic point
@@ -116,7 +157,10 @@ fn main() {
     let st = model.assembly.clone();
     let pt = part("insert_medial");
     let tp = st[pt.body].pose.compose(&pt.in_body);
-    let (c, ins) = (CondyleSurface::new(&p, Side::Medial), InsertSurface::new(&p, Side::Medial));
+    let (c, ins) = (
+        CondyleSurface::new(&p, Side::Medial),
+        InsertSurface::new(&p, Side::Medial),
+    );
     let mut s = [0.0, ins.zc];
     let n = 200_000;
     let t0 = Instant::now();
@@ -124,13 +168,24 @@ fn main() {
     let mut iters = 0;
     for k in 0..n {
         // a pose moving by ≈ 1 µm per call, as between Newton iterates
-        let dp = Vec3::new(1e-6 * ((k % 7) as f64 - 3.0), 1e-6 * ((k % 5) as f64 - 2.0), 0.0);
-        let t = Pose { r: tp.r, p: tp.p + dp };
+        let dp = Vec3::new(
+            1e-6 * ((k % 7) as f64 - 3.0),
+            1e-6 * ((k % 5) as f64 - 2.0),
+            0.0,
+        );
+        let t = Pose {
+            r: tp.r,
+            p: tp.p + dp,
+        };
         let (d, s2, it) = deepest(&c, &ins, &t, s);
         s = s2;
         acc += d;
         iters += it;
     }
     let el = t0.elapsed();
-    println!("deepest point, warm: {:.0} ns per solve, {:.2} evaluations each (checksum {acc:.3e})", el.as_nanos() as f64 / n as f64, iters as f64 / n as f64);
+    println!(
+        "deepest point, warm: {:.0} ns per solve, {:.2} evaluations each (checksum {acc:.3e})",
+        el.as_nanos() as f64 / n as f64,
+        iters as f64 / n as f64
+    );
 }

@@ -7,15 +7,30 @@ use genu_core::scenario::passive_flexion::{run_with_stats, FlexionOptions, Solve
 use std::path::Path;
 
 fn main() {
-    let path = std::env::args().nth(1).filter(|a| a.ends_with(".toml")).unwrap_or("assets/models/tka_balancing.toml".into());
-    let solver = if std::env::args().any(|a| a == "dynamic") { Solver::Dynamic } else { Solver::QuasiStatic };
+    let path = std::env::args()
+        .nth(1)
+        .filter(|a| a.ends_with(".toml"))
+        .unwrap_or("assets/models/tka_balancing.toml".into());
+    let solver = if std::env::args().any(|a| a == "dynamic") {
+        Solver::Dynamic
+    } else {
+        Solver::QuasiStatic
+    };
     let t = std::time::Instant::now();
     // `varus D`, `slope D`, `thickness MM`: an implant variation
     let arg = |k: &str| {
         let a: Vec<String> = std::env::args().collect();
-        a.iter().position(|x| x == k).and_then(|i| a.get(i + 1)).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0)
+        a.iter()
+            .position(|x| x == k)
+            .and_then(|i| a.get(i + 1))
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
     };
-    let v = genu_core::model::Variation { varus_deg: arg("varus"), slope_deg: arg("slope"), thickness_mm: arg("thickness") };
+    let v = genu_core::model::Variation {
+        varus_deg: arg("varus"),
+        slope_deg: arg("slope"),
+        thickness_mm: arg("thickness"),
+    };
     let text = std::fs::read_to_string(&path).unwrap();
     let p = Path::new(&path);
     let model = Model::from_str_with(&text, &path, p.parent().unwrap(), &v).unwrap();
@@ -39,19 +54,55 @@ fn main() {
     let t = std::time::Instant::now();
     match run_with_stats(&model, &opts) {
         Ok((rec, stats)) => {
-            eprintln!("run {:?}; iterations {}, evaluations {}", t.elapsed(), stats.iter().map(|s| s.iterations).sum::<usize>(), stats.iter().map(|s| s.evaluations).sum::<usize>());
+            eprintln!(
+                "run {:?}; iterations {}, evaluations {}",
+                t.elapsed(),
+                stats.iter().map(|s| s.iterations).sum::<usize>(),
+                stats.iter().map(|s| s.evaluations).sum::<usize>()
+            );
             if std::env::var_os("GENU_STATS").is_some() {
-                eprintln!("iterations per angle: {:?}", stats.iter().map(|s| s.iterations).collect::<Vec<_>>());
-                eprintln!("evaluations per angle: {:?}", stats.iter().map(|s| s.evaluations).collect::<Vec<_>>());
+                eprintln!(
+                    "iterations per angle: {:?}",
+                    stats.iter().map(|s| s.iterations).collect::<Vec<_>>()
+                );
+                eprintln!(
+                    "evaluations per angle: {:?}",
+                    stats.iter().map(|s| s.evaluations).collect::<Vec<_>>()
+                );
             }
             // the thesis's bundles where the model has them (a CAD model names its strands otherwise)
-            let cols: Vec<&str> = ["driver_deg", "flexion_deg", "aMCL_force_N", "iMCL_force_N", "pMCL_force_N", "aLCL_force_N", "sLCL_force_N", "pLCL_force_N", "medial_contact_N", "lateral_contact_N", "tibia_varus_deg", "internal_rotation_deg", "anterior_mm"]
-                .into_iter()
-                .filter(|c| rec.index(c).is_some())
-                .collect();
+            let cols: Vec<&str> = [
+                "driver_deg",
+                "flexion_deg",
+                "aMCL_force_N",
+                "iMCL_force_N",
+                "pMCL_force_N",
+                "aLCL_force_N",
+                "sLCL_force_N",
+                "pLCL_force_N",
+                "medial_contact_N",
+                "lateral_contact_N",
+                "tibia_varus_deg",
+                "internal_rotation_deg",
+                "anterior_mm",
+            ]
+            .into_iter()
+            .filter(|c| rec.index(c).is_some())
+            .collect();
             println!("{}", cols.join("\t"));
-            for r in rec.rows.iter().step_by(if std::env::var_os("GENU_ALL").is_some() { 1 } else { 5 }) {
-                let v: Vec<String> = cols.iter().map(|c| format!("{:.2}", r[rec.index(c).unwrap()].unwrap_or(f64::NAN))).collect();
+            for r in rec
+                .rows
+                .iter()
+                .step_by(if std::env::var_os("GENU_ALL").is_some() {
+                    1
+                } else {
+                    5
+                })
+            {
+                let v: Vec<String> = cols
+                    .iter()
+                    .map(|c| format!("{:.2}", r[rec.index(c).unwrap()].unwrap_or(f64::NAN)))
+                    .collect();
                 println!("{}", v.join("\t"));
             }
         }

@@ -32,8 +32,18 @@ fn main() {
             let num = (qp - &plain.q) / (2.0 * h);
             let err = (&num - k.column(j)).abs().max() / k.column(j).abs().max().max(1.0);
             worst = worst.max(err);
-            if err > 1e-3 { println!("trial {trial} col {j}: rel err {err:.2e}\n num {:?}\n ana {:?}", num.as_slice(), k.column(j).as_slice()); }
+            if err > 1e-3 {
+                println!(
+                    "trial {trial} col {j}: rel err {err:.2e}\n num {:?}\n ana {:?}",
+                    num.as_slice(),
+                    k.column(j).as_slice()
+                );
+            }
         }
-        println!("trial {trial}: worst rel {worst:.2e}; medial {:.1} N lateral {:.1} N", out[sys.output_offsets[sys.force_index("medial").unwrap()]], out[sys.output_offsets[sys.force_index("lateral").unwrap()]]);
+        println!(
+            "trial {trial}: worst rel {worst:.2e}; medial {:.1} N lateral {:.1} N",
+            out[sys.output_offsets[sys.force_index("medial").unwrap()]],
+            out[sys.output_offsets[sys.force_index("lateral").unwrap()]]
+        );
     }
 }

@@ -5,7 +5,11 @@ use genu_core::geometry::query::MeshSdf;
 use std::path::Path;
 
 fn main() {
-    let unit = if std::env::args().any(|a| a == "--m") { MeshUnit::M } else { MeshUnit::Mm };
+    let unit = if std::env::args().any(|a| a == "--m") {
+        MeshUnit::M
+    } else {
+        MeshUnit::Mm
+    };
     for a in std::env::args().skip(1).filter(|a| !a.starts_with("--")) {
         let t = std::time::Instant::now();
         match TriMesh::load(Path::new(&a), unit) {

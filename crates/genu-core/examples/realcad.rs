@@ -19,10 +19,19 @@ use std::sync::Arc;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let unit = if args.iter().any(|a| a == "--m") { MeshUnit::M } else { MeshUnit::Mm };
+    let unit = if args.iter().any(|a| a == "--m") {
+        MeshUnit::M
+    } else {
+        MeshUnit::Mm
+    };
     let ml_x = args.windows(2).any(|w| w[0] == "--ml-axis" && w[1] == "x");
-    let files: Vec<&String> = args.iter().skip(1).filter(|a| a.ends_with(".stl") || a.ends_with(".obj")).collect();
-    let [fem, ins] = [files[0], files[1]].map(|f| TriMesh::load(Path::new(f), unit).unwrap_or_else(|e| panic!("{e}")));
+    let files: Vec<&String> = args
+        .iter()
+        .skip(1)
+        .filter(|a| a.ends_with(".stl") || a.ends_with(".obj"))
+        .collect();
+    let [fem, ins] = [files[0], files[1]]
+        .map(|f| TriMesh::load(Path::new(f), unit).unwrap_or_else(|e| panic!("{e}")));
     for (name, m) in [(files[0], &fem), (files[1], &ins)] {
         let (lo, hi) = m.bounding_box().unwrap();
         println!(
@@ -31,27 +40,65 @@ fn main() {
             (hi - lo).x * 1e3,
             (hi - lo).y * 1e3,
             (hi - lo).z * 1e3,
-            m.check_closed(Path::new(name)).map(|_| "yes".to_string()).unwrap_or_else(|e| e.to_string()),
-            m.check_oriented(Path::new(name)).map(|b| format!("consistent, {b} boundary edges")).unwrap_or_else(|e| e.to_string())
+            m.check_closed(Path::new(name))
+                .map(|_| "yes".to_string())
+                .unwrap_or_else(|e| e.to_string()),
+            m.check_oriented(Path::new(name))
+                .map(|b| format!("consistent, {b} boundary edges"))
+                .unwrap_or_else(|e| e.to_string())
         );
     }
     let t = std::time::Instant::now();
     let sdf = Arc::new(MeshSdf::new(fem.clone(), 30.0));
-    println!("femoral distance structure: {:?}; smooth-distance slack {:.1} µm", t.elapsed(), sdf.smooth_slack(0.0) * 1e6);
+    println!(
+        "femoral distance structure: {:?}; smooth-distance slack {:.1} µm",
+        t.elapsed(),
+        sdf.smooth_slack(0.0) * 1e6
+    );
     // the insert's two halves, split at the midline of its ML extent
     let (lo, hi) = ins.bounding_box().unwrap();
-    let mid = if ml_x { (lo.x + hi.x) / 2.0 } else { (lo.z + hi.z) / 2.0 };
+    let mid = if ml_x {
+        (lo.x + hi.x) / 2.0
+    } else {
+        (lo.z + hi.z) / 2.0
+    };
     let half = |sign: f64| {
-        let mut m = TriMesh { vertices: ins.vertices.clone(), faces: Vec::new() };
-        m.faces = ins.faces.iter().enumerate().filter(|(t, _)| {
-            let c = ins.tri(*t).iter().sum::<Vec3>() / 3.0;
-            sign * ((if ml_x { c.x } else { c.z }) - mid) > 0.0
-        }).map(|(_, f)| *f).collect();
+        let mut m = TriMesh {
+            vertices: ins.vertices.clone(),
+            faces: Vec::new(),
+        };
+        m.faces = ins
+            .faces
+            .iter()
+            .enumerate()
+            .filter(|(t, _)| {
+                let c = ins.tri(*t).iter().sum::<Vec3>() / 3.0;
+                sign * ((if ml_x { c.x } else { c.z }) - mid) > 0.0
+            })
+            .map(|(_, f)| *f)
+            .collect();
         m
     };
-    let params = HertzParams { k: 72800.0 * 1000f64.powf(2.5), e: 2.5, c_max: 0.0, d_max: 1e-5 };
-    let fixed = Body { name: "femoral".into(), mass_kg: 0.0, inertia_kg_m2: Mat3::zeros(), motion: Motion::Fixed, dof: None };
-    let free = Body { name: "insert".into(), mass_kg: 1.0, inertia_kg_m2: Mat3::identity() * 1e-3, motion: Motion::Free, dof: None };
+    let params = HertzParams {
+        k: 72800.0 * 1000f64.powf(2.5),
+        e: 2.5,
+        c_max: 0.0,
+        d_max: 1e-5,
+    };
+    let fixed = Body {
+        name: "femoral".into(),
+        mass_kg: 0.0,
+        inertia_kg_m2: Mat3::zeros(),
+        motion: Motion::Fixed,
+        dof: None,
+    };
+    let free = Body {
+        name: "insert".into(),
+        mass_kg: 1.0,
+        inertia_kg_m2: Mat3::identity() * 1e-3,
+        motion: Motion::Free,
+        dof: None,
+    };
     for (label, sign) in [("half +", 1.0), ("half −", -1.0)] {
         let t = std::time::Instant::now();
         let grid = match HeightGrid::from_mesh(&half(sign), &Vec3::y(), 1e-3) {
@@ -62,11 +109,41 @@ fn main() {
             }
         };
         let outside = grid.outside.iter().filter(|o| **o).count();
-        println!("{label}: height grid {} × {} nodes at 1 mm ({outside} beyond the outline), {:?}", grid.nu, grid.nv, t.elapsed());
-        let c = HertzContact::new(label.into(), 1, grid, None, 0, Target::Mesh(sdf.clone()), Vec3::zeros(), params, None);
+        println!(
+            "{label}: height grid {} × {} nodes at 1 mm ({outside} beyond the outline), {:?}",
+            grid.nu,
+            grid.nv,
+            t.elapsed()
+        );
+        let c = HertzContact::new(
+            label.into(),
+            1,
+            grid,
+            None,
+            0,
+            Target::Mesh(sdf.clone()),
+            Vec3::zeros(),
+            params,
+            None,
+        );
         let sys = System::new(vec![fixed.clone(), free.clone()], vec![Box::new(c)], vec![]);
-        let mut states = vec![BodyState::at_rest(Pose::identity()), BodyState::at_rest(Pose::identity())];
-        let ctx = |s: &[BodyState]| sys.forces[0].clearance(&EvalContext { bodies: &sys.bodies, states: s, damping: false, stiction: false }, f64::INFINITY).unwrap();
+        let mut states = vec![
+            BodyState::at_rest(Pose::identity()),
+            BodyState::at_rest(Pose::identity()),
+        ];
+        let ctx = |s: &[BodyState]| {
+            sys.forces[0]
+                .clearance(
+                    &EvalContext {
+                        bodies: &sys.bodies,
+                        states: s,
+                        damping: false,
+                        stiction: false,
+                    },
+                    f64::INFINITY,
+                )
+                .unwrap()
+        };
         // touch down along +y, then 50 µm in
         for _ in 0..12 {
             let g = ctx(&states);

@@ -103,14 +103,46 @@ mod tests {
     fn only_failed_solves_are_solver_failures() {
         let at = || ("passive_flexion".to_string(), "driver 37.0°".to_string());
         let (scenario, a) = at();
-        assert!(Error::Convergence { scenario, at: a, residual: 0.2, iterations: 40, detail: String::new() }.is_solver_failure());
+        assert!(Error::Convergence {
+            scenario,
+            at: a,
+            residual: 0.2,
+            iterations: 40,
+            detail: String::new()
+        }
+        .is_solver_failure());
         let (scenario, a) = at();
-        assert!(Error::NonFinite { scenario, at: a, body: "body 'tibia'".into(), what: "pose".into() }.is_solver_failure());
+        assert!(Error::NonFinite {
+            scenario,
+            at: a,
+            body: "body 'tibia'".into(),
+            what: "pose".into()
+        }
+        .is_solver_failure());
         let (scenario, a) = at();
         assert!(!Error::Cancelled { scenario, at: a }.is_solver_failure());
-        assert!(!Error::InvalidParameter { name: "varus_deg".into(), message: "within ±6°".into() }.is_solver_failure());
-        assert!(!Error::Model { file: "m.toml".into(), line: 3, col: 1, field: "bodies".into(), message: "missing".into() }.is_solver_failure());
-        assert!(!Error::Mesh { file: "a.obj".into(), message: "open".into() }.is_solver_failure());
-        assert!(!Error::Io { path: "a.obj".into(), source: std::io::Error::other("gone") }.is_solver_failure());
+        assert!(!Error::InvalidParameter {
+            name: "varus_deg".into(),
+            message: "within ±6°".into()
+        }
+        .is_solver_failure());
+        assert!(!Error::Model {
+            file: "m.toml".into(),
+            line: 3,
+            col: 1,
+            field: "bodies".into(),
+            message: "missing".into()
+        }
+        .is_solver_failure());
+        assert!(!Error::Mesh {
+            file: "a.obj".into(),
+            message: "open".into()
+        }
+        .is_solver_failure());
+        assert!(!Error::Io {
+            path: "a.obj".into(),
+            source: std::io::Error::other("gone")
+        }
+        .is_solver_failure());
     }
 }

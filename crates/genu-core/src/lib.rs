@@ -10,12 +10,12 @@ pub mod geometry;
 pub mod math;
 
 pub use error::{Error, Result};
-pub mod force;
-pub mod mech;
-pub mod solve;
-pub mod model;
-pub mod units;
-pub mod record;
 pub mod analysis;
 pub mod control;
+pub mod force;
+pub mod mech;
+pub mod model;
+pub mod record;
 pub mod scenario;
+pub mod solve;
+pub mod units;

@@ -23,7 +23,12 @@ pub fn exp_so3(phi: &Vec3) -> Mat3 {
 /// Rotation vector (axis × angle, rad, angle in [0, π]) of a rotation matrix; robust to
 /// round-off near 0 and π.
 pub fn log_so3(r: &Mat3) -> Vec3 {
-    let v = 0.5 * Vec3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]);
+    let v = 0.5
+        * Vec3::new(
+            r[(2, 1)] - r[(1, 2)],
+            r[(0, 2)] - r[(2, 0)],
+            r[(1, 0)] - r[(0, 1)],
+        );
     let s = v.norm();
     let c = 0.5 * (r.trace() - 1.0);
     let theta = s.atan2(c);
@@ -35,7 +40,9 @@ pub fn log_so3(r: &Mat3) -> Vec3 {
     }
     // near π: axis from the symmetric part, sign from v
     let b = 0.5 * (r + r.transpose()) - c * Mat3::identity();
-    let k = (0..3).max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)])).unwrap_or(0);
+    let k = (0..3)
+        .max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)]))
+        .unwrap_or(0);
     let mut axis = b.column(k).into_owned();
     if axis.dot(&v) < 0.0 {
         axis = -axis;
@@ -68,7 +75,10 @@ pub fn step(x: f64, x0: f64, h0: f64, x1: f64, h1: f64) -> (f64, f64) {
     } else {
         let w = x1 - x0;
         let d = (x - x0) / w;
-        (h0 + (h1 - h0) * d * d * (3.0 - 2.0 * d), (h1 - h0) * 6.0 * d * (1.0 - d) / w)
+        (
+            h0 + (h1 - h0) * d * d * (3.0 - 2.0 * d),
+            (h1 - h0) * 6.0 * d * (1.0 - d) / w,
+        )
     }
 }
 
@@ -96,7 +106,11 @@ mod tests {
     #[test]
     fn exp_log_round_trip_and_jacobian() {
         #[allow(clippy::approx_constant)] // just short of π on purpose
-        for phi in [Vec3::new(1e-9, 0.0, 0.0), Vec3::new(0.0, 3.14159, 0.0), Vec3::new(1.0, 2.0, -0.5).normalize() * 3.1] {
+        for phi in [
+            Vec3::new(1e-9, 0.0, 0.0),
+            Vec3::new(0.0, 3.14159, 0.0),
+            Vec3::new(1.0, 2.0, -0.5).normalize() * 3.1,
+        ] {
             assert!((log_so3(&exp_so3(&phi)) - phi).norm() < 1e-9, "{phi}");
         }
         let phi = Vec3::new(0.3, -0.7, 1.1);

@@ -16,7 +16,10 @@ pub struct Record {
 impl Record {
     /// An empty table with these columns.
     pub fn new(columns: Vec<String>) -> Record {
-        Record { columns, rows: Vec::new() }
+        Record {
+            columns,
+            rows: Vec::new(),
+        }
     }
 
     /// Index of a column.
@@ -32,7 +35,12 @@ impl Record {
 
     /// A column with empty cells read as 0.
     pub fn values(&self, name: &str) -> Option<Vec<f64>> {
-        Some(self.column(name)?.into_iter().map(|v| v.unwrap_or(0.0)).collect())
+        Some(
+            self.column(name)?
+                .into_iter()
+                .map(|v| v.unwrap_or(0.0))
+                .collect(),
+        )
     }
 
     /// CSV text: a header line, then rows; empty cells are empty; numbers are written as
@@ -130,7 +138,11 @@ fn short_expansion(v: f64) -> bool {
     let bits = v.to_bits();
     let field = ((bits >> 52) & 0x7ff) as i64;
     let fraction = bits & ((1 << 52) - 1);
-    let (m, q) = if field == 0 { (fraction, -1074) } else { (fraction | (1 << 52), field - 1075) };
+    let (m, q) = if field == 0 {
+        (fraction, -1074)
+    } else {
+        (fraction | (1 << 52), field - 1075)
+    };
     if m == 0 {
         return false;
     }
@@ -158,7 +170,37 @@ mod tests {
     /// subnormals, the extremes, and a million bit patterns drawn at random (a fixed seed).
     #[test]
     fn push_f64_writes_what_display_writes() {
-        for v in [0.0, -0.0, 1.0, -1.0, 0.5, 100.0, 1e15, 1e16, 1e17, 1e21, 1e22, 1e23, 123456789012345680.0, 1e-4, 1e-5, 1e-6, 1e-7, 0.1 + 0.2, 5e-324, -5e-324, 2.2250738585072014e-308, f64::MAX, f64::MIN, f64::EPSILON, 110.0, 4.9999999999999996, 0.30000000000000004, 1.5e300, 9.999999999999999e22] {
+        for v in [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            100.0,
+            1e15,
+            1e16,
+            1e17,
+            1e21,
+            1e22,
+            1e23,
+            123456789012345680.0,
+            1e-4,
+            1e-5,
+            1e-6,
+            1e-7,
+            0.1 + 0.2,
+            5e-324,
+            -5e-324,
+            2.2250738585072014e-308,
+            f64::MAX,
+            f64::MIN,
+            f64::EPSILON,
+            110.0,
+            4.9999999999999996,
+            0.30000000000000004,
+            1.5e300,
+            9.999999999999999e22,
+        ] {
             check(v);
         }
         // exact ties between two 17-digit candidates: 100 + 2⁻¹⁵ is 100.000030517578125

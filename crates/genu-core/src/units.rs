@@ -19,7 +19,9 @@ pub fn deg(x: f64) -> f64 {
 /// Rotation from successive rotations about the x, y and z axes (degrees, fixed axes):
 /// `R = Rz · Ry · Rx`.
 pub fn rotation_xyz_deg(r: [f64; 3]) -> Mat3 {
-    exp_so3(&(Vec3::z() * deg(r[2]))) * exp_so3(&(Vec3::y() * deg(r[1]))) * exp_so3(&(Vec3::x() * deg(r[0])))
+    exp_so3(&(Vec3::z() * deg(r[2])))
+        * exp_so3(&(Vec3::y() * deg(r[1])))
+        * exp_so3(&(Vec3::x() * deg(r[0])))
 }
 
 /// N/mm → N/m.

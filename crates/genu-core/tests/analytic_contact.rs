@@ -18,7 +18,13 @@ fn with_geometry(geometry: &str) -> String {
 }
 
 fn model(geometry: &str, v: &Variation) -> Model {
-    Model::from_str_with(&with_geometry(geometry), "tka_balancing.toml", Path::new("assets/models"), v).unwrap()
+    Model::from_str_with(
+        &with_geometry(geometry),
+        "tka_balancing.toml",
+        Path::new("assets/models"),
+        v,
+    )
+    .unwrap()
 }
 
 /// K = ∂Q/∂Δ of the whole system (both contacts in it) against central differences at the
@@ -30,7 +36,9 @@ fn the_jacobian_is_the_derivative_of_the_forces() {
     let sys = &m.system;
     let tibia = m.tibia_frame.0;
     for theta in [0.0f64, 35.0, 85.0] {
-        let rot = genu_core::math::exp_so3(&(genu_core::math::Vec3::new(0.0, 0.0, -1.0) * theta.to_radians()));
+        let rot = genu_core::math::exp_so3(
+            &(genu_core::math::Vec3::new(0.0, 0.0, -1.0) * theta.to_radians()),
+        );
         let mut st = m.assembly.clone();
         let up = rot * m.assembly[tibia].pose.r * genu_core::math::Vec3::y() * 40e-6;
         for (b, s) in st.iter_mut().enumerate() {
@@ -55,7 +63,11 @@ fn the_jacobian_is_the_derivative_of_the_forces() {
             sys.evaluate_mode(&sys.moved(&st, &(-&dx)), &mut plain, &mut out, false);
             let num = (qp - &plain.q) / (2.0 * h);
             let err = (&num - k.column(j)).abs().max();
-            assert!(err < 1e-5 * scale, "θ {theta}°, column {j}: error {err:e} of {scale:e}\nnum {num}\nana {}", k.column(j));
+            assert!(
+                err < 1e-5 * scale,
+                "θ {theta}°, column {j}: error {err:e} of {scale:e}\nnum {num}\nana {}",
+                k.column(j)
+            );
         }
     }
 }
@@ -70,25 +82,63 @@ fn the_jacobian_is_the_derivative_of_the_forces() {
 /// itself.
 #[test]
 fn the_flexion_agrees_with_the_sampled_contact() {
-    for v in [Variation::default(), Variation { varus_deg: 4.0, ..Default::default() }, Variation { slope_deg: -4.0, thickness_mm: 2.0, ..Default::default() }] {
+    for v in [
+        Variation::default(),
+        Variation {
+            varus_deg: 4.0,
+            ..Default::default()
+        },
+        Variation {
+            slope_deg: -4.0,
+            thickness_mm: 2.0,
+            ..Default::default()
+        },
+    ] {
         let (a, s) = (model("analytic", &v), model("sampled", &v));
         let ra = run(&a, &FlexionOptions::from_model(&a, Solver::QuasiStatic)).unwrap();
         let rs = run(&s, &FlexionOptions::from_model(&s, Solver::QuasiStatic)).unwrap();
-        for c in ra.columns.iter().filter(|c| c.ends_with("_N") && !c.starts_with("residual")) {
+        for c in ra
+            .columns
+            .iter()
+            .filter(|c| c.ends_with("_N") && !c.starts_with("residual"))
+        {
             let (x, y) = (ra.values(c).unwrap(), rs.values(c).unwrap());
             // the excess over 0.3 N + 0.2 % of the force
-            let worst = x.iter().zip(&y).map(|(p, q)| (p - q).abs() - (0.3 + 2e-3 * q.abs())).fold(f64::NEG_INFINITY, f64::max);
-            assert!(worst < 0.0, "{v:?}: {c} differs by {worst:.3} N more than 0.3 N + 0.2 %");
+            let worst = x
+                .iter()
+                .zip(&y)
+                .map(|(p, q)| (p - q).abs() - (0.3 + 2e-3 * q.abs()))
+                .fold(f64::NEG_INFINITY, f64::max);
+            assert!(
+                worst < 0.0,
+                "{v:?}: {c} differs by {worst:.3} N more than 0.3 N + 0.2 %"
+            );
         }
     }
 }
 
 #[test]
 fn a_model_without_the_built_in_implant_is_told_what_analytic_needs() {
-    let text = with_geometry("analytic").replacen("mesh = \"builtin:insert_medial\"", "ellipsoid_mm = [20.0, 5.0, 15.0]", 1);
-    let e = Model::from_str(&text, "m.toml", Path::new(".")).err().expect("refused").to_string();
-    assert!(e.contains("geometry") && e.contains("built-in insert half"), "{e}");
+    let text = with_geometry("analytic").replacen(
+        "mesh = \"builtin:insert_medial\"",
+        "ellipsoid_mm = [20.0, 5.0, 15.0]",
+        1,
+    );
+    let e = Model::from_str(&text, "m.toml", Path::new("."))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("geometry") && e.contains("built-in insert half"),
+        "{e}"
+    );
     let text = with_geometry("exact");
-    let e = Model::from_str(&text, "m.toml", Path::new(".")).err().expect("refused").to_string();
-    assert!(e.contains("expected 'sampled' or 'analytic', found 'exact'"), "{e}");
+    let e = Model::from_str(&text, "m.toml", Path::new("."))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("expected 'sampled' or 'analytic', found 'exact'"),
+        "{e}"
+    );
 }

@@ -6,10 +6,10 @@
 use genu_core::force::bushing::Bushing;
 use genu_core::force::contact_ef::FoundationContact;
 use genu_core::force::contact_hertz::{HertzContact, HertzParams};
-use genu_core::geometry::height_grid::HeightGrid;
 use genu_core::force::friction::Friction;
 use genu_core::force::ligament::Ligament;
 use genu_core::force::{Attachment, ForceElement};
+use genu_core::geometry::height_grid::HeightGrid;
 use genu_core::geometry::primitives::ellipsoid_mesh;
 use genu_core::geometry::query::MeshSdf;
 use genu_core::geometry::target::Target;
@@ -21,7 +21,13 @@ use proptest::test_runner::RngSeed;
 use std::sync::Arc;
 
 fn body(name: &str) -> Body {
-    Body { name: name.into(), mass_kg: 1.0, inertia_kg_m2: Mat3::identity() * 1e-3, motion: Motion::Free, dof: None }
+    Body {
+        name: name.into(),
+        mass_kg: 1.0,
+        inertia_kg_m2: Mat3::identity() * 1e-3,
+        motion: Motion::Free,
+        dof: None,
+    }
 }
 
 fn check(sys: &System, states: &[BodyState], with_velocity: bool) -> Result<(), TestCaseError> {
@@ -29,7 +35,12 @@ fn check(sys: &System, states: &[BodyState], with_velocity: bool) -> Result<(), 
 }
 
 /// As [`check`], with the position Jacobian's tolerance relative to its largest entry.
-fn check_tol(sys: &System, states: &[BodyState], with_velocity: bool, tol: f64) -> Result<(), TestCaseError> {
+fn check_tol(
+    sys: &System,
+    states: &[BodyState],
+    with_velocity: bool,
+    tol: f64,
+) -> Result<(), TestCaseError> {
     let n = sys.ndof;
     let nout = *sys.output_offsets.last().unwrap();
     let mut out = vec![0.0; nout];
@@ -55,7 +66,11 @@ fn check_tol(sys: &System, states: &[BodyState], with_velocity: bool, tol: f64) 
         prop_assume!(!kink, "kink within the finite-difference step");
         if !with_velocity {
             let err = (&num - k.column(j)).abs().max();
-            prop_assert!(err < tol * scale, "K column {j}: error {err:e} (scale {scale:e})\nnum {num}\nana {}", k.column(j));
+            prop_assert!(
+                err < tol * scale,
+                "K column {j}: error {err:e} (scale {scale:e})\nnum {num}\nana {}",
+                k.column(j)
+            );
         }
         if with_velocity {
             let v0 = sys.velocities(states);
@@ -77,7 +92,11 @@ fn check_tol(sys: &System, states: &[BodyState], with_velocity: bool, tol: f64) 
             let kink_v = (&numd - central_v(1e-7 / 3.0)).abs().max() > 1e-6 * scale;
             prop_assume!(!kink_v, "kink within the finite-difference step");
             let err = (&numd - d.column(j)).abs().max();
-            prop_assert!(err < 1e-5 * scale, "D column {j}: error {err:e}\nnum {numd}\nana {}", d.column(j));
+            prop_assert!(
+                err < 1e-5 * scale,
+                "D column {j}: error {err:e}\nnum {numd}\nana {}",
+                d.column(j)
+            );
         }
     }
     Ok(())
@@ -85,8 +104,14 @@ fn check_tol(sys: &System, states: &[BodyState], with_velocity: bool, tol: f64) 
 
 fn states(pa: Vec3, ra: Vec3, pb: Vec3, rb: Vec3) -> Vec<BodyState> {
     vec![
-        BodyState::at_rest(Pose { r: exp_so3(&ra), p: pa }),
-        BodyState::at_rest(Pose { r: exp_so3(&rb), p: pb }),
+        BodyState::at_rest(Pose {
+            r: exp_so3(&ra),
+            p: pa,
+        }),
+        BodyState::at_rest(Pose {
+            r: exp_so3(&rb),
+            p: pb,
+        }),
     ]
 }
 
@@ -203,7 +228,15 @@ proptest! {
 
 #[test]
 fn elements_report_their_names_and_outputs() {
-    let lig = Ligament { name: "aMCL".into(), k: 1.0, l0: 1.0, eps_l: 0.03, damping: 0.0, eps_damp: 0.01, path: vec![] };
+    let lig = Ligament {
+        name: "aMCL".into(),
+        k: 1.0,
+        l0: 1.0,
+        eps_l: 0.03,
+        damping: 0.0,
+        eps_damp: 0.01,
+        path: vec![],
+    };
     assert_eq!(lig.name(), "aMCL");
     assert_eq!(lig.outputs(), vec!["force_N", "strain", "length_mm"]);
 }

@@ -48,7 +48,9 @@ fn load(text: &str) -> Result<Model, String> {
 
 fn err(from: &str, to: &str) -> String {
     assert!(BASE.contains(from), "test setup: {from}");
-    load(&BASE.replacen(from, to, 1)).err().expect("expected an error")
+    load(&BASE.replacen(from, to, 1))
+        .err()
+        .expect("expected an error")
 }
 
 /// A temporary folder of mesh files for a test, removed when dropped (also when an assertion
@@ -81,13 +83,21 @@ impl Drop for MeshFolder {
 /// BASE with the femur's ellipsoid replaced by `mesh`, shown only (no mass properties, so it
 /// may be open).
 fn femur_surface(mesh: &str) -> String {
-    BASE.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]\ndensity_kg_m3 = 1000", &format!("mesh = \"{mesh}\"\nvisual = true"), 1)
+    BASE.replacen(
+        "ellipsoid_mm = [20.0, 20.0, 20.0]\ndensity_kg_m3 = 1000",
+        &format!("mesh = \"{mesh}\"\nvisual = true"),
+        1,
+    )
 }
 
 /// The smallest clearance of the model's contacts at its assembly (m).
 fn clearance(m: &Model) -> f64 {
     let ctx = m.context(&m.assembly);
-    m.system.forces.iter().filter_map(|f| f.clearance(&ctx, f64::INFINITY)).fold(f64::INFINITY, f64::min)
+    m.system
+        .forces
+        .iter()
+        .filter_map(|f| f.clearance(&ctx, f64::INFINITY))
+        .fold(f64::INFINITY, f64::min)
 }
 
 #[test]
@@ -99,29 +109,52 @@ fn the_base_model_loads() {
 
 #[test]
 fn unknown_body_name() {
-    let e = err(r#"insertion = { body = "tibia""#, r#"insertion = { body = "tibai""#);
+    let e = err(
+        r#"insertion = { body = "tibia""#,
+        r#"insertion = { body = "tibai""#,
+    );
     assert_eq!(e, "small.toml:26:22: ligament[0].insertion.body: unknown body 'tibai': the file defines femur, tibia");
 }
 
 #[test]
 fn duplicate_names() {
     let e = err(r#"name = "tibia""#, r#"name = "femur""#);
-    assert_eq!(e, "small.toml:17:8: body[1].name: duplicate body name 'femur'");
+    assert_eq!(
+        e,
+        "small.toml:17:8: body[1].name: duplicate body name 'femur'"
+    );
     let e = err(r#"name = "c""#, r#"name = "lig""#);
-    assert_eq!(e, "small.toml:30:8: contact[0].name: duplicate force element name 'lig'");
+    assert_eq!(
+        e,
+        "small.toml:30:8: contact[0].name: duplicate force element name 'lig'"
+    );
 }
 
 #[test]
 fn missing_mesh_file() {
-    let e = err(r#"ellipsoid_mm = [20.0, 20.0, 20.0]"#, r#"mesh = "no/such.obj""#);
-    assert!(e.starts_with("small.toml:13:8: body[0].mesh: ") && e.contains("no/such.obj: No such file"), "{e}");
+    let e = err(
+        r#"ellipsoid_mm = [20.0, 20.0, 20.0]"#,
+        r#"mesh = "no/such.obj""#,
+    );
+    assert!(
+        e.starts_with("small.toml:13:8: body[0].mesh: ") && e.contains("no/such.obj: No such file"),
+        "{e}"
+    );
     assert!(e.contains("No such file"), "{e}");
 }
 
 #[test]
 fn unknown_builtin_mesh() {
-    let e = err(r#"ellipsoid_mm = [20.0, 20.0, 20.0]"#, r#"mesh = "builtin:patella""#);
-    assert!(e.starts_with("small.toml:13:8: body[0].mesh: unknown built-in mesh 'patella': expected one of"), "{e}");
+    let e = err(
+        r#"ellipsoid_mm = [20.0, 20.0, 20.0]"#,
+        r#"mesh = "builtin:patella""#,
+    );
+    assert!(
+        e.starts_with(
+            "small.toml:13:8: body[0].mesh: unknown built-in mesh 'patella': expected one of"
+        ),
+        "{e}"
+    );
 }
 
 #[test]
@@ -135,44 +168,103 @@ fn unreadable_and_open_meshes() {
             ("flat.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"),
         ],
     );
-    let with = |mesh: &str| folder.load(&BASE.replacen("ellipsoid_mm = [20.0, 20.0, 20.0]", &format!("mesh = \"{mesh}\""), 1)).err().unwrap();
+    let with = |mesh: &str| {
+        folder
+            .load(&BASE.replacen(
+                "ellipsoid_mm = [20.0, 20.0, 20.0]",
+                &format!("mesh = \"{mesh}\""),
+                1,
+            ))
+            .err()
+            .unwrap()
+    };
     let e = with("bad.stl");
-    assert!(e.starts_with("small.toml:13:8: body[0].mesh: ") && e.contains("bad.stl: not a readable STL file"), "{e}");
+    assert!(
+        e.starts_with("small.toml:13:8: body[0].mesh: ")
+            && e.contains("bad.stl: not a readable STL file"),
+        "{e}"
+    );
     let e = with("open.obj");
-    assert!(e.starts_with("small.toml:13:8: body[0].mesh: open.obj: mesh is open: 3 boundary edges"), "{e}");
+    assert!(
+        e.starts_with("small.toml:13:8: body[0].mesh: open.obj: mesh is open: 3 boundary edges"),
+        "{e}"
+    );
     assert!(e.ends_with("(needed for mass properties)"), "{e}");
     let e = with("flat.obj");
-    assert!(e.contains("triangle 1 is degenerate (zero area, vertices 1 2 3)"), "{e}");
+    assert!(
+        e.contains("triangle 1 is degenerate (zero area, vertices 1 2 3)"),
+        "{e}"
+    );
 }
 
 #[test]
 fn non_finite_numbers() {
-    let e = err("stiffness_n_per_strain = 2000.0", "stiffness_n_per_strain = nan");
-    assert_eq!(e, "small.toml:24:26: ligament[0].stiffness_n_per_strain: expected a finite number, found NaN");
-    let e = err("position_mm = [0.0, -25.0, 0.0]", "position_mm = [0.0, inf, 0.0]");
-    assert_eq!(e, "small.toml:20:15: body[1].position_mm: expected finite numbers, found inf");
+    let e = err(
+        "stiffness_n_per_strain = 2000.0",
+        "stiffness_n_per_strain = nan",
+    );
+    assert_eq!(
+        e,
+        "small.toml:24:26: ligament[0].stiffness_n_per_strain: expected a finite number, found NaN"
+    );
+    let e = err(
+        "position_mm = [0.0, -25.0, 0.0]",
+        "position_mm = [0.0, inf, 0.0]",
+    );
+    assert_eq!(
+        e,
+        "small.toml:20:15: body[1].position_mm: expected finite numbers, found inf"
+    );
 }
 
 #[test]
 fn non_positive_stiffness_mass_density() {
-    let e = err("stiffness_n_per_strain = 2000.0", "stiffness_n_per_strain = -5.0");
+    let e = err(
+        "stiffness_n_per_strain = 2000.0",
+        "stiffness_n_per_strain = -5.0",
+    );
     assert_eq!(e, "small.toml:24:26: ligament[0].stiffness_n_per_strain: expected a positive number, found -5");
     let e = err("mass_kg = 1.0", "mass_kg = 0.0");
-    assert_eq!(e, "small.toml:19:11: body[1].mass_kg: expected a positive number, found 0");
+    assert_eq!(
+        e,
+        "small.toml:19:11: body[1].mass_kg: expected a positive number, found 0"
+    );
     let e = err("density_kg_m3 = 1000", "density_kg_m3 = -1000.0");
-    assert_eq!(e, "small.toml:14:17: body[0].density_kg_m3: expected a positive number, found -1000");
-    let e = err("stiffness_n_per_mm_e = 1000.0", "stiffness_n_per_mm_e = 0.0");
-    assert_eq!(e, "small.toml:35:24: contact[0].stiffness_n_per_mm_e: expected a positive number, found 0");
+    assert_eq!(
+        e,
+        "small.toml:14:17: body[0].density_kg_m3: expected a positive number, found -1000"
+    );
+    let e = err(
+        "stiffness_n_per_mm_e = 1000.0",
+        "stiffness_n_per_mm_e = 0.0",
+    );
+    assert_eq!(
+        e,
+        "small.toml:35:24: contact[0].stiffness_n_per_mm_e: expected a positive number, found 0"
+    );
 }
 
 #[test]
 fn wrong_types_unknown_and_missing_fields() {
     let e = err("mass_kg = 1.0", "mass_kg = \"heavy\"");
-    assert!(e.starts_with("small.toml:19:11: body[1].mass_kg: invalid type: string \"heavy\", expected f64"), "{e}");
+    assert!(
+        e.starts_with(
+            "small.toml:19:11: body[1].mass_kg: invalid type: string \"heavy\", expected f64"
+        ),
+        "{e}"
+    );
     let e = err("mass_kg = 1.0", "mass_g = 1.0");
-    assert!(e.starts_with("small.toml:19:1: body[1].mass_g: unknown field `mass_g`, expected one of `name`"), "{e}");
+    assert!(
+        e.starts_with(
+            "small.toml:19:1: body[1].mass_g: unknown field `mass_g`, expected one of `name`"
+        ),
+        "{e}"
+    );
     let e = err("law = \"hertz\"\n", "");
-    assert!(e.starts_with("small.toml:29:1: contact[0]: missing field `law`"), "{e}");
+    assert!(
+        e.starts_with("small.toml:29:1: contact[0]: missing field `law`"),
+        "{e}"
+    );
     let e = err("[[body]]\nname = \"tibia\"", "[[body]\nname = \"tibia\"");
     assert!(e.starts_with("small.toml:16:"), "{e}");
 }
@@ -180,12 +272,24 @@ fn wrong_types_unknown_and_missing_fields() {
 #[test]
 fn semantic_mistakes() {
     let e = err("motion = \"fixed\"", "motion = \"glued\"");
-    assert_eq!(e, "small.toml:12:10: body[0].motion: expected 'free' or 'fixed', found 'glued'");
-    let e = err("reference_strain = 0.03", "zero_load_length_mm = 20.0\nreference_strain = 0.03");
+    assert_eq!(
+        e,
+        "small.toml:12:10: body[0].motion: expected 'free' or 'fixed', found 'glued'"
+    );
+    let e = err(
+        "reference_strain = 0.03",
+        "zero_load_length_mm = 20.0\nreference_strain = 0.03",
+    );
     assert_eq!(e, "small.toml:23:8: ligament[0].zero_load_length_mm: expected exactly one of zero_load_length_mm or reference_strain");
     let e = err("law = \"hertz\"", "law = \"glue\"");
-    assert_eq!(e, "small.toml:31:7: contact[0].law: expected 'hertz' or 'foundation', found 'glue'");
-    let e = err("ellipsoid_mm = [30.0, 5.0, 30.0]\nmass_kg = 1.0", "visual = true");
+    assert_eq!(
+        e,
+        "small.toml:31:7: contact[0].law: expected 'hertz' or 'foundation', found 'glue'"
+    );
+    let e = err(
+        "ellipsoid_mm = [30.0, 5.0, 30.0]\nmass_kg = 1.0",
+        "visual = true",
+    );
     assert_eq!(e, "small.toml:17:8: body[1].mass_kg: free body 'tibia' has no mass: give it density_kg_m3 or mass_kg, or weld it to a body that has");
 }
 
@@ -198,7 +302,12 @@ fn sphere_obj(r: f64, lower_only: bool, flip: bool) -> String {
         let th = std::f64::consts::PI * i as f64 / nt as f64;
         for j in 0..np {
             let ph = 2.0 * std::f64::consts::PI * j as f64 / np as f64;
-            s.push_str(&format!("v {} {} {}\n", r * th.sin() * ph.cos(), r * th.cos(), r * th.sin() * ph.sin()));
+            s.push_str(&format!(
+                "v {} {} {}\n",
+                r * th.sin() * ph.cos(),
+                r * th.cos(),
+                r * th.sin() * ph.sin()
+            ));
         }
     }
     s.push_str(&format!("v 0 {} 0\n", -r));
@@ -216,7 +325,12 @@ fn sphere_obj(r: f64, lower_only: bool, flip: bool) -> String {
             continue;
         }
         for j in 0..np {
-            let (a, b, c, d) = (ring(i, j), ring(i + 1, j), ring(i + 1, j + 1), ring(i, j + 1));
+            let (a, b, c, d) = (
+                ring(i, j),
+                ring(i + 1, j),
+                ring(i + 1, j + 1),
+                ring(i, j + 1),
+            );
             tris.push([a, b, c]);
             tris.push([a, c, d]);
         }
@@ -230,15 +344,32 @@ fn sphere_obj(r: f64, lower_only: bool, flip: bool) -> String {
 
 #[test]
 fn an_open_target_surface_works_like_the_closed_one_and_must_face_the_sampled_body() {
-    let (ball, cap, inward) = (sphere_obj(20.0, false, true), sphere_obj(20.0, true, true), sphere_obj(20.0, true, false));
-    let folder = MeshFolder::new("open-target", &[("ball.obj", ball.as_bytes()), ("cap.obj", cap.as_bytes()), ("cap_inward.obj", inward.as_bytes())]);
+    let (ball, cap, inward) = (
+        sphere_obj(20.0, false, true),
+        sphere_obj(20.0, true, true),
+        sphere_obj(20.0, true, false),
+    );
+    let folder = MeshFolder::new(
+        "open-target",
+        &[
+            ("ball.obj", ball.as_bytes()),
+            ("cap.obj", cap.as_bytes()),
+            ("cap_inward.obj", inward.as_bytes()),
+        ],
+    );
     let with = |mesh: &str| folder.load(&femur_surface(mesh));
     let (closed, open) = (with("ball.obj").unwrap(), with("cap.obj").unwrap());
     let (c0, c1) = (clearance(&closed), clearance(&open));
     // the tibia's top sits 20 mm below the centre: 0 gap at the pole less the facet sagitta
-    assert!(c0.abs() < 1e-3 && (c0 - c1).abs() < 1e-12, "closed {c0} vs open {c1}");
+    assert!(
+        c0.abs() < 1e-3 && (c0 - c1).abs() < 1e-12,
+        "closed {c0} vs open {c1}"
+    );
     let e = with("cap_inward.obj").err().unwrap();
-    assert!(e.contains("faces away from 'tibia'") && e.contains("reverse the triangles' winding"), "{e}");
+    assert!(
+        e.contains("faces away from 'tibia'") && e.contains("reverse the triangles' winding"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -248,7 +379,10 @@ fn a_sampled_side_that_keeps_nothing_or_has_no_normal() {
     let e = err(at, "sample_direction = [0.0, 1.0, 0.0]\nsampled_side = { point_mm = [40.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] }\nstiffness");
     assert_eq!(e, "small.toml:35:29: contact[0].sampled_side: no triangle of body 'tibia' lies on the normal's side of this plane (its own frame, mm)");
     let e = err(at, "sample_direction = [0.0, 1.0, 0.0]\nsampled_side = { point_mm = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 0.0] }\nstiffness");
-    assert_eq!(e, "small.toml:35:55: contact[0].sampled_side.normal: expected a non-zero direction");
+    assert_eq!(
+        e,
+        "small.toml:35:55: contact[0].sampled_side.normal: expected a non-zero direction"
+    );
     // half of the ellipsoid samples (the contact loads)
     let text = BASE.replacen(at, "sample_direction = [0.0, 1.0, 0.0]\nsampled_side = { point_mm = [0.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] }\nstiffness", 1);
     assert!(load(&text).is_ok());
@@ -260,8 +394,19 @@ fn a_sampled_side_that_keeps_nothing_or_has_no_normal() {
 #[test]
 fn an_open_target_is_checked_against_the_sampled_surface_not_its_centre() {
     // the dish: the lower half of a 21 mm sphere, its normals towards the centre (up)
-    let (cap, inward, dish) = (sphere_obj(20.0, true, true), sphere_obj(20.0, true, false), sphere_obj(21.0, true, false));
-    let folder = MeshFolder::new("open-dish", &[("cap.obj", cap.as_bytes()), ("cap_inward.obj", inward.as_bytes()), ("dish.obj", dish.as_bytes())]);
+    let (cap, inward, dish) = (
+        sphere_obj(20.0, true, true),
+        sphere_obj(20.0, true, false),
+        sphere_obj(21.0, true, false),
+    );
+    let folder = MeshFolder::new(
+        "open-dish",
+        &[
+            ("cap.obj", cap.as_bytes()),
+            ("cap_inward.obj", inward.as_bytes()),
+            ("dish.obj", dish.as_bytes()),
+        ],
+    );
     let with = |cap: &str| {
         let text = femur_surface(cap)
             .replacen("[[ligament]]", "[[body]]\nname = \"dish\"\nmesh = \"dish.obj\"\nvisual = true\n\n[[joint]]\nname = \"dish_on_tibia\"\ntype = \"fixed\"\nparent = \"tibia\"\nchild = \"dish\"\n\n[[ligament]]", 1)
@@ -283,8 +428,15 @@ fn with_joint(joint: &str) -> String {
 
 #[test]
 fn each_joint_type_builds_its_equations() {
-    for (kind, extra, equations) in [("spherical", "", 3), ("revolute", "axis = [0.0, 0.0, 1.0]\n", 5), ("prismatic", "axis = [0.0, 1.0, 0.0]\n", 5), ("planar", "axis = [0.0, 0.0, 1.0]\n", 3)] {
-        let text = with_joint(&format!("type = \"{kind}\"\norigin_mm = [0.0, -10.0, 0.0]\n{extra}"));
+    for (kind, extra, equations) in [
+        ("spherical", "", 3),
+        ("revolute", "axis = [0.0, 0.0, 1.0]\n", 5),
+        ("prismatic", "axis = [0.0, 1.0, 0.0]\n", 5),
+        ("planar", "axis = [0.0, 0.0, 1.0]\n", 3),
+    ] {
+        let text = with_joint(&format!(
+            "type = \"{kind}\"\norigin_mm = [0.0, -10.0, 0.0]\n{extra}"
+        ));
         let model = load(&text).unwrap_or_else(|e| panic!("{kind}: {e}"));
         assert_eq!(model.system.constraint_count(), equations, "{kind}");
     }
@@ -296,17 +448,47 @@ fn err_of(text: &str) -> String {
 
 #[test]
 fn joint_mistakes_are_reported_with_line_and_field() {
-    let e = err_of(&with_joint("type = \"hinge\"\norigin_mm = [0.0, -10.0, 0.0]"));
-    assert!(e.contains("joint[0].type") && e.contains("expected 'fixed', 'revolute', 'spherical', 'prismatic' or 'planar', found 'hinge'"), "{e}");
+    let e = err_of(&with_joint(
+        "type = \"hinge\"\norigin_mm = [0.0, -10.0, 0.0]",
+    ));
+    assert!(
+        e.contains("joint[0].type")
+            && e.contains(
+                "expected 'fixed', 'revolute', 'spherical', 'prismatic' or 'planar', found 'hinge'"
+            ),
+        "{e}"
+    );
     assert!(e.starts_with("small.toml:"), "{e}");
-    let e = err_of(&with_joint("type = \"planar\"\norigin_mm = [0.0, -10.0, 0.0]"));
-    assert!(e.contains("joint[0].axis") && e.contains("a planar joint needs the plane's normal (axis)"), "{e}");
+    let e = err_of(&with_joint(
+        "type = \"planar\"\norigin_mm = [0.0, -10.0, 0.0]",
+    ));
+    assert!(
+        e.contains("joint[0].axis") && e.contains("a planar joint needs the plane's normal (axis)"),
+        "{e}"
+    );
     let e = err_of(&with_joint("type = \"prismatic\""));
-    assert!(e.contains("joint[0].origin_mm") && e.contains("a prismatic joint needs origin_mm"), "{e}");
-    let e = err_of(&with_joint("type = \"spherical\"\norigin_mm = [0.0, -10.0, 0.0]\naxis = [0.0, 0.0, 1.0]"));
-    assert!(e.contains("joint[0].axis") && e.contains("a spherical joint has no axis"), "{e}");
+    assert!(
+        e.contains("joint[0].origin_mm") && e.contains("a prismatic joint needs origin_mm"),
+        "{e}"
+    );
+    let e = err_of(&with_joint(
+        "type = \"spherical\"\norigin_mm = [0.0, -10.0, 0.0]\naxis = [0.0, 0.0, 1.0]",
+    ));
+    assert!(
+        e.contains("joint[0].axis") && e.contains("a spherical joint has no axis"),
+        "{e}"
+    );
     let e = err_of(&with_joint("type = \"prismatic\"\norigin_mm = [0.0, -10.0, 0.0]\naxis = [0.0, 1.0, 0.0]\ndrive = { profile = \"quintic\", from_deg = 0.0, to_deg = 10.0, start_s = 0.0, end_s = 1.0 }"));
-    assert!(e.contains("joint[0].drive") && e.contains("only a revolute joint can be driven, this one is prismatic"), "{e}");
-    let e = err_of(&with_joint("type = \"planar\"\norigin_mm = [0.0, -10.0, 0.0]\naxis = [0.0, 0.0, 0.0]"));
-    assert!(e.contains("joint[0].axis") && e.contains("expected a non-zero axis"), "{e}");
+    assert!(
+        e.contains("joint[0].drive")
+            && e.contains("only a revolute joint can be driven, this one is prismatic"),
+        "{e}"
+    );
+    let e = err_of(&with_joint(
+        "type = \"planar\"\norigin_mm = [0.0, -10.0, 0.0]\naxis = [0.0, 0.0, 0.0]",
+    ));
+    assert!(
+        e.contains("joint[0].axis") && e.contains("expected a non-zero axis"),
+        "{e}"
+    );
 }

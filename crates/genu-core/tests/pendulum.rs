@@ -18,20 +18,36 @@ fn pendulum_period_energy_and_joint_drift() {
     let theta0: f64 = 0.1;
     let joint = Revolute {
         name: "hinge".into(),
-        on_parent: Attachment { body: 0, local: Vec3::zeros() },
-        on_child: Attachment { body: 1, local: Vec3::new(0.0, l, 0.0) },
+        on_parent: Attachment {
+            body: 0,
+            local: Vec3::zeros(),
+        },
+        on_child: Attachment {
+            body: 1,
+            local: Vec3::new(0.0, l, 0.0),
+        },
         axis_parent: Vec3::z(),
         perp_child: [Vec3::x(), Vec3::y()],
     };
     let sys = System::new(
         vec![ground(), free("bob", m, ic)],
-        vec![Box::new(Gravity { g: Vec3::new(0.0, -g, 0.0) })],
+        vec![Box::new(Gravity {
+            g: Vec3::new(0.0, -g, 0.0),
+        })],
         vec![Box::new(joint)],
     );
     let r = exp_so3(&Vec3::new(0.0, 0.0, theta0));
     let com = -(r * Vec3::new(0.0, l, 0.0));
-    let states = vec![BodyState::at_rest(Pose::identity()), BodyState::at_rest(Pose { r, p: com })];
-    let opts = DynamicOptions { atol_m: 1e-8, atol_rad: 1e-8, h_max: 2e-3, ..Default::default() };
+    let states = vec![
+        BodyState::at_rest(Pose::identity()),
+        BodyState::at_rest(Pose { r, p: com }),
+    ];
+    let opts = DynamicOptions {
+        atol_m: 1e-8,
+        atol_rad: 1e-8,
+        h_max: 2e-3,
+        ..Default::default()
+    };
     let mut it = Integrator::new(&sys, 0.0, states, opts);
     let e0 = it.kinetic_energy(&sys) + it.potential_energy();
     let mut crossings = Crossings::default();
@@ -51,7 +67,10 @@ fn pendulum_period_energy_and_joint_drift() {
     let exact = compound_pendulum_period(ip, m, g, l, theta0);
     let (mean, periods) = crossings.mean_period();
     assert!(periods >= 6, "{periods} periods");
-    assert!((mean - exact).abs() / exact < 1e-4, "period {mean} s vs {exact} s");
+    assert!(
+        (mean - exact).abs() / exact < 1e-4,
+        "period {mean} s vs {exact} s"
+    );
     // energy relative to the swing energy m g l (1 − cos θ0)
     assert!(worst_energy < 1e-4, "energy error {worst_energy}");
     assert!(worst_drift < 1e-12, "joint drift {worst_drift} m");

@@ -15,18 +15,38 @@ use genu_core::solve::quasi_static::{StaticOptions, StaticSolver};
 
 fn hanging(mass: f64, k: f64) -> (System, Vec<BodyState>) {
     let lig = |name: &str, x: f64| Ligament {
-        name: name.into(), k, l0: 0.1, eps_l: 0.03, damping: 0.0, eps_damp: 0.01,
-        path: vec![Attachment { body: 0, local: Vec3::new(x, 0.0, 0.0) }, Attachment { body: 1, local: Vec3::new(x, 0.0, 0.0) }],
+        name: name.into(),
+        k,
+        l0: 0.1,
+        eps_l: 0.03,
+        damping: 0.0,
+        eps_damp: 0.01,
+        path: vec![
+            Attachment {
+                body: 0,
+                local: Vec3::new(x, 0.0, 0.0),
+            },
+            Attachment {
+                body: 1,
+                local: Vec3::new(x, 0.0, 0.0),
+            },
+        ],
     };
     // two parallel bundles 2 cm apart keep the block from swinging about the vertical line
     let forces: Vec<Box<dyn genu_core::force::ForceElement>> = vec![
-        Box::new(lig("left", -0.01)), Box::new(lig("right", 0.01)),
-        Box::new(Gravity { g: Vec3::new(0.0, -9.81, 0.0) }),
+        Box::new(lig("left", -0.01)),
+        Box::new(lig("right", 0.01)),
+        Box::new(Gravity {
+            g: Vec3::new(0.0, -9.81, 0.0),
+        }),
     ];
     let sys = System::new(vec![ground(), free("block", mass, 1e-3)], forces, vec![]);
     let states = vec![
         BodyState::at_rest(Pose::identity()),
-        BodyState::at_rest(Pose { r: Mat3::identity(), p: Vec3::new(0.0, -0.1, 0.0) }),
+        BodyState::at_rest(Pose {
+            r: Mat3::identity(),
+            p: Vec3::new(0.0, -0.1, 0.0),
+        }),
     ];
     (sys, states)
 }
@@ -35,24 +55,48 @@ fn hanging(mass: f64, k: f64) -> (System, Vec<BodyState>) {
 fn hanging_block_ligament_force_equals_weight() {
     let (sys, mut states) = hanging(2.0, 2000.0);
     let mut solver = StaticSolver::new(&sys, StaticOptions::default());
-    let report = solver.solve(&sys, &mut states, None, "hanging", "load 1").unwrap();
+    let report = solver
+        .solve(&sys, &mut states, None, "hanging", "load 1")
+        .unwrap();
     let weight = 2.0 * 9.81;
     let (f_left, f_right) = (solver.outputs[0], solver.outputs[3]);
-    assert!((f_left + f_right - weight).abs() < 2e-3, "{f_left} + {f_right} N vs {weight} N");
+    assert!(
+        (f_left + f_right - weight).abs() < 2e-3,
+        "{f_left} + {f_right} N vs {weight} N"
+    );
     assert!((f_left - f_right).abs() < 1e-3);
     // each bundle carries 9.81 N = k ε²/(4 ε_L) (toe region) → ε = √(4 ε_L F / k)
     let eps = (4.0 * 0.03 * weight / 2.0 / 2000.0f64).sqrt();
-    assert!((solver.outputs[1] - eps).abs() < 1e-6, "strain {} vs {eps}", solver.outputs[1]);
-    assert!(report.residual_force_n < 1e-3 && report.iterations < 40, "{report:?}");
+    assert!(
+        (solver.outputs[1] - eps).abs() < 1e-6,
+        "strain {} vs {eps}",
+        solver.outputs[1]
+    );
+    assert!(
+        report.residual_force_n < 1e-3 && report.iterations < 40,
+        "{report:?}"
+    );
 }
 
 #[test]
 fn impossible_equilibrium_fails_with_a_clear_error() {
     // a 1 kg block on bundles of 1e-6 N per unit strain would stretch them ≈ 10⁵ times
     let (sys, mut states) = hanging(1.0, 1e-6);
-    let mut solver = StaticSolver::new(&sys, StaticOptions { max_iterations: 20, ..Default::default() });
-    let err = solver.solve(&sys, &mut states, None, "hanging", "driver 42.0°").unwrap_err().to_string();
-    assert!(err.starts_with("hanging: did not converge at driver 42.0°: residual"), "{err}");
+    let mut solver = StaticSolver::new(
+        &sys,
+        StaticOptions {
+            max_iterations: 20,
+            ..Default::default()
+        },
+    );
+    let err = solver
+        .solve(&sys, &mut states, None, "hanging", "driver 42.0°")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("hanging: did not converge at driver 42.0°: residual"),
+        "{err}"
+    );
     assert!(err.contains("largest force"), "{err}");
 }
 
@@ -62,10 +106,22 @@ fn non_finite_forces_are_caught_and_named() {
     let (mut sys, mut states) = hanging(1.0, 2000.0);
     sys.forces[0].set_zero_load_length(0.0);
     let mut solver = StaticSolver::new(&sys, StaticOptions::default());
-    let err = solver.solve(&sys, &mut states, None, "hanging", "driver 5.0°").unwrap_err().to_string();
-    assert_eq!(err, "hanging: non-finite state at driver 5.0°: element 'left' (output force_N)");
+    let err = solver
+        .solve(&sys, &mut states, None, "hanging", "driver 5.0°")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        err,
+        "hanging: non-finite state at driver 5.0°: element 'left' (output force_N)"
+    );
     // and the dynamic solver names the body whose forces are not finite
     let mut it = genu_core::solve::dynamic::Integrator::new(&sys, 0.0, states, Default::default());
-    let err = it.advance_to(&sys, 0.01, "hanging").unwrap_err().to_string();
-    assert!(err.starts_with("hanging: non-finite state at t = 0.000000 s: body 'block'"), "{err}");
+    let err = it
+        .advance_to(&sys, 0.01, "hanging")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("hanging: non-finite state at t = 0.000000 s: body 'block'"),
+        "{err}"
+    );
 }

@@ -16,7 +16,11 @@ use std::path::Path;
 fn both(text: &str) -> (Record, Record) {
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
     let model = Model::from_str(text, "tka_balancing.toml", &base).unwrap();
-    let qs = run(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic)).unwrap();
+    let qs = run(
+        &model,
+        &FlexionOptions::from_model(&model, Solver::QuasiStatic),
+    )
+    .unwrap();
     let dy = run(&model, &FlexionOptions::from_model(&model, Solver::Dynamic)).unwrap();
     (qs, dy)
 }
@@ -24,7 +28,10 @@ fn both(text: &str) -> (Record, Record) {
 fn liftoffs(r: &Record, col: &str) -> Vec<f64> {
     let f = r.values(col).unwrap();
     let a = r.values("driver_deg").unwrap();
-    (1..f.len()).filter(|&k| (f[k - 1] >= 1.0) != (f[k] >= 1.0)).map(|k| a[k]).collect()
+    (1..f.len())
+        .filter(|&k| (f[k - 1] >= 1.0) != (f[k] >= 1.0))
+        .map(|k| a[k])
+        .collect()
 }
 
 fn compare(qs: &Record, dy: &Record, cols: &[String]) {
@@ -39,19 +46,35 @@ fn compare(qs: &Record, dy: &Record, cols: &[String]) {
                 continue;
             }
             let tol = (0.05 * a[k].abs()).max(3.0);
-            assert!((a[k] - b[k]).abs() <= tol, "{c} at {}°: quasi-static {:.2} N, dynamic {:.2} N", angles[k], a[k], b[k]);
+            assert!(
+                (a[k] - b[k]).abs() <= tol,
+                "{c} at {}°: quasi-static {:.2} N, dynamic {:.2} N",
+                angles[k],
+                a[k],
+                b[k]
+            );
         }
     }
 }
 
 fn force_columns(r: &Record) -> Vec<String> {
-    r.columns.iter().filter(|c| c.ends_with("_force_N") || c.ends_with("_contact_N")).cloned().collect()
+    r.columns
+        .iter()
+        .filter(|c| c.ends_with("_force_N") || c.ends_with("_contact_N"))
+        .cloned()
+        .collect()
 }
 
 #[test]
 fn quasi_static_and_dynamic_agree_on_every_force_curve() {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml")).unwrap();
-    let same_friction = text.replace("friction = { static = 0.03, dynamic = 0.01 }", "friction = { static = 0.01, dynamic = 0.01 }");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
+    let same_friction = text.replace(
+        "friction = { static = 0.03, dynamic = 0.01 }",
+        "friction = { static = 0.01, dynamic = 0.01 }",
+    );
     assert_ne!(text, same_friction);
     let (qs, dy) = both(&same_friction);
     compare(&qs, &dy, &force_columns(&qs));
@@ -59,8 +82,14 @@ fn quasi_static_and_dynamic_agree_on_every_force_curve() {
 
 #[test]
 fn with_the_stiction_peak_bundles_and_total_still_agree() {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml")).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
     let (qs, dy) = both(&text);
-    let cols: Vec<String> = force_columns(&qs).into_iter().filter(|c| c.ends_with("_force_N") || c == "total_contact_N").collect();
+    let cols: Vec<String> = force_columns(&qs)
+        .into_iter()
+        .filter(|c| c.ends_with("_force_N") || c == "total_contact_N")
+        .collect();
     compare(&qs, &dy, &cols);
 }

@@ -43,7 +43,11 @@ fn sampled_model(v: Variation) -> Model {
 
 fn flex(v: Variation) -> (Model, Record) {
     let model = model(v);
-    let rec = run(&model, &FlexionOptions::from_model(&model, Solver::QuasiStatic)).unwrap();
+    let rec = run(
+        &model,
+        &FlexionOptions::from_model(&model, Solver::QuasiStatic),
+    )
+    .unwrap();
     (model, rec)
 }
 
@@ -63,41 +67,73 @@ fn balanced_model_meets_the_calibration_criterion() {
     }
     let m = rec.values("medial_contact_N").unwrap();
     let l = rec.values("lateral_contact_N").unwrap();
-    let diff = m.iter().zip(&l).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let diff = m
+        .iter()
+        .zip(&l)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(diff < 67.0, "largest medial–lateral difference {diff:.1} N");
     // checked against the literature (models.md: 90–180 N at extension; the issue allows up to
     // 250 N for genu's implant): the total contact at 5°
     let total5 = rec.values("total_contact_N").unwrap()[0];
-    assert!((90.0..=250.0).contains(&total5), "total contact at 5°: {total5:.1} N");
+    assert!(
+        (90.0..=250.0).contains(&total5),
+        "total contact at 5°: {total5:.1} N"
+    );
     // every angle converged within the acceptance bounds, and nothing is non-finite
     for col in ["residual_force_N", "residual_torque_Nm"] {
         let worst = peak(&rec, col);
-        assert!(worst < if col.ends_with("Nm") { 0.02 } else { 0.1 }, "{col} {worst}");
+        assert!(
+            worst < if col.ends_with("Nm") { 0.02 } else { 0.1 },
+            "{col} {worst}"
+        );
     }
     assert!(rec.rows.iter().flatten().flatten().all(|x| x.is_finite()));
     // the posterior bundles slacken with flexion, the anterior ones take over (Blankevoort)
     let at = |c: &str, deg: usize| rec.values(c).unwrap()[deg - 5];
     for b in ["pMCL", "pLCL"] {
-        assert!(at(&format!("{b}_force_N"), 5) > 2.0 * at(&format!("{b}_force_N"), 60), "{b}");
+        assert!(
+            at(&format!("{b}_force_N"), 5) > 2.0 * at(&format!("{b}_force_N"), 60),
+            "{b}"
+        );
     }
     for b in ["aMCL", "aLCL"] {
-        assert!(at(&format!("{b}_force_N"), 75) > at(&format!("{b}_force_N"), 5), "{b}");
+        assert!(
+            at(&format!("{b}_force_N"), 75) > at(&format!("{b}_force_N"), 5),
+            "{b}"
+        );
     }
 }
 
 #[test]
 fn varus_tightens_the_lateral_side_and_valgus_the_medial() {
     let (_, base) = flex(Variation::default());
-    let (_, varus) = flex(Variation { varus_deg: 4.0, ..Default::default() });
-    let (_, valgus) = flex(Variation { varus_deg: -4.0, ..Default::default() });
+    let (_, varus) = flex(Variation {
+        varus_deg: 4.0,
+        ..Default::default()
+    });
+    let (_, valgus) = flex(Variation {
+        varus_deg: -4.0,
+        ..Default::default()
+    });
     for b in LCL {
         let c = format!("{b}_force_N");
-        assert!(peak(&varus, &c) > peak(&base, &c), "varus: {b} {} vs {}", peak(&varus, &c), peak(&base, &c));
+        assert!(
+            peak(&varus, &c) > peak(&base, &c),
+            "varus: {b} {} vs {}",
+            peak(&varus, &c),
+            peak(&base, &c)
+        );
     }
     assert!(peak(&varus, "lateral_contact_N") > peak(&base, "lateral_contact_N"));
     for b in MCL {
         let c = format!("{b}_force_N");
-        assert!(peak(&valgus, &c) > peak(&base, &c), "valgus: {b} {} vs {}", peak(&valgus, &c), peak(&base, &c));
+        assert!(
+            peak(&valgus, &c) > peak(&base, &c),
+            "valgus: {b} {} vs {}",
+            peak(&valgus, &c),
+            peak(&base, &c)
+        );
     }
     assert!(peak(&valgus, "medial_contact_N") > peak(&base, "medial_contact_N"));
 }
@@ -105,22 +141,49 @@ fn varus_tightens_the_lateral_side_and_valgus_the_medial() {
 #[test]
 fn thickening_raises_everything_more_than_thinning_lowers_it() {
     let (_, base) = flex(Variation::default());
-    let (_, thick) = flex(Variation { thickness_mm: 2.0, ..Default::default() });
-    let (_, thin) = flex(Variation { thickness_mm: -2.0, ..Default::default() });
-    let cols: Vec<String> = MCL.iter().chain(&LCL).map(|b| format!("{b}_force_N")).chain(["medial_contact_N".into(), "lateral_contact_N".into(), "total_contact_N".into()]).collect();
+    let (_, thick) = flex(Variation {
+        thickness_mm: 2.0,
+        ..Default::default()
+    });
+    let (_, thin) = flex(Variation {
+        thickness_mm: -2.0,
+        ..Default::default()
+    });
+    let cols: Vec<String> = MCL
+        .iter()
+        .chain(&LCL)
+        .map(|b| format!("{b}_force_N"))
+        .chain([
+            "medial_contact_N".into(),
+            "lateral_contact_N".into(),
+            "total_contact_N".into(),
+        ])
+        .collect();
     for c in &cols {
         let (b, up, down) = (peak(&base, c), peak(&thick, c), peak(&thin, c));
         assert!(up > b, "{c}: +2 mm {up:.1} vs {b:.1}");
         assert!(down < b, "{c}: −2 mm {down:.1} vs {b:.1}");
     }
-    let (b, up, down) = (peak(&base, "total_contact_N"), peak(&thick, "total_contact_N"), peak(&thin, "total_contact_N"));
-    assert!(up - b > b - down, "total: +2 mm adds {:.1} N, −2 mm removes {:.1} N", up - b, b - down);
+    let (b, up, down) = (
+        peak(&base, "total_contact_N"),
+        peak(&thick, "total_contact_N"),
+        peak(&thin, "total_contact_N"),
+    );
+    assert!(
+        up - b > b - down,
+        "total: +2 mm adds {:.1} N, −2 mm removes {:.1} N",
+        up - b,
+        b - down
+    );
 }
 
 #[test]
 fn more_anterior_slope_raises_the_total_contact_force() {
     let (_, base) = flex(Variation::default());
-    let (_, anterior) = flex(Variation { slope_deg: -4.0, ..Default::default() });
+    let (_, anterior) = flex(Variation {
+        slope_deg: -4.0,
+        ..Default::default()
+    });
     assert!(peak(&anterior, "total_contact_N") > peak(&base, "total_contact_N"));
 }
 
@@ -129,10 +192,21 @@ fn results_do_not_depend_on_what_ran_before() {
     let path = model_path();
     let text = std::fs::read_to_string(&path).unwrap();
     let model = Model::from_str(&text, "tka", path.parent().unwrap()).unwrap();
-    let opts = FlexionOptions { end_deg: 30.0, ..FlexionOptions::from_model(&model, Solver::QuasiStatic) };
+    let opts = FlexionOptions {
+        end_deg: 30.0,
+        ..FlexionOptions::from_model(&model, Solver::QuasiStatic)
+    };
     let first = run(&model, &opts).unwrap();
     // another configuration in between, with the same model object
-    let _ = run(&model, &FlexionOptions { end_deg: 60.0, step_deg: 2.0, ..opts }).unwrap();
+    let _ = run(
+        &model,
+        &FlexionOptions {
+            end_deg: 60.0,
+            step_deg: 2.0,
+            ..opts
+        },
+    )
+    .unwrap();
     let again = run(&model, &opts).unwrap();
     assert_eq!(first.to_csv(), again.to_csv());
     let other = Model::from_str(&text, "tka", path.parent().unwrap()).unwrap();
@@ -146,10 +220,21 @@ fn every_corner_of_the_allowed_range_converges() {
     for varus in [-6.0, 6.0] {
         for slope in [-6.0, 6.0] {
             for thickness in [-3.0, 3.0] {
-                let (_, rec) = flex(Variation { varus_deg: varus, slope_deg: slope, thickness_mm: thickness });
+                let (_, rec) = flex(Variation {
+                    varus_deg: varus,
+                    slope_deg: slope,
+                    thickness_mm: thickness,
+                });
                 assert_eq!(rec.rows.len(), 106, "{varus} {slope} {thickness}");
-                let worst = rec.values("residual_force_N").unwrap().into_iter().fold(0.0, f64::max);
-                assert!(worst < 0.1, "{varus} {slope} {thickness}: residual {worst} N");
+                let worst = rec
+                    .values("residual_force_N")
+                    .unwrap()
+                    .into_iter()
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst < 0.1,
+                    "{varus} {slope} {thickness}: residual {worst} N"
+                );
             }
         }
     }
@@ -165,14 +250,23 @@ fn every_row_carries_the_residual_of_its_own_loads() {
     // The solver now goes on from such a re-evaluation. With today's zero-load lengths Newton
     // stalls at −3 mm (docs/validation.md), so the test runs the nearest insert it gets
     // through, −2.5 mm.
-    let (_, rec) = flex(Variation { varus_deg: 3.0, slope_deg: -6.0, thickness_mm: -2.5 });
+    let (_, rec) = flex(Variation {
+        varus_deg: 3.0,
+        slope_deg: -6.0,
+        thickness_mm: -2.5,
+    });
     let residual = rec.values("residual_force_N").unwrap();
     let lateral = rec.values("lateral_contact_N").unwrap();
     let worst = residual.iter().copied().fold(0.0, f64::max);
     assert!(worst < 0.1, "largest residual {worst} N");
     // and the lateral contact changes smoothly from angle to angle there (≈ 0.1 N per degree)
     for k in 95..rec.rows.len() - 1 {
-        assert!((lateral[k + 1] - lateral[k]).abs() < 2.0, "row {k}: {} N then {} N", lateral[k], lateral[k + 1]);
+        assert!(
+            (lateral[k + 1] - lateral[k]).abs() < 2.0,
+            "row {k}: {} N then {} N",
+            lateral[k],
+            lateral[k + 1]
+        );
     }
 }
 
@@ -180,16 +274,37 @@ fn every_row_carries_the_residual_of_its_own_loads() {
 fn a_stalled_run_keeps_the_angles_solved_before_the_stall() {
     // 4° valgus, 3° posterior slope, +1.5 mm on the sampled geometry: Newton stagnates at 13°
     // (docs/validation.md; the shipped analytic contact converges there)
-    let model = sampled_model(Variation { varus_deg: -4.0, slope_deg: 3.0, thickness_mm: 1.5 });
+    let model = sampled_model(Variation {
+        varus_deg: -4.0,
+        slope_deg: 3.0,
+        thickness_mm: 1.5,
+    });
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let p = genu_core::scenario::passive_flexion::run_keeping(&model, &opts, &|| false);
     assert_eq!(p.failed_at_deg, Some(13.0));
-    assert!(matches!(p.error, Some(genu_core::error::Error::Convergence { .. })), "{:?}", p.error);
+    assert!(
+        matches!(p.error, Some(genu_core::error::Error::Convergence { .. })),
+        "{:?}",
+        p.error
+    );
     assert_eq!(p.record.rows.len(), 8);
     assert_eq!(p.stats.len(), 8);
     // the same rows, bit for bit, as a flexion that ends before the stall
-    let before = run(&model, &FlexionOptions { end_deg: 12.0, ..opts }).unwrap();
-    let bits = |r: &Record| r.rows.iter().flatten().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>();
+    let before = run(
+        &model,
+        &FlexionOptions {
+            end_deg: 12.0,
+            ..opts
+        },
+    )
+    .unwrap();
+    let bits = |r: &Record| {
+        r.rows
+            .iter()
+            .flatten()
+            .map(|x| x.map(f64::to_bits))
+            .collect::<Vec<_>>()
+    };
     assert_eq!(bits(&p.record), bits(&before));
 }
 
@@ -201,18 +316,37 @@ fn a_condyle_on_the_insert_flank_rides_its_rounded_edge_without_a_stall() {
     // edge (53° to the side wall) the contact force jumped there and Newton stalled at 78°;
     // over the rounded edge both solvers go through and agree (from 15° on, within 5 % or
     // 3 N on the lateral contact and the LCL bundles, the solver-agreement bound)
-    let v = Variation { varus_deg: 4.0, slope_deg: -6.0, thickness_mm: -3.0 };
+    let v = Variation {
+        varus_deg: 4.0,
+        slope_deg: -6.0,
+        thickness_mm: -3.0,
+    };
     let (model, qs) = flex(v);
     assert_eq!(qs.rows.len(), 106);
     let ml = qs.values("lateral_ml_mm").unwrap();
     assert!(ml.iter().any(|z| *z < -31.5), "{ml:?}");
-    assert!(qs.values("medial_contact_N").unwrap().iter().all(|f| *f < 1.0));
+    assert!(qs
+        .values("medial_contact_N")
+        .unwrap()
+        .iter()
+        .all(|f| *f < 1.0));
     let dy = run(&model, &FlexionOptions::from_model(&model, Solver::Dynamic)).unwrap();
-    for col in ["lateral_contact_N", "aLCL_force_N", "sLCL_force_N", "pLCL_force_N"] {
+    for col in [
+        "lateral_contact_N",
+        "aLCL_force_N",
+        "sLCL_force_N",
+        "pLCL_force_N",
+    ] {
         let (a, b) = (qs.values(col).unwrap(), dy.values(col).unwrap());
         for k in 10..a.len() {
             let d = (a[k] - b[k]).abs();
-            assert!(d <= 3.0f64.max(0.05 * b[k].abs()), "{col} at {}°: {} N (quasi-static) vs {} N (dynamic)", 5 + k, a[k], b[k]);
+            assert!(
+                d <= 3.0f64.max(0.05 * b[k].abs()),
+                "{col} at {}°: {} N (quasi-static) vs {} N (dynamic)",
+                5 + k,
+                a[k],
+                b[k]
+            );
         }
     }
 }
@@ -227,17 +361,32 @@ fn a_one_piece_insert_split_by_plane_matches_the_two_halves() {
     std::fs::create_dir_all(&dir).unwrap();
     let mut whole = builtin_mesh("insert_medial").unwrap();
     whole.append(&builtin_mesh("insert_lateral").unwrap());
-    std::fs::write(dir.join("insert.obj"), whole.to_obj_mm("both insert halves")).unwrap();
+    std::fs::write(
+        dir.join("insert.obj"),
+        whole.to_obj_mm("both insert halves"),
+    )
+    .unwrap();
     // an insert from a file is sampled, as are the halves it is compared with
     let shipped = sampled(&std::fs::read_to_string(model_path()).unwrap());
     // the two insert bodies become one, welded to the tray once; each contact samples its side
     // of the sagittal plane z = 0 (z is medial in this left knee's tibia frame)
-    let (start, end) = (shipped.find("[[body]]\nname = \"insert_medial\"").unwrap(), shipped.find("[[body]]\nname = \"shank\"").unwrap());
+    let (start, end) = (
+        shipped.find("[[body]]\nname = \"insert_medial\"").unwrap(),
+        shipped.find("[[body]]\nname = \"shank\"").unwrap(),
+    );
     let block = &shipped[start..end];
-    let one = block.replacen("name = \"insert_medial\"", "name = \"insert\"", 1).replacen("mesh = \"builtin:insert_medial\"", "mesh = \"insert.obj\"", 1);
+    let one = block
+        .replacen("name = \"insert_medial\"", "name = \"insert\"", 1)
+        .replacen(
+            "mesh = \"builtin:insert_medial\"",
+            "mesh = \"insert.obj\"",
+            1,
+        );
     let one = &one[..one.find("[[body]]\nname = \"insert_lateral\"").unwrap()];
     let mut text = format!("{}{}{}", &shipped[..start], one, &shipped[end..]);
-    let lateral_joint = text.find("[[joint]]\nname = \"lateral_insert_on_tray\"").unwrap();
+    let lateral_joint = text
+        .find("[[joint]]\nname = \"lateral_insert_on_tray\"")
+        .unwrap();
     let next = lateral_joint + text[lateral_joint + 1..].find("[[joint]]").unwrap() + 1;
     text.replace_range(lateral_joint..next, "");
     let text = text
@@ -245,21 +394,45 @@ fn a_one_piece_insert_split_by_plane_matches_the_two_halves() {
         .replace("sampled = \"insert_medial\"", "sampled = \"insert\"\nsampled_side = { point_mm = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0] }")
         .replace("sampled = \"insert_lateral\"", "sampled = \"insert\"\nsampled_side = { point_mm = [0.0, 0.0, 0.0], normal = [0.0, 0.0, -1.0] }")
         .replace("inserts = [\"insert_medial\", \"insert_lateral\"]", "inserts = [\"insert\"]");
-    assert!(!text.contains("insert_lateral") && !text.contains("insert_medial\""), "every reference to the halves replaced");
+    assert!(
+        !text.contains("insert_lateral") && !text.contains("insert_medial\""),
+        "every reference to the halves replaced"
+    );
     let split = Model::from_str(&text, "one_piece.toml", &dir).unwrap_or_else(|e| panic!("{e}"));
-    let b = run(&split, &FlexionOptions::from_model(&split, Solver::QuasiStatic)).unwrap();
+    let b = run(
+        &split,
+        &FlexionOptions::from_model(&split, Solver::QuasiStatic),
+    )
+    .unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
     let halves = sampled_model(Variation::default());
-    let a = run(&halves, &FlexionOptions::from_model(&halves, Solver::QuasiStatic)).unwrap();
+    let a = run(
+        &halves,
+        &FlexionOptions::from_model(&halves, Solver::QuasiStatic),
+    )
+    .unwrap();
     assert_eq!(a.rows.len(), b.rows.len());
-    let mut cols: Vec<String> = MCL.iter().chain(&LCL).map(|n| format!("{n}_force_N")).collect();
+    let mut cols: Vec<String> = MCL
+        .iter()
+        .chain(&LCL)
+        .map(|n| format!("{n}_force_N"))
+        .collect();
     cols.extend(["medial_contact_N", "lateral_contact_N"].map(String::from));
     for col in &cols {
-        for (k, (x, y)) in a.values(col).unwrap().iter().zip(b.values(col).unwrap()).enumerate() {
+        for (k, (x, y)) in a
+            .values(col)
+            .unwrap()
+            .iter()
+            .zip(b.values(col).unwrap())
+            .enumerate()
+        {
             // Newton stops each run within |Q| < 1e-3 N of its equilibrium, so the two agree
             // to about twice that (measured: 1.1e-3 N at most) unless a compartment sampled
             // other triangles (newtons)
-            assert!((x - y).abs() <= 2e-3, "{col} at row {k}: halves {x:.6} N, one piece {y:.6} N");
+            assert!(
+                (x - y).abs() <= 2e-3,
+                "{col} at row {k}: halves {x:.6} N, one piece {y:.6} N"
+            );
         }
     }
 }
@@ -275,13 +448,23 @@ fn a_one_piece_insert_split_by_plane_matches_the_two_halves() {
 fn forces_are_the_energys_gradient_along_lines_through_the_contact() {
     use genu_core::mech::Loads;
     use nalgebra::DVector;
-    for v in [Variation::default(), Variation { varus_deg: 4.0, slope_deg: 0.0, thickness_mm: 2.0 }] {
+    for v in [
+        Variation::default(),
+        Variation {
+            varus_deg: 4.0,
+            slope_deg: 0.0,
+            thickness_mm: 2.0,
+        },
+    ] {
         let model = model(v);
         let sys = &model.system;
         let n = sys.ndof;
         let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
         let mut loads = Loads::new(n, false);
-        let (medial, lateral) = (sys.output_offsets[sys.force_index("medial").unwrap()], sys.output_offsets[sys.force_index("lateral").unwrap()]);
+        let (medial, lateral) = (
+            sys.output_offsets[sys.force_index("medial").unwrap()],
+            sys.output_offsets[sys.force_index("lateral").unwrap()],
+        );
         let mut checked = 0;
         for trial in 0..3 {
             // the assembled pose, moved by tens of micrometres (and into the insert)
@@ -311,7 +494,10 @@ fn forces_are_the_energys_gradient_along_lines_through_the_contact() {
                     checked += 1;
                 }
             }
-            assert!(fm > 1.0 && fl > 1.0 || v != Variation::default(), "trial {trial}: medial {fm} N, lateral {fl} N");
+            assert!(
+                fm > 1.0 && fl > 1.0 || v != Variation::default(),
+                "trial {trial}: medial {fm} N, lateral {fl} N"
+            );
         }
         assert_eq!(checked, 3 * n * 19);
     }

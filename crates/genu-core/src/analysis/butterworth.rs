@@ -49,7 +49,10 @@ impl Butterworth2 {
     /// cut-off must lie strictly between 0 and the Nyquist frequency (half the sample rate).
     pub fn low_pass(cutoff_hz: f64, sample_rate_hz: f64) -> Result<Butterworth2> {
         if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
-            return Err(Error::InvalidParameter { name: "sample_rate_hz".into(), message: format!("expected a positive sample rate in Hz, got {sample_rate_hz}") });
+            return Err(Error::InvalidParameter {
+                name: "sample_rate_hz".into(),
+                message: format!("expected a positive sample rate in Hz, got {sample_rate_hz}"),
+            });
         }
         let nyquist = 0.5 * sample_rate_hz;
         if !(cutoff_hz.is_finite() && cutoff_hz > 0.0 && cutoff_hz < nyquist) {
@@ -99,10 +102,13 @@ impl Butterworth2 {
         let mf = m as f64;
         let n_mean = (mf - 1.0) / 2.0;
         let x_mean = x[..m].iter().sum::<f64>() / mf;
-        let (sxy, sxx) = x[..m].iter().enumerate().fold((0.0, 0.0), |(sxy, sxx), (n, v)| {
-            let dn = n as f64 - n_mean;
-            (sxy + dn * (v - x_mean), sxx + dn * dn)
-        });
+        let (sxy, sxx) = x[..m]
+            .iter()
+            .enumerate()
+            .fold((0.0, 0.0), |(sxy, sxx), (n, v)| {
+                let dn = n as f64 - n_mean;
+                (sxy + dn * (v - x_mean), sxx + dn * dn)
+            });
         let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
         let c = x_mean - slope * n_mean;
         let dc = (b0 + b1 + b2) / (1.0 + a1 + a2);
@@ -159,13 +165,23 @@ impl Butterworth2 {
 /// times that do not increase, or spacings that differ by more than 1e-6 of the mean (a
 /// filter or a spectrum of unevenly sampled data would be silently wrong).
 pub fn sample_rate_of(t: &[f64]) -> Result<f64> {
-    let bad = |message: String| Error::InvalidParameter { name: "time_s".into(), message };
+    let bad = |message: String| Error::InvalidParameter {
+        name: "time_s".into(),
+        message,
+    };
     if t.len() < 2 {
-        return Err(bad(format!("expected at least two samples, got {}", t.len())));
+        return Err(bad(format!(
+            "expected at least two samples, got {}",
+            t.len()
+        )));
     }
     let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(bad(format!("expected increasing times, got {} s … {} s", t[0], t[t.len() - 1])));
+        return Err(bad(format!(
+            "expected increasing times, got {} s … {} s",
+            t[0],
+            t[t.len() - 1]
+        )));
     }
     for (i, w) in t.windows(2).enumerate() {
         let d = w[1] - w[0];
@@ -179,10 +195,16 @@ pub fn sample_rate_of(t: &[f64]) -> Result<f64> {
 /// Refuses a signal shorter than `min` samples or holding a non-finite value.
 pub(crate) fn check_signal(x: &[f64], min: usize) -> Result<()> {
     if x.len() < min {
-        return Err(Error::InvalidParameter { name: "signal".into(), message: format!("expected at least {min} samples, got {}", x.len()) });
+        return Err(Error::InvalidParameter {
+            name: "signal".into(),
+            message: format!("expected at least {min} samples, got {}", x.len()),
+        });
     }
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-        return Err(Error::InvalidParameter { name: "signal".into(), message: format!("sample {i} is {}, expected a finite value", x[i]) });
+        return Err(Error::InvalidParameter {
+            name: "signal".into(),
+            message: format!("sample {i} is {}, expected a finite value", x[i]),
+        });
     }
     Ok(())
 }
@@ -193,7 +215,9 @@ mod tests {
     use std::f64::consts::PI;
 
     fn sine(f: f64, fs: f64, n: usize) -> Vec<f64> {
-        (0..n).map(|i| (2.0 * PI * f * i as f64 / fs).sin()).collect()
+        (0..n)
+            .map(|i| (2.0 * PI * f * i as f64 / fs).sin())
+            .collect()
     }
 
     /// Amplitude and phase (rad) of the best-fitting sinusoid at `f` over samples `from..to`
@@ -222,21 +246,36 @@ mod tests {
         let h = |fr: f64| {
             let w = 2.0 * PI * fr / 1000.0;
             let z = |k: f64| (-(k * w)).sin_cos();
-            let (num_re, num_im) = (f.b[0] + f.b[1] * z(1.0).1 + f.b[2] * z(2.0).1, f.b[1] * z(1.0).0 + f.b[2] * z(2.0).0);
-            let (den_re, den_im) = (1.0 + f.a[0] * z(1.0).1 + f.a[1] * z(2.0).1, f.a[0] * z(1.0).0 + f.a[1] * z(2.0).0);
+            let (num_re, num_im) = (
+                f.b[0] + f.b[1] * z(1.0).1 + f.b[2] * z(2.0).1,
+                f.b[1] * z(1.0).0 + f.b[2] * z(2.0).0,
+            );
+            let (den_re, den_im) = (
+                1.0 + f.a[0] * z(1.0).1 + f.a[1] * z(2.0).1,
+                f.a[0] * z(1.0).0 + f.a[1] * z(2.0).0,
+            );
             ((num_re * num_re + num_im * num_im) / (den_re * den_re + den_im * den_im)).sqrt()
         };
         assert!((h(0.0) - 1.0).abs() < 1e-12, "{}", h(0.0));
         assert!((h(5.0) - 0.5f64.sqrt()).abs() < 1e-9, "{}", h(5.0));
         for fr in [0.5, 2.0, 10.0, 50.0, 400.0] {
-            assert!((h(fr) - f.gain(fr)).abs() < 1e-9 * (1.0 + 1.0 / f.gain(fr)), "{fr} Hz: {} vs {}", h(fr), f.gain(fr));
+            assert!(
+                (h(fr) - f.gain(fr)).abs() < 1e-9 * (1.0 + 1.0 / f.gain(fr)),
+                "{fr} Hz: {} vs {}",
+                h(fr),
+                f.gain(fr)
+            );
         }
         // second order: well above the cut-off the gain falls as the square of the (pre-warped)
         // frequency ratio, −40 dB per decade
         let warped = |fr: f64| (PI * fr / 1000.0).tan();
         for fr in [50.0, 100.0] {
             let asymptote = (warped(5.0) / warped(fr)).powi(2);
-            assert!((f.gain(fr) / asymptote - 1.0).abs() < 1e-3, "{fr} Hz: {} vs {asymptote}", f.gain(fr));
+            assert!(
+                (f.gain(fr) / asymptote - 1.0).abs() < 1e-3,
+                "{fr} Hz: {} vs {asymptote}",
+                f.gain(fr)
+            );
         }
     }
 
@@ -253,11 +292,20 @@ mod tests {
             // the middle 4 s: whole periods, transients of the ends long decayed
             let (amp, phase) = fit(&y, fr, fs, 2000, 6000);
             let want = f.gain(fr).powi(2);
-            assert!((amp - want).abs() < 1e-6, "{fr} Hz: amplitude {amp}, expected {want}");
+            assert!(
+                (amp - want).abs() < 1e-6,
+                "{fr} Hz: amplitude {amp}, expected {want}"
+            );
             assert!(phase.abs() < 1e-6, "{fr} Hz: phase {phase} rad");
             let (amp1, phase1) = fit(&f.filter(&x).unwrap(), fr, fs, 2000, 6000);
-            assert!((amp1 - f.gain(fr)).abs() < 1e-6, "{fr} Hz: causal amplitude {amp1}");
-            assert!(phase1 < -0.1, "{fr} Hz: the causal pass lags ({phase1} rad)");
+            assert!(
+                (amp1 - f.gain(fr)).abs() < 1e-6,
+                "{fr} Hz: causal amplitude {amp1}"
+            );
+            assert!(
+                phase1 < -0.1,
+                "{fr} Hz: the causal pass lags ({phase1} rad)"
+            );
         }
     }
 
@@ -272,26 +320,52 @@ mod tests {
         }
         let ramp: Vec<f64> = (0..300).map(|i| 3.0 - 0.25 * i as f64).collect();
         let y = f.filtfilt(&ramp).unwrap();
-        let worst = y.iter().zip(&ramp).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let worst = y
+            .iter()
+            .zip(&ramp)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(worst < 1e-9, "ramp deviates by {worst}");
         // as slowly as the 5 Hz filter settles at 1 kHz (≈ 45 samples), the ends of a ramp
         // with a bend in the middle still follow it
-        let bent: Vec<f64> = (0..2000).map(|i| if i < 1000 { 0.01 * i as f64 } else { 10.0 - 0.02 * (i - 1000) as f64 }).collect();
-        let y = Butterworth2::low_pass(5.0, 1000.0).unwrap().filtfilt(&bent).unwrap();
+        let bent: Vec<f64> = (0..2000)
+            .map(|i| {
+                if i < 1000 {
+                    0.01 * i as f64
+                } else {
+                    10.0 - 0.02 * (i - 1000) as f64
+                }
+            })
+            .collect();
+        let y = Butterworth2::low_pass(5.0, 1000.0)
+            .unwrap()
+            .filtfilt(&bent)
+            .unwrap();
         for i in (0..200).chain(1800..2000) {
-            assert!((y[i] - bent[i]).abs() < 1e-6, "sample {i}: {} vs {}", y[i], bent[i]);
+            assert!(
+                (y[i] - bent[i]).abs() < 1e-6,
+                "sample {i}: {} vs {}",
+                y[i],
+                bent[i]
+            );
         }
         // the causal pass lags a ramp by its group delay at DC: √2 / (2π f_c) (analogue)
         let y1 = f.filter(&ramp).unwrap();
         let lag_s = (y1[250] - ramp[250]) / 0.25 / 200.0;
         let want = 2f64.sqrt() / (2.0 * PI * 5.0);
-        assert!((lag_s - want).abs() < 0.05 * want, "causal lag {lag_s} s, analogue {want} s");
+        assert!(
+            (lag_s - want).abs() < 0.05 * want,
+            "causal lag {lag_s} s, analogue {want} s"
+        );
     }
 
     #[test]
     fn bad_inputs_are_refused_with_what_was_expected() {
         let e = Butterworth2::low_pass(5.0, 10.0).unwrap_err().to_string();
-        assert!(e.contains("cutoff_hz") && e.contains("Nyquist frequency 5 Hz"), "{e}");
+        assert!(
+            e.contains("cutoff_hz") && e.contains("Nyquist frequency 5 Hz"),
+            "{e}"
+        );
         assert!(Butterworth2::low_pass(0.0, 100.0).is_err());
         assert!(Butterworth2::low_pass(5.0, f64::NAN).is_err());
         let f = Butterworth2::low_pass(5.0, 100.0).unwrap();
@@ -301,9 +375,17 @@ mod tests {
         x[7] = f64::NAN;
         let e = f.filtfilt(&x).unwrap_err().to_string();
         assert!(e.contains("sample 7 is NaN"), "{e}");
-        assert_eq!(sample_rate_of(&[0.0, 0.001, 0.002]).unwrap().round(), 1000.0);
-        let e = sample_rate_of(&[0.0, 0.001, 0.003]).unwrap_err().to_string();
-        assert!(e.contains("samples 0 and 1") || e.contains("samples 1 and 2"), "{e}");
+        assert_eq!(
+            sample_rate_of(&[0.0, 0.001, 0.002]).unwrap().round(),
+            1000.0
+        );
+        let e = sample_rate_of(&[0.0, 0.001, 0.003])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("samples 0 and 1") || e.contains("samples 1 and 2"),
+            "{e}"
+        );
         assert!(sample_rate_of(&[1.0, 1.0]).is_err());
     }
 }

@@ -35,7 +35,11 @@ pub struct Jcs {
 /// Grood–Suntay angles of the tibia frame relative to the femur frame (both world poses);
 /// `left` chooses which side is medial.
 pub fn grood_suntay(femur: &Pose, tibia: &Pose, left: bool) -> Jcs {
-    let (xf, yf, zf) = (femur.r.column(0).into_owned(), femur.r.column(1).into_owned(), femur.r.column(2).into_owned());
+    let (xf, yf, zf) = (
+        femur.r.column(0).into_owned(),
+        femur.r.column(1).into_owned(),
+        femur.r.column(2).into_owned(),
+    );
     let xt: Vec3 = tibia.r.column(0).into_owned();
     let e1 = zf;
     let e3: Vec3 = tibia.r.column(1).into_owned();
@@ -59,7 +63,11 @@ pub fn grood_suntay(femur: &Pose, tibia: &Pose, left: bool) -> Jcs {
 /// The inverse of [`grood_suntay`]: the tibia frame's world pose from the joint coordinates
 /// and the femur frame (e.g. to pose the tibia for display from a result table's row).
 pub fn tibia_from_grood_suntay(femur: &Pose, j: &Jcs, left: bool) -> Pose {
-    let (xf, yf, zf) = (femur.r.column(0).into_owned(), femur.r.column(1).into_owned(), femur.r.column(2).into_owned());
+    let (xf, yf, zf) = (
+        femur.r.column(0).into_owned(),
+        femur.r.column(1).into_owned(),
+        femur.r.column(2).into_owned(),
+    );
     let side = if left { 1.0 } else { -1.0 };
     let (a, b) = (j.flexion_deg.to_radians(), j.varus_deg.to_radians());
     let psi = -side * j.internal_rotation_deg.to_radians();
@@ -85,27 +93,56 @@ mod tests {
     #[test]
     fn pure_rotations_read_back() {
         let f = Pose::identity();
-        let t = Pose { r: exp_so3(&Vec3::new(0.0, 0.0, -0.5)), p: Vec3::new(0.001, -0.03, 0.002) };
+        let t = Pose {
+            r: exp_so3(&Vec3::new(0.0, 0.0, -0.5)),
+            p: Vec3::new(0.001, -0.03, 0.002),
+        };
         let j = grood_suntay(&f, &t, true);
         assert!((j.flexion_deg - 0.5f64.to_degrees()).abs() < 1e-12);
         assert!(j.varus_deg.abs() < 1e-12 && j.internal_rotation_deg.abs() < 1e-12);
         // left knee: tibia turned about its long axis so its anterior axis points medially (+z)
-        let t = Pose { r: exp_so3(&Vec3::new(0.0, -0.1, 0.0)), p: Vec3::zeros() };
-        assert!((grood_suntay(&f, &t, true).internal_rotation_deg - 0.1f64.to_degrees()).abs() < 1e-12);
-        assert!((grood_suntay(&f, &t, false).internal_rotation_deg + 0.1f64.to_degrees()).abs() < 1e-12);
+        let t = Pose {
+            r: exp_so3(&Vec3::new(0.0, -0.1, 0.0)),
+            p: Vec3::zeros(),
+        };
+        assert!(
+            (grood_suntay(&f, &t, true).internal_rotation_deg - 0.1f64.to_degrees()).abs() < 1e-12
+        );
+        assert!(
+            (grood_suntay(&f, &t, false).internal_rotation_deg + 0.1f64.to_degrees()).abs() < 1e-12
+        );
         // left knee varus: the tibial axis tilts so the distal end moves medially (+z)
-        let t = Pose { r: exp_so3(&Vec3::new(-0.05, 0.0, 0.0)), p: Vec3::zeros() };
+        let t = Pose {
+            r: exp_so3(&Vec3::new(-0.05, 0.0, 0.0)),
+            p: Vec3::zeros(),
+        };
         assert!((grood_suntay(&f, &t, true).varus_deg - 0.05f64.to_degrees()).abs() < 1e-9);
     }
 
     #[test]
     fn the_inverse_reads_back_any_pose() {
-        let f = Pose { r: exp_so3(&Vec3::new(0.1, -0.2, 0.05)), p: Vec3::new(0.01, 0.02, -0.03) };
+        let f = Pose {
+            r: exp_so3(&Vec3::new(0.1, -0.2, 0.05)),
+            p: Vec3::new(0.01, 0.02, -0.03),
+        };
         for (k, left) in [(0, true), (1, false), (2, true)] {
-            let t = Pose { r: exp_so3(&Vec3::new(0.07 * k as f64 - 0.05, 0.1, -0.9 - 0.3 * k as f64)), p: Vec3::new(0.002, -0.031, 0.004 * k as f64) };
-            let t = Pose { r: f.r * t.r, p: f.p + f.r * t.p };
+            let t = Pose {
+                r: exp_so3(&Vec3::new(
+                    0.07 * k as f64 - 0.05,
+                    0.1,
+                    -0.9 - 0.3 * k as f64,
+                )),
+                p: Vec3::new(0.002, -0.031, 0.004 * k as f64),
+            };
+            let t = Pose {
+                r: f.r * t.r,
+                p: f.p + f.r * t.p,
+            };
             let back = tibia_from_grood_suntay(&f, &grood_suntay(&f, &t, left), left);
-            assert!((back.r - t.r).norm() < 1e-12 && (back.p - t.p).norm() < 1e-15, "{k}: {back:?} vs {t:?}");
+            assert!(
+                (back.r - t.r).norm() < 1e-12 && (back.p - t.p).norm() < 1e-15,
+                "{k}: {back:?} vs {t:?}"
+            );
         }
     }
 }

@@ -34,7 +34,10 @@ pub struct WelchOptions {
 
 impl Default for WelchOptions {
     fn default() -> Self {
-        WelchOptions { segment_len: 256, overlap: 128 }
+        WelchOptions {
+            segment_len: 256,
+            overlap: 128,
+        }
     }
 }
 
@@ -55,7 +58,12 @@ impl Spectrum {
     /// The power in the band `lo_hz ≤ f ≤ hi_hz`: Σ P_k Δf over the bins in it (signal
     /// unit²) — the design of experiments' criterion over 5–50 Hz.
     pub fn band_power(&self, lo_hz: f64, hi_hz: f64) -> f64 {
-        self.freq_hz.iter().zip(&self.density).filter(|(f, _)| **f >= lo_hz && **f <= hi_hz).map(|(_, p)| p * self.bin_hz).sum()
+        self.freq_hz
+            .iter()
+            .zip(&self.density)
+            .filter(|(f, _)| **f >= lo_hz && **f <= hi_hz)
+            .map(|(_, p)| p * self.bin_hz)
+            .sum()
     }
 }
 
@@ -63,9 +71,15 @@ impl Spectrum {
 /// shorter than 2 samples, an overlap not below the segment, a signal shorter than one
 /// segment or holding a non-finite value.
 pub fn welch(x: &[f64], sample_rate_hz: f64, opts: WelchOptions) -> Result<Spectrum> {
-    let WelchOptions { segment_len: n, overlap } = opts;
+    let WelchOptions {
+        segment_len: n,
+        overlap,
+    } = opts;
     if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
-        return Err(Error::InvalidParameter { name: "sample_rate_hz".into(), message: format!("expected a positive sample rate in Hz, got {sample_rate_hz}") });
+        return Err(Error::InvalidParameter {
+            name: "sample_rate_hz".into(),
+            message: format!("expected a positive sample rate in Hz, got {sample_rate_hz}"),
+        });
     }
     if n < 2 || overlap >= n {
         return Err(Error::InvalidParameter {
@@ -79,7 +93,9 @@ pub fn welch(x: &[f64], sample_rate_hz: f64, opts: WelchOptions) -> Result<Spect
         }
         e => e,
     })?;
-    let window: Vec<f64> = (0..n).map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos()).collect();
+    let window: Vec<f64> = (0..n)
+        .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos())
+        .collect();
     let scale = 1.0 / (sample_rate_hz * window.iter().map(|w| w * w).sum::<f64>());
     let bins = n / 2 + 1;
     let mut density = vec![0.0; bins];
@@ -96,7 +112,11 @@ pub fn welch(x: &[f64], sample_rate_hz: f64, opts: WelchOptions) -> Result<Spect
         plan.transform(&mut buf);
         for (k, d) in density.iter_mut().enumerate() {
             // one-sided: the negative frequencies' power folded onto the positive ones
-            let c = if k == 0 || (n % 2 == 0 && k == n / 2) { 1.0 } else { 2.0 };
+            let c = if k == 0 || (n % 2 == 0 && k == n / 2) {
+                1.0
+            } else {
+                2.0
+            };
             *d += c * buf[k].norm_sqr() * scale;
         }
         segments += 1;
@@ -106,7 +126,12 @@ pub fn welch(x: &[f64], sample_rate_hz: f64, opts: WelchOptions) -> Result<Spect
         *d /= segments as f64;
     }
     let bin_hz = sample_rate_hz / n as f64;
-    Ok(Spectrum { freq_hz: (0..bins).map(|k| k as f64 * bin_hz).collect(), density, bin_hz, segments })
+    Ok(Spectrum {
+        freq_hz: (0..bins).map(|k| k as f64 * bin_hz).collect(),
+        density,
+        bin_hz,
+        segments,
+    })
 }
 
 /// A discrete Fourier transform of one length: X_k = Σ_n x_n e^(−2πi kn/N), by the radix-2
@@ -119,7 +144,9 @@ struct Dft {
 
 impl Dft {
     fn new(n: usize) -> Dft {
-        let twiddle = (0..n).map(|k| Complex::from_polar(1.0, -2.0 * std::f64::consts::PI * k as f64 / n as f64)).collect();
+        let twiddle = (0..n)
+            .map(|k| Complex::from_polar(1.0, -2.0 * std::f64::consts::PI * k as f64 / n as f64))
+            .collect();
         Dft { n, twiddle }
     }
 
@@ -150,7 +177,11 @@ impl Dft {
         } else {
             let input = x.to_vec();
             for (k, out) in x.iter_mut().enumerate() {
-                *out = input.iter().enumerate().map(|(j, v)| self.twiddle[(j * k) % n] * v).sum();
+                *out = input
+                    .iter()
+                    .enumerate()
+                    .map(|(j, v)| self.twiddle[(j * k) % n] * v)
+                    .sum();
             }
         }
     }
@@ -164,11 +195,18 @@ mod tests {
     /// The fast transform agrees with the direct sum.
     #[test]
     fn the_fast_transform_is_the_discrete_fourier_transform() {
-        let x: Vec<Complex<f64>> = (0..64).map(|i| Complex::new(((i * 7919) % 13) as f64 - 6.0, ((i * 104729) % 5) as f64)).collect();
+        let x: Vec<Complex<f64>> = (0..64)
+            .map(|i| Complex::new(((i * 7919) % 13) as f64 - 6.0, ((i * 104729) % 5) as f64))
+            .collect();
         let mut fast = x.clone();
         Dft::new(64).transform(&mut fast);
         let direct: Vec<Complex<f64>> = (0..64)
-            .map(|k| x.iter().enumerate().map(|(j, v)| Complex::from_polar(1.0, -2.0 * PI * (j * k) as f64 / 64.0) * v).sum())
+            .map(|k| {
+                x.iter()
+                    .enumerate()
+                    .map(|(j, v)| Complex::from_polar(1.0, -2.0 * PI * (j * k) as f64 / 64.0) * v)
+                    .sum()
+            })
             .collect();
         for (a, b) in fast.iter().zip(&direct) {
             assert!((a - b).norm() < 1e-10, "{a} vs {b}");
@@ -176,7 +214,11 @@ mod tests {
         // and a length that is not a power of two takes the direct sum
         let mut odd = x[..48].to_vec();
         Dft::new(48).transform(&mut odd);
-        let want: Complex<f64> = x[..48].iter().enumerate().map(|(j, v)| Complex::from_polar(1.0, -2.0 * PI * (j * 5) as f64 / 48.0) * v).sum();
+        let want: Complex<f64> = x[..48]
+            .iter()
+            .enumerate()
+            .map(|(j, v)| Complex::from_polar(1.0, -2.0 * PI * (j * 5) as f64 / 48.0) * v)
+            .sum();
         assert!((odd[5] - want).norm() < 1e-10);
     }
 
@@ -188,12 +230,32 @@ mod tests {
         let (fs, a) = (1000.0, 3.0);
         for n in [256usize, 200] {
             let f0 = 20.0 * fs / n as f64;
-            let x: Vec<f64> = (0..4000).map(|i| 7.0 + a * (2.0 * PI * f0 * i as f64 / fs + 0.3).cos()).collect();
-            let s = welch(&x, fs, WelchOptions { segment_len: n, overlap: n / 2 }).unwrap();
-            let peak = s.density.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
+            let x: Vec<f64> = (0..4000)
+                .map(|i| 7.0 + a * (2.0 * PI * f0 * i as f64 / fs + 0.3).cos())
+                .collect();
+            let s = welch(
+                &x,
+                fs,
+                WelchOptions {
+                    segment_len: n,
+                    overlap: n / 2,
+                },
+            )
+            .unwrap();
+            let peak = s
+                .density
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .unwrap()
+                .0;
             assert_eq!(peak, 20, "segment {n}");
             let lobe = s.band_power(f0 - 1.5 * s.bin_hz, f0 + 1.5 * s.bin_hz);
-            assert!((lobe - a * a / 2.0).abs() < 1e-9, "segment {n}: {lobe} vs {}", a * a / 2.0);
+            assert!(
+                (lobe - a * a / 2.0).abs() < 1e-9,
+                "segment {n}: {lobe} vs {}",
+                a * a / 2.0
+            );
             assert!((s.band_power(0.0, fs / 2.0) - a * a / 2.0).abs() < 1e-9);
             assert_eq!(s.segments, (4000 - n) / (n / 2) + 1);
         }
@@ -218,23 +280,68 @@ mod tests {
         let inner = &s.density[1..s.density.len() - 1];
         let mean = inner.iter().sum::<f64>() / inner.len() as f64;
         let want = 2.0 / 12.0 / fs;
-        assert!((mean - want).abs() < 0.02 * want, "mean density {mean}, expected {want}");
+        assert!(
+            (mean - want).abs() < 0.02 * want,
+            "mean density {mean}, expected {want}"
+        );
         // and the 5–50 Hz band holds its share of the variance, 45 of 250 Hz
         let band = s.band_power(5.0, 50.0);
-        let share = (s.freq_hz.iter().filter(|f| **f >= 5.0 && **f <= 50.0).count() as f64 * s.bin_hz) / (fs / 2.0);
-        assert!((band - share / 12.0).abs() < 0.03 * share / 12.0, "band {band}, expected {}", share / 12.0);
+        let share = (s
+            .freq_hz
+            .iter()
+            .filter(|f| **f >= 5.0 && **f <= 50.0)
+            .count() as f64
+            * s.bin_hz)
+            / (fs / 2.0);
+        assert!(
+            (band - share / 12.0).abs() < 0.03 * share / 12.0,
+            "band {band}, expected {}",
+            share / 12.0
+        );
     }
 
     #[test]
     fn bad_inputs_are_refused_with_what_was_expected() {
         let x = vec![0.0; 100];
-        let e = welch(&x, 100.0, WelchOptions::default()).unwrap_err().to_string();
-        assert!(e.contains("at least 256 samples, got 100") && e.contains("segment_len = 256"), "{e}");
-        let e = welch(&x, 100.0, WelchOptions { segment_len: 50, overlap: 50 }).unwrap_err().to_string();
+        let e = welch(&x, 100.0, WelchOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("at least 256 samples, got 100") && e.contains("segment_len = 256"),
+            "{e}"
+        );
+        let e = welch(
+            &x,
+            100.0,
+            WelchOptions {
+                segment_len: 50,
+                overlap: 50,
+            },
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("overlap below them"), "{e}");
-        assert!(welch(&x, 0.0, WelchOptions { segment_len: 50, overlap: 25 }).is_err());
+        assert!(welch(
+            &x,
+            0.0,
+            WelchOptions {
+                segment_len: 50,
+                overlap: 25
+            }
+        )
+        .is_err());
         let mut y = x.clone();
         y[3] = f64::INFINITY;
-        assert!(welch(&y, 100.0, WelchOptions { segment_len: 50, overlap: 25 }).unwrap_err().to_string().contains("sample 3 is inf"));
+        assert!(welch(
+            &y,
+            100.0,
+            WelchOptions {
+                segment_len: 50,
+                overlap: 25
+            }
+        )
+        .unwrap_err()
+        .to_string()
+        .contains("sample 3 is inf"));
     }
 }

@@ -67,18 +67,38 @@ impl Pid {
     /// The controller for a muscle (or muscle group) of cross-section `pcsa_mm2` (mm²); gains
     /// must be finite and not negative, the cross-section positive.
     pub fn new(gains: PidGains, pcsa_mm2: f64) -> Result<Pid> {
-        let PidGains { kp_n_per_mm, ki_n_per_mm_s, kd_n_s_per_mm } = gains;
-        for (name, v, unit) in [("kp", kp_n_per_mm, "N/mm"), ("ki", ki_n_per_mm_s, "N/(mm·s)"), ("kd", kd_n_s_per_mm, "N·s/mm")] {
+        let PidGains {
+            kp_n_per_mm,
+            ki_n_per_mm_s,
+            kd_n_s_per_mm,
+        } = gains;
+        for (name, v, unit) in [
+            ("kp", kp_n_per_mm, "N/mm"),
+            ("ki", ki_n_per_mm_s, "N/(mm·s)"),
+            ("kd", kd_n_s_per_mm, "N·s/mm"),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::InvalidParameter { name: format!("{name} ({unit})"), message: format!("expected a gain ≥ 0, got {v}") });
+                return Err(Error::InvalidParameter {
+                    name: format!("{name} ({unit})"),
+                    message: format!("expected a gain ≥ 0, got {v}"),
+                });
             }
         }
         if !(pcsa_mm2.is_finite() && pcsa_mm2 > 0.0) {
-            return Err(Error::InvalidParameter { name: "pcsa_mm2".into(), message: format!("expected a positive cross-section in mm², got {pcsa_mm2}") });
+            return Err(Error::InvalidParameter {
+                name: "pcsa_mm2".into(),
+                message: format!("expected a positive cross-section in mm², got {pcsa_mm2}"),
+            });
         }
         let f_max_n = pcsa_mm2 * 1e-6 * MAX_STRESS_PA;
         // gains on millimetres: N/mm = 1000 N/m
-        Ok(Pid { kp: kp_n_per_mm * 1e3, ki: ki_n_per_mm_s * 1e3, kd: kd_n_s_per_mm * 1e3, f_min_n: MIN_FRACTION * f_max_n, f_max_n })
+        Ok(Pid {
+            kp: kp_n_per_mm * 1e3,
+            ki: ki_n_per_mm_s * 1e3,
+            kd: kd_n_s_per_mm * 1e3,
+            f_min_n: MIN_FRACTION * f_max_n,
+            f_max_n,
+        })
     }
 
     /// The force for position error `error_m` (q_d − q_m, m), its rate `error_rate_m_s` (m/s)
@@ -86,7 +106,11 @@ impl Pid {
     pub fn output(&self, error_m: f64, error_rate_m_s: f64, integral_m_s: f64) -> PidOutput {
         let unclamped_n = self.kp * error_m + self.ki * integral_m_s + self.kd * error_rate_m_s;
         let force_n = unclamped_n.clamp(self.f_min_n, self.f_max_n);
-        PidOutput { force_n, unclamped_n, clamped: force_n != unclamped_n }
+        PidOutput {
+            force_n,
+            unclamped_n,
+            clamped: force_n != unclamped_n,
+        }
     }
 
     /// The integral state's rate İ (m): the error, or 0 while the output is clamped
@@ -122,7 +146,15 @@ mod tests {
 
     fn thesis_case3() -> Pid {
         // the thesis's case-3 starting gains and the quadriceps' mean cross-section (physics.md)
-        Pid::new(PidGains { kp_n_per_mm: 300.0, ki_n_per_mm_s: 5.0, kd_n_s_per_mm: 3.0 }, 2147.0).unwrap()
+        Pid::new(
+            PidGains {
+                kp_n_per_mm: 300.0,
+                ki_n_per_mm_s: 5.0,
+                kd_n_s_per_mm: 3.0,
+            },
+            2147.0,
+        )
+        .unwrap()
     }
 
     /// The law by hand: gains on millimetres, F_max = PCSA × 1 MPa, the clamp and its flags.
@@ -146,8 +178,26 @@ mod tests {
         assert_eq!((o.force_n, o.clamped), (21.47, true));
         let shares = share_by_pcsa(1000.0, &[1000.0, 2000.0, 3000.0]);
         assert_eq!(shares, vec![500.0, 1000.0, 1500.0]);
-        assert!(Pid::new(PidGains { kp_n_per_mm: -1.0, ki_n_per_mm_s: 0.0, kd_n_s_per_mm: 0.0 }, 100.0).unwrap_err().to_string().contains("kp (N/mm)"));
-        assert!(Pid::new(PidGains { kp_n_per_mm: 1.0, ki_n_per_mm_s: 0.0, kd_n_s_per_mm: 0.0 }, 0.0).is_err());
+        assert!(Pid::new(
+            PidGains {
+                kp_n_per_mm: -1.0,
+                ki_n_per_mm_s: 0.0,
+                kd_n_s_per_mm: 0.0
+            },
+            100.0
+        )
+        .unwrap_err()
+        .to_string()
+        .contains("kp (N/mm)"));
+        assert!(Pid::new(
+            PidGains {
+                kp_n_per_mm: 1.0,
+                ki_n_per_mm_s: 0.0,
+                kd_n_s_per_mm: 0.0
+            },
+            0.0
+        )
+        .is_err());
     }
 
     /// A mass m hanging from the controlled force (the squat's body weight on its quadriceps,
@@ -170,7 +220,13 @@ mod tests {
             let h = 1e-4;
             for _ in 0..(t_end / h) as usize {
                 let k1 = rhs(s);
-                let at = |k: [f64; 3], f: f64| [s[0] + f * h * k[0], s[1] + f * h * k[1], s[2] + f * h * k[2]];
+                let at = |k: [f64; 3], f: f64| {
+                    [
+                        s[0] + f * h * k[0],
+                        s[1] + f * h * k[1],
+                        s[2] + f * h * k[2],
+                    ]
+                };
                 let k2 = rhs(at(k1, 0.5));
                 let k3 = rhs(at(k2, 0.5));
                 let k4 = rhs(at(k3, 1.0));
@@ -181,14 +237,37 @@ mod tests {
             (s[0], s[2])
         };
         // P and D only: it settles where K_p × sag = m g (294.3 N at 300 N/mm: 0.981 mm)
-        let (x, _) = run(PidGains { kp_n_per_mm: 300.0, ki_n_per_mm_s: 0.0, kd_n_s_per_mm: 3.0 }, 2.0);
+        let (x, _) = run(
+            PidGains {
+                kp_n_per_mm: 300.0,
+                ki_n_per_mm_s: 0.0,
+                kd_n_s_per_mm: 3.0,
+            },
+            2.0,
+        );
         let sag = m * g / 300e3;
-        assert!((-x - sag).abs() < 1e-6 * sag.max(1e-3), "sag {} mm, expected {} mm", -x * 1e3, sag * 1e3);
+        assert!(
+            (-x - sag).abs() < 1e-6 * sag.max(1e-3),
+            "sag {} mm, expected {} mm",
+            -x * 1e3,
+            sag * 1e3
+        );
         // with the integral term the sag decays, with time constant ≈ K_p / K_i = 60 s
         // at the thesis's gains; at K_i = 3000 N/(mm·s) (0.1 s) it is gone within 2 s
-        let (x, i) = run(PidGains { kp_n_per_mm: 300.0, ki_n_per_mm_s: 3000.0, kd_n_s_per_mm: 3.0 }, 2.0);
+        let (x, i) = run(
+            PidGains {
+                kp_n_per_mm: 300.0,
+                ki_n_per_mm_s: 3000.0,
+                kd_n_s_per_mm: 3.0,
+            },
+            2.0,
+        );
         assert!(x.abs() < 1e-3 * sag, "remaining sag {} µm", -x * 1e6);
         // and the integral then carries the whole weight: K_i I = m g
-        assert!((3000e3 * i - m * g).abs() < 1e-3 * m * g, "K_i I = {} N", 3000e3 * i);
+        assert!(
+            (3000e3 * i - m * g).abs() < 1e-3 * m * g,
+            "K_i I = {} N",
+            3000e3 * i
+        );
     }
 }

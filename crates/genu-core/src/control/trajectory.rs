@@ -35,7 +35,10 @@ impl Quintic {
         let inside = t > self.t0 && t < self.t1;
         let value = self.from + d * (s * s * s * (10.0 - 15.0 * s + 6.0 * s * s));
         let (rate, accel) = if inside {
-            (d * (30.0 * s * s * (1.0 - s) * (1.0 - s) / span), d * (60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (span * span)))
+            (
+                d * (30.0 * s * s * (1.0 - s) * (1.0 - s) / span),
+                d * (60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (span * span)),
+            )
         } else {
             (0.0, 0.0)
         };
@@ -51,7 +54,12 @@ mod tests {
     /// and acceleration the derivatives of the value (central differences).
     #[test]
     fn the_quintic_starts_and_ends_at_rest_and_its_rates_are_its_derivatives() {
-        let q = Quintic { from: 0.95, to: 0.55, t0: 1.0, t1: 3.0 };
+        let q = Quintic {
+            from: 0.95,
+            to: 0.55,
+            t0: 1.0,
+            t1: 3.0,
+        };
         for t in [0.0, 1.0, 3.0, 5.0] {
             let (_, v, a) = q.at(t);
             assert_eq!((v, a), (0.0, 0.0), "t = {t}");

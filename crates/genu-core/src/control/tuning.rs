@@ -19,12 +19,20 @@ use super::pid::PidGains;
 /// The "no overshoot" gains from the ultimate gain `ku_n_per_mm` (N/mm) and period `pu_s` (s).
 pub fn ziegler_nichols_no_overshoot(ku_n_per_mm: f64, pu_s: f64) -> PidGains {
     let kp = 0.2 * ku_n_per_mm;
-    PidGains { kp_n_per_mm: kp, ki_n_per_mm_s: kp * 2.0 / pu_s, kd_n_s_per_mm: kp * pu_s / 3.0 }
+    PidGains {
+        kp_n_per_mm: kp,
+        ki_n_per_mm_s: kp * 2.0 / pu_s,
+        kd_n_s_per_mm: kp * pu_s / 3.0,
+    }
 }
 
 /// The tendon models' rule: K_d = K_p · 10⁻³ s, K_i = 5 N/(mm·s), for the K_p found.
 pub fn tendon_rule(kp_n_per_mm: f64) -> PidGains {
-    PidGains { kp_n_per_mm, ki_n_per_mm_s: 5.0, kd_n_s_per_mm: kp_n_per_mm * 1e-3 }
+    PidGains {
+        kp_n_per_mm,
+        ki_n_per_mm_s: 5.0,
+        kd_n_s_per_mm: kp_n_per_mm * 1e-3,
+    }
 }
 
 /// An oscillation measured from a response.
@@ -56,19 +64,31 @@ pub fn oscillation(t: &[f64], x: &[f64]) -> Option<Oscillation> {
             // of the two beside it)
             let h = 0.5 * (t[i + 1] - t[i - 1]);
             let curv = a - 2.0 * b + c;
-            let off = if curv != 0.0 { 0.5 * (a - c) / curv } else { 0.0 };
+            let off = if curv != 0.0 {
+                0.5 * (a - c) / curv
+            } else {
+                0.0
+            };
             extrema.push((t[i] + off * h, b - 0.25 * (a - c) * off, max));
         }
     }
     // (time of the maximum, its swing to the next minimum)
-    let swings: Vec<(f64, f64)> = extrema.windows(2).filter(|w| w[0].2 && !w[1].2).map(|w| (w[0].0, w[0].1 - w[1].1)).collect();
+    let swings: Vec<(f64, f64)> = extrema
+        .windows(2)
+        .filter(|w| w[0].2 && !w[1].2)
+        .map(|w| (w[0].0, w[0].1 - w[1].1))
+        .collect();
     if swings.len() < 3 {
         return None;
     }
     let k = swings.len();
     let period_s = (swings[k - 1].0 - swings[0].0) / (k - 1) as f64;
     let amplitude_ratio = (swings[k - 1].1 / swings[0].1).powf(1.0 / (k - 1) as f64);
-    Some(Oscillation { period_s, amplitude_ratio, peaks: k })
+    Some(Oscillation {
+        period_s,
+        amplitude_ratio,
+        peaks: k,
+    })
 }
 
 #[cfg(test)]
@@ -94,11 +114,22 @@ mod tests {
         let p = 0.25;
         for sigma in [0.8, 0.0, -0.3] {
             let t: Vec<f64> = (0..4000).map(|i| i as f64 * 1e-3).collect();
-            let x: Vec<f64> = t.iter().map(|&t| 5.0 + (-sigma * t).exp() * (2.0 * PI * t / p).sin()).collect();
+            let x: Vec<f64> = t
+                .iter()
+                .map(|&t| 5.0 + (-sigma * t).exp() * (2.0 * PI * t / p).sin())
+                .collect();
             let o = oscillation(&t, &x).unwrap();
-            assert!((o.period_s - p).abs() < 2e-3 * p, "σ {sigma}: period {}", o.period_s);
+            assert!(
+                (o.period_s - p).abs() < 2e-3 * p,
+                "σ {sigma}: period {}",
+                o.period_s
+            );
             let want = (-sigma * p).exp();
-            assert!((o.amplitude_ratio - want).abs() < 0.01 * want, "σ {sigma}: ratio {} vs {want}", o.amplitude_ratio);
+            assert!(
+                (o.amplitude_ratio - want).abs() < 0.01 * want,
+                "σ {sigma}: ratio {} vs {want}",
+                o.amplitude_ratio
+            );
             assert_eq!(o.peaks, 16);
         }
         // no oscillation: a ramp

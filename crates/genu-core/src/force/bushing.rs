@@ -62,12 +62,17 @@ impl ForceElement for Bushing {
         let phi = log_so3(&(rot1.transpose() * rot2));
         let dv_t = rot1.transpose() * (v2 - v1);
         let dw = rot1.transpose() * (sb.w - sa.w);
-        let (c_t, c_r) = if ctx.damping { (self.c_t, self.c_r) } else { (Vec3::zeros(), Vec3::zeros()) };
+        let (c_t, c_r) = if ctx.damping {
+            (self.c_t, self.c_r)
+        } else {
+            (Vec3::zeros(), Vec3::zeros())
+        };
         let f_local = -self.k_t.component_mul(&dx_t) - c_t.component_mul(&dv_t);
         let m_local = -self.k_r.component_mul(&phi) - c_r.component_mul(&dw);
         let f = rot1 * f_local;
         let m = rot1 * m_local;
-        loads.energy += 0.5 * (dx_t.dot(&self.k_t.component_mul(&dx_t)) + phi.dot(&self.k_r.component_mul(&phi)));
+        loads.energy += 0.5
+            * (dx_t.dot(&self.k_t.component_mul(&dx_t)) + phi.dot(&self.k_r.component_mul(&phi)));
         out[0] = f_local.x;
         out[1] = f_local.y;
         out[2] = f_local.z;
@@ -104,7 +109,8 @@ impl ForceElement for Bushing {
             add(&mut loads.k, a + 3, a, &(-fx));
         }
         // moment: ∂m/∂θ_B = −R₁K_rJ⁻¹R₁ᵀ, ∂m/∂θ_A = −[m]× + R₁K_rJ⁻¹R₁ᵀ
-        let kr = rot1 * Mat3::from_diagonal(&self.k_r) * left_jacobian_inverse(&phi) * rot1.transpose();
+        let kr =
+            rot1 * Mat3::from_diagonal(&self.k_r) * left_jacobian_inverse(&phi) * rot1.transpose();
         loads.stiffness_rotrot(db, db, &(-kr));
         loads.stiffness_rotrot(db, da, &(-skew(&m) + kr));
         loads.stiffness_rotrot(da, db, &kr);
@@ -136,7 +142,14 @@ fn add(m: &mut nalgebra::DMatrix<f64>, r: usize, c: usize, b: &Mat3) {
 }
 
 /// `M[i, j] += J_iᵀ x J_j` into an arbitrary matrix.
-fn pp_into(m: &mut nalgebra::DMatrix<f64>, i: usize, ri: &Vec3, dj: Option<usize>, rj: &Vec3, x: &Mat3) {
+fn pp_into(
+    m: &mut nalgebra::DMatrix<f64>,
+    i: usize,
+    ri: &Vec3,
+    dj: Option<usize>,
+    rj: &Vec3,
+    x: &Mat3,
+) {
     let Some(j) = dj else { return };
     let si = skew(ri);
     let b = -(x * skew(rj));
@@ -147,7 +160,14 @@ fn pp_into(m: &mut nalgebra::DMatrix<f64>, i: usize, ri: &Vec3, dj: Option<usize
 }
 
 /// Stiffness block without the lever's geometric term (the lever s is handled separately).
-fn mixed_block(loads: &mut Loads, di: Option<usize>, ri: &Vec3, dj: Option<usize>, rj: &Vec3, x: &Mat3) {
+fn mixed_block(
+    loads: &mut Loads,
+    di: Option<usize>,
+    ri: &Vec3,
+    dj: Option<usize>,
+    rj: &Vec3,
+    x: &Mat3,
+) {
     if let Some(i) = di {
         pp_into(&mut loads.k, i, ri, dj, rj, x);
     }
@@ -160,7 +180,13 @@ mod tests {
     use crate::mech::{Body, BodyState, Motion, Pose};
 
     fn bodies() -> Vec<Body> {
-        let b = |name: &str, dof| Body { name: name.into(), mass_kg: 1.0, inertia_kg_m2: Mat3::identity(), motion: Motion::Free, dof };
+        let b = |name: &str, dof| Body {
+            name: name.into(),
+            mass_kg: 1.0,
+            inertia_kg_m2: Mat3::identity(),
+            motion: Motion::Free,
+            dof,
+        };
         vec![b("a", Some(0)), b("b", Some(6))]
     }
 
@@ -170,9 +196,15 @@ mod tests {
         let rot = exp_so3(&Vec3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2));
         let b = Bushing {
             name: "b".into(),
-            frame1: Attachment { body: 0, local: Vec3::zeros() },
+            frame1: Attachment {
+                body: 0,
+                local: Vec3::zeros(),
+            },
             axes1: rot,
-            frame2: Attachment { body: 1, local: Vec3::zeros() },
+            frame2: Attachment {
+                body: 1,
+                local: Vec3::zeros(),
+            },
             axes2: rot,
             k_t: Vec3::new(5000.0, 0.0, 0.0),
             k_r: Vec3::new(0.0, 0.0, 2.0),
@@ -183,21 +215,38 @@ mod tests {
         // there), and turned 0.1 rad about z
         let states = vec![
             BodyState::at_rest(Pose::identity()),
-            BodyState::at_rest(Pose { r: exp_so3(&Vec3::new(0.0, 0.0, 0.1)), p: Vec3::new(0.004, 0.003, 0.0) }),
+            BodyState::at_rest(Pose {
+                r: exp_so3(&Vec3::new(0.0, 0.0, 0.1)),
+                p: Vec3::new(0.004, 0.003, 0.0),
+            }),
         ];
         let bodies = bodies();
-        let ctx = EvalContext { bodies: &bodies, states: &states, damping: true, stiction: true };
+        let ctx = EvalContext {
+            bodies: &bodies,
+            states: &states,
+            damping: true,
+            stiction: true,
+        };
         let mut loads = Loads::new(12, false);
         let mut out = [0.0; 4];
         b.eval(&ctx, &mut loads, &mut out);
         // on B: F = −K_x dx along frame-1 x = world y: −5000 × 0.003 = −15 N; M_z = −2 × 0.1
-        assert!((loads.q[6] - 0.0).abs() < 1e-12 && (loads.q[7] + 15.0).abs() < 1e-9, "{}", loads.q);
+        assert!(
+            (loads.q[6] - 0.0).abs() < 1e-12 && (loads.q[7] + 15.0).abs() < 1e-9,
+            "{}",
+            loads.q
+        );
         assert!((loads.q[11] + 0.2).abs() < 1e-12);
         // on A the reaction, with the moment of the force acting at B's origin
         assert!((loads.q[1] - 15.0).abs() < 1e-9);
-        let moment_a = Vec3::new(0.004, 0.003, 0.0).cross(&Vec3::new(0.0, 15.0, 0.0)).z + 0.2;
+        let moment_a = Vec3::new(0.004, 0.003, 0.0)
+            .cross(&Vec3::new(0.0, 15.0, 0.0))
+            .z
+            + 0.2;
         assert!((loads.q[5] - moment_a).abs() < 1e-12);
         assert!((out[0] + 15.0).abs() < 1e-9 && (out[3] - 3.0).abs() < 1e-9);
-        assert!((loads.energy - (0.5 * 5000.0 * 0.003f64.powi(2) + 0.5 * 2.0 * 0.01)).abs() < 1e-12);
+        assert!(
+            (loads.energy - (0.5 * 5000.0 * 0.003f64.powi(2) + 0.5 * 2.0 * 0.01)).abs() < 1e-12
+        );
     }
 }

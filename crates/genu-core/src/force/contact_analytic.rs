@@ -21,8 +21,10 @@
 //! maximiser's motion with the pose, X_k the surface tangents turning with A; over the axes
 //! not held at the half's border). Friction ([`super::friction`]) acts at x.
 
+use super::contact_hertz::{
+    add_friction_jacobians, add_maximiser_motion, outer, HertzParams, HERTZ_OUTPUTS,
+};
 use super::friction::Friction;
-use super::contact_hertz::{add_friction_jacobians, add_maximiser_motion, outer, HertzParams, HERTZ_OUTPUTS};
 use super::{Category, EvalContext, ForceElement};
 use crate::geometry::implant_surface::{deepest, CondyleSurface, InsertSurface};
 use crate::math::{step, Mat3, Vec3};
@@ -69,7 +71,18 @@ impl AnalyticHertz {
         params: HertzParams,
         friction: Option<Friction>,
     ) -> AnalyticHertz {
-        AnalyticHertz { name, body_a, insert_in_a, body_b, condyle_in_b, condyle, insert, params, friction, seed: Mutex::new(None) }
+        AnalyticHertz {
+            name,
+            body_a,
+            insert_in_a,
+            body_b,
+            condyle_in_b,
+            condyle,
+            insert,
+            params,
+            friction,
+            seed: Mutex::new(None),
+        }
     }
 
     /// The insert's frame in the condyle's, and each in the world, at these states.
@@ -108,7 +121,12 @@ impl ForceElement for AnalyticHertz {
         let (t, ta, tb) = self.frames(ctx);
         let seed = {
             let mut s = self.seed.lock().unwrap_or_else(|e| e.into_inner());
-            let d = deepest(&self.condyle, &self.insert, &t, s.unwrap_or([0.0, self.insert.zc]));
+            let d = deepest(
+                &self.condyle,
+                &self.insert,
+                &t,
+                s.unwrap_or([0.0, self.insert.zc]),
+            );
             *s = Some(d.s);
             d
         };
@@ -129,16 +147,25 @@ impl ForceElement for AnalyticHertz {
         // relative velocity, is the fixed condyle's)
         let ta_n = ra.cross(&n);
         let tb_n = rb.cross(&n);
-        let a = Vec12::from_column_slice(&[n.x, n.y, n.z, ta_n.x, ta_n.y, ta_n.z, -n.x, -n.y, -n.z, -tb_n.x, -tb_n.y, -tb_n.z]);
+        let a = Vec12::from_column_slice(&[
+            n.x, n.y, n.z, ta_n.x, ta_n.y, ta_n.z, -n.x, -n.y, -n.z, -tb_n.x, -tb_n.y, -tb_n.z,
+        ]);
         let HertzParams { k, e, c_max, d_max } = self.params;
         let ddot = if ctx.damping {
-            let vel = Vec12::from_column_slice(&[sa.v.x, sa.v.y, sa.v.z, sa.w.x, sa.w.y, sa.w.z, sb.v.x, sb.v.y, sb.v.z, sb.w.x, sb.w.y, sb.w.z]);
+            let vel = Vec12::from_column_slice(&[
+                sa.v.x, sa.v.y, sa.v.z, sa.w.x, sa.w.y, sa.w.z, sb.v.x, sb.v.y, sb.v.z, sb.w.x,
+                sb.w.y, sb.w.z,
+            ]);
             -a.dot(&vel)
         } else {
             0.0
         };
         let kde = k * delta.powf(e);
-        let (cstep, _) = if ctx.damping { step(delta, 0.0, 0.0, d_max, c_max) } else { (0.0, 0.0) };
+        let (cstep, _) = if ctx.damping {
+            step(delta, 0.0, 0.0, d_max, c_max)
+        } else {
+            (0.0, 0.0)
+        };
         let fn_total = (kde + cstep * ddot).max(0.0);
         loads.energy += k * delta.powf(e + 1.0) / (e + 1.0);
         let jac = loads.want_jacobian;
@@ -154,7 +181,13 @@ impl ForceElement for AnalyticHertz {
         // friction at the point
         let mut f_fric = Vec3::zeros();
         let mut fric_jac = Mat3::zeros();
-        if let Some(fr) = &self.friction.map(|f| if ctx.stiction { f } else { f.without_stiction() }) {
+        if let Some(fr) = &self.friction.map(|f| {
+            if ctx.stiction {
+                f
+            } else {
+                f.without_stiction()
+            }
+        }) {
             let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
             let pt = Mat3::identity() - n * n.transpose();
             let (ft, j) = fr.force(fn_total, &(pt * vrel));
@@ -165,7 +198,17 @@ impl ForceElement for AnalyticHertz {
         }
         let xa = sa.pose.inverse_apply(&x);
         let na = sa.pose.r.transpose() * n;
-        out[..HERTZ_OUTPUTS.len()].copy_from_slice(&[fn_total, delta * 1e3, xa.x * 1e3, xa.y * 1e3, xa.z * 1e3, f_fric.norm(), na.x, na.y, na.z]);
+        out[..HERTZ_OUTPUTS.len()].copy_from_slice(&[
+            fn_total,
+            delta * 1e3,
+            xa.x * 1e3,
+            xa.y * 1e3,
+            xa.z * 1e3,
+            f_fric.norm(),
+            na.x,
+            na.y,
+            na.z,
+        ]);
         if !jac || fn_total <= 0.0 {
             return;
         }
@@ -190,7 +233,18 @@ impl ForceElement for AnalyticHertz {
             Loads::add_pair(&mut loads.d, [da, None], &dd);
         }
         if self.friction.is_some() {
-            add_friction_jacobians(loads, [da, db], [&ra, &rb], &f_fric, &fric_jac, &a, cstep, fn_total, k * e * delta.powf(e - 1.0), nn);
+            add_friction_jacobians(
+                loads,
+                [da, db],
+                [&ra, &rb],
+                &f_fric,
+                &fric_jac,
+                &a,
+                cstep,
+                fn_total,
+                k * e * delta.powf(e - 1.0),
+                nn,
+            );
         }
     }
 }

@@ -57,8 +57,15 @@ pub struct FoundationContact {
 }
 
 /// Output columns of an elastic-foundation contact.
-pub const EF_OUTPUTS: [&str; 7] =
-    ["force_N", "peak_pressure_MPa", "point_x_mm", "point_y_mm", "point_z_mm", "area_mm2", "elements"];
+pub const EF_OUTPUTS: [&str; 7] = [
+    "force_N",
+    "peak_pressure_MPa",
+    "point_x_mm",
+    "point_y_mm",
+    "point_z_mm",
+    "area_mm2",
+    "elements",
+];
 
 impl FoundationContact {
     /// Creates the contact (nearest-point distance, 1 mm skin).
@@ -96,7 +103,15 @@ impl FoundationContact {
         let mut p = vec![0.0; self.centres.len()];
         let sb = &ctx.states[self.body_b];
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        for h in self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None, 0.0) {
+        for h in self.search.hits(
+            &self.centres,
+            &self.target,
+            &self.target_com,
+            &rel,
+            &sb.pose.r,
+            None,
+            0.0,
+        ) {
             p[h.idx as usize] = self.modulus * h.depth;
         }
         p
@@ -121,7 +136,10 @@ impl ForceElement for FoundationContact {
     }
     fn clearance(&self, ctx: &EvalContext, below: f64) -> Option<f64> {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        Some(self.search.clearance(&self.centres, &self.target, &self.target_com, &rel, below))
+        Some(
+            self.search
+                .clearance(&self.centres, &self.target, &self.target_com, &rel, below),
+        )
     }
 
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
@@ -130,7 +148,15 @@ impl ForceElement for FoundationContact {
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        let hits = self.search.hits(&self.centres, &self.target, &self.target_com, &rel, &sb.pose.r, None, 0.0);
+        let hits = self.search.hits(
+            &self.centres,
+            &self.target,
+            &self.target_com,
+            &rel,
+            &sb.pose.r,
+            None,
+            0.0,
+        );
         let mut total = 0.0;
         let mut moment = Vec3::zeros();
         let mut peak: f64 = 0.0;
@@ -144,7 +170,11 @@ impl ForceElement for FoundationContact {
             let rb = x - sb.pose.p;
             let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
             let ddot = -h.n.dot(&vrel);
-            let (c, _) = if ctx.damping { step(h.depth, 0.0, 0.0, self.d_max, self.c_max) } else { (0.0, 0.0) };
+            let (c, _) = if ctx.damping {
+                step(h.depth, 0.0, 0.0, self.d_max, self.c_max)
+            } else {
+                (0.0, 0.0)
+            };
             let fmag = (kel * h.depth + c * ddot).max(0.0);
             loads.energy += 0.5 * kel * h.depth * h.depth;
             if fmag <= 0.0 {
@@ -161,7 +191,13 @@ impl ForceElement for FoundationContact {
             count += 1.0;
             let mut fric_jac = Mat3::zeros();
             let mut f_t = Vec3::zeros();
-            if let Some(fr) = &self.friction.map(|f| if ctx.stiction { f } else { f.without_stiction() }) {
+            if let Some(fr) = &self.friction.map(|f| {
+                if ctx.stiction {
+                    f
+                } else {
+                    f.without_stiction()
+                }
+            }) {
                 let pt = Mat3::identity() - h.n * h.n.transpose();
                 let (ft, jac) = fr.force(fmag, &(pt * vrel));
                 // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ

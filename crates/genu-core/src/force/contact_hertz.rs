@@ -47,13 +47,13 @@
 //! x = Σ w_k x_k against the tangential slip there.
 
 use super::friction::Friction;
+use super::search::{Hit, SampleSearch};
 use super::{Category, EvalContext, ForceElement};
 use crate::geometry::height_grid::{HeightGrid, WIDTH};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{point_jt, Mat12, PointSum, Vec12};
 use crate::mech::{Loads, Pose};
-use super::search::{Hit, SampleSearch};
 use smallvec::SmallVec;
 use std::sync::Mutex;
 
@@ -168,7 +168,18 @@ impl HertzContact {
         friction: Option<Friction>,
     ) -> HertzContact {
         let search = search.unwrap_or_else(|| Self::search_for(&grid));
-        HertzContact { name, body_a, grid, body_b, target, target_com, params, friction, search, state: Mutex::new(PeakState::default()) }
+        HertzContact {
+            name,
+            body_a,
+            grid,
+            body_b,
+            target,
+            target_com,
+            params,
+            friction,
+            search,
+            state: Mutex::new(PeakState::default()),
+        }
     }
 
     /// The candidate search over a grid's nodes: lists refreshed by flood fill across the
@@ -203,7 +214,11 @@ impl HertzContact {
             .find(|&h| h != u32::MAX);
         let q = self.target.query_near(&y, FAR, hint, true)?;
         hints[k] = q.face;
-        Some(NodeDepth { g: -q.sd, n: q.normal, h: q.hessian })
+        Some(NodeDepth {
+            g: -q.sd,
+            n: q.normal,
+            h: q.hessian,
+        })
     }
 
     /// The local maxima of the interpolated depth that matter: every node deeper than −`MARGIN`
@@ -212,9 +227,27 @@ impl HertzContact {
     /// where one lies within 1.5 nodes), and coinciding results are merged. The peaks' window
     /// nodes' depths are left in `st.memo`.
     fn peaks(&self, rel: &Pose, st: &mut PeakState) -> Peaks {
-        let PeakState { peaks: last, hints, seen, memo, g, stamp, hits, seeds } = st;
+        let PeakState {
+            peaks: last,
+            hints,
+            seen,
+            memo,
+            g,
+            stamp,
+            hits,
+            seeds,
+        } = st;
         // normals and Hessians in B's frame (the memo's), not turned to the world and back
-        self.search.hits_into(&self.grid.points, &self.target, &self.target_com, rel, &Mat3::identity(), Some(WINDOW), -MARGIN, hits);
+        self.search.hits_into(
+            &self.grid.points,
+            &self.target,
+            &self.target_com,
+            rel,
+            &Mat3::identity(),
+            Some(WINDOW),
+            -MARGIN,
+            hits,
+        );
         if hits.is_empty() {
             last.clear();
             return Peaks::new();
@@ -235,7 +268,11 @@ impl HertzContact {
         for h in hits.iter() {
             let k = h.idx as usize;
             seen[k] = stamp;
-            memo[k] = Some(NodeDepth { g: h.depth, n: h.n, h: h.h });
+            memo[k] = Some(NodeDepth {
+                g: h.depth,
+                n: h.n,
+                h: h.h,
+            });
             g[k] = h.depth;
         }
         // discrete maxima among the hits (ties broken by index), looked up by their stamps:
@@ -250,7 +287,12 @@ impl HertzContact {
             'nb: for di in -1..=1i64 {
                 for dj in -1..=1i64 {
                     let (a, b) = (i + di, j + dj);
-                    if (di, dj) == (0, 0) || a < 0 || b < 0 || a >= self.grid.nu as i64 || b >= nv as i64 {
+                    if (di, dj) == (0, 0)
+                        || a < 0
+                        || b < 0
+                        || a >= self.grid.nu as i64
+                        || b >= nv as i64
+                    {
                         continue;
                     }
                     let kn = a as usize * nv + b as usize;
@@ -264,7 +306,9 @@ impl HertzContact {
             }
             if is_max {
                 let node = [i as f64, j as f64];
-                let warm = last.iter().find(|p| (p[0] - node[0]).abs() <= 1.5 && (p[1] - node[1]).abs() <= 1.5);
+                let warm = last
+                    .iter()
+                    .find(|p| (p[0] - node[0]).abs() <= 1.5 && (p[1] - node[1]).abs() <= 1.5);
                 let seed = *warm.unwrap_or(&node);
                 // maxima warm-started from the same previous peak ascend alike: once
                 if !seeds.contains(&seed) {
@@ -283,7 +327,10 @@ impl HertzContact {
         let mut found = Peaks::new();
         for &s0 in seeds.iter() {
             let p = self.ascend(s0, &mut depth);
-            match found.iter_mut().find(|q| (q.s[0] - p.s[0]).abs() < 0.25 && (q.s[1] - p.s[1]).abs() < 0.25) {
+            match found
+                .iter_mut()
+                .find(|q| (q.s[0] - p.s[0]).abs() < 0.25 && (q.s[1] - p.s[1]).abs() < 0.25)
+            {
                 Some(q) if q.delta >= p.delta => {}
                 Some(q) => *q = p,
                 None => found.push(p),
@@ -304,7 +351,10 @@ impl HertzContact {
         s: [f64; 2],
         window: &mut Option<([usize; 2], [f64; WIDTH * WIDTH])>,
         depth: &mut impl FnMut(usize) -> f64,
-    ) -> ((f64, [f64; 2], [f64; 3]), crate::geometry::height_grid::Stencil) {
+    ) -> (
+        (f64, [f64; 2], [f64; 3]),
+        crate::geometry::height_grid::Stencil,
+    ) {
         let stn = self.grid.stencil(s);
         if window.as_ref().is_none_or(|w| w.0 != stn.first) {
             let mut vals = [0.0; WIDTH * WIDTH];
@@ -326,9 +376,17 @@ impl HertzContact {
                 r2[a] += stn.ddw[1][b] * gi;
             }
         }
-        let dot = |x: &[f64; WIDTH], y: &[f64; WIDTH]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+        let dot =
+            |x: &[f64; WIDTH], y: &[f64; WIDTH]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
         let (w, dw, ddw) = (&stn.w[0], &stn.dw[0], &stn.ddw[0]);
-        ((dot(w, &r0), [dot(dw, &r0), dot(w, &r1)], [dot(ddw, &r0), dot(dw, &r1), dot(w, &r2)]), stn)
+        (
+            (
+                dot(w, &r0),
+                [dot(dw, &r0), dot(w, &r1)],
+                [dot(ddw, &r0), dot(dw, &r1), dot(w, &r2)],
+            ),
+            stn,
+        )
     }
 
     /// Projected Newton ascent of ĝ from `s` (node units) to a local maximum.
@@ -349,13 +407,20 @@ impl HertzContact {
             match free {
                 [true, true] if huu < 0.0 && huu * hvv - huv * huv > 0.0 => {
                     let det = huu * hvv - huv * huv;
-                    ds = [-(hvv * g[0] - huv * g[1]) / det, -(-huv * g[0] + huu * g[1]) / det];
+                    ds = [
+                        -(hvv * g[0] - huv * g[1]) / det,
+                        -(-huv * g[0] + huu * g[1]) / det,
+                    ];
                 }
                 _ => {
                     for a in 0..2 {
                         if free[a] {
                             let haa = if a == 0 { huu } else { hvv };
-                            ds[a] = if haa < 0.0 { -g[a] / haa } else { g[a].signum() * 0.5 };
+                            ds[a] = if haa < 0.0 {
+                                -g[a] / haa
+                            } else {
+                                g[a].signum() * 0.5
+                            };
                         }
                     }
                 }
@@ -365,7 +430,10 @@ impl HertzContact {
                 // converged: ĝ would change by ≈ |G| len² < 1e-17 m (G ≈ h²/R ≈ 1e-5 m per
                 // node² for conforming surfaces), below the rounding of ĝ itself, where a trial
                 // could no longer be told from the current point; take the last step
-                let last = [(s[0] + ds[0]).clamp(0.0, hi[0]), (s[1] + ds[1]).clamp(0.0, hi[1])];
+                let last = [
+                    (s[0] + ds[0]).clamp(0.0, hi[0]),
+                    (s[1] + ds[1]).clamp(0.0, hi[1]),
+                ];
                 moved |= last != s;
                 s = last;
                 break;
@@ -377,7 +445,10 @@ impl HertzContact {
             let mut t = 1.0;
             let mut accepted = false;
             for _ in 0..30 {
-                let trial = [(s[0] + t * ds[0]).clamp(0.0, hi[0]), (s[1] + t * ds[1]).clamp(0.0, hi[1])];
+                let trial = [
+                    (s[0] + t * ds[0]).clamp(0.0, hi[0]),
+                    (s[1] + t * ds[1]).clamp(0.0, hi[1]),
+                ];
                 if trial == s {
                     break;
                 }
@@ -395,8 +466,17 @@ impl HertzContact {
                 break;
             }
         }
-        let ((delta, _, _), stencil) = if moved { self.interpolate(s, &mut window, depth) } else { (cur, self.grid.stencil(s)) };
-        Peak { s, delta, stencil, free }
+        let ((delta, _, _), stencil) = if moved {
+            self.interpolate(s, &mut window, depth)
+        } else {
+            (cur, self.grid.stencil(s))
+        };
+        Peak {
+            s,
+            delta,
+            stencil,
+            free,
+        }
     }
 }
 
@@ -414,7 +494,14 @@ pub(super) fn outer(m: &mut Mat12, s: f64, x: &Vec12, y: &Vec12, n: usize) {
 /// A peak's maximiser moving with the pose: `kk += f C G⁻¹ Cᵀ` over the axes `free` to move
 /// (C's rows `c`, G = [g_uu, g_uv, g_vv] = `gss`, where concave; f its share of the normal
 /// force).
-pub(super) fn add_maximiser_motion(kk: &mut Mat12, f: f64, c: &[Vec12; 2], gss: [f64; 3], free: [bool; 2], n: usize) {
+pub(super) fn add_maximiser_motion(
+    kk: &mut Mat12,
+    f: f64,
+    c: &[Vec12; 2],
+    gss: [f64; 3],
+    free: [bool; 2],
+    n: usize,
+) {
     match free {
         [true, true] => {
             let det = gss[0] * gss[2] - gss[1] * gss[1];
@@ -442,10 +529,23 @@ pub(super) fn add_maximiser_motion(kk: &mut Mat12, f: f64, c: &[Vec12; 2], gss: 
 /// derivative −K e δ^(e−1) ā, `dfn_dpos`) and on the slip velocity (`fric_jac`), for a friction
 /// force `f_fric` at lever `ra` of A (`rb` of B).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn add_friction_jacobians(loads: &mut Loads, [da, db]: [Option<usize>; 2], [ra, rb]: [&Vec3; 2], f_fric: &Vec3, fric_jac: &Mat3, abar: &Vec12, cstep: f64, fn_total: f64, dfn_dpos: f64, n: usize) {
+pub(super) fn add_friction_jacobians(
+    loads: &mut Loads,
+    [da, db]: [Option<usize>; 2],
+    [ra, rb]: [&Vec3; 2],
+    f_fric: &Vec3,
+    fric_jac: &Mat3,
+    abar: &Vec12,
+    cstep: f64,
+    fn_total: f64,
+    dfn_dpos: f64,
+    n: usize,
+) {
     let mut gc = Vec12::zeros();
-    gc.fixed_rows_mut::<6>(0).copy_from(&(point_jt(ra) * f_fric));
-    gc.fixed_rows_mut::<6>(6).copy_from(&(-(point_jt(rb) * f_fric)));
+    gc.fixed_rows_mut::<6>(0)
+        .copy_from(&(point_jt(ra) * f_fric));
+    gc.fixed_rows_mut::<6>(6)
+        .copy_from(&(-(point_jt(rb) * f_fric)));
     if *f_fric != Vec3::zeros() {
         if cstep != 0.0 {
             let mut df = Mat12::zeros();
@@ -493,12 +593,26 @@ impl ForceElement for HertzContact {
         let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
         let peaks = self.peaks(&rel, &mut st);
         drop(st);
-        Some(match peaks.iter().map(|p| p.delta).fold(f64::NEG_INFINITY, f64::max) {
-            d if d.is_finite() => -d,
-            // no node within MARGIN: the nodes' nearest approach (known if the search has just
-            // rebuilt its list here)
-            _ => self.search.nearest_at(&rel).unwrap_or_else(|| self.search.clearance(&self.grid.points, &self.target, &self.target_com, &rel, below)),
-        })
+        Some(
+            match peaks
+                .iter()
+                .map(|p| p.delta)
+                .fold(f64::NEG_INFINITY, f64::max)
+            {
+                d if d.is_finite() => -d,
+                // no node within MARGIN: the nodes' nearest approach (known if the search has just
+                // rebuilt its list here)
+                _ => self.search.nearest_at(&rel).unwrap_or_else(|| {
+                    self.search.clearance(
+                        &self.grid.points,
+                        &self.target,
+                        &self.target_com,
+                        &rel,
+                        below,
+                    )
+                }),
+            },
+        )
     }
 
     fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
@@ -551,20 +665,33 @@ impl ForceElement for HertzContact {
         let mut xc = Vec3::zeros();
         let mut nsum = Vec3::zeros();
         for (peak, &w_k) in peaks.iter().zip(&wk) {
-            let mut pp = P { w: w_k, a: Vec12::zeros(), c: [Vec12::zeros(); 2], gss: [0.0; 3], free: peak.free };
+            let mut pp = P {
+                w: w_k,
+                a: Vec12::zeros(),
+                c: [Vec12::zeros(); 2],
+                gss: [0.0; 3],
+                free: peak.free,
+            };
             // Σ c_i n_i, Σ c_i r_ai × n_i, Σ c_i r_bi × n_i for c = B_i, ∂_u B_i, ∂_v B_i: the
             // rows of a_k and C_k (B's lever only when B moves)
-            let (mut sn, mut sta, mut stb) = ([Vec3::zeros(); 3], [Vec3::zeros(); 3], [Vec3::zeros(); 3]);
+            let (mut sn, mut sta, mut stb) =
+                ([Vec3::zeros(); 3], [Vec3::zeros(); 3], [Vec3::zeros(); 3]);
             for a in 0..WIDTH {
                 for b in 0..WIDTH {
-                    let idx = self.grid.index(peak.stencil.first[0] + a, peak.stencil.first[1] + b);
+                    let idx = self
+                        .grid
+                        .index(peak.stencil.first[0] + a, peak.stencil.first[1] + b);
                     let depth = &st.memo[idx];
                     let (w, dw, hw) = peak.stencil.weight(a, b);
                     let ra = sa.pose.r * self.grid.points[idx];
                     let x = sa.pose.p + ra;
                     xc += w_k * w * x;
                     let Some(d) = depth else { continue };
-                    pp.gss = [pp.gss[0] + hw[0] * d.g, pp.gss[1] + hw[1] * d.g, pp.gss[2] + hw[2] * d.g];
+                    pp.gss = [
+                        pp.gss[0] + hw[0] * d.g,
+                        pp.gss[1] + hw[1] * d.g,
+                        pp.gss[2] + hw[2] * d.g,
+                    ];
                     let rb = x - sb.pose.p;
                     let n = if turned { rbm * d.n } else { d.n };
                     let ta = ra.cross(&n);
@@ -586,19 +713,38 @@ impl ForceElement for HertzContact {
                         // curvature stiffness only when the Jacobian is wanted)
                         if w != 0.0 {
                             if jac {
-                                let h = if turned { rbm * d.h * rbm.transpose() } else { d.h };
+                                let h = if turned {
+                                    rbm * d.h * rbm.transpose()
+                                } else {
+                                    d.h
+                                };
                                 unit_sum.add(&ra, &(w_k * w * n), &((w_k * w) * h));
                             } else {
                                 unit_sum.add_force(&ra, &(w_k * w * n));
                             }
                         }
                     } else {
-                        let h = if turned { rbm * d.h * rbm.transpose() } else { d.h };
-                        nodes.push(N { w: w_k * w, ra, rb, n, h });
+                        let h = if turned {
+                            rbm * d.h * rbm.transpose()
+                        } else {
+                            d.h
+                        };
+                        nodes.push(N {
+                            w: w_k * w,
+                            ra,
+                            rb,
+                            n,
+                            h,
+                        });
                     }
                 }
             }
-            let row = |m: usize| Vec12::from_column_slice(&[sn[m].x, sn[m].y, sn[m].z, sta[m].x, sta[m].y, sta[m].z, -sn[m].x, -sn[m].y, -sn[m].z, -stb[m].x, -stb[m].y, -stb[m].z]);
+            let row = |m: usize| {
+                Vec12::from_column_slice(&[
+                    sn[m].x, sn[m].y, sn[m].z, sta[m].x, sta[m].y, sta[m].z, -sn[m].x, -sn[m].y,
+                    -sn[m].z, -stb[m].x, -stb[m].y, -stb[m].z,
+                ])
+            };
             pp.a = row(0);
             pp.c = [row(1), row(2)];
             abar += w_k * pp.a;
@@ -607,13 +753,20 @@ impl ForceElement for HertzContact {
         // δ̇ = Σ_k w_k Σ_i B_i (−n_i · (v_A(x_i) − v_B(x_i))) = −ā · (v_A, ω_A, v_B, ω_B), as
         // n · (ω × r) = ω · (r × n)
         let ddot = if ctx.damping {
-            let vel = Vec12::from_column_slice(&[sa.v.x, sa.v.y, sa.v.z, sa.w.x, sa.w.y, sa.w.z, sb.v.x, sb.v.y, sb.v.z, sb.w.x, sb.w.y, sb.w.z]);
+            let vel = Vec12::from_column_slice(&[
+                sa.v.x, sa.v.y, sa.v.z, sa.w.x, sa.w.y, sa.w.z, sb.v.x, sb.v.y, sb.v.z, sb.w.x,
+                sb.w.y, sb.w.z,
+            ]);
             -abar.dot(&vel)
         } else {
             0.0
         };
         let kde = k * delta.powf(e);
-        let (cstep, _) = if ctx.damping { step(delta, 0.0, 0.0, d_max, c_max) } else { (0.0, 0.0) };
+        let (cstep, _) = if ctx.damping {
+            step(delta, 0.0, 0.0, d_max, c_max)
+        } else {
+            (0.0, 0.0)
+        };
         let fn_total = (kde + cstep * ddot).max(0.0);
         loads.energy += k * delta.powf(e + 1.0) / (e + 1.0);
         // node forces F w_k B_i n_i, with the nodes' curvature stiffness F w_k B_i H_i (H_i the
@@ -632,7 +785,13 @@ impl ForceElement for HertzContact {
         let mut f_fric = Vec3::zeros();
         let mut fric_jac = Mat3::zeros();
         let (rca, rcb) = (xc - sa.pose.p, xc - sb.pose.p);
-        if let Some(fr) = &self.friction.map(|f| if ctx.stiction { f } else { f.without_stiction() }) {
+        if let Some(fr) = &self.friction.map(|f| {
+            if ctx.stiction {
+                f
+            } else {
+                f.without_stiction()
+            }
+        }) {
             let vrel = sa.point_velocity(&rca) - sb.point_velocity(&rcb);
             let pt = Mat3::identity() - nbar * nbar.transpose();
             let vt = pt * vrel;
@@ -688,7 +847,18 @@ impl ForceElement for HertzContact {
         }
         if self.friction.is_some() {
             // the friction force scales with F_n
-            add_friction_jacobians(loads, [da, db], [&rca, &rcb], &f_fric, &fric_jac, &abar, cstep, fn_total, k * e * delta.powf(e - 1.0), n);
+            add_friction_jacobians(
+                loads,
+                [da, db],
+                [&rca, &rcb],
+                &f_fric,
+                &fric_jac,
+                &abar,
+                cstep,
+                fn_total,
+                k * e * delta.powf(e - 1.0),
+                n,
+            );
         }
     }
 }

@@ -31,13 +31,22 @@ impl Friction {
         if v <= self.v_static {
             step(v, 0.0, 0.0, self.v_static, self.mu_static)
         } else {
-            step(v, self.v_static, self.mu_static, self.v_dynamic, self.mu_dynamic)
+            step(
+                v,
+                self.v_static,
+                self.mu_static,
+                self.v_dynamic,
+                self.mu_dynamic,
+            )
         }
     }
 
     /// The same friction without its stiction peak (μ_s = μ_d): monotone in the slip speed.
     pub fn without_stiction(&self) -> Friction {
-        Friction { mu_static: self.mu_dynamic, ..*self }
+        Friction {
+            mu_static: self.mu_dynamic,
+            ..*self
+        }
     }
 
     /// Friction force for normal force `f_n` (N ≥ 0) and tangential slip `v_t` (m/s), and
@@ -62,7 +71,12 @@ mod tests {
 
     #[test]
     fn stiction_curve_and_jacobian() {
-        let fr = Friction { mu_static: 0.03, mu_dynamic: 0.01, v_static: 1e-3, v_dynamic: 1e-2 };
+        let fr = Friction {
+            mu_static: 0.03,
+            mu_dynamic: 0.01,
+            v_static: 1e-3,
+            v_dynamic: 1e-2,
+        };
         assert_eq!(fr.mu(0.0).0, 0.0);
         assert!((fr.mu(1e-3).0 - 0.03).abs() < 1e-15);
         assert!((fr.mu(0.5).0 - 0.01).abs() < 1e-15);

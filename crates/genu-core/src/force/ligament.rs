@@ -198,7 +198,8 @@ mod tests {
         // the integral is the antiderivative
         for eps in [0.01, 0.05, 0.06, 0.09] {
             let h = 1e-7;
-            let d = (tension_integral(k, el, eps + h) - tension_integral(k, el, eps - h)) / (2.0 * h);
+            let d =
+                (tension_integral(k, el, eps + h) - tension_integral(k, el, eps - h)) / (2.0 * h);
             assert!((d - tension(k, el, eps).0).abs() < 1e-5, "{eps}");
         }
         assert!((zero_load_length(103.0, 0.03) - 100.0).abs() < 1e-12);

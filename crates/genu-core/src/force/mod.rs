@@ -49,7 +49,12 @@ impl EvalContext<'_> {
     pub fn point(&self, a: &Attachment) -> (Vec3, Vec3, Option<usize>, Vec3) {
         let s = &self.states[a.body];
         let r = s.pose.r * a.local;
-        (s.pose.p + r, r, self.bodies[a.body].dof, s.point_velocity(&r))
+        (
+            s.pose.p + r,
+            r,
+            self.bodies[a.body].dof,
+            s.point_velocity(&r),
+        )
     }
 
     /// Pose of body `a`'s COM frame in body `b`'s COM frame (`b`-from-`a`).

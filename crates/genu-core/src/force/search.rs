@@ -22,7 +22,6 @@ use crate::math::{Mat3, Vec3};
 use crate::mech::Pose;
 use std::sync::{Arc, Mutex};
 
-
 /// How far (m) the full search of an empty list measures the samples' clearance.
 const FULL_FAR: f64 = 5e-3;
 
@@ -40,7 +39,9 @@ const MAX_CLUSTER_REFS: usize = 16;
 
 /// The angle θ of R R₀ᵀ, from ‖R − R₀‖_F = 2√2 sin(θ/2): |(R − R₀) x| ≤ θ |x|.
 fn rotation_angle(r: &Mat3, r0: &Mat3) -> f64 {
-    2.0 * ((r - r0).norm() / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin()
+    2.0 * ((r - r0).norm() / (2.0 * std::f64::consts::SQRT_2))
+        .min(1.0)
+        .asin()
 }
 
 /// The motion from a reference pose to the current one: a sample x moved by
@@ -165,7 +166,10 @@ impl SampleSearch {
             clusters: clusters.into_iter().map(|(_, r, m)| (r, m)).collect(),
             offsets: offsets.into(),
             centroid,
-            r_max: samples.iter().map(|s| (s - centroid).norm()).fold(0.0, f64::max),
+            r_max: samples
+                .iter()
+                .map(|s| (s - centroid).norm())
+                .fold(0.0, f64::max),
             neighbours: None,
             cache: Mutex::new(Cache::default()),
         }
@@ -221,10 +225,21 @@ impl SampleSearch {
     /// pushed (the list's own criterion; samples pushed before it fell are left for the caller
     /// to drop). Returns the smallest distance of the samples reached but not pushed.
     #[allow(clippy::too_many_arguments)]
-    fn fill(&self, nb: &[Vec<u32>], samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache, reach: f64, next: &mut Vec<(u32, u32, f64)>) -> f64 {
+    fn fill(
+        &self,
+        nb: &[Vec<u32>],
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        cache: &mut Cache,
+        reach: f64,
+        next: &mut Vec<(u32, u32, f64)>,
+    ) -> f64 {
         cache.seen.clear();
         cache.seen.resize(samples.len(), false);
-        let mut queue: Vec<(u32, Option<u32>)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
+        let mut queue: Vec<(u32, Option<u32>)> =
+            Vec::with_capacity(2 * cache.candidates.len() + 16);
         queue.extend(cache.candidates.iter().map(|&(i, h, _)| (i, Some(h))));
         for &(i, _) in &queue {
             cache.seen[i as usize] = true;
@@ -255,8 +270,19 @@ impl SampleSearch {
         beyond
     }
 
-    fn refresh(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) {
-        let mut reach = if cache.reach > 0.0 { cache.reach } else { self.skin };
+    fn refresh(
+        &self,
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        cache: &mut Cache,
+    ) {
+        let mut reach = if cache.reach > 0.0 {
+            cache.reach
+        } else {
+            self.skin
+        };
         let mut next: Vec<(u32, u32, f64)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
         if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
             let beyond = self.fill(nb, samples, target, com, rel, cache, reach, &mut next);
@@ -298,7 +324,17 @@ impl SampleSearch {
             let mut lbs = Vec::with_capacity(self.clusters.len());
             cache.sample_lb.resize(samples.len(), 0.0);
             for k in 0..self.clusters.len() {
-                lbs.push(self.scan_cluster(k, samples, target, com, rel, &mut cache.cluster_hints, &mut cache.sample_lb, &mut recent, &mut next));
+                lbs.push(self.scan_cluster(
+                    k,
+                    samples,
+                    target,
+                    com,
+                    rel,
+                    &mut cache.cluster_hints,
+                    &mut cache.sample_lb,
+                    &mut recent,
+                    &mut next,
+                ));
             }
             let clear = lbs.iter().copied().fold(f64::INFINITY, f64::min);
             margin = clear.clamp(0.0, FULL_FAR);
@@ -309,7 +345,9 @@ impl SampleSearch {
                 // the nearest is within `HOVER`, list those within the skin beyond it (every
                 // other sample is at least that far), else keep the measurements as the
                 // samples' bounds
-                let mut order: Vec<usize> = (0..lbs.len()).filter(|&k| lbs[k] < self.reach_beyond(HOVER)).collect();
+                let mut order: Vec<usize> = (0..lbs.len())
+                    .filter(|&k| lbs[k] < self.reach_beyond(HOVER))
+                    .collect();
                 order.sort_by(|&a, &b| lbs[a].total_cmp(&lbs[b]).then(a.cmp(&b)));
                 let mut near: Vec<(u32, u32, f64)> = Vec::new();
                 let mut nearest = f64::INFINITY;
@@ -325,7 +363,12 @@ impl SampleSearch {
                             continue;
                         }
                         let y = rel.apply(&samples[i as usize]) + com;
-                        if let Some(q) = target.query_near(&y, FULL_FAR, (hint != u32::MAX).then_some(hint), false) {
+                        if let Some(q) = target.query_near(
+                            &y,
+                            FULL_FAR,
+                            (hint != u32::MAX).then_some(hint),
+                            false,
+                        ) {
                             hint = q.face;
                             nearest = nearest.min(q.sd);
                             bound = self.reach_beyond(nearest.min(HOVER));
@@ -343,7 +386,10 @@ impl SampleSearch {
                         cache.sample_lb[i as usize] = cache.sample_lb[i as usize].max(sd);
                     }
                     for (lb, (_, members)) in lbs.iter_mut().zip(self.clusters.iter()) {
-                        *lb = members.iter().map(|&i| cache.sample_lb[i as usize]).fold(f64::INFINITY, f64::min);
+                        *lb = members
+                            .iter()
+                            .map(|&i| cache.sample_lb[i as usize])
+                            .fold(f64::INFINITY, f64::min);
                     }
                 }
             } else if !next.is_empty() {
@@ -361,7 +407,10 @@ impl SampleSearch {
         cache.nearest = if nearest <= margin { nearest } else { f64::NAN };
         let slack = |flat: f64| self.slack(target, flat);
         cache.ub = next.iter().map(|c| -c.2 + slack(c.2)).collect();
-        cache.lb_max = next.iter().map(|c| -c.2 - slack(c.2)).fold(f64::NEG_INFINITY, f64::max);
+        cache.lb_max = next
+            .iter()
+            .map(|c| -c.2 - slack(c.2))
+            .fold(f64::NEG_INFINITY, f64::max);
         cache.candidates = next;
         cache.reference = Some(*rel);
         cache.last_eval = Some(*rel);
@@ -376,7 +425,18 @@ impl SampleSearch {
     /// cluster's answer (`recent`; a hierarchy search out to radius + `FULL_FAR` costs tens of
     /// walks).
     #[allow(clippy::too_many_arguments)]
-    fn scan_cluster(&self, k: usize, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, hints: &mut [u32], sample_lb: &mut [f64], recent: &mut u32, next: &mut Vec<(u32, u32, f64)>) -> f64 {
+    fn scan_cluster(
+        &self,
+        k: usize,
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        hints: &mut [u32],
+        sample_lb: &mut [f64],
+        recent: &mut u32,
+        next: &mut Vec<(u32, u32, f64)>,
+    ) -> f64 {
         let ((radius, members), centre) = (&self.clusters[k], &self.centres[k]);
         let c = rel.apply(centre) + com;
         // every member is within its offset of the centre, and the distance is 1-Lipschitz
@@ -393,10 +453,19 @@ impl SampleSearch {
         if lb > radius + FULL_FAR {
             return from_centre(lb, sample_lb);
         }
-        let hint = if hints[k] != u32::MAX { hints[k] } else { *recent };
+        let hint = if hints[k] != u32::MAX {
+            hints[k]
+        } else {
+            *recent
+        };
         // a centre with no surface near still leaves the face its walk ended on: the next
         // search of this cluster walks from there, not from another cluster's answer
-        let (qc, end) = target.query_near_ending(&c, radius + FULL_FAR, (hint != u32::MAX).then_some(hint), false);
+        let (qc, end) = target.query_near_ending(
+            &c,
+            radius + FULL_FAR,
+            (hint != u32::MAX).then_some(hint),
+            false,
+        );
         if let Some(f) = end {
             hints[k] = f;
         }
@@ -434,15 +503,30 @@ impl SampleSearch {
     /// brought it within half the skin; the others carry their bounds, lowered by that
     /// displacement, to `rel`. Returns false when the list must be rebuilt: a sample came within
     /// the skin, or the clusters hold too many reference poses.
-    fn recheck_clusters(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, cache: &mut Cache) -> bool {
+    fn recheck_clusters(
+        &self,
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        cache: &mut Cache,
+    ) -> bool {
         let moves = moves_since(rel, &cache.cluster_poses);
         let half = 0.5 * self.skin;
         let mut here: Option<u8> = None;
         // walks start where the cluster's centre was nearest last time, or else from the last
         // answer (a hierarchy search out to radius + `FULL_FAR` costs tens of walks)
         let mut recent = u32::MAX;
-        let Cache { cluster_lb, cluster_ref, cluster_poses, cluster_hints, sample_lb, .. } = cache;
-        for (k, ((radius, members), centre)) in self.clusters.iter().zip(&self.centres).enumerate() {
+        let Cache {
+            cluster_lb,
+            cluster_ref,
+            cluster_poses,
+            cluster_hints,
+            sample_lb,
+            ..
+        } = cache;
+        for (k, ((radius, members), centre)) in self.clusters.iter().zip(&self.centres).enumerate()
+        {
             let m = &moves[cluster_ref[k] as usize];
             if carried(cluster_lb[k], m, centre, *radius) >= half {
                 continue;
@@ -470,7 +554,12 @@ impl SampleSearch {
             if near {
                 let c = rel.apply(centre) + com;
                 let start = if hint != u32::MAX { hint } else { recent };
-                let (qc, end) = target.query_near_ending(&c, radius + FULL_FAR, (start != u32::MAX).then_some(start), false);
+                let (qc, end) = target.query_near_ending(
+                    &c,
+                    radius + FULL_FAR,
+                    (start != u32::MAX).then_some(start),
+                    false,
+                );
                 if let Some(f) = end {
                     hint = f;
                 }
@@ -486,7 +575,12 @@ impl SampleSearch {
                         continue;
                     }
                     let y = rel.apply(&samples[i as usize]) + com;
-                    *b = match target.query_near(&y, FULL_FAR, (member_hint != u32::MAX).then_some(member_hint), false) {
+                    *b = match target.query_near(
+                        &y,
+                        FULL_FAR,
+                        (member_hint != u32::MAX).then_some(member_hint),
+                        false,
+                    ) {
                         Some(q) if q.sd < self.skin => return false,
                         Some(q) => {
                             member_hint = q.face;
@@ -497,7 +591,10 @@ impl SampleSearch {
                     };
                 }
             }
-            let clear = members.iter().map(|&i| sample_lb[i as usize]).fold(f64::INFINITY, f64::min);
+            let clear = members
+                .iter()
+                .map(|&i| sample_lb[i as usize])
+                .fold(f64::INFINITY, f64::min);
             cluster_hints[k] = hint;
             cluster_lb[k] = clear;
             cluster_ref[k] = r;
@@ -510,7 +607,8 @@ impl SampleSearch {
     /// sample is farther): what [`SampleSearch::clearance`] would measure, for free.
     pub fn nearest_at(&self, rel: &Pose) -> Option<f64> {
         let cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-        (cache.reference.as_ref() == Some(rel) && cache.nearest.is_finite()).then_some(cache.nearest)
+        (cache.reference.as_ref() == Some(rel) && cache.nearest.is_finite())
+            .then_some(cache.nearest)
     }
 
     /// The smallest signed distance of any sample to the target at relative pose `rel`
@@ -524,25 +622,41 @@ impl SampleSearch {
     /// beat the best distance found so far, until no cluster can. Queries reach only as far as
     /// the best distance so far, on both sides of the surface: a point that may lie deeper
     /// inside than that is measured to the full 5 mm.
-    pub fn clearance(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, below: f64) -> f64 {
+    pub fn clearance(
+        &self,
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        below: f64,
+    ) -> f64 {
         const FAR: f64 = 5e-3;
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
         // only distances below the best one so far matter: searching no farther than it (while
         // it is a clearance) keeps a failed walk's hierarchy fallback small; but a query's
         // reach bounds the distance on both sides of the surface, so a point whose lower bound
         // `lb` leaves it possibly deeper inside than `best` is searched to the full reach
-        let reach = |best: f64, lb: f64| if best > 0.0 && lb >= -best { best.min(FAR) } else { FAR };
+        let reach = |best: f64, lb: f64| {
+            if best > 0.0 && lb >= -best {
+                best.min(FAR)
+            } else {
+                FAR
+            }
+        };
         // a hovering list: every other sample was at least `margin` away at the list's pose and
         // has moved at most the bound since, so when that leaves them no chance the listed
         // samples alone give the answer
         if let (Some(r0), false) = (&cache.reference, cache.candidates.is_empty()) {
-            let moved = rotation_angle(&rel.r, &r0.r) * self.r_max + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm();
+            let moved = rotation_angle(&rel.r, &r0.r) * self.r_max
+                + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm();
             let others = cache.margin - moved;
             if others >= below {
                 let mut best = below;
                 for (i, hint, sd0) in cache.candidates.iter_mut() {
                     let y = rel.apply(&samples[*i as usize]) + com;
-                    if let Some(q) = target.query_near(&y, reach(best, *sd0 - moved), Some(*hint), false) {
+                    if let Some(q) =
+                        target.query_near(&y, reach(best, *sd0 - moved), Some(*hint), false)
+                    {
                         *hint = q.face;
                         best = best.min(q.sd);
                     }
@@ -560,7 +674,11 @@ impl SampleSearch {
         // that cannot be below `below`
         let far = cache.candidates.is_empty() && cache.cluster_lb.len() == self.clusters.len();
         let all_moves = moves_since(rel, &cache.cluster_poses);
-        let moves = if far { &all_moves[..cache.cluster_poses.len()] } else { &[] };
+        let moves = if far {
+            &all_moves[..cache.cluster_poses.len()]
+        } else {
+            &[]
+        };
         // the centres' reach beyond their radius (a centre that may lie deeper inside than
         // that is measured again below)
         let centre_reach = reach(below, 0.0);
@@ -568,7 +686,8 @@ impl SampleSearch {
         let mut order: Vec<(f64, f64, usize)> = Vec::with_capacity(self.clusters.len());
         let mut recent = u32::MAX;
         for (k, ((radius, _), centre)) in self.clusters.iter().zip(&self.centres).enumerate() {
-            if let Some(m) = moves.get(cache.cluster_ref.get(k).map_or(usize::MAX, |&r| r as usize)) {
+            if let Some(m) = moves.get(cache.cluster_ref.get(k).map_or(usize::MAX, |&r| r as usize))
+            {
                 if carried(cache.cluster_lb[k], m, centre, *radius) >= below {
                     continue;
                 }
@@ -578,8 +697,17 @@ impl SampleSearch {
             if outside > radius + centre_reach {
                 continue;
             }
-            let hint = if cache.cluster_hints[k] != u32::MAX { cache.cluster_hints[k] } else { recent };
-            let (qc, end) = target.query_near_ending(&c, radius + centre_reach, (hint != u32::MAX).then_some(hint), false);
+            let hint = if cache.cluster_hints[k] != u32::MAX {
+                cache.cluster_hints[k]
+            } else {
+                recent
+            };
+            let (qc, end) = target.query_near_ending(
+                &c,
+                radius + centre_reach,
+                (hint != u32::MAX).then_some(hint),
+                false,
+            );
             if let Some(f) = end {
                 cache.cluster_hints[k] = f;
             }
@@ -632,7 +760,16 @@ impl SampleSearch {
     /// candidate keeps an upper bound of its depth, valid at the last evaluation and inflated
     /// by the motion bound since; the deepest exact depth gives the lower bound of the maximum.
     #[allow(clippy::too_many_arguments)]
-    pub fn hits(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3, window: Option<f64>, min_depth: f64) -> Vec<Hit> {
+    pub fn hits(
+        &self,
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        rb: &Mat3,
+        window: Option<f64>,
+        min_depth: f64,
+    ) -> Vec<Hit> {
         let mut hits = Vec::new();
         self.hits_into(samples, target, com, rel, rb, window, min_depth, &mut hits);
         hits
@@ -640,14 +777,29 @@ impl SampleSearch {
 
     /// As [`SampleSearch::hits`], into `hits` (cleared first; no allocation once it has grown).
     #[allow(clippy::too_many_arguments)]
-    pub fn hits_into(&self, samples: &[Vec3], target: &Target, com: &Vec3, rel: &Pose, rb: &Mat3, window: Option<f64>, min_depth: f64, hits: &mut Vec<Hit>) {
+    pub fn hits_into(
+        &self,
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        rb: &Mat3,
+        window: Option<f64>,
+        min_depth: f64,
+        hits: &mut Vec<Hit>,
+    ) {
         hits.clear();
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
         // every sample moved at most θ r_max + |Δ centroid|
-        let bound = |r0: &Pose| rotation_angle(&rel.r, &r0.r) * self.r_max + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm();
+        let bound = |r0: &Pose| {
+            rotation_angle(&rel.r, &r0.r) * self.r_max
+                + (rel.apply(&self.centroid) - r0.apply(&self.centroid)).norm()
+        };
         let stale = match &cache.reference {
             None => true,
-            Some(_) if cache.candidates.is_empty() && !cache.cluster_lb.is_empty() => !self.recheck_clusters(samples, target, com, rel, &mut cache),
+            Some(_) if cache.candidates.is_empty() && !cache.cluster_lb.is_empty() => {
+                !self.recheck_clusters(samples, target, com, rel, &mut cache)
+            }
             Some(r0) => bound(r0) > 0.5 * cache.margin,
         };
         if stale {
@@ -658,7 +810,12 @@ impl SampleSearch {
         // deepest lower bound (the flat depth less the slack) shrinks by at most `e`
         let e = cache.last_eval.as_ref().map(bound).unwrap_or(0.0);
         cache.lb_max -= e;
-        let Cache { candidates, ub, lb_max, .. } = &mut *cache;
+        let Cache {
+            candidates,
+            ub,
+            lb_max,
+            ..
+        } = &mut *cache;
         let floor = window.map(|w| *lb_max - w).unwrap_or(f64::NEG_INFINITY);
         let mut deepest = f64::NEG_INFINITY;
         let slack = |flat: f64| self.slack(target, flat);
@@ -680,9 +837,19 @@ impl SampleSearch {
                     deepest = deepest.max(-q.flat - slack(q.flat));
                     if -q.sd > min_depth {
                         hits.push(if turned {
-                            Hit { idx: *i, depth: -q.sd, n: rb * q.normal, h: rb * q.hessian * rb.transpose() }
+                            Hit {
+                                idx: *i,
+                                depth: -q.sd,
+                                n: rb * q.normal,
+                                h: rb * q.hessian * rb.transpose(),
+                            }
                         } else {
-                            Hit { idx: *i, depth: -q.sd, n: q.normal, h: q.hessian }
+                            Hit {
+                                idx: *i,
+                                depth: -q.sd,
+                                n: q.normal,
+                                h: q.hessian,
+                            }
                         });
                     }
                 }
@@ -700,13 +867,20 @@ impl SampleSearch {
 fn cluster(points: &[Vec3], size: f64) -> Vec<(Vec3, f64, Vec<u32>)> {
     let mut map: std::collections::BTreeMap<[i64; 3], Vec<u32>> = std::collections::BTreeMap::new();
     for (i, p) in points.iter().enumerate() {
-        let key = [(p.x / size).floor() as i64, (p.y / size).floor() as i64, (p.z / size).floor() as i64];
+        let key = [
+            (p.x / size).floor() as i64,
+            (p.y / size).floor() as i64,
+            (p.z / size).floor() as i64,
+        ];
         map.entry(key).or_default().push(i as u32);
     }
     map.into_values()
         .map(|m| {
             let c = m.iter().map(|&i| points[i as usize]).sum::<Vec3>() / m.len() as f64;
-            let r = m.iter().map(|&i| (points[i as usize] - c).norm()).fold(0.0, f64::max);
+            let r = m
+                .iter()
+                .map(|&i| (points[i as usize] - c).norm())
+                .fold(0.0, f64::max);
             (c, r, m)
         })
         .collect()
@@ -724,7 +898,11 @@ mod tests {
         let mut nb = Vec::new();
         for i in 0..n {
             for j in 0..n {
-                pts.push(Vec3::new((i as f64 - 20.0) * 1e-3, 0.0, (j as f64 - 20.0) * 1e-3));
+                pts.push(Vec3::new(
+                    (i as f64 - 20.0) * 1e-3,
+                    0.0,
+                    (j as f64 - 20.0) * 1e-3,
+                ));
                 let mut v = Vec::new();
                 for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
                     let (a, b) = (i as i64 + di, j as i64 + dj);
@@ -747,7 +925,10 @@ mod tests {
     fn kept_lists_and_cluster_bounds_find_what_a_fresh_search_finds() {
         let (pts, nb) = plate();
         let radius = 20e-3;
-        let target = Target::Sphere { centre: Vec3::zeros(), radius };
+        let target = Target::Sphere {
+            centre: Vec3::zeros(),
+            radius,
+        };
         for smooth in [true, false] {
             let kept = SampleSearch::new(&pts, 50e-6, smooth).with_neighbours(nb.clone());
             let mut seen_hits = 0;
@@ -756,16 +937,49 @@ mod tests {
                 let t = k as f64 / 399.0;
                 // gap from +7 mm down to −40 µm at t = 0.5 and back; sliding ±6 mm; tilting
                 let gap = -40e-6 + 7.04e-3 * (2.0 * t - 1.0).powi(2);
-                let r = exp_so3(&Vec3::new(0.02 * (6.0 * t).sin(), 0.3 * t, 0.015 * (4.0 * t).cos()));
+                let r = exp_so3(&Vec3::new(
+                    0.02 * (6.0 * t).sin(),
+                    0.3 * t,
+                    0.015 * (4.0 * t).cos(),
+                ));
                 let slide = Vec3::new(6e-3 * (3.0 * t).sin(), 0.0, 2e-3 * t);
                 // the plate's centre sits `gap` below the sphere's bottom, shifted by `slide`
-                let rel = Pose { r, p: Vec3::new(0.0, -radius - gap, 0.0) + slide };
+                let rel = Pose {
+                    r,
+                    p: Vec3::new(0.0, -radius - gap, 0.0) + slide,
+                };
                 let fresh = SampleSearch::new(&pts, 50e-6, smooth).with_neighbours(nb.clone());
                 let (mut a, mut b) = (Vec::new(), Vec::new());
-                kept.hits_into(&pts, &target, &Vec3::zeros(), &rel, &Mat3::identity(), None, -20e-6, &mut a);
-                fresh.hits_into(&pts, &target, &Vec3::zeros(), &rel, &Mat3::identity(), None, -20e-6, &mut b);
-                let key = |h: &Vec<Hit>| h.iter().map(|x| (x.idx, x.depth.to_bits())).collect::<Vec<_>>();
-                assert_eq!(key(&a), key(&b), "smooth {smooth}, pose {k} (gap {gap:.2e} m)");
+                kept.hits_into(
+                    &pts,
+                    &target,
+                    &Vec3::zeros(),
+                    &rel,
+                    &Mat3::identity(),
+                    None,
+                    -20e-6,
+                    &mut a,
+                );
+                fresh.hits_into(
+                    &pts,
+                    &target,
+                    &Vec3::zeros(),
+                    &rel,
+                    &Mat3::identity(),
+                    None,
+                    -20e-6,
+                    &mut b,
+                );
+                let key = |h: &Vec<Hit>| {
+                    h.iter()
+                        .map(|x| (x.idx, x.depth.to_bits()))
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(
+                    key(&a),
+                    key(&b),
+                    "smooth {smooth}, pose {k} (gap {gap:.2e} m)"
+                );
                 seen_hits += a.len();
                 let cache = kept.cache.lock().unwrap();
                 far += (!cache.cluster_lb.is_empty()) as usize;
@@ -780,13 +994,20 @@ mod tests {
     /// The smallest flat signed distance of the samples at `rel`, by the hierarchy from every
     /// sample (distances beyond 5 mm unresolved).
     fn brute_clearance(pts: &[Vec3], sdf: &crate::geometry::query::MeshSdf, rel: &Pose) -> f64 {
-        pts.iter().filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false)).map(|q| q.sd).fold(f64::INFINITY, f64::min)
+        pts.iter()
+            .filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false))
+            .map(|q| q.sd)
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// A sphere of `radius` (m) faceted by `n_lat` latitude and 2 `n_lat` longitude steps, as a
     /// mesh target (and its distance structure, for brute-force checks).
-    fn faceted_sphere(radius: f64, n_lat: usize) -> (std::sync::Arc<crate::geometry::query::MeshSdf>, Target) {
-        let mesh = crate::geometry::primitives::ellipsoid_mesh(Vec3::repeat(radius), n_lat, 2 * n_lat);
+    fn faceted_sphere(
+        radius: f64,
+        n_lat: usize,
+    ) -> (std::sync::Arc<crate::geometry::query::MeshSdf>, Target) {
+        let mesh =
+            crate::geometry::primitives::ellipsoid_mesh(Vec3::repeat(radius), n_lat, 2 * n_lat);
         let sdf = std::sync::Arc::new(crate::geometry::query::MeshSdf::new(mesh, 60.0));
         (sdf.clone(), Target::Mesh(sdf))
     }
@@ -809,9 +1030,21 @@ mod tests {
             // pressing in to 0.3 mm at t = 0.5 while sliding 4 mm and tilting
             let gap = -0.3e-3 + 0.5e-3 * (2.0 * t - 1.0).powi(2);
             let r = exp_so3(&Vec3::new(0.01 * (5.0 * t).sin(), 0.2 * t, 0.01));
-            let rel = Pose { r, p: Vec3::new(4e-3 * t - 2e-3, -radius - gap, 1e-3 * t) };
+            let rel = Pose {
+                r,
+                p: Vec3::new(4e-3 * t - 2e-3, -radius - gap, 1e-3 * t),
+            };
             let mut hits = Vec::new();
-            kept.hits_into(&pts, &target, &Vec3::zeros(), &rel, &Mat3::identity(), None, -20e-6, &mut hits);
+            kept.hits_into(
+                &pts,
+                &target,
+                &Vec3::zeros(),
+                &rel,
+                &Mat3::identity(),
+                None,
+                -20e-6,
+                &mut hits,
+            );
             let got: Vec<(u32, u64)> = hits.iter().map(|h| (h.idx, h.depth.to_bits())).collect();
             // brute force: every sample, queried from scratch
             let want: Vec<(u32, u64)> = pts
@@ -827,7 +1060,11 @@ mod tests {
             for (a, b) in got.iter().zip(&want) {
                 let (da, db) = (f64::from_bits(a.1), f64::from_bits(b.1));
                 // the walk and the hierarchy may settle on neighbouring faces of one edge
-                assert!((da - db).abs() < 1e-9, "pose {k}, sample {}: {da} vs {db}", a.0);
+                assert!(
+                    (da - db).abs() < 1e-9,
+                    "pose {k}, sample {}: {da} vs {db}",
+                    a.0
+                );
                 deepest = deepest.max(da);
             }
         }
@@ -854,14 +1091,30 @@ mod tests {
             // (deeper, the walk's face is not always the nearest: its answer can be deeper by
             // a fraction of a micrometre at 1 mm in)
             let gap = 7e-3 - 7.3e-3 * t.min(1.0);
-            let r = exp_so3(&Vec3::new(0.03 * (5.0 * t).sin(), 0.2 * t, 0.02 * (3.0 * t).cos()));
-            Pose { r, p: Vec3::new(4e-3 * (2.0 * t).sin(), -radius - gap, 1e-3 * t) }
+            let r = exp_so3(&Vec3::new(
+                0.03 * (5.0 * t).sin(),
+                0.2 * t,
+                0.02 * (3.0 * t).cos(),
+            ));
+            Pose {
+                r,
+                p: Vec3::new(4e-3 * (2.0 * t).sin(), -radius - gap, 1e-3 * t),
+            }
         };
         let (mut far, mut hovering) = (0, 0);
         for k in 0..120 {
             let t = k as f64 / 119.0;
             let mut hits = Vec::new();
-            kept.hits_into(&pts, &target, &Vec3::zeros(), &pose(t), &Mat3::identity(), None, -20e-6, &mut hits);
+            kept.hits_into(
+                &pts,
+                &target,
+                &Vec3::zeros(),
+                &pose(t),
+                &Mat3::identity(),
+                None,
+                -20e-6,
+                &mut hits,
+            );
             // a little and well beyond the list's or the bounds' reach
             for dt in [0.002, 0.03, 0.1, 0.3] {
                 let rel = pose(t + dt);
@@ -875,12 +1128,25 @@ mod tests {
                     far += (c.candidates.is_empty() && !c.cluster_lb.is_empty()) as usize;
                     hovering += (!c.candidates.is_empty()) as usize;
                 }
-                for below in [f64::INFINITY, exact + 1e-4, exact + 1e-6, exact - 1e-6, 1e-4, -1e-3] {
+                for below in [
+                    f64::INFINITY,
+                    exact + 1e-4,
+                    exact + 1e-6,
+                    exact - 1e-6,
+                    1e-4,
+                    -1e-3,
+                ] {
                     let got = kept.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
                     if exact < below {
-                        assert!((got - exact).abs() < 1e-9, "pose {k} + {dt}, below {below}: {got} vs {exact}");
+                        assert!(
+                            (got - exact).abs() < 1e-9,
+                            "pose {k} + {dt}, below {below}: {got} vs {exact}"
+                        );
                     } else {
-                        assert!(got >= below - 1e-9, "pose {k} + {dt}, below {below}: {got} (exact {exact})");
+                        assert!(
+                            got >= below - 1e-9,
+                            "pose {k} + {dt}, below {below}: {got} (exact {exact})"
+                        );
                     }
                 }
             }
@@ -897,12 +1163,18 @@ mod tests {
         let radius = 20e-3;
         let (sdf, target) = faceted_sphere(radius, 60);
         let search = SampleSearch::new(&pts, 50e-6, true);
-        let rel = Pose { r: exp_so3(&Vec3::new(0.05, 0.1, -0.08)), p: Vec3::new(1e-3, -radius - 1.5e-3, -2e-3) };
+        let rel = Pose {
+            r: exp_so3(&Vec3::new(0.05, 0.1, -0.08)),
+            p: Vec3::new(1e-3, -radius - 1.5e-3, -2e-3),
+        };
         let exact = brute_clearance(&pts, &sdf, &rel);
         assert!(exact > 1.0e-3 && exact < 1.6e-3, "{exact}");
         for below in [f64::INFINITY, 10e-3, exact + 1e-4] {
             let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
-            assert!((got - exact).abs() < 1e-12, "below {below}: {got} vs {exact}");
+            assert!(
+                (got - exact).abs() < 1e-12,
+                "below {below}: {got} vs {exact}"
+            );
         }
         for below in [exact - 1e-6, 0.5e-3, 0.0, -1e-3] {
             let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
@@ -922,12 +1194,18 @@ mod tests {
         let radius = 20e-3;
         let (sdf, target) = faceted_sphere(radius, 60);
         let search = SampleSearch::new(&pts, 50e-6, true);
-        let rel = Pose { r: exp_so3(&Vec3::new(0.02, 0.1, -0.03)), p: Vec3::new(0.5e-3, -radius + 2.0e-3, 1e-3) };
+        let rel = Pose {
+            r: exp_so3(&Vec3::new(0.02, 0.1, -0.03)),
+            p: Vec3::new(0.5e-3, -radius + 2.0e-3, 1e-3),
+        };
         let exact = brute_clearance(&pts, &sdf, &rel);
         assert!(exact < -1.9e-3 && exact > -2.1e-3, "{exact}");
         for below in [1e-4, 1e-6, 0.0, -1e-3] {
             let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
-            assert!((got - exact).abs() < 2e-6, "below {below}: {got} vs {exact}");
+            assert!(
+                (got - exact).abs() < 2e-6,
+                "below {below}: {got} vs {exact}"
+            );
         }
     }
 }

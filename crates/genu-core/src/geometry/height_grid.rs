@@ -56,7 +56,11 @@ impl Stencil {
     pub fn weight(&self, a: usize, b: usize) -> (f64, [f64; 2], [f64; 3]) {
         let (wu, wv) = (self.w[0][a], self.w[1][b]);
         let (du, dv) = (self.dw[0][a], self.dw[1][b]);
-        (wu * wv, [du * wv, wu * dv], [self.ddw[0][a] * wv, du * dv, wu * self.ddw[1][b]])
+        (
+            wu * wv,
+            [du * wv, wu * dv],
+            [self.ddw[0][a] * wv, du * dv, wu * self.ddw[1][b]],
+        )
     }
 }
 
@@ -64,8 +68,18 @@ impl Stencil {
 fn bspline(t: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
     let (t2, t3, u) = (t * t, t * t * t, 1.0 - t);
     (
-        [u * u * u / 6.0, (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0, (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0, t3 / 6.0],
-        [-u * u / 2.0, (3.0 * t2 - 4.0 * t) / 2.0, (-3.0 * t2 + 2.0 * t + 1.0) / 2.0, t2 / 2.0],
+        [
+            u * u * u / 6.0,
+            (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0,
+            (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0,
+            t3 / 6.0,
+        ],
+        [
+            -u * u / 2.0,
+            (3.0 * t2 - 4.0 * t) / 2.0,
+            (-3.0 * t2 + 2.0 * t + 1.0) / 2.0,
+            t2 / 2.0,
+        ],
         [u, 3.0 * t - 2.0, 1.0 - 3.0 * t, t],
     )
 }
@@ -138,8 +152,20 @@ impl HeightGrid {
 
     /// Samples a height function: node (i, j) at `origin + i h u + j h v + height(i h, j h) dir`.
     #[allow(clippy::too_many_arguments)]
-    pub fn from_fn(origin: Vec3, u: Vec3, v: Vec3, dir: Vec3, nu: usize, nv: usize, spacing: f64, height: impl Fn(f64, f64) -> f64) -> HeightGrid {
-        assert!(nu >= Self::MIN_NODES && nv >= Self::MIN_NODES, "a height grid needs at least 6 × 6 nodes");
+    pub fn from_fn(
+        origin: Vec3,
+        u: Vec3,
+        v: Vec3,
+        dir: Vec3,
+        nu: usize,
+        nv: usize,
+        spacing: f64,
+        height: impl Fn(f64, f64) -> f64,
+    ) -> HeightGrid {
+        assert!(
+            nu >= Self::MIN_NODES && nv >= Self::MIN_NODES,
+            "a height grid needs at least 6 × 6 nodes"
+        );
         let mut points = Vec::with_capacity(nu * nv);
         for i in 0..nu {
             for j in 0..nv {
@@ -147,7 +173,13 @@ impl HeightGrid {
                 points.push(origin + a * u + b * v + height(a, b) * dir);
             }
         }
-        HeightGrid { nu, nv, spacing, points, outside: vec![false; nu * nv] }
+        HeightGrid {
+            nu,
+            nv,
+            spacing,
+            points,
+            outside: vec![false; nu * nv],
+        }
     }
 
     /// Samples the part of `mesh` facing `dir` (faces whose normal is within 84° of it) on a
@@ -189,23 +221,38 @@ impl HeightGrid {
         let mut height: Vec<Option<f64>> = vec![None; nu * nv];
         for &f in &facing {
             let tri = mesh.tri(f);
-            let q: Vec<[f64; 2]> = tri.iter().map(|p| [p.dot(&u) - lo[0], p.dot(&v) - lo[1]]).collect();
+            let q: Vec<[f64; 2]> = tri
+                .iter()
+                .map(|p| [p.dot(&u) - lo[0], p.dot(&v) - lo[1]])
+                .collect();
             let hgt: Vec<f64> = tri.iter().map(|p| p.dot(&dir)).collect();
-            let det = (q[1][0] - q[0][0]) * (q[2][1] - q[0][1]) - (q[2][0] - q[0][0]) * (q[1][1] - q[0][1]);
+            let det = (q[1][0] - q[0][0]) * (q[2][1] - q[0][1])
+                - (q[2][0] - q[0][0]) * (q[1][1] - q[0][1]);
             if det.abs() < 1e-30 {
                 continue;
             }
             let range = |k: usize| {
                 let mn = q.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) / spacing;
                 let mx = q.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) / spacing;
-                ((mn - 1e-6).ceil().max(0.0) as usize, ((mx + 1e-6).floor().max(0.0) as usize).min(if k == 0 { nu - 1 } else { nv - 1 }))
+                (
+                    (mn - 1e-6).ceil().max(0.0) as usize,
+                    ((mx + 1e-6).floor().max(0.0) as usize).min(if k == 0 {
+                        nu - 1
+                    } else {
+                        nv - 1
+                    }),
+                )
             };
             let ((i0, i1), (j0, j1)) = (range(0), range(1));
             for i in i0..=i1 {
                 for j in j0..=j1 {
                     let (x, y) = (i as f64 * spacing, j as f64 * spacing);
-                    let b1 = ((x - q[0][0]) * (q[2][1] - q[0][1]) - (q[2][0] - q[0][0]) * (y - q[0][1])) / det;
-                    let b2 = ((q[1][0] - q[0][0]) * (y - q[0][1]) - (x - q[0][0]) * (q[1][1] - q[0][1])) / det;
+                    let b1 = ((x - q[0][0]) * (q[2][1] - q[0][1])
+                        - (q[2][0] - q[0][0]) * (y - q[0][1]))
+                        / det;
+                    let b2 = ((q[1][0] - q[0][0]) * (y - q[0][1])
+                        - (x - q[0][0]) * (q[1][1] - q[0][1]))
+                        / det;
                     let b0 = 1.0 - b1 - b2;
                     if b0 < -1e-9 || b1 < -1e-9 || b2 < -1e-9 {
                         continue;
@@ -245,17 +292,28 @@ impl HeightGrid {
                 }
             }
             if !changed {
-                return Err("no grid node lies on the sampled surface (use a smaller grid_mm)".into());
+                return Err(
+                    "no grid node lies on the sampled surface (use a smaller grid_mm)".into(),
+                );
             }
         }
         let origin = lo[0] * u + lo[1] * v;
         let points = (0..nu * nv)
             .map(|k| {
                 let (i, j) = (k / nv, k % nv);
-                origin + (i as f64 * spacing) * u + (j as f64 * spacing) * v + height[k].unwrap_or(0.0) * dir
+                origin
+                    + (i as f64 * spacing) * u
+                    + (j as f64 * spacing) * v
+                    + height[k].unwrap_or(0.0) * dir
             })
             .collect();
-        Ok(HeightGrid { nu, nv, spacing, points, outside })
+        Ok(HeightGrid {
+            nu,
+            nv,
+            spacing,
+            points,
+            outside,
+        })
     }
 
     /// The grid with every point mapped by `f` (e.g. into a body's centre-of-mass frame).
@@ -275,7 +333,12 @@ impl HeightGrid {
     pub fn stencil(&self, s: [f64; 2]) -> Stencil {
         let (fu, wu, du, ddu) = axis(s[0].clamp(0.0, (self.nu - 1) as f64), self.nu);
         let (fv, wv, dv, ddv) = axis(s[1].clamp(0.0, (self.nv - 1) as f64), self.nv);
-        Stencil { first: [fu, fv], w: [wu, wv], dw: [du, dv], ddw: [ddu, ddv] }
+        Stencil {
+            first: [fu, fv],
+            w: [wu, wv],
+            dw: [du, dv],
+            ddw: [ddu, ddv],
+        }
     }
 }
 
@@ -284,8 +347,21 @@ mod tests {
     use super::*;
 
     /// Interpolates f at the nodes of a unit grid and evaluates at s.
-    fn interp(grid_n: usize, f: impl Fn(f64, f64) -> f64, s: [f64; 2]) -> (f64, [f64; 2], [f64; 3]) {
-        let g = HeightGrid::from_fn(Vec3::zeros(), Vec3::x(), Vec3::z(), Vec3::y(), grid_n, grid_n, 1.0, &f);
+    fn interp(
+        grid_n: usize,
+        f: impl Fn(f64, f64) -> f64,
+        s: [f64; 2],
+    ) -> (f64, [f64; 2], [f64; 3]) {
+        let g = HeightGrid::from_fn(
+            Vec3::zeros(),
+            Vec3::x(),
+            Vec3::z(),
+            Vec3::y(),
+            grid_n,
+            grid_n,
+            1.0,
+            &f,
+        );
         let st = g.stencil(s);
         let (mut v, mut d, mut h) = (0.0, [0.0; 2], [0.0; 3]);
         for a in 0..WIDTH {
@@ -303,12 +379,28 @@ mod tests {
     #[test]
     fn reproduces_quadratics_with_their_derivatives_everywhere_including_the_border() {
         let f = |x: f64, z: f64| 0.3 * x * x - 0.2 * x * z + 0.7 * z * z + 1.5 * x - 2.0 * z + 4.0;
-        for s in [[0.0, 0.0], [0.3, 2.7], [4.5, 1.25], [6.0, 6.0], [5.9, 0.1], [2.0, 3.0]] {
+        for s in [
+            [0.0, 0.0],
+            [0.3, 2.7],
+            [4.5, 1.25],
+            [6.0, 6.0],
+            [5.9, 0.1],
+            [2.0, 3.0],
+        ] {
             let (v, d, h) = interp(7, f, s);
             let (x, z) = (s[0], s[1]);
             assert!((v - f(x, z)).abs() < 1e-12, "{s:?}: {v} vs {}", f(x, z));
-            assert!((d[0] - (0.6 * x - 0.2 * z + 1.5)).abs() < 1e-12 && (d[1] - (-0.2 * x + 1.4 * z - 2.0)).abs() < 1e-12, "{s:?}: {d:?}");
-            assert!((h[0] - 0.6).abs() < 1e-12 && (h[1] + 0.2).abs() < 1e-12 && (h[2] - 1.4).abs() < 1e-12, "{s:?}: {h:?}");
+            assert!(
+                (d[0] - (0.6 * x - 0.2 * z + 1.5)).abs() < 1e-12
+                    && (d[1] - (-0.2 * x + 1.4 * z - 2.0)).abs() < 1e-12,
+                "{s:?}: {d:?}"
+            );
+            assert!(
+                (h[0] - 0.6).abs() < 1e-12
+                    && (h[1] + 0.2).abs() < 1e-12
+                    && (h[2] - 1.4).abs() < 1e-12,
+                "{s:?}: {h:?}"
+            );
         }
     }
 
@@ -319,9 +411,15 @@ mod tests {
             let eps = 1e-9;
             let (_, d_lo, h_lo) = interp(8, f, [s[0] - eps, s[1]]);
             let (_, d_hi, h_hi) = interp(8, f, [s[0] + eps, s[1]]);
-            assert!((d_lo[0] - d_hi[0]).abs() < 1e-7 && (d_lo[1] - d_hi[1]).abs() < 1e-7, "{d_lo:?} {d_hi:?}");
+            assert!(
+                (d_lo[0] - d_hi[0]).abs() < 1e-7 && (d_lo[1] - d_hi[1]).abs() < 1e-7,
+                "{d_lo:?} {d_hi:?}"
+            );
             for k in 0..3 {
-                assert!((h_lo[k] - h_hi[k]).abs() < 1e-6, "{s:?}: Hessian {h_lo:?} vs {h_hi:?}");
+                assert!(
+                    (h_lo[k] - h_hi[k]).abs() < 1e-6,
+                    "{s:?}: Hessian {h_lo:?} vs {h_hi:?}"
+                );
             }
         }
     }
@@ -331,7 +429,11 @@ mod tests {
         let f = |x: f64, z: f64| 0.05 * x * x * x - 0.1 * x * z * z + 0.02 * z * z * z + x * z;
         for s in [[2.3, 3.7], [4.5, 4.25], [3.0, 2.0]] {
             let (v, _, _) = interp(9, f, s);
-            assert!((v - f(s[0], s[1])).abs() < 1e-12, "{s:?}: {v} vs {}", f(s[0], s[1]));
+            assert!(
+                (v - f(s[0], s[1])).abs() < 1e-12,
+                "{s:?}: {v} vs {}",
+                f(s[0], s[1])
+            );
         }
     }
 
@@ -339,7 +441,10 @@ mod tests {
     fn samples_a_mesh_at_its_vertices_and_extends_beyond_the_outline() {
         // a triangle-strip plane y = 0.01 + 0.1 x over [0, 5] × [0, 5] mm (u = x, v = −z … any)
         let h = 1e-3;
-        let mut m = TriMesh { vertices: vec![], faces: vec![] };
+        let mut m = TriMesh {
+            vertices: vec![],
+            faces: vec![],
+        };
         for i in 0..=5 {
             for k in 0..=5 {
                 let (x, z) = (i as f64 * h, k as f64 * h);
@@ -348,7 +453,12 @@ mod tests {
         }
         for i in 0..5u32 {
             for k in 0..5u32 {
-                let (a, b, c, d) = (i * 6 + k, (i + 1) * 6 + k, (i + 1) * 6 + k + 1, i * 6 + k + 1);
+                let (a, b, c, d) = (
+                    i * 6 + k,
+                    (i + 1) * 6 + k,
+                    (i + 1) * 6 + k + 1,
+                    i * 6 + k + 1,
+                );
                 m.faces.push([a, c, b]);
                 m.faces.push([a, d, c]);
             }

@@ -149,7 +149,10 @@ impl ImplantParams {
 
     /// Coronal and sagittal (distal) conformity ratios R_femur / R_insert.
     pub fn conformity(&self) -> (f64, f64) {
-        (self.coronal_radius / self.insert_coronal_radius, self.distal_radius / self.insert_sagittal_radius)
+        (
+            self.coronal_radius / self.insert_coronal_radius,
+            self.distal_radius / self.insert_sagittal_radius,
+        )
     }
 
     /// Height of the insert's articular surface above the tray (mm) at tibia (x, z).
@@ -169,7 +172,8 @@ impl ImplantParams {
 
     /// One closed condyle shell.
     pub fn condyle(&self, side: Side) -> TriMesh {
-        let n_phi = ((self.posterior_angle - self.anterior_angle) / self.profile_step_deg).round() as usize;
+        let n_phi =
+            ((self.posterior_angle - self.anterior_angle) / self.profile_step_deg).round() as usize;
         let nc = self.coronal_segments;
         let psi_max = (self.condyle_width / 2.0 / self.coronal_radius).asin();
         let zc = side.sign() * self.condyle_spacing / 2.0;
@@ -179,13 +183,21 @@ impl ImplantParams {
         // thickness inwards, reversed; the sides run straight inwards from the edges' ends
         // (no rounding for a radius outside (0, R_c) or an end angle not beyond the arc's)
         let beta_end = self.edge_end_angle.to_radians();
-        let rounded = self.edge_radius > 0.0 && self.edge_radius < rc && beta_end > psi_max + 1e-9 && self.edge_segments > 0;
-        let (re, ke) = if rounded { (self.edge_radius, self.edge_segments) } else { (0.0, 0) };
+        let rounded = self.edge_radius > 0.0
+            && self.edge_radius < rc
+            && beta_end > psi_max + 1e-9
+            && self.edge_segments > 0;
+        let (re, ke) = if rounded {
+            (self.edge_radius, self.edge_segments)
+        } else {
+            (0.0, 0)
+        };
         let n_outer = nc + 1 + 2 * ke;
         let ring = 2 * n_outer;
         let mut vertices = Vec::with_capacity((n_phi + 1) * ring);
         for i in 0..=n_phi {
-            let phi = self.anterior_angle + (self.posterior_angle - self.anterior_angle) * i as f64 / n_phi as f64;
+            let phi = self.anterior_angle
+                + (self.posterior_angle - self.anterior_angle) * i as f64 / n_phi as f64;
             let ((cx, cy), (nx, ny)) = self.profile(phi);
             let c = Vec3::new(cx, cy, zc);
             let n = Vec3::new(nx, ny, 0.0);
@@ -287,7 +299,10 @@ impl ImplantParams {
         let nb = boundary.len();
         let n_top = faces.len();
         for b in 0..nb {
-            let (t0, t1) = (top(boundary[b].0, boundary[b].1), top(boundary[(b + 1) % nb].0, boundary[(b + 1) % nb].1));
+            let (t0, t1) = (
+                top(boundary[b].0, boundary[b].1),
+                top(boundary[(b + 1) % nb].0, boundary[(b + 1) % nb].1),
+            );
             let (b0, b1) = (base + b as u32, base + ((b + 1) % nb) as u32);
             faces.push([t0, b0, b1]);
             faces.push([t0, b1, t1]);
@@ -338,7 +353,12 @@ pub fn femur_bone(p: &ImplantParams) -> TriMesh {
     let to_y = Mat3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
     let mut m = cylinder_mesh(14e-3, 20e-3, 220e-3, 32).transformed(&to_y, &Vec3::zeros());
     let (dx, dy) = p.distal_centre();
-    m.append(&ellipsoid_mesh(Vec3::new(30e-3, 26e-3, 38e-3), 16, 32).transformed(&Mat3::identity(), &Vec3::new(dx * 0.3e-3, (dy + 6.0) * 1e-3, 0.0)));
+    m.append(
+        &ellipsoid_mesh(Vec3::new(30e-3, 26e-3, 38e-3), 16, 32).transformed(
+            &Mat3::identity(),
+            &Vec3::new(dx * 0.3e-3, (dy + 6.0) * 1e-3, 0.0),
+        ),
+    );
     m
 }
 
@@ -346,8 +366,16 @@ pub fn femur_bone(p: &ImplantParams) -> TriMesh {
 pub fn tibia_bone(p: &ImplantParams) -> TriMesh {
     let to_y = Mat3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
     let mut m = cylinder_mesh(13e-3, -300e-3, -40e-3, 32).transformed(&to_y, &Vec3::zeros());
-    m.append(&ellipsoid_mesh(Vec3::new(p.insert_ap * 0.5e-3, 22e-3, p.insert_ml * 0.5e-3), 16, 32).transformed(&Mat3::identity(), &Vec3::new(0.0, -26e-3, 0.0)));
-    let fib = cylinder_mesh(6e-3, -280e-3, -25e-3, 16).transformed(&to_y, &Vec3::new(-15e-3, 0.0, -36e-3));
+    m.append(
+        &ellipsoid_mesh(
+            Vec3::new(p.insert_ap * 0.5e-3, 22e-3, p.insert_ml * 0.5e-3),
+            16,
+            32,
+        )
+        .transformed(&Mat3::identity(), &Vec3::new(0.0, -26e-3, 0.0)),
+    );
+    let fib = cylinder_mesh(6e-3, -280e-3, -25e-3, 16)
+        .transformed(&to_y, &Vec3::new(-15e-3, 0.0, -36e-3));
     m.append(&fib);
     m
 }
@@ -371,12 +399,22 @@ mod tests {
         // the rounded edges widen each condyle beyond its 24 mm articular arc: (R_c − r_e)
         // sin ψ_max + r_e sin β_end = 15 · 0.6 + 5 sin 58° = 13.24 mm each side of its centre;
         // sharp, 12 mm
-        for (edge, ml) in [(5.0, 44.0 + 2.0 * (9.0 + 5.0 * 58f64.to_radians().sin())), (0.0, 44.0 + 24.0)] {
-            let f = ImplantParams { edge_radius: edge, ..p.clone() }.femoral_component();
+        for (edge, ml) in [
+            (5.0, 44.0 + 2.0 * (9.0 + 5.0 * 58f64.to_radians().sin())),
+            (0.0, 44.0 + 24.0),
+        ] {
+            let f = ImplantParams {
+                edge_radius: edge,
+                ..p.clone()
+            }
+            .femoral_component();
             f.check_closed(Path::new("femoral component")).unwrap();
             let (lo, hi) = f.bounding_box().unwrap();
             let ml_mm = (hi.z - lo.z) * 1e3;
-            assert!((ml_mm - ml).abs() < 0.01, "edge radius {edge} mm: ML width {ml_mm} mm");
+            assert!(
+                (ml_mm - ml).abs() < 0.01,
+                "edge radius {edge} mm: ML width {ml_mm} mm"
+            );
         }
         // profile is tangent-continuous at the transition
         let (a, na) = p.profile(p.transition_angle - 1e-9);
@@ -404,11 +442,24 @@ mod tests {
         let outer = &m.vertices[ring * 40..ring * 40 + n_outer];
         let turns: Vec<f64> = outer
             .windows(3)
-            .map(|w| ((w[1] - w[0]).normalize().dot(&(w[2] - w[1]).normalize())).clamp(-1.0, 1.0).acos().to_degrees())
+            .map(|w| {
+                ((w[1] - w[0]).normalize().dot(&(w[2] - w[1]).normalize()))
+                    .clamp(-1.0, 1.0)
+                    .acos()
+                    .to_degrees()
+            })
             .collect();
-        let psi_max = (p.condyle_width / 2.0 / p.coronal_radius).asin().to_degrees();
-        let (arc_step, edge_step) = (2.0 * psi_max / p.coronal_segments as f64, (p.edge_end_angle - psi_max) / p.edge_segments as f64);
-        assert!(turns.iter().all(|&t| t < 1.5 * arc_step.max(edge_step)), "{turns:?} (arc {arc_step}°, edge {edge_step}°)");
+        let psi_max = (p.condyle_width / 2.0 / p.coronal_radius)
+            .asin()
+            .to_degrees();
+        let (arc_step, edge_step) = (
+            2.0 * psi_max / p.coronal_segments as f64,
+            (p.edge_end_angle - psi_max) / p.edge_segments as f64,
+        );
+        assert!(
+            turns.iter().all(|&t| t < 1.5 * arc_step.max(edge_step)),
+            "{turns:?} (arc {arc_step}°, edge {edge_step}°)"
+        );
         let total: f64 = turns.iter().sum::<f64>() + edge_step;
         assert!((total - 2.0 * p.edge_end_angle).abs() < 1e-6, "{total}°");
         // the face normals of the first edge segment and of the side wall beside it
@@ -419,6 +470,9 @@ mod tests {
         let (edge, wall) = (normal(2 * (40 * ring)), normal(2 * (40 * ring + ring - 1)));
         let crease = edge.dot(&wall).clamp(-1.0, 1.0).acos().to_degrees();
         let want = 90.0 - p.edge_end_angle + edge_step / 2.0;
-        assert!((crease - want).abs() < 0.1 && crease > 30.0, "wall to edge {crease}° (expected {want}°)");
+        assert!(
+            (crease - want).abs() < 0.1 && crease > 30.0,
+            "wall to edge {crease}° (expected {want}°)"
+        );
     }
 }

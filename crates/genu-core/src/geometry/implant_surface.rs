@@ -71,7 +71,10 @@ impl CondyleSurface {
         let psi_max = (p.condyle_width / 2.0 / p.coronal_radius).asin();
         let beta_end = p.edge_end_angle.to_radians();
         // as the mesh: no rounding for a radius outside (0, R_c) or an end not beyond the arc
-        let rounded = p.edge_radius > 0.0 && p.edge_radius < p.coronal_radius && beta_end > psi_max + 1e-9 && p.edge_segments > 0;
+        let rounded = p.edge_radius > 0.0
+            && p.edge_radius < p.coronal_radius
+            && beta_end > psi_max + 1e-9
+            && p.edge_segments > 0;
         CondyleSurface {
             zc: side.sign() * p.condyle_spacing / 2.0 * mm,
             distal: ((dx * mm, dy * mm), p.distal_radius * mm),
@@ -89,7 +92,11 @@ impl CondyleSurface {
         // the arc: by the profile angle φ = atan2(−dx, −dy) about the distal centre
         let ((cx, cy), _) = self.distal;
         let phi = (-(p.x - cx)).atan2(-(p.y - cy));
-        let ((cx, cy), r) = if phi <= self.transition { self.distal } else { self.posterior };
+        let ((cx, cy), r) = if phi <= self.transition {
+            self.distal
+        } else {
+            self.posterior
+        };
         let (dx, dy) = (p.x - cx, p.y - cy);
         let rho = (dx * dx + dy * dy).sqrt();
         let e_rho = Vec3::new(dx / rho, dy / rho, 0.0);
@@ -105,13 +112,23 @@ impl CondyleSurface {
         let piece = if aw.atan2(rho - rho0) <= self.psi_max {
             Some(((rho0, 0.0), rc))
         } else {
-            let f = (rho0 + (rc - re) * self.psi_max.cos(), (rc - re) * self.psi_max.sin());
+            let f = (
+                rho0 + (rc - re) * self.psi_max.cos(),
+                (rc - re) * self.psi_max.sin(),
+            );
             if (aw - f.1).atan2(rho - f.0) <= self.beta_end {
                 Some((f, re))
             } else {
-                let end = (f.0 + re * self.beta_end.cos(), f.1 + re * self.beta_end.sin());
+                let end = (
+                    f.0 + re * self.beta_end.cos(),
+                    f.1 + re * self.beta_end.sin(),
+                );
                 // beside the wall (the plane |w| = w_E inwards of the end), or at the end
-                if rho <= end.0 { None } else { Some((end, 0.0)) }
+                if rho <= end.0 {
+                    None
+                } else {
+                    Some((end, 0.0))
+                }
             }
         };
         match piece {
@@ -122,11 +139,19 @@ impl CondyleSurface {
                 let normal = ur * e_rho + sw * uw * e_z;
                 let t = -uw * e_rho + sw * ur * e_z;
                 let hessian = t * t.transpose() / l + e_t * e_t.transpose() * (ur / rho);
-                Distance { sd: l - radius, normal, hessian }
+                Distance {
+                    sd: l - radius,
+                    normal,
+                    hessian,
+                }
             }
             None => {
                 let end_w = (rc - re) * self.psi_max.sin() + re * self.beta_end.sin();
-                Distance { sd: aw - end_w, normal: sw * e_z, hessian: Mat3::zeros() }
+                Distance {
+                    sd: aw - end_w,
+                    normal: sw * e_z,
+                    hessian: Mat3::zeros(),
+                }
             }
         }
     }
@@ -221,7 +246,12 @@ pub struct Deepest {
 }
 
 /// The depth field at `s` (see [`Field`]); `t` maps the insert's frame to the femur's (m).
-pub fn depth_field(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, s: [f64; 2]) -> Field {
+pub fn depth_field(
+    c: &CondyleSurface,
+    ins: &InsertSurface,
+    t: &crate::mech::Pose,
+    s: [f64; 2],
+) -> Field {
     let (h, hx, hz, hxx, hzz) = ins.height(s[0], s[1]);
     let point = Vec3::new(s[0], h, s[1]);
     let q = c.distance(&t.apply(&point));
@@ -231,8 +261,20 @@ pub fn depth_field(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pos
     let ty = t.r * Vec3::y();
     let (hu, hv) = (hs * xu, hs * xv);
     let grad = [-n.dot(&xu), -n.dot(&xv)];
-    let hess = [-(xu.dot(&hu) + hxx * n.dot(&ty)), -xu.dot(&hv), -(xv.dot(&hv) + hzz * n.dot(&ty))];
-    Field { depth: -q.sd, grad, hess, point, normal: n, curvature: hs, tangents: [xu, xv] }
+    let hess = [
+        -(xu.dot(&hu) + hxx * n.dot(&ty)),
+        -xu.dot(&hv),
+        -(xv.dot(&hv) + hzz * n.dot(&ty)),
+    ];
+    Field {
+        depth: -q.sd,
+        grad,
+        hess,
+        point,
+        normal: n,
+        curvature: hs,
+        tangents: [xu, xv],
+    }
 }
 
 /// The deepest penetration from the start `seed` (m, the insert's frame) within the half's
@@ -242,26 +284,50 @@ pub fn depth_field(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pos
 /// until g no longer rises or the step falls below 1 nm; that last step is taken (Newton's
 /// quadratic convergence leaves the maximiser within about 1e-18 m of it) and the field
 /// evaluated there. `t` maps the insert's frame to the femur's (m).
-pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, seed: [f64; 2]) -> Deepest {
+pub fn deepest(
+    c: &CondyleSurface,
+    ins: &InsertSurface,
+    t: &crate::mech::Pose,
+    seed: [f64; 2],
+) -> Deepest {
     let (lo, hi) = (ins.lo, ins.hi);
     let clamp = |s: [f64; 2]| [s[0].clamp(lo[0], hi[0]), s[1].clamp(lo[1], hi[1])];
     let mut s = clamp(seed);
     let mut f = depth_field(c, ins, t, s);
     let mut evaluations = 1;
-    let held_at = |s: [f64; 2], g: [f64; 2]| [0, 1].map(|i| (s[i] <= lo[i] && g[i] < 0.0) || (s[i] >= hi[i] && g[i] > 0.0));
+    let held_at = |s: [f64; 2], g: [f64; 2]| {
+        [0, 1].map(|i| (s[i] <= lo[i] && g[i] < 0.0) || (s[i] >= hi[i] && g[i] > 0.0))
+    };
     for _ in 0..50 {
         let (g, [guu, guv, gvv]) = (f.grad, f.hess);
         let mut step = match held_at(s, g) {
             [false, false] => {
                 let det = guu * gvv - guv * guv;
                 if guu < 0.0 && det > 0.0 {
-                    [-(gvv * g[0] - guv * g[1]) / det, -(guu * g[1] - guv * g[0]) / det]
+                    [
+                        -(gvv * g[0] - guv * g[1]) / det,
+                        -(guu * g[1] - guv * g[0]) / det,
+                    ]
                 } else {
                     [c.coronal_radius * g[0], c.coronal_radius * g[1]]
                 }
             }
-            [true, false] => [0.0, if gvv < 0.0 { -g[1] / gvv } else { c.coronal_radius * g[1] }],
-            [false, true] => [if guu < 0.0 { -g[0] / guu } else { c.coronal_radius * g[0] }, 0.0],
+            [true, false] => [
+                0.0,
+                if gvv < 0.0 {
+                    -g[1] / gvv
+                } else {
+                    c.coronal_radius * g[1]
+                },
+            ],
+            [false, true] => [
+                if guu < 0.0 {
+                    -g[0] / guu
+                } else {
+                    c.coronal_radius * g[0]
+                },
+                0.0,
+            ],
             [true, true] => break,
         };
         let len = (step[0] * step[0] + step[1] * step[1]).sqrt();
@@ -300,7 +366,12 @@ pub fn deepest(c: &CondyleSurface, ins: &InsertSurface, t: &crate::mech::Pose, s
             break;
         }
     }
-    Deepest { field: f, s, held: held_at(s, f.grad), evaluations }
+    Deepest {
+        field: f,
+        s,
+        held: held_at(s, f.grad),
+        evaluations,
+    }
 }
 
 #[cfg(test)]
@@ -314,7 +385,11 @@ mod tests {
         let mut pts = Vec::new();
         for i in 0..23 {
             let phi = (-30.0 + 7.0 * i as f64).to_radians();
-            let ((cx, cy), r) = if phi <= s.transition { s.distal } else { s.posterior };
+            let ((cx, cy), r) = if phi <= s.transition {
+                s.distal
+            } else {
+                s.posterior
+            };
             let n = Vec3::new(-phi.sin(), -phi.cos(), 0.0);
             for k in 0..9 {
                 // across the arc and out onto the edges
@@ -341,18 +416,33 @@ mod tests {
             let s = CondyleSurface::new(&p, side);
             let mesh = MeshSdf::new(p.condyle(side), 30.0);
             let sagitta = p.distal_radius * (1.0 - (p.profile_step_deg.to_radians() / 2.0).cos())
-                + p.coronal_radius * (1.0 - (2.0 * s.psi_max / p.coronal_segments as f64 / 2.0).cos());
+                + p.coronal_radius
+                    * (1.0 - (2.0 * s.psi_max / p.coronal_segments as f64 / 2.0).cos());
             let (mut worst_flat, mut worst_smooth): (f64, f64) = (0.0, 0.0);
             for x in near_points(&s, &p) {
                 let d = s.distance(&x);
                 let q = mesh.query(&x, 5e-3, None, true).expect("near the mesh");
                 worst_flat = worst_flat.max((d.sd - q.flat).abs());
                 worst_smooth = worst_smooth.max((d.sd - q.sd).abs());
-                assert!(d.normal.dot(&q.normal) > 0.999, "{x:?}: normals {:?} vs {:?}", d.normal, q.normal);
+                assert!(
+                    d.normal.dot(&q.normal) > 0.999,
+                    "{x:?}: normals {:?} vs {:?}",
+                    d.normal,
+                    q.normal
+                );
             }
-            assert!(worst_flat <= sagitta * 1e-3 * 1.01, "{side:?}: flat distance off by {} µm (sagitta {} µm)", worst_flat * 1e6, sagitta * 1e3);
+            assert!(
+                worst_flat <= sagitta * 1e-3 * 1.01,
+                "{side:?}: flat distance off by {} µm (sagitta {} µm)",
+                worst_flat * 1e6,
+                sagitta * 1e3
+            );
             // measured: 6.4 µm flat, 0.40 µm smooth
-            assert!(worst_smooth < 0.5e-6, "{side:?}: smooth distance off by {} µm", worst_smooth * 1e6);
+            assert!(
+                worst_smooth < 0.5e-6,
+                "{side:?}: smooth distance off by {} µm",
+                worst_smooth * 1e6
+            );
         }
     }
 
@@ -373,10 +463,19 @@ mod tests {
                 e[k] = h;
                 let (a, b) = (s.distance(&(x + e)), s.distance(&(x - e)));
                 let g = (a.sd - b.sd) / (2.0 * h);
-                assert!((g - d.normal[k]).abs() < 1e-6, "{x:?} axis {k}: gradient {g} vs normal {}", d.normal[k]);
+                assert!(
+                    (g - d.normal[k]).abs() < 1e-6,
+                    "{x:?} axis {k}: gradient {g} vs normal {}",
+                    d.normal[k]
+                );
                 let hk = (a.normal - b.normal) / (2.0 * h);
                 for j in 0..3 {
-                    assert!((hk[j] - d.hessian[(j, k)]).abs() < 1e-3 * (1.0 + d.hessian.norm()), "{x:?}: Hessian ({j},{k}) {} vs {}", hk[j], d.hessian[(j, k)]);
+                    assert!(
+                        (hk[j] - d.hessian[(j, k)]).abs() < 1e-3 * (1.0 + d.hessian.norm()),
+                        "{x:?}: Hessian ({j},{k}) {} vs {}",
+                        hk[j],
+                        d.hessian[(j, k)]
+                    );
                 }
             }
             assert!((d.normal.norm() - 1.0).abs() < 1e-12);
@@ -391,18 +490,31 @@ mod tests {
             let s = InsertSurface::new(&p, side);
             for i in 0..9 {
                 for k in 0..15 {
-                    let (x, z) = ((-20.0 + 5.0 * i as f64) * 1e-3, side.sign() * (1.0 + 2.3 * k as f64) * 1e-3);
+                    let (x, z) = (
+                        (-20.0 + 5.0 * i as f64) * 1e-3,
+                        side.sign() * (1.0 + 2.3 * k as f64) * 1e-3,
+                    );
                     let (hh, hx, hz, hxx, hzz) = s.height(x, z);
-                    assert!((hh - p.insert_height(x * 1e3, z * 1e3) * 1e-3).abs() < 1e-15, "({x}, {z})");
+                    assert!(
+                        (hh - p.insert_height(x * 1e3, z * 1e3) * 1e-3).abs() < 1e-15,
+                        "({x}, {z})"
+                    );
                     let d = 1e-7;
                     let fx = (s.height(x + d, z).0 - s.height(x - d, z).0) / (2.0 * d);
                     let fz = (s.height(x, z + d).0 - s.height(x, z - d).0) / (2.0 * d);
-                    assert!((fx - hx).abs() < 1e-7 && (fz - hz).abs() < 1e-7, "({x}, {z}): slopes");
+                    assert!(
+                        (fx - hx).abs() < 1e-7 && (fz - hz).abs() < 1e-7,
+                        "({x}, {z}): slopes"
+                    );
                     let fxx = (s.height(x + d, z).1 - s.height(x - d, z).1) / (2.0 * d);
                     let fzz = (s.height(x, z + d).2 - s.height(x, z - d).2) / (2.0 * d);
                     // away from the dish's edge, where the curvature jumps
                     if ((z - s.zc).abs() - s.coronal.1).abs() > 2.0 * d {
-                        assert!((fxx - hxx).abs() < 1e-3 * hxx.abs().max(1.0) && (fzz - hzz).abs() < 1e-3 * hzz.abs().max(1.0), "({x}, {z}): curvatures");
+                        assert!(
+                            (fxx - hxx).abs() < 1e-3 * hxx.abs().max(1.0)
+                                && (fzz - hzz).abs() < 1e-3 * hzz.abs().max(1.0),
+                            "({x}, {z}): curvatures"
+                        );
                     }
                 }
             }
@@ -426,23 +538,52 @@ mod tests {
         for theta in [5.0, 40.0, 75.0, 110.0f64] {
             // (tilt about the AP axis (deg), medial shift of the tibia (m)): the condyles in the
             // dishes, then pushed towards the dish's edge (12 mm), onto the flank and the rim
-            for (tilt, shift) in [(0.0, 0.0), (-6.0, 0.0), (4.0, 0.0), (0.0, 11e-3), (4.0, 12.2e-3), (6.0, 13e-3), (-6.0, -13e-3), (-6.0, 11e-3), (-4.0, 12.2e-3), (6.0, -11e-3), (-3.0, 9e-3)] {
+            for (tilt, shift) in [
+                (0.0, 0.0),
+                (-6.0, 0.0),
+                (4.0, 0.0),
+                (0.0, 11e-3),
+                (4.0, 12.2e-3),
+                (6.0, 13e-3),
+                (-6.0, -13e-3),
+                (-6.0, 11e-3),
+                (-4.0, 12.2e-3),
+                (6.0, -11e-3),
+                (-3.0, 9e-3),
+            ] {
                 // the tibia frame turned −θ about the flexion axis, tilted about its AP axis,
                 // its origin 32.5 mm below the femur's: then lifted until the deeper side
                 // penetrates ≈ 60 µm (by the coarse scan)
-                let r = exp_so3(&(Vec3::z() * -theta.to_radians())) * exp_so3(&(Vec3::x() * f64::to_radians(tilt)));
-                let pose = |lift: f64| Pose { r, p: r * Vec3::new(0.6e-3, -32.5e-3 + lift, -shift) };
-                let scan = |t: &Pose, side: Side, step: f64, around: Option<([f64; 2], f64)>| -> ([f64; 2], f64) {
+                let r = exp_so3(&(Vec3::z() * -theta.to_radians()))
+                    * exp_so3(&(Vec3::x() * f64::to_radians(tilt)));
+                let pose = |lift: f64| Pose {
+                    r,
+                    p: r * Vec3::new(0.6e-3, -32.5e-3 + lift, -shift),
+                };
+                let scan = |t: &Pose,
+                            side: Side,
+                            step: f64,
+                            around: Option<([f64; 2], f64)>|
+                 -> ([f64; 2], f64) {
                     let (c, ins) = (CondyleSurface::new(&p, side), InsertSurface::new(&p, side));
                     let ((x0, x1), (z0, z1)) = match around {
-                        Some((s, w)) => (((s[0] - w).max(ins.lo[0]), (s[0] + w).min(ins.hi[0])), ((s[1] - w).max(ins.lo[1]), (s[1] + w).min(ins.hi[1]))),
+                        Some((s, w)) => (
+                            ((s[0] - w).max(ins.lo[0]), (s[0] + w).min(ins.hi[0])),
+                            ((s[1] - w).max(ins.lo[1]), (s[1] + w).min(ins.hi[1])),
+                        ),
                         None => ((ins.lo[0], ins.hi[0]), (ins.lo[1], ins.hi[1])),
                     };
-                    let (nx, nz) = (((x1 - x0) / step).round() as usize, ((z1 - z0) / step).round() as usize);
+                    let (nx, nz) = (
+                        ((x1 - x0) / step).round() as usize,
+                        ((z1 - z0) / step).round() as usize,
+                    );
                     let mut best = ([0.0; 2], f64::NEG_INFINITY);
                     for i in 0..=nx {
                         for k in 0..=nz {
-                            let s = [x0 + (x1 - x0) * i as f64 / nx as f64, z0 + (z1 - z0) * k as f64 / nz as f64];
+                            let s = [
+                                x0 + (x1 - x0) * i as f64 / nx as f64,
+                                z0 + (z1 - z0) * k as f64 / nz as f64,
+                            ];
                             let d = depth_field(&c, &ins, t, s).depth;
                             if d > best.1 {
                                 best = (s, d);
@@ -451,7 +592,12 @@ mod tests {
                     }
                     best
                 };
-                let deeper = |lift: f64| [Side::Medial, Side::Lateral].map(|sd| scan(&pose(lift), sd, 0.5e-3, None).1).into_iter().fold(f64::NEG_INFINITY, f64::max);
+                let deeper = |lift: f64| {
+                    [Side::Medial, Side::Lateral]
+                        .map(|sd| scan(&pose(lift), sd, 0.5e-3, None).1)
+                        .into_iter()
+                        .fold(f64::NEG_INFINITY, f64::max)
+                };
                 let mut lift = 0.0;
                 for _ in 0..4 {
                     lift += 60e-6 - deeper(lift);

@@ -49,19 +49,29 @@ pub struct MassProperties {
 }
 
 fn mesh_err(file: &Path, message: impl Into<String>) -> Error {
-    Error::Mesh { file: file.to_path_buf(), message: message.into() }
+    Error::Mesh {
+        file: file.to_path_buf(),
+        message: message.into(),
+    }
 }
 
 impl TriMesh {
     /// Reads an OBJ or STL file (by extension), scaling coordinates to metres.
     pub fn load(path: &Path, unit: MeshUnit) -> Result<TriMesh> {
-        let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Self::from_file_bytes(&bytes, path, unit)
     }
 
     /// Parses the bytes read from the file `path`, in its format by extension.
     pub fn from_file_bytes(bytes: &[u8], path: &Path, unit: MeshUnit) -> Result<TriMesh> {
-        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
         Self::from_bytes(bytes, &ext, unit, path)
     }
 
@@ -71,18 +81,28 @@ impl TriMesh {
             "obj" => Self::parse_obj(bytes, name)?,
             "stl" => Self::parse_stl(bytes, name)?,
             other => {
-                return Err(mesh_err(name, format!("unknown mesh format '.{other}': expected .obj or .stl")))
+                return Err(mesh_err(
+                    name,
+                    format!("unknown mesh format '.{other}': expected .obj or .stl"),
+                ))
             }
         };
         let s = unit.to_m();
-        let mesh = TriMesh { vertices: mesh.vertices.iter().map(|v| v * s).collect(), faces: mesh.faces };
+        let mesh = TriMesh {
+            vertices: mesh.vertices.iter().map(|v| v * s).collect(),
+            faces: mesh.faces,
+        };
         mesh.check_basic(name)?;
         Ok(mesh)
     }
 
     fn parse_obj(bytes: &[u8], name: &Path) -> Result<TriMesh> {
         let mut reader = std::io::BufReader::new(bytes);
-        let opts = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
+        let opts = tobj::LoadOptions {
+            triangulate: true,
+            single_index: false,
+            ..Default::default()
+        };
         let (models, _) = tobj::load_obj_buf(&mut reader, &opts, |_| Ok(Default::default()))
             .map_err(|e| mesh_err(name, format!("not a readable OBJ file: {e}")))?;
         let mut vertices = Vec::new();
@@ -104,10 +124,24 @@ impl TriMesh {
 
     fn parse_stl(bytes: &[u8], name: &Path) -> Result<TriMesh> {
         let mut cursor = std::io::Cursor::new(bytes);
-        let stl = stl_io::read_stl(&mut cursor).map_err(|e| mesh_err(name, format!("not a readable STL file: {e}")))?;
-        let vertices = stl.vertices.iter().map(|v| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
-        let faces: Vec<[u32; 3]> =
-            stl.faces.iter().map(|f| [f.vertices[0] as u32, f.vertices[1] as u32, f.vertices[2] as u32]).collect();
+        let stl = stl_io::read_stl(&mut cursor)
+            .map_err(|e| mesh_err(name, format!("not a readable STL file: {e}")))?;
+        let vertices = stl
+            .vertices
+            .iter()
+            .map(|v| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64))
+            .collect();
+        let faces: Vec<[u32; 3]> = stl
+            .faces
+            .iter()
+            .map(|f| {
+                [
+                    f.vertices[0] as u32,
+                    f.vertices[1] as u32,
+                    f.vertices[2] as u32,
+                ]
+            })
+            .collect();
         if faces.is_empty() {
             return Err(mesh_err(name, "STL file has no triangles"));
         }
@@ -121,7 +155,11 @@ impl TriMesh {
         let mut remap = Vec::with_capacity(self.vertices.len());
         let mut vertices = Vec::new();
         for v in &self.vertices {
-            let key = [(v.x * q).round() as i64, (v.y * q).round() as i64, (v.z * q).round() as i64];
+            let key = [
+                (v.x * q).round() as i64,
+                (v.y * q).round() as i64,
+                (v.z * q).round() as i64,
+            ];
             let id = *map.entry(key).or_insert_with(|| {
                 vertices.push(*v);
                 (vertices.len() - 1) as u32
@@ -131,7 +169,13 @@ impl TriMesh {
         let faces = self
             .faces
             .iter()
-            .map(|f| [remap[f[0] as usize], remap[f[1] as usize], remap[f[2] as usize]])
+            .map(|f| {
+                [
+                    remap[f[0] as usize],
+                    remap[f[1] as usize],
+                    remap[f[2] as usize],
+                ]
+            })
             .filter(|f| f[0] != f[1] && f[1] != f[2] && f[0] != f[2])
             .collect();
         TriMesh { vertices, faces }
@@ -141,21 +185,37 @@ impl TriMesh {
     fn check_basic(&self, name: &Path) -> Result<()> {
         for (i, v) in self.vertices.iter().enumerate() {
             if !v.iter().all(|c| c.is_finite()) {
-                return Err(mesh_err(name, format!("vertex {} has a non-finite coordinate", i + 1)));
+                return Err(mesh_err(
+                    name,
+                    format!("vertex {} has a non-finite coordinate", i + 1),
+                ));
             }
         }
         let n = self.vertices.len() as u32;
-        let scale = self.bounding_box().map(|(lo, hi)| (hi - lo).norm()).unwrap_or(1.0).max(1e-12);
+        let scale = self
+            .bounding_box()
+            .map(|(lo, hi)| (hi - lo).norm())
+            .unwrap_or(1.0)
+            .max(1e-12);
         for (i, f) in self.faces.iter().enumerate() {
             if f.iter().any(|&k| k >= n) {
-                return Err(mesh_err(name, format!("triangle {} refers to a vertex that does not exist", i + 1)));
+                return Err(mesh_err(
+                    name,
+                    format!("triangle {} refers to a vertex that does not exist", i + 1),
+                ));
             }
             let a = self.tri(i);
             let area2 = (a[1] - a[0]).cross(&(a[2] - a[0])).norm();
             if area2 <= 1e-14 * scale * scale {
                 return Err(mesh_err(
                     name,
-                    format!("triangle {} is degenerate (zero area, vertices {} {} {})", i + 1, f[0] + 1, f[1] + 1, f[2] + 1),
+                    format!(
+                        "triangle {} is degenerate (zero area, vertices {} {} {})",
+                        i + 1,
+                        f[0] + 1,
+                        f[1] + 1,
+                        f[2] + 1
+                    ),
                 ));
             }
         }
@@ -214,21 +274,31 @@ impl TriMesh {
     #[inline]
     pub fn tri(&self, i: usize) -> [Vec3; 3] {
         let f = self.faces[i];
-        [self.vertices[f[0] as usize], self.vertices[f[1] as usize], self.vertices[f[2] as usize]]
+        [
+            self.vertices[f[0] as usize],
+            self.vertices[f[1] as usize],
+            self.vertices[f[2] as usize],
+        ]
     }
 
     /// Axis-aligned bounding box (min, max), `None` for an empty mesh.
     pub fn bounding_box(&self) -> Option<(Vec3, Vec3)> {
         let first = *self.vertices.first()?;
-        Some(self.vertices.iter().fold((first, first), |(lo, hi), v| (lo.inf(v), hi.sup(v))))
+        Some(
+            self.vertices
+                .iter()
+                .fold((first, first), |(lo, hi), v| (lo.inf(v), hi.sup(v))),
+        )
     }
 
     /// Volume enclosed (m³), positive for outward winding.
     pub fn signed_volume(&self) -> f64 {
-        (0..self.faces.len()).map(|i| {
-            let [a, b, c] = self.tri(i);
-            a.dot(&b.cross(&c)) / 6.0
-        }).sum()
+        (0..self.faces.len())
+            .map(|i| {
+                let [a, b, c] = self.tri(i);
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum()
     }
 
     /// Mass properties of the solid bounded by this closed mesh at `density_kg_m3`
@@ -244,24 +314,37 @@ impl TriMesh {
             let s = a + b + c;
             first += v * s / 4.0;
             // ∫ x xᵀ dV over the tetrahedron (0, a, b, c)
-            second += v / 20.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
+            second += v / 20.0
+                * (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
         }
         let com = first / vol;
         let c_com = second - vol * com * com.transpose();
         let inertia = (Mat3::identity() * c_com.trace() - c_com) * density_kg_m3;
-        MassProperties { mass_kg: vol * density_kg_m3, com_m: com, inertia_kg_m2: inertia }
+        MassProperties {
+            mass_kg: vol * density_kg_m3,
+            com_m: com,
+            inertia_kg_m2: inertia,
+        }
     }
 
     /// Applies `x ↦ r x + t` to every vertex.
     pub fn transformed(&self, r: &Mat3, t: &Vec3) -> TriMesh {
-        TriMesh { vertices: self.vertices.iter().map(|v| r * v + t).collect(), faces: self.faces.clone() }
+        TriMesh {
+            vertices: self.vertices.iter().map(|v| r * v + t).collect(),
+            faces: self.faces.clone(),
+        }
     }
 
     /// Appends another mesh.
     pub fn append(&mut self, other: &TriMesh) {
         let base = self.vertices.len() as u32;
         self.vertices.extend_from_slice(&other.vertices);
-        self.faces.extend(other.faces.iter().map(|f| [f[0] + base, f[1] + base, f[2] + base]));
+        self.faces.extend(
+            other
+                .faces
+                .iter()
+                .map(|f| [f[0] + base, f[1] + base, f[2] + base]),
+        );
     }
 
     /// Writes the mesh as OBJ text in millimetres with 6 decimals (1 nm): byte-for-byte
@@ -314,7 +397,10 @@ mod tests {
             for (i, f) in m.faces.iter().enumerate() {
                 for k in 0..3 {
                     let (a, b) = (f[k], f[(k + 1) % 3]);
-                    want.push(((a.min(b) as u64) << 32 | a.max(b) as u64, (i as u32) << 2 | k as u32));
+                    want.push((
+                        (a.min(b) as u64) << 32 | a.max(b) as u64,
+                        (i as u32) << 2 | k as u32,
+                    ));
                 }
             }
             want.sort_unstable();
@@ -334,7 +420,11 @@ mod tests {
             for (i, f) in m.faces.iter().enumerate() {
                 for k in 0..3 {
                     let (a, b) = (f[k], f[(k + 1) % 3]);
-                    let want = m.faces.iter().position(|g| (0..3).any(|j| g[j] == b && g[(j + 1) % 3] == a)).map(|j| j as u32);
+                    let want = m
+                        .faces
+                        .iter()
+                        .position(|g| (0..3).any(|j| g[j] == b && g[(j + 1) % 3] == a))
+                        .map(|j| j as u32);
                     assert_eq!(table.across(i, k), want, "face {i}, edge {k}");
                     boundary += usize::from(want.is_none());
                 }
@@ -354,7 +444,10 @@ mod tests {
         let ixx = mass * (b * b + c * c) / 12.0;
         assert!((p.inertia_kg_m2[(0, 0)] - ixx).abs() < 1e-12 * ixx.max(1.0));
         assert!(p.inertia_kg_m2[(0, 1)].abs() < 1e-15);
-        let moved = m.transformed(&crate::math::exp_so3(&Vec3::new(0.0, 0.0, 0.3)), &Vec3::new(1.0, 2.0, 3.0));
+        let moved = m.transformed(
+            &crate::math::exp_so3(&Vec3::new(0.0, 0.0, 0.3)),
+            &Vec3::new(1.0, 2.0, 3.0),
+        );
         let q = moved.mass_properties(1000.0);
         assert!((q.mass_kg - mass).abs() < 1e-12);
         assert!((q.com_m - Vec3::new(1.0, 2.0, 3.0)).norm() < 1e-12);
@@ -366,13 +459,22 @@ mod tests {
     fn open_and_inverted_meshes_are_refused() {
         let mut m = box_mesh(Vec3::new(1.0, 1.0, 1.0));
         m.faces.pop();
-        let e = m.check_closed(Path::new("open.obj")).unwrap_err().to_string();
-        assert!(e.starts_with("open.obj: mesh is open: 3 boundary edges"), "{e}");
+        let e = m
+            .check_closed(Path::new("open.obj"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("open.obj: mesh is open: 3 boundary edges"),
+            "{e}"
+        );
         let mut inv = box_mesh(Vec3::new(1.0, 1.0, 1.0));
         for f in &mut inv.faces {
             f.swap(1, 2);
         }
-        let e = inv.check_closed(Path::new("inv.obj")).unwrap_err().to_string();
+        let e = inv
+            .check_closed(Path::new("inv.obj"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("face inwards"), "{e}");
     }
 
@@ -380,7 +482,8 @@ mod tests {
     fn obj_round_trip_in_mm() {
         let m = box_mesh(Vec3::new(0.01, 0.02, 0.03));
         let text = m.to_obj_mm("test box");
-        let back = TriMesh::from_bytes(text.as_bytes(), "obj", MeshUnit::Mm, Path::new("x.obj")).unwrap();
+        let back =
+            TriMesh::from_bytes(text.as_bytes(), "obj", MeshUnit::Mm, Path::new("x.obj")).unwrap();
         assert_eq!(back.faces.len(), m.faces.len());
         let key = |mesh: &TriMesh| {
             let mut t: Vec<[i64; 9]> = (0..mesh.faces.len())
@@ -405,11 +508,23 @@ mod tests {
     #[test]
     fn degenerate_and_unknown_format_errors() {
         let text = "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n";
-        let e = TriMesh::from_bytes(text.as_bytes(), "obj", MeshUnit::Mm, Path::new("d.obj")).unwrap_err().to_string();
-        assert_eq!(e, "d.obj: triangle 1 is degenerate (zero area, vertices 1 2 3)");
-        let e = TriMesh::from_bytes(b"", "ply", MeshUnit::Mm, Path::new("a.ply")).unwrap_err().to_string();
-        assert_eq!(e, "a.ply: unknown mesh format '.ply': expected .obj or .stl");
-        let e = TriMesh::from_bytes(b"garbage", "stl", MeshUnit::Mm, Path::new("g.stl")).unwrap_err().to_string();
+        let e = TriMesh::from_bytes(text.as_bytes(), "obj", MeshUnit::Mm, Path::new("d.obj"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "d.obj: triangle 1 is degenerate (zero area, vertices 1 2 3)"
+        );
+        let e = TriMesh::from_bytes(b"", "ply", MeshUnit::Mm, Path::new("a.ply"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "a.ply: unknown mesh format '.ply': expected .obj or .stl"
+        );
+        let e = TriMesh::from_bytes(b"garbage", "stl", MeshUnit::Mm, Path::new("g.stl"))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("g.stl: "), "{e}");
     }
 }
@@ -419,7 +534,12 @@ mod tests {
 /// vertex's few edges) sorted — the order one sort of them all gives, at a fraction of its
 /// cost (the femoral component's 77 000 half-edges: ≈ 46 → 8 M instructions).
 fn half_edges_sorted(faces: &[[u32; 3]]) -> Vec<(u64, u32)> {
-    let nv = faces.iter().flatten().copied().max().map_or(0, |m| m as usize + 1);
+    let nv = faces
+        .iter()
+        .flatten()
+        .copied()
+        .max()
+        .map_or(0, |m| m as usize + 1);
     let mut start = vec![0usize; nv + 1];
     for f in faces {
         for k in 0..3 {
@@ -435,7 +555,10 @@ fn half_edges_sorted(faces: &[[u32; 3]]) -> Vec<(u64, u32)> {
         for k in 0..3 {
             let (a, b) = (f[k], f[(k + 1) % 3]);
             let slot = &mut fill[a.min(b) as usize];
-            keys[*slot] = ((a.min(b) as u64) << 32 | a.max(b) as u64, (i as u32) << 2 | k as u32);
+            keys[*slot] = (
+                (a.min(b) as u64) << 32 | a.max(b) as u64,
+                (i as u32) << 2 | k as u32,
+            );
             *slot += 1;
         }
     }
@@ -512,7 +635,11 @@ impl EdgeTable {
             }
             s = e;
         }
-        EdgeTable { across, duplicate, boundary }
+        EdgeTable {
+            across,
+            duplicate,
+            boundary,
+        }
     }
 
     /// The face across edge k (corner k → corner k+1) of face `face`.

@@ -13,7 +13,14 @@ pub fn box_mesh(size: Vec3) -> TriMesh {
         let s = |bit: usize| if i & bit != 0 { 1.0 } else { -1.0 };
         vertices.push(Vec3::new(s(1) * h.x, s(2) * h.y, s(4) * h.z));
     }
-    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
     let mut faces = Vec::new();
     for q in quads {
         faces.push([q[0], q[1], q[2]]);
@@ -29,7 +36,11 @@ pub fn ellipsoid_mesh(radii: Vec3, n_lat: usize, n_lon: usize) -> TriMesh {
         let t = -PI / 2.0 + PI * i as f64 / n_lat as f64;
         for j in 0..n_lon {
             let p = 2.0 * PI * j as f64 / n_lon as f64;
-            vertices.push(Vec3::new(radii.x * t.cos() * p.cos(), radii.y * t.cos() * p.sin(), radii.z * t.sin()));
+            vertices.push(Vec3::new(
+                radii.x * t.cos() * p.cos(),
+                radii.y * t.cos() * p.sin(),
+                radii.z * t.sin(),
+            ));
         }
     }
     vertices.push(Vec3::new(0.0, 0.0, radii.z));
@@ -42,7 +53,12 @@ pub fn ellipsoid_mesh(radii: Vec3, n_lat: usize, n_lon: usize) -> TriMesh {
     }
     for i in 1..n_lat - 1 {
         for j in 0..n_lon {
-            let (a, b, c, d) = (ring(i, j), ring(i, j + 1), ring(i + 1, j + 1), ring(i + 1, j));
+            let (a, b, c, d) = (
+                ring(i, j),
+                ring(i, j + 1),
+                ring(i + 1, j + 1),
+                ring(i + 1, j),
+            );
             faces.push([a, b, c]);
             faces.push([a, c, d]);
         }
@@ -80,11 +96,18 @@ mod tests {
     fn primitives_are_closed_with_the_right_volume() {
         for (m, v) in [
             (box_mesh(Vec3::new(1.0, 2.0, 3.0)), 6.0),
-            (ellipsoid_mesh(Vec3::new(1.0, 2.0, 3.0), 64, 128), 4.0 / 3.0 * PI * 6.0),
+            (
+                ellipsoid_mesh(Vec3::new(1.0, 2.0, 3.0), 64, 128),
+                4.0 / 3.0 * PI * 6.0,
+            ),
             (cylinder_mesh(1.0, -1.0, 2.0, 256), PI * 3.0),
         ] {
             m.check_closed(Path::new("p")).unwrap();
-            assert!((m.signed_volume() - v).abs() / v < 2e-3, "{} vs {v}", m.signed_volume());
+            assert!(
+                (m.signed_volume() - v).abs() / v < 2e-3,
+                "{} vs {v}",
+                m.signed_volume()
+            );
         }
     }
 }

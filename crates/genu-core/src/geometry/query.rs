@@ -124,7 +124,9 @@ fn quadratic_max(e: [f64; 3]) -> f64 {
     let [e01, e12, e20] = e;
     let mut best = e.iter().map(|x| x.abs() / 4.0).fold(0.0, f64::max);
     // e01 b1 + e20 b2 = e01 b0 + e12 b2 = e12 b1 + e20 b0 (= μ), b0 + b1 + b2 = 1
-    let m = nalgebra::Matrix4::new(0.0, e01, e20, -1.0, e01, 0.0, e12, -1.0, e20, e12, 0.0, -1.0, 1.0, 1.0, 1.0, 0.0);
+    let m = nalgebra::Matrix4::new(
+        0.0, e01, e20, -1.0, e01, 0.0, e12, -1.0, e20, e12, 0.0, -1.0, 1.0, 1.0, 1.0, 0.0,
+    );
     if let Some(x) = m.lu().solve(&nalgebra::Vector4::new(0.0, 0.0, 0.0, 1.0)) {
         let b = [x[0], x[1], x[2]];
         if b.iter().all(|v| v.is_finite() && *v >= 0.0) {
@@ -156,7 +158,11 @@ struct FaceWalk {
 impl FaceWalk {
     #[inline]
     fn bary(&self, p: &Vec3) -> [f64; 3] {
-        [self.g[0].dot(p) + self.o[0], self.g[1].dot(p) + self.o[1], self.g[2].dot(p) + self.o[2]]
+        [
+            self.g[0].dot(p) + self.o[0],
+            self.g[1].dot(p) + self.o[1],
+            self.g[2].dot(p) + self.o[2],
+        ]
     }
 }
 
@@ -238,7 +244,9 @@ fn hierarchy(mesh: &TriMesh, two_threads: bool) -> (Vec<Node>, Vec<u32>) {
     // the root's two subtrees on two threads, the right one's nodes appended
     // after the left one's — the same array, in the same depth-first order, as one thread
     // makes
-    let Some(mid) = split(&boxes, &mut nodes, &mut order, &centroids, 0) else { return (nodes, order) };
+    let Some(mid) = split(&boxes, &mut nodes, &mut order, &centroids, 0) else {
+        return (nodes, order);
+    };
     let (left, right) = order.split_at_mut(mid);
     let mut right_nodes = Vec::new();
     std::thread::scope(|s| {
@@ -261,7 +269,13 @@ fn hierarchy(mesh: &TriMesh, two_threads: bool) -> (Vec<Node>, Vec<u32>) {
 /// Pushes the node over `order` (the faces from `base` on) and, unless it is a leaf, orders
 /// them about the median of their centroids along the node's longest axis; returns the split
 /// (within `order`), or `None` for a leaf.
-fn split(boxes: &[(Vec3, Vec3)], nodes: &mut Vec<Node>, order: &mut [u32], cent: &[Vec3], base: usize) -> Option<usize> {
+fn split(
+    boxes: &[(Vec3, Vec3)],
+    nodes: &mut Vec<Node>,
+    order: &mut [u32],
+    cent: &[Vec3],
+    base: usize,
+) -> Option<usize> {
     let mut lo = Vec3::repeat(f64::INFINITY);
     let mut hi = Vec3::repeat(f64::NEG_INFINITY);
     for &t in order.iter() {
@@ -269,22 +283,43 @@ fn split(boxes: &[(Vec3, Vec3)], nodes: &mut Vec<Node>, order: &mut [u32], cent:
         lo = lo.inf(a);
         hi = hi.sup(b);
     }
-    nodes.push(Node { lo, hi, start: base as u32, count: order.len() as u32 });
+    nodes.push(Node {
+        lo,
+        hi,
+        start: base as u32,
+        count: order.len() as u32,
+    });
     if order.len() <= LEAF {
         return None;
     }
     let ext = hi - lo;
-    let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
     let mid = order.len() / 2;
-    order.select_nth_unstable_by(mid, |&a, &b| cent[a as usize][axis].total_cmp(&cent[b as usize][axis]));
+    order.select_nth_unstable_by(mid, |&a, &b| {
+        cent[a as usize][axis].total_cmp(&cent[b as usize][axis])
+    });
     Some(mid)
 }
 
 /// Builds the subtree over `order` (the faces from `base` on) into `nodes`; returns its root's
 /// index. An inner node's `start` is its right child's index, its `count` 0.
-fn build_node(boxes: &[(Vec3, Vec3)], nodes: &mut Vec<Node>, order: &mut [u32], cent: &[Vec3], base: usize) -> usize {
+fn build_node(
+    boxes: &[(Vec3, Vec3)],
+    nodes: &mut Vec<Node>,
+    order: &mut [u32],
+    cent: &[Vec3],
+    base: usize,
+) -> usize {
     let id = nodes.len();
-    let Some(mid) = split(boxes, nodes, order, cent, base) else { return id };
+    let Some(mid) = split(boxes, nodes, order, cent, base) else {
+        return id;
+    };
     let (left, right) = order.split_at_mut(mid);
     build_node(boxes, nodes, left, cent, base);
     let r = build_node(boxes, nodes, right, cent, base + mid);
@@ -333,16 +368,27 @@ impl MeshSdf {
         // the hierarchy needs only the mesh: for a large mesh it is built on a second thread
         // while this one makes the normals and, unless given, the edge table (about even; the
         // results do not depend on it)
-        let table = |m: &TriMesh| edges.map_or_else(|| std::borrow::Cow::Owned(EdgeTable::new(&m.faces)), std::borrow::Cow::Borrowed);
+        let table = |m: &TriMesh| {
+            edges.map_or_else(
+                || std::borrow::Cow::Owned(EdgeTable::new(&m.faces)),
+                std::borrow::Cow::Borrowed,
+            )
+        };
         let (normals, (edges, (nodes, order))) = if mesh.faces.len() >= TWO_THREADS {
             std::thread::scope(|s| {
                 let h = s.spawn(|| build_bvh(&mesh));
                 let n = Self::normals(&mesh, cos_crease);
                 let e = table(&mesh);
-                (n, (e, h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))))
+                (
+                    n,
+                    (e, h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))),
+                )
             })
         } else {
-            (Self::normals(&mesh, cos_crease), (table(&mesh), build_bvh(&mesh)))
+            (
+                Self::normals(&mesh, cos_crease),
+                (table(&mesh), build_bvh(&mesh)),
+            )
         };
         let (face_normals, bary_grads, vertex_normals, mut corner_normals) = normals;
         let nf = mesh.faces.len();
@@ -396,7 +442,12 @@ impl MeshSdf {
             0.5 * hess
         });
         let walk = per_face(nf, |i| {
-            let (v, g, n, cn) = (mesh.tri(i), bary_grads[i], face_normals[i], corner_normals[i]);
+            let (v, g, n, cn) = (
+                mesh.tri(i),
+                bary_grads[i],
+                face_normals[i],
+                corner_normals[i],
+            );
             FaceWalk {
                 g,
                 o: [0, 1, 2].map(|k| -g[k].dot(&v[(k + 1) % 3])),
@@ -437,7 +488,10 @@ impl MeshSdf {
     /// Face normals, barycentric gradients, angle-weighted vertex normals and crease-aware
     /// corner normals (faces meeting at a cosine below `cos_crease` do not share them).
     #[allow(clippy::type_complexity)]
-    fn normals(mesh: &TriMesh, cos_crease: f64) -> (Vec<Vec3>, Vec<[Vec3; 3]>, Vec<Vec3>, Vec<[Vec3; 3]>) {
+    fn normals(
+        mesh: &TriMesh,
+        cos_crease: f64,
+    ) -> (Vec<Vec3>, Vec<[Vec3; 3]>, Vec<Vec3>, Vec<[Vec3; 3]>) {
         let nf = mesh.faces.len();
         let mut face_normals = Vec::with_capacity(nf);
         let mut bary_grads = Vec::with_capacity(nf);
@@ -491,9 +545,15 @@ impl MeshSdf {
         // a vertex whose faces' normals all lie within half the crease angle of its own normal
         // has every pair of them within the crease angle: each of its corners sums all its
         // faces, in the same order as `vertex_normals` did — the same bits, without the loop
-        let half = (0.5 * cos_crease.clamp(-1.0, 1.0).acos() - 1e-6).max(0.0).cos();
+        let half = (0.5 * cos_crease.clamp(-1.0, 1.0).acos() - 1e-6)
+            .max(0.0)
+            .cos();
         let uncreased: Vec<bool> = (0..nv)
-            .map(|v| corners[start[v] as usize..start[v + 1] as usize].iter().all(|&(j, _)| face_normals[j as usize].dot(&vertex_normals[v]) >= half))
+            .map(|v| {
+                corners[start[v] as usize..start[v + 1] as usize]
+                    .iter()
+                    .all(|&(j, _)| face_normals[j as usize].dot(&vertex_normals[v]) >= half)
+            })
             .collect();
         let corner_normals: Vec<[Vec3; 3]> = (0..nf)
             .map(|i| {
@@ -534,7 +594,12 @@ impl MeshSdf {
 
     /// Closest triangle to `p` within `max_dist` (m), or `None` if no triangle is that close.
     /// `hint` (a triangle index, e.g. the previous answer) only speeds the search up.
-    pub fn closest(&self, p: &Vec3, max_dist: f64, hint: Option<u32>) -> Option<(u32, Vec3, Feature)> {
+    pub fn closest(
+        &self,
+        p: &Vec3,
+        max_dist: f64,
+        hint: Option<u32>,
+    ) -> Option<(u32, Vec3, Feature)> {
         let mut best_d2 = max_dist * max_dist;
         let mut best: Option<(u32, Vec3, Feature)> = None;
         if let Some(h) = hint.filter(|&h| (h as usize) < self.mesh.faces.len()) {
@@ -590,7 +655,13 @@ impl MeshSdf {
 
     /// Signed distance of `p` if it is within `max_dist` of the surface (see the module doc for
     /// `smooth`). `hint`: a triangle near the expected answer.
-    pub fn query(&self, p: &Vec3, max_dist: f64, hint: Option<u32>, smooth: bool) -> Option<SdQuery> {
+    pub fn query(
+        &self,
+        p: &Vec3,
+        max_dist: f64,
+        hint: Option<u32>,
+        smooth: bool,
+    ) -> Option<SdQuery> {
         let (face, closest, feature) = self.closest(p, max_dist, hint)?;
         Some(self.evaluate(p, face, closest, feature, smooth))
     }
@@ -610,7 +681,13 @@ impl MeshSdf {
     /// where it found the point too far or met a crease): a hint for the next query of a
     /// point that has no answer (a cluster of samples far from the surface, which otherwise
     /// walks from somewhere else each time).
-    pub fn query_walk_ending(&self, p: &Vec3, max_dist: f64, hint: u32, smooth: bool) -> (Option<SdQuery>, u32) {
+    pub fn query_walk_ending(
+        &self,
+        p: &Vec3,
+        max_dist: f64,
+        hint: u32,
+        smooth: bool,
+    ) -> (Option<SdQuery>, u32) {
         let mut end = hint;
         let q = self.walk(p, max_dist, hint, smooth, &mut end);
         (q, end)
@@ -618,7 +695,14 @@ impl MeshSdf {
 
     /// The walk of [`MeshSdf::query_walk`], leaving the face it ended on in `end`.
     #[inline(always)]
-    fn walk(&self, p: &Vec3, max_dist: f64, hint: u32, smooth: bool, end: &mut u32) -> Option<SdQuery> {
+    fn walk(
+        &self,
+        p: &Vec3,
+        max_dist: f64,
+        hint: u32,
+        smooth: bool,
+        end: &mut u32,
+    ) -> Option<SdQuery> {
         let mut f = hint as usize;
         if f >= self.mesh.faces.len() {
             let q = self.query(p, max_dist, None, smooth);
@@ -679,11 +763,26 @@ impl MeshSdf {
     /// The (smooth) signed distance of a point whose projection falls inside face `f`, with
     /// its barycentric coordinates `b` and flat distance `d_flat` (see the module doc).
     #[inline]
-    fn face_interior(&self, p: &Vec3, face: u32, b: &[f64; 3], d_flat: f64, smooth: bool) -> SdQuery {
+    fn face_interior(
+        &self,
+        p: &Vec3,
+        face: u32,
+        b: &[f64; 3],
+        d_flat: f64,
+        smooth: bool,
+    ) -> SdQuery {
         let fw = &self.walk[face as usize];
         let closest = p - d_flat * fw.n;
         if !smooth {
-            return SdQuery { sd: d_flat, normal: fw.n, hessian: Mat3::zeros(), closest, flat: d_flat, face, feature: Feature::Face };
+            return SdQuery {
+                sd: d_flat,
+                normal: fw.n,
+                hessian: Mat3::zeros(),
+                closest,
+                flat: d_flat,
+                face,
+                feature: Feature::Face,
+            };
         }
         let mut d_tan = 0.0;
         let mut grad = fw.n;
@@ -692,17 +791,34 @@ impl MeshSdf {
             d_tan += bk * hk;
             grad += *bk * fw.cn[k] + hk * fw.g[k];
         }
-        SdQuery { sd: 0.5 * (d_flat + d_tan), normal: 0.5 * grad, hessian: self.face_hessians[face as usize], closest, flat: d_flat, face, feature: Feature::Face }
+        SdQuery {
+            sd: 0.5 * (d_flat + d_tan),
+            normal: 0.5 * grad,
+            hessian: self.face_hessians[face as usize],
+            closest,
+            flat: d_flat,
+            face,
+            feature: Feature::Face,
+        }
     }
 
-    fn evaluate(&self, p: &Vec3, face: u32, closest: Vec3, feature: Feature, smooth: bool) -> SdQuery {
+    fn evaluate(
+        &self,
+        p: &Vec3,
+        face: u32,
+        closest: Vec3,
+        feature: Feature,
+        smooth: bool,
+    ) -> SdQuery {
         let fi = face as usize;
         let diff = p - closest;
         let dist = diff.norm();
         // A point whose projection onto the face's plane falls exactly on the face's boundary
         // is on the face's normal line: treat it as the face (the edge or vertex region
         // proper has a direction off the normal).
-        let feature = if feature != Feature::Face && diff.cross(&self.face_normals[fi]).norm() <= 1e-12 * dist.max(1e-300) {
+        let feature = if feature != Feature::Face
+            && diff.cross(&self.face_normals[fi]).norm() <= 1e-12 * dist.max(1e-300)
+        {
             Feature::Face
         } else {
             feature
@@ -717,7 +833,15 @@ impl MeshSdf {
             let n = self.face_normals[fi];
             let d_flat = n.dot(&diff);
             if !smooth {
-                return SdQuery { sd: d_flat, normal: n, hessian: Mat3::zeros(), closest, flat: d_flat, face, feature };
+                return SdQuery {
+                    sd: d_flat,
+                    normal: n,
+                    hessian: Mat3::zeros(),
+                    closest,
+                    flat: d_flat,
+                    face,
+                    feature,
+                };
             }
             let v = self.mesh.tri(fi);
             let g = &self.bary_grads[fi];
@@ -743,14 +867,23 @@ impl MeshSdf {
             };
         }
         if dist < 1e-15 {
-            return SdQuery { sd: 0.0, normal: pseudo, hessian: Mat3::zeros(), closest, flat: 0.0, face, feature };
+            return SdQuery {
+                sd: 0.0,
+                normal: pseudo,
+                hessian: Mat3::zeros(),
+                closest,
+                flat: 0.0,
+                face,
+                feature,
+            };
         }
         let u = diff / dist;
         let proj = Mat3::identity() - u * u.transpose();
         let hess = match feature {
             Feature::Edge(k) => {
                 let f = self.mesh.faces[fi];
-                let e = (self.mesh.vertices[f[(k as usize + 1) % 3] as usize] - self.mesh.vertices[f[k as usize] as usize])
+                let e = (self.mesh.vertices[f[(k as usize + 1) % 3] as usize]
+                    - self.mesh.vertices[f[k as usize] as usize])
                     .normalize();
                 (proj - e * e.transpose()) / dist
             }
@@ -761,12 +894,23 @@ impl MeshSdf {
         let vertex = |k: usize| f[k] as usize;
         let smooth_feature = smooth
             && match feature {
-                Feature::Edge(k) => self.smooth_vertex[vertex(k as usize)] || self.smooth_vertex[vertex((k as usize + 1) % 3)],
+                Feature::Edge(k) => {
+                    self.smooth_vertex[vertex(k as usize)]
+                        || self.smooth_vertex[vertex((k as usize + 1) % 3)]
+                }
                 Feature::Vertex(k) => self.smooth_vertex[vertex(k as usize)],
                 Feature::Face => false,
             };
         if !smooth_feature {
-            return SdQuery { sd: sign * dist, normal: sign * u, hessian: sign * hess, closest, flat: sign * dist, face, feature };
+            return SdQuery {
+                sd: sign * dist,
+                normal: sign * u,
+                hessian: sign * hess,
+                closest,
+                flat: sign * dist,
+                face,
+                feature,
+            };
         }
         // the faces' formula continued (module doc): h_k = (p − v_k)·n_k at the feature's
         // corners, weighted as the closest point lies
@@ -781,7 +925,11 @@ impl MeshSdf {
                 if self.smooth_vertex[vertex(a)] && self.smooth_vertex[vertex(b)] {
                     let (ha, hb) = ((p - va).dot(&cn[a]), (p - vb).dot(&cn[b]));
                     let dn = cn[b] - cn[a];
-                    ((1.0 - s) * ha + s * hb, (1.0 - s) * cn[a] + s * cn[b] + (hb - ha) * gs, gs * dn.transpose() + dn * gs.transpose())
+                    (
+                        (1.0 - s) * ha + s * hb,
+                        (1.0 - s) * cn[a] + s * cn[b] + (hb - ha) * gs,
+                        gs * dn.transpose() + dn * gs.transpose(),
+                    )
                 } else {
                     // one corner is not smooth: there h is the exact distance itself (the
                     // correction fades along the edge towards it, as over the faces)
@@ -794,16 +942,32 @@ impl MeshSdf {
                     };
                     let ((ha, ga, hha), (hb, gb, hhb)) = (end(a, &va), end(b, &vb));
                     let dg = gb - ga;
-                    ((1.0 - s) * ha + s * hb, (1.0 - s) * ga + s * gb + (hb - ha) * gs, (1.0 - s) * hha + s * hhb + gs * dg.transpose() + dg * gs.transpose())
+                    (
+                        (1.0 - s) * ha + s * hb,
+                        (1.0 - s) * ga + s * gb + (hb - ha) * gs,
+                        (1.0 - s) * hha + s * hhb + gs * dg.transpose() + dg * gs.transpose(),
+                    )
                 }
             }
             Feature::Vertex(k) => {
                 let k = k as usize;
-                ((p - self.mesh.vertices[vertex(k)]).dot(&cn[k]), cn[k], Mat3::zeros())
+                (
+                    (p - self.mesh.vertices[vertex(k)]).dot(&cn[k]),
+                    cn[k],
+                    Mat3::zeros(),
+                )
             }
             Feature::Face => unreachable!("faces return above"),
         };
-        SdQuery { sd: 0.5 * (sign * dist + d_tan), normal: 0.5 * (sign * u + g_tan), hessian: 0.5 * (sign * hess + h_tan), closest, flat: sign * dist, face, feature }
+        SdQuery {
+            sd: 0.5 * (sign * dist + d_tan),
+            normal: 0.5 * (sign * u + g_tan),
+            hessian: 0.5 * (sign * hess + h_tan),
+            closest,
+            flat: sign * dist,
+            face,
+            feature,
+        }
     }
 }
 
@@ -833,23 +997,41 @@ mod tests {
         let (nodes, order) = build_bvh(&m);
         let (one, one_order) = hierarchy(&m, false);
         assert_eq!(order, one_order);
-        let key = |n: &Node| (n.lo.map(f64::to_bits), n.hi.map(f64::to_bits), n.start, n.count);
-        assert_eq!(nodes.iter().map(key).collect::<Vec<_>>(), one.iter().map(key).collect::<Vec<_>>());
+        let key = |n: &Node| {
+            (
+                n.lo.map(f64::to_bits),
+                n.hi.map(f64::to_bits),
+                n.start,
+                n.count,
+            )
+        };
+        assert_eq!(
+            nodes.iter().map(key).collect::<Vec<_>>(),
+            one.iter().map(key).collect::<Vec<_>>()
+        );
     }
 
     #[test]
     fn box_signed_distance_faces_edges_vertices() {
         let sdf = MeshSdf::new(box_mesh(Vec3::new(2.0, 2.0, 2.0)), 30.0);
-        let q = sdf.query(&Vec3::new(0.2, 0.1, 0.5), 10.0, None, false).unwrap();
+        let q = sdf
+            .query(&Vec3::new(0.2, 0.1, 0.5), 10.0, None, false)
+            .unwrap();
         assert!((q.sd + 0.5).abs() < 1e-14);
         assert!((q.normal - Vec3::z()).norm() < 1e-14);
-        let q = sdf.query(&Vec3::new(2.0, 0.0, 2.0), 10.0, None, false).unwrap();
+        let q = sdf
+            .query(&Vec3::new(2.0, 0.0, 2.0), 10.0, None, false)
+            .unwrap();
         assert!((q.sd - 2f64.sqrt()).abs() < 1e-14);
         assert!(matches!(q.feature, Feature::Edge(_)));
-        let q = sdf.query(&Vec3::new(2.0, 2.0, 2.0), 10.0, None, false).unwrap();
+        let q = sdf
+            .query(&Vec3::new(2.0, 2.0, 2.0), 10.0, None, false)
+            .unwrap();
         assert!((q.sd - 3f64.sqrt()).abs() < 1e-14);
         assert!(matches!(q.feature, Feature::Vertex(_)));
-        assert!(sdf.query(&Vec3::new(5.0, 0.0, 0.0), 1.0, None, false).is_none());
+        assert!(sdf
+            .query(&Vec3::new(5.0, 0.0, 0.0), 1.0, None, false)
+            .is_none());
     }
 
     #[test]
@@ -860,7 +1042,11 @@ mod tests {
         let mut worst_smooth = 0.0f64;
         for i in 0..200 {
             let t = 0.3 + 0.011 * i as f64;
-            let dir = Vec3::new(t.cos() * (0.7 * t).sin(), t.sin() * (0.7 * t).sin(), (0.7 * t).cos());
+            let dir = Vec3::new(
+                t.cos() * (0.7 * t).sin(),
+                t.sin() * (0.7 * t).sin(),
+                (0.7 * t).cos(),
+            );
             let p = dir * (r - 50e-6);
             let flat = coarse.query(&p, 1e-3, None, false).unwrap();
             let smooth = coarse.query(&p, 1e-3, None, true).unwrap();
@@ -870,7 +1056,10 @@ mod tests {
         }
         // facets of ≈ 0.77 mm: sagitta ≈ 3.4 µm; the smooth distance must be 10× better
         assert!(worst_flat > 1e-6, "{worst_flat}");
-        assert!(worst_smooth < worst_flat / 10.0, "{worst_smooth} vs {worst_flat}");
+        assert!(
+            worst_smooth < worst_flat / 10.0,
+            "{worst_smooth} vs {worst_flat}"
+        );
     }
 
     /// Checks the smooth distance's gradient and Hessian at `p` (answer `q`) against central
@@ -882,13 +1071,29 @@ mod tests {
         for d in 0..3 {
             let mut dp = Vec3::zeros();
             dp[d] = e;
-            let (qp, qm) = (sdf.query(&(p + dp), max_dist, None, true).unwrap(), sdf.query(&(p - dp), max_dist, None, true).unwrap());
-            if qp.feature != q.feature || qm.feature != q.feature || qp.face != q.face || qm.face != q.face {
+            let (qp, qm) = (
+                sdf.query(&(p + dp), max_dist, None, true).unwrap(),
+                sdf.query(&(p - dp), max_dist, None, true).unwrap(),
+            );
+            if qp.feature != q.feature
+                || qm.feature != q.feature
+                || qp.face != q.face
+                || qm.face != q.face
+            {
                 continue;
             }
-            assert!(((qp.sd - qm.sd) / (2.0 * e) - q.normal[d]).abs() < 1e-6, "gradient {d} at {:?}", q.feature);
+            assert!(
+                ((qp.sd - qm.sd) / (2.0 * e) - q.normal[d]).abs() < 1e-6,
+                "gradient {d} at {:?}",
+                q.feature
+            );
             let col = (qp.normal - qm.normal) / (2.0 * e);
-            assert!((col - q.hessian.column(d)).norm() < 1e-3 * (1.0 + q.hessian.norm()), "Hessian column {d} at {:?}: {col:?} against {:?}", q.feature, q.hessian.column(d));
+            assert!(
+                (col - q.hessian.column(d)).norm() < 1e-3 * (1.0 + q.hessian.norm()),
+                "Hessian column {d} at {:?}: {col:?} against {:?}",
+                q.feature,
+                q.hessian.column(d)
+            );
             checked += 1;
         }
         checked
@@ -897,8 +1102,14 @@ mod tests {
     /// The half (y < 0) of a faceted sphere of radius `r`: an open cap.
     fn open_cap(r: f64) -> TriMesh {
         let ball = ellipsoid_mesh(Vec3::repeat(r), 30, 60);
-        let faces = (0..ball.faces.len()).filter(|&i| ball.tri(i).iter().map(|v| v.y).sum::<f64>() < 0.0).map(|i| ball.faces[i]).collect();
-        TriMesh { vertices: ball.vertices, faces }
+        let faces = (0..ball.faces.len())
+            .filter(|&i| ball.tri(i).iter().map(|v| v.y).sum::<f64>() < 0.0)
+            .map(|i| ball.faces[i])
+            .collect();
+        TriMesh {
+            vertices: ball.vertices,
+            faces,
+        }
     }
 
     /// Outside a faceted sphere the closest feature passes from faces to edges and vertices
@@ -913,7 +1124,10 @@ mod tests {
         let (mut worst_step, mut checked): (f64, usize) = (0.0, 0);
         for (k, h) in [50e-6, 0.3e-3].into_iter().enumerate() {
             // a line over the sphere, 1 µm steps
-            let (a, b) = (Vec3::new(0.3, 0.9, 0.2 + 0.1 * k as f64).normalize(), Vec3::new(-0.2, 0.8, 0.5).normalize());
+            let (a, b) = (
+                Vec3::new(0.3, 0.9, 0.2 + 0.1 * k as f64).normalize(),
+                Vec3::new(-0.2, 0.8, 0.5).normalize(),
+            );
             let mut prev: Option<f64> = None;
             for i in 0..=20_000 {
                 let t = i as f64 / 20_000.0;
@@ -935,13 +1149,20 @@ mod tests {
                 }
             }
         }
-        assert!(seen.iter().all(|&n| n > 20), "faces, edges, vertices crossed: {seen:?}");
+        assert!(
+            seen.iter().all(|&n| n > 20),
+            "faces, edges, vertices crossed: {seen:?}"
+        );
         assert!(checked > 30, "{checked} derivative checks");
         // the points keep their distance from the sphere; between points 1 µm apart the smooth
         // distance changes by its faceting error's slope (0.02 µm here), where a step of the
         // smooth correction would be tens of micrometres at 0.3 mm out (0.9 mm facets on a
         // 22 mm radius)
-        assert!(worst_step < 0.1e-6, "largest step {:.3} µm", worst_step * 1e6);
+        assert!(
+            worst_step < 0.1e-6,
+            "largest step {:.3} µm",
+            worst_step * 1e6
+        );
     }
 
     /// Beyond an open surface's rim the distance is the exact one (the smooth formula's
@@ -972,7 +1193,10 @@ mod tests {
         for (k, h) in [50e-6, 0.3e-3].into_iter().enumerate() {
             // from over the cap's faces to beyond its rim, 1 µm steps
             let a = 0.4 + 0.7 * k as f64;
-            let (from, to) = (Vec3::new(a.cos(), -0.25, a.sin()).normalize(), Vec3::new((a + 0.05).cos(), 0.02, (a + 0.05).sin()).normalize());
+            let (from, to) = (
+                Vec3::new(a.cos(), -0.25, a.sin()).normalize(),
+                Vec3::new((a + 0.05).cos(), 0.02, (a + 0.05).sin()).normalize(),
+            );
             let n = ((from - to).norm() * r / 1e-6) as usize;
             let mut prev: [Option<f64>; 2] = [None; 2];
             for i in 0..=n {
@@ -995,7 +1219,11 @@ mod tests {
         assert!(checked > 100, "{checked} derivative checks");
         // the line's own curvature gives second differences of 0.04 µm here (23 µm without
         // the fading)
-        assert!(worst_step < 0.1e-6, "largest second difference {:.3} µm", worst_step * 1e6);
+        assert!(
+            worst_step < 0.1e-6,
+            "largest second difference {:.3} µm",
+            worst_step * 1e6
+        );
     }
 
     /// The smooth distance stays within [`MeshSdf::smooth_slack`] of the flat one at points
@@ -1006,42 +1234,77 @@ mod tests {
     fn smooth_distance_stays_within_its_slack() {
         let femoral = crate::geometry::implant::ImplantParams::default().femoral_component();
         // and an open cap, whose rim's faces fade their correction out
-        for (name, mesh) in [("sphere", ellipsoid_mesh(Vec3::repeat(0.022), 90, 180)), ("femoral component", femoral), ("open cap", open_cap(0.022))] {
+        for (name, mesh) in [
+            ("sphere", ellipsoid_mesh(Vec3::repeat(0.022), 90, 180)),
+            ("femoral component", femoral),
+            ("open cap", open_cap(0.022)),
+        ] {
             let sdf = MeshSdf::new(mesh.clone(), 30.0);
             let mut worst: f64 = 0.0;
             for i in 0..mesh.faces.len() {
                 let [a, b, c] = mesh.tri(i);
                 let n = (b - a).cross(&(c - a)).normalize();
-                for w in [[1.0, 1.0, 1.0], [1.0, 1.0, 0.0], [0.0, 1.0, 1.0], [1.0, 0.0, 1.0], [4.0, 1.0, 1.0], [1.0, 4.0, 1.0], [1.0, 1.0, 4.0]] {
+                for w in [
+                    [1.0, 1.0, 1.0],
+                    [1.0, 1.0, 0.0],
+                    [0.0, 1.0, 1.0],
+                    [1.0, 0.0, 1.0],
+                    [4.0, 1.0, 1.0],
+                    [1.0, 4.0, 1.0],
+                    [1.0, 1.0, 4.0],
+                ] {
                     let x = (w[0] * a + w[1] * b + w[2] * c) / (w[0] + w[1] + w[2]);
                     for h in [-2e-3, -50e-6, 0.0, 50e-6, 2e-3] {
                         let p = x + h * n;
                         if let Some(q) = sdf.query_walk(&p, 4e-3, i as u32, true) {
                             let slack = sdf.smooth_slack(q.flat);
                             worst = worst.max((q.sd - q.flat).abs() / slack);
-                            assert!((q.sd - q.flat).abs() <= slack, "{name}, face {i}, h {h}: {:.3e} > slack {slack:.3e}", (q.sd - q.flat).abs());
+                            assert!(
+                                (q.sd - q.flat).abs() <= slack,
+                                "{name}, face {i}, h {h}: {:.3e} > slack {slack:.3e}",
+                                (q.sd - q.flat).abs()
+                            );
                         }
                     }
                 }
             }
-            assert!(worst > 0.7, "{name}: the slack is far above the largest difference ({worst:.2} of it)");
+            assert!(
+                worst > 0.7,
+                "{name}: the slack is far above the largest difference ({worst:.2} of it)"
+            );
         }
     }
 
     #[test]
     fn closest_points_match_parry() {
         use parry3d_f64::query::PointQuery;
-        let m = crate::geometry::implant::ImplantParams::default().condyle(crate::geometry::implant::Side::Medial);
+        let m = crate::geometry::implant::ImplantParams::default()
+            .condyle(crate::geometry::implant::Side::Medial);
         let sdf = MeshSdf::new(m.clone(), 30.0);
-        let verts: Vec<parry3d_f64::math::Vector> = m.vertices.iter().map(|v| parry3d_f64::math::Vector::new(v.x, v.y, v.z)).collect();
+        let verts: Vec<parry3d_f64::math::Vector> = m
+            .vertices
+            .iter()
+            .map(|v| parry3d_f64::math::Vector::new(v.x, v.y, v.z))
+            .collect();
         let pm = parry3d_f64::shape::TriMesh::new(verts, m.faces.clone()).unwrap();
         for i in 0..300 {
             let t = i as f64 * 0.37;
-            let p = Vec3::new(0.02 * t.sin(), -0.025 + 0.01 * (0.7 * t).cos(), 0.022 + 0.012 * (1.3 * t).sin());
+            let p = Vec3::new(
+                0.02 * t.sin(),
+                -0.025 + 0.01 * (0.7 * t).cos(),
+                0.022 + 0.012 * (1.3 * t).sin(),
+            );
             let (_, q, _) = sdf.closest(&p, f64::INFINITY, None).unwrap();
             let proj = pm.project_local_point(parry3d_f64::math::Vector::new(p.x, p.y, p.z), false);
-            let dp = ((proj.point.x - p.x).powi(2) + (proj.point.y - p.y).powi(2) + (proj.point.z - p.z).powi(2)).sqrt();
-            assert!(((p - q).norm() - dp).abs() < 1e-12, "{} vs {dp}", (p - q).norm());
+            let dp = ((proj.point.x - p.x).powi(2)
+                + (proj.point.y - p.y).powi(2)
+                + (proj.point.z - p.z).powi(2))
+            .sqrt();
+            assert!(
+                ((p - q).norm() - dp).abs() < 1e-12,
+                "{} vs {dp}",
+                (p - q).norm()
+            );
         }
     }
 
@@ -1050,7 +1313,11 @@ mod tests {
         let m = ellipsoid_mesh(Vec3::new(0.03, 0.02, 0.01), 20, 40);
         let sdf = MeshSdf::new(m.clone(), 30.0);
         for i in 0..100 {
-            let p = Vec3::new((i as f64 * 0.37).sin() * 0.05, (i as f64 * 0.91).cos() * 0.04, (i as f64 * 0.13).sin() * 0.02);
+            let p = Vec3::new(
+                (i as f64 * 0.37).sin() * 0.05,
+                (i as f64 * 0.91).cos() * 0.04,
+                (i as f64 * 0.13).sin() * 0.02,
+            );
             let (_, q, _) = sdf.closest(&p, f64::INFINITY, None).unwrap();
             let brute = (0..m.faces.len())
                 .map(|t| {

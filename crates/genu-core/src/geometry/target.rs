@@ -28,7 +28,13 @@ pub enum Target {
 
 impl Target {
     /// Signed distance of `p` within `max_dist` (see [`MeshSdf::query`]).
-    pub fn query(&self, p: &Vec3, max_dist: f64, hint: Option<u32>, smooth: bool) -> Option<SdQuery> {
+    pub fn query(
+        &self,
+        p: &Vec3,
+        max_dist: f64,
+        hint: Option<u32>,
+        smooth: bool,
+    ) -> Option<SdQuery> {
         match self {
             Target::Mesh(m) => m.query(p, max_dist, hint, smooth),
             Target::Sphere { centre, radius } => {
@@ -54,13 +60,27 @@ impl Target {
                 if sd > max_dist {
                     return None;
                 }
-                Some(SdQuery { sd, normal: *normal, hessian: Mat3::zeros(), closest: p - sd * normal, flat: sd, face: 0, feature: Feature::Face })
+                Some(SdQuery {
+                    sd,
+                    normal: *normal,
+                    hessian: Mat3::zeros(),
+                    closest: p - sd * normal,
+                    flat: sd,
+                    face: 0,
+                    feature: Feature::Face,
+                })
             }
         }
     }
 
     /// As [`Target::query`], walking from the hint on meshes (see [`MeshSdf::query_walk`]).
-    pub fn query_near(&self, p: &Vec3, max_dist: f64, hint: Option<u32>, smooth: bool) -> Option<SdQuery> {
+    pub fn query_near(
+        &self,
+        p: &Vec3,
+        max_dist: f64,
+        hint: Option<u32>,
+        smooth: bool,
+    ) -> Option<SdQuery> {
         match (self, hint) {
             (Target::Mesh(m), Some(h)) => m.query_walk(p, max_dist, h, smooth),
             _ => self.query(p, max_dist, hint, smooth),
@@ -69,7 +89,13 @@ impl Target {
 
     /// As [`Target::query_near`], also giving a face near `p` to start the next walk from (see
     /// [`MeshSdf::query_walk_ending`]) even when there is no answer.
-    pub fn query_near_ending(&self, p: &Vec3, max_dist: f64, hint: Option<u32>, smooth: bool) -> (Option<SdQuery>, Option<u32>) {
+    pub fn query_near_ending(
+        &self,
+        p: &Vec3,
+        max_dist: f64,
+        hint: Option<u32>,
+        smooth: bool,
+    ) -> (Option<SdQuery>, Option<u32>) {
         match (self, hint) {
             (Target::Mesh(m), Some(h)) => {
                 let (q, f) = m.query_walk_ending(p, max_dist, h, smooth);

@@ -16,7 +16,10 @@ pub struct Pose {
 impl Pose {
     /// The identity pose.
     pub fn identity() -> Pose {
-        Pose { r: Mat3::identity(), p: Vec3::zeros() }
+        Pose {
+            r: Mat3::identity(),
+            p: Vec3::zeros(),
+        }
     }
     /// World coordinates of a body point (COM-relative body coordinates).
     #[inline]
@@ -30,16 +33,25 @@ impl Pose {
     }
     /// This pose moved by the increment `(δp, δθ)` (world axes).
     pub fn moved(&self, dp: &Vec3, dtheta: &Vec3) -> Pose {
-        Pose { r: exp_so3(dtheta) * self.r, p: self.p + dp }
+        Pose {
+            r: exp_so3(dtheta) * self.r,
+            p: self.p + dp,
+        }
     }
     /// Composition `self ∘ other` (other expressed in self's frame).
     pub fn compose(&self, other: &Pose) -> Pose {
-        Pose { r: self.r * other.r, p: self.apply(&other.p) }
+        Pose {
+            r: self.r * other.r,
+            p: self.apply(&other.p),
+        }
     }
     /// Inverse pose.
     pub fn inverse(&self) -> Pose {
         let rt = self.r.transpose();
-        Pose { r: rt, p: -(rt * self.p) }
+        Pose {
+            r: rt,
+            p: -(rt * self.p),
+        }
     }
 }
 
@@ -57,7 +69,11 @@ pub struct BodyState {
 impl BodyState {
     /// At rest at `pose`.
     pub fn at_rest(pose: Pose) -> BodyState {
-        BodyState { pose, v: Vec3::zeros(), w: Vec3::zeros() }
+        BodyState {
+            pose,
+            v: Vec3::zeros(),
+            w: Vec3::zeros(),
+        }
     }
     /// Velocity of the point at world lever `r` from the centre of mass.
     #[inline]

@@ -45,8 +45,16 @@ impl Loads {
     pub fn new(n: usize, want_jacobian: bool) -> Loads {
         Loads {
             q: DVector::zeros(n),
-            k: if want_jacobian { DMatrix::zeros(n, n) } else { DMatrix::zeros(0, 0) },
-            d: if want_jacobian { DMatrix::zeros(n, n) } else { DMatrix::zeros(0, 0) },
+            k: if want_jacobian {
+                DMatrix::zeros(n, n)
+            } else {
+                DMatrix::zeros(0, 0)
+            },
+            d: if want_jacobian {
+                DMatrix::zeros(n, n)
+            } else {
+                DMatrix::zeros(0, 0)
+            },
             energy: 0.0,
             want_jacobian,
         }
@@ -103,7 +111,15 @@ impl Loads {
     ///   ∂τ_B (lever) = [f]× (J_a Δ_A − δp_B)        (x moves with A, not with B)
     /// ```
     #[inline]
-    pub fn contact_pair(&mut self, da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, f: &Vec3, kx: &Mat3) {
+    pub fn contact_pair(
+        &mut self,
+        da: Option<usize>,
+        ra: &Vec3,
+        db: Option<usize>,
+        rb: &Vec3,
+        f: &Vec3,
+        kx: &Mat3,
+    ) {
         self.force_at(da, ra, f);
         self.force_q(db, rb, &(-f));
         if !self.want_jacobian {
@@ -141,7 +157,14 @@ impl Loads {
     /// `K[i, j] += J_iᵀ kx J_j` where `kx = ∂f_i/∂x_j` relates the force at point `i`
     /// (lever `ri`) to the displacement of point `j` (lever `rj`).
     #[inline]
-    pub fn stiffness_pp(&mut self, di: Option<usize>, ri: &Vec3, dj: Option<usize>, rj: &Vec3, kx: &Mat3) {
+    pub fn stiffness_pp(
+        &mut self,
+        di: Option<usize>,
+        ri: &Vec3,
+        dj: Option<usize>,
+        rj: &Vec3,
+        kx: &Mat3,
+    ) {
         if let (Some(i), Some(j)) = (di, dj) {
             pp_block(&mut self.k, i, ri, j, rj, kx);
         }
@@ -151,20 +174,42 @@ impl Loads {
     /// `rb`, with `kx = ∂f/∂(x_a − x_b)` — `stiffness_pp` with `kx` on the diagonal blocks and
     /// `−kx` off them.
     #[inline]
-    pub fn stiffness_pair(&mut self, da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, kx: &Mat3) {
+    pub fn stiffness_pair(
+        &mut self,
+        da: Option<usize>,
+        ra: &Vec3,
+        db: Option<usize>,
+        rb: &Vec3,
+        kx: &Mat3,
+    ) {
         self.pair(Loads::stiffness_pp, da, ra, db, rb, kx);
     }
 
     /// As [`Loads::stiffness_pair`] for the damping, `cx = ∂f/∂(v_a − v_b)`.
     #[inline]
-    pub fn damping_pair(&mut self, da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, cx: &Mat3) {
+    pub fn damping_pair(
+        &mut self,
+        da: Option<usize>,
+        ra: &Vec3,
+        db: Option<usize>,
+        rb: &Vec3,
+        cx: &Mat3,
+    ) {
         self.pair(Loads::damping_pp, da, ra, db, rb, cx);
     }
 
     /// The four blocks of an action–reaction pair through a point-point block writer: `x` on
     /// the diagonal, `−x` off it.
     #[inline]
-    fn pair(&mut self, block: fn(&mut Loads, Option<usize>, &Vec3, Option<usize>, &Vec3, &Mat3), da: Option<usize>, ra: &Vec3, db: Option<usize>, rb: &Vec3, x: &Mat3) {
+    fn pair(
+        &mut self,
+        block: fn(&mut Loads, Option<usize>, &Vec3, Option<usize>, &Vec3, &Mat3),
+        da: Option<usize>,
+        ra: &Vec3,
+        db: Option<usize>,
+        rb: &Vec3,
+        x: &Mat3,
+    ) {
         let minus = -x;
         block(self, da, ra, da, ra, x);
         block(self, da, ra, db, rb, &minus);
@@ -174,7 +219,14 @@ impl Loads {
 
     /// `D[i, j] += J_iᵀ cx J_j` with `cx = ∂f_i/∂v_j` (point velocities).
     #[inline]
-    pub fn damping_pp(&mut self, di: Option<usize>, ri: &Vec3, dj: Option<usize>, rj: &Vec3, cx: &Mat3) {
+    pub fn damping_pp(
+        &mut self,
+        di: Option<usize>,
+        ri: &Vec3,
+        dj: Option<usize>,
+        rj: &Vec3,
+        cx: &Mat3,
+    ) {
         if let (Some(i), Some(j)) = (di, dj) {
             pp_block(&mut self.d, i, ri, j, rj, cx);
         }
@@ -256,17 +308,32 @@ impl PointSum {
     /// \[f\]×\[r\]× = r fᵀ − (f·r) I, and \[r\]× kx = −(kx \[r\]×)ᵀ for a symmetric kx.
     #[inline]
     pub fn add(&mut self, r: &Vec3, f: &Vec3, kx: &Mat3) {
-        debug_assert!((kx - kx.transpose()).norm() <= 1e-9 * kx.norm().max(1e-300), "PointSum needs a symmetric kx");
+        debug_assert!(
+            (kx - kx.transpose()).norm() <= 1e-9 * kx.norm().max(1e-300),
+            "PointSum needs a symmetric kx"
+        );
         self.f += f;
         self.t += r.cross(f);
         self.g += r * f.transpose() - Mat3::from_diagonal_element(f.dot(r));
         // kx [r]×, column by column: (kx [r]×) e_j = kx (r × e_j)... = kx col combinations
-        let (k0, k1, k2) = (kx.column(0).into_owned(), kx.column(1).into_owned(), kx.column(2).into_owned());
-        let ksr = Mat3::from_columns(&[r.z * k1 - r.y * k2, r.x * k2 - r.z * k0, r.y * k0 - r.x * k1]);
+        let (k0, k1, k2) = (
+            kx.column(0).into_owned(),
+            kx.column(1).into_owned(),
+            kx.column(2).into_owned(),
+        );
+        let ksr = Mat3::from_columns(&[
+            r.z * k1 - r.y * k2,
+            r.x * k2 - r.z * k0,
+            r.y * k0 - r.x * k1,
+        ]);
         self.k += kx;
         self.kr += ksr;
         // [r]× ksr, column by column: r × (column)
-        self.rkr += Mat3::from_columns(&[r.cross(&ksr.column(0).into_owned()), r.cross(&ksr.column(1).into_owned()), r.cross(&ksr.column(2).into_owned())]);
+        self.rkr += Mat3::from_columns(&[
+            r.cross(&ksr.column(0).into_owned()),
+            r.cross(&ksr.column(1).into_owned()),
+            r.cross(&ksr.column(2).into_owned()),
+        ]);
     }
 
     /// Adds a force `f` at lever `r` to the force and torque only (the same sums as
@@ -279,7 +346,14 @@ impl PointSum {
 
     /// The sum of the same points with every force and stiffness times `c`.
     pub fn scaled(&self, c: f64) -> PointSum {
-        PointSum { f: c * self.f, t: c * self.t, g: c * self.g, k: c * self.k, kr: c * self.kr, rkr: c * self.rkr }
+        PointSum {
+            f: c * self.f,
+            t: c * self.t,
+            g: c * self.g,
+            k: c * self.k,
+            kr: c * self.kr,
+            rkr: c * self.rkr,
+        }
     }
 
     /// Adds the sum to the body with dof offset `dof`.

@@ -25,7 +25,11 @@ pub struct System {
 
 impl System {
     /// Builds the system and numbers the free bodies' degrees of freedom.
-    pub fn new(mut bodies: Vec<Body>, forces: Vec<Box<dyn ForceElement>>, constraints: Vec<Box<dyn Constraint>>) -> System {
+    pub fn new(
+        mut bodies: Vec<Body>,
+        forces: Vec<Box<dyn ForceElement>>,
+        constraints: Vec<Box<dyn Constraint>>,
+    ) -> System {
         let mut ndof = 0;
         for b in &mut bodies {
             b.dof = match b.motion {
@@ -43,7 +47,13 @@ impl System {
             o += f.outputs().len();
         }
         output_offsets.push(o);
-        System { bodies, forces, constraints, output_offsets, ndof }
+        System {
+            bodies,
+            forces,
+            constraints,
+            output_offsets,
+            ndof,
+        }
     }
 
     /// Index of a body by name.
@@ -63,7 +73,14 @@ impl System {
 
     /// Column names of all element outputs: `<element>_<output>`.
     pub fn output_names(&self) -> Vec<String> {
-        self.forces.iter().flat_map(|f| f.outputs().into_iter().map(move |o| format!("{}_{}", f.name(), o))).collect()
+        self.forces
+            .iter()
+            .flat_map(|f| {
+                f.outputs()
+                    .into_iter()
+                    .map(move |o| format!("{}_{}", f.name(), o))
+            })
+            .collect()
     }
 
     /// Forgets every element's cached search state.
@@ -89,9 +106,20 @@ impl System {
 
     /// As [`System::evaluate`], with the dynamic effects on or off: viscous damping and the
     /// stiction peak of friction (friction itself always acts, with μ_d when off).
-    pub fn evaluate_mode(&self, states: &[BodyState], loads: &mut Loads, outputs: &mut [f64], damping: bool) {
+    pub fn evaluate_mode(
+        &self,
+        states: &[BodyState],
+        loads: &mut Loads,
+        outputs: &mut [f64],
+        damping: bool,
+    ) {
         loads.clear();
-        let ctx = EvalContext { bodies: &self.bodies, states, damping, stiction: damping };
+        let ctx = EvalContext {
+            bodies: &self.bodies,
+            states,
+            damping,
+            stiction: damping,
+        };
         for (i, f) in self.forces.iter().enumerate() {
             let out = &mut outputs[self.output_offsets[i]..self.output_offsets[i + 1]];
             f.eval(&ctx, loads, out);
@@ -99,8 +127,18 @@ impl System {
     }
 
     /// `(states) => (g, G)`: constraint residuals and Jacobian (rows × ndof).
-    pub fn constraints_eval(&self, states: &[BodyState], g: &mut DVector<f64>, jac: &mut DMatrix<f64>) {
-        let ctx = EvalContext { bodies: &self.bodies, states, damping: true, stiction: true };
+    pub fn constraints_eval(
+        &self,
+        states: &[BodyState],
+        g: &mut DVector<f64>,
+        jac: &mut DMatrix<f64>,
+    ) {
+        let ctx = EvalContext {
+            bodies: &self.bodies,
+            states,
+            damping: true,
+            stiction: true,
+        };
         g.fill(0.0);
         jac.fill(0.0);
         let mut row = 0;
@@ -165,20 +203,41 @@ impl System {
     }
 
     /// Checks every free body's state and every output for non-finite values.
-    pub fn check_finite(&self, scenario: &str, at: &str, states: &[BodyState], outputs: &[f64]) -> Result<()> {
+    pub fn check_finite(
+        &self,
+        scenario: &str,
+        at: &str,
+        states: &[BodyState],
+        outputs: &[f64],
+    ) -> Result<()> {
         // the common case at once: x · 0 is 0 for every finite x and NaN otherwise, so the sum
         // is 0 exactly when all are finite (a loop without branches); the places only on failure
         let zeros = |xs: &[f64]| xs.iter().fold(0.0, |a, x| a + x * 0.0);
         let states_zero = states.iter().fold(0.0, |a, s| {
-            a + zeros(s.pose.p.as_slice()) + zeros(s.pose.r.as_slice()) + zeros(s.v.as_slice()) + zeros(s.w.as_slice())
+            a + zeros(s.pose.p.as_slice())
+                + zeros(s.pose.r.as_slice())
+                + zeros(s.v.as_slice())
+                + zeros(s.w.as_slice())
         });
         if states_zero == 0.0 && zeros(outputs) == 0.0 {
             return Ok(());
         }
         for (b, s) in self.bodies.iter().zip(states) {
-            let ok = s.pose.p.iter().chain(s.pose.r.iter()).chain(s.v.iter()).chain(s.w.iter()).all(|x| x.is_finite());
+            let ok = s
+                .pose
+                .p
+                .iter()
+                .chain(s.pose.r.iter())
+                .chain(s.v.iter())
+                .chain(s.w.iter())
+                .all(|x| x.is_finite());
             if !ok {
-                return Err(Error::NonFinite { scenario: scenario.into(), at: at.into(), body: format!("body '{}'", b.name), what: "pose or velocity".into() });
+                return Err(Error::NonFinite {
+                    scenario: scenario.into(),
+                    at: at.into(),
+                    body: format!("body '{}'", b.name),
+                    what: "pose or velocity".into(),
+                });
             }
         }
         for (i, f) in self.forces.iter().enumerate() {
@@ -223,8 +282,15 @@ mod tests {
     /// element output holding a NaN or an infinity.
     #[test]
     fn check_finite_names_what_is_not_finite() {
-        let body = |name: &str| Body { name: name.into(), mass_kg: 1.0, inertia_kg_m2: Mat3::identity(), motion: Motion::Free, dof: None };
-        let forces: Vec<Box<dyn ForceElement>> = vec![Box::new(Gravity { g: Vec3::zeros() }), Box::new(Probe)];
+        let body = |name: &str| Body {
+            name: name.into(),
+            mass_kg: 1.0,
+            inertia_kg_m2: Mat3::identity(),
+            motion: Motion::Free,
+            dof: None,
+        };
+        let forces: Vec<Box<dyn ForceElement>> =
+            vec![Box::new(Gravity { g: Vec3::zeros() }), Box::new(Probe)];
         let sys = System::new(vec![body("femur"), body("tibia")], forces, vec![]);
         let states = vec![BodyState::at_rest(Pose::identity()); 2];
         let outputs = [1e300, -0.0];
@@ -232,15 +298,27 @@ mod tests {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let mut o = outputs;
             o[1] = bad;
-            let e = sys.check_finite("s", "a", &states, &o).unwrap_err().to_string();
-            assert!(e.contains("element 'probe'") && e.contains("output second"), "{e}");
+            let e = sys
+                .check_finite("s", "a", &states, &o)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("element 'probe'") && e.contains("output second"),
+                "{e}"
+            );
             let mut st = states.clone();
             st[1].w.y = bad;
-            let e = sys.check_finite("s", "a", &st, &outputs).unwrap_err().to_string();
+            let e = sys
+                .check_finite("s", "a", &st, &outputs)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("body 'tibia'"), "{e}");
             let mut st = states.clone();
             st[0].pose.r[(2, 1)] = bad;
-            let e = sys.check_finite("s", "a", &st, &outputs).unwrap_err().to_string();
+            let e = sys
+                .check_finite("s", "a", &st, &outputs)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("body 'femur'"), "{e}");
         }
     }

@@ -8,17 +8,17 @@ pub mod spec;
 
 use crate::error::{Error, Result};
 use crate::force::bushing::Bushing;
-use crate::force::contact_ef::{foundation_modulus, FoundationContact};
 use crate::force::contact_analytic::AnalyticHertz;
+use crate::force::contact_ef::{foundation_modulus, FoundationContact};
 use crate::force::contact_hertz::{HertzContact, HertzParams};
-use crate::force::search::SampleSearch;
-use crate::geometry::height_grid::HeightGrid;
-use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
 use crate::force::friction::Friction;
 use crate::force::gravity::Gravity;
 use crate::force::ligament::{zero_load_length, Ligament};
+use crate::force::search::SampleSearch;
 use crate::force::{Attachment, EvalContext, ForceElement};
+use crate::geometry::height_grid::HeightGrid;
 use crate::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
+use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
 use crate::geometry::mesh::{EdgeTable, MeshUnit, TriMesh};
 use crate::geometry::primitives::ellipsoid_mesh;
 use crate::geometry::query::MeshSdf;
@@ -68,7 +68,13 @@ impl Drive {
     /// Quintic 10s³ − 15s⁴ + 6s⁵ from `from` to `to` over [t0, t1] ([`crate::control::trajectory::Quintic`]):
     /// (angle, rate).
     pub fn at(&self, t: f64) -> (f64, f64) {
-        let (angle, rate, _) = crate::control::trajectory::Quintic { from: self.from, to: self.to, t0: self.t0, t1: self.t1 }.at(t);
+        let (angle, rate, _) = crate::control::trajectory::Quintic {
+            from: self.from,
+            to: self.to,
+            t0: self.t0,
+            t1: self.t1,
+        }
+        .at(t);
         (angle, rate)
     }
 
@@ -112,7 +118,14 @@ impl DrivenJoint {
         let rot = exp_so3(&(self.axis * (angle - self.drive.from)));
         let p = self.origin + rot * (self.assembly.p - self.origin);
         let w = self.axis * rate;
-        BodyState { pose: Pose { r: rot * self.assembly.r, p }, v: w.cross(&(p - self.origin)), w }
+        BodyState {
+            pose: Pose {
+                r: rot * self.assembly.r,
+                p,
+            },
+            v: w.cross(&(p - self.origin)),
+            w,
+        }
     }
 }
 
@@ -140,12 +153,19 @@ impl Variation {
         for (name, v, max, unit) in [
             ("varus_deg", self.varus_deg, Self::MAX_TILT_DEG, "°"),
             ("slope_deg", self.slope_deg, Self::MAX_TILT_DEG, "°"),
-            ("thickness_mm", self.thickness_mm, Self::MAX_THICKNESS_MM, " mm"),
+            (
+                "thickness_mm",
+                self.thickness_mm,
+                Self::MAX_THICKNESS_MM,
+                " mm",
+            ),
         ] {
             if !v.is_finite() || v.abs() > max {
                 return Err(Error::InvalidParameter {
                     name: name.into(),
-                    message: format!("{v}{unit} is outside the supported range −{max}{unit} … +{max}{unit}"),
+                    message: format!(
+                        "{v}{unit} is outside the supported range −{max}{unit} … +{max}{unit}"
+                    ),
                 });
             }
         }
@@ -202,10 +222,17 @@ impl Model {
         let mut out = String::new();
         let mut last = 0;
         for (name, range) in &self.l0_lines {
-            let Some(i) = self.system.force_index(name) else { continue };
-            let Some(l0) = self.system.forces[i].zero_load_length() else { continue };
+            let Some(i) = self.system.force_index(name) else {
+                continue;
+            };
+            let Some(l0) = self.system.forces[i].zero_load_length() else {
+                continue;
+            };
             out.push_str(&self.text[last..range.start]);
-            out.push_str(&format!("zero_load_length_mm = {:.6}   # {comment}", l0 * 1e3));
+            out.push_str(&format!(
+                "zero_load_length_mm = {:.6}   # {comment}",
+                l0 * 1e3
+            ));
             last = range.end;
         }
         out.push_str(&self.text[last..]);
@@ -216,7 +243,10 @@ impl Model {
 impl Model {
     /// Loads a model file.
     pub fn load(path: &Path) -> Result<Model> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::from_str(&text, &path.display().to_string(), &base)
     }
@@ -228,14 +258,26 @@ impl Model {
 
     /// Loads a model with an implant variation applied (needs the file's `[implant]` section
     /// unless the variation is neutral).
-    pub fn from_str_with(text: &str, name: &str, base: &Path, variation: &Variation) -> Result<Model> {
+    pub fn from_str_with(
+        text: &str,
+        name: &str,
+        base: &Path,
+        variation: &Variation,
+    ) -> Result<Model> {
         variation.validate()?;
-        let ctx = Ctx { file: name, text, base };
+        let ctx = Ctx {
+            file: name,
+            text,
+            base,
+        };
         // parsed once per text (a sweep builds every configuration from the same one)
         let spec = cache::spec(text, || {
             let de = toml::Deserializer::parse(text).map_err(|e| ctx.toml_error(&e, ""))?;
             serde_path_to_error::deserialize(de).map_err(|e| {
-                let path = e.path().to_string().replace(".$__serde_spanned_private_value", "");
+                let path = e
+                    .path()
+                    .to_string()
+                    .replace(".$__serde_spanned_private_value", "");
                 ctx.toml_error(e.inner(), &path)
             })
         })?;
@@ -249,7 +291,14 @@ impl Model {
     /// variation. A no-op without an `[implant]` section.
     pub fn touch_down(&mut self) {
         let Some(n) = self.tray_normal else { return };
-        let Some(body) = self.parts.iter().find(|p| p.name == self.implant_tray).map(|p| p.body) else { return };
+        let Some(body) = self
+            .parts
+            .iter()
+            .find(|p| p.name == self.implant_tray)
+            .map(|p| p.body)
+        else {
+            return;
+        };
         // start clear of the target: an insert made thicker (or tilted) may begin millimetres
         // deep, where a thin femoral shell's inner surface would answer the distance query
         self.assembly[body].pose.p -= n * 5e-3;
@@ -262,9 +311,15 @@ impl Model {
         let mut s = 0.0;
         // the contacts, nearest (at the last iterate) first: each one after it is measured only
         // as far as it could be nearer
-        let mut order: Vec<(f64, usize)> = (0..self.system.forces.len()).map(|i| (0.0, i)).collect();
+        let mut order: Vec<(f64, usize)> =
+            (0..self.system.forces.len()).map(|i| (0.0, i)).collect();
         for _ in 0..12 {
-            let ctx = EvalContext { bodies: &self.system.bodies, states: &self.assembly, damping: true, stiction: true };
+            let ctx = EvalContext {
+                bodies: &self.system.bodies,
+                states: &self.assembly,
+                damping: true,
+                stiction: true,
+            };
             let mut clear = f64::INFINITY;
             for (c, i) in order.iter_mut() {
                 if let Some(d) = self.system.forces[*i].clearance(&ctx, clear) {
@@ -295,7 +350,12 @@ impl Model {
 
     /// Evaluation context for states.
     pub fn context<'a>(&'a self, states: &'a [BodyState]) -> EvalContext<'a> {
-        EvalContext { bodies: &self.system.bodies, states, damping: true, stiction: true }
+        EvalContext {
+            bodies: &self.system.bodies,
+            states,
+            damping: true,
+            stiction: true,
+        }
     }
 }
 
@@ -315,19 +375,33 @@ impl Ctx<'_> {
 
     fn err(&self, span: Range<usize>, field: &str, message: impl Into<String>) -> Error {
         let (line, col) = self.line_col(span.start);
-        Error::Model { file: self.file.into(), line, col, field: field.into(), message: message.into() }
+        Error::Model {
+            file: self.file.into(),
+            line,
+            col,
+            field: field.into(),
+            message: message.into(),
+        }
     }
 
     fn toml_error(&self, e: &toml::de::Error, path: &str) -> Error {
         let span = e.span().unwrap_or(0..0);
-        let field = if path.is_empty() || path == "." { "(file)".to_string() } else { path.to_string() };
+        let field = if path.is_empty() || path == "." {
+            "(file)".to_string()
+        } else {
+            path.to_string()
+        };
         self.err(span, &field, e.message().trim().to_string())
     }
 
     fn finite(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
         let x = *v.get_ref();
         if !x.is_finite() {
-            return Err(self.err(v.span(), field, format!("expected a finite number, found {x}")));
+            return Err(self.err(
+                v.span(),
+                field,
+                format!("expected a finite number, found {x}"),
+            ));
         }
         Ok(x)
     }
@@ -335,7 +409,11 @@ impl Ctx<'_> {
     fn positive(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
         let x = self.finite(v, field)?;
         if x <= 0.0 {
-            return Err(self.err(v.span(), field, format!("expected a positive number, found {x}")));
+            return Err(self.err(
+                v.span(),
+                field,
+                format!("expected a positive number, found {x}"),
+            ));
         }
         Ok(x)
     }
@@ -343,7 +421,11 @@ impl Ctx<'_> {
     fn non_negative(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
         let x = self.finite(v, field)?;
         if x < 0.0 {
-            return Err(self.err(v.span(), field, format!("expected zero or a positive number, found {x}")));
+            return Err(self.err(
+                v.span(),
+                field,
+                format!("expected zero or a positive number, found {x}"),
+            ));
         }
         Ok(x)
     }
@@ -351,7 +433,11 @@ impl Ctx<'_> {
     fn v3(&self, v: &V3, field: &str) -> Result<[f64; 3]> {
         let a = *v.get_ref();
         if let Some(x) = a.iter().find(|x| !x.is_finite()) {
-            return Err(self.err(v.span(), field, format!("expected finite numbers, found {x}")));
+            return Err(self.err(
+                v.span(),
+                field,
+                format!("expected finite numbers, found {x}"),
+            ));
         }
         Ok(a)
     }
@@ -402,7 +488,11 @@ mod cache {
         }
         fn get(&self, mesh: &Arc<TriMesh>, key: K, make: impl FnOnce() -> V) -> V {
             let map = self.0.get_or_init(Default::default);
-            if let Some(v) = map.lock().ok().and_then(|m| m.get(&key).filter(|(w, _)| w.strong_count() > 0).map(|(_, v)| v.clone())) {
+            if let Some(v) = map.lock().ok().and_then(|m| {
+                m.get(&key)
+                    .filter(|(w, _)| w.strong_count() > 0)
+                    .map(|(_, v)| v.clone())
+            }) {
                 return v;
             }
             let v = make();
@@ -420,7 +510,11 @@ mod cache {
     pub fn spec(text: &str, parse: impl FnOnce() -> Result<ModelSpec>) -> Result<ModelSpec> {
         const KEEP: usize = 4;
         static M: Mutex<Vec<(Arc<str>, Arc<ModelSpec>)>> = Mutex::new(Vec::new());
-        if let Some(s) = M.lock().ok().and_then(|m| m.iter().find(|(t, _)| **t == *text).map(|(_, s)| s.clone())) {
+        if let Some(s) = M
+            .lock()
+            .ok()
+            .and_then(|m| m.iter().find(|(t, _)| **t == *text).map(|(_, s)| s.clone()))
+        {
             return Ok((*s).clone());
         }
         let spec = parse()?;
@@ -464,17 +558,28 @@ mod cache {
         const RACY: std::time::Duration = std::time::Duration::from_secs(2);
         const KEEP: usize = 32;
         static M: Mutex<Vec<Entry>> = Mutex::new(Vec::new());
-        let io = |source| Error::Io { path: path.to_path_buf(), source };
+        let io = |source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         let meta = std::fs::metadata(path).map_err(io)?;
         let (len, modified) = (meta.len(), meta.modified().ok());
         let same = |e: &Entry| e.path == path && e.unit == unit;
-        if let Some(m) = M.lock().ok().and_then(|m| m.iter().find(|e| same(e) && e.settled && e.len == len && e.modified == modified).map(|e| e.mesh.clone())) {
+        if let Some(m) = M.lock().ok().and_then(|m| {
+            m.iter()
+                .find(|e| same(e) && e.settled && e.len == len && e.modified == modified)
+                .map(|e| e.mesh.clone())
+        }) {
             return Ok(m);
         }
         let read_at = std::time::SystemTime::now();
         let bytes: Arc<[u8]> = std::fs::read(path).map_err(io)?.into();
         let settled = modified.is_some_and(|t| read_at.duration_since(t).is_ok_and(|d| d >= RACY));
-        let known = M.lock().ok().and_then(|m| m.iter().find(|e| same(e) && e.bytes == bytes).map(|e| e.mesh.clone()));
+        let known = M.lock().ok().and_then(|m| {
+            m.iter()
+                .find(|e| same(e) && e.bytes == bytes)
+                .map(|e| e.mesh.clone())
+        });
         let mesh = match known {
             Some(m) => m,
             None => Arc::new(TriMesh::from_file_bytes(&bytes, path, unit)?),
@@ -484,7 +589,15 @@ mod cache {
             if m.len() >= KEEP {
                 m.remove(0);
             }
-            m.push(Entry { path: path.to_path_buf(), unit, len, modified, settled, bytes, mesh: mesh.clone() });
+            m.push(Entry {
+                path: path.to_path_buf(),
+                unit,
+                len,
+                modified,
+                settled,
+                bytes,
+                mesh: mesh.clone(),
+            });
         }
         Ok(mesh)
     }
@@ -526,12 +639,16 @@ mod cache {
     pub fn check_closed(mesh: &Arc<TriMesh>, name: &Path) -> Result<()> {
         static M: Memo<usize, std::result::Result<(), String>> = Memo::new();
         let r = M.get(mesh, ptr(mesh), || {
-            mesh.check_closed_with(&edges(mesh), Path::new("")).map_err(|e| match e {
-                Error::Mesh { message, .. } => message,
-                other => other.to_string(),
-            })
+            mesh.check_closed_with(&edges(mesh), Path::new(""))
+                .map_err(|e| match e {
+                    Error::Mesh { message, .. } => message,
+                    other => other.to_string(),
+                })
         });
-        r.map_err(|message| Error::Mesh { file: name.to_path_buf(), message })
+        r.map_err(|message| Error::Mesh {
+            file: name.to_path_buf(),
+            message,
+        })
     }
 
     /// A mesh's mass properties at unit density, computed once per mesh.
@@ -546,10 +663,16 @@ mod cache {
     /// built on it (a height grid) is built once too.
     pub fn side_of(mesh: &Arc<TriMesh>, point: &Vec3, normal: &Vec3) -> Arc<TriMesh> {
         static M: Memo<(usize, [u64; 6]), Arc<TriMesh>> = Memo::new();
-        let key = (ptr(mesh), [point.x, point.y, point.z, normal.x, normal.y, normal.z].map(f64::to_bits));
+        let key = (
+            ptr(mesh),
+            [point.x, point.y, point.z, normal.x, normal.y, normal.z].map(f64::to_bits),
+        );
         M.get(mesh, key, || {
             let mut map = vec![u32::MAX; mesh.vertices.len()];
-            let mut part = TriMesh { vertices: Vec::new(), faces: Vec::new() };
+            let mut part = TriMesh {
+                vertices: Vec::new(),
+                faces: Vec::new(),
+            };
             for (t, f) in mesh.faces.iter().enumerate() {
                 let c = mesh.tri(t).iter().sum::<Vec3>() / 3.0;
                 if (c - point).dot(normal) > 0.0 {
@@ -574,7 +697,15 @@ mod cache {
     /// built once per key.
     pub fn hertz_surface(mesh: &Arc<TriMesh>, dir: &Vec3, spacing: f64) -> Surface {
         static M: Memo<(usize, [u64; 4]), Surface> = Memo::new();
-        let key = (ptr(mesh), [dir.x.to_bits(), dir.y.to_bits(), dir.z.to_bits(), spacing.to_bits()]);
+        let key = (
+            ptr(mesh),
+            [
+                dir.x.to_bits(),
+                dir.y.to_bits(),
+                dir.z.to_bits(),
+                spacing.to_bits(),
+            ],
+        );
         M.get(mesh, key, || {
             HeightGrid::from_mesh(mesh, dir, spacing).map(|g| {
                 let search = HertzContact::search_for(&g);
@@ -590,12 +721,20 @@ mod cache {
         for (k, v) in pose.r.iter().chain(pose.p.iter()).enumerate() {
             bits[k] = v.to_bits();
         }
-        M.get(mesh, (ptr(mesh), bits), || Arc::new(MeshSdf::with_edges(mesh.transformed(&pose.r, &pose.p), 30.0, Some(&edges(mesh)))))
+        M.get(mesh, (ptr(mesh), bits), || {
+            Arc::new(MeshSdf::with_edges(
+                mesh.transformed(&pose.r, &pose.p),
+                30.0,
+                Some(&edges(mesh)),
+            ))
+        })
     }
 }
 
 fn fnv1a(text: &str) -> u64 {
-    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+    text.bytes().fold(0xcbf29ce484222325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
 }
 
 struct RawBody {
@@ -605,8 +744,8 @@ struct RawBody {
     pose: Pose, // body frame in the world at assembly
     mesh: Option<Arc<TriMesh>>,
     mass: f64,
-    com: Vec3,       // in body frame
-    inertia: Mat3,   // about COM, body axes
+    com: Vec3,     // in body frame
+    inertia: Mat3, // about COM, body axes
     shown: bool,
 }
 
@@ -618,27 +757,49 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let f = |k: &str| format!("body[{i}].{k}");
         let name = b.name.get_ref().clone();
         if name == "ground" || name.is_empty() {
-            return Err(ctx.err(b.name.span(), &f("name"), "the name 'ground' (or an empty name) is reserved"));
+            return Err(ctx.err(
+                b.name.span(),
+                &f("name"),
+                "the name 'ground' (or an empty name) is reserved",
+            ));
         }
         if index.contains_key(&name) {
-            return Err(ctx.err(b.name.span(), &f("name"), format!("duplicate body name '{name}'")));
+            return Err(ctx.err(
+                b.name.span(),
+                &f("name"),
+                format!("duplicate body name '{name}'"),
+            ));
         }
         let fixed = match b.motion.as_ref().map(|m| m.get_ref().as_str()) {
             None | Some("free") => false,
             Some("fixed") => true,
             Some(other) => {
-                return Err(ctx.err(b.motion.as_ref().map(|m| m.span()).unwrap_or(0..0), &f("motion"), format!("expected 'free' or 'fixed', found '{other}'")))
+                return Err(ctx.err(
+                    b.motion.as_ref().map(|m| m.span()).unwrap_or(0..0),
+                    &f("motion"),
+                    format!("expected 'free' or 'fixed', found '{other}'"),
+                ))
             }
         };
         let unit = match b.mesh_unit.as_ref().map(|m| m.get_ref().as_str()) {
             None | Some("mm") => MeshUnit::Mm,
             Some("m") => MeshUnit::M,
             Some(other) => {
-                return Err(ctx.err(b.mesh_unit.as_ref().map(|m| m.span()).unwrap_or(0..0), &f("mesh_unit"), format!("expected 'mm' or 'm', found '{other}'")))
+                return Err(ctx.err(
+                    b.mesh_unit.as_ref().map(|m| m.span()).unwrap_or(0..0),
+                    &f("mesh_unit"),
+                    format!("expected 'mm' or 'm', found '{other}'"),
+                ))
             }
         };
         let mesh: Option<Arc<TriMesh>> = match (&b.mesh, &b.ellipsoid_mm) {
-            (Some(_), Some(e)) => return Err(ctx.err(e.span(), &f("ellipsoid_mm"), "give either mesh or ellipsoid_mm, not both")),
+            (Some(_), Some(e)) => {
+                return Err(ctx.err(
+                    e.span(),
+                    &f("ellipsoid_mm"),
+                    "give either mesh or ellipsoid_mm, not both",
+                ))
+            }
             (Some(m), None) => {
                 // both kinds are shared process-wide (`cache`), so a mesh named twice is one
                 let s = m.get_ref();
@@ -647,13 +808,18 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                         ctx.err(m.span(), &f("mesh"), format!("unknown built-in mesh '{bname}': expected one of femoral_component, insert_medial, insert_lateral, tibial_tray, femur, tibia"))
                     })?
                 } else {
-                    cache::file_mesh(&ctx.base.join(s), unit).map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?
+                    cache::file_mesh(&ctx.base.join(s), unit)
+                        .map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?
                 })
             }
             (None, Some(e)) => {
                 let r = ctx.v3(e, &f("ellipsoid_mm"))?;
                 if r.iter().any(|x| *x <= 0.0) {
-                    return Err(ctx.err(e.span(), &f("ellipsoid_mm"), "expected three positive semi-axes"));
+                    return Err(ctx.err(
+                        e.span(),
+                        &f("ellipsoid_mm"),
+                        "expected three positive semi-axes",
+                    ));
                 }
                 Some(cache::ellipsoid(&units::mm(r)))
             }
@@ -663,8 +829,22 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             (0.0, Vec3::zeros(), Mat3::zeros())
         } else {
             let need_closed = |m: &Arc<TriMesh>| {
-                cache::check_closed(m, Path::new(b.mesh.as_ref().map(|s| s.get_ref().as_str()).unwrap_or("ellipsoid")))
-                    .map_err(|e| ctx.err(b.mesh.as_ref().map(|s| s.span()).unwrap_or(b.name.span()), &f("mesh"), format!("{e} (needed for mass properties)")))
+                cache::check_closed(
+                    m,
+                    Path::new(
+                        b.mesh
+                            .as_ref()
+                            .map(|s| s.get_ref().as_str())
+                            .unwrap_or("ellipsoid"),
+                    ),
+                )
+                .map_err(|e| {
+                    ctx.err(
+                        b.mesh.as_ref().map(|s| s.span()).unwrap_or(b.name.span()),
+                        &f("mesh"),
+                        format!("{e} (needed for mass properties)"),
+                    )
+                })
             };
             match (&b.density_kg_m3, &b.mass_kg, &mesh) {
                 (_, Some(m), Some(mesh)) => {
@@ -679,22 +859,71 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                     let p = cache::unit_mass(mesh);
                     (p.mass_kg * rho, p.com_m, p.inertia_kg_m2 * rho)
                 }
-                (_, Some(m), None) => return Err(ctx.err(m.span(), &f("mass_kg"), "a mass needs geometry (mesh or ellipsoid_mm) for its inertia")),
-                (Some(d), None, None) => return Err(ctx.err(d.span(), &f("density_kg_m3"), "a density needs geometry (mesh or ellipsoid_mm)")),
-                (None, None, _) => return Err(ctx.err(b.name.span(), &f("density_kg_m3"), "expected density_kg_m3 or mass_kg (or visual = true)")),
+                (_, Some(m), None) => {
+                    return Err(ctx.err(
+                        m.span(),
+                        &f("mass_kg"),
+                        "a mass needs geometry (mesh or ellipsoid_mm) for its inertia",
+                    ))
+                }
+                (Some(d), None, None) => {
+                    return Err(ctx.err(
+                        d.span(),
+                        &f("density_kg_m3"),
+                        "a density needs geometry (mesh or ellipsoid_mm)",
+                    ))
+                }
+                (None, None, _) => {
+                    return Err(ctx.err(
+                        b.name.span(),
+                        &f("density_kg_m3"),
+                        "expected density_kg_m3 or mass_kg (or visual = true)",
+                    ))
+                }
             }
         };
-        let position = b.position_mm.as_ref().map(|p| ctx.v3(p, &f("position_mm"))).transpose()?.unwrap_or([0.0; 3]);
-        let rotation = b.rotation_deg.as_ref().map(|p| ctx.v3(p, &f("rotation_deg"))).transpose()?.unwrap_or([0.0; 3]);
-        let pose = Pose { r: units::rotation_xyz_deg(rotation), p: units::mm(position) };
+        let position = b
+            .position_mm
+            .as_ref()
+            .map(|p| ctx.v3(p, &f("position_mm")))
+            .transpose()?
+            .unwrap_or([0.0; 3]);
+        let rotation = b
+            .rotation_deg
+            .as_ref()
+            .map(|p| ctx.v3(p, &f("rotation_deg")))
+            .transpose()?
+            .unwrap_or([0.0; 3]);
+        let pose = Pose {
+            r: units::rotation_xyz_deg(rotation),
+            p: units::mm(position),
+        };
         index.insert(name.clone(), i);
-        raws.push(RawBody { name, motion: if fixed { Motion::Fixed } else { Motion::Free }, fixed, pose, shown: b.mesh.is_some(), mesh, mass, com, inertia });
+        raws.push(RawBody {
+            name,
+            motion: if fixed { Motion::Fixed } else { Motion::Free },
+            fixed,
+            pose,
+            shown: b.mesh.is_some(),
+            mesh,
+            mass,
+            com,
+            inertia,
+        });
     }
     let lookup = |s: &Spanned<String>, field: &str| -> Result<usize> {
         index.get(s.get_ref()).copied().ok_or_else(|| {
             let mut known: Vec<&str> = index.keys().map(|k| k.as_str()).collect();
             known.sort();
-            ctx.err(s.span(), field, format!("unknown body '{}': the file defines {}", s.get_ref(), known.join(", ")))
+            ctx.err(
+                s.span(),
+                field,
+                format!(
+                    "unknown body '{}': the file defines {}",
+                    s.get_ref(),
+                    known.join(", ")
+                ),
+            )
         })
     };
     // ---- implant variation: insert along the normal, then slope about the ML axis, then
@@ -703,15 +932,25 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
     let mut implant_tray = String::new();
     if let Some(im) = &spec.implant {
         let tray = lookup(&im.tray, "implant.tray")?;
-        let inserts = im.inserts.iter().enumerate().map(|(k, s)| lookup(s, &format!("implant.inserts[{k}]"))).collect::<Result<Vec<_>>>()?;
+        let inserts = im
+            .inserts
+            .iter()
+            .enumerate()
+            .map(|(k, s)| lookup(s, &format!("implant.inserts[{k}]")))
+            .collect::<Result<Vec<_>>>()?;
         let c = units::mm(ctx.v3(&im.tray_centre_mm, "implant.tray_centre_mm")?);
         let unit = |v: &V3, field: &str| -> Result<Vec3> {
             let a = Vec3::from(ctx.v3(v, field)?);
-            a.try_normalize(1e-12).ok_or_else(|| ctx.err(v.span(), field, "expected a non-zero direction"))
+            a.try_normalize(1e-12)
+                .ok_or_else(|| ctx.err(v.span(), field, "expected a non-zero direction"))
         };
         let n = unit(&im.tray_normal, "implant.tray_normal")?;
         let a = unit(&im.anterior, "implant.anterior")?;
-        let side = if spec.model.side.get_ref() == "right" { -1.0 } else { 1.0 };
+        let side = if spec.model.side.get_ref() == "right" {
+            -1.0
+        } else {
+            1.0
+        };
         // medial = +z for a left knee in the model's convention: m = side · (a × n)ᵀ… computed
         // from the frame: z = x × y
         let m = side * a.cross(&n);
@@ -723,7 +962,10 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let mut move_part = |i: usize, lift: f64| {
             let p = &mut raws[i].pose;
             let shifted = p.p + n * lift;
-            *p = Pose { r: r * p.r, p: c + r * (shifted - c) };
+            *p = Pose {
+                r: r * p.r,
+                p: c + r * (shifted - c),
+            };
         };
         move_part(tray, 0.0);
         for &i in &inserts {
@@ -732,7 +974,11 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         tray_normal = Some(n);
         implant_tray = raws[tray].name.clone();
     } else if !variation.is_neutral() {
-        return Err(ctx.err(0..0, "implant", "implant variations need an [implant] section naming the tray and inserts"));
+        return Err(ctx.err(
+            0..0,
+            "implant",
+            "implant variations need an [implant] section naming the tray and inserts",
+        ));
     }
     // ---- joints: weld fixed ones, collect revolutes
     let mut parent_of: Vec<Option<usize>> = vec![None; raws.len()];
@@ -740,7 +986,11 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
     for (i, j) in spec.joint.iter().enumerate() {
         let f = |k: &str| format!("joint[{i}].{k}");
         if joint_names.insert(j.name.get_ref().clone(), ()).is_some() {
-            return Err(ctx.err(j.name.span(), &f("name"), format!("duplicate joint name '{}'", j.name.get_ref())));
+            return Err(ctx.err(
+                j.name.span(),
+                &f("name"),
+                format!("duplicate joint name '{}'", j.name.get_ref()),
+            ));
         }
         match j.kind.get_ref().as_str() {
             "fixed" => {
@@ -772,7 +1022,11 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
     for (i, slot) in body_of_raw.iter_mut().enumerate() {
         let r = root_of(i);
         if parent_of[r].is_some() {
-            return Err(ctx.err(spec.body[i].name.span(), &format!("body[{i}].name"), "fixed joints form a loop"));
+            return Err(ctx.err(
+                spec.body[i].name.span(),
+                &format!("body[{i}].name"),
+                "fixed joints form a loop",
+            ));
         }
         let k = roots.iter().position(|&x| x == r).unwrap_or_else(|| {
             roots.push(r);
@@ -787,7 +1041,11 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let members: Vec<usize> = (0..raws.len()).filter(|&i| body_of_raw[i] == k).collect();
         let mass: f64 = members.iter().map(|&i| raws[i].mass).sum();
         let com_w: Vec3 = if mass > 0.0 {
-            members.iter().map(|&i| raws[i].mass * raws[i].pose.apply(&raws[i].com)).sum::<Vec3>() / mass
+            members
+                .iter()
+                .map(|&i| raws[i].mass * raws[i].pose.apply(&raws[i].com))
+                .sum::<Vec3>()
+                / mass
         } else {
             raws[r].pose.p
         };
@@ -799,13 +1057,26 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             let d = b.pose.apply(&b.com) - com_w;
             inertia_w += iw + b.mass * (d.norm_squared() * Mat3::identity() - d * d.transpose());
             if b.fixed && !raws[r].fixed {
-                return Err(ctx.err(spec.body[i].name.span(), &format!("body[{i}].motion"), format!("'{}' is fixed but welded to the free body '{}'", b.name, raws[r].name)));
+                return Err(ctx.err(
+                    spec.body[i].name.span(),
+                    &format!("body[{i}].motion"),
+                    format!(
+                        "'{}' is fixed but welded to the free body '{}'",
+                        b.name, raws[r].name
+                    ),
+                ));
             }
         }
         let pose = Pose { r: rot, p: com_w };
         for &i in &members {
             let in_body = pose.inverse().compose(&raws[i].pose);
-            parts[i] = Some(Part { name: raws[i].name.clone(), body: k, in_body, mesh: raws[i].mesh.clone(), shown: raws[i].shown });
+            parts[i] = Some(Part {
+                name: raws[i].name.clone(),
+                body: k,
+                in_body,
+                mesh: raws[i].mesh.clone(),
+                shown: raws[i].shown,
+            });
         }
         bodies.push(Body {
             name: raws[r].name.clone(),
@@ -816,10 +1087,19 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         });
         assembly.push(BodyState::at_rest(pose));
     }
-    let parts: Vec<Part> = parts.into_iter().map(|p| p.expect("every body is in a composite")).collect();
+    let parts: Vec<Part> = parts
+        .into_iter()
+        .map(|p| p.expect("every body is in a composite"))
+        .collect();
     // ground
     let ground = bodies.len();
-    bodies.push(Body { name: "ground".into(), mass_kg: 0.0, inertia_kg_m2: Mat3::zeros(), motion: Motion::Fixed, dof: None });
+    bodies.push(Body {
+        name: "ground".into(),
+        mass_kg: 0.0,
+        inertia_kg_m2: Mat3::zeros(),
+        motion: Motion::Fixed,
+        dof: None,
+    });
     assembly.push(BodyState::at_rest(Pose::identity()));
     let body_of = |s: &Spanned<String>, field: &str| -> Result<usize> {
         if s.get_ref() == "ground" {
@@ -830,7 +1110,10 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
     let attach = |p: &PointSpec, field: &str| -> Result<Attachment> {
         let i = lookup(&p.body, &format!("{field}.body"))?;
         let y = ctx.v3(&p.point_mm, &format!("{field}.point_mm"))?;
-        Ok(Attachment { body: parts[i].body, local: parts[i].in_body.apply(&units::mm(y)) })
+        Ok(Attachment {
+            body: parts[i].body,
+            local: parts[i].in_body.apply(&units::mm(y)),
+        })
     };
     // joints that are not welds: drives and constraints
     let mut constraints: Vec<Box<dyn Constraint>> = Vec::new();
@@ -846,23 +1129,56 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         if p == c {
             return Err(ctx.err(j.child.span(), &f("child"), format!("parent '{}' and child '{}' are one rigid body (the same body, or welded by fixed joints): a {kind} joint needs two", j.parent.get_ref(), j.child.get_ref())));
         }
-        let origin = units::mm(ctx.v3(j.origin_mm.as_ref().ok_or_else(|| ctx.err(j.name.span(), &f("origin_mm"), format!("a {kind} joint needs origin_mm")))?, &f("origin_mm"))?);
-        let on_parent = Attachment { body: p, local: assembly[p].pose.inverse_apply(&origin) };
-        let on_child = Attachment { body: c, local: assembly[c].pose.inverse_apply(&origin) };
+        let origin = units::mm(ctx.v3(
+            j.origin_mm.as_ref().ok_or_else(|| {
+                ctx.err(
+                    j.name.span(),
+                    &f("origin_mm"),
+                    format!("a {kind} joint needs origin_mm"),
+                )
+            })?,
+            &f("origin_mm"),
+        )?);
+        let on_parent = Attachment {
+            body: p,
+            local: assembly[p].pose.inverse_apply(&origin),
+        };
+        let on_child = Attachment {
+            body: c,
+            local: assembly[c].pose.inverse_apply(&origin),
+        };
         if kind != "revolute" {
             if let Some(d) = &j.drive {
-                return Err(ctx.err(d.profile.span(), &format!("joint[{i}].drive"), format!("only a revolute joint can be driven, this one is {kind}")));
+                return Err(ctx.err(
+                    d.profile.span(),
+                    &format!("joint[{i}].drive"),
+                    format!("only a revolute joint can be driven, this one is {kind}"),
+                ));
             }
         }
         if kind == "spherical" {
             if let Some(a) = &j.axis {
                 return Err(ctx.err(a.span(), &f("axis"), "a spherical joint has no axis"));
             }
-            constraints.push(Box::new(Spherical { name: j.name.get_ref().clone(), on_parent, on_child }));
+            constraints.push(Box::new(Spherical {
+                name: j.name.get_ref().clone(),
+                on_parent,
+                on_child,
+            }));
             continue;
         }
-        let what = if kind == "planar" { "the plane's normal" } else { "an axis" };
-        let axis_v = j.axis.as_ref().ok_or_else(|| ctx.err(j.name.span(), &f("axis"), format!("a {kind} joint needs {what} (axis)")))?;
+        let what = if kind == "planar" {
+            "the plane's normal"
+        } else {
+            "an axis"
+        };
+        let axis_v = j.axis.as_ref().ok_or_else(|| {
+            ctx.err(
+                j.name.span(),
+                &f("axis"),
+                format!("a {kind} joint needs {what} (axis)"),
+            )
+        })?;
         let a = ctx.v3(axis_v, &f("axis"))?;
         let axis = Vec3::new(a[0], a[1], a[2]);
         if axis.norm() < 1e-12 {
@@ -871,15 +1187,27 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let axis = axis.normalize();
         if let Some(d) = &j.drive {
             if d.profile.get_ref() != "quintic" {
-                return Err(ctx.err(d.profile.span(), &format!("joint[{i}].drive.profile"), format!("expected 'quintic', found '{}'", d.profile.get_ref())));
+                return Err(ctx.err(
+                    d.profile.span(),
+                    &format!("joint[{i}].drive.profile"),
+                    format!("expected 'quintic', found '{}'", d.profile.get_ref()),
+                ));
             }
             if !matches!(bodies[p].motion, Motion::Fixed) {
-                return Err(ctx.err(j.parent.span(), &f("parent"), "a driven revolute needs a fixed parent (ground or a fixed body)"));
+                return Err(ctx.err(
+                    j.parent.span(),
+                    &f("parent"),
+                    "a driven revolute needs a fixed parent (ground or a fixed body)",
+                ));
             }
             let t0 = ctx.non_negative(&d.start_s, &format!("joint[{i}].drive.start_s"))?;
             let t1 = ctx.finite(&d.end_s, &format!("joint[{i}].drive.end_s"))?;
             if t1 <= t0 {
-                return Err(ctx.err(d.end_s.span(), &format!("joint[{i}].drive.end_s"), format!("expected a time after start_s ({t0} s), found {t1} s")));
+                return Err(ctx.err(
+                    d.end_s.span(),
+                    &format!("joint[{i}].drive.end_s"),
+                    format!("expected a time after start_s ({t0} s), found {t1} s"),
+                ));
             }
             let drive = Drive {
                 from: units::deg(ctx.finite(&d.from_deg, &format!("joint[{i}].drive.from_deg"))?),
@@ -887,7 +1215,14 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 t0,
                 t1,
             };
-            let dj = DrivenJoint { name: j.name.get_ref().clone(), body: c, origin, axis, drive, assembly: assembly[c].pose };
+            let dj = DrivenJoint {
+                name: j.name.get_ref().clone(),
+                body: c,
+                origin,
+                axis,
+                drive,
+                assembly: assembly[c].pose,
+            };
             let djc = dj.clone();
             let f: PrescribedFn = Arc::new(move |t| {
                 let (a, r) = djc.drive.at(t);
@@ -897,11 +1232,26 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             drives.push(dj);
         } else {
             let [perp, perp2] = perpendiculars(&axis);
-            let (rp, rc) = (assembly[p].pose.r.transpose(), assembly[c].pose.r.transpose());
+            let (rp, rc) = (
+                assembly[p].pose.r.transpose(),
+                assembly[c].pose.r.transpose(),
+            );
             let name = j.name.get_ref().clone();
             constraints.push(match kind {
-                "revolute" => Box::new(Revolute { name, on_parent, on_child, axis_parent: rp * axis, perp_child: [rc * perp, rc * perp2] }),
-                "planar" => Box::new(Planar { name, on_parent, on_child, normal_parent: rp * axis, perp_child: [rc * perp, rc * perp2] }),
+                "revolute" => Box::new(Revolute {
+                    name,
+                    on_parent,
+                    on_child,
+                    axis_parent: rp * axis,
+                    perp_child: [rc * perp, rc * perp2],
+                }),
+                "planar" => Box::new(Planar {
+                    name,
+                    on_parent,
+                    on_child,
+                    normal_parent: rp * axis,
+                    perp_child: [rc * perp, rc * perp2],
+                }),
                 _ => Box::new(Prismatic {
                     name,
                     on_parent,
@@ -923,23 +1273,40 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
     let mut names: HashMap<String, ()> = HashMap::new();
     let mut unique = |s: &Spanned<String>, field: &str| -> Result<()> {
         if names.insert(s.get_ref().clone(), ()).is_some() {
-            return Err(ctx.err(s.span(), field, format!("duplicate force element name '{}'", s.get_ref())));
+            return Err(ctx.err(
+                s.span(),
+                field,
+                format!("duplicate force element name '{}'", s.get_ref()),
+            ));
         }
         Ok(())
     };
     if let Some(g) = &spec.world.gravity_m_s2 {
         let g = ctx.v3(g, "world.gravity_m_s2")?;
-        forces.push(Box::new(Gravity { g: Vec3::new(g[0], g[1], g[2]) }));
+        forces.push(Box::new(Gravity {
+            g: Vec3::new(g[0], g[1], g[2]),
+        }));
     }
     let ctx_states = assembly.clone();
     let mut l0_lines = Vec::new();
     let line_of = |span: Range<usize>| {
-        let start = ctx.text[..span.start].rfind('\n').map(|i| i + 1).unwrap_or(0);
-        let end = ctx.text[span.end..].find('\n').map(|i| span.end + i).unwrap_or(ctx.text.len());
+        let start = ctx.text[..span.start]
+            .rfind('\n')
+            .map(|i| i + 1)
+            .unwrap_or(0);
+        let end = ctx.text[span.end..]
+            .find('\n')
+            .map(|i| span.end + i)
+            .unwrap_or(ctx.text.len());
         start..end
     };
     for (i, l) in spec.ligament.iter().enumerate() {
-        if let Some(sp) = l.zero_load_length_mm.as_ref().map(|z| z.span()).or(l.reference_strain.as_ref().map(|r| r.span())) {
+        if let Some(sp) = l
+            .zero_load_length_mm
+            .as_ref()
+            .map(|z| z.span())
+            .or(l.reference_strain.as_ref().map(|r| r.span()))
+        {
             l0_lines.push((l.name.get_ref().clone(), line_of(sp)));
         }
         let f = |k: &str| format!("ligament[{i}].{k}");
@@ -954,26 +1321,59 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             name: l.name.get_ref().clone(),
             k,
             l0: 1.0,
-            eps_l: l.toe_strain.as_ref().map(|s| ctx.positive(s, &f("toe_strain"))).transpose()?.unwrap_or(0.03),
-            damping: units::ns_per_mm(l.damping_ns_per_mm.as_ref().map(|s| ctx.non_negative(s, &f("damping_ns_per_mm"))).transpose()?.unwrap_or(0.5)),
+            eps_l: l
+                .toe_strain
+                .as_ref()
+                .map(|s| ctx.positive(s, &f("toe_strain")))
+                .transpose()?
+                .unwrap_or(0.03),
+            damping: units::ns_per_mm(
+                l.damping_ns_per_mm
+                    .as_ref()
+                    .map(|s| ctx.non_negative(s, &f("damping_ns_per_mm")))
+                    .transpose()?
+                    .unwrap_or(0.5),
+            ),
             eps_damp: 0.01,
             path,
         };
-        let ectx = EvalContext { bodies: &bodies, states: &ctx_states, damping: true, stiction: true };
+        let ectx = EvalContext {
+            bodies: &bodies,
+            states: &ctx_states,
+            damping: true,
+            stiction: true,
+        };
         let length = lig.length(&ectx);
         if length < 1e-6 {
-            return Err(ctx.err(l.name.span(), &f("insertion"), "origin and insertion coincide at assembly"));
+            return Err(ctx.err(
+                l.name.span(),
+                &f("insertion"),
+                "origin and insertion coincide at assembly",
+            ));
         }
         lig.l0 = match (&l.zero_load_length_mm, &l.reference_strain) {
             (Some(z), None) => ctx.positive(z, &f("zero_load_length_mm"))? * units::MM,
             (None, Some(e)) => {
                 let e = ctx.finite(e, &f("reference_strain"))?;
                 if e <= -1.0 {
-                    return Err(ctx.err(l.reference_strain.as_ref().map(|s| s.span()).unwrap_or(0..0), &f("reference_strain"), "expected a strain above −1"));
+                    return Err(ctx.err(
+                        l.reference_strain
+                            .as_ref()
+                            .map(|s| s.span())
+                            .unwrap_or(0..0),
+                        &f("reference_strain"),
+                        "expected a strain above −1",
+                    ));
                 }
                 zero_load_length(length, e)
             }
-            _ => return Err(ctx.err(l.name.span(), &f("zero_load_length_mm"), "expected exactly one of zero_load_length_mm or reference_strain")),
+            _ => {
+                return Err(ctx.err(
+                    l.name.span(),
+                    &f("zero_load_length_mm"),
+                    "expected exactly one of zero_load_length_mm or reference_strain",
+                ))
+            }
         };
         forces.push(Box::new(lig));
     }
@@ -983,18 +1383,34 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let b1 = body_of(&b.body1, &f("body1"))?;
         let b2 = body_of(&b.body2, &f("body2"))?;
         let o = units::mm(ctx.v3(&b.origin_mm, &f("origin_mm"))?);
-        let rot = units::rotation_xyz_deg(b.rotation_deg.as_ref().map(|r| ctx.v3(r, &f("rotation_deg"))).transpose()?.unwrap_or([0.0; 3]));
+        let rot = units::rotation_xyz_deg(
+            b.rotation_deg
+                .as_ref()
+                .map(|r| ctx.v3(r, &f("rotation_deg")))
+                .transpose()?
+                .unwrap_or([0.0; 3]),
+        );
         let kt = ctx.v3_non_negative(&b.stiffness_n_per_mm, &f("stiffness_n_per_mm"))?;
         let ct = ctx.v3_non_negative(&b.damping_ns_per_mm, &f("damping_ns_per_mm"))?;
-        let kr = ctx.v3_non_negative(&b.rot_stiffness_nmm_per_deg, &f("rot_stiffness_nmm_per_deg"))?;
-        let cr = ctx.v3_non_negative(&b.rot_damping_nmms_per_deg, &f("rot_damping_nmms_per_deg"))?;
+        let kr = ctx.v3_non_negative(
+            &b.rot_stiffness_nmm_per_deg,
+            &f("rot_stiffness_nmm_per_deg"),
+        )?;
+        let cr =
+            ctx.v3_non_negative(&b.rot_damping_nmms_per_deg, &f("rot_damping_nmms_per_deg"))?;
         let per_rad = 1e-3 * 180.0 / std::f64::consts::PI; // N·mm/deg → N·m/rad
         let (p1, p2) = (&assembly[b1].pose, &assembly[b2].pose);
         forces.push(Box::new(Bushing {
             name: b.name.get_ref().clone(),
-            frame1: Attachment { body: b1, local: p1.inverse_apply(&o) },
+            frame1: Attachment {
+                body: b1,
+                local: p1.inverse_apply(&o),
+            },
             axes1: p1.r.transpose() * rot,
-            frame2: Attachment { body: b2, local: p2.inverse_apply(&o) },
+            frame2: Attachment {
+                body: b2,
+                local: p2.inverse_apply(&o),
+            },
             axes2: p2.r.transpose() * rot,
             k_t: Vec3::from(kt) * 1e3,
             k_r: Vec3::from(kr) * per_rad,
@@ -1008,9 +1424,19 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let si = lookup(&c.sampled, &f("sampled"))?;
         let ti = lookup(&c.target, &f("target"))?;
         if parts[si].body == parts[ti].body {
-            return Err(ctx.err(c.target.span(), &f("target"), "sampled and target bodies are welded together: they cannot touch"));
+            return Err(ctx.err(
+                c.target.span(),
+                &f("target"),
+                "sampled and target bodies are welded together: they cannot touch",
+            ));
         }
-        let smesh = parts[si].mesh.clone().ok_or_else(|| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}' has no mesh to sample", c.sampled.get_ref())))?;
+        let smesh = parts[si].mesh.clone().ok_or_else(|| {
+            ctx.err(
+                c.sampled.span(),
+                &f("sampled"),
+                format!("body '{}' has no mesh to sample", c.sampled.get_ref()),
+            )
+        })?;
         // one compartment of a one-piece insert: the triangles on one side of a plane
         let smesh = match &c.sampled_side {
             None => smesh,
@@ -1018,7 +1444,11 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 let point = units::mm(ctx.v3(&side.point_mm, &f("sampled_side.point_mm"))?);
                 let normal = Vec3::from(ctx.v3(&side.normal, &f("sampled_side.normal"))?);
                 if normal.norm() < 1e-12 {
-                    return Err(ctx.err(side.normal.span(), &f("sampled_side.normal"), "expected a non-zero direction"));
+                    return Err(ctx.err(
+                        side.normal.span(),
+                        &f("sampled_side.normal"),
+                        "expected a non-zero direction",
+                    ));
                 }
                 let part = cache::side_of(&smesh, &point, &normal.normalize());
                 if part.faces.is_empty() {
@@ -1027,8 +1457,18 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 part
             }
         };
-        let tmesh = parts[ti].mesh.clone().ok_or_else(|| ctx.err(c.target.span(), &f("target"), format!("body '{}' has no mesh", c.target.get_ref())))?;
-        let target_path = spec.body[ti].mesh.as_ref().map(|m| m.get_ref().clone()).unwrap_or_default();
+        let tmesh = parts[ti].mesh.clone().ok_or_else(|| {
+            ctx.err(
+                c.target.span(),
+                &f("target"),
+                format!("body '{}' has no mesh", c.target.get_ref()),
+            )
+        })?;
+        let target_path = spec.body[ti]
+            .mesh
+            .as_ref()
+            .map(|m| m.get_ref().clone())
+            .unwrap_or_default();
         // the target's distance structure, for the sampled contacts (the analytic one needs
         // none): a closed mesh, or an open surface (real implant CAD often ships only the
         // articular surface) consistently oriented and facing the sampled body
@@ -1042,7 +1482,9 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                 let step = (smesh.vertices.len() / 256).max(1);
                 let (mut outside, mut inside) = (0usize, 0usize);
                 for v in smesh.vertices.iter().step_by(step) {
-                    let world = assembly[parts[si].body].pose.apply(&parts[si].in_body.apply(v));
+                    let world = assembly[parts[si].body]
+                        .pose
+                        .apply(&parts[si].in_body.apply(v));
                     let local = assembly[parts[ti].body].pose.inverse_apply(&world);
                     match sdf.query(&local, f64::INFINITY, None, false) {
                         Some(q) if q.sd > 0.0 => outside += 1,
@@ -1063,39 +1505,97 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
         let dir = ctx.v3(&c.sample_direction, &f("sample_direction"))?;
         let dir = Vec3::from(dir);
         if dir.norm() < 1e-12 {
-            return Err(ctx.err(c.sample_direction.span(), &f("sample_direction"), "expected a non-zero direction"));
+            return Err(ctx.err(
+                c.sample_direction.span(),
+                &f("sample_direction"),
+                "expected a non-zero direction",
+            ));
         }
         let dir = dir.normalize();
-        let friction = c.friction.as_ref().map(|fr| -> Result<Friction> {
-            Ok(Friction {
-                mu_static: ctx.non_negative(&fr.mu_static, &f("friction.static"))?,
-                mu_dynamic: ctx.non_negative(&fr.mu_dynamic, &f("friction.dynamic"))?,
-                v_static: fr.stiction_mm_s.as_ref().map(|v| ctx.positive(v, &f("friction.stiction_mm_s"))).transpose()?.unwrap_or(1.0) * 1e-3,
-                v_dynamic: fr.transition_mm_s.as_ref().map(|v| ctx.positive(v, &f("friction.transition_mm_s"))).transpose()?.unwrap_or(10.0) * 1e-3,
+        let friction = c
+            .friction
+            .as_ref()
+            .map(|fr| -> Result<Friction> {
+                Ok(Friction {
+                    mu_static: ctx.non_negative(&fr.mu_static, &f("friction.static"))?,
+                    mu_dynamic: ctx.non_negative(&fr.mu_dynamic, &f("friction.dynamic"))?,
+                    v_static: fr
+                        .stiction_mm_s
+                        .as_ref()
+                        .map(|v| ctx.positive(v, &f("friction.stiction_mm_s")))
+                        .transpose()?
+                        .unwrap_or(1.0)
+                        * 1e-3,
+                    v_dynamic: fr
+                        .transition_mm_s
+                        .as_ref()
+                        .map(|v| ctx.positive(v, &f("friction.transition_mm_s")))
+                        .transpose()?
+                        .unwrap_or(10.0)
+                        * 1e-3,
+                })
             })
-        }).transpose()?;
-        let c_max = units::ns_per_mm(c.max_damping_ns_per_mm.as_ref().map(|v| ctx.non_negative(v, &f("max_damping_ns_per_mm"))).transpose()?.unwrap_or(0.0));
-        let d_max = c.damping_ramp_mm.as_ref().map(|v| ctx.positive(v, &f("damping_ramp_mm"))).transpose()?.unwrap_or(0.01) * units::MM;
+            .transpose()?;
+        let c_max = units::ns_per_mm(
+            c.max_damping_ns_per_mm
+                .as_ref()
+                .map(|v| ctx.non_negative(v, &f("max_damping_ns_per_mm")))
+                .transpose()?
+                .unwrap_or(0.0),
+        );
+        let d_max = c
+            .damping_ramp_mm
+            .as_ref()
+            .map(|v| ctx.positive(v, &f("damping_ramp_mm")))
+            .transpose()?
+            .unwrap_or(0.01)
+            * units::MM;
         let in_body = parts[si].in_body;
         let sb = parts[si].body;
         let tb = parts[ti].body;
         let required = |v: &Option<Spanned<f64>>, name: &str| -> Result<Spanned<f64>> {
-            v.clone().ok_or_else(|| ctx.err(c.law.span(), &f(name), format!("the {} law needs {name}", c.law.get_ref())))
+            v.clone().ok_or_else(|| {
+                ctx.err(
+                    c.law.span(),
+                    &f(name),
+                    format!("the {} law needs {name}", c.law.get_ref()),
+                )
+            })
         };
         match c.law.get_ref().as_str() {
             "hertz" => {
-                let k = ctx.positive(&required(&c.stiffness_n_per_mm_e, "stiffness_n_per_mm_e")?, &f("stiffness_n_per_mm_e"))?;
+                let k = ctx.positive(
+                    &required(&c.stiffness_n_per_mm_e, "stiffness_n_per_mm_e")?,
+                    &f("stiffness_n_per_mm_e"),
+                )?;
                 let e = ctx.positive(&required(&c.exponent, "exponent")?, &f("exponent"))?;
-                let params = HertzParams { k: units::n_per_mm_pow(k, e), e, c_max, d_max };
+                let params = HertzParams {
+                    k: units::n_per_mm_pow(k, e),
+                    e,
+                    c_max,
+                    d_max,
+                };
                 let analytic = match &c.geometry {
                     None => false,
                     Some(g) if g.get_ref() == "sampled" => false,
                     Some(g) if g.get_ref() == "analytic" => true,
-                    Some(g) => return Err(ctx.err(g.span(), &f("geometry"), format!("expected 'sampled' or 'analytic', found '{}'", g.get_ref()))),
+                    Some(g) => {
+                        return Err(ctx.err(
+                            g.span(),
+                            &f("geometry"),
+                            format!("expected 'sampled' or 'analytic', found '{}'", g.get_ref()),
+                        ))
+                    }
                 };
                 if analytic {
                     let geometry = c.geometry.as_ref().expect("analytic is set by the key");
-                    let mesh_of = |i: usize| spec.body[i].mesh.as_ref().map(|m| m.get_ref().as_str()).unwrap_or("");
+                    let mesh_of = |i: usize| {
+                        spec.body[i]
+                            .mesh
+                            .as_ref()
+                            .map(|m| m.get_ref().as_str())
+                            .unwrap_or("")
+                    };
                     let side = match mesh_of(si) {
                         "builtin:insert_medial" => Side::Medial,
                         "builtin:insert_lateral" => Side::Lateral,
@@ -1105,7 +1605,14 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                         return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the built-in femoral component (builtin:femoral_component) as the target; '{}' has '{}' (geometry = \"sampled\" samples any mesh)", c.target.get_ref(), mesh_of(ti))));
                     }
                     if !matches!(bodies[tb].motion, Motion::Fixed) {
-                        return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs a fixed target body ('{}' moves)", c.target.get_ref())));
+                        return Err(ctx.err(
+                            geometry.span(),
+                            &f("geometry"),
+                            format!(
+                                "'analytic' needs a fixed target body ('{}' moves)",
+                                c.target.get_ref()
+                            ),
+                        ));
                     }
                     if c.sampled_side.is_some() || c.grid_mm.is_some() {
                         return Err(ctx.err(geometry.span(), &f("geometry"), "'analytic' takes the insert half whole: sampled_side and grid_mm are for the sampled geometry"));
@@ -1124,24 +1631,53 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                     )));
                     continue;
                 }
-                let grid_mm = c.grid_mm.as_ref().map(|v| ctx.positive(v, &f("grid_mm"))).transpose()?.unwrap_or(1.0);
+                let grid_mm = c
+                    .grid_mm
+                    .as_ref()
+                    .map(|v| ctx.positive(v, &f("grid_mm")))
+                    .transpose()?
+                    .unwrap_or(1.0);
                 // the grid and its candidate search are built once per insert surface, in its
                 // mesh's frame, and moved rigidly to the part's place in its body
-                let surface = cache::hertz_surface(&smesh, &dir, grid_mm * units::MM)
-                    .map_err(|m| ctx.err(c.sampled.span(), &f("sampled"), format!("body '{}': {m}", c.sampled.get_ref())))?;
+                let surface =
+                    cache::hertz_surface(&smesh, &dir, grid_mm * units::MM).map_err(|m| {
+                        ctx.err(
+                            c.sampled.span(),
+                            &f("sampled"),
+                            format!("body '{}': {m}", c.sampled.get_ref()),
+                        )
+                    })?;
                 let grid = surface.0.clone().mapped(|p| in_body.apply(p));
                 let search = surface.1.moved(&in_body);
-                let hc = HertzContact::new(c.name.get_ref().clone(), sb, grid, Some(search), tb, Target::Mesh(target_sdf()?), Vec3::zeros(), params, friction);
+                let hc = HertzContact::new(
+                    c.name.get_ref().clone(),
+                    sb,
+                    grid,
+                    Some(search),
+                    tb,
+                    Target::Mesh(target_sdf()?),
+                    Vec3::zeros(),
+                    params,
+                    friction,
+                );
                 forces.push(Box::new(hc));
             }
             "foundation" => {
-                let e_mod = ctx.positive(&required(&c.modulus_mpa, "modulus_mpa")?, &f("modulus_mpa"))?;
+                let e_mod =
+                    ctx.positive(&required(&c.modulus_mpa, "modulus_mpa")?, &f("modulus_mpa"))?;
                 let nu_s = required(&c.poisson, "poisson")?;
                 let nu = ctx.finite(&nu_s, &f("poisson"))?;
                 if !(0.0..0.5).contains(&nu) {
-                    return Err(ctx.err(nu_s.span(), &f("poisson"), format!("expected 0 ≤ ν < 0.5, found {nu}")));
+                    return Err(ctx.err(
+                        nu_s.span(),
+                        &f("poisson"),
+                        format!("expected 0 ≤ ν < 0.5, found {nu}"),
+                    ));
                 }
-                let h = ctx.positive(&required(&c.layer_thickness_mm, "layer_thickness_mm")?, &f("layer_thickness_mm"))?;
+                let h = ctx.positive(
+                    &required(&c.layer_thickness_mm, "layer_thickness_mm")?,
+                    &f("layer_thickness_mm"),
+                )?;
                 let mut centres = Vec::new();
                 let mut areas = Vec::new();
                 for t in 0..smesh.faces.len() {
@@ -1152,13 +1688,28 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
                         areas.push(0.5 * cr.norm());
                     }
                 }
-                let mut fc = FoundationContact::new(c.name.get_ref().clone(), sb, centres, areas, foundation_modulus(units::mpa(e_mod), nu, h * units::MM), tb, Target::Mesh(target_sdf()?), Vec3::zeros());
+                let mut fc = FoundationContact::new(
+                    c.name.get_ref().clone(),
+                    sb,
+                    centres,
+                    areas,
+                    foundation_modulus(units::mpa(e_mod), nu, h * units::MM),
+                    tb,
+                    Target::Mesh(target_sdf()?),
+                    Vec3::zeros(),
+                );
                 fc.c_max = c_max;
                 fc.d_max = d_max;
                 fc.friction = friction;
                 forces.push(Box::new(fc));
             }
-            other => return Err(ctx.err(c.law.span(), &f("law"), format!("expected 'hertz' or 'foundation', found '{other}'"))),
+            other => {
+                return Err(ctx.err(
+                    c.law.span(),
+                    &f("law"),
+                    format!("expected 'hertz' or 'foundation', found '{other}'"),
+                ))
+            }
         }
     }
     // ---- frames and scenario
@@ -1170,14 +1721,29 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
     let tibia_frame = frame(&spec.model.tibia_frame, "model.tibia_frame")?;
     let side = spec.model.side.get_ref().clone();
     if side != "left" && side != "right" {
-        return Err(ctx.err(spec.model.side.span(), "model.side", format!("expected 'left' or 'right', found '{side}'")));
+        return Err(ctx.err(
+            spec.model.side.span(),
+            "model.side",
+            format!("expected 'left' or 'right', found '{side}'"),
+        ));
     }
     if let Some(s) = &spec.scenario {
         if s.kind.get_ref() != "passive_flexion" {
-            return Err(ctx.err(s.kind.span(), "scenario.kind", format!("expected 'passive_flexion', found '{}'", s.kind.get_ref())));
+            return Err(ctx.err(
+                s.kind.span(),
+                "scenario.kind",
+                format!("expected 'passive_flexion', found '{}'", s.kind.get_ref()),
+            ));
         }
         if !drives.iter().any(|d| &d.name == s.drive_joint.get_ref()) {
-            return Err(ctx.err(s.drive_joint.span(), "scenario.drive_joint", format!("no driven revolute joint named '{}'", s.drive_joint.get_ref())));
+            return Err(ctx.err(
+                s.drive_joint.span(),
+                "scenario.drive_joint",
+                format!(
+                    "no driven revolute joint named '{}'",
+                    s.drive_joint.get_ref()
+                ),
+            ));
         }
         ctx.positive(&s.step_deg, "scenario.step_deg")?;
         ctx.finite(&s.start_deg, "scenario.start_deg")?;
@@ -1214,16 +1780,26 @@ mod tests {
         // many meshes created and dropped in turn: allocations get reused, the caches must not
         // hand one mesh's answers to another
         for k in 0..50 {
-            let closed = Arc::new(crate::geometry::primitives::box_mesh(Vec3::repeat(0.01 + k as f64 * 1e-4)));
+            let closed = Arc::new(crate::geometry::primitives::box_mesh(Vec3::repeat(
+                0.01 + k as f64 * 1e-4,
+            )));
             assert!(cache::check_closed(&closed, Path::new("box")).is_ok());
             let m = cache::unit_mass(&closed);
             let side = 0.01 + k as f64 * 1e-4;
-            assert!((m.mass_kg - side.powi(3)).abs() < 1e-15, "{k}: {} vs {}", m.mass_kg, side.powi(3));
+            assert!(
+                (m.mass_kg - side.powi(3)).abs() < 1e-15,
+                "{k}: {} vs {}",
+                m.mass_kg,
+                side.powi(3)
+            );
             drop(closed);
             let mut open = crate::geometry::primitives::box_mesh(Vec3::repeat(0.01));
             open.faces.pop();
             let open = Arc::new(open);
-            assert!(cache::check_closed(&open, Path::new("open")).is_err(), "{k}: an open mesh passed as closed");
+            assert!(
+                cache::check_closed(&open, Path::new("open")).is_err(),
+                "{k}: an open mesh passed as closed"
+            );
         }
     }
 
@@ -1232,8 +1808,17 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("genu-mesh-cache-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("box.obj");
-        let obj = |side_mm: u32| crate::geometry::primitives::box_mesh(Vec3::repeat(side_mm as f64 * 1e-3)).to_obj_mm("box");
-        let side = |m: &TriMesh| m.vertices.iter().map(|v| v.x).fold(f64::NEG_INFINITY, f64::max) * 2.0;
+        let obj = |side_mm: u32| {
+            crate::geometry::primitives::box_mesh(Vec3::repeat(side_mm as f64 * 1e-3))
+                .to_obj_mm("box")
+        };
+        let side = |m: &TriMesh| {
+            m.vertices
+                .iter()
+                .map(|v| v.x)
+                .fold(f64::NEG_INFINITY, f64::max)
+                * 2.0
+        };
         std::fs::write(&path, obj(10)).unwrap();
         let a = cache::file_mesh(&path, MeshUnit::Mm).unwrap();
         let b = cache::file_mesh(&path, MeshUnit::Mm).unwrap();
@@ -1242,13 +1827,24 @@ mod tests {
         // rewritten at once (the same clock tick: the time stamp cannot tell) with other bytes
         // of the same length: read and parsed again
         let other = obj(12);
-        assert_eq!(other.len(), obj(10).len(), "test setup: the two files should have one length");
+        assert_eq!(
+            other.len(),
+            obj(10).len(),
+            "test setup: the two files should have one length"
+        );
         std::fs::write(&path, &other).unwrap();
         let c = cache::file_mesh(&path, MeshUnit::Mm).unwrap();
-        assert!((side(&c) - 0.012).abs() < 1e-9, "a changed file gave the old mesh: side {} m", side(&c));
+        assert!(
+            (side(&c) - 0.012).abs() < 1e-9,
+            "a changed file gave the old mesh: side {} m",
+            side(&c)
+        );
         // the same bytes written again: the mesh parsed before
         std::fs::write(&path, &other).unwrap();
-        assert!(Arc::ptr_eq(&c, &cache::file_mesh(&path, MeshUnit::Mm).unwrap()));
+        assert!(Arc::ptr_eq(
+            &c,
+            &cache::file_mesh(&path, MeshUnit::Mm).unwrap()
+        ));
         // another unit is another mesh
         let m = cache::file_mesh(&path, MeshUnit::M).unwrap();
         assert!((side(&m) - 12.0).abs() < 1e-6, "{}", side(&m));

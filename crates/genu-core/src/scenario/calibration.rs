@@ -56,11 +56,24 @@ pub const STRAIN_TOL: f64 = 1e-7;
 /// the first angle again, until every strain is within [`STRAIN_TOL`] of ε_R; returns the
 /// number of solves. Errors if the first angle does not converge, a bundle is slack there
 /// (its strain says nothing about its length) or 50 steps do not reach the tolerance.
-pub fn reference_strain_at_start(model: &mut Model, opts: &FlexionOptions, strain: f64, mut progress: impl FnMut(usize, f64)) -> Result<usize> {
+pub fn reference_strain_at_start(
+    model: &mut Model,
+    opts: &FlexionOptions,
+    strain: f64,
+    mut progress: impl FnMut(usize, f64),
+) -> Result<usize> {
     if !(strain > 0.0 && strain < 0.5) {
-        return Err(Error::InvalidParameter { name: "reference strain (1)".into(), message: format!("{strain}: expected a value above 0 and below 0.5 (e.g. 0.03 for 3 %)") });
+        return Err(Error::InvalidParameter {
+            name: "reference strain (1)".into(),
+            message: format!(
+                "{strain}: expected a value above 0 and below 0.5 (e.g. 0.03 for 3 %)"
+            ),
+        });
     }
-    let first = FlexionOptions { end_deg: opts.start_deg, ..*opts };
+    let first = FlexionOptions {
+        end_deg: opts.start_deg,
+        ..*opts
+    };
     let idx = ligaments(model);
     const MAX_STEPS: usize = 50;
     let mut worst = f64::NAN;
@@ -71,15 +84,26 @@ pub fn reference_strain_at_start(model: &mut Model, opts: &FlexionOptions, strai
         for &i in &idx {
             let f = &model.system.forces[i];
             let col = format!("{}_strain", f.name());
-            let eps = record.values(&col).and_then(|v| v.first().copied()).unwrap_or(f64::NAN);
+            let eps = record
+                .values(&col)
+                .and_then(|v| v.first().copied())
+                .unwrap_or(f64::NAN);
             if !eps.is_finite() {
-                return Err(Error::NonFinite { scenario: format!("reference strain ({})", model.name), at: format!("driver {}°", opts.start_deg), body: format!("element '{}'", f.name()), what: "strain".into() });
+                return Err(Error::NonFinite {
+                    scenario: format!("reference strain ({})", model.name),
+                    at: format!("driver {}°", opts.start_deg),
+                    body: format!("element '{}'", f.name()),
+                    what: "strain".into(),
+                });
             }
             if eps <= 0.0 {
                 return Err(Error::InvalidParameter { name: format!("{}_strain (1)", f.name()), message: format!("slack at driver {}° (strain {eps:.4}): a reference strain needs a bundle that is stretched there", opts.start_deg) });
             }
             worst = f64::max(worst, (eps - strain).abs());
-            updates.push((i, f.zero_load_length().unwrap_or(0.0) * (1.0 + eps) / (1.0 + strain)));
+            updates.push((
+                i,
+                f.zero_load_length().unwrap_or(0.0) * (1.0 + eps) / (1.0 + strain),
+            ));
         }
         progress(step, worst);
         if worst <= STRAIN_TOL {
@@ -100,7 +124,9 @@ pub fn reference_strain_at_start(model: &mut Model, opts: &FlexionOptions, strai
 
 /// The indices of the model's ligaments among its force elements, in order.
 fn ligaments(model: &Model) -> Vec<usize> {
-    (0..model.system.forces.len()).filter(|&i| model.system.forces[i].category() == Category::Ligament).collect()
+    (0..model.system.forces.len())
+        .filter(|&i| model.system.forces[i].category() == Category::Ligament)
+        .collect()
 }
 
 /// Largest force of each ligament over a flexion record (N), in the model's ligament order.
@@ -109,16 +135,26 @@ pub fn max_forces(model: &Model, record: &crate::record::Record) -> Vec<(String,
         .into_iter()
         .map(|i| &model.system.forces[i])
         .map(|f| {
-            let col = record.values(&format!("{}_force_N", f.name())).unwrap_or_default();
+            let col = record
+                .values(&format!("{}_force_N", f.name()))
+                .unwrap_or_default();
             (f.name().to_string(), col.into_iter().fold(0.0, f64::max))
         })
         .collect()
 }
 
 /// Tunes the model's zero-load lengths in place; `progress` is called after each run.
-pub fn calibrate(model: &mut Model, opts: &FlexionOptions, max_iterations: usize, mut progress: impl FnMut(usize, &[(String, f64)])) -> Result<Calibration> {
+pub fn calibrate(
+    model: &mut Model,
+    opts: &FlexionOptions,
+    max_iterations: usize,
+    mut progress: impl FnMut(usize, &[(String, f64)]),
+) -> Result<Calibration> {
     let idx = ligaments(model);
-    let initial: Vec<f64> = idx.iter().map(|&i| model.system.forces[i].zero_load_length().unwrap_or(0.0)).collect();
+    let initial: Vec<f64> = idx
+        .iter()
+        .map(|&i| model.system.forces[i].zero_load_length().unwrap_or(0.0))
+        .collect();
     let mut last: Vec<(String, f64)> = Vec::new();
     for it in 1..=max_iterations {
         let record = passive_flexion::run(model, opts)?;
@@ -152,15 +188,31 @@ pub fn calibrate(model: &mut Model, opts: &FlexionOptions, max_iterations: usize
                     }
                 })
                 .collect();
-            return Ok(Calibration { iterations: it, bundles });
+            return Ok(Calibration {
+                iterations: it,
+                bundles,
+            });
         }
         last = forces;
     }
     // the residual: how far the worst bundle is outside [TAUT_N, MAX_N] (N)
     let outside = |f: f64| (f - MAX_N).max(TAUT_N - f).max(0.0);
-    let failing: Vec<String> = last.iter().filter(|(_, f)| outside(*f) > 0.0).map(|(n, f)| format!("{n} {f:.1} N")).collect();
-    let shown = failing.iter().take(6).cloned().collect::<Vec<_>>().join(", ");
-    let more = if failing.len() > 6 { format!(" and {} more", failing.len() - 6) } else { String::new() };
+    let failing: Vec<String> = last
+        .iter()
+        .filter(|(_, f)| outside(*f) > 0.0)
+        .map(|(n, f)| format!("{n} {f:.1} N"))
+        .collect();
+    let shown = failing
+        .iter()
+        .take(6)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ");
+    let more = if failing.len() > 6 {
+        format!(" and {} more", failing.len() - 6)
+    } else {
+        String::new()
+    };
     Err(Error::Convergence {
         scenario: format!("calibration ({})", model.name),
         at: format!("iteration {max_iterations}"),

@@ -52,7 +52,13 @@ impl FlexionOptions {
         let (a, b, s) = model
             .scenario
             .as_ref()
-            .map(|s| (*s.start_deg.get_ref(), *s.end_deg.get_ref(), *s.step_deg.get_ref()))
+            .map(|s| {
+                (
+                    *s.start_deg.get_ref(),
+                    *s.end_deg.get_ref(),
+                    *s.step_deg.get_ref(),
+                )
+            })
             .unwrap_or((5.0, 110.0, 1.0));
         FlexionOptions {
             start_deg: a,
@@ -87,7 +93,11 @@ pub fn run_with_stats(model: &Model, opts: &FlexionOptions) -> Result<(Record, V
 
 /// As [`run_with_stats`]; `cancelled` is asked before each angle, and a `true` ends the run
 /// with [`Error::Cancelled`].
-pub fn run_cancellable(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool) -> Result<(Record, Vec<StepStats>)> {
+pub fn run_cancellable(
+    model: &Model,
+    opts: &FlexionOptions,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<(Record, Vec<StepStats>)> {
     let partial = run_keeping(model, opts, cancelled);
     match partial.error {
         None => Ok((partial.record, partial.stats)),
@@ -118,7 +128,12 @@ pub struct Partial {
 /// sweep's long CSV, which marks them with the failure).
 pub fn run_keeping(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool) -> Partial {
     let layout = Layout::new(model);
-    let mut partial = Partial { record: Record::new(layout.columns.clone()), stats: Vec::new(), failed_at_deg: None, error: None };
+    let mut partial = Partial {
+        record: Record::new(layout.columns.clone()),
+        stats: Vec::new(),
+        failed_at_deg: None,
+        error: None,
+    };
     if let Err(e) = flex_into(model, opts, cancelled, &layout, &mut partial) {
         partial.error = Some(e);
     }
@@ -155,39 +170,75 @@ pub fn run_with_standin(
     match (standin, partial.error) {
         (Some(d), Some(e)) if e.is_solver_failure() => {
             begin(d, Some(&e));
-            Attempt { partial: run_keeping(model, d, cancelled), opts: *d, first_failure: Some(e) }
+            Attempt {
+                partial: run_keeping(model, d, cancelled),
+                opts: *d,
+                first_failure: Some(e),
+            }
         }
-        (_, error) => Attempt { partial: Partial { error, ..partial }, opts: *first, first_failure: None },
+        (_, error) => Attempt {
+            partial: Partial { error, ..partial },
+            opts: *first,
+            first_failure: None,
+        },
     }
 }
 
 /// What a passive flexion of `model` with `opts` needs before its first angle: the driven joint
 /// it turns (returned) and a range of angles (errors say which is missing).
 pub fn check<'a>(model: &'a Model, opts: &FlexionOptions) -> Result<&'a crate::model::DrivenJoint> {
-    let drive_name = model.scenario.as_ref().map(|s| s.drive_joint.get_ref().clone());
+    let drive_name = model
+        .scenario
+        .as_ref()
+        .map(|s| s.drive_joint.get_ref().clone());
     let dj = model
         .drives
         .iter()
         .find(|d| drive_name.as_ref().is_none_or(|n| &d.name == n))
-        .ok_or_else(|| Error::InvalidParameter { name: "model".into(), message: "the model has no driven joint for a passive flexion".into() })?;
+        .ok_or_else(|| Error::InvalidParameter {
+            name: "model".into(),
+            message: "the model has no driven joint for a passive flexion".into(),
+        })?;
     // false for a NaN too
     let ordered = opts.step_deg > 0.0 && opts.end_deg >= opts.start_deg;
     if !ordered {
-        return Err(Error::InvalidParameter { name: "step_deg".into(), message: format!("expected a positive step and end ≥ start, found {}:{}:{}", opts.start_deg, opts.end_deg, opts.step_deg) });
+        return Err(Error::InvalidParameter {
+            name: "step_deg".into(),
+            message: format!(
+                "expected a positive step and end ≥ start, found {}:{}:{}",
+                opts.start_deg, opts.end_deg, opts.step_deg
+            ),
+        });
     }
     Ok(dj)
 }
 
 /// The flexion's loop: appends each converged angle's row to `partial`; on a failed solve,
 /// sets `partial.failed_at_deg` and returns the error.
-fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool, layout: &Layout, partial: &mut Partial) -> Result<()> {
+fn flex_into(
+    model: &Model,
+    opts: &FlexionOptions,
+    cancelled: &dyn Fn() -> bool,
+    layout: &Layout,
+    partial: &mut Partial,
+) -> Result<()> {
     let sys = &model.system;
     let scenario = format!("passive flexion ({})", model.name);
     let dj = check(model, opts)?;
     let n = ((opts.end_deg - opts.start_deg) / opts.step_deg + 1e-9).floor() as usize + 1;
-    let angles: Vec<f64> = (0..n).map(|k| opts.start_deg + k as f64 * opts.step_deg).collect();
-    let times: Vec<f64> = angles.iter().map(|a| dj.drive.time_of(a.to_radians())).collect();
-    let Partial { record, stats, failed_at_deg, .. } = partial;
+    let angles: Vec<f64> = (0..n)
+        .map(|k| opts.start_deg + k as f64 * opts.step_deg)
+        .collect();
+    let times: Vec<f64> = angles
+        .iter()
+        .map(|a| dj.drive.time_of(a.to_radians()))
+        .collect();
+    let Partial {
+        record,
+        stats,
+        failed_at_deg,
+        ..
+    } = partial;
     stats.reserve(n);
     sys.reset();
     match opts.solver {
@@ -198,12 +249,36 @@ fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool,
             for (&a, &t) in angles.iter().zip(&times) {
                 let at = format!("driver {a:.1}°");
                 if cancelled() {
-                    return Err(Error::Cancelled { scenario: scenario.clone(), at });
+                    return Err(Error::Cancelled {
+                        scenario: scenario.clone(),
+                        at,
+                    });
                 }
-                let (states, report) = solve_angle(model, dj, &mut solver, &mut history, a, t, &scenario, &at, 0).inspect_err(|_| *failed_at_deg = Some(a))?;
+                let (states, report) = solve_angle(
+                    model,
+                    dj,
+                    &mut solver,
+                    &mut history,
+                    a,
+                    t,
+                    &scenario,
+                    &at,
+                    0,
+                )
+                .inspect_err(|_| *failed_at_deg = Some(a))?;
                 let resid = crate::solve::residual_norms(sys, solver.residual());
-                record.rows.push(layout.row(model, &states, &solver.outputs, a, resid, opts.liftoff_n));
-                stats.push(StepStats { iterations: report.iterations, evaluations: report.evaluations });
+                record.rows.push(layout.row(
+                    model,
+                    &states,
+                    &solver.outputs,
+                    a,
+                    resid,
+                    opts.liftoff_n,
+                ));
+                stats.push(StepStats {
+                    iterations: report.iterations,
+                    evaluations: report.evaluations,
+                });
             }
         }
         Solver::Dynamic => {
@@ -213,7 +288,17 @@ fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool,
             let start = {
                 let mut solver = StaticSolver::new(sys, opts.static_options);
                 let mut history = Vec::new();
-                match solve_angle(model, dj, &mut solver, &mut history, angles[0], times[0], &scenario, &format!("driver {:.1}° (settling start)", angles[0]), 0) {
+                match solve_angle(
+                    model,
+                    dj,
+                    &mut solver,
+                    &mut history,
+                    angles[0],
+                    times[0],
+                    &scenario,
+                    &format!("driver {:.1}° (settling start)", angles[0]),
+                    0,
+                ) {
                     Ok((mut states, _)) => {
                         for (b, st) in sys.bodies.iter().zip(states.iter_mut()) {
                             if b.dof.is_some() {
@@ -233,15 +318,24 @@ fn flex_into(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool,
             let mut last = it.report;
             for (&a, &t) in angles.iter().zip(&times) {
                 if cancelled() {
-                    return Err(Error::Cancelled { scenario: scenario.clone(), at: format!("driver {a:.1}°") });
+                    return Err(Error::Cancelled {
+                        scenario: scenario.clone(),
+                        at: format!("driver {a:.1}°"),
+                    });
                 }
-                it.advance_to(sys, t, &scenario).inspect_err(|_| *failed_at_deg = Some(a))?;
+                it.advance_to(sys, t, &scenario)
+                    .inspect_err(|_| *failed_at_deg = Some(a))?;
                 let mut loads = crate::mech::Loads::new(sys.ndof, false);
                 let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
                 sys.evaluate(&it.states, &mut loads, &mut out);
                 let resid = (0.0, 0.0);
-                record.rows.push(layout.row(model, &it.states, &out, a, resid, opts.liftoff_n));
-                stats.push(StepStats { iterations: it.report.steps - last.steps, evaluations: it.report.newton_iterations - last.newton_iterations });
+                record
+                    .rows
+                    .push(layout.row(model, &it.states, &out, a, resid, opts.liftoff_n));
+                stats.push(StepStats {
+                    iterations: it.report.steps - last.steps,
+                    evaluations: it.report.newton_iterations - last.newton_iterations,
+                });
                 last = it.report;
             }
         }
@@ -273,7 +367,10 @@ fn solve_angle(
             let mut s = history[0].2.clone();
             for (b, st) in sys.bodies.iter().zip(s.iter_mut()) {
                 if b.dof.is_some() {
-                    st.pose = Pose { r: rot * st.pose.r, p: dj.origin + rot * (st.pose.p - dj.origin) };
+                    st.pose = Pose {
+                        r: rot * st.pose.r,
+                        p: dj.origin + rot * (st.pose.p - dj.origin),
+                    };
                 }
             }
             s
@@ -291,7 +388,10 @@ fn solve_angle(
             // (coinciding angles give no slope: the last solution as it is)
             let weight = |j: usize| -> f64 {
                 match distinct {
-                    true => (0..k).filter(|&m| m != j).map(|m| (a - angles[m]) / (angles[j] - angles[m])).product(),
+                    true => (0..k)
+                        .filter(|&m| m != j)
+                        .map(|m| (a - angles[m]) / (angles[j] - angles[m]))
+                        .product(),
                     false => f64::from(j == 0),
                 }
             };
@@ -299,7 +399,10 @@ fn solve_angle(
             let frame = |deg: f64| crate::math::exp_so3(&(dj.axis * deg.to_radians()));
             let frames: Vec<crate::math::Mat3> = angles.iter().map(|&d| frame(d)).collect();
             let f = frame(a);
-            let local = |fr: &crate::math::Mat3, st: &BodyState| Pose { r: fr.transpose() * st.pose.r, p: fr.transpose() * (st.pose.p - dj.origin) };
+            let local = |fr: &crate::math::Mat3, st: &BodyState| Pose {
+                r: fr.transpose() * st.pose.r,
+                p: fr.transpose() * (st.pose.p - dj.origin),
+            };
             let mut s = pts[0].2.clone();
             for (i, b) in sys.bodies.iter().enumerate() {
                 if b.dof.is_some() {
@@ -312,8 +415,14 @@ fn solve_angle(
                             xi += w[j] * crate::math::log_so3(&(q[j].r * q[0].r.transpose()));
                         }
                     }
-                    let qp = Pose { r: crate::math::exp_so3(&xi) * q[0].r, p };
-                    s[i].pose = Pose { r: f * qp.r, p: dj.origin + f * qp.p };
+                    let qp = Pose {
+                        r: crate::math::exp_so3(&xi) * q[0].r,
+                        p,
+                    };
+                    s[i].pose = Pose {
+                        r: f * qp.r,
+                        p: dj.origin + f * qp.p,
+                    };
                 }
             }
             s
@@ -322,7 +431,10 @@ fn solve_angle(
     let (angle, rate) = dj.drive.at(t);
     states[dj.body] = dj.state_at_angle(angle, rate);
     let result = {
-        let prev = history.last().filter(|h| t > h.1).map(|h| Previous { states: &h.2, dt: t - h.1 });
+        let prev = history.last().filter(|h| t > h.1).map(|h| Previous {
+            states: &h.2,
+            dt: t - h.1,
+        });
         solver.solve(sys, &mut states, prev, scenario, at)
     };
     match result {
@@ -337,7 +449,8 @@ fn solve_angle(
             let (a0, _, _) = history[history.len() - 1];
             let mid = 0.5 * (a0 + a);
             let tm = dj.drive.time_of(mid.to_radians());
-            solve_angle(model, dj, solver, history, mid, tm, scenario, at, depth + 1).map_err(|_| e)?;
+            solve_angle(model, dj, solver, history, mid, tm, scenario, at, depth + 1)
+                .map_err(|_| e)?;
             solve_angle(model, dj, solver, history, a, t, scenario, at, depth + 1)
         }
         Err(e) => Err(e),
@@ -367,7 +480,13 @@ impl Layout {
             .iter()
             .enumerate()
             .filter(|(_, f)| f.category() == Category::Contact)
-            .map(|(i, f)| (sys.output_offsets[i], f.name().to_string(), f.sampled_body().unwrap_or(model.tibia_frame.0)))
+            .map(|(i, f)| {
+                (
+                    sys.output_offsets[i],
+                    f.name().to_string(),
+                    f.sampled_body().unwrap_or(model.tibia_frame.0),
+                )
+            })
             .collect();
         let mut columns = vec!["driver_deg".to_string(), "flexion_deg".to_string()];
         for (_, n) in &ligaments {
@@ -382,13 +501,33 @@ impl Layout {
             columns.push(format!("{n}_ap_mm"));
             columns.push(format!("{n}_ml_mm"));
         }
-        for c in ["tibia_varus_deg", "internal_rotation_deg", "anterior_mm", "medial_mm", "proximal_mm", "residual_force_N", "residual_torque_Nm"] {
+        for c in [
+            "tibia_varus_deg",
+            "internal_rotation_deg",
+            "anterior_mm",
+            "medial_mm",
+            "proximal_mm",
+            "residual_force_N",
+            "residual_torque_Nm",
+        ] {
             columns.push(c.into());
         }
-        Layout { columns, ligaments, contacts }
+        Layout {
+            columns,
+            ligaments,
+            contacts,
+        }
     }
 
-    fn row(&self, model: &Model, states: &[BodyState], out: &[f64], driver: f64, resid: (f64, f64), liftoff: f64) -> Vec<Option<f64>> {
+    fn row(
+        &self,
+        model: &Model,
+        states: &[BodyState],
+        out: &[f64],
+        driver: f64,
+        resid: (f64, f64),
+        liftoff: f64,
+    ) -> Vec<Option<f64>> {
         let frame = |(b, p): (usize, Pose)| states[b].pose.compose(&p);
         let femur = frame(model.femur_frame);
         let tibia = frame(model.tibia_frame);
@@ -408,7 +547,9 @@ impl Layout {
         for (o, _, body) in &self.contacts {
             if out[*o] >= liftoff {
                 // contact point: sampled body's COM frame → world → tibia frame
-                let world = states[*body].pose.apply(&(crate::math::Vec3::new(out[o + 2], out[o + 3], out[o + 4]) * 1e-3));
+                let world = states[*body]
+                    .pose
+                    .apply(&(crate::math::Vec3::new(out[o + 2], out[o + 3], out[o + 4]) * 1e-3));
                 let p = tibia.inverse_apply(&world);
                 row.push(Some(p.x * 1e3));
                 row.push(Some(side * p.z * 1e3));
@@ -417,7 +558,15 @@ impl Layout {
                 row.push(None);
             }
         }
-        for v in [j.varus_deg, j.internal_rotation_deg, j.anterior_mm, j.medial_mm, j.proximal_mm, resid.0, resid.1] {
+        for v in [
+            j.varus_deg,
+            j.internal_rotation_deg,
+            j.anterior_mm,
+            j.medial_mm,
+            j.proximal_mm,
+            resid.0,
+            resid.1,
+        ] {
             row.push(Some(v));
         }
         row

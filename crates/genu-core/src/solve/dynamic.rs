@@ -53,7 +53,14 @@ impl Default for DynamicOptions {
         // 3e-7 m: against a 1e-8 m run of the TKA flexion as close as 1e-7 m (0.02 N without
         // stiction; with the thesis's stiction the stick–slip path, not the step error, sets
         // the difference; docs/validation.md), in 20 % fewer steps
-        DynamicOptions { atol_m: 3e-7, atol_rad: 3e-6, h_initial: 1e-6, h_max: 5e-3, h_min: 1e-9, max_newton: 30 }
+        DynamicOptions {
+            atol_m: 3e-7,
+            atol_rad: 3e-6,
+            h_initial: 1e-6,
+            h_max: 5e-3,
+            h_min: 1e-9,
+            max_newton: 30,
+        }
     }
 }
 
@@ -92,7 +99,12 @@ pub struct Integrator {
 
 impl Integrator {
     /// Starts at time `t0` from `states` (velocities included).
-    pub fn new(sys: &System, t0: f64, mut states: Vec<BodyState>, options: DynamicOptions) -> Integrator {
+    pub fn new(
+        sys: &System,
+        t0: f64,
+        mut states: Vec<BodyState>,
+        options: DynamicOptions,
+    ) -> Integrator {
         sys.prescribe(&mut states, t0);
         let mut it = Integrator {
             t: t0,
@@ -103,7 +115,10 @@ impl Integrator {
             loads: Loads::new(sys.ndof, true),
             outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
             lambda: DVector::zeros(sys.constraint_count()),
-            report: DynamicReport { h_min_used: f64::INFINITY, ..Default::default() },
+            report: DynamicReport {
+                h_min_used: f64::INFINITY,
+                ..Default::default()
+            },
             nonfinite: None,
         };
         let s = it.states.clone();
@@ -124,7 +139,12 @@ impl Integrator {
                     let f = (0.9 * err.max(1e-10).powf(-1.0 / 3.0)).clamp(0.2, 2.0);
                     // a step clipped to land on t_end does not shrink the next one
                     self.h = self.h.max(h) * f;
-                    sys.check_finite(scenario, &format!("t = {:.6} s", self.t), &self.states, &self.outputs)?;
+                    sys.check_finite(
+                        scenario,
+                        &format!("t = {:.6} s", self.t),
+                        &self.states,
+                        &self.outputs,
+                    )?;
                 }
                 Ok(None) | Err(_) => {
                     self.report.rejected += 1;
@@ -190,7 +210,14 @@ impl Integrator {
                     *hp,
                 )
             }
-            None => (1.0 / h, -1.0 / h, 0.0, DVector::zeros(n), DVector::zeros(n), h),
+            None => (
+                1.0 / h,
+                -1.0 / h,
+                0.0,
+                DVector::zeros(n),
+                DVector::zeros(n),
+                h,
+            ),
         };
         // predictor: quadratic through q_{n−1}, q_n with slope v_n (linear on the first step)
         let pred = if self.prev.is_some() {
@@ -209,7 +236,12 @@ impl Integrator {
         let mut converged = false;
         let mut last_size: Option<f64> = None;
         let mut trial = base.clone();
-        let mass_scale = sys.bodies.iter().filter(|b| b.dof.is_some()).map(|b| b.mass_kg).fold(1e-6, f64::max);
+        let mass_scale = sys
+            .bodies
+            .iter()
+            .filter(|b| b.dof.is_some())
+            .map(|b| b.mass_kg)
+            .fold(1e-6, f64::max);
         for _ in 0..self.options.max_newton {
             self.report.newton_iterations += 1;
             trial = sys.moved(&base, &delta);
@@ -259,7 +291,7 @@ impl Integrator {
                 rhs.rows_mut(n, m).copy_from(&(-&g * s));
             }
             let Some(sol) = a.lu().solve(&rhs) else {
-                return Ok(None)
+                return Ok(None);
             };
             let dd = sol.rows(0, n).into_owned();
             delta += &dd;
@@ -270,9 +302,16 @@ impl Integrator {
             // error left after it, estimated from the contraction rate θ = ‖dd_k‖/‖dd_{k−1}‖
             // as θ/(1 − θ)·‖dd_k‖ (Hairer & Wanner, IV.8), or the correction itself is below
             // `NEWTON_TOL` of the tolerance
-            let size = sys.bodies.iter().filter_map(|b| b.dof).fold(0.0f64, |acc, o| {
-                (0..3).fold(acc, |a, k| a.max(dd[o + k].abs() / self.options.atol_m).max(dd[o + 3 + k].abs() / self.options.atol_rad))
-            });
+            let size = sys
+                .bodies
+                .iter()
+                .filter_map(|b| b.dof)
+                .fold(0.0f64, |acc, o| {
+                    (0..3).fold(acc, |a, k| {
+                        a.max(dd[o + k].abs() / self.options.atol_m)
+                            .max(dd[o + 3 + k].abs() / self.options.atol_rad)
+                    })
+                });
             let left = match last_size {
                 Some(prev) if size < prev => size * size / (prev - size),
                 _ => size,
@@ -295,7 +334,9 @@ impl Integrator {
             if let Some(o) = b.dof {
                 for k in 0..3 {
                     err = err.max((delta[o + k] - pred[o + k]).abs() / 3.0 / self.options.atol_m);
-                    err = err.max((delta[o + 3 + k] - pred[o + 3 + k]).abs() / 3.0 / self.options.atol_rad);
+                    err = err.max(
+                        (delta[o + 3 + k] - pred[o + 3 + k]).abs() / 3.0 / self.options.atol_rad,
+                    );
                 }
             }
         }

@@ -166,7 +166,12 @@ impl StaticSolver {
         let mut mu = 0.0;
         Self::with_velocity(sys, states, &prev);
         self.loads.want_jacobian = true;
-        sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
+        sys.evaluate_mode(
+            states,
+            &mut self.loads,
+            &mut self.outputs,
+            o.viscous_damping,
+        );
         report.evaluations += 1;
         sys.check_finite(scenario, at, states, &self.outputs)?;
         // whether `outputs` belong to `states` (a rejected trial overwrites them)
@@ -182,7 +187,13 @@ impl StaticSolver {
                 let (rf, rt) = residual_norms(sys, &self.loads.q);
                 if phi > 0.9 * phi_window && rf < o.accept_force_n && rt < o.accept_torque_nm {
                     report.iterations = it;
-                    match self.settle(sys, states, fresh, &mut report, (o.accept_force_n, o.accept_torque_nm)) {
+                    match self.settle(
+                        sys,
+                        states,
+                        fresh,
+                        &mut report,
+                        (o.accept_force_n, o.accept_torque_nm),
+                    ) {
                         true => return Ok(report),
                         false => {
                             fresh = true;
@@ -197,7 +208,13 @@ impl StaticSolver {
             report.residual_torque_nm = rt;
             report.iterations = it;
             if rf < o.tol_force_n && rt < o.tol_torque_nm {
-                if self.settle(sys, states, fresh, &mut report, (o.tol_force_n, o.tol_torque_nm)) {
+                if self.settle(
+                    sys,
+                    states,
+                    fresh,
+                    &mut report,
+                    (o.tol_force_n, o.tol_torque_nm),
+                ) {
                     return Ok(report);
                 }
                 fresh = true;
@@ -208,7 +225,12 @@ impl StaticSolver {
                 // the accepted trial was evaluated without its Jacobian, expected to converge:
                 // evaluate it again, with it
                 self.loads.want_jacobian = true;
-                sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, o.viscous_damping);
+                sys.evaluate_mode(
+                    states,
+                    &mut self.loads,
+                    &mut self.outputs,
+                    o.viscous_damping,
+                );
                 report.evaluations += 1;
                 fresh = true;
                 phi = self.merit(sys, &self.loads.q);
@@ -231,8 +253,13 @@ impl StaticSolver {
             for b in &sys.bodies {
                 if let Some(off) = b.dof {
                     let t = (0..3).map(|k| delta[off + k].powi(2)).sum::<f64>().sqrt();
-                    let r = (0..3).map(|k| delta[off + 3 + k].powi(2)).sum::<f64>().sqrt();
-                    scale = scale.min(reach * o.max_step_m / t.max(1e-300)).min(reach * o.max_step_rad / r.max(1e-300));
+                    let r = (0..3)
+                        .map(|k| delta[off + 3 + k].powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    scale = scale
+                        .min(reach * o.max_step_m / t.max(1e-300))
+                        .min(reach * o.max_step_rad / r.max(1e-300));
                 }
             }
             let capped = scale < 1.0;
@@ -247,7 +274,12 @@ impl StaticSolver {
                 // is evaluated without the Jacobian (≈ 16 % of an evaluation), which is only
                 // wanted if it does not
                 self.trial.want_jacobian = capped || rf > LAZY_FORCE_N || rt > LAZY_TORQUE_NM;
-                sys.evaluate_mode(&trial, &mut self.trial, &mut self.outputs, o.viscous_damping);
+                sys.evaluate_mode(
+                    &trial,
+                    &mut self.trial,
+                    &mut self.outputs,
+                    o.viscous_damping,
+                );
                 report.evaluations += 1;
                 fresh = false;
                 let phi_t = self.merit(sys, &self.trial.q);
@@ -263,7 +295,8 @@ impl StaticSolver {
             let settled = {
                 let d = &delta * alpha;
                 sys.bodies.iter().filter_map(|b| b.dof).all(|off| {
-                    (0..3).all(|k| d[off + k].abs() < 1e-9) && (0..3).all(|k| d[off + 3 + k].abs() < 1e-8)
+                    (0..3).all(|k| d[off + k].abs() < 1e-9)
+                        && (0..3).all(|k| d[off + 3 + k].abs() < 1e-8)
                 })
             };
             if !accepted {
@@ -271,7 +304,13 @@ impl StaticSolver {
                 // the result), as at facet edges or in the stiction band of friction
                 if (settled || mu >= 1e-2) && rf < o.accept_force_n && rt < o.accept_torque_nm {
                     report.iterations = it + 1;
-                    if self.settle(sys, states, false, &mut report, (o.accept_force_n, o.accept_torque_nm)) {
+                    if self.settle(
+                        sys,
+                        states,
+                        false,
+                        &mut report,
+                        (o.accept_force_n, o.accept_torque_nm),
+                    ) {
                         return Ok(report);
                     }
                     fresh = true;
@@ -288,7 +327,13 @@ impl StaticSolver {
             if mu < 1e-9 {
                 mu = 0.0;
             }
-            reach = if alpha < 1.0 { 1.0 } else if capped { (2.0 * reach).min(MAX_REACH) } else { reach };
+            reach = if alpha < 1.0 {
+                1.0
+            } else if capped {
+                (2.0 * reach).min(MAX_REACH)
+            } else {
+                reach
+            };
             sys.check_finite(scenario, at, states, &self.outputs)?;
             let phi_new = self.merit(sys, &self.loads.q);
             // stalled: a step cut 16-fold or more that removed less than a quarter of the merit,
@@ -296,13 +341,30 @@ impl StaticSolver {
             // (the facets' edges) where Newton would crawl on; accept (the residual is reported)
             let stalled = alpha <= 1.0 / 16.0 && phi_new > 0.75 * phi;
             phi = phi_new;
-            if stalled && self.settle(sys, states, true, &mut report, (o.accept_force_n, o.accept_torque_nm)) {
+            if stalled
+                && self.settle(
+                    sys,
+                    states,
+                    true,
+                    &mut report,
+                    (o.accept_force_n, o.accept_torque_nm),
+                )
+            {
                 report.iterations = it + 1;
                 return Ok(report);
             }
         }
         let (rf, rt) = residual_norms(sys, &self.loads.q);
-        if rf < o.accept_force_n && rt < o.accept_torque_nm && self.settle(sys, states, fresh, &mut report, (o.accept_force_n, o.accept_torque_nm)) {
+        if rf < o.accept_force_n
+            && rt < o.accept_torque_nm
+            && self.settle(
+                sys,
+                states,
+                fresh,
+                &mut report,
+                (o.accept_force_n, o.accept_torque_nm),
+            )
+        {
             return Ok(report);
         }
         let (rf, rt) = residual_norms(sys, &self.loads.q);
@@ -321,9 +383,21 @@ impl StaticSolver {
     /// forces after trials elsewhere (an interpolated depth with two nearby maxima: one angle
     /// answered 31 N where it had converged to 9e-3 N). Returns false, and leaves the fresh loads
     /// for Newton to go on from, when that residual is not within `bounds` (N, N·m).
-    fn settle(&mut self, sys: &System, states: &[BodyState], fresh: bool, report: &mut StaticReport, bounds: (f64, f64)) -> bool {
+    fn settle(
+        &mut self,
+        sys: &System,
+        states: &[BodyState],
+        fresh: bool,
+        report: &mut StaticReport,
+        bounds: (f64, f64),
+    ) -> bool {
         if !fresh {
-            sys.evaluate_mode(states, &mut self.loads, &mut self.outputs, self.options.viscous_damping);
+            sys.evaluate_mode(
+                states,
+                &mut self.loads,
+                &mut self.outputs,
+                self.options.viscous_damping,
+            );
             report.evaluations += 1;
         }
         let (rf, rt) = residual_norms(sys, &self.loads.q);

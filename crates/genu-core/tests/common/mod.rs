@@ -6,12 +6,24 @@ use genu_core::mech::{Body, Motion};
 
 /// A free body.
 pub fn free(name: &str, mass: f64, inertia: f64) -> Body {
-    Body { name: name.into(), mass_kg: mass, inertia_kg_m2: Mat3::identity() * inertia, motion: Motion::Free, dof: None }
+    Body {
+        name: name.into(),
+        mass_kg: mass,
+        inertia_kg_m2: Mat3::identity() * inertia,
+        motion: Motion::Free,
+        dof: None,
+    }
 }
 
 /// The ground.
 pub fn ground() -> Body {
-    Body { name: "ground".into(), mass_kg: 0.0, inertia_kg_m2: Mat3::zeros(), motion: Motion::Fixed, dof: None }
+    Body {
+        name: "ground".into(),
+        mass_kg: 0.0,
+        inertia_kg_m2: Mat3::zeros(),
+        motion: Motion::Fixed,
+        dof: None,
+    }
 }
 
 /// A square grid of points in the plane y = 0, spacing `s`, half-width `n` points.
@@ -29,8 +41,14 @@ pub fn grid(n: i32, s: f64, offset: Vec3) -> Vec<Vec3> {
 /// built-in implant in closed form) set to `geometry` — `"sampled"` for the insert's grid
 /// against the component's mesh.
 pub fn with_geometry(text: &str, geometry: &str) -> String {
-    assert!(text.contains("geometry = \"analytic\""), "a model with analytic contacts");
-    text.replace("geometry = \"analytic\"", &format!("geometry = \"{geometry}\""))
+    assert!(
+        text.contains("geometry = \"analytic\""),
+        "a model with analytic contacts"
+    );
+    text.replace(
+        "geometry = \"analytic\"",
+        &format!("geometry = \"{geometry}\""),
+    )
 }
 
 /// The downward zero crossings of a swinging coordinate, sampled at times `t` (linearly
@@ -56,12 +74,17 @@ impl Crossings {
     /// The mean period and how many periods it is over.
     pub fn mean_period(&self) -> (f64, usize) {
         let periods: Vec<f64> = self.times.windows(2).map(|w| w[1] - w[0]).collect();
-        (periods.iter().sum::<f64>() / periods.len() as f64, periods.len())
+        (
+            periods.iter().sum::<f64>() / periods.len() as f64,
+            periods.len(),
+        )
     }
 }
 
 /// The period of a compound pendulum (moment of inertia `ip` about the pivot, mass `m`, centre
 /// of mass at `l` from the pivot) swinging with amplitude `theta0`, to fourth order in it.
 pub fn compound_pendulum_period(ip: f64, m: f64, g: f64, l: f64, theta0: f64) -> f64 {
-    2.0 * std::f64::consts::PI * (ip / (m * g * l)).sqrt() * (1.0 + theta0 * theta0 / 16.0 + 11.0 * theta0.powi(4) / 3072.0)
+    2.0 * std::f64::consts::PI
+        * (ip / (m * g * l)).sqrt()
+        * (1.0 + theta0 * theta0 / 16.0 + 11.0 * theta0.powi(4) / 3072.0)
 }

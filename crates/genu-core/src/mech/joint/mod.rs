@@ -62,7 +62,14 @@ fn add_row(jac: &mut DMatrix<f64>, r: usize, c: usize, v: &Vec3) {
 /// `g[0..3] = x_c − x_p`: the child's point on the parent's (3 rows from `row`).
 /// `δ(x_c − x_p) = δp_c − [r_c]× δθ_c − δp_p + [r_p]× δθ_p`, with `r` the world lever of
 /// each point from its body's centre of mass.
-fn add_point_rows(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachment, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
+fn add_point_rows(
+    ctx: &EvalContext,
+    on_parent: &Attachment,
+    on_child: &Attachment,
+    g: &mut [f64],
+    jac: &mut DMatrix<f64>,
+    row: usize,
+) {
     let (xp, rp, dp, _) = ctx.point(on_parent);
     let (xc, rc, dc, _) = ctx.point(on_child);
     let d = xc - xp;
@@ -82,7 +89,15 @@ fn add_point_rows(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachme
 /// `g[k] = a · b_k` for `a` fixed in the parent and each `b_k` fixed in the child (world
 /// vectors given; one row each from `row`): zero keeps them perpendicular.
 /// `δ(a·b) = (δθ_p × a)·b + a·(δθ_c × b) = δθ_p·(a × b) − δθ_c·(a × b)`.
-fn add_perpendicular_rows(parent: Option<usize>, child: Option<usize>, a: &Vec3, b: &[Vec3], g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
+fn add_perpendicular_rows(
+    parent: Option<usize>,
+    child: Option<usize>,
+    a: &Vec3,
+    b: &[Vec3],
+    g: &mut [f64],
+    jac: &mut DMatrix<f64>,
+    row: usize,
+) {
     for (k, bk) in b.iter().enumerate() {
         let axb = a.cross(bk);
         if let Some(o) = parent {
@@ -99,7 +114,15 @@ fn add_perpendicular_rows(parent: Option<usize>, child: Option<usize>, a: &Vec3,
 /// each from `row`): the offset of the child's point from the parent's along `n_k`. With
 /// `d = x_c − x_p`:
 /// `δg = n·δd + (δθ_p × n)·d = n·δp_c + (r_c × n)·δθ_c − n·δp_p + (n × d − r_p × n)·δθ_p`.
-fn add_offset_rows(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachment, n: &[Vec3], g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
+fn add_offset_rows(
+    ctx: &EvalContext,
+    on_parent: &Attachment,
+    on_child: &Attachment,
+    n: &[Vec3],
+    g: &mut [f64],
+    jac: &mut DMatrix<f64>,
+    row: usize,
+) {
     let (xp, rp, dp, _) = ctx.point(on_parent);
     let (xc, rc, dc, _) = ctx.point(on_child);
     let d = xc - xp;
@@ -118,6 +141,10 @@ fn add_offset_rows(ctx: &EvalContext, on_parent: &Attachment, on_child: &Attachm
 
 /// Two unit vectors perpendicular to the unit vector `a` and to each other (`a × p1 = p2`).
 pub fn perpendiculars(a: &Vec3) -> [Vec3; 2] {
-    let p1 = if a.x.abs() < 0.9 { a.cross(&Vec3::x()).normalize() } else { a.cross(&Vec3::y()).normalize() };
+    let p1 = if a.x.abs() < 0.9 {
+        a.cross(&Vec3::x()).normalize()
+    } else {
+        a.cross(&Vec3::y()).normalize()
+    };
     [p1, a.cross(&p1)]
 }

@@ -40,6 +40,14 @@ impl Constraint for Planar {
         let n = ctx.states[p].pose.r * self.normal_parent;
         add_offset_rows(ctx, &self.on_parent, &self.on_child, &[n], g, jac, row);
         let b = self.perp_child.map(|bk| ctx.states[c].pose.r * bk);
-        add_perpendicular_rows(ctx.bodies[p].dof, ctx.bodies[c].dof, &n, &b, &mut g[1..], jac, row + 1);
+        add_perpendicular_rows(
+            ctx.bodies[p].dof,
+            ctx.bodies[c].dof,
+            &n,
+            &b,
+            &mut g[1..],
+            jac,
+            row + 1,
+        );
     }
 }

@@ -44,8 +44,24 @@ impl Constraint for Prismatic {
         let u = self.triad_parent.map(|uk| rp * uk);
         let w = self.triad_child.map(|wk| rc * wk);
         for i in 0..3 {
-            add_perpendicular_rows(ctx.bodies[p].dof, ctx.bodies[c].dof, &u[i], &[w[(i + 1) % 3]], &mut g[i..], jac, row + i);
+            add_perpendicular_rows(
+                ctx.bodies[p].dof,
+                ctx.bodies[c].dof,
+                &u[i],
+                &[w[(i + 1) % 3]],
+                &mut g[i..],
+                jac,
+                row + i,
+            );
         }
-        add_offset_rows(ctx, &self.on_parent, &self.on_child, &u[1..], &mut g[3..], jac, row + 3);
+        add_offset_rows(
+            ctx,
+            &self.on_parent,
+            &self.on_child,
+            &u[1..],
+            &mut g[3..],
+            jac,
+            row + 3,
+        );
     }
 }

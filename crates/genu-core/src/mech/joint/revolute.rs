@@ -38,6 +38,14 @@ impl Constraint for Revolute {
         let (p, c) = (self.on_parent.body, self.on_child.body);
         let a = ctx.states[p].pose.r * self.axis_parent;
         let b = self.perp_child.map(|bk| ctx.states[c].pose.r * bk);
-        add_perpendicular_rows(ctx.bodies[p].dof, ctx.bodies[c].dof, &a, &b, &mut g[3..], jac, row + 3);
+        add_perpendicular_rows(
+            ctx.bodies[p].dof,
+            ctx.bodies[c].dof,
+            &a,
+            &b,
+            &mut g[3..],
+            jac,
+            row + 3,
+        );
     }
 }
