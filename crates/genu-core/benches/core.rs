@@ -8,7 +8,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use genu_core::force::ligament::Ligament;
 use genu_core::force::{Attachment, EvalContext, ForceElement};
 use genu_core::math::{Mat3, Vec3};
-use genu_core::mech::{Body, BodyState, Loads, Motion, Pose};
+use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, Scratch, Workspace};
 use genu_core::model::{Model, Variation};
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
@@ -41,11 +41,13 @@ fn benches(c: &mut Criterion) {
         damping: true,
         stiction: true,
     };
+    // the run's warm starts, kept from one evaluation to the next as a solver keeps them
+    let mut workspace = Workspace::new(sys);
     c.bench_function("tka_contact_force_and_jacobian", |b| {
         b.iter(|| {
             loads.clear();
             for &i in &contacts {
-                sys.forces[i].eval(&ctx, &mut loads, &mut out);
+                sys.forces[i].eval(&ctx, workspace.scratch(i), &mut loads, &mut out);
             }
             std::hint::black_box(&loads.k);
         })
@@ -106,7 +108,7 @@ fn benches(c: &mut Criterion) {
     c.bench_function("ligament_force_and_jacobian", |b| {
         b.iter(|| {
             lloads.clear();
-            lig.eval(&lctx, &mut lloads, &mut out);
+            lig.eval(&lctx, &mut Scratch::default(), &mut lloads, &mut out);
             std::hint::black_box(&lloads.k);
         })
     });

@@ -7,17 +7,18 @@
 //!
 //! `cargo run --release -p genu-core --example realcad -- --m femoral.stl insert.stl`
 use genu_core::force::contact_hertz::{HertzContact, HertzParams};
-use genu_core::force::EvalContext;
 use genu_core::geometry::height_grid::HeightGrid;
 use genu_core::geometry::mesh::{MeshUnit, TriMesh};
 use genu_core::geometry::query::MeshSdf;
 use genu_core::geometry::target::Target;
 use genu_core::math::{Mat3, Vec3};
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, System};
+use genu_core::mech::{EvalOptions, Workspace};
 use std::path::Path;
 use std::sync::Arc;
 
 fn main() {
+    let mut ws = Workspace::default();
     let args: Vec<String> = std::env::args().collect();
     let unit = if args.iter().any(|a| a == "--m") {
         MeshUnit::M
@@ -131,18 +132,10 @@ fn main() {
             BodyState::at_rest(Pose::identity()),
             BodyState::at_rest(Pose::identity()),
         ];
-        let ctx = |s: &[BodyState]| {
-            sys.forces[0]
-                .clearance(
-                    &EvalContext {
-                        bodies: &sys.bodies,
-                        states: s,
-                        damping: false,
-                        stiction: false,
-                    },
-                    f64::INFINITY,
-                )
-                .unwrap()
+        let mut touch = Workspace::new(&sys);
+        let mut ctx = |s: &[BodyState]| {
+            sys.clearance(&mut touch, s)
+                .expect("the system has a contact")
         };
         // touch down along +y, then 50 µm in
         for _ in 0..12 {
@@ -157,7 +150,7 @@ fn main() {
         let mut loads = Loads::new(sys.ndof, true);
         let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
         let t = std::time::Instant::now();
-        sys.evaluate(&states, &mut loads, &mut out);
+        sys.evaluate(&mut ws, &states, EvalOptions::DYNAMIC, &mut loads, &mut out);
         println!(
             "{label}: as placed the insert is {:.3} mm below contact; 50 µm in: penetration {:.4} mm, force {:.1} N at ({:.1}, {:.1}, {:.1}) mm, normal ({:.3}, {:.3}, {:.3}); one evaluation {:?}",
             gap0 * 1e3, out[1], out[0], out[2], out[3], out[4], out[6], out[7], out[8], t.elapsed()

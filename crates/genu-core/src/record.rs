@@ -169,6 +169,10 @@ mod tests {
     /// every kind of f64: zeros, integers, powers of ten at both ends of the exponent range,
     /// subnormals, the extremes, and a million bit patterns drawn at random (a fixed seed).
     #[test]
+    #[allow(
+        clippy::excessive_precision,
+        reason = "the literals are the digits of exact ties and of neighbours of round numbers, as written"
+    )]
     fn push_f64_writes_what_display_writes() {
         for v in [
             0.0,

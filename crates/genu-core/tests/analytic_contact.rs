@@ -5,6 +5,7 @@
 
 mod common;
 use genu_core::mech::Loads;
+use genu_core::mech::{EvalOptions, Workspace};
 use genu_core::model::{Model, Variation};
 use genu_core::scenario::passive_flexion::{run, FlexionOptions, Solver};
 use nalgebra::DVector;
@@ -32,6 +33,7 @@ fn model(geometry: &str, v: &Variation) -> Model {
 /// 1e-5 of the largest entry (the contacts' stiffness dominates it).
 #[test]
 fn the_jacobian_is_the_derivative_of_the_forces() {
+    let mut ws = Workspace::default();
     let m = model("analytic", &Variation::default());
     let sys = &m.system;
     let tibia = m.tibia_frame.0;
@@ -50,7 +52,13 @@ fn the_jacobian_is_the_derivative_of_the_forces() {
         let n = sys.ndof;
         let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
         let mut loads = Loads::new(n, true);
-        sys.evaluate_mode(&st, &mut loads, &mut out, false);
+        sys.evaluate(
+            &mut ws,
+            &st,
+            EvalOptions::QUASI_STATIC,
+            &mut loads,
+            &mut out,
+        );
         let k = loads.k.clone();
         let scale = k.abs().max();
         let mut plain = Loads::new(n, false);
@@ -58,9 +66,21 @@ fn the_jacobian_is_the_derivative_of_the_forces() {
             let h = 1e-8;
             let mut dx = DVector::zeros(n);
             dx[j] = h;
-            sys.evaluate_mode(&sys.moved(&st, &dx), &mut plain, &mut out, false);
+            sys.evaluate(
+                &mut ws,
+                &sys.moved(&st, &dx),
+                EvalOptions::QUASI_STATIC,
+                &mut plain,
+                &mut out,
+            );
             let qp = plain.q.clone();
-            sys.evaluate_mode(&sys.moved(&st, &(-&dx)), &mut plain, &mut out, false);
+            sys.evaluate(
+                &mut ws,
+                &sys.moved(&st, &(-&dx)),
+                EvalOptions::QUASI_STATIC,
+                &mut plain,
+                &mut out,
+            );
             let num = (qp - &plain.q) / (2.0 * h);
             let err = (&num - k.column(j)).abs().max();
             assert!(

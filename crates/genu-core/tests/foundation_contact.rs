@@ -10,8 +10,10 @@ use genu_core::force::contact_ef::{foundation_modulus, FoundationContact};
 use genu_core::geometry::target::Target;
 use genu_core::math::{Mat3, Vec3};
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, System};
+use genu_core::mech::{EvalOptions, Workspace};
 
 fn run(spacing: f64, offset: Vec3) -> (f64, f64, f64) {
+    let mut ws = Workspace::default();
     let (r, d) = (0.150, 0.3e-3);
     let k = foundation_modulus(648e6, 0.46, 0.010);
     let n = (14e-3 / spacing) as i32;
@@ -51,7 +53,7 @@ fn run(spacing: f64, offset: Vec3) -> (f64, f64, f64) {
     ];
     let mut loads = Loads::new(sys.ndof, false);
     let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
-    sys.evaluate(&states, &mut loads, &mut out);
+    sys.evaluate(&mut ws, &states, EvalOptions::DYNAMIC, &mut loads, &mut out);
     let f_exact = std::f64::consts::PI * k * r * d * d;
     let p_exact = k * d;
     // force (relative error), peak pressure (relative error), elements in contact

@@ -14,11 +14,11 @@ mod common;
 use common::free;
 use genu_core::force::contact_hertz::{HertzContact, HertzParams};
 use genu_core::force::gravity::Gravity;
-use genu_core::force::EvalContext;
 use genu_core::geometry::height_grid::HeightGrid;
 use genu_core::geometry::target::Target;
 use genu_core::math::{Mat3, Vec3};
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, System};
+use genu_core::mech::{EvalOptions, Workspace};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
 
 fn thesis_params() -> HertzParams {
@@ -84,9 +84,16 @@ fn states(depth: f64, radius: f64) -> Vec<BodyState> {
 }
 
 fn force_at(sys: &System, depth: f64, radius: f64) -> f64 {
+    let mut ws = Workspace::default();
     let mut loads = Loads::new(sys.ndof, false);
     let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
-    sys.evaluate(&states(depth, radius), &mut loads, &mut out);
+    sys.evaluate(
+        &mut ws,
+        &states(depth, radius),
+        EvalOptions::DYNAMIC,
+        &mut loads,
+        &mut out,
+    );
     out[0]
 }
 
@@ -149,6 +156,7 @@ fn halving_the_grid_changes_the_force_by_less_than_one_percent() {
 
 #[test]
 fn force_is_continuous_across_cells() {
+    let mut ws = Workspace::default();
     let r: f64 = 0.02;
     let d: f64 = 0.05e-3;
     let exact = thesis_params().k * d.powf(2.5);
@@ -161,7 +169,7 @@ fn force_is_continuous_across_cells() {
         let x = i as f64 * 1e-6;
         let mut s = states(d, r);
         s[1].pose.p += Vec3::new(x, 0.0, 0.37 * x);
-        sys.evaluate(&s, &mut loads, &mut out);
+        sys.evaluate(&mut ws, &s, EvalOptions::DYNAMIC, &mut loads, &mut out);
         assert!(
             (out[0] - exact).abs() / exact < 2e-3,
             "at {x:e} m: {} vs {exact}",
@@ -184,13 +192,9 @@ fn clearance_above_the_plane_is_the_gap() {
     let sys = plane_sphere(1e-3, Vec3::new(0.31e-3, 0.0, 0.17e-3), r);
     for gap in [1e-6, 1e-4, 2e-3] {
         let s = states(-gap, r);
-        let ctx = EvalContext {
-            bodies: &sys.bodies,
-            states: &s,
-            damping: false,
-            stiction: false,
-        };
-        let c = sys.forces[0].clearance(&ctx, f64::INFINITY).unwrap();
+        let c = sys
+            .clearance(&mut Workspace::new(&sys), &s)
+            .expect("the system has a contact");
         // close (nodes within 20 µm): the interpolated gap, within its error (≈ h⁴/R³, tens of
         // nm here); farther: the nearest node's, above the gap by at most h²/4R (12.5 µm)
         let tol = if gap < 2e-5 { 1e-7 } else { 1.25e-5 };

@@ -15,6 +15,7 @@ use genu_core::geometry::query::MeshSdf;
 use genu_core::geometry::target::Target;
 use genu_core::math::{exp_so3, Mat3, Vec3};
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, System};
+use genu_core::mech::{EvalOptions, Workspace};
 use nalgebra::DVector;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
@@ -41,11 +42,12 @@ fn check_tol(
     with_velocity: bool,
     tol: f64,
 ) -> Result<(), TestCaseError> {
+    let mut ws = Workspace::default();
     let n = sys.ndof;
     let nout = *sys.output_offsets.last().unwrap();
     let mut out = vec![0.0; nout];
     let mut loads = Loads::new(n, true);
-    sys.evaluate(states, &mut loads, &mut out);
+    sys.evaluate(&mut ws, states, EvalOptions::DYNAMIC, &mut loads, &mut out);
     let (k, d) = (loads.k.clone(), loads.d.clone());
     let scale = k.abs().max().max(d.abs().max()).max(1e-9);
     let h = 1e-8;
@@ -54,9 +56,21 @@ fn check_tol(
         let mut central = |h: f64| {
             let mut dx = DVector::zeros(n);
             dx[j] = h;
-            sys.evaluate(&sys.moved(states, &dx), &mut plain, &mut out);
+            sys.evaluate(
+                &mut ws,
+                &sys.moved(states, &dx),
+                EvalOptions::DYNAMIC,
+                &mut plain,
+                &mut out,
+            );
             let qp = plain.q.clone();
-            sys.evaluate(&sys.moved(states, &(-&dx)), &mut plain, &mut out);
+            sys.evaluate(
+                &mut ws,
+                &sys.moved(states, &(-&dx)),
+                EvalOptions::DYNAMIC,
+                &mut plain,
+                &mut out,
+            );
             (qp - &plain.q) / (2.0 * h)
         };
         let num = central(h);
@@ -81,9 +95,9 @@ fn check_tol(
                 dv[j] = h;
                 sys.set_velocities(&mut sp, &(&v0 + &dv));
                 sys.set_velocities(&mut sm, &(&v0 - &dv));
-                sys.evaluate(&sp, &mut plain, &mut out);
+                sys.evaluate(&mut ws, &sp, EvalOptions::DYNAMIC, &mut plain, &mut out);
                 let qp = plain.q.clone();
-                sys.evaluate(&sm, &mut plain, &mut out);
+                sys.evaluate(&mut ws, &sm, EvalOptions::DYNAMIC, &mut plain, &mut out);
                 (qp - &plain.q) / (2.0 * h)
             };
             let numd = central_v(1e-7);

@@ -34,20 +34,20 @@ fn joints(parent: usize, child: usize, origin: Vec3, axis: Vec3) -> Vec<Box<dyn 
     vec![
         Box::new(Spherical {
             name: "ball".into(),
-            on_parent: on_parent.clone(),
-            on_child: on_child.clone(),
+            on_parent,
+            on_child,
         }),
         Box::new(Revolute {
             name: "hinge".into(),
-            on_parent: on_parent.clone(),
-            on_child: on_child.clone(),
+            on_parent,
+            on_child,
             axis_parent: axis,
             perp_child: [p1, p2],
         }),
         Box::new(Prismatic {
             name: "slider".into(),
-            on_parent: on_parent.clone(),
-            on_child: on_child.clone(),
+            on_parent,
+            on_child,
             triad_parent: [axis, p1, p2],
             triad_child: [axis, p1, p2],
         }),
@@ -274,7 +274,7 @@ fn a_ball_and_socket_pendulum_keeps_energy_and_vertical_angular_momentum() {
             BodyState::at_rest(Pose::identity()),
             BodyState::at_rest(Pose { r, p: com }),
         ],
-        opts.clone(),
+        opts,
     );
     let mut crossings = Crossings::default();
     crossings.push(0.0, com.x);
@@ -305,7 +305,7 @@ fn a_ball_and_socket_pendulum_keeps_energy_and_vertical_angular_momentum() {
     let mut it = Integrator::new(
         &sys,
         0.0,
-        vec![BodyState::at_rest(Pose::identity()), start.clone()],
+        vec![BodyState::at_rest(Pose::identity()), start],
         opts,
     );
     let (e0, l0) = (

@@ -92,12 +92,10 @@ fn femur_surface(mesh: &str) -> String {
 
 /// The smallest clearance of the model's contacts at its assembly (m).
 fn clearance(m: &Model) -> f64 {
-    let ctx = m.context(&m.assembly);
+    let mut workspace = genu_core::mech::Workspace::new(&m.system);
     m.system
-        .forces
-        .iter()
-        .filter_map(|f| f.clearance(&ctx, f64::INFINITY))
-        .fold(f64::INFINITY, f64::min)
+        .clearance(&mut workspace, &m.assembly)
+        .unwrap_or(f64::INFINITY)
 }
 
 #[test]

@@ -11,6 +11,7 @@
 //! * results are deterministic and independent of what ran before.
 
 mod common;
+use genu_core::mech::{EvalOptions, Workspace};
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
 use genu_core::scenario::calibration::{max_forces, MAX_N, TAUT_N};
@@ -63,7 +64,10 @@ fn balanced_model_meets_the_calibration_criterion() {
     let (model, rec) = flex(Variation::default());
     assert_eq!(rec.rows.len(), 106);
     for (name, f) in max_forces(&model, &rec) {
-        assert!(f >= TAUT_N && f <= MAX_N, "{name}: largest force {f:.1} N");
+        assert!(
+            (TAUT_N..=MAX_N).contains(&f),
+            "{name}: largest force {f:.1} N"
+        );
     }
     let m = rec.values("medial_contact_N").unwrap();
     let l = rec.values("lateral_contact_N").unwrap();
@@ -446,6 +450,7 @@ fn a_one_piece_insert_split_by_plane_matches_the_two_halves() {
 /// does a force that is not the energy's gradient.
 #[test]
 fn forces_are_the_energys_gradient_along_lines_through_the_contact() {
+    let mut ws = Workspace::default();
     use genu_core::mech::Loads;
     use nalgebra::DVector;
     for v in [
@@ -474,7 +479,13 @@ fn forces_are_the_energys_gradient_along_lines_through_the_contact() {
             }
             dx[1] += 2e-5;
             let base = sys.moved(&model.assembly, &dx);
-            sys.evaluate_mode(&base, &mut loads, &mut out, false);
+            sys.evaluate(
+                &mut ws,
+                &base,
+                EvalOptions::QUASI_STATIC,
+                &mut loads,
+                &mut out,
+            );
             let (fm, fl) = (out[medial], out[lateral]);
             for j in 0..n {
                 let h = if j < 3 { 1e-7 } else { 1e-8 };
@@ -482,7 +493,13 @@ fn forces_are_the_energys_gradient_along_lines_through_the_contact() {
                     .map(|k| {
                         let mut e = DVector::zeros(n);
                         e[j] = k as f64 * h;
-                        sys.evaluate_mode(&sys.moved(&base, &e), &mut loads, &mut out, false);
+                        sys.evaluate(
+                            &mut ws,
+                            &sys.moved(&base, &e),
+                            EvalOptions::QUASI_STATIC,
+                            &mut loads,
+                            &mut out,
+                        );
                         (loads.energy, loads.q[j])
                     })
                     .collect();

@@ -49,7 +49,13 @@ impl ForceElement for Bushing {
     fn outputs(&self) -> Vec<&'static str> {
         vec!["fx_N", "fy_N", "fz_N", "dx_mm"]
     }
-    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
+    fn eval(
+        &self,
+        ctx: &EvalContext,
+        _scratch: &mut crate::mech::Scratch,
+        loads: &mut Loads,
+        out: &mut [f64],
+    ) {
         let (ba, bb) = (self.frame1.body, self.frame2.body);
         let (sa, sb) = (&ctx.states[ba], &ctx.states[bb]);
         let (da, db) = (ctx.bodies[ba].dof, ctx.bodies[bb].dof);
@@ -229,7 +235,12 @@ mod tests {
         };
         let mut loads = Loads::new(12, false);
         let mut out = [0.0; 4];
-        b.eval(&ctx, &mut loads, &mut out);
+        b.eval(
+            &ctx,
+            &mut crate::mech::Scratch::default(),
+            &mut loads,
+            &mut out,
+        );
         // on B: F = −K_x dx along frame-1 x = world y: −5000 × 0.003 = −15 N; M_z = −2 × 0.1
         assert!(
             (loads.q[6] - 0.0).abs() < 1e-12 && (loads.q[7] + 15.0).abs() < 1e-9,

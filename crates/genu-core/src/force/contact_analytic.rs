@@ -5,7 +5,7 @@
 //!
 //! **Penetration.** δ = max_s g(s), g(s) = −sd_B(X(s)) over the insert half's surface
 //! coordinates s = (x, z) ([`deepest`]), warm-started from the last evaluation's maximiser
-//! (from the dish centre after [`ForceElement::reset`]). One peak: the one the ascent follows.
+//! (from the dish centre in a fresh [`crate::mech::Workspace`]). One peak: the one the ascent follows.
 //!
 //! **Forces** (as the sampled contact's, for one point): F = max(0, K δ^e + STEP(δ, 0, 0,
 //! δ_max, C_max) δ̇) along the condyle's outward normal n at the point x = X(s*) fixed in A,
@@ -29,8 +29,7 @@ use super::{Category, EvalContext, ForceElement};
 use crate::geometry::implant_surface::{deepest, CondyleSurface, InsertSurface};
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{Mat12, PointSum, Vec12};
-use crate::mech::{Loads, Pose};
-use std::sync::Mutex;
+use crate::mech::{Loads, Pose, Scratch};
 
 /// An insert half ↔ condyle contact of the parametric implant, in closed form.
 #[derive(Debug)]
@@ -53,9 +52,12 @@ pub struct AnalyticHertz {
     pub params: HertzParams,
     /// Friction, if any.
     pub friction: Option<Friction>,
-    /// The last maximiser (warm start).
-    seed: Mutex<Option<[f64; 2]>>,
 }
+
+/// The run's warm start of an [`AnalyticHertz`]: the last maximiser (insert surface
+/// coordinates, m), none before the first evaluation.
+#[derive(Debug, Default)]
+struct Seed(Option<[f64; 2]>);
 
 impl AnalyticHertz {
     /// Creates the contact.
@@ -81,7 +83,6 @@ impl AnalyticHertz {
             insert,
             params,
             friction,
-            seed: Mutex::new(None),
         }
     }
 
@@ -106,21 +107,17 @@ impl ForceElement for AnalyticHertz {
     fn sampled_body(&self) -> Option<usize> {
         Some(self.body_a)
     }
-    fn reset(&self) {
-        *self.seed.lock().unwrap_or_else(|e| e.into_inner()) = None;
-    }
-
-    fn clearance(&self, ctx: &EvalContext, _below: f64) -> Option<f64> {
+    fn clearance(&self, ctx: &EvalContext, _scratch: &mut Scratch, _below: f64) -> Option<f64> {
         let (t, _, _) = self.frames(ctx);
         let d = deepest(&self.condyle, &self.insert, &t, [0.0, self.insert.zc]);
         Some(-d.field.depth)
     }
 
-    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
+    fn eval(&self, ctx: &EvalContext, scratch: &mut Scratch, loads: &mut Loads, out: &mut [f64]) {
         out.fill(0.0);
         let (t, ta, tb) = self.frames(ctx);
         let seed = {
-            let mut s = self.seed.lock().unwrap_or_else(|e| e.into_inner());
+            let Seed(s) = scratch.get::<Seed>();
             let d = deepest(
                 &self.condyle,
                 &self.insert,

@@ -15,11 +15,11 @@
 //! force-weighted element centroid.
 
 use super::friction::Friction;
-use super::search::SampleSearch;
 use super::{Category, EvalContext, ForceElement};
+use crate::geometry::search::{SampleSearch, SearchCache};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
-use crate::mech::Loads;
+use crate::mech::{Loads, Scratch};
 
 /// Foundation stiffness per unit area `(1 − ν) E / ((1 + ν)(1 − 2ν) h)` (Pa/m) from the
 /// modulus E (Pa), Poisson's ratio ν and layer thickness h (m).
@@ -104,6 +104,7 @@ impl FoundationContact {
         let sb = &ctx.states[self.body_b];
         let rel = ctx.relative_pose(self.body_b, self.body_a);
         for h in self.search.hits(
+            &mut SearchCache::default(),
             &self.centres,
             &self.target,
             &self.target_com,
@@ -131,24 +132,26 @@ impl ForceElement for FoundationContact {
     fn sampled_body(&self) -> Option<usize> {
         Some(self.body_a)
     }
-    fn reset(&self) {
-        self.search.reset();
-    }
-    fn clearance(&self, ctx: &EvalContext, below: f64) -> Option<f64> {
+    fn clearance(&self, ctx: &EvalContext, scratch: &mut Scratch, below: f64) -> Option<f64> {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        Some(
-            self.search
-                .clearance(&self.centres, &self.target, &self.target_com, &rel, below),
-        )
+        Some(self.search.clearance(
+            scratch.get::<SearchCache>(),
+            &self.centres,
+            &self.target,
+            &self.target_com,
+            &rel,
+            below,
+        ))
     }
 
-    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
+    fn eval(&self, ctx: &EvalContext, scratch: &mut Scratch, loads: &mut Loads, out: &mut [f64]) {
         out.fill(0.0);
         let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = ctx.relative_pose(self.body_b, self.body_a);
         let hits = self.search.hits(
+            scratch.get::<SearchCache>(),
             &self.centres,
             &self.target,
             &self.target_com,

@@ -47,15 +47,14 @@
 //! x = Σ w_k x_k against the tangential slip there.
 
 use super::friction::Friction;
-use super::search::{Hit, SampleSearch};
 use super::{Category, EvalContext, ForceElement};
 use crate::geometry::height_grid::{HeightGrid, WIDTH};
+use crate::geometry::search::{Hit, SampleSearch, SearchCache};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{point_jt, Mat12, PointSum, Vec12};
-use crate::mech::{Loads, Pose};
+use crate::mech::{Loads, Pose, Scratch};
 use smallvec::SmallVec;
-use std::sync::Mutex;
 
 /// The peaks of one evaluation: one or two almost always (a condyle on its dish, and on its
 /// rim under a tilted insert), kept off the heap.
@@ -98,8 +97,12 @@ struct NodeDepth {
     h: Mat3,
 }
 
+/// A [`HertzContact`]'s per-run state (in the run's [`crate::mech::Workspace`]): the candidate
+/// search's lists, the last peaks, walk hints and the per-evaluation depth memo.
 #[derive(Debug, Default)]
 struct PeakState {
+    /// The candidate search's lists and bounds.
+    search: SearchCache,
     /// The maximisers of the last evaluation (node units).
     peaks: Vec<[f64; 2]>,
     /// Per node: the target triangle that answered last (walk hint), u32::MAX if none.
@@ -147,7 +150,6 @@ pub struct HertzContact {
     pub friction: Option<Friction>,
     /// Candidate search over the grid's nodes.
     search: SampleSearch,
-    state: Mutex<PeakState>,
 }
 
 impl HertzContact {
@@ -178,7 +180,6 @@ impl HertzContact {
             params,
             friction,
             search,
-            state: Mutex::new(PeakState::default()),
         }
     }
 
@@ -228,6 +229,7 @@ impl HertzContact {
     /// nodes' depths are left in `st.memo`.
     fn peaks(&self, rel: &Pose, st: &mut PeakState) -> Peaks {
         let PeakState {
+            search: cache,
             peaks: last,
             hints,
             seen,
@@ -239,6 +241,7 @@ impl HertzContact {
         } = st;
         // normals and Hessians in B's frame (the memo's), not turned to the world and back
         self.search.hits_into(
+            cache,
             &self.grid.points,
             &self.target,
             &self.target_com,
@@ -585,14 +588,10 @@ impl ForceElement for HertzContact {
     fn sampled_body(&self) -> Option<usize> {
         Some(self.body_a)
     }
-    fn reset(&self) {
-        *self.state.lock().unwrap_or_else(|e| e.into_inner()) = PeakState::default();
-    }
-    fn clearance(&self, ctx: &EvalContext, below: f64) -> Option<f64> {
+    fn clearance(&self, ctx: &EvalContext, scratch: &mut Scratch, below: f64) -> Option<f64> {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
-        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        let peaks = self.peaks(&rel, &mut st);
-        drop(st);
+        let st = scratch.get::<PeakState>();
+        let peaks = self.peaks(&rel, st);
         Some(
             match peaks
                 .iter()
@@ -602,8 +601,9 @@ impl ForceElement for HertzContact {
                 d if d.is_finite() => -d,
                 // no node within MARGIN: the nodes' nearest approach (known if the search has just
                 // rebuilt its list here)
-                _ => self.search.nearest_at(&rel).unwrap_or_else(|| {
+                _ => self.search.nearest_at(&st.search, &rel).unwrap_or_else(|| {
                     self.search.clearance(
+                        &mut st.search,
                         &self.grid.points,
                         &self.target,
                         &self.target_com,
@@ -615,15 +615,14 @@ impl ForceElement for HertzContact {
         )
     }
 
-    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
+    fn eval(&self, ctx: &EvalContext, scratch: &mut Scratch, loads: &mut Loads, out: &mut [f64]) {
         out.fill(0.0);
         let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = ctx.relative_pose(self.body_b, self.body_a);
         let rbm = sb.pose.r;
-        let mut guard = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        let st = &mut *guard;
+        let st = scratch.get::<PeakState>();
         let mut peaks = self.peaks(&rel, st);
         peaks.retain(|p| p.delta > 0.0);
         if peaks.is_empty() {

@@ -22,7 +22,13 @@ impl ForceElement for Gravity {
     fn outputs(&self) -> Vec<&'static str> {
         vec![]
     }
-    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, _out: &mut [f64]) {
+    fn eval(
+        &self,
+        ctx: &EvalContext,
+        _scratch: &mut crate::mech::Scratch,
+        loads: &mut Loads,
+        _out: &mut [f64],
+    ) {
         for (b, s) in ctx.bodies.iter().zip(ctx.states) {
             if b.dof.is_some() {
                 let f = b.mass_kg * self.g;

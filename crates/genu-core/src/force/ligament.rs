@@ -95,7 +95,13 @@ impl ForceElement for Ligament {
     fn set_zero_load_length(&mut self, l0: f64) {
         self.l0 = l0;
     }
-    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]) {
+    fn eval(
+        &self,
+        ctx: &EvalContext,
+        _scratch: &mut crate::mech::Scratch,
+        loads: &mut Loads,
+        out: &mut [f64],
+    ) {
         let n = self.path.len();
         // paths are short (origin, a few via points, insertion): on the stack up to 8 points
         const STACK: usize = 8;

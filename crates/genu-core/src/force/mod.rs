@@ -16,10 +16,9 @@ pub mod contact_hertz;
 pub mod friction;
 pub mod gravity;
 pub mod ligament;
-pub mod search;
 
 use crate::math::Vec3;
-use crate::mech::{Body, BodyState, Loads};
+use crate::mech::{Body, BodyState, EvalOptions, Loads, Scratch};
 
 /// A point fixed in a body: body index and COM-relative body coordinates (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,7 +42,17 @@ pub struct EvalContext<'a> {
     pub stiction: bool,
 }
 
-impl EvalContext<'_> {
+impl<'a> EvalContext<'a> {
+    /// The context of `states` of `bodies` with the dynamic effects `options` switches.
+    pub fn new(bodies: &'a [Body], states: &'a [BodyState], options: EvalOptions) -> Self {
+        EvalContext {
+            bodies,
+            states,
+            damping: options.damping,
+            stiction: options.stiction,
+        }
+    }
+
     /// World position, world lever from the COM, dof offset and velocity of an attachment.
     #[inline]
     pub fn point(&self, a: &Attachment) -> (Vec3, Vec3, Option<usize>, Vec3) {
@@ -87,14 +96,18 @@ pub trait ForceElement: Send + Sync {
     fn category(&self) -> Category;
     /// Names of the outputs, with units (e.g. `force_N`).
     fn outputs(&self) -> Vec<&'static str>;
-    /// `(states) => (loads += this element's Q, K, D, U; out = its outputs)`.
-    fn eval(&self, ctx: &EvalContext, loads: &mut Loads, out: &mut [f64]);
+    /// `(states, scratch) => (loads += this element's Q, K, D, U; out = its outputs;
+    /// scratch = its warm start for the next call)`. The loads and outputs are a function of
+    /// the states alone; `scratch` (this element's part of the run's
+    /// [`crate::mech::Workspace`]) only makes finding them cheaper.
+    fn eval(&self, ctx: &EvalContext, scratch: &mut Scratch, loads: &mut Loads, out: &mut [f64]);
     /// For contacts: the smallest signed distance (m) between the sampled surface and the
     /// target at these states (negative when penetrating) if it is below `below` (m), else
     /// some value ≥ `below` (the caller wants the least over several contacts: a contact
     /// farther than one already measured need not be measured exactly; `f64::INFINITY` asks
     /// for the exact value); `None` for other elements.
-    fn clearance(&self, _ctx: &EvalContext, _below: f64) -> Option<f64> {
+    /// `scratch` as for [`ForceElement::eval`].
+    fn clearance(&self, _ctx: &EvalContext, _scratch: &mut Scratch, _below: f64) -> Option<f64> {
         None
     }
     /// For ligaments: the zero-load length (m).
@@ -112,7 +125,4 @@ pub trait ForceElement: Send + Sync {
     fn path(&self) -> &[Attachment] {
         &[]
     }
-    /// Forgets any cached search state (called at the start of every run, so results never
-    /// depend on what ran before).
-    fn reset(&self) {}
 }

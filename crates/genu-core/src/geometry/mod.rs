@@ -7,4 +7,5 @@ pub mod implant_surface;
 pub mod mesh;
 pub mod primitives;
 pub mod query;
+pub mod search;
 pub mod target;

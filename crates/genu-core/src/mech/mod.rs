@@ -1,5 +1,6 @@
 //! Rigid-body mechanics: bodies and their state, the load accumulator every force element
-//! writes into, joints/constraints, and the [`system::System`] that evaluates them all.
+//! writes into, joints/constraints, the [`system::System`] that evaluates them all, and the
+//! [`workspace::Workspace`] a run keeps its per-element state in.
 //!
 //! Coordinates: each free body has 6 degrees of freedom `Δ = (δp, δθ)` — a translation of its
 //! centre of mass and a rotation vector, both in world axes, applied as
@@ -12,7 +13,9 @@ pub mod body;
 pub mod joint;
 pub mod loads;
 pub mod system;
+pub mod workspace;
 
 pub use body::{Body, BodyState, Motion, Pose};
 pub use loads::Loads;
-pub use system::System;
+pub use system::{EvalOptions, System};
+pub use workspace::{Scratch, Workspace};

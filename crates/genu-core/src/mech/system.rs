@@ -4,10 +4,34 @@
 use super::body::{Body, BodyState, Motion};
 use super::joint::Constraint;
 use super::loads::Loads;
+use super::workspace::Workspace;
 use crate::error::{Error, Result};
 use crate::force::{EvalContext, ForceElement};
 use crate::math::{log_so3, Vec3};
 use nalgebra::{DMatrix, DVector};
+
+/// Which dynamic effects an evaluation includes. Friction itself always acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EvalOptions {
+    /// Whether viscous damping (ligament, contact, bushing) acts; it vanishes in the
+    /// quasi-static limit.
+    pub damping: bool,
+    /// Whether friction has its stiction peak (μ_s); without it μ rises to μ_d and stays.
+    pub stiction: bool,
+}
+
+impl EvalOptions {
+    /// Everything on: the dynamic solver's evaluation.
+    pub const DYNAMIC: EvalOptions = EvalOptions {
+        damping: true,
+        stiction: true,
+    };
+    /// Damping and the stiction peak off: the quasi-static solver's default evaluation.
+    pub const QUASI_STATIC: EvalOptions = EvalOptions {
+        damping: false,
+        stiction: false,
+    };
+}
 
 /// A multibody system.
 pub struct System {
@@ -83,13 +107,6 @@ impl System {
             .collect()
     }
 
-    /// Forgets every element's cached search state.
-    pub fn reset(&self) {
-        for f in &self.forces {
-            f.reset();
-        }
-    }
-
     /// Sets the prescribed bodies' states for time `t`.
     pub fn prescribe(&self, states: &mut [BodyState], t: f64) {
         for (b, s) in self.bodies.iter().zip(states.iter_mut()) {
@@ -99,31 +116,41 @@ impl System {
         }
     }
 
-    /// `(states) => (loads: Q, K, D, U; outputs: every element's outputs)`.
-    pub fn evaluate(&self, states: &[BodyState], loads: &mut Loads, outputs: &mut [f64]) {
-        self.evaluate_mode(states, loads, outputs, true);
-    }
-
-    /// As [`System::evaluate`], with the dynamic effects on or off: viscous damping and the
-    /// stiction peak of friction (friction itself always acts, with μ_d when off).
-    pub fn evaluate_mode(
+    /// `(states, workspace) => (loads: Q, K, D, U; outputs: every element's outputs;
+    /// workspace: the elements' warm starts)`, with the dynamic effects `options` switches.
+    /// The system itself is never changed: everything an evaluation carries to the next is in
+    /// the run's [`Workspace`], so the same states, options and workspace give the same loads
+    /// bit for bit. The warm starts only make the search cheaper, with one exception: a sampled
+    /// contact whose interpolated depth has two nearby maxima follows the one its warm start
+    /// tracks (see [`crate::force::contact_hertz`]).
+    pub fn evaluate(
         &self,
+        workspace: &mut Workspace,
         states: &[BodyState],
+        options: EvalOptions,
         loads: &mut Loads,
         outputs: &mut [f64],
-        damping: bool,
     ) {
         loads.clear();
-        let ctx = EvalContext {
-            bodies: &self.bodies,
-            states,
-            damping,
-            stiction: damping,
-        };
+        workspace.fit(self.forces.len());
+        let ctx = EvalContext::new(&self.bodies, states, options);
         for (i, f) in self.forces.iter().enumerate() {
             let out = &mut outputs[self.output_offsets[i]..self.output_offsets[i + 1]];
-            f.eval(&ctx, loads, out);
+            f.eval(&ctx, workspace.scratch(i), loads, out);
         }
+    }
+
+    /// The least clearance (m) over the contacts at `states` (negative: the deepest
+    /// penetration), `None` without contacts; see [`ForceElement::clearance`].
+    pub fn clearance(&self, workspace: &mut Workspace, states: &[BodyState]) -> Option<f64> {
+        let ctx = EvalContext::new(&self.bodies, states, EvalOptions::DYNAMIC);
+        let mut least: Option<f64> = None;
+        for (i, f) in self.forces.iter().enumerate() {
+            if let Some(d) = f.clearance(&ctx, workspace.scratch(i), f64::INFINITY) {
+                least = Some(least.map_or(d, |l| l.min(d)));
+            }
+        }
+        least
     }
 
     /// `(states) => (g, G)`: constraint residuals and Jacobian (rows × ndof).
@@ -133,12 +160,7 @@ impl System {
         g: &mut DVector<f64>,
         jac: &mut DMatrix<f64>,
     ) {
-        let ctx = EvalContext {
-            bodies: &self.bodies,
-            states,
-            damping: true,
-            stiction: true,
-        };
+        let ctx = EvalContext::new(&self.bodies, states, EvalOptions::DYNAMIC);
         g.fill(0.0);
         jac.fill(0.0);
         let mut row = 0;
@@ -275,7 +297,14 @@ mod tests {
         fn outputs(&self) -> Vec<&'static str> {
             vec!["first", "second"]
         }
-        fn eval(&self, _ctx: &EvalContext, _loads: &mut Loads, _out: &mut [f64]) {}
+        fn eval(
+            &self,
+            _ctx: &EvalContext,
+            _scratch: &mut crate::mech::Scratch,
+            _loads: &mut Loads,
+            _out: &mut [f64],
+        ) {
+        }
     }
 
     /// The finite check passes finite values (huge ones and −0 too) and names the body or the

@@ -14,7 +14,6 @@ use crate::force::contact_hertz::{HertzContact, HertzParams};
 use crate::force::friction::Friction;
 use crate::force::gravity::Gravity;
 use crate::force::ligament::{zero_load_length, Ligament};
-use crate::force::search::SampleSearch;
 use crate::force::{Attachment, EvalContext, ForceElement};
 use crate::geometry::height_grid::HeightGrid;
 use crate::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
@@ -22,11 +21,12 @@ use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
 use crate::geometry::mesh::{EdgeTable, MeshUnit, TriMesh};
 use crate::geometry::primitives::ellipsoid_mesh;
 use crate::geometry::query::MeshSdf;
+use crate::geometry::search::SampleSearch;
 use crate::geometry::target::Target;
 use crate::math::{exp_so3, Mat3, Vec3};
 use crate::mech::body::PrescribedFn;
 use crate::mech::joint::{perpendiculars, Constraint, Planar, Prismatic, Revolute, Spherical};
-use crate::mech::{Body, BodyState, Motion, Pose, System};
+use crate::mech::{Body, BodyState, EvalOptions, Motion, Pose, System, Workspace};
 use crate::units;
 use spec::*;
 use std::collections::HashMap;
@@ -302,7 +302,8 @@ impl Model {
         // start clear of the target: an insert made thicker (or tilted) may begin millimetres
         // deep, where a thin femoral shell's inner surface would answer the distance query
         self.assembly[body].pose.p -= n * 5e-3;
-        self.system.reset();
+        // the touch-down's own warm starts, dropped with it
+        let mut workspace = Workspace::new(&self.system);
         // the clearance c(s) as the tibia moves proximally by s: c' ≈ −1 (normals ≈ the tray
         // normal); steps of −c/c', with c' from the last two iterates once there are two (a
         // secant: superlinear, where the plain step closed only a few % of the remainder per
@@ -314,15 +315,11 @@ impl Model {
         let mut order: Vec<(f64, usize)> =
             (0..self.system.forces.len()).map(|i| (0.0, i)).collect();
         for _ in 0..12 {
-            let ctx = EvalContext {
-                bodies: &self.system.bodies,
-                states: &self.assembly,
-                damping: true,
-                stiction: true,
-            };
+            let ctx = EvalContext::new(&self.system.bodies, &self.assembly, EvalOptions::DYNAMIC);
             let mut clear = f64::INFINITY;
             for (c, i) in order.iter_mut() {
-                if let Some(d) = self.system.forces[*i].clearance(&ctx, clear) {
+                let scratch = workspace.scratch(*i);
+                if let Some(d) = self.system.forces[*i].clearance(&ctx, scratch, clear) {
                     *c = d;
                     clear = clear.min(d);
                 }
@@ -340,7 +337,6 @@ impl Model {
             s += step;
             self.assembly[body].pose.p += n * step;
         }
-        self.system.reset();
     }
 
     /// Index of the part named `name`.
@@ -350,12 +346,7 @@ impl Model {
 
     /// Evaluation context for states.
     pub fn context<'a>(&'a self, states: &'a [BodyState]) -> EvalContext<'a> {
-        EvalContext {
-            bodies: &self.system.bodies,
-            states,
-            damping: true,
-            stiction: true,
-        }
+        EvalContext::new(&self.system.bodies, states, EvalOptions::DYNAMIC)
     }
 }
 
@@ -1337,12 +1328,7 @@ fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
             eps_damp: 0.01,
             path,
         };
-        let ectx = EvalContext {
-            bodies: &bodies,
-            states: &ctx_states,
-            damping: true,
-            stiction: true,
-        };
+        let ectx = EvalContext::new(&bodies, &ctx_states, EvalOptions::DYNAMIC);
         let length = lig.length(&ectx);
         if length < 1e-6 {
             return Err(ctx.err(

@@ -12,7 +12,7 @@
 use crate::analysis::jcs::grood_suntay;
 use crate::error::{Error, Result};
 use crate::force::Category;
-use crate::mech::{BodyState, Pose};
+use crate::mech::{BodyState, Pose, Workspace};
 use crate::model::Model;
 use crate::record::Record;
 use crate::solve::dynamic::{DynamicOptions, Integrator};
@@ -240,7 +240,7 @@ fn flex_into(
         ..
     } = partial;
     stats.reserve(n);
-    sys.reset();
+    // every run starts with a fresh workspace (no warm start from what ran before)
     match opts.solver {
         Solver::QuasiStatic => {
             let mut solver = StaticSolver::new(sys, opts.static_options);
@@ -285,7 +285,7 @@ fn flex_into(
             // the settling starts from the static equilibrium at the first angle, which the
             // drive holds until it starts (from the assembly, the tibia's fall onto the inserts
             // took a tenth of the run's steps); from the assembly where Newton finds none
-            let start = {
+            let (start, workspace) = {
                 let mut solver = StaticSolver::new(sys, opts.static_options);
                 let mut history = Vec::new();
                 match solve_angle(
@@ -306,15 +306,13 @@ fn flex_into(
                                 st.w = crate::math::Vec3::zeros();
                             }
                         }
-                        states
+                        (states, solver.into_workspace())
                     }
-                    Err(_) => {
-                        sys.reset();
-                        model.assembly.clone()
-                    }
+                    Err(_) => (model.assembly.clone(), Workspace::new(sys)),
                 }
             };
-            let mut it = Integrator::new(sys, 0.0, start, opts.dynamic_options);
+            let mut it =
+                Integrator::with_workspace(sys, 0.0, start, opts.dynamic_options, workspace);
             let mut last = it.report;
             for (&a, &t) in angles.iter().zip(&times) {
                 if cancelled() {
@@ -327,7 +325,7 @@ fn flex_into(
                     .inspect_err(|_| *failed_at_deg = Some(a))?;
                 let mut loads = crate::mech::Loads::new(sys.ndof, false);
                 let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
-                sys.evaluate(&it.states, &mut loads, &mut out);
+                it.evaluate_current(sys, &mut loads, &mut out);
                 let resid = (0.0, 0.0);
                 record
                     .rows

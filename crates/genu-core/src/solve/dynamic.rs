@@ -19,7 +19,7 @@
 
 use crate::error::{Error, Result};
 use crate::math::{log_so3, Vec3};
-use crate::mech::{BodyState, Loads, System};
+use crate::mech::{BodyState, EvalOptions, Loads, System, Workspace};
 use nalgebra::{DMatrix, DVector};
 
 /// Newton stops when its remaining error is estimated below this fraction of the step's
@@ -77,8 +77,10 @@ pub struct DynamicReport {
     pub h_min_used: f64,
 }
 
-/// BDF2 integrator state.
+/// A BDF2 integration: its state, buffers and the run's [`Workspace`] (the elements' warm
+/// starts), which it passes to every evaluation.
 pub struct Integrator {
+    workspace: Workspace,
     /// Current time (s).
     pub t: f64,
     /// Current states.
@@ -98,15 +100,28 @@ pub struct Integrator {
 }
 
 impl Integrator {
-    /// Starts at time `t0` from `states` (velocities included).
+    /// Starts at time `t0` from `states` (velocities included), with a fresh workspace.
     pub fn new(
+        sys: &System,
+        t0: f64,
+        states: Vec<BodyState>,
+        options: DynamicOptions,
+    ) -> Integrator {
+        Self::with_workspace(sys, t0, states, options, Workspace::new(sys))
+    }
+
+    /// As [`Integrator::new`], going on with a run's `workspace` (e.g. the static solve's that
+    /// found `states`).
+    pub fn with_workspace(
         sys: &System,
         t0: f64,
         mut states: Vec<BodyState>,
         options: DynamicOptions,
+        workspace: Workspace,
     ) -> Integrator {
         sys.prescribe(&mut states, t0);
         let mut it = Integrator {
+            workspace,
             t: t0,
             states,
             prev: None,
@@ -122,8 +137,25 @@ impl Integrator {
             nonfinite: None,
         };
         let s = it.states.clone();
-        sys.evaluate(&s, &mut it.loads, &mut it.outputs);
+        sys.evaluate(
+            &mut it.workspace,
+            &s,
+            EvalOptions::DYNAMIC,
+            &mut it.loads,
+            &mut it.outputs,
+        );
         it
+    }
+
+    /// `(current state) => (loads, outputs)`, with the integration's warm starts.
+    pub fn evaluate_current(&mut self, sys: &System, loads: &mut Loads, outputs: &mut [f64]) {
+        sys.evaluate(
+            &mut self.workspace,
+            &self.states,
+            EvalOptions::DYNAMIC,
+            loads,
+            outputs,
+        );
     }
 
     /// Integrates up to `t_end` exactly; `scenario` names errors. The loads and outputs are
@@ -171,7 +203,13 @@ impl Integrator {
         }
         if self.t != before {
             let s = self.states.clone();
-            sys.evaluate(&s, &mut self.loads, &mut self.outputs);
+            sys.evaluate(
+                &mut self.workspace,
+                &s,
+                EvalOptions::DYNAMIC,
+                &mut self.loads,
+                &mut self.outputs,
+            );
         }
         Ok(())
     }
@@ -247,7 +285,13 @@ impl Integrator {
             trial = sys.moved(&base, &delta);
             let v1 = &delta * a0 + &xi * a2;
             sys.set_velocities(&mut trial, &v1);
-            sys.evaluate(&trial, &mut self.loads, &mut self.outputs);
+            sys.evaluate(
+                &mut self.workspace,
+                &trial,
+                EvalOptions::DYNAMIC,
+                &mut self.loads,
+                &mut self.outputs,
+            );
             let acc = &v1 * a0 + &v_n * a1 + &v_prev * a2;
             let mut r = Self::mass_times(sys, &trial, &acc) - &self.loads.q;
             if m > 0 {

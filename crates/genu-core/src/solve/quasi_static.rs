@@ -28,7 +28,7 @@
 
 use super::residual_norms;
 use crate::error::{Error, Result};
-use crate::mech::{BodyState, Loads, System};
+use crate::mech::{BodyState, EvalOptions, Loads, System, Workspace};
 use nalgebra::{DMatrix, DVector};
 
 /// The step caps grow to at most this multiple of `max_step_m` / `max_step_rad` while full
@@ -61,6 +61,18 @@ pub struct StaticOptions {
     pub accept_torque_nm: f64,
     /// Whether viscous damping acts (with the path's velocities).
     pub viscous_damping: bool,
+    /// Whether friction has its stiction peak (μ_s); off, μ_d.
+    pub stiction: bool,
+}
+
+impl StaticOptions {
+    /// The evaluation's switches.
+    pub fn eval_options(&self) -> EvalOptions {
+        EvalOptions {
+            damping: self.viscous_damping,
+            stiction: self.stiction,
+        }
+    }
 }
 
 impl Default for StaticOptions {
@@ -75,6 +87,7 @@ impl Default for StaticOptions {
             accept_force_n: 0.1,
             accept_torque_nm: 0.02,
             viscous_damping: false,
+            stiction: false,
         }
     }
 }
@@ -101,8 +114,10 @@ pub struct StaticReport {
     pub residual_torque_nm: f64,
 }
 
-/// Workspace reused across steps.
+/// The quasi-static solver of one run: its buffers, reused across steps, and the run's
+/// [`Workspace`] (the elements' warm starts), which it passes to every evaluation.
 pub struct StaticSolver {
+    workspace: Workspace,
     loads: Loads,
     /// The line search's trial loads, Jacobians included: an accepted trial becomes the next
     /// iterate without another evaluation.
@@ -117,6 +132,7 @@ impl StaticSolver {
     /// A solver for `sys`.
     pub fn new(sys: &System, options: StaticOptions) -> StaticSolver {
         StaticSolver {
+            workspace: Workspace::new(sys),
             loads: Loads::new(sys.ndof, true),
             trial: Loads::new(sys.ndof, true),
             outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
@@ -166,11 +182,12 @@ impl StaticSolver {
         let mut mu = 0.0;
         Self::with_velocity(sys, states, &prev);
         self.loads.want_jacobian = true;
-        sys.evaluate_mode(
+        sys.evaluate(
+            &mut self.workspace,
             states,
+            o.eval_options(),
             &mut self.loads,
             &mut self.outputs,
-            o.viscous_damping,
         );
         report.evaluations += 1;
         sys.check_finite(scenario, at, states, &self.outputs)?;
@@ -225,11 +242,12 @@ impl StaticSolver {
                 // the accepted trial was evaluated without its Jacobian, expected to converge:
                 // evaluate it again, with it
                 self.loads.want_jacobian = true;
-                sys.evaluate_mode(
+                sys.evaluate(
+                    &mut self.workspace,
                     states,
+                    o.eval_options(),
                     &mut self.loads,
                     &mut self.outputs,
-                    o.viscous_damping,
                 );
                 report.evaluations += 1;
                 fresh = true;
@@ -274,11 +292,12 @@ impl StaticSolver {
                 // is evaluated without the Jacobian (≈ 16 % of an evaluation), which is only
                 // wanted if it does not
                 self.trial.want_jacobian = capped || rf > LAZY_FORCE_N || rt > LAZY_TORQUE_NM;
-                sys.evaluate_mode(
+                sys.evaluate(
+                    &mut self.workspace,
                     &trial,
+                    o.eval_options(),
                     &mut self.trial,
                     &mut self.outputs,
-                    o.viscous_damping,
                 );
                 report.evaluations += 1;
                 fresh = false;
@@ -392,11 +411,12 @@ impl StaticSolver {
         bounds: (f64, f64),
     ) -> bool {
         if !fresh {
-            sys.evaluate_mode(
+            sys.evaluate(
+                &mut self.workspace,
                 states,
+                self.options.eval_options(),
                 &mut self.loads,
                 &mut self.outputs,
-                self.options.viscous_damping,
             );
             report.evaluations += 1;
         }
@@ -404,6 +424,11 @@ impl StaticSolver {
         report.residual_force_n = rf;
         report.residual_torque_nm = rt;
         rf < bounds.0 && rt < bounds.1
+    }
+
+    /// The run's workspace, handed on (e.g. to the integrator a static solve starts).
+    pub fn into_workspace(self) -> Workspace {
+        self.workspace
     }
 
     /// Generalised forces at the last solution.

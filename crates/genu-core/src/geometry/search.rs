@@ -20,7 +20,7 @@
 use crate::geometry::target::Target;
 use crate::math::{Mat3, Vec3};
 use crate::mech::Pose;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 /// How far (m) the full search of an empty list measures the samples' clearance.
 const FULL_FAR: f64 = 5e-3;
@@ -65,8 +65,11 @@ fn carried(lb: f64, (dr, dt, theta): &Move, centre: &Vec3, radius: f64) -> f64 {
     lb - ((dr * centre + dt).norm() + theta * radius)
 }
 
+/// A search's per-run state (its candidate list, bounds and walk hints): owned by the run's
+/// [`crate::mech::Workspace`], never by the search, so that a search is shared between runs
+/// and threads. A default (empty) cache makes the next query search afresh.
 #[derive(Debug, Default, Clone)]
-struct Cache {
+pub struct SearchCache {
     reference: Option<Pose>,
     /// (sample, hint triangle, signed distance at the reference pose)
     candidates: Vec<(u32, u32, f64)>,
@@ -113,8 +116,9 @@ pub struct Hit {
     pub h: Mat3,
 }
 
-/// Candidate search state for one sampled contact.
-#[derive(Debug)]
+/// The candidate search of one sampled contact: its samples' clusters and adjacency
+/// (immutable; the per-run lists and bounds are a [`SearchCache`] the caller owns).
+#[derive(Debug, Clone)]
 pub struct SampleSearch {
     /// Skin (m).
     pub skin: f64,
@@ -129,23 +133,6 @@ pub struct SampleSearch {
     centroid: Vec3,
     r_max: f64,
     neighbours: Option<Arc<[Vec<u32>]>>,
-    cache: Mutex<Cache>,
-}
-
-impl Clone for SampleSearch {
-    fn clone(&self) -> Self {
-        SampleSearch {
-            skin: self.skin,
-            smooth: self.smooth,
-            centres: self.centres.clone(),
-            clusters: self.clusters.clone(),
-            offsets: self.offsets.clone(),
-            centroid: self.centroid,
-            r_max: self.r_max,
-            neighbours: self.neighbours.clone(),
-            cache: Mutex::new(Cache::default()),
-        }
-    }
 }
 
 impl SampleSearch {
@@ -171,7 +158,6 @@ impl SampleSearch {
                 .map(|s| (s - centroid).norm())
                 .fold(0.0, f64::max),
             neighbours: None,
-            cache: Mutex::new(Cache::default()),
         }
     }
 
@@ -213,11 +199,6 @@ impl SampleSearch {
         self.skin + nearest.max(0.0)
     }
 
-    /// Forgets the candidate list.
-    pub fn reset(&self) {
-        *self.cache.lock().unwrap_or_else(|e| e.into_inner()) = Cache::default();
-    }
-
     /// Flood fill from the previous candidates over the samples' adjacency: pushes to `next`
     /// every sample reached whose distance is below the reach (inside B at any depth: a mesh
     /// query is bounded on both sides of the surface, so the bound is `FULL_FAR`), expanding
@@ -232,7 +213,7 @@ impl SampleSearch {
         target: &Target,
         com: &Vec3,
         rel: &Pose,
-        cache: &mut Cache,
+        cache: &mut SearchCache,
         reach: f64,
         next: &mut Vec<(u32, u32, f64)>,
     ) -> f64 {
@@ -276,7 +257,7 @@ impl SampleSearch {
         target: &Target,
         com: &Vec3,
         rel: &Pose,
-        cache: &mut Cache,
+        cache: &mut SearchCache,
     ) {
         let mut reach = if cache.reach > 0.0 {
             cache.reach
@@ -509,7 +490,7 @@ impl SampleSearch {
         target: &Target,
         com: &Vec3,
         rel: &Pose,
-        cache: &mut Cache,
+        cache: &mut SearchCache,
     ) -> bool {
         let moves = moves_since(rel, &cache.cluster_poses);
         let half = 0.5 * self.skin;
@@ -517,7 +498,7 @@ impl SampleSearch {
         // walks start where the cluster's centre was nearest last time, or else from the last
         // answer (a hierarchy search out to radius + `FULL_FAR` costs tens of walks)
         let mut recent = u32::MAX;
-        let Cache {
+        let SearchCache {
             cluster_lb,
             cluster_ref,
             cluster_poses,
@@ -605,8 +586,7 @@ impl SampleSearch {
     /// The smallest flat signed distance of any sample to the target at relative pose `rel`,
     /// if the candidate list was last rebuilt at exactly this pose and proves it (every other
     /// sample is farther): what [`SampleSearch::clearance`] would measure, for free.
-    pub fn nearest_at(&self, rel: &Pose) -> Option<f64> {
-        let cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
+    pub fn nearest_at(&self, cache: &SearchCache, rel: &Pose) -> Option<f64> {
         (cache.reference.as_ref() == Some(rel) && cache.nearest.is_finite())
             .then_some(cache.nearest)
     }
@@ -624,6 +604,7 @@ impl SampleSearch {
     /// inside than that is measured to the full 5 mm.
     pub fn clearance(
         &self,
+        cache: &mut SearchCache,
         samples: &[Vec3],
         target: &Target,
         com: &Vec3,
@@ -631,7 +612,6 @@ impl SampleSearch {
         below: f64,
     ) -> f64 {
         const FAR: f64 = 5e-3;
-        let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
         // only distances below the best one so far matter: searching no farther than it (while
         // it is a clearance) keeps a failed walk's hierarchy fallback small; but a query's
         // reach bounds the distance on both sides of the surface, so a point whose lower bound
@@ -762,6 +742,7 @@ impl SampleSearch {
     #[allow(clippy::too_many_arguments)]
     pub fn hits(
         &self,
+        cache: &mut SearchCache,
         samples: &[Vec3],
         target: &Target,
         com: &Vec3,
@@ -771,7 +752,9 @@ impl SampleSearch {
         min_depth: f64,
     ) -> Vec<Hit> {
         let mut hits = Vec::new();
-        self.hits_into(samples, target, com, rel, rb, window, min_depth, &mut hits);
+        self.hits_into(
+            cache, samples, target, com, rel, rb, window, min_depth, &mut hits,
+        );
         hits
     }
 
@@ -779,6 +762,7 @@ impl SampleSearch {
     #[allow(clippy::too_many_arguments)]
     pub fn hits_into(
         &self,
+        cache: &mut SearchCache,
         samples: &[Vec3],
         target: &Target,
         com: &Vec3,
@@ -789,7 +773,6 @@ impl SampleSearch {
         hits: &mut Vec<Hit>,
     ) {
         hits.clear();
-        let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
         // every sample moved at most θ r_max + |Δ centroid|
         let bound = |r0: &Pose| {
             rotation_angle(&rel.r, &r0.r) * self.r_max
@@ -798,24 +781,24 @@ impl SampleSearch {
         let stale = match &cache.reference {
             None => true,
             Some(_) if cache.candidates.is_empty() && !cache.cluster_lb.is_empty() => {
-                !self.recheck_clusters(samples, target, com, rel, &mut cache)
+                !self.recheck_clusters(samples, target, com, rel, cache)
             }
             Some(r0) => bound(r0) > 0.5 * cache.margin,
         };
         if stale {
-            self.refresh(samples, target, com, rel, &mut cache);
+            self.refresh(samples, target, com, rel, cache);
         }
         // since the last evaluation every sample moved at most `e`; the flat distance is
         // 1-Lipschitz, so each depth bound (the flat depth plus the slack) grows by `e` and the
         // deepest lower bound (the flat depth less the slack) shrinks by at most `e`
         let e = cache.last_eval.as_ref().map(bound).unwrap_or(0.0);
         cache.lb_max -= e;
-        let Cache {
+        let SearchCache {
             candidates,
             ub,
             lb_max,
             ..
-        } = &mut *cache;
+        } = cache;
         let floor = window.map(|w| *lb_max - w).unwrap_or(f64::NEG_INFINITY);
         let mut deepest = f64::NEG_INFINITY;
         let slack = |flat: f64| self.slack(target, flat);
@@ -931,6 +914,7 @@ mod tests {
         };
         for smooth in [true, false] {
             let kept = SampleSearch::new(&pts, 50e-6, smooth).with_neighbours(nb.clone());
+            let mut kc = SearchCache::default();
             let mut seen_hits = 0;
             let (mut far, mut hovering) = (0, 0);
             for k in 0..400 {
@@ -951,6 +935,7 @@ mod tests {
                 let fresh = SampleSearch::new(&pts, 50e-6, smooth).with_neighbours(nb.clone());
                 let (mut a, mut b) = (Vec::new(), Vec::new());
                 kept.hits_into(
+                    &mut kc,
                     &pts,
                     &target,
                     &Vec3::zeros(),
@@ -961,6 +946,7 @@ mod tests {
                     &mut a,
                 );
                 fresh.hits_into(
+                    &mut SearchCache::default(),
                     &pts,
                     &target,
                     &Vec3::zeros(),
@@ -981,7 +967,7 @@ mod tests {
                     "smooth {smooth}, pose {k} (gap {gap:.2e} m)"
                 );
                 seen_hits += a.len();
-                let cache = kept.cache.lock().unwrap();
+                let cache = &kc;
                 far += (!cache.cluster_lb.is_empty()) as usize;
                 hovering += (a.is_empty() && !cache.candidates.is_empty()) as usize;
             }
@@ -1024,6 +1010,7 @@ mod tests {
         let (sdf, target) = faceted_sphere(radius, 120);
         let skin = 50e-6;
         let kept = SampleSearch::new(&pts, skin, true).with_neighbours(nb);
+        let mut kc = SearchCache::default();
         let mut deepest = 0.0f64;
         for k in 0..120 {
             let t = k as f64 / 119.0;
@@ -1036,6 +1023,7 @@ mod tests {
             };
             let mut hits = Vec::new();
             kept.hits_into(
+                &mut kc,
                 &pts,
                 &target,
                 &Vec3::zeros(),
@@ -1087,6 +1075,7 @@ mod tests {
         let radius = 20e-3;
         let (sdf, target) = faceted_sphere(radius, 60);
         let kept = SampleSearch::new(&pts, 50e-6, true).with_neighbours(nb);
+        let mut kc = SearchCache::default();
         let pose = |t: f64| {
             // (deeper, the walk's face is not always the nearest: its answer can be deeper by
             // a fraction of a micrometre at 1 mm in)
@@ -1106,6 +1095,7 @@ mod tests {
             let t = k as f64 / 119.0;
             let mut hits = Vec::new();
             kept.hits_into(
+                &mut kc,
                 &pts,
                 &target,
                 &Vec3::zeros(),
@@ -1124,7 +1114,7 @@ mod tests {
                     continue;
                 }
                 {
-                    let c = kept.cache.lock().unwrap();
+                    let c = &kc;
                     far += (c.candidates.is_empty() && !c.cluster_lb.is_empty()) as usize;
                     hovering += (!c.candidates.is_empty()) as usize;
                 }
@@ -1136,7 +1126,7 @@ mod tests {
                     1e-4,
                     -1e-3,
                 ] {
-                    let got = kept.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
+                    let got = kept.clearance(&mut kc, &pts, &target, &Vec3::zeros(), &rel, below);
                     if exact < below {
                         assert!(
                             (got - exact).abs() < 1e-9,
@@ -1163,6 +1153,7 @@ mod tests {
         let radius = 20e-3;
         let (sdf, target) = faceted_sphere(radius, 60);
         let search = SampleSearch::new(&pts, 50e-6, true);
+        let mut sc = SearchCache::default();
         let rel = Pose {
             r: exp_so3(&Vec3::new(0.05, 0.1, -0.08)),
             p: Vec3::new(1e-3, -radius - 1.5e-3, -2e-3),
@@ -1170,14 +1161,14 @@ mod tests {
         let exact = brute_clearance(&pts, &sdf, &rel);
         assert!(exact > 1.0e-3 && exact < 1.6e-3, "{exact}");
         for below in [f64::INFINITY, 10e-3, exact + 1e-4] {
-            let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
+            let got = search.clearance(&mut sc, &pts, &target, &Vec3::zeros(), &rel, below);
             assert!(
                 (got - exact).abs() < 1e-12,
                 "below {below}: {got} vs {exact}"
             );
         }
         for below in [exact - 1e-6, 0.5e-3, 0.0, -1e-3] {
-            let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
+            let got = search.clearance(&mut sc, &pts, &target, &Vec3::zeros(), &rel, below);
             assert!(got >= below, "below {below}: {got}");
         }
     }
@@ -1194,6 +1185,7 @@ mod tests {
         let radius = 20e-3;
         let (sdf, target) = faceted_sphere(radius, 60);
         let search = SampleSearch::new(&pts, 50e-6, true);
+        let mut sc = SearchCache::default();
         let rel = Pose {
             r: exp_so3(&Vec3::new(0.02, 0.1, -0.03)),
             p: Vec3::new(0.5e-3, -radius + 2.0e-3, 1e-3),
@@ -1201,7 +1193,7 @@ mod tests {
         let exact = brute_clearance(&pts, &sdf, &rel);
         assert!(exact < -1.9e-3 && exact > -2.1e-3, "{exact}");
         for below in [1e-4, 1e-6, 0.0, -1e-3] {
-            let got = search.clearance(&pts, &target, &Vec3::zeros(), &rel, below);
+            let got = search.clearance(&mut sc, &pts, &target, &Vec3::zeros(), &rel, below);
             assert!(
                 (got - exact).abs() < 2e-6,
                 "below {below}: {got} vs {exact}"
