@@ -3,7 +3,10 @@
 
 pub mod app;
 pub mod cli;
+pub mod metadata;
 pub mod output;
+pub mod platform;
 pub mod plot;
 pub mod runner;
+pub mod source;
 pub mod view3d;

@@ -2,6 +2,7 @@
 //! existing file without `--force`, and the JSON metadata sidecar.
 
 use anyhow::{bail, Context, Result};
+use genu_core::scenario::variations::Outcome;
 use std::path::{Path, PathBuf};
 
 /// Refuses to overwrite `path` unless `force`, and a folder always.
@@ -93,34 +94,34 @@ pub fn png_text(configuration: &str) -> Vec<(&'static str, String)> {
     ]
 }
 
-/// One long-format CSV of several configurations: `varus_deg,slope_deg,thickness_mm,status`
-/// in front of the runs' own columns; a failed configuration without rows is one row whose
-/// `status` is `failed: <reason>` with empty cells. Returns the text and the number of
-/// failures.
-pub fn long_csv<R: std::borrow::Borrow<genu_core::record::Record>>(
-    runs: &[(genu_core::model::Variation, std::result::Result<R, String>)],
-) -> (String, usize) {
-    let columns: Vec<String> = runs
-        .iter()
-        .find_map(|(_, r)| r.as_ref().ok().map(|rec| rec.borrow().columns.clone()))
-        .unwrap_or_default();
-    let blocks: Vec<_> = runs
-        .iter()
-        .map(|(c, r)| {
-            (
-                *c,
-                r.as_ref()
-                    .map(|rec| long_csv_block(c, rec.borrow()))
-                    .map_err(|e| (String::new(), e.clone())),
-            )
-        })
-        .collect();
-    long_csv_of_blocks(&columns, &blocks)
+/// A sweep's long-format CSV: `varus_deg,slope_deg,thickness_mm,status` in front of the
+/// runs' own `columns`, each configuration's rows in the sweep's order; a failed configuration
+/// keeps the rows solved before its failure and a row at the failing angle, all with the
+/// `status` `failed: <reason>` (one row with empty cells if it failed before its first angle).
+/// Returns the text and the number of failures.
+pub fn sweep_csv(columns: &[String], outcomes: &[Outcome]) -> (String, usize) {
+    let blocks: Vec<Block> = outcomes.iter().map(block_of).collect();
+    long_csv_of_blocks(columns, &blocks)
 }
 
-/// One successful configuration's lines of the long CSV (see [`long_csv`]); a sweep writes
-/// them in its workers, beside the runs.
-pub fn long_csv_block(c: &genu_core::model::Variation, rec: &genu_core::record::Record) -> String {
+/// A sweep outcome's part of the long CSV.
+fn block_of(o: &Outcome) -> Block {
+    let c = o.variation;
+    match &o.flexion {
+        Err(e) => (c, Err((String::new(), e.to_string()))),
+        Ok(f) => match &f.error {
+            None => (c, Ok(long_csv_block(&c, &f.record))),
+            Some(e) => {
+                let reason = e.to_string();
+                let lines = long_csv_failed_block(&c, &f.record, f.failed_at_deg, &reason);
+                (c, Err((lines, reason)))
+            }
+        },
+    }
+}
+
+/// One successful configuration's lines of the long CSV (see [`sweep_csv`]).
+fn long_csv_block(c: &genu_core::model::Variation, rec: &genu_core::record::Record) -> String {
     let mut s = String::with_capacity(rec.rows.len() * (rec.columns.len() + 4) * 12);
     rec.write_rows(&mut s, &format!("{},ok,", config_cells(c)));
     s
@@ -129,7 +130,7 @@ pub fn long_csv_block(c: &genu_core::model::Variation, rec: &genu_core::record::
 /// A failed configuration's lines of the long CSV: the rows of the angles solved before the
 /// failure, then a row at the failing angle with only `driver_deg` (none if the run failed
 /// before its first angle), all with the `status` `failed: <reason>`.
-pub fn long_csv_failed_block(
+fn long_csv_failed_block(
     c: &genu_core::model::Variation,
     partial: &genu_core::record::Record,
     failed_at_deg: Option<f64>,
@@ -161,14 +162,14 @@ fn config_cells(c: &genu_core::model::Variation) -> String {
 /// One configuration's part of a long CSV: its lines ([`long_csv_block`]), or, for a failed
 /// run, its lines ([`long_csv_failed_block`]; empty if it failed before its first row) and the
 /// reason.
-pub type Block = (
+type Block = (
     genu_core::model::Variation,
     std::result::Result<String, (String, String)>,
 );
 
 /// The long CSV from each configuration's [`Block`], under the runs' `columns`. Returns the
 /// text and the number of failures.
-pub fn long_csv_of_blocks(columns: &[String], blocks: &[Block]) -> (String, usize) {
+fn long_csv_of_blocks(columns: &[String], blocks: &[Block]) -> (String, usize) {
     let mut csv = format!(
         "varus_deg,slope_deg,thickness_mm,status,{}\n",
         columns.join(",")
@@ -206,6 +207,7 @@ mod tests {
     use super::*;
     use genu_core::model::Variation;
     use genu_core::record::Record;
+    use genu_core::scenario::passive_flexion::{Flexion, FlexionOptions, Solver};
 
     /// A folder given as the output is refused before any work, with or without `--force`,
     /// saying so; a write that fails at its rename (onto a folder) leaves the
@@ -254,30 +256,47 @@ mod tests {
             thickness_mm: -1.5,
             ..Default::default()
         };
-        let runs = vec![
-            (ok, Ok(rec.clone())),
-            (
-                bad,
-                Err("no convergence at driver 37.0°, residual 2.1 N\n\"x\"".to_string()),
-            ),
+        let reason = genu_core::Error::InvalidParameter {
+            name: "model".into(),
+            message: "no convergence at driver 37.0°, residual 2.1 N\n\"x\"".into(),
+        };
+        let flexion = Flexion {
+            record: rec.clone(),
+            stats: Vec::new(),
+            opts: FlexionOptions {
+                start_deg: 5.0,
+                end_deg: 6.0,
+                step_deg: 1.0,
+                solver: Solver::QuasiStatic,
+                static_options: Default::default(),
+                dynamic_options: Default::default(),
+                liftoff_n: 1.0,
+            },
+            failed_at_deg: None,
+            error: None,
+            first_failure: None,
+        };
+        let outcomes = vec![
+            Outcome {
+                variation: ok,
+                flexion: Ok(flexion),
+            },
+            Outcome {
+                variation: bad,
+                flexion: Err(reason),
+            },
         ];
-        let (csv, failures) = long_csv(&runs);
+        let (csv, failures) = sweep_csv(&rec.columns, &outcomes);
         assert_eq!(failures, 1);
         assert_eq!(
             csv,
             "varus_deg,slope_deg,thickness_mm,status,driver_deg,aMCL_force_N\n\
              2,0,0,ok,5,12.5\n\
              2,0,0,ok,6,\n\
-             0,0,-1.5,failed: no convergence at driver 37.0°; residual 2.1 N;;x;,,\n"
+             0,0,-1.5,failed: invalid parameter model: no convergence at driver 37.0°; residual 2.1 N;;x;,,\n"
         );
         // every line has the header's number of cells
         assert!(csv.lines().all(|l| l.split(',').count() == 6), "{csv}");
-        // the blocks a sweep's workers write give the same text
-        let blocks = vec![
-            (ok, Ok(long_csv_block(&ok, &rec))),
-            (bad, Err((String::new(), runs[1].1.clone().unwrap_err()))),
-        ];
-        assert_eq!(long_csv_of_blocks(&rec.columns, &blocks), (csv, 1));
     }
 
     /// A configuration that failed at some angle keeps the rows solved before it, and a row at

@@ -14,12 +14,11 @@
 //! built-in knee) is let go at once by the frame that asked for it, which waits for it
 //! ([`Runner::wait_if_quick`]) and draws its result itself.
 
-use crate::view3d::Scene;
+pub use crate::source::Source;
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
-use genu_core::scenario::passive_flexion::{
-    run_cancellable, run_with_standin, FlexionOptions, Solver,
-};
+use genu_core::scenario::passive_flexion::{run_with, FlexionOptions, Hooks, Solver};
+use genu_core::sync::lock;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::{Arc, Condvar, Mutex};
@@ -34,14 +33,14 @@ pub struct Request {
     pub release_pct: Vec<(String, f64)>,
 }
 
-/// A run's result: its table and the 3D scene of its configuration, both made off the UI
-/// thread (the scene's meshes are posed from the model the run built).
-#[derive(Debug, Clone)]
-pub struct Run {
+/// A run's result: its table and what the runner's user prepares from the configured model
+/// (the app: the 3D scene), both made off the UI thread.
+#[derive(Debug)]
+pub struct Run<V> {
     /// The result table.
     pub record: Arc<Record>,
-    /// The configuration's 3D scene.
-    pub scene: Arc<Scene>,
+    /// What was prepared from the run's model.
+    pub view: Arc<V>,
     /// The solver that produced the table.
     pub solver: Solver,
     /// Why the quasi-static solver did not: its error, when the dynamic one stood in.
@@ -71,72 +70,48 @@ pub struct Progress {
     pub elapsed: Duration,
 }
 
+impl<V> Clone for Run<V> {
+    fn clone(&self) -> Self {
+        Run {
+            record: self.record.clone(),
+            view: self.view.clone(),
+            solver: self.solver,
+            fallback: self.fallback.clone(),
+        }
+    }
+}
+
 /// A finished run (or its error).
 #[derive(Debug, Clone)]
-pub struct Outcome {
+pub struct Outcome<V> {
     /// The request it answers.
     pub request: Request,
     /// The result, or the error message.
-    pub result: Result<Run, String>,
+    pub result: Result<Run<V>, String>,
     /// Simulation time (ms; wall clock, without the time a live run yielded to the UI).
     pub ms: f64,
     /// Request number.
     pub generation: u64,
 }
 
-/// A model as the app runs it: its text, the name its messages give it (the file's path) and
-/// the folder its mesh paths are relative to.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Source {
-    /// The model file's text.
-    pub text: String,
-    /// Its name in messages (the file's path, or the built-in model's name).
-    pub name: String,
-    /// The folder its mesh paths are relative to.
-    pub base: std::path::PathBuf,
-}
-
-impl Source {
-    /// The built-in balanced TKA model.
-    pub fn builtin() -> Source {
-        Source {
-            text: crate::cli::BUILTIN_MODEL.to_string(),
-            name: crate::cli::BUILTIN_NAME.to_string(),
-            base: ".".into(),
-        }
-    }
-
-    /// The model with an implant variation.
-    pub fn model(&self, variation: &genu_core::model::Variation) -> genu_core::Result<Model> {
-        Model::from_str_with(&self.text, &self.name, &self.base, variation)
-    }
-}
-
-/// Runs one request synchronously with the quasi-static solver (as `genu simulate`).
-pub fn simulate(
-    source: &Source,
-    req: &Request,
-    cancelled: &dyn Fn() -> bool,
-) -> Result<Record, String> {
-    flexion(&configured(source, req)?, cancelled)
-}
-
-/// Runs one request synchronously and builds its 3D scene.
+/// Runs one request synchronously and prepares its view (`prepare`, from the configured
+/// model).
 ///
 /// When the quasi-static solver does not converge (rare corners of the range, such as a 4°
 /// valgus tray with 3° more posterior slope and a 1.5 mm thicker insert, where the tibia rests
 /// on one contact at 360 N and Newton stagnates just above its acceptance bounds:
 /// docs/validation.md), or its state becomes non-finite ([`genu_core::Error::is_solver_failure`]),
 /// the dynamic solver runs the same flexion instead — it converges there — and the run says so
-/// ([`Run::fallback`]); only if both fail is it an error. [`run_with_standin`] does this, for
+/// ([`Run::fallback`]); only if both fail is it an error. [`run_with`] does this, for
 /// `--solver auto` too.
 /// `phase` is told when each solver starts; `cancelled` is asked before each angle.
-pub fn simulate_with_scene(
+pub fn simulate_with<V>(
     source: &Source,
     req: &Request,
     cancelled: &dyn Fn() -> bool,
     phase: &dyn Fn(Phase),
-) -> Result<Run, String> {
+    prepare: &dyn Fn(&Model) -> V,
+) -> Result<Run<V>, String> {
     let model = configured(source, req)?;
     let quasi_static = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let dynamic = FlexionOptions::from_model(&model, Solver::Dynamic);
@@ -147,10 +122,15 @@ pub fn simulate_with_scene(
             step_deg: opts.step_deg,
         })
     };
-    let attempt = run_with_standin(&model, &quasi_static, Some(&dynamic), cancelled, &begin);
-    let fallback = attempt.first_failure.map(|e| e.to_string());
-    let record = match (attempt.partial.error, &fallback) {
-        (None, _) => attempt.partial.record,
+    let hooks = Hooks {
+        begin,
+        cancelled: |_| cancelled(),
+    };
+    let flexion = run_with(&model, &quasi_static, Some(&dynamic), &hooks);
+    let fallback = flexion.first_failure.as_ref().map(|e| e.to_string());
+    let solver = flexion.opts.solver;
+    let record = match (flexion.error, &fallback) {
+        (None, _) => flexion.record,
         // cancelled, or what no solver can get through (a model without a driven joint): said
         // once
         (Some(e), None) | (Some(e @ genu_core::Error::Cancelled { .. }), Some(_)) => {
@@ -162,21 +142,12 @@ pub fn simulate_with_scene(
             ))
         }
     };
-    let solver = attempt.opts.solver;
     Ok(Run {
         record: Arc::new(record),
-        scene: Arc::new(Scene::new(&model)),
+        view: Arc::new(prepare(&model)),
         solver,
         fallback,
     })
-}
-
-/// The quasi-static passive flexion of a configured model.
-fn flexion(model: &Model, cancelled: &dyn Fn() -> bool) -> Result<Record, String> {
-    let opts = FlexionOptions::from_model(model, Solver::QuasiStatic);
-    run_cancellable(model, &opts, cancelled)
-        .map(|(r, _)| r)
-        .map_err(|e| e.to_string())
 }
 
 /// The model of a request: its implant variation and soft-tissue releases applied.
@@ -265,15 +236,20 @@ struct Shared {
 /// 41–45 ms where a third gave 51–64 ms).
 pub const LIVE_DUTY: f64 = 0.25;
 
-/// The worker thread and its channels.
-pub struct Runner {
+/// The worker thread and its channels; `V` is what each run prepares from its model.
+pub struct Runner<V> {
     shared: Arc<Shared>,
-    results: Receiver<Outcome>,
+    results: Receiver<Outcome<V>>,
 }
 
-impl Runner {
-    /// Starts the worker; `repaint` is called when a result is ready.
-    pub fn spawn(source: Arc<Source>, repaint: impl Fn() + Send + 'static) -> Runner {
+impl<V: Send + Sync + 'static> Runner<V> {
+    /// Starts the worker; `prepare` makes each run's view from its configured model, and
+    /// `repaint` is called when a result is ready.
+    pub fn spawn(
+        source: Arc<Source>,
+        prepare: impl Fn(&Model) -> V + Send + 'static,
+        repaint: impl Fn() + Send + 'static,
+    ) -> Runner<V> {
         let shared = Arc::new(Shared {
             pending: Mutex::new(None),
             wake: Condvar::new(),
@@ -283,13 +259,13 @@ impl Runner {
             progress: Mutex::new(Running::new(0, Instant::now())),
             run_times: Mutex::new(RunTimes::default()),
         });
-        let (tx, rx): (Sender<Outcome>, Receiver<Outcome>) = channel();
+        let (tx, rx): (Sender<Outcome<V>>, Receiver<Outcome<V>>) = channel();
         let s = shared.clone();
         std::thread::Builder::new()
             .name("genu-simulation".into())
             .spawn(move || loop {
                 let (generation, req) = {
-                    let mut p = s.pending.lock().unwrap_or_else(|e| e.into_inner());
+                    let mut p = lock(&s.pending);
                     loop {
                         if let Some(x) = p.take() {
                             break x;
@@ -301,24 +277,24 @@ impl Runner {
                 // asked between angles: a stale run stops; a live one yields its share
                 let since = std::cell::Cell::new(Instant::now());
                 let yielded = std::cell::Cell::new(std::time::Duration::ZERO);
-                *s.progress.lock().unwrap_or_else(|e| e.into_inner()) = Running::new(generation, t);
+                *lock(&s.progress) = Running::new(generation, t);
                 let phase = |p: Phase| {
-                    let mut g = s.progress.lock().unwrap_or_else(|e| e.into_inner());
+                    let mut g = lock(&s.progress);
                     g.phase = Some(p);
                     g.begun = 0;
                 };
                 let cancelled = || {
                     let busy_us = t.elapsed().saturating_sub(yielded.get()).as_micros() as u64;
                     {
-                        let mut g = s.progress.lock().unwrap_or_else(|e| e.into_inner());
+                        let mut g = lock(&s.progress);
                         g.busy_us = busy_us;
                         g.begun += 1;
                     }
                     if !s.settled.load(Ordering::Relaxed) {
                         let busy = since.get().elapsed();
                         let pause = Instant::now();
-                        let (lock, cv) = &s.pause;
-                        let guard = lock.lock().unwrap_or_else(|e| e.into_inner());
+                        let (pause_lock, cv) = &s.pause;
+                        let guard = lock(pause_lock);
                         // ends early when the control is let go or a newer request comes
                         let _ = cv.wait_timeout_while(
                             guard,
@@ -333,17 +309,14 @@ impl Runner {
                     }
                     s.generation.load(Ordering::Relaxed) != generation
                 };
-                let result = simulate_with_scene(&source, &req, &cancelled, &phase);
+                let result = simulate_with(&source, &req, &cancelled, &phase, &prepare);
                 // stale by now: dropped (no pause: the run is over)
                 if s.generation.load(Ordering::Relaxed) != generation {
                     continue;
                 }
                 // the run's own time, without the time it yielded
                 let busy = t.elapsed().saturating_sub(yielded.get());
-                s.run_times
-                    .lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .push(busy.as_micros() as u64);
+                lock(&s.run_times).push(busy.as_micros() as u64);
                 let outcome = Outcome {
                     request: req,
                     result,
@@ -369,11 +342,7 @@ impl Runner {
         let generation = self.shared.generation.fetch_add(1, Ordering::Relaxed) + 1;
         // a paused stale run ends now
         self.wake_pause();
-        *self
-            .shared
-            .pending
-            .lock()
-            .unwrap_or_else(|e| e.into_inner()) = Some((generation, req));
+        *lock(&self.shared.pending) = Some((generation, req));
         self.shared.wake.notify_one();
         generation
     }
@@ -388,26 +357,16 @@ impl Runner {
     /// `budget` (from its progress and the recent runs' median pace), waits for the newest request's
     /// result until it comes or the budget is spent. For the frame that lets a control go: its
     /// result can be drawn at once instead of a frame later.
-    pub fn settle_and_wait(&self, budget: Duration) -> Option<Outcome> {
+    pub fn settle_and_wait(&self, budget: Duration) -> Option<Outcome<V>> {
         self.settle();
         let generation = self.generation();
         let Running {
             generation: g,
             busy_us,
             ..
-        } = *self
-            .shared
-            .progress
-            .lock()
-            .unwrap_or_else(|e| e.into_inner());
+        } = *lock(&self.shared.progress);
         // no run finished yet: no pace to go by
-        let Some(total_us) = self
-            .shared
-            .run_times
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .typical()
-        else {
+        let Some(total_us) = lock(&self.shared.run_times).typical() else {
             return self.poll();
         };
         // the compute still to do if this run takes as long as the recent ones (by time, not by
@@ -452,13 +411,8 @@ impl Runner {
     /// no longer than `budget` (the recent runs' median compute time), lets it go at full speed and
     /// waits for it ([`Runner::settle_and_wait`]), so that this frame draws its result; a
     /// longer run (the dynamic solver standing in) keeps the live pace, and this only polls.
-    pub fn wait_if_quick(&self, budget: Duration) -> Option<Outcome> {
-        let typical = self
-            .shared
-            .run_times
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .typical();
+    pub fn wait_if_quick(&self, budget: Duration) -> Option<Outcome<V>> {
+        let typical = lock(&self.shared.run_times).typical();
         match typical {
             Some(total_us) if Duration::from_micros(total_us) <= budget => {
                 self.settle_and_wait(budget)
@@ -469,17 +423,12 @@ impl Runner {
 
     fn wake_pause(&self) {
         // under the pause's lock: a run about to wait sees the flag or gets the notification
-        let _guard = self
-            .shared
-            .pause
-            .0
-            .lock()
-            .unwrap_or_else(|e| e.into_inner());
+        let _guard = lock(&self.shared.pause.0);
         self.shared.pause.1.notify_all();
     }
 
     /// The newest finished result, if any arrived.
-    pub fn poll(&self) -> Option<Outcome> {
+    pub fn poll(&self) -> Option<Outcome<V>> {
         let mut last = None;
         while let Ok(o) = self.results.try_recv() {
             last = Some(o);
@@ -495,11 +444,7 @@ impl Runner {
             begun,
             started,
             ..
-        } = *self
-            .shared
-            .progress
-            .lock()
-            .unwrap_or_else(|e| e.into_inner());
+        } = *lock(&self.shared.progress);
         (g == self.generation()).then(|| Progress {
             phase,
             driver_deg: phase
@@ -518,6 +463,13 @@ impl Runner {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A request's table, run at once (quasi-static; the dynamic solver where it fails).
+    fn simulate(source: &Source, req: &Request) -> Arc<Record> {
+        simulate_with(source, req, &|| false, &|_| {}, &|_| ())
+            .expect("the run failed")
+            .record
+    }
 
     /// One slow run among quick ones does not make the next look slow; a slow stretch does.
     #[test]
@@ -550,9 +502,13 @@ mod tests {
         let text = Arc::new(Source::builtin());
         let (tx, rx) = channel();
         let tx = Mutex::new(tx);
-        let runner = Runner::spawn(text.clone(), move || {
-            let _ = tx.lock().unwrap().send(());
-        });
+        let runner = Runner::spawn(
+            text.clone(),
+            |_| (),
+            move || {
+                let _ = tx.lock().unwrap().send(());
+            },
+        );
         let req = |varus_deg: f64| Request {
             variation: Variation {
                 varus_deg,
@@ -578,7 +534,7 @@ mod tests {
             outcome.ms
         );
         let live = outcome.result.expect("the run failed").record;
-        let direct = simulate(&text, &req(2.0), &|| false).unwrap();
+        let direct = simulate(&text, &req(2.0));
         assert_eq!(live.columns, direct.columns);
         assert_eq!(bits(&live), bits(&direct));
     }
@@ -586,7 +542,7 @@ mod tests {
     /// The answer to request `newest`, from `first` (what a wait returned, if anything) or
     /// else polled for (two minutes at most); an earlier request's answer is skipped, never
     /// taken for it.
-    fn answer_to(runner: &Runner, first: Option<Outcome>, newest: u64) -> Outcome {
+    fn answer_to(runner: &Runner<()>, first: Option<Outcome<()>>, newest: u64) -> Outcome<()> {
         let deadline = Instant::now() + Duration::from_secs(120);
         let mut got = first;
         loop {
@@ -620,7 +576,7 @@ mod tests {
     #[test]
     fn letting_go_waits_for_the_newest_run() {
         let text = Arc::new(Source::builtin());
-        let runner = Runner::spawn(text.clone(), || {});
+        let runner = Runner::spawn(text.clone(), |_| (), || {});
         let req = |varus_deg: f64| Request {
             variation: Variation {
                 varus_deg,
@@ -638,7 +594,7 @@ mod tests {
         let outcome = answer_to(&runner, waited, newest);
         assert_eq!(outcome.request, req(3.0));
         let live = outcome.result.expect("the run failed").record;
-        let direct = simulate(&text, &req(3.0), &|| false).unwrap();
+        let direct = simulate(&text, &req(3.0));
         assert_eq!(bits(&live), bits(&direct));
     }
 
@@ -649,7 +605,7 @@ mod tests {
     #[test]
     fn progress_names_the_solver_and_the_angle() {
         let text = Arc::new(Source::builtin());
-        let runner = Runner::spawn(text, || {});
+        let runner = Runner::spawn(text, |_| (), || {});
         let wait = |g: u64| answer_to(&runner, None, g);
         let g = runner.request(
             Request {
@@ -672,7 +628,7 @@ mod tests {
                 .replace("geometry = \"analytic\"", "geometry = \"sampled\""),
             ..Source::builtin()
         };
-        let runner = Runner::spawn(Arc::new(sampled), || {});
+        let runner = Runner::spawn(Arc::new(sampled), |_| (), || {});
         let wait = |g: u64| answer_to(&runner, None, g);
         let stall = Variation {
             varus_deg: -4.0,

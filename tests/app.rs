@@ -8,7 +8,7 @@ use egui::accesskit::Role;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use genu::app::GenuApp;
-use genu::runner::Source;
+use genu::source::Source;
 use std::sync::Arc;
 
 fn harness() -> Harness<'static, GenuApp> {
@@ -346,6 +346,26 @@ fn all_thesis_variations_export_as_one_long_csv() {
     assert!(
         rows.iter().any(|r| r.starts_with("-4,0,0,ok,"))
             && rows.iter().any(|r| r.starts_with("0,0,2,ok,"))
+    );
+    // the one sweep: byte for byte what `genu sweep` writes for the same variations
+    let cli = dir.join("cli.csv");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args([
+            "sweep",
+            "--varus=-4,-2,2,4",
+            "--slope=-4,-2,2,4",
+            "--thickness=-2,-1,1,2",
+            "--solver",
+            "auto",
+            "--out",
+        ])
+        .arg(&cli)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        std::fs::read_to_string(&cli).unwrap() == csv,
+        "the app's export differs from genu sweep's CSV"
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

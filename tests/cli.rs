@@ -744,3 +744,53 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Without a graphics adapter (here: wgpu held to Vulkan, with no Vulkan driver to load) the
+/// render says what is missing and which package provides it, writes nothing and exits 1:
+/// no panic.
+#[test]
+fn render_without_a_graphics_adapter_names_the_missing_driver() {
+    let dir = tmp("no-adapter");
+    let out = dir.join("app.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args(["render", "--out"])
+        .arg(&out)
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", dir.join("none.json"))
+        .env("VK_DRIVER_FILES", dir.join("none.json"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.starts_with("genu: error: no graphics adapter found for the offscreen renderer")
+            && e.contains("apt-get install mesa-vulkan-drivers"),
+        "{e}"
+    );
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The window on a display that is not there: an error line that says so and what to do
+/// instead, no panic.
+#[test]
+fn the_app_without_its_display_says_so() {
+    let o = Command::new(env!("CARGO_BIN_EXE_genu"))
+        .arg("app")
+        .env("DISPLAY", ":97")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("XDG_RUNTIME_DIR")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.starts_with("genu: error: cannot open the display :97") && e.contains("genu render"),
+        "{e}"
+    );
+    assert!(
+        !e.contains("panicked") && !e.contains("XDG_RUNTIME_DIR"),
+        "{e}"
+    );
+}

@@ -2,7 +2,7 @@
 //! the drawn tibia has exactly the row's Grood–Suntay kinematics, and bundles are coloured by
 //! their tension.
 
-use genu::cli::{BUILTIN_MODEL, BUILTIN_NAME};
+use genu::source::{BUILTIN_MODEL, BUILTIN_NAME};
 use genu::view3d::{tension_colour, Scene};
 use genu_core::analysis::jcs::grood_suntay;
 use genu_core::math::{Mat3, Vec3};

@@ -5,10 +5,13 @@
 
 use super::Shown;
 use crate::output::{check_writable, sidecar, write_atomic};
-use crate::runner::Source;
+use crate::source::Source;
 use genu_core::model::Variation;
+use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
+use genu_core::scenario::variations::{Sweep, SweepObserver};
+use genu_core::sync::lock;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// A screenshot asked of the window, to be written as PNGs when it arrives.
@@ -30,6 +33,8 @@ pub struct Export {
     message: Arc<Mutex<String>>,
     progress: Arc<AtomicUsize>,
     busy: Arc<AtomicUsize>,
+    /// Asks the running variations export to stop.
+    cancel: Arc<AtomicBool>,
     png: Option<PendingPng>,
 }
 
@@ -41,6 +46,7 @@ impl Default for Export {
             message: Default::default(),
             progress: Default::default(),
             busy: Default::default(),
+            cancel: Default::default(),
             png: None,
         }
     }
@@ -88,6 +94,7 @@ impl Export {
             message,
             progress,
             busy,
+            cancel,
             png,
         } = self;
         ui.heading("Export");
@@ -103,27 +110,32 @@ impl Export {
                     Some(s) => write_run(&PathBuf::from(path.as_str()), *overwrite, s, source),
                     None => "no result to export".into(),
                 };
-                *message.lock().unwrap_or_else(|e| e.into_inner()) = msg;
+                *lock(message) = msg;
             }
             let running = busy.load(Ordering::Relaxed) > 0;
             if ui
                 .add_enabled(!running, egui::Button::new("All thesis variations (CSV)"))
                 .clicked()
             {
-                let (out, src, msg, prog, flag, force) = (
+                let (out, src, msg, flag, force) = (
                     PathBuf::from(path.as_str()),
                     source.clone(),
                     message.clone(),
-                    progress.clone(),
                     busy.clone(),
                     *overwrite,
                 );
                 flag.store(1, Ordering::Relaxed);
-                prog.store(0, Ordering::Relaxed);
+                progress.store(0, Ordering::Relaxed);
+                cancel.store(false, Ordering::Relaxed);
                 let ctx = ui.ctx().clone();
+                let observer = ExportProgress {
+                    done: progress.clone(),
+                    cancel: cancel.clone(),
+                    ctx: ctx.clone(),
+                };
                 std::thread::spawn(move || {
-                    let m = write_variations(&out, force, &src, &prog, &ctx);
-                    *msg.lock().unwrap_or_else(|e| e.into_inner()) = m;
+                    let m = write_variations(&out, force, &src, &observer);
+                    *lock(&msg) = m;
                     flag.store(0, Ordering::Relaxed);
                     ctx.request_repaint();
                 });
@@ -141,7 +153,7 @@ impl Export {
                     ui.ctx()
                         .send_viewport_cmd(egui::ViewportCommand::Screenshot(
                             egui::ScreenshotCallback::new(move |img| {
-                                *s2.lock().unwrap_or_else(|e| e.into_inner()) = Some(img);
+                                *lock(&s2) = Some(img);
                                 ctx.request_repaint();
                             }),
                         ));
@@ -163,12 +175,18 @@ impl Export {
         if busy.load(Ordering::Relaxed) > 0 {
             let n = thesis_variations().len();
             let done = progress.load(Ordering::Relaxed);
-            ui.add(
-                egui::ProgressBar::new(done as f32 / n as f32)
-                    .text(format!("{done}/{n} variations")),
-            );
+            ui.horizontal(|ui| {
+                ui.add(
+                    egui::ProgressBar::new(done as f32 / n as f32)
+                        .desired_width(200.0)
+                        .text(format!("{done}/{n} variations")),
+                );
+                if ui.button("Cancel").clicked() {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            });
         }
-        let m = message.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        let m = lock(message).clone();
         if !m.is_empty() {
             ui.label(m);
         }
@@ -179,14 +197,14 @@ impl Export {
     /// Writes the PNGs of a screenshot that has arrived.
     fn finish_png(&mut self, _ctx: &egui::Context) {
         let Some(p) = &self.png else { return };
-        let Some(img) = p.image.lock().unwrap_or_else(|e| e.into_inner()).take() else {
+        let Some(img) = lock(&p.image).take() else {
             return;
         };
         let msg = match write_pngs(p, &img) {
             Ok(files) => format!("wrote {}", files.join(", ")),
             Err(e) => format!("export failed: {e:#}"),
         };
-        *self.message.lock().unwrap_or_else(|e| e.into_inner()) = msg;
+        *lock(&self.message) = msg;
         self.png = None;
     }
 }
@@ -242,10 +260,9 @@ fn write_run(out: &std::path::Path, force: bool, s: &Shown, source: &Source) -> 
         check_writable(out, force)?;
         check_writable(&sidecar(out), force)?;
         let model = source.model(&s.request.variation)?;
-        let opts =
-            genu_core::scenario::passive_flexion::FlexionOptions::from_model(&model, s.solver);
+        let opts = FlexionOptions::from_model(&model, s.solver);
         write_atomic(out, s.record.to_csv().as_bytes())?;
-        let meta = crate::cli::metadata(
+        let meta = crate::metadata::metadata(
             &model,
             &opts,
             serde_json::json!({ "variation": s.request.variation, "release_pct": s.request.release_pct, "exported_from": "app", "quasi_static_error": s.fallback }),
@@ -262,27 +279,51 @@ fn write_run(out: &std::path::Path, force: bool, s: &Shown, source: &Source) -> 
     }
 }
 
+/// The variations export's progress, shown in the panel, and its cancel button.
+struct ExportProgress {
+    done: Arc<AtomicUsize>,
+    cancel: Arc<AtomicBool>,
+    ctx: egui::Context,
+}
+
+impl SweepObserver for ExportProgress {
+    fn finished(&self, done: usize, _total: usize) {
+        self.done.store(done, Ordering::Relaxed);
+        self.ctx.request_repaint();
+    }
+    fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
+/// All of the thesis's variations through the one sweep (`genu sweep`'s, the dynamic solver
+/// standing in where the quasi-static one fails, as in the app), into one long CSV; nothing is
+/// written if the export is cancelled or every variation fails.
 fn write_variations(
     out: &std::path::Path,
     force: bool,
     source: &Source,
-    progress: &AtomicUsize,
-    ctx: &egui::Context,
+    observer: &ExportProgress,
 ) -> String {
     let r = (|| -> anyhow::Result<(usize, usize)> {
         check_writable(out, force)?;
         let configs = thesis_variations();
-        let mut runs = Vec::with_capacity(configs.len());
-        for (k, v) in configs.iter().enumerate() {
-            let req = crate::runner::Request {
-                variation: *v,
-                release_pct: Vec::new(),
-            };
-            runs.push((*v, crate::runner::simulate(source, &req, &|| false)));
-            progress.store(k + 1, Ordering::Relaxed);
-            ctx.request_repaint();
+        let probe = source.model(&Variation::default())?;
+        let sweep = Sweep {
+            text: &source.text,
+            name: &source.name,
+            base: &source.base,
+            configurations: &configs,
+            first: FlexionOptions::from_model(&probe, Solver::QuasiStatic),
+            standin: Some(FlexionOptions::from_model(&probe, Solver::Dynamic)),
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        };
+        let outcomes = sweep.run(observer);
+        if observer.cancelled() {
+            anyhow::bail!("cancelled; nothing written");
         }
-        let (csv, failures) = crate::output::long_csv(&runs);
+        let (csv, failures) =
+            crate::output::sweep_csv(&passive_flexion::columns(&probe), &outcomes);
         if failures == configs.len() {
             anyhow::bail!("every variation failed; nothing written");
         }

@@ -12,8 +12,17 @@ mod summary;
 
 pub use summary::configuration;
 
-use crate::runner::{simulate_with_scene, Outcome, Request, Runner, Source};
+use crate::runner::{simulate_with, Request, Runner};
+use crate::source::Source;
 use crate::view3d::Scene;
+
+/// A finished run as the app gets it: its table and its 3D scene.
+type Outcome = crate::runner::Outcome<Scene>;
+
+/// A run of the balanced or current configuration, with its scene made off the UI thread.
+fn simulate(source: &Source, req: &Request) -> Result<crate::runner::Run<Scene>, String> {
+    simulate_with(source, req, &|| false, &|_| {}, &Scene::new)
+}
 use controls::{Command, Controls};
 use genu_core::record::Record;
 use std::sync::Arc;
@@ -89,11 +98,11 @@ pub struct Shown {
 
 impl Shown {
     /// A finished run of `request`, computed in `ms`.
-    fn of(request: Request, run: crate::runner::Run, ms: f64) -> Shown {
+    fn of(request: Request, run: crate::runner::Run<Scene>, ms: f64) -> Shown {
         Shown {
             request,
             record: run.record,
-            scene: run.scene,
+            scene: run.view,
             ms,
             solver: run.solver,
             fallback: run.fallback,
@@ -104,7 +113,7 @@ impl Shown {
 /// How results are computed.
 pub enum Backend {
     /// A worker thread (the app).
-    Thread(Runner),
+    Thread(Runner<Scene>),
     /// On the UI thread, at once (deterministic tests and offscreen renders).
     Inline,
 }
@@ -143,7 +152,9 @@ impl GenuApp {
             Backend::Inline
         } else {
             let c = ctx.clone();
-            Backend::Thread(Runner::spawn(source.clone(), move || c.request_repaint()))
+            Backend::Thread(Runner::spawn(source.clone(), Scene::new, move || {
+                c.request_repaint()
+            }))
         };
         let mut app = GenuApp {
             source,
@@ -170,7 +181,7 @@ impl GenuApp {
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
         let t = std::time::Instant::now();
-        match simulate_with_scene(&app.source, &base, &|| false, &|_| {}) {
+        match simulate(&app.source, &base) {
             Ok(r) => {
                 let shown = Shown::of(base, r, t.elapsed().as_secs_f64() * 1e3);
                 app.baseline = Some(shown.clone());
@@ -198,7 +209,7 @@ impl GenuApp {
             }
             Backend::Inline => {
                 let t = std::time::Instant::now();
-                let result = simulate_with_scene(&self.source, &req, &|| false, &|_| {});
+                let result = simulate(&self.source, &req);
                 self.accept(Outcome {
                     request: req,
                     result,

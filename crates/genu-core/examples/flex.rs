@@ -3,7 +3,7 @@
 //! `repeat N` (time N runs after loading, for profiling); environment: `GENU_ALL` prints every
 //! row, `GENU_STATS` the Newton iterations per angle.
 use genu_core::model::Model;
-use genu_core::scenario::passive_flexion::{run_with_stats, FlexionOptions, Solver};
+use genu_core::scenario::passive_flexion::{run, run_with, FlexionOptions, Solver};
 use std::path::Path;
 
 fn main() {
@@ -47,13 +47,15 @@ fn main() {
         let n: usize = args.get(i + 1).and_then(|v| v.parse().ok()).unwrap_or(20);
         let t = std::time::Instant::now();
         for _ in 0..n {
-            run_with_stats(&model, &opts).unwrap();
+            run(&model, &opts).unwrap();
         }
         eprintln!("{n} runs: {:?} each", t.elapsed() / n as u32);
     }
     let t = std::time::Instant::now();
-    match run_with_stats(&model, &opts) {
-        Ok((rec, stats)) => {
+    let flexion = run_with(&model, &opts, None, &());
+    let stats = flexion.stats.clone();
+    match flexion.into_record() {
+        Ok(rec) => {
             eprintln!(
                 "run {:?}; iterations {}, evaluations {}",
                 t.elapsed(),

@@ -18,4 +18,5 @@ pub mod model;
 pub mod record;
 pub mod scenario;
 pub mod solve;
+pub mod sync;
 pub mod units;

@@ -284,7 +284,7 @@ fn a_stalled_run_keeps_the_angles_solved_before_the_stall() {
         thickness_mm: 1.5,
     });
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
-    let p = genu_core::scenario::passive_flexion::run_keeping(&model, &opts, &|| false);
+    let p = genu_core::scenario::passive_flexion::run_with(&model, &opts, None, &());
     assert_eq!(p.failed_at_deg, Some(13.0));
     assert!(
         matches!(p.error, Some(genu_core::error::Error::Convergence { .. })),

@@ -2,3 +2,4 @@
 
 pub mod calibration;
 pub mod passive_flexion;
+pub mod variations;

@@ -81,27 +81,94 @@ pub struct StepStats {
     pub evaluations: usize,
 }
 
-/// Runs the passive flexion and returns its table.
+/// What a flexion tells and asks as it goes. Every method has a no-op default, and `()` is
+/// the observer that does nothing (a plain run).
+pub trait Observer {
+    /// A run with `opts` begins; `failure` is the first solver's failure when the stand-in
+    /// begins after it ([`run_with`]).
+    fn begin(&self, _opts: &FlexionOptions, _failure: Option<&Error>) {}
+    /// Asked before each angle (`driver_deg`): `true` ends the run with [`Error::Cancelled`].
+    fn cancelled(&self, _driver_deg: f64) -> bool {
+        false
+    }
+}
+
+impl Observer for () {}
+
+/// An observer made of two closures: `begin` as [`Observer::begin`], `cancelled` as
+/// [`Observer::cancelled`].
+pub struct Hooks<B, C> {
+    /// Told when a run begins.
+    pub begin: B,
+    /// Asked before each angle.
+    pub cancelled: C,
+}
+
+impl<B: Fn(&FlexionOptions, Option<&Error>), C: Fn(f64) -> bool> Observer for Hooks<B, C> {
+    fn begin(&self, opts: &FlexionOptions, failure: Option<&Error>) {
+        (self.begin)(opts, failure)
+    }
+    fn cancelled(&self, driver_deg: f64) -> bool {
+        (self.cancelled)(driver_deg)
+    }
+}
+
+/// A passive flexion as far as it got: the rows of the angles that converged, in order, and
+/// what ended it early, if anything (then `record` holds the rows before the failing angle).
+#[derive(Debug)]
+pub struct Flexion {
+    /// The converged rows.
+    pub record: Record,
+    /// Per row: solver statistics.
+    pub stats: Vec<StepStats>,
+    /// The settings of the run that counts: the first solver's, or where it failed and the
+    /// stand-in ran, the stand-in's.
+    pub opts: FlexionOptions,
+    /// The driver angle that failed (deg), if a solve failed (not for a refused input).
+    pub failed_at_deg: Option<f64>,
+    /// What ended the run early.
+    pub error: Option<Error>,
+    /// Why the first solver did not do, where the stand-in ran.
+    pub first_failure: Option<Error>,
+}
+
+impl Flexion {
+    /// The table of a complete run, or what ended it early.
+    pub fn into_record(self) -> Result<Record> {
+        match self.error {
+            None => Ok(self.record),
+            Some(e) => Err(e),
+        }
+    }
+}
+
+/// Runs the passive flexion with `opts` and returns its table (no stand-in, no observer).
 pub fn run(model: &Model, opts: &FlexionOptions) -> Result<Record> {
-    run_with_stats(model, opts).map(|(r, _)| r)
+    run_with(model, opts, None, &()).into_record()
 }
 
-/// Runs the passive flexion; also returns per-row solver statistics.
-pub fn run_with_stats(model: &Model, opts: &FlexionOptions) -> Result<(Record, Vec<StepStats>)> {
-    run_cancellable(model, opts, &|| false)
-}
-
-/// As [`run_with_stats`]; `cancelled` is asked before each angle, and a `true` ends the run
-/// with [`Error::Cancelled`].
-pub fn run_cancellable(
+/// The one flexion runner: runs with `first` and, where that fails as a solver
+/// ([`Error::is_solver_failure`]: it did not converge or its state became non-finite; not a
+/// cancelled run or a refused model) and a `standin` is given, again with the stand-in's
+/// settings — the rule the app, `genu simulate --solver auto` and `genu sweep --solver auto`
+/// follow. `observer` is told when each run begins and asked before each angle of either.
+pub fn run_with(
     model: &Model,
-    opts: &FlexionOptions,
-    cancelled: &dyn Fn() -> bool,
-) -> Result<(Record, Vec<StepStats>)> {
-    let partial = run_keeping(model, opts, cancelled);
-    match partial.error {
-        None => Ok((partial.record, partial.stats)),
-        Some(e) => Err(e),
+    first: &FlexionOptions,
+    standin: Option<&FlexionOptions>,
+    observer: &dyn Observer,
+) -> Flexion {
+    observer.begin(first, None);
+    let flexion = run_once(model, first, observer);
+    match (standin, flexion.error) {
+        (Some(d), Some(e)) if e.is_solver_failure() => {
+            observer.begin(d, Some(&e));
+            Flexion {
+                first_failure: Some(e),
+                ..run_once(model, d, observer)
+            }
+        }
+        (_, error) => Flexion { error, ..flexion },
     }
 }
 
@@ -110,78 +177,21 @@ pub fn columns(model: &Model) -> Vec<String> {
     Layout::new(model).columns
 }
 
-/// A flexion as far as it got: the rows of the angles that converged, in order, and the error
-/// that ended it, if any (then `record` holds the rows before the failing angle).
-#[derive(Debug)]
-pub struct Partial {
-    /// The converged rows.
-    pub record: Record,
-    /// Per row: solver statistics.
-    pub stats: Vec<StepStats>,
-    /// The driver angle that failed (deg), if a solve failed (not for a refused input).
-    pub failed_at_deg: Option<f64>,
-    /// What ended the run early.
-    pub error: Option<Error>,
-}
-
-/// As [`run_cancellable`], but a failure keeps the rows of the angles solved before it (for a
-/// sweep's long CSV, which marks them with the failure).
-pub fn run_keeping(model: &Model, opts: &FlexionOptions, cancelled: &dyn Fn() -> bool) -> Partial {
+/// One run with `opts`, keeping the rows solved before a failure.
+fn run_once(model: &Model, opts: &FlexionOptions, observer: &dyn Observer) -> Flexion {
     let layout = Layout::new(model);
-    let mut partial = Partial {
+    let mut flexion = Flexion {
         record: Record::new(layout.columns.clone()),
         stats: Vec::new(),
+        opts: *opts,
         failed_at_deg: None,
         error: None,
+        first_failure: None,
     };
-    if let Err(e) = flex_into(model, opts, cancelled, &layout, &mut partial) {
-        partial.error = Some(e);
+    if let Err(e) = flex_into(model, opts, observer, &layout, &mut flexion) {
+        flexion.error = Some(e);
     }
-    partial
-}
-
-/// A flexion run with a stand-in solver: see [`run_with_standin`].
-#[derive(Debug)]
-pub struct Attempt {
-    /// The run that counts: the first solver's, or where it failed and the stand-in ran, the
-    /// stand-in's.
-    pub partial: Partial,
-    /// The settings of that run.
-    pub opts: FlexionOptions,
-    /// Why the first solver did not do, where the stand-in ran.
-    pub first_failure: Option<Error>,
-}
-
-/// Runs the flexion with `first` and, where that fails as a solver
-/// ([`Error::is_solver_failure`]: it did not converge or its state became non-finite; not a
-/// cancelled run or a refused model) and a `standin` is given, again with the stand-in's
-/// settings — the one rule the app, `genu simulate --solver auto` and `genu sweep --solver
-/// auto` follow. `begin` is told when each run starts, for the stand-in with the first
-/// solver's failure; `cancelled` is asked before each angle of either run.
-pub fn run_with_standin(
-    model: &Model,
-    first: &FlexionOptions,
-    standin: Option<&FlexionOptions>,
-    cancelled: &dyn Fn() -> bool,
-    begin: &dyn Fn(&FlexionOptions, Option<&Error>),
-) -> Attempt {
-    begin(first, None);
-    let partial = run_keeping(model, first, cancelled);
-    match (standin, partial.error) {
-        (Some(d), Some(e)) if e.is_solver_failure() => {
-            begin(d, Some(&e));
-            Attempt {
-                partial: run_keeping(model, d, cancelled),
-                opts: *d,
-                first_failure: Some(e),
-            }
-        }
-        (_, error) => Attempt {
-            partial: Partial { error, ..partial },
-            opts: *first,
-            first_failure: None,
-        },
-    }
+    flexion
 }
 
 /// What a passive flexion of `model` with `opts` needs before its first angle: the driven joint
@@ -213,14 +223,14 @@ pub fn check<'a>(model: &'a Model, opts: &FlexionOptions) -> Result<&'a crate::m
     Ok(dj)
 }
 
-/// The flexion's loop: appends each converged angle's row to `partial`; on a failed solve,
-/// sets `partial.failed_at_deg` and returns the error.
+/// The flexion's loop: appends each converged angle's row to `flexion`; on a failed solve,
+/// sets `flexion.failed_at_deg` and returns the error.
 fn flex_into(
     model: &Model,
     opts: &FlexionOptions,
-    cancelled: &dyn Fn() -> bool,
+    observer: &dyn Observer,
     layout: &Layout,
-    partial: &mut Partial,
+    flexion: &mut Flexion,
 ) -> Result<()> {
     let sys = &model.system;
     let scenario = format!("passive flexion ({})", model.name);
@@ -233,12 +243,12 @@ fn flex_into(
         .iter()
         .map(|a| dj.drive.time_of(a.to_radians()))
         .collect();
-    let Partial {
+    let Flexion {
         record,
         stats,
         failed_at_deg,
         ..
-    } = partial;
+    } = flexion;
     stats.reserve(n);
     // every run starts with a fresh workspace (no warm start from what ran before)
     match opts.solver {
@@ -248,7 +258,7 @@ fn flex_into(
             let mut history: Vec<(f64, f64, Vec<BodyState>)> = Vec::new();
             for (&a, &t) in angles.iter().zip(&times) {
                 let at = format!("driver {a:.1}°");
-                if cancelled() {
+                if observer.cancelled(a) {
                     return Err(Error::Cancelled {
                         scenario: scenario.clone(),
                         at,
@@ -315,7 +325,7 @@ fn flex_into(
                 Integrator::with_workspace(sys, 0.0, start, opts.dynamic_options, workspace);
             let mut last = it.report;
             for (&a, &t) in angles.iter().zip(&times) {
-                if cancelled() {
+                if observer.cancelled(a) {
                     return Err(Error::Cancelled {
                         scenario: scenario.clone(),
                         at: format!("driver {a:.1}°"),

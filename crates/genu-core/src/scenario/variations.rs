@@ -1,0 +1,252 @@
+//! Implant variations of a model: the designs that list them (one at a time from the
+//! baseline, full factorial) and the sweep that runs a passive flexion of each, in parallel.
+//!
+//! A sweep's results are in the order of its configurations and each is computed from the
+//! model text alone (every configuration builds its own model and starts from its own
+//! assembly), so they are the same bit for bit for any number of threads.
+
+use super::passive_flexion::{self, Flexion, FlexionOptions, Observer};
+use crate::error::{Error, Result};
+use crate::model::{Model, Variation};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// The most configurations a design may list (a full-factorial design is counted before any
+/// is made).
+pub const MAX_CONFIGURATIONS: usize = 1_000_000;
+
+/// The baseline, then each value of each parameter alone (varus, then slope, then
+/// thickness), a configuration listed twice kept once.
+pub fn one_at_a_time(varus: &[f64], slope: &[f64], thickness: &[f64]) -> Result<Vec<Variation>> {
+    count_within(1 + varus.len() + slope.len() + thickness.len())?;
+    let mut configs = vec![Variation::default()];
+    configs.extend(varus.iter().map(|&v| Variation {
+        varus_deg: v,
+        ..Default::default()
+    }));
+    configs.extend(slope.iter().map(|&s| Variation {
+        slope_deg: s,
+        ..Default::default()
+    }));
+    configs.extend(thickness.iter().map(|&t| Variation {
+        thickness_mm: t,
+        ..Default::default()
+    }));
+    let mut seen = Vec::new();
+    configs.retain(|c| {
+        let key = (
+            c.varus_deg.to_bits(),
+            c.slope_deg.to_bits(),
+            c.thickness_mm.to_bits(),
+        );
+        let new = !seen.contains(&key);
+        if new {
+            seen.push(key);
+        }
+        new
+    });
+    Ok(configs)
+}
+
+/// Every combination of the given values (an axis not given stays at 0), varus outermost,
+/// thickness innermost.
+pub fn full_factorial(
+    varus: Option<&[f64]>,
+    slope: Option<&[f64]>,
+    thickness: Option<&[f64]>,
+) -> Result<Vec<Variation>> {
+    let zero = [0.0];
+    let (v, s, t) = (
+        varus.unwrap_or(&zero),
+        slope.unwrap_or(&zero),
+        thickness.unwrap_or(&zero),
+    );
+    let count = v
+        .len()
+        .checked_mul(s.len())
+        .and_then(|n| n.checked_mul(t.len()))
+        .unwrap_or(usize::MAX);
+    count_within(count)?;
+    let mut configs = Vec::with_capacity(count);
+    for &varus_deg in v {
+        for &slope_deg in s {
+            for &thickness_mm in t {
+                configs.push(Variation {
+                    varus_deg,
+                    slope_deg,
+                    thickness_mm,
+                });
+            }
+        }
+    }
+    Ok(configs)
+}
+
+fn count_within(count: usize) -> Result<()> {
+    if count > MAX_CONFIGURATIONS {
+        return Err(Error::InvalidParameter {
+            name: "configurations".into(),
+            message: format!(
+                "the design lists {} configurations; at most {MAX_CONFIGURATIONS}",
+                if count == usize::MAX {
+                    "more than 2^64".to_string()
+                } else {
+                    count.to_string()
+                }
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// A sweep: a model text and the configurations to run it in, with the settings of each run.
+#[derive(Debug, Clone)]
+pub struct Sweep<'a> {
+    /// The model file's text.
+    pub text: &'a str,
+    /// Its name in messages.
+    pub name: &'a str,
+    /// The folder its mesh paths are relative to.
+    pub base: &'a Path,
+    /// The configurations, in the order of the results.
+    pub configurations: &'a [Variation],
+    /// The settings of each configuration's run.
+    pub first: FlexionOptions,
+    /// The stand-in's settings, where the first solver fails ([`passive_flexion::run_with`]).
+    pub standin: Option<FlexionOptions>,
+    /// Worker threads (at least one is used).
+    pub threads: usize,
+}
+
+/// One configuration's result in a sweep.
+#[derive(Debug)]
+pub struct Outcome {
+    /// The configuration.
+    pub variation: Variation,
+    /// Its flexion, or why its model did not build.
+    pub flexion: Result<Flexion>,
+}
+
+/// What a sweep tells and asks as it goes: both have no-op defaults, and `()` does nothing.
+pub trait SweepObserver: Sync {
+    /// `done` of `total` configurations have finished.
+    fn finished(&self, _done: usize, _total: usize) {}
+    /// Asked before each configuration and each angle: `true` stops the sweep (the
+    /// configurations not finished end with [`Error::Cancelled`]).
+    fn cancelled(&self) -> bool {
+        false
+    }
+}
+
+impl SweepObserver for () {}
+
+/// A flexion's observer inside a sweep: its angles ask the sweep whether to go on.
+struct Angles<'a>(&'a dyn SweepObserver);
+
+impl Observer for Angles<'_> {
+    fn cancelled(&self, _driver_deg: f64) -> bool {
+        self.0.cancelled()
+    }
+}
+
+impl Sweep<'_> {
+    /// Runs every configuration, `threads` at a time, and returns their outcomes in order.
+    pub fn run(&self, observer: &dyn SweepObserver) -> Vec<Outcome> {
+        let total = self.configurations.len();
+        let next = AtomicUsize::new(0);
+        let done = AtomicUsize::new(0);
+        let stop = AtomicBool::new(false);
+        let slots: Vec<Mutex<Option<Result<Flexion>>>> =
+            (0..total).map(|_| Mutex::new(None)).collect();
+        std::thread::scope(|s| {
+            for _ in 0..self.threads.clamp(1, total.max(1)) {
+                s.spawn(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= total {
+                        break;
+                    }
+                    let result = if stop.load(Ordering::Relaxed) || observer.cancelled() {
+                        stop.store(true, Ordering::Relaxed);
+                        Err(self.cancelled_error(i))
+                    } else {
+                        self.one(i, observer)
+                    };
+                    *crate::sync::lock(&slots[i]) = Some(result);
+                    observer.finished(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                });
+            }
+        });
+        self.configurations
+            .iter()
+            .zip(slots)
+            .enumerate()
+            .map(|(i, (c, slot))| Outcome {
+                variation: *c,
+                flexion: slot
+                    .into_inner()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .unwrap_or_else(|| Err(self.cancelled_error(i))),
+            })
+            .collect()
+    }
+
+    /// Configuration `i`'s model and flexion.
+    fn one(&self, i: usize, observer: &dyn SweepObserver) -> Result<Flexion> {
+        let model = Model::from_str_with(self.text, self.name, self.base, &self.configurations[i])?;
+        Ok(passive_flexion::run_with(
+            &model,
+            &self.first,
+            self.standin.as_ref(),
+            &Angles(observer),
+        ))
+    }
+
+    fn cancelled_error(&self, i: usize) -> Error {
+        let c = &self.configurations[i];
+        Error::Cancelled {
+            scenario: format!("sweep of {}", self.name),
+            at: format!(
+                "configuration varus {} slope {} thickness {}",
+                c.varus_deg, c.slope_deg, c.thickness_mm
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_at_a_time_starts_at_the_baseline_and_lists_each_configuration_once() {
+        let c = one_at_a_time(&[-2.0, 0.0, 2.0], &[2.0], &[]).unwrap();
+        let v = |varus_deg, slope_deg| Variation {
+            varus_deg,
+            slope_deg,
+            thickness_mm: 0.0,
+        };
+        assert_eq!(c, vec![v(0.0, 0.0), v(-2.0, 0.0), v(2.0, 0.0), v(0.0, 2.0)]);
+    }
+
+    #[test]
+    fn full_factorial_lists_every_combination_varus_outermost() {
+        let c = full_factorial(Some(&[-1.0, 1.0]), None, Some(&[0.0, 1.0, 2.0])).unwrap();
+        assert_eq!(c.len(), 6);
+        assert_eq!((c[0].varus_deg, c[0].thickness_mm), (-1.0, 0.0));
+        assert_eq!((c[2].varus_deg, c[2].thickness_mm), (-1.0, 2.0));
+        assert_eq!((c[3].varus_deg, c[3].thickness_mm), (1.0, 0.0));
+        assert!(c.iter().all(|x| x.slope_deg == 0.0));
+    }
+
+    #[test]
+    fn a_design_too_large_is_refused_before_it_is_made() {
+        let many = vec![0.0; 10_001];
+        let e = full_factorial(Some(&many), Some(&many), Some(&many)).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("1000300030001 configurations; at most 1000000"),
+            "{e}"
+        );
+    }
+}

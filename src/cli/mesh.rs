@@ -1,0 +1,40 @@
+//! `genu mesh`: the generated implant and bone meshes as OBJ files (mm), byte for byte
+//! reproducible.
+
+use crate::output::write_atomic;
+use anyhow::Result;
+use genu_core::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
+use genu_core::geometry::mesh::TriMesh;
+use std::path::Path;
+
+/// Every generated mesh with its file name.
+pub fn generated_meshes() -> Vec<(&'static str, TriMesh)> {
+    let p = ImplantParams::default();
+    vec![
+        ("femoral_component.obj", p.femoral_component()),
+        ("insert_medial.obj", p.insert_half(Side::Medial)),
+        ("insert_lateral.obj", p.insert_half(Side::Lateral)),
+        ("tibial_tray.obj", p.tray()),
+        ("femur.obj", femur_bone(&p)),
+        ("tibia.obj", tibia_bone(&p)),
+    ]
+}
+
+/// Runs `genu mesh`: every generated mesh as OBJ (mm) into `out`.
+pub(super) fn write(out: &Path) -> Result<()> {
+    for (name, mesh) in generated_meshes() {
+        let path = out.join(name);
+        let header = format!(
+            "genu {} generated mesh: {name}\nunits: mm; frames: see genu_core::geometry::implant",
+            env!("CARGO_PKG_VERSION")
+        );
+        write_atomic(&path, mesh.to_obj_mm(&header).as_bytes())?;
+        eprintln!(
+            "wrote {} ({} vertices, {} triangles)",
+            path.display(),
+            mesh.vertices.len(),
+            mesh.faces.len()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,76 @@
+//! Command line: `simulate`, `sweep`, `calibrate`, `app`, `render`, `plot`, `mesh`, one file
+//! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
+//! display, its passive flexion with a summary).
+
+mod app;
+mod args;
+mod calibrate;
+mod mesh;
+mod render;
+mod simulate;
+mod sweep;
+
+use anyhow::Result;
+use args::ModelArg;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+pub use mesh::generated_meshes;
+
+/// genu — multibody simulation of prosthetic knees: TKA ligament balancing.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Passive flexion of one configuration; one CSV row per degree of the driven angle.
+    Simulate(simulate::SimulateArgs),
+    /// Many configurations (one at a time or full factorial), in parallel, into one CSV.
+    Sweep(sweep::SweepArgs),
+    /// Tune the bundles' zero-load lengths (Guess & Razu) and write the tuned model.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Open the planning app on a model (what `genu` without a subcommand does with the
+    /// built-in model).
+    App {
+        #[command(flatten)]
+        model: ModelArg,
+    },
+    /// Render the whole app headless to PNG (no window, no display, no GPU needed).
+    Render(render::RenderArgs),
+    /// Draw the validation figures (thesis Figs. 29–34) as PNG, and their key numbers as CSV.
+    Plot {
+        #[command(flatten)]
+        model: ModelArg,
+        /// Output folder.
+        #[arg(long, default_value = "docs/figures")]
+        out: PathBuf,
+    },
+    /// Write the generated implant and bone meshes (OBJ, mm), byte-for-byte reproducible.
+    Mesh {
+        /// Output folder.
+        #[arg(long, default_value = "assets/meshes")]
+        out: PathBuf,
+    },
+}
+
+/// Parses the command line and runs it.
+pub fn run() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Some(Command::Simulate(a)) => simulate::run(a),
+        Some(Command::Sweep(a)) => sweep::run(a),
+        Some(Command::Calibrate(a)) => calibrate::run(a),
+        Some(Command::Mesh { out }) => mesh::write(&out),
+        Some(Command::Render(a)) => render::run(a),
+        Some(Command::App { model }) => app::open(app::checked_source(&model)?),
+        Some(Command::Plot { model, out }) => {
+            let s = model.source()?;
+            crate::plot::validation_figures(&s.text, &s.name, &s.base, &out)
+        }
+        None => app::default_run(),
+    }
+}

@@ -1,0 +1,92 @@
+//! `genu render`: the whole app drawn headless into a PNG (egui_kittest on wgpu; Mesa's
+//! software renderer will do).
+
+use super::args::{ModelArg, VariationArgs};
+use crate::output::{check_writable, write_atomic};
+use crate::platform::{catch_panic, check_render_adapter, RuntimeDir};
+use anyhow::{anyhow, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub(super) struct RenderArgs {
+    #[command(flatten)]
+    pub(super) model: ModelArg,
+    /// Output PNG.
+    #[arg(long)]
+    pub(super) out: PathBuf,
+    #[command(flatten)]
+    pub(super) variation: VariationArgs,
+    /// Image size in pixels, WxH.
+    #[arg(long, default_value = "1280x800")]
+    pub(super) size: String,
+    /// 3D view: `sagittal` (from the lateral side) or `coronal` (from the front).
+    #[arg(long, default_value = "sagittal", value_parser = ["sagittal", "coronal"])]
+    pub(super) view: String,
+    /// Driver angle (deg, 5…110) at which the 3D view poses the knee and the plots' cursor
+    /// stands.
+    #[arg(long, default_value_t = 45.0)]
+    pub(super) at: f64,
+    /// Replace an existing file.
+    #[arg(long)]
+    pub(super) force: bool,
+}
+
+/// Renders the app offscreen (egui_kittest on wgpu; Mesa's software renderer will do).
+pub(super) fn run(a: RenderArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    let variation = a.variation.variation();
+    variation.validate()?;
+    let (w, h) = a
+        .size
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+        .filter(|&(w, h)| (200..=8192).contains(&w) && (200..=8192).contains(&h))
+        .ok_or_else(|| {
+            anyhow!(
+                "--size '{}': expected WxH in pixels, each 200…8192, e.g. 1280x800",
+                a.size
+            )
+        })?;
+    if !(5.0..=110.0).contains(&a.at) {
+        return Err(anyhow!(
+            "--at {}: expected a driver angle within 5…110°",
+            a.at
+        ));
+    }
+    let view = crate::view3d::ViewPreset::parse(&a.view)
+        .ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
+    let source = std::sync::Arc::new(super::app::checked_source(&a.model)?);
+    let _runtime = RuntimeDir::ensure();
+    check_render_adapter()?;
+    let mut harness = catch_panic("the offscreen renderer", || {
+        egui_kittest::Harness::builder()
+            .with_size(egui::vec2(w as f32, h as f32))
+            .with_theme(egui::Theme::Light)
+            .wgpu()
+            .build_eframe(|cc| crate::app::GenuApp::new(source, &cc.egui_ctx, true))
+    })?;
+    harness.state_mut().set_view(view);
+    harness.state_mut().set_cursor(a.at);
+    harness.run();
+    if !variation.is_neutral() {
+        harness.state_mut().set_variation(variation);
+        harness.run();
+    }
+    let image = harness
+        .render()
+        .map_err(|e| anyhow!("offscreen rendering failed: {e}"))?;
+    let configuration = harness
+        .state()
+        .current()
+        .map(|s| crate::app::configuration(&s.request))
+        .unwrap_or_default();
+    let text = crate::output::png_text(&format!(
+        "{configuration} · {} view at {:.0}°",
+        a.view, a.at
+    ));
+    let png = crate::output::png_with_text(image.as_raw(), image.width(), image.height(), &text)?;
+    write_atomic(&a.out, &png)?;
+    eprintln!("wrote {} ({w}×{h})", a.out.display());
+    Ok(())
+}

@@ -1,0 +1,72 @@
+//! `genu simulate`: the passive flexion of one configuration into a CSV and its sidecar.
+
+use super::args::{to_dynamic, ModelArg, RunSolverArg, VariationArgs};
+use crate::metadata::{metadata, solver_name};
+use crate::output::{check_writable, sidecar, write_atomic};
+use anyhow::Result;
+use clap::Args;
+use genu_core::scenario::passive_flexion::{self, FlexionOptions, Hooks, Solver};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub(super) struct SimulateArgs {
+    #[command(flatten)]
+    pub(super) model: ModelArg,
+    #[command(flatten)]
+    pub(super) variation: VariationArgs,
+    /// Solver.
+    #[arg(long, value_enum, default_value = "quasi-static")]
+    pub(super) solver: RunSolverArg,
+    /// Output CSV (a `<out>.json` sidecar records version, model hash and settings).
+    #[arg(long)]
+    pub(super) out: PathBuf,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub(super) force: bool,
+}
+
+/// Runs `genu simulate`.
+pub(super) fn run(a: SimulateArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    let meta_path = sidecar(&a.out);
+    check_writable(&meta_path, a.force)?;
+    let variation = a.variation.variation();
+    let model = a.model.source()?.model(&variation)?;
+    let first = FlexionOptions::from_model(&model, a.solver.first());
+    // where the quasi-static solver fails (`--solver auto`), the dynamic one stands in
+    let standin = (a.solver == RunSolverArg::Auto)
+        .then(|| FlexionOptions::from_model(&model, Solver::Dynamic));
+    let t = Instant::now();
+    let hooks = Hooks {
+        begin: |_: &FlexionOptions, failure: Option<&genu_core::Error>| {
+            if let Some(e) = failure {
+                eprintln!("genu: {e}\n  the dynamic solver stands in (--solver auto)");
+            }
+        },
+        cancelled: |_| false,
+    };
+    let flexion = passive_flexion::run_with(&model, &first, standin.as_ref(), &hooks);
+    let opts = flexion.opts;
+    let fallback = flexion.first_failure.as_ref().map(|e| e.to_string());
+    let record = flexion
+        .into_record()
+        .map_err(|e| to_dynamic(opts.solver, e, "configuration", true))?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    write_atomic(&a.out, record.to_csv().as_bytes())?;
+    let mut run = serde_json::json!({ "variation": variation });
+    if a.solver == RunSolverArg::Auto {
+        run["solver_requested"] = "auto".into();
+        run["quasi_static_failure"] = fallback.into();
+    }
+    let meta = metadata(&model, &opts, run);
+    write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
+    eprintln!(
+        "wrote {} ({} rows; {} solver, {ms:.0} ms) and {}",
+        a.out.display(),
+        record.rows.len(),
+        solver_name(opts.solver),
+        meta_path.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,266 @@
+//! `genu sweep`: many configurations (one at a time or full factorial), in parallel, into one
+//! long CSV and its sidecar.
+
+use super::args::{ModelArg, RunSolverArg};
+use crate::metadata::metadata;
+use crate::output::{check_writable, sidecar, sweep_csv, write_atomic};
+use anyhow::{anyhow, bail, Result};
+use clap::Args;
+use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
+use genu_core::scenario::variations::{self, Sweep, SweepObserver};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub(super) struct SweepArgs {
+    #[command(flatten)]
+    pub(super) model: ModelArg,
+    /// Varus/valgus tilts (deg, −6…6; positive = varus, medial side lower; negative = valgus):
+    /// `start:stop:step` or a comma list, e.g. `-4:4:2` or `-2,0,2`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) varus: Option<String>,
+    /// Tibial slope changes (deg, −6…6; positive = more posterior, negative = anterior), as
+    /// --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) slope: Option<String>,
+    /// Insert thickness changes (mm, −3…3; positive = thicker), as --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) thickness: Option<String>,
+    /// Vary one parameter at a time from the baseline (the default).
+    #[arg(long, conflicts_with = "full_factorial")]
+    pub(super) one_at_a_time: bool,
+    /// Every combination of the given values.
+    #[arg(long)]
+    pub(super) full_factorial: bool,
+    /// Solver.
+    #[arg(long, value_enum, default_value = "quasi-static")]
+    pub(super) solver: RunSolverArg,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub(super) threads: Option<usize>,
+    /// Output CSV (long format; configuration and status columns first).
+    #[arg(long)]
+    pub(super) out: PathBuf,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub(super) force: bool,
+}
+
+/// Parses `start:stop:step` or a comma list.
+fn parse_values(s: &str, what: &str) -> Result<Vec<f64>> {
+    let bad = || {
+        anyhow!(
+            "--{what} '{s}': expected start:stop:step (e.g. -4:4:2) or a comma list (e.g. -2,0,2)"
+        )
+    };
+    let number = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(bad)
+    };
+    if s.contains(':') {
+        let p: Vec<f64> = s.split(':').map(number).collect::<Result<_>>()?;
+        if p.len() != 3 {
+            return Err(bad());
+        }
+        if p[2] <= 0.0 {
+            bail!("--{what} '{s}': expected start:stop:step with a positive step (e.g. -4:4:2), got a step of {}", p[2]);
+        }
+        if p[1] < p[0] {
+            bail!("--{what} '{s}': expected start:stop:step with the stop at or above the start (e.g. -4:4:2), got {} below {}", p[1], p[0]);
+        }
+        let n = ((p[1] - p[0]) / p[2] + 1e-9).floor() as usize;
+        if n > 10_000 {
+            bail!("--{what} '{s}' gives {n} values; at most 10000");
+        }
+        Ok((0..=n).map(|k| p[0] + k as f64 * p[2]).collect())
+    } else {
+        s.split(',').map(number).collect()
+    }
+}
+
+/// The sweep's progress on stderr (see [`progress_bar`]).
+struct Progress {
+    started: Instant,
+    /// Whether stderr is a terminal (the bar is redrawn in place).
+    tty: bool,
+}
+
+impl SweepObserver for Progress {
+    fn finished(&self, done: usize, total: usize) {
+        progress_bar(done, total, self.started.elapsed().as_secs_f64(), self.tty);
+    }
+}
+
+/// Runs `genu sweep`.
+pub(super) fn run(a: SweepArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    let meta_path = sidecar(&a.out);
+    check_writable(&meta_path, a.force)?;
+    let vals = |o: &Option<String>, w: &str| o.as_deref().map(|s| parse_values(s, w)).transpose();
+    let (vv, vs, vt) = (
+        vals(&a.varus, "varus")?,
+        vals(&a.slope, "slope")?,
+        vals(&a.thickness, "thickness")?,
+    );
+    if vv.is_none() && vs.is_none() && vt.is_none() {
+        bail!("give at least one of --varus, --slope, --thickness");
+    }
+    let configs = if a.full_factorial {
+        variations::full_factorial(vv.as_deref(), vs.as_deref(), vt.as_deref())?
+    } else {
+        let none: &[f64] = &[];
+        variations::one_at_a_time(
+            vv.as_deref().unwrap_or(none),
+            vs.as_deref().unwrap_or(none),
+            vt.as_deref().unwrap_or(none),
+        )?
+    };
+    for c in &configs {
+        c.validate()?;
+    }
+    let source = a.model.source()?;
+    // validate the model once, up front
+    let probe = source.model(&Default::default())?;
+    let opts = FlexionOptions::from_model(&probe, a.solver.first());
+    // where the quasi-static solver fails (`--solver auto`), the dynamic one stands in
+    let standin = (a.solver == RunSolverArg::Auto)
+        .then(|| FlexionOptions::from_model(&probe, Solver::Dynamic));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = a.threads.unwrap_or(cores).max(1);
+    let t = Instant::now();
+    let progress = Progress {
+        started: t,
+        // the progress bar redraws in place only on a terminal
+        tty: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    };
+    let sweep = Sweep {
+        text: &source.text,
+        name: &source.name,
+        base: &source.base,
+        configurations: &configs,
+        first: opts,
+        standin,
+        threads,
+    };
+    let outcomes = sweep.run(&progress);
+    if progress.tty {
+        eprintln!();
+    }
+    // the configurations the dynamic solver stood in for (`--solver auto`), and why
+    let mut dynamic = Vec::new();
+    for o in &outcomes {
+        let c = o.variation;
+        let failure = match &o.flexion {
+            Ok(f) => f.error.as_ref(),
+            Err(e) => Some(e),
+        };
+        match (
+            failure,
+            o.flexion
+                .as_ref()
+                .ok()
+                .and_then(|f| f.first_failure.as_ref()),
+        ) {
+            (None, Some(why)) => {
+                eprintln!("genu: configuration varus {} slope {} thickness {}: the dynamic solver stood in ({why})", c.varus_deg, c.slope_deg, c.thickness_mm);
+                dynamic.push(
+                    serde_json::json!({ "variation": c, "quasi_static_failure": why.to_string() }),
+                );
+            }
+            (Some(e), _) => eprintln!(
+                "genu: configuration varus {} slope {} thickness {} failed: {e}",
+                c.varus_deg, c.slope_deg, c.thickness_mm
+            ),
+            (None, None) => {}
+        }
+    }
+    // one long CSV: configuration and status first
+    let (csv, failures) = sweep_csv(&passive_flexion::columns(&probe), &outcomes);
+    write_atomic(&a.out, csv.as_bytes())?;
+    let total = configs.len();
+    let mut run = serde_json::json!({
+        "design": if a.full_factorial { "full-factorial" } else { "one-at-a-time" },
+        "configurations": configs, "threads": threads, "failed": failures,
+    });
+    if a.solver == RunSolverArg::Auto {
+        run["solver_requested"] = "auto".into();
+        run["dynamic_for"] = dynamic.into();
+    }
+    let meta = metadata(&probe, &opts, run);
+    write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
+    eprintln!(
+        "wrote {} ({} configurations, {failures} failed, {:.1} s) and {}",
+        a.out.display(),
+        total,
+        t.elapsed().as_secs_f64(),
+        meta_path.display()
+    );
+    if failures > 0 {
+        let hint = if a.solver == RunSolverArg::QuasiStatic {
+            "; --solver auto lets the dynamic solver stand in where the quasi-static one fails"
+        } else {
+            ""
+        };
+        bail!("{failures} of {total} configurations failed (marked in the status column){hint}");
+    }
+    Ok(())
+}
+
+/// A sweep's progress on stderr: a bar redrawn in place on a terminal (`tty`); into a file
+/// or a pipe (a log) a line at every tenth of the configurations instead of one redraw per
+/// configuration.
+fn progress_bar(done: usize, total: usize, secs: f64, tty: bool) {
+    if tty {
+        // padded: a shorter line overwrites the end of a longer one
+        eprint!("\r{:<72}", progress_line(done, total, secs));
+    } else if done * 10 / total.max(1) != (done - 1) * 10 / total.max(1) || done == total {
+        eprintln!("{}", progress_line(done, total, secs));
+    }
+}
+
+/// A sweep's progress after `done` of `total` configurations in `secs` seconds: the bar, the
+/// count, the time so far and, until the last, the time left at the pace so far.
+fn progress_line(done: usize, total: usize, secs: f64) -> String {
+    let width = 30;
+    let filled = (done * width / total.max(1)).min(width);
+    let mut line = format!(
+        "[{}{}] {done}/{total} configurations, {secs:.1} s",
+        "#".repeat(filled),
+        " ".repeat(width - filled)
+    );
+    if done > 0 && done < total {
+        let left = secs / done as f64 * (total - done) as f64;
+        // tenths only while they matter
+        let digits = if left < 10.0 { 1 } else { 0 };
+        line.push_str(&format!(", about {left:.digits$} s left"));
+    }
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::progress_line;
+
+    /// The time left is the time so far per configuration times those still to run; the bar
+    /// fills in proportion; no estimate before the first or after the last.
+    #[test]
+    fn progress_estimates_the_time_left_at_the_pace_so_far() {
+        assert_eq!(
+            progress_line(5, 20, 2.0),
+            format!(
+                "[{}{}] 5/20 configurations, 2.0 s, about 6.0 s left",
+                "#".repeat(7),
+                " ".repeat(23)
+            )
+        );
+        assert!(progress_line(10, 20, 42.0).ends_with(", about 42 s left"));
+        assert!(!progress_line(0, 20, 0.0).contains("left"));
+        assert_eq!(
+            progress_line(20, 20, 8.04),
+            format!("[{}] 20/20 configurations, 8.0 s", "#".repeat(30))
+        );
+    }
+}
