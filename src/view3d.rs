@@ -11,8 +11,10 @@
 use eframe::egui_wgpu::{self, wgpu};
 use genu_core::analysis::jcs::{tibia_from_grood_suntay, Jcs};
 use genu_core::force::{Attachment, Category};
+use genu_core::geometry::mesh::TriMesh;
 use genu_core::math::Vec3;
 use genu_core::mech::Pose;
+use genu_core::memo::WeakMemo;
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
 use nalgebra::{Matrix4, Point3, Vector3};
@@ -432,25 +434,22 @@ pub type PartTris = [Vec<f32>; 2];
 /// re-simulation builds a scene, and its femoral side is the same for every variation (the
 /// femoral component alone is 25 600 triangles).
 fn part_tris(
-    mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>,
+    mesh: &std::sync::Arc<TriMesh>,
     world: &Pose,
     c: [f32; 3],
 ) -> std::sync::Arc<PartTris> {
-    use std::sync::{Arc, Mutex, Weak};
-    type Key = ([u64; 12], [u32; 3]);
-    type Entry = (Weak<genu_core::geometry::mesh::TriMesh>, Key, Arc<PartTris>);
-    static CACHE: Mutex<Vec<Entry>> = Mutex::new(Vec::new());
-    let mut key: Key = ([0; 12], c.map(f32::to_bits));
+    use std::sync::Arc;
+    // the newest few: the fixed parts stay, the tibial ones change with each variation
+    static MEMO: WeakMemo<TriMesh, ([u64; 12], [u32; 3]), Arc<PartTris>> = WeakMemo::new(16);
+    let mut key = ([0; 12], c.map(f32::to_bits));
     for (k, v) in world.r.iter().chain(world.p.iter()).enumerate() {
         key.0[k] = v.to_bits();
     }
-    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some((_, _, t)) = cache
-        .iter()
-        .find(|(w, k, _)| *k == key && w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, mesh)))
-    {
-        return t.clone();
-    }
+    MEMO.get(mesh, key, || Arc::new(posed_tris(mesh, world, c)))
+}
+
+/// A mesh's triangles placed at `world`, per level of detail (see [`PartTris`]).
+fn posed_tris(mesh: &std::sync::Arc<TriMesh>, world: &Pose, c: [f32; 3]) -> PartTris {
     let coarse = coarse_mesh(mesh);
     let mut tris: PartTris = [Vec::new(), Vec::new()];
     for (lod, (verts, faces)) in [(&mesh.vertices, &mesh.faces), (&coarse.0, &coarse.1)]
@@ -472,38 +471,19 @@ fn part_tris(
             }
         }
     }
-    let t = Arc::new(tris);
-    // the newest few: the fixed parts stay, the tibial ones change with each variation
-    cache.retain(|(w, _, _)| w.strong_count() > 0);
-    if cache.len() >= 16 {
-        cache.remove(0);
-    }
-    cache.push((Arc::downgrade(mesh), key, t.clone()));
-    t
+    tris
 }
+
+/// A mesh's vertices and triangles.
+type Coarse = (Vec<Vec3>, Vec<[u32; 3]>);
 
 /// A mesh's coarse level of detail (its own frame, m), clustered once per mesh: every
 /// re-simulation builds a scene, and the built-in meshes are shared between them.
-fn coarse_mesh(
-    mesh: &std::sync::Arc<genu_core::geometry::mesh::TriMesh>,
-) -> std::sync::Arc<(Vec<Vec3>, Vec<[u32; 3]>)> {
-    use std::sync::{Arc, Mutex, Weak};
-    type Entry = (
-        Weak<genu_core::geometry::mesh::TriMesh>,
-        Arc<(Vec<Vec3>, Vec<[u32; 3]>)>,
-    );
-    static CACHE: Mutex<Vec<Entry>> = Mutex::new(Vec::new());
-    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
-    cache.retain(|(w, _)| w.strong_count() > 0);
-    if let Some((_, c)) = cache
-        .iter()
-        .find(|(w, _)| w.upgrade().is_some_and(|m| Arc::ptr_eq(&m, mesh)))
-    {
-        return c.clone();
-    }
-    let c = Arc::new(cluster(&mesh.vertices, &mesh.faces, COARSE_CELL_MM * 1e-3));
-    cache.push((Arc::downgrade(mesh), c.clone()));
-    c
+fn coarse_mesh(mesh: &std::sync::Arc<TriMesh>) -> std::sync::Arc<Coarse> {
+    static MEMO: WeakMemo<TriMesh, (), std::sync::Arc<Coarse>> = WeakMemo::new(usize::MAX);
+    MEMO.get(mesh, (), || {
+        std::sync::Arc::new(cluster(&mesh.vertices, &mesh.faces, COARSE_CELL_MM * 1e-3))
+    })
 }
 
 /// A flat ribbon of `width` (mm) from `a` to `b`, facing the viewer.

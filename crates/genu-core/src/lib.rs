@@ -8,6 +8,7 @@
 pub mod error;
 pub mod geometry;
 pub mod math;
+pub mod memo;
 
 pub use error::{Error, Result};
 pub mod analysis;

@@ -1,0 +1,405 @@
+//! The `[[contact]]` entries: a sampled body against a target body, under the Hertz law
+//! ([`crate::force::contact_hertz`] on a height grid of the sampled mesh, or
+//! [`crate::force::contact_analytic`] on the built-in implant's surfaces in closed form) or
+//! the elastic-foundation law ([`crate::force::contact_ef`] on the sampled mesh's triangles).
+
+use super::build::{Assembly, Builder, Forces};
+use super::cache;
+use super::spec::ContactSpec;
+use super::validate::Ctx;
+use crate::error::Result;
+use crate::force::contact_analytic::AnalyticHertz;
+use crate::force::contact_ef::{foundation_modulus, FoundationContact};
+use crate::force::contact_hertz::{HertzContact, HertzParams};
+use crate::force::friction::Friction;
+use crate::force::ForceElement;
+use crate::geometry::implant::{ImplantParams, Side};
+use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
+use crate::geometry::mesh::TriMesh;
+use crate::geometry::query::MeshSdf;
+use crate::geometry::target::Target;
+use crate::math::Vec3;
+use crate::mech::{Motion, Pose};
+use crate::units;
+use std::path::Path;
+use std::sync::Arc;
+use toml::Spanned;
+
+/// A contact entry with what every law shares resolved: its bodies, meshes, sampling
+/// direction, friction and damping.
+struct Pair<'a> {
+    /// `contact[i]`.
+    i: usize,
+    c: &'a ContactSpec,
+    /// The sampled and target file bodies (indices in `spec.body`).
+    si: usize,
+    ti: usize,
+    /// Their rigid bodies.
+    sb: usize,
+    tb: usize,
+    /// The sampled mesh (one side of a plane, if `sampled_side` says so) and the target's.
+    smesh: Arc<TriMesh>,
+    tmesh: Arc<TriMesh>,
+    /// The sampled part's frame in its rigid body's.
+    in_body: Pose,
+    /// The sampling direction (unit, the sampled mesh's frame).
+    dir: Vec3,
+    friction: Option<Friction>,
+    /// Largest damping coefficient (N·s/m) and the depth over which it ramps in (m).
+    c_max: f64,
+    d_max: f64,
+}
+
+impl Pair<'_> {
+    fn field(&self, k: &str) -> String {
+        format!("contact[{}].{k}", self.i)
+    }
+}
+
+/// Adds the file's contacts to `forces`.
+pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()> {
+    let ctx = b.ctx;
+    for (i, c) in b.spec.contact.iter().enumerate() {
+        forces.claim(ctx, &c.name, &format!("contact[{i}].name"))?;
+        let p = pair(b, asm, i, c)?;
+        let element = match c.law.get_ref().as_str() {
+            "hertz" => hertz(b, asm, &p)?,
+            "foundation" => foundation(b, asm, &p)?,
+            other => {
+                return Err(ctx.err(
+                    c.law.span(),
+                    &p.field("law"),
+                    format!("expected 'hertz' or 'foundation', found '{other}'"),
+                ))
+            }
+        };
+        forces.list.push(element);
+    }
+    Ok(())
+}
+
+/// `contact[i]`'s bodies, meshes, direction, friction and damping.
+fn pair<'a>(b: &Builder, asm: &Assembly, i: usize, c: &'a ContactSpec) -> Result<Pair<'a>> {
+    let ctx = b.ctx;
+    let f = |k: &str| format!("contact[{i}].{k}");
+    let si = b.lookup(&c.sampled, &f("sampled"))?;
+    let ti = b.lookup(&c.target, &f("target"))?;
+    if asm.parts[si].body == asm.parts[ti].body {
+        return Err(ctx.err(
+            c.target.span(),
+            &f("target"),
+            "sampled and target bodies are welded together: they cannot touch",
+        ));
+    }
+    let smesh = asm.parts[si].mesh.clone().ok_or_else(|| {
+        ctx.err(
+            c.sampled.span(),
+            &f("sampled"),
+            format!("body '{}' has no mesh to sample", c.sampled.get_ref()),
+        )
+    })?;
+    // one compartment of a one-piece insert: the triangles on one side of a plane
+    let smesh = match &c.sampled_side {
+        None => smesh,
+        Some(side) => {
+            let point = units::mm(ctx.v3(&side.point_mm, &f("sampled_side.point_mm"))?);
+            let normal = Vec3::from(ctx.v3(&side.normal, &f("sampled_side.normal"))?);
+            if normal.norm() < 1e-12 {
+                return Err(ctx.err(
+                    side.normal.span(),
+                    &f("sampled_side.normal"),
+                    "expected a non-zero direction",
+                ));
+            }
+            let part = cache::side_of(&smesh, &point, &normal.normalize());
+            if part.faces.is_empty() {
+                return Err(ctx.err(side.point_mm.span(), &f("sampled_side"), format!("no triangle of body '{}' lies on the normal's side of this plane (its own frame, mm)", c.sampled.get_ref())));
+            }
+            part
+        }
+    };
+    let tmesh = asm.parts[ti].mesh.clone().ok_or_else(|| {
+        ctx.err(
+            c.target.span(),
+            &f("target"),
+            format!("body '{}' has no mesh", c.target.get_ref()),
+        )
+    })?;
+    let dir = ctx.v3(&c.sample_direction, &f("sample_direction"))?;
+    let dir = Vec3::from(dir);
+    if dir.norm() < 1e-12 {
+        return Err(ctx.err(
+            c.sample_direction.span(),
+            &f("sample_direction"),
+            "expected a non-zero direction",
+        ));
+    }
+    let dir = dir.normalize();
+    let friction = c
+        .friction
+        .as_ref()
+        .map(|fr| -> Result<Friction> {
+            Ok(Friction {
+                mu_static: ctx.non_negative(&fr.mu_static, &f("friction.static"))?,
+                mu_dynamic: ctx.non_negative(&fr.mu_dynamic, &f("friction.dynamic"))?,
+                v_static: fr
+                    .stiction_mm_s
+                    .as_ref()
+                    .map(|v| ctx.positive(v, &f("friction.stiction_mm_s")))
+                    .transpose()?
+                    .unwrap_or(1.0)
+                    * 1e-3,
+                v_dynamic: fr
+                    .transition_mm_s
+                    .as_ref()
+                    .map(|v| ctx.positive(v, &f("friction.transition_mm_s")))
+                    .transpose()?
+                    .unwrap_or(10.0)
+                    * 1e-3,
+            })
+        })
+        .transpose()?;
+    let c_max = units::ns_per_mm(
+        c.max_damping_ns_per_mm
+            .as_ref()
+            .map(|v| ctx.non_negative(v, &f("max_damping_ns_per_mm")))
+            .transpose()?
+            .unwrap_or(0.0),
+    );
+    let d_max = c
+        .damping_ramp_mm
+        .as_ref()
+        .map(|v| ctx.positive(v, &f("damping_ramp_mm")))
+        .transpose()?
+        .unwrap_or(0.01)
+        * units::MM;
+    Ok(Pair {
+        i,
+        c,
+        si,
+        ti,
+        sb: asm.parts[si].body,
+        tb: asm.parts[ti].body,
+        smesh,
+        tmesh,
+        in_body: asm.parts[si].in_body,
+        dir,
+        friction,
+        c_max,
+        d_max,
+    })
+}
+
+/// A law's parameter that the file must give.
+fn required(ctx: &Ctx, p: &Pair, v: &Option<Spanned<f64>>, name: &str) -> Result<Spanned<f64>> {
+    v.clone().ok_or_else(|| {
+        ctx.err(
+            p.c.law.span(),
+            &p.field(name),
+            format!("the {} law needs {name}", p.c.law.get_ref()),
+        )
+    })
+}
+
+/// The target's distance structure, for the sampled contacts (the analytic one needs none): a
+/// closed mesh, or an open surface (real implant CAD often ships only the articular surface)
+/// consistently oriented and facing the sampled body.
+fn target_sdf(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Arc<MeshSdf>> {
+    let (ctx, c) = (b.ctx, p.c);
+    let f = |k: &str| p.field(k);
+    let target_path = b.spec.body[p.ti]
+        .mesh
+        .as_ref()
+        .map(|m| m.get_ref().clone())
+        .unwrap_or_default();
+    let sdf = cache::sdf(&p.tmesh, &asm.parts[p.ti].in_body);
+    if cache::check_closed(&p.tmesh, Path::new(&target_path)).is_err() {
+        p.tmesh.check_oriented(Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
+        // the sampled surface must lie on the surface's outward side: most of its vertices
+        // (up to 256 of them, evenly spread) are outside. Not its centre: a conforming
+        // insert's dish wraps the condyle, so the mean of its points can lie inside it.
+        let step = (p.smesh.vertices.len() / 256).max(1);
+        let (mut outside, mut inside) = (0usize, 0usize);
+        for v in p.smesh.vertices.iter().step_by(step) {
+            let world = asm.states[asm.parts[p.si].body]
+                .pose
+                .apply(&asm.parts[p.si].in_body.apply(v));
+            let local = asm.states[asm.parts[p.ti].body].pose.inverse_apply(&world);
+            match sdf.query(&local, f64::INFINITY, None, false) {
+                Some(q) if q.sd > 0.0 => outside += 1,
+                Some(_) => inside += 1,
+                None => {}
+            }
+        }
+        if outside <= inside {
+            return Err(ctx.err(
+                c.target.span(),
+                &f("target"),
+                format!("the open surface of '{}' faces away from '{}' (its triangles' normals point away from it): reverse the triangles' winding", c.target.get_ref(), c.sampled.get_ref()),
+            ));
+        }
+    }
+    Ok(sdf)
+}
+
+/// A Hertz contact: on the built-in implant's analytic surfaces, or on the sampled mesh's
+/// height grid against the target mesh.
+fn hertz(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElement>> {
+    let (ctx, c) = (b.ctx, p.c);
+    let f = |k: &str| p.field(k);
+    let k = ctx.positive(
+        &required(ctx, p, &c.stiffness_n_per_mm_e, "stiffness_n_per_mm_e")?,
+        &f("stiffness_n_per_mm_e"),
+    )?;
+    let e = ctx.positive(&required(ctx, p, &c.exponent, "exponent")?, &f("exponent"))?;
+    let params = HertzParams {
+        k: units::n_per_mm_pow(k, e),
+        e,
+        c_max: p.c_max,
+        d_max: p.d_max,
+    };
+    let analytic_key = match &c.geometry {
+        None => None,
+        Some(g) if g.get_ref() == "sampled" => None,
+        Some(g) if g.get_ref() == "analytic" => Some(g),
+        Some(g) => {
+            return Err(ctx.err(
+                g.span(),
+                &f("geometry"),
+                format!("expected 'sampled' or 'analytic', found '{}'", g.get_ref()),
+            ))
+        }
+    };
+    if let Some(geometry) = analytic_key {
+        return analytic(b, asm, p, params, geometry);
+    }
+    let grid_mm = c
+        .grid_mm
+        .as_ref()
+        .map(|v| ctx.positive(v, &f("grid_mm")))
+        .transpose()?
+        .unwrap_or(1.0);
+    // the grid and its candidate search are built once per insert surface, in its
+    // mesh's frame, and moved rigidly to the part's place in its body
+    let surface = cache::hertz_surface(&p.smesh, &p.dir, grid_mm * units::MM).map_err(|m| {
+        ctx.err(
+            c.sampled.span(),
+            &f("sampled"),
+            format!("body '{}': {m}", c.sampled.get_ref()),
+        )
+    })?;
+    let grid = surface.0.clone().mapped(|x| p.in_body.apply(x));
+    let search = surface.1.moved(&p.in_body);
+    let hc = HertzContact::new(
+        c.name.get_ref().clone(),
+        p.sb,
+        grid,
+        Some(search),
+        p.tb,
+        Target::Mesh(target_sdf(b, asm, p)?),
+        Vec3::zeros(),
+        params,
+        p.friction,
+    );
+    Ok(Box::new(hc))
+}
+
+/// The Hertz law on the built-in insert half's and femoral component's closed forms.
+/// `geometry` is the entry's `geometry = "analytic"` (its errors point there).
+fn analytic(
+    b: &Builder,
+    asm: &Assembly,
+    p: &Pair,
+    params: HertzParams,
+    geometry: &Spanned<String>,
+) -> Result<Box<dyn ForceElement>> {
+    let (ctx, c, spec) = (b.ctx, p.c, b.spec);
+    let f = |k: &str| p.field(k);
+    let mesh_of = |i: usize| {
+        spec.body[i]
+            .mesh
+            .as_ref()
+            .map(|m| m.get_ref().as_str())
+            .unwrap_or("")
+    };
+    let side = match mesh_of(p.si) {
+        "builtin:insert_medial" => Side::Medial,
+        "builtin:insert_lateral" => Side::Lateral,
+        other => return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs a built-in insert half (builtin:insert_medial or builtin:insert_lateral) as the sampled body; '{}' has '{other}' (geometry = \"sampled\" samples any mesh)", c.sampled.get_ref()))),
+    };
+    if mesh_of(p.ti) != "builtin:femoral_component" {
+        return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the built-in femoral component (builtin:femoral_component) as the target; '{}' has '{}' (geometry = \"sampled\" samples any mesh)", c.target.get_ref(), mesh_of(p.ti))));
+    }
+    if !matches!(asm.bodies[p.tb].motion, Motion::Fixed) {
+        return Err(ctx.err(
+            geometry.span(),
+            &f("geometry"),
+            format!(
+                "'analytic' needs a fixed target body ('{}' moves)",
+                c.target.get_ref()
+            ),
+        ));
+    }
+    if c.sampled_side.is_some() || c.grid_mm.is_some() {
+        return Err(ctx.err(geometry.span(), &f("geometry"), "'analytic' takes the insert half whole: sampled_side and grid_mm are for the sampled geometry"));
+    }
+    let ip = ImplantParams::default();
+    Ok(Box::new(AnalyticHertz::new(
+        c.name.get_ref().clone(),
+        p.sb,
+        p.in_body,
+        p.tb,
+        asm.parts[p.ti].in_body,
+        CondyleSurface::new(&ip, side),
+        InsertSurface::new(&ip, side),
+        params,
+        p.friction,
+    )))
+}
+
+/// An elastic-foundation contact: a spring per sampled triangle facing the target.
+fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElement>> {
+    let (ctx, c) = (b.ctx, p.c);
+    let f = |k: &str| p.field(k);
+    let e_mod = ctx.positive(
+        &required(ctx, p, &c.modulus_mpa, "modulus_mpa")?,
+        &f("modulus_mpa"),
+    )?;
+    let nu_s = required(ctx, p, &c.poisson, "poisson")?;
+    let nu = ctx.finite(&nu_s, &f("poisson"))?;
+    if !(0.0..0.5).contains(&nu) {
+        return Err(ctx.err(
+            nu_s.span(),
+            &f("poisson"),
+            format!("expected 0 ≤ ν < 0.5, found {nu}"),
+        ));
+    }
+    let h = ctx.positive(
+        &required(ctx, p, &c.layer_thickness_mm, "layer_thickness_mm")?,
+        &f("layer_thickness_mm"),
+    )?;
+    let mut centres = Vec::new();
+    let mut areas = Vec::new();
+    for t in 0..p.smesh.faces.len() {
+        let [a, b, cc] = p.smesh.tri(t);
+        let cr = (b - a).cross(&(cc - a));
+        if cr.normalize().dot(&p.dir) > 0.5 {
+            centres.push(p.in_body.apply(&((a + b + cc) / 3.0)));
+            areas.push(0.5 * cr.norm());
+        }
+    }
+    let mut fc = FoundationContact::new(
+        c.name.get_ref().clone(),
+        p.sb,
+        centres,
+        areas,
+        foundation_modulus(units::mpa(e_mod), nu, h * units::MM),
+        p.tb,
+        Target::Mesh(target_sdf(b, asm, p)?),
+        Vec3::zeros(),
+    );
+    fc.c_max = p.c_max;
+    fc.d_max = p.d_max;
+    fc.friction = p.friction;
+    Ok(Box::new(fc))
+}

@@ -1,0 +1,120 @@
+//! Validation: a model file's fields checked where they enter, each error naming the file,
+//! line, column and field and saying what was expected.
+
+use super::spec::V3;
+use crate::error::{Error, Result};
+use std::ops::Range;
+use std::path::Path;
+use toml::Spanned;
+
+/// A model file being read: its name in messages, its text (the spans point into it) and the
+/// folder its mesh paths are relative to; and the checks every field's value goes through,
+/// each failing with `file:line:col: field: what was expected`.
+pub(super) struct Ctx<'a> {
+    /// Name in messages (the path, or `<built-in …>`).
+    pub file: &'a str,
+    /// The file's text.
+    pub text: &'a str,
+    /// The folder mesh paths are relative to.
+    pub base: &'a Path,
+}
+
+impl Ctx<'_> {
+    pub(super) fn line_col(&self, offset: usize) -> (usize, usize) {
+        let before = &self.text[..offset.min(self.text.len())];
+        let line = before.matches('\n').count() + 1;
+        let col = before.rfind('\n').map(|i| offset - i).unwrap_or(offset + 1);
+        (line, col)
+    }
+
+    pub(super) fn err(&self, span: Range<usize>, field: &str, message: impl Into<String>) -> Error {
+        let (line, col) = self.line_col(span.start);
+        Error::Model {
+            file: self.file.into(),
+            line,
+            col,
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    /// The byte range of the whole line holding `span`'s start, without its line break.
+    pub(super) fn line_of(&self, span: Range<usize>) -> Range<usize> {
+        let start = self.text[..span.start]
+            .rfind('\n')
+            .map(|i| i + 1)
+            .unwrap_or(0);
+        let end = self.text[span.end..]
+            .find('\n')
+            .map(|i| span.end + i)
+            .unwrap_or(self.text.len());
+        start..end
+    }
+
+    pub(super) fn toml_error(&self, e: &toml::de::Error, path: &str) -> Error {
+        let span = e.span().unwrap_or(0..0);
+        let field = if path.is_empty() || path == "." {
+            "(file)".to_string()
+        } else {
+            path.to_string()
+        };
+        self.err(span, &field, e.message().trim().to_string())
+    }
+
+    pub(super) fn finite(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
+        let x = *v.get_ref();
+        if !x.is_finite() {
+            return Err(self.err(
+                v.span(),
+                field,
+                format!("expected a finite number, found {x}"),
+            ));
+        }
+        Ok(x)
+    }
+
+    pub(super) fn positive(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
+        let x = self.finite(v, field)?;
+        if x <= 0.0 {
+            return Err(self.err(
+                v.span(),
+                field,
+                format!("expected a positive number, found {x}"),
+            ));
+        }
+        Ok(x)
+    }
+
+    pub(super) fn non_negative(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
+        let x = self.finite(v, field)?;
+        if x < 0.0 {
+            return Err(self.err(
+                v.span(),
+                field,
+                format!("expected zero or a positive number, found {x}"),
+            ));
+        }
+        Ok(x)
+    }
+
+    pub(super) fn v3(&self, v: &V3, field: &str) -> Result<[f64; 3]> {
+        let a = *v.get_ref();
+        if let Some(x) = a.iter().find(|x| !x.is_finite()) {
+            return Err(self.err(
+                v.span(),
+                field,
+                format!("expected finite numbers, found {x}"),
+            ));
+        }
+        Ok(a)
+    }
+
+    pub(super) fn v3_non_negative(&self, v: &Option<V3>, field: &str) -> Result<[f64; 3]> {
+        let Some(v) = v else { return Ok([0.0; 3]) };
+        let a = self.v3(v, field)?;
+        if let Some(x) = a.iter().find(|x| **x < 0.0) {
+            return Err(self.err(v.span(), field, format!("expected values ≥ 0, found {x}")));
+        }
+        Ok(a)
+    }
+}
