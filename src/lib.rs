@@ -7,6 +7,7 @@ pub mod metadata;
 pub mod output;
 pub mod platform;
 pub mod plot;
+pub mod render;
 pub mod runner;
 pub mod source;
 pub mod view3d;

@@ -215,7 +215,7 @@ fn export_writes_the_current_run_like_genu_simulate() {
 
 #[test]
 fn the_3d_view_scrubs_turns_and_plays() {
-    use genu::view3d::{Camera, ViewPreset};
+    use genu::render::{Camera, ViewPreset};
     let mut h = harness();
     h.run();
     assert_eq!(

@@ -43,11 +43,11 @@ fn every_shader_validates_with_its_entry_points() {
     assert_eq!(seen, 2, "expected mesh.wgsl and lines.wgsl");
     // what the binary compiles is what is on disk
     assert_eq!(
-        genu::view3d::MESH_WGSL,
+        genu::render::MESH_WGSL,
         std::fs::read_to_string(dir.join("mesh.wgsl")).unwrap()
     );
     assert_eq!(
-        genu::view3d::LINES_WGSL,
+        genu::render::LINES_WGSL,
         std::fs::read_to_string(dir.join("lines.wgsl")).unwrap()
     );
 }
@@ -56,7 +56,7 @@ fn every_shader_validates_with_its_entry_points() {
 fn a_broken_shader_is_caught() {
     // the check is real: a type error fails validation
     let bad =
-        genu::view3d::LINES_WGSL.replace("return vec4<f32>(v.color, 1.0);", "return v.color;");
+        genu::render::LINES_WGSL.replace("return vec4<f32>(v.color, 1.0);", "return v.color;");
     let module = naga::front::wgsl::parse_str(&bad);
     let failed = match module {
         Err(_) => true,

@@ -2,8 +2,8 @@
 //! the drawn tibia has exactly the row's Grood–Suntay kinematics, and bundles are coloured by
 //! their tension.
 
+use genu::render::{tension_colour, Scene};
 use genu::source::{BUILTIN_MODEL, BUILTIN_NAME};
-use genu::view3d::{tension_colour, Scene};
 use genu_core::analysis::jcs::grood_suntay;
 use genu_core::math::{Mat3, Vec3};
 use genu_core::mech::Pose;
@@ -103,7 +103,7 @@ fn area(v: &[Vec3], f: &[[u32; 3]]) -> f64 {
 
 #[test]
 fn the_coarse_level_of_detail_keeps_the_shape_with_a_fraction_of_the_triangles() {
-    use genu::view3d::{cluster, COARSE_CELL_MM};
+    use genu::render::{cluster, COARSE_CELL_MM};
     let mesh = genu_core::geometry::implant::ImplantParams::default().femoral_component();
     let cell = COARSE_CELL_MM * 1e-3;
     let (v, f) = cluster(&mesh.vertices, &mesh.faces, cell);

@@ -12,9 +12,9 @@ mod summary;
 
 pub use summary::configuration;
 
+use crate::render::Scene;
 use crate::runner::{simulate_with, Request, Runner};
 use crate::source::Source;
-use crate::view3d::Scene;
 
 /// A finished run as the app gets it: its table and its 3D scene.
 type Outcome = crate::runner::Outcome<Scene>;
@@ -269,8 +269,8 @@ impl GenuApp {
     }
 
     /// Sets the 3D view to a preset (sagittal from lateral, coronal from anterior).
-    pub fn set_view(&mut self, v: crate::view3d::ViewPreset) {
-        self.view.camera = crate::view3d::Camera::preset(v, true);
+    pub fn set_view(&mut self, v: crate::render::ViewPreset) {
+        self.view.camera = crate::render::Camera::preset(v, true);
     }
 
     /// The flexion cursor (driver angle, deg).
@@ -287,7 +287,7 @@ impl GenuApp {
 impl GenuApp {
     /// The 3D view with its presets and the flexion player.
     fn view_ui(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame) {
-        use crate::view3d::{Camera, ViewPreset};
+        use crate::render::{Camera, ViewPreset};
         ui.horizontal(|ui| {
             ui.strong("3D view");
             if ui

@@ -54,7 +54,7 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
             a.at
         ));
     }
-    let view = crate::view3d::ViewPreset::parse(&a.view)
+    let view = crate::render::ViewPreset::parse(&a.view)
         .ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
     let source = std::sync::Arc::new(super::app::checked_source(&a.model)?);
     let _runtime = RuntimeDir::ensure();

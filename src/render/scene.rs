@@ -1,0 +1,281 @@
+//! What the 3D view draws, built from a model configuration and posed at a result row: the
+//! bones and implant parts, the bundles as ribbons coloured by tension and an arrow per
+//! compartment for its contact force. In the femur frame, millimetres (x anterior, y proximal,
+//! z medial for the left knee); the tibial group posed from the row's Grood–Suntay
+//! coordinates.
+
+use super::lod::{part_tris, PartTris};
+use genu_core::analysis::jcs::{tibia_from_grood_suntay, Jcs};
+use genu_core::force::{Attachment, Category};
+use genu_core::math::Vec3;
+use genu_core::mech::Pose;
+use genu_core::model::{Model, Variation};
+use genu_core::record::Record;
+use nalgebra::{Matrix4, Vector3};
+
+/// One ligament bundle for display: its name and path (body, COM-relative point).
+struct Bundle {
+    name: String,
+    path: Vec<Attachment>,
+}
+
+/// Everything drawn, built from a model configuration.
+pub struct Scene {
+    /// The variation it was built for.
+    pub variation: Variation,
+    /// Fixed (femoral) parts' triangles (see [`PartTris`]).
+    pub(crate) femur_parts: Vec<std::sync::Arc<PartTris>>,
+    /// Tibial parts' triangles at the assembly pose.
+    pub(crate) tibia_parts: Vec<std::sync::Arc<PartTris>>,
+    tibia_body: usize,
+    states: Vec<Pose>,
+    pub(crate) femur_frame: Pose,
+    tibia_offset: Pose,
+    left: bool,
+    bundles: Vec<Bundle>,
+    /// Per contact: name and its insert's vertices in the tibia frame (for the arrow's base).
+    inserts: Vec<(String, Vec<Vec3>)>,
+}
+
+fn colour_of(name: &str) -> [f32; 3] {
+    if name.contains("insert") {
+        [0.80, 0.84, 0.92]
+    } else if name.contains("component") || name.contains("tray") {
+        [0.62, 0.64, 0.68]
+    } else {
+        [0.86, 0.80, 0.66]
+    }
+}
+
+impl std::fmt::Debug for Scene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scene")
+            .field("variation", &self.variation)
+            .field(
+                "femur_triangles",
+                &self
+                    .femur_parts
+                    .iter()
+                    .map(|p| p[0].len() / 27)
+                    .sum::<usize>(),
+            )
+            .field(
+                "tibia_triangles",
+                &self
+                    .tibia_parts
+                    .iter()
+                    .map(|p| p[0].len() / 27)
+                    .sum::<usize>(),
+            )
+            .field("bundles", &self.bundles.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Scene {
+    /// Builds the scene of a model configuration.
+    pub fn new(model: &Model) -> Scene {
+        let tibia_body = model.tibia_frame.0;
+        let states: Vec<Pose> = model.assembly.iter().map(|s| s.pose).collect();
+        let (mut femur_parts, mut tibia_parts) = (Vec::new(), Vec::new());
+        let mut inserts = Vec::new();
+        for part in model.parts.iter().filter(|p| p.shown) {
+            let Some(mesh) = &part.mesh else { continue };
+            let world = states[part.body].compose(&part.in_body);
+            let out = if part.body == tibia_body {
+                &mut tibia_parts
+            } else {
+                &mut femur_parts
+            };
+            out.push(part_tris(mesh, &world, colour_of(&part.name)));
+            if part.name.contains("insert") {
+                let side = if part.name.contains("medial") {
+                    "medial"
+                } else {
+                    "lateral"
+                };
+                let to_tibia = model.tibia_frame.1.inverse().compose(&part.in_body);
+                inserts.push((
+                    side.to_string(),
+                    mesh.vertices.iter().map(|v| to_tibia.apply(v)).collect(),
+                ));
+            }
+        }
+        let bundles = model
+            .system
+            .forces
+            .iter()
+            .filter(|f| f.category() == Category::Ligament)
+            .map(|f| Bundle {
+                name: f.name().to_string(),
+                path: f.path().to_vec(),
+            })
+            .collect();
+        let femur_frame = states[model.femur_frame.0].compose(&model.femur_frame.1);
+        Scene {
+            variation: model.variation,
+            femur_parts,
+            tibia_parts,
+            tibia_body,
+            states,
+            femur_frame,
+            tibia_offset: model.tibia_frame.1,
+            left: model.side == "left",
+            bundles,
+            inserts,
+        }
+    }
+
+    /// Whether the knee is a left one.
+    pub fn left(&self) -> bool {
+        self.left
+    }
+
+    /// The tibial body's pose at a result row (or the assembly without one).
+    fn tibia_pose(&self, rec: Option<&Record>, row: usize) -> Pose {
+        let Some(rec) = rec else {
+            return self.states[self.tibia_body];
+        };
+        let get = |c: &str| {
+            rec.index(c)
+                .and_then(|i| rec.rows.get(row).and_then(|r| r[i]))
+        };
+        let (Some(fl), Some(va), Some(ir), Some(an), Some(me), Some(pr)) = (
+            get("flexion_deg"),
+            get("tibia_varus_deg"),
+            get("internal_rotation_deg"),
+            get("anterior_mm"),
+            get("medial_mm"),
+            get("proximal_mm"),
+        ) else {
+            return self.states[self.tibia_body];
+        };
+        let j = Jcs {
+            flexion_deg: fl,
+            varus_deg: va,
+            internal_rotation_deg: ir,
+            anterior_mm: an,
+            medial_mm: me,
+            proximal_mm: pr,
+        };
+        tibia_from_grood_suntay(&self.femur_frame, &j, self.left)
+            .compose(&self.tibia_offset.inverse())
+    }
+
+    /// The tibial group's motion from the assembly (mm units) and the coloured ribbons of the
+    /// bundles and contact arrows at a row, as flat-shaded triangles (position, colour).
+    pub fn frame(
+        &self,
+        rec: Option<&Record>,
+        row: usize,
+        view_dir: &Vector3<f32>,
+    ) -> (Matrix4<f32>, Vec<f32>) {
+        let now = self.tibia_pose(rec, row);
+        let moved = now.compose(&self.states[self.tibia_body].inverse());
+        let m = moved.r;
+        let t = moved.p * 1e3;
+        let model = Matrix4::new(
+            m[(0, 0)] as f32,
+            m[(0, 1)] as f32,
+            m[(0, 2)] as f32,
+            t.x as f32,
+            m[(1, 0)] as f32,
+            m[(1, 1)] as f32,
+            m[(1, 2)] as f32,
+            t.y as f32,
+            m[(2, 0)] as f32,
+            m[(2, 1)] as f32,
+            m[(2, 2)] as f32,
+            t.z as f32,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        );
+        let value =
+            |c: &str| rec.and_then(|r| r.index(c).and_then(|i| r.rows.get(row).and_then(|x| x[i])));
+        let mut tris = Vec::new();
+        let vd = Vec3::new(view_dir.x as f64, view_dir.y as f64, view_dir.z as f64);
+        for b in &self.bundles {
+            let force = value(&format!("{}_force_N", b.name)).unwrap_or(0.0);
+            let pts: Vec<Vec3> = b
+                .path
+                .iter()
+                .map(|a| if a.body == self.tibia_body { now.apply(&a.local) } else { self.states[a.body].apply(&a.local) } * 1e3)
+                .collect();
+            let colour = tension_colour(force);
+            for w in pts.windows(2) {
+                ribbon(&mut tris, &w[0], &w[1], &vd, 1.6, colour);
+            }
+        }
+        let frame_now = now.compose(&self.tibia_offset);
+        let side = if self.left { 1.0 } else { -1.0 };
+        for (name, verts) in &self.inserts {
+            let (Some(f), Some(ap), Some(ml)) = (
+                value(&format!("{name}_contact_N")),
+                value(&format!("{name}_ap_mm")),
+                value(&format!("{name}_ml_mm")),
+            ) else {
+                continue;
+            };
+            let (x, z) = (ap * 1e-3, side * ml * 1e-3);
+            let y = verts
+                .iter()
+                .filter(|v| (v.x - x).powi(2) + (v.z - z).powi(2) < 1.5e-3f64.powi(2))
+                .map(|v| v.y)
+                .fold(f64::NEG_INFINITY, f64::max);
+            if !y.is_finite() {
+                continue;
+            }
+            let base = frame_now.apply(&Vec3::new(x, y, z)) * 1e3;
+            let up = frame_now.r * Vec3::y();
+            let len = 0.6 * f;
+            let tip = base + up * len;
+            let colour = if name == "medial" {
+                [0.12, 0.47, 0.71]
+            } else {
+                [0.84, 0.15, 0.16]
+            };
+            ribbon(&mut tris, &base, &tip, &vd, 2.0, colour);
+            // the head: two short strokes back from the tip
+            let across = up.cross(&vd).try_normalize(1e-9).unwrap_or_else(Vec3::x);
+            let head = (len * 0.25).clamp(3.0, 10.0);
+            for s in [-1.0, 1.0] {
+                ribbon(
+                    &mut tris,
+                    &tip,
+                    &(tip - up * head + across * s * head * 0.6),
+                    &vd,
+                    2.0,
+                    colour,
+                );
+            }
+        }
+        (model, tris)
+    }
+}
+
+/// Slack grey → taut red, saturating at the calibration limit of 50 N.
+pub fn tension_colour(force_n: f64) -> [f32; 3] {
+    let t = (force_n / 50.0).clamp(0.0, 1.0) as f32;
+    let (g, r) = ([0.62f32, 0.62, 0.62], [0.85f32, 0.05, 0.05]);
+    [
+        g[0] + (r[0] - g[0]) * t,
+        g[1] + (r[1] - g[1]) * t,
+        g[2] + (r[2] - g[2]) * t,
+    ]
+}
+
+/// A flat ribbon of `width` (mm) from `a` to `b`, facing the viewer.
+fn ribbon(out: &mut Vec<f32>, a: &Vec3, b: &Vec3, view: &Vec3, width: f64, c: [f32; 3]) {
+    let d = b - a;
+    let Some(side) = d.cross(view).try_normalize(1e-12) else {
+        return;
+    };
+    let o = side * (width / 2.0);
+    let q = [a - o, a + o, b + o, b - o];
+    for k in [0, 1, 2, 0, 2, 3] {
+        let p = q[k];
+        out.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32, c[0], c[1], c[2]]);
+    }
+}
