@@ -4,14 +4,14 @@
 //! never depend on the order of requests.
 //!
 //! While a control is being dragged the worker yields three quarters of its time
-//! ([`LIVE_DUTY`]): on a software renderer a run took the rasterizer's second core and the
-//! frame rate fell from ≈ 38 to ≈ 30 fps, and every finished run's result costs the drawing
-//! (docs/performance.md). Once the control is let go ([`Runner::settle`])
+//! ([`LIVE_DUTY`]): on a software renderer a run competes with the rasterizer for the cores,
+//! and every finished run's result costs a frame's drawing. Once the control is let go
+//! ([`Runner::settle`])
 //! the run in progress goes on at full speed — the same run, so the result is the same bit
 //! for bit whatever the pace — and the frame that lets go may wait a little for it
 //! ([`Runner::settle_and_wait`]) rather than leave it to the frame after. A run expected to
-//! be quick (the recent runs' median compute time within a frame's small budget: ≈ 2 ms for the
-//! built-in knee) is let go at once by the frame that asked for it, which waits for it
+//! be quick (the recent runs' median compute time within a frame's small budget, as the
+//! built-in knee's runs are) is let go at once by the frame that asked for it, which waits for it
 //! ([`Runner::wait_if_quick`]) and draws its result itself.
 
 pub use crate::source::Source;
@@ -188,9 +188,9 @@ impl Running {
 }
 
 /// The compute times (µs) of the last few finished runs. A run's time is judged by their
-/// median, not by the last one alone: beside a software rasterizer one run in ten of the
-/// built-in knee took over 8 ms where the others took 3–6 ms, and judged alone it sent the
-/// next run to the live pace (docs/performance.md).
+/// median, not by the last one alone: beside a software rasterizer an occasional run takes
+/// several times as long as the others, and judged alone it would send the next run to the
+/// live pace.
 #[derive(Debug, Default)]
 struct RunTimes {
     recent: std::collections::VecDeque<u64>,
@@ -230,10 +230,9 @@ struct Shared {
 }
 
 /// While a control is dragged, the worker computes this share of the time (between angles it
-/// pauses three times as long as it computed). A third suited runs of ≈ 15 ms; with runs of
-/// ≈ 10 ms it finished twice as many during a drag, and drawing their results slowed the
-/// frames (docs/performance.md: a quarter keeps the frame interval's 95th percentile at
-/// 41–45 ms where a third gave 51–64 ms).
+/// pauses three times as long as it computed): the curves follow the hand, and drawing the
+/// finished runs' results does not slow the frames (the share was chosen by measurement,
+/// docs/history/performance-2026-12.md).
 pub const LIVE_DUTY: f64 = 0.25;
 
 /// The worker thread and its channels; `V` is what each run prepares from its model.
@@ -373,7 +372,7 @@ impl<V: Send + Sync + 'static> Runner<V> {
         // angles: the model build before the first angle is a good part) decides whether to wait
         // at all; then the whole budget: neighbouring values' runs differ by milliseconds, and
         // the worker shares the cores with the rasterizer finishing the last frame (a deadline
-        // of 1.5 × that estimate + 2 ms missed 8–12 of 24 releases, docs/performance.md)
+        // of a small multiple of the estimate missed many releases)
         let busy_us = if g == generation { busy_us } else { 0 };
         let left = Duration::from_micros(total_us.saturating_sub(busy_us));
         if left > budget {

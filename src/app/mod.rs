@@ -42,14 +42,13 @@ fn status_text(p: Option<crate::runner::Progress>) -> String {
     }
 }
 
-/// The frame that lets a control go waits at most this long for its run to finish (a frame
-/// on the software renderer takes ≈ 25–30 ms: a result drawn in this frame instead of the
-/// next comes that much sooner).
+/// The frame that lets a control go waits at most this long for its run to finish (a result
+/// drawn in this frame instead of the next comes a software-rendered frame sooner).
 const RELEASE_WAIT: std::time::Duration = std::time::Duration::from_millis(16);
 
 /// The frame that changes a control waits at most this long for its run, if the recent runs
 /// took no longer (their median, [`Runner::wait_if_quick`](crate::runner::Runner::wait_if_quick);
-/// a quasi-static flexion of the built-in knee: ≈ 2 ms), so that it draws the result itself
+/// a quasi-static flexion of the built-in knee is well within it), so that it draws the result itself
 /// instead of leaving it to the next frame.
 const LIVE_WAIT: std::time::Duration = std::time::Duration::from_millis(8);
 
@@ -364,7 +363,7 @@ impl eframe::App for GenuApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         if !self.feathering_checked {
             // a software rasterizer pays per triangle: without the anti-aliasing feather
-            // strips a frame costs ≈ 25 % less (docs/performance.md)
+            // strips a frame has far fewer
             self.feathering_checked = true;
             if frame.wgpu_render_state().is_some_and(|rs| {
                 rs.adapter.get_info().device_type == eframe::wgpu::DeviceType::Cpu

@@ -153,7 +153,7 @@ impl Entry {
 /// A legend row above a plot: coloured names, each clickable to hide or show its series
 /// (hidden ones struck through). Returns the hidden names. A row of text, not egui_plot's
 /// legend box over the data: it never covers a curve, and a software rasterizer shades far
-/// fewer pixels for it (docs/performance.md).
+/// fewer pixels for it.
 fn legend_row(
     ui: &mut egui::Ui,
     id: &str,

@@ -74,8 +74,7 @@ impl Record {
 /// digits that read back to the same number, laid out without an exponent), in a fraction of
 /// the time: the digits come from `zmij` (Schubfach: the shortest digits, and of those the
 /// closest, as the standard library's Grisu/Dragon finds them), and only their layout is done
-/// here. Writing the CSV of a sweep took ≈ 6 % of its instructions with `write!`
-/// (docs/performance.md).
+/// here (`write!` was a measurable part of a sweep's time).
 ///
 /// The two differ only where `v` lies exactly halfway between the two closest candidates of
 /// the shortest length (zmij rounds such a tie to even, the standard library up). That needs

@@ -21,9 +21,8 @@
 //! maximiser's motion with the pose, X_k the surface tangents turning with A; over the axes
 //! not held at the half's border). Friction ([`super::friction`]) acts at x.
 
-use super::contact_hertz::{
-    add_friction_jacobians, add_maximiser_motion, outer, HertzParams, HERTZ_OUTPUTS,
-};
+use super::contact_hertz::{HertzParams, HERTZ_OUTPUTS};
+use super::contact_terms::{add_friction_jacobians, add_maximiser_motion, outer};
 use super::friction::Friction;
 use super::{Category, EvalContext, ForceElement};
 use crate::geometry::implant_surface::{deepest, CondyleSurface, InsertSurface};

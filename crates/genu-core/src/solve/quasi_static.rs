@@ -398,9 +398,9 @@ impl StaticSolver {
 
     /// Ends a solve at `states`: re-evaluates there unless `fresh` (a rejected trial left its
     /// outputs), and reports the residual of the loads the result carries. The contacts keep
-    /// search state between evaluations (warm starts), so the same pose can evaluate to other
-    /// forces after trials elsewhere (an interpolated depth with two nearby maxima: one angle
-    /// answered 31 N where it had converged to 9e-3 N). Returns false, and leaves the fresh loads
+    /// search state between evaluations (warm starts, in the run's workspace), so the same pose
+    /// can evaluate to other forces after trials elsewhere (an interpolated depth with two
+    /// nearby maxima answers the one its warm start tracks). Returns false, and leaves the fresh loads
     /// for Newton to go on from, when that residual is not within `bounds` (N, N·m).
     fn settle(
         &mut self,

@@ -1,0 +1,87 @@
+//! The stiffness and friction terms the two Hertz contacts share (the sampled one,
+//! [`super::contact_hertz`], and the analytic one, [`super::contact_analytic`]): outer
+//! products on the leading block of a body pair's 12 × 12 matrix, a maximiser's motion with
+//! the pose, and friction's dependence on the normal force and the slip.
+
+use crate::math::{Mat3, Vec3};
+use crate::mech::loads::{point_jt, Mat12, Vec12};
+use crate::mech::Loads;
+
+/// m += s x yᵀ on the leading `n` × `n` block.
+#[inline]
+pub(crate) fn outer(m: &mut Mat12, s: f64, x: &Vec12, y: &Vec12, n: usize) {
+    for j in 0..n {
+        let sy = s * y[j];
+        for i in 0..n {
+            m[(i, j)] += sy * x[i];
+        }
+    }
+}
+
+/// A peak's maximiser moving with the pose: `kk += f C G⁻¹ Cᵀ` over the axes `free` to move
+/// (C's rows `c`, G = [g_uu, g_uv, g_vv] = `gss`, where concave; f its share of the normal
+/// force).
+pub(crate) fn add_maximiser_motion(
+    kk: &mut Mat12,
+    f: f64,
+    c: &[Vec12; 2],
+    gss: [f64; 3],
+    free: [bool; 2],
+    n: usize,
+) {
+    match free {
+        [true, true] => {
+            let det = gss[0] * gss[2] - gss[1] * gss[1];
+            if gss[0] < 0.0 && det > 0.0 {
+                // G⁻¹ = [g22 −g12; −g12 g11] / det
+                let (i00, i01, i11) = (gss[2] / det, -gss[1] / det, gss[0] / det);
+                outer(kk, f * i00, &c[0], &c[0], n);
+                outer(kk, f * i01, &c[0], &c[1], n);
+                outer(kk, f * i01, &c[1], &c[0], n);
+                outer(kk, f * i11, &c[1], &c[1], n);
+            }
+        }
+        [f0, f1] => {
+            for (ax, free) in [(0, f0), (1, f1)] {
+                let gaa = gss[2 * ax];
+                if free && gaa < 0.0 {
+                    outer(kk, f / gaa, &c[ax], &c[ax], n);
+                }
+            }
+        }
+    }
+}
+
+/// Friction's dependence on the normal force F_n (its velocity derivative −S āᵀ, its position
+/// derivative −K e δ^(e−1) ā, `dfn_dpos`) and on the slip velocity (`fric_jac`), for a friction
+/// force `f_fric` at lever `ra` of A (`rb` of B).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn add_friction_jacobians(
+    loads: &mut Loads,
+    [da, db]: [Option<usize>; 2],
+    [ra, rb]: [&Vec3; 2],
+    f_fric: &Vec3,
+    fric_jac: &Mat3,
+    abar: &Vec12,
+    cstep: f64,
+    fn_total: f64,
+    dfn_dpos: f64,
+    n: usize,
+) {
+    let mut gc = Vec12::zeros();
+    gc.fixed_rows_mut::<6>(0)
+        .copy_from(&(point_jt(ra) * f_fric));
+    gc.fixed_rows_mut::<6>(6)
+        .copy_from(&(-(point_jt(rb) * f_fric)));
+    if *f_fric != Vec3::zeros() {
+        if cstep != 0.0 {
+            let mut df = Mat12::zeros();
+            outer(&mut df, -(cstep / fn_total), &gc, abar, n);
+            Loads::add_pair(&mut loads.d, [da, db], &df);
+        }
+        let mut dk = Mat12::zeros();
+        outer(&mut dk, -(dfn_dpos / fn_total), &gc, abar, n);
+        Loads::add_pair(&mut loads.k, [da, db], &dk);
+    }
+    loads.damping_pair(da, ra, db, rb, fric_jac);
+}

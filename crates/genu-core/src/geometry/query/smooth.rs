@@ -1,0 +1,267 @@
+//! The smooth signed distance's ingredients: crease-aware vertex, edge and corner normals,
+//! and the evaluation of a query at its closest feature (the law in [`super`]).
+
+use super::{Feature, MeshSdf, SdQuery};
+use crate::geometry::mesh::TriMesh;
+use crate::math::{Mat3, Vec3};
+
+impl MeshSdf {
+    /// Face normals, barycentric gradients, angle-weighted vertex normals and crease-aware
+    /// corner normals (faces meeting at a cosine below `cos_crease` do not share them).
+    #[allow(clippy::type_complexity)]
+    pub(super) fn normals(
+        mesh: &TriMesh,
+        cos_crease: f64,
+    ) -> (Vec<Vec3>, Vec<[Vec3; 3]>, Vec<Vec3>, Vec<[Vec3; 3]>) {
+        let nf = mesh.faces.len();
+        let mut face_normals = Vec::with_capacity(nf);
+        let mut bary_grads = Vec::with_capacity(nf);
+        for i in 0..nf {
+            let [a, b, c] = mesh.tri(i);
+            let cr = (b - a).cross(&(c - a));
+            let area2 = cr.norm();
+            let n = cr / area2;
+            face_normals.push(n);
+            let v = [a, b, c];
+            bary_grads.push([0, 1, 2].map(|k| n.cross(&(v[(k + 2) % 3] - v[(k + 1) % 3])) / area2));
+        }
+        // angle-weighted vertex pseudo-normals, and each face corner's angle
+        let nv = mesh.vertices.len();
+        let mut vertex_normals = vec![Vec3::zeros(); nv];
+        let mut angles = Vec::with_capacity(nf);
+        for (i, f) in mesh.faces.iter().enumerate() {
+            let v = mesh.tri(i);
+            let a = [0, 1, 2].map(|k| {
+                let e1 = (v[(k + 1) % 3] - v[k]).normalize();
+                let e2 = (v[(k + 2) % 3] - v[k]).normalize();
+                e1.dot(&e2).clamp(-1.0, 1.0).acos()
+            });
+            for k in 0..3 {
+                vertex_normals[f[k] as usize] += a[k] * face_normals[i];
+            }
+            angles.push(a);
+        }
+        for n in &mut vertex_normals {
+            *n = n.normalize();
+        }
+        // per vertex its (face, corner) list, compressed: the corners of vertex v are
+        // `corners[start[v]..start[v + 1]]`, in face order
+        let mut start = vec![0u32; nv + 1];
+        for f in &mesh.faces {
+            for &v in f {
+                start[v as usize + 1] += 1;
+            }
+        }
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut corners = vec![(0u32, 0u8); 3 * nf];
+        for (i, f) in mesh.faces.iter().enumerate() {
+            for (k, &v) in f.iter().enumerate() {
+                corners[fill[v as usize] as usize] = (i as u32, k as u8);
+                fill[v as usize] += 1;
+            }
+        }
+        // a vertex whose faces' normals all lie within half the crease angle of its own normal
+        // has every pair of them within the crease angle: each of its corners sums all its
+        // faces, in the same order as `vertex_normals` did — the same bits, without the loop
+        let half = (0.5 * cos_crease.clamp(-1.0, 1.0).acos() - 1e-6)
+            .max(0.0)
+            .cos();
+        let uncreased: Vec<bool> = (0..nv)
+            .map(|v| {
+                corners[start[v] as usize..start[v + 1] as usize]
+                    .iter()
+                    .all(|&(j, _)| face_normals[j as usize].dot(&vertex_normals[v]) >= half)
+            })
+            .collect();
+        let corner_normals: Vec<[Vec3; 3]> = (0..nf)
+            .map(|i| {
+                let f = mesh.faces[i];
+                [0, 1, 2].map(|k| {
+                    let v = f[k] as usize;
+                    if uncreased[v] {
+                        return vertex_normals[v];
+                    }
+                    let mut n = Vec3::zeros();
+                    for &(j, c) in &corners[start[v] as usize..start[v + 1] as usize] {
+                        if face_normals[j as usize].dot(&face_normals[i]) >= cos_crease {
+                            n += angles[j as usize][c as usize] * face_normals[j as usize];
+                        }
+                    }
+                    n.normalize()
+                })
+            })
+            .collect();
+        (face_normals, bary_grads, vertex_normals, corner_normals)
+    }
+
+    pub(super) fn evaluate(
+        &self,
+        p: &Vec3,
+        face: u32,
+        closest: Vec3,
+        feature: Feature,
+        smooth: bool,
+    ) -> SdQuery {
+        let fi = face as usize;
+        let diff = p - closest;
+        let dist = diff.norm();
+        // A point whose projection onto the face's plane falls exactly on the face's boundary
+        // is on the face's normal line: treat it as the face (the edge or vertex region
+        // proper has a direction off the normal).
+        let feature = if feature != Feature::Face
+            && diff.cross(&self.face_normals[fi]).norm() <= 1e-12 * dist.max(1e-300)
+        {
+            Feature::Face
+        } else {
+            feature
+        };
+        let pseudo = match feature {
+            Feature::Face => self.face_normals[fi],
+            Feature::Edge(k) => self.edge_normals[fi][k as usize],
+            Feature::Vertex(k) => self.vertex_normals[self.mesh.faces[fi][k as usize] as usize],
+        };
+        let sign = if diff.dot(&pseudo) >= 0.0 { 1.0 } else { -1.0 };
+        if let Feature::Face = feature {
+            let n = self.face_normals[fi];
+            let d_flat = n.dot(&diff);
+            if !smooth {
+                return SdQuery {
+                    sd: d_flat,
+                    normal: n,
+                    hessian: Mat3::zeros(),
+                    closest,
+                    flat: d_flat,
+                    face,
+                    feature,
+                };
+            }
+            let v = self.mesh.tri(fi);
+            let g = &self.bary_grads[fi];
+            let cn = &self.corner_normals[fi];
+            let mut d_tan = 0.0;
+            let mut grad = n;
+            for k in 0..3 {
+                let bk = g[k].dot(&(closest - v[(k + 1) % 3])); // barycentric of the projection
+                let hk = (p - v[k]).dot(&cn[k]);
+                d_tan += bk * hk;
+                grad += bk * cn[k] + hk * g[k];
+            }
+            // the gradient itself (unit to within the mesh's discretisation), so that forces
+            // along it derive exactly from the distance
+            return SdQuery {
+                sd: 0.5 * (d_flat + d_tan),
+                normal: 0.5 * grad,
+                hessian: self.face_hessians[fi],
+                closest,
+                flat: d_flat,
+                face,
+                feature,
+            };
+        }
+        if dist < 1e-15 {
+            return SdQuery {
+                sd: 0.0,
+                normal: pseudo,
+                hessian: Mat3::zeros(),
+                closest,
+                flat: 0.0,
+                face,
+                feature,
+            };
+        }
+        let u = diff / dist;
+        let proj = Mat3::identity() - u * u.transpose();
+        let hess = match feature {
+            Feature::Edge(k) => {
+                let f = self.mesh.faces[fi];
+                let e = (self.mesh.vertices[f[(k as usize + 1) % 3] as usize]
+                    - self.mesh.vertices[f[k as usize] as usize])
+                    .normalize();
+                (proj - e * e.transpose()) / dist
+            }
+            _ => proj / dist,
+        };
+        let f = self.mesh.faces[fi];
+        // the mesh vertex at corner k of the face
+        let vertex = |k: usize| f[k] as usize;
+        let smooth_feature = smooth
+            && match feature {
+                Feature::Edge(k) => {
+                    self.smooth_vertex[vertex(k as usize)]
+                        || self.smooth_vertex[vertex((k as usize + 1) % 3)]
+                }
+                Feature::Vertex(k) => self.smooth_vertex[vertex(k as usize)],
+                Feature::Face => false,
+            };
+        if !smooth_feature {
+            return SdQuery {
+                sd: sign * dist,
+                normal: sign * u,
+                hessian: sign * hess,
+                closest,
+                flat: sign * dist,
+                face,
+                feature,
+            };
+        }
+        // the faces' formula continued (module doc): h_k = (p − v_k)·n_k at the feature's
+        // corners, weighted as the closest point lies
+        let cn = &self.corner_normals[fi];
+        let (d_tan, g_tan, h_tan) = match feature {
+            Feature::Edge(k) => {
+                let (a, b) = (k as usize, (k as usize + 1) % 3);
+                let (va, vb) = (self.mesh.vertices[vertex(a)], self.mesh.vertices[vertex(b)]);
+                let e = vb - va;
+                let gs = e / e.norm_squared();
+                let s = (closest - va).dot(&gs);
+                if self.smooth_vertex[vertex(a)] && self.smooth_vertex[vertex(b)] {
+                    let (ha, hb) = ((p - va).dot(&cn[a]), (p - vb).dot(&cn[b]));
+                    let dn = cn[b] - cn[a];
+                    (
+                        (1.0 - s) * ha + s * hb,
+                        (1.0 - s) * cn[a] + s * cn[b] + (hb - ha) * gs,
+                        gs * dn.transpose() + dn * gs.transpose(),
+                    )
+                } else {
+                    // one corner is not smooth: there h is the exact distance itself (the
+                    // correction fades along the edge towards it, as over the faces)
+                    let end = |c: usize, v: &Vec3| -> (f64, Vec3, Mat3) {
+                        if self.smooth_vertex[vertex(c)] {
+                            ((p - v).dot(&cn[c]), cn[c], Mat3::zeros())
+                        } else {
+                            (sign * dist, sign * u, sign * hess)
+                        }
+                    };
+                    let ((ha, ga, hha), (hb, gb, hhb)) = (end(a, &va), end(b, &vb));
+                    let dg = gb - ga;
+                    (
+                        (1.0 - s) * ha + s * hb,
+                        (1.0 - s) * ga + s * gb + (hb - ha) * gs,
+                        (1.0 - s) * hha + s * hhb + gs * dg.transpose() + dg * gs.transpose(),
+                    )
+                }
+            }
+            Feature::Vertex(k) => {
+                let k = k as usize;
+                (
+                    (p - self.mesh.vertices[vertex(k)]).dot(&cn[k]),
+                    cn[k],
+                    Mat3::zeros(),
+                )
+            }
+            Feature::Face => unreachable!("faces return above"),
+        };
+        SdQuery {
+            sd: 0.5 * (sign * dist + d_tan),
+            normal: 0.5 * (sign * u + g_tan),
+            hessian: 0.5 * (sign * hess + h_tan),
+            closest,
+            flat: sign * dist,
+            face,
+            feature,
+        }
+    }
+}

@@ -1,0 +1,394 @@
+//! Building a sampled contact's candidate lists: by flood fill from the previous list over
+//! the samples' adjacency, or by a full search that culls whole clusters first, and the
+//! clusters' carried bounds while the list is empty (the invariants in [`super`]).
+
+use super::{carried, moves_since, SampleSearch, SearchCache, FULL_FAR, HOVER, MAX_CLUSTER_REFS};
+use crate::geometry::target::Target;
+use crate::math::Vec3;
+use crate::mech::Pose;
+
+impl SampleSearch {
+    /// Flood fill from the previous candidates over the samples' adjacency: pushes to `next`
+    /// every sample reached whose distance is below the reach (inside B at any depth: a mesh
+    /// query is bounded on both sides of the surface, so the bound is `FULL_FAR`), expanding
+    /// from each. The reach starts at `reach` and is lowered to the skin beyond each sample
+    /// pushed (the list's own criterion; samples pushed before it fell are left for the caller
+    /// to drop). Returns the smallest distance of the samples reached but not pushed.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn fill(
+        &self,
+        nb: &[Vec<u32>],
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        cache: &mut SearchCache,
+        reach: f64,
+        next: &mut Vec<(u32, u32, f64)>,
+    ) -> f64 {
+        cache.seen.clear();
+        cache.seen.resize(samples.len(), false);
+        let mut queue: Vec<(u32, Option<u32>)> =
+            Vec::with_capacity(2 * cache.candidates.len() + 16);
+        queue.extend(cache.candidates.iter().map(|&(i, h, _)| (i, Some(h))));
+        for &(i, _) in &queue {
+            cache.seen[i as usize] = true;
+        }
+        let mut beyond = f64::INFINITY;
+        // the list holds the samples within the skin beyond the nearest one, so once a sample
+        // is listed the reach need not exceed the skin beyond it: after a long move (the
+        // touch-down's first step, a hovering contact closing in) the fill does not measure
+        // every sample within the old, far reach
+        let mut reach = reach;
+        while let Some((i, hint)) = queue.pop() {
+            let y = rel.apply(&samples[i as usize]) + com;
+            match target.query_near(&y, FULL_FAR, hint, false) {
+                Some(q) if q.sd < reach => {
+                    reach = reach.min(self.reach_beyond(q.sd));
+                    next.push((i, q.face, q.sd));
+                    for &j in &nb[i as usize] {
+                        if !cache.seen[j as usize] {
+                            cache.seen[j as usize] = true;
+                            queue.push((j, Some(q.face)));
+                        }
+                    }
+                }
+                Some(q) => beyond = beyond.min(q.sd),
+                None => {}
+            }
+        }
+        beyond
+    }
+
+    pub(super) fn refresh(
+        &self,
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        cache: &mut SearchCache,
+    ) {
+        let mut reach = if cache.reach > 0.0 {
+            cache.reach
+        } else {
+            self.skin
+        };
+        let mut next: Vec<(u32, u32, f64)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
+        if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
+            let beyond = self.fill(nb, samples, target, com, rel, cache, reach, &mut next);
+            if next.is_empty() && beyond <= HOVER {
+                // every listed sample moved beyond the reach (a contact lifting off faster
+                // than the list follows): fill again to the skin beyond the nearest of them
+                reach = self.reach_beyond(beyond);
+                self.fill(nb, samples, target, com, rel, cache, reach, &mut next);
+            }
+        }
+        let mut margin = reach;
+        if !next.is_empty() {
+            // the list reaches the skin beyond its nearest sample: while that hovers outside
+            // the target the list holds the samples that may touch soonest
+            let nearest = next.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
+            if nearest > HOVER {
+                next.clear();
+            } else {
+                let want = self.reach_beyond(nearest);
+                if want < reach {
+                    next.retain(|c| c.2 < want);
+                    margin = want;
+                }
+                // a wider reach takes effect at the next fill (this one stopped at `reach`)
+                cache.reach = want;
+            }
+        }
+        cache.cluster_lb.clear();
+        cache.cluster_ref.clear();
+        cache.cluster_poses.clear();
+        if next.is_empty() {
+            // full search, measuring how far each cluster's samples are (up to `FULL_FAR`), so
+            // that a lifted-off contact searches a cluster again only when it may have closed
+            // that gap
+            if cache.cluster_hints.len() != self.clusters.len() {
+                cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
+            }
+            let mut recent = u32::MAX;
+            let mut lbs = Vec::with_capacity(self.clusters.len());
+            cache.sample_lb.resize(samples.len(), 0.0);
+            for k in 0..self.clusters.len() {
+                lbs.push(self.scan_cluster(
+                    k,
+                    samples,
+                    target,
+                    com,
+                    rel,
+                    &mut cache.cluster_hints,
+                    &mut cache.sample_lb,
+                    &mut recent,
+                    &mut next,
+                ));
+            }
+            let clear = lbs.iter().copied().fold(f64::INFINITY, f64::min);
+            margin = clear.clamp(0.0, FULL_FAR);
+            cache.reach = self.skin;
+            if next.is_empty() && clear <= HOVER {
+                // hovering: measure the samples nearest first (by their clusters' bounds) until
+                // no other can be within the skin of the nearest measured (nor of `HOVER`); if
+                // the nearest is within `HOVER`, list those within the skin beyond it (every
+                // other sample is at least that far), else keep the measurements as the
+                // samples' bounds
+                let mut order: Vec<usize> = (0..lbs.len())
+                    .filter(|&k| lbs[k] < self.reach_beyond(HOVER))
+                    .collect();
+                order.sort_by(|&a, &b| lbs[a].total_cmp(&lbs[b]).then(a.cmp(&b)));
+                let mut near: Vec<(u32, u32, f64)> = Vec::new();
+                let mut nearest = f64::INFINITY;
+                // no sample whose bound is at least this can be listed
+                let mut bound = self.reach_beyond(HOVER);
+                for k in order {
+                    if lbs[k] >= bound {
+                        break;
+                    }
+                    let mut hint = cache.cluster_hints[k];
+                    for &i in &self.clusters[k].1 {
+                        if cache.sample_lb[i as usize] >= bound {
+                            continue;
+                        }
+                        let y = rel.apply(&samples[i as usize]) + com;
+                        if let Some(q) = target.query_near(
+                            &y,
+                            FULL_FAR,
+                            (hint != u32::MAX).then_some(hint),
+                            false,
+                        ) {
+                            hint = q.face;
+                            nearest = nearest.min(q.sd);
+                            bound = self.reach_beyond(nearest.min(HOVER));
+                            near.push((i, q.face, q.sd));
+                        }
+                    }
+                }
+                if nearest <= HOVER {
+                    let want = self.reach_beyond(nearest);
+                    next.extend(near.into_iter().filter(|c| c.2 < want));
+                    margin = want;
+                    cache.reach = want;
+                } else {
+                    for &(i, _, sd) in &near {
+                        cache.sample_lb[i as usize] = cache.sample_lb[i as usize].max(sd);
+                    }
+                    for (lb, (_, members)) in lbs.iter_mut().zip(self.clusters.iter()) {
+                        *lb = members
+                            .iter()
+                            .map(|&i| cache.sample_lb[i as usize])
+                            .fold(f64::INFINITY, f64::min);
+                    }
+                }
+            } else if !next.is_empty() {
+                margin = margin.min(self.skin);
+            }
+            if next.is_empty() {
+                cache.cluster_ref = vec![0; lbs.len()];
+                cache.cluster_lb = lbs;
+                cache.cluster_poses.push(*rel);
+            }
+        }
+        next.sort_unstable_by_key(|c| c.0);
+        // the list's nearest sample is the nearest of all when no other can be nearer
+        let nearest = next.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
+        cache.nearest = if nearest <= margin { nearest } else { f64::NAN };
+        let slack = |flat: f64| self.slack(target, flat);
+        cache.ub = next.iter().map(|c| -c.2 + slack(c.2)).collect();
+        cache.lb_max = next
+            .iter()
+            .map(|c| -c.2 - slack(c.2))
+            .fold(f64::NEG_INFINITY, f64::max);
+        cache.candidates = next;
+        cache.reference = Some(*rel);
+        cache.last_eval = Some(*rel);
+        cache.margin = margin;
+    }
+
+    /// Searches cluster `k` at `rel`: pushes its samples within the skin to `next`, leaves a
+    /// lower bound of each other sample's signed distance in `sample_lb` and returns their
+    /// smallest (the members' own distances are measured out to `FULL_FAR`; a cluster farther
+    /// away gives its members' bounds from the centre's distance and their offsets from it).
+    /// Walks start where the cluster's centre was nearest last time, or else from the last
+    /// cluster's answer (`recent`; a hierarchy search out to radius + `FULL_FAR` costs tens of
+    /// walks).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn scan_cluster(
+        &self,
+        k: usize,
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        hints: &mut [u32],
+        sample_lb: &mut [f64],
+        recent: &mut u32,
+        next: &mut Vec<(u32, u32, f64)>,
+    ) -> f64 {
+        let ((radius, members), centre) = (&self.clusters[k], &self.centres[k]);
+        let c = rel.apply(centre) + com;
+        // every member is within its offset of the centre, and the distance is 1-Lipschitz
+        let from_centre = |sd_c: f64, sample_lb: &mut [f64]| {
+            let mut clear = f64::INFINITY;
+            for &i in members {
+                let b = sd_c - self.offsets[i as usize];
+                sample_lb[i as usize] = b;
+                clear = clear.min(b);
+            }
+            clear
+        };
+        let lb = target.distance_lower_bound(&c);
+        if lb > radius + FULL_FAR {
+            return from_centre(lb, sample_lb);
+        }
+        let hint = if hints[k] != u32::MAX {
+            hints[k]
+        } else {
+            *recent
+        };
+        // a centre with no surface near still leaves the face its walk ended on: the next
+        // search of this cluster walks from there, not from another cluster's answer
+        let (qc, end) = target.query_near_ending(
+            &c,
+            radius + FULL_FAR,
+            (hint != u32::MAX).then_some(hint),
+            false,
+        );
+        if let Some(f) = end {
+            hints[k] = f;
+        }
+        let Some(qc) = qc else {
+            return from_centre(radius + FULL_FAR, sample_lb);
+        };
+        hints[k] = qc.face;
+        *recent = qc.face;
+        if qc.sd > radius + self.skin {
+            return from_centre(qc.sd, sample_lb);
+        }
+        let mut clear = FULL_FAR;
+        for &i in members {
+            let y = rel.apply(&samples[i as usize]) + com;
+            let d = match target.query_near(&y, FULL_FAR, Some(qc.face), false) {
+                Some(q) if q.sd < self.skin => {
+                    next.push((i, q.face, q.sd));
+                    q.sd
+                }
+                Some(q) => q.sd,
+                None => FULL_FAR,
+            };
+            sample_lb[i as usize] = d;
+            if d >= self.skin {
+                clear = clear.min(d);
+            }
+        }
+        clear
+    }
+
+    /// For an empty list: searches again the clusters that may have come within half the
+    /// skin since their reference pose, at `rel` — the distance is 1-Lipschitz, and a cluster's
+    /// samples moved at most its centre's displacement plus the rotation angle times its radius.
+    /// In such a cluster each sample is measured again only if its own displacement may have
+    /// brought it within half the skin; the others carry their bounds, lowered by that
+    /// displacement, to `rel`. Returns false when the list must be rebuilt: a sample came within
+    /// the skin, or the clusters hold too many reference poses.
+    pub(super) fn recheck_clusters(
+        &self,
+        samples: &[Vec3],
+        target: &Target,
+        com: &Vec3,
+        rel: &Pose,
+        cache: &mut SearchCache,
+    ) -> bool {
+        let moves = moves_since(rel, &cache.cluster_poses);
+        let half = 0.5 * self.skin;
+        let mut here: Option<u8> = None;
+        // walks start where the cluster's centre was nearest last time, or else from the last
+        // answer (a hierarchy search out to radius + `FULL_FAR` costs tens of walks)
+        let mut recent = u32::MAX;
+        let SearchCache {
+            cluster_lb,
+            cluster_ref,
+            cluster_poses,
+            cluster_hints,
+            sample_lb,
+            ..
+        } = cache;
+        for (k, ((radius, members), centre)) in self.clusters.iter().zip(&self.centres).enumerate()
+        {
+            let m = &moves[cluster_ref[k] as usize];
+            if carried(cluster_lb[k], m, centre, *radius) >= half {
+                continue;
+            }
+            let (dr, dt, _) = m;
+            let r = match here {
+                Some(r) => r,
+                None if cluster_poses.len() < MAX_CLUSTER_REFS => {
+                    cluster_poses.push(*rel);
+                    let r = (cluster_poses.len() - 1) as u8;
+                    here = Some(r);
+                    r
+                }
+                None => return false,
+            };
+            // first the members' own bounds, carried to `rel`; then, if some member may have come
+            // near, the centre's distance (one walk) bounds them all; the rest are measured
+            let mut near = false;
+            for &i in members {
+                let b = sample_lb[i as usize] - (dr * samples[i as usize] + dt).norm();
+                sample_lb[i as usize] = b;
+                near |= b < half;
+            }
+            let mut hint = cluster_hints[k];
+            if near {
+                let c = rel.apply(centre) + com;
+                let start = if hint != u32::MAX { hint } else { recent };
+                let (qc, end) = target.query_near_ending(
+                    &c,
+                    radius + FULL_FAR,
+                    (start != u32::MAX).then_some(start),
+                    false,
+                );
+                if let Some(f) = end {
+                    hint = f;
+                }
+                if let Some(q) = &qc {
+                    recent = q.face;
+                }
+                let sd_c = qc.map_or(radius + FULL_FAR, |q| q.sd);
+                let mut member_hint = if hint != u32::MAX { hint } else { recent };
+                for &i in members {
+                    let b = &mut sample_lb[i as usize];
+                    *b = b.max(sd_c - self.offsets[i as usize]);
+                    if *b >= half {
+                        continue;
+                    }
+                    let y = rel.apply(&samples[i as usize]) + com;
+                    *b = match target.query_near(
+                        &y,
+                        FULL_FAR,
+                        (member_hint != u32::MAX).then_some(member_hint),
+                        false,
+                    ) {
+                        Some(q) if q.sd < self.skin => return false,
+                        Some(q) => {
+                            member_hint = q.face;
+                            recent = q.face;
+                            q.sd
+                        }
+                        None => FULL_FAR,
+                    };
+                }
+            }
+            let clear = members
+                .iter()
+                .map(|&i| sample_lb[i as usize])
+                .fold(f64::INFINITY, f64::min);
+            cluster_hints[k] = hint;
+            cluster_lb[k] = clear;
+            cluster_ref[k] = r;
+        }
+        true
+    }
+}

@@ -1,0 +1,330 @@
+//! The candidate search against fresh searches and brute force, on a plate of samples under
+//! spheres (analytic and faceted).
+use super::*;
+use crate::math::exp_so3;
+
+/// A 41 × 41 grid of samples at 1 mm in the plane y = 0, with its grid adjacency.
+fn plate() -> (Vec<Vec3>, Vec<Vec<u32>>) {
+    let n = 41usize;
+    let mut pts = Vec::new();
+    let mut nb = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            pts.push(Vec3::new(
+                (i as f64 - 20.0) * 1e-3,
+                0.0,
+                (j as f64 - 20.0) * 1e-3,
+            ));
+            let mut v = Vec::new();
+            for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                let (a, b) = (i as i64 + di, j as i64 + dj);
+                if a >= 0 && b >= 0 && a < n as i64 && b < n as i64 {
+                    v.push((a as usize * n + b as usize) as u32);
+                }
+            }
+            nb.push(v);
+        }
+    }
+    (pts, nb)
+}
+
+/// Along a path that slides and tilts a plate under a sphere while the gap closes to a
+/// penetration and opens again (a compartment touching down and lifting off), a search
+/// that keeps its candidate list and cluster bounds finds exactly the hits of a fresh
+/// search at every pose. The path passes through all three states of the list: empty
+/// with cluster bounds (gap > `HOVER`), hovering and touching.
+#[test]
+fn kept_lists_and_cluster_bounds_find_what_a_fresh_search_finds() {
+    let (pts, nb) = plate();
+    let radius = 20e-3;
+    let target = Target::Sphere {
+        centre: Vec3::zeros(),
+        radius,
+    };
+    for smooth in [true, false] {
+        let kept = SampleSearch::new(&pts, 50e-6, smooth).with_neighbours(nb.clone());
+        let mut kc = SearchCache::default();
+        let mut seen_hits = 0;
+        let (mut far, mut hovering) = (0, 0);
+        for k in 0..400 {
+            let t = k as f64 / 399.0;
+            // gap from +7 mm down to −40 µm at t = 0.5 and back; sliding ±6 mm; tilting
+            let gap = -40e-6 + 7.04e-3 * (2.0 * t - 1.0).powi(2);
+            let r = exp_so3(&Vec3::new(
+                0.02 * (6.0 * t).sin(),
+                0.3 * t,
+                0.015 * (4.0 * t).cos(),
+            ));
+            let slide = Vec3::new(6e-3 * (3.0 * t).sin(), 0.0, 2e-3 * t);
+            // the plate's centre sits `gap` below the sphere's bottom, shifted by `slide`
+            let rel = Pose {
+                r,
+                p: Vec3::new(0.0, -radius - gap, 0.0) + slide,
+            };
+            let fresh = SampleSearch::new(&pts, 50e-6, smooth).with_neighbours(nb.clone());
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            kept.hits_into(
+                &mut kc,
+                &pts,
+                &target,
+                &Vec3::zeros(),
+                &rel,
+                &Mat3::identity(),
+                None,
+                -20e-6,
+                &mut a,
+            );
+            fresh.hits_into(
+                &mut SearchCache::default(),
+                &pts,
+                &target,
+                &Vec3::zeros(),
+                &rel,
+                &Mat3::identity(),
+                None,
+                -20e-6,
+                &mut b,
+            );
+            let key = |h: &Vec<Hit>| {
+                h.iter()
+                    .map(|x| (x.idx, x.depth.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(
+                key(&a),
+                key(&b),
+                "smooth {smooth}, pose {k} (gap {gap:.2e} m)"
+            );
+            seen_hits += a.len();
+            let cache = &kc;
+            far += (!cache.cluster_lb.is_empty()) as usize;
+            hovering += (a.is_empty() && !cache.candidates.is_empty()) as usize;
+        }
+        // the path does touch down, hover and lift off beyond `HOVER`
+        assert!(seen_hits > 100, "{seen_hits}");
+        assert!(far > 20 && hovering > 100, "far {far}, hovering {hovering}");
+    }
+}
+
+/// The smallest flat signed distance of the samples at `rel`, by the hierarchy from every
+/// sample (distances beyond 5 mm unresolved).
+fn brute_clearance(pts: &[Vec3], sdf: &crate::geometry::query::MeshSdf, rel: &Pose) -> f64 {
+    pts.iter()
+        .filter_map(|x| sdf.query(&rel.apply(x), 5e-3, None, false))
+        .map(|q| q.sd)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// A sphere of `radius` (m) faceted by `n_lat` latitude and 2 `n_lat` longitude steps, as a
+/// mesh target (and its distance structure, for brute-force checks).
+fn faceted_sphere(
+    radius: f64,
+    n_lat: usize,
+) -> (std::sync::Arc<crate::geometry::query::MeshSdf>, Target) {
+    let mesh = crate::geometry::primitives::ellipsoid_mesh(Vec3::repeat(radius), n_lat, 2 * n_lat);
+    let sdf = std::sync::Arc::new(crate::geometry::query::MeshSdf::new(mesh, 60.0));
+    (sdf.clone(), Target::Mesh(sdf))
+}
+
+/// Against a mesh (whose queries are bounded on both sides of the surface) a kept list
+/// holds the samples deeper than the skin too: a plate pressed 0.3 mm into a faceted
+/// sphere (six times the skin; facets ≈ 0.5 mm) and slid under it finds
+/// every sample a brute-force scan of all samples finds, with the same depths, at every
+/// pose.
+#[test]
+fn kept_lists_hold_samples_deeper_than_the_skin() {
+    let (pts, nb) = plate();
+    let radius = 20e-3;
+    let (sdf, target) = faceted_sphere(radius, 120);
+    let skin = 50e-6;
+    let kept = SampleSearch::new(&pts, skin, true).with_neighbours(nb);
+    let mut kc = SearchCache::default();
+    let mut deepest = 0.0f64;
+    for k in 0..120 {
+        let t = k as f64 / 119.0;
+        // pressing in to 0.3 mm at t = 0.5 while sliding 4 mm and tilting
+        let gap = -0.3e-3 + 0.5e-3 * (2.0 * t - 1.0).powi(2);
+        let r = exp_so3(&Vec3::new(0.01 * (5.0 * t).sin(), 0.2 * t, 0.01));
+        let rel = Pose {
+            r,
+            p: Vec3::new(4e-3 * t - 2e-3, -radius - gap, 1e-3 * t),
+        };
+        let mut hits = Vec::new();
+        kept.hits_into(
+            &mut kc,
+            &pts,
+            &target,
+            &Vec3::zeros(),
+            &rel,
+            &Mat3::identity(),
+            None,
+            -20e-6,
+            &mut hits,
+        );
+        let got: Vec<(u32, u64)> = hits.iter().map(|h| (h.idx, h.depth.to_bits())).collect();
+        // brute force: every sample, queried from scratch
+        let want: Vec<(u32, u64)> = pts
+            .iter()
+            .enumerate()
+            .filter_map(|(i, x)| {
+                let q = sdf.query(&rel.apply(x), 1e-3, None, true)?;
+                (-q.sd > -20e-6).then_some((i as u32, (-q.sd).to_bits()))
+            })
+            .collect();
+        let idx = |v: &[(u32, u64)]| v.iter().map(|h| h.0).collect::<Vec<_>>();
+        assert_eq!(idx(&got), idx(&want), "pose {k} (gap {gap:.2e} m)");
+        for (a, b) in got.iter().zip(&want) {
+            let (da, db) = (f64::from_bits(a.1), f64::from_bits(b.1));
+            // the walk and the hierarchy may settle on neighbouring faces of one edge
+            assert!(
+                (da - db).abs() < 1e-9,
+                "pose {k}, sample {}: {da} vs {db}",
+                a.0
+            );
+            deepest = deepest.max(da);
+        }
+    }
+    assert!(deepest > 0.25e-3, "{deepest}");
+}
+
+/// The clearance stays exact (to the walk's settling on one of an edge's faces) when the
+/// search keeps state: a hovering list or a far contact's cluster bounds, from a search
+/// at a nearby pose. A plate approaches a faceted sphere from 7 mm clear to 0.3 mm deep,
+/// sliding and tilting; at each pose the hits are searched, then the clearance is asked a
+/// little and well further along the path, against a brute-force minimum over all samples,
+/// for bounds above and below the answer. Fails if either shortcut trusts a bound it should
+/// not (checked by inflating the list's margin by 3 mm or halving the cluster bounds'
+/// motion allowance) or if a query's reach, which
+/// bounds the distance on both sides of the surface, hides a sample deeper than the best
+/// clearance found so far.
+#[test]
+fn clearance_with_a_kept_list_or_cluster_bounds_is_exact() {
+    let (pts, nb) = plate();
+    let radius = 20e-3;
+    let (sdf, target) = faceted_sphere(radius, 60);
+    let kept = SampleSearch::new(&pts, 50e-6, true).with_neighbours(nb);
+    let mut kc = SearchCache::default();
+    let pose = |t: f64| {
+        // (deeper, the walk's face is not always the nearest: its answer can be deeper by
+        // a fraction of a micrometre at 1 mm in)
+        let gap = 7e-3 - 7.3e-3 * t.min(1.0);
+        let r = exp_so3(&Vec3::new(
+            0.03 * (5.0 * t).sin(),
+            0.2 * t,
+            0.02 * (3.0 * t).cos(),
+        ));
+        Pose {
+            r,
+            p: Vec3::new(4e-3 * (2.0 * t).sin(), -radius - gap, 1e-3 * t),
+        }
+    };
+    let (mut far, mut hovering) = (0, 0);
+    for k in 0..120 {
+        let t = k as f64 / 119.0;
+        let mut hits = Vec::new();
+        kept.hits_into(
+            &mut kc,
+            &pts,
+            &target,
+            &Vec3::zeros(),
+            &pose(t),
+            &Mat3::identity(),
+            None,
+            -20e-6,
+            &mut hits,
+        );
+        // a little and well beyond the list's or the bounds' reach
+        for dt in [0.002, 0.03, 0.1, 0.3] {
+            let rel = pose(t + dt);
+            let exact = brute_clearance(&pts, &sdf, &rel);
+            // (distances beyond 5 mm are not resolved)
+            if exact > 4.95e-3 {
+                continue;
+            }
+            {
+                let c = &kc;
+                far += (c.candidates.is_empty() && !c.cluster_lb.is_empty()) as usize;
+                hovering += (!c.candidates.is_empty()) as usize;
+            }
+            for below in [
+                f64::INFINITY,
+                exact + 1e-4,
+                exact + 1e-6,
+                exact - 1e-6,
+                1e-4,
+                -1e-3,
+            ] {
+                let got = kept.clearance(&mut kc, &pts, &target, &Vec3::zeros(), &rel, below);
+                if exact < below {
+                    assert!(
+                        (got - exact).abs() < 1e-9,
+                        "pose {k} + {dt}, below {below}: {got} vs {exact}"
+                    );
+                } else {
+                    assert!(
+                        got >= below - 1e-9,
+                        "pose {k} + {dt}, below {below}: {got} (exact {exact})"
+                    );
+                }
+            }
+        }
+    }
+    assert!(far > 10 && hovering > 10, "far {far}, hovering {hovering}");
+}
+
+/// The clearance is exact when asked for anything above it and answers at least the bound
+/// when asked for less: a plate 1.5 mm under a faceted sphere, tilted, against a
+/// brute-force minimum over all samples.
+#[test]
+fn clearance_is_exact_below_the_bound_and_bounded_above_it() {
+    let (pts, _) = plate();
+    let radius = 20e-3;
+    let (sdf, target) = faceted_sphere(radius, 60);
+    let search = SampleSearch::new(&pts, 50e-6, true);
+    let mut sc = SearchCache::default();
+    let rel = Pose {
+        r: exp_so3(&Vec3::new(0.05, 0.1, -0.08)),
+        p: Vec3::new(1e-3, -radius - 1.5e-3, -2e-3),
+    };
+    let exact = brute_clearance(&pts, &sdf, &rel);
+    assert!(exact > 1.0e-3 && exact < 1.6e-3, "{exact}");
+    for below in [f64::INFINITY, 10e-3, exact + 1e-4] {
+        let got = search.clearance(&mut sc, &pts, &target, &Vec3::zeros(), &rel, below);
+        assert!(
+            (got - exact).abs() < 1e-12,
+            "below {below}: {got} vs {exact}"
+        );
+    }
+    for below in [exact - 1e-6, 0.5e-3, 0.0, -1e-3] {
+        let got = search.clearance(&mut sc, &pts, &target, &Vec3::zeros(), &rel, below);
+        assert!(got >= below, "below {below}: {got}");
+    }
+}
+
+/// A penetration deeper than the clusters' radius is found when only a small clearance is
+/// asked for: a query's reach bounds the distance on both sides of the surface, so a
+/// cluster centre 2 mm inside answers nothing to a query reaching its radius (1.4 mm) plus
+/// the bound, and must be measured again to the full reach. A plate 2 mm into a faceted
+/// sphere, against a brute-force minimum (to 2 µm: this deep, the walk's face is not
+/// always the nearest).
+#[test]
+fn clearance_sees_a_penetration_deeper_than_a_cluster() {
+    let (pts, _) = plate();
+    let radius = 20e-3;
+    let (sdf, target) = faceted_sphere(radius, 60);
+    let search = SampleSearch::new(&pts, 50e-6, true);
+    let mut sc = SearchCache::default();
+    let rel = Pose {
+        r: exp_so3(&Vec3::new(0.02, 0.1, -0.03)),
+        p: Vec3::new(0.5e-3, -radius + 2.0e-3, 1e-3),
+    };
+    let exact = brute_clearance(&pts, &sdf, &rel);
+    assert!(exact < -1.9e-3 && exact > -2.1e-3, "{exact}");
+    for below in [1e-4, 1e-6, 0.0, -1e-3] {
+        let got = search.clearance(&mut sc, &pts, &target, &Vec3::zeros(), &rel, below);
+        assert!(
+            (got - exact).abs() < 2e-6,
+            "below {below}: {got} vs {exact}"
+        );
+    }
+}
