@@ -4,7 +4,8 @@
 use anyhow::{anyhow, Result};
 use genu_core::model::{Model, Variation};
 use genu_core::record::Record;
-use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
+use genu_core::scenario::passive_flexion::{FlexionOptions, Solver};
+use genu_core::scenario::variations::{Sweep, SweepObserver};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -94,50 +95,38 @@ fn ymax(curves: &[Curve]) -> f64 {
     (m * 1.15 / 10.0).ceil().max(1.0) * 10.0
 }
 
+/// Every configuration's quasi-static flexion, through the one sweep (a dot per finished
+/// configuration on stderr).
 fn run_all(
     model_text: &str,
     name: &str,
     base: &Path,
     configs: &[Variation],
 ) -> Result<Vec<Record>> {
-    let results: Vec<std::sync::Mutex<Option<std::result::Result<Record, String>>>> =
-        configs.iter().map(|_| Default::default()).collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1);
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                if i >= configs.len() {
-                    break;
-                }
-                let r = Model::from_str_with(model_text, name, base, &configs[i])
-                    .and_then(|m| {
-                        passive_flexion::run(
-                            &m,
-                            &FlexionOptions::from_model(&m, Solver::QuasiStatic),
-                        )
-                    })
-                    .map_err(|e| e.to_string());
-                if let Ok(mut g) = results[i].lock() {
-                    *g = Some(r);
-                }
-                eprint!(".");
-            });
+    struct Dots;
+    impl SweepObserver for Dots {
+        fn finished(&self, _done: usize, _total: usize) {
+            eprint!(".");
         }
-    });
+    }
+    let probe = Model::from_str(model_text, name, base)?;
+    let sweep = Sweep {
+        text: model_text,
+        name,
+        base,
+        configurations: configs,
+        first: FlexionOptions::from_model(&probe, Solver::QuasiStatic),
+        standin: None,
+        threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let outcomes = sweep.run(&Dots);
     eprintln!();
-    results
+    outcomes
         .into_iter()
-        .zip(configs)
-        .map(|(m, c)| {
-            m.into_inner()
-                .ok()
-                .flatten()
-                .unwrap_or_else(|| Err("not run".into()))
-                .map_err(|e| anyhow!("variation {c:?}: {e}"))
+        .map(|o| {
+            o.flexion
+                .and_then(|f| f.into_record())
+                .map_err(|e| anyhow!("variation {:?}: {e}", o.variation))
         })
         .collect()
 }
@@ -172,6 +161,19 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
     let base_rec = &recs[0];
     let caption = format!("genu {} · {}", env!("CARGO_PKG_VERSION"), name);
 
+    balanced_figures(base_rec, &caption, out)?;
+    family_figures(&recs, &caption, out, &steps, &steps_t)?;
+    let csv = key_numbers(&configs, &recs);
+    crate::output::write_atomic(&out.join("validation_numbers.csv"), csv.as_bytes())?;
+    eprintln!(
+        "wrote the figures and validation_numbers.csv to {}",
+        out.display()
+    );
+    Ok(())
+}
+
+/// Figs. 29 and 30: the balanced knee's bundle and compartment forces.
+fn balanced_figures(base_rec: &Record, caption: &str, out: &Path) -> Result<()> {
     // Fig. 29: balanced bundle forces
     let curves: Vec<Curve> = BUNDLES
         .iter()
@@ -222,26 +224,38 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
         )?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
+    Ok(())
+}
+
+/// Figs. 31–34: each family of variations' bundle forces, and their compartment forces
+/// (`recs` in the order of [`validation_figures`]'s configurations).
+fn family_figures(
+    recs: &[Record],
+    caption: &str,
+    out: &Path,
+    steps: &[f64],
+    steps_t: &[f64],
+) -> Result<()> {
     // Figs. 31–33: each family's bundle forces
     let families: [(&str, &str, &[f64], usize, &str); 3] = [
         (
             "fig31_varus_ligaments.png",
             "varus (+) / valgus (−) tilt",
-            &steps,
+            steps,
             1,
             "°",
         ),
         (
             "fig32_slope_ligaments.png",
             "posterior (+) / anterior (−) slope",
-            &steps,
+            steps,
             6,
             "°",
         ),
         (
             "fig33_thickness_ligaments.png",
             "insert thickness change",
-            &steps_t,
+            steps_t,
             11,
             " mm",
         ),
@@ -294,9 +308,9 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
         .map_err(|e| anyhow!("{e}"))?;
         let cells = body.split_evenly((3, 2));
         let rows: [(&str, &[f64], usize, &str); 3] = [
-            ("tilt", &steps, 1, "°"),
-            ("slope", &steps, 6, "°"),
-            ("thickness", &steps_t, 11, " mm"),
+            ("tilt", steps, 1, "°"),
+            ("slope", steps, 6, "°"),
+            ("thickness", steps_t, 11, " mm"),
         ];
         let mut k = 0;
         for (what, values, first, unit) in rows {
@@ -324,13 +338,17 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
         }
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
-    // key numbers
+    Ok(())
+}
+
+/// The figures' key numbers per configuration, as CSV.
+fn key_numbers(configs: &[Variation], recs: &[Record]) -> String {
     let mut csv = String::from("configuration,varus_deg,slope_deg,thickness_mm,total_at_5deg_N,medial_at_5deg_N,lateral_at_5deg_N,max_total_N,max_ml_difference_N,max_ml_difference_at_deg");
     for b in BUNDLES {
         csv.push_str(&format!(",{b}_max_N,{b}_max_at_deg"));
     }
     csv.push('\n');
-    for (c, r) in configs.iter().zip(&recs) {
+    for (c, r) in configs.iter().zip(recs) {
         let flex = r.values("flexion_deg").unwrap_or_default();
         let drv = r.values("driver_deg").unwrap_or_default();
         let m = r.values("medial_contact_N").unwrap_or_default();
@@ -375,10 +393,5 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
         }
         csv.push('\n');
     }
-    crate::output::write_atomic(&out.join("validation_numbers.csv"), csv.as_bytes())?;
-    eprintln!(
-        "wrote the figures and validation_numbers.csv to {}",
-        out.display()
-    );
-    Ok(())
+    csv
 }

@@ -355,12 +355,10 @@ fn bundle_names(source: &Source) -> Vec<String> {
         .unwrap_or_default()
 }
 
-impl eframe::App for GenuApp {
-    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
-        visuals.panel_fill.to_normalized_gamma_f32()
-    }
-
-    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+impl GenuApp {
+    /// The frame's start: the software renderer's tessellation (once), the bench's frame,
+    /// and a finished run's result (waited for a little in the frame that lets a control go).
+    fn begin_frame(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         if !self.feathering_checked {
             // a software rasterizer pays per triangle: without the anti-aliasing feather
             // strips a frame has far fewer
@@ -392,7 +390,11 @@ impl eframe::App for GenuApp {
                 self.receive(o, newest);
             }
         }
-        let status = match (&self.backend, self.waiting) {
+    }
+
+    /// The status row's text: how far a long run has come (redrawn as it goes).
+    fn status(&self, ui: &egui::Ui) -> String {
+        match (&self.backend, self.waiting) {
             (_, false) => String::new(),
             (Backend::Thread(r), true) => {
                 // a long run (the dynamic solver standing in takes up to seconds) says how far
@@ -405,38 +407,19 @@ impl eframe::App for GenuApp {
                 status_text(p)
             }
             (Backend::Inline, true) => status_text(None),
-        };
-        let mut command = None;
-        // In a window the clear colour is the panels' background, so they draw no fill of
-        // their own (a full-window layer less for a software rasterizer: ≈ 40 % of a frame on
-        // llvmpipe); offscreen (inline) the target is cleared transparent, so they do.
-        let style = ui.style().clone();
-        let (side, central) = if matches!(self.backend, Backend::Inline) {
-            (
-                egui::Frame::side_top_panel(&style),
-                egui::Frame::central_panel(&style),
-            )
-        } else {
-            (
-                egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT),
-                egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT),
-            )
-        };
-        egui::Panel::left("controls")
-            .resizable(false)
-            .exact_size(340.0)
-            .frame(side)
-            .show(ui, |ui| {
-                command = self.controls.ui(ui, &status);
-                ui.separator();
-                self.view_ui(ui, frame);
-            });
+        }
+    }
+
+    /// Applies the controls' `command` and the bench's hand: a control changed in this frame
+    /// has its run asked for now, before the plots are built, and a quick one waited for, so
+    /// that this frame draws its result (`held`: a pointer is down). Returns whether the
+    /// bench is dragging.
+    fn apply(&mut self, ui: &egui::Ui, command: Option<Command>, held: bool) -> bool {
         // a control changed in this frame (by the user, or by the bench's hand): its run is
         // asked for now, before the plots are built, and a quick one waited for, so that this
         // frame draws its result
-        let held = ui.input(|i| i.pointer.any_down());
         let mut asked = false;
-        if let Some(Command::Simulate(req)) = command.take() {
+        if let Some(Command::Simulate(req)) = command {
             self.submit(req, !held);
             asked = true;
         }
@@ -466,6 +449,45 @@ impl eframe::App for GenuApp {
                 b.set_value_shown(shown);
             }
         }
+        bench_dragging
+    }
+}
+
+impl eframe::App for GenuApp {
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        self.begin_frame(ui, frame);
+        let status = self.status(ui);
+        let mut command = None;
+        // In a window the clear colour is the panels' background, so they draw no fill of
+        // their own (a full-window layer less for a software rasterizer); offscreen (inline)
+        // the target is cleared transparent, so they do.
+        let style = ui.style().clone();
+        let (side, central) = if matches!(self.backend, Backend::Inline) {
+            (
+                egui::Frame::side_top_panel(&style),
+                egui::Frame::central_panel(&style),
+            )
+        } else {
+            (
+                egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT),
+                egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT),
+            )
+        };
+        egui::Panel::left("controls")
+            .resizable(false)
+            .exact_size(340.0)
+            .frame(side)
+            .show(ui, |ui| {
+                command = self.controls.ui(ui, &status);
+                ui.separator();
+                self.view_ui(ui, frame);
+            });
+        let held = ui.input(|i| i.pointer.any_down());
+        let bench_dragging = self.apply(ui, command.take(), held);
         let configuration = self
             .current
             .as_ref()

@@ -306,34 +306,7 @@ impl Integrator {
                     .map(|b| format!("body '{}'", b.name));
                 return Ok(None);
             }
-            let mut a = DMatrix::zeros(n + m, n + m);
-            for (b, s) in sys.bodies.iter().zip(&trial) {
-                if let Some(o) = b.dof {
-                    let iw = s.pose.r * b.inertia_kg_m2 * s.pose.r.transpose();
-                    for k in 0..3 {
-                        a[(o + k, o + k)] += a0 * a0 * b.mass_kg;
-                        for l in 0..3 {
-                            a[(o + 3 + k, o + 3 + l)] += a0 * a0 * iw[(k, l)];
-                        }
-                    }
-                }
-            }
-            {
-                let mut top = a.view_mut((0, 0), (n, n));
-                top -= &self.loads.k;
-                top -= &self.loads.d * a0;
-            }
-            // constraint rows scaled by s (λ = s λ') to balance the a₀² M block
-            let s = a0 * a0 * mass_scale;
-            if m > 0 {
-                a.view_mut((0, n), (n, m)).copy_from(&(-gj.transpose() * s));
-                a.view_mut((n, 0), (m, n)).copy_from(&(&gj * s));
-            }
-            let mut rhs = DVector::zeros(n + m);
-            rhs.rows_mut(0, n).copy_from(&(-&r));
-            if m > 0 {
-                rhs.rows_mut(n, m).copy_from(&(-&g * s));
-            }
+            let (a, rhs, s) = self.newton_system(sys, &trial, a0, mass_scale, (&r, &g, &gj));
             let Some(sol) = a.lu().solve(&rhs) else {
                 return Ok(None);
             };
@@ -346,16 +319,7 @@ impl Integrator {
             // error left after it, estimated from the contraction rate θ = ‖dd_k‖/‖dd_{k−1}‖
             // as θ/(1 − θ)·‖dd_k‖ (Hairer & Wanner, IV.8), or the correction itself is below
             // `NEWTON_TOL` of the tolerance
-            let size = sys
-                .bodies
-                .iter()
-                .filter_map(|b| b.dof)
-                .fold(0.0f64, |acc, o| {
-                    (0..3).fold(acc, |a, k| {
-                        a.max(dd[o + k].abs() / self.options.atol_m)
-                            .max(dd[o + 3 + k].abs() / self.options.atol_rad)
-                    })
-                });
+            let size = self.correction_size(sys, &dd);
             let left = match last_size {
                 Some(prev) if size < prev => size * size / (prev - size),
                 _ => size,
@@ -372,7 +336,79 @@ impl Integrator {
         if !converged {
             return Ok(None);
         }
-        // local error estimate
+        let err = self.error_estimate(sys, &delta, &pred);
+        if err > 1.0 {
+            return Ok(None);
+        }
+        // the loads stay the last iterate's (the update after it is within the Newton
+        // tolerance): `advance_to` evaluates the state it stops at
+        self.prev = Some((std::mem::replace(&mut self.states, trial), h));
+        self.lambda = lambda;
+        self.t = t1;
+        Ok(Some(err))
+    }
+
+    /// Newton's linear system at `trial`: the iteration matrix [a₀² M − K − a₀ D, −s Gᵀ;
+    /// s G, 0] and the right-hand side (−r, −s g), with the constraint rows scaled by
+    /// s = a₀² max(m) (λ = s λ') to balance the a₀² M block; the last argument: the residual
+    /// r, the constraints g and their Jacobian G. Returns the matrix, the right-hand side and s.
+    fn newton_system(
+        &self,
+        sys: &System,
+        trial: &[BodyState],
+        a0: f64,
+        mass_scale: f64,
+        (r, g, gj): (&DVector<f64>, &DVector<f64>, &DMatrix<f64>),
+    ) -> (DMatrix<f64>, DVector<f64>, f64) {
+        let (n, m) = (sys.ndof, g.len());
+        let mut a = DMatrix::zeros(n + m, n + m);
+        for (b, s) in sys.bodies.iter().zip(trial) {
+            if let Some(o) = b.dof {
+                let iw = s.pose.r * b.inertia_kg_m2 * s.pose.r.transpose();
+                for k in 0..3 {
+                    a[(o + k, o + k)] += a0 * a0 * b.mass_kg;
+                    for l in 0..3 {
+                        a[(o + 3 + k, o + 3 + l)] += a0 * a0 * iw[(k, l)];
+                    }
+                }
+            }
+        }
+        {
+            let mut top = a.view_mut((0, 0), (n, n));
+            top -= &self.loads.k;
+            top -= &self.loads.d * a0;
+        }
+        // constraint rows scaled by s (λ = s λ') to balance the a₀² M block
+        let s = a0 * a0 * mass_scale;
+        if m > 0 {
+            a.view_mut((0, n), (n, m)).copy_from(&(-gj.transpose() * s));
+            a.view_mut((n, 0), (m, n)).copy_from(&(gj * s));
+        }
+        let mut rhs = DVector::zeros(n + m);
+        rhs.rows_mut(0, n).copy_from(&(-r));
+        if m > 0 {
+            rhs.rows_mut(n, m).copy_from(&(-g * s));
+        }
+        (a, rhs, s)
+    }
+
+    /// A Newton correction's size in units of the step tolerances (its largest translation
+    /// over `atol_m`, rotation over `atol_rad`).
+    fn correction_size(&self, sys: &System, dd: &DVector<f64>) -> f64 {
+        sys.bodies
+            .iter()
+            .filter_map(|b| b.dof)
+            .fold(0.0f64, |acc, o| {
+                (0..3).fold(acc, |a, k| {
+                    a.max(dd[o + k].abs() / self.options.atol_m)
+                        .max(dd[o + 3 + k].abs() / self.options.atol_rad)
+                })
+            })
+    }
+
+    /// The local error estimate: the corrector's distance from the predictor, a third of it,
+    /// in units of the step tolerances.
+    fn error_estimate(&self, sys: &System, delta: &DVector<f64>, pred: &DVector<f64>) -> f64 {
         let mut err: f64 = 0.0;
         for b in &sys.bodies {
             if let Some(o) = b.dof {
@@ -384,15 +420,7 @@ impl Integrator {
                 }
             }
         }
-        if err > 1.0 {
-            return Ok(None);
-        }
-        // the loads stay the last iterate's (the update after it is within the Newton
-        // tolerance): `advance_to` evaluates the state it stops at
-        self.prev = Some((std::mem::replace(&mut self.states, trial), h));
-        self.lambda = lambda;
-        self.t = t1;
-        Ok(Some(err))
+        err
     }
 
     /// Kinetic energy of the free bodies (J).

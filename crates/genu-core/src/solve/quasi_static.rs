@@ -92,6 +92,15 @@ impl Default for StaticOptions {
     }
 }
 
+/// A line search's direction: the Newton step, the merit where it starts, and whether its
+/// trials are evaluated with their Jacobian (near the solution a full Newton step converges,
+/// and its Jacobian, about a sixth of an evaluation, is wanted only if it does not).
+struct Direction<'a> {
+    delta: &'a DVector<f64>,
+    phi: f64,
+    jacobian: bool,
+}
+
 /// The previous converged state of a path and the time step to it, for velocity-dependent
 /// forces.
 pub struct Previous<'a> {
@@ -169,28 +178,11 @@ impl StaticSolver {
         scenario: &str,
         at: &str,
     ) -> Result<StaticReport> {
-        if !sys.constraints.is_empty() {
-            return Err(Error::InvalidParameter {
-                name: "constraints".into(),
-                message: "the quasi-static solver handles free and prescribed bodies; use the dynamic solver for constrained systems".into(),
-            });
-        }
         let o = self.options;
-        let n = sys.ndof;
         let mut report = StaticReport::default();
         let inv_dt = prev.as_ref().map(|p| 1.0 / p.dt).unwrap_or(0.0);
         let mut mu = 0.0;
-        Self::with_velocity(sys, states, &prev);
-        self.loads.want_jacobian = true;
-        sys.evaluate(
-            &mut self.workspace,
-            states,
-            o.eval_options(),
-            &mut self.loads,
-            &mut self.outputs,
-        );
-        report.evaluations += 1;
-        sys.check_finite(scenario, at, states, &self.outputs)?;
+        self.begin(sys, states, &prev, (scenario, at), &mut report)?;
         // whether `outputs` belong to `states` (a rejected trial overwrites them)
         let mut fresh = true;
         let mut phi = self.merit(sys, &self.loads.q);
@@ -253,64 +245,17 @@ impl StaticSolver {
                 fresh = true;
                 phi = self.merit(sys, &self.loads.q);
             }
-            // A = −(K + D/Δt) + μ S
-            let mut a: DMatrix<f64> = -(&self.loads.k + &self.loads.d * inv_dt);
-            let diag_scale = (0..n).map(|i| a[(i, i)].abs()).fold(0.0, f64::max).max(1.0);
-            if mu > 0.0 {
-                for i in 0..n {
-                    a[(i, i)] += mu * diag_scale;
-                }
-            }
-            let step = a.lu().solve(&self.loads.q);
-            let Some(mut delta) = step.filter(|d| d.iter().all(|x| x.is_finite())) else {
+            let Some((delta, capped)) = self.newton_step(sys, inv_dt, mu, reach) else {
                 mu = if mu == 0.0 { 1e-8 } else { mu * 10.0 };
                 continue;
             };
-            // cap the step
-            let mut scale: f64 = 1.0;
-            for b in &sys.bodies {
-                if let Some(off) = b.dof {
-                    let t = (0..3).map(|k| delta[off + k].powi(2)).sum::<f64>().sqrt();
-                    let r = (0..3)
-                        .map(|k| delta[off + 3 + k].powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    scale = scale
-                        .min(reach * o.max_step_m / t.max(1e-300))
-                        .min(reach * o.max_step_rad / r.max(1e-300));
-                }
-            }
-            let capped = scale < 1.0;
-            delta *= scale.min(1.0);
-            // backtracking line search on the merit
-            let mut alpha = 1.0;
-            let mut accepted = false;
-            for _ in 0..12 {
-                let mut trial = sys.moved(states, &(alpha * &delta));
-                Self::with_velocity(sys, &mut trial, &prev);
-                // near the solution a full Newton step converges (quadratically): its trial
-                // is evaluated without the Jacobian (≈ 16 % of an evaluation), which is only
-                // wanted if it does not
-                self.trial.want_jacobian = capped || rf > LAZY_FORCE_N || rt > LAZY_TORQUE_NM;
-                sys.evaluate(
-                    &mut self.workspace,
-                    &trial,
-                    o.eval_options(),
-                    &mut self.trial,
-                    &mut self.outputs,
-                );
-                report.evaluations += 1;
-                fresh = false;
-                let phi_t = self.merit(sys, &self.trial.q);
-                if phi_t.is_finite() && phi_t <= phi * (1.0 - 1e-4 * alpha) {
-                    *states = trial;
-                    std::mem::swap(&mut self.loads, &mut self.trial);
-                    fresh = true;
-                    accepted = true;
-                    break;
-                }
-                alpha *= 0.5;
-            }
+            let direction = Direction {
+                delta: &delta,
+                phi,
+                jacobian: capped || rf > LAZY_FORCE_N || rt > LAZY_TORQUE_NM,
+            };
+            let (alpha, accepted) = self.line_search(sys, states, &prev, direction, &mut report);
+            fresh = accepted;
             let settled = {
                 let d = &delta * alpha;
                 sys.bodies.iter().filter_map(|b| b.dof).all(|off| {
@@ -373,6 +318,51 @@ impl StaticSolver {
                 return Ok(report);
             }
         }
+        self.give_up(sys, states, fresh, report, (scenario, at))
+    }
+
+    /// Starts a solve: refuses constrained systems, sets the path's velocities and evaluates
+    /// `states` with the Jacobian.
+    fn begin(
+        &mut self,
+        sys: &System,
+        states: &mut [BodyState],
+        prev: &Option<Previous>,
+        (scenario, at): (&str, &str),
+        report: &mut StaticReport,
+    ) -> Result<()> {
+        if !sys.constraints.is_empty() {
+            return Err(Error::InvalidParameter {
+                name: "constraints".into(),
+                message: "the quasi-static solver handles free and prescribed bodies; use the dynamic solver for constrained systems".into(),
+            });
+        }
+        let o = self.options;
+        Self::with_velocity(sys, states, prev);
+        self.loads.want_jacobian = true;
+        sys.evaluate(
+            &mut self.workspace,
+            states,
+            o.eval_options(),
+            &mut self.loads,
+            &mut self.outputs,
+        );
+        report.evaluations += 1;
+        sys.check_finite(scenario, at, states, &self.outputs)?;
+        Ok(())
+    }
+
+    /// Ends a solve that ran out of iterations: accepted if the residual is within the
+    /// acceptance bounds, else the error naming the scenario, the angle and the residual.
+    fn give_up(
+        &mut self,
+        sys: &System,
+        states: &[BodyState],
+        fresh: bool,
+        mut report: StaticReport,
+        (scenario, at): (&str, &str),
+    ) -> Result<StaticReport> {
+        let o = self.options;
         let (rf, rt) = residual_norms(sys, &self.loads.q);
         if rf < o.accept_force_n
             && rt < o.accept_torque_nm
@@ -394,6 +384,88 @@ impl StaticSolver {
             iterations: report.iterations,
             detail: format!("largest force {rf:.3e} N, largest torque {rt:.3e} N·m"),
         })
+    }
+
+    /// The Newton step Δ solving (−(K + D/Δt) + μ S) Δ = Q, S the diagonal's largest entry (at
+    /// least 1), capped per body to `reach` times the step caps; whether it was capped. `None`
+    /// where the solve fails or is not finite.
+    fn newton_step(
+        &self,
+        sys: &System,
+        inv_dt: f64,
+        mu: f64,
+        reach: f64,
+    ) -> Option<(DVector<f64>, bool)> {
+        let o = self.options;
+        let n = sys.ndof;
+        // A = −(K + D/Δt) + μ S
+        let mut a: DMatrix<f64> = -(&self.loads.k + &self.loads.d * inv_dt);
+        let diag_scale = (0..n).map(|i| a[(i, i)].abs()).fold(0.0, f64::max).max(1.0);
+        if mu > 0.0 {
+            for i in 0..n {
+                a[(i, i)] += mu * diag_scale;
+            }
+        }
+        let step = a.lu().solve(&self.loads.q);
+        let mut delta = step.filter(|d| d.iter().all(|x| x.is_finite()))?;
+        // cap the step
+        let mut scale: f64 = 1.0;
+        for b in &sys.bodies {
+            if let Some(off) = b.dof {
+                let t = (0..3).map(|k| delta[off + k].powi(2)).sum::<f64>().sqrt();
+                let r = (0..3)
+                    .map(|k| delta[off + 3 + k].powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                scale = scale
+                    .min(reach * o.max_step_m / t.max(1e-300))
+                    .min(reach * o.max_step_rad / r.max(1e-300));
+            }
+        }
+        let capped = scale < 1.0;
+        delta *= scale.min(1.0);
+        Some((delta, capped))
+    }
+
+    /// Backtracking line search on the merit from `states` along `dir`: up to 12 halvings
+    /// until the merit falls by the Armijo fraction; an accepted trial becomes `states` with
+    /// its loads. Returns the step length and whether a trial was accepted.
+    fn line_search(
+        &mut self,
+        sys: &System,
+        states: &mut Vec<BodyState>,
+        prev: &Option<Previous>,
+        dir: Direction,
+        report: &mut StaticReport,
+    ) -> (f64, bool) {
+        let o = self.options;
+        let Direction {
+            delta,
+            phi,
+            jacobian,
+        } = dir;
+        let mut alpha = 1.0;
+        for _ in 0..12 {
+            let mut trial = sys.moved(states, &(alpha * delta));
+            Self::with_velocity(sys, &mut trial, prev);
+            self.trial.want_jacobian = jacobian;
+            sys.evaluate(
+                &mut self.workspace,
+                &trial,
+                o.eval_options(),
+                &mut self.trial,
+                &mut self.outputs,
+            );
+            report.evaluations += 1;
+            let phi_t = self.merit(sys, &self.trial.q);
+            if phi_t.is_finite() && phi_t <= phi * (1.0 - 1e-4 * alpha) {
+                *states = trial;
+                std::mem::swap(&mut self.loads, &mut self.trial);
+                return (alpha, true);
+            }
+            alpha *= 0.5;
+        }
+        (alpha, false)
     }
 
     /// Ends a solve at `states`: re-evaluates there unless `fresh` (a rejected trial left its

@@ -125,41 +125,7 @@ impl MeshSdf {
         };
         let sign = if diff.dot(&pseudo) >= 0.0 { 1.0 } else { -1.0 };
         if let Feature::Face = feature {
-            let n = self.face_normals[fi];
-            let d_flat = n.dot(&diff);
-            if !smooth {
-                return SdQuery {
-                    sd: d_flat,
-                    normal: n,
-                    hessian: Mat3::zeros(),
-                    closest,
-                    flat: d_flat,
-                    face,
-                    feature,
-                };
-            }
-            let v = self.mesh.tri(fi);
-            let g = &self.bary_grads[fi];
-            let cn = &self.corner_normals[fi];
-            let mut d_tan = 0.0;
-            let mut grad = n;
-            for k in 0..3 {
-                let bk = g[k].dot(&(closest - v[(k + 1) % 3])); // barycentric of the projection
-                let hk = (p - v[k]).dot(&cn[k]);
-                d_tan += bk * hk;
-                grad += bk * cn[k] + hk * g[k];
-            }
-            // the gradient itself (unit to within the mesh's discretisation), so that forces
-            // along it derive exactly from the distance
-            return SdQuery {
-                sd: 0.5 * (d_flat + d_tan),
-                normal: 0.5 * grad,
-                hessian: self.face_hessians[fi],
-                closest,
-                flat: d_flat,
-                face,
-                feature,
-            };
+            return self.face_query(p, face, closest, smooth);
         }
         if dist < 1e-15 {
             return SdQuery {
@@ -209,8 +175,78 @@ impl MeshSdf {
         }
         // the faces' formula continued (module doc): h_k = (p − v_k)·n_k at the feature's
         // corners, weighted as the closest point lies
+        let exact = (sign * dist, sign * u, sign * hess);
+        let (d_tan, g_tan, h_tan) = self.tangent_terms(p, fi, closest, feature, exact);
+        SdQuery {
+            sd: 0.5 * (sign * dist + d_tan),
+            normal: 0.5 * (sign * u + g_tan),
+            hessian: 0.5 * (sign * hess + h_tan),
+            closest,
+            flat: sign * dist,
+            face,
+            feature,
+        }
+    }
+
+    /// A face-interior query: the flat distance, or the smooth one ½ (d_flat + d_tan) with its
+    /// gradient and the face's constant Hessian (module doc of [`super`]).
+    fn face_query(&self, p: &Vec3, face: u32, closest: Vec3, smooth: bool) -> SdQuery {
+        let fi = face as usize;
+        let diff = p - closest;
+        let feature = Feature::Face;
+        let n = self.face_normals[fi];
+        let d_flat = n.dot(&diff);
+        if !smooth {
+            return SdQuery {
+                sd: d_flat,
+                normal: n,
+                hessian: Mat3::zeros(),
+                closest,
+                flat: d_flat,
+                face,
+                feature,
+            };
+        }
+        let v = self.mesh.tri(fi);
+        let g = &self.bary_grads[fi];
         let cn = &self.corner_normals[fi];
-        let (d_tan, g_tan, h_tan) = match feature {
+        let mut d_tan = 0.0;
+        let mut grad = n;
+        for k in 0..3 {
+            let bk = g[k].dot(&(closest - v[(k + 1) % 3])); // barycentric of the projection
+            let hk = (p - v[k]).dot(&cn[k]);
+            d_tan += bk * hk;
+            grad += bk * cn[k] + hk * g[k];
+        }
+        // the gradient itself (unit to within the mesh's discretisation), so that forces
+        // along it derive exactly from the distance
+        SdQuery {
+            sd: 0.5 * (d_flat + d_tan),
+            normal: 0.5 * grad,
+            hessian: self.face_hessians[fi],
+            closest,
+            flat: d_flat,
+            face,
+            feature,
+        }
+    }
+
+    /// The tangent-plane terms (h, its gradient, its Hessian) at an edge or vertex feature
+    /// where a smooth vertex meets: h_k = (p − v_k)·n_k at the feature's corners, weighted as
+    /// the closest point lies; a corner that is not smooth takes the `exact` distance (with
+    /// its gradient and Hessian) there.
+    fn tangent_terms(
+        &self,
+        p: &Vec3,
+        fi: usize,
+        closest: Vec3,
+        feature: Feature,
+        (exact, exact_grad, exact_hess): (f64, Vec3, Mat3),
+    ) -> (f64, Vec3, Mat3) {
+        let f = self.mesh.faces[fi];
+        let vertex = |k: usize| f[k] as usize;
+        let cn = &self.corner_normals[fi];
+        match feature {
             Feature::Edge(k) => {
                 let (a, b) = (k as usize, (k as usize + 1) % 3);
                 let (va, vb) = (self.mesh.vertices[vertex(a)], self.mesh.vertices[vertex(b)]);
@@ -232,7 +268,7 @@ impl MeshSdf {
                         if self.smooth_vertex[vertex(c)] {
                             ((p - v).dot(&cn[c]), cn[c], Mat3::zeros())
                         } else {
-                            (sign * dist, sign * u, sign * hess)
+                            (exact, exact_grad, exact_hess)
                         }
                     };
                     let ((ha, ga, hha), (hb, gb, hhb)) = (end(a, &va), end(b, &vb));
@@ -253,15 +289,6 @@ impl MeshSdf {
                 )
             }
             Feature::Face => unreachable!("faces return above"),
-        };
-        SdQuery {
-            sd: 0.5 * (sign * dist + d_tan),
-            normal: 0.5 * (sign * u + g_tan),
-            hessian: 0.5 * (sign * hess + h_tan),
-            closest,
-            flat: sign * dist,
-            face,
-            feature,
         }
     }
 }
