@@ -7,6 +7,7 @@
 //!
 //! `cargo run --release -p genu-core --example realcad -- --m femoral.stl insert.stl`
 use genu_core::force::contact_hertz::{HertzContact, HertzParams};
+use genu_core::force::ContactPair;
 use genu_core::geometry::height_grid::HeightGrid;
 use genu_core::geometry::mesh::{MeshUnit, TriMesh};
 use genu_core::geometry::query::MeshSdf;
@@ -117,11 +118,13 @@ fn main() {
             t.elapsed()
         );
         let c = HertzContact::new(
-            label.into(),
-            1,
+            ContactPair {
+                name: label.into(),
+                body_a: 1,
+                body_b: 0,
+            },
             grid,
             None,
-            0,
             Target::Mesh(sdf.clone()),
             Vec3::zeros(),
             params,

@@ -7,6 +7,7 @@
 mod common;
 use common::{free, grid};
 use genu_core::force::contact_ef::{foundation_modulus, FoundationContact};
+use genu_core::force::ContactPair;
 use genu_core::geometry::target::Target;
 use genu_core::math::{Mat3, Vec3};
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, System};
@@ -20,12 +21,14 @@ fn run(spacing: f64, offset: Vec3) -> (f64, f64, f64) {
     let centres = grid(n, spacing, offset);
     let areas = vec![spacing * spacing; centres.len()];
     let c = FoundationContact::new(
-        "ef".into(),
-        0,
+        ContactPair {
+            name: "ef".into(),
+            body_a: 0,
+            body_b: 1,
+        },
         centres,
         areas,
         k,
-        1,
         Target::Sphere {
             centre: Vec3::zeros(),
             radius: r,

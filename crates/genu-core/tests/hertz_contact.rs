@@ -14,6 +14,7 @@ mod common;
 use common::free;
 use genu_core::force::contact_hertz::{HertzContact, HertzParams};
 use genu_core::force::gravity::Gravity;
+use genu_core::force::ContactPair;
 use genu_core::geometry::height_grid::HeightGrid;
 use genu_core::geometry::target::Target;
 use genu_core::math::{Mat3, Vec3};
@@ -43,21 +44,24 @@ fn plane_sphere(spacing: f64, offset: Vec3, radius: f64) -> System {
         dof: None,
     };
     let grid = HeightGrid::from_fn(
-        Vec3::new(-6e-3, 0.0, 6e-3) + offset,
-        Vec3::x(),
-        -Vec3::z(),
-        Vec3::y(),
-        n,
-        n,
+        (
+            Vec3::new(-6e-3, 0.0, 6e-3) + offset,
+            Vec3::x(),
+            -Vec3::z(),
+            Vec3::y(),
+        ),
+        (n, n),
         spacing,
         |_, _| 0.0,
     );
     let c = HertzContact::new(
-        "c".into(),
-        0,
+        ContactPair {
+            name: "c".into(),
+            body_a: 0,
+            body_b: 1,
+        },
         grid,
         None,
-        1,
         Target::Sphere {
             centre: Vec3::zeros(),
             radius,

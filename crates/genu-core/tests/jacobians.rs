@@ -8,6 +8,7 @@ use genu_core::force::contact_ef::FoundationContact;
 use genu_core::force::contact_hertz::{HertzContact, HertzParams};
 use genu_core::force::friction::Friction;
 use genu_core::force::ligament::Ligament;
+use genu_core::force::ContactPair;
 use genu_core::force::{Attachment, ForceElement};
 use genu_core::geometry::height_grid::HeightGrid;
 use genu_core::geometry::primitives::ellipsoid_mesh;
@@ -186,7 +187,7 @@ proptest! {
     fn hertz_contact_on_sphere_and_mesh(dx in -2e-3..2e-3f64, dz in -2e-3..2e-3f64, depth in 2e-5..2e-4f64, ra in v3(0.03), vel in prop::array::uniform4(v3(0.01)), mesh in any::<bool>(), fixed_target in any::<bool>()) {
         // a 1 mm height grid on body A (a shallow dish y = ρ²/2R_i, R_i = 60 mm, so that the
         // interpolated depth is not quadratic), sphere of radius 20 mm on body B
-        let samples = HeightGrid::from_fn(Vec3::new(-10e-3, 0.0, 10e-3), Vec3::x(), -Vec3::z(), Vec3::y(), 21, 21, 1e-3, |a, b| {
+        let samples = HeightGrid::from_fn((Vec3::new(-10e-3, 0.0, 10e-3), Vec3::x(), -Vec3::z(), Vec3::y()), (21, 21), 1e-3, |a, b| {
             let (x, z) = (a - 10e-3, b - 10e-3);
             (x * x + z * z) / (2.0 * 0.06)
         });
@@ -200,7 +201,7 @@ proptest! {
         };
         let params = HertzParams { k: 72800.0 * 1000f64.powf(2.5), e: 2.5, c_max: 966e3, d_max: 1e-5 };
         let fr = Friction { mu_static: 0.03, mu_dynamic: 0.01, v_static: 1e-3, v_dynamic: 1e-2 };
-        let c = HertzContact::new("c".into(), 0, samples, None, 1, target, Vec3::zeros(), params, Some(fr));
+        let c = HertzContact::new(ContactPair { name: "c".into(), body_a: 0, body_b: 1 }, samples, None, target, Vec3::zeros(), params, Some(fr));
         // the target free, or fixed (the TKA's femur: the nodes' loads are summed first)
         let condyle = if fixed_target { Body { motion: Motion::Fixed, ..body("condyle") } } else { body("condyle") };
         let sys = System::new(vec![body("insert"), condyle], vec![Box::new(c)], vec![]);
@@ -228,7 +229,7 @@ proptest! {
         } else {
             (Target::Sphere { centre: Vec3::zeros(), radius: r }, Vec3::new(dx, r - depth, 0.0))
         };
-        let mut c = FoundationContact::new("ef".into(), 0, centres, areas, 3e11, 1, target, Vec3::zeros());
+        let mut c = FoundationContact::new(ContactPair { name: "ef".into(), body_a: 0, body_b: 1 }, centres, areas, 3e11, target, Vec3::zeros());
         c.c_max = 375e3;
         c.friction = Some(Friction { mu_static: 0.03, mu_dynamic: 0.01, v_static: 1e-3, v_dynamic: 1e-2 });
         let sys = System::new(vec![body("insert"), body("condyle")], vec![Box::new(c)], vec![]);

@@ -22,9 +22,9 @@
 //! not held at the half's border). Friction ([`super::friction`]) acts at x.
 
 use super::contact_hertz::{HertzParams, HERTZ_OUTPUTS};
-use super::contact_terms::{add_friction_jacobians, add_maximiser_motion, outer};
+use super::contact_terms::{add_friction_jacobians, add_maximiser_motion, outer, FrictionTerms};
 use super::friction::Friction;
-use super::{Category, EvalContext, ForceElement};
+use super::{Category, ContactPair, EvalContext, ForceElement};
 use crate::geometry::implant_surface::{deepest, CondyleSurface, InsertSurface};
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{Mat12, PointSum, Vec12};
@@ -60,18 +60,20 @@ struct Seed(Option<[f64; 2]>);
 
 impl AnalyticHertz {
     /// Creates the contact.
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
-        name: String,
-        body_a: usize,
+        pair: ContactPair,
         insert_in_a: Pose,
-        body_b: usize,
         condyle_in_b: Pose,
         condyle: CondyleSurface,
         insert: InsertSurface,
         params: HertzParams,
         friction: Option<Friction>,
     ) -> AnalyticHertz {
+        let ContactPair {
+            name,
+            body_a,
+            body_b,
+        } = pair;
         AnalyticHertz {
             name,
             body_a,
@@ -229,18 +231,16 @@ impl ForceElement for AnalyticHertz {
             Loads::add_pair(&mut loads.d, [da, None], &dd);
         }
         if self.friction.is_some() {
-            add_friction_jacobians(
-                loads,
-                [da, db],
-                [&ra, &rb],
-                &f_fric,
-                &fric_jac,
-                &a,
+            let terms = FrictionTerms {
+                levers: [&ra, &rb],
+                f_fric: &f_fric,
+                fric_jac: &fric_jac,
+                abar: &a,
                 cstep,
                 fn_total,
-                k * e * delta.powf(e - 1.0),
-                nn,
-            );
+                dfn_dpos: k * e * delta.powf(e - 1.0),
+            };
+            add_friction_jacobians(loads, [da, db], &terms, nn);
         }
     }
 }

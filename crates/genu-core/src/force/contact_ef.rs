@@ -15,8 +15,8 @@
 //! force-weighted element centroid.
 
 use super::friction::Friction;
-use super::{Category, EvalContext, ForceElement};
-use crate::geometry::search::{SampleSearch, SearchCache};
+use super::{Category, ContactPair, EvalContext, ForceElement};
+use crate::geometry::search::{HitFilter, SampleSearch, SampleTarget, SearchCache};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::{Loads, Scratch};
@@ -69,17 +69,19 @@ pub const EF_OUTPUTS: [&str; 7] = [
 
 impl FoundationContact {
     /// Creates the contact (nearest-point distance, 1 mm skin).
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
-        name: String,
-        body_a: usize,
+        pair: ContactPair,
         centres: Vec<Vec3>,
         areas: Vec<f64>,
         modulus: f64,
-        body_b: usize,
         target: Target,
         target_com: Vec3,
     ) -> FoundationContact {
+        let ContactPair {
+            name,
+            body_a,
+            body_b,
+        } = pair;
         let search = SampleSearch::new(&centres, 1e-3, false);
         FoundationContact {
             name,
@@ -97,6 +99,15 @@ impl FoundationContact {
         }
     }
 
+    /// The element centres and the target they are measured against.
+    fn sample_target(&self) -> SampleTarget<'_> {
+        SampleTarget {
+            samples: &self.centres,
+            target: &self.target,
+            com: &self.target_com,
+        }
+    }
+
     /// Element pressures (Pa) at the given state, one per element (0 where not in contact):
     /// the pressure map.
     pub fn pressures(&self, ctx: &EvalContext) -> Vec<f64> {
@@ -105,13 +116,13 @@ impl FoundationContact {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
         for h in self.search.hits(
             &mut SearchCache::default(),
-            &self.centres,
-            &self.target,
-            &self.target_com,
+            &self.sample_target(),
             &rel,
             &sb.pose.r,
-            None,
-            0.0,
+            HitFilter {
+                window: None,
+                min_depth: 0.0,
+            },
         ) {
             p[h.idx as usize] = self.modulus * h.depth;
         }
@@ -136,9 +147,7 @@ impl ForceElement for FoundationContact {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
         Some(self.search.clearance(
             scratch.get::<SearchCache>(),
-            &self.centres,
-            &self.target,
-            &self.target_com,
+            &self.sample_target(),
             &rel,
             below,
         ))
@@ -152,13 +161,13 @@ impl ForceElement for FoundationContact {
         let rel = ctx.relative_pose(self.body_b, self.body_a);
         let hits = self.search.hits(
             scratch.get::<SearchCache>(),
-            &self.centres,
-            &self.target,
-            &self.target_com,
+            &self.sample_target(),
             &rel,
             &sb.pose.r,
-            None,
-            0.0,
+            HitFilter {
+                window: None,
+                min_depth: 0.0,
+            },
         );
         let mut total = 0.0;
         let mut moment = Vec3::zeros();

@@ -52,22 +52,37 @@ pub(crate) fn add_maximiser_motion(
     }
 }
 
+/// A contact's friction and what its Jacobians need: the friction force `f_fric` at lever
+/// `ra` of A (`rb` of B), its slip Jacobian `fric_jac`, and the normal force F_n = `fn_total`
+/// with its direction ā, damping slope S = `cstep` and stiffness K e δ^(e−1) = `dfn_dpos`.
+pub(crate) struct FrictionTerms<'a> {
+    pub levers: [&'a Vec3; 2],
+    pub f_fric: &'a Vec3,
+    pub fric_jac: &'a Mat3,
+    pub abar: &'a Vec12,
+    pub cstep: f64,
+    pub fn_total: f64,
+    pub dfn_dpos: f64,
+}
+
 /// Friction's dependence on the normal force F_n (its velocity derivative −S āᵀ, its position
-/// derivative −K e δ^(e−1) ā, `dfn_dpos`) and on the slip velocity (`fric_jac`), for a friction
-/// force `f_fric` at lever `ra` of A (`rb` of B).
-#[allow(clippy::too_many_arguments)]
+/// derivative −K e δ^(e−1) ā) and on the slip velocity, on the leading `n` rows of the pair
+/// of bodies with dofs `da`, `db`.
 pub(crate) fn add_friction_jacobians(
     loads: &mut Loads,
     [da, db]: [Option<usize>; 2],
-    [ra, rb]: [&Vec3; 2],
-    f_fric: &Vec3,
-    fric_jac: &Mat3,
-    abar: &Vec12,
-    cstep: f64,
-    fn_total: f64,
-    dfn_dpos: f64,
+    t: &FrictionTerms,
     n: usize,
 ) {
+    let FrictionTerms {
+        levers: [ra, rb],
+        f_fric,
+        fric_jac,
+        abar,
+        cstep,
+        fn_total,
+        dfn_dpos,
+    } = *t;
     let mut gc = Vec12::zeros();
     gc.fixed_rows_mut::<6>(0)
         .copy_from(&(point_jt(ra) * f_fric));

@@ -30,6 +30,18 @@ pub struct Attachment {
     pub local: Vec3,
 }
 
+/// A contact's name and its two bodies: A, carrying the sampled surface (the softer part, an
+/// insert), and B, the target.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ContactPair {
+    /// Name (e.g. `medial`).
+    pub name: String,
+    /// Body index of A.
+    pub body_a: usize,
+    /// Body index of B.
+    pub body_b: usize,
+}
+
 /// What an element sees: the bodies and their current states.
 pub struct EvalContext<'a> {
     /// Bodies (mass, motion, dof offsets).

@@ -150,15 +150,11 @@ impl HeightGrid {
     /// Smallest number of nodes per axis (the cubic stencil's width).
     pub const MIN_NODES: usize = WIDTH;
 
-    /// Samples a height function: node (i, j) at `origin + i h u + j h v + height(i h, j h) dir`.
-    #[allow(clippy::too_many_arguments)]
+    /// Samples a height function on `nu × nv` nodes `spacing` (m) apart: node (i, j) at
+    /// `origin + i h u + j h v + height(i h, j h) dir` (`axes` = (origin, u, v, dir)).
     pub fn from_fn(
-        origin: Vec3,
-        u: Vec3,
-        v: Vec3,
-        dir: Vec3,
-        nu: usize,
-        nv: usize,
+        (origin, u, v, dir): (Vec3, Vec3, Vec3, Vec3),
+        (nu, nv): (usize, usize),
         spacing: f64,
         height: impl Fn(f64, f64) -> f64,
     ) -> HeightGrid {
@@ -353,12 +349,8 @@ mod tests {
         s: [f64; 2],
     ) -> (f64, [f64; 2], [f64; 3]) {
         let g = HeightGrid::from_fn(
-            Vec3::zeros(),
-            Vec3::x(),
-            Vec3::z(),
-            Vec3::y(),
-            grid_n,
-            grid_n,
+            (Vec3::zeros(), Vec3::x(), Vec3::z(), Vec3::y()),
+            (grid_n, grid_n),
             1.0,
             &f,
         );

@@ -12,7 +12,7 @@ use crate::force::contact_analytic::AnalyticHertz;
 use crate::force::contact_ef::{foundation_modulus, FoundationContact};
 use crate::force::contact_hertz::{HertzContact, HertzParams};
 use crate::force::friction::Friction;
-use crate::force::ForceElement;
+use crate::force::{ContactPair, ForceElement};
 use crate::geometry::implant::{ImplantParams, Side};
 use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
 use crate::geometry::mesh::TriMesh;
@@ -53,6 +53,15 @@ struct Pair<'a> {
 impl Pair<'_> {
     fn field(&self, k: &str) -> String {
         format!("contact[{}].{k}", self.i)
+    }
+
+    /// The element's name and bodies.
+    fn contact_pair(&self) -> ContactPair {
+        ContactPair {
+            name: self.c.name.get_ref().clone(),
+            body_a: self.sb,
+            body_b: self.tb,
+        }
     }
 }
 
@@ -291,11 +300,9 @@ fn hertz(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElement>>
     let grid = surface.0.clone().mapped(|x| p.in_body.apply(x));
     let search = surface.1.moved(&p.in_body);
     let hc = HertzContact::new(
-        c.name.get_ref().clone(),
-        p.sb,
+        p.contact_pair(),
         grid,
         Some(search),
-        p.tb,
         Target::Mesh(target_sdf(b, asm, p)?),
         Vec3::zeros(),
         params,
@@ -345,10 +352,8 @@ fn analytic(
     }
     let ip = ImplantParams::default();
     Ok(Box::new(AnalyticHertz::new(
-        c.name.get_ref().clone(),
-        p.sb,
+        p.contact_pair(),
         p.in_body,
-        p.tb,
         asm.parts[p.ti].in_body,
         CondyleSurface::new(&ip, side),
         InsertSurface::new(&ip, side),
@@ -389,12 +394,10 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
         }
     }
     let mut fc = FoundationContact::new(
-        c.name.get_ref().clone(),
-        p.sb,
+        p.contact_pair(),
         centres,
         areas,
         foundation_modulus(units::mpa(e_mod), nu, h * units::MM),
-        p.tb,
         Target::Mesh(target_sdf(b, asm, p)?),
         Vec3::zeros(),
     );

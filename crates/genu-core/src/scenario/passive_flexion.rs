@@ -269,10 +269,8 @@ fn flex_into(
                     dj,
                     &mut solver,
                     &mut history,
-                    a,
-                    t,
-                    &scenario,
-                    &at,
+                    (a, t),
+                    (&scenario, &at),
                     0,
                 )
                 .inspect_err(|_| *failed_at_deg = Some(a))?;
@@ -303,10 +301,11 @@ fn flex_into(
                     dj,
                     &mut solver,
                     &mut history,
-                    angles[0],
-                    times[0],
-                    &scenario,
-                    &format!("driver {:.1}° (settling start)", angles[0]),
+                    (angles[0], times[0]),
+                    (
+                        &scenario,
+                        &format!("driver {:.1}° (settling start)", angles[0]),
+                    ),
                     0,
                 ) {
                     Ok((mut states, _)) => {
@@ -354,16 +353,14 @@ fn flex_into(
 /// Solves the equilibrium at driver angle `a` (deg, time `t`), warm-started from `history`;
 /// when Newton fails, the step from the last converged angle is halved (up to 5 times), the
 /// intermediate solutions serving only as warm starts. Appends the solution to `history`.
-#[allow(clippy::too_many_arguments)]
+/// `(scenario, at)` name the step in errors; `depth` counts the halvings so far.
 fn solve_angle(
     model: &Model,
     dj: &crate::model::DrivenJoint,
     solver: &mut StaticSolver,
     history: &mut Vec<(f64, f64, Vec<BodyState>)>,
-    a: f64,
-    t: f64,
-    scenario: &str,
-    at: &str,
+    (a, t): (f64, f64),
+    (scenario, at): (&str, &str),
     depth: usize,
 ) -> Result<(Vec<BodyState>, crate::solve::quasi_static::StaticReport)> {
     let sys = &model.system;
@@ -457,9 +454,25 @@ fn solve_angle(
             let (a0, _, _) = history[history.len() - 1];
             let mid = 0.5 * (a0 + a);
             let tm = dj.drive.time_of(mid.to_radians());
-            solve_angle(model, dj, solver, history, mid, tm, scenario, at, depth + 1)
-                .map_err(|_| e)?;
-            solve_angle(model, dj, solver, history, a, t, scenario, at, depth + 1)
+            solve_angle(
+                model,
+                dj,
+                solver,
+                history,
+                (mid, tm),
+                (scenario, at),
+                depth + 1,
+            )
+            .map_err(|_| e)?;
+            solve_angle(
+                model,
+                dj,
+                solver,
+                history,
+                (a, t),
+                (scenario, at),
+                depth + 1,
+            )
         }
         Err(e) => Err(e),
     }

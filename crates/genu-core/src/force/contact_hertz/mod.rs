@@ -47,9 +47,9 @@
 //! x = Σ w_k x_k against the tangential slip there.
 
 use super::friction::Friction;
-use super::{Category, EvalContext, ForceElement};
+use super::{Category, ContactPair, EvalContext, ForceElement};
 use crate::geometry::height_grid::{HeightGrid, WIDTH};
-use crate::geometry::search::SampleSearch;
+use crate::geometry::search::{SampleSearch, SampleTarget};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{Mat12, PointSum, Vec12};
@@ -58,7 +58,7 @@ use smallvec::SmallVec;
 
 mod peaks;
 
-use super::contact_terms::{add_friction_jacobians, add_maximiser_motion, outer};
+use super::contact_terms::{add_friction_jacobians, add_maximiser_motion, outer, FrictionTerms};
 use peaks::{PeakState, Peaks, TAU};
 
 /// The peaks of one evaluation: one or two almost always (a condyle on its dish, and on its
@@ -139,18 +139,20 @@ impl HertzContact {
     /// [`HertzContact::search_for`] built for the same grid, moved rigidly with it
     /// ([`SampleSearch::moved`]) if the grid was (the model caches one per insert surface);
     /// `None` builds it from the grid.
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
-        name: String,
-        body_a: usize,
+        pair: ContactPair,
         grid: HeightGrid,
         search: Option<SampleSearch>,
-        body_b: usize,
         target: Target,
         target_com: Vec3,
         params: HertzParams,
         friction: Option<Friction>,
     ) -> HertzContact {
+        let ContactPair {
+            name,
+            body_a,
+            body_b,
+        } = pair;
         let search = search.unwrap_or_else(|| Self::search_for(&grid));
         HertzContact {
             name,
@@ -162,6 +164,15 @@ impl HertzContact {
             params,
             friction,
             search,
+        }
+    }
+
+    /// The grid's nodes and the target they are measured against.
+    fn sample_target(&self) -> SampleTarget<'_> {
+        SampleTarget {
+            samples: &self.grid.points,
+            target: &self.target,
+            com: &self.target_com,
         }
     }
 
@@ -349,14 +360,8 @@ impl ForceElement for HertzContact {
                 // no node within MARGIN: the nodes' nearest approach (known if the search has just
                 // rebuilt its list here)
                 _ => self.search.nearest_at(&st.search, &rel).unwrap_or_else(|| {
-                    self.search.clearance(
-                        &mut st.search,
-                        &self.grid.points,
-                        &self.target,
-                        &self.target_com,
-                        &rel,
-                        below,
-                    )
+                    self.search
+                        .clearance(&mut st.search, &self.sample_target(), &rel, below)
                 }),
             },
         )
@@ -487,18 +492,16 @@ impl ForceElement for HertzContact {
         }
         if self.friction.is_some() {
             // the friction force scales with F_n
-            add_friction_jacobians(
-                loads,
-                [da, db],
-                [&rca, &rcb],
-                &f_fric,
-                &fric_jac,
-                &abar,
+            let terms = FrictionTerms {
+                levers: [&rca, &rcb],
+                f_fric: &f_fric,
+                fric_jac: &fric_jac,
+                abar: &abar,
                 cstep,
                 fn_total,
-                k * e * delta.powf(e - 1.0),
-                n,
-            );
+                dfn_dpos: k * e * delta.powf(e - 1.0),
+            };
+            add_friction_jacobians(loads, [da, db], &terms, n);
         }
     }
 }

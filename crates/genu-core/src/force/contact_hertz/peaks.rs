@@ -4,7 +4,7 @@
 
 use super::HertzContact;
 use crate::geometry::height_grid::WIDTH;
-use crate::geometry::search::{Hit, SearchCache};
+use crate::geometry::search::{Hit, HitFilter, SearchCache};
 use crate::math::{Mat3, Vec3};
 use crate::mech::Pose;
 use smallvec::SmallVec;
@@ -107,13 +107,13 @@ impl HertzContact {
         // normals and Hessians in B's frame (the memo's), not turned to the world and back
         self.search.hits_into(
             cache,
-            &self.grid.points,
-            &self.target,
-            &self.target_com,
+            &self.sample_target(),
             rel,
             &Mat3::identity(),
-            Some(WINDOW),
-            -MARGIN,
+            HitFilter {
+                window: Some(WINDOW),
+                min_depth: -MARGIN,
+            },
             hits,
         );
         if hits.is_empty() {

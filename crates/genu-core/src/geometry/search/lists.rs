@@ -2,7 +2,10 @@
 //! the samples' adjacency, or by a full search that culls whole clusters first, and the
 //! clusters' carried bounds while the list is empty (the invariants in [`super`]).
 
-use super::{carried, moves_since, SampleSearch, SearchCache, FULL_FAR, HOVER, MAX_CLUSTER_REFS};
+use super::{
+    carried, moves_since, SampleSearch, SampleTarget, SearchCache, FULL_FAR, HOVER,
+    MAX_CLUSTER_REFS,
+};
 use crate::geometry::target::Target;
 use crate::math::Vec3;
 use crate::mech::Pose;
@@ -14,18 +17,20 @@ impl SampleSearch {
     /// from each. The reach starts at `reach` and is lowered to the skin beyond each sample
     /// pushed (the list's own criterion; samples pushed before it fell are left for the caller
     /// to drop). Returns the smallest distance of the samples reached but not pushed.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn fill(
         &self,
         nb: &[Vec<u32>],
-        samples: &[Vec3],
-        target: &Target,
-        com: &Vec3,
+        st: &SampleTarget,
         rel: &Pose,
         cache: &mut SearchCache,
         reach: f64,
         next: &mut Vec<(u32, u32, f64)>,
     ) -> f64 {
+        let SampleTarget {
+            samples,
+            target,
+            com,
+        } = *st;
         cache.seen.clear();
         cache.seen.resize(samples.len(), false);
         let mut queue: Vec<(u32, Option<u32>)> =
@@ -75,12 +80,34 @@ impl SampleSearch {
         };
         let mut next: Vec<(u32, u32, f64)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
         if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
-            let beyond = self.fill(nb, samples, target, com, rel, cache, reach, &mut next);
+            let beyond = self.fill(
+                nb,
+                &SampleTarget {
+                    samples,
+                    target,
+                    com,
+                },
+                rel,
+                cache,
+                reach,
+                &mut next,
+            );
             if next.is_empty() && beyond <= HOVER {
                 // every listed sample moved beyond the reach (a contact lifting off faster
                 // than the list follows): fill again to the skin beyond the nearest of them
                 reach = self.reach_beyond(beyond);
-                self.fill(nb, samples, target, com, rel, cache, reach, &mut next);
+                self.fill(
+                    nb,
+                    &SampleTarget {
+                        samples,
+                        target,
+                        com,
+                    },
+                    rel,
+                    cache,
+                    reach,
+                    &mut next,
+                );
             }
         }
         let mut margin = reach;
@@ -116,12 +143,13 @@ impl SampleSearch {
             for k in 0..self.clusters.len() {
                 lbs.push(self.scan_cluster(
                     k,
-                    samples,
-                    target,
-                    com,
+                    &SampleTarget {
+                        samples,
+                        target,
+                        com,
+                    },
                     rel,
-                    &mut cache.cluster_hints,
-                    &mut cache.sample_lb,
+                    cache,
                     &mut recent,
                     &mut next,
                 ));
@@ -214,19 +242,26 @@ impl SampleSearch {
     /// Walks start where the cluster's centre was nearest last time, or else from the last
     /// cluster's answer (`recent`; a hierarchy search out to radius + `FULL_FAR` costs tens of
     /// walks).
-    #[allow(clippy::too_many_arguments)]
+    /// (`cache`: its cluster hints and per-sample bounds are updated.)
     pub(super) fn scan_cluster(
         &self,
         k: usize,
-        samples: &[Vec3],
-        target: &Target,
-        com: &Vec3,
+        st: &SampleTarget,
         rel: &Pose,
-        hints: &mut [u32],
-        sample_lb: &mut [f64],
+        cache: &mut SearchCache,
         recent: &mut u32,
         next: &mut Vec<(u32, u32, f64)>,
     ) -> f64 {
+        let SampleTarget {
+            samples,
+            target,
+            com,
+        } = *st;
+        let SearchCache {
+            cluster_hints: hints,
+            sample_lb,
+            ..
+        } = cache;
         let ((radius, members), centre) = (&self.clusters[k], &self.centres[k]);
         let c = rel.apply(centre) + com;
         // every member is within its offset of the centre, and the distance is 1-Lipschitz

@@ -105,6 +105,30 @@ pub struct SearchCache {
     sample_lb: Vec<f64>,
 }
 
+/// A search's samples (COM-relative coordinates of A) and the target they are measured
+/// against, with B's centre of mass in the target's geometry frame (a target point is the
+/// local point plus `com`).
+#[derive(Debug, Clone, Copy)]
+pub struct SampleTarget<'a> {
+    /// The samples.
+    pub samples: &'a [Vec3],
+    /// The target.
+    pub target: &'a Target,
+    /// B's centre of mass in the target's frame (m).
+    pub com: &'a Vec3,
+}
+
+/// Which samples a hit query reports: those deeper than `min_depth` (m; 0: penetrating,
+/// negative: also those within −`min_depth` outside), and with `window`, only those not
+/// provably shallower than the deepest by more than it.
+#[derive(Debug, Clone, Copy)]
+pub struct HitFilter {
+    /// The window below the deepest sample (m), if any.
+    pub window: Option<f64>,
+    /// The least depth reported (m).
+    pub min_depth: f64,
+}
+
 /// A penetrating sample.
 #[derive(Debug, Clone, Copy)]
 pub struct Hit {
@@ -223,12 +247,15 @@ impl SampleSearch {
     pub fn clearance(
         &self,
         cache: &mut SearchCache,
-        samples: &[Vec3],
-        target: &Target,
-        com: &Vec3,
+        st: &SampleTarget,
         rel: &Pose,
         below: f64,
     ) -> f64 {
+        let SampleTarget {
+            samples,
+            target,
+            com,
+        } = *st;
         const FAR: f64 = 5e-3;
         // only distances below the best one so far matter: searching no farther than it (while
         // it is a clearance) keeps a failed walk's hierarchy fallback small; but a query's
@@ -357,39 +384,35 @@ impl SampleSearch {
     /// 40τ their weight is below e⁻⁴⁰ ≈ 4e-18 of the deepest sample's: below rounding). Each
     /// candidate keeps an upper bound of its depth, valid at the last evaluation and inflated
     /// by the motion bound since; the deepest exact depth gives the lower bound of the maximum.
-    #[allow(clippy::too_many_arguments)]
     pub fn hits(
         &self,
         cache: &mut SearchCache,
-        samples: &[Vec3],
-        target: &Target,
-        com: &Vec3,
+        st: &SampleTarget,
         rel: &Pose,
         rb: &Mat3,
-        window: Option<f64>,
-        min_depth: f64,
+        filter: HitFilter,
     ) -> Vec<Hit> {
         let mut hits = Vec::new();
-        self.hits_into(
-            cache, samples, target, com, rel, rb, window, min_depth, &mut hits,
-        );
+        self.hits_into(cache, st, rel, rb, filter, &mut hits);
         hits
     }
 
     /// As [`SampleSearch::hits`], into `hits` (cleared first; no allocation once it has grown).
-    #[allow(clippy::too_many_arguments)]
     pub fn hits_into(
         &self,
         cache: &mut SearchCache,
-        samples: &[Vec3],
-        target: &Target,
-        com: &Vec3,
+        st: &SampleTarget,
         rel: &Pose,
         rb: &Mat3,
-        window: Option<f64>,
-        min_depth: f64,
+        filter: HitFilter,
         hits: &mut Vec<Hit>,
     ) {
+        let SampleTarget {
+            samples,
+            target,
+            com,
+        } = *st;
+        let HitFilter { window, min_depth } = filter;
         hits.clear();
         // every sample moved at most θ r_max + |Δ centroid|
         let bound = |r0: &Pose| {

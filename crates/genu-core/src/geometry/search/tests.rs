@@ -1,6 +1,17 @@
 //! The candidate search against fresh searches and brute force, on a plate of samples under
 //! spheres (analytic and faceted).
 use super::*;
+
+/// The samples `pts` against `target`, its centre of mass at its geometry origin.
+fn st<'a>(pts: &'a [Vec3], target: &'a Target) -> SampleTarget<'a> {
+    SampleTarget {
+        samples: pts,
+        target,
+        com: &ORIGIN,
+    }
+}
+
+const ORIGIN: Vec3 = Vec3::new(0.0, 0.0, 0.0);
 use crate::math::exp_so3;
 
 /// A 41 × 41 grid of samples at 1 mm in the plane y = 0, with its grid adjacency.
@@ -65,24 +76,24 @@ fn kept_lists_and_cluster_bounds_find_what_a_fresh_search_finds() {
             let (mut a, mut b) = (Vec::new(), Vec::new());
             kept.hits_into(
                 &mut kc,
-                &pts,
-                &target,
-                &Vec3::zeros(),
+                &st(&pts, &target),
                 &rel,
                 &Mat3::identity(),
-                None,
-                -20e-6,
+                HitFilter {
+                    window: None,
+                    min_depth: -20e-6,
+                },
                 &mut a,
             );
             fresh.hits_into(
                 &mut SearchCache::default(),
-                &pts,
-                &target,
-                &Vec3::zeros(),
+                &st(&pts, &target),
                 &rel,
                 &Mat3::identity(),
-                None,
-                -20e-6,
+                HitFilter {
+                    window: None,
+                    min_depth: -20e-6,
+                },
                 &mut b,
             );
             let key = |h: &Vec<Hit>| {
@@ -152,13 +163,13 @@ fn kept_lists_hold_samples_deeper_than_the_skin() {
         let mut hits = Vec::new();
         kept.hits_into(
             &mut kc,
-            &pts,
-            &target,
-            &Vec3::zeros(),
+            &st(&pts, &target),
             &rel,
             &Mat3::identity(),
-            None,
-            -20e-6,
+            HitFilter {
+                window: None,
+                min_depth: -20e-6,
+            },
             &mut hits,
         );
         let got: Vec<(u32, u64)> = hits.iter().map(|h| (h.idx, h.depth.to_bits())).collect();
@@ -224,13 +235,13 @@ fn clearance_with_a_kept_list_or_cluster_bounds_is_exact() {
         let mut hits = Vec::new();
         kept.hits_into(
             &mut kc,
-            &pts,
-            &target,
-            &Vec3::zeros(),
+            &st(&pts, &target),
             &pose(t),
             &Mat3::identity(),
-            None,
-            -20e-6,
+            HitFilter {
+                window: None,
+                min_depth: -20e-6,
+            },
             &mut hits,
         );
         // a little and well beyond the list's or the bounds' reach
@@ -254,7 +265,7 @@ fn clearance_with_a_kept_list_or_cluster_bounds_is_exact() {
                 1e-4,
                 -1e-3,
             ] {
-                let got = kept.clearance(&mut kc, &pts, &target, &Vec3::zeros(), &rel, below);
+                let got = kept.clearance(&mut kc, &st(&pts, &target), &rel, below);
                 if exact < below {
                     assert!(
                         (got - exact).abs() < 1e-9,
@@ -289,14 +300,14 @@ fn clearance_is_exact_below_the_bound_and_bounded_above_it() {
     let exact = brute_clearance(&pts, &sdf, &rel);
     assert!(exact > 1.0e-3 && exact < 1.6e-3, "{exact}");
     for below in [f64::INFINITY, 10e-3, exact + 1e-4] {
-        let got = search.clearance(&mut sc, &pts, &target, &Vec3::zeros(), &rel, below);
+        let got = search.clearance(&mut sc, &st(&pts, &target), &rel, below);
         assert!(
             (got - exact).abs() < 1e-12,
             "below {below}: {got} vs {exact}"
         );
     }
     for below in [exact - 1e-6, 0.5e-3, 0.0, -1e-3] {
-        let got = search.clearance(&mut sc, &pts, &target, &Vec3::zeros(), &rel, below);
+        let got = search.clearance(&mut sc, &st(&pts, &target), &rel, below);
         assert!(got >= below, "below {below}: {got}");
     }
 }
@@ -321,7 +332,7 @@ fn clearance_sees_a_penetration_deeper_than_a_cluster() {
     let exact = brute_clearance(&pts, &sdf, &rel);
     assert!(exact < -1.9e-3 && exact > -2.1e-3, "{exact}");
     for below in [1e-4, 1e-6, 0.0, -1e-3] {
-        let got = search.clearance(&mut sc, &pts, &target, &Vec3::zeros(), &rel, below);
+        let got = search.clearance(&mut sc, &st(&pts, &target), &rel, below);
         assert!(
             (got - exact).abs() < 2e-6,
             "below {below}: {got} vs {exact}"
