@@ -29,9 +29,9 @@ fn the_drawn_tibia_follows_the_rows_kinematics() {
         .unwrap();
         let scene = Scene::new(&model);
         let (tb, tp) = model.tibia_frame;
-        let frame0 = model.assembly[tb].pose.compose(&tp);
+        let frame0 = model.assembly[tb].world_from_body.compose(&tp);
         let femur = model.assembly[model.femur_frame.0]
-            .pose
+            .world_from_body
             .compose(&model.femur_frame.1);
         let col = |c: &str| rec.index(c).unwrap();
         for row in [0, 40, 85, 105] {

@@ -27,7 +27,7 @@ pub struct Scene {
     pub(crate) femur_parts: Vec<std::sync::Arc<PartTris>>,
     /// Tibial parts' triangles at the assembly pose.
     pub(crate) tibia_parts: Vec<std::sync::Arc<PartTris>>,
-    tibia_body: usize,
+    tibia_body: genu_core::mech::BodyId,
     states: Vec<Pose>,
     pub(crate) femur_frame: Pose,
     tibia_offset: Pose,
@@ -76,12 +76,12 @@ impl Scene {
     /// Builds the scene of a model configuration.
     pub fn new(model: &Model) -> Scene {
         let tibia_body = model.tibia_frame.0;
-        let states: Vec<Pose> = model.assembly.iter().map(|s| s.pose).collect();
+        let states: Vec<Pose> = model.assembly.iter().map(|s| s.world_from_body).collect();
         let (mut femur_parts, mut tibia_parts) = (Vec::new(), Vec::new());
         let mut inserts = Vec::new();
         for part in model.parts.iter().filter(|p| p.shown) {
             let Some(mesh) = &part.mesh else { continue };
-            let world = states[part.body].compose(&part.in_body);
+            let world = states[part.body].compose(&part.body_from_part);
             let out = if part.body == tibia_body {
                 &mut tibia_parts
             } else {
@@ -94,7 +94,7 @@ impl Scene {
                 } else {
                     "lateral"
                 };
-                let to_tibia = model.tibia_frame.1.inverse().compose(&part.in_body);
+                let to_tibia = model.tibia_frame.1.inverse().compose(&part.body_from_part);
                 inserts.push((
                     side.to_string(),
                     mesh.vertices.iter().map(|v| to_tibia.apply(v)).collect(),

@@ -8,6 +8,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use genu_core::force::ligament::Ligament;
 use genu_core::force::{Attachment, EvalContext, ForceElement};
 use genu_core::math::{Mat3, Vec3};
+use genu_core::mech::BodyId;
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, Scratch, Workspace};
 use genu_core::model::{Model, Variation};
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
@@ -72,7 +73,7 @@ fn benches(c: &mut Criterion) {
     let lstates = vec![
         BodyState::at_rest(Pose::identity()),
         BodyState {
-            pose: Pose {
+            world_from_body: Pose {
                 r: Mat3::identity(),
                 p: Vec3::new(0.0, -0.1, 0.0),
             },
@@ -89,11 +90,11 @@ fn benches(c: &mut Criterion) {
         eps_damp: 0.01,
         path: vec![
             Attachment {
-                body: 0,
+                body: BodyId(0),
                 local: Vec3::new(0.0, 0.0, 0.04),
             },
             Attachment {
-                body: 1,
+                body: BodyId(1),
                 local: Vec3::new(0.0, 0.0, 0.03),
             },
         ],

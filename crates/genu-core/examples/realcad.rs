@@ -13,6 +13,7 @@ use genu_core::geometry::mesh::{MeshUnit, TriMesh};
 use genu_core::geometry::query::MeshSdf;
 use genu_core::geometry::target::Target;
 use genu_core::math::{Mat3, Vec3};
+use genu_core::mech::BodyId;
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, System};
 use genu_core::mech::{EvalOptions, Workspace};
 use std::path::Path;
@@ -120,8 +121,8 @@ fn main() {
         let c = HertzContact::new(
             ContactPair {
                 name: label.into(),
-                body_a: 1,
-                body_b: 0,
+                body_a: BodyId(1),
+                body_b: BodyId(0),
             },
             grid,
             None,
@@ -146,10 +147,10 @@ fn main() {
             if g.abs() < 1e-10 {
                 break;
             }
-            states[1].pose.p.y += g;
+            states[1].world_from_body.p.y += g;
         }
-        let gap0 = -states[1].pose.p.y;
-        states[1].pose.p.y += 50e-6;
+        let gap0 = -states[1].world_from_body.p.y;
+        states[1].world_from_body.p.y += 50e-6;
         let mut loads = Loads::new(sys.ndof, true);
         let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
         let t = std::time::Instant::now();

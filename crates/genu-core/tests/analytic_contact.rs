@@ -42,11 +42,11 @@ fn the_jacobian_is_the_derivative_of_the_forces() {
             &(genu_core::math::Vec3::new(0.0, 0.0, -1.0) * theta.to_radians()),
         );
         let mut st = m.assembly.clone();
-        let up = rot * m.assembly[tibia].pose.r * genu_core::math::Vec3::y() * 40e-6;
+        let up = rot * m.assembly[tibia].world_from_body.r * genu_core::math::Vec3::y() * 40e-6;
         for (b, s) in st.iter_mut().enumerate() {
             if sys.bodies[b].dof.is_some() {
-                s.pose.r = rot * s.pose.r;
-                s.pose.p = rot * s.pose.p + up;
+                s.world_from_body.r = rot * s.world_from_body.r;
+                s.world_from_body.p = rot * s.world_from_body.p + up;
             }
         }
         let n = sys.ndof;

@@ -10,6 +10,7 @@ use genu_core::force::contact_ef::{foundation_modulus, FoundationContact};
 use genu_core::force::ContactPair;
 use genu_core::geometry::target::Target;
 use genu_core::math::{Mat3, Vec3};
+use genu_core::mech::BodyId;
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, System};
 use genu_core::mech::{EvalOptions, Workspace};
 
@@ -23,8 +24,8 @@ fn run(spacing: f64, offset: Vec3) -> (f64, f64, f64) {
     let c = FoundationContact::new(
         ContactPair {
             name: "ef".into(),
-            body_a: 0,
-            body_b: 1,
+            body_a: BodyId(0),
+            body_b: BodyId(1),
         },
         centres,
         areas,

@@ -18,6 +18,7 @@ use genu_core::force::ContactPair;
 use genu_core::geometry::height_grid::HeightGrid;
 use genu_core::geometry::target::Target;
 use genu_core::math::{Mat3, Vec3};
+use genu_core::mech::BodyId;
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, System};
 use genu_core::mech::{EvalOptions, Workspace};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
@@ -57,8 +58,8 @@ fn plane_sphere(spacing: f64, offset: Vec3, radius: f64) -> System {
     let c = HertzContact::new(
         ContactPair {
             name: "c".into(),
-            body_a: 0,
-            body_b: 1,
+            body_a: BodyId(0),
+            body_b: BodyId(1),
         },
         grid,
         None,
@@ -172,7 +173,7 @@ fn force_is_continuous_across_cells() {
     for i in 0..3000 {
         let x = i as f64 * 1e-6;
         let mut s = states(d, r);
-        s[1].pose.p += Vec3::new(x, 0.0, 0.37 * x);
+        s[1].world_from_body.p += Vec3::new(x, 0.0, 0.37 * x);
         sys.evaluate(&mut ws, &s, EvalOptions::DYNAMIC, &mut loads, &mut out);
         assert!(
             (out[0] - exact).abs() / exact < 2e-3,
@@ -230,7 +231,7 @@ fn dropped_body_settles_at_the_static_penetration() {
     // C_max / (dF/dδ) ≈ 0.5 s: the heavy damping makes the approach a slow creep; 5 s is
     // ten time constants
     it.advance_to(&sys, 5.0, "drop").unwrap();
-    let depth = r - it.states[1].pose.p.y;
+    let depth = r - it.states[1].world_from_body.p.y;
     let exact = (4.0 * g / thesis_params().k).powf(1.0 / 2.5);
     assert!(
         (depth - exact).abs() / exact < 1e-3,

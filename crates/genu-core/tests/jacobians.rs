@@ -15,6 +15,7 @@ use genu_core::geometry::primitives::ellipsoid_mesh;
 use genu_core::geometry::query::MeshSdf;
 use genu_core::geometry::target::Target;
 use genu_core::math::{exp_so3, Mat3, Vec3};
+use genu_core::mech::BodyId;
 use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, System};
 use genu_core::mech::{EvalOptions, Workspace};
 use nalgebra::DVector;
@@ -151,9 +152,9 @@ proptest! {
         let lig = Ligament {
             name: "lig".into(), k: 2750.0, l0: 0.09, eps_l: 0.03, damping: 500.0, eps_damp: 0.01,
             path: vec![
-                Attachment { body: 0, local: Vec3::new(0.01, 0.02, 0.0) },
-                Attachment { body: 1, local: Vec3::new(0.03, 0.0, 0.01) },
-                Attachment { body: 1, local: Vec3::new(0.0, -0.07, 0.005) },
+                Attachment { body: BodyId(0), local: Vec3::new(0.01, 0.02, 0.0) },
+                Attachment { body: BodyId(1), local: Vec3::new(0.03, 0.0, 0.01) },
+                Attachment { body: BodyId(1), local: Vec3::new(0.0, -0.07, 0.005) },
             ],
         };
         let sys = System::new(vec![body("a"), body("b")], vec![Box::new(lig)], vec![]);
@@ -167,9 +168,9 @@ proptest! {
     fn bushing_six_components(pa in v3(0.01), ra in v3(0.4), pb in v3(0.01), rb in v3(0.4), vel in prop::array::uniform4(v3(0.05))) {
         let b = Bushing {
             name: "bush".into(),
-            frame1: Attachment { body: 0, local: Vec3::new(0.01, 0.0, 0.02) },
+            frame1: Attachment { body: BodyId(0), local: Vec3::new(0.01, 0.0, 0.02) },
             axes1: exp_so3(&Vec3::new(0.1, 0.2, -0.3)),
-            frame2: Attachment { body: 1, local: Vec3::new(0.0, 0.03, 0.0) },
+            frame2: Attachment { body: BodyId(1), local: Vec3::new(0.0, 0.03, 0.0) },
             axes2: exp_so3(&Vec3::new(-0.2, 0.0, 0.1)),
             k_t: Vec3::new(5000.0, 2000.0, 1000.0),
             k_r: Vec3::new(3.0, 2.0, 5.0),
@@ -201,7 +202,7 @@ proptest! {
         };
         let params = HertzParams { k: 72800.0 * 1000f64.powf(2.5), e: 2.5, c_max: 966e3, d_max: 1e-5 };
         let fr = Friction { mu_static: 0.03, mu_dynamic: 0.01, v_static: 1e-3, v_dynamic: 1e-2 };
-        let c = HertzContact::new(ContactPair { name: "c".into(), body_a: 0, body_b: 1 }, samples, None, target, Vec3::zeros(), params, Some(fr));
+        let c = HertzContact::new(ContactPair { name: "c".into(), body_a: BodyId(0), body_b: BodyId(1) }, samples, None, target, Vec3::zeros(), params, Some(fr));
         // the target free, or fixed (the TKA's femur: the nodes' loads are summed first)
         let condyle = if fixed_target { Body { motion: Motion::Fixed, ..body("condyle") } } else { body("condyle") };
         let sys = System::new(vec![body("insert"), condyle], vec![Box::new(c)], vec![]);
@@ -229,7 +230,7 @@ proptest! {
         } else {
             (Target::Sphere { centre: Vec3::zeros(), radius: r }, Vec3::new(dx, r - depth, 0.0))
         };
-        let mut c = FoundationContact::new(ContactPair { name: "ef".into(), body_a: 0, body_b: 1 }, centres, areas, 3e11, target, Vec3::zeros());
+        let mut c = FoundationContact::new(ContactPair { name: "ef".into(), body_a: BodyId(0), body_b: BodyId(1) }, centres, areas, 3e11, target, Vec3::zeros());
         c.c_max = 375e3;
         c.friction = Some(Friction { mu_static: 0.03, mu_dynamic: 0.01, v_static: 1e-3, v_dynamic: 1e-2 });
         let sys = System::new(vec![body("insert"), body("condyle")], vec![Box::new(c)], vec![]);

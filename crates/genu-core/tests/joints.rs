@@ -12,6 +12,7 @@ use genu_core::force::gravity::Gravity;
 use genu_core::force::Attachment;
 use genu_core::math::{exp_so3, log_so3, Vec3};
 use genu_core::mech::joint::{perpendiculars, Constraint, Planar, Prismatic, Revolute, Spherical};
+use genu_core::mech::BodyId;
 use genu_core::mech::{BodyState, Pose, System};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
 use nalgebra::{DMatrix, DVector};
@@ -23,11 +24,11 @@ fn joints(parent: usize, child: usize, origin: Vec3, axis: Vec3) -> Vec<Box<dyn 
     let [p1, p2] = perpendiculars(&axis);
     let (on_parent, on_child) = (
         Attachment {
-            body: parent,
+            body: BodyId(parent),
             local: origin,
         },
         Attachment {
-            body: child,
+            body: BodyId(child),
             local: origin,
         },
     );
@@ -161,7 +162,7 @@ fn a_slider_on_a_frictionless_incline_accelerates_at_g_sin_alpha() {
         0.05,
     );
     for (t, s, drift) in &run {
-        let p = s[1].pose.p;
+        let p = s[1].world_from_body.p;
         let along = p.dot(&down);
         let exact = 0.5 * g * alpha.sin() * t * t;
         assert!(
@@ -174,9 +175,9 @@ fn a_slider_on_a_frictionless_incline_accelerates_at_g_sin_alpha() {
             (p - along * down).norm()
         );
         assert!(
-            log_so3(&s[1].pose.r).norm() < 1e-9,
+            log_so3(&s[1].world_from_body.r).norm() < 1e-9,
             "at {t} s: turned by {:.2e} rad",
-            log_so3(&s[1].pose.r).norm()
+            log_so3(&s[1].world_from_body.r).norm()
         );
         assert!(*drift < 1e-12, "at {t} s: constraint violation {drift:.2e}");
     }
@@ -197,7 +198,7 @@ fn a_body_held_in_a_plane_falls_in_it_and_spins_freely_about_the_normal() {
     );
     let (vx, wz) = (0.2, 3.0);
     let start = BodyState {
-        pose: Pose::identity(),
+        world_from_body: Pose::identity(),
         v: Vec3::new(vx, 0.0, 0.0),
         w: Vec3::new(0.0, 0.0, wz),
     };
@@ -211,16 +212,16 @@ fn a_body_held_in_a_plane_falls_in_it_and_spins_freely_about_the_normal() {
         let b = &s[1];
         let exact = Vec3::new(vx * t, -0.5 * g * t * t, 0.0);
         assert!(
-            (b.pose.p - exact).norm() < 1e-6,
+            (b.world_from_body.p - exact).norm() < 1e-6,
             "at {t} s: at {:?}, exact {exact:?}",
-            b.pose.p
+            b.world_from_body.p
         );
         assert!(
             (b.w - Vec3::new(0.0, 0.0, wz)).norm() < 1e-6,
             "at {t} s: angular velocity {:?}",
             b.w
         );
-        let turned = log_so3(&b.pose.r);
+        let turned = log_so3(&b.world_from_body.r);
         assert!(
             turned.x.abs() < 1e-9 && turned.y.abs() < 1e-9,
             "at {t} s: tilted out of the plane by {turned:?}"
@@ -243,11 +244,11 @@ fn a_ball_and_socket_pendulum_keeps_energy_and_vertical_angular_momentum() {
     let ball = Spherical {
         name: "hip".into(),
         on_parent: Attachment {
-            body: 0,
+            body: BodyId(0),
             local: Vec3::zeros(),
         },
         on_child: Attachment {
-            body: 1,
+            body: BodyId(1),
             local: Vec3::new(0.0, l, 0.0),
         },
     };
@@ -281,9 +282,9 @@ fn a_ball_and_socket_pendulum_keeps_energy_and_vertical_angular_momentum() {
     for k in 1..=5_000 {
         let t = k as f64 * 1e-3;
         it.advance_to(&sys, t, "spherical pendulum").unwrap();
-        crossings.push(t, it.states[1].pose.p.x);
+        crossings.push(t, it.states[1].world_from_body.p.x);
         assert!(
-            it.states[1].pose.p.z.abs() < 1e-9,
+            it.states[1].world_from_body.p.z.abs() < 1e-9,
             "the planar swing stays planar"
         );
     }
@@ -297,11 +298,11 @@ fn a_ball_and_socket_pendulum_keeps_energy_and_vertical_angular_momentum() {
     // then spun about the vertical as well: a swing in three dimensions
     let w = Vec3::new(0.0, 4.0, 0.0);
     let start = BodyState {
-        pose: Pose { r, p: com },
+        world_from_body: Pose { r, p: com },
         v: w.cross(&com),
         w,
     };
-    let momentum = |s: &BodyState| (ic * s.w + m * s.pose.p.cross(&s.v)).y;
+    let momentum = |s: &BodyState| (ic * s.w + m * s.world_from_body.p.cross(&s.v)).y;
     let mut it = Integrator::new(
         &sys,
         0.0,

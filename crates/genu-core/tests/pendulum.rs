@@ -9,6 +9,7 @@ use genu_core::force::gravity::Gravity;
 use genu_core::force::Attachment;
 use genu_core::math::{exp_so3, Vec3};
 use genu_core::mech::joint::Revolute;
+use genu_core::mech::BodyId;
 use genu_core::mech::{BodyState, Pose, System};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
 
@@ -19,11 +20,11 @@ fn pendulum_period_energy_and_joint_drift() {
     let joint = Revolute {
         name: "hinge".into(),
         on_parent: Attachment {
-            body: 0,
+            body: BodyId(0),
             local: Vec3::zeros(),
         },
         on_child: Attachment {
-            body: 1,
+            body: BodyId(1),
             local: Vec3::new(0.0, l, 0.0),
         },
         axis_parent: Vec3::z(),
@@ -51,14 +52,14 @@ fn pendulum_period_energy_and_joint_drift() {
     let mut it = Integrator::new(&sys, 0.0, states, opts);
     let e0 = it.kinetic_energy(&sys) + it.potential_energy();
     let mut crossings = Crossings::default();
-    crossings.push(0.0, it.states[1].pose.p.x);
+    crossings.push(0.0, it.states[1].world_from_body.p.x);
     let mut worst_energy: f64 = 0.0;
     let mut worst_drift: f64 = 0.0;
     let dt = 1e-3;
     for k in 1..=10_000 {
         let t = k as f64 * dt;
         it.advance_to(&sys, t, "pendulum").unwrap();
-        crossings.push(t, it.states[1].pose.p.x);
+        crossings.push(t, it.states[1].world_from_body.p.x);
         let e = it.kinetic_energy(&sys) + it.potential_energy();
         worst_energy = worst_energy.max((e - e0).abs() / (m * g * l * (1.0 - theta0.cos())));
         worst_drift = worst_drift.max(it.constraint_violation(&sys));

@@ -10,6 +10,7 @@ use genu_core::force::gravity::Gravity;
 use genu_core::force::ligament::Ligament;
 use genu_core::force::Attachment;
 use genu_core::math::{Mat3, Vec3};
+use genu_core::mech::BodyId;
 use genu_core::mech::{BodyState, Pose, System};
 use genu_core::solve::quasi_static::{StaticOptions, StaticSolver};
 
@@ -23,11 +24,11 @@ fn hanging(mass: f64, k: f64) -> (System, Vec<BodyState>) {
         eps_damp: 0.01,
         path: vec![
             Attachment {
-                body: 0,
+                body: BodyId(0),
                 local: Vec3::new(x, 0.0, 0.0),
             },
             Attachment {
-                body: 1,
+                body: BodyId(1),
                 local: Vec3::new(x, 0.0, 0.0),
             },
         ],

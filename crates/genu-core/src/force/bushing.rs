@@ -61,8 +61,8 @@ impl ForceElement for Bushing {
         let (da, db) = (ctx.bodies[ba].dof, ctx.bodies[bb].dof);
         let (o1, r1, _, v1) = ctx.point(&self.frame1);
         let (o2, r2, _, v2) = ctx.point(&self.frame2);
-        let rot1 = sa.pose.r * self.axes1;
-        let rot2 = sb.pose.r * self.axes2;
+        let rot1 = sa.world_from_body.r * self.axes1;
+        let rot2 = sb.world_from_body.r * self.axes2;
         let d = o2 - o1;
         let dx_t = rot1.transpose() * d;
         let phi = log_so3(&(rot1.transpose() * rot2));
@@ -84,7 +84,7 @@ impl ForceElement for Bushing {
         out[2] = f_local.z;
         out[3] = dx_t.x * 1e3;
         // on B: f at o2 and m; on A: −f at o2 (lever s = o2 − p_A) and −m
-        let s = o2 - sa.pose.p;
+        let s = o2 - sa.world_from_body.p;
         loads.force_at(db, &r2, &f);
         loads.torque(db, &m);
         loads.wrench(da, &(-f), &(s.cross(&(-f)) - m));
@@ -183,6 +183,7 @@ fn mixed_block(
 mod tests {
     use super::*;
     use crate::math::exp_so3;
+    use crate::mech::BodyId;
     use crate::mech::{Body, BodyState, Motion, Pose};
 
     fn bodies() -> Vec<Body> {
@@ -203,12 +204,12 @@ mod tests {
         let b = Bushing {
             name: "b".into(),
             frame1: Attachment {
-                body: 0,
+                body: BodyId(0),
                 local: Vec3::zeros(),
             },
             axes1: rot,
             frame2: Attachment {
-                body: 1,
+                body: BodyId(1),
                 local: Vec3::zeros(),
             },
             axes2: rot,

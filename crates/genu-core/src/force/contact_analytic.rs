@@ -28,7 +28,7 @@ use super::{Category, ContactPair, EvalContext, ForceElement};
 use crate::geometry::implant_surface::{deepest, CondyleSurface, InsertSurface};
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{Mat12, PointSum, Vec12};
-use crate::mech::{Loads, Pose, Scratch};
+use crate::mech::{BodyId, Loads, Pose, Scratch};
 
 /// An insert half ↔ condyle contact of the parametric implant, in closed form.
 #[derive(Debug)]
@@ -36,13 +36,13 @@ pub struct AnalyticHertz {
     /// Name (e.g. `medial`).
     pub name: String,
     /// The insert's body (A).
-    pub body_a: usize,
+    pub body_a: BodyId,
     /// The insert part's frame in A's centre-of-mass frame.
-    pub insert_in_a: Pose,
+    pub a_from_insert: Pose,
     /// The condyle's body (B; fixed).
-    pub body_b: usize,
+    pub body_b: BodyId,
     /// The femoral component part's frame in B's centre-of-mass frame.
-    pub condyle_in_b: Pose,
+    pub b_from_condyle: Pose,
     /// The condyle's surface (femoral component frame).
     pub condyle: CondyleSurface,
     /// The insert half's surface (insert frame).
@@ -62,8 +62,8 @@ impl AnalyticHertz {
     /// Creates the contact.
     pub fn new(
         pair: ContactPair,
-        insert_in_a: Pose,
-        condyle_in_b: Pose,
+        a_from_insert: Pose,
+        b_from_condyle: Pose,
         condyle: CondyleSurface,
         insert: InsertSurface,
         params: HertzParams,
@@ -77,9 +77,9 @@ impl AnalyticHertz {
         AnalyticHertz {
             name,
             body_a,
-            insert_in_a,
+            a_from_insert,
             body_b,
-            condyle_in_b,
+            b_from_condyle,
             condyle,
             insert,
             params,
@@ -89,8 +89,12 @@ impl AnalyticHertz {
 
     /// The insert's frame in the condyle's, and each in the world, at these states.
     fn frames(&self, ctx: &EvalContext) -> (Pose, Pose, Pose) {
-        let ta = ctx.states[self.body_a].pose.compose(&self.insert_in_a);
-        let tb = ctx.states[self.body_b].pose.compose(&self.condyle_in_b);
+        let ta = ctx.states[self.body_a]
+            .world_from_body
+            .compose(&self.a_from_insert);
+        let tb = ctx.states[self.body_b]
+            .world_from_body
+            .compose(&self.b_from_condyle);
         (tb.inverse().compose(&ta), ta, tb)
     }
 }
@@ -105,7 +109,7 @@ impl ForceElement for AnalyticHertz {
     fn outputs(&self) -> Vec<&'static str> {
         HERTZ_OUTPUTS.to_vec()
     }
-    fn sampled_body(&self) -> Option<usize> {
+    fn sampled_body(&self) -> Option<BodyId> {
         Some(self.body_a)
     }
     fn clearance(&self, ctx: &EvalContext, _scratch: &mut Scratch, _below: f64) -> Option<f64> {
@@ -140,7 +144,7 @@ impl ForceElement for AnalyticHertz {
         let n = tb.r * f.normal;
         let h = tb.r * f.curvature * tb.r.transpose();
         let tangents = [tb.r * f.tangents[0], tb.r * f.tangents[1]];
-        let (ra, rb) = (x - sa.pose.p, x - sb.pose.p);
+        let (ra, rb) = (x - sa.world_from_body.p, x - sb.world_from_body.p);
         // a = −∂δ/∂q: the generalised force's direction per unit F_n (B's half, for the
         // relative velocity, is the fixed condyle's)
         let ta_n = ra.cross(&n);
@@ -194,8 +198,8 @@ impl ForceElement for AnalyticHertz {
             loads.force_q(da, &ra, &ft);
             loads.force_q(db, &rb, &(-ft));
         }
-        let xa = sa.pose.inverse_apply(&x);
-        let na = sa.pose.r.transpose() * n;
+        let xa = sa.world_from_body.inverse_apply(&x);
+        let na = sa.world_from_body.r.transpose() * n;
         out[..HERTZ_OUTPUTS.len()].copy_from_slice(&[
             fn_total,
             delta * 1e3,

@@ -19,7 +19,7 @@ use super::{Category, ContactPair, EvalContext, ForceElement};
 use crate::geometry::search::{HitFilter, SampleSearch, SampleTarget, SearchCache};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
-use crate::mech::{Loads, Scratch};
+use crate::mech::{BodyId, Loads, Scratch};
 
 /// Foundation stiffness per unit area `(1 − ν) E / ((1 + ν)(1 − 2ν) h)` (Pa/m) from the
 /// modulus E (Pa), Poisson's ratio ν and layer thickness h (m).
@@ -33,7 +33,7 @@ pub struct FoundationContact {
     /// Name.
     pub name: String,
     /// Body carrying the elements (A).
-    pub body_a: usize,
+    pub body_a: BodyId,
     /// Element centres, COM-relative coordinates of A (m).
     pub centres: Vec<Vec3>,
     /// Element areas (m²).
@@ -45,7 +45,7 @@ pub struct FoundationContact {
     /// Damping ramp δ_max (m).
     pub d_max: f64,
     /// Target body (B).
-    pub body_b: usize,
+    pub body_b: BodyId,
     /// Target geometry.
     pub target: Target,
     /// B's COM in its geometry frame (m).
@@ -113,12 +113,12 @@ impl FoundationContact {
     pub fn pressures(&self, ctx: &EvalContext) -> Vec<f64> {
         let mut p = vec![0.0; self.centres.len()];
         let sb = &ctx.states[self.body_b];
-        let rel = ctx.relative_pose(self.body_b, self.body_a);
+        let rel = ctx.b_from_a(self.body_b, self.body_a);
         for h in self.search.hits(
             &mut SearchCache::default(),
             &self.sample_target(),
             &rel,
-            &sb.pose.r,
+            &sb.world_from_body.r,
             HitFilter {
                 window: None,
                 min_depth: 0.0,
@@ -140,11 +140,11 @@ impl ForceElement for FoundationContact {
     fn outputs(&self) -> Vec<&'static str> {
         EF_OUTPUTS.to_vec()
     }
-    fn sampled_body(&self) -> Option<usize> {
+    fn sampled_body(&self) -> Option<BodyId> {
         Some(self.body_a)
     }
     fn clearance(&self, ctx: &EvalContext, scratch: &mut Scratch, below: f64) -> Option<f64> {
-        let rel = ctx.relative_pose(self.body_b, self.body_a);
+        let rel = ctx.b_from_a(self.body_b, self.body_a);
         Some(self.search.clearance(
             scratch.get::<SearchCache>(),
             &self.sample_target(),
@@ -158,12 +158,12 @@ impl ForceElement for FoundationContact {
         let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
-        let rel = ctx.relative_pose(self.body_b, self.body_a);
+        let rel = ctx.b_from_a(self.body_b, self.body_a);
         let hits = self.search.hits(
             scratch.get::<SearchCache>(),
             &self.sample_target(),
             &rel,
-            &sb.pose.r,
+            &sb.world_from_body.r,
             HitFilter {
                 window: None,
                 min_depth: 0.0,
@@ -177,9 +177,9 @@ impl ForceElement for FoundationContact {
         for h in &hits {
             let i = h.idx as usize;
             let kel = self.modulus * self.areas[i];
-            let ra = sa.pose.r * self.centres[i];
-            let x = sa.pose.p + ra;
-            let rb = x - sb.pose.p;
+            let ra = sa.world_from_body.r * self.centres[i];
+            let x = sa.world_from_body.p + ra;
+            let rb = x - sb.world_from_body.p;
             let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
             let ddot = -h.n.dot(&vrel);
             let (c, _) = if ctx.damping {
@@ -229,7 +229,7 @@ impl ForceElement for FoundationContact {
             }
         }
         if total > 0.0 {
-            let cop = sa.pose.inverse_apply(&(moment / total));
+            let cop = sa.world_from_body.inverse_apply(&(moment / total));
             out[0] = total;
             out[1] = peak * 1e-6;
             out[2] = cop.x * 1e3;

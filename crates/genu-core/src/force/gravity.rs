@@ -33,7 +33,7 @@ impl ForceElement for Gravity {
             if b.dof.is_some() {
                 let f = b.mass_kg * self.g;
                 loads.wrench(b.dof, &f, &Vec3::zeros());
-                loads.energy -= f.dot(&s.pose.p);
+                loads.energy -= f.dot(&s.world_from_body.p);
             }
         }
     }

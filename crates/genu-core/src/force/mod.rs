@@ -19,13 +19,13 @@ pub mod gravity;
 pub mod ligament;
 
 use crate::math::Vec3;
-use crate::mech::{Body, BodyState, EvalOptions, Loads, Scratch};
+use crate::mech::{Body, BodyId, BodyState, EvalOptions, Loads, Scratch};
 
 /// A point fixed in a body: body index and COM-relative body coordinates (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Attachment {
     /// Body index in the system.
-    pub body: usize,
+    pub body: BodyId,
     /// Position relative to the body's centre of mass, body axes (m).
     pub local: Vec3,
 }
@@ -37,9 +37,9 @@ pub struct ContactPair {
     /// Name (e.g. `medial`).
     pub name: String,
     /// Body index of A.
-    pub body_a: usize,
+    pub body_a: BodyId,
     /// Body index of B.
-    pub body_b: usize,
+    pub body_b: BodyId,
 }
 
 /// What an element sees: the bodies and their current states.
@@ -70,9 +70,9 @@ impl<'a> EvalContext<'a> {
     #[inline]
     pub fn point(&self, a: &Attachment) -> (Vec3, Vec3, Option<usize>, Vec3) {
         let s = &self.states[a.body];
-        let r = s.pose.r * a.local;
+        let r = s.world_from_body.r * a.local;
         (
-            s.pose.p + r,
+            s.world_from_body.p + r,
             r,
             self.bodies[a.body].dof,
             s.point_velocity(&r),
@@ -81,8 +81,11 @@ impl<'a> EvalContext<'a> {
 
     /// Pose of body `a`'s COM frame in body `b`'s COM frame (`b`-from-`a`).
     #[inline]
-    pub fn relative_pose(&self, b: usize, a: usize) -> crate::mech::Pose {
-        self.states[b].pose.inverse().compose(&self.states[a].pose)
+    pub fn b_from_a(&self, b: BodyId, a: BodyId) -> crate::mech::Pose {
+        self.states[b]
+            .world_from_body
+            .inverse()
+            .compose(&self.states[a].world_from_body)
     }
 }
 
@@ -131,7 +134,7 @@ pub trait ForceElement: Send + Sync {
     fn set_zero_load_length(&mut self, _l0: f64) {}
     /// For contacts: the body carrying the sampled surface (whose COM frame the contact point
     /// outputs use).
-    fn sampled_body(&self) -> Option<usize> {
+    fn sampled_body(&self) -> Option<BodyId> {
         None
     }
     /// For ligaments: the path's points, origin to insertion (for display).

@@ -2,6 +2,42 @@
 
 use crate::math::{exp_so3, Mat3, Vec3};
 
+/// A body's index in its system's bodies, and in every per-body vector of a run (states,
+/// poses): typed, so that a body is never taken for another count or offset. Any slice or
+/// vector is indexed by it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct BodyId(pub usize);
+
+impl<T> std::ops::Index<BodyId> for [T] {
+    type Output = T;
+    #[inline]
+    fn index(&self, id: BodyId) -> &T {
+        &self[id.0]
+    }
+}
+
+impl<T> std::ops::IndexMut<BodyId> for [T] {
+    #[inline]
+    fn index_mut(&mut self, id: BodyId) -> &mut T {
+        &mut self[id.0]
+    }
+}
+
+impl<T> std::ops::Index<BodyId> for Vec<T> {
+    type Output = T;
+    #[inline]
+    fn index(&self, id: BodyId) -> &T {
+        &self[id.0]
+    }
+}
+
+impl<T> std::ops::IndexMut<BodyId> for Vec<T> {
+    #[inline]
+    fn index_mut(&mut self, id: BodyId) -> &mut T {
+        &mut self[id.0]
+    }
+}
+
 /// Pose of a body: rotation `r` (world from body axes) and position `p` of its centre of
 /// mass (m). A point with body-frame coordinates `y` (relative to the centre of mass) is at
 /// `r * y + p`.
@@ -58,8 +94,8 @@ impl Pose {
 /// Position and velocity of one body.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyState {
-    /// Pose.
-    pub pose: Pose,
+    /// The body's pose in the world (its centre-of-mass frame).
+    pub world_from_body: Pose,
     /// Centre-of-mass velocity (m/s, world).
     pub v: Vec3,
     /// Angular velocity (rad/s, world).
@@ -70,7 +106,7 @@ impl BodyState {
     /// At rest at `pose`.
     pub fn at_rest(pose: Pose) -> BodyState {
         BodyState {
-            pose,
+            world_from_body: pose,
             v: Vec3::zeros(),
             w: Vec3::zeros(),
         }

@@ -15,7 +15,7 @@ pub mod loads;
 pub mod system;
 pub mod workspace;
 
-pub use body::{Body, BodyState, Motion, Pose};
+pub use body::{Body, BodyId, BodyState, Motion, Pose};
 pub use loads::Loads;
 pub use system::{EvalOptions, System};
 pub use workspace::{Scratch, Workspace};

@@ -1,7 +1,7 @@
 //! The system: bodies, force elements and constraints, and the one place where the loads of a
 //! state are evaluated — used by every solver.
 
-use super::body::{Body, BodyState, Motion};
+use super::body::{Body, BodyId, BodyState, Motion};
 use super::joint::Constraint;
 use super::loads::Loads;
 use super::workspace::Workspace;
@@ -81,8 +81,8 @@ impl System {
     }
 
     /// Index of a body by name.
-    pub fn body_index(&self, name: &str) -> Option<usize> {
-        self.bodies.iter().position(|b| b.name == name)
+    pub fn body_index(&self, name: &str) -> Option<BodyId> {
+        self.bodies.iter().position(|b| b.name == name).map(BodyId)
     }
 
     /// Index of a force element by name.
@@ -178,7 +178,7 @@ impl System {
             if let Some(o) = b.dof {
                 let dp = Vec3::new(dx[o], dx[o + 1], dx[o + 2]);
                 let dt = Vec3::new(dx[o + 3], dx[o + 4], dx[o + 5]);
-                s.pose = s.pose.moved(&dp, &dt);
+                s.world_from_body = s.world_from_body.moved(&dp, &dt);
             }
         }
         out
@@ -189,8 +189,9 @@ impl System {
         let mut d = DVector::zeros(self.ndof);
         for (i, b) in self.bodies.iter().enumerate() {
             if let Some(o) = b.dof {
-                let dp = to[i].pose.p - from[i].pose.p;
-                let dt = log_so3(&(to[i].pose.r * from[i].pose.r.transpose()));
+                let dp = to[i].world_from_body.p - from[i].world_from_body.p;
+                let dt =
+                    log_so3(&(to[i].world_from_body.r * from[i].world_from_body.r.transpose()));
                 for k in 0..3 {
                     d[o + k] = dp[k];
                     d[o + 3 + k] = dt[k];
@@ -236,8 +237,8 @@ impl System {
         // is 0 exactly when all are finite (a loop without branches); the places only on failure
         let zeros = |xs: &[f64]| xs.iter().fold(0.0, |a, x| a + x * 0.0);
         let states_zero = states.iter().fold(0.0, |a, s| {
-            a + zeros(s.pose.p.as_slice())
-                + zeros(s.pose.r.as_slice())
+            a + zeros(s.world_from_body.p.as_slice())
+                + zeros(s.world_from_body.r.as_slice())
                 + zeros(s.v.as_slice())
                 + zeros(s.w.as_slice())
         });
@@ -246,10 +247,10 @@ impl System {
         }
         for (b, s) in self.bodies.iter().zip(states) {
             let ok = s
-                .pose
+                .world_from_body
                 .p
                 .iter()
-                .chain(s.pose.r.iter())
+                .chain(s.world_from_body.r.iter())
                 .chain(s.v.iter())
                 .chain(s.w.iter())
                 .all(|x| x.is_finite());
@@ -343,7 +344,7 @@ mod tests {
                 .to_string();
             assert!(e.contains("body 'tibia'"), "{e}");
             let mut st = states.clone();
-            st[0].pose.r[(2, 1)] = bad;
+            st[0].world_from_body.r[(2, 1)] = bad;
             let e = sys
                 .check_finite("s", "a", &st, &outputs)
                 .unwrap_err()

@@ -9,7 +9,7 @@ use super::Part;
 use crate::error::Result;
 use crate::geometry::mesh::{MeshUnit, TriMesh};
 use crate::math::{Mat3, Vec3};
-use crate::mech::{Body, BodyState, Motion, Pose};
+use crate::mech::{Body, BodyId, BodyState, Motion, Pose};
 use crate::units;
 use std::collections::HashMap;
 use std::path::Path;
@@ -21,7 +21,7 @@ pub(super) struct RawBody {
     pub motion: Motion,
     pub fixed: bool,
     /// Body frame in the world at assembly.
-    pub pose: Pose,
+    pub world_from_body: Pose,
     pub mesh: Option<Arc<TriMesh>>,
     pub mass: f64,
     /// Centre of mass in the body frame (m).
@@ -109,7 +109,7 @@ fn raw_body(ctx: &Ctx, i: usize, b: &BodySpec, index: &HashMap<String, usize>) -
         name,
         motion: if fixed { Motion::Fixed } else { Motion::Free },
         fixed,
-        pose,
+        world_from_body: pose,
         shown: b.mesh.is_some(),
         mesh,
         mass,
@@ -268,18 +268,18 @@ pub(super) fn weld(b: &Builder, raws: &[RawBody], parent_of: &[Option<usize>]) -
         let com_w: Vec3 = if mass > 0.0 {
             members
                 .iter()
-                .map(|&i| raws[i].mass * raws[i].pose.apply(&raws[i].com))
+                .map(|&i| raws[i].mass * raws[i].world_from_body.apply(&raws[i].com))
                 .sum::<Vec3>()
                 / mass
         } else {
-            raws[r].pose.p
+            raws[r].world_from_body.p
         };
-        let rot = raws[r].pose.r;
+        let rot = raws[r].world_from_body.r;
         let mut inertia_w = Mat3::zeros();
         for &i in &members {
             let b = &raws[i];
-            let iw = b.pose.r * b.inertia * b.pose.r.transpose();
-            let d = b.pose.apply(&b.com) - com_w;
+            let iw = b.world_from_body.r * b.inertia * b.world_from_body.r.transpose();
+            let d = b.world_from_body.apply(&b.com) - com_w;
             inertia_w += iw + b.mass * (d.norm_squared() * Mat3::identity() - d * d.transpose());
             if b.fixed && !raws[r].fixed {
                 return Err(ctx.err(
@@ -294,11 +294,11 @@ pub(super) fn weld(b: &Builder, raws: &[RawBody], parent_of: &[Option<usize>]) -
         }
         let pose = Pose { r: rot, p: com_w };
         for &i in &members {
-            let in_body = pose.inverse().compose(&raws[i].pose);
+            let body_from_part = pose.inverse().compose(&raws[i].world_from_body);
             parts[i] = Some(Part {
                 name: raws[i].name.clone(),
-                body: k,
-                in_body,
+                body: BodyId(k),
+                body_from_part,
                 mesh: raws[i].mesh.clone(),
                 shown: raws[i].shown,
             });
@@ -317,7 +317,7 @@ pub(super) fn weld(b: &Builder, raws: &[RawBody], parent_of: &[Option<usize>]) -
         .map(|p| p.expect("every body is in a composite"))
         .collect();
     // ground
-    let ground = bodies.len();
+    let ground = BodyId(bodies.len());
     bodies.push(Body {
         name: "ground".into(),
         mass_kg: 0.0,

@@ -13,7 +13,7 @@ use crate::error::Result;
 use crate::force::gravity::Gravity;
 use crate::force::{Attachment, ForceElement};
 use crate::math::Vec3;
-use crate::mech::{Body, BodyState, System};
+use crate::mech::{Body, BodyId, BodyState, System};
 use crate::units;
 use std::collections::HashMap;
 use toml::Spanned;
@@ -57,14 +57,14 @@ pub(super) struct Assembly {
     /// Their states at assembly.
     pub states: Vec<BodyState>,
     /// The ground's index.
-    pub ground: usize,
+    pub ground: BodyId,
     /// Per rigid body but the ground: the file body at its root.
     pub roots: Vec<usize>,
 }
 
 impl Assembly {
     /// The rigid body that `s` names (a file body's, or `ground`).
-    pub fn body_of(&self, b: &Builder, s: &Spanned<String>, field: &str) -> Result<usize> {
+    pub fn body_of(&self, b: &Builder, s: &Spanned<String>, field: &str) -> Result<BodyId> {
         if s.get_ref() == "ground" {
             return Ok(self.ground);
         }
@@ -77,7 +77,7 @@ impl Assembly {
         let y = b.ctx.v3(&p.point_mm, &format!("{field}.point_mm"))?;
         Ok(Attachment {
             body: self.parts[i].body,
-            local: self.parts[i].in_body.apply(&units::mm(y)),
+            local: self.parts[i].body_from_part.apply(&units::mm(y)),
         })
     }
 }

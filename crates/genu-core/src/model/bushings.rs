@@ -33,7 +33,10 @@ pub(super) fn add(bld: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<
         let cr =
             ctx.v3_non_negative(&b.rot_damping_nmms_per_deg, &f("rot_damping_nmms_per_deg"))?;
         let per_rad = 1e-3 * 180.0 / std::f64::consts::PI; // N·mm/deg → N·m/rad
-        let (p1, p2) = (&asm.states[b1].pose, &asm.states[b2].pose);
+        let (p1, p2) = (
+            &asm.states[b1].world_from_body,
+            &asm.states[b2].world_from_body,
+        );
         forces.list.push(Box::new(Bushing {
             name: b.name.get_ref().clone(),
             frame1: Attachment {

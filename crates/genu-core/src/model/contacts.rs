@@ -19,7 +19,7 @@ use crate::geometry::mesh::TriMesh;
 use crate::geometry::query::MeshSdf;
 use crate::geometry::target::Target;
 use crate::math::Vec3;
-use crate::mech::{Motion, Pose};
+use crate::mech::{BodyId, Motion, Pose};
 use crate::units;
 use std::path::Path;
 use std::sync::Arc;
@@ -35,13 +35,13 @@ struct Pair<'a> {
     si: usize,
     ti: usize,
     /// Their rigid bodies.
-    sb: usize,
-    tb: usize,
+    sb: BodyId,
+    tb: BodyId,
     /// The sampled mesh (one side of a plane, if `sampled_side` says so) and the target's.
     smesh: Arc<TriMesh>,
     tmesh: Arc<TriMesh>,
     /// The sampled part's frame in its rigid body's.
-    in_body: Pose,
+    body_from_part: Pose,
     /// The sampling direction (unit, the sampled mesh's frame).
     dir: Vec3,
     friction: Option<Friction>,
@@ -191,7 +191,7 @@ fn pair<'a>(b: &Builder, asm: &Assembly, i: usize, c: &'a ContactSpec) -> Result
         tb: asm.parts[ti].body,
         smesh,
         tmesh,
-        in_body: asm.parts[si].in_body,
+        body_from_part: asm.parts[si].body_from_part,
         dir,
         friction,
         c_max,
@@ -221,7 +221,7 @@ fn target_sdf(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Arc<MeshSdf>> {
         .as_ref()
         .map(|m| m.get_ref().clone())
         .unwrap_or_default();
-    let sdf = cache::sdf(&p.tmesh, &asm.parts[p.ti].in_body);
+    let sdf = cache::sdf(&p.tmesh, &asm.parts[p.ti].body_from_part);
     if cache::check_closed(&p.tmesh, Path::new(&target_path)).is_err() {
         p.tmesh.check_oriented(Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
         // the sampled surface must lie on the surface's outward side: most of its vertices
@@ -231,9 +231,11 @@ fn target_sdf(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Arc<MeshSdf>> {
         let (mut outside, mut inside) = (0usize, 0usize);
         for v in p.smesh.vertices.iter().step_by(step) {
             let world = asm.states[asm.parts[p.si].body]
-                .pose
-                .apply(&asm.parts[p.si].in_body.apply(v));
-            let local = asm.states[asm.parts[p.ti].body].pose.inverse_apply(&world);
+                .world_from_body
+                .apply(&asm.parts[p.si].body_from_part.apply(v));
+            let local = asm.states[asm.parts[p.ti].body]
+                .world_from_body
+                .inverse_apply(&world);
             match sdf.query(&local, f64::INFINITY, None, false) {
                 Some(q) if q.sd > 0.0 => outside += 1,
                 Some(_) => inside += 1,
@@ -297,8 +299,8 @@ fn hertz(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElement>>
             format!("body '{}': {m}", c.sampled.get_ref()),
         )
     })?;
-    let grid = surface.0.clone().mapped(|x| p.in_body.apply(x));
-    let search = surface.1.moved(&p.in_body);
+    let grid = surface.0.clone().mapped(|x| p.body_from_part.apply(x));
+    let search = surface.1.moved(&p.body_from_part);
     let hc = HertzContact::new(
         p.contact_pair(),
         grid,
@@ -353,8 +355,8 @@ fn analytic(
     let ip = ImplantParams::default();
     Ok(Box::new(AnalyticHertz::new(
         p.contact_pair(),
-        p.in_body,
-        asm.parts[p.ti].in_body,
+        p.body_from_part,
+        asm.parts[p.ti].body_from_part,
         CondyleSurface::new(&ip, side),
         InsertSurface::new(&ip, side),
         params,
@@ -389,7 +391,7 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
         let [a, b, cc] = p.smesh.tri(t);
         let cr = (b - a).cross(&(cc - a));
         if cr.normalize().dot(&p.dir) > 0.5 {
-            centres.push(p.in_body.apply(&((a + b + cc) / 3.0)));
+            centres.push(p.body_from_part.apply(&((a + b + cc) / 3.0)));
             areas.push(0.5 * cr.norm());
         }
     }

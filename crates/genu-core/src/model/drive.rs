@@ -2,7 +2,7 @@
 //! passive flexion's dummy part).
 
 use crate::math::{exp_so3, Vec3};
-use crate::mech::{BodyState, Pose};
+use crate::mech::{BodyId, BodyState, Pose};
 
 /// A prescribed joint angle as a function of time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,7 +54,7 @@ pub struct DrivenJoint {
     /// Joint name.
     pub name: String,
     /// Driven rigid body.
-    pub body: usize,
+    pub body: BodyId,
     /// Joint centre (m, world).
     pub origin: Vec3,
     /// Axis (unit, world).
@@ -72,7 +72,7 @@ impl DrivenJoint {
         let p = self.origin + rot * (self.assembly.p - self.origin);
         let w = self.axis * rate;
         BodyState {
-            pose: Pose {
+            world_from_body: Pose {
                 r: rot * self.assembly.r,
                 p,
             },

@@ -4,14 +4,14 @@
 use super::build::{Assembly, Builder};
 use super::DrivenJoint;
 use crate::error::Result;
-use crate::mech::Pose;
+use crate::mech::{BodyId, Pose};
 use toml::Spanned;
 
 /// The femoral and tibial frames (rigid body, and the frame in its centre-of-mass frame) and
 /// the knee's side.
 pub(super) struct Frames {
-    pub femur: (usize, Pose),
-    pub tibia: (usize, Pose),
+    pub femur: (BodyId, Pose),
+    pub tibia: (BodyId, Pose),
     /// `left` or `right`.
     pub side: String,
 }
@@ -19,9 +19,9 @@ pub(super) struct Frames {
 /// The frames and side, and the scenario's settings checked against the `drives`.
 pub(super) fn frames(b: &Builder, asm: &Assembly, drives: &[DrivenJoint]) -> Result<Frames> {
     let (ctx, spec) = (b.ctx, b.spec);
-    let frame = |s: &Spanned<String>, field: &str| -> Result<(usize, Pose)> {
+    let frame = |s: &Spanned<String>, field: &str| -> Result<(BodyId, Pose)> {
         let i = b.lookup(s, field)?;
-        Ok((asm.parts[i].body, asm.parts[i].in_body))
+        Ok((asm.parts[i].body, asm.parts[i].body_from_part))
     };
     let femur_frame = frame(&spec.model.femur_frame, "model.femur_frame")?;
     let tibia_frame = frame(&spec.model.tibia_frame, "model.tibia_frame")?;

@@ -62,7 +62,7 @@ pub(super) fn place(b: &Builder, raws: &mut [RawBody], variation: &Variation) ->
     let r_varus = exp_so3(&(n.cross(&m).normalize() * units::deg(variation.varus_deg)));
     let r = r_varus * r_slope;
     let mut move_part = |i: usize, lift: f64| {
-        let p = &mut raws[i].pose;
+        let p = &mut raws[i].world_from_body;
         let shifted = p.p + n * lift;
         *p = Pose {
             r: r * p.r,

@@ -10,7 +10,7 @@ use crate::force::Attachment;
 use crate::math::Vec3;
 use crate::mech::body::PrescribedFn;
 use crate::mech::joint::{perpendiculars, Constraint, Planar, Prismatic, Revolute, Spherical};
-use crate::mech::Motion;
+use crate::mech::{BodyId, Motion};
 use crate::units;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -99,11 +99,11 @@ fn joint(
     )?);
     let on_parent = Attachment {
         body: p,
-        local: asm.states[p].pose.inverse_apply(&origin),
+        local: asm.states[p].world_from_body.inverse_apply(&origin),
     };
     let on_child = Attachment {
         body: c,
-        local: asm.states[c].pose.inverse_apply(&origin),
+        local: asm.states[c].world_from_body.inverse_apply(&origin),
     };
     if kind != "revolute" {
         if let Some(d) = &j.drive {
@@ -161,8 +161,8 @@ fn joint(
     } else {
         let [perp, perp2] = perpendiculars(&axis);
         let (rp, rc) = (
-            asm.states[p].pose.r.transpose(),
-            asm.states[c].pose.r.transpose(),
+            asm.states[p].world_from_body.r.transpose(),
+            asm.states[c].world_from_body.r.transpose(),
         );
         let name = j.name.get_ref().clone();
         constraints.push(match kind {
@@ -194,8 +194,8 @@ fn joint(
 
 /// A joint's rigid bodies and its line: parent, child, origin (m, world) and unit axis.
 struct JointLine {
-    parent: usize,
-    child: usize,
+    parent: BodyId,
+    child: BodyId,
     origin: Vec3,
     axis: Vec3,
 }
@@ -253,7 +253,7 @@ fn drive(
         origin,
         axis,
         drive,
-        assembly: asm.states[c].pose,
+        assembly: asm.states[c].world_from_body,
     };
     Ok(dj)
 }

@@ -29,7 +29,7 @@ use crate::force::EvalContext;
 use crate::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
 use crate::geometry::mesh::TriMesh;
 use crate::math::Vec3;
-use crate::mech::{BodyState, EvalOptions, Pose, System};
+use crate::mech::{BodyId, BodyState, EvalOptions, Pose, System};
 use spec::ScenarioSpec;
 use std::ops::Range;
 use std::path::Path;
@@ -42,9 +42,9 @@ pub struct Part {
     /// Name in the file.
     pub name: String,
     /// Index of the rigid body in the system.
-    pub body: usize,
+    pub body: BodyId,
     /// Part frame → rigid body's COM frame.
-    pub in_body: Pose,
+    pub body_from_part: Pose,
     /// Geometry in the part's frame (m), if any.
     pub mesh: Option<Arc<TriMesh>>,
     /// Whether the geometry is a real shape to show (a `mesh`), not an `ellipsoid_mm` stand-in
@@ -71,9 +71,9 @@ pub struct Model {
     /// Driven joints.
     pub drives: Vec<DrivenJoint>,
     /// Rigid body with the femoral frame, and that frame in its COM frame.
-    pub femur_frame: (usize, Pose),
+    pub femur_frame: (BodyId, Pose),
     /// Rigid body with the tibial frame, and that frame in its COM frame.
-    pub tibia_frame: (usize, Pose),
+    pub tibia_frame: (BodyId, Pose),
     /// The scenario settings.
     pub scenario: Option<ScenarioSpec>,
     /// The implant variation applied.

@@ -21,7 +21,7 @@ impl Model {
         };
         // start clear of the target: an insert made thicker (or tilted) may begin millimetres
         // deep, where a thin femoral shell's inner surface would answer the distance query
-        self.assembly[body].pose.p -= n * 5e-3;
+        self.assembly[body].world_from_body.p -= n * 5e-3;
         // the touch-down's own warm starts, dropped with it
         let mut workspace = Workspace::new(&self.system);
         // the clearance c(s) as the tibia moves proximally by s: c' ≈ −1 (normals ≈ the tray
@@ -55,7 +55,7 @@ impl Model {
             last = Some((s, clear));
             let step = -clear / slope;
             s += step;
-            self.assembly[body].pose.p += n * step;
+            self.assembly[body].world_from_body.p += n * step;
         }
     }
 }

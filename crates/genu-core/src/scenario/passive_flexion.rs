@@ -12,7 +12,7 @@
 use crate::analysis::jcs::grood_suntay;
 use crate::error::{Error, Result};
 use crate::force::Category;
-use crate::mech::{BodyState, Pose, Workspace};
+use crate::mech::{BodyId, BodyState, Pose, Workspace};
 use crate::model::Model;
 use crate::record::Record;
 use crate::solve::dynamic::{DynamicOptions, Integrator};
@@ -372,9 +372,9 @@ fn solve_angle(
             let mut s = history[0].2.clone();
             for (b, st) in sys.bodies.iter().zip(s.iter_mut()) {
                 if b.dof.is_some() {
-                    st.pose = Pose {
-                        r: rot * st.pose.r,
-                        p: dj.origin + rot * (st.pose.p - dj.origin),
+                    st.world_from_body = Pose {
+                        r: rot * st.world_from_body.r,
+                        p: dj.origin + rot * (st.world_from_body.p - dj.origin),
                     };
                 }
             }
@@ -405,8 +405,8 @@ fn solve_angle(
             let frames: Vec<crate::math::Mat3> = angles.iter().map(|&d| frame(d)).collect();
             let f = frame(a);
             let local = |fr: &crate::math::Mat3, st: &BodyState| Pose {
-                r: fr.transpose() * st.pose.r,
-                p: fr.transpose() * (st.pose.p - dj.origin),
+                r: fr.transpose() * st.world_from_body.r,
+                p: fr.transpose() * (st.world_from_body.p - dj.origin),
             };
             let mut s = pts[0].2.clone();
             for (i, b) in sys.bodies.iter().enumerate() {
@@ -424,7 +424,7 @@ fn solve_angle(
                         r: crate::math::exp_so3(&xi) * q[0].r,
                         p,
                     };
-                    s[i].pose = Pose {
+                    s[i].world_from_body = Pose {
                         r: f * qp.r,
                         p: dj.origin + f * qp.p,
                     };
@@ -483,7 +483,7 @@ struct Layout {
     columns: Vec<String>,
     ligaments: Vec<(usize, String)>,
     /// (output offset, name, sampled body)
-    contacts: Vec<(usize, String, usize)>,
+    contacts: Vec<(usize, String, BodyId)>,
 }
 
 impl Layout {
@@ -496,7 +496,7 @@ impl Layout {
             .filter(|(_, f)| f.category() == Category::Ligament)
             .map(|(i, f)| (sys.output_offsets[i], f.name().to_string()))
             .collect();
-        let contacts: Vec<(usize, String, usize)> = sys
+        let contacts: Vec<(usize, String, BodyId)> = sys
             .forces
             .iter()
             .enumerate()
@@ -549,7 +549,7 @@ impl Layout {
         resid: (f64, f64),
         liftoff: f64,
     ) -> Vec<Option<f64>> {
-        let frame = |(b, p): (usize, Pose)| states[b].pose.compose(&p);
+        let frame = |(b, p): (BodyId, Pose)| states[b].world_from_body.compose(&p);
         let femur = frame(model.femur_frame);
         let tibia = frame(model.tibia_frame);
         let j = grood_suntay(&femur, &tibia, model.side == "left");
@@ -569,7 +569,7 @@ impl Layout {
             if out[*o] >= liftoff {
                 // contact point: sampled body's COM frame → world → tibia frame
                 let world = states[*body]
-                    .pose
+                    .world_from_body
                     .apply(&(crate::math::Vec3::new(out[o + 2], out[o + 3], out[o + 4]) * 1e-3));
                 let p = tibia.inverse_apply(&world);
                 row.push(Some(p.x * 1e3));

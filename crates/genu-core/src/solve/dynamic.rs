@@ -218,7 +218,7 @@ impl Integrator {
         let mut out = DVector::zeros(sys.ndof);
         for (b, s) in sys.bodies.iter().zip(states) {
             if let Some(o) = b.dof {
-                let iw = s.pose.r * b.inertia_kg_m2 * s.pose.r.transpose();
+                let iw = s.world_from_body.r * b.inertia_kg_m2 * s.world_from_body.r.transpose();
                 let alpha = Vec3::new(acc[o + 3], acc[o + 4], acc[o + 5]);
                 let tq = iw * alpha + s.w.cross(&(iw * s.w));
                 for k in 0..3 {
@@ -364,7 +364,7 @@ impl Integrator {
         let mut a = DMatrix::zeros(n + m, n + m);
         for (b, s) in sys.bodies.iter().zip(trial) {
             if let Some(o) = b.dof {
-                let iw = s.pose.r * b.inertia_kg_m2 * s.pose.r.transpose();
+                let iw = s.world_from_body.r * b.inertia_kg_m2 * s.world_from_body.r.transpose();
                 for k in 0..3 {
                     a[(o + k, o + k)] += a0 * a0 * b.mass_kg;
                     for l in 0..3 {
@@ -430,7 +430,7 @@ impl Integrator {
             .zip(&self.states)
             .filter(|(b, _)| b.dof.is_some())
             .map(|(b, s)| {
-                let iw = s.pose.r * b.inertia_kg_m2 * s.pose.r.transpose();
+                let iw = s.world_from_body.r * b.inertia_kg_m2 * s.world_from_body.r.transpose();
                 0.5 * b.mass_kg * s.v.norm_squared() + 0.5 * s.w.dot(&(iw * s.w))
             })
             .sum()

@@ -53,7 +53,7 @@ use crate::geometry::search::{SampleSearch, SampleTarget};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{Mat12, PointSum, Vec12};
-use crate::mech::{Loads, Scratch};
+use crate::mech::{BodyId, Loads, Scratch};
 use smallvec::SmallVec;
 
 mod peaks;
@@ -117,11 +117,11 @@ pub struct HertzContact {
     /// Name (e.g. `medial_contact`).
     pub name: String,
     /// Body carrying the sampled surface (A).
-    pub body_a: usize,
+    pub body_a: BodyId,
     /// The sampled surface, COM-relative coordinates of A (m).
     pub grid: HeightGrid,
     /// Target body (B).
-    pub body_b: usize,
+    pub body_b: BodyId,
     /// Target geometry in B's geometry frame.
     pub target: Target,
     /// B's centre of mass in its geometry frame (m): target point = local + this.
@@ -225,7 +225,7 @@ impl HertzContact {
         let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
         let db = ctx.bodies[self.body_b].dof;
-        let rbm = sb.pose.r;
+        let rbm = sb.world_from_body.r;
         // B's frame is often the world's (a fixed femur): then nothing needs turning
         let turned = rbm != Mat3::identity();
         // B's levers matter when B has degrees of freedom or turns (the damping's velocity)
@@ -255,8 +255,8 @@ impl HertzContact {
                         .index(peak.stencil.first[0] + a, peak.stencil.first[1] + b);
                     let depth = &st.memo[idx];
                     let (w, dw, hw) = peak.stencil.weight(a, b);
-                    let ra = sa.pose.r * self.grid.points[idx];
-                    let x = sa.pose.p + ra;
+                    let ra = sa.world_from_body.r * self.grid.points[idx];
+                    let x = sa.world_from_body.p + ra;
                     xc += w_k * w * x;
                     let Some(d) = depth else { continue };
                     pp.gss = [
@@ -264,7 +264,7 @@ impl HertzContact {
                         pp.gss[1] + hw[1] * d.g,
                         pp.gss[2] + hw[2] * d.g,
                     ];
-                    let rb = x - sb.pose.p;
+                    let rb = x - sb.world_from_body.p;
                     let n = if turned { rbm * d.n } else { d.n };
                     let ta = ra.cross(&n);
                     // the rows of C_k (∂_u B_i, ∂_v B_i) serve the Jacobian only
@@ -343,11 +343,11 @@ impl ForceElement for HertzContact {
     fn outputs(&self) -> Vec<&'static str> {
         HERTZ_OUTPUTS.to_vec()
     }
-    fn sampled_body(&self) -> Option<usize> {
+    fn sampled_body(&self) -> Option<BodyId> {
         Some(self.body_a)
     }
     fn clearance(&self, ctx: &EvalContext, scratch: &mut Scratch, below: f64) -> Option<f64> {
-        let rel = ctx.relative_pose(self.body_b, self.body_a);
+        let rel = ctx.b_from_a(self.body_b, self.body_a);
         let st = scratch.get::<PeakState>();
         let peaks = self.peaks(&rel, st);
         Some(
@@ -372,7 +372,7 @@ impl ForceElement for HertzContact {
         let sa = &ctx.states[self.body_a];
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
-        let rel = ctx.relative_pose(self.body_b, self.body_a);
+        let rel = ctx.b_from_a(self.body_b, self.body_a);
         let st = scratch.get::<PeakState>();
         let mut peaks = self.peaks(&rel, st);
         peaks.retain(|p| p.delta > 0.0);
@@ -429,7 +429,7 @@ impl ForceElement for HertzContact {
         // friction at the contact point
         let mut f_fric = Vec3::zeros();
         let mut fric_jac = Mat3::zeros();
-        let (rca, rcb) = (xc - sa.pose.p, xc - sb.pose.p);
+        let (rca, rcb) = (xc - sa.world_from_body.p, xc - sb.world_from_body.p);
         if let Some(fr) = &self.friction.map(|f| {
             if ctx.stiction {
                 f
@@ -446,14 +446,14 @@ impl ForceElement for HertzContact {
             loads.force_q(da, &rca, &ft);
             loads.force_q(db, &rcb, &(-ft));
         }
-        let xc_a = sa.pose.inverse_apply(&xc);
+        let xc_a = sa.world_from_body.inverse_apply(&xc);
         out[0] = fn_total;
         out[1] = delta * 1e3;
         out[2] = xc_a.x * 1e3;
         out[3] = xc_a.y * 1e3;
         out[4] = xc_a.z * 1e3;
         out[5] = f_fric.norm();
-        let n_a = sa.pose.r.transpose() * nbar;
+        let n_a = sa.world_from_body.r.transpose() * nbar;
         out[6] = n_a.x;
         out[7] = n_a.y;
         out[8] = n_a.z;

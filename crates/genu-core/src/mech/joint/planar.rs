@@ -37,9 +37,11 @@ impl Constraint for Planar {
     }
     fn eval(&self, ctx: &EvalContext, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
         let (p, c) = (self.on_parent.body, self.on_child.body);
-        let n = ctx.states[p].pose.r * self.normal_parent;
+        let n = ctx.states[p].world_from_body.r * self.normal_parent;
         add_offset_rows(ctx, &self.on_parent, &self.on_child, &[n], g, jac, row);
-        let b = self.perp_child.map(|bk| ctx.states[c].pose.r * bk);
+        let b = self
+            .perp_child
+            .map(|bk| ctx.states[c].world_from_body.r * bk);
         add_perpendicular_rows(
             ctx.bodies[p].dof,
             ctx.bodies[c].dof,

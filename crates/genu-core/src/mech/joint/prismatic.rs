@@ -40,7 +40,10 @@ impl Constraint for Prismatic {
     }
     fn eval(&self, ctx: &EvalContext, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
         let (p, c) = (self.on_parent.body, self.on_child.body);
-        let (rp, rc) = (ctx.states[p].pose.r, ctx.states[c].pose.r);
+        let (rp, rc) = (
+            ctx.states[p].world_from_body.r,
+            ctx.states[c].world_from_body.r,
+        );
         let u = self.triad_parent.map(|uk| rp * uk);
         let w = self.triad_child.map(|wk| rc * wk);
         for i in 0..3 {

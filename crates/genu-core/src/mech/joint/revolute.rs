@@ -36,8 +36,10 @@ impl Constraint for Revolute {
     fn eval(&self, ctx: &EvalContext, g: &mut [f64], jac: &mut DMatrix<f64>, row: usize) {
         add_point_rows(ctx, &self.on_parent, &self.on_child, g, jac, row);
         let (p, c) = (self.on_parent.body, self.on_child.body);
-        let a = ctx.states[p].pose.r * self.axis_parent;
-        let b = self.perp_child.map(|bk| ctx.states[c].pose.r * bk);
+        let a = ctx.states[p].world_from_body.r * self.axis_parent;
+        let b = self
+            .perp_child
+            .map(|bk| ctx.states[c].world_from_body.r * bk);
         add_perpendicular_rows(
             ctx.bodies[p].dof,
             ctx.bodies[c].dof,
