@@ -4,11 +4,9 @@
 //! a model that asks for it without the built-in implant.
 
 mod common;
-use genu_core::mech::Loads;
-use genu_core::mech::{EvalOptions, Workspace};
+use genu_core::mech::Workspace;
 use genu_core::model::{Model, Variation};
 use genu_core::scenario::passive_flexion::{run, FlexionOptions, Solver};
-use nalgebra::DVector;
 use std::path::Path;
 
 const MODEL: &str = include_str!("../../../assets/models/tka_balancing.toml");
@@ -49,40 +47,10 @@ fn the_jacobian_is_the_derivative_of_the_forces() {
                 s.world_from_body.p = rot * s.world_from_body.p + up;
             }
         }
-        let n = sys.ndof;
-        let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
-        let mut loads = Loads::new(n, true);
-        sys.evaluate(
-            &mut ws,
-            &st,
-            EvalOptions::QUASI_STATIC,
-            &mut loads,
-            &mut out,
-        );
-        let k = loads.k.clone();
+        let (k, _, columns) = common::stiffness_and_differences(sys, &mut ws, &st, |_| 1e-8);
         let scale = k.abs().max();
-        let mut plain = Loads::new(n, false);
-        for j in 0..n {
-            let h = 1e-8;
-            let mut dx = DVector::zeros(n);
-            dx[j] = h;
-            sys.evaluate(
-                &mut ws,
-                &sys.moved(&st, &dx),
-                EvalOptions::QUASI_STATIC,
-                &mut plain,
-                &mut out,
-            );
-            let qp = plain.q.clone();
-            sys.evaluate(
-                &mut ws,
-                &sys.moved(&st, &(-&dx)),
-                EvalOptions::QUASI_STATIC,
-                &mut plain,
-                &mut out,
-            );
-            let num = (qp - &plain.q) / (2.0 * h);
-            let err = (&num - k.column(j)).abs().max();
+        for (j, num) in columns.iter().enumerate() {
+            let err = (num - k.column(j)).abs().max();
             assert!(
                 err < 1e-5 * scale,
                 "θ {theta}°, column {j}: error {err:e} of {scale:e}\nnum {num}\nana {}",

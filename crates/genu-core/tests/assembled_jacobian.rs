@@ -11,7 +11,7 @@
 //! order 1.
 
 mod common;
-use genu_core::mech::{EvalOptions, Loads, System, Workspace};
+use genu_core::mech::{System, Workspace};
 use genu_core::model::{Model, Variation};
 use nalgebra::DVector;
 use std::path::Path;
@@ -21,7 +21,6 @@ use std::path::Path;
 fn worst_column_error(model: &Model, trials: usize) -> (f64, f64) {
     let sys: &System = &model.system;
     let n = sys.ndof;
-    let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
     let contact = |out: &[f64], name: &str| out[sys.output_offsets[sys.force_index(name).unwrap()]];
     let (mut worst, mut least_force) = (0.0f64, f64::INFINITY);
     for trial in 0..trials {
@@ -32,38 +31,11 @@ fn worst_column_error(model: &Model, trials: usize) -> (f64, f64) {
         dx[1] += 6e-5; // proximally, into both compartments
         let states = sys.moved(&model.assembly, &dx);
         let mut ws = Workspace::new(sys);
-        let mut loads = Loads::new(n, true);
-        sys.evaluate(
-            &mut ws,
-            &states,
-            EvalOptions::QUASI_STATIC,
-            &mut loads,
-            &mut out,
-        );
+        let h = |j: usize| if j < 3 { 1e-9 } else { 1e-8 };
+        let (k, out, columns) = common::stiffness_and_differences(sys, &mut ws, &states, h);
         least_force = least_force.min(contact(&out, "medial").min(contact(&out, "lateral")));
-        let k = loads.k.clone();
-        let mut plain = Loads::new(n, false);
-        for j in 0..n {
-            let h = if j < 3 { 1e-9 } else { 1e-8 };
-            let mut e = DVector::zeros(n);
-            e[j] = h;
-            sys.evaluate(
-                &mut ws,
-                &sys.moved(&states, &e),
-                EvalOptions::QUASI_STATIC,
-                &mut plain,
-                &mut out,
-            );
-            let qp = plain.q.clone();
-            sys.evaluate(
-                &mut ws,
-                &sys.moved(&states, &(-&e)),
-                EvalOptions::QUASI_STATIC,
-                &mut plain,
-                &mut out,
-            );
-            let num = (qp - &plain.q) / (2.0 * h);
-            let err = (&num - k.column(j)).abs().max() / k.column(j).abs().max().max(1.0);
+        for (j, num) in columns.iter().enumerate() {
+            let err = (num - k.column(j)).abs().max() / k.column(j).abs().max().max(1.0);
             worst = worst.max(err);
         }
     }

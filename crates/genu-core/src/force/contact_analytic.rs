@@ -26,7 +26,7 @@ use super::contact_terms::{add_friction_jacobians, add_maximiser_motion, outer, 
 use super::friction::Friction;
 use super::{Category, ContactPair, EvalContext, ForceElement};
 use crate::geometry::implant_surface::{deepest, CondyleSurface, InsertSurface};
-use crate::math::{step, Mat3, Vec3};
+use crate::math::{Mat3, Vec3};
 use crate::mech::loads::{Mat12, PointSum, Vec12};
 use crate::mech::{BodyId, Loads, Pose, Scratch};
 
@@ -152,24 +152,8 @@ impl ForceElement for AnalyticHertz {
         let a = Vec12::from_column_slice(&[
             n.x, n.y, n.z, ta_n.x, ta_n.y, ta_n.z, -n.x, -n.y, -n.z, -tb_n.x, -tb_n.y, -tb_n.z,
         ]);
-        let HertzParams { k, e, c_max, d_max } = self.params;
-        let ddot = if ctx.damping {
-            let vel = Vec12::from_column_slice(&[
-                sa.v.x, sa.v.y, sa.v.z, sa.w.x, sa.w.y, sa.w.z, sb.v.x, sb.v.y, sb.v.z, sb.w.x,
-                sb.w.y, sb.w.z,
-            ]);
-            -a.dot(&vel)
-        } else {
-            0.0
-        };
-        let kde = k * delta.powf(e);
-        let (cstep, _) = if ctx.damping {
-            step(delta, 0.0, 0.0, d_max, c_max)
-        } else {
-            (0.0, 0.0)
-        };
-        let fn_total = (kde + cstep * ddot).max(0.0);
-        loads.energy += k * delta.powf(e + 1.0) / (e + 1.0);
+        let HertzParams { k, e, .. } = self.params;
+        let (fn_total, cstep) = self.params.normal_force(ctx, (sa, sb), &a, delta, loads);
         let jac = loads.want_jacobian;
         // the point force F n at x, with its curvature stiffness F H (B fixed)
         let mut unit = PointSum::default();

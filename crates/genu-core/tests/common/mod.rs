@@ -2,7 +2,48 @@
 #![allow(dead_code)]
 
 use genu_core::math::{Mat3, Vec3};
-use genu_core::mech::{Body, Motion};
+use genu_core::mech::{Body, BodyState, EvalOptions, Loads, Motion, System, Workspace};
+use nalgebra::{DMatrix, DVector};
+
+/// The stiffness K = ∂Q/∂x of `sys` at `states` (quasi-static evaluation, in `ws`), its
+/// outputs there, and K's central-difference columns, coordinate j stepped by `h(j)`, in the
+/// same workspace.
+pub fn stiffness_and_differences(
+    sys: &System,
+    ws: &mut Workspace,
+    states: &[BodyState],
+    h: impl Fn(usize) -> f64,
+) -> (DMatrix<f64>, Vec<f64>, Vec<DVector<f64>>) {
+    let n = sys.ndof;
+    let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
+    let mut loads = Loads::new(n, true);
+    sys.evaluate(ws, states, EvalOptions::QUASI_STATIC, &mut loads, &mut out);
+    let at = out.clone();
+    let mut plain = Loads::new(n, false);
+    let columns = (0..n)
+        .map(|j| {
+            let mut e = DVector::zeros(n);
+            e[j] = h(j);
+            sys.evaluate(
+                ws,
+                &sys.moved(states, &e),
+                EvalOptions::QUASI_STATIC,
+                &mut plain,
+                &mut out,
+            );
+            let qp = plain.q.clone();
+            sys.evaluate(
+                ws,
+                &sys.moved(states, &(-&e)),
+                EvalOptions::QUASI_STATIC,
+                &mut plain,
+                &mut out,
+            );
+            (qp - &plain.q) / (2.0 * h(j))
+        })
+        .collect();
+    (loads.k, at, columns)
+}
 
 /// A free body.
 pub fn free(name: &str, mass: f64, inertia: f64) -> Body {

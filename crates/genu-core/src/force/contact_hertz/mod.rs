@@ -53,7 +53,7 @@ use crate::geometry::search::{SampleSearch, SampleTarget};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{Mat12, PointSum, Vec12};
-use crate::mech::{BodyId, Loads, Scratch};
+use crate::mech::{BodyId, BodyState, Loads, Scratch};
 use smallvec::SmallVec;
 
 mod peaks;
@@ -96,6 +96,41 @@ struct Gathered {
     xc: Vec3,
     /// Σ w_k B_i n_i (unnormalised mean normal).
     nsum: Vec3,
+}
+
+impl HertzParams {
+    /// The normal force of penetration δ (m) whose rate is δ̇ = −a · (v_A, ω_A, v_B, ω_B)
+    /// (`a` its generalised direction): F = max(0, K δ^e + S δ̇) with the damping slope
+    /// S = STEP(δ, 0, 0, δ_max, C_max) (0 without damping); the potential K δ^(e+1)/(e+1) is
+    /// added to `loads`. Returns (F, S).
+    pub(crate) fn normal_force(
+        &self,
+        ctx: &EvalContext,
+        (sa, sb): (&BodyState, &BodyState),
+        a: &Vec12,
+        delta: f64,
+        loads: &mut Loads,
+    ) -> (f64, f64) {
+        let HertzParams { k, e, c_max, d_max } = *self;
+        let ddot = if ctx.damping {
+            let vel = Vec12::from_column_slice(&[
+                sa.v.x, sa.v.y, sa.v.z, sa.w.x, sa.w.y, sa.w.z, sb.v.x, sb.v.y, sb.v.z, sb.w.x,
+                sb.w.y, sb.w.z,
+            ]);
+            -a.dot(&vel)
+        } else {
+            0.0
+        };
+        let kde = k * delta.powf(e);
+        let (cstep, _) = if ctx.damping {
+            step(delta, 0.0, 0.0, d_max, c_max)
+        } else {
+            (0.0, 0.0)
+        };
+        let fn_total = (kde + cstep * ddot).max(0.0);
+        loads.energy += k * delta.powf(e + 1.0) / (e + 1.0);
+        (fn_total, cstep)
+    }
 }
 
 /// Contact parameters (SI).
@@ -386,7 +421,7 @@ impl ForceElement for HertzContact {
         let denom = base + ex.iter().map(|x| x - base).sum::<f64>();
         let delta = m + TAU * denom.ln();
         let wk: SmallVec<[f64; 2]> = ex.iter().map(|x| x / denom).collect();
-        let HertzParams { k, e, c_max, d_max } = self.params;
+        let HertzParams { k, e, .. } = self.params;
         let Gathered {
             nodes,
             unit_sum,
@@ -397,23 +432,7 @@ impl ForceElement for HertzContact {
         } = self.gather(ctx, st, &peaks, &wk, loads.want_jacobian);
         // δ̇ = Σ_k w_k Σ_i B_i (−n_i · (v_A(x_i) − v_B(x_i))) = −ā · (v_A, ω_A, v_B, ω_B), as
         // n · (ω × r) = ω · (r × n)
-        let ddot = if ctx.damping {
-            let vel = Vec12::from_column_slice(&[
-                sa.v.x, sa.v.y, sa.v.z, sa.w.x, sa.w.y, sa.w.z, sb.v.x, sb.v.y, sb.v.z, sb.w.x,
-                sb.w.y, sb.w.z,
-            ]);
-            -abar.dot(&vel)
-        } else {
-            0.0
-        };
-        let kde = k * delta.powf(e);
-        let (cstep, _) = if ctx.damping {
-            step(delta, 0.0, 0.0, d_max, c_max)
-        } else {
-            (0.0, 0.0)
-        };
-        let fn_total = (kde + cstep * ddot).max(0.0);
-        loads.energy += k * delta.powf(e + 1.0) / (e + 1.0);
+        let (fn_total, cstep) = self.params.normal_force(ctx, (sa, sb), &abar, delta, loads);
         // node forces F w_k B_i n_i, with the nodes' curvature stiffness F w_k B_i H_i (H_i the
         // signed distance's Hessian), the field's rotation with B and B's lever (see
         // `Loads::contact_pair`)

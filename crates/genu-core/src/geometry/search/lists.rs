@@ -6,8 +6,6 @@ use super::{
     carried, moves_since, SampleSearch, SampleTarget, SearchCache, FULL_FAR, HOVER,
     MAX_CLUSTER_REFS,
 };
-use crate::geometry::target::Target;
-use crate::math::Vec3;
 use crate::mech::Pose;
 
 impl SampleSearch {
@@ -65,14 +63,15 @@ impl SampleSearch {
         beyond
     }
 
-    pub(super) fn refresh(
-        &self,
-        samples: &[Vec3],
-        target: &Target,
-        com: &Vec3,
-        rel: &Pose,
-        cache: &mut SearchCache,
-    ) {
+    /// Rebuilds the candidate list at `rel`: by flood fill from the previous list where there
+    /// is one, else by the full search over the clusters (keeping their carried bounds while
+    /// the list stays empty); sets the list's reference pose, margin, reach and bounds.
+    pub(super) fn refresh(&self, st: &SampleTarget, rel: &Pose, cache: &mut SearchCache) {
+        let SampleTarget {
+            samples,
+            target,
+            com,
+        } = *st;
         let mut reach = if cache.reach > 0.0 {
             cache.reach
         } else {
@@ -80,34 +79,12 @@ impl SampleSearch {
         };
         let mut next: Vec<(u32, u32, f64)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
         if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
-            let beyond = self.fill(
-                nb,
-                &SampleTarget {
-                    samples,
-                    target,
-                    com,
-                },
-                rel,
-                cache,
-                reach,
-                &mut next,
-            );
+            let beyond = self.fill(nb, st, rel, cache, reach, &mut next);
             if next.is_empty() && beyond <= HOVER {
                 // every listed sample moved beyond the reach (a contact lifting off faster
                 // than the list follows): fill again to the skin beyond the nearest of them
                 reach = self.reach_beyond(beyond);
-                self.fill(
-                    nb,
-                    &SampleTarget {
-                        samples,
-                        target,
-                        com,
-                    },
-                    rel,
-                    cache,
-                    reach,
-                    &mut next,
-                );
+                self.fill(nb, st, rel, cache, reach, &mut next);
             }
         }
         let mut margin = reach;
@@ -141,18 +118,7 @@ impl SampleSearch {
             let mut lbs = Vec::with_capacity(self.clusters.len());
             cache.sample_lb.resize(samples.len(), 0.0);
             for k in 0..self.clusters.len() {
-                lbs.push(self.scan_cluster(
-                    k,
-                    &SampleTarget {
-                        samples,
-                        target,
-                        com,
-                    },
-                    rel,
-                    cache,
-                    &mut recent,
-                    &mut next,
-                ));
+                lbs.push(self.scan_cluster(k, st, rel, cache, &mut recent, &mut next));
             }
             let clear = lbs.iter().copied().fold(f64::INFINITY, f64::min);
             margin = clear.clamp(0.0, FULL_FAR);
@@ -330,12 +296,15 @@ impl SampleSearch {
     /// the skin, or the clusters hold too many reference poses.
     pub(super) fn recheck_clusters(
         &self,
-        samples: &[Vec3],
-        target: &Target,
-        com: &Vec3,
+        st: &SampleTarget,
         rel: &Pose,
         cache: &mut SearchCache,
     ) -> bool {
+        let SampleTarget {
+            samples,
+            target,
+            com,
+        } = *st;
         let moves = moves_since(rel, &cache.cluster_poses);
         let half = 0.5 * self.skin;
         let mut here: Option<u8> = None;

@@ -422,12 +422,12 @@ impl SampleSearch {
         let stale = match &cache.reference {
             None => true,
             Some(_) if cache.candidates.is_empty() && !cache.cluster_lb.is_empty() => {
-                !self.recheck_clusters(samples, target, com, rel, cache)
+                !self.recheck_clusters(st, rel, cache)
             }
             Some(r0) => bound(r0) > 0.5 * cache.margin,
         };
         if stale {
-            self.refresh(samples, target, com, rel, cache);
+            self.refresh(st, rel, cache);
         }
         // since the last evaluation every sample moved at most `e`; the flat distance is
         // 1-Lipschitz, so each depth bound (the flat depth plus the slack) grows by `e` and the
