@@ -39,7 +39,8 @@ enum Command {
         #[command(flatten)]
         model: ModelArg,
     },
-    /// Render the whole app headless to PNG (no window, no display, no GPU needed).
+    /// Render the whole app headless to PNG (no window or display; a GPU or Mesa's software
+    /// renderer, Debian's mesa-vulkan-drivers).
     Render(render::RenderArgs),
     /// Draw the validation figures (thesis Figs. 29–34) as PNG, and their key numbers as CSV.
     Plot {

@@ -105,7 +105,7 @@ mod tests {
 
     #[test]
     fn exp_log_round_trip_and_jacobian() {
-        #[allow(clippy::approx_constant)] // just short of π on purpose
+        #[allow(clippy::approx_constant, reason = "just short of π on purpose")]
         for phi in [
             Vec3::new(1e-9, 0.0, 0.0),
             Vec3::new(0.0, 3.14159, 0.0),

@@ -1,5 +1,5 @@
 //! Helpers shared by the physics tests.
-#![allow(dead_code)]
+#![allow(dead_code, reason = "each test crate uses only some of the helpers")]
 
 use genu_core::math::{Mat3, Vec3};
 use genu_core::mech::{Body, BodyState, EvalOptions, Loads, Motion, System, Workspace};

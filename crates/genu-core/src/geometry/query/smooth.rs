@@ -8,7 +8,10 @@ use crate::math::{Mat3, Vec3};
 impl MeshSdf {
     /// Face normals, barycentric gradients, angle-weighted vertex normals and crease-aware
     /// corner normals (faces meeting at a cosine below `cos_crease` do not share them).
-    #[allow(clippy::type_complexity)]
+    #[allow(
+        clippy::type_complexity,
+        reason = "four per-face tables, named where MeshSdf::with_edges takes them apart"
+    )]
     pub(super) fn normals(
         mesh: &TriMesh,
         cos_crease: f64,
