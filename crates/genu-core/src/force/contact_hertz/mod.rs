@@ -103,6 +103,7 @@ impl HertzParams {
     /// (`a` its generalised direction): F = max(0, K δ^e + S δ̇) with the damping slope
     /// S = STEP(δ, 0, 0, δ_max, C_max) (0 without damping); the potential K δ^(e+1)/(e+1) is
     /// added to `loads`. Returns (F, S).
+    #[inline]
     pub(crate) fn normal_force(
         &self,
         ctx: &EvalContext,
