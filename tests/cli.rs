@@ -794,3 +794,31 @@ fn the_app_without_its_display_says_so() {
         "{e}"
     );
 }
+
+/// A sweep's worker threads are bounded before any is started: `--threads 100000` (which
+/// started 10 002 threads) and `--threads 0` are refused with the range, nothing is written.
+#[test]
+fn a_sweep_refuses_a_thread_count_out_of_range() {
+    let dir = tmp("threads");
+    for n in ["100000", "0"] {
+        let out = dir.join(format!("t{n}.csv"));
+        let o = genu(&[
+            "sweep",
+            "--varus=2",
+            "--threads",
+            n,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.starts_with(&format!(
+                "genu: error: --threads {n}: expected 1 to 256 worker threads"
+            )),
+            "{e}"
+        );
+        assert!(!out.exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -58,6 +58,17 @@ enum Command {
     },
 }
 
+/// What a user sees when genu itself failed (a panic: a bug, whatever the input): what was
+/// being done (`args`, the command line) and what went wrong (`what`), and where to report it.
+pub fn internal_error_report(args: &[String], what: &str) -> String {
+    format!(
+        "genu: internal error (a bug in genu, not in your input): {what}\n  while running: {}\n  \
+         please report it with this message, genu's version ({}) and the model file if one was given",
+        args.join(" "),
+        env!("CARGO_PKG_VERSION")
+    )
+}
+
 /// Parses the command line and runs it.
 pub fn run() -> Result<()> {
     let cli = Cli::parse();
@@ -73,5 +84,25 @@ pub fn run() -> Result<()> {
             crate::plot::validation_figures(&s.text, &s.name, &s.base, &out)
         }
         None => app::default_run(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::internal_error_report;
+
+    #[test]
+    fn an_internal_error_says_what_ran_what_failed_and_where_to_report_it() {
+        let args = ["genu", "sweep", "--varus=2"].map(String::from);
+        let r = internal_error_report(&args, "index out of bounds at src/x.rs:3");
+        assert_eq!(
+            r,
+            format!(
+                "genu: internal error (a bug in genu, not in your input): index out of bounds at \
+                 src/x.rs:3\n  while running: genu sweep --varus=2\n  please report it with this \
+                 message, genu's version ({}) and the model file if one was given",
+                env!("CARGO_PKG_VERSION")
+            )
+        );
     }
 }

@@ -81,6 +81,10 @@ fn parse_values(s: &str, what: &str) -> Result<Vec<f64>> {
     }
 }
 
+/// The most worker threads a sweep starts (each holds a model; beyond the cores they gain
+/// nothing).
+const MAX_THREADS: usize = 256;
+
 /// The sweep's progress on stderr (see [`progress_bar`]).
 struct Progress {
     started: Instant,
@@ -129,7 +133,10 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     let standin = (a.solver == RunSolverArg::Auto)
         .then(|| FlexionOptions::from_model(&probe, Solver::Dynamic));
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = a.threads.unwrap_or(cores).max(1);
+    let threads = a.threads.unwrap_or(cores);
+    if !(1..=MAX_THREADS).contains(&threads) {
+        bail!("--threads {threads}: expected 1 to {MAX_THREADS} worker threads (this machine has {cores} cores)");
+    }
     let t = Instant::now();
     let progress = Progress {
         started: t,

@@ -490,3 +490,34 @@ fn joint_mistakes_are_reported_with_line_and_field() {
         "{e}"
     );
 }
+
+/// A scenario whose angles a run could not hold (a step so small, or an end so far, that the
+/// rows would fill memory), or that runs backwards, is refused where the file says so, before
+/// anything is allocated.
+#[test]
+fn a_scenario_too_long_or_backwards_is_refused_at_its_line() {
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
+    let load = |from: &str, to: &str| {
+        assert!(shipped.contains(from), "test setup: {from}");
+        Model::from_str(&shipped.replacen(from, to, 1), "tka.toml", Path::new("."))
+            .err()
+            .map(|e| e.to_string())
+            .expect("expected an error")
+    };
+    assert_eq!(
+        load("step_deg = 1.0", "step_deg = 1e-300"),
+        "tka.toml:210:12: scenario.step_deg: 5° to 110° by 1e-300° would be 1.05e302 rows; at most 100000: take a larger step"
+    );
+    let e = load("end_deg = 110.0", "end_deg = 1e308");
+    assert!(
+        e == "tka.toml:210:12: scenario.step_deg: 5° to 1e308° by 1° would be 1e308 rows; at most 100000: take a larger step",
+        "{e}"
+    );
+    assert_eq!(
+        load("end_deg = 110.0", "end_deg = 4.0"),
+        "tka.toml:209:11: scenario.end_deg: expected an end at or above start_deg (5°), found 4°"
+    );
+}

@@ -55,6 +55,11 @@ fn mesh_err(file: &Path, message: impl Into<String>) -> Error {
     }
 }
 
+/// The largest coordinate magnitude an STL file may hold (its units): welding keys vertices
+/// by their coordinates rounded to 10⁻¹² units, and beyond this the keys would leave the
+/// integers' range.
+pub const MAX_COORDINATE: f64 = 1e6;
+
 impl TriMesh {
     /// Reads an OBJ or STL file (by extension), scaling coordinates to metres.
     pub fn load(path: &Path, unit: MeshUnit) -> Result<TriMesh> {
@@ -126,11 +131,31 @@ impl TriMesh {
         let mut cursor = std::io::Cursor::new(bytes);
         let stl = stl_io::read_stl(&mut cursor)
             .map_err(|e| mesh_err(name, format!("not a readable STL file: {e}")))?;
-        let vertices = stl
+        let vertices: Vec<Vec3> = stl
             .vertices
             .iter()
             .map(|v| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64))
             .collect();
+        // before welding, which keys vertices by rounded coordinates: a NaN would round to 0
+        // and a coordinate beyond the key's range would saturate, both merging vertices that
+        // are not the same
+        for (i, v) in vertices.iter().enumerate() {
+            if !v.iter().all(|c| c.is_finite()) {
+                return Err(mesh_err(
+                    name,
+                    format!("vertex {} has a non-finite coordinate", i + 1),
+                ));
+            }
+            if v.iter().any(|c| c.abs() > MAX_COORDINATE) {
+                return Err(mesh_err(
+                    name,
+                    format!(
+                        "vertex {} lies beyond ±{MAX_COORDINATE:e} (the file's units): coordinates that large are not supported",
+                        i + 1
+                    ),
+                ));
+            }
+        }
         let faces: Vec<[u32; 3]> = stl
             .faces
             .iter()
@@ -181,8 +206,15 @@ impl TriMesh {
         TriMesh { vertices, faces }
     }
 
-    /// Finite coordinates, valid indices, no degenerate (zero-area) triangle.
+    /// Finite coordinates, valid indices, at least one triangle and no degenerate (zero-area)
+    /// one.
     fn check_basic(&self, name: &Path) -> Result<()> {
+        if self.faces.is_empty() {
+            return Err(mesh_err(
+                name,
+                "no triangle is left: every one is degenerate (its corners coincide)",
+            ));
+        }
         for (i, v) in self.vertices.iter().enumerate() {
             if !v.iter().all(|c| c.is_finite()) {
                 return Err(mesh_err(
@@ -377,6 +409,58 @@ fn clean(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A binary STL of `tris` (corners in the file's units).
+    fn binary_stl(tris: &[[[f32; 3]; 3]]) -> Vec<u8> {
+        let mut b = vec![0u8; 80];
+        b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
+        for t in tris {
+            b.extend_from_slice(&[0u8; 12]);
+            for v in t {
+                for c in v {
+                    b.extend_from_slice(&c.to_le_bytes());
+                }
+            }
+            b.extend_from_slice(&[0u8; 2]);
+        }
+        b
+    }
+
+    fn stl_error(tris: &[[[f32; 3]; 3]]) -> String {
+        TriMesh::from_bytes(&binary_stl(tris), "stl", MeshUnit::Mm, Path::new("bad.stl"))
+            .unwrap_err()
+            .to_string()
+    }
+
+    /// Hostile STL files get a clear error, never a mesh without triangles (which panicked as
+    /// a contact target) nor a NaN welded onto another vertex.
+    #[test]
+    fn an_stl_of_degenerate_nan_or_huge_triangles_is_refused() {
+        let z = [0.0f32; 3];
+        let x = [1.0f32, 0.0, 0.0];
+        let y = [0.0f32, 1.0, 0.0];
+        // every triangle's corners coincide: welding removes them all
+        let e = stl_error(&[[z, z, x], [x, x, x]]);
+        assert_eq!(
+            e,
+            "bad.stl: no triangle is left: every one is degenerate (its corners coincide)"
+        );
+        // a NaN corner beside the origin
+        let e = stl_error(&[[z, x, y], [[f32::NAN, 0.0, 0.0], x, y]]);
+        assert_eq!(e, "bad.stl: vertex 4 has a non-finite coordinate");
+        // coordinates whose welding keys would saturate (and merge distinct vertices)
+        let e = stl_error(&[[z, x, [0.0, 3e18, 0.0]]]);
+        assert!(e.starts_with("bad.stl: vertex 3 lies beyond ±1e6"), "{e}");
+        // a clean one loads
+        let m = TriMesh::from_bytes(
+            &binary_stl(&[[z, x, y]]),
+            "stl",
+            MeshUnit::Mm,
+            Path::new("ok.stl"),
+        )
+        .unwrap();
+        assert_eq!((m.vertices.len(), m.faces.len()), (3, 1));
+    }
     use crate::geometry::primitives::box_mesh;
 
     /// The edge table pairs every edge with the face across it exactly as a search of all

@@ -3,8 +3,9 @@
 
 use super::build::{Assembly, Builder};
 use super::DrivenJoint;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::mech::{BodyId, Pose};
+use crate::scenario::passive_flexion;
 use toml::Spanned;
 
 /// The femoral and tibial frames (rigid body, and the frame in its centre-of-mass frame) and
@@ -51,9 +52,21 @@ pub(super) fn frames(b: &Builder, asm: &Assembly, drives: &[DrivenJoint]) -> Res
                 ),
             ));
         }
-        ctx.positive(&s.step_deg, "scenario.step_deg")?;
-        ctx.finite(&s.start_deg, "scenario.start_deg")?;
-        ctx.finite(&s.end_deg, "scenario.end_deg")?;
+        let step = ctx.positive(&s.step_deg, "scenario.step_deg")?;
+        let start = ctx.finite(&s.start_deg, "scenario.start_deg")?;
+        let end = ctx.finite(&s.end_deg, "scenario.end_deg")?;
+        if end < start {
+            return Err(ctx.err(
+                s.end_deg.span(),
+                "scenario.end_deg",
+                format!("expected an end at or above start_deg ({start}°), found {end}°"),
+            ));
+        }
+        if let Err(Error::InvalidParameter { message, .. }) =
+            passive_flexion::row_count(start, end, step)
+        {
+            return Err(ctx.err(s.step_deg.span(), "scenario.step_deg", message));
+        }
     }
     Ok(Frames {
         femur: femur_frame,

@@ -209,18 +209,52 @@ pub fn check<'a>(model: &'a Model, opts: &FlexionOptions) -> Result<&'a crate::m
             name: "model".into(),
             message: "the model has no driven joint for a passive flexion".into(),
         })?;
+    row_count(opts.start_deg, opts.end_deg, opts.step_deg)?;
+    Ok(dj)
+}
+
+/// The most rows (driver angles) a flexion may have: every one is solved and kept.
+pub const MAX_ROWS: usize = 100_000;
+
+/// The number of rows of a flexion from `start` to `end` by `step` (deg), checked before
+/// anything is allocated: a positive finite step, an end at or above the start, at most
+/// [`MAX_ROWS`].
+pub fn row_count(start: f64, end: f64, step: f64) -> Result<usize> {
     // false for a NaN too
-    let ordered = opts.step_deg > 0.0 && opts.end_deg >= opts.start_deg;
-    if !ordered {
+    if !(step > 0.0 && step.is_finite()) {
+        return Err(Error::InvalidParameter {
+            name: "step_deg".into(),
+            message: format!("expected a positive step, found {step}°"),
+        });
+    }
+    if !(end >= start && start.is_finite() && end.is_finite()) {
+        return Err(Error::InvalidParameter {
+            name: "end_deg".into(),
+            message: format!("expected an end at or above the start ({start}°), found {end}°"),
+        });
+    }
+    let rows = ((end - start) / step + 1e-9).floor() + 1.0;
+    if rows > MAX_ROWS as f64 {
+        // numbers far from 1 in exponent form: a step of 1e-300° printed whole is 300 digits
+        let short = |x: f64| {
+            if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e6) {
+                format!("{x:e}")
+            } else {
+                format!("{x}")
+            }
+        };
         return Err(Error::InvalidParameter {
             name: "step_deg".into(),
             message: format!(
-                "expected a positive step and end ≥ start, found {}:{}:{}",
-                opts.start_deg, opts.end_deg, opts.step_deg
+                "{}° to {}° by {}° would be {} rows; at most {MAX_ROWS}: take a larger step",
+                short(start),
+                short(end),
+                short(step),
+                short(rows)
             ),
         });
     }
-    Ok(dj)
+    Ok(rows as usize)
 }
 
 /// The flexion's loop: appends each converged angle's row to `flexion`; on a failed solve,
@@ -235,7 +269,7 @@ fn flex_into(
     let sys = &model.system;
     let scenario = format!("passive flexion ({})", model.name);
     let dj = check(model, opts)?;
-    let n = ((opts.end_deg - opts.start_deg) / opts.step_deg + 1e-9).floor() as usize + 1;
+    let n = row_count(opts.start_deg, opts.end_deg, opts.step_deg)?;
     let angles: Vec<f64> = (0..n)
         .map(|k| opts.start_deg + k as f64 * opts.step_deg)
         .collect();
