@@ -521,3 +521,23 @@ fn a_scenario_too_long_or_backwards_is_refused_at_its_line() {
         "tka.toml:209:11: scenario.end_deg: expected an end at or above start_deg (5°), found 4°"
     );
 }
+
+/// A 3-vector with more (or fewer) than three entries is refused where it stands; it used to
+/// be read as its first three.
+#[test]
+fn a_three_vector_of_another_length_is_refused() {
+    assert_eq!(
+        err(
+            "gravity_m_s2 = [0.0, -9.81, 0.0]",
+            "gravity_m_s2 = [-9.81, 0, 0, 7, \"junk\"]"
+        ),
+        "small.toml:8:16: world.gravity_m_s2: invalid length 5, expected an array of three numbers"
+    );
+    assert_eq!(
+        err(
+            "position_mm = [0.0, -25.0, 0.0]",
+            "position_mm = [0.0, -25.0]"
+        ),
+        "small.toml:20:15: body[1].position_mm: invalid length 2, expected an array of three numbers"
+    );
+}

@@ -6,7 +6,44 @@ use serde::Deserialize;
 use toml::Spanned;
 
 /// A 3-vector with its position in the file.
-pub type V3 = Spanned<[f64; 3]>;
+pub type V3 = Spanned<Triple>;
+
+/// Exactly three numbers (`[x, y, z]`): an array of any other length is an error, where
+/// serde's fixed-size arrays took the first three of a longer one and dropped the rest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Triple(pub [f64; 3]);
+
+impl<'de> Deserialize<'de> for Triple {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Triple, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Triple;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an array of three numbers")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Triple, A::Error> {
+                let mut v = [0.0; 3];
+                for (k, x) in v.iter_mut().enumerate() {
+                    *x = seq
+                        .next_element()?
+                        .ok_or_else(|| serde::de::Error::invalid_length(k, &self))?;
+                }
+                let mut extra = 0;
+                while seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
+                    extra += 1;
+                }
+                if extra > 0 {
+                    return Err(serde::de::Error::invalid_length(3 + extra, &self));
+                }
+                Ok(Triple(v))
+            }
+        }
+        d.deserialize_seq(Visitor)
+    }
+}
 
 /// The whole file.
 #[derive(Debug, Deserialize, Clone)]

@@ -98,7 +98,7 @@ impl Ctx<'_> {
     }
 
     pub(super) fn v3(&self, v: &V3, field: &str) -> Result<[f64; 3]> {
-        let a = *v.get_ref();
+        let a = v.get_ref().0;
         if let Some(x) = a.iter().find(|x| !x.is_finite()) {
             return Err(self.err(
                 v.span(),
