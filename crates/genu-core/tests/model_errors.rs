@@ -541,3 +541,27 @@ fn a_three_vector_of_another_length_is_refused() {
         "small.toml:20:15: body[1].position_mm: invalid length 2, expected an array of three numbers"
     );
 }
+
+/// An `anterior` along the tray normal leaves no medial–lateral axis: refused at its value
+/// (it was accepted, and the run failed later as a "non-finite state" with no location).
+#[test]
+fn an_anterior_along_the_tray_normal_is_refused() {
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
+    let from = "anterior = [0.9961947, -0.0871557, 0.0]";
+    assert!(shipped.contains(from), "test setup");
+    let e = Model::from_str(
+        &shipped.replacen(from, "anterior = [0.0871557, 0.9961947, 0.0]", 1),
+        "tka.toml",
+        Path::new("."),
+    )
+    .err()
+    .map(|e| e.to_string())
+    .expect("expected an error");
+    assert_eq!(
+        e,
+        "tka.toml:220:12: implant.anterior: expected a direction across implant.tray_normal, found one along it"
+    );
+}

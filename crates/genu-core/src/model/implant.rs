@@ -48,6 +48,15 @@ pub(super) fn place(b: &Builder, raws: &mut [RawBody], variation: &Variation) ->
     };
     let n = unit(&im.tray_normal, "implant.tray_normal")?;
     let a = unit(&im.anterior, "implant.anterior")?;
+    // the medial–lateral axis is a × n: an anterior along the normal leaves none (the
+    // variations' rotation axes would be NaN, and the run fail far from here)
+    if a.cross(&n).norm() < 1e-6 {
+        return Err(ctx.err(
+            im.anterior.span(),
+            "implant.anterior",
+            "expected a direction across implant.tray_normal, found one along it",
+        ));
+    }
     let side = if spec.model.side.get_ref() == "right" {
         -1.0
     } else {
