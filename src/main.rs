@@ -13,12 +13,7 @@ fn main() -> ExitCode {
     let seen: Arc<Mutex<Option<String>>> = Arc::default();
     let record = seen.clone();
     std::panic::set_hook(Box::new(move |info| {
-        let what = info
-            .payload()
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| info.payload().downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "unknown cause".into());
+        let what = genu::platform::panic_message(info);
         let at = info
             .location()
             .map(|l| format!(" at {}:{}", l.file(), l.line()))

@@ -103,6 +103,15 @@ pub fn check_render_adapter() -> Result<()> {
     }
 }
 
+/// A panic's message (its payload, when it is text).
+pub fn panic_message(info: &std::panic::PanicHookInfo) -> String {
+    info.payload()
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| info.payload().downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown cause".into())
+}
+
 /// Runs `f`, turning a panic inside it into an error that says `what` failed and why (for
 /// the windowing and GPU libraries, which panic on some missing system pieces that
 /// [`check_window`] and [`check_render_adapter`] cannot foresee). The panic's own report is
@@ -112,13 +121,7 @@ pub fn catch_panic<T>(what: &str, f: impl FnOnce() -> T) -> Result<T> {
     let seen = message.clone();
     let previous = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
-        let text = info
-            .payload()
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| info.payload().downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "unknown cause".into());
-        *genu_core::sync::lock(&seen) = text;
+        *genu_core::sync::lock(&seen) = panic_message(info);
     }));
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
     std::panic::set_hook(previous);

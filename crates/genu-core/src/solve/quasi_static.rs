@@ -234,14 +234,7 @@ impl StaticSolver {
                 // the accepted trial was evaluated without its Jacobian, expected to converge:
                 // evaluate it again, with it
                 self.loads.want_jacobian = true;
-                sys.evaluate(
-                    &mut self.workspace,
-                    states,
-                    o.eval_options(),
-                    &mut self.loads,
-                    &mut self.outputs,
-                );
-                report.evaluations += 1;
+                self.evaluate_loads(sys, states, &mut report);
                 fresh = true;
                 phi = self.merit(sys, &self.loads.q);
             }
@@ -321,6 +314,18 @@ impl StaticSolver {
         self.give_up(sys, states, fresh, report, (scenario, at))
     }
 
+    /// `(states) => (the solver's loads and outputs)`, counted in `report`.
+    fn evaluate_loads(&mut self, sys: &System, states: &[BodyState], report: &mut StaticReport) {
+        sys.evaluate(
+            &mut self.workspace,
+            states,
+            self.options.eval_options(),
+            &mut self.loads,
+            &mut self.outputs,
+        );
+        report.evaluations += 1;
+    }
+
     /// Starts a solve: refuses constrained systems, sets the path's velocities and evaluates
     /// `states` with the Jacobian.
     fn begin(
@@ -337,17 +342,9 @@ impl StaticSolver {
                 message: "the quasi-static solver handles free and prescribed bodies; use the dynamic solver for constrained systems".into(),
             });
         }
-        let o = self.options;
         Self::with_velocity(sys, states, prev);
         self.loads.want_jacobian = true;
-        sys.evaluate(
-            &mut self.workspace,
-            states,
-            o.eval_options(),
-            &mut self.loads,
-            &mut self.outputs,
-        );
-        report.evaluations += 1;
+        self.evaluate_loads(sys, states, report);
         sys.check_finite(scenario, at, states, &self.outputs)?;
         Ok(())
     }
@@ -483,14 +480,7 @@ impl StaticSolver {
         bounds: (f64, f64),
     ) -> bool {
         if !fresh {
-            sys.evaluate(
-                &mut self.workspace,
-                states,
-                self.options.eval_options(),
-                &mut self.loads,
-                &mut self.outputs,
-            );
-            report.evaluations += 1;
+            self.evaluate_loads(sys, states, report);
         }
         let (rf, rt) = residual_norms(sys, &self.loads.q);
         report.residual_force_n = rf;
