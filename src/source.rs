@@ -33,8 +33,9 @@ impl Source {
 
     /// A model file (read whole; its errors name the path).
     pub fn from_file(path: &Path) -> anyhow::Result<Source> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| anyhow::anyhow!("cannot read the model file {}: {e}", path.display()))?;
+        let text =
+            genu_core::budget::read_text(path, genu_core::budget::MAX_MODEL_BYTES, "model file")
+                .map_err(|e| anyhow::anyhow!("cannot read the model file {e}"))?;
         Ok(Source {
             text,
             name: path.display().to_string(),

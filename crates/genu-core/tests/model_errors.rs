@@ -179,7 +179,7 @@ fn unreadable_and_open_meshes() {
     let e = with("bad.stl");
     assert!(
         e.starts_with("small.toml:13:8: body[0].mesh: ")
-            && e.contains("bad.stl: not a readable STL file"),
+            && e.contains("bad.stl: not an STL file: 17 bytes"),
         "{e}"
     );
     let e = with("open.obj");
@@ -563,5 +563,64 @@ fn an_anterior_along_the_tray_normal_is_refused() {
     assert_eq!(
         e,
         "tka.toml:220:12: implant.anterior: expected a direction across implant.tray_normal, found one along it"
+    );
+}
+
+/// A drive longer than the simulated-time budget is refused at its `end_s` (a run would
+/// otherwise integrate on for days with no output).
+#[test]
+fn a_drive_beyond_the_time_budget_is_refused() {
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
+    let from = "end_s = 10.5 }";
+    assert!(shipped.contains(from), "test setup");
+    let e = Model::from_str(
+        &shipped.replacen(from, "end_s = 1e9 }", 1),
+        "tka.toml",
+        Path::new("."),
+    )
+    .err()
+    .map(|e| e.to_string())
+    .expect("expected an error");
+    assert_eq!(
+        e,
+        "tka.toml:122:87: joint[5].drive.end_s: 1e9 s is more simulated time than a run may have (at most 3600 s)"
+    );
+}
+
+/// A sampled grid too fine for its budget is refused at its `grid_mm`, before the grid is
+/// allocated (1e-9 mm asked for ≈ 10¹⁵ nodes).
+#[test]
+fn a_grid_beyond_its_budget_is_refused_at_grid_mm() {
+    let e = err("exponent = 1.5\n", "exponent = 1.5\ngrid_mm = 1e-9\n");
+    assert!(
+        e.starts_with("small.toml:37:11: contact[0].grid_mm: body 'tibia': the sampled surface"),
+        "{e}"
+    );
+    assert!(
+        e.contains("grid nodes; at most 4e6: take a larger grid_mm"),
+        "{e}"
+    );
+}
+
+/// Columns count characters, not bytes: an error after a non-ASCII name points at the
+/// character an editor shows.
+#[test]
+fn columns_count_characters() {
+    let line = "insertion = { body = \"tïbïa\", point_mm = [0.0, -20.0, 20.0], x = 1 }";
+    let e = err(
+        "insertion = { body = \"tibia\", point_mm = [0.0, -20.0, 20.0] }",
+        line,
+    );
+    let col = line[..line.find("x =").unwrap()].chars().count() + 1;
+    // two characters of two bytes each before it
+    assert_eq!((col, line.find("x =").unwrap() + 1), (62, 64));
+    assert!(
+        e.starts_with(&format!(
+            "small.toml:26:{col}: ligament[0].insertion.x: unknown field"
+        )),
+        "{e}"
     );
 }

@@ -13,10 +13,9 @@ use genu_core::mech::BodyId;
 use genu_core::mech::{BodyState, Pose, System};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
 
-#[test]
-fn pendulum_period_energy_and_joint_drift() {
-    let (m, l, ic, g) = (1.0, 0.5, 2e-3, 9.81);
-    let theta0: f64 = 0.1;
+/// The pendulum (mass `m`, hinge `l` above its centre of mass, inertia `ic` about it, gravity
+/// `g`) released from `theta0`: its system and initial states.
+fn pendulum(m: f64, l: f64, ic: f64, g: f64, theta0: f64) -> (System, Vec<BodyState>) {
     let joint = Revolute {
         name: "hinge".into(),
         on_parent: Attachment {
@@ -43,6 +42,14 @@ fn pendulum_period_energy_and_joint_drift() {
         BodyState::at_rest(Pose::identity()),
         BodyState::at_rest(Pose { r, p: com }),
     ];
+    (sys, states)
+}
+
+#[test]
+fn pendulum_period_energy_and_joint_drift() {
+    let (m, l, ic, g) = (1.0, 0.5, 2e-3, 9.81);
+    let theta0: f64 = 0.1;
+    let (sys, states) = pendulum(m, l, ic, g, theta0);
     let opts = DynamicOptions {
         atol_m: 1e-8,
         atol_rad: 1e-8,
@@ -76,4 +83,31 @@ fn pendulum_period_energy_and_joint_drift() {
     assert!(worst_energy < 1e-4, "energy error {worst_energy}");
     assert!(worst_drift < 1e-12, "joint drift {worst_drift} m");
     eprintln!("period {mean:.6} s (exact {exact:.6}), energy error {worst_energy:.2e}, drift {worst_drift:.2e} m, {:?}", it.report);
+}
+
+/// A run that would take more steps than its budget stops with an error that says where it
+/// got to, instead of running on: 200 steps of at most 2 ms do not reach 1000 s.
+#[test]
+fn a_run_past_its_step_budget_stops_and_says_where() {
+    let (sys, states) = pendulum(1.0, 0.5, 2e-3, 9.81, 0.1);
+    let opts = DynamicOptions {
+        h_max: 2e-3,
+        max_steps: 200,
+        ..Default::default()
+    };
+    let mut it = Integrator::new(&sys, 0.0, states, opts);
+    let e = it
+        .advance_to(&sys, 1000.0, "pendulum")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("pendulum: did not converge at t = 0.3"),
+        "{e}"
+    );
+    assert!(
+        e.contains("200 integrator steps, the most a run may take, reached 0.3"),
+        "{e}"
+    );
+    assert!(e.contains("s of 1000.000000 s"), "{e}");
+    assert_eq!(it.report.steps + it.report.rejected, 200);
 }

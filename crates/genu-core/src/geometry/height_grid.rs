@@ -205,8 +205,19 @@ impl HeightGrid {
                 }
             }
         }
-        let count = |k: usize| ((hi[k] - lo[k]) / spacing + 1e-6).floor() as usize + 1;
-        let (nu, nv) = (count(0), count(1));
+        let count = |k: usize| ((hi[k] - lo[k]) / spacing + 1e-6).floor() + 1.0;
+        let nodes = count(0) * count(1);
+        // a zero or non-finite spacing makes a NaN or an infinity
+        if nodes.is_nan() || nodes > crate::budget::MAX_GRID_NODES {
+            return Err(format!(
+                "the sampled surface ({:.1} × {:.1} mm) at {:.3e} mm spans {nodes:.3e} grid nodes; at most {:.0e}: take a larger grid_mm",
+                (hi[0] - lo[0]) * 1e3,
+                (hi[1] - lo[1]) * 1e3,
+                spacing * 1e3,
+                crate::budget::MAX_GRID_NODES
+            ));
+        }
+        let (nu, nv) = (count(0) as usize, count(1) as usize);
         if nu < Self::MIN_NODES || nv < Self::MIN_NODES {
             return Err(format!(
                 "the sampled surface spans {nu} × {nv} grid nodes at {:.3} mm; at least {} per side are needed (use a smaller grid_mm)",
@@ -260,47 +271,15 @@ impl HeightGrid {
             }
         }
         let outside: Vec<bool> = height.iter().map(|h| h.is_none()).collect();
-        // extend the outline layer by layer: each missing node takes the mean of its covered
-        // 4-neighbours from the previous layer (order independent)
-        while height.iter().any(|h| h.is_none()) {
-            let prev = height.clone();
-            let mut changed = false;
-            for i in 0..nu {
-                for j in 0..nv {
-                    if prev[i * nv + j].is_some() {
-                        continue;
-                    }
-                    let mut sum = 0.0;
-                    let mut cnt = 0;
-                    for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
-                        let (a, b) = (i as i64 + di, j as i64 + dj);
-                        if a >= 0 && b >= 0 && (a as usize) < nu && (b as usize) < nv {
-                            if let Some(h) = prev[a as usize * nv + b as usize] {
-                                sum += h;
-                                cnt += 1;
-                            }
-                        }
-                    }
-                    if cnt > 0 {
-                        height[i * nv + j] = Some(sum / cnt as f64);
-                        changed = true;
-                    }
-                }
-            }
-            if !changed {
-                return Err(
-                    "no grid node lies on the sampled surface (use a smaller grid_mm)".into(),
-                );
-            }
+        if !extend_outline(&mut height, nu, nv) {
+            return Err("no grid node lies on the sampled surface (use a smaller grid_mm)".into());
         }
+        let height: Vec<f64> = height.into_iter().flatten().collect();
         let origin = lo[0] * u + lo[1] * v;
         let points = (0..nu * nv)
             .map(|k| {
                 let (i, j) = (k / nv, k % nv);
-                origin
-                    + (i as f64 * spacing) * u
-                    + (j as f64 * spacing) * v
-                    + height[k].unwrap_or(0.0) * dir
+                origin + (i as f64 * spacing) * u + (j as f64 * spacing) * v + height[k] * dir
             })
             .collect();
         Ok(HeightGrid {
@@ -336,6 +315,59 @@ impl HeightGrid {
             ddw: [ddu, ddv],
         }
     }
+}
+
+/// Extends the covered nodes of an `nu × nv` grid over the uncovered ones, layer by layer:
+/// each uncovered node next to a covered one takes the mean of its covered 4-neighbours
+/// (−u, +u, −v, +v, summed in that order), all of a layer from the layer before (order
+/// independent), in time proportional to the grid. False when no node is covered.
+fn extend_outline(height: &mut [Option<f64>], nu: usize, nv: usize) -> bool {
+    let neighbours = |k: usize| {
+        let (i, j) = (k / nv, k % nv);
+        [
+            (i > 0).then(|| k - nv),
+            (i + 1 < nu).then(|| k + nv),
+            (j > 0).then(|| k - 1),
+            (j + 1 < nv).then(|| k + 1),
+        ]
+        .into_iter()
+        .flatten()
+    };
+    let mut queued = vec![false; height.len()];
+    let mut layer: Vec<usize> = Vec::new();
+    for k in 0..height.len() {
+        if height[k].is_none() && neighbours(k).any(|n| height[n].is_some()) {
+            queued[k] = true;
+            layer.push(k);
+        }
+    }
+    while !layer.is_empty() {
+        let values: Vec<f64> = layer
+            .iter()
+            .map(|&k| {
+                let (mut sum, mut cnt) = (0.0, 0);
+                for h in neighbours(k).filter_map(|n| height[n]) {
+                    sum += h;
+                    cnt += 1;
+                }
+                sum / cnt as f64
+            })
+            .collect();
+        for (&k, h) in layer.iter().zip(values) {
+            height[k] = Some(h);
+        }
+        let mut next = Vec::new();
+        for &k in &layer {
+            for n in neighbours(k) {
+                if height[n].is_none() && !queued[n] {
+                    queued[n] = true;
+                    next.push(n);
+                }
+            }
+        }
+        layer = next;
+    }
+    height.iter().all(Option::is_some)
 }
 
 #[cfg(test)]
@@ -470,5 +502,79 @@ mod tests {
         m.faces.drain(0..2);
         let g = HeightGrid::from_mesh(&m, &Vec3::y(), 1e-3).unwrap();
         assert_eq!(g.outside.iter().filter(|o| **o).count(), 1);
+    }
+
+    /// The outline's extension equals the direct layer-by-layer rule (every uncovered node
+    /// recomputed from the whole previous layer) bit for bit, on random coverings.
+    #[test]
+    fn the_outline_extension_matches_the_direct_rule() {
+        fn direct(height: &mut [Option<f64>], nu: usize, nv: usize) -> bool {
+            while height.iter().any(|h| h.is_none()) {
+                let prev = height.to_vec();
+                let mut changed = false;
+                for i in 0..nu {
+                    for j in 0..nv {
+                        if prev[i * nv + j].is_some() {
+                            continue;
+                        }
+                        let (mut sum, mut cnt) = (0.0, 0);
+                        for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                            let (a, b) = (i as i64 + di, j as i64 + dj);
+                            if a >= 0 && b >= 0 && (a as usize) < nu && (b as usize) < nv {
+                                if let Some(h) = prev[a as usize * nv + b as usize] {
+                                    sum += h;
+                                    cnt += 1;
+                                }
+                            }
+                        }
+                        if cnt > 0 {
+                            height[i * nv + j] = Some(sum / cnt as f64);
+                            changed = true;
+                        }
+                    }
+                }
+                if !changed {
+                    return false;
+                }
+            }
+            true
+        }
+        let mut seed = 12345u64;
+        let mut rand = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as f64 / (1u64 << 31) as f64
+        };
+        for case in 0..40 {
+            let (nu, nv) = (3 + case % 7, 2 + (case * 5) % 11);
+            let density = [0.02, 0.2, 0.7][case % 3];
+            let grid: Vec<Option<f64>> = (0..nu * nv)
+                .map(|_| (rand() < density).then(|| rand() * 10.0 - 5.0))
+                .collect();
+            let (mut a, mut b) = (grid.clone(), grid);
+            let ok = extend_outline(&mut a, nu, nv);
+            assert_eq!(ok, direct(&mut b, nu, nv), "case {case}");
+            if ok {
+                let bits =
+                    |g: &[Option<f64>]| g.iter().map(|h| h.unwrap().to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a), bits(&b), "case {case}");
+            }
+        }
+    }
+
+    /// A grid finer than the budget allows is refused before it is allocated, with the count
+    /// and the way out.
+    #[test]
+    fn a_grid_beyond_the_budget_is_refused() {
+        let m = crate::geometry::primitives::box_mesh(Vec3::new(0.08, 0.02, 0.06));
+        let e = HeightGrid::from_mesh(&m, &Vec3::y(), 1e-12).unwrap_err();
+        assert!(e.contains("80.0 × 60.0 mm) at 1.000e-9 mm spans 4.800e21 grid nodes; at most 4e6: take a larger grid_mm"), "{e}");
+        let e = HeightGrid::from_mesh(&m, &Vec3::y(), 0.0).unwrap_err();
+        assert!(e.contains("at most 4e6"), "{e}");
+        // 0.03 mm is 5.3 M nodes, over; 0.04 mm is 2001 × 1501 = 3.0 M, within
+        assert!(HeightGrid::from_mesh(&m, &Vec3::y(), 0.03e-3).is_err());
+        let g = HeightGrid::from_mesh(&m, &Vec3::y(), 0.04e-3).unwrap();
+        assert_eq!(g.nu * g.nv, 2001 * 1501);
     }
 }

@@ -63,10 +63,7 @@ pub const MAX_COORDINATE: f64 = 1e6;
 impl TriMesh {
     /// Reads an OBJ or STL file (by extension), scaling coordinates to metres.
     pub fn load(path: &Path, unit: MeshUnit) -> Result<TriMesh> {
-        let bytes = std::fs::read(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = crate::budget::read_file(path, crate::budget::MAX_MESH_BYTES, "mesh file")?;
         Self::from_file_bytes(&bytes, path, unit)
     }
 
@@ -102,74 +99,43 @@ impl TriMesh {
     }
 
     fn parse_obj(bytes: &[u8], name: &Path) -> Result<TriMesh> {
-        let mut reader = std::io::BufReader::new(bytes);
-        let opts = tobj::LoadOptions {
-            triangulate: true,
-            single_index: false,
-            ..Default::default()
-        };
-        let (models, _) = tobj::load_obj_buf(&mut reader, &opts, |_| Ok(Default::default()))
-            .map_err(|e| mesh_err(name, format!("not a readable OBJ file: {e}")))?;
-        let mut vertices = Vec::new();
-        let mut faces = Vec::new();
-        for m in &models {
-            let base = vertices.len() as u32;
-            for p in m.mesh.positions.chunks_exact(3) {
-                vertices.push(Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
-            }
-            for f in m.mesh.indices.chunks_exact(3) {
-                faces.push([base + f[0], base + f[1], base + f[2]]);
-            }
-        }
-        if faces.is_empty() {
-            return Err(mesh_err(name, "OBJ file has no triangles"));
-        }
+        let (vertices, faces) = super::obj::read(bytes, name)?;
         Ok(TriMesh { vertices, faces })
     }
 
     fn parse_stl(bytes: &[u8], name: &Path) -> Result<TriMesh> {
-        let mut cursor = std::io::Cursor::new(bytes);
-        let stl = stl_io::read_stl(&mut cursor)
-            .map_err(|e| mesh_err(name, format!("not a readable STL file: {e}")))?;
-        let vertices: Vec<Vec3> = stl
-            .vertices
-            .iter()
-            .map(|v| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64))
-            .collect();
+        let triangles = super::stl::triangles(bytes, name)?;
         // before welding, which keys vertices by rounded coordinates: a NaN would round to 0
         // and a coordinate beyond the key's range would saturate, both merging vertices that
         // are not the same
-        for (i, v) in vertices.iter().enumerate() {
+        for (i, v) in triangles.iter().flatten().enumerate() {
             if !v.iter().all(|c| c.is_finite()) {
                 return Err(mesh_err(
                     name,
-                    format!("vertex {} has a non-finite coordinate", i + 1),
+                    format!(
+                        "triangle {} has a non-finite coordinate (corner {})",
+                        i / 3 + 1,
+                        i % 3 + 1
+                    ),
                 ));
             }
             if v.iter().any(|c| c.abs() > MAX_COORDINATE) {
                 return Err(mesh_err(
                     name,
                     format!(
-                        "vertex {} lies beyond ±{MAX_COORDINATE:e} (the file's units): coordinates that large are not supported",
-                        i + 1
+                        "triangle {} has a corner beyond ±{MAX_COORDINATE:e} (the file's units): coordinates that large are not supported",
+                        i / 3 + 1
                     ),
                 ));
             }
         }
-        let faces: Vec<[u32; 3]> = stl
-            .faces
-            .iter()
-            .map(|f| {
-                [
-                    f.vertices[0] as u32,
-                    f.vertices[1] as u32,
-                    f.vertices[2] as u32,
-                ]
-            })
-            .collect();
-        if faces.is_empty() {
+        if triangles.is_empty() {
             return Err(mesh_err(name, "STL file has no triangles"));
         }
+        let faces = (0..triangles.len() as u32)
+            .map(|k| [3 * k, 3 * k + 1, 3 * k + 2])
+            .collect();
+        let vertices = triangles.into_iter().flatten().collect();
         Ok(TriMesh { vertices, faces }.welded(0.0))
     }
 
@@ -447,10 +413,16 @@ mod tests {
         );
         // a NaN corner beside the origin
         let e = stl_error(&[[z, x, y], [[f32::NAN, 0.0, 0.0], x, y]]);
-        assert_eq!(e, "bad.stl: vertex 4 has a non-finite coordinate");
+        assert_eq!(
+            e,
+            "bad.stl: triangle 2 has a non-finite coordinate (corner 1)"
+        );
         // coordinates whose welding keys would saturate (and merge distinct vertices)
         let e = stl_error(&[[z, x, [0.0, 3e18, 0.0]]]);
-        assert!(e.starts_with("bad.stl: vertex 3 lies beyond ±1e6"), "{e}");
+        assert!(
+            e.starts_with("bad.stl: triangle 1 has a corner beyond ±1e6"),
+            "{e}"
+        );
         // a clean one loads
         let m = TriMesh::from_bytes(
             &binary_stl(&[[z, x, y]]),

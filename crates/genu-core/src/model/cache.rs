@@ -84,7 +84,8 @@ pub fn file_mesh(path: &Path, unit: MeshUnit) -> Result<Arc<TriMesh>> {
         return Ok(m);
     }
     let read_at = std::time::SystemTime::now();
-    let bytes: Arc<[u8]> = std::fs::read(path).map_err(io)?.into();
+    let bytes: Arc<[u8]> =
+        crate::budget::read_file(path, crate::budget::MAX_MESH_BYTES, "mesh file")?.into();
     let settled = modified.is_some_and(|t| read_at.duration_since(t).is_ok_and(|d| d >= RACY));
     let known = lock(&M)
         .iter()

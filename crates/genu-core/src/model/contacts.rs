@@ -293,11 +293,19 @@ fn hertz(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElement>>
     // the grid and its candidate search are built once per insert surface, in its
     // mesh's frame, and moved rigidly to the part's place in its body
     let surface = cache::hertz_surface(&p.smesh, &p.dir, grid_mm * units::MM).map_err(|m| {
-        ctx.err(
-            c.sampled.span(),
-            &f("sampled"),
-            format!("body '{}': {m}", c.sampled.get_ref()),
-        )
+        // a grid too coarse or too fine is the grid_mm's to change, where one is given
+        match c.grid_mm.as_ref().filter(|_| m.contains("grid_mm")) {
+            Some(g) => ctx.err(
+                g.span(),
+                &f("grid_mm"),
+                format!("body '{}': {m}", c.sampled.get_ref()),
+            ),
+            None => ctx.err(
+                c.sampled.span(),
+                &f("sampled"),
+                format!("body '{}': {m}", c.sampled.get_ref()),
+            ),
+        }
     })?;
     let grid = surface.0.clone().mapped(|x| p.body_from_part.apply(x));
     let search = surface.1.moved(&p.body_from_part);

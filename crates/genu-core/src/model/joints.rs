@@ -5,6 +5,7 @@
 use super::build::{Assembly, Builder};
 use super::spec::{DriveSpec, JointSpec};
 use super::{Drive, DrivenJoint};
+use crate::budget::MAX_SIMULATED_S;
 use crate::error::Result;
 use crate::force::Attachment;
 use crate::math::Vec3;
@@ -239,6 +240,15 @@ fn drive(
             d.end_s.span(),
             &format!("joint[{i}].drive.end_s"),
             format!("expected a time after start_s ({t0} s), found {t1} s"),
+        ));
+    }
+    if t1 > MAX_SIMULATED_S {
+        return Err(ctx.err(
+            d.end_s.span(),
+            &format!("joint[{i}].drive.end_s"),
+            format!(
+                "{t1:e} s is more simulated time than a run may have (at most {MAX_SIMULATED_S} s)"
+            ),
         ));
     }
     let drive = Drive {

@@ -24,7 +24,7 @@ mod variation;
 pub use drive::{Drive, DrivenJoint};
 pub use variation::Variation;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::force::EvalContext;
 use crate::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
 use crate::geometry::mesh::TriMesh;
@@ -117,10 +117,7 @@ impl Model {
 impl Model {
     /// Loads a model file.
     pub fn load(path: &Path) -> Result<Model> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::budget::read_text(path, crate::budget::MAX_MODEL_BYTES, "model file")?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::from_str(&text, &path.display().to_string(), &base)
     }

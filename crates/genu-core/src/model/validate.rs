@@ -20,11 +20,17 @@ pub(super) struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// The 1-based line and column (in characters, as an editor counts them) of the byte
+    /// `offset`.
     pub(super) fn line_col(&self, offset: usize) -> (usize, usize) {
-        let before = &self.text[..offset.min(self.text.len())];
+        let mut end = offset.min(self.text.len());
+        while !self.text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let before = &self.text[..end];
         let line = before.matches('\n').count() + 1;
-        let col = before.rfind('\n').map(|i| offset - i).unwrap_or(offset + 1);
-        (line, col)
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        (line, before[line_start..].chars().count() + 1)
     }
 
     pub(super) fn err(&self, span: Range<usize>, field: &str, message: impl Into<String>) -> Error {

@@ -17,6 +17,7 @@
 //! scaled by `0.9 err^(−1/3)` within [0.2, 2]. Steps land exactly on the requested output
 //! times.
 
+use crate::budget::MAX_INTEGRATOR_STEPS;
 use crate::error::{Error, Result};
 use crate::math::{log_so3, Vec3};
 use crate::mech::{BodyState, EvalOptions, Loads, System, Workspace};
@@ -46,6 +47,9 @@ pub struct DynamicOptions {
     pub h_min: f64,
     /// Newton iterations per step.
     pub max_newton: usize,
+    /// Steps (accepted and rejected) a run may take before it stops with an error
+    /// (default [`MAX_INTEGRATOR_STEPS`]).
+    pub max_steps: u64,
 }
 
 impl Default for DynamicOptions {
@@ -60,6 +64,7 @@ impl Default for DynamicOptions {
             h_max: 5e-3,
             h_min: 1e-9,
             max_newton: 30,
+            max_steps: MAX_INTEGRATOR_STEPS,
         }
     }
 }
@@ -163,6 +168,19 @@ impl Integrator {
     pub fn advance_to(&mut self, sys: &System, t_end: f64, scenario: &str) -> Result<()> {
         let before = self.t;
         while self.t < t_end - 1e-12 {
+            let taken = (self.report.steps + self.report.rejected) as u64;
+            if taken >= self.options.max_steps {
+                return Err(Error::Convergence {
+                    scenario: scenario.into(),
+                    at: format!("t = {:.6} s", self.t),
+                    residual: f64::NAN,
+                    iterations: self.report.newton_iterations,
+                    detail: format!(
+                        "{taken} integrator steps, the most a run may take, reached {:.6} s of {:.6} s (the smallest step was {:.1e} s)",
+                        self.t, t_end, self.report.h_min_used
+                    ),
+                });
+            }
             let h = self.h.min(t_end - self.t).min(self.options.h_max);
             match self.try_step(sys, h) {
                 Ok(Some(err)) => {
