@@ -18,8 +18,12 @@ fn main() -> ExitCode {
             .location()
             .map(|l| format!(" at {}:{}", l.file(), l.line()))
             .unwrap_or_default();
+        // what the panicking thread was running (a sweep's worker: its configuration)
+        let doing = genu_core::activity::current()
+            .map(|d| format!("\n  in: {d}"))
+            .unwrap_or_default();
         let mut slot = genu_core::sync::lock(&record);
-        slot.get_or_insert(format!("{what}{at}"));
+        slot.get_or_insert(format!("{what}{at}{doing}"));
     }));
     match std::panic::catch_unwind(genu::cli::run) {
         Ok(Ok(())) => ExitCode::SUCCESS,

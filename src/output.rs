@@ -32,28 +32,175 @@ pub fn ensure_folder(dir: &Path) -> Result<()> {
 }
 
 /// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename). On
-/// failure neither `path` nor the temporary file is left changed or behind.
+/// failure neither `path` nor the temporary file is left changed or behind; temporaries an
+/// earlier, interrupted genu left for `path` are removed first.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    ensure_folder(dir)?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp: PathBuf = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let written = std::fs::write(&tmp, bytes)
-        .with_context(|| format!("cannot write {}", tmp.display()))
-        .and_then(|()| {
-            std::fs::rename(&tmp, path)
-                .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
-        });
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    let tmp = Temporary::write(path, bytes)?;
+    tmp.land()
+}
+
+/// Writes a result `path` and its metadata sidecar (`<path>.json`, [`sidecar`]) so that they
+/// land together or not at all: both are written whole to temporaries first; then an old
+/// result at `path` is removed, the sidecar put in place and the result last. Whenever the
+/// folder holds a result, its sidecar beside it is its own; an interruption leaves at most a
+/// sidecar without a result (and temporaries, removed by the next write). The sidecar gets
+/// `result: { file, bytes, sha256 }` so a reader can check the pair (`sha256sum`).
+pub fn write_with_sidecar(path: &Path, bytes: &[u8], meta: &serde_json::Value) -> Result<()> {
+    write_with_sidecar_until(path, bytes, meta, usize::MAX)
+}
+
+/// [`write_with_sidecar`], stopping as a kill would (leaving its temporaries) after `steps`
+/// of its four steps: write the result's temporary, write the sidecar's, remove the old
+/// result, put the sidecar in place (then the result).
+fn write_with_sidecar_until(
+    path: &Path,
+    bytes: &[u8],
+    meta: &serde_json::Value,
+    steps: usize,
+) -> Result<()> {
+    let mut meta = meta.clone();
+    meta["result"] = serde_json::json!({
+        "file": path.file_name().map(|n| n.to_string_lossy().into_owned()),
+        "bytes": bytes.len(),
+        "sha256": sha256_hex(bytes),
+    });
+    let side = sidecar(path);
+    let result = Temporary::write(path, bytes)?;
+    if steps == 1 {
+        result.abandon();
+        return Ok(());
     }
-    written
+    let side_tmp = Temporary::write(&side, serde_json::to_string_pretty(&meta)?.as_bytes())?;
+    if path.exists() && steps > 2 {
+        std::fs::remove_file(path).with_context(|| format!("cannot replace {}", path.display()))?;
+    }
+    if steps <= 3 {
+        result.abandon();
+        side_tmp.abandon();
+        return Ok(());
+    }
+    side_tmp.land()?;
+    if steps == 4 {
+        result.abandon();
+        return Ok(());
+    }
+    result.land().inspect_err(|_| {
+        // no sidecar without its result
+        let _ = std::fs::remove_file(&side);
+    })
+}
+
+/// The SHA-256 of `bytes`, in lowercase hex (as `sha256sum` prints it).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// A file written whole beside its destination, `.<name>.tmp-<pid>-<n>`, removed when
+/// dropped unless [`Temporary::land`] moved it into place.
+struct Temporary {
+    tmp: PathBuf,
+    dest: PathBuf,
+}
+
+/// The prefix of genu's temporaries for the file `name`.
+fn temporary_prefix(name: &str) -> String {
+    format!(".{name}.tmp-")
+}
+
+impl Temporary {
+    /// Writes `bytes` to a new temporary beside `dest` (creating its folder), after removing
+    /// the stale temporaries of `dest`.
+    fn write(dest: &Path, bytes: &[u8]) -> Result<Temporary> {
+        static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let dir = dest
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        ensure_folder(dir)?;
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".into());
+        remove_stale_temporaries(dir, &name);
+        let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tmp = dir.join(format!(
+            "{}{}-{n}",
+            temporary_prefix(&name),
+            std::process::id()
+        ));
+        let t = Temporary {
+            tmp,
+            dest: dest.to_path_buf(),
+        };
+        (|| -> std::io::Result<()> {
+            use std::io::Write;
+            let mut f = std::fs::File::create(&t.tmp)?;
+            f.write_all(bytes)?;
+            f.sync_all()
+        })()
+        .with_context(|| format!("cannot write {}", t.tmp.display()))?;
+        Ok(t)
+    }
+
+    /// Leaves the temporary where it is (as a killed process would).
+    fn abandon(self) {
+        std::mem::forget(self);
+    }
+
+    /// Moves the temporary into place.
+    fn land(self) -> Result<()> {
+        std::fs::rename(&self.tmp, &self.dest).with_context(|| {
+            format!(
+                "cannot move {} to {}",
+                self.tmp.display(),
+                self.dest.display()
+            )
+        })
+        // on failure, drop removes the temporary
+    }
+}
+
+impl Drop for Temporary {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.tmp);
+    }
+}
+
+/// Removes the temporaries genu left for the file `name` in `dir` when a run writing it was
+/// interrupted: those of a process that is gone (on Linux, no `/proc/<pid>`; elsewhere,
+/// older than an hour) or of this one (it writes a file once at a time).
+fn remove_stale_temporaries(dir: &Path, name: &str) {
+    let prefix = temporary_prefix(name);
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
+            continue;
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        let gone = if pid == std::process::id() {
+            true
+        } else if Path::new("/proc/self").exists() {
+            !Path::new("/proc").join(pid.to_string()).exists()
+        } else {
+            e.metadata()
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age > std::time::Duration::from_secs(3600))
+        };
+        if gone {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// The sidecar path: `<out>.json`.
@@ -238,6 +385,102 @@ mod tests {
         assert_eq!(left, vec![std::ffi::OsString::from("runs")]);
         assert_eq!(std::fs::read_dir(&folder).unwrap().count(), 0);
         std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    /// The files in `dir`, sorted.
+    fn listing(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// Whether `dir` is in a state a reader can trust: a result present has its sidecar, and
+    /// the sidecar names the result's bytes.
+    fn consistent(dir: &Path) -> bool {
+        let csv = dir.join("run.csv");
+        if !csv.exists() {
+            return true;
+        }
+        let Ok(side) = std::fs::read_to_string(sidecar(&csv)) else {
+            return false;
+        };
+        let meta: serde_json::Value = serde_json::from_str(&side).unwrap();
+        meta["result"]["sha256"] == sha256_hex(&std::fs::read(&csv).unwrap()).as_str()
+    }
+
+    /// A result and its sidecar replacing an old pair, killed after each step in turn: at
+    /// every point the folder holds the old pair, no result, or the new pair — never a result
+    /// with a sidecar not its own — and the next write removes what the kill left behind.
+    #[test]
+    fn a_result_and_its_sidecar_land_together() {
+        let dir = std::env::temp_dir().join(format!("genu-pair-{}", std::process::id()));
+        let csv = dir.join("run.csv");
+        for steps in 0..=5 {
+            let _ = std::fs::remove_dir_all(&dir);
+            write_with_sidecar(&csv, b"old\n", &serde_json::json!({ "n": 1 })).unwrap();
+            assert!(consistent(&dir));
+            if steps > 0 {
+                write_with_sidecar_until(&csv, b"new\n", &serde_json::json!({ "n": 2 }), steps)
+                    .unwrap();
+            }
+            assert!(consistent(&dir), "after {steps} steps: {:?}", listing(&dir));
+            let has_result = csv.exists();
+            assert_eq!(
+                has_result,
+                !(3..=4).contains(&steps),
+                "after {steps} steps: {:?}",
+                listing(&dir)
+            );
+            // the next run cleans up and lands
+            write_with_sidecar(&csv, b"next\n", &serde_json::json!({ "n": 3 })).unwrap();
+            assert_eq!(
+                listing(&dir),
+                ["run.csv", "run.csv.json"],
+                "after {steps} steps"
+            );
+            assert_eq!(std::fs::read(&csv).unwrap(), b"next\n");
+            let meta: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(sidecar(&csv)).unwrap()).unwrap();
+            assert_eq!(meta["n"], 3);
+            assert_eq!(meta["result"]["bytes"], 5);
+            assert_eq!(meta["result"]["file"], "run.csv");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Temporaries of a process that is gone are removed by the next write of the same file;
+    /// those of a live process, or of another file, are left alone.
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn stale_temporaries_are_removed_and_live_ones_kept() {
+        let dir = std::env::temp_dir().join(format!("genu-stale-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in [
+            ".run.csv.tmp-4194305-0",
+            ".run.csv.tmp-1-0",
+            ".other.csv.tmp-4194305-0",
+        ] {
+            std::fs::write(dir.join(f), b"partial").unwrap();
+        }
+        write_atomic(&dir.join("run.csv"), b"x").unwrap();
+        assert_eq!(
+            listing(&dir),
+            [".other.csv.tmp-4194305-0", ".run.csv.tmp-1-0", "run.csv"]
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The hash is SHA-256 as `sha256sum` prints it.
+    #[test]
+    fn sha256_matches_the_standard_vector() {
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
     }
 
     /// A sweep's long CSV: each configuration's rows behind its configuration and `ok`; a

@@ -4,7 +4,7 @@
 //! never replace an existing file unless asked.
 
 use super::Shown;
-use crate::output::{check_writable, sidecar, write_atomic};
+use crate::output::{check_writable, sidecar, write_atomic, write_with_sidecar};
 use crate::source::Source;
 use genu_core::model::Variation;
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
@@ -261,16 +261,12 @@ fn write_run(out: &std::path::Path, force: bool, s: &Shown, source: &Source) -> 
         check_writable(&sidecar(out), force)?;
         let model = source.model(&s.request.variation)?;
         let opts = FlexionOptions::from_model(&model, s.solver);
-        write_atomic(out, s.record.to_csv().as_bytes())?;
         let meta = crate::metadata::metadata(
             &model,
             &opts,
             serde_json::json!({ "variation": s.request.variation, "release_pct": s.request.release_pct, "exported_from": "app", "quasi_static_error": s.fallback }),
         );
-        write_atomic(
-            &sidecar(out),
-            serde_json::to_string_pretty(&meta)?.as_bytes(),
-        )?;
+        write_with_sidecar(out, s.record.to_csv().as_bytes(), &meta)?;
         Ok(())
     })();
     match r {

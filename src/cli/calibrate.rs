@@ -24,8 +24,8 @@ pub(super) struct CalibrateArgs {
     #[arg(long, value_name = "STRAIN")]
     pub(super) reference_strain: Option<f64>,
     /// Largest number of flexion runs.
-    #[arg(long, default_value_t = 80)]
-    pub(super) max_iterations: usize,
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub(super) max_iterations: u64,
     /// Solver of each flexion run (the dynamic one for a model whose quasi-static solve
     /// stalls; each run then takes seconds).
     #[arg(long, value_enum, default_value = "quasi-static")]
@@ -56,10 +56,15 @@ pub(super) fn run(a: CalibrateArgs) -> Result<()> {
             opts.start_deg
         );
     }
-    let cal = calibration::calibrate(&mut model, &opts, a.max_iterations, |it, forces| {
-        let s: Vec<String> = forces.iter().map(|(n, f)| format!("{n} {f:.1}")).collect();
-        eprintln!("iteration {it}: largest forces (N): {}", s.join(", "));
-    })
+    let cal = calibration::calibrate(
+        &mut model,
+        &opts,
+        a.max_iterations as usize,
+        |it, forces| {
+            let s: Vec<String> = forces.iter().map(|(n, f)| format!("{n} {f:.1}")).collect();
+            eprintln!("iteration {it}: largest forces (N): {}", s.join(", "));
+        },
+    )
     .map_err(stalled)?;
     let runs = if cal.iterations == 1 {
         "1 flexion run".to_string()

@@ -61,12 +61,27 @@ enum Command {
 /// What a user sees when genu itself failed (a panic: a bug, whatever the input): what was
 /// being done (`args`, the command line) and what went wrong (`what`), and where to report it.
 pub fn internal_error_report(args: &[String], what: &str) -> String {
+    // `what`: the panic's message and place, then `in: <the run>` on a line of its own
     format!(
         "genu: internal error (a bug in genu, not in your input): {what}\n  while running: {}\n  \
          please report it with this message, genu's version ({}) and the model file if one was given",
         args.join(" "),
         env!("CARGO_PKG_VERSION")
     )
+}
+
+/// A test's fault: with `GENU_TEST_PANIC` set, panics where the run in progress on this
+/// thread ([`genu_core::activity::current`]) contains its text, e.g. `varus 2°` or
+/// `at driver 45.0°` (the test of the report a user sees when genu itself fails; the runs ask
+/// this at every angle).
+pub(crate) fn injected_fault() {
+    static AT: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    let Some(at) = AT.get_or_init(|| std::env::var("GENU_TEST_PANIC").ok()) else {
+        return;
+    };
+    if genu_core::activity::current().is_some_and(|d| d.contains(at.as_str())) {
+        panic!("injected fault (GENU_TEST_PANIC)");
+    }
 }
 
 /// Parses the command line and runs it.

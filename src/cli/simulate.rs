@@ -2,7 +2,7 @@
 
 use super::args::{to_dynamic, ModelArg, RunSolverArg, VariationArgs};
 use crate::metadata::{metadata, solver_name};
-use crate::output::{check_writable, sidecar, write_atomic};
+use crate::output::{check_writable, sidecar, write_with_sidecar};
 use anyhow::Result;
 use clap::Args;
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Hooks, Solver};
@@ -44,7 +44,10 @@ pub(super) fn run(a: SimulateArgs) -> Result<()> {
                 eprintln!("genu: {e}\n  the dynamic solver stands in (--solver auto)");
             }
         },
-        cancelled: |_| false,
+        cancelled: |_| {
+            super::injected_fault();
+            false
+        },
     };
     let flexion = passive_flexion::run_with(&model, &first, standin.as_ref(), &hooks);
     let opts = flexion.opts;
@@ -53,14 +56,13 @@ pub(super) fn run(a: SimulateArgs) -> Result<()> {
         .into_record()
         .map_err(|e| to_dynamic(opts.solver, e, "configuration", true))?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
-    write_atomic(&a.out, record.to_csv().as_bytes())?;
     let mut run = serde_json::json!({ "variation": variation });
     if a.solver == RunSolverArg::Auto {
         run["solver_requested"] = "auto".into();
         run["quasi_static_failure"] = fallback.into();
     }
     let meta = metadata(&model, &opts, run);
-    write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
+    write_with_sidecar(&a.out, record.to_csv().as_bytes(), &meta)?;
     eprintln!(
         "wrote {} ({} rows; {} solver, {ms:.0} ms) and {}",
         a.out.display(),

@@ -3,7 +3,7 @@
 
 use super::args::{ModelArg, RunSolverArg};
 use crate::metadata::metadata;
-use crate::output::{check_writable, sidecar, sweep_csv, write_atomic};
+use crate::output::{check_writable, sidecar, sweep_csv, write_with_sidecar};
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
@@ -96,6 +96,10 @@ impl SweepObserver for Progress {
     fn finished(&self, done: usize, total: usize) {
         progress_bar(done, total, self.started.elapsed().as_secs_f64(), self.tty);
     }
+    fn cancelled(&self) -> bool {
+        super::injected_fault();
+        false
+    }
 }
 
 /// Runs `genu sweep`.
@@ -186,7 +190,6 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     }
     // one long CSV: configuration and status first
     let (csv, failures) = sweep_csv(&passive_flexion::columns(&probe), &outcomes);
-    write_atomic(&a.out, csv.as_bytes())?;
     let total = configs.len();
     let mut run = serde_json::json!({
         "design": if a.full_factorial { "full-factorial" } else { "one-at-a-time" },
@@ -197,7 +200,7 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
         run["dynamic_for"] = dynamic.into();
     }
     let meta = metadata(&probe, &opts, run);
-    write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
+    write_with_sidecar(&a.out, csv.as_bytes(), &meta)?;
     eprintln!(
         "wrote {} ({} configurations, {failures} failed, {:.1} s) and {}",
         a.out.display(),

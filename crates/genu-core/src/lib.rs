@@ -5,6 +5,7 @@
 //! time by [`units`].
 #![warn(missing_docs)]
 
+pub mod activity;
 pub mod budget;
 pub mod error;
 pub mod geometry;

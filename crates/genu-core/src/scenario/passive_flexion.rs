@@ -179,6 +179,18 @@ pub fn columns(model: &Model) -> Vec<String> {
 
 /// One run with `opts`, keeping the rows solved before a failure.
 fn run_once(model: &Model, opts: &FlexionOptions, observer: &dyn Observer) -> Flexion {
+    let v = model.variation;
+    let _activity = crate::activity::Scope::enter(format!(
+        "passive flexion of '{}' ({} solver), varus {}°, slope {}°, thickness {} mm",
+        model.name,
+        match opts.solver {
+            Solver::QuasiStatic => "quasi-static",
+            Solver::Dynamic => "dynamic",
+        },
+        v.varus_deg,
+        v.slope_deg,
+        v.thickness_mm
+    ));
     let layout = Layout::new(model);
     let mut flexion = Flexion {
         record: Record::new(layout.columns.clone()),
@@ -291,6 +303,7 @@ fn flex_into(
             // (angle, time, states) of the last two converged steps, requested or intermediate
             let mut history: Vec<(f64, f64, Vec<BodyState>)> = Vec::new();
             for (&a, &t) in angles.iter().zip(&times) {
+                crate::activity::at(crate::activity::Step::AngleDeg(a));
                 let at = format!("driver {a:.1}°");
                 if observer.cancelled(a) {
                     return Err(Error::Cancelled {
@@ -358,6 +371,7 @@ fn flex_into(
                 Integrator::with_workspace(sys, 0.0, start, opts.dynamic_options, workspace);
             let mut last = it.report;
             for (&a, &t) in angles.iter().zip(&times) {
+                crate::activity::at(crate::activity::Step::AngleDeg(a));
                 if observer.cancelled(a) {
                     return Err(Error::Cancelled {
                         scenario: scenario.clone(),
