@@ -106,6 +106,8 @@ pub struct MeshSdf {
     /// Per face, in one record for the walk: the barycentric coordinates as affine functions
     /// of the point and the planes of the flat and tangent-plane distances.
     walk: Vec<FaceWalk>,
+    /// Per face: whether it is a sliver ([`SLIVER_ASPECT`]).
+    sliver: Vec<bool>,
     nodes: Vec<Node>,
     order: Vec<u32>,
     /// |smooth − flat distance| ≤ slack.0 + slack.1 |flat| over every face's region (m, 1), see
@@ -175,7 +177,84 @@ pub(super) fn closest_on_triangle(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> (Ve
     (a + ab * v + ac * w, Feature::Face)
 }
 
+/// The longest edge's square over twice the area beyond which a triangle is a sliver:
+/// [`closest_on_triangle`]'s region tests difference products of edge projections, which
+/// cancel on a triangle that thin (an altitude 10⁵ times shorter than its longest edge put the
+/// closest point 12 % too far), so such faces take [`closest_on_sliver`].
+const SLIVER_ASPECT: f64 = 1e3;
+
+/// Whether the triangle `abc` is a sliver (see [`SLIVER_ASPECT`]).
+fn is_sliver(a: &Vec3, b: &Vec3, c: &Vec3) -> bool {
+    let longest2 = (b - a)
+        .norm_squared()
+        .max((c - b).norm_squared())
+        .max((a - c).norm_squared());
+    !(longest2 <= SLIVER_ASPECT * (b - a).cross(&(c - a)).norm())
+}
+
+/// The closest point of the triangle `abc` to `p`, for a sliver: the nearest of the three
+/// edges' closest points (each a clamped projection onto its segment), or the projection onto
+/// the plane where it falls inside (edge functions against the normal taken at the corner
+/// opposite the longest edge, the best-conditioned cross product). Features as in
+/// [`closest_on_triangle`].
+pub(super) fn closest_on_sliver(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> (Vec3, Feature) {
+    let v = [a, b, c];
+    let mut best = (f64::INFINITY, *a, Feature::Vertex(0));
+    for k in 0..3 {
+        let (u, w) = (v[k], v[(k + 1) % 3]);
+        let d = w - u;
+        let len2 = d.norm_squared();
+        let t = if len2 > 0.0 {
+            ((p - u).dot(&d) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (q, f) = match t {
+            0.0 => (*u, Feature::Vertex(k as u8)),
+            1.0 => (*w, Feature::Vertex(((k + 1) % 3) as u8)),
+            t => (u + d * t, Feature::Edge(k as u8)),
+        };
+        let d2 = (p - q).norm_squared();
+        if d2 < best.0 {
+            best = (d2, q, f);
+        }
+    }
+    // the corner opposite the longest edge
+    let opposite = (0..3)
+        .max_by(|&i, &j| {
+            let len = |k: usize| (v[(k + 1) % 3] - v[(k + 2) % 3]).norm_squared();
+            len(i).total_cmp(&len(j))
+        })
+        .unwrap_or(0);
+    let o = v[opposite];
+    let n = (v[(opposite + 1) % 3] - o).cross(&(v[(opposite + 2) % 3] - o));
+    if n.norm_squared() > 0.0 {
+        let n = n.normalize();
+        let q = p - n * (p - o).dot(&n);
+        let inside = (0..3).all(|k| {
+            let (u, w) = (v[k], v[(k + 1) % 3]);
+            (w - u).cross(&(q - u)).dot(&n) >= 0.0
+        });
+        if inside && (p - q).norm_squared() <= best.0 {
+            return (q, Feature::Face);
+        }
+    }
+    (best.1, best.2)
+}
+
 impl MeshSdf {
+    /// The closest point of face `f` to `p` and its feature ([`closest_on_triangle`], or
+    /// [`closest_on_sliver`] for a sliver).
+    #[inline]
+    pub(super) fn closest_on_face(&self, f: usize, p: &Vec3) -> (Vec3, Feature) {
+        let [a, b, c] = self.mesh.tri(f);
+        if self.sliver[f] {
+            closest_on_sliver(p, &a, &b, &c)
+        } else {
+            closest_on_triangle(p, &a, &b, &c)
+        }
+    }
+
     /// Prepares a closed mesh (check it with [`TriMesh::check_closed`] first).
     /// `crease_deg`: adjacent faces meeting at more than this angle do not share vertex normals.
     pub fn new(mesh: TriMesh, crease_deg: f64) -> MeshSdf {
@@ -289,8 +368,15 @@ impl MeshSdf {
         })
         .into_iter()
         .fold((0.0, 0.0), |a: (f64, f64), b| (a.0.max(b.0), a.1.max(b.1)));
+        let sliver = (0..nf)
+            .map(|i| {
+                let [a, b, c] = mesh.tri(i);
+                is_sliver(&a, &b, &c)
+            })
+            .collect();
         MeshSdf {
             slack,
+            sliver,
             smooth_vertex,
             walk,
             smooth_neighbour,
@@ -335,8 +421,7 @@ impl MeshSdf {
         let mut best_d2 = max_dist * max_dist;
         let mut best: Option<(u32, Vec3, Feature)> = None;
         if let Some(h) = hint.filter(|&h| (h as usize) < self.mesh.faces.len()) {
-            let [a, b, c] = self.mesh.tri(h as usize);
-            let (q, f) = closest_on_triangle(p, &a, &b, &c);
+            let (q, f) = self.closest_on_face(h as usize, p);
             let d2 = (p - q).norm_squared();
             if d2 <= best_d2 {
                 best_d2 = d2;
@@ -355,8 +440,7 @@ impl MeshSdf {
             }
             if node.count > 0 {
                 for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
-                    let [a, b, c] = self.mesh.tri(t as usize);
-                    let (q, f) = closest_on_triangle(p, &a, &b, &c);
+                    let (q, f) = self.closest_on_face(t as usize, p);
                     let d2 = (p - q).norm_squared();
                     if d2 < best_d2 || (d2 == best_d2 && best.is_none()) {
                         best_d2 = d2;

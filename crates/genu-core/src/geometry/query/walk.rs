@@ -1,7 +1,7 @@
 //! Walking a mesh from the last answer's face to the new closest face, across the faces that
 //! meet at less than the crease angle, before falling back to the hierarchy.
 
-use super::{closest_on_triangle, Feature, MeshSdf, SdQuery};
+use super::{Feature, MeshSdf, SdQuery};
 use crate::math::{Mat3, Vec3};
 
 /// Longest walk before falling back to the hierarchy: a step costs about 1/50 of a hierarchy
@@ -78,8 +78,7 @@ impl MeshSdf {
             }
             if next as usize == prev {
                 // between two faces whose projections both exclude the point: a convex edge
-                let v = self.mesh.tri(f);
-                let (closest, feature) = closest_on_triangle(p, &v[0], &v[1], &v[2]);
+                let (closest, feature) = self.closest_on_face(f, p);
                 *end = f as u32;
                 if (p - closest).norm() > max_dist {
                     return None;
