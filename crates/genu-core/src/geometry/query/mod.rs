@@ -189,7 +189,9 @@ fn is_sliver(a: &Vec3, b: &Vec3, c: &Vec3) -> bool {
         .norm_squared()
         .max((c - b).norm_squared())
         .max((a - c).norm_squared());
-    !(longest2 <= SLIVER_ASPECT * (b - a).cross(&(c - a)).norm())
+    // a NaN corner counts as a sliver (the robust routine)
+    let twice_area = (b - a).cross(&(c - a)).norm();
+    longest2.is_nan() || twice_area.is_nan() || longest2 > SLIVER_ASPECT * twice_area
 }
 
 /// The closest point of the triangle `abc` to `p`, for a sliver: the nearest of the three
