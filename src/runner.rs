@@ -97,10 +97,9 @@ pub struct Outcome<V> {
 /// Runs one request synchronously and prepares its view (`prepare`, from the configured
 /// model).
 ///
-/// When the quasi-static solver does not converge (rare corners of the range, such as a 4°
-/// valgus tray with 3° more posterior slope and a 1.5 mm thicker insert, where the tibia rests
-/// on one contact at 360 N and Newton stagnates just above its acceptance bounds:
-/// docs/validation.md), or its state becomes non-finite ([`genu_core::Error::is_solver_failure`]),
+/// When the quasi-static solver does not converge (corners of the range on the mesh contacts,
+/// such as the elastic-foundation law at 2° valgus, 3° anterior slope and a 3 mm thicker
+/// insert, where Newton stagnates at 29°: docs/validation.md), or its state becomes non-finite ([`genu_core::Error::is_solver_failure`]),
 /// the dynamic solver runs the same flexion instead — it converges there — and the run says so
 /// ([`Run::fallback`]); only if both fail is it an error. [`run_with`] does this, for
 /// `--solver auto` too.
@@ -599,7 +598,7 @@ mod tests {
 
     /// A finished run's progress is its last angle in the solver that produced it: the
     /// quasi-static one for the balanced knee; the dynamic one where the quasi-static solver
-    /// stalls (the sampled geometry at 4° valgus, 3° posterior slope, +1.5 mm: at 13°) and it
+    /// stalls (the elastic-foundation law at 2° valgus, 3° anterior slope, +3 mm: at 29°) and it
     /// stood in.
     #[test]
     fn progress_names_the_solver_and_the_angle() {
@@ -620,19 +619,33 @@ mod tests {
             Some((Solver::QuasiStatic, 5.0, 1.0))
         );
         assert_eq!(p.driver_deg, Some(110.0));
-        // the stall is on the sampled geometry (the shipped analytic contact converges there)
-        let sampled = Source {
-            text: Source::builtin()
-                .text
-                .replace("geometry = \"analytic\"", "geometry = \"sampled\""),
-            ..Source::builtin()
+        // the stall is on the elastic-foundation law (the shipped analytic contact converges
+        // there): 2° valgus, 3° anterior slope, +3 mm, at 29°
+        let b = Source::builtin();
+        let foundation: String = b
+            .text
+            .replace(
+                "law = \"hertz\"",
+                "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10",
+            )
+            .lines()
+            .filter(|l| {
+                !l.starts_with("geometry = \"analytic\"")
+                    && !l.starts_with("stiffness_n_per_mm_e =")
+                    && !l.starts_with("exponent =")
+            })
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let source = Source {
+            text: foundation,
+            ..b
         };
-        let runner = Runner::spawn(Arc::new(sampled), |_| (), || {});
+        let runner = Runner::spawn(Arc::new(source), |_| (), || {});
         let wait = |g: u64| answer_to(&runner, None, g);
         let stall = Variation {
-            varus_deg: -4.0,
-            slope_deg: 3.0,
-            thickness_mm: 1.5,
+            varus_deg: -2.0,
+            slope_deg: -3.0,
+            thickness_mm: 3.0,
         };
         let g = runner.request(
             Request {

@@ -4,6 +4,7 @@
 //! Results are computed on the UI thread here and timings hidden, so images are
 //! deterministic.
 
+mod common;
 use egui::accesskit::Role;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
@@ -17,6 +18,14 @@ fn harness() -> Harness<'static, GenuApp> {
 
 /// The built-in model on the sampled geometry (the insert's grid against the component's mesh)
 /// instead of the implant's closed form: as a model file with its own meshes is computed.
+fn foundation_builtin() -> Source {
+    let b = Source::builtin();
+    Source {
+        text: common::foundation_text(&b.text),
+        ..b
+    }
+}
+
 fn sampled_builtin() -> Source {
     let b = Source::builtin();
     Source {
@@ -372,21 +381,21 @@ fn all_thesis_variations_export_as_one_long_csv() {
 
 #[test]
 fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() {
-    // a 1.5 mm thicker insert under a 4° valgus tray with 3° more posterior slope: the tibia
-    // rests on the medial contact alone (360 N) and Newton stagnates at 13°
-    // (docs/validation.md); the app shows the dynamic solver's flexion instead of an error
-    // (on the sampled geometry: the shipped analytic contact converges there)
-    let mut h = harness_on(sampled_builtin());
+    // on the foundation law Newton stagnates in common::STALL (docs/validation.md); the app
+    // shows the dynamic solver's flexion instead of an error (the shipped analytic contact
+    // converges there)
+    let mut h = harness_on(foundation_builtin());
     h.run();
+    let ([varus, slope, thickness], _) = common::STALL;
     h.state_mut().set_variation(genu_core::model::Variation {
-        varus_deg: -4.0,
-        slope_deg: 3.0,
-        thickness_mm: 1.5,
+        varus_deg: varus,
+        slope_deg: slope,
+        thickness_mm: thickness,
     });
     h.run();
     let s = h.state().current().unwrap();
     assert_eq!(
-        s.request.variation.thickness_mm, 1.5,
+        s.request.variation.thickness_mm, thickness,
         "the result shown is not the new configuration's"
     );
     assert_eq!(

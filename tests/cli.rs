@@ -1,6 +1,7 @@
 //! The command line as a user meets it: outputs, metadata, refusals and their messages,
 //! and bit-identical sweeps whatever the thread count.
 
+mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -17,22 +18,21 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-/// The shipped model on the sampled geometry (the insert's 1 mm grid against the component's
-/// mesh), written into `dir`: where its quasi-static solver stalls (4° valgus, 3° posterior
-/// slope, +1.5 mm at 13°) the shipped analytic contact converges.
-fn sampled_model(dir: &Path) -> PathBuf {
+/// The shipped model on the elastic-foundation law ([`common::foundation_text`]), written
+/// into `dir`.
+fn foundation_model(dir: &Path) -> PathBuf {
     let shipped = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml"),
     )
     .unwrap();
-    let path = dir.join("sampled.toml");
-    std::fs::write(
-        &path,
-        shipped.replace("geometry = \"analytic\"", "geometry = \"sampled\""),
-    )
-    .unwrap();
+    let path = dir.join("foundation.toml");
+    std::fs::write(&path, common::foundation_text(&shipped)).unwrap();
     path
 }
+
+/// [`common::STALL`] as flags, and its message.
+const STALL: [&str; 3] = ["--varus=-2", "--slope=-3", "--thickness=3"];
+const STALL_AT: &str = "did not converge at driver 29.0°";
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -206,49 +206,38 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
 
 #[test]
 fn a_stalled_quasi_static_run_names_the_angle_writes_nothing_and_points_to_the_dynamic_solver() {
-    // 4° valgus, 3° more posterior slope, a 1.5 mm thicker insert on the sampled geometry:
-    // Newton stagnates at 13°, the medial condyle alone at 360 N (docs/validation.md); the
-    // dynamic solver gets through
+    // 2° valgus, 3° anterior slope, a 3 mm thicker insert on the foundation law: Newton
+    // stagnates at 29° (docs/validation.md); the dynamic solver gets through
     let d = tmp("stall");
     let out = d.join("run.csv");
-    let model = sampled_model(&d);
+    let model = foundation_model(&d);
     let model = model.to_str().unwrap();
-    let o = genu(&[
-        "simulate",
-        "--model",
-        model,
-        "--varus=-4",
-        "--slope",
-        "3",
-        "--thickness",
-        "1.5",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = genu(
+        &[
+            &["simulate", "--model", model][..],
+            &STALL,
+            &["--out", out.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(
-        e.contains("did not converge at driver 13.0°") && e.contains("--solver dynamic"),
+        e.contains(STALL_AT) && e.contains("--solver dynamic"),
         "{e}"
     );
     assert!(
         !out.exists() && !d.join("run.csv.json").exists(),
         "a failed run left files"
     );
-    let o = genu(&[
-        "simulate",
-        "--model",
-        model,
-        "--varus=-4",
-        "--slope",
-        "3",
-        "--thickness",
-        "1.5",
-        "--solver",
-        "dynamic",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = genu(
+        &[
+            &["simulate", "--model", model][..],
+            &STALL,
+            &["--solver", "dynamic", "--out", out.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_to_string(&out).unwrap().lines().count(),
@@ -342,21 +331,21 @@ fn calibrate_reports_each_bundle_and_reproduces_the_shipped_model() {
 
 #[test]
 fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero() {
-    // on the sampled geometry 4° valgus, 3° posterior slope, +1.5 mm stalls at 13°
-    // (quasi-static); the same slope and insert without the valgus tray converge. The issue: a
+    // on the foundation law 2° valgus, 3° anterior slope, +3 mm stalls at 29° (quasi-static);
+    // the same slope and insert without the valgus tray converge. The issue: a
     // failed configuration is marked in its rows while the others complete, and the exit code
     // is non-zero
     let d = tmp("sweep-fail");
     let out = d.join("s.csv");
-    let model = sampled_model(&d);
+    let model = foundation_model(&d);
     let o = genu(&[
         "sweep",
         "--model",
         model.to_str().unwrap(),
         "--full-factorial",
-        "--varus=0,-4",
-        "--slope=3",
-        "--thickness=1.5",
+        "--varus=0,-2",
+        "--slope=-3",
+        "--thickness=3",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -367,12 +356,9 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
         stderr(&o)
     );
     let text = std::fs::read_to_string(&out).unwrap();
-    let ok = text
-        .lines()
-        .filter(|l| l.starts_with("0,3,1.5,ok,"))
-        .count();
+    let ok = text.lines().filter(|l| l.starts_with("0,-3,3,ok,")).count();
     assert_eq!(ok, 106, "the converging configuration is complete");
-    // the failed one keeps the angles solved before the failure (5–12°) and a row at 13° with
+    // the failed one keeps the angles solved before the failure (5–28°) and a row at 29° with
     // nothing but the angle, every one marked with the failure
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     assert!(
@@ -382,19 +368,18 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
     let total = header.iter().position(|c| *c == "total_contact_N").unwrap();
     let failed: Vec<Vec<&str>> = text
         .lines()
-        .filter(|l| l.starts_with("-4,3,1.5,"))
+        .filter(|l| l.starts_with("-2,-3,3,"))
         .map(|l| l.split(',').collect())
         .collect();
-    assert_eq!(failed.len(), 8 + 1);
+    assert_eq!(failed.len(), 24 + 1);
     for (k, cells) in failed.iter().enumerate() {
         assert!(
-            cells[3].starts_with("failed: ")
-                && cells[3].contains("did not converge at driver 13.0°"),
+            cells[3].starts_with("failed: ") && cells[3].contains(STALL_AT),
             "{}",
             cells[3]
         );
         assert_eq!(cells[4], format!("{}", 5 + k), "driver_deg");
-        if k < 8 {
+        if k < 24 {
             let f: f64 = cells[total].parse().unwrap();
             assert!(f.is_finite() && f >= 0.0, "{f}");
         } else {
@@ -593,23 +578,15 @@ fn the_app_and_the_render_say_what_is_wrong_with_a_model_file_before_anything_op
 }
 
 /// `--solver auto`: the quasi-static solver, and the dynamic one where it stalls (on the
-/// sampled geometry, 4° valgus, 3° posterior slope, +1.5 mm: at 13°) — a complete run, the same rows as `--solver dynamic`,
+/// foundation law, 2° valgus, 3° anterior slope, +3 mm: at 29°) — a complete run, the same rows as `--solver dynamic`,
 /// and the sidecar says which solver ran and why; a sweep completes every configuration, exits
 /// 0 and names the one the dynamic solver stood in for.
 #[test]
 fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stalls() {
     let d = tmp("auto");
-    let model = sampled_model(&d);
+    let model = foundation_model(&d);
     let model = model.to_str().unwrap();
-    let stall = [
-        "--model",
-        model,
-        "--varus=-4",
-        "--slope",
-        "3",
-        "--thickness",
-        "1.5",
-    ];
+    let stall = [&["--model", model][..], &STALL].concat();
     let (auto, dynamic) = (d.join("auto.csv"), d.join("dynamic.csv"));
     let o = genu(
         &[
@@ -621,7 +598,7 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     );
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("did not converge at driver 13.0°")
+        stderr(&o).contains(STALL_AT)
             && stderr(&o).contains("the dynamic solver stands in (--solver auto)"),
         "{}",
         stderr(&o)
@@ -649,7 +626,7 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     assert!(meta["run"]["quasi_static_failure"]
         .as_str()
         .unwrap()
-        .contains("did not converge at driver 13.0°"));
+        .contains(STALL_AT));
     // where the quasi-static solver converges, auto is the quasi-static run
     let (plain, qs) = (d.join("plain.csv"), d.join("qs.csv"));
     assert!(genu(&[
@@ -683,9 +660,9 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
         "--model",
         model,
         "--full-factorial",
-        "--varus=0,-4",
-        "--slope=3",
-        "--thickness=1.5",
+        "--varus=0,-2",
+        "--slope=-3",
+        "--thickness=3",
         "--solver",
         "auto",
         "--out",
@@ -694,15 +671,15 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o)
-            .contains("configuration varus -4 slope 3 thickness 1.5: the dynamic solver stood in"),
+            .contains("configuration varus -2 slope -3 thickness 3: the dynamic solver stood in"),
         "{}",
         stderr(&o)
     );
     let text = std::fs::read_to_string(&sweep).unwrap();
     let rows: Vec<&str> = text
         .lines()
-        .filter(|l| l.starts_with("-4,3,1.5,ok,"))
-        .map(|l| &l["-4,3,1.5,ok,".len()..])
+        .filter(|l| l.starts_with("-2,-3,3,ok,"))
+        .map(|l| &l["-2,-3,3,ok,".len()..])
         .collect();
     assert_eq!(
         rows,
@@ -713,9 +690,7 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
             .collect::<Vec<_>>()
     );
     assert_eq!(
-        text.lines()
-            .filter(|l| l.starts_with("0,3,1.5,ok,"))
-            .count(),
+        text.lines().filter(|l| l.starts_with("0,-3,3,ok,")).count(),
         106
     );
     let meta: serde_json::Value =
@@ -723,16 +698,16 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     assert_eq!(meta["run"]["failed"], 0);
     let standin = meta["run"]["dynamic_for"].as_array().unwrap();
     assert_eq!(standin.len(), 1);
-    assert_eq!(standin[0]["variation"]["varus_deg"], -4.0);
+    assert_eq!(standin[0]["variation"]["varus_deg"], -2.0);
     // and without auto, the failure's message says what auto would do
     let o = genu(&[
         "sweep",
         "--model",
         model,
         "--full-factorial",
-        "--varus=0,-4",
-        "--slope=3",
-        "--thickness=1.5",
+        "--varus=0,-2",
+        "--slope=-3",
+        "--thickness=3",
         "--out",
         d.join("q.csv").to_str().unwrap(),
     ]);

@@ -42,6 +42,12 @@ fn sampled_model(v: Variation) -> Model {
     Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap()
 }
 
+fn foundation_model(v: Variation) -> Model {
+    let path = model_path();
+    let text = common::with_foundation(&std::fs::read_to_string(&path).unwrap());
+    Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap()
+}
+
 fn flex(v: Variation) -> (Model, Record) {
     let model = model(v);
     let rec = run(
@@ -276,28 +282,28 @@ fn every_row_carries_the_residual_of_its_own_loads() {
 
 #[test]
 fn a_stalled_run_keeps_the_angles_solved_before_the_stall() {
-    // 4° valgus, 3° posterior slope, +1.5 mm on the sampled geometry: Newton stagnates at 13°
-    // (docs/validation.md; the shipped analytic contact converges there)
-    let model = sampled_model(Variation {
-        varus_deg: -4.0,
-        slope_deg: 3.0,
-        thickness_mm: 1.5,
+    // 2° valgus, 3° anterior slope, +3 mm on the elastic-foundation law: Newton stagnates at
+    // 29° (docs/validation.md; the shipped analytic contact converges there)
+    let model = foundation_model(Variation {
+        varus_deg: -2.0,
+        slope_deg: -3.0,
+        thickness_mm: 3.0,
     });
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let p = genu_core::scenario::passive_flexion::run_with(&model, &opts, None, &());
-    assert_eq!(p.failed_at_deg, Some(13.0));
+    assert_eq!(p.failed_at_deg, Some(29.0));
     assert!(
         matches!(p.error, Some(genu_core::error::Error::Convergence { .. })),
         "{:?}",
         p.error
     );
-    assert_eq!(p.record.rows.len(), 8);
-    assert_eq!(p.stats.len(), 8);
+    assert_eq!(p.record.rows.len(), 24);
+    assert_eq!(p.stats.len(), 24);
     // the same rows, bit for bit, as a flexion that ends before the stall
     let before = run(
         &model,
         &FlexionOptions {
-            end_deg: 12.0,
+            end_deg: 28.0,
             ..opts
         },
     )

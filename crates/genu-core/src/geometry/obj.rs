@@ -1,4 +1,5 @@
-//! OBJ files: a check of every face's indices, then tobj.
+//! OBJ files: a check of every face's indices, then tobj (in double precision: a mesh in
+//! metres read as f32 would round its vertices by ≈ 1 nm).
 //!
 //! tobj resolves a negative (relative) index `-k` as `count - k` in `usize` without a range
 //! check, and multiplies texture and normal indices unchecked: an index outside the file's
@@ -37,7 +38,7 @@ pub(crate) fn read(bytes: &[u8], name: &Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]
     for m in &models {
         let base = vertices.len() as u32;
         for p in m.mesh.positions.chunks_exact(3) {
-            vertices.push(Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+            vertices.push(Vec3::new(p[0], p[1], p[2]));
         }
         for f in m.mesh.indices.chunks_exact(3) {
             faces.push([base + f[0], base + f[1], base + f[2]]);
@@ -183,5 +184,13 @@ mod tests {
             e.contains("line 3: vertex index -3 names no vertex: the file has 2 before this line"),
             "{e}"
         );
+    }
+
+    /// Coordinates keep double precision: 0.0123456789012345 m survives to 1e-17 (as f32 it
+    /// would move by up to 0.5 nm).
+    #[test]
+    fn coordinates_are_read_in_double_precision() {
+        let (v, _) = read_text("v 0.0123456789012345 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+        assert!((v[0].x - 0.0123456789012345).abs() < 1e-17, "{}", v[0].x);
     }
 }

@@ -92,6 +92,27 @@ pub fn with_geometry(text: &str, geometry: &str) -> String {
     )
 }
 
+/// The shipped model's text with its Hertz contacts on the elastic-foundation law (E 648 MPa,
+/// ν 0.46, h 10 mm, the insert's upward faces as elements against the component's mesh).
+pub fn with_foundation(text: &str) -> String {
+    assert!(
+        text.contains("law = \"hertz\""),
+        "a model with Hertz contacts"
+    );
+    text.replace(
+        "law = \"hertz\"",
+        "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10",
+    )
+    .lines()
+    .filter(|l| {
+        !l.starts_with("geometry = \"analytic\"")
+            && !l.starts_with("stiffness_n_per_mm_e =")
+            && !l.starts_with("exponent =")
+    })
+    .map(|l| format!("{l}\n"))
+    .collect()
+}
+
 /// The downward zero crossings of a swinging coordinate, sampled at times `t` (linearly
 /// interpolated between samples), and the mean period between them.
 #[derive(Debug, Default)]

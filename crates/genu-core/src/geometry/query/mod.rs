@@ -103,11 +103,16 @@ pub struct MeshSdf {
     /// Per face and edge k: the face across it, if the two meet at less than the crease angle
     /// (walks stop at creases and fall back to the hierarchy).
     smooth_neighbour: Vec<[u32; 3]>,
+    /// Per face and edge k: the face across it (u32::MAX on an open boundary).
+    neighbour: Vec<[u32; 3]>,
     /// Per face, in one record for the walk: the barycentric coordinates as affine functions
     /// of the point and the planes of the flat and tangent-plane distances.
     walk: Vec<FaceWalk>,
     /// Per face: whether it is a sliver ([`SLIVER_ASPECT`]).
     sliver: Vec<bool>,
+    /// A distance below which a point is on the closest feature, to rounding: 1e-14 of the
+    /// mesh's bounding-box diagonal (m; 1e-15 m on a 10 cm mesh).
+    zero_distance: f64,
     nodes: Vec<Node>,
     order: Vec<u32>,
     /// |smooth − flat distance| ≤ slack.0 + slack.1 |flat| over every face's region (m, 1), see
@@ -326,8 +331,14 @@ impl MeshSdf {
         let edge_normals = per_face(nf, |i| {
             [0, 1, 2].map(|k| {
                 let other = edges.across(i, k).map(|j| face_normals[j as usize]);
-                (face_normals[i] + other.unwrap_or(face_normals[i])).normalize()
+                // back-to-back faces cancel: the edge takes this face's normal
+                (face_normals[i] + other.unwrap_or(face_normals[i]))
+                    .try_normalize(1e-300)
+                    .unwrap_or(face_normals[i])
             })
+        });
+        let neighbour = per_face(nf, |i| {
+            [0, 1, 2].map(|k| edges.across(i, k).unwrap_or(u32::MAX))
         });
         let smooth_neighbour = per_face(nf, |i| {
             [0, 1, 2].map(|k| match edges.across(i, k) {
@@ -376,12 +387,17 @@ impl MeshSdf {
                 is_sliver(&a, &b, &c)
             })
             .collect();
+        let zero_distance = mesh
+            .bounding_box()
+            .map_or(0.0, |(lo, hi)| 1e-14 * (hi - lo).norm());
         MeshSdf {
             slack,
             sliver,
+            zero_distance,
             smooth_vertex,
             walk,
             smooth_neighbour,
+            neighbour,
             mesh,
             face_normals,
             face_hessians,

@@ -44,8 +44,20 @@ impl MeshSdf {
             }
             angles.push(a);
         }
-        for n in &mut vertex_normals {
-            *n = n.normalize();
+        // a vertex whose faces' normals cancel (two faces back to back) takes its first
+        // face's normal: any unit direction keeps the sign test defined there
+        let mut first_face = vec![u32::MAX; nv];
+        for (i, f) in mesh.faces.iter().enumerate().rev() {
+            for &v in f {
+                first_face[v as usize] = i as u32;
+            }
+        }
+        for (v, n) in vertex_normals.iter_mut().enumerate() {
+            *n = match (n.try_normalize(1e-300), first_face[v]) {
+                (Some(u), _) => u,
+                (None, f) if f != u32::MAX => face_normals[f as usize],
+                (None, _) => Vec3::y(),
+            };
         }
         // per vertex its (face, corner) list, compressed: the corners of vertex v are
         // `corners[start[v]..start[v + 1]]`, in face order
@@ -130,7 +142,8 @@ impl MeshSdf {
         if let Feature::Face = feature {
             return self.face_query(p, face, closest, smooth);
         }
-        if dist < 1e-15 {
+        // on the feature itself (to rounding, relative to the mesh's size): no direction
+        if dist <= self.zero_distance {
             return SdQuery {
                 sd: 0.0,
                 normal: pseudo,

@@ -421,3 +421,42 @@ fn slivers_give_the_analytic_distance() {
         );
     }
 }
+
+/// Two faces back to back (a sheet both ways, a fuzzer's mesh): their normals cancel at
+/// every vertex and edge, and a query there still has a unit normal, not a NaN.
+#[test]
+fn back_to_back_faces_have_finite_normals() {
+    let m = TriMesh {
+        vertices: vec![Vec3::zeros(), Vec3::x(), Vec3::y()],
+        faces: vec![[0, 1, 2], [0, 2, 1]],
+    };
+    let sdf = MeshSdf::new(m, 30.0);
+    for p in [
+        Vec3::zeros(),
+        Vec3::new(0.5, 0.0, 0.0),
+        Vec3::new(-1.0, -1.0, 0.0),
+    ] {
+        for smooth in [false, true] {
+            let q = sdf.query(&p, f64::INFINITY, None, smooth).unwrap();
+            assert!(
+                q.sd.is_finite() && (q.normal.norm() - 1.0).abs() < 1e-12,
+                "{p:?}: {q:?}"
+            );
+        }
+    }
+}
+
+/// "On the feature" is relative to the mesh's size: on a mesh 30 nm across (a fuzzer's, in
+/// mm read as m) a point 4.5e-16 m off an edge is that far, not on it.
+#[test]
+fn a_tiny_mesh_keeps_its_small_distances() {
+    let s = 3e-8;
+    let m = TriMesh {
+        vertices: vec![Vec3::zeros(), Vec3::x() * s, Vec3::y() * s],
+        faces: vec![[0, 1, 2], [0, 2, 1]],
+    };
+    let sdf = MeshSdf::new(m, 30.0);
+    let p = Vec3::new(0.5 * s, -4.5e-16, 0.0);
+    let q = sdf.query(&p, f64::INFINITY, None, false).unwrap();
+    assert!((q.flat.abs() - 4.5e-16).abs() < 1e-22, "{q:?}");
+}

@@ -66,9 +66,25 @@ impl MeshSdf {
                 let d_flat = fw.n.dot(p) - fw.dn;
                 *end = f as u32;
                 if d_flat.abs() > max_dist {
-                    return None;
+                    // this face is too far, which does not make every face so (a fan's
+                    // plane, seen from just inside the surface it closes): the hierarchy
+                    // decides
+                    break;
                 }
-                return Some(self.face_interior(p, f as u32, &b, d_flat, smooth));
+                if d_flat >= 0.0 {
+                    return Some(self.face_interior(p, f as u32, &b, d_flat, smooth));
+                }
+                // inside, the nearest point lies on the nearest of the planes around (seen from
+                // inside, a convex edge puts the neighbour's plane nearer than this face's,
+                // though the point projects into this one)
+                let (g, d_g) = self.nearest_plane_inside(p, f, d_flat);
+                let b = self.walk[g].bary(p);
+                *end = g as u32;
+                if b.iter().all(|&x| x >= 0.0) {
+                    return Some(self.face_interior(p, g as u32, &b, d_g, smooth));
+                }
+                // not where a convex region would put it: the hierarchy decides
+                break;
             }
             // leave across the edge opposite the most negative coordinate: edge (k+1 → k+2)
             let edge = (kmin + 1) % 3;
@@ -81,7 +97,7 @@ impl MeshSdf {
                 let (closest, feature) = self.closest_on_face(f, p);
                 *end = f as u32;
                 if (p - closest).norm() > max_dist {
-                    return None;
+                    break;
                 }
                 if feature != Feature::Face {
                     return Some(self.evaluate(p, f as u32, closest, feature, smooth));
@@ -97,6 +113,31 @@ impl MeshSdf {
             *end = q.face;
         }
         q
+    }
+
+    /// From face `f`, at whose plane `p` lies `d` inside (d < 0), the face reached by stepping
+    /// to the edge neighbour whose plane `p` is nearest inside of, while one is nearer: on a
+    /// convex region the face nearest the point from inside. Returns it and the distance.
+    #[inline]
+    fn nearest_plane_inside(&self, p: &Vec3, mut f: usize, mut d: f64) -> (usize, f64) {
+        for _ in 0..WALK_STEPS {
+            let mut best = (f, d);
+            for &g in &self.neighbour[f] {
+                if g == u32::MAX {
+                    continue;
+                }
+                let fw = &self.walk[g as usize];
+                let d_g = fw.n.dot(p) - fw.dn;
+                if d_g < 0.0 && d_g > best.1 {
+                    best = (g as usize, d_g);
+                }
+            }
+            if best.0 == f {
+                break;
+            }
+            (f, d) = best;
+        }
+        (f, d)
     }
 
     /// The (smooth) signed distance of a point whose projection falls inside face `f`, with

@@ -451,7 +451,7 @@ impl SampleSearch {
             }
             let y = rel.apply(&samples[*i as usize]) + com;
             let reach = u.max(-min_depth);
-            let radius = reach + slack(reach);
+            let radius = reach + slack(reach) + 1e-12;
             match target.query_near(&y, radius, Some(*hint), self.smooth) {
                 Some(q) => {
                     *hint = q.face;
