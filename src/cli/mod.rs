@@ -1,10 +1,12 @@
-//! Command line: `simulate`, `sweep`, `calibrate`, `app`, `render`, `plot`, `mesh`, one file
+//! Command line: `simulate`, `sweep`, `calibrate`, `app`, `render`, `plot`, `mesh`,
+//! `check-mesh`, one file
 //! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
 //! display, its passive flexion with a summary).
 
 mod app;
 mod args;
 mod calibrate;
+mod check_mesh;
 mod mesh;
 mod render;
 mod simulate;
@@ -50,6 +52,10 @@ enum Command {
         #[arg(long, default_value = "docs/figures")]
         out: PathBuf,
     },
+    /// Report on a mesh file: its units, closed or open, boundary loops, non-manifold and
+    /// inconsistently wound edges, degenerate and sliver triangles, facets against the contact
+    /// grid, and what genu can use it for (exit 1 when genu would refuse it).
+    CheckMesh(check_mesh::CheckMeshArgs),
     /// Write the generated implant and bone meshes (OBJ, mm), byte-for-byte reproducible.
     Mesh {
         /// Output folder.
@@ -92,6 +98,7 @@ pub fn run() -> Result<()> {
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Mesh { out }) => mesh::write(&out),
+        Some(Command::CheckMesh(a)) => check_mesh::run(a),
         Some(Command::Render(a)) => render::run(a),
         Some(Command::App { model }) => app::open(app::checked_source(&model)?),
         Some(Command::Plot { model, out }) => {

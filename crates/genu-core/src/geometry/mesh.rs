@@ -79,7 +79,21 @@ impl TriMesh {
 
     /// Parses mesh bytes of the given format (`obj` or `stl`); `name` is used in errors.
     pub fn from_bytes(bytes: &[u8], ext: &str, unit: MeshUnit, name: &Path) -> Result<TriMesh> {
-        let mesh = match ext {
+        let mesh = Self::parse_file_units(bytes, ext, name)?;
+        let s = unit.to_m();
+        let mesh = TriMesh {
+            vertices: mesh.vertices.iter().map(|v| v * s).collect(),
+            faces: mesh.faces,
+        };
+        mesh.check_basic(name)?;
+        Ok(mesh)
+    }
+
+    /// Parses mesh bytes of the given format in the file's own units, without the checks
+    /// [`TriMesh::from_bytes`] makes after (degenerate triangles): for a report on the mesh
+    /// ([`super::mesh_report`]).
+    pub fn parse_file_units(bytes: &[u8], ext: &str, name: &Path) -> Result<TriMesh> {
+        Ok(match ext {
             "obj" => Self::parse_obj(bytes, name)?,
             "stl" => Self::parse_stl(bytes, name)?,
             other => {
@@ -88,14 +102,7 @@ impl TriMesh {
                     format!("unknown mesh format '.{other}': expected .obj or .stl"),
                 ))
             }
-        };
-        let s = unit.to_m();
-        let mesh = TriMesh {
-            vertices: mesh.vertices.iter().map(|v| v * s).collect(),
-            faces: mesh.faces,
-        };
-        mesh.check_basic(name)?;
-        Ok(mesh)
+        })
     }
 
     fn parse_obj(bytes: &[u8], name: &Path) -> Result<TriMesh> {

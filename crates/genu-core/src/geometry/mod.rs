@@ -5,6 +5,7 @@ pub mod height_grid;
 pub mod implant;
 pub mod implant_surface;
 pub mod mesh;
+pub mod mesh_report;
 mod obj;
 pub mod primitives;
 pub mod query;

@@ -1,0 +1,116 @@
+//! `genu check-mesh FILE`: what a mesh file is and what genu can use it for, before a model
+//! uses it (genu_core::geometry::mesh_report).
+
+use anyhow::{bail, Result};
+use clap::{Args, ValueEnum};
+use genu_core::budget::{read_file, MAX_MESH_BYTES};
+use genu_core::geometry::mesh::{MeshUnit, TriMesh};
+use genu_core::geometry::mesh_report::{unit_name, unit_symbol, MeshReport, Verdict};
+use std::path::PathBuf;
+
+/// A mesh file's units.
+#[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
+pub(super) enum UnitArg {
+    /// Millimetres (implant CAD's usual unit; a model's default).
+    Mm,
+    /// Metres.
+    M,
+}
+
+#[derive(Args, Debug)]
+pub(super) struct CheckMeshArgs {
+    /// The mesh file (OBJ or STL).
+    pub(super) file: PathBuf,
+    /// The units the file is read in (a model's `mesh_unit`).
+    #[arg(long, value_enum, default_value = "mm")]
+    pub(super) unit: UnitArg,
+    /// The contact grid its facets are compared with (mm; a sampled contact's grid_mm).
+    #[arg(long, default_value_t = 1.0)]
+    pub(super) spacing_mm: f64,
+}
+
+/// Runs `genu check-mesh`: the report on stdout; exit 1 when genu would refuse the mesh.
+pub(super) fn run(a: CheckMeshArgs) -> Result<()> {
+    if !(a.spacing_mm > 0.0 && a.spacing_mm.is_finite()) {
+        bail!(
+            "--spacing-mm {}: expected a positive grid spacing in mm",
+            a.spacing_mm
+        );
+    }
+    let unit = match a.unit {
+        UnitArg::Mm => MeshUnit::Mm,
+        UnitArg::M => MeshUnit::M,
+    };
+    let bytes = read_file(&a.file, MAX_MESH_BYTES, "mesh file")?;
+    let ext = a
+        .file
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let mesh = TriMesh::parse_file_units(&bytes, &ext, &a.file)?;
+    let r = MeshReport::of(&mesh, unit, a.spacing_mm);
+    print!("{}", text(&a.file.display().to_string(), unit, &r));
+    if r.verdict == Verdict::Refused {
+        bail!(
+            "{}: genu would refuse this mesh (see above)",
+            a.file.display()
+        );
+    }
+    Ok(())
+}
+
+/// The report as a user reads it.
+fn text(name: &str, unit: MeshUnit, r: &MeshReport) -> String {
+    let u = unit_symbol(unit);
+    let mut s = format!("{name}: {} vertices, {} triangles\n", r.vertices, r.faces);
+    s += &format!(
+        "  extent        {} × {} × {} {u}{}\n",
+        sig(r.extent.x),
+        sig(r.extent.y),
+        sig(r.extent.z),
+        match r.unit_guess {
+            Some(g) => format!(" (as a knee part: {})", unit_name(g)),
+            None => String::new(),
+        }
+    );
+    s += &format!(
+        "  edges         {} / {} / {} {u} (shortest / median / longest)\n",
+        sig(r.edge_lengths[0]),
+        sig(r.edge_lengths[1]),
+        sig(r.edge_lengths[2])
+    );
+    s += &format!(
+        "  boundary      {} edges in {} loops{}\n",
+        r.boundary_edges,
+        r.boundary_loops,
+        if r.boundary_edges == 0 {
+            " (closed)"
+        } else {
+            " (open)"
+        }
+    );
+    s += &format!("  non-manifold  {} edges\n", r.non_manifold_edges);
+    s += &format!("  wound against {} edges\n", r.inconsistent_edges);
+    s += &format!("  degenerate    {} triangles\n", r.degenerate);
+    s += &format!("  slivers       {} triangles\n", r.slivers);
+    s += &format!("  volume        {:.6e} {u}³\n", r.volume);
+    s += match r.verdict {
+        Verdict::Closed => "verdict: closed and wound outward: usable for a body's mass properties, as a contact target and as a sampled surface\n",
+        Verdict::OpenSurface => "verdict: an open, consistently wound surface: usable as a contact target (outward where its normals point) or a sampled surface; not for mass properties (give the body mass_kg, or visual = true)\n",
+        Verdict::Refused => "verdict: refused\n",
+    };
+    for n in &r.notes {
+        s += &format!("  - {n}\n");
+    }
+    s
+}
+
+/// `x` to four significant digits, without an exponent for everyday sizes.
+fn sig(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{x:.digits$}")
+}
