@@ -508,12 +508,18 @@ fn a_scenario_too_long_or_backwards_is_refused_at_its_line() {
             .expect("expected an error")
     };
     assert_eq!(
-        load("step_deg = 1.0", "step_deg = 1e-300"),
-        "tka.toml:210:12: scenario.step_deg: 5° to 110° by 1e-300° would be 1.05e302 rows; at most 100000: take a larger step"
+        load("step_deg = 1.0", "step_deg = 1e-9"),
+        "tka.toml:210:12: scenario.step_deg: 5° to 110° by 1e-9° would be 1.05e11 rows; at most 100000: take a larger step"
     );
-    let e = load("end_deg = 110.0", "end_deg = 1e308");
+    let e = load("end_deg = 110.0", "end_deg = 1e11");
     assert!(
-        e == "tka.toml:210:12: scenario.step_deg: 5° to 1e308° by 1° would be 1e308 rows; at most 100000: take a larger step",
+        e == "tka.toml:210:12: scenario.step_deg: 5° to 1e11° by 1° would be 1e11 rows; at most 100000: take a larger step",
+        "{e}"
+    );
+    // beyond any number a model has, before any count
+    let e = load("step_deg = 1.0", "step_deg = 1e-300");
+    assert!(
+        e.contains("1e-300 is smaller than any quantity a knee model has"),
         "{e}"
     );
     assert_eq!(
@@ -621,6 +627,34 @@ fn columns_count_characters() {
         e.starts_with(&format!(
             "small.toml:26:{col}: ligament[0].insertion.x: unknown field"
         )),
+        "{e}"
+    );
+}
+
+/// A finite number beyond any a knee model has (a fuzzer's 2.9e204 mm ellipsoid, whose mass
+/// properties overflowed to infinite loads) or a positive one too small is refused where it
+/// stands.
+#[test]
+fn numbers_beyond_a_knee_model_s_range_are_refused() {
+    assert_eq!(
+        err(
+            "ellipsoid_mm = [20.0, 20.0, 20.0]",
+            "ellipsoid_mm = [2.9e204, 20.0, 20.0]"
+        ),
+        "small.toml:13:16: body[0].ellipsoid_mm: 2.9e204 is beyond ±1e12, larger than any quantity a knee model has (check its unit)"
+    );
+    assert_eq!(
+        err("mass_kg = 1.0", "mass_kg = 1e-300"),
+        "small.toml:19:11: body[1].mass_kg: 1e-300 is smaller than any quantity a knee model has (at least 1e-12 in the field's unit)"
+    );
+    let e = err(
+        "stiffness_n_per_strain = 2000.0",
+        "stiffness_n_per_strain = 5e15",
+    );
+    assert!(
+        e.ends_with(
+            "5e15 is beyond ±1e12, larger than any quantity a knee model has (check its unit)"
+        ),
         "{e}"
     );
 }

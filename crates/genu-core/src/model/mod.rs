@@ -154,7 +154,54 @@ impl Model {
         })?;
         let mut model = build::build(&ctx, spec, variation)?;
         model.touch_down();
+        model.check_finite_at_assembly()?;
         Ok(model)
+    }
+
+    /// That the built model's bodies have finite mass properties and its loads and outputs at
+    /// the assembly pose are finite: numbers each within the file's bounds can still combine
+    /// beyond the floating-point range (an ellipsoid a kilometre across of a heavy material),
+    /// and a run would then fail with no hint of why.
+    fn check_finite_at_assembly(&self) -> Result<()> {
+        let at = format!("model '{}'", self.name);
+        let beyond = "a number in the model file is too large or too small for it";
+        for b in &self.system.bodies {
+            if !(b.mass_kg.is_finite() && b.inertia_kg_m2.iter().all(|x| x.is_finite())) {
+                return Err(crate::Error::NonFinite {
+                    scenario: at,
+                    at: "assembly".into(),
+                    body: format!("body '{}'", b.name),
+                    what: format!("mass or inertia: {beyond}"),
+                });
+            }
+        }
+        let sys = &self.system;
+        let mut ws = crate::mech::Workspace::new(sys);
+        let mut loads = crate::mech::Loads::new(sys.ndof, true);
+        let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
+        sys.evaluate(
+            &mut ws,
+            &self.assembly,
+            crate::mech::EvalOptions::DYNAMIC,
+            &mut loads,
+            &mut out,
+        );
+        sys.check_finite(&at, "assembly", &self.assembly, &out)?;
+        let loads_finite = loads
+            .q
+            .iter()
+            .chain(loads.k.iter())
+            .chain(loads.d.iter())
+            .all(|x| x.is_finite());
+        if !loads_finite {
+            return Err(crate::Error::NonFinite {
+                scenario: at,
+                at: "assembly".into(),
+                body: "the loads".into(),
+                what: format!("generalised force or its Jacobian: {beyond}"),
+            });
+        }
+        Ok(())
     }
 
     /// Index of the part named `name`.

@@ -7,6 +7,17 @@ use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
 
+/// The largest magnitude a number in a model file may have (in its field's unit; positive
+/// quantities are at least its inverse): beyond, products of a few of them (an ellipsoid's
+/// volume times its density, an inertia) leave the floating-point range and the model's
+/// loads become infinite.
+pub const MAX_MAGNITUDE: f64 = 1e12;
+
+/// The error for a number beyond [`MAX_MAGNITUDE`].
+fn too_large(x: f64) -> String {
+    format!("{x:e} is beyond ±1e12, larger than any quantity a knee model has (check its unit)")
+}
+
 /// A model file being read: its name in messages, its text (the spans point into it) and the
 /// folder its mesh paths are relative to; and the checks every field's value goes through,
 /// each failing with `file:line:col: field: what was expected`.
@@ -67,6 +78,7 @@ impl Ctx<'_> {
         self.err(span, &field, e.message().trim().to_string())
     }
 
+    /// A number of the file: finite and at most [`MAX_MAGNITUDE`] in size.
     pub(super) fn finite(&self, v: &Spanned<f64>, field: &str) -> Result<f64> {
         let x = *v.get_ref();
         if !x.is_finite() {
@@ -75,6 +87,9 @@ impl Ctx<'_> {
                 field,
                 format!("expected a finite number, found {x}"),
             ));
+        }
+        if x.abs() > MAX_MAGNITUDE {
+            return Err(self.err(v.span(), field, too_large(x)));
         }
         Ok(x)
     }
@@ -86,6 +101,13 @@ impl Ctx<'_> {
                 v.span(),
                 field,
                 format!("expected a positive number, found {x}"),
+            ));
+        }
+        if x < 1.0 / MAX_MAGNITUDE {
+            return Err(self.err(
+                v.span(),
+                field,
+                format!("{x:e} is smaller than any quantity a knee model has (at least 1e-12 in the field's unit)"),
             ));
         }
         Ok(x)
@@ -111,6 +133,9 @@ impl Ctx<'_> {
                 field,
                 format!("expected finite numbers, found {x}"),
             ));
+        }
+        if let Some(x) = a.iter().find(|x| x.abs() > MAX_MAGNITUDE) {
+            return Err(self.err(v.span(), field, too_large(*x)));
         }
         Ok(a)
     }

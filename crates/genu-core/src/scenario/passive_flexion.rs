@@ -248,9 +248,13 @@ pub fn row_count(start: f64, end: f64, step: f64) -> Result<usize> {
     let rows = ((end - start) / step + 1e-9).floor() + 1.0;
     if rows > MAX_ROWS as f64 {
         // numbers far from 1 in exponent form: a step of 1e-300° printed whole is 300 digits
+        // (to four significant digits, trailing zeros dropped)
         let short = |x: f64| {
             if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e6) {
-                format!("{x:e}")
+                let t = format!("{x:.3e}");
+                let (mantissa, exponent) = t.split_once('e').unwrap_or((&t, "0"));
+                let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+                format!("{mantissa}e{exponent}")
             } else {
                 format!("{x}")
             }
