@@ -122,17 +122,27 @@ pub fn builtin(name: &str) -> Option<Arc<TriMesh>> {
     Some(m)
 }
 
-/// An ellipsoid's mesh (semi-axes in m), generated once per process and size, so that its
-/// closedness and mass properties are computed once too.
+/// An ellipsoid's mesh (semi-axes in m), generated once per size for the last `KEEP` sizes
+/// used, so that its closedness and mass properties are computed once too (a sweep's
+/// configurations share them); older ones are dropped, so that a process that builds models
+/// of ever new sizes (an editor's session, a fuzzer) does not grow without bound.
 pub fn ellipsoid(r: &Vec3) -> Arc<TriMesh> {
-    static M: OnceLock<Mutex<HashMap<[u64; 3], Arc<TriMesh>>>> = OnceLock::new();
+    const KEEP: usize = 64;
+    static M: Mutex<Vec<([u64; 3], Arc<TriMesh>)>> = Mutex::new(Vec::new());
     let key = [r.x.to_bits(), r.y.to_bits(), r.z.to_bits()];
-    let map = M.get_or_init(Default::default);
-    if let Some(m) = lock(map).get(&key).cloned() {
+    if let Some(m) = lock(&M)
+        .iter()
+        .find(|(k, _)| *k == key)
+        .map(|(_, m)| m.clone())
+    {
         return m;
     }
     let m = Arc::new(ellipsoid_mesh(*r, 24, 48));
-    lock(map).insert(key, m.clone());
+    let mut v = lock(&M);
+    if v.len() >= KEEP {
+        v.remove(0);
+    }
+    v.push((key, m.clone()));
     m
 }
 
@@ -231,6 +241,23 @@ pub fn sdf(mesh: &Arc<TriMesh>, pose: &Pose) -> Arc<MeshSdf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The same size gives the same mesh; a size not used among the last 64 is dropped (a
+    /// fuzzer's ever new ellipsoids grew the process to 2.6 GB before).
+    #[test]
+    fn ellipsoids_are_shared_and_bounded() {
+        let r = |k: usize| Vec3::new(0.01 + k as f64 * 1e-6, 0.02, 0.03);
+        let first = ellipsoid(&r(0));
+        assert!(Arc::ptr_eq(&first, &ellipsoid(&r(0))));
+        for k in 1..=64 {
+            ellipsoid(&r(k));
+        }
+        assert_eq!(
+            Arc::strong_count(&first),
+            1,
+            "the cache still holds the first"
+        );
+    }
     use crate::geometry::mesh::MeshUnit;
 
     #[test]
