@@ -1,8 +1,9 @@
 //! Criterion benchmarks of the simulation core: one full force + Jacobian evaluation of the
 //! TKA implant contact, one ligament bundle, one dynamic step, a model build with an implant
 //! variation (geometry cached, as in a sweep or the app), and the whole quasi-static (balanced
-//! and 4° varus with a 2 mm thicker insert) and dynamic passive flexions. Medians and the
-//! machine go to docs/performance.md.
+//! and 4° varus with a 2 mm thicker insert) and dynamic passive flexions, and the flexion on
+//! the mesh contacts (sampled Hertz, elastic foundation). Medians and the machine go to
+//! docs/performance.md.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use genu_core::force::ligament::Ligament;
@@ -227,6 +228,33 @@ fn benches(c: &mut Criterion) {
     let dyn_opts = FlexionOptions::from_model(&model, Solver::Dynamic);
     group.bench_function("tka_passive_flexion_dynamic_10_5_s", |b| {
         b.iter(|| passive_flexion::run(&model, &dyn_opts).unwrap())
+    });
+    // the mesh contacts on the built-in implant's meshes: the sampled Hertz law (the insert's
+    // 1 mm grid against the component's 35 832 triangles) and the elastic foundation (the
+    // insert's faces as springs)
+    let sampled = text.replace("geometry = \"analytic\"", "geometry = \"sampled\"");
+    let sampled = Model::from_str(&sampled, "tka_balancing.toml", &base).unwrap();
+    let s_opts = FlexionOptions::from_model(&sampled, Solver::QuasiStatic);
+    group.bench_function("tka_passive_flexion_sampled_5_110", |b| {
+        b.iter(|| passive_flexion::run(&sampled, &s_opts).unwrap())
+    });
+    let foundation: String = text
+        .replace(
+            "law = \"hertz\"",
+            "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10",
+        )
+        .lines()
+        .filter(|l| {
+            !l.starts_with("geometry = \"analytic\"")
+                && !l.starts_with("stiffness_n_per_mm_e =")
+                && !l.starts_with("exponent =")
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let foundation = Model::from_str(&foundation, "tka_balancing.toml", &base).unwrap();
+    let f_opts = FlexionOptions::from_model(&foundation, Solver::QuasiStatic);
+    group.bench_function("tka_passive_flexion_foundation_5_110", |b| {
+        b.iter(|| passive_flexion::run(&foundation, &f_opts).unwrap())
     });
     group.finish();
 }
