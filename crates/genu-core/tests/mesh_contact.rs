@@ -334,3 +334,57 @@ fn nanometre_noise_moves_the_force_only_as_the_geometry_does() {
         }
     }
 }
+
+/// Random meshes of the same kind: fan-closed condyles of random coarseness (4–12° profile
+/// steps, 6–16 coronal segments, 100–130° posterior ends) with up to 1 µm of vertex noise,
+/// each at random poses over the flexion range: the foundation force equals the brute force to
+/// 1e-9 (the mesh stays a simple solid: the brute force's winding numbers check it).
+#[test]
+fn foundation_force_on_random_fan_closed_meshes_equals_the_brute_force() {
+    let modulus = foundation_modulus(648e6, 0.46, 0.010);
+    let mut seed = 99u64;
+    let mut rand = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for case in 0..10 {
+        let p = ImplantParams {
+            profile_step_deg: 4.0 + 8.0 * rand(),
+            coronal_segments: 6 + (10.0 * rand()) as usize,
+            edge_radius: 0.0,
+            edge_segments: 0,
+            posterior_angle: 100.0 + 30.0 * rand(),
+            ..ImplantParams::default()
+        };
+        let side = if case % 2 == 0 {
+            Side::Medial
+        } else {
+            Side::Lateral
+        };
+        let mut condyle = fan_closed_condyle(&p, side);
+        let amplitude = 1e-6 * rand();
+        for v in &mut condyle.vertices {
+            *v += Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5) * 2.0 * amplitude;
+        }
+        let (centres, areas) = elements(&open_insert(&p, side));
+        let sdf = MeshSdf::new(condyle.clone(), 30.0);
+        for _ in 0..4 {
+            let theta = 5.0 + 85.0 * rand();
+            let push = 0.02 + 0.25 * rand();
+            let shift = 1.0 * (rand() - 0.5);
+            let pose = insert_pose(&p, &sdf, &centres, theta, push, shift);
+            let placed: Vec<Vec3> = centres.iter().map(|c| pose.apply(c)).collect();
+            let brute = brute_force(&condyle, &placed, &areas, modulus);
+            let genu = genu_force(&condyle, &centres, &areas, modulus, pose);
+            assert!(
+                (genu - brute).abs() <= 1e-9 * brute.max(1.0),
+                "case {case} ({:.1}° steps, {} segments, {:.2} µm noise) at {theta:.1}°: genu {genu} N, brute force {brute} N",
+                p.profile_step_deg,
+                p.coronal_segments,
+                amplitude * 1e6
+            );
+        }
+    }
+}
