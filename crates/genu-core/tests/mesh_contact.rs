@@ -18,76 +18,18 @@ use genu_core::mech::{Body, BodyId, BodyState, Loads, Motion, Pose, System};
 use genu_core::mech::{EvalOptions, Workspace};
 use std::sync::Arc;
 
-/// A coarse implant: ≈ 800 articular triangles a condyle, no rounded edges.
 fn coarse() -> ImplantParams {
-    ImplantParams {
-        profile_step_deg: 6.0,
-        coronal_segments: 12,
-        edge_radius: 0.0,
-        edge_segments: 0,
-        posterior_angle: 120.0,
-        ..ImplantParams::default()
-    }
+    ImplantParams::coarse()
 }
 
-/// The condyle's outer (articular) surface, closed by a fan from its boundary loop to an
-/// apex on the flexion axis (the distal arc's centre), outward-wound. Metres.
 fn fan_closed_condyle(p: &ImplantParams, side: Side) -> TriMesh {
-    let shell = p.condyle(side);
-    let n_outer = p.coronal_segments + 1;
-    let ring = 2 * n_outer;
-    let rows = shell.vertices.len() / ring;
-    let mut vertices = Vec::new();
-    for i in 0..rows {
-        vertices.extend_from_slice(&shell.vertices[i * ring..i * ring + n_outer]);
-    }
-    let at = |i: usize, j: usize| (i * n_outer + j) as u32;
-    let mut faces = Vec::new();
-    for i in 0..rows - 1 {
-        for j in 0..n_outer - 1 {
-            faces.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
-            faces.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
-        }
-    }
-    // the boundary loop, around the grid
-    let mut lp = Vec::new();
-    lp.extend((0..n_outer - 1).map(|j| at(0, j)));
-    lp.extend((0..rows - 1).map(|i| at(i, n_outer - 1)));
-    lp.extend((1..n_outer).rev().map(|j| at(rows - 1, j)));
-    lp.extend((1..rows).rev().map(|i| at(i, 0)));
-    let (cx, cy) = p.distal_centre();
-    let apex = vertices.len() as u32;
-    vertices.push(Vec3::new(cx, cy, side.sign() * p.condyle_spacing / 2.0) * 1e-3);
-    for k in 0..lp.len() {
-        faces.push([apex, lp[(k + 1) % lp.len()], lp[k]]);
-    }
-    let mut m = TriMesh { vertices, faces };
-    if m.check_oriented(std::path::Path::new("fan")).is_err() {
-        // the fan wound against the grid: turn it
-        let n_grid = 2 * (rows - 1) * (n_outer - 1);
-        for f in &mut m.faces[n_grid..] {
-            f.swap(1, 2);
-        }
-    }
-    if m.signed_volume() < 0.0 {
-        for f in &mut m.faces {
-            f.swap(1, 2);
-        }
-    }
+    let m = p.fan_closed_condyle(side);
     m.check_closed(std::path::Path::new("fan")).unwrap();
     m
 }
 
-/// The insert half's articular surface only (open), tibia frame, metres.
 fn open_insert(p: &ImplantParams, side: Side) -> TriMesh {
-    let closed = p.insert_half(side);
-    let nx = (p.insert_ap / p.insert_grid).round() as usize;
-    let nz = (p.insert_ml / 2.0 / p.insert_grid).round() as usize;
-    let faces = closed.faces[..2 * nx * nz].to_vec();
-    TriMesh {
-        vertices: closed.vertices,
-        faces,
-    }
+    p.insert_surface(side)
 }
 
 /// The distance from `p` to the triangle `abc` (plane where `p` projects inside, else the

@@ -252,6 +252,84 @@ impl ImplantParams {
         m
     }
 
+    /// The condyle's outer (articular) surface closed by a fan from its boundary loop to one
+    /// apex on the flexion axis (the distal arc's centre), as some exporters close a surface:
+    /// a watertight mesh with long, thin triangles (femur frame, metres, outward-wound). Needs
+    /// no rounded edges (`edge_segments` 0).
+    pub fn fan_closed_condyle(&self, side: Side) -> TriMesh {
+        let shell = self.condyle(side);
+        let n_outer = self.coronal_segments + 1 + 2 * self.edge_segments;
+        let ring = 2 * n_outer;
+        let rows = shell.vertices.len() / ring;
+        let mut vertices = Vec::new();
+        for i in 0..rows {
+            vertices.extend_from_slice(&shell.vertices[i * ring..i * ring + n_outer]);
+        }
+        let at = |i: usize, j: usize| (i * n_outer + j) as u32;
+        let mut faces = Vec::new();
+        for i in 0..rows - 1 {
+            for j in 0..n_outer - 1 {
+                faces.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+                faces.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+            }
+        }
+        let n_grid = faces.len();
+        // the boundary loop, around the grid
+        let mut lp = Vec::new();
+        lp.extend((0..n_outer - 1).map(|j| at(0, j)));
+        lp.extend((0..rows - 1).map(|i| at(i, n_outer - 1)));
+        lp.extend((1..n_outer).rev().map(|j| at(rows - 1, j)));
+        lp.extend((1..rows).rev().map(|i| at(i, 0)));
+        let (cx, cy) = self.distal_centre();
+        let apex = vertices.len() as u32;
+        vertices.push(Vec3::new(cx, cy, side.sign() * self.condyle_spacing / 2.0) * 1e-3);
+        for k in 0..lp.len() {
+            faces.push([apex, lp[(k + 1) % lp.len()], lp[k]]);
+        }
+        let mut m = TriMesh { vertices, faces };
+        if m.check_oriented(std::path::Path::new("fan")).is_err() {
+            // the fan wound against the grid: turn it
+            for f in &mut m.faces[n_grid..] {
+                f.swap(1, 2);
+            }
+        }
+        if m.signed_volume() < 0.0 {
+            for f in &mut m.faces {
+                f.swap(1, 2);
+            }
+        }
+        m
+    }
+
+    /// The insert half's articular surface alone: an open mesh (tibia frame, metres).
+    pub fn insert_surface(&self, side: Side) -> TriMesh {
+        let closed = self.insert_half(side);
+        let nx = (self.insert_ap / self.insert_grid).round() as usize;
+        let nz = (self.insert_ml / 2.0 / self.insert_grid).round() as usize;
+        // the top grid's vertices come first, and only they are used
+        let faces = closed.faces[..2 * nx * nz].to_vec();
+        let used = (nx + 1) * (nz + 1);
+        debug_assert!(faces.iter().flatten().all(|&v| (v as usize) < used));
+        TriMesh {
+            faces,
+            vertices: closed.vertices[..used].to_vec(),
+        }
+    }
+
+    /// A coarse implant for the mesh contacts' model (`assets/models/tka_meshes.toml`):
+    /// ≈ 730 articular triangles a condyle (6° profile steps, 12 coronal segments), no rounded
+    /// edges, the posterior arc to 120°.
+    pub fn coarse() -> ImplantParams {
+        ImplantParams {
+            profile_step_deg: 6.0,
+            coronal_segments: 12,
+            edge_radius: 0.0,
+            edge_segments: 0,
+            posterior_angle: 120.0,
+            ..ImplantParams::default()
+        }
+    }
+
     /// Closed insert half (tibia frame, metres), from the midline to the rim.
     pub fn insert_half(&self, side: Side) -> TriMesh {
         let s = side.sign();
@@ -383,6 +461,50 @@ pub fn tibia_bone(p: &ImplantParams) -> TriMesh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fan-closed condyle is watertight and wound outward, its fan triangles thin (the
+    /// trait it stands for); the insert surface is open, one boundary loop, only used vertices.
+    #[test]
+    fn fan_closed_condyles_and_open_insert_surfaces() {
+        let p = ImplantParams::coarse();
+        for side in [Side::Medial, Side::Lateral] {
+            let c = p.fan_closed_condyle(side);
+            c.check_closed(std::path::Path::new("fan")).unwrap();
+            let r = crate::geometry::mesh_report::MeshReport::of(
+                &c,
+                crate::geometry::mesh::MeshUnit::M,
+                1.0,
+            );
+            assert_eq!(r.verdict, crate::geometry::mesh_report::Verdict::Closed);
+            // 27 profile steps × 12 coronal segments, twice, and a fan over the 78 boundary edges
+            assert_eq!(c.faces.len(), 2 * 27 * 12 + 78);
+            // the fan's triangles reach from the rim to the axis: long and thin
+            let fan_aspect = (648..c.faces.len())
+                .map(|f| {
+                    let [a, b, d] = c.tri(f);
+                    let l = (b - a).norm().max((d - b).norm()).max((a - d).norm());
+                    l * l / (b - a).cross(&(d - a)).norm()
+                })
+                .fold(0.0, f64::max);
+            assert!(fan_aspect > 5.0, "{fan_aspect}");
+            let s = p.insert_surface(side);
+            let r = crate::geometry::mesh_report::MeshReport::of(
+                &s,
+                crate::geometry::mesh::MeshUnit::M,
+                1.0,
+            );
+            assert_eq!(
+                r.verdict,
+                crate::geometry::mesh_report::Verdict::OpenSurface
+            );
+            assert_eq!(r.boundary_loops, 1);
+            let mut used = vec![false; s.vertices.len()];
+            for &v in s.faces.iter().flatten() {
+                used[v as usize] = true;
+            }
+            assert!(used.iter().all(|&u| u));
+        }
+    }
     use std::path::Path;
 
     #[test]

@@ -146,7 +146,9 @@ impl TriMesh {
         Ok(TriMesh { vertices, faces }.welded(0.0))
     }
 
-    /// Merges vertices closer than `tol_m` (exact duplicates for 0) and drops unused ones.
+    /// Merges vertices closer than `tol_m` (exact duplicates for 0), in the order of their
+    /// first appearance, and drops the faces that merging left with two corners the same
+    /// (vertices no face uses stay).
     pub fn welded(&self, tol_m: f64) -> TriMesh {
         let q = if tol_m > 0.0 { 1.0 / tol_m } else { 1e12 };
         let mut map: HashMap<[i64; 3], u32> = HashMap::new();
