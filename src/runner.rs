@@ -622,20 +622,7 @@ mod tests {
         // the stall is on the elastic-foundation law (the shipped analytic contact converges
         // there): 2° valgus, 3° anterior slope, +3 mm, at 29°
         let b = Source::builtin();
-        let foundation: String = b
-            .text
-            .replace(
-                "law = \"hertz\"",
-                "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10",
-            )
-            .lines()
-            .filter(|l| {
-                !l.starts_with("geometry = \"analytic\"")
-                    && !l.starts_with("stiffness_n_per_mm_e =")
-                    && !l.starts_with("exponent =")
-            })
-            .map(|l| format!("{l}\n"))
-            .collect();
+        let foundation = genu_core::model::variants::on_foundation(&b.text).unwrap();
         let source = Source {
             text: foundation,
             ..b

@@ -29,9 +29,7 @@ fn foundation_builtin() -> Source {
 fn sampled_builtin() -> Source {
     let b = Source::builtin();
     Source {
-        text: b
-            .text
-            .replace("geometry = \"analytic\"", "geometry = \"sampled\""),
+        text: genu_core::model::variants::with_geometry(&b.text, "sampled").unwrap(),
         ..b
     }
 }

@@ -232,25 +232,13 @@ fn benches(c: &mut Criterion) {
     // the mesh contacts on the built-in implant's meshes: the sampled Hertz law (the insert's
     // 1 mm grid against the component's 35 832 triangles) and the elastic foundation (the
     // insert's faces as springs)
-    let sampled = text.replace("geometry = \"analytic\"", "geometry = \"sampled\"");
+    let sampled = genu_core::model::variants::with_geometry(&text, "sampled").unwrap();
     let sampled = Model::from_str(&sampled, "tka_balancing.toml", &base).unwrap();
     let s_opts = FlexionOptions::from_model(&sampled, Solver::QuasiStatic);
     group.bench_function("tka_passive_flexion_sampled_5_110", |b| {
         b.iter(|| passive_flexion::run(&sampled, &s_opts).unwrap())
     });
-    let foundation: String = text
-        .replace(
-            "law = \"hertz\"",
-            "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10",
-        )
-        .lines()
-        .filter(|l| {
-            !l.starts_with("geometry = \"analytic\"")
-                && !l.starts_with("stiffness_n_per_mm_e =")
-                && !l.starts_with("exponent =")
-        })
-        .map(|l| format!("{l}\n"))
-        .collect();
+    let foundation = genu_core::model::variants::on_foundation(&text).unwrap();
     let foundation = Model::from_str(&foundation, "tka_balancing.toml", &base).unwrap();
     let f_opts = FlexionOptions::from_model(&foundation, Solver::QuasiStatic);
     group.bench_function("tka_passive_flexion_foundation_5_110", |b| {

@@ -53,6 +53,19 @@ fn err(from: &str, to: &str) -> String {
         .expect("expected an error")
 }
 
+/// The error of the shipped model (as `tka.toml`) with its first `from` replaced by `to`.
+fn shipped_err(from: &str, to: &str) -> String {
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
+    assert!(shipped.contains(from), "test setup: {from}");
+    Model::from_str(&shipped.replacen(from, to, 1), "tka.toml", Path::new("."))
+        .err()
+        .map(|e| e.to_string())
+        .expect("expected an error")
+}
+
 /// A temporary folder of mesh files for a test, removed when dropped (also when an assertion
 /// fails).
 struct MeshFolder(std::path::PathBuf);
@@ -496,17 +509,7 @@ fn joint_mistakes_are_reported_with_line_and_field() {
 /// anything is allocated.
 #[test]
 fn a_scenario_too_long_or_backwards_is_refused_at_its_line() {
-    let shipped = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
-    )
-    .unwrap();
-    let load = |from: &str, to: &str| {
-        assert!(shipped.contains(from), "test setup: {from}");
-        Model::from_str(&shipped.replacen(from, to, 1), "tka.toml", Path::new("."))
-            .err()
-            .map(|e| e.to_string())
-            .expect("expected an error")
-    };
+    let load = shipped_err;
     assert_eq!(
         load("step_deg = 1.0", "step_deg = 1e-9"),
         "tka.toml:210:12: scenario.step_deg: 5° to 110° by 1e-9° would be 1.05e11 rows; at most 100000: take a larger step"
@@ -552,20 +555,10 @@ fn a_three_vector_of_another_length_is_refused() {
 /// (it was accepted, and the run failed later as a "non-finite state" with no location).
 #[test]
 fn an_anterior_along_the_tray_normal_is_refused() {
-    let shipped = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
-    )
-    .unwrap();
-    let from = "anterior = [0.9961947, -0.0871557, 0.0]";
-    assert!(shipped.contains(from), "test setup");
-    let e = Model::from_str(
-        &shipped.replacen(from, "anterior = [0.0871557, 0.9961947, 0.0]", 1),
-        "tka.toml",
-        Path::new("."),
-    )
-    .err()
-    .map(|e| e.to_string())
-    .expect("expected an error");
+    let e = shipped_err(
+        "anterior = [0.9961947, -0.0871557, 0.0]",
+        "anterior = [0.0871557, 0.9961947, 0.0]",
+    );
     assert_eq!(
         e,
         "tka.toml:220:12: implant.anterior: expected a direction across implant.tray_normal, found one along it"
@@ -576,20 +569,7 @@ fn an_anterior_along_the_tray_normal_is_refused() {
 /// otherwise integrate on for days with no output).
 #[test]
 fn a_drive_beyond_the_time_budget_is_refused() {
-    let shipped = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
-    )
-    .unwrap();
-    let from = "end_s = 10.5 }";
-    assert!(shipped.contains(from), "test setup");
-    let e = Model::from_str(
-        &shipped.replacen(from, "end_s = 1e9 }", 1),
-        "tka.toml",
-        Path::new("."),
-    )
-    .err()
-    .map(|e| e.to_string())
-    .expect("expected an error");
+    let e = shipped_err("end_s = 10.5 }", "end_s = 1e9 }");
     assert_eq!(
         e,
         "tka.toml:122:87: joint[5].drive.end_s: 1e9 s is more simulated time than a run may have (at most 3600 s)"

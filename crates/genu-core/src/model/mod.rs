@@ -6,6 +6,7 @@
 //! Units are the file's (mm, deg, N, s, kg, MPa) and become SI here, once (see [`crate::units`]).
 
 pub mod spec;
+pub mod variants;
 
 mod bodies;
 mod build;

@@ -78,39 +78,18 @@ pub fn grid(n: i32, s: f64, offset: Vec3) -> Vec<Vec3> {
     v
 }
 
-/// A model's text with its contacts' `geometry = "analytic"` (the shipped model's: the
-/// built-in implant in closed form) set to `geometry` — `"sampled"` for the insert's grid
-/// against the component's mesh.
+/// A model's text with its analytic contacts on `geometry`
+/// ([`genu_core::model::variants::with_geometry`]).
 pub fn with_geometry(text: &str, geometry: &str) -> String {
-    assert!(
-        text.contains("geometry = \"analytic\""),
-        "a model with analytic contacts"
-    );
-    text.replace(
-        "geometry = \"analytic\"",
-        &format!("geometry = \"{geometry}\""),
-    )
+    genu_core::model::variants::with_geometry(text, geometry)
+        .expect("a model with analytic contacts")
 }
 
-/// The shipped model's text with its Hertz contacts on the elastic-foundation law (E 648 MPa,
-/// ν 0.46, h 10 mm, the insert's upward faces as elements against the component's mesh).
+/// The shipped model's text with its Hertz contacts on the elastic-foundation law
+/// ([`genu_core::model::variants::on_foundation`]).
+#[allow(dead_code, reason = "each test file uses a part")]
 pub fn with_foundation(text: &str) -> String {
-    assert!(
-        text.contains("law = \"hertz\""),
-        "a model with Hertz contacts"
-    );
-    text.replace(
-        "law = \"hertz\"",
-        "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10",
-    )
-    .lines()
-    .filter(|l| {
-        !l.starts_with("geometry = \"analytic\"")
-            && !l.starts_with("stiffness_n_per_mm_e =")
-            && !l.starts_with("exponent =")
-    })
-    .map(|l| format!("{l}\n"))
-    .collect()
+    genu_core::model::variants::on_foundation(text).expect("a model with Hertz contacts")
 }
 
 /// The downward zero crossings of a swinging coordinate, sampled at times `t` (linearly

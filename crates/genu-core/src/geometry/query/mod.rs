@@ -502,10 +502,15 @@ impl MeshSdf {
 
     /// As [`MeshSdf::query`], but first walks across faces from `hint`: while the point's
     /// projection leaves the current face, step to the face across the edge it leaves by,
-    /// never across a crease. A walk that ends inside a face (or on a convex edge between
-    /// smooth faces) gives that feature; one that meets a crease, loops or runs long falls back
-    /// to the hierarchy. On a locally convex smooth surface — a condyle, the contact's target —
-    /// the walk finds the closest feature; it is for points near the surface (contact search).
+    /// never across a crease. A walk that ends inside a face with the point outside (or on a
+    /// convex edge between smooth faces) gives that feature; with the point inside, it steps
+    /// on to the edge neighbour whose plane is nearest from inside (across creases too) and
+    /// gives that face if the point projects into it. A walk that meets a crease, loops, runs
+    /// long, ends on a face farther than `max_dist` or inside where its nearest plane does not
+    /// hold the point falls back to the hierarchy, so that no face within `max_dist` is missed
+    /// (a fan's plane seen from just inside the surface it closes). On a locally convex smooth
+    /// surface — a condyle, the contact's target — the walk finds the closest feature; it is
+    /// for points near the surface (contact search).
     pub fn query_walk(&self, p: &Vec3, max_dist: f64, hint: u32, smooth: bool) -> Option<SdQuery> {
         let mut end = hint;
         self.walk(p, max_dist, hint, smooth, &mut end)

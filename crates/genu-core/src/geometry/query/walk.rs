@@ -1,5 +1,6 @@
 //! Walking a mesh from the last answer's face to the new closest face, across the faces that
-//! meet at less than the crease angle, before falling back to the hierarchy.
+//! meet at less than the crease angle (and, for a point inside, on to the nearest plane of the
+//! faces around), before falling back to the hierarchy ([`MeshSdf::query_walk`]).
 
 use super::{Feature, MeshSdf, SdQuery};
 use crate::math::{Mat3, Vec3};
