@@ -219,7 +219,7 @@ proptest! {
     }
 
     #[test]
-    fn foundation_contact(dx in -2e-3..2e-3f64, depth in 5e-5..3e-4f64, ra in v3(0.03), rb in v3(0.3), vel in prop::array::uniform4(v3(0.01)), mesh in any::<bool>()) {
+    fn foundation_contact(dx in -2e-3..2e-3f64, depth in 5e-5..3e-4f64, ra in v3(0.03), rb in v3(0.3), vel in prop::array::uniform4(v3(0.01)), mesh in any::<bool>(), fixed_target in any::<bool>()) {
         let mut centres = Vec::new();
         for i in -15..=15 { for k in -15..=15 { centres.push(Vec3::new(i as f64 * 1e-3, 0.0, k as f64 * 1e-3)); } }
         let areas = vec![1e-6; centres.len()];
@@ -233,7 +233,10 @@ proptest! {
         let mut c = FoundationContact::new(ContactPair { name: "ef".into(), body_a: BodyId(0), body_b: BodyId(1) }, centres, areas, 3e11, target, Vec3::zeros());
         c.c_max = 375e3;
         c.friction = Some(Friction { mu_static: 0.03, mu_dynamic: 0.01, v_static: 1e-3, v_dynamic: 1e-2 });
-        let sys = System::new(vec![body("insert"), body("condyle")], vec![Box::new(c)], vec![]);
+        // the target free, or fixed (the elements' loads, friction stiffness and damping summed
+        // first)
+        let condyle = if fixed_target { Body { motion: Motion::Fixed, ..body("condyle") } } else { body("condyle") };
+        let sys = System::new(vec![body("insert"), condyle], vec![Box::new(c)], vec![]);
         let rb = if mesh { rb * 0.01 } else { rb };
         let mut s = states(Vec3::zeros(), ra, centre, rb);
         check(&sys, &s, false)?;

@@ -19,6 +19,7 @@ use super::{Category, ContactPair, EvalContext, ForceElement};
 use crate::geometry::search::{HitFilter, SampleSearch, SampleTarget, SearchCache};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
+use crate::mech::loads::{BlockSum, PointSum};
 use crate::mech::{BodyId, Loads, Scratch};
 
 /// Foundation stiffness per unit area `(1 − ν) E / ((1 + ν)(1 − 2ν) h)` (Pa/m) from the
@@ -68,7 +69,10 @@ pub const EF_OUTPUTS: [&str; 7] = [
 ];
 
 impl FoundationContact {
-    /// Creates the contact (nearest-point distance, 1 mm skin).
+    /// Creates the contact (nearest-point distance, a 50 µm skin as the sampled Hertz
+    /// contact's: the insert slides ≈ 0.4 mm per degree, so the list is rebuilt about once an
+    /// angle whatever the skin, and a thin one lists fewer elements; 1 mm listed ≈ 760 of an
+    /// insert half's 3 700 and cost a foundation flexion 32 ms against 18.5 ms).
     pub fn new(
         pair: ContactPair,
         centres: Vec<Vec3>,
@@ -82,7 +86,7 @@ impl FoundationContact {
             body_a,
             body_b,
         } = pair;
-        let search = SampleSearch::new(&centres, 1e-3, false);
+        let search = SampleSearch::new(&centres, 0.05e-3, false);
         FoundationContact {
             name,
             body_a,
@@ -97,6 +101,14 @@ impl FoundationContact {
             friction: None,
             search,
         }
+    }
+
+    /// Gives the elements' adjacency (e.g. [`crate::geometry::mesh::corner_adjacency`] of
+    /// their faces): the candidate lists are then rebuilt by flood fill from the previous one
+    /// ([`SampleSearch::with_neighbours`]).
+    pub fn with_neighbours(mut self, neighbours: Vec<Vec<u32>>) -> FoundationContact {
+        self.search = self.search.with_neighbours(neighbours);
+        self
     }
 
     /// The element centres and the target they are measured against.
@@ -174,6 +186,13 @@ impl ForceElement for FoundationContact {
         let mut peak: f64 = 0.0;
         let mut area = 0.0;
         let mut count = 0.0;
+        // against a fixed target (no dofs for B): the elements' forces and stiffness, and
+        // friction's stiffness and damping blocks, summed and added once
+        let (mut on_a, mut k_on_a, mut d_on_a) = (
+            PointSum::default(),
+            BlockSum::default(),
+            BlockSum::default(),
+        );
         for h in &hits {
             let i = h.idx as usize;
             let kel = self.modulus * self.areas[i];
@@ -195,7 +214,15 @@ impl ForceElement for FoundationContact {
             let f = fmag * h.n;
             // ∂f/∂u = −K n nᵀ + F H  (u = the element centre relative to B)
             let kx = -kel * h.n * h.n.transpose() + fmag * h.h;
-            loads.contact_pair(da, &ra, db, &rb, &f, &kx);
+            if db.is_none() {
+                if loads.want_jacobian {
+                    on_a.add(&ra, &f, &kx);
+                } else {
+                    on_a.add_force(&ra, &f);
+                }
+            } else {
+                loads.contact_pair(da, &ra, db, &rb, &f, &kx);
+            }
             total += fmag;
             moment += fmag * x;
             peak = peak.max(fmag / self.areas[i]);
@@ -215,19 +242,37 @@ impl ForceElement for FoundationContact {
                 // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ
                 fric_jac = jac * pt - (c / fmag) * ft * h.n.transpose();
                 f_t = ft;
-                loads.force_q(da, &ra, &ft);
-                loads.force_q(db, &rb, &(-ft));
+                if db.is_none() {
+                    on_a.add_force(&ra, &ft);
+                } else {
+                    loads.force_q(da, &ra, &ft);
+                    loads.force_q(db, &rb, &(-ft));
+                }
             }
             if loads.want_jacobian {
-                if self.friction.is_some() {
+                if f_t != Vec3::zeros() {
                     // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K nᵀ)
                     let kf = -(kel / fmag) * f_t * h.n.transpose();
-                    loads.stiffness_pair(da, &ra, db, &rb, &kf);
+                    if db.is_none() {
+                        k_on_a.add(&ra, &kf);
+                    } else {
+                        loads.stiffness_pair(da, &ra, db, &rb, &kf);
+                    }
                 }
-                let cx = -c * h.n * h.n.transpose() + fric_jac;
-                loads.damping_pair(da, &ra, db, &rb, &cx);
+                // no damping (quasi-static) and no slip: nothing to add
+                if c != 0.0 || fric_jac != Mat3::zeros() {
+                    let cx = -c * h.n * h.n.transpose() + fric_jac;
+                    if db.is_none() {
+                        d_on_a.add(&ra, &cx);
+                    } else {
+                        loads.damping_pair(da, &ra, db, &rb, &cx);
+                    }
+                }
             }
         }
+        on_a.apply(loads, da);
+        k_on_a.apply(&mut loads.k, da);
+        d_on_a.apply(&mut loads.d, da);
         if total > 0.0 {
             let cop = sa.world_from_body.inverse_apply(&(moment / total));
             out[0] = total;

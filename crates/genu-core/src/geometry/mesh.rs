@@ -385,6 +385,14 @@ fn clean(x: f64) -> f64 {
 mod tests {
     use super::*;
 
+    /// Faces that share an edge or only a corner are neighbours; a disjoint one has none.
+    #[test]
+    fn corner_adjacency_links_faces_through_edges_and_corners() {
+        let faces = [[0, 1, 2], [2, 1, 3], [3, 4, 5], [6, 7, 8]];
+        let nb = corner_adjacency(&faces);
+        assert_eq!(nb, vec![vec![1], vec![0, 2], vec![1], vec![]]);
+    }
+
     /// A binary STL of `tris` (corners in the file's units).
     fn binary_stl(tris: &[[[f32; 3]; 3]]) -> Vec<u8> {
         let mut b = vec![0u8; 80];
@@ -631,6 +639,50 @@ fn half_edges_sorted(faces: &[[u32; 3]]) -> Vec<(u64, u32)> {
         keys[start[v]..start[v + 1]].sort_unstable();
     }
     keys
+}
+
+/// Per face of `faces`, the other faces that share a corner with it, in ascending order:
+/// the adjacency a sampled contact's flood fill walks over (a corner is enough to connect two
+/// faces of a contact patch).
+pub fn corner_adjacency(faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    let nv = faces
+        .iter()
+        .flatten()
+        .copied()
+        .max()
+        .map_or(0, |m| m as usize + 1);
+    let mut start = vec![0usize; nv + 1];
+    for f in faces {
+        for &v in f {
+            start[v as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut around = vec![0u32; 3 * faces.len()];
+    for (i, f) in faces.iter().enumerate() {
+        for &v in f {
+            around[fill[v as usize]] = i as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    faces
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let mut nb: Vec<u32> = f
+                .iter()
+                .flat_map(|&v| &around[start[v as usize]..start[v as usize + 1]])
+                .copied()
+                .filter(|&j| j as usize != i)
+                .collect();
+            nb.sort_unstable();
+            nb.dedup();
+            nb
+        })
+        .collect()
 }
 
 /// Which face lies across each edge of a triangle list, from the undirected edges in sorted

@@ -286,6 +286,46 @@ fn pp_block(m: &mut DMatrix<f64>, i: usize, ri: &Vec3, j: usize, rj: &Vec3, kx: 
     add3(m, i + 3, j + 3, &(si * b));
 }
 
+/// Sums many point-point blocks `J_rᵀ x J_r` (`J_r = [I, −[r]×]`) on one body's own rows and
+/// columns — a point of the body against a fixed one, `x` any 3 × 3 (a friction or damping
+/// Jacobian) — so that they are added once: the same as [`Loads::damping_pair`] or
+/// [`Loads::stiffness_pair`] per point with no second body.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BlockSum {
+    /// Σ x, Σ x [r]×, Σ [r]× x, Σ [r]× x [r]×.
+    x: Mat3,
+    xr: Mat3,
+    rx: Mat3,
+    rxr: Mat3,
+    /// Whether anything was added.
+    any: bool,
+}
+
+impl BlockSum {
+    /// Adds the block of `x` at lever `r`.
+    #[inline]
+    pub fn add(&mut self, r: &Vec3, x: &Mat3) {
+        let s = skew(r);
+        let xs = x * s;
+        self.x += x;
+        self.xr += xs;
+        self.rx += s * x;
+        self.rxr += s * xs;
+        self.any = true;
+    }
+
+    /// Adds the sum to `m` (`Loads::k` or `Loads::d`) on the body with dof offset `dof`.
+    pub fn apply(&self, m: &mut DMatrix<f64>, dof: Option<usize>) {
+        let (Some(o), true) = (dof, self.any) else {
+            return;
+        };
+        add3(m, o, o, &self.x);
+        add3(m, o, o + 3, &(-self.xr));
+        add3(m, o + 3, o, &self.rx);
+        add3(m, o + 3, o + 3, &(-self.rxr));
+    }
+}
+
 /// Sums many point forces on one body against a fixed (or prescribed) one — the contact
 /// nodes of an insert on a fixed femur — so that their loads and stiffness are added once:
 /// the same as [`Loads::contact_pair`] per point with no second body, at the cost of a few

@@ -15,7 +15,7 @@ use crate::force::friction::Friction;
 use crate::force::{ContactPair, ForceElement};
 use crate::geometry::implant::{ImplantParams, Side};
 use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
-use crate::geometry::mesh::TriMesh;
+use crate::geometry::mesh::{corner_adjacency, TriMesh};
 use crate::geometry::query::MeshSdf;
 use crate::geometry::target::Target;
 use crate::math::Vec3;
@@ -395,12 +395,14 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
     )?;
     let mut centres = Vec::new();
     let mut areas = Vec::new();
+    let mut faces = Vec::new();
     for t in 0..p.smesh.faces.len() {
         let [a, b, cc] = p.smesh.tri(t);
         let cr = (b - a).cross(&(cc - a));
         if cr.normalize().dot(&p.dir) > 0.5 {
             centres.push(p.body_from_part.apply(&((a + b + cc) / 3.0)));
             areas.push(0.5 * cr.norm());
+            faces.push(p.smesh.faces[t]);
         }
     }
     let mut fc = FoundationContact::new(
@@ -410,7 +412,8 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
         foundation_modulus(units::mpa(e_mod), nu, h * units::MM),
         Target::Mesh(target_sdf(b, asm, p)?),
         Vec3::zeros(),
-    );
+    )
+    .with_neighbours(corner_adjacency(&faces));
     fc.c_max = p.c_max;
     fc.d_max = p.d_max;
     fc.friction = p.friction;

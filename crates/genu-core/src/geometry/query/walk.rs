@@ -118,7 +118,8 @@ impl MeshSdf {
 
     /// From face `f`, at whose plane `p` lies `d` inside (d < 0), the face reached by stepping
     /// to the edge neighbour whose plane `p` is nearest inside of, while one is nearer: on a
-    /// convex region the face nearest the point from inside. Returns it and the distance.
+    /// convex region the face nearest the point from inside (a plane nearer by no more than
+    /// the mesh's zero distance does not count). Returns it and the distance.
     #[inline]
     fn nearest_plane_inside(&self, p: &Vec3, mut f: usize, mut d: f64) -> (usize, f64) {
         for _ in 0..WALK_STEPS {
@@ -129,7 +130,8 @@ impl MeshSdf {
                 }
                 let fw = &self.walk[g as usize];
                 let d_g = fw.n.dot(p) - fw.dn;
-                if d_g < 0.0 && d_g > best.1 {
+                // a plane nearer only by rounding (the other half of a flat quad) is no step
+                if d_g < 0.0 && d_g > best.1 + self.zero_distance {
                     best = (g as usize, d_g);
                 }
             }

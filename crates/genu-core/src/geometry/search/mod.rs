@@ -39,6 +39,14 @@ const HOVER: f64 = FULL_FAR - 0.1e-3;
 /// full search runs again.
 const MAX_CLUSTER_REFS: usize = 16;
 
+/// A hit query measures each candidate out to at least this distance (m): one found outside
+/// then keeps its measured clearance as its bound, which lasts until it may have moved that
+/// far. Measured only to its own depth bound, a candidate outside learned no more than that
+/// bound, which the next evaluation's motion lifted above zero again: every candidate near
+/// the surface was measured at every evaluation, most through the hierarchy (a foundation
+/// flexion: 0.4 M hierarchy searches).
+const PROBE: f64 = 1e-3;
+
 /// The angle θ of R R₀ᵀ, from ‖R − R₀‖_F = 2√2 sin(θ/2): |(R − R₀) x| ≤ θ |x|.
 fn rotation_angle(r: &Mat3, r0: &Mat3) -> f64 {
     2.0 * ((r - r0).norm() / (2.0 * std::f64::consts::SQRT_2))
@@ -450,7 +458,7 @@ impl SampleSearch {
                 continue;
             }
             let y = rel.apply(&samples[*i as usize]) + com;
-            let reach = u.max(-min_depth);
+            let reach = u.max(-min_depth).max(PROBE);
             let radius = reach + slack(reach) + 1e-12;
             match target.query_near(&y, radius, Some(*hint), self.smooth) {
                 Some(q) => {
