@@ -1,4 +1,4 @@
-//! `genu mesh` writes the committed meshes byte for byte, and they are valid closed meshes.
+//! `genu mesh` writes the committed meshes byte for byte, and they are valid meshes.
 
 use std::path::Path;
 use std::process::Command;
@@ -23,7 +23,7 @@ fn genu_mesh_reproduces_the_committed_assets() {
         assert!(fresh == shipped, "{name:?} differs from assets/meshes");
         count += 1;
     }
-    assert_eq!(count, 6);
+    assert_eq!(count, 9);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -10,6 +10,7 @@ use std::path::Path;
 /// Every generated mesh with its file name.
 pub fn generated_meshes() -> Vec<(&'static str, TriMesh)> {
     let p = ImplantParams::default();
+    let coarse = ImplantParams::mesh_model();
     vec![
         ("femoral_component.obj", p.femoral_component()),
         ("insert_medial.obj", p.insert_half(Side::Medial)),
@@ -17,7 +18,23 @@ pub fn generated_meshes() -> Vec<(&'static str, TriMesh)> {
         ("tibial_tray.obj", p.tray()),
         ("femur.obj", femur_bone(&p)),
         ("tibia.obj", tibia_bone(&p)),
+        ("femoral_condyles_fan.obj", fan_closed_condyles(&coarse)),
+        (
+            "insert_medial_surface.obj",
+            coarse.insert_surface(Side::Medial),
+        ),
+        (
+            "insert_lateral_surface.obj",
+            coarse.insert_surface(Side::Lateral),
+        ),
     ]
+}
+
+/// Both condyles of the mesh contacts' model's implant, each closed by a fan, as one mesh (two shells).
+fn fan_closed_condyles(p: &ImplantParams) -> TriMesh {
+    let mut m = p.fan_closed_condyle(Side::Medial);
+    m.append(&p.fan_closed_condyle(Side::Lateral));
+    m
 }
 
 /// Runs `genu mesh`: every generated mesh as OBJ (mm) into `out`.

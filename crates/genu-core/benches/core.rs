@@ -244,6 +244,15 @@ fn benches(c: &mut Criterion) {
     group.bench_function("tka_passive_flexion_foundation_5_110", |b| {
         b.iter(|| passive_flexion::run(&foundation, &f_opts).unwrap())
     });
+    // the mesh contacts' model: fan-closed condyle meshes (4 348 triangles) on open insert
+    // surfaces (3 220 foundation elements a half)
+    let meshes_path = base.join("tka_meshes.toml");
+    let meshes_text = std::fs::read_to_string(&meshes_path).unwrap();
+    let meshes = Model::from_str(&meshes_text, "tka_meshes.toml", &base).unwrap();
+    let m_opts = FlexionOptions::from_model(&meshes, Solver::QuasiStatic);
+    group.bench_function("tka_meshes_passive_flexion_5_110", |b| {
+        b.iter(|| passive_flexion::run(&meshes, &m_opts).unwrap())
+    });
     group.finish();
 }
 

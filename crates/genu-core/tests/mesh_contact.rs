@@ -330,3 +330,53 @@ fn foundation_force_on_random_fan_closed_meshes_equals_the_brute_force() {
         }
     }
 }
+
+/// The mesh contacts' model (`assets/models/tka_meshes.toml`: fan-closed condyle meshes on
+/// open insert surfaces, the elastic foundation) flexes 5–110° on the quasi-static solver and
+/// agrees with the same implant on the built-in meshes (the shipped model on the foundation
+/// law): every compartment force within 4 N (measured 2.5 N), the internal rotation within
+/// 0.5° (0.23°) — the two differ only by their facets.
+#[test]
+fn the_mesh_model_agrees_with_the_built_in_meshes() {
+    use genu_core::model::Model;
+    use genu_core::scenario::passive_flexion::{run, FlexionOptions, Solver};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let load = |text: &str, name: &str| {
+        let m = Model::from_str(text, name, &dir).unwrap();
+        let opts = FlexionOptions::from_model(&m, Solver::QuasiStatic);
+        run(&m, &opts).unwrap()
+    };
+    let meshes = load(
+        &std::fs::read_to_string(dir.join("tka_meshes.toml")).unwrap(),
+        "tka_meshes.toml",
+    );
+    let shipped = std::fs::read_to_string(dir.join("tka_balancing.toml")).unwrap();
+    let built_in = load(
+        &genu_core::model::variants::on_foundation(&shipped).unwrap(),
+        "tka_balancing.toml",
+    );
+    assert_eq!(meshes.rows.len(), 106);
+    for (col, tol) in [
+        ("medial_contact_N", 4.0),
+        ("lateral_contact_N", 4.0),
+        ("internal_rotation_deg", 0.5),
+    ] {
+        let (a, b) = (meshes.column(col).unwrap(), built_in.column(col).unwrap());
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x.unwrap() - y.unwrap()).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= tol, "{col}: {worst} apart (at most {tol})");
+    }
+    // contact on both compartments throughout
+    for col in ["medial_contact_N", "lateral_contact_N"] {
+        let least = meshes
+            .column(col)
+            .unwrap()
+            .into_iter()
+            .map(|x| x.unwrap())
+            .fold(f64::MAX, f64::min);
+        assert!(least > 5.0, "{col} falls to {least} N");
+    }
+}

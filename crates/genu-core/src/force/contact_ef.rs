@@ -16,10 +16,10 @@
 
 use super::friction::Friction;
 use super::{Category, ContactPair, EvalContext, ForceElement};
-use crate::geometry::search::{HitFilter, SampleSearch, SampleTarget, SearchCache};
+use crate::geometry::search::{Hit, HitFilter, SampleSearch, SampleTarget, SearchCache};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
-use crate::mech::loads::{BlockSum, PointSum};
+use crate::mech::loads::{Block6, PointSum};
 use crate::mech::{BodyId, Loads, Scratch};
 
 /// Foundation stiffness per unit area `(1 − ν) E / ((1 + ν)(1 − 2ν) h)` (Pa/m) from the
@@ -186,13 +186,14 @@ impl ForceElement for FoundationContact {
         let mut peak: f64 = 0.0;
         let mut area = 0.0;
         let mut count = 0.0;
-        // against a fixed target (no dofs for B): the elements' forces and stiffness, and
-        // friction's stiffness and damping blocks, summed and added once
-        let (mut on_a, mut k_on_a, mut d_on_a) = (
-            PointSum::default(),
-            BlockSum::default(),
-            BlockSum::default(),
-        );
+        let friction = self.friction.map(|f| {
+            if ctx.stiction {
+                f
+            } else {
+                f.without_stiction()
+            }
+        });
+        let mut fixed = FixedSums::default();
         for h in &hits {
             let i = h.idx as usize;
             let kel = self.modulus * self.areas[i];
@@ -211,68 +212,27 @@ impl ForceElement for FoundationContact {
             if fmag <= 0.0 {
                 continue;
             }
-            let f = fmag * h.n;
-            // ∂f/∂u = −K n nᵀ + F H  (u = the element centre relative to B)
-            let kx = -kel * h.n * h.n.transpose() + fmag * h.h;
-            if db.is_none() {
-                if loads.want_jacobian {
-                    on_a.add(&ra, &f, &kx);
-                } else {
-                    on_a.add_force(&ra, &f);
-                }
-            } else {
-                loads.contact_pair(da, &ra, db, &rb, &f, &kx);
-            }
             total += fmag;
             moment += fmag * x;
             peak = peak.max(fmag / self.areas[i]);
             area += self.areas[i];
             count += 1.0;
-            let mut fric_jac = Mat3::zeros();
-            let mut f_t = Vec3::zeros();
-            if let Some(fr) = &self.friction.map(|f| {
-                if ctx.stiction {
-                    f
-                } else {
-                    f.without_stiction()
-                }
-            }) {
-                let pt = Mat3::identity() - h.n * h.n.transpose();
-                let (ft, jac) = fr.force(fmag, &(pt * vrel));
-                // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ
-                fric_jac = jac * pt - (c / fmag) * ft * h.n.transpose();
-                f_t = ft;
-                if db.is_none() {
-                    on_a.add_force(&ra, &ft);
-                } else {
-                    loads.force_q(da, &ra, &ft);
-                    loads.force_q(db, &rb, &(-ft));
-                }
-            }
-            if loads.want_jacobian {
-                if f_t != Vec3::zeros() {
-                    // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K nᵀ)
-                    let kf = -(kel / fmag) * f_t * h.n.transpose();
-                    if db.is_none() {
-                        k_on_a.add(&ra, &kf);
-                    } else {
-                        loads.stiffness_pair(da, &ra, db, &rb, &kf);
-                    }
-                }
-                // no damping (quasi-static) and no slip: nothing to add
-                if c != 0.0 || fric_jac != Mat3::zeros() {
-                    let cx = -c * h.n * h.n.transpose() + fric_jac;
-                    if db.is_none() {
-                        d_on_a.add(&ra, &cx);
-                    } else {
-                        loads.damping_pair(da, &ra, db, &rb, &cx);
-                    }
-                }
+            let el = Element {
+                hit: h,
+                ra,
+                rb,
+                vrel,
+                kel,
+                c,
+                fmag,
+            };
+            if db.is_none() {
+                fixed.add(&el, friction.as_ref(), loads.want_jacobian);
+            } else {
+                el.add_to_pair(friction.as_ref(), loads, da, db);
             }
         }
-        on_a.apply(loads, da);
-        k_on_a.apply(&mut loads.k, da);
-        d_on_a.apply(&mut loads.d, da);
+        fixed.apply(loads, da);
         if total > 0.0 {
             let cop = sa.world_from_body.inverse_apply(&(moment / total));
             out[0] = total;
@@ -283,6 +243,128 @@ impl ForceElement for FoundationContact {
             out[5] = area * 1e6;
             out[6] = count;
         }
+    }
+}
+
+/// One element in contact: its hit, levers (world, from A's and B's centres of mass),
+/// relative velocity, stiffness, damping coefficient and normal force.
+struct Element<'a> {
+    hit: &'a Hit,
+    ra: Vec3,
+    rb: Vec3,
+    vrel: Vec3,
+    kel: f64,
+    c: f64,
+    fmag: f64,
+}
+
+impl Element<'_> {
+    /// The element's slip: the unit slip direction t, the speed and friction's coefficient and
+    /// its slope there, if it slips.
+    fn slip(&self, fr: &Friction) -> Option<(Vec3, f64, f64, f64)> {
+        let n = &self.hit.n;
+        let vt = self.vrel - n * n.dot(&self.vrel);
+        let s = vt.norm();
+        (s >= 1e-15).then(|| {
+            let (mu, dmu) = fr.mu(s);
+            (vt / s, s, mu, dmu)
+        })
+    }
+
+    /// Adds the element's loads on two bodies through the pair writers of [`Loads`]:
+    /// `∂f/∂u = −K n nᵀ + F H` (u = the element centre relative to B), friction with its slip
+    /// Jacobian and its dependence on F_n, and the damping.
+    fn add_to_pair(
+        &self,
+        friction: Option<&Friction>,
+        loads: &mut Loads,
+        da: Option<usize>,
+        db: Option<usize>,
+    ) {
+        let (h, ra, rb) = (self.hit, &self.ra, &self.rb);
+        let f = self.fmag * h.n;
+        let kx = -self.kel * h.n * h.n.transpose() + self.fmag * h.h;
+        loads.contact_pair(da, ra, db, rb, &f, &kx);
+        let mut fric_jac = Mat3::zeros();
+        let mut f_t = Vec3::zeros();
+        if let Some(fr) = friction {
+            let pt = Mat3::identity() - h.n * h.n.transpose();
+            let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
+            // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ
+            fric_jac = jac * pt - (self.c / self.fmag) * ft * h.n.transpose();
+            f_t = ft;
+            loads.force_q(da, ra, &ft);
+            loads.force_q(db, rb, &(-ft));
+        }
+        if loads.want_jacobian {
+            if f_t != Vec3::zeros() {
+                // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K nᵀ)
+                let kf = -(self.kel / self.fmag) * f_t * h.n.transpose();
+                loads.stiffness_pair(da, ra, db, rb, &kf);
+            }
+            if self.c != 0.0 || fric_jac != Mat3::zeros() {
+                let cx = -self.c * h.n * h.n.transpose() + fric_jac;
+                loads.damping_pair(da, ra, db, rb, &cx);
+            }
+        }
+    }
+}
+
+/// The elements' loads on A against a fixed target (B has no dofs), summed and added once:
+/// the same terms as [`Element::add_to_pair`], each 3 × 3 Jacobian written as outer products —
+/// −K n nᵀ; friction's slip Jacobian −F_n (μ/s b bᵀ + μ' t tᵀ) with t the slip direction and
+/// b = n × t (as (I − t tᵀ)(I − n nᵀ) = b bᵀ); −(K/F_n) F_t nᵀ and −(c/F_n) F_t nᵀ for the
+/// friction's dependence on F_n; −c n nᵀ — so that each is a rank-one 6 × 6 update.
+#[derive(Default)]
+struct FixedSums {
+    /// Forces and torques, with the levers' geometric stiffness and the curvature term F H.
+    on_a: PointSum,
+    k: Block6,
+    d: Block6,
+}
+
+impl FixedSums {
+    fn add(&mut self, el: &Element, friction: Option<&Friction>, want_jacobian: bool) {
+        let (h, ra) = (el.hit, &el.ra);
+        let f = el.fmag * h.n;
+        if !want_jacobian {
+            self.on_a.add_force(ra, &f);
+            if let Some((t, _, mu, _)) = friction.and_then(|fr| el.slip(fr)) {
+                self.on_a.add_force(ra, &(-mu * el.fmag * t));
+            }
+            return;
+        }
+        if h.h == Mat3::zeros() {
+            self.on_a.add_lever(ra, &f);
+        } else {
+            self.on_a.add(ra, &f, &(el.fmag * h.h));
+        }
+        let wn = Block6::lever(&h.n, ra);
+        self.k.add(-el.kel, &wn, &wn);
+        if el.c != 0.0 {
+            self.d.add(-el.c, &wn, &wn);
+        }
+        if let Some((t, s, mu, dmu)) = friction.and_then(|fr| el.slip(fr)) {
+            let ft = -mu * el.fmag * t;
+            self.on_a.add_force(ra, &ft);
+            let (wt, wb, wf) = (
+                Block6::lever(&t, ra),
+                Block6::lever(&h.n.cross(&t), ra),
+                Block6::lever(&ft, ra),
+            );
+            self.d.add(-el.fmag * mu / s, &wb, &wb);
+            self.d.add(-el.fmag * dmu, &wt, &wt);
+            if el.c != 0.0 {
+                self.d.add(-el.c / el.fmag, &wf, &wn);
+            }
+            self.k.add(-el.kel / el.fmag, &wf, &wn);
+        }
+    }
+
+    fn apply(&self, loads: &mut Loads, da: Option<usize>) {
+        self.on_a.apply(loads, da);
+        self.k.apply(&mut loads.k, da);
+        self.d.apply(&mut loads.d, da);
     }
 }
 

@@ -254,8 +254,8 @@ impl ImplantParams {
 
     /// The condyle's outer (articular) surface closed by a fan from its boundary loop to one
     /// apex on the flexion axis (the distal arc's centre), as some exporters close a surface:
-    /// a watertight mesh with long, thin triangles (femur frame, metres, outward-wound). Needs
-    /// no rounded edges (`edge_segments` 0).
+    /// a watertight mesh with long, thin triangles (femur frame, metres, outward-wound); the
+    /// loop runs along the rounded edges' ends where there are any.
     pub fn fan_closed_condyle(&self, side: Side) -> TriMesh {
         let shell = self.condyle(side);
         let n_outer = self.coronal_segments + 1 + 2 * self.edge_segments;
@@ -326,6 +326,21 @@ impl ImplantParams {
             edge_radius: 0.0,
             edge_segments: 0,
             posterior_angle: 120.0,
+            ..ImplantParams::default()
+        }
+    }
+
+    /// The implant of the mesh contacts' model (`assets/models/tka_meshes.toml`): 3° profile
+    /// steps, 12 coronal segments and two segments a rounded edge — ≈ 2 000 articular
+    /// triangles a condyle — the posterior arc to 150°. On [`ImplantParams::coarse`]'s
+    /// condyles the quasi-static flexion stalls (docs/validation.md, "The mesh contacts'
+    /// model").
+    pub fn mesh_model() -> ImplantParams {
+        ImplantParams {
+            profile_step_deg: 3.0,
+            coronal_segments: 12,
+            edge_segments: 2,
+            posterior_angle: 150.0,
             ..ImplantParams::default()
         }
     }

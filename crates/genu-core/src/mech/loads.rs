@@ -286,31 +286,29 @@ fn pp_block(m: &mut DMatrix<f64>, i: usize, ri: &Vec3, j: usize, rj: &Vec3, kx: 
     add3(m, i + 3, j + 3, &(si * b));
 }
 
-/// Sums many point-point blocks `J_rᵀ x J_r` (`J_r = [I, −[r]×]`) on one body's own rows and
-/// columns — a point of the body against a fixed one, `x` any 3 × 3 (a friction or damping
-/// Jacobian) — so that they are added once: the same as [`Loads::damping_pair`] or
-/// [`Loads::stiffness_pair`] per point with no second body.
+/// Sums rank-one blocks `a (J_rᵀ u)(J_rᵀ v)ᵀ` on one body's own 6 × 6 rows and columns
+/// (`J_rᵀ u = [u; r × u]`, [`Block6::lever`]) — a point of the body against a fixed one whose
+/// 3 × 3 Jacobian is a sum of outer products `a u vᵀ` (an elastic-foundation element's
+/// −K n nᵀ, friction's slip terms) — added once: 36 multiply-adds a term, where the same
+/// block by 3 × 3 products costs about five times that.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct BlockSum {
-    /// Σ x, Σ x [r]×, Σ [r]× x, Σ [r]× x [r]×.
-    x: Mat3,
-    xr: Mat3,
-    rx: Mat3,
-    rxr: Mat3,
-    /// Whether anything was added.
+pub struct Block6 {
+    m: SMatrix<f64, 6, 6>,
     any: bool,
 }
 
-impl BlockSum {
-    /// Adds the block of `x` at lever `r`.
+impl Block6 {
+    /// `J_rᵀ u = [u; r × u]`: the generalised force of a unit force `u` at lever `r`.
     #[inline]
-    pub fn add(&mut self, r: &Vec3, x: &Mat3) {
-        let s = skew(r);
-        let xs = x * s;
-        self.x += x;
-        self.xr += xs;
-        self.rx += s * x;
-        self.rxr += s * xs;
+    pub fn lever(u: &Vec3, r: &Vec3) -> SVector<f64, 6> {
+        let t = r.cross(u);
+        SVector::<f64, 6>::new(u.x, u.y, u.z, t.x, t.y, t.z)
+    }
+
+    /// Adds `a u6 v6ᵀ`.
+    #[inline]
+    pub fn add(&mut self, a: f64, u6: &SVector<f64, 6>, v6: &SVector<f64, 6>) {
+        self.m.ger(a, u6, v6, 1.0);
         self.any = true;
     }
 
@@ -319,10 +317,11 @@ impl BlockSum {
         let (Some(o), true) = (dof, self.any) else {
             return;
         };
-        add3(m, o, o, &self.x);
-        add3(m, o, o + 3, &(-self.xr));
-        add3(m, o + 3, o, &self.rx);
-        add3(m, o + 3, o + 3, &(-self.rxr));
+        for j in 0..6 {
+            for i in 0..6 {
+                m[(o + i, o + j)] += self.m[(i, j)];
+            }
+        }
     }
 }
 
@@ -374,6 +373,15 @@ impl PointSum {
             r.cross(&ksr.column(1).into_owned()),
             r.cross(&ksr.column(2).into_owned()),
         ]);
+    }
+
+    /// Adds a force `f` at lever `r` with its lever's geometric stiffness but no stiffness of
+    /// its own (`kx` = 0; [`PointSum::add`] with the `kx` terms left to another sum).
+    #[inline]
+    pub fn add_lever(&mut self, r: &Vec3, f: &Vec3) {
+        self.f += f;
+        self.t += r.cross(f);
+        self.g += r * f.transpose() - Mat3::from_diagonal_element(f.dot(r));
     }
 
     /// Adds a force `f` at lever `r` to the force and torque only (the same sums as

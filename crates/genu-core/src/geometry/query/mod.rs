@@ -103,8 +103,10 @@ pub struct MeshSdf {
     /// Per face and edge k: the face across it, if the two meet at less than the crease angle
     /// (walks stop at creases and fall back to the hierarchy).
     smooth_neighbour: Vec<[u32; 3]>,
-    /// Per face and edge k: the face across it (u32::MAX on an open boundary).
-    neighbour: Vec<[u32; 3]>,
+    /// Per face and edge k: the face across it if the edge is convex — the face's far corner
+    /// lies below this face's plane — else u32::MAX (a flat or reflex edge, an open boundary):
+    /// from inside, only a convex neighbour's plane can hold a nearer point of the surface.
+    convex_neighbour: Vec<[u32; 3]>,
     /// Per face, in one record for the walk: the barycentric coordinates as affine functions
     /// of the point and the planes of the flat and tangent-plane distances.
     walk: Vec<FaceWalk>,
@@ -337,8 +339,25 @@ impl MeshSdf {
                     .unwrap_or(face_normals[i])
             })
         });
-        let neighbour = per_face(nf, |i| {
-            [0, 1, 2].map(|k| edges.across(i, k).unwrap_or(u32::MAX))
+        let convex_neighbour = per_face(nf, |i| {
+            let (f, v) = (mesh.faces[i], mesh.tri(i));
+            [0, 1, 2].map(|k| match edges.across(i, k) {
+                Some(j) => {
+                    // the corner of face j off the shared edge (f[k], f[k+1])
+                    let far = mesh.faces[j as usize]
+                        .into_iter()
+                        .find(|&w| w != f[k] && w != f[(k + 1) % 3]);
+                    match far {
+                        Some(w)
+                            if (mesh.vertices[w as usize] - v[k]).dot(&face_normals[i]) < 0.0 =>
+                        {
+                            j
+                        }
+                        _ => u32::MAX,
+                    }
+                }
+                None => u32::MAX,
+            })
         });
         let smooth_neighbour = per_face(nf, |i| {
             [0, 1, 2].map(|k| match edges.across(i, k) {
@@ -397,7 +416,7 @@ impl MeshSdf {
             smooth_vertex,
             walk,
             smooth_neighbour,
-            neighbour,
+            convex_neighbour,
             mesh,
             face_normals,
             face_hessians,
@@ -504,7 +523,7 @@ impl MeshSdf {
     /// projection leaves the current face, step to the face across the edge it leaves by,
     /// never across a crease. A walk that ends inside a face with the point outside (or on a
     /// convex edge between smooth faces) gives that feature; with the point inside, it steps
-    /// on to the edge neighbour whose plane is nearest from inside (across creases too) and
+    /// on to the convex edge neighbour whose plane is nearest from inside (across creases too) and
     /// gives that face if the point projects into it. A walk that meets a crease, loops, runs
     /// long, ends on a face farther than `max_dist` or inside where its nearest plane does not
     /// hold the point falls back to the hierarchy, so that no face within `max_dist` is missed

@@ -117,14 +117,16 @@ impl MeshSdf {
     }
 
     /// From face `f`, at whose plane `p` lies `d` inside (d < 0), the face reached by stepping
-    /// to the edge neighbour whose plane `p` is nearest inside of, while one is nearer: on a
+    /// to the convex edge neighbour whose plane `p` is nearest inside of, while one is nearer
+    /// (across a flat or reflex edge the neighbour's plane passes nearer only beyond the
+    /// neighbour: the other half of a twisted quad, whose projection falls outside it): on a
     /// convex region the face nearest the point from inside (a plane nearer by no more than
     /// the mesh's zero distance does not count). Returns it and the distance.
     #[inline]
     fn nearest_plane_inside(&self, p: &Vec3, mut f: usize, mut d: f64) -> (usize, f64) {
         for _ in 0..WALK_STEPS {
             let mut best = (f, d);
-            for &g in &self.neighbour[f] {
+            for &g in &self.convex_neighbour[f] {
                 if g == u32::MAX {
                     continue;
                 }
