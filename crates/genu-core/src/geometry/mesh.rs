@@ -607,12 +607,7 @@ mod tests {
 /// vertex's few edges) sorted — the order one sort of them all gives, at a fraction of its
 /// cost (the femoral component's 77 000 half-edges: ≈ 46 → 8 M instructions).
 fn half_edges_sorted(faces: &[[u32; 3]]) -> Vec<(u64, u32)> {
-    let nv = faces
-        .iter()
-        .flatten()
-        .copied()
-        .max()
-        .map_or(0, |m| m as usize + 1);
+    let nv = vertex_count(faces);
     let mut start = vec![0usize; nv + 1];
     for f in faces {
         for k in 0..3 {
@@ -641,16 +636,21 @@ fn half_edges_sorted(faces: &[[u32; 3]]) -> Vec<(u64, u32)> {
     keys
 }
 
-/// Per face of `faces`, the other faces that share a corner with it, in ascending order:
-/// the adjacency a sampled contact's flood fill walks over (a corner is enough to connect two
-/// faces of a contact patch).
-pub fn corner_adjacency(faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
-    let nv = faces
+/// One more than the largest vertex index `faces` name (0 for none).
+fn vertex_count(faces: &[[u32; 3]]) -> usize {
+    faces
         .iter()
         .flatten()
         .copied()
         .max()
-        .map_or(0, |m| m as usize + 1);
+        .map_or(0, |m| m as usize + 1)
+}
+
+/// Per face of `faces`, the other faces that share a corner with it, in ascending order:
+/// the adjacency a sampled contact's flood fill walks over (a corner is enough to connect two
+/// faces of a contact patch).
+pub fn corner_adjacency(faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    let nv = vertex_count(faces);
     let mut start = vec![0usize; nv + 1];
     for f in faces {
         for &v in f {

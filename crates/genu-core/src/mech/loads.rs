@@ -351,9 +351,7 @@ impl PointSum {
             (kx - kx.transpose()).norm() <= 1e-9 * kx.norm().max(1e-300),
             "PointSum needs a symmetric kx"
         );
-        self.f += f;
-        self.t += r.cross(f);
-        self.g += r * f.transpose() - Mat3::from_diagonal_element(f.dot(r));
+        self.add_lever(r, f);
         // kx [r]×, column by column: (kx [r]×) e_j = kx (r × e_j)... = kx col combinations
         let (k0, k1, k2) = (
             kx.column(0).into_owned(),
