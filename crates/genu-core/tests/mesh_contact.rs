@@ -3,12 +3,16 @@
 //! the flexion axis (as some exporters write it), pressed into an open insert surface at
 //! poses across the flexion range. The elastic-foundation force must equal the sum of the law
 //! over every element, each against every triangle (nearest point, inside by the winding
-//! number), to 1e-9; nanometre vertex noise must move it as it moves the brute force.
+//! number), to 1e-9; so must the sampled Hertz force, its nodes' depths measured on their
+//! nearest triangle over all and the interpolated depth's local maxima found from starts in
+//! every cell; nanometre vertex noise must move either as it moves the brute force.
 
 mod common;
 use common::free;
 use genu_core::force::contact_ef::{foundation_modulus, FoundationContact};
-use genu_core::force::ContactPair;
+use genu_core::force::contact_hertz::{HertzContact, HertzParams};
+use genu_core::force::{ContactPair, ForceElement};
+use genu_core::geometry::height_grid::{HeightGrid, WIDTH};
 use genu_core::geometry::implant::{ImplantParams, Side};
 use genu_core::geometry::mesh::TriMesh;
 use genu_core::geometry::query::MeshSdf;
@@ -117,17 +121,28 @@ fn genu_force(
     insert_pose: Pose,
 ) -> f64 {
     let c = FoundationContact::new(
-        ContactPair {
-            name: "ef".into(),
-            body_a: BodyId(1),
-            body_b: BodyId(0),
-        },
+        pair(),
         centres.to_vec(),
         areas.to_vec(),
         modulus,
         Target::Mesh(Arc::new(MeshSdf::new(target.clone(), 30.0))),
         Vec3::zeros(),
     );
+    force_of(Box::new(c), insert_pose)
+}
+
+/// The contacts' pair: the insert (body 1) against the condyle (body 0).
+fn pair() -> ContactPair {
+    ContactPair {
+        name: "contact".into(),
+        body_a: BodyId(1),
+        body_b: BodyId(0),
+    }
+}
+
+/// The normal force (its first output, N) of `contact` between a fixed condyle (body 0, at
+/// the origin) and a free insert (body 1) at `insert_pose`, evaluated quasi-statically.
+fn force_of(contact: Box<dyn ForceElement>, insert_pose: Pose) -> f64 {
     let femur = Body {
         name: "femur".into(),
         mass_kg: 0.0,
@@ -137,7 +152,7 @@ fn genu_force(
     };
     let sys = System::new(
         vec![femur, free("insert", 0.1, 1e-4)],
-        vec![Box::new(c)],
+        vec![contact],
         vec![],
     );
     let states = vec![
@@ -378,5 +393,353 @@ fn the_mesh_model_agrees_with_the_built_in_meshes() {
             .map(|x| x.unwrap())
             .fold(f64::MAX, f64::min);
         assert!(least > 5.0, "{col} falls to {least} N");
+    }
+}
+
+// ---- the sampled Hertz contact against a brute force ----
+
+/// The sampled contacts' law here: K 30 000 N/mm^1.5, e 1.5 (no damping: quasi-static).
+fn hertz_params() -> HertzParams {
+    HertzParams {
+        k: 30000.0 * 1000f64.powf(1.5),
+        e: 1.5,
+        c_max: 0.0,
+        d_max: 1e-4,
+    }
+}
+
+/// The insert surface sampled on a 1 mm grid along its tibial axis.
+fn insert_grid(insert: &TriMesh) -> HeightGrid {
+    HeightGrid::from_mesh(insert, &Vec3::y(), 1e-3).unwrap()
+}
+
+/// The sampled Hertz contact's force with the condyle (fixed) and the insert's grid at
+/// `insert_pose`.
+fn genu_hertz_force(target: &TriMesh, grid: &HeightGrid, insert_pose: Pose) -> f64 {
+    let c = HertzContact::new(
+        pair(),
+        grid.clone(),
+        None,
+        Target::Mesh(Arc::new(MeshSdf::new(target.clone(), 30.0))),
+        Vec3::zeros(),
+        hertz_params(),
+        None,
+    );
+    force_of(Box::new(c), insert_pose)
+}
+
+/// Depths beyond this are not resolved by the contact law (m): a node farther outside counts
+/// as −10 mm.
+const FAR: f64 = 10e-3;
+/// The smooth maximum's temperature τ (m) and the window below the deepest peak within which
+/// peaks count (40 τ; the law's).
+const TAU: f64 = 0.5e-6;
+const WINDOW: f64 = 40.0 * TAU;
+
+/// Every grid node's depth g = −sd by brute force: its nearest triangle over all of them
+/// (the exact distance of [`triangle_distance`], the first of equals), the law measured on
+/// that face ([`MeshSdf::query_face`], smooth), −`FAR` beyond `FAR`. Where a node is within
+/// 20 µm of the surface and clear of it by more than 1 nm, its side must agree with the
+/// winding number.
+fn brute_depths(sdf: &MeshSdf, grid: &HeightGrid, pose: &Pose) -> Vec<f64> {
+    let mesh = sdf.mesh();
+    grid.points
+        .iter()
+        .map(|x| {
+            let p = pose.apply(x);
+            let (mut best, mut face) = (f64::INFINITY, 0);
+            for f in 0..mesh.faces.len() {
+                let d = triangle_distance(&p, mesh.tri(f));
+                if d < best {
+                    best = d;
+                    face = f;
+                }
+            }
+            if best > FAR {
+                return -FAR;
+            }
+            let q = sdf.query_face(&p, face as u32, true);
+            if q.flat.abs() > 1e-9 && q.flat < 20e-6 {
+                let inside = winding_number(mesh, &p) > 0.5;
+                assert_eq!(
+                    inside,
+                    q.flat < 0.0,
+                    "the sign at {p:?} ({} m) disagrees with the winding number",
+                    q.flat
+                );
+            }
+            -q.sd
+        })
+        .collect()
+}
+
+/// The interpolated depth ĝ at grid position `s` (node units): value, gradient and Hessian
+/// (uu, uv, vv), from the grid's stencil over the nodes' depths `g`.
+fn interpolated(grid: &HeightGrid, g: &[f64], s: [f64; 2]) -> (f64, [f64; 2], [f64; 3]) {
+    let st = grid.stencil(s);
+    let (mut v, mut d, mut h) = (0.0, [0.0; 2], [0.0; 3]);
+    for a in 0..WIDTH {
+        for b in 0..WIDTH {
+            let gi = g[grid.index(st.first[0] + a, st.first[1] + b)];
+            let (w, dw, ddw) = st.weight(a, b);
+            v += w * gi;
+            for k in 0..2 {
+                d[k] += dw[k] * gi;
+            }
+            for k in 0..3 {
+                h[k] += ddw[k] * gi;
+            }
+        }
+    }
+    (v, d, h)
+}
+
+/// Every local maximum of ĝ over the grid's box (interior stationary points with a negative
+/// definite Hessian, maxima along a border with the gradient across it pointing out, and
+/// corners with both pointing out) in the cells near the deepest node, from a lattice of
+/// starts in each cell and along each border segment, polished by Newton's method: (s, ĝ).
+fn local_maxima(grid: &HeightGrid, g: &[f64]) -> Vec<([f64; 2], f64)> {
+    let (nu, nv) = (grid.nu, grid.nv);
+    let deepest = g.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let hi = [(nu - 1) as f64, (nv - 1) as f64];
+    let mut found: Vec<([f64; 2], f64)> = Vec::new();
+    let mut keep = |s: [f64; 2], v: f64| {
+        if !found
+            .iter()
+            .any(|(t, _)| (t[0] - s[0]).abs() < 1e-6 && (t[1] - s[1]).abs() < 1e-6)
+        {
+            found.push((s, v));
+        }
+    };
+    // an ascent along axis `free` (the other held), or both (`free = 2`): Newton steps where
+    // the Hessian is negative definite, else along the gradient, halved until ĝ rises; None
+    // if it leaves the grid's box
+    let ascend = |mut s: [f64; 2], free: usize| -> Option<[f64; 2]> {
+        let mask = |k: usize| free == 2 || free == k;
+        for _ in 0..200 {
+            let (v, d, h) = interpolated(grid, g, s);
+            let d = [0, 1].map(|k| if mask(k) { d[k] } else { 0.0 });
+            let det = h[0] * h[2] - h[1] * h[1];
+            let mut step = if free == 2 && h[0] < 0.0 && det > 0.0 {
+                [
+                    -(h[2] * d[0] - h[1] * d[1]) / det,
+                    -(h[0] * d[1] - h[1] * d[0]) / det,
+                ]
+            } else if free < 2 && [h[0], h[2]][free] < 0.0 {
+                let mut st = [0.0; 2];
+                st[free] = -d[free] / [h[0], h[2]][free];
+                st
+            } else {
+                // along the gradient, scaled to at most half a node
+                let n = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-300);
+                [0.5 * d[0] / n, 0.5 * d[1] / n]
+            };
+            let len = step[0].abs().max(step[1].abs());
+            if len > 0.5 {
+                step = step.map(|x| x * 0.5 / len);
+            }
+            // converged: the step (node units) or the ascent it promises (m) at rounding
+            if len < 1e-12 || (d[0] * step[0] + d[1] * step[1]).abs() < 1e-22 {
+                return Some(s);
+            }
+            let mut t = 1.0;
+            loop {
+                let next = [s[0] + t * step[0], s[1] + t * step[1]];
+                if (0..2).any(|k| next[k] < 0.0 || next[k] > hi[k]) {
+                    return None;
+                }
+                if interpolated(grid, g, next).0 >= v || t < 1e-6 {
+                    s = next;
+                    break;
+                }
+                t *= 0.5;
+            }
+        }
+        None
+    };
+    let starts = [0.125, 0.375, 0.625, 0.875];
+    for i in 0..nu - 1 {
+        for j in 0..nv - 1 {
+            let near = (i.saturating_sub(2)..(i + 4).min(nu))
+                .flat_map(|a| (j.saturating_sub(2)..(j + 4).min(nv)).map(move |b| (a, b)))
+                .map(|(a, b)| g[grid.index(a, b)])
+                .fold(f64::NEG_INFINITY, f64::max);
+            if near < deepest - 100e-6 {
+                continue;
+            }
+            let cell = [i as f64, j as f64];
+            for &tu in &starts {
+                for &tv in &starts {
+                    if let Some(s) = ascend([cell[0] + tu, cell[1] + tv], 2) {
+                        keep(s, interpolated(grid, g, s).0);
+                    }
+                }
+            }
+            // borders: the axis held at its bound must have its gradient pointing out
+            let outward = |s: [f64; 2], k: usize| {
+                let d = interpolated(grid, g, s).1[k];
+                if s[k] == 0.0 {
+                    d < 0.0
+                } else {
+                    d > 0.0
+                }
+            };
+            for held in 0..2 {
+                let free = 1 - held;
+                for bound in [0.0, hi[held]] {
+                    let at_border = if held == 0 {
+                        cell[0] == bound || cell[0] + 1.0 == bound
+                    } else {
+                        cell[1] == bound || cell[1] + 1.0 == bound
+                    };
+                    if !at_border {
+                        continue;
+                    }
+                    for &t in &starts {
+                        let mut s = cell;
+                        s[held] = bound;
+                        s[free] += t;
+                        if let Some(s) = ascend(s, free) {
+                            if outward(s, held) {
+                                keep(s, interpolated(grid, g, s).0);
+                            }
+                        }
+                    }
+                    // the border's corners
+                    for c in [cell[free], cell[free] + 1.0] {
+                        if c == 0.0 || c == hi[free] {
+                            let mut s = cell;
+                            s[held] = bound;
+                            s[free] = c;
+                            if outward(s, 0) && outward(s, 1) {
+                                keep(s, interpolated(grid, g, s).0);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    found
+}
+
+/// The sampled Hertz force by brute force: K δ^e of the smooth maximum
+/// δ = τ ln(1 + Σ_k (exp(δ_k/τ) − 1)) over the positive local maxima δ_k of the interpolated
+/// brute-force depths within `WINDOW` of the deepest.
+fn brute_hertz(sdf: &MeshSdf, grid: &HeightGrid, pose: &Pose) -> f64 {
+    let g = brute_depths(sdf, grid, pose);
+    let peaks: Vec<f64> = local_maxima(grid, &g)
+        .into_iter()
+        .map(|(_, v)| v)
+        .filter(|&v| v > 0.0)
+        .collect();
+    let Some(m) = peaks.iter().copied().reduce(f64::max) else {
+        return 0.0;
+    };
+    let base = (-m / TAU).exp();
+    let sum: f64 = peaks
+        .iter()
+        .filter(|&&v| v >= m - WINDOW)
+        .map(|v| ((v - m) / TAU).exp() - base)
+        .sum();
+    let delta = m + TAU * (base + sum).ln();
+    let HertzParams { k, e, .. } = hertz_params();
+    k * delta.powf(e)
+}
+
+/// The sampled Hertz contact of a 1 mm grid on the open insert surface, pressed into the
+/// fan-closed condyle at 20 poses over the flexion range (20–300 µm past first touch, shifted
+/// ±0.6 mm medially), each side: its force equals the brute force to 1e-9.
+#[test]
+fn sampled_force_on_a_fan_closed_condyle_equals_the_brute_force() {
+    let p = coarse();
+    for side in [Side::Medial, Side::Lateral] {
+        let condyle = fan_closed_condyle(&p, side);
+        let grid = insert_grid(&open_insert(&p, side));
+        let sdf = MeshSdf::new(condyle.clone(), 30.0);
+        let mut loaded = 0;
+        for k in 0..20 {
+            let theta = 5.0 + 105.0 * k as f64 / 19.0;
+            let push = 0.02 + 0.28 * ((k * 7) % 5) as f64 / 4.0;
+            // off the meshes' symmetry: a node exactly on the medial plane of two facets is a
+            // tie the smooth distance leaves to the search (its two faces' values differ by up
+            // to the smooth slack, 0.1 nm at 0.2 mm deep)
+            let shift = 0.6 * (((k * 3) % 5) as f64 / 2.0 - 1.0) + 0.0137;
+            let pose = insert_pose(&p, &sdf, &grid.points, theta, push, shift);
+            let brute = brute_hertz(&sdf, &grid, &pose);
+            let genu = genu_hertz_force(&condyle, &grid, pose);
+            if brute > 1.0 {
+                loaded += 1;
+            }
+            assert!(
+                (genu - brute).abs() <= 1e-9 * brute.max(1.0),
+                "{side:?} at {theta:.1}°, {push:.2} mm in: genu {genu} N, brute force {brute} N"
+            );
+        }
+        assert!(loaded >= 18, "{side:?}: only {loaded} of 20 poses loaded");
+    }
+}
+
+/// Random fan-closed condyles (4–12° profile steps, 6–16 coronal segments, 100–130°
+/// posterior ends, up to 1 µm of vertex noise) at random poses: the sampled force equals the
+/// brute force to 1e-9; and ±2 nm of vertex noise moves it as it moves the brute force, to
+/// 1 mN.
+#[test]
+fn sampled_force_on_random_fan_closed_meshes_equals_the_brute_force() {
+    let mut seed = 2027u64;
+    let mut rand = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for case in 0..8 {
+        let p = ImplantParams {
+            profile_step_deg: 4.0 + 8.0 * rand(),
+            coronal_segments: 6 + (10.0 * rand()) as usize,
+            edge_radius: 0.0,
+            edge_segments: 0,
+            posterior_angle: 100.0 + 30.0 * rand(),
+            ..ImplantParams::default()
+        };
+        let side = if case % 2 == 0 {
+            Side::Medial
+        } else {
+            Side::Lateral
+        };
+        let mut condyle = fan_closed_condyle(&p, side);
+        let amplitude = 1e-6 * rand();
+        for v in &mut condyle.vertices {
+            *v += Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5) * 2.0 * amplitude;
+        }
+        let grid = insert_grid(&open_insert(&p, side));
+        let sdf = MeshSdf::new(condyle.clone(), 30.0);
+        for _ in 0..3 {
+            let theta = 5.0 + 85.0 * rand();
+            let push = 0.02 + 0.25 * rand();
+            let shift = rand() - 0.5;
+            let pose = insert_pose(&p, &sdf, &grid.points, theta, push, shift);
+            let brute = brute_hertz(&sdf, &grid, &pose);
+            let genu = genu_hertz_force(&condyle, &grid, pose);
+            assert!(
+                (genu - brute).abs() <= 1e-9 * brute.max(1.0),
+                "case {case} ({:.1}° steps, {} segments, {:.2} µm noise) at {theta:.1}°: genu {genu} N, brute force {brute} N",
+                p.profile_step_deg,
+                p.coronal_segments,
+                amplitude * 1e6
+            );
+            // nanometre noise on top
+            let mut noisy = condyle.clone();
+            for v in &mut noisy.vertices {
+                *v += Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5) * 4e-9;
+            }
+            let noisy_sdf = MeshSdf::new(noisy.clone(), 30.0);
+            let moved = genu_hertz_force(&noisy, &grid, pose) - genu;
+            let moved_brute = brute_hertz(&noisy_sdf, &grid, &pose) - brute;
+            assert!(
+                (moved - moved_brute).abs() < 1e-3,
+                "case {case} at {theta:.1}°: ±2 nm moved genu by {moved} N, the brute force by {moved_brute} N"
+            );
+        }
     }
 }

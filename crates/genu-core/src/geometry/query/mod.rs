@@ -500,6 +500,15 @@ impl MeshSdf {
         best
     }
 
+    /// The signed distance of `p` as measured on face `face` alone: its closest point there
+    /// and the law of the module doc at that feature, whichever face is nearest. A query
+    /// gives this for the face it finds closest; a brute-force reference picks that face
+    /// itself. `face` must be a face index of the mesh.
+    pub fn query_face(&self, p: &Vec3, face: u32, smooth: bool) -> SdQuery {
+        let (closest, feature) = self.closest_on_face(face as usize, p);
+        self.evaluate(p, face, closest, feature, smooth)
+    }
+
     /// Unsigned distance from `p` to the mesh's bounding box (m): a cheap lower bound of the
     /// distance to the mesh.
     pub fn box_distance(&self, p: &Vec3) -> f64 {
