@@ -638,3 +638,101 @@ fn numbers_beyond_a_knee_model_s_range_are_refused() {
         "{e}"
     );
 }
+
+/// A mesh whose size says it is in the other unit — a 40 mm ball written in metres and read
+/// as mm, or written in mm and read as metres — is refused at its `mesh` field with the unit
+/// to give; read in its unit it loads.
+#[test]
+fn a_mesh_in_the_other_unit_is_refused() {
+    let (metres, mm) = (sphere_obj(0.02, false, true), sphere_obj(20.0, false, true));
+    let folder = MeshFolder::new(
+        "mesh-unit",
+        &[
+            ("ball_m.obj", metres.as_bytes()),
+            ("ball_mm.obj", mm.as_bytes()),
+        ],
+    );
+    let with = |mesh: &str, unit: &str| {
+        folder.load(&femur_surface(mesh).replacen(
+            "visual = true",
+            &format!("visual = true\nmesh_unit = \"{unit}\""),
+            1,
+        ))
+    };
+    assert_eq!(
+        with("ball_m.obj", "mm").err().unwrap(),
+        "small.toml:13:8: body[0].mesh: 'ball_m.obj' is 0.040 mm across: a knee part that size is in metres, and read in mm it would be a thousandfold off; give the body mesh_unit = \"m\" (`genu check-mesh` reports on a mesh)"
+    );
+    let e = with("ball_mm.obj", "m").err().unwrap();
+    assert!(
+        e.contains("'ball_mm.obj' is 40.000 m across: a knee part that size is in mm")
+            && e.ends_with(
+                "give the body mesh_unit = \"mm\" (`genu check-mesh` reports on a mesh)"
+            ),
+        "{e}"
+    );
+    let (a, b) = (
+        with("ball_m.obj", "m").unwrap(),
+        with("ball_mm.obj", "mm").unwrap(),
+    );
+    assert!((clearance(&a) - clearance(&b)).abs() < 1e-12);
+}
+
+/// A sampled surface with a triangle wound against its neighbours (it would face away from
+/// the sample direction and be skipped) is refused at the contact's `sampled` field; wound
+/// consistently it loads and touches.
+#[test]
+fn a_sampled_surface_wound_inconsistently_is_refused() {
+    // a 40 × 40 mm plate of 4 × 4 quads facing +y, 5 mm above its frame
+    let plate = |flip_one: bool| {
+        let mut s = String::new();
+        for i in 0..5 {
+            for j in 0..5 {
+                s.push_str(&format!(
+                    "v {} 5 {}\n",
+                    -20.0 + 10.0 * i as f64,
+                    -20.0 + 10.0 * j as f64
+                ));
+            }
+        }
+        let v = |i: usize, j: usize| 1 + 5 * i + j;
+        let mut first = true;
+        for i in 0..4 {
+            for j in 0..4 {
+                let (a, b, c, d) = (v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
+                if flip_one && first {
+                    s.push_str(&format!("f {a} {c} {d}\n"));
+                    first = false;
+                } else {
+                    s.push_str(&format!("f {a} {d} {c}\n"));
+                }
+                s.push_str(&format!("f {a} {c} {b}\n"));
+            }
+        }
+        s
+    };
+    let (good, bad) = (plate(false), plate(true));
+    let folder = MeshFolder::new(
+        "sampled-winding",
+        &[
+            ("plate.obj", good.as_bytes()),
+            ("plate_bad.obj", bad.as_bytes()),
+        ],
+    );
+    let with = |mesh: &str| {
+        let text = BASE
+            .replacen("[[ligament]]", &format!("[[body]]\nname = \"plate\"\nmesh = \"{mesh}\"\nvisual = true\nposition_mm = [0.0, -25.0, 0.0]\n\n[[joint]]\nname = \"weld\"\ntype = \"fixed\"\nparent = \"tibia\"\nchild = \"plate\"\n\n[[ligament]]"), 1)
+            .replacen("sampled = \"tibia\"", "sampled = \"plate\"", 1);
+        folder.load(&text)
+    };
+    let e = with("plate_bad.obj").err().unwrap();
+    assert!(
+        e.contains(": contact[0].sampled: plate_bad.obj: edge between vertices")
+            && e.contains("is used twice in the same direction")
+            && e.ends_with("(a sampled surface must be consistently oriented, its triangles facing the target)"),
+        "{e}"
+    );
+    let m = with("plate.obj").unwrap();
+    // the plate's top is at y = −20 mm, the femur's ball reaches down to −20 mm
+    assert!(clearance(&m).abs() < 1e-4, "{}", clearance(&m));
+}

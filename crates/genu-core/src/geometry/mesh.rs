@@ -253,6 +253,11 @@ impl TriMesh {
         self.edge_scan(name).map(|(b, _)| b)
     }
 
+    /// As [`TriMesh::check_oriented`], with the mesh's edge table built already.
+    pub fn check_oriented_with(edges: &EdgeTable, name: &Path) -> Result<usize> {
+        Self::edge_scan_of(edges, name).map(|(b, _)| b)
+    }
+
     /// Checks that the mesh is closed and consistently, outwardly oriented — required where
     /// inside/outside or a volume is needed (mass from density).
     pub fn check_closed(&self, name: &Path) -> Result<()> {

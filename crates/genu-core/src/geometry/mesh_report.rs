@@ -68,13 +68,7 @@ impl MeshReport {
         let extent = hi - lo;
         let size = extent.norm();
         let across = extent.max();
-        let unit_guess = if (20.0..=600.0).contains(&across) {
-            Some(MeshUnit::Mm)
-        } else if (0.02..=0.6).contains(&across) {
-            Some(MeshUnit::M)
-        } else {
-            None
-        };
+        let unit_guess = unit_for_extent(across);
         // undirected edges: their faces, and how many use each direction
         let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::new();
         let mut lengths = Vec::with_capacity(3 * mesh.faces.len());
@@ -222,6 +216,18 @@ impl MeshReport {
             verdict,
             notes,
         }
+    }
+}
+
+/// The unit in which a mesh `across` file units wide (its bounding box's largest side) is
+/// the size of a knee part — 20–600 mm, a component to a whole femur — if either.
+pub fn unit_for_extent(across: f64) -> Option<MeshUnit> {
+    if (20.0..=600.0).contains(&across) {
+        Some(MeshUnit::Mm)
+    } else if (0.02..=0.6).contains(&across) {
+        Some(MeshUnit::M)
+    } else {
+        None
     }
 }
 

@@ -8,6 +8,7 @@ use super::validate::Ctx;
 use super::Part;
 use crate::error::Result;
 use crate::geometry::mesh::{MeshUnit, TriMesh};
+use crate::geometry::mesh_report::{unit_for_extent, unit_name, unit_symbol};
 use crate::math::{Mat3, Vec3};
 use crate::mech::{Body, BodyId, BodyState, Motion, Pose};
 use crate::units;
@@ -138,8 +139,23 @@ fn mesh_of(ctx: &Ctx, i: usize, b: &BodySpec, unit: MeshUnit) -> Result<Option<A
                     ctx.err(m.span(), &f("mesh"), format!("unknown built-in mesh '{bname}': expected one of femoral_component, insert_medial, insert_lateral, tibial_tray, femur, tibia"))
                 })?
             } else {
-                cache::file_mesh(&ctx.base.join(s), unit)
-                    .map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?
+                let mesh = cache::file_mesh(&ctx.base.join(s), unit)
+                    .map_err(|e| ctx.err(m.span(), &f("mesh"), e.to_string()))?;
+                // a file in metres read as mm (or the other way) is a thousandfold off in
+                // every length, force and mass: refused where its size says so
+                let across = mesh
+                    .bounding_box()
+                    .map_or(0.0, |(lo, hi)| (hi - lo).max() / unit.to_m());
+                if let Some(guess) = unit_for_extent(across).filter(|&g| g != unit) {
+                    return Err(ctx.err(m.span(), &f("mesh"), format!(
+                        "'{s}' is {across:.3} {} across: a knee part that size is in {}, and read in {} it would be a thousandfold off; give the body mesh_unit = \"{}\" (`genu check-mesh` reports on a mesh)",
+                        unit_symbol(unit),
+                        unit_name(guess),
+                        unit_name(unit),
+                        unit_symbol(guess)
+                    )));
+                }
+                mesh
             })
         }
         (None, Some(e)) => {

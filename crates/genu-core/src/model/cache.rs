@@ -169,6 +169,12 @@ pub fn check_closed(mesh: &Arc<TriMesh>, name: &Path) -> Result<()> {
     })
 }
 
+/// The orientation check of a mesh ([`TriMesh::check_oriented`]) on its shared edge table:
+/// its boundary edges, or the first edge wound against its neighbour.
+pub fn check_oriented(mesh: &Arc<TriMesh>, name: &Path) -> Result<usize> {
+    TriMesh::check_oriented_with(&edges(mesh), name)
+}
+
 /// A mesh's mass properties at unit density, computed once per mesh.
 pub fn unit_mass(mesh: &Arc<TriMesh>) -> crate::geometry::mesh::MassProperties {
     static M: WeakMemo<TriMesh, (), crate::geometry::mesh::MassProperties> =

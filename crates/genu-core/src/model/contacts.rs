@@ -107,6 +107,20 @@ fn pair<'a>(b: &Builder, asm: &Assembly, i: usize, c: &'a ContactSpec) -> Result
             format!("body '{}' has no mesh to sample", c.sampled.get_ref()),
         )
     })?;
+    // a surface wound inconsistently samples the wrong side where its triangles face away
+    // from the sample direction (they are skipped), and an edge of three triangles has no side
+    let sampled_path = b.spec.body[si]
+        .mesh
+        .as_ref()
+        .map(|m| m.get_ref().clone())
+        .unwrap_or_default();
+    cache::check_oriented(&smesh, Path::new(&sampled_path)).map_err(|e| {
+        ctx.err(
+            c.sampled.span(),
+            &f("sampled"),
+            format!("{e} (a sampled surface must be consistently oriented, its triangles facing the target)"),
+        )
+    })?;
     // one compartment of a one-piece insert: the triangles on one side of a plane
     let smesh = match &c.sampled_side {
         None => smesh,
@@ -223,7 +237,7 @@ fn target_sdf(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Arc<MeshSdf>> {
         .unwrap_or_default();
     let sdf = cache::sdf(&p.tmesh, &asm.parts[p.ti].body_from_part);
     if cache::check_closed(&p.tmesh, Path::new(&target_path)).is_err() {
-        p.tmesh.check_oriented(Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
+        cache::check_oriented(&p.tmesh, Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
         // the sampled surface must lie on the surface's outward side: most of its vertices
         // (up to 256 of them, evenly spread) are outside. Not its centre: a conforming
         // insert's dish wraps the condyle, so the mean of its points can lie inside it.
