@@ -598,8 +598,8 @@ mod tests {
 
     /// A finished run's progress is its last angle in the solver that produced it: the
     /// quasi-static one for the balanced knee; the dynamic one where the quasi-static solver
-    /// stalls (the elastic-foundation law at 2° valgus, 3° anterior slope, +3 mm: at 29°) and it
-    /// stood in.
+    /// stalls (coarse condyles under the Hertz law at 6° anterior slope: at 108°) and it stood
+    /// in.
     #[test]
     fn progress_names_the_solver_and_the_angle() {
         let text = Arc::new(Source::builtin());
@@ -619,20 +619,19 @@ mod tests {
             Some((Solver::QuasiStatic, 5.0, 1.0))
         );
         assert_eq!(p.driver_deg, Some(110.0));
-        // the stall is on the elastic-foundation law (the shipped analytic contact converges
-        // there): 2° valgus, 3° anterior slope, +3 mm, at 29°
-        let b = Source::builtin();
-        let foundation = genu_core::model::variants::on_foundation(&b.text).unwrap();
-        let source = Source {
-            text: foundation,
-            ..b
-        };
+        // a model that stalls: coarse condyles under the Hertz law, 6° anterior slope, at 108°
+        let dir = std::env::temp_dir().join(format!("genu-runner-stall-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = genu_core::model::variants::write_coarse_hertz(&dir).unwrap();
+        let source = Source::from_file(&path).unwrap();
         let runner = Runner::spawn(Arc::new(source), |_| (), || {});
         let wait = |g: u64| answer_to(&runner, None, g);
+        let ([varus_deg, slope_deg, thickness_mm], _) =
+            genu_core::model::variants::COARSE_HERTZ_STALL;
         let stall = Variation {
-            varus_deg: -2.0,
-            slope_deg: -3.0,
-            thickness_mm: 3.0,
+            varus_deg,
+            slope_deg,
+            thickness_mm,
         };
         let g = runner.request(
             Request {
@@ -645,5 +644,7 @@ mod tests {
         let p = runner.progress().unwrap();
         assert_eq!(p.phase.map(|ph| ph.solver), Some(Solver::Dynamic));
         assert_eq!(p.driver_deg, Some(110.0));
+        drop(runner);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

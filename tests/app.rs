@@ -16,14 +16,9 @@ fn harness() -> Harness<'static, GenuApp> {
     harness_on(Source::builtin())
 }
 
-/// The built-in model on the sampled geometry (the insert's grid against the component's mesh)
-/// instead of the implant's closed form: as a model file with its own meshes is computed.
-fn foundation_builtin() -> Source {
-    let b = Source::builtin();
-    Source {
-        text: common::foundation_text(&b.text),
-        ..b
-    }
+/// [`common::stall_model`] written into `dir`, as the app opens a model file.
+fn stall_source(dir: &std::path::Path) -> Source {
+    Source::from_file(&common::stall_model(dir)).unwrap()
 }
 
 fn sampled_builtin() -> Source {
@@ -379,10 +374,11 @@ fn all_thesis_variations_export_as_one_long_csv() {
 
 #[test]
 fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() {
-    // on the foundation law Newton stagnates in common::STALL (docs/validation.md); the app
-    // shows the dynamic solver's flexion instead of an error (the shipped analytic contact
-    // converges there)
-    let mut h = harness_on(foundation_builtin());
+    // on the stalling model Newton stagnates in common::STALL; the app shows the dynamic
+    // solver's flexion instead of an error
+    let dir = std::env::temp_dir().join(format!("genu-app-stall-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut h = harness_on(stall_source(&dir));
     h.run();
     let ([varus, slope, thickness], _) = common::STALL;
     h.state_mut().set_variation(genu_core::model::Variation {
@@ -393,7 +389,7 @@ fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() 
     h.run();
     let s = h.state().current().unwrap();
     assert_eq!(
-        s.request.variation.thickness_mm, thickness,
+        s.request.variation.slope_deg, slope,
         "the result shown is not the new configuration's"
     );
     assert_eq!(
@@ -423,6 +419,8 @@ fn where_the_quasi_static_solver_stalls_the_dynamic_one_stands_in_and_says_so() 
         genu_core::scenario::passive_flexion::Solver::QuasiStatic
     );
     assert!(h.query_by_label_contains("Solver: dynamic").is_none());
+    drop(h);
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -18,21 +18,14 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-/// The shipped model on the elastic-foundation law ([`common::foundation_text`]), written
-/// into `dir`.
-fn foundation_model(dir: &Path) -> PathBuf {
-    let shipped = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml"),
-    )
-    .unwrap();
-    let path = dir.join("foundation.toml");
-    std::fs::write(&path, common::foundation_text(&shipped)).unwrap();
-    path
+/// [`common::stall_model`] written into `dir`.
+fn stall_model(dir: &Path) -> PathBuf {
+    common::stall_model(dir)
 }
 
 /// [`common::STALL`] as flags, and its message.
-const STALL: [&str; 3] = ["--varus=-2", "--slope=-3", "--thickness=3"];
-const STALL_AT: &str = "did not converge at driver 29.0°";
+const STALL: [&str; 3] = ["--varus=0", "--slope=-6", "--thickness=0"];
+const STALL_AT: &str = "did not converge at driver 108.0°";
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -206,11 +199,11 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
 
 #[test]
 fn a_stalled_quasi_static_run_names_the_angle_writes_nothing_and_points_to_the_dynamic_solver() {
-    // 2° valgus, 3° anterior slope, a 3 mm thicker insert on the foundation law: Newton
-    // stagnates at 29° (docs/validation.md); the dynamic solver gets through
+    // 6° anterior slope on the stalling model (coarse condyles under the Hertz law): Newton
+    // stagnates at 108°; the dynamic solver gets through
     let d = tmp("stall");
     let out = d.join("run.csv");
-    let model = foundation_model(&d);
+    let model = stall_model(&d);
     let model = model.to_str().unwrap();
     let o = genu(
         &[
@@ -331,21 +324,21 @@ fn calibrate_reports_each_bundle_and_reproduces_the_shipped_model() {
 
 #[test]
 fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero() {
-    // on the foundation law 2° valgus, 3° anterior slope, +3 mm stalls at 29° (quasi-static);
-    // the same slope and insert without the valgus tray converge. The issue: a
+    // on the stalling model 6° anterior slope stalls at 108° (quasi-static); the same slope
+    // with 1° of varus converges. The issue: a
     // failed configuration is marked in its rows while the others complete, and the exit code
     // is non-zero
     let d = tmp("sweep-fail");
     let out = d.join("s.csv");
-    let model = foundation_model(&d);
+    let model = stall_model(&d);
     let o = genu(&[
         "sweep",
         "--model",
         model.to_str().unwrap(),
         "--full-factorial",
-        "--varus=0,-2",
-        "--slope=-3",
-        "--thickness=3",
+        "--varus=0,1",
+        "--slope=-6",
+        "--thickness=0",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -356,9 +349,9 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
         stderr(&o)
     );
     let text = std::fs::read_to_string(&out).unwrap();
-    let ok = text.lines().filter(|l| l.starts_with("0,-3,3,ok,")).count();
+    let ok = text.lines().filter(|l| l.starts_with("1,-6,0,ok,")).count();
     assert_eq!(ok, 106, "the converging configuration is complete");
-    // the failed one keeps the angles solved before the failure (5–28°) and a row at 29° with
+    // the failed one keeps the angles solved before the failure (5–107°) and a row at 108° with
     // nothing but the angle, every one marked with the failure
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     assert!(
@@ -368,10 +361,10 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
     let total = header.iter().position(|c| *c == "total_contact_N").unwrap();
     let failed: Vec<Vec<&str>> = text
         .lines()
-        .filter(|l| l.starts_with("-2,-3,3,"))
+        .filter(|l| l.starts_with("0,-6,0,"))
         .map(|l| l.split(',').collect())
         .collect();
-    assert_eq!(failed.len(), 24 + 1);
+    assert_eq!(failed.len(), 103 + 1);
     for (k, cells) in failed.iter().enumerate() {
         assert!(
             cells[3].starts_with("failed: ") && cells[3].contains(STALL_AT),
@@ -379,7 +372,7 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
             cells[3]
         );
         assert_eq!(cells[4], format!("{}", 5 + k), "driver_deg");
-        if k < 24 {
+        if k < 103 {
             let f: f64 = cells[total].parse().unwrap();
             assert!(f.is_finite() && f >= 0.0, "{f}");
         } else {
@@ -578,13 +571,13 @@ fn the_app_and_the_render_say_what_is_wrong_with_a_model_file_before_anything_op
 }
 
 /// `--solver auto`: the quasi-static solver, and the dynamic one where it stalls (on the
-/// foundation law, 2° valgus, 3° anterior slope, +3 mm: at 29°) — a complete run, the same rows as `--solver dynamic`,
+/// stalling model, 6° anterior slope: at 108°) — a complete run, the same rows as `--solver dynamic`,
 /// and the sidecar says which solver ran and why; a sweep completes every configuration, exits
 /// 0 and names the one the dynamic solver stood in for.
 #[test]
 fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stalls() {
     let d = tmp("auto");
-    let model = foundation_model(&d);
+    let model = stall_model(&d);
     let model = model.to_str().unwrap();
     let stall = [&["--model", model][..], &STALL].concat();
     let (auto, dynamic) = (d.join("auto.csv"), d.join("dynamic.csv"));
@@ -660,9 +653,9 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
         "--model",
         model,
         "--full-factorial",
-        "--varus=0,-2",
-        "--slope=-3",
-        "--thickness=3",
+        "--varus=0,1",
+        "--slope=-6",
+        "--thickness=0",
         "--solver",
         "auto",
         "--out",
@@ -671,15 +664,15 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o)
-            .contains("configuration varus -2 slope -3 thickness 3: the dynamic solver stood in"),
+            .contains("configuration varus 0 slope -6 thickness 0: the dynamic solver stood in"),
         "{}",
         stderr(&o)
     );
     let text = std::fs::read_to_string(&sweep).unwrap();
     let rows: Vec<&str> = text
         .lines()
-        .filter(|l| l.starts_with("-2,-3,3,ok,"))
-        .map(|l| &l["-2,-3,3,ok,".len()..])
+        .filter(|l| l.starts_with("0,-6,0,ok,"))
+        .map(|l| &l["0,-6,0,ok,".len()..])
         .collect();
     assert_eq!(
         rows,
@@ -690,7 +683,7 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
             .collect::<Vec<_>>()
     );
     assert_eq!(
-        text.lines().filter(|l| l.starts_with("0,-3,3,ok,")).count(),
+        text.lines().filter(|l| l.starts_with("1,-6,0,ok,")).count(),
         106
     );
     let meta: serde_json::Value =
@@ -698,16 +691,17 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     assert_eq!(meta["run"]["failed"], 0);
     let standin = meta["run"]["dynamic_for"].as_array().unwrap();
     assert_eq!(standin.len(), 1);
-    assert_eq!(standin[0]["variation"]["varus_deg"], -2.0);
+    assert_eq!(standin[0]["variation"]["slope_deg"], -6.0);
+    assert_eq!(standin[0]["variation"]["varus_deg"], 0.0);
     // and without auto, the failure's message says what auto would do
     let o = genu(&[
         "sweep",
         "--model",
         model,
         "--full-factorial",
-        "--varus=0,-2",
-        "--slope=-3",
-        "--thickness=3",
+        "--varus=0,1",
+        "--slope=-6",
+        "--thickness=0",
         "--out",
         d.join("q.csv").to_str().unwrap(),
     ]);

@@ -42,12 +42,6 @@ fn sampled_model(v: Variation) -> Model {
     Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap()
 }
 
-fn foundation_model(v: Variation) -> Model {
-    let path = model_path();
-    let text = common::with_foundation(&std::fs::read_to_string(&path).unwrap());
-    Model::from_str_with(&text, "tka_balancing.toml", path.parent().unwrap(), &v).unwrap()
-}
-
 fn flex(v: Variation) -> (Model, Record) {
     let model = model(v);
     let rec = run(
@@ -282,28 +276,42 @@ fn every_row_carries_the_residual_of_its_own_loads() {
 
 #[test]
 fn a_stalled_run_keeps_the_angles_solved_before_the_stall() {
-    // 2° valgus, 3° anterior slope, +3 mm on the elastic-foundation law: Newton stagnates at
-    // 29° (docs/validation.md; the shipped analytic contact converges there)
-    let model = foundation_model(Variation {
-        varus_deg: -2.0,
-        slope_deg: -3.0,
-        thickness_mm: 3.0,
-    });
+    // 6° anterior slope on coarse fan-closed condyles under the sampled Hertz law: Newton
+    // stagnates at 108° (the foundation law, each element along its own interpolated normal,
+    // converges on the same meshes)
+    use genu_core::model::variants::{write_coarse_hertz, COARSE_HERTZ_STALL};
+    let dir = std::env::temp_dir().join(format!("genu-stall-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = write_coarse_hertz(&dir).unwrap();
+    let ([varus_deg, slope_deg, thickness_mm], at) = COARSE_HERTZ_STALL;
+    let v = Variation {
+        varus_deg,
+        slope_deg,
+        thickness_mm,
+    };
+    let model = Model::from_str_with(
+        &std::fs::read_to_string(&path).unwrap(),
+        "coarse_hertz.toml",
+        &dir,
+        &v,
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let model = model.unwrap();
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let p = genu_core::scenario::passive_flexion::run_with(&model, &opts, None, &());
-    assert_eq!(p.failed_at_deg, Some(29.0));
+    assert_eq!(p.failed_at_deg, Some(at));
     assert!(
         matches!(p.error, Some(genu_core::error::Error::Convergence { .. })),
         "{:?}",
         p.error
     );
-    assert_eq!(p.record.rows.len(), 24);
-    assert_eq!(p.stats.len(), 24);
+    assert_eq!(p.record.rows.len(), 103);
+    assert_eq!(p.stats.len(), 103);
     // the same rows, bit for bit, as a flexion that ends before the stall
     let before = run(
         &model,
         &FlexionOptions {
-            end_deg: 28.0,
+            end_deg: 107.0,
             ..opts
         },
     )

@@ -8,11 +8,24 @@
 //! ```
 //!
 //! δ_i is the distance from the element's centre to the **nearest point** of the target (on
-//! a face, an edge or a vertex), positive inside; the force acts along that direction (as
-//! Simbody's elastic foundation does). Jacobian per element: `−K_el n nᵀ + K_el δ H`, with
-//! H = 0 on a face, `(I − nnᵀ − eeᵀ)/d` on an edge and `(I − nnᵀ)/d` at a vertex (signed).
-//! Friction, if given, acts on each element against its own slip. The contact centre is the
-//! force-weighted element centroid.
+//! a face, an edge or a vertex), positive inside. The force acts along the target's
+//! **interpolated normal** at that point, n_s = Σ b_k n_k / |Σ b_k n_k| (the closest point's
+//! barycentric weights b_k on its face's crease-aware corner normals n_k,
+//! [`crate::geometry::query::MeshSdf::interpolated_normal`]), not along the distance's
+//! gradient g: inside a faceted condyle g is the face's normal, and it turns by the facets'
+//! angle (6° on a coarse mesh) where an element's closest point passes to the next face, so
+//! the foundation's force stepped at every such crossing and Newton cycled there; n_s turns
+//! only by that jump of the closest point over the radius. On a smooth target (an analytic
+//! shape) n_s = g. Jacobian per element, with u the element centre relative to B:
+//!
+//! ```text
+//!     ∂f/∂u = −K_el n_s gᵀ + F N,     N = ∂n_s/∂u = Σ_k (I − n_s n_sᵀ) n_k / |Σ b_k n_k| · ∂b_kᵀ
+//! ```
+//!
+//! (∂b_k/∂u: the barycentric gradients on a face, ±e/|e|² along an edge e, 0 at a vertex) — not
+//! symmetric: the forces are not the gradient of the stored energy ½ K_el δ², which `loads`
+//! reports. Friction, if given, acts on each element against its own slip in the plane normal
+//! to n_s. The contact centre is the force-weighted element centroid.
 
 use super::friction::Friction;
 use super::{Category, ContactPair, EvalContext, ForceElement};
@@ -86,7 +99,7 @@ impl FoundationContact {
             body_a,
             body_b,
         } = pair;
-        let search = SampleSearch::new(&centres, 0.05e-3, false);
+        let search = SampleSearch::new(&centres, 0.05e-3, false).with_interpolated_normals();
         FoundationContact {
             name,
             body_a,
@@ -201,7 +214,7 @@ impl ForceElement for FoundationContact {
             let x = sa.world_from_body.p + ra;
             let rb = x - sb.world_from_body.p;
             let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
-            let ddot = -h.n.dot(&vrel);
+            let ddot = -h.grad.dot(&vrel);
             let (c, _) = if ctx.damping {
                 step(h.depth, 0.0, 0.0, self.d_max, self.c_max)
             } else {
@@ -272,8 +285,9 @@ impl Element<'_> {
     }
 
     /// Adds the element's loads on two bodies through the pair writers of [`Loads`]:
-    /// `∂f/∂u = −K n nᵀ + F H` (u = the element centre relative to B), friction with its slip
-    /// Jacobian and its dependence on F_n, and the damping.
+    /// `∂f/∂u = −K n gᵀ + F N` (u = the element centre relative to B, g the distance's
+    /// gradient, N the normal's derivative), friction with its slip Jacobian and its
+    /// dependence on F_n, and the damping.
     fn add_to_pair(
         &self,
         friction: Option<&Friction>,
@@ -283,7 +297,7 @@ impl Element<'_> {
     ) {
         let (h, ra, rb) = (self.hit, &self.ra, &self.rb);
         let f = self.fmag * h.n;
-        let kx = -self.kel * h.n * h.n.transpose() + self.fmag * h.h;
+        let kx = -self.kel * h.n * h.grad.transpose() + self.fmag * h.h;
         loads.contact_pair(da, ra, db, rb, &f, &kx);
         let mut fric_jac = Mat3::zeros();
         let mut f_t = Vec3::zeros();
@@ -291,7 +305,7 @@ impl Element<'_> {
             let pt = Mat3::identity() - h.n * h.n.transpose();
             let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
             // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ
-            fric_jac = jac * pt - (self.c / self.fmag) * ft * h.n.transpose();
+            fric_jac = jac * pt - (self.c / self.fmag) * ft * h.grad.transpose();
             f_t = ft;
             loads.force_q(da, ra, &ft);
             loads.force_q(db, rb, &(-ft));
@@ -299,11 +313,11 @@ impl Element<'_> {
         if loads.want_jacobian {
             if f_t != Vec3::zeros() {
                 // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K nᵀ)
-                let kf = -(self.kel / self.fmag) * f_t * h.n.transpose();
+                let kf = -(self.kel / self.fmag) * f_t * h.grad.transpose();
                 loads.stiffness_pair(da, ra, db, rb, &kf);
             }
             if self.c != 0.0 || fric_jac != Mat3::zeros() {
-                let cx = -self.c * h.n * h.n.transpose() + fric_jac;
+                let cx = -self.c * h.n * h.grad.transpose() + fric_jac;
                 loads.damping_pair(da, ra, db, rb, &cx);
             }
         }
@@ -337,12 +351,12 @@ impl FixedSums {
         if h.h == Mat3::zeros() {
             self.on_a.add_lever(ra, &f);
         } else {
-            self.on_a.add(ra, &f, &(el.fmag * h.h));
+            self.on_a.add_general(ra, &f, &(el.fmag * h.h));
         }
-        let wn = Block6::lever(&h.n, ra);
-        self.k.add(-el.kel, &wn, &wn);
+        let (wn, wg) = (Block6::lever(&h.n, ra), Block6::lever(&h.grad, ra));
+        self.k.add(-el.kel, &wn, &wg);
         if el.c != 0.0 {
-            self.d.add(-el.c, &wn, &wn);
+            self.d.add(-el.c, &wn, &wg);
         }
         if let Some((t, s, mu, dmu)) = friction.and_then(|fr| el.slip(fr)) {
             let ft = -mu * el.fmag * t;
@@ -355,9 +369,9 @@ impl FixedSums {
             self.d.add(-el.fmag * mu / s, &wb, &wb);
             self.d.add(-el.fmag * dmu, &wt, &wt);
             if el.c != 0.0 {
-                self.d.add(-el.c / el.fmag, &wf, &wn);
+                self.d.add(-el.c / el.fmag, &wf, &wg);
             }
-            self.k.add(-el.kel / el.fmag, &wf, &wn);
+            self.k.add(-el.kel / el.fmag, &wf, &wg);
         }
     }
 

@@ -87,6 +87,16 @@ impl Target {
         }
     }
 
+    /// The target's interpolated normal at a query's closest point and its derivative with
+    /// the query point ([`MeshSdf::interpolated_normal`]); an analytic shape's normal is its
+    /// distance's gradient already, with the distance's Hessian as its derivative.
+    pub fn interpolated_normal(&self, q: &SdQuery) -> (Vec3, Mat3) {
+        match self {
+            Target::Mesh(m) => m.interpolated_normal(q),
+            _ => (q.normal, q.hessian),
+        }
+    }
+
     /// As [`Target::query_near`], also giving a face near `p` to start the next walk from (see
     /// [`MeshSdf::query_walk_ending`]) even when there is no answer.
     pub fn query_near_ending(

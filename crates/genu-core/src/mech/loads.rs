@@ -335,10 +335,13 @@ pub struct PointSum {
     t: Vec3,
     /// Σ [f]×[r]× (the levers' geometric stiffness).
     g: Mat3,
-    /// Σ kx, Σ kx [r]×, Σ [r]× kx [r]× (Σ [r]× kx is −(Σ kx [r]×)ᵀ).
+    /// Σ kx, Σ kx [r]×, Σ [r]× kx [r]× (Σ [r]× kx is −(Σ kx [r]×)ᵀ for symmetric kx).
     k: Mat3,
     kr: Mat3,
     rkr: Mat3,
+    /// Σ ([r]× kx + (kx [r]×)ᵀ) over the points whose kx is not symmetric (zero for the
+    /// others): what Σ [r]× kx differs from −(Σ kx [r]×)ᵀ by.
+    rk_asym: Mat3,
 }
 
 impl PointSum {
@@ -349,8 +352,26 @@ impl PointSum {
     pub fn add(&mut self, r: &Vec3, f: &Vec3, kx: &Mat3) {
         debug_assert!(
             (kx - kx.transpose()).norm() <= 1e-9 * kx.norm().max(1e-300),
-            "PointSum needs a symmetric kx"
+            "PointSum::add needs a symmetric kx (add_general takes any)"
         );
+        self.add_terms(r, f, kx);
+    }
+
+    /// As [`PointSum::add`] for a `kx` that need not be symmetric (a force whose direction is
+    /// not its magnitude's gradient): \[r\]× kx is summed as well.
+    #[inline]
+    pub fn add_general(&mut self, r: &Vec3, f: &Vec3, kx: &Mat3) {
+        let ksr = self.add_terms(r, f, kx);
+        self.rk_asym += Mat3::from_columns(&[
+            r.cross(&kx.column(0).into_owned()),
+            r.cross(&kx.column(1).into_owned()),
+            r.cross(&kx.column(2).into_owned()),
+        ]) + ksr.transpose();
+    }
+
+    /// The sums of [`PointSum::add`]; returns kx \[r\]×.
+    #[inline]
+    fn add_terms(&mut self, r: &Vec3, f: &Vec3, kx: &Mat3) -> Mat3 {
         self.add_lever(r, f);
         // kx [r]×, column by column: (kx [r]×) e_j = kx (r × e_j)... = kx col combinations
         let (k0, k1, k2) = (
@@ -371,6 +392,7 @@ impl PointSum {
             r.cross(&ksr.column(1).into_owned()),
             r.cross(&ksr.column(2).into_owned()),
         ]);
+        ksr
     }
 
     /// Adds a force `f` at lever `r` with its lever's geometric stiffness but no stiffness of
@@ -399,6 +421,7 @@ impl PointSum {
             k: c * self.k,
             kr: c * self.kr,
             rkr: c * self.rkr,
+            rk_asym: c * self.rk_asym,
         }
     }
 
@@ -410,8 +433,14 @@ impl PointSum {
             // pp_block with kx and levers summed: [kx, −kx[r]×; [r]×kx, −[r]×kx[r]×] + lever
             add3(&mut loads.k, o, o, &self.k);
             add3(&mut loads.k, o, o + 3, &(-self.kr));
-            // [r]× kx = −(kx [r]×)ᵀ for a symmetric kx: the sum's own transpose, negated
-            add3(&mut loads.k, o + 3, o, &(-self.kr.transpose()));
+            // [r]× kx = −(kx [r]×)ᵀ for a symmetric kx: the sum's own transpose, negated (and
+            // the others' difference from it)
+            add3(
+                &mut loads.k,
+                o + 3,
+                o,
+                &(self.rk_asym - self.kr.transpose()),
+            );
             add3(&mut loads.k, o + 3, o + 3, &(self.g - self.rkr));
         }
     }

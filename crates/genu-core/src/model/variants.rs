@@ -1,6 +1,10 @@
 //! A model text's contacts moved to another geometry or law, text to text (the spans of the
 //! result point into the result): the shipped model on the sampled geometry or on the elastic
-//! foundation, for comparisons, tests and benchmarks.
+//! foundation, for comparisons, tests and benchmarks; and a model written to files whose
+//! quasi-static flexion stalls, for the tests of what a stall does.
+
+use crate::geometry::implant::{ImplantParams, Side};
+use std::path::{Path, PathBuf};
 
 /// The text with its contacts' `geometry = "analytic"` (the built-in implant in closed form)
 /// set to `geometry` (`"sampled"`: the insert's grid against the component's mesh); `None`
@@ -33,6 +37,43 @@ pub fn on_foundation(text: &str) -> Option<String> {
     })
 }
 
+/// The implant variation (varus, slope, thickness; deg, deg, mm) at which the quasi-static
+/// flexion of [`write_coarse_hertz`]'s model stalls, and the angle it stalls at (deg).
+pub const COARSE_HERTZ_STALL: ([f64; 3], f64) = ([0.0, -6.0, 0.0], 108.0);
+
+/// Writes into `dir` a model that the quasi-static solver cannot flex all the way and the
+/// dynamic one can, for the tests of what a stall does: the mesh contacts' model
+/// (`tka_meshes.toml`) on coarse fan-closed condyles ([`ImplantParams::coarse`]: 6° profile
+/// steps, 12 coronal segments, sharp edges, the arc to 120°) under the sampled Hertz law
+/// (72 800 N/mm^2.5, e 2.5), as `coarse_hertz.toml` with its three meshes. The law puts a
+/// compartment's force at one point along one normal; with 6° anterior slope
+/// ([`COARSE_HERTZ_STALL`]) that point reaches the condyle's last facets and Newton stalls at
+/// 108°. Returns the model file's path.
+pub fn write_coarse_hertz(dir: &Path) -> std::io::Result<PathBuf> {
+    let p = ImplantParams::coarse();
+    let mut condyles = p.fan_closed_condyle(Side::Medial);
+    condyles.append(&p.fan_closed_condyle(Side::Lateral));
+    for (name, mesh) in [
+        ("femoral_condyles_fan.obj", condyles),
+        ("insert_medial_surface.obj", p.insert_surface(Side::Medial)),
+        (
+            "insert_lateral_surface.obj",
+            p.insert_surface(Side::Lateral),
+        ),
+    ] {
+        std::fs::write(dir.join(name), mesh.to_obj_mm(name))?;
+    }
+    let text = include_str!("../../../../assets/models/tka_meshes.toml")
+        .replace("\"../meshes/", "\"")
+        .replace(
+            "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10",
+            "law = \"hertz\"\nstiffness_n_per_mm_e = 72800\nexponent = 2.5",
+        );
+    let path = dir.join("coarse_hertz.toml");
+    std::fs::write(&path, text)?;
+    Ok(path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -49,5 +90,18 @@ mod tests {
             crate::model::Model::from_str(&text, "tka.toml", base).unwrap();
         }
         assert!(on_foundation("[model]\n").is_none() && with_geometry("", "x").is_none());
+    }
+
+    /// The stalling model's files load, its contacts on the Hertz law.
+    #[test]
+    fn the_coarse_hertz_model_loads() {
+        let dir = std::env::temp_dir().join(format!("genu-coarse-hertz-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = write_coarse_hertz(&dir).unwrap();
+        let model = crate::model::Model::load(&path);
+        let _ = std::fs::remove_dir_all(&dir);
+        let text = model.unwrap().text;
+        assert_eq!(text.matches("law = \"hertz\"").count(), 2);
+        assert!(!text.contains("../meshes/"));
     }
 }

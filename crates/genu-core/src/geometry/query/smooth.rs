@@ -112,6 +112,43 @@ impl MeshSdf {
         (face_normals, bary_grads, vertex_normals, corner_normals)
     }
 
+    /// The mesh's interpolated normal at a query's closest point — the face's crease-aware
+    /// corner normals weighted by the closest point's barycentric coordinates, normalised:
+    /// n_s = m/|m|, m = Σ_k b_k n_k — and its derivative with the query point,
+    /// `∂n_s/∂p = Σ_k a_k g_kᵀ` with a_k = (I − n_s n_sᵀ) n_k / |m| and g_k = ∂b_k/∂p: the
+    /// barycentric gradient on a face, ±e/|e|² along an edge e, none at a vertex. Across a
+    /// smooth edge or vertex it is continuous, and where the closest point jumps between two
+    /// faces (a point on their medial plane) it moves by that jump over the radius, not by the
+    /// faces' angle. Returns (n_s, ∂n_s/∂p).
+    pub fn interpolated_normal(&self, q: &SdQuery) -> (Vec3, Mat3) {
+        let fi = q.face as usize;
+        let v = self.mesh.tri(fi);
+        let g = &self.bary_grads[fi];
+        let cn = &self.corner_normals[fi];
+        let b = [0, 1, 2].map(|k| g[k].dot(&(q.closest - v[(k + 1) % 3])));
+        let m = b[0] * cn[0] + b[1] * cn[1] + b[2] * cn[2];
+        let len = m.norm();
+        let n = m / len;
+        let grads = match q.feature {
+            Feature::Face => *g,
+            Feature::Edge(k) => {
+                let (k0, k1) = (k as usize, (k as usize + 1) % 3);
+                let e = v[k1] - v[k0];
+                let de = e / e.norm_squared();
+                let mut d = [Vec3::zeros(); 3];
+                d[k0] = -de;
+                d[k1] = de;
+                d
+            }
+            Feature::Vertex(_) => [Vec3::zeros(); 3],
+        };
+        let mut dn = Mat3::zeros();
+        for k in 0..3 {
+            dn += ((cn[k] - n * n.dot(&cn[k])) / len) * grads[k].transpose();
+        }
+        (n, dn)
+    }
+
     pub(super) fn evaluate(
         &self,
         p: &Vec3,

@@ -460,3 +460,73 @@ fn a_tiny_mesh_keeps_its_small_distances() {
     let q = sdf.query(&p, f64::INFINITY, None, false).unwrap();
     assert!((q.flat.abs() - 4.5e-16).abs() < 1e-22, "{q:?}");
 }
+
+/// Inside a faceted sphere (0.9 mm facets, 50 µm deep, where the distance's gradient is the
+/// closest face's normal and turns by the facets' angle, ≈ 2.3°, where the closest face
+/// changes) the interpolated normal stays within 2e-3 rad of the sphere's radial direction
+/// (the facets' angle squared over 8 is 1.4e-3), turns by less than 3e-4 rad between points
+/// 1 µm apart (a hundredth of the gradient's turn), and its derivative matches central
+/// differences (10 nm) wherever both neighbours keep the closest feature; 50 µm outside, over
+/// edges and vertices, the same.
+#[test]
+fn the_interpolated_normal_is_continuous_and_has_its_derivative() {
+    let r = 0.022;
+    let sdf = MeshSdf::new(ellipsoid_mesh(Vec3::repeat(r), 30, 60), 60.0);
+    let (a, b) = (
+        Vec3::new(0.3, 0.9, 0.2).normalize(),
+        Vec3::new(-0.2, 0.8, 0.5).normalize(),
+    );
+    let (mut checked, mut worst_turn, mut gradient_turn) = (0usize, 0.0f64, 0.0f64);
+    for h in [-50e-6, 50e-6] {
+        let mut prev: Option<(Vec3, Vec3)> = None;
+        for i in 0..=20_000 {
+            let t = i as f64 / 20_000.0;
+            let dir = (a * (1.0 - t) + b * t).normalize();
+            let p = dir * (r + h);
+            let q = sdf.query(&p, 2e-3, None, false).unwrap();
+            let (n, dn) = sdf.interpolated_normal(&q);
+            assert!((n - dir).norm() < 2e-3, "{:?} at {h} m, t {t}", q.feature);
+            if let Some((n0, g0)) = prev {
+                worst_turn = worst_turn.max((n - n0).norm());
+                gradient_turn = gradient_turn.max((q.normal - g0).norm());
+            }
+            prev = Some((n, q.normal));
+            if i % 97 == 0 {
+                let e = 1e-8;
+                for d in 0..3 {
+                    let mut dp = Vec3::zeros();
+                    dp[d] = e;
+                    let (qp, qm) = (
+                        sdf.query(&(p + dp), 2e-3, None, false).unwrap(),
+                        sdf.query(&(p - dp), 2e-3, None, false).unwrap(),
+                    );
+                    if (qp.face, qp.feature) != (q.face, q.feature)
+                        || (qm.face, qm.feature) != (q.face, q.feature)
+                    {
+                        continue;
+                    }
+                    let col = (sdf.interpolated_normal(&qp).0 - sdf.interpolated_normal(&qm).0)
+                        / (2.0 * e);
+                    assert!(
+                        (col - dn.column(d)).norm() < 1e-4 * (1.0 + dn.norm()),
+                        "column {d} at {:?}: {col:?} against {:?}",
+                        q.feature,
+                        dn.column(d)
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 400, "{checked} derivative checks");
+    assert!(
+        gradient_turn > 0.03,
+        "the gradient turned by {gradient_turn}"
+    );
+    // the closest point's jump across a medial plane inside, 2 h tan(θ/2) ≈ 5 µm, over the
+    // radius: 2.3e-4 measured
+    assert!(
+        worst_turn < 3e-4 && worst_turn < gradient_turn / 100.0,
+        "the interpolated normal turned by {worst_turn}, the gradient by {gradient_turn}"
+    );
+}

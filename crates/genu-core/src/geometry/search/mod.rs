@@ -144,10 +144,15 @@ pub struct Hit {
     pub idx: u32,
     /// Penetration depth (m; negative outside).
     pub depth: f64,
-    /// Target's outward normal (world).
+    /// The direction the contact's force takes (world): the target's outward normal — the
+    /// distance's gradient, or with [`SampleSearch::with_interpolated_normals`] the mesh's
+    /// interpolated normal at the closest point.
     pub n: Vec3,
-    /// Hessian of the target's signed distance (world, 1/m).
+    /// The derivative of `n` with the sample's position (world, 1/m): the signed distance's
+    /// Hessian, or the interpolated normal's derivative (not symmetric).
     pub h: Mat3,
+    /// The gradient of the signed distance (world): the depth falls along it.
+    pub grad: Vec3,
 }
 
 /// The candidate search of one sampled contact: its samples' clusters and adjacency
@@ -158,6 +163,8 @@ pub struct SampleSearch {
     pub skin: f64,
     /// Use the target's smooth signed distance.
     pub smooth: bool,
+    /// Report the target mesh's interpolated normal as the hits' force direction.
+    pub interpolated: bool,
     /// Per cluster: its centre (m).
     centres: Vec<Vec3>,
     /// Per cluster: its radius about the centre (m) and its members (shared by moved copies).
@@ -183,6 +190,7 @@ impl SampleSearch {
         SampleSearch {
             skin,
             smooth,
+            interpolated: false,
             centres: clusters.iter().map(|c| c.0).collect(),
             clusters: clusters.into_iter().map(|(_, r, m)| (r, m)).collect(),
             offsets: offsets.into(),
@@ -202,6 +210,15 @@ impl SampleSearch {
     /// is empty the full search runs.
     pub fn with_neighbours(mut self, neighbours: Vec<Vec<u32>>) -> SampleSearch {
         self.neighbours = Some(neighbours.into());
+        self
+    }
+
+    /// Reports the target mesh's interpolated normal at the closest point
+    /// ([`Target::interpolated_normal`]) as each hit's force direction `n`, with its derivative
+    /// as `h`: continuous where the closest point passes between faces, where the distance's
+    /// gradient turns by the faces' angle.
+    pub fn with_interpolated_normals(mut self) -> SampleSearch {
+        self.interpolated = true;
         self
     }
 
@@ -468,19 +485,26 @@ impl SampleSearch {
                     *u = -q.flat + slack(q.flat);
                     deepest = deepest.max(-q.flat - slack(q.flat));
                     if -q.sd > min_depth {
+                        let (n, h) = if self.interpolated {
+                            target.interpolated_normal(&q)
+                        } else {
+                            (q.normal, q.hessian)
+                        };
                         hits.push(if turned {
                             Hit {
                                 idx: *i,
                                 depth: -q.sd,
-                                n: rb * q.normal,
-                                h: rb * q.hessian * rb.transpose(),
+                                n: rb * n,
+                                h: rb * h * rb.transpose(),
+                                grad: rb * q.normal,
                             }
                         } else {
                             Hit {
                                 idx: *i,
                                 depth: -q.sd,
-                                n: q.normal,
-                                h: q.hessian,
+                                n,
+                                h,
+                                grad: q.normal,
                             }
                         });
                     }
