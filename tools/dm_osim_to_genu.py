@@ -9,9 +9,11 @@ tibial-insert-contact.stl, femur.stl, tibia.stl; metres), e.g. the opensim-jam-o
 jam-resources model knee_tka/grand_challenge/DM with its meshes renamed. The model refers
 to the meshes where they are; nothing is copied. START_DEG: the first flexion angle
 (default 5); LIGAMENT_PREFIXES: which Blankevoort strands to take (default MCL,LCL,PCL);
-LAW: the compartments' contact law, hertz (default: the thesis's §3.2 parameters) or
-foundation (elastic foundation on the insert's triangles, the thesis's §3.3 parameters:
-E 648 MPa, nu 0.46, h 10 mm). Standard library only.
+LAW: the compartments' contact law, foundation (default: elastic foundation on the insert's
+triangles, the thesis's §3.3 parameters: E 648 MPa, nu 0.46, h 10 mm; it flexes this knee
+quasi-statically) or hertz (the thesis's §3.2 parameters; its one point per compartment
+stalls the quasi-static solver on this CAD's coarse facets: run it with --solver dynamic).
+Standard library only.
 """
 import xml.etree.ElementTree as ET, math, struct, sys
 import os
@@ -42,7 +44,7 @@ t_fo=[1e3*x for x in vec(fo.findtext('translation'))]; R_fo=xyz_body(vec(fo.find
 q={c.get('name'):float(c.findtext('default_value')) for c in knee.iter('Coordinate')}
 flex0=float(sys.argv[2]) if len(sys.argv)>2 else 5.0
 LIGS=(sys.argv[3] if len(sys.argv)>3 else 'MCL,LCL,PCL').split(',')
-LAW=sys.argv[4] if len(sys.argv)>4 else 'hertz'
+LAW=sys.argv[4] if len(sys.argv)>4 else 'foundation'
 if LAW not in ('hertz','foundation'): sys.exit(f'LAW must be hertz or foundation, not {LAW!r}')
 q['knee_flex_r']=math.radians(flex0)
 # rotation1 z (coef -1) flex, rotation2 x add, rotation3 y rot (body-fixed); translations in the parent
