@@ -184,8 +184,9 @@ impl ForceElement for FoundationContact {
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = ctx.b_from_a(self.body_b, self.body_a);
+        let cache = scratch.get::<SearchCache>();
         let hits = self.search.hits(
-            scratch.get::<SearchCache>(),
+            cache,
             &self.sample_target(),
             &rel,
             &sb.world_from_body.r,
@@ -194,6 +195,7 @@ impl ForceElement for FoundationContact {
                 min_depth: 0.0,
             },
         );
+        let grads = cache.gradients();
         let mut total = 0.0;
         let mut moment = Vec3::zeros();
         let mut peak: f64 = 0.0;
@@ -207,14 +209,16 @@ impl ForceElement for FoundationContact {
             }
         });
         let mut fixed = FixedSums::default();
-        for h in &hits {
+        for (k, h) in hits.iter().enumerate() {
             let i = h.idx as usize;
+            // the distance's gradient; a search without interpolated normals reports it as n
+            let grad = grads.get(k).copied().unwrap_or(h.n);
             let kel = self.modulus * self.areas[i];
             let ra = sa.world_from_body.r * self.centres[i];
             let x = sa.world_from_body.p + ra;
             let rb = x - sb.world_from_body.p;
             let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
-            let ddot = -h.grad.dot(&vrel);
+            let ddot = -grad.dot(&vrel);
             let (c, _) = if ctx.damping {
                 step(h.depth, 0.0, 0.0, self.d_max, self.c_max)
             } else {
@@ -232,6 +236,7 @@ impl ForceElement for FoundationContact {
             count += 1.0;
             let el = Element {
                 hit: h,
+                grad,
                 ra,
                 rb,
                 vrel,
@@ -259,10 +264,12 @@ impl ForceElement for FoundationContact {
     }
 }
 
-/// One element in contact: its hit, levers (world, from A's and B's centres of mass),
-/// relative velocity, stiffness, damping coefficient and normal force.
+/// One element in contact: its hit and distance gradient, levers (world, from A's and B's
+/// centres of mass), relative velocity, stiffness, damping coefficient and normal force.
 struct Element<'a> {
     hit: &'a Hit,
+    /// The signed distance's gradient (world): the depth falls along it.
+    grad: Vec3,
     ra: Vec3,
     rb: Vec3,
     vrel: Vec3,
@@ -297,7 +304,7 @@ impl Element<'_> {
     ) {
         let (h, ra, rb) = (self.hit, &self.ra, &self.rb);
         let f = self.fmag * h.n;
-        let kx = -self.kel * h.n * h.grad.transpose() + self.fmag * h.h;
+        let kx = -self.kel * h.n * self.grad.transpose() + self.fmag * h.h;
         loads.contact_pair(da, ra, db, rb, &f, &kx);
         let mut fric_jac = Mat3::zeros();
         let mut f_t = Vec3::zeros();
@@ -305,7 +312,7 @@ impl Element<'_> {
             let pt = Mat3::identity() - h.n * h.n.transpose();
             let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
             // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ
-            fric_jac = jac * pt - (self.c / self.fmag) * ft * h.grad.transpose();
+            fric_jac = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
             f_t = ft;
             loads.force_q(da, ra, &ft);
             loads.force_q(db, rb, &(-ft));
@@ -313,11 +320,11 @@ impl Element<'_> {
         if loads.want_jacobian {
             if f_t != Vec3::zeros() {
                 // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K nᵀ)
-                let kf = -(self.kel / self.fmag) * f_t * h.grad.transpose();
+                let kf = -(self.kel / self.fmag) * f_t * self.grad.transpose();
                 loads.stiffness_pair(da, ra, db, rb, &kf);
             }
             if self.c != 0.0 || fric_jac != Mat3::zeros() {
-                let cx = -self.c * h.n * h.grad.transpose() + fric_jac;
+                let cx = -self.c * h.n * self.grad.transpose() + fric_jac;
                 loads.damping_pair(da, ra, db, rb, &cx);
             }
         }
@@ -353,7 +360,7 @@ impl FixedSums {
         } else {
             self.on_a.add_general(ra, &f, &(el.fmag * h.h));
         }
-        let (wn, wg) = (Block6::lever(&h.n, ra), Block6::lever(&h.grad, ra));
+        let (wn, wg) = (Block6::lever(&h.n, ra), Block6::lever(&el.grad, ra));
         self.k.add(-el.kel, &wn, &wg);
         if el.c != 0.0 {
             self.d.add(-el.c, &wn, &wg);

@@ -111,6 +111,18 @@ pub struct SearchCache {
     /// While `candidates` is empty, per sample: a lower bound of its signed distance (m) at its
     /// cluster's reference pose.
     sample_lb: Vec<f64>,
+    /// With interpolated normals: per hit of the last hit query, the signed distance's
+    /// gradient (world), along which the depth falls (the hits' `n` is the normal).
+    gradients: Vec<Vec3>,
+}
+
+impl SearchCache {
+    /// Per hit of the last hit query of a search with interpolated normals
+    /// ([`SampleSearch::with_interpolated_normals`]), the signed distance's gradient (world);
+    /// empty otherwise.
+    pub fn gradients(&self) -> &[Vec3] {
+        &self.gradients
+    }
 }
 
 /// A search's samples (COM-relative coordinates of A) and the target they are measured
@@ -151,8 +163,6 @@ pub struct Hit {
     /// The derivative of `n` with the sample's position (world, 1/m): the signed distance's
     /// Hessian, or the interpolated normal's derivative (not symmetric).
     pub h: Mat3,
-    /// The gradient of the signed distance (world): the depth falls along it.
-    pub grad: Vec3,
 }
 
 /// The candidate search of one sampled contact: its samples' clusters and adjacency
@@ -463,8 +473,10 @@ impl SampleSearch {
             candidates,
             ub,
             lb_max,
+            gradients,
             ..
         } = cache;
+        gradients.clear();
         let floor = window.map(|w| *lb_max - w).unwrap_or(f64::NEG_INFINITY);
         let mut deepest = f64::NEG_INFINITY;
         let slack = |flat: f64| self.slack(target, flat);
@@ -486,6 +498,7 @@ impl SampleSearch {
                     deepest = deepest.max(-q.flat - slack(q.flat));
                     if -q.sd > min_depth {
                         let (n, h) = if self.interpolated {
+                            gradients.push(if turned { rb * q.normal } else { q.normal });
                             target.interpolated_normal(&q)
                         } else {
                             (q.normal, q.hessian)
@@ -496,7 +509,6 @@ impl SampleSearch {
                                 depth: -q.sd,
                                 n: rb * n,
                                 h: rb * h * rb.transpose(),
-                                grad: rb * q.normal,
                             }
                         } else {
                             Hit {
@@ -504,7 +516,6 @@ impl SampleSearch {
                                 depth: -q.sd,
                                 n,
                                 h,
-                                grad: q.normal,
                             }
                         });
                     }
