@@ -459,7 +459,13 @@ impl SampleSearch {
             Some(_) if cache.candidates.is_empty() && !cache.cluster_lb.is_empty() => {
                 !self.recheck_clusters(st, rel, cache)
             }
-            Some(r0) => bound(r0) > 0.5 * cache.margin,
+            // every other sample's flat distance was at least the margin and fell by at most
+            // the motion; reported depths (smooth ones within the slack of the flat) start at
+            // `min_depth`: the list answers while the motion stays below the margin less the
+            // slack and the depths reported outside (a tenth to spare)
+            Some(r0) => {
+                bound(r0) > 0.9 * (cache.margin + min_depth - self.slack(target, cache.margin))
+            }
         };
         if stale {
             self.refresh(st, rel, cache);
