@@ -349,8 +349,8 @@ fn foundation_force_on_random_fan_closed_meshes_equals_the_brute_force() {
 /// The mesh contacts' model (`assets/models/tka_meshes.toml`: fan-closed condyle meshes on
 /// open insert surfaces, the elastic foundation) flexes 5–110° on the quasi-static solver and
 /// agrees with the same implant on the built-in meshes (the shipped model on the foundation
-/// law): every compartment force within 4 N (measured 2.5 N), the internal rotation within
-/// 0.5° (0.23°) — the two differ only by their facets.
+/// law): every compartment force within 2.5 N (measured 1.55 N), the internal rotation within
+/// 0.3° (0.14°) — the two differ only by their facets.
 #[test]
 fn the_mesh_model_agrees_with_the_built_in_meshes() {
     use genu_core::model::Model;
@@ -372,9 +372,9 @@ fn the_mesh_model_agrees_with_the_built_in_meshes() {
     );
     assert_eq!(meshes.rows.len(), 106);
     for (col, tol) in [
-        ("medial_contact_N", 4.0),
-        ("lateral_contact_N", 4.0),
-        ("internal_rotation_deg", 0.5),
+        ("medial_contact_N", 2.5),
+        ("lateral_contact_N", 2.5),
+        ("internal_rotation_deg", 0.3),
     ] {
         let (a, b) = (meshes.column(col).unwrap(), built_in.column(col).unwrap());
         let worst = a
@@ -393,6 +393,43 @@ fn the_mesh_model_agrees_with_the_built_in_meshes() {
             .map(|x| x.unwrap())
             .fold(f64::MAX, f64::min);
         assert!(least > 5.0, "{col} falls to {least} N");
+    }
+}
+
+/// The mesh contacts' model on condyles of the size a coarse CAD export has
+/// (`ImplantParams::coarse`: 6° profile steps, 12 coronal segments, sharp edges; ≈ 730
+/// triangles a condyle, closed by fans) flexes 5–110° quasi-statically and agrees with the
+/// same implant on the built-in meshes: every compartment force within 5 N (measured 3.3 N),
+/// the internal rotation within 0.5° (0.28°). Before each element's force took the
+/// component's interpolated normal, Newton stalled on these meshes at 19°.
+#[test]
+fn coarse_fan_closed_condyles_flex_and_agree_with_the_built_in_meshes() {
+    use genu_core::model::Model;
+    use genu_core::scenario::passive_flexion::{run, FlexionOptions, Solver};
+    let flex = |m: &Model| run(m, &FlexionOptions::from_model(m, Solver::QuasiStatic)).unwrap();
+    let dir = std::env::temp_dir().join(format!("genu-coarse-foundation-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = genu_core::model::variants::write_coarse_foundation(&dir).unwrap();
+    let coarse = Model::load(&path);
+    let _ = std::fs::remove_dir_all(&dir);
+    let coarse = flex(&coarse.unwrap());
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let shipped = std::fs::read_to_string(models.join("tka_balancing.toml")).unwrap();
+    let text = genu_core::model::variants::on_foundation(&shipped).unwrap();
+    let built_in = flex(&Model::from_str(&text, "tka_balancing.toml", &models).unwrap());
+    assert_eq!(coarse.rows.len(), 106);
+    for (col, tol) in [
+        ("medial_contact_N", 5.0),
+        ("lateral_contact_N", 5.0),
+        ("internal_rotation_deg", 0.5),
+    ] {
+        let (a, b) = (coarse.column(col).unwrap(), built_in.column(col).unwrap());
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x.unwrap() - y.unwrap()).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= tol, "{col}: {worst} apart (at most {tol})");
     }
 }
 

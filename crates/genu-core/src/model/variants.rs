@@ -50,6 +50,25 @@ pub const COARSE_HERTZ_STALL: ([f64; 3], f64) = ([0.0, -6.0, 0.0], 108.0);
 /// ([`COARSE_HERTZ_STALL`]) that point reaches the condyle's last facets and Newton stalls at
 /// 108°. Returns the model file's path.
 pub fn write_coarse_hertz(dir: &Path) -> std::io::Result<PathBuf> {
+    let text = include_str!("../../../../assets/models/tka_meshes.toml").replace(
+        "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10",
+        "law = \"hertz\"\nstiffness_n_per_mm_e = 72800\nexponent = 2.5",
+    );
+    write_coarse(dir, &text, "coarse_hertz.toml")
+}
+
+/// Writes into `dir` the mesh contacts' model (`tka_meshes.toml`, the elastic foundation) on
+/// the coarse fan-closed condyles of [`write_coarse_hertz`] (1 452 triangles, ≈ 730 a
+/// condyle: the size of a coarse CAD export), as `coarse_foundation.toml` with its three
+/// meshes. Returns the model file's path.
+pub fn write_coarse_foundation(dir: &Path) -> std::io::Result<PathBuf> {
+    let text = include_str!("../../../../assets/models/tka_meshes.toml");
+    write_coarse(dir, text, "coarse_foundation.toml")
+}
+
+/// The coarse condyles' and the insert surfaces' meshes into `dir`, and `text` (the mesh
+/// contacts' model) as `name` with its mesh paths pointing at them.
+fn write_coarse(dir: &Path, text: &str, name: &str) -> std::io::Result<PathBuf> {
     let p = ImplantParams::coarse();
     let mut condyles = p.fan_closed_condyle(Side::Medial);
     condyles.append(&p.fan_closed_condyle(Side::Lateral));
@@ -63,14 +82,8 @@ pub fn write_coarse_hertz(dir: &Path) -> std::io::Result<PathBuf> {
     ] {
         std::fs::write(dir.join(name), mesh.to_obj_mm(name))?;
     }
-    let text = include_str!("../../../../assets/models/tka_meshes.toml")
-        .replace("\"../meshes/", "\"")
-        .replace(
-            "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10",
-            "law = \"hertz\"\nstiffness_n_per_mm_e = 72800\nexponent = 2.5",
-        );
-    let path = dir.join("coarse_hertz.toml");
-    std::fs::write(&path, text)?;
+    let path = dir.join(name);
+    std::fs::write(&path, text.replace("\"../meshes/", "\""))?;
     Ok(path)
 }
 
