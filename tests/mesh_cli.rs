@@ -43,9 +43,9 @@ fn committed_implant_meshes_are_closed() {
     }
 }
 
-/// `genu check-mesh` on the shipped component (closed, mm), on the tray written as a binary
-/// STL in metres but read as mm (the unit named), on an open surface, and on one with a face
-/// wound against its neighbours (refused, exit 1).
+/// `genu check-mesh` on the shipped component (closed, mm), on the tray written in metres
+/// (its unit guessed from the extent, and refused read as mm, exit 1, as a model refuses it),
+/// on an open surface, and on one with a face wound against its neighbours (refused, exit 1).
 #[test]
 fn check_mesh_reports_what_a_mesh_can_be_used_for() {
     let dir = std::env::temp_dir().join(format!("genu-check-mesh-{}", std::process::id()));
@@ -83,14 +83,28 @@ fn check_mesh_reports_what_a_mesh_can_be_used_for() {
         .collect();
     let m = dir.join("tray_m.obj");
     std::fs::write(&m, &metres).unwrap();
+    // without --unit the extent decides, and the report says so
     let (code, out, _) = check(&[m.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{out}");
     assert!(
-        out.contains(
-            "as a knee part that reads as metres, not mm; give the body mesh_unit = \"m\""
-        ),
+        out.contains("read in       metres (guessed from its extent; --unit sets it)"),
         "{out}"
     );
+    let (code, out, _) = check(&[component.to_str().unwrap()]);
+    assert!(
+        code == Some(0) && out.contains("read in       mm (guessed from its extent"),
+        "{out}"
+    );
+    // read as mm it is refused, as a model refuses it
+    let (code, out, err) = check(&[m.to_str().unwrap(), "--unit", "mm"]);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(
+        out.contains("as a knee part that reads as metres, not mm; genu refuses it read in mm")
+            && out.contains("give the body mesh_unit = \"m\"")
+            && out.contains("verdict: refused"),
+        "{out}"
+    );
+    assert!(err.contains("genu would refuse this mesh"), "{err}");
     // open: the first face removed
     let mut lines: Vec<&str> = tray.lines().collect();
     let first_face = lines.iter().position(|l| l.starts_with("f ")).unwrap();

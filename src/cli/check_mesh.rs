@@ -5,7 +5,9 @@ use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use genu_core::budget::{read_file, MAX_MESH_BYTES};
 use genu_core::geometry::mesh::{MeshUnit, TriMesh};
-use genu_core::geometry::mesh_report::{unit_name, unit_symbol, MeshReport, Verdict};
+use genu_core::geometry::mesh_report::{
+    unit_for_extent, unit_name, unit_symbol, MeshReport, Verdict,
+};
 use std::path::PathBuf;
 
 /// A mesh file's units.
@@ -21,9 +23,10 @@ pub(super) enum UnitArg {
 pub(super) struct CheckMeshArgs {
     /// The mesh file (OBJ or STL).
     pub(super) file: PathBuf,
-    /// The units the file is read in (a model's `mesh_unit`).
-    #[arg(long, value_enum, default_value = "mm")]
-    pub(super) unit: UnitArg,
+    /// The units the file is read in (a model's `mesh_unit`). Default: the unit its extent
+    /// suggests for a knee part (20–600 mm across), else mm; the report says which.
+    #[arg(long, value_enum)]
+    pub(super) unit: Option<UnitArg>,
     /// The contact grid its facets are compared with (mm; a sampled contact's grid_mm).
     #[arg(long, default_value_t = 1.0)]
     pub(super) spacing_mm: f64,
@@ -37,10 +40,6 @@ pub(super) fn run(a: CheckMeshArgs) -> Result<()> {
             a.spacing_mm
         );
     }
-    let unit = match a.unit {
-        UnitArg::Mm => MeshUnit::Mm,
-        UnitArg::M => MeshUnit::M,
-    };
     let bytes = read_file(&a.file, MAX_MESH_BYTES, "mesh file")?;
     let ext = a
         .file
@@ -49,8 +48,25 @@ pub(super) fn run(a: CheckMeshArgs) -> Result<()> {
         .unwrap_or("")
         .to_ascii_lowercase();
     let mesh = TriMesh::parse_file_units(&bytes, &ext, &a.file)?;
+    let across = mesh.bounding_box().map_or(0.0, |(lo, hi)| (hi - lo).max());
+    let guess = unit_for_extent(across);
+    let (unit, how) = match (a.unit, guess) {
+        (Some(UnitArg::Mm), _) => (MeshUnit::Mm, "given"),
+        (Some(UnitArg::M), _) => (MeshUnit::M, "given"),
+        (None, Some(g)) => (g, "guessed from its extent; --unit sets it"),
+        (None, None) => (
+            MeshUnit::Mm,
+            "a model's default: its extent suggests neither; --unit sets it",
+        ),
+    };
     let r = MeshReport::of(&mesh, unit, a.spacing_mm);
-    print!("{}", text(&a.file.display().to_string(), unit, &r));
+    let mut report = text(&a.file.display().to_string(), unit, &r);
+    let first = report.find('\n').map_or(report.len(), |i| i + 1);
+    report.insert_str(
+        first,
+        &format!("  read in       {} ({how})\n", unit_name(unit)),
+    );
+    print!("{report}");
     if r.verdict == Verdict::Refused {
         bail!(
             "{}: genu would refuse this mesh (see above)",

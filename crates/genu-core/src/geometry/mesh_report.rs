@@ -181,12 +181,15 @@ impl MeshReport {
         }
         if let Some(g) = unit_guess {
             if g != unit {
+                // as a model refuses it at load: every length a thousandfold off
                 notes.push(format!(
-                    "it is {across:.3} units across: as a knee part that reads as {}, not {}; give the body mesh_unit = \"{}\"",
+                    "it is {across:.3} units across: as a knee part that reads as {}, not {}; genu refuses it read in {} (a thousandfold off); give the body mesh_unit = \"{}\"",
                     unit_name(g),
+                    unit_name(unit),
                     unit_name(unit),
                     unit_symbol(g)
                 ));
+                refused = true;
             }
         } else {
             notes.push(format!(
@@ -286,8 +289,8 @@ mod tests {
         );
     }
 
-    /// The unit its extent suggests is stated when it differs from the one it is read in;
-    /// slivers and degenerate triangles are counted.
+    /// A mesh read in another unit than its extent suggests is refused with the unit to give
+    /// (as a model refuses it at load); slivers and degenerate triangles are counted.
     #[test]
     fn units_slivers_and_degenerate_triangles() {
         let metres = box_mesh(Vec3::new(0.04, 0.02, 0.03));
@@ -299,6 +302,11 @@ mod tests {
                 .any(|n| n.contains("reads as metres, not mm")),
             "{:?}",
             r.notes
+        );
+        assert_eq!(r.verdict, Verdict::Refused);
+        assert_eq!(
+            MeshReport::of(&metres, MeshUnit::M, 1.0).verdict,
+            Verdict::Closed
         );
         let m = TriMesh {
             vertices: vec![
