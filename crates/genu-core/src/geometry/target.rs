@@ -127,6 +127,24 @@ impl Target {
         }
     }
 
+    /// As [`Target::smooth_slack`], for a point whose closest point lies within
+    /// [`crate::geometry::query::SLACK_NEAR`] of face `face` ([`MeshSdf::near_slack`]).
+    pub fn near_slack(&self, face: u32, flat: f64) -> f64 {
+        match self {
+            Target::Mesh(m) => m.near_slack(face, flat),
+            Target::Sphere { .. } | Target::HalfSpace { .. } => 0.0,
+        }
+    }
+
+    /// The slack's growth with the distance ([`MeshSdf::slack_slope`]; 0 for the analytic
+    /// shapes).
+    pub fn slack_slope(&self) -> f64 {
+        match self {
+            Target::Mesh(m) => m.slack_slope(),
+            Target::Sphere { .. } | Target::HalfSpace { .. } => 0.0,
+        }
+    }
+
     /// Lower bound of the distance from `p` to the surface (cheap culling).
     pub fn distance_lower_bound(&self, p: &Vec3) -> f64 {
         match self {

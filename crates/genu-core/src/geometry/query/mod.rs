@@ -51,6 +51,10 @@ use crate::math::{Mat3, Vec3};
 use bvh::{box_dist2, build_bvh, per_face, Node, TWO_THREADS};
 use walk::FaceWalk;
 
+/// The radius (m) within which [`MeshSdf::near_slack`] bounds the smooth distance's slack by
+/// the faces near a given one.
+pub const SLACK_NEAR: f64 = 2e-3;
+
 /// Which feature of a triangle is closest to a query point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Feature {
@@ -120,6 +124,9 @@ pub struct MeshSdf {
     /// |smooth − flat distance| ≤ slack.0 + slack.1 |flat| over every face's region (m, 1), see
     /// [`MeshSdf::smooth_slack`].
     slack: (f64, f64),
+    /// Per face: the same bound over the regions of the faces within [`SLACK_NEAR`] of it
+    /// (their bounding boxes; a superset of them), see [`MeshSdf::near_slack`].
+    near_slack: Vec<(f64, f64)>,
 }
 
 /// The largest |Σ_{j<k} b_j b_k e_jk| over a triangle (barycentric b ≥ 0, Σ b = 1; e = [e01,
@@ -392,14 +399,15 @@ impl MeshSdf {
         // |smooth − flat| at p = x + h n_f over face f (x in its plane, barycentric b, the
         // corner normals c_k): ½ |Σ_{j<k} b_j b_k (v_j − v_k)·(c_k − c_j) + h (Σ_k b_k n_f·c_k
         // − 1)| ≤ ½ max_b |…| + ½ |h| max_k (1 − n_f·c_k), and h is the flat distance
-        let slack = per_face(nf, |i| {
+        let face_slack = per_face(nf, |i| {
             let (v, n, cn) = (mesh.tri(i), face_normals[i], &corner_normals[i]);
             let e = [(0, 1), (1, 2), (2, 0)].map(|(j, k)| (v[j] - v[k]).dot(&(cn[k] - cn[j])));
             let tilt = cn.iter().map(|c| 1.0 - n.dot(c)).fold(0.0, f64::max);
             (0.5 * quadratic_max(e), 0.5 * tilt)
-        })
-        .into_iter()
-        .fold((0.0, 0.0), |a: (f64, f64), b| (a.0.max(b.0), a.1.max(b.1)));
+        });
+        let max2 = |a: (f64, f64), b: &(f64, f64)| (a.0.max(b.0), a.1.max(b.1));
+        let slack = face_slack.iter().fold((0.0, 0.0), max2);
+        let near_slack = near_maxima(&mesh, &face_slack);
         let sliver = (0..nf)
             .map(|i| {
                 let [a, b, c] = mesh.tri(i);
@@ -411,6 +419,7 @@ impl MeshSdf {
             .map_or(0.0, |(lo, hi)| 1e-14 * (hi - lo).norm());
         MeshSdf {
             slack,
+            near_slack,
             sliver,
             zero_distance,
             smooth_vertex,
@@ -430,6 +439,52 @@ impl MeshSdf {
     }
 }
 
+/// Per face, the largest of `values` (componentwise) over the faces whose bounding boxes come
+/// within [`SLACK_NEAR`] of its own — a superset: the faces binned by their boxes into a grid
+/// of cells at least `SLACK_NEAR` wide (at most 128 a side), each face taking the maximum over
+/// the cells its box grown by `SLACK_NEAR` overlaps.
+fn near_maxima(mesh: &TriMesh, values: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let Some((lo, hi)) = mesh.bounding_box() else {
+        return Vec::new();
+    };
+    let extent = hi - lo;
+    let cell = SLACK_NEAR.max(extent.max() / 128.0);
+    let dims = extent.map(|e| (e / cell).floor() as usize + 1);
+    let index = |p: &Vec3| {
+        let c = (p - lo).map(|x| (x / cell).floor().max(0.0) as usize);
+        [0, 1, 2].map(|k| c[k].min(dims[k] - 1))
+    };
+    let boxes: Vec<(Vec3, Vec3)> = (0..mesh.faces.len())
+        .map(|i| {
+            let [a, b, c] = mesh.tri(i);
+            (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
+        })
+        .collect();
+    let max2 = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
+    let mut cells = vec![(0.0, 0.0); dims[0] * dims[1] * dims[2]];
+    let flat = |i: usize, j: usize, k: usize| (i * dims[1] + j) * dims[2] + k;
+    let cells_of = |lo: &Vec3, hi: &Vec3| {
+        let (a, b) = (index(lo), index(hi));
+        (a[0]..=b[0]).flat_map(move |i| {
+            (a[1]..=b[1]).flat_map(move |j| (a[2]..=b[2]).map(move |k| (i, j, k)))
+        })
+    };
+    for ((blo, bhi), v) in boxes.iter().zip(values) {
+        for (i, j, k) in cells_of(blo, bhi) {
+            let c = &mut cells[flat(i, j, k)];
+            *c = max2(*c, *v);
+        }
+    }
+    let r = Vec3::repeat(SLACK_NEAR);
+    boxes
+        .iter()
+        .zip(values)
+        .map(|((blo, bhi), v)| {
+            cells_of(&(blo - r), &(bhi + r)).fold(*v, |m, (i, j, k)| max2(m, cells[flat(i, j, k)]))
+        })
+        .collect()
+}
+
 impl MeshSdf {
     /// A bound (m) of how far the smooth signed distance (`smooth = true`) can differ from the
     /// flat one at a point whose flat distance is `flat` — about the facets' sagitta (s²/8R for
@@ -440,6 +495,21 @@ impl MeshSdf {
     /// a crease's, an open rim's — the correction fades to the exact distance).
     pub fn smooth_slack(&self, flat: f64) -> f64 {
         self.slack.0 + self.slack.1 * flat.abs()
+    }
+
+    /// As [`MeshSdf::smooth_slack`], for a point whose closest point lies within
+    /// [`SLACK_NEAR`] of face `face` (its bounding box): the bound over the faces there only.
+    /// A few coarse facets elsewhere (a CAD surface's long arcs) no longer widen it for the
+    /// whole mesh. `face` must be a face index of the mesh.
+    pub fn near_slack(&self, face: u32, flat: f64) -> f64 {
+        let (a, b) = self.near_slack[face as usize];
+        a + b * flat.abs()
+    }
+
+    /// The slope of the slack with the distance, over the mesh (the `slack.1` of
+    /// [`MeshSdf::smooth_slack`]): a bound carried over a motion e grows by e times it.
+    pub fn slack_slope(&self) -> f64 {
+        self.slack.1
     }
 
     /// The mesh.

@@ -291,6 +291,16 @@ fn smooth_distance_stays_within_its_slack() {
                             "{name}, face {i}, h {h}: {:.3e} > slack {slack:.3e}",
                             (q.sd - q.flat).abs()
                         );
+                        // and the faces' own bound near the face the point started from,
+                        // where its closest point lies within SLACK_NEAR of that face
+                        if (q.closest - x).norm() <= SLACK_NEAR {
+                            let near = sdf.near_slack(i as u32, q.flat);
+                            assert!(
+                                (q.sd - q.flat).abs() <= near && near <= slack,
+                                "{name}, face {i}, h {h}: {:.3e} against near slack {near:.3e}",
+                                (q.sd - q.flat).abs()
+                            );
+                        }
                     }
                 }
             }
@@ -529,4 +539,30 @@ fn the_interpolated_normal_is_continuous_and_has_its_derivative() {
         worst_turn < 3e-4 && worst_turn < gradient_turn / 100.0,
         "the interpolated normal turned by {worst_turn}, the gradient by {gradient_turn}"
     );
+}
+
+/// A fine sphere beside a coarse one in one mesh: the whole mesh's slack is the coarse
+/// facets', the fine sphere's faces' near slack their own (what a CAD surface with a few long
+/// facets gets: its other faces keep their own bound).
+#[test]
+fn the_near_slack_is_the_faces_own_away_from_coarse_facets() {
+    let fine = ellipsoid_mesh(Vec3::repeat(0.022), 90, 180);
+    let mut both = fine.clone();
+    let mut coarse = ellipsoid_mesh(Vec3::repeat(0.022), 12, 24);
+    for v in &mut coarse.vertices {
+        *v += Vec3::new(0.06, 0.0, 0.0);
+    }
+    both.append(&coarse);
+    let (alone, sdf) = (MeshSdf::new(fine.clone(), 30.0), MeshSdf::new(both, 30.0));
+    let whole = sdf.smooth_slack(0.0);
+    assert!(whole > 20.0 * alone.smooth_slack(0.0), "{whole}");
+    for f in 0..fine.faces.len() as u32 {
+        assert_eq!(sdf.near_slack(f, 0.0), alone.near_slack(f, 0.0));
+        assert!(alone.near_slack(f, 0.0) <= alone.smooth_slack(0.0));
+    }
+    // the coarse sphere's faces: up to the whole mesh's
+    let coarse_most = (fine.faces.len()..sdf.mesh().faces.len())
+        .map(|f| sdf.near_slack(f as u32, 0.0))
+        .fold(0.0, f64::max);
+    assert_eq!(coarse_most, whole);
 }

@@ -189,11 +189,19 @@ impl SampleSearch {
         // the list's nearest sample is the nearest of all when no other can be nearer
         let nearest = next.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
         cache.nearest = if nearest <= margin { nearest } else { f64::NAN };
-        let slack = |flat: f64| self.slack(target, flat);
-        cache.ub = next.iter().map(|c| -c.2 + slack(c.2)).collect();
+        cache.near = next
+            .iter()
+            .map(|c| super::NearSlack::measured(self, target, c.1, c.2))
+            .collect();
+        cache.ub = next
+            .iter()
+            .zip(&cache.near)
+            .map(|(c, nr)| -c.2 + nr.slack)
+            .collect();
         cache.lb_max = next
             .iter()
-            .map(|c| -c.2 - slack(c.2))
+            .zip(&cache.near)
+            .map(|(c, nr)| -c.2 - nr.slack)
             .fold(f64::NEG_INFINITY, f64::max);
         cache.candidates = next;
         cache.reference = Some(*rel);

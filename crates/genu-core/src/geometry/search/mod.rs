@@ -17,6 +17,7 @@
 //! distance's (1-Lipschitz; the smooth one can step by up to the slack where the closest face
 //! changes).
 
+use crate::geometry::query::SLACK_NEAR;
 use crate::geometry::target::Target;
 use crate::math::{Mat3, Vec3};
 use crate::mech::Pose;
@@ -96,6 +97,8 @@ pub struct SearchCache {
     nearest: f64,
     /// Per candidate: an upper bound of its penetration depth at `last_eval` (m).
     ub: Vec<f64>,
+    /// Per candidate: the slack in its bound and how far it may still move with it.
+    near: Vec<NearSlack>,
     /// The relative pose of the last evaluation.
     last_eval: Option<Pose>,
     /// A lower bound of the deepest penetration at `last_eval` (m).
@@ -122,6 +125,39 @@ impl SearchCache {
     /// empty otherwise.
     pub fn gradients(&self) -> &[Vec3] {
         &self.gradients
+    }
+}
+
+/// The slack a candidate's depth bound carries: its faces' ([`Target::near_slack`]) while
+/// the sample stays near the face it was measured on, else the whole target's.
+#[derive(Debug, Clone, Copy, Default)]
+struct NearSlack {
+    /// The slack in the bound (m).
+    slack: f64,
+    /// The flat distance it was measured at, unsigned (m).
+    flat: f64,
+    /// How much farther the sample may move before the bound takes the whole target's slack
+    /// (m; infinite once it has).
+    travel: f64,
+}
+
+impl NearSlack {
+    /// A sample measured at flat distance `flat` on face `face`.
+    fn measured(search: &SampleSearch, target: &Target, face: u32, flat: f64) -> NearSlack {
+        NearSlack {
+            slack: search.near_slack(target, face, flat),
+            flat: flat.abs(),
+            travel: search.near_travel(target, flat),
+        }
+    }
+
+    /// A bound with the whole target's slack `slack` (at distance `flat`).
+    fn whole(slack: f64, flat: f64) -> NearSlack {
+        NearSlack {
+            slack,
+            flat: flat.abs(),
+            travel: f64::INFINITY,
+        }
     }
 }
 
@@ -253,6 +289,25 @@ impl SampleSearch {
         } else {
             0.0
         }
+    }
+
+    /// As [`SampleSearch::slack`], for a sample measured on face `face`, carried to later
+    /// poses while its closest point stays within [`SLACK_NEAR`] of that face: the slack of
+    /// the faces there ([`Target::near_slack`]).
+    fn near_slack(&self, target: &Target, face: u32, flat: f64) -> f64 {
+        if self.smooth {
+            target.near_slack(face, flat)
+        } else {
+            0.0
+        }
+    }
+
+    /// How far a sample measured at flat distance `flat` may move before its bound takes the
+    /// whole target's slack instead of its faces' ([`SampleSearch::near_slack`]): then its
+    /// closest point is still within [`SLACK_NEAR`] of the face it was measured on, or so far
+    /// outside that no slack makes it deep (m; 0 when the near slack is never used).
+    fn near_travel(&self, target: &Target, flat: f64) -> f64 {
+        (0.5 * SLACK_NEAR - self.slack(target, SLACK_NEAR) - flat.abs()).max(0.0)
     }
 
     /// The distance a list reaches whose nearest sample is `nearest` away (m).
@@ -473,11 +528,18 @@ impl SampleSearch {
         // since the last evaluation every sample moved at most `e`; the flat distance is
         // 1-Lipschitz, so each depth bound (the flat depth plus the slack) grows by `e` and the
         // deepest lower bound (the flat depth less the slack) shrinks by at most `e`
+        // (the slack grows with the distance: by its slope times the motion)
         let e = cache.last_eval.as_ref().map(bound).unwrap_or(0.0);
-        cache.lb_max -= e;
+        let grow = if self.smooth {
+            e * (1.0 + target.slack_slope())
+        } else {
+            e
+        };
+        cache.lb_max -= grow;
         let SearchCache {
             candidates,
             ub,
+            near,
             lb_max,
             gradients,
             ..
@@ -487,8 +549,18 @@ impl SampleSearch {
         let mut deepest = f64::NEG_INFINITY;
         let slack = |flat: f64| self.slack(target, flat);
         let turned = *rb != Mat3::identity();
-        for ((i, hint, _), u) in candidates.iter_mut().zip(ub.iter_mut()) {
-            *u += e;
+        for (((i, hint, _), u), nr) in candidates.iter_mut().zip(ub.iter_mut()).zip(near) {
+            *u += grow;
+            // beyond its faces' neighbourhood a bound takes the whole target's slack
+            nr.travel -= e;
+            if nr.travel < 0.0 {
+                let whole = slack(nr.flat);
+                if whole > nr.slack {
+                    *u += whole - nr.slack;
+                    nr.slack = whole;
+                }
+                nr.travel = f64::INFINITY;
+            }
             if *u <= min_depth || *u < floor {
                 continue;
             }
@@ -499,9 +571,11 @@ impl SampleSearch {
                 Some(q) => {
                     *hint = q.face;
                     // carried to later poses by the flat distance, which is 1-Lipschitz (the
-                    // smooth one may step by up to the slack where the closest face changes)
-                    *u = -q.flat + slack(q.flat);
-                    deepest = deepest.max(-q.flat - slack(q.flat));
+                    // smooth one may step by up to the slack where the closest face changes:
+                    // the slack of the faces near this one while it stays near them)
+                    *nr = NearSlack::measured(self, target, q.face, q.flat);
+                    *u = -q.flat + nr.slack;
+                    deepest = deepest.max(-q.flat - nr.slack);
                     if -q.sd > min_depth {
                         let (n, h) = if self.interpolated {
                             gradients.push(if turned { rb * q.normal } else { q.normal });
@@ -528,7 +602,10 @@ impl SampleSearch {
                 }
                 // farther than `radius` from the surface, outside: depth below −radius + slack
                 // (twice the slack, to spare)
-                None => *u = -radius + 2.0 * slack(radius),
+                None => {
+                    *u = -radius + 2.0 * slack(radius);
+                    *nr = NearSlack::whole(2.0 * slack(radius), radius);
+                }
             }
         }
         *lb_max = lb_max.max(deepest);
