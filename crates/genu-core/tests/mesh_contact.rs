@@ -97,6 +97,46 @@ fn brute_force(target: &TriMesh, centres: &[Vec3], areas: &[f64], modulus: f64) 
     total
 }
 
+/// Uniform numbers in [0, 1) from a 64-bit linear congruential generator seeded with `seed`
+/// (Knuth's MMIX constants; the top 53 bits).
+fn lcg(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A fan-closed condyle of random coarseness — 4–12° profile steps, 6–16 coronal segments,
+/// sharp edges, the posterior arc to 100–130° — medial for even `case`s, with up to 1 µm of
+/// vertex noise: (its implant, side, mesh, the noise's amplitude in m).
+fn random_fan_closed_condyle(
+    rand: &mut impl FnMut() -> f64,
+    case: usize,
+) -> (ImplantParams, Side, TriMesh, f64) {
+    let p = ImplantParams {
+        profile_step_deg: 4.0 + 8.0 * rand(),
+        coronal_segments: 6 + (10.0 * rand()) as usize,
+        edge_radius: 0.0,
+        edge_segments: 0,
+        posterior_angle: 100.0 + 30.0 * rand(),
+        ..ImplantParams::default()
+    };
+    let side = if case.is_multiple_of(2) {
+        Side::Medial
+    } else {
+        Side::Lateral
+    };
+    let mut condyle = fan_closed_condyle(&p, side);
+    let amplitude = 1e-6 * rand();
+    for v in &mut condyle.vertices {
+        *v += Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5) * 2.0 * amplitude;
+    }
+    (p, side, condyle, amplitude)
+}
+
 /// The insert's elements (faces facing up), in its frame.
 fn elements(insert: &TriMesh) -> (Vec<Vec3>, Vec<f64>) {
     let (mut centres, mut areas) = (Vec::new(), Vec::new());
@@ -260,13 +300,8 @@ fn nanometre_noise_moves_the_force_only_as_the_geometry_does() {
     let condyle = fan_closed_condyle(&p, side);
     let (centres, areas) = elements(&open_insert(&p, side));
     let sdf = MeshSdf::new(condyle.clone(), 30.0);
-    let mut seed = 7u64;
-    let mut noise = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * 2e-9
-    };
+    let mut rand = lcg(7);
+    let mut noise = || (rand() * 2.0 - 1.0) * 2e-9;
     for (k, theta) in [10.0, 35.0, 60.0, 75.0].into_iter().enumerate() {
         let pose = insert_pose(&p, &sdf, &centres, theta, 0.05 + 0.05 * k as f64, 0.3);
         let placed: Vec<Vec3> = centres.iter().map(|c| pose.apply(c)).collect();
@@ -299,32 +334,9 @@ fn nanometre_noise_moves_the_force_only_as_the_geometry_does() {
 #[test]
 fn foundation_force_on_random_fan_closed_meshes_equals_the_brute_force() {
     let modulus = foundation_modulus(648e6, 0.46, 0.010);
-    let mut seed = 99u64;
-    let mut rand = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rand = lcg(99);
     for case in 0..10 {
-        let p = ImplantParams {
-            profile_step_deg: 4.0 + 8.0 * rand(),
-            coronal_segments: 6 + (10.0 * rand()) as usize,
-            edge_radius: 0.0,
-            edge_segments: 0,
-            posterior_angle: 100.0 + 30.0 * rand(),
-            ..ImplantParams::default()
-        };
-        let side = if case % 2 == 0 {
-            Side::Medial
-        } else {
-            Side::Lateral
-        };
-        let mut condyle = fan_closed_condyle(&p, side);
-        let amplitude = 1e-6 * rand();
-        for v in &mut condyle.vertices {
-            *v += Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5) * 2.0 * amplitude;
-        }
+        let (p, side, condyle, amplitude) = random_fan_closed_condyle(&mut rand, case);
         let (centres, areas) = elements(&open_insert(&p, side));
         let sdf = MeshSdf::new(condyle.clone(), 30.0);
         for _ in 0..4 {
@@ -723,32 +735,9 @@ fn sampled_force_on_a_fan_closed_condyle_equals_the_brute_force() {
 /// 1 mN.
 #[test]
 fn sampled_force_on_random_fan_closed_meshes_equals_the_brute_force() {
-    let mut seed = 2027u64;
-    let mut rand = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rand = lcg(2027);
     for case in 0..8 {
-        let p = ImplantParams {
-            profile_step_deg: 4.0 + 8.0 * rand(),
-            coronal_segments: 6 + (10.0 * rand()) as usize,
-            edge_radius: 0.0,
-            edge_segments: 0,
-            posterior_angle: 100.0 + 30.0 * rand(),
-            ..ImplantParams::default()
-        };
-        let side = if case % 2 == 0 {
-            Side::Medial
-        } else {
-            Side::Lateral
-        };
-        let mut condyle = fan_closed_condyle(&p, side);
-        let amplitude = 1e-6 * rand();
-        for v in &mut condyle.vertices {
-            *v += Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5) * 2.0 * amplitude;
-        }
+        let (p, side, condyle, amplitude) = random_fan_closed_condyle(&mut rand, case);
         let grid = insert_grid(&open_insert(&p, side));
         let sdf = MeshSdf::new(condyle.clone(), 30.0);
         for _ in 0..3 {
