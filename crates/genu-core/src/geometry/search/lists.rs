@@ -6,6 +6,9 @@ use super::{
     carried, moves_since, SampleSearch, SampleTarget, SearchCache, FULL_FAR, HOVER,
     MAX_CLUSTER_REFS,
 };
+use crate::geometry::query::SdQuery;
+use crate::geometry::target::Target;
+use crate::math::Vec3;
 use crate::mech::Pose;
 
 impl SampleSearch {
@@ -252,27 +255,9 @@ impl SampleSearch {
         if lb > radius + FULL_FAR {
             return from_centre(lb, sample_lb);
         }
-        let hint = if hints[k] != u32::MAX {
-            hints[k]
-        } else {
-            *recent
-        };
-        // a centre with no surface near still leaves the face its walk ended on: the next
-        // search of this cluster walks from there, not from another cluster's answer
-        let (qc, end) = target.query_near_ending(
-            &c,
-            radius + FULL_FAR,
-            (hint != u32::MAX).then_some(hint),
-            false,
-        );
-        if let Some(f) = end {
-            hints[k] = f;
-        }
-        let Some(qc) = qc else {
+        let Some(qc) = measure_centre(target, &c, radius + FULL_FAR, &mut hints[k], recent) else {
             return from_centre(radius + FULL_FAR, sample_lb);
         };
-        hints[k] = qc.face;
-        *recent = qc.face;
         if qc.sd > radius + self.skin {
             return from_centre(qc.sd, sample_lb);
         }
@@ -403,4 +388,27 @@ impl SampleSearch {
         }
         true
     }
+}
+
+/// Measures a cluster's centre `c` (the target's frame) out to `reach` (flat distance),
+/// walking from `hint` — the face the cluster's last measurement ended on — or else from
+/// `recent`, the last cluster's answer. A centre with no surface near still leaves the face its
+/// walk ended on as the cluster's hint (its next search walks from there, not from another
+/// cluster's answer); an answer's face becomes both hints.
+pub(super) fn measure_centre(
+    target: &Target,
+    c: &Vec3,
+    reach: f64,
+    hint: &mut u32,
+    recent: &mut u32,
+) -> Option<SdQuery> {
+    let from = if *hint != u32::MAX { *hint } else { *recent };
+    let (qc, end) = target.query_near_ending(c, reach, (from != u32::MAX).then_some(from), false);
+    if let Some(f) = end {
+        *hint = f;
+    }
+    let qc = qc?;
+    *hint = qc.face;
+    *recent = qc.face;
+    Some(qc)
 }

@@ -412,20 +412,13 @@ impl SampleSearch {
             if outside > radius + centre_reach {
                 continue;
             }
-            let hint = if cache.cluster_hints[k] != u32::MAX {
-                cache.cluster_hints[k]
-            } else {
-                recent
-            };
-            let (qc, end) = target.query_near_ending(
+            let qc = lists::measure_centre(
+                target,
                 &c,
                 radius + centre_reach,
-                (hint != u32::MAX).then_some(hint),
-                false,
+                &mut cache.cluster_hints[k],
+                &mut recent,
             );
-            if let Some(f) = end {
-                cache.cluster_hints[k] = f;
-            }
             // no answer: the centre is farther than the reach from the surface, outside (every
             // member is farther than the reach) or, where the bounding box cannot rule it out,
             // perhaps inside, deeper than the members' radius: measured to the full reach
@@ -433,11 +426,13 @@ impl SampleSearch {
                 Some(qc) => qc,
                 None if outside > 0.0 || centre_reach >= FAR => continue,
                 None => match target.query(&c, radius + FAR, None, false) {
-                    Some(qc) => qc,
+                    Some(qc) => {
+                        recent = qc.face;
+                        qc
+                    }
                     None => continue,
                 },
             };
-            recent = qc.face;
             order.push((qc.sd - radius, qc.sd, k));
         }
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
