@@ -17,8 +17,9 @@ pub fn with_geometry(text: &str, geometry: &str) -> Option<String> {
 
 /// The text with its Hertz contacts on the elastic-foundation law (E 648 MPa, ν 0.46,
 /// h 10 mm: thesis Table 9; the sampled body's upward faces as elements against the target's
-/// mesh): their `geometry`, `stiffness_n_per_mm_e` and `exponent` lines dropped. `None` if
-/// no contact has the Hertz law.
+/// mesh): their `geometry`, `stiffness_n_per_mm_e` and `exponent` lines dropped, and their
+/// damping per element 47 N·s/mm (the thesis's 375 N·s/mm for 4 mm² elements, scaled to the
+/// built-in insert's 0.5 mm² faces). `None` if no contact has the Hertz law.
 pub fn on_foundation(text: &str) -> Option<String> {
     let hertz = "law = \"hertz\"";
     text.contains(hertz).then(|| {
@@ -32,7 +33,10 @@ pub fn on_foundation(text: &str) -> Option<String> {
                 && !l.starts_with("stiffness_n_per_mm_e =")
                 && !l.starts_with("exponent =")
         })
-        .map(|l| format!("{l}\n"))
+        .map(|l| match l.starts_with("max_damping_ns_per_mm =") {
+            true => "max_damping_ns_per_mm = 47.0\n".to_string(),
+            false => format!("{l}\n"),
+        })
         .collect()
     })
 }
