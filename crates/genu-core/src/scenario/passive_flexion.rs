@@ -402,6 +402,10 @@ fn flex_into(
     Ok(())
 }
 
+/// The first solve of a flexion, from the assembly, may take this many times the solver's
+/// `max_iterations`.
+const FIRST_SOLVE_ITERATIONS: usize = 4;
+
 /// Solves the equilibrium at driver angle `a` (deg, time `t`), warm-started from `history`;
 /// when Newton fails, the step from the last converged angle is halved (up to 5 times), the
 /// intermediate solutions serving only as warm starts. Appends the solution to `history`.
@@ -492,7 +496,17 @@ fn solve_angle(
             states: &h.2,
             dt: t - h.1,
         });
-        solver.solve(sys, &mut states, prev, scenario, at)
+        if history.is_empty() {
+            // from the assembly the first pose can be millimetres away (a thin insert under
+            // a tilted tray: 60–70 capped, line-searched steps): more Newton iterations
+            let each = solver.options.max_iterations;
+            solver.options.max_iterations = each * FIRST_SOLVE_ITERATIONS;
+            let r = solver.solve(sys, &mut states, prev, scenario, at);
+            solver.options.max_iterations = each;
+            r
+        } else {
+            solver.solve(sys, &mut states, prev, scenario, at)
+        }
     };
     match result {
         Ok(report) => {
