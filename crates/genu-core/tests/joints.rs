@@ -11,7 +11,9 @@ use common::{compound_pendulum_period, free, ground, Crossings};
 use genu_core::force::gravity::Gravity;
 use genu_core::force::Attachment;
 use genu_core::math::{exp_so3, log_so3, Vec3};
-use genu_core::mech::joint::{perpendiculars, Constraint, Planar, Prismatic, Revolute, Spherical};
+use genu_core::mech::joint::{
+    perpendiculars, Constraint, Planar, PointOnLine, Prismatic, Revolute, Spherical,
+};
 use genu_core::mech::BodyId;
 use genu_core::mech::{BodyState, Pose, System};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
@@ -59,6 +61,12 @@ fn joints(parent: usize, child: usize, origin: Vec3, axis: Vec3) -> Vec<Box<dyn 
             normal_parent: axis,
             perp_child: [p1, p2],
         }),
+        Box::new(PointOnLine {
+            name: "line".into(),
+            on_parent,
+            on_child,
+            perp_parent: [p1, p2],
+        }),
     ]
 }
 
@@ -88,7 +96,7 @@ fn every_joints_jacobian_matches_central_differences() {
             }),
         ];
         let m = sys.constraint_count();
-        assert_eq!(m, 3 + 5 + 5 + 3);
+        assert_eq!(m, 3 + 5 + 5 + 3 + 2);
         let (mut g, mut jac) = (DVector::zeros(m), DMatrix::zeros(m, sys.ndof));
         sys.constraints_eval(&states, &mut g, &mut jac);
         assert!(g.amax() > 1e-3, "the residuals are away from zero: {g}");
@@ -180,6 +188,52 @@ fn a_slider_on_a_frictionless_incline_accelerates_at_g_sin_alpha() {
             log_so3(&s[1].world_from_body.r).norm()
         );
         assert!(*drift < 1e-12, "at {t} s: constraint violation {drift:.2e}");
+    }
+}
+
+/// A body whose centre of mass is held on a line (along x) by a point-on-line joint: gravity
+/// with a component along the line slides it at that component, never off the line, and it
+/// keeps spinning as it was set spinning (gravity has no moment about its centre of mass).
+#[test]
+fn a_point_on_a_line_slides_along_it_and_turns_freely() {
+    let g = 9.81;
+    let mut c = joints(0, 1, Vec3::zeros(), Vec3::x());
+    let line = c.remove(4);
+    assert_eq!(line.count(), 2);
+    let gx = 0.3 * g;
+    let sys = System::new(
+        vec![ground(), free("foot", 1.2, 4e-3)],
+        vec![Box::new(Gravity {
+            g: Vec3::new(gx, -g, 0.2 * g),
+        })],
+        vec![line],
+    );
+    let (vx, w) = (0.1, Vec3::new(1.0, -2.0, 0.5));
+    let start = BodyState {
+        world_from_body: Pose::identity(),
+        v: Vec3::new(vx, 0.0, 0.0),
+        w,
+    };
+    let run = integrate(
+        &sys,
+        vec![BodyState::at_rest(Pose::identity()), start],
+        0.5,
+        0.05,
+    );
+    for (t, s, drift) in &run {
+        let b = &s[1];
+        let exact = Vec3::new(vx * t + 0.5 * gx * t * t, 0.0, 0.0);
+        assert!(
+            (b.world_from_body.p - exact).norm() < 1e-6,
+            "at {t} s: at {:?}, exact {exact:?}",
+            b.world_from_body.p
+        );
+        assert!(
+            (b.w - w).norm() < 1e-6,
+            "at {t} s: angular velocity {:?}",
+            b.w
+        );
+        assert!(*drift < 1e-8, "at {t} s: off the line by {drift:e}");
     }
 }
 

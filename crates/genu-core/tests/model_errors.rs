@@ -444,6 +444,7 @@ fn each_joint_type_builds_its_equations() {
         ("revolute", "axis = [0.0, 0.0, 1.0]\n", 5),
         ("prismatic", "axis = [0.0, 1.0, 0.0]\n", 5),
         ("planar", "axis = [0.0, 0.0, 1.0]\n", 3),
+        ("point_on_line", "axis = [0.0, 0.0, 1.0]\n", 2),
     ] {
         let text = with_joint(&format!(
             "type = \"{kind}\"\norigin_mm = [0.0, -10.0, 0.0]\n{extra}"
@@ -465,7 +466,7 @@ fn joint_mistakes_are_reported_with_line_and_field() {
     assert!(
         e.contains("joint[0].type")
             && e.contains(
-                "expected 'fixed', 'revolute', 'spherical', 'prismatic' or 'planar', found 'hinge'"
+                "expected 'fixed', 'revolute', 'spherical', 'prismatic', 'planar' or 'point_on_line', found 'hinge'"
             ),
         "{e}"
     );

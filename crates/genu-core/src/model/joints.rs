@@ -1,5 +1,5 @@
 //! The `[[joint]]` entries: fixed joints weld bodies together ([`welds`]); the others
-//! become the system's constraints (spherical, revolute, prismatic, planar) or, with a
+//! become the system's constraints (spherical, revolute, prismatic, planar, point on line) or, with a
 //! `drive`, a revolute whose child's motion is prescribed ([`joints`]).
 
 use super::build::{Assembly, Builder};
@@ -10,7 +10,9 @@ use crate::error::Result;
 use crate::force::Attachment;
 use crate::math::Vec3;
 use crate::mech::body::PrescribedFn;
-use crate::mech::joint::{perpendiculars, Constraint, Planar, Prismatic, Revolute, Spherical};
+use crate::mech::joint::{
+    perpendiculars, Constraint, Planar, PointOnLine, Prismatic, Revolute, Spherical,
+};
 use crate::mech::{BodyId, Motion};
 use crate::units;
 use std::collections::HashMap;
@@ -40,8 +42,8 @@ pub(super) fn welds(b: &Builder, bodies: usize) -> Result<Vec<Option<usize>>> {
             }
             parent_of[c] = Some(p);
         }
-        "revolute" | "spherical" | "prismatic" | "planar" => {}
-        other => return Err(ctx.err(j.kind.span(), &f("type"), format!("expected 'fixed', 'revolute', 'spherical', 'prismatic' or 'planar', found '{other}'"))),
+        "revolute" | "spherical" | "prismatic" | "planar" | "point_on_line" => {}
+        other => return Err(ctx.err(j.kind.span(), &f("type"), format!("expected 'fixed', 'revolute', 'spherical', 'prismatic', 'planar' or 'point_on_line', found '{other}'"))),
     }
     }
     Ok(parent_of)
@@ -126,10 +128,10 @@ fn joint(
         }));
         return Ok(());
     }
-    let what = if kind == "planar" {
-        "the plane's normal"
-    } else {
-        "an axis"
+    let what = match kind {
+        "planar" => "the plane's normal",
+        "point_on_line" => "the line's direction",
+        _ => "an axis",
     };
     let axis_v = j.axis.as_ref().ok_or_else(|| {
         ctx.err(
@@ -180,6 +182,12 @@ fn joint(
                 on_child,
                 normal_parent: rp * axis,
                 perp_child: [rc * perp, rc * perp2],
+            }),
+            "point_on_line" => Box::new(PointOnLine {
+                name,
+                on_parent,
+                on_child,
+                perp_parent: [rp * perp, rp * perp2],
             }),
             _ => Box::new(Prismatic {
                 name,

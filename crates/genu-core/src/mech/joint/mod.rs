@@ -9,6 +9,7 @@
 //! | [`Revolute`] | 5 | rotate about the axis |
 //! | [`Prismatic`] | 5 | slide along the axis |
 //! | [`Planar`] | 3 | move in the plane and rotate about its normal |
+//! | [`PointOnLine`] | 2 | move its point along the line and rotate freely |
 //!
 //! The equations are built from three kinds of row, shared here: a point of the child on a
 //! point of the parent ([`add_point_rows`]), child-fixed directions perpendicular to a
@@ -19,11 +20,13 @@
 //! applied on the left: see [`crate::mech`]).
 
 mod planar;
+mod point_on_line;
 mod prismatic;
 mod revolute;
 mod spherical;
 
 pub use planar::Planar;
+pub use point_on_line::PointOnLine;
 pub use prismatic::Prismatic;
 pub use revolute::Revolute;
 pub use spherical::Spherical;
