@@ -10,7 +10,7 @@ use genu_core::force::ligament::Ligament;
 use genu_core::force::{Attachment, EvalContext, ForceElement};
 use genu_core::math::{Mat3, Vec3};
 use genu_core::mech::BodyId;
-use genu_core::mech::{Body, BodyState, Loads, Motion, Pose, Scratch, Workspace};
+use genu_core::mech::{Body, BodyState, EvalOptions, Loads, Motion, Pose, Scratch, Workspace};
 use genu_core::model::{Model, Variation};
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
@@ -37,12 +37,7 @@ fn benches(c: &mut Criterion) {
         .collect();
     let mut loads = Loads::new(sys.ndof, true);
     let mut out = vec![0.0; 16];
-    let ctx = EvalContext {
-        bodies: &sys.bodies,
-        states: &states,
-        damping: true,
-        stiction: true,
-    };
+    let ctx = EvalContext::new(&sys.bodies, &states, EvalOptions::DYNAMIC);
     // the run's warm starts, kept from one evaluation to the next as a solver keeps them
     let mut workspace = Workspace::new(sys);
     c.bench_function("tka_contact_force_and_jacobian", |b| {
@@ -100,12 +95,7 @@ fn benches(c: &mut Criterion) {
             },
         ],
     };
-    let lctx = EvalContext {
-        bodies: &bodies,
-        states: &lstates,
-        damping: true,
-        stiction: true,
-    };
+    let lctx = EvalContext::new(&bodies, &lstates, EvalOptions::DYNAMIC);
     let mut lloads = Loads::new(12, true);
     c.bench_function("ligament_force_and_jacobian", |b| {
         b.iter(|| {

@@ -57,7 +57,7 @@ fn hanging_block_ligament_force_equals_weight() {
     let (sys, mut states) = hanging(2.0, 2000.0);
     let mut solver = StaticSolver::new(&sys, StaticOptions::default());
     let report = solver
-        .solve(&sys, &mut states, None, "hanging", "load 1")
+        .solve(&sys, &mut states, None, 0.0, ("hanging", "load 1"))
         .unwrap();
     let weight = 2.0 * 9.81;
     let (f_left, f_right) = (solver.outputs[0], solver.outputs[3]);
@@ -91,7 +91,7 @@ fn impossible_equilibrium_fails_with_a_clear_error() {
         },
     );
     let err = solver
-        .solve(&sys, &mut states, None, "hanging", "driver 42.0°")
+        .solve(&sys, &mut states, None, 0.0, ("hanging", "driver 42.0°"))
         .unwrap_err()
         .to_string();
     assert!(
@@ -108,7 +108,7 @@ fn non_finite_forces_are_caught_and_named() {
     sys.forces[0].set_zero_load_length(0.0);
     let mut solver = StaticSolver::new(&sys, StaticOptions::default());
     let err = solver
-        .solve(&sys, &mut states, None, "hanging", "driver 5.0°")
+        .solve(&sys, &mut states, None, 0.0, ("hanging", "driver 5.0°"))
         .unwrap_err()
         .to_string();
     assert_eq!(

@@ -233,6 +233,7 @@ mod tests {
             states: &states,
             damping: true,
             stiction: true,
+            t: 0.0,
         };
         let mut loads = Loads::new(12, false);
         let mut out = [0.0; 4];

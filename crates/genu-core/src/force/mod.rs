@@ -53,6 +53,8 @@ pub struct EvalContext<'a> {
     pub damping: bool,
     /// Whether friction has its stiction peak (μ_s); off, μ rises to μ_d and stays there.
     pub stiction: bool,
+    /// The time of the state (s; see [`EvalOptions::t`]).
+    pub t: f64,
 }
 
 impl<'a> EvalContext<'a> {
@@ -63,6 +65,7 @@ impl<'a> EvalContext<'a> {
             states,
             damping: options.damping,
             stiction: options.stiction,
+            t: options.t,
         }
     }
 

@@ -10,14 +10,17 @@ use crate::force::{EvalContext, ForceElement};
 use crate::math::{log_so3, Vec3};
 use nalgebra::{DMatrix, DVector};
 
-/// Which dynamic effects an evaluation includes. Friction itself always acts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which dynamic effects an evaluation includes, and its time. Friction itself always acts.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EvalOptions {
     /// Whether viscous damping (ligament, contact, bushing) acts; it vanishes in the
     /// quasi-static limit.
     pub damping: bool,
     /// Whether friction has its stiction peak (μ_s); without it μ rises to μ_d and stays.
     pub stiction: bool,
+    /// The time of the evaluated state (s): what a time-dependent element (a controller's
+    /// setpoint) reads. 0 for an evaluation outside a run's time.
+    pub t: f64,
 }
 
 impl EvalOptions {
@@ -25,12 +28,19 @@ impl EvalOptions {
     pub const DYNAMIC: EvalOptions = EvalOptions {
         damping: true,
         stiction: true,
+        t: 0.0,
     };
     /// Damping and the stiction peak off: the quasi-static solver's default evaluation.
     pub const QUASI_STATIC: EvalOptions = EvalOptions {
         damping: false,
         stiction: false,
+        t: 0.0,
     };
+
+    /// The same switches at time `t` (s).
+    pub fn at(self, t: f64) -> EvalOptions {
+        EvalOptions { t, ..self }
+    }
 }
 
 /// A multibody system.

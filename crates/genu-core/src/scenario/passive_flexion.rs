@@ -501,11 +501,11 @@ fn solve_angle(
             // a tilted tray: 60–70 capped, line-searched steps): more Newton iterations
             let each = solver.options.max_iterations;
             solver.options.max_iterations = each * FIRST_SOLVE_ITERATIONS;
-            let r = solver.solve(sys, &mut states, prev, scenario, at);
+            let r = solver.solve(sys, &mut states, prev, t, (scenario, at));
             solver.options.max_iterations = each;
             r
         } else {
-            solver.solve(sys, &mut states, prev, scenario, at)
+            solver.solve(sys, &mut states, prev, t, (scenario, at))
         }
     };
     match result {

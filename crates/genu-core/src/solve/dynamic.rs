@@ -145,7 +145,7 @@ impl Integrator {
         sys.evaluate(
             &mut it.workspace,
             &s,
-            EvalOptions::DYNAMIC,
+            EvalOptions::DYNAMIC.at(it.t),
             &mut it.loads,
             &mut it.outputs,
         );
@@ -157,7 +157,7 @@ impl Integrator {
         sys.evaluate(
             &mut self.workspace,
             &self.states,
-            EvalOptions::DYNAMIC,
+            EvalOptions::DYNAMIC.at(self.t),
             loads,
             outputs,
         );
@@ -224,7 +224,7 @@ impl Integrator {
             sys.evaluate(
                 &mut self.workspace,
                 &s,
-                EvalOptions::DYNAMIC,
+                EvalOptions::DYNAMIC.at(self.t),
                 &mut self.loads,
                 &mut self.outputs,
             );
@@ -306,7 +306,7 @@ impl Integrator {
             sys.evaluate(
                 &mut self.workspace,
                 &trial,
-                EvalOptions::DYNAMIC,
+                EvalOptions::DYNAMIC.at(t1),
                 &mut self.loads,
                 &mut self.outputs,
             );

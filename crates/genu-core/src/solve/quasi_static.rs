@@ -66,11 +66,12 @@ pub struct StaticOptions {
 }
 
 impl StaticOptions {
-    /// The evaluation's switches.
-    pub fn eval_options(&self) -> EvalOptions {
+    /// The evaluation's switches, at time `t` (s).
+    pub fn eval_options(&self, t: f64) -> EvalOptions {
         EvalOptions {
             damping: self.viscous_damping,
             stiction: self.stiction,
+            t,
         }
     }
 }
@@ -135,6 +136,8 @@ pub struct StaticSolver {
     pub outputs: Vec<f64>,
     /// Settings.
     pub options: StaticOptions,
+    /// The time of the step being solved (s; [`EvalOptions::t`]).
+    t: f64,
 }
 
 impl StaticSolver {
@@ -146,6 +149,7 @@ impl StaticSolver {
             trial: Loads::new(sys.ndof, true),
             outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
             options,
+            t: 0.0,
         }
     }
 
@@ -169,15 +173,17 @@ impl StaticSolver {
         0.5 * m
     }
 
-    /// Solves for equilibrium in place; `scenario` and `at` name the step in errors.
+    /// Solves for equilibrium in place at time `t` (s: what time-dependent elements read);
+    /// `scenario` and `at` name the step in errors.
     pub fn solve(
         &mut self,
         sys: &System,
         states: &mut Vec<BodyState>,
         prev: Option<Previous>,
-        scenario: &str,
-        at: &str,
+        t: f64,
+        (scenario, at): (&str, &str),
     ) -> Result<StaticReport> {
+        self.t = t;
         let o = self.options;
         let mut report = StaticReport::default();
         let inv_dt = prev.as_ref().map(|p| 1.0 / p.dt).unwrap_or(0.0);
@@ -319,7 +325,7 @@ impl StaticSolver {
         sys.evaluate(
             &mut self.workspace,
             states,
-            self.options.eval_options(),
+            self.options.eval_options(self.t),
             &mut self.loads,
             &mut self.outputs,
         );
@@ -449,7 +455,7 @@ impl StaticSolver {
             sys.evaluate(
                 &mut self.workspace,
                 &trial,
-                o.eval_options(),
+                o.eval_options(self.t),
                 &mut self.trial,
                 &mut self.outputs,
             );
