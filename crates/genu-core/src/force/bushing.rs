@@ -234,6 +234,8 @@ mod tests {
             damping: true,
             stiction: true,
             t: 0.0,
+            aux: &[],
+            aux_base: 0,
         };
         let mut loads = Loads::new(12, false);
         let mut out = [0.0; 4];

@@ -55,6 +55,13 @@ pub struct EvalContext<'a> {
     pub stiction: bool,
     /// The time of the state (s; see [`EvalOptions::t`]).
     pub t: f64,
+    /// The evaluated element's auxiliary ODE states ([`ForceElement::aux_count`]; empty for
+    /// an element without, or where the caller integrates none: read them as their initial
+    /// values then).
+    pub aux: &'a [f64],
+    /// The index of the element's first auxiliary state among the system's (its rows and
+    /// columns in the [`Loads`]' auxiliary blocks).
+    pub aux_base: usize,
 }
 
 impl<'a> EvalContext<'a> {
@@ -66,6 +73,8 @@ impl<'a> EvalContext<'a> {
             damping: options.damping,
             stiction: options.stiction,
             t: options.t,
+            aux: &[],
+            aux_base: 0,
         }
     }
 
@@ -143,5 +152,22 @@ pub trait ForceElement: Send + Sync {
     /// For ligaments: the path's points, origin to insertion (for display).
     fn path(&self) -> &[Attachment] {
         &[]
+    }
+    /// How many auxiliary ODE states the element carries (a controller's integral): states
+    /// z with rates ż = r(q, v, z, t) that the dynamic integrator solves with the mechanics.
+    /// Its [`ForceElement::eval`] then writes r into the loads' `aux_rate` and, with the
+    /// Jacobian, ∂Q/∂z, ∂r/∂Δ, ∂r/∂(v, ω) and ∂r/∂z into their auxiliary blocks, at its rows
+    /// `ctx.aux_base ..` (when the loads have them: [`Loads::with_aux`]).
+    fn aux_count(&self) -> usize {
+        0
+    }
+    /// The auxiliary states' values at the start of a run.
+    fn aux_initial(&self) -> Vec<f64> {
+        vec![0.0; self.aux_count()]
+    }
+    /// The integrator's absolute error tolerance for the auxiliary states, per step (their
+    /// unit).
+    fn aux_atol(&self) -> f64 {
+        1.0
     }
 }

@@ -29,6 +29,17 @@ pub struct Loads {
     pub energy: f64,
     /// Whether Jacobians are wanted (skipped otherwise).
     pub want_jacobian: bool,
+    /// The auxiliary ODE states' rates ż (their units per second), when the loads carry the
+    /// system's auxiliary states ([`Loads::with_aux`]; empty otherwise).
+    pub aux_rate: DVector<f64>,
+    /// `∂Q/∂z` (dofs × auxiliary states).
+    pub q_z: DMatrix<f64>,
+    /// `∂ż/∂Δ` (auxiliary states × dofs).
+    pub aux_q: DMatrix<f64>,
+    /// `∂ż/∂(v, ω)` (auxiliary states × dofs).
+    pub aux_v: DMatrix<f64>,
+    /// `∂ż/∂z` (auxiliary states × auxiliary states).
+    pub aux_z: DMatrix<f64>,
 }
 
 /// The point-Jacobian transpose `Jᵀ = [I; [r]×]` (6×3) for lever `r`.
@@ -57,7 +68,32 @@ impl Loads {
             },
             energy: 0.0,
             want_jacobian,
+            aux_rate: DVector::zeros(0),
+            q_z: DMatrix::zeros(0, 0),
+            aux_q: DMatrix::zeros(0, 0),
+            aux_v: DMatrix::zeros(0, 0),
+            aux_z: DMatrix::zeros(0, 0),
         }
+    }
+
+    /// As [`Loads::new`], with room for `naux` auxiliary states' rates (and their Jacobian
+    /// blocks, if wanted).
+    pub fn with_aux(n: usize, naux: usize, want_jacobian: bool) -> Loads {
+        let mut l = Loads::new(n, want_jacobian);
+        l.aux_rate = DVector::zeros(naux);
+        if want_jacobian {
+            l.q_z = DMatrix::zeros(n, naux);
+            l.aux_q = DMatrix::zeros(naux, n);
+            l.aux_v = DMatrix::zeros(naux, n);
+            l.aux_z = DMatrix::zeros(naux, naux);
+        }
+        l
+    }
+
+    /// Whether the loads carry auxiliary states up to index `end` (exclusive), with their
+    /// Jacobian blocks if `jacobian`.
+    pub fn has_aux(&self, end: usize, jacobian: bool) -> bool {
+        self.aux_rate.len() >= end && (!jacobian || self.aux_z.nrows() >= end)
     }
 
     /// Resets to zero, keeping the allocation.
@@ -67,6 +103,11 @@ impl Loads {
         self.k.as_mut_slice().fill(0.0);
         self.d.as_mut_slice().fill(0.0);
         self.energy = 0.0;
+        self.aux_rate.as_mut_slice().fill(0.0);
+        self.q_z.as_mut_slice().fill(0.0);
+        self.aux_q.as_mut_slice().fill(0.0);
+        self.aux_v.as_mut_slice().fill(0.0);
+        self.aux_z.as_mut_slice().fill(0.0);
     }
 
     /// Adds a force `f` at world lever `r` on the body with dof offset `dof` (nothing for a

@@ -55,6 +55,9 @@ pub struct System {
     pub output_offsets: Vec<usize>,
     /// Number of degrees of freedom (6 per free body).
     pub ndof: usize,
+    /// Offsets of each element's auxiliary ODE states among the system's (one more than the
+    /// elements: the last is their number).
+    pub aux_offsets: Vec<usize>,
 }
 
 impl System {
@@ -81,13 +84,39 @@ impl System {
             o += f.outputs().len();
         }
         output_offsets.push(o);
+        let mut aux_offsets = Vec::with_capacity(forces.len() + 1);
+        let mut a = 0;
+        for f in &forces {
+            aux_offsets.push(a);
+            a += f.aux_count();
+        }
+        aux_offsets.push(a);
         System {
             bodies,
             forces,
             constraints,
             output_offsets,
             ndof,
+            aux_offsets,
         }
+    }
+
+    /// Number of auxiliary ODE states ([`ForceElement::aux_count`], over the elements).
+    pub fn naux(&self) -> usize {
+        *self.aux_offsets.last().unwrap_or(&0)
+    }
+
+    /// The auxiliary states at the start of a run, and their error tolerances.
+    pub fn aux_initial(&self) -> (DVector<f64>, DVector<f64>) {
+        let (mut z, mut atol) = (DVector::zeros(self.naux()), DVector::zeros(self.naux()));
+        for (i, f) in self.forces.iter().enumerate() {
+            let o = self.aux_offsets[i];
+            for (k, v) in f.aux_initial().into_iter().enumerate().take(f.aux_count()) {
+                z[o + k] = v;
+                atol[o + k] = f.aux_atol();
+            }
+        }
+        (z, atol)
     }
 
     /// Index of a body by name.
@@ -141,12 +170,42 @@ impl System {
         loads: &mut Loads,
         outputs: &mut [f64],
     ) {
+        self.evaluate_with_aux(workspace, states, &[], options, loads, outputs);
+    }
+
+    /// As [`System::evaluate`], with the auxiliary ODE states `aux` (all of the system's, or
+    /// none: each element then reads its initial values); their rates and Jacobian blocks go
+    /// into `loads` where it has room for them ([`Loads::with_aux`]).
+    pub fn evaluate_with_aux(
+        &self,
+        workspace: &mut Workspace,
+        states: &[BodyState],
+        aux: &[f64],
+        options: EvalOptions,
+        loads: &mut Loads,
+        outputs: &mut [f64],
+    ) {
         loads.clear();
         workspace.fit(self.forces.len());
         let ctx = EvalContext::new(&self.bodies, states, options);
+        let with_aux = aux.len() == self.naux() && !aux.is_empty();
         for (i, f) in self.forces.iter().enumerate() {
             let out = &mut outputs[self.output_offsets[i]..self.output_offsets[i + 1]];
-            f.eval(&ctx, workspace.scratch(i), loads, out);
+            if with_aux && f.aux_count() > 0 {
+                let (a, b) = (self.aux_offsets[i], self.aux_offsets[i + 1]);
+                let own = EvalContext {
+                    aux: &aux[a..b],
+                    aux_base: a,
+                    ..ctx
+                };
+                f.eval(&own, workspace.scratch(i), loads, out);
+            } else {
+                let own = EvalContext {
+                    aux_base: self.aux_offsets[i],
+                    ..ctx
+                };
+                f.eval(&own, workspace.scratch(i), loads, out);
+            }
         }
     }
 

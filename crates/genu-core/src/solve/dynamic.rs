@@ -10,7 +10,20 @@
 //!     M a_{n+1} + ω × (I ω) − Q(q_{n+1}, v_{n+1}) − Gᵀλ = 0,    g(q_{n+1}) = 0
 //! ```
 //!
-//! Newton matrix `[a₀² M − K − a₀ D, −Gᵀ; G, 0]`. BDF2 is A-stable and L-stable, so the
+//! Newton matrix `[a₀² M − K − a₀ D, −Gᵀ; G, 0]`.
+//!
+//! The elements' auxiliary ODE states z (a controller's integral; ż = r(q, v, z, t)) take the
+//! same BDF2, `ż_{n+1} = a₀ ζ + a₂ ξ_z` with ζ = z_{n+1} − z_n and ξ_z = z_{n−1} − z_n, and
+//! are solved inside the same Newton — not lagged, which a stiff integral gain would hold to
+//! tiny steps — with the matrix bordered by their blocks:
+//!
+//! ```text
+//!     [ a₀² M − K − a₀ D    −∂Q/∂z              −Gᵀ ]
+//!     [ −∂r/∂Δ − a₀ ∂r/∂v    a₀ I − ∂r/∂z        0  ]
+//!     [ G                    0                   0  ]
+//! ```
+//!
+//! and their local error and Newton corrections weighed by their own tolerances. BDF2 is A-stable and L-stable, so the
 //! thesis's stiff, heavily damped contact runs at millisecond steps. The local error is
 //! estimated from the difference between the corrector and a quadratic predictor, weighted by
 //! `atol_m` / `atol_rad`; a step is accepted when that estimate is ≤ 1 and the next step is
@@ -98,6 +111,12 @@ pub struct Integrator {
     /// Element outputs at the current state.
     pub outputs: Vec<f64>,
     lambda: DVector<f64>,
+    /// The auxiliary ODE states at the current time ([`crate::force::ForceElement::aux_count`]).
+    pub aux: DVector<f64>,
+    /// Their error tolerances per step.
+    aux_atol: DVector<f64>,
+    /// Their values at the previous step (with `prev`).
+    aux_prev: Option<DVector<f64>>,
     /// Statistics.
     pub report: DynamicReport,
     /// The body whose generalised force was last found non-finite, if any.
@@ -125,6 +144,7 @@ impl Integrator {
         workspace: Workspace,
     ) -> Integrator {
         sys.prescribe(&mut states, t0);
+        let (aux, aux_atol) = sys.aux_initial();
         let mut it = Integrator {
             workspace,
             t: t0,
@@ -132,19 +152,23 @@ impl Integrator {
             prev: None,
             h: options.h_initial,
             options,
-            loads: Loads::new(sys.ndof, true),
+            loads: Loads::with_aux(sys.ndof, sys.naux(), true),
             outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
             lambda: DVector::zeros(sys.constraint_count()),
+            aux,
+            aux_atol,
+            aux_prev: None,
             report: DynamicReport {
                 h_min_used: f64::INFINITY,
                 ..Default::default()
             },
             nonfinite: None,
         };
-        let s = it.states.clone();
-        sys.evaluate(
+        let (s, z) = (it.states.clone(), it.aux.clone());
+        sys.evaluate_with_aux(
             &mut it.workspace,
             &s,
+            z.as_slice(),
             EvalOptions::DYNAMIC.at(it.t),
             &mut it.loads,
             &mut it.outputs,
@@ -154,9 +178,10 @@ impl Integrator {
 
     /// `(current state) => (loads, outputs)`, with the integration's warm starts.
     pub fn evaluate_current(&mut self, sys: &System, loads: &mut Loads, outputs: &mut [f64]) {
-        sys.evaluate(
+        sys.evaluate_with_aux(
             &mut self.workspace,
             &self.states,
+            self.aux.as_slice(),
             EvalOptions::DYNAMIC.at(self.t),
             loads,
             outputs,
@@ -220,10 +245,11 @@ impl Integrator {
             }
         }
         if self.t != before {
-            let s = self.states.clone();
-            sys.evaluate(
+            let (s, z) = (self.states.clone(), self.aux.clone());
+            sys.evaluate_with_aux(
                 &mut self.workspace,
                 &s,
+                z.as_slice(),
                 EvalOptions::DYNAMIC.at(self.t),
                 &mut self.loads,
                 &mut self.outputs,
@@ -282,6 +308,27 @@ impl Integrator {
         } else {
             &v_n * h
         };
+        // the auxiliary states by the same BDF2: ż_{n+1} = a₀ ζ + a₂ ξ_z, ζ = z_{n+1} − z_n,
+        // ξ_z = z_{n−1} − z_n, their rate at n the last evaluation's (the accepted state's)
+        let na = sys.naux();
+        let (xi_z, zdot_n) = (
+            match &self.aux_prev {
+                Some(zp) if self.prev.is_some() => zp - &self.aux,
+                _ => DVector::zeros(na),
+            },
+            if self.loads.aux_rate.len() == na {
+                self.loads.aux_rate.clone()
+            } else {
+                DVector::zeros(na)
+            },
+        );
+        let pred_z = if self.prev.is_some() {
+            let c = (&xi_z + &zdot_n * h_prev) / (h_prev * h_prev);
+            &zdot_n * h + c * (h * h)
+        } else {
+            &zdot_n * h
+        };
+        let mut zeta = pred_z.clone();
         let t1 = self.t + h;
         let mut base = self.states.clone();
         sys.prescribe(&mut base, t1);
@@ -303,18 +350,26 @@ impl Integrator {
             trial = sys.moved(&base, &delta);
             let v1 = &delta * a0 + &xi * a2;
             sys.set_velocities(&mut trial, &v1);
-            sys.evaluate(
+            let z1 = &self.aux + &zeta;
+            sys.evaluate_with_aux(
                 &mut self.workspace,
                 &trial,
+                z1.as_slice(),
                 EvalOptions::DYNAMIC.at(t1),
                 &mut self.loads,
                 &mut self.outputs,
             );
             let acc = &v1 * a0 + &v_n * a1 + &v_prev * a2;
             let mut r = Self::mass_times(sys, &trial, &acc) - &self.loads.q;
+            // the auxiliary states' residual: BDF2's rate less the elements'
+            let r_z = &zeta * a0 + &xi_z * a2 - &self.loads.aux_rate;
             if m > 0 {
                 sys.constraints_eval(&trial, &mut g, &mut gj);
                 r -= gj.transpose() * &lambda;
+            }
+            if !r_z.iter().all(|x| x.is_finite()) {
+                self.nonfinite = Some("an auxiliary state's rate".into());
+                return Ok(None);
             }
             if !r.iter().all(|x| x.is_finite()) {
                 self.nonfinite = sys
@@ -324,20 +379,22 @@ impl Integrator {
                     .map(|b| format!("body '{}'", b.name));
                 return Ok(None);
             }
-            let (a, rhs, s) = self.newton_system(sys, &trial, a0, mass_scale, (&r, &g, &gj));
+            let (a, rhs, s) = self.newton_system(sys, &trial, a0, mass_scale, (&r, &r_z, &g, &gj));
             let Some(sol) = a.lu().solve(&rhs) else {
                 return Ok(None);
             };
             let dd = sol.rows(0, n).into_owned();
             delta += &dd;
+            let dz = sol.rows(n, na).into_owned();
+            zeta += &dz;
             if m > 0 {
-                lambda += sol.rows(n, m) * s;
+                lambda += sol.rows(n + na, m) * s;
             }
             // the correction in units of the step tolerance; Newton has converged when the
             // error left after it, estimated from the contraction rate θ = ‖dd_k‖/‖dd_{k−1}‖
             // as θ/(1 − θ)·‖dd_k‖ (Hairer & Wanner, IV.8), or the correction itself is below
             // `NEWTON_TOL` of the tolerance
-            let size = self.correction_size(sys, &dd);
+            let size = self.correction_size(sys, &dd).max(self.aux_size(&dz, 1.0));
             let left = match last_size {
                 Some(prev) if size < prev => size * size / (prev - size),
                 _ => size,
@@ -354,13 +411,17 @@ impl Integrator {
         if !converged {
             return Ok(None);
         }
-        let err = self.error_estimate(sys, &delta, &pred);
+        let err = self
+            .error_estimate(sys, &delta, &pred)
+            .max(self.aux_size(&(&zeta - &pred_z), 3.0));
         if err > 1.0 {
             return Ok(None);
         }
         // the loads stay the last iterate's (the update after it is within the Newton
         // tolerance): `advance_to` evaluates the state it stops at
         self.prev = Some((std::mem::replace(&mut self.states, trial), h));
+        let z1 = &self.aux + &zeta;
+        self.aux_prev = Some(std::mem::replace(&mut self.aux, z1));
         self.lambda = lambda;
         self.t = t1;
         Ok(Some(err))
@@ -376,10 +437,10 @@ impl Integrator {
         trial: &[BodyState],
         a0: f64,
         mass_scale: f64,
-        (r, g, gj): (&DVector<f64>, &DVector<f64>, &DMatrix<f64>),
+        (r, r_z, g, gj): (&DVector<f64>, &DVector<f64>, &DVector<f64>, &DMatrix<f64>),
     ) -> (DMatrix<f64>, DVector<f64>, f64) {
-        let (n, m) = (sys.ndof, g.len());
-        let mut a = DMatrix::zeros(n + m, n + m);
+        let (n, na, m) = (sys.ndof, r_z.len(), g.len());
+        let mut a = DMatrix::zeros(n + na + m, n + na + m);
         for (b, s) in sys.bodies.iter().zip(trial) {
             if let Some(o) = b.dof {
                 let iw = s.world_from_body.r * b.inertia_kg_m2 * s.world_from_body.r.transpose();
@@ -396,16 +457,33 @@ impl Integrator {
             top -= &self.loads.k;
             top -= &self.loads.d * a0;
         }
+        // the auxiliary states' rows and columns: ∂r/∂z = −∂Q/∂z; their own rows
+        // a₀ I − ∂ż/∂z and −(∂ż/∂Δ + a₀ ∂ż/∂v)
+        if na > 0 {
+            let l = &self.loads;
+            a.view_mut((0, n), (n, na)).copy_from(&(-&l.q_z));
+            a.view_mut((n, 0), (na, n))
+                .copy_from(&(-(&l.aux_q + &l.aux_v * a0)));
+            let mut zz = a.view_mut((n, n), (na, na));
+            zz -= &l.aux_z;
+            for k in 0..na {
+                zz[(k, k)] += a0;
+            }
+        }
         // constraint rows scaled by s (λ = s λ') to balance the a₀² M block
         let s = a0 * a0 * mass_scale;
         if m > 0 {
-            a.view_mut((0, n), (n, m)).copy_from(&(-gj.transpose() * s));
-            a.view_mut((n, 0), (m, n)).copy_from(&(gj * s));
+            a.view_mut((0, n + na), (n, m))
+                .copy_from(&(-gj.transpose() * s));
+            a.view_mut((n + na, 0), (m, n)).copy_from(&(gj * s));
         }
-        let mut rhs = DVector::zeros(n + m);
+        let mut rhs = DVector::zeros(n + na + m);
         rhs.rows_mut(0, n).copy_from(&(-r));
+        if na > 0 {
+            rhs.rows_mut(n, na).copy_from(&(-r_z));
+        }
         if m > 0 {
-            rhs.rows_mut(n, m).copy_from(&(-g * s));
+            rhs.rows_mut(n + na, m).copy_from(&(-g * s));
         }
         (a, rhs, s)
     }
@@ -422,6 +500,14 @@ impl Integrator {
                         .max(dd[o + 3 + k].abs() / self.options.atol_rad)
                 })
             })
+    }
+
+    /// The largest of `dz`'s entries over `div` times their tolerances (0 without auxiliary
+    /// states).
+    fn aux_size(&self, dz: &DVector<f64>, div: f64) -> f64 {
+        dz.iter()
+            .zip(self.aux_atol.iter())
+            .fold(0.0f64, |m, (d, t)| m.max(d.abs() / div / t))
     }
 
     /// The local error estimate: the corrector's distance from the predictor, a third of it,

@@ -332,7 +332,8 @@ impl StaticSolver {
         report.evaluations += 1;
     }
 
-    /// Starts a solve: refuses constrained systems, sets the path's velocities and evaluates
+    /// Starts a solve: refuses constrained systems and systems with auxiliary ODE states, sets
+    /// the path's velocities and evaluates
     /// `states` with the Jacobian.
     fn begin(
         &mut self,
@@ -346,6 +347,12 @@ impl StaticSolver {
             return Err(Error::InvalidParameter {
                 name: "constraints".into(),
                 message: "the quasi-static solver handles free and prescribed bodies; use the dynamic solver for constrained systems".into(),
+            });
+        }
+        if sys.naux() > 0 {
+            return Err(Error::InvalidParameter {
+                name: "auxiliary states".into(),
+                message: format!("the quasi-static solver integrates no element states ({} here: a controller's integral); use the dynamic solver", sys.naux()),
             });
         }
         Self::with_velocity(sys, states, prev);
