@@ -17,6 +17,7 @@ mod contact_terms;
 pub mod friction;
 pub mod gravity;
 pub mod ligament;
+pub mod muscle;
 
 use crate::math::Vec3;
 use crate::mech::{Body, BodyId, BodyState, EvalOptions, Loads, Scratch};
@@ -124,6 +125,12 @@ pub trait ForceElement: Send + Sync {
     fn category(&self) -> Category;
     /// Names of the outputs, with units (e.g. `force_N`).
     fn outputs(&self) -> Vec<&'static str>;
+    /// The outputs' names as the system numbers and labels them: [`ForceElement::outputs`],
+    /// unless the element's names depend on its configuration (a muscle group's per-muscle
+    /// forces), which override this instead.
+    fn output_names(&self) -> Vec<String> {
+        self.outputs().into_iter().map(str::to_string).collect()
+    }
     /// `(states, scratch) => (loads += this element's Q, K, D, U; out = its outputs;
     /// scratch = its warm start for the next call)`. The loads and outputs are a function of
     /// the states alone; `scratch` (this element's part of the run's

@@ -81,7 +81,7 @@ impl System {
         let mut o = 0;
         for f in &forces {
             output_offsets.push(o);
-            o += f.outputs().len();
+            o += f.output_names().len();
         }
         output_offsets.push(o);
         let mut aux_offsets = Vec::with_capacity(forces.len() + 1);
@@ -139,7 +139,7 @@ impl System {
         self.forces
             .iter()
             .flat_map(|f| {
-                f.outputs()
+                f.output_names()
                     .into_iter()
                     .map(move |o| format!("{}_{}", f.name(), o))
             })
@@ -339,7 +339,7 @@ impl System {
                     scenario: scenario.into(),
                     at: at.into(),
                     body: format!("element '{}'", f.name()),
-                    what: format!("output {}", f.outputs()[k]),
+                    what: format!("output {}", f.output_names()[k]),
                 });
             }
         }

@@ -1,0 +1,167 @@
+//! A muscle group driven by one controller (thesis §2.4, Table 8): each muscle a tension-only
+//! actuator along its path (origin → via points → insertion, straight segments), its tension a
+//! share of the controller's force by its cross-section,
+//!
+//! ```text
+//!     T_i = f × PCSA_i / PCSA_ref,     f = clamp(PID(e, ė, I), 0.01 F_max, F_max),
+//!     F_max = PCSA_ref × 1 MPa,        İ = e (0 while clamped)
+//! ```
+//!
+//! (the thesis's quadriceps: PCSA_ref = 2147 mm², the four heads' mean), so each muscle's
+//! tension lies within [0.01, 1] × PCSA_i × 1 MPa. The integral I is the group's auxiliary ODE
+//! state ([`ForceElement::aux_count`]). The tension acts on each path point along its
+//! segments, −T ∂l/∂x_k, as a ligament's does. Jacobian: the path's geometric stiffness
+//! −T ∂²l/∂x² (the ligament's with dT/dl = 0), and the tension's dependence on the sensor body
+//! (K and D through ∂f/∂(δp, δθ), ∂f/∂(v, ω)) and on I (∂Q/∂z); the integral's rate depends on
+//! the sensor's position ([`Controller`]).
+
+use super::{Attachment, Category, EvalContext, ForceElement};
+use crate::control::controller::{ControlOutput, Controller};
+use crate::math::{Mat3, Vec3};
+use crate::mech::{Loads, Scratch};
+
+/// One muscle of a group.
+#[derive(Debug, Clone)]
+pub struct Muscle {
+    /// Name (e.g. `vmed`).
+    pub name: String,
+    /// Origin, via points, insertion.
+    pub path: Vec<Attachment>,
+    /// Physiological cross-section (mm²).
+    pub pcsa_mm2: f64,
+}
+
+/// Muscles sharing one controller's force by their cross-sections.
+#[derive(Debug, Clone)]
+pub struct MuscleGroup {
+    /// Name (e.g. `quadriceps`).
+    pub name: String,
+    /// The controller (its output range F_max = PCSA_ref × 1 MPa).
+    pub controller: Controller,
+    /// The cross-section the controller's force is for (mm²).
+    pub pcsa_ref_mm2: f64,
+    /// The muscles.
+    pub muscles: Vec<Muscle>,
+}
+
+/// The generalised force `[u; r × u]` of a unit force `u` at lever `r`.
+fn lever(u: &Vec3, r: &Vec3) -> [f64; 6] {
+    let t = r.cross(u);
+    [u.x, u.y, u.z, t.x, t.y, t.z]
+}
+
+impl MuscleGroup {
+    /// Adds muscle `m`'s loads at tension `t` (its share of the controller's output `co`).
+    fn add_muscle(
+        &self,
+        ctx: &EvalContext,
+        m: &Muscle,
+        t: f64,
+        share: f64,
+        co: &ControlOutput,
+        loads: &mut Loads,
+    ) {
+        let pts: Vec<(Vec3, Vec3, Option<usize>, Vec3)> =
+            m.path.iter().map(|a| ctx.point(a)).collect();
+        let n = pts.len();
+        let segs: Vec<(Vec3, f64)> = pts
+            .windows(2)
+            .map(|w| {
+                let d = w[1].0 - w[0].0;
+                let len = d.norm();
+                (d / len, len)
+            })
+            .collect();
+        // ∂l/∂x_k = u_{k−1} − u_k
+        let grad = |k: usize| -> Vec3 {
+            let prev = if k > 0 { segs[k - 1].0 } else { Vec3::zeros() };
+            let next = if k < n - 1 { segs[k].0 } else { Vec3::zeros() };
+            prev - next
+        };
+        for (k, p) in pts.iter().enumerate() {
+            loads.force_at(p.2, &p.1, &(-t * grad(k)));
+        }
+        if !loads.want_jacobian {
+            return;
+        }
+        // the path's geometric stiffness: −T ∂²l/∂x_k∂x_j over the segments both points are on
+        for k in (0..n).filter(|&k| pts[k].2.is_some()) {
+            for j in (0..n).filter(|&j| pts[j].2.is_some()) {
+                let mut kx = Mat3::zeros();
+                for (s, seg) in segs.iter().enumerate() {
+                    if (k == s || k == s + 1) && (j == s || j == s + 1) {
+                        let p = (Mat3::identity() - seg.0 * seg.0.transpose()) / seg.1;
+                        kx -= if k == j { t * p } else { -t * p };
+                    }
+                }
+                loads.stiffness_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &kx);
+            }
+        }
+        // the tension's dependence on the sensor body and on the integral
+        let z = ctx.aux_base;
+        let with_z = loads.has_aux(z + 1, true);
+        for (k, p) in pts.iter().enumerate() {
+            let Some(a) = p.2 else { continue };
+            let g = lever(&(-share * grad(k)), &p.1);
+            for (al, ga) in g.iter().enumerate() {
+                if let Some(s) = co.dof {
+                    for b in 0..6 {
+                        loads.k[(a + al, s + b)] += ga * co.df_dq[b];
+                        loads.d[(a + al, s + b)] += ga * co.df_dv[b];
+                    }
+                }
+                if with_z {
+                    loads.q_z[(a + al, z)] += ga * co.df_di;
+                }
+            }
+        }
+    }
+}
+
+impl ForceElement for MuscleGroup {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn category(&self) -> Category {
+        Category::Muscle
+    }
+    fn outputs(&self) -> Vec<&'static str> {
+        vec!["pid_error_mm", "pid_force_N", "pid_clamped"]
+    }
+    fn output_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self.outputs().into_iter().map(str::to_string).collect();
+        names.extend(self.muscles.iter().map(|m| format!("{}_N", m.name)));
+        names
+    }
+    fn aux_count(&self) -> usize {
+        1
+    }
+    fn aux_atol(&self) -> f64 {
+        // the integral of a position error (m·s): a micrometre over a second
+        1e-6
+    }
+    fn eval(&self, ctx: &EvalContext, _: &mut Scratch, loads: &mut Loads, out: &mut [f64]) {
+        let integral = ctx.aux.first().copied().unwrap_or(0.0);
+        let co = self.controller.evaluate(ctx, integral);
+        let f = co.pid.force_n;
+        for (i, m) in self.muscles.iter().enumerate() {
+            let share = m.pcsa_mm2 / self.pcsa_ref_mm2;
+            self.add_muscle(ctx, m, f * share, share, &co, loads);
+            out[3 + i] = f * share;
+        }
+        let z = ctx.aux_base;
+        if loads.has_aux(z + 1, false) {
+            loads.aux_rate[z] = co.integral_rate;
+            if loads.has_aux(z + 1, true) {
+                if let Some(s) = co.dof {
+                    for b in 0..6 {
+                        loads.aux_q[(z, s + b)] += co.dr_dq[b];
+                    }
+                }
+            }
+        }
+        out[0] = co.error_m * 1e3;
+        out[1] = f;
+        out[2] = f64::from(u8::from(co.pid.clamped));
+    }
+}
