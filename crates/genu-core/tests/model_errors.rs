@@ -737,3 +737,85 @@ fn a_sampled_surface_wound_inconsistently_is_refused() {
     // the plate's top is at y = −20 mm, the femur's ball reaches down to −20 mm
     assert!(clearance(&m).abs() < 1e-4, "{}", clearance(&m));
 }
+
+/// BASE with a controller holding the tibia's centre 2 mm lower over a second, through one
+/// muscle from the femur to the tibia.
+fn with_muscle(controller: &str, muscle: &str) -> String {
+    format!(
+        "{BASE}\n[[controller]]\nname = \"quad\"\nsensor = {{ body = \"tibia\", point_mm = [0.0, 0.0, 0.0] }}\nsetpoint = {{ profile = \"quintic\", by_mm = -2.0, start_s = 0.0, end_s = 1.0 }}\nkp_n_per_mm = 1.0\nki_n_per_mm_s = 0.5\nkd_n_s_per_mm = 0.1\n{controller}\n[[muscle]]\nname = \"m1\"\ncontroller = \"quad\"\npcsa_mm2 = 500.0\norigin = {{ body = \"femur\", point_mm = [0.0, 15.0, 0.0] }}\ninsertion = {{ body = \"tibia\", point_mm = [0.0, 3.0, 0.0] }}\n{muscle}"
+    )
+}
+
+#[test]
+fn a_controller_and_its_muscles_build_one_group_with_its_integral() {
+    let m = load(&with_muscle("", "")).unwrap();
+    assert_eq!(m.system.naux(), 1);
+    let names = m.system.output_names();
+    for n in [
+        "quad_pid_error_mm",
+        "quad_pid_force_N",
+        "quad_pid_clamped",
+        "quad_m1_N",
+    ] {
+        assert!(names.iter().any(|x| x == n), "{n} in {names:?}");
+    }
+    // the dynamic integrator takes it (a short run; the quasi-static solver refuses it)
+    let mut it = genu_core::solve::dynamic::Integrator::new(
+        &m.system,
+        0.0,
+        m.assembly.clone(),
+        genu_core::solve::dynamic::DynamicOptions::default(),
+    );
+    it.advance_to(&m.system, 0.05, "muscle").unwrap();
+    assert!(it.aux[0].is_finite());
+}
+
+#[test]
+fn muscle_and_controller_mistakes_are_reported_at_their_fields() {
+    let e =
+        load(&with_muscle("", "").replacen("controller = \"quad\"", "controller = \"quads\"", 1))
+            .err()
+            .expect("expected an error");
+    assert!(
+        e.contains("muscle[0].controller: no controller named 'quads'"),
+        "{e}"
+    );
+    let e = load(&with_muscle("", "").replacen("pcsa_mm2 = 500.0", "pcsa_mm2 = 0.0", 1))
+        .err()
+        .expect("expected an error");
+    assert!(
+        e.contains("muscle[0].pcsa_mm2: ") && e.contains("positive"),
+        "{e}"
+    );
+    let e = load(&with_muscle("", "").replacen(
+        "sensor = { body = \"tibia\"",
+        "sensor = { body = \"pelvis\"",
+        1,
+    ))
+    .err()
+    .expect("expected an error");
+    assert!(
+        e.contains("controller[0].sensor.body: ") && e.contains("pelvis"),
+        "{e}"
+    );
+    // a second controller that no muscle names
+    let idle = "[[controller]]\nname = \"idle\"\nsensor = { body = \"tibia\", point_mm = [0.0, 0.0, 0.0] }\nsetpoint = { profile = \"quintic\", by_mm = 1.0, start_s = 0.0, end_s = 1.0 }\nkp_n_per_mm = 1.0\nki_n_per_mm_s = 0.0\nkd_n_s_per_mm = 0.0\n";
+    let e = load(&with_muscle(idle, ""))
+        .err()
+        .expect("expected an error");
+    assert!(
+        e.contains("controller[1].name: controller 'idle' drives no muscle"),
+        "{e}"
+    );
+    let e = load(&with_muscle("", "").replacen("end_s = 1.0 }", "end_s = 0.0 }", 1))
+        .err()
+        .expect("expected an error");
+    assert!(
+        e.contains("controller[0].setpoint.end_s: expected a time after start_s"),
+        "{e}"
+    );
+    let e = load(&with_muscle("", "").replacen("kp_n_per_mm = 1.0", "kp_n_per_mm = -1.0", 1))
+        .err()
+        .expect("expected an error");
+    assert!(e.contains("controller[0].kp_n_per_mm: "), "{e}");
+}

@@ -7,7 +7,7 @@
 //! [`Forces`], and one line in [`build`] that calls it.
 
 use super::validate::Ctx;
-use super::{bodies, bushings, contacts, frames, implant, joints, ligaments};
+use super::{bodies, bushings, contacts, frames, implant, joints, ligaments, muscles};
 use super::{spec::ModelSpec, spec::PointSpec, Model, Part, Variation};
 use crate::error::Result;
 use crate::force::gravity::Gravity;
@@ -130,6 +130,7 @@ pub(super) fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result
     let l0_lines = ligaments::add(&b, &asm, &mut forces)?;
     bushings::add(&b, &asm, &mut forces)?;
     contacts::add(&b, &asm, &mut forces)?;
+    muscles::add(&b, &asm, &mut forces)?;
     let frames = frames::frames(&b, &asm, &drives)?;
     let Assembly {
         parts,

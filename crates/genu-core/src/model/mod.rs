@@ -18,6 +18,7 @@ mod frames;
 mod implant;
 mod joints;
 mod ligaments;
+mod muscles;
 mod touch_down;
 mod validate;
 mod variation;

@@ -69,6 +69,12 @@ pub struct ModelSpec {
     /// `[[contact]]` entries.
     #[serde(default)]
     pub contact: Vec<ContactSpec>,
+    /// `[[controller]]` entries.
+    #[serde(default)]
+    pub controller: Vec<ControllerSpec>,
+    /// `[[muscle]]` entries.
+    #[serde(default)]
+    pub muscle: Vec<MuscleSpec>,
     /// `[scenario]`: what to run.
     pub scenario: Option<ScenarioSpec>,
     /// `[implant]`: which bodies implant variations move.
@@ -179,6 +185,64 @@ pub struct DriveSpec {
     pub start_s: Spanned<f64>,
     /// End time (s).
     pub end_s: Spanned<f64>,
+}
+
+/// A controller: the height of a body point along an axis held to a setpoint by a PID law
+/// whose force its muscles share.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// Unique name (the muscle group's).
+    pub name: Spanned<String>,
+    /// The measured point.
+    pub sensor: PointSpec,
+    /// The direction the height is measured along (world; normalised), default up `[0, 1, 0]`.
+    pub axis: Option<V3>,
+    /// The setpoint.
+    pub setpoint: SetpointSpec,
+    /// K_p (N/mm).
+    pub kp_n_per_mm: Spanned<f64>,
+    /// K_i (N/(mm·s)).
+    pub ki_n_per_mm_s: Spanned<f64>,
+    /// K_d (N·s/mm).
+    pub kd_n_s_per_mm: Spanned<f64>,
+    /// The cross-section the controller's force is for (mm²): F_max = it × 1 MPa, each
+    /// muscle's tension the force times its PCSA over this. Default: its muscles' mean.
+    pub pcsa_ref_mm2: Option<Spanned<f64>>,
+}
+
+/// A controller's setpoint: a quintic move of the measured height from where it is at
+/// assembly.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SetpointSpec {
+    /// `quintic`: zero velocity and acceleration at both ends.
+    pub profile: Spanned<String>,
+    /// The change of the height (mm; negative: down), from the assembly's.
+    pub by_mm: Spanned<f64>,
+    /// Start time (s).
+    pub start_s: Spanned<f64>,
+    /// End time (s).
+    pub end_s: Spanned<f64>,
+}
+
+/// A muscle: a tension actuator along a path, driven by a controller.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MuscleSpec {
+    /// Unique name.
+    pub name: Spanned<String>,
+    /// The controller whose force it shares.
+    pub controller: Spanned<String>,
+    /// Physiological cross-section (mm²).
+    pub pcsa_mm2: Spanned<f64>,
+    /// Origin.
+    pub origin: PointSpec,
+    /// Insertion.
+    pub insertion: PointSpec,
+    /// Via points in path order.
+    #[serde(default)]
+    pub via: Vec<PointSpec>,
 }
 
 /// A point on a body.
