@@ -14,10 +14,11 @@
 //! f is C¹ at 2ε_L (both sides k ε_L, slope k). Potential `U = l0 ∫₀^ε f`, i.e.
 //! `l0 k ε³/(12 ε_L)` in the toe and `l0 k [(2/3) ε_L² + ((ε − ε_L)² − ε_L²)/2]` beyond.
 //! The tension acts on each path point along the adjacent segments: force on point k is
-//! `−F ∂l/∂x_k`. Zero-load length from a reference strain: `l0 = l_R / (ε_R + 1)`.
+//! `−F ∂l/∂x_k` ([`super::path`]). Zero-load length from a reference strain: `l0 = l_R / (ε_R + 1)`.
 
+use super::path;
 use super::{Attachment, Category, EvalContext, ForceElement};
-use crate::math::{step, Mat3, Vec3};
+use crate::math::{step, Vec3};
 use crate::mech::Loads;
 
 /// Blankevoort tension `f(ε)` (N) and its slope `df/dε` (N).
@@ -123,23 +124,11 @@ impl ForceElement for Ligament {
             seg_heap.resize(n - 1, (Vec3::zeros(), 0.0));
             &mut seg_heap
         };
-        let mut l = 0.0;
-        for (k, seg) in segs.iter_mut().enumerate() {
-            let d = pts[k + 1].0 - pts[k].0;
-            let len = d.norm();
-            l += len;
-            *seg = (d / len, len);
-        }
+        let l = path::segments(pts, segs);
         let (pts, segs) = (&*pts, &*segs);
-        // ∂l/∂x_k = u_{k−1} − u_k
-        let grad = |k: usize| -> Vec3 {
-            let prev = if k > 0 { segs[k - 1].0 } else { Vec3::zeros() };
-            let next = if k < n - 1 { segs[k].0 } else { Vec3::zeros() };
-            prev - next
-        };
         let eps = (l - self.l0) / self.l0;
         let (f_el, df_el) = tension(self.k, self.eps_l, eps);
-        let ldot: f64 = (0..n).map(|k| grad(k).dot(&pts[k].3)).sum();
+        let ldot: f64 = (0..n).map(|k| path::grad(segs, n, k).dot(&pts[k].3)).sum();
         let (fade, dfade) = step(eps, 0.0, 0.0, self.eps_damp, 1.0);
         let c = if ctx.damping { self.damping } else { 0.0 };
         let total = f_el + c * ldot * fade;
@@ -150,35 +139,13 @@ impl ForceElement for Ligament {
         if total <= 0.0 {
             return;
         }
-        for (k, p) in pts.iter().enumerate() {
-            loads.force_at(p.2, &p.1, &(-total * grad(k)));
-        }
+        path::add_tension(loads, pts, segs, total);
         if !loads.want_jacobian {
             return;
         }
         // dF/dl (elastic + damping's strain fade); F' ∂l/∂x_j, and F ∂²l/∂x∂x
         let dtdl = (df_el + c * ldot * dfade) / self.l0;
-        // only pairs of points on bodies with degrees of freedom have a block
-        for k in (0..n).filter(|&k| pts[k].2.is_some()) {
-            for j in (0..n).filter(|&j| pts[j].2.is_some()) {
-                let gk = grad(k);
-                let gj = grad(j);
-                let mut kx = -dtdl * gk * gj.transpose();
-                for (s, seg) in segs.iter().enumerate().take(n - 1) {
-                    let on_k = k == s || k == s + 1;
-                    let on_j = j == s || j == s + 1;
-                    if on_k && on_j {
-                        let p = (Mat3::identity() - seg.0 * seg.0.transpose()) / seg.1;
-                        kx -= if k == j { total * p } else { -total * p };
-                    }
-                }
-                loads.stiffness_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &kx);
-                if c * fade != 0.0 {
-                    let cx = -(c * fade) * gk * gj.transpose();
-                    loads.damping_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &cx);
-                }
-            }
-        }
+        path::add_jacobian(loads, pts, segs, total, dtdl, c * fade);
     }
 }
 

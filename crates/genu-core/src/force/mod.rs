@@ -18,6 +18,7 @@ pub mod friction;
 pub mod gravity;
 pub mod ligament;
 pub mod muscle;
+pub mod path;
 
 use crate::math::Vec3;
 use crate::mech::{Body, BodyId, BodyState, EvalOptions, Loads, Scratch};

@@ -15,9 +15,10 @@
 //! (K and D through ∂f/∂(δp, δθ), ∂f/∂(v, ω)) and on I (∂Q/∂z); the integral's rate depends on
 //! the sensor's position ([`Controller`]).
 
+use super::path::{self, PathPoint};
 use super::{Attachment, Category, EvalContext, ForceElement};
 use crate::control::controller::{ControlOutput, Controller};
-use crate::math::{Mat3, Vec3};
+use crate::math::Vec3;
 use crate::mech::{Loads, Scratch};
 
 /// One muscle of a group.
@@ -61,48 +62,22 @@ impl MuscleGroup {
         co: &ControlOutput,
         loads: &mut Loads,
     ) {
-        let pts: Vec<(Vec3, Vec3, Option<usize>, Vec3)> =
-            m.path.iter().map(|a| ctx.point(a)).collect();
+        let pts: Vec<PathPoint> = m.path.iter().map(|a| ctx.point(a)).collect();
         let n = pts.len();
-        let segs: Vec<(Vec3, f64)> = pts
-            .windows(2)
-            .map(|w| {
-                let d = w[1].0 - w[0].0;
-                let len = d.norm();
-                (d / len, len)
-            })
-            .collect();
-        // ∂l/∂x_k = u_{k−1} − u_k
-        let grad = |k: usize| -> Vec3 {
-            let prev = if k > 0 { segs[k - 1].0 } else { Vec3::zeros() };
-            let next = if k < n - 1 { segs[k].0 } else { Vec3::zeros() };
-            prev - next
-        };
-        for (k, p) in pts.iter().enumerate() {
-            loads.force_at(p.2, &p.1, &(-t * grad(k)));
-        }
+        let mut segs = vec![(Vec3::zeros(), 0.0); n - 1];
+        path::segments(&pts, &mut segs);
+        path::add_tension(loads, &pts, &segs, t);
         if !loads.want_jacobian {
             return;
         }
-        // the path's geometric stiffness: −T ∂²l/∂x_k∂x_j over the segments both points are on
-        for k in (0..n).filter(|&k| pts[k].2.is_some()) {
-            for j in (0..n).filter(|&j| pts[j].2.is_some()) {
-                let mut kx = Mat3::zeros();
-                for (s, seg) in segs.iter().enumerate() {
-                    if (k == s || k == s + 1) && (j == s || j == s + 1) {
-                        let p = (Mat3::identity() - seg.0 * seg.0.transpose()) / seg.1;
-                        kx -= if k == j { t * p } else { -t * p };
-                    }
-                }
-                loads.stiffness_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &kx);
-            }
-        }
+        // the path's geometric stiffness: the tension does not depend on the length
+        path::add_jacobian(loads, &pts, &segs, t, 0.0, 0.0);
         // the tension's dependence on the sensor body and on the integral
         let z = ctx.aux_base;
         let with_z = loads.has_aux(z + 1, true);
         for (k, p) in pts.iter().enumerate() {
             let Some(a) = p.2 else { continue };
-            let g = lever(&(-share * grad(k)), &p.1);
+            let g = lever(&(-share * path::grad(&segs, n, k)), &p.1);
             for (al, ga) in g.iter().enumerate() {
                 if let Some(s) = co.dof {
                     for b in 0..6 {
