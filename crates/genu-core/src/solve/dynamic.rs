@@ -117,6 +117,10 @@ pub struct Integrator {
     aux_atol: DVector<f64>,
     /// Their values at the previous step (with `prev`).
     aux_prev: Option<DVector<f64>>,
+    /// Their rates at the current state (the accepted step's last Newton iterate, or the
+    /// start's evaluation): the predictor's slope. A rejected trial leaves the loads' rates
+    /// its own, not the state's.
+    aux_rate: DVector<f64>,
     /// Statistics.
     pub report: DynamicReport,
     /// The body whose generalised force was last found non-finite, if any.
@@ -155,6 +159,7 @@ impl Integrator {
             loads: Loads::with_aux(sys.ndof, sys.naux(), true),
             outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
             lambda: DVector::zeros(sys.constraint_count()),
+            aux_rate: DVector::zeros(aux.len()),
             aux,
             aux_atol,
             aux_prev: None,
@@ -173,6 +178,7 @@ impl Integrator {
             &mut it.loads,
             &mut it.outputs,
         );
+        it.aux_rate = it.loads.aux_rate.clone();
         it
     }
 
@@ -254,6 +260,7 @@ impl Integrator {
                 &mut self.loads,
                 &mut self.outputs,
             );
+            self.aux_rate = self.loads.aux_rate.clone();
         }
         Ok(())
     }
@@ -309,18 +316,14 @@ impl Integrator {
             &v_n * h
         };
         // the auxiliary states by the same BDF2: ż_{n+1} = a₀ ζ + a₂ ξ_z, ζ = z_{n+1} − z_n,
-        // ξ_z = z_{n−1} − z_n, their rate at n the last evaluation's (the accepted state's)
+        // ξ_z = z_{n−1} − z_n, their rate at n the accepted state's
         let na = sys.naux();
         let (xi_z, zdot_n) = (
             match &self.aux_prev {
                 Some(zp) if self.prev.is_some() => zp - &self.aux,
                 _ => DVector::zeros(na),
             },
-            if self.loads.aux_rate.len() == na {
-                self.loads.aux_rate.clone()
-            } else {
-                DVector::zeros(na)
-            },
+            self.aux_rate.clone(),
         );
         let pred_z = if self.prev.is_some() {
             let c = (&xi_z + &zdot_n * h_prev) / (h_prev * h_prev);
@@ -422,6 +425,7 @@ impl Integrator {
         self.prev = Some((std::mem::replace(&mut self.states, trial), h));
         let z1 = &self.aux + &zeta;
         self.aux_prev = Some(std::mem::replace(&mut self.aux, z1));
+        self.aux_rate = self.loads.aux_rate.clone();
         self.lambda = lambda;
         self.t = t1;
         Ok(Some(err))
