@@ -2,7 +2,8 @@
 //! bundle under gravity comes to rest where the bundle force equals its weight
 //! (cf. opensim-core's testForces: ligament force = block weight), and the strain is the
 //! Blankevoort curve's inverse at that force. A load the model cannot carry fails with an
-//! error naming the step and the residual, never a silent answer.
+//! error naming the step and the residual, never a silent answer. Joints enter as Lagrange
+//! rows: a pendulum rests along gravity, a sprung block on an incline where the spring holds it.
 
 mod common;
 use common::{free, ground};
@@ -124,5 +125,118 @@ fn non_finite_forces_are_caught_and_named() {
     assert!(
         err.starts_with("hanging: non-finite state at t = 0.000000 s: body 'block'"),
         "{err}"
+    );
+}
+
+/// A pendulum on a revolute joint (a bob of 1.5 kg, its centre 0.3 m below the hinge) under
+/// gravity tilted by atan(0.4) comes to rest along it: the quasi-static solver carries the
+/// joint's equations as Lagrange rows, its only stiffness the reaction's (m g l), and the
+/// multipliers are the joint's reaction, the bob's weight.
+#[test]
+fn a_pendulum_on_a_joint_rests_along_gravity() {
+    use genu_core::mech::joint::Revolute;
+    let (m, l, g) = (1.5, 0.3, 9.81);
+    let gravity = Vec3::new(0.4 * g, -g, 0.0);
+    let joint = Revolute {
+        name: "hinge".into(),
+        on_parent: Attachment {
+            body: BodyId(0),
+            local: Vec3::zeros(),
+        },
+        on_child: Attachment {
+            body: BodyId(1),
+            local: Vec3::new(0.0, l, 0.0),
+        },
+        axis_parent: Vec3::z(),
+        perp_child: [Vec3::x(), Vec3::y()],
+    };
+    let sys = System::new(
+        vec![ground(), free("bob", m, 1e-3)],
+        vec![Box::new(Gravity { g: gravity })],
+        vec![Box::new(joint)],
+    );
+    let mut states = vec![
+        BodyState::at_rest(Pose::identity()),
+        BodyState::at_rest(Pose {
+            r: Mat3::identity(),
+            p: Vec3::new(0.0, -l, 0.0),
+        }),
+    ];
+    let mut solver = StaticSolver::new(&sys, StaticOptions::default());
+    let report = solver
+        .solve(&sys, &mut states, None, 0.0, ("pendulum", "rest"))
+        .unwrap();
+    let p = states[1].world_from_body.p;
+    let along = gravity.normalize() * l;
+    assert!(
+        (p - along).norm() < 1e-9,
+        "bob at {p:?}, along gravity {along:?} ({} iterations)",
+        report.iterations
+    );
+    assert!(report.residual_force_n < 1e-3, "{report:?}");
+}
+
+/// A block on a frictionless 30° incline (a prismatic joint along it) held by a spring along
+/// the incline of 400 N/m: it rests where the spring carries gravity's component along the
+/// incline, x = m g sin α / k, and the joint's multipliers carry the rest of its weight.
+#[test]
+fn a_block_on_an_incline_rests_where_its_spring_holds_it() {
+    use genu_core::force::bushing::Bushing;
+    use genu_core::mech::joint::{perpendiculars, Prismatic};
+    let (m, g, k, alpha) = (2.0, 9.81, 400.0, 30f64.to_radians());
+    let along = Vec3::new(alpha.cos(), -alpha.sin(), 0.0);
+    let [p1, p2] = perpendiculars(&along);
+    let origin = Attachment {
+        body: BodyId(0),
+        local: Vec3::zeros(),
+    };
+    let slider = Prismatic {
+        name: "incline".into(),
+        on_parent: origin,
+        on_child: Attachment {
+            body: BodyId(1),
+            local: Vec3::zeros(),
+        },
+        triad_parent: [along, p1, p2],
+        triad_child: [along, p1, p2],
+    };
+    // the spring's frame has x along the incline; stiff across it does not matter (the joint)
+    let axes = Mat3::from_columns(&[along, p1, p2]);
+    let spring = Bushing {
+        name: "spring".into(),
+        frame1: Attachment {
+            body: BodyId(1),
+            local: Vec3::zeros(),
+        },
+        axes1: axes,
+        frame2: origin,
+        axes2: axes,
+        k_t: Vec3::new(k, 0.0, 0.0),
+        k_r: Vec3::zeros(),
+        c_t: Vec3::zeros(),
+        c_r: Vec3::zeros(),
+    };
+    let sys = System::new(
+        vec![ground(), free("block", m, 1e-3)],
+        vec![
+            Box::new(Gravity {
+                g: Vec3::new(0.0, -g, 0.0),
+            }),
+            Box::new(spring),
+        ],
+        vec![Box::new(slider)],
+    );
+    let mut states = vec![
+        BodyState::at_rest(Pose::identity()),
+        BodyState::at_rest(Pose::identity()),
+    ];
+    StaticSolver::new(&sys, StaticOptions::default())
+        .solve(&sys, &mut states, None, 0.0, ("incline", "rest"))
+        .unwrap();
+    let x = states[1].world_from_body.p;
+    let expected = along * (m * g * alpha.sin() / k);
+    assert!(
+        (x - expected).norm() < 1e-9,
+        "at {x:?}, expected {expected:?}"
     );
 }

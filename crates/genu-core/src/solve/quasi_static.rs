@@ -10,6 +10,13 @@
 //! non-unique under a prescribed path; with it Newton stalled at 0.3–0.8 N in 4 of the 12
 //! thesis variations. The force difference is at most (μ_s − μ_d) F_n.
 //!
+//! Joints (holonomic constraints g(q) = 0, Jacobian G) enter as Lagrange rows: the
+//! multipliers' reactions Gᵀλ are added to Q, and each step solves
+//! `[−J + μS, −s Gᵀ; s G, 0] [δ; Δλ/s] = [Q + Gᵀλ; −s g]` (s the matrix's largest diagonal
+//! entry), J including the reactions' own stiffness ∂(G(q)ᵀλ)/∂q by central differences of the
+//! constraints alone; the merit adds ½ (s |g|)², and a solution must also hold the constraints
+//! to 1e-9. A pendulum's only stiffness is its reaction's (tests/quasi_static.rs).
+//!
 //! Damped Newton: solve `(−J + μ S) δ = Q` by LU (μ = 0 first, a Levenberg shift when the
 //! step fails), cap the step at `max_step_m` / `max_step_rad` (caps that double after each
 //! full capped step, up to 8×, and fall back after a cut one), and backtrack on the merit
@@ -98,6 +105,8 @@ impl Default for StaticOptions {
 /// and its Jacobian, about a sixth of an evaluation, is wanted only if it does not).
 struct Direction<'a> {
     delta: &'a DVector<f64>,
+    /// The multipliers' change along the step (empty without constraints).
+    dlambda: &'a DVector<f64>,
     phi: f64,
     jacobian: bool,
 }
@@ -138,11 +147,27 @@ pub struct StaticSolver {
     pub options: StaticOptions,
     /// The time of the step being solved (s; [`EvalOptions::t`]).
     t: f64,
+    /// The constraints' multipliers λ: their reactions Gᵀλ are added to the loads' Q, so the
+    /// residual is that of the constrained equilibrium (kept from solve to solve as a warm
+    /// start).
+    lambda: DVector<f64>,
+    /// The constraints' residual g and Jacobian G at the current state, and at the trial.
+    g: DVector<f64>,
+    gj: DMatrix<f64>,
+    trial_g: DVector<f64>,
+    trial_gj: DMatrix<f64>,
+    /// The merit's weight of the constraint residual (N/m): the iteration matrix's largest
+    /// diagonal entry at the last Newton step.
+    g_weight: f64,
 }
+
+/// The constraints' residual below which they hold (m; dimensionless for directions).
+const CONSTRAINT_TOL: f64 = 1e-9;
 
 impl StaticSolver {
     /// A solver for `sys`.
     pub fn new(sys: &System, options: StaticOptions) -> StaticSolver {
+        let m = sys.constraint_count();
         StaticSolver {
             workspace: Workspace::new(sys),
             loads: Loads::new(sys.ndof, true),
@@ -150,6 +175,12 @@ impl StaticSolver {
             outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
             options,
             t: 0.0,
+            lambda: DVector::zeros(m),
+            g: DVector::zeros(m),
+            gj: DMatrix::zeros(m, sys.ndof),
+            trial_g: DVector::zeros(m),
+            trial_gj: DMatrix::zeros(m, sys.ndof),
+            g_weight: 1.0,
         }
     }
 
@@ -158,6 +189,26 @@ impl StaticSolver {
             let v = sys.difference(states, p.states) / p.dt;
             sys.set_velocities(states, &v);
         }
+    }
+
+    /// The merit of the current state: its residual's and, with constraints, their
+    /// residual's weighted by `g_weight`.
+    fn merit_now(&self, sys: &System) -> f64 {
+        self.merit(sys, &self.loads.q) + self.constraint_merit(&self.g)
+    }
+
+    /// ½ (w |g|)², w the constraint weight (0 without constraints).
+    fn constraint_merit(&self, g: &DVector<f64>) -> f64 {
+        if g.is_empty() {
+            0.0
+        } else {
+            0.5 * (self.g_weight * g.norm()).powi(2)
+        }
+    }
+
+    /// Whether the constraints hold at the current state.
+    fn constraints_hold(&self) -> bool {
+        self.g.is_empty() || self.g.amax() < CONSTRAINT_TOL
     }
 
     fn merit(&self, sys: &System, q: &DVector<f64>) -> f64 {
@@ -191,7 +242,7 @@ impl StaticSolver {
         self.begin(sys, states, &prev, (scenario, at), &mut report)?;
         // whether `outputs` belong to `states` (a rejected trial overwrites them)
         let mut fresh = true;
-        let mut phi = self.merit(sys, &self.loads.q);
+        let mut phi = self.merit_now(sys);
         let mut phi_window = phi;
         // the step caps' multiple: doubled after each full capped step, back to 1 on a cut
         let mut reach = 1.0;
@@ -212,7 +263,7 @@ impl StaticSolver {
                         true => return Ok(report),
                         false => {
                             fresh = true;
-                            phi = self.merit(sys, &self.loads.q);
+                            phi = self.merit_now(sys);
                         }
                     }
                 }
@@ -222,7 +273,7 @@ impl StaticSolver {
             report.residual_force_n = rf;
             report.residual_torque_nm = rt;
             report.iterations = it;
-            if rf < o.tol_force_n && rt < o.tol_torque_nm {
+            if rf < o.tol_force_n && rt < o.tol_torque_nm && self.constraints_hold() {
                 if self.settle(
                     sys,
                     states,
@@ -233,7 +284,7 @@ impl StaticSolver {
                     return Ok(report);
                 }
                 fresh = true;
-                phi = self.merit(sys, &self.loads.q);
+                phi = self.merit_now(sys);
                 continue;
             }
             if !self.loads.want_jacobian {
@@ -242,14 +293,20 @@ impl StaticSolver {
                 self.loads.want_jacobian = true;
                 self.evaluate_loads(sys, states, &mut report);
                 fresh = true;
-                phi = self.merit(sys, &self.loads.q);
+                phi = self.merit_now(sys);
             }
-            let Some((delta, capped)) = self.newton_step(sys, inv_dt, mu, reach) else {
+            let Some((delta, dlambda, capped)) = self.newton_step(sys, states, inv_dt, mu, reach)
+            else {
                 mu = if mu == 0.0 { 1e-8 } else { mu * 10.0 };
                 continue;
             };
+            if !self.g.is_empty() {
+                // the constraint weight may have changed with the step's matrix
+                phi = self.merit_now(sys);
+            }
             let direction = Direction {
                 delta: &delta,
+                dlambda: &dlambda,
                 phi,
                 jacobian: capped || rf > LAZY_FORCE_N || rt > LAZY_TORQUE_NM,
             };
@@ -277,7 +334,7 @@ impl StaticSolver {
                         return Ok(report);
                     }
                     fresh = true;
-                    phi = self.merit(sys, &self.loads.q);
+                    phi = self.merit_now(sys);
                     continue;
                 }
                 mu = if mu == 0.0 { 1e-6 } else { mu * 10.0 };
@@ -298,7 +355,7 @@ impl StaticSolver {
                 reach
             };
             sys.check_finite(scenario, at, states, &self.outputs)?;
-            let phi_new = self.merit(sys, &self.loads.q);
+            let phi_new = self.merit_now(sys);
             // stalled: a step cut 16-fold or more that removed less than a quarter of the merit,
             // with the residual within the acceptance bounds — a kink of the contact forces
             // (the facets' edges) where Newton would crawl on; accept (the residual is reported)
@@ -330,11 +387,14 @@ impl StaticSolver {
             &mut self.outputs,
         );
         report.evaluations += 1;
+        if !self.g.is_empty() {
+            sys.constraints_eval(states, &mut self.g, &mut self.gj);
+            self.loads.q += self.gj.transpose() * &self.lambda;
+        }
     }
 
-    /// Starts a solve: refuses constrained systems and systems with auxiliary ODE states, sets
-    /// the path's velocities and evaluates
-    /// `states` with the Jacobian.
+    /// Starts a solve: refuses systems with auxiliary ODE states, sets the path's velocities
+    /// and evaluates `states` with the Jacobian (and the constraints).
     fn begin(
         &mut self,
         sys: &System,
@@ -343,12 +403,6 @@ impl StaticSolver {
         (scenario, at): (&str, &str),
         report: &mut StaticReport,
     ) -> Result<()> {
-        if !sys.constraints.is_empty() {
-            return Err(Error::InvalidParameter {
-                name: "constraints".into(),
-                message: "the quasi-static solver handles free and prescribed bodies; use the dynamic solver for constrained systems".into(),
-            });
-        }
         if sys.naux() > 0 {
             return Err(Error::InvalidParameter {
                 name: "auxiliary states".into(),
@@ -400,24 +454,67 @@ impl StaticSolver {
     /// least 1), capped per body to `reach` times the step caps; whether it was capped. `None`
     /// where the solve fails or is not finite.
     fn newton_step(
-        &self,
+        &mut self,
         sys: &System,
+        states: &[BodyState],
         inv_dt: f64,
         mu: f64,
         reach: f64,
-    ) -> Option<(DVector<f64>, bool)> {
+    ) -> Option<(DVector<f64>, DVector<f64>, bool)> {
         let o = self.options;
         let n = sys.ndof;
+        let m = self.g.len();
         // A = −(K + D/Δt) + μ S
         let mut a: DMatrix<f64> = -(&self.loads.k + &self.loads.d * inv_dt);
+        if m > 0 {
+            // the reactions' own stiffness ∂(G(q)ᵀλ)/∂q (their levers turn with the bodies),
+            // by central differences of the constraints alone (cheap beside an evaluation)
+            let h = 1e-7;
+            let (mut gp, mut gjp) = (DVector::zeros(m), DMatrix::zeros(m, n));
+            let (mut gm, mut gjm) = (DVector::zeros(m), DMatrix::zeros(m, n));
+            for j in 0..n {
+                let mut dx = DVector::zeros(n);
+                dx[j] = h;
+                sys.constraints_eval(&sys.moved(states, &dx), &mut gp, &mut gjp);
+                sys.constraints_eval(&sys.moved(states, &(-dx)), &mut gm, &mut gjm);
+                let col =
+                    (gjp.transpose() * &self.lambda - gjm.transpose() * &self.lambda) / (2.0 * h);
+                for i in 0..n {
+                    a[(i, j)] -= col[i];
+                }
+            }
+        }
         let diag_scale = (0..n).map(|i| a[(i, i)].abs()).fold(0.0, f64::max).max(1.0);
         if mu > 0.0 {
             for i in 0..n {
                 a[(i, i)] += mu * diag_scale;
             }
         }
-        let step = a.lu().solve(&self.loads.q);
-        let mut delta = step.filter(|d| d.iter().all(|x| x.is_finite()))?;
+        let (mut delta, mut dlambda) = if m == 0 {
+            let step = a.lu().solve(&self.loads.q);
+            (
+                step.filter(|d| d.iter().all(|x| x.is_finite()))?,
+                DVector::zeros(0),
+            )
+        } else {
+            // [A, −s Gᵀ; s G, 0] [Δ; Δλ/s] = [Q; −s g], the constraint rows scaled by the
+            // matrix's size
+            self.g_weight = diag_scale;
+            let s = diag_scale;
+            let mut big = DMatrix::zeros(n + m, n + m);
+            big.view_mut((0, 0), (n, n)).copy_from(&a);
+            big.view_mut((0, n), (n, m))
+                .copy_from(&(-self.gj.transpose() * s));
+            big.view_mut((n, 0), (m, n)).copy_from(&(&self.gj * s));
+            let mut rhs = DVector::zeros(n + m);
+            rhs.rows_mut(0, n).copy_from(&self.loads.q);
+            rhs.rows_mut(n, m).copy_from(&(-&self.g * s));
+            let sol = big
+                .lu()
+                .solve(&rhs)
+                .filter(|d| d.iter().all(|x| x.is_finite()))?;
+            (sol.rows(0, n).into_owned(), sol.rows(n, m) * s)
+        };
         // cap the step
         let mut scale: f64 = 1.0;
         for b in &sys.bodies {
@@ -434,7 +531,8 @@ impl StaticSolver {
         }
         let capped = scale < 1.0;
         delta *= scale.min(1.0);
-        Some((delta, capped))
+        dlambda *= scale.min(1.0);
+        Some((delta, dlambda, capped))
     }
 
     /// Backtracking line search on the merit from `states` along `dir`: up to 12 halvings
@@ -451,6 +549,7 @@ impl StaticSolver {
         let o = self.options;
         let Direction {
             delta,
+            dlambda,
             phi,
             jacobian,
         } = dir;
@@ -467,10 +566,22 @@ impl StaticSolver {
                 &mut self.outputs,
             );
             report.evaluations += 1;
-            let phi_t = self.merit(sys, &self.trial.q);
+            let mut lambda_t = None;
+            if !self.g.is_empty() {
+                sys.constraints_eval(&trial, &mut self.trial_g, &mut self.trial_gj);
+                let l = &self.lambda + dlambda * alpha;
+                self.trial.q += self.trial_gj.transpose() * &l;
+                lambda_t = Some(l);
+            }
+            let phi_t = self.merit(sys, &self.trial.q) + self.constraint_merit(&self.trial_g);
             if phi_t.is_finite() && phi_t <= phi * (1.0 - 1e-4 * alpha) {
                 *states = trial;
                 std::mem::swap(&mut self.loads, &mut self.trial);
+                if let Some(l) = lambda_t {
+                    self.lambda = l;
+                    std::mem::swap(&mut self.g, &mut self.trial_g);
+                    std::mem::swap(&mut self.gj, &mut self.trial_gj);
+                }
                 return (alpha, true);
             }
             alpha *= 0.5;
@@ -498,7 +609,7 @@ impl StaticSolver {
         let (rf, rt) = residual_norms(sys, &self.loads.q);
         report.residual_force_n = rf;
         report.residual_torque_nm = rt;
-        rf < bounds.0 && rt < bounds.1
+        rf < bounds.0 && rt < bounds.1 && self.constraints_hold()
     }
 
     /// The run's workspace, handed on (e.g. to the integrator a static solve starts).
