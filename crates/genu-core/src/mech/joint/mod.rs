@@ -1,6 +1,6 @@
 //! Joints. Fixed joints are welded at build time (one rigid body); a revolute joint driven to
 //! the ground makes its child a prescribed body; every other joint is a holonomic constraint
-//! ([`Constraint`]) solved with Lagrange multipliers by the dynamic solver. One file per
+//! ([`Constraint`]) solved with Lagrange multipliers by both solvers. One file per
 //! primitive, each with its equations in its doc comment:
 //!
 //! | joint | equations | the child may |
