@@ -50,6 +50,33 @@ fn benches(c: &mut Criterion) {
         })
     });
 
+    // the same on the mesh contacts' model: each compartment an elastic foundation of 3 220
+    // elements (the insert surface's triangles) against the fan-closed condyles' 4 348
+    // triangles, pushed 60 µm in
+    let meshes = Model::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_meshes.toml"),
+    )
+    .unwrap();
+    let msys = &meshes.system;
+    let mstates = msys.moved(&meshes.assembly, &dx);
+    let mcontacts: Vec<usize> = ["medial", "lateral"]
+        .iter()
+        .map(|n| msys.force_index(n).unwrap())
+        .collect();
+    let mut mloads = Loads::new(msys.ndof, true);
+    let mctx = EvalContext::new(&msys.bodies, &mstates, EvalOptions::QUASI_STATIC);
+    let mut mworkspace = Workspace::new(msys);
+    let mut mout = vec![0.0; 16];
+    c.bench_function("foundation_contact_force_and_jacobian", |b| {
+        b.iter(|| {
+            mloads.clear();
+            for &i in &mcontacts {
+                msys.forces[i].eval(&mctx, mworkspace.scratch(i), &mut mloads, &mut mout);
+            }
+            std::hint::black_box(&mloads.k);
+        })
+    });
+
     let bodies = vec![
         Body {
             name: "a".into(),
