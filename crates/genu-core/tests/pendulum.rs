@@ -4,52 +4,15 @@
 //! the joint must not drift apart (index-3 enforcement at every step).
 
 mod common;
-use common::{compound_pendulum_period, free, ground, Crossings};
-use genu_core::force::gravity::Gravity;
-use genu_core::force::Attachment;
-use genu_core::math::{exp_so3, Vec3};
-use genu_core::mech::joint::Revolute;
-use genu_core::mech::BodyId;
-use genu_core::mech::{BodyState, Pose, System};
+use common::{compound_pendulum_period, pendulum, Crossings};
+use genu_core::math::Vec3;
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
-
-/// The pendulum (mass `m`, hinge `l` above its centre of mass, inertia `ic` about it, gravity
-/// `g`) released from `theta0`: its system and initial states.
-fn pendulum(m: f64, l: f64, ic: f64, g: f64, theta0: f64) -> (System, Vec<BodyState>) {
-    let joint = Revolute {
-        name: "hinge".into(),
-        on_parent: Attachment {
-            body: BodyId(0),
-            local: Vec3::zeros(),
-        },
-        on_child: Attachment {
-            body: BodyId(1),
-            local: Vec3::new(0.0, l, 0.0),
-        },
-        axis_parent: Vec3::z(),
-        perp_child: [Vec3::x(), Vec3::y()],
-    };
-    let sys = System::new(
-        vec![ground(), free("bob", m, ic)],
-        vec![Box::new(Gravity {
-            g: Vec3::new(0.0, -g, 0.0),
-        })],
-        vec![Box::new(joint)],
-    );
-    let r = exp_so3(&Vec3::new(0.0, 0.0, theta0));
-    let com = -(r * Vec3::new(0.0, l, 0.0));
-    let states = vec![
-        BodyState::at_rest(Pose::identity()),
-        BodyState::at_rest(Pose { r, p: com }),
-    ];
-    (sys, states)
-}
 
 #[test]
 fn pendulum_period_energy_and_joint_drift() {
     let (m, l, ic, g) = (1.0, 0.5, 2e-3, 9.81);
     let theta0: f64 = 0.1;
-    let (sys, states) = pendulum(m, l, ic, g, theta0);
+    let (sys, states) = pendulum(m, l, ic, Vec3::new(0.0, -g, 0.0), theta0);
     let opts = DynamicOptions {
         atol_m: 1e-8,
         atol_rad: 1e-8,
@@ -89,7 +52,7 @@ fn pendulum_period_energy_and_joint_drift() {
 /// got to, instead of running on: 200 steps of at most 2 ms do not reach 1000 s.
 #[test]
 fn a_run_past_its_step_budget_stops_and_says_where() {
-    let (sys, states) = pendulum(1.0, 0.5, 2e-3, 9.81, 0.1);
+    let (sys, states) = pendulum(1.0, 0.5, 2e-3, Vec3::new(0.0, -9.81, 0.0), 0.1);
     let opts = DynamicOptions {
         h_max: 2e-3,
         max_steps: 200,

@@ -130,38 +130,12 @@ fn non_finite_forces_are_caught_and_named() {
 
 /// A pendulum on a revolute joint (a bob of 1.5 kg, its centre 0.3 m below the hinge) under
 /// gravity tilted by atan(0.4) comes to rest along it: the quasi-static solver carries the
-/// joint's equations as Lagrange rows, its only stiffness the reaction's (m g l), and the
-/// multipliers are the joint's reaction, the bob's weight.
+/// joint's equations as Lagrange rows, its only stiffness the reaction's (m g l).
 #[test]
 fn a_pendulum_on_a_joint_rests_along_gravity() {
-    use genu_core::mech::joint::Revolute;
     let (m, l, g) = (1.5, 0.3, 9.81);
     let gravity = Vec3::new(0.4 * g, -g, 0.0);
-    let joint = Revolute {
-        name: "hinge".into(),
-        on_parent: Attachment {
-            body: BodyId(0),
-            local: Vec3::zeros(),
-        },
-        on_child: Attachment {
-            body: BodyId(1),
-            local: Vec3::new(0.0, l, 0.0),
-        },
-        axis_parent: Vec3::z(),
-        perp_child: [Vec3::x(), Vec3::y()],
-    };
-    let sys = System::new(
-        vec![ground(), free("bob", m, 1e-3)],
-        vec![Box::new(Gravity { g: gravity })],
-        vec![Box::new(joint)],
-    );
-    let mut states = vec![
-        BodyState::at_rest(Pose::identity()),
-        BodyState::at_rest(Pose {
-            r: Mat3::identity(),
-            p: Vec3::new(0.0, -l, 0.0),
-        }),
-    ];
+    let (sys, mut states) = common::pendulum(m, l, 1e-3, gravity, 0.0);
     let mut solver = StaticSolver::new(&sys, StaticOptions::default());
     let report = solver
         .solve(&sys, &mut states, None, 0.0, ("pendulum", "rest"))

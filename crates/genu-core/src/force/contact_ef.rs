@@ -311,7 +311,7 @@ impl Element<'_> {
         if let Some(fr) = friction {
             let pt = Mat3::identity() - h.n * h.n.transpose();
             let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
-            // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c nᵀ
+            // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c gᵀ
             fric_jac = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
             f_t = ft;
             loads.force_q(da, ra, &ft);
@@ -319,7 +319,7 @@ impl Element<'_> {
         }
         if loads.want_jacobian {
             if f_t != Vec3::zeros() {
-                // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K nᵀ)
+                // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K gᵀ)
                 let kf = -(self.kel / self.fmag) * f_t * self.grad.transpose();
                 loads.stiffness_pair(da, ra, db, rb, &kf);
             }
@@ -332,13 +332,14 @@ impl Element<'_> {
 }
 
 /// The elements' loads on A against a fixed target (B has no dofs), summed and added once:
-/// the same terms as [`Element::add_to_pair`], each 3 × 3 Jacobian written as outer products —
-/// −K n nᵀ; friction's slip Jacobian −F_n (μ/s b bᵀ + μ' t tᵀ) with t the slip direction and
-/// b = n × t (as (I − t tᵀ)(I − n nᵀ) = b bᵀ); −(K/F_n) F_t nᵀ and −(c/F_n) F_t nᵀ for the
-/// friction's dependence on F_n; −c n nᵀ — so that each is a rank-one 6 × 6 update.
+/// the same terms as [`Element::add_to_pair`], each 3 × 3 Jacobian but the normal's own
+/// derivative written as outer products — −K n gᵀ; friction's slip Jacobian
+/// −F_n (μ/s b bᵀ + μ' t tᵀ) with t the slip direction and b = n × t (as
+/// (I − t tᵀ)(I − n nᵀ) = b bᵀ); −(K/F_n) F_t gᵀ and −(c/F_n) F_t gᵀ for the friction's
+/// dependence on F_n; −c n gᵀ — so that each is a rank-one 6 × 6 update.
 #[derive(Default)]
 struct FixedSums {
-    /// Forces and torques, with the levers' geometric stiffness and the curvature term F H.
+    /// Forces and torques, with the levers' geometric stiffness and the normal's turning F N.
     on_a: PointSum,
     k: Block6,
     d: Block6,

@@ -19,6 +19,7 @@ use super::path::{self, PathPoint};
 use super::{Attachment, Category, EvalContext, ForceElement};
 use crate::control::controller::{ControlOutput, Controller};
 use crate::math::Vec3;
+use crate::mech::loads::Block6;
 use crate::mech::{Loads, Scratch};
 
 /// One muscle of a group.
@@ -43,12 +44,6 @@ pub struct MuscleGroup {
     pub pcsa_ref_mm2: f64,
     /// The muscles.
     pub muscles: Vec<Muscle>,
-}
-
-/// The generalised force `[u; r × u]` of a unit force `u` at lever `r`.
-fn lever(u: &Vec3, r: &Vec3) -> [f64; 6] {
-    let t = r.cross(u);
-    [u.x, u.y, u.z, t.x, t.y, t.z]
 }
 
 impl MuscleGroup {
@@ -77,7 +72,7 @@ impl MuscleGroup {
         let with_z = loads.has_aux(z + 1, true);
         for (k, p) in pts.iter().enumerate() {
             let Some(a) = p.2 else { continue };
-            let g = lever(&(-share * path::grad(&segs, n, k)), &p.1);
+            let g = Block6::lever(&(-share * path::grad(&segs, n, k)), &p.1);
             for (al, ga) in g.iter().enumerate() {
                 if let Some(s) = co.dof {
                     for b in 0..6 {

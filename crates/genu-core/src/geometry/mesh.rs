@@ -651,12 +651,11 @@ fn vertex_count(faces: &[[u32; 3]]) -> usize {
         .map_or(0, |m| m as usize + 1)
 }
 
-/// Per face of `faces`, the other faces that share a corner with it, in ascending order:
-/// the adjacency a sampled contact's flood fill walks over (a corner is enough to connect two
-/// faces of a contact patch).
-pub fn corner_adjacency(faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
-    let nv = vertex_count(faces);
-    let mut start = vec![0usize; nv + 1];
+/// Per vertex of `nv` (at least [`vertex_count`] of `faces`), its corners — (face, corner
+/// index) — in face order, compressed: vertex v's are `corners[start[v]..start[v + 1]]`.
+/// Returns (start, corners).
+pub fn corners_by_vertex(faces: &[[u32; 3]], nv: usize) -> (Vec<u32>, Vec<(u32, u8)>) {
+    let mut start = vec![0u32; nv + 1];
     for f in faces {
         for &v in f {
             start[v as usize + 1] += 1;
@@ -666,21 +665,29 @@ pub fn corner_adjacency(faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
         start[v + 1] += start[v];
     }
     let mut fill = start.clone();
-    let mut around = vec![0u32; 3 * faces.len()];
+    let mut corners = vec![(0u32, 0u8); 3 * faces.len()];
     for (i, f) in faces.iter().enumerate() {
-        for &v in f {
-            around[fill[v as usize]] = i as u32;
+        for (k, &v) in f.iter().enumerate() {
+            corners[fill[v as usize] as usize] = (i as u32, k as u8);
             fill[v as usize] += 1;
         }
     }
+    (start, corners)
+}
+
+/// Per face of `faces`, the other faces that share a corner with it, in ascending order:
+/// the adjacency a sampled contact's flood fill walks over (a corner is enough to connect two
+/// faces of a contact patch).
+pub fn corner_adjacency(faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    let (start, around) = corners_by_vertex(faces, vertex_count(faces));
     faces
         .iter()
         .enumerate()
         .map(|(i, f)| {
             let mut nb: Vec<u32> = f
                 .iter()
-                .flat_map(|&v| &around[start[v as usize]..start[v as usize + 1]])
-                .copied()
+                .flat_map(|&v| &around[start[v as usize] as usize..start[v as usize + 1] as usize])
+                .map(|&(j, _)| j)
                 .filter(|&j| j as usize != i)
                 .collect();
             nb.sort_unstable();

@@ -330,7 +330,7 @@ fn pp_block(m: &mut DMatrix<f64>, i: usize, ri: &Vec3, j: usize, rj: &Vec3, kx: 
 /// Sums rank-one blocks `a (J_rᵀ u)(J_rᵀ v)ᵀ` on one body's own 6 × 6 rows and columns
 /// (`J_rᵀ u = [u; r × u]`, [`Block6::lever`]) — a point of the body against a fixed one whose
 /// 3 × 3 Jacobian is a sum of outer products `a u vᵀ` (an elastic-foundation element's
-/// −K n nᵀ, friction's slip terms) — added once: 36 multiply-adds a term, where the same
+/// −K n gᵀ, friction's slip terms) — added once: 36 multiply-adds a term, where the same
 /// block by 3 × 3 products costs about five times that.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Block6 {

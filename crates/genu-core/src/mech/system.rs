@@ -111,8 +111,9 @@ impl System {
         let (mut z, mut atol) = (DVector::zeros(self.naux()), DVector::zeros(self.naux()));
         for (i, f) in self.forces.iter().enumerate() {
             let o = self.aux_offsets[i];
-            for (k, v) in f.aux_initial().into_iter().enumerate().take(f.aux_count()) {
-                z[o + k] = v;
+            let initial = f.aux_initial();
+            for k in 0..f.aux_count() {
+                z[o + k] = initial.get(k).copied().unwrap_or(0.0);
                 atol[o + k] = f.aux_atol();
             }
         }

@@ -33,6 +33,8 @@ pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()
             ));
         }
     }
+    // the assembly, where paths are checked and the setpoints start
+    let ectx = EvalContext::new(&asm.bodies, &asm.states, EvalOptions::DYNAMIC);
     for (ci, c) in spec.controller.iter().enumerate() {
         let f = |k: &str| format!("controller[{ci}].{k}");
         forces.claim(ctx, &c.name, &f("name"))?;
@@ -48,7 +50,6 @@ pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()
                 path.push(asm.attach(b, p, &g(&format!("via[{v}]")))?);
             }
             path.push(asm.attach(b, &m.insertion, &g("insertion"))?);
-            let ectx = EvalContext::new(&asm.bodies, &asm.states, EvalOptions::DYNAMIC);
             let pts: Vec<Vec3> = path.iter().map(|a| ectx.point(a).0).collect();
             if pts.windows(2).any(|w| (w[1] - w[0]).norm() < 1e-6) {
                 return Err(ctx.err(
@@ -103,7 +104,6 @@ pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()
             ));
         }
         let by = ctx.finite(&sp.by_mm, &f("setpoint.by_mm"))? * units::MM;
-        let ectx = EvalContext::new(&asm.bodies, &asm.states, EvalOptions::DYNAMIC);
         let h0 = axis.dot(&ectx.point(&point).0);
         let pcsa_ref = match &c.pcsa_ref_mm2 {
             Some(p) => ctx.positive(p, &f("pcsa_ref_mm2"))?,

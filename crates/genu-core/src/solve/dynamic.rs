@@ -23,8 +23,10 @@
 //!     [ G                    0                   0  ]
 //! ```
 //!
-//! and their local error and Newton corrections weighed by their own tolerances. BDF2 is A-stable and L-stable, so the
-//! thesis's stiff, heavily damped contact runs at millisecond steps. The local error is
+//! and their local error and Newton corrections weighed by their own tolerances.
+//!
+//! BDF2 is A-stable and L-stable, so the thesis's stiff, heavily damped contact runs at
+//! millisecond steps. The local error is
 //! estimated from the difference between the corrector and a quadratic predictor, weighted by
 //! `atol_m` / `atol_rad`; a step is accepted when that estimate is ≤ 1 and the next step is
 //! scaled by `0.9 err^(−1/3)` within [0.2, 2]. Steps land exactly on the requested output

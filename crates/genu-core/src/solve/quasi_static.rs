@@ -451,8 +451,9 @@ impl StaticSolver {
     }
 
     /// The Newton step Δ solving (−(K + D/Δt) + μ S) Δ = Q, S the diagonal's largest entry (at
-    /// least 1), capped per body to `reach` times the step caps; whether it was capped. `None`
-    /// where the solve fails or is not finite.
+    /// least 1) — with constraints bordered by their rows (module doc), which also gives the
+    /// multipliers' change Δλ (empty without) — capped per body to `reach` times the step
+    /// caps; whether it was capped. `None` where the solve fails or is not finite.
     fn newton_step(
         &mut self,
         sys: &System,

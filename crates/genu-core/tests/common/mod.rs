@@ -129,3 +129,39 @@ pub fn compound_pendulum_period(ip: f64, m: f64, g: f64, l: f64, theta0: f64) ->
         * (ip / (m * g * l)).sqrt()
         * (1.0 + theta0 * theta0 / 16.0 + 11.0 * theta0.powi(4) / 3072.0)
 }
+
+/// A pendulum on a revolute joint about z at the origin: a bob of mass `m` and inertia `ic`
+/// about its centre, the hinge `l` above that centre, under `gravity`, released at rest turned
+/// by `theta0` about z from hanging straight down: its system and initial states.
+pub fn pendulum(m: f64, l: f64, ic: f64, gravity: Vec3, theta0: f64) -> (System, Vec<BodyState>) {
+    use genu_core::force::gravity::Gravity;
+    use genu_core::force::Attachment;
+    use genu_core::math::exp_so3;
+    use genu_core::mech::joint::Revolute;
+    use genu_core::mech::{BodyId, Pose};
+    let joint = Revolute {
+        name: "hinge".into(),
+        on_parent: Attachment {
+            body: BodyId(0),
+            local: Vec3::zeros(),
+        },
+        on_child: Attachment {
+            body: BodyId(1),
+            local: Vec3::new(0.0, l, 0.0),
+        },
+        axis_parent: Vec3::z(),
+        perp_child: [Vec3::x(), Vec3::y()],
+    };
+    let sys = System::new(
+        vec![ground(), free("bob", m, ic)],
+        vec![Box::new(Gravity { g: gravity })],
+        vec![Box::new(joint)],
+    );
+    let r = exp_so3(&Vec3::new(0.0, 0.0, theta0));
+    let com = -(r * Vec3::new(0.0, l, 0.0));
+    let states = vec![
+        BodyState::at_rest(Pose::identity()),
+        BodyState::at_rest(Pose { r, p: com }),
+    ];
+    (sys, states)
+}

@@ -2,7 +2,7 @@
 //! and the evaluation of a query at its closest feature (the law in [`super`]).
 
 use super::{Feature, MeshSdf, SdQuery};
-use crate::geometry::mesh::TriMesh;
+use crate::geometry::mesh::{corners_by_vertex, TriMesh};
 use crate::math::{Mat3, Vec3};
 
 impl MeshSdf {
@@ -59,25 +59,8 @@ impl MeshSdf {
                 (None, _) => Vec3::y(),
             };
         }
-        // per vertex its (face, corner) list, compressed: the corners of vertex v are
-        // `corners[start[v]..start[v + 1]]`, in face order
-        let mut start = vec![0u32; nv + 1];
-        for f in &mesh.faces {
-            for &v in f {
-                start[v as usize + 1] += 1;
-            }
-        }
-        for v in 0..nv {
-            start[v + 1] += start[v];
-        }
-        let mut fill = start.clone();
-        let mut corners = vec![(0u32, 0u8); 3 * nf];
-        for (i, f) in mesh.faces.iter().enumerate() {
-            for (k, &v) in f.iter().enumerate() {
-                corners[fill[v as usize] as usize] = (i as u32, k as u8);
-                fill[v as usize] += 1;
-            }
-        }
+        // per vertex its (face, corner) list, compressed, in face order
+        let (start, corners) = corners_by_vertex(&mesh.faces, nv);
         // a vertex whose faces' normals all lie within half the crease angle of its own normal
         // has every pair of them within the crease angle: each of its corners sums all its
         // faces, in the same order as `vertex_normals` did — the same bits, without the loop

@@ -1,7 +1,8 @@
 //! Candidate search for sampled contacts: which samples of body A can touch target B.
 //!
 //! A candidate list (samples inside B, to `FULL_FAR` deep, or less than its reach outside it,
-//! at a reference relative pose) stays exact until some sample may have moved half the reach
+//! at a reference relative pose) stays exact until some sample may have moved nearly the reach
+//! less the slack and the depths reported outside it (see [`SampleSearch::hits_into`]),
 //! relative to B, bounded by `‖ΔR‖_F r_max + |Δt|`; it is then rebuilt, by flood fill from the
 //! previous list or, if that finds nothing, by a full search culling whole clusters of samples
 //! first. The reach is the skin beyond the nearest sample: the skin while the contact is
@@ -13,9 +14,9 @@
 //! Results never depend on when the list was built: every candidate is evaluated exactly, and
 //! a non-candidate is provably outside B. The lists hold the target's flat (faceted) distance;
 //! the smooth distance the hits report differs from it by at most the target's
-//! [`Target::smooth_slack`], and the depth bounds carried from pose to pose are the flat
-//! distance's (1-Lipschitz; the smooth one can step by up to the slack where the closest face
-//! changes).
+//! [`Target::smooth_slack`] (by the faces' own [`Target::near_slack`] near where a sample was
+//! measured), and the depth bounds carried from pose to pose are the flat distance's
+//! (1-Lipschitz; the smooth one can step by up to the slack where the closest face changes).
 
 use crate::geometry::query::SLACK_NEAR;
 use crate::geometry::target::Target;
