@@ -3,6 +3,7 @@
 
 pub mod app;
 pub mod cli;
+pub mod insert_sections;
 pub mod metadata;
 pub mod output;
 pub mod platform;

@@ -1,5 +1,6 @@
 //! `genu plot`: the validation figures (the thesis's Figs. 29–34) drawn by genu itself, as
-//! PNG, from passive flexions it runs, plus a CSV of the figures' key numbers.
+//! PNG, from passive flexions it runs, plus a CSV of the figures' key numbers; and the insert
+//! designs' sections (Fig. 40, [`crate::insert_sections`]).
 
 use anyhow::{anyhow, Result};
 use genu_core::model::{Model, Variation};
@@ -165,6 +166,7 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
     family_figures(&recs, &caption, out, &steps, &steps_t)?;
     let csv = key_numbers(&configs, &recs);
     crate::output::write_atomic(&out.join("validation_numbers.csv"), csv.as_bytes())?;
+    crate::insert_sections::insert_sections(out)?;
     eprintln!(
         "wrote the figures and validation_numbers.csv to {}",
         out.display()

@@ -83,3 +83,34 @@ fn the_sampled_models_stiffness_is_its_forces_derivative() {
     );
     assert!(worst < 1e-3, "worst column error {worst:e}");
 }
+
+/// The insert designs' closed forms (a chain of arcs and lines): the ultra-congruent insert
+/// and each compartment of the medial-pivot one (its flat lateral middle, its medial dwell of
+/// 0.98 sagittal conformity) beside a standard half: the same check.
+#[test]
+fn the_insert_designs_stiffness_is_their_forces_derivative() {
+    for (medial, lateral) in [("uc", "uc"), ("mp", "standard"), ("standard", "mp")] {
+        let name = |d: &str, side: &str| match d {
+            "standard" => format!("builtin:insert_{side}"),
+            d => format!("builtin:insert_{d}_{side}"),
+        };
+        let text = shipped_text()
+            .replace("builtin:insert_medial", &name(medial, "medial"))
+            .replace("builtin:insert_lateral", &name(lateral, "lateral"));
+        let model =
+            Model::from_str_with(&text, "design.toml", Path::new("."), &Variation::default())
+                .unwrap();
+        let (worst, least) = worst_column_error(&model, 6);
+        eprintln!(
+            "{medial}/{lateral}: worst column error {worst:.3e}, least compartment force {least:.1} N"
+        );
+        assert!(
+            least > 10.0,
+            "the poses should load both compartments: {least} N"
+        );
+        assert!(
+            worst < 1e-3,
+            "{medial}/{lateral}: worst column error {worst:e}"
+        );
+    }
+}

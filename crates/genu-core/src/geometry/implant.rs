@@ -24,6 +24,7 @@
 //! lines (C¹) out to the midline and the rim. Conformity: coronal R_f/R_i, sagittal R_f/R_i,
 //! reported by [`ImplantParams::conformity`].
 
+use crate::geometry::insert_design::InsertDesign;
 use crate::geometry::mesh::TriMesh;
 use crate::geometry::primitives::{box_mesh, cylinder_mesh, ellipsoid_mesh};
 use crate::math::{Mat3, Vec3};
@@ -76,6 +77,9 @@ pub struct ImplantParams {
     pub edge_end_angle: f64,
     /// Segments of each rounded edge.
     pub edge_segments: usize,
+    /// The insert's design (`None`: the standard dish of `insert_sagittal_radius`,
+    /// `insert_coronal_radius` and `dish_half_width`; see [`crate::geometry::insert_design`]).
+    pub insert_design: Option<InsertDesign>,
 }
 
 impl Default for ImplantParams {
@@ -103,6 +107,7 @@ impl Default for ImplantParams {
             edge_radius: 5.0,
             edge_end_angle: 58.0,
             edge_segments: 5,
+            insert_design: None,
         }
     }
 }
@@ -155,12 +160,16 @@ impl ImplantParams {
         )
     }
 
-    /// Height of the insert's articular surface above the tray (mm) at tibia (x, z).
+    /// Height of the insert's articular surface above the tray (mm) at tibia (x, z), in the
+    /// compartment of z's sign (+0 medial, −0 lateral).
     pub fn insert_height(&self, x: f64, z: f64) -> f64 {
+        let side = if z.is_sign_negative() {
+            Side::Lateral
+        } else {
+            Side::Medial
+        };
         let zc = self.condyle_spacing / 2.0 * z.signum();
-        arc_line(x, self.insert_sagittal_radius, self.insert_ap).0
-            + arc_line(z - zc, self.insert_coronal_radius, self.dish_half_width).0
-            + self.insert_thickness
+        self.compartment(side).height(x, z - zc) + self.insert_thickness
     }
 
     /// Closed femoral component: both condyles (femur frame, metres).

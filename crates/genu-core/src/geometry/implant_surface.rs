@@ -25,10 +25,12 @@
 //! inner surface and the profile's anterior and posterior ends are not modelled.
 //!
 //! **Insert** ([`InsertSurface`]): the height field of `ImplantParams::insert_height`, a
-//! sagittal and a coronal dish (circular arcs continued by their tangents, C¹), with its first
-//! and second derivatives.
+//! sagittal profile (the standard dish or a design's chain of arcs and lines,
+//! [`crate::geometry::insert_design`]) and a coronal dish (a circular arc continued by its
+//! tangents), C¹, with its first and second derivatives.
 
 use crate::geometry::implant::{arc_line, ImplantParams, Side};
+use crate::geometry::insert_design::SagittalProfile;
 use crate::math::{Mat3, Vec3};
 
 /// The signed distance to a surface at a point, with its gradient and Hessian.
@@ -162,8 +164,8 @@ impl CondyleSurface {
 pub struct InsertSurface {
     /// The dish centre's z (m).
     pub zc: f64,
-    /// Sagittal dish radius and the half-width of its circular part (m).
-    pub sagittal: (f64, f64),
+    /// Sagittal profile (m).
+    pub sagittal: SagittalProfile,
     /// Coronal dish radius and the half-width of its circular part (m).
     pub coronal: (f64, f64),
     /// Thickness at the dwell point (m).
@@ -186,10 +188,11 @@ impl InsertSurface {
             Side::Medial => ([-ap / 2.0, 0.0], [ap / 2.0, ml / 2.0]),
             Side::Lateral => ([-ap / 2.0, -ml / 2.0], [ap / 2.0, 0.0]),
         };
+        let c = p.compartment(side);
         InsertSurface {
             zc: side.sign() * p.condyle_spacing / 2.0 * mm,
-            sagittal: (p.insert_sagittal_radius * mm, p.insert_ap * mm),
-            coronal: (p.insert_coronal_radius * mm, p.dish_half_width * mm),
+            sagittal: c.sagittal.scaled(mm),
+            coronal: (c.coronal_radius * mm, c.dish_half_width * mm),
             thickness: p.insert_thickness * mm,
             lo,
             hi,
@@ -198,7 +201,7 @@ impl InsertSurface {
 
     /// The height above the tray and its derivatives at (x, z) (m).
     pub fn height(&self, x: f64, z: f64) -> Height {
-        let (a, a1, a2) = arc_line(x, self.sagittal.0, self.sagittal.1);
+        let (a, a1, a2) = self.sagittal.at(x);
         let (b, b1, b2) = arc_line(z - self.zc, self.coronal.0, self.coronal.1);
         (a + b + self.thickness, a1, b1, a2, b2)
     }

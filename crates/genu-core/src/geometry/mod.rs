@@ -4,6 +4,7 @@
 pub mod height_grid;
 pub mod implant;
 pub mod implant_surface;
+pub mod insert_design;
 pub mod mesh;
 pub mod mesh_report;
 mod obj;

@@ -136,7 +136,14 @@ fn mesh_of(ctx: &Ctx, i: usize, b: &BodySpec, unit: MeshUnit) -> Result<Option<A
             let s = m.get_ref();
             Some(if let Some(bname) = s.strip_prefix("builtin:") {
                 cache::builtin(bname).ok_or_else(|| {
-                    ctx.err(m.span(), &f("mesh"), format!("unknown built-in mesh '{bname}': expected one of femoral_component, insert_medial, insert_lateral, tibial_tray, femur, tibia"))
+                    ctx.err(
+                        m.span(),
+                        &f("mesh"),
+                        format!(
+                            "unknown built-in mesh '{bname}': expected one of {}",
+                            super::BUILTIN_MESHES.join(", ")
+                        ),
+                    )
                 })?
             } else {
                 let mesh = cache::file_mesh(&ctx.base.join(s), unit)

@@ -13,7 +13,7 @@ use crate::force::contact_ef::{foundation_modulus, FoundationContact};
 use crate::force::contact_hertz::{HertzContact, HertzParams};
 use crate::force::friction::Friction;
 use crate::force::{ContactPair, ForceElement};
-use crate::geometry::implant::{ImplantParams, Side};
+use crate::geometry::implant::ImplantParams;
 use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
 use crate::geometry::mesh::{corner_adjacency, TriMesh};
 use crate::geometry::query::MeshSdf;
@@ -353,10 +353,12 @@ fn analytic(
             .map(|m| m.get_ref().as_str())
             .unwrap_or("")
     };
-    let side = match mesh_of(p.si) {
-        "builtin:insert_medial" => Side::Medial,
-        "builtin:insert_lateral" => Side::Lateral,
-        other => return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs a built-in insert half (builtin:insert_medial or builtin:insert_lateral) as the sampled body; '{}' has '{other}' (geometry = \"sampled\" samples any mesh)", c.sampled.get_ref()))),
+    let (design, side) = match mesh_of(p.si)
+        .strip_prefix("builtin:")
+        .and_then(crate::model::builtin_insert)
+    {
+        Some((design, Some(side))) => (design, side),
+        _ => return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs a built-in insert half (builtin:insert_medial or builtin:insert_lateral, or a design's: builtin:insert_mp_medial, builtin:insert_uc_lateral, …) as the sampled body; '{}' has '{}' (geometry = \"sampled\" samples any mesh)", c.sampled.get_ref(), mesh_of(p.si)))),
     };
     if mesh_of(p.ti) != "builtin:femoral_component" {
         return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the built-in femoral component (builtin:femoral_component) as the target; '{}' has '{}' (geometry = \"sampled\" samples any mesh)", c.target.get_ref(), mesh_of(p.ti))));
@@ -374,7 +376,10 @@ fn analytic(
     if c.sampled_side.is_some() || c.grid_mm.is_some() {
         return Err(ctx.err(geometry.span(), &f("geometry"), "'analytic' takes the insert half whole: sampled_side and grid_mm are for the sampled geometry"));
     }
-    let ip = ImplantParams::default();
+    let ip = ImplantParams {
+        insert_design: crate::geometry::insert_design::InsertDesign::named(design),
+        ..ImplantParams::default()
+    };
     Ok(Box::new(AnalyticHertz::new(
         p.contact_pair(),
         p.body_from_part,

@@ -29,6 +29,7 @@ pub use variation::Variation;
 use crate::error::Result;
 use crate::force::EvalContext;
 use crate::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
+use crate::geometry::insert_design::InsertDesign;
 use crate::geometry::mesh::TriMesh;
 use crate::math::Vec3;
 use crate::mech::{BodyId, BodyState, EvalOptions, Pose, System};
@@ -217,7 +218,9 @@ impl Model {
     }
 }
 
-/// Meshes genu generates itself: `builtin:<name>` (the same meshes `genu mesh` writes).
+/// Meshes genu generates itself: `builtin:<name>` (the same meshes `genu mesh` writes), one of
+/// [`BUILTIN_MESHES`]: the standard implant's parts and bones, and the insert designs' halves
+/// and whole inserts (`insert_mp_medial`, `insert_uc`, …; [`crate::geometry::insert_design`]).
 pub fn builtin_mesh(name: &str) -> Option<TriMesh> {
     let p = ImplantParams::default();
     Some(match name {
@@ -227,8 +230,56 @@ pub fn builtin_mesh(name: &str) -> Option<TriMesh> {
         "tibial_tray" => p.tray(),
         "femur" => femur_bone(&p),
         "tibia" => tibia_bone(&p),
-        _ => return None,
+        _ => {
+            let (design, side) = builtin_insert(name)?;
+            let p = ImplantParams {
+                insert_design: InsertDesign::named(design),
+                ..p
+            };
+            match side {
+                Some(side) => p.insert_half(side),
+                None => {
+                    let mut m = p.insert_half(Side::Medial);
+                    m.append(&p.insert_half(Side::Lateral));
+                    m
+                }
+            }
+        }
     })
+}
+
+/// The built-in meshes' names.
+pub const BUILTIN_MESHES: [&str; 12] = [
+    "femoral_component",
+    "insert_medial",
+    "insert_lateral",
+    "tibial_tray",
+    "femur",
+    "tibia",
+    "insert_mp_medial",
+    "insert_mp_lateral",
+    "insert_mp",
+    "insert_uc_medial",
+    "insert_uc_lateral",
+    "insert_uc",
+];
+
+/// A built-in insert's design and half (None: the whole insert) by its mesh name:
+/// `insert_medial` → (standard, medial), `insert_mp_lateral` → (mp, lateral), `insert_uc` →
+/// (uc, whole); None for any other name.
+pub fn builtin_insert(name: &str) -> Option<(&'static str, Option<Side>)> {
+    let rest = name.strip_prefix("insert")?;
+    let (design, rest) = [("_mp", "mp"), ("_uc", "uc")]
+        .iter()
+        .find_map(|(prefix, d)| rest.strip_prefix(prefix).map(|r| (*d, r)))
+        .unwrap_or(("standard", rest));
+    let side = match rest {
+        "_medial" => Some(Side::Medial),
+        "_lateral" => Some(Side::Lateral),
+        "" if design != "standard" => None,
+        _ => return None,
+    };
+    Some((design, side))
 }
 
 /// FNV-1a hash of a model file's text (its sidecar's `fnv1a64`).
