@@ -819,3 +819,44 @@ fn muscle_and_controller_mistakes_are_reported_at_their_fields() {
         .expect("expected an error");
     assert!(e.contains("controller[0].kp_n_per_mm: "), "{e}");
 }
+
+/// A muscle's wrapping cylinder: built when its segment's ends lie outside it; its mistakes
+/// (an end inside at assembly, an unknown sense, a segment the path lacks, a zero axis) are
+/// reported at their fields.
+#[test]
+fn a_muscles_wrap_is_checked_at_its_fields() {
+    let wrap = |r: &str, sense: &str, extra: &str| {
+        with_muscle(
+            "",
+            &format!("wrap = {{ body = \"femur\", centre_mm = [10.0, -5.0, 0.0], axis = [0.0, 0.0, 1.0], radius_mm = {r}, sense = \"{sense}\"{extra} }}\n"),
+        )
+    };
+    assert!(load(&wrap("5.0", "+axis", "")).is_ok());
+    let e = load(&wrap("21.0", "+axis", "")).err().expect("an error");
+    assert!(
+        e.contains("muscle[0].wrap.radius_mm: the wrapping segment's end (path point 1) lies inside the cylinder at assembly: 19.72 mm from its axis, radius 21.00 mm"),
+        "{e}"
+    );
+    let e = load(&wrap("5.0", "cw", "")).err().expect("an error");
+    assert!(
+        e.contains("muscle[0].wrap.sense: expected \"+axis\" or \"-axis\", found 'cw'"),
+        "{e}"
+    );
+    let e = load(&wrap("5.0", "-axis", ", segment = 1"))
+        .err()
+        .expect("an error");
+    assert!(
+        e.contains(
+            "muscle[0].wrap.segment: expected a segment from 0 to 0 (the path has 1), found 1"
+        ),
+        "{e}"
+    );
+    let e =
+        load(&wrap("5.0", "-axis", "").replace("axis = [0.0, 0.0, 1.0]", "axis = [0.0, 0.0, 0.0]"))
+            .err()
+            .expect("an error");
+    assert!(
+        e.contains("muscle[0].wrap.axis: expected a non-zero direction"),
+        "{e}"
+    );
+}

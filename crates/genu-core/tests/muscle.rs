@@ -10,7 +10,9 @@ use genu_core::control::pid::{Pid, PidGains};
 use genu_core::control::trajectory::Quintic;
 use genu_core::force::gravity::Gravity;
 use genu_core::force::muscle::{Muscle, MuscleGroup};
+use genu_core::force::path::{PathState, Wrap};
 use genu_core::force::Attachment;
+use genu_core::geometry::wrap::WrapCylinder;
 use genu_core::math::{exp_so3, Vec3};
 use genu_core::mech::{BodyId, BodyState, EvalOptions, Loads, Pose, System, Workspace};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
@@ -56,6 +58,7 @@ fn the_group_s_jacobian_blocks_match_central_differences() {
             Muscle {
                 name: "vmed".into(),
                 path: vec![at(1, 0.02, -0.1, 0.01), at(2, 0.0, 0.02, 0.0)],
+                wrap: None,
                 pcsa_mm2: 2060.0,
             },
             Muscle {
@@ -65,15 +68,36 @@ fn the_group_s_jacobian_blocks_match_central_differences() {
                     at(0, 0.05, 0.45, 0.0),
                     at(2, 0.01, 0.02, -0.01),
                 ],
+                wrap: None,
                 pcsa_mm2: 1350.0,
+            },
+            // over a cylinder on a third body (the femur), turning about its −z
+            Muscle {
+                name: "vint".into(),
+                path: vec![at(1, 0.03, -0.1, 0.0), at(2, 0.0, 0.03, 0.005)],
+                wrap: Some(Wrap {
+                    segment: 0,
+                    body: BodyId(3),
+                    body_from_obstacle: Pose {
+                        r: exp_so3(&Vec3::new(0.05, -0.1, 0.02)),
+                        p: Vec3::new(0.005, 0.0, 0.0),
+                    },
+                    cylinder: WrapCylinder {
+                        radius: 0.075,
+                        sense: -1.0,
+                    },
+                }),
+                pcsa_mm2: 1670.0,
             },
         ],
     };
+    let group_copy = group.clone();
     let sys = System::new(
         vec![
             ground(),
             free("pelvis", 29.3, 0.3),
             free("patella", 0.02, 1e-6),
+            free("femur", 8.0, 0.1),
         ],
         vec![Box::new(group)],
         vec![],
@@ -86,7 +110,8 @@ fn the_group_s_jacobian_blocks_match_central_differences() {
             "quadriceps_pid_force_N",
             "quadriceps_pid_clamped",
             "quadriceps_vmed_N",
-            "quadriceps_rf_N"
+            "quadriceps_rf_N",
+            "quadriceps_vint_N"
         ]
     );
     let states = vec![
@@ -107,7 +132,27 @@ fn the_group_s_jacobian_blocks_match_central_differences() {
             v: Vec3::new(0.1, 0.0, -0.05),
             w: Vec3::new(-0.5, 0.2, 0.1),
         },
+        BodyState {
+            world_from_body: Pose {
+                r: exp_so3(&Vec3::new(0.02, 0.03, -0.3)),
+                p: Vec3::new(0.0, 0.5, 0.0),
+            },
+            v: Vec3::new(0.0, -0.2, 0.03),
+            w: Vec3::new(0.1, 0.3, -0.2),
+        },
     ];
+    // the third muscle wraps, and its force on the femur is what the cable leaves: the
+    // three bodies' forces sum to zero (a massless cable)
+    {
+        let ctx = genu_core::force::EvalContext::new(&sys.bodies, &states, EvalOptions::DYNAMIC);
+        let m = &group_copy.muscles[2];
+        let pts: Vec<_> = m.path.iter().map(|a| ctx.point(a)).collect();
+        let path = PathState::new(&ctx, &pts, m.wrap.as_ref());
+        let w = path.wrapped.as_ref().unwrap();
+        assert!(w.arc > 0.3, "the cable should wrap: {} rad", w.arc);
+        let net: Vec3 = path.unit_forces(&pts).iter().map(|u| u.2).sum();
+        assert!(net.norm() < 1e-12, "{net}");
+    }
     let n = sys.ndof;
     let opts = EvalOptions::DYNAMIC.at(1.4);
     let mut ws = Workspace::new(&sys);
@@ -125,6 +170,7 @@ fn the_group_s_jacobian_blocks_match_central_differences() {
         (o[3] / o[4] - 2060.0 / 1350.0).abs() < 1e-12,
         "shares by PCSA"
     );
+    assert!((o[5] / o[3] - 1670.0 / 2060.0).abs() < 1e-12);
     let h = 1e-7;
     let scale = l.q.amax();
     let mut worst = [0.0f64; 4];
@@ -191,6 +237,7 @@ fn a_muscle_lifts_a_mass_to_its_setpoint_as_runge_kutta_says() {
         muscles: vec![Muscle {
             name: "m".into(),
             path: vec![at(0, 0.0, 1.0, 0.0), at(1, 0.0, 0.0, 0.0)],
+            wrap: None,
             pcsa_mm2: 500.0,
         }],
     };

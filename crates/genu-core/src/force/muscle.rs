@@ -1,5 +1,6 @@
 //! A muscle group driven by one controller (thesis §2.4, Table 8): each muscle a tension-only
-//! actuator along its path (origin → via points → insertion, straight segments), its tension a
+//! actuator along its path (origin → via points → insertion, straight segments, one of which
+//! may wrap over an obstacle: [`super::path::PathState`]), its tension a
 //! share of the controller's force by its cross-section,
 //!
 //! ```text
@@ -15,10 +16,9 @@
 //! (K and D through ∂f/∂(δp, δθ), ∂f/∂(v, ω)) and on I (∂Q/∂z); the integral's rate depends on
 //! the sensor's position ([`Controller`]).
 
-use super::path::{self, PathPoint};
+use super::path::{PathPoint, PathState, Wrap};
 use super::{Attachment, Category, EvalContext, ForceElement};
 use crate::control::controller::{ControlOutput, Controller};
-use crate::math::Vec3;
 use crate::mech::loads::Block6;
 use crate::mech::{Loads, Scratch};
 
@@ -29,6 +29,8 @@ pub struct Muscle {
     pub name: String,
     /// Origin, via points, insertion.
     pub path: Vec<Attachment>,
+    /// A segment wrapping over an obstacle, if any.
+    pub wrap: Option<Wrap>,
     /// Physiological cross-section (mm²).
     pub pcsa_mm2: f64,
 }
@@ -58,21 +60,20 @@ impl MuscleGroup {
         loads: &mut Loads,
     ) {
         let pts: Vec<PathPoint> = m.path.iter().map(|a| ctx.point(a)).collect();
-        let n = pts.len();
-        let mut segs = vec![(Vec3::zeros(), 0.0); n - 1];
-        path::segments(&pts, &mut segs);
-        path::add_tension(loads, &pts, &segs, t);
+        let path = PathState::new(ctx, &pts, m.wrap.as_ref());
+        path.add_tension(loads, &pts, t);
         if !loads.want_jacobian {
             return;
         }
         // the path's geometric stiffness: the tension does not depend on the length
-        path::add_jacobian(loads, &pts, &segs, t, 0.0, 0.0);
-        // the tension's dependence on the sensor body and on the integral
+        path.add_jacobian(loads, &pts, t);
+        // the tension's dependence on the sensor body and on the integral, through every
+        // application of the path's forces (the obstacle's reactions included)
         let z = ctx.aux_base;
         let with_z = loads.has_aux(z + 1, true);
-        for (k, p) in pts.iter().enumerate() {
-            let Some(a) = p.2 else { continue };
-            let g = Block6::lever(&(-share * path::grad(&segs, n, k)), &p.1);
+        for (dof, lever, unit) in path.unit_forces(&pts) {
+            let Some(a) = dof else { continue };
+            let g = Block6::lever(&(share * unit), &lever);
             for (al, ga) in g.iter().enumerate() {
                 if let Some(s) = co.dof {
                     for b in 0..6 {

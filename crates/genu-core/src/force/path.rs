@@ -11,8 +11,10 @@
 //!
 //! with T' = dT/dl, and a velocity term −c ∂l/∂x_k ∂l/∂x_jᵀ for a tension c dl/dt.
 
+use super::EvalContext;
+use crate::geometry::wrap::WrapCylinder;
 use crate::math::{Mat3, Vec3};
-use crate::mech::Loads;
+use crate::mech::{BodyId, Loads, Pose};
 
 /// A path point as [`crate::force::EvalContext::point`] gives it: world position, lever from
 /// its body's centre of mass, the body's dof offset, velocity.
@@ -77,6 +79,175 @@ pub fn add_jacobian(
             if damping != 0.0 {
                 let cx = -damping * gk * gj.transpose();
                 loads.damping_pp(pts[k].2, &pts[k].1, pts[j].2, &pts[j].1, &cx);
+            }
+        }
+    }
+}
+
+/// A path's segment that wraps over an obstacle fixed to a body (the cable's shortest path,
+/// [`crate::geometry::wrap`]): which segment, the body, the obstacle's frame in that body's
+/// COM frame, its shape.
+#[derive(Debug, Clone)]
+pub struct Wrap {
+    /// The wrapped segment: between path points `segment` and `segment + 1`.
+    pub segment: usize,
+    /// The body carrying the obstacle.
+    pub body: BodyId,
+    /// The obstacle's frame (its axis along z) in the body's COM frame (m).
+    pub body_from_obstacle: Pose,
+    /// The obstacle.
+    pub cylinder: WrapCylinder,
+}
+
+/// A path at one state, possibly wrapping one segment over an obstacle: each segment's unit
+/// directions at its two ends (equal for a straight one) and length, and the wrapped one's
+/// world Hessian blocks and obstacle body. `∂l/∂x_k = u_end(k − 1) − u_start(k)`; the
+/// obstacle takes what the cable's forces leave: at the wrapped segment's ends, as reactions
+/// of the forces there (a contact pair each, whose force turns with the obstacle).
+#[derive(Debug, Clone)]
+pub struct PathState {
+    /// Per segment: unit direction at its start, at its end, length (m).
+    pub segs: Vec<(Vec3, Vec3, f64)>,
+    /// The wrapped segment: its index, ∂²l/∂x_a∂x_b blocks (world, 1/m), the obstacle body's
+    /// dof offset and COM (world), and the tangent points (world).
+    pub wrapped: Option<WrappedSegment>,
+}
+
+/// A wrapped segment at one state (see [`PathState`]).
+#[derive(Debug, Clone)]
+pub struct WrappedSegment {
+    /// Segment index.
+    pub segment: usize,
+    /// ∂²l/∂x_a², ∂²l/∂x_a∂x_b, ∂²l/∂x_b∂x_a, ∂²l/∂x_b² (world, 1/m).
+    pub hessian: [[Mat3; 2]; 2],
+    /// The obstacle body's dof offset.
+    pub dof: Option<usize>,
+    /// The obstacle body's centre of mass (world).
+    pub com: Vec3,
+    /// Where the cable touches the obstacle (world); its segment's ends when it does not.
+    pub contact: [Vec3; 2],
+    /// Wrap angle (rad).
+    pub arc: f64,
+}
+
+impl PathState {
+    /// The path through `pts` at `ctx`'s state, with `wrap` (if any) over its obstacle.
+    pub fn new(ctx: &EvalContext, pts: &[PathPoint], wrap: Option<&Wrap>) -> PathState {
+        let mut segs: Vec<(Vec3, Vec3, f64)> = (0..pts.len() - 1)
+            .map(|k| {
+                let d = pts[k + 1].0 - pts[k].0;
+                let l = d.norm();
+                (d / l, d / l, l)
+            })
+            .collect();
+        let wrapped = wrap.map(|w| {
+            let s = &ctx.states[w.body];
+            let world_from_obstacle = s.world_from_body.compose(&w.body_from_obstacle);
+            let local = |x: &Vec3| world_from_obstacle.inverse_apply(x);
+            let (a, b) = (pts[w.segment].0, pts[w.segment + 1].0);
+            let path = w.cylinder.path(&local(&a), &local(&b));
+            let r = world_from_obstacle.r;
+            segs[w.segment] = (-(r * path.grad[0]), r * path.grad[1], path.length);
+            let world = |m: &Mat3| r * m * r.transpose();
+            WrappedSegment {
+                segment: w.segment,
+                hessian: [
+                    [world(&path.hessian[0][0]), world(&path.hessian[0][1])],
+                    [world(&path.hessian[1][0]), world(&path.hessian[1][1])],
+                ],
+                dof: ctx.bodies[w.body].dof,
+                com: s.world_from_body.p,
+                contact: path.contact.map(|c| world_from_obstacle.apply(&c)),
+                arc: path.arc,
+            }
+        });
+        PathState { segs, wrapped }
+    }
+
+    /// The path's length (m).
+    pub fn length(&self) -> f64 {
+        self.segs.iter().map(|s| s.2).sum()
+    }
+
+    /// `∂l/∂x_k` for point `k`.
+    pub fn grad(&self, k: usize) -> Vec3 {
+        let n = self.segs.len() + 1;
+        let prev = if k > 0 {
+            self.segs[k - 1].1
+        } else {
+            Vec3::zeros()
+        };
+        let next = if k < n - 1 {
+            self.segs[k].0
+        } else {
+            Vec3::zeros()
+        };
+        prev - next
+    }
+
+    /// The generalised forces of a unit tension: (dof, lever, force) per application — the
+    /// path points' `−∂l/∂x_k`, and the obstacle's reactions at the wrapped segment's ends.
+    pub fn unit_forces(&self, pts: &[PathPoint]) -> Vec<(Option<usize>, Vec3, Vec3)> {
+        let mut v: Vec<(Option<usize>, Vec3, Vec3)> = pts
+            .iter()
+            .enumerate()
+            .map(|(k, p)| (p.2, p.1, -self.grad(k)))
+            .collect();
+        if let Some(w) = &self.wrapped {
+            let (a, b) = (w.segment, w.segment + 1);
+            // the force at a from this segment alone is +u_start, at b −u_end; O takes minus
+            v.push((w.dof, pts[a].0 - w.com, -self.segs[a].0));
+            v.push((w.dof, pts[b].0 - w.com, self.segs[a].1));
+        }
+        v
+    }
+
+    /// Adds tension `t`'s forces, with their levers' geometric stiffness, and the obstacle's
+    /// reactions (their stiffness is [`PathState::add_jacobian`]'s).
+    pub fn add_tension(&self, loads: &mut Loads, pts: &[PathPoint], t: f64) {
+        for (k, p) in pts.iter().enumerate() {
+            loads.force_at(p.2, &p.1, &(-t * self.grad(k)));
+        }
+        for (dof, lever, f) in self.unit_forces(pts).into_iter().skip(pts.len()) {
+            loads.force_q(dof, &lever, &(t * f));
+        }
+    }
+
+    /// Adds the Jacobian of a tension `t` that does not depend on the path (a muscle's):
+    /// the straight segments' `−t ∂²l/∂x²`, and for the wrapped one two contact pairs (its
+    /// ends against the obstacle) with `∂f_a/∂u_b = −t ∂²l/∂x_a∂x_b`, the forces turning with
+    /// the obstacle.
+    pub fn add_jacobian(&self, loads: &mut Loads, pts: &[PathPoint], t: f64) {
+        for (s, seg) in self.segs.iter().enumerate() {
+            let (a, b) = (&pts[s], &pts[s + 1]);
+            match &self.wrapped {
+                Some(w) if w.segment == s => {
+                    let ends = [a, b];
+                    let forces = [t * seg.0, -t * seg.1];
+                    let lever_o = [a.0 - w.com, b.0 - w.com];
+                    for i in 0..2 {
+                        let fx = crate::math::skew(&forces[i]);
+                        // the force turns with the obstacle, its lever on O moves with A's point
+                        loads.stiffness_prot(ends[i].2, &ends[i].1, w.dof, &(-fx));
+                        loads.stiffness_prot(w.dof, &lever_o[i], w.dof, &fx);
+                        loads.lever_on_b(ends[i].2, &ends[i].1, w.dof, &fx);
+                        for j in 0..2 {
+                            let kx = -t * w.hessian[i][j];
+                            let (di, ri, dj, rj) = (ends[i].2, &ends[i].1, ends[j].2, &ends[j].1);
+                            loads.stiffness_pp(di, ri, dj, rj, &kx);
+                            loads.stiffness_pp(di, ri, w.dof, &lever_o[j], &(-kx));
+                            loads.stiffness_pp(w.dof, &lever_o[i], dj, rj, &(-kx));
+                            loads.stiffness_pp(w.dof, &lever_o[i], w.dof, &lever_o[j], &kx);
+                        }
+                    }
+                }
+                _ => {
+                    let p = t * (Mat3::identity() - seg.0 * seg.0.transpose()) / seg.2;
+                    loads.stiffness_pp(a.2, &a.1, a.2, &a.1, &(-p));
+                    loads.stiffness_pp(a.2, &a.1, b.2, &b.1, &p);
+                    loads.stiffness_pp(b.2, &b.1, a.2, &a.1, &p);
+                    loads.stiffness_pp(b.2, &b.1, b.2, &b.1, &(-p));
+                }
             }
         }
     }

@@ -13,3 +13,4 @@ pub mod query;
 pub mod search;
 mod stl;
 pub mod target;
+pub mod wrap;

@@ -2,15 +2,18 @@
 //! become one muscle group ([`crate::force::muscle`]), its integral an auxiliary ODE state.
 
 use super::build::{Assembly, Builder, Forces};
+use super::spec::WrapSpec;
 use crate::budget::MAX_SIMULATED_S;
 use crate::control::controller::{Controller, Sensor};
 use crate::control::pid::{Pid, PidGains};
 use crate::control::trajectory::Quintic;
 use crate::error::Result;
 use crate::force::muscle::{Muscle, MuscleGroup};
-use crate::force::EvalContext;
+use crate::force::path::Wrap;
+use crate::force::{Attachment, EvalContext};
+use crate::geometry::wrap::WrapCylinder;
 use crate::math::Vec3;
-use crate::mech::EvalOptions;
+use crate::mech::{EvalOptions, Pose};
 use crate::units;
 
 /// Adds a muscle group per controller to `forces`.
@@ -58,9 +61,14 @@ pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()
                     "two consecutive points of the path coincide at assembly",
                 ));
             }
+            let wrap = match &m.wrap {
+                Some(w) => Some(wrap(b, asm, &ectx, w, &path, &g("wrap"))?),
+                None => None,
+            };
             muscles.push(Muscle {
                 name: m.name.get_ref().clone(),
                 path,
+                wrap,
                 pcsa_mm2: ctx.positive(&m.pcsa_mm2, &g("pcsa_mm2"))?,
             });
         }
@@ -133,4 +141,84 @@ pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()
         }));
     }
     Ok(())
+}
+
+/// A muscle's `wrap` entry: the cylinder in its body's COM frame, the segment it wraps, both
+/// ends of that segment outside it at assembly.
+fn wrap(
+    b: &Builder,
+    asm: &Assembly,
+    ectx: &EvalContext,
+    w: &WrapSpec,
+    path: &[Attachment],
+    field: &str,
+) -> Result<Wrap> {
+    let ctx = b.ctx;
+    let f = |k: &str| format!("{field}.{k}");
+    let i = b.lookup(&w.body, &f("body"))?;
+    let part = &asm.parts[i];
+    let centre = part
+        .body_from_part
+        .apply(&units::mm(ctx.v3(&w.centre_mm, &f("centre_mm"))?));
+    let axis = Vec3::from(ctx.v3(&w.axis, &f("axis"))?);
+    let Some(axis) = axis.try_normalize(1e-12) else {
+        return Err(ctx.err(w.axis.span(), &f("axis"), "expected a non-zero direction"));
+    };
+    let axis = part.body_from_part.r * axis;
+    let radius = ctx.positive(&w.radius_mm, &f("radius_mm"))? * units::MM;
+    let sense = match w.sense.get_ref().as_str() {
+        "+axis" => 1.0,
+        "-axis" => -1.0,
+        other => {
+            return Err(ctx.err(
+                w.sense.span(),
+                &f("sense"),
+                format!("expected \"+axis\" or \"-axis\", found '{other}'"),
+            ))
+        }
+    };
+    let segments = path.len() - 1;
+    let segment = match &w.segment {
+        None => segments - 1,
+        Some(s) if *s.get_ref() < segments => *s.get_ref(),
+        Some(s) => {
+            return Err(ctx.err(
+                s.span(),
+                &f("segment"),
+                format!(
+                    "expected a segment from 0 to {} (the path has {segments}), found {}",
+                    segments - 1,
+                    s.get_ref()
+                ),
+            ))
+        }
+    };
+    // the obstacle's frame: its z along the axis
+    let [e1, e2] = crate::mech::joint::perpendiculars(&axis);
+    let r = crate::math::Mat3::from_columns(&[e1, e2, axis]);
+    let wrap = Wrap {
+        segment,
+        body: part.body,
+        body_from_obstacle: Pose { r, p: centre },
+        cylinder: WrapCylinder { radius, sense },
+    };
+    // both ends of the wrapping segment outside the cylinder at assembly
+    let s = &ectx.states[part.body];
+    let world_from_obstacle = s.world_from_body.compose(&wrap.body_from_obstacle);
+    for (k, name) in [(segment, "start"), (segment + 1, "end")] {
+        let x = world_from_obstacle.inverse_apply(&ectx.point(&path[k]).0);
+        let rho = x.x.hypot(x.y);
+        if rho <= radius {
+            return Err(ctx.err(
+                w.radius_mm.span(),
+                &f("radius_mm"),
+                format!(
+                    "the wrapping segment's {name} (path point {k}) lies inside the cylinder at assembly: {:.2} mm from its axis, radius {:.2} mm",
+                    rho * 1e3,
+                    radius * 1e3
+                ),
+            ));
+        }
+    }
+    Ok(wrap)
 }

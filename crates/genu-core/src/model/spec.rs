@@ -243,6 +243,27 @@ pub struct MuscleSpec {
     /// Via points in path order.
     #[serde(default)]
     pub via: Vec<PointSpec>,
+    /// A segment of the path wrapping over a cylinder fixed to a body.
+    pub wrap: Option<WrapSpec>,
+}
+
+/// A wrapping cylinder on a body, and the path segment that wraps over it.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct WrapSpec {
+    /// The body carrying the cylinder.
+    pub body: Spanned<String>,
+    /// A point of the cylinder's axis (mm, the body's own frame).
+    pub centre_mm: V3,
+    /// The axis direction (the body's own frame).
+    pub axis: V3,
+    /// Radius (mm).
+    pub radius_mm: Spanned<f64>,
+    /// `"+axis"` or `"-axis"`: the path turns about the axis (right-handed) or against it from
+    /// its start to its end.
+    pub sense: Spanned<String>,
+    /// The wrapping segment, counted from 0 at the origin; default the last (to the insertion).
+    pub segment: Option<Spanned<usize>>,
 }
 
 /// A point on a body.
