@@ -860,3 +860,20 @@ fn a_muscles_wrap_is_checked_at_its_fields() {
         "{e}"
     );
 }
+
+/// A foundation's `geometry`: an unknown value is refused (it was once ignored), and the
+/// closed form needs the built-in femoral component as the target.
+#[test]
+fn a_foundations_geometry_is_checked() {
+    let ef = "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10";
+    let e = err("law = \"hertz\"", &format!("{ef}\ngeometry = \"exact\""));
+    assert!(
+        e.contains("contact[0].geometry: expected 'sampled' or 'analytic', found 'exact'"),
+        "{e}"
+    );
+    let e = err("law = \"hertz\"", &format!("{ef}\ngeometry = \"analytic\""));
+    assert!(
+        e.contains("contact[0].geometry: 'analytic' needs the built-in femoral component (builtin:femoral_component) as the target; 'femur' has no mesh"),
+        "{e}"
+    );
+}

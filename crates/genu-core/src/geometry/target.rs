@@ -1,8 +1,11 @@
 //! Contact targets: anything that answers a signed-distance query in its own frame — a closed
-//! mesh ([`MeshSdf`]), or an analytic sphere or half-space for tests and simple models.
+//! mesh ([`MeshSdf`]), an analytic sphere or half-space for tests and simple models, or a
+//! condyle of the parametric femoral component in closed form.
 
+use crate::geometry::implant_surface::CondyleSurface;
 use crate::geometry::query::{Feature, MeshSdf, SdQuery};
 use crate::math::{Mat3, Vec3};
+use crate::mech::Pose;
 use std::sync::Arc;
 
 /// A body's contact geometry, in that body's frame (m).
@@ -23,6 +26,15 @@ pub enum Target {
         point: Vec3,
         /// Outward unit normal.
         normal: Vec3,
+    },
+    /// A condyle of the parametric femoral component in closed form
+    /// ([`CondyleSurface::distance`], exact near the articular surface), placed by `frame`
+    /// (the target's geometry frame from the condyle's femur frame).
+    Condyle {
+        /// The surface.
+        surface: CondyleSurface,
+        /// Geometry frame from the surface's frame.
+        frame: Pose,
     },
 }
 
@@ -66,6 +78,22 @@ impl Target {
                     hessian: Mat3::zeros(),
                     closest: p - sd * normal,
                     flat: sd,
+                    face: 0,
+                    feature: Feature::Face,
+                })
+            }
+            Target::Condyle { surface, frame } => {
+                let d = surface.distance(&frame.inverse_apply(p));
+                if d.sd > max_dist {
+                    return None;
+                }
+                let normal = frame.r * d.normal;
+                Some(SdQuery {
+                    sd: d.sd,
+                    normal,
+                    hessian: frame.r * d.hessian * frame.r.transpose(),
+                    closest: p - d.sd * normal,
+                    flat: d.sd,
                     face: 0,
                     feature: Feature::Face,
                 })
@@ -123,7 +151,7 @@ impl Target {
     pub fn smooth_slack(&self, flat: f64) -> f64 {
         match self {
             Target::Mesh(m) => m.smooth_slack(flat),
-            Target::Sphere { .. } | Target::HalfSpace { .. } => 0.0,
+            _ => 0.0,
         }
     }
 
@@ -132,7 +160,7 @@ impl Target {
     pub fn near_slack(&self, face: u32, flat: f64) -> f64 {
         match self {
             Target::Mesh(m) => m.near_slack(face, flat),
-            Target::Sphere { .. } | Target::HalfSpace { .. } => 0.0,
+            _ => 0.0,
         }
     }
 
@@ -141,7 +169,7 @@ impl Target {
     pub fn slack_slope(&self) -> f64 {
         match self {
             Target::Mesh(m) => m.slack_slope(),
-            Target::Sphere { .. } | Target::HalfSpace { .. } => 0.0,
+            _ => 0.0,
         }
     }
 
@@ -151,6 +179,9 @@ impl Target {
             Target::Mesh(m) => m.box_distance(p),
             Target::Sphere { centre, radius } => ((p - centre).norm() - radius).max(0.0),
             Target::HalfSpace { point, normal } => normal.dot(&(p - point)).max(0.0),
+            Target::Condyle { surface, frame } => {
+                surface.distance(&frame.inverse_apply(p)).sd.max(0.0)
+            }
         }
     }
 }

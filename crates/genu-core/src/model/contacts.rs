@@ -13,7 +13,7 @@ use crate::force::contact_ef::{foundation_modulus, FoundationContact};
 use crate::force::contact_hertz::{HertzContact, HertzParams};
 use crate::force::friction::Friction;
 use crate::force::{ContactPair, ForceElement};
-use crate::geometry::implant::ImplantParams;
+use crate::geometry::implant::{ImplantParams, Side};
 use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
 use crate::geometry::mesh::{corner_adjacency, TriMesh};
 use crate::geometry::query::MeshSdf;
@@ -424,12 +424,23 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
             faces.push(p.smesh.faces[t]);
         }
     }
+    let target = match c.geometry.as_ref().map(|g| (g, g.get_ref().as_str())) {
+        None | Some((_, "sampled")) => Target::Mesh(target_sdf(b, asm, p)?),
+        Some((g, "analytic")) => analytic_condyle(b, asm, p, g, &centres)?,
+        Some((g, other)) => {
+            return Err(ctx.err(
+                g.span(),
+                &f("geometry"),
+                format!("expected 'sampled' or 'analytic', found '{other}'"),
+            ))
+        }
+    };
     let mut fc = FoundationContact::new(
         p.contact_pair(),
         centres,
         areas,
         foundation_modulus(units::mpa(e_mod), nu, h * units::MM),
-        Target::Mesh(target_sdf(b, asm, p)?),
+        target,
         Vec3::zeros(),
     )
     .with_neighbours(corner_adjacency(&faces));
@@ -437,4 +448,48 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
     fc.d_max = p.d_max;
     fc.friction = p.friction;
     Ok(Box::new(fc))
+}
+
+/// The foundation's target in closed form: the built-in femoral component's condyle on the
+/// side of the sampled elements (their mean's z in the component's frame: + the `medial`
+/// condyle of genu's left-knee frames), the depth the distance to its exact surface.
+fn analytic_condyle(
+    b: &Builder,
+    asm: &Assembly,
+    p: &Pair,
+    geometry: &Spanned<String>,
+    centres: &[Vec3],
+) -> Result<Target> {
+    let (ctx, c, spec) = (b.ctx, p.c, b.spec);
+    let f = |k: &str| p.field(k);
+    let target_mesh = spec.body[p.ti]
+        .mesh
+        .as_ref()
+        .map(|m| format!("'{}'", m.get_ref()))
+        .unwrap_or("no mesh".into());
+    if target_mesh != "'builtin:femoral_component'" {
+        return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the built-in femoral component (builtin:femoral_component) as the target; '{}' has {target_mesh} (geometry = \"sampled\" measures against any mesh)", c.target.get_ref())));
+    }
+    if centres.is_empty() {
+        return Err(ctx.err(
+            c.sampled.span(),
+            &f("sampled"),
+            "no triangle of the sampled mesh faces sample_direction: no foundation elements",
+        ));
+    }
+    // the elements' mean, from the sampled body's COM frame to the component's frame
+    let mean = centres.iter().sum::<Vec3>() / centres.len() as f64;
+    let world = asm.states[p.sb].world_from_body.apply(&mean);
+    let in_target = asm.parts[p.ti]
+        .body_from_part
+        .inverse_apply(&asm.states[p.tb].world_from_body.inverse_apply(&world));
+    let side = if in_target.z >= 0.0 {
+        Side::Medial
+    } else {
+        Side::Lateral
+    };
+    Ok(Target::Condyle {
+        surface: CondyleSurface::new(&ImplantParams::default(), side),
+        frame: asm.parts[p.ti].body_from_part,
+    })
 }
