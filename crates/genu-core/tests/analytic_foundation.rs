@@ -21,10 +21,17 @@ use std::path::Path;
 
 /// One 4 mm² element (an equilateral triangle facing +y) pressed 0.02 mm into the medial
 /// condyle's distal point through a model file: 1198 N/mm × 0.02 mm (thesis Table 9: E 648
-/// MPa, ν 0.46, h 10 mm), to 1e-9.
+/// MPa, ν 0.46, h 10 mm), to 1e-9 — on the medium component and on it scaled ×1.21
+/// (`mesh_scale`, the squat's size: the closed form scales with the mesh).
 #[test]
 fn a_4_mm2_element_is_1198_n_per_mm_through_the_model() {
-    let dir = std::env::temp_dir().join(format!("genu_ef_kel_{}", std::process::id()));
+    for scale in [1.0, 1.21] {
+        element_stiffness_at(scale);
+    }
+}
+
+fn element_stiffness_at(scale: f64) {
+    let dir = std::env::temp_dir().join(format!("genu_ef_kel_{}_{scale}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let a = (16.0 / 3f64.sqrt()).sqrt(); // side of an equilateral triangle of 4 mm²
     let (h, r) = (a * 3f64.sqrt() / 2.0, a / 3f64.sqrt());
@@ -39,9 +46,10 @@ fn a_4_mm2_element_is_1198_n_per_mm_through_the_model() {
     }
     obj += "f 1 2 3\nf 4 6 5\nf 1 5 2\nf 1 4 5\nf 2 6 3\nf 2 5 6\nf 3 4 1\nf 3 6 4\n";
     std::fs::write(dir.join("pad.obj"), obj).unwrap();
-    let ip = ImplantParams::default();
+    let ip = ImplantParams::default().scaled(scale);
     let ((px, py), _) = ip.profile(0.0);
     let delta = 0.02;
+    let zc = ip.condyle_spacing / 2.0;
     let text = format!(
         r#"[model]
 name = "kel"
@@ -53,13 +61,14 @@ tibia_frame = "pad"
 name = "femur"
 motion = "fixed"
 mesh = "builtin:femoral_component"
+mesh_scale = [{scale}, {scale}, {scale}]
 density_kg_m3 = 4850
 
 [[body]]
 name = "pad"
 mesh = "pad.obj"
 mass_kg = 0.01
-position_mm = [{px:.15}, {:.15}, 22.0]
+position_mm = [{px:.15}, {:.15}, {zc:.15}]
 
 [[contact]]
 name = "ef"
@@ -94,6 +103,29 @@ layer_thickness_mm = 10
         out[0]
     );
     assert_eq!(out[6], 1.0, "one element in contact");
+    // the scaled closed form is the scaled mesh's surface: its articular vertices lie on it
+    // to the facets' chord error (≈ 10 µm × the scale)
+    if scale != 1.0 {
+        let mesh = genu_core::model::builtin_mesh("femoral_component").unwrap();
+        let c = CondyleSurface::new(&ip, Side::Medial);
+        // the outer articular surface's vertices (the shell's inner ones lie 8 mm × the
+        // scale inside)
+        let d: Vec<f64> = mesh
+            .vertices
+            .iter()
+            .map(|v| v * scale)
+            .filter(|v| v.z > 0.0 && v.y < 0.0 && (v.z - zc * 1e-3).abs() < 8e-3)
+            .map(|v| c.distance(&v).sd.abs())
+            .filter(|d| *d < 2e-3)
+            .collect();
+        let on = d.iter().fold(0.0f64, |a, b| a.max(*b));
+        assert!(d.len() > 1000, "{} vertices", d.len());
+        assert!(
+            on < 20e-6,
+            "a scaled vertex {} µm off the scaled surface",
+            on * 1e6
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -877,3 +877,43 @@ fn a_foundations_geometry_is_checked() {
         "{e}"
     );
 }
+
+/// `mesh_scale`: three positive factors on a body with a mesh; an ellipsoid is refused, and
+/// an analytic contact refuses an implant scaled differently along its axes.
+#[test]
+fn mesh_scale_is_checked() {
+    let e = err(
+        "ellipsoid_mm = [30.0, 5.0, 30.0]",
+        "ellipsoid_mm = [30.0, 5.0, 30.0]\nmesh_scale = [1.0, 1.0, 1.0]",
+    );
+    assert!(
+        e.contains("body[1].mesh_scale: mesh_scale scales a mesh"),
+        "{e}"
+    );
+    let e = shipped_err(
+        "mesh = \"builtin:femoral_component\"",
+        "mesh = \"builtin:femoral_component\"\nmesh_scale = [1.2, 0.0, 1.2]",
+    );
+    assert!(
+        e.contains("mesh_scale: expected three factors in (0, 1000], found 0"),
+        "{e}"
+    );
+    let e = shipped_err(
+        "mesh = \"builtin:femoral_component\"",
+        "mesh = \"builtin:femoral_component\"\nmesh_scale = [1.2, 1.0, 1.2]",
+    );
+    assert!(
+        e.contains("contact[0].geometry: 'analytic' takes an implant scaled alike along its three axes; body 'femoral_component' has mesh_scale [1.2, 1, 1.2]"),
+        "{e}"
+    );
+    let e = shipped_err(
+        "mesh = \"builtin:femoral_component\"",
+        "mesh = \"builtin:femoral_component\"\nmesh_scale = [1.2, 1.2, 1.2]",
+    );
+    assert!(
+        e.contains(
+            "contact[0].geometry: 'analytic' needs the insert half scaled as the femoral component"
+        ),
+        "{e}"
+    );
+}

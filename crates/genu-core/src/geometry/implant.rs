@@ -132,6 +132,31 @@ impl Side {
 }
 
 impl ImplantParams {
+    /// The same implant with every length multiplied by `f` (a size scaled to the patient; the
+    /// mesh resolution follows: the grid spacing scales, the angular steps and segment
+    /// counts stay).
+    pub fn scaled(&self, f: f64) -> ImplantParams {
+        ImplantParams {
+            distal_radius: self.distal_radius * f,
+            posterior_radius: self.posterior_radius * f,
+            coronal_radius: self.coronal_radius * f,
+            condyle_width: self.condyle_width * f,
+            condyle_spacing: self.condyle_spacing * f,
+            thickness: self.thickness * f,
+            insert_thickness: self.insert_thickness * f,
+            insert_sagittal_radius: self.insert_sagittal_radius * f,
+            insert_coronal_radius: self.insert_coronal_radius * f,
+            dish_half_width: self.dish_half_width * f,
+            insert_ap: self.insert_ap * f,
+            insert_ml: self.insert_ml * f,
+            tray_thickness: self.tray_thickness * f,
+            insert_grid: self.insert_grid * f,
+            edge_radius: self.edge_radius * f,
+            insert_design: self.insert_design.as_ref().map(|d| d.scaled(f)),
+            ..self.clone()
+        }
+    }
+
     /// Centre of the distal arc in the femur frame (mm).
     pub fn distal_centre(&self) -> (f64, f64) {
         let t = self.transition_angle.to_radians();

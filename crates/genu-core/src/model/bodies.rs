@@ -88,7 +88,25 @@ fn raw_body(ctx: &Ctx, i: usize, b: &BodySpec, index: &HashMap<String, usize>) -
             ))
         }
     };
-    let mesh = mesh_of(ctx, i, b, unit)?;
+    let mut mesh = mesh_of(ctx, i, b, unit)?;
+    if let Some(sv) = &b.mesh_scale {
+        let scale = ctx.v3(sv, &f("mesh_scale"))?;
+        if let Some(x) = scale.iter().find(|x| !(**x > 0.0 && **x <= 1e3)) {
+            return Err(ctx.err(
+                sv.span(),
+                &f("mesh_scale"),
+                format!("expected three factors in (0, 1000], found {x}"),
+            ));
+        }
+        mesh = match (mesh, &b.mesh) {
+            (Some(m), Some(_)) => Some(cache::scaled(&m, scale)),
+            _ => return Err(ctx.err(
+                sv.span(),
+                &f("mesh_scale"),
+                "mesh_scale scales a mesh: give the body a mesh (an ellipsoid takes its semi-axes)",
+            )),
+        };
+    }
     let (mass, com, inertia) = mass_of(ctx, i, b, &mesh)?;
     let position = b
         .position_mm

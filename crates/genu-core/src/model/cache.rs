@@ -244,6 +244,19 @@ pub fn sdf(mesh: &Arc<TriMesh>, pose: &Pose) -> Arc<MeshSdf> {
     })
 }
 
+/// `mesh` scaled by `scale` along its own axes, made once per mesh and scale while the mesh
+/// lives (so that what is computed from the scaled mesh is shared too).
+pub fn scaled(mesh: &Arc<TriMesh>, scale: [f64; 3]) -> Arc<TriMesh> {
+    static M: WeakMemo<TriMesh, [u64; 3], Arc<TriMesh>> = WeakMemo::new(64);
+    M.get(mesh, scale.map(f64::to_bits), || {
+        let mut m = (**mesh).clone();
+        for v in &mut m.vertices {
+            *v = Vec3::new(v.x * scale[0], v.y * scale[1], v.z * scale[2]);
+        }
+        Arc::new(m)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

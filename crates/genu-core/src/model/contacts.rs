@@ -376,10 +376,15 @@ fn analytic(
     if c.sampled_side.is_some() || c.grid_mm.is_some() {
         return Err(ctx.err(geometry.span(), &f("geometry"), "'analytic' takes the insert half whole: sampled_side and grid_mm are for the sampled geometry"));
     }
+    let scale = implant_scale(b, p.ti, geometry, &f("geometry"))?;
+    if implant_scale(b, p.si, geometry, &f("geometry"))? != scale {
+        return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the insert half scaled as the femoral component ('{}' and '{}' have different mesh_scale)", c.sampled.get_ref(), c.target.get_ref())));
+    }
     let ip = ImplantParams {
         insert_design: crate::geometry::insert_design::InsertDesign::named(design),
         ..ImplantParams::default()
-    };
+    }
+    .scaled(scale);
     Ok(Box::new(AnalyticHertz::new(
         p.contact_pair(),
         p.body_from_part,
@@ -488,8 +493,31 @@ fn analytic_condyle(
     } else {
         Side::Lateral
     };
+    let scale = implant_scale(b, p.ti, geometry, &f("geometry"))?;
     Ok(Target::Condyle {
-        surface: CondyleSurface::new(&ImplantParams::default(), side),
+        surface: CondyleSurface::new(&ImplantParams::default().scaled(scale), side),
         frame: asm.parts[p.ti].body_from_part,
     })
+}
+
+/// The isotropic scale of file body `i`'s built-in implant part (its `mesh_scale`, 1 without
+/// one): the closed forms scale with the mesh, so a scale that differs by axis is refused at
+/// the contact's `geometry`.
+fn implant_scale(b: &Builder, i: usize, geometry: &Spanned<String>, field: &str) -> Result<f64> {
+    let Some(v) = &b.spec.body[i].mesh_scale else {
+        return Ok(1.0);
+    };
+    let [x, y, z] = v.get_ref().0;
+    if x == y && y == z {
+        Ok(x)
+    } else {
+        Err(b.ctx.err(
+            geometry.span(),
+            field,
+            format!(
+                "'analytic' takes an implant scaled alike along its three axes; body '{}' has mesh_scale [{x}, {y}, {z}]",
+                b.spec.body[i].name.get_ref()
+            ),
+        ))
+    }
 }

@@ -135,6 +135,9 @@ pub struct BodySpec {
     pub mesh: Option<Spanned<String>>,
     /// Unit of the mesh file's coordinates: `mm` (default) or `m`.
     pub mesh_unit: Option<Spanned<String>>,
+    /// Scale factors of the mesh along its own x, y, z (a built-in implant scaled to the
+    /// patient: thesis §3.3, femoral component and inserts ×1.21, tray ×1.14 in its plane).
+    pub mesh_scale: Option<V3>,
     /// Ellipsoid semi-axes (mm), instead of a mesh.
     pub ellipsoid_mm: Option<V3>,
     /// Density (kg/m³): mass from the closed geometry.
