@@ -27,9 +27,10 @@
 //! reports. Friction, if given, acts on each element against its own slip in the plane normal
 //! to n_s. The contact centre is the force-weighted element centroid.
 
+use super::contact_terms::PointElement;
 use super::friction::Friction;
 use super::{Category, ContactPair, EvalContext, ForceElement};
-use crate::geometry::search::{Hit, HitFilter, SampleSearch, SampleTarget, SearchCache};
+use crate::geometry::search::{HitFilter, SampleSearch, SampleTarget, SearchCache};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{Block6, PointSum};
@@ -234,8 +235,9 @@ impl ForceElement for FoundationContact {
             peak = peak.max(fmag / self.areas[i]);
             area += self.areas[i];
             count += 1.0;
-            let el = Element {
-                hit: h,
+            let el = PointElement {
+                n: h.n,
+                h: h.h,
                 grad,
                 ra,
                 rb,
@@ -264,73 +266,6 @@ impl ForceElement for FoundationContact {
     }
 }
 
-/// One element in contact: its hit and distance gradient, levers (world, from A's and B's
-/// centres of mass), relative velocity, stiffness, damping coefficient and normal force.
-struct Element<'a> {
-    hit: &'a Hit,
-    /// The signed distance's gradient (world): the depth falls along it.
-    grad: Vec3,
-    ra: Vec3,
-    rb: Vec3,
-    vrel: Vec3,
-    kel: f64,
-    c: f64,
-    fmag: f64,
-}
-
-impl Element<'_> {
-    /// The element's slip: the unit slip direction t, the speed and friction's coefficient and
-    /// its slope there, if it slips.
-    fn slip(&self, fr: &Friction) -> Option<(Vec3, f64, f64, f64)> {
-        let n = &self.hit.n;
-        let vt = self.vrel - n * n.dot(&self.vrel);
-        let s = vt.norm();
-        (s >= 1e-15).then(|| {
-            let (mu, dmu) = fr.mu(s);
-            (vt / s, s, mu, dmu)
-        })
-    }
-
-    /// Adds the element's loads on two bodies through the pair writers of [`Loads`]:
-    /// `∂f/∂u = −K n gᵀ + F N` (u = the element centre relative to B, g the distance's
-    /// gradient, N the normal's derivative), friction with its slip Jacobian and its
-    /// dependence on F_n, and the damping.
-    fn add_to_pair(
-        &self,
-        friction: Option<&Friction>,
-        loads: &mut Loads,
-        da: Option<usize>,
-        db: Option<usize>,
-    ) {
-        let (h, ra, rb) = (self.hit, &self.ra, &self.rb);
-        let f = self.fmag * h.n;
-        let kx = -self.kel * h.n * self.grad.transpose() + self.fmag * h.h;
-        loads.contact_pair(da, ra, db, rb, &f, &kx);
-        let mut fric_jac = Mat3::zeros();
-        let mut f_t = Vec3::zeros();
-        if let Some(fr) = friction {
-            let pt = Mat3::identity() - h.n * h.n.transpose();
-            let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
-            // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c gᵀ
-            fric_jac = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
-            f_t = ft;
-            loads.force_q(da, ra, &ft);
-            loads.force_q(db, rb, &(-ft));
-        }
-        if loads.want_jacobian {
-            if f_t != Vec3::zeros() {
-                // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K gᵀ)
-                let kf = -(self.kel / self.fmag) * f_t * self.grad.transpose();
-                loads.stiffness_pair(da, ra, db, rb, &kf);
-            }
-            if self.c != 0.0 || fric_jac != Mat3::zeros() {
-                let cx = -self.c * h.n * self.grad.transpose() + fric_jac;
-                loads.damping_pair(da, ra, db, rb, &cx);
-            }
-        }
-    }
-}
-
 /// The elements' loads on A against a fixed target (B has no dofs), summed and added once:
 /// the same terms as [`Element::add_to_pair`], each 3 × 3 Jacobian but the normal's own
 /// derivative written as outer products — −K n gᵀ; friction's slip Jacobian
@@ -346,9 +281,9 @@ struct FixedSums {
 }
 
 impl FixedSums {
-    fn add(&mut self, el: &Element, friction: Option<&Friction>, want_jacobian: bool) {
-        let (h, ra) = (el.hit, &el.ra);
-        let f = el.fmag * h.n;
+    fn add(&mut self, el: &PointElement, friction: Option<&Friction>, want_jacobian: bool) {
+        let ra = &el.ra;
+        let f = el.fmag * el.n;
         if !want_jacobian {
             self.on_a.add_force(ra, &f);
             if let Some((t, _, mu, _)) = friction.and_then(|fr| el.slip(fr)) {
@@ -356,12 +291,12 @@ impl FixedSums {
             }
             return;
         }
-        if h.h == Mat3::zeros() {
+        if el.h == Mat3::zeros() {
             self.on_a.add_lever(ra, &f);
         } else {
-            self.on_a.add_general(ra, &f, &(el.fmag * h.h));
+            self.on_a.add_general(ra, &f, &(el.fmag * el.h));
         }
-        let (wn, wg) = (Block6::lever(&h.n, ra), Block6::lever(&el.grad, ra));
+        let (wn, wg) = (Block6::lever(&el.n, ra), Block6::lever(&el.grad, ra));
         self.k.add(-el.kel, &wn, &wg);
         if el.c != 0.0 {
             self.d.add(-el.c, &wn, &wg);
@@ -371,7 +306,7 @@ impl FixedSums {
             self.on_a.add_force(ra, &ft);
             let (wt, wb, wf) = (
                 Block6::lever(&t, ra),
-                Block6::lever(&h.n.cross(&t), ra),
+                Block6::lever(&el.n.cross(&t), ra),
                 Block6::lever(&ft, ra),
             );
             self.d.add(-el.fmag * mu / s, &wb, &wb);

@@ -1,8 +1,11 @@
-//! The stiffness and friction terms the two Hertz contacts share (the sampled one,
+//! The terms the point contacts share — one point of contact ([`PointElement`]: an
+//! elastic-foundation element, a sphere) — and the stiffness and friction terms the two Hertz
+//! contacts share (the sampled one,
 //! [`super::contact_hertz`], and the analytic one, [`super::contact_analytic`]): outer
 //! products on the leading block of a body pair's 12 × 12 matrix, a maximiser's motion with
 //! the pose, and friction's dependence on the normal force and the slip.
 
+use super::friction::Friction;
 use crate::math::{Mat3, Vec3};
 use crate::mech::loads::{point_jt, Mat12, Vec12};
 use crate::mech::Loads;
@@ -99,4 +102,110 @@ pub(crate) fn add_friction_jacobians(
         Loads::add_pair(&mut loads.k, [da, db], &dk);
     }
     loads.damping_pair(da, ra, db, rb, fric_jac);
+}
+
+/// One point of contact (an elastic-foundation element, a sphere's centre): the force's
+/// direction n and its derivative N = ∂n/∂u with the point's position u relative to B, the
+/// signed distance's gradient g (the depth falls along it), levers (world, from A's and B's
+/// centres of mass), relative velocity, the normal force's slope dF/dδ, damping coefficient
+/// and normal force F.
+pub(crate) struct PointElement {
+    pub n: Vec3,
+    pub h: Mat3,
+    pub grad: Vec3,
+    pub ra: Vec3,
+    pub rb: Vec3,
+    pub vrel: Vec3,
+    pub kel: f64,
+    pub c: f64,
+    pub fmag: f64,
+}
+
+impl PointElement {
+    /// The element's slip: the unit slip direction t, the speed and friction's coefficient and
+    /// its slope there, if it slips.
+    pub fn slip(&self, fr: &Friction) -> Option<(Vec3, f64, f64, f64)> {
+        let n = &self.n;
+        let vt = self.vrel - n * n.dot(&self.vrel);
+        let s = vt.norm();
+        (s >= 1e-15).then(|| {
+            let (mu, dmu) = fr.mu(s);
+            (vt / s, s, mu, dmu)
+        })
+    }
+
+    /// Adds the element's loads on two bodies through the pair writers of [`Loads`]:
+    /// `∂f/∂u = −K n gᵀ + F N` (u = the element centre relative to B, g the distance's
+    /// gradient, N the normal's derivative), friction with its slip Jacobian and its
+    /// dependence on F_n, and the damping.
+    pub fn add_to_pair(
+        &self,
+        friction: Option<&Friction>,
+        loads: &mut Loads,
+        da: Option<usize>,
+        db: Option<usize>,
+    ) {
+        let (ra, rb, n) = (&self.ra, &self.rb, &self.n);
+        let f = self.fmag * n;
+        let kx = -self.kel * n * self.grad.transpose() + self.fmag * self.h;
+        loads.contact_pair(da, ra, db, rb, &f, &kx);
+        let mut fric_jac = Mat3::zeros();
+        let mut f_t = Vec3::zeros();
+        if let Some(fr) = friction {
+            let pt = Mat3::identity() - n * n.transpose();
+            let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
+            // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c gᵀ
+            fric_jac = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
+            f_t = ft;
+            loads.force_q(da, ra, &ft);
+            loads.force_q(db, rb, &(-ft));
+        }
+        if loads.want_jacobian {
+            if f_t != Vec3::zeros() {
+                // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K gᵀ)
+                let kf = -(self.kel / self.fmag) * f_t * self.grad.transpose();
+                loads.stiffness_pair(da, ra, db, rb, &kf);
+            }
+            if self.c != 0.0 || fric_jac != Mat3::zeros() {
+                let cx = -self.c * n * self.grad.transpose() + fric_jac;
+                loads.damping_pair(da, ra, db, rb, &cx);
+            }
+        }
+    }
+}
+
+impl PointElement {
+    /// The normal force alone, `∂f/∂u = −K n gᵀ + F N` and the damping `−c n gᵀ` (what
+    /// [`PointElement::add_to_pair`] adds without friction).
+    pub fn add_normal(&self, loads: &mut Loads, da: Option<usize>, db: Option<usize>) {
+        self.add_to_pair(None, loads, da, db);
+    }
+
+    /// Friction alone, at this element's point (levers and relative velocity: the contact
+    /// point's, which may differ from where the normal force was applied), with its slip
+    /// Jacobian and its dependence on F_n (`kel`, `c` and `grad` those of the normal force).
+    pub fn add_friction(
+        &self,
+        fr: &Friction,
+        loads: &mut Loads,
+        da: Option<usize>,
+        db: Option<usize>,
+    ) {
+        let (ra, rb, n) = (&self.ra, &self.rb, &self.n);
+        let pt = Mat3::identity() - n * n.transpose();
+        let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
+        loads.force_q(da, ra, &ft);
+        loads.force_q(db, rb, &(-ft));
+        if !loads.want_jacobian {
+            return;
+        }
+        if ft != Vec3::zeros() {
+            let kf = -(self.kel / self.fmag) * ft * self.grad.transpose();
+            loads.stiffness_pair(da, ra, db, rb, &kf);
+        }
+        let cx = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
+        if cx != Mat3::zeros() {
+            loads.damping_pair(da, ra, db, rb, &cx);
+        }
+    }
 }

@@ -13,6 +13,7 @@ pub mod bushing;
 pub mod contact_analytic;
 pub mod contact_ef;
 pub mod contact_hertz;
+pub mod contact_sphere;
 mod contact_terms;
 pub mod friction;
 pub mod gravity;
