@@ -13,6 +13,7 @@ use genu_core::math::{exp_so3, Mat3, Vec3};
 use genu_core::mech::{
     Body, BodyId, BodyState, EvalOptions, Loads, Motion, Pose, System, Workspace,
 };
+use genu_core::model::Model;
 use nalgebra::DVector;
 
 /// Table 9's patellofemoral law: 30 000 N/mm^1.5, e 1.5, C_max 60 N·s/mm, δ_max 0.1 mm.
@@ -184,4 +185,95 @@ fn jacobians_match_central_differences() {
         "D off by {wd:.3e} (largest {:.3e})",
         lm.d.amax()
     );
+}
+
+/// The model file's patellofemoral contact: a sphere on an ellipsoidal patella against the
+/// built-in trochlea's closed form, 0.03 mm into the groove's bottom at the anterior flange:
+/// 30 000 N/mm^1.5 × 0.03^1.5 along the groove's normal (+x there), to 1e-9; and its mistakes
+/// reported at their fields.
+#[test]
+fn a_patellar_dome_on_the_trochlea_through_the_model() {
+    let model = |centre_x: f64, extra: &str| {
+        format!(
+            r#"[model]
+name = "pf"
+side = "left"
+femur_frame = "femur"
+tibia_frame = "patella"
+
+[[body]]
+name = "femur"
+motion = "fixed"
+mesh = "builtin:trochlea"
+visual = true
+
+[[body]]
+name = "patella"
+ellipsoid_mm = [10.0, 20.0, 20.0]
+density_kg_m3 = 2740
+position_mm = [60.0, 10.0, 0.0]
+
+[[contact]]
+name = "pf"
+law = "hertz"
+geometry = "sphere"
+sampled = "patella"
+target = "femur"
+sphere = {{ centre_mm = [{centre_x}, 0.0, 0.0], radius_mm = 24.0 }}
+stiffness_n_per_mm_e = 30000
+exponent = 1.5
+{extra}"#
+        )
+    };
+    let load = |t: &str| {
+        Model::from_str_with(t, "pf.toml", std::path::Path::new("."), &Default::default())
+            .map_err(|e| e.to_string())
+    };
+    let m = load(&model(-6.03, "")).unwrap();
+    let sys = &m.system;
+    let mut loads = Loads::new(sys.ndof, false);
+    let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
+    sys.evaluate(
+        &mut Workspace::new(sys),
+        &m.assembly,
+        EvalOptions::QUASI_STATIC,
+        &mut loads,
+        &mut out,
+    );
+    let expect = 30_000.0 * 0.03f64.powf(1.5);
+    assert!(
+        (out[0] - expect).abs() < 1e-9 * expect,
+        "{} N vs {expect} N",
+        out[0]
+    );
+    assert!(
+        (loads.q[0] - expect).abs() < 1e-9 * expect,
+        "along +x: {}",
+        loads.q
+    );
+    assert!((out[1] - 0.03).abs() < 1e-9);
+    // the centre 1 mm under the groove's bottom, in the bone
+    let e = load(&model(-31.0, "")).map(|_| ()).unwrap_err();
+    assert!(
+        e.contains("contact[0].sphere.centre_mm: the sphere's centre lies 1.00 mm inside 'femur' at assembly"),
+        "{e}"
+    );
+    let e = load(&model(-6.03, "sample_direction = [1.0, 0.0, 0.0]"))
+        .map(|_| ())
+        .unwrap_err();
+    assert!(
+        e.contains("contact[0].sample_direction: a sphere contact has no sampled surface"),
+        "{e}"
+    );
+    let e = load(&model(-6.03, "").replace("law = \"hertz\"", "law = \"foundation\""))
+        .map(|_| ())
+        .unwrap_err();
+    assert!(
+        e.contains("contact[0].law: a sphere contact takes the 'hertz' law, found 'foundation'"),
+        "{e}"
+    );
+    let e = load(&model(-6.03, "").replace("sphere = {", "spherex = {"))
+        .map(|_| ())
+        .unwrap_err();
+    assert!(e.contains("spherex"), "{e}");
 }

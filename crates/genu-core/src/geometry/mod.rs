@@ -13,4 +13,5 @@ pub mod query;
 pub mod search;
 mod stl;
 pub mod target;
+pub mod trochlea;
 pub mod wrap;

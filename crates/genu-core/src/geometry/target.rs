@@ -2,8 +2,9 @@
 //! mesh ([`MeshSdf`]), an analytic sphere or half-space for tests and simple models, or a
 //! condyle of the parametric femoral component in closed form.
 
-use crate::geometry::implant_surface::CondyleSurface;
+use crate::geometry::implant_surface::{CondyleSurface, Distance};
 use crate::geometry::query::{Feature, MeshSdf, SdQuery};
+use crate::geometry::trochlea::TrochleaSurface;
 use crate::math::{Mat3, Vec3};
 use crate::mech::Pose;
 use std::sync::Arc;
@@ -27,6 +28,14 @@ pub enum Target {
         /// Outward unit normal.
         normal: Vec3,
     },
+    /// The parametric femoral component's trochlear groove in closed form
+    /// ([`TrochleaSurface::distance`]), placed by `frame` (geometry frame from the groove's).
+    Trochlea {
+        /// The surface.
+        surface: TrochleaSurface,
+        /// Geometry frame from the surface's frame.
+        frame: Pose,
+    },
     /// A condyle of the parametric femoral component in closed form
     /// ([`CondyleSurface::distance`], exact near the articular surface), placed by `frame`
     /// (the target's geometry frame from the condyle's femur frame).
@@ -39,6 +48,25 @@ pub enum Target {
 }
 
 impl Target {
+    /// A closed form's distance, normal and Hessian in the geometry frame (`None` for a mesh,
+    /// sphere or half-space, which answer through [`Target::query`]).
+    fn closed_form(&self, p: &Vec3) -> Option<Distance> {
+        let (d, frame) = match self {
+            Target::Condyle { surface, frame } => {
+                (surface.distance(&frame.inverse_apply(p)), frame)
+            }
+            Target::Trochlea { surface, frame } => {
+                (surface.distance(&frame.inverse_apply(p)), frame)
+            }
+            _ => return None,
+        };
+        Some(Distance {
+            sd: d.sd,
+            normal: frame.r * d.normal,
+            hessian: frame.r * d.hessian * frame.r.transpose(),
+        })
+    }
+
     /// Signed distance of `p` within `max_dist` (see [`MeshSdf::query`]).
     pub fn query(
         &self,
@@ -82,17 +110,16 @@ impl Target {
                     feature: Feature::Face,
                 })
             }
-            Target::Condyle { surface, frame } => {
-                let d = surface.distance(&frame.inverse_apply(p));
+            Target::Condyle { .. } | Target::Trochlea { .. } => {
+                let d = self.closed_form(p)?;
                 if d.sd > max_dist {
                     return None;
                 }
-                let normal = frame.r * d.normal;
                 Some(SdQuery {
                     sd: d.sd,
-                    normal,
-                    hessian: frame.r * d.hessian * frame.r.transpose(),
-                    closest: p - d.sd * normal,
+                    normal: d.normal,
+                    hessian: d.hessian,
+                    closest: p - d.sd * d.normal,
                     flat: d.sd,
                     face: 0,
                     feature: Feature::Face,
@@ -179,8 +206,8 @@ impl Target {
             Target::Mesh(m) => m.box_distance(p),
             Target::Sphere { centre, radius } => ((p - centre).norm() - radius).max(0.0),
             Target::HalfSpace { point, normal } => normal.dot(&(p - point)).max(0.0),
-            Target::Condyle { surface, frame } => {
-                surface.distance(&frame.inverse_apply(p)).sd.max(0.0)
+            Target::Condyle { .. } | Target::Trochlea { .. } => {
+                self.closed_form(p).map_or(0.0, |d| d.sd.max(0.0))
             }
         }
     }

@@ -11,6 +11,7 @@ use crate::error::Result;
 use crate::force::contact_analytic::AnalyticHertz;
 use crate::force::contact_ef::{foundation_modulus, FoundationContact};
 use crate::force::contact_hertz::{HertzContact, HertzParams};
+use crate::force::contact_sphere::SphereContact;
 use crate::force::friction::Friction;
 use crate::force::{ContactPair, ForceElement};
 use crate::geometry::implant::{ImplantParams, Side};
@@ -18,6 +19,7 @@ use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
 use crate::geometry::mesh::{corner_adjacency, TriMesh};
 use crate::geometry::query::MeshSdf;
 use crate::geometry::target::Target;
+use crate::geometry::trochlea::TrochleaSurface;
 use crate::math::Vec3;
 use crate::mech::{BodyId, Motion, Pose};
 use crate::units;
@@ -70,6 +72,10 @@ pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()
     let ctx = b.ctx;
     for (i, c) in b.spec.contact.iter().enumerate() {
         forces.claim(ctx, &c.name, &format!("contact[{i}].name"))?;
+        if c.geometry.as_ref().is_some_and(|g| g.get_ref() == "sphere") {
+            forces.list.push(sphere(b, asm, i, c)?);
+            continue;
+        }
         let p = pair(b, asm, i, c)?;
         let element = match c.law.get_ref().as_str() {
             "hertz" => hertz(b, asm, &p)?,
@@ -148,16 +154,46 @@ fn pair<'a>(b: &Builder, asm: &Assembly, i: usize, c: &'a ContactSpec) -> Result
             format!("body '{}' has no mesh", c.target.get_ref()),
         )
     })?;
-    let dir = ctx.v3(&c.sample_direction, &f("sample_direction"))?;
-    let dir = Vec3::from(dir);
+    let Some(sd) = &c.sample_direction else {
+        return Err(ctx.err(
+            c.sampled.span(),
+            &f("sample_direction"),
+            "a sampled contact needs sample_direction (the sampled surface's side facing the target)",
+        ));
+    };
+    let dir = Vec3::from(ctx.v3(sd, &f("sample_direction"))?);
     if dir.norm() < 1e-12 {
         return Err(ctx.err(
-            c.sample_direction.span(),
+            sd.span(),
             &f("sample_direction"),
             "expected a non-zero direction",
         ));
     }
     let dir = dir.normalize();
+    let (friction, c_max, d_max) = law_terms(ctx, c, &f)?;
+    Ok(Pair {
+        i,
+        c,
+        si,
+        ti,
+        sb: asm.parts[si].body,
+        tb: asm.parts[ti].body,
+        smesh,
+        tmesh,
+        body_from_part: asm.parts[si].body_from_part,
+        dir,
+        friction,
+        c_max,
+        d_max,
+    })
+}
+
+/// A contact's friction, C_max and δ_max (SI).
+fn law_terms(
+    ctx: &Ctx,
+    c: &ContactSpec,
+    f: &dyn Fn(&str) -> String,
+) -> Result<(Option<Friction>, f64, f64)> {
     let friction = c
         .friction
         .as_ref()
@@ -196,21 +232,7 @@ fn pair<'a>(b: &Builder, asm: &Assembly, i: usize, c: &'a ContactSpec) -> Result
         .transpose()?
         .unwrap_or(0.01)
         * units::MM;
-    Ok(Pair {
-        i,
-        c,
-        si,
-        ti,
-        sb: asm.parts[si].body,
-        tb: asm.parts[ti].body,
-        smesh,
-        tmesh,
-        body_from_part: asm.parts[si].body_from_part,
-        dir,
-        friction,
-        c_max,
-        d_max,
-    })
+    Ok((friction, c_max, d_max))
 }
 
 /// A law's parameter that the file must give.
@@ -520,4 +542,138 @@ fn implant_scale(b: &Builder, i: usize, geometry: &Spanned<String>, field: &str)
             ),
         ))
     }
+}
+
+/// A sphere on the sampled body against the target under the Hertz (IMPACT) law: the target
+/// `builtin:trochlea` in closed form (at its mesh_scale), any other target's mesh as its
+/// distance (closed, or an open surface facing the sphere).
+fn sphere(b: &Builder, asm: &Assembly, i: usize, c: &ContactSpec) -> Result<Box<dyn ForceElement>> {
+    let ctx = b.ctx;
+    let f = |k: &str| format!("contact[{i}].{k}");
+    if c.law.get_ref() != "hertz" {
+        return Err(ctx.err(
+            c.law.span(),
+            &f("law"),
+            format!(
+                "a sphere contact takes the 'hertz' law, found '{}'",
+                c.law.get_ref()
+            ),
+        ));
+    }
+    let Some(sp) = &c.sphere else {
+        return Err(ctx.err(
+            c.geometry.as_ref().map(|g| g.span()).unwrap_or(0..0),
+            &f("sphere"),
+            "geometry = \"sphere\" needs sphere = { centre_mm, radius_mm } on the sampled body",
+        ));
+    };
+    for (given, name) in [
+        (c.sample_direction.is_some(), "sample_direction"),
+        (c.sampled_side.is_some(), "sampled_side"),
+        (c.grid_mm.is_some(), "grid_mm"),
+    ] {
+        if given {
+            return Err(ctx.err(
+                c.name.span(),
+                &f(name),
+                format!(
+                    "a sphere contact has no sampled surface: {name} is for the sampled geometry"
+                ),
+            ));
+        }
+    }
+    let si = b.lookup(&c.sampled, &f("sampled"))?;
+    let ti = b.lookup(&c.target, &f("target"))?;
+    let (sb, tb) = (asm.parts[si].body, asm.parts[ti].body);
+    if sb == tb {
+        return Err(ctx.err(
+            c.target.span(),
+            &f("target"),
+            "sampled and target bodies are welded together: they cannot touch",
+        ));
+    }
+    let centre = asm.parts[si]
+        .body_from_part
+        .apply(&units::mm(ctx.v3(&sp.centre_mm, &f("sphere.centre_mm"))?));
+    let radius = ctx.positive(&sp.radius_mm, &f("sphere.radius_mm"))? * units::MM;
+    let k = ctx.positive(
+        &c.stiffness_n_per_mm_e.clone().ok_or_else(|| {
+            ctx.err(
+                c.law.span(),
+                &f("stiffness_n_per_mm_e"),
+                "the hertz law needs stiffness_n_per_mm_e",
+            )
+        })?,
+        &f("stiffness_n_per_mm_e"),
+    )?;
+    let e = ctx.positive(
+        &c.exponent
+            .clone()
+            .ok_or_else(|| ctx.err(c.law.span(), &f("exponent"), "the hertz law needs exponent"))?,
+        &f("exponent"),
+    )?;
+    let (friction, c_max, d_max) = law_terms(ctx, c, &f)?;
+    let target_mesh = b.spec.body[ti].mesh.as_ref().map(|m| m.get_ref().as_str());
+    let target = if target_mesh == Some("builtin:trochlea") {
+        let s = match &b.spec.body[ti].mesh_scale {
+            None => 1.0,
+            Some(v) => {
+                let [x, y, z] = v.get_ref().0;
+                if !(x == y && y == z) {
+                    return Err(ctx.err(
+                        v.span(),
+                        &format!("body[{ti}].mesh_scale"),
+                        "the trochlea's closed form takes a scale alike along its three axes",
+                    ));
+                }
+                x
+            }
+        };
+        Target::Trochlea {
+            surface: TrochleaSurface::default().scaled(s),
+            frame: asm.parts[ti].body_from_part,
+        }
+    } else {
+        let tmesh = asm.parts[ti].mesh.clone().ok_or_else(|| {
+            ctx.err(
+                c.target.span(),
+                &f("target"),
+                format!("body '{}' has no mesh", c.target.get_ref()),
+            )
+        })?;
+        let path = target_mesh.unwrap_or_default();
+        if cache::check_closed(&tmesh, Path::new(path)).is_err() {
+            cache::check_oriented(&tmesh, Path::new(path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
+        }
+        Target::Mesh(cache::sdf(&tmesh, &asm.parts[ti].body_from_part))
+    };
+    // the sphere must start outside the target, or it would be pushed through
+    let world = asm.states[sb].world_from_body.apply(&centre);
+    let local = asm.states[tb].world_from_body.inverse_apply(&world);
+    if let Some(q) = target.query(&local, f64::INFINITY, None, false) {
+        if q.sd < 0.0 {
+            return Err(ctx.err(
+                sp.centre_mm.span(),
+                &f("sphere.centre_mm"),
+                format!(
+                    "the sphere's centre lies {:.2} mm inside '{}' at assembly",
+                    -q.sd * 1e3,
+                    c.target.get_ref()
+                ),
+            ));
+        }
+    }
+    Ok(Box::new(SphereContact {
+        name: c.name.get_ref().clone(),
+        body_a: sb,
+        centre,
+        radius,
+        body_b: tb,
+        target,
+        k: units::n_per_mm_pow(k, e),
+        e,
+        c_max,
+        d_max,
+        friction,
+    }))
 }

@@ -31,6 +31,7 @@ use crate::force::EvalContext;
 use crate::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
 use crate::geometry::insert_design::InsertDesign;
 use crate::geometry::mesh::TriMesh;
+use crate::geometry::trochlea::TrochleaSurface;
 use crate::math::Vec3;
 use crate::mech::{BodyId, BodyState, EvalOptions, Pose, System};
 use spec::ScenarioSpec;
@@ -230,6 +231,9 @@ pub fn builtin_mesh(name: &str) -> Option<TriMesh> {
         "tibial_tray" => p.tray(),
         "femur" => femur_bone(&p),
         "tibia" => tibia_bone(&p),
+        // the groove over the patella's track, 12 mm either side of its bottom (visual: an
+        // open surface; a contact with it as target uses its closed form)
+        "trochlea" => TrochleaSurface::default().mesh((-110.0, 10.0), 12e-3, 60, 16),
         _ => {
             let (design, side) = builtin_insert(name)?;
             let p = ImplantParams {
@@ -249,8 +253,9 @@ pub fn builtin_mesh(name: &str) -> Option<TriMesh> {
 }
 
 /// The built-in meshes' names.
-pub const BUILTIN_MESHES: [&str; 12] = [
+pub const BUILTIN_MESHES: [&str; 13] = [
     "femoral_component",
+    "trochlea",
     "insert_medial",
     "insert_lateral",
     "tibial_tray",

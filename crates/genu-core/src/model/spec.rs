@@ -361,8 +361,10 @@ pub struct ContactSpec {
     /// Body whose closed mesh is the target.
     pub target: Spanned<String>,
     /// Samples: mesh vertices (hertz) or triangles (foundation) whose normal, in the sampled
-    /// body's frame at assembly, is within 60° of this direction.
-    pub sample_direction: V3,
+    /// body's frame at assembly, is within 60° of this direction (not for a sphere).
+    pub sample_direction: Option<V3>,
+    /// `geometry = "sphere"`: the sphere on the sampled body.
+    pub sphere: Option<SphereSpec>,
     /// Only the part of the sampled mesh on one side of a plane (a one-piece insert whose two
     /// compartments are two contacts).
     pub sampled_side: Option<SideSpec>,
@@ -387,6 +389,16 @@ pub struct ContactSpec {
     pub layer_thickness_mm: Option<Spanned<f64>>,
     /// Friction.
     pub friction: Option<FrictionSpec>,
+}
+
+/// A sphere on a body: its centre in the body's own frame (mm) and radius (mm).
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SphereSpec {
+    /// Centre (mm, the body's own frame).
+    pub centre_mm: V3,
+    /// Radius (mm).
+    pub radius_mm: Spanned<f64>,
 }
 
 /// A plane's positive side, in a body's own frame: the triangles whose centroid c has
