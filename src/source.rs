@@ -8,6 +8,11 @@ use std::path::{Path, PathBuf};
 pub const BUILTIN_MODEL: &str = include_str!("../assets/models/tka_balancing.toml");
 /// Its name in messages.
 pub const BUILTIN_NAME: &str = "<built-in tka_balancing.toml>";
+/// The built-in squat models (thesis §3.3), by insert design.
+pub const BUILTIN_SQUATS: [(&str, &str); 2] = [
+    ("uc", include_str!("../assets/models/squat_uc.toml")),
+    ("mp", include_str!("../assets/models/squat_mp.toml")),
+];
 
 /// A model's text, the name its messages give it (the file's path) and the folder its mesh
 /// paths are relative to.
@@ -29,6 +34,18 @@ impl Source {
             name: BUILTIN_NAME.to_string(),
             base: ".".into(),
         }
+    }
+
+    /// The built-in squat model with the insert `design` (`uc`, `mp`), if there is one.
+    pub fn builtin_squat(design: &str) -> Option<Source> {
+        BUILTIN_SQUATS
+            .iter()
+            .find(|(d, _)| *d == design)
+            .map(|(d, text)| Source {
+                text: text.to_string(),
+                name: format!("<built-in squat_{d}.toml>"),
+                base: ".".into(),
+            })
     }
 
     /// A model file (read whole; its errors name the path).

@@ -431,6 +431,7 @@ fn plot_draws_the_validation_figures_and_their_numbers() {
         "fig32_slope_ligaments",
         "fig33_thickness_ligaments",
         "fig34_contacts",
+        "fig40_insert_sections",
     ] {
         let png = std::fs::read(d.join(format!("{f}.png"))).unwrap();
         assert!(
@@ -790,4 +791,64 @@ fn a_sweep_refuses_a_thread_count_out_of_range() {
         assert!(!out.exists());
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `genu squat`: the built-in MP squat to 90° into a CSV (its columns, a row every 5 ms, the
+/// last at 90°) and its sidecar (the scenario's settings); a passive-flexion model is refused
+/// with what it lacks, and nothing is written.
+#[test]
+fn squat_writes_the_run_to_90_degrees_and_its_settings() {
+    let d = tmp("squat");
+    let out = d.join("mp.csv");
+    let o = genu(&["squat", "--design", "mp", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("rows to 90."), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for c in [
+        "time_s",
+        "flexion_deg",
+        "tf_force_filt_N",
+        "vmed_N",
+        "pf_force_N",
+        "iPL_N",
+    ] {
+        assert!(header.contains(&c), "{c} in {header:?}");
+    }
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let (t, f) = (0, 1);
+    assert!((rows[1][t] - 0.005).abs() < 1e-12, "a row every 5 ms");
+    let last = rows.last().unwrap();
+    assert!((90.0..91.0).contains(&last[f]), "stops at {}°", last[f]);
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("mp.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["scenario"]["kind"], "squat");
+    assert_eq!(meta["scenario"]["stop_flexion_deg"], 90.0);
+    assert_eq!(meta["model"]["name"], "squat_mp");
+    // a model without a squat
+    let bad = d.join("flex.csv");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml");
+    let o = genu(&[
+        "squat",
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        bad.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("has no squat ([scenario] kind = \"squat\")"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!bad.exists());
+    let _ = std::fs::remove_dir_all(&d);
 }

@@ -23,7 +23,7 @@ fn genu_mesh_reproduces_the_committed_assets() {
         assert!(fresh == shipped, "{name:?} differs from assets/meshes");
         count += 1;
     }
-    assert_eq!(count, 9);
+    assert_eq!(count, 13);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -11,6 +11,7 @@ use std::path::Path;
 pub fn generated_meshes() -> Vec<(&'static str, TriMesh)> {
     let p = ImplantParams::default();
     let coarse = ImplantParams::mesh_model();
+    let (uc, mp) = (ImplantParams::squat("uc"), ImplantParams::squat("mp"));
     vec![
         ("femoral_component.obj", p.femoral_component()),
         ("insert_medial.obj", p.insert_half(Side::Medial)),
@@ -27,6 +28,11 @@ pub fn generated_meshes() -> Vec<(&'static str, TriMesh)> {
             "insert_lateral_surface.obj",
             coarse.insert_surface(Side::Lateral),
         ),
+        // the squat's inserts, scaled ×1.21, 4 mm² elements (ImplantParams::squat)
+        ("squat_insert_uc_medial.obj", uc.insert_half(Side::Medial)),
+        ("squat_insert_uc_lateral.obj", uc.insert_half(Side::Lateral)),
+        ("squat_insert_mp_medial.obj", mp.insert_half(Side::Medial)),
+        ("squat_insert_mp_lateral.obj", mp.insert_half(Side::Lateral)),
     ]
 }
 

@@ -1,4 +1,4 @@
-//! Command line: `simulate`, `sweep`, `calibrate`, `app`, `render`, `plot`, `mesh`,
+//! Command line: `simulate`, `sweep`, `calibrate`, `squat`, `app`, `render`, `plot`, `mesh`,
 //! `check-mesh`, one file
 //! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
 //! display, its passive flexion with a summary).
@@ -10,6 +10,7 @@ mod check_mesh;
 mod mesh;
 mod render;
 mod simulate;
+mod squat;
 mod sweep;
 
 use anyhow::Result;
@@ -44,6 +45,9 @@ enum Command {
     /// Render the whole app headless to PNG (no window or display; a GPU or Mesa's software
     /// renderer, Debian's mesa-vulkan-drivers).
     Render(render::RenderArgs),
+    /// The lower-limb squat with a TKA (thesis §3.3): a PID-driven quadriceps lowers the hip
+    /// to 90° of knee flexion, dynamically; one CSV row every 5 ms.
+    Squat(squat::SquatArgs),
     /// Draw the validation figures (thesis Figs. 29–34) as PNG, and their key numbers as CSV.
     Plot {
         #[command(flatten)]
@@ -97,6 +101,7 @@ pub fn run() -> Result<()> {
         Some(Command::Simulate(a)) => simulate::run(a),
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
+        Some(Command::Squat(a)) => squat::run(a),
         Some(Command::Mesh { out }) => mesh::write(&out),
         Some(Command::CheckMesh(a)) => check_mesh::run(a),
         Some(Command::Render(a)) => render::run(a),

@@ -270,6 +270,36 @@ fn benches(c: &mut Criterion) {
     group.bench_function("tka_meshes_passive_flexion_5_110", |b| {
         b.iter(|| passive_flexion::run(&meshes, &m_opts).unwrap())
     });
+    // the squat (UC insert): its two tibiofemoral foundations (600 elements of 4 mm² a
+    // compartment against the condyles' closed form) with the Jacobian, at the assembly's
+    // overlap (≈ 1 760 N), and the whole dynamic squat to 90°
+    let squat_text = std::fs::read_to_string(base.join("squat_uc.toml")).unwrap();
+    let squat = Model::from_str(&squat_text, "squat_uc.toml", &base).unwrap();
+    let ssys = &squat.system;
+    let tf: Vec<usize> = ["tf_medial", "tf_lateral"]
+        .iter()
+        .map(|n| ssys.force_index(n).unwrap())
+        .collect();
+    let sctx = EvalContext::new(&ssys.bodies, &squat.assembly, EvalOptions::DYNAMIC);
+    let mut sloads = Loads::new(ssys.ndof, true);
+    let mut sworkspace = Workspace::new(ssys);
+    let mut sout = vec![0.0; 16];
+    group.bench_function(
+        "squat_tf_foundations_force_and_jacobian_1200_elements",
+        |b| {
+            b.iter(|| {
+                sloads.clear();
+                for &i in &tf {
+                    ssys.forces[i].eval(&sctx, sworkspace.scratch(i), &mut sloads, &mut sout);
+                }
+                std::hint::black_box(&sloads.k);
+            })
+        },
+    );
+    let squat_opts = genu_core::scenario::squat::SquatOptions::from_model(&squat).unwrap();
+    group.bench_function("squat_uc_dynamic_to_90", |b| {
+        b.iter(|| genu_core::scenario::squat::run(&squat, &squat_opts).unwrap())
+    });
     group.finish();
 }
 

@@ -755,6 +755,7 @@ fn a_controller_and_its_muscles_build_one_group_with_its_integral() {
         "quad_pid_error_mm",
         "quad_pid_force_N",
         "quad_pid_clamped",
+        "quad_wrap_N",
         "quad_m1_N",
     ] {
         assert!(names.iter().any(|x| x == n), "{n} in {names:?}");

@@ -109,6 +109,7 @@ fn the_group_s_jacobian_blocks_match_central_differences() {
             "quadriceps_pid_error_mm",
             "quadriceps_pid_force_N",
             "quadriceps_pid_clamped",
+            "quadriceps_wrap_N",
             "quadriceps_vmed_N",
             "quadriceps_rf_N",
             "quadriceps_vint_N"
@@ -167,10 +168,12 @@ fn the_group_s_jacobian_blocks_match_central_differences() {
     assert_eq!(o[2], 0.0, "inside the output range: {o:?}");
     assert!(o[1] > 100.0, "{o:?}");
     assert!(
-        (o[3] / o[4] - 2060.0 / 1350.0).abs() < 1e-12,
+        (o[4] / o[5] - 2060.0 / 1350.0).abs() < 1e-12,
         "shares by PCSA"
     );
-    assert!((o[5] / o[3] - 1670.0 / 2060.0).abs() < 1e-12);
+    assert!((o[6] / o[4] - 1670.0 / 2060.0).abs() < 1e-12);
+    // the wrapped tendon's pull on the femur: its tension times the turn of its direction
+    assert!(o[3] > 0.1 * o[6] && o[3] < 2.0 * o[6], "{o:?}");
     let h = 1e-7;
     let scale = l.q.amax();
     let mut worst = [0.0f64; 4];
@@ -303,7 +306,8 @@ fn a_muscle_lifts_a_mass_to_its_setpoint_as_runge_kutta_says() {
         // outputs: not clamped, the muscle's tension the controller's force
         let o = &it.outputs[sys.output_offsets[1]..];
         assert_eq!(o[2], 0.0, "not clamped: {o:?}");
-        assert!(o[1] > 5.0 && (o[1] - o[3]).abs() < 1e-12, "{o:?}");
+        assert!(o[1] > 5.0 && (o[1] - o[4]).abs() < 1e-12, "{o:?}");
+        assert_eq!(o[3], 0.0, "no wrapping obstacle");
     }
     // and it is closing on the setpoint (2.7 mm short at 2 s: the integral's slow mode,
     // about a second, as Runge–Kutta has it too)

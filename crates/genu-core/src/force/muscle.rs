@@ -9,7 +9,9 @@
 //! ```
 //!
 //! (the thesis's quadriceps: PCSA_ref = 2147 mm², the four heads' mean), so each muscle's
-//! tension lies within [0.01, 1] × PCSA_i × 1 MPa. The integral I is the group's auxiliary ODE
+//! tension lies within [0.01, 1] × PCSA_i × 1 MPa. Outputs: the PID's error, force and clamping,
+//! `wrap_N` (the magnitude of the force the tendons put on their wrapping obstacles, summed as
+//! vectors: the tendon–femur force) and each muscle's tension. The integral I is the group's auxiliary ODE
 //! state ([`ForceElement::aux_count`]). The tension acts on each path point along its
 //! segments, −T ∂l/∂x_k, as a ligament's does. Jacobian: the path's geometric stiffness
 //! −T ∂²l/∂x² (the ligament's with dT/dl = 0), and the tension's dependence on the sensor body
@@ -49,7 +51,8 @@ pub struct MuscleGroup {
 }
 
 impl MuscleGroup {
-    /// Adds muscle `m`'s loads at tension `t` (its share of the controller's output `co`).
+    /// Adds muscle `m`'s loads at tension `t` (its share of the controller's output `co`);
+    /// returns the force its tendon puts on its wrapping obstacle (world, N; 0 without one).
     fn add_muscle(
         &self,
         ctx: &EvalContext,
@@ -58,12 +61,18 @@ impl MuscleGroup {
         share: f64,
         co: &ControlOutput,
         loads: &mut Loads,
-    ) {
+    ) -> crate::math::Vec3 {
         let pts: Vec<PathPoint> = m.path.iter().map(|a| ctx.point(a)).collect();
         let path = PathState::new(ctx, &pts, m.wrap.as_ref());
         path.add_tension(loads, &pts, t);
+        let on_obstacle: crate::math::Vec3 = path
+            .unit_forces(&pts)
+            .iter()
+            .skip(pts.len())
+            .map(|u| t * u.2)
+            .sum();
         if !loads.want_jacobian {
-            return;
+            return on_obstacle;
         }
         // the path's geometric stiffness: the tension does not depend on the length
         path.add_jacobian(loads, &pts, t);
@@ -86,6 +95,7 @@ impl MuscleGroup {
                 }
             }
         }
+        on_obstacle
     }
 }
 
@@ -97,7 +107,7 @@ impl ForceElement for MuscleGroup {
         Category::Muscle
     }
     fn outputs(&self) -> Vec<&'static str> {
-        vec!["pid_error_mm", "pid_force_N", "pid_clamped"]
+        vec!["pid_error_mm", "pid_force_N", "pid_clamped", "wrap_N"]
     }
     fn output_names(&self) -> Vec<String> {
         let mut names: Vec<String> = self.outputs().into_iter().map(str::to_string).collect();
@@ -115,11 +125,13 @@ impl ForceElement for MuscleGroup {
         let integral = ctx.aux.first().copied().unwrap_or(0.0);
         let co = self.controller.evaluate(ctx, integral);
         let f = co.pid.force_n;
+        let mut on_obstacles = crate::math::Vec3::zeros();
         for (i, m) in self.muscles.iter().enumerate() {
             let share = m.pcsa_mm2 / self.pcsa_ref_mm2;
-            self.add_muscle(ctx, m, f * share, share, &co, loads);
-            out[3 + i] = f * share;
+            on_obstacles += self.add_muscle(ctx, m, f * share, share, &co, loads);
+            out[4 + i] = f * share;
         }
+        out[3] = on_obstacles.norm();
         let z = ctx.aux_base;
         if loads.has_aux(z + 1, false) {
             loads.aux_rate[z] = co.integral_rate;

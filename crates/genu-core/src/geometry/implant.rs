@@ -29,6 +29,10 @@ use crate::geometry::mesh::TriMesh;
 use crate::geometry::primitives::{box_mesh, cylinder_mesh, ellipsoid_mesh};
 use crate::math::{Mat3, Vec3};
 
+/// The squat's femoral component and inserts scaled to the patient (thesis §3.3; its tray
+/// ×1.14 in the tray's plane).
+pub const SQUAT_SCALE: f64 = 1.21;
+
 /// Dimensions of the generated implant (mm and degrees).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImplantParams {
@@ -377,6 +381,19 @@ impl ImplantParams {
             posterior_angle: 150.0,
             ..ImplantParams::default()
         }
+    }
+
+    /// The squat case study's implant (thesis §3.3): the medium component with the insert
+    /// `design` (`mp`, `uc`; [`InsertDesign::named`]), scaled ×[`SQUAT_SCALE`] to the
+    /// patient, its insert gridded so that each articular triangle — an elastic-foundation
+    /// element — is 4 mm² (Table 9: a 2.83 mm grid once scaled).
+    pub fn squat(design: &str) -> ImplantParams {
+        ImplantParams {
+            insert_design: InsertDesign::named(design),
+            insert_grid: 8f64.sqrt() / SQUAT_SCALE,
+            ..ImplantParams::default()
+        }
+        .scaled(SQUAT_SCALE)
     }
 
     /// Closed insert half (tibia frame, metres), from the midline to the rim.

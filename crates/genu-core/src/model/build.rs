@@ -130,7 +130,7 @@ pub(super) fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result
     let l0_lines = ligaments::add(&b, &asm, &mut forces)?;
     bushings::add(&b, &asm, &mut forces)?;
     contacts::add(&b, &asm, &mut forces)?;
-    muscles::add(&b, &asm, &mut forces)?;
+    let controllers = muscles::add(&b, &asm, &mut forces)?;
     let frames = frames::frames(&b, &asm, &drives)?;
     let Assembly {
         parts,
@@ -156,6 +156,8 @@ pub(super) fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result
         drives,
         femur_frame: frames.femur,
         tibia_frame: frames.tibia,
+        squat: frames.squat,
+        controllers,
         scenario: spec.scenario.clone(),
     })
 }

@@ -6,6 +6,7 @@
 //! Units are the file's (mm, deg, N, s, kg, MPa) and become SI here, once (see [`crate::units`]).
 
 pub mod spec;
+pub use squat::{hinge_angle, hinge_distance, SquatSettings};
 pub mod variants;
 
 mod bodies;
@@ -19,6 +20,7 @@ mod implant;
 mod joints;
 mod ligaments;
 mod muscles;
+mod squat;
 mod touch_down;
 mod validate;
 mod variation;
@@ -80,6 +82,10 @@ pub struct Model {
     pub tibia_frame: (BodyId, Pose),
     /// The scenario settings.
     pub scenario: Option<ScenarioSpec>,
+    /// A squat's settings, checked (`[scenario] kind = "squat"`).
+    pub squat: Option<squat::SquatSettings>,
+    /// The controllers by name (each also inside its muscle group among the forces).
+    pub controllers: Vec<(String, crate::control::controller::Controller)>,
     /// The implant variation applied.
     pub variation: Variation,
     /// Tray normal (world, at assembly) if the file has an `[implant]` section.
@@ -208,6 +214,14 @@ impl Model {
         Ok(())
     }
 
+    /// The controller named `name`.
+    pub fn controller(&self, name: &str) -> Option<&crate::control::controller::Controller> {
+        self.controllers
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, c)| c)
+    }
+
     /// Index of the part named `name`.
     pub fn part(&self, name: &str) -> Option<&Part> {
         self.parts.iter().find(|p| p.name == name)
@@ -234,6 +248,11 @@ pub fn builtin_mesh(name: &str) -> Option<TriMesh> {
         // the groove over the patella's track, 12 mm either side of its bottom (visual: an
         // open surface; a contact with it as target uses its closed form)
         "trochlea" => TrochleaSurface::default().mesh((-110.0, 10.0), 12e-3, 60, 16),
+        // the squat's inserts: scaled ×1.21, 4 mm² articular triangles (ImplantParams::squat)
+        "squat_insert_uc_medial" => ImplantParams::squat("uc").insert_half(Side::Medial),
+        "squat_insert_uc_lateral" => ImplantParams::squat("uc").insert_half(Side::Lateral),
+        "squat_insert_mp_medial" => ImplantParams::squat("mp").insert_half(Side::Medial),
+        "squat_insert_mp_lateral" => ImplantParams::squat("mp").insert_half(Side::Lateral),
         _ => {
             let (design, side) = builtin_insert(name)?;
             let p = ImplantParams {
@@ -253,7 +272,7 @@ pub fn builtin_mesh(name: &str) -> Option<TriMesh> {
 }
 
 /// The built-in meshes' names.
-pub const BUILTIN_MESHES: [&str; 13] = [
+pub const BUILTIN_MESHES: [&str; 17] = [
     "femoral_component",
     "trochlea",
     "insert_medial",
@@ -267,6 +286,10 @@ pub const BUILTIN_MESHES: [&str; 13] = [
     "insert_uc_medial",
     "insert_uc_lateral",
     "insert_uc",
+    "squat_insert_uc_medial",
+    "squat_insert_uc_lateral",
+    "squat_insert_mp_medial",
+    "squat_insert_mp_lateral",
 ];
 
 /// A built-in insert's design and half (None: the whole insert) by its mesh name:

@@ -16,8 +16,14 @@ use crate::math::Vec3;
 use crate::mech::{EvalOptions, Pose};
 use crate::units;
 
-/// Adds a muscle group per controller to `forces`.
-pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()> {
+/// Adds a muscle group per controller to `forces`; returns the controllers by name (what a
+/// scenario reads: the sensor and the setpoint).
+pub(super) fn add(
+    b: &Builder,
+    asm: &Assembly,
+    forces: &mut Forces,
+) -> Result<Vec<(String, Controller)>> {
+    let mut controllers = Vec::new();
     let (ctx, spec) = (b.ctx, b.spec);
     // every muscle names a controller of the file
     for (i, m) in spec.muscle.iter().enumerate() {
@@ -124,23 +130,25 @@ pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()
         };
         let pid = Pid::new(gains, pcsa_ref)
             .map_err(|e| ctx.err(c.name.span(), &f("kp_n_per_mm"), e.to_string()))?;
+        let controller = Controller {
+            sensor: Sensor { point, axis },
+            setpoint: Quintic {
+                from: h0,
+                to: h0 + by,
+                t0,
+                t1,
+            },
+            pid,
+        };
+        controllers.push((c.name.get_ref().clone(), controller));
         forces.list.push(Box::new(MuscleGroup {
             name: c.name.get_ref().clone(),
-            controller: Controller {
-                sensor: Sensor { point, axis },
-                setpoint: Quintic {
-                    from: h0,
-                    to: h0 + by,
-                    t0,
-                    t1,
-                },
-                pid,
-            },
+            controller,
             pcsa_ref_mm2: pcsa_ref,
             muscles,
         }));
     }
-    Ok(())
+    Ok(controllers)
 }
 
 /// A muscle's `wrap` entry: the cylinder in its body's COM frame, the segment it wraps, both

@@ -416,14 +416,26 @@ pub struct SideSpec {
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioSpec {
-    /// `passive_flexion`.
+    /// `passive_flexion` or `squat`.
     pub kind: Spanned<String>,
-    /// The driven revolute joint.
-    pub drive_joint: Spanned<String>,
-    /// First reported driver angle (deg).
-    pub start_deg: Spanned<f64>,
-    /// Last reported driver angle (deg).
-    pub end_deg: Spanned<f64>,
-    /// Report step (deg).
-    pub step_deg: Spanned<f64>,
+    /// Passive flexion: the driven revolute joint.
+    pub drive_joint: Option<Spanned<String>>,
+    /// Passive flexion: first reported driver angle (deg).
+    pub start_deg: Option<Spanned<f64>>,
+    /// Passive flexion: last reported driver angle (deg).
+    pub end_deg: Option<Spanned<f64>>,
+    /// Passive flexion: report step (deg).
+    pub step_deg: Option<Spanned<f64>>,
+    /// Squat: the controller (and its muscles) that holds the hip to its setpoint.
+    pub controller: Option<Spanned<String>>,
+    /// Squat: the ankle (a point_on_line joint: its origin is the ankle's centre).
+    pub ankle_joint: Option<Spanned<String>>,
+    /// Squat: end time (s).
+    pub end_s: Option<Spanned<f64>>,
+    /// Squat: the knee flexion (Grood–Suntay) at which it stops (deg), default 90.
+    pub stop_flexion_deg: Option<Spanned<f64>>,
+    /// Squat: the rows' interval (ms), default 5.
+    pub record_every_ms: Option<Spanned<f64>>,
+    /// Squat: the body weight that forces are given in multiples of (kg).
+    pub body_weight_kg: Option<Spanned<f64>>,
 }

@@ -2,4 +2,5 @@
 
 pub mod calibration;
 pub mod passive_flexion;
+pub mod squat;
 pub mod variations;

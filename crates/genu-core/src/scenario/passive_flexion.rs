@@ -52,11 +52,14 @@ impl FlexionOptions {
         let (a, b, s) = model
             .scenario
             .as_ref()
+            .filter(|s| s.kind.get_ref() == "passive_flexion")
             .map(|s| {
+                let v =
+                    |x: &Option<toml::Spanned<f64>>, d: f64| x.as_ref().map_or(d, |x| *x.get_ref());
                 (
-                    *s.start_deg.get_ref(),
-                    *s.end_deg.get_ref(),
-                    *s.step_deg.get_ref(),
+                    v(&s.start_deg, 5.0),
+                    v(&s.end_deg, 110.0),
+                    v(&s.step_deg, 1.0),
                 )
             })
             .unwrap_or((5.0, 110.0, 1.0));
@@ -212,7 +215,8 @@ pub fn check<'a>(model: &'a Model, opts: &FlexionOptions) -> Result<&'a crate::m
     let drive_name = model
         .scenario
         .as_ref()
-        .map(|s| s.drive_joint.get_ref().clone());
+        .and_then(|s| s.drive_joint.as_ref())
+        .map(|d| d.get_ref().clone());
     let dj = model
         .drives
         .iter()

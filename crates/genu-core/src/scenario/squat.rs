@@ -1,0 +1,228 @@
+//! The squat (thesis §3.3.2.2): the model's controller lowers the hip along its setpoint
+//! (a quintic descent) while the dynamic solver integrates the leg, from assembly until the knee
+//! reaches the stop flexion (Grood–Suntay) or the end time; one row every `record_every_s`.
+//!
+//! Columns (the model's elements classified by their outputs: a contact reporting a peak
+//! pressure is tibiofemoral — an elastic foundation — one reporting a depth a sphere, the
+//! patellofemoral one; ligaments whose names end in `PL` are the patellar ligament's bundles):
+//! `time_s, flexion_deg, varus_deg, internal_rotation_deg, anterior_mm, hip_height_mm,
+//! setpoint_mm, pid_error_mm, pid_clamped, quad_total_N`, each muscle's `<muscle>_N`,
+//! `tf_force_N` (the tibiofemoral contacts' sum), `tf_force_filt_N` (Butterworth, order 2,
+//! 5 Hz, zero phase, over the run), `tf_force_bw` (in body weights), per tibiofemoral contact
+//! `<name>_N`, `<name>_peak_MPa`, `<name>_area_mm2`, then `pf_force_N`, `tendon_femur_N` (the
+//! tendons' pull on their wrapping obstacles), `pl_force_N`, and each ligament's `<name>_N`.
+
+use crate::analysis::butterworth::Butterworth2;
+use crate::analysis::jcs::grood_suntay;
+use crate::error::{Error, Result};
+use crate::force::Category;
+use crate::mech::{BodyState, Loads};
+use crate::model::{Model, SquatSettings};
+use crate::record::Record;
+use crate::solve::dynamic::{DynamicOptions, Integrator};
+
+/// A squat's options: the model's settings and the integrator's.
+#[derive(Debug, Clone)]
+pub struct SquatOptions {
+    /// The model's `[scenario]` settings.
+    pub settings: SquatSettings,
+    /// The dynamic solver's settings.
+    pub dynamic: DynamicOptions,
+}
+
+impl SquatOptions {
+    /// The model's squat settings, or an error if it has none.
+    pub fn from_model(model: &Model) -> Result<SquatOptions> {
+        let settings = model.squat.clone().ok_or_else(|| Error::InvalidParameter {
+            name: "scenario".into(),
+            message: format!(
+                "model '{}' has no squat ([scenario] kind = \"squat\")",
+                model.name
+            ),
+        })?;
+        Ok(SquatOptions {
+            settings,
+            dynamic: DynamicOptions::default(),
+        })
+    }
+}
+
+/// Where each column comes from: output offsets of the elements it reads.
+struct Layout {
+    columns: Vec<String>,
+    /// The controller's outputs (error, force, clamped, wrap) and its muscles' (name, offset).
+    controller: usize,
+    muscles: Vec<(String, usize)>,
+    /// Tibiofemoral contacts (name, offset), patellofemoral (offset), ligaments (name, offset).
+    tf: Vec<(String, usize)>,
+    pf: Vec<usize>,
+    ligaments: Vec<(String, usize)>,
+}
+
+impl Layout {
+    fn new(model: &Model, controller: &str) -> Result<Layout> {
+        let sys = &model.system;
+        let mut layout = Layout {
+            columns: Vec::new(),
+            controller: usize::MAX,
+            muscles: Vec::new(),
+            tf: Vec::new(),
+            pf: Vec::new(),
+            ligaments: Vec::new(),
+        };
+        for (i, f) in sys.forces.iter().enumerate() {
+            let o = sys.output_offsets[i];
+            let outs = f.outputs();
+            match f.category() {
+                Category::Muscle if f.name() == controller => {
+                    layout.controller = o;
+                    let names = f.output_names();
+                    for (k, n) in names.iter().enumerate().skip(outs.len()) {
+                        layout.muscles.push((n.clone(), o + k));
+                    }
+                }
+                Category::Contact if outs.contains(&"peak_pressure_MPa") => {
+                    layout.tf.push((f.name().to_string(), o))
+                }
+                Category::Contact if outs.contains(&"depth_mm") => layout.pf.push(o),
+                Category::Ligament => layout.ligaments.push((f.name().to_string(), o)),
+                _ => {}
+            }
+        }
+        if layout.controller == usize::MAX {
+            return Err(Error::InvalidParameter {
+                name: "scenario.controller".into(),
+                message: format!("no muscle group driven by controller '{controller}'"),
+            });
+        }
+        let mut c: Vec<String> = [
+            "time_s",
+            "flexion_deg",
+            "varus_deg",
+            "internal_rotation_deg",
+            "anterior_mm",
+            "hip_height_mm",
+            "setpoint_mm",
+            "pid_error_mm",
+            "pid_clamped",
+            "quad_total_N",
+        ]
+        .map(String::from)
+        .to_vec();
+        c.extend(layout.muscles.iter().map(|(n, _)| n.clone()));
+        c.extend(["tf_force_N", "tf_force_filt_N", "tf_force_bw"].map(String::from));
+        for (n, _) in &layout.tf {
+            c.extend([
+                format!("{n}_N"),
+                format!("{n}_peak_MPa"),
+                format!("{n}_area_mm2"),
+            ]);
+        }
+        c.extend(["pf_force_N", "tendon_femur_N", "pl_force_N"].map(String::from));
+        c.extend(layout.ligaments.iter().map(|(n, _)| format!("{n}_N")));
+        layout.columns = c;
+        Ok(layout)
+    }
+
+    /// One row at time `t` (the filtered force is filled in after the run).
+    fn row(
+        &self,
+        model: &Model,
+        s: &SquatSettings,
+        (t, states, out): (f64, &[BodyState], &[f64]),
+        (height, setpoint): (f64, f64),
+    ) -> (Vec<Option<f64>>, f64) {
+        let frame = |(b, p): (crate::mech::BodyId, crate::mech::Pose)| {
+            states[b].world_from_body.compose(&p)
+        };
+        let j = grood_suntay(
+            &frame(model.femur_frame),
+            &frame(model.tibia_frame),
+            model.side == "left",
+        );
+        let c = self.controller;
+        let quad: f64 = self.muscles.iter().map(|(_, o)| out[*o]).sum();
+        let mut row: Vec<Option<f64>> = [
+            t,
+            j.flexion_deg,
+            j.varus_deg,
+            j.internal_rotation_deg,
+            j.anterior_mm,
+            height * 1e3,
+            setpoint * 1e3,
+            out[c],
+            out[c + 2],
+            quad,
+        ]
+        .map(Some)
+        .to_vec();
+        row.extend(self.muscles.iter().map(|(_, o)| Some(out[*o])));
+        let tf: f64 = self.tf.iter().map(|(_, o)| out[*o]).sum();
+        row.extend([Some(tf), None, Some(tf / (s.body_weight_kg * 9.81))]);
+        for (_, o) in &self.tf {
+            row.extend([Some(out[*o]), Some(out[o + 1]), Some(out[o + 5])]);
+        }
+        let pl: f64 = self
+            .ligaments
+            .iter()
+            .filter(|(n, _)| n.ends_with("PL"))
+            .map(|(_, o)| out[*o])
+            .sum();
+        row.extend([
+            Some(self.pf.iter().map(|o| out[*o]).sum()),
+            Some(out[c + 3]),
+            Some(pl),
+        ]);
+        row.extend(self.ligaments.iter().map(|(_, o)| Some(out[*o])));
+        (row, j.flexion_deg)
+    }
+}
+
+/// Runs the squat (see the module doc): the rows up to the stop, with the filtered
+/// tibiofemoral force.
+pub fn run(model: &Model, opts: &SquatOptions) -> Result<Record> {
+    let s = &opts.settings;
+    let sys = &model.system;
+    let layout = Layout::new(model, &s.controller)?;
+    let scenario = format!("squat ({})", model.name);
+    let mut record = Record::new(layout.columns.clone());
+    let mut it = Integrator::new(sys, 0.0, model.assembly.clone(), opts.dynamic);
+    let mut loads = Loads::new(sys.ndof, false);
+    let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
+    let n = (s.end_s / s.record_every_s + 1e-9).floor() as usize;
+    let controller = model
+        .controller(&s.controller)
+        .ok_or_else(|| Error::InvalidParameter {
+            name: "scenario.controller".into(),
+            message: format!("no controller named '{}'", s.controller),
+        })?;
+    for k in 0..=n {
+        let t = k as f64 * s.record_every_s;
+        crate::activity::at(crate::activity::Step::TimeS(t));
+        it.advance_to(sys, t, &scenario)?;
+        it.evaluate_current(sys, &mut loads, &mut out);
+        let ctx = model.context(&it.states);
+        let sensor = &controller.sensor;
+        let height = sensor.axis.dot(&ctx.point(&sensor.point).0);
+        let setpoint = controller.setpoint.at(t).0;
+        let (row, flexion) = layout.row(model, s, (t, &it.states, &out), (height, setpoint));
+        record.rows.push(row);
+        if flexion >= s.stop_flexion_deg {
+            break;
+        }
+    }
+    // the tibiofemoral force filtered (zero phase), where the run is long enough
+    let (ti, fi) = (
+        record.index("tf_force_N").unwrap_or(0),
+        record.index("tf_force_filt_N").unwrap_or(0),
+    );
+    let tf: Vec<f64> = record.rows.iter().map(|r| r[ti].unwrap_or(0.0)).collect();
+    if let Ok(f) = Butterworth2::low_pass(5.0, 1.0 / s.record_every_s) {
+        if let Ok(y) = f.filtfilt(&tf) {
+            for (r, v) in record.rows.iter_mut().zip(y) {
+                r[fi] = Some(v);
+            }
+        }
+    }
+    Ok(record)
+}

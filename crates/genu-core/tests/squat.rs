@@ -1,0 +1,133 @@
+//! The squat case study (thesis §3.3; assets/models/squat_mp.toml and squat_uc.toml): the
+//! dynamic squat to 90° on both inserts, against the thesis's findings (§3.3.3; trends and
+//! magnitudes, not its numbers: genu's implant, bones and attachments are its own).
+
+use genu_core::model::Model;
+use genu_core::record::Record;
+use genu_core::scenario::squat::{run, SquatOptions};
+use std::path::Path;
+
+fn squat(design: &str) -> Record {
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let name = format!("squat_{design}.toml");
+    let text = std::fs::read_to_string(base.join(&name)).unwrap();
+    let model = Model::from_str(&text, &name, &base).unwrap();
+    run(&model, &SquatOptions::from_model(&model).unwrap()).unwrap()
+}
+
+/// The value of `col` in the last row (the stop at 90°).
+fn last(r: &Record, col: &str) -> f64 {
+    *r.values(col).unwrap().last().unwrap()
+}
+
+/// Mean of `col` over the rows whose flexion lies in [lo, hi] (deg).
+fn mean_between(r: &Record, col: &str, lo: f64, hi: f64) -> f64 {
+    let (f, v) = (r.values("flexion_deg").unwrap(), r.values(col).unwrap());
+    let sel: Vec<f64> = f
+        .iter()
+        .zip(&v)
+        .filter(|(f, _)| **f >= lo && **f <= hi)
+        .map(|(_, v)| *v)
+        .collect();
+    sel.iter().sum::<f64>() / sel.len() as f64
+}
+
+/// Both squats reach 90° of flexion before the end time, the quadriceps below their F_max; at 90° the
+/// tibiofemoral force is 3–5 body weights (thesis 4.2; literature 2.3–7.3, Mizu-uchi 2015),
+/// the medial-pivot insert's peak pressure below the ultra-congruent's (thesis 20 against 33
+/// MPa), both in 15–45 MPa (Fregly 2003: 25–35 MPa at 3000 N), and the medial-pivot tibia
+/// rotates internally earlier (over 10–45° its mean exceeds UC's by more than 1°; thesis: MP
+/// 3° by 45°, UC ≈ 0° to 30°).
+#[test]
+fn the_squats_follow_the_thesis_trends() {
+    let (mp, uc) = (squat("mp"), squat("uc"));
+    for (name, r) in [("mp", &mp), ("uc", &uc)] {
+        let flex = last(r, "flexion_deg");
+        assert!((90.0..91.0).contains(&flex), "{name}: stopped at {flex}°");
+        assert!(
+            last(r, "time_s") < 2.6,
+            "{name}: reached 90° before the end"
+        );
+        // never at the output's top (the four heads' F_max: 8 590 N); at the bottom only
+        // before the descent, where the error is nil
+        let (q, c, t) = (
+            r.values("quad_total_N").unwrap(),
+            r.values("pid_clamped").unwrap(),
+            r.values("time_s").unwrap(),
+        );
+        for k in 0..q.len() {
+            assert!(
+                q[k] < 0.99 * 8590.0,
+                "{name}: the quadriceps at F_max at {} s",
+                t[k]
+            );
+            assert!(c[k] == 0.0 || t[k] < 0.2, "{name}: clamped at {} s", t[k]);
+        }
+        let bw = last(r, "tf_force_filt_N") / (66.7 * 9.81);
+        assert!((3.0..5.0).contains(&bw), "{name}: TF {bw:.2} BW at 90°");
+        let finite = r
+            .rows
+            .iter()
+            .flatten()
+            .all(|v| v.is_none_or(f64::is_finite));
+        assert!(finite, "{name}: a non-finite value");
+    }
+    let peak = |r: &Record| last(r, "tf_medial_peak_MPa").max(last(r, "tf_lateral_peak_MPa"));
+    let (pm, pu) = (peak(&mp), peak(&uc));
+    assert!(pm < pu, "peak pressure MP {pm:.1} MPa, UC {pu:.1} MPa");
+    for p in [pm, pu] {
+        assert!((15.0..45.0).contains(&p), "peak {p:.1} MPa");
+    }
+    let (rm, ru) = (
+        mean_between(&mp, "internal_rotation_deg", 10.0, 45.0),
+        mean_between(&uc, "internal_rotation_deg", 10.0, 45.0),
+    );
+    assert!(
+        rm > ru + 1.0,
+        "internal rotation over 10–45°: MP {rm:.2}°, UC {ru:.2}°"
+    );
+}
+
+/// The squat's `[scenario]` is checked at load: a setpoint that cannot reach the stop (the
+/// hinge pre-solve names the angle it reaches and the descent that would), an unknown
+/// controller, an ankle that is no ankle, a missing field.
+#[test]
+fn a_squat_that_cannot_reach_its_stop_is_refused_at_load() {
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let text = std::fs::read_to_string(base.join("squat_uc.toml")).unwrap();
+    let err = |from: &str, to: &str| {
+        assert!(text.contains(from), "test setup: {from}");
+        Model::from_str(&text.replacen(from, to, 1), "squat_uc.toml", &base)
+            .err()
+            .expect("an error")
+            .to_string()
+    };
+    let e = err("by_mm = -285.0", "by_mm = -252.0");
+    assert!(
+        e.contains("controller 'quadriceps' setpoint.by_mm: the setpoint descends 252.0 mm, which flexes the knee to 86.0° as a hinge (from 5.0°), short of the 90° the squat stops at: give by_mm below -274.0"),
+        "{e}"
+    );
+    let e = err(
+        "controller = \"quadriceps\"\nankle",
+        "controller = \"quads\"\nankle",
+    );
+    assert!(
+        e.contains("scenario.controller: no [[controller]] named 'quads'"),
+        "{e}"
+    );
+    let e = err("ankle_joint = \"ankle\"", "ankle_joint = \"slider\"");
+    assert!(
+        e.contains("scenario.ankle_joint: the ankle must be a point_on_line, spherical or revolute joint with an origin; 'slider' is prismatic"),
+        "{e}"
+    );
+    let e = err("ankle_joint = \"ankle\"\n", "");
+    assert!(
+        e.contains("scenario.ankle_joint: a squat needs ankle_joint"),
+        "{e}"
+    );
+    let e = err("record_every_ms = 5.0", "record_every_ms = 0.000001");
+    assert!(
+        e.contains("scenario.record_every_ms: 2.6 s every 0.000001 ms would be 2600000000 rows; at most 1000000"),
+        "{e}"
+    );
+}

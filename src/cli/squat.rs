@@ -1,0 +1,102 @@
+//! `genu squat`: the lower-limb squat with a TKA (thesis §3.3) into a CSV and its sidecar.
+
+use crate::output::{check_writable, sidecar, write_with_sidecar};
+use crate::source::Source;
+use anyhow::{bail, Result};
+use clap::{Args, ValueEnum};
+use genu_core::scenario::squat::{run as run_squat, SquatOptions};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// The insert design of the built-in squat model.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Design {
+    /// Medial-pivot: a congruent medial compartment, a flat lateral middle.
+    Mp,
+    /// Ultra-congruent: symmetric and congruent.
+    Uc,
+}
+
+#[derive(Args, Debug)]
+pub(super) struct SquatArgs {
+    /// The built-in squat model's insert (ignored with --model).
+    #[arg(long, value_enum, default_value = "uc")]
+    pub(super) design: Design,
+    /// A squat model file (TOML with `[scenario] kind = "squat"`, docs/model-format.md).
+    #[arg(long)]
+    pub(super) model: Option<PathBuf>,
+    /// Output CSV: one row every record_every_ms (5 ms) to the stop at 90° flexion (time_s,
+    /// flexion_deg, hip_height_mm, setpoint_mm, pid_error_mm, quad_total_N, each head's force,
+    /// tf_force_N and its 5 Hz zero-phase filtered value, tf_force_bw, per compartment force,
+    /// peak pressure and area, pf_force_N, tendon_femur_N, pl_force_N, every bundle); a
+    /// `<out>.json` sidecar records version, model hash and settings.
+    #[arg(long)]
+    pub(super) out: PathBuf,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub(super) force: bool,
+}
+
+/// Runs `genu squat`.
+pub(super) fn run(a: SquatArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    let meta_path = sidecar(&a.out);
+    check_writable(&meta_path, a.force)?;
+    let source = match &a.model {
+        Some(p) => Source::from_file(p)?,
+        None => {
+            let d = match a.design {
+                Design::Mp => "mp",
+                Design::Uc => "uc",
+            };
+            match Source::builtin_squat(d) {
+                Some(s) => s,
+                None => bail!("no built-in squat model for the design '{d}'"),
+            }
+        }
+    };
+    let model = source.model(&Default::default())?;
+    let opts = SquatOptions::from_model(&model)?;
+    eprintln!(
+        "genu squat: {} — to {}° of flexion or {} s (dynamic; the setpoint reaches {:.1}° with the knee as a hinge)",
+        model.name, opts.settings.stop_flexion_deg, opts.settings.end_s, opts.settings.hinge_reach_deg
+    );
+    let t = Instant::now();
+    let record = run_squat(&model, &opts)?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let s = &opts.settings;
+    let d = &opts.dynamic;
+    let meta = serde_json::json!({
+        "genu_version": env!("CARGO_PKG_VERSION"),
+        "model": { "name": model.name, "source": model.source, "fnv1a64": format!("{:016x}", model.source_hash) },
+        "scenario": {
+            "kind": "squat", "controller": s.controller, "end_s": s.end_s,
+            "stop_flexion_deg": s.stop_flexion_deg, "record_every_ms": s.record_every_s * 1e3,
+            "body_weight_kg": s.body_weight_kg, "start_flexion_deg": s.start_flexion_deg,
+            "hinge_reach_deg": s.hinge_reach_deg,
+            "tf_force_filt": "Butterworth order 2, 5 Hz, zero phase",
+        },
+        "solver": { "kind": "dynamic", "atol_mm": d.atol_m * 1e3, "atol_deg": d.atol_rad.to_degrees(),
+            "h_max_s": d.h_max, "scheme": "BDF2, variable step" },
+        "run": { "wall_ms": ms.round(), "rows": record.rows.len() },
+    });
+    write_with_sidecar(&a.out, record.to_csv().as_bytes(), &meta)?;
+    let last = |c: &str| {
+        record
+            .values(c)
+            .and_then(|v| v.last().copied())
+            .unwrap_or(f64::NAN)
+    };
+    eprintln!(
+        "wrote {} ({} rows to {:.1}° at {:.3} s; TF {:.0} N = {:.2} BW, quadriceps {:.0} N; {ms:.0} ms) and {}",
+        a.out.display(),
+        record.rows.len(),
+        last("flexion_deg"),
+        last("time_s"),
+        last("tf_force_filt_N"),
+        last("tf_force_bw"),
+        last("quad_total_N"),
+        meta_path.display()
+    );
+    Ok(())
+}
