@@ -8,6 +8,7 @@ pub mod metadata;
 pub mod output;
 pub mod platform;
 pub mod plot;
+pub mod pressure_map;
 pub mod render;
 pub mod runner;
 pub mod source;

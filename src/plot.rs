@@ -27,7 +27,7 @@ const FAMILY: [RGBColor; 5] = [
     RGBColor(103, 0, 31),
 ];
 
-fn register_font() {
+pub(crate) fn register_font() {
     let _ = plotters::style::register_font(
         "sans-serif",
         FontStyle::Normal,

@@ -833,6 +833,12 @@ fn squat_writes_the_run_to_90_degrees_and_its_settings() {
     assert_eq!(meta["scenario"]["kind"], "squat");
     assert_eq!(meta["scenario"]["stop_flexion_deg"], 90.0);
     assert_eq!(meta["model"]["name"], "squat_mp");
+    // the pressure maps beside it
+    let pcsv = std::fs::read_to_string(d.join("mp_pressure.csv")).unwrap();
+    assert!(pcsv.starts_with("flexion_deg,compartment,element,x_mm,z_mm,pressure_MPa\n"));
+    assert!(pcsv.lines().count() > 1000, "{} rows", pcsv.lines().count());
+    let png = std::fs::read(d.join("mp_pressure.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000);
     // a model without a squat
     let bad = d.join("flex.csv");
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml");

@@ -1,6 +1,6 @@
 //! `genu squat`: the lower-limb squat with a TKA (thesis §3.3) into a CSV and its sidecar.
 
-use crate::output::{check_writable, sidecar, write_with_sidecar};
+use crate::output::{check_writable, sidecar, write_atomic, write_with_sidecar};
 use crate::source::Source;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
@@ -29,7 +29,9 @@ pub(super) struct SquatArgs {
     /// flexion_deg, hip_height_mm, setpoint_mm, pid_error_mm, quad_total_N, each head's force,
     /// tf_force_N and its 5 Hz zero-phase filtered value, tf_force_bw, per compartment force,
     /// peak pressure and area, pf_force_N, tendon_femur_N, pl_force_N, every bundle); a
-    /// `<out>.json` sidecar records version, model hash and settings.
+    /// `<out>.json` sidecar records version, model hash and settings; `<out>_pressure.csv`
+    /// (flexion_deg, compartment, element, x_mm, z_mm, pressure_MPa: every element in contact,
+    /// at each whole degree) and `<out>_pressure.png` (the maps at 10°, 45°, 90°, one scale).
     #[arg(long)]
     pub(super) out: PathBuf,
     /// Replace existing output files.
@@ -42,6 +44,12 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
     let meta_path = sidecar(&a.out);
     check_writable(&meta_path, a.force)?;
+    let (pressure_csv, pressure_png) = (
+        with_suffix(&a.out, "_pressure.csv"),
+        with_suffix(&a.out, "_pressure.png"),
+    );
+    check_writable(&pressure_csv, a.force)?;
+    check_writable(&pressure_png, a.force)?;
     let source = match &a.model {
         Some(p) => Source::from_file(p)?,
         None => {
@@ -62,7 +70,8 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
         model.name, opts.settings.stop_flexion_deg, opts.settings.end_s, opts.settings.hinge_reach_deg
     );
     let t = Instant::now();
-    let record = run_squat(&model, &opts)?;
+    let squat = run_squat(&model, &opts)?;
+    let record = &squat.record;
     let ms = t.elapsed().as_secs_f64() * 1e3;
     let s = &opts.settings;
     let d = &opts.dynamic;
@@ -81,6 +90,18 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
         "run": { "wall_ms": ms.round(), "rows": record.rows.len() },
     });
     write_with_sidecar(&a.out, record.to_csv().as_bytes(), &meta)?;
+    write_atomic(&pressure_csv, squat.pressure_csv().as_bytes())?;
+    let top = crate::pressure_map::draw(
+        &squat,
+        &[10.0, 45.0, 90.0],
+        &format!(
+            "{} — tibiofemoral pressure (genu {})",
+            model.name,
+            env!("CARGO_PKG_VERSION")
+        ),
+        2.8,
+        &pressure_png,
+    )?;
     let last = |c: &str| {
         record
             .values(c)
@@ -98,5 +119,19 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
         last("quad_total_N"),
         meta_path.display()
     );
+    eprintln!(
+        "wrote {} (every element in contact at each degree) and {} (10°, 45°, 90°; 0–{top:.1} MPa)",
+        pressure_csv.display(),
+        pressure_png.display()
+    );
     Ok(())
+}
+
+/// `path` with `suffix` in place of its extension (`run.csv` → `run_pressure.csv`).
+fn with_suffix(path: &std::path::Path, suffix: &str) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!("{stem}{suffix}"))
 }

@@ -298,7 +298,11 @@ fn benches(c: &mut Criterion) {
     );
     let squat_opts = genu_core::scenario::squat::SquatOptions::from_model(&squat).unwrap();
     group.bench_function("squat_uc_dynamic_to_90", |b| {
-        b.iter(|| genu_core::scenario::squat::run(&squat, &squat_opts).unwrap())
+        b.iter(|| {
+            genu_core::scenario::squat::run(&squat, &squat_opts)
+                .unwrap()
+                .record
+        })
     });
     group.finish();
 }

@@ -4,10 +4,10 @@
 
 use genu_core::model::Model;
 use genu_core::record::Record;
-use genu_core::scenario::squat::{run, SquatOptions};
+use genu_core::scenario::squat::{run, Squat, SquatOptions};
 use std::path::Path;
 
-fn squat(design: &str) -> Record {
+fn squat(design: &str) -> Squat {
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
     let name = format!("squat_{design}.toml");
     let text = std::fs::read_to_string(base.join(&name)).unwrap();
@@ -40,7 +40,9 @@ fn mean_between(r: &Record, col: &str, lo: f64, hi: f64) -> f64 {
 /// 3° by 45°, UC ≈ 0° to 30°).
 #[test]
 fn the_squats_follow_the_thesis_trends() {
-    let (mp, uc) = (squat("mp"), squat("uc"));
+    let (mps, ucs) = (squat("mp"), squat("uc"));
+    pressure_maps_are_whole_and_round_trip(&mps);
+    let (mp, uc) = (mps.record, ucs.record);
     for (name, r) in [("mp", &mp), ("uc", &uc)] {
         let flex = last(r, "flexion_deg");
         assert!((90.0..91.0).contains(&flex), "{name}: stopped at {flex}°");
@@ -130,4 +132,77 @@ fn a_squat_that_cannot_reach_its_stop_is_refused_at_load() {
         e.contains("scenario.record_every_ms: 2.6 s every 0.000001 ms would be 2600000000 rows; at most 1000000"),
         "{e}"
     );
+}
+
+/// The pressure maps: one at each whole degree from 5° to 90°, both compartments at 10°, 45°
+/// and 90°, every element inside the insert's footprint (±27.8 mm anteroposterior, ±42.4 mm
+/// mediolateral: ×1.21), every pressure positive, each map's largest its row's peak output
+/// (to 1e-9); the CSV reads back to the same numbers, bit for bit.
+fn pressure_maps_are_whole_and_round_trip(s: &Squat) {
+    let mut degrees: Vec<i64> = s
+        .pressures
+        .iter()
+        .map(|p| p.flexion_deg.floor() as i64)
+        .collect();
+    degrees.dedup();
+    assert_eq!(
+        degrees,
+        (5..=90).collect::<Vec<i64>>(),
+        "a map at each degree"
+    );
+    for d in [10.0, 45.0, 90.0] {
+        let map = s.map_near(d);
+        assert!(
+            (map[0].flexion_deg - d).abs() < 1.0,
+            "{d}°: {}",
+            map[0].flexion_deg
+        );
+        for c in ["tf_medial", "tf_lateral"] {
+            assert!(map.iter().any(|p| p.contact == c), "{c} at {d}°");
+        }
+    }
+    for p in &s.pressures {
+        assert!(p.pressure_mpa > 0.0, "{p:?}");
+        assert!(p.x_mm.abs() <= 27.9 && p.z_mm.abs() <= 42.4, "{p:?}");
+    }
+    // each map's largest pressure is its row's peak output (the same state, the same law)
+    let (flex, t) = (
+        s.record.values("flexion_deg").unwrap(),
+        s.record.values("time_s").unwrap(),
+    );
+    let mut maps: Vec<f64> = s.pressures.iter().map(|p| p.flexion_deg).collect();
+    maps.dedup();
+    for c in ["tf_medial", "tf_lateral"] {
+        let peak = s.record.values(&format!("{c}_peak_MPa")).unwrap();
+        for &m in &maps {
+            let row = flex.iter().position(|f| *f == m).unwrap();
+            let largest = s
+                .pressures
+                .iter()
+                .filter(|p| p.flexion_deg == m && p.contact == c)
+                .map(|p| p.pressure_mpa)
+                .fold(0.0, f64::max);
+            assert!(
+                (largest - peak[row]).abs() <= 1e-9 * peak[row].max(1.0),
+                "{c} at {} s: map {largest} MPa, output {} MPa",
+                t[row],
+                peak[row]
+            );
+        }
+    }
+    let csv = s.pressure_csv();
+    let back: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(back.len(), s.pressures.len());
+    for (r, p) in back.iter().zip(&s.pressures) {
+        assert_eq!(r[0].parse::<f64>().unwrap(), p.flexion_deg);
+        assert_eq!(r[1], p.contact);
+        assert_eq!(r[2].parse::<usize>().unwrap(), p.element);
+        assert_eq!(r[3].parse::<f64>().unwrap(), p.x_mm);
+        assert_eq!(r[4].parse::<f64>().unwrap(), p.z_mm);
+        assert_eq!(r[5].parse::<f64>().unwrap(), p.pressure_mpa);
+    }
 }

@@ -169,6 +169,38 @@ impl ForceElement for FoundationContact {
     fn sampled_body(&self) -> Option<BodyId> {
         Some(self.body_a)
     }
+    fn pressure_map(&self, ctx: &EvalContext) -> Option<Vec<(Vec3, f64)>> {
+        // each element's normal force over its area, as `eval` has it (damping included)
+        let mut p = vec![0.0; self.centres.len()];
+        let (sa, sb) = (&ctx.states[self.body_a], &ctx.states[self.body_b]);
+        let rel = ctx.b_from_a(self.body_b, self.body_a);
+        let mut cache = SearchCache::default();
+        let hits = self.search.hits(
+            &mut cache,
+            &self.sample_target(),
+            &rel,
+            &sb.world_from_body.r,
+            HitFilter {
+                window: None,
+                min_depth: 0.0,
+            },
+        );
+        let grads = cache.gradients();
+        for (k, h) in hits.iter().enumerate() {
+            let i = h.idx as usize;
+            let grad = grads.get(k).copied().unwrap_or(h.n);
+            let ra = sa.world_from_body.r * self.centres[i];
+            let rb = sa.world_from_body.p + ra - sb.world_from_body.p;
+            let ddot = -grad.dot(&(sa.point_velocity(&ra) - sb.point_velocity(&rb)));
+            let c = match ctx.damping {
+                true => step(h.depth, 0.0, 0.0, self.d_max, self.c_max).0,
+                false => 0.0,
+            };
+            let f = (self.modulus * self.areas[i] * h.depth + c * ddot).max(0.0);
+            p[i] = f / self.areas[i];
+        }
+        Some(self.centres.iter().copied().zip(p).collect())
+    }
     fn clearance(&self, ctx: &EvalContext, scratch: &mut Scratch, below: f64) -> Option<f64> {
         let rel = ctx.b_from_a(self.body_b, self.body_a);
         Some(self.search.clearance(

@@ -162,6 +162,13 @@ pub trait ForceElement: Send + Sync {
     fn path(&self) -> &[Attachment] {
         &[]
     }
+    /// For a contact of discrete elements (an elastic foundation): each element's centre
+    /// (COM-relative coordinates of [`ForceElement::sampled_body`], m) and pressure (Pa: its
+    /// normal force, damping included, over its area; 0 where it does not touch) at `ctx`'s
+    /// state — its pressure map.
+    fn pressure_map(&self, _ctx: &EvalContext) -> Option<Vec<(Vec3, f64)>> {
+        None
+    }
     /// How many auxiliary ODE states the element carries (a controller's integral): states
     /// z with rates ż = r(q, v, z, t) that the dynamic integrator solves with the mechanics.
     /// Its [`ForceElement::eval`] then writes r into the loads' `aux_rate` and, with the

@@ -178,14 +178,113 @@ impl Layout {
     }
 }
 
+/// One element's pressure in a map: the flexion it was taken at (deg), the contact, the
+/// element's index, its centre in the tibial frame (x anterior, z medial; mm) and its pressure
+/// (its normal force over its area, as the contact's outputs have it: MPa).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PressureSample {
+    /// Flexion (deg, Grood–Suntay) of the row the map was taken at.
+    pub flexion_deg: f64,
+    /// The contact's name.
+    pub contact: String,
+    /// Element index in the contact.
+    pub element: usize,
+    /// Element centre, tibial frame (mm).
+    pub x_mm: f64,
+    /// Element centre, tibial frame (mm).
+    pub z_mm: f64,
+    /// Pressure (MPa, > 0).
+    pub pressure_mpa: f64,
+}
+
+/// A squat's result: its rows, and the tibiofemoral pressure maps at the first row at or
+/// beyond each whole degree of flexion from the start to the stop (non-zero elements only).
+#[derive(Debug, Clone)]
+pub struct Squat {
+    /// The rows (see the module doc).
+    pub record: Record,
+    /// The pressure maps.
+    pub pressures: Vec<PressureSample>,
+}
+
+impl Squat {
+    /// The pressure maps as CSV: `flexion_deg,compartment,element,x_mm,z_mm,pressure_MPa`.
+    pub fn pressure_csv(&self) -> String {
+        let mut s = String::from("flexion_deg,compartment,element,x_mm,z_mm,pressure_MPa\n");
+        for p in &self.pressures {
+            crate::record::push_f64(&mut s, p.flexion_deg);
+            s.push(',');
+            s.push_str(&p.contact);
+            s.push(',');
+            s.push_str(&p.element.to_string());
+            for v in [p.x_mm, p.z_mm, p.pressure_mpa] {
+                s.push(',');
+                crate::record::push_f64(&mut s, v);
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// The map taken nearest `flexion_deg`, per contact (its samples).
+    pub fn map_near(&self, flexion_deg: f64) -> Vec<&PressureSample> {
+        let Some(best) = self
+            .pressures
+            .iter()
+            .map(|p| p.flexion_deg)
+            .min_by(|a, b| (a - flexion_deg).abs().total_cmp(&(b - flexion_deg).abs()))
+        else {
+            return Vec::new();
+        };
+        self.pressures
+            .iter()
+            .filter(|p| p.flexion_deg == best)
+            .collect()
+    }
+}
+
+/// The tibiofemoral contacts' pressure maps at the current state (see [`PressureSample`]).
+fn pressure_maps(
+    model: &Model,
+    states: &[BodyState],
+    flexion: f64,
+    into: &mut Vec<PressureSample>,
+) {
+    let sys = &model.system;
+    let ctx = model.context(states);
+    let (tb, tp) = model.tibia_frame;
+    let tibia = states[tb].world_from_body.compose(&tp);
+    for f in &sys.forces {
+        let (Some(map), Some(body)) = (f.pressure_map(&ctx), f.sampled_body()) else {
+            continue;
+        };
+        for (k, (c, p)) in map.into_iter().enumerate() {
+            if p > 0.0 {
+                let x = tibia.inverse_apply(&states[body].world_from_body.apply(&c));
+                into.push(PressureSample {
+                    flexion_deg: flexion,
+                    contact: f.name().to_string(),
+                    element: k,
+                    x_mm: x.x * 1e3,
+                    z_mm: x.z * 1e3,
+                    pressure_mpa: p * 1e-6,
+                });
+            }
+        }
+    }
+}
+
 /// Runs the squat (see the module doc): the rows up to the stop, with the filtered
-/// tibiofemoral force.
-pub fn run(model: &Model, opts: &SquatOptions) -> Result<Record> {
+/// tibiofemoral force, and the pressure maps.
+pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
     let s = &opts.settings;
     let sys = &model.system;
     let layout = Layout::new(model, &s.controller)?;
     let scenario = format!("squat ({})", model.name);
     let mut record = Record::new(layout.columns.clone());
+    let mut pressures = Vec::new();
+    // the next whole degree to take a pressure map at
+    let mut next_map = s.start_flexion_deg.ceil();
     let mut it = Integrator::new(sys, 0.0, model.assembly.clone(), opts.dynamic);
     let mut loads = Loads::new(sys.ndof, false);
     let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
@@ -207,6 +306,10 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Record> {
         let setpoint = controller.setpoint.at(t).0;
         let (row, flexion) = layout.row(model, s, (t, &it.states, &out), (height, setpoint));
         record.rows.push(row);
+        if flexion >= next_map {
+            pressure_maps(model, &it.states, flexion, &mut pressures);
+            next_map = flexion.floor() + 1.0;
+        }
         if flexion >= s.stop_flexion_deg {
             break;
         }
@@ -224,5 +327,5 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Record> {
             }
         }
     }
-    Ok(record)
+    Ok(Squat { record, pressures })
 }
