@@ -438,4 +438,11 @@ pub struct ScenarioSpec {
     pub record_every_ms: Option<Spanned<f64>>,
     /// Squat: the body weight that forces are given in multiples of (kg).
     pub body_weight_kg: Option<Spanned<f64>>,
+    /// Squat: the centres of the spheres inscribing the medial and lateral condyles (mm, the
+    /// femoral frame): the transepicondylar axis of Fig. 42, and the points whose
+    /// anteroposterior positions are measured.
+    pub condyle_centres_mm: Option<[V3; 2]>,
+    /// Squat: the tibial tray's anterior edge along the tibial frame's x (mm): the origin of
+    /// the condyles' anteroposterior positions (negative: posterior of it).
+    pub tray_anterior_mm: Option<Spanned<f64>>,
 }

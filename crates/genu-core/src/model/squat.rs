@@ -38,6 +38,9 @@ pub struct SquatSettings {
     pub start_flexion_deg: f64,
     /// The flexion the setpoint's descent reaches with the knee as a hinge (deg).
     pub hinge_reach_deg: f64,
+    /// The medial and lateral condyle spheres' centres (femoral frame, m) and the tray's
+    /// anterior edge (tibial x, m), for the condyles' anteroposterior positions (Fig. 42).
+    pub condyles: Option<([crate::math::Vec3; 2], f64)>,
 }
 
 /// The most rows a squat may record.
@@ -173,7 +176,24 @@ pub(super) fn settings(b: &Builder, asm: &Assembly, s: &ScenarioSpec) -> Result<
             ),
         ));
     }
+    let condyles = match (&s.condyle_centres_mm, &s.tray_anterior_mm) {
+        (None, None) => None,
+        (Some([m, l]), Some(edge)) => Some((
+            [
+                crate::math::Vec3::from(units::mm(ctx.v3(m, "scenario.condyle_centres_mm")?)),
+                crate::math::Vec3::from(units::mm(ctx.v3(l, "scenario.condyle_centres_mm")?)),
+            ],
+            ctx.finite(edge, "scenario.tray_anterior_mm")? * units::MM,
+        )),
+        (Some(m), None) => {
+            return Err(ctx.err(m[0].span(), "scenario.tray_anterior_mm", "condyle_centres_mm measures from the tray's anterior edge: give tray_anterior_mm too"))
+        }
+        (None, Some(e)) => {
+            return Err(ctx.err(e.span(), "scenario.condyle_centres_mm", "tray_anterior_mm is the origin of the condyles' positions: give condyle_centres_mm too"))
+        }
+    };
     Ok(SquatSettings {
+        condyles,
         controller: cname.get_ref().clone(),
         end_s,
         stop_flexion_deg: stop,

@@ -10,7 +10,10 @@
 //! `tf_force_N` (the tibiofemoral contacts' sum), `tf_force_filt_N` (Butterworth, order 2,
 //! 5 Hz, zero phase, over the run), `tf_force_bw` (in body weights), per tibiofemoral contact
 //! `<name>_N`, `<name>_peak_MPa`, `<name>_area_mm2`, then `pf_force_N`, `tendon_femur_N` (the
-//! tendons' pull on their wrapping obstacles), `pl_force_N`, and each ligament's `<name>_N`.
+//! tendons' pull on their wrapping obstacles), `pl_force_N`; with the condyle spheres and the
+//! tray's edge given, `medial_ap_mm, lateral_ap_mm` (Fig. 42: each sphere's centre on the tray
+//! from its anterior edge, negative posterior) and `tea_rotation_deg` (the transepicondylar
+//! axis's turn about the tibial axis); and each ligament's `<name>_N`.
 
 use crate::analysis::butterworth::Butterworth2;
 use crate::analysis::jcs::grood_suntay;
@@ -119,6 +122,9 @@ impl Layout {
             ]);
         }
         c.extend(["pf_force_N", "tendon_femur_N", "pl_force_N"].map(String::from));
+        if model.squat.as_ref().is_some_and(|s| s.condyles.is_some()) {
+            c.extend(["medial_ap_mm", "lateral_ap_mm", "tea_rotation_deg"].map(String::from));
+        }
         c.extend(layout.ligaments.iter().map(|(n, _)| format!("{n}_N")));
         layout.columns = c;
         Ok(layout)
@@ -173,6 +179,21 @@ impl Layout {
             Some(out[c + 3]),
             Some(pl),
         ]);
+        if let Some((centres, edge)) = s.condyles {
+            // Fig. 42: each condyle sphere's centre projected on the tray, measured from its
+            // anterior edge along the tibial x; the transepicondylar axis's rotation about the
+            // tibial long axis (internal rotation of the tibia positive)
+            let (fem, tib) = (frame(model.femur_frame), frame(model.tibia_frame));
+            let at = |c: &crate::math::Vec3| tib.inverse_apply(&fem.apply(c));
+            let (m, l) = (at(&centres[0]), at(&centres[1]));
+            let tea = m - l;
+            let sign = if model.side == "left" { -1.0 } else { 1.0 };
+            row.extend([
+                Some((m.x - edge) * 1e3),
+                Some((l.x - edge) * 1e3),
+                Some(sign * (-tea.x).atan2(tea.z).to_degrees()),
+            ]);
+        }
         row.extend(self.ligaments.iter().map(|(_, o)| Some(out[*o])));
         (row, j.flexion_deg)
     }
