@@ -12,4 +12,5 @@ pub mod pressure_map;
 pub mod render;
 pub mod runner;
 pub mod source;
+pub mod squat_figures;
 pub mod view3d;

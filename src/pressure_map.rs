@@ -25,17 +25,29 @@ pub fn colour(t: f64) -> RGBColor {
     RGBColor(c(0), c(1), c(2))
 }
 
-/// Draws the maps taken nearest `flexions` (deg) into `path` (PNG, written whole or not at
-/// all), `title` above them; the element squares `cell_mm` wide. Returns the scale's top (MPa).
-pub fn draw(s: &Squat, flexions: &[f64], title: &str, cell_mm: f64, path: &Path) -> Result<f64> {
-    crate::plot::register_font();
-    let maps: Vec<_> = flexions.iter().map(|&d| s.map_near(d)).collect();
-    let top = maps
+/// The largest pressure of the maps taken nearest `flexions` (MPa).
+pub fn largest(s: &Squat, flexions: &[f64]) -> f64 {
+    flexions
         .iter()
-        .flatten()
+        .flat_map(|&d| s.map_near(d))
         .map(|p| p.pressure_mpa)
         .fold(0.0, f64::max)
-        .max(1e-9);
+}
+
+/// Draws the maps taken nearest `flexions` (deg) into `path` (PNG, written whole or not at
+/// all), `title` above them; the element squares `cell_mm` wide, the scale from 0 to `top`
+/// (MPa; `None`: these maps' largest). Returns the scale's top.
+pub fn draw(
+    s: &Squat,
+    flexions: &[f64],
+    title: &str,
+    cell_mm: f64,
+    top: Option<f64>,
+    path: &Path,
+) -> Result<f64> {
+    crate::plot::register_font();
+    let maps: Vec<_> = flexions.iter().map(|&d| s.map_near(d)).collect();
+    let top = top.unwrap_or_else(|| largest(s, flexions)).max(1e-9);
     let (w, h) = (420 * flexions.len() as u32 + 120, 520);
     let mut rgb = vec![255u8; (w * h * 3) as usize];
     {

@@ -858,3 +858,36 @@ fn squat_writes_the_run_to_90_degrees_and_its_settings() {
     assert!(!bad.exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `genu compare-squat`: both inserts' runs, the overlaid curves and the pressure maps on one
+/// scale, every file there; each run's CSV the same bit for bit as `genu squat` writes alone
+/// (the two run on two threads).
+#[test]
+fn compare_squat_writes_both_runs_and_the_figures() {
+    let d = tmp("compare-squat");
+    let o = genu(&["compare-squat", "--out", d.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["fig43_45_squat.png", "fig46_pressure.png"] {
+        let png = std::fs::read(d.join(f)).unwrap();
+        assert!(
+            png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 20_000,
+            "{f}"
+        );
+    }
+    let alone = d.join("alone.csv");
+    let o = genu(&["squat", "--design", "uc", "--out", alone.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(d.join("squat_uc.csv")).unwrap(),
+        std::fs::read(&alone).unwrap()
+    );
+    assert!(
+        std::fs::read_dir(&d).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .starts_with('.')),
+        "no temporaries left"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

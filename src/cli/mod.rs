@@ -1,4 +1,4 @@
-//! Command line: `simulate`, `sweep`, `calibrate`, `squat`, `app`, `render`, `plot`, `mesh`,
+//! Command line: `simulate`, `sweep`, `calibrate`, `squat`, `compare-squat`, `app`, `render`, `plot`, `mesh`,
 //! `check-mesh`, one file
 //! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
 //! display, its passive flexion with a summary).
@@ -7,6 +7,7 @@ mod app;
 mod args;
 mod calibrate;
 mod check_mesh;
+mod compare_squat;
 mod mesh;
 mod render;
 mod simulate;
@@ -48,6 +49,9 @@ enum Command {
     /// The lower-limb squat with a TKA (thesis §3.3): a PID-driven quadriceps lowers the hip
     /// to 90° of knee flexion, dynamically; one CSV row every 5 ms.
     Squat(squat::SquatArgs),
+    /// The squat on both inserts (MP, UC): both runs' CSVs, their curves overlaid (thesis
+    /// Figs. 43–45) and their pressure maps on one scale (Fig. 46).
+    CompareSquat(compare_squat::CompareSquatArgs),
     /// Draw the validation figures (thesis Figs. 29–34) as PNG, and their key numbers as CSV.
     Plot {
         #[command(flatten)]
@@ -102,6 +106,7 @@ pub fn run() -> Result<()> {
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Squat(a)) => squat::run(a),
+        Some(Command::CompareSquat(a)) => compare_squat::run_compare(a),
         Some(Command::Mesh { out }) => mesh::write(&out),
         Some(Command::CheckMesh(a)) => check_mesh::run(a),
         Some(Command::Render(a)) => render::run(a),

@@ -100,6 +100,7 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
             env!("CARGO_PKG_VERSION")
         ),
         2.8,
+        None,
         &pressure_png,
     )?;
     let last = |c: &str| {
