@@ -833,6 +833,10 @@ fn squat_writes_the_run_to_90_degrees_and_its_settings() {
     assert_eq!(meta["scenario"]["kind"], "squat");
     assert_eq!(meta["scenario"]["stop_flexion_deg"], 90.0);
     assert_eq!(meta["model"]["name"], "squat_mp");
+    // the hip followed its setpoint within 1.5 % of its travel: not flagged
+    let pct = meta["tracking"]["percent_of_travel"].as_f64().unwrap();
+    assert!(pct > 0.5 && pct < 2.0, "{pct} %");
+    assert_eq!(meta["tracking"]["flagged"], false);
     // the pressure maps beside it
     let pcsv = std::fs::read_to_string(d.join("mp_pressure.csv")).unwrap();
     assert!(pcsv.starts_with("flexion_deg,compartment,element,x_mm,z_mm,pressure_MPa\n"));

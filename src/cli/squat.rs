@@ -88,7 +88,14 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
         "solver": { "kind": "dynamic", "atol_mm": d.atol_m * 1e3, "atol_deg": d.atol_rad.to_degrees(),
             "h_max_s": d.h_max, "scheme": "BDF2, variable step" },
         "run": { "wall_ms": ms.round(), "rows": record.rows.len() },
+        "tracking": tracking(record),
     });
+    if tracking(record)["flagged"] == true {
+        eprintln!(
+            "genu squat: warning: the hip strayed {:.1} % of its travel from the setpoint (over 5 %; the sidecar's tracking flags it)",
+            tracking(record)["percent_of_travel"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
     write_with_sidecar(&a.out, record.to_csv().as_bytes(), &meta)?;
     write_atomic(&pressure_csv, squat.pressure_csv().as_bytes())?;
     let top = crate::pressure_map::draw(
@@ -135,4 +142,30 @@ fn with_suffix(path: &std::path::Path, suffix: &str) -> PathBuf {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     path.with_file_name(format!("{stem}{suffix}"))
+}
+
+/// How closely the hip followed its setpoint: the largest error and the travel (mm), the error
+/// as a percentage of the travel, flagged over 5 %.
+pub(super) fn tracking(record: &genu_core::record::Record) -> serde_json::Value {
+    let err = record
+        .values("pid_error_mm")
+        .unwrap_or_default()
+        .iter()
+        .fold(0.0f64, |a, e| a.max(e.abs()));
+    let h = record.values("hip_height_mm").unwrap_or_default();
+    let travel = match (h.first(), h.iter().cloned().reduce(f64::min)) {
+        (Some(a), Some(b)) => a - b,
+        _ => 0.0,
+    };
+    let percent = if travel > 0.0 {
+        100.0 * err / travel
+    } else {
+        0.0
+    };
+    serde_json::json!({
+        "max_error_mm": err,
+        "travel_mm": travel,
+        "percent_of_travel": percent,
+        "flagged": percent > 5.0,
+    })
 }

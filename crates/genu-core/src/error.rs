@@ -62,6 +62,17 @@ pub enum Error {
         /// Which quantity.
         what: String,
     },
+    /// A run reached a state its model does not hold in (a foundation element through its
+    /// layer, the muscles asked more than they have): where, and what.
+    #[error("{scenario}: stopped at {at}: {what}")]
+    OutOfRange {
+        /// Scenario name.
+        scenario: String,
+        /// Where: e.g. `t = 1.234 s`.
+        at: String,
+        /// What, with the numbers.
+        what: String,
+    },
     /// A run was cancelled by its caller (a newer request replaced it).
     #[error("{scenario}: cancelled at {at}")]
     Cancelled {

@@ -206,3 +206,39 @@ fn pressure_maps_are_whole_and_round_trip(s: &Squat) {
         assert_eq!(r[5].parse::<f64>().unwrap(), p.pressure_mpa);
     }
 }
+
+/// A squat that leaves its model's range stops with where and what: the foundation's layer
+/// thinner than the assembly's overlap (an element through it at once), and quadriceps of a
+/// twentieth of their cross-sections (their F_max asked for more than 0.1 s).
+#[test]
+fn a_squat_out_of_its_models_range_says_where_and_what() {
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let text = std::fs::read_to_string(base.join("squat_uc.toml")).unwrap();
+    let run_err = |t: String| {
+        let m = Model::from_str(&t, "squat_uc.toml", &base).unwrap();
+        run(&m, &SquatOptions::from_model(&m).unwrap())
+            .map(|_| ())
+            .expect_err("an error")
+            .to_string()
+    };
+    let e = run_err(text.replace("layer_thickness_mm = 10", "layer_thickness_mm = 0.01"));
+    assert!(
+        e.contains("squat (squat_uc): stopped at t = 0.000 s: an element of 'tf_medial' is")
+            && e.contains("mm deep, through its 0.01 mm layer"),
+        "{e}"
+    );
+    let mut weak = text.clone();
+    for (from, to) in [
+        ("2060.0", "103.0"),
+        ("1670.0", "83.5"),
+        ("3510.0", "175.5"),
+        ("1350.0", "67.5"),
+    ] {
+        weak = weak.replace(&format!("pcsa_mm2 = {from}"), &format!("pcsa_mm2 = {to}"));
+    }
+    let e = run_err(weak);
+    assert!(
+        e.contains("controller 'quadriceps' has asked more than its F_max (2147 N for its reference cross-section; the muscles vmed 103 N, vint 84 N, vlat 176 N, rf 68 N)"),
+        "{e}"
+    );
+}

@@ -69,10 +69,14 @@ pub struct FoundationContact {
     pub friction: Option<Friction>,
     /// Candidate search.
     pub search: SampleSearch,
+    /// The layer's thickness h (m; infinite when not given): an element deeper than it has
+    /// gone through the layer, where the law no longer holds (`max_depth_mm` shows it).
+    pub layer: f64,
 }
 
-/// Output columns of an elastic-foundation contact.
-pub const EF_OUTPUTS: [&str; 7] = [
+/// Output columns of an elastic-foundation contact (`max_depth_mm`: the deepest element's
+/// penetration, which must stay below the layer's thickness).
+pub const EF_OUTPUTS: [&str; 8] = [
     "force_N",
     "peak_pressure_MPa",
     "point_x_mm",
@@ -80,6 +84,7 @@ pub const EF_OUTPUTS: [&str; 7] = [
     "point_z_mm",
     "area_mm2",
     "elements",
+    "max_depth_mm",
 ];
 
 impl FoundationContact {
@@ -114,6 +119,7 @@ impl FoundationContact {
             target_com,
             friction: None,
             search,
+            layer: f64::INFINITY,
         }
     }
 
@@ -168,6 +174,16 @@ impl ForceElement for FoundationContact {
     }
     fn sampled_body(&self) -> Option<BodyId> {
         Some(self.body_a)
+    }
+    fn limit_violation(&self, out: &[f64]) -> Option<String> {
+        (out[7] * 1e-3 > self.layer).then(|| {
+            format!(
+                "an element of '{}' is {:.2} mm deep, through its {:.2} mm layer: the elastic foundation does not hold there (a stiffer or thicker layer, or a smaller load)",
+                self.name,
+                out[7],
+                self.layer * 1e3
+            )
+        })
     }
     fn pressure_map(&self, ctx: &EvalContext) -> Option<Vec<(Vec3, f64)>> {
         // each element's normal force over its area, as `eval` has it (damping included)
@@ -234,6 +250,7 @@ impl ForceElement for FoundationContact {
         let mut peak: f64 = 0.0;
         let mut area = 0.0;
         let mut count = 0.0;
+        let mut deepest: f64 = 0.0;
         let friction = self.friction.map(|f| {
             if ctx.stiction {
                 f
@@ -259,6 +276,7 @@ impl ForceElement for FoundationContact {
             };
             let fmag = (kel * h.depth + c * ddot).max(0.0);
             loads.energy += 0.5 * kel * h.depth * h.depth;
+            deepest = deepest.max(h.depth);
             if fmag <= 0.0 {
                 continue;
             }
@@ -295,6 +313,7 @@ impl ForceElement for FoundationContact {
             out[5] = area * 1e6;
             out[6] = count;
         }
+        out[7] = deepest * 1e3;
     }
 }
 

@@ -162,6 +162,11 @@ pub trait ForceElement: Send + Sync {
     fn path(&self) -> &[Attachment] {
         &[]
     }
+    /// What makes this element's law invalid at a state, from its outputs there (an elastic
+    /// foundation's element through its layer): a sentence to report, or `None`.
+    fn limit_violation(&self, _out: &[f64]) -> Option<String> {
+        None
+    }
     /// For a contact of discrete elements (an elastic foundation): each element's centre
     /// (COM-relative coordinates of [`ForceElement::sampled_body`], m) and pressure (Pa: its
     /// normal force, damping included, over its area; 0 where it does not touch) at `ctx`'s

@@ -474,6 +474,7 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
     fc.c_max = p.c_max;
     fc.d_max = p.d_max;
     fc.friction = p.friction;
+    fc.layer = h * units::MM;
     Ok(Box::new(fc))
 }
 

@@ -306,6 +306,8 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
     let mut pressures = Vec::new();
     // the next whole degree to take a pressure map at
     let mut next_map = s.start_flexion_deg.ceil();
+    // since when the controller's output has been clamped at its top
+    let mut top_since: Option<f64> = None;
     let mut it = Integrator::new(sys, 0.0, model.assembly.clone(), opts.dynamic);
     let mut loads = Loads::new(sys.ndof, false);
     let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
@@ -325,7 +327,43 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
         let sensor = &controller.sensor;
         let height = sensor.axis.dot(&ctx.point(&sensor.point).0);
         let setpoint = controller.setpoint.at(t).0;
+        for (i, f) in sys.forces.iter().enumerate() {
+            let o = sys.output_offsets[i];
+            if let Some(why) = f.limit_violation(&out[o..sys.output_offsets[i + 1]]) {
+                return Err(Error::OutOfRange {
+                    scenario,
+                    at: format!("t = {t:.3} s"),
+                    what: why,
+                });
+            }
+        }
         let (row, flexion) = layout.row(model, s, (t, &it.states, &out), (height, setpoint));
+        // the quadriceps at their most for longer than 0.1 s: the leg cannot be held
+        let c = layout.controller;
+        let at_top = out[c + 2] != 0.0 && out[c + 1] > 0.5 * controller.pid.f_max_n;
+        top_since = match (at_top, top_since) {
+            (true, None) => Some(t),
+            (true, since) => since,
+            (false, _) => None,
+        };
+        if let Some(since) = top_since.filter(|since| t - since > 0.1) {
+            return Err(Error::OutOfRange {
+                scenario,
+                at: format!("t = {t:.3} s"),
+                what: format!(
+                    "controller '{}' has asked more than its F_max ({:.0} N for its reference cross-section; the muscles {}) since {since:.3} s, {:.1} mm from its setpoint: the leg cannot follow it (stronger muscles, a slower or shorter descent)",
+                    s.controller,
+                    controller.pid.f_max_n,
+                    layout
+                        .muscles
+                        .iter()
+                        .map(|(n, o)| format!("{} {:.0} N", n.trim_end_matches("_N"), out[*o]))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    out[c]
+                ),
+            });
+        }
         record.rows.push(row);
         if flexion >= next_map {
             pressure_maps(model, &it.states, flexion, &mut pressures);
