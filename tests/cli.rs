@@ -860,6 +860,17 @@ fn squat_writes_the_run_to_90_degrees_and_its_settings() {
         stderr(&o)
     );
     assert!(!bad.exists());
+    // and a squat model run as a passive flexion points to genu squat
+    let sq = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/squat_uc.toml");
+    let o = genu(&[
+        "simulate",
+        "--model",
+        sq.to_str().unwrap(),
+        "--out",
+        bad.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("is a squat ([scenario] kind = \"squat\"), not a passive flexion: run it with `genu squat --model`"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -223,7 +223,13 @@ pub fn check<'a>(model: &'a Model, opts: &FlexionOptions) -> Result<&'a crate::m
         .find(|d| drive_name.as_ref().is_none_or(|n| &d.name == n))
         .ok_or_else(|| Error::InvalidParameter {
             name: "model".into(),
-            message: "the model has no driven joint for a passive flexion".into(),
+            message: match model.squat {
+                Some(_) => format!(
+                    "'{}' is a squat ([scenario] kind = \"squat\"), not a passive flexion: run it with `genu squat --model`",
+                    model.name
+                ),
+                None => "the model has no driven joint for a passive flexion".into(),
+            },
         })?;
     row_count(opts.start_deg, opts.end_deg, opts.step_deg)?;
     Ok(dj)
