@@ -860,6 +860,19 @@ fn squat_writes_the_run_to_90_degrees_and_its_settings() {
         stderr(&o)
     );
     assert!(!bad.exists());
+    // the quasi-static squat: its sidecar says so, the hip on its setpoint
+    let qs = d.join("qs.csv");
+    let o = genu(&[
+        "squat",
+        "--solver",
+        "quasi-static",
+        "--out",
+        qs.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("qs.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["solver"]["kind"], "quasi-static");
     // and a squat model run as a passive flexion points to genu squat
     let sq = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/squat_uc.toml");
     let o = genu(&[

@@ -4,7 +4,7 @@ use crate::output::{check_writable, sidecar, write_atomic, write_with_sidecar};
 use crate::source::Source;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
-use genu_core::scenario::squat::{run as run_squat, SquatOptions};
+use genu_core::scenario::squat::{run as run_squat, SquatOptions, SquatSolver};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -17,6 +17,15 @@ pub(super) enum Design {
     Uc,
 }
 
+/// The squat's solver.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum SquatSolverArg {
+    /// Implicit dynamics (BDF2) with the PID law.
+    Dynamic,
+    /// Equilibrium at each row's time, the hip on its setpoint.
+    QuasiStatic,
+}
+
 #[derive(Args, Debug)]
 pub(super) struct SquatArgs {
     /// The built-in squat model's insert (ignored with --model).
@@ -25,6 +34,11 @@ pub(super) struct SquatArgs {
     /// A squat model file (TOML with `[scenario] kind = "squat"`, docs/model-format.md).
     #[arg(long)]
     pub(super) model: Option<PathBuf>,
+    /// Solver: dynamic (the PID law, inertia, damping; thesis §3.3) or quasi-static (the hip
+    /// held on its setpoint at each row, the quadriceps' force the unknown: the PID's ideal
+    /// limit, no inertia).
+    #[arg(long, value_enum, default_value = "dynamic")]
+    pub(super) solver: SquatSolverArg,
     /// Output CSV: one row every record_every_ms (5 ms) to the stop at 90° flexion (time_s,
     /// flexion_deg, hip_height_mm, setpoint_mm, pid_error_mm, quad_total_N, each head's force,
     /// tf_force_N and its 5 Hz zero-phase filtered value, tf_force_bw, per compartment force,
@@ -64,9 +78,17 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
         }
     };
     let model = source.model(&Default::default())?;
-    let opts = SquatOptions::from_model(&model)?;
+    let mut opts = SquatOptions::from_model(&model)?;
+    opts.solver = match a.solver {
+        SquatSolverArg::Dynamic => SquatSolver::Dynamic,
+        SquatSolverArg::QuasiStatic => SquatSolver::QuasiStatic,
+    };
+    let solver_name = match opts.solver {
+        SquatSolver::Dynamic => "dynamic",
+        SquatSolver::QuasiStatic => "quasi-static",
+    };
     eprintln!(
-        "genu squat: {} — to {}° of flexion or {} s (dynamic; the setpoint reaches {:.1}° with the knee as a hinge)",
+        "genu squat: {} — to {}° of flexion or {} s ({solver_name}; the setpoint reaches {:.1}° with the knee as a hinge)",
         model.name, opts.settings.stop_flexion_deg, opts.settings.end_s, opts.settings.hinge_reach_deg
     );
     let t = Instant::now();
@@ -85,8 +107,14 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
             "hinge_reach_deg": s.hinge_reach_deg,
             "tf_force_filt": "Butterworth order 2, 5 Hz, zero phase",
         },
-        "solver": { "kind": "dynamic", "atol_mm": d.atol_m * 1e3, "atol_deg": d.atol_rad.to_degrees(),
-            "h_max_s": d.h_max, "scheme": "BDF2, variable step" },
+        "solver": match opts.solver {
+            SquatSolver::Dynamic => serde_json::json!({ "kind": "dynamic", "atol_mm": d.atol_m * 1e3,
+                "atol_deg": d.atol_rad.to_degrees(), "h_max_s": d.h_max, "scheme": "BDF2, variable step" }),
+            SquatSolver::QuasiStatic => serde_json::json!({ "kind": "quasi-static",
+                "tol_force_N": opts.quasi_static.tol_force_n, "tol_torque_Nm": opts.quasi_static.tol_torque_nm,
+                "controller": "ideal limit: the hip on its setpoint, the force the unknown",
+                "viscous_damping": false }),
+        },
         "run": { "wall_ms": ms.round(), "rows": record.rows.len() },
         "tracking": tracking(record),
     });

@@ -304,6 +304,15 @@ fn benches(c: &mut Criterion) {
                 .record
         })
     });
+    let mut qs_opts = squat_opts.clone();
+    qs_opts.solver = genu_core::scenario::squat::SquatSolver::QuasiStatic;
+    group.bench_function("squat_uc_quasi_static_to_90", |b| {
+        b.iter(|| {
+            genu_core::scenario::squat::run(&squat, &qs_opts)
+                .unwrap()
+                .record
+        })
+    });
     group.finish();
 }
 

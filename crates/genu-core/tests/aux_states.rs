@@ -1,7 +1,7 @@
 //! Auxiliary ODE states solved inside the BDF2 Newton with the mechanics
 //! (`ForceElement::aux_count`): a PID controller holding a hanging mass at a height, its
 //! integral I one such state (İ = e), against a classical fourth-order Runge–Kutta
-//! integration of the same three equations; and the quasi-static solver's refusal.
+//! integration of the same three equations; and the quasi-static solver's steady state.
 
 mod common;
 use common::{free, ground};
@@ -159,19 +159,26 @@ fn a_pid_integral_solved_with_the_mechanics_matches_runge_kutta() {
     );
 }
 
+/// The quasi-static solver takes auxiliary states as unknowns whose rates vanish (the ODE's
+/// steady state): the held mass sits at its target (İ = e = 0, to 1e-9 m) with the integral
+/// carrying its weight, I = m g / K_i (to the solver's 1e-3 N over K_i).
 #[test]
-fn the_quasi_static_solver_refuses_auxiliary_states() {
-    let (sys, ..) = system();
+fn the_quasi_static_solver_finds_the_auxiliary_states_steady_state() {
+    let (sys, pid, m, g) = system();
     let mut states = vec![
         BodyState::at_rest(Pose::identity()),
         BodyState::at_rest(Pose::identity()),
     ];
-    let e = StaticSolver::new(&sys, StaticOptions::default())
+    let mut solver = StaticSolver::new(&sys, StaticOptions::default());
+    solver
         .solve(&sys, &mut states, None, 0.0, ("hold", "t = 0 s"))
-        .unwrap_err()
-        .to_string();
+        .unwrap();
+    let target = 0.1;
+    assert!((states[1].world_from_body.p.y - target).abs() < 1e-9);
+    let ki = pid.ki; // N/(m·s)
     assert!(
-        e.contains("integrates no element states (1 here") && e.contains("dynamic solver"),
-        "{e}"
+        (solver.aux[0] - m * g / ki).abs() < 1e-3 / ki,
+        "I = {}",
+        solver.aux[0]
     );
 }

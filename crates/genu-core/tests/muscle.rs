@@ -314,3 +314,95 @@ fn a_muscle_lifts_a_mass_to_its_setpoint_as_runge_kutta_says() {
     let y = it.states[1].world_from_body.p.y;
     assert!((y - 0.1).abs() < 5e-3 && y > 0.09, "at 2 s: y = {y} m");
 }
+
+/// The controller's ideal limit in the quasi-static solver: the 2 kg mass hung by one group of
+/// three muscles (strands from three points above, so that it neither swings nor turns), its
+/// force an unknown that holds the mass on the setpoint — at 0.3, 0.5 and 1 s the mass sits
+/// at the setpoint's height (to 1e-9 m) and the strands' vertical pull is m g (to the solver's
+/// 1e-3 N).
+#[test]
+fn in_its_ideal_limit_the_muscle_holds_the_setpoint_with_the_weight() {
+    use genu_core::solve::quasi_static::{StaticOptions, StaticSolver};
+    let (m, g) = (2.0, 9.81);
+    let setpoint = Quintic {
+        from: 0.0,
+        to: 0.1,
+        t0: 0.0,
+        t1: 1.0,
+    };
+    let strand = |name: &str, top: (f64, f64), bottom: (f64, f64), pcsa: f64| Muscle {
+        name: name.into(),
+        path: vec![at(0, top.0, 1.0, top.1), at(1, bottom.0, 0.0, bottom.1)],
+        wrap: None,
+        pcsa_mm2: pcsa,
+    };
+    let group = MuscleGroup {
+        name: "lift".into(),
+        controller: Controller {
+            sensor: Sensor {
+                point: at(1, 0.0, 0.0, 0.0),
+                axis: Vec3::y(),
+            },
+            setpoint,
+            pid: Pid::new(gains(1.0, 1.0, 0.1), 500.0).unwrap(),
+        },
+        pcsa_ref_mm2: 500.0,
+        muscles: vec![
+            strand("a", (0.1, 0.0), (0.02, 0.0), 500.0),
+            strand("b", (-0.05, 0.087), (-0.01, 0.017), 400.0),
+            strand("c", (-0.05, -0.087), (-0.01, -0.017), 300.0),
+        ],
+    };
+    let sys = System::new(
+        vec![ground(), free("mass", m, 1e-3)],
+        vec![
+            Box::new(Gravity {
+                g: Vec3::new(0.0, -g, 0.0),
+            }),
+            Box::new(group),
+        ],
+        vec![],
+    );
+    assert_eq!(sys.naux(), 1);
+    let mut solver = StaticSolver::new(&sys, StaticOptions::default());
+    let mut states = vec![
+        BodyState::at_rest(Pose::identity()),
+        BodyState::at_rest(Pose::identity()),
+    ];
+    let names = sys.output_names();
+    for t in [0.3, 0.5, 1.0] {
+        solver
+            .solve(&sys, &mut states, None, t, ("lift", &format!("t = {t} s")))
+            .unwrap();
+        let s = &states[1].world_from_body;
+        assert!(
+            (s.p.y - setpoint.at(t).0).abs() < 1e-9,
+            "at {t} s: {} m",
+            s.p.y
+        );
+        let f = |n: &str| solver.outputs[names.iter().position(|x| x == n).unwrap()];
+        assert!(
+            f("lift_pid_error_mm").abs() < 1e-6,
+            "error {} mm",
+            f("lift_pid_error_mm")
+        );
+        // the strands' vertical pull is the weight
+        let mut up = 0.0;
+        for (n, top) in [
+            ("a", (0.1, 0.0)),
+            ("b", (-0.05, 0.087)),
+            ("c", (-0.05, -0.087)),
+        ] {
+            let local = match n {
+                "a" => Vec3::new(0.02, 0.0, 0.0),
+                "b" => Vec3::new(-0.01, 0.0, 0.017),
+                _ => Vec3::new(-0.01, 0.0, -0.017),
+            };
+            let low = s.apply(&local);
+            let dir = (Vec3::new(top.0, 1.0, top.1) - low).normalize();
+            up += f(&format!("lift_{n}_N")) * dir.y;
+        }
+        // within the solver's force tolerance (1e-3 N)
+        assert!((up - m * g).abs() < 1e-3, "at {t} s: {up} N up");
+    }
+}

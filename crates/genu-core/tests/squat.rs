@@ -242,3 +242,41 @@ fn a_squat_out_of_its_models_range_says_where_and_what() {
         "{e}"
     );
 }
+
+/// The quasi-static squat (the hip held on the setpoint, the quadriceps' force the unknown:
+/// the PID's ideal limit) against the dynamic one: at 30°, 45°, 60°, 75° and 90° of flexion
+/// the tibiofemoral force agrees within 5 % (the dynamic one filtered, at the same flexion),
+/// on both inserts; and the hip sits on its setpoint (to 1e-6 mm).
+#[test]
+fn the_quasi_static_squat_matches_the_dynamic_tf_force_within_5_percent() {
+    use genu_core::scenario::squat::SquatSolver;
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    for design in ["uc", "mp"] {
+        let name = format!("squat_{design}.toml");
+        let text = std::fs::read_to_string(base.join(&name)).unwrap();
+        let model = Model::from_str(&text, &name, &base).unwrap();
+        let mut opts = SquatOptions::from_model(&model).unwrap();
+        let dynamic = run(&model, &opts).unwrap().record;
+        opts.solver = SquatSolver::QuasiStatic;
+        let qs = run(&model, &opts).unwrap().record;
+        let err = qs.values("pid_error_mm").unwrap();
+        assert!(
+            err.iter().all(|e| e.abs() < 1e-6),
+            "{design}: the hip off its setpoint"
+        );
+        // the value of `col` at flexion `x`, linearly between rows
+        let at = |r: &Record, col: &str, x: f64| {
+            let (f, v) = (r.values("flexion_deg").unwrap(), r.values(col).unwrap());
+            let k = f.iter().position(|f| *f >= x).unwrap();
+            let u = (x - f[k - 1]) / (f[k] - f[k - 1]);
+            v[k - 1] + u * (v[k] - v[k - 1])
+        };
+        for x in [30.0, 45.0, 60.0, 75.0, 89.9] {
+            let (a, b) = (at(&qs, "tf_force_N", x), at(&dynamic, "tf_force_filt_N", x));
+            assert!(
+                (a - b).abs() < 0.05 * b,
+                "{design} at {x}°: quasi-static {a:.0} N, dynamic {b:.0} N"
+            );
+        }
+    }
+}

@@ -107,6 +107,36 @@ impl Controller {
     }
 }
 
+impl Controller {
+    /// The controller's ideal limit (the quasi-static solver's): its force `force` (N) is an
+    /// unknown the solver finds with the sensor held to the setpoint — `integral_rate` is the
+    /// residual e = q_d − h (m) that must vanish, with ∂e/∂(δp, δθ) = −(a, r × a) as `dr_dq`
+    /// and ∂f/∂z = 1 as `df_di`; `clamped` says whether the force lies outside the law's
+    /// range (it is not clamped).
+    pub fn evaluate_ideal(&self, ctx: &EvalContext, force: f64) -> ControlOutput {
+        let a = self.sensor.axis;
+        let (x, r, dof, vel) = ctx.point(&self.sensor.point);
+        let (qd, qd_rate, _) = self.setpoint.at(ctx.t);
+        let e = qd - a.dot(&x);
+        let dh_dq = row(&a, &r.cross(&a));
+        ControlOutput {
+            error_m: e,
+            error_rate_m_s: qd_rate - a.dot(&vel),
+            pid: PidOutput {
+                force_n: force,
+                unclamped_n: force,
+                clamped: !(self.pid.f_min_n..=self.pid.f_max_n).contains(&force),
+            },
+            integral_rate: e,
+            dof,
+            df_dq: [0.0; 6],
+            df_dv: [0.0; 6],
+            df_di: 1.0,
+            dr_dq: dh_dq.map(|v| -v),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

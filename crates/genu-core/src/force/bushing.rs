@@ -234,6 +234,7 @@ mod tests {
             damping: true,
             stiction: true,
             t: 0.0,
+            ideal_control: false,
             aux: &[],
             aux_base: 0,
         };

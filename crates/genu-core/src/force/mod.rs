@@ -58,6 +58,8 @@ pub struct EvalContext<'a> {
     pub stiction: bool,
     /// The time of the state (s; see [`EvalOptions::t`]).
     pub t: f64,
+    /// Whether controllers take their ideal limit ([`EvalOptions::ideal_control`]).
+    pub ideal_control: bool,
     /// The evaluated element's auxiliary ODE states ([`ForceElement::aux_count`]; empty for
     /// an element without, or where the caller integrates none: read them as their initial
     /// values then).
@@ -76,6 +78,7 @@ impl<'a> EvalContext<'a> {
             damping: options.damping,
             stiction: options.stiction,
             t: options.t,
+            ideal_control: options.ideal_control,
             aux: &[],
             aux_base: 0,
         }

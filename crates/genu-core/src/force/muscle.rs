@@ -122,8 +122,12 @@ impl ForceElement for MuscleGroup {
         1e-6
     }
     fn eval(&self, ctx: &EvalContext, _: &mut Scratch, loads: &mut Loads, out: &mut [f64]) {
-        let integral = ctx.aux.first().copied().unwrap_or(0.0);
-        let co = self.controller.evaluate(ctx, integral);
+        let z = ctx.aux.first().copied().unwrap_or(0.0);
+        // the auxiliary state: the integral, or in the ideal limit the force itself
+        let co = match ctx.ideal_control {
+            true => self.controller.evaluate_ideal(ctx, z),
+            false => self.controller.evaluate(ctx, z),
+        };
         let f = co.pid.force_n;
         let mut on_obstacles = crate::math::Vec3::zeros();
         for (i, m) in self.muscles.iter().enumerate() {

@@ -21,6 +21,9 @@ pub struct EvalOptions {
     /// The time of the evaluated state (s): what a time-dependent element (a controller's
     /// setpoint) reads. 0 for an evaluation outside a run's time.
     pub t: f64,
+    /// Whether controllers take their ideal limit: their force is an auxiliary unknown that
+    /// holds their sensor on the setpoint (the quasi-static solver's), not their law's output.
+    pub ideal_control: bool,
 }
 
 impl EvalOptions {
@@ -29,12 +32,14 @@ impl EvalOptions {
         damping: true,
         stiction: true,
         t: 0.0,
+        ideal_control: false,
     };
     /// Damping and the stiction peak off: the quasi-static solver's default evaluation.
     pub const QUASI_STATIC: EvalOptions = EvalOptions {
         damping: false,
         stiction: false,
         t: 0.0,
+        ideal_control: false,
     };
 
     /// The same switches at time `t` (s).

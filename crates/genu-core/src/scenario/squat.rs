@@ -19,18 +19,34 @@ use crate::analysis::butterworth::Butterworth2;
 use crate::analysis::jcs::grood_suntay;
 use crate::error::{Error, Result};
 use crate::force::Category;
-use crate::mech::{BodyState, Loads};
+use crate::force::EvalContext;
+use crate::mech::{BodyState, EvalOptions, Loads};
 use crate::model::{Model, SquatSettings};
 use crate::record::Record;
 use crate::solve::dynamic::{DynamicOptions, Integrator};
+use crate::solve::quasi_static::{Previous, StaticOptions, StaticSolver};
 
-/// A squat's options: the model's settings and the integrator's.
+/// How a squat is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SquatSolver {
+    /// The dynamics with the controller's PID law (thesis §3.3).
+    Dynamic,
+    /// Equilibrium at each row's time with the hip held on the setpoint, the controller's
+    /// force the unknown (its ideal limit; no inertia, damping or stiction peak).
+    QuasiStatic,
+}
+
+/// A squat's options: the model's settings and the solvers'.
 #[derive(Debug, Clone)]
 pub struct SquatOptions {
     /// The model's `[scenario]` settings.
     pub settings: SquatSettings,
+    /// Which solver.
+    pub solver: SquatSolver,
     /// The dynamic solver's settings.
     pub dynamic: DynamicOptions,
+    /// The quasi-static solver's settings.
+    pub quasi_static: StaticOptions,
 }
 
 impl SquatOptions {
@@ -45,7 +61,9 @@ impl SquatOptions {
         })?;
         Ok(SquatOptions {
             settings,
+            solver: SquatSolver::Dynamic,
             dynamic: DynamicOptions::default(),
+            quasi_static: StaticOptions::default(),
         })
     }
 }
@@ -267,12 +285,12 @@ impl Squat {
 /// The tibiofemoral contacts' pressure maps at the current state (see [`PressureSample`]).
 fn pressure_maps(
     model: &Model,
-    states: &[BodyState],
+    (states, options): (&[BodyState], EvalOptions),
     flexion: f64,
     into: &mut Vec<PressureSample>,
 ) {
     let sys = &model.system;
-    let ctx = model.context(states);
+    let ctx = EvalContext::new(&sys.bodies, states, options);
     let (tb, tp) = model.tibia_frame;
     let tibia = states[tb].world_from_body.compose(&tp);
     for f in &sys.forces {
@@ -308,10 +326,19 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
     let mut next_map = s.start_flexion_deg.ceil();
     // since when the controller's output has been clamped at its top
     let mut top_since: Option<f64> = None;
+    let n = (s.end_s / s.record_every_s + 1e-9).floor() as usize;
+    // the state and outputs at each row's time, by the solver asked for
     let mut it = Integrator::new(sys, 0.0, model.assembly.clone(), opts.dynamic);
     let mut loads = Loads::new(sys.ndof, false);
     let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
-    let n = (s.end_s / s.record_every_s + 1e-9).floor() as usize;
+    let mut solver = StaticSolver::new(sys, opts.quasi_static);
+    let mut last: Option<(f64, Vec<BodyState>)> = None;
+    // the time from which a quasi-static squat starts when it settled dynamically first
+    let mut settled_from: Option<f64> = None;
+    let eval_options = match opts.solver {
+        SquatSolver::Dynamic => EvalOptions::DYNAMIC,
+        SquatSolver::QuasiStatic => opts.quasi_static.eval_options(0.0),
+    };
     let controller = model
         .controller(&s.controller)
         .ok_or_else(|| Error::InvalidParameter {
@@ -321,9 +348,57 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
     for k in 0..=n {
         let t = k as f64 * s.record_every_s;
         crate::activity::at(crate::activity::Step::TimeS(t));
-        it.advance_to(sys, t, &scenario)?;
-        it.evaluate_current(sys, &mut loads, &mut out);
-        let ctx = model.context(&it.states);
+        let states = match opts.solver {
+            SquatSolver::Dynamic => {
+                it.advance_to(sys, t, &scenario)?;
+                it.evaluate_current(sys, &mut loads, &mut out);
+                it.states.clone()
+            }
+            SquatSolver::QuasiStatic if settled_from.is_some_and(|t0| t < t0) => continue,
+            SquatSolver::QuasiStatic => {
+                let mut states = last
+                    .as_ref()
+                    .map_or_else(|| model.assembly.clone(), |(_, s)| s.clone());
+                let prev = last
+                    .as_ref()
+                    .filter(|(t0, _)| t > *t0)
+                    .map(|(t0, s)| Previous {
+                        states: s,
+                        dt: t - t0,
+                    });
+                let at = format!("t = {t:.3} s");
+                if last.is_none() {
+                    // from the assembly: as the passive flexion's first solve, more iterations
+                    solver.options.max_iterations = 4 * opts.quasi_static.max_iterations;
+                }
+                let solved = solver.solve(sys, &mut states, prev, t, (&scenario, &at));
+                solver.options.max_iterations = opts.quasi_static.max_iterations;
+                if let Err(e) = solved {
+                    // where Newton finds no equilibrium from the assembly (an insert's lip in
+                    // its overlap), the leg settles dynamically until the descent starts and
+                    // the quasi-static rows begin there
+                    let t0 = controller.setpoint.t0;
+                    if !(last.is_none() && settled_from.is_none() && t < t0) {
+                        return Err(e);
+                    }
+                    it.advance_to(sys, t0, &scenario)?;
+                    let mut rest = it.states.clone();
+                    for (b, st) in sys.bodies.iter().zip(rest.iter_mut()) {
+                        if b.dof.is_some() {
+                            st.v = crate::math::Vec3::zeros();
+                            st.w = crate::math::Vec3::zeros();
+                        }
+                    }
+                    settled_from = Some(t0);
+                    last = Some((t0, rest));
+                    continue;
+                }
+                out.copy_from_slice(&solver.outputs);
+                last = Some((t, states.clone()));
+                states
+            }
+        };
+        let ctx = model.context(&states);
         let sensor = &controller.sensor;
         let height = sensor.axis.dot(&ctx.point(&sensor.point).0);
         let setpoint = controller.setpoint.at(t).0;
@@ -337,7 +412,7 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
                 });
             }
         }
-        let (row, flexion) = layout.row(model, s, (t, &it.states, &out), (height, setpoint));
+        let (row, flexion) = layout.row(model, s, (t, &states, &out), (height, setpoint));
         // the quadriceps at their most for longer than 0.1 s: the leg cannot be held
         let c = layout.controller;
         let at_top = out[c + 2] != 0.0 && out[c + 1] > 0.5 * controller.pid.f_max_n;
@@ -366,7 +441,12 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
         }
         record.rows.push(row);
         if flexion >= next_map {
-            pressure_maps(model, &it.states, flexion, &mut pressures);
+            pressure_maps(
+                model,
+                (&states, eval_options.at(t)),
+                flexion,
+                &mut pressures,
+            );
             next_map = flexion.floor() + 1.0;
         }
         if flexion >= s.stop_flexion_deg {

@@ -17,6 +17,13 @@
 //! constraints alone; the merit adds ½ (s |g|)², and a solution must also hold the constraints
 //! to 1e-9. A pendulum's only stiffness is its reaction's (tests/quasi_static.rs).
 //!
+//! Auxiliary states z (a controller's, [`crate::force::ForceElement::aux_count`]) are unknowns
+//! whose rates r(q, z) must vanish: their steady state, and for a controller its ideal limit
+//! ([`EvalOptions::ideal_control`], which this solver's evaluations set): z is its force and r
+//! its error, so the sensor is held on the setpoint by whatever force that takes. They border
+//! the step as the constraints do, `[.., −Q_z; .., ..; −s R_q, .., −s R_z] [..; Δz] = [..; s r]`,
+//! their residual in the merit and held to the constraints' 1e-9.
+//!
 //! Damped Newton: solve `(−J + μ S) δ = Q` by LU (μ = 0 first, a Levenberg shift when the
 //! step fails), cap the step at `max_step_m` / `max_step_rad` (caps that double after each
 //! full capped step, up to 8×, and fall back after a cut one), and backtrack on the merit
@@ -79,6 +86,7 @@ impl StaticOptions {
             damping: self.viscous_damping,
             stiction: self.stiction,
             t,
+            ideal_control: true,
         }
     }
 }
@@ -107,6 +115,8 @@ struct Direction<'a> {
     delta: &'a DVector<f64>,
     /// The multipliers' change along the step (empty without constraints).
     dlambda: &'a DVector<f64>,
+    /// The auxiliary unknowns' change along the step (empty without).
+    dz: &'a DVector<f64>,
     phi: f64,
     jacobian: bool,
 }
@@ -159,7 +169,14 @@ pub struct StaticSolver {
     /// The merit's weight of the constraint residual (N/m): the iteration matrix's largest
     /// diagonal entry at the last Newton step.
     g_weight: f64,
+    /// The auxiliary unknowns z: each controller's force in its ideal limit (N), its residual
+    /// the controller's error (m; [`EvalOptions::ideal_control`]), kept from solve to solve.
+    pub aux: DVector<f64>,
 }
+
+/// A Newton step: the bodies' increments Δ, the multipliers' change Δλ, the auxiliary
+/// unknowns' change Δz, and whether the step was capped.
+type NewtonStep = (DVector<f64>, DVector<f64>, DVector<f64>, bool);
 
 /// The constraints' residual below which they hold (m; dimensionless for directions).
 const CONSTRAINT_TOL: f64 = 1e-9;
@@ -168,10 +185,11 @@ impl StaticSolver {
     /// A solver for `sys`.
     pub fn new(sys: &System, options: StaticOptions) -> StaticSolver {
         let m = sys.constraint_count();
+        let naux = sys.naux();
         StaticSolver {
             workspace: Workspace::new(sys),
-            loads: Loads::new(sys.ndof, true),
-            trial: Loads::new(sys.ndof, true),
+            loads: Loads::with_aux(sys.ndof, naux, true),
+            trial: Loads::with_aux(sys.ndof, naux, true),
             outputs: vec![0.0; *sys.output_offsets.last().unwrap_or(&0)],
             options,
             t: 0.0,
@@ -181,6 +199,7 @@ impl StaticSolver {
             trial_g: DVector::zeros(m),
             trial_gj: DMatrix::zeros(m, sys.ndof),
             g_weight: 1.0,
+            aux: DVector::zeros(naux),
         }
     }
 
@@ -194,7 +213,9 @@ impl StaticSolver {
     /// The merit of the current state: its residual's and, with constraints, their
     /// residual's weighted by `g_weight`.
     fn merit_now(&self, sys: &System) -> f64 {
-        self.merit(sys, &self.loads.q) + self.constraint_merit(&self.g)
+        self.merit(sys, &self.loads.q)
+            + self.constraint_merit(&self.g)
+            + self.constraint_merit(&self.loads.aux_rate)
     }
 
     /// ½ (w |g|)², w the constraint weight (0 without constraints).
@@ -208,7 +229,8 @@ impl StaticSolver {
 
     /// Whether the constraints hold at the current state.
     fn constraints_hold(&self) -> bool {
-        self.g.is_empty() || self.g.amax() < CONSTRAINT_TOL
+        (self.g.is_empty() || self.g.amax() < CONSTRAINT_TOL)
+            && (self.loads.aux_rate.is_empty() || self.loads.aux_rate.amax() < CONSTRAINT_TOL)
     }
 
     fn merit(&self, sys: &System, q: &DVector<f64>) -> f64 {
@@ -295,18 +317,20 @@ impl StaticSolver {
                 fresh = true;
                 phi = self.merit_now(sys);
             }
-            let Some((delta, dlambda, capped)) = self.newton_step(sys, states, inv_dt, mu, reach)
+            let Some((delta, dlambda, dz, capped)) =
+                self.newton_step(sys, states, inv_dt, mu, reach)
             else {
                 mu = if mu == 0.0 { 1e-8 } else { mu * 10.0 };
                 continue;
             };
-            if !self.g.is_empty() {
+            if !self.g.is_empty() || !self.aux.is_empty() {
                 // the constraint weight may have changed with the step's matrix
                 phi = self.merit_now(sys);
             }
             let direction = Direction {
                 delta: &delta,
                 dlambda: &dlambda,
+                dz: &dz,
                 phi,
                 jacobian: capped || rf > LAZY_FORCE_N || rt > LAZY_TORQUE_NM,
             };
@@ -379,9 +403,10 @@ impl StaticSolver {
 
     /// `(states) => (the solver's loads and outputs)`, counted in `report`.
     fn evaluate_loads(&mut self, sys: &System, states: &[BodyState], report: &mut StaticReport) {
-        sys.evaluate(
+        sys.evaluate_with_aux(
             &mut self.workspace,
             states,
+            self.aux.as_slice(),
             self.options.eval_options(self.t),
             &mut self.loads,
             &mut self.outputs,
@@ -403,12 +428,6 @@ impl StaticSolver {
         (scenario, at): (&str, &str),
         report: &mut StaticReport,
     ) -> Result<()> {
-        if sys.naux() > 0 {
-            return Err(Error::InvalidParameter {
-                name: "auxiliary states".into(),
-                message: format!("the quasi-static solver integrates no element states ({} here: a controller's integral); use the dynamic solver", sys.naux()),
-            });
-        }
         Self::with_velocity(sys, states, prev);
         self.loads.want_jacobian = true;
         self.evaluate_loads(sys, states, report);
@@ -461,10 +480,11 @@ impl StaticSolver {
         inv_dt: f64,
         mu: f64,
         reach: f64,
-    ) -> Option<(DVector<f64>, DVector<f64>, bool)> {
+    ) -> Option<NewtonStep> {
         let o = self.options;
         let n = sys.ndof;
         let m = self.g.len();
+        let na = self.aux.len();
         // A = −(K + D/Δt) + μ S
         let mut a: DMatrix<f64> = -(&self.loads.k + &self.loads.d * inv_dt);
         if m > 0 {
@@ -491,30 +511,47 @@ impl StaticSolver {
                 a[(i, i)] += mu * diag_scale;
             }
         }
-        let (mut delta, mut dlambda) = if m == 0 {
+        let (mut delta, mut dlambda, mut dz) = if m == 0 && na == 0 {
             let step = a.lu().solve(&self.loads.q);
             (
                 step.filter(|d| d.iter().all(|x| x.is_finite()))?,
                 DVector::zeros(0),
+                DVector::zeros(0),
             )
         } else {
-            // [A, −s Gᵀ; s G, 0] [Δ; Δλ/s] = [Q; −s g], the constraint rows scaled by the
-            // matrix's size
+            // [A, −s Gᵀ, −Q_z; s G, 0, 0; −s R_q, 0, −s R_z] [Δ; Δλ/s; Δz] = [Q; −s g; s r]:
+            // the constraint rows and the controllers' residuals r (their errors, in their
+            // ideal limit) scaled by the matrix's size
             self.g_weight = diag_scale;
             let s = diag_scale;
-            let mut big = DMatrix::zeros(n + m, n + m);
+            let k = n + m + na;
+            let mut big = DMatrix::zeros(k, k);
             big.view_mut((0, 0), (n, n)).copy_from(&a);
-            big.view_mut((0, n), (n, m))
-                .copy_from(&(-self.gj.transpose() * s));
-            big.view_mut((n, 0), (m, n)).copy_from(&(&self.gj * s));
-            let mut rhs = DVector::zeros(n + m);
+            let mut rhs = DVector::zeros(k);
             rhs.rows_mut(0, n).copy_from(&self.loads.q);
-            rhs.rows_mut(n, m).copy_from(&(-&self.g * s));
+            if m > 0 {
+                big.view_mut((0, n), (n, m))
+                    .copy_from(&(-self.gj.transpose() * s));
+                big.view_mut((n, 0), (m, n)).copy_from(&(&self.gj * s));
+                rhs.rows_mut(n, m).copy_from(&(-&self.g * s));
+            }
+            if na > 0 {
+                let (qz, rq, rz) = (&self.loads.q_z, &self.loads.aux_q, &self.loads.aux_z);
+                big.view_mut((0, n + m), (n, na)).copy_from(&(-qz));
+                big.view_mut((n + m, 0), (na, n)).copy_from(&(-rq * s));
+                big.view_mut((n + m, n + m), (na, na)).copy_from(&(-rz * s));
+                rhs.rows_mut(n + m, na)
+                    .copy_from(&(&self.loads.aux_rate * s));
+            }
             let sol = big
                 .lu()
                 .solve(&rhs)
                 .filter(|d| d.iter().all(|x| x.is_finite()))?;
-            (sol.rows(0, n).into_owned(), sol.rows(n, m) * s)
+            (
+                sol.rows(0, n).into_owned(),
+                sol.rows(n, m) * s,
+                sol.rows(n + m, na).into_owned(),
+            )
         };
         // cap the step
         let mut scale: f64 = 1.0;
@@ -533,7 +570,8 @@ impl StaticSolver {
         let capped = scale < 1.0;
         delta *= scale.min(1.0);
         dlambda *= scale.min(1.0);
-        Some((delta, dlambda, capped))
+        dz *= scale.min(1.0);
+        Some((delta, dlambda, dz, capped))
     }
 
     /// Backtracking line search on the merit from `states` along `dir`: up to 12 halvings
@@ -551,6 +589,7 @@ impl StaticSolver {
         let Direction {
             delta,
             dlambda,
+            dz,
             phi,
             jacobian,
         } = dir;
@@ -559,9 +598,15 @@ impl StaticSolver {
             let mut trial = sys.moved(states, &(alpha * delta));
             Self::with_velocity(sys, &mut trial, prev);
             self.trial.want_jacobian = jacobian;
-            sys.evaluate(
+            let z_t = if dz.is_empty() {
+                self.aux.clone()
+            } else {
+                &self.aux + dz * alpha
+            };
+            sys.evaluate_with_aux(
                 &mut self.workspace,
                 &trial,
+                z_t.as_slice(),
                 o.eval_options(self.t),
                 &mut self.trial,
                 &mut self.outputs,
@@ -574,9 +619,12 @@ impl StaticSolver {
                 self.trial.q += self.trial_gj.transpose() * &l;
                 lambda_t = Some(l);
             }
-            let phi_t = self.merit(sys, &self.trial.q) + self.constraint_merit(&self.trial_g);
+            let phi_t = self.merit(sys, &self.trial.q)
+                + self.constraint_merit(&self.trial_g)
+                + self.constraint_merit(&self.trial.aux_rate);
             if phi_t.is_finite() && phi_t <= phi * (1.0 - 1e-4 * alpha) {
                 *states = trial;
+                self.aux = z_t;
                 std::mem::swap(&mut self.loads, &mut self.trial);
                 if let Some(l) = lambda_t {
                     self.lambda = l;
