@@ -333,6 +333,7 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
     let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
     let mut solver = StaticSolver::new(sys, opts.quasi_static);
     let mut last: Option<(f64, Vec<BodyState>)> = None;
+    let mut before: Option<(f64, Vec<BodyState>)> = None;
     // the time from which a quasi-static squat starts when it settled dynamically first
     let mut settled_from: Option<f64> = None;
     let eval_options = match opts.solver {
@@ -356,9 +357,16 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
             }
             SquatSolver::QuasiStatic if settled_from.is_some_and(|t0| t < t0) => continue,
             SquatSolver::QuasiStatic => {
-                let mut states = last
-                    .as_ref()
-                    .map_or_else(|| model.assembly.clone(), |(_, s)| s.clone());
+                // warm start: the line through the last two solutions (the descent is smooth),
+                // or the last one, or the assembly
+                let mut states = match (&before, &last) {
+                    (Some((t1, s1)), Some((t2, s2))) if t2 > t1 => {
+                        let step = sys.difference(s2, s1) * ((t - t2) / (t2 - t1));
+                        sys.moved(s2, &step)
+                    }
+                    (_, Some((_, s2))) => s2.clone(),
+                    _ => model.assembly.clone(),
+                };
                 let prev = last
                     .as_ref()
                     .filter(|(t0, _)| t > *t0)
@@ -394,7 +402,7 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
                     continue;
                 }
                 out.copy_from_slice(&solver.outputs);
-                last = Some((t, states.clone()));
+                before = last.replace((t, states.clone()));
                 states
             }
         };
