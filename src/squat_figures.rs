@@ -109,8 +109,15 @@ pub fn draw(runs: &[Run], t0: f64, path: &Path) -> Result<()> {
                         .draw_series(LineSeries::new(pts, style))
                         .map_err(|e| anyhow!("{e}"))?
                 };
+                // the legend's sample dashed as its curve: two short strokes
                 anno.label(label).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                    let stroke = |a: i32, b: i32| {
+                        // relative to the anchor at (x, y)
+                        PathElement::new(vec![(a, 0), (b, 0)], colour.stroke_width(2))
+                    };
+                    // solid: the two strokes meet
+                    let gap = if dashed { (7, 11) } else { (9, 9) };
+                    EmptyElement::at((x, y)) + stroke(0, gap.0) + stroke(gap.1, 18)
                 });
             }
             chart

@@ -1,6 +1,10 @@
 //! The squat (thesis §3.3.2.2): the model's controller lowers the hip along its setpoint
 //! (a quintic descent) while the dynamic solver integrates the leg, from assembly until the knee
 //! reaches the stop flexion (Grood–Suntay) or the end time; one row every `record_every_s`.
+//! Quasi-statically ([`SquatSolver::QuasiStatic`]) each row is the equilibrium at its time with
+//! the hip on the setpoint and the controller's force the unknown (its ideal limit), each solve
+//! started from the line through the last two; where Newton finds none from the assembly the
+//! leg first settles dynamically until the descent starts.
 //!
 //! Columns (the model's elements classified by their outputs: a contact reporting a peak
 //! pressure is tibiofemoral — an elastic foundation — one reporting a depth a sphere, the
