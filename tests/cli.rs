@@ -837,6 +837,9 @@ fn squat_writes_the_run_to_90_degrees_and_its_settings() {
     let pct = meta["tracking"]["percent_of_travel"].as_f64().unwrap();
     assert!(pct > 0.5 && pct < 2.0, "{pct} %");
     assert_eq!(meta["tracking"]["flagged"], false);
+    // the rows at each degree beside it: 5° to 90°
+    let deg = std::fs::read_to_string(d.join("mp_degrees.csv")).unwrap();
+    assert_eq!(deg.lines().count(), 1 + 86);
     // the pressure maps beside it
     let pcsv = std::fs::read_to_string(d.join("mp_pressure.csv")).unwrap();
     assert!(pcsv.starts_with("flexion_deg,compartment,element,x_mm,z_mm,pressure_MPa\n"));

@@ -12,7 +12,7 @@ use std::time::Instant;
 #[derive(Args, Debug)]
 pub(super) struct CompareSquatArgs {
     /// Output folder: squat_mp.csv, squat_uc.csv (as `genu squat` writes), their pressure
-    /// CSVs, fig43_45_squat.png (rotation, condyle positions and tibiofemoral force over
+    /// and by-degree CSVs, fig43_45_squat.png (rotation, condyle positions and tibiofemoral force over
     /// flexion, MP dashed, UC solid) and fig46_pressure.png (both inserts at 10°, 45°, 90° on
     /// one MPa scale).
     #[arg(long, default_value = ".")]
@@ -30,6 +30,8 @@ pub(super) fn run_compare(a: CompareSquatArgs) -> Result<()> {
         "squat_uc.csv",
         "squat_mp_pressure.csv",
         "squat_uc_pressure.csv",
+        "squat_mp_degrees.csv",
+        "squat_uc_degrees.csv",
         "fig43_45_squat.png",
         "fig46_pressure.png",
     ];
@@ -71,6 +73,10 @@ pub(super) fn run_compare(a: CompareSquatArgs) -> Result<()> {
         write_atomic(
             &a.out.join(format!("squat_{name}_pressure.csv")),
             s.pressure_csv().as_bytes(),
+        )?;
+        write_atomic(
+            &a.out.join(format!("squat_{name}_degrees.csv")),
+            s.by_degree().to_csv().as_bytes(),
         )?;
     }
     crate::squat_figures::draw(

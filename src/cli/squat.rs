@@ -43,7 +43,8 @@ pub(super) struct SquatArgs {
     /// flexion_deg, hip_height_mm, setpoint_mm, pid_error_mm, quad_total_N, each head's force,
     /// tf_force_N and its 5 Hz zero-phase filtered value, tf_force_bw, per compartment force,
     /// peak pressure and area, pf_force_N, tendon_femur_N, pl_force_N, every bundle); a
-    /// `<out>.json` sidecar records version, model hash and settings; `<out>_pressure.csv`
+    /// `<out>.json` sidecar records version, model hash and settings; `<out>_degrees.csv` the
+    /// rows at each whole degree of flexion (the first at or beyond it); `<out>_pressure.csv`
     /// (flexion_deg, compartment, element, x_mm, z_mm, pressure_MPa: every element in contact,
     /// at each whole degree) and `<out>_pressure.png` (the maps at 10°, 45°, 90°, one scale).
     #[arg(long)]
@@ -64,6 +65,8 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
     );
     check_writable(&pressure_csv, a.force)?;
     check_writable(&pressure_png, a.force)?;
+    let degrees_csv = with_suffix(&a.out, "_degrees.csv");
+    check_writable(&degrees_csv, a.force)?;
     let source = match &a.model {
         Some(p) => Source::from_file(p)?,
         None => {
@@ -126,6 +129,7 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
     }
     write_with_sidecar(&a.out, record.to_csv().as_bytes(), &meta)?;
     write_atomic(&pressure_csv, squat.pressure_csv().as_bytes())?;
+    write_atomic(&degrees_csv, squat.by_degree().to_csv().as_bytes())?;
     let top = crate::pressure_map::draw(
         &squat,
         &[10.0, 45.0, 90.0],
@@ -156,7 +160,8 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
         meta_path.display()
     );
     eprintln!(
-        "wrote {} (every element in contact at each degree) and {} (10°, 45°, 90°; 0–{top:.1} MPa)",
+        "wrote {} (the rows at each whole degree), {} (every element in contact at each degree) and {} (10°, 45°, 90°; 0–{top:.1} MPa)",
+        degrees_csv.display(),
         pressure_csv.display(),
         pressure_png.display()
     );

@@ -190,6 +190,26 @@ fn pressure_maps_are_whole_and_round_trip(s: &Squat) {
             );
         }
     }
+    // the rows at each degree: one per whole degree, at or beyond it; the compartments' mean
+    // pressures below their peaks, the total area their sum, the centre of pressure on the
+    // insert
+    let by = s.by_degree();
+    let f = by.values("flexion_deg").unwrap();
+    for (k, x) in f.iter().enumerate() {
+        assert_eq!(x.floor() as usize, 5 + k, "row {k} at {x}°");
+    }
+    for r in &s.record.rows {
+        let v = |c: &str| r[s.record.index(c).unwrap()];
+        for c in ["tf_medial", "tf_lateral"] {
+            if let (Some(m), Some(p)) = (v(&format!("{c}_mean_MPa")), v(&format!("{c}_peak_MPa"))) {
+                assert!(m <= p + 1e-9, "{c}: mean {m} above peak {p}");
+            }
+        }
+        let sum = v("tf_medial_area_mm2").unwrap() + v("tf_lateral_area_mm2").unwrap();
+        assert!((v("contact_area_mm2").unwrap() - sum).abs() < 1e-9);
+        let (x, z) = (v("cop_x_mm").unwrap(), v("cop_z_mm").unwrap());
+        assert!(x.abs() < 27.9 && z.abs() < 42.4, "COP ({x}, {z}) mm");
+    }
     let csv = s.pressure_csv();
     let back: Vec<Vec<&str>> = csv
         .lines()

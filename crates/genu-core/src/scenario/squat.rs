@@ -13,7 +13,9 @@
 //! setpoint_mm, pid_error_mm, pid_clamped, quad_total_N`, each muscle's `<muscle>_N`,
 //! `tf_force_N` (the tibiofemoral contacts' sum), `tf_force_filt_N` (Butterworth, order 2,
 //! 5 Hz, zero phase, over the run), `tf_force_bw` (in body weights), per tibiofemoral contact
-//! `<name>_N`, `<name>_peak_MPa`, `<name>_area_mm2`, then `pf_force_N`, `tendon_femur_N` (the
+//! `<name>_N`, `<name>_peak_MPa`, `<name>_mean_MPa` (force over area), `<name>_area_mm2`, then
+//! `contact_area_mm2` and `cop_x_mm, cop_z_mm` (the centre of pressure, tibial frame), then
+//! `pf_force_N`, `tendon_femur_N` (the
 //! tendons' pull on their wrapping obstacles), `pl_force_N`; with the condyle spheres and the
 //! tray's edge given, `medial_ap_mm, lateral_ap_mm` (Fig. 42: each sphere's centre on the tray
 //! from its anterior edge, negative posterior) and `tea_rotation_deg` (the transepicondylar
@@ -79,7 +81,7 @@ struct Layout {
     controller: usize,
     muscles: Vec<(String, usize)>,
     /// Tibiofemoral contacts (name, offset), patellofemoral (offset), ligaments (name, offset).
-    tf: Vec<(String, usize)>,
+    tf: Vec<(String, usize, crate::mech::BodyId)>,
     pf: Vec<usize>,
     ligaments: Vec<(String, usize)>,
 }
@@ -107,7 +109,8 @@ impl Layout {
                     }
                 }
                 Category::Contact if outs.contains(&"peak_pressure_MPa") => {
-                    layout.tf.push((f.name().to_string(), o))
+                    let body = f.sampled_body().unwrap_or(model.tibia_frame.0);
+                    layout.tf.push((f.name().to_string(), o, body))
                 }
                 Category::Contact if outs.contains(&"depth_mm") => layout.pf.push(o),
                 Category::Ligament => layout.ligaments.push((f.name().to_string(), o)),
@@ -136,13 +139,15 @@ impl Layout {
         .to_vec();
         c.extend(layout.muscles.iter().map(|(n, _)| n.clone()));
         c.extend(["tf_force_N", "tf_force_filt_N", "tf_force_bw"].map(String::from));
-        for (n, _) in &layout.tf {
+        for (n, _, _) in &layout.tf {
             c.extend([
                 format!("{n}_N"),
                 format!("{n}_peak_MPa"),
+                format!("{n}_mean_MPa"),
                 format!("{n}_area_mm2"),
             ]);
         }
+        c.extend(["contact_area_mm2", "cop_x_mm", "cop_z_mm"].map(String::from));
         c.extend(["pf_force_N", "tendon_femur_N", "pl_force_N"].map(String::from));
         if model.squat.as_ref().is_some_and(|s| s.condyles.is_some()) {
             c.extend(["medial_ap_mm", "lateral_ap_mm", "tea_rotation_deg"].map(String::from));
@@ -185,11 +190,24 @@ impl Layout {
         .map(Some)
         .to_vec();
         row.extend(self.muscles.iter().map(|(_, o)| Some(out[*o])));
-        let tf: f64 = self.tf.iter().map(|(_, o)| out[*o]).sum();
+        let tf: f64 = self.tf.iter().map(|(_, o, _)| out[*o]).sum();
         row.extend([Some(tf), None, Some(tf / (s.body_weight_kg * 9.81))]);
-        for (_, o) in &self.tf {
-            row.extend([Some(out[*o]), Some(out[o + 1]), Some(out[o + 5])]);
+        // the centre of pressure: the compartments' centres (their sampled bodies' COM frames)
+        // in the tibial frame, weighted by their forces
+        let tibia = frame(model.tibia_frame);
+        let (mut area, mut cop) = (0.0, crate::math::Vec3::zeros());
+        for (_, o, body) in &self.tf {
+            let (f, a) = (out[*o], out[o + 5]);
+            let mean = (a > 0.0).then(|| f / a);
+            row.extend([Some(f), Some(out[o + 1]), mean, Some(a)]);
+            area += a;
+            if f > 0.0 {
+                let centre = crate::math::Vec3::new(out[o + 2], out[o + 3], out[o + 4]) * 1e-3;
+                cop += f * tibia.inverse_apply(&states[*body].world_from_body.apply(&centre));
+            }
         }
+        let cop = (tf > 0.0).then(|| cop / tf * 1e3);
+        row.extend([Some(area), cop.map(|c| c.x), cop.map(|c| c.z)]);
         let pl: f64 = self
             .ligaments
             .iter()
@@ -248,9 +266,23 @@ pub struct Squat {
     pub record: Record,
     /// The pressure maps.
     pub pressures: Vec<PressureSample>,
+    /// The rows the maps were taken at: the first at or beyond each whole degree.
+    pub degree_rows: Vec<usize>,
 }
 
 impl Squat {
+    /// The rows at each whole degree of flexion (the first row at or beyond it; as the maps).
+    pub fn by_degree(&self) -> Record {
+        Record {
+            columns: self.record.columns.clone(),
+            rows: self
+                .degree_rows
+                .iter()
+                .map(|&k| self.record.rows[k].clone())
+                .collect(),
+        }
+    }
+
     /// The pressure maps as CSV: `flexion_deg,compartment,element,x_mm,z_mm,pressure_MPa`.
     pub fn pressure_csv(&self) -> String {
         let mut s = String::from("flexion_deg,compartment,element,x_mm,z_mm,pressure_MPa\n");
@@ -326,6 +358,7 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
     let scenario = format!("squat ({})", model.name);
     let mut record = Record::new(layout.columns.clone());
     let mut pressures = Vec::new();
+    let mut degree_rows = Vec::new();
     // the next whole degree to take a pressure map at
     let mut next_map = s.start_flexion_deg.ceil();
     // since when the controller's output has been clamped at its top
@@ -453,6 +486,7 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
         }
         record.rows.push(row);
         if flexion >= next_map {
+            degree_rows.push(record.rows.len() - 1);
             pressure_maps(
                 model,
                 (&states, eval_options.at(t)),
@@ -478,5 +512,9 @@ pub fn run(model: &Model, opts: &SquatOptions) -> Result<Squat> {
             }
         }
     }
-    Ok(Squat { record, pressures })
+    Ok(Squat {
+        record,
+        pressures,
+        degree_rows,
+    })
 }
