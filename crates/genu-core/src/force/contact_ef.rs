@@ -27,7 +27,7 @@
 //! reports. Friction, if given, acts on each element against its own slip in the plane normal
 //! to n_s. The contact centre is the force-weighted element centroid.
 
-use super::contact_terms::PointElement;
+use super::contact_terms::{PairTerms, PointElement};
 use super::friction::Friction;
 use super::{Category, ContactPair, EvalContext, ForceElement};
 use crate::geometry::search::{HitFilter, SampleSearch, SampleTarget, SearchCache};
@@ -259,6 +259,7 @@ impl ForceElement for FoundationContact {
             }
         });
         let mut fixed = FixedSums::default();
+        let mut pair = PairTerms::default();
         for (k, h) in hits.iter().enumerate() {
             let i = h.idx as usize;
             // the distance's gradient; a search without interpolated normals reports it as n
@@ -299,10 +300,17 @@ impl ForceElement for FoundationContact {
             if db.is_none() {
                 fixed.add(&el, friction.as_ref(), loads.want_jacobian);
             } else {
-                el.add_to_pair(friction.as_ref(), loads, da, db);
+                el.add_to_pair_summed(friction.as_ref(), loads, (da, db), &mut pair);
             }
         }
         fixed.apply(loads, da);
+        // every element's levers differ by the same d = r_b − r_a
+        pair.apply(
+            loads,
+            da,
+            db,
+            &(sa.world_from_body.p - sb.world_from_body.p),
+        );
         if total > 0.0 {
             let cop = sa.world_from_body.inverse_apply(&(moment / total));
             out[0] = total;

@@ -7,7 +7,7 @@
 
 use super::friction::Friction;
 use crate::math::{Mat3, Vec3};
-use crate::mech::loads::{point_jt, Mat12, Vec12};
+use crate::mech::loads::{point_jt, Mat12, PairSums, TurnSums, Vec12};
 use crate::mech::Loads;
 
 /// m += s x yᵀ on the leading `n` × `n` block.
@@ -207,5 +207,60 @@ impl PointElement {
         if cx != Mat3::zeros() {
             loads.damping_pair(da, ra, db, rb, &cx);
         }
+    }
+}
+
+/// The sums many points of contact between the same two bodies share (their pair blocks, their
+/// forces' turning), added once after the points ([`PointElement::add_to_pair_summed`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct PairTerms {
+    pub k: PairSums,
+    pub d: PairSums,
+    pub turn: TurnSums,
+}
+
+impl PairTerms {
+    /// Adds the sums to the loads' K and D (A's dofs `da`, B's `db`, `d = r_b − r_a`).
+    pub fn apply(&self, loads: &mut Loads, da: Option<usize>, db: Option<usize>, d: &Vec3) {
+        self.k.apply(&mut loads.k, da, db, d);
+        self.turn.apply(&mut loads.k, da, db, d);
+        self.d.apply(&mut loads.d, da, db, d);
+    }
+}
+
+impl PointElement {
+    /// As [`PointElement::add_to_pair`], the Jacobian's terms summed into `sums` rather than
+    /// written per point (the forces are added to Q at once).
+    pub fn add_to_pair_summed(
+        &self,
+        friction: Option<&Friction>,
+        loads: &mut Loads,
+        (da, db): (Option<usize>, Option<usize>),
+        sums: &mut PairTerms,
+    ) {
+        let (ra, rb, n) = (&self.ra, &self.rb, &self.n);
+        let f = self.fmag * n;
+        loads.force_q(da, ra, &f);
+        loads.force_q(db, rb, &(-f));
+        if loads.want_jacobian {
+            let kx = -self.kel * n * self.grad.transpose() + self.fmag * self.h;
+            sums.k.add(ra, &kx);
+            sums.turn.add(ra, &f);
+        }
+        let Some(fr) = friction else { return };
+        let pt = Mat3::identity() - n * n.transpose();
+        let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
+        loads.force_q(da, ra, &ft);
+        loads.force_q(db, rb, &(-ft));
+        if !loads.want_jacobian {
+            return;
+        }
+        let fric_jac = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
+        if ft != Vec3::zeros() {
+            sums.k
+                .add(ra, &(-(self.kel / self.fmag) * ft * self.grad.transpose()));
+        }
+        let cx = -self.c * n * self.grad.transpose() + fric_jac;
+        sums.d.add(ra, &cx);
     }
 }

@@ -327,6 +327,122 @@ fn pp_block(m: &mut DMatrix<f64>, i: usize, ri: &Vec3, j: usize, rj: &Vec3, kx: 
     add3(m, i + 3, j + 3, &(si * b));
 }
 
+/// The terms of [`Loads::contact_pair`] that its force's turning and levers give — the
+/// force's geometric stiffness on A (`[f]× [r_a]×`), its turning with B (`∓[f]×` at both
+/// levers) and B's lever moving with A's point — for many points of contact between the same
+/// two bodies, summed: with F₀ = Σ [f]×, F₁ = Σ [r_a]× [f]×, F₂ = Σ [f]× [r_a]× and D = [d]×,
+/// d = r_b − r_a, they are K[A_rot, A_rot] += F₂, K[A, B_rot] −= F₀, K[A_rot, B_rot] −= F₁,
+/// K[B, B_rot] += F₀, K[B_rot, B_rot] += F₁ + D F₀, K[B_rot, A] += F₀, K[B_rot, A_rot] −= F₂,
+/// K[B_rot, B] −= F₀.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TurnSums {
+    f: [Mat3; 3],
+    any: bool,
+}
+
+impl TurnSums {
+    /// Adds a point of contact's force `force` (on A) at lever `ra` of A.
+    #[inline]
+    pub fn add(&mut self, ra: &Vec3, force: &Vec3) {
+        let (fx, sr) = (skew(force), skew(ra));
+        self.f[0] += fx;
+        self.f[1] += sr * fx;
+        self.f[2] += fx * sr;
+        self.any = true;
+    }
+
+    /// Adds the terms to `k`, A's dofs at `da`, B's at `db`, with `d = r_b − r_a`.
+    pub fn apply(&self, k: &mut DMatrix<f64>, da: Option<usize>, db: Option<usize>, d: &Vec3) {
+        if !self.any {
+            return;
+        }
+        let [f0, f1, f2] = self.f;
+        if let Some(a) = da {
+            add3(k, a + 3, a + 3, &f2);
+        }
+        if let Some(b) = db {
+            if let Some(a) = da {
+                add3(k, a, b + 3, &(-f0));
+                add3(k, a + 3, b + 3, &(-f1));
+                add3(k, b + 3, a, &f0);
+                add3(k, b + 3, a + 3, &(-f2));
+            }
+            add3(k, b, b + 3, &f0);
+            add3(k, b + 3, b + 3, &(f1 + skew(d) * f0));
+            add3(k, b + 3, b, &(-f0));
+        }
+    }
+}
+
+/// The action–reaction blocks of many points of contact between the same two bodies
+/// ([`Loads::stiffness_pair`] or [`Loads::damping_pair`] of each, `x = ∂f/∂(x_a − x_b)`),
+/// summed before they are added: every point's levers satisfy r_b = r_a + d with one d
+/// (= p_A − p_B), so with S₀ = Σ x, S₁ = Σ [r_a]× x, S₂ = Σ x [r_a]×, S₃ = Σ [r_a]× x [r_a]× and
+/// D = [d]× the four 6 × 6 blocks are
+///
+/// ```text
+///   AA = [S₀, −S₂; S₁, −S₃]          AB = [−S₀, S₂ + S₀D; −S₁, S₃ + S₁D]
+///   BA = [−S₀, S₂; −(S₁ + DS₀), S₃ + DS₂]
+///   BB = [S₀, −(S₂ + S₀D); S₁ + DS₀, −(S₃ + S₁D + DS₂ + DS₀D)]
+/// ```
+///
+/// — four 3 × 3 sums a point instead of four 6 × 6 blocks written into the matrix.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PairSums {
+    s: [Mat3; 4],
+    any: bool,
+}
+
+impl PairSums {
+    /// Adds a point of contact at lever `ra` of A with `x = ∂f/∂(x_a − x_b)`.
+    #[inline]
+    pub fn add(&mut self, ra: &Vec3, x: &Mat3) {
+        let sr = skew(ra);
+        let xs = x * sr;
+        self.s[0] += x;
+        self.s[1] += sr * x;
+        self.s[2] += xs;
+        self.s[3] += sr * xs;
+        self.any = true;
+    }
+
+    /// Adds the sums' four blocks to `m` (`K` or `D`), A's dofs at `da`, B's at `db`, with
+    /// `d = r_b − r_a`.
+    pub fn apply(&self, m: &mut DMatrix<f64>, da: Option<usize>, db: Option<usize>, d: &Vec3) {
+        if !self.any {
+            return;
+        }
+        let [s0, s1, s2, s3] = self.s;
+        let dd = skew(d);
+        let put = |m: &mut DMatrix<f64>, i: usize, j: usize, b: [Mat3; 4]| {
+            add3(m, i, j, &b[0]);
+            add3(m, i, j + 3, &b[1]);
+            add3(m, i + 3, j, &b[2]);
+            add3(m, i + 3, j + 3, &b[3]);
+        };
+        if let Some(a) = da {
+            put(m, a, a, [s0, -s2, s1, -s3]);
+        }
+        if let (Some(a), Some(b)) = (da, db) {
+            put(m, a, b, [-s0, s2 + s0 * dd, -s1, s3 + s1 * dd]);
+            put(m, b, a, [-s0, s2, -(s1 + dd * s0), s3 + dd * s2]);
+        }
+        if let Some(b) = db {
+            put(
+                m,
+                b,
+                b,
+                [
+                    s0,
+                    -(s2 + s0 * dd),
+                    s1 + dd * s0,
+                    -(s3 + s1 * dd + dd * s2 + dd * s0 * dd),
+                ],
+            );
+        }
+    }
+}
+
 /// Sums rank-one blocks `a (J_rᵀ u)(J_rᵀ v)ᵀ` on one body's own 6 × 6 rows and columns
 /// (`J_rᵀ u = [u; r × u]`, [`Block6::lever`]) — a point of the body against a fixed one whose
 /// 3 × 3 Jacobian is a sum of outer products `a u vᵀ` (an elastic-foundation element's
@@ -484,5 +600,63 @@ impl PointSum {
             );
             add3(&mut loads.k, o + 3, o + 3, &(self.g - self.rkr));
         }
+    }
+}
+
+#[cfg(test)]
+mod pair_sums_tests {
+    use super::*;
+
+    /// The summed turning terms equal each point's [`Loads::contact_pair`] less its
+    /// [`Loads::stiffness_pair`] (here x = 0), to rounding.
+    #[test]
+    fn summed_turning_terms_are_the_points_terms() {
+        let (da, db) = (Some(0), Some(6));
+        let pa = Vec3::new(0.1, -0.2, 0.05);
+        let pb = Vec3::new(-0.03, 0.4, 0.2);
+        let mut each = Loads::new(12, true);
+        let mut sums = TurnSums::default();
+        for k in 0..7 {
+            let t = k as f64;
+            let x = Vec3::new((0.7 * t).sin(), 0.3 * t, (1.3 * t).cos()) * 0.02;
+            let (ra, rb) = (x - pa, x - pb);
+            let f = Vec3::new(1.0 + t, -2.0 * t, 0.5) * 30.0;
+            each.contact_pair(da, &ra, db, &rb, &f, &Mat3::zeros());
+            sums.add(&ra, &f);
+        }
+        let mut k = DMatrix::zeros(12, 12);
+        sums.apply(&mut k, da, db, &(pa - pb));
+        assert!((k - &each.k).amax() < 1e-12 * each.k.amax(), "{}", each.k);
+    }
+
+    /// The summed blocks equal each point's [`Loads::stiffness_pair`], to rounding.
+    #[test]
+    fn summed_pair_blocks_are_the_points_blocks() {
+        let (da, db) = (Some(0), Some(6));
+        let pa = Vec3::new(0.1, -0.2, 0.05);
+        let pb = Vec3::new(-0.03, 0.4, 0.2);
+        let mut each = Loads::new(12, true);
+        let mut sums = PairSums::default();
+        for k in 0..7 {
+            let t = k as f64;
+            let x = Vec3::new((0.7 * t).sin(), 0.3 * t, (1.3 * t).cos()) * 0.02;
+            let (ra, rb) = (x - pa, x - pb);
+            let kx = Mat3::new(
+                1.0 + t,
+                0.2,
+                -0.3 * t,
+                0.5,
+                2.0,
+                0.1 * t,
+                -0.4,
+                0.3,
+                3.0 - t,
+            ) * 1e4;
+            each.stiffness_pair(da, &ra, db, &rb, &kx);
+            sums.add(&ra, &kx);
+        }
+        let mut k = DMatrix::zeros(12, 12);
+        sums.apply(&mut k, da, db, &(pa - pb));
+        assert!((k - &each.k).amax() < 1e-9 * each.k.amax(), "{}", each.k);
     }
 }
