@@ -31,6 +31,13 @@ pub fn ensure_folder(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
 }
 
+/// `img` encoded as PNG and written whole or not at all ([`write_atomic`]).
+pub fn write_png(path: &Path, img: &image::RgbImage) -> Result<()> {
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+    write_atomic(path, &png)
+}
+
 /// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename). On
 /// failure neither `path` nor the temporary file is left changed or behind; temporaries an
 /// earlier, interrupted genu left for `path` are removed first.

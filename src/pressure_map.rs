@@ -113,9 +113,7 @@ pub fn draw(
     }
     let img =
         image::RgbImage::from_raw(w, h, rgb).ok_or_else(|| anyhow!("pressure map: bad buffer"))?;
-    let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
-    crate::output::write_atomic(path, &png)?;
+    crate::output::write_png(path, &img)?;
     Ok(top)
 }
 

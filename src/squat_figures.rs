@@ -132,7 +132,5 @@ pub fn draw(runs: &[Run], t0: f64, path: &Path) -> Result<()> {
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     let img = image::RgbImage::from_raw(w, h, rgb).ok_or_else(|| anyhow!("figure: bad buffer"))?;
-    let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
-    crate::output::write_atomic(path, &png)
+    crate::output::write_png(path, &img)
 }

@@ -99,9 +99,7 @@ pub(super) fn run_compare(a: CompareSquatArgs) -> Result<()> {
     let mut both = image::RgbImage::new(im.width(), im.height() + iu.height());
     image::imageops::replace(&mut both, &im, 0, 0);
     image::imageops::replace(&mut both, &iu, 0, im.height() as i64);
-    let mut png = Vec::new();
-    both.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
-    write_atomic(&a.out.join("fig46_pressure.png"), &png)?;
+    crate::output::write_png(&a.out.join("fig46_pressure.png"), &both)?;
     let _ = std::fs::remove_file(&tmp_mp);
     let _ = std::fs::remove_file(&tmp_uc);
     let last = |s: &Squat, c: &str| {

@@ -139,27 +139,6 @@ impl FoundationContact {
             com: &self.target_com,
         }
     }
-
-    /// Element pressures (Pa) at the given state, one per element (0 where not in contact):
-    /// the pressure map.
-    pub fn pressures(&self, ctx: &EvalContext) -> Vec<f64> {
-        let mut p = vec![0.0; self.centres.len()];
-        let sb = &ctx.states[self.body_b];
-        let rel = ctx.b_from_a(self.body_b, self.body_a);
-        for h in self.search.hits(
-            &mut SearchCache::default(),
-            &self.sample_target(),
-            &rel,
-            &sb.world_from_body.r,
-            HitFilter {
-                window: None,
-                min_depth: 0.0,
-            },
-        ) {
-            p[h.idx as usize] = self.modulus * h.depth;
-        }
-        p
-    }
 }
 
 impl ForceElement for FoundationContact {
