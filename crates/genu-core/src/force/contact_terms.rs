@@ -191,22 +191,32 @@ impl PointElement {
         da: Option<usize>,
         db: Option<usize>,
     ) {
-        let (ra, rb, n) = (&self.ra, &self.rb, &self.n);
-        let pt = Mat3::identity() - n * n.transpose();
-        let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
+        let (ra, rb) = (&self.ra, &self.rb);
+        let (ft, kf, cx) = self.friction_terms(fr);
         loads.force_q(da, ra, &ft);
         loads.force_q(db, rb, &(-ft));
         if !loads.want_jacobian {
             return;
         }
-        if ft != Vec3::zeros() {
-            let kf = -(self.kel / self.fmag) * ft * self.grad.transpose();
+        if let Some(kf) = kf {
             loads.stiffness_pair(da, ra, db, rb, &kf);
         }
-        let cx = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
         if cx != Mat3::zeros() {
             loads.damping_pair(da, ra, db, rb, &cx);
         }
+    }
+
+    /// Friction's force F_t at this element, its stiffness through F_n, (F_t/F_n)(−K gᵀ) (none
+    /// without a friction force), and its damping: the slip Jacobian and F_n's own velocity
+    /// dependence, −(c/F_n) F_t gᵀ.
+    fn friction_terms(&self, fr: &Friction) -> (Vec3, Option<Mat3>, Mat3) {
+        let n = &self.n;
+        let pt = Mat3::identity() - n * n.transpose();
+        let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
+        let kf =
+            (ft != Vec3::zeros()).then(|| -(self.kel / self.fmag) * ft * self.grad.transpose());
+        let cx = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
+        (ft, kf, cx)
     }
 }
 
@@ -248,17 +258,14 @@ impl PointElement {
             sums.turn.add(ra, &f);
         }
         let Some(fr) = friction else { return };
-        let pt = Mat3::identity() - n * n.transpose();
-        let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
+        let (ft, kf, fric_jac) = self.friction_terms(fr);
         loads.force_q(da, ra, &ft);
         loads.force_q(db, rb, &(-ft));
         if !loads.want_jacobian {
             return;
         }
-        let fric_jac = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
-        if ft != Vec3::zeros() {
-            sums.k
-                .add(ra, &(-(self.kel / self.fmag) * ft * self.grad.transpose()));
+        if let Some(kf) = kf {
+            sums.k.add(ra, &kf);
         }
         let cx = -self.c * n * self.grad.transpose() + fric_jac;
         sums.d.add(ra, &cx);
