@@ -304,7 +304,7 @@ fn long_csv_failed_block(
 
 /// The `status` cell of a failure: `failed: <reason>`, its commas, quotes and line breaks
 /// made harmless.
-fn failed_status(reason: &str) -> String {
+pub fn failed_status(reason: &str) -> String {
     format!("failed: {}", reason.replace([',', '\n', '"'], ";"))
 }
 

@@ -922,3 +922,81 @@ fn compare_squat_writes_both_runs_and_the_figures() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `genu doe`: a row a run in the factors' order, the least band power flagged best (and named
+/// in the sidecar), a failed run marked with the others complete and the exit non-zero, a
+/// factor the model lacks refused before any run, and nothing written then.
+#[test]
+fn doe_scores_each_run_and_flags_the_best() {
+    let d = tmp("doe");
+    let out = d.join("doe.csv");
+    let o = genu(&[
+        "doe",
+        "--factor",
+        "contact.pf.max_damping_ns_per_mm=20,180",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("genu doe: best run"), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "run,contact.pf.max_damping_ns_per_mm,band_power_N2,band_rms_N,flexion_end_deg,end_s,tf_force_N_end,max_error_mm,best,status"
+    );
+    assert_eq!(lines.len(), 3);
+    let cells: Vec<Vec<&str>> = lines[1..].iter().map(|l| l.split(',').collect()).collect();
+    assert_eq!((cells[0][1], cells[1][1]), ("20", "180"));
+    let power: Vec<f64> = cells.iter().map(|c| c[2].parse().unwrap()).collect();
+    let best = if power[0] <= power[1] { 0 } else { 1 };
+    for (i, c) in cells.iter().enumerate() {
+        assert_eq!(c[8], if i == best { "1" } else { "0" });
+        assert_eq!(c[9], "ok");
+        let rms: f64 = c[3].parse().unwrap();
+        assert!((rms * rms - power[i]).abs() < 1e-9 * power[i]);
+        assert!(c[4].parse::<f64>().unwrap() >= 90.0);
+    }
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("doe.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["best"]["run"], best as u64 + 1);
+    assert_eq!(meta["scoring"]["band_hz"], serde_json::json!([5.0, 50.0]));
+    // a run that fails (a patellar contact too soft to hold) is marked; the others complete
+    let failing = d.join("failing.csv");
+    let o = genu(&[
+        "doe",
+        "--factor",
+        "contact.pf.stiffness_n_per_mm_e=1,30000",
+        "--threads",
+        "1",
+        "--out",
+        failing.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("1 of 2 runs failed"), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&failing).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert!(
+        rows[0].starts_with("1,1,,,,,,,0,failed: squat (squat_uc)"),
+        "{}",
+        rows[0]
+    );
+    assert!(rows[1].ends_with(",1,ok"), "{}", rows[1]);
+    // a factor the model does not have: refused before any run, nothing written
+    let none = d.join("none.csv");
+    let o = genu(&[
+        "doe",
+        "--factor",
+        "contact.tf_middle.max_damping_ns_per_mm=1,2",
+        "--out",
+        none.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("no [[contact]] is named 'tf_middle'"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!none.exists() && !d.join("none.csv.json").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -1,4 +1,4 @@
-//! Command line: `simulate`, `sweep`, `calibrate`, `squat`, `compare-squat`, `app`, `render`, `plot`, `mesh`,
+//! Command line: `simulate`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `app`, `render`, `plot`, `mesh`,
 //! `check-mesh`, one file
 //! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
 //! display, its passive flexion with a summary).
@@ -8,6 +8,7 @@ mod args;
 mod calibrate;
 mod check_mesh;
 mod compare_squat;
+mod doe;
 mod mesh;
 mod render;
 mod simulate;
@@ -52,6 +53,10 @@ enum Command {
     /// The squat on both inserts (MP, UC): both runs' CSVs, their curves overlaid (thesis
     /// Figs. 43–45) and their pressure maps on one scale (Fig. 46).
     CompareSquat(compare_squat::CompareSquatArgs),
+    /// The contact parameters' design of experiments on the squat (thesis §2.3.3): every
+    /// combination of the factors' levels, each run scored by its tibiofemoral force's power
+    /// over 5–50 Hz; the run with the least is the choice.
+    Doe(doe::DoeArgs),
     /// Draw the validation figures (thesis Figs. 29–34) as PNG, and their key numbers as CSV.
     Plot {
         #[command(flatten)]
@@ -107,6 +112,7 @@ pub fn run() -> Result<()> {
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Squat(a)) => squat::run(a),
         Some(Command::CompareSquat(a)) => compare_squat::run_compare(a),
+        Some(Command::Doe(a)) => doe::run(a),
         Some(Command::Mesh { out }) => mesh::write(&out),
         Some(Command::CheckMesh(a)) => check_mesh::run(a),
         Some(Command::Render(a)) => render::run(a),

@@ -67,19 +67,7 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
     check_writable(&pressure_png, a.force)?;
     let degrees_csv = with_suffix(&a.out, "_degrees.csv");
     check_writable(&degrees_csv, a.force)?;
-    let source = match &a.model {
-        Some(p) => Source::from_file(p)?,
-        None => {
-            let d = match a.design {
-                Design::Mp => "mp",
-                Design::Uc => "uc",
-            };
-            match Source::builtin_squat(d) {
-                Some(s) => s,
-                None => bail!("no built-in squat model for the design '{d}'"),
-            }
-        }
-    };
+    let source = squat_source(a.design, a.model.as_deref())?;
     let model = source.model(&Default::default())?;
     let mut opts = SquatOptions::from_model(&model)?;
     opts.solver = match a.solver {
@@ -166,6 +154,23 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
         pressure_png.display()
     );
     Ok(())
+}
+
+/// The squat model file `model`, or the built-in one with the insert `design`.
+pub(super) fn squat_source(design: Design, model: Option<&std::path::Path>) -> Result<Source> {
+    Ok(match model {
+        Some(p) => Source::from_file(p)?,
+        None => {
+            let d = match design {
+                Design::Mp => "mp",
+                Design::Uc => "uc",
+            };
+            match Source::builtin_squat(d) {
+                Some(s) => s,
+                None => bail!("no built-in squat model for the design '{d}'"),
+            }
+        }
+    })
 }
 
 /// `path` with `suffix` in place of its extension (`run.csv` → `run_pressure.csv`).

@@ -83,7 +83,7 @@ fn parse_values(s: &str, what: &str) -> Result<Vec<f64>> {
 
 /// The most worker threads a sweep starts (each holds a model; beyond the cores they gain
 /// nothing).
-const MAX_THREADS: usize = 256;
+pub(super) const MAX_THREADS: usize = 256;
 
 /// The sweep's progress on stderr (see [`progress_bar`]).
 struct Progress {
@@ -94,7 +94,13 @@ struct Progress {
 
 impl SweepObserver for Progress {
     fn finished(&self, done: usize, total: usize) {
-        progress_bar(done, total, self.started.elapsed().as_secs_f64(), self.tty);
+        progress_bar(
+            done,
+            total,
+            self.started.elapsed().as_secs_f64(),
+            self.tty,
+            "configurations",
+        );
     }
     fn cancelled(&self) -> bool {
         super::injected_fault();
@@ -222,22 +228,22 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
 /// A sweep's progress on stderr: a bar redrawn in place on a terminal (`tty`); into a file
 /// or a pipe (a log) a line at every tenth of the configurations instead of one redraw per
 /// configuration.
-fn progress_bar(done: usize, total: usize, secs: f64, tty: bool) {
+pub(super) fn progress_bar(done: usize, total: usize, secs: f64, tty: bool, what: &str) {
     if tty {
         // padded: a shorter line overwrites the end of a longer one
-        eprint!("\r{:<72}", progress_line(done, total, secs));
+        eprint!("\r{:<72}", progress_line(done, total, secs, what));
     } else if done * 10 / total.max(1) != (done - 1) * 10 / total.max(1) || done == total {
-        eprintln!("{}", progress_line(done, total, secs));
+        eprintln!("{}", progress_line(done, total, secs, what));
     }
 }
 
-/// A sweep's progress after `done` of `total` configurations in `secs` seconds: the bar, the
+/// A sweep's progress after `done` of `total` configurations (`what`) in `secs` seconds: the bar, the
 /// count, the time so far and, until the last, the time left at the pace so far.
-fn progress_line(done: usize, total: usize, secs: f64) -> String {
+fn progress_line(done: usize, total: usize, secs: f64, what: &str) -> String {
     let width = 30;
     let filled = (done * width / total.max(1)).min(width);
     let mut line = format!(
-        "[{}{}] {done}/{total} configurations, {secs:.1} s",
+        "[{}{}] {done}/{total} {what}, {secs:.1} s",
         "#".repeat(filled),
         " ".repeat(width - filled)
     );
@@ -259,17 +265,17 @@ mod tests {
     #[test]
     fn progress_estimates_the_time_left_at_the_pace_so_far() {
         assert_eq!(
-            progress_line(5, 20, 2.0),
+            progress_line(5, 20, 2.0, "configurations"),
             format!(
                 "[{}{}] 5/20 configurations, 2.0 s, about 6.0 s left",
                 "#".repeat(7),
                 " ".repeat(23)
             )
         );
-        assert!(progress_line(10, 20, 42.0).ends_with(", about 42 s left"));
-        assert!(!progress_line(0, 20, 0.0).contains("left"));
+        assert!(progress_line(10, 20, 42.0, "configurations").ends_with(", about 42 s left"));
+        assert!(!progress_line(0, 20, 0.0, "configurations").contains("left"));
         assert_eq!(
-            progress_line(20, 20, 8.04),
+            progress_line(20, 20, 8.04, "configurations"),
             format!("[{}] 20/20 configurations, 8.0 s", "#".repeat(30))
         );
     }

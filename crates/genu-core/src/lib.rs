@@ -18,6 +18,7 @@ pub mod control;
 pub mod force;
 pub mod mech;
 pub mod model;
+pub mod parallel;
 pub mod record;
 pub mod scenario;
 pub mod solve;

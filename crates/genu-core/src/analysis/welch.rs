@@ -3,8 +3,9 @@
 //!
 //! The signal x (sampled at f_s) is cut into segments of `segment_len` = N samples, each
 //! starting `N − overlap` after the previous (defaults: N = 256, half overlapping; a last
-//! partial segment is left out). Each segment has its mean removed and is multiplied by the
-//! periodic Hann window `w[n] = ½ − ½ cos(2π n / N)`; its discrete Fourier transform X_k
+//! partial segment is left out). Each segment has its mean removed (or, with
+//! [`Detrend::Linear`], its least-squares line: a slow motion's ramp is then no oscillation)
+//! and is multiplied by the periodic Hann window `w[n] = ½ − ½ cos(2π n / N)`; its discrete Fourier transform X_k
 //! gives the one-sided density
 //!
 //! ```text
@@ -16,8 +17,8 @@
 //! force). Scaled so, the density integrates to the signal's power: Σ_k P_k Δf (Δf = f_s/N)
 //! is each segment's mean square of the windowed signal over the window's mean square, which
 //! for a sinusoid of amplitude A on a frequency bin is exactly A²/2. These are the
-//! conventions of SciPy's `signal.welch` with its defaults (`window='hann'`, `detrend='constant'`,
-//! `scaling='density'`).
+//! conventions of SciPy's `signal.welch` with its defaults (`window='hann'`, `detrend='constant'`
+//! or `'linear'`, `scaling='density'`).
 
 use super::butterworth::check_signal;
 use crate::error::{Error, Result};
@@ -30,6 +31,18 @@ pub struct WelchOptions {
     pub segment_len: usize,
     /// Samples shared by successive segments (less than N).
     pub overlap: usize,
+    /// What each segment has removed before its window.
+    pub detrend: Detrend,
+}
+
+/// What a segment has removed before its window (SciPy's `detrend`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Detrend {
+    /// Its mean.
+    #[default]
+    Constant,
+    /// Its least-squares straight line.
+    Linear,
 }
 
 impl Default for WelchOptions {
@@ -37,6 +50,7 @@ impl Default for WelchOptions {
         WelchOptions {
             segment_len: 256,
             overlap: 128,
+            detrend: Detrend::Constant,
         }
     }
 }
@@ -74,6 +88,7 @@ pub fn welch(x: &[f64], sample_rate_hz: f64, opts: WelchOptions) -> Result<Spect
     let WelchOptions {
         segment_len: n,
         overlap,
+        detrend,
     } = opts;
     if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
         return Err(Error::InvalidParameter {
@@ -106,8 +121,21 @@ pub fn welch(x: &[f64], sample_rate_hz: f64, opts: WelchOptions) -> Result<Spect
     while start + n <= x.len() {
         let seg = &x[start..start + n];
         let mean = seg.iter().sum::<f64>() / n as f64;
-        for ((b, &v), &w) in buf.iter_mut().zip(seg).zip(&window) {
-            *b = Complex::new((v - mean) * w, 0.0);
+        // the least-squares slope about the segment's middle sample index (0 for Constant)
+        let mid = 0.5 * (n - 1) as f64;
+        let slope = match detrend {
+            Detrend::Constant => 0.0,
+            Detrend::Linear => {
+                let (sxy, sxx) = seg.iter().enumerate().fold((0.0, 0.0), |(a, b), (i, &v)| {
+                    let d = i as f64 - mid;
+                    (a + d * (v - mean), b + d * d)
+                });
+                sxy / sxx
+            }
+        };
+        for (i, ((b, &v), &w)) in buf.iter_mut().zip(seg).zip(&window).enumerate() {
+            let trend = mean + slope * (i as f64 - mid);
+            *b = Complex::new((v - trend) * w, 0.0);
         }
         plan.transform(&mut buf);
         for (k, d) in density.iter_mut().enumerate() {
@@ -239,6 +267,7 @@ mod tests {
                 WelchOptions {
                     segment_len: n,
                     overlap: n / 2,
+                    ..Default::default()
                 },
             )
             .unwrap();
@@ -300,6 +329,33 @@ mod tests {
         );
     }
 
+    /// A ramp has no power left after a linear detrend (to rounding), where the mean's removal
+    /// leaves its sawtooth's leakage; a sinusoid on a ramp keeps its power to the part of it a
+    /// line through each segment takes (under 1 % for 20 cycles a segment).
+    #[test]
+    fn a_linear_detrend_removes_a_ramp() {
+        let (fs, n) = (200.0, 64usize);
+        let ramp: Vec<f64> = (0..400).map(|i| 500.0 + 6.0 * i as f64).collect();
+        let opts = |detrend| WelchOptions {
+            segment_len: n,
+            overlap: n / 2,
+            detrend,
+        };
+        let lin = welch(&ramp, fs, opts(Detrend::Linear)).unwrap();
+        let con = welch(&ramp, fs, opts(Detrend::Constant)).unwrap();
+        assert!(lin.band_power(0.0, fs / 2.0) < 1e-18, "{:?}", lin.density);
+        assert!(con.band_power(5.0, 50.0) > 10.0);
+        let f0 = 20.0 * fs / n as f64;
+        let x: Vec<f64> = ramp
+            .iter()
+            .enumerate()
+            .map(|(i, r)| r + 2.0 * (2.0 * PI * f0 * i as f64 / fs).sin())
+            .collect();
+        let s = welch(&x, fs, opts(Detrend::Linear)).unwrap();
+        let p = s.band_power(0.0, fs / 2.0);
+        assert!((p - 2.0).abs() < 0.02 * 2.0, "{p}");
+    }
+
     #[test]
     fn bad_inputs_are_refused_with_what_was_expected() {
         let x = vec![0.0; 100];
@@ -316,6 +372,7 @@ mod tests {
             WelchOptions {
                 segment_len: 50,
                 overlap: 50,
+                ..Default::default()
             },
         )
         .unwrap_err()
@@ -326,7 +383,8 @@ mod tests {
             0.0,
             WelchOptions {
                 segment_len: 50,
-                overlap: 25
+                overlap: 25,
+                ..Default::default()
             }
         )
         .is_err());
@@ -337,7 +395,8 @@ mod tests {
             100.0,
             WelchOptions {
                 segment_len: 50,
-                overlap: 25
+                overlap: 25,
+                ..Default::default()
             }
         )
         .unwrap_err()

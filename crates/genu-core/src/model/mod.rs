@@ -5,6 +5,7 @@
 //!
 //! Units are the file's (mm, deg, N, s, kg, MPa) and become SI here, once (see [`crate::units`]).
 
+pub mod overrides;
 pub mod spec;
 pub use squat::{hinge_angle, hinge_distance, SquatSettings};
 pub mod variants;

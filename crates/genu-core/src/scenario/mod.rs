@@ -1,6 +1,7 @@
 //! Scenarios: what a model is made to do, producing a [`crate::record::Record`].
 
 pub mod calibration;
+pub mod doe;
 pub mod passive_flexion;
 pub mod squat;
 pub mod variations;
