@@ -1000,3 +1000,72 @@ fn doe_scores_each_run_and_flags_the_best() {
     assert!(!none.exists() && !d.join("none.csv.json").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `genu tune-pid`: the tendon rule writes the model with the gains found (K_d = K_p·10⁻³ s,
+/// K_i = 5) and a sidecar of every run, the last passing run's error under the bound; the
+/// Ziegler–Nichols rule on the squat's damped loop is refused, with nothing written.
+#[test]
+fn tune_pid_writes_the_tuned_model_or_says_why_it_cannot() {
+    let d = tmp("tune-pid");
+    let out = d.join("tuned.toml");
+    let o = genu(&[
+        "tune-pid",
+        "--percent",
+        "1.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.starts_with(
+            "# controller 'quadriceps' tuned by genu tune-pid --rule tendon --percent 1.5: K_p "
+        ),
+        "{}",
+        text.lines().next().unwrap()
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("tuned.toml.json")).unwrap()).unwrap();
+    let kp = meta["gains"]["kp_n_per_mm"].as_f64().unwrap();
+    assert!((meta["gains"]["kd_n_s_per_mm"].as_f64().unwrap() - kp * 1e-3).abs() < 1e-12);
+    assert_eq!(meta["gains"]["ki_n_per_mm_s"], 5.0);
+    let runs = meta["runs"].as_array().unwrap();
+    let at = runs
+        .iter()
+        .find(|r| r["kp_n_per_mm"].as_f64() == Some(kp))
+        .unwrap();
+    assert!(at["error_percent_of_travel"].as_f64().unwrap() < 1.5 && at["holds"] == true);
+    assert!(
+        text.contains(&format!("kp_n_per_mm = {kp}")),
+        "the gain in place"
+    );
+    // the tuned model runs as a squat
+    let sq = d.join("sq.csv");
+    let o = genu(&[
+        "squat",
+        "--model",
+        out.to_str().unwrap(),
+        "--out",
+        sq.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let zn = d.join("zn.toml");
+    let o = genu(&[
+        "tune-pid",
+        "--rule",
+        "ziegler-nichols",
+        "--hold-s",
+        "0.3",
+        "--out",
+        zn.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("no sustained oscillation up to K_p")
+            && stderr(&o).contains("use the tendon rule"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!zn.exists() && !d.join("zn.toml.json").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -1,4 +1,4 @@
-//! Command line: `simulate`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `app`, `render`, `plot`, `mesh`,
+//! Command line: `simulate`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `tune-pid`, `app`, `render`, `plot`, `mesh`,
 //! `check-mesh`, one file
 //! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
 //! display, its passive flexion with a summary).
@@ -14,6 +14,7 @@ mod render;
 mod simulate;
 mod squat;
 mod sweep;
+mod tune_pid;
 
 use anyhow::Result;
 use args::ModelArg;
@@ -57,6 +58,9 @@ enum Command {
     /// combination of the factors' levels, each run scored by its tibiofemoral force's power
     /// over 5–50 Hz; the run with the least is the choice.
     Doe(doe::DoeArgs),
+    /// Tune the squat controller's PID gains (thesis §2.4: the tendon rule, or Ziegler–Nichols
+    /// continuous cycling) by closed-loop runs of the model, and write the tuned model.
+    TunePid(tune_pid::TunePidArgs),
     /// Draw the validation figures (thesis Figs. 29–34) as PNG, and their key numbers as CSV.
     Plot {
         #[command(flatten)]
@@ -113,6 +117,7 @@ pub fn run() -> Result<()> {
         Some(Command::Squat(a)) => squat::run(a),
         Some(Command::CompareSquat(a)) => compare_squat::run_compare(a),
         Some(Command::Doe(a)) => doe::run(a),
+        Some(Command::TunePid(a)) => tune_pid::run(a),
         Some(Command::Mesh { out }) => mesh::write(&out),
         Some(Command::CheckMesh(a)) => check_mesh::run(a),
         Some(Command::Render(a)) => render::run(a),

@@ -107,12 +107,12 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
                 "viscous_damping": false }),
         },
         "run": { "wall_ms": ms.round(), "rows": record.rows.len() },
-        "tracking": tracking(record),
+        "tracking": tracking(&squat),
     });
-    if tracking(record)["flagged"] == true {
+    if tracking(&squat)["flagged"] == true {
         eprintln!(
             "genu squat: warning: the hip strayed {:.1} % of its travel from the setpoint (over 5 %; the sidecar's tracking flags it)",
-            tracking(record)["percent_of_travel"].as_f64().unwrap_or(f64::NAN)
+            tracking(&squat)["percent_of_travel"].as_f64().unwrap_or(f64::NAN)
         );
     }
     write_with_sidecar(&a.out, record.to_csv().as_bytes(), &meta)?;
@@ -184,26 +184,12 @@ fn with_suffix(path: &std::path::Path, suffix: &str) -> PathBuf {
 
 /// How closely the hip followed its setpoint: the largest error and the travel (mm), the error
 /// as a percentage of the travel, flagged over 5 %.
-pub(super) fn tracking(record: &genu_core::record::Record) -> serde_json::Value {
-    let err = record
-        .values("pid_error_mm")
-        .unwrap_or_default()
-        .iter()
-        .fold(0.0f64, |a, e| a.max(e.abs()));
-    let h = record.values("hip_height_mm").unwrap_or_default();
-    let travel = match (h.first(), h.iter().cloned().reduce(f64::min)) {
-        (Some(a), Some(b)) => a - b,
-        _ => 0.0,
-    };
-    let percent = if travel > 0.0 {
-        100.0 * err / travel
-    } else {
-        0.0
-    };
+pub(super) fn tracking(squat: &genu_core::scenario::squat::Squat) -> serde_json::Value {
+    let t = squat.tracking();
     serde_json::json!({
-        "max_error_mm": err,
-        "travel_mm": travel,
-        "percent_of_travel": percent,
-        "flagged": percent > 5.0,
+        "max_error_mm": t.max_error_mm,
+        "travel_mm": t.travel_mm,
+        "percent_of_travel": t.percent_of_travel(),
+        "flagged": t.percent_of_travel() > 5.0,
     })
 }

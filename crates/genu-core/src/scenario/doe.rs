@@ -270,11 +270,7 @@ fn one(design: &Design, levels: &[f64]) -> Result<Measures> {
         flexion_end_deg: last("flexion_deg"),
         end_s: last("time_s"),
         signal_end: *x.last().unwrap_or(&f64::NAN),
-        max_error_mm: rec
-            .values("pid_error_mm")
-            .unwrap_or_default()
-            .iter()
-            .fold(0.0f64, |a, e| a.max(e.abs())),
+        max_error_mm: sq.tracking().max_error_mm,
     })
 }
 

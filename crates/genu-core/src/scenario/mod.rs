@@ -3,5 +3,6 @@
 pub mod calibration;
 pub mod doe;
 pub mod passive_flexion;
+pub mod pid_tuning;
 pub mod squat;
 pub mod variations;

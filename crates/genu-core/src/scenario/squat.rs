@@ -270,7 +270,46 @@ pub struct Squat {
     pub degree_rows: Vec<usize>,
 }
 
+/// How closely the hip followed its setpoint over a squat.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tracking {
+    /// The largest |setpoint − sensor| (mm).
+    pub max_error_mm: f64,
+    /// The hip's travel: its first height less its lowest (mm).
+    pub travel_mm: f64,
+}
+
+impl Tracking {
+    /// The largest error as a percentage of the travel (0 without travel).
+    pub fn percent_of_travel(&self) -> f64 {
+        if self.travel_mm > 0.0 {
+            100.0 * self.max_error_mm / self.travel_mm
+        } else {
+            0.0
+        }
+    }
+}
+
 impl Squat {
+    /// How closely the hip followed its setpoint (`pid_error_mm`, `hip_height_mm`).
+    pub fn tracking(&self) -> Tracking {
+        let r = &self.record;
+        let max_error_mm = r
+            .values("pid_error_mm")
+            .unwrap_or_default()
+            .iter()
+            .fold(0.0f64, |a, e| a.max(e.abs()));
+        let h = r.values("hip_height_mm").unwrap_or_default();
+        let travel_mm = match (h.first(), h.iter().cloned().reduce(f64::min)) {
+            (Some(a), Some(b)) => a - b,
+            _ => 0.0,
+        };
+        Tracking {
+            max_error_mm,
+            travel_mm,
+        }
+    }
+
     /// The rows at each whole degree of flexion (the first row at or beyond it; as the maps).
     pub fn by_degree(&self) -> Record {
         Record {
