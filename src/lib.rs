@@ -13,4 +13,5 @@ pub mod render;
 pub mod runner;
 pub mod source;
 pub mod squat_figures;
+pub mod squats;
 pub mod view3d;

@@ -177,7 +177,37 @@ fn genu_render_writes_the_app_headless() {
         0,
         "plots and summary must not change with the view"
     );
-    for bad in [["--size", "10x10"], ["--view", "top"], ["--at", "130"]] {
+    // the squat tab, at 30° of flexion
+    let squat = dir.join("squat.png");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args(["render", "--tab", "squat", "--at", "30", "--out"])
+        .arg(&squat)
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (text, size) = png_text(&squat);
+    assert_eq!(size, (1280, 800));
+    assert!(
+        text.iter()
+            .any(|t| t.0 == "Description"
+                && t.1.contains("squat, MP and UC inserts · at 30° flexion")),
+        "{text:?}"
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args(["render", "--tab", "squat", "--at", "100", "--out"])
+        .arg(dir.join("x.png"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("expected a flexion within 5…90° for the squat tab"));
+    for bad in [
+        ["--size", "10x10"],
+        ["--view", "top"],
+        ["--at", "130"],
+        ["--tab", "drawer"],
+    ] {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
             .arg("render")
             .args(bad)
@@ -705,4 +735,54 @@ fn the_windows_texture_filtering_draws_the_snapshot() {
         differing += usize::from(d > 0);
     }
     assert!(differing <= 1000, "{differing} pixels differ");
+}
+
+/// The squat tab: both inserts' squats (the same bit for bit as `genu compare-squat`'s), the
+/// flexion slider moving the maps and the numbers, each map's stated peak its data's, and a
+/// snapshot at 90°.
+#[test]
+fn the_squat_tab_shows_both_inserts_their_maps_and_numbers() {
+    let mut h = harness();
+    h.run();
+    h.get_by_label("Squat: MP vs UC insert").click();
+    h.run();
+    let runs = h.state().squat.runs().expect("the inline runs are done");
+    let reference = genu::squats::run_builtin();
+    for (a, b) in runs.iter().zip(&reference) {
+        let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+        assert_eq!(a.record.to_csv(), b.record.to_csv());
+    }
+    h.get_by_role_and_label(Role::Slider, "Flexion")
+        .set_value_accesskit(90.0);
+    h.run();
+    assert_eq!(h.state().squat.flexion_deg, 90.0);
+    let runs = h.state().squat.runs().unwrap();
+    for (r, name) in runs
+        .iter()
+        .zip(["medial-pivot (MP)", "ultra-congruent (UC)"])
+    {
+        let s = r.as_ref().unwrap();
+        let map = s.map_near(90.0);
+        let peak = map.iter().map(|p| p.pressure_mpa).fold(0.0, f64::max);
+        let label = format!("{name}: peak {peak:.1} MPa at {:.1}°", map[0].flexion_deg);
+        assert!(h.query_by_label(&label).is_some(), "no label '{label}'");
+        assert!(peak > 15.0 && peak < 45.0, "{name}: {peak} MPa");
+        // the tibiofemoral force at the slider's degree, in the table
+        let deg = s.by_degree();
+        let (f, tf) = (
+            deg.values("flexion_deg").unwrap(),
+            deg.values("tf_force_filt_N").unwrap(),
+        );
+        let i = (0..f.len())
+            .min_by(|&a, &b| (f[a] - 90.0).abs().total_cmp(&(f[b] - 90.0).abs()))
+            .unwrap();
+        let cell = format!("{:.1} N", tf[i]);
+        assert!(h.query_by_label(&cell).is_some(), "no cell '{cell}'");
+    }
+    h.snapshot("app_squat_90");
+    // back to balancing: its result is still there
+    h.get_by_label("TKA ligament balancing").click();
+    h.run();
+    assert!(h.state().current().is_some());
+    assert!(h.query_by_label("Implant position").is_some());
 }

@@ -1,4 +1,5 @@
-//! The planning app: live ligament balancing. Controls on the left (implant position,
+//! The planning app, in two tabs: TKA ligament balancing (the default) and the squat with
+//! the MP and UC inserts ([`SquatTab`]). Ligament balancing, live: controls on the left (implant position,
 //! soft-tissue release, units), plots in the middle (bundle and compartment forces over the
 //! flexion, the balanced baseline faint behind), the summary on the right. Moving a control
 //! re-simulates off the UI thread; the newest request wins; a failed run shows its error and
@@ -8,7 +9,10 @@ mod bench;
 mod controls;
 mod export;
 mod plots;
+mod squat;
 mod summary;
+
+pub use squat::SquatTab;
 
 pub use summary::configuration;
 
@@ -109,6 +113,15 @@ impl Shown {
     }
 }
 
+/// The app's tabs: which model it shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tab {
+    /// TKA ligament balancing on the app's model (passive flexion, live).
+    Balancing,
+    /// The built-in squat with the MP and UC inserts (thesis §3.3).
+    Squat,
+}
+
 /// How results are computed.
 pub enum Backend {
     /// A worker thread (the app).
@@ -140,6 +153,10 @@ pub struct GenuApp {
     /// Whether the last request's run has been told to go at full speed.
     settled_sent: bool,
     feathering_checked: bool,
+    /// The tab shown.
+    pub tab: Tab,
+    /// The squat tab.
+    pub squat: SquatTab,
 }
 
 impl GenuApp {
@@ -176,6 +193,8 @@ impl GenuApp {
             last_request: None,
             settled_sent: false,
             feathering_checked: false,
+            tab: Tab::Balancing,
+            squat: SquatTab::new(inline),
         };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
@@ -477,6 +496,19 @@ impl eframe::App for GenuApp {
                 egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT),
             )
         };
+        egui::Panel::top("tabs").frame(side).show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.tab, Tab::Balancing, "TKA ligament balancing")
+                    .on_hover_text("Passive flexion of the app's model, live as the controls move");
+                ui.selectable_value(&mut self.tab, Tab::Squat, "Squat: MP vs UC insert")
+                    .on_hover_text("The lower-limb squat of thesis §3.3 on both insert designs");
+            });
+        });
+        if self.tab == Tab::Squat {
+            self.squat
+                .ui(ui, (side, central), self.controls.unit, self.hide_timing);
+            return;
+        }
         egui::Panel::left("controls")
             .resizable(false)
             .exact_size(340.0)

@@ -2,10 +2,9 @@
 //! Figs. 43–45) and their pressure maps on one scale (Fig. 46), with both runs' CSVs.
 
 use crate::output::{check_writable, ensure_folder, write_atomic};
-use crate::source::Source;
 use anyhow::{anyhow, Result};
 use clap::Args;
-use genu_core::scenario::squat::{run, Squat, SquatOptions};
+use genu_core::scenario::squat::Squat;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -39,31 +38,13 @@ pub(super) fn run_compare(a: CompareSquatArgs) -> Result<()> {
         check_writable(&a.out.join(f), a.force)?;
     }
     let t = Instant::now();
-    // the two designs on two threads: each run is the same alone or beside the other
-    let runs: Vec<Result<Squat>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = ["mp", "uc"]
-            .iter()
-            .map(|d| {
-                scope.spawn(move || -> Result<Squat> {
-                    let src = Source::builtin_squat(d).ok_or_else(|| anyhow!("no squat {d}"))?;
-                    let model = src.model(&Default::default())?;
-                    Ok(run(&model, &SquatOptions::from_model(&model)?)?)
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err(anyhow!("a squat run panicked")))
-            })
-            .collect()
-    });
-    let mut it = runs.into_iter();
-    let (mp, uc) = (
-        it.next().ok_or_else(|| anyhow!("mp"))??,
-        it.next().ok_or_else(|| anyhow!("uc"))??,
-    );
+    let mut it = crate::squats::run_builtin().into_iter();
+    let mut next = |d: &str| -> Result<Squat> {
+        it.next()
+            .ok_or_else(|| anyhow!("no squat {d}"))?
+            .map_err(|e| anyhow!(e))
+    };
+    let (mp, uc) = (next("mp")?, next("uc")?);
     let ms = t.elapsed().as_secs_f64() * 1e3;
     for (name, s) in [("mp", &mp), ("uc", &uc)] {
         write_atomic(
@@ -81,7 +62,7 @@ pub(super) fn run_compare(a: CompareSquatArgs) -> Result<()> {
     }
     crate::squat_figures::draw(
         &[("MP", &mp.record), ("UC", &uc.record)],
-        0.2,
+        crate::squats::DESCENT_START_S,
         &a.out.join("fig43_45_squat.png"),
     )?;
     // both inserts' maps on one scale: MP's above, UC's below

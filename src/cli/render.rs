@@ -27,6 +27,10 @@ pub(super) struct RenderArgs {
     /// stands.
     #[arg(long, default_value_t = 45.0)]
     pub(super) at: f64,
+    /// The tab drawn: `balancing` (TKA ligament balancing on the model) or `squat` (the
+    /// built-in squat on both inserts, its maps and numbers at --at degrees of flexion, 5…90).
+    #[arg(long, default_value = "balancing", value_parser = ["balancing", "squat"])]
+    pub(super) tab: String,
     /// Replace an existing file.
     #[arg(long)]
     pub(super) force: bool,
@@ -48,6 +52,13 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
                 a.size
             )
         })?;
+    let squat = a.tab == "squat";
+    if squat && !(5.0..=90.0).contains(&a.at) {
+        return Err(anyhow!(
+            "--at {}: expected a flexion within 5…90° for the squat tab",
+            a.at
+        ));
+    }
     if !(5.0..=110.0).contains(&a.at) {
         return Err(anyhow!(
             "--at {}: expected a driver angle within 5…110°",
@@ -68,6 +79,10 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
     })?;
     harness.state_mut().set_view(view);
     harness.state_mut().set_cursor(a.at);
+    if squat {
+        harness.state_mut().tab = crate::app::Tab::Squat;
+        harness.state_mut().squat.flexion_deg = a.at;
+    }
     harness.run();
     if !variation.is_neutral() {
         harness.state_mut().set_variation(variation);
@@ -81,10 +96,11 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
         .current()
         .map(|s| crate::app::configuration(&s.request))
         .unwrap_or_default();
-    let text = crate::output::png_text(&format!(
-        "{configuration} · {} view at {:.0}°",
-        a.view, a.at
-    ));
+    let text = crate::output::png_text(&if squat {
+        format!("squat, MP and UC inserts · at {:.0}° flexion", a.at)
+    } else {
+        format!("{configuration} · {} view at {:.0}°", a.view, a.at)
+    });
     let png = crate::output::png_with_text(image.as_raw(), image.width(), image.height(), &text)?;
     write_atomic(&a.out, &png)?;
     eprintln!("wrote {} ({w}×{h})", a.out.display());
