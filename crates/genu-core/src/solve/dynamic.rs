@@ -10,7 +10,10 @@
 //!     M a_{n+1} + ω × (I ω) − Q(q_{n+1}, v_{n+1}) − Gᵀλ = 0,    g(q_{n+1}) = 0
 //! ```
 //!
-//! Newton matrix `[a₀² M − K − a₀ D, −Gᵀ; G, 0]`.
+//! Newton matrix `[a₀² M − K − a₀ D, −Gᵀ; G, 0]`, factored at a step's first iterate and
+//! kept (simplified Newton, the loads' Jacobian not evaluated) while each correction is at
+//! most [`KEEP_CONTRACTION`] of the one before; after a slower one the next iterate refactors
+//! it at its own state.
 //!
 //! The elements' auxiliary ODE states z (a controller's integral; ż = r(q, v, z, t)) take the
 //! same BDF2, `ż_{n+1} = a₀ ζ + a₂ ξ_z` with ζ = z_{n+1} − z_n and ξ_z = z_{n−1} − z_n, and
@@ -37,6 +40,10 @@ use crate::error::{Error, Result};
 use crate::math::{log_so3, Vec3};
 use crate::mech::{BodyState, EvalOptions, Loads, System, Workspace};
 use nalgebra::{DMatrix, DVector};
+
+/// The contraction (a correction's size over the previous one's) up to which a step's Newton
+/// keeps its factored matrix.
+const KEEP_CONTRACTION: f64 = 0.3;
 
 /// Newton stops when its remaining error is estimated below this fraction of the step's
 /// position and rotation tolerances (Hairer & Wanner take 0.01–0.1; their RADAU5 0.03). In the
@@ -350,12 +357,16 @@ impl Integrator {
             .filter(|b| b.dof.is_some())
             .map(|b| b.mass_kg)
             .fold(1e-6, f64::max);
+        // the iteration matrix's factors, kept while Newton contracts fast (simplified Newton:
+        // the loads' Jacobian is then not evaluated)
+        let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
         for _ in 0..self.options.max_newton {
             self.report.newton_iterations += 1;
             trial = sys.moved(&base, &delta);
             let v1 = &delta * a0 + &xi * a2;
             sys.set_velocities(&mut trial, &v1);
             let z1 = &self.aux + &zeta;
+            self.loads.want_jacobian = lu.is_none();
             sys.evaluate_with_aux(
                 &mut self.workspace,
                 &trial,
@@ -364,6 +375,7 @@ impl Integrator {
                 &mut self.loads,
                 &mut self.outputs,
             );
+            self.loads.want_jacobian = true;
             let acc = &v1 * a0 + &v_n * a1 + &v_prev * a2;
             let mut r = Self::mass_times(sys, &trial, &acc) - &self.loads.q;
             // the auxiliary states' residual: BDF2's rate less the elements'
@@ -384,8 +396,13 @@ impl Integrator {
                     .map(|b| format!("body '{}'", b.name));
                 return Ok(None);
             }
-            let (a, rhs, s) = self.newton_system(sys, &trial, a0, mass_scale, (&r, &r_z, &g, &gj));
-            let Some(sol) = a.lu().solve(&rhs) else {
+            // constraint rows scaled by s (λ = s λ') to balance the a₀² M block
+            let s = a0 * a0 * mass_scale;
+            if lu.is_none() {
+                lu = Some(self.newton_matrix(sys, &trial, a0, s, na, &gj).lu());
+            }
+            let rhs = Self::newton_rhs(&r, &r_z, &g, s);
+            let Some(sol) = lu.as_ref().and_then(|f| f.solve(&rhs)) else {
                 return Ok(None);
             };
             let dd = sol.rows(0, n).into_owned();
@@ -404,6 +421,10 @@ impl Integrator {
                 Some(prev) if size < prev => size * size / (prev - size),
                 _ => size,
             };
+            // a slow contraction: the next iteration refactors at its own state
+            if last_size.is_some_and(|prev| size > KEEP_CONTRACTION * prev) {
+                lu = None;
+            }
             last_size = Some(size);
             if left < NEWTON_TOL {
                 converged = true;
@@ -433,23 +454,22 @@ impl Integrator {
         Ok(Some(err))
     }
 
-    /// Newton's linear system at `trial`: the iteration matrix [a₀² M − K − a₀ D, −s Gᵀ;
-    /// s G, 0] and the right-hand side (−r, −s g), with the constraint rows scaled by
-    /// s = a₀² max(m) (λ = s λ') to balance the a₀² M block; the last argument: the residual
-    /// r, the constraints g and their Jacobian G. Returns the matrix, the right-hand side and s.
-    fn newton_system(
+    /// The Newton matrix at `trial` (see the module doc): the mass, the loads' Jacobian, the
+    /// auxiliary states' blocks and the constraint rows scaled by `s`.
+    fn newton_matrix(
         &self,
         sys: &System,
         trial: &[BodyState],
         a0: f64,
-        mass_scale: f64,
-        (r, r_z, g, gj): (&DVector<f64>, &DVector<f64>, &DVector<f64>, &DMatrix<f64>),
-    ) -> (DMatrix<f64>, DVector<f64>, f64) {
-        let (n, na, m) = (sys.ndof, r_z.len(), g.len());
+        s: f64,
+        na: usize,
+        gj: &DMatrix<f64>,
+    ) -> DMatrix<f64> {
+        let (n, m) = (sys.ndof, gj.nrows());
         let mut a = DMatrix::zeros(n + na + m, n + na + m);
-        for (b, s) in sys.bodies.iter().zip(trial) {
+        for (b, st) in sys.bodies.iter().zip(trial) {
             if let Some(o) = b.dof {
-                let iw = s.world_from_body.r * b.inertia_kg_m2 * s.world_from_body.r.transpose();
+                let iw = st.world_from_body.r * b.inertia_kg_m2 * st.world_from_body.r.transpose();
                 for k in 0..3 {
                     a[(o + k, o + k)] += a0 * a0 * b.mass_kg;
                     for l in 0..3 {
@@ -476,13 +496,17 @@ impl Integrator {
                 zz[(k, k)] += a0;
             }
         }
-        // constraint rows scaled by s (λ = s λ') to balance the a₀² M block
-        let s = a0 * a0 * mass_scale;
         if m > 0 {
             a.view_mut((0, n + na), (n, m))
                 .copy_from(&(-gj.transpose() * s));
             a.view_mut((n + na, 0), (m, n)).copy_from(&(gj * s));
         }
+        a
+    }
+
+    /// The Newton right-hand side: −(r, r_z, s g).
+    fn newton_rhs(r: &DVector<f64>, r_z: &DVector<f64>, g: &DVector<f64>, s: f64) -> DVector<f64> {
+        let (n, na, m) = (r.len(), r_z.len(), g.len());
         let mut rhs = DVector::zeros(n + na + m);
         rhs.rows_mut(0, n).copy_from(&(-r));
         if na > 0 {
@@ -491,7 +515,7 @@ impl Integrator {
         if m > 0 {
             rhs.rows_mut(n + na, m).copy_from(&(-g * s));
         }
-        (a, rhs, s)
+        rhs
     }
 
     /// A Newton correction's size in units of the step tolerances (its largest translation
