@@ -1069,3 +1069,57 @@ fn tune_pid_writes_the_tuned_model_or_says_why_it_cannot() {
     assert!(!zn.exists() && !d.join("zn.toml.json").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The squat's collaterals (thesis §3.3: "l0 tuned with the passive flexion of case study 2"):
+/// `assets/models/squat_knee_uc.toml` is `genu calibrate --reference-strain 0.03` of itself,
+/// every bundle taut somewhere and none above 50 N, and both squat models carry its zero-load
+/// lengths, bundle for bundle.
+#[test]
+fn the_squat_knee_calibrates_to_itself_and_the_squats_use_its_lengths() {
+    let d = tmp("squat-knee");
+    let out = d.join("tuned.toml");
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models");
+    let knee = models.join("squat_knee_uc.toml");
+    let o = genu(&[
+        "calibrate",
+        "--model",
+        knee.to_str().unwrap(),
+        "--reference-strain",
+        "0.03",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = String::from_utf8_lossy(&o.stdout);
+    for b in ["aMCL", "iMCL", "pMCL", "aLCL", "pLCL"] {
+        let row = report.lines().find(|l| l.starts_with(b)).unwrap();
+        let max: f64 = row.split_whitespace().nth(4).unwrap().parse().unwrap();
+        assert!((1.0..=50.0).contains(&max), "{row}");
+    }
+    let shipped = std::fs::read_to_string(&knee).unwrap();
+    assert!(std::fs::read_to_string(&out).unwrap() == shipped);
+    // each bundle's zero_load_length_mm line, by the name above it
+    let lengths = |text: &str| -> Vec<(String, String)> {
+        let mut name = String::new();
+        let mut out = Vec::new();
+        for l in text.lines() {
+            if let Some(n) = l.strip_prefix("name = \"") {
+                name = n.trim_end_matches('"').to_string();
+            }
+            if let Some(v) = l.strip_prefix("zero_load_length_mm = ") {
+                out.push((
+                    name.clone(),
+                    v.split_whitespace().next().unwrap().to_string(),
+                ));
+            }
+        }
+        out
+    };
+    let want = lengths(&shipped);
+    assert_eq!(want.len(), 5);
+    for squat in ["squat_uc.toml", "squat_mp.toml"] {
+        let got = lengths(&std::fs::read_to_string(models.join(squat)).unwrap());
+        assert_eq!(got, want, "{squat}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
