@@ -48,9 +48,7 @@ pub fn insert_sections(out: &Path) -> Result<()> {
     ];
     let rim = femur.insert_ap / 2.0;
     let path = out.join("fig40_insert_sections.png");
-    {
-        let root = BitMapBackend::new(&path, (1200, 760)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    crate::output::draw_png(&path, (1200, 760), |root| {
         let areas = root.split_evenly((2, 2));
         for (k, side) in [Side::Medial, Side::Lateral].into_iter().enumerate() {
             let name = match side {
@@ -106,8 +104,8 @@ pub fn insert_sections(out: &Path) -> Result<()> {
                 &frontal,
             )?;
         }
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
+        Ok(())
+    })?;
     crate::output::write_atomic(
         &out.join("insert_designs.csv"),
         designs_csv(&femur, rim).as_bytes(),

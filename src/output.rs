@@ -38,6 +38,32 @@ pub fn write_png(path: &Path, img: &image::RgbImage) -> Result<()> {
     write_atomic(path, &png)
 }
 
+/// Draws a `w` × `h` figure with `draw` (plotters, on a white buffer) and writes it to `path`
+/// as PNG, whole or not at all.
+pub fn draw_png(
+    path: &Path,
+    (w, h): (u32, u32),
+    draw: impl FnOnce(
+        &plotters::drawing::DrawingArea<
+            plotters::backend::BitMapBackend<'_>,
+            plotters::coord::Shift,
+        >,
+    ) -> Result<()>,
+) -> Result<()> {
+    use plotters::prelude::*;
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
+        draw(&root)?;
+        root.present().map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    let img = image::RgbImage::from_raw(w, h, rgb).ok_or_else(|| {
+        anyhow::anyhow!("{}: the figure's buffer is not {w} × {h}", path.display())
+    })?;
+    write_png(path, &img)
+}
+
 /// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename). On
 /// failure neither `path` nor the temporary file is left changed or behind; temporaries an
 /// earlier, interrupted genu left for `path` are removed first.

@@ -183,18 +183,16 @@ fn balanced_figures(base_rec: &Record, caption: &str, out: &Path) -> Result<()> 
         .map(|(b, c)| Ok((b.to_string(), c, series(base_rec, &format!("{b}_force_N"))?)))
         .collect::<Result<_>>()?;
     let path = out.join("fig29_balanced_bundles.png");
-    {
-        let root = BitMapBackend::new(&path, (900, 560)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    crate::output::draw_png(&path, (900, 560), |root| {
         panel(
-            &root,
+            root,
             &format!("Balanced bundle forces — {caption}"),
             "force (N)",
             &curves,
             ymax(&curves).max(60.0),
         )?;
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
+        Ok(())
+    })?;
     // Fig. 30: balanced compartment forces
     let curves: Vec<Curve> = vec![
         (
@@ -214,18 +212,16 @@ fn balanced_figures(base_rec: &Record, caption: &str, out: &Path) -> Result<()> 
         ),
     ];
     let path = out.join("fig30_balanced_contacts.png");
-    {
-        let root = BitMapBackend::new(&path, (900, 560)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    crate::output::draw_png(&path, (900, 560), |root| {
         panel(
-            &root,
+            root,
             &format!("Balanced contact forces — {caption}"),
             "force (N)",
             &curves,
             ymax(&curves),
         )?;
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
+        Ok(())
+    })?;
     Ok(())
 }
 
@@ -264,43 +260,41 @@ fn family_figures(
     ];
     for (file, what, values, first, unit) in families {
         let path = out.join(file);
-        let root = BitMapBackend::new(&path, (1350, 760)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-        let (top, body) = root.split_vertically(30);
-        top.draw_text(
-            &format!("Bundle forces vs {what} — {caption}"),
-            &("sans-serif", 20).into_text_style(&top),
-            (10, 6),
-        )
-        .map_err(|e| anyhow!("{e}"))?;
-        let cells = body.split_evenly((2, 3));
-        let all: Vec<Vec<Curve>> = BUNDLES
-            .iter()
-            .map(|b| {
-                values
-                    .iter()
-                    .enumerate()
-                    .map(|(k, v)| {
-                        Ok((
-                            format!("{v:+}{unit}"),
-                            FAMILY[k],
-                            series(&recs[first + k], &format!("{b}_force_N"))?,
-                        ))
-                    })
-                    .collect::<Result<Vec<_>>>()
-            })
-            .collect::<Result<_>>()?;
-        let y = all.iter().map(|c| ymax(c)).fold(0.0, f64::max);
-        for ((cell, b), curves) in cells.iter().zip(BUNDLES).zip(&all) {
-            panel(cell, b, "force (N)", curves, y)?;
-        }
-        root.present().map_err(|e| anyhow!("{e}"))?;
+        crate::output::draw_png(&path, (1350, 760), |root| {
+            let (top, body) = root.split_vertically(30);
+            top.draw_text(
+                &format!("Bundle forces vs {what} — {caption}"),
+                &("sans-serif", 20).into_text_style(&top),
+                (10, 6),
+            )
+            .map_err(|e| anyhow!("{e}"))?;
+            let cells = body.split_evenly((2, 3));
+            let all: Vec<Vec<Curve>> = BUNDLES
+                .iter()
+                .map(|b| {
+                    values
+                        .iter()
+                        .enumerate()
+                        .map(|(k, v)| {
+                            Ok((
+                                format!("{v:+}{unit}"),
+                                FAMILY[k],
+                                series(&recs[first + k], &format!("{b}_force_N"))?,
+                            ))
+                        })
+                        .collect::<Result<Vec<_>>>()
+                })
+                .collect::<Result<_>>()?;
+            let y = all.iter().map(|c| ymax(c)).fold(0.0, f64::max);
+            for ((cell, b), curves) in cells.iter().zip(BUNDLES).zip(&all) {
+                panel(cell, b, "force (N)", curves, y)?;
+            }
+            Ok(())
+        })?;
     }
     // Fig. 34: compartment forces of each family
     let path = out.join("fig34_contacts.png");
-    {
-        let root = BitMapBackend::new(&path, (1100, 1150)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    crate::output::draw_png(&path, (1100, 1150), |root| {
         let (top, body) = root.split_vertically(30);
         top.draw_text(
             &format!("Lateral and medial contact forces — {caption}"),
@@ -338,8 +332,8 @@ fn family_figures(
                 k += 1;
             }
         }
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
+        Ok(())
+    })?;
     Ok(())
 }
 

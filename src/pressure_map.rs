@@ -49,10 +49,7 @@ pub fn draw(
     let maps: Vec<_> = flexions.iter().map(|&d| s.map_near(d)).collect();
     let top = top.unwrap_or_else(|| largest(s, flexions)).max(1e-9);
     let (w, h) = (420 * flexions.len() as u32 + 120, 520);
-    let mut rgb = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    crate::output::draw_png(path, (w, h), |root| {
         let (main, bar) = root.split_horizontally(w - 120);
         let main = main
             .titled(title, ("sans-serif", 18))
@@ -109,11 +106,8 @@ pub fn draw(
             Rectangle::new([(0.0, a), (1.0, b)], colour((a + b) / 2.0 / top).filled())
         }))
         .map_err(|e| anyhow!("{e}"))?;
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
-    let img =
-        image::RgbImage::from_raw(w, h, rgb).ok_or_else(|| anyhow!("pressure map: bad buffer"))?;
-    crate::output::write_png(path, &img)?;
+        Ok(())
+    })?;
     Ok(top)
 }
 

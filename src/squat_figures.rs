@@ -55,10 +55,7 @@ pub fn draw(runs: &[Run], t0: f64, path: &Path) -> Result<()> {
         ),
     ];
     let (w, h) = (1500u32, 520u32);
-    let mut rgb = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    crate::output::draw_png(path, (w, h), |root| {
         let areas = root.split_evenly((1, 3));
         for (area, (title, ylabel, cols)) in areas.iter().zip(&panels) {
             let mut series = Vec::new();
@@ -129,8 +126,6 @@ pub fn draw(runs: &[Run], t0: f64, path: &Path) -> Result<()> {
                 .draw()
                 .map_err(|e| anyhow!("{e}"))?;
         }
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
-    let img = image::RgbImage::from_raw(w, h, rgb).ok_or_else(|| anyhow!("figure: bad buffer"))?;
-    crate::output::write_png(path, &img)
+        Ok(())
+    })
 }

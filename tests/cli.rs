@@ -27,6 +27,39 @@ fn stall_model(dir: &Path) -> PathBuf {
 const STALL: [&str; 3] = ["--varus=0", "--slope=-6", "--thickness=0"];
 const STALL_AT: &str = "did not converge at driver 108.0°";
 
+/// That the PNG at `path` matches `tests/snapshots/<name>.png`: the same size, and at most
+/// 0.5 % of its pixels differing by more than 8 in a channel (the maps move by a pixel where a
+/// solver's last digits do; a change of layout, scale or colours moves far more). With
+/// `UPDATE_SNAPSHOTS` set, it replaces the reference instead.
+fn png_snapshot(path: &Path, name: &str) {
+    let reference =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/snapshots/{name}.png"));
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
+        std::fs::copy(path, &reference).unwrap();
+        return;
+    }
+    let (a, b) = (
+        image::open(path).unwrap().to_rgb8(),
+        image::open(&reference)
+            .unwrap_or_else(|e| {
+                panic!("{}: {e} (UPDATE_SNAPSHOTS=1 draws it)", reference.display())
+            })
+            .to_rgb8(),
+    );
+    assert_eq!(a.dimensions(), b.dimensions(), "{name}: size");
+    let differ = a
+        .pixels()
+        .zip(b.pixels())
+        .filter(|(p, q)| p.0.iter().zip(q.0).any(|(x, y)| x.abs_diff(y) > 8))
+        .count();
+    let share = differ as f64 / (a.width() * a.height()) as f64;
+    assert!(
+        share <= 0.005,
+        "{name}: {differ} pixels ({:.2} %) differ from the reference",
+        100.0 * share
+    );
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -846,6 +879,8 @@ fn squat_writes_the_run_to_90_degrees_and_its_settings() {
     assert!(pcsv.lines().count() > 1000, "{} rows", pcsv.lines().count());
     let png = std::fs::read(d.join("mp_pressure.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000);
+    // the maps against their reference picture (UPDATE_SNAPSHOTS=1 redraws it)
+    png_snapshot(&d.join("mp_pressure.png"), "squat_mp_pressure");
     // a model without a squat
     let bad = d.join("flex.csv");
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tka_balancing.toml");
