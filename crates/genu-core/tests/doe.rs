@@ -7,15 +7,15 @@ use genu_core::model::overrides::{apply, Override};
 use genu_core::model::Model;
 use genu_core::scenario::doe::{self, Design, Factor};
 use genu_core::scenario::squat::{self, SquatOptions};
-use std::path::Path;
+
+mod common;
 
 const DAMPING: &str =
     "contact.tf_medial.max_damping_ns_per_mm+contact.tf_lateral.max_damping_ns_per_mm";
 
 #[test]
 fn each_run_is_the_squat_with_its_levels_scored_over_5_to_50_hz() {
-    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
-    let text = std::fs::read_to_string(base.join("squat_uc.toml")).unwrap();
+    let (text, base) = common::shipped_model("squat_uc.toml");
     let factors: Vec<Factor> = vec![format!("{DAMPING}=125,1125").parse().unwrap()];
     let (signal, band_hz, welch_opts) = Design::scoring();
     let design = |threads| Design {
@@ -79,9 +79,8 @@ fn each_run_is_the_squat_with_its_levels_scored_over_5_to_50_hz() {
 
 #[test]
 fn a_design_that_does_not_fit_the_model_is_refused_before_any_run() {
-    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
-    let text = std::fs::read_to_string(base.join("squat_uc.toml")).unwrap();
-    let tka = std::fs::read_to_string(base.join("tka_balancing.toml")).unwrap();
+    let (text, base) = common::shipped_model("squat_uc.toml");
+    let (tka, _) = common::shipped_model("tka_balancing.toml");
     let (signal, band_hz, welch) = Design::scoring();
     let err = |text: &str, f: &str| {
         let factors = vec![f.parse::<Factor>().unwrap()];

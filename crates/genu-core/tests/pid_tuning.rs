@@ -4,14 +4,11 @@ use genu_core::control::tuning::GainSearch;
 use genu_core::model::Model;
 use genu_core::scenario::pid_tuning::{tune, Rule};
 use genu_core::scenario::squat::{run, SquatOptions};
-use std::path::Path;
+
+mod common;
 
 fn uc() -> (String, std::path::PathBuf) {
-    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
-    (
-        std::fs::read_to_string(base.join("squat_uc.toml")).unwrap(),
-        base,
-    )
+    common::shipped_model("squat_uc.toml")
 }
 
 /// The tendon rule on the UC squat: the gains found track within 1 % of the hip's travel

@@ -276,4 +276,23 @@ exponent = 1.5
         .map(|_| ())
         .unwrap_err();
     assert!(e.contains("spherex"), "{e}");
+    // the groove's closed form scales alike along its three axes only
+    let e = load(&model(-6.03, "").replace(
+        "mesh = \"builtin:trochlea\"\n",
+        "mesh = \"builtin:trochlea\"\nmesh_scale = [1.2, 1.0, 1.2]\n",
+    ))
+    .map(|_| ())
+    .unwrap_err();
+    assert!(
+        e.contains("contact[0].target: the trochlea's closed form takes an implant scaled alike along its three axes; body 'femur' has mesh_scale [1.2, 1, 1.2]"),
+        "{e}"
+    );
+    // sampled and target welded into one body
+    let e = load(&model(-6.03, "").replace("target = \"femur\"", "target = \"patella\""))
+        .map(|_| ())
+        .unwrap_err();
+    assert!(
+        e.contains("contact[0].target: sampled and target bodies are welded together"),
+        "{e}"
+    );
 }

@@ -5,12 +5,12 @@
 use genu_core::model::Model;
 use genu_core::record::Record;
 use genu_core::scenario::squat::{run, Squat, SquatOptions};
-use std::path::Path;
+
+mod common;
 
 fn squat(design: &str) -> Squat {
-    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
     let name = format!("squat_{design}.toml");
-    let text = std::fs::read_to_string(base.join(&name)).unwrap();
+    let (text, base) = common::shipped_model(&name);
     let model = Model::from_str(&text, &name, &base).unwrap();
     run(&model, &SquatOptions::from_model(&model).unwrap()).unwrap()
 }
@@ -95,8 +95,7 @@ fn the_squats_follow_the_thesis_trends() {
 /// controller, an ankle that is no ankle, a missing field.
 #[test]
 fn a_squat_that_cannot_reach_its_stop_is_refused_at_load() {
-    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
-    let text = std::fs::read_to_string(base.join("squat_uc.toml")).unwrap();
+    let (text, base) = common::shipped_model("squat_uc.toml");
     let err = |from: &str, to: &str| {
         assert!(text.contains(from), "test setup: {from}");
         Model::from_str(&text.replacen(from, to, 1), "squat_uc.toml", &base)
@@ -232,8 +231,7 @@ fn pressure_maps_are_whole_and_round_trip(s: &Squat) {
 /// twentieth of their cross-sections (their F_max asked for more than 0.1 s).
 #[test]
 fn a_squat_out_of_its_models_range_says_where_and_what() {
-    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
-    let text = std::fs::read_to_string(base.join("squat_uc.toml")).unwrap();
+    let (text, base) = common::shipped_model("squat_uc.toml");
     let run_err = |t: String| {
         let m = Model::from_str(&t, "squat_uc.toml", &base).unwrap();
         run(&m, &SquatOptions::from_model(&m).unwrap())
@@ -270,10 +268,9 @@ fn a_squat_out_of_its_models_range_says_where_and_what() {
 #[test]
 fn the_quasi_static_squat_matches_the_dynamic_tf_force_within_5_percent() {
     use genu_core::scenario::squat::SquatSolver;
-    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
     for design in ["uc", "mp"] {
         let name = format!("squat_{design}.toml");
-        let text = std::fs::read_to_string(base.join(&name)).unwrap();
+        let (text, base) = common::shipped_model(&name);
         let model = Model::from_str(&text, &name, &base).unwrap();
         let mut opts = SquatOptions::from_model(&model).unwrap();
         let dynamic = run(&model, &opts).unwrap().record;

@@ -141,6 +141,55 @@ impl FoundationContact {
     }
 }
 
+/// One element's spring at a hit: its index, its centre's levers and relative velocity, its
+/// stiffness K_el = E_eff · A, its damping and its normal force
+/// F = max(0, K_el δ + c(δ) δ̇) — what the forces and the pressure map both use.
+struct Element {
+    i: usize,
+    ra: Vec3,
+    x: Vec3,
+    rb: Vec3,
+    vrel: Vec3,
+    kel: f64,
+    c: f64,
+    fmag: f64,
+}
+
+impl FoundationContact {
+    /// The element of hit `h` with the distance's gradient `grad` (`damping`: the context's).
+    fn element(
+        &self,
+        sa: &crate::mech::BodyState,
+        sb: &crate::mech::BodyState,
+        damping: bool,
+        h: &crate::geometry::search::Hit,
+        grad: Vec3,
+    ) -> Element {
+        let i = h.idx as usize;
+        let kel = self.modulus * self.areas[i];
+        let ra = sa.world_from_body.r * self.centres[i];
+        let x = sa.world_from_body.p + ra;
+        let rb = x - sb.world_from_body.p;
+        let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
+        let ddot = -grad.dot(&vrel);
+        let c = if damping {
+            step(h.depth, 0.0, 0.0, self.d_max, self.c_max).0
+        } else {
+            0.0
+        };
+        Element {
+            i,
+            ra,
+            x,
+            rb,
+            vrel,
+            kel,
+            c,
+            fmag: (kel * h.depth + c * ddot).max(0.0),
+        }
+    }
+}
+
 impl ForceElement for FoundationContact {
     fn name(&self) -> &str {
         &self.name
@@ -182,17 +231,9 @@ impl ForceElement for FoundationContact {
         );
         let grads = cache.gradients();
         for (k, h) in hits.iter().enumerate() {
-            let i = h.idx as usize;
             let grad = grads.get(k).copied().unwrap_or(h.n);
-            let ra = sa.world_from_body.r * self.centres[i];
-            let rb = sa.world_from_body.p + ra - sb.world_from_body.p;
-            let ddot = -grad.dot(&(sa.point_velocity(&ra) - sb.point_velocity(&rb)));
-            let c = match ctx.damping {
-                true => step(h.depth, 0.0, 0.0, self.d_max, self.c_max).0,
-                false => 0.0,
-            };
-            let f = (self.modulus * self.areas[i] * h.depth + c * ddot).max(0.0);
-            p[i] = f / self.areas[i];
+            let e = self.element(sa, sb, ctx.damping, h, grad);
+            p[e.i] = e.fmag / self.areas[e.i];
         }
         Some(self.centres.iter().copied().zip(p).collect())
     }
@@ -240,21 +281,18 @@ impl ForceElement for FoundationContact {
         let mut fixed = FixedSums::default();
         let mut pair = PairTerms::default();
         for (k, h) in hits.iter().enumerate() {
-            let i = h.idx as usize;
             // the distance's gradient; a search without interpolated normals reports it as n
             let grad = grads.get(k).copied().unwrap_or(h.n);
-            let kel = self.modulus * self.areas[i];
-            let ra = sa.world_from_body.r * self.centres[i];
-            let x = sa.world_from_body.p + ra;
-            let rb = x - sb.world_from_body.p;
-            let vrel = sa.point_velocity(&ra) - sb.point_velocity(&rb);
-            let ddot = -grad.dot(&vrel);
-            let (c, _) = if ctx.damping {
-                step(h.depth, 0.0, 0.0, self.d_max, self.c_max)
-            } else {
-                (0.0, 0.0)
-            };
-            let fmag = (kel * h.depth + c * ddot).max(0.0);
+            let Element {
+                i,
+                ra,
+                x,
+                rb,
+                vrel,
+                kel,
+                c,
+                fmag,
+            } = self.element(sa, sb, ctx.damping, h, grad);
             loads.energy += 0.5 * kel * h.depth * h.depth;
             deepest = deepest.max(h.depth);
             if fmag <= 0.0 {

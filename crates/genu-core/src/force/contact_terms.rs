@@ -134,51 +134,18 @@ impl PointElement {
         })
     }
 
-    /// Adds the element's loads on two bodies through the pair writers of [`Loads`]:
+    /// The normal force alone through the pair writers of [`Loads`]: `f = F n` with
     /// `∂f/∂u = −K n gᵀ + F N` (u = the element centre relative to B, g the distance's
-    /// gradient, N the normal's derivative), friction with its slip Jacobian and its
-    /// dependence on F_n, and the damping.
-    pub fn add_to_pair(
-        &self,
-        friction: Option<&Friction>,
-        loads: &mut Loads,
-        da: Option<usize>,
-        db: Option<usize>,
-    ) {
+    /// gradient, N the normal's derivative) and the damping `−c n gᵀ`.
+    pub fn add_normal(&self, loads: &mut Loads, da: Option<usize>, db: Option<usize>) {
         let (ra, rb, n) = (&self.ra, &self.rb, &self.n);
         let f = self.fmag * n;
         let kx = -self.kel * n * self.grad.transpose() + self.fmag * self.h;
         loads.contact_pair(da, ra, db, rb, &f, &kx);
-        let mut fric_jac = Mat3::zeros();
-        let mut f_t = Vec3::zeros();
-        if let Some(fr) = friction {
-            let pt = Mat3::identity() - n * n.transpose();
-            let (ft, jac) = fr.force(self.fmag, &(pt * self.vrel));
-            // slip, and the normal force's own velocity dependence ∂F_n/∂v = −c gᵀ
-            fric_jac = jac * pt - (self.c / self.fmag) * ft * self.grad.transpose();
-            f_t = ft;
-            loads.force_q(da, ra, &ft);
-            loads.force_q(db, rb, &(-ft));
+        if loads.want_jacobian && self.c != 0.0 {
+            let cx = -self.c * n * self.grad.transpose();
+            loads.damping_pair(da, ra, db, rb, &cx);
         }
-        if loads.want_jacobian {
-            if f_t != Vec3::zeros() {
-                // the friction force scales with F_n: ∂F_t/∂u = (F_t/F_n)(−K gᵀ)
-                let kf = -(self.kel / self.fmag) * f_t * self.grad.transpose();
-                loads.stiffness_pair(da, ra, db, rb, &kf);
-            }
-            if self.c != 0.0 || fric_jac != Mat3::zeros() {
-                let cx = -self.c * n * self.grad.transpose() + fric_jac;
-                loads.damping_pair(da, ra, db, rb, &cx);
-            }
-        }
-    }
-}
-
-impl PointElement {
-    /// The normal force alone, `∂f/∂u = −K n gᵀ + F N` and the damping `−c n gᵀ` (what
-    /// [`PointElement::add_to_pair`] adds without friction).
-    pub fn add_normal(&self, loads: &mut Loads, da: Option<usize>, db: Option<usize>) {
-        self.add_to_pair(None, loads, da, db);
     }
 
     /// Friction alone, at this element's point (levers and relative velocity: the contact
@@ -239,8 +206,9 @@ impl PairTerms {
 }
 
 impl PointElement {
-    /// As [`PointElement::add_to_pair`], the Jacobian's terms summed into `sums` rather than
-    /// written per point (the forces are added to Q at once).
+    /// The normal force ([`PointElement::add_normal`]) and friction
+    /// ([`PointElement::add_friction`]) together, the Jacobian's terms summed into `sums` rather
+    /// than written per point (the forces are added to Q at once).
     pub fn add_to_pair_summed(
         &self,
         friction: Option<&Friction>,

@@ -93,19 +93,54 @@ pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()
     Ok(())
 }
 
-/// `contact[i]`'s bodies, meshes, direction, friction and damping.
-fn pair<'a>(b: &Builder, asm: &Assembly, i: usize, c: &'a ContactSpec) -> Result<Pair<'a>> {
-    let ctx = b.ctx;
-    let f = |k: &str| format!("contact[{i}].{k}");
+/// The file parts of `c`'s sampled and target bodies, refused when they are welded into one
+/// body (they could not touch).
+fn bodies_apart(
+    b: &Builder,
+    asm: &Assembly,
+    c: &ContactSpec,
+    f: &dyn Fn(&str) -> String,
+) -> Result<(usize, usize)> {
     let si = b.lookup(&c.sampled, &f("sampled"))?;
     let ti = b.lookup(&c.target, &f("target"))?;
     if asm.parts[si].body == asm.parts[ti].body {
-        return Err(ctx.err(
+        return Err(b.ctx.err(
             c.target.span(),
             &f("target"),
             "sampled and target bodies are welded together: they cannot touch",
         ));
     }
+    Ok((si, ti))
+}
+
+/// That a target mesh is closed, or an open surface consistently oriented (which side is
+/// outside is then its winding's); `path` names it in the message. Returns whether it is
+/// closed.
+fn check_target_surface(
+    b: &Builder,
+    c: &ContactSpec,
+    field: &str,
+    tmesh: &Arc<crate::geometry::mesh::TriMesh>,
+    path: &str,
+) -> Result<bool> {
+    if cache::check_closed(tmesh, Path::new(path)).is_ok() {
+        return Ok(true);
+    }
+    cache::check_oriented(tmesh, Path::new(path)).map_err(|e| {
+        b.ctx.err(
+            c.target.span(),
+            field,
+            format!("{e} (a contact target must be closed, or an open surface with consistent orientation)"),
+        )
+    })?;
+    Ok(false)
+}
+
+/// `contact[i]`'s bodies, meshes, direction, friction and damping.
+fn pair<'a>(b: &Builder, asm: &Assembly, i: usize, c: &'a ContactSpec) -> Result<Pair<'a>> {
+    let ctx = b.ctx;
+    let f = |k: &str| format!("contact[{i}].{k}");
+    let (si, ti) = bodies_apart(b, asm, c, &f)?;
     let smesh = asm.parts[si].mesh.clone().ok_or_else(|| {
         ctx.err(
             c.sampled.span(),
@@ -258,8 +293,7 @@ fn target_sdf(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Arc<MeshSdf>> {
         .map(|m| m.get_ref().clone())
         .unwrap_or_default();
     let sdf = cache::sdf(&p.tmesh, &asm.parts[p.ti].body_from_part);
-    if cache::check_closed(&p.tmesh, Path::new(&target_path)).is_err() {
-        cache::check_oriented(&p.tmesh, Path::new(&target_path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
+    if !check_target_surface(b, c, &f("target"), &p.tmesh, &target_path)? {
         // the sampled surface must lie on the surface's outward side: most of its vertices
         // (up to 256 of them, evenly spread) are outside. Not its centre: a conforming
         // insert's dish wraps the condyle, so the mean of its points can lie inside it.
@@ -398,8 +432,8 @@ fn analytic(
     if c.sampled_side.is_some() || c.grid_mm.is_some() {
         return Err(ctx.err(geometry.span(), &f("geometry"), "'analytic' takes the insert half whole: sampled_side and grid_mm are for the sampled geometry"));
     }
-    let scale = implant_scale(b, p.ti, geometry, &f("geometry"))?;
-    if implant_scale(b, p.si, geometry, &f("geometry"))? != scale {
+    let scale = implant_scale(b, p.ti, geometry.span(), &f("geometry"), "'analytic'")?;
+    if implant_scale(b, p.si, geometry.span(), &f("geometry"), "'analytic'")? != scale {
         return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the insert half scaled as the femoral component ('{}' and '{}' have different mesh_scale)", c.sampled.get_ref(), c.target.get_ref())));
     }
     let ip = ImplantParams {
@@ -516,7 +550,7 @@ fn analytic_condyle(
     } else {
         Side::Lateral
     };
-    let scale = implant_scale(b, p.ti, geometry, &f("geometry"))?;
+    let scale = implant_scale(b, p.ti, geometry.span(), &f("geometry"), "'analytic'")?;
     Ok(Target::Condyle {
         surface: CondyleSurface::new(&ImplantParams::default().scaled(scale), side),
         frame: asm.parts[p.ti].body_from_part,
@@ -524,9 +558,15 @@ fn analytic_condyle(
 }
 
 /// The isotropic scale of file body `i`'s built-in implant part (its `mesh_scale`, 1 without
-/// one): the closed forms scale with the mesh, so a scale that differs by axis is refused at
-/// the contact's `geometry`.
-fn implant_scale(b: &Builder, i: usize, geometry: &Spanned<String>, field: &str) -> Result<f64> {
+/// one): the closed forms (`what`) scale with the mesh, so a scale that differs by axis is
+/// refused at `span` (the contact's `geometry`, or its `target`).
+fn implant_scale(
+    b: &Builder,
+    i: usize,
+    span: std::ops::Range<usize>,
+    field: &str,
+    what: &str,
+) -> Result<f64> {
     let Some(v) = &b.spec.body[i].mesh_scale else {
         return Ok(1.0);
     };
@@ -535,10 +575,10 @@ fn implant_scale(b: &Builder, i: usize, geometry: &Spanned<String>, field: &str)
         Ok(x)
     } else {
         Err(b.ctx.err(
-            geometry.span(),
+            span,
             field,
             format!(
-                "'analytic' takes an implant scaled alike along its three axes; body '{}' has mesh_scale [{x}, {y}, {z}]",
+                "{what} takes an implant scaled alike along its three axes; body '{}' has mesh_scale [{x}, {y}, {z}]",
                 b.spec.body[i].name.get_ref()
             ),
         ))
@@ -583,16 +623,8 @@ fn sphere(b: &Builder, asm: &Assembly, i: usize, c: &ContactSpec) -> Result<Box<
             ));
         }
     }
-    let si = b.lookup(&c.sampled, &f("sampled"))?;
-    let ti = b.lookup(&c.target, &f("target"))?;
+    let (si, ti) = bodies_apart(b, asm, c, &f)?;
     let (sb, tb) = (asm.parts[si].body, asm.parts[ti].body);
-    if sb == tb {
-        return Err(ctx.err(
-            c.target.span(),
-            &f("target"),
-            "sampled and target bodies are welded together: they cannot touch",
-        ));
-    }
     let centre = asm.parts[si]
         .body_from_part
         .apply(&units::mm(ctx.v3(&sp.centre_mm, &f("sphere.centre_mm"))?));
@@ -616,20 +648,13 @@ fn sphere(b: &Builder, asm: &Assembly, i: usize, c: &ContactSpec) -> Result<Box<
     let (friction, c_max, d_max) = law_terms(ctx, c, &f)?;
     let target_mesh = b.spec.body[ti].mesh.as_ref().map(|m| m.get_ref().as_str());
     let target = if target_mesh == Some("builtin:trochlea") {
-        let s = match &b.spec.body[ti].mesh_scale {
-            None => 1.0,
-            Some(v) => {
-                let [x, y, z] = v.get_ref().0;
-                if !(x == y && y == z) {
-                    return Err(ctx.err(
-                        v.span(),
-                        &format!("body[{ti}].mesh_scale"),
-                        "the trochlea's closed form takes a scale alike along its three axes",
-                    ));
-                }
-                x
-            }
-        };
+        let s = implant_scale(
+            b,
+            ti,
+            c.target.span(),
+            &f("target"),
+            "the trochlea's closed form",
+        )?;
         Target::Trochlea {
             surface: TrochleaSurface::default().scaled(s),
             frame: asm.parts[ti].body_from_part,
@@ -642,10 +667,7 @@ fn sphere(b: &Builder, asm: &Assembly, i: usize, c: &ContactSpec) -> Result<Box<
                 format!("body '{}' has no mesh", c.target.get_ref()),
             )
         })?;
-        let path = target_mesh.unwrap_or_default();
-        if cache::check_closed(&tmesh, Path::new(path)).is_err() {
-            cache::check_oriented(&tmesh, Path::new(path)).map_err(|e| ctx.err(c.target.span(), &f("target"), format!("{e} (a contact target must be closed, or an open surface with consistent orientation)")))?;
-        }
+        check_target_surface(b, c, &f("target"), &tmesh, target_mesh.unwrap_or_default())?;
         Target::Mesh(cache::sdf(&tmesh, &asm.parts[ti].body_from_part))
     };
     // the sphere must start outside the target, or it would be pushed through

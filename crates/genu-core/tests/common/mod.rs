@@ -165,3 +165,11 @@ pub fn pendulum(m: f64, l: f64, ic: f64, gravity: Vec3, theta0: f64) -> (System,
     ];
     (sys, states)
 }
+
+/// A shipped model file's text (`assets/models/<file>`) and the folder it is in.
+pub fn shipped_model(file: &str) -> (String, std::path::PathBuf) {
+    let base = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let text = std::fs::read_to_string(base.join(file))
+        .unwrap_or_else(|e| panic!("{}: {e}", base.join(file).display()));
+    (text, base)
+}
