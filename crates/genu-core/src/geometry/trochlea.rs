@@ -15,7 +15,10 @@
 //!
 //! (t = −u_w e_ρ + u_ρ e_z, the section's tangent). Exact near the groove (ρ within R_g of its
 //! bottom, |w| < R_g), which is where a patella reaches; a sphere of radius r < R_g in it
-//! touches at one point. The mesh ([`TrochleaSurface::mesh`]) is the groove over the profile
+//! touches at one point. Beyond the section's centre (ρ > R_t + R_g) the groove's nearest
+//! point is its rim, the circle ρ = R_t + R_g, w = ±R_g: there sd is the (positive) distance
+//! to it, with that distance's gradient and Hessian — continuous with the groove's at
+//! ρ = R_t + R_g — so a point far anterior of the femur (a tendon's link) is outside. The mesh ([`TrochleaSurface::mesh`]) is the groove over the profile
 //! angles φ (about the axis; φ = 0 distal, −90° anterior) from `from_deg` to `to_deg`,
 //! `half_width` either side of its bottom, an open surface facing out.
 
@@ -71,6 +74,19 @@ impl TrochleaSurface {
         let e_t = e_z.cross(&e_rho);
         let w = p.z - self.zc;
         let qr = rho - self.radius - self.groove_radius;
+        if qr > 0.0 {
+            // beyond the section's centre: the groove's nearest point is its rim circle
+            // (ρ = R_t + R_g, w = ±R_g), and the point is outside
+            let wr = w - self.groove_radius.copysign(w);
+            let d = qr.hypot(wr);
+            let (ur, uw) = (qr / d, wr / d);
+            let t = -uw * e_rho + ur * e_z;
+            return Distance {
+                sd: d,
+                normal: ur * e_rho + uw * e_z,
+                hessian: t * t.transpose() / d + e_t * e_t.transpose() * (ur / rho),
+            };
+        }
         let dc = qr.hypot(w);
         let (ur, uw) = (qr / dc, w / dc);
         let t = -uw * e_rho + ur * e_z;
@@ -174,6 +190,65 @@ mod tests {
         // a point in the groove (outside the femur) is positive, one in the bone negative
         assert!(s.distance(&Vec3::new(0.032, 0.01, 0.0)).sd > 0.0);
         assert!(s.distance(&Vec3::new(0.028, 0.01, 0.0)).sd < 0.0);
+    }
+
+    /// Beyond the section's centre (ρ > R_t + R_g = 55 mm from the axis) a point is outside at
+    /// its distance from the rim circle (ρ = 55 mm, w = ±30 mm), which a brute force over the
+    /// rim confirms; the distance and its gradient are continuous across ρ = 55 mm (off the
+    /// section's centre w = 0, where every point of the section is equally near), and the
+    /// gradient and Hessian are its derivatives there.
+    #[test]
+    fn beyond_the_section_centre_the_distance_is_the_rims() {
+        let s = TrochleaSurface::default();
+        let (cx, cy) = s.centre;
+        let at = |rho: f64, phi: f64, w: f64| {
+            Vec3::new(cx + rho * phi.cos(), cy + rho * phi.sin(), s.zc + w)
+        };
+        for (rho, w) in [
+            (0.080, 0.002),
+            (0.060, 0.010),
+            (0.120, -0.040),
+            (0.056, 0.031),
+        ] {
+            let p = at(rho, 0.7, w);
+            let d = s.distance(&p);
+            // the rim: both circles, sampled finely
+            let brute = (0..20_000)
+                .flat_map(|k| {
+                    let a = k as f64 * std::f64::consts::TAU / 20_000.0;
+                    [1.0, -1.0].map(|side| (at(0.055, a, side * 0.030) - p).norm())
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                d.sd > 0.0 && (d.sd - brute).abs() < 1e-6,
+                "{} vs {brute}",
+                d.sd
+            );
+            let h = 1e-7;
+            for k in 0..3 {
+                let mut e = Vec3::zeros();
+                e[k] = h;
+                let (a, b) = (s.distance(&(p + e)), s.distance(&(p - e)));
+                assert!(
+                    ((a.sd - b.sd) / (2.0 * h) - d.normal[k]).abs() < 1e-8,
+                    "rho {rho} w {w} k {k}: {} vs {}",
+                    (a.sd - b.sd) / (2.0 * h),
+                    d.normal[k]
+                );
+                let col = (a.normal - b.normal) / (2.0 * h);
+                assert!((col - d.hessian.column(k)).norm() < 1e-5, "{col}");
+            }
+        }
+        for w in [0.004, 0.012, -0.025] {
+            let (a, b) = (
+                s.distance(&at(0.055 - 1e-9, 0.3, w)),
+                s.distance(&at(0.055 + 1e-9, 0.3, w)),
+            );
+            assert!(
+                (a.sd - b.sd).abs() < 1e-8 && (a.normal - b.normal).norm() < 1e-6,
+                "w {w}"
+            );
+        }
     }
 
     /// The mesh's vertices lie on the closed form, and its faces face out.
