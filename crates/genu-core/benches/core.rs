@@ -121,6 +121,7 @@ fn benches(c: &mut Criterion) {
                 local: Vec3::new(0.0, 0.0, 0.03),
             },
         ],
+        wrap: None,
     };
     let lctx = EvalContext::new(&bodies, &lstates, EvalOptions::DYNAMIC);
     let mut lloads = Loads::new(12, true);

@@ -156,6 +156,7 @@ proptest! {
                 Attachment { body: BodyId(1), local: Vec3::new(0.03, 0.0, 0.01) },
                 Attachment { body: BodyId(1), local: Vec3::new(0.0, -0.07, 0.005) },
             ],
+            wrap: None,
         };
         let sys = System::new(vec![body("a"), body("b")], vec![Box::new(lig)], vec![]);
         let mut s = states(pa, ra, pb + Vec3::new(0.0, -0.02, 0.0), rb);
@@ -255,6 +256,7 @@ fn elements_report_their_names_and_outputs() {
         damping: 0.0,
         eps_damp: 0.01,
         path: vec![],
+        wrap: None,
     };
     assert_eq!(lig.name(), "aMCL");
     assert_eq!(lig.outputs(), vec!["force_N", "strain", "length_mm"]);

@@ -918,3 +918,45 @@ fn mesh_scale_is_checked() {
         "{e}"
     );
 }
+
+/// A ligament's `wrap` (the muscles' cylinder, on the femur here): its zero-load length from
+/// the reference strain is along the wrapped path (3 % at assembly, the path longer than the
+/// straight 45 mm), and a cylinder holding the path's start is refused at its field.
+#[test]
+fn a_ligaments_wrap_sets_its_length_and_is_checked() {
+    use genu_core::mech::{EvalOptions, Loads, Workspace};
+    let wrap = |r: &str| {
+        BASE.replacen(
+            "insertion = { body = \"tibia\", point_mm = [0.0, -20.0, 20.0] }\n",
+            &format!("insertion = {{ body = \"tibia\", point_mm = [0.0, -20.0, 20.0] }}\nwrap = {{ body = \"femur\", centre_mm = [3.0, -22.0, 0.0], axis = [0.0, 0.0, 1.0], radius_mm = {r}, sense = \"+axis\" }}\n"),
+            1,
+        )
+    };
+    let m = load(&wrap("8.0")).unwrap_or_else(|e| panic!("{e}"));
+    let sys = &m.system;
+    let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
+    sys.evaluate(
+        &mut Workspace::new(sys),
+        &m.assembly,
+        EvalOptions::QUASI_STATIC,
+        &mut Loads::new(sys.ndof, false),
+        &mut out,
+    );
+    let names = sys.output_names();
+    let at = |n: &str| out[names.iter().position(|x| x == n).unwrap()];
+    assert!(
+        (at("lig_strain") - 0.03).abs() < 1e-12,
+        "{}",
+        at("lig_strain")
+    );
+    assert!(
+        at("lig_length_mm") > 45.0 + 0.1,
+        "{} mm",
+        at("lig_length_mm")
+    );
+    let e = load(&wrap("25.0")).err().expect("an error");
+    assert!(
+        e.contains("ligament[0].wrap.radius_mm: the wrapping segment's start (path point 0) lies inside the cylinder at assembly: 22.20 mm from its axis, radius 25.00 mm"),
+        "{e}"
+    );
+}

@@ -33,6 +33,7 @@ fn hanging(mass: f64, k: f64) -> (System, Vec<BodyState>) {
                 local: Vec3::new(x, 0.0, 0.0),
             },
         ],
+        wrap: None,
     };
     // two parallel bundles 2 cm apart keep the block from swinging about the vertical line
     let forces: Vec<Box<dyn genu_core::force::ForceElement>> = vec![

@@ -15,10 +15,18 @@
 //! `l0 k ε³/(12 ε_L)` in the toe and `l0 k [(2/3) ε_L² + ((ε − ε_L)² − ε_L²)/2]` beyond.
 //! The tension acts on each path point along the adjacent segments: force on point k is
 //! `−F ∂l/∂x_k` ([`super::path`]). Zero-load length from a reference strain: `l0 = l_R / (ε_R + 1)`.
+//!
+//! One segment may wrap over an obstacle fixed to a body ([`super::path::PathState`], as a
+//! muscle's does): its length is the cable's shortest path, the obstacle takes the reactions,
+//! and with G = −∂l/∂q (the unit tension's generalised force, the obstacle's reactions
+//! included) the Jacobian adds `−(dF/dl) G Gᵀ` to K and `−c · STEP(ε) G Gᵀ` to D beside the
+//! path's geometric stiffness `F ∂G/∂q`. For every path the damping force's change with the
+//! pose through the rate, `c ∂(dl/dt)/∂q`, is left out of K (it vanishes at rest).
 
-use super::path;
+use super::path::{self, PathPoint, PathState, Wrap};
 use super::{Attachment, Category, EvalContext, ForceElement};
 use crate::math::{step, Vec3};
+use crate::mech::loads::Block6;
 use crate::mech::Loads;
 
 /// Blankevoort tension `f(ε)` (N) and its slope `df/dε` (N).
@@ -67,13 +75,81 @@ pub struct Ligament {
     pub eps_damp: f64,
     /// Origin, via points, insertion.
     pub path: Vec<Attachment>,
+    /// A segment wrapping over an obstacle, if any.
+    pub wrap: Option<Wrap>,
 }
 
 impl Ligament {
     /// Path length (m) for the given states.
     pub fn length(&self, ctx: &EvalContext) -> f64 {
-        let pts: Vec<Vec3> = self.path.iter().map(|a| ctx.point(a).0).collect();
-        pts.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+        match &self.wrap {
+            None => {
+                let pts: Vec<Vec3> = self.path.iter().map(|a| ctx.point(a).0).collect();
+                pts.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+            }
+            Some(w) => {
+                let pts: Vec<PathPoint> = self.path.iter().map(|a| ctx.point(a)).collect();
+                PathState::new(ctx, &pts, Some(w)).length()
+            }
+        }
+    }
+
+    /// The wrapped path's loads (see the module doc): its tension at `ctx`, added to `loads`,
+    /// and the outputs force, strain, length.
+    fn eval_wrapped(&self, ctx: &EvalContext, w: &Wrap, loads: &mut Loads, out: &mut [f64]) {
+        let pts: Vec<PathPoint> = self.path.iter().map(|a| ctx.point(a)).collect();
+        let ps = PathState::new(ctx, &pts, Some(w));
+        let l = ps.length();
+        let units = ps.unit_forces(&pts);
+        // dl/dt = −Gᵀ q̇: each application's unit force against its point's velocity (the
+        // obstacle's reactions at their points on the obstacle's body)
+        let obstacle = &ctx.states[w.body];
+        let ldot: f64 = units
+            .iter()
+            .enumerate()
+            .map(|(i, (_, lever, u))| {
+                let v = if i < pts.len() {
+                    pts[i].3
+                } else {
+                    obstacle.point_velocity(lever)
+                };
+                -u.dot(&v)
+            })
+            .sum();
+        let eps = (l - self.l0) / self.l0;
+        let (f_el, df_el) = tension(self.k, self.eps_l, eps);
+        let (fade, dfade) = step(eps, 0.0, 0.0, self.eps_damp, 1.0);
+        let c = if ctx.damping { self.damping } else { 0.0 };
+        let total = f_el + c * ldot * fade;
+        loads.energy += self.l0 * tension_integral(self.k, self.eps_l, eps);
+        out[0] = total.max(0.0);
+        out[1] = eps;
+        out[2] = l * 1e3;
+        if total <= 0.0 {
+            return;
+        }
+        ps.add_tension(loads, &pts, total);
+        if !loads.want_jacobian {
+            return;
+        }
+        ps.add_jacobian(loads, &pts, total);
+        // the tension's own change with the length and its rate: −(dF/dl) G Gᵀ, −c fade G Gᵀ
+        let dtdl = (df_el + c * ldot * dfade) / self.l0;
+        let g: Vec<(usize, nalgebra::SVector<f64, 6>)> = units
+            .iter()
+            .filter_map(|(dof, lever, u)| dof.map(|d| (d, Block6::lever(u, lever))))
+            .collect();
+        for (a, ga) in &g {
+            for (b, gb) in &g {
+                for i in 0..6 {
+                    for j in 0..6 {
+                        let gg = ga[i] * gb[j];
+                        loads.k[(a + i, b + j)] -= dtdl * gg;
+                        loads.d[(a + i, b + j)] -= c * fade * gg;
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -103,6 +179,9 @@ impl ForceElement for Ligament {
         loads: &mut Loads,
         out: &mut [f64],
     ) {
+        if let Some(w) = &self.wrap {
+            return self.eval_wrapped(ctx, w, loads, out);
+        }
         let n = self.path.len();
         // paths are short (origin, a few via points, insertion): on the stack up to 8 points
         const STACK: usize = 8;

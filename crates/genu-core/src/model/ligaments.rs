@@ -1,6 +1,6 @@
 //! The `[[ligament]]` entries: bundles along a path of attachment points
-//! ([`crate::force::ligament`]), each zero-load length given or found from a reference strain
-//! at assembly.
+//! ([`crate::force::ligament`]), one segment of which may wrap a cylinder (as a muscle's), each
+//! zero-load length given or found from a reference strain at assembly (along the wrapped path).
 
 use super::build::{Assembly, Builder, Forces};
 use crate::error::Result;
@@ -55,8 +55,19 @@ pub(super) fn add(
             ),
             eps_damp: 0.01,
             path,
+            wrap: None,
         };
         let ectx = EvalContext::new(&asm.bodies, &asm.states, EvalOptions::DYNAMIC);
+        if let Some(w) = &l.wrap {
+            lig.wrap = Some(super::muscles::wrap(
+                b,
+                asm,
+                &ectx,
+                w,
+                &lig.path,
+                &f("wrap"),
+            )?);
+        }
         let length = lig.length(&ectx);
         if length < 1e-6 {
             return Err(ctx.err(

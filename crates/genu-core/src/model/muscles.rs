@@ -151,9 +151,9 @@ pub(super) fn add(
     Ok(controllers)
 }
 
-/// A muscle's `wrap` entry: the cylinder in its body's COM frame, the segment it wraps, both
-/// ends of that segment outside it at assembly.
-fn wrap(
+/// A path's `wrap` entry (a muscle's or a ligament's): the cylinder in its body's COM frame,
+/// the segment it wraps, both ends of that segment outside it at assembly.
+pub(super) fn wrap(
     b: &Builder,
     asm: &Assembly,
     ectx: &EvalContext,

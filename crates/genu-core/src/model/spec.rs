@@ -294,6 +294,8 @@ pub struct LigamentSpec {
     /// Via points in path order.
     #[serde(default)]
     pub via: Vec<PointSpec>,
+    /// A segment of the path wrapping over a cylinder fixed to a body.
+    pub wrap: Option<WrapSpec>,
     /// Zero-load length (mm); or give `reference_strain`.
     pub zero_load_length_mm: Option<Spanned<f64>>,
     /// Strain at the assembly pose (l0 = l_assembly/(ε_R + 1)).
