@@ -305,6 +305,16 @@ fn benches(c: &mut Criterion) {
                 .record
         })
     });
+    let mp_text = std::fs::read_to_string(base.join("squat_mp.toml")).unwrap();
+    let squat_mp = Model::from_str(&mp_text, "squat_mp.toml", &base).unwrap();
+    let mp_opts = genu_core::scenario::squat::SquatOptions::from_model(&squat_mp).unwrap();
+    group.bench_function("squat_mp_dynamic_to_90", |b| {
+        b.iter(|| {
+            genu_core::scenario::squat::run(&squat_mp, &mp_opts)
+                .unwrap()
+                .record
+        })
+    });
     let mut qs_opts = squat_opts.clone();
     qs_opts.solver = genu_core::scenario::squat::SquatSolver::QuasiStatic;
     group.bench_function("squat_uc_quasi_static_to_90", |b| {
