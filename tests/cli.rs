@@ -1158,3 +1158,51 @@ fn the_squat_knee_calibrates_to_itself_and_the_squats_use_its_lengths() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `genu stress`: a row per angle and moment sign with the columns, the varus moment
+/// opening the lateral side and the valgus one the medial; a bad angle list is refused with
+/// nothing written.
+#[test]
+fn stress_writes_the_openings_per_angle_and_side() {
+    let d = tmp("stress");
+    let out = d.join("stress.csv");
+    let o = genu(&["stress", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "flexion_deg,moment_Nm,opening_deg,medial_opening_mm,lateral_opening_mm"
+    );
+    assert_eq!(lines.len(), 1 + 8);
+    for l in &lines[1..] {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        let (m, deg, med, lat) = (v[1], v[2], v[3], v[4]);
+        assert!([5.0, 30.0, 60.0, 90.0].contains(&v[0]));
+        if m > 0.0 {
+            assert!(deg > 0.0 && lat > 0.0 && med == 0.0, "{l}");
+        } else {
+            assert!(deg < 0.0 && med > 0.0 && lat == 0.0, "{l}");
+        }
+    }
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("stress.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["scenario"]["moment_Nm"], 10.0);
+    let bad = d.join("bad.csv");
+    let o = genu(&["stress", "--at", "5,x", "--out", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--at '5,x': expected a comma list of angles"),
+        "{}",
+        stderr(&o)
+    );
+    let o = genu(&["stress", "--at", "120", "--out", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("120°: expected a driver angle of the model's flexion"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!bad.exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -1,4 +1,4 @@
-//! Command line: `simulate`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `tune-pid`, `app`, `render`, `plot`, `mesh`,
+//! Command line: `simulate`, `stress`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `tune-pid`, `app`, `render`, `plot`, `mesh`,
 //! `check-mesh`, one file
 //! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
 //! display, its passive flexion with a summary).
@@ -13,6 +13,7 @@ mod mesh;
 mod render;
 mod simulate;
 mod squat;
+mod stress;
 mod sweep;
 mod tune_pid;
 
@@ -37,6 +38,9 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Many configurations (one at a time or full factorial), in parallel, into one CSV.
     Sweep(sweep::SweepArgs),
+    /// The varus/valgus stress test (the clinical laxity exam): the coronal opening (° and
+    /// mm per compartment) under ±10 N·m at 5°, 30°, 60° and 90° of flexion.
+    Stress(stress::StressArgs),
     /// Tune the bundles' zero-load lengths (Guess & Razu) and write the tuned model.
     Calibrate(calibrate::CalibrateArgs),
     /// Open the planning app on a model (what `genu` without a subcommand does with the
@@ -112,6 +116,7 @@ pub fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Some(Command::Simulate(a)) => simulate::run(a),
+        Some(Command::Stress(a)) => stress::run(a),
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Squat(a)) => squat::run(a),

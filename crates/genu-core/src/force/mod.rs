@@ -15,6 +15,7 @@ pub mod contact_ef;
 pub mod contact_hertz;
 pub mod contact_sphere;
 mod contact_terms;
+pub mod external_torque;
 pub mod friction;
 pub mod gravity;
 pub mod ligament;
@@ -120,6 +121,8 @@ pub enum Category {
     Gravity,
     /// Muscles.
     Muscle,
+    /// External loads a scenario applies (a stress test's moment).
+    External,
 }
 
 /// A force element.

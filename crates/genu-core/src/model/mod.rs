@@ -101,6 +101,19 @@ pub struct Model {
 }
 
 impl Model {
+    /// The same model with `force` added after its own elements (a scenario's applied load:
+    /// the stress test's moment); the existing elements keep their output offsets.
+    pub fn with_force(mut self, force: Box<dyn crate::force::ForceElement>) -> Model {
+        let empty = crate::mech::System::new(Vec::new(), Vec::new(), Vec::new());
+        let sys = std::mem::replace(&mut self.system, empty);
+        let mut forces = sys.forces;
+        forces.push(force);
+        self.system = crate::mech::System::new(sys.bodies, forces, sys.constraints);
+        self
+    }
+}
+
+impl Model {
     /// The model file's text with every ligament's zero-load length set explicitly
     /// (`zero_load_length_mm = …`, 6 decimals) from this model's current values.
     pub fn text_with_zero_load_lengths(&self, comment: &str) -> String {

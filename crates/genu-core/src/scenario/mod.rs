@@ -5,4 +5,5 @@ pub mod doe;
 pub mod passive_flexion;
 pub mod pid_tuning;
 pub mod squat;
+pub mod stress;
 pub mod variations;

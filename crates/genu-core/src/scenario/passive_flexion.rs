@@ -94,6 +94,8 @@ pub trait Observer {
     fn cancelled(&self, _driver_deg: f64) -> bool {
         false
     }
+    /// Told each angle's solved state (`driver_deg`, the states) after its row is recorded.
+    fn solved(&self, _driver_deg: f64, _states: &[BodyState]) {}
 }
 
 impl Observer for () {}
@@ -344,6 +346,7 @@ fn flex_into(
                     resid,
                     opts.liftoff_n,
                 ));
+                observer.solved(a, &states);
                 stats.push(StepStats {
                     iterations: report.iterations,
                     evaluations: report.evaluations,
@@ -401,6 +404,7 @@ fn flex_into(
                 record
                     .rows
                     .push(layout.row(model, &it.states, &out, a, resid, opts.liftoff_n));
+                observer.solved(a, &it.states);
                 stats.push(StepStats {
                     iterations: it.report.steps - last.steps,
                     evaluations: it.report.newton_iterations - last.newton_iterations,
