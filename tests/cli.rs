@@ -1206,3 +1206,60 @@ fn stress_writes_the_openings_per_angle_and_side() {
     assert!(!bad.exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `genu gaps`: a row per driver angle with the columns, no gap negative, the sidecar's
+/// summary the rows' (flexion gap at 90°); an out-of-range distraction is refused, nothing
+/// written.
+#[test]
+fn gaps_writes_each_compartments_gap_over_the_flexion() {
+    let d = tmp("gaps");
+    let out = d.join("gaps.csv");
+    let o = genu(&[
+        "gaps",
+        "--distraction",
+        "200",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "driver_deg,medial_gap_mm,lateral_gap_mm");
+    assert_eq!(lines.len(), 1 + 106);
+    let rows: Vec<Vec<f64>> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.iter().all(|r| r[1] >= 0.0 && r[2] >= 0.0));
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("gaps.csv.json")).unwrap()).unwrap();
+    assert_eq!(meta["scenario"]["distraction_N_per_compartment"], 200.0);
+    let r90 = rows.iter().find(|r| r[0] == 90.0).unwrap();
+    assert_eq!(
+        meta["summary"]["flexion_90_deg"]["medial_mm"]
+            .as_f64()
+            .unwrap(),
+        r90[1]
+    );
+    assert!(
+        stderr(&o).contains("flexion gap (90°): medial"),
+        "{}",
+        stderr(&o)
+    );
+    let bad = d.join("bad.csv");
+    let o = genu(&[
+        "gaps",
+        "--distraction",
+        "5000",
+        "--out",
+        bad.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("at most 1000 N a compartment"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!bad.exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

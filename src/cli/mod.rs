@@ -1,4 +1,4 @@
-//! Command line: `simulate`, `stress`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `tune-pid`, `app`, `render`, `plot`, `mesh`,
+//! Command line: `simulate`, `gaps`, `stress`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `tune-pid`, `app`, `render`, `plot`, `mesh`,
 //! `check-mesh`, one file
 //! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
 //! display, its passive flexion with a summary).
@@ -9,6 +9,7 @@ mod calibrate;
 mod check_mesh;
 mod compare_squat;
 mod doe;
+mod gaps;
 mod mesh;
 mod render;
 mod simulate;
@@ -38,6 +39,9 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Many configurations (one at a time or full factorial), in parallel, into one CSV.
     Sweep(sweep::SweepArgs),
+    /// Each compartment's gap over the flexion under a tensioner's distraction (100 N a
+    /// compartment), with the extension and flexion gaps.
+    Gaps(gaps::GapsArgs),
     /// The varus/valgus stress test (the clinical laxity exam): the coronal opening (° and
     /// mm per compartment) under ±10 N·m at 5°, 30°, 60° and 90° of flexion.
     Stress(stress::StressArgs),
@@ -117,6 +121,7 @@ pub fn run() -> Result<()> {
     match cli.command {
         Some(Command::Simulate(a)) => simulate::run(a),
         Some(Command::Stress(a)) => stress::run(a),
+        Some(Command::Gaps(a)) => gaps::run(a),
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Squat(a)) => squat::run(a),

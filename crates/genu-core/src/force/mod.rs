@@ -9,6 +9,7 @@
 //! of lever arms, normals and weights with position) is neglected — it vanishes at rest, where
 //! the tests of `K` work.
 
+pub mod body_force;
 pub mod bushing;
 pub mod contact_analytic;
 pub mod contact_ef;

@@ -2,6 +2,7 @@
 
 pub mod calibration;
 pub mod doe;
+pub mod gaps;
 pub mod passive_flexion;
 pub mod pid_tuning;
 pub mod squat;

@@ -54,20 +54,35 @@ pub struct StressRow {
     pub lateral_opening_mm: f64,
 }
 
-/// What one flexion records at the test's angles: (driver, varus deg, medial and lateral
-/// clearance m).
-struct AtAngles<'a> {
-    model: &'a Model,
-    angles: &'a [f64],
-    contacts: (usize, usize),
-    rows: RefCell<Vec<(f64, f64, f64, f64)>>,
-    workspace: RefCell<Workspace>,
+/// What one flexion records at the angles asked for (`None`: at every angle): (driver, varus
+/// deg, medial and lateral clearance m).
+pub(crate) struct AtAngles<'a> {
+    pub model: &'a Model,
+    pub angles: Option<&'a [f64]>,
+    pub contacts: (usize, usize),
+    pub rows: RefCell<Vec<(f64, f64, f64, f64)>>,
+    pub workspace: RefCell<Workspace>,
+}
+
+impl<'a> AtAngles<'a> {
+    /// The recorder for `model`'s compartments `contacts` at `angles`.
+    pub fn new(model: &'a Model, angles: Option<&'a [f64]>, contacts: (usize, usize)) -> Self {
+        AtAngles {
+            model,
+            angles,
+            contacts,
+            rows: RefCell::new(Vec::new()),
+            workspace: RefCell::new(Workspace::new(&model.system)),
+        }
+    }
 }
 
 impl Observer for AtAngles<'_> {
     fn solved(&self, driver_deg: f64, states: &[BodyState]) {
-        if !self.angles.iter().any(|a| (a - driver_deg).abs() < 1e-9) {
-            return;
+        if let Some(angles) = self.angles {
+            if !angles.iter().any(|a| (a - driver_deg).abs() < 1e-9) {
+                return;
+            }
         }
         let m = self.model;
         let frame = |(b, p): (crate::mech::BodyId, crate::mech::Pose)| {
@@ -93,7 +108,7 @@ impl Observer for AtAngles<'_> {
 }
 
 /// The force indices of the medial and lateral compartment contacts (by name).
-fn compartments(model: &Model) -> Result<(usize, usize)> {
+pub(crate) fn compartments(model: &Model) -> Result<(usize, usize)> {
     let find = |side: &str| {
         model
             .system
@@ -171,13 +186,7 @@ pub fn run(
         }
         let mut fo = FlexionOptions::from_model(&model, Solver::QuasiStatic);
         fo.end_deg = top;
-        let rec = AtAngles {
-            model: &model,
-            angles: &opts.flexions_deg,
-            contacts,
-            rows: RefCell::new(Vec::new()),
-            workspace: RefCell::new(Workspace::new(&model.system)),
-        };
+        let rec = AtAngles::new(&model, Some(&opts.flexions_deg), contacts);
         passive_flexion::run_with(&model, &fo, None, &rec)
             .into_record()
             .map_err(|e| match moment {
