@@ -1263,3 +1263,69 @@ fn gaps_writes_each_compartments_gap_over_the_flexion() {
     assert!(!bad.exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The squat-tuning and planning commands' bad flags: each refused with what was expected and
+/// nothing written, before any run (a negative number reaches genu's own check, not clap's).
+#[test]
+fn the_new_commands_refuse_bad_flags_clearly() {
+    let d = tmp("bad-flags");
+    let out = d.join("x.csv");
+    let f = "contact.pf.max_damping_ns_per_mm=1";
+    for (args, what) in [
+        (
+            vec!["doe", "--factor", f, "--segment", "2"],
+            "--segment 2: expected 4 to 65536 samples",
+        ),
+        (
+            vec!["doe", "--factor", f, "--threads", "0"],
+            "--threads 0: expected 1 to 256",
+        ),
+        (
+            vec!["doe", "--factor", f, "--from-s", "-1"],
+            "--from-s -1: expected a time of 0 s or more",
+        ),
+        (
+            vec!["doe", "--factor", f, "--band", "50:5"],
+            "--band '50:5': expected LO:HI",
+        ),
+        (
+            vec!["doe", "--factor", f, "--signal", "nothing_N"],
+            "the squat has no column 'nothing_N'",
+        ),
+        (
+            vec!["doe", "--factor", "contact.pf=1"],
+            "expected a field after [[contact]] 'pf'",
+        ),
+        (
+            vec!["tune-pid", "--percent", "-1"],
+            "expected a positive share of the travel, got -1 %",
+        ),
+        (
+            vec!["tune-pid", "--rule", "ziegler-nichols", "--hold-s", "100"],
+            "expected a hold of 0 to 60 s",
+        ),
+        (
+            vec!["stress", "--moment", "-5"],
+            "expected a moment above 0 and at most 100 N·m, got -5",
+        ),
+        (
+            vec!["stress", "--at", ","],
+            "--at ',': expected a comma list of angles",
+        ),
+        (
+            vec!["gaps", "--distraction", "nan"],
+            "at most 1000 N a compartment, got NaN",
+        ),
+    ] {
+        let mut a = args.clone();
+        a.extend(["--out", out.to_str().unwrap()]);
+        let o = genu(&a);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr(&o).contains(what), "{args:?}: {}", stderr(&o));
+        assert!(
+            !out.exists() && !d.join("x.csv.json").exists(),
+            "{args:?} wrote"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -38,7 +38,7 @@ pub(super) struct DoeArgs {
     segment: usize,
     /// Score from this time on (s; default: the descent's start, the controller's setpoint
     /// start — before it the leg settles from its assembly pose).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     from_s: Option<f64>,
     /// Worker threads (default: all cores); the table is the same for any number.
     #[arg(long)]

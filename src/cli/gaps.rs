@@ -18,7 +18,7 @@ pub(super) struct GapsArgs {
     /// The distraction a compartment (N, above 0, at most 1000): a force pushing the tibia
     /// away from the femur along its axis at each compartment's paddle (its mean contact point
     /// of the undistracted flexion, on the tray's top).
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, allow_negative_numbers = true)]
     distraction: f64,
     /// Output CSV: `driver_deg, medial_gap_mm, lateral_gap_mm` — each compartment's
     /// separation between the femoral component and the insert (left in place), 0 while the

@@ -18,7 +18,7 @@ pub(super) struct StressArgs {
     /// The coronal moment's size (N·m, above 0, at most 100): each angle is tested at +M, a
     /// varus moment (the tibia's distal end pushed medially: the lateral side opens), and −M,
     /// valgus (the medial side opens), about the tibia's anteroposterior axis.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     moment: f64,
     /// Driver angles (deg, a comma list on the model's 1° grid; the model's flexion starts at
     /// 5°, the exam's 0°).

@@ -35,10 +35,10 @@ pub(super) struct TunePidArgs {
     #[arg(long, value_enum, default_value = "tendon")]
     rule: RuleArg,
     /// Tendon rule: the bound on the largest setpoint error (% of the hip's travel).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     percent: f64,
     /// Ziegler–Nichols: how long each run holds the hip (s).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     hold_s: f64,
     /// Where to write the tuned model file (the model with the gains set in place and a first
     /// line saying how); a `<out>.json` sidecar lists every run (K_p, K_i, K_d, the measure).

@@ -181,8 +181,8 @@ pub struct Run {
 }
 
 /// Runs every combination (see the module doc), `finished(done, total)` told after each;
-/// refuses a design whose paths are not in the model, or whose model is not a squat, before
-/// running any. A run that fails holds its error.
+/// refuses a design whose paths are not in the model, whose model is not a squat or whose
+/// signal is not one of its columns, before running any. A run that fails holds its error.
 pub fn run(design: &Design, finished: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<Run>> {
     let combos = full_factorial(design.factors)?;
     // every path set once on the model's text, and the model a squat, before any run
@@ -192,7 +192,17 @@ pub fn run(design: &Design, finished: &(dyn Fn(usize, usize) + Sync)) -> Result<
         &overrides(design.factors, &combos[0]),
     )?;
     let m = Model::from_str(&first, design.name, design.base)?;
-    SquatOptions::from_model(&m)?;
+    let columns = squat::columns(&m)?;
+    if !columns.contains(&design.signal) {
+        return Err(Error::InvalidParameter {
+            name: "signal".into(),
+            message: format!(
+                "the squat has no column '{}' (its columns: {})",
+                design.signal,
+                columns.join(", ")
+            ),
+        });
+    }
     let total = combos.len();
     let results = crate::parallel::map_indexed(
         total,

@@ -86,6 +86,12 @@ struct Layout {
     ligaments: Vec<(String, usize)>,
 }
 
+/// The columns a squat of `model` records (an error if it is not a squat).
+pub fn columns(model: &Model) -> Result<Vec<String>> {
+    let opts = SquatOptions::from_model(model)?;
+    Ok(Layout::new(model, &opts.settings.controller)?.columns)
+}
+
 impl Layout {
     fn new(model: &Model, controller: &str) -> Result<Layout> {
         let sys = &model.system;
