@@ -12,6 +12,11 @@ pub fn solver_name(s: Solver) -> &'static str {
     }
 }
 
+/// A sidecar's `model` entry: the model's name, where it came from and its text's hash.
+pub fn model_card(model: &Model) -> serde_json::Value {
+    serde_json::json!({ "name": model.name, "source": model.source, "fnv1a64": format!("{:016x}", model.source_hash) })
+}
+
 /// Metadata of a run of `model` with `opts`; `extra` is the run's own part (`run`).
 pub fn metadata(
     model: &Model,
@@ -20,7 +25,7 @@ pub fn metadata(
 ) -> serde_json::Value {
     serde_json::json!({
         "genu_version": env!("CARGO_PKG_VERSION"),
-        "model": { "name": model.name, "source": model.source, "fnv1a64": format!("{:016x}", model.source_hash) },
+        "model": model_card(model),
         "scenario": { "kind": "passive_flexion", "start_deg": opts.start_deg, "end_deg": opts.end_deg, "step_deg": opts.step_deg },
         "solver": {
             "kind": solver_name(opts.solver),

@@ -170,7 +170,7 @@ pub(super) fn run(a: DoeArgs) -> Result<()> {
     };
     let meta = serde_json::json!({
         "genu_version": env!("CARGO_PKG_VERSION"),
-        "model": { "name": probe.name, "source": probe.source, "fnv1a64": format!("{:016x}", probe.source_hash) },
+        "model": crate::metadata::model_card(&probe),
         "design": {
             "kind": "full factorial (thesis §2.3.3), the first factor slowest",
             "factors": factors.iter().map(|f| serde_json::json!({ "paths": f.paths, "levels": f.levels })).collect::<Vec<_>>(),

@@ -62,7 +62,7 @@ pub(super) fn run(a: GapsArgs) -> Result<()> {
     };
     let meta = serde_json::json!({
         "genu_version": env!("CARGO_PKG_VERSION"),
-        "model": { "name": model.name, "source": model.source, "fnv1a64": format!("{:016x}", model.source_hash) },
+        "model": crate::metadata::model_card(&model),
         "scenario": {
             "kind": "gaps under distraction",
             "distraction_N_per_compartment": a.distraction,

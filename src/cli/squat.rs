@@ -90,7 +90,7 @@ pub(super) fn run(a: SquatArgs) -> Result<()> {
     let d = &opts.dynamic;
     let meta = serde_json::json!({
         "genu_version": env!("CARGO_PKG_VERSION"),
-        "model": { "name": model.name, "source": model.source, "fnv1a64": format!("{:016x}", model.source_hash) },
+        "model": crate::metadata::model_card(&model),
         "scenario": {
             "kind": "squat", "controller": s.controller, "end_s": s.end_s,
             "stop_flexion_deg": s.stop_flexion_deg, "record_every_ms": s.record_every_s * 1e3,

@@ -79,7 +79,7 @@ pub(super) fn run(a: StressArgs) -> Result<()> {
     }
     let meta = serde_json::json!({
         "genu_version": env!("CARGO_PKG_VERSION"),
-        "model": { "name": model.name, "source": model.source, "fnv1a64": format!("{:016x}", model.source_hash) },
+        "model": crate::metadata::model_card(&model),
         "scenario": {
             "kind": "varus/valgus stress test",
             "moment_Nm": a.moment, "flexions_deg": opts.flexions_deg,

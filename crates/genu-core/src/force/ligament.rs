@@ -94,6 +94,29 @@ impl Ligament {
         }
     }
 
+    /// The law at length `l` (m) and rate `ldot` (m/s): writes the outputs (force, strain,
+    /// length) and adds the potential; where the bundle pulls, returns its tension F, dF/dl
+    /// (elastic and the damping's strain fade) and the damping's coefficient c · STEP(ε).
+    fn law(
+        &self,
+        ctx: &EvalContext,
+        l: f64,
+        ldot: f64,
+        loads: &mut Loads,
+        out: &mut [f64],
+    ) -> Option<(f64, f64, f64)> {
+        let eps = (l - self.l0) / self.l0;
+        let (f_el, df_el) = tension(self.k, self.eps_l, eps);
+        let (fade, dfade) = step(eps, 0.0, 0.0, self.eps_damp, 1.0);
+        let c = if ctx.damping { self.damping } else { 0.0 };
+        let total = f_el + c * ldot * fade;
+        loads.energy += self.l0 * tension_integral(self.k, self.eps_l, eps);
+        out[0] = total.max(0.0);
+        out[1] = eps;
+        out[2] = l * 1e3;
+        (total > 0.0).then(|| (total, (df_el + c * ldot * dfade) / self.l0, c * fade))
+    }
+
     /// The wrapped path's loads (see the module doc): its tension at `ctx`, added to `loads`,
     /// and the outputs force, strain, length.
     fn eval_wrapped(&self, ctx: &EvalContext, w: &Wrap, loads: &mut Loads, out: &mut [f64]) {
@@ -116,25 +139,15 @@ impl Ligament {
                 -u.dot(&v)
             })
             .sum();
-        let eps = (l - self.l0) / self.l0;
-        let (f_el, df_el) = tension(self.k, self.eps_l, eps);
-        let (fade, dfade) = step(eps, 0.0, 0.0, self.eps_damp, 1.0);
-        let c = if ctx.damping { self.damping } else { 0.0 };
-        let total = f_el + c * ldot * fade;
-        loads.energy += self.l0 * tension_integral(self.k, self.eps_l, eps);
-        out[0] = total.max(0.0);
-        out[1] = eps;
-        out[2] = l * 1e3;
-        if total <= 0.0 {
+        let Some((total, dtdl, cfade)) = self.law(ctx, l, ldot, loads, out) else {
             return;
-        }
+        };
         ps.add_tension(loads, &pts, total);
         if !loads.want_jacobian {
             return;
         }
         ps.add_jacobian(loads, &pts, total);
         // the tension's own change with the length and its rate: −(dF/dl) G Gᵀ, −c fade G Gᵀ
-        let dtdl = (df_el + c * ldot * dfade) / self.l0;
         let g: Vec<(usize, nalgebra::SVector<f64, 6>)> = units
             .iter()
             .filter_map(|(dof, lever, u)| dof.map(|d| (d, Block6::lever(u, lever))))
@@ -145,7 +158,7 @@ impl Ligament {
                     for j in 0..6 {
                         let gg = ga[i] * gb[j];
                         loads.k[(a + i, b + j)] -= dtdl * gg;
-                        loads.d[(a + i, b + j)] -= c * fade * gg;
+                        loads.d[(a + i, b + j)] -= cfade * gg;
                     }
                 }
             }
@@ -205,26 +218,16 @@ impl ForceElement for Ligament {
         };
         let l = path::segments(pts, segs);
         let (pts, segs) = (&*pts, &*segs);
-        let eps = (l - self.l0) / self.l0;
-        let (f_el, df_el) = tension(self.k, self.eps_l, eps);
         let ldot: f64 = (0..n).map(|k| path::grad(segs, n, k).dot(&pts[k].3)).sum();
-        let (fade, dfade) = step(eps, 0.0, 0.0, self.eps_damp, 1.0);
-        let c = if ctx.damping { self.damping } else { 0.0 };
-        let total = f_el + c * ldot * fade;
-        loads.energy += self.l0 * tension_integral(self.k, self.eps_l, eps);
-        out[0] = total.max(0.0);
-        out[1] = eps;
-        out[2] = l * 1e3;
-        if total <= 0.0 {
+        let Some((total, dtdl, cfade)) = self.law(ctx, l, ldot, loads, out) else {
             return;
-        }
+        };
         path::add_tension(loads, pts, segs, total);
         if !loads.want_jacobian {
             return;
         }
-        // dF/dl (elastic + damping's strain fade); F' ∂l/∂x_j, and F ∂²l/∂x∂x
-        let dtdl = (df_el + c * ldot * dfade) / self.l0;
-        path::add_jacobian(loads, pts, segs, total, dtdl, c * fade);
+        // F' ∂l/∂x_j, and F ∂²l/∂x∂x
+        path::add_jacobian(loads, pts, segs, total, dtdl, cfade);
     }
 }
 

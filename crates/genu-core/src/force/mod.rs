@@ -16,7 +16,6 @@ pub mod contact_ef;
 pub mod contact_hertz;
 pub mod contact_sphere;
 mod contact_terms;
-pub mod external_torque;
 pub mod friction;
 pub mod gravity;
 pub mod ligament;

@@ -194,14 +194,7 @@ pub fn run(design: &Design, finished: &(dyn Fn(usize, usize) + Sync)) -> Result<
     let m = Model::from_str(&first, design.name, design.base)?;
     let columns = squat::columns(&m)?;
     if !columns.contains(&design.signal) {
-        return Err(Error::InvalidParameter {
-            name: "signal".into(),
-            message: format!(
-                "the squat has no column '{}' (its columns: {})",
-                design.signal,
-                columns.join(", ")
-            ),
-        });
+        return Err(no_signal(&design.signal, &columns));
     }
     let total = combos.len();
     let results = crate::parallel::map_indexed(
@@ -231,6 +224,17 @@ fn overrides(factors: &[Factor], levels: &[f64]) -> Vec<Override> {
         .collect()
 }
 
+/// The error of a signal the squat does not record.
+fn no_signal(signal: &str, columns: &[String]) -> Error {
+    Error::InvalidParameter {
+        name: "signal".into(),
+        message: format!(
+            "the squat has no column '{signal}' (its columns: {})",
+            columns.join(", ")
+        ),
+    }
+}
+
 /// One run's squat and its measures.
 fn one(design: &Design, levels: &[f64]) -> Result<Measures> {
     let text = apply(design.text, design.name, &overrides(design.factors, levels))?;
@@ -240,14 +244,7 @@ fn one(design: &Design, levels: &[f64]) -> Result<Measures> {
     let rec = &sq.record;
     let x = rec
         .values(&design.signal)
-        .ok_or_else(|| Error::InvalidParameter {
-            name: "signal".into(),
-            message: format!(
-                "the squat has no column '{}' (its columns: {})",
-                design.signal,
-                rec.columns.join(", ")
-            ),
-        })?;
+        .ok_or_else(|| no_signal(&design.signal, &rec.columns))?;
     let from_s = match design.from_s {
         Some(t) => t,
         None => model

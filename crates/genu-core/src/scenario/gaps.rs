@@ -110,7 +110,7 @@ pub fn run(
     // the distracted flexion: each paddle pushes the tibia distally along its own axis
     let (tibia, body_from_frame) = model.tibia_frame;
     let axis = body_from_frame.r * -Vec3::y();
-    let mut distracted = Model::from_str_with(text, name, base, variation)?;
+    let mut distracted = model;
     for (p, side) in paddles_mm.iter().zip(["medial", "lateral"]) {
         distracted = distracted.with_force(Box::new(BodyForce {
             name: format!("distraction_{side}"),
@@ -118,6 +118,7 @@ pub fn run(
             axis,
             point: body_from_frame.apply(&(p * 1e-3)),
             force_n: distraction_n,
+            moment_nm: 0.0,
         }));
     }
     let rec = AtAngles::new(&distracted, None, contacts);

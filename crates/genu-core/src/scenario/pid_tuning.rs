@@ -116,7 +116,6 @@ pub fn tune(
         rel_tol: 0.05,
     });
     let runs = std::cell::Cell::new(0usize);
-    let mut trials_gains: Vec<PidGains> = Vec::new();
     let (found, bound) = match rule {
         Rule::Tendon { percent_of_travel } => {
             if !(percent_of_travel.is_finite() && percent_of_travel > 0.0) {
@@ -133,12 +132,11 @@ pub fn tune(
                     progress(runs.get(), kp);
                     runs.set(runs.get() + 1);
                     let g = tendon_rule(kp);
-                    trials_gains.push(g);
                     let m = with_gains(text, name, base, &controller, &g, &[])?;
                     let sq = squat::run(&m, &SquatOptions::from_model(&m)?)?;
-                    Ok((sq.tracking().percent_of_travel(), None))
+                    Ok((sq.tracking().percent_of_travel(), None, g))
                 },
-                |(pct, _): &(f64, Option<Oscillation>)| *pct < percent_of_travel,
+                |(pct, _, _): &(f64, Option<Oscillation>, PidGains)| *pct < percent_of_travel,
             )?;
             (found, percent_of_travel)
         }
@@ -174,7 +172,6 @@ pub fn tune(
                         ki_n_per_mm_s: 0.0,
                         kd_n_s_per_mm: 0.0,
                     };
-                    trials_gains.push(g);
                     let m = with_gains(text, name, base, &controller, &g, &hold)?;
                     let sq = squat::run(&m, &SquatOptions::from_model(&m)?)?;
                     let r = &sq.record;
@@ -183,9 +180,9 @@ pub fn tune(
                         r.values("pid_error_mm").unwrap_or_default(),
                     );
                     let o = oscillation(&t, &e);
-                    Ok((o.map_or(0.0, |o| o.amplitude_ratio), o))
+                    Ok((o.map_or(0.0, |o| o.amplitude_ratio), o, g))
                 },
-                |(ratio, _)| *ratio >= 1.0,
+                |(ratio, _, _)| *ratio >= 1.0,
             )?;
             (found, 1.0)
         }
@@ -193,8 +190,7 @@ pub fn tune(
     let trials: Vec<Trial> = found
         .tries
         .iter()
-        .zip(&trials_gains)
-        .map(|((_, (m, o)), g)| Trial {
+        .map(|(_, (m, o, g))| Trial {
             gains: *g,
             measure: *m,
             oscillation: *o,

@@ -12,7 +12,7 @@
 
 use crate::analysis::jcs::grood_suntay;
 use crate::error::{Error, Result};
-use crate::force::external_torque::ExternalTorque;
+use crate::force::body_force::BodyForce;
 use crate::force::{Category, EvalContext};
 use crate::mech::{BodyState, EvalOptions, Workspace};
 use crate::model::{Model, Variation};
@@ -174,13 +174,19 @@ pub fn run(
     let sign = if probe.side == "left" { -1.0 } else { 1.0 };
     let axis = sign * (body_from_frame.r * crate::math::Vec3::x());
     let mut runs = Vec::new();
+    let mut unloaded = Some(probe);
     for moment in [0.0, opts.moment_nm, -opts.moment_nm] {
-        let mut model = Model::from_str_with(text, name, base, variation)?;
+        let mut model = match unloaded.take() {
+            Some(m) => m,
+            None => Model::from_str_with(text, name, base, variation)?,
+        };
         if moment != 0.0 {
-            model = model.with_force(Box::new(ExternalTorque {
+            model = model.with_force(Box::new(BodyForce {
                 name: "stress_moment".into(),
                 body: tibia,
                 axis,
+                point: crate::math::Vec3::zeros(),
+                force_n: 0.0,
                 moment_nm: moment,
             }));
         }
