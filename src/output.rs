@@ -274,8 +274,8 @@ pub fn png_text(configuration: &str) -> Vec<(&'static str, String)> {
     ]
 }
 
-/// A sweep's long-format CSV: `varus_deg,slope_deg,thickness_mm,status` in front of the
-/// runs' own `columns`, each configuration's rows in the sweep's order; a failed configuration
+/// A sweep's long-format CSV: the levers' columns ([`config_header`]) and `status` in front
+/// of the runs' own `columns`, each configuration's rows in the sweep's order; a failed configuration
 /// keeps the rows solved before its failure and a row at the failing angle, all with the
 /// `status` `failed: <reason>` (one row with empty cells if it failed before its first angle).
 /// Returns the text and the number of failures.
@@ -334,9 +334,25 @@ pub fn failed_status(reason: &str) -> String {
     format!("failed: {}", reason.replace([',', '\n', '"'], ";"))
 }
 
-/// A configuration's cells in front of its rows: `varus_deg,slope_deg,thickness_mm`.
+/// A configuration's cells in front of its rows: every lever's value
+/// ([`config_header`]).
 fn config_cells(c: &genu_core::model::Variation) -> String {
-    format!("{},{},{}", c.varus_deg, c.slope_deg, c.thickness_mm)
+    genu_core::model::Variation::LEVERS
+        .iter()
+        .map(|l| l.get(c).to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// The levers' columns of a sweep's CSV: `varus_deg,slope_deg,thickness_mm,
+/// tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,
+/// posterior_resection_mm` (the fields of [`genu_core::model::Variation`]).
+pub fn config_header() -> String {
+    genu_core::model::Variation::LEVERS
+        .iter()
+        .map(|l| l.field)
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 /// One configuration's part of a long CSV: its lines ([`long_csv_block`]), or, for a failed
@@ -350,10 +366,7 @@ type Block = (
 /// The long CSV from each configuration's [`Block`], under the runs' `columns`. Returns the
 /// text and the number of failures.
 fn long_csv_of_blocks(columns: &[String], blocks: &[Block]) -> (String, usize) {
-    let mut csv = format!(
-        "varus_deg,slope_deg,thickness_mm,status,{}\n",
-        columns.join(",")
-    );
+    let mut csv = format!("{},status,{}\n", config_header(), columns.join(","));
     csv.reserve(
         blocks
             .iter()
@@ -566,13 +579,13 @@ mod tests {
         assert_eq!(failures, 1);
         assert_eq!(
             csv,
-            "varus_deg,slope_deg,thickness_mm,status,driver_deg,aMCL_force_N\n\
-             2,0,0,ok,5,12.5\n\
-             2,0,0,ok,6,\n\
-             0,0,-1.5,failed: invalid parameter model: no convergence at driver 37.0°; residual 2.1 N;;x;,,\n"
+            "varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,status,driver_deg,aMCL_force_N\n\
+             2,0,0,0,0,0,0,0,ok,5,12.5\n\
+             2,0,0,0,0,0,0,0,ok,6,\n\
+             0,0,-1.5,0,0,0,0,0,failed: invalid parameter model: no convergence at driver 37.0°; residual 2.1 N;;x;,,\n"
         );
         // every line has the header's number of cells
-        assert!(csv.lines().all(|l| l.split(',').count() == 6), "{csv}");
+        assert!(csv.lines().all(|l| l.split(',').count() == 11), "{csv}");
     }
 
     /// A configuration that failed at some angle keeps the rows solved before it, and a row at
@@ -590,6 +603,7 @@ mod tests {
             varus_deg: 4.0,
             slope_deg: -6.0,
             thickness_mm: -3.0,
+            ..Default::default()
         };
         let lines = long_csv_failed_block(
             &bad,
@@ -604,10 +618,10 @@ mod tests {
         assert_eq!(
             csv,
             format!(
-                "varus_deg,slope_deg,thickness_mm,status,driver_deg,aMCL_force_N,total_contact_N\n\
-                 4,-6,-3,{status},5,12.5,80\n\
-                 4,-6,-3,{status},6,12,79.5\n\
-                 4,-6,-3,{status},7,,\n"
+                "varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,status,driver_deg,aMCL_force_N,total_contact_N\n\
+                 4,-6,-3,0,0,0,0,0,{status},5,12.5,80\n\
+                 4,-6,-3,0,0,0,0,0,{status},6,12,79.5\n\
+                 4,-6,-3,0,0,0,0,0,{status},7,,\n"
             )
         );
         // a run that failed before its first angle: one row, no angle

@@ -632,6 +632,7 @@ mod tests {
             varus_deg,
             slope_deg,
             thickness_mm,
+            ..Default::default()
         };
         let g = runner.request(
             Request {

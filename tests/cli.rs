@@ -202,12 +202,12 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
     let (x, y) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     assert!(x == y, "sweeps differ between 1 and 2 threads");
     let text = String::from_utf8(x).unwrap();
-    assert!(text.starts_with("varus_deg,slope_deg,thickness_mm,status,driver_deg,"));
+    assert!(text.starts_with("varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,status,driver_deg,"));
     assert_eq!(text.lines().count(), 1 + 4 * 106);
     assert!(text
         .lines()
         .skip(1)
-        .all(|l| l.split(',').nth(3) == Some("ok")));
+        .all(|l| l.split(',').nth(8) == Some("ok")));
     // and each configuration equals its own `genu simulate`
     let single = d.join("single.csv");
     assert!(genu(&[
@@ -223,8 +223,8 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
     let single = std::fs::read_to_string(&single).unwrap();
     let rows: Vec<&str> = text
         .lines()
-        .filter(|l| l.starts_with("-2,0,1,ok,"))
-        .map(|l| &l["-2,0,1,ok,".len()..])
+        .filter(|l| l.starts_with("-2,0,1,0,0,0,0,0,ok,"))
+        .map(|l| &l["-2,0,1,0,0,0,0,0,ok,".len()..])
         .collect();
     assert_eq!(rows, single.lines().skip(1).collect::<Vec<_>>());
     std::fs::remove_dir_all(Path::new(&d)).unwrap();
@@ -382,7 +382,10 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
         stderr(&o)
     );
     let text = std::fs::read_to_string(&out).unwrap();
-    let ok = text.lines().filter(|l| l.starts_with("1,-6,0,ok,")).count();
+    let ok = text
+        .lines()
+        .filter(|l| l.starts_with("1,-6,0,0,0,0,0,0,ok,"))
+        .count();
     assert_eq!(ok, 106, "the converging configuration is complete");
     // the failed one keeps the angles solved before the failure (5–107°) and a row at 108° with
     // nothing but the angle, every one marked with the failure
@@ -394,23 +397,23 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
     let total = header.iter().position(|c| *c == "total_contact_N").unwrap();
     let failed: Vec<Vec<&str>> = text
         .lines()
-        .filter(|l| l.starts_with("0,-6,0,"))
+        .filter(|l| l.starts_with("0,-6,0,0,0,0,0,0,"))
         .map(|l| l.split(',').collect())
         .collect();
     assert_eq!(failed.len(), 103 + 1);
     for (k, cells) in failed.iter().enumerate() {
         assert!(
-            cells[3].starts_with("failed: ") && cells[3].contains(STALL_AT),
+            cells[8].starts_with("failed: ") && cells[8].contains(STALL_AT),
             "{}",
-            cells[3]
+            cells[8]
         );
-        assert_eq!(cells[4], format!("{}", 5 + k), "driver_deg");
+        assert_eq!(cells[9], format!("{}", 5 + k), "driver_deg");
         if k < 103 {
             let f: f64 = cells[total].parse().unwrap();
             assert!(f.is_finite() && f >= 0.0, "{f}");
         } else {
             assert!(
-                cells[5..].iter().all(|c| c.is_empty()),
+                cells[10..].iter().all(|c| c.is_empty()),
                 "the failing angle's row carries results"
             );
         }
@@ -506,6 +509,14 @@ fn help_gives_every_implant_flag_its_unit_range_and_sign() {
             "--thickness",
             "mm, −3…3",
             "positive = thicker",
+            "--tibial-rotation",
+            "--femoral-rotation",
+            "--femoral-flexion",
+            "--distal-resection",
+            "--posterior-resection",
+            "positive = external",
+            "positive = flexed",
+            "positive = more bone resected",
             "--out",
             "--force",
         ] {
@@ -698,15 +709,15 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o)
-            .contains("configuration varus 0 slope -6 thickness 0: the dynamic solver stood in"),
+            .contains("configuration slope -6°: the dynamic solver stood in"),
         "{}",
         stderr(&o)
     );
     let text = std::fs::read_to_string(&sweep).unwrap();
     let rows: Vec<&str> = text
         .lines()
-        .filter(|l| l.starts_with("0,-6,0,ok,"))
-        .map(|l| &l["0,-6,0,ok,".len()..])
+        .filter(|l| l.starts_with("0,-6,0,0,0,0,0,0,ok,"))
+        .map(|l| &l["0,-6,0,0,0,0,0,0,ok,".len()..])
         .collect();
     assert_eq!(
         rows,
@@ -717,7 +728,7 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
             .collect::<Vec<_>>()
     );
     assert_eq!(
-        text.lines().filter(|l| l.starts_with("1,-6,0,ok,")).count(),
+        text.lines().filter(|l| l.starts_with("1,-6,0,0,0,0,0,0,ok,")).count(),
         106
     );
     let meta: serde_json::Value =

@@ -55,7 +55,7 @@ fn a_panic_in_a_simulation_is_reported_with_its_run_and_angle() {
         "{e}"
     );
     assert!(
-        e.contains("\n  in: passive flexion of 'tka_balancing' (quasi-static solver), varus 2°, slope 0°, thickness 0 mm, at driver 45.0°\n"),
+        e.contains("\n  in: passive flexion of 'tka_balancing' (quasi-static solver), varus 2°, at driver 45.0°\n"),
         "{e}"
     );
     assert!(e.contains("\n  while running: "), "{e}");
@@ -84,7 +84,7 @@ fn a_panic_in_a_sweep_worker_names_its_configuration() {
         ],
         &[(
             "GENU_TEST_PANIC",
-            "varus 4°, slope 0°, thickness 0 mm, at driver 30.0°",
+            "varus 4°, at driver 30.0°",
         )],
     );
     let e = stderr(&o);

@@ -71,6 +71,7 @@ impl Controls {
                 varus_deg: self.varus_deg,
                 slope_deg: self.slope_deg,
                 thickness_mm: self.thickness_mm,
+                ..Default::default()
             },
             release_pct: self.release.clone(),
         }

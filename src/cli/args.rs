@@ -45,7 +45,8 @@ pub(super) struct ModelArg {
     pub(super) model: Option<PathBuf>,
 }
 
-/// One implant variation, in the clinical convention.
+/// One implant placement (the surgeon's levers), in the clinical convention: the same signs
+/// for a left and a right knee.
 #[derive(Args, Debug)]
 pub(super) struct VariationArgs {
     /// Varus/valgus tilt of the tibial component (deg, −6…6): positive = varus (medial side
@@ -58,6 +59,28 @@ pub(super) struct VariationArgs {
     /// Insert thickness change (mm, −3…3): positive = thicker.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub(super) thickness: f64,
+    /// Tibial component rotation about the tray normal (deg, −10…10): positive = external (its
+    /// anterior edge turned laterally), negative = internal.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(super) tibial_rotation: f64,
+    /// Femoral component rotation about the femur's long axis (deg, −6…6): positive = external
+    /// (the anterior flange turned laterally: the posterior medial condyle moves anteriorly),
+    /// negative = internal.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(super) femoral_rotation: f64,
+    /// Femoral component flexion (deg, −5…5): positive = flexed (turned about the flexion
+    /// axis's centre as the femur turns in knee flexion: the distal condyles move anteriorly),
+    /// negative = extended.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(super) femoral_flexion: f64,
+    /// Distal femoral resection change (mm, −3…3): positive = more bone resected (the
+    /// component and the extension joint line move proximally: a looser extension gap).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(super) distal_resection: f64,
+    /// Posterior femoral resection change (mm, −3…3): positive = more bone resected (the
+    /// component moves anteriorly: a looser flexion gap).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(super) posterior_resection: f64,
 }
 
 impl VariationArgs {
@@ -66,6 +89,11 @@ impl VariationArgs {
             varus_deg: self.varus,
             slope_deg: self.slope,
             thickness_mm: self.thickness,
+            tibial_rotation_deg: self.tibial_rotation,
+            femoral_rotation_deg: self.femoral_rotation,
+            femoral_flexion_deg: self.femoral_flexion,
+            distal_resection_mm: self.distal_resection,
+            posterior_resection_mm: self.posterior_resection,
         }
     }
 }

@@ -6,6 +6,7 @@ use crate::metadata::metadata;
 use crate::output::{check_writable, sidecar, sweep_csv, write_with_sidecar};
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
+use genu_core::model::Variation;
 use genu_core::scenario::passive_flexion::{self, FlexionOptions, Solver};
 use genu_core::scenario::variations::{self, Sweep, SweepObserver};
 use std::path::PathBuf;
@@ -26,6 +27,26 @@ pub(super) struct SweepArgs {
     /// Insert thickness changes (mm, −3…3; positive = thicker), as --varus.
     #[arg(long, allow_hyphen_values = true)]
     pub(super) thickness: Option<String>,
+    /// Tibial component rotations (deg, −10…10; positive = external, negative = internal),
+    /// as --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) tibial_rotation: Option<String>,
+    /// Femoral component rotations (deg, −6…6; positive = external, negative = internal), as
+    /// --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) femoral_rotation: Option<String>,
+    /// Femoral component flexions (deg, −5…5; positive = flexed, negative = extended), as
+    /// --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) femoral_flexion: Option<String>,
+    /// Distal femoral resection changes (mm, −3…3; positive = more bone resected: the joint
+    /// line proximal), as --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) distal_resection: Option<String>,
+    /// Posterior femoral resection changes (mm, −3…3; positive = more bone resected: the
+    /// component anterior), as --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) posterior_resection: Option<String>,
     /// Vary one parameter at a time from the baseline (the default).
     #[arg(long, conflicts_with = "full_factorial")]
     pub(super) one_at_a_time: bool,
@@ -113,24 +134,37 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
     let meta_path = sidecar(&a.out);
     check_writable(&meta_path, a.force)?;
-    let vals = |o: &Option<String>, w: &str| o.as_deref().map(|s| parse_values(s, w)).transpose();
-    let (vv, vs, vt) = (
-        vals(&a.varus, "varus")?,
-        vals(&a.slope, "slope")?,
-        vals(&a.thickness, "thickness")?,
-    );
-    if vv.is_none() && vs.is_none() && vt.is_none() {
-        bail!("give at least one of --varus, --slope, --thickness");
+    let given = [
+        &a.varus,
+        &a.slope,
+        &a.thickness,
+        &a.tibial_rotation,
+        &a.femoral_rotation,
+        &a.femoral_flexion,
+        &a.distal_resection,
+        &a.posterior_resection,
+    ];
+    let mut values = Vec::new();
+    for (lever, flag) in Variation::LEVERS.iter().zip(given) {
+        if let Some(text) = flag {
+            values.push((lever, parse_values(text, lever.name)?));
+        }
     }
+    if values.is_empty() {
+        bail!(
+            "give at least one of {}",
+            Variation::LEVERS
+                .iter()
+                .map(|l| format!("--{}", l.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let axes: Vec<variations::Axis> = values.iter().map(|(l, v)| (*l, v.as_slice())).collect();
     let configs = if a.full_factorial {
-        variations::full_factorial(vv.as_deref(), vs.as_deref(), vt.as_deref())?
+        variations::full_factorial(&axes)?
     } else {
-        let none: &[f64] = &[];
-        variations::one_at_a_time(
-            vv.as_deref().unwrap_or(none),
-            vs.as_deref().unwrap_or(none),
-            vt.as_deref().unwrap_or(none),
-        )?
+        variations::one_at_a_time(&axes)?
     };
     for c in &configs {
         c.validate()?;
@@ -182,15 +216,15 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
                 .and_then(|f| f.first_failure.as_ref()),
         ) {
             (None, Some(why)) => {
-                eprintln!("genu: configuration varus {} slope {} thickness {}: the dynamic solver stood in ({why})", c.varus_deg, c.slope_deg, c.thickness_mm);
+                eprintln!(
+                    "genu: configuration {}: the dynamic solver stood in ({why})",
+                    c.describe()
+                );
                 dynamic.push(
                     serde_json::json!({ "variation": c, "quasi_static_failure": why.to_string() }),
                 );
             }
-            (Some(e), _) => eprintln!(
-                "genu: configuration varus {} slope {} thickness {} failed: {e}",
-                c.varus_deg, c.slope_deg, c.thickness_mm
-            ),
+            (Some(e), _) => eprintln!("genu: configuration {} failed: {e}", c.describe()),
             (None, None) => {}
         }
     }

@@ -234,6 +234,7 @@ fn benches(c: &mut Criterion) {
         varus_deg: 4.0,
         slope_deg: 0.0,
         thickness_mm: 2.0,
+        ..Default::default()
     };
     group.bench_function("tka_model_build_varus4_plus2mm", |b| {
         b.iter(|| Model::from_str_with(&text, "tka_balancing.toml", &base, &varied).unwrap())

@@ -30,6 +30,7 @@ fn main() {
         varus_deg: arg("varus"),
         slope_deg: arg("slope"),
         thickness_mm: arg("thickness"),
+        ..Default::default()
     };
     let text = std::fs::read_to_string(&path).unwrap();
     let p = Path::new(&path);

@@ -960,3 +960,53 @@ fn a_ligaments_wrap_sets_its_length_and_is_checked() {
         "{e}"
     );
 }
+
+/// The femoral levers need `[implant.femoral]`; its axes and body are checked at their
+/// fields.
+#[test]
+fn the_femoral_levers_need_their_section_and_valid_axes() {
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_balancing.toml"),
+    )
+    .unwrap();
+    let v = genu_core::model::Variation {
+        femoral_rotation_deg: 2.0,
+        ..Default::default()
+    };
+    let with = |from: &str, to: &str| {
+        assert!(shipped.contains(from), "test setup: {from}");
+        Model::from_str_with(
+            &shipped.replacen(from, to, 1),
+            "tka.toml",
+            Path::new("."),
+            &v,
+        )
+        .err()
+        .map(|e| e.to_string())
+        .expect("expected an error")
+    };
+    let cut = &shipped[..shipped.find("[implant.femoral]").unwrap()];
+    let e = Model::from_str_with(cut, "tka.toml", Path::new("."), &v)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("implant.femoral") && e.contains("femoral-rotation 2°"),
+        "{e}"
+    );
+    let e = with("anterior = [1.0, 0.0, 0.0]", "anterior = [0.0, 2.0, 0.0]");
+    assert!(
+        e.contains(
+            "implant.femoral.anterior: expected a direction across implant.femoral.proximal"
+        ),
+        "{e}"
+    );
+    let e = with(
+        "component = \"femoral_component\"",
+        "component = \"femoral\"",
+    );
+    assert!(
+        e.contains("implant.femoral.component: unknown body 'femoral'"),
+        "{e}"
+    );
+}

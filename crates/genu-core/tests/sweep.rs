@@ -3,10 +3,15 @@
 //! stops, the configurations it did not finish ending as cancelled.
 
 use genu_core::error::Error;
+use genu_core::model::Lever;
 use genu_core::model::Model;
 use genu_core::record::Record;
 use genu_core::scenario::passive_flexion::{run, FlexionOptions, Solver};
 use genu_core::scenario::variations::{one_at_a_time, Sweep, SweepObserver};
+
+fn lever(name: &str) -> &'static Lever {
+    Lever::named(name).unwrap()
+}
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -27,7 +32,12 @@ fn bits(r: &Record) -> Vec<Vec<Option<u64>>> {
 #[test]
 fn a_sweep_gives_each_configurations_own_flexion_for_any_thread_count() {
     let text = shipped();
-    let configs = one_at_a_time(&[-4.0, 2.0], &[3.0], &[-1.0, 1.5]).unwrap();
+    let configs = one_at_a_time(&[
+        (lever("varus"), &[-4.0, 2.0]),
+        (lever("slope"), &[3.0]),
+        (lever("thickness"), &[-1.0, 1.5]),
+    ])
+    .unwrap();
     let probe = Model::from_str(&text, "tka", Path::new(".")).unwrap();
     let opts = FlexionOptions::from_model(&probe, Solver::QuasiStatic);
     let sweep = |threads| Sweep {
@@ -75,7 +85,11 @@ impl SweepObserver for CancelAfter {
 #[test]
 fn a_cancelled_sweep_stops_and_says_so() {
     let text = shipped();
-    let configs = one_at_a_time(&[-4.0, -2.0, 2.0, 4.0], &[-2.0, 2.0], &[]).unwrap();
+    let configs = one_at_a_time(&[
+        (lever("varus"), &[-4.0, -2.0, 2.0, 4.0]),
+        (lever("slope"), &[-2.0, 2.0]),
+    ])
+    .unwrap();
     let probe = Model::from_str(&text, "tka", Path::new(".")).unwrap();
     let observer = CancelAfter {
         after: 2,

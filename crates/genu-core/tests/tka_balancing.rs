@@ -228,6 +228,7 @@ fn every_corner_of_the_allowed_range_converges() {
                     varus_deg: varus,
                     slope_deg: slope,
                     thickness_mm: thickness,
+                    ..Default::default()
                 });
                 assert_eq!(rec.rows.len(), 106, "{varus} {slope} {thickness}");
                 let worst = rec
@@ -258,6 +259,7 @@ fn every_row_carries_the_residual_of_its_own_loads() {
         varus_deg: 3.0,
         slope_deg: -6.0,
         thickness_mm: -2.5,
+        ..Default::default()
     });
     let residual = rec.values("residual_force_N").unwrap();
     let lateral = rec.values("lateral_contact_N").unwrap();
@@ -288,6 +290,7 @@ fn a_stalled_run_keeps_the_angles_solved_before_the_stall() {
         varus_deg,
         slope_deg,
         thickness_mm,
+        ..Default::default()
     };
     let model = Model::from_str_with(
         &std::fs::read_to_string(&path).unwrap(),
@@ -338,6 +341,7 @@ fn a_condyle_on_the_insert_flank_rides_its_rounded_edge_without_a_stall() {
         varus_deg: 4.0,
         slope_deg: -6.0,
         thickness_mm: -3.0,
+        ..Default::default()
     };
     let (model, qs) = flex(v);
     assert_eq!(qs.rows.len(), 106);
@@ -473,6 +477,7 @@ fn forces_are_the_energys_gradient_along_lines_through_the_contact() {
             varus_deg: 4.0,
             slope_deg: 0.0,
             thickness_mm: 2.0,
+            ..Default::default()
         },
     ] {
         let model = model(v);
@@ -532,4 +537,132 @@ fn forces_are_the_energys_gradient_along_lines_through_the_contact() {
         }
         assert_eq!(checked, 3 * n * 19);
     }
+}
+
+/// Where a part of `model` is in the world at assembly.
+fn world_from_part(model: &Model, name: &str) -> genu_core::mech::Pose {
+    let p = model.part(name).unwrap();
+    model.assembly[p.body]
+        .world_from_body
+        .compose(&p.body_from_part)
+}
+
+/// The femoral levers move the component by their stated motions (the femur frame is the
+/// world: x anterior, y proximal, z medial for this left knee), and a right knee's external
+/// rotation turns the other way in the world.
+#[test]
+fn femoral_levers_move_the_component_as_their_conventions_state() {
+    use genu_core::math::Vec3;
+    let base = world_from_part(&model(Variation::default()), "femoral_component");
+    let moved = |v: Variation| world_from_part(&model(v), "femoral_component");
+    // resections: pure shifts, to 1e-12 m
+    let d = moved(Variation {
+        distal_resection_mm: 2.0,
+        posterior_resection_mm: -1.0,
+        ..Default::default()
+    });
+    assert!((d.p - base.p - Vec3::new(-1e-3, 2e-3, 0.0)).norm() < 1e-12);
+    assert!((d.r - base.r).norm() < 1e-12);
+    // external rotation: the anterior flange turns laterally (−z), the posterior medial
+    // condyle (x −20 mm, z +22 mm) moves anteriorly, by 3° about the long axis
+    let r = moved(Variation {
+        femoral_rotation_deg: 3.0,
+        ..Default::default()
+    });
+    let anterior = r.r * base.r.transpose() * Vec3::x();
+    assert!(anterior.z < 0.0 && (anterior.z + 3f64.to_radians().sin()).abs() < 1e-12);
+    let medial_posterior = Vec3::new(-0.020, 0.0, 0.022);
+    let at = r.apply(&base.inverse_apply(&medial_posterior));
+    assert!(at.x > medial_posterior.x + 1e-3, "{at:?}");
+    // flexion: the distal condyle (y −R) moves anteriorly, the anterior flange proximally
+    let f = moved(Variation {
+        femoral_flexion_deg: 3.0,
+        ..Default::default()
+    });
+    let distal = Vec3::new(0.0, -0.025, 0.0);
+    assert!(f.apply(&base.inverse_apply(&distal)).x > 1e-3);
+    assert!((f.r * base.r.transpose() * Vec3::x()).y > 0.05);
+    // a right knee: medial is −z, so external rotation turns the flange towards +z
+    let path = model_path();
+    let right = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("side = \"left\"", "side = \"right\"");
+    let v = Variation {
+        femoral_rotation_deg: 3.0,
+        tibial_rotation_deg: 4.0,
+        ..Default::default()
+    };
+    let m = Model::from_str_with(&right, "right.toml", path.parent().unwrap(), &v).unwrap();
+    let r = world_from_part(&m, "femoral_component");
+    assert!((r.r * base.r.transpose() * Vec3::x()).z > 0.05);
+    // and the tray: external = the anterior edge towards lateral (+z on the right knee)
+    let tray0 = world_from_part(&model(Variation::default()), "tibial_tray");
+    let tray = world_from_part(&m, "tibial_tray");
+    assert!((tray.r * tray0.r.transpose() * Vec3::x()).z > 0.05);
+    let left = world_from_part(&model(v), "tibial_tray");
+    assert!((left.r * tray0.r.transpose() * Vec3::x()).z < -0.05);
+}
+
+/// Femoral external rotation opens the medial flexion gap and tightens the lateral one
+/// (the posterior medial condyle moves anteriorly): at 90° the medial compartment unloads and
+/// the lateral one loads; internal rotation the reverse. In extension, on the distal
+/// condyles, the effect is smaller.
+#[test]
+fn femoral_external_rotation_opens_the_medial_flexion_gap() {
+    let (_, base) = flex(Variation::default());
+    let rot = |deg| {
+        flex(Variation {
+            femoral_rotation_deg: deg,
+            ..Default::default()
+        })
+        .1
+    };
+    let (ext, int) = (rot(3.0), rot(-3.0));
+    let at = |r: &Record, c: &str, deg: usize| r.values(c).unwrap()[deg - 5];
+    let (m, l) = ("medial_contact_N", "lateral_contact_N");
+    assert!(at(&ext, m, 90) < at(&base, m, 90) - 10.0);
+    assert!(at(&ext, l, 90) > at(&base, l, 90) + 10.0);
+    assert!(at(&int, m, 90) > at(&base, m, 90) + 10.0);
+    assert!(at(&int, l, 90) < at(&base, l, 90) - 10.0);
+    let lcl = |r: &Record, deg| {
+        LCL.iter()
+            .map(|b| at(r, &format!("{b}_force_N"), deg))
+            .sum::<f64>()
+    };
+    assert!(lcl(&ext, 90) > lcl(&base, 90), "the lateral side tightens");
+    // the difference's change at 90° exceeds that at 5°
+    let diff = |r: &Record, deg| at(r, m, deg) - at(r, l, deg);
+    assert!(
+        (diff(&ext, 90) - diff(&base, 90)).abs() > (diff(&ext, 5) - diff(&base, 5)).abs(),
+        "{} {} {} {}",
+        diff(&ext, 90),
+        diff(&base, 90),
+        diff(&ext, 5),
+        diff(&base, 5)
+    );
+}
+
+/// A distal resection loosens the extension gap (the total contact force at 5° more than
+/// halves) and changes flexion by less than half as large a share; a posterior resection
+/// loosens the flexion gap (at 90°) and changes extension by less than half as large a share
+/// (the component moves 2 mm along the femur's axis, or along its anterior direction).
+#[test]
+fn distal_resection_loosens_extension_and_posterior_resection_flexion() {
+    let total = |r: &Record, deg: usize| r.values("total_contact_N").unwrap()[deg - 5];
+    let (_, base) = flex(Variation::default());
+    let (_, distal) = flex(Variation {
+        distal_resection_mm: 2.0,
+        ..Default::default()
+    });
+    let (_, posterior) = flex(Variation {
+        posterior_resection_mm: 2.0,
+        ..Default::default()
+    });
+    // the share of the baseline's total that a lever removes at an angle
+    let drop = |r: &Record, deg| 1.0 - total(r, deg) / total(&base, deg);
+    assert!(drop(&distal, 5) > 0.5, "{}", drop(&distal, 5));
+    assert!(drop(&distal, 5) > 2.0 * drop(&distal, 90).abs());
+    assert!(drop(&posterior, 90) > 0.5, "{}", drop(&posterior, 90));
+    // in extension the distal condyle moves 2 mm along the insert's dish too: a smaller share
+    assert!(drop(&posterior, 90) > 2.0 * drop(&posterior, 5).abs());
 }

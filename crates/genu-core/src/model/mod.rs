@@ -27,7 +27,7 @@ mod validate;
 mod variation;
 
 pub use drive::{Drive, DrivenJoint};
-pub use variation::Variation;
+pub use variation::{Lever, Variation};
 
 use crate::error::Result;
 use crate::force::EvalContext;

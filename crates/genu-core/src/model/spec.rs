@@ -95,6 +95,24 @@ pub struct ImplantSpec {
     pub tray_normal: V3,
     /// Anterior direction (world at assembly).
     pub anterior: V3,
+    /// `[implant.femoral]`: the femoral component, for its levers.
+    pub femoral: Option<FemoralSpec>,
+}
+
+/// `[implant.femoral]`: the femoral component's body and axes, for the femoral levers
+/// (rotation, flexion, distal and posterior resection).
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct FemoralSpec {
+    /// The femoral component body.
+    pub component: Spanned<String>,
+    /// The centre its rotations turn about (mm, world at assembly): the flexion axis's
+    /// centre between the condyles.
+    pub centre_mm: V3,
+    /// The femur's long axis (world at assembly), pointing proximally.
+    pub proximal: V3,
+    /// The femur's anterior direction (world at assembly).
+    pub anterior: V3,
 }
 
 /// `[model]`.

@@ -1,12 +1,27 @@
-//! An implant variation from a model's baseline, in the clinical convention, and its
-//! supported range.
+//! The surgeon's levers: an implant placement relative to a model's baseline, in the clinical
+//! convention, and the range each is accepted over.
 
 use crate::error::{Error, Result};
 
-/// An implant variation from the model's baseline, in the clinical convention: positive
-/// `varus_deg` = varus tray (its medial side lower), positive `slope_deg` = more posterior
-/// slope, positive `thickness_mm` = thicker insert.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+/// An implant placement relative to the model's baseline, in the clinical convention (the same
+/// for a left and a right knee: "medial", "external" are the patient's).
+///
+/// Tibial component: positive `varus_deg` = varus tray (its medial side lower), positive
+/// `slope_deg` = more posterior slope, positive `thickness_mm` = thicker insert, positive
+/// `tibial_rotation_deg` = external rotation (its anterior edge turned laterally) about the
+/// tray normal.
+///
+/// Femoral component (the model's `[implant.femoral]`): positive `femoral_rotation_deg` =
+/// external rotation about the femur's long axis (the anterior flange turned laterally: the
+/// posterior medial condyle moves anteriorly, the lateral one posteriorly); positive
+/// `femoral_flexion_deg` = flexed (turned about the medial–lateral axis through the
+/// flexion-axis centre as the femur turns in knee flexion: the distal condyles move
+/// anteriorly, the posterior ones distally); positive `distal_resection_mm` = more distal
+/// bone resected (the component, and the joint line in extension, moved proximally); positive
+/// `posterior_resection_mm` = more posterior bone resected (the component moved anteriorly:
+/// the flexion gap opens).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Variation {
     /// Varus (+) / valgus (−) tilt of the tibial component (deg).
     pub varus_deg: f64,
@@ -14,6 +29,77 @@ pub struct Variation {
     pub slope_deg: f64,
     /// Insert thickness change (mm).
     pub thickness_mm: f64,
+    /// External (+) / internal (−) rotation of the tibial component (deg).
+    pub tibial_rotation_deg: f64,
+    /// External (+) / internal (−) rotation of the femoral component (deg).
+    pub femoral_rotation_deg: f64,
+    /// Flexion (+) / extension (−) of the femoral component (deg).
+    pub femoral_flexion_deg: f64,
+    /// Distal femoral resection change (mm; + = more: joint line proximal).
+    pub distal_resection_mm: f64,
+    /// Posterior femoral resection change (mm; + = more: component anterior).
+    pub posterior_resection_mm: f64,
+}
+
+/// One lever of a [`Variation`]: its name (the CLI flag's and the plan file's), unit, range
+/// and sign convention.
+#[derive(Debug, Clone, Copy)]
+pub struct Lever {
+    /// The name used by flags, plan files and sweeps (`varus`, `femoral-rotation`, …).
+    pub name: &'static str,
+    /// The field of [`Variation`] it sets.
+    pub field: &'static str,
+    /// Unit (`°` or `mm`).
+    pub unit: &'static str,
+    /// Largest magnitude accepted.
+    pub max: f64,
+    /// What the positive direction means.
+    pub positive: &'static str,
+    /// Whether it moves the femoral component (needs `[implant.femoral]`).
+    pub femoral: bool,
+    get: fn(&Variation) -> f64,
+    set: fn(&mut Variation, f64),
+}
+
+impl Lever {
+    /// Its value in `v`.
+    pub fn get(&self, v: &Variation) -> f64 {
+        (self.get)(v)
+    }
+
+    /// `v` with this lever set to `x`.
+    pub fn set(&self, v: &mut Variation, x: f64) {
+        (self.set)(v, x)
+    }
+
+    /// The lever named `name` (one of [`Variation::LEVERS`]).
+    pub fn named(name: &str) -> Option<&'static Lever> {
+        Variation::LEVERS.iter().find(|l| l.name == name)
+    }
+
+    /// The levers' names, comma-separated (for errors).
+    pub fn names() -> String {
+        Variation::LEVERS
+            .iter()
+            .map(|l| l.name)
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+macro_rules! lever {
+    ($name:literal, $field:ident, $unit:literal, $max:expr, $femoral:expr, $pos:literal) => {
+        Lever {
+            name: $name,
+            field: stringify!($field),
+            unit: $unit,
+            max: $max,
+            positive: $pos,
+            femoral: $femoral,
+            get: |v| v.$field,
+            set: |v, x| v.$field = x,
+        }
+    };
 }
 
 impl Variation {
@@ -22,23 +108,77 @@ impl Variation {
     /// Largest thickness change accepted (mm).
     pub const MAX_THICKNESS_MM: f64 = 3.0;
 
-    /// Refuses values outside ±6° / ±3 mm (and non-finite ones).
+    /// Every lever, in the order flags, CSV columns and plan files list them.
+    pub const LEVERS: [Lever; 8] = [
+        lever!(
+            "varus",
+            varus_deg,
+            "°",
+            6.0,
+            false,
+            "varus: the tray's medial side lower"
+        ),
+        lever!("slope", slope_deg, "°", 6.0, false, "more posterior slope"),
+        lever!(
+            "thickness",
+            thickness_mm,
+            "mm",
+            3.0,
+            false,
+            "thicker insert"
+        ),
+        lever!(
+            "tibial-rotation",
+            tibial_rotation_deg,
+            "°",
+            10.0,
+            false,
+            "external: the tray's anterior edge turned laterally"
+        ),
+        lever!(
+            "femoral-rotation",
+            femoral_rotation_deg,
+            "°",
+            6.0,
+            true,
+            "external: the anterior flange turned laterally"
+        ),
+        lever!(
+            "femoral-flexion",
+            femoral_flexion_deg,
+            "°",
+            5.0,
+            true,
+            "flexed: the distal condyles moved anteriorly"
+        ),
+        lever!(
+            "distal-resection",
+            distal_resection_mm,
+            "mm",
+            3.0,
+            true,
+            "more distal bone resected: the component moved proximally"
+        ),
+        lever!(
+            "posterior-resection",
+            posterior_resection_mm,
+            "mm",
+            3.0,
+            true,
+            "more posterior bone resected: the component moved anteriorly"
+        ),
+    ];
+
+    /// Refuses values outside each lever's range (and non-finite ones).
     pub fn validate(&self) -> Result<()> {
-        for (name, v, max, unit) in [
-            ("varus_deg", self.varus_deg, Self::MAX_TILT_DEG, "°"),
-            ("slope_deg", self.slope_deg, Self::MAX_TILT_DEG, "°"),
-            (
-                "thickness_mm",
-                self.thickness_mm,
-                Self::MAX_THICKNESS_MM,
-                " mm",
-            ),
-        ] {
+        for l in &Self::LEVERS {
+            let (v, max, unit) = (l.get(self), l.max, l.unit);
+            let sp = if unit == "mm" { " " } else { "" };
             if !v.is_finite() || v.abs() > max {
                 return Err(Error::InvalidParameter {
-                    name: name.into(),
+                    name: l.field.into(),
                     message: format!(
-                        "{v}{unit} is outside the supported range −{max}{unit} … +{max}{unit}"
+                        "{v}{sp}{unit} is outside the supported range −{max}{sp}{unit} … +{max}{sp}{unit}"
                     ),
                 });
             }
@@ -48,6 +188,62 @@ impl Variation {
 
     /// Whether this is the baseline.
     pub fn is_neutral(&self) -> bool {
-        self.varus_deg == 0.0 && self.slope_deg == 0.0 && self.thickness_mm == 0.0
+        Self::LEVERS.iter().all(|l| l.get(self) == 0.0)
+    }
+
+    /// Whether it moves the femoral component.
+    pub fn moves_femoral(&self) -> bool {
+        Self::LEVERS.iter().any(|l| l.femoral && l.get(self) != 0.0)
+    }
+
+    /// The levers that differ from the baseline, as `varus 2°, femoral-rotation 3°` (`baseline`
+    /// for none): for progress lines, errors and labels.
+    pub fn describe(&self) -> String {
+        let parts: Vec<String> = Self::LEVERS
+            .iter()
+            .filter(|l| l.get(self) != 0.0)
+            .map(|l| {
+                let sp = if l.unit == "mm" { " " } else { "" };
+                format!("{} {}{sp}{}", l.name, l.get(self), l.unit)
+            })
+            .collect();
+        if parts.is_empty() {
+            "baseline".into()
+        } else {
+            parts.join(", ")
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each lever reads and writes its own field, names are unique, and the range check
+    /// names the field.
+    #[test]
+    fn levers_read_and_write_their_fields() {
+        for (k, l) in Variation::LEVERS.iter().enumerate() {
+            let mut v = Variation::default();
+            l.set(&mut v, 1.5);
+            assert_eq!(l.get(&v), 1.5);
+            for (j, o) in Variation::LEVERS.iter().enumerate() {
+                assert_eq!(o.get(&v) == 1.5, j == k, "{} vs {}", l.name, o.name);
+                assert!(j == k || o.name != l.name);
+            }
+            assert_eq!(v.moves_femoral(), l.femoral);
+            l.set(&mut v, l.max * 1.01);
+            let e = v.validate().unwrap_err().to_string();
+            assert!(e.contains(l.field), "{e}");
+            l.set(&mut v, l.max);
+            v.validate().unwrap();
+        }
+        let v = Variation {
+            varus_deg: 2.0,
+            distal_resection_mm: -1.0,
+            ..Default::default()
+        };
+        assert_eq!(v.describe(), "varus 2°, distal-resection -1 mm");
+        assert_eq!(Variation::default().describe(), "baseline");
     }
 }

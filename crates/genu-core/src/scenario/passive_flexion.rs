@@ -186,15 +186,13 @@ pub fn columns(model: &Model) -> Vec<String> {
 fn run_once(model: &Model, opts: &FlexionOptions, observer: &dyn Observer) -> Flexion {
     let v = model.variation;
     let _activity = crate::activity::Scope::enter(format!(
-        "passive flexion of '{}' ({} solver), varus {}°, slope {}°, thickness {} mm",
+        "passive flexion of '{}' ({} solver), {}",
         model.name,
         match opts.solver {
             Solver::QuasiStatic => "quasi-static",
             Solver::Dynamic => "dynamic",
         },
-        v.varus_deg,
-        v.slope_deg,
-        v.thickness_mm
+        v.describe()
     ));
     let layout = Layout::new(model);
     let mut flexion = Flexion {

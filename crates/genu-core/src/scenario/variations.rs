@@ -7,7 +7,7 @@
 
 use super::passive_flexion::{self, Flexion, FlexionOptions, Observer};
 use crate::error::{Error, Result};
-use crate::model::{Model, Variation};
+use crate::model::{Lever, Model, Variation};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -16,30 +16,31 @@ use std::sync::Mutex;
 /// is made).
 pub const MAX_CONFIGURATIONS: usize = 1_000_000;
 
-/// The baseline, then each value of each parameter alone (varus, then slope, then
-/// thickness), a configuration listed twice kept once.
-pub fn one_at_a_time(varus: &[f64], slope: &[f64], thickness: &[f64]) -> Result<Vec<Variation>> {
-    count_within(1 + varus.len() + slope.len() + thickness.len())?;
+/// A lever and the values a design gives it.
+pub type Axis<'a> = (&'static Lever, &'a [f64]);
+
+/// The baseline, then each value of each lever alone (in the order given), a configuration
+/// listed twice kept once.
+pub fn one_at_a_time(axes: &[Axis]) -> Result<Vec<Variation>> {
+    count_within(
+        axes.iter()
+            .try_fold(1usize, |n, (_, v)| n.checked_add(v.len()))
+            .unwrap_or(usize::MAX),
+    )?;
     let mut configs = vec![Variation::default()];
-    configs.extend(varus.iter().map(|&v| Variation {
-        varus_deg: v,
-        ..Default::default()
-    }));
-    configs.extend(slope.iter().map(|&s| Variation {
-        slope_deg: s,
-        ..Default::default()
-    }));
-    configs.extend(thickness.iter().map(|&t| Variation {
-        thickness_mm: t,
-        ..Default::default()
-    }));
+    for (lever, values) in axes {
+        configs.extend(values.iter().map(|&x| {
+            let mut v = Variation::default();
+            lever.set(&mut v, x);
+            v
+        }));
+    }
     let mut seen = Vec::new();
     configs.retain(|c| {
-        let key = (
-            c.varus_deg.to_bits(),
-            c.slope_deg.to_bits(),
-            c.thickness_mm.to_bits(),
-        );
+        let key: Vec<u64> = Variation::LEVERS
+            .iter()
+            .map(|l| l.get(c).to_bits())
+            .collect();
         let new = !seen.contains(&key);
         if new {
             seen.push(key);
@@ -49,36 +50,26 @@ pub fn one_at_a_time(varus: &[f64], slope: &[f64], thickness: &[f64]) -> Result<
     Ok(configs)
 }
 
-/// Every combination of the given values (an axis not given stays at 0), varus outermost,
-/// thickness innermost.
-pub fn full_factorial(
-    varus: Option<&[f64]>,
-    slope: Option<&[f64]>,
-    thickness: Option<&[f64]>,
-) -> Result<Vec<Variation>> {
-    let zero = [0.0];
-    let (v, s, t) = (
-        varus.unwrap_or(&zero),
-        slope.unwrap_or(&zero),
-        thickness.unwrap_or(&zero),
-    );
-    let count = v
-        .len()
-        .checked_mul(s.len())
-        .and_then(|n| n.checked_mul(t.len()))
+/// Every combination of the given values (a lever not given stays at 0), the first lever
+/// outermost, the last innermost.
+pub fn full_factorial(axes: &[Axis]) -> Result<Vec<Variation>> {
+    let count = axes
+        .iter()
+        .try_fold(1usize, |n, (_, v)| n.checked_mul(v.len()))
         .unwrap_or(usize::MAX);
     count_within(count)?;
-    let mut configs = Vec::with_capacity(count);
-    for &varus_deg in v {
-        for &slope_deg in s {
-            for &thickness_mm in t {
-                configs.push(Variation {
-                    varus_deg,
-                    slope_deg,
-                    thickness_mm,
-                });
-            }
-        }
+    let mut configs = vec![Variation::default()];
+    for (lever, values) in axes {
+        configs = configs
+            .iter()
+            .flat_map(|c| {
+                values.iter().map(move |&x| {
+                    let mut v = *c;
+                    lever.set(&mut v, x);
+                    v
+                })
+            })
+            .collect();
     }
     Ok(configs)
 }
@@ -206,10 +197,7 @@ impl Sweep<'_> {
         let c = &self.configurations[i];
         Error::Cancelled {
             scenario: format!("sweep of {}", self.name),
-            at: format!(
-                "configuration varus {} slope {} thickness {}",
-                c.varus_deg, c.slope_deg, c.thickness_mm
-            ),
+            at: format!("configuration {}", c.describe()),
         }
     }
 }
@@ -218,20 +206,43 @@ impl Sweep<'_> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn one_at_a_time_starts_at_the_baseline_and_lists_each_configuration_once() {
-        let c = one_at_a_time(&[-2.0, 0.0, 2.0], &[2.0], &[]).unwrap();
-        let v = |varus_deg, slope_deg| Variation {
-            varus_deg,
-            slope_deg,
-            thickness_mm: 0.0,
-        };
-        assert_eq!(c, vec![v(0.0, 0.0), v(-2.0, 0.0), v(2.0, 0.0), v(0.0, 2.0)]);
+    fn lever(name: &str) -> &'static Lever {
+        Lever::named(name).unwrap()
     }
 
     #[test]
-    fn full_factorial_lists_every_combination_varus_outermost() {
-        let c = full_factorial(Some(&[-1.0, 1.0]), None, Some(&[0.0, 1.0, 2.0])).unwrap();
+    fn one_at_a_time_starts_at_the_baseline_and_lists_each_configuration_once() {
+        let c = one_at_a_time(&[
+            (lever("varus"), &[-2.0, 0.0, 2.0]),
+            (lever("slope"), &[2.0]),
+            (lever("femoral-rotation"), &[3.0]),
+        ])
+        .unwrap();
+        let v = |varus_deg, slope_deg, femoral_rotation_deg| Variation {
+            varus_deg,
+            slope_deg,
+            femoral_rotation_deg,
+            ..Default::default()
+        };
+        assert_eq!(
+            c,
+            vec![
+                v(0.0, 0.0, 0.0),
+                v(-2.0, 0.0, 0.0),
+                v(2.0, 0.0, 0.0),
+                v(0.0, 2.0, 0.0),
+                v(0.0, 0.0, 3.0)
+            ]
+        );
+    }
+
+    #[test]
+    fn full_factorial_lists_every_combination_first_outermost() {
+        let c = full_factorial(&[
+            (lever("varus"), &[-1.0, 1.0]),
+            (lever("thickness"), &[0.0, 1.0, 2.0]),
+        ])
+        .unwrap();
         assert_eq!(c.len(), 6);
         assert_eq!((c[0].varus_deg, c[0].thickness_mm), (-1.0, 0.0));
         assert_eq!((c[2].varus_deg, c[2].thickness_mm), (-1.0, 2.0));
@@ -242,7 +253,12 @@ mod tests {
     #[test]
     fn a_design_too_large_is_refused_before_it_is_made() {
         let many = vec![0.0; 10_001];
-        let e = full_factorial(Some(&many), Some(&many), Some(&many)).unwrap_err();
+        let e = full_factorial(&[
+            (lever("varus"), &many),
+            (lever("slope"), &many),
+            (lever("thickness"), &many),
+        ])
+        .unwrap_err();
         assert!(
             e.to_string()
                 .contains("1000300030001 configurations; at most 1000000"),
