@@ -708,8 +708,7 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
-        stderr(&o)
-            .contains("configuration slope -6°: the dynamic solver stood in"),
+        stderr(&o).contains("configuration slope -6°: the dynamic solver stood in"),
         "{}",
         stderr(&o)
     );
@@ -728,7 +727,9 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
             .collect::<Vec<_>>()
     );
     assert_eq!(
-        text.lines().filter(|l| l.starts_with("1,-6,0,0,0,0,0,0,ok,")).count(),
+        text.lines()
+            .filter(|l| l.starts_with("1,-6,0,0,0,0,0,0,ok,"))
+            .count(),
         106
     );
     let meta: serde_json::Value =
@@ -1338,5 +1339,217 @@ fn the_new_commands_refuse_bad_flags_clearly() {
             "{args:?} wrote"
         );
     }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `genu balance` undoes a 2° varus tray and writes a plan that `simulate --plan` runs to
+/// the same numbers as the lever flags; an impossible range says which criteria bind and
+/// writes nothing.
+#[test]
+fn balance_writes_a_plan_that_simulate_runs() {
+    let d = tmp("balance");
+    let plan = d.join("plan.toml");
+    let o = genu(&[
+        "balance",
+        "--varus",
+        "2",
+        "--free",
+        "varus",
+        "--out",
+        plan.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("FAILS clinical balance") && e.contains("meets clinical balance"),
+        "{e}"
+    );
+    let text = std::fs::read_to_string(&plan).unwrap();
+    assert!(text.contains("not a medical device"));
+    let v: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("varus_deg = "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((-0.5..=0.75).contains(&v), "proposed varus {v}");
+    let (by_plan, by_flag) = (d.join("p.csv"), d.join("f.csv"));
+    assert!(genu(&[
+        "simulate",
+        "--plan",
+        plan.to_str().unwrap(),
+        "--out",
+        by_plan.to_str().unwrap()
+    ])
+    .status
+    .success());
+    let flag = format!("--varus={v}");
+    assert!(
+        genu(&["simulate", &flag, "--out", by_flag.to_str().unwrap()])
+            .status
+            .success()
+    );
+    assert_eq!(
+        std::fs::read(&by_plan).unwrap(),
+        std::fs::read(&by_flag).unwrap()
+    );
+    // a flag beside the plan overrides its lever
+    let over = d.join("o.csv");
+    assert!(genu(&[
+        "simulate",
+        "--plan",
+        plan.to_str().unwrap(),
+        "--varus",
+        "2",
+        "--out",
+        over.to_str().unwrap()
+    ])
+    .status
+    .success());
+    assert_ne!(
+        std::fs::read(&over).unwrap(),
+        std::fs::read(&by_plan).unwrap()
+    );
+    // no plan in the range meets the criteria
+    let none = d.join("none.toml");
+    let o = genu(&[
+        "balance",
+        "--varus",
+        "4",
+        "--free",
+        "varus=3:6",
+        "--out",
+        none.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("meets every criterion: the best fails")
+            && e.contains("clinical balance (largest medial–lateral difference"),
+        "{e}"
+    );
+    assert!(!none.exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `genu bands`: the same seed gives the same CSV for 1 and 2 threads; the sidecar holds
+/// the probabilities and the spreads; `--tornado` ranks the factors.
+#[test]
+fn bands_are_the_same_for_any_thread_count() {
+    let d = tmp("bands");
+    let run = |threads: &str, out: &Path| {
+        let mut a = vec![
+            "bands",
+            "--samples",
+            "30",
+            "--seed",
+            "5",
+            "--threads",
+            threads,
+        ];
+        let t = d.join(format!("t{threads}.csv"));
+        let (o, t) = (
+            out.to_str().unwrap().to_string(),
+            t.to_str().unwrap().to_string(),
+        );
+        a.extend(["--out", &o, "--tornado", &t]);
+        let r = genu(&a);
+        assert!(r.status.success(), "{}", stderr(&r));
+    };
+    let (one, two) = (d.join("b1.csv"), d.join("b2.csv"));
+    run("1", &one);
+    run("2", &two);
+    assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&two).unwrap());
+    let csv = std::fs::read_to_string(&one).unwrap();
+    assert!(csv.starts_with("driver_deg,medial_contact_N_nominal,medial_contact_N_p5,"));
+    assert_eq!(csv.lines().count(), 1 + 106);
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("b1.csv.json")).unwrap()).unwrap();
+    let p = meta["probabilities"]["clinical balance"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&p));
+    assert_eq!(meta["scenario"]["seed"], 5);
+    let tornado = std::fs::read_to_string(d.join("t1.csv")).unwrap();
+    assert_eq!(tornado, std::fs::read_to_string(d.join("t2.csv")).unwrap());
+    assert!(tornado.starts_with("factor,low_N,high_N,effect_N\n"));
+    assert_eq!(tornado.lines().count(), 1 + 20);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A plan file with a mistake is refused at its file:line:col; a plan made on another model
+/// is refused naming both; a bad release flag says what it expected. Nothing is written.
+#[test]
+fn bad_plans_and_releases_are_refused_clearly() {
+    let d = tmp("bad-plan");
+    let out = d.join("x.csv");
+    let plan = d.join("p.toml");
+    let hash = {
+        // the built-in model's hash, as a plan of it records it
+        let o = genu(&[
+            "balance",
+            "--free",
+            "varus=-0.5:0.5",
+            "--max-evaluations",
+            "10",
+            "--out",
+            plan.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let t = std::fs::read_to_string(&plan).unwrap();
+        t.lines()
+            .find_map(|l| l.strip_prefix("model_fnv1a64 = "))
+            .unwrap()
+            .trim_matches('"')
+            .to_string()
+    };
+    let head = format!("[plan]\nformat = 1\nmodel = \"m\"\nmodel_fnv1a64 = \"{hash}\"\n");
+    for (body, what) in [
+        (
+            "[levers]\nslope_deg = 7\n",
+            "p.toml:6:13: levers.slope_deg: 7° is outside the supported range −6° … +6°",
+        ),
+        (
+            "[levers]\nslop_deg = 1\n",
+            "p.toml:6:1: levers.slop_deg: unknown field `slop_deg`",
+        ),
+        (
+            "[uncertainty]\nsamples = 0\n",
+            "p.toml:6:11: uncertainty.samples: expected 1 to 100000 samples, found 0",
+        ),
+        (
+            "[releases_pct]\nxMCL = 2\n",
+            "no bundle 'xMCL'; its bundles: aMCL, iMCL, pMCL, aLCL, sLCL, pLCL",
+        ),
+    ] {
+        std::fs::write(&plan, format!("{head}{body}")).unwrap();
+        let o = genu(&[
+            "simulate",
+            "--plan",
+            plan.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success(), "{body}");
+        assert!(stderr(&o).contains(what), "{body}: {}", stderr(&o));
+        assert!(!out.exists());
+    }
+    std::fs::write(&plan, head.replace(&hash, "0123456789abcdef")).unwrap();
+    let o = genu(&[
+        "gaps",
+        "--plan",
+        plan.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(stderr(&o).contains("the plan was made on model 'm' (hash 0123456789abcdef), not on '<built-in tka_balancing.toml>'"), "{}", stderr(&o));
+    for bad in ["aMCL", "aMCL=x", "=3", "aMCL=11"] {
+        let flag = format!("--release={bad}");
+        let o = genu(&["stress", &flag, "--out", out.to_str().unwrap()]);
+        assert!(
+            !o.status.success() && stderr(&o).contains("--release"),
+            "{bad}: {}",
+            stderr(&o)
+        );
+    }
+    assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -82,10 +82,7 @@ fn a_panic_in_a_sweep_worker_names_its_configuration() {
             "--out",
             out.to_str().unwrap(),
         ],
-        &[(
-            "GENU_TEST_PANIC",
-            "varus 4°, at driver 30.0°",
-        )],
+        &[("GENU_TEST_PANIC", "varus 4°, at driver 30.0°")],
     );
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(70), "{e}");
@@ -94,7 +91,7 @@ fn a_panic_in_a_sweep_worker_names_its_configuration() {
         "{e}"
     );
     assert!(
-        e.contains("in: passive flexion of 'tka_balancing' (quasi-static solver), varus 4°, slope 0°, thickness 0 mm, at driver 30.0°"),
+        e.contains("in: passive flexion of 'tka_balancing' (quasi-static solver), varus 4°, at driver 30.0°"),
         "{e}"
     );
     assert!(!e.contains("panicked"), "{e}");

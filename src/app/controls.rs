@@ -13,12 +13,8 @@ pub enum Command {
 
 /// The control panel.
 pub struct Controls {
-    /// Varus (+) / valgus (−) tilt (deg).
-    pub varus_deg: f64,
-    /// Posterior (+) / anterior (−) slope (deg).
-    pub slope_deg: f64,
-    /// Insert thickness change (mm).
-    pub thickness_mm: f64,
+    /// The implant's placement (every lever).
+    pub levers: Variation,
     /// Per-bundle zero-load length change (%).
     pub release: Vec<(String, f64)>,
     /// Force unit.
@@ -47,9 +43,7 @@ impl Controls {
     /// Controls at the balanced state.
     pub fn new(bundles: Vec<String>) -> Controls {
         Controls {
-            varus_deg: 0.0,
-            slope_deg: 0.0,
-            thickness_mm: 0.0,
+            levers: Variation::default(),
             release: bundles.into_iter().map(|b| (b, 0.0)).collect(),
             unit: ForceUnit::Newton,
             cursor_deg: 45.0,
@@ -67,12 +61,7 @@ impl Controls {
     /// The request for the controls' current state.
     pub fn current_request(&self) -> Request {
         Request {
-            variation: Variation {
-                varus_deg: self.varus_deg,
-                slope_deg: self.slope_deg,
-                thickness_mm: self.thickness_mm,
-                ..Default::default()
-            },
+            variation: self.levers,
             release_pct: self.release.clone(),
         }
     }
@@ -80,13 +69,17 @@ impl Controls {
     /// Draws the panel; returns a command when the user changed the configuration.
     pub fn ui(&mut self, ui: &mut egui::Ui, status: &str) -> Option<Command> {
         let Controls {
-            varus_deg,
-            slope_deg,
-            thickness_mm,
+            levers,
             release,
             unit,
             cursor_deg,
         } = self;
+        let Variation {
+            varus_deg,
+            slope_deg,
+            thickness_mm,
+            ..
+        } = levers;
         let mut changed = false;
         ui.heading("Implant position");
         ui.label("Clinical convention, as `genu simulate`.");
@@ -120,11 +113,40 @@ impl Controls {
             .on_hover_text("Thicker (+) or thinner (−) insert. Thesis steps (marked): ±1, ±2 mm.");
         thesis_marks(ui, &r, -3.0..=3.0, &[-2.0, -1.0, 0.0, 1.0, 2.0]);
         changed |= r.changed();
+        let r = ui
+            .add(
+                egui::Slider::new(&mut levers.tibial_rotation_deg, -10.0..=10.0)
+                    .step_by(0.5)
+                    .fixed_decimals(1)
+                    .suffix("°")
+                    .text("Tibial rotation: ext + / int −"),
+            )
+            .on_hover_text("Tibial component rotation about the tray normal. External: its anterior edge turned laterally.");
+        changed |= r.changed();
+        egui::CollapsingHeader::new("Femoral component")
+            .id_salt("femoral_levers")
+            .show(ui, |ui| {
+                for (value, range, suffix, text, hover) in [
+                    (&mut levers.femoral_rotation_deg, 6.0, "°", "Rotation: ext + / int −", "About the femur's long axis. External: the anterior flange turned laterally; the posterior medial condyle moves anteriorly (the medial flexion gap opens)."),
+                    (&mut levers.femoral_flexion_deg, 5.0, "°", "Flexion: flexed + / ext −", "About the medial–lateral axis through the flexion axis's centre, as the femur turns in knee flexion: the distal condyles move anteriorly."),
+                    (&mut levers.distal_resection_mm, 3.0, " mm", "Distal resection: more +", "More distal bone resected: the component and the extension joint line move proximally (a looser extension gap)."),
+                    (&mut levers.posterior_resection_mm, 3.0, " mm", "Posterior resection: more +", "More posterior bone resected: the component moves anteriorly (a looser flexion gap)."),
+                ] {
+                    changed |= ui
+                        .add(
+                            egui::Slider::new(value, -range..=range)
+                                .step_by(0.1)
+                                .fixed_decimals(1)
+                                .suffix(suffix)
+                                .text(text),
+                        )
+                        .on_hover_text(hover)
+                        .changed();
+                }
+            });
         ui.horizontal(|ui| {
             if ui.button("Reset to balanced").clicked() {
-                *varus_deg = 0.0;
-                *slope_deg = 0.0;
-                *thickness_mm = 0.0;
+                *levers = Variation::default();
                 for r in release.iter_mut() {
                     r.1 = 0.0;
                 }
@@ -136,7 +158,12 @@ impl Controls {
             .show_ui(ui, |ui| {
                 for (name, v, s, t) in PRESETS {
                     if ui.selectable_label(false, name).clicked() {
-                        (*varus_deg, *slope_deg, *thickness_mm) = (v, s, t);
+                        *levers = Variation {
+                            varus_deg: v,
+                            slope_deg: s,
+                            thickness_mm: t,
+                            ..Default::default()
+                        };
                         changed = true;
                     }
                 }

@@ -268,11 +268,37 @@ impl GenuApp {
 
     /// Sets the implant variation as the controls would and re-simulates.
     pub fn set_variation(&mut self, v: genu_core::model::Variation) {
-        self.controls.varus_deg = v.varus_deg;
-        self.controls.slope_deg = v.slope_deg;
-        self.controls.thickness_mm = v.thickness_mm;
+        self.controls.levers = v;
         let req = self.controls.current_request();
         self.submit(req, true);
+    }
+
+    /// Sets a whole configuration (levers and releases, as a plan gives them) as the controls
+    /// would and re-simulates; a release of a bundle the model does not have is refused, naming
+    /// the bundles it has.
+    pub fn set_configuration(
+        &mut self,
+        c: &genu_core::planning::Configuration,
+    ) -> anyhow::Result<()> {
+        for b in c.releases_pct.keys() {
+            if !self.controls.release.iter().any(|(n, _)| n == b) {
+                let names: Vec<&str> = self
+                    .controls
+                    .release
+                    .iter()
+                    .map(|(n, _)| n.as_str())
+                    .collect();
+                anyhow::bail!(
+                    "release of '{b}': the model has no such bundle; its bundles: {}",
+                    names.join(", ")
+                );
+            }
+        }
+        for (name, pct) in self.controls.release.iter_mut() {
+            *pct = c.releases_pct.get(name).copied().unwrap_or(0.0);
+        }
+        self.set_variation(c.levers);
+        Ok(())
     }
 
     /// The result on screen.
@@ -446,8 +472,8 @@ impl GenuApp {
         let shown = self.shown();
         if let Some(v) = self.bench.as_mut().and_then(|b| b.frame(ui.ctx(), shown)) {
             bench_dragging = true;
-            if v != self.controls.varus_deg {
-                self.controls.varus_deg = v;
+            if v != self.controls.levers.varus_deg {
+                self.controls.levers.varus_deg = v;
                 let req = self.controls.current_request();
                 self.submit(req, false);
                 asked = true;

@@ -92,6 +92,12 @@ pub fn ui(
         "Varus {:+.1}°, slope {:+.1}°, insert {:+.1} mm",
         v.varus_deg, v.slope_deg, v.thickness_mm
     ));
+    if v.moves_femoral() || v.tibial_rotation_deg != 0.0 {
+        ui.label(format!(
+            "Tibial rotation {:+.1}°; femoral rotation {:+.1}°, flexion {:+.1}°, distal {:+.1} mm, posterior {:+.1} mm",
+            v.tibial_rotation_deg, v.femoral_rotation_deg, v.femoral_flexion_deg, v.distal_resection_mm, v.posterior_resection_mm
+        ));
+    }
     let sum = summarise(s);
     ui.separator();
     let (b, f, a) = &sum.largest_bundle;
@@ -167,6 +173,13 @@ pub fn configuration(req: &crate::runner::Request) -> String {
         "TKA balancing · varus {:+.1}° · slope {:+.1}° · insert {:+.1} mm",
         v.varus_deg, v.slope_deg, v.thickness_mm
     );
+    for l in &genu_core::model::Variation::LEVERS[3..] {
+        let x = l.get(&v);
+        if x != 0.0 {
+            let sp = if l.unit == "mm" { " " } else { "" };
+            text.push_str(&format!(" · {} {x:+.1}{sp}{}", l.name, l.unit));
+        }
+    }
     for (b, pct) in req.release_pct.iter().filter(|(_, p)| *p != 0.0) {
         text.push_str(&format!(" · {b} l0 {pct:+.1} %"));
     }

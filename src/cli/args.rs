@@ -3,6 +3,7 @@
 use crate::source::Source;
 use clap::{Args, ValueEnum};
 use genu_core::model::Variation;
+use genu_core::planning::{Configuration, Plan};
 use genu_core::scenario::passive_flexion::Solver;
 use std::path::PathBuf;
 
@@ -45,56 +46,124 @@ pub(super) struct ModelArg {
     pub(super) model: Option<PathBuf>,
 }
 
-/// One implant placement (the surgeon's levers), in the clinical convention: the same signs
+/// The configuration a command runs: a plan file, the surgeon's levers and releases (given
+/// as well as a plan, they override its values), in the clinical convention: the same signs
 /// for a left and a right knee.
 #[derive(Args, Debug)]
-pub(super) struct VariationArgs {
-    /// Varus/valgus tilt of the tibial component (deg, −6…6): positive = varus (medial side
-    /// lower), negative = valgus.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(super) varus: f64,
-    /// Tibial slope change (deg, −6…6): positive = more posterior slope, negative = anterior.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(super) slope: f64,
-    /// Insert thickness change (mm, −3…3): positive = thicker.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(super) thickness: f64,
-    /// Tibial component rotation about the tray normal (deg, −10…10): positive = external (its
-    /// anterior edge turned laterally), negative = internal.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(super) tibial_rotation: f64,
-    /// Femoral component rotation about the femur's long axis (deg, −6…6): positive = external
-    /// (the anterior flange turned laterally: the posterior medial condyle moves anteriorly),
-    /// negative = internal.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(super) femoral_rotation: f64,
-    /// Femoral component flexion (deg, −5…5): positive = flexed (turned about the flexion
-    /// axis's centre as the femur turns in knee flexion: the distal condyles move anteriorly),
-    /// negative = extended.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(super) femoral_flexion: f64,
-    /// Distal femoral resection change (mm, −3…3): positive = more bone resected (the
-    /// component and the extension joint line move proximally: a looser extension gap).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(super) distal_resection: f64,
-    /// Posterior femoral resection change (mm, −3…3): positive = more bone resected (the
-    /// component moves anteriorly: a looser flexion gap).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub(super) posterior_resection: f64,
+pub(super) struct PlanArgs {
+    /// A plan file (TOML, docs/model-format.md "Plan files": levers, releases, objective,
+    /// uncertainty; `genu balance` writes one). Refused on a model other than the one it was
+    /// made on. The lever and release flags below override its values.
+    #[arg(long)]
+    pub(super) plan: Option<PathBuf>,
+    /// Varus/valgus tilt of the tibial component (deg, −6…6; default 0): positive = varus
+    /// (medial side lower), negative = valgus.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) varus: Option<f64>,
+    /// Tibial slope change (deg, −6…6; default 0): positive = more posterior slope, negative =
+    /// anterior.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) slope: Option<f64>,
+    /// Insert thickness change (mm, −3…3; default 0): positive = thicker.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) thickness: Option<f64>,
+    /// Tibial component rotation about the tray normal (deg, −10…10; default 0): positive =
+    /// external (its anterior edge turned laterally), negative = internal.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) tibial_rotation: Option<f64>,
+    /// Femoral component rotation about the femur's long axis (deg, −6…6; default 0): positive
+    /// = external (the anterior flange turned laterally: the posterior medial condyle moves
+    /// anteriorly), negative = internal.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) femoral_rotation: Option<f64>,
+    /// Femoral component flexion (deg, −5…5; default 0): positive = flexed (turned about the
+    /// flexion axis's centre as the femur turns in knee flexion: the distal condyles move
+    /// anteriorly), negative = extended.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) femoral_flexion: Option<f64>,
+    /// Distal femoral resection change (mm, −3…3; default 0): positive = more bone resected
+    /// (the component and the extension joint line move proximally: a looser extension gap).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) distal_resection: Option<f64>,
+    /// Posterior femoral resection change (mm, −3…3; default 0): positive = more bone resected
+    /// (the component moves anteriorly: a looser flexion gap).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) posterior_resection: Option<f64>,
+    /// A bundle's release: its zero-load length changed by PCT % (−10…10; positive = released,
+    /// longer; negative = tightened), e.g. `--release aMCL=3`; repeatable.
+    #[arg(long, value_name = "BUNDLE=PCT", allow_hyphen_values = true)]
+    pub(super) release: Vec<String>,
 }
 
-impl VariationArgs {
-    pub(super) fn variation(&self) -> Variation {
-        Variation {
-            varus_deg: self.varus,
-            slope_deg: self.slope,
-            thickness_mm: self.thickness,
-            tibial_rotation_deg: self.tibial_rotation,
-            femoral_rotation_deg: self.femoral_rotation,
-            femoral_flexion_deg: self.femoral_flexion,
-            distal_resection_mm: self.distal_resection,
-            posterior_resection_mm: self.posterior_resection,
+/// A command's configuration, and the plan file it came from if any.
+pub(super) struct Resolved {
+    /// The levers and releases to run.
+    pub(super) configuration: Configuration,
+    /// The plan file read (its objective and uncertainty settings), if one was given.
+    pub(super) plan: Option<Plan>,
+}
+
+impl PlanArgs {
+    /// The lever flags, in [`Variation::LEVERS`]' order.
+    fn levers(&self) -> [Option<f64>; 8] {
+        [
+            self.varus,
+            self.slope,
+            self.thickness,
+            self.tibial_rotation,
+            self.femoral_rotation,
+            self.femoral_flexion,
+            self.distal_resection,
+            self.posterior_resection,
+        ]
+    }
+
+    /// The configuration for `source`: the plan's (checked against the model's text), then
+    /// the flags given; every value checked against its range.
+    pub(super) fn resolve(&self, source: &Source) -> anyhow::Result<Resolved> {
+        let plan = match &self.plan {
+            None => None,
+            Some(path) => {
+                let plan = Plan::load(path)?;
+                let hash = format!("{:016x}", genu_core::model::text_hash(&source.text));
+                if hash != plan.plan.model_fnv1a64 {
+                    anyhow::bail!(
+                        "{}: the plan was made on model '{}' (hash {}), not on '{}' (hash {hash}): give the model it was made on (--model)",
+                        path.display(),
+                        plan.plan.model,
+                        plan.plan.model_fnv1a64,
+                        source.name
+                    );
+                }
+                Some(plan)
+            }
+        };
+        let mut configuration = plan.as_ref().map(Plan::configuration).unwrap_or_default();
+        for (lever, value) in Variation::LEVERS.iter().zip(self.levers()) {
+            if let Some(v) = value {
+                lever.set(&mut configuration.levers, v);
+            }
         }
+        configuration.levers.validate()?;
+        for r in &self.release {
+            let parsed = r
+                .split_once('=')
+                .and_then(|(b, p)| Some((b.trim(), p.trim().parse::<f64>().ok()?)))
+                .filter(|(b, p)| !b.is_empty() && p.is_finite());
+            let Some((bundle, pct)) = parsed else {
+                anyhow::bail!("--release '{r}': expected BUNDLE=PCT, e.g. aMCL=3");
+            };
+            if pct.abs() > genu_core::planning::plan::MAX_RELEASE_PCT {
+                anyhow::bail!(
+                    "--release '{r}': {pct} % is outside the supported range −10 … +10 %"
+                );
+            }
+            configuration.releases_pct.insert(bundle.to_string(), pct);
+        }
+        Ok(Resolved {
+            configuration,
+            plan,
+        })
     }
 }
 

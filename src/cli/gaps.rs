@@ -1,7 +1,7 @@
 //! `genu gaps`: each compartment's gap over the flexion under a tensioner's distraction, into
 //! a CSV and its sidecar.
 
-use super::args::{ModelArg, VariationArgs};
+use super::args::{ModelArg, PlanArgs};
 use crate::output::{check_writable, sidecar, write_with_sidecar};
 use anyhow::Result;
 use clap::Args;
@@ -14,7 +14,7 @@ pub(super) struct GapsArgs {
     #[command(flatten)]
     model: ModelArg,
     #[command(flatten)]
-    variation: VariationArgs,
+    plan: PlanArgs,
     /// The distraction a compartment (N, above 0, at most 1000): a force pushing the tibia
     /// away from the femur along its axis at each compartment's paddle (its mean contact point
     /// of the undistracted flexion, on the tray's top).
@@ -36,18 +36,12 @@ pub(super) fn run(a: GapsArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
     let meta_path = sidecar(&a.out);
     check_writable(&meta_path, a.force)?;
-    let variation = a.variation.variation();
-    variation.validate()?;
     let source = a.model.source()?;
-    let model = source.model(&variation)?;
+    let configuration = a.plan.resolve(&source)?.configuration;
+    let build = || configuration.build(&source.text, &source.name, &source.base);
+    let model = build()?;
     let t = Instant::now();
-    let g = run_gaps(
-        &source.text,
-        &source.name,
-        &source.base,
-        &variation,
-        a.distraction,
-    )?;
+    let g = run_gaps(&build, a.distraction)?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
     let mut csv = String::from("driver_deg,medial_gap_mm,lateral_gap_mm\n");
     for r in &g.rows {
@@ -70,7 +64,9 @@ pub(super) fn run(a: GapsArgs) -> Result<()> {
             "paddles_mm_tibia_frame": g.paddles_mm.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
             "gap": "each compartment contact's clearance (femoral component to insert), 0 while loaded",
         },
-        "variation": variation,
+        "variation": configuration.levers,
+        "releases_pct": configuration.releases_pct,
+        "plan": a.plan.plan.as_ref().map(|p| p.display().to_string()),
         "summary": { "extension_5_10_deg": pair(ext), "flexion_90_deg": pair(flex) },
         "run": { "wall_ms": ms.round() },
     });

@@ -1,10 +1,12 @@
-//! Command line: `simulate`, `gaps`, `stress`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `tune-pid`, `app`, `render`, `plot`, `mesh`,
+//! Command line: `simulate`, `gaps`, `stress`, `balance`, `bands`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `tune-pid`, `app`, `render`, `plot`, `mesh`,
 //! `check-mesh`, one file
 //! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
 //! display, its passive flexion with a summary).
 
 mod app;
 mod args;
+mod balance;
+mod bands;
 mod calibrate;
 mod check_mesh;
 mod compare_squat;
@@ -45,6 +47,14 @@ enum Command {
     /// The varus/valgus stress test (the clinical laxity exam): the coronal opening (° and
     /// mm per compartment) under ±10 N·m at 5°, 30°, 60° and 90° of flexion.
     Stress(stress::StressArgs),
+    /// Auto-balance: the plan that minimises the objective (medial–lateral difference,
+    /// bundles over 50 N, lift-off, gaps, distance from the start plan) moving only the levers
+    /// named by --free within their ranges; writes the proposed plan file.
+    Balance(balance::BalanceArgs),
+    /// Uncertainty bands: a seeded Monte Carlo over the bundles' zero-load lengths,
+    /// stiffnesses and attachments — 5–95 % bands of the forces over the flexion and each
+    /// criterion's probability (--tornado: which factor moves the balance most).
+    Bands(bands::BandsArgs),
     /// Tune the bundles' zero-load lengths (Guess & Razu) and write the tuned model.
     Calibrate(calibrate::CalibrateArgs),
     /// Open the planning app on a model (what `genu` without a subcommand does with the
@@ -123,6 +133,8 @@ pub fn run() -> Result<()> {
         Some(Command::Stress(a)) => stress::run(a),
         Some(Command::Gaps(a)) => gaps::run(a),
         Some(Command::Sweep(a)) => sweep::run(a),
+        Some(Command::Balance(a)) => balance::run(a),
+        Some(Command::Bands(a)) => bands::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Squat(a)) => squat::run(a),
         Some(Command::CompareSquat(a)) => compare_squat::run_compare(a),

@@ -1,7 +1,7 @@
 //! `genu render`: the whole app drawn headless into a PNG (egui_kittest on wgpu; Mesa's
 //! software renderer will do).
 
-use super::args::{ModelArg, VariationArgs};
+use super::args::{ModelArg, PlanArgs};
 use crate::output::{check_writable, write_atomic};
 use crate::platform::{catch_panic, check_render_adapter, RuntimeDir};
 use anyhow::{anyhow, Result};
@@ -16,7 +16,7 @@ pub(super) struct RenderArgs {
     #[arg(long)]
     pub(super) out: PathBuf,
     #[command(flatten)]
-    pub(super) variation: VariationArgs,
+    pub(super) plan: PlanArgs,
     /// Image size in pixels, WxH.
     #[arg(long, default_value = "1280x800")]
     pub(super) size: String,
@@ -39,8 +39,6 @@ pub(super) struct RenderArgs {
 /// Renders the app offscreen (egui_kittest on wgpu; Mesa's software renderer will do).
 pub(super) fn run(a: RenderArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
-    let variation = a.variation.variation();
-    variation.validate()?;
     let (w, h) = a
         .size
         .split_once('x')
@@ -68,6 +66,7 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
     let view = crate::render::ViewPreset::parse(&a.view)
         .ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
     let source = std::sync::Arc::new(super::app::checked_source(&a.model)?);
+    let configuration = a.plan.resolve(&source)?.configuration;
     let _runtime = RuntimeDir::ensure();
     check_render_adapter()?;
     let mut harness = catch_panic("the offscreen renderer", || {
@@ -84,8 +83,8 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
         harness.state_mut().squat.flexion_deg = a.at;
     }
     harness.run();
-    if !variation.is_neutral() {
-        harness.state_mut().set_variation(variation);
+    if configuration != genu_core::planning::Configuration::default() {
+        harness.state_mut().set_configuration(&configuration)?;
         harness.run();
     }
     let image = harness

@@ -1,6 +1,6 @@
 //! `genu simulate`: the passive flexion of one configuration into a CSV and its sidecar.
 
-use super::args::{to_dynamic, ModelArg, RunSolverArg, VariationArgs};
+use super::args::{to_dynamic, ModelArg, PlanArgs, RunSolverArg};
 use crate::metadata::{metadata, solver_name};
 use crate::output::{check_writable, sidecar, write_with_sidecar};
 use anyhow::Result;
@@ -14,7 +14,7 @@ pub(super) struct SimulateArgs {
     #[command(flatten)]
     pub(super) model: ModelArg,
     #[command(flatten)]
-    pub(super) variation: VariationArgs,
+    pub(super) plan: PlanArgs,
     /// Solver.
     #[arg(long, value_enum, default_value = "quasi-static")]
     pub(super) solver: RunSolverArg,
@@ -31,8 +31,10 @@ pub(super) fn run(a: SimulateArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
     let meta_path = sidecar(&a.out);
     check_writable(&meta_path, a.force)?;
-    let variation = a.variation.variation();
-    let model = a.model.source()?.model(&variation)?;
+    let source = a.model.source()?;
+    let resolved = a.plan.resolve(&source)?;
+    let configuration = &resolved.configuration;
+    let model = configuration.build(&source.text, &source.name, &source.base)?;
     let first = FlexionOptions::from_model(&model, a.solver.first());
     // where the quasi-static solver fails (`--solver auto`), the dynamic one stands in
     let standin = (a.solver == RunSolverArg::Auto)
@@ -56,7 +58,11 @@ pub(super) fn run(a: SimulateArgs) -> Result<()> {
         .into_record()
         .map_err(|e| to_dynamic(opts.solver, e, "configuration", true))?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
-    let mut run = serde_json::json!({ "variation": variation });
+    let mut run = serde_json::json!({
+        "variation": configuration.levers,
+        "releases_pct": configuration.releases_pct,
+        "plan": a.plan.plan.as_ref().map(|p| p.display().to_string()),
+    });
     if a.solver == RunSolverArg::Auto {
         run["solver_requested"] = "auto".into();
         run["quasi_static_failure"] = fallback.into();

@@ -1,7 +1,7 @@
 //! `genu stress`: the varus/valgus stress test (the clinical laxity exam) of one configuration
 //! into a CSV and its sidecar.
 
-use super::args::{ModelArg, VariationArgs};
+use super::args::{ModelArg, PlanArgs};
 use crate::output::{check_writable, sidecar, write_with_sidecar};
 use anyhow::{anyhow, Result};
 use clap::Args;
@@ -14,7 +14,7 @@ pub(super) struct StressArgs {
     #[command(flatten)]
     model: ModelArg,
     #[command(flatten)]
-    variation: VariationArgs,
+    plan: PlanArgs,
     /// The coronal moment's size (N·m, above 0, at most 100): each angle is tested at +M, a
     /// varus moment (the tibia's distal end pushed medially: the lateral side opens), and −M,
     /// valgus (the medial side opens), about the tibia's anteroposterior axis.
@@ -58,16 +58,16 @@ pub(super) fn run(a: StressArgs) -> Result<()> {
     if flexions_deg.len() > 200 {
         return Err(anyhow!("--at: {} angles; at most 200", flexions_deg.len()));
     }
-    let variation = a.variation.variation();
-    variation.validate()?;
     let source = a.model.source()?;
-    let model = source.model(&variation)?;
+    let configuration = a.plan.resolve(&source)?.configuration;
+    let build = || configuration.build(&source.text, &source.name, &source.base);
+    let model = build()?;
     let opts = StressOptions {
         flexions_deg,
         moment_nm: a.moment,
     };
     let t = Instant::now();
-    let rows = run_stress(&source.text, &source.name, &source.base, &variation, &opts)?;
+    let rows = run_stress(&build, &opts)?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
     let mut csv =
         String::from("flexion_deg,moment_Nm,opening_deg,medial_opening_mm,lateral_opening_mm\n");
@@ -87,7 +87,9 @@ pub(super) fn run(a: StressArgs) -> Result<()> {
             "applied": "over the quasi-static passive flexion from its first angle, against the same flexion without it",
             "openings": "each compartment contact's clearance (femoral component to insert), 0 while loaded",
         },
-        "variation": variation,
+        "variation": configuration.levers,
+        "releases_pct": configuration.releases_pct,
+        "plan": a.plan.plan.as_ref().map(|p| p.display().to_string()),
         "run": { "wall_ms": ms.round() },
     });
     write_with_sidecar(&a.out, csv.as_bytes(), &meta)?;

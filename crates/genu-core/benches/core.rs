@@ -325,6 +325,50 @@ fn benches(c: &mut Criterion) {
                 .record
         })
     });
+    // planning on the shipped model: auto-balance of three levers from a knee put off
+    // balance (varus −1.5°, femoral rotation +1.5°), and 500 Monte Carlo samples on 2 threads
+    let plan_start = genu_core::planning::Configuration::of(Variation {
+        varus_deg: -1.5,
+        femoral_rotation_deg: 1.5,
+        ..Default::default()
+    });
+    let free = genu_core::planning::balance::Free::parse_list("varus,slope=-3:3,femoral-rotation")
+        .unwrap();
+    let problem = genu_core::planning::balance::Problem {
+        text: &text,
+        name: "tka_balancing.toml",
+        base: std::path::Path::new("."),
+        start: &plan_start,
+    };
+    group.bench_function("balance_three_levers", |b| {
+        b.iter(|| {
+            genu_core::planning::balance::balance(
+                &problem,
+                &genu_core::planning::balance::Settings {
+                    free: &free,
+                    weights: Default::default(),
+                    max_evaluations: 400,
+                },
+            )
+            .unwrap()
+            .evaluations
+        })
+    });
+    group.bench_function("bands_500_samples_2_threads", |b| {
+        b.iter(|| {
+            genu_core::planning::bands::run(
+                &text,
+                "tka_balancing.toml",
+                std::path::Path::new("."),
+                &Default::default(),
+                &Default::default(),
+                2,
+                &genu_core::planning::bands::Quiet,
+            )
+            .unwrap()
+            .failed
+        })
+    });
     group.finish();
 }
 

@@ -19,6 +19,7 @@ pub mod force;
 pub mod mech;
 pub mod model;
 pub mod parallel;
+pub mod planning;
 pub mod record;
 pub mod scenario;
 pub mod solve;

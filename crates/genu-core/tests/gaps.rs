@@ -11,7 +11,13 @@ fn a_stronger_distraction_opens_each_compartment_further() {
     let (text, base) = common::shipped_model("tka_balancing.toml");
     let runs: Vec<_> = [50.0, 100.0, 200.0]
         .iter()
-        .map(|&f| run(&text, "tka", &base, &Default::default(), f).unwrap())
+        .map(|&f| {
+            run(
+                &|| genu_core::model::Model::from_str(&text, "tka", &base),
+                f,
+            )
+            .unwrap()
+        })
         .collect();
     assert_eq!(runs[0].rows.len(), 106);
     assert_eq!(runs[0].paddles_mm, runs[2].paddles_mm);
@@ -41,9 +47,12 @@ fn a_stronger_distraction_opens_each_compartment_further() {
     assert_eq!(first.len(), 6);
     let mean = first.iter().map(|r| r.medial_gap_mm).sum::<f64>() / 6.0;
     assert!((ext.0 - mean).abs() < 1e-12);
-    let e = run(&text, "tka", &base, &Default::default(), 0.0)
-        .unwrap_err()
-        .to_string();
+    let e = run(
+        &|| genu_core::model::Model::from_str(&text, "tka", &base),
+        0.0,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         e.contains("expected a force above 0 and at most 1000 N a compartment"),
         "{e}"

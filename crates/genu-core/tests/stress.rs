@@ -11,19 +11,13 @@ fn a_varus_moment_opens_the_lateral_side_and_a_valgus_one_the_medial() {
     let (text, base) = common::shipped_model("tka_balancing.toml");
     let name = "tka_balancing.toml";
     let full = run(
-        &text,
-        name,
-        &base,
-        &Default::default(),
+        &|| genu_core::model::Model::from_str(&text, name, &base),
         &StressOptions::default(),
     )
     .unwrap();
     assert_eq!(full.len(), 8);
     let half = run(
-        &text,
-        name,
-        &base,
-        &Default::default(),
+        &|| genu_core::model::Model::from_str(&text, name, &base),
         &StressOptions {
             moment_nm: 5.0,
             ..Default::default()
@@ -53,10 +47,7 @@ fn a_varus_moment_opens_the_lateral_side_and_a_valgus_one_the_medial() {
         assert!(h.opening_deg.abs() < r.opening_deg.abs() && h.opening_deg * r.opening_deg > 0.0);
     }
     let e = run(
-        &text,
-        name,
-        &base,
-        &Default::default(),
+        &|| genu_core::model::Model::from_str(&text, name, &base),
         &StressOptions {
             flexions_deg: vec![30.5],
             ..Default::default()
@@ -72,10 +63,7 @@ fn a_varus_moment_opens_the_lateral_side_and_a_valgus_one_the_medial() {
     );
     let renamed = text.replace("name = \"medial\"", "name = \"inner\"");
     let e = run(
-        &renamed,
-        name,
-        &base,
-        &Default::default(),
+        &|| genu_core::model::Model::from_str(&renamed, name, &base),
         &StressOptions::default(),
     )
     .unwrap_err()
@@ -85,10 +73,7 @@ fn a_varus_moment_opens_the_lateral_side_and_a_valgus_one_the_medial() {
         "{e}"
     );
     let e = run(
-        &text,
-        name,
-        &base,
-        &Default::default(),
+        &|| genu_core::model::Model::from_str(&text, name, &base),
         &StressOptions {
             moment_nm: 0.0,
             ..Default::default()

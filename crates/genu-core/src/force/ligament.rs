@@ -182,6 +182,9 @@ impl ForceElement for Ligament {
     fn path(&self) -> &[Attachment] {
         &self.path
     }
+    fn as_ligament_mut(&mut self) -> Option<&mut Ligament> {
+        Some(self)
+    }
     fn set_zero_load_length(&mut self, l0: f64) {
         self.l0 = l0;
     }

@@ -159,6 +159,11 @@ pub trait ForceElement: Send + Sync {
     }
     /// For ligaments: sets the zero-load length (m); ignored by other elements.
     fn set_zero_load_length(&mut self, _l0: f64) {}
+    /// For ligaments: the bundle itself, for what varies its parameters (the Monte Carlo's
+    /// samples: stiffness, attachments); `None` for other elements.
+    fn as_ligament_mut(&mut self) -> Option<&mut ligament::Ligament> {
+        None
+    }
     /// For contacts: the body carrying the sampled surface (whose COM frame the contact point
     /// outputs use).
     fn sampled_body(&self) -> Option<BodyId> {

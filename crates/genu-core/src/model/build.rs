@@ -148,7 +148,7 @@ pub(super) fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result
         text: ctx.text.to_string(),
         name: spec.model.name.clone(),
         source: ctx.file.to_string(),
-        source_hash: super::fnv1a(ctx.text),
+        source_hash: super::text_hash(ctx.text),
         side: frames.side,
         system,
         assembly,

@@ -324,8 +324,8 @@ pub fn builtin_insert(name: &str) -> Option<(&'static str, Option<Side>)> {
     Some((design, side))
 }
 
-/// FNV-1a hash of a model file's text (its sidecar's `fnv1a64`).
-fn fnv1a(text: &str) -> u64 {
+/// FNV-1a hash of a model file's text (its sidecar's `fnv1a64`, a plan's `model_fnv1a64`).
+pub fn text_hash(text: &str) -> u64 {
     text.bytes().fold(0xcbf29ce484222325u64, |h, b| {
         (h ^ b as u64).wrapping_mul(0x100000001b3)
     })

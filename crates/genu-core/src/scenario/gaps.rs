@@ -11,10 +11,9 @@
 use crate::error::{Error, Result};
 use crate::force::body_force::BodyForce;
 use crate::math::Vec3;
-use crate::model::{Model, Variation};
+use crate::model::Model;
 use crate::scenario::passive_flexion::{self, FlexionOptions, Solver};
 use crate::scenario::stress::{compartments, AtAngles};
-use std::path::Path;
 
 /// A medial and a lateral gap (mm), where the run has the angle.
 pub type SideGaps = Option<(f64, f64)>;
@@ -64,15 +63,9 @@ impl Gaps {
     }
 }
 
-/// The gaps of the model `text` (named `name`, meshes from `base`) with `variation` under
-/// `distraction_n` a compartment (N, above 0, at most 1000).
-pub fn run(
-    text: &str,
-    name: &str,
-    base: &Path,
-    variation: &Variation,
-    distraction_n: f64,
-) -> Result<Gaps> {
+/// The gaps of the model `build` makes (a configured model) under `distraction_n` a
+/// compartment (N, above 0, at most 1000).
+pub fn run(build: &dyn Fn() -> Result<Model>, distraction_n: f64) -> Result<Gaps> {
     if !(distraction_n.is_finite() && distraction_n > 0.0 && distraction_n <= 1000.0) {
         return Err(Error::InvalidParameter {
             name: "distraction_n".into(),
@@ -82,7 +75,7 @@ pub fn run(
         });
     }
     // the paddles: each compartment's mean contact point without distraction
-    let model = Model::from_str_with(text, name, base, variation)?;
+    let model = build()?;
     let contacts = compartments(&model)?;
     let opts = FlexionOptions::from_model(&model, Solver::QuasiStatic);
     let plain = passive_flexion::run(&model, &opts)?;

@@ -15,10 +15,9 @@ use crate::error::{Error, Result};
 use crate::force::body_force::BodyForce;
 use crate::force::{Category, EvalContext};
 use crate::mech::{BodyState, EvalOptions, Workspace};
-use crate::model::{Model, Variation};
+use crate::model::Model;
 use crate::scenario::passive_flexion::{self, FlexionOptions, Observer, Solver};
 use std::cell::RefCell;
-use std::path::Path;
 
 /// The test's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -128,14 +127,9 @@ pub(crate) fn compartments(model: &Model) -> Result<(usize, usize)> {
     }
 }
 
-/// The stress test of the model `text` (named `name`, meshes from `base`) with `variation`.
-pub fn run(
-    text: &str,
-    name: &str,
-    base: &Path,
-    variation: &Variation,
-    opts: &StressOptions,
-) -> Result<Vec<StressRow>> {
+/// The stress test of the model `build` makes (a configured model; called once per load
+/// case: unloaded, +M, −M).
+pub fn run(build: &dyn Fn() -> Result<Model>, opts: &StressOptions) -> Result<Vec<StressRow>> {
     if !(opts.moment_nm.is_finite() && opts.moment_nm > 0.0 && opts.moment_nm <= 100.0) {
         return Err(Error::InvalidParameter {
             name: "moment_nm".into(),
@@ -145,7 +139,7 @@ pub fn run(
             ),
         });
     }
-    let probe = Model::from_str_with(text, name, base, variation)?;
+    let probe = build()?;
     let flex = FlexionOptions::from_model(&probe, Solver::QuasiStatic);
     let (lo, hi) = (flex.start_deg, flex.end_deg);
     for &a in &opts.flexions_deg {
@@ -178,7 +172,7 @@ pub fn run(
     for moment in [0.0, opts.moment_nm, -opts.moment_nm] {
         let mut model = match unloaded.take() {
             Some(m) => m,
-            None => Model::from_str_with(text, name, base, variation)?,
+            None => build()?,
         };
         if moment != 0.0 {
             model = model.with_force(Box::new(BodyForce {
