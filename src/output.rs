@@ -38,18 +38,26 @@ pub fn write_png(path: &Path, img: &image::RgbImage) -> Result<()> {
     write_atomic(path, &png)
 }
 
+/// The drawing area a figure is drawn on.
+pub type Canvas<'a> =
+    plotters::drawing::DrawingArea<plotters::backend::BitMapBackend<'a>, plotters::coord::Shift>;
+
 /// Draws a `w` × `h` figure with `draw` (plotters, on a white buffer) and writes it to `path`
 /// as PNG, whole or not at all.
 pub fn draw_png(
     path: &Path,
-    (w, h): (u32, u32),
-    draw: impl FnOnce(
-        &plotters::drawing::DrawingArea<
-            plotters::backend::BitMapBackend<'_>,
-            plotters::coord::Shift,
-        >,
-    ) -> Result<()>,
+    size: (u32, u32),
+    draw: impl FnOnce(&Canvas<'_>) -> Result<()>,
 ) -> Result<()> {
+    let png = png_bytes(size, draw).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    write_atomic(path, &png)
+}
+
+/// Draws a `w` × `h` figure with `draw` (plotters, on a white buffer): its PNG bytes.
+pub fn png_bytes(
+    (w, h): (u32, u32),
+    draw: impl FnOnce(&Canvas<'_>) -> Result<()>,
+) -> Result<Vec<u8>> {
     use plotters::prelude::*;
     let mut rgb = vec![255u8; w as usize * h as usize * 3];
     {
@@ -58,10 +66,11 @@ pub fn draw_png(
         draw(&root)?;
         root.present().map_err(|e| anyhow::anyhow!("{e}"))?;
     }
-    let img = image::RgbImage::from_raw(w, h, rgb).ok_or_else(|| {
-        anyhow::anyhow!("{}: the figure's buffer is not {w} × {h}", path.display())
-    })?;
-    write_png(path, &img)
+    let img = image::RgbImage::from_raw(w, h, rgb)
+        .ok_or_else(|| anyhow::anyhow!("the figure's buffer is not {w} × {h}"))?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+    Ok(png)
 }
 
 /// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename). On

@@ -167,6 +167,7 @@ pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path)
     let csv = key_numbers(&configs, &recs);
     crate::output::write_atomic(&out.join("validation_numbers.csv"), csv.as_bytes())?;
     crate::insert_sections::insert_sections(out)?;
+    planning_figures(model_text, name, base, out)?;
     eprintln!(
         "wrote the figures and validation_numbers.csv to {}",
         out.display()
@@ -390,4 +391,33 @@ fn key_numbers(configs: &[Variation], recs: &[Record]) -> String {
         csv.push('\n');
     }
     csv
+}
+
+/// The planning figures of the model's baseline: the gap graph under 100 N a compartment
+/// (`planning_gaps.png`), the uncertainty bands of 500 samples at the default spreads, seed 1
+/// (`planning_bands.png`) and the tornado (`planning_tornado.png`).
+fn planning_figures(model_text: &str, name: &str, base: &Path, out: &Path) -> Result<()> {
+    use genu_core::planning::{bands, criteria::Columns, sensitivity, Configuration};
+    let c = Configuration::default();
+    let build = || c.build(model_text, name, base);
+    let cols = Columns::of(&build()?)?;
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let g = genu_core::scenario::gaps::run(&build, 100.0)?;
+    let spreads = bands::Spreads::default();
+    let b = bands::run(model_text, name, base, &c, &spreads, threads, &bands::Quiet)?;
+    let t = sensitivity::tornado(model_text, name, base, &c, &spreads, threads)?;
+    for (file, png) in [
+        ("planning_gaps.png", crate::planning_figures::gap_graph(&g)?),
+        (
+            "planning_bands.png",
+            crate::planning_figures::band_plot(&b, &cols.medial, &cols.lateral)?,
+        ),
+        (
+            "planning_tornado.png",
+            crate::planning_figures::tornado_chart(&t, 12)?,
+        ),
+    ] {
+        crate::output::write_atomic(&out.join(file), &png)?;
+    }
+    Ok(())
 }

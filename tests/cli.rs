@@ -468,6 +468,9 @@ fn plot_draws_the_validation_figures_and_their_numbers() {
         "fig33_thickness_ligaments",
         "fig34_contacts",
         "fig40_insert_sections",
+        "planning_gaps",
+        "planning_bands",
+        "planning_tornado",
     ] {
         let png = std::fs::read(d.join(format!("{f}.png"))).unwrap();
         assert!(

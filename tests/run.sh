@@ -6,10 +6,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# System packages: a C toolchain for the dependencies' build scripts (gcc, libc6-dev), and
+# System packages: a C toolchain for the dependencies' build scripts (gcc, libc6-dev),
 # Mesa's software renderers (GL: llvmpipe, Vulkan: lavapipe) for the offscreen GUI snapshot
-# tests, which run without a GPU or a display.
-PACKAGES=(gcc libc6-dev libegl1 libgl1-mesa-dri mesa-vulkan-drivers)
+# tests, which run without a GPU or a display, and Chromium for the test that opens the HTML
+# report headless.
+PACKAGES=(gcc libc6-dev libegl1 libgl1-mesa-dri mesa-vulkan-drivers chromium)
 missing=()
 for p in "${PACKAGES[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then

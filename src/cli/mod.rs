@@ -1,4 +1,4 @@
-//! Command line: `simulate`, `gaps`, `stress`, `balance`, `bands`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `tune-pid`, `app`, `render`, `plot`, `mesh`,
+//! Command line: `simulate`, `gaps`, `stress`, `balance`, `bands`, `report`, `sweep`, `calibrate`, `squat`, `compare-squat`, `doe`, `tune-pid`, `app`, `render`, `plot`, `mesh`,
 //! `check-mesh`, one file
 //! each; without a subcommand, the app on the built-in balanced TKA model (or, without a
 //! display, its passive flexion with a summary).
@@ -14,6 +14,7 @@ mod doe;
 mod gaps;
 mod mesh;
 mod render;
+mod report;
 mod simulate;
 mod squat;
 mod stress;
@@ -55,6 +56,10 @@ enum Command {
     /// stiffnesses and attachments — 5–95 % bands of the forces over the flexion and each
     /// criterion's probability (--tornado: which factor moves the balance most).
     Bands(bands::BandsArgs),
+    /// One self-contained HTML report of a plan: model card, criteria with their
+    /// probabilities, gaps, stress test, forces, uncertainty bands, tornado (research and
+    /// education, not a medical device).
+    Report(report::ReportArgs),
     /// Tune the bundles' zero-load lengths (Guess & Razu) and write the tuned model.
     Calibrate(calibrate::CalibrateArgs),
     /// Open the planning app on a model (what `genu` without a subcommand does with the
@@ -135,6 +140,7 @@ pub fn run() -> Result<()> {
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::Balance(a)) => balance::run(a),
         Some(Command::Bands(a)) => bands::run(a),
+        Some(Command::Report(a)) => report::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Squat(a)) => squat::run(a),
         Some(Command::CompareSquat(a)) => compare_squat::run_compare(a),

@@ -1,0 +1,60 @@
+//! `genu report`: one self-contained HTML report of a plan ([`crate::report`]).
+
+use super::args::{ModelArg, PlanArgs};
+use super::sweep::MAX_THREADS;
+use crate::output::{check_writable, write_atomic};
+use anyhow::{bail, Result};
+use clap::Args;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub(super) struct ReportArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    #[command(flatten)]
+    plan: PlanArgs,
+    /// Worker threads for the Monte Carlo and the tornado (default: all cores; the report is
+    /// the same for any count).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Output HTML file (self-contained: figures embedded).
+    #[arg(long)]
+    out: PathBuf,
+    /// Replace an existing file.
+    #[arg(long)]
+    force: bool,
+}
+
+/// Runs `genu report`.
+pub(super) fn run(a: ReportArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = a.threads.unwrap_or(cores);
+    if !(1..=MAX_THREADS).contains(&threads) {
+        bail!("--threads {threads}: expected 1 to {MAX_THREADS} worker threads (this machine has {cores} cores)");
+    }
+    let source = a.model.source()?;
+    let resolved = a.plan.resolve(&source)?;
+    let t = Instant::now();
+    let html = crate::report::build(
+        &crate::report::Input {
+            source: &source,
+            configuration: &resolved.configuration,
+            plan: resolved
+                .plan
+                .as_ref()
+                .zip(a.plan.plan.as_ref().map(|p| p.display().to_string())),
+            threads,
+        },
+        &|what| eprintln!("report: {what} …"),
+    )?;
+    write_atomic(&a.out, html.as_bytes())?;
+    eprintln!(
+        "wrote {} ({} kB, {:.1} s)",
+        a.out.display(),
+        html.len() / 1024,
+        t.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
