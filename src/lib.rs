@@ -6,6 +6,7 @@ pub mod cli;
 pub mod insert_sections;
 pub mod metadata;
 pub mod output;
+pub mod planner;
 pub mod planning_figures;
 pub mod platform;
 pub mod plot;

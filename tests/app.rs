@@ -787,3 +787,131 @@ fn the_squat_tab_shows_both_inserts_their_maps_and_numbers() {
     assert!(h.state().current().is_some());
     assert!(h.query_by_label("Implant position").is_some());
 }
+
+/// The planning tab of `h` with a smaller Monte Carlo (the tests' time), shown.
+fn planning(h: &mut Harness<'static, GenuApp>) {
+    h.state_mut().planning.spreads.samples = 60;
+    h.run();
+    h.get_by_label("Planning: proposal and uncertainty").click();
+    h.run();
+}
+
+/// Dragging varus in the planning tab: the proposal follows (it undoes most of the tilt and
+/// meets every criterion), the bands follow (their nominal curve is the current run's
+/// medial − lateral, bit for bit), and one click takes the proposal into the controls and the
+/// balancing run.
+#[test]
+fn the_proposal_and_bands_follow_a_lever_and_one_click_takes_it() {
+    let mut h = harness();
+    planning(&mut h);
+    h.get_by_role_and_label(Role::Slider, "Varus + / valgus −")
+        .set_value_accesskit(2.0);
+    h.run();
+    let p = &h.state().planning.planned;
+    let proposal = p.proposal.as_ref().unwrap().as_ref().unwrap();
+    assert_eq!(proposal.start.configuration.levers.varus_deg, 2.0);
+    let v = proposal.proposed.configuration.levers.varus_deg;
+    assert!(v < 1.0, "the proposal keeps {v}° of varus");
+    assert!(
+        proposal.unmet().is_empty(),
+        "{:?}",
+        proposal.proposed.verdicts
+    );
+    let band = p.bands.as_ref().unwrap().as_ref().unwrap();
+    let d = band.band("ml_difference_N").unwrap();
+    let rec = &h.state().current().unwrap().record;
+    let (m, l) = (
+        rec.values("medial_contact_N").unwrap(),
+        rec.values("lateral_contact_N").unwrap(),
+    );
+    let diff: Vec<f64> = m.iter().zip(&l).map(|(a, b)| a - b).collect();
+    assert_eq!(d.nominal, diff, "the bands are of the current plan");
+    // the summary shows each criterion's probability from these bands
+    let (_, balance) = &band.probabilities[1];
+    let shown = format!("{:.0} %", balance * 100.0);
+    assert!(
+        h.query_all_by_label(&shown).count() >= 1,
+        "no '{shown}' in the summary"
+    );
+    let taken = proposal.proposed.configuration.clone();
+    h.get_by_label("Take proposed plan").click();
+    h.run();
+    assert_eq!(h.state().current().unwrap().request.variation, taken.levers);
+    let p = h
+        .state()
+        .planning
+        .planned
+        .proposal
+        .as_ref()
+        .unwrap()
+        .as_ref()
+        .unwrap();
+    assert_eq!(p.start.configuration.levers, taken.levers);
+    assert!(
+        p.start.verdicts.iter().all(|v| v.met),
+        "{:?}",
+        p.start.verdicts
+    );
+}
+
+/// A plan saved from the tab opens again to the same levers and releases; the report
+/// button writes the HTML report.
+#[test]
+fn plans_save_and_open_and_the_report_is_written() {
+    let dir = std::env::temp_dir().join(format!("genu-plan-tab-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut h = harness();
+    planning(&mut h);
+    h.get_by_role_and_label(Role::Slider, "Varus + / valgus −")
+        .set_value_accesskit(1.5);
+    h.get_by_role_and_label(Role::Slider, "aMCL")
+        .set_value_accesskit(2.0);
+    h.run();
+    let plan = dir.join("p.toml");
+    h.get_by_role_and_label(Role::TextInput, "Plan file")
+        .set_text_value_accesskit(plan.to_str().unwrap());
+    h.run();
+    h.get_by_label("Save").click();
+    h.run();
+    assert!(h.query_by_label_contains("saved ").is_some());
+    let text = std::fs::read_to_string(&plan).unwrap();
+    assert!(
+        text.contains("varus_deg = 1.5") && text.contains("aMCL = 2.0"),
+        "{text}"
+    );
+    h.get_by_label("Reset to balanced").click();
+    h.run();
+    assert_eq!(
+        h.state().current().unwrap().request.variation.varus_deg,
+        0.0
+    );
+    h.get_by_label("Open").click();
+    h.run();
+    let req = &h.state().current().unwrap().request;
+    assert_eq!(req.variation.varus_deg, 1.5);
+    assert!(req.release_pct.contains(&("aMCL".to_string(), 2.0)));
+    let report = dir.join("r.html");
+    h.get_by_role_and_label(Role::TextInput, "Report file")
+        .set_text_value_accesskit(report.to_str().unwrap());
+    h.run();
+    h.get_by_label("Write report").click();
+    h.run();
+    let html = std::fs::read_to_string(&report).unwrap();
+    assert!(html.contains("not a medical device") && html.contains("aMCL +2.0 %"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The planning tab at a 2° varus tray: the proposal beside the plan, the bands, the gap
+/// graph and the tornado.
+#[test]
+fn planning_tab_snapshot() {
+    let mut h = harness();
+    planning(&mut h);
+    h.state_mut().set_variation(genu_core::model::Variation {
+        varus_deg: 2.0,
+        ..Default::default()
+    });
+    h.run();
+    h.run();
+    h.snapshot("app_planning_varus_2");
+}

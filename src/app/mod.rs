@@ -8,10 +8,12 @@
 mod bench;
 mod controls;
 mod export;
+mod planning;
 mod plots;
 mod squat;
 mod summary;
 
+pub use planning::PlanningTab;
 pub use squat::SquatTab;
 
 pub use summary::configuration;
@@ -118,6 +120,9 @@ impl Shown {
 pub enum Tab {
     /// TKA ligament balancing on the app's model (passive flexion, live).
     Balancing,
+    /// Planning on the app's model: auto-balance's proposal beside the current plan, the
+    /// uncertainty bands, the gaps and the tornado.
+    Planning,
     /// The built-in squat with the MP and UC inserts (thesis §3.3).
     Squat,
 }
@@ -157,6 +162,8 @@ pub struct GenuApp {
     pub tab: Tab,
     /// The squat tab.
     pub squat: SquatTab,
+    /// The planning tab.
+    pub planning: PlanningTab,
 }
 
 impl GenuApp {
@@ -164,6 +171,7 @@ impl GenuApp {
     pub fn new(source: Arc<Source>, ctx: &egui::Context, inline: bool) -> GenuApp {
         ctx.set_theme(egui::Theme::Light);
         let controls = Controls::new(bundle_names(&source));
+        let source_for_planning = source.clone();
         let backend = if inline {
             Backend::Inline
         } else {
@@ -195,6 +203,7 @@ impl GenuApp {
             feathering_checked: false,
             tab: Tab::Balancing,
             squat: SquatTab::new(inline),
+            planning: PlanningTab::new(&source_for_planning, ctx, inline),
         };
         // the balanced baseline, always computed first
         let base = app.controls.balanced_request();
@@ -299,6 +308,57 @@ impl GenuApp {
         }
         self.set_variation(c.levers);
         Ok(())
+    }
+
+    /// The planning tab: the shared controls and the tab's own on the left, the plots in the
+    /// middle, both plans on the right.
+    fn planning_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        (side, central): (egui::Frame, egui::Frame),
+        status: &str,
+    ) {
+        let mut command = None;
+        let mut action = None;
+        let current = planning::configuration_of(&self.controls);
+        egui::Panel::left("plan_controls")
+            .resizable(false)
+            .exact_size(340.0)
+            .frame(side)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical()
+                    .id_salt("plan_controls_scroll")
+                    .show(ui, |ui| {
+                        command = self.controls.ui(ui, status);
+                        ui.separator();
+                        action = self.planning.controls_ui(ui, &self.source, &current);
+                    });
+            });
+        let held = ui.input(|i| i.pointer.any_down());
+        self.apply(ui, command.take(), held);
+        let current = planning::configuration_of(&self.controls);
+        self.planning.update(&self.source, &current);
+        egui::Panel::right("plan_summary")
+            .resizable(false)
+            .exact_size(380.0)
+            .frame(side)
+            .show(ui, |ui| {
+                if let Some(a) = self.planning.summary_ui(ui, self.controls.unit) {
+                    action = Some(a);
+                }
+            });
+        egui::CentralPanel::default().frame(central).show(ui, |ui| {
+            self.planning.plots_ui(ui, self.controls.unit);
+        });
+        if let Some(planning::Action::Set(c)) = action {
+            if let Err(e) = self.set_configuration(&c) {
+                self.planning.message = Some((false, e.to_string()));
+            }
+        }
+        if !self.planning.done() {
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(100));
+        }
     }
 
     /// The result on screen.
@@ -526,6 +586,14 @@ impl eframe::App for GenuApp {
             ui.horizontal(|ui| {
                 ui.selectable_value(&mut self.tab, Tab::Balancing, "TKA ligament balancing")
                     .on_hover_text("Passive flexion of the app's model, live as the controls move");
+                ui.selectable_value(
+                    &mut self.tab,
+                    Tab::Planning,
+                    "Planning: proposal and uncertainty",
+                )
+                .on_hover_text(
+                    "What to change (auto-balance) and how sure it is (Monte Carlo bands, tornado)",
+                );
                 ui.selectable_value(&mut self.tab, Tab::Squat, "Squat: MP vs UC insert")
                     .on_hover_text("The lower-limb squat of thesis §3.3 on both insert designs");
             });
@@ -533,6 +601,10 @@ impl eframe::App for GenuApp {
         if self.tab == Tab::Squat {
             self.squat
                 .ui(ui, (side, central), self.controls.unit, self.hide_timing);
+            return;
+        }
+        if self.tab == Tab::Planning {
+            self.planning_ui(ui, (side, central), &status);
             return;
         }
         egui::Panel::left("controls")

@@ -27,9 +27,10 @@ pub(super) struct RenderArgs {
     /// stands.
     #[arg(long, default_value_t = 45.0)]
     pub(super) at: f64,
-    /// The tab drawn: `balancing` (TKA ligament balancing on the model) or `squat` (the
-    /// built-in squat on both inserts, its maps and numbers at --at degrees of flexion, 5…90).
-    #[arg(long, default_value = "balancing", value_parser = ["balancing", "squat"])]
+    /// The tab drawn: `balancing` (TKA ligament balancing on the model), `planning` (the
+    /// proposal beside the plan, the bands, gaps and tornado) or `squat` (the built-in squat
+    /// on both inserts, its maps and numbers at --at degrees of flexion, 5…90).
+    #[arg(long, default_value = "balancing", value_parser = ["balancing", "planning", "squat"])]
     pub(super) tab: String,
     /// Replace an existing file.
     #[arg(long)]
@@ -78,6 +79,9 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
     })?;
     harness.state_mut().set_view(view);
     harness.state_mut().set_cursor(a.at);
+    if a.tab == "planning" {
+        harness.state_mut().tab = crate::app::Tab::Planning;
+    }
     if squat {
         harness.state_mut().tab = crate::app::Tab::Squat;
         harness.state_mut().squat.flexion_deg = a.at;
@@ -95,7 +99,9 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
         .current()
         .map(|s| crate::app::configuration(&s.request))
         .unwrap_or_default();
-    let text = crate::output::png_text(&if squat {
+    let text = crate::output::png_text(&if a.tab == "planning" {
+        format!("{configuration} · planning tab")
+    } else if squat {
         format!("squat, MP and UC inserts · at {:.0}° flexion", a.at)
     } else {
         format!("{configuration} · {} view at {:.0}°", a.view, a.at)
