@@ -77,6 +77,18 @@ pub(super) fn checked_source(arg: &ModelArg) -> Result<Source> {
 /// Opens the planning app on a model: the window's libraries are checked first, and a panic
 /// of the windowing libraries is reported as an error.
 pub(super) fn open(source: Source) -> Result<()> {
+    open_with(source, None)
+}
+
+/// Opens the app on a model with a configuration set (`genu app --plan`), its plan's
+/// objective and spreads taken by the planning tab.
+pub(super) fn open_with(
+    source: Source,
+    start: Option<(
+        genu_core::planning::Configuration,
+        Option<genu_core::planning::Plan>,
+    )>,
+) -> Result<()> {
     check_window()?;
     let _runtime = RuntimeDir::ensure();
     let title = if source.is_builtin() {
@@ -96,11 +108,15 @@ pub(super) fn open(source: Source) -> Result<()> {
             "genu",
             options,
             Box::new(move |cc| {
-                Ok(Box::new(crate::app::GenuApp::new(
-                    source,
-                    &cc.egui_ctx,
-                    false,
-                )))
+                let mut app = crate::app::GenuApp::new(source, &cc.egui_ctx, false);
+                if let Some((c, plan)) = start {
+                    if let Some(p) = plan {
+                        app.planning.weights = p.objective;
+                        app.planning.spreads = p.uncertainty;
+                    }
+                    app.set_configuration(&c)?;
+                }
+                Ok(Box::new(app))
             }),
         )
     };

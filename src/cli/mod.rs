@@ -67,6 +67,9 @@ enum Command {
     App {
         #[command(flatten)]
         model: ModelArg,
+        /// The plan (and lever flags) the app opens with.
+        #[command(flatten)]
+        plan: args::PlanArgs,
     },
     /// Render the whole app headless to PNG (no window or display; a GPU or Mesa's software
     /// renderer, Debian's mesa-vulkan-drivers).
@@ -149,7 +152,14 @@ pub fn run() -> Result<()> {
         Some(Command::Mesh { out }) => mesh::write(&out),
         Some(Command::CheckMesh(a)) => check_mesh::run(a),
         Some(Command::Render(a)) => render::run(a),
-        Some(Command::App { model }) => app::open(app::checked_source(&model)?),
+        Some(Command::App { model, plan }) => {
+            let source = app::checked_source(&model)?;
+            let r = plan.resolve(&source)?;
+            // a release of a bundle the model lacks is refused here, before a window opens
+            r.configuration
+                .build(&source.text, &source.name, &source.base)?;
+            app::open_with(source, Some((r.configuration, r.plan)))
+        }
         Some(Command::Plot { model, out }) => {
             let s = model.source()?;
             crate::plot::validation_figures(&s.text, &s.name, &s.base, &out)

@@ -116,7 +116,26 @@ pub(crate) fn compartments(model: &Model) -> Result<(usize, usize)> {
             .position(|f| f.category() == Category::Contact && f.name().contains(side))
     };
     match (find("medial"), find("lateral")) {
-        (Some(m), Some(l)) => Ok((m, l)),
+        (Some(m), Some(l)) => {
+            // the openings are the contacts' clearances: a contact that does not measure one
+            // (a sphere's) would read as closed at every load
+            let ctx = EvalContext::new(&model.system.bodies, &model.assembly, EvalOptions::QUASI_STATIC);
+            let mut ws = Workspace::new(&model.system);
+            for i in [m, l] {
+                let f = &model.system.forces[i];
+                if f.clearance(&ctx, ws.scratch(i), f64::INFINITY).is_none() {
+                    return Err(Error::InvalidParameter {
+                        name: "compartments".into(),
+                        message: format!(
+                            "contact '{}' of model '{}' does not measure its clearance (a sphere contact): the gaps and openings need a compartment contact on the hertz (sampled or analytic) or foundation law",
+                            f.name(),
+                            model.name
+                        ),
+                    });
+                }
+            }
+            Ok((m, l))
+        }
         _ => Err(Error::InvalidParameter {
             name: "stress test".into(),
             message: format!(
