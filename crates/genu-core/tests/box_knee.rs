@@ -225,8 +225,7 @@ fn the_opening_grows_as_the_bundles_stiffness_at_its_arm() {
     let k_c = 648e6 * (1.0 - 0.46) / ((1.0 + 0.46) * (1.0 - 2.0 * 0.46) * 0.1e-3) * 1e-6;
     let stiffness = K * D * D / l0 - t * 0.010;
     let expect = ((mb - ma) / stiffness * (1.0 + K / (l0 * k_c))).to_degrees();
-    let varus =
-        |rows: &[stress::StressRow]| rows.iter().find(|r| r.moment_nm > 0.0).unwrap().clone();
+    let varus = |rows: &[stress::StressRow]| *rows.iter().find(|r| r.moment_nm > 0.0).unwrap();
     let (va, vb) = (varus(&a), varus(&b));
     let got = vb.opening_deg - va.opening_deg;
     assert!(
@@ -237,8 +236,7 @@ fn the_opening_grows_as_the_bundles_stiffness_at_its_arm() {
         va.lateral_opening_mm > 0.05 && va.medial_opening_mm == 0.0,
         "{va:?}"
     );
-    let valgus =
-        |rows: &[stress::StressRow]| rows.iter().find(|r| r.moment_nm < 0.0).unwrap().clone();
+    let valgus = |rows: &[stress::StressRow]| *rows.iter().find(|r| r.moment_nm < 0.0).unwrap();
     let (ga, gb) = (valgus(&a), valgus(&b));
     assert!(((gb.opening_deg - ga.opening_deg) + got).abs() < 0.01 * expect);
     assert!(
