@@ -588,13 +588,13 @@ mod tests {
         assert_eq!(failures, 1);
         assert_eq!(
             csv,
-            "varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,status,driver_deg,aMCL_force_N\n\
-             2,0,0,0,0,0,0,0,ok,5,12.5\n\
-             2,0,0,0,0,0,0,0,ok,6,\n\
-             0,0,-1.5,0,0,0,0,0,failed: invalid parameter model: no convergence at driver 37.0°; residual 2.1 N;;x;,,\n"
+            "varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,size_step,status,driver_deg,aMCL_force_N\n\
+             2,0,0,0,0,0,0,0,0,ok,5,12.5\n\
+             2,0,0,0,0,0,0,0,0,ok,6,\n\
+             0,0,-1.5,0,0,0,0,0,0,failed: invalid parameter model: no convergence at driver 37.0°; residual 2.1 N;;x;,,\n"
         );
         // every line has the header's number of cells
-        assert!(csv.lines().all(|l| l.split(',').count() == 11), "{csv}");
+        assert!(csv.lines().all(|l| l.split(',').count() == 12), "{csv}");
     }
 
     /// A configuration that failed at some angle keeps the rows solved before it, and a row at
@@ -627,10 +627,10 @@ mod tests {
         assert_eq!(
             csv,
             format!(
-                "varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,status,driver_deg,aMCL_force_N,total_contact_N\n\
-                 4,-6,-3,0,0,0,0,0,{status},5,12.5,80\n\
-                 4,-6,-3,0,0,0,0,0,{status},6,12,79.5\n\
-                 4,-6,-3,0,0,0,0,0,{status},7,,\n"
+                "varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,size_step,status,driver_deg,aMCL_force_N,total_contact_N\n\
+                 4,-6,-3,0,0,0,0,0,0,{status},5,12.5,80\n\
+                 4,-6,-3,0,0,0,0,0,0,{status},6,12,79.5\n\
+                 4,-6,-3,0,0,0,0,0,0,{status},7,,\n"
             )
         );
         // a run that failed before its first angle: one row, no angle

@@ -370,14 +370,14 @@ fn all_thesis_variations_export_as_one_long_csv() {
     assert!(lines
         .next()
         .unwrap()
-        .starts_with("varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,status,driver_deg,flexion_deg,"));
+        .starts_with("varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,size_step,status,driver_deg,flexion_deg,"));
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 13 * 106);
-    assert!(rows.iter().all(|r| r.split(',').nth(8) == Some("ok")));
+    assert!(rows.iter().all(|r| r.split(',').nth(9) == Some("ok")));
     // the thesis's steps, in genu's convention: ±2/±4° varus and slope, ±1/±2 mm thickness
     assert!(
-        rows.iter().any(|r| r.starts_with("-4,0,0,0,0,0,0,0,ok,"))
-            && rows.iter().any(|r| r.starts_with("0,0,2,0,0,0,0,0,ok,"))
+        rows.iter().any(|r| r.starts_with("-4,0,0,0,0,0,0,0,0,ok,"))
+            && rows.iter().any(|r| r.starts_with("0,0,2,0,0,0,0,0,0,ok,"))
     );
     // the one sweep: byte for byte what `genu sweep` writes for the same variations
     let cli = dir.join("cli.csv");

@@ -202,12 +202,12 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
     let (x, y) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     assert!(x == y, "sweeps differ between 1 and 2 threads");
     let text = String::from_utf8(x).unwrap();
-    assert!(text.starts_with("varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,status,driver_deg,"));
+    assert!(text.starts_with("varus_deg,slope_deg,thickness_mm,tibial_rotation_deg,femoral_rotation_deg,femoral_flexion_deg,distal_resection_mm,posterior_resection_mm,size_step,status,driver_deg,"));
     assert_eq!(text.lines().count(), 1 + 4 * 106);
     assert!(text
         .lines()
         .skip(1)
-        .all(|l| l.split(',').nth(8) == Some("ok")));
+        .all(|l| l.split(',').nth(9) == Some("ok")));
     // and each configuration equals its own `genu simulate`
     let single = d.join("single.csv");
     assert!(genu(&[
@@ -223,8 +223,8 @@ fn sweeps_are_bit_identical_whatever_the_thread_count() {
     let single = std::fs::read_to_string(&single).unwrap();
     let rows: Vec<&str> = text
         .lines()
-        .filter(|l| l.starts_with("-2,0,1,0,0,0,0,0,ok,"))
-        .map(|l| &l["-2,0,1,0,0,0,0,0,ok,".len()..])
+        .filter(|l| l.starts_with("-2,0,1,0,0,0,0,0,0,ok,"))
+        .map(|l| &l["-2,0,1,0,0,0,0,0,0,ok,".len()..])
         .collect();
     assert_eq!(rows, single.lines().skip(1).collect::<Vec<_>>());
     std::fs::remove_dir_all(Path::new(&d)).unwrap();
@@ -384,7 +384,7 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
     let text = std::fs::read_to_string(&out).unwrap();
     let ok = text
         .lines()
-        .filter(|l| l.starts_with("1,-6,0,0,0,0,0,0,ok,"))
+        .filter(|l| l.starts_with("1,-6,0,0,0,0,0,0,0,ok,"))
         .count();
     assert_eq!(ok, 106, "the converging configuration is complete");
     // the failed one keeps the angles solved before the failure (5–107°) and a row at 108° with
@@ -397,23 +397,23 @@ fn a_sweep_marks_a_failed_configuration_completes_the_others_and_exits_non_zero(
     let total = header.iter().position(|c| *c == "total_contact_N").unwrap();
     let failed: Vec<Vec<&str>> = text
         .lines()
-        .filter(|l| l.starts_with("0,-6,0,0,0,0,0,0,"))
+        .filter(|l| l.starts_with("0,-6,0,0,0,0,0,0,0,"))
         .map(|l| l.split(',').collect())
         .collect();
     assert_eq!(failed.len(), 103 + 1);
     for (k, cells) in failed.iter().enumerate() {
         assert!(
-            cells[8].starts_with("failed: ") && cells[8].contains(STALL_AT),
+            cells[9].starts_with("failed: ") && cells[9].contains(STALL_AT),
             "{}",
-            cells[8]
+            cells[9]
         );
-        assert_eq!(cells[9], format!("{}", 5 + k), "driver_deg");
+        assert_eq!(cells[10], format!("{}", 5 + k), "driver_deg");
         if k < 103 {
             let f: f64 = cells[total].parse().unwrap();
             assert!(f.is_finite() && f >= 0.0, "{f}");
         } else {
             assert!(
-                cells[10..].iter().all(|c| c.is_empty()),
+                cells[11..].iter().all(|c| c.is_empty()),
                 "the failing angle's row carries results"
             );
         }
@@ -718,8 +718,8 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     let text = std::fs::read_to_string(&sweep).unwrap();
     let rows: Vec<&str> = text
         .lines()
-        .filter(|l| l.starts_with("0,-6,0,0,0,0,0,0,ok,"))
-        .map(|l| &l["0,-6,0,0,0,0,0,0,ok,".len()..])
+        .filter(|l| l.starts_with("0,-6,0,0,0,0,0,0,0,ok,"))
+        .map(|l| &l["0,-6,0,0,0,0,0,0,0,ok,".len()..])
         .collect();
     assert_eq!(
         rows,
@@ -731,7 +731,7 @@ fn solver_auto_lets_the_dynamic_solver_stand_in_where_the_quasi_static_one_stall
     );
     assert_eq!(
         text.lines()
-            .filter(|l| l.starts_with("1,-6,0,0,0,0,0,0,ok,"))
+            .filter(|l| l.starts_with("1,-6,0,0,0,0,0,0,0,ok,"))
             .count(),
         106
     );
@@ -1474,7 +1474,7 @@ fn bands_are_the_same_for_any_thread_count() {
     let tornado = std::fs::read_to_string(d.join("t1.csv")).unwrap();
     assert_eq!(tornado, std::fs::read_to_string(d.join("t2.csv")).unwrap());
     assert!(tornado.starts_with("factor,low_N,high_N,effect_N\n"));
-    assert_eq!(tornado.lines().count(), 1 + 20);
+    assert_eq!(tornado.lines().count(), 1 + 21);
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -21,6 +21,8 @@ pub struct Controls {
     pub unit: ForceUnit,
     /// Flexion angle marked in the plots (deg).
     pub cursor_deg: f64,
+    /// The size steps the model's catalogue has (none: no size control).
+    pub size_steps: Option<(i64, i64)>,
 }
 
 const PRESETS: [(&str, f64, f64, f64); 13] = [
@@ -47,6 +49,7 @@ impl Controls {
             release: bundles.into_iter().map(|b| (b, 0.0)).collect(),
             unit: ForceUnit::Newton,
             cursor_deg: 45.0,
+            size_steps: None,
         }
     }
 
@@ -73,6 +76,7 @@ impl Controls {
             release,
             unit,
             cursor_deg,
+            size_steps,
         } = self;
         let Variation {
             varus_deg,
@@ -123,6 +127,16 @@ impl Controls {
             )
             .on_hover_text("Tibial component rotation about the tray normal. External: its anterior edge turned laterally.");
         changed |= r.changed();
+        if let Some((lo, hi)) = *size_steps {
+            let mut step = levers.size_step as i64;
+            let r = ui
+                .add(egui::Slider::new(&mut step, lo..=hi).text("Size: larger + / smaller −"))
+                .on_hover_text("Implant size in the model's catalogue, in steps from its own: the femoral component and the inserts scaled alike (the tray in its plane).");
+            if r.changed() {
+                levers.size_step = step as f64;
+                changed = true;
+            }
+        }
         egui::CollapsingHeader::new("Femoral component")
             .id_salt("femoral_levers")
             .show(ui, |ui| {

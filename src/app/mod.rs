@@ -170,7 +170,11 @@ impl GenuApp {
     /// The app on a model; `inline` computes on the UI thread.
     pub fn new(source: Arc<Source>, ctx: &egui::Context, inline: bool) -> GenuApp {
         ctx.set_theme(egui::Theme::Light);
-        let controls = Controls::new(bundle_names(&source));
+        let mut controls = Controls::new(bundle_names(&source));
+        controls.size_steps = source
+            .model(&genu_core::model::Variation::default())
+            .ok()
+            .and_then(|m| m.catalogue.size_steps);
         let source_for_planning = source.clone();
         let backend = if inline {
             Backend::Inline

@@ -33,7 +33,7 @@ pub enum Action {
 /// The planning tab's state.
 pub struct PlanningTab {
     /// Which levers auto-balance may move ([`Variation::LEVERS`]' order).
-    pub free: [bool; 8],
+    pub free: [bool; 9],
     /// The Monte Carlo's spreads, size and seed.
     pub spreads: Spreads,
     /// The objective.
@@ -73,7 +73,7 @@ impl PlanningTab {
         });
         PlanningTab {
             // varus, slope and femoral rotation: the levers a surgeon adjusts most
-            free: [true, true, false, false, true, false, false, false],
+            free: [true, true, false, false, true, false, false, false, false],
             spreads: Spreads::default(),
             weights: Weights::default(),
             worker,

@@ -89,6 +89,11 @@ pub(super) struct PlanArgs {
     /// (the component moves anteriorly: a looser flexion gap).
     #[arg(long, allow_negative_numbers = true)]
     pub(super) posterior_resection: Option<f64>,
+    /// Implant size change in the model's size catalogue (whole steps, e.g. −1 = one size
+    /// smaller; default 0): the femoral component and the inserts scaled alike to that size,
+    /// the tray in its plane. Needs `size_scales` and `size` in the model's `[implant]`.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(super) implant_size: Option<i64>,
     /// A bundle's release: its zero-load length changed by PCT % (−10…10; positive = released,
     /// longer; negative = tightened), e.g. `--release aMCL=3`; repeatable.
     #[arg(long, value_name = "BUNDLE=PCT", allow_hyphen_values = true)]
@@ -105,7 +110,7 @@ pub(super) struct Resolved {
 
 impl PlanArgs {
     /// The lever flags, in [`Variation::LEVERS`]' order.
-    fn levers(&self) -> [Option<f64>; 8] {
+    fn levers(&self) -> [Option<f64>; 9] {
         [
             self.varus,
             self.slope,
@@ -115,6 +120,7 @@ impl PlanArgs {
             self.femoral_flexion,
             self.distal_resection,
             self.posterior_resection,
+            self.implant_size.map(|s| s as f64),
         ]
     }
 

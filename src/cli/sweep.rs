@@ -47,6 +47,9 @@ pub(super) struct SweepArgs {
     /// component anterior), as --varus.
     #[arg(long, allow_hyphen_values = true)]
     pub(super) posterior_resection: Option<String>,
+    /// Implant size changes (whole steps in the model's size catalogue), as --varus.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) implant_size: Option<String>,
     /// Vary one parameter at a time from the baseline (the default).
     #[arg(long, conflicts_with = "full_factorial")]
     pub(super) one_at_a_time: bool,
@@ -143,6 +146,7 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
         &a.femoral_flexion,
         &a.distal_resection,
         &a.posterior_resection,
+        &a.implant_size,
     ];
     let mut values = Vec::new();
     for (lever, flag) in Variation::LEVERS.iter().zip(given) {

@@ -272,6 +272,6 @@ fn the_tornado_bar_is_the_hand_run_and_ranks_varus_above_slope() {
     assert!(rank("varus") < rank("slope"), "{:?}", t.bars);
     assert!(t.bars.windows(2).all(|w| w[0].effect_n >= w[1].effect_n));
     assert_eq!(bar.effect_n, bar.high_n - t.nominal_n);
-    // 8 levers and 6 bundles × (l0, stiffness)
-    assert_eq!(t.bars.len(), 8 + 12);
+    // 9 levers and 6 bundles × (l0, stiffness)
+    assert_eq!(t.bars.len(), 9 + 12);
 }

@@ -666,3 +666,103 @@ fn distal_resection_loosens_extension_and_posterior_resection_flexion() {
     // in extension the distal condyle moves 2 mm along the insert's dish too: a smaller share
     assert!(drop(&posterior, 90) > 2.0 * drop(&posterior, 5).abs());
 }
+
+/// A size up the catalogue tightens the knee at every angle (the femoral component and the
+/// inserts 4 % larger: the condyles reach further into the same soft tissue), a size down
+/// loosens it; the component's mesh is scaled by the sizes' ratio; a size beyond the catalogue
+/// is refused with its range.
+#[test]
+fn a_larger_size_tightens_and_a_smaller_loosens() {
+    let total = |r: &Record| r.values("total_contact_N").unwrap();
+    let (base_model, base) = flex(Variation::default());
+    let size = |s: f64| {
+        flex(Variation {
+            size_step: s,
+            ..Default::default()
+        })
+    };
+    let (up_model, up) = size(1.0);
+    let (_, down) = size(-1.0);
+    for ((b, u), d) in total(&base).iter().zip(total(&up)).zip(total(&down)) {
+        assert!(u > *b && d < *b, "{d:.1} < {b:.1} < {u:.1}");
+    }
+    let extent = |m: &Model| {
+        let mesh = m.part("femoral_component").unwrap().mesh.clone().unwrap();
+        let (lo, hi) = mesh
+            .vertices
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v.z), hi.max(v.z))
+            });
+        hi - lo
+    };
+    assert!((extent(&up_model) / extent(&base_model) - 1.04).abs() < 1e-12);
+    let path = model_path();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let e = Model::from_str_with(
+        &text,
+        "tka.toml",
+        path.parent().unwrap(),
+        &Variation {
+            size_step: 4.0,
+            ..Default::default()
+        },
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(e.contains("size steps -3 … +3"), "{e}");
+}
+
+/// With an insert catalogue the thickness lever takes only the catalogue's thicknesses, and a
+/// value between them is refused naming them; auto-balance proposes a catalogue thickness.
+#[test]
+fn an_insert_catalogue_takes_only_its_thicknesses() {
+    let path = model_path();
+    let text = std::fs::read_to_string(&path).unwrap().replace(
+        "size = 4\n",
+        "size = 4\ninsert_thickness_mm = 10.0\ninsert_thicknesses_mm = [9.0, 10.0, 11.0, 12.5]\n",
+    );
+    let at = |t: f64| {
+        Model::from_str_with(
+            &text,
+            "tka.toml",
+            path.parent().unwrap(),
+            &Variation {
+                thickness_mm: t,
+                ..Default::default()
+            },
+        )
+    };
+    at(2.5).unwrap();
+    at(-1.0).unwrap();
+    let e = at(0.5).err().unwrap().to_string();
+    assert!(
+        e.contains("+0.5 mm is not in the model's insert catalogue: its thicknesses are -1, +0, +1, +2.5 mm about its own 10 mm"),
+        "{e}"
+    );
+    let start = genu_core::planning::Configuration::of(Variation {
+        thickness_mm: 2.5,
+        ..Default::default()
+    });
+    let p = genu_core::planning::balance::balance(
+        &genu_core::planning::balance::Problem {
+            text: &text,
+            name: "tka.toml",
+            base: path.parent().unwrap(),
+            start: &start,
+        },
+        &genu_core::planning::balance::Settings {
+            free: &genu_core::planning::balance::Free::parse_list("thickness").unwrap(),
+            weights: Default::default(),
+            max_evaluations: 60,
+        },
+    )
+    .unwrap();
+    let t = p.proposed.configuration.levers.thickness_mm;
+    assert!([-1.0, 0.0, 1.0, 2.5].contains(&t), "{t}");
+    assert!(
+        t < 2.5,
+        "the 12.5 mm insert overstuffs the balanced knee: {t}"
+    );
+}

@@ -14,6 +14,7 @@ mod bodies;
 mod build;
 mod bushings;
 mod cache;
+mod catalogue;
 mod contacts;
 mod drive;
 mod frames;
@@ -26,6 +27,7 @@ mod touch_down;
 mod validate;
 mod variation;
 
+pub use catalogue::Catalogue;
 pub use drive::{Drive, DrivenJoint};
 pub use variation::{Lever, Variation};
 
@@ -89,6 +91,8 @@ pub struct Model {
     pub controllers: Vec<(String, crate::control::controller::Controller)>,
     /// The implant variation applied.
     pub variation: Variation,
+    /// The implant family's catalogue (sizes, insert thicknesses) its `[implant]` lists.
+    pub catalogue: Catalogue,
     /// Tray normal (world, at assembly) if the file has an `[implant]` section.
     pub tray_normal: Option<Vec3>,
     /// The file's text (for writing a tuned copy).

@@ -97,6 +97,15 @@ pub struct ImplantSpec {
     pub anterior: V3,
     /// `[implant.femoral]`: the femoral component, for its levers.
     pub femoral: Option<FemoralSpec>,
+    /// The implant family's sizes: each size's scale of the parametric implant (the femoral
+    /// component and the inserts alike, the tray in its plane), smallest first.
+    pub size_scales: Option<Vec<Spanned<f64>>>,
+    /// The model's own size in `size_scales` (1-based).
+    pub size: Option<Spanned<i64>>,
+    /// The model's insert thickness (mm), for the catalogue below.
+    pub insert_thickness_mm: Option<Spanned<f64>>,
+    /// The insert thicknesses the catalogue lists (mm): the thickness lever takes only these.
+    pub insert_thicknesses_mm: Option<Vec<Spanned<f64>>>,
 }
 
 /// `[implant.femoral]`: the femoral component's body and axes, for the femoral levers

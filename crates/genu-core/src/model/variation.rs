@@ -39,6 +39,8 @@ pub struct Variation {
     pub distal_resection_mm: f64,
     /// Posterior femoral resection change (mm; + = more: component anterior).
     pub posterior_resection_mm: f64,
+    /// Implant size change in the model's size catalogue (whole steps; + = larger).
+    pub size_step: f64,
 }
 
 /// One lever of a [`Variation`]: its name (the CLI flag's and the plan file's), unit, range
@@ -57,6 +59,8 @@ pub struct Lever {
     pub positive: &'static str,
     /// Whether it moves the femoral component (needs `[implant.femoral]`).
     pub femoral: bool,
+    /// Its values' step (0: any value in range; 1: whole steps, a catalogue's sizes).
+    pub step: f64,
     get: fn(&Variation) -> f64,
     set: fn(&mut Variation, f64),
 }
@@ -89,6 +93,9 @@ impl Lever {
 
 macro_rules! lever {
     ($name:literal, $field:ident, $unit:literal, $max:expr, $femoral:expr, $pos:literal) => {
+        lever!($name, $field, $unit, $max, $femoral, $pos, 0.0)
+    };
+    ($name:literal, $field:ident, $unit:literal, $max:expr, $femoral:expr, $pos:literal, $step:expr) => {
         Lever {
             name: $name,
             field: stringify!($field),
@@ -96,6 +103,7 @@ macro_rules! lever {
             max: $max,
             positive: $pos,
             femoral: $femoral,
+            step: $step,
             get: |v| v.$field,
             set: |v, x| v.$field = x,
         }
@@ -109,7 +117,7 @@ impl Variation {
     pub const MAX_THICKNESS_MM: f64 = 3.0;
 
     /// Every lever, in the order flags, CSV columns and plan files list them.
-    pub const LEVERS: [Lever; 8] = [
+    pub const LEVERS: [Lever; 9] = [
         lever!(
             "varus",
             varus_deg,
@@ -167,6 +175,15 @@ impl Variation {
             true,
             "more posterior bone resected: the component moved anteriorly"
         ),
+        lever!(
+            "implant-size",
+            size_step,
+            "",
+            6.0,
+            false,
+            "a larger size of the implant family (the femoral component and inserts scaled alike)",
+            1.0
+        ),
     ];
 
     /// Refuses values outside each lever's range (and non-finite ones).
@@ -174,6 +191,15 @@ impl Variation {
         for l in &Self::LEVERS {
             let (v, max, unit) = (l.get(self), l.max, l.unit);
             let sp = if unit == "mm" { " " } else { "" };
+            if l.step > 0.0 && v.is_finite() && (v / l.step).fract() != 0.0 {
+                return Err(Error::InvalidParameter {
+                    name: l.field.into(),
+                    message: format!(
+                        "{v}: expected whole steps of {} (a catalogue's sizes)",
+                        l.step
+                    ),
+                });
+            }
             if !v.is_finite() || v.abs() > max {
                 return Err(Error::InvalidParameter {
                     name: l.field.into(),
@@ -225,14 +251,14 @@ mod tests {
     fn levers_read_and_write_their_fields() {
         for (k, l) in Variation::LEVERS.iter().enumerate() {
             let mut v = Variation::default();
-            l.set(&mut v, 1.5);
-            assert_eq!(l.get(&v), 1.5);
+            l.set(&mut v, 2.0);
+            assert_eq!(l.get(&v), 2.0);
             for (j, o) in Variation::LEVERS.iter().enumerate() {
-                assert_eq!(o.get(&v) == 1.5, j == k, "{} vs {}", l.name, o.name);
+                assert_eq!(o.get(&v) == 2.0, j == k, "{} vs {}", l.name, o.name);
                 assert!(j == k || o.name != l.name);
             }
             assert_eq!(v.moves_femoral(), l.femoral);
-            l.set(&mut v, l.max * 1.01);
+            l.set(&mut v, l.max + 1.0);
             let e = v.validate().unwrap_err().to_string();
             assert!(e.contains(l.field), "{e}");
             l.set(&mut v, l.max);
@@ -245,5 +271,14 @@ mod tests {
         };
         assert_eq!(v.describe(), "varus 2°, distal-resection -1 mm");
         assert_eq!(Variation::default().describe(), "baseline");
+        let half = Variation {
+            size_step: 0.5,
+            ..Default::default()
+        };
+        assert!(half
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("whole steps"));
     }
 }

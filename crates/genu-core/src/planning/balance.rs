@@ -13,7 +13,7 @@ use super::criteria::{judge, Columns, Thresholds, Verdict};
 use super::objective::{evaluate, movement, Terms, Weights};
 use super::plan::{Configuration, MAX_RELEASE_PCT};
 use crate::error::{Error, Result};
-use crate::model::Lever;
+use crate::model::{Catalogue, Lever};
 use crate::record::Record;
 use crate::scenario::passive_flexion::{self, FlexionOptions, Solver};
 use argmin::core::{CostFunction, Executor, State};
@@ -234,6 +234,7 @@ pub fn evaluate_configuration(p: &Problem, w: &Weights, c: &Configuration) -> Re
 /// The cost of a point of the simplex (one value per free variable).
 struct Cost<'a> {
     problem: &'a Problem<'a>,
+    catalogue: &'a Catalogue,
     settings: &'a Settings<'a>,
     evaluations: &'a AtomicUsize,
     failed: &'a AtomicUsize,
@@ -241,12 +242,24 @@ struct Cost<'a> {
 
 /// The configuration of a simplex point `x` (one value per free variable) from `start`,
 /// clamped into the ranges, and its distance outside them (Σ (excess / range)²).
-fn clamped(start: &Configuration, free: &[Free], x: &[f64]) -> (Configuration, f64) {
+fn clamped(
+    start: &Configuration,
+    free: &[Free],
+    catalogue: &Catalogue,
+    x: &[f64],
+) -> (Configuration, f64) {
     let mut c = start.clone();
     let mut outside = 0.0;
     for (f, &v) in free.iter().zip(x) {
-        let inside = v.clamp(f.lo, f.hi);
+        let mut inside = v.clamp(f.lo, f.hi);
         outside += ((v - inside) / (f.hi - f.lo)).powi(2);
+        if let Knob::Lever(l) = &f.knob {
+            // a discrete lever takes the catalogue's value nearest the simplex's
+            if l.step > 0.0 {
+                inside = (inside / l.step).round() * l.step;
+            }
+            inside = catalogue.nearest(l.field, inside);
+        }
         f.set(&mut c, inside);
     }
     (c, outside)
@@ -257,7 +270,7 @@ impl CostFunction for Cost<'_> {
     type Output = f64;
 
     fn cost(&self, x: &Vec<f64>) -> std::result::Result<f64, argmin::core::Error> {
-        let (c, outside) = clamped(self.problem.start, self.settings.free, x);
+        let (c, outside) = clamped(self.problem.start, self.settings.free, self.catalogue, x);
         self.evaluations.fetch_add(1, Ordering::Relaxed);
         let j = match evaluate_configuration(self.problem, &self.settings.weights, &c) {
             Ok(e) => e.terms.total,
@@ -288,6 +301,10 @@ pub fn balance(problem: &Problem, settings: &Settings) -> Result<Proposal> {
             message,
         })?;
     let start = evaluate_configuration(problem, &settings.weights, problem.start)?;
+    let catalogue = problem
+        .start
+        .build(problem.text, problem.name, problem.base)?
+        .catalogue;
     let x0: Vec<f64> = free
         .iter()
         .map(|f| f.get(problem.start).clamp(f.lo, f.hi))
@@ -306,6 +323,7 @@ pub fn balance(problem: &Problem, settings: &Settings) -> Result<Proposal> {
     let (evaluations, failed) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let cost = Cost {
         problem,
+        catalogue: &catalogue,
         settings,
         evaluations: &evaluations,
         failed: &failed,
@@ -327,7 +345,7 @@ pub fn balance(problem: &Problem, settings: &Settings) -> Result<Proposal> {
         .zip(free)
         .map(|(x, f)| ((x * 10.0).round() / 10.0).clamp(f.lo, f.hi))
         .collect();
-    let (c, _) = clamped(problem.start, free, &rounded);
+    let (c, _) = clamped(problem.start, free, &catalogue, &rounded);
     let proposed = evaluate_configuration(problem, &settings.weights, &c)?;
     Ok(Proposal {
         start,
