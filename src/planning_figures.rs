@@ -293,3 +293,86 @@ pub fn compartments(rec: &Record, medial: &str, lateral: &str, title: &str) -> R
         legend(&mut chart)
     })
 }
+
+/// Two plans' compartment forces (N) over the driver angle: `a` solid, `b` dashed.
+pub fn compartments_pair(
+    a: &Record,
+    b: &Record,
+    medial: &str,
+    lateral: &str,
+    labels: (&str, &str),
+) -> Result<Vec<u8>> {
+    crate::plot::register_font();
+    let get = |r: &Record, c: &str| r.values(c).ok_or_else(|| anyhow!("no {c}"));
+    let (xa, xb) = (get(a, "driver_deg")?, get(b, "driver_deg")?);
+    let series = [
+        (
+            format!("medial, {}", labels.0),
+            MEDIAL,
+            xa.clone(),
+            get(a, medial)?,
+            false,
+        ),
+        (
+            format!("lateral, {}", labels.0),
+            LATERAL,
+            xa,
+            get(a, lateral)?,
+            false,
+        ),
+        (
+            format!("medial, {}", labels.1),
+            MEDIAL,
+            xb.clone(),
+            get(b, medial)?,
+            true,
+        ),
+        (
+            format!("lateral, {}", labels.1),
+            LATERAL,
+            xb,
+            get(b, lateral)?,
+            true,
+        ),
+    ];
+    png_bytes((800, 420), |root| {
+        let ymax = top(
+            series
+                .iter()
+                .flat_map(|s| s.3.iter().copied())
+                .fold(0.0, f64::max),
+            10.0,
+        );
+        let mut chart = axes(
+            root,
+            "Compartment contact forces (N): both plans",
+            "force (N)",
+            0.0..ymax,
+        )?;
+        for (name, color, x, y, dashed) in &series {
+            let pts: Vec<(f64, f64)> = x.iter().copied().zip(y.iter().copied()).collect();
+            let c = *color;
+            let style = if *dashed {
+                c.mix(0.6).stroke_width(2)
+            } else {
+                c.stroke_width(2)
+            };
+            let drawn = if *dashed {
+                // dashes: every other 2° of the curve
+                chart
+                    .draw_series(
+                        pts.chunks(4)
+                            .step_by(2)
+                            .map(|seg| PathElement::new(seg.to_vec(), style)),
+                    )
+                    .map_err(e)?
+            } else {
+                chart.draw_series(LineSeries::new(pts, style)).map_err(e)?
+            };
+            drawn
+                .label(name.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+        }
+        legend(&mut chart)
+    })
+}

@@ -30,6 +30,8 @@ pub struct Input<'a> {
     pub plan: Option<(&'a Plan, String)>,
     /// Worker threads for the Monte Carlo and the tornado.
     pub threads: usize,
+    /// Another plan to compare with, side by side (its configuration and its name).
+    pub compare: Option<(&'a Configuration, String)>,
 }
 
 /// HTML-escapes `s`.
@@ -253,6 +255,87 @@ th{{background:#eee}}.use{{border:2px solid #b00;padding:0.6em;background:#fff4f
         )?;
     }
     writeln!(h, "</table>\n<p>RMS over the flexion of the medial − lateral contact force; the plan's own: {:.1} N. Levers ± a third of their range, bundles' zero-load length and stiffness ± the spreads; effect = the larger departure from the plan's value.</p>", t.nominal_n)?;
+    // the other plan, side by side
+    if let Some((other, label)) = &input.compare {
+        step("comparison");
+        let theirs = evaluate_configuration(&problem, &weights, other)?;
+        let their_gaps = gaps::run(
+            &|| other.build(&src.text, &src.name, &src.base),
+            weights.gap_distraction_n,
+        )?;
+        writeln!(h, "<h2>Compared with {}</h2>", esc(label))?;
+        h.push_str("<table><tr><th></th><th>this plan</th><th>compared plan</th><th>difference</th></tr>\n");
+        for l in &Variation::LEVERS {
+            let (a, b) = (l.get(&c.levers), l.get(&other.levers));
+            if a == 0.0 && b == 0.0 {
+                continue;
+            }
+            let sp = if l.unit == "mm" { " " } else { "" };
+            writeln!(h, "<tr><td>{}</td><td>{a:+.1}{sp}{u}</td><td>{b:+.1}{sp}{u}</td><td>{:+.1}{sp}{u}</td></tr>", l.name, b - a, u = l.unit)?;
+        }
+        let bundles: std::collections::BTreeSet<&String> = c
+            .releases_pct
+            .keys()
+            .chain(other.releases_pct.keys())
+            .collect();
+        for bname in bundles {
+            let (a, b) = (
+                c.releases_pct.get(bname).copied().unwrap_or(0.0),
+                other.releases_pct.get(bname).copied().unwrap_or(0.0),
+            );
+            writeln!(
+                h,
+                "<tr><td>release {}</td><td>{a:+.1} %</td><td>{b:+.1} %</td><td>{:+.1} %</td></tr>",
+                esc(bname),
+                b - a
+            )?;
+        }
+        for (va, vb) in evaluated.verdicts.iter().zip(&theirs.verdicts) {
+            let word =
+                |v: &genu_core::planning::criteria::Verdict| if v.met { "met" } else { "not met" };
+            writeln!(
+                h,
+                "<tr><td>{}</td><td>{} — {}</td><td>{} — {}</td><td></td></tr>",
+                va.name,
+                word(va),
+                esc(&va.detail),
+                word(vb),
+                esc(&vb.detail)
+            )?;
+        }
+        writeln!(
+            h,
+            "<tr><td>objective (N)</td><td>{:.2}</td><td>{:.2}</td><td>{:+.2}</td></tr>",
+            evaluated.terms.total,
+            theirs.terms.total,
+            theirs.terms.total - evaluated.terms.total
+        )?;
+        writeln!(
+            h,
+            "<tr><td>medial–lateral RMS (N)</td><td>{:.1}</td><td>{:.1}</td><td>{:+.1}</td></tr>",
+            evaluated.terms.ml_rms_n,
+            theirs.terms.ml_rms_n,
+            theirs.terms.ml_rms_n - evaluated.terms.ml_rms_n
+        )?;
+        let (te, tf) = their_gaps.summary();
+        for (name, a, b) in [
+            ("extension gap M/L (mm)", ext, te),
+            ("flexion gap M/L (mm)", flex, tf),
+        ] {
+            if let (Some((am, al)), Some((bm, bl))) = (a, b) {
+                writeln!(h, "<tr><td>{name}</td><td>{am:.2} / {al:.2}</td><td>{bm:.2} / {bl:.2}</td><td>{:+.2} / {:+.2}</td></tr>", bm - am, bl - al)?;
+            }
+        }
+        h.push_str("</table>\n");
+        let fig = crate::planning_figures::compartments_pair(
+            rec,
+            &theirs.record,
+            &cols.medial,
+            &cols.lateral,
+            ("this plan", "compared"),
+        )?;
+        h.push_str(&img(&fig, "both plans' compartment forces"));
+    }
     // objective
     let tm = &evaluated.terms;
     writeln!(

@@ -1,6 +1,6 @@
 //! `genu report` as a user opens it: one self-contained HTML file that headless Chromium
 //! (Debian's `chromium`, which tests/run.sh installs) renders with every figure decoded; the
-//! same bytes for any thread count.
+//! same bytes for any thread count; a second plan compared side by side.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -11,7 +11,8 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-fn report(out: &Path, threads: &str) {
+/// The report of varus 1° with aMCL released 2 %, compared with the plan `compare`.
+fn report(out: &Path, threads: &str, compare: &Path) {
     let o = Command::new(env!("CARGO_BIN_EXE_genu"))
         .args([
             "report",
@@ -21,8 +22,10 @@ fn report(out: &Path, threads: &str) {
             "aMCL=2",
             "--threads",
             threads,
-            "--out",
         ])
+        .arg("--compare")
+        .arg(compare)
+        .arg("--out")
         .arg(out)
         .output()
         .unwrap();
@@ -55,9 +58,26 @@ fn chromium(profile: &Path) -> Command {
 #[test]
 fn the_report_is_whole_and_renders_in_chromium() {
     let d = tmp("html");
+    // the plan compared with: auto-balance's from the same start
+    let other = d.join("balanced.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args([
+            "balance",
+            "--varus",
+            "1",
+            "--release",
+            "aMCL=2",
+            "--free",
+            "varus,release:aMCL",
+            "--out",
+        ])
+        .arg(&other)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (one, two) = (d.join("r1.html"), d.join("r2.html"));
-    report(&one, "1");
-    report(&two, "2");
+    report(&one, "1", &other);
+    report(&two, "2", &other);
     let html = std::fs::read_to_string(&one).unwrap();
     assert_eq!(
         html,
@@ -78,6 +98,8 @@ fn the_report_is_whole_and_renders_in_chromium() {
         "<h2>Uncertainty</h2>",
         "<h2>Sensitivity</h2>",
         "FNV-1a",
+        "<h2>Compared with",
+        "<td>release aMCL</td><td>+2.0 %</td>",
     ] {
         assert!(html.contains(needle), "the report lacks {needle:?}");
     }
@@ -89,7 +111,7 @@ fn the_report_is_whole_and_renders_in_chromium() {
         !html.contains("src=\"http") && !html.contains("href=\"http"),
         "not self-contained"
     );
-    assert_eq!(html.matches("data:image/png;base64,").count(), 4);
+    assert_eq!(html.matches("data:image/png;base64,").count(), 5);
     // the browser: every figure decodes (the page's own check marks its body), and it paints
     let url = format!("file://{}", one.display());
     let o = chromium(&d.join("profile"))
@@ -98,7 +120,7 @@ fn the_report_is_whole_and_renders_in_chromium() {
         .unwrap();
     let dom = String::from_utf8_lossy(&o.stdout);
     assert!(
-        dom.contains("data-figures=\"4 of 4\""),
+        dom.contains("data-figures=\"5 of 5\""),
         "{}",
         &dom[..dom.len().min(400)]
     );

@@ -255,6 +255,13 @@ impl PlanningTab {
 
     /// Writes the report of the current plan (the same as `genu report`).
     fn report(&self, source: &Source, c: &Configuration) -> (bool, String) {
+        let proposed = self
+            .planned
+            .proposal
+            .as_ref()
+            .and_then(|p| p.as_ref().ok())
+            .map(|p| p.proposed.configuration.clone())
+            .filter(|p| p != c);
         let model = match source.model(&Variation::default()) {
             Ok(m) => m,
             Err(e) => return (false, e.to_string()),
@@ -267,6 +274,10 @@ impl PlanningTab {
             configuration: c,
             plan: Some((&p, "(the app's current plan)".into())),
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            // the report from the tab compares with the proposal, when there is one
+            compare: proposed
+                .as_ref()
+                .map(|c| (c, "the proposed plan (auto-balance)".to_string())),
         };
         match crate::report::build(&input, &|_| {}).and_then(|html| {
             crate::output::write_atomic(std::path::Path::new(&self.report_path), html.as_bytes())

@@ -14,6 +14,10 @@ pub(super) struct ReportArgs {
     model: ModelArg,
     #[command(flatten)]
     plan: PlanArgs,
+    /// Another plan file to compare with, side by side (levers, criteria, objective, gaps
+    /// tabled; the compartment forces overlaid).
+    #[arg(long)]
+    compare: Option<PathBuf>,
     /// Worker threads for the Monte Carlo and the tornado (default: all cores; the report is
     /// the same for any count).
     #[arg(long)]
@@ -36,6 +40,14 @@ pub(super) fn run(a: ReportArgs) -> Result<()> {
     }
     let source = a.model.source()?;
     let resolved = a.plan.resolve(&source)?;
+    let compare = match &a.compare {
+        None => None,
+        Some(p) => {
+            let plan = genu_core::planning::Plan::load(p)?;
+            plan.check_model(&source.model(&Default::default())?)?;
+            Some((plan.configuration(), p.display().to_string()))
+        }
+    };
     let t = Instant::now();
     let html = crate::report::build(
         &crate::report::Input {
@@ -46,6 +58,7 @@ pub(super) fn run(a: ReportArgs) -> Result<()> {
                 .as_ref()
                 .zip(a.plan.plan.as_ref().map(|p| p.display().to_string())),
             threads,
+            compare: compare.as_ref().map(|(c, n)| (c, n.clone())),
         },
         &|what| eprintln!("report: {what} …"),
     )?;
