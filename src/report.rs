@@ -140,6 +140,9 @@ th{{background:#eee}}.use{{border:2px solid #b00;padding:0.6em;background:#fff4f
             esc(l.positive)
         )?;
     }
+    if c.levers.other_side {
+        h.push_str("<tr><td>knee</td><td>the other</td><td>the model mirrored to the other knee</td></tr>\n");
+    }
     h.push_str("</table>\n");
     let releases: Vec<String> = c
         .releases_pct

@@ -915,3 +915,25 @@ fn planning_tab_snapshot() {
     h.run();
     h.snapshot("app_planning_varus_2");
 }
+
+/// Ticking "The other knee" runs the mirrored model: the same compartment forces (to 1e-6 N)
+/// as the model's own knee, medial still medial.
+#[test]
+fn the_other_knee_checkbox_runs_the_mirror_image() {
+    let mut h = harness();
+    h.run();
+    let left = h.state().current().unwrap().record.clone();
+    h.get_by_label("The other knee (mirrored)").click();
+    h.run();
+    let shown = h.state().current().unwrap();
+    assert!(shown.request.variation.other_side);
+    for c in ["medial_contact_N", "lateral_contact_N", "aLCL_force_N"] {
+        let (a, b) = (left.values(c).unwrap(), shown.record.values(c).unwrap());
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-6, "{c}: {worst:e} N");
+    }
+}

@@ -137,6 +137,10 @@ impl Controls {
                 changed = true;
             }
         }
+        changed |= ui
+            .checkbox(&mut levers.other_side, "The other knee (mirrored)")
+            .on_hover_text("Run the model as the other knee: a left knee's file as a right knee (or the reverse), mirrored through the sagittal plane; the levers keep their clinical signs")
+            .changed();
         egui::CollapsingHeader::new("Femoral component")
             .id_salt("femoral_levers")
             .show(ui, |ui| {

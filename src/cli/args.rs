@@ -94,6 +94,10 @@ pub(super) struct PlanArgs {
     /// the tray in its plane. Needs `size_scales` and `size` in the model's `[implant]`.
     #[arg(long, allow_negative_numbers = true)]
     pub(super) implant_size: Option<i64>,
+    /// Run the model as the other knee (a left knee's file as a right knee, or the reverse):
+    /// everything mirrored through the sagittal plane; the levers keep their clinical signs.
+    #[arg(long)]
+    pub(super) other_side: bool,
     /// A bundle's release: its zero-load length changed by PCT % (−10…10; positive = released,
     /// longer; negative = tightened), e.g. `--release aMCL=3`; repeatable.
     #[arg(long, value_name = "BUNDLE=PCT", allow_hyphen_values = true)]
@@ -149,6 +153,9 @@ impl PlanArgs {
             if let Some(v) = value {
                 lever.set(&mut configuration.levers, v);
             }
+        }
+        if self.other_side {
+            configuration.levers.other_side = true;
         }
         configuration.levers.validate()?;
         for r in &self.release {

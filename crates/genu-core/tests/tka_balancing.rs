@@ -766,3 +766,94 @@ fn an_insert_catalogue_takes_only_its_thicknesses() {
         "the 12.5 mm insert overstuffs the balanced knee: {t}"
     );
 }
+
+/// The other knee is the mirror image: the shipped left knee run as a right knee gives the
+/// same bundle and compartment forces (medial stays medial) to 1e-6 N at every angle, for the
+/// balanced knee and under levers in the clinical convention (varus, femoral external
+/// rotation, tibial external rotation: the same signs on both knees); its tibia is the mirror
+/// image of the left one's.
+#[test]
+fn the_other_knee_is_the_mirror_image() {
+    for v in [
+        Variation::default(),
+        Variation {
+            varus_deg: 2.0,
+            femoral_rotation_deg: 2.0,
+            tibial_rotation_deg: 3.0,
+            ..Default::default()
+        },
+    ] {
+        let (left_model, left) = flex(v);
+        let (right_model, right) = flex(Variation {
+            other_side: true,
+            ..v
+        });
+        assert_eq!(left_model.side, "left");
+        assert_eq!(right_model.side, "right");
+        assert_eq!(left.columns, right.columns);
+        for c in left
+            .columns
+            .iter()
+            .filter(|c| c.ends_with("_N") && !c.starts_with("residual"))
+        {
+            let (a, b) = (left.values(c).unwrap(), right.values(c).unwrap());
+            let worst = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-6, "{c}: {worst:e} N apart ({})", v.describe());
+        }
+        let tibia = |m: &Model| m.assembly[m.part("tibia").unwrap().body].world_from_body.p;
+        let (l, r) = (tibia(&left_model), tibia(&right_model));
+        assert!(
+            (l.x - r.x).abs() < 1e-12 && (l.y - r.y).abs() < 1e-12 && (l.z + r.z).abs() < 1e-12
+        );
+    }
+}
+
+/// The mesh contacts' model (file meshes, the elastic foundation) mirrored: its meshes are
+/// mirrored (`mesh_mirror`), and the other knee's forces are the same to 1e-6 N.
+#[test]
+fn the_mesh_model_mirrors_with_its_meshes() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/tka_meshes.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let run = |other_side| {
+        let m = Model::from_str_with(
+            &text,
+            "tka_meshes.toml",
+            path.parent().unwrap(),
+            &Variation {
+                other_side,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let rec = run(&m, &FlexionOptions::from_model(&m, Solver::QuasiStatic)).unwrap();
+        (m, rec)
+    };
+    let (lm, l) = run(false);
+    let (rm, r) = run(true);
+    let z = |m: &Model| {
+        let mesh = m.part("femoral_component").unwrap().mesh.clone().unwrap();
+        mesh.vertices.iter().map(|v| v.z).sum::<f64>()
+    };
+    assert!(
+        (z(&lm) + z(&rm)).abs() < 1e-9,
+        "the component's mesh is mirrored"
+    );
+    for c in [
+        "medial_contact_N",
+        "lateral_contact_N",
+        "aMCL_force_N",
+        "pLCL_force_N",
+    ] {
+        let (a, b) = (l.values(c).unwrap(), r.values(c).unwrap());
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-6, "{c}: {worst:e} N apart");
+    }
+}

@@ -89,6 +89,18 @@ fn raw_body(ctx: &Ctx, i: usize, b: &BodySpec, index: &HashMap<String, usize>) -
         }
     };
     let mut mesh = mesh_of(ctx, i, b, unit)?;
+    if b.mesh_mirror.as_ref().is_some_and(|m| *m.get_ref()) {
+        mesh = match mesh {
+            Some(m) => Some(cache::mirrored(&m)),
+            None => {
+                return Err(ctx.err(
+                    b.mesh_mirror.as_ref().map_or(0..0, |m| m.span()),
+                    &f("mesh_mirror"),
+                    "mesh_mirror mirrors a mesh: give the body a mesh",
+                ))
+            }
+        };
+    }
     if let Some(sv) = &b.mesh_scale {
         let scale = ctx.v3(sv, &f("mesh_scale"))?;
         if let Some(x) = scale.iter().find(|x| !(**x > 0.0 && **x <= 1e3)) {

@@ -7,7 +7,9 @@
 //! [`Forces`], and one line in [`build`] that calls it.
 
 use super::validate::Ctx;
-use super::{bodies, bushings, catalogue, contacts, frames, implant, joints, ligaments, muscles};
+use super::{
+    bodies, bushings, catalogue, contacts, frames, implant, joints, ligaments, mirror, muscles,
+};
 use super::{spec::ModelSpec, spec::PointSpec, Model, Part, Variation};
 use crate::error::Result;
 use crate::force::gravity::Gravity;
@@ -108,6 +110,11 @@ impl Forces {
 /// placement, welds, rigid bodies, joints, force elements (gravity, ligaments, bushings,
 /// contacts), frames and scenario, in that order (each section may refer to what came before).
 pub(super) fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result<Model> {
+    let spec = if variation.other_side {
+        mirror::mirrored(ctx, spec)?
+    } else {
+        spec
+    };
     let catalogue = catalogue::read(ctx, &spec)?;
     let spec = catalogue::apply(ctx, spec, variation, &catalogue)?;
     let (mut raws, names) = bodies::raw_bodies(ctx, &spec)?;

@@ -257,6 +257,22 @@ pub fn scaled(mesh: &Arc<TriMesh>, scale: [f64; 3]) -> Arc<TriMesh> {
     })
 }
 
+/// `mesh` mirrored through its z = 0 plane (z → −z), each face re-wound so it still faces
+/// outward; shared process-wide like [`scaled`].
+pub fn mirrored(mesh: &Arc<TriMesh>) -> Arc<TriMesh> {
+    static M: WeakMemo<TriMesh, u8, Arc<TriMesh>> = WeakMemo::new(64);
+    M.get(mesh, 0, || {
+        let mut m = (**mesh).clone();
+        for v in &mut m.vertices {
+            v.z = -v.z;
+        }
+        for f in &mut m.faces {
+            f.swap(1, 2);
+        }
+        Arc::new(m)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -432,6 +432,15 @@ fn analytic(
     if c.sampled_side.is_some() || c.grid_mm.is_some() {
         return Err(ctx.err(geometry.span(), &f("geometry"), "'analytic' takes the insert half whole: sampled_side and grid_mm are for the sampled geometry"));
     }
+    for i in [p.si, p.ti] {
+        if b.spec.body[i]
+            .mesh_mirror
+            .as_ref()
+            .is_some_and(|m| *m.get_ref())
+        {
+            return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' takes the built-in parts as they are: body '{}' is mirrored (mesh_mirror; a mirrored model's medial-pivot insert has no closed form), use geometry = \"sampled\"", b.spec.body[i].name.get_ref())));
+        }
+    }
     let scale = implant_scale(b, p.ti, geometry.span(), &f("geometry"), "'analytic'")?;
     if implant_scale(b, p.si, geometry.span(), &f("geometry"), "'analytic'")? != scale {
         return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the insert half scaled as the femoral component ('{}' and '{}' have different mesh_scale)", c.sampled.get_ref(), c.target.get_ref())));
@@ -531,6 +540,13 @@ fn analytic_condyle(
         .unwrap_or("no mesh".into());
     if target_mesh != "'builtin:femoral_component'" {
         return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' needs the built-in femoral component (builtin:femoral_component) as the target; '{}' has {target_mesh} (geometry = \"sampled\" measures against any mesh)", c.target.get_ref())));
+    }
+    if spec.body[p.ti]
+        .mesh_mirror
+        .as_ref()
+        .is_some_and(|m| *m.get_ref())
+    {
+        return Err(ctx.err(geometry.span(), &f("geometry"), format!("'analytic' takes the built-in femoral component as it is: '{}' is mirrored (mesh_mirror; the component is symmetric: leave it unmirrored)", c.target.get_ref())));
     }
     if centres.is_empty() {
         return Err(ctx.err(

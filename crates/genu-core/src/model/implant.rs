@@ -27,7 +27,7 @@ pub(super) struct Placed {
 pub(super) fn place(b: &Builder, raws: &mut [RawBody], variation: &Variation) -> Result<Placed> {
     let (ctx, spec) = (b.ctx, b.spec);
     let Some(im) = &spec.implant else {
-        if !variation.is_neutral() {
+        if !variation.levers_neutral() {
             return Err(ctx.err(
                 0..0,
                 "implant",

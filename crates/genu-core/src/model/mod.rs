@@ -21,6 +21,7 @@ mod frames;
 mod implant;
 mod joints;
 mod ligaments;
+mod mirror;
 mod muscles;
 mod squat;
 mod touch_down;

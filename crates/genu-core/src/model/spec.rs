@@ -165,6 +165,9 @@ pub struct BodySpec {
     /// Scale factors of the mesh along its own x, y, z (a built-in implant scaled to the
     /// patient: thesis §3.3, femoral component and inserts ×1.21, tray ×1.14 in its plane).
     pub mesh_scale: Option<V3>,
+    /// The mesh mirrored through its own z = 0 plane, its faces re-wound (a part of a left
+    /// knee on a right one); default false.
+    pub mesh_mirror: Option<Spanned<bool>>,
     /// Ellipsoid semi-axes (mm), instead of a mesh.
     pub ellipsoid_mm: Option<V3>,
     /// Density (kg/m³): mass from the closed geometry.

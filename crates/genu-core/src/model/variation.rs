@@ -41,6 +41,9 @@ pub struct Variation {
     pub posterior_resection_mm: f64,
     /// Implant size change in the model's size catalogue (whole steps; + = larger).
     pub size_step: f64,
+    /// The model mirrored to the other knee (a left knee's file run as a right knee, or the
+    /// reverse; [`crate::model`]'s `mirror`): not a lever of the table, a choice of knee.
+    pub other_side: bool,
 }
 
 /// One lever of a [`Variation`]: its name (the CLI flag's and the plan file's), unit, range
@@ -212,8 +215,13 @@ impl Variation {
         Ok(())
     }
 
-    /// Whether this is the baseline.
+    /// Whether this is the baseline (every lever 0, the model's own knee).
     pub fn is_neutral(&self) -> bool {
+        self.levers_neutral() && !self.other_side
+    }
+
+    /// Whether every lever of the table is 0 (the implant where the file puts it).
+    pub fn levers_neutral(&self) -> bool {
         Self::LEVERS.iter().all(|l| l.get(self) == 0.0)
     }
 
@@ -225,7 +233,7 @@ impl Variation {
     /// The levers that differ from the baseline, as `varus 2°, femoral-rotation 3°` (`baseline`
     /// for none): for progress lines, errors and labels.
     pub fn describe(&self) -> String {
-        let parts: Vec<String> = Self::LEVERS
+        let mut parts: Vec<String> = Self::LEVERS
             .iter()
             .filter(|l| l.get(self) != 0.0)
             .map(|l| {
@@ -233,6 +241,9 @@ impl Variation {
                 format!("{} {}{sp}{}", l.name, l.get(self), l.unit)
             })
             .collect();
+        if self.other_side {
+            parts.push("the other knee".into());
+        }
         if parts.is_empty() {
             "baseline".into()
         } else {

@@ -360,7 +360,7 @@ mod tests {
         );
         assert_eq!(
             err("[levers]\nvarus = 1.0\n"),
-            "p.toml:6:1: levers.varus: unknown field `varus`, expected one of `varus_deg`, `slope_deg`, `thickness_mm`, `tibial_rotation_deg`, `femoral_rotation_deg`, `femoral_flexion_deg`, `distal_resection_mm`, `posterior_resection_mm`, `size_step`"
+            "p.toml:6:1: levers.varus: unknown field `varus`, expected one of `varus_deg`, `slope_deg`, `thickness_mm`, `tibial_rotation_deg`, `femoral_rotation_deg`, `femoral_flexion_deg`, `distal_resection_mm`, `posterior_resection_mm`, `size_step`, `other_side`"
         );
         assert_eq!(
             err("[releases_pct]\naMCL = 12\n"),
