@@ -119,6 +119,7 @@ fn run_all(
         first: FlexionOptions::from_model(&probe, Solver::QuasiStatic),
         standin: None,
         threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        releases_pct: &Default::default(),
     };
     let outcomes = sweep.run(&Dots);
     eprintln!();

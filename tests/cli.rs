@@ -1556,3 +1556,61 @@ fn bad_plans_and_releases_are_refused_clearly() {
     assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `genu sweep --plan`: the configurations are the plan's levers plus the design's, its
+/// releases carried; the plan's own configuration's rows are `simulate --plan`'s, bit for bit.
+#[test]
+fn a_sweep_about_a_plan_carries_its_levers_and_releases() {
+    let d = tmp("sweep-plan");
+    let plan = d.join("p.toml");
+    let o = genu(&[
+        "balance",
+        "--release",
+        "aMCL=2",
+        "--free",
+        "varus,release:aMCL",
+        "--out",
+        plan.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (sweep, single) = (d.join("s.csv"), d.join("one.csv"));
+    let p = plan.to_str().unwrap();
+    assert!(genu(&[
+        "sweep",
+        "--plan",
+        p,
+        "--varus=-1,0,1",
+        "--out",
+        sweep.to_str().unwrap()
+    ])
+    .status
+    .success());
+    assert!(
+        genu(&["simulate", "--plan", p, "--out", single.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let text = std::fs::read_to_string(&sweep).unwrap();
+    let varus: f64 = std::fs::read_to_string(&plan)
+        .unwrap()
+        .lines()
+        .find_map(|l| l.strip_prefix("varus_deg = "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let prefix = format!("{varus},");
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with(&prefix))
+        .map(|l| &l[l.find(",ok,").unwrap() + 4..])
+        .collect();
+    let single = std::fs::read_to_string(&single).unwrap();
+    assert_eq!(rows, single.lines().skip(1).collect::<Vec<_>>());
+    let configs: std::collections::BTreeSet<&str> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(configs.len(), 3, "{configs:?}");
+    let _ = std::fs::remove_dir_all(&d);
+}

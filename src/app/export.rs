@@ -313,6 +313,7 @@ fn write_variations(
             first: FlexionOptions::from_model(&probe, Solver::QuasiStatic),
             standin: Some(FlexionOptions::from_model(&probe, Solver::Dynamic)),
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            releases_pct: &Default::default(),
         };
         let outcomes = sweep.run(observer);
         if observer.cancelled() {

@@ -170,14 +170,28 @@ impl PlanningTab {
         });
         ui.horizontal(|ui| {
             ui.label("Monte Carlo:");
-            ui.add(egui::DragValue::new(&mut self.spreads.samples).range(10..=5000).suffix(" samples"));
-            ui.add(egui::DragValue::new(&mut self.spreads.seed).range(0..=u32::MAX as u64).prefix("seed "));
+            ui.add(
+                egui::DragValue::new(&mut self.spreads.samples)
+                    .range(10..=5000)
+                    .suffix(" samples"),
+            );
+            ui.add(
+                egui::DragValue::new(&mut self.spreads.seed)
+                    .range(0..=u32::MAX as u64)
+                    .prefix("seed "),
+            );
         })
         .response
-        .on_hover_text(format!(
-            "Each bundle's zero-load length ±{} %, stiffness ±{} %, attachments ±{} mm (95 % ranges); the same seed gives the same bands",
-            self.spreads.l0_pct, self.spreads.stiffness_pct, self.spreads.attachment_mm
-        ));
+        .on_hover_text("The same seed gives the same bands, bit for bit");
+        ui.horizontal(|ui| {
+            ui.label("Spreads ±");
+            ui.add(egui::DragValue::new(&mut self.spreads.l0_pct).range(0.0..=50.0).speed(0.1).suffix(" % l0"))
+                .on_hover_text("Each bundle's zero-load length, the 95 % range of a normal (default 5 %: the size probabilistic knee studies use)");
+            ui.add(egui::DragValue::new(&mut self.spreads.stiffness_pct).range(0.0..=50.0).speed(0.1).suffix(" % k"))
+                .on_hover_text("Each bundle's stiffness, 95 % range (default 10 %)");
+            ui.add(egui::DragValue::new(&mut self.spreads.attachment_mm).range(0.0..=10.0).speed(0.05).suffix(" mm"))
+                .on_hover_text("Each attachment coordinate, 95 % range (default 2 mm: the scatter of attachment sites located on images)");
+        });
         ui.separator();
         ui.horizontal(|ui| {
             let l = ui.label("Plan file");
@@ -353,6 +367,20 @@ impl PlanningTab {
                     .and_then(|g| [g.summary().0, g.summary().1][which])
                     .map_or("…".into(), |(m, l)| format!("{m:.2} / {l:.2}"))
             };
+            // medial − lateral in extension (5–10°) / at 90°
+            let delta = |g: &Option<Result<genu_core::scenario::gaps::Gaps, String>>| {
+                g.as_ref()
+                    .and_then(|g| g.as_ref().ok())
+                    .map_or("…".into(), |g| {
+                        let d = |p: Option<(f64, f64)>| p.map_or(f64::NAN, |(m, l)| m - l);
+                        format!("{:+.2} / {:+.2}", d(g.summary().0), d(g.summary().1))
+                    })
+            };
+            ui.label("gap M−L ext./90°");
+            ui.label(delta(&p.gaps));
+            ui.label("");
+            ui.label(delta(&p.proposed_gaps));
+            ui.end_row();
             for (name, which) in [("gap ext. M/L mm", 0), ("gap 90° M/L mm", 1)] {
                 ui.label(name);
                 ui.label(gaps(&p.gaps, which));

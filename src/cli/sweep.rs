@@ -50,6 +50,11 @@ pub(super) struct SweepArgs {
     /// Implant size changes (whole steps in the model's size catalogue), as --varus.
     #[arg(long, allow_hyphen_values = true)]
     pub(super) implant_size: Option<String>,
+    /// A plan file: every configuration is the plan's with the design's values added to its
+    /// levers (a sweep about the plan), its releases carried; the CSV's lever columns are the
+    /// configurations' own values.
+    #[arg(long)]
+    pub(super) plan: Option<PathBuf>,
     /// Vary one parameter at a time from the baseline (the default).
     #[arg(long, conflicts_with = "full_factorial")]
     pub(super) one_at_a_time: bool,
@@ -170,10 +175,37 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     } else {
         variations::one_at_a_time(&axes)?
     };
+    let source = a.model.source()?;
+    // about a plan: its levers added to each configuration's, its releases carried
+    let plan = match &a.plan {
+        None => None,
+        Some(p) => {
+            let plan = genu_core::planning::Plan::load(p)?;
+            plan.check_model(&source.model(&Default::default())?)?;
+            Some(plan)
+        }
+    };
+    let configs: Vec<Variation> = match &plan {
+        None => configs,
+        Some(p) => configs
+            .iter()
+            .map(|c| {
+                let mut v = p.levers;
+                for l in &Variation::LEVERS {
+                    let x = l.get(&v) + l.get(c);
+                    l.set(&mut v, x);
+                }
+                v
+            })
+            .collect(),
+    };
+    let releases = plan
+        .as_ref()
+        .map(|p| p.releases_pct.clone())
+        .unwrap_or_default();
     for c in &configs {
         c.validate()?;
     }
-    let source = a.model.source()?;
     // validate the model once, up front
     let probe = source.model(&Default::default())?;
     let opts = FlexionOptions::from_model(&probe, a.solver.first());
@@ -199,6 +231,7 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
         first: opts,
         standin,
         threads,
+        releases_pct: &releases,
     };
     let outcomes = sweep.run(&progress);
     if progress.tty {
@@ -238,6 +271,7 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     let mut run = serde_json::json!({
         "design": if a.full_factorial { "full-factorial" } else { "one-at-a-time" },
         "configurations": configs, "threads": threads, "failed": failures,
+        "plan": a.plan.as_ref().map(|p| p.display().to_string()), "releases_pct": releases,
     });
     if a.solver == RunSolverArg::Auto {
         run["solver_requested"] = "auto".into();

@@ -40,6 +40,7 @@ fn a_sweep_gives_each_configurations_own_flexion_for_any_thread_count() {
     .unwrap();
     let probe = Model::from_str(&text, "tka", Path::new(".")).unwrap();
     let opts = FlexionOptions::from_model(&probe, Solver::QuasiStatic);
+    let none = Default::default();
     let sweep = |threads| Sweep {
         text: &text,
         name: "tka",
@@ -48,6 +49,7 @@ fn a_sweep_gives_each_configurations_own_flexion_for_any_thread_count() {
         first: opts,
         standin: None,
         threads,
+        releases_pct: &none,
     };
     let one = sweep(1).run(&());
     let three = sweep(3).run(&());
@@ -103,6 +105,7 @@ fn a_cancelled_sweep_stops_and_says_so() {
         first: FlexionOptions::from_model(&probe, Solver::QuasiStatic),
         standin: None,
         threads: 1,
+        releases_pct: &Default::default(),
     }
     .run(&observer);
     let complete = |o: &genu_core::scenario::variations::Outcome| {

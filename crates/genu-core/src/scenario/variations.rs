@@ -7,7 +7,7 @@
 
 use super::passive_flexion::{self, Flexion, FlexionOptions, Observer};
 use crate::error::{Error, Result};
-use crate::model::{Lever, Model, Variation};
+use crate::model::{Lever, Variation};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -108,6 +108,8 @@ pub struct Sweep<'a> {
     pub standin: Option<FlexionOptions>,
     /// Worker threads (at least one is used).
     pub threads: usize,
+    /// Bundle releases every configuration carries (a plan's; empty for none).
+    pub releases_pct: &'a std::collections::BTreeMap<String, f64>,
 }
 
 /// One configuration's result in a sweep.
@@ -184,7 +186,11 @@ impl Sweep<'_> {
 
     /// Configuration `i`'s model and flexion.
     fn one(&self, i: usize, observer: &dyn SweepObserver) -> Result<Flexion> {
-        let model = Model::from_str_with(self.text, self.name, self.base, &self.configurations[i])?;
+        let model = crate::planning::Configuration {
+            levers: self.configurations[i],
+            releases_pct: self.releases_pct.clone(),
+        }
+        .build(self.text, self.name, self.base)?;
         Ok(passive_flexion::run_with(
             &model,
             &self.first,
