@@ -219,3 +219,16 @@ pub(super) fn to_dynamic(
         _ => anyhow::Error::from(e),
     }
 }
+
+/// The worker threads a `--threads` flag asks for: all cores without one; refused outside
+/// 1…[`super::sweep::MAX_THREADS`] (each thread holds a model; beyond the cores they gain
+/// nothing), naming the machine's cores.
+pub(super) fn threads(flag: Option<usize>) -> anyhow::Result<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = flag.unwrap_or(cores);
+    let max = super::sweep::MAX_THREADS;
+    if !(1..=max).contains(&threads) {
+        anyhow::bail!("--threads {threads}: expected 1 to {max} worker threads (this machine has {cores} cores)");
+    }
+    Ok(threads)
+}

@@ -4,7 +4,6 @@
 //! `--tornado` adds the one-at-a-time sensitivity.
 
 use super::args::{ModelArg, PlanArgs};
-use super::sweep::MAX_THREADS;
 use crate::output::{check_writable, sidecar, write_with_sidecar};
 use anyhow::{bail, Result};
 use clap::Args;
@@ -62,11 +61,7 @@ pub(super) fn run(a: BandsArgs) -> Result<()> {
         check_writable(t, a.force)?;
         check_writable(&sidecar(t), a.force)?;
     }
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = a.threads.unwrap_or(cores);
-    if !(1..=MAX_THREADS).contains(&threads) {
-        bail!("--threads {threads}: expected 1 to {MAX_THREADS} worker threads (this machine has {cores} cores)");
-    }
+    let threads = super::args::threads(a.threads)?;
     let source = a.model.source()?;
     let resolved = a.plan.resolve(&source)?;
     let mut spreads = resolved

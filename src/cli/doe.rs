@@ -3,7 +3,7 @@
 //! over 5–50 Hz, into one CSV (a row a run) and its sidecar.
 
 use super::squat::{squat_source, Design as InsertDesign};
-use super::sweep::{progress_bar, MAX_THREADS};
+use super::sweep::progress_bar;
 use crate::output::{check_writable, failed_status, sidecar, write_with_sidecar};
 use anyhow::{bail, Result};
 use clap::Args;
@@ -86,11 +86,7 @@ pub(super) fn run(a: DoeArgs) -> Result<()> {
             bail!("--from-s {t}: expected a time of 0 s or more");
         }
     }
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = a.threads.unwrap_or(cores);
-    if !(1..=MAX_THREADS).contains(&threads) {
-        bail!("--threads {threads}: expected 1 to {MAX_THREADS} worker threads (this machine has {cores} cores)");
-    }
+    let threads = super::args::threads(a.threads)?;
     let source = squat_source(a.design, a.model.as_deref())?;
     let probe = source.model(&Default::default())?;
     let settings = genu_core::scenario::squat::SquatOptions::from_model(&probe)?.settings;

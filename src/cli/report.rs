@@ -1,9 +1,8 @@
 //! `genu report`: one self-contained HTML report of a plan ([`crate::report`]).
 
 use super::args::{ModelArg, PlanArgs};
-use super::sweep::MAX_THREADS;
 use crate::output::{check_writable, write_atomic};
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -33,11 +32,7 @@ pub(super) struct ReportArgs {
 /// Runs `genu report`.
 pub(super) fn run(a: ReportArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = a.threads.unwrap_or(cores);
-    if !(1..=MAX_THREADS).contains(&threads) {
-        bail!("--threads {threads}: expected 1 to {MAX_THREADS} worker threads (this machine has {cores} cores)");
-    }
+    let threads = super::args::threads(a.threads)?;
     let source = a.model.source()?;
     let resolved = a.plan.resolve(&source)?;
     let compare = match &a.compare {

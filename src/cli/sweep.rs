@@ -212,11 +212,7 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     // where the quasi-static solver fails (`--solver auto`), the dynamic one stands in
     let standin = (a.solver == RunSolverArg::Auto)
         .then(|| FlexionOptions::from_model(&probe, Solver::Dynamic));
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = a.threads.unwrap_or(cores);
-    if !(1..=MAX_THREADS).contains(&threads) {
-        bail!("--threads {threads}: expected 1 to {MAX_THREADS} worker threads (this machine has {cores} cores)");
-    }
+    let threads = super::args::threads(a.threads)?;
     let t = Instant::now();
     let progress = Progress {
         started: t,
