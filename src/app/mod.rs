@@ -446,7 +446,12 @@ impl GenuApp {
                 None
             }
         };
-        ui.small("drag: orbit · right-drag: pan · scroll: zoom; bundles grey (slack) to red (≥ 50 N); arrows: contact force, 0.6 mm/N");
+        let scale = crate::render::scene::arrow_scale(shown.as_ref().map(|(_, r)| &**r));
+        ui.small(format!(
+            "drag: orbit · right-drag: pan · scroll: zoom; bundles grey (slack) to red (≥ 50 N); arrows: contact force, {:.2} mm/N (10 mm = {:.0} N)",
+            scale,
+            10.0 / scale
+        ));
     }
 }
 

@@ -229,7 +229,7 @@ impl Scene {
             }
             let base = frame_now.apply(&Vec3::new(x, y, z)) * 1e3;
             let up = frame_now.r * Vec3::y();
-            let len = 0.6 * f;
+            let len = arrow_scale(rec) * f;
             let tip = base + up * len;
             let colour = if name == "medial" {
                 [0.12, 0.47, 0.71]
@@ -255,6 +255,28 @@ impl Scene {
     }
 }
 
+/// The longest a contact arrow is drawn (mm): about the femoral component's height, so the
+/// largest arrow of a run stays in the view the presets frame.
+pub const ARROW_MAX_MM: f64 = 40.0;
+
+/// The arrows' scale for a run (mm per N): 0.6 mm/N, or less where the run's largest
+/// compartment force would draw an arrow longer than [`ARROW_MAX_MM`] — one scale over the
+/// whole run, so the arrows compare across the flexion.
+pub fn arrow_scale(rec: Option<&Record>) -> f64 {
+    let largest = rec.map_or(0.0, |r| {
+        r.columns
+            .iter()
+            .filter(|c| c.ends_with("_contact_N") && *c != "total_contact_N")
+            .flat_map(|c| r.values(c).unwrap_or_default())
+            .fold(0.0, f64::max)
+    });
+    if largest * 0.6 > ARROW_MAX_MM {
+        ARROW_MAX_MM / largest
+    } else {
+        0.6
+    }
+}
+
 /// Slack grey → taut red, saturating at the calibration limit of 50 N.
 pub fn tension_colour(force_n: f64) -> [f32; 3] {
     let t = (force_n / 50.0).clamp(0.0, 1.0) as f32;
@@ -277,5 +299,42 @@ fn ribbon(out: &mut Vec<f32>, a: &Vec3, b: &Vec3, view: &Vec3, width: f64, c: [f
     for k in [0, 1, 2, 0, 2, 3] {
         let p = q[k];
         out.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32, c[0], c[1], c[2]]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(medial: &[f64], lateral: &[f64]) -> Record {
+        let mut r = Record::new(
+            [
+                "driver_deg",
+                "medial_contact_N",
+                "lateral_contact_N",
+                "total_contact_N",
+            ]
+            .map(String::from)
+            .to_vec(),
+        );
+        for (k, (m, l)) in medial.iter().zip(lateral).enumerate() {
+            r.rows
+                .push(vec![Some(5.0 + k as f64), Some(*m), Some(*l), Some(m + l)]);
+        }
+        r
+    }
+
+    /// 0.6 mm/N while the run's largest compartment force draws within 40 mm; beyond, the
+    /// scale that draws that force exactly 40 mm long (the total is not a compartment).
+    #[test]
+    fn the_largest_arrow_stays_within_its_length() {
+        assert_eq!(arrow_scale(None), 0.6);
+        assert_eq!(
+            arrow_scale(Some(&record(&[50.0, 60.0], &[20.0, 10.0]))),
+            0.6
+        );
+        let r = record(&[50.0, 300.0], &[20.0, 120.0]);
+        let s = arrow_scale(Some(&r));
+        assert!((s * 300.0 - ARROW_MAX_MM).abs() < 1e-12, "{s}");
     }
 }
