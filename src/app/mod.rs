@@ -170,11 +170,15 @@ impl GenuApp {
     /// The app on a model; `inline` computes on the UI thread.
     pub fn new(source: Arc<Source>, ctx: &egui::Context, inline: bool) -> GenuApp {
         ctx.set_theme(egui::Theme::Light);
-        let mut controls = Controls::new(bundle_names(&source));
-        controls.size_steps = source
-            .model(&genu_core::model::Variation::default())
-            .ok()
-            .and_then(|m| m.catalogue.size_steps);
+        // the model's bundles (the release controls) and its size catalogue, from one build
+        let probe = source.model(&genu_core::model::Variation::default()).ok();
+        let mut controls = Controls::new(
+            probe
+                .as_ref()
+                .map(genu_core::planning::plan::bundles)
+                .unwrap_or_default(),
+        );
+        controls.size_steps = probe.and_then(|m| m.catalogue.size_steps);
         let source_for_planning = source.clone();
         let backend = if inline {
             Backend::Inline
@@ -453,20 +457,6 @@ impl GenuApp {
             10.0 / scale
         ));
     }
-}
-
-fn bundle_names(source: &Source) -> Vec<String> {
-    source
-        .model(&genu_core::model::Variation::default())
-        .map(|m| {
-            m.system
-                .forces
-                .iter()
-                .filter(|f| f.category() == genu_core::force::Category::Ligament)
-                .map(|f| f.name().to_string())
-                .collect()
-        })
-        .unwrap_or_default()
 }
 
 impl GenuApp {
