@@ -9,7 +9,7 @@
 
 mod common;
 use common::free;
-use genu_core::force::contact_ef::{foundation_modulus, FoundationContact};
+use genu_core::force::contact_ef::{foundation_modulus, FoundationContact, MeshDistance};
 use genu_core::force::contact_hertz::{HertzContact, HertzParams};
 use genu_core::force::{ContactPair, ForceElement};
 use genu_core::geometry::height_grid::{HeightGrid, WIDTH};
@@ -71,28 +71,54 @@ fn winding_number(m: &TriMesh, p: &Vec3) -> f64 {
     total / (4.0 * std::f64::consts::PI)
 }
 
-/// The foundation force by brute force: every element's depth (the nearest point over all
-/// triangles, positive inside) times its stiffness, summed over the elements inside.
-fn brute_force(target: &TriMesh, centres: &[Vec3], areas: &[f64], modulus: f64) -> f64 {
+/// The foundation force by brute force: every element's depth (positive inside) times its
+/// stiffness, summed over the elements inside. `Flat`: the distance to the nearest point over
+/// all triangles, inside by the winding number. `Smooth`: the smooth law measured on the
+/// nearest triangle over all ([`MeshSdf::query_face`]; the first of equals), its side checked
+/// against the winding number wherever it is clear of the surface by more than 1 nm.
+fn brute_force(
+    target: &TriMesh,
+    centres: &[Vec3],
+    areas: &[f64],
+    modulus: f64,
+    distance: MeshDistance,
+) -> f64 {
     let (lo, hi) = target.bounding_box().unwrap();
+    let sdf = (distance == MeshDistance::Smooth).then(|| MeshSdf::new(target.clone(), 30.0));
     let mut total = 0.0;
     for (c, a) in centres.iter().zip(areas) {
-        // outside the box is outside the solid
-        if (0..3).any(|k| c[k] < lo[k] || c[k] > hi[k]) {
+        // outside the box grown by a millimetre is more than the smooth slack outside
+        if (0..3).any(|k| c[k] < lo[k] - 1e-3 || c[k] > hi[k] + 1e-3) {
             continue;
+        }
+        let (mut d, mut face) = (f64::INFINITY, 0);
+        for f in 0..target.faces.len() {
+            let df = triangle_distance(c, target.tri(f));
+            if df < d {
+                (d, face) = (df, f);
+            }
         }
         let w = winding_number(target, c);
         assert!(
             (w - w.round()).abs() < 1e-6 && (w.round() == 0.0 || w.round() == 1.0),
             "the target is not a simple closed solid at {c:?}: winding number {w}"
         );
-        if w < 0.5 {
+        if w < 0.5 && d > 1e-3 {
+            // outside by more than any slack
             continue;
         }
-        let d = (0..target.faces.len())
-            .map(|f| triangle_distance(c, target.tri(f)))
-            .fold(f64::INFINITY, f64::min);
-        total += modulus * a * d;
+        let depth = match &sdf {
+            None if w < 0.5 => continue,
+            None => d,
+            Some(sdf) => {
+                let q = sdf.query_face(c, face as u32, true);
+                if q.flat.abs() > 1e-9 {
+                    assert_eq!(w > 0.5, q.flat < 0.0, "the side at {c:?} disagrees");
+                }
+                -q.sd
+            }
+        };
+        total += modulus * a * depth.max(0.0);
     }
     total
 }
@@ -159,6 +185,7 @@ fn genu_force(
     areas: &[f64],
     modulus: f64,
     insert_pose: Pose,
+    distance: MeshDistance,
 ) -> f64 {
     let c = FoundationContact::new(
         pair(),
@@ -167,7 +194,8 @@ fn genu_force(
         modulus,
         Target::Mesh(Arc::new(MeshSdf::new(target.clone(), 30.0))),
         Vec3::zeros(),
-    );
+    )
+    .with_distance(distance);
     force_of(Box::new(c), insert_pose)
 }
 
@@ -268,25 +296,27 @@ fn foundation_force_on_a_fan_closed_condyle_equals_the_brute_force() {
         assert!((700..1100).contains(&n_articular), "{n_articular} faces");
         let (centres, areas) = elements(&open_insert(&p, side));
         let sdf = MeshSdf::new(condyle.clone(), 30.0);
-        let mut loaded = 0;
-        for k in 0..24 {
-            let theta = 5.0 + 105.0 * k as f64 / 23.0;
-            let push = 0.05 + 0.3 * ((k * 7) % 5) as f64 / 4.0;
-            let shift = 0.6 * (((k * 3) % 5) as f64 / 2.0 - 1.0);
-            let pose = insert_pose(&p, &sdf, &centres, theta, push, shift);
-            let world = |c: &Vec3| pose.apply(c);
-            let placed: Vec<Vec3> = centres.iter().map(world).collect();
-            let brute = brute_force(&condyle, &placed, &areas, modulus);
-            let genu = genu_force(&condyle, &centres, &areas, modulus, pose);
-            if brute > 1.0 {
-                loaded += 1;
+        for distance in [MeshDistance::Flat, MeshDistance::Smooth] {
+            let mut loaded = 0;
+            for k in 0..24 {
+                let theta = 5.0 + 105.0 * k as f64 / 23.0;
+                let push = 0.05 + 0.3 * ((k * 7) % 5) as f64 / 4.0;
+                let shift = 0.6 * (((k * 3) % 5) as f64 / 2.0 - 1.0);
+                let pose = insert_pose(&p, &sdf, &centres, theta, push, shift);
+                let world = |c: &Vec3| pose.apply(c);
+                let placed: Vec<Vec3> = centres.iter().map(world).collect();
+                let brute = brute_force(&condyle, &placed, &areas, modulus, distance);
+                let genu = genu_force(&condyle, &centres, &areas, modulus, pose, distance);
+                if brute > 1.0 {
+                    loaded += 1;
+                }
+                assert!(
+                    (genu - brute).abs() <= 1e-9 * brute.max(1.0),
+                    "{side:?}, {distance:?}, at {theta:.1}°, {push:.2} mm in: genu {genu} N, brute force {brute} N"
+                );
             }
-            assert!(
-                (genu - brute).abs() <= 1e-9 * brute.max(1.0),
-                "{side:?} at {theta:.1}°, {push:.2} mm in: genu {genu} N, brute force {brute} N"
-            );
+            assert!(loaded >= 18, "{side:?}: only {loaded} of 24 poses loaded");
         }
-        assert!(loaded >= 18, "{side:?}: only {loaded} of 24 poses loaded");
     }
 }
 
@@ -302,27 +332,29 @@ fn nanometre_noise_moves_the_force_only_as_the_geometry_does() {
     let sdf = MeshSdf::new(condyle.clone(), 30.0);
     let mut rand = lcg(7);
     let mut noise = || (rand() * 2.0 - 1.0) * 2e-9;
-    for (k, theta) in [10.0, 35.0, 60.0, 75.0].into_iter().enumerate() {
-        let pose = insert_pose(&p, &sdf, &centres, theta, 0.05 + 0.05 * k as f64, 0.3);
-        let placed: Vec<Vec3> = centres.iter().map(|c| pose.apply(c)).collect();
-        let clean = (
-            genu_force(&condyle, &centres, &areas, modulus, pose),
-            brute_force(&condyle, &placed, &areas, modulus),
-        );
-        for _ in 0..3 {
-            let mut noisy = condyle.clone();
-            for v in &mut noisy.vertices {
-                *v += Vec3::new(noise(), noise(), noise());
-            }
-            let genu = genu_force(&noisy, &centres, &areas, modulus, pose);
-            let brute = brute_force(&noisy, &placed, &areas, modulus);
-            assert!(
-                ((genu - clean.0) - (brute - clean.1)).abs() < 1e-3,
-                "at {theta}°: genu moved {} N, the brute force {} N (of {} N)",
-                genu - clean.0,
-                brute - clean.1,
-                clean.1
+    for distance in [MeshDistance::Flat, MeshDistance::Smooth] {
+        for (k, theta) in [10.0, 35.0, 60.0, 75.0].into_iter().enumerate() {
+            let pose = insert_pose(&p, &sdf, &centres, theta, 0.05 + 0.05 * k as f64, 0.3);
+            let placed: Vec<Vec3> = centres.iter().map(|c| pose.apply(c)).collect();
+            let clean = (
+                genu_force(&condyle, &centres, &areas, modulus, pose, distance),
+                brute_force(&condyle, &placed, &areas, modulus, distance),
             );
+            for _ in 0..3 {
+                let mut noisy = condyle.clone();
+                for v in &mut noisy.vertices {
+                    *v += Vec3::new(noise(), noise(), noise());
+                }
+                let genu = genu_force(&noisy, &centres, &areas, modulus, pose, distance);
+                let brute = brute_force(&noisy, &placed, &areas, modulus, distance);
+                assert!(
+                    ((genu - clean.0) - (brute - clean.1)).abs() < 1e-3,
+                    "{distance:?} at {theta}°: genu moved {} N, the brute force {} N (of {} N)",
+                    genu - clean.0,
+                    brute - clean.1,
+                    clean.1
+                );
+            }
         }
     }
 }
@@ -345,15 +377,17 @@ fn foundation_force_on_random_fan_closed_meshes_equals_the_brute_force() {
             let shift = 1.0 * (rand() - 0.5);
             let pose = insert_pose(&p, &sdf, &centres, theta, push, shift);
             let placed: Vec<Vec3> = centres.iter().map(|c| pose.apply(c)).collect();
-            let brute = brute_force(&condyle, &placed, &areas, modulus);
-            let genu = genu_force(&condyle, &centres, &areas, modulus, pose);
-            assert!(
-                (genu - brute).abs() <= 1e-9 * brute.max(1.0),
-                "case {case} ({:.1}° steps, {} segments, {:.2} µm noise) at {theta:.1}°: genu {genu} N, brute force {brute} N",
-                p.profile_step_deg,
-                p.coronal_segments,
-                amplitude * 1e6
-            );
+            for distance in [MeshDistance::Flat, MeshDistance::Smooth] {
+                let brute = brute_force(&condyle, &placed, &areas, modulus, distance);
+                let genu = genu_force(&condyle, &centres, &areas, modulus, pose, distance);
+                assert!(
+                    (genu - brute).abs() <= 1e-9 * brute.max(1.0),
+                    "case {case} ({:.1}° steps, {} segments, {:.2} µm noise), {distance:?}, at {theta:.1}°: genu {genu} N, brute force {brute} N",
+                    p.profile_step_deg,
+                    p.coronal_segments,
+                    amplitude * 1e6
+                );
+            }
         }
     }
 }
@@ -361,8 +395,8 @@ fn foundation_force_on_random_fan_closed_meshes_equals_the_brute_force() {
 /// The mesh contacts' model (`assets/models/tka_meshes.toml`: fan-closed condyle meshes on
 /// open insert surfaces, the elastic foundation) flexes 5–110° on the quasi-static solver and
 /// agrees with the same implant on the built-in meshes (the shipped model on the foundation
-/// law): every compartment force within 2.5 N (measured 1.55 N), the internal rotation within
-/// 0.3° (0.14°) — the two differ only by their facets.
+/// law): every compartment force within 2.5 N (measured 0.72 N; 1.55 N with the flat
+/// distance), the internal rotation within 0.3° (0.12°) — the two differ only by their facets.
 #[test]
 fn the_mesh_model_agrees_with_the_built_in_meshes() {
     use genu_core::model::Model;
@@ -411,8 +445,9 @@ fn the_mesh_model_agrees_with_the_built_in_meshes() {
 /// The mesh contacts' model on condyles of the size a coarse CAD export has
 /// (`ImplantParams::coarse`: 6° profile steps, 12 coronal segments, sharp edges; ≈ 730
 /// triangles a condyle, closed by fans) flexes 5–110° quasi-statically and agrees with the
-/// same implant on the built-in meshes: every compartment force within 5 N (measured 3.3 N),
-/// the internal rotation within 0.5° (0.28°). Before each element's force took the
+/// same implant on the built-in meshes: every compartment force within 5 N (measured 0.92 N;
+/// 3.3 N with the flat distance), the internal rotation within 0.5° (0.19°; 0.28°). Before
+/// each element's force took the
 /// component's interpolated normal, Newton stalled on these meshes at 19°.
 #[test]
 fn coarse_fan_closed_condyles_flex_and_agree_with_the_built_in_meshes() {
@@ -766,6 +801,104 @@ fn sampled_force_on_random_fan_closed_meshes_equals_the_brute_force() {
                 (moved - moved_brute).abs() < 1e-3,
                 "case {case} at {theta:.1}°: ±2 nm moved genu by {moved} N, the brute force by {moved_brute} N"
             );
+        }
+    }
+}
+
+/// The mesh contacts' model with each element's depth the condyle mesh's smooth distance (the
+/// default) and the faceted one (`distance = "flat"`), against the same model on the condyle's
+/// closed form (`geometry = "analytic"`, the exact surface the meshes tessellate at 3° steps):
+/// the smooth distance's compartment forces within 0.3 N of the exact ones over 5–110°
+/// (measured 0.10 N) and its internal rotation within 0.05° (0.02°); the flat distance rocks
+/// the knee over the facets, 1.41 N and 0.12° apart (asserted within 2 N and 0.2°).
+#[test]
+fn the_smooth_distance_on_the_mesh_model_matches_the_condyles_closed_form() {
+    use genu_core::model::Model;
+    use genu_core::scenario::passive_flexion::{run, FlexionOptions, Solver};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let text = std::fs::read_to_string(dir.join("tka_meshes.toml")).unwrap();
+    let flex = |text: &str| {
+        let m = Model::from_str(text, "tka_meshes.toml", &dir).unwrap();
+        run(&m, &FlexionOptions::from_model(&m, Solver::QuasiStatic)).unwrap()
+    };
+    let edit = |from: &str, to: &str, t: &str| {
+        assert!(t.contains(from), "{from}");
+        t.replace(from, to)
+    };
+    let law = "law = \"foundation\"";
+    let analytic = edit(
+        "mesh = \"../meshes/femoral_condyles_fan.obj\"",
+        "mesh = \"builtin:femoral_component\"",
+        &edit(law, &format!("{law}\ngeometry = \"analytic\""), &text),
+    );
+    let flat = edit(law, &format!("{law}\ndistance = \"flat\""), &text);
+    let (exact, smooth, flat) = (flex(&analytic), flex(&text), flex(&flat));
+    let worst = |a: &genu_core::record::Record, col: &str| {
+        let (x, y) = (a.values(col).unwrap(), exact.values(col).unwrap());
+        x.iter()
+            .zip(&y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max)
+    };
+    for (col, smooth_tol, flat_tol) in [
+        ("medial_contact_N", 0.3, 2.0),
+        ("lateral_contact_N", 0.3, 2.0),
+        ("internal_rotation_deg", 0.05, 0.2),
+    ] {
+        let (s, f) = (worst(&smooth, col), worst(&flat, col));
+        assert!(s <= smooth_tol, "{col}: smooth {s} from the closed form");
+        assert!(f <= flat_tol, "{col}: flat {f} from the closed form");
+    }
+}
+
+/// The candidate lists a flexion carries from pose to pose (rebuilt by flood fill over the
+/// elements' edges, their bounds carried by the motion) answer as a search from nothing does:
+/// at every angle of the mesh contacts' model, on both distances, each compartment's force
+/// equals an evaluation of the solution with an empty workspace to 1e-9.
+#[test]
+fn carried_lists_answer_as_a_fresh_search_along_a_flexion() {
+    use genu_core::model::Model;
+    use genu_core::scenario::passive_flexion::{run_with, FlexionOptions, Observer, Solver};
+    use std::cell::RefCell;
+    struct Keep(RefCell<Vec<Vec<BodyState>>>);
+    impl Observer for Keep {
+        fn solved(&self, _: f64, states: &[BodyState]) {
+            self.0.borrow_mut().push(states.to_vec());
+        }
+    }
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let text = std::fs::read_to_string(dir.join("tka_meshes.toml")).unwrap();
+    let flat = text.replace(
+        "law = \"foundation\"",
+        "law = \"foundation\"\ndistance = \"flat\"",
+    );
+    for text in [text.clone(), flat] {
+        let m = Model::from_str(&text, "tka_meshes.toml", &dir).unwrap();
+        let keep = Keep(RefCell::new(Vec::new()));
+        let opts = FlexionOptions::from_model(&m, Solver::QuasiStatic);
+        let record = run_with(&m, &opts, None, &keep).into_record().unwrap();
+        let states = keep.0.into_inner();
+        assert_eq!(states.len(), record.rows.len());
+        let sys = &m.system;
+        for name in ["medial", "lateral"] {
+            let carried = record.values(&format!("{name}_contact_N")).unwrap();
+            let i = sys.force_index(name).unwrap();
+            for (s, f) in states.iter().zip(&carried) {
+                let mut loads = Loads::new(sys.ndof, false);
+                let mut out = vec![0.0; *sys.output_offsets.last().unwrap()];
+                sys.evaluate(
+                    &mut Workspace::new(sys),
+                    s,
+                    EvalOptions::QUASI_STATIC,
+                    &mut loads,
+                    &mut out,
+                );
+                let fresh = out[sys.output_offsets[i]];
+                assert!(
+                    (fresh - f).abs() <= 1e-9 * f.max(1.0),
+                    "{name}: carried {f} N, fresh {fresh} N"
+                );
+            }
         }
     }
 }

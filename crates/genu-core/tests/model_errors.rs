@@ -879,6 +879,24 @@ fn a_foundations_geometry_is_checked() {
     );
 }
 
+/// A foundation's `distance`: `smooth` or `flat`, nothing else, and not on the hertz law
+/// (whose sampled depth is the smooth distance already).
+#[test]
+fn a_foundations_distance_is_checked() {
+    let ef = "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10";
+    let e = err("law = \"hertz\"", &format!("{ef}\ndistance = \"exact\""));
+    assert!(
+        e.contains("contact[0].distance: expected 'smooth' or 'flat', found 'exact'"),
+        "{e}"
+    );
+    assert!(e.starts_with("small.toml:35:12: "), "the place: {e}");
+    let e = err("law = \"hertz\"", "law = \"hertz\"\ndistance = \"flat\"");
+    assert!(
+        e.contains("contact[0].distance: distance is the foundation's"),
+        "{e}"
+    );
+}
+
 /// `mesh_scale`: three positive factors on a body with a mesh; an ellipsoid is refused, and
 /// an analytic contact refuses an implant scaled differently along its axes.
 #[test]

@@ -7,8 +7,15 @@
 //!     F_i  = max(0, K_el δ_i + STEP(δ_i, 0, 0, δ_max, C_max) δ̇_i),   p_i = F_i / A_i
 //! ```
 //!
-//! δ_i is the distance from the element's centre to the **nearest point** of the target (on
-//! a face, an edge or a vertex), positive inside. The force acts along the target's
+//! δ_i is the depth of the element's centre in the target, positive inside: on a mesh by
+//! default its **smooth signed distance** ([`crate::geometry::query`]: ½ (d_flat + d_tan) at
+//! the nearest point, exact to second order on a curved surface the mesh tessellates, the
+//! flat distance across creases and at open rims), or with [`MeshDistance::Flat`] the distance
+//! to the **nearest point** of the faceted mesh as it is (on a face, an edge or a vertex).
+//! The faceted distance of a coarse condyle rocks the knee over its facets: on the mesh
+//! contacts' model (3° facets) the compartment forces of a flexion differ from those on the
+//! condyle's closed form by 0.94 N RMS (1.4 N at most) with the flat distance, 0.02 N (0.1 N)
+//! with the smooth one (docs/validation.md). The force acts along the target's
 //! **interpolated normal** at that point, n_s = Σ b_k n_k / |Σ b_k n_k| (the closest point's
 //! barycentric weights b_k on its face's crease-aware corner normals n_k,
 //! [`crate::geometry::query::MeshSdf::interpolated_normal`]), not along the distance's
@@ -40,6 +47,21 @@ use crate::mech::{BodyId, Loads, Scratch};
 /// modulus E (Pa), Poisson's ratio ν and layer thickness h (m).
 pub fn foundation_modulus(e_pa: f64, nu: f64, h_m: f64) -> f64 {
     (1.0 - nu) * e_pa / ((1.0 + nu) * (1.0 - 2.0 * nu) * h_m)
+}
+
+/// The candidate lists' skin beyond the depth's reach (m). A thinner one (20 µm) measured
+/// fewer elements a flexion, but a region of contact that appears apart from the list is
+/// found only once the skin joins it to the list, and it joined later (docs/validation.md).
+const SKIN: f64 = 0.05e-3;
+
+/// How a foundation element's depth is measured in a mesh target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MeshDistance {
+    /// The smooth signed distance (second order on the tessellated surface; the default).
+    #[default]
+    Smooth,
+    /// The distance to the faceted mesh as it is.
+    Flat,
 }
 
 /// An elastic-foundation contact.
@@ -88,10 +110,9 @@ pub const EF_OUTPUTS: [&str; 8] = [
 ];
 
 impl FoundationContact {
-    /// Creates the contact (nearest-point distance, a 50 µm skin as the sampled Hertz
-    /// contact's: the insert slides ≈ 0.4 mm per degree, so the list is rebuilt about once an
-    /// angle whatever the skin, and a thin one lists fewer elements; 1 mm listed ≈ 760 of an
-    /// insert half's 3 700 and cost a foundation flexion 32 ms against 18.5 ms).
+    /// Creates the contact (the smooth distance; the lists' skin [`SKIN`] beyond the depth's
+    /// reach: the insert slides ≈ 0.4 mm per degree, so the list is rebuilt about once an
+    /// angle whatever the skin, and a thin one lists fewer elements).
     pub fn new(
         pair: ContactPair,
         centres: Vec<Vec3>,
@@ -105,8 +126,8 @@ impl FoundationContact {
             body_a,
             body_b,
         } = pair;
-        let search = SampleSearch::new(&centres, 0.05e-3, false).with_interpolated_normals();
-        FoundationContact {
+        let search = SampleSearch::new(&centres, SKIN, true).with_interpolated_normals();
+        let fc = FoundationContact {
             name,
             body_a,
             centres,
@@ -120,10 +141,28 @@ impl FoundationContact {
             friction: None,
             search,
             layer: f64::INFINITY,
-        }
+        };
+        fc.with_distance(MeshDistance::Smooth)
     }
 
-    /// Gives the elements' adjacency (e.g. [`crate::geometry::mesh::corner_adjacency`] of
+    /// Measures the depth as `distance` says (on an analytic target both are its exact
+    /// distance).
+    /// The list's skin is [`SKIN`] beyond what the depth can reach: with the smooth distance
+    /// that is the target's slack beyond the flat distance the lists hold (on coarse facets
+    /// the slack alone would use up a fixed skin, and the list be rebuilt at every step).
+    pub fn with_distance(mut self, distance: MeshDistance) -> FoundationContact {
+        let smooth = distance == MeshDistance::Smooth;
+        self.search.smooth = smooth;
+        self.search.skin = SKIN
+            + if smooth {
+                self.target.smooth_slack(SKIN)
+            } else {
+                0.0
+            };
+        self
+    }
+
+    /// Gives the elements' adjacency (e.g. [`crate::geometry::mesh::edge_adjacency`] of
     /// their faces): the candidate lists are then rebuilt by flood fill from the previous one
     /// ([`SampleSearch::with_neighbours`]).
     pub fn with_neighbours(mut self, neighbours: Vec<Vec<u32>>) -> FoundationContact {

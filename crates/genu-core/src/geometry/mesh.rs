@@ -697,6 +697,21 @@ pub fn corner_adjacency(faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
         .collect()
 }
 
+/// Per face, the faces that share an edge with it (two of its corners, whatever their
+/// winding; every face of a non-manifold edge), sorted: the neighbours a flood fill over a
+/// sampled surface's elements steps to.
+pub fn edge_adjacency(faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    corner_adjacency(faces)
+        .into_iter()
+        .zip(faces)
+        .map(|(nb, f)| {
+            nb.into_iter()
+                .filter(|&j| faces[j as usize].iter().filter(|v| f.contains(v)).count() >= 2)
+                .collect()
+        })
+        .collect()
+}
+
 /// Which face lies across each edge of a triangle list, from the undirected edges in sorted
 /// order (faster than hashing, and than looking each edge up, for the hundred-thousand-
 /// triangle meshes genu loads).

@@ -9,14 +9,14 @@ use super::spec::ContactSpec;
 use super::validate::Ctx;
 use crate::error::Result;
 use crate::force::contact_analytic::AnalyticHertz;
-use crate::force::contact_ef::{foundation_modulus, FoundationContact};
+use crate::force::contact_ef::{foundation_modulus, FoundationContact, MeshDistance};
 use crate::force::contact_hertz::{HertzContact, HertzParams};
 use crate::force::contact_sphere::SphereContact;
 use crate::force::friction::Friction;
 use crate::force::{ContactPair, ForceElement};
 use crate::geometry::implant::{ImplantParams, Side};
 use crate::geometry::implant_surface::{CondyleSurface, InsertSurface};
-use crate::geometry::mesh::{corner_adjacency, TriMesh};
+use crate::geometry::mesh::{edge_adjacency, TriMesh};
 use crate::geometry::query::MeshSdf;
 use crate::geometry::target::Target;
 use crate::geometry::trochlea::TrochleaSurface;
@@ -351,6 +351,9 @@ fn hertz(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElement>>
             ))
         }
     };
+    if let Some(d) = &c.distance {
+        return Err(ctx.err(d.span(), &f("distance"), "distance is the foundation's: the hertz law's sampled depth is the smooth distance already"));
+    }
     if let Some(geometry) = analytic_key {
         return analytic(b, asm, p, params, geometry);
     }
@@ -494,9 +497,25 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
             faces.push(p.smesh.faces[t]);
         }
     }
+    let distance = match c.distance.as_ref().map(|d| (d, d.get_ref().as_str())) {
+        None | Some((_, "smooth")) => MeshDistance::Smooth,
+        Some((_, "flat")) => MeshDistance::Flat,
+        Some((d, other)) => {
+            return Err(ctx.err(
+                d.span(),
+                &f("distance"),
+                format!("expected 'smooth' or 'flat', found '{other}'"),
+            ))
+        }
+    };
     let target = match c.geometry.as_ref().map(|g| (g, g.get_ref().as_str())) {
         None | Some((_, "sampled")) => Target::Mesh(target_sdf(b, asm, p)?),
-        Some((g, "analytic")) => analytic_condyle(b, asm, p, g, &centres)?,
+        Some((g, "analytic")) => {
+            if let Some(d) = &c.distance {
+                return Err(ctx.err(d.span(), &f("distance"), "the condyle's closed form gives the exact depth: distance is for a mesh target (geometry = \"sampled\")"));
+            }
+            analytic_condyle(b, asm, p, g, &centres)?
+        }
         Some((g, other)) => {
             return Err(ctx.err(
                 g.span(),
@@ -513,7 +532,8 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
         target,
         Vec3::zeros(),
     )
-    .with_neighbours(corner_adjacency(&faces));
+    .with_neighbours(edge_adjacency(&faces))
+    .with_distance(distance);
     fc.c_max = p.c_max;
     fc.d_max = p.d_max;
     fc.friction = p.friction;

@@ -413,6 +413,9 @@ pub struct ContactSpec {
     /// Hertz: `sampled` (default: the sampled surface's interpolated depth against the target
     /// mesh) or `analytic` (the built-in implant's surfaces in closed form).
     pub geometry: Option<Spanned<String>>,
+    /// Foundation on a mesh target: `smooth` (default: each element's depth the mesh's smooth
+    /// signed distance) or `flat` (the distance to the faceted mesh as it is).
+    pub distance: Option<Spanned<String>>,
     /// Foundation: E (MPa).
     pub modulus_mpa: Option<Spanned<f64>>,
     /// Foundation: ν.
