@@ -272,6 +272,17 @@ fn benches(c: &mut Criterion) {
     group.bench_function("tka_meshes_passive_flexion_5_110", |b| {
         b.iter(|| passive_flexion::run(&meshes, &m_opts).unwrap())
     });
+    // the same with each element's depth the faceted mesh's distance (`distance = "flat"`)
+    let flat_text = meshes_text.replace(
+        "law = \"foundation\"",
+        "law = \"foundation\"\ndistance = \"flat\"",
+    );
+    assert_ne!(flat_text, meshes_text);
+    let flat = Model::from_str(&flat_text, "tka_meshes.toml", &base).unwrap();
+    let f_opts = FlexionOptions::from_model(&flat, Solver::QuasiStatic);
+    group.bench_function("tka_meshes_flat_passive_flexion_5_110", |b| {
+        b.iter(|| passive_flexion::run(&flat, &f_opts).unwrap())
+    });
     // the squat (UC insert): its two tibiofemoral foundations (600 elements of 4 mm² a
     // compartment against the condyles' closed form) with the Jacobian, at the assembly's
     // overlap (≈ 1 760 N), and the whole dynamic squat to 90°

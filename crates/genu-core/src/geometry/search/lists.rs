@@ -32,13 +32,19 @@ impl SampleSearch {
             target,
             com,
         } = *st;
-        cache.seen.clear();
-        cache.seen.resize(samples.len(), false);
-        let mut queue: Vec<(u32, Option<u32>)> =
-            Vec::with_capacity(2 * cache.candidates.len() + 16);
+        // `seen` is all false between fills (each fill clears what it set, listed in `visited`)
+        if cache.seen.len() != samples.len() {
+            cache.seen.clear();
+            cache.seen.resize(samples.len(), false);
+        }
+        let mut queue = std::mem::take(&mut cache.queue);
+        let mut visited = std::mem::take(&mut cache.visited);
+        queue.clear();
+        visited.clear();
         queue.extend(cache.candidates.iter().map(|&(i, h, _)| (i, Some(h))));
         for &(i, _) in &queue {
             cache.seen[i as usize] = true;
+            visited.push(i);
         }
         let mut beyond = f64::INFINITY;
         // the list holds the samples within the skin beyond the nearest one, so once a sample
@@ -55,6 +61,7 @@ impl SampleSearch {
                     for &j in &nb[i as usize] {
                         if !cache.seen[j as usize] {
                             cache.seen[j as usize] = true;
+                            visited.push(j);
                             queue.push((j, Some(q.face)));
                         }
                     }
@@ -63,6 +70,11 @@ impl SampleSearch {
                 None => {}
             }
         }
+        for &i in &visited {
+            cache.seen[i as usize] = false;
+        }
+        cache.queue = queue;
+        cache.visited = visited;
         beyond
     }
 
@@ -80,7 +92,8 @@ impl SampleSearch {
         } else {
             self.skin
         };
-        let mut next: Vec<(u32, u32, f64)> = Vec::with_capacity(2 * cache.candidates.len() + 16);
+        let mut next = std::mem::take(&mut cache.spare);
+        next.clear();
         if let (Some(nb), false) = (&self.neighbours, cache.candidates.is_empty()) {
             let beyond = self.fill(nb, st, rel, cache, reach, &mut next);
             if next.is_empty() && beyond <= HOVER {
@@ -192,21 +205,21 @@ impl SampleSearch {
         // the list's nearest sample is the nearest of all when no other can be nearer
         let nearest = next.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
         cache.nearest = if nearest <= margin { nearest } else { f64::NAN };
-        cache.near = next
-            .iter()
-            .map(|c| super::NearSlack::measured(self, target, c.1, c.2))
-            .collect();
-        cache.ub = next
-            .iter()
-            .zip(&cache.near)
-            .map(|(c, nr)| -c.2 + nr.slack)
-            .collect();
+        cache.near.clear();
+        cache.near.extend(
+            next.iter()
+                .map(|c| super::NearSlack::measured(self, target, c.1, c.2)),
+        );
+        cache.ub.clear();
+        cache
+            .ub
+            .extend(next.iter().zip(&cache.near).map(|(c, nr)| -c.2 + nr.slack));
         cache.lb_max = next
             .iter()
             .zip(&cache.near)
             .map(|(c, nr)| -c.2 - nr.slack)
             .fold(f64::NEG_INFINITY, f64::max);
-        cache.candidates = next;
+        cache.spare = std::mem::replace(&mut cache.candidates, next);
         cache.reference = Some(*rel);
         cache.last_eval = Some(*rel);
         cache.margin = margin;

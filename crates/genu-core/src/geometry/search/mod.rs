@@ -85,8 +85,13 @@ pub struct SearchCache {
     reference: Option<Pose>,
     /// (sample, hint triangle, signed distance at the reference pose)
     candidates: Vec<(u32, u32, f64)>,
-    /// Scratch: sample visited in the current flood fill.
+    /// Scratch: sample visited in the current flood fill (all false between fills).
     seen: Vec<bool>,
+    /// Scratch of a flood fill: the samples it set in `seen`, its queue, and the buffer the
+    /// next list is built in (the last list's, reused).
+    visited: Vec<u32>,
+    queue: Vec<(u32, Option<u32>)>,
+    spare: Vec<(u32, u32, f64)>,
     /// Lower bound of every non-candidate's signed distance at the reference pose (m).
     margin: f64,
     /// The distance (m) below which the next flood fill lists a sample: the skin beyond the
@@ -253,8 +258,12 @@ impl SampleSearch {
     /// Gives the samples' adjacency (e.g. the sampled mesh's edges): candidate lists are then
     /// rebuilt by flood fill from the previous list, which costs in proportion to the list,
     /// not to all samples. This assumes the samples within the skin of the target form
-    /// connected regions that move continuously (a condyle on a dish); when the previous list
-    /// is empty the full search runs.
+    /// regions connected through the adjacency that move continuously (a condyle on a dish);
+    /// when the previous list is empty the full search runs. A region that appears apart
+    /// from the listed ones is not seen until it joins them or the list empties (known:
+    /// docs/validation.md, "Contact regions apart from the list"). A foundation's elements
+    /// step to the faces across their edges (over shared corners as well, each rebuild would
+    /// measure a ring twice as wide).
     pub fn with_neighbours(mut self, neighbours: Vec<Vec<u32>>) -> SampleSearch {
         self.neighbours = Some(neighbours.into());
         self
