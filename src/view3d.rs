@@ -36,12 +36,20 @@ fn hold_result(
 pub struct Viewport3d {
     /// Camera.
     pub camera: Camera,
+    /// The preset whose framing follows the flexion cursor (the camera fitted to the joint at
+    /// each drawn angle), until the view is orbited, panned or zoomed.
+    pub framing: Option<ViewPreset>,
+    /// Fit the camera to the joint once, at the next draw, keeping its direction.
+    pub fit_once: bool,
+    /// Whether the femoral parts are drawn (not in the axial view, which looks down on the
+    /// insert).
+    pub show_femoral: bool,
     /// Whether the flexion animates.
     pub playing: bool,
     gpu: Option<Gpu>,
     /// What the texture shows (camera, cursor, result, size): an unchanged view is not drawn
     /// again (a software rasterizer pays for every frame).
-    drawn: Option<(Camera, usize, usize, [u32; 2])>,
+    drawn: Option<(Camera, usize, usize, [u32; 2], bool)>,
     /// When the texture was last drawn.
     drawn_at: Option<std::time::Instant>,
     /// Draw a new result (and its configuration's scene) at most every 100 ms (in a window;
@@ -56,6 +64,9 @@ impl Default for Viewport3d {
     fn default() -> Self {
         Viewport3d {
             camera: Camera::preset(ViewPreset::Sagittal, true),
+            framing: Some(ViewPreset::Sagittal),
+            fit_once: false,
+            show_femoral: true,
             playing: false,
             gpu: None,
             drawn: None,
@@ -67,6 +78,14 @@ impl Default for Viewport3d {
 }
 
 impl Viewport3d {
+    /// Takes a preset: its direction, its framing following the cursor, and the femoral
+    /// parts hidden in the axial view.
+    pub fn set_preset(&mut self, v: ViewPreset, left: bool) {
+        self.camera = Camera::preset(v, left);
+        self.framing = Some(v);
+        self.show_femoral = v != ViewPreset::Axial;
+    }
+
     /// A viewport; `throttle` draws a new result at most every 100 ms, and not in the frame
     /// that brings it (for a window).
     pub fn throttled(throttle: bool) -> Viewport3d {
@@ -110,12 +129,24 @@ impl Viewport3d {
             (size_pt.x * ppp).round().max(16.0) as u32,
             (size_pt.y * ppp).round().max(16.0) as u32,
         ];
+        if self.framing == Some(ViewPreset::Axial) {
+            // down the tibia's axis at this angle
+            let (eye, up) = scene.axial_eye(Some(rec), row);
+            self.camera.look_from(eye, up);
+        }
+        if self.framing.is_some() || self.fit_once {
+            let points = scene.joint_points(Some(rec), row, self.show_femoral);
+            self.camera
+                .fit(&points, size_px[0] as f32 / size_px[1] as f32);
+            self.fit_once = false;
+        }
         // keyed by the cursor, not the row: a new result can put another row nearest to it
         let key = (
             self.camera,
             cursor_deg.to_bits() as usize,
             rec as *const Record as usize,
             size_px,
+            self.show_femoral,
         );
         // A new result alone (same camera, row and size; its scene may be another
         // configuration's) is drawn at most every 100 ms: while a slider is dragged results
@@ -124,9 +155,9 @@ impl Viewport3d {
         // that frame shows it in the plots, sooner by the redraw (8–30 ms on llvmpipe); the
         // view follows a frame later.
         let only_result = self.throttle_results
-            && self
-                .drawn
-                .is_some_and(|d| (d.0, d.1, d.3) == (key.0, key.1, key.3) && d.2 != key.2);
+            && self.drawn.is_some_and(|d| {
+                (d.0, d.1, d.3, d.4) == (key.0, key.1, key.3, key.4) && d.2 != key.2
+            });
         let fresh = only_result && self.seen_result != Some(key.2);
         if only_result {
             self.seen_result = Some(key.2);
@@ -155,6 +186,7 @@ impl Viewport3d {
                     tibia_model,
                     flat,
                     lod,
+                    femoral: self.show_femoral,
                 };
                 gpu.render(rs, scene, &view)
             }
@@ -163,19 +195,23 @@ impl Viewport3d {
             .sense(egui::Sense::click_and_drag())
             .alt_text("3D view of the knee");
         let resp = ui.add(image);
+        // the user's own view: the preset's framing stops following the cursor
         if resp.dragged_by(egui::PointerButton::Primary) {
             let d = resp.drag_delta();
             self.camera.orbit(d.x, d.y);
+            self.framing = None;
         } else if resp.dragged_by(egui::PointerButton::Secondary)
             || resp.dragged_by(egui::PointerButton::Middle)
         {
             let d = resp.drag_delta();
             self.camera.pan(d.x, d.y);
+            self.framing = None;
         }
         if resp.hovered() {
             let scroll = ui.input(|i| i.smooth_scroll_delta.y);
             if scroll != 0.0 {
                 self.camera.zoom(scroll);
+                self.framing = None;
             }
         }
         Some(resp.rect)

@@ -245,32 +245,77 @@ fn export_writes_the_current_run_like_genu_simulate() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Whether the camera looks as the preset does (its direction; the fit moves the target and
+/// the distance).
+fn looks_as(cam: &genu::render::Camera, v: genu::render::ViewPreset) -> bool {
+    let p = genu::render::Camera::preset(v, true);
+    (cam.yaw - p.yaw).abs() < 1e-6 && (cam.pitch - p.pitch).abs() < 1e-6
+}
+
 #[test]
 fn the_3d_view_scrubs_turns_and_plays() {
-    use genu::render::{Camera, ViewPreset};
+    use genu::render::ViewPreset;
     let mut h = harness();
     h.run();
-    assert_eq!(
-        h.state().view.camera,
-        Camera::preset(ViewPreset::Sagittal, true)
-    );
-    // scrub to 90°: the knee in the view is posed there (snapshot), from the side
+    assert_eq!(h.state().view.framing, Some(ViewPreset::Sagittal));
+    assert!(looks_as(&h.state().view.camera, ViewPreset::Sagittal));
+    // scrub to 90°: the knee in the view is posed there (snapshot), from the side, the
+    // framing following the cursor
+    let at_5 = h.state().view.camera;
     h.get_by_role_and_label(Role::Slider, "Flexion cursor")
         .set_value_accesskit(90.0);
     h.run();
     assert_eq!(h.state().cursor(), 90.0);
+    assert_ne!(
+        h.state().view.camera.target,
+        at_5.target,
+        "the framing stayed at 5°"
+    );
     h.snapshot("app_sagittal_90");
     // the coronal preset, from the front
     h.get_by_label("Coronal").click();
     h.run();
-    assert_eq!(
-        h.state().view.camera,
-        Camera::preset(ViewPreset::Coronal, true)
-    );
+    assert_eq!(h.state().view.framing, Some(ViewPreset::Coronal));
+    assert!(looks_as(&h.state().view.camera, ViewPreset::Coronal));
     h.get_by_role_and_label(Role::Slider, "Flexion cursor")
         .set_value_accesskit(10.0);
     h.run();
     h.snapshot("app_coronal_10");
+    // the axial preset: down the tibia's axis, the femoral parts hidden
+    h.get_by_label("Axial").click();
+    h.run();
+    assert_eq!(h.state().view.framing, Some(ViewPreset::Axial));
+    assert!(!h.state().view.show_femoral);
+    h.snapshot("app_axial_10");
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor")
+        .set_value_accesskit(90.0);
+    h.run();
+    h.snapshot("app_axial_90");
+    // orbiting takes the view over; Fit frames the joint again from where it looks
+    h.get_by_label("Sagittal").click();
+    h.run();
+    let framed = h.state().view.camera;
+    h.state_mut().view.camera.zoom(-400.0);
+    h.state_mut().view.framing = None;
+    h.run();
+    let zoomed = h.state().view.camera;
+    assert!(zoomed.distance > framed.distance * 1.5, "{zoomed:?}");
+    assert_eq!(
+        h.state().view.camera,
+        zoomed,
+        "the framing went on after a zoom"
+    );
+    h.get_by_label("Fit").click();
+    h.run();
+    h.run();
+    let refit = h.state().view.camera;
+    assert!(
+        (refit.distance - framed.distance).abs() < 0.01 * framed.distance,
+        "Fit: {} mm against the preset's {} mm",
+        refit.distance,
+        framed.distance
+    );
+    assert_eq!(h.state().view.framing, None, "Fit frames once");
     // play animates the cursor until paused
     h.get_by_label("Play").click();
     for _ in 0..10 {

@@ -380,9 +380,10 @@ impl GenuApp {
         &self.regions
     }
 
-    /// Sets the 3D view to a preset (sagittal from lateral, coronal from anterior).
+    /// Sets the 3D view to a preset (sagittal from lateral, coronal from anterior, axial from
+    /// proximal), its framing following the cursor.
     pub fn set_view(&mut self, v: crate::render::ViewPreset) {
-        self.view.camera = crate::render::Camera::preset(v, true);
+        self.view.set_preset(v, true);
     }
 
     /// The flexion cursor (driver angle, deg).
@@ -399,23 +400,43 @@ impl GenuApp {
 impl GenuApp {
     /// The 3D view with its presets and the flexion player.
     fn view_ui(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame) {
-        use crate::render::{Camera, ViewPreset};
-        ui.horizontal(|ui| {
+        use crate::render::ViewPreset;
+        ui.horizontal_wrapped(|ui| {
             ui.strong("3D view");
-            if ui
-                .button("Sagittal")
-                .on_hover_text("View from the lateral side")
-                .clicked()
-            {
-                self.view.camera = Camera::preset(ViewPreset::Sagittal, true);
+            for (v, label, hint) in [
+                (
+                    ViewPreset::Sagittal,
+                    "Sagittal",
+                    "View from the lateral side, the joint framed",
+                ),
+                (
+                    ViewPreset::Coronal,
+                    "Coronal",
+                    "View from the front, the joint framed",
+                ),
+                (
+                    ViewPreset::Axial,
+                    "Axial",
+                    "Look down on the insert (the femoral parts hidden), the joint framed",
+                ),
+            ] {
+                if ui
+                    .selectable_label(self.view.framing == Some(v), label)
+                    .on_hover_text(hint)
+                    .clicked()
+                {
+                    self.view.set_preset(v, true);
+                }
             }
             if ui
-                .button("Coronal")
-                .on_hover_text("View from the front")
+                .button("Fit")
+                .on_hover_text("Frame the joint in the view from where it looks now")
                 .clicked()
             {
-                self.view.camera = Camera::preset(ViewPreset::Coronal, true);
+                self.view.fit_once = true;
             }
+            ui.checkbox(&mut self.view.show_femoral, "Femur")
+                .on_hover_text("Draw the femoral parts");
             let label = if self.view.playing { "Pause" } else { "Play" };
             if ui
                 .button(label)

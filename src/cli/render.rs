@@ -20,8 +20,9 @@ pub(super) struct RenderArgs {
     /// Image size in pixels, WxH.
     #[arg(long, default_value = "1280x800")]
     pub(super) size: String,
-    /// 3D view: `sagittal` (from the lateral side) or `coronal` (from the front).
-    #[arg(long, default_value = "sagittal", value_parser = ["sagittal", "coronal"])]
+    /// 3D view: `sagittal` (from the lateral side), `coronal` (from the front) or `axial`
+    /// (down on the insert, the femoral parts hidden), each framing the joint at the angle.
+    #[arg(long, default_value = "sagittal", value_parser = ["sagittal", "coronal", "axial"])]
     pub(super) view: String,
     /// Driver angle (deg, 5…110) at which the 3D view poses the knee and the plots' cursor
     /// stands.
@@ -65,7 +66,7 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
         ));
     }
     let view = crate::render::ViewPreset::parse(&a.view)
-        .ok_or_else(|| anyhow!("--view '{}': expected sagittal or coronal", a.view))?;
+        .ok_or_else(|| anyhow!("--view '{}': expected sagittal, coronal or axial", a.view))?;
     let source = std::sync::Arc::new(super::app::checked_source(&a.model)?);
     let configuration = a.plan.resolve(&source)?.configuration;
     let _runtime = RuntimeDir::ensure();

@@ -54,6 +54,8 @@ pub(crate) struct View {
     pub flat: Vec<f32>,
     /// 0: the meshes; 1: their coarse copies.
     pub lod: usize,
+    /// Whether the femoral parts are drawn (the axial view looks down on the insert without).
+    pub femoral: bool,
 }
 
 /// A scene's vertex buffers, per level of detail.
@@ -337,8 +339,9 @@ impl Gpu {
             tibia_model,
             flat,
             lod,
+            femoral,
         } = view;
-        let (size, lod) = (*size, *lod);
+        let (size, lod, femoral) = (*size, *lod, *femoral);
         let light = [view_dir.x + 0.3, view_dir.y + 0.6, view_dir.z, 0.35];
         let write = |b: &wgpu::Buffer, model: &Matrix4<f32>| {
             let mut u = mat_bytes(view_proj);
@@ -413,9 +416,11 @@ impl Gpu {
                 multiview_mask: None,
             });
             pass.set_pipeline(&self.mesh_pipeline);
-            pass.set_bind_group(0, &self.femur_group, &[]);
-            pass.set_vertex_buffer(0, meshes.femur_vb[lod].slice(..));
-            pass.draw(0..meshes.femur_counts[lod], 0..1);
+            if femoral {
+                pass.set_bind_group(0, &self.femur_group, &[]);
+                pass.set_vertex_buffer(0, meshes.femur_vb[lod].slice(..));
+                pass.draw(0..meshes.femur_counts[lod], 0..1);
+            }
             pass.set_bind_group(0, &self.tibia_group, &[]);
             pass.set_vertex_buffer(0, meshes.tibia_vb[lod].slice(..));
             pass.draw(0..meshes.tibia_counts[lod], 0..1);

@@ -35,6 +35,35 @@ pub struct Scene {
     bundles: Vec<Bundle>,
     /// Per contact: name and its insert's vertices in the tibia frame (for the arrow's base).
     inserts: Vec<(String, Vec<Vec3>)>,
+    /// The joint's parts (components, tray, inserts) as their bounding boxes' corners at the
+    /// assembly (world, m), femoral and tibial: what the view's presets frame.
+    joint_femur: Vec<Vec3>,
+    joint_tibia: Vec<Vec3>,
+}
+
+/// Whether a part is one of the joint's (the implant's components, tray and inserts), which
+/// the presets frame.
+fn in_joint(name: &str) -> bool {
+    ["component", "insert", "tray"]
+        .iter()
+        .any(|k| name.contains(k))
+}
+
+/// The corners of a mesh's bounding box placed at `world` (m).
+fn box_corners(mesh: &genu_core::geometry::mesh::TriMesh, world: &Pose) -> Vec<Vec3> {
+    let Some((lo, hi)) = mesh.bounding_box() else {
+        return Vec::new();
+    };
+    (0..8)
+        .map(|k| {
+            let c = Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            );
+            world.apply(&c)
+        })
+        .collect()
 }
 
 fn colour_of(name: &str) -> [f32; 3] {
@@ -79,9 +108,21 @@ impl Scene {
         let states: Vec<Pose> = model.assembly.iter().map(|s| s.world_from_body).collect();
         let (mut femur_parts, mut tibia_parts) = (Vec::new(), Vec::new());
         let mut inserts = Vec::new();
+        let (mut joint_femur, mut joint_tibia) = (Vec::new(), Vec::new());
+        let (mut all_femur, mut all_tibia) = (Vec::new(), Vec::new());
         for part in model.parts.iter().filter(|p| p.shown) {
             let Some(mesh) = &part.mesh else { continue };
             let world = states[part.body].compose(&part.body_from_part);
+            let corners = box_corners(mesh, &world);
+            let (joint, all) = if part.body == tibia_body {
+                (&mut joint_tibia, &mut all_tibia)
+            } else {
+                (&mut joint_femur, &mut all_femur)
+            };
+            if in_joint(&part.name) {
+                joint.extend(corners.iter().copied());
+            }
+            all.extend(corners);
             let out = if part.body == tibia_body {
                 &mut tibia_parts
             } else {
@@ -112,6 +153,10 @@ impl Scene {
             })
             .collect();
         let femur_frame = states[model.femur_frame.0].compose(&model.femur_frame.1);
+        if joint_femur.is_empty() && joint_tibia.is_empty() {
+            // no part named as an implant's: the whole model
+            (joint_femur, joint_tibia) = (all_femur, all_tibia);
+        }
         Scene {
             variation: model.variation,
             femur_parts,
@@ -123,7 +168,56 @@ impl Scene {
             left: model.side == "left",
             bundles,
             inserts,
+            joint_femur,
+            joint_tibia,
         }
+    }
+
+    /// Where the axial preset looks from at a result row, and what it shows up (the femur
+    /// frame): along the tibia's long axis from proximal, tilted 4° posteriorly, the tibia's
+    /// anterior up.
+    pub fn axial_eye(&self, rec: Option<&Record>, row: usize) -> ([f32; 3], [f32; 3]) {
+        let tibia = self.tibia_pose(rec, row).compose(&self.tibia_offset);
+        let r = self.femur_frame.r.transpose() * tibia.r;
+        let e = r * Vec3::y() - r * Vec3::x() * 4f64.to_radians().tan();
+        let a = r * Vec3::x();
+        (
+            [e.x as f32, e.y as f32, e.z as f32],
+            [a.x as f32, a.y as f32, a.z as f32],
+        )
+    }
+
+    /// The points a preset frames at a result row (the assembly without one), in the femur
+    /// frame (mm): the joint's parts' box corners — the tibial ones where the row puts the
+    /// tibia; without `femoral`, the tibial ones alone (the axial view) — and every bundle's
+    /// attachments.
+    pub fn joint_points(&self, rec: Option<&Record>, row: usize, femoral: bool) -> Vec<[f32; 3]> {
+        let now = self.tibia_pose(rec, row);
+        let moved = now.compose(&self.states[self.tibia_body].inverse());
+        let mut world: Vec<Vec3> = self.joint_tibia.iter().map(|p| moved.apply(p)).collect();
+        if femoral {
+            world.extend(self.joint_femur.iter().copied());
+        }
+        for b in &self.bundles {
+            for a in &b.path {
+                let at = if a.body == self.tibia_body {
+                    now.apply(&a.local)
+                } else {
+                    self.states[a.body].apply(&a.local)
+                };
+                // the axial view frames the tibial attachments only
+                if femoral || a.body == self.tibia_body {
+                    world.push(at);
+                }
+            }
+        }
+        world
+            .iter()
+            .map(|p| {
+                let q = self.femur_frame.inverse_apply(p) * 1e3;
+                [q.x as f32, q.y as f32, q.z as f32]
+            })
+            .collect()
     }
 
     /// Whether the knee is a left one.
@@ -322,6 +416,70 @@ mod tests {
                 .push(vec![Some(5.0 + k as f64), Some(*m), Some(*l), Some(m + l)]);
         }
         r
+    }
+
+    /// Each preset, fitted at 10° and at 90° of the shipped knee's flexion, frames every
+    /// part of the joint — the components', tray's and inserts' boxes, every bundle's
+    /// attachments (the tibial ones alone in the axial view) — inside the view with the fit's
+    /// margin, and tightly: the farthest point reaches beyond 80 % of the half-width or
+    /// half-height; for a wide and a tall view.
+    #[test]
+    fn each_preset_frames_the_joint_at_the_cursor() {
+        use crate::render::camera::{Camera, ViewPreset, FIT_MARGIN};
+        let model = crate::source::Source::builtin()
+            .model(&Default::default())
+            .unwrap();
+        let scene = Scene::new(&model);
+        let opts = genu_core::scenario::passive_flexion::FlexionOptions::from_model(
+            &model,
+            genu_core::scenario::passive_flexion::Solver::QuasiStatic,
+        );
+        let rec = genu_core::scenario::passive_flexion::run(&model, &opts).unwrap();
+        let flexion = rec.values("flexion_deg").unwrap();
+        for at in [10.0, 90.0] {
+            let row = (0..flexion.len())
+                .min_by(|&a, &b| (flexion[a] - at).abs().total_cmp(&(flexion[b] - at).abs()))
+                .unwrap();
+            for v in ViewPreset::ALL {
+                for aspect in [1.6f32, 0.7] {
+                    let femoral = v != ViewPreset::Axial;
+                    let points = scene.joint_points(Some(&rec), row, femoral);
+                    // four parts' boxes and 12 attachments; the tibial three and six
+                    let expected = if femoral { 8 * 4 + 12 } else { 8 * 3 + 6 };
+                    assert_eq!(points.len(), expected, "{}", v.name());
+                    let mut cam = Camera::preset(v, true);
+                    if v == ViewPreset::Axial {
+                        let (eye, up) = scene.axial_eye(Some(&rec), row);
+                        cam.look_from(eye, up);
+                    }
+                    cam.fit(&points, aspect);
+                    let (vp, _) = cam.view_proj(&scene.femur_frame, aspect);
+                    let mut reach: f32 = 0.0;
+                    for p in &points {
+                        let q = scene
+                            .femur_frame
+                            .apply(&(Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64) * 1e-3))
+                            * 1e3;
+                        let c =
+                            vp * nalgebra::Vector4::new(q.x as f32, q.y as f32, q.z as f32, 1.0);
+                        let (x, y) = (c.x / c.w, c.y / c.w);
+                        assert!(c.w > 0.0, "{} at {at}°: a point behind the eye", v.name());
+                        assert!(
+                            x.abs() <= 1.0 - FIT_MARGIN + 1e-3
+                                && y.abs() <= 1.0 - FIT_MARGIN + 1e-3,
+                            "{} at {at}°, aspect {aspect}: {p:?} projects to ({x}, {y})",
+                            v.name()
+                        );
+                        reach = reach.max(x.abs()).max(y.abs());
+                    }
+                    assert!(
+                        reach > 0.8,
+                        "{} at {at}°, aspect {aspect}: loose fit, {reach}",
+                        v.name()
+                    );
+                }
+            }
+        }
     }
 
     /// 0.6 mm/N while the run's largest compartment force draws within 40 mm; beyond, the
