@@ -332,6 +332,63 @@ fn the_3d_view_scrubs_turns_and_plays() {
     assert_eq!(h.state().cursor(), stopped);
 }
 
+/// `genu render --only view3d`: the 3D view alone at the size asked for, framed (its
+/// corners the view's background, the joint in the middle), with the metadata the other
+/// PNGs carry; refused with another tab.
+#[test]
+fn render_only_view3d_draws_the_view_alone() {
+    let dir = std::env::temp_dir().join(format!("genu-view3d-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("view.png");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args([
+            "render", "--only", "view3d", "--view", "axial", "--at", "60", "--size", "900x600",
+            "--out",
+        ])
+        .arg(&out)
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (text, size) = png_text(&out);
+    assert_eq!(size, (900, 600));
+    assert!(
+        text.iter().any(|t| t.0 == "Description"
+            && t.1.contains("axial view at 60°")
+            && t.1.contains("the 3D view alone")),
+        "{text:?}"
+    );
+    assert!(
+        text.iter()
+            .any(|t| t.0 == "Software" && t.1.contains("genu")),
+        "{text:?}"
+    );
+    let img = image::open(&out).unwrap().to_rgba8();
+    // the corners are background (no panel, no text), the middle is the knee
+    let corner = *img.get_pixel(2, 2);
+    let uniform = (0..40)
+        .flat_map(|y| (0..40).map(move |x| (x, y)))
+        .all(|(x, y)| *img.get_pixel(x, y) == corner);
+    assert!(uniform, "the corner holds more than the background");
+    let drawn = (200..400)
+        .flat_map(|y| (300..600).map(move |x| (x, y)))
+        .filter(|&(x, y)| *img.get_pixel(x, y) != corner)
+        .count();
+    assert!(
+        drawn > 30_000,
+        "only {drawn} pixels of the knee in the middle"
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
+        .args(["render", "--only", "view3d", "--tab", "squat", "--out"])
+        .arg(dir.join("x.png"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("--only view3d draws the balancing tab's 3D view"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The tEXt chunks of a PNG file, and its size.
 fn png_text(path: &std::path::Path) -> (Vec<(String, String)>, (u32, u32)) {
     let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));

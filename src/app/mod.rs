@@ -146,6 +146,8 @@ pub struct GenuApp {
     waiting: bool,
     /// Hide wall-clock figures (deterministic snapshots).
     pub hide_timing: bool,
+    /// Draw the 3D view alone, filling the window (`genu render --only view3d`).
+    pub only_view3d: bool,
     export: export::Export,
     /// The 3D viewport.
     pub view: crate::view3d::Viewport3d,
@@ -197,6 +199,7 @@ impl GenuApp {
             error: None,
             waiting: false,
             hide_timing: inline,
+            only_view3d: false,
             export: export::Export::default(),
             view: crate::view3d::Viewport3d::throttled(!inline),
             view_rect: None,
@@ -602,6 +605,34 @@ impl eframe::App for GenuApp {
                 egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT),
             )
         };
+        if self.only_view3d {
+            egui::CentralPanel::default()
+                .frame(egui::Frame::NONE.fill(ui.visuals().panel_fill))
+                .show(ui, |ui| {
+                    let shown = self
+                        .current
+                        .as_ref()
+                        .map(|s| (s.scene.clone(), s.record.clone()));
+                    self.view_rect = match &shown {
+                        Some((scene, rec)) => {
+                            let height = ui.available_height();
+                            self.view.ui(
+                                ui,
+                                frame.wgpu_render_state(),
+                                scene,
+                                rec,
+                                self.controls.cursor_deg,
+                                height,
+                            )
+                        }
+                        None => {
+                            ui.label("The 3D view shows a simulated configuration: none yet.");
+                            None
+                        }
+                    };
+                });
+            return;
+        }
         egui::Panel::top("tabs").frame(side).show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.selectable_value(&mut self.tab, Tab::Balancing, "TKA ligament balancing")

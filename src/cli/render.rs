@@ -33,6 +33,9 @@ pub(super) struct RenderArgs {
     /// on both inserts, its maps and numbers at --at degrees of flexion, 5…90).
     #[arg(long, default_value = "balancing", value_parser = ["balancing", "planning", "squat"])]
     pub(super) tab: String,
+    /// `view3d`: the 3D view alone, filling the image (the balancing tab's).
+    #[arg(long, value_parser = ["view3d"])]
+    pub(super) only: Option<String>,
     /// Replace an existing file.
     #[arg(long)]
     pub(super) force: bool,
@@ -53,6 +56,13 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
             )
         })?;
     let squat = a.tab == "squat";
+    let only_view3d = a.only.is_some();
+    if only_view3d && a.tab != "balancing" {
+        return Err(anyhow!(
+            "--only view3d draws the balancing tab's 3D view: leave out --tab {}",
+            a.tab
+        ));
+    }
     if squat && !(5.0..=90.0).contains(&a.at) {
         return Err(anyhow!(
             "--at {}: expected a flexion within 5…90° for the squat tab",
@@ -80,6 +90,7 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
     })?;
     harness.state_mut().set_view(view);
     harness.state_mut().set_cursor(a.at);
+    harness.state_mut().only_view3d = only_view3d;
     if a.tab == "planning" {
         harness.state_mut().tab = crate::app::Tab::Planning;
     }
@@ -104,6 +115,11 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
         format!("{configuration} · planning tab")
     } else if squat {
         format!("squat, MP and UC inserts · at {:.0}° flexion", a.at)
+    } else if only_view3d {
+        format!(
+            "{configuration} · {} view at {:.0}° · the 3D view alone",
+            a.view, a.at
+        )
     } else {
         format!("{configuration} · {} view at {:.0}°", a.view, a.at)
     });
