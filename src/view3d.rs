@@ -129,20 +129,20 @@ impl Viewport3d {
             (size_pt.x * ppp).round().max(16.0) as u32,
             (size_pt.y * ppp).round().max(16.0) as u32,
         ];
-        if self.framing == Some(ViewPreset::Axial) {
-            // down the tibia's axis at this angle
-            let (eye, up) = scene.axial_eye(Some(rec), row);
-            self.camera.look_from(eye, up);
-        }
-        if self.framing.is_some() || self.fit_once {
+        let aspect = size_px[0] as f32 / size_px[1] as f32;
+        if self.fit_once {
             let points = scene.joint_points(Some(rec), row, self.show_femoral);
-            self.camera
-                .fit(&points, size_px[0] as f32 / size_px[1] as f32);
+            self.camera.fit(&points, aspect);
             self.fit_once = false;
         }
         // keyed by the cursor, not the row: a new result can put another row nearest to it
+        // a preset's framing is refitted when the view is drawn: the view is keyed by the
+        // preset, so that a new result alone is throttled as with a camera the user holds
         let key = (
-            self.camera,
+            match self.framing {
+                Some(v) => Camera::preset(v, true),
+                None => self.camera,
+            },
             cursor_deg.to_bits() as usize,
             rec as *const Record as usize,
             size_px,
@@ -171,6 +171,15 @@ impl Viewport3d {
             (Some(id), true) => id,
             _ => {
                 self.drawn_at = Some(std::time::Instant::now());
+                if let Some(v) = self.framing {
+                    if v == ViewPreset::Axial {
+                        // down the tibia's axis at this angle
+                        let (eye, up) = scene.axial_eye(Some(rec), row);
+                        self.camera.look_from(eye, up);
+                    }
+                    let points = scene.joint_points(Some(rec), row, self.show_femoral);
+                    self.camera.fit(&points, aspect);
+                }
                 let (view_proj, view_dir) = self
                     .camera
                     .view_proj(&scene.femur_frame, size_px[0] as f32 / size_px[1] as f32);
