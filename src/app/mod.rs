@@ -401,6 +401,29 @@ impl GenuApp {
 }
 
 impl GenuApp {
+    /// The 3D view of the current run, `height` points tall (its rectangle kept for the
+    /// window's regions), or a line saying there is none yet.
+    fn draw_view(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame, height: f32) {
+        let shown = self
+            .current
+            .as_ref()
+            .map(|s| (s.scene.clone(), s.record.clone()));
+        self.view_rect = match &shown {
+            Some((scene, rec)) => self.view.ui(
+                ui,
+                frame.wgpu_render_state(),
+                scene,
+                rec,
+                self.controls.cursor_deg,
+                height,
+            ),
+            None => {
+                ui.label("The 3D view shows a simulated configuration: none yet.");
+                None
+            }
+        };
+    }
+
     /// The 3D view with its presets and the flexion player.
     fn view_ui(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame) {
         use crate::render::ViewPreset;
@@ -455,26 +478,9 @@ impl GenuApp {
             self.controls.cursor_deg = if next > 110.0 { 5.0 } else { next };
             ui.ctx().request_repaint();
         }
-        let shown = self
-            .current
-            .as_ref()
-            .map(|s| (s.scene.clone(), s.record.clone()));
         let height = (ui.available_height() - 24.0).max(120.0);
-        self.view_rect = match &shown {
-            Some((scene, rec)) => self.view.ui(
-                ui,
-                frame.wgpu_render_state(),
-                scene,
-                rec,
-                self.controls.cursor_deg,
-                height,
-            ),
-            None => {
-                ui.label("The 3D view shows a simulated configuration: none yet.");
-                None
-            }
-        };
-        let scale = crate::render::scene::arrow_scale(shown.as_ref().map(|(_, r)| &**r));
+        self.draw_view(ui, frame, height);
+        let scale = crate::render::scene::arrow_scale(self.current.as_ref().map(|s| &*s.record));
         ui.small(format!(
             "drag: orbit · right-drag: pan · scroll: zoom; bundles grey (slack) to red (≥ 50 N); arrows: contact force, {:.2} mm/N (10 mm = {:.0} N)",
             scale,
@@ -609,27 +615,8 @@ impl eframe::App for GenuApp {
             egui::CentralPanel::default()
                 .frame(egui::Frame::NONE.fill(ui.visuals().panel_fill))
                 .show(ui, |ui| {
-                    let shown = self
-                        .current
-                        .as_ref()
-                        .map(|s| (s.scene.clone(), s.record.clone()));
-                    self.view_rect = match &shown {
-                        Some((scene, rec)) => {
-                            let height = ui.available_height();
-                            self.view.ui(
-                                ui,
-                                frame.wgpu_render_state(),
-                                scene,
-                                rec,
-                                self.controls.cursor_deg,
-                                height,
-                            )
-                        }
-                        None => {
-                            ui.label("The 3D view shows a simulated configuration: none yet.");
-                            None
-                        }
-                    };
+                    let height = ui.available_height();
+                    self.draw_view(ui, frame, height);
                 });
             return;
         }
