@@ -12,10 +12,9 @@
 //! the nearest point, exact to second order on a curved surface the mesh tessellates, the
 //! flat distance across creases and at open rims), or with [`MeshDistance::Flat`] the distance
 //! to the **nearest point** of the faceted mesh as it is (on a face, an edge or a vertex).
-//! The faceted distance of a coarse condyle rocks the knee over its facets: on the mesh
-//! contacts' model (3° facets) the compartment forces of a flexion differ from those on the
-//! condyle's closed form by 0.94 N RMS (1.4 N at most) with the flat distance, 0.02 N (0.1 N)
-//! with the smooth one (docs/validation.md). The force acts along the target's
+//! Both estimate the distance to the femoral surface the mesh tessellates (physics.md); the
+//! faceted one rocks a coarse condyle over its facets, which the smooth one does not (their
+//! errors against the closed form: docs/validation.md). The force acts along the target's
 //! **interpolated normal** at that point, n_s = Σ b_k n_k / |Σ b_k n_k| (the closest point's
 //! barycentric weights b_k on its face's crease-aware corner normals n_k,
 //! [`crate::geometry::query::MeshSdf::interpolated_normal`]), not along the distance's
@@ -147,6 +146,7 @@ impl FoundationContact {
 
     /// Measures the depth as `distance` says (on an analytic target both are its exact
     /// distance).
+    ///
     /// The list's skin is [`SKIN`] beyond what the depth can reach: with the smooth distance
     /// that is the target's slack beyond the flat distance the lists hold (on coarse facets
     /// the slack alone would use up a fixed skin, and the list be rebuilt at every step).
