@@ -14,6 +14,7 @@ pub mod pressure_map;
 pub mod render;
 pub mod report;
 pub mod runner;
+pub mod settings;
 pub mod source;
 pub mod squat_figures;
 pub mod squats;

@@ -1039,3 +1039,67 @@ fn the_other_knee_checkbox_runs_the_mirror_image() {
         assert!(worst < 1e-6, "{c}: {worst:e} N");
     }
 }
+
+/// Enlarge: the 3D view large in the middle (over 2.5× its standard area, the full height),
+/// the two plots beside it inside the window; the choice kept in the settings file and taken
+/// by the next session; Restore goes back. Without a settings file (offscreen) nothing is
+/// written.
+#[test]
+fn the_3d_view_enlarges_and_the_choice_is_kept() {
+    let dir = std::env::temp_dir().join(format!("genu-layout-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let settings = dir.join("genu").join("app.json");
+    let mut h = harness();
+    assert_eq!(h.state_mut().use_settings(settings.clone()), None);
+    h.run();
+    let region = |h: &Harness<'static, GenuApp>, name: &str| {
+        h.state()
+            .regions()
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, r)| *r)
+            .unwrap_or_else(|| panic!("no region {name}"))
+    };
+    let small = region(&h, "3d_view");
+    h.get_by_label("Enlarge").click();
+    h.run();
+    assert!(h.state().large_view);
+    let large = region(&h, "3d_view");
+    assert!(
+        large.area() > 2.5 * small.area() && large.height() > 700.0,
+        "{small:?} → {large:?}"
+    );
+    for name in ["bundles", "compartments"] {
+        let r = region(&h, name);
+        assert!(
+            r.left() >= large.right() && r.right() <= 1280.5 && r.bottom() <= 800.5,
+            "{name}: {r:?} beside {large:?}"
+        );
+        assert!(r.height() > 150.0 && r.width() > 150.0, "{name}: {r:?}");
+    }
+    h.snapshot("app_large_view");
+    let kept: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&settings).unwrap()).unwrap();
+    assert_eq!(kept["large_view"], true);
+    // the next session starts large
+    let mut next = harness();
+    assert_eq!(next.state_mut().use_settings(settings.clone()), None);
+    next.run();
+    assert!(next.state().large_view);
+    assert!(region(&next, "3d_view").area() > 2.5 * small.area());
+    // Restore: back, and kept
+    h.get_by_label("Restore").click();
+    h.run();
+    assert!(!h.state().large_view);
+    assert!((region(&h, "3d_view").area() - small.area()).abs() < 1.0);
+    assert!(std::fs::read_to_string(&settings)
+        .unwrap()
+        .contains("\"large_view\": false"));
+    // offscreen without a settings file: nothing written anywhere
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut plain = harness();
+    plain.run();
+    plain.get_by_label("Enlarge").click();
+    plain.run();
+    assert!(plain.state().large_view && !settings.exists());
+}

@@ -166,6 +166,12 @@ pub struct GenuApp {
     pub squat: SquatTab,
     /// The planning tab.
     pub planning: PlanningTab,
+    /// The balancing tab's layout: the 3D view large in the middle, the plots beside it.
+    pub large_view: bool,
+    /// Where the layout choice is kept ([`crate::settings`]; the window's, none offscreen).
+    settings_path: Option<std::path::PathBuf>,
+    /// Why the layout choice could not be kept, if it could not.
+    settings_error: Option<String>,
 }
 
 impl GenuApp {
@@ -200,6 +206,9 @@ impl GenuApp {
             waiting: false,
             hide_timing: inline,
             only_view3d: false,
+            large_view: false,
+            settings_path: None,
+            settings_error: None,
             export: export::Export::default(),
             view: crate::view3d::Viewport3d::throttled(!inline),
             view_rect: None,
@@ -389,6 +398,28 @@ impl GenuApp {
         self.view.set_preset(v, true);
     }
 
+    /// Keeps the layout choice in `path` from now on, taking the one kept there; returns why
+    /// the file could not be read, if it could not (the defaults are used then).
+    pub fn use_settings(&mut self, path: std::path::PathBuf) -> Option<String> {
+        let (s, why) = crate::settings::Settings::load(&path);
+        self.large_view = s.large_view;
+        self.settings_path = Some(path);
+        why
+    }
+
+    /// Switches the balancing tab between the standard layout and the large 3D view, and
+    /// keeps the choice (where [`use_settings`](Self::use_settings) named a file).
+    pub fn set_large_view(&mut self, large: bool) {
+        self.large_view = large;
+        if let Some(path) = &self.settings_path {
+            let s = crate::settings::Settings { large_view: large };
+            self.settings_error = s
+                .save(path)
+                .err()
+                .map(|e| format!("the layout choice is not kept: {e:#}"));
+        }
+    }
+
     /// The flexion cursor (driver angle, deg).
     pub fn cursor(&self) -> f64 {
         self.controls.cursor_deg
@@ -424,8 +455,18 @@ impl GenuApp {
         };
     }
 
-    /// The 3D view with its presets and the flexion player.
+    /// The 3D view's header (presets, fit, femur, player, the layout) and, in the standard
+    /// layout, the view below it.
     fn view_ui(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame) {
+        self.view_header_ui(ui);
+        if !self.large_view {
+            let height = (ui.available_height() - 24.0).max(120.0);
+            self.view_body_ui(ui, frame, height);
+        }
+    }
+
+    /// The 3D view's presets, fit, femur switch, flexion player and layout switch.
+    fn view_header_ui(&mut self, ui: &mut egui::Ui) {
         use crate::render::ViewPreset;
         ui.horizontal_wrapped(|ui| {
             ui.strong("3D view");
@@ -471,14 +512,31 @@ impl GenuApp {
             {
                 self.view.playing = !self.view.playing;
             }
+            let (label, hint) = if self.large_view {
+                ("Restore", "Back to the standard layout: the plots in the middle")
+            } else {
+                (
+                    "Enlarge",
+                    "The 3D view large in the middle, the plots beside it (kept for the next session)",
+                )
+            };
+            if ui.button(label).on_hover_text(hint).clicked() {
+                self.set_large_view(!self.large_view);
+            }
         });
+        if let Some(e) = &self.settings_error {
+            ui.colored_label(ui.visuals().error_fg_color, e);
+        }
         if self.view.playing {
             let dt = ui.input(|i| i.stable_dt).min(0.1) as f64;
             let next = self.controls.cursor_deg + 30.0 * dt;
             self.controls.cursor_deg = if next > 110.0 { 5.0 } else { next };
             ui.ctx().request_repaint();
         }
-        let height = (ui.available_height() - 24.0).max(120.0);
+    }
+
+    /// The 3D view `height` points tall with its caption below.
+    fn view_body_ui(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame, height: f32) {
         self.draw_view(ui, frame, height);
         let scale = crate::render::scene::arrow_scale(self.current.as_ref().map(|s| &*s.record));
         ui.small(format!(
@@ -692,13 +750,44 @@ impl eframe::App for GenuApp {
                 }
             });
         egui::CentralPanel::default().frame(central).show(ui, |ui| {
-            next_regions.extend(plots::ui(
-                ui,
-                self.current.as_ref(),
-                self.baseline.as_ref(),
-                self.controls.unit,
-                self.controls.cursor_deg,
-            ));
+            if !self.large_view {
+                next_regions.extend(plots::ui(
+                    ui,
+                    self.current.as_ref(),
+                    self.baseline.as_ref(),
+                    self.controls.unit,
+                    self.controls.cursor_deg,
+                ));
+                return;
+            }
+            // the view on the left 55 %, the plots stacked beside it
+            let size = ui.available_size();
+            let gap = ui.spacing().item_spacing.x;
+            let view_w = ((size.x - gap) * 0.55).max(200.0);
+            ui.horizontal_top(|ui| {
+                ui.allocate_ui_with_layout(
+                    egui::vec2(view_w, size.y),
+                    egui::Layout::top_down(egui::Align::Min),
+                    |ui| {
+                        ui.set_width(view_w);
+                        let height = (size.y - 24.0).max(120.0);
+                        self.view_body_ui(ui, frame, height);
+                    },
+                );
+                ui.allocate_ui_with_layout(
+                    egui::vec2(ui.available_width(), size.y),
+                    egui::Layout::top_down(egui::Align::Min),
+                    |ui| {
+                        next_regions.extend(plots::ui(
+                            ui,
+                            self.current.as_ref(),
+                            self.baseline.as_ref(),
+                            self.controls.unit,
+                            self.controls.cursor_deg,
+                        ));
+                    },
+                );
+            });
         });
         if let Some(r) = self.view_rect {
             next_regions.push(("3d_view", r));

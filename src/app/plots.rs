@@ -281,14 +281,9 @@ pub fn ui(
     let k = unit.per_newton();
     let u = unit.symbol();
     let bundles = bundle_names(&cur.record);
-    // two titles and two legend rows above the plots (a scrolling legend takes more rows)
-    // (the bundle legend's entries: the bundles, the calibration limit and the cursor)
-    let extra = if legend_scrolls(bundles.len() + 2) {
-        (LEGEND_ROWS - 1) as f32 * legend_row_height(ui)
-    } else {
-        0.0
-    };
-    let h = (ui.available_height() - 100.0 - extra) / 2.0;
+    // the plots share the height left by their titles and legends, measured as laid out (a
+    // narrow column wraps them into more rows; a scrolling legend takes more rows)
+    let top = ui.available_height();
     // the balanced baseline's lines carry no name: no hover read-out of their own (the caption
     // says what the faint lines are)
     let title = ui.label(format!(
@@ -304,6 +299,9 @@ pub fn ui(
     entries.push(Entry::new(CURSOR, Color32::DARK_GRAY, Mark::Vertical));
     let hidden = legend_row(ui, "bundle_forces", &entries);
     let shown = |n: &str| !hidden.contains(n);
+    // the second plot's title and legend take about as much as the first's
+    let above = top - ui.available_height();
+    let h = ((top - 2.0 * above - 8.0) / 2.0).max(80.0);
     let r1 = force_plot("bundle_forces", h, u)
         .include_y(55.0 * k)
         .show(ui, |p| {
@@ -370,6 +368,7 @@ pub fn ui(
     entries.push(Entry::new(CURSOR, Color32::DARK_GRAY, Mark::Vertical));
     let hidden = legend_row(ui, "contact_forces", &entries);
     let shown = |n: &str| !hidden.contains(n);
+    let h = (ui.available_height() - 8.0).max(80.0);
     let r2 = force_plot("contact_forces", h, u)
         .show(ui, |p| {
             for (name, c, ranges) in bands.iter().filter(|b| shown(&b.0)) {

@@ -109,6 +109,11 @@ pub(super) fn open_with(
             options,
             Box::new(move |cc| {
                 let mut app = crate::app::GenuApp::new(source, &cc.egui_ctx, false);
+                if let Some(path) = crate::settings::Settings::default_path() {
+                    if let Some(why) = app.use_settings(path) {
+                        eprintln!("genu: {why}");
+                    }
+                }
                 if let Some((c, plan)) = start {
                     if let Some(p) = plan {
                         app.planning.weights = p.objective;

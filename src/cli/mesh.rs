@@ -3,7 +3,8 @@
 
 use crate::output::write_atomic;
 use anyhow::Result;
-use genu_core::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
+use genu_core::geometry::bone::{femur_bone, tibia_bone};
+use genu_core::geometry::implant::{ImplantParams, Side};
 use genu_core::geometry::mesh::TriMesh;
 use std::path::Path;
 

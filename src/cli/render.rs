@@ -36,6 +36,11 @@ pub(super) struct RenderArgs {
     /// `view3d`: the 3D view alone, filling the image (the balancing tab's).
     #[arg(long, value_parser = ["view3d"])]
     pub(super) only: Option<String>,
+    /// The balancing tab's layout: `standard` (the plots in the middle, the 3D view under
+    /// the controls) or `large` (the 3D view large in the middle, the plots beside it; the
+    /// app's Enlarge button).
+    #[arg(long, default_value = "standard", value_parser = ["standard", "large"])]
+    pub(super) layout: String,
     /// Replace an existing file.
     #[arg(long)]
     pub(super) force: bool,
@@ -91,6 +96,7 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
     harness.state_mut().set_view(view);
     harness.state_mut().set_cursor(a.at);
     harness.state_mut().only_view3d = only_view3d;
+    harness.state_mut().large_view = a.layout == "large";
     if a.tab == "planning" {
         harness.state_mut().tab = crate::app::Tab::Planning;
     }
@@ -118,6 +124,11 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
     } else if only_view3d {
         format!(
             "{configuration} · {} view at {:.0}° · the 3D view alone",
+            a.view, a.at
+        )
+    } else if a.layout == "large" {
+        format!(
+            "{configuration} · {} view at {:.0}° · the 3D view large",
             a.view, a.at
         )
     } else {

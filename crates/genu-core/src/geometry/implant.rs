@@ -26,7 +26,7 @@
 
 use crate::geometry::insert_design::InsertDesign;
 use crate::geometry::mesh::TriMesh;
-use crate::geometry::primitives::{box_mesh, cylinder_mesh, ellipsoid_mesh};
+use crate::geometry::primitives::{box_mesh, cylinder_mesh};
 use crate::math::{Mat3, Vec3};
 
 /// The squat's femoral component and inserts scaled to the patient (thesis §3.3; its tray
@@ -489,39 +489,6 @@ pub(crate) fn arc_line(u: f64, r: f64, w: f64) -> (f64, f64, f64) {
         let q = (r * r - w * w).sqrt();
         (r - q + (a - w) * w / q, u.signum() * w / q, 0.0)
     }
-}
-
-/// Simple bone shapes for context (metres): a distal femur (shaft and condylar block, femur
-/// frame) and a proximal tibia with fibula (tibia frame).
-pub fn femur_bone(p: &ImplantParams) -> TriMesh {
-    let to_y = Mat3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
-    let mut m = cylinder_mesh(14e-3, 20e-3, 220e-3, 32).transformed(&to_y, &Vec3::zeros());
-    let (dx, dy) = p.distal_centre();
-    m.append(
-        &ellipsoid_mesh(Vec3::new(30e-3, 26e-3, 38e-3), 16, 32).transformed(
-            &Mat3::identity(),
-            &Vec3::new(dx * 0.3e-3, (dy + 6.0) * 1e-3, 0.0),
-        ),
-    );
-    m
-}
-
-/// Proximal tibia and fibula (tibia frame, metres).
-pub fn tibia_bone(p: &ImplantParams) -> TriMesh {
-    let to_y = Mat3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
-    let mut m = cylinder_mesh(13e-3, -300e-3, -40e-3, 32).transformed(&to_y, &Vec3::zeros());
-    m.append(
-        &ellipsoid_mesh(
-            Vec3::new(p.insert_ap * 0.5e-3, 22e-3, p.insert_ml * 0.5e-3),
-            16,
-            32,
-        )
-        .transformed(&Mat3::identity(), &Vec3::new(0.0, -26e-3, 0.0)),
-    );
-    let fib = cylinder_mesh(6e-3, -280e-3, -25e-3, 16)
-        .transformed(&to_y, &Vec3::new(-15e-3, 0.0, -36e-3));
-    m.append(&fib);
-    m
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! Geometry: meshes and their I/O, primitive shapes, the parametric TKA implant and bones,
 //! and spatial queries.
 
+pub mod bone;
 pub mod height_grid;
 pub mod implant;
 pub mod implant_surface;
@@ -12,6 +13,7 @@ pub mod primitives;
 pub mod query;
 pub mod search;
 mod stl;
+pub mod surface_nets;
 pub mod target;
 pub mod trochlea;
 pub mod wrap;

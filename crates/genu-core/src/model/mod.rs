@@ -34,7 +34,8 @@ pub use variation::{Lever, Variation};
 
 use crate::error::Result;
 use crate::force::EvalContext;
-use crate::geometry::implant::{femur_bone, tibia_bone, ImplantParams, Side};
+use crate::geometry::bone::{femur_bone, tibia_bone};
+use crate::geometry::implant::{ImplantParams, Side};
 use crate::geometry::insert_design::InsertDesign;
 use crate::geometry::mesh::TriMesh;
 use crate::geometry::trochlea::TrochleaSurface;
