@@ -1103,3 +1103,102 @@ fn the_3d_view_enlarges_and_the_choice_is_kept() {
     plain.run();
     assert!(plain.state().large_view && !settings.exists());
 }
+
+/// Hovering a bundle in the 3D view names it with its force at the cursor and highlights it
+/// in the view and its curve; a click keeps it highlighted after the pointer leaves, a click
+/// on nothing lets it go; hovering a curve in the bundle plot highlights its bundle in 3D.
+#[test]
+fn bundles_link_the_3d_view_and_the_plot() {
+    let mut h = harness();
+    h.run();
+    h.get_by_label("Enlarge").click();
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor")
+        .set_value_accesskit(60.0);
+    h.run();
+    let view = h
+        .state()
+        .regions()
+        .iter()
+        .find(|(n, _)| *n == "3d_view")
+        .unwrap()
+        .1;
+    let shown = h.state().current().unwrap().clone();
+    let paths = h
+        .state()
+        .view
+        .bundle_screen_paths(&shown.scene, &shown.record, 60.0, view);
+    assert_eq!(paths.len(), 6);
+    // a point on a bundle's drawn path nearer to it than to any other
+    let screen: Vec<Vec<egui::Pos2>> = paths.iter().map(|p| p.2.clone()).collect();
+    let (k, at) = paths
+        .iter()
+        .enumerate()
+        .flat_map(|(k, p)| {
+            p.2.windows(2)
+                .flat_map(|w| (1..10).map(move |i| w[0] + (w[1] - w[0]) * (i as f32 / 10.0)))
+                .map(move |q| (k, q))
+                .collect::<Vec<_>>()
+        })
+        .find(|&(k, q)| {
+            view.shrink(20.0).contains(q)
+                && genu::view3d::nearest_path(&screen, q, genu::view3d::PICK_PT) == Some(k)
+                && screen
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != k)
+                    .all(|(_, s)| {
+                        genu::view3d::nearest_path(std::slice::from_ref(s), q, 10.0).is_none()
+                    })
+        })
+        .expect("no bundle apart from the others in the view");
+    let (name, force) = (paths[k].0.clone(), paths[k].1);
+    h.hover_at(at);
+    h.run();
+    assert_eq!(h.state().view.hovered.as_deref(), Some(name.as_str()));
+    assert_eq!(h.state().highlighted(), Some(name.as_str()));
+    let tip = format!("{name}: {force:.1} N at 60°");
+    assert!(
+        h.query_by_label_contains(&tip).is_some(),
+        "no tooltip '{tip}'"
+    );
+    h.snapshot("app_highlighted_bundle");
+    // away from every bundle: nothing highlighted
+    let empty = view.left_top() + egui::vec2(8.0, 8.0);
+    h.hover_at(empty);
+    h.run();
+    assert_eq!(h.state().highlighted(), None);
+    // a click keeps it
+    let click = |h: &mut Harness<'static, GenuApp>, pos: egui::Pos2| {
+        for pressed in [true, false] {
+            h.event(egui::Event::PointerButton {
+                pos,
+                button: egui::PointerButton::Primary,
+                pressed,
+                modifiers: egui::Modifiers::NONE,
+            });
+            h.step();
+        }
+        h.run();
+    };
+    h.hover_at(at);
+    h.run();
+    click(&mut h, at);
+    h.hover_at(empty);
+    h.run();
+    assert_eq!(h.state().view.pinned.as_deref(), Some(name.as_str()));
+    assert_eq!(h.state().highlighted(), Some(name.as_str()));
+    click(&mut h, empty);
+    assert_eq!(h.state().highlighted(), None);
+    // the plot: the pointer on aLCL's curve at 90° (41 N, 7 N above the next) highlights it
+    let rec = &shown.record;
+    let flex = rec.values("flexion_deg").unwrap();
+    let alcl = rec.values("aLCL_force_N").unwrap();
+    let row = (0..flex.len())
+        .min_by(|&a, &b| (flex[a] - 90.0).abs().total_cmp(&(flex[b] - 90.0).abs()))
+        .unwrap();
+    let pos = h.state().bundle_plot_pos(flex[row], alcl[row]).unwrap();
+    h.hover_at(pos);
+    h.run();
+    h.run();
+    assert_eq!(h.state().highlighted(), Some("aLCL"));
+}

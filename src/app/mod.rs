@@ -172,6 +172,10 @@ pub struct GenuApp {
     settings_path: Option<std::path::PathBuf>,
     /// Why the layout choice could not be kept, if it could not.
     settings_error: Option<String>,
+    /// The bundle whose curve the pointer is over in the bundle plot, as of the last frame.
+    plot_hovered: Option<String>,
+    /// The bundle plot's mapping to the screen, as of the last frame.
+    bundle_plot: Option<egui_plot::PlotTransform>,
 }
 
 impl GenuApp {
@@ -209,6 +213,8 @@ impl GenuApp {
             large_view: false,
             settings_path: None,
             settings_error: None,
+            plot_hovered: None,
+            bundle_plot: None,
             export: export::Export::default(),
             view: crate::view3d::Viewport3d::throttled(!inline),
             view_rect: None,
@@ -420,6 +426,21 @@ impl GenuApp {
         }
     }
 
+    /// Where the bundle plot drew flexion `deg` and force `force_n` (N, in the shown unit's
+    /// scale) as of the last frame (for driving the app by pointer).
+    pub fn bundle_plot_pos(&self, deg: f64, force_n: f64) -> Option<egui::Pos2> {
+        let t = self.bundle_plot.as_ref()?;
+        Some(t.position_from_point(&egui_plot::PlotPoint::new(
+            deg,
+            force_n * self.controls.unit.per_newton(),
+        )))
+    }
+
+    /// The bundle highlighted in the 3D view and the bundle plot.
+    pub fn highlighted(&self) -> Option<&str> {
+        self.view.highlight.as_deref()
+    }
+
     /// The flexion cursor (driver angle, deg).
     pub fn cursor(&self) -> f64 {
         self.controls.cursor_deg
@@ -447,6 +468,7 @@ impl GenuApp {
                 rec,
                 self.controls.cursor_deg,
                 height,
+                self.controls.unit,
             ),
             None => {
                 ui.label("The 3D view shows a simulated configuration: none yet.");
@@ -460,7 +482,8 @@ impl GenuApp {
     fn view_ui(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame) {
         self.view_header_ui(ui);
         if !self.large_view {
-            let height = (ui.available_height() - 24.0).max(120.0);
+            // the caption's two lines below
+            let height = (ui.available_height() - 30.0).max(120.0);
             self.view_body_ui(ui, frame, height);
         }
     }
@@ -540,7 +563,7 @@ impl GenuApp {
         self.draw_view(ui, frame, height);
         let scale = crate::render::scene::arrow_scale(self.current.as_ref().map(|s| &*s.record));
         ui.small(format!(
-            "drag: orbit · right-drag: pan · scroll: zoom; bundles grey (slack) to red (≥ 50 N); arrows: contact force, {:.2} mm/N (10 mm = {:.0} N)",
+            "drag: orbit · right-drag: pan · scroll: zoom · hover or click a bundle: its force; arrows: contact force, {:.2} mm/N (10 mm = {:.0} N)",
             scale,
             10.0 / scale
         ));
@@ -721,6 +744,7 @@ impl eframe::App for GenuApp {
             .unwrap_or_default();
         let regions = std::mem::take(&mut self.regions);
         let mut next_regions = Vec::new();
+        let mut plot_hovered = None;
         egui::Panel::right("summary")
             .resizable(false)
             .exact_size(330.0)
@@ -751,13 +775,17 @@ impl eframe::App for GenuApp {
             });
         egui::CentralPanel::default().frame(central).show(ui, |ui| {
             if !self.large_view {
-                next_regions.extend(plots::ui(
+                let out = plots::ui(
                     ui,
                     self.current.as_ref(),
                     self.baseline.as_ref(),
                     self.controls.unit,
                     self.controls.cursor_deg,
-                ));
+                    self.view.highlight.as_deref(),
+                );
+                next_regions.extend(out.regions);
+                plot_hovered = out.hovered;
+                self.bundle_plot = out.bundle_transform;
                 return;
             }
             // the view on the left 55 %, the plots stacked beside it
@@ -770,7 +798,7 @@ impl eframe::App for GenuApp {
                     egui::Layout::top_down(egui::Align::Min),
                     |ui| {
                         ui.set_width(view_w);
-                        let height = (size.y - 24.0).max(120.0);
+                        let height = (size.y - 30.0).max(120.0);
                         self.view_body_ui(ui, frame, height);
                     },
                 );
@@ -778,13 +806,17 @@ impl eframe::App for GenuApp {
                     egui::vec2(ui.available_width(), size.y),
                     egui::Layout::top_down(egui::Align::Min),
                     |ui| {
-                        next_regions.extend(plots::ui(
+                        let out = plots::ui(
                             ui,
                             self.current.as_ref(),
                             self.baseline.as_ref(),
                             self.controls.unit,
                             self.controls.cursor_deg,
-                        ));
+                            self.view.highlight.as_deref(),
+                        );
+                        next_regions.extend(out.regions);
+                        plot_hovered = out.hovered;
+                        self.bundle_plot = out.bundle_transform;
                     },
                 );
             });
@@ -793,6 +825,20 @@ impl eframe::App for GenuApp {
             next_regions.push(("3d_view", r));
         }
         self.regions = next_regions;
+        // the bundle highlighted in both: hovered in the view or a plot, else the one clicked
+        // in the view (the view drew this frame's before the plots said theirs: the next
+        // frame draws it)
+        self.plot_hovered = plot_hovered;
+        let highlight = self
+            .view
+            .hovered
+            .clone()
+            .or_else(|| self.plot_hovered.clone())
+            .or_else(|| self.view.pinned.clone());
+        if highlight != self.view.highlight {
+            self.view.highlight = highlight;
+            ui.ctx().request_repaint();
+        }
         // let go in this frame (the bench's drag can end between the frame's start and here):
         // the run goes on at full speed
         if self.let_go(held, bench_dragging) {

@@ -273,10 +273,11 @@ pub fn ui(
     baseline: Option<&Shown>,
     unit: ForceUnit,
     cursor_deg: f64,
-) -> Vec<(&'static str, egui::Rect)> {
+    highlight: Option<&str>,
+) -> Plots {
     let Some(cur) = current else {
         ui.label("No result yet.");
-        return Vec::new();
+        return Plots::default();
     };
     let k = unit.per_newton();
     let u = unit.symbol();
@@ -302,7 +303,7 @@ pub fn ui(
     // the second plot's title and legend take about as much as the first's
     let above = top - ui.available_height();
     let h = ((top - 2.0 * above - 8.0) / 2.0).max(80.0);
-    let r1 = force_plot("bundle_forces", h, u)
+    let plot1 = force_plot("bundle_forces", h, u)
         .include_y(55.0 * k)
         .show(ui, |p| {
             if let Some(b) = baseline {
@@ -319,23 +320,41 @@ pub fn ui(
                 }
             }
             for (i, name) in bundles.iter().enumerate().filter(|(_, n)| shown(n)) {
+                let pts = points(cur, &format!("{name}_force_N"), k);
+                let lit = highlight == Some(name.as_str());
+                if lit {
+                    // its force at the cursor, marked
+                    if let Some(at) = pts.iter().min_by(|a, b| {
+                        (a[0] - cursor_deg)
+                            .abs()
+                            .total_cmp(&(b[0] - cursor_deg).abs())
+                    }) {
+                        p.points(
+                            egui_plot::Points::new("", vec![*at])
+                                .color(BUNDLE_COLOURS[i % 6])
+                                .radius(5.0),
+                        );
+                    }
+                }
                 p.line(
-                    Line::new(
-                        name.clone(),
-                        PlotPoints::from(points(cur, &format!("{name}_force_N"), k)),
-                    )
-                    .color(BUNDLE_COLOURS[i % 6])
-                    .width(2.0),
+                    Line::new(name.clone(), PlotPoints::from(pts))
+                        .id(bundle_item(name))
+                        .color(BUNDLE_COLOURS[i % 6])
+                        .width(if lit { 4.5 } else { 2.0 }),
                 );
             }
             if shown(&limit) {
                 p.hline(HLine::new(limit.clone(), 50.0 * k).color(Color32::GRAY));
             }
             cursor(p, shown(CURSOR), cursor_deg);
-        })
-        .response
-        .rect
-        .union(title.rect);
+        });
+    let hovered = plot1.hovered_plot_item.and_then(|id| {
+        bundles
+            .iter()
+            .find(|n| egui_plot::ItemId::new(bundle_item(n)) == id)
+            .cloned()
+    });
+    let r1 = plot1.response.rect.union(title.rect);
     let title = ui.label(format!(
         "Compartment contact forces ({u}) over flexion (deg); faint: balanced"
     ));
@@ -401,7 +420,27 @@ pub fn ui(
         .response
         .rect
         .union(title.rect);
-    vec![("bundles", r1), ("compartments", r2)]
+    Plots {
+        regions: vec![("bundles", r1), ("compartments", r2)],
+        hovered,
+        bundle_transform: Some(plot1.transform),
+    }
+}
+
+/// What the plots' frame gives back.
+#[derive(Default)]
+pub struct Plots {
+    /// The plots' screen rectangles (named as their PNG exports are).
+    pub regions: Vec<(&'static str, egui::Rect)>,
+    /// The bundle whose curve the pointer is over.
+    pub hovered: Option<String>,
+    /// The bundle plot's mapping between flexion–force and the screen.
+    pub bundle_transform: Option<egui_plot::PlotTransform>,
+}
+
+/// A bundle's line's id in the bundle plot (hovering it highlights the bundle in 3D).
+fn bundle_item(name: &str) -> (&'static str, &str) {
+    ("bundle", name)
 }
 
 /// Top view of the insert: the medial and lateral contact points over the flexion (AP vs

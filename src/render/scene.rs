@@ -256,13 +256,80 @@ impl Scene {
             .compose(&self.tibia_offset.inverse())
     }
 
-    /// The tibial group's motion from the assembly (mm units) and the coloured ribbons of the
-    /// bundles and contact arrows at a row, as flat-shaded triangles (position, colour).
+    /// Each bundle at a row: its name, its force (N; 0 without a result) and its path's
+    /// points in the world (mm).
+    pub fn bundle_paths(&self, rec: Option<&Record>, row: usize) -> Vec<(String, f64, Vec<Vec3>)> {
+        let now = self.tibia_pose(rec, row);
+        let value =
+            |c: &str| rec.and_then(|r| r.index(c).and_then(|i| r.rows.get(row).and_then(|x| x[i])));
+        self.bundles
+            .iter()
+            .map(|b| {
+                let pts = b
+                    .path
+                    .iter()
+                    .map(|a| {
+                        let at = if a.body == self.tibia_body {
+                            now.apply(&a.local)
+                        } else {
+                            self.states[a.body].apply(&a.local)
+                        };
+                        at * 1e3
+                    })
+                    .collect();
+                let force = value(&format!("{}_force_N", b.name)).unwrap_or(0.0);
+                (b.name.clone(), force, pts)
+            })
+            .collect()
+    }
+
+    /// Each compartment's contact track on its insert (the record's contact points over the
+    /// run where it carries at least [`TRACK_MIN_N`], in the world at the row's tibial pose,
+    /// mm, [`TRACK_LIFT_MM`] above the insert's surface) and the point at the row itself
+    /// (none where the compartment carries less): (compartment, track, point).
+    pub fn contact_tracks(
+        &self,
+        rec: Option<&Record>,
+        row: usize,
+    ) -> Vec<(String, Vec<Vec3>, Option<Vec3>)> {
+        let Some(rec) = rec else {
+            return Vec::new();
+        };
+        let frame_now = self.tibia_pose(Some(rec), row).compose(&self.tibia_offset);
+        let side = if self.left { 1.0 } else { -1.0 };
+        let mut out = Vec::new();
+        for (name, verts) in &self.inserts {
+            let (Some(f), Some(ap), Some(ml)) = (
+                rec.values(&format!("{name}_contact_N")),
+                rec.values(&format!("{name}_ap_mm")),
+                rec.values(&format!("{name}_ml_mm")),
+            ) else {
+                continue;
+            };
+            let on_insert = |k: usize| {
+                if !(f[k] >= TRACK_MIN_N && ap[k].is_finite() && ml[k].is_finite()) {
+                    return None;
+                }
+                let (x, z) = (ap[k] * 1e-3, side * ml[k] * 1e-3);
+                let y = insert_top(verts, x, z)?;
+                Some(frame_now.apply(&Vec3::new(x, y + TRACK_LIFT_MM * 1e-3, z)) * 1e3)
+            };
+            let track = (0..f.len()).filter_map(on_insert).collect();
+            let at = (row < f.len()).then(|| on_insert(row)).flatten();
+            out.push((name.clone(), track, at));
+        }
+        out
+    }
+
+    /// The tibial group's motion from the assembly (mm units) and, at a row, the bundles as
+    /// tubes coloured by tension (`highlight`'s thicker) and the contact arrows as ribbons:
+    /// triangles (position, colour), shaded here (the lines' shader draws colours as given).
     pub fn frame(
         &self,
         rec: Option<&Record>,
         row: usize,
         view_dir: &Vector3<f32>,
+        highlight: Option<&str>,
     ) -> (Matrix4<f32>, Vec<f32>) {
         let now = self.tibia_pose(rec, row);
         let moved = now.compose(&self.states[self.tibia_body].inverse());
@@ -290,16 +357,24 @@ impl Scene {
             |c: &str| rec.and_then(|r| r.index(c).and_then(|i| r.rows.get(row).and_then(|x| x[i])));
         let mut tris = Vec::new();
         let vd = Vec3::new(view_dir.x as f64, view_dir.y as f64, view_dir.z as f64);
-        for b in &self.bundles {
-            let force = value(&format!("{}_force_N", b.name)).unwrap_or(0.0);
-            let pts: Vec<Vec3> = b
-                .path
-                .iter()
-                .map(|a| if a.body == self.tibia_body { now.apply(&a.local) } else { self.states[a.body].apply(&a.local) } * 1e3)
-                .collect();
+        for (name, force, pts) in self.bundle_paths(rec, row) {
             let colour = tension_colour(force);
+            let radius = if highlight == Some(name.as_str()) {
+                HIGHLIGHT_TUBE_MM
+            } else {
+                TUBE_MM
+            };
             for w in pts.windows(2) {
-                ribbon(&mut tris, &w[0], &w[1], &vd, 1.6, colour);
+                tube(&mut tris, &w[0], &w[1], &vd, radius, colour);
+            }
+        }
+        for (name, track, at) in self.contact_tracks(rec, row) {
+            let colour = compartment_colour(&name);
+            for w in track.windows(2) {
+                tube(&mut tris, &w[0], &w[1], &vd, TRACK_MM, colour);
+            }
+            if let Some(p) = at {
+                ball(&mut tris, &p, &vd, 2.0, colour);
             }
         }
         let frame_now = now.compose(&self.tibia_offset);
@@ -313,23 +388,14 @@ impl Scene {
                 continue;
             };
             let (x, z) = (ap * 1e-3, side * ml * 1e-3);
-            let y = verts
-                .iter()
-                .filter(|v| (v.x - x).powi(2) + (v.z - z).powi(2) < 1.5e-3f64.powi(2))
-                .map(|v| v.y)
-                .fold(f64::NEG_INFINITY, f64::max);
-            if !y.is_finite() {
+            let Some(y) = insert_top(verts, x, z) else {
                 continue;
-            }
+            };
             let base = frame_now.apply(&Vec3::new(x, y, z)) * 1e3;
             let up = frame_now.r * Vec3::y();
             let len = arrow_scale(rec) * f;
             let tip = base + up * len;
-            let colour = if name == "medial" {
-                [0.12, 0.47, 0.71]
-            } else {
-                [0.84, 0.15, 0.16]
-            };
+            let colour = compartment_colour(name);
             ribbon(&mut tris, &base, &tip, &vd, 2.0, colour);
             // the head: two short strokes back from the tip
             let across = up.cross(&vd).try_normalize(1e-9).unwrap_or_else(Vec3::x);
@@ -380,6 +446,108 @@ pub fn tension_colour(force_n: f64) -> [f32; 3] {
         g[1] + (r[1] - g[1]) * t,
         g[2] + (r[2] - g[2]) * t,
     ]
+}
+
+/// A contact track is drawn where its compartment carries at least this (N).
+pub const TRACK_MIN_N: f64 = 1.0;
+/// A contact track's height over the insert's surface (mm), so that it is not hidden in it.
+pub const TRACK_LIFT_MM: f64 = 0.4;
+/// A contact track's tube radius (mm).
+const TRACK_MM: f64 = 0.5;
+
+/// The medial compartment's colour (the plots' blue), the lateral's (red).
+fn compartment_colour(name: &str) -> [f32; 3] {
+    if name == "medial" {
+        [0.12, 0.47, 0.71]
+    } else {
+        [0.84, 0.15, 0.16]
+    }
+}
+
+/// The insert's top at (x, z) in the tibia frame (m): its highest vertex within 1.5 mm of
+/// there; none off the insert.
+fn insert_top(verts: &[Vec3], x: f64, z: f64) -> Option<f64> {
+    let y = verts
+        .iter()
+        .filter(|v| (v.x - x).powi(2) + (v.z - z).powi(2) < 1.5e-3f64.powi(2))
+        .map(|v| v.y)
+        .fold(f64::NEG_INFINITY, f64::max);
+    y.is_finite().then_some(y)
+}
+
+/// A ball of `radius` (mm) at `c`: an octahedron subdivided once, its facets shaded as a
+/// tube's.
+fn ball(out: &mut Vec<f32>, c: &Vec3, view: &Vec3, radius: f64, colour: [f32; 3]) {
+    let axes = [Vec3::x(), Vec3::y(), Vec3::z()];
+    let linear = colour.map(|x| x.powf(2.2));
+    for sx in [-1.0, 1.0] {
+        for sy in [-1.0, 1.0] {
+            for sz in [-1.0, 1.0] {
+                let (a, b, d) = (axes[0] * sx, axes[1] * sy, axes[2] * sz);
+                let (ab, bd, da) = (
+                    (a + b).normalize(),
+                    (b + d).normalize(),
+                    (d + a).normalize(),
+                );
+                for tri in [[a, ab, da], [ab, b, bd], [da, bd, d], [ab, bd, da]] {
+                    let n = (tri[0] + tri[1] + tri[2]).normalize();
+                    let lit = (0.35 + 0.65 * n.dot(view).abs()) as f32;
+                    let col = linear.map(|x| (x * lit).powf(1.0 / 2.2));
+                    for v in tri {
+                        let p = c + v * radius;
+                        out.extend_from_slice(&[
+                            p.x as f32, p.y as f32, p.z as f32, col[0], col[1], col[2],
+                        ]);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A bundle's tube radius (mm), and a highlighted one's.
+pub const TUBE_MM: f64 = 0.9;
+/// See [`TUBE_MM`].
+pub const HIGHLIGHT_TUBE_MM: f64 = 2.0;
+
+/// Facets around a tube.
+const TUBE_SIDES: usize = 8;
+
+/// A tube of `radius` (mm) from `a` to `b`: [`TUBE_SIDES`] flat facets, each shaded by its
+/// normal against `view` (towards the viewer, where the view's light is: Lambert with an
+/// ambient floor of 0.35, in linear light; colours display-encoded).
+fn tube(out: &mut Vec<f32>, a: &Vec3, b: &Vec3, view: &Vec3, radius: f64, c: [f32; 3]) {
+    let d = b - a;
+    let Some(axis) = d.try_normalize(1e-12) else {
+        return;
+    };
+    let u = axis.cross(view).try_normalize(1e-9).unwrap_or_else(|| {
+        axis.cross(&Vec3::x())
+            .try_normalize(1e-9)
+            .unwrap_or_else(Vec3::y)
+    });
+    let w = axis.cross(&u);
+    let at = |k: usize| {
+        let t = std::f64::consts::TAU * k as f64 / TUBE_SIDES as f64;
+        u * t.cos() + w * t.sin()
+    };
+    let linear = c.map(|x| x.powf(2.2));
+    for k in 0..TUBE_SIDES {
+        let (n0, n1) = (at(k), at(k + 1));
+        let n = (n0 + n1).normalize();
+        let lit = (0.35 + 0.65 * n.dot(view).abs()) as f32;
+        let col = linear.map(|x| (x * lit).powf(1.0 / 2.2));
+        let q = [
+            a + n0 * radius,
+            b + n0 * radius,
+            b + n1 * radius,
+            a + n1 * radius,
+        ];
+        for i in [0, 1, 2, 0, 2, 3] {
+            let p = q[i];
+            out.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32, col[0], col[1], col[2]]);
+        }
+    }
 }
 
 /// A flat ribbon of `width` (mm) from `a` to `b`, facing the viewer.
@@ -480,6 +648,48 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The contact tracks follow the record: each point is the row's contact point (AP, ML in
+    /// the tibia frame) on the insert's top, lifted 0.4 mm, wherever the compartment carries
+    /// at least 1 N; the cursor's point is the row's own; the tracks move with the tibia.
+    #[test]
+    fn the_contact_tracks_lie_on_the_insert_where_the_record_puts_them() {
+        let model = crate::source::Source::builtin()
+            .model(&Default::default())
+            .unwrap();
+        let scene = Scene::new(&model);
+        let opts = genu_core::scenario::passive_flexion::FlexionOptions::from_model(
+            &model,
+            genu_core::scenario::passive_flexion::Solver::QuasiStatic,
+        );
+        let rec = genu_core::scenario::passive_flexion::run(&model, &opts).unwrap();
+        for row in [0, rec.rows.len() / 2, rec.rows.len() - 1] {
+            let tracks = scene.contact_tracks(Some(&rec), row);
+            assert_eq!(tracks.len(), 2);
+            let frame_now = scene
+                .tibia_pose(Some(&rec), row)
+                .compose(&scene.tibia_offset);
+            let side = if scene.left { 1.0 } else { -1.0 };
+            for (name, track, at) in &tracks {
+                let f = rec.values(&format!("{name}_contact_N")).unwrap();
+                let ap = rec.values(&format!("{name}_ap_mm")).unwrap();
+                let ml = rec.values(&format!("{name}_ml_mm")).unwrap();
+                let carrying: Vec<usize> = (0..f.len()).filter(|&k| f[k] >= TRACK_MIN_N).collect();
+                assert_eq!(track.len(), carrying.len(), "{name}");
+                let verts = &scene.inserts.iter().find(|(n, _)| n == name).unwrap().1;
+                for (p, &k) in track.iter().zip(&carrying) {
+                    let q = frame_now.inverse_apply(&(p * 1e-3)) * 1e3;
+                    assert!((q.x - ap[k]).abs() < 1e-6, "{name} row {k}: {q:?}");
+                    assert!((q.z - side * ml[k]).abs() < 1e-6, "{name} row {k}: {q:?}");
+                    let top = insert_top(verts, ap[k] * 1e-3, side * ml[k] * 1e-3).unwrap() * 1e3;
+                    assert!((q.y - top - TRACK_LIFT_MM).abs() < 1e-6, "{name} row {k}");
+                }
+                let want = carrying.iter().position(|&k| k == row).map(|i| track[i]);
+                assert_eq!(*at, want, "{name} at row {row}");
+            }
+        }
+        assert!(scene.contact_tracks(None, 0).is_empty());
     }
 
     /// 0.6 mm/N while the run's largest compartment force draws within 40 mm; beyond, the
