@@ -34,8 +34,22 @@ fn hold_result(
 
 /// What a drawn texture shows: the camera (a framing preset's own while it frames), the
 /// cursor's bits, the result's address, the size (px), and whether the femoral parts are
-/// drawn with the highlighted bundle.
-type DrawnKey = (Camera, usize, usize, [u32; 2], (bool, Option<String>));
+/// drawn, whether the inserts are see-through, the highlighted bundle, the level of detail.
+type DrawnKey = (
+    Camera,
+    usize,
+    usize,
+    [u32; 2],
+    (bool, bool, Option<String>, usize),
+);
+
+/// While the view is orbited, panned or zoomed, and this long after, it draws the coarse
+/// meshes (a software rasterizer keeps its frame rate with a fraction of the triangles); then
+/// it draws the level of detail its scale asks for.
+const MOVING_HOLD: std::time::Duration = std::time::Duration::from_millis(200);
+
+/// A see-through insert's opacity.
+pub const SEE_THROUGH_OPACITY: f32 = 0.45;
 
 /// The viewport's state in the app.
 pub struct Viewport3d {
@@ -49,6 +63,9 @@ pub struct Viewport3d {
     /// Whether the femoral parts are drawn (not in the axial view, which looks down on the
     /// insert).
     pub show_femoral: bool,
+    /// Whether the inserts are drawn see-through ([`SEE_THROUGH_OPACITY`]), the femoral
+    /// component and the contact tracks showing through them.
+    pub see_through_insert: bool,
     /// Whether the flexion animates.
     pub playing: bool,
     gpu: Option<Gpu>,
@@ -72,6 +89,8 @@ pub struct Viewport3d {
     pub pinned: Option<String>,
     /// The projection the texture was drawn with (for finding the bundle under the pointer).
     drawn_view_proj: Option<nalgebra::Matrix4<f32>>,
+    /// When the user last orbited, panned or zoomed the view.
+    moved_at: Option<std::time::Instant>,
 }
 
 impl Default for Viewport3d {
@@ -81,6 +100,7 @@ impl Default for Viewport3d {
             framing: Some(ViewPreset::Sagittal),
             fit_once: false,
             show_femoral: true,
+            see_through_insert: false,
             playing: false,
             gpu: None,
             drawn: None,
@@ -91,6 +111,7 @@ impl Default for Viewport3d {
             hovered: None,
             pinned: None,
             drawn_view_proj: None,
+            moved_at: None,
         }
     }
 }
@@ -147,6 +168,14 @@ impl Viewport3d {
             self.camera.fit(&points, aspect);
             self.fit_once = false;
         }
+        // the coarse meshes while a millimetre is a pixel or so (the default views), and while
+        // the view moves under the user's hand or the flexion plays
+        let moving = self.playing || self.moved_at.is_some_and(|t| t.elapsed() < MOVING_HOLD);
+        if !moving {
+            self.moved_at = None;
+        }
+        let lod =
+            usize::from(moving || self.camera.pixels_per_mm(size_px[1]) <= COARSE_MAX_PX_PER_MM);
         // keyed by the cursor, not the row: a new result can put another row nearest to it
         // a preset's framing is refitted when the view is drawn: the view is keyed by the
         // preset, so that a new result alone is throttled as with a camera the user holds
@@ -158,7 +187,12 @@ impl Viewport3d {
             cursor_deg.to_bits() as usize,
             rec as *const Record as usize,
             size_px,
-            (self.show_femoral, self.highlight.clone()),
+            (
+                self.show_femoral,
+                self.see_through_insert,
+                self.highlight.clone(),
+                lod,
+            ),
         );
         // A new result alone (same camera, row and size; its scene may be another
         // configuration's) is drawn at most every 100 ms: while a slider is dragged results
@@ -202,9 +236,6 @@ impl Viewport3d {
                     scene.frame(Some(rec), row, &view_dir, self.highlight.as_deref());
                 self.drawn = Some(key);
                 self.drawn_view_proj = Some(view_proj);
-                // the coarse meshes while a millimetre is a pixel or so (the default views)
-                let lod =
-                    usize::from(self.camera.pixels_per_mm(size_px[1]) <= COARSE_MAX_PX_PER_MM);
                 let view = View {
                     size: size_px,
                     view_proj,
@@ -213,6 +244,11 @@ impl Viewport3d {
                     flat,
                     lod,
                     femoral: self.show_femoral,
+                    insert_opacity: if self.see_through_insert {
+                        SEE_THROUGH_OPACITY
+                    } else {
+                        1.0
+                    },
                 };
                 gpu.render(rs, scene, &view)
             }
@@ -246,29 +282,47 @@ impl Viewport3d {
             self.pinned = self.hovered.clone();
         }
         // the user's own view: the preset's framing stops following the cursor
+        let mut moved = false;
         if resp.dragged_by(egui::PointerButton::Primary) {
             let d = resp.drag_delta();
             self.camera.orbit(d.x, d.y);
-            self.framing = None;
+            moved = true;
         } else if resp.dragged_by(egui::PointerButton::Secondary)
             || resp.dragged_by(egui::PointerButton::Middle)
         {
             let d = resp.drag_delta();
             self.camera.pan(d.x, d.y);
-            self.framing = None;
+            moved = true;
         }
         if resp.hovered() {
             let scroll = ui.input(|i| i.smooth_scroll_delta.y);
             if scroll != 0.0 {
                 self.camera.zoom(scroll);
-                self.framing = None;
+                moved = true;
             }
+        }
+        if moved {
+            self.moved_by_hand();
+            // the fine meshes once the hand rests
+            ui.ctx().request_repaint_after(MOVING_HOLD);
         }
         Some(resp.rect)
     }
 }
 
 impl Viewport3d {
+    /// The user moved the view (orbit, pan, zoom): the preset's framing stops following the
+    /// cursor, and the coarse meshes are drawn until the hand rests ([`MOVING_HOLD`]).
+    pub fn moved_by_hand(&mut self) {
+        self.framing = None;
+        self.moved_at = Some(std::time::Instant::now());
+    }
+
+    /// The level of detail the last texture was drawn with (0 the meshes, 1 the coarse ones).
+    pub fn drawn_lod(&self) -> Option<usize> {
+        self.drawn.as_ref().map(|d| d.4 .3)
+    }
+
     /// Each bundle as drawn in the view's last texture at `cursor_deg`: its name, force (N)
     /// and path on the screen (`rect`, the view's); none before the first draw.
     pub fn bundle_screen_paths(

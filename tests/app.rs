@@ -281,6 +281,32 @@ fn the_3d_view_scrubs_turns_and_plays() {
         .set_value_accesskit(10.0);
     h.run();
     h.snapshot("app_coronal_10");
+    // the insert see-through: the component's runners and the contact tracks show through
+    let opaque = h.render().unwrap();
+    h.get_by_label("See-through insert").click();
+    h.run();
+    assert!(h.state().view.see_through_insert);
+    let clear = h.render().unwrap();
+    let view = h
+        .state()
+        .regions()
+        .iter()
+        .find(|(n, _)| *n == "3d_view")
+        .unwrap()
+        .1;
+    let changed = (view.top() as u32..view.bottom() as u32)
+        .flat_map(|y| (view.left() as u32..view.right() as u32).map(move |x| (x, y)))
+        .filter(|&(x, y)| opaque.get_pixel(x, y) != clear.get_pixel(x, y))
+        .count();
+    let area = (view.width() * view.height()) as usize;
+    // the insert's share of the view (the rest drawn as before)
+    assert!(
+        changed > area / 50 && changed < area / 2,
+        "{changed} of {area} pixels changed"
+    );
+    h.snapshot("app_coronal_10_see_through");
+    h.get_by_label("See-through insert").click();
+    h.run();
     // the axial preset: down the tibia's axis, the femoral parts hidden
     h.get_by_label("Axial").click();
     h.run();
@@ -1078,6 +1104,16 @@ fn the_3d_view_enlarges_and_the_choice_is_kept() {
         assert!(r.height() > 150.0 && r.width() > 150.0, "{name}: {r:?}");
     }
     h.snapshot("app_large_view");
+    // large, the joint is drawn with the full meshes; while the hand moves the view, with the
+    // coarse ones, and the full ones again once it rests (200 ms)
+    assert_eq!(h.state().view.drawn_lod(), Some(0));
+    h.state_mut().view.camera.orbit(4.0, 0.0);
+    h.state_mut().view.moved_by_hand();
+    h.step();
+    assert_eq!(h.state().view.drawn_lod(), Some(1));
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    h.run();
+    assert_eq!(h.state().view.drawn_lod(), Some(0));
     let kept: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&settings).unwrap()).unwrap();
     assert_eq!(kept["large_view"], true);

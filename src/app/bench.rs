@@ -150,3 +150,56 @@ impl UiBench {
         );
     }
 }
+
+/// The window's orbit measurement: with `GENU_UI_BENCH_ORBIT=<frames>` in the environment
+/// the app turns the 3D view by 4 points' drag each frame, as a hand orbiting it would (every
+/// frame redraws the view), for that many frames; then prints the frame intervals and closes
+/// the window.
+pub struct OrbitBench {
+    frames: usize,
+    done: bool,
+    last: Option<Instant>,
+    frame_ms: Vec<f64>,
+}
+
+impl OrbitBench {
+    /// From `GENU_UI_BENCH_ORBIT`, if set to a number of frames.
+    pub fn from_env() -> Option<OrbitBench> {
+        let frames: usize = std::env::var("GENU_UI_BENCH_ORBIT").ok()?.parse().ok()?;
+        Some(OrbitBench {
+            frames: frames.clamp(2, 100_000),
+            done: false,
+            last: None,
+            frame_ms: Vec::new(),
+        })
+    }
+
+    /// One frame: whether to orbit in it (false once done, after the report).
+    pub fn frame(&mut self, ctx: &egui::Context) -> bool {
+        if self.done {
+            return false;
+        }
+        let now = Instant::now();
+        if let Some(l) = self.last {
+            self.frame_ms.push((now - l).as_secs_f64() * 1e3);
+        }
+        self.last = Some(now);
+        if self.frame_ms.len() + 1 >= self.frames {
+            let mut s = self.frame_ms.clone();
+            s.sort_by(f64::total_cmp);
+            let q = |p: f64| s[((s.len() as f64 - 1.0) * p).round() as usize];
+            eprintln!(
+                "genu UI orbit bench: {} frames while orbiting, frame interval median {:.1} ms ({:.0} fps), 95th percentile {:.1} ms",
+                s.len(),
+                q(0.5),
+                1e3 / q(0.5),
+                q(0.95)
+            );
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            self.done = true;
+            return false;
+        }
+        ctx.request_repaint();
+        true
+    }
+}

@@ -156,6 +156,8 @@ pub struct GenuApp {
     regions: Vec<(&'static str, egui::Rect)>,
     /// The self-driving measurement of the real window (`GENU_UI_BENCH`).
     bench: Option<bench::UiBench>,
+    /// The self-driving orbit measurement of the real window (`GENU_UI_BENCH_ORBIT`).
+    orbit_bench: Option<bench::OrbitBench>,
     last_request: Option<Request>,
     /// Whether the last request's run has been told to go at full speed.
     settled_sent: bool,
@@ -223,6 +225,11 @@ impl GenuApp {
                 None
             } else {
                 bench::UiBench::from_env()
+            },
+            orbit_bench: if inline {
+                None
+            } else {
+                bench::OrbitBench::from_env()
             },
             last_request: None,
             settled_sent: false,
@@ -527,6 +534,10 @@ impl GenuApp {
             }
             ui.checkbox(&mut self.view.show_femoral, "Femur")
                 .on_hover_text("Draw the femoral parts");
+            ui.checkbox(&mut self.view.see_through_insert, "See-through insert")
+                .on_hover_text(
+                    "Draw the insert see-through: the femoral component and the contact tracks show through it",
+                );
             let label = if self.view.playing { "Pause" } else { "Play" };
             if ui
                 .button(label)
@@ -587,6 +598,10 @@ impl GenuApp {
         }
         if let Some(b) = self.bench.as_mut() {
             b.begin_frame();
+        }
+        if self.current.is_some() && self.orbit_bench.as_mut().is_some_and(|o| o.frame(ui.ctx())) {
+            self.view.camera.orbit(4.0, 0.0);
+            self.view.moved_by_hand();
         }
         if let Backend::Thread(r) = &self.backend {
             // a control let go with its result still to come: its run goes on at full speed,

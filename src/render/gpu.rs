@@ -13,10 +13,14 @@ pub const MESH_WGSL: &str = include_str!("../../shaders/mesh.wgsl");
 pub const LINES_WGSL: &str = include_str!("../../shaders/lines.wgsl");
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// A mesh vertex's bytes ([`super::lod::VERTEX_FLOATS`] floats).
+const VERTEX_BYTES: u64 = 4 * super::lod::VERTEX_FLOATS as u64;
+/// The mesh shader's uniforms: two matrices and three vectors.
+const UNIFORM_BYTES: usize = 4 * (16 + 16 + 4 + 4 + 4);
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 fn bytes(v: &[f32]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_ne_bytes()).collect()
+    bytemuck::cast_slice(v).to_vec()
 }
 
 fn mat_bytes(m: &Matrix4<f32>) -> Vec<f32> {
@@ -26,12 +30,13 @@ fn mat_bytes(m: &Matrix4<f32>) -> Vec<f32> {
 /// The GPU side: pipelines, buffers and the target textures.
 pub(crate) struct Gpu {
     mesh_pipeline: wgpu::RenderPipeline,
+    /// The meshes blended over what is drawn (the see-through insert): depth tested, not
+    /// written.
+    translucent_pipeline: wgpu::RenderPipeline,
     flat_pipeline: wgpu::RenderPipeline,
-    femur_uniform: wgpu::Buffer,
-    tibia_uniform: wgpu::Buffer,
+    /// The uniforms' layout (each part has its own uniforms: its model matrix).
+    layout: wgpu::BindGroupLayout,
     flat_uniform: wgpu::Buffer,
-    femur_group: wgpu::BindGroup,
-    tibia_group: wgpu::BindGroup,
     flat_group: wgpu::BindGroup,
     /// The meshes of the scene drawn last (uploaded again only for another scene).
     meshes: Option<Meshes>,
@@ -56,15 +61,27 @@ pub(crate) struct View {
     pub lod: usize,
     /// Whether the femoral parts are drawn (the axial view looks down on the insert without).
     pub femoral: bool,
+    /// The inserts' opacity (1: opaque; less: blended over what lies behind them).
+    pub insert_opacity: f32,
 }
 
-/// A scene's vertex buffers, per level of detail.
+/// One part's vertex buffers and vertex counts, per level of detail, and its uniforms.
+struct PartBuffers {
+    tris: std::sync::Arc<PartTris>,
+    vb: [wgpu::Buffer; 2],
+    counts: [u32; 2],
+    /// Where the scene puts it (its group's frame from the part's, mm).
+    placed: Matrix4<f32>,
+    uniform: wgpu::Buffer,
+    group: wgpu::BindGroup,
+}
+
+/// A scene's vertex buffers: the femoral parts, the tibial ones but the inserts, the inserts.
 struct Meshes {
     scene: std::sync::Arc<Scene>,
-    femur_vb: [wgpu::Buffer; 2],
-    tibia_vb: [wgpu::Buffer; 2],
-    femur_counts: [u32; 2],
-    tibia_counts: [u32; 2],
+    femur: Vec<PartBuffers>,
+    tibia: Vec<PartBuffers>,
+    insert: Vec<PartBuffers>,
 }
 
 struct Target {
@@ -90,7 +107,18 @@ fn uniform_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     })
 }
 
-/// A triangle pipeline; `overlay` draws over everything (no depth test, no depth write).
+/// How a pipeline treats depth and colour.
+#[derive(Clone, Copy, PartialEq)]
+enum Blend {
+    /// Depth tested and written, colour replaced.
+    Opaque,
+    /// Depth tested, not written; colour blended by its alpha.
+    Translucent,
+    /// Over everything: no depth test, no depth write.
+    Overlay,
+}
+
+/// A triangle pipeline.
 fn pipeline(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
@@ -98,7 +126,7 @@ fn pipeline(
     attributes: &[wgpu::VertexAttribute],
     stride: u64,
     label: &str,
-    overlay: bool,
+    mode: Blend,
 ) -> wgpu::RenderPipeline {
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(label),
@@ -129,8 +157,8 @@ fn pipeline(
         },
         depth_stencil: Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
-            depth_write_enabled: Some(!overlay),
-            depth_compare: Some(if overlay {
+            depth_write_enabled: Some(mode == Blend::Opaque),
+            depth_compare: Some(if mode == Blend::Overlay {
                 wgpu::CompareFunction::Always
             } else {
                 wgpu::CompareFunction::LessEqual
@@ -145,12 +173,28 @@ fn pipeline(
             compilation_options: Default::default(),
             targets: &[Some(wgpu::ColorTargetState {
                 format: COLOR_FORMAT,
-                blend: None,
+                blend: (mode == Blend::Translucent).then_some(wgpu::BlendState::ALPHA_BLENDING),
                 write_mask: wgpu::ColorWrites::ALL,
             })],
         }),
         multiview_mask: None,
         cache: None,
+    })
+}
+
+/// A bind group of one uniform buffer.
+fn uniform_group(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    b: &wgpu::Buffer,
+) -> wgpu::BindGroup {
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: b.as_entire_binding(),
+        }],
     })
 }
 
@@ -173,16 +217,25 @@ impl Gpu {
     pub(crate) fn new(rs: &egui_wgpu::RenderState) -> Gpu {
         let device = &rs.device;
         let layout = uniform_layout(device);
-        let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
+        let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
         let flat_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
         let mesh_pipeline = pipeline(
             device,
             &layout,
             MESH_WGSL,
             &mesh_attrs,
-            36,
+            VERTEX_BYTES,
             "genu mesh",
-            false,
+            Blend::Opaque,
+        );
+        let translucent_pipeline = pipeline(
+            device,
+            &layout,
+            MESH_WGSL,
+            &mesh_attrs,
+            VERTEX_BYTES,
+            "genu see-through mesh",
+            Blend::Translucent,
         );
         // bundles and arrows stay visible through the implant and bones
         let flat_pipeline = pipeline(
@@ -192,37 +245,21 @@ impl Gpu {
             &flat_attrs,
             24,
             "genu lines",
-            true,
+            Blend::Overlay,
         );
-        let uni = |label| buffer(device, &[0u8; 144], wgpu::BufferUsages::UNIFORM, label);
-        let (femur_uniform, tibia_uniform, flat_uniform) = (
-            uni("femur uniforms"),
-            uni("tibia uniforms"),
-            uni("line uniforms"),
+        let flat_uniform = buffer(
+            device,
+            &[0u8; UNIFORM_BYTES],
+            wgpu::BufferUsages::UNIFORM,
+            "line uniforms",
         );
-        let group = |b: &wgpu::Buffer| {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: None,
-                layout: &layout,
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: b.as_entire_binding(),
-                }],
-            })
-        };
-        let (femur_group, tibia_group, flat_group) = (
-            group(&femur_uniform),
-            group(&tibia_uniform),
-            group(&flat_uniform),
-        );
+        let flat_group = uniform_group(device, &layout, &flat_uniform);
         Gpu {
             mesh_pipeline,
+            translucent_pipeline,
             flat_pipeline,
-            femur_uniform,
-            tibia_uniform,
+            layout,
             flat_uniform,
-            femur_group,
-            tibia_group,
             flat_group,
             meshes: None,
             flat_vb: None,
@@ -230,8 +267,9 @@ impl Gpu {
         }
     }
 
-    /// Uploads a scene's meshes unless they are the ones drawn last; the femoral side, the
-    /// same for every implant variation, is kept when its triangles are unchanged.
+    /// Uploads a scene's meshes unless they are the ones drawn last; a part whose triangles
+    /// the last scene had too (the bones, the femoral side: the same for every implant
+    /// variation) keeps its buffers.
     pub(crate) fn upload_meshes(
         &mut self,
         rs: &egui_wgpu::RenderState,
@@ -244,33 +282,56 @@ impl Gpu {
         {
             return;
         }
-        let upload = |parts: &[std::sync::Arc<PartTris>], label: &str| {
-            let up = |lod: usize| {
-                let b: Vec<u8> = parts.iter().flat_map(|p| bytes(&p[lod])).collect();
-                let vb = buffer(&rs.device, &b, wgpu::BufferUsages::VERTEX, label);
-                rs.queue.write_buffer(&vb, 0, &b);
-                (vb, (b.len() / 36) as u32)
-            };
-            let ((v0, n0), (v1, n1)) = (up(0), up(1));
-            ([v0, v1], [n0, n1])
+        let mut old: Vec<PartBuffers> = self
+            .meshes
+            .take()
+            .map(|m| m.femur.into_iter().chain(m.tibia).chain(m.insert).collect())
+            .unwrap_or_default();
+        let layout = &self.layout;
+        let mut group = |parts: &[(std::sync::Arc<PartTris>, Matrix4<f32>)],
+                         label: &str|
+         -> Vec<PartBuffers> {
+            parts
+                .iter()
+                .map(|(p, placed)| {
+                    if let Some(i) = old.iter().position(|b| std::sync::Arc::ptr_eq(&b.tris, p)) {
+                        let mut b = old.swap_remove(i);
+                        b.placed = *placed;
+                        return b;
+                    }
+                    let up = |lod: usize| {
+                        let b: &[u8] = bytemuck::cast_slice(&p[lod]);
+                        let vb = buffer(&rs.device, b, wgpu::BufferUsages::VERTEX, label);
+                        rs.queue.write_buffer(&vb, 0, b);
+                        (vb, (b.len() as u64 / VERTEX_BYTES) as u32)
+                    };
+                    let ((v0, n0), (v1, n1)) = (up(0), up(1));
+                    let uniform = buffer(
+                        &rs.device,
+                        &[0u8; UNIFORM_BYTES],
+                        wgpu::BufferUsages::UNIFORM,
+                        "part uniforms",
+                    );
+                    let group = uniform_group(&rs.device, layout, &uniform);
+                    PartBuffers {
+                        tris: p.clone(),
+                        vb: [v0, v1],
+                        counts: [n0, n1],
+                        placed: *placed,
+                        uniform,
+                        group,
+                    }
+                })
+                .collect()
         };
-        let same = |a: &[std::sync::Arc<PartTris>], b: &[std::sync::Arc<PartTris>]| {
-            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| std::sync::Arc::ptr_eq(x, y))
-        };
-        let old = self.meshes.take();
-        let (femur_vb, femur_counts) = match old {
-            Some(m) if same(&m.scene.femur_parts, &scene.femur_parts) => {
-                (m.femur_vb, m.femur_counts)
-            }
-            _ => upload(&scene.femur_parts, "femur vertices"),
-        };
-        let (tibia_vb, tibia_counts) = upload(&scene.tibia_parts, "tibia vertices");
+        let femur = group(&scene.femur_parts, "femur vertices");
+        let tibia = group(&scene.tibia_parts, "tibia vertices");
+        let insert = group(&scene.insert_parts, "insert vertices");
         self.meshes = Some(Meshes {
             scene: scene.clone(),
-            femur_vb,
-            tibia_vb,
-            femur_counts,
-            tibia_counts,
+            femur,
+            tibia,
+            insert,
         });
     }
 
@@ -340,18 +401,22 @@ impl Gpu {
             flat,
             lod,
             femoral,
+            insert_opacity,
         } = view;
         let (size, lod, femoral) = (*size, *lod, *femoral);
-        let light = [view_dir.x + 0.3, view_dir.y + 0.6, view_dir.z, 0.35];
-        let write = |b: &wgpu::Buffer, model: &Matrix4<f32>| {
+        // the key light above the viewer's shoulder, the fill from the viewer
+        let light = [view_dir.x + 0.3, view_dir.y + 0.6, view_dir.z, 0.30];
+        let eye = [view_dir.x, view_dir.y, view_dir.z, 0.35];
+        let write = |b: &wgpu::Buffer, model: &Matrix4<f32>, opacity: f32| {
             let mut u = mat_bytes(view_proj);
             u.extend(mat_bytes(model));
             u.extend_from_slice(&light);
+            u.extend_from_slice(&eye);
+            u.extend_from_slice(&[opacity, 0.0, 0.0, 0.0]);
             rs.queue.write_buffer(b, 0, &bytes(&u));
         };
-        write(&self.femur_uniform, &Matrix4::identity());
-        write(&self.tibia_uniform, tibia_model);
-        write(&self.flat_uniform, &Matrix4::identity());
+        let see_through = *insert_opacity < 1.0;
+        write(&self.flat_uniform, &Matrix4::identity(), 1.0);
         let fb = bytes(flat);
         if self
             .flat_vb
@@ -373,6 +438,21 @@ impl Gpu {
             .write_buffer(&self.flat_vb.as_ref().expect("just made").0, 0, &fb);
         let flat_count = (flat.len() / 6) as u32;
         self.upload_meshes(rs, scene);
+        if let Some(m) = &self.meshes {
+            for p in &m.femur {
+                write(&p.uniform, &p.placed, 1.0);
+            }
+            for p in &m.tibia {
+                write(&p.uniform, &(tibia_model * p.placed), 1.0);
+            }
+            for p in &m.insert {
+                write(
+                    &p.uniform,
+                    &(tibia_model * p.placed),
+                    insert_opacity.clamp(0.0, 1.0),
+                );
+            }
+        }
         let target = self.target(rs, size);
         let (cv, dv) = (
             target.color.create_view(&Default::default()),
@@ -416,14 +496,22 @@ impl Gpu {
                 multiview_mask: None,
             });
             pass.set_pipeline(&self.mesh_pipeline);
+            let draw = |pass: &mut wgpu::RenderPass<'_>, parts: &[PartBuffers]| {
+                for p in parts.iter().filter(|p| p.counts[lod] > 0) {
+                    pass.set_bind_group(0, &p.group, &[]);
+                    pass.set_vertex_buffer(0, p.vb[lod].slice(..));
+                    pass.draw(0..p.counts[lod], 0..1);
+                }
+            };
             if femoral {
-                pass.set_bind_group(0, &self.femur_group, &[]);
-                pass.set_vertex_buffer(0, meshes.femur_vb[lod].slice(..));
-                pass.draw(0..meshes.femur_counts[lod], 0..1);
+                draw(&mut pass, &meshes.femur);
             }
-            pass.set_bind_group(0, &self.tibia_group, &[]);
-            pass.set_vertex_buffer(0, meshes.tibia_vb[lod].slice(..));
-            pass.draw(0..meshes.tibia_counts[lod], 0..1);
+            draw(&mut pass, &meshes.tibia);
+            // the inserts last of the meshes: see-through, they blend over the rest
+            if see_through {
+                pass.set_pipeline(&self.translucent_pipeline);
+            }
+            draw(&mut pass, &meshes.insert);
             if flat_count > 0 {
                 pass.set_pipeline(&self.flat_pipeline);
                 pass.set_bind_group(0, &self.flat_group, &[]);

@@ -4,7 +4,7 @@
 //! z medial for the left knee); the tibial group posed from the row's Grood–Suntay
 //! coordinates.
 
-use super::lod::{part_tris, PartTris};
+use super::lod::{part_tris, PartTris, BONE_COARSE_CELL_MM, COARSE_CELL_MM, VERTEX_FLOATS};
 use genu_core::analysis::jcs::{tibia_from_grood_suntay, Jcs};
 use genu_core::force::{Attachment, Category};
 use genu_core::math::Vec3;
@@ -23,10 +23,14 @@ struct Bundle {
 pub struct Scene {
     /// The variation it was built for.
     pub variation: Variation,
-    /// Fixed (femoral) parts' triangles (see [`PartTris`]).
-    pub(crate) femur_parts: Vec<std::sync::Arc<PartTris>>,
-    /// Tibial parts' triangles at the assembly pose.
-    pub(crate) tibia_parts: Vec<std::sync::Arc<PartTris>>,
+    /// Fixed (femoral) parts: their triangles in their own frames (see [`PartTris`]) and
+    /// where the assembly puts them (world from part, mm).
+    pub(crate) femur_parts: Vec<(std::sync::Arc<PartTris>, Matrix4<f32>)>,
+    /// Tibial parts but the inserts, as the femoral ones (the tibia's motion from the
+    /// assembly on top: [`Scene::frame`]).
+    pub(crate) tibia_parts: Vec<(std::sync::Arc<PartTris>, Matrix4<f32>)>,
+    /// The inserts, as the tibial parts.
+    pub(crate) insert_parts: Vec<(std::sync::Arc<PartTris>, Matrix4<f32>)>,
     tibia_body: genu_core::mech::BodyId,
     states: Vec<Pose>,
     pub(crate) femur_frame: Pose,
@@ -66,14 +70,21 @@ fn box_corners(mesh: &genu_core::geometry::mesh::TriMesh, world: &Pose) -> Vec<V
         .collect()
 }
 
-fn colour_of(name: &str) -> [f32; 3] {
-    if name.contains("insert") {
-        [0.80, 0.84, 0.92]
+/// A part's colour and material by its name: the polyethylene insert off-white with a
+/// blue cast, matte; the cobalt-chrome and titanium components metal; bones matte ivory.
+fn colour_of(name: &str) -> [f32; 4] {
+    if is_insert(name) {
+        [0.86, 0.88, 0.93, 0.0]
     } else if name.contains("component") || name.contains("tray") {
-        [0.62, 0.64, 0.68]
+        [0.70, 0.72, 0.76, 1.0]
     } else {
-        [0.86, 0.80, 0.66]
+        [0.86, 0.80, 0.66, 0.0]
     }
+}
+
+/// Whether a part is an insert (drawn see-through on request).
+fn is_insert(name: &str) -> bool {
+    name.contains("insert")
 }
 
 impl std::fmt::Debug for Scene {
@@ -85,7 +96,7 @@ impl std::fmt::Debug for Scene {
                 &self
                     .femur_parts
                     .iter()
-                    .map(|p| p[0].len() / 27)
+                    .map(|p| p.0[0].len() / (3 * VERTEX_FLOATS))
                     .sum::<usize>(),
             )
             .field(
@@ -93,7 +104,8 @@ impl std::fmt::Debug for Scene {
                 &self
                     .tibia_parts
                     .iter()
-                    .map(|p| p[0].len() / 27)
+                    .chain(&self.insert_parts)
+                    .map(|p| p.0[0].len() / (3 * VERTEX_FLOATS))
                     .sum::<usize>(),
             )
             .field("bundles", &self.bundles.len())
@@ -106,7 +118,8 @@ impl Scene {
     pub fn new(model: &Model) -> Scene {
         let tibia_body = model.tibia_frame.0;
         let states: Vec<Pose> = model.assembly.iter().map(|s| s.world_from_body).collect();
-        let (mut femur_parts, mut tibia_parts) = (Vec::new(), Vec::new());
+        let (mut femur_parts, mut tibia_parts, mut insert_parts) =
+            (Vec::new(), Vec::new(), Vec::new());
         let mut inserts = Vec::new();
         let (mut joint_femur, mut joint_tibia) = (Vec::new(), Vec::new());
         let (mut all_femur, mut all_tibia) = (Vec::new(), Vec::new());
@@ -123,12 +136,22 @@ impl Scene {
                 joint.extend(corners.iter().copied());
             }
             all.extend(corners);
-            let out = if part.body == tibia_body {
-                &mut tibia_parts
-            } else {
+            let out = if part.body != tibia_body {
                 &mut femur_parts
+            } else if is_insert(&part.name) {
+                &mut insert_parts
+            } else {
+                &mut tibia_parts
             };
-            out.push(part_tris(mesh, &world, colour_of(&part.name)));
+            let cell = if in_joint(&part.name) {
+                COARSE_CELL_MM
+            } else {
+                BONE_COARSE_CELL_MM
+            };
+            out.push((
+                part_tris(mesh, colour_of(&part.name), cell),
+                mm_matrix(&world),
+            ));
             if part.name.contains("insert") {
                 let side = if part.name.contains("medial") {
                     "medial"
@@ -161,6 +184,7 @@ impl Scene {
             variation: model.variation,
             femur_parts,
             tibia_parts,
+            insert_parts,
             tibia_body,
             states,
             femur_frame,
@@ -332,27 +356,7 @@ impl Scene {
         highlight: Option<&str>,
     ) -> (Matrix4<f32>, Vec<f32>) {
         let now = self.tibia_pose(rec, row);
-        let moved = now.compose(&self.states[self.tibia_body].inverse());
-        let m = moved.r;
-        let t = moved.p * 1e3;
-        let model = Matrix4::new(
-            m[(0, 0)] as f32,
-            m[(0, 1)] as f32,
-            m[(0, 2)] as f32,
-            t.x as f32,
-            m[(1, 0)] as f32,
-            m[(1, 1)] as f32,
-            m[(1, 2)] as f32,
-            t.y as f32,
-            m[(2, 0)] as f32,
-            m[(2, 1)] as f32,
-            m[(2, 2)] as f32,
-            t.z as f32,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-        );
+        let model = mm_matrix(&now.compose(&self.states[self.tibia_body].inverse()));
         let value =
             |c: &str| rec.and_then(|r| r.index(c).and_then(|i| r.rows.get(row).and_then(|x| x[i])));
         let mut tris = Vec::new();
@@ -446,6 +450,29 @@ pub fn tension_colour(force_n: f64) -> [f32; 3] {
         g[1] + (r[1] - g[1]) * t,
         g[2] + (r[2] - g[2]) * t,
     ]
+}
+
+/// A pose (m) as the matrix that applies it to millimetres.
+fn mm_matrix(p: &Pose) -> Matrix4<f32> {
+    let (m, t) = (p.r, p.p * 1e3);
+    Matrix4::new(
+        m[(0, 0)] as f32,
+        m[(0, 1)] as f32,
+        m[(0, 2)] as f32,
+        t.x as f32,
+        m[(1, 0)] as f32,
+        m[(1, 1)] as f32,
+        m[(1, 2)] as f32,
+        t.y as f32,
+        m[(2, 0)] as f32,
+        m[(2, 1)] as f32,
+        m[(2, 2)] as f32,
+        t.z as f32,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    )
 }
 
 /// A contact track is drawn where its compartment carries at least this (N).

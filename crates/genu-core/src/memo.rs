@@ -19,8 +19,8 @@ struct Entry<T, K, V> {
     value: V,
 }
 
-/// A memo of `V`s per (object `T`, key `K`), holding at most `limit` entries (the oldest go
-/// first).
+/// A memo of `V`s per (object `T`, key `K`), holding at most `limit` entries (the least
+/// recently used go first: a value asked for again and again stays while others come and go).
 pub struct WeakMemo<T, K, V> {
     entries: Mutex<Vec<Entry<T, K, V>>>,
     limit: usize,
@@ -39,12 +39,18 @@ impl<T, K: PartialEq, V: Clone> WeakMemo<T, K, V> {
     /// is none.
     pub fn get(&self, owner: &Arc<T>, key: K, make: impl FnOnce() -> V) -> V {
         let address = Arc::as_ptr(owner) as *const () as usize;
-        let known = lock(&self.entries)
-            .iter()
-            .find(|e| e.address == address && e.key == key && e.owner.strong_count() > 0)
-            .map(|e| e.value.clone());
-        if let Some(v) = known {
-            return v;
+        {
+            let mut entries = lock(&self.entries);
+            if let Some(i) = entries
+                .iter()
+                .position(|e| e.address == address && e.key == key && e.owner.strong_count() > 0)
+            {
+                // the most recently used last
+                let e = entries.remove(i);
+                let v = e.value.clone();
+                entries.push(e);
+                return v;
+            }
         }
         let value = make();
         let mut entries = lock(&self.entries);
@@ -106,7 +112,7 @@ mod tests {
     }
 
     #[test]
-    fn a_full_memo_drops_its_oldest_entry() {
+    fn a_full_memo_drops_its_least_recently_used_entry() {
         let memo: WeakMemo<u8, u8, u8> = WeakMemo::new(2);
         let o = Arc::new(0u8);
         memo.get(&o, 1, || 1);
@@ -114,5 +120,10 @@ mod tests {
         memo.get(&o, 3, || 3);
         assert_eq!(memo.len(), 2);
         assert_eq!(memo.get(&o, 1, || 100), 100);
+        // 1 (just made) and 3 are held; 1 asked for again outlives 3 when 4 comes
+        assert_eq!(memo.get(&o, 1, || 101), 100);
+        memo.get(&o, 4, || 4);
+        assert_eq!(memo.get(&o, 1, || 102), 100);
+        assert_eq!(memo.get(&o, 3, || 103), 103);
     }
 }
