@@ -34,13 +34,14 @@ fn hold_result(
 
 /// What a drawn texture shows: the camera (a framing preset's own while it frames), the
 /// cursor's bits, the result's address, the size (px), and whether the femoral parts are
-/// drawn, whether the inserts are see-through, the highlighted bundle, the level of detail.
+/// drawn, whether the inserts are see-through, the highlighted bundle, the level of detail,
+/// whether the view moves (drawn without multisampling).
 type DrawnKey = (
     Camera,
     usize,
     usize,
     [u32; 2],
-    (bool, bool, Option<String>, usize),
+    (bool, bool, Option<String>, usize, bool),
 );
 
 /// While the view is orbited, panned or zoomed, and this long after, it draws the coarse
@@ -192,6 +193,7 @@ impl Viewport3d {
                 self.see_through_insert,
                 self.highlight.clone(),
                 lod,
+                moving,
             ),
         );
         // A new result alone (same camera, row and size; its scene may be another
@@ -249,6 +251,8 @@ impl Viewport3d {
                     } else {
                         1.0
                     },
+                    // at rest, antialiased (a still image is drawn once); moving, not
+                    antialias: !moving,
                 };
                 gpu.render(rs, scene, &view)
             }

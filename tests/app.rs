@@ -259,17 +259,22 @@ fn the_3d_view_scrubs_turns_and_plays() {
     h.run();
     assert_eq!(h.state().view.framing, Some(ViewPreset::Sagittal));
     assert!(looks_as(&h.state().view.camera, ViewPreset::Sagittal));
+    // at 10° from the side
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor")
+        .set_value_accesskit(10.0);
+    h.run();
+    h.snapshot("app_sagittal_10");
     // scrub to 90°: the knee in the view is posed there (snapshot), from the side, the
     // framing following the cursor
-    let at_5 = h.state().view.camera;
+    let at_10 = h.state().view.camera;
     h.get_by_role_and_label(Role::Slider, "Flexion cursor")
         .set_value_accesskit(90.0);
     h.run();
     assert_eq!(h.state().cursor(), 90.0);
     assert_ne!(
         h.state().view.camera.target,
-        at_5.target,
-        "the framing stayed at 5°"
+        at_10.target,
+        "the framing stayed at 10°"
     );
     h.snapshot("app_sagittal_90");
     // the coronal preset, from the front
@@ -306,6 +311,14 @@ fn the_3d_view_scrubs_turns_and_plays() {
     );
     h.snapshot("app_coronal_10_see_through");
     h.get_by_label("See-through insert").click();
+    h.run();
+    // from the front at 90°
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor")
+        .set_value_accesskit(90.0);
+    h.run();
+    h.snapshot("app_coronal_90");
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor")
+        .set_value_accesskit(10.0);
     h.run();
     // the axial preset: down the tibia's axis, the femoral parts hidden
     h.get_by_label("Axial").click();

@@ -29,11 +29,11 @@ fn mat_bytes(m: &Matrix4<f32>) -> Vec<f32> {
 
 /// The GPU side: pipelines, buffers and the target textures.
 pub(crate) struct Gpu {
-    mesh_pipeline: wgpu::RenderPipeline,
-    /// The meshes blended over what is drawn (the see-through insert): depth tested, not
-    /// written.
-    translucent_pipeline: wgpu::RenderPipeline,
-    flat_pipeline: wgpu::RenderPipeline,
+    /// The pipelines without and with multisampling ([`Gpu::msaa`] samples).
+    pipelines: [Pipelines; 2],
+    /// The samples a pixel of the antialiased view (1 where the adapter cannot multisample
+    /// the view's formats).
+    msaa: u32,
     /// The uniforms' layout (each part has its own uniforms: its model matrix).
     layout: wgpu::BindGroupLayout,
     flat_uniform: wgpu::Buffer,
@@ -43,6 +43,19 @@ pub(crate) struct Gpu {
     flat_vb: Option<(wgpu::Buffer, u64)>,
     target: Option<Target>,
 }
+
+/// The view's three pipelines for one sample count.
+struct Pipelines {
+    mesh: wgpu::RenderPipeline,
+    /// The meshes blended over what is drawn (the see-through insert): depth tested, not
+    /// written.
+    translucent: wgpu::RenderPipeline,
+    /// Bundles, arrows and tracks over everything.
+    flat: wgpu::RenderPipeline,
+}
+
+/// Samples a pixel of the antialiased view, where the adapter can.
+const MSAA_SAMPLES: u32 = 4;
 
 /// One frame of the 3D view: its size (px), camera, the tibial group's model matrix, the
 /// flat geometry (bundles, arrows) and the level of detail.
@@ -63,6 +76,8 @@ pub(crate) struct View {
     pub femoral: bool,
     /// The inserts' opacity (1: opaque; less: blended over what lies behind them).
     pub insert_opacity: f32,
+    /// Multisampled (the view at rest; while it moves, one sample a pixel).
+    pub antialias: bool,
 }
 
 /// One part's vertex buffers and vertex counts, per level of detail, and its uniforms.
@@ -88,6 +103,8 @@ struct Target {
     size: [u32; 2],
     color: wgpu::Texture,
     depth: wgpu::Texture,
+    /// The multisampled colour and depth, resolved into `color` (none without multisampling).
+    msaa: Option<(wgpu::Texture, wgpu::Texture)>,
     id: egui::TextureId,
 }
 
@@ -118,7 +135,8 @@ enum Blend {
     Overlay,
 }
 
-/// A triangle pipeline.
+/// A triangle pipeline drawing into targets of `samples` samples a pixel.
+#[allow(clippy::too_many_arguments)]
 fn pipeline(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
@@ -127,6 +145,7 @@ fn pipeline(
     stride: u64,
     label: &str,
     mode: Blend,
+    samples: u32,
 ) -> wgpu::RenderPipeline {
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(label),
@@ -166,7 +185,10 @@ fn pipeline(
             stencil: Default::default(),
             bias: Default::default(),
         }),
-        multisample: wgpu::MultisampleState::default(),
+        multisample: wgpu::MultisampleState {
+            count: samples,
+            ..Default::default()
+        },
         fragment: Some(wgpu::FragmentState {
             module: &module,
             entry_point: Some("fs_main"),
@@ -219,34 +241,52 @@ impl Gpu {
         let layout = uniform_layout(device);
         let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
         let flat_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let mesh_pipeline = pipeline(
-            device,
-            &layout,
-            MESH_WGSL,
-            &mesh_attrs,
-            VERTEX_BYTES,
-            "genu mesh",
-            Blend::Opaque,
-        );
-        let translucent_pipeline = pipeline(
-            device,
-            &layout,
-            MESH_WGSL,
-            &mesh_attrs,
-            VERTEX_BYTES,
-            "genu see-through mesh",
-            Blend::Translucent,
-        );
-        // bundles and arrows stay visible through the implant and bones
-        let flat_pipeline = pipeline(
-            device,
-            &layout,
-            LINES_WGSL,
-            &flat_attrs,
-            24,
-            "genu lines",
-            Blend::Overlay,
-        );
+        // multisampling where the adapter can for both of the view's formats
+        let can = |f: wgpu::TextureFormat| {
+            rs.adapter
+                .get_texture_format_features(f)
+                .flags
+                .sample_count_supported(MSAA_SAMPLES)
+        };
+        let msaa = if can(COLOR_FORMAT) && can(DEPTH_FORMAT) {
+            MSAA_SAMPLES
+        } else {
+            1
+        };
+        let make = |samples: u32| Pipelines {
+            mesh: pipeline(
+                device,
+                &layout,
+                MESH_WGSL,
+                &mesh_attrs,
+                VERTEX_BYTES,
+                "genu mesh",
+                Blend::Opaque,
+                samples,
+            ),
+            translucent: pipeline(
+                device,
+                &layout,
+                MESH_WGSL,
+                &mesh_attrs,
+                VERTEX_BYTES,
+                "genu see-through mesh",
+                Blend::Translucent,
+                samples,
+            ),
+            // bundles and arrows stay visible through the implant and bones
+            flat: pipeline(
+                device,
+                &layout,
+                LINES_WGSL,
+                &flat_attrs,
+                24,
+                "genu lines",
+                Blend::Overlay,
+                samples,
+            ),
+        };
+        let pipelines = [make(1), make(msaa)];
         let flat_uniform = buffer(
             device,
             &[0u8; UNIFORM_BYTES],
@@ -255,9 +295,8 @@ impl Gpu {
         );
         let flat_group = uniform_group(device, &layout, &flat_uniform);
         Gpu {
-            mesh_pipeline,
-            translucent_pipeline,
-            flat_pipeline,
+            pipelines,
+            msaa,
             layout,
             flat_uniform,
             flat_group,
@@ -340,7 +379,7 @@ impl Gpu {
             if let Some(old) = self.target.take() {
                 rs.renderer.write().free_texture(&old.id);
             }
-            let tex = |format, usage, label| {
+            let tex = |format, usage, label, samples| {
                 rs.device.create_texture(&wgpu::TextureDescriptor {
                     label: Some(label),
                     size: wgpu::Extent3d {
@@ -349,7 +388,7 @@ impl Gpu {
                         depth_or_array_layers: 1,
                     },
                     mip_level_count: 1,
-                    sample_count: 1,
+                    sample_count: samples,
                     dimension: wgpu::TextureDimension::D2,
                     format,
                     usage,
@@ -360,12 +399,30 @@ impl Gpu {
                 COLOR_FORMAT,
                 wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
                 "genu view colour",
+                1,
             );
             let depth = tex(
                 DEPTH_FORMAT,
                 wgpu::TextureUsages::RENDER_ATTACHMENT,
                 "genu view depth",
+                1,
             );
+            let msaa = (self.msaa > 1).then(|| {
+                (
+                    tex(
+                        COLOR_FORMAT,
+                        wgpu::TextureUsages::RENDER_ATTACHMENT,
+                        "genu view colour, multisampled",
+                        self.msaa,
+                    ),
+                    tex(
+                        DEPTH_FORMAT,
+                        wgpu::TextureUsages::RENDER_ATTACHMENT,
+                        "genu view depth, multisampled",
+                        self.msaa,
+                    ),
+                )
+            });
             let id = rs.renderer.write().register_native_texture(
                 &rs.device,
                 &color.create_view(&Default::default()),
@@ -375,6 +432,7 @@ impl Gpu {
                 size,
                 color,
                 depth,
+                msaa,
                 id,
             });
         }
@@ -402,6 +460,7 @@ impl Gpu {
             lod,
             femoral,
             insert_opacity,
+            antialias,
         } = view;
         let (size, lod, femoral) = (*size, *lod, *femoral);
         // the key light above the viewer's shoulder, the fill from the viewer
@@ -454,10 +513,22 @@ impl Gpu {
             }
         }
         let target = self.target(rs, size);
-        let (cv, dv) = (
-            target.color.create_view(&Default::default()),
-            target.depth.create_view(&Default::default()),
-        );
+        let resolved = target.color.create_view(&Default::default());
+        // multisampled: drawn into the multisampled targets, resolved into the shown one
+        let (cv, dv, resolve, multisampled) = match (&target.msaa, *antialias) {
+            (Some((c, d)), true) => (
+                c.create_view(&Default::default()),
+                d.create_view(&Default::default()),
+                Some(&resolved),
+                1,
+            ),
+            _ => (
+                target.color.create_view(&Default::default()),
+                target.depth.create_view(&Default::default()),
+                None,
+                0,
+            ),
+        };
         let id = target.id;
         let flat_vb = &self.flat_vb.as_ref().expect("just made").0;
         let meshes = self.meshes.as_ref().expect("meshes just uploaded");
@@ -472,7 +543,7 @@ impl Gpu {
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                     view: &cv,
                     depth_slice: None,
-                    resolve_target: None,
+                    resolve_target: resolve,
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color {
                             r: 0.97,
@@ -480,7 +551,12 @@ impl Gpu {
                             b: 0.97,
                             a: 1.0,
                         }),
-                        store: wgpu::StoreOp::Store,
+                        // a multisampled target is resolved, not kept
+                        store: if resolve.is_some() {
+                            wgpu::StoreOp::Discard
+                        } else {
+                            wgpu::StoreOp::Store
+                        },
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
@@ -495,7 +571,8 @@ impl Gpu {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.mesh_pipeline);
+            let pipes = &self.pipelines[multisampled];
+            pass.set_pipeline(&pipes.mesh);
             let draw = |pass: &mut wgpu::RenderPass<'_>, parts: &[PartBuffers]| {
                 for p in parts.iter().filter(|p| p.counts[lod] > 0) {
                     pass.set_bind_group(0, &p.group, &[]);
@@ -509,11 +586,11 @@ impl Gpu {
             draw(&mut pass, &meshes.tibia);
             // the inserts last of the meshes: see-through, they blend over the rest
             if see_through {
-                pass.set_pipeline(&self.translucent_pipeline);
+                pass.set_pipeline(&pipes.translucent);
             }
             draw(&mut pass, &meshes.insert);
             if flat_count > 0 {
-                pass.set_pipeline(&self.flat_pipeline);
+                pass.set_pipeline(&pipes.flat);
                 pass.set_bind_group(0, &self.flat_group, &[]);
                 pass.set_vertex_buffer(0, flat_vb.slice(..));
                 pass.draw(0..flat_count, 0..1);
