@@ -569,6 +569,23 @@ impl GenuApp {
         }
     }
 
+    /// The two plots of the current run, the bundle highlighted in 3D highlighted in them;
+    /// keeps the bundle hovered in them and the bundle plot's transform for the next frame.
+    /// Returns their regions.
+    fn plots_ui(&mut self, ui: &mut egui::Ui) -> Vec<(&'static str, egui::Rect)> {
+        let out = plots::ui(
+            ui,
+            self.current.as_ref(),
+            self.baseline.as_ref(),
+            self.controls.unit,
+            self.controls.cursor_deg,
+            self.view.highlight.as_deref(),
+        );
+        self.plot_hovered = out.hovered;
+        self.bundle_plot = out.bundle_transform;
+        out.regions
+    }
+
     /// The 3D view `height` points tall with its caption below.
     fn view_body_ui(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame, height: f32) {
         self.draw_view(ui, frame, height);
@@ -759,7 +776,6 @@ impl eframe::App for GenuApp {
             .unwrap_or_default();
         let regions = std::mem::take(&mut self.regions);
         let mut next_regions = Vec::new();
-        let mut plot_hovered = None;
         egui::Panel::right("summary")
             .resizable(false)
             .exact_size(330.0)
@@ -790,17 +806,7 @@ impl eframe::App for GenuApp {
             });
         egui::CentralPanel::default().frame(central).show(ui, |ui| {
             if !self.large_view {
-                let out = plots::ui(
-                    ui,
-                    self.current.as_ref(),
-                    self.baseline.as_ref(),
-                    self.controls.unit,
-                    self.controls.cursor_deg,
-                    self.view.highlight.as_deref(),
-                );
-                next_regions.extend(out.regions);
-                plot_hovered = out.hovered;
-                self.bundle_plot = out.bundle_transform;
+                next_regions.extend(self.plots_ui(ui));
                 return;
             }
             // the view on the left 55 %, the plots stacked beside it
@@ -821,17 +827,7 @@ impl eframe::App for GenuApp {
                     egui::vec2(ui.available_width(), size.y),
                     egui::Layout::top_down(egui::Align::Min),
                     |ui| {
-                        let out = plots::ui(
-                            ui,
-                            self.current.as_ref(),
-                            self.baseline.as_ref(),
-                            self.controls.unit,
-                            self.controls.cursor_deg,
-                            self.view.highlight.as_deref(),
-                        );
-                        next_regions.extend(out.regions);
-                        plot_hovered = out.hovered;
-                        self.bundle_plot = out.bundle_transform;
+                        next_regions.extend(self.plots_ui(ui));
                     },
                 );
             });
@@ -843,7 +839,6 @@ impl eframe::App for GenuApp {
         // the bundle highlighted in both: hovered in the view or a plot, else the one clicked
         // in the view (the view drew this frame's before the plots said theirs: the next
         // frame draws it)
-        self.plot_hovered = plot_hovered;
         let highlight = self
             .view
             .hovered

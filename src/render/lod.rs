@@ -78,7 +78,9 @@ pub(crate) fn part_tris(
     let mut key = [0; 5];
     key[..4].copy_from_slice(&c.map(f32::to_bits));
     key[4] = (coarse_cell_mm as f32).to_bits();
-    MEMO.get(mesh, key, || Arc::new(posed_tris(mesh, c, coarse_cell_mm)))
+    MEMO.get(mesh, key, || {
+        Arc::new(part_triangles(mesh, c, coarse_cell_mm))
+    })
 }
 
 /// Floats per vertex in [`PartTris`].
@@ -92,7 +94,7 @@ pub const CREASE_DEG: f64 = 40.0;
 /// A mesh's triangles in its own frame (mm), per level of detail (see [`PartTris`]), each
 /// corner's normal the area-weighted mean of the normals of the faces at its vertex within
 /// [`CREASE_DEG`] of its own face's.
-fn posed_tris(mesh: &std::sync::Arc<TriMesh>, c: [f32; 4], coarse_cell_mm: f64) -> PartTris {
+fn part_triangles(mesh: &std::sync::Arc<TriMesh>, c: [f32; 4], coarse_cell_mm: f64) -> PartTris {
     let coarse = coarse_mesh(mesh, coarse_cell_mm);
     let mut tris: PartTris = [Vec::new(), Vec::new()];
     let cos_crease = CREASE_DEG.to_radians().cos();

@@ -502,8 +502,16 @@ fn insert_top(verts: &[Vec3], x: f64, z: f64) -> Option<f64> {
     y.is_finite().then_some(y)
 }
 
-/// A ball of `radius` (mm) at `c`: an octahedron subdivided once, its facets shaded as a
-/// tube's.
+/// A facet's display-encoded colour: its linear colour lit by its normal `n` against `view`
+/// (towards the viewer, where the view's light is): Lambert, two-sided, with an ambient floor
+/// of 0.35.
+fn shade(linear: [f32; 3], n: &Vec3, view: &Vec3) -> [f32; 3] {
+    let lit = (0.35 + 0.65 * n.dot(view).abs()) as f32;
+    linear.map(|x| (x * lit).powf(1.0 / 2.2))
+}
+
+/// A ball of `radius` (mm) at `c`: an octahedron subdivided once, its facets lit by
+/// [`shade`].
 fn ball(out: &mut Vec<f32>, c: &Vec3, view: &Vec3, radius: f64, colour: [f32; 3]) {
     let axes = [Vec3::x(), Vec3::y(), Vec3::z()];
     let linear = colour.map(|x| x.powf(2.2));
@@ -517,9 +525,7 @@ fn ball(out: &mut Vec<f32>, c: &Vec3, view: &Vec3, radius: f64, colour: [f32; 3]
                     (d + a).normalize(),
                 );
                 for tri in [[a, ab, da], [ab, b, bd], [da, bd, d], [ab, bd, da]] {
-                    let n = (tri[0] + tri[1] + tri[2]).normalize();
-                    let lit = (0.35 + 0.65 * n.dot(view).abs()) as f32;
-                    let col = linear.map(|x| (x * lit).powf(1.0 / 2.2));
+                    let col = shade(linear, &(tri[0] + tri[1] + tri[2]).normalize(), view);
                     for v in tri {
                         let p = c + v * radius;
                         out.extend_from_slice(&[
@@ -540,9 +546,8 @@ pub const HIGHLIGHT_TUBE_MM: f64 = 2.0;
 /// Facets around a tube.
 const TUBE_SIDES: usize = 8;
 
-/// A tube of `radius` (mm) from `a` to `b`: [`TUBE_SIDES`] flat facets, each shaded by its
-/// normal against `view` (towards the viewer, where the view's light is: Lambert with an
-/// ambient floor of 0.35, in linear light; colours display-encoded).
+/// A tube of `radius` (mm) from `a` to `b`: [`TUBE_SIDES`] flat facets, each lit by
+/// [`shade`].
 fn tube(out: &mut Vec<f32>, a: &Vec3, b: &Vec3, view: &Vec3, radius: f64, c: [f32; 3]) {
     let d = b - a;
     let Some(axis) = d.try_normalize(1e-12) else {
@@ -561,9 +566,7 @@ fn tube(out: &mut Vec<f32>, a: &Vec3, b: &Vec3, view: &Vec3, radius: f64, c: [f3
     let linear = c.map(|x| x.powf(2.2));
     for k in 0..TUBE_SIDES {
         let (n0, n1) = (at(k), at(k + 1));
-        let n = (n0 + n1).normalize();
-        let lit = (0.35 + 0.65 * n.dot(view).abs()) as f32;
-        let col = linear.map(|x| (x * lit).powf(1.0 / 2.2));
+        let col = shade(linear, &(n0 + n1).normalize(), view);
         let q = [
             a + n0 * radius,
             b + n0 * radius,
@@ -613,6 +616,19 @@ mod tests {
         r
     }
 
+    /// The shipped knee's scene and its quasi-static passive flexion.
+    fn shipped_run() -> (Scene, Record) {
+        let model = crate::source::Source::builtin()
+            .model(&Default::default())
+            .unwrap();
+        let opts = genu_core::scenario::passive_flexion::FlexionOptions::from_model(
+            &model,
+            genu_core::scenario::passive_flexion::Solver::QuasiStatic,
+        );
+        let rec = genu_core::scenario::passive_flexion::run(&model, &opts).unwrap();
+        (Scene::new(&model), rec)
+    }
+
     /// Each preset, fitted at 10° and at 90° of the shipped knee's flexion, frames every
     /// part of the joint — the components', tray's and inserts' boxes, every bundle's
     /// attachments (the tibial ones alone in the axial view) — inside the view with the fit's
@@ -621,15 +637,7 @@ mod tests {
     #[test]
     fn each_preset_frames_the_joint_at_the_cursor() {
         use crate::render::camera::{Camera, ViewPreset, FIT_MARGIN};
-        let model = crate::source::Source::builtin()
-            .model(&Default::default())
-            .unwrap();
-        let scene = Scene::new(&model);
-        let opts = genu_core::scenario::passive_flexion::FlexionOptions::from_model(
-            &model,
-            genu_core::scenario::passive_flexion::Solver::QuasiStatic,
-        );
-        let rec = genu_core::scenario::passive_flexion::run(&model, &opts).unwrap();
+        let (scene, rec) = shipped_run();
         let flexion = rec.values("flexion_deg").unwrap();
         for at in [10.0, 90.0] {
             let row = (0..flexion.len())
@@ -682,15 +690,7 @@ mod tests {
     /// at least 1 N; the cursor's point is the row's own; the tracks move with the tibia.
     #[test]
     fn the_contact_tracks_lie_on_the_insert_where_the_record_puts_them() {
-        let model = crate::source::Source::builtin()
-            .model(&Default::default())
-            .unwrap();
-        let scene = Scene::new(&model);
-        let opts = genu_core::scenario::passive_flexion::FlexionOptions::from_model(
-            &model,
-            genu_core::scenario::passive_flexion::Solver::QuasiStatic,
-        );
-        let rec = genu_core::scenario::passive_flexion::run(&model, &opts).unwrap();
+        let (scene, rec) = shipped_run();
         for row in [0, rec.rows.len() / 2, rec.rows.len() - 1] {
             let tracks = scene.contact_tracks(Some(&rec), row);
             assert_eq!(tracks.len(), 2);
