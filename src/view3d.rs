@@ -35,13 +35,21 @@ fn hold_result(
 /// What a drawn texture shows: the camera (a framing preset's own while it frames), the
 /// cursor's bits, the result's address, the size (px), and whether the femoral parts are
 /// drawn, whether the inserts are see-through, the highlighted bundle, the level of detail,
-/// whether the view moves (drawn without multisampling).
+/// whether the view moves (drawn without multisampling), whether the inserts show the gap.
 type DrawnKey = (
     Camera,
     usize,
     usize,
     [u32; 2],
-    (bool, bool, Option<String>, usize, bool),
+    (bool, bool, Option<String>, usize, bool, bool),
+);
+
+/// The inserts' gap paint last made: for a scene, a result (its address) and a row.
+type GapMemo = (
+    std::sync::Arc<Scene>,
+    usize,
+    usize,
+    std::sync::Arc<crate::render::scene::GapPaint>,
 );
 
 /// While the view is orbited, panned or zoomed, and this long after, it draws the coarse
@@ -67,6 +75,9 @@ pub struct Viewport3d {
     /// Whether the inserts are drawn see-through ([`SEE_THROUGH_OPACITY`]), the femoral
     /// component and the contact tracks showing through them.
     pub see_through_insert: bool,
+    /// Whether the inserts are painted by their gap to the femoral component
+    /// ([`crate::render::gap`]), with the gap's colour bar.
+    pub gap_on_insert: bool,
     /// Whether the flexion animates.
     pub playing: bool,
     gpu: Option<Gpu>,
@@ -92,6 +103,8 @@ pub struct Viewport3d {
     drawn_view_proj: Option<nalgebra::Matrix4<f32>>,
     /// When the user last orbited, panned or zoomed the view.
     moved_at: Option<std::time::Instant>,
+    /// The gap paint of the row drawn last (made again only for another row or result).
+    gap_memo: Option<GapMemo>,
 }
 
 impl Default for Viewport3d {
@@ -102,6 +115,7 @@ impl Default for Viewport3d {
             fit_once: false,
             show_femoral: true,
             see_through_insert: false,
+            gap_on_insert: true,
             playing: false,
             gpu: None,
             drawn: None,
@@ -113,6 +127,7 @@ impl Default for Viewport3d {
             pinned: None,
             drawn_view_proj: None,
             moved_at: None,
+            gap_memo: None,
         }
     }
 }
@@ -194,6 +209,7 @@ impl Viewport3d {
                 self.highlight.clone(),
                 lod,
                 moving,
+                self.gap_on_insert,
             ),
         );
         // A new result alone (same camera, row and size; its scene may be another
@@ -236,6 +252,11 @@ impl Viewport3d {
                     .view_proj(&scene.femur_frame, size_px[0] as f32 / size_px[1] as f32);
                 let (tibia_model, flat) =
                     scene.frame(Some(rec), row, &view_dir, self.highlight.as_deref());
+                let inserts = self
+                    .gap_on_insert
+                    .then(|| gap_paint(&mut self.gap_memo, scene, rec, row))
+                    .flatten()
+                    .map(|p| p.parts.clone());
                 self.drawn = Some(key);
                 self.drawn_view_proj = Some(view_proj);
                 let view = View {
@@ -253,6 +274,7 @@ impl Viewport3d {
                     },
                     // at rest, antialiased (a still image is drawn once); moving, not
                     antialias: !moving,
+                    inserts,
                 };
                 gpu.render(rs, scene, &view)
             }
@@ -261,7 +283,17 @@ impl Viewport3d {
             .sense(egui::Sense::click_and_drag())
             .alt_text("3D view of the knee");
         let resp = ui.add(image);
-        colour_bar(ui, resp.rect, unit);
+        let below = colour_bar(ui, resp.rect, unit);
+        if let Some(g) = self.min_gaps() {
+            gap_bar(ui, resp.rect, below, g);
+        }
+        arrow_legend(
+            ui,
+            resp.rect,
+            self.camera.pixels_per_mm(size_px[1]) / ppp as f64,
+            crate::render::scene::arrow_scale(Some(rec)),
+            unit,
+        );
         // the bundle under the pointer: its name and force at the cursor; a click pins it
         self.hovered = match resp.hover_pos() {
             Some(pos) if !resp.dragged() => {
@@ -322,6 +354,16 @@ impl Viewport3d {
         self.moved_at = Some(std::time::Instant::now());
     }
 
+    /// Each compartment's smallest gap at the row drawn last (mm; see
+    /// [`GapPaint::min_gap_mm`](crate::render::scene::GapPaint::min_gap_mm)), while the
+    /// inserts show the gap.
+    pub fn min_gaps(&self) -> Option<&[(String, f64)]> {
+        self.gap_memo
+            .as_ref()
+            .filter(|_| self.gap_on_insert)
+            .map(|m| m.3.min_gap_mm.as_slice())
+    }
+
     /// The level of detail the last texture was drawn with (0 the meshes, 1 the coarse ones).
     pub fn drawn_lod(&self) -> Option<usize> {
         self.drawn.as_ref().map(|d| d.4 .3)
@@ -348,6 +390,42 @@ impl Viewport3d {
             })
             .collect()
     }
+}
+
+/// The inserts painted by their gap at a row, made once per scene, result and row (`memo`:
+/// the last one made).
+fn gap_paint(
+    memo: &mut Option<GapMemo>,
+    scene: &std::sync::Arc<Scene>,
+    rec: &Record,
+    row: usize,
+) -> Option<std::sync::Arc<crate::render::scene::GapPaint>> {
+    let address = rec as *const Record as usize;
+    if let Some((s, a, r, p)) = memo {
+        if std::sync::Arc::ptr_eq(s, scene) && *a == address && *r == row {
+            return Some(p.clone());
+        }
+    }
+    let paint = std::sync::Arc::new(scene.gap_paint(Some(rec), row)?);
+    *memo = Some((scene.clone(), address, row, paint.clone()));
+    Some(paint)
+}
+
+/// The arrows' legend at `pt_per_n` (points an arrow is long per newton) in a unit of
+/// `per_newton` units a newton: the first force of 1, 2, 5 × 10ⁿ of the unit (1…2000) whose
+/// arrow is at least 40 points long, and that length; none where it would be longer than 100.
+fn legend_force(pt_per_n: f64, per_newton: f64) -> Option<(f64, f32)> {
+    if !(pt_per_n.is_finite() && pt_per_n > 0.0 && per_newton > 0.0) {
+        return None;
+    }
+    let pt_per_unit = pt_per_n / per_newton;
+    [
+        1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0,
+    ]
+    .into_iter()
+    .find(|f| f * pt_per_unit >= 40.0)
+    .map(|f| (f, (f * pt_per_unit) as f32))
+    .filter(|(_, len)| *len <= 100.0)
 }
 
 /// The result row whose flexion is nearest to `deg` (the first without flexions).
@@ -409,24 +487,20 @@ pub fn nearest_path(paths: &[Vec<egui::Pos2>], pos: egui::Pos2, max: f32) -> Opt
         .map(|(k, _)| k)
 }
 
-/// The bundles' colour bar in the view's top right corner: slack grey to red at the
-/// calibration limit (50 N), labelled in `unit`.
-fn colour_bar(ui: &egui::Ui, rect: egui::Rect, unit: crate::app::ForceUnit) {
-    use crate::render::scene::tension_colour;
-    let (w, h) = (10.0, (rect.height() * 0.3).clamp(40.0, 140.0));
-    let bar = egui::Rect::from_min_size(
-        egui::pos2(rect.right() - w - 44.0, rect.top() + 10.0),
-        egui::vec2(w, h),
-    );
-    if !rect.contains_rect(bar.expand(2.0)) {
-        return;
-    }
+/// A vertical colour bar in `rect` from `colour(0)` at the bottom to `colour(1)` at the top,
+/// labelled `bottom` and `top` on its right and `title` above it.
+fn bar(
+    ui: &egui::Ui,
+    rect: egui::Rect,
+    bar: egui::Rect,
+    colour: impl Fn(f64) -> [f32; 3],
+    labels: [&str; 3],
+) {
     let painter = ui.painter_at(rect);
     let mut mesh = egui::Mesh::default();
-    let steps = 8;
+    let steps = 16;
     for k in 0..=steps {
-        let f = 50.0 * k as f64 / steps as f64;
-        let c = tension_colour(f).map(|x| (x * 255.0).round() as u8);
+        let c = colour(k as f64 / steps as f64).map(|x| (x * 255.0).round() as u8);
         let y = bar.bottom() - bar.height() * k as f32 / steps as f32;
         let colour = egui::Color32::from_rgb(c[0], c[1], c[2]);
         mesh.colored_vertex(egui::pos2(bar.left(), y), colour);
@@ -442,7 +516,14 @@ fn colour_bar(ui: &egui::Ui, rect: egui::Rect, unit: crate::app::ForceUnit) {
     painter.rect_stroke(bar, 0.0, stroke, egui::StrokeKind::Outside);
     let font = egui::FontId::proportional(11.0);
     let text = egui::Color32::from_gray(40);
-    let top = format!("≥ {:.0} {}", 50.0 * unit.per_newton(), unit.symbol());
+    let [title, top, bottom] = labels;
+    painter.text(
+        bar.center_top() - egui::vec2(0.0, 3.0),
+        egui::Align2::CENTER_BOTTOM,
+        title,
+        font.clone(),
+        text,
+    );
     painter.text(
         bar.right_top() + egui::vec2(4.0, 0.0),
         egui::Align2::LEFT_TOP,
@@ -453,9 +534,119 @@ fn colour_bar(ui: &egui::Ui, rect: egui::Rect, unit: crate::app::ForceUnit) {
     painter.text(
         bar.right_bottom() + egui::vec2(4.0, 0.0),
         egui::Align2::LEFT_BOTTOM,
-        format!("0 {}", unit.symbol()),
+        bottom,
         font,
         text,
+    );
+}
+
+/// The colour bars' width and their distance from the view's right edge (points).
+const BAR_W: f32 = 10.0;
+/// See [`BAR_W`].
+const BAR_RIGHT: f32 = 52.0;
+
+/// The bundles' colour bar in the view's top right corner: slack grey to red at the
+/// calibration limit (50 N), labelled in `unit`. Returns the bar's bottom (none where the
+/// view has no room for it).
+fn colour_bar(ui: &egui::Ui, rect: egui::Rect, unit: crate::app::ForceUnit) -> Option<f32> {
+    use crate::render::scene::tension_colour;
+    let h = (rect.height() * 0.2).clamp(24.0, 120.0);
+    let b = egui::Rect::from_min_size(
+        egui::pos2(rect.right() - BAR_W - BAR_RIGHT, rect.top() + 24.0),
+        egui::vec2(BAR_W, h),
+    );
+    if !rect.contains_rect(b.expand(2.0)) {
+        return None;
+    }
+    let top = format!("≥ {:.0} {}", 50.0 * unit.per_newton(), unit.symbol());
+    let bottom = format!("0 {}", unit.symbol());
+    bar(
+        ui,
+        rect,
+        b,
+        |t| tension_colour(50.0 * t),
+        ["bundles", &top, &bottom],
+    );
+    Some(b.bottom())
+}
+
+/// The gap's colour bar below the bundles' (`below`: that bar's bottom): touching red at the
+/// bottom to the insert's colour at [`GAP_MAX_MM`](crate::render::gap::GAP_MAX_MM), and each
+/// compartment's closest gap (`min_gaps`, mm) in the view's bottom right corner; neither
+/// where the view has no room for both.
+fn gap_bar(ui: &egui::Ui, rect: egui::Rect, below: Option<f32>, min_gaps: &[(String, f64)]) {
+    use crate::render::gap::{gap_colour, GAP_MAX_MM};
+    let Some(below) = below else { return };
+    let h = (rect.height() * 0.15).clamp(24.0, 100.0);
+    let b = egui::Rect::from_min_size(
+        egui::pos2(rect.right() - BAR_W - BAR_RIGHT, below + 26.0),
+        egui::vec2(BAR_W, h),
+    );
+    // the closest gaps in the bottom right corner, a line each
+    let lines = min_gaps.len() as f32;
+    if !rect.contains_rect(b.expand(2.0)) || b.bottom() + 8.0 > rect.bottom() - 14.0 * lines {
+        return;
+    }
+    let top = format!("≥ {GAP_MAX_MM:.0} mm");
+    bar(
+        ui,
+        rect,
+        b,
+        |t| gap_colour(GAP_MAX_MM * t),
+        ["gap", &top, "0 mm"],
+    );
+    let painter = ui.painter_at(rect);
+    for (k, (name, d)) in min_gaps.iter().enumerate() {
+        let value = if *d <= 0.0 {
+            "touching".to_string()
+        } else if d.is_finite() {
+            format!("{d:.2} mm")
+        } else {
+            format!("> {GAP_MAX_MM:.0} mm")
+        };
+        painter.text(
+            egui::pos2(
+                rect.right() - 6.0,
+                rect.bottom() - 6.0 - 14.0 * (lines - 1.0 - k as f32),
+            ),
+            egui::Align2::RIGHT_BOTTOM,
+            format!("{name}: {value}"),
+            egui::FontId::proportional(11.0),
+            egui::Color32::from_gray(40),
+        );
+    }
+}
+
+/// The contact arrows' scale legend in the view's bottom left corner: a bar as long as an
+/// arrow of a round force drawn at the camera's target (`pt_per_mm` there, the arrows'
+/// `mm_per_n`), between 40 and 100 points long where the view allows, labelled in `unit`.
+fn arrow_legend(
+    ui: &egui::Ui,
+    rect: egui::Rect,
+    pt_per_mm: f64,
+    mm_per_n: f64,
+    unit: crate::app::ForceUnit,
+) {
+    let Some((force, len)) = legend_force(pt_per_mm * mm_per_n, unit.per_newton()) else {
+        return;
+    };
+    let start = rect.left_bottom() + egui::vec2(12.0, -14.0);
+    if !rect.contains(start + egui::vec2(len + 90.0, -10.0)) {
+        return;
+    }
+    let painter = ui.painter_at(rect);
+    let stroke = egui::Stroke::new(2.0, egui::Color32::from_gray(60));
+    let end = start + egui::vec2(len, 0.0);
+    painter.line_segment([start, end], stroke);
+    for x in [start, end] {
+        painter.line_segment([x - egui::vec2(0.0, 4.0), x + egui::vec2(0.0, 4.0)], stroke);
+    }
+    painter.text(
+        end + egui::vec2(6.0, 0.0),
+        egui::Align2::LEFT_CENTER,
+        format!("{force:.0} {} contact force", unit.symbol()),
+        egui::FontId::proportional(11.0),
+        egui::Color32::from_gray(40),
     );
 }
 
@@ -463,6 +654,49 @@ fn colour_bar(ui: &egui::Ui, rect: egui::Rect, unit: crate::app::ForceUnit) {
 mod tests {
     use super::*;
     use std::time::Duration;
+
+    /// The legend's bar is as long as an arrow of its force drawn at the camera's target: 40
+    /// to 100 points; a round force in the unit shown.
+    #[test]
+    fn the_arrow_legend_is_as_long_as_its_arrow() {
+        // 1 pt/N: 50 N is the first round force of 40 pt or more
+        assert_eq!(legend_force(1.0, 1.0), Some((50.0, 50.0)));
+        // in lbf (4.448 N): 10 lbf, 44.5 pt
+        let (f, len) = legend_force(1.0, 0.224_809).unwrap();
+        assert_eq!(f, 10.0);
+        assert!((len - 44.482).abs() < 0.01, "{len}");
+        // no round force fits: none
+        assert_eq!(legend_force(0.01, 1.0), None);
+        assert_eq!(legend_force(f64::NAN, 1.0), None);
+        // the camera's scale at its target is the projection's: a segment across the view
+        // at the target of 10 mm spans 10 × pixels_per_mm pixels
+        use crate::render::{Camera, ViewPreset};
+        for v in ViewPreset::ALL {
+            let cam = Camera::preset(v, true);
+            let (vp, dir) = cam.view_proj(&genu_core::mech::Pose::identity(), 1.5);
+            let across = dir
+                .cross(&nalgebra::Vector3::y())
+                .try_normalize(1e-6)
+                .unwrap_or_else(nalgebra::Vector3::x);
+            let t = nalgebra::Vector3::from(cam.target);
+            let rect = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(900.0, 600.0));
+            let at = |p: nalgebra::Vector3<f32>| {
+                project(
+                    &vp,
+                    &genu_core::math::Vec3::new(p.x as f64, p.y as f64, p.z as f64),
+                    rect,
+                )
+                .unwrap()
+            };
+            let px = at(t).distance(at(t + across * 10.0));
+            let want = 10.0 * cam.pixels_per_mm(600) as f32;
+            assert!(
+                (px - want).abs() < 0.01 * want,
+                "{}: {px} against {want}",
+                v.name()
+            );
+        }
+    }
 
     /// The nearest path within reach, by its segments (not its points): none beyond reach.
     #[test]

@@ -326,6 +326,43 @@ fn the_3d_view_scrubs_turns_and_plays() {
     assert_eq!(h.state().view.framing, Some(ViewPreset::Axial));
     assert!(!h.state().view.show_femoral);
     h.snapshot("app_axial_10");
+    // the gap on the insert (on by default): without it the insert's own colour; the paint
+    // is warm where the component is near (red touching, orange, yellow): the pixels it
+    // changes are redder than without it, and it covers a good part of the insert
+    assert!(h.state().view.gap_on_insert);
+    let painted = h.render().unwrap();
+    h.get_by_label("Gap on insert").click();
+    h.run();
+    assert!(!h.state().view.gap_on_insert);
+    let plain = h.render().unwrap();
+    let view = h
+        .state()
+        .regions()
+        .iter()
+        .find(|(n, _)| *n == "3d_view")
+        .unwrap()
+        .1;
+    let (mut changed, mut warmer) = (0, 0);
+    for y in view.top() as u32..view.bottom() as u32 {
+        for x in view.left() as u32..view.right() as u32 {
+            let (a, b) = (painted.get_pixel(x, y).0, plain.get_pixel(x, y).0);
+            if a != b {
+                changed += 1;
+                let warmth = |p: [u8; 4]| p[0] as i32 - p[2] as i32;
+                if warmth(a) > warmth(b) + 40 {
+                    warmer += 1;
+                }
+            }
+        }
+    }
+    let area = (view.width() * view.height()) as usize;
+    assert!(
+        changed > area / 20 && changed < area / 2,
+        "{changed} of {area} pixels changed"
+    );
+    assert!(warmer * 2 > changed, "{warmer} of {changed} warmer");
+    h.get_by_label("Gap on insert").click();
+    h.run();
     h.get_by_role_and_label(Role::Slider, "Flexion cursor")
         .set_value_accesskit(90.0);
     h.run();

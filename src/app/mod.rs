@@ -538,6 +538,9 @@ impl GenuApp {
                 .on_hover_text(
                     "Draw the insert see-through: the femoral component and the contact tracks show through it",
                 );
+            ui.checkbox(&mut self.view.gap_on_insert, "Gap on insert").on_hover_text(
+                "Paint the insert by its gap to the femoral component at the cursor: red touching, to the insert's colour at 2 mm and more",
+            );
             let label = if self.view.playing { "Pause" } else { "Play" };
             if ui
                 .button(label)
@@ -591,9 +594,7 @@ impl GenuApp {
         self.draw_view(ui, frame, height);
         let scale = crate::render::scene::arrow_scale(self.current.as_ref().map(|s| &*s.record));
         ui.small(format!(
-            "drag: orbit · right-drag: pan · scroll: zoom · hover or click a bundle: its force; arrows: contact force, {:.2} mm/N (10 mm = {:.0} N)",
-            scale,
-            10.0 / scale
+            "drag: orbit · right-drag: pan · scroll: zoom · hover or click a bundle: its force; arrows: contact force, {scale:.2} mm/N"
         ));
     }
 }

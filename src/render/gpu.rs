@@ -78,6 +78,9 @@ pub(crate) struct View {
     pub insert_opacity: f32,
     /// Multisampled (the view at rest; while it moves, one sample a pixel).
     pub antialias: bool,
+    /// The inserts' triangles drawn instead of the scene's (painted by their gap to the
+    /// femoral component), in the scene's order; none: the scene's.
+    pub inserts: Option<Vec<(std::sync::Arc<PartTris>, Matrix4<f32>)>>,
 }
 
 /// One part's vertex buffers and vertex counts, per level of detail, and its uniforms.
@@ -91,7 +94,8 @@ struct PartBuffers {
     group: wgpu::BindGroup,
 }
 
-/// A scene's vertex buffers: the femoral parts, the tibial ones but the inserts, the inserts.
+/// A scene's vertex buffers: the femoral parts, the tibial ones but the inserts, the inserts
+/// (the scene's or the ones drawn instead).
 struct Meshes {
     scene: std::sync::Arc<Scene>,
     femur: Vec<PartBuffers>,
@@ -306,19 +310,24 @@ impl Gpu {
         }
     }
 
-    /// Uploads a scene's meshes unless they are the ones drawn last; a part whose triangles
-    /// the last scene had too (the bones, the femoral side: the same for every implant
-    /// variation) keeps its buffers.
+    /// Uploads a scene's meshes, `inserts` (or the scene's own) for its inserts, unless they
+    /// are the ones drawn last; a part whose triangles the last scene had too (the bones, the
+    /// femoral side: the same for every implant variation) keeps its buffers.
     pub(crate) fn upload_meshes(
         &mut self,
         rs: &egui_wgpu::RenderState,
         scene: &std::sync::Arc<Scene>,
+        inserts: Option<&[(std::sync::Arc<PartTris>, Matrix4<f32>)]>,
     ) {
-        if self
-            .meshes
-            .as_ref()
-            .is_some_and(|m| std::sync::Arc::ptr_eq(&m.scene, scene))
-        {
+        let inserts = inserts.unwrap_or(&scene.insert_parts);
+        if self.meshes.as_ref().is_some_and(|m| {
+            std::sync::Arc::ptr_eq(&m.scene, scene)
+                && m.insert.len() == inserts.len()
+                && m.insert
+                    .iter()
+                    .zip(inserts)
+                    .all(|(b, p)| std::sync::Arc::ptr_eq(&b.tris, &p.0))
+        }) {
             return;
         }
         let mut old: Vec<PartBuffers> = self
@@ -365,7 +374,7 @@ impl Gpu {
         };
         let femur = group(&scene.femur_parts, "femur vertices");
         let tibia = group(&scene.tibia_parts, "tibia vertices");
-        let insert = group(&scene.insert_parts, "insert vertices");
+        let insert = group(inserts, "insert vertices");
         self.meshes = Some(Meshes {
             scene: scene.clone(),
             femur,
@@ -461,6 +470,7 @@ impl Gpu {
             femoral,
             insert_opacity,
             antialias,
+            inserts,
         } = view;
         let (size, lod, femoral) = (*size, *lod, *femoral);
         // the key light above the viewer's shoulder, the fill from the viewer
@@ -496,7 +506,7 @@ impl Gpu {
         rs.queue
             .write_buffer(&self.flat_vb.as_ref().expect("just made").0, 0, &fb);
         let flat_count = (flat.len() / 6) as u32;
-        self.upload_meshes(rs, scene);
+        self.upload_meshes(rs, scene, inserts.as_deref());
         if let Some(m) = &self.meshes {
             for p in &m.femur {
                 write(&p.uniform, &p.placed, 1.0);

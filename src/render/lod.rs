@@ -142,14 +142,35 @@ fn part_triangles(mesh: &std::sync::Arc<TriMesh>, c: [f32; 4], coarse_cell_mm: f
 }
 
 /// A mesh's vertices and triangles.
-type Coarse = (Vec<Vec3>, Vec<[u32; 3]>);
+pub(crate) type Coarse = (Vec<Vec3>, Vec<[u32; 3]>);
 
 /// A mesh's coarse level of detail (its own frame, m) at a cell (mm), clustered once per mesh
 /// and cell: every re-simulation builds a scene, and the built-in meshes are shared between
 /// them.
-fn coarse_mesh(mesh: &std::sync::Arc<TriMesh>, cell_mm: f64) -> std::sync::Arc<Coarse> {
+pub(crate) fn coarse_mesh(mesh: &std::sync::Arc<TriMesh>, cell_mm: f64) -> std::sync::Arc<Coarse> {
     static MEMO: WeakMemo<TriMesh, u64, std::sync::Arc<Coarse>> = WeakMemo::new(usize::MAX);
     MEMO.get(mesh, cell_mm.to_bits(), || {
         std::sync::Arc::new(cluster(&mesh.vertices, &mesh.faces, cell_mm * 1e-3))
     })
+}
+
+/// A part's triangles with each corner's colour that of its vertex: `faces` per level of
+/// detail (the mesh's, then its coarse mesh's: the order [`part_tris`] made them in),
+/// `colours` per vertex of that level (display-encoded); positions, normals and material
+/// as they were.
+pub(crate) fn recoloured(
+    base: &PartTris,
+    faces: [&[[u32; 3]]; 2],
+    colours: [&[[f32; 3]]; 2],
+) -> PartTris {
+    let mut out = base.clone();
+    for lod in 0..2 {
+        for (corner, v) in out[lod]
+            .chunks_exact_mut(VERTEX_FLOATS)
+            .zip(faces[lod].iter().flatten())
+        {
+            corner[6..9].copy_from_slice(&colours[lod][*v as usize]);
+        }
+    }
+    out
 }

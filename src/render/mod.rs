@@ -7,6 +7,7 @@
 //! left knee); the tibial group is posed from a result row's Grood–Suntay coordinates.
 
 pub mod camera;
+pub mod gap;
 pub mod gpu;
 pub mod lod;
 pub mod scene;

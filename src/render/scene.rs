@@ -4,6 +4,7 @@
 //! z medial for the left knee); the tibial group posed from the row's Grood–Suntay
 //! coordinates.
 
+use super::gap::{component_sdf, gaps, painted, Component, Insert};
 use super::lod::{part_tris, PartTris, BONE_COARSE_CELL_MM, COARSE_CELL_MM, VERTEX_FLOATS};
 use genu_core::analysis::jcs::{tibia_from_grood_suntay, Jcs};
 use genu_core::force::{Attachment, Category};
@@ -43,6 +44,20 @@ pub struct Scene {
     /// assembly (world, m), femoral and tibial: what the view's presets frame.
     joint_femur: Vec<Vec3>,
     joint_tibia: Vec<Vec3>,
+    /// The femoral components and the inserts (in `insert_parts`' order) as the gap on the
+    /// inserts measures them.
+    components: Vec<Component>,
+    gap_inserts: Vec<Insert>,
+}
+
+/// The inserts painted by their gap to the femoral component at a row ([`Scene::gap_paint`]).
+pub struct GapPaint {
+    /// The inserts' painted triangles and placements, as [`Scene`]'s inserts.
+    pub(crate) parts: Vec<(std::sync::Arc<PartTris>, Matrix4<f32>)>,
+    /// Per insert: its compartment and its smallest gap (mm, the nearest of its vertices;
+    /// negative: the contact's penetration; `INFINITY`: beyond
+    /// [`GAP_MAX_MM`](super::gap::GAP_MAX_MM)).
+    pub min_gap_mm: Vec<(String, f64)>,
 }
 
 /// Whether a part is one of the joint's (the implant's components, tray and inserts), which
@@ -74,12 +89,20 @@ fn box_corners(mesh: &genu_core::geometry::mesh::TriMesh, world: &Pose) -> Vec<V
 /// blue cast, matte; the cobalt-chrome and titanium components metal; bones matte ivory.
 fn colour_of(name: &str) -> [f32; 4] {
     if is_insert(name) {
-        [0.86, 0.88, 0.93, 0.0]
+        [INSERT_RGB[0], INSERT_RGB[1], INSERT_RGB[2], 0.0]
     } else if name.contains("component") || name.contains("tray") {
         [0.70, 0.72, 0.76, 1.0]
     } else {
         [0.86, 0.80, 0.66, 0.0]
     }
+}
+
+/// The insert's colour (display-encoded): polyethylene, off-white with a blue cast.
+pub const INSERT_RGB: [f32; 3] = [0.86, 0.88, 0.93];
+
+/// Whether a part is a femoral component (what the gap on the insert is measured to).
+fn is_component(name: &str) -> bool {
+    name.contains("component")
 }
 
 /// Whether a part is an insert (drawn see-through on request).
@@ -121,6 +144,7 @@ impl Scene {
         let (mut femur_parts, mut tibia_parts, mut insert_parts) =
             (Vec::new(), Vec::new(), Vec::new());
         let mut inserts = Vec::new();
+        let (mut components, mut gap_inserts) = (Vec::new(), Vec::new());
         let (mut joint_femur, mut joint_tibia) = (Vec::new(), Vec::new());
         let (mut all_femur, mut all_tibia) = (Vec::new(), Vec::new());
         for part in model.parts.iter().filter(|p| p.shown) {
@@ -148,16 +172,27 @@ impl Scene {
             } else {
                 BONE_COARSE_CELL_MM
             };
-            out.push((
-                part_tris(mesh, colour_of(&part.name), cell),
-                mm_matrix(&world),
-            ));
-            if part.name.contains("insert") {
+            let tris = part_tris(mesh, colour_of(&part.name), cell);
+            out.push((tris.clone(), mm_matrix(&world)));
+            if part.body != tibia_body && is_component(&part.name) {
+                components.push(Component {
+                    sdf: component_sdf(mesh),
+                    world_from_part: world,
+                });
+            }
+            if is_insert(&part.name) {
                 let side = if part.name.contains("medial") {
                     "medial"
                 } else {
                     "lateral"
                 };
+                gap_inserts.push(Insert {
+                    compartment: side.to_string(),
+                    mesh: mesh.clone(),
+                    world_from_part: world,
+                    tris,
+                    coarse_cell_mm: cell,
+                });
                 let to_tibia = model.tibia_frame.1.inverse().compose(&part.body_from_part);
                 inserts.push((
                     side.to_string(),
@@ -194,7 +229,29 @@ impl Scene {
             inserts,
             joint_femur,
             joint_tibia,
+            components,
+            gap_inserts,
         }
+    }
+
+    /// The inserts painted by their gap to the femoral components at a result row (see
+    /// [`super::gap`]); none without a femoral component or an insert.
+    pub fn gap_paint(&self, rec: Option<&Record>, row: usize) -> Option<GapPaint> {
+        if self.components.is_empty() || self.gap_inserts.is_empty() {
+            return None;
+        }
+        let moved = self
+            .tibia_pose(rec, row)
+            .compose(&self.states[self.tibia_body].inverse());
+        let mut parts = Vec::new();
+        let mut min_gap_mm = Vec::new();
+        for (insert, (_, placed)) in self.gap_inserts.iter().zip(&self.insert_parts) {
+            let g = gaps(insert, &moved, &self.components);
+            let least = g[0].iter().copied().fold(f64::INFINITY, f64::min);
+            min_gap_mm.push((insert.compartment.clone(), least));
+            parts.push((std::sync::Arc::new(painted(insert, &g)), *placed));
+        }
+        Some(GapPaint { parts, min_gap_mm })
     }
 
     /// Where the axial preset looks from at a result row, and what it shows up (the femur
@@ -717,6 +774,69 @@ mod tests {
             }
         }
         assert!(scene.contact_tracks(None, 0).is_empty());
+    }
+
+    /// The gap painted on the inserts is each vertex's signed distance to the femoral
+    /// component at the row's pose, as a brute force over every triangle of the component
+    /// measures it (to 1e-9 mm; beyond 2 mm: none), each corner coloured by its vertex's gap;
+    /// and it shows the physics: where the record loads a compartment, its closest vertex is
+    /// inside the component by the contact law's penetration at the record's force (to
+    /// 15 µm: the drawn meshes' faceting of the analytic surfaces).
+    #[test]
+    fn the_gap_on_the_insert_is_the_distance_to_the_component() {
+        use super::super::gap::{gap_colour, gaps, GAP_MAX_MM};
+        let (scene, rec) = shipped_run();
+        assert_eq!(scene.components.len(), 1);
+        assert_eq!(scene.gap_inserts.len(), 2);
+        let sdf = &scene.components[0].sdf;
+        let faces = sdf.mesh().faces.len() as u32;
+        for row in [0, rec.rows.len() / 2, rec.rows.len() - 1] {
+            let moved = scene
+                .tibia_pose(Some(&rec), row)
+                .compose(&scene.states[scene.tibia_body].inverse());
+            let paint = scene.gap_paint(Some(&rec), row).unwrap();
+            for (k, insert) in scene.gap_inserts.iter().enumerate() {
+                let g = gaps(insert, &moved, &scene.components);
+                let to_component = scene.components[0]
+                    .world_from_part
+                    .inverse()
+                    .compose(&moved.compose(&insert.world_from_part));
+                for (i, v) in insert.mesh.vertices.iter().enumerate().step_by(5) {
+                    let p = to_component.apply(v);
+                    let brute = (0..faces)
+                        .map(|f| sdf.query_face(&p, f, false).sd * 1e3)
+                        .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+                        .unwrap();
+                    if brute.abs() <= GAP_MAX_MM - 1e-9 {
+                        assert!(
+                            (g[0][i] - brute).abs() < 1e-9,
+                            "row {row} vertex {i}: {} against {brute}",
+                            g[0][i]
+                        );
+                    } else if brute.abs() > GAP_MAX_MM + 1e-9 {
+                        assert_eq!(g[0][i], f64::INFINITY, "row {row} vertex {i}: {brute}");
+                    }
+                }
+                // each corner wears its vertex's colour
+                let tris = &paint.parts[k].0[0];
+                for (c, v) in tris
+                    .chunks_exact(VERTEX_FLOATS)
+                    .zip(insert.mesh.faces.iter().flatten())
+                {
+                    assert_eq!(&c[6..9], &gap_colour(g[0][*v as usize]), "row {row}");
+                }
+                let (name, least) = &paint.min_gap_mm[k];
+                let f = rec.values(&format!("{name}_contact_N")).unwrap()[row];
+                // the shipped contact law F = K δ^e (K 72 800 N/mm^2.5, e 2.5): its penetration
+                // at the record's force; the drawn component's chords lie ≈ 9 µm inside the
+                // analytic surface, so the drawn penetration is that much less
+                let depth = (f / 72_800.0).powf(1.0 / 2.5);
+                assert!(
+                    (least + depth).abs() < 0.015,
+                    "row {row} {name}: {f:.1} N gives {depth:.4} mm; drawn {least:.4} mm"
+                );
+            }
+        }
     }
 
     /// 0.6 mm/N while the run's largest compartment force draws within 40 mm; beyond, the

@@ -1,0 +1,135 @@
+//! The gap between the femoral component and the insert, painted on the insert: per insert
+//! vertex, its signed distance to the femoral component at a result row's pose (negative
+//! inside the component: the contact's penetration), coloured from red (touching) through
+//! orange, yellow and light blue to the insert's own colour at [`GAP_MAX_MM`] and beyond.
+//! Measured on the meshes drawn (the component's triangles, exactly: the nearest point of
+//! every triangle within reach, by the distance query's hierarchy), per level of detail, so
+//! the paint lies on the surface it colours; the same per-vertex paint carries a pressure map.
+
+use super::lod::{coarse_mesh, recoloured, PartTris};
+use genu_core::geometry::mesh::TriMesh;
+use genu_core::geometry::query::MeshSdf;
+use genu_core::math::Vec3;
+use genu_core::mech::Pose;
+use genu_core::memo::WeakMemo;
+use std::sync::Arc;
+
+/// The gap at and beyond which the insert shows its own colour (mm).
+pub const GAP_MAX_MM: f64 = 2.0;
+
+/// The paint's stops (display-encoded): touching, 0.5, 1.0, 1.5 mm, then the insert's colour
+/// at [`GAP_MAX_MM`].
+const STOPS: [[f32; 3]; 5] = [
+    [0.80, 0.08, 0.08],
+    [0.95, 0.50, 0.12],
+    [0.98, 0.84, 0.28],
+    [0.55, 0.76, 0.95],
+    super::scene::INSERT_RGB,
+];
+
+/// The colour of a gap (mm; ≤ 0 touching): piecewise linear between the [`STOPS`], the
+/// insert's own colour from [`GAP_MAX_MM`] on (and for no gap within reach: `INFINITY`).
+pub fn gap_colour(gap_mm: f64) -> [f32; 3] {
+    let t = (gap_mm / GAP_MAX_MM).clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let k = (t.floor() as usize).min(STOPS.len() - 2);
+    let u = (t - k as f64) as f32;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    [0, 1, 2].map(|i| a[i] + u * (b[i] - a[i]))
+}
+
+/// A femoral component as the gap measures it: its distance query and where the assembly
+/// puts it (world from part, m).
+pub(crate) struct Component {
+    pub sdf: Arc<MeshSdf>,
+    pub world_from_part: Pose,
+}
+
+/// An insert as the gap paints it: its compartment, mesh, where the assembly puts it (world
+/// from part, m) and its unpainted triangles.
+pub(crate) struct Insert {
+    pub compartment: String,
+    pub mesh: Arc<TriMesh>,
+    pub world_from_part: Pose,
+    pub tris: Arc<PartTris>,
+    pub coarse_cell_mm: f64,
+}
+
+/// A mesh's distance query, built once per mesh (the flat distance is used: no crease angle
+/// matters, 30° is given).
+pub(crate) fn component_sdf(mesh: &Arc<TriMesh>) -> Arc<MeshSdf> {
+    static MEMO: WeakMemo<TriMesh, (), Arc<MeshSdf>> = WeakMemo::new(8);
+    MEMO.get(mesh, (), || Arc::new(MeshSdf::new((**mesh).clone(), 30.0)))
+}
+
+/// One insert's gaps at a pose: per level of detail (the mesh's vertices, the coarse mesh's),
+/// each vertex's signed distance to the nearest component (mm; `INFINITY` beyond
+/// [`GAP_MAX_MM`]).
+pub(crate) type Gaps = [Vec<f64>; 2];
+
+/// An insert's gaps with the tibial group moved by `moved` (world from world, m) from the
+/// assembly, the components where the assembly puts them.
+pub(crate) fn gaps(insert: &Insert, moved: &Pose, components: &[Component]) -> Gaps {
+    let coarse = coarse_mesh(&insert.mesh, insert.coarse_cell_mm);
+    let place = moved.compose(&insert.world_from_part);
+    let reach = GAP_MAX_MM * 1e-3;
+    let measure = |verts: &[Vec3]| -> Vec<f64> {
+        // per component: its frame from the insert's, and the last answer's face as a hint
+        let mut hints: Vec<Option<u32>> = vec![None; components.len()];
+        let frames: Vec<Pose> = components
+            .iter()
+            .map(|c| c.world_from_part.inverse().compose(&place))
+            .collect();
+        verts
+            .iter()
+            .map(|v| {
+                let mut best = f64::INFINITY;
+                for ((c, frame), hint) in components.iter().zip(&frames).zip(&mut hints) {
+                    let p = frame.apply(v);
+                    if let Some(q) = c.sdf.query(&p, reach, *hint, false) {
+                        *hint = Some(q.face);
+                        best = best.min(q.sd * 1e3);
+                    }
+                }
+                best
+            })
+            .collect()
+    };
+    [measure(&insert.mesh.vertices), measure(&coarse.0)]
+}
+
+/// The insert's triangles painted by its gaps (see [`gap_colour`]).
+pub(crate) fn painted(insert: &Insert, gaps: &Gaps) -> PartTris {
+    let coarse = coarse_mesh(&insert.mesh, insert.coarse_cell_mm);
+    let colours = |g: &[f64]| g.iter().map(|&d| gap_colour(d)).collect::<Vec<_>>();
+    recoloured(
+        &insert.tris,
+        [&insert.mesh.faces, &coarse.1],
+        [&colours(&gaps[0]), &colours(&gaps[1])],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paint is red at contact and inside, runs through its stops at 0.5 mm steps, and is
+    /// the insert's colour from 2 mm on and where nothing is within reach.
+    #[test]
+    fn the_paint_runs_from_contact_to_the_insert_colour() {
+        assert_eq!(gap_colour(0.0), STOPS[0]);
+        assert_eq!(gap_colour(-0.05), STOPS[0]);
+        for (k, s) in STOPS.iter().enumerate() {
+            let c = gap_colour(0.5 * k as f64);
+            for i in 0..3 {
+                assert!((c[i] - s[i]).abs() < 1e-6, "{k}: {c:?}");
+            }
+        }
+        assert_eq!(gap_colour(2.5), super::super::scene::INSERT_RGB);
+        assert_eq!(gap_colour(f64::INFINITY), super::super::scene::INSERT_RGB);
+        // half-way between the first two stops
+        let c = gap_colour(0.25);
+        for i in 0..3 {
+            assert!((c[i] - (STOPS[0][i] + STOPS[1][i]) / 2.0).abs() < 1e-6);
+        }
+    }
+}
