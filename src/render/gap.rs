@@ -44,10 +44,11 @@ pub(crate) struct Component {
     pub world_from_part: Pose,
 }
 
-/// An insert as the gap paints it: its compartment, mesh, where the assembly puts it (world
-/// from part, m) and its unpainted triangles.
+/// An insert as the gap paints it: the compartments it serves (each with which of its mesh's
+/// vertices are its), its mesh, where the assembly puts it (world from part, m) and its
+/// unpainted triangles.
 pub(crate) struct Insert {
-    pub compartment: String,
+    pub halves: Vec<(String, Vec<bool>)>,
     pub mesh: Arc<TriMesh>,
     pub world_from_part: Pose,
     pub tris: Arc<PartTris>,

@@ -54,7 +54,8 @@ pub struct Scene {
 pub struct GapPaint {
     /// The inserts' painted triangles and placements, as [`Scene`]'s inserts.
     pub(crate) parts: Vec<(std::sync::Arc<PartTris>, Matrix4<f32>)>,
-    /// Per insert: its compartment and its smallest gap (mm, the nearest of its vertices;
+    /// Per compartment (an insert half, or a one-piece insert's medial and lateral halves): its
+    /// name and its smallest gap (mm, the nearest of its vertices;
     /// negative: the contact's penetration; `INFINITY`: beyond
     /// [`GAP_MAX_MM`](super::gap::GAP_MAX_MM)).
     pub min_gap_mm: Vec<(String, f64)>,
@@ -103,6 +104,45 @@ pub const INSERT_RGB: [f32; 3] = [0.86, 0.88, 0.93];
 /// Whether a part is a femoral component (what the gap on the insert is measured to).
 fn is_component(name: &str) -> bool {
     name.contains("component")
+}
+
+/// The compartments an insert serves and, per compartment, which of its mesh's vertices are
+/// its: each contact that samples it (`sides`: the model's), all of them or, for a
+/// `sampled_side`, the corners of the triangles whose centroids lie on the plane's side (the
+/// triangles the contact samples); sampled by no contact, the side its name says
+/// ("insert_medial"), or else its name.
+fn compartments_of(
+    name: &str,
+    mesh: &genu_core::geometry::mesh::TriMesh,
+    sides: &[genu_core::model::ContactSide],
+) -> Vec<(String, Vec<bool>)> {
+    let mine: Vec<(String, Vec<bool>)> = sides
+        .iter()
+        .filter(|c| c.sampled == name)
+        .map(|c| {
+            let Some((p, n)) = c.side else {
+                return (c.contact.clone(), vec![true; mesh.vertices.len()]);
+            };
+            let mut on = vec![false; mesh.vertices.len()];
+            for (t, f) in mesh.faces.iter().enumerate() {
+                let centroid = mesh.tri(t).iter().sum::<Vec3>() / 3.0;
+                if (centroid - p).dot(&n) > 0.0 {
+                    for &v in f {
+                        on[v as usize] = true;
+                    }
+                }
+            }
+            (c.contact.clone(), on)
+        })
+        .collect();
+    if !mine.is_empty() {
+        return mine;
+    }
+    let label = ["medial", "lateral"]
+        .into_iter()
+        .find(|s| name.contains(s))
+        .unwrap_or(name);
+    vec![(label.to_string(), vec![true; mesh.vertices.len()])]
 }
 
 /// Whether a part is an insert (drawn see-through on request).
@@ -181,23 +221,20 @@ impl Scene {
                 });
             }
             if is_insert(&part.name) {
-                let side = if part.name.contains("medial") {
-                    "medial"
-                } else {
-                    "lateral"
-                };
+                let to_tibia = model.tibia_frame.1.inverse().compose(&part.body_from_part);
+                let verts: Vec<Vec3> = mesh.vertices.iter().map(|v| to_tibia.apply(v)).collect();
+                let halves = compartments_of(&part.name, mesh, &model.contact_sides);
+                for (name, on) in &halves {
+                    let mine = verts.iter().zip(on).filter(|(_, &o)| o).map(|(v, _)| *v);
+                    inserts.push((name.clone(), mine.collect()));
+                }
                 gap_inserts.push(Insert {
-                    compartment: side.to_string(),
+                    halves,
                     mesh: mesh.clone(),
                     world_from_part: world,
                     tris,
                     coarse_cell_mm: cell,
                 });
-                let to_tibia = model.tibia_frame.1.inverse().compose(&part.body_from_part);
-                inserts.push((
-                    side.to_string(),
-                    mesh.vertices.iter().map(|v| to_tibia.apply(v)).collect(),
-                ));
             }
         }
         let bundles = model
@@ -247,8 +284,14 @@ impl Scene {
         let mut min_gap_mm = Vec::new();
         for (insert, (_, placed)) in self.gap_inserts.iter().zip(&self.insert_parts) {
             let g = gaps(insert, &moved, &self.components);
-            let least = g[0].iter().copied().fold(f64::INFINITY, f64::min);
-            min_gap_mm.push((insert.compartment.clone(), least));
+            for (name, on) in &insert.halves {
+                let least = g[0]
+                    .iter()
+                    .zip(on)
+                    .filter(|(_, &o)| o)
+                    .fold(f64::INFINITY, |m, (d, _)| m.min(*d));
+                min_gap_mm.push((name.clone(), least));
+            }
             parts.push((std::sync::Arc::new(painted(insert, &g)), *placed));
         }
         Some(GapPaint { parts, min_gap_mm })
@@ -837,6 +880,60 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A one-piece insert serves the contacts that sample it, each the vertices on its side
+    /// of its plane: the shipped knee's two halves made one mesh, split by the sagittal plane
+    /// as a one-piece model's contacts split it, come apart into exactly the halves again; an
+    /// insert sampled whole is all its contact's; one sampled by none takes the side its name
+    /// says. The shipped model's own contacts each sample their half whole.
+    #[test]
+    fn a_one_piece_insert_splits_into_its_compartments() {
+        use genu_core::model::{builtin_mesh, ContactSide};
+        let (medial, lateral) = (
+            builtin_mesh("insert_medial").unwrap(),
+            builtin_mesh("insert_lateral").unwrap(),
+        );
+        let mut whole = medial.clone();
+        whole.append(&lateral);
+        let side = |contact: &str, nz: f64| ContactSide {
+            contact: contact.into(),
+            sampled: "insert".into(),
+            side: Some((Vec3::zeros(), Vec3::new(0.0, 0.0, nz))),
+        };
+        let sides = [side("medial", 1.0), side("lateral", -1.0)];
+        let halves = compartments_of("insert", &whole, &sides);
+        assert_eq!(halves.len(), 2);
+        assert_eq!(halves[0].0, "medial");
+        let n = medial.vertices.len();
+        let want: Vec<bool> = (0..whole.vertices.len()).map(|i| i < n).collect();
+        assert_eq!(halves[0].1, want);
+        assert!(halves[1].1.iter().zip(&want).all(|(a, b)| a != b));
+        let sampled_whole = [ContactSide {
+            side: None,
+            ..side("lateral", 1.0)
+        }];
+        let one = compartments_of("insert", &lateral, &sampled_whole);
+        assert_eq!(one.len(), 1);
+        assert_eq!(one[0].0, "lateral");
+        assert!(one[0].1.iter().all(|&x| x));
+        let by_name = compartments_of("insert_lateral", &lateral, &[]);
+        assert_eq!((by_name[0].0.as_str(), by_name.len()), ("lateral", 1));
+        let model = crate::source::Source::builtin()
+            .model(&Default::default())
+            .unwrap();
+        let names: Vec<(&str, &str, bool)> = model
+            .contact_sides
+            .iter()
+            .map(|c| (c.contact.as_str(), c.sampled.as_str(), c.side.is_some()))
+            .collect();
+        assert_eq!(
+            names,
+            [
+                ("medial", "insert_medial", false),
+                ("lateral", "insert_lateral", false)
+            ]
+        );
     }
 
     /// 0.6 mm/N while the run's largest compartment force draws within 40 mm; beyond, the

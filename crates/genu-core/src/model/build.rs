@@ -139,6 +139,7 @@ pub(super) fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result
     let l0_lines = ligaments::add(&b, &asm, &mut forces)?;
     bushings::add(&b, &asm, &mut forces)?;
     contacts::add(&b, &asm, &mut forces)?;
+    let contact_sides = contacts::sides(&b)?;
     let controllers = muscles::add(&b, &asm, &mut forces)?;
     let frames = frames::frames(&b, &asm, &drives)?;
     let Assembly {
@@ -163,6 +164,7 @@ pub(super) fn build(ctx: &Ctx, spec: ModelSpec, variation: &Variation) -> Result
         system,
         assembly,
         parts,
+        contact_sides,
         drives,
         femur_frame: frames.femur,
         tibia_frame: frames.tibia,

@@ -93,6 +93,32 @@ pub(super) fn add(b: &Builder, asm: &Assembly, forces: &mut Forces) -> Result<()
     Ok(())
 }
 
+/// What each of the file's contacts samples (see [`super::ContactSide`]).
+pub(super) fn sides(b: &Builder) -> Result<Vec<super::ContactSide>> {
+    let ctx = b.ctx;
+    b.spec
+        .contact
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let f = |k: &str| format!("contact[{i}].{k}");
+            let side = match &c.sampled_side {
+                None => None,
+                Some(s) => {
+                    let point = units::mm(ctx.v3(&s.point_mm, &f("sampled_side.point_mm"))?);
+                    let normal = Vec3::from(ctx.v3(&s.normal, &f("sampled_side.normal"))?);
+                    Some((point, normal.normalize()))
+                }
+            };
+            Ok(super::ContactSide {
+                contact: c.name.get_ref().clone(),
+                sampled: c.sampled.get_ref().clone(),
+                side,
+            })
+        })
+        .collect()
+}
+
 /// The file parts of `c`'s sampled and target bodies, refused when they are welded into one
 /// body (they could not touch).
 fn bodies_apart(

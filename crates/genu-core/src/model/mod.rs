@@ -63,6 +63,20 @@ pub struct Part {
     pub shown: bool,
 }
 
+/// What a contact samples: its name (its outputs' prefix, e.g. `medial` for
+/// `medial_contact_N`), the file body it samples (an insert) and, for one compartment of a
+/// one-piece insert, the plane whose side it keeps (a point and the unit normal towards the
+/// side kept, in that body's frame, m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactSide {
+    /// The contact's name.
+    pub contact: String,
+    /// The sampled body's name in the file.
+    pub sampled: String,
+    /// The plane of `sampled_side`, if any.
+    pub side: Option<(Vec3, Vec3)>,
+}
+
 /// A loaded, validated, built model.
 pub struct Model {
     /// Name.
@@ -79,6 +93,8 @@ pub struct Model {
     pub assembly: Vec<BodyState>,
     /// The file's bodies.
     pub parts: Vec<Part>,
+    /// What each contact samples, in the file's order.
+    pub contact_sides: Vec<ContactSide>,
     /// Driven joints.
     pub drives: Vec<DrivenJoint>,
     /// Rigid body with the femoral frame, and that frame in its COM frame.
