@@ -250,8 +250,13 @@ impl Viewport3d {
                 let (view_proj, view_dir) = self
                     .camera
                     .view_proj(&scene.femur_frame, size_px[0] as f32 / size_px[1] as f32);
-                let (tibia_model, flat) =
-                    scene.frame(Some(rec), row, &view_dir, self.highlight.as_deref());
+                let (tibia_model, flat) = scene.frame(
+                    Some(rec),
+                    row,
+                    &view_dir,
+                    self.highlight.as_deref(),
+                    self.gap_on_insert,
+                );
                 let inserts = self
                     .gap_on_insert
                     .then(|| gap_paint(&mut self.gap_memo, scene, rec, row))
@@ -570,12 +575,13 @@ fn colour_bar(ui: &egui::Ui, rect: egui::Rect, unit: crate::app::ForceUnit) -> O
     Some(b.bottom())
 }
 
-/// The gap's colour bar below the bundles' (`below`: that bar's bottom): touching red at the
-/// bottom to the insert's colour at [`GAP_MAX_MM`](crate::render::gap::GAP_MAX_MM), and each
+/// The gap's colour bar below the bundles' (`below`: that bar's bottom): just clear at the
+/// bottom to the insert's colour at [`GAP_MAX_MM`](crate::render::gap::GAP_MAX_MM), the
+/// contact's colour in a swatch under it, and each
 /// compartment's closest gap (`min_gaps`, mm) in the view's bottom right corner; neither
 /// where the view has no room for both.
 fn gap_bar(ui: &egui::Ui, rect: egui::Rect, below: Option<f32>, min_gaps: &[(String, f64)]) {
-    use crate::render::gap::{gap_colour, GAP_MAX_MM};
+    use crate::render::gap::{gap_colour, CONTACT_RGB, GAP_MAX_MM};
     let Some(below) = below else { return };
     let h = (rect.height() * 0.15).clamp(24.0, 100.0);
     let b = egui::Rect::from_min_size(
@@ -584,7 +590,11 @@ fn gap_bar(ui: &egui::Ui, rect: egui::Rect, below: Option<f32>, min_gaps: &[(Str
     );
     // the closest gaps in the bottom right corner, a line each
     let lines = min_gaps.len() as f32;
-    if !rect.contains_rect(b.expand(2.0)) || b.bottom() + 8.0 > rect.bottom() - 14.0 * lines {
+    let swatch = egui::Rect::from_min_size(
+        b.left_bottom() + egui::vec2(0.0, 6.0),
+        egui::vec2(BAR_W, BAR_W),
+    );
+    if !rect.contains_rect(b.expand(2.0)) || swatch.bottom() + 8.0 > rect.bottom() - 14.0 * lines {
         return;
     }
     let top = format!("≥ {GAP_MAX_MM:.0} mm");
@@ -596,9 +606,24 @@ fn gap_bar(ui: &egui::Ui, rect: egui::Rect, below: Option<f32>, min_gaps: &[(Str
         ["gap", &top, "0 mm"],
     );
     let painter = ui.painter_at(rect);
+    let c = CONTACT_RGB.map(|x| (x * 255.0).round() as u8);
+    painter.rect_filled(swatch, 0.0, egui::Color32::from_rgb(c[0], c[1], c[2]));
+    painter.rect_stroke(
+        swatch,
+        0.0,
+        egui::Stroke::new(1.0, egui::Color32::from_gray(90)),
+        egui::StrokeKind::Outside,
+    );
+    painter.text(
+        swatch.right_center() + egui::vec2(4.0, 0.0),
+        egui::Align2::LEFT_CENTER,
+        "contact",
+        egui::FontId::proportional(11.0),
+        egui::Color32::from_gray(40),
+    );
     for (k, (name, d)) in min_gaps.iter().enumerate() {
-        let value = if *d <= 0.0 {
-            "touching".to_string()
+        let value = if *d < 0.0 {
+            "in contact".to_string()
         } else if d.is_finite() {
             format!("{d:.2} mm")
         } else {

@@ -327,8 +327,7 @@ fn the_3d_view_scrubs_turns_and_plays() {
     assert!(!h.state().view.show_femoral);
     h.snapshot("app_axial_10");
     // the gap on the insert (on by default): without it the insert's own colour; the paint
-    // is warm where the component is near (red touching, orange, yellow): the pixels it
-    // changes are redder than without it, and it covers a good part of the insert
+    // changes a good part of the view (its contact patches: `render --only view3d`'s test)
     assert!(h.state().view.gap_on_insert);
     let painted = h.render().unwrap();
     h.get_by_label("Gap on insert").click();
@@ -342,25 +341,15 @@ fn the_3d_view_scrubs_turns_and_plays() {
         .find(|(n, _)| *n == "3d_view")
         .unwrap()
         .1;
-    let (mut changed, mut warmer) = (0, 0);
-    for y in view.top() as u32..view.bottom() as u32 {
-        for x in view.left() as u32..view.right() as u32 {
-            let (a, b) = (painted.get_pixel(x, y).0, plain.get_pixel(x, y).0);
-            if a != b {
-                changed += 1;
-                let warmth = |p: [u8; 4]| p[0] as i32 - p[2] as i32;
-                if warmth(a) > warmth(b) + 40 {
-                    warmer += 1;
-                }
-            }
-        }
-    }
+    let changed = (view.top() as u32..view.bottom() as u32)
+        .flat_map(|y| (view.left() as u32..view.right() as u32).map(move |x| (x, y)))
+        .filter(|&(x, y)| painted.get_pixel(x, y) != plain.get_pixel(x, y))
+        .count();
     let area = (view.width() * view.height()) as usize;
     assert!(
         changed > area / 20 && changed < area / 2,
         "{changed} of {area} pixels changed"
     );
-    assert!(warmer * 2 > changed, "{warmer} of {changed} warmer");
     h.get_by_label("Gap on insert").click();
     h.run();
     h.get_by_role_and_label(Role::Slider, "Flexion cursor")
@@ -453,6 +442,25 @@ fn render_only_view3d_draws_the_view_alone() {
     assert!(
         drawn > 30_000,
         "only {drawn} pixels of the knee in the middle"
+    );
+    // at 60° both compartments carry load: the gap paint shows each one's contact patch in
+    // the contact's crimson (red over twice the blue, blue over the green: no other part's
+    // colour, the gap's orange and yellow have less blue than green), inside the ring around
+    // the cursor's contact point, one on each side of the insert's middle
+    let crimson = |p: &image::Rgba<u8>| {
+        let [r, g, b, _] = p.0.map(i32::from);
+        r > 100 && r > 2 * b && b > g + 12
+    };
+    let patch = |xs: std::ops::Range<u32>| {
+        (0..600)
+            .flat_map(|y| xs.clone().map(move |x| (x, y)))
+            .filter(|&(x, y)| crimson(img.get_pixel(x, y)))
+            .count()
+    };
+    let (left, right) = (patch(0..450), patch(450..900));
+    assert!(
+        left > 100 && right > 100,
+        "contact patches of {left} and {right} pixels"
     );
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_genu"))
         .args(["render", "--only", "view3d", "--tab", "squat", "--out"])

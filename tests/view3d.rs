@@ -35,7 +35,7 @@ fn the_drawn_tibia_follows_the_rows_kinematics() {
             .compose(&model.femur_frame.1);
         let col = |c: &str| rec.index(c).unwrap();
         for row in [0, 40, 85, 105] {
-            let (m, ribbons) = scene.frame(Some(&rec), row, &Vector3::z(), None);
+            let (m, ribbons) = scene.frame(Some(&rec), row, &Vector3::z(), None, false);
             assert!(!ribbons.is_empty());
             let r = Mat3::from_fn(|i, j| m[(i, j)] as f64);
             let t = Vec3::new(m[(0, 3)] as f64, m[(1, 3)] as f64, m[(2, 3)] as f64) * 1e-3;
@@ -67,7 +67,7 @@ fn the_drawn_tibia_follows_the_rows_kinematics() {
             }
         }
         // without a result the tibia stays at its assembly
-        let (m, _) = scene.frame(None, 0, &Vector3::z(), None);
+        let (m, _) = scene.frame(None, 0, &Vector3::z(), None, false);
         assert!((m - nalgebra::Matrix4::identity()).abs().max() < 1e-6);
     }
 }

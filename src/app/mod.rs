@@ -539,7 +539,7 @@ impl GenuApp {
                     "Draw the insert see-through: the femoral component and the contact tracks show through it",
                 );
             ui.checkbox(&mut self.view.gap_on_insert, "Gap on insert").on_hover_text(
-                "Paint the insert by its gap to the femoral component at the cursor: red touching, to the insert's colour at 2 mm and more",
+                "Paint the insert by its gap to the femoral component at the cursor: crimson in contact, orange just clear, to the insert's colour at 2 mm and more",
             );
             let label = if self.view.playing { "Pause" } else { "Play" };
             if ui

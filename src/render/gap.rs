@@ -1,7 +1,8 @@
 //! The gap between the femoral component and the insert, painted on the insert: per insert
 //! vertex, its signed distance to the femoral component at a result row's pose (negative
-//! inside the component: the contact's penetration), coloured from red (touching) through
-//! orange, yellow and light blue to the insert's own colour at [`GAP_MAX_MM`] and beyond.
+//! inside the component: the contact's penetration), coloured crimson where in contact (the
+//! patch) and from orange (just clear) through yellow and light blue to the insert's own
+//! colour at [`GAP_MAX_MM`] and beyond.
 //! Measured on the meshes drawn (the component's triangles, exactly: the nearest point of
 //! every triangle within reach, by the distance query's hierarchy), per level of detail, so
 //! the paint lies on the surface it colours; the same per-vertex paint carries a pressure map.
@@ -17,23 +18,33 @@ use std::sync::Arc;
 /// The gap at and beyond which the insert shows its own colour (mm).
 pub const GAP_MAX_MM: f64 = 2.0;
 
-/// The paint's stops (display-encoded): touching, 0.5, 1.0, 1.5 mm, then the insert's colour
-/// at [`GAP_MAX_MM`].
-const STOPS: [[f32; 3]; 5] = [
-    [0.80, 0.08, 0.08],
-    [0.95, 0.50, 0.12],
-    [0.98, 0.84, 0.28],
-    [0.55, 0.76, 0.95],
-    super::scene::INSERT_RGB,
+/// Where the insert is inside the component (the contact's penetration: its patch), its
+/// colour (display-encoded): crimson, apart from every gap's.
+pub const CONTACT_RGB: [f32; 3] = [0.62, 0.0, 0.22];
+
+/// The paint's stops for a gap (mm, display-encoded colour): orange just clear, yellow at
+/// 0.5 mm, light blue at 1 mm, then the insert's colour at [`GAP_MAX_MM`].
+const STOPS: [(f64, [f32; 3]); 4] = [
+    (0.0, [0.96, 0.45, 0.10]),
+    (0.5, [0.98, 0.84, 0.28]),
+    (1.0, [0.55, 0.76, 0.95]),
+    (GAP_MAX_MM, super::scene::INSERT_RGB),
 ];
 
-/// The colour of a gap (mm; ≤ 0 touching): piecewise linear between the [`STOPS`], the
-/// insert's own colour from [`GAP_MAX_MM`] on (and for no gap within reach: `INFINITY`).
+/// The colour of a signed gap (mm): [`CONTACT_RGB`] where negative (in contact), else
+/// piecewise linear between the [`STOPS`], the insert's own colour from [`GAP_MAX_MM`] on
+/// (and for no gap within reach: `INFINITY`).
 pub fn gap_colour(gap_mm: f64) -> [f32; 3] {
-    let t = (gap_mm / GAP_MAX_MM).clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
-    let k = (t.floor() as usize).min(STOPS.len() - 2);
-    let u = (t - k as f64) as f32;
-    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    if gap_mm < 0.0 {
+        return CONTACT_RGB;
+    }
+    let k = STOPS
+        .iter()
+        .position(|s| s.0 >= gap_mm)
+        .unwrap_or(STOPS.len() - 1)
+        .max(1);
+    let ((x0, a), (x1, b)) = (STOPS[k - 1], STOPS[k]);
+    let u = ((gap_mm - x0) / (x1 - x0)).clamp(0.0, 1.0) as f32;
     [0, 1, 2].map(|i| a[i] + u * (b[i] - a[i]))
 }
 
@@ -113,24 +124,24 @@ pub(crate) fn painted(insert: &Insert, gaps: &Gaps) -> PartTris {
 mod tests {
     use super::*;
 
-    /// The paint is red at contact and inside, runs through its stops at 0.5 mm steps, and is
-    /// the insert's colour from 2 mm on and where nothing is within reach.
+    /// The paint is the contact's colour inside the component, runs through its stops from
+    /// just clear, and is the insert's colour from 2 mm on and where nothing is within reach.
     #[test]
     fn the_paint_runs_from_contact_to_the_insert_colour() {
-        assert_eq!(gap_colour(0.0), STOPS[0]);
-        assert_eq!(gap_colour(-0.05), STOPS[0]);
-        for (k, s) in STOPS.iter().enumerate() {
-            let c = gap_colour(0.5 * k as f64);
-            for i in 0..3 {
-                assert!((c[i] - s[i]).abs() < 1e-6, "{k}: {c:?}");
+        assert_eq!(gap_colour(-0.05), CONTACT_RGB);
+        assert_eq!(gap_colour(-1e-9), CONTACT_RGB);
+        for (x, c) in STOPS {
+            let got = gap_colour(x);
+            for (g, w) in got.iter().zip(c) {
+                assert!((g - w).abs() < 1e-6, "{x}: {got:?}");
             }
         }
         assert_eq!(gap_colour(2.5), super::super::scene::INSERT_RGB);
         assert_eq!(gap_colour(f64::INFINITY), super::super::scene::INSERT_RGB);
         // half-way between the first two stops
         let c = gap_colour(0.25);
-        for i in 0..3 {
-            assert!((c[i] - (STOPS[0][i] + STOPS[1][i]) / 2.0).abs() < 1e-6);
+        for (i, x) in c.iter().enumerate() {
+            assert!((x - (STOPS[0].1[i] + STOPS[1].1[i]) / 2.0).abs() < 1e-6);
         }
     }
 }

@@ -446,14 +446,17 @@ impl Scene {
     }
 
     /// The tibial group's motion from the assembly (mm units) and, at a row, the bundles as
-    /// tubes coloured by tension (`highlight`'s thicker) and the contact arrows as ribbons:
-    /// triangles (position, colour), shaded here (the lines' shader draws colours as given).
+    /// tubes coloured by tension (`highlight`'s thicker), the contact tracks with the row's
+    /// points as balls (`ring_points`: as rings on the insert around them, which leave the
+    /// gap paint's contact patch in view) and the contact arrows as ribbons: triangles
+    /// (position, colour), shaded here (the lines' shader draws colours as given).
     pub fn frame(
         &self,
         rec: Option<&Record>,
         row: usize,
         view_dir: &Vector3<f32>,
         highlight: Option<&str>,
+        ring_points: bool,
     ) -> (Matrix4<f32>, Vec<f32>) {
         let now = self.tibia_pose(rec, row);
         let model = mm_matrix(&now.compose(&self.states[self.tibia_body].inverse()));
@@ -478,7 +481,12 @@ impl Scene {
                 tube(&mut tris, &w[0], &w[1], &vd, TRACK_MM, colour);
             }
             if let Some(p) = at {
-                ball(&mut tris, &p, &vd, 2.0, colour);
+                if ring_points {
+                    let up = now.compose(&self.tibia_offset).r * Vec3::y();
+                    ring(&mut tris, &p, &up, &vd, RING_MM, colour);
+                } else {
+                    ball(&mut tris, &p, &vd, 2.0, colour);
+                }
             }
         }
         let frame_now = now.compose(&self.tibia_offset);
@@ -677,6 +685,28 @@ fn tube(out: &mut Vec<f32>, a: &Vec3, b: &Vec3, view: &Vec3, radius: f64, c: [f3
             let p = q[i];
             out.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32, col[0], col[1], col[2]]);
         }
+    }
+}
+
+/// The radius of the ring around a contact point on the painted insert (mm): clear of the
+/// Hertz patch of a few hundred newtons (≈ 1–2 mm).
+pub const RING_MM: f64 = 3.5;
+
+/// A ring of `radius` (mm) around `c` in the plane normal to `normal`: [`TUBE_SIDES`] × 2
+/// track-thick tube segments.
+fn ring(out: &mut Vec<f32>, c: &Vec3, normal: &Vec3, view: &Vec3, radius: f64, colour: [f32; 3]) {
+    let n = normal.try_normalize(1e-12).unwrap_or_else(Vec3::y);
+    let u = n
+        .cross(&Vec3::x())
+        .try_normalize(1e-6)
+        .unwrap_or_else(|| n.cross(&Vec3::z()).normalize());
+    let w = n.cross(&u);
+    let at = |k: usize| {
+        let t = std::f64::consts::TAU * k as f64 / (2 * TUBE_SIDES) as f64;
+        c + (u * t.cos() + w * t.sin()) * radius
+    };
+    for k in 0..2 * TUBE_SIDES {
+        tube(out, &at(k), &at(k + 1), view, TRACK_MM, colour);
     }
 }
 
