@@ -36,7 +36,7 @@
 use super::contact_terms::{PairTerms, PointElement};
 use super::friction::Friction;
 use super::{Category, ContactPair, EvalContext, ForceElement};
-use crate::geometry::search::{HitFilter, SampleSearch, SampleTarget, SearchCache};
+use crate::geometry::search::{Hit, HitFilter, SampleSearch, SampleTarget, SearchCache};
 use crate::geometry::target::Target;
 use crate::math::{step, Mat3, Vec3};
 use crate::mech::loads::{Block6, PointSum};
@@ -180,6 +180,14 @@ impl FoundationContact {
     }
 }
 
+/// A foundation's per-run state: its candidate search's cache and the hits' buffer (kept,
+/// so that an evaluation allocates nothing once it has grown).
+#[derive(Debug, Default)]
+struct RunState {
+    cache: SearchCache,
+    hits: Vec<Hit>,
+}
+
 /// One element's spring at a hit: its index, its centre's levers and relative velocity, its
 /// stiffness K_el = E_eff · A, its damping and its normal force
 /// F = max(0, K_el δ + c(δ) δ̇) — what the forces and the pressure map both use.
@@ -279,7 +287,7 @@ impl ForceElement for FoundationContact {
     fn clearance(&self, ctx: &EvalContext, scratch: &mut Scratch, below: f64) -> Option<f64> {
         let rel = ctx.b_from_a(self.body_b, self.body_a);
         Some(self.search.clearance(
-            scratch.get::<SearchCache>(),
+            &mut scratch.get::<RunState>().cache,
             &self.sample_target(),
             &rel,
             below,
@@ -292,8 +300,8 @@ impl ForceElement for FoundationContact {
         let sb = &ctx.states[self.body_b];
         let (da, db) = (ctx.bodies[self.body_a].dof, ctx.bodies[self.body_b].dof);
         let rel = ctx.b_from_a(self.body_b, self.body_a);
-        let cache = scratch.get::<SearchCache>();
-        let hits = self.search.hits(
+        let RunState { cache, hits } = scratch.get::<RunState>();
+        self.search.hits_into(
             cache,
             &self.sample_target(),
             &rel,
@@ -302,6 +310,7 @@ impl ForceElement for FoundationContact {
                 window: None,
                 min_depth: 0.0,
             },
+            hits,
         );
         let grads = cache.gradients();
         let mut total = 0.0;
