@@ -49,6 +49,25 @@ fn exporting(tag: &str, file: &str) -> (std::path::PathBuf, Harness<'static, Gen
     (dir, h)
 }
 
+/// The window's region `name` as last laid out (the app's own record of its layout).
+fn region(h: &Harness<'static, GenuApp>, name: &str) -> egui::Rect {
+    h.state()
+        .regions()
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, r)| *r)
+        .unwrap_or_else(|| panic!("no region {name}"))
+}
+
+/// How many pixels of `r` differ between two renders of the window, and `r`'s area (px).
+fn pixels_changed(a: &image::RgbaImage, b: &image::RgbaImage, r: egui::Rect) -> (usize, usize) {
+    let changed = (r.top() as u32..r.bottom() as u32)
+        .flat_map(|y| (r.left() as u32..r.right() as u32).map(move |x| (x, y)))
+        .filter(|&(x, y)| a.get_pixel(x, y) != b.get_pixel(x, y))
+        .count();
+    (changed, (r.width() * r.height()) as usize)
+}
+
 fn peak(h: &Harness<'static, GenuApp>, col: &str) -> f64 {
     h.state()
         .current()
@@ -292,18 +311,7 @@ fn the_3d_view_scrubs_turns_and_plays() {
     h.run();
     assert!(h.state().view.see_through_insert);
     let clear = h.render().unwrap();
-    let view = h
-        .state()
-        .regions()
-        .iter()
-        .find(|(n, _)| *n == "3d_view")
-        .unwrap()
-        .1;
-    let changed = (view.top() as u32..view.bottom() as u32)
-        .flat_map(|y| (view.left() as u32..view.right() as u32).map(move |x| (x, y)))
-        .filter(|&(x, y)| opaque.get_pixel(x, y) != clear.get_pixel(x, y))
-        .count();
-    let area = (view.width() * view.height()) as usize;
+    let (changed, area) = pixels_changed(&opaque, &clear, region(&h, "3d_view"));
     // the insert's share of the view (the rest drawn as before)
     assert!(
         changed > area / 50 && changed < area / 2,
@@ -334,18 +342,7 @@ fn the_3d_view_scrubs_turns_and_plays() {
     h.run();
     assert!(!h.state().view.gap_on_insert);
     let plain = h.render().unwrap();
-    let view = h
-        .state()
-        .regions()
-        .iter()
-        .find(|(n, _)| *n == "3d_view")
-        .unwrap()
-        .1;
-    let changed = (view.top() as u32..view.bottom() as u32)
-        .flat_map(|y| (view.left() as u32..view.right() as u32).map(move |x| (x, y)))
-        .filter(|&(x, y)| painted.get_pixel(x, y) != plain.get_pixel(x, y))
-        .count();
-    let area = (view.width() * view.height()) as usize;
+    let (changed, area) = pixels_changed(&painted, &plain, region(&h, "3d_view"));
     assert!(
         changed > area / 20 && changed < area / 2,
         "{changed} of {area} pixels changed"
@@ -1136,14 +1133,6 @@ fn the_3d_view_enlarges_and_the_choice_is_kept() {
     let mut h = harness();
     assert_eq!(h.state_mut().use_settings(settings.clone()), None);
     h.run();
-    let region = |h: &Harness<'static, GenuApp>, name: &str| {
-        h.state()
-            .regions()
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, r)| *r)
-            .unwrap_or_else(|| panic!("no region {name}"))
-    };
     let small = region(&h, "3d_view");
     h.get_by_label("Enlarge").click();
     h.run();
@@ -1209,13 +1198,7 @@ fn bundles_link_the_3d_view_and_the_plot() {
     h.get_by_role_and_label(Role::Slider, "Flexion cursor")
         .set_value_accesskit(60.0);
     h.run();
-    let view = h
-        .state()
-        .regions()
-        .iter()
-        .find(|(n, _)| *n == "3d_view")
-        .unwrap()
-        .1;
+    let view = region(&h, "3d_view");
     let shown = h.state().current().unwrap().clone();
     let paths = h
         .state()

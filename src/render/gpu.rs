@@ -29,8 +29,10 @@ fn mat_bytes(m: &Matrix4<f32>) -> Vec<f32> {
 
 /// The GPU side: pipelines, buffers and the target textures.
 pub(crate) struct Gpu {
-    /// The pipelines without and with multisampling ([`Gpu::msaa`] samples).
-    pipelines: [Pipelines; 2],
+    /// The pipelines with one sample a pixel, and with [`Gpu::msaa`] samples where the
+    /// adapter can multisample.
+    pipelines: Pipelines,
+    msaa_pipelines: Option<Pipelines>,
     /// The samples a pixel of the antialiased view (1 where the adapter cannot multisample
     /// the view's formats).
     msaa: u32,
@@ -290,7 +292,7 @@ impl Gpu {
                 samples,
             ),
         };
-        let pipelines = [make(1), make(msaa)];
+        let (pipelines, msaa_pipelines) = (make(1), (msaa > 1).then(|| make(msaa)));
         let flat_uniform = buffer(
             device,
             &[0u8; UNIFORM_BYTES],
@@ -300,6 +302,7 @@ impl Gpu {
         let flat_group = uniform_group(device, &layout, &flat_uniform);
         Gpu {
             pipelines,
+            msaa_pipelines,
             msaa,
             layout,
             flat_uniform,
@@ -525,18 +528,16 @@ impl Gpu {
         let target = self.target(rs, size);
         let resolved = target.color.create_view(&Default::default());
         // multisampled: drawn into the multisampled targets, resolved into the shown one
-        let (cv, dv, resolve, multisampled) = match (&target.msaa, *antialias) {
+        let (cv, dv, resolve) = match (&target.msaa, *antialias) {
             (Some((c, d)), true) => (
                 c.create_view(&Default::default()),
                 d.create_view(&Default::default()),
                 Some(&resolved),
-                1,
             ),
             _ => (
                 target.color.create_view(&Default::default()),
                 target.depth.create_view(&Default::default()),
                 None,
-                0,
             ),
         };
         let id = target.id;
@@ -581,7 +582,11 @@ impl Gpu {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            let pipes = &self.pipelines[multisampled];
+            // the target is multisampled only where the adapter can, as are these pipelines
+            let pipes = match (&self.msaa_pipelines, resolve) {
+                (Some(p), Some(_)) => p,
+                _ => &self.pipelines,
+            };
             pass.set_pipeline(&pipes.mesh);
             let draw = |pass: &mut wgpu::RenderPass<'_>, parts: &[PartBuffers]| {
                 for p in parts.iter().filter(|p| p.counts[lod] > 0) {
