@@ -38,8 +38,9 @@ pub struct Scene {
     tibia_offset: Pose,
     left: bool,
     bundles: Vec<Bundle>,
-    /// Per contact: name and its insert's vertices in the tibia frame (for the arrow's base).
-    inserts: Vec<(String, Vec<Vec3>)>,
+    /// Per compartment: name and its insert's top (tibia frame; for the arrows' bases and the
+    /// contact tracks).
+    inserts: Vec<(String, InsertTop)>,
     /// The joint's parts (components, tray, inserts) as their bounding boxes' corners at the
     /// assembly (world, m), femoral and tibial: what the view's presets frame.
     joint_femur: Vec<Vec3>,
@@ -226,7 +227,7 @@ impl Scene {
                 let halves = compartments_of(&part.name, mesh, &model.contact_sides);
                 for (name, on) in &halves {
                     let mine = verts.iter().zip(on).filter(|(_, &o)| o).map(|(v, _)| *v);
-                    inserts.push((name.clone(), mine.collect()));
+                    inserts.push((name.clone(), InsertTop::new(mine.collect())));
                 }
                 gap_inserts.push(Insert {
                     halves,
@@ -435,7 +436,7 @@ impl Scene {
                     return None;
                 }
                 let (x, z) = (ap[k] * 1e-3, side * ml[k] * 1e-3);
-                let y = insert_top(verts, x, z)?;
+                let y = verts.top(x, z)?;
                 Some(frame_now.apply(&Vec3::new(x, y + TRACK_LIFT_MM * 1e-3, z)) * 1e3)
             };
             let track = (0..f.len()).filter_map(on_insert).collect();
@@ -500,7 +501,7 @@ impl Scene {
                 continue;
             };
             let (x, z) = (ap * 1e-3, side * ml * 1e-3);
-            let Some(y) = insert_top(verts, x, z) else {
+            let Some(y) = verts.top(x, z) else {
                 continue;
             };
             let base = frame_now.apply(&Vec3::new(x, y, z)) * 1e3;
@@ -599,15 +600,94 @@ fn compartment_colour(name: &str) -> [f32; 3] {
     }
 }
 
-/// The insert's top at (x, z) in the tibia frame (m): its highest vertex within 1.5 mm of
-/// there; none off the insert.
+/// How far from a point (in the tibia's transverse plane, m) an insert vertex counts for the
+/// insert's top there.
+const TOP_RADIUS: f64 = 1.5e-3;
+
+/// The insert's top at (x, z) in the tibia frame (m): its highest vertex within
+/// [`TOP_RADIUS`] of there; none off the insert — the brute force [`InsertTop::top`] answers as.
+#[cfg(test)]
 fn insert_top(verts: &[Vec3], x: f64, z: f64) -> Option<f64> {
     let y = verts
         .iter()
-        .filter(|v| (v.x - x).powi(2) + (v.z - z).powi(2) < 1.5e-3f64.powi(2))
+        .filter(|v| (v.x - x).powi(2) + (v.z - z).powi(2) < TOP_RADIUS.powi(2))
         .map(|v| v.y)
         .fold(f64::NEG_INFINITY, f64::max);
     y.is_finite().then_some(y)
+}
+
+/// An insert's vertices (tibia frame, m) binned on a grid of [`TOP_RADIUS`] cells in the
+/// transverse plane: its top at a point (the highest vertex within the radius) without
+/// scanning every vertex — the contact tracks ask for it at every row of a run, each frame.
+struct InsertTop {
+    verts: Vec<Vec3>,
+    /// The grid's corner (x, z) and size (cells along x, along z).
+    origin: (f64, f64),
+    size: (usize, usize),
+    /// Per cell (index ix · size.1 + iz): its vertices.
+    cells: Vec<Vec<u32>>,
+}
+
+impl InsertTop {
+    fn new(verts: Vec<Vec3>) -> InsertTop {
+        let (mut lo, mut hi) = (
+            (f64::INFINITY, f64::INFINITY),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for v in &verts {
+            lo = (lo.0.min(v.x), lo.1.min(v.z));
+            hi = (hi.0.max(v.x), hi.1.max(v.z));
+        }
+        if verts.is_empty() {
+            return InsertTop {
+                verts,
+                origin: (0.0, 0.0),
+                size: (0, 0),
+                cells: Vec::new(),
+            };
+        }
+        let n = |a: f64, b: f64| ((b - a) / TOP_RADIUS).floor() as usize + 1;
+        let size = (n(lo.0, hi.0), n(lo.1, hi.1));
+        let mut cells = vec![Vec::new(); size.0 * size.1];
+        for (i, v) in verts.iter().enumerate() {
+            let (ix, iz) = (
+                (((v.x - lo.0) / TOP_RADIUS).floor() as usize).min(size.0 - 1),
+                (((v.z - lo.1) / TOP_RADIUS).floor() as usize).min(size.1 - 1),
+            );
+            cells[ix * size.1 + iz].push(i as u32);
+        }
+        InsertTop {
+            verts,
+            origin: lo,
+            size,
+            cells,
+        }
+    }
+
+    /// The highest vertex within [`TOP_RADIUS`] of (x, z): the cell of the point and its eight
+    /// neighbours hold every vertex that near.
+    fn top(&self, x: f64, z: f64) -> Option<f64> {
+        let (fx, fz) = (
+            (x - self.origin.0) / TOP_RADIUS,
+            (z - self.origin.1) / TOP_RADIUS,
+        );
+        if !(fx.is_finite() && fz.is_finite()) || fx < -1.0 || fz < -1.0 {
+            return None;
+        }
+        let (cx, cz) = (fx.floor() as i64, fz.floor() as i64);
+        let mut y = f64::NEG_INFINITY;
+        for ix in (cx - 1).max(0)..=(cx + 1).min(self.size.0 as i64 - 1) {
+            for iz in (cz - 1).max(0)..=(cz + 1).min(self.size.1 as i64 - 1) {
+                for &i in &self.cells[ix as usize * self.size.1 + iz as usize] {
+                    let v = &self.verts[i as usize];
+                    if (v.x - x).powi(2) + (v.z - z).powi(2) < TOP_RADIUS.powi(2) {
+                        y = y.max(v.y);
+                    }
+                }
+            }
+        }
+        y.is_finite().then_some(y)
+    }
 }
 
 /// A facet's display-encoded colour: its linear colour lit by its normal `n` against `view`
@@ -834,7 +914,13 @@ mod tests {
                 let ml = rec.values(&format!("{name}_ml_mm")).unwrap();
                 let carrying: Vec<usize> = (0..f.len()).filter(|&k| f[k] >= TRACK_MIN_N).collect();
                 assert_eq!(track.len(), carrying.len(), "{name}");
-                let verts = &scene.inserts.iter().find(|(n, _)| n == name).unwrap().1;
+                let verts = &scene
+                    .inserts
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .unwrap()
+                    .1
+                    .verts;
                 for (p, &k) in track.iter().zip(&carrying) {
                     let q = frame_now.inverse_apply(&(p * 1e-3)) * 1e3;
                     assert!((q.x - ap[k]).abs() < 1e-6, "{name} row {k}: {q:?}");
@@ -964,6 +1050,29 @@ mod tests {
                 ("lateral", "insert_lateral", false)
             ]
         );
+    }
+
+    /// The binned insert top answers as the brute force over every vertex: on a grid of
+    /// points over each insert of the shipped knee and beyond its edges.
+    #[test]
+    fn the_binned_insert_top_is_the_brute_force() {
+        let (scene, _) = shipped_run();
+        for (name, top) in &scene.inserts {
+            let (mut on, mut off) = (0, 0);
+            for a in -40..=40 {
+                for b in -50..=50 {
+                    let (x, z) = (a as f64 * 0.73e-3, b as f64 * 0.61e-3);
+                    let want = insert_top(&top.verts, x, z);
+                    assert_eq!(top.top(x, z), want, "{name} at ({x}, {z})");
+                    if want.is_some() {
+                        on += 1
+                    } else {
+                        off += 1
+                    }
+                }
+            }
+            assert!(on > 500 && off > 500, "{name}: {on} on, {off} off");
+        }
     }
 
     /// 0.6 mm/N while the run's largest compartment force draws within 40 mm; beyond, the
