@@ -325,14 +325,9 @@ impl Scene {
         }
         for b in &self.bundles {
             for a in &b.path {
-                let at = if a.body == self.tibia_body {
-                    now.apply(&a.local)
-                } else {
-                    self.states[a.body].apply(&a.local)
-                };
                 // the axial view frames the tibial attachments only
                 if femoral || a.body == self.tibia_body {
-                    world.push(at);
+                    world.push(self.attachment_at(a, &now));
                 }
             }
         }
@@ -343,6 +338,16 @@ impl Scene {
                 [q.x as f32, q.y as f32, q.z as f32]
             })
             .collect()
+    }
+
+    /// Where a bundle's attachment is in the world (m) with the tibia at `tibia` (its body's
+    /// pose; the other bodies where the assembly puts them).
+    fn attachment_at(&self, a: &Attachment, tibia: &Pose) -> Vec3 {
+        if a.body == self.tibia_body {
+            tibia.apply(&a.local)
+        } else {
+            self.states[a.body].apply(&a.local)
+        }
     }
 
     /// Whether the knee is a left one.
@@ -393,14 +398,7 @@ impl Scene {
                 let pts = b
                     .path
                     .iter()
-                    .map(|a| {
-                        let at = if a.body == self.tibia_body {
-                            now.apply(&a.local)
-                        } else {
-                            self.states[a.body].apply(&a.local)
-                        };
-                        at * 1e3
-                    })
+                    .map(|a| self.attachment_at(a, &now) * 1e3)
                     .collect();
                 let force = value(&format!("{}_force_N", b.name)).unwrap_or(0.0);
                 (b.name.clone(), force, pts)

@@ -13,7 +13,7 @@ use super::criteria::{judge, Columns, Thresholds, Verdict};
 use super::objective::{evaluate, movement, Terms, Weights};
 use super::plan::{Configuration, MAX_RELEASE_PCT};
 use crate::error::{Error, Result};
-use crate::model::{Catalogue, Lever};
+use crate::model::{Catalogue, Lever, Model};
 use crate::record::Record;
 use crate::scenario::passive_flexion::{self, FlexionOptions, Solver};
 use argmin::core::{CostFunction, Executor, State};
@@ -207,7 +207,11 @@ pub struct Problem<'a> {
 /// Evaluates one configuration of `p` under `w`: a quasi-static flexion (and the gaps when
 /// their weight is not 0).
 pub fn evaluate_configuration(p: &Problem, w: &Weights, c: &Configuration) -> Result<Evaluated> {
-    let model = c.build(p.text, p.name, p.base)?;
+    evaluate_built(p, w, c, c.build(p.text, p.name, p.base)?)
+}
+
+/// As [`evaluate_configuration`], on `c`'s model already built.
+fn evaluate_built(p: &Problem, w: &Weights, c: &Configuration, model: Model) -> Result<Evaluated> {
     let cols = Columns::of(&model)?;
     let record = passive_flexion::run(
         &model,
@@ -300,11 +304,11 @@ pub fn balance(problem: &Problem, settings: &Settings) -> Result<Proposal> {
             name: format!("objective.{field}"),
             message,
         })?;
-    let start = evaluate_configuration(problem, &settings.weights, problem.start)?;
-    let catalogue = problem
+    let model = problem
         .start
-        .build(problem.text, problem.name, problem.base)?
-        .catalogue;
+        .build(problem.text, problem.name, problem.base)?;
+    let catalogue = model.catalogue.clone();
+    let start = evaluate_built(problem, &settings.weights, problem.start, model)?;
     let x0: Vec<f64> = free
         .iter()
         .map(|f| f.get(problem.start).clamp(f.lo, f.hi))
