@@ -353,7 +353,7 @@ impl Viewport3d {
 
 impl Viewport3d {
     /// The user moved the view (orbit, pan, zoom): the preset's framing stops following the
-    /// cursor, and the coarse meshes are drawn until the hand rests ([`MOVING_HOLD`]).
+    /// cursor, and the coarse meshes are drawn until the hand rests (200 ms after).
     pub fn moved_by_hand(&mut self) {
         self.framing = None;
         self.moved_at = Some(std::time::Instant::now());

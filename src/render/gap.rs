@@ -32,8 +32,8 @@ const STOPS: [(f64, [f32; 3]); 4] = [
 ];
 
 /// The colour of a signed gap (mm): [`CONTACT_RGB`] where negative (in contact), else
-/// piecewise linear between the [`STOPS`], the insert's own colour from [`GAP_MAX_MM`] on
-/// (and for no gap within reach: `INFINITY`).
+/// piecewise linear between the stops (orange at 0, yellow at 0.5, light blue at 1 mm), the
+/// insert's own colour from [`GAP_MAX_MM`] on (and for no gap within reach: `INFINITY`).
 pub fn gap_colour(gap_mm: f64) -> [f32; 3] {
     if gap_mm < 0.0 {
         return CONTACT_RGB;

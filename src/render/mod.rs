@@ -1,6 +1,7 @@
 //! Drawing the knee in 3D: the [`camera`], the [`scene`] built from a model configuration
-//! (bones, implant, bundles coloured by tension, contact-force arrows), its levels of detail
-//! ([`lod`]) and the GPU pipelines ([`gpu`]). The widget that shows it in the app is
+//! (bones, implant, bundles coloured by tension, contact-force arrows and tracks), its levels
+//! of detail ([`lod`]), the inserts painted by their gap to the femoral component ([`gap`])
+//! and the GPU pipelines ([`gpu`]). The widget that shows it in the app is
 //! [`crate::view3d`].
 //!
 //! The scene is in the femur frame in millimetres (x anterior, y proximal, z medial for the

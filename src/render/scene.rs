@@ -1,6 +1,7 @@
 //! What the 3D view draws, built from a model configuration and posed at a result row: the
-//! bones and implant parts, the bundles as ribbons coloured by tension and an arrow per
-//! compartment for its contact force. In the femur frame, millimetres (x anterior, y proximal,
+//! bones and implant parts, the bundles as tubes coloured by tension, per compartment an arrow
+//! for its contact force and its contact track, and the inserts painted by their gap to the
+//! femoral component ([`super::gap`]). In the femur frame, millimetres (x anterior, y proximal,
 //! z medial for the left knee); the tibial group posed from the row's Grood–Suntay
 //! coordinates.
 
