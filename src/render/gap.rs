@@ -12,7 +12,6 @@ use genu_core::geometry::mesh::TriMesh;
 use genu_core::geometry::query::MeshSdf;
 use genu_core::math::Vec3;
 use genu_core::mech::Pose;
-use genu_core::memo::WeakMemo;
 use std::sync::Arc;
 
 /// The gap at and beyond which the insert shows its own colour (mm).
@@ -48,11 +47,12 @@ pub fn gap_colour(gap_mm: f64) -> [f32; 3] {
     [0, 1, 2].map(|i| a[i] + u * (b[i] - a[i]))
 }
 
-/// A femoral component as the gap measures it: its distance query and where the assembly
-/// puts it (world from part, m).
+/// A femoral component as the gap measures it: its distance query (in its body's frame, the
+/// contacts' own: [`genu_core::model::placed_sdf`]) and where the assembly puts that frame
+/// (world from body, m).
 pub(crate) struct Component {
     pub sdf: Arc<MeshSdf>,
-    pub world_from_part: Pose,
+    pub world_from_sdf: Pose,
 }
 
 /// An insert as the gap paints it: the compartments it serves (each with which of its mesh's
@@ -64,13 +64,6 @@ pub(crate) struct Insert {
     pub world_from_part: Pose,
     pub tris: Arc<PartTris>,
     pub coarse_cell_mm: f64,
-}
-
-/// A mesh's distance query, built once per mesh (the flat distance is used: no crease angle
-/// matters, 30° is given).
-pub(crate) fn component_sdf(mesh: &Arc<TriMesh>) -> Arc<MeshSdf> {
-    static MEMO: WeakMemo<TriMesh, (), Arc<MeshSdf>> = WeakMemo::new(8);
-    MEMO.get(mesh, (), || Arc::new(MeshSdf::new((**mesh).clone(), 30.0)))
 }
 
 /// One insert's gaps at a pose: per level of detail (the mesh's vertices, the coarse mesh's),
@@ -89,7 +82,7 @@ pub(crate) fn gaps(insert: &Insert, moved: &Pose, components: &[Component]) -> G
         let mut hints: Vec<Option<u32>> = vec![None; components.len()];
         let frames: Vec<Pose> = components
             .iter()
-            .map(|c| c.world_from_part.inverse().compose(&place))
+            .map(|c| c.world_from_sdf.inverse().compose(&place))
             .collect();
         verts
             .iter()

@@ -5,7 +5,7 @@
 //! z medial for the left knee); the tibial group posed from the row's Grood–Suntay
 //! coordinates.
 
-use super::gap::{component_sdf, gaps, painted, Component, Insert};
+use super::gap::{gaps, painted, Component, Insert};
 use super::lod::{part_tris, PartTris, BONE_COARSE_CELL_MM, COARSE_CELL_MM, VERTEX_FLOATS};
 use genu_core::analysis::jcs::{tibia_from_grood_suntay, Jcs};
 use genu_core::force::{Attachment, Category};
@@ -216,10 +216,10 @@ impl Scene {
             };
             let tris = part_tris(mesh, colour_of(&part.name), cell);
             out.push((tris.clone(), mm_matrix(&world)));
-            if part.body != tibia_body && is_component(&part.name) {
+            if part.body != tibia_body && is_component(&part.name) && !mesh.faces.is_empty() {
                 components.push(Component {
-                    sdf: component_sdf(mesh),
-                    world_from_part: world,
+                    sdf: genu_core::model::placed_sdf(mesh, &part.body_from_part),
+                    world_from_sdf: states[part.body],
                 });
             }
             if is_insert(&part.name) {
@@ -956,7 +956,7 @@ mod tests {
             for (k, insert) in scene.gap_inserts.iter().enumerate() {
                 let g = gaps(insert, &moved, &scene.components);
                 let to_component = scene.components[0]
-                    .world_from_part
+                    .world_from_sdf
                     .inverse()
                     .compose(&moved.compose(&insert.world_from_part));
                 for (i, v) in insert.mesh.vertices.iter().enumerate().step_by(5) {

@@ -63,6 +63,13 @@ pub struct Part {
     pub shown: bool,
 }
 
+/// The distance structure of a mesh placed by `pose` (its frame → its body's), the one the
+/// mesh contacts measure with: built once per mesh and pose while the mesh lives, and shared
+/// (a drawing that measures against a contact's target reuses the contact's).
+pub fn placed_sdf(mesh: &Arc<TriMesh>, pose: &Pose) -> Arc<crate::geometry::query::MeshSdf> {
+    cache::sdf(mesh, pose)
+}
+
 /// What a contact samples: its name (its outputs' prefix, e.g. `medial` for
 /// `medial_contact_N`), the file body it samples (an insert) and, for one compartment of a
 /// one-piece insert, the plane whose side it keeps (a point and the unit normal towards the
