@@ -319,6 +319,11 @@ impl Viewport3d {
             }
             _ => None,
         };
+        if let (None, Some(pos), false) = (&self.hovered, resp.hover_pos(), resp.dragged()) {
+            if let Some((name, gap)) = self.gap_at(resp.rect, pos) {
+                resp.clone().on_hover_text_at_pointer(gap_text(&name, gap));
+            }
+        }
         if resp.clicked() {
             self.pinned = self.hovered.clone();
         }
@@ -359,6 +364,48 @@ impl Viewport3d {
         self.moved_at = Some(std::time::Instant::now());
     }
 
+    /// The gap under `pos` in the view's last texture (`rect`, the view's): the insert vertex
+    /// drawn within [`PICK_PT`] of it nearest the eye — its compartment and gap (mm; as
+    /// [`GapPaint::min_gap_mm`](crate::render::scene::GapPaint::min_gap_mm)'s) — while the
+    /// inserts show the gap and the femoral parts are hidden (drawn, the component covers the
+    /// insert's top).
+    pub fn gap_at(&self, rect: egui::Rect, pos: egui::Pos2) -> Option<(String, f64)> {
+        let (_, _, gap, half) = self
+            .gap_screen_points(rect)
+            .into_iter()
+            .filter(|p| p.0.distance(pos) <= PICK_PT)
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let memo = self.gap_memo.as_ref()?;
+        Some((memo.3.min_gap_mm[half].0.clone(), gap))
+    }
+
+    /// Every insert vertex of the gap paint drawn last, on the screen (`rect`, the view's):
+    /// where it is drawn, how far from the eye (clip w), its gap (mm) and its compartment (an
+    /// index into [`GapPaint::min_gap_mm`](crate::render::scene::GapPaint::min_gap_mm)); none
+    /// while the femoral parts are drawn (they cover the insert's top) or without the paint.
+    pub fn gap_screen_points(&self, rect: egui::Rect) -> Vec<(egui::Pos2, f32, f64, usize)> {
+        let (Some(vp), Some(memo)) = (self.drawn_view_proj, &self.gap_memo) else {
+            return Vec::new();
+        };
+        if self.show_femoral || !self.gap_on_insert {
+            return Vec::new();
+        }
+        memo.3
+            .points
+            .iter()
+            .filter_map(|(p, gap, half)| {
+                let c = vp * nalgebra::Vector4::new(p.x as f32, p.y as f32, p.z as f32, 1.0);
+                (c.w > 0.0).then(|| {
+                    let at = egui::pos2(
+                        rect.left() + (c.x / c.w + 1.0) / 2.0 * rect.width(),
+                        rect.top() + (1.0 - c.y / c.w) / 2.0 * rect.height(),
+                    );
+                    (at, c.w, *gap, *half)
+                })
+            })
+            .collect()
+    }
+
     /// Each compartment's smallest gap at the row drawn last (mm; see
     /// [`GapPaint::min_gap_mm`](crate::render::scene::GapPaint::min_gap_mm)), while the
     /// inserts show the gap.
@@ -394,6 +441,19 @@ impl Viewport3d {
                 (name, force, screen)
             })
             .collect()
+    }
+}
+
+/// A gap's words: "in contact" inside the component, the gap in mm, or beyond the paint's
+/// reach.
+pub fn gap_text(compartment: &str, gap_mm: f64) -> String {
+    use crate::render::gap::GAP_MAX_MM;
+    if gap_mm < 0.0 {
+        format!("{compartment}: in contact ({:.3} mm deep)", -gap_mm)
+    } else if gap_mm.is_finite() {
+        format!("{compartment}: gap {gap_mm:.2} mm")
+    } else {
+        format!("{compartment}: gap over {GAP_MAX_MM:.0} mm")
     }
 }
 

@@ -1279,3 +1279,68 @@ fn bundles_link_the_3d_view_and_the_plot() {
     h.run();
     assert_eq!(h.state().highlighted(), Some("aLCL"));
 }
+
+/// In the axial view (the femoral parts hidden) the pointer on the painted insert reads the
+/// gap there: at the compartments' closest vertex, in contact or within 0.1 mm (the contact's
+/// neighbourhood within the pick's 6 points); on the insert away from it, a gap of more than
+/// 1 mm; off the insert, nothing; with the femur drawn (it covers the insert), nothing.
+#[test]
+fn the_gap_under_the_pointer_reads_out_in_the_axial_view() {
+    let mut h = harness();
+    h.run();
+    h.get_by_label("Enlarge").click();
+    h.get_by_label("Axial").click();
+    h.get_by_role_and_label(Role::Slider, "Flexion cursor")
+        .set_value_accesskit(10.0);
+    h.run();
+    let view = region(&h, "3d_view");
+    let points = h.state().view.gap_screen_points(view);
+    assert!(points.len() > 1000, "{} points", points.len());
+    let state = h.state();
+    let paint_names: Vec<String> = ["medial", "lateral"].map(String::from).to_vec();
+    for name in &paint_names {
+        // the compartment's closest vertex on the screen
+        let closest = points
+            .iter()
+            .filter(|p| {
+                state.view.min_gaps().unwrap()[p.3].0 == *name && view.shrink(10.0).contains(p.0)
+            })
+            .min_by(|a, b| a.2.total_cmp(&b.2))
+            .unwrap();
+        let (got, gap) = state.view.gap_at(view, closest.0).unwrap();
+        assert_eq!(&got, name);
+        assert!(
+            gap < 0.1,
+            "{name}: {gap} mm at the closest vertex ({} mm)",
+            closest.2
+        );
+    }
+    // away from the contact, on the insert: a vertex drawn nearest the eye where it is, over
+    // 1 mm clear
+    let clear = points
+        .iter()
+        .filter(|p| view.shrink(10.0).contains(p.0))
+        .find(|p| state.view.gap_at(view, p.0).is_some_and(|g| g.1 > 1.0))
+        .map(|p| p.0)
+        .expect("no point of the insert 1 mm clear");
+    assert_eq!(
+        state
+            .view
+            .gap_at(view, view.left_top() + egui::vec2(3.0, 3.0)),
+        None
+    );
+    // the tooltip says it
+    let (name, gap) = state.view.gap_at(view, clear).unwrap();
+    h.hover_at(clear);
+    h.run();
+    let tip = genu::view3d::gap_text(&name, gap);
+    assert!(
+        h.query_by_label_contains(&tip).is_some(),
+        "no tooltip '{tip}'"
+    );
+    // with the femur drawn the insert's top is covered: no reading
+    h.get_by_label("Femur").click();
+    h.run();
+    assert!(h.state().view.gap_screen_points(view).is_empty());
+    assert_eq!(h.state().view.gap_at(view, clear), None);
+}

@@ -61,6 +61,9 @@ pub struct GapPaint {
     /// negative: the contact's penetration; `INFINITY`: beyond
     /// [`GAP_MAX_MM`](super::gap::GAP_MAX_MM)).
     pub min_gap_mm: Vec<(String, f64)>,
+    /// Every insert vertex (the full meshes'): where it is in the world (mm), its gap (mm, as
+    /// `min_gap_mm`'s) and its compartment (an index into `min_gap_mm`).
+    pub points: Vec<(Vec3, f64, usize)>,
 }
 
 /// Whether a part is one of the joint's (the implant's components, tray and inserts), which
@@ -284,8 +287,10 @@ impl Scene {
             .compose(&self.states[self.tibia_body].inverse());
         let mut parts = Vec::new();
         let mut min_gap_mm = Vec::new();
+        let mut points = Vec::new();
         for (insert, (_, placed)) in self.gap_inserts.iter().zip(&self.insert_parts) {
             let g = gaps(insert, &moved, &self.components);
+            let first = min_gap_mm.len();
             for (name, on) in &insert.halves {
                 let least = g[0]
                     .iter()
@@ -294,9 +299,18 @@ impl Scene {
                     .fold(f64::INFINITY, |m, (d, _)| m.min(*d));
                 min_gap_mm.push((name.clone(), least));
             }
+            let place = moved.compose(&insert.world_from_part);
+            for (i, (v, d)) in insert.mesh.vertices.iter().zip(&g[0]).enumerate() {
+                let half = insert.halves.iter().position(|h| h.1[i]).unwrap_or(0);
+                points.push((place.apply(v) * 1e3, *d, first + half));
+            }
             parts.push((std::sync::Arc::new(painted(insert, &g)), *placed));
         }
-        Some(GapPaint { parts, min_gap_mm })
+        Some(GapPaint {
+            parts,
+            min_gap_mm,
+            points,
+        })
     }
 
     /// Where the axial preset looks from at a result row, and what it shows up (the femur
