@@ -201,7 +201,7 @@ impl SampleSearch {
                 cache.cluster_poses.push(*rel);
             }
         }
-        next.sort_unstable_by_key(|c| c.0);
+        super::order_by_sample(&mut next, samples.len(), cache);
         // the list's nearest sample is the nearest of all when no other can be nearer
         let nearest = next.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
         cache.nearest = if nearest <= margin { nearest } else { f64::NAN };

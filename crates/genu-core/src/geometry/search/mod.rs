@@ -123,6 +123,44 @@ pub struct SearchCache {
     /// With interpolated normals: per hit of the last hit query, the signed distance's
     /// gradient (world), along which the depth falls (the hits' `n` is the normal).
     gradients: Vec<Vec3>,
+    /// Scratch of [`order_by_sample`]: a bit per sample, each listed sample's place in the
+    /// list, and the ordered list being built.
+    order_bits: Vec<u64>,
+    order_slot: Vec<u32>,
+    order_out: Vec<(u32, u32, f64)>,
+}
+
+/// Orders a candidate list by sample index (its samples are distinct; the order
+/// `sort_unstable_by_key(|c| c.0)` gives) through a bitset of the `n` samples read word by
+/// word: linear in n / 64 and the list, where a comparison sort took ≈ 100 instructions an
+/// entry. The cache's order scratch is reused.
+fn order_by_sample(list: &mut Vec<(u32, u32, f64)>, n: usize, cache: &mut SearchCache) {
+    let words = n.div_ceil(64);
+    let (bits, slot, out) = (
+        &mut cache.order_bits,
+        &mut cache.order_slot,
+        &mut cache.order_out,
+    );
+    bits.clear();
+    bits.resize(words, 0);
+    if slot.len() < n {
+        slot.resize(n, 0);
+    }
+    for (k, c) in list.iter().enumerate() {
+        let i = c.0 as usize;
+        bits[i / 64] |= 1 << (i % 64);
+        slot[i] = k as u32;
+    }
+    out.clear();
+    for (w, &word) in bits.iter().enumerate() {
+        let mut b = word;
+        while b != 0 {
+            let i = w * 64 + b.trailing_zeros() as usize;
+            out.push(list[slot[i] as usize]);
+            b &= b - 1;
+        }
+    }
+    std::mem::swap(list, out);
 }
 
 impl SearchCache {

@@ -339,3 +339,41 @@ fn clearance_sees_a_penetration_deeper_than_a_cluster() {
         );
     }
 }
+
+/// Ordering a list by its samples' indices through the bitset gives what the comparison sort
+/// gives, for lists of distinct samples of any size up to all of them (a word boundary, the
+/// last partial word, the empty list), with the scratch reused between calls.
+#[test]
+fn lists_ordered_by_sample_match_the_sort() {
+    let mut cache = SearchCache::default();
+    let mut seed = 12345u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 33) as usize
+    };
+    for (n, len) in [
+        (1, 1),
+        (64, 64),
+        (65, 3),
+        (200, 0),
+        (3220, 55),
+        (3220, 3220),
+        (129, 128),
+    ] {
+        // `len` distinct samples of 0..n in a shuffled order
+        let mut all: Vec<u32> = (0..n as u32).collect();
+        for i in (1..all.len()).rev() {
+            all.swap(i, next() % (i + 1));
+        }
+        let mut list: Vec<(u32, u32, f64)> = all[..len]
+            .iter()
+            .map(|&i| (i, i.wrapping_mul(7), i as f64 * 0.5))
+            .collect();
+        let mut want = list.clone();
+        want.sort_unstable_by_key(|c| c.0);
+        order_by_sample(&mut list, n, &mut cache);
+        assert_eq!(list, want, "n {n}, len {len}");
+    }
+}
