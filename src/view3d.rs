@@ -471,7 +471,12 @@ fn gap_paint(
             return Some(p.clone());
         }
     }
-    let paint = std::sync::Arc::new(scene.gap_paint(Some(rec), row)?);
+    // a scene without a component or insert has none (and the last one is forgotten)
+    let Some(paint) = scene.gap_paint(Some(rec), row) else {
+        *memo = None;
+        return None;
+    };
+    let paint = std::sync::Arc::new(paint);
     *memo = Some((scene.clone(), address, row, paint.clone()));
     Some(paint)
 }
