@@ -880,7 +880,7 @@ fn a_foundations_geometry_is_checked() {
 }
 
 /// A foundation's `distance`: `smooth` or `flat`, nothing else, and not on the hertz law
-/// (whose sampled depth is the smooth distance already).
+/// (whose sampled depth is the smooth distance already); so is its island guard.
 #[test]
 fn a_foundations_distance_is_checked() {
     let ef = "law = \"foundation\"\nmodulus_mpa = 648\npoisson = 0.46\nlayer_thickness_mm = 10";
@@ -895,6 +895,14 @@ fn a_foundations_distance_is_checked() {
         e.contains("contact[0].distance: distance is the foundation's"),
         "{e}"
     );
+    // the island guard: the foundation's; a boolean
+    let e = err("law = \"hertz\"", "law = \"hertz\"\nisland_guard = true");
+    assert!(
+        e.contains("contact[0].island_guard: island_guard is the foundation's"),
+        "{e}"
+    );
+    let e = err("law = \"hertz\"", &format!("{ef}\nisland_guard = 1"));
+    assert!(e.contains("island_guard"), "{e}");
 }
 
 /// `mesh_scale`: three positive factors on a body with a mesh; an ellipsoid is refused, and

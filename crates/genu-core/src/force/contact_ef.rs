@@ -170,6 +170,13 @@ impl FoundationContact {
         self
     }
 
+    /// Checks every rebuilt candidate list for regions of contact apart from it
+    /// ([`SampleSearch::with_island_guard`]).
+    pub fn with_island_guard(mut self) -> FoundationContact {
+        self.search = self.search.with_island_guard();
+        self
+    }
+
     /// The element centres and the target they are measured against.
     fn sample_target(&self) -> SampleTarget<'_> {
         SampleTarget {

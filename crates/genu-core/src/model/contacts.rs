@@ -380,6 +380,9 @@ fn hertz(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElement>>
     if let Some(d) = &c.distance {
         return Err(ctx.err(d.span(), &f("distance"), "distance is the foundation's: the hertz law's sampled depth is the smooth distance already"));
     }
+    if let Some(g) = &c.island_guard {
+        return Err(ctx.err(g.span(), &f("island_guard"), "island_guard is the foundation's: the hertz law's peaks are searched over the whole height grid"));
+    }
     if let Some(geometry) = analytic_key {
         return analytic(b, asm, p, params, geometry);
     }
@@ -560,6 +563,9 @@ fn foundation(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElem
     )
     .with_neighbours(edge_adjacency(&faces))
     .with_distance(distance);
+    if c.island_guard.as_ref().is_some_and(|g| *g.get_ref()) {
+        fc = fc.with_island_guard();
+    }
     fc.c_max = p.c_max;
     fc.d_max = p.d_max;
     fc.friction = p.friction;
@@ -674,6 +680,7 @@ fn sphere(b: &Builder, asm: &Assembly, i: usize, c: &ContactSpec) -> Result<Box<
         (c.sample_direction.is_some(), "sample_direction"),
         (c.sampled_side.is_some(), "sampled_side"),
         (c.grid_mm.is_some(), "grid_mm"),
+        (c.island_guard.is_some(), "island_guard"),
     ] {
         if given {
             return Err(ctx.err(

@@ -416,6 +416,9 @@ pub struct ContactSpec {
     /// Foundation on a mesh target: `smooth` (default: each element's depth the mesh's smooth
     /// signed distance) or `flat` (the distance to the faceted mesh as it is).
     pub distance: Option<Spanned<String>>,
+    /// Foundation: check every rebuilt candidate list for regions of contact apart from it
+    /// (exact where the flood fill alone is not; default false: see docs/model-format.md).
+    pub island_guard: Option<Spanned<bool>>,
     /// Foundation: E (MPa).
     pub modulus_mpa: Option<Spanned<f64>>,
     /// Foundation: ν.

@@ -52,9 +52,17 @@ impl SampleSearch {
         // touch-down's first step, a hovering contact closing in) the fill does not measure
         // every sample within the old, far reach
         let mut reach = reach;
+        if self.island_guard && cache.fill_sd.len() != samples.len() {
+            cache.fill_sd.clear();
+            cache.fill_sd.resize(samples.len(), FULL_FAR);
+        }
         while let Some((i, hint)) = queue.pop() {
             let y = rel.apply(&samples[i as usize]) + com;
-            match target.query_near(&y, FULL_FAR, hint, false) {
+            let q = target.query_near(&y, FULL_FAR, hint, false);
+            if self.island_guard {
+                cache.fill_sd[i as usize] = q.as_ref().map_or(FULL_FAR, |q| q.sd);
+            }
+            match q {
                 Some(q) if q.sd < reach => {
                     reach = reach.min(self.reach_beyond(q.sd));
                     next.push((i, q.face, q.sd));
@@ -102,6 +110,9 @@ impl SampleSearch {
                 reach = self.reach_beyond(beyond);
                 self.fill(nb, st, rel, cache, reach, &mut next);
             }
+            if self.island_guard && !next.is_empty() {
+                self.guard_islands(st, rel, cache, reach, &mut next);
+            }
         }
         let mut margin = reach;
         if !next.is_empty() {
@@ -124,6 +135,7 @@ impl SampleSearch {
         cache.cluster_ref.clear();
         cache.cluster_poses.clear();
         if next.is_empty() {
+            cache.guard.clear();
             // full search, measuring how far each cluster's samples are (up to `FULL_FAR`), so
             // that a lifted-off contact searches a cluster again only when it may have closed
             // that gap
@@ -223,6 +235,108 @@ impl SampleSearch {
         cache.reference = Some(*rel);
         cache.last_eval = Some(*rel);
         cache.margin = margin;
+    }
+
+    /// The island guard ([`SampleSearch::with_island_guard`]) after a flood fill at `rel`
+    /// that listed `next` within `reach`: every cluster whose carried bound may have fallen
+    /// below the reach has its members the fill did not visit (`cache.visited`) measured, those
+    /// within the reach listed; each cluster's bound is renewed from its members' distances
+    /// (the fill's for those it visited).
+    pub(super) fn guard_islands(
+        &self,
+        st: &SampleTarget,
+        rel: &Pose,
+        cache: &mut SearchCache,
+        reach: f64,
+        next: &mut Vec<(u32, u32, f64)>,
+    ) {
+        let SampleTarget { target, com, .. } = *st;
+        if cache.guard.len() != self.clusters.len() {
+            cache.guard = vec![(f64::NEG_INFINITY, *rel); self.clusters.len()];
+        }
+        if cache.cluster_hints.len() != self.clusters.len() {
+            cache.cluster_hints = vec![u32::MAX; self.clusters.len()];
+        }
+        for &i in &cache.visited {
+            cache.seen[i as usize] = true;
+        }
+        let mut recent = u32::MAX;
+        for (k, ((radius, _), centre)) in self.clusters.iter().zip(&self.centres).enumerate() {
+            let (lb, pose) = cache.guard[k];
+            let m = (
+                rel.r - pose.r,
+                rel.p - pose.p,
+                super::rotation_angle(&rel.r, &pose.r),
+            );
+            if carried(lb, &m, centre, *radius) >= reach {
+                continue;
+            }
+            // the centre first: every member lies within the radius of it
+            let c = rel.apply(centre) + com;
+            let far = radius + reach;
+            if target.distance_lower_bound(&c) > far {
+                cache.guard[k] = (target.distance_lower_bound(&c) - radius, *rel);
+                continue;
+            }
+            let hint = &mut cache.cluster_hints[k];
+            let qc = measure_centre(target, &c, far, hint, &mut recent);
+            let Some(qc) = qc.filter(|q| q.sd - radius < reach) else {
+                // farther than the radius and the reach outside (or, possibly inside deeper
+                // than that, measured member by member below)
+                if target.distance_lower_bound(&c) > 0.0 || qc.is_some() {
+                    cache.guard[k] = (qc.map_or(reach, |q| q.sd - radius), *rel);
+                    continue;
+                }
+                self.guard_members(st, rel, cache, k, reach, None, next);
+                continue;
+            };
+            self.guard_members(st, rel, cache, k, reach, Some(qc.face), next);
+        }
+        for &i in &cache.visited {
+            cache.seen[i as usize] = false;
+        }
+    }
+
+    /// The island guard's measurement of cluster `k`'s members (see
+    /// [`SampleSearch::guard_islands`]): the unvisited ones within `reach` are listed, the
+    /// cluster's bound renewed.
+    #[allow(clippy::too_many_arguments)]
+    fn guard_members(
+        &self,
+        st: &SampleTarget,
+        rel: &Pose,
+        cache: &mut SearchCache,
+        k: usize,
+        reach: f64,
+        hint: Option<u32>,
+        next: &mut Vec<(u32, u32, f64)>,
+    ) {
+        let SampleTarget {
+            samples,
+            target,
+            com,
+        } = *st;
+        let mut lb = FULL_FAR;
+        let mut hint = hint;
+        for &i in &self.clusters[k].1 {
+            let d = if cache.seen[i as usize] {
+                cache.fill_sd[i as usize]
+            } else {
+                let y = rel.apply(&samples[i as usize]) + com;
+                match target.query_near(&y, FULL_FAR, hint, false) {
+                    Some(q) => {
+                        hint = Some(q.face);
+                        if q.sd < reach {
+                            next.push((i, q.face, q.sd));
+                        }
+                        q.sd
+                    }
+                    None => FULL_FAR,
+                }
+            };
+            lb = lb.min(d);
+        }
+        cache.guard[k] = (lb, *rel);
     }
 
     /// Searches cluster `k` at `rel`: pushes its samples within the skin to `next`, leaves a

@@ -123,6 +123,12 @@ pub struct SearchCache {
     /// With interpolated normals: per hit of the last hit query, the signed distance's
     /// gradient (world), along which the depth falls (the hits' `n` is the normal).
     gradients: Vec<Vec3>,
+    /// With the island guard: per cluster, a lower bound of its members' flat distances and
+    /// the pose it holds at (empty until the first guarded fill; cleared by a full search).
+    guard: Vec<(f64, Pose)>,
+    /// Per sample: the flat distance the last flood fill measured (for the samples it
+    /// visited; `FULL_FAR` where none within it).
+    fill_sd: Vec<f64>,
     /// Scratch of [`order_by_sample`]: a bit per sample, each listed sample's place in the
     /// list, and the ordered list being built.
     order_bits: Vec<u64>,
@@ -264,6 +270,9 @@ pub struct SampleSearch {
     centroid: Vec3,
     r_max: f64,
     neighbours: Option<Arc<[Vec<u32>]>>,
+    /// Whether a flood fill's list is checked for regions of contact apart from it
+    /// ([`SampleSearch::with_island_guard`]).
+    pub island_guard: bool,
 }
 
 impl SampleSearch {
@@ -290,6 +299,7 @@ impl SampleSearch {
                 .map(|s| (s - centroid).norm())
                 .fold(0.0, f64::max),
             neighbours: None,
+            island_guard: false,
         }
     }
 
@@ -304,6 +314,19 @@ impl SampleSearch {
     /// measure a ring twice as wide).
     pub fn with_neighbours(mut self, neighbours: Vec<Vec<u32>>) -> SampleSearch {
         self.neighbours = Some(neighbours.into());
+        self
+    }
+
+    /// Checks each list a flood fill builds for regions of contact apart from it: every
+    /// cluster of samples keeps a lower bound of its members' distances (the members the fill
+    /// measured, the others measured here), carried from pose to pose by the members' motion;
+    /// a cluster that may have come within the list's reach has its members the fill did not
+    /// reach measured, and those within the reach are listed. Exact where the fill alone is not
+    /// (docs/validation.md, "Contact regions apart from the list"); it costs a measurement of
+    /// every cluster whose bound the motion used up — little for small steps (a dynamic run), up
+    /// to most of the samples at every angle of a quasi-static flexion of a conforming insert.
+    pub fn with_island_guard(mut self) -> SampleSearch {
+        self.island_guard = true;
         self
     }
 

@@ -377,3 +377,78 @@ fn lists_ordered_by_sample_match_the_sort() {
         assert_eq!(list, want, "n {n}, len {len}");
     }
 }
+
+/// A region of contact that appears apart from the list: a plate touching one sphere tilts,
+/// in small steps, about that contact until a second sphere 24 mm away touches it too. The
+/// flood fill follows the first region only; with the island guard the kept search finds
+/// exactly the hits of a fresh search at every pose, the second region included.
+#[test]
+fn the_island_guard_finds_a_region_of_contact_apart_from_the_list() {
+    use crate::geometry::primitives::ellipsoid_mesh;
+    let (pts, nb) = plate();
+    let r = 10e-3;
+    let mut mesh = ellipsoid_mesh(Vec3::new(r, r, r), 48, 96);
+    let a = mesh.transformed(&Mat3::identity(), &Vec3::new(-12e-3, r - 30e-6, 0.0));
+    let b = mesh.transformed(&Mat3::identity(), &Vec3::new(12e-3, r + 1e-3, 0.0));
+    mesh = a;
+    mesh.append(&b);
+    let target = Target::Mesh(std::sync::Arc::new(crate::geometry::query::MeshSdf::new(
+        mesh, 30.0,
+    )));
+    for guarded in [true, false] {
+        let mut kept = SampleSearch::new(&pts, 50e-6, false).with_neighbours(nb.clone());
+        if guarded {
+            kept = kept.with_island_guard();
+        }
+        let mut kc = SearchCache::default();
+        let (mut differ, mut second) = (0, 0);
+        for k in 0..120 {
+            // tilting about the z axis through the first contact (x = −12 mm): the far side rises
+            let theta = 0.0005 * k as f64;
+            let rot = exp_so3(&Vec3::new(0.0, 0.0, theta));
+            let pivot = Vec3::new(-12e-3, 0.0, 0.0);
+            let rel = Pose {
+                r: rot,
+                p: pivot - rot * pivot,
+            };
+            let filter = HitFilter {
+                window: None,
+                min_depth: 0.0,
+            };
+            let (mut got, mut want) = (Vec::new(), Vec::new());
+            kept.hits_into(
+                &mut kc,
+                &st(&pts, &target),
+                &rel,
+                &Mat3::identity(),
+                filter,
+                &mut got,
+            );
+            SampleSearch::new(&pts, 50e-6, false)
+                .with_neighbours(nb.clone())
+                .hits_into(
+                    &mut SearchCache::default(),
+                    &st(&pts, &target),
+                    &rel,
+                    &Mat3::identity(),
+                    filter,
+                    &mut want,
+                );
+            // the same samples, their depths to rounding (a candidate's walk may end on the
+            // other face of an edge its closest point lies on)
+            let same = got.len() == want.len()
+                && got
+                    .iter()
+                    .zip(&want)
+                    .all(|(g, w)| g.idx == w.idx && (g.depth - w.depth).abs() < 1e-15);
+            differ += usize::from(!same);
+            second += usize::from(want.iter().any(|h| pts[h.idx as usize].x > 0.0));
+            if guarded {
+                assert!(same, "pose {k}: {got:?} against {want:?}");
+            }
+        }
+        // the second sphere does touch, over the last poses
+        assert!(second > 20, "{second} poses with the second contact");
+        eprintln!("guarded {guarded}: {differ} poses differ");
+    }
+}
