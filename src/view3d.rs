@@ -394,14 +394,7 @@ impl Viewport3d {
             .points
             .iter()
             .filter_map(|(p, gap, half)| {
-                let c = vp * nalgebra::Vector4::new(p.x as f32, p.y as f32, p.z as f32, 1.0);
-                (c.w > 0.0).then(|| {
-                    let at = egui::pos2(
-                        rect.left() + (c.x / c.w + 1.0) / 2.0 * rect.width(),
-                        rect.top() + (1.0 - c.y / c.w) / 2.0 * rect.height(),
-                    );
-                    (at, c.w, *gap, *half)
-                })
+                project_with_depth(&vp, p, rect).map(|(at, w)| (at, w, *gap, *half))
             })
             .collect()
     }
@@ -521,14 +514,26 @@ pub fn project(
     p: &genu_core::math::Vec3,
     rect: egui::Rect,
 ) -> Option<egui::Pos2> {
+    project_with_depth(view_proj, p, rect).map(|(at, _)| at)
+}
+
+/// As [`project`], with the point's distance from the eye along the view (clip w).
+fn project_with_depth(
+    view_proj: &nalgebra::Matrix4<f32>,
+    p: &genu_core::math::Vec3,
+    rect: egui::Rect,
+) -> Option<(egui::Pos2, f32)> {
     let c = view_proj * nalgebra::Vector4::new(p.x as f32, p.y as f32, p.z as f32, 1.0);
     if c.w <= 0.0 {
         return None;
     }
     let (x, y) = (c.x / c.w, c.y / c.w);
-    Some(egui::pos2(
-        rect.left() + (x + 1.0) / 2.0 * rect.width(),
-        rect.top() + (1.0 - y) / 2.0 * rect.height(),
+    Some((
+        egui::pos2(
+            rect.left() + (x + 1.0) / 2.0 * rect.width(),
+            rect.top() + (1.0 - y) / 2.0 * rect.height(),
+        ),
+        c.w,
     ))
 }
 

@@ -46,8 +46,7 @@ pub struct Scene {
     /// assembly (world, m), femoral and tibial: what the view's presets frame.
     joint_femur: Vec<Vec3>,
     joint_tibia: Vec<Vec3>,
-    /// The femoral components and the inserts (in `insert_parts`' order) as the gap on the
-    /// inserts measures them.
+    /// The femoral components and the inserts as the gap on the inserts measures them.
     components: Vec<Component>,
     gap_inserts: Vec<Insert>,
 }
@@ -288,7 +287,7 @@ impl Scene {
         let mut parts = Vec::new();
         let mut min_gap_mm = Vec::new();
         let mut points = Vec::new();
-        for (insert, (_, placed)) in self.gap_inserts.iter().zip(&self.insert_parts) {
+        for insert in &self.gap_inserts {
             let g = gaps(insert, &moved, &self.components);
             let first = min_gap_mm.len();
             for (name, on) in &insert.halves {
@@ -304,7 +303,8 @@ impl Scene {
                 let half = insert.halves.iter().position(|h| h.1[i]).unwrap_or(0);
                 points.push((place.apply(v) * 1e3, *d, first + half));
             }
-            parts.push((std::sync::Arc::new(painted(insert, &g)), *placed));
+            let placed = mm_matrix(&insert.world_from_part);
+            parts.push((std::sync::Arc::new(painted(insert, &g)), placed));
         }
         Some(GapPaint {
             parts,
@@ -474,6 +474,7 @@ impl Scene {
     ) -> (Matrix4<f32>, Vec<f32>) {
         let now = self.tibia_pose(rec, row);
         let model = mm_matrix(&now.compose(&self.states[self.tibia_body].inverse()));
+        let frame_now = now.compose(&self.tibia_offset);
         let value =
             |c: &str| rec.and_then(|r| r.index(c).and_then(|i| r.rows.get(row).and_then(|x| x[i])));
         let mut tris = Vec::new();
@@ -496,14 +497,13 @@ impl Scene {
             }
             if let Some(p) = at {
                 if ring_points {
-                    let up = now.compose(&self.tibia_offset).r * Vec3::y();
+                    let up = frame_now.r * Vec3::y();
                     ring(&mut tris, &p, &up, &vd, RING_MM, colour);
                 } else {
                     ball(&mut tris, &p, &vd, 2.0, colour);
                 }
             }
         }
-        let frame_now = now.compose(&self.tibia_offset);
         let side = if self.left { 1.0 } else { -1.0 };
         for (name, verts) in &self.inserts {
             let (Some(f), Some(ap), Some(ml)) = (
@@ -643,14 +643,6 @@ struct InsertTop {
 
 impl InsertTop {
     fn new(verts: Vec<Vec3>) -> InsertTop {
-        let (mut lo, mut hi) = (
-            (f64::INFINITY, f64::INFINITY),
-            (f64::NEG_INFINITY, f64::NEG_INFINITY),
-        );
-        for v in &verts {
-            lo = (lo.0.min(v.x), lo.1.min(v.z));
-            hi = (hi.0.max(v.x), hi.1.max(v.z));
-        }
         if verts.is_empty() {
             return InsertTop {
                 verts,
@@ -658,6 +650,14 @@ impl InsertTop {
                 size: (0, 0),
                 cells: Vec::new(),
             };
+        }
+        let (mut lo, mut hi) = (
+            (f64::INFINITY, f64::INFINITY),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for v in &verts {
+            lo = (lo.0.min(v.x), lo.1.min(v.z));
+            hi = (hi.0.max(v.x), hi.1.max(v.z));
         }
         let n = |a: f64, b: f64| ((b - a) / TOP_RADIUS).floor() as usize + 1;
         let size = (n(lo.0, hi.0), n(lo.1, hi.1));

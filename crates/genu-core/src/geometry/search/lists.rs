@@ -263,34 +263,27 @@ impl SampleSearch {
         let mut recent = u32::MAX;
         for (k, ((radius, _), centre)) in self.clusters.iter().zip(&self.centres).enumerate() {
             let (lb, pose) = cache.guard[k];
-            let m = (
-                rel.r - pose.r,
-                rel.p - pose.p,
-                super::rotation_angle(&rel.r, &pose.r),
-            );
-            if carried(lb, &m, centre, *radius) >= reach {
+            if carried(lb, &super::move_since(rel, &pose), centre, *radius) >= reach {
                 continue;
             }
             // the centre first: every member lies within the radius of it
             let c = rel.apply(centre) + com;
             let far = radius + reach;
-            if target.distance_lower_bound(&c) > far {
-                cache.guard[k] = (target.distance_lower_bound(&c) - radius, *rel);
+            let outside = target.distance_lower_bound(&c);
+            if outside > far {
+                cache.guard[k] = (outside - radius, *rel);
                 continue;
             }
             let hint = &mut cache.cluster_hints[k];
-            let qc = measure_centre(target, &c, far, hint, &mut recent);
-            let Some(qc) = qc.filter(|q| q.sd - radius < reach) else {
-                // farther than the radius and the reach outside (or, possibly inside deeper
-                // than that, measured member by member below)
-                if target.distance_lower_bound(&c) > 0.0 || qc.is_some() {
-                    cache.guard[k] = (qc.map_or(reach, |q| q.sd - radius), *rel);
-                    continue;
-                }
-                self.guard_members(st, rel, cache, k, reach, None, next);
-                continue;
-            };
-            self.guard_members(st, rel, cache, k, reach, Some(qc.face), next);
+            match measure_centre(target, &c, far, hint, &mut recent) {
+                Some(qc) if qc.sd - radius >= reach => cache.guard[k] = (qc.sd - radius, *rel),
+                Some(qc) => self.guard_members(st, rel, cache, k, reach, Some(qc.face), next),
+                // no surface within `far`, outside the target's box: every member is the reach
+                // away or more
+                None if outside > 0.0 => cache.guard[k] = (reach, *rel),
+                // perhaps inside, deeper than that: member by member
+                None => self.guard_members(st, rel, cache, k, reach, None, next),
+            }
         }
         for &i in &cache.visited {
             cache.seen[i as usize] = false;

@@ -65,9 +65,14 @@ type Move = (Mat3, Vec3, f64);
 fn moves_since(rel: &Pose, poses: &[Pose]) -> [Move; MAX_CLUSTER_REFS] {
     let mut moves = [(Mat3::zeros(), Vec3::zeros(), 0.0); MAX_CLUSTER_REFS];
     for (m, p) in moves.iter_mut().zip(poses) {
-        *m = (rel.r - p.r, rel.p - p.p, rotation_angle(&rel.r, &p.r));
+        *m = move_since(rel, p);
     }
     moves
+}
+
+/// The motion from the reference pose `p` to `rel` (see [`Move`]).
+fn move_since(rel: &Pose, p: &Pose) -> Move {
+    (rel.r - p.r, rel.p - p.p, rotation_angle(&rel.r, &p.r))
 }
 
 /// A cluster's lower bound `lb` of its members' distances at its reference pose, carried by
