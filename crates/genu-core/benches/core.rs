@@ -133,6 +133,39 @@ fn benches(c: &mut Criterion) {
         })
     });
 
+    // one wrapped tendon's path with its Hessian: the cylinder's closed form and the
+    // ellipsoid's shooting, cold and warm (P and Q 50 and 52 mm from the centre)
+    {
+        use genu_core::geometry::wrap::{WrapCylinder, WrapEllipsoid};
+        let (p, q) = (
+            Vec3::new(0.0, 0.05, 0.004),
+            Vec3::new(0.045, -0.025, -0.006),
+        );
+        let cylinder = WrapCylinder {
+            radius: 0.034,
+            sense: -1.0,
+        };
+        let ellipsoid = WrapEllipsoid {
+            semi_axes: Vec3::new(0.034, 0.03, 0.04),
+        };
+        assert!(cylinder.path(&p, &q).wraps() && ellipsoid.path(&p, &q).wraps());
+        c.bench_function("wrap_path_cylinder", |b| {
+            b.iter(|| std::hint::black_box(cylinder.path(&p, &q)))
+        });
+        c.bench_function("wrap_path_ellipsoid", |b| {
+            b.iter(|| std::hint::black_box(ellipsoid.path(&p, &q)))
+        });
+        // warm: from the solution at Q 0.1 mm away (a solver's next evaluation)
+        let mut last = genu_core::geometry::wrap::WrapHint::default();
+        ellipsoid.path_from(&p, &(q + Vec3::new(1e-4, 0.0, 0.0)), &mut last);
+        c.bench_function("wrap_path_ellipsoid_warm", |b| {
+            b.iter(|| {
+                let mut hint = last;
+                std::hint::black_box(ellipsoid.path_from(&p, &q, &mut hint))
+            })
+        });
+    }
+
     // closest point on the femoral component: genu's BVH, its walk from a hint, and parry
     {
         use parry3d_f64::query::PointQuery;

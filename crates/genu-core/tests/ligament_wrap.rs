@@ -8,7 +8,7 @@ use common::{free, ground};
 use genu_core::force::ligament::{tension, Ligament};
 use genu_core::force::path::{PathState, Wrap};
 use genu_core::force::{Attachment, EvalContext};
-use genu_core::geometry::wrap::WrapCylinder;
+use genu_core::geometry::wrap::{WrapCylinder, WrapObstacle};
 use genu_core::math::{exp_so3, Vec3};
 use genu_core::mech::{BodyId, BodyState, EvalOptions, Loads, Pose, System, Workspace};
 use nalgebra::DVector;
@@ -35,10 +35,10 @@ fn ligament(r: f64, l0: f64, obstacle: Pose) -> Ligament {
             segment: 0,
             body: BodyId(2),
             body_from_obstacle: obstacle,
-            cylinder: WrapCylinder {
+            obstacle: WrapObstacle::Cylinder(WrapCylinder {
                 radius: r,
                 sense: 1.0,
-            },
+            }),
         }),
     }
 }

@@ -862,6 +862,55 @@ fn a_muscles_wrap_is_checked_at_its_fields() {
     );
 }
 
+/// A muscle's wrapping ellipsoid: built from its centre and semi-axes (a frame of its own
+/// optional); its mistakes — an unknown shape, a cylinder's field on it, no semi-axes, one
+/// not positive, an end inside at assembly — are reported at their fields.
+#[test]
+fn a_muscles_wrapping_ellipsoid_is_checked_at_its_fields() {
+    let wrap = |fields: &str| {
+        with_muscle(
+            "",
+            &format!("wrap = {{ body = \"femur\", centre_mm = [10.0, -5.0, 0.0]{fields} }}\n"),
+        )
+    };
+    let m = load(&wrap(
+        ", shape = \"ellipsoid\", semi_axes_mm = [5.0, 6.0, 7.0], rotation_deg = [0.0, 0.0, 30.0]",
+    ))
+    .unwrap();
+    assert!(m.system.output_names().iter().any(|n| n == "quad_wrap_N"));
+    let refused = |fields: &str, message: &str| {
+        let e = load(&wrap(fields)).err().expect("an error");
+        assert!(e.contains(&format!("muscle[0].wrap.{message}")), "{e}");
+    };
+    let ell = ", shape = \"ellipsoid\"";
+    refused(
+        ", shape = \"torus\", semi_axes_mm = [5.0, 6.0, 7.0]",
+        "shape: expected \"cylinder\" or \"ellipsoid\", found 'torus'",
+    );
+    refused(
+        &format!("{ell}, semi_axes_mm = [5.0, 6.0, 7.0], radius_mm = 5.0"),
+        "radius_mm: an ellipsoid takes semi_axes_mm, rotation_deg: radius_mm is for the other shape",
+    );
+    refused(ell, "semi_axes_mm: an ellipsoid needs semi_axes_mm");
+    refused(
+        ", semi_axes_mm = [5.0, 6.0, 7.0]",
+        "semi_axes_mm: a cylinder takes axis, radius_mm, sense: semi_axes_mm is for the other shape",
+    );
+    refused(
+        &format!("{ell}, semi_axes_mm = [5.0, 0.0, 7.0]"),
+        "semi_axes_mm: expected three positive lengths, found 0",
+    );
+    refused(
+        &format!("{ell}, semi_axes_mm = [25.0, 25.0, 25.0]"),
+        "semi_axes_mm: the wrapping segment's start (path point 0) lies inside the ellipsoid at assembly: at [-10.00, 20.00, 0.00] mm in its frame, (x/a)² + (y/b)² + (z/c)² = 0.800 (outside > 1)",
+    );
+    // a cylinder without its radius
+    refused(
+        ", axis = [0.0, 0.0, 1.0], sense = \"+axis\"",
+        "radius_mm: a cylinder needs axis, radius_mm and sense",
+    );
+}
+
 /// A foundation's `geometry`: an unknown value is refused (it was once ignored), and the
 /// closed form needs the built-in femoral component as the target.
 #[test]

@@ -12,7 +12,7 @@ use genu_core::force::gravity::Gravity;
 use genu_core::force::muscle::{Muscle, MuscleGroup};
 use genu_core::force::path::{PathState, Wrap};
 use genu_core::force::Attachment;
-use genu_core::geometry::wrap::WrapCylinder;
+use genu_core::geometry::wrap::{WrapCylinder, WrapEllipsoid, WrapObstacle};
 use genu_core::math::{exp_so3, Vec3};
 use genu_core::mech::{BodyId, BodyState, EvalOptions, Loads, Pose, System, Workspace};
 use genu_core::solve::dynamic::{DynamicOptions, Integrator};
@@ -35,6 +35,19 @@ fn gains(kp: f64, ki: f64, kd: f64) -> PidGains {
 
 #[test]
 fn the_group_s_jacobian_blocks_match_central_differences() {
+    group_jacobian_matches(WrapObstacle::Cylinder(WrapCylinder {
+        radius: 0.075,
+        sense: -1.0,
+    }));
+    // the ellipsoid's path: a geodesic by shooting, its Hessian from the shooting's variations
+    group_jacobian_matches(WrapObstacle::Ellipsoid(WrapEllipsoid {
+        semi_axes: Vec3::new(0.075, 0.07, 0.2),
+    }));
+}
+
+/// The group's blocks against central differences, its third muscle over `obstacle` on the
+/// femur.
+fn group_jacobian_matches(obstacle: WrapObstacle) {
     // the pelvis (body 1) carries the sensor and both origins, the patella (body 2) both
     // insertions; one muscle runs over a via point on the ground
     let controller = Controller {
@@ -71,7 +84,7 @@ fn the_group_s_jacobian_blocks_match_central_differences() {
                 wrap: None,
                 pcsa_mm2: 1350.0,
             },
-            // over a cylinder on a third body (the femur), turning about its −z
+            // over an obstacle on a third body (the femur)
             Muscle {
                 name: "vint".into(),
                 path: vec![at(1, 0.03, -0.1, 0.0), at(2, 0.0, 0.03, 0.005)],
@@ -82,10 +95,7 @@ fn the_group_s_jacobian_blocks_match_central_differences() {
                         r: exp_so3(&Vec3::new(0.05, -0.1, 0.02)),
                         p: Vec3::new(0.005, 0.0, 0.0),
                     },
-                    cylinder: WrapCylinder {
-                        radius: 0.075,
-                        sense: -1.0,
-                    },
+                    obstacle,
                 }),
                 pcsa_mm2: 1670.0,
             },

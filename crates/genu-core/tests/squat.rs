@@ -297,3 +297,47 @@ fn the_quasi_static_squat_matches_the_dynamic_tf_force_within_5_percent() {
         }
     }
 }
+
+/// The tendons over an ellipsoid (the geodesic by shooting, geometry/wrap/ellipsoid.rs) in
+/// place of the shipped cylinder: one 100 times as long as its 34 mm radius is the cylinder
+/// where the tendons cross it, so the quasi-static UC squat's tibiofemoral, quadriceps and
+/// tendon–femur forces at 30°, 60° and 90° agree with the cylinder's within 1e-4 (measured
+/// 3e-6; 0.01 N below 100 N: the tendons lift off the femur before 30°; the
+/// generator's curvature over ±30 mm of a 3.4 m semi-axis moves a path by ≈ 1e-4 of it).
+#[test]
+fn tendons_over_a_long_ellipsoid_squat_as_over_the_cylinder() {
+    use genu_core::scenario::squat::SquatSolver;
+    let (text, base) = common::shipped_model("squat_uc.toml");
+    let cylinder = "axis = [0.0, 0.0, 1.0], radius_mm = 34.0, sense = \"-axis\"";
+    assert_eq!(
+        text.matches(cylinder).count(),
+        4,
+        "test setup: four tendons wrap"
+    );
+    let ellipsoid = text.replace(
+        cylinder,
+        "shape = \"ellipsoid\", semi_axes_mm = [34.0, 34.0, 3400.0]",
+    );
+    let run_qs = |text: &str| {
+        let model = Model::from_str(text, "squat_uc.toml", &base).unwrap();
+        let mut opts = SquatOptions::from_model(&model).unwrap();
+        opts.solver = SquatSolver::QuasiStatic;
+        run(&model, &opts).unwrap().record
+    };
+    let (c, e) = (run_qs(&text), run_qs(&ellipsoid));
+    let at = |r: &Record, col: &str, x: f64| {
+        let (f, v) = (r.values("flexion_deg").unwrap(), r.values(col).unwrap());
+        let k = f.iter().position(|f| *f >= x).unwrap();
+        let u = (x - f[k - 1]) / (f[k] - f[k - 1]);
+        v[k - 1] + u * (v[k] - v[k - 1])
+    };
+    for x in [30.0, 60.0, 89.9] {
+        for col in ["tf_force_N", "quad_total_N", "tendon_femur_N"] {
+            let (a, b) = (at(&e, col, x), at(&c, col, x));
+            assert!(
+                (a - b).abs() <= 1e-4 * b.max(100.0),
+                "{col} at {x}°: ellipsoid {a:.2} N, cylinder {b:.2} N"
+            );
+        }
+    }
+}

@@ -25,6 +25,7 @@
 
 use super::path::{self, PathPoint, PathState, Wrap};
 use super::{Attachment, Category, EvalContext, ForceElement};
+use crate::geometry::wrap::WrapHint;
 use crate::math::{step, Vec3};
 use crate::mech::loads::Block6;
 use crate::mech::Loads;
@@ -119,9 +120,16 @@ impl Ligament {
 
     /// The wrapped path's loads (see the module doc): its tension at `ctx`, added to `loads`,
     /// and the outputs force, strain, length.
-    fn eval_wrapped(&self, ctx: &EvalContext, w: &Wrap, loads: &mut Loads, out: &mut [f64]) {
+    fn eval_wrapped(
+        &self,
+        ctx: &EvalContext,
+        w: &Wrap,
+        hint: &mut WrapHint,
+        loads: &mut Loads,
+        out: &mut [f64],
+    ) {
         let pts: Vec<PathPoint> = self.path.iter().map(|a| ctx.point(a)).collect();
-        let ps = PathState::new(ctx, &pts, Some(w));
+        let ps = PathState::new_from(ctx, &pts, Some(w), hint);
         let l = ps.length();
         let units = ps.unit_forces(&pts);
         // dl/dt = −Gᵀ q̇: each application's unit force against its point's velocity (the
@@ -191,12 +199,12 @@ impl ForceElement for Ligament {
     fn eval(
         &self,
         ctx: &EvalContext,
-        _scratch: &mut crate::mech::Scratch,
+        scratch: &mut crate::mech::Scratch,
         loads: &mut Loads,
         out: &mut [f64],
     ) {
         if let Some(w) = &self.wrap {
-            return self.eval_wrapped(ctx, w, loads, out);
+            return self.eval_wrapped(ctx, w, scratch.get::<WrapHint>(), loads, out);
         }
         let n = self.path.len();
         // paths are short (origin, a few via points, insertion): on the stack up to 8 points

@@ -21,6 +21,7 @@
 use super::path::{PathPoint, PathState, Wrap};
 use super::{Attachment, Category, EvalContext, ForceElement};
 use crate::control::controller::{ControlOutput, Controller};
+use crate::geometry::wrap::WrapHint;
 use crate::mech::loads::Block6;
 use crate::mech::{Loads, Scratch};
 
@@ -51,19 +52,21 @@ pub struct MuscleGroup {
 }
 
 impl MuscleGroup {
-    /// Adds muscle `m`'s loads at tension `t` (its share of the controller's output `co`);
-    /// returns the force its tendon puts on its wrapping obstacle (world, N; 0 without one).
+    /// Adds muscle `m`'s loads at its `share` of the controller's output `co` (its tension
+    /// t = share × F), its wrap warm-started from `hint`; returns the force its tendon puts
+    /// on its wrapping obstacle (world, N; 0 without one).
     fn add_muscle(
         &self,
         ctx: &EvalContext,
         m: &Muscle,
-        t: f64,
         share: f64,
         co: &ControlOutput,
         loads: &mut Loads,
+        hint: &mut WrapHint,
     ) -> crate::math::Vec3 {
+        let t = co.pid.force_n * share;
         let pts: Vec<PathPoint> = m.path.iter().map(|a| ctx.point(a)).collect();
-        let path = PathState::new(ctx, &pts, m.wrap.as_ref());
+        let path = PathState::new_from(ctx, &pts, m.wrap.as_ref(), hint);
         path.add_tension(loads, &pts, t);
         let on_obstacle: crate::math::Vec3 = path
             .unit_forces(&pts)
@@ -121,8 +124,11 @@ impl ForceElement for MuscleGroup {
         // the integral of a position error (m·s): a micrometre over a second
         1e-6
     }
-    fn eval(&self, ctx: &EvalContext, _: &mut Scratch, loads: &mut Loads, out: &mut [f64]) {
+    fn eval(&self, ctx: &EvalContext, scratch: &mut Scratch, loads: &mut Loads, out: &mut [f64]) {
         let z = ctx.aux.first().copied().unwrap_or(0.0);
+        // each muscle's wrap hint, the run's state
+        let hints = scratch.get::<Vec<WrapHint>>();
+        hints.resize(self.muscles.len(), WrapHint::default());
         // the auxiliary state: the integral, or in the ideal limit the force itself
         let co = match ctx.ideal_control {
             true => self.controller.evaluate_ideal(ctx, z),
@@ -132,7 +138,7 @@ impl ForceElement for MuscleGroup {
         let mut on_obstacles = crate::math::Vec3::zeros();
         for (i, m) in self.muscles.iter().enumerate() {
             let share = m.pcsa_mm2 / self.pcsa_ref_mm2;
-            on_obstacles += self.add_muscle(ctx, m, f * share, share, &co, loads);
+            on_obstacles += self.add_muscle(ctx, m, share, &co, loads, &mut hints[i]);
             out[4 + i] = f * share;
         }
         out[3] = on_obstacles.norm();

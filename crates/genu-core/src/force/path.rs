@@ -12,7 +12,7 @@
 //! with T' = dT/dl, and a velocity term −c ∂l/∂x_k ∂l/∂x_jᵀ for a tension c dl/dt.
 
 use super::EvalContext;
-use crate::geometry::wrap::WrapCylinder;
+use crate::geometry::wrap::{WrapHint, WrapObstacle};
 use crate::math::{Mat3, Vec3};
 use crate::mech::{BodyId, Loads, Pose};
 
@@ -93,10 +93,11 @@ pub struct Wrap {
     pub segment: usize,
     /// The body carrying the obstacle.
     pub body: BodyId,
-    /// The obstacle's frame (its axis along z) in the body's COM frame (m).
+    /// The obstacle's frame (a cylinder's axis along z, an ellipsoid's semi-axes along x, y,
+    /// z) in the body's COM frame (m).
     pub body_from_obstacle: Pose,
     /// The obstacle.
-    pub cylinder: WrapCylinder,
+    pub obstacle: WrapObstacle,
 }
 
 /// A path at one state, possibly wrapping one segment over an obstacle: each segment's unit
@@ -133,6 +134,17 @@ pub struct WrappedSegment {
 impl PathState {
     /// The path through `pts` at `ctx`'s state, with `wrap` (if any) over its obstacle.
     pub fn new(ctx: &EvalContext, pts: &[PathPoint], wrap: Option<&Wrap>) -> PathState {
+        PathState::new_from(ctx, pts, wrap, &mut WrapHint::default())
+    }
+
+    /// [`PathState::new`], the wrap's path warm-started from `hint` (a run's state), which
+    /// keeps this one's.
+    pub fn new_from(
+        ctx: &EvalContext,
+        pts: &[PathPoint],
+        wrap: Option<&Wrap>,
+        hint: &mut WrapHint,
+    ) -> PathState {
         let mut segs: Vec<(Vec3, Vec3, f64)> = (0..pts.len() - 1)
             .map(|k| {
                 let d = pts[k + 1].0 - pts[k].0;
@@ -145,7 +157,7 @@ impl PathState {
             let world_from_obstacle = s.world_from_body.compose(&w.body_from_obstacle);
             let local = |x: &Vec3| world_from_obstacle.inverse_apply(x);
             let (a, b) = (pts[w.segment].0, pts[w.segment + 1].0);
-            let path = w.cylinder.path(&local(&a), &local(&b));
+            let path = w.obstacle.path_from(&local(&a), &local(&b), hint);
             let r = world_from_obstacle.r;
             segs[w.segment] = (-(r * path.grad[0]), r * path.grad[1], path.length);
             let world = |m: &Mat3| r * m * r.transpose();

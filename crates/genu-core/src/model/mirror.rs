@@ -112,7 +112,8 @@ pub(super) fn mirrored(ctx: &Ctx, mut spec: ModelSpec) -> Result<ModelSpec> {
         m.via.iter_mut().for_each(attachment);
         if let Some(w) = &mut m.wrap {
             point(&mut w.centre_mm);
-            point(&mut w.axis);
+            opt(&mut w.axis, point);
+            opt(&mut w.rotation_deg, rotation);
         }
     }
     for l in &mut spec.ligament {
@@ -121,7 +122,8 @@ pub(super) fn mirrored(ctx: &Ctx, mut spec: ModelSpec) -> Result<ModelSpec> {
         l.via.iter_mut().for_each(attachment);
         if let Some(w) = &mut l.wrap {
             point(&mut w.centre_mm);
-            point(&mut w.axis);
+            opt(&mut w.axis, point);
+            opt(&mut w.rotation_deg, rotation);
         }
     }
     for b in &mut spec.bushing {

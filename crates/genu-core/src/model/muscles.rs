@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::force::muscle::{Muscle, MuscleGroup};
 use crate::force::path::Wrap;
 use crate::force::{Attachment, EvalContext};
-use crate::geometry::wrap::WrapCylinder;
+use crate::geometry::wrap::{WrapCylinder, WrapEllipsoid, WrapObstacle};
 use crate::math::Vec3;
 use crate::mech::{EvalOptions, Pose};
 use crate::units;
@@ -151,7 +151,7 @@ pub(super) fn add(
     Ok(controllers)
 }
 
-/// A path's `wrap` entry (a muscle's or a ligament's): the cylinder in its body's COM frame,
+/// A path's `wrap` entry (a muscle's or a ligament's): the obstacle in its body's COM frame,
 /// the segment it wraps, both ends of that segment outside it at assembly.
 pub(super) fn wrap(
     b: &Builder,
@@ -168,22 +168,116 @@ pub(super) fn wrap(
     let centre = part
         .body_from_part
         .apply(&units::mm(ctx.v3(&w.centre_mm, &f("centre_mm"))?));
-    let axis = Vec3::from(ctx.v3(&w.axis, &f("axis"))?);
-    let Some(axis) = axis.try_normalize(1e-12) else {
-        return Err(ctx.err(w.axis.span(), &f("axis"), "expected a non-zero direction"));
-    };
-    let axis = part.body_from_part.r * axis;
-    let radius = ctx.positive(&w.radius_mm, &f("radius_mm"))? * units::MM;
-    let sense = match w.sense.get_ref().as_str() {
-        "+axis" => 1.0,
-        "-axis" => -1.0,
+    let shape = w
+        .shape
+        .as_ref()
+        .map_or("cylinder", |s| s.get_ref().as_str());
+    let article = if shape == "ellipsoid" { "an" } else { "a" };
+    let given = [
+        ("axis", w.axis.as_ref().map(|v| v.span())),
+        ("radius_mm", w.radius_mm.as_ref().map(|v| v.span())),
+        ("sense", w.sense.as_ref().map(|v| v.span())),
+        ("semi_axes_mm", w.semi_axes_mm.as_ref().map(|v| v.span())),
+        ("rotation_deg", w.rotation_deg.as_ref().map(|v| v.span())),
+    ];
+    let takes: &[&str] = match shape {
+        "cylinder" => &["axis", "radius_mm", "sense"],
+        "ellipsoid" => &["semi_axes_mm", "rotation_deg"],
         other => {
+            let span = w.shape.as_ref().map(|s| s.span()).unwrap_or(0..0);
             return Err(ctx.err(
-                w.sense.span(),
-                &f("sense"),
-                format!("expected \"+axis\" or \"-axis\", found '{other}'"),
-            ))
+                span,
+                &f("shape"),
+                format!("expected \"cylinder\" or \"ellipsoid\", found '{other}'"),
+            ));
         }
+    };
+    for (name, span) in &given {
+        if let (Some(span), false) = (span, takes.contains(name)) {
+            return Err(ctx.err(
+                span.clone(),
+                &f(name),
+                format!(
+                    "{article} {shape} takes {}: {name} is for the other shape",
+                    takes.join(", ")
+                ),
+            ));
+        }
+    }
+    let missing = |name: &str, needs: &str| {
+        ctx.err(
+            w.body.span(),
+            &f(name),
+            format!("{article} {shape} needs {needs}"),
+        )
+    };
+    // the obstacle, its frame, and the field an end inside it is reported at
+    let (body_from_obstacle, obstacle, size_span, size_field) = if shape == "cylinder" {
+        let needs = "axis, radius_mm and sense";
+        let axis_spec = w.axis.as_ref().ok_or_else(|| missing("axis", needs))?;
+        let radius_spec = w
+            .radius_mm
+            .as_ref()
+            .ok_or_else(|| missing("radius_mm", needs))?;
+        let sense_spec = w.sense.as_ref().ok_or_else(|| missing("sense", needs))?;
+        let axis = Vec3::from(ctx.v3(axis_spec, &f("axis"))?);
+        let Some(axis) = axis.try_normalize(1e-12) else {
+            return Err(ctx.err(
+                axis_spec.span(),
+                &f("axis"),
+                "expected a non-zero direction",
+            ));
+        };
+        let axis = part.body_from_part.r * axis;
+        let radius = ctx.positive(radius_spec, &f("radius_mm"))? * units::MM;
+        let sense = match sense_spec.get_ref().as_str() {
+            "+axis" => 1.0,
+            "-axis" => -1.0,
+            other => {
+                return Err(ctx.err(
+                    sense_spec.span(),
+                    &f("sense"),
+                    format!("expected \"+axis\" or \"-axis\", found '{other}'"),
+                ))
+            }
+        };
+        // the obstacle's frame: its z along the axis
+        let [e1, e2] = crate::mech::joint::perpendiculars(&axis);
+        let r = crate::math::Mat3::from_columns(&[e1, e2, axis]);
+        (
+            Pose { r, p: centre },
+            WrapObstacle::Cylinder(WrapCylinder { radius, sense }),
+            radius_spec.span(),
+            "radius_mm",
+        )
+    } else {
+        let axes_spec = w
+            .semi_axes_mm
+            .as_ref()
+            .ok_or_else(|| missing("semi_axes_mm", "semi_axes_mm"))?;
+        let axes = ctx.v3(axes_spec, &f("semi_axes_mm"))?;
+        if let Some(x) = axes.iter().find(|x| **x <= 0.0) {
+            return Err(ctx.err(
+                axes_spec.span(),
+                &f("semi_axes_mm"),
+                format!("expected three positive lengths, found {x}"),
+            ));
+        }
+        let rotation = w
+            .rotation_deg
+            .as_ref()
+            .map(|r| ctx.v3(r, &f("rotation_deg")))
+            .transpose()?
+            .unwrap_or([0.0; 3]);
+        let r = part.body_from_part.r * units::rotation_xyz_deg(rotation);
+        (
+            Pose { r, p: centre },
+            WrapObstacle::Ellipsoid(WrapEllipsoid {
+                semi_axes: units::mm(axes),
+            }),
+            axes_spec.span(),
+            "semi_axes_mm",
+        )
     };
     let segments = path.len() - 1;
     let segment = match &w.segment {
@@ -201,32 +295,41 @@ pub(super) fn wrap(
             ))
         }
     };
-    // the obstacle's frame: its z along the axis
-    let [e1, e2] = crate::mech::joint::perpendiculars(&axis);
-    let r = crate::math::Mat3::from_columns(&[e1, e2, axis]);
     let wrap = Wrap {
         segment,
         body: part.body,
-        body_from_obstacle: Pose { r, p: centre },
-        cylinder: WrapCylinder { radius, sense },
+        body_from_obstacle,
+        obstacle,
     };
-    // both ends of the wrapping segment outside the cylinder at assembly
+    // both ends of the wrapping segment outside the obstacle at assembly
     let s = &ectx.states[part.body];
     let world_from_obstacle = s.world_from_body.compose(&wrap.body_from_obstacle);
     for (k, name) in [(segment, "start"), (segment + 1, "end")] {
         let x = world_from_obstacle.inverse_apply(&ectx.point(&path[k]).0);
-        let rho = x.x.hypot(x.y);
-        if rho <= radius {
-            return Err(ctx.err(
-                w.radius_mm.span(),
-                &f("radius_mm"),
-                format!(
-                    "the wrapping segment's {name} (path point {k}) lies inside the cylinder at assembly: {:.2} mm from its axis, radius {:.2} mm",
-                    rho * 1e3,
-                    radius * 1e3
-                ),
-            ));
+        if !wrap.obstacle.contains(&x) {
+            continue;
         }
+        let detail = match &wrap.obstacle {
+            WrapObstacle::Cylinder(c) => format!(
+                "{:.2} mm from its axis, radius {:.2} mm",
+                x.x.hypot(x.y) * 1e3,
+                c.radius * 1e3
+            ),
+            WrapObstacle::Ellipsoid(e) => format!(
+                "at [{:.2}, {:.2}, {:.2}] mm in its frame, (x/a)² + (y/b)² + (z/c)² = {:.3} (outside > 1)",
+                x.x * 1e3,
+                x.y * 1e3,
+                x.z * 1e3,
+                e.level(&x)
+            ),
+        };
+        return Err(ctx.err(
+            size_span,
+            &f(size_field),
+            format!(
+                "the wrapping segment's {name} (path point {k}) lies inside the {shape} at assembly: {detail}"
+            ),
+        ));
     }
     Ok(wrap)
 }

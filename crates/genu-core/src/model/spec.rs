@@ -276,25 +276,33 @@ pub struct MuscleSpec {
     /// Via points in path order.
     #[serde(default)]
     pub via: Vec<PointSpec>,
-    /// A segment of the path wrapping over a cylinder fixed to a body.
+    /// A segment of the path wrapping over an obstacle fixed to a body.
     pub wrap: Option<WrapSpec>,
 }
 
-/// A wrapping cylinder on a body, and the path segment that wraps over it.
+/// A wrapping obstacle on a body (a cylinder or an ellipsoid), and the path segment that
+/// wraps over it.
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct WrapSpec {
-    /// The body carrying the cylinder.
+    /// The body carrying the obstacle.
     pub body: Spanned<String>,
-    /// A point of the cylinder's axis (mm, the body's own frame).
+    /// `"cylinder"` (default) or `"ellipsoid"`.
+    pub shape: Option<Spanned<String>>,
+    /// A cylinder: a point of its axis; an ellipsoid: its centre (mm, the body's own frame).
     pub centre_mm: V3,
-    /// The axis direction (the body's own frame).
-    pub axis: V3,
-    /// Radius (mm).
-    pub radius_mm: Spanned<f64>,
-    /// `"+axis"` or `"-axis"`: the path turns about the axis (right-handed) or against it from
-    /// its start to its end.
-    pub sense: Spanned<String>,
+    /// A cylinder's axis direction (the body's own frame).
+    pub axis: Option<V3>,
+    /// A cylinder's radius (mm).
+    pub radius_mm: Option<Spanned<f64>>,
+    /// A cylinder's side: `"+axis"` or `"-axis"`, the path turns about the axis
+    /// (right-handed) or against it from its start to its end.
+    pub sense: Option<Spanned<String>>,
+    /// An ellipsoid's semi-axes along its frame's x, y, z (mm).
+    pub semi_axes_mm: Option<V3>,
+    /// An ellipsoid's frame in the body's (deg, as a body's `rotation_deg`); default the body's
+    /// own axes.
+    pub rotation_deg: Option<V3>,
     /// The wrapping segment, counted from 0 at the origin; default the last (to the insertion).
     pub segment: Option<Spanned<usize>>,
 }
@@ -324,7 +332,7 @@ pub struct LigamentSpec {
     /// Via points in path order.
     #[serde(default)]
     pub via: Vec<PointSpec>,
-    /// A segment of the path wrapping over a cylinder fixed to a body.
+    /// A segment of the path wrapping over an obstacle fixed to a body.
     pub wrap: Option<WrapSpec>,
     /// Zero-load length (mm); or give `reference_strain`.
     pub zero_load_length_mm: Option<Spanned<f64>>,

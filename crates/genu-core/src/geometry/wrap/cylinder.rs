@@ -1,8 +1,4 @@
-//! Wrapping obstacles: the shortest path of a massless, frictionless cable (a tendon) from a
-//! point P to a point Q over a smooth obstacle fixed to a body, with its length's gradient and
-//! Hessian in P and Q (the obstacle's frame).
-//!
-//! **Cylinder** ([`WrapCylinder`]): radius R about the frame's z axis, infinite, one-sided:
+//! A cylinder obstacle ([`WrapCylinder`]): radius R about the frame's z axis, infinite, one-sided:
 //! the cable passes on the side given by its `sense` σ — it turns about +z (σ = +1) or −z
 //! (σ = −1) from P to Q. In the cross-section (2D, p = (P_x, P_y), ρ = |p| > R) the tangent
 //! from P touches the circle at angle α = ∠p + σ acos(R/ρ_p), the one from Q at
@@ -20,11 +16,9 @@
 //!
 //! (Q's terms the same with −σ; H is a sum of a function of p and one of q, so ∇²H has no
 //! cross block). Not wrapping, the path is the segment: ∇L = (−u, u), ∇²L = ±(I − u uᵀ)/L.
-//! By the envelope theorem ∂L/∂P = −u_P, the unit direction from P along the cable, and
-//! ∂L/∂Q = u_Q, the direction at Q: a tension T pulls P and Q along the cable, and the
-//! obstacle takes the rest (the cable's forces and moments sum to zero).
 //! Wraps of more than half a turn are not represented (Δφ is taken in (−π, π]).
 
+use super::WrapPath;
 use crate::math::{Mat3, Vec3};
 
 /// A cylinder about its frame's z axis through the origin (m), wrapped on one side.
@@ -34,44 +28,6 @@ pub struct WrapCylinder {
     pub radius: f64,
     /// +1: the cable turns about +z from P to Q; −1: about −z.
     pub sense: f64,
-}
-
-/// A cable path's length and derivatives in its end points (obstacle frame).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WrapPath {
-    /// Length (m).
-    pub length: f64,
-    /// ∂L/∂P, ∂L/∂Q: minus the unit direction at P, the unit direction at Q.
-    pub grad: [Vec3; 2],
-    /// ∂²L/∂P², ∂²L/∂P∂Q, ∂²L/∂Q∂P, ∂²L/∂Q² (1/m).
-    pub hessian: [[Mat3; 2]; 2],
-    /// Where the cable leaves P's straight segment and joins Q's (the tangent points on the
-    /// obstacle; P and Q themselves when it does not wrap).
-    pub contact: [Vec3; 2],
-    /// Wrap angle Δφ (rad, 0 when not wrapping).
-    pub arc: f64,
-}
-
-impl WrapPath {
-    /// The straight segment from `p` to `q`.
-    pub fn straight(p: &Vec3, q: &Vec3) -> WrapPath {
-        let d = q - p;
-        let l = d.norm();
-        let u = d / l;
-        let k = (Mat3::identity() - u * u.transpose()) / l;
-        WrapPath {
-            length: l,
-            grad: [-u, u],
-            hessian: [[k, -k], [-k, k]],
-            contact: [*p, *q],
-            arc: 0.0,
-        }
-    }
-
-    /// Whether the cable touches the obstacle.
-    pub fn wraps(&self) -> bool {
-        self.arc > 0.0
-    }
 }
 
 /// The unit tangent e from a point p (2D, ρ > R) to the circle of radius `r` turning with
@@ -171,24 +127,14 @@ impl WrapCylinder {
 mod tests {
     use super::*;
 
-    /// Points around a 20 mm cylinder, on both sides and at several heights.
+    /// Points around a 20 mm cylinder, on both sides and at several heights, each with a
+    /// sense (alternating).
     fn cases() -> Vec<(Vec3, Vec3, f64)> {
-        let mut v = Vec::new();
-        for k in 0..40 {
-            let t = k as f64;
-            let p = Vec3::new(
-                0.03 * (0.7 * t).cos() - 0.01,
-                0.05 + 0.02 * (1.3 * t).sin(),
-                0.02 * (0.9 * t).sin(),
-            );
-            let q = Vec3::new(
-                0.04 + 0.01 * (0.4 * t).cos(),
-                -0.03 + 0.035 * (1.7 * t).cos(),
-                0.015 * (2.1 * t).cos(),
-            );
-            v.push((p, q, if k % 2 == 0 { -1.0 } else { 1.0 }));
-        }
-        v
+        super::super::checks::cases(40)
+            .into_iter()
+            .enumerate()
+            .map(|(k, (p, q))| (p, q, if k % 2 == 0 { -1.0 } else { 1.0 }))
+            .collect()
     }
 
     /// The tangent points lie on the cylinder, the cable is tangent there, and the length is
@@ -281,74 +227,27 @@ mod tests {
         assert!(w.contact[0].x > 0.0 && w.contact[1].x > 0.0);
     }
 
-    /// The gradient and Hessian are the length's derivatives (central differences, steps of
-    /// 1e-7 m): within 1e-7 and 1e-5 relative.
+    /// The gradient and Hessian are the length's derivatives at every case, wrapped or not
+    /// ([`super::super::checks::derivatives_match`]).
     #[test]
     fn gradient_and_hessian_match_central_differences() {
-        let h = 1e-7;
         for (p, q, sense) in cases() {
             let c = WrapCylinder {
                 radius: 0.02,
                 sense,
             };
-            let w = c.path(&p, &q);
-            for end in 0..2 {
-                for k in 0..3 {
-                    let mut d = Vec3::zeros();
-                    d[k] = h;
-                    let (pp, qp, pm, qm) = if end == 0 {
-                        (p + d, q, p - d, q)
-                    } else {
-                        (p, q + d, p, q - d)
-                    };
-                    let (wp, wm) = (c.path(&pp, &qp), c.path(&pm, &qm));
-                    if wp.wraps() != w.wraps() || wm.wraps() != w.wraps() {
-                        continue;
-                    }
-                    let num = (wp.length - wm.length) / (2.0 * h);
-                    assert!((num - w.grad[end][k]).abs() < 1e-7, "grad {end} {k}");
-                    for other in 0..2 {
-                        let num = (wp.grad[other] - wm.grad[other]) / (2.0 * h);
-                        let col = w.hessian[other][end].column(k);
-                        let scale = w.hessian[other][end].abs().max().max(1.0);
-                        assert!(
-                            (num - col).abs().max() < 1e-5 * scale,
-                            "hessian {other}{end} column {k}: {num} vs {col}"
-                        );
-                    }
-                }
-            }
+            super::super::checks::derivatives_match(&|p, q| c.path(p, q), &p, &q);
         }
     }
 
-    /// At lift-off (Δφ → 0) the wrapped and the straight path meet with their gradients: the
-    /// length and its gradient are continuous as Q sweeps across it.
+    /// At lift-off (Δφ → 0) the wrapped and the straight path meet with their gradients.
     #[test]
     fn lift_off_is_continuous() {
         let c = WrapCylinder {
             radius: 0.02,
             sense: -1.0,
         };
-        let p = Vec3::new(0.03, 0.1, 0.0);
-        let mut last: Option<WrapPath> = None;
-        let mut changes = 0;
-        for k in 0..2000 {
-            let a = -0.2 - 1.2 * k as f64 / 2000.0;
-            let q = Vec3::new(0.04 * a.cos(), 0.04 * a.sin(), 0.01);
-            let w = c.path(&p, &q);
-            if let Some(l) = last {
-                if l.wraps() != w.wraps() {
-                    changes += 1;
-                }
-                assert!((w.length - l.length).abs() < 1e-4, "length jumps at {a}");
-                assert!(
-                    (w.grad[1] - l.grad[1]).norm() < 5e-3,
-                    "gradient jumps at {a}"
-                );
-            }
-            last = Some(w);
-        }
-        assert_eq!(changes, 1, "the path should start to wrap once");
+        super::super::checks::lift_off_is_continuous(&|p, q| c.path(p, q), 0.04);
     }
 
     /// An end inside the cylinder gives a NaN length, never a straight path through it.
