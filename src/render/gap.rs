@@ -7,7 +7,7 @@
 //! every triangle within reach, by the distance query's hierarchy), per level of detail, so
 //! the paint lies on the surface it colours; the same per-vertex paint carries a pressure map.
 
-use super::lod::{coarse_mesh, recoloured, PartTris};
+use super::lod::{recoloured, Coarse, PartTris};
 use genu_core::geometry::mesh::TriMesh;
 use genu_core::geometry::query::MeshSdf;
 use genu_core::math::Vec3;
@@ -63,7 +63,8 @@ pub(crate) struct Insert {
     pub mesh: Arc<TriMesh>,
     pub world_from_part: Pose,
     pub tris: Arc<PartTris>,
-    pub coarse_cell_mm: f64,
+    /// The coarse level of detail `tris` was made with ([`super::lod::coarse_mesh`]).
+    pub coarse: Arc<Coarse>,
 }
 
 /// One insert's gaps at a pose: per level of detail (the mesh's vertices, the coarse mesh's),
@@ -74,7 +75,6 @@ pub(crate) type Gaps = [Vec<f64>; 2];
 /// An insert's gaps with the tibial group moved by `moved` (world from world, m) from the
 /// assembly, the components where the assembly puts them.
 pub(crate) fn gaps(insert: &Insert, moved: &Pose, components: &[Component]) -> Gaps {
-    let coarse = coarse_mesh(&insert.mesh, insert.coarse_cell_mm);
     let place = moved.compose(&insert.world_from_part);
     let reach = GAP_MAX_MM * 1e-3;
     let measure = |verts: &[Vec3]| -> Vec<f64> {
@@ -99,16 +99,15 @@ pub(crate) fn gaps(insert: &Insert, moved: &Pose, components: &[Component]) -> G
             })
             .collect()
     };
-    [measure(&insert.mesh.vertices), measure(&coarse.0)]
+    [measure(&insert.mesh.vertices), measure(&insert.coarse.0)]
 }
 
 /// The insert's triangles painted by its gaps (see [`gap_colour`]).
 pub(crate) fn painted(insert: &Insert, gaps: &Gaps) -> PartTris {
-    let coarse = coarse_mesh(&insert.mesh, insert.coarse_cell_mm);
     let colours = |g: &[f64]| g.iter().map(|&d| gap_colour(d)).collect::<Vec<_>>();
     recoloured(
         &insert.tris,
-        [&insert.mesh.faces, &coarse.1],
+        [&insert.mesh.faces, &insert.coarse.1],
         [&colours(&gaps[0]), &colours(&gaps[1])],
     )
 }

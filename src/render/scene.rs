@@ -6,7 +6,9 @@
 //! coordinates.
 
 use super::gap::{gaps, painted, Component, Insert};
-use super::lod::{part_tris, PartTris, BONE_COARSE_CELL_MM, COARSE_CELL_MM, VERTEX_FLOATS};
+use super::lod::{
+    coarse_mesh, part_tris, PartTris, BONE_COARSE_CELL_MM, COARSE_CELL_MM, VERTEX_FLOATS,
+};
 use genu_core::analysis::jcs::{tibia_from_grood_suntay, Jcs};
 use genu_core::force::{Attachment, Category};
 use genu_core::math::Vec3;
@@ -237,7 +239,7 @@ impl Scene {
                     mesh: mesh.clone(),
                     world_from_part: world,
                     tris,
-                    coarse_cell_mm: cell,
+                    coarse: coarse_mesh(mesh, cell),
                 });
             }
         }
