@@ -38,7 +38,7 @@ use super::friction::Friction;
 use super::{Category, ContactPair, EvalContext, ForceElement};
 use crate::geometry::search::{Hit, HitFilter, SampleSearch, SampleTarget, SearchCache};
 use crate::geometry::target::Target;
-use crate::math::{step, Mat3, Vec3};
+use crate::math::{step, Vec3};
 use crate::mech::loads::{Block6, PointSum};
 use crate::mech::{BodyId, Loads, Scratch};
 
@@ -398,60 +398,58 @@ impl ForceElement for FoundationContact {
 }
 
 /// The elements' loads on A against a fixed target (B has no dofs), summed and added once:
-/// the same terms as [`Element::add_to_pair`], each 3 × 3 Jacobian but the normal's own
-/// derivative written as outer products — −K n gᵀ; friction's slip Jacobian
-/// −F_n (μ/s b bᵀ + μ' t tᵀ) with t the slip direction and b = n × t (as
-/// (I − t tᵀ)(I − n nᵀ) = b bᵀ); −(K/F_n) F_t gᵀ and −(c/F_n) F_t gᵀ for the friction's
-/// dependence on F_n; −c n gᵀ — so that each is a rank-one 6 × 6 update.
+/// the terms of [`PointElement::add_to_pair_summed`], the position Jacobian folded into each
+/// element's 3 × 3 `∂f/∂u` — F N − K (n − μ t) gᵀ: friction's dependence on F_n, −(K/F_n)
+/// F_t gᵀ = K μ t gᵀ, joined with the normal's — and summed over the levers by [`PointSum`];
+/// the velocity Jacobian as rank-one 6 × 6 updates: −c (n − μ t) gᵀ (damping, through the
+/// normal force and friction's share of it), friction's slip Jacobian −F_n (μ/s b bᵀ + μ' t
+/// tᵀ) with t the slip direction and b = n × t (as (I − t tᵀ)(I − n nᵀ) = b bᵀ).
 #[derive(Default)]
 struct FixedSums {
-    /// Forces and torques, with the levers' geometric stiffness and the normal's turning F N.
+    /// Forces and torques, with the levers' geometric stiffness and the elements' ∂f/∂u.
     on_a: PointSum,
-    k: Block6,
     d: Block6,
 }
 
 impl FixedSums {
     fn add(&mut self, el: &PointElement, friction: Option<&Friction>, want_jacobian: bool) {
         let ra = &el.ra;
-        let f = el.fmag * el.n;
+        let slip = friction.and_then(|fr| el.slip(fr));
+        // per newton of normal force: the normal, less friction's share against the slip
+        let dir = match slip {
+            Some((t, _, mu, _)) => el.n - mu * t,
+            None => el.n,
+        };
+        let (normal, friction) = (el.fmag * el.n, el.fmag * (dir - el.n));
         if !want_jacobian {
-            self.on_a.add_force(ra, &f);
-            if let Some((t, _, mu, _)) = friction.and_then(|fr| el.slip(fr)) {
-                self.on_a.add_force(ra, &(-mu * el.fmag * t));
+            self.on_a.add_force(ra, &normal);
+            if slip.is_some() {
+                self.on_a.add_force(ra, &friction);
             }
             return;
         }
-        if el.h == Mat3::zeros() {
-            self.on_a.add_lever(ra, &f);
-        } else {
-            self.on_a.add_general(ra, &f, &(el.fmag * el.h));
+        // the normal force's lever stiffness, not friction's (as Loads::contact_pair has it)
+        let kx = el.fmag * el.h - el.kel * dir * el.grad.transpose();
+        self.on_a.add_general(ra, &normal, &kx);
+        if slip.is_some() {
+            self.on_a.add_force(ra, &friction);
         }
-        let (wn, wg) = (Block6::lever(&el.n, ra), Block6::lever(&el.grad, ra));
-        self.k.add(-el.kel, &wn, &wg);
         if el.c != 0.0 {
-            self.d.add(-el.c, &wn, &wg);
-        }
-        if let Some((t, s, mu, dmu)) = friction.and_then(|fr| el.slip(fr)) {
-            let ft = -mu * el.fmag * t;
-            self.on_a.add_force(ra, &ft);
-            let (wt, wb, wf) = (
-                Block6::lever(&t, ra),
-                Block6::lever(&el.n.cross(&t), ra),
-                Block6::lever(&ft, ra),
+            self.d.add(
+                -el.c,
+                &Block6::lever(&dir, ra),
+                &Block6::lever(&el.grad, ra),
             );
+        }
+        if let Some((t, s, mu, dmu)) = slip {
+            let (wt, wb) = (Block6::lever(&t, ra), Block6::lever(&el.n.cross(&t), ra));
             self.d.add(-el.fmag * mu / s, &wb, &wb);
             self.d.add(-el.fmag * dmu, &wt, &wt);
-            if el.c != 0.0 {
-                self.d.add(-el.c / el.fmag, &wf, &wg);
-            }
-            self.k.add(-el.kel / el.fmag, &wf, &wg);
         }
     }
 
     fn apply(&self, loads: &mut Loads, da: Option<usize>) {
         self.on_a.apply(loads, da);
-        self.k.apply(&mut loads.k, da);
         self.d.apply(&mut loads.d, da);
     }
 }

@@ -220,22 +220,28 @@ impl PointElement {
         let f = self.fmag * n;
         loads.force_q(da, ra, &f);
         loads.force_q(db, rb, &(-f));
-        if loads.want_jacobian {
-            let kx = -self.kel * n * self.grad.transpose() + self.fmag * self.h;
-            sums.k.add(ra, &kx);
-            sums.turn.add(ra, &f);
+        let fric = friction.map(|fr| self.friction_terms(fr));
+        if let Some((ft, _, _)) = &fric {
+            loads.force_q(da, ra, ft);
+            loads.force_q(db, rb, &(-ft));
         }
-        let Some(fr) = friction else { return };
-        let (ft, kf, fric_jac) = self.friction_terms(fr);
-        loads.force_q(da, ra, &ft);
-        loads.force_q(db, rb, &(-ft));
         if !loads.want_jacobian {
             return;
         }
-        if let Some(kf) = kf {
-            sums.k.add(ra, &kf);
+        // the normal force's and friction's stiffness in one 3 × 3 (the turning: the normal
+        // force's, as `add_normal` has it)
+        let mut kx = -self.kel * n * self.grad.transpose() + self.fmag * self.h;
+        if let Some((_, Some(kf), _)) = &fric {
+            kx += kf;
         }
-        let cx = -self.c * n * self.grad.transpose() + fric_jac;
-        sums.d.add(ra, &cx);
+        sums.k.add(ra, &kx);
+        sums.turn.add(ra, &f);
+        let mut cx = -self.c * n * self.grad.transpose();
+        if let Some((_, _, fric_jac)) = &fric {
+            cx += fric_jac;
+        }
+        if self.c != 0.0 || fric.is_some() {
+            sums.d.add(ra, &cx);
+        }
     }
 }
