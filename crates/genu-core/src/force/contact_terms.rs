@@ -220,28 +220,28 @@ impl PointElement {
         let f = self.fmag * n;
         loads.force_q(da, ra, &f);
         loads.force_q(db, rb, &(-f));
-        let fric = friction.map(|fr| self.friction_terms(fr));
-        if let Some((ft, _, _)) = &fric {
-            loads.force_q(da, ra, ft);
-            loads.force_q(db, rb, &(-ft));
+        if loads.want_jacobian {
+            let kx = -self.kel * n * self.grad.transpose() + self.fmag * self.h;
+            sums.k.add(ra, &kx);
+            sums.turn.add(ra, &f);
         }
+        let Some(fr) = friction else {
+            // the damping's −c n gᵀ, as `add_normal` has it
+            if loads.want_jacobian && self.c != 0.0 {
+                sums.d.add(ra, &(-self.c * n * self.grad.transpose()));
+            }
+            return;
+        };
+        let (ft, kf, fric_jac) = self.friction_terms(fr);
+        loads.force_q(da, ra, &ft);
+        loads.force_q(db, rb, &(-ft));
         if !loads.want_jacobian {
             return;
         }
-        // the normal force's and friction's stiffness in one 3 × 3 (the turning: the normal
-        // force's, as `add_normal` has it)
-        let mut kx = -self.kel * n * self.grad.transpose() + self.fmag * self.h;
-        if let Some((_, Some(kf), _)) = &fric {
-            kx += kf;
+        if let Some(kf) = kf {
+            sums.k.add(ra, &kf);
         }
-        sums.k.add(ra, &kx);
-        sums.turn.add(ra, &f);
-        let mut cx = -self.c * n * self.grad.transpose();
-        if let Some((_, _, fric_jac)) = &fric {
-            cx += fric_jac;
-        }
-        if self.c != 0.0 || fric.is_some() {
-            sums.d.add(ra, &cx);
-        }
+        let cx = -self.c * n * self.grad.transpose() + fric_jac;
+        sums.d.add(ra, &cx);
     }
 }
