@@ -105,16 +105,17 @@ impl MeshSdf {
     /// faces' angle. Returns (n_s, ∂n_s/∂p).
     pub fn interpolated_normal(&self, q: &SdQuery) -> (Vec3, Mat3) {
         let fi = q.face as usize;
-        let v = self.mesh.tri(fi);
-        let g = &self.bary_grads[fi];
-        let cn = &self.corner_normals[fi];
-        let b = [0, 1, 2].map(|k| g[k].dot(&(q.closest - v[(k + 1) % 3])));
+        // the face's packed record (its barycentric maps and corner normals in one place)
+        let fw = &self.walk[fi];
+        let (g, cn) = (&fw.g, &fw.cn);
+        let b = fw.bary(&q.closest);
         let m = b[0] * cn[0] + b[1] * cn[1] + b[2] * cn[2];
         let len = m.norm();
         let n = m / len;
         let grads = match q.feature {
             Feature::Face => *g,
             Feature::Edge(k) => {
+                let v = self.mesh.tri(fi);
                 let (k0, k1) = (k as usize, (k as usize + 1) % 3);
                 let e = v[k1] - v[k0];
                 let de = e / e.norm_squared();
