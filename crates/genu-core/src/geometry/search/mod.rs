@@ -638,7 +638,8 @@ impl SampleSearch {
             let y = rel.apply(&samples[*i as usize]) + com;
             let reach = u.max(-min_depth).max(PROBE);
             let radius = reach + slack(reach) + 1e-12;
-            match target.query_near(&y, radius, Some(*hint), self.smooth) {
+            // matched by reference: the answer is read in place, not moved
+            match &target.query_near(&y, radius, Some(*hint), self.smooth) {
                 Some(q) => {
                     *hint = q.face;
                     // carried to later poses by the flat distance, which is 1-Lipschitz (the
@@ -650,7 +651,7 @@ impl SampleSearch {
                     if -q.sd > min_depth {
                         let (n, h) = if self.interpolated {
                             gradients.push(if turned { rb * q.normal } else { q.normal });
-                            target.interpolated_normal(&q)
+                            target.interpolated_normal(q)
                         } else {
                             (q.normal, q.hessian)
                         };
