@@ -420,11 +420,11 @@ impl FixedSums {
             Some((t, _, mu, _)) => el.n - mu * t,
             None => el.n,
         };
-        let (normal, friction) = (el.fmag * el.n, el.fmag * (dir - el.n));
+        let (normal, tangential) = (el.fmag * el.n, el.fmag * (dir - el.n));
         if !want_jacobian {
             self.on_a.add_force(ra, &normal);
             if slip.is_some() {
-                self.on_a.add_force(ra, &friction);
+                self.on_a.add_force(ra, &tangential);
             }
             return;
         }
@@ -432,7 +432,7 @@ impl FixedSums {
         let kx = el.fmag * el.h - el.kel * dir * el.grad.transpose();
         self.on_a.add_general(ra, &normal, &kx);
         if slip.is_some() {
-            self.on_a.add_force(ra, &friction);
+            self.on_a.add_force(ra, &tangential);
         }
         if el.c != 0.0 {
             self.d.add(

@@ -217,13 +217,7 @@ impl WrapEllipsoid {
     /// whose section gives the shortest path ([`WrapEllipsoid::planar`]). On a sphere it is
     /// the path itself.
     fn start(&self, p: &Vec3, q: &Vec3) -> Option<V7> {
-        let s = &self.semi_axes;
-        let (ph, qh) = (p.component_div(s), q.component_div(s));
-        let d = qh - ph;
-        let along = (-ph.dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
-        if (ph + along * d).norm() >= 1.0 {
-            return None;
-        }
+        let along = self.deepest(p, q)?;
         let axis = (q - p).normalize();
         let normal = self.a().component_mul(&(p + (q - p) * along));
         let e1 = (normal - axis * normal.dot(&axis))
@@ -285,7 +279,7 @@ impl WrapEllipsoid {
             hint.0 = None;
             return WrapPath::not_a_number();
         }
-        if !self.crosses(p, q) {
+        if self.deepest(p, q).is_none() {
             hint.0 = None;
             return WrapPath::straight(p, q);
         }
@@ -305,13 +299,15 @@ impl WrapEllipsoid {
         self.finish(&a, &w, &shot, q)
     }
 
-    /// Whether the segment from `p` to `q` crosses the ellipsoid's inside.
-    fn crosses(&self, p: &Vec3, q: &Vec3) -> bool {
+    /// Where along the segment from `p` to `q` (0 at P, 1 at Q) the level is least, if the
+    /// segment crosses the ellipsoid's inside there (the nearest point to the centre in the
+    /// scaled space, where the ellipsoid is the unit sphere).
+    fn deepest(&self, p: &Vec3, q: &Vec3) -> Option<f64> {
         let s = &self.semi_axes;
         let (ph, qh) = (p.component_div(s), q.component_div(s));
         let d = qh - ph;
         let along = (-ph.dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
-        (ph + along * d).norm() < 1.0
+        ((ph + along * d).norm() < 1.0).then_some(along)
     }
 
     /// Newton on the shooting's residuals from `w`, at most `iterations` steps, backtracking
