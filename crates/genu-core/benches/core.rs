@@ -290,6 +290,13 @@ fn benches(c: &mut Criterion) {
     group.bench_function("tka_passive_flexion_sampled_5_110", |b| {
         b.iter(|| passive_flexion::run(&sampled, &s_opts).unwrap())
     });
+    let s2_opts = FlexionOptions {
+        threads: 2,
+        ..s_opts
+    };
+    group.bench_function("tka_passive_flexion_sampled_5_110_two_threads", |b| {
+        b.iter(|| passive_flexion::run(&sampled, &s2_opts).unwrap())
+    });
     let foundation = genu_core::model::variants::on_foundation(&text).unwrap();
     let foundation = Model::from_str(&foundation, "tka_balancing.toml", &base).unwrap();
     let f_opts = FlexionOptions::from_model(&foundation, Solver::QuasiStatic);
@@ -304,6 +311,14 @@ fn benches(c: &mut Criterion) {
     let m_opts = FlexionOptions::from_model(&meshes, Solver::QuasiStatic);
     group.bench_function("tka_meshes_passive_flexion_5_110", |b| {
         b.iter(|| passive_flexion::run(&meshes, &m_opts).unwrap())
+    });
+    // the same with a helper thread evaluating the medial compartment beside the lateral
+    let m2_opts = FlexionOptions {
+        threads: 2,
+        ..m_opts
+    };
+    group.bench_function("tka_meshes_passive_flexion_5_110_two_threads", |b| {
+        b.iter(|| passive_flexion::run(&meshes, &m2_opts).unwrap())
     });
     // the same with each element's depth the faceted mesh's distance (`distance = "flat"`)
     let flat_text = meshes_text.replace(

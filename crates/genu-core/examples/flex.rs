@@ -42,6 +42,10 @@ fn main() {
         opts.dynamic_options.atol_m = a;
         opts.dynamic_options.atol_rad = 10.0 * a;
     }
+    // `threads N`: the run's threads (a helper thread for the mesh contacts with 2)
+    if let Some(n) = Some(arg("threads")).filter(|n| *n >= 1.0) {
+        opts.threads = n as usize;
+    }
     // `repeat N`: run N more times first (for profiling the solve without the load)
     let args: Vec<String> = std::env::args().collect();
     if let Some(i) = args.iter().position(|a| a == "repeat") {
@@ -92,6 +96,16 @@ fn main() {
             .into_iter()
             .filter(|c| rec.index(c).is_some())
             .collect();
+            if std::env::var_os("GENU_BITS").is_some() {
+                // every value of every row, as bits (FNV-1a): equal runs print equal hashes
+                let mut h: u64 = 0xcbf29ce484222325;
+                for r in &rec.rows {
+                    for v in r.iter() {
+                        h = (h ^ v.map_or(u64::MAX, f64::to_bits)).wrapping_mul(0x100000001b3);
+                    }
+                }
+                eprintln!("bits {h:016x}");
+            }
             println!("{}", cols.join("\t"));
             for r in rec
                 .rows

@@ -392,6 +392,36 @@ fn foundation_force_on_random_fan_closed_meshes_equals_the_brute_force() {
     }
 }
 
+/// A flexion of the mesh contacts' model with a helper thread for its contacts (`threads =
+/// 2`: the medial compartment evaluated beside the lateral one) gives every value of every row
+/// bit for bit as one thread does, on the quasi-static and the dynamic solver.
+#[test]
+fn a_helper_thread_changes_no_bit_of_a_flexion() {
+    use genu_core::model::Model;
+    use genu_core::scenario::passive_flexion::{run, FlexionOptions, Solver};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let text = std::fs::read_to_string(dir.join("tka_meshes.toml")).unwrap();
+    let m = Model::from_str(&text, "tka_meshes.toml", &dir).unwrap();
+    assert_eq!(m.system.detached_count(), 2);
+    for (solver, end) in [(Solver::QuasiStatic, 110.0), (Solver::Dynamic, 12.0)] {
+        let opts = FlexionOptions {
+            end_deg: end,
+            ..FlexionOptions::from_model(&m, solver)
+        };
+        let one = run(&m, &opts).unwrap();
+        let two = run(&m, &FlexionOptions { threads: 2, ..opts }).unwrap();
+        assert_eq!(one.rows.len(), two.rows.len());
+        let bits = |r: &genu_core::record::Record| -> Vec<Option<u64>> {
+            r.rows
+                .iter()
+                .flatten()
+                .map(|v| v.map(f64::to_bits))
+                .collect()
+        };
+        assert!(bits(&one) == bits(&two), "{solver:?}: the rows differ");
+    }
+}
+
 /// The mesh contacts' model (`assets/models/tka_meshes.toml`: fan-closed condyle meshes on
 /// open insert surfaces, the elastic foundation) flexes 5–110° on the quasi-static solver and
 /// agrees with the same implant on the built-in meshes (the shipped model on the foundation

@@ -245,6 +245,9 @@ impl FoundationContact {
 }
 
 impl ForceElement for FoundationContact {
+    fn detached(&self, bodies: &[crate::mech::Body]) -> bool {
+        super::without_dofs(bodies, self.body_b)
+    }
     fn name(&self) -> &str {
         &self.name
     }

@@ -125,6 +125,12 @@ pub enum Category {
     External,
 }
 
+/// Whether `body` is fixed or prescribed (has no dofs): a mesh contact against such a target
+/// (a knee's compartments in a flexion) is [`ForceElement::detached`].
+pub(crate) fn without_dofs(bodies: &[Body], body: BodyId) -> bool {
+    bodies.get(body.0).is_some_and(|b| b.dof.is_none())
+}
+
 /// A force element.
 pub trait ForceElement: Send + Sync {
     /// Unique name.
@@ -192,6 +198,18 @@ pub trait ForceElement: Send + Sync {
     /// `ctx.aux_base ..` (when the loads have them: [`Loads::with_aux`]).
     fn aux_count(&self) -> usize {
         0
+    }
+    /// Whether the element is evaluated into loads of its own and added to the system's in
+    /// its turn ([`crate::mech::split`]), given the system's bodies (their dofs numbered): an
+    /// element that costs much of an evaluation, which a run's helper thread can then evaluate
+    /// beside the others. Such an element writes no auxiliary blocks. The mesh contacts are
+    /// detached against a fixed or prescribed target (a knee's compartments in a flexion).
+    /// Between two free bodies (the squat's contacts) they stay attached: detached, an
+    /// element's terms are summed apart before they join the system's, which rounds them
+    /// differently, and the dynamic squat's error-controlled steps carry rounding-level
+    /// differences to ≈ 0.3 % of its values (docs/validation.md).
+    fn detached(&self, _bodies: &[crate::mech::Body]) -> bool {
+        false
     }
     /// The auxiliary states' values at the start of a run.
     fn aux_initial(&self) -> Vec<f64> {

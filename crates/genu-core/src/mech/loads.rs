@@ -110,6 +110,23 @@ impl Loads {
         self.aux_z.as_mut_slice().fill(0.0);
     }
 
+    /// Adds `other`'s generalised forces, energy and (when wanted) Jacobians: the loads of
+    /// one element evaluated on its own ([`super::split`]; its auxiliary blocks are empty).
+    pub fn add_from(&mut self, other: &Loads) {
+        for (a, b) in self.q.as_mut_slice().iter_mut().zip(other.q.as_slice()) {
+            *a += b;
+        }
+        self.energy += other.energy;
+        if self.want_jacobian {
+            for (a, b) in self.k.as_mut_slice().iter_mut().zip(other.k.as_slice()) {
+                *a += b;
+            }
+            for (a, b) in self.d.as_mut_slice().iter_mut().zip(other.d.as_slice()) {
+                *a += b;
+            }
+        }
+    }
+
     /// Adds a force `f` at world lever `r` on the body with dof offset `dof` (nothing for a
     /// fixed or prescribed body), including the lever's geometric stiffness.
     #[inline]

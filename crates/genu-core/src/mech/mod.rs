@@ -12,6 +12,7 @@
 pub mod body;
 pub mod joint;
 pub mod loads;
+pub mod split;
 pub mod system;
 pub mod workspace;
 

@@ -63,6 +63,9 @@ pub struct System {
     /// Offsets of each element's auxiliary ODE states among the system's (one more than the
     /// elements: the last is their number).
     pub aux_offsets: Vec<usize>,
+    /// Per element: whether it is evaluated into loads of its own ([`super::split`]; the
+    /// elements [`ForceElement::detached`] says so that have no auxiliary states).
+    detached: Vec<bool>,
 }
 
 impl System {
@@ -96,6 +99,10 @@ impl System {
             a += f.aux_count();
         }
         aux_offsets.push(a);
+        let detached = forces
+            .iter()
+            .map(|f| f.detached(&bodies) && f.aux_count() == 0)
+            .collect();
         System {
             bodies,
             forces,
@@ -103,7 +110,19 @@ impl System {
             output_offsets,
             ndof,
             aux_offsets,
+            detached,
         }
+    }
+
+    /// Whether element `i` is evaluated into loads of its own ([`super::split`]; not an
+    /// element added after the system was built).
+    pub fn is_detached(&self, i: usize) -> bool {
+        self.detached.get(i).copied().unwrap_or(false)
+    }
+
+    /// How many elements are evaluated into loads of their own.
+    pub fn detached_count(&self) -> usize {
+        self.detached.iter().filter(|&&d| d).count()
     }
 
     /// Number of auxiliary ODE states ([`ForceElement::aux_count`], over the elements).
@@ -193,10 +212,48 @@ impl System {
     ) {
         loads.clear();
         workspace.fit(self.forces.len());
+        workspace.fit_items(self);
         let ctx = EvalContext::new(&self.bodies, states, options);
         let with_aux = aux.len() == self.naux() && !aux.is_empty();
+        // the helper's share of the detached elements goes first, with their per-run states
+        let helper = workspace.helper.take();
+        let mut posted = None;
+        if !workspace.posted.is_empty() {
+            match helper.as_ref().filter(|h| h.alive()) {
+                Some(h) => {
+                    let mut items = std::mem::take(&mut workspace.posted);
+                    for item in &mut items {
+                        item.scratch = std::mem::take(workspace.scratch(item.element));
+                    }
+                    h.post(states, options, loads.want_jacobian, items);
+                    posted = Some(h);
+                }
+                // its helper gone (the workspace outlived the run's scope): the same items,
+                // evaluated here, give the same numbers
+                None => workspace.evaluate_here(true, self, states, options, loads.want_jacobian),
+            }
+        }
+        // the evaluating thread's detached elements next, each into its own loads (while the
+        // helper works on its share)
+        workspace.evaluate_here(false, self, states, options, loads.want_jacobian);
         for (i, f) in self.forces.iter().enumerate() {
             let out = &mut outputs[self.output_offsets[i]..self.output_offsets[i + 1]];
+            if self.is_detached(i) {
+                // added here, in the elements' order
+                if let Some(item) = workspace.own.iter().find(|it| it.element == i) {
+                    loads.add_from(&item.loads);
+                    out.copy_from_slice(&item.out);
+                    continue;
+                }
+                if let Some(h) = posted.take() {
+                    workspace.collect(h);
+                }
+                if let Some(item) = workspace.posted.iter().find(|it| it.element == i) {
+                    loads.add_from(&item.loads);
+                    out.copy_from_slice(&item.out);
+                    continue;
+                }
+            }
             if with_aux && f.aux_count() > 0 {
                 let (a, b) = (self.aux_offsets[i], self.aux_offsets[i + 1]);
                 let own = EvalContext {
@@ -213,6 +270,10 @@ impl System {
                 f.eval(&own, workspace.scratch(i), loads, out);
             }
         }
+        if let Some(h) = posted {
+            workspace.collect(h);
+        }
+        workspace.helper = helper;
     }
 
     /// The least clearance (m) over the contacts at `states` (negative: the deepest

@@ -5,6 +5,7 @@
 //! [`Workspace::reset`]) workspace makes every element search afresh, so a run's results never
 //! depend on what ran before it.
 
+use super::split::{Helper, Item};
 use super::System;
 use std::any::Any;
 
@@ -47,6 +48,12 @@ impl std::fmt::Debug for Scratch {
 #[derive(Debug, Default)]
 pub struct Workspace {
     scratch: Vec<Scratch>,
+    /// The detached elements' own loads and outputs ([`super::split`]), in the elements'
+    /// order: those the evaluating thread does, and those posted to the helper.
+    pub(crate) own: Vec<Item>,
+    pub(crate) posted: Vec<Item>,
+    /// The run's helper thread, if it has one.
+    pub(crate) helper: Option<Helper>,
 }
 
 impl Workspace {
@@ -60,6 +67,74 @@ impl Workspace {
     /// Forgets every element's state (the next evaluation searches afresh).
     pub fn reset(&mut self) {
         self.scratch.iter_mut().for_each(Scratch::clear);
+    }
+
+    /// Has `helper` evaluate every second detached element of `system` (the first, the
+    /// third, …) from the next evaluation on; `None` takes them back. The numbers are the
+    /// same either way ([`super::split`]).
+    pub fn set_helper(&mut self, system: &System, helper: Option<Helper>) {
+        self.own.clear();
+        self.posted.clear();
+        self.helper = helper;
+        self.fit_items(system);
+    }
+
+    /// Evaluates on the calling thread, each into its item, the detached elements it does
+    /// (`posted` false) or the helper's share (`posted` true: for a workspace whose helper no
+    /// longer serves).
+    pub(crate) fn evaluate_here(
+        &mut self,
+        posted: bool,
+        system: &System,
+        states: &[super::BodyState],
+        options: super::EvalOptions,
+        want_jacobian: bool,
+    ) {
+        let items = if posted {
+            &mut self.posted
+        } else {
+            &mut self.own
+        };
+        for item in items {
+            let i = item.element;
+            if self.scratch.len() <= i {
+                self.scratch.resize_with(i + 1, Scratch::default);
+            }
+            item.evaluate(system, &mut self.scratch[i], states, options, want_jacobian);
+        }
+    }
+
+    /// Takes the posted items back from `helper`, evaluated, with their per-run states.
+    pub(crate) fn collect(&mut self, helper: &Helper) {
+        let mut items = helper.collect();
+        for item in &mut items {
+            self.fit(item.element + 1);
+            self.scratch[item.element] = std::mem::take(&mut item.scratch);
+        }
+        self.posted = items;
+    }
+
+    /// Makes the detached elements' items for `system`, split as the helper asks (nothing when
+    /// they are made).
+    pub(crate) fn fit_items(&mut self, system: &System) {
+        let n = system.detached_count();
+        if self.own.len() + self.posted.len() == n {
+            return;
+        }
+        self.own.clear();
+        self.posted.clear();
+        let helped = self.helper.is_some() && n >= 2;
+        for (rank, i) in (0..system.forces.len())
+            .filter(|&i| system.is_detached(i))
+            .enumerate()
+        {
+            let item = Item::new(system, i);
+            if helped && rank % 2 == 0 {
+                self.posted.push(item);
+            } else {
+                self.own.push(item);
+            }
+        }
     }
 
     /// Makes room for `elements` force elements.

@@ -44,6 +44,10 @@ pub struct FlexionOptions {
     pub dynamic_options: DynamicOptions,
     /// Compartment force below which its contact point is left empty (N).
     pub liftoff_n: f64,
+    /// The threads the run's evaluations may use: with 2 or more (and two cores), a helper
+    /// thread evaluates every second mesh contact ([`crate::mech::split`]). The numbers are
+    /// the same, bit for bit, for any count; runs that go on in parallel (sweeps) keep 1.
+    pub threads: usize,
 }
 
 impl FlexionOptions {
@@ -71,6 +75,7 @@ impl FlexionOptions {
             static_options: StaticOptions::default(),
             dynamic_options: DynamicOptions::default(),
             liftoff_n: 1.0,
+            threads: 1,
         }
     }
 }
@@ -310,108 +315,121 @@ fn flex_into(
         ..
     } = flexion;
     stats.reserve(n);
-    // every run starts with a fresh workspace (no warm start from what ran before)
-    match opts.solver {
-        Solver::QuasiStatic => {
-            let mut solver = StaticSolver::new(sys, opts.static_options);
-            // (angle, time, states) of the last two converged steps, requested or intermediate
-            let mut history: Vec<(f64, f64, Vec<BodyState>)> = Vec::new();
-            for (&a, &t) in angles.iter().zip(&times) {
-                crate::activity::at(crate::activity::Step::AngleDeg(a));
-                let at = format!("driver {a:.1}°");
-                if observer.cancelled(a) {
-                    return Err(Error::Cancelled {
-                        scenario: scenario.clone(),
-                        at,
-                    });
-                }
-                let (states, report) = solve_angle(
-                    model,
-                    dj,
-                    &mut solver,
-                    &mut history,
-                    (a, t),
-                    (&scenario, &at),
-                    0,
-                )
-                .inspect_err(|_| *failed_at_deg = Some(a))?;
-                let resid = crate::solve::residual_norms(sys, solver.residual());
-                record.rows.push(layout.row(
-                    model,
-                    &states,
-                    &solver.outputs,
-                    a,
-                    resid,
-                    opts.liftoff_n,
-                ));
-                observer.solved(a, &states);
-                stats.push(StepStats {
-                    iterations: report.iterations,
-                    evaluations: report.evaluations,
-                });
-            }
-        }
-        Solver::Dynamic => {
-            // the settling starts from the static equilibrium at the first angle, which the
-            // drive holds until it starts (from the assembly, the tibia's fall onto the inserts
-            // took a tenth of the run's steps); from the assembly where Newton finds none
-            let (start, workspace) = {
+    let mut run = |helper: Option<crate::mech::split::Helper>| -> Result<()> {
+        // every run starts with a fresh workspace (no warm start from what ran before)
+        match opts.solver {
+            Solver::QuasiStatic => {
                 let mut solver = StaticSolver::new(sys, opts.static_options);
-                let mut history = Vec::new();
-                match solve_angle(
-                    model,
-                    dj,
-                    &mut solver,
-                    &mut history,
-                    (angles[0], times[0]),
-                    (
-                        &scenario,
-                        &format!("driver {:.1}° (settling start)", angles[0]),
-                    ),
-                    0,
-                ) {
-                    Ok((mut states, _)) => {
-                        for (b, st) in sys.bodies.iter().zip(states.iter_mut()) {
-                            if b.dof.is_some() {
-                                st.v = crate::math::Vec3::zeros();
-                                st.w = crate::math::Vec3::zeros();
-                            }
-                        }
-                        (states, solver.into_workspace())
+                solver.set_helper(sys, helper);
+                // (angle, time, states) of the last two converged steps, requested or intermediate
+                let mut history: Vec<(f64, f64, Vec<BodyState>)> = Vec::new();
+                for (&a, &t) in angles.iter().zip(&times) {
+                    crate::activity::at(crate::activity::Step::AngleDeg(a));
+                    let at = format!("driver {a:.1}°");
+                    if observer.cancelled(a) {
+                        return Err(Error::Cancelled {
+                            scenario: scenario.clone(),
+                            at,
+                        });
                     }
-                    Err(_) => (model.assembly.clone(), Workspace::new(sys)),
-                }
-            };
-            let mut it =
-                Integrator::with_workspace(sys, 0.0, start, opts.dynamic_options, workspace);
-            let mut last = it.report;
-            for (&a, &t) in angles.iter().zip(&times) {
-                crate::activity::at(crate::activity::Step::AngleDeg(a));
-                if observer.cancelled(a) {
-                    return Err(Error::Cancelled {
-                        scenario: scenario.clone(),
-                        at: format!("driver {a:.1}°"),
+                    let (states, report) = solve_angle(
+                        model,
+                        dj,
+                        &mut solver,
+                        &mut history,
+                        (a, t),
+                        (&scenario, &at),
+                        0,
+                    )
+                    .inspect_err(|_| *failed_at_deg = Some(a))?;
+                    let resid = crate::solve::residual_norms(sys, solver.residual());
+                    record.rows.push(layout.row(
+                        model,
+                        &states,
+                        &solver.outputs,
+                        a,
+                        resid,
+                        opts.liftoff_n,
+                    ));
+                    observer.solved(a, &states);
+                    stats.push(StepStats {
+                        iterations: report.iterations,
+                        evaluations: report.evaluations,
                     });
                 }
-                it.advance_to(sys, t, &scenario)
-                    .inspect_err(|_| *failed_at_deg = Some(a))?;
-                let mut loads = crate::mech::Loads::new(sys.ndof, false);
-                let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
-                it.evaluate_current(sys, &mut loads, &mut out);
-                let resid = (0.0, 0.0);
-                record
-                    .rows
-                    .push(layout.row(model, &it.states, &out, a, resid, opts.liftoff_n));
-                observer.solved(a, &it.states);
-                stats.push(StepStats {
-                    iterations: it.report.steps - last.steps,
-                    evaluations: it.report.newton_iterations - last.newton_iterations,
-                });
-                last = it.report;
+            }
+            Solver::Dynamic => {
+                // the settling starts from the static equilibrium at the first angle, which the
+                // drive holds until it starts (from the assembly, the tibia's fall onto the inserts
+                // took a tenth of the run's steps); from the assembly where Newton finds none
+                let (start, workspace) = {
+                    let mut solver = StaticSolver::new(sys, opts.static_options);
+                    solver.set_helper(sys, helper.clone());
+                    let mut history = Vec::new();
+                    match solve_angle(
+                        model,
+                        dj,
+                        &mut solver,
+                        &mut history,
+                        (angles[0], times[0]),
+                        (
+                            &scenario,
+                            &format!("driver {:.1}° (settling start)", angles[0]),
+                        ),
+                        0,
+                    ) {
+                        Ok((mut states, _)) => {
+                            for (b, st) in sys.bodies.iter().zip(states.iter_mut()) {
+                                if b.dof.is_some() {
+                                    st.v = crate::math::Vec3::zeros();
+                                    st.w = crate::math::Vec3::zeros();
+                                }
+                            }
+                            (states, solver.into_workspace())
+                        }
+                        Err(_) => {
+                            let mut w = Workspace::new(sys);
+                            w.set_helper(sys, helper);
+                            (model.assembly.clone(), w)
+                        }
+                    }
+                };
+                let mut it =
+                    Integrator::with_workspace(sys, 0.0, start, opts.dynamic_options, workspace);
+                let mut last = it.report;
+                for (&a, &t) in angles.iter().zip(&times) {
+                    crate::activity::at(crate::activity::Step::AngleDeg(a));
+                    if observer.cancelled(a) {
+                        return Err(Error::Cancelled {
+                            scenario: scenario.clone(),
+                            at: format!("driver {a:.1}°"),
+                        });
+                    }
+                    it.advance_to(sys, t, &scenario)
+                        .inspect_err(|_| *failed_at_deg = Some(a))?;
+                    let mut loads = crate::mech::Loads::new(sys.ndof, false);
+                    let mut out = vec![0.0; *sys.output_offsets.last().unwrap_or(&0)];
+                    it.evaluate_current(sys, &mut loads, &mut out);
+                    let resid = (0.0, 0.0);
+                    record
+                        .rows
+                        .push(layout.row(model, &it.states, &out, a, resid, opts.liftoff_n));
+                    observer.solved(a, &it.states);
+                    stats.push(StepStats {
+                        iterations: it.report.steps - last.steps,
+                        evaluations: it.report.newton_iterations - last.newton_iterations,
+                    });
+                    last = it.report;
+                }
             }
         }
+        Ok(())
+    };
+    if opts.threads >= 2 {
+        crate::mech::split::with_helper(sys, run)
+    } else {
+        run(None)
     }
-    Ok(())
 }
 
 /// The first solve of a flexion, from the assembly, may take this many times the solver's

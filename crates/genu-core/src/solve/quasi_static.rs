@@ -661,6 +661,12 @@ impl StaticSolver {
         rf < bounds.0 && rt < bounds.1 && self.constraints_hold()
     }
 
+    /// Has `helper` evaluate every second mesh contact of `sys` ([`crate::mech::split`]);
+    /// `None` takes them back. The numbers are the same either way.
+    pub fn set_helper(&mut self, sys: &System, helper: Option<crate::mech::split::Helper>) {
+        self.workspace.set_helper(sys, helper);
+    }
+
     /// The run's workspace, handed on (e.g. to the integrator a static solve starts).
     pub fn into_workspace(self) -> Workspace {
         self.workspace

@@ -370,6 +370,9 @@ impl HertzContact {
 }
 
 impl ForceElement for HertzContact {
+    fn detached(&self, bodies: &[crate::mech::Body]) -> bool {
+        crate::force::without_dofs(bodies, self.body_b)
+    }
     fn name(&self) -> &str {
         &self.name
     }
