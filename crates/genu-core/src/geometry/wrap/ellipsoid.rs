@@ -85,17 +85,38 @@ struct Shot {
     d: f64,
 }
 
-/// The geodesic's rates at (x, t) and their derivatives: t′ = −s A x with s = tᵀAt / xᵀA²x;
-/// returns (t′, ∂t′/∂x, ∂t′/∂t).
-fn rates(a: &Vec3, x: &Vec3, t: &Vec3) -> (Vec3, Mat3, Mat3) {
+/// The geodesic's rate t′ = −s A x (s = tᵀAt / xᵀA²x) at (x, t), and its variation
+/// ∂t′/∂x dx + ∂t′/∂t dt for the variations (dx, dt) carried along: with ∂t′/∂x = −s A +
+/// (2s/m) A x (A²x)ᵀ and ∂t′/∂t = −(2/m) A x (A t)ᵀ (m = xᵀA²x), diagonal plus rank one, the
+/// products are −s A dx + A x ((2s/m)(A²x)ᵀ dx − (2/m)(A t)ᵀ dt), column by column.
+#[inline(always)]
+fn rates(a: &Vec3, x: &Vec3, t: &Vec3, dx: &M3x7, dt: &M3x7) -> (Vec3, M3x7) {
     let ax = a.component_mul(x);
     let a2x = a.component_mul(&ax);
     let at = a.component_mul(t);
     let m = x.dot(&a2x);
     let s = t.dot(&at) / m;
-    let dx = -(Mat3::from_diagonal(a) * s - ax * a2x.transpose() * (2.0 * s / m));
-    let dt = -(ax * at.transpose() * (2.0 / m));
-    (-s * ax, dx, dt)
+    let (cx, ct) = (2.0 * s / m, -2.0 / m);
+    let sa = s * a;
+    let mut dg = M3x7::zeros();
+    for j in 0..7 {
+        let (vx, vt) = (dx.column(j), dt.column(j));
+        let w = cx * a2x.dot(&vx) + ct * at.dot(&vt);
+        for i in 0..3 {
+            dg[(i, j)] = ax[i] * w - sa[i] * vx[i];
+        }
+    }
+    (-s * ax, dg)
+}
+
+/// `m + c n`, with `v` added to its last column (the variations' ∂/∂h).
+#[inline(always)]
+fn axpy(m: &M3x7, c: f64, n: &M3x7, v: &Vec3) -> M3x7 {
+    let mut out = m + n * c;
+    for i in 0..3 {
+        out[(i, 6)] += v[i];
+    }
+    out
 }
 
 /// The RK4 geodesic from (x₀, t₀) over length `l`, with the discrete map's derivatives in
@@ -109,35 +130,26 @@ fn flow(a: &Vec3, x0: &Vec3, t0: &Vec3, l: f64) -> End {
         dx[(i, i)] = 1.0;
         dt[(i, i + 3)] = 1.0;
     }
-    // column 6 carries ∂/∂h over the steps (h = l/STEPS)
-    let col = |v: &Vec3| {
-        let mut m = M3x7::zeros();
-        m.set_column(6, v);
-        m
-    };
+    // column 6 carries ∂/∂h over the steps (h = l/STEPS); stage i at (x, t) + c h k_{i−1}:
+    // k = (x′, t′) = (t, g), its variation (dt, dg)
     for _ in 0..STEPS {
-        // stage i at (x, t) + c h k_{i−1}: k = (x′, t′) = (t, g), dk = (dt, gx dx + gt dt)
-        let (g1, gx1, gt1) = rates(a, &x, &t);
-        let (dk1x, dk1t) = (dt, gx1 * dx + gt1 * dt);
+        let (g1, dg1) = rates(a, &x, &t, &dx, &dt);
         let (x2, t2) = (x + 0.5 * h * t, t + 0.5 * h * g1);
-        let dx2 = dx + dk1x * (0.5 * h) + col(&t) * 0.5;
-        let dt2 = dt + dk1t * (0.5 * h) + col(&g1) * 0.5;
-        let (g2, gx2, gt2) = rates(a, &x2, &t2);
-        let (dk2x, dk2t) = (dt2, gx2 * dx2 + gt2 * dt2);
+        let dx2 = axpy(&dx, 0.5 * h, &dt, &(0.5 * t));
+        let dt2 = axpy(&dt, 0.5 * h, &dg1, &(0.5 * g1));
+        let (g2, dg2) = rates(a, &x2, &t2, &dx2, &dt2);
         let (x3, t3) = (x + 0.5 * h * t2, t + 0.5 * h * g2);
-        let dx3 = dx + dk2x * (0.5 * h) + col(&t2) * 0.5;
-        let dt3 = dt + dk2t * (0.5 * h) + col(&g2) * 0.5;
-        let (g3, gx3, gt3) = rates(a, &x3, &t3);
-        let (dk3x, dk3t) = (dt3, gx3 * dx3 + gt3 * dt3);
+        let dx3 = axpy(&dx, 0.5 * h, &dt2, &(0.5 * t2));
+        let dt3 = axpy(&dt, 0.5 * h, &dg2, &(0.5 * g2));
+        let (g3, dg3) = rates(a, &x3, &t3, &dx3, &dt3);
         let (x4, t4) = (x + h * t3, t + h * g3);
-        let dx4 = dx + dk3x * h + col(&t3);
-        let dt4 = dt + dk3t * h + col(&g3);
-        let (g4, gx4, gt4) = rates(a, &x4, &t4);
-        let (dk4x, dk4t) = (dt4, gx4 * dx4 + gt4 * dt4);
+        let dx4 = axpy(&dx, h, &dt3, &t3);
+        let dt4 = axpy(&dt, h, &dg3, &g3);
+        let (g4, dg4) = rates(a, &x4, &t4, &dx4, &dt4);
         let kx = t + 2.0 * t2 + 2.0 * t3 + t4;
         let kt = g1 + 2.0 * g2 + 2.0 * g3 + g4;
-        dx += (dk1x + dk2x * 2.0 + dk3x * 2.0 + dk4x) * (h / 6.0) + col(&kx) / 6.0;
-        dt += (dk1t + dk2t * 2.0 + dk3t * 2.0 + dk4t) * (h / 6.0) + col(&kt) / 6.0;
+        dx = axpy(&dx, h / 6.0, &(dt + (dt2 + dt3) * 2.0 + dt4), &(kx / 6.0));
+        dt = axpy(&dt, h / 6.0, &(dg1 + (dg2 + dg3) * 2.0 + dg4), &(kt / 6.0));
         x += kx * (h / 6.0);
         t += kt * (h / 6.0);
     }
@@ -284,9 +296,16 @@ impl WrapEllipsoid {
             return WrapPath::straight(p, q);
         }
         let a = self.a();
-        let solved = hint
-            .0
-            .and_then(|w| self.solve(&a, w, p, q, WARM_ITERATIONS))
+        // from the last solution moved to first order by the ends' motion (dw/d(P, Q)), else
+        // from the last solution itself, else cold
+        let last = hint.0;
+        let solved = last
+            .and_then(|h| {
+                let mut w = h.w + h.dw_p * (p - h.p) + h.dw_q * (q - h.q);
+                w[6] = w[6].max(0.0);
+                self.solve(&a, w, p, q, WARM_ITERATIONS)
+            })
+            .or_else(|| last.and_then(|h| self.solve(&a, h.w, p, q, WARM_ITERATIONS)))
             .or_else(|| {
                 let w = self.start(p, q)?;
                 self.solve(&a, w, p, q, MAX_ITERATIONS)
@@ -295,8 +314,15 @@ impl WrapEllipsoid {
             hint.0 = None;
             return WrapPath::not_a_number();
         };
-        hint.0 = Some(w);
-        self.finish(&a, &w, &shot, q)
+        let (path, dw) = self.finish(&a, &w, &shot, q);
+        hint.0 = dw.map(|(dw_p, dw_q)| Solution {
+            w,
+            p: *p,
+            q: *q,
+            dw_p,
+            dw_q,
+        });
+        path
     }
 
     /// Where along the segment from `p` to `q` (0 at P, 1 at Q) the level is least, if the
@@ -346,8 +372,10 @@ impl WrapEllipsoid {
     }
 
     /// The path at the shooting's solution `w`: its length, gradient (the envelope theorem),
-    /// and Hessian from the tangent points' motion (see the module doc).
-    fn finish(&self, a: &Vec3, w: &V7, shot: &Shot, q: &Vec3) -> WrapPath {
+    /// and Hessian from the tangent points' motion (see the module doc); with the solution's
+    /// derivatives in P and Q, dw/dP and dw/dQ (none where the shooting's matrix is singular,
+    /// and the path not a number).
+    fn finish(&self, a: &Vec3, w: &V7, shot: &Shot, q: &Vec3) -> (WrapPath, Option<(M7x3, M7x3)>) {
         let g = q - shot.end.x;
         let d2 = g.norm();
         let (u_p, u_q) = (shot.u, g / d2);
@@ -368,7 +396,7 @@ impl WrapEllipsoid {
         }
         let lu = shot.jac.lu();
         let (Some(dw_p), Some(dw_q)) = (lu.solve(&(-r_p)), lu.solve(&(-r_q))) else {
-            return WrapPath::not_a_number();
+            return (WrapPath::not_a_number(), None);
         };
         let t1_p: Mat3 = dw_p.fixed_view::<3, 3>(0, 0).into_owned();
         let t1_q: Mat3 = dw_q.fixed_view::<3, 3>(0, 0).into_owned();
@@ -376,7 +404,7 @@ impl WrapEllipsoid {
         let t2_q: Mat3 = shot.end.dx * dw_q;
         let proj_q = (Mat3::identity() - u_q * u_q.transpose()) / d2;
         let i = Mat3::identity();
-        WrapPath {
+        let path = WrapPath {
             length: shot.d + w[6] + d2,
             grad: [-u_p, u_q],
             hessian: [
@@ -385,14 +413,25 @@ impl WrapEllipsoid {
             ],
             contact: [Vec3::new(w[0], w[1], w[2]), shot.end.x],
             arc: u_p.dot(&u_q).clamp(-1.0, 1.0).acos(),
-        }
+        };
+        (path, Some((dw_p, dw_q)))
     }
 }
 
 /// A path's last shooting solution, for the next evaluation's start (a run's state, kept in
 /// its workspace; empty while the cable does not wrap).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct WrapHint(Option<V7>);
+pub struct WrapHint(Option<Solution>);
+
+/// A shooting's solution `w` for the ends `p`, `q`, with its derivatives in them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Solution {
+    w: V7,
+    p: Vec3,
+    q: Vec3,
+    dw_p: M7x3,
+    dw_q: M7x3,
+}
 
 #[cfg(test)]
 mod tests {
