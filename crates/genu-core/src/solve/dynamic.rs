@@ -136,6 +136,15 @@ pub struct Integrator {
     nonfinite: Option<String>,
 }
 
+/// The first free body with a non-finite entry among its six of `v` (a residual or a Newton
+/// step, the bodies' dofs first), as `body '<name>'`.
+fn nonfinite_body(sys: &System, v: &DVector<f64>) -> Option<String> {
+    sys.bodies
+        .iter()
+        .find(|b| b.dof.is_some_and(|o| (0..6).any(|k| !v[o + k].is_finite())))
+        .map(|b| format!("body '{}'", b.name))
+}
+
 impl Integrator {
     /// Starts at time `t0` from `states` (velocities included), with a fresh workspace.
     pub fn new(
@@ -245,7 +254,9 @@ impl Integrator {
                                 scenario: scenario.into(),
                                 at: format!("t = {:.6} s", self.t),
                                 body,
-                                what: "generalised force (at every step size tried)".into(),
+                                what:
+                                    "generalised force or its Jacobian (at every step size tried)"
+                                        .into(),
                             });
                         }
                         return Err(Error::Convergence {
@@ -389,11 +400,7 @@ impl Integrator {
                 return Ok(None);
             }
             if !r.iter().all(|x| x.is_finite()) {
-                self.nonfinite = sys
-                    .bodies
-                    .iter()
-                    .find(|b| b.dof.is_some_and(|o| (0..6).any(|k| !r[o + k].is_finite())))
-                    .map(|b| format!("body '{}'", b.name));
+                self.nonfinite = nonfinite_body(sys, &r);
                 return Ok(None);
             }
             // constraint rows scaled by s (λ = s λ') to balance the a₀² M block
@@ -405,6 +412,13 @@ impl Integrator {
             let Some(sol) = lu.as_ref().and_then(|f| f.solve(&rhs)) else {
                 return Ok(None);
             };
+            // a non-finite Jacobian with a finite residual gives a non-finite step, which the
+            // sizes below (maxima, which pass over NaN) would take for a converged one
+            if !sol.iter().all(|x| x.is_finite()) {
+                self.nonfinite =
+                    nonfinite_body(sys, &sol).or_else(|| Some("an auxiliary state".into()));
+                return Ok(None);
+            }
             let dd = sol.rows(0, n).into_owned();
             delta += &dd;
             let dz = sol.rows(n, na).into_owned();
@@ -440,7 +454,7 @@ impl Integrator {
         let err = self
             .error_estimate(sys, &delta, &pred)
             .max(self.aux_size(&(&zeta - &pred_z), 3.0));
-        if err > 1.0 {
+        if err.is_nan() || err > 1.0 {
             return Ok(None);
         }
         // the loads stay the last iterate's (the update after it is within the Newton
