@@ -4,6 +4,7 @@
 pub mod app;
 pub mod cli;
 pub mod insert_sections;
+pub mod mailbox;
 pub mod metadata;
 pub mod output;
 pub mod planner;

@@ -569,6 +569,7 @@ mod tests {
                 static_options: Default::default(),
                 dynamic_options: Default::default(),
                 liftoff_n: 1.0,
+                threads: 1,
             },
             failed_at_deg: None,
             error: None,

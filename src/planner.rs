@@ -13,7 +13,7 @@ use genu_core::planning::Configuration;
 use genu_core::scenario::gaps::{self, Gaps};
 use genu_core::sync::lock;
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
-use std::sync::{Arc, Condvar, Mutex};
+use std::sync::{Arc, Mutex};
 
 /// What to plan.
 #[derive(Debug, Clone, PartialEq)]
@@ -154,8 +154,7 @@ pub struct Planner {
 
 struct Shared {
     /// The newest request and its number (taken by the worker).
-    pending: Mutex<Option<(u64, PlanRequest)>>,
-    wake: Condvar,
+    pending: crate::mailbox::Latest<(u64, PlanRequest)>,
     /// The newest request's number: a run of an older one stops.
     latest: AtomicU64,
     /// The newest result (possibly partial).
@@ -168,8 +167,7 @@ impl Planner {
     /// Starts the worker on `source`; `repaint` is called when a stage finishes.
     pub fn spawn(source: Arc<Source>, repaint: impl Fn() + Send + 'static) -> Planner {
         let shared = Arc::new(Shared {
-            pending: Mutex::new(None),
-            wake: Condvar::new(),
+            pending: Default::default(),
             latest: AtomicU64::new(0),
             result: Mutex::new(Planned::default()),
             samples: AtomicUsize::new(0),
@@ -178,15 +176,7 @@ impl Planner {
         std::thread::Builder::new()
             .name("genu-planner".into())
             .spawn(move || loop {
-                let (generation, req) = {
-                    let mut p = lock(&s.pending);
-                    loop {
-                        if let Some(x) = p.take() {
-                            break x;
-                        }
-                        p = s.wake.wait(p).unwrap_or_else(|e| e.into_inner());
-                    }
-                };
+                let (generation, req) = s.pending.take();
                 s.samples.store(0, Ordering::Relaxed);
                 let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
                 let cancelled = || s.latest.load(Ordering::Relaxed) != generation;
@@ -212,8 +202,7 @@ impl Planner {
     /// Asks for `req` (request number `generation`, increasing); the run in progress stops.
     pub fn request(&self, generation: u64, req: PlanRequest) {
         self.shared.latest.store(generation, Ordering::Relaxed);
-        *lock(&self.shared.pending) = Some((generation, req));
-        self.shared.wake.notify_one();
+        self.shared.pending.post((generation, req));
     }
 
     /// The newest result so far (possibly partial, possibly of an older request).

@@ -112,8 +112,16 @@ pub fn simulate_with<V>(
     prepare: &dyn Fn(&Model) -> V,
 ) -> Result<Run<V>, String> {
     let model = configured(source, req)?;
-    let quasi_static = FlexionOptions::from_model(&model, Solver::QuasiStatic);
-    let dynamic = FlexionOptions::from_model(&model, Solver::Dynamic);
+    // one flexion at a time: a helper thread for the mesh contacts where there are two cores
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let quasi_static = FlexionOptions {
+        threads,
+        ..FlexionOptions::from_model(&model, Solver::QuasiStatic)
+    };
+    let dynamic = FlexionOptions {
+        threads,
+        ..FlexionOptions::from_model(&model, Solver::Dynamic)
+    };
     let begin = |opts: &FlexionOptions, _: Option<&genu_core::Error>| {
         phase(Phase {
             solver: opts.solver,
@@ -215,8 +223,7 @@ impl RunTimes {
 }
 
 struct Shared {
-    pending: Mutex<Option<(u64, Request)>>,
-    wake: Condvar,
+    pending: crate::mailbox::Latest<(u64, Request)>,
     generation: AtomicU64,
     /// The newest request's control has been let go: run at full speed.
     settled: AtomicBool,
@@ -249,8 +256,7 @@ impl<V: Send + Sync + 'static> Runner<V> {
         repaint: impl Fn() + Send + 'static,
     ) -> Runner<V> {
         let shared = Arc::new(Shared {
-            pending: Mutex::new(None),
-            wake: Condvar::new(),
+            pending: Default::default(),
             generation: AtomicU64::new(0),
             settled: AtomicBool::new(true),
             pause: (Mutex::new(()), Condvar::new()),
@@ -262,15 +268,7 @@ impl<V: Send + Sync + 'static> Runner<V> {
         std::thread::Builder::new()
             .name("genu-simulation".into())
             .spawn(move || loop {
-                let (generation, req) = {
-                    let mut p = lock(&s.pending);
-                    loop {
-                        if let Some(x) = p.take() {
-                            break x;
-                        }
-                        p = s.wake.wait(p).unwrap_or_else(|e| e.into_inner());
-                    }
-                };
+                let (generation, req) = s.pending.take();
                 let t = Instant::now();
                 // asked between angles: a stale run stops; a live one yields its share
                 let since = std::cell::Cell::new(Instant::now());
@@ -340,8 +338,7 @@ impl<V: Send + Sync + 'static> Runner<V> {
         let generation = self.shared.generation.fetch_add(1, Ordering::Relaxed) + 1;
         // a paused stale run ends now
         self.wake_pause();
-        *lock(&self.shared.pending) = Some((generation, req));
-        self.shared.wake.notify_one();
+        self.shared.pending.post((generation, req));
         generation
     }
 

@@ -21,6 +21,11 @@ pub(super) struct SimulateArgs {
     /// Output CSV (a `<out>.json` sidecar records version, model hash and settings).
     #[arg(long)]
     pub(super) out: PathBuf,
+    /// Threads the flexion may use (default: all cores): with two or more, a helper thread
+    /// evaluates every second mesh contact beside the others (the medial compartment beside
+    /// the lateral). The numbers are the same, bit for bit, for any count.
+    #[arg(long)]
+    pub(super) threads: Option<usize>,
     /// Replace existing output files.
     #[arg(long)]
     pub(super) force: bool,
@@ -35,10 +40,16 @@ pub(super) fn run(a: SimulateArgs) -> Result<()> {
     let resolved = a.plan.resolve(&source)?;
     let configuration = &resolved.configuration;
     let model = configuration.build(&source.text, &source.name, &source.base)?;
-    let first = FlexionOptions::from_model(&model, a.solver.first());
+    let threads = super::args::threads(a.threads)?;
+    let first = FlexionOptions {
+        threads,
+        ..FlexionOptions::from_model(&model, a.solver.first())
+    };
     // where the quasi-static solver fails (`--solver auto`), the dynamic one stands in
-    let standin = (a.solver == RunSolverArg::Auto)
-        .then(|| FlexionOptions::from_model(&model, Solver::Dynamic));
+    let standin = (a.solver == RunSolverArg::Auto).then(|| FlexionOptions {
+        threads,
+        ..FlexionOptions::from_model(&model, Solver::Dynamic)
+    });
     let t = Instant::now();
     let hooks = Hooks {
         begin: |_: &FlexionOptions, failure: Option<&genu_core::Error>| {
