@@ -133,9 +133,34 @@ fn run_all(
         .collect()
 }
 
+/// The force elements the thesis's figures follow — its six collateral bundles and the
+/// `medial` and `lateral` contacts — or the error naming those `model` lacks (before any
+/// flexion runs or file is written).
+fn thesis_elements(model: &Model, name: &str) -> Result<()> {
+    let has = |n: &str| model.system.forces.iter().any(|f| f.name() == n);
+    let missing: Vec<&str> = BUNDLES
+        .iter()
+        .chain(&["medial", "lateral"])
+        .copied()
+        .filter(|n| !has(n))
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    Err(anyhow!(
+        "{name}: `genu plot` draws the thesis's Figs. 29–34, which follow its six collateral \
+         bundles ({}) and the `medial` and `lateral` contacts; this model has no force element \
+         named {} — `genu simulate --model {name}` writes its flexion's CSV, and `genu app \
+         --model {name}` plots it",
+        BUNDLES.join(", "),
+        missing.join(", ")
+    ))
+}
+
 /// Draws every validation figure into `out`.
 pub fn validation_figures(model_text: &str, name: &str, base: &Path, out: &Path) -> Result<()> {
     register_font();
+    thesis_elements(&Model::from_str(model_text, name, base)?, name)?;
     crate::output::ensure_folder(out)?;
     let steps = [-4.0, -2.0, 0.0, 2.0, 4.0];
     let steps_t = [-2.0, -1.0, 0.0, 1.0, 2.0];

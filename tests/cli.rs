@@ -495,6 +495,35 @@ fn plot_draws_the_validation_figures_and_their_numbers() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// A model without the thesis's bundles is refused before anything runs or is written,
+/// with the names it lacks and what to use instead.
+#[test]
+fn plot_refuses_a_model_without_the_thesis_bundles() {
+    let d = tmp("plot_other");
+    std::fs::create_dir_all(&d).unwrap();
+    let text = std::fs::read_to_string("assets/models/tka_balancing.toml")
+        .unwrap()
+        .replace("\"aMCL\"", "\"MCLa\"");
+    let model = d.join("renamed.toml");
+    std::fs::write(&model, text).unwrap();
+    let out = d.join("figures");
+    let o = genu(&[
+        "plot",
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("no force element named aMCL") && e.contains("genu simulate --model"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing written");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 #[test]
 fn help_gives_every_implant_flag_its_unit_range_and_sign() {
     for cmd in ["simulate", "sweep"] {

@@ -23,6 +23,11 @@ struct Bundle {
     path: Vec<Attachment>,
 }
 
+/// How far from the joint's parts' box (m) a bundle's attachment or via point is still framed
+/// by the view presets: beyond a knee's collateral, cruciate and capsular attachments, short of
+/// a band's origin on the pelvis or the greater trochanter (≈ 400 mm away).
+pub const FRAME_REACH_M: f64 = 0.1;
+
 /// Everything drawn, built from a model configuration.
 pub struct Scene {
     /// The variation it was built for.
@@ -331,8 +336,9 @@ impl Scene {
 
     /// The points a preset frames at a result row (the assembly without one), in the femur
     /// frame (mm): the joint's parts' box corners — the tibial ones where the row puts the
-    /// tibia; without `femoral`, the tibial ones alone (the axial view) — and every bundle's
-    /// attachments.
+    /// tibia; without `femoral`, the tibial ones alone (the axial view) — and the bundles'
+    /// attachments and via points within [`FRAME_REACH_M`] of the parts' box (a band from the
+    /// pelvis, the iliotibial, would otherwise frame the whole thigh).
     pub fn joint_points(&self, rec: Option<&Record>, row: usize, femoral: bool) -> Vec<[f32; 3]> {
         let now = self.tibia_pose(rec, row);
         let moved = now.compose(&self.states[self.tibia_body].inverse());
@@ -340,11 +346,21 @@ impl Scene {
         if femoral {
             world.extend(self.joint_femur.iter().copied());
         }
+        let (lo, hi) = world.iter().fold(
+            (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        );
+        // distance to the parts' box (none: every attachment is near)
+        let any = !world.is_empty();
+        let near = move |p: &Vec3| !any || (p - p.sup(&lo).inf(&hi)).norm() <= FRAME_REACH_M;
         for b in &self.bundles {
             for a in &b.path {
                 // the axial view frames the tibial attachments only
                 if femoral || a.body == self.tibia_body {
-                    world.push(self.attachment_at(a, &now));
+                    let p = self.attachment_at(a, &now);
+                    if near(&p) {
+                        world.push(p);
+                    }
                 }
             }
         }
@@ -852,6 +868,40 @@ mod tests {
         );
         let rec = genu_core::scenario::passive_flexion::run(&model, &opts).unwrap();
         (Scene::new(&model), rec)
+    }
+
+    /// A bundle's point beyond [`FRAME_REACH_M`] of the joint's parts (a band from the
+    /// pelvis) is left out of the framing; its point near the joint is framed.
+    #[test]
+    fn a_band_from_afar_is_not_framed() {
+        let (mut scene, rec) = shipped_run();
+        let before = scene.joint_points(Some(&rec), 0, true).len();
+        let femur = scene.bundles[0].path[0].body;
+        let tibia = scene.tibia_body;
+        let far = Vec3::new(0.0, 0.45, 0.02);
+        let near = scene.bundles[0].path.last().unwrap().local + Vec3::new(0.0, -0.01, 0.0);
+        scene.bundles.push(Bundle {
+            name: "ITB".into(),
+            path: vec![
+                Attachment {
+                    body: femur,
+                    local: far,
+                },
+                Attachment {
+                    body: tibia,
+                    local: near,
+                },
+            ],
+        });
+        let points = scene.joint_points(Some(&rec), 0, true);
+        assert_eq!(points.len(), before + 1);
+        let far_mm = scene
+            .femur_frame
+            .inverse_apply(&scene.states[femur].apply(&far))
+            * 1e3;
+        assert!(points
+            .iter()
+            .all(|p| (Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64) - far_mm).norm() > 100.0));
     }
 
     /// Each preset, fitted at 10° and at 90° of the shipped knee's flexion, frames every
