@@ -8,11 +8,15 @@ FOLDER holds DM.osim and the binary STL meshes (femoral-component-contact.stl,
 tibial-insert-contact.stl, femur.stl, tibia.stl; metres), e.g. the opensim-jam-org
 jam-resources model knee_tka/grand_challenge/DM with its meshes renamed. The model refers
 to the meshes where they are; nothing is copied. START_DEG: the first flexion angle
-(default 5); LIGAMENT_PREFIXES: which Blankevoort strands to take (default MCL,LCL,PCL);
+(default 5); LIGAMENT_PREFIXES: which Blankevoort strands to take (default every
+tibiofemoral one: MCL,LCL,PCL,PFL,pMC,pCAP,ITB — the collaterals, the PCL, the popliteofibular
+ligament, the posteromedial and posterior capsule and the iliotibial band, each with its via
+points and its wrap obstacle; the patellar strands need the patella, which is not modelled);
 LAW: the compartments' contact law, foundation (default: elastic foundation on the insert's
-triangles, the thesis's §3.3 parameters: E 648 MPa, nu 0.46, h 10 mm; it flexes this knee
-quasi-statically) or hertz (the thesis's §3.2 parameters; its one point per compartment
-stalls the quasi-static solver on this CAD's coarse facets: run it with --solver dynamic).
+triangles, the thesis's §3.3 parameters: E 648 MPa, nu 0.46, h 10 mm, with the island guard:
+a Newton step that tilts the tibia can bring a region of contact apart from the one in contact,
+which the flood fill alone would miss; it flexes this knee quasi-statically) or hertz (the
+thesis's §3.2 parameters; its one point per compartment stalls the quasi-static solver on this CAD's coarse facets: run it with --solver dynamic).
 Standard library only.
 """
 import xml.etree.ElementTree as ET, math, struct, sys
@@ -43,7 +47,7 @@ fo=[f for f in knee.iter('PhysicalOffsetFrame') if f.get('name')=='femur_r_offse
 t_fo=[1e3*x for x in vec(fo.findtext('translation'))]; R_fo=xyz_body(vec(fo.findtext('orientation')))
 q={c.get('name'):float(c.findtext('default_value')) for c in knee.iter('Coordinate')}
 flex0=float(sys.argv[2]) if len(sys.argv)>2 else 5.0
-LIGS=(sys.argv[3] if len(sys.argv)>3 else 'MCL,LCL,PCL').split(',')
+LIGS=(sys.argv[3] if len(sys.argv)>3 else 'MCL,LCL,PCL,PFL,pMC,pCAP,ITB').split(',')
 LAW=sys.argv[4] if len(sys.argv)>4 else 'foundation'
 if LAW not in ('hertz','foundation'): sys.exit(f'LAW must be hertz or foundation, not {LAW!r}')
 q['knee_flex_r']=math.radians(flex0)
@@ -77,8 +81,9 @@ out=[]
 out.append(f'''# Grand Challenge DM TKA (right knee), built from DM.osim (opensim-jam-org/jam-resources) for a
 # hand check of genu on real implant CAD. World = the femur_r frame (mm): x anterior, y
 # proximal, z lateral. Tibia placed by the knee_r joint at {flex0}° flexion with the model's
-# default add/rot/translations; the strands {', '.join(LIGS)}* with the model's stiffness
-# and slack lengths, straight (the MCLs' wrap cylinder left out).
+# default add/rot/translations; the strands {', '.join(LIGS)}* with the model's stiffness,
+# slack lengths, via points and wrap obstacles (the pelvis's points in the femur's frame at the
+# hip's default pose).
 [model]
 name = "dm_tka"
 side = "right"
@@ -145,21 +150,64 @@ damping_ramp_mm = 0.01
 ''' if LAW == 'hertz' else '''modulus_mpa = 648.0
 poisson = 0.46
 layer_thickness_mm = 10.0
+island_guard = true
 ''') + '''friction = { static = 0.03, dynamic = 0.01 }
 ''')
+# the hip at its default pose puts the pelvis's points in the femur's frame (femur_r = world)
+hip=[j for j in r.iter('CustomJoint') if j.get('name')=='hip_r'][0]
+assert all(abs(float(c.findtext('default_value')))<1e-12 for c in hip.iter('Coordinate')), 'hip_r not at zero'
+hip_po=[f for f in hip.iter('PhysicalOffsetFrame') if f.get('name')=='pelvis_offset'][0]
+assert all(abs(x)<1e-12 for x in vec(hip_po.findtext('orientation')))
+t_pelvis=[-1e3*x for x in vec(hip_po.findtext('translation'))]
+def attach(frame, loc):
+    """A path point as genu's {body, point_mm}: femur_r and tibia_r as they are, the pelvis's in the femur."""
+    p=[1e3*x for x in loc]
+    if frame=='femur_r': return 'femur', p
+    if frame=='tibia_r': return 'tibia', p
+    if frame=='pelvis': return 'femur', add(p,t_pelvis)
+    sys.exit(f'a path point on {frame}: not supported')
+def to_femur(bodyname, p):
+    return p if bodyname=='femur' else add(mv(R_t,p),t_t)
+wraps={}
+for b in r.iter('Body'):
+    for w in list(b.iter('WrapCylinder'))+list(b.iter('WrapEllipsoid')):
+        wraps[w.get('name')]=(b.get('name'),w)
+def wrap_toml(name, a, b):
+    """The obstacle `name` as genu's wrap table for the segment from a to b ((body, point_mm) each)."""
+    bname,w=wraps[name]
+    body={'femur_r':'femur','tibia_r':'tibia'}[bname]
+    c=[1e3*x for x in vec(w.findtext('translation'))]; R=xyz_body(vec(w.findtext('xyz_body_rotation')))
+    if w.findtext('quadrant').strip()!='all': sys.exit(f'{name}: only quadrant "all" is converted')
+    if w.tag=='WrapEllipsoid':
+        ax=[1e3*x for x in vec(w.findtext('dimensions'))]
+        return f'{{ body = "{body}", shape = "ellipsoid", centre_mm = {P(c)}, semi_axes_mm = {P(ax)}, rotation_deg = {P(genu_rot(R))} }}'
+    # a cylinder along its own z; "all" quadrants: the shorter way round, from a to b at assembly
+    u=[R[k][2] for k in range(3)]
+    cf=to_femur(body,c); uf=u if body=='femur' else mv(R_t,u)
+    pa=sub(to_femur(*a),cf); pb=sub(to_femur(*b),cf)
+    cr=[pa[1]*pb[2]-pa[2]*pb[1],pa[2]*pb[0]-pa[0]*pb[2],pa[0]*pb[1]-pa[1]*pb[0]]
+    sense='+axis' if sum(x*y for x,y in zip(cr,uf))>0 else '-axis'
+    return f'{{ body = "{body}", centre_mm = {P(c)}, axis = {P(u)}, radius_mm = {1e3*float(w.findtext("radius")):.6f}, sense = "{sense}" }}'
 for l in r.iter('Blankevoort1991Ligament'):
     nm=l.get('name')
     if not any(nm.startswith(x) for x in LIGS): continue
-    pts=[(p.findtext('socket_parent_frame'), vec(p.findtext('location'))) for p in l.iter('PathPoint')]
-    if not all(f.endswith('_r') for f,_ in pts): continue
-    (f0,a),(f1,b)=pts
-    assert f0.endswith('femur_r') and f1.endswith('tibia_r')
+    pts=[(p.findtext('socket_parent_frame').split('/')[-1], vec(p.findtext('location'))) for p in l.iter('PathPoint')]
+    if not all(f.endswith('_r') or f=='pelvis' for f,_ in pts): continue
+    at=[attach(f,x) for f,x in pts]
+    ws=[w.findtext('wrap_object') for w in l.iter('PathWrap')]
+    if len(ws)>1: sys.exit(f'{nm}: more than one wrap object')
+    # genu wraps the last segment; OpenSim picks the one the obstacle meets
+    if ws and len(at)>2: sys.exit(f'{nm}: a wrapped path of more than one segment is not converted')
+    via=''
+    if len(at)>2:
+        via='via = [' + ', '.join(f'{{ body = "{b}", point_mm = {P(p)} }}' for b,p in at[1:-1]) + ']\n'
+    wrap=f'wrap = {wrap_toml(ws[0], at[-2], at[-1])}\n' if ws else ''
     out.append(f'''[[ligament]]
 name = "{nm}"
 stiffness_n_per_strain = {float(l.findtext('linear_stiffness'))}
-origin = {{ body = "femur", point_mm = {P([1e3*x for x in a])} }}
-insertion = {{ body = "tibia", point_mm = {P([1e3*x for x in b])} }}
-zero_load_length_mm = {1e3*float(l.findtext('slack_length')):.6f}
+origin = {{ body = "{at[0][0]}", point_mm = {P(at[0][1])} }}
+insertion = {{ body = "{at[-1][0]}", point_mm = {P(at[-1][1])} }}
+{via}{wrap}zero_load_length_mm = {1e3*float(l.findtext('slack_length')):.6f}
 ''')
 out.append(f'''[implant]
 tray = "tray"
