@@ -168,3 +168,36 @@ fn the_wrapped_ligament_s_jacobian_matches_central_differences() {
         l.d.amax()
     );
 }
+
+/// Mid-run, the insertion moved inside the cylinder (the tibia 80 mm up: the insertion at
+/// 20 mm from the axis of the 50 mm cylinder): the cable has no path around it. Slack along
+/// the straight segment (120 mm, l0 200 mm) the bundle pulls nothing, with every output and
+/// load finite and its length the straight one; taut along it (l0 100 mm) its strain is NaN,
+/// which the solvers' finiteness check reports naming the element.
+#[test]
+fn an_end_inside_the_obstacle_passes_straight_only_while_slack() {
+    let mut states = vec![BodyState::at_rest(Pose::identity()); 4];
+    states[3].world_from_body.p = Vec3::new(0.0, 0.08, 0.0);
+    for (l0, slack) in [(0.2, true), (0.1, false)] {
+        let sys = system(ligament(0.05, l0, Pose::identity()));
+        let mut out = vec![0.0; 3];
+        let mut loads = Loads::new(sys.ndof, true);
+        sys.evaluate(
+            &mut Workspace::new(&sys),
+            &states,
+            EvalOptions::DYNAMIC,
+            &mut loads,
+            &mut out,
+        );
+        let finite = out.iter().all(|x| x.is_finite());
+        assert_eq!(finite, slack, "l0 {l0} m: outputs {out:?}");
+        if slack {
+            assert_eq!(out[0], 0.0);
+            assert!((out[2] - 120.0).abs() < 1e-9, "{} mm", out[2]);
+            assert!((out[1] - (0.12 - l0) / l0).abs() < 1e-12);
+            assert!(loads.q.iter().all(|&x| x == 0.0));
+            assert!(loads.k.iter().chain(loads.d.iter()).all(|&x| x == 0.0));
+            assert_eq!(loads.energy, 0.0);
+        }
+    }
+}

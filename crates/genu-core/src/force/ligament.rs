@@ -22,6 +22,13 @@
 //! included) the Jacobian adds `−(dF/dl) G Gᵀ` to K and `−c · STEP(ε) G Gᵀ` to D beside the
 //! path's geometric stiffness `F ∂G/∂q`. For every path the damping force's change with the
 //! pose through the rate, `c ∂(dl/dt)/∂q`, is left out of K (it vanishes at rest).
+//!
+//! A wrapped segment's end may enter its obstacle during a run (a converted model's strand
+//! whose insertion slides into its wrap ellipsoid). The cable then has no path around it: a
+//! bundle slack along the straight segment (`l_straight ≤ l0`) pulls nothing and is reported
+//! along it (OpenSim's wraps pass such a path straight); a taut one has no defined force, and
+//! its NaN path stops the run with this element named. At assembly an end inside an obstacle
+//! is a model error.
 
 use super::path::{self, PathPoint, PathState, Wrap};
 use super::{Attachment, Category, EvalContext, ForceElement};
@@ -131,6 +138,17 @@ impl Ligament {
         let pts: Vec<PathPoint> = self.path.iter().map(|a| ctx.point(a)).collect();
         let ps = PathState::new_from(ctx, &pts, Some(w), hint);
         let l = ps.length();
+        if l.is_nan() && w.end_inside(ctx, &pts) {
+            // an end inside the obstacle (mid-run; the assembly refuses one) leaves the wrap
+            // without a path. A bundle no longer than its slack length along the straight
+            // segment pulls nothing, and runs straight through, as OpenSim's wraps do; a
+            // taut one keeps the NaN, which the solvers report naming this element
+            let straight = PathState::new(ctx, &pts, None).length();
+            if straight <= self.l0 {
+                self.law(ctx, straight, 0.0, loads, out);
+                return;
+            }
+        }
         let units = ps.unit_forces(&pts);
         // dl/dt = −Gᵀ q̇: each application's unit force against its point's velocity (the
         // obstacle's reactions at their points on the obstacle's body)

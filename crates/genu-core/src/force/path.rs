@@ -100,6 +100,23 @@ pub struct Wrap {
     pub obstacle: WrapObstacle,
 }
 
+impl Wrap {
+    /// Whether an end of the wrapped segment (path points `segment`, `segment + 1` of `pts`,
+    /// world) lies inside the obstacle or on its surface at `ctx`'s state: there the cable has
+    /// no shortest path around it ([`crate::geometry::wrap::WrapPath::not_a_number`]).
+    pub fn end_inside(&self, ctx: &EvalContext, pts: &[PathPoint]) -> bool {
+        let world_from_obstacle = ctx.states[self.body]
+            .world_from_body
+            .compose(&self.body_from_obstacle);
+        [pts[self.segment].0, pts[self.segment + 1].0]
+            .iter()
+            .any(|x| {
+                self.obstacle
+                    .contains(&world_from_obstacle.inverse_apply(x))
+            })
+    }
+}
+
 /// A path at one state, possibly wrapping one segment over an obstacle: each segment's unit
 /// directions at its two ends (equal for a straight one) and length, and the wrapped one's
 /// world Hessian blocks and obstacle body. `∂l/∂x_k = u_end(k − 1) − u_start(k)`; the
