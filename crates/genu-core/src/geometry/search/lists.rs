@@ -455,7 +455,8 @@ impl SampleSearch {
             for &i in members {
                 let b = sample_lb[i as usize] - (dr * samples[i as usize] + dt).norm();
                 sample_lb[i as usize] = b;
-                near |= b < half;
+                // (a NaN bound may be near)
+                near |= b < half || b.is_nan();
             }
             let mut hint = cluster_hints[k];
             if near {

@@ -56,6 +56,14 @@ fn rotation_angle(r: &Mat3, r0: &Mat3) -> f64 {
         .asin()
 }
 
+/// Whether every entry of `rel` is finite. A solver's diverging trial can pose a body at
+/// infinity, where the motion from it (∞ − ∞) is NaN: a bound carried by a NaN motion would
+/// pass every test it fails (comparisons with NaN are false) and keep a cluster that touches
+/// out of the search for good. A search at such a pose finds nothing and forgets its cache.
+fn is_finite_pose(rel: &Pose) -> bool {
+    rel.r.iter().chain(rel.p.iter()).all(|x| x.is_finite())
+}
+
 /// The motion from a reference pose to the current one: a sample x moved by
 /// (R − R₀) x + (t − t₀), and the rotation angle θ between them.
 type Move = (Mat3, Vec3, f64);
@@ -409,7 +417,8 @@ impl SampleSearch {
     /// `below`; then the clusters are opened nearest first, skipping the members that cannot
     /// beat the best distance found so far, until no cluster can. Queries reach only as far as
     /// the best distance so far, on both sides of the surface: a point that may lie deeper
-    /// inside than that is measured to the full 5 mm.
+    /// inside than that is measured to the full 5 mm. At a non-finite pose: NaN (the cache
+    /// forgotten).
     pub fn clearance(
         &self,
         cache: &mut SearchCache,
@@ -423,6 +432,10 @@ impl SampleSearch {
             com,
         } = *st;
         const FAR: f64 = 5e-3;
+        if !is_finite_pose(rel) {
+            *cache = SearchCache::default();
+            return f64::NAN;
+        }
         // only distances below the best one so far matter: searching no farther than it (while
         // it is a clearance) keeps a failed walk's hierarchy fallback small; but a query's
         // reach bounds the distance on both sides of the surface, so a point whose lower bound
@@ -559,6 +572,7 @@ impl SampleSearch {
     }
 
     /// As [`SampleSearch::hits`], into `hits` (cleared first; no allocation once it has grown).
+    /// At a non-finite pose: no hits, the cache forgotten ([`is_finite_pose`]).
     pub fn hits_into(
         &self,
         cache: &mut SearchCache,
@@ -575,6 +589,10 @@ impl SampleSearch {
         } = *st;
         let HitFilter { window, min_depth } = filter;
         hits.clear();
+        if !is_finite_pose(rel) {
+            *cache = SearchCache::default();
+            return;
+        }
         // every sample moved at most θ r_max + |Δ centroid|
         let bound = |r0: &Pose| {
             rotation_angle(&rel.r, &r0.r) * self.r_max

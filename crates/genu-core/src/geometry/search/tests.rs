@@ -452,3 +452,75 @@ fn the_island_guard_finds_a_region_of_contact_apart_from_the_list() {
         eprintln!("guarded {guarded}: {differ} poses differ");
     }
 }
+
+/// A solver's diverging trial can pose the plate at infinity with a NaN rotation between two
+/// ordinary evaluations. Once the list is empty with cluster bounds (the plate 7 mm below the
+/// sphere), a bound carried through such a pose (∞ − ∞ = NaN) would fail every test quietly
+/// and keep the clusters out of the search for good; the search must instead find nothing
+/// there, forget its cache, and at the touching pose after it find exactly what a fresh
+/// search finds (hits and clearance).
+#[test]
+fn a_pose_at_infinity_does_not_hide_the_contact_after_it() {
+    let (pts, nb) = plate();
+    let radius = 20e-3;
+    let target = Target::Sphere {
+        centre: Vec3::zeros(),
+        radius,
+    };
+    let below = |gap: f64| Pose {
+        r: Mat3::identity(),
+        p: Vec3::new(0.3e-3, -radius - gap, 0.2e-3),
+    };
+    let wild = Pose {
+        r: Mat3::from_element(f64::NAN),
+        p: Vec3::repeat(f64::INFINITY),
+    };
+    let filter = HitFilter {
+        window: None,
+        min_depth: -20e-6,
+    };
+    let search = SampleSearch::new(&pts, 50e-6, true).with_neighbours(nb);
+    let hits = |cache: &mut SearchCache, rel: &Pose| {
+        let mut h = Vec::new();
+        search.hits_into(
+            cache,
+            &st(&pts, &target),
+            rel,
+            &Mat3::identity(),
+            filter,
+            &mut h,
+        );
+        h.iter()
+            .map(|x| (x.idx, x.depth.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    let mut kept = SearchCache::default();
+    assert!(hits(&mut kept, &below(7e-3)).is_empty());
+    assert!(
+        !kept.cluster_lb.is_empty(),
+        "the far plate keeps cluster bounds"
+    );
+    assert!(hits(&mut kept, &wild).is_empty());
+    assert!(search
+        .clearance(&mut kept, &st(&pts, &target), &wild, f64::INFINITY)
+        .is_nan());
+    assert!(hits(&mut kept, &below(7e-3)).is_empty());
+    let touching = below(-40e-6);
+    let want = hits(&mut SearchCache::default(), &touching);
+    assert!(want.len() >= 5, "{} hits", want.len());
+    assert_eq!(hits(&mut kept, &touching), want);
+    let fresh_clearance = search.clearance(
+        &mut SearchCache::default(),
+        &st(&pts, &target),
+        &touching,
+        f64::INFINITY,
+    );
+    let kept_clearance = search.clearance(&mut kept, &st(&pts, &target), &touching, f64::INFINITY);
+    assert_eq!(kept_clearance.to_bits(), fresh_clearance.to_bits());
+    // the sample nearest the sphere's axis, 0.3 mm and 0.2 mm off it
+    let nearest = (0.13e-6 + (radius - 40e-6f64).powi(2)).sqrt() - radius;
+    assert!(
+        (fresh_clearance - nearest).abs() < 1e-12,
+        "{fresh_clearance} m against {nearest} m"
+    );
+}
