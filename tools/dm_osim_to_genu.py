@@ -13,10 +13,11 @@ tibiofemoral one: MCL,LCL,PCL,PFL,pMC,pCAP,ITB — the collaterals, the PCL, the
 ligament, the posteromedial and posterior capsule and the iliotibial band, each with its via
 points and its wrap obstacle; the patellar strands need the patella, which is not modelled);
 LAW: the compartments' contact law, foundation (default: elastic foundation on the insert's
-triangles, the thesis's §3.3 parameters: E 648 MPa, nu 0.46, h 10 mm, with the island guard:
-a Newton step that tilts the tibia can bring a region of contact apart from the one in contact,
-which the flood fill alone would miss; it flexes this knee quasi-statically) or hertz (the
-thesis's §3.2 parameters; its one point per compartment stalls the quasi-static solver on this CAD's coarse facets: run it with --solver dynamic).
+triangles, the thesis's §3.3 parameters: E 648 MPa, nu 0.46, h 10 mm; it flexes this knee
+quasi-statically) or hertz (the thesis's §3.2 parameters; its one point per compartment stalls
+the quasi-static solver on this CAD's coarse facets: run it with --solver dynamic). Either law
+with the island guard: a step that tilts the tibia can bring a region of contact apart from the
+one in contact, which the flood fill alone would miss.
 Standard library only.
 """
 import xml.etree.ElementTree as ET, math, struct, sys
@@ -150,8 +151,8 @@ damping_ramp_mm = 0.01
 ''' if LAW == 'hertz' else '''modulus_mpa = 648.0
 poisson = 0.46
 layer_thickness_mm = 10.0
-island_guard = true
-''') + '''friction = { static = 0.03, dynamic = 0.01 }
+''') + '''island_guard = true
+friction = { static = 0.03, dynamic = 0.01 }
 ''')
 # the hip at its default pose puts the pelvis's points in the femur's frame (femur_r = world)
 hip=[j for j in r.iter('CustomJoint') if j.get('name')=='hip_r'][0]

@@ -944,10 +944,17 @@ fn a_foundations_distance_is_checked() {
         e.contains("contact[0].distance: distance is the foundation's"),
         "{e}"
     );
-    // the island guard: the foundation's; a boolean
-    let e = err("law = \"hertz\"", "law = \"hertz\"\nisland_guard = true");
+    // the island guard: a mesh contact's (foundation or sampled hertz), not the analytic
+    // geometry's; a boolean
+    load(&BASE.replacen("law = \"hertz\"", "law = \"hertz\"\nisland_guard = true", 1))
+        .expect("the sampled hertz contact takes the island guard");
+    let e = shipped_err(
+        "geometry = \"analytic\"",
+        "geometry = \"analytic\"\nisland_guard = true",
+    );
     assert!(
-        e.contains("contact[0].island_guard: island_guard is the foundation's"),
+        e.contains("island_guard: island_guard guards a mesh contact's candidate lists")
+            && e.contains("the analytic geometry has none"),
         "{e}"
     );
     let e = err("law = \"hertz\"", &format!("{ef}\nisland_guard = 1"));

@@ -380,8 +380,8 @@ fn hertz(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElement>>
     if let Some(d) = &c.distance {
         return Err(ctx.err(d.span(), &f("distance"), "distance is the foundation's: the hertz law's sampled depth is the smooth distance already"));
     }
-    if let Some(g) = &c.island_guard {
-        return Err(ctx.err(g.span(), &f("island_guard"), "island_guard is the foundation's: the hertz law's peaks are searched over the whole height grid"));
+    if let (Some(g), Some(_)) = (&c.island_guard, analytic_key) {
+        return Err(ctx.err(g.span(), &f("island_guard"), "island_guard guards a mesh contact's candidate lists (geometry = \"sampled\", or the foundation law): the analytic geometry has none"));
     }
     if let Some(geometry) = analytic_key {
         return analytic(b, asm, p, params, geometry);
@@ -411,6 +411,10 @@ fn hertz(b: &Builder, asm: &Assembly, p: &Pair) -> Result<Box<dyn ForceElement>>
     })?;
     let grid = surface.0.clone().mapped(|x| p.body_from_part.apply(x));
     let search = surface.1.moved(&p.body_from_part);
+    let search = match c.island_guard.as_ref().is_some_and(|g| *g.get_ref()) {
+        true => search.with_island_guard(),
+        false => search,
+    };
     let hc = HertzContact::new(
         p.contact_pair(),
         grid,
